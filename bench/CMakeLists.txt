@@ -1,0 +1,7 @@
+find_package(benchmark REQUIRED)
+
+function(formation_add_bench name)
+  add_executable(${name} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE formation benchmark::benchmark formation_warnings ${ARGN})
+endfunction()
+

@@ -1,0 +1,36 @@
+#pragma once
+// Differential-drive kinematics: the project's signed convention (DESIGN) and the paper's eq 11–14.
+
+#include <Eigen/Core>
+
+namespace formation {
+
+struct WheelSpeeds {
+  double left{0.0};   ///< m/s
+  double right{0.0};  ///< m/s
+};
+
+/// v_left = v − ω·l/2, v_right = v + ω·l/2 (DESIGN: positive ω turns left).
+[[nodiscard]] WheelSpeeds wheel_speeds(double v, double omega, double wheel_base);
+
+/// The inverse: v = (v_left + v_right)/2, ω = (v_right − v_left)/l.
+[[nodiscard]] Eigen::Vector2d body_velocity(const WheelSpeeds& wheels, double wheel_base);
+
+/// A robot's speeds as the paper computes them.
+struct PaperVelocity {
+  double v{0.0};        ///< m/s
+  double omega{0.0};    ///< rad/s, never negative: the paper uses the unsigned radius
+  double v_left{0.0};   ///< m/s
+  double v_right{0.0};  ///< m/s
+};
+
+/// Eq (11)–(14) as printed: R = 1/|κ|, ω = V/R, V_left = ω(R − l/2), V_right = ω(R + l/2). The
+/// formula is right only for left turns (DESIGN item 3). It is evaluated as V ∓ ω·l/2, the same
+/// algebra, so that a straight segment (R = ∞) gives V on both wheels instead of ∞·0.
+[[nodiscard]] PaperVelocity paper_wheel_speeds(double v, double curvature, double wheel_base);
+
+/// Unsigned curvature 1/R of the circle through three points; 0 when they are collinear.
+[[nodiscard]] double circumcircle_curvature(const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+                                            const Eigen::Vector2d& c);
+
+}  // namespace formation

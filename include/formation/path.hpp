@@ -1,0 +1,83 @@
+#pragma once
+// The leader's geometric path (paper section 2.1). Every path kind is stored the same way, as a chain of
+// planar polynomial segments p(u) = Σ c_k·u^k with u ∈ [0, 1] on each, so that arc length, curvature and
+// everything downstream of them work unchanged for the paper's y(x) cubic and for parametric paths.
+
+#include <Eigen/Core>
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace formation {
+
+/// A planar pose: position in metres, heading in radians (REP 103).
+struct Pose2 {
+  double x{0.0};
+  double y{0.0};
+  double heading{0.0};
+};
+
+enum class PathKind { cubic, hermite, quintic };
+
+[[nodiscard]] std::string to_string(PathKind kind);
+
+/// One polynomial piece of degree ≤ 5, parameter u ∈ [0, 1].
+struct PolynomialSegment {
+  std::array<Eigen::Vector2d, 6> coefficients{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(),
+                                               Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(),
+                                               Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
+
+  /// The derivative of order `order` (0…3) with respect to u.
+  [[nodiscard]] Eigen::Vector2d derivative(double u, int order) const;
+};
+
+/// Position and the first three derivatives with respect to the path parameter.
+struct PathPoint {
+  Eigen::Vector2d position;
+  Eigen::Vector2d d1;
+  Eigen::Vector2d d2;
+  Eigen::Vector2d d3;
+
+  /// Exact tangent direction through atan2 (fixes the paper's eq 16, DESIGN item 2).
+  [[nodiscard]] double heading() const;
+  /// Signed curvature κ, positive for left turns (DESIGN item 3).
+  [[nodiscard]] double curvature() const;
+  /// dκ/ds: how fast the curvature changes along the arc, needed for the angular acceleration.
+  [[nodiscard]] double curvature_rate() const;
+};
+
+/// A path made of polynomial segments; the global parameter runs over [0, segment_count()].
+class Path {
+ public:
+  Path(PathKind kind, std::vector<PolynomialSegment> segments);
+
+  [[nodiscard]] PathKind kind() const noexcept { return kind_; }
+  [[nodiscard]] const std::vector<PolynomialSegment>& segments() const noexcept { return segments_; }
+  [[nodiscard]] std::size_t segment_count() const noexcept { return segments_.size(); }
+  [[nodiscard]] double parameter_end() const noexcept { return static_cast<double>(segments_.size()); }
+
+  /// Evaluates the path at global parameter u (clamped to [0, parameter_end()]).
+  [[nodiscard]] PathPoint evaluate(double u) const;
+
+  /// The y(x) coefficients [a0, a1, a2, a3] of the paper's eq (1), for a `cubic` path.
+  [[nodiscard]] const std::optional<std::array<double, 4>>& cubic_coefficients() const noexcept {
+    return cubic_coefficients_;
+  }
+  void set_cubic_coefficients(const std::array<double, 4>& coefficients) { cubic_coefficients_ = coefficients; }
+
+ private:
+  PathKind kind_;
+  std::vector<PolynomialSegment> segments_;
+  std::optional<std::array<double, 4>> cubic_coefficients_;
+};
+
+/// Solves eq (2) for the coefficients [a0, a1, a2, a3] of eq (1). Throws ParameterError (on the
+/// heading's key) outside the domain where y(x) can describe the path (DESIGN item 1): cos θ1, cos θ2
+/// and x2 − x1 must all have the same non-zero sign.
+[[nodiscard]] std::array<double, 4> solve_cubic_coefficients(const Pose2& start, const Pose2& goal);
+
+/// The paper's cubic y(x) as a path, travelled from start.x to goal.x (toward +x or −x).
+[[nodiscard]] Path make_cubic_path(const Pose2& start, const Pose2& goal);
+
+}  // namespace formation

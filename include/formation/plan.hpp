@@ -1,0 +1,71 @@
+#pragma once
+// The planner: a function of the scenario that returns every robot's reference over time (the
+// paper's whole section 2 except the controllers). Pure math, no I/O.
+
+#include <string>
+#include <vector>
+
+#include "formation/follower.hpp"
+#include "formation/scenario.hpp"
+#include "formation/trajectory.hpp"
+
+namespace formation {
+
+enum class ViolationKind {
+  wheel_speed,  ///< a wheel would exceed robot.max_wheel_speed
+  reverse,      ///< the robot would have to drive backwards (DESIGN item 7)
+};
+
+[[nodiscard]] std::string to_string(ViolationKind kind);
+
+/// A limit that a robot's reference breaks: when it first does, and how badly at worst.
+struct Violation {
+  ViolationKind kind{ViolationKind::wheel_speed};
+  double first_time_s{0.0};
+  double first_value{0.0};  ///< the offending value at first_time_s (m/s)
+  double worst_time_s{0.0};
+  double worst_value{0.0};
+  double limit{0.0};
+
+  [[nodiscard]] std::string describe(const std::string& robot) const;
+};
+
+struct RobotPlan {
+  std::string name;
+  Eigen::Vector2d offset{Eigen::Vector2d::Zero()};  ///< in the frame of `leader`; zero for the leader
+  std::string leader;                               ///< empty for the formation's leader
+  std::vector<ReferenceState> states;               ///< exact references, one per plan time
+  std::vector<PaperVelocity> paper;                 ///< eq 10–14 (leader) or eq 22–25 (followers)
+  double max_speed{0.0};                            ///< max |v| over the plan, m/s
+  double max_wheel_speed{0.0};                      ///< max |wheel speed| over the plan, m/s
+  std::vector<Violation> violations;
+
+  [[nodiscard]] bool feasible() const noexcept { return violations.empty(); }
+};
+
+struct Plan {
+  Scenario scenario;
+  LeaderTrajectory leader;
+  std::vector<double> times;     ///< s, every sim.dt from 0, the last exactly at the duration
+  std::vector<RobotPlan> robots;  ///< the leader first, then each follower after its own leader
+
+  [[nodiscard]] const Path& path() const noexcept { return leader.arc().path(); }
+  [[nodiscard]] const MotionProfile& profile() const noexcept { return leader.profile(); }
+  [[nodiscard]] bool feasible() const;
+  /// Index of the robot named `name` in `robots`; robots.size() when there is none.
+  [[nodiscard]] std::size_t index_of(const std::string& name) const;
+};
+
+/// Plans the scenario. Throws ParameterError for an invalid scenario or a path outside its domain.
+[[nodiscard]] Plan make_plan(const Scenario& scenario);
+
+/// The limits a robot's sampled reference breaks (DESIGN item 7).
+[[nodiscard]] std::vector<Violation> find_violations(const std::vector<ReferenceState>& states,
+                                                     const RobotParams& robot);
+
+/// The exact reference of the follower at `offset` from a leader frame: eq (15)–(21) for the position,
+/// DESIGN item 6 for the velocities.
+[[nodiscard]] ReferenceState follower_reference(double t, const FrameMotion& leader, const Eigen::Vector2d& offset,
+                                                double wheel_base);
+
+}  // namespace formation

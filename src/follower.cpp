@@ -1,0 +1,77 @@
+#include "formation/follower.hpp"
+
+#include <cmath>
+
+#include "formation/angles.hpp"
+
+namespace formation {
+
+namespace {
+Eigen::Matrix2d rotation(double angle) {
+  const double c = std::cos(angle);
+  const double s = std::sin(angle);
+  return (Eigen::Matrix2d() << c, -s, s, c).finished();
+}
+Eigen::Vector2d perpendicular(const Eigen::Vector2d& v) { return {-v.y(), v.x()}; }  // J·v, J the 90° rotation
+double cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
+// Below this speed a reference is treated as at rest; far below any speed a robot drives.
+constexpr double kRestSpeed = 1e-9;
+}  // namespace
+
+Eigen::Vector2d follower_position(const Eigen::Vector2d& leader_position, double leader_heading,
+                                  const Eigen::Vector2d& offset) {
+  return leader_position + rotation(leader_heading) * offset;
+}
+
+FrameMotion attached_point_motion(const FrameMotion& frame, const Eigen::Vector2d& offset) {
+  const Eigen::Vector2d arm = rotation(frame.heading) * offset;
+  FrameMotion point = frame;
+  point.position = frame.position + arm;
+  point.velocity = frame.velocity + frame.omega * perpendicular(arm);
+  point.acceleration = frame.acceleration + frame.alpha * perpendicular(arm) - frame.omega * frame.omega * arm;
+  return point;
+}
+
+ReferenceState reference_from_motion(double t, const FrameMotion& point, double forward_heading, double rest_omega,
+                                     double wheel_base) {
+  const Eigen::Vector2d forward(std::cos(forward_heading), std::sin(forward_heading));
+  const double speed = point.velocity.norm();
+  ReferenceState state;
+  state.t = t;
+  state.x = point.position.x();
+  state.y = point.position.y();
+  if (speed > kRestSpeed) {
+    const double sign = point.velocity.dot(forward) >= 0.0 ? 1.0 : -1.0;
+    state.v = sign * speed;
+    state.heading = wrap_angle(std::atan2(sign * point.velocity.y(), sign * point.velocity.x()));
+    state.omega = cross(point.velocity, point.acceleration) / (speed * speed);
+    state.curvature = state.omega / state.v;
+    state.accel = sign * point.velocity.dot(point.acceleration) / speed;
+  } else {
+    const Eigen::Vector2d& a = point.acceleration;
+    const bool starting = a.norm() > kRestSpeed;
+    const double sign = (!starting || a.dot(forward) >= 0.0) ? 1.0 : -1.0;
+    state.heading = starting ? wrap_angle(std::atan2(sign * a.y(), sign * a.x())) : wrap_angle(forward_heading);
+    state.v = 0.0;
+    state.omega = rest_omega;
+    state.accel = sign * a.norm();
+  }
+  const WheelSpeeds wheels = wheel_speeds(state.v, state.omega, wheel_base);
+  state.v_left = wheels.left;
+  state.v_right = wheels.right;
+  return state;
+}
+
+std::vector<PaperVelocity> paper_follower_velocities(const std::vector<Eigen::Vector2d>& positions,
+                                                     const std::vector<double>& times, double wheel_base) {
+  std::vector<PaperVelocity> result(positions.size());
+  double last_curvature = 0.0;
+  for (std::size_t k = 1; k < positions.size(); ++k) {
+    const double v = (positions[k] - positions[k - 1]).norm() / (times[k] - times[k - 1]);  // eq (22) on successive samples
+    if (k + 1 < positions.size()) last_curvature = circumcircle_curvature(positions[k - 1], positions[k], positions[k + 1]);
+    result[k] = paper_wheel_speeds(v, last_curvature, wheel_base);  // eq (23)–(25)
+  }
+  return result;
+}
+
+}  // namespace formation

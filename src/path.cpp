@@ -1,0 +1,123 @@
+#include "formation/path.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "formation/angles.hpp"
+#include "formation/validation.hpp"
+
+namespace formation {
+
+std::string to_string(PathKind kind) {
+  switch (kind) {
+    case PathKind::cubic: return "cubic";
+    case PathKind::hermite: return "hermite";
+    case PathKind::quintic: return "quintic";
+  }
+  return "unknown";
+}
+
+Eigen::Vector2d PolynomialSegment::derivative(double u, int order) const {
+  // Horner's rule on the differentiated coefficients k!/(k−order)!·c_k.
+  Eigen::Vector2d result = Eigen::Vector2d::Zero();
+  for (int k = 5; k >= order; --k) {
+    double factor = 1.0;
+    for (int j = 0; j < order; ++j) factor *= static_cast<double>(k - j);
+    result = result * u + factor * coefficients[static_cast<std::size_t>(k)];
+  }
+  return result;
+}
+
+namespace {
+double cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
+}  // namespace
+
+double PathPoint::heading() const { return std::atan2(d1.y(), d1.x()); }
+
+double PathPoint::curvature() const {
+  const double speed = d1.norm();
+  if (speed == 0.0) return 0.0;
+  return cross(d1, d2) / (speed * speed * speed);
+}
+
+double PathPoint::curvature_rate() const {
+  // κ = c/|p'|³ with c = p'×p''; dκ/du = (p'×p''')/|p'|³ − 3·c·(p'·p'')/|p'|⁵, and ds = |p'|·du.
+  const double speed = d1.norm();
+  if (speed == 0.0) return 0.0;
+  const double speed2 = speed * speed;
+  const double dkappa_du =
+      cross(d1, d3) / (speed2 * speed) - 3.0 * cross(d1, d2) * d1.dot(d2) / (speed2 * speed2 * speed);
+  return dkappa_du / speed;
+}
+
+Path::Path(PathKind kind, std::vector<PolynomialSegment> segments) : kind_(kind), segments_(std::move(segments)) {
+  if (segments_.empty()) throw std::invalid_argument("a path needs at least one segment");
+}
+
+PathPoint Path::evaluate(double u) const {
+  const double clamped = std::clamp(u, 0.0, parameter_end());
+  const auto index = std::min(static_cast<std::size_t>(clamped), segments_.size() - 1);
+  const double local = clamped - static_cast<double>(index);
+  const PolynomialSegment& segment = segments_[index];
+  return {segment.derivative(local, 0), segment.derivative(local, 1), segment.derivative(local, 2),
+          segment.derivative(local, 3)};
+}
+
+std::array<double, 4> solve_cubic_coefficients(const Pose2& start, const Pose2& goal) {
+  const double dx = goal.x - start.x;
+  if (dx == 0.0) {
+    throw ParameterError("leader.goal.x", format_value(goal.x) +
+                                              " equals leader.start.x: a cubic y(x) needs x to change between "
+                                              "start and goal; use leader.path: hermite");
+  }
+  const double direction = dx > 0.0 ? 1.0 : -1.0;
+  const char* toward = dx > 0.0 ? "+x" : "-x";
+  const auto check_heading = [&](const char* key, double heading) {
+    if (std::cos(heading) * direction <= 1e-9) {
+      throw ParameterError(
+          key, format_value(rad_to_deg(heading)) + " deg is outside the cubic path's domain: the goal lies toward " +
+                   toward + ", so y(x) can only describe headings that point toward " + toward +
+                   (dx > 0.0 ? " (strictly between -90 and 90 deg)" : " (strictly beyond +-90 deg)") +
+                   "; tan(heading) in eq (2) would fold it into the wrong quadrant (the paper's Fig. 6). "
+                   "Use leader.path: hermite for any heading");
+    }
+  };
+  check_heading("leader.start.heading_deg", start.heading);
+  check_heading("leader.goal.heading_deg", goal.heading);
+
+  // Eq (2), solved with a rank-revealing factorisation so that an ill-posed system cannot pass silently.
+  Eigen::Matrix4d system;
+  system << 1.0, start.x, start.x * start.x, start.x * start.x * start.x,  //
+      1.0, goal.x, goal.x * goal.x, goal.x * goal.x * goal.x,              //
+      0.0, 1.0, 2.0 * start.x, 3.0 * start.x * start.x,                    //
+      0.0, 1.0, 2.0 * goal.x, 3.0 * goal.x * goal.x;
+  const Eigen::Vector4d rhs(start.y, goal.y, std::tan(start.heading), std::tan(goal.heading));
+  const Eigen::Vector4d a = system.colPivHouseholderQr().solve(rhs);
+  return {a[0], a[1], a[2], a[3]};
+}
+
+Path make_cubic_path(const Pose2& start, const Pose2& goal) {
+  const std::array<double, 4> a = solve_cubic_coefficients(start, goal);
+  // Substitute x = x1 + Δ·u so that the path is a parametric polynomial like every other kind:
+  // y(x1 + Δu) = Σ_k b_k u^k with b_k = Δ^k · Σ_{j≥k} a_j·C(j,k)·x1^(j−k).
+  const double x1 = start.x;
+  const double delta = goal.x - start.x;
+  PolynomialSegment segment;
+  segment.coefficients[0] = {x1, 0.0};
+  segment.coefficients[1] = {delta, 0.0};
+  const std::array<std::array<double, 4>, 4> binomial{{{1, 0, 0, 0}, {1, 1, 0, 0}, {1, 2, 1, 0}, {1, 3, 3, 1}}};
+  double delta_power = 1.0;
+  for (std::size_t k = 0; k < 4; ++k) {
+    double b = 0.0;
+    for (std::size_t j = k; j < 4; ++j) b += a[j] * binomial[j][k] * std::pow(x1, static_cast<double>(j - k));
+    segment.coefficients[k].y() = b * delta_power;
+    delta_power *= delta;
+  }
+  Path path(PathKind::cubic, {segment});
+  path.set_cubic_coefficients(a);
+  return path;
+}
+
+}  // namespace formation
