@@ -7,9 +7,14 @@
 #include <optional>
 #include <sstream>
 
+#include <unistd.h>
+
 #include "formation/io/plan_output.hpp"
+#include "formation/io/run_output.hpp"
 #include "formation/io/scenario_file.hpp"
 #include "formation/plan.hpp"
+#include "formation/run_summary.hpp"
+#include "formation/simulator.hpp"
 #include "formation/validation.hpp"
 
 namespace {
@@ -38,17 +43,77 @@ void print_plan_summary(const Plan& plan, std::ostream& out) {
   }
 }
 
-int plan_command(const std::string& scenario_file, const std::filesystem::path& out_dir) {
-  const Plan plan = formation::make_plan(load_or_default(scenario_file));
-  // Everything is computed before the first file is written: a refused scenario leaves nothing behind.
+// The files of a command, all computed before the first is written: a refused scenario or a failed
+// computation leaves nothing behind.
+using OutputFiles = std::vector<std::pair<std::string, std::string>>;
+
+void write_outputs(const std::filesystem::path& out_dir, const OutputFiles& files) {
+  std::filesystem::create_directories(out_dir);
+  std::string names;
+  for (const auto& [name, text] : files) {
+    formation::io::write_file_atomically(out_dir / name, text);
+    names += (names.empty() ? "" : ", ") + (out_dir / name).string();
+  }
+  std::cout << "wrote " << names << "\n";
+}
+
+OutputFiles plan_files(const Plan& plan) {
   std::ostringstream csv;
   formation::io::write_plan_csv(csv, plan);
-  const std::string json = formation::io::plan_to_json(plan).dump(2) + "\n";
-  std::filesystem::create_directories(out_dir);
-  formation::io::write_file_atomically(out_dir / "plan.json", json);
-  formation::io::write_file_atomically(out_dir / "plan.csv", csv.str());
+  return {{"plan.json", formation::io::plan_to_json(plan).dump(2) + "\n"}, {"plan.csv", csv.str()}};
+}
+
+int plan_command(const std::string& scenario_file, const std::filesystem::path& out_dir) {
+  const Plan plan = formation::make_plan(load_or_default(scenario_file));
   print_plan_summary(plan, std::cout);
-  std::cout << "wrote " << (out_dir / "plan.json").string() << ", " << (out_dir / "plan.csv").string() << "\n";
+  write_outputs(out_dir, plan_files(plan));
+  return 0;
+}
+
+void print_run_summary(const formation::RunSummary& summary, std::ostream& out) {
+  out.setf(std::ios::fixed);
+  out.precision(3);
+  out << "run: " << summary.duration_s << " s simulated; formation distance error RMS "
+      << summary.formation_rms_error_m << " m\n";
+  for (const auto& robot : summary.robots) {
+    out << "  " << robot.name << ": tracking RMSE " << robot.position_rmse_m << " m (max " << robot.position_max_m
+        << "), UWB RMSE " << robot.uwb_rmse_m << " m, estimate RMSE " << robot.estimate_rmse_m << " m\n";
+  }
+  for (const auto& pair : summary.pairs) {
+    out << "  distance " << pair.a << "-" << pair.b << " (" << pair.desired_m << " m): RMS error " << pair.rms_error_m
+        << " m, max " << pair.max_error_m << " m\n";
+  }
+  const auto& steps = summary.steps;
+  out << "  wheel steps, steady-state error with/without PID: linear " << steps.linear_pid.metrics.steady_state_error
+      << " / " << steps.linear_feedforward.metrics.steady_state_error << " m/s, angular "
+      << formation::rad_to_deg(steps.angular_pid.metrics.steady_state_error) << " / "
+      << formation::rad_to_deg(steps.angular_feedforward.metrics.steady_state_error) << " deg/s\n";
+  for (const auto& fault : summary.faults) {
+    out << "  fault at " << fault.time_s << " s: " << fault.description << ": ";
+    if (fault.recovery_time_s) {
+      out << "recovered in " << *fault.recovery_time_s << " s\n";
+    } else {
+      out << "did not recover\n";
+    }
+  }
+}
+
+int run_command(const std::string& scenario_file, const std::filesystem::path& out_dir) {
+  const Plan plan = formation::make_plan(load_or_default(scenario_file));
+  print_plan_summary(plan, std::cout);
+  const bool terminal = isatty(STDERR_FILENO) != 0;
+  const formation::SimResult result = formation::simulate(plan, [terminal](double fraction) {
+    if (terminal) std::cerr << "\rsimulating " << static_cast<int>(fraction * 100.0) << "%" << std::flush;
+  });
+  if (terminal) std::cerr << "\r" << std::string(20, ' ') << "\r";
+  const formation::RunSummary summary = formation::summarize(plan, result);
+  print_run_summary(summary, std::cout);
+  OutputFiles files = plan_files(plan);
+  std::ostringstream robots;
+  formation::io::write_robots_csv(robots, result);
+  files.emplace_back("robots.csv", robots.str());
+  files.emplace_back("summary.json", formation::io::summary_to_json(summary).dump(2) + "\n");
+  write_outputs(out_dir, files);
   return 0;
 }
 
@@ -70,6 +135,13 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   plan->add_option("-o,--out", out_dir, "Output directory")->capture_default_str();
 
+  auto* run = app.add_subcommand("run", "Plan, then simulate the robots in closed loop: wheel motors under PID,\n"
+                                        "UWB localization fused with odometry, tracking, faults. Writes the plan's\n"
+                                        "files and DIR/robots.csv and DIR/summary.json, and prints the metrics.");
+  run->add_option("scenario", scenario_file, "Scenario YAML file (default: the built-in default scenario)")
+      ->check(CLI::ExistingFile);
+  run->add_option("-o,--out", out_dir, "Output directory")->capture_default_str();
+
   app.add_subcommand("scenario", "Print the default scenario as a commented YAML file to copy and edit.");
 
   try {
@@ -79,6 +151,7 @@ int main(int argc, char** argv) {
   }
   try {
     if (plan->parsed()) return plan_command(scenario_file, out_dir);
+    if (run->parsed()) return run_command(scenario_file, out_dir);
     std::cout << formation::io::default_scenario_yaml();
     return 0;
   } catch (const formation::io::ScenarioError& error) {

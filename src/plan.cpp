@@ -118,12 +118,22 @@ class FrameEvaluator {
 
 }  // namespace
 
+ReferenceState reference_at(const Plan& plan, std::size_t robot, double t) {
+  const double clamped = std::clamp(t, 0.0, plan.leader.duration());
+  ReferenceState state = robot == 0 ? plan.leader.state_at(clamped)
+                                    : FrameEvaluator(plan.leader, plan.followers, plan.scenario.robot.wheel_base)
+                                          .reference(robot - 1, clamped);
+  state.t = t;
+  if (t > plan.leader.duration()) state.accel = 0.0;  // holding at the goal
+  return state;
+}
+
 Plan make_plan(const Scenario& scenario) {
   scenario.validate();
   Path path = make_path(scenario.leader);
   ArcLengthTable arc(path);
   MotionProfile profile = MotionProfile::trapezoidal(arc.length(), scenario.leader.max_speed, scenario.leader.max_accel);
-  Plan plan{scenario, LeaderTrajectory(std::move(arc), std::move(profile), scenario.robot.wheel_base), {}, {}};
+  Plan plan{scenario, LeaderTrajectory(std::move(arc), std::move(profile), scenario.robot.wheel_base), {}, {}, {}};
   plan.times = sample_times(plan.leader.duration(), scenario.sim.dt);
   const double wheel_base = scenario.robot.wheel_base;
 
@@ -135,7 +145,8 @@ Plan make_plan(const Scenario& scenario) {
   }
   plan.robots.push_back(std::move(leader));
 
-  const std::vector<FollowerSpec> followers = formation_followers(scenario.formation);
+  plan.followers = formation_followers(scenario.formation);
+  const std::vector<FollowerSpec>& followers = plan.followers;
   const FrameEvaluator frames(plan.leader, followers, wheel_base);
   for (std::size_t i = 0; i < followers.size(); ++i) {
     RobotPlan robot{followers[i].name, followers[i].offset, followers[i].leader, {}, {}, 0.0, 0.0, {}};

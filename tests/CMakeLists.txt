@@ -10,3 +10,5 @@ endfunction()
 
 formation_add_test(test_uwb)
 formation_add_test(test_pose_ekf)
+formation_add_test(test_motor)
+formation_add_test(test_path)

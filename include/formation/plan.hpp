@@ -48,6 +48,7 @@ struct Plan {
   LeaderTrajectory leader;
   std::vector<double> times;     ///< s, every sim.dt from 0, the last exactly at the duration
   std::vector<RobotPlan> robots;  ///< the leader first, then each follower after its own leader
+  std::vector<FollowerSpec> followers;  ///< in the order of robots[1…]
 
   [[nodiscard]] const Path& path() const noexcept { return leader.arc().path(); }
   [[nodiscard]] const MotionProfile& profile() const noexcept { return leader.profile(); }
@@ -58,6 +59,9 @@ struct Plan {
 
 /// Plans the scenario. Throws ParameterError for an invalid scenario or a path outside its domain.
 [[nodiscard]] Plan make_plan(const Scenario& scenario);
+
+/// The exact reference of robots[robot] at any time; after the plan's end, its final pose at rest.
+[[nodiscard]] ReferenceState reference_at(const Plan& plan, std::size_t robot, double t);
 
 /// The limits a robot's sampled reference breaks (DESIGN item 7).
 [[nodiscard]] std::vector<Violation> find_violations(const std::vector<ReferenceState>& states,

@@ -118,32 +118,28 @@ struct Field {
   std::string unit;
   std::string meaning;
   std::function<void(const YAML::Node&, Scenario&, Reader&)> read;
-  std::function<std::string(const Scenario&)> show;
-  std::function<nlohmann::json(const Scenario&)> json;
+  std::function<std::string(const Scenario&)> show;  ///< YAML text of the value (flow style for lists)
 };
 
 template <class Access>
 Field real(std::string key, std::string unit, std::string meaning, Access access) {
   return {key, std::move(unit), std::move(meaning),
           [key, access](const YAML::Node& node, Scenario& s, Reader& r) { access(s) = r.number(node, key); },
-          [access](const Scenario& s) { Scenario copy = s; return number_text(access(copy)); },
-          [access](const Scenario& s) { Scenario copy = s; return nlohmann::json(access(copy)); }};
+          [access](const Scenario& s) { Scenario copy = s; return number_text(access(copy)); }};
 }
 
 template <class Access>
 Field integer(std::string key, std::string unit, std::string meaning, Access access) {
   return {key, std::move(unit), std::move(meaning),
           [key, access](const YAML::Node& node, Scenario& s, Reader& r) { access(s) = r.integer(node, key); },
-          [access](const Scenario& s) { Scenario copy = s; return std::to_string(access(copy)); },
-          [access](const Scenario& s) { Scenario copy = s; return nlohmann::json(access(copy)); }};
+          [access](const Scenario& s) { Scenario copy = s; return std::to_string(access(copy)); }};
 }
 
 template <class Access>
 Field angle(std::string key, std::string meaning, Access access) {
   return {key, "deg", std::move(meaning),
           [key, access](const YAML::Node& node, Scenario& s, Reader& r) { access(s) = deg_to_rad(r.number(node, key)); },
-          [access](const Scenario& s) { Scenario copy = s; return number_text(rad_to_deg(access(copy))); },
-          [access](const Scenario& s) { Scenario copy = s; return nlohmann::json(rad_to_deg(access(copy))); }};
+          [access](const Scenario& s) { Scenario copy = s; return number_text(rad_to_deg(access(copy))); }};
 }
 
 template <class Enum, class Access>
@@ -171,8 +167,63 @@ Field choice(std::string key, std::string meaning, std::vector<std::pair<std::st
             r.fail(node, key, "\"" + text + "\" is not one of " + Reader::join(known) +
                                   (suggestion.empty() ? "" : "; did you mean \"" + suggestion + "\"?"));
           },
-          [access, name_of](const Scenario& s) { Scenario copy = s; return name_of(access(copy)); },
-          [access, name_of](const Scenario& s) { Scenario copy = s; return nlohmann::json(name_of(access(copy))); }};
+          [access, name_of](const Scenario& s) { Scenario copy = s; return name_of(access(copy)); }};
+}
+
+template <class Access>
+Field optional_real(std::string key, std::string unit, std::string meaning, Access access) {
+  return {key, std::move(unit), std::move(meaning),
+          [key, access](const YAML::Node& node, Scenario& s, Reader& r) {
+            if (node.IsNull()) {
+              access(s).reset();
+            } else {
+              access(s) = r.number(node, key);
+            }
+          },
+          [access](const Scenario& s) { Scenario copy = s; return access(copy) ? number_text(*access(copy)) : std::string("null"); }};
+}
+
+template <class Access>
+Field seed(std::string key, std::string meaning, Access access) {
+  return {key, "", std::move(meaning),
+          [key, access](const YAML::Node& node, Scenario& s, Reader& r) {
+            if (!node.IsScalar()) r.fail(node, key, "expected a non-negative integer");
+            try {
+              if (node.Scalar().find('-') != std::string::npos) throw YAML::BadConversion(node.Mark());
+              access(s) = node.as<std::uint64_t>();
+            } catch (const YAML::Exception&) {
+              r.fail(node, key, "expected a non-negative integer, got \"" + node.Scalar() + "\"");
+            }
+          },
+          [access](const Scenario& s) { Scenario copy = s; return std::to_string(access(copy)); }};
+}
+
+/// A list of small mappings: `item_keys` are the keys each item may have, `read_item` fills one
+/// element from a checked item, `show_item` prints one in YAML flow style.
+template <class Element, class Access, class ReadItem, class ShowItem>
+Field list(std::string key, std::string unit, std::string meaning, std::vector<std::string> item_keys, Access access,
+           ReadItem read_item, ShowItem show_item) {
+  return {key, std::move(unit), std::move(meaning),
+          [=](const YAML::Node& node, Scenario& s, Reader& r) {
+            if (node.IsNull()) {
+              access(s).clear();
+              return;
+            }
+            if (!node.IsSequence()) r.fail(node, key, "expected a list");
+            std::vector<Element> items;
+            for (std::size_t i = 0; i < node.size(); ++i) {
+              const std::string item = key + "[" + std::to_string(i) + "]";
+              if (!item_keys.empty()) r.check_keys(node[i], item, item_keys);
+              items.push_back(read_item(node[i], item, r));
+            }
+            access(s) = std::move(items);
+          },
+          [=](const Scenario& s) {
+            Scenario copy = s;
+            std::string out = "[";
+            for (const Element& element : access(copy)) out += (out.size() > 1 ? ", " : "") + show_item(element);
+            return out + "]";
+          }};
 }
 
 Field followers_field() {
@@ -200,13 +251,6 @@ Field followers_field() {
                      ", y: " + number_text(f.offset.y()) + (f.leader == "leader" ? "" : ", leader: " + f.leader) + "}";
             }
             return out + "]";
-          },
-          [](const Scenario& s) {
-            nlohmann::json list = nlohmann::json::array();
-            for (const FollowerSpec& f : s.formation.followers) {
-              list.push_back({{"name", f.name}, {"x", f.offset.x()}, {"y", f.offset.y()}, {"leader", f.leader}});
-            }
-            return list;
           }};
 }
 
@@ -238,6 +282,120 @@ const std::vector<Field>& fields() {
     f.push_back(integer("formation.columns", "", "robots per row: grid", [](Scenario& s) -> int& { return s.formation.columns; }));
     f.push_back(followers_field());
     f.push_back(real("sim.dt", "s", "sampling and control step", [](Scenario& s) -> double& { return s.sim.dt; }));
+    f.push_back(optional_real("sim.duration", "s", "simulated time (null: the plan's duration plus sim.settle_time)",
+                              [](Scenario& s) -> std::optional<double>& { return s.sim.duration; }));
+    f.push_back(real("sim.settle_time", "s", "simulated after the plan ends", [](Scenario& s) -> double& { return s.sim.settle_time; }));
+    f.push_back(seed("sim.seed", "seeds every random generator: same seed, same outputs", [](Scenario& s) -> std::uint64_t& { return s.sim.seed; }));
+
+    f.push_back(list<Eigen::Vector3d>(
+        "uwb.anchors", "m", "fixed anchors [x, y, z]; at least 3, not all on one line",
+        {}, [](Scenario& s) -> std::vector<Eigen::Vector3d>& { return s.uwb.anchors; },
+        [](const YAML::Node& item, const std::string& key, Reader& r) {
+          if (!item.IsSequence() || item.size() != 3) r.fail(item, key, "expected [x, y, z] in m");
+          return Eigen::Vector3d(r.number(item[0], key + "[0]"), r.number(item[1], key + "[1]"), r.number(item[2], key + "[2]"));
+        },
+        [](const Eigen::Vector3d& a) { return "[" + number_text(a.x()) + ", " + number_text(a.y()) + ", " + number_text(a.z()) + "]"; }));
+    f.push_back(real("uwb.tag_height", "m", "height of every robot's tag", [](Scenario& s) -> double& { return s.uwb.tag_height; }));
+    f.push_back(real("uwb.range_noise_std", "m", "sigma of the Gaussian range noise", [](Scenario& s) -> double& { return s.uwb.range_noise_std; }));
+    f.push_back(real("uwb.rate", "Hz", "ranging rate; leaders broadcast their state at this rate too", [](Scenario& s) -> double& { return s.uwb.rate; }));
+    f.push_back(real("uwb.loss_probability", "", "chance that a range is lost", [](Scenario& s) -> double& { return s.uwb.loss_probability; }));
+    f.push_back(real("uwb.outlier_probability", "", "chance that a range carries an NLOS bias", [](Scenario& s) -> double& { return s.uwb.outlier_probability; }));
+    f.push_back(real("uwb.outlier_magnitude", "m", "an outlier adds a bias uniform in (0, this]", [](Scenario& s) -> double& { return s.uwb.outlier_magnitude; }));
+    f.push_back(real("uwb.max_range", "m", "anchors farther than this give no range", [](Scenario& s) -> double& { return s.uwb.max_range; }));
+
+    f.push_back(real("motor.resistance", "ohm", "nominal armature resistance", [](Scenario& s) -> double& { return s.motor.nominal.resistance; }));
+    f.push_back(real("motor.inductance", "H", "nominal armature inductance", [](Scenario& s) -> double& { return s.motor.nominal.inductance; }));
+    f.push_back(real("motor.torque_constant", "N m/A", "at the wheel shaft", [](Scenario& s) -> double& { return s.motor.nominal.torque_constant; }));
+    f.push_back(real("motor.backemf_constant", "V s/rad", "at the wheel shaft", [](Scenario& s) -> double& { return s.motor.nominal.backemf_constant; }));
+    f.push_back(real("motor.rotor_inertia", "kg m^2", "rotor and gearbox at the wheel shaft", [](Scenario& s) -> double& { return s.motor.nominal.rotor_inertia; }));
+    f.push_back(real("motor.viscous_friction", "N m s/rad", "at the wheel shaft", [](Scenario& s) -> double& { return s.motor.nominal.viscous_friction; }));
+    f.push_back(real("motor.wheel_radius", "m", "", [](Scenario& s) -> double& { return s.motor.nominal.wheel_radius; }));
+    f.push_back(real("motor.max_voltage", "V", "supply rail; commands are clamped to it", [](Scenario& s) -> double& { return s.motor.nominal.max_voltage; }));
+    f.push_back(real("motor.body_mass", "kg", "whole robot", [](Scenario& s) -> double& { return s.motor.body_mass; }));
+    f.push_back(real("motor.yaw_inertia", "kg m^2", "about the vertical axis", [](Scenario& s) -> double& { return s.motor.yaw_inertia; }));
+    for (const char* side : {"left", "right"}) {
+      const std::string prefix = std::string("motor.") + side + "_mismatch.";
+      const bool left = std::string(side) == "left";
+      const auto mismatch = [left](Scenario& s) -> MotorMismatch& { return left ? s.motor.left_mismatch : s.motor.right_mismatch; };
+      const std::string what = std::string("simulated ") + side + " motor's factor on the nominal ";
+      f.push_back(real(prefix + "resistance", "", what + "resistance", [mismatch](Scenario& s) -> double& { return mismatch(s).resistance; }));
+      f.push_back(real(prefix + "inductance", "", what + "inductance", [mismatch](Scenario& s) -> double& { return mismatch(s).inductance; }));
+      f.push_back(real(prefix + "torque_constant", "", what + "torque constant", [mismatch](Scenario& s) -> double& { return mismatch(s).torque_constant; }));
+      f.push_back(real(prefix + "backemf_constant", "", what + "back-EMF constant", [mismatch](Scenario& s) -> double& { return mismatch(s).backemf_constant; }));
+      f.push_back(real(prefix + "rotor_inertia", "", what + "rotor inertia", [mismatch](Scenario& s) -> double& { return mismatch(s).rotor_inertia; }));
+      f.push_back(real(prefix + "viscous_friction", "", what + "friction", [mismatch](Scenario& s) -> double& { return mismatch(s).viscous_friction; }));
+    }
+
+    f.push_back(real("pid.kp", "V/(m/s)", "wheel PID proportional gain", [](Scenario& s) -> double& { return s.pid.kp; }));
+    f.push_back(real("pid.ki", "V/m", "integral gain", [](Scenario& s) -> double& { return s.pid.ki; }));
+    f.push_back(real("pid.kd", "V s^2/m", "derivative gain, on the measurement", [](Scenario& s) -> double& { return s.pid.kd; }));
+    f.push_back(real("pid.derivative_filter_time", "s", "first-order filter of the derivative", [](Scenario& s) -> double& { return s.pid.derivative_filter_time; }));
+    f.push_back(real("pid.antiwindup_gain", "1/s", "back-calculation gain", [](Scenario& s) -> double& { return s.pid.antiwindup_gain; }));
+    f.push_back(real("pid.setpoint_weight", "", "weight of the setpoint in the proportional term", [](Scenario& s) -> double& { return s.pid.setpoint_weight; }));
+
+    f.push_back(choice<ControlMode>("control.mode", "closed_loop: feedback on the estimated pose; open_loop: the paper's",
+                                    {{"closed_loop", ControlMode::closed_loop}, {"open_loop", ControlMode::open_loop}},
+                                    [](Scenario& s) -> ControlMode& { return s.control.mode; }));
+    f.push_back(real("control.k_x", "1/s", "Kanayama along-track gain", [](Scenario& s) -> double& { return s.control.gains.k_x; }));
+    f.push_back(real("control.k_y", "1/m^2", "Kanayama cross-track gain", [](Scenario& s) -> double& { return s.control.gains.k_y; }));
+    f.push_back(real("control.k_theta", "1/m", "Kanayama heading gain", [](Scenario& s) -> double& { return s.control.gains.k_theta; }));
+    f.push_back(choice<WheelControlMode>("control.wheels", "pid, or feedforward_only (the paper's \"without PID\")",
+                                         {{"pid", WheelControlMode::pid}, {"feedforward_only", WheelControlMode::feedforward_only}},
+                                         [](Scenario& s) -> WheelControlMode& { return s.control.wheels; }));
+    f.push_back(real("control.odometry_noise", "m/s", "sigma of each wheel encoder's speed", [](Scenario& s) -> double& { return s.control.odometry_noise; }));
+    f.push_back(real("control.leader_timeout", "s", "without a leader state for this long, a follower brakes to a stop", [](Scenario& s) -> double& { return s.control.leader_timeout; }));
+    f.push_back(real("control.max_decel", "m/s^2", "braking when the leader is lost", [](Scenario& s) -> double& { return s.control.max_decel; }));
+
+    f.push_back(real("ekf.speed_noise_std", "m/s", "odometry speed noise the filter assumes", [](Scenario& s) -> double& { return s.ekf.speed_noise_std; }));
+    f.push_back(real("ekf.yaw_rate_noise_std", "rad/s", "odometry turn-rate noise the filter assumes", [](Scenario& s) -> double& { return s.ekf.yaw_rate_noise_std; }));
+    f.push_back(real("ekf.initial_position_std", "m", "how well each robot knows its start position", [](Scenario& s) -> double& { return s.ekf.initial_position_std; }));
+    f.push_back(real("ekf.initial_heading_std", "rad", "how well each robot knows its start heading", [](Scenario& s) -> double& { return s.ekf.initial_heading_std; }));
+    f.push_back(real("ekf.gate", "", "chi-square gate on a UWB fix's innovation (2 dof)", [](Scenario& s) -> double& { return s.ekf.gate; }));
+
+    f.push_back(list<PushFault>(
+        "faults.pushes", "", "[{robot, time (s), dx, dy (m)}]: a robot displaced at a time", {"robot", "time", "dx", "dy"},
+        [](Scenario& s) -> std::vector<PushFault>& { return s.faults.pushes; },
+        [](const YAML::Node& item, const std::string& key, Reader& r) {
+          PushFault push;
+          if (!item["robot"]) r.fail(item, key + ".robot", "every push names a robot");
+          push.robot = r.text(item["robot"], key + ".robot");
+          if (item["time"]) push.time = r.number(item["time"], key + ".time");
+          if (item["dx"]) push.displacement.x() = r.number(item["dx"], key + ".dx");
+          if (item["dy"]) push.displacement.y() = r.number(item["dy"], key + ".dy");
+          return push;
+        },
+        [](const PushFault& p) {
+          return "{robot: " + p.robot + ", time: " + number_text(p.time) + ", dx: " + number_text(p.displacement.x()) +
+                 ", dy: " + number_text(p.displacement.y()) + "}";
+        }));
+    f.push_back(list<AnchorFailure>(
+        "faults.anchor_failures", "", "[{anchor (index), time (s)}]: an anchor stops answering", {"anchor", "time"},
+        [](Scenario& s) -> std::vector<AnchorFailure>& { return s.faults.anchor_failures; },
+        [](const YAML::Node& item, const std::string& key, Reader& r) {
+          AnchorFailure failure;
+          if (!item["anchor"]) r.fail(item, key + ".anchor", "every anchor failure names an anchor index");
+          const int anchor = r.integer(item["anchor"], key + ".anchor");
+          if (anchor < 0) r.fail(item["anchor"], key + ".anchor", std::to_string(anchor) + " must be at least 0");
+          failure.anchor = static_cast<std::size_t>(anchor);
+          if (item["time"]) failure.time = r.number(item["time"], key + ".time");
+          return failure;
+        },
+        [](const AnchorFailure& a) { return "{anchor: " + std::to_string(a.anchor) + ", time: " + number_text(a.time) + "}"; }));
+    f.push_back(list<OutlierBurst>(
+        "faults.outliers", "", "[{start, end (s), probability}]: a burst of range outliers", {"start", "end", "probability"},
+        [](Scenario& s) -> std::vector<OutlierBurst>& { return s.faults.outliers; },
+        [](const YAML::Node& item, const std::string& key, Reader& r) {
+          OutlierBurst burst;
+          if (item["start"]) burst.start = r.number(item["start"], key + ".start");
+          if (item["end"]) burst.end = r.number(item["end"], key + ".end");
+          if (item["probability"]) burst.probability = r.number(item["probability"], key + ".probability");
+          return burst;
+        },
+        [](const OutlierBurst& b) {
+          return "{start: " + number_text(b.start) + ", end: " + number_text(b.end) + ", probability: " + number_text(b.probability) + "}";
+        }));
+    f.push_back(real("faults.recovery_tolerance", "m", "recovered once the error is back within this", [](Scenario& s) -> double& { return s.faults.recovery_tolerance; }));
+    f.push_back(real("faults.recovery_hold", "s", "... and stays there this long", [](Scenario& s) -> double& { return s.faults.recovery_hold; }));
     return f;
   }();
   return table;
@@ -353,13 +511,35 @@ std::string default_scenario_yaml() {
   return out.str();
 }
 
+namespace {
+// The JSON of a value as the default file prints it, so that JSON and YAML cannot disagree.
+nlohmann::json yaml_to_json(const YAML::Node& node) {
+  if (node.IsSequence()) {
+    nlohmann::json array = nlohmann::json::array();
+    for (const auto& item : node) array.push_back(yaml_to_json(item));
+    return array;
+  }
+  if (node.IsMap()) {
+    nlohmann::json object = nlohmann::json::object();
+    for (const auto& entry : node) object[entry.first.Scalar()] = yaml_to_json(entry.second);
+    return object;
+  }
+  if (!node.IsScalar()) return nullptr;
+  const std::string& text = node.Scalar();
+  double value = 0.0;
+  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (error == std::errc() && end == text.data() + text.size()) return value;
+  return text;
+}
+}  // namespace
+
 nlohmann::json scenario_to_json(const Scenario& scenario) {
   nlohmann::json root = nlohmann::json::object();
-  for (const Field& field : fields()) root[nlohmann::json::json_pointer("/" + [&] {
-                                         std::string pointer = field.key;
-                                         std::replace(pointer.begin(), pointer.end(), '.', '/');
-                                         return pointer;
-                                       }())] = field.json(scenario);
+  for (const Field& field : fields()) {
+    std::string pointer = "/" + field.key;
+    std::replace(pointer.begin(), pointer.end(), '.', '/');
+    root[nlohmann::json::json_pointer(pointer)] = yaml_to_json(YAML::Load(field.show(scenario)));
+  }
   return root;
 }
 

@@ -1,0 +1,88 @@
+#pragma once
+// Pose estimation for a differential-drive robot: wheel odometry fused with UWB position fixes
+// (paper section 2.2 and 3.2). UWB measures position only; the heading becomes observable from the
+// motion, which is why the fixes go through a filter instead of straight to the controllers.
+
+#include <Eigen/Core>
+
+#include <string>
+
+namespace formation {
+
+/// Noise model and initial uncertainty of PoseEkf. SI units; every field has a default.
+struct EkfParams {
+  /// [m/s] standard deviation of one odometry linear-speed reading, held over one predict() step.
+  double speed_noise_std = 0.05;
+  /// [rad/s] standard deviation of one odometry angular-rate reading, held over one predict() step.
+  double yaw_rate_noise_std = 0.02;
+  double initial_position_std = 0.5;  ///< [m] per axis, used by initialize(pose) and at construction
+  double initial_heading_std = 1.0;   ///< [rad] the heading is only roughly known before the robot moves
+  /// Mahalanobis gate on the squared innovation distance, χ²(2 dof) at 0.999 = −2·ln(0.001).
+  double gate = 13.815510557964274;
+
+  /// Throws ParameterError naming the dotted key ("ekf.gate"), the value and the limit.
+  void validate(const std::string& prefix = "ekf") const;
+};
+
+/// One step of the unicycle moving with constant v and ω for dt, integrated exactly along the arc,
+/// and its Jacobians with respect to the pose (F) and to (v, ω) (G).
+struct ArcStep {
+  Eigen::Vector3d pose;          ///< (x, y, θ) after the step, θ wrapped to (−π, π]
+  Eigen::Matrix3d F;             ///< ∂pose'/∂pose
+  Eigen::Matrix<double, 3, 2> G;  ///< ∂pose'/∂(v, ω)
+};
+
+/// Exact arc integration: the chord of length v·dt·sin(φ/2)/(φ/2), φ = ω·dt, points along θ + φ/2;
+/// the straight line is its φ → 0 limit, evaluated without cancellation.
+[[nodiscard]] ArcStep unicycle_arc_step(const Eigen::Vector3d& pose, double v, double omega, double dt);
+
+enum class EkfPredictStatus {
+  ok,
+  invalid_input,  ///< v, ω or dt not finite, or dt negative; the state is unchanged
+};
+
+enum class EkfUpdateStatus {
+  accepted,
+  rejected_by_gate,  ///< squared Mahalanobis distance of the innovation above EkfParams::gate
+  invalid_input,     ///< z or R not finite, or HPHᵀ + R not positive definite; the state is unchanged
+};
+
+/// Extended Kalman filter on (x, y, θ): predict() with wheel odometry, update_position() with UWB
+/// fixes (paper section 2.2). Never throws after construction.
+class PoseEkf {
+ public:
+  /// Validates `params` (throws ParameterError). The filter starts at the origin with the
+  /// initial standard deviations of `params`.
+  explicit PoseEkf(const EkfParams& params = {});
+
+  /// Sets the state; a non-finite pose or covariance is ignored. θ is wrapped to (−π, π].
+  void initialize(const Eigen::Vector3d& pose, const Eigen::Matrix3d& covariance);
+  /// Sets the state with the initial standard deviations of the parameters.
+  void initialize(const Eigen::Vector3d& pose);
+
+  /// Propagates with the odometry speeds (v [m/s], ω [rad/s]) over dt [s]: unicycle_arc_step for the
+  /// mean, P ← F·P·Fᵀ + G·diag(σv², σω²)·Gᵀ for the covariance.
+  EkfPredictStatus predict(double v, double omega, double dt);
+
+  /// Fuses a position fix z [m] with covariance R [m²] (e.g. UwbFix::position and covariance), unless
+  /// its squared Mahalanobis distance exceeds the gate. Joseph-form covariance update.
+  EkfUpdateStatus update_position(const Eigen::Vector2d& z, const Eigen::Matrix2d& R);
+
+  [[nodiscard]] const Eigen::Vector3d& pose() const noexcept { return pose_; }
+  [[nodiscard]] const Eigen::Matrix3d& covariance() const noexcept { return covariance_; }
+  /// Squared Mahalanobis distance of the last valid fix, accepted or not; 0 before any.
+  [[nodiscard]] double last_innovation_distance() const noexcept { return last_nis_; }
+  /// Valid fixes rejected by the gate in a row: a long run means the filter has lost track and the
+  /// caller should re-initialize it from a UWB fix.
+  [[nodiscard]] int consecutive_rejections() const noexcept { return consecutive_rejections_; }
+  [[nodiscard]] const EkfParams& params() const noexcept { return params_; }
+
+ private:
+  EkfParams params_;
+  Eigen::Vector3d pose_ = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d covariance_;
+  double last_nis_ = 0.0;
+  int consecutive_rejections_ = 0;
+};
+
+}  // namespace formation

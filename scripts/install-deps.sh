@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# Installs what the project needs on Debian 12 and nothing else; safe to run again (it only installs
+# what is missing). Needs root or sudo for apt-get.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+packages=(build-essential cmake pkg-config libeigen3-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
+          libgtest-dev libgmock-dev libbenchmark-dev cyclonedds-dev cyclonedds-tools chromium)
+command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
+
+missing=()
+for package in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed" || missing+=("$package")
+done
+if ((${#missing[@]})); then
+  echo "install-deps: installing ${missing[*]}"
+  sudo=""
+  [[ $(id -u) -eq 0 ]] || sudo="sudo"
+  export DEBIAN_FRONTEND=noninteractive
+  $sudo apt-get update -qq
+  $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+# The report's JavaScript (the plotting library, the browser-test driver), pinned by package-lock.json.
+stamp=report/node_modules/.package-lock.json
+if [[ ! -f $stamp || report/package-lock.json -nt $stamp ]]; then
+  echo "install-deps: npm ci in report/"
+  npm ci --prefix report --no-audit --no-fund --loglevel=error
+fi

@@ -1,0 +1,10 @@
+#!/usr/bin/env bash
+# Install what is missing, build everything once with AddressSanitizer and UndefinedBehaviorSanitizer,
+# and run every test (unit, command-line, browser and multi-process) through CTest.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/install-deps.sh
+cmake -S . -B build-test -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFORMATION_SANITIZE=ON
+cmake --build build-test -j"$(nproc)"
+export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+ctest --test-dir build-test --output-on-failure -j"$(nproc)" "$@"

@@ -1,0 +1,160 @@
+#include "formation/robot_agent.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "formation/angles.hpp"
+#include "formation/follower.hpp"
+
+namespace formation {
+
+namespace {
+// Fixes rejected in a row before the filter is judged lost (a push, a long outage) and re-anchored on
+// UWB: half a second at the default 10 Hz.
+constexpr int kRejectionsBeforeReset = 5;
+}  // namespace
+
+std::string to_string(AgentStatus status) {
+  switch (status) {
+    case AgentStatus::tracking: return "tracking";
+    case AgentStatus::holding: return "holding";
+    case AgentStatus::leader_lost: return "leader_lost";
+    case AgentStatus::waiting_for_leader: return "waiting_for_leader";
+  }
+  return "unknown";
+}
+
+FrameMotion extrapolate(const LeaderState& state, double t) {
+  const double tau = std::max(0.0, t - state.t);
+  FrameMotion frame;
+  const double v = state.v + state.accel * tau;
+  frame.omega = state.omega + state.alpha * tau;
+  frame.alpha = state.alpha;
+  frame.heading = wrap_angle(state.pose.heading + state.omega * tau + 0.5 * state.alpha * tau * tau);
+  // Position along the arc at the mean heading of the interval (exact for constant v and ω).
+  const double mean_heading = state.pose.heading + 0.5 * state.omega * tau;
+  const double distance = state.v * tau + 0.5 * state.accel * tau * tau;
+  frame.position = Eigen::Vector2d(state.pose.x, state.pose.y) +
+                   distance * Eigen::Vector2d(std::cos(mean_heading), std::sin(mean_heading));
+  const Eigen::Vector2d tangent(std::cos(frame.heading), std::sin(frame.heading));
+  frame.velocity = v * tangent;
+  frame.acceleration = state.accel * tangent + v * frame.omega * Eigen::Vector2d(-tangent.y(), tangent.x());
+  return frame;
+}
+
+bool plausible(const LeaderState& state, double latest_t, double max_speed, double max_omega) {
+  const bool finite = std::isfinite(state.t) && std::isfinite(state.pose.x) && std::isfinite(state.pose.y) &&
+                      std::isfinite(state.pose.heading) && std::isfinite(state.v) && std::isfinite(state.omega) &&
+                      std::isfinite(state.accel) && std::isfinite(state.alpha);
+  return finite && state.t >= latest_t && std::abs(state.v) <= max_speed && std::abs(state.omega) <= max_omega;
+}
+
+RobotAgent::RobotAgent(const Plan& plan, std::size_t robot, const Pose2& initial_pose)
+    : plan_(plan), robot_(robot), offset_(plan.robots.at(robot).offset), ekf_(plan.scenario.ekf) {
+  ekf_.initialize({initial_pose.x, initial_pose.y, initial_pose.heading});
+  last_reference_ = reference_at(plan, robot, 0.0);
+}
+
+void RobotAgent::on_odometry(const WheelSpeeds& measured, double dt) {
+  const Eigen::Vector2d body = body_velocity(measured, plan_.scenario.robot.wheel_base);
+  static_cast<void>(ekf_.predict(body.x(), body.y(), dt));
+}
+
+UwbStatus RobotAgent::on_ranges(std::span<const RangeMeasurement> ranges) {
+  const UwbParams& uwb = plan_.scenario.uwb;
+  last_fix_ = estimate_position(uwb.anchors, ranges, uwb.tag_height, uwb.range_noise_std);
+  if (last_fix_.status != UwbStatus::ok) return last_fix_.status;
+  if (ekf_.update_position(last_fix_.position, last_fix_.covariance) == EkfUpdateStatus::rejected_by_gate &&
+      ekf_.consecutive_rejections() >= kRejectionsBeforeReset) {
+    // The estimate has lost the robot: keep the heading, take the position from UWB.
+    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+    covariance.topLeftCorner<2, 2>() = last_fix_.covariance;
+    covariance(2, 2) = ekf_.covariance()(2, 2);
+    ekf_.initialize({last_fix_.position.x(), last_fix_.position.y(), ekf_.pose().z()}, covariance);
+  }
+  return last_fix_.status;
+}
+
+bool RobotAgent::on_leader_state(const LeaderState& state) {
+  // Twice the plan's speeds leaves room for a leader that catches up after a disturbance.
+  const double max_speed = 2.0 * plan_.scenario.robot.max_wheel_speed;
+  const double max_omega = 4.0 * plan_.scenario.robot.max_wheel_speed / plan_.scenario.robot.wheel_base;
+  if (!plausible(state, leader_state_ ? leader_state_->t : -1e300, max_speed, max_omega)) {
+    ++dropped_messages_;
+    return false;
+  }
+  if (plan_.scenario.control.mode == ControlMode::open_loop) {
+    // The paper's eq 22–25 on the desired positions derived from each broadcast, with the heading by
+    // atan2 and a signed turn rate (DESIGN items 2–3).
+    const Eigen::Vector2d desired =
+        follower_position({state.pose.x, state.pose.y}, state.pose.heading, offset_);
+    if (previous_desired_ && state.t > previous_desired_t_) {
+      const Eigen::Vector2d step = desired - *previous_desired_;
+      const double dt = state.t - previous_desired_t_;
+      const double heading = step.norm() > 1e-9 ? std::atan2(step.y(), step.x()) : previous_desired_heading_;
+      open_loop_command_ = {step.norm() / dt, wrap_angle(heading - previous_desired_heading_) / dt};
+      previous_desired_heading_ = heading;
+    } else if (!previous_desired_) {
+      previous_desired_heading_ = state.pose.heading;
+    }
+    previous_desired_ = desired;
+    previous_desired_t_ = state.t;
+  }
+  leader_state_ = state;
+  last_leader_time_ = state.t;
+  return true;
+}
+
+Pose2 RobotAgent::estimate() const { return {ekf_.pose().x(), ekf_.pose().y(), ekf_.pose().z()}; }
+
+ReferenceState RobotAgent::follower_reference_at(double t) const {
+  return follower_reference(t, extrapolate(*leader_state_, t), offset_, plan_.scenario.robot.wheel_base);
+}
+
+AgentOutput RobotAgent::step(double t) {
+  const Scenario& scenario = plan_.scenario;
+  const double dt = std::max(0.0, t - last_step_time_);
+  last_step_time_ = t;
+  AgentOutput output;
+  const bool is_leader = robot_ == 0;
+  if (is_leader) {
+    output.reference = reference_at(plan_, 0, t);
+    output.status = t > plan_.leader.duration() ? AgentStatus::holding : AgentStatus::tracking;
+  } else if (!leader_state_) {
+    output.reference = last_reference_;
+    output.status = AgentStatus::waiting_for_leader;
+  } else if (t - last_leader_time_ > scenario.control.leader_timeout) {
+    // Failsafe: brake along the current curvature within max_decel, then hold.
+    output.status = AgentStatus::leader_lost;
+    output.reference = last_reference_;
+    const double speed = std::abs(last_command_.v);
+    const double slower = std::max(0.0, speed - scenario.control.max_decel * dt);
+    const double scale = speed > 0.0 ? slower / speed : 0.0;
+    output.command = {last_command_.v * scale, last_command_.omega * scale};
+    last_command_ = output.command;
+    return output;
+  } else {
+    output.reference = follower_reference_at(t);
+    output.status = AgentStatus::tracking;
+  }
+  if (output.status == AgentStatus::waiting_for_leader) {
+    output.command = {};
+  } else if (scenario.control.mode == ControlMode::open_loop) {
+    output.command = is_leader ? VelocityCommand{output.reference.v, output.reference.omega} : open_loop_command_;
+  } else {
+    output.command = kanayama_control(output.reference, estimate(), scenario.control.gains);
+  }
+  output.command = limit_wheel_speeds(output.command, scenario.robot.wheel_base, scenario.robot.max_wheel_speed);
+  last_reference_ = output.reference;
+  last_command_ = output.command;
+  return output;
+}
+
+LeaderState RobotAgent::broadcast(double t) const {
+  const Pose2 pose = estimate();
+  // Followers of followers get zero α: a follower's turn-rate rate is not part of its reference.
+  return {t, pose, last_reference_.v, last_reference_.omega, last_reference_.accel,
+          robot_ == 0 && t <= plan_.leader.duration() ? plan_.leader.motion_at(t).alpha : 0.0};
+}
+
+}  // namespace formation
