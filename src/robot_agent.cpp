@@ -142,7 +142,10 @@ AgentOutput RobotAgent::step(double t) {
   } else if (scenario.control.mode == ControlMode::open_loop) {
     output.command = is_leader ? VelocityCommand{output.reference.v, output.reference.omega} : open_loop_command_;
   } else {
-    output.command = kanayama_control(output.reference, estimate(), scenario.control.gains);
+    // The command acts over the coming step, so feed forward the speed the reference will have at its end.
+    ReferenceState ahead = output.reference;
+    ahead.v += ahead.accel * scenario.sim.dt;
+    output.command = kanayama_control(ahead, estimate(), scenario.control.gains);
   }
   output.command = limit_wheel_speeds(output.command, scenario.robot.wheel_base, scenario.robot.max_wheel_speed);
   last_reference_ = output.reference;

@@ -33,13 +33,17 @@ void World::step(double t) {
   for (RobotBody& body : bodies_) {
     const WheelSpeeds setpoint = wheel_speeds(body.command.v, body.command.omega, wheel_base);
     const Eigen::Vector2d measured = drive_.wheel_linear_speeds(body.drive);
-    const auto control = [&](double target, double speed, PidState& state) {
-      return wheel_control_step(scenario_.control.wheels, scenario_.pid, state, target, speed,
-                                steady_state_voltage(nominal_, target), dt, nominal_.max_voltage)
+    // The driver feeds forward the setpoint's rate of change too, so that the wheels do not lag a ramp.
+    const double inertia_share = body_inertia_share(scenario_.motor.body_mass, nominal_.wheel_radius);
+    const auto control = [&](double target, double previous, double speed, PidState& state) {
+      const double feedforward = feedforward_voltage(nominal_, target, (target - previous) / dt, inertia_share);
+      return wheel_control_step(scenario_.control.wheels, scenario_.pid, state, target, speed, feedforward, dt,
+                                nominal_.max_voltage)
           .voltage;
     };
-    const Eigen::Vector2d voltages(control(setpoint.left, measured.x(), body.left_pid),
-                                   control(setpoint.right, measured.y(), body.right_pid));
+    const Eigen::Vector2d voltages(control(setpoint.left, body.setpoint.left, measured.x(), body.left_pid),
+                                   control(setpoint.right, body.setpoint.right, measured.y(), body.right_pid));
+    body.setpoint = setpoint;
     const double v0 = drive_.linear_velocity(body.drive);
     const double omega0 = drive_.angular_velocity(body.drive);
     body.drive = drive_.step(body.drive, voltages);

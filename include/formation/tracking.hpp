@@ -10,8 +10,11 @@
 
 namespace formation {
 
+/// Defaults from a sweep of (k_x, k_y, k_θ) over {1, 2, 3} × {0.5, 1, 2} × {1.5, 2, 2.5, 3} on the
+/// default scenario: the best noiseless tracking (≤ 8 mm) that does not raise the formation error under
+/// the default UWB noise; stiffer lateral gains pass more of the estimate's noise to the wheels.
 struct TrackingGains {
-  double k_x{1.0};      ///< 1/s, along-track error to speed
+  double k_x{2.0};      ///< 1/s, along-track error to speed
   double k_y{0.5};      ///< 1/m², cross-track error to turn rate (scaled by v_ref)
   double k_theta{1.5};  ///< 1/m, heading error to turn rate (scaled by v_ref)
 

@@ -22,6 +22,7 @@ struct RobotBody {
   PidState left_pid;
   PidState right_pid;
   VelocityCommand command;   ///< the last (v, ω) received
+  WheelSpeeds setpoint;      ///< the wheel speeds the drivers held over the last step, m/s
   WheelSpeeds wheels;        ///< true wheel ground speeds, m/s
   double v{0.0};             ///< true body speed, m/s
   double omega{0.0};         ///< true yaw rate, rad/s
