@@ -35,6 +35,15 @@ void print_plan_summary(const Plan& plan, std::ostream& out) {
       << "profile: " << to_string(profile.kind()) << ", accelerate to " << profile.peak_speed() << " m/s by "
       << profile.accel_time() << " s, decelerate from " << profile.cruise_end() << " s, stop at "
       << profile.duration() << " s\n";
+  if (plan.time_scaling.applied) {
+    out << "time scaling: the leader slows where a robot would break a limit; " << plan.time_scaling.original_duration_s
+        << " s -> " << profile.duration() << " s (+" << profile.duration() - plan.time_scaling.original_duration_s
+        << " s)\n";
+  }
+  if (plan.robots.size() > 1) {
+    out << "closest approach: " << plan.closest.a << " and " << plan.closest.b << ", " << plan.closest.distance_m
+        << " m at t = " << plan.closest.time_s << " s (minimum " << plan.scenario.robot.min_separation << " m)\n";
+  }
   for (const auto& robot : plan.robots) {
     out << "  " << robot.name << ": max speed " << robot.max_speed << " m/s, max wheel speed "
         << robot.max_wheel_speed << " m/s (limit " << plan.scenario.robot.max_wheel_speed << ")"
@@ -63,9 +72,22 @@ OutputFiles plan_files(const Plan& plan) {
   return {{"plan.json", formation::io::plan_to_json(plan).dump(2) + "\n"}, {"plan.csv", csv.str()}};
 }
 
-int plan_command(const std::string& scenario_file, const std::filesystem::path& out_dir) {
-  const Plan plan = formation::make_plan(load_or_default(scenario_file));
+// A plan that breaks a limit is refused (no files) unless the user asks to see it anyway.
+Plan checked_plan(const std::string& scenario_file, bool allow_infeasible) {
+  Plan plan = formation::make_plan(load_or_default(scenario_file));
   print_plan_summary(plan, std::cout);
+  const std::vector<std::string> reasons = plan.refusals();
+  if (!reasons.empty() && !allow_infeasible) {
+    std::string message = "the plan is refused:";
+    for (const std::string& reason : reasons) message += "\n  " + reason;
+    message += "\n(set leader.time_scaling: auto to slow the leader where needed, or pass --allow-infeasible)";
+    throw std::runtime_error(message);
+  }
+  return plan;
+}
+
+int plan_command(const std::string& scenario_file, const std::filesystem::path& out_dir, bool allow_infeasible) {
+  const Plan plan = checked_plan(scenario_file, allow_infeasible);
   write_outputs(out_dir, plan_files(plan));
   return 0;
 }
@@ -98,9 +120,8 @@ void print_run_summary(const formation::RunSummary& summary, std::ostream& out) 
   }
 }
 
-int run_command(const std::string& scenario_file, const std::filesystem::path& out_dir) {
-  const Plan plan = formation::make_plan(load_or_default(scenario_file));
-  print_plan_summary(plan, std::cout);
+int run_command(const std::string& scenario_file, const std::filesystem::path& out_dir, bool allow_infeasible) {
+  const Plan plan = checked_plan(scenario_file, allow_infeasible);
   const bool terminal = isatty(STDERR_FILENO) != 0;
   const formation::SimResult result = formation::simulate(plan, [terminal](double fraction) {
     if (terminal) std::cerr << "\rsimulating " << static_cast<int>(fraction * 100.0) << "%" << std::flush;
@@ -134,6 +155,9 @@ int main(int argc, char** argv) {
   plan->add_option("scenario", scenario_file, "Scenario YAML file (default: the built-in default scenario)")
       ->check(CLI::ExistingFile);
   plan->add_option("-o,--out", out_dir, "Output directory")->capture_default_str();
+  bool allow_infeasible = false;
+  plan->add_flag("--allow-infeasible", allow_infeasible,
+                 "Write the files of a plan that breaks a wheel limit or the minimum separation");
 
   auto* run = app.add_subcommand("run", "Plan, then simulate the robots in closed loop: wheel motors under PID,\n"
                                         "UWB localization fused with odometry, tracking, faults. Writes the plan's\n"
@@ -141,6 +165,7 @@ int main(int argc, char** argv) {
   run->add_option("scenario", scenario_file, "Scenario YAML file (default: the built-in default scenario)")
       ->check(CLI::ExistingFile);
   run->add_option("-o,--out", out_dir, "Output directory")->capture_default_str();
+  run->add_flag("--allow-infeasible", allow_infeasible, "Simulate a plan that breaks a wheel limit or the minimum separation");
 
   app.add_subcommand("scenario", "Print the default scenario as a commented YAML file to copy and edit.");
 
@@ -150,8 +175,8 @@ int main(int argc, char** argv) {
     return app.exit(error);
   }
   try {
-    if (plan->parsed()) return plan_command(scenario_file, out_dir);
-    if (run->parsed()) return run_command(scenario_file, out_dir);
+    if (plan->parsed()) return plan_command(scenario_file, out_dir, allow_infeasible);
+    if (run->parsed()) return run_command(scenario_file, out_dir, allow_infeasible);
     std::cout << formation::io::default_scenario_yaml();
     return 0;
   } catch (const formation::io::ScenarioError& error) {

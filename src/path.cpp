@@ -120,4 +120,109 @@ Path make_cubic_path(const Pose2& start, const Pose2& goal) {
   return path;
 }
 
+PolynomialSegment make_leg(PathKind kind, const Pose2& start, const Pose2& goal, double tangent_length) {
+  const Eigen::Vector2d p0(start.x, start.y);
+  const Eigen::Vector2d p1(goal.x, goal.y);
+  const Eigen::Vector2d m0 = tangent_length * Eigen::Vector2d(std::cos(start.heading), std::sin(start.heading));
+  const Eigen::Vector2d m1 = tangent_length * Eigen::Vector2d(std::cos(goal.heading), std::sin(goal.heading));
+  PolynomialSegment leg;
+  auto& c = leg.coefficients;
+  c[0] = p0;
+  c[1] = m0;
+  if (kind == PathKind::quintic) {
+    // Quintic Hermite basis with p''(0) = p''(1) = 0.
+    c[3] = -10.0 * p0 - 6.0 * m0 - 4.0 * m1 + 10.0 * p1;
+    c[4] = 15.0 * p0 + 8.0 * m0 + 7.0 * m1 - 15.0 * p1;
+    c[5] = -6.0 * p0 - 3.0 * m0 - 3.0 * m1 + 6.0 * p1;
+  } else {
+    c[2] = -3.0 * p0 - 2.0 * m0 + 3.0 * p1 - m1;
+    c[3] = 2.0 * p0 + m0 - 2.0 * p1 + m1;
+  }
+  return leg;
+}
+
+double bending_energy(const PolynomialSegment& leg) {
+  // Composite Simpson's rule on κ²·|p'| over u; 64 cells resolve a cubic or quintic leg's curvature.
+  constexpr int kCells = 64;
+  const auto integrand = [&](double u) {
+    const PathPoint point{leg.derivative(u, 0), leg.derivative(u, 1), leg.derivative(u, 2), leg.derivative(u, 3)};
+    const double kappa = point.curvature();
+    return kappa * kappa * point.d1.norm();
+  };
+  double sum = integrand(0.0) + integrand(1.0);
+  for (int i = 1; i < kCells; ++i) sum += (i % 2 == 1 ? 4.0 : 2.0) * integrand(static_cast<double>(i) / kCells);
+  return sum / (3.0 * kCells);
+}
+
+double best_tangent_length(PathKind kind, const Pose2& start, const Pose2& goal) {
+  const double chord = std::hypot(goal.x - start.x, goal.y - start.y);
+  // A small pull toward the chord length breaks the tie on straight legs, where every length gives κ = 0.
+  const auto cost = [&](double length) {
+    const double ratio = length / chord - 1.0;
+    return bending_energy(make_leg(kind, start, goal, length)) * chord + 1e-6 * ratio * ratio;
+  };
+  constexpr int kScan = 48;
+  const double low = 0.05 * chord;
+  const double high = 4.0 * chord;
+  const double step = std::log(high / low) / kScan;
+  int best = 0;
+  double best_cost = cost(low);
+  for (int i = 1; i <= kScan; ++i) {
+    const double value = cost(low * std::exp(step * i));
+    if (value < best_cost) {
+      best_cost = value;
+      best = i;
+    }
+  }
+  double a = low * std::exp(step * std::max(0, best - 1));
+  double b = low * std::exp(step * std::min(kScan, best + 1));
+  const double golden = (std::sqrt(5.0) - 1.0) / 2.0;
+  double x1 = b - golden * (b - a);
+  double x2 = a + golden * (b - a);
+  double f1 = cost(x1);
+  double f2 = cost(x2);
+  for (int i = 0; i < 60 && b - a > 1e-9 * chord; ++i) {
+    if (f1 < f2) {
+      b = x2;
+      x2 = x1;
+      f2 = f1;
+      x1 = b - golden * (b - a);
+      f1 = cost(x1);
+    } else {
+      a = x1;
+      x1 = x2;
+      f1 = f2;
+      x2 = a + golden * (b - a);
+      f2 = cost(x2);
+    }
+  }
+  return 0.5 * (a + b);
+}
+
+Path make_route(PathKind kind, const Pose2& start, const std::vector<Waypoint>& via, const Pose2& goal) {
+  if (kind == PathKind::cubic) {
+    throw ParameterError("leader.path", "cubic describes a single y(x) between two poses; a route needs hermite or quintic");
+  }
+  std::vector<Eigen::Vector2d> points{{start.x, start.y}};
+  for (const Waypoint& w : via) points.emplace_back(w.x, w.y);
+  points.emplace_back(goal.x, goal.y);
+  for (std::size_t i = 1; i < points.size(); ++i) {
+    if ((points[i] - points[i - 1]).norm() < 1e-9) {
+      const std::string key = i == points.size() - 1 ? "leader.goal" : "leader.waypoints[" + std::to_string(i - 1) + "]";
+      throw ParameterError(key, "coincides with the previous point of the route");
+    }
+  }
+  std::vector<Pose2> poses{start};
+  for (std::size_t i = 0; i < via.size(); ++i) {
+    const Eigen::Vector2d chord = points[i + 2] - points[i];
+    poses.push_back({via[i].x, via[i].y, via[i].heading.value_or(std::atan2(chord.y(), chord.x()))});
+  }
+  poses.push_back(goal);
+  std::vector<PolynomialSegment> legs;
+  for (std::size_t i = 1; i < poses.size(); ++i) {
+    legs.push_back(make_leg(kind, poses[i - 1], poses[i], best_tangent_length(kind, poses[i - 1], poses[i])));
+  }
+  return Path(kind, std::move(legs));
+}
+
 }  // namespace formation

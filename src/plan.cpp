@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <map>
 
 #include "formation/validation.hpp"
@@ -13,20 +14,41 @@ std::string to_string(ViolationKind kind) {
   switch (kind) {
     case ViolationKind::wheel_speed: return "wheel_speed";
     case ViolationKind::reverse: return "reverse";
+    case ViolationKind::wheel_accel: return "wheel_accel";
   }
   return "unknown";
 }
 
 std::string Violation::describe(const std::string& robot) const {
-  const std::string what = kind == ViolationKind::reverse ? "would have to reverse (v = " : "wheel speed ";
-  const std::string limit_text = kind == ViolationKind::reverse ? ") against a limit of v >= " : " m/s exceeds robot.max_wheel_speed ";
-  return robot + ": " + what + format_value(first_value) + limit_text + format_value(limit) + " m/s from t = " +
-         format_value(first_time_s) + " s (worst " + format_value(worst_value) + " m/s at t = " +
-         format_value(worst_time_s) + " s)";
+  const std::string from = " from t = " + format_value(first_time_s) + " s (worst " + format_value(worst_value);
+  switch (kind) {
+    case ViolationKind::reverse:
+      return robot + ": would have to reverse (v = " + format_value(first_value) + " m/s)" + from + " m/s at t = " +
+             format_value(worst_time_s) + " s); a follower beyond the leader's turning centre cannot keep its place";
+    case ViolationKind::wheel_accel:
+      return robot + ": wheel acceleration " + format_value(first_value) + " m/s^2 exceeds robot.max_wheel_accel " +
+             format_value(limit) + " m/s^2" + from + " m/s^2 at t = " + format_value(worst_time_s) + " s)";
+    case ViolationKind::wheel_speed: break;
+  }
+  return robot + ": wheel speed " + format_value(first_value) + " m/s exceeds robot.max_wheel_speed " +
+         format_value(limit) + " m/s" + from + " m/s at t = " + format_value(worst_time_s) + " s)";
 }
 
 bool Plan::feasible() const {
   return std::all_of(robots.begin(), robots.end(), [](const RobotPlan& robot) { return robot.feasible(); });
+}
+
+std::vector<std::string> Plan::refusals() const {
+  std::vector<std::string> reasons;
+  for (const RobotPlan& robot : robots) {
+    for (const Violation& violation : robot.violations) reasons.push_back(violation.describe(robot.name));
+  }
+  if (robots.size() > 1 && closest.distance_m < scenario.robot.min_separation) {
+    reasons.push_back(closest.a + " and " + closest.b + " come within " + format_value(closest.distance_m) +
+                      " m of each other at t = " + format_value(closest.time_s) + " s, closer than robot.min_separation " +
+                      format_value(scenario.robot.min_separation) + " m");
+  }
+  return reasons;
 }
 
 std::size_t Plan::index_of(const std::string& name) const {
@@ -50,7 +72,15 @@ std::vector<Violation> find_violations(const std::vector<ReferenceState>& states
       it->second.worst_value = value;
     }
   };
-  for (const ReferenceState& state : states) {
+  const std::vector<WheelSpeeds> accelerations = wheel_accelerations(states);
+  for (std::size_t k = 0; k < states.size(); ++k) {
+    const ReferenceState& state = states[k];
+    const double accel = std::max(std::abs(accelerations[k].left), std::abs(accelerations[k].right));
+    if (accel > robot.max_wheel_accel + kTolerance) {
+      const auto existing = found.find(ViolationKind::wheel_accel);
+      record(ViolationKind::wheel_accel, state.t, accel, robot.max_wheel_accel,
+             existing != found.end() && accel > existing->second.worst_value);
+    }
     const double wheel = std::max(std::abs(state.v_left), std::abs(state.v_right));
     if (wheel > robot.max_wheel_speed + kTolerance) {
       const auto existing = found.find(ViolationKind::wheel_speed);
@@ -67,15 +97,36 @@ std::vector<Violation> find_violations(const std::vector<ReferenceState>& states
   return violations;
 }
 
+std::vector<WheelSpeeds> wheel_accelerations(const std::vector<ReferenceState>& states) {
+  std::vector<WheelSpeeds> accelerations(states.size());
+  for (std::size_t k = 1; k < states.size(); ++k) {
+    const double dt = states[k].t - states[k - 1].t;
+    if (dt <= 0.0) continue;
+    accelerations[k] = {(states[k].v_left - states[k - 1].v_left) / dt, (states[k].v_right - states[k - 1].v_right) / dt};
+  }
+  return accelerations;
+}
+
+Separation closest_approach(const std::vector<RobotPlan>& robots) {
+  Separation closest{"", "", 0.0, std::numeric_limits<double>::infinity()};
+  for (std::size_t a = 0; a < robots.size(); ++a) {
+    for (std::size_t b = a + 1; b < robots.size(); ++b) {
+      const auto& sa = robots[a].states;
+      const auto& sb = robots[b].states;
+      for (std::size_t k = 0; k < std::min(sa.size(), sb.size()); ++k) {
+        const double d = std::hypot(sa[k].x - sb[k].x, sa[k].y - sb[k].y);
+        if (d < closest.distance_m) closest = {robots[a].name, robots[b].name, sa[k].t, d};
+      }
+    }
+  }
+  return closest;
+}
+
 namespace {
 
 Path make_path(const LeaderParams& leader) {
-  switch (leader.path) {
-    case PathKind::cubic: return make_cubic_path(leader.start, leader.goal);
-    case PathKind::hermite:
-    case PathKind::quintic: break;
-  }
-  throw ParameterError("leader.path", "\"" + to_string(leader.path) + "\" is not available yet; use cubic");
+  if (leader.path == PathKind::cubic) return make_cubic_path(leader.start, leader.goal);
+  return make_route(leader.path, leader.start, leader.waypoints, leader.goal);
 }
 
 // The motion of each robot's frame at time t, for followers that follow another follower (a tree):
@@ -95,7 +146,7 @@ class FrameEvaluator {
     const ReferenceState state = reference_from_motion(t, motion, parent.heading, parent.omega, wheel_base_);
     motion.heading = state.heading;
     motion.omega = state.omega;
-    const double h = 1e-4;
+    const double h = 1e-3;  // s: balances the difference's truncation (h²) against rounding (ε/h)
     const double t0 = std::max(0.0, t - h);
     const double t1 = std::min(leader_.duration(), t + h);
     motion.alpha = t1 > t0 ? (omega(i, t1) - omega(i, t0)) / (t1 - t0) : 0.0;
@@ -104,7 +155,19 @@ class FrameEvaluator {
 
   [[nodiscard]] ReferenceState reference(std::size_t i, double t) const {
     const FrameMotion parent = frame(followers_[i].leader, t);
-    return follower_reference(t, parent, followers_[i].offset, wheel_base_);
+    ReferenceState state = follower_reference(t, parent, followers_[i].offset, wheel_base_);
+    if (state.v == 0.0 && followers_[i].leader == "leader" && leader_.duration() > 0.0) {
+      // At a standstill (the plan's start and end) the turn rate is its limit from the moving side, not
+      // the parent's: a follower arrives still turning, and a jump in ω would be a spurious wheel kick.
+      // Only for followers of the leader, whose ω is exact; deeper in a tree it rests on a numerical α.
+      const double nudge = 1e-7 * leader_.duration();
+      const double moving = t < 0.5 * leader_.duration() ? t + nudge : t - nudge;
+      state.omega = follower_reference(moving, frame(followers_[i].leader, moving), followers_[i].offset, wheel_base_).omega;
+      const WheelSpeeds wheels = wheel_speeds(state.v, state.omega, wheel_base_);
+      state.v_left = wheels.left;
+      state.v_right = wheels.right;
+    }
+    return state;
   }
 
  private:
@@ -128,15 +191,15 @@ ReferenceState reference_at(const Plan& plan, std::size_t robot, double t) {
   return state;
 }
 
-Plan make_plan(const Scenario& scenario) {
-  scenario.validate();
-  Path path = make_path(scenario.leader);
-  ArcLengthTable arc(path);
-  MotionProfile profile = MotionProfile::trapezoidal(arc.length(), scenario.leader.max_speed, scenario.leader.max_accel);
-  Plan plan{scenario, LeaderTrajectory(std::move(arc), std::move(profile), scenario.robot.wheel_base), {}, {}, {}};
-  plan.times = sample_times(plan.leader.duration(), scenario.sim.dt);
-  const double wheel_base = scenario.robot.wheel_base;
+namespace {
 
+// Samples every robot's reference on the plan's time grid, with the paper's velocities and the limits
+// each breaks.
+void sample_robots(Plan& plan) {
+  const Scenario& scenario = plan.scenario;
+  const double wheel_base = scenario.robot.wheel_base;
+  plan.times = sample_times(plan.leader.duration(), scenario.sim.dt);
+  plan.robots.clear();
   RobotPlan leader{"leader", Eigen::Vector2d::Zero(), "", {}, {}, 0.0, 0.0, {}};
   leader.states.reserve(plan.times.size());
   for (const double t : plan.times) {
@@ -145,23 +208,20 @@ Plan make_plan(const Scenario& scenario) {
   }
   plan.robots.push_back(std::move(leader));
 
-  plan.followers = formation_followers(scenario.formation);
-  const std::vector<FollowerSpec>& followers = plan.followers;
-  const FrameEvaluator frames(plan.leader, followers, wheel_base);
-  for (std::size_t i = 0; i < followers.size(); ++i) {
-    RobotPlan robot{followers[i].name, followers[i].offset, followers[i].leader, {}, {}, 0.0, 0.0, {}};
+  const FrameEvaluator frames(plan.leader, plan.followers, wheel_base);
+  for (std::size_t i = 0; i < plan.followers.size(); ++i) {
+    const FollowerSpec& spec = plan.followers[i];
+    RobotPlan robot{spec.name, spec.offset, spec.leader, {}, {}, 0.0, 0.0, {}};
     robot.states.reserve(plan.times.size());
     std::vector<Eigen::Vector2d> positions;
     positions.reserve(plan.times.size());
-    for (std::size_t k = 0; k < plan.times.size(); ++k) {
-      const ReferenceState state = frames.reference(i, plan.times[k]);
-      robot.states.push_back(state);
-      positions.emplace_back(state.x, state.y);
+    for (const double t : plan.times) {
+      robot.states.push_back(frames.reference(i, t));
+      positions.emplace_back(robot.states.back().x, robot.states.back().y);
     }
     robot.paper = paper_follower_velocities(positions, plan.times, wheel_base);
     plan.robots.push_back(std::move(robot));
   }
-
   for (RobotPlan& robot : plan.robots) {
     for (const ReferenceState& state : robot.states) {
       robot.max_speed = std::max(robot.max_speed, std::abs(state.v));
@@ -169,6 +229,71 @@ Plan make_plan(const Scenario& scenario) {
     }
     robot.violations = find_violations(robot.states, scenario.robot);
   }
+}
+
+// How much faster than allowed the worst wheel of any robot is at sample k: wheel speed scales with
+// the leader's speed v, and wheel acceleration on a curve with v², hence the square root.
+double overload(const Plan& plan, const std::vector<std::vector<WheelSpeeds>>& accelerations, std::size_t k) {
+  const RobotParams& limits = plan.scenario.robot;
+  double factor = 0.0;
+  for (std::size_t r = 0; r < plan.robots.size(); ++r) {
+    const ReferenceState& state = plan.robots[r].states[k];
+    const double speed = std::max(std::abs(state.v_left), std::abs(state.v_right)) / limits.max_wheel_speed;
+    const double accel =
+        std::max(std::abs(accelerations[r][k].left), std::abs(accelerations[r][k].right)) / limits.max_wheel_accel;
+    factor = std::max({factor, speed, std::sqrt(accel)});
+  }
+  return factor;
+}
+
+// Lowers the leader's speed limit over s where a robot is overloaded, and re-plans, until every wheel
+// is within its limits or the iterations run out (a reversing follower cannot be fixed by speed).
+void scale_time(Plan& plan) {
+  const Scenario& scenario = plan.scenario;
+  const double length = plan.leader.arc().length();
+  constexpr double kGridStep = 0.05;  // m between speed-limit knots
+  constexpr double kMargin = 0.97;    // aim a little below each limit so that the re-plan lands inside it
+  constexpr int kMaxIterations = 12;
+  const auto knots = static_cast<std::size_t>(std::max(200.0, std::ceil(length / kGridStep))) + 1;
+  std::vector<double> grid(knots);
+  for (std::size_t j = 0; j < knots; ++j) grid[j] = length * static_cast<double>(j) / static_cast<double>(knots - 1);
+  std::vector<double> limit(knots, scenario.leader.max_speed);
+  plan.time_scaling.original_duration_s = plan.leader.duration();
+  for (int iteration = 1; iteration <= kMaxIterations; ++iteration) {
+    std::vector<std::vector<WheelSpeeds>> accelerations;
+    for (const RobotPlan& robot : plan.robots) accelerations.push_back(wheel_accelerations(robot.states));
+    bool changed = false;
+    for (std::size_t k = 0; k < plan.times.size(); ++k) {
+      const double factor = overload(plan, accelerations, k);
+      const ProfileSample sample = plan.profile().at(plan.times[k]);
+      if (factor <= 1.0 || sample.v < 1e-6) continue;
+      // The knots around this sample's distance, so that the limit covers the sample's whole cell.
+      const double position = sample.s / length * static_cast<double>(knots - 1);
+      const auto first = static_cast<std::size_t>(std::max(0.0, std::floor(position) - 1.0));
+      const auto last = std::min(knots - 1, static_cast<std::size_t>(std::ceil(position) + 1.0));
+      for (std::size_t j = first; j <= last; ++j) limit[j] = std::min(limit[j], kMargin * sample.v / factor);
+      changed = true;
+    }
+    if (!changed) break;
+    plan.time_scaling.applied = true;
+    plan.time_scaling.iterations = iteration;
+    plan.leader = LeaderTrajectory(plan.leader.arc(), MotionProfile::time_scaled(grid, limit, scenario.leader.max_accel),
+                                   scenario.robot.wheel_base);
+    sample_robots(plan);
+  }
+}
+
+}  // namespace
+
+Plan make_plan(const Scenario& scenario) {
+  scenario.validate();
+  ArcLengthTable arc(make_path(scenario.leader));
+  MotionProfile profile = MotionProfile::trapezoidal(arc.length(), scenario.leader.max_speed, scenario.leader.max_accel);
+  Plan plan{scenario, LeaderTrajectory(std::move(arc), std::move(profile), scenario.robot.wheel_base), {}, {}, {}, {}, {}};
+  plan.followers = formation_followers(scenario.formation);
+  sample_robots(plan);
+  if (scenario.leader.time_scaling == TimeScaling::automatic && !plan.feasible()) scale_time(plan);
+  plan.closest = closest_approach(plan.robots);
   return plan;
 }
 

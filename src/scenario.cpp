@@ -17,6 +17,15 @@ void LeaderParams::validate(const std::string& prefix) const {
     throw ParameterError(join_key(prefix, "goal"), "(" + format_value(goal.x) + ", " + format_value(goal.y) +
                                                        ") equals the start: the leader has nowhere to go");
   }
+  for (std::size_t i = 0; i < waypoints.size(); ++i) {
+    const std::string key = join_key(prefix, "waypoints[" + std::to_string(i) + "]");
+    require_finite(key + ".x", waypoints[i].x);
+    require_finite(key + ".y", waypoints[i].y);
+    if (waypoints[i].heading) require_finite(key + ".heading_deg", *waypoints[i].heading);
+  }
+  if (!waypoints.empty() && path == PathKind::cubic) {
+    throw ParameterError(join_key(prefix, "waypoints"), "a route needs leader.path: hermite or quintic, not cubic");
+  }
   // The cubic's domain is part of the scenario's validity: refuse before any work (DESIGN item 1).
   if (path == PathKind::cubic) static_cast<void>(solve_cubic_coefficients(start, goal));
   require_positive(join_key(prefix, "max_speed"), max_speed);
@@ -26,7 +35,11 @@ void LeaderParams::validate(const std::string& prefix) const {
 void RobotParams::validate(const std::string& prefix) const {
   require_positive(join_key(prefix, "wheel_base"), wheel_base);
   require_positive(join_key(prefix, "max_wheel_speed"), max_wheel_speed);
+  require_positive(join_key(prefix, "max_wheel_accel"), max_wheel_accel);
+  require_non_negative(join_key(prefix, "min_separation"), min_separation);
 }
+
+std::string to_string(TimeScaling scaling) { return scaling == TimeScaling::automatic ? "auto" : "none"; }
 
 void SimParams::validate(const std::string& prefix) const {
   require_positive(join_key(prefix, "dt"), dt);

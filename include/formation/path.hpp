@@ -80,4 +80,31 @@ class Path {
 /// The paper's cubic y(x) as a path, travelled from start.x to goal.x (toward +x or −x).
 [[nodiscard]] Path make_cubic_path(const Pose2& start, const Pose2& goal);
 
+/// One polynomial leg between two poses for a parametric path, with tangents of length
+/// `tangent_length` (m per unit of u) along both headings. `hermite` is a cubic; `quintic` also has
+/// zero second derivative, hence zero curvature, at both ends.
+[[nodiscard]] PolynomialSegment make_leg(PathKind kind, const Pose2& start, const Pose2& goal, double tangent_length);
+
+/// ∫κ² ds of a leg, the bending energy that the tangent length is chosen to minimise.
+[[nodiscard]] double bending_energy(const PolynomialSegment& leg);
+
+/// The tangent length that minimises the leg's bending energy: a scan over [0.05, 4] × the chord,
+/// refined by golden-section search. Short tangents make a tight turn at each end and long ones
+/// overshoot into a loop; the energy minimum (a discrete elastica) avoids both, for any pair of
+/// headings, U-turns included.
+[[nodiscard]] double best_tangent_length(PathKind kind, const Pose2& start, const Pose2& goal);
+
+/// A waypoint of a route; without a heading the route chooses one (Catmull–Rom: along the chord from
+/// the previous point to the next).
+struct Waypoint {
+  double x{0.0};
+  double y{0.0};
+  std::optional<double> heading;  ///< rad
+};
+
+/// A parametric path through the poses `start`, `via`…, `goal` (kind hermite or quintic): one leg
+/// between each pair, with continuous tangent direction (hermite) or also continuous, zero,
+/// curvature at the joints (quintic). Throws ParameterError for a cubic kind or coincident points.
+[[nodiscard]] Path make_route(PathKind kind, const Pose2& start, const std::vector<Waypoint>& via, const Pose2& goal);
+
 }  // namespace formation

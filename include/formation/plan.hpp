@@ -14,6 +14,7 @@ namespace formation {
 enum class ViolationKind {
   wheel_speed,  ///< a wheel would exceed robot.max_wheel_speed
   reverse,      ///< the robot would have to drive backwards (DESIGN item 7)
+  wheel_accel,  ///< a wheel would accelerate faster than robot.max_wheel_accel
 };
 
 [[nodiscard]] std::string to_string(ViolationKind kind);
@@ -22,7 +23,7 @@ enum class ViolationKind {
 struct Violation {
   ViolationKind kind{ViolationKind::wheel_speed};
   double first_time_s{0.0};
-  double first_value{0.0};  ///< the offending value at first_time_s (m/s)
+  double first_value{0.0};  ///< the offending value at first_time_s (m/s, or m/s² for wheel_accel)
   double worst_time_s{0.0};
   double worst_value{0.0};
   double limit{0.0};
@@ -43,16 +44,36 @@ struct RobotPlan {
   [[nodiscard]] bool feasible() const noexcept { return violations.empty(); }
 };
 
+/// The closest approach of two robots over the plan.
+struct Separation {
+  std::string a;
+  std::string b;
+  double time_s{0.0};
+  double distance_m{0.0};
+};
+
+/// What automatic time scaling did (leader.time_scaling: auto).
+struct TimeScalingResult {
+  bool applied{false};           ///< the trapezoidal plan broke a limit and the speed was lowered
+  double original_duration_s{0.0};
+  int iterations{0};
+};
+
 struct Plan {
   Scenario scenario;
   LeaderTrajectory leader;
   std::vector<double> times;     ///< s, every sim.dt from 0, the last exactly at the duration
   std::vector<RobotPlan> robots;  ///< the leader first, then each follower after its own leader
   std::vector<FollowerSpec> followers;  ///< in the order of robots[1…]
+  Separation closest;                   ///< of any two robots' references
+  TimeScalingResult time_scaling;
 
   [[nodiscard]] const Path& path() const noexcept { return leader.arc().path(); }
   [[nodiscard]] const MotionProfile& profile() const noexcept { return leader.profile(); }
   [[nodiscard]] bool feasible() const;
+  /// Why the plan cannot be driven: every violation and a closest approach below robot.min_separation,
+  /// each naming the robots, the time and the limit. Empty for a plan that can be driven.
+  [[nodiscard]] std::vector<std::string> refusals() const;
   /// Index of the robot named `name` in `robots`; robots.size() when there is none.
   [[nodiscard]] std::size_t index_of(const std::string& name) const;
 };
@@ -66,6 +87,12 @@ struct Plan {
 /// The limits a robot's sampled reference breaks (DESIGN item 7).
 [[nodiscard]] std::vector<Violation> find_violations(const std::vector<ReferenceState>& states,
                                                      const RobotParams& robot);
+
+/// Wheel accelerations (left, right) between successive samples, m/s²; the first sample's is zero.
+[[nodiscard]] std::vector<WheelSpeeds> wheel_accelerations(const std::vector<ReferenceState>& states);
+
+/// The closest approach of any two robots' references.
+[[nodiscard]] Separation closest_approach(const std::vector<RobotPlan>& robots);
 
 /// The exact reference of the follower at `offset` from a leader frame: eq (15)–(21) for the position,
 /// DESIGN item 6 for the velocities.

@@ -18,12 +18,21 @@
 
 namespace formation {
 
+enum class TimeScaling {
+  none,  ///< the trapezoidal profile as planned; an infeasible plan is refused
+  automatic,  ///< lower the leader's speed where the path needs it, so that every robot stays within its limits
+};
+
+[[nodiscard]] std::string to_string(TimeScaling scaling);
+
 struct LeaderParams {
   Pose2 start{0.0, 0.0, deg_to_rad(30.0)};    ///< m, m, rad (the paper's Fig. 5: θ1 = 30°)
   Pose2 goal{100.0, 40.0, deg_to_rad(80.0)};  ///< m, m, rad (θ2 = 80°)
   PathKind path{PathKind::cubic};
   double max_speed{1.0};   ///< V_max, m/s
   double max_accel{0.25};  ///< a_max, m/s²
+  std::vector<Waypoint> waypoints;  ///< poses between start and goal (hermite and quintic paths)
+  TimeScaling time_scaling{TimeScaling::none};
 
   void validate(const std::string& prefix = "leader") const;
 };
@@ -31,6 +40,8 @@ struct LeaderParams {
 struct RobotParams {
   double wheel_base{0.5};       ///< l, m
   double max_wheel_speed{2.5};  ///< m/s, for every wheel of every robot
+  double max_wheel_accel{1.0};  ///< m/s², for every wheel of every robot
+  double min_separation{1.0};   ///< m: a plan whose robots come closer is refused
 
   void validate(const std::string& prefix = "robot") const;
 };

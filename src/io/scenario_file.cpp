@@ -268,8 +268,28 @@ const std::vector<Field>& fields() {
                                  [](Scenario& s) -> PathKind& { return s.leader.path; }));
     f.push_back(real("leader.max_speed", "m/s", "V_max of the trapezoidal profile", [](Scenario& s) -> double& { return s.leader.max_speed; }));
     f.push_back(real("leader.max_accel", "m/s^2", "a_max of the trapezoidal profile", [](Scenario& s) -> double& { return s.leader.max_accel; }));
+    f.push_back(list<Waypoint>(
+        "leader.waypoints", "", "[{x, y, heading_deg (optional)}] between start and goal (hermite, quintic)",
+        {"x", "y", "heading_deg"}, [](Scenario& s) -> std::vector<Waypoint>& { return s.leader.waypoints; },
+        [](const YAML::Node& item, const std::string& key, Reader& r) {
+          Waypoint w;
+          if (!item["x"] || !item["y"]) r.fail(item, key, "every waypoint needs x and y");
+          w.x = r.number(item["x"], key + ".x");
+          w.y = r.number(item["y"], key + ".y");
+          if (item["heading_deg"]) w.heading = deg_to_rad(r.number(item["heading_deg"], key + ".heading_deg"));
+          return w;
+        },
+        [](const Waypoint& w) {
+          return "{x: " + number_text(w.x) + ", y: " + number_text(w.y) +
+                 (w.heading ? ", heading_deg: " + number_text(rad_to_deg(*w.heading)) : std::string()) + "}";
+        }));
+    f.push_back(choice<TimeScaling>("leader.time_scaling", "auto: slow the leader where a robot would break a wheel limit",
+                                    {{"none", TimeScaling::none}, {"auto", TimeScaling::automatic}},
+                                    [](Scenario& s) -> TimeScaling& { return s.leader.time_scaling; }));
     f.push_back(real("robot.wheel_base", "m", "l, distance between the wheels", [](Scenario& s) -> double& { return s.robot.wheel_base; }));
     f.push_back(real("robot.max_wheel_speed", "m/s", "limit of every wheel", [](Scenario& s) -> double& { return s.robot.max_wheel_speed; }));
+    f.push_back(real("robot.max_wheel_accel", "m/s^2", "limit of every wheel", [](Scenario& s) -> double& { return s.robot.max_wheel_accel; }));
+    f.push_back(real("robot.min_separation", "m", "a plan whose robots come closer is refused", [](Scenario& s) -> double& { return s.robot.min_separation; }));
     f.push_back(choice<FormationShape>(
         "formation.shape", "formation shape (custom: the followers list)",
         {{"triangle", FormationShape::triangle}, {"line", FormationShape::line}, {"column", FormationShape::column},
