@@ -49,12 +49,11 @@ if(FORMATION_BUILD_APPS)
                                      PRIVATE yaml-cpp $<BUILD_INTERFACE:formation_warnings>)
   set_target_properties(formation_io PROPERTIES EXPORT_NAME io)
 
-  if(EXISTS ${PROJECT_SOURCE_DIR}/report/CMakeLists.txt)
-    add_subdirectory(report)
-  endif()
+  add_subdirectory(report)
 
   add_executable(formation_cli apps/formation.cpp)
-  target_link_libraries(formation_cli PRIVATE formation formation_io CLI11::CLI11 formation_warnings)
+  target_link_libraries(formation_cli PRIVATE formation formation_io formation_report CLI11::CLI11
+                                              formation_warnings)
   set_target_properties(formation_cli PROPERTIES OUTPUT_NAME formation)
 endif()
 

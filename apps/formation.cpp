@@ -13,6 +13,8 @@
 #include "formation/io/run_output.hpp"
 #include "formation/io/scenario_file.hpp"
 #include "formation/plan.hpp"
+#include "formation/report/report.hpp"
+#include "formation/report/report_data.hpp"
 #include "formation/run_summary.hpp"
 #include "formation/simulator.hpp"
 #include "formation/validation.hpp"
@@ -86,9 +88,26 @@ Plan checked_plan(const std::string& scenario_file, bool allow_infeasible) {
   return plan;
 }
 
-int plan_command(const std::string& scenario_file, const std::filesystem::path& out_dir, bool allow_infeasible) {
-  const Plan plan = checked_plan(scenario_file, allow_infeasible);
-  write_outputs(out_dir, plan_files(plan));
+std::string title(const char* command, const std::string& scenario_file) {
+  return std::string("formation ") + command + " — " +
+         (scenario_file.empty() ? std::string("default scenario") : std::filesystem::path(scenario_file).filename().string());
+}
+
+struct Options {
+  std::string scenario_file;
+  std::filesystem::path out_dir{"formation-out"};
+  bool allow_infeasible{false};
+  bool no_report{false};
+};
+
+int plan_command(const Options& options) {
+  const Plan plan = checked_plan(options.scenario_file, options.allow_infeasible);
+  OutputFiles files = plan_files(plan);
+  if (!options.no_report) {
+    files.emplace_back("report.html", formation::report::render_report(
+                                          formation::report::plan_report_data(plan, title("plan", options.scenario_file))));
+  }
+  write_outputs(options.out_dir, files);
   return 0;
 }
 
@@ -120,8 +139,8 @@ void print_run_summary(const formation::RunSummary& summary, std::ostream& out) 
   }
 }
 
-int run_command(const std::string& scenario_file, const std::filesystem::path& out_dir, bool allow_infeasible) {
-  const Plan plan = checked_plan(scenario_file, allow_infeasible);
+int run_command(const Options& options) {
+  const Plan plan = checked_plan(options.scenario_file, options.allow_infeasible);
   const bool terminal = isatty(STDERR_FILENO) != 0;
   const formation::SimResult result = formation::simulate(plan, [terminal](double fraction) {
     if (terminal) std::cerr << "\rsimulating " << static_cast<int>(fraction * 100.0) << "%" << std::flush;
@@ -134,7 +153,11 @@ int run_command(const std::string& scenario_file, const std::filesystem::path& o
   formation::io::write_robots_csv(robots, result);
   files.emplace_back("robots.csv", robots.str());
   files.emplace_back("summary.json", formation::io::summary_to_json(summary).dump(2) + "\n");
-  write_outputs(out_dir, files);
+  if (!options.no_report) {
+    files.emplace_back("report.html", formation::report::render_report(formation::report::run_report_data(
+                                          plan, result, summary, title("run", options.scenario_file))));
+  }
+  write_outputs(options.out_dir, files);
   return 0;
 }
 
@@ -148,24 +171,25 @@ int main(int argc, char** argv) {
       "`formation scenario` for all of them with their defaults and units."};
   app.require_subcommand(1);
 
-  std::string scenario_file;
-  std::filesystem::path out_dir = "formation-out";
+  Options options;
   auto* plan = app.add_subcommand("plan", "Plan the leader's path and profile and every robot's reference.\n"
-                                          "Writes DIR/plan.json and DIR/plan.csv and prints a summary.");
-  plan->add_option("scenario", scenario_file, "Scenario YAML file (default: the built-in default scenario)")
+                                          "Writes DIR/plan.json, DIR/plan.csv and DIR/report.html and prints a summary.");
+  plan->add_option("scenario", options.scenario_file, "Scenario YAML file (default: the built-in default scenario)")
       ->check(CLI::ExistingFile);
-  plan->add_option("-o,--out", out_dir, "Output directory")->capture_default_str();
-  bool allow_infeasible = false;
-  plan->add_flag("--allow-infeasible", allow_infeasible,
+  plan->add_option("-o,--out", options.out_dir, "Output directory")->capture_default_str();
+  plan->add_flag("--allow-infeasible", options.allow_infeasible,
                  "Write the files of a plan that breaks a wheel limit or the minimum separation");
+  plan->add_flag("--no-report", options.no_report, "Do not write DIR/report.html");
 
   auto* run = app.add_subcommand("run", "Plan, then simulate the robots in closed loop: wheel motors under PID,\n"
                                         "UWB localization fused with odometry, tracking, faults. Writes the plan's\n"
-                                        "files and DIR/robots.csv and DIR/summary.json, and prints the metrics.");
-  run->add_option("scenario", scenario_file, "Scenario YAML file (default: the built-in default scenario)")
+                                        "files, DIR/robots.csv, DIR/summary.json and DIR/report.html, and prints the metrics.");
+  run->add_option("scenario", options.scenario_file, "Scenario YAML file (default: the built-in default scenario)")
       ->check(CLI::ExistingFile);
-  run->add_option("-o,--out", out_dir, "Output directory")->capture_default_str();
-  run->add_flag("--allow-infeasible", allow_infeasible, "Simulate a plan that breaks a wheel limit or the minimum separation");
+  run->add_option("-o,--out", options.out_dir, "Output directory")->capture_default_str();
+  run->add_flag("--allow-infeasible", options.allow_infeasible,
+                "Simulate a plan that breaks a wheel limit or the minimum separation");
+  run->add_flag("--no-report", options.no_report, "Do not write DIR/report.html");
 
   app.add_subcommand("scenario", "Print the default scenario as a commented YAML file to copy and edit.");
 
@@ -175,14 +199,14 @@ int main(int argc, char** argv) {
     return app.exit(error);
   }
   try {
-    if (plan->parsed()) return plan_command(scenario_file, out_dir, allow_infeasible);
-    if (run->parsed()) return run_command(scenario_file, out_dir, allow_infeasible);
+    if (plan->parsed()) return plan_command(options);
+    if (run->parsed()) return run_command(options);
     std::cout << formation::io::default_scenario_yaml();
     return 0;
   } catch (const formation::io::ScenarioError& error) {
     std::cerr << "error: " << error.what() << "\n";
   } catch (const formation::ParameterError& error) {
-    std::cerr << "error: " << (scenario_file.empty() ? std::string("default scenario") : scenario_file) << ": "
+    std::cerr << "error: " << (options.scenario_file.empty() ? std::string("default scenario") : options.scenario_file) << ": "
               << error.what() << "\n";
   } catch (const std::exception& error) {
     std::cerr << "error: " << error.what() << "\n";

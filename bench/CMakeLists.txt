@@ -5,3 +5,4 @@ function(formation_add_bench name)
   target_link_libraries(${name} PRIVATE formation benchmark::benchmark formation_warnings ${ARGN})
 endfunction()
 
+formation_add_bench(bench_run)

@@ -22,10 +22,6 @@ namespace {
 // configuration is refused.
 constexpr double kCollinearTolerance = 1e-3;
 
-// A studentized residual needs 1 − h_ii > 0; a range with leverage 1 alone fixes one direction and
-// cannot be tested against the others.
-constexpr double kMinResidualDof = 1e-9;
-
 void require_probability(const std::string& field, double value) {
   require_finite(field, value);
   if (!(value >= 0.0 && value < 1.0)) {
@@ -184,27 +180,43 @@ Solution gauss_newton(const std::vector<UsableRange>& set, const Eigen::Vector2d
   return s;
 }
 
-// Index of the range to drop: largest studentized residual |e_i|/√(1 − h_ii) whose removal leaves a
-// geometry that still fixes the position. For one outlier in a linearized model this is the range
-// whose removal lowers the χ² the most.
-std::optional<std::size_t> outlier_candidate(const std::vector<UsableRange>& set, const Solution& s,
-                                             const UwbEstimatorOptions& options) {
-  const Eigen::Matrix2d normal_inv = s.normal.inverse();
-  std::vector<std::pair<double, std::size_t>> order;
+// The linear guess refined by Gauss–Newton; without a guess the geometry is degenerate and p is NaN.
+Solution solve(const std::vector<UsableRange>& set, const UwbEstimatorOptions& options) {
+  const std::optional<Eigen::Vector2d> guess = linear_guess(set, options.min_reciprocal_condition);
+  if (!guess) {
+    Solution none;
+    none.status = UwbStatus::degenerate_geometry;
+    none.p.setConstant(std::numeric_limits<double>::quiet_NaN());
+    return none;
+  }
+  Solution s = gauss_newton(set, *guess, options);
+  // The iterate of a degenerate solve can be anywhere along the weak direction; the guess is bounded.
+  if (s.status == UwbStatus::degenerate_geometry) s.p = *guess;
+  return s;
+}
+
+// Leave-one-out: the range whose removal gives the lowest residual cost among the solvable subsets.
+// Re-solving each subset, rather than ranking the residuals of the contaminated fit, still finds the
+// outlier when it is the only range constraining one direction and has pulled the fit metres away.
+struct Removal {
+  std::size_t index = 0;
+  Solution solution;
+  int iterations = 0;  // Gauss–Newton iterations spent on every candidate
+};
+
+std::optional<Removal> best_removal(const std::vector<UsableRange>& set, const UwbEstimatorOptions& options) {
+  std::optional<Removal> best;
+  int iterations = 0;
   for (std::size_t i = 0; i < set.size(); ++i) {
-    const auto row = static_cast<Eigen::Index>(i);
-    const Eigen::RowVector2d j = s.residuals.jacobian.row(row);
-    const double residual_dof = 1.0 - j * normal_inv * j.transpose();
-    if (!(residual_dof > kMinResidualDof)) continue;
-    order.emplace_back(std::abs(s.residuals.e(row)) / std::sqrt(residual_dof), i);
-  }
-  std::sort(order.begin(), order.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
-  for (const auto& [score, index] : order) {
     std::vector<UsableRange> reduced = set;
-    reduced.erase(reduced.begin() + static_cast<std::ptrdiff_t>(index));
-    if (linear_guess(reduced, options.min_reciprocal_condition)) return index;
+    reduced.erase(reduced.begin() + static_cast<std::ptrdiff_t>(i));
+    Solution candidate = solve(reduced, options);
+    iterations += candidate.iterations;
+    if (candidate.status != UwbStatus::ok) continue;
+    if (!best || candidate.residuals.cost < best->solution.residuals.cost) best = Removal{i, std::move(candidate), 0};
   }
-  return std::nullopt;
+  if (best) best->iterations = iterations;
+  return best;
 }
 
 // Upper tail Q(x) of χ² with integer k dof, in closed form (Abramowitz & Stegun 26.4.4–26.4.5).
@@ -356,29 +368,25 @@ UwbFix estimate_position(std::span<const Eigen::Vector3d> anchors, std::span<con
   if (set.ranges.size() < 3) return fix;
 
   const double variance = range_noise_std * range_noise_std;
-  Solution s;
+  Solution s = solve(set.ranges, options);
+  fix.iterations = s.iterations;
+  if (s.status == UwbStatus::degenerate_geometry) {
+    fix.status = s.status;
+    // Collinear anchors leave no guess at all; the centroid placeholder then stays.
+    if (s.p.allFinite()) fix.position = s.p + set.origin;
+    return fix;
+  }
   double chi2 = 0.0;
   double threshold = 0.0;
   while (true) {
-    const std::optional<Eigen::Vector2d> guess = linear_guess(set.ranges, options.min_reciprocal_condition);
-    if (!guess) {
-      fix.status = UwbStatus::degenerate_geometry;
-      return fix;
-    }
-    s = gauss_newton(set.ranges, *guess, options);
-    fix.iterations += s.iterations;
-    if (s.status == UwbStatus::degenerate_geometry) {
-      fix.status = s.status;
-      fix.position = *guess + set.origin;
-      return fix;
-    }
-    const int dof = static_cast<int>(set.ranges.size()) - 2;
     chi2 = s.residuals.cost / variance;
-    threshold = chi_square_quantile(options.outlier_confidence, dof);
+    threshold = chi_square_quantile(options.outlier_confidence, static_cast<int>(set.ranges.size()) - 2);
     if (!(chi2 > threshold) || !options.reject_outliers || set.ranges.size() < 4) break;
-    const std::optional<std::size_t> drop = outlier_candidate(set.ranges, s, options);
-    if (!drop) break;
-    set.ranges.erase(set.ranges.begin() + static_cast<std::ptrdiff_t>(*drop));
+    std::optional<Removal> removal = best_removal(set.ranges, options);
+    if (!removal) break;
+    fix.iterations += removal->iterations;
+    set.ranges.erase(set.ranges.begin() + static_cast<std::ptrdiff_t>(removal->index));
+    s = std::move(removal->solution);
     ++fix.rejected;
     fix.ranges_used = set.ranges.size();
   }

@@ -45,9 +45,12 @@ MotionProfile MotionProfile::trapezoidal(double length, double max_speed, double
 MotionProfile MotionProfile::time_scaled(const std::vector<double>& s_grid, const std::vector<double>& speed_limit,
                                          double max_accel) {
   require_positive("leader.max_accel", max_accel);
-  if (s_grid.size() < 2 || s_grid.size() != speed_limit.size()) {
-    throw std::invalid_argument("time_scaled profile: need at least two knots and one speed limit per knot");
+  // Rest to rest at constant acceleration per cell needs an interior knot: with two knots both speeds
+  // are 0 and the profile would never move.
+  if (s_grid.size() < 3 || s_grid.size() != speed_limit.size()) {
+    throw std::invalid_argument("time_scaled profile: need at least three knots and one speed limit per knot");
   }
+  if (s_grid.front() != 0.0) throw std::invalid_argument("time_scaled profile: s_grid must start at 0");
   for (std::size_t i = 1; i < s_grid.size(); ++i) {
     if (!(s_grid[i] > s_grid[i - 1])) throw std::invalid_argument("time_scaled profile: s_grid must increase");
   }

@@ -15,3 +15,19 @@ formation_add_test(test_path)
 formation_add_test(test_wheel_pid)
 formation_add_test(test_arc_length)
 formation_add_test(test_velocity_profile)
+formation_add_test(test_step_response)
+formation_add_test(test_tracking)
+formation_add_test(test_robot_agent)
+if(TARGET formation_cli)
+  formation_add_test(test_simulator formation_io)
+  formation_add_test(test_run_scenarios formation_io)
+  add_test(NAME cli_run_deterministic COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_run_cli.sh $<TARGET_FILE:formation_cli>)
+endif()
+
+if(TARGET formation_cli AND FORMATION_NODE_EXECUTABLE)
+  add_test(NAME report_browser_real_run
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_report_browser.sh $<TARGET_FILE:formation_cli>
+                   ${FORMATION_NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/report/check_report.mjs
+                   ${CMAKE_CURRENT_BINARY_DIR}/report-real)
+  set_tests_properties(report_browser_real_run PROPERTIES TIMEOUT 600)
+endif()

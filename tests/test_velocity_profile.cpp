@@ -21,7 +21,7 @@ namespace {
 constexpr std::uint64_t kSeed = 777;
 constexpr int kRandomProfiles = 60;
 constexpr int kIntegrationSteps = 20000;
-constexpr double kIntegralTolerance = 1e-6;  // relative: the trapezoid rule is exact off the 2 kinks
+constexpr double kIntegralTolerance = 1e-9;  // relative, plus the bound of the steps across the kinks of V(t)
 constexpr double kLimitTolerance = 1e-9;     // speeds and accelerations over their limits, relative
 constexpr double kInverseTolerance = 1e-9;   // T(S(t)) − t in s, S(T(s)) − s in m, relative to the scale
 constexpr double kPhaseTolerance = 1e-12;    // closed-form phase times, relative
@@ -76,8 +76,12 @@ TEST(TrapezoidalProfile, IntegratesBackToTheLengthWithinItsLimits) {
     const MotionProfile profile = MotionProfile::trapezoidal(l.length, l.max_speed, l.max_accel);
     (profile.kind() == ProfileKind::triangular ? triangular : trapezoidal) += 1;
     const Sweep s = sweep(profile, kIntegrationSteps);
-    EXPECT_NEAR(s.integral, l.length, kIntegralTolerance * l.length) << "trial " << trial;
-    EXPECT_LE(s.max_s_error, kIntegralTolerance * l.length) << "trial " << trial;
+    // The trapezoid rule is exact on each linear piece of V(t); a step across one of the two kinks
+    // misses at most a_max·h²/8.
+    const double h = profile.duration() / kIntegrationSteps;
+    const double kink_error = 2.0 * l.max_accel * h * h / 8.0;
+    EXPECT_NEAR(s.integral, l.length, kIntegralTolerance * l.length + kink_error) << "trial " << trial;
+    EXPECT_LE(s.max_s_error, kIntegralTolerance * l.length + kink_error) << "trial " << trial;
     EXPECT_TRUE(s.s_monotone);
     EXPECT_LE(s.max_speed, l.max_speed * (1.0 + kLimitTolerance)) << "trial " << trial;
     EXPECT_LE(s.max_abs_accel_fd, l.max_accel * (1.0 + kLimitTolerance)) << "trial " << trial;
@@ -164,7 +168,8 @@ TEST(TrapezoidalProfile, ShortPathIsTriangularWithPeakSqrtSa) {
     const Sweep s = sweep(profile, kIntegrationSteps);
     EXPECT_NEAR(s.max_speed, peak, 1e-3 * peak);  // the sampled maximum is within a step of the peak
     EXPECT_LE(s.max_speed, peak * (1.0 + kLimitTolerance));
-    EXPECT_NEAR(s.integral, l.length, kIntegralTolerance * l.length);
+    const double h = profile.duration() / kIntegrationSteps;
+    EXPECT_NEAR(s.integral, l.length, kIntegralTolerance * l.length + 2.0 * l.max_accel * h * h / 8.0);
     EXPECT_NEAR(profile.at(0.5 * profile.duration()).s, 0.5 * l.length, kInverseTolerance * l.length);
   }
 }
@@ -237,7 +242,10 @@ TEST(TimeScaledProfile, RespectsSpeedLimitAndAcceleration) {
     // At every knot the speed is within the limit; between knots within the larger of the two limits
     // around it (the speed is monotone within a cell); |Δv/Δt| ≤ a_max throughout.
     const Sweep s = sweep(profile, kIntegrationSteps);
-    EXPECT_NEAR(s.integral, length, kIntegralTolerance * length) << "trial " << trial;
+    // V(t) is linear between knots: a step across a knot misses at most 2·a_max·h²/8.
+    const double h = profile.duration() / kIntegrationSteps;
+    const double kink_error = static_cast<double>(table.s.size()) * 2.0 * table.max_accel * h * h / 8.0;
+    EXPECT_NEAR(s.integral, length, kIntegralTolerance * length + kink_error) << "trial " << trial;
     EXPECT_LE(s.max_abs_accel_fd, table.max_accel * (1.0 + kLimitTolerance)) << "trial " << trial;
     EXPECT_LE(s.max_reported_accel, table.max_accel * (1.0 + kLimitTolerance)) << "trial " << trial;
     EXPECT_TRUE(s.s_monotone);
@@ -245,7 +253,6 @@ TEST(TimeScaledProfile, RespectsSpeedLimitAndAcceleration) {
       const double t = profile.time_at(table.s[i]);
       EXPECT_LE(profile.at(t).v, table.v[i] * (1.0 + kLimitTolerance) + 1e-12) << "trial " << trial << " knot " << i;
     }
-    const double h = profile.duration() / kIntegrationSteps;
     for (int k = 0; k <= kIntegrationSteps; k += 7) {
       const ProfileSample sample = profile.at(k * h);
       const auto upper = std::upper_bound(table.s.begin(), table.s.end(), sample.s);
@@ -301,16 +308,16 @@ TEST(TimeScaledProfile, RefusesBadTables) {
   EXPECT_THROW(static_cast<void>(MotionProfile::time_scaled({0.0, 1.0, 2.0}, {1.0, 1.0, 1.0}, 0.0)), ParameterError);
 }
 
-TEST(TimeScaledProfile, TwoKnotsStillReachTheEnd) {
-  // A single cell cannot go from rest to rest at constant acceleration: such a table must either be
-  // refused or give a profile that actually travels the length.
-  try {
-    const MotionProfile profile = MotionProfile::time_scaled({0.0, 10.0}, {1.0, 1.0}, 0.5);
-    EXPECT_GT(profile.duration(), 0.0);
-    EXPECT_NEAR(profile.at(profile.duration()).s, 10.0, 1e-9);
-  } catch (const std::invalid_argument&) {
-    SUCCEED();
-  }
+TEST(TimeScaledProfile, RefusesTablesThatCannotMove) {
+  // A single cell cannot go from rest to rest at constant acceleration (both knot speeds are 0), and
+  // a table that does not start at s = 0 does not describe the path from its start.
+  EXPECT_THROW(static_cast<void>(MotionProfile::time_scaled({0.0, 10.0}, {1.0, 1.0}, 0.5)), std::invalid_argument);
+  EXPECT_THROW(static_cast<void>(MotionProfile::time_scaled({1.0, 2.0, 3.0}, {1.0, 1.0, 1.0}, 0.5)),
+               std::invalid_argument);
+  // Three knots are enough to travel the whole length.
+  const MotionProfile profile = MotionProfile::time_scaled({0.0, 5.0, 10.0}, {1.0, 1.0, 1.0}, 0.5);
+  EXPECT_GT(profile.duration(), 0.0);
+  EXPECT_NEAR(profile.at(profile.duration()).s, 10.0, 1e-12);
 }
 
 TEST(ProfileKind, Names) {

@@ -123,7 +123,9 @@ TEST(PidStep, OutputNeverExceedsTheLimitAndTheFlagSaysWhenItClamped) {
                                      20.0 * (unit(rng) - 0.5), 0.001 + 0.05 * unit(rng), limit);
       ASSERT_LE(std::abs(out.voltage), limit);
       ASSERT_EQ(out.saturated, std::abs(out.unsaturated_voltage) > limit);
-      if (!out.saturated) ASSERT_EQ(out.voltage, out.unsaturated_voltage);
+      if (!out.saturated) {
+        ASSERT_EQ(out.voltage, out.unsaturated_voltage);
+      }
     }
   }
 }

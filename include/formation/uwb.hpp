@@ -88,7 +88,7 @@ struct UwbFix {
   Eigen::Matrix2d covariance = kUnknownPositionVariance * Eigen::Matrix2d::Identity();  ///< [m²]
   std::size_t ranges_used = 0;  ///< usable ranges kept in the final solution
   std::size_t rejected = 0;     ///< usable ranges dropped as outliers
-  int iterations = 0;           ///< Gauss–Newton iterations, summed over the re-solves after rejections
+  int iterations = 0;           ///< Gauss–Newton iterations, summed over every solve of the outlier search
 };
 
 /// Tuning of estimate_position. The defaults suit anchors tens of metres apart and σ of centimetres.
@@ -116,9 +116,10 @@ struct UwbEstimatorOptions {
     double tag_height, const UwbEstimatorOptions& options = {});
 
 /// Maximum-likelihood 2-D position from ranges with the tag height known (paper section 2.2): the
-/// linear guess, then Gauss–Newton on the 3-D range residuals, covariance σ²(JᵀJ)⁻¹. With 4 or more
-/// ranges, while the residual χ² test fails the range with the largest studentized residual is dropped.
-/// If the test still fails at the end the covariance is scaled by χ²/dof. Unusable ranges (non-finite,
+/// linear guess, then Gauss–Newton on the 3-D range residuals, covariance σ²(JᵀJ)⁻¹. While the residual
+/// χ² test (n − 2 dof) fails and 4 or more ranges remain, the range whose removal leaves the smallest
+/// residual after re-solving is dropped as an outlier. If the test still fails at the end the
+/// covariance is scaled by χ²/dof. Unusable ranges (non-finite,
 /// negative, unknown or non-finite anchor) are skipped; a non-finite tag height or a σ that is not
 /// positive leaves none usable. Never throws; the position is always finite.
 [[nodiscard]] UwbFix estimate_position(std::span<const Eigen::Vector3d> anchors,

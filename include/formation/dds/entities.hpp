@@ -1,0 +1,187 @@
+#pragma once
+// A thin C++ layer over the Cyclone DDS C API (dds/dds.h): owned entities, typed readers and writers
+// of the idlc-generated C types, ROS 2's QoS profiles, and a wait set. Nothing here knows about the
+// formation; the role loops in nodes.hpp use it.
+
+#include <dds/dds.h>
+
+#include <cstdint>
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+namespace formation::dds {
+
+/// A DDS call failed: "what (topic): Cyclone's reason".
+class DdsError : public std::runtime_error {
+ public:
+  DdsError(const std::string& what, dds_return_t code);
+};
+
+/// Owns one DDS entity; deleting it deletes its children (a participant its readers and writers).
+class Entity {
+ public:
+  Entity() = default;
+  /// Takes ownership of `handle`; a negative handle is an error code and throws DdsError(`what`).
+  Entity(dds_entity_t handle, const std::string& what);
+  ~Entity();
+  Entity(Entity&& other) noexcept : handle_(std::exchange(other.handle_, 0)) {}
+  Entity& operator=(Entity&& other) noexcept;
+  Entity(const Entity&) = delete;
+  Entity& operator=(const Entity&) = delete;
+
+  [[nodiscard]] dds_entity_t get() const noexcept { return handle_; }
+
+ private:
+  dds_entity_t handle_{0};
+};
+
+/// The QoS of ROS 2 (rmw_cyclonedds maps rmw's profiles to these), with XCDR1 as rmw_cyclonedds
+/// puts on the wire.
+enum class QosProfile {
+  ros_default,  ///< rmw_qos_profile_default: reliable, volatile, keep last 10
+  ros_clock,    ///< rclcpp::ClockQoS: best effort, volatile, keep last 1
+};
+
+[[nodiscard]] std::string to_string(QosProfile profile);
+
+/// One participant in a domain, and the topics its readers and writers use (created once per name).
+class Participant {
+ public:
+  explicit Participant(std::uint32_t domain);
+
+  [[nodiscard]] dds_entity_t get() const noexcept { return participant_.get(); }
+  [[nodiscard]] std::uint32_t domain() const noexcept { return domain_; }
+  /// The topic `name` of type `descriptor`, created on first use.
+  [[nodiscard]] dds_entity_t topic(const std::string& name, const dds_topic_descriptor_t* descriptor);
+
+ private:
+  std::uint32_t domain_;
+  Entity participant_;
+  std::map<std::string, Entity> topics_;
+};
+
+/// The idlc-generated descriptor of a C type; specialised for every message type in messages.hpp.
+template <typename T>
+struct Descriptor;
+
+/// A writer of T, on `topic` with `profile`.
+template <typename T>
+class Writer {
+ public:
+  Writer() = default;
+  Writer(Participant& participant, const std::string& topic, QosProfile profile);
+
+  /// Publishes one sample. False (and a counted error) when DDS refuses it; never throws.
+  bool write(const T& sample) noexcept;
+  /// Readers matched right now.
+  [[nodiscard]] std::uint32_t matched() const noexcept;
+  [[nodiscard]] const std::string& topic() const noexcept { return topic_; }
+  [[nodiscard]] std::uint64_t errors() const noexcept { return errors_; }
+
+ private:
+  Entity writer_;
+  std::string topic_;
+  std::uint64_t errors_{0};
+};
+
+/// A reader of T, on `topic` with `profile`, ignoring the participant's own writers (as ROS 2 does).
+template <typename T>
+class Reader {
+ public:
+  Reader() = default;
+  Reader(Participant& participant, const std::string& topic, QosProfile profile);
+
+  /// Takes every sample available and calls `on_sample(const T&)` for each one that carries data.
+  /// Returns how many it passed on.
+  template <typename F>
+  std::size_t take_each(F&& on_sample);
+  /// Writers matched right now.
+  [[nodiscard]] std::uint32_t matched() const noexcept;
+  /// A read condition that triggers while samples are available, for a WaitSet.
+  [[nodiscard]] dds_entity_t condition() const noexcept { return condition_.get(); }
+  [[nodiscard]] dds_entity_t get() const noexcept { return reader_.get(); }
+  [[nodiscard]] const std::string& topic() const noexcept { return topic_; }
+
+ private:
+  Entity reader_;
+  Entity condition_;
+  std::string topic_;
+};
+
+/// Blocks until one of the attached conditions triggers or a timeout passes.
+class WaitSet {
+ public:
+  explicit WaitSet(Participant& participant);
+  void attach(dds_entity_t condition);
+  /// Waits up to `seconds` (≥ 0). True when a condition triggered.
+  bool wait(double seconds);
+
+ private:
+  Entity waitset_;
+};
+
+// --- template definitions ---
+
+namespace detail {
+[[nodiscard]] dds_entity_t create_writer(Participant& participant, const std::string& topic,
+                                         const dds_topic_descriptor_t* descriptor, QosProfile profile);
+[[nodiscard]] dds_entity_t create_reader(Participant& participant, const std::string& topic,
+                                         const dds_topic_descriptor_t* descriptor, QosProfile profile);
+[[nodiscard]] std::uint32_t publication_matched(dds_entity_t writer) noexcept;
+[[nodiscard]] std::uint32_t subscription_matched(dds_entity_t reader) noexcept;
+}  // namespace detail
+
+template <typename T>
+Writer<T>::Writer(Participant& participant, const std::string& topic, QosProfile profile)
+    : writer_(detail::create_writer(participant, topic, Descriptor<T>::get(), profile), "dds_create_writer(" + topic + ")"),
+      topic_(topic) {}
+
+template <typename T>
+bool Writer<T>::write(const T& sample) noexcept {
+  if (dds_write(writer_.get(), &sample) < 0) {
+    ++errors_;
+    return false;
+  }
+  return true;
+}
+
+template <typename T>
+std::uint32_t Writer<T>::matched() const noexcept {
+  return detail::publication_matched(writer_.get());
+}
+
+template <typename T>
+Reader<T>::Reader(Participant& participant, const std::string& topic, QosProfile profile)
+    : reader_(detail::create_reader(participant, topic, Descriptor<T>::get(), profile), "dds_create_reader(" + topic + ")"),
+      condition_(dds_create_readcondition(reader_.get(), DDS_ANY_STATE), "dds_create_readcondition(" + topic + ")"),
+      topic_(topic) {}
+
+template <typename T>
+template <typename F>
+std::size_t Reader<T>::take_each(F&& on_sample) {
+  constexpr std::size_t kBatch = 16;
+  std::size_t passed = 0;
+  for (;;) {
+    void* samples[kBatch] = {nullptr};  // a null first pointer asks Cyclone for a loan
+    dds_sample_info_t infos[kBatch];
+    const dds_return_t taken = dds_take(reader_.get(), samples, infos, kBatch, kBatch);
+    if (taken <= 0) break;
+    for (dds_return_t i = 0; i < taken; ++i) {
+      if (!infos[i].valid_data) continue;
+      on_sample(*static_cast<const T*>(samples[i]));
+      ++passed;
+    }
+    static_cast<void>(dds_return_loan(reader_.get(), samples, taken));
+    if (static_cast<std::size_t>(taken) < kBatch) break;
+  }
+  return passed;
+}
+
+template <typename T>
+std::uint32_t Reader<T>::matched() const noexcept {
+  return detail::subscription_matched(reader_.get());
+}
+
+}  // namespace formation::dds

@@ -1,0 +1,315 @@
+// The software of one robot (robot_agent.hpp), driven directly: the extrapolation of a leader's
+// broadcast, the plausibility check on every message, the leader-lost failsafe and its recovery.
+
+#include "formation/robot_agent.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <vector>
+
+#include "formation/angles.hpp"
+#include "formation/kinematics.hpp"
+#include "formation/simulator.hpp"
+
+namespace formation {
+namespace {
+
+constexpr double kRoundoff = 1e-9;  // [m, rad] closed forms against the code, coordinates ~100 m
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// A short version of the paper's scenario (same headings, a third of the way), so that planning under
+// the sanitizers stays cheap.
+Scenario short_scenario() {
+  Scenario s;
+  s.leader.goal = {40.0, 10.0, deg_to_rad(30.0)};
+  return s;
+}
+
+// What the leader would broadcast if it were exactly on its plan.
+LeaderState planned_leader_state(const Plan& plan, double t) {
+  const ReferenceState r = plan.leader.state_at(t);
+  return {t, {r.x, r.y, r.heading}, r.v, r.omega, r.accel, plan.leader.motion_at(t).alpha};
+}
+
+// The exact arc of a unicycle with constant (v, ω) from `start` after τ.
+Eigen::Vector3d exact_arc(const Pose2& start, double v, double omega, double tau) {
+  const double heading = start.heading + omega * tau;
+  if (omega == 0.0) {
+    return {start.x + v * tau * std::cos(start.heading), start.y + v * tau * std::sin(start.heading), heading};
+  }
+  return {start.x + v / omega * (std::sin(heading) - std::sin(start.heading)),
+          start.y - v / omega * (std::cos(heading) - std::cos(start.heading)), heading};
+}
+
+TEST(Extrapolate, MatchesTheExactConstantSpeedAndTurnRateArc) {
+  const Pose2 start{12.0, -7.0, deg_to_rad(150.0)};
+  for (const double v : {1.0, 0.3, -0.5}) {
+    for (const double omega : {0.0, 1e-7, 0.2, -0.7, 2.0}) {
+      // From one control step to longer than the leader timeout, and several turns.
+      for (const double tau : {0.0, 0.01, 0.1, 0.5, 3.0, 20.0}) {
+        const LeaderState state{100.0, start, v, omega, 0.0, 0.0};
+        const FrameMotion frame = extrapolate(state, state.t + tau);
+        const Eigen::Vector3d expected = exact_arc(start, v, omega, tau);
+        const auto where = ::testing::Message() << "v " << v << " ω " << omega << " τ " << tau;
+        EXPECT_NEAR(frame.position.x(), expected.x(), kRoundoff) << where;
+        EXPECT_NEAR(frame.position.y(), expected.y(), kRoundoff) << where;
+        EXPECT_NEAR(wrap_angle(frame.heading - expected.z()), 0.0, kRoundoff) << where;
+        EXPECT_GT(frame.heading, -std::numbers::pi);
+        EXPECT_LE(frame.heading, std::numbers::pi);
+        EXPECT_NEAR(frame.omega, omega, kRoundoff) << where;
+        EXPECT_EQ(frame.alpha, 0.0);
+        // The frame moves along its heading at v and accelerates toward the centre, v·ω to the left.
+        const Eigen::Vector2d tangent(std::cos(expected.z()), std::sin(expected.z()));
+        const Eigen::Vector2d left(-tangent.y(), tangent.x());
+        EXPECT_NEAR((frame.velocity - v * tangent).norm(), 0.0, kRoundoff) << where;
+        EXPECT_NEAR((frame.acceleration - v * omega * left).norm(), 0.0, kRoundoff) << where;
+      }
+    }
+  }
+}
+
+TEST(Extrapolate, BeforeTheStateTimeItIsTheStateItself) {
+  const LeaderState state{5.0, {1.0, 2.0, 0.5}, 0.8, 0.1, 0.2, 0.01};
+  const FrameMotion frame = extrapolate(state, 4.0);
+  EXPECT_TRUE(frame.position == Eigen::Vector2d(1.0, 2.0));
+  EXPECT_EQ(frame.heading, 0.5);
+  EXPECT_EQ(frame.omega, 0.1);
+  EXPECT_NEAR((frame.velocity - 0.8 * Eigen::Vector2d(std::cos(0.5), std::sin(0.5))).norm(), 0.0, kRoundoff);
+}
+
+TEST(Extrapolate, ConstantAccelerationOnAStraightLineIsExact) {
+  const LeaderState state{0.0, {3.0, 4.0, -2.0}, 0.4, 0.0, 0.25, 0.0};
+  for (const double tau : {0.1, 1.0, 4.0}) {
+    const FrameMotion frame = extrapolate(state, tau);
+    const double distance = 0.4 * tau + 0.5 * 0.25 * tau * tau;
+    const Eigen::Vector2d direction(std::cos(-2.0), std::sin(-2.0));
+    EXPECT_NEAR((frame.position - (Eigen::Vector2d(3.0, 4.0) + distance * direction)).norm(), 0.0, kRoundoff);
+    EXPECT_NEAR((frame.velocity - (0.4 + 0.25 * tau) * direction).norm(), 0.0, kRoundoff);
+    EXPECT_NEAR((frame.acceleration - 0.25 * direction).norm(), 0.0, kRoundoff);
+  }
+}
+
+TEST(Extrapolate, OverOneBroadcastPeriodAgreesWithABruteForceIntegrator) {
+  // With α ≠ 0 there is no closed form; over the 0.1 s between broadcasts the extrapolation must agree
+  // with a fine integration of ẋ = v(t)·cos θ(t), ẏ = v(t)·sin θ(t) to a few micrometres.
+  constexpr double kPeriod = 0.1;           // [s] the default UWB rate
+  constexpr double kPeriodTolerance = 1e-5;  // [m]
+  const LeaderState state{0.0, {10.0, 20.0, 1.0}, 0.9, 0.15, -0.2, 0.05};
+  const auto speed = [&](double t) { return state.v + state.accel * t; };
+  const auto heading = [&](double t) { return state.pose.heading + state.omega * t + 0.5 * state.alpha * t * t; };
+  // Simpson's rule on 1000 intervals.
+  constexpr int kIntervals = 1000;
+  Eigen::Vector2d displacement = Eigen::Vector2d::Zero();
+  for (int i = 0; i <= kIntervals; ++i) {
+    const double t = kPeriod * i / kIntervals;
+    const double weight = (i == 0 || i == kIntervals) ? 1.0 : (i % 2 ? 4.0 : 2.0);
+    displacement += weight * speed(t) * Eigen::Vector2d(std::cos(heading(t)), std::sin(heading(t)));
+  }
+  displacement *= kPeriod / kIntervals / 3.0;
+  const FrameMotion frame = extrapolate(state, kPeriod);
+  EXPECT_NEAR((frame.position - (Eigen::Vector2d(10.0, 20.0) + displacement)).norm(), 0.0, kPeriodTolerance);
+  EXPECT_NEAR(frame.heading, heading(kPeriod), kRoundoff);
+  EXPECT_NEAR(frame.omega, state.omega + state.alpha * kPeriod, kRoundoff);
+  EXPECT_NEAR(frame.velocity.norm(), speed(kPeriod), kRoundoff);
+}
+
+TEST(Plausible, RejectsNonFiniteStaleAndImpossibleStates) {
+  const LeaderState good{2.0, {1.0, 2.0, 0.3}, 1.0, 0.2, 0.1, 0.0};
+  EXPECT_TRUE(plausible(good, 1.0, 5.0, 20.0));
+  EXPECT_TRUE(plausible(good, 2.0, 5.0, 20.0));  // a repeat of the latest time is not in the past
+  EXPECT_FALSE(plausible(good, 2.5, 5.0, 20.0));  // older than the latest
+  EXPECT_FALSE(plausible(good, 1.0, 0.5, 20.0));  // faster than max_speed
+  EXPECT_FALSE(plausible(good, 1.0, 5.0, 0.1));   // turning faster than max_omega
+  LeaderState reverse = good;
+  reverse.v = -6.0;
+  EXPECT_FALSE(plausible(reverse, 1.0, 5.0, 20.0));
+  for (int field = 0; field < 8; ++field) {
+    for (const double bad : {kNaN, std::numeric_limits<double>::infinity()}) {
+      LeaderState s = good;
+      double* targets[] = {&s.t, &s.pose.x, &s.pose.y, &s.pose.heading, &s.v, &s.omega, &s.accel, &s.alpha};
+      *targets[field] = bad;
+      EXPECT_FALSE(plausible(s, 1.0, 5.0, 20.0)) << "field " << field << " = " << bad;
+    }
+  }
+}
+
+TEST(RobotAgent, DropsAndCountsImplausibleLeaderStatesAndIgnoresThem) {
+  const Plan plan = make_plan(short_scenario());
+  const std::size_t left = plan.index_of("left");
+  const std::vector<Pose2> starts = initial_poses(plan);
+  RobotAgent clean(plan, left, starts[left]);
+  RobotAgent noisy(plan, left, starts[left]);
+  const double max_speed = 2.0 * plan.scenario.robot.max_wheel_speed;  // the receiver's documented allowance
+
+  std::size_t expected_drops = 0;
+  for (int k = 0; k <= 50; ++k) {
+    const double t = 0.1 * k;
+    const LeaderState state = planned_leader_state(plan, t);
+    ASSERT_TRUE(clean.on_leader_state(state));
+    ASSERT_TRUE(noisy.on_leader_state(state));
+    // Between the good messages, garbage: each must be refused and counted.
+    LeaderState nan_pose = state;
+    nan_pose.pose.x = kNaN;
+    LeaderState stale = state;
+    stale.t = t - 0.05;
+    LeaderState too_fast = state;
+    too_fast.v = 1.01 * max_speed;
+    LeaderState spinning = state;
+    spinning.omega = 1e3;
+    LeaderState nan_time = state;
+    nan_time.t = kNaN;
+    for (const LeaderState& bad : {nan_pose, stale, too_fast, spinning, nan_time}) {
+      EXPECT_FALSE(noisy.on_leader_state(bad)) << "t = " << t;
+      ++expected_drops;
+    }
+    EXPECT_EQ(noisy.dropped_messages(), expected_drops);
+    // The refused messages changed nothing: both agents command the same.
+    for (int j = 0; j < 10; ++j) {
+      const double now = t + 0.01 * j;
+      const AgentOutput a = clean.step(now);
+      const AgentOutput b = noisy.step(now);
+      ASSERT_EQ(a.command.v, b.command.v) << "t = " << now;
+      ASSERT_EQ(a.command.omega, b.command.omega) << "t = " << now;
+      ASSERT_EQ(a.reference.x, b.reference.x);
+      ASSERT_EQ(a.status, AgentStatus::tracking);
+    }
+  }
+  EXPECT_EQ(clean.dropped_messages(), 0u);
+  EXPECT_EQ(noisy.dropped_messages(), 51u * 5u);
+}
+
+TEST(RobotAgent, FollowerWaitsForItsLeaderWithoutMoving) {
+  const Plan plan = make_plan(short_scenario());
+  const std::size_t right = plan.index_of("right");
+  RobotAgent agent(plan, right, initial_poses(plan)[right]);
+  for (int k = 0; k < 20; ++k) {
+    const AgentOutput out = agent.step(0.01 * k);
+    EXPECT_EQ(out.status, AgentStatus::waiting_for_leader);
+    EXPECT_EQ(out.command.v, 0.0);
+    EXPECT_EQ(out.command.omega, 0.0);
+  }
+}
+
+TEST(RobotAgent, LeaderTracksThePlanThenHoldsAndBroadcastsItsEstimate) {
+  const Plan plan = make_plan(short_scenario());
+  const Pose2 start = initial_poses(plan)[0];
+  RobotAgent leader(plan, 0, start);
+  const AgentOutput first = leader.step(0.0);
+  EXPECT_EQ(first.status, AgentStatus::tracking);
+  EXPECT_EQ(first.reference.x, reference_at(plan, 0, 0.0).x);
+  // Its broadcast carries its estimate, not its plan.
+  leader.on_odometry({0.5, 0.5}, 1.0);  // 0.5 m straight ahead, as far as the robot can tell
+  const LeaderState said = leader.broadcast(1.0);
+  EXPECT_EQ(said.t, 1.0);
+  EXPECT_EQ(said.pose.x, leader.estimate().x);
+  EXPECT_EQ(said.pose.y, leader.estimate().y);
+  EXPECT_EQ(said.pose.heading, leader.estimate().heading);
+  EXPECT_NEAR(said.pose.x, start.x + 0.5 * std::cos(start.heading), kRoundoff);
+  EXPECT_EQ(said.v, first.reference.v);
+  const double end = plan.leader.duration();
+  const AgentOutput after = leader.step(end + 1.0);
+  EXPECT_EQ(after.status, AgentStatus::holding);
+  EXPECT_NEAR(after.reference.v, 0.0, 1e-12);
+}
+
+TEST(RobotAgent, FollowerWhoseLeaderFallsSilentBrakesWithinMaxDecelAndResumesOnAFreshState) {
+  const Plan plan = make_plan(short_scenario());
+  const Scenario& s = plan.scenario;
+  const std::size_t left = plan.index_of("left");
+  RobotAgent agent(plan, left, initial_poses(plan)[left]);
+  const double dt = s.sim.dt;
+  constexpr int kBroadcastEvery = 10;  // 10 Hz
+  constexpr int kSilentFrom = 1000;    // the leader's last state is at 10 s, at cruise speed
+  const double timeout = s.control.leader_timeout;
+  const double max_decel = s.control.max_decel;
+  // The agent drives a perfect robot: its encoders read the wheel speeds it commanded.
+  VelocityCommand previous;
+  std::vector<AgentOutput> outputs;
+  for (int k = 0; k <= 1500; ++k) {
+    const double t = k * dt;
+    if (k > 0) agent.on_odometry(wheel_speeds(previous.v, previous.omega, s.robot.wheel_base), dt);
+    if (k % kBroadcastEvery == 0 && k <= kSilentFrom) ASSERT_TRUE(agent.on_leader_state(planned_leader_state(plan, t)));
+    const AgentOutput out = agent.step(t);
+    outputs.push_back(out);
+    previous = out.command;
+    ASSERT_TRUE(std::isfinite(out.command.v) && std::isfinite(out.command.omega)) << "t = " << t;
+  }
+  const double last_state = kSilentFrom * dt;
+  // Tracking while the last state is fresh, and it was moving at cruise speed when the leader fell silent.
+  const double speed_at_loss = outputs[kSilentFrom].command.v;
+  EXPECT_GT(speed_at_loss, 0.5);
+  std::size_t first_lost = 0;
+  for (std::size_t k = 0; k < outputs.size(); ++k) {
+    const double t = static_cast<double>(k) * dt;
+    if (t - last_state < timeout - 1e-6) {
+      EXPECT_EQ(outputs[k].status, AgentStatus::tracking) << "t = " << t;
+    } else if (t - last_state > timeout + 1e-6) {
+      EXPECT_EQ(outputs[k].status, AgentStatus::leader_lost) << "t = " << t;
+      if (first_lost == 0) first_lost = k;
+    }
+  }
+  ASSERT_GT(first_lost, 0u);
+  // From the loss on: |v| never grows, falls by at most max_decel·dt a step, keeps the curvature, and
+  // reaches exactly 0 as soon as braking at max_decel allows.
+  const double braking_speed = std::abs(outputs[first_lost - 1].command.v);
+  const double curvature = outputs[first_lost - 1].command.omega / outputs[first_lost - 1].command.v;
+  std::size_t stopped = 0;
+  for (std::size_t k = first_lost; k < outputs.size(); ++k) {
+    const double before = std::abs(outputs[k - 1].command.v);
+    const double now = std::abs(outputs[k].command.v);
+    EXPECT_LE(now, before) << "k = " << k;
+    EXPECT_LE(before - now, max_decel * dt * (1.0 + 1e-9)) << "k = " << k;
+    if (now > 0.0) {
+      EXPECT_NEAR(outputs[k].command.omega / outputs[k].command.v, curvature, 1e-9) << "k = " << k;
+    } else {
+      EXPECT_EQ(outputs[k].command.omega, 0.0) << "k = " << k;
+      if (stopped == 0) stopped = k;
+    }
+  }
+  ASSERT_GT(stopped, 0u) << "never came to a stop";
+  const double braking_time = static_cast<double>(stopped - first_lost + 1) * dt;
+  EXPECT_NEAR(braking_time, braking_speed / max_decel, dt + 1e-9);
+
+  // A state older than the last one is refused; a fresh one resumes tracking toward the leader.
+  EXPECT_FALSE(agent.on_leader_state(planned_leader_state(plan, last_state - 1.0)));
+  EXPECT_EQ(agent.step(15.01).status, AgentStatus::leader_lost);
+  ASSERT_TRUE(agent.on_leader_state(planned_leader_state(plan, 15.02)));
+  const AgentOutput resumed = agent.step(15.02);
+  EXPECT_EQ(resumed.status, AgentStatus::tracking);
+  EXPECT_GT(resumed.command.v, 0.5);  // the reference is far ahead: drive after it
+  const WheelSpeeds wheels = wheel_speeds(resumed.command.v, resumed.command.omega, s.robot.wheel_base);
+  EXPECT_LE(std::max(std::abs(wheels.left), std::abs(wheels.right)), s.robot.max_wheel_speed + 1e-12);
+  // Its reference is the formation's place behind the fresh state, not the stale one.
+  const ReferenceState expected =
+      follower_reference(15.02, extrapolate(planned_leader_state(plan, 15.02), 15.02), plan.robots[left].offset,
+                         s.robot.wheel_base);
+  EXPECT_NEAR(resumed.reference.x, expected.x, kRoundoff);
+  EXPECT_NEAR(resumed.reference.y, expected.y, kRoundoff);
+}
+
+TEST(RobotAgent, FollowerReferenceIsItsOffsetBehindTheLastBroadcastExtrapolated) {
+  const Plan plan = make_plan(short_scenario());
+  const std::size_t right = plan.index_of("right");
+  RobotAgent agent(plan, right, initial_poses(plan)[right]);
+  // A leader state that is NOT on the plan: the follower must follow it anyway.
+  const LeaderState state{7.0, {3.0, -4.0, 0.9}, 0.8, 0.05, 0.0, 0.0};
+  ASSERT_TRUE(agent.on_leader_state(state));
+  for (const double t : {7.0, 7.05, 7.3}) {
+    const AgentOutput out = agent.step(t);
+    const FrameMotion frame = extrapolate(state, t);
+    const Eigen::Vector2d offset = plan.robots[right].offset;
+    const Eigen::Vector2d place = frame.position + Eigen::Rotation2Dd(frame.heading) * offset;
+    EXPECT_NEAR(out.reference.x, place.x(), kRoundoff) << "t = " << t;
+    EXPECT_NEAR(out.reference.y, place.y(), kRoundoff) << "t = " << t;
+    EXPECT_EQ(out.status, AgentStatus::tracking);
+  }
+}
+
+}  // namespace
+}  // namespace formation
