@@ -18,6 +18,9 @@
 #include "formation/run_summary.hpp"
 #include "formation/simulator.hpp"
 #include "formation/validation.hpp"
+#ifdef FORMATION_HAVE_DDS
+#include "formation/dds/cli.hpp"
+#endif
 
 namespace {
 
@@ -191,7 +194,13 @@ int main(int argc, char** argv) {
                 "Simulate a plan that breaks a wheel limit or the minimum separation");
   run->add_flag("--no-report", options.no_report, "Do not write DIR/report.html");
 
-  app.add_subcommand("scenario", "Print the default scenario as a commented YAML file to copy and edit.");
+  auto* scenario = app.add_subcommand("scenario", "Print the default scenario as a commented YAML file to copy and edit.");
+  bool markdown = false;
+  scenario->add_flag("--markdown", markdown, "Print the table of scenario keys (key, default, unit, meaning) in Markdown");
+
+#ifdef FORMATION_HAVE_DDS
+  const auto dds_commands = formation::dds::add_commands(app);  // `node` and `launch` (docs/dds.md)
+#endif
 
   try {
     app.parse(argc, argv);
@@ -199,9 +208,19 @@ int main(int argc, char** argv) {
     return app.exit(error);
   }
   try {
+#ifdef FORMATION_HAVE_DDS
+    if (dds_commands->parsed()) return dds_commands->run();
+#endif
     if (plan->parsed()) return plan_command(options);
     if (run->parsed()) return run_command(options);
-    std::cout << formation::io::default_scenario_yaml();
+    if (markdown) {
+      std::cout << "| key | default | unit | meaning |\n|---|---|---|---|\n";
+      for (const auto& key : formation::io::scenario_keys()) {
+        std::cout << "| `" << key.key << "` | `" << key.default_value << "` | " << key.unit << " | " << key.meaning << " |\n";
+      }
+    } else {
+      std::cout << formation::io::default_scenario_yaml();
+    }
     return 0;
   } catch (const formation::io::ScenarioError& error) {
     std::cerr << "error: " << error.what() << "\n";

@@ -95,7 +95,7 @@ bool RobotAgent::on_leader_state(const LeaderState& state) {
       open_loop_command_ = {step.norm() / dt, wrap_angle(heading - previous_desired_heading_) / dt};
       previous_desired_heading_ = heading;
     } else if (!previous_desired_) {
-      previous_desired_heading_ = state.pose.heading;
+      previous_desired_heading_ = last_reference_.heading;  // the robot's own start heading
     }
     previous_desired_ = desired;
     previous_desired_t_ = state.t;

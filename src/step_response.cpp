@@ -26,13 +26,16 @@ void validate_series(std::span<const double> t, std::span<const double> y, doubl
     throw ParameterError("step_metrics.t", std::to_string(t.size()) + " samples must be at least 2");
   }
   require_finite("step_metrics.target", target);
+  // Keys are only formatted for the sample that fails, so that the check stays cheap on long series.
+  const auto key = [](const char* series, std::size_t k) {
+    return std::string("step_metrics.") + series + "[" + std::to_string(k) + "]";
+  };
   for (std::size_t k = 0; k < t.size(); ++k) {
-    require_finite("step_metrics.t[" + std::to_string(k) + "]", t[k]);
-    require_finite("step_metrics.y[" + std::to_string(k) + "]", y[k]);
+    if (!std::isfinite(t[k])) require_finite(key("t", k), t[k]);
+    if (!std::isfinite(y[k])) require_finite(key("y", k), y[k]);
     if (k > 0 && !(t[k] > t[k - 1])) {
-      throw ParameterError("step_metrics.t[" + std::to_string(k) + "]",
-                           format_value(t[k]) + " must be greater than the previous sample (" +
-                               format_value(t[k - 1]) + ")");
+      throw ParameterError(key("t", k), format_value(t[k]) + " must be greater than the previous sample (" +
+                                            format_value(t[k - 1]) + ")");
     }
   }
 }

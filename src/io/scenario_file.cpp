@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cmath>
 #include <fstream>
 #include <functional>
 #include <map>
@@ -56,6 +57,9 @@ std::string number_text(double value) {
   if (text.find_first_of(".en") == std::string::npos) text += ".0";
   return text;
 }
+
+// Degrees rounded to 1e-9 so that 30° prints as 30 and not as the radian round trip's 29.999999999999996.
+std::string degrees_text(double radians) { return number_text(std::round(rad_to_deg(radians) * 1e9) / 1e9); }
 
 int line_of(const YAML::Node& node) { return node.Mark().line >= 0 ? node.Mark().line + 1 : 0; }
 
@@ -139,7 +143,7 @@ template <class Access>
 Field angle(std::string key, std::string meaning, Access access) {
   return {key, "deg", std::move(meaning),
           [key, access](const YAML::Node& node, Scenario& s, Reader& r) { access(s) = deg_to_rad(r.number(node, key)); },
-          [access](const Scenario& s) { Scenario copy = s; return number_text(rad_to_deg(access(copy))); }};
+          [access](const Scenario& s) { Scenario copy = s; return degrees_text(access(copy)); }};
 }
 
 template <class Enum, class Access>
@@ -281,7 +285,7 @@ const std::vector<Field>& fields() {
         },
         [](const Waypoint& w) {
           return "{x: " + number_text(w.x) + ", y: " + number_text(w.y) +
-                 (w.heading ? ", heading_deg: " + number_text(rad_to_deg(*w.heading)) : std::string()) + "}";
+                 (w.heading ? ", heading_deg: " + degrees_text(*w.heading) : std::string()) + "}";
         }));
     f.push_back(choice<TimeScaling>("leader.time_scaling", "auto: slow the leader where a robot would break a wheel limit",
                                     {{"none", TimeScaling::none}, {"auto", TimeScaling::automatic}},

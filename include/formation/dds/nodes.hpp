@@ -1,0 +1,78 @@
+#pragma once
+// The distributed runtime's processes. Each takes the same scenario and plans it itself.
+//
+//   world     simulates every robot's body, motors, encoders and UWB tag (World), publishes each step's
+//             measurements and the clock, applies the commands it receives, and records the run.
+//             On real robots it is replaced by the robots' own drivers.
+//   leader    the formation leader's software (RobotAgent): pose estimate, tracking of the plan,
+//             its state broadcast for its followers.
+//   follower  a follower's software (RobotAgent): its reference from its leader's state, tracking,
+//             the failsafe when the leader falls silent, and its own broadcast.
+//
+// Lock-step protocol (one step every sim.dt of simulated time):
+//   1. world → rt/<robot>/joint_states (every step), rt/<robot>/uwb/ranges (every ranging step),
+//      then rt/clock. Each message is stamped with the step's simulation time.
+//   2. A robot node answers a step once it has that step's encoders and, on a ranging step, its
+//      ranges and (followers) its leader's state of the same step: it publishes rt/<robot>/leader_state
+//      (ranging steps), rt/<robot>/cmd_vel, rt/<robot>/odom and last rt/<robot>/status.
+//   3. The world advances when every live node has answered, or when the reply timeout passes; a node
+//      that did not answer is not waited for again until it answers. A robot without a command for
+//      control.leader_timeout brakes to a stop within control.max_decel.
+// The order of the computations within a step is the single-process simulator's, so a distributed
+// run computes what `formation run` computes, whatever the wall-clock timing.
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <ostream>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "formation/plan.hpp"
+
+namespace formation::dds {
+
+enum class Role { world, leader, follower };
+
+[[nodiscard]] std::string to_string(Role role);
+[[nodiscard]] std::optional<Role> parse_role(std::string_view text);
+
+struct NodeOptions {
+  std::uint32_t domain{0};     ///< DDS domain id (ROS_DOMAIN_ID)
+  /// s of wall time a node waits for a message of the current step, per level of its leader chain;
+  /// the world waits (depth + 1) times this for every live node's answer.
+  double reply_timeout{0.5};
+  double rate{0.0};            ///< world: simulated s per wall s; 0 runs as fast as the nodes answer
+  double start_timeout{60.0};  ///< world: wall s to wait for every node before starting with those ready
+  std::filesystem::path out_dir;  ///< world: the run's files; empty writes none
+};
+
+/// SIGINT and SIGTERM set the stop flag that every loop checks (and are not fatal any more).
+void install_stop_handlers();
+[[nodiscard]] bool stop_requested() noexcept;
+void request_stop() noexcept;
+
+/// Exit codes of the node processes.
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailed = 1;       ///< the run could not complete (peers gone, DDS failure)
+inline constexpr int kExitStopped = 130;    ///< stopped by SIGINT or SIGTERM
+
+/// Runs the world until the run's end; writes the run's files to options.out_dir. Logs to `log`.
+int run_world(const Plan& plan, const NodeOptions& options, std::ostream& log);
+
+/// Runs robot `robot` of the plan in `role` (leader: the plan's first robot; follower: any other)
+/// until the world's last step.
+int run_robot(const Plan& plan, const std::string& robot, Role role, const NodeOptions& options, std::ostream& log);
+
+/// Hops from robot `robot` to the formation's leader along the chain of leaders (0 for the leader).
+[[nodiscard]] std::size_t leader_depth(const Plan& plan, std::size_t robot);
+/// The robots whose leader is robot `robot`.
+[[nodiscard]] std::vector<std::size_t> followers_of(const Plan& plan, std::size_t robot);
+/// The UWB rate as a whole number of steps, as the simulator schedules it.
+[[nodiscard]] std::size_t ranging_period(const Scenario& scenario);
+
+/// One line of a node's log: "<wall time> <text>", flushed.
+void log_line(std::ostream& log, const std::string& text);
+
+}  // namespace formation::dds

@@ -1,0 +1,140 @@
+#include "formation/dds/cli.hpp"
+
+#include <sys/prctl.h>
+#include <unistd.h>
+
+#include <csignal>
+#include <cstdlib>
+#include <iostream>
+
+#include "formation/dds/entities.hpp"
+#include "formation/dds/launch.hpp"
+#include "formation/dds/nodes.hpp"
+#include "formation/io/scenario_file.hpp"
+#include "formation/plan.hpp"
+#include "formation/validation.hpp"
+
+namespace formation::dds {
+
+namespace {
+
+/// Under `formation launch`, a node ends with its launcher (SIGTERM when the launcher dies).
+void follow_launcher() {
+  const char* launcher = std::getenv("FORMATION_LAUNCH_PID");
+  if (launcher == nullptr) return;
+  prctl(PR_SET_PDEATHSIG, SIGTERM);
+  if (std::to_string(getppid()) != launcher) request_stop();  // the launcher died before prctl
+}
+
+class DdsCommands final : public Commands {
+ public:
+  explicit DdsCommands(CLI::App& app) {
+    node_ = app.add_subcommand(
+        "node",
+        "Run one process of the distributed formation over DDS (ROS 2 topics and types):\n"
+        "  world     simulates every robot's body, motors, encoders and UWB ranges, publishes them,\n"
+        "            applies the commands it receives and writes the run's files (--out);\n"
+        "  leader    the formation leader's software: plans, estimates its pose, tracks the plan and\n"
+        "            publishes its state;\n"
+        "  follower  a follower's software: its reference from its leader's state, tracking, failsafe.\n"
+        "Every process takes the same scenario. See docs/dds.md for the topics.");
+    node_->add_option("role", role_, "world, leader or follower")
+        ->required()
+        ->check(CLI::IsMember({"world", "leader", "follower"}));
+    node_->add_option("scenario", scenario_file_, "Scenario YAML file (default: the built-in default scenario)")
+        ->check(CLI::ExistingFile);
+    node_->add_option("-r,--robot", robot_, "The robot this node runs (leader: default the formation's leader)");
+    add_common(node_);
+    node_->add_option("-o,--out", out_dir_, "world: output directory for the run's files (default: none)");
+    node_->add_option("--rate", rate_, "world: simulated seconds per wall second (0: as fast as the nodes answer)")
+        ->check(CLI::NonNegativeNumber)
+        ->capture_default_str();
+    node_->add_option("--start-timeout", start_timeout_, "world: s to wait for every node before starting")
+        ->check(CLI::PositiveNumber)
+        ->capture_default_str();
+
+    launch_ = app.add_subcommand(
+        "launch",
+        "Run the whole formation on this machine: the world and one process per robot, over Cyclone DDS\n"
+        "on the loopback interface (config/cyclonedds-loopback.xml unless CYCLONEDDS_URI is set).\n"
+        "Shows their progress, writes the files of `formation run` plus DIR/dds.json and DIR/logs/,\n"
+        "and stops every process on completion, on Ctrl-C, or when any of them dies.");
+    launch_->add_option("scenario", launch_options_.scenario_file,
+                        "Scenario YAML file (default: the built-in default scenario)")
+        ->check(CLI::ExistingFile);
+    launch_->add_option("-o,--out", launch_options_.out_dir, "Output directory")->capture_default_str();
+    launch_->add_option("--domain", launch_domain_, "DDS domain id (default: ROS_DOMAIN_ID, else 0)")
+        ->check(CLI::Range(0, 232));
+    launch_->add_option("--rate", launch_options_.rate, "Simulated seconds per wall second (0: as fast as possible)")
+        ->check(CLI::NonNegativeNumber)
+        ->capture_default_str();
+    launch_->add_option("--reply-timeout", launch_options_.reply_timeout,
+                        "s a process waits for a message of the current step, per level of the leader chain")
+        ->check(CLI::PositiveNumber)
+        ->capture_default_str();
+  }
+
+  [[nodiscard]] bool parsed() const override { return node_->parsed() || launch_->parsed(); }
+
+  int run() override {
+    try {
+      if (launch_->parsed()) {
+        if (launch_domain_ >= 0) launch_options_.domain = static_cast<std::uint32_t>(launch_domain_);
+        return launch(launch_options_, std::cout);
+      }
+      return run_node();
+    } catch (const io::ScenarioError& error) {
+      std::cerr << "error: " << error.what() << "\n";
+    } catch (const ParameterError& error) {
+      const std::string& file = launch_->parsed() ? launch_options_.scenario_file : scenario_file_;
+      std::cerr << "error: " << (file.empty() ? std::string("default scenario") : file) << ": " << error.what() << "\n";
+    } catch (const std::exception& error) {
+      std::cerr << "error: " << error.what() << "\n";
+    }
+    return kExitFailed;
+  }
+
+ private:
+  void add_common(CLI::App* command) {
+    command->add_option("--domain", domain_, "DDS domain id (default: ROS_DOMAIN_ID, else 0)")->check(CLI::Range(0, 232));
+    command->add_option("--reply-timeout", options_.reply_timeout,
+                        "s to wait for a message of the current step, per level of the leader chain")
+        ->check(CLI::PositiveNumber)
+        ->capture_default_str();
+  }
+
+  int run_node() {
+    install_stop_handlers();
+    follow_launcher();
+    const Scenario scenario = scenario_file_.empty() ? Scenario{} : io::load_scenario(scenario_file_);
+    const Plan plan = make_plan(scenario);
+    options_.domain = domain_ >= 0 ? static_cast<std::uint32_t>(domain_) : default_domain();
+    options_.rate = rate_;
+    options_.start_timeout = start_timeout_;
+    options_.out_dir = out_dir_;
+    const Role role = *parse_role(role_);
+    if (role == Role::world) return run_world(plan, options_, std::cout);
+    const std::string robot = robot_.empty() && role == Role::leader ? plan.robots.front().name : robot_;
+    if (robot.empty()) throw ParameterError("--robot", "a follower node needs the name of its robot");
+    return run_robot(plan, robot, role, options_, std::cout);
+  }
+
+  CLI::App* node_{nullptr};
+  CLI::App* launch_{nullptr};
+  std::string role_;
+  std::string scenario_file_;
+  std::string robot_;
+  std::filesystem::path out_dir_;
+  int domain_{-1};
+  double rate_{0.0};
+  double start_timeout_{60.0};
+  NodeOptions options_;
+  LaunchOptions launch_options_;
+  int launch_domain_{-1};
+};
+
+}  // namespace
+
+std::unique_ptr<Commands> add_commands(CLI::App& app) { return std::make_unique<DdsCommands>(app); }
+
+}  // namespace formation::dds

@@ -1,0 +1,85 @@
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <ctime>
+
+#include "formation/dds/nodes.hpp"
+
+namespace formation::dds {
+
+namespace {
+
+volatile std::sig_atomic_t g_stop = 0;
+
+extern "C" void on_stop_signal(int /*signal*/) { g_stop = 1; }
+
+}  // namespace
+
+std::string to_string(Role role) {
+  switch (role) {
+    case Role::world: return "world";
+    case Role::leader: return "leader";
+    case Role::follower: return "follower";
+  }
+  return "unknown";
+}
+
+std::optional<Role> parse_role(std::string_view text) {
+  if (text == "world") return Role::world;
+  if (text == "leader") return Role::leader;
+  if (text == "follower") return Role::follower;
+  return std::nullopt;
+}
+
+void install_stop_handlers() {
+  struct sigaction action {};
+  action.sa_handler = on_stop_signal;
+  sigemptyset(&action.sa_mask);
+  action.sa_flags = 0;
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+}
+
+bool stop_requested() noexcept { return g_stop != 0; }
+
+void request_stop() noexcept { g_stop = 1; }
+
+std::size_t leader_depth(const Plan& plan, std::size_t robot) {
+  std::size_t depth = 0;
+  // Plan validation rules out cycles; the bound only guards against a malformed plan.
+  while (robot != 0 && depth <= plan.robots.size()) {
+    robot = plan.index_of(plan.robots.at(robot).leader);
+    ++depth;
+  }
+  return depth;
+}
+
+std::vector<std::size_t> followers_of(const Plan& plan, std::size_t robot) {
+  std::vector<std::size_t> followers;
+  for (std::size_t i = 1; i < plan.robots.size(); ++i) {
+    if (plan.index_of(plan.robots[i].leader) == robot) followers.push_back(i);
+  }
+  return followers;
+}
+
+std::size_t ranging_period(const Scenario& scenario) {
+  return std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(1.0 / (scenario.uwb.rate * scenario.sim.dt))));
+}
+
+void log_line(std::ostream& log, const std::string& text) {
+  const auto now = std::chrono::system_clock::now();
+  const std::time_t seconds = std::chrono::system_clock::to_time_t(now);
+  const auto millis =
+      std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()).count() % 1000;
+  std::tm local{};
+  localtime_r(&seconds, &local);
+  char stamp[32];
+  std::snprintf(stamp, sizeof stamp, "%02d:%02d:%02d.%03d", local.tm_hour, local.tm_min, local.tm_sec,
+                static_cast<int>(millis));
+  log << stamp << " " << text << std::endl;
+}
+
+}  // namespace formation::dds

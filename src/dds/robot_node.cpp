@@ -1,0 +1,395 @@
+// A robot's process (leader or follower): the RobotAgent on the measurements the world publishes and
+// the state its leader broadcasts, answering every step of the world's clock.
+
+#include <chrono>
+#include <map>
+#include <memory>
+#include <sstream>
+
+#include "formation/dds/entities.hpp"
+#include "formation/dds/messages.hpp"
+#include "formation/dds/nodes.hpp"
+#include "formation/io/plan_output.hpp"
+#include "formation/robot_agent.hpp"
+#include "formation/simulator.hpp"
+#include "formation/validation.hpp"
+
+namespace formation::dds {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+std::string format_time(double t) {
+  std::ostringstream out;
+  out.setf(std::ios::fixed);
+  out.precision(2);
+  out << t;
+  return out.str();
+}
+
+/// A robot that starts while the run is under way does not know where it is: it takes its position
+/// from its first UWB fix and its heading from its plan, so its filter starts with wider uncertainty.
+Scenario rejoin_scenario(const Scenario& scenario) {
+  Scenario widened = scenario;
+  widened.ekf.initial_position_std = std::max(widened.ekf.initial_position_std, 0.5);
+  widened.ekf.initial_heading_std = std::max(widened.ekf.initial_heading_std, 0.5);
+  return widened;
+}
+
+class RobotNode {
+ public:
+  RobotNode(const Plan& plan, std::size_t index, const NodeOptions& options, std::ostream& log)
+      : plan_(plan),
+        rejoin_plan_(make_plan(rejoin_scenario(plan.scenario))),
+        index_(index),
+        name_(plan.robots.at(index).name),
+        leader_(plan.robots.at(index).leader),
+        depth_(leader_depth(plan, index)),
+        followers_(followers_of(plan, index).size()),
+        options_(options),
+        log_(log),
+        times_(sample_times(run_duration(plan), plan.scenario.sim.dt), plan.scenario.sim.dt),
+        period_(ranging_period(plan.scenario)),
+        participant_(options.domain),
+        joints_(participant_, topic_name(name_, RobotTopic::joint_states), QosProfile::ros_default),
+        uwb_(participant_, topic_name(name_, RobotTopic::uwb_ranges), QosProfile::ros_default),
+        cmd_(participant_, topic_name(name_, RobotTopic::cmd_vel), QosProfile::ros_default),
+        odom_(participant_, topic_name(name_, RobotTopic::odom), QosProfile::ros_default),
+        status_(participant_, topic_name(name_, RobotTopic::status), QosProfile::ros_default),
+        state_out_(participant_, topic_name(name_, RobotTopic::leader_state), QosProfile::ros_default),
+        waitset_(participant_) {
+    waitset_.attach(joints_.condition());
+    waitset_.attach(uwb_.condition());
+    if (!leader_.empty()) {
+      leader_in_.emplace(participant_, topic_name(leader_, RobotTopic::leader_state), QosProfile::ros_default);
+      waitset_.attach(leader_in_->condition());
+    }
+  }
+
+  int run() {
+    info("started: robot " + name_ + (leader_.empty() ? " (formation leader)" : ", follows " + leader_) +
+         ", domain " + std::to_string(options_.domain) + ", " + std::to_string(times_.size()) + " steps");
+    if (!wait_for_first_step()) return finish(kExitStopped);
+    while (!stop_requested()) {
+      poll();
+      watch_peers();
+      if (world_gone_) {
+        info("the world's publishers are gone before the end of the run: exiting");
+        return finish(kExitFailed);
+      }
+      if (joint_buffer_.empty() || (last_step_ && joint_buffer_.rbegin()->first <= *last_step_)) {
+        static_cast<void>(waitset_.wait(0.1));
+        continue;
+      }
+      const std::size_t latest = joint_buffer_.rbegin()->first;
+      wait_for_step_inputs(latest);
+      for (auto it = joint_buffer_.begin(); it != joint_buffer_.end() && it->first <= latest; ++it) {
+        if (last_step_ && it->first <= *last_step_) continue;
+        process_step(it->first, it->first == latest);
+      }
+      joint_buffer_.erase(joint_buffer_.begin(), joint_buffer_.upper_bound(latest));
+      uwb_buffer_.erase(uwb_buffer_.begin(), uwb_buffer_.upper_bound(latest));
+      if (latest + 1 == times_.size()) {
+        info("answered the run's last step (t = " + format_time(times_.at(latest)) + " s)");
+        return finish(kExitOk);
+      }
+    }
+    return finish(kExitStopped);
+  }
+
+ private:
+  void info(const std::string& text) { log_line(log_, name_ + ": " + text); }
+
+  /// Connected in both directions to the world (and to the leader and the followers): then READY.
+  [[nodiscard]] std::string missing_connections() const {
+    std::string missing;
+    const auto need = [&missing](bool ok, const std::string& what) {
+      if (!ok) missing += (missing.empty() ? "" : ", ") + what;
+    };
+    need(joints_.matched() > 0, "world on " + joints_.topic());
+    need(uwb_.matched() > 0, "world on " + uwb_.topic());
+    need(cmd_.matched() > 0 && odom_.matched() > 0 && status_.matched() > 0, "world reading this robot's topics");
+    if (leader_in_) need(leader_in_->matched() > 0, leader_ + " on " + leader_in_->topic());
+    need(state_out_.matched() >= followers_, std::to_string(followers_) + " followers on " + state_out_.topic());
+    return missing;
+  }
+
+  bool wait_for_first_step() {
+    const Clock::time_point start = Clock::now();
+    Clock::time_point last_ready{};
+    double next_report = 5.0;
+    bool announced = false;
+    while (!stop_requested()) {
+      poll();
+      if (!joint_buffer_.empty()) return true;
+      const std::string missing = missing_connections();
+      if (missing.empty()) {
+        if (!announced) info("connected; ready");
+        announced = true;
+        if (Clock::now() - last_ready > std::chrono::milliseconds(100)) {
+          NodeStatus ready;
+          static_cast<void>(status_.write(make_status(0.0, ready)));
+          last_ready = Clock::now();
+        }
+      } else if (seconds_since(start) > next_report) {
+        info("waiting for " + missing);
+        next_report += 5.0;
+      }
+      static_cast<void>(waitset_.wait(0.05));
+    }
+    return false;
+  }
+
+  /// Takes every message received and files the valid ones by step; drops and counts the others.
+  void poll() {
+    const double wheel_radius = plan_.scenario.motor.nominal.wheel_radius;
+    const double max_wheel = plan_.scenario.robot.max_wheel_speed;
+    joints_.take_each([&](const JointStateMsg& msg) {
+      const auto checked = check_joint_state(msg, wheel_radius, max_wheel);
+      if (!checked.ok()) return drop(joints_.topic(), checked.reason);
+      const std::optional<std::size_t> step = times_.index_of(checked.value.t);
+      if (!step) return drop(joints_.topic(), DropReason::malformed);
+      if (last_step_ && *step <= *last_step_) return drop(joints_.topic(), DropReason::stale);
+      joint_buffer_[*step] = checked.value.value;
+      last_world_message_ = Clock::now();
+      latest_world_step_ = std::max(latest_world_step_.value_or(0), *step);
+    });
+    uwb_.take_each([&](const UwbRangesMsg& msg) {
+      const auto checked = check_uwb_ranges(msg, plan_.scenario.uwb.anchors.size(), plan_.scenario.uwb.max_range);
+      if (!checked.ok()) return drop(uwb_.topic(), checked.reason);
+      const std::optional<std::size_t> step = times_.index_of(checked.value.t);
+      if (!step) return drop(uwb_.topic(), DropReason::malformed);
+      if (last_step_ && *step <= *last_step_) return drop(uwb_.topic(), DropReason::stale);
+      uwb_buffer_[*step] = checked.value.value;
+    });
+    if (leader_in_) {
+      leader_in_->take_each([&](const LeaderStateMsg& msg) {
+        const auto checked = check_leader_state(msg);
+        if (!checked.ok()) return drop(leader_in_->topic(), checked.reason);
+        // Not ahead of the world's clock by more than a step (the world may be one step on).
+        const double now = latest_world_step_ ? times_.at(*latest_world_step_) : 0.0;
+        if (checked.value.t > now + 1.5 * times_.dt()) return drop(leader_in_->topic(), DropReason::future);
+        leader_buffer_.emplace(checked.value.t, checked.value);
+        if (!wait_for_leader_) {
+          info("state from " + leader_ + " again (t = " + format_time(checked.value.t) + " s)");
+          wait_for_leader_ = true;
+        }
+      });
+    }
+  }
+
+  void drop(const std::string& topic, DropReason reason) {
+    dropped_.record(reason);
+    auto& count = drops_by_topic_[topic + " (" + to_string(reason) + ")"];
+    if (count++ == 0) info("dropped a message on " + topic + ": " + to_string(reason) + " (counting further ones)");
+  }
+
+  [[nodiscard]] bool ranging(std::size_t step) const noexcept { return step % period_ == 0; }
+
+  /// A broadcast of the leader for the step's time is buffered.
+  [[nodiscard]] bool have_leader_state(std::size_t step) const {
+    const double t = times_.at(step);
+    const auto found = leader_buffer_.lower_bound(t - 0.25 * times_.dt());
+    return found != leader_buffer_.end() && found->first <= t + 0.25 * times_.dt();
+  }
+
+  /// Waits (bounded) for the ranges and the leader's state of a ranging step.
+  void wait_for_step_inputs(std::size_t step) {
+    if (!ranging(step)) return;
+    const double t = times_.at(step);
+    if (!uwb_buffer_.contains(step) && !wait_until([&] { return uwb_buffer_.contains(step); }, options_.reply_timeout)) {
+      info("no UWB ranges for t = " + format_time(t) + " s within " + format_time(options_.reply_timeout) + " s");
+    }
+    if (!leader_in_ || !wait_for_leader_ || have_leader_state(step)) return;
+    const double timeout = options_.reply_timeout * static_cast<double>(std::max<std::size_t>(1, depth_));
+    if (!wait_until([&] { return have_leader_state(step); }, timeout)) {
+      info("no state from " + leader_ + " for t = " + format_time(t) + " s within " + format_time(timeout) +
+           " s: going on without waiting for it until it is heard again");
+      wait_for_leader_ = false;
+    }
+  }
+
+  template <typename Predicate>
+  bool wait_until(Predicate&& done, double timeout) {
+    const Clock::time_point start = Clock::now();
+    while (!stop_requested()) {
+      poll();
+      if (done()) return true;
+      const double left = timeout - seconds_since(start);
+      if (left <= 0.0) return false;
+      static_cast<void>(waitset_.wait(std::min(left, 0.05)));
+    }
+    return false;
+  }
+
+  /// One step of the agent; `answer` publishes its outputs (the latest step only, when catching up).
+  void process_step(std::size_t step, bool answer) {
+    const double t = times_.at(step);
+    const auto ranges = uwb_buffer_.find(step);
+    const bool have_ranges = ranging(step) && ranges != uwb_buffer_.end();
+    if (!agent_) {
+      if (step == 0) {
+        agent_.emplace(plan_, index_, initial_poses(plan_).at(index_));
+      } else {
+        // Joining a run under way (a restart): wait for a UWB fix to know where the robot is.
+        if (!have_ranges) return;
+        const UwbParams& uwb = plan_.scenario.uwb;
+        const UwbFix fix = estimate_position(uwb.anchors, ranges->second, uwb.tag_height, uwb.range_noise_std);
+        if (fix.status != UwbStatus::ok) return;
+        const double heading = reference_at(plan_, index_, t).heading;
+        agent_.emplace(rejoin_plan_, index_, Pose2{fix.position.x(), fix.position.y(), heading});
+        info("joined the run at t = " + format_time(t) + " s: position (" + format_time(fix.position.x()) + ", " +
+             format_time(fix.position.y()) + ") from UWB, heading from the plan");
+      }
+    } else if (last_step_time_ && *last_step_time_ < t) {
+      agent_->on_odometry(joint_buffer_.at(step), t - *last_step_time_);
+    }
+    const WheelSpeeds wheels = joint_buffer_.at(step);
+    if (have_ranges) static_cast<void>(agent_->on_ranges(ranges->second));
+    // The leader's broadcasts up to this step, in time order; RobotAgent drops the implausible ones.
+    const auto until = leader_buffer_.upper_bound(t + 0.25 * times_.dt());
+    for (auto it = leader_buffer_.begin(); it != until; ++it) static_cast<void>(agent_->on_leader_state(it->second));
+    leader_buffer_.erase(leader_buffer_.begin(), until);
+
+    const AgentOutput output = agent_->step(t);
+    last_step_ = step;
+    last_step_time_ = t;
+    report_status_change(output.status, t);
+    if (ranging(step)) static_cast<void>(state_out_.write(make_leader_state(agent_->broadcast(t))));
+    if (!answer) return;
+    static_cast<void>(cmd_.write(make_twist(output.command)));
+    const Eigen::Vector2d body = body_velocity(wheels, plan_.scenario.robot.wheel_base);
+    static_cast<void>(odom_.write(make_odometry(t, name_, agent_->estimate(), body, odom_buffer_)));
+    NodeStatus status;
+    status.code = to_status_code(output.status);
+    status.status = output.status;
+    status.command = output.command;
+    status.dropped_messages = static_cast<std::uint32_t>(dropped_total());
+    static_cast<void>(status_.write(make_status(t, status)));
+  }
+
+  [[nodiscard]] std::uint64_t dropped_total() const {
+    return dropped_.total() + (agent_ ? agent_->dropped_messages() : 0);
+  }
+
+  void report_status_change(AgentStatus status, double t) {
+    if (last_status_ && *last_status_ == status) return;
+    if (status == AgentStatus::leader_lost) {
+      info("no state from " + leader_ + " for more than " + format_time(plan_.scenario.control.leader_timeout) +
+           " s (t = " + format_time(t) + " s): braking to a stop within " +
+           format_time(plan_.scenario.control.max_decel) + " m/s^2 and holding");
+    } else if (last_status_ == AgentStatus::leader_lost && status == AgentStatus::tracking) {
+      info(leader_ + " is back (t = " + format_time(t) + " s): rejoining the formation");
+    } else if (status == AgentStatus::holding) {
+      info("the plan is over (t = " + format_time(t) + " s): holding at the goal");
+    }
+    last_status_ = status;
+  }
+
+  /// Logs what DDS discovery says about the peers this node needs.
+  void watch_peers() {
+    const std::uint32_t world = joints_.matched();
+    if (world == 0 && world_matched_ > 0) {
+      info("lost the world (no publisher on " + joints_.topic() + " any more)");
+      world_lost_at_ = Clock::now();
+    } else if (world > 0 && world_matched_ == 0 && world_lost_at_) {
+      info("the world is back on " + joints_.topic());
+      world_lost_at_.reset();
+    }
+    world_matched_ = world;
+    if (world_lost_at_ && seconds_since(*world_lost_at_) > 2.0) world_gone_ = true;
+    if (leader_in_) {
+      const std::uint32_t leader = leader_in_->matched();
+      if (leader == 0 && leader_matched_ > 0) info("lost " + leader_ + " (no publisher on " + leader_in_->topic() + ")");
+      if (leader > 0 && leader_matched_ == 0 && leader_seen_) info(leader_ + " is back on " + leader_in_->topic());
+      if (leader > 0) leader_seen_ = true;
+      leader_matched_ = leader;
+    }
+    if (last_world_message_ && seconds_since(*last_world_message_) > 3.0 && !silence_reported_) {
+      info("nothing from the world for 3 s (last step t = " +
+           format_time(last_step_time_.value_or(0.0)) + " s)");
+      silence_reported_ = true;
+    } else if (last_world_message_ && seconds_since(*last_world_message_) < 1.0) {
+      silence_reported_ = false;
+    }
+  }
+
+  int finish(int code) {
+    std::string detail;
+    for (const auto& [what, count] : drops_by_topic_) detail += ", " + std::to_string(count) + " on " + what;
+    info("dropped " + std::to_string(dropped_total()) + " messages" +
+         (agent_ ? " (" + std::to_string(agent_->dropped_messages()) + " implausible leader states)" : std::string()) +
+         detail);
+    return code;
+  }
+
+  const Plan& plan_;
+  const Plan rejoin_plan_;
+  std::size_t index_;
+  std::string name_;
+  std::string leader_;
+  std::size_t depth_;
+  std::size_t followers_;
+  NodeOptions options_;
+  std::ostream& log_;
+  StepTimes times_;
+  std::size_t period_;
+
+  Participant participant_;
+  Reader<JointStateMsg> joints_;
+  Reader<UwbRangesMsg> uwb_;
+  std::optional<Reader<LeaderStateMsg>> leader_in_;
+  Writer<TwistMsg> cmd_;
+  Writer<OdometryMsg> odom_;
+  Writer<RobotStatusMsg> status_;
+  Writer<LeaderStateMsg> state_out_;
+  WaitSet waitset_;
+  OdometryBuffer odom_buffer_;
+
+  std::optional<RobotAgent> agent_;
+  std::map<std::size_t, WheelSpeeds> joint_buffer_;
+  std::map<std::size_t, std::vector<RangeMeasurement>> uwb_buffer_;
+  std::multimap<double, LeaderState> leader_buffer_;
+  std::optional<std::size_t> last_step_;
+  std::optional<double> last_step_time_;
+  std::optional<std::size_t> latest_world_step_;
+  std::optional<AgentStatus> last_status_;
+  bool wait_for_leader_{true};
+
+  DropCounters dropped_;
+  std::map<std::string, std::uint64_t> drops_by_topic_;
+  std::uint32_t world_matched_{0};
+  std::uint32_t leader_matched_{0};
+  bool leader_seen_{false};
+  bool world_gone_{false};
+  bool silence_reported_{false};
+  std::optional<Clock::time_point> world_lost_at_;
+  std::optional<Clock::time_point> last_world_message_;
+};
+
+}  // namespace
+
+int run_robot(const Plan& plan, const std::string& robot, Role role, const NodeOptions& options, std::ostream& log) {
+  require_ros_name(robot);
+  const std::size_t index = plan.index_of(robot);
+  if (index >= plan.robots.size()) {
+    std::string names;
+    for (const RobotPlan& r : plan.robots) names += (names.empty() ? "" : ", ") + r.name;
+    throw ParameterError("robot", "\"" + robot + "\" is not a robot of this scenario (robots: " + names + ")");
+  }
+  if (role == Role::leader && index != 0) {
+    throw ParameterError("robot", "\"" + robot + "\" is a follower; the formation's leader is \"" +
+                                      plan.robots.front().name + "\"");
+  }
+  if (role == Role::follower && index == 0) {
+    throw ParameterError("robot", "\"" + robot + "\" is the formation's leader: run it as `node leader`");
+  }
+  if (role == Role::world) throw ParameterError("role", "the world is not a robot");
+  RobotNode node(plan, index, options, log);
+  return node.run();
+}
+
+}  // namespace formation::dds

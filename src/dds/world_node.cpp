@@ -1,0 +1,450 @@
+// The world's process: every robot's body, motors, encoders and UWB tag (World), driven in lock-step
+// with the robot nodes, and the recorder of the run (the same SimResult as the single-process
+// simulator, so the same files and metrics).
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+#include <thread>
+
+#include "formation/dds/entities.hpp"
+#include "formation/dds/messages.hpp"
+#include "formation/dds/nodes.hpp"
+#include "formation/io/plan_output.hpp"
+#include "formation/io/run_output.hpp"
+#include "formation/run_summary.hpp"
+#include "formation/simulator.hpp"
+#include "formation/world.hpp"
+
+namespace formation::dds {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+std::string fixed(double value, int digits = 2) {
+  std::ostringstream out;
+  out.setf(std::ios::fixed);
+  out.precision(digits);
+  out << value;
+  return out.str();
+}
+
+bool same(const VelocityCommand& a, const VelocityCommand& b) { return a.v == b.v && a.omega == b.omega; }
+
+/// What the world knows about one robot's node.
+struct Link {
+  std::string name;
+  std::size_t depth{0};
+  Writer<JointStateMsg> joints;
+  Writer<UwbRangesMsg> uwb;
+  Reader<TwistMsg> cmd;
+  Reader<OdometryMsg> odom;
+  Reader<RobotStatusMsg> status;
+  JointStateBuffer joint_buffer;
+  UwbRangesBuffer uwb_buffer;
+
+  bool ready{false};  ///< said READY before the run started
+  bool live{false};   ///< answered recently: the world waits for its answers
+  std::optional<std::size_t> status_step;  ///< the last step it answered
+  std::optional<std::size_t> odom_step;
+  NodeStatus last_status;
+  std::vector<VelocityCommand> fresh_commands;  ///< received on cmd_vel since the last step
+  VelocityCommand applied;
+  double last_command_time{0.0};
+  bool braking{false};  ///< no command for the timeout: the driver brakes to a stop
+  Pose2 estimate;
+  DropCounters dropped;  ///< messages from this robot's topics that the world dropped
+  std::uint64_t answers{0};
+  std::uint64_t missed{0};
+  std::uint32_t status_matched{0};
+
+  [[nodiscard]] bool answered(std::size_t step) const {
+    if (status_step != step || odom_step != step) return false;
+    for (const VelocityCommand& command : fresh_commands) {
+      if (same(command, last_status.command)) return true;
+    }
+    return false;
+  }
+};
+
+class WorldNode {
+ public:
+  WorldNode(const Plan& plan, const NodeOptions& options, std::ostream& log)
+      : plan_(plan),
+        options_(options),
+        log_(log),
+        starts_(initial_poses(plan)),
+        names_(robot_names(plan)),
+        world_(plan.scenario, names_, starts_),
+        times_(sample_times(run_duration(plan), plan.scenario.sim.dt), plan.scenario.sim.dt),
+        period_(ranging_period(plan.scenario)),
+        participant_(options.domain),
+        clock_(participant_, std::string(kClockTopic), QosProfile::ros_clock),
+        waitset_(participant_) {
+    links_.reserve(names_.size());
+    for (std::size_t i = 0; i < names_.size(); ++i) {
+      const std::string& name = names_[i];
+      Link link{name,
+                leader_depth(plan, i),
+                Writer<JointStateMsg>(participant_, topic_name(name, RobotTopic::joint_states), QosProfile::ros_default),
+                Writer<UwbRangesMsg>(participant_, topic_name(name, RobotTopic::uwb_ranges), QosProfile::ros_default),
+                Reader<TwistMsg>(participant_, topic_name(name, RobotTopic::cmd_vel), QosProfile::ros_default),
+                Reader<OdometryMsg>(participant_, topic_name(name, RobotTopic::odom), QosProfile::ros_default),
+                Reader<RobotStatusMsg>(participant_, topic_name(name, RobotTopic::status), QosProfile::ros_default)};
+      link.estimate = starts_[i];
+      link.last_status.status = i == 0 ? AgentStatus::tracking : AgentStatus::waiting_for_leader;
+      links_.push_back(std::move(link));
+    }
+    for (const Link& link : links_) {
+      waitset_.attach(link.cmd.condition());
+      waitset_.attach(link.odom.condition());
+      waitset_.attach(link.status.condition());
+    }
+  }
+
+  int run() {
+    info("started: " + std::to_string(links_.size()) + " robots, domain " + std::to_string(options_.domain) + ", " +
+         std::to_string(times_.size()) + " steps of " + fixed(times_.dt(), 3) + " s (" + fixed(times_.at(times_.size() - 1), 1) +
+         " s simulated)" + (options_.rate > 0.0 ? ", paced at " + fixed(options_.rate, 1) + "x real time" : ""));
+    if (!wait_for_nodes()) return finish_stopped();
+    SimResult result = start_result();
+    const Clock::time_point start = Clock::now();
+    const std::size_t progress_every = std::max<std::size_t>(1, times_.size() / 20);
+    for (std::size_t k = 0; k < times_.size(); ++k) {
+      const double t = times_.at(k);
+      if (options_.rate > 0.0) {
+        std::this_thread::sleep_until(start + std::chrono::duration_cast<Clock::duration>(
+                                                  std::chrono::duration<double>(t / options_.rate)));
+      }
+      std::vector<std::vector<RangeMeasurement>> ranges = publish_measurements(k);
+      if (!collect_answers(k)) return finish_stopped();
+      apply_commands(k);
+      record(k, ranges, result);
+      if (k + 1 < times_.size()) world_.step(t);
+      if (k % progress_every == 0 || k + 1 == times_.size()) {
+        const double elapsed = seconds_since(start);
+        info("progress: t = " + fixed(t, 1) + " / " + fixed(times_.at(times_.size() - 1), 1) + " s (" +
+             std::to_string(static_cast<int>(std::lround(100.0 * static_cast<double>(k + 1) /
+                                                         static_cast<double>(times_.size())))) +
+             "%), " + fixed(elapsed > 0.0 ? t / elapsed : 0.0, 1) + "x real time");
+      }
+    }
+    wall_time_ = seconds_since(start);
+    return finish(result);
+  }
+
+ private:
+  static std::vector<std::string> robot_names(const Plan& plan) {
+    std::vector<std::string> names;
+    for (const RobotPlan& robot : plan.robots) {
+      require_ros_name(robot.name);
+      names.push_back(robot.name);
+    }
+    return names;
+  }
+
+  void info(const std::string& text) { log_line(log_, "world: " + text); }
+
+  void event(double t, const std::string& robot, const std::string& what, const std::string& text) {
+    events_.push_back({{"t", t}, {"robot", robot}, {"event", what}});
+    info(robot + ": " + text);
+  }
+
+  bool writers_matched(const Link& link) const {
+    return link.joints.matched() > 0 && link.uwb.matched() > 0 && link.cmd.matched() > 0 && link.odom.matched() > 0 &&
+           link.status.matched() > 0;
+  }
+
+  /// Waits for every node's READY (and for the world's own endpoints to see it), at most start_timeout.
+  bool wait_for_nodes() {
+    const Clock::time_point start = Clock::now();
+    double next_report = 5.0;
+    while (!stop_requested()) {
+      poll(std::nullopt);
+      std::string missing;
+      for (const Link& link : links_) {
+        if (!(link.ready && writers_matched(link))) missing += (missing.empty() ? "" : ", ") + link.name;
+      }
+      if (missing.empty()) {
+        info("every robot's node is ready");
+        for (Link& link : links_) link.live = true;
+        return true;
+      }
+      const double waited = seconds_since(start);
+      if (waited > options_.start_timeout) {
+        info("starting without " + missing + " (not ready after " + fixed(options_.start_timeout, 0) +
+             " s): they get no command until their nodes answer");
+        for (Link& link : links_) link.live = link.ready && writers_matched(link);
+        return true;
+      }
+      if (waited > next_report) {
+        info("waiting for the nodes of " + missing);
+        next_report += 5.0;
+      }
+      static_cast<void>(waitset_.wait(0.05));
+    }
+    return false;
+  }
+
+  SimResult start_result() const {
+    SimResult result;
+    result.times.reserve(times_.size());
+    for (std::size_t k = 0; k < times_.size(); ++k) result.times.push_back(times_.at(k));
+    result.robots.resize(links_.size());
+    for (std::size_t i = 0; i < links_.size(); ++i) result.robots[i].name = names_[i];
+    return result;
+  }
+
+  /// Step k's encoders (from step 1: the simulator integrates odometry from the second step), the
+  /// ranges on a ranging step, then the clock.
+  std::vector<std::vector<RangeMeasurement>> publish_measurements(std::size_t k) {
+    const double t = times_.at(k);
+    const double radius = plan_.scenario.motor.nominal.wheel_radius;
+    std::vector<std::vector<RangeMeasurement>> ranges(links_.size());
+    for (std::size_t i = 0; i < links_.size(); ++i) {
+      Link& link = links_[i];
+      const WheelSpeeds wheels = k > 0 ? world_.odometry(i) : world_.body(i).wheels;
+      static_cast<void>(link.joints.write(make_joint_state(t, wheels, radius, link.joint_buffer)));
+    }
+    if (k % period_ == 0) {
+      for (std::size_t i = 0; i < links_.size(); ++i) {
+        ranges[i] = world_.ranges(i, t);
+        static_cast<void>(links_[i].uwb.write(make_uwb_ranges(t, names_[i], ranges[i], links_[i].uwb_buffer)));
+      }
+    }
+    static_cast<void>(clock_.write(make_clock(t)));
+    return ranges;
+  }
+
+  /// Takes every message from the robots' topics; `step` is the step being collected (none before
+  /// the run starts).
+  void poll(std::optional<std::size_t> step) {
+    const double wheel_base = plan_.scenario.robot.wheel_base;
+    const double max_wheel = plan_.scenario.robot.max_wheel_speed;
+    for (Link& link : links_) {
+      link.status.take_each([&](const RobotStatusMsg& msg) {
+        const auto checked = check_status(msg);
+        if (!checked.ok()) return drop(link, link.status.topic(), checked.reason);
+        if (checked.value.value.code == kStatusReady) {
+          link.ready = true;
+          return;
+        }
+        const std::optional<std::size_t> answered = times_.index_of(checked.value.t);
+        if (!answered || (step && *answered > *step)) return drop(link, link.status.topic(), answered ? DropReason::future : DropReason::malformed);
+        if (link.status_step && *answered <= *link.status_step) return drop(link, link.status.topic(), DropReason::stale);
+        link.status_step = answered;
+        link.last_status = checked.value.value;
+      });
+      link.cmd.take_each([&](const TwistMsg& msg) {
+        const auto checked = check_twist(msg, wheel_base, max_wheel);
+        if (!checked.ok()) return drop(link, link.cmd.topic(), checked.reason);
+        link.fresh_commands.push_back(checked.value);
+      });
+      link.odom.take_each([&](const OdometryMsg& msg) {
+        const auto checked = check_odometry(msg);
+        if (!checked.ok()) return drop(link, link.odom.topic(), checked.reason);
+        const std::optional<std::size_t> answered = times_.index_of(checked.value.t);
+        if (!answered || (step && *answered > *step)) return drop(link, link.odom.topic(), answered ? DropReason::future : DropReason::malformed);
+        if (link.odom_step && *answered <= *link.odom_step) return drop(link, link.odom.topic(), DropReason::stale);
+        link.odom_step = answered;
+        link.estimate = checked.value.value;
+      });
+      const std::uint32_t matched = link.status.matched();
+      if (matched == 0 && link.status_matched > 0) info(link.name + ": its node is gone (no publisher on " + link.status.topic() + ")");
+      link.status_matched = matched;
+    }
+  }
+
+  void drop(Link& link, const std::string& topic, DropReason reason) {
+    if (link.dropped.count(reason) == 0) {
+      info("dropped a message on " + topic + ": " + to_string(reason) + " (counting further ones)");
+    }
+    link.dropped.record(reason);
+  }
+
+  /// Waits until every live node has answered step k, or until the reply timeout. False when stopped.
+  bool collect_answers(std::size_t k) {
+    std::size_t depth = 0;
+    for (const Link& link : links_) {
+      if (link.live) depth = std::max(depth, link.depth);
+    }
+    const double timeout = options_.reply_timeout * static_cast<double>(depth + 1) + 0.25;
+    const Clock::time_point start = Clock::now();
+    for (;;) {
+      if (stop_requested()) return false;
+      poll(k);
+      bool all = true;
+      for (const Link& link : links_) all = all && (!link.live || link.answered(k));
+      if (all) break;
+      const double left = timeout - seconds_since(start);
+      if (left <= 0.0) break;
+      static_cast<void>(waitset_.wait(std::min(left, 0.05)));
+    }
+    const double t = times_.at(k);
+    for (Link& link : links_) {
+      const bool answered = link.answered(k);
+      // A node that answers this step or the one before is back in step: wait for it from now on.
+      const bool recent = link.status_step && *link.status_step + 1 >= k && link.odom_step == link.status_step;
+      if (link.live && !answered) {
+        link.live = false;
+        event(t, link.name, "lost", "no answer for t = " + fixed(t) + " s within " + fixed(timeout) +
+                                        " s: going on without it (its robot gets no command)");
+      } else if (!link.live && (answered || recent)) {
+        link.live = true;
+        event(t, link.name, "rejoined", "its node answers again (t = " + fixed(t) + " s)");
+      }
+      if (answered) {
+        ++link.answers;
+      } else {
+        ++link.missed;
+      }
+    }
+    return true;
+  }
+
+  /// The drivers' setpoints: the command each node answered, or the latest one received; a robot
+  /// without a command for control.leader_timeout brakes to a stop within control.max_decel.
+  void apply_commands(std::size_t k) {
+    const double t = times_.at(k);
+    const ControlParams& control = plan_.scenario.control;
+    for (std::size_t i = 0; i < links_.size(); ++i) {
+      Link& link = links_[i];
+      std::optional<VelocityCommand> command;
+      if (link.answered(k)) {
+        command = link.last_status.command;
+      } else if (!link.fresh_commands.empty()) {
+        command = link.fresh_commands.back();
+      }
+      link.fresh_commands.clear();
+      if (command) {
+        if (link.braking) event(t, link.name, "commanded", "commands again (t = " + fixed(t) + " s)");
+        link.applied = *command;
+        link.last_command_time = t;
+        link.braking = false;
+      } else if (t - link.last_command_time > control.leader_timeout) {
+        if (!link.braking) {
+          event(t, link.name, "stopping", "no command for more than " + fixed(control.leader_timeout) +
+                                              " s (t = " + fixed(t) + " s): braking to a stop");
+        }
+        link.braking = true;
+        const double speed = std::abs(link.applied.v);
+        const double slower = std::max(0.0, speed - control.max_decel * times_.dt());
+        const double scale = speed > 0.0 ? slower / speed : 0.0;
+        link.applied = {link.applied.v * scale, link.applied.omega * scale};
+      }
+      world_.set_command(i, link.applied);
+    }
+  }
+
+  /// The simulator's trace of step k: the true state before the world steps, what the nodes report.
+  void record(std::size_t k, const std::vector<std::vector<RangeMeasurement>>& ranges, SimResult& result) const {
+    const double t = times_.at(k);
+    const UwbParams& uwb = plan_.scenario.uwb;
+    for (std::size_t i = 0; i < links_.size(); ++i) {
+      RobotTrace& trace = result.robots[i];
+      const RobotBody& body = world_.body(i);
+      const Link& link = links_[i];
+      if (k % period_ == 0) {
+        // The fix each node computes from these ranges (RobotAgent::on_ranges), for the UWB metrics.
+        const UwbFix fix = estimate_position(uwb.anchors, ranges[i], uwb.tag_height, uwb.range_noise_std);
+        trace.fixes.push_back({t, fix.status, fix.position, {body.pose.x, body.pose.y}});
+      }
+      trace.reference.push_back(reference_at(plan_, i, t));
+      trace.truth.push_back(body.pose);
+      trace.v.push_back(body.v);
+      trace.omega.push_back(body.omega);
+      trace.wheels.push_back(body.wheels);
+      trace.estimate.push_back(link.estimate);
+      trace.command.push_back(link.applied);
+      trace.status.push_back(link.last_status.status);
+    }
+  }
+
+  nlohmann::json dds_report() const {
+    nlohmann::json robots = nlohmann::json::array();
+    for (const Link& link : links_) {
+      robots.push_back({{"name", link.name},
+                        {"answered_steps", link.answers},
+                        {"missed_steps", link.missed},
+                        {"node_dropped_messages", link.last_status.dropped_messages},
+                        {"world_dropped_messages", link.dropped.to_json()}});
+    }
+    return {{"domain", options_.domain},
+            {"steps", times_.size()},
+            {"wall_time_s", wall_time_},
+            {"real_time_factor", wall_time_ > 0.0 ? times_.at(times_.size() - 1) / wall_time_ : 0.0},
+            {"reply_timeout_s", options_.reply_timeout},
+            {"robots", robots},
+            {"events", events_}};
+  }
+
+  int finish(const SimResult& result) {
+    const RunSummary summary = summarize(plan_, result);
+    info("run: " + fixed(summary.duration_s, 3) + " s simulated in " + fixed(wall_time_, 1) +
+         " s; formation distance error RMS " + fixed(summary.formation_rms_error_m, 3) + " m");
+    for (const RobotMetrics& robot : summary.robots) {
+      info("  " + robot.name + ": tracking RMSE " + fixed(robot.position_rmse_m, 3) + " m (max " +
+           fixed(robot.position_max_m, 3) + "), estimate RMSE " + fixed(robot.estimate_rmse_m, 3) + " m");
+    }
+    for (const PairMetrics& pair : summary.pairs) {
+      info("  distance " + pair.a + "-" + pair.b + " (" + fixed(pair.desired_m, 3) + " m): RMS error " +
+           fixed(pair.rms_error_m, 3) + " m, max " + fixed(pair.max_error_m, 3) + " m");
+    }
+    for (const Link& link : links_) {
+      info("  " + link.name + ": answered " + std::to_string(link.answers) + " steps, missed " +
+           std::to_string(link.missed) + "; the node dropped " + std::to_string(link.last_status.dropped_messages) +
+           " messages, the world " + std::to_string(link.dropped.total()) + " of its messages");
+    }
+    if (options_.out_dir.empty()) return kExitOk;
+    std::vector<std::pair<std::string, std::string>> files;
+    std::ostringstream plan_csv;
+    io::write_plan_csv(plan_csv, plan_);
+    files.emplace_back("plan.json", io::plan_to_json(plan_).dump(2) + "\n");
+    files.emplace_back("plan.csv", plan_csv.str());
+    std::ostringstream robots;
+    io::write_robots_csv(robots, result);
+    files.emplace_back("robots.csv", robots.str());
+    files.emplace_back("summary.json", io::summary_to_json(summary).dump(2) + "\n");
+    files.emplace_back("dds.json", dds_report().dump(2) + "\n");
+    std::filesystem::create_directories(options_.out_dir);
+    std::string written;
+    for (const auto& [name, text] : files) {
+      io::write_file_atomically(options_.out_dir / name, text);
+      written += (written.empty() ? "" : ", ") + (options_.out_dir / name).string();
+    }
+    info("wrote " + written);
+    return kExitOk;
+  }
+
+  int finish_stopped() {
+    info("stopped before the end of the run; no files written");
+    return kExitStopped;
+  }
+
+  const Plan& plan_;
+  NodeOptions options_;
+  std::ostream& log_;
+  std::vector<Pose2> starts_;
+  std::vector<std::string> names_;
+  World world_;
+  StepTimes times_;
+  std::size_t period_;
+  Participant participant_;
+  Writer<ClockMsg> clock_;
+  WaitSet waitset_;
+  std::vector<Link> links_;
+  nlohmann::json events_ = nlohmann::json::array();
+  double wall_time_{0.0};
+};
+
+}  // namespace
+
+int run_world(const Plan& plan, const NodeOptions& options, std::ostream& log) {
+  WorldNode node(plan, options, log);
+  return node.run();
+}
+
+}  // namespace formation::dds
