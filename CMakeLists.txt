@@ -55,6 +55,12 @@ if(FORMATION_BUILD_APPS)
   target_link_libraries(formation_cli PRIVATE formation formation_io formation_report CLI11::CLI11
                                               formation_warnings)
   set_target_properties(formation_cli PROPERTIES OUTPUT_NAME formation)
+
+  # The distributed runtime over Cyclone DDS (docs/dds.md): built when Cyclone DDS is found.
+  option(FORMATION_BUILD_DDS "Build the DDS runtime (formation node, formation launch) when Cyclone DDS is found" ON)
+  if(FORMATION_BUILD_DDS)
+    add_subdirectory(dds)
+  endif()
 endif()
 
 install(TARGETS formation EXPORT formationTargets

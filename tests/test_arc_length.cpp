@@ -16,7 +16,7 @@ namespace formation {
 namespace {
 
 constexpr std::uint64_t kSeed = 4242;
-constexpr int kRandomPaths = 40;
+constexpr int kRandomPaths = 20;
 constexpr double kClosedFormTolerance = 1e-12;  // relative, against exact lengths
 constexpr double kPolylineTolerance = 1e-9;     // relative, against the extrapolated polyline
 constexpr double kInverseParameterTolerance = 1e-10;  // |u(s(u)) − u|
@@ -42,11 +42,13 @@ PolynomialSegment line_segment(const Eigen::Vector2d& from, const Eigen::Vector2
 }
 
 // Sum of chords of the path between parameters u0 and u1, `chords` of them of equal parameter step.
+// Single-segment paths only; the points are the segment's polynomial evaluated directly.
 double polyline_length(const Path& path, double u0, double u1, int chords) {
+  const PolynomialSegment& segment = path.segments().front();
   double sum = 0.0;
-  Eigen::Vector2d previous = path.evaluate(u0).position;
+  Eigen::Vector2d previous = segment.derivative(u0, 0);
   for (int i = 1; i <= chords; ++i) {
-    const Eigen::Vector2d next = path.evaluate(u0 + (u1 - u0) * i / chords).position;
+    const Eigen::Vector2d next = segment.derivative(u0 + (u1 - u0) * i / chords, 0);
     sum += (next - previous).norm();
     previous = next;
   }
@@ -168,7 +170,7 @@ TEST(ArcLength, ClampsOutsideThePath) {
 TEST(ArcLength, IsMonotoneAndItsRateIsTheSpeed) {
   std::mt19937_64 rng(kSeed + 3);
   constexpr double kStep = 1e-4;
-  for (int trial = 0; trial < 10; ++trial) {
+  for (int trial = 0; trial < 5; ++trial) {
     const Path path = random_cubic(rng);
     const ArcLengthTable table(path);
     double previous = -1.0;

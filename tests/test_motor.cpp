@@ -6,6 +6,7 @@
 #include <Eigen/Dense>
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <random>
 #include <string>
@@ -136,7 +137,8 @@ TEST(DifferentialDrive, ConstantVoltageReachesClosedFormSteadyState) {
     for (int j = 0; j < 2; ++j) {
       const MotorParams& m = *motor[j];
       // Torque balance Kt·i = b·w with i = (V − Ke·w)/R; the body needs no force at constant speed.
-      const double w = m.torque_constant * u(j) / (m.resistance * m.viscous_friction + m.torque_constant * m.backemf_constant);
+      const double w =
+          m.torque_constant * u(j) / (m.resistance * m.viscous_friction + m.torque_constant * m.backemf_constant);
       const double i = (u(j) - m.backemf_constant * w) / m.resistance;
       EXPECT_NEAR(state.wheel_rate(j), w, kSteadyTolerance * (1.0 + std::abs(w))) << "case " << c;
       EXPECT_NEAR(state.current(j), i, kSteadyTolerance * (1.0 + std::abs(i))) << "case " << c;
@@ -202,7 +204,8 @@ TEST(DifferentialDrive, VoltagesAreClampedToTheRailAndNonFiniteOnesAreZero) {
   EXPECT_EQ(DifferentialDrive::to_vector(clamped), DifferentialDrive::to_vector(rail));
   const DriveState off = drive.step(state, Eigen::Vector2d(std::numeric_limits<double>::quiet_NaN(),
                                                            std::numeric_limits<double>::infinity()));
-  EXPECT_EQ(DifferentialDrive::to_vector(off), DifferentialDrive::to_vector(drive.step(state, Eigen::Vector2d::Zero())));
+  const DriveState zero = drive.step(state, Eigen::Vector2d::Zero());
+  EXPECT_EQ(DifferentialDrive::to_vector(off), DifferentialDrive::to_vector(zero));
 }
 
 TEST(Feedforward, SteadyStateVoltageHoldsTheWheelAtTheRequestedSpeed) {

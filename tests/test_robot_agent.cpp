@@ -37,14 +37,18 @@ LeaderState planned_leader_state(const Plan& plan, double t) {
   return {t, {r.x, r.y, r.heading}, r.v, r.omega, r.accel, plan.leader.motion_at(t).alpha};
 }
 
-// The exact arc of a unicycle with constant (v, ω) from `start` after τ.
+// The exact arc of a unicycle with constant (v, ω) from `start` after τ: the textbook closed form,
+// in long double so that its cancellation at tiny ω stays far below the tolerance.
 Eigen::Vector3d exact_arc(const Pose2& start, double v, double omega, double tau) {
-  const double heading = start.heading + omega * tau;
+  const long double heading = static_cast<long double>(start.heading) + static_cast<long double>(omega) * tau;
   if (omega == 0.0) {
-    return {start.x + v * tau * std::cos(start.heading), start.y + v * tau * std::sin(start.heading), heading};
+    return {start.x + v * tau * std::cos(start.heading), start.y + v * tau * std::sin(start.heading),
+            static_cast<double>(heading)};
   }
-  return {start.x + v / omega * (std::sin(heading) - std::sin(start.heading)),
-          start.y - v / omega * (std::cos(heading) - std::cos(start.heading)), heading};
+  const long double radius = static_cast<long double>(v) / omega;
+  return {static_cast<double>(start.x + radius * (std::sin(heading) - std::sin(static_cast<long double>(start.heading)))),
+          static_cast<double>(start.y - radius * (std::cos(heading) - std::cos(static_cast<long double>(start.heading)))),
+          static_cast<double>(heading)};
 }
 
 TEST(Extrapolate, MatchesTheExactConstantSpeedAndTurnRateArc) {
@@ -234,7 +238,9 @@ TEST(RobotAgent, FollowerWhoseLeaderFallsSilentBrakesWithinMaxDecelAndResumesOnA
   for (int k = 0; k <= 1500; ++k) {
     const double t = k * dt;
     if (k > 0) agent.on_odometry(wheel_speeds(previous.v, previous.omega, s.robot.wheel_base), dt);
-    if (k % kBroadcastEvery == 0 && k <= kSilentFrom) ASSERT_TRUE(agent.on_leader_state(planned_leader_state(plan, t)));
+    if (k % kBroadcastEvery == 0 && k <= kSilentFrom) {
+      ASSERT_TRUE(agent.on_leader_state(planned_leader_state(plan, t)));
+    }
     const AgentOutput out = agent.step(t);
     outputs.push_back(out);
     previous = out.command;

@@ -4,7 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <functional>
 #include <limits>
 #include <numbers>
@@ -22,7 +24,7 @@ namespace {
 constexpr std::uint64_t kSeed = 119376;
 constexpr int kRandomCases = 20;
 constexpr int kSamples = 20001;
-constexpr double kMetricTolerance = 2e-3;  // relative; linear interpolation on kSamples samples
+constexpr double kMetricTolerance = 1e-3;  // relative; worst seen 2.5e-4 (sample mean vs. integral)
 constexpr double kPaperLinearError = 0.03;  // m/s, paper section 3.4
 const double kPaperAngularError = deg_to_rad(0.01);  // rad/s, paper section 3.4
 
@@ -68,7 +70,8 @@ TEST(StepMetrics, FirstOrderResponseMatchesClosedForms) {
     EXPECT_EQ(m.overshoot_percent, 0.0);
     // Mean of |Δ|·e^(−t/τ) over the last 10 % of the window.
     const double a = 0.9 * duration;
-    const double expected_error = std::abs(delta) * tau * (std::exp(-a / tau) - std::exp(-duration / tau)) / (duration - a);
+    const double expected_error =
+        std::abs(delta) * tau * (std::exp(-a / tau) - std::exp(-duration / tau)) / (duration - a);
     EXPECT_NEAR(m.steady_state_error, expected_error, kMetricTolerance * expected_error);
     EXPECT_EQ(m.final_value, s.y.back());
   }

@@ -128,19 +128,54 @@ Eigen::Vector3d unicycle_derivative(const Eigen::Vector3d& pose, const ArcRefere
   return {u.v * std::cos(pose.z()), u.v * std::sin(pose.z()), u.omega};
 }
 
-double error_norm(const Eigen::Vector3d& pose, const ReferenceState& reference) {
+
+Eigen::Vector3d error_vector(const Eigen::Vector3d& pose, const ReferenceState& reference) {
   const TrackingError e = tracking_error({reference.x, reference.y, reference.heading}, {pose.x(), pose.y(), pose.z()});
-  return std::sqrt(e.along * e.along + e.cross * e.cross + e.heading * e.heading);
+  return {e.along, e.cross, e.heading};
 }
 
-TEST(KanayamaControl, SmallRandomErrorsDecayAtTheRateOfTheLinearizedLoop) {
-  constexpr double kStep = 2e-3;      // [s] RK4 step: far below the loop's time constants (≥ 0.3 s)
+// The largest deviation, relative to |e0|, of the simulated error from the linearized loop's, and the
+// final error relative to |e0|.
+struct Comparison {
+  double deviation;
+  double final_ratio;
+};
+
+Comparison run_against_linearization(const ArcReference& reference, const TrackingGains& gains,
+                                     const Eigen::Vector3d& e0, const Eigen::Matrix3d& a, double duration) {
+  constexpr double kStep = 2e-3;  // [s] RK4 step: far below the loop's time constants (≥ 0.3 s)
+  // Place the robot at the error e0 expressed in its own frame.
+  const ReferenceState r0 = reference.at(0.0);
+  const double theta = r0.heading - e0.z();
+  Eigen::Vector3d pose(r0.x - (std::cos(theta) * e0.x() - std::sin(theta) * e0.y()),
+                       r0.y - (std::sin(theta) * e0.x() + std::cos(theta) * e0.y()), theta);
+  EXPECT_NEAR((error_vector(pose, r0) - e0).norm(), 0.0, 1e-9);
+  Eigen::Vector3d linear = e0;
+  double deviation = 0.0;
+  const int steps = static_cast<int>(std::ceil(duration / kStep));
+  for (int k = 0; k < steps; ++k) {
+    const double t = k * kStep;
+    const Eigen::Vector3d k1 = unicycle_derivative(pose, reference, t, gains);
+    const Eigen::Vector3d k2 = unicycle_derivative(pose + 0.5 * kStep * k1, reference, t + 0.5 * kStep, gains);
+    const Eigen::Vector3d k3 = unicycle_derivative(pose + 0.5 * kStep * k2, reference, t + 0.5 * kStep, gains);
+    const Eigen::Vector3d k4 = unicycle_derivative(pose + kStep * k3, reference, t + kStep, gains);
+    pose += kStep / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    const Eigen::Vector3d l1 = a * linear;
+    const Eigen::Vector3d l2 = a * (linear + 0.5 * kStep * l1);
+    const Eigen::Vector3d l3 = a * (linear + 0.5 * kStep * l2);
+    const Eigen::Vector3d l4 = a * (linear + kStep * l3);
+    linear += kStep / 6.0 * (l1 + 2.0 * l2 + 2.0 * l3 + l4);
+    deviation = std::max(deviation, (error_vector(pose, reference.at((k + 1) * kStep)) - linear).norm());
+  }
+  return {deviation / e0.norm(), error_vector(pose, reference.at(steps * kStep)).norm() / e0.norm()};
+}
+
+TEST(KanayamaControl, SmallRandomErrorsDecayExponentiallyAsTheLinearizedLoopPredicts) {
   constexpr int kCases = 40;
-  constexpr double kMaxInitialError = 0.1;  // [m, rad] per component: small, the linearization holds
-  // The measured log-rate over the second half of the run, where the error is 1e-3 of its start and
-  // the nonlinear terms are negligible, against λ. Transients and the beat of complex pairs make the
-  // fit differ from λ by a few percent; a law with a wrong sign or gain is off by far more.
-  constexpr double kRateTolerance = 0.15;
+  constexpr double kMaxInitialError = 0.1;  // [m, rad] per component
+  // Against ė = A·e the simulated error deviates by second-order terms: a few percent of |e0| at
+  // |e0| ≈ 0.1 and ten times less at a tenth of it.
+  constexpr double kLinearTolerance = 0.1;
   std::mt19937_64 rng(kSeed);
   std::uniform_real_distribution<double> speed(0.5, 1.5);
   std::uniform_real_distribution<double> turn(-0.3, 0.3);
@@ -159,55 +194,19 @@ TEST(KanayamaControl, SmallRandomErrorsDecayAtTheRateOfTheLinearizedLoop) {
     const Eigen::Vector3cd eigenvalues = a.eigenvalues();
     double rate = -1e300;
     for (int i = 0; i < 3; ++i) rate = std::max(rate, eigenvalues(i).real());
-    ASSERT_LT(rate, 0.0) << "case " << c;
-    // Long enough for the error to shrink by e^-10.
-    const double duration = 10.0 / -rate;
-
-    // Start the robot at a random error expressed in the robot's frame.
-    const ReferenceState r0 = reference.at(0.0);
+    ASSERT_LT(rate, 0.0) << "case " << c;  // the linearized loop is exponentially stable
+    const double duration = 10.0 / -rate;    // e^-10 ≈ 4.5e-5 of the slowest mode
     const Eigen::Vector3d e0(error(rng), error(rng), error(rng));
-    const double theta = r0.heading - e0.z();
-    Eigen::Vector3d pose(r0.x - (std::cos(theta) * e0.x() - std::sin(theta) * e0.y()),
-                         r0.y - (std::sin(theta) * e0.x() + std::cos(theta) * e0.y()), theta);
-    const double initial = error_norm(pose, r0);
-    ASSERT_NEAR(initial, e0.norm(), 1e-9);
 
-    std::vector<double> times;
-    std::vector<double> log_errors;
-    double largest = initial;
-    const int steps = static_cast<int>(std::ceil(duration / kStep));
-    for (int k = 0; k < steps; ++k) {
-      const double t = k * kStep;
-      const Eigen::Vector3d k1 = unicycle_derivative(pose, reference, t, gains);
-      const Eigen::Vector3d k2 = unicycle_derivative(pose + 0.5 * kStep * k1, reference, t + 0.5 * kStep, gains);
-      const Eigen::Vector3d k3 = unicycle_derivative(pose + 0.5 * kStep * k2, reference, t + 0.5 * kStep, gains);
-      const Eigen::Vector3d k4 = unicycle_derivative(pose + kStep * k3, reference, t + kStep, gains);
-      pose += kStep / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-      const double now = (k + 1) * kStep;
-      const double e = error_norm(pose, reference.at(now));
-      largest = std::max(largest, e);
-      if (now >= 0.5 * duration) {
-        times.push_back(now);
-        log_errors.push_back(std::log(e));
-      }
-    }
-    const double final_error = error_norm(pose, reference.at(steps * kStep));
-    // Converged: e^-10 ≈ 4.5e-5 of the start, with room for the eigenvectors' non-orthogonality.
-    EXPECT_LT(final_error, 1e-3 * initial) << "case " << c << " λ = " << rate;
-    // No large transient: the error never grows far beyond its start.
-    EXPECT_LT(largest, 5.0 * initial) << "case " << c;
-    // Least-squares slope of log |e| over the second half.
-    const double n = static_cast<double>(times.size());
-    double st = 0.0, sl = 0.0, stt = 0.0, stl = 0.0;
-    for (std::size_t i = 0; i < times.size(); ++i) {
-      st += times[i];
-      sl += log_errors[i];
-      stt += times[i] * times[i];
-      stl += times[i] * log_errors[i];
-    }
-    const double slope = (n * stl - st * sl) / (n * stt - st * st);
-    EXPECT_NEAR(slope, rate, kRateTolerance * -rate) << "case " << c << " v_r = " << reference.v
-                                                     << " ω_r = " << reference.omega;
+    const Comparison full = run_against_linearization(reference, gains, e0, a, duration);
+    const Comparison tenth = run_against_linearization(reference, gains, 0.1 * e0, a, duration);
+    const auto where = ::testing::Message() << "case " << c << ": v_r " << reference.v << ", ω_r " << reference.omega
+                                            << ", λ " << rate << ", |e0| " << e0.norm();
+    EXPECT_LT(full.final_ratio, 1e-3) << where;
+    EXPECT_LT(tenth.final_ratio, 1e-3) << where;
+    EXPECT_LT(full.deviation, kLinearTolerance) << where;
+    // Second order: a tenth of the error, a tenth of the relative deviation (with room for roundoff).
+    EXPECT_LT(tenth.deviation, 0.15 * full.deviation + 1e-9) << where;
   }
 }
 

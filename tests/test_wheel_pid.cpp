@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <random>
 #include <string>
@@ -195,7 +196,8 @@ TEST(PidStep, InvalidInputsGiveZeroVoltsAndLeaveTheStateAlone) {
 TEST(WheelControl, FeedforwardOnlyModeClampsTheFeedforwardAndKeepsNoState) {
   const WheelPidGains gains;
   PidState state;
-  const PidOutput held = wheel_control_step(WheelControlMode::feedforward_only, gains, state, 1.0, 0.0, 5.5, 0.01, 24.0);
+  const PidOutput held =
+      wheel_control_step(WheelControlMode::feedforward_only, gains, state, 1.0, 0.0, 5.5, 0.01, 24.0);
   EXPECT_EQ(held.voltage, 5.5);
   EXPECT_FALSE(held.saturated);
   const PidOutput clamped =

@@ -15,9 +15,10 @@ namespace formation {
 /// Criterion: the smallest sum of the two 2 % settling times on default_simulated_drive(), subject to
 /// overshoot ≤ 1.5 % and steady-state error ≤ 1e-4 m/s and ≤ 1e-5 rad/s on three drives (the default
 /// mismatch, no mismatch, and the two mismatches swapped). kp is capped at 60 V/(m/s), so that a
-/// 0.1 m/s error asks for a quarter of the 24 V rail. Result on the default drive: linear step rise
-/// 0.118 s, overshoot 0.72 %, settling 0.184 s, steady-state error 1.4e-6 m/s; angular step rise
-/// 0.062 s, overshoot 1.16 %, settling 0.106 s, steady-state error 1.0e-6 rad/s. As in the paper's
+/// 0.1 m/s error asks for a quarter of the 24 V rail. 11268 points met the constraints; the best, on
+/// the default drive: linear step rise 0.118 s, overshoot 0.72 %, settling 0.184 s, steady-state error
+/// 1.4e-6 m/s; angular step rise 0.061 s, overshoot 1.16 %, settling 0.106 s, steady-state error
+/// 1.0e-6 rad/s (feedforward alone: 2.2e-2 m/s and 1.1e-2 rad/s, never within 2 %). As in the paper's
 /// section 2.4, P does the work and a little I removes the mismatch; D on the measured speed only
 /// adds apparent inertia to this first-order plant (kd = 0.25 was slower with more overshoot), so
 /// kd is 0 by default. antiwindup_gain ≈ ki/kp = 1/Ti is the usual T_t = Ti choice for a PI.

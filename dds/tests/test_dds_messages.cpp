@@ -1,0 +1,402 @@
+// The runtime's messages: their bytes on the wire against an independent XCDR1 encoder (what ROS 2's
+// rmw_cyclonedds reads), their ROS 2 type and topic names, the conversions, and the checks that drop
+// malformed or out-of-range messages.
+
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+#include <numbers>
+#include <thread>
+#include <vector>
+
+#include <dds/ddsi/ddsi_serdata.h>
+
+#include "formation/dds/entities.hpp"
+#include "formation/dds/launch.hpp"
+#include "formation/dds/messages.hpp"
+#include "formation/dds/nodes.hpp"
+#include "formation/plan.hpp"
+#include "formation/scenario.hpp"
+
+namespace formation::dds {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+/// Plain little-endian CDR (XCDR1, final types): primitives aligned to their size from the start of
+/// the payload, strings as a uint32 length that counts the terminating NUL, sequences as a uint32
+/// count. The 4-byte encapsulation header CDR_LE = {0x00, 0x01, 0x00, 0x00} comes first.
+class CdrLittleEndian {
+ public:
+  void align(std::size_t n) {
+    while ((bytes_.size() - 4) % n != 0) bytes_.push_back(0);
+  }
+  void u32(std::uint32_t value) {
+    align(4);
+    for (int i = 0; i < 4; ++i) bytes_.push_back(static_cast<std::uint8_t>(value >> (8 * i)));
+  }
+  void i32(std::int32_t value) { u32(static_cast<std::uint32_t>(value)); }
+  void u8(std::uint8_t value) { bytes_.push_back(value); }
+  void f64(double value) {
+    align(8);
+    std::uint64_t bits = 0;
+    std::memcpy(&bits, &value, sizeof bits);
+    for (int i = 0; i < 8; ++i) bytes_.push_back(static_cast<std::uint8_t>(bits >> (8 * i)));
+  }
+  void str(const std::string& text) {
+    u32(static_cast<std::uint32_t>(text.size() + 1));
+    for (const char c : text) bytes_.push_back(static_cast<std::uint8_t>(c));
+    bytes_.push_back(0);
+  }
+  void header(std::int32_t sec, std::uint32_t nanosec, const std::string& frame) {
+    i32(sec);
+    u32(nanosec);
+    str(frame);
+  }
+  [[nodiscard]] const std::vector<std::uint8_t>& bytes() const { return bytes_; }
+
+ private:
+  std::vector<std::uint8_t> bytes_{0x00, 0x01, 0x00, 0x00};
+};
+
+/// A writer and a reader of T in two participants of one process, to see a sample's serialized form.
+template <typename T>
+class WireCapture {
+ public:
+  explicit WireCapture(const std::string& topic)
+      : domain_(200 + static_cast<std::uint32_t>(getpid() % 30)),
+        writer_participant_(domain_),
+        reader_participant_(domain_),
+        writer_(writer_participant_, topic, QosProfile::ros_default),
+        reader_(reader_participant_, topic, QosProfile::ros_default) {}
+
+  /// The bytes of `sample` as the reader receives them.
+  std::vector<std::uint8_t> bytes_of(const T& sample) {
+    for (int i = 0; i < 200 && (writer_.matched() == 0 || reader_.matched() == 0); ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    EXPECT_TRUE(writer_.write(sample));
+    for (int i = 0; i < 200; ++i) {
+      ddsi_serdata* data = nullptr;
+      dds_sample_info_t info;
+      if (dds_takecdr(reader_.get(), &data, 1, &info, DDS_ANY_STATE) == 1) {
+        std::vector<std::uint8_t> bytes(ddsi_serdata_size(data));
+        ddsi_serdata_to_ser(data, 0, bytes.size(), bytes.data());
+        ddsi_serdata_unref(data);
+        return bytes;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    ADD_FAILURE() << "no sample received";
+    return {};
+  }
+
+  [[nodiscard]] std::string type_name() const {
+    char name[256] = {0};
+    const dds_entity_t topic = dds_get_topic(reader_.get());
+    EXPECT_EQ(dds_get_type_name(topic, name, sizeof name), DDS_RETCODE_OK);
+    return name;
+  }
+
+ private:
+  std::uint32_t domain_;
+  Participant writer_participant_;
+  Participant reader_participant_;
+  Writer<T> writer_;
+  Reader<T> reader_;
+};
+
+/// CDR pads a sample's end to a multiple of 4; the padding is not part of the message.
+std::vector<std::uint8_t> padded(std::vector<std::uint8_t> bytes) {
+  while (bytes.size() % 4 != 0) bytes.push_back(0);
+  return bytes;
+}
+
+TEST(DdsWire, TwistIsSixLittleEndianDoublesAfterTheCdrLeHeader) {
+  WireCapture<TwistMsg> capture("rt/test/cmd_vel");
+  EXPECT_EQ(capture.type_name(), "geometry_msgs::msg::dds_::Twist_");
+  CdrLittleEndian expected;
+  for (const double value : {0.75, 0.0, 0.0, 0.0, 0.0, -0.125}) expected.f64(value);
+  const std::vector<std::uint8_t> bytes = capture.bytes_of(make_twist({0.75, -0.125}));
+  ASSERT_GE(bytes.size(), 4U);
+  EXPECT_EQ(bytes[1], 0x01) << "XCDR1 little-endian (CDR_LE) encapsulation";
+  EXPECT_EQ(bytes, padded(expected.bytes()));
+}
+
+TEST(DdsWire, LeaderStateLayout) {
+  WireCapture<LeaderStateMsg> capture("rt/test/leader_state");
+  EXPECT_EQ(capture.type_name(), "formation_msgs::msg::dds_::LeaderState_");
+  const LeaderState state{12.25, {1.5, -2.0, 0.5}, 0.8, 0.1, 0.25, -0.01};
+  CdrLittleEndian expected;
+  expected.header(12, 250'000'000, "map");
+  for (const double value : {12.25, 1.5, -2.0, 0.5, 0.8, 0.1, 0.25, -0.01}) expected.f64(value);
+  EXPECT_EQ(capture.bytes_of(make_leader_state(state)), padded(expected.bytes()));
+}
+
+TEST(DdsWire, UwbRangesLayout) {
+  WireCapture<UwbRangesMsg> capture("rt/test/uwb/ranges");
+  EXPECT_EQ(capture.type_name(), "formation_msgs::msg::dds_::UwbRanges_");
+  const std::vector<RangeMeasurement> ranges{{0, 10.5}, {3, 42.0}};
+  UwbRangesBuffer buffer;
+  CdrLittleEndian expected;
+  expected.header(1, 500'000'000, "left/uwb_tag");
+  expected.u32(2);
+  for (const RangeMeasurement& range : ranges) {
+    expected.u32(static_cast<std::uint32_t>(range.anchor));
+    expected.f64(range.range_m);
+  }
+  EXPECT_EQ(capture.bytes_of(make_uwb_ranges(1.5, "left", ranges, buffer)), padded(expected.bytes()));
+}
+
+TEST(DdsWire, JointStateLayout) {
+  WireCapture<JointStateMsg> capture("rt/test/joint_states");
+  EXPECT_EQ(capture.type_name(), "sensor_msgs::msg::dds_::JointState_");
+  JointStateBuffer buffer;
+  CdrLittleEndian expected;
+  expected.header(0, 10'000'000, "");
+  expected.u32(2);
+  expected.str("left_wheel_joint");
+  expected.str("right_wheel_joint");
+  expected.u32(0);  // position
+  expected.u32(2);  // velocity, rad/s
+  expected.f64(0.5 / 0.1);
+  expected.f64(-0.25 / 0.1);
+  expected.u32(0);  // effort
+  EXPECT_EQ(capture.bytes_of(make_joint_state(0.01, {0.5, -0.25}, 0.1, buffer)), padded(expected.bytes()));
+}
+
+TEST(DdsWire, OdometryLayout) {
+  WireCapture<OdometryMsg> capture("rt/test/odom");
+  EXPECT_EQ(capture.type_name(), "nav_msgs::msg::dds_::Odometry_");
+  OdometryBuffer buffer;
+  const double yaw = 0.3;
+  CdrLittleEndian expected;
+  expected.header(3, 0, "map");
+  expected.str("leader/base_link");
+  for (const double value : {4.0, 5.0, 0.0, 0.0, 0.0, std::sin(0.5 * yaw), std::cos(0.5 * yaw)}) expected.f64(value);
+  for (int i = 0; i < 36; ++i) expected.f64(0.0);
+  for (const double value : {0.9, 0.0, 0.0, 0.0, 0.0, 0.2}) expected.f64(value);
+  for (int i = 0; i < 36; ++i) expected.f64(0.0);
+  const auto msg = make_odometry(3.0, "leader", {4.0, 5.0, yaw}, {0.9, 0.2}, buffer);
+  EXPECT_EQ(capture.bytes_of(msg), padded(expected.bytes()));
+}
+
+TEST(DdsWire, ClockAndStatusTypeNames) {
+  WireCapture<ClockMsg> clock("rt/test/clock");
+  EXPECT_EQ(clock.type_name(), "rosgraph_msgs::msg::dds_::Clock_");
+  CdrLittleEndian expected;
+  expected.i32(207);
+  expected.u32(10'000'000);
+  EXPECT_EQ(clock.bytes_of(make_clock(207.01)), padded(expected.bytes()));
+  WireCapture<RobotStatusMsg> status("rt/test/status");
+  EXPECT_EQ(status.type_name(), "formation_msgs::msg::dds_::RobotStatus_");
+}
+
+TEST(DdsTopics, RosNamesUnderTheRobotsNamespace) {
+  EXPECT_EQ(topic_name("leader", RobotTopic::cmd_vel), "rt/leader/cmd_vel");
+  EXPECT_EQ(topic_name("left", RobotTopic::odom), "rt/left/odom");
+  EXPECT_EQ(topic_name("left", RobotTopic::joint_states), "rt/left/joint_states");
+  EXPECT_EQ(topic_name("right", RobotTopic::uwb_ranges), "rt/right/uwb/ranges");
+  EXPECT_EQ(topic_name("leader", RobotTopic::leader_state), "rt/leader/leader_state");
+  EXPECT_EQ(topic_name("f_12", RobotTopic::status), "rt/f_12/status");
+  EXPECT_EQ(kClockTopic, "rt/clock");
+  EXPECT_NO_THROW(require_ros_name("f_12"));
+  EXPECT_THROW(require_ros_name("12f"), ParameterError);
+  EXPECT_THROW(require_ros_name("left-1"), ParameterError);
+  EXPECT_THROW(require_ros_name(""), ParameterError);
+}
+
+TEST(DdsTime, RosTimeRoundTripsToTheNanosecond) {
+  for (const double t : {0.0, 0.01, 0.1, 1.0, 12.345678901, 207.0, 206.99999999999}) {
+    const TimeMsg time = to_ros_time(t);
+    EXPECT_LT(time.nanosec, 1'000'000'000U);
+    EXPECT_EQ(time.sec, static_cast<std::int32_t>(std::floor(t + 0.5e-9)));
+    EXPECT_NEAR(*from_ros_time(time), t, 0.5e-9) << t;
+  }
+  EXPECT_FALSE(from_ros_time(TimeMsg{1, 1'000'000'000U}).has_value());
+}
+
+TEST(DdsTime, StepTimesFindTheStepOfAStamp) {
+  const StepTimes times(sample_times(1.0, 0.01), 0.01);
+  ASSERT_EQ(times.size(), 101U);
+  EXPECT_EQ(times.index_of(0.0), 0U);
+  EXPECT_EQ(times.index_of(*from_ros_time(to_ros_time(0.37))), 37U);
+  EXPECT_EQ(times.index_of(1.0), 100U);
+  EXPECT_FALSE(times.index_of(0.005).has_value()) << "between two steps";
+  EXPECT_FALSE(times.index_of(1.01).has_value()) << "after the run";
+  EXPECT_FALSE(times.index_of(-0.01).has_value());
+  EXPECT_FALSE(times.index_of(kNaN).has_value());
+}
+
+TEST(DdsConversions, YawSurvivesTheQuaternion) {
+  for (double yaw = -3.1; yaw <= 3.1; yaw += 0.1) {
+    const auto q = yaw_to_quaternion(yaw);
+    EXPECT_NEAR(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w, 1.0, 1e-15);
+    EXPECT_NEAR(quaternion_to_yaw(q), yaw, 1e-12);
+  }
+}
+
+TEST(DdsChecks, TwistWithinTheWheelLimitIsAcceptedOthersDropped) {
+  const double base = 0.5;
+  const double max_wheel = 2.5;
+  const auto accepted = check_twist(make_twist({1.0, 2.0}), base, max_wheel);
+  ASSERT_TRUE(accepted.ok());
+  EXPECT_EQ(accepted.value.v, 1.0);
+  EXPECT_EQ(accepted.value.omega, 2.0);
+  // Fastest wheel |v| + |ω|·l/2: 2.0 + 2.0·0.25 = 2.5 is the limit; 2.6 is beyond it.
+  EXPECT_TRUE(check_twist(make_twist({2.0, -2.0}), base, max_wheel).ok());
+  EXPECT_EQ(check_twist(make_twist({2.1, -2.0}), base, max_wheel).reason, DropReason::out_of_range);
+  EXPECT_EQ(check_twist(make_twist({kNaN, 0.0}), base, max_wheel).reason, DropReason::non_finite);
+  TwistMsg sideways = make_twist({0.5, 0.0});
+  sideways.linear.y = 0.3;
+  EXPECT_EQ(check_twist(sideways, base, max_wheel).reason, DropReason::out_of_range);
+  TwistMsg infinite = make_twist({0.5, 0.0});
+  infinite.angular.x = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(check_twist(infinite, base, max_wheel).reason, DropReason::non_finite);
+}
+
+TEST(DdsChecks, JointStateRoundTripAndItsFaults) {
+  JointStateBuffer buffer;
+  const JointStateMsg msg = make_joint_state(0.25, {0.31, -0.42}, 0.1, buffer);
+  const auto checked = check_joint_state(msg, 0.1, 2.5);
+  ASSERT_TRUE(checked.ok());
+  EXPECT_NEAR(checked.value.t, 0.25, 1e-9);
+  EXPECT_NEAR(checked.value.value.left, 0.31, 1e-15);
+  EXPECT_NEAR(checked.value.value.right, -0.42, 1e-15);
+
+  JointStateMsg swapped = msg;
+  char* names[2] = {buffer.names[1], buffer.names[0]};
+  swapped.name._buffer = names;
+  EXPECT_EQ(check_joint_state(swapped, 0.1, 2.5).reason, DropReason::malformed);
+  JointStateMsg short_msg = msg;
+  short_msg.velocity._length = 1;
+  EXPECT_EQ(check_joint_state(short_msg, 0.1, 2.5).reason, DropReason::malformed);
+  JointStateBuffer fast_buffer;
+  EXPECT_EQ(check_joint_state(make_joint_state(0.0, {5.1, 0.0}, 0.1, fast_buffer), 0.1, 2.5).reason,
+            DropReason::out_of_range);
+  JointStateBuffer nan_buffer;
+  EXPECT_EQ(check_joint_state(make_joint_state(0.0, {kNaN, 0.0}, 0.1, nan_buffer), 0.1, 2.5).reason,
+            DropReason::non_finite);
+  JointStateMsg bad_time = msg;
+  bad_time.header.stamp.nanosec = 2'000'000'000U;
+  EXPECT_EQ(check_joint_state(bad_time, 0.1, 2.5).reason, DropReason::malformed);
+}
+
+TEST(DdsChecks, UwbRangesNeedKnownUniqueAnchorsAndPlausibleRanges) {
+  UwbRangesBuffer buffer;
+  const std::vector<RangeMeasurement> good{{0, 12.0}, {2, 30.5}};
+  const auto checked = check_uwb_ranges(make_uwb_ranges(0.1, "left", good, buffer), 4, 200.0);
+  ASSERT_TRUE(checked.ok());
+  ASSERT_EQ(checked.value.value.size(), 2U);
+  EXPECT_EQ(checked.value.value[1].anchor, 2U);
+  EXPECT_EQ(checked.value.value[1].range_m, 30.5);
+  EXPECT_TRUE(check_uwb_ranges(make_uwb_ranges(0.1, "left", {}, buffer), 4, 200.0).ok()) << "no anchor answered";
+  EXPECT_EQ(check_uwb_ranges(make_uwb_ranges(0.1, "left", std::vector<RangeMeasurement>{{4, 1.0}}, buffer), 4, 200.0).reason,
+            DropReason::malformed);
+  EXPECT_EQ(check_uwb_ranges(make_uwb_ranges(0.1, "left", std::vector<RangeMeasurement>{{1, 1.0}, {1, 2.0}}, buffer), 4,
+                             200.0).reason,
+            DropReason::malformed);
+  EXPECT_EQ(check_uwb_ranges(make_uwb_ranges(0.1, "left", std::vector<RangeMeasurement>{{1, -1.0}}, buffer), 4, 200.0).reason,
+            DropReason::out_of_range);
+  EXPECT_EQ(check_uwb_ranges(make_uwb_ranges(0.1, "left", std::vector<RangeMeasurement>{{1, 401.0}}, buffer), 4, 200.0).reason,
+            DropReason::out_of_range);
+  EXPECT_EQ(check_uwb_ranges(make_uwb_ranges(0.1, "left", std::vector<RangeMeasurement>{{1, kNaN}}, buffer), 4, 200.0).reason,
+            DropReason::non_finite);
+}
+
+TEST(DdsChecks, LeaderStateRoundTripAndItsFaults) {
+  const LeaderState state{3.5, {10.0, -4.0, 2.0}, 0.9, -0.05, 0.25, 0.01};
+  const auto checked = check_leader_state(make_leader_state(state));
+  ASSERT_TRUE(checked.ok());
+  EXPECT_EQ(checked.value.t, 3.5);
+  EXPECT_EQ(checked.value.pose.heading, 2.0);
+  EXPECT_EQ(checked.value.alpha, 0.01);
+  LeaderStateMsg nan = make_leader_state(state);
+  nan.omega = kNaN;
+  EXPECT_EQ(check_leader_state(nan).reason, DropReason::non_finite);
+  LeaderStateMsg inconsistent = make_leader_state(state);
+  inconsistent.plan_time = 4.0;  // the stamp says 3.5
+  EXPECT_EQ(check_leader_state(inconsistent).reason, DropReason::malformed);
+  LeaderStateMsg unwrapped = make_leader_state(state);
+  unwrapped.pose.theta = 4.0;
+  EXPECT_EQ(check_leader_state(unwrapped).reason, DropReason::out_of_range);
+  // Speeds and times in the past are RobotAgent's plausibility check, which every follower applies.
+  LeaderState fast = state;
+  fast.v = 50.0;
+  EXPECT_FALSE(plausible(fast, 0.0, 5.0, 20.0));
+  EXPECT_FALSE(plausible(state, 4.0, 5.0, 20.0)) << "older than the last state used";
+}
+
+TEST(DdsChecks, StatusCodesMapBothWays) {
+  for (const AgentStatus status : {AgentStatus::tracking, AgentStatus::holding, AgentStatus::leader_lost,
+                                   AgentStatus::waiting_for_leader}) {
+    NodeStatus sent;
+    sent.code = to_status_code(status);
+    sent.status = status;
+    sent.command = {0.5, -0.1};
+    sent.dropped_messages = 7;
+    const auto received = check_status(make_status(1.0, sent));
+    ASSERT_TRUE(received.ok());
+    EXPECT_EQ(received.value.value.status, status);
+    EXPECT_EQ(received.value.value.dropped_messages, 7U);
+    EXPECT_EQ(received.value.value.command.v, 0.5);
+  }
+  RobotStatusMsg unknown = make_status(1.0, NodeStatus{});
+  unknown.status = 99;
+  EXPECT_EQ(check_status(unknown).reason, DropReason::malformed);
+}
+
+TEST(DdsChecks, DropCountersCountByReason) {
+  DropCounters counters;
+  counters.record(DropReason::none);
+  counters.record(DropReason::stale);
+  counters.record(DropReason::stale);
+  counters.record(DropReason::non_finite);
+  EXPECT_EQ(counters.total(), 3U);
+  EXPECT_EQ(counters.count(DropReason::stale), 2U);
+  EXPECT_EQ(counters.to_json()["stale"], 2);
+  EXPECT_EQ(counters.to_json()["total"], 3);
+  EXPECT_FALSE(counters.to_json().contains("future"));
+}
+
+TEST(DdsPlanGraph, DepthsFollowersAndRangingPeriod) {
+  Scenario scenario;
+  scenario.formation.shape = FormationShape::column;
+  scenario.formation.count = 3;
+  const Plan plan = make_plan(scenario);
+  ASSERT_EQ(plan.robots.size(), 4U);
+  // A column: whatever the leader of each follower, its depth is one more than its leader's.
+  for (std::size_t i = 1; i < plan.robots.size(); ++i) {
+    EXPECT_EQ(leader_depth(plan, i), leader_depth(plan, plan.index_of(plan.robots[i].leader)) + 1);
+  }
+  EXPECT_EQ(leader_depth(plan, 0), 0U);
+  std::size_t followers = 0;
+  for (std::size_t i = 0; i < plan.robots.size(); ++i) followers += followers_of(plan, i).size();
+  EXPECT_EQ(followers, 3U);
+  EXPECT_EQ(ranging_period(plan.scenario), 10U) << "10 Hz UWB at dt = 0.01 s";
+}
+
+TEST(DdsConfig, TheLoopbackConfigurationShips) {
+  const std::filesystem::path config = shipped_dds_config();
+  ASSERT_FALSE(config.empty());
+  EXPECT_TRUE(std::filesystem::exists(config));
+}
+
+}  // namespace
+}  // namespace formation::dds
+
+int main(int argc, char** argv) {
+  ::testing::InitGoogleTest(&argc, argv);
+  // Loopback only, whatever the machine's network.
+  if (std::getenv("CYCLONEDDS_URI") == nullptr) {
+    const std::filesystem::path config = formation::dds::shipped_dds_config();
+    if (!config.empty()) setenv("CYCLONEDDS_URI", ("file://" + config.string()).c_str(), 1);
+  }
+  return RUN_ALL_TESTS();
+}
