@@ -6,3 +6,4 @@ function(formation_add_bench name)
 endfunction()
 
 formation_add_bench(bench_run)
+formation_add_bench(bench_plan)

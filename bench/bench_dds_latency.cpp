@@ -1,1 +1,270 @@
-int main() { return 0; }
+// Latency from a leader's state to its followers' commands over Cyclone DDS (docs/dds.md, point 6).
+// Not a test. This program plays the world and the leader in one process and starts N follower
+// processes (`formation node follower`) on loopback. At every step (50 Hz by default) it publishes
+// each follower's encoders and UWB ranges, lets the followers block on their leader's state, then
+// publishes the leader's state and times the arrival of each follower's cmd_vel. Prints the median,
+// p90, p99 and max over all (step, follower) pairs, and the same for the last follower of each step.
+//
+//   bench_dds_latency [--followers 2,20] [--rate 50] [--seconds 20] [--formation PATH]
+// bench/dds_latency.sh runs it beside ddsperf's ping-pong on the same machine.
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "formation/dds/entities.hpp"
+#include "formation/dds/launch.hpp"
+#include "formation/dds/messages.hpp"
+#include "formation/dds/process.hpp"
+#include "formation/io/scenario_file.hpp"
+#include "formation/plan.hpp"
+#include "formation/robot_agent.hpp"
+#include "formation/simulator.hpp"
+#include "formation/world.hpp"
+
+namespace {
+
+using namespace formation;
+using namespace formation::dds;
+using Clock = std::chrono::steady_clock;
+
+double microseconds(Clock::duration d) { return std::chrono::duration<double, std::micro>(d).count(); }
+
+struct Stats {
+  double median{0.0}, p90{0.0}, p99{0.0}, max{0.0};
+  std::size_t count{0};
+};
+
+Stats stats_of(std::vector<double> samples) {
+  Stats stats;
+  if (samples.empty()) return stats;
+  std::sort(samples.begin(), samples.end());
+  const auto at = [&](double q) {
+    return samples[std::min(samples.size() - 1, static_cast<std::size_t>(q * static_cast<double>(samples.size())))];
+  };
+  stats.median = at(0.5);
+  stats.p90 = at(0.9);
+  stats.p99 = at(0.99);
+  stats.max = samples.back();
+  stats.count = samples.size();
+  return stats;
+}
+
+std::string scenario_yaml(int followers, double rate) {
+  std::ostringstream out;
+  out << "# bench_dds_latency: a straight run, `followers` abreast, every step a ranging step.\n"
+      << "leader:\n  start: {x: 0.0, y: 20.0, heading_deg: 0.0}\n  goal: {x: 100.0, y: 20.0, heading_deg: 0.0}\n"
+      << "formation:\n  shape: line\n  count: " << followers << "\n  spacing: 2.0\n"
+      << "sim:\n  dt: " << 1.0 / rate << "\n"
+      << "uwb:\n  rate: " << rate << "\n";
+  return out.str();
+}
+
+struct FollowerLink {
+  std::string name;
+  Writer<JointStateMsg> joints;
+  Writer<UwbRangesMsg> uwb;
+  Reader<TwistMsg> cmd;
+  Reader<OdometryMsg> odom;
+  Reader<RobotStatusMsg> status;
+  JointStateBuffer joint_buffer;
+  UwbRangesBuffer uwb_buffer;
+  VelocityCommand command;
+  bool ready{false};
+};
+
+/// One measurement with `count` followers; returns false when the followers did not come up.
+bool measure(int count, double rate, double seconds, const std::string& executable, std::uint32_t domain) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                                    ("formation-bench-" + std::to_string(getpid()) + "-" + std::to_string(count));
+  std::filesystem::create_directories(dir);
+  const std::filesystem::path file = dir / "scenario.yaml";
+  std::ofstream(file) << scenario_yaml(count, rate);
+  const Scenario scenario = io::load_scenario(file);
+  const Plan plan = make_plan(scenario);
+  const std::vector<Pose2> starts = initial_poses(plan);
+  std::vector<std::string> names;
+  for (const RobotPlan& robot : plan.robots) names.push_back(robot.name);
+  World world(plan.scenario, names, starts);
+  RobotAgent leader(plan, 0, starts[0]);
+
+  Participant participant(domain);
+  Writer<LeaderStateMsg> state_out(participant, topic_name(names[0], RobotTopic::leader_state), QosProfile::ros_default);
+  std::vector<FollowerLink> links;
+  links.reserve(names.size() - 1);
+  for (std::size_t i = 1; i < names.size(); ++i) {
+    const std::string& name = names[i];
+    links.push_back({name,
+                     {participant, topic_name(name, RobotTopic::joint_states), QosProfile::ros_default},
+                     {participant, topic_name(name, RobotTopic::uwb_ranges), QosProfile::ros_default},
+                     {participant, topic_name(name, RobotTopic::cmd_vel), QosProfile::ros_default},
+                     {participant, topic_name(name, RobotTopic::odom), QosProfile::ros_default},
+                     {participant, topic_name(name, RobotTopic::status), QosProfile::ros_default},
+                     {},
+                     {},
+                     {},
+                     false});
+  }
+  WaitSet waitset(participant);
+  for (const FollowerLink& link : links) {
+    waitset.attach(link.cmd.condition());
+    waitset.attach(link.status.condition());
+  }
+
+  std::vector<std::string> env;
+  if (std::getenv("CYCLONEDDS_URI") == nullptr) env.push_back("CYCLONEDDS_URI=file://" + shipped_dds_config().string());
+  std::vector<ChildProcess> processes;
+  for (const FollowerLink& link : links) {
+    processes.emplace_back(std::vector<std::string>{executable, "node", "follower", file.string(), "--robot", link.name,
+                                                    "--domain", std::to_string(domain)},
+                           ChildProcess::Options{env, true, true});
+  }
+  const auto drain_output = [&] {
+    for (ChildProcess& process : processes) static_cast<void>(process.read_output());
+  };
+
+  // Every follower READY.
+  const Clock::time_point start = Clock::now();
+  for (;;) {
+    drain_output();
+    std::size_t ready = 0;
+    for (FollowerLink& link : links) {
+      link.status.take_each([&](const RobotStatusMsg& msg) { link.ready = link.ready || msg.status == kStatusReady; });
+      link.cmd.take_each([](const TwistMsg&) {});
+      link.odom.take_each([](const OdometryMsg&) {});
+      ready += link.ready ? 1 : 0;
+    }
+    if (ready == links.size() && state_out.matched() >= links.size()) break;
+    if (std::chrono::duration<double>(Clock::now() - start).count() > 120.0) {
+      std::cerr << "bench: only " << ready << " of " << links.size() << " followers ready after 120 s\n";
+      return false;
+    }
+    static_cast<void>(waitset.wait(0.05));
+  }
+
+  const double dt = plan.scenario.sim.dt;
+  const auto steps = static_cast<std::size_t>(seconds * rate);
+  const std::size_t warmup = static_cast<std::size_t>(rate);  // the first second
+  const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / rate));
+  const auto settle = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(0.25 / rate));
+  std::vector<double> each;
+  std::vector<double> last;
+  std::size_t missing = 0;
+  const Clock::time_point begin = Clock::now();
+  for (std::size_t k = 0; k < steps; ++k) {
+    const double t = static_cast<double>(k) * dt;
+    std::this_thread::sleep_until(begin + k * period);
+    drain_output();
+    // The world: encoders and ranges of every robot; the leader's own software consumes its share.
+    for (std::size_t i = 0; i < names.size(); ++i) {
+      const WheelSpeeds wheels = k > 0 ? world.odometry(i) : world.body(i).wheels;
+      const std::vector<RangeMeasurement> ranges = world.ranges(i, t);
+      if (i == 0) {
+        if (k > 0) leader.on_odometry(wheels, dt);
+        static_cast<void>(leader.on_ranges(ranges));
+        continue;
+      }
+      FollowerLink& link = links[i - 1];
+      static_cast<void>(link.joints.write(make_joint_state(t, wheels, plan.scenario.motor.nominal.wheel_radius, link.joint_buffer)));
+      static_cast<void>(link.uwb.write(make_uwb_ranges(t, link.name, ranges, link.uwb_buffer)));
+    }
+    const AgentOutput output = leader.step(t);
+    const LeaderStateMsg state = make_leader_state(leader.broadcast(t));
+    // The followers now wait for the leader's state; time it from its publication to their commands.
+    std::this_thread::sleep_until(begin + k * period + settle);
+    const Clock::time_point sent = Clock::now();
+    static_cast<void>(state_out.write(state));
+    std::vector<bool> answered(links.size(), false);
+    std::size_t answers = 0;
+    double slowest = 0.0;
+    const Clock::time_point deadline = begin + (k + 1) * period - settle / 4;
+    while (answers < links.size() && Clock::now() < deadline) {
+      for (std::size_t j = 0; j < links.size(); ++j) {
+        FollowerLink& link = links[j];
+        link.cmd.take_each([&](const TwistMsg& msg) {
+          const double latency = microseconds(Clock::now() - sent);
+          link.command = {msg.linear.x, msg.angular.z};
+          if (answered[j]) return;
+          answered[j] = true;
+          ++answers;
+          slowest = std::max(slowest, latency);
+          if (k >= warmup) each.push_back(latency);
+        });
+        link.status.take_each([](const RobotStatusMsg&) {});
+        link.odom.take_each([](const OdometryMsg&) {});
+      }
+      if (answers < links.size()) {
+        static_cast<void>(waitset.wait(std::chrono::duration<double>(deadline - Clock::now()).count()));
+      }
+    }
+    if (k >= warmup) {
+      if (answers == links.size()) {
+        last.push_back(slowest);
+      } else {
+        missing += links.size() - answers;
+      }
+    }
+    world.set_command(0, output.command);
+    for (std::size_t j = 0; j < links.size(); ++j) world.set_command(j + 1, links[j].command);
+    world.step(t);
+  }
+  for (ChildProcess& process : processes) static_cast<void>(process.stop(5.0));
+  std::filesystem::remove_all(dir);
+
+  const Stats a = stats_of(each);
+  const Stats b = stats_of(last);
+  std::printf("%2d followers at %.0f Hz, %zu steps: leader state -> follower cmd_vel  median %7.1f us  p90 %7.1f  p99 %7.1f"
+              "  max %8.1f  (n = %zu)\n",
+              count, rate, steps - warmup, a.median, a.p90, a.p99, a.max, a.count);
+  std::printf("%2d followers at %.0f Hz: leader state -> last follower's cmd_vel     median %7.1f us  p90 %7.1f  p99 %7.1f"
+              "  max %8.1f  (missed answers: %zu)\n",
+              count, rate, b.median, b.p90, b.p99, b.max, missing);
+  std::fflush(stdout);
+  return true;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<int> counts{2, 20};
+  double rate = 50.0;
+  double seconds = 20.0;
+  std::string executable = FORMATION_EXECUTABLE;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string key = argv[i];
+    const std::string value = argv[i + 1];
+    if (key == "--followers") {
+      counts.clear();
+      std::stringstream list(value);
+      for (std::string item; std::getline(list, item, ',');) counts.push_back(std::stoi(item));
+    } else if (key == "--rate") {
+      rate = std::stod(value);
+    } else if (key == "--seconds") {
+      seconds = std::stod(value);
+    } else if (key == "--formation") {
+      executable = value;
+    } else {
+      std::cerr << "usage: bench_dds_latency [--followers 2,20] [--rate 50] [--seconds 20] [--formation PATH]\n";
+      return 2;
+    }
+  }
+  if (std::getenv("CYCLONEDDS_URI") == nullptr) {
+    setenv("CYCLONEDDS_URI", ("file://" + shipped_dds_config().string()).c_str(), 1);
+  }
+  const auto domain = static_cast<std::uint32_t>(100 + getpid() % 100);
+  std::printf("bench_dds_latency: %s, Cyclone DDS on loopback, domain %u, %u cores\n", executable.c_str(), domain,
+              std::thread::hardware_concurrency());
+  for (const int count : counts) {
+    if (!measure(count, rate, seconds, executable, domain)) return 1;
+  }
+  return 0;
+}

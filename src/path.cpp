@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "formation/angles.hpp"
@@ -141,17 +142,45 @@ PolynomialSegment make_leg(PathKind kind, const Pose2& start, const Pose2& goal,
   return leg;
 }
 
-double bending_energy(const PolynomialSegment& leg) {
-  // Composite Simpson's rule on κ²·|p'| over u; 64 cells resolve a cubic or quintic leg's curvature.
-  constexpr int kCells = 64;
-  const auto integrand = [&](double u) {
-    const PathPoint point{leg.derivative(u, 0), leg.derivative(u, 1), leg.derivative(u, 2), leg.derivative(u, 3)};
+namespace {
+
+// Simpson's rule for ∫κ²·|p'| du over [u0, u1], the cell halved until p' changes by at most 10 % of its
+// length across it. Where |p'| dips toward zero (a near-cusp) κ spikes over a width ~ min|p'|/|p''| of u,
+// far narrower than any fixed grid's cell: a fixed grid misses the spike, and best_tangent_length would
+// then pick exactly such a leg, on which the robot stops and turns on the spot.
+double bending_energy_cell(const PolynomialSegment& leg, double u0, double u1, int depth) {
+  constexpr double kMaxChange = 0.1;
+  constexpr int kMaxDepth = 40;
+  const double width = u1 - u0;
+  const std::array<double, 3> nodes{u0, 0.5 * (u0 + u1), u1};
+  std::array<double, 3> values{};
+  double min_speed = std::numeric_limits<double>::infinity();
+  double max_d2 = 0.0;
+  for (std::size_t i = 0; i < nodes.size(); ++i) {
+    const PathPoint point{leg.derivative(nodes[i], 0), leg.derivative(nodes[i], 1), leg.derivative(nodes[i], 2),
+                          Eigen::Vector2d::Zero()};
     const double kappa = point.curvature();
-    return kappa * kappa * point.d1.norm();
-  };
-  double sum = integrand(0.0) + integrand(1.0);
-  for (int i = 1; i < kCells; ++i) sum += (i % 2 == 1 ? 4.0 : 2.0) * integrand(static_cast<double>(i) / kCells);
-  return sum / (3.0 * kCells);
+    values[i] = kappa * kappa * point.d1.norm();
+    min_speed = std::min(min_speed, point.d1.norm());
+    max_d2 = std::max(max_d2, point.d2.norm());
+  }
+  max_d2 += 0.5 * width * leg.derivative(nodes[1], 3).norm();  // p'' can grow between the nodes
+  if (depth < kMaxDepth && width * max_d2 > kMaxChange * min_speed) {
+    return bending_energy_cell(leg, u0, nodes[1], depth + 1) + bending_energy_cell(leg, nodes[1], u1, depth + 1);
+  }
+  return width / 6.0 * (values[0] + 4.0 * values[1] + values[2]);
+}
+
+}  // namespace
+
+double bending_energy(const PolynomialSegment& leg) {
+  // Adaptive composite Simpson's rule on κ²·|p'| over u, from 32 cells.
+  constexpr int kCells = 32;
+  double sum = 0.0;
+  for (int i = 0; i < kCells; ++i) {
+    sum += bending_energy_cell(leg, static_cast<double>(i) / kCells, static_cast<double>(i + 1) / kCells, 0);
+  }
+  return sum;
 }
 
 double best_tangent_length(PathKind kind, const Pose2& start, const Pose2& goal) {

@@ -31,9 +31,12 @@ FrameMotion extrapolate(const LeaderState& state, double t) {
   frame.omega = state.omega + state.alpha * tau;
   frame.alpha = state.alpha;
   frame.heading = wrap_angle(state.pose.heading + state.omega * tau + 0.5 * state.alpha * tau * tau);
-  // Position along the arc at the mean heading of the interval (exact for constant v and ω).
-  const double mean_heading = state.pose.heading + 0.5 * state.omega * tau;
-  const double distance = state.v * tau + 0.5 * state.accel * tau * tau;
+  // Position along the chord of the arc: at the mean heading of the interval, its length the distance
+  // travelled times sin(φ/2)/(φ/2), φ = ω·τ (exact for constant v and ω).
+  const double half_turn = 0.5 * state.omega * tau;
+  const double chord = std::abs(half_turn) < 1e-4 ? 1.0 - half_turn * half_turn / 6.0 : std::sin(half_turn) / half_turn;
+  const double mean_heading = state.pose.heading + half_turn;
+  const double distance = (state.v * tau + 0.5 * state.accel * tau * tau) * chord;
   frame.position = Eigen::Vector2d(state.pose.x, state.pose.y) +
                    distance * Eigen::Vector2d(std::cos(mean_heading), std::sin(mean_heading));
   const Eigen::Vector2d tangent(std::cos(frame.heading), std::sin(frame.heading));

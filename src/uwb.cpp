@@ -22,10 +22,6 @@ namespace {
 // configuration is refused.
 constexpr double kCollinearTolerance = 1e-3;
 
-// NLOS and multipath only lengthen a range: a range that would be this many σ shorter than the fit
-// without it is not an outlier, and dropping it is not considered.
-constexpr double kShortRangeSigmas = 4.0;
-
 void require_probability(const std::string& field, double value) {
   require_finite(field, value);
   if (!(value >= 0.0 && value < 1.0)) {
@@ -204,35 +200,40 @@ Solution solve(const std::vector<UsableRange>& set, const UwbEstimatorOptions& o
 // outlier when it is the only range constraining one direction and has pulled the fit metres away.
 // Each subset starts from the current fit, not from its own linear guess: a subset of three nearly
 // collinear anchors admits a mirror solution far away, which would fit its ranges just as well.
-struct Removal {
-  std::size_t index = 0;
-  Solution solution;
-  int iterations = 0;  // Gauss–Newton iterations spent on every candidate
+struct RemovalSearch {
+  std::optional<std::size_t> index;  // empty when no removal is possible or the outlier is ambiguous
+  Solution solution;                 // the fit without `index`
+  int iterations = 0;                // Gauss–Newton iterations spent on every candidate
 };
 
-std::optional<Removal> best_removal(const std::vector<UsableRange>& set, const Eigen::Vector2d& start,
-                                    double sigma, const UwbEstimatorOptions& options) {
-  std::optional<Removal> best;
-  int iterations = 0;
+RemovalSearch best_removal(const std::vector<UsableRange>& set, const Eigen::Vector2d& start, double sigma,
+                           const UwbEstimatorOptions& options) {
+  RemovalSearch search;
   int consistent = 0;
   const double threshold = chi_square_quantile(options.outlier_confidence, static_cast<int>(set.size()) - 3);
   for (std::size_t i = 0; i < set.size(); ++i) {
     std::vector<UsableRange> reduced = set;
     reduced.erase(reduced.begin() + static_cast<std::ptrdiff_t>(i));
-    if (!linear_guess(reduced, options.min_reciprocal_condition)) continue;
-    Solution candidate = gauss_newton(reduced, start, options);
-    iterations += candidate.iterations;
+    Solution candidate = solve(reduced, options);
+    search.iterations += candidate.iterations;
+    if (candidate.status == UwbStatus::degenerate_geometry) continue;
+    Solution from_fit = gauss_newton(reduced, start, options);
+    search.iterations += from_fit.iterations;
+    if (from_fit.status == UwbStatus::ok &&
+        (candidate.status != UwbStatus::ok || from_fit.residuals.cost < candidate.residuals.cost)) {
+      candidate = std::move(from_fit);
+    }
     if (candidate.status != UwbStatus::ok) continue;
-    const UsableRange& dropped = set[i];
-    const double predicted =
-        std::sqrt((candidate.p - dropped.anchor_xy).squaredNorm() + dropped.dz * dropped.dz);
-    if (dropped.range - predicted < -kShortRangeSigmas * sigma) continue;
     if (candidate.residuals.cost / (sigma * sigma) <= threshold) ++consistent;
-    if (!best || candidate.residuals.cost < best->solution.residuals.cost) best = Removal{i, std::move(candidate), 0};
+    if (!search.index || candidate.residuals.cost < search.solution.residuals.cost) {
+      search.index = i;
+      search.solution = std::move(candidate);
+    }
   }
-  if (consistent > 1) return std::nullopt;
-  if (best) best->iterations = iterations;
-  return best;
+  // Two subsets that both fit mean the ranges cannot tell which one is the outlier (typical with 4
+  // ranges): keep them all and let the widened covariance say so, rather than guess.
+  if (consistent > 1) search.index.reset();
+  return search;
 }
 
 // Upper tail Q(x) of χ² with integer k dof, in closed form (Abramowitz & Stegun 26.4.4–26.4.5).
@@ -398,11 +399,11 @@ UwbFix estimate_position(std::span<const Eigen::Vector3d> anchors, std::span<con
     chi2 = s.residuals.cost / variance;
     threshold = chi_square_quantile(options.outlier_confidence, static_cast<int>(set.ranges.size()) - 2);
     if (!(chi2 > threshold) || !options.reject_outliers || set.ranges.size() < 4) break;
-    std::optional<Removal> removal = best_removal(set.ranges, s.p, range_noise_std, options);
-    if (!removal) break;
-    fix.iterations += removal->iterations;
-    set.ranges.erase(set.ranges.begin() + static_cast<std::ptrdiff_t>(removal->index));
-    s = std::move(removal->solution);
+    RemovalSearch removal = best_removal(set.ranges, s.p, range_noise_std, options);
+    fix.iterations += removal.iterations;
+    if (!removal.index) break;
+    set.ranges.erase(set.ranges.begin() + static_cast<std::ptrdiff_t>(*removal.index));
+    s = std::move(removal.solution);
     ++fix.rejected;
     fix.ranges_used = set.ranges.size();
   }

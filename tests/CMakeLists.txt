@@ -24,6 +24,8 @@ if(TARGET formation_cli)
   formation_add_test(test_parametric_paths formation_io)
   formation_add_test(test_formations formation_io)
   formation_add_test(test_time_scaling formation_io)
+  formation_add_test(test_scenario_file formation_io)
+  add_test(NAME cli_plan COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_plan_cli.sh $<TARGET_FILE:formation_cli>)
   add_test(NAME cli_run_deterministic COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_run_cli.sh $<TARGET_FILE:formation_cli>)
 endif()
 

@@ -183,7 +183,9 @@ TEST(FormationShapes, LineColumnWedgeAndGridForManySizes) {
       EXPECT_EQ(rows, count / columns + 1) << label;
       for (const auto& [row, n] : per_row) {
         EXPECT_LE(n, columns) << label;
-        if (row < rows - 1) EXPECT_EQ(n, columns) << label << ": row " << row << " is not full";
+        if (row < rows - 1) {
+          EXPECT_EQ(n, columns) << label << ": row " << row << " is not full";
+        }
       }
     }
   }

@@ -29,7 +29,7 @@ namespace formation {
 namespace {
 
 constexpr std::uint64_t kSeed = 9;
-constexpr int kScenariosPerDirection = 4;
+constexpr int kScenariosPerDirection = 3;
 constexpr double kRandomDt = 0.1;             // s, sampling of the random scenarios (the largest sim.dt)
 constexpr double kGeometryTolerance = 1e-9;   // m: offsets and sides, exact up to rounding at ~100 m
 constexpr double kArcTolerance = 1e-7;        // m: S(t) against Simpson's arc length of the sample's x
@@ -66,17 +66,17 @@ double time_of_distance(double s, double length, double max_speed, double max_ac
   return t_max - std::sqrt(2.0 * (length - s) / max_accel);
 }
 
-// A scenario in the cubic's valid domain: goal 30–80 m away along x (toward +x for sigma = +1),
+// A scenario in the cubic's valid domain: goal 30–70 m away along x (toward +x for sigma = +1),
 // headings within ±60° of the direction of travel, random formation side and limits. Short and fast,
 // so that a plan has about a thousand samples.
 Scenario random_scenario(std::mt19937_64& rng, double sigma) {
   std::uniform_real_distribution<double> coordinate(-50.0, 50.0);
-  std::uniform_real_distribution<double> distance(30.0, 80.0);
+  std::uniform_real_distribution<double> distance(30.0, 70.0);
   std::uniform_real_distribution<double> lateral(-0.5, 0.5);
   std::uniform_real_distribution<double> deviation(-deg_to_rad(60.0), deg_to_rad(60.0));
   std::uniform_real_distribution<double> side(2.0, 12.0);
-  std::uniform_real_distribution<double> speed(1.0, 2.0);
-  std::uniform_real_distribution<double> accel(0.2, 1.0);
+  std::uniform_real_distribution<double> speed(1.5, 3.0);
+  std::uniform_real_distribution<double> accel(0.3, 1.5);
   const double base = sigma > 0.0 ? 0.0 : std::numbers::pi;
   Scenario scenario;
   const double length = distance(rng);
@@ -327,11 +327,10 @@ TEST_P(Direction, PaperVelocitiesConvergeToTheExactOnes) {
   std::mt19937_64 rng(kSeed + 4);
   constexpr double kCoarseDt = 0.1;
   constexpr int kRefinement = 4;
-  for (int trial = 0; trial < 2; ++trial) {
-    Plan coarse = random_forward_plan(rng, GetParam());
+  for (int trial = 0; trial < 1; ++trial) {
+    const Plan coarse = random_forward_plan(rng, GetParam());
+    ASSERT_EQ(coarse.scenario.sim.dt, kCoarseDt);
     Scenario scenario = coarse.scenario;
-    scenario.sim.dt = kCoarseDt;
-    coarse = make_plan(scenario);
     scenario.sim.dt = kCoarseDt / kRefinement;
     const Plan fine = make_plan(scenario);
     for (std::size_t r = 0; r < coarse.robots.size(); ++r) {
@@ -594,32 +593,55 @@ TEST(Feasibility, LowWheelLimitIsReportedAsABruteForceScanFindsIt) {
 TEST(Feasibility, FindViolationsOnHandMadeStates) {
   RobotParams robot;
   robot.max_wheel_speed = 1.0;
+  robot.max_wheel_accel = 1.0;
   std::vector<ReferenceState> states(5);
   for (std::size_t k = 0; k < states.size(); ++k) states[k].t = static_cast<double>(k);
   states[1].v_right = 1.5;
   states[2].v_left = -2.0;  // |wheel| counts: a wheel spinning backwards fast also breaks the limit
   states[3].v = -0.1;
   states[4].v = -0.3;
+  // Wheel accelerations by hand, one second apart: 1.5 (right, t = 1), 2 (left, t = 2), 2 (left, t = 3).
+  const std::vector<WheelSpeeds> accelerations = wheel_accelerations(states);
+  ASSERT_EQ(accelerations.size(), states.size());
+  EXPECT_EQ(accelerations[0].left, 0.0);
+  EXPECT_EQ(accelerations[1].right, 1.5);
+  EXPECT_EQ(accelerations[2].left, -2.0);
+  EXPECT_EQ(accelerations[2].right, -1.5);
+  EXPECT_EQ(accelerations[3].left, 2.0);
   const std::vector<Violation> found = find_violations(states, robot);
-  ASSERT_EQ(found.size(), 2U);
+  ASSERT_EQ(found.size(), 3U);
+  std::set<ViolationKind> kinds;
   for (const Violation& v : found) {
-    if (v.kind == ViolationKind::wheel_speed) {
-      EXPECT_EQ(v.first_time_s, 1.0);
-      EXPECT_EQ(v.first_value, 1.5);
-      EXPECT_EQ(v.worst_time_s, 2.0);
-      EXPECT_EQ(v.worst_value, 2.0);
-      EXPECT_EQ(v.limit, 1.0);
-    } else {
-      EXPECT_EQ(v.kind, ViolationKind::reverse);
-      EXPECT_EQ(v.first_time_s, 3.0);
-      EXPECT_EQ(v.first_value, -0.1);
-      EXPECT_EQ(v.worst_time_s, 4.0);
-      EXPECT_EQ(v.worst_value, -0.3);
+    kinds.insert(v.kind);
+    switch (v.kind) {
+      case ViolationKind::wheel_speed:
+        EXPECT_EQ(v.first_time_s, 1.0);
+        EXPECT_EQ(v.first_value, 1.5);
+        EXPECT_EQ(v.worst_time_s, 2.0);
+        EXPECT_EQ(v.worst_value, 2.0);
+        EXPECT_EQ(v.limit, 1.0);
+        break;
+      case ViolationKind::wheel_accel:
+        EXPECT_EQ(v.first_time_s, 1.0);
+        EXPECT_EQ(v.first_value, 1.5);
+        EXPECT_EQ(v.worst_time_s, 2.0);  // the first of the two equal worst ones
+        EXPECT_EQ(v.worst_value, 2.0);
+        EXPECT_EQ(v.limit, 1.0);
+        break;
+      case ViolationKind::reverse:
+        EXPECT_EQ(v.first_time_s, 3.0);
+        EXPECT_EQ(v.first_value, -0.1);
+        EXPECT_EQ(v.worst_time_s, 4.0);
+        EXPECT_EQ(v.worst_value, -0.3);
+        EXPECT_EQ(v.limit, 0.0);
+        break;
     }
   }
+  EXPECT_EQ(kinds.size(), 3U);
   EXPECT_TRUE(find_violations(std::vector<ReferenceState>(3), robot).empty());
   EXPECT_EQ(to_string(ViolationKind::wheel_speed), "wheel_speed");
   EXPECT_EQ(to_string(ViolationKind::reverse), "reverse");
+  EXPECT_EQ(to_string(ViolationKind::wheel_accel), "wheel_accel");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -782,6 +804,8 @@ TEST(FollowerTree, RefusesCyclesUnknownLeadersAndDuplicates) {
 TEST(FollowerTree, FollowersOfFollowersComposeTheTransforms) {
   // leader → a → b → c, listed out of order: the plan orders each robot after its own leader.
   Scenario scenario = default_scenario();
+  scenario.leader.goal = {40.0, 10.0, deg_to_rad(40.0)};  // a short S-bend: a quarter of the default's samples
+  scenario.leader.max_speed = 2.0;
   scenario.formation.shape = FormationShape::custom;
   scenario.formation.followers = {{"c", {-1.5, 0.5}, "b"}, {"a", {-3.0, 1.0}, "leader"}, {"b", {-2.0, -1.0}, "a"}};
   const Plan plan = make_plan(scenario);

@@ -241,7 +241,9 @@ TEST(TimeScaledProfile, SlowsDownForANotchWithinTheAccelerationLimit) {
     const double t = profile.duration() * i / 2000.0;
     const ProfileSample sample = profile.at(t);
     EXPECT_LE(std::abs(sample.a), a + 1e-12);
-    if (sample.s > 40.0 + 1e-3 && sample.s < 60.0 - 1e-3) EXPECT_LE(sample.v, 0.4 + 1e-9) << "s = " << sample.s;
+    if (sample.s > 40.0 + 1e-3 && sample.s < 60.0 - 1e-3) {
+      EXPECT_LE(sample.v, 0.4 + 1e-9) << "s = " << sample.s;
+    }
   }
 }
 

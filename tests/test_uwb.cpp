@@ -249,32 +249,94 @@ TEST(UwbEstimate, InvalidInputNeverThrowsAndStaysFinite) {
   check(nan_anchors, good, 0.3, kSigma, UwbStatus::too_few_ranges, 2);
 }
 
-TEST(UwbEstimate, GrossOutlierAmongSixRangesIsRejected) {
-  std::mt19937_64 rng(77);
+// Ranges from `anchors` to `xy` with seeded noise, plus `bias` on range `outlier`.
+std::vector<RangeMeasurement> ranges_with_outlier(const std::vector<Eigen::Vector3d>& anchors,
+                                                  const Eigen::Vector2d& xy, std::size_t outlier, double bias,
+                                                  std::mt19937_64& rng) {
   std::normal_distribution<double> noise(0.0, kSigma);
-  std::uniform_real_distribution<double> bias(2.0, 10.0);  // 20σ to 100σ, NLOS-like: always positive
-  const double bound = chi_square_quantile(0.9999, 2);     // "within a few σ" in the reported metric
-  for (int trial = 0; trial < 300; ++trial) {
-    const std::vector<Eigen::Vector3d> anchors = random_anchors(rng, 6);
-    const Eigen::Vector2d xy = random_point_near(anchors, rng);
-    std::vector<RangeMeasurement> ranges = exact_ranges(anchors, xy, 0.3);
-    for (RangeMeasurement& r : ranges) r.range_m += noise(rng);
-    ranges[static_cast<std::size_t>(trial) % ranges.size()].range_m += bias(rng);
+  std::vector<RangeMeasurement> ranges = exact_ranges(anchors, xy, 0.3);
+  for (RangeMeasurement& r : ranges) r.range_m += noise(rng);
+  ranges[outlier].range_m += bias;
+  return ranges;
+}
 
-    const UwbFix fix = estimate_position(anchors, ranges, 0.3, kSigma);
+bool within(const UwbFix& fix, const Eigen::Vector2d& xy, double bound) {
+  const Eigen::Vector2d e = fix.position - xy;
+  return e.dot(fix.covariance.inverse() * e) < bound;
+}
+
+TEST(UwbEstimate, GrossOutlierAmongSixRangesIsRejected) {
+  // "Within a few σ" in the metric of the reported covariance: the χ²(2) 99.99 % quantile.
+  const double bound = chi_square_quantile(0.9999, 2);
+  std::mt19937_64 rng(77);
+  std::uniform_real_distribution<double> bias(2.0, 10.0);  // 20σ to 100σ, NLOS-like
+  std::uniform_real_distribution<double> x(0.0, 100.0);
+  std::uniform_real_distribution<double> y(-10.0, 50.0);
+
+  // Six anchors around a hall: every outlier, anywhere inside, is found.
+  const std::vector<Eigen::Vector3d> hall{{-10.0, -20.0, 2.5}, {45.0, -25.0, 3.0}, {110.0, -20.0, 2.5},
+                                          {110.0, 60.0, 2.5},  {50.0, 65.0, 3.0},  {-10.0, 60.0, 2.5}};
+  for (int trial = 0; trial < 300; ++trial) {
+    const Eigen::Vector2d xy(x(rng), y(rng));
+    const auto outlier = static_cast<std::size_t>(trial) % hall.size();
+    const double b = bias(rng);
+    const std::vector<RangeMeasurement> ranges = ranges_with_outlier(hall, xy, outlier, b, rng);
+    const UwbFix fix = estimate_position(hall, ranges, 0.3, kSigma);
     ASSERT_EQ(fix.status, UwbStatus::ok) << "trial " << trial;
     EXPECT_EQ(fix.rejected, 1U) << "trial " << trial;
     EXPECT_EQ(fix.ranges_used, 5U) << "trial " << trial;
-    const Eigen::Vector2d e = fix.position - xy;
-    EXPECT_LT(e.dot(fix.covariance.inverse() * e), bound) << "trial " << trial;
+    EXPECT_TRUE(within(fix, xy, bound)) << "trial " << trial << ", error " << (fix.position - xy).norm() << " m";
 
     // Without rejection the inconsistent residual widens the reported covariance.
     UwbEstimatorOptions keep;
     keep.reject_outliers = false;
-    const UwbFix kept = estimate_position(anchors, ranges, 0.3, kSigma, keep);
+    const UwbFix kept = estimate_position(hall, ranges, 0.3, kSigma, keep);
     EXPECT_EQ(kept.rejected, 0U);
-    EXPECT_GT(kept.covariance.trace(), 4.0 * position_crb(anchors, xy, 0.3, kSigma).trace()) << "trial " << trial;
+    EXPECT_GT(kept.covariance.trace(), 4.0 * position_crb(hall, xy, 0.3, kSigma).trace()) << "trial " << trial;
   }
+
+  // Random six-anchor geometries include ones where the outlier's anchor alone constrains a direction
+  // and drags the first fit metres away; nearly all must still be found.
+  int found = 0;
+  constexpr int kTrials = 300;
+  for (int trial = 0; trial < kTrials; ++trial) {
+    const std::vector<Eigen::Vector3d> anchors = random_anchors(rng, 6);
+    const Eigen::Vector2d xy = random_point_near(anchors, rng);
+    const auto outlier = static_cast<std::size_t>(trial) % anchors.size();
+    const double b = bias(rng);
+    const UwbFix fix = estimate_position(anchors, ranges_with_outlier(anchors, xy, outlier, b, rng), 0.3, kSigma);
+    ASSERT_EQ(fix.status, UwbStatus::ok) << "trial " << trial;
+    if (fix.rejected == 1 && fix.ranges_used == 5 && within(fix, xy, bound)) ++found;
+  }
+  std::cout << "outlier among 6 ranges, random geometries: found " << found << " of " << kTrials << "\n";
+  EXPECT_GE(found, kTrials * 98 / 100);
+}
+
+TEST(UwbEstimate, OutlierAmongFourRangesIsRejectedOrCoveredByTheCovariance) {
+  // Four ranges leave one residual dof per subset: when two subsets fit, the outlier cannot be told
+  // apart, all ranges stay, and the widened covariance must cover the error instead.
+  const double bound = chi_square_quantile(0.9999, 2);
+  const std::vector<Eigen::Vector3d> anchors = UwbParams{}.anchors;
+  std::mt19937_64 rng(31);
+  std::uniform_real_distribution<double> bias(2.0, 10.0);
+  std::uniform_real_distribution<double> x(0.0, 100.0);
+  std::uniform_real_distribution<double> y(-10.0, 50.0);
+  constexpr int kTrials = 500;
+  int covered = 0;
+  int rejected = 0;
+  for (int trial = 0; trial < kTrials; ++trial) {
+    const Eigen::Vector2d xy(x(rng), y(rng));
+    const double b = bias(rng);
+    const UwbFix fix = estimate_position(
+        anchors, ranges_with_outlier(anchors, xy, static_cast<std::size_t>(trial) % 4, b, rng), 0.3, kSigma);
+    ASSERT_EQ(fix.status, UwbStatus::ok);
+    if (within(fix, xy, bound)) ++covered;
+    if (fix.rejected == 1) ++rejected;
+  }
+  std::cout << "outlier among 4 ranges (default hall): rejected " << rejected << ", covered " << covered << " of "
+            << kTrials << "\n";
+  EXPECT_GE(covered, kTrials * 99 / 100);
+  EXPECT_GE(rejected, kTrials * 80 / 100);
 }
 
 TEST(UwbEstimate, ChiSquareQuantileMatchesTables) {

@@ -1,2 +1,480 @@
+// The formation as separate processes over Cyclone DDS on loopback (docs/dds.md, "Tests"):
+//   - the default scenario as four processes reaches the goal with formation errors within twice
+//     those of `formation run`;
+//   - killing the leader's process mid-run makes both followers stop within the failsafe bound and
+//     nothing moves afterwards; a restarted leader resumes and the followers rejoin;
+//   - a flood of malformed messages is dropped and counted;
+//   - `formation launch` stops every process when one dies, and on SIGINT.
+// Every case runs on a DDS domain of its own and ends every process it starts (ChildProcess kills
+// and reaps its child when it goes out of scope, whatever the outcome).
+
 #include <gtest/gtest.h>
-int main(int argc, char** argv) { ::testing::InitGoogleTest(&argc, argv); return RUN_ALL_TESTS(); }
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <sstream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "formation/dds/entities.hpp"
+#include "formation/dds/launch.hpp"
+#include "formation/dds/messages.hpp"
+#include "formation/dds/process.hpp"
+#include "formation/io/scenario_file.hpp"
+#include "formation/plan.hpp"
+
+namespace formation::dds {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+const std::string kFormation = FORMATION_EXECUTABLE;
+const std::string kShortScenario = std::string(FORMATION_DDS_TEST_DIR) + "/scenarios/short.yaml";
+
+/// A domain per test case and process, so that concurrent runs do not hear each other.
+std::uint32_t test_domain(int salt) { return 1 + static_cast<std::uint32_t>((getpid() * 7 + salt) % 200); }
+
+std::filesystem::path fresh_dir(const std::string& name) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("formation-dds-" + std::to_string(getpid()) + "-" + name);
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+nlohmann::json read_json(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  EXPECT_TRUE(in.good()) << file;
+  return nlohmann::json::parse(in);
+}
+
+/// robots.csv as columns by name, rows of each robot in time order.
+struct Trace {
+  std::map<std::string, std::vector<std::map<std::string, std::string>>> rows;
+
+  static Trace read(const std::filesystem::path& file) {
+    Trace trace;
+    std::ifstream in(file);
+    EXPECT_TRUE(in.good()) << file;
+    std::string line;
+    std::getline(in, line);
+    std::vector<std::string> names;
+    std::stringstream header(line);
+    for (std::string name; std::getline(header, name, ',');) names.push_back(name);
+    while (std::getline(in, line)) {
+      std::stringstream fields(line);
+      std::map<std::string, std::string> row;
+      std::size_t i = 0;
+      for (std::string field; std::getline(fields, field, ',') && i < names.size(); ++i) row[names[i]] = field;
+      trace.rows[row["robot"]].push_back(row);
+    }
+    return trace;
+  }
+  [[nodiscard]] const std::vector<std::map<std::string, std::string>>& of(const std::string& robot) const {
+    return rows.at(robot);
+  }
+};
+
+double num(const std::map<std::string, std::string>& row, const std::string& column) { return std::stod(row.at(column)); }
+
+/// Processes of one test: started with output captured, ended (SIGTERM, then SIGKILL) at the end.
+class Processes {
+ public:
+  explicit Processes(std::uint32_t domain) : domain_(domain) {
+    env_.push_back("CYCLONEDDS_URI=file://" + shipped_dds_config().string());
+    env_.push_back("ASAN_OPTIONS=detect_leaks=1:abort_on_error=1");
+  }
+  ~Processes() {
+    for (auto& [name, process] : processes_) {
+      pump();
+      if (process.running()) static_cast<void>(process.stop(5.0));
+    }
+    pump();
+    if (::testing::Test::HasFailure()) {
+      for (const auto& [name, text] : output_) std::cerr << "----- " << name << " -----\n" << text;
+    }
+  }
+  Processes(const Processes&) = delete;
+  Processes& operator=(const Processes&) = delete;
+
+  /// `formation node <role> ...` on this test's domain.
+  ChildProcess& node(const std::string& name, std::vector<std::string> args) {
+    args.insert(args.begin(), {kFormation, "node"});
+    args.insert(args.end(), {"--domain", std::to_string(domain_)});
+    return start(name, args);
+  }
+  ChildProcess& start(const std::string& name, const std::vector<std::string>& argv) {
+    processes_.erase(name);
+    auto [it, inserted] = processes_.emplace(name, ChildProcess(argv, {env_, true, true}));
+    output_[name] += "$ started pid " + std::to_string(it->second.pid()) + "\n";
+    return it->second;
+  }
+  ChildProcess& operator[](const std::string& name) { return processes_.at(name); }
+
+  /// Collects every process's output so far (their pipes must not fill up).
+  void pump() {
+    for (auto& [name, process] : processes_) {
+      for (const std::string& line : process.read_output()) output_[name] += line + "\n";
+    }
+  }
+  [[nodiscard]] const std::string& output(const std::string& name) const { return output_.at(name); }
+
+  /// Waits up to `seconds` for `name` to end, collecting output.
+  std::optional<ExitStatus> wait(const std::string& name, double seconds) {
+    const Clock::time_point start = Clock::now();
+    while (std::chrono::duration<double>(Clock::now() - start).count() < seconds) {
+      pump();
+      if (auto status = processes_.at(name).poll()) return status;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return std::nullopt;
+  }
+
+  [[nodiscard]] std::uint32_t domain() const { return domain_; }
+
+ private:
+  std::uint32_t domain_;
+  std::vector<std::string> env_;
+  std::map<std::string, ChildProcess> processes_;
+  std::map<std::string, std::string> output_;
+};
+
+/// Listens to rt/clock like a ROS 2 node with use_sim_time.
+class SimClock {
+ public:
+  explicit SimClock(std::uint32_t domain)
+      : participant_(domain), reader_(participant_, std::string(kClockTopic), QosProfile::ros_clock), waitset_(participant_) {
+    waitset_.attach(reader_.condition());
+  }
+  /// Waits until the simulation time reaches `t`, up to `seconds` of wall time; pumps `processes`.
+  bool wait_until(double t, double seconds, Processes& processes) {
+    const Clock::time_point start = Clock::now();
+    while (std::chrono::duration<double>(Clock::now() - start).count() < seconds) {
+      reader_.take_each([this](const ClockMsg& msg) { now_ = std::max(now_, from_ros_time(msg.clock).value_or(0.0)); });
+      if (now_ >= t) return true;
+      processes.pump();
+      static_cast<void>(waitset_.wait(0.05));
+    }
+    return false;
+  }
+  [[nodiscard]] double now() const { return now_; }
+  Participant& participant() { return participant_; }
+
+ private:
+  Participant participant_;
+  Reader<ClockMsg> reader_;
+  WaitSet waitset_;
+  double now_{-1.0};
+};
+
+/// The events the world recorded for `robot` in dds.json.
+std::vector<double> event_times(const nlohmann::json& dds, const std::string& robot, const std::string& event) {
+  std::vector<double> times;
+  for (const auto& entry : dds.at("events")) {
+    if (entry.at("robot") == robot && entry.at("event") == event) times.push_back(entry.at("t").get<double>());
+  }
+  return times;
+}
+
+nlohmann::json robot_entry(const nlohmann::json& dds, const std::string& robot) {
+  for (const auto& entry : dds.at("robots")) {
+    if (entry.at("name") == robot) return entry;
+  }
+  ADD_FAILURE() << "no robot " << robot << " in dds.json";
+  return {};
+}
+
+/// The default scenario as four processes (`formation launch`) against `formation run`.
+TEST(DdsRuntime, DefaultScenarioAsFourProcessesMatchesTheSimulator) {
+  const std::filesystem::path dir = fresh_dir("default");
+  Processes processes(test_domain(1));
+  processes.start("run", {kFormation, "run", "--out", (dir / "run").string(), "--no-report"});
+  processes.start("launch", {kFormation, "launch", "--out", (dir / "launch").string(), "--domain",
+                             std::to_string(processes.domain())});
+  const auto run = processes.wait("run", 600.0);
+  ASSERT_TRUE(run && run->success()) << processes.output("run");
+  const auto launched = processes.wait("launch", 900.0);
+  ASSERT_TRUE(launched.has_value()) << "launch did not finish";
+  ASSERT_TRUE(launched->success()) << launched->describe();
+  for (const char* file : {"plan.json", "plan.csv", "robots.csv", "summary.json", "dds.json"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir / "launch" / file)) << file;
+  }
+
+  const nlohmann::json single = read_json(dir / "run" / "summary.json");
+  const nlohmann::json distributed = read_json(dir / "launch" / "summary.json");
+  const double single_rms = single.at("formation_rms_error_m").get<double>();
+  const double distributed_rms = distributed.at("formation_rms_error_m").get<double>();
+  std::cout << "formation distance error RMS: formation run " << single_rms << " m, four processes "
+            << distributed_rms << " m\n";
+  EXPECT_LE(distributed_rms, 2.0 * single_rms);
+  ASSERT_EQ(single.at("pairs").size(), distributed.at("pairs").size());
+  for (std::size_t i = 0; i < single.at("pairs").size(); ++i) {
+    const auto& a = single.at("pairs")[i];
+    const auto& b = distributed.at("pairs")[i];
+    EXPECT_LE(b.at("rms_error_m").get<double>(), 2.0 * a.at("rms_error_m").get<double>()) << b.dump();
+    EXPECT_LE(b.at("max_error_m").get<double>(), 2.0 * a.at("max_error_m").get<double>()) << b.dump();
+  }
+
+  // Every robot ends at its plan's final pose (the leader at the scenario's goal).
+  const Plan plan = make_plan(Scenario{});
+  const Trace trace = Trace::read(dir / "launch" / "robots.csv");
+  for (const RobotPlan& robot : plan.robots) {
+    const auto& last = trace.of(robot.name).back();
+    const ReferenceState& goal = robot.states.back();
+    EXPECT_LT(std::hypot(num(last, "x") - goal.x, num(last, "y") - goal.y), 0.3) << robot.name;
+    EXPECT_LT(std::abs(num(last, "v")), 0.02) << robot.name;
+  }
+  const nlohmann::json dds = read_json(dir / "launch" / "dds.json");
+  for (const RobotPlan& robot : plan.robots) {
+    EXPECT_EQ(robot_entry(dds, robot.name).at("missed_steps"), 0) << robot.name;
+  }
+}
+
+/// The short scenario's world and three nodes, started one by one on the test's domain.
+void start_formation(Processes& processes, const std::filesystem::path& out, double rate) {
+  processes.node("world", {"world", kShortScenario, "--out", out.string(), "--rate", std::to_string(rate)});
+  processes.node("leader", {"leader", kShortScenario, "--robot", "leader"});
+  processes.node("left", {"follower", kShortScenario, "--robot", "left"});
+  processes.node("right", {"follower", kShortScenario, "--robot", "right"});
+}
+
+TEST(DdsRuntime, KilledLeaderStopsTheFollowersAndARestartedLeaderResumes) {
+  const std::filesystem::path dir = fresh_dir("kill");
+  Processes processes(test_domain(2));
+  SimClock clock(processes.domain());
+  start_formation(processes, dir, 4.0);
+  const double kill_at = 15.0;
+  const double restart_at = 27.0;
+  ASSERT_TRUE(clock.wait_until(kill_at, 120.0, processes)) << "the run did not reach t = " << kill_at << " s";
+  processes["leader"].send(SIGKILL);
+  const auto killed = processes.wait("leader", 10.0);
+  ASSERT_TRUE(killed && killed->signaled);
+  ASSERT_TRUE(clock.wait_until(restart_at, 120.0, processes));
+  processes.node("leader", {"leader", kShortScenario, "--robot", "leader"});
+  const auto world = processes.wait("world", 300.0);
+  ASSERT_TRUE(world && world->success()) << "world: " << (world ? world->describe() : "still running");
+  for (const char* name : {"leader", "left", "right"}) {
+    const auto status = processes.wait(name, 30.0);
+    EXPECT_TRUE(status && status->success()) << name << ": " << (status ? status->describe() : "still running");
+  }
+
+  const Scenario scenario = io::load_scenario(kShortScenario);
+  const nlohmann::json dds = read_json(dir / "dds.json");
+  const std::vector<double> lost = event_times(dds, "leader", "lost");
+  const std::vector<double> rejoined = event_times(dds, "leader", "rejoined");
+  ASSERT_EQ(lost.size(), 1U) << dds.dump(2);
+  ASSERT_EQ(rejoined.size(), 1U) << dds.dump(2);
+  const double t_lost = lost.front();
+  const double t_back = rejoined.front();
+  std::cout << "leader lost at t = " << t_lost << " s, back at t = " << t_back << " s\n";
+  ASSERT_GT(t_back, t_lost + 5.0) << "too short an outage to see the robots at rest";
+
+  // The failsafe bound: a follower moving at v when its leader's last state was sent stops within
+  // leader_timeout + v / max_decel, after at most v·leader_timeout + v²/(2·max_decel).
+  const double timeout = scenario.control.leader_timeout;
+  const double decel = scenario.control.max_decel;
+  const double dt = scenario.sim.dt;
+  const Trace trace = Trace::read(dir / "robots.csv");
+  for (const std::string robot : {"left", "right", "leader"}) {
+    const auto& rows = trace.of(robot);
+    const auto at = [&](double t) -> const std::map<std::string, std::string>& {
+      return rows.at(static_cast<std::size_t>(std::lround(t / dt)));
+    };
+    const double t_last = t_lost - dt;  // the leader's last answer (and broadcast)
+    const double v0 = std::abs(num(at(t_last), "v"));
+    const double stop_by = t_last + timeout + v0 / decel + 0.3;  // + the motors' lag
+    const double bound = v0 * timeout + v0 * v0 / (2.0 * decel) + 0.1;
+    const double x0 = num(at(t_last), "x");
+    const double y0 = num(at(t_last), "y");
+    double travelled = 0.0;
+    for (double t = t_last; t <= t_back - 1.0; t += dt) travelled = std::max(travelled, std::hypot(num(at(t), "x") - x0, num(at(t), "y") - y0));
+    EXPECT_LE(travelled, bound) << robot << " travelled " << travelled << " m after the leader fell silent (v = " << v0 << ")";
+    const double xs = num(at(stop_by), "x");
+    const double ys = num(at(stop_by), "y");
+    for (double t = stop_by; t <= t_back - 1.0; t += dt) {
+      const auto& row = at(t);
+      ASSERT_LT(std::abs(num(row, "v")), 0.01) << robot << " moves at t = " << t;
+      ASSERT_LT(std::hypot(num(row, "x") - xs, num(row, "y") - ys), 0.01) << robot << " moved by t = " << t;
+      if (robot != "leader") ASSERT_EQ(row.at("status"), "leader_lost") << robot << " at t = " << t;
+    }
+  }
+
+  // After the restart the leader resumes its plan and the followers rejoin: tracking again, and back
+  // in formation at the end.
+  for (const std::string robot : {"left", "right"}) {
+    const auto& rows = trace.of(robot);
+    bool tracking = false;
+    for (std::size_t k = static_cast<std::size_t>(std::lround(t_back / dt)); k < rows.size(); ++k) {
+      tracking = tracking || rows[k].at("status") == "tracking";
+    }
+    EXPECT_TRUE(tracking) << robot << " never tracked again";
+  }
+  const Plan plan = make_plan(scenario);
+  for (const RobotPlan& robot : plan.robots) {
+    const auto& last = trace.of(robot.name).back();
+    const ReferenceState& goal = robot.states.back();
+    EXPECT_LT(std::hypot(num(last, "x") - goal.x, num(last, "y") - goal.y), 0.5) << robot.name << " did not reach its goal";
+  }
+  const nlohmann::json summary = read_json(dir / "summary.json");
+  for (const auto& pair : summary.at("pairs")) {
+    // The last sample's distance against the desired one, from the trace.
+    const auto& a = trace.of(pair.at("a").get<std::string>()).back();
+    const auto& b = trace.of(pair.at("b").get<std::string>()).back();
+    const double distance = std::hypot(num(a, "x") - num(b, "x"), num(a, "y") - num(b, "y"));
+    EXPECT_NEAR(distance, pair.at("desired_m").get<double>(), 0.3) << pair.dump();
+  }
+  EXPECT_NE(processes.output("leader").find("joined the run"), std::string::npos);
+  EXPECT_NE(processes.output("left").find("braking to a stop"), std::string::npos) << "a follower says it lost its leader";
+  EXPECT_NE(processes.output("left").find("rejoining the formation"), std::string::npos);
+  EXPECT_NE(processes.output("world").find("leader: no answer"), std::string::npos) << "the world says it lost a peer";
+}
+
+TEST(DdsRuntime, FloodOfMalformedMessagesIsDroppedAndCounted) {
+  const std::filesystem::path dir = fresh_dir("flood");
+  const std::filesystem::path clean_dir = fresh_dir("flood-reference");
+  Processes processes(test_domain(3));
+  processes.start("run", {kFormation, "run", kShortScenario, "--out", clean_dir.string(), "--no-report"});
+  SimClock clock(processes.domain());
+  start_formation(processes, dir, 4.0);
+  Writer<LeaderStateMsg> states(clock.participant(), topic_name("leader", RobotTopic::leader_state), QosProfile::ros_default);
+  Writer<TwistMsg> commands(clock.participant(), topic_name("left", RobotTopic::cmd_vel), QosProfile::ros_default);
+  Writer<JointStateMsg> joints(clock.participant(), topic_name("right", RobotTopic::joint_states), QosProfile::ros_default);
+  ASSERT_TRUE(clock.wait_until(10.0, 120.0, processes));
+  ASSERT_EQ(states.matched(), 2U) << "both followers read the leader's state";
+  ASSERT_GE(commands.matched(), 1U);
+  ASSERT_GE(joints.matched(), 1U);
+
+  // Four kinds of bad leader state (NaN, a time in the past, an impossible speed, a time ahead of
+  // the clock), two of bad command (NaN, a wheel beyond its limit), one of bad encoders (unknown
+  // joint names): kPerKind of each, paced so that no reader's history (keep last 10) overflows.
+  constexpr int kPerKind = 50;
+  int sent_states = 0;
+  int sent_commands = 0;
+  int sent_joints = 0;
+  JointStateBuffer joint_buffer;
+  char wrong[] = "front_wheel_joint";
+  for (int i = 0; i < kPerKind; ++i) {
+    const double now = clock.now();
+    LeaderState nan{now, {20.0, 10.0, 0.0}, 1.0, 0.0, 0.0, 0.0};
+    nan.pose.x = std::numeric_limits<double>::quiet_NaN();
+    const LeaderState past{1.0, {20.0, 10.0, 0.0}, 1.0, 0.0, 0.0, 0.0};
+    const LeaderState fast{now, {20.0, 10.0, 0.0}, 40.0, 0.0, 0.0, 0.0};
+    const LeaderState future{now + 30.0, {20.0, 10.0, 0.0}, 1.0, 0.0, 0.0, 0.0};
+    for (const LeaderState& state : {nan, past, fast, future}) sent_states += states.write(make_leader_state(state)) ? 1 : 0;
+    sent_commands += commands.write(make_twist({std::numeric_limits<double>::quiet_NaN(), 0.0})) ? 1 : 0;
+    sent_commands += commands.write(make_twist({9.0, 0.0})) ? 1 : 0;
+    JointStateMsg msg = make_joint_state(now, {0.1, 0.1}, 0.1, joint_buffer);
+    joint_buffer.names[0] = wrong;
+    sent_joints += joints.write(msg) ? 1 : 0;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    processes.pump();
+  }
+  const auto world = processes.wait("world", 300.0);
+  ASSERT_TRUE(world && world->success());
+  for (const char* name : {"leader", "left", "right", "run"}) {
+    const auto status = processes.wait(name, 60.0);
+    EXPECT_TRUE(status && status->success()) << name;
+  }
+
+  const nlohmann::json dds = read_json(dir / "dds.json");
+  const auto dropped_by = [&](const std::string& robot) { return robot_entry(dds, robot).at("node_dropped_messages").get<double>(); };
+  std::cout << "sent " << sent_states << " leader states, " << sent_commands << " commands, " << sent_joints
+            << " joint states; dropped by left " << dropped_by("left") << ", by right " << dropped_by("right")
+            << ", by the world " << robot_entry(dds, "left").at("world_dropped_messages").dump() << "\n";
+  // Each follower sees every bad state; right also the bad encoders. A few may be lost to a full
+  // reader history on a loaded machine, none may be counted twice.
+  EXPECT_GE(dropped_by("left"), 0.9 * sent_states);
+  EXPECT_LE(dropped_by("left"), sent_states);
+  EXPECT_GE(dropped_by("right"), 0.9 * (sent_states + sent_joints));
+  EXPECT_LE(dropped_by("right"), sent_states + sent_joints);
+  EXPECT_EQ(dropped_by("leader"), 0);
+  const double world_dropped = robot_entry(dds, "left").at("world_dropped_messages").at("total").get<double>();
+  EXPECT_GE(world_dropped, 0.9 * sent_commands);
+  EXPECT_LE(world_dropped, sent_commands);
+
+  // Never acted on: the run is the one `formation run` computes, within a centimetre.
+  const nlohmann::json flooded = read_json(dir / "summary.json");
+  const nlohmann::json clean = read_json(clean_dir / "summary.json");
+  EXPECT_NEAR(flooded.at("formation_rms_error_m").get<double>(), clean.at("formation_rms_error_m").get<double>(), 0.01);
+  const Trace trace = Trace::read(dir / "robots.csv");
+  const Trace reference = Trace::read(clean_dir / "robots.csv");
+  for (const std::string robot : {"leader", "left", "right"}) {
+    double worst = 0.0;
+    for (std::size_t k = 0; k < trace.of(robot).size(); ++k) {
+      const auto& a = trace.of(robot)[k];
+      const auto& b = reference.of(robot)[k];
+      worst = std::max(worst, std::hypot(num(a, "x") - num(b, "x"), num(a, "y") - num(b, "y")));
+    }
+    EXPECT_LT(worst, 0.01) << robot << " deviates from formation run by " << worst << " m";
+  }
+}
+
+/// The launch's own report of the pids it started.
+std::map<std::string, pid_t> started_pids(const std::string& output) {
+  std::map<std::string, pid_t> pids;
+  std::istringstream lines(output);
+  for (std::string line; std::getline(lines, line);) {
+    const std::string marker = "launch: started ";
+    const auto at = line.find(marker);
+    if (at == std::string::npos) continue;
+    const std::string rest = line.substr(at + marker.size());
+    const auto open = rest.find(" (pid ");
+    pids[rest.substr(0, open)] = static_cast<pid_t>(std::stol(rest.substr(open + 6)));
+  }
+  return pids;
+}
+
+bool gone(pid_t pid) { return kill(pid, 0) != 0 && errno == ESRCH; }
+
+TEST(DdsRuntime, LaunchStopsEveryProcessWhenOneDies) {
+  const std::filesystem::path dir = fresh_dir("launch-death");
+  Processes processes(test_domain(4));
+  SimClock clock(processes.domain());
+  processes.start("launch", {kFormation, "launch", kShortScenario, "--out", dir.string(), "--domain",
+                             std::to_string(processes.domain()), "--rate", "4"});
+  ASSERT_TRUE(clock.wait_until(5.0, 120.0, processes));
+  processes.pump();
+  const auto pids = started_pids(processes.output("launch"));
+  ASSERT_EQ(pids.size(), 4U) << processes.output("launch");
+  kill(pids.at("right"), SIGKILL);
+  const auto status = processes.wait("launch", 60.0);
+  ASSERT_TRUE(status.has_value()) << "launch did not stop";
+  EXPECT_FALSE(status->success());
+  EXPECT_NE(processes.output("launch").find("right"), std::string::npos);
+  for (const auto& [name, pid] : pids) EXPECT_TRUE(gone(pid)) << name << " (pid " << pid << ") still exists";
+}
+
+TEST(DdsRuntime, LaunchStopsEveryProcessOnSigint) {
+  const std::filesystem::path dir = fresh_dir("launch-sigint");
+  Processes processes(test_domain(5));
+  SimClock clock(processes.domain());
+  processes.start("launch", {kFormation, "launch", kShortScenario, "--out", dir.string(), "--domain",
+                             std::to_string(processes.domain()), "--rate", "4"});
+  ASSERT_TRUE(clock.wait_until(5.0, 120.0, processes));
+  const auto pids = started_pids(processes.output("launch"));
+  ASSERT_EQ(pids.size(), 4U);
+  processes["launch"].send(SIGINT);
+  const auto status = processes.wait("launch", 60.0);
+  ASSERT_TRUE(status.has_value()) << "launch did not stop";
+  EXPECT_EQ(status->code, 130) << status->describe();
+  for (const auto& [name, pid] : pids) EXPECT_TRUE(gone(pid)) << name << " (pid " << pid << ") still exists";
+  EXPECT_FALSE(std::filesystem::exists(dir / "summary.json")) << "an interrupted run writes no results";
+}
+
+}  // namespace
+}  // namespace formation::dds
+
+int main(int argc, char** argv) {
+  ::testing::InitGoogleTest(&argc, argv);
+  setenv("CYCLONEDDS_URI", ("file://" + formation::dds::shipped_dds_config().string()).c_str(), 1);
+  return RUN_ALL_TESTS();
+}

@@ -116,12 +116,13 @@ struct UwbEstimatorOptions {
     double tag_height, const UwbEstimatorOptions& options = {});
 
 /// Maximum-likelihood 2-D position from ranges with the tag height known (paper section 2.2): the
-/// linear guess, then Gauss–Newton on the 3-D range residuals, covariance σ²(JᵀJ)⁻¹. While the residual
-/// χ² test (n − 2 dof) fails and 4 or more ranges remain, the range whose removal leaves the smallest
-/// residual after re-solving is dropped as an outlier. If the test still fails at the end the
-/// covariance is scaled by χ²/dof. Unusable ranges (non-finite,
-/// negative, unknown or non-finite anchor) are skipped; a non-finite tag height or a σ that is not
-/// positive leaves none usable. Never throws; the position is always finite.
+/// linear guess, then Gauss–Newton on the 3-D range residuals, covariance σ²(JᵀJ)⁻¹.
+/// Outliers: while the residual χ² test (n − 2 dof) fails and 4 or more ranges remain, the range whose
+/// removal leaves the smallest residual after re-solving is dropped, unless the ranges cannot tell
+/// which one it is (two subsets pass the test). If the test still fails the covariance is scaled by
+/// χ²/dof, so that a filter gives the fix the weight it deserves.
+/// Unusable ranges (non-finite, negative, unknown or non-finite anchor) are skipped; a non-finite tag
+/// height or a σ that is not positive leaves none usable. Never throws; the position is always finite.
 [[nodiscard]] UwbFix estimate_position(std::span<const Eigen::Vector3d> anchors,
                                        std::span<const RangeMeasurement> ranges, double tag_height,
                                        double range_noise_std, const UwbEstimatorOptions& options = {});

@@ -36,6 +36,15 @@ bool same(const VelocityCommand& a, const VelocityCommand& b) { return a.v == b.
 
 /// What the world knows about one robot's node.
 struct Link {
+  Link(Participant& participant, std::string robot, std::size_t leader_depth)
+      : name(std::move(robot)),
+        depth(leader_depth),
+        joints(participant, topic_name(name, RobotTopic::joint_states), QosProfile::ros_default),
+        uwb(participant, topic_name(name, RobotTopic::uwb_ranges), QosProfile::ros_default),
+        cmd(participant, topic_name(name, RobotTopic::cmd_vel), QosProfile::ros_default),
+        odom(participant, topic_name(name, RobotTopic::odom), QosProfile::ros_default),
+        status(participant, topic_name(name, RobotTopic::status), QosProfile::ros_default) {}
+
   std::string name;
   std::size_t depth{0};
   Writer<JointStateMsg> joints;
@@ -86,14 +95,7 @@ class WorldNode {
         waitset_(participant_) {
     links_.reserve(names_.size());
     for (std::size_t i = 0; i < names_.size(); ++i) {
-      const std::string& name = names_[i];
-      Link link{name,
-                leader_depth(plan, i),
-                Writer<JointStateMsg>(participant_, topic_name(name, RobotTopic::joint_states), QosProfile::ros_default),
-                Writer<UwbRangesMsg>(participant_, topic_name(name, RobotTopic::uwb_ranges), QosProfile::ros_default),
-                Reader<TwistMsg>(participant_, topic_name(name, RobotTopic::cmd_vel), QosProfile::ros_default),
-                Reader<OdometryMsg>(participant_, topic_name(name, RobotTopic::odom), QosProfile::ros_default),
-                Reader<RobotStatusMsg>(participant_, topic_name(name, RobotTopic::status), QosProfile::ros_default)};
+      Link link(participant_, names_[i], leader_depth(plan, i));
       link.estimate = starts_[i];
       link.last_status.status = i == 0 ? AgentStatus::tracking : AgentStatus::waiting_for_leader;
       links_.push_back(std::move(link));

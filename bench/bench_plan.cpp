@@ -1,0 +1,69 @@
+// The planner's cost: the whole default plan (path, arc-length table, profile, three robots' references
+// at sim.dt = 0.01 s, the paper's velocities and the feasibility scan), and its innermost loop on its
+// own, the leader's state sampled over the whole duration at dt = 0.01 s. Built, not run, by the tests.
+
+#include <benchmark/benchmark.h>
+
+#include <cstdint>
+#include <vector>
+
+#include "formation/arc_length.hpp"
+#include "formation/plan.hpp"
+#include "formation/trajectory.hpp"
+
+namespace {
+
+using formation::Plan;
+using formation::Scenario;
+
+constexpr double kSampleDt = 0.01;  // s, the default sim.dt
+
+void BM_MakePlanDefault(benchmark::State& state) {
+  std::size_t samples = 0;
+  std::size_t robots = 0;
+  for (auto _ : state) {
+    Plan plan = formation::make_plan(Scenario{});
+    samples = plan.times.size();
+    robots = plan.robots.size();
+    benchmark::DoNotOptimize(plan);
+  }
+  // Robot references per second.
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(samples * robots));
+  state.counters["samples"] = static_cast<double>(samples);
+}
+BENCHMARK(BM_MakePlanDefault)->Unit(benchmark::kMillisecond);
+
+void BM_LeaderStateAtWholeDuration(benchmark::State& state) {
+  const Plan plan = formation::make_plan(Scenario{});
+  const formation::LeaderTrajectory& leader = plan.leader;
+  const std::vector<double> times = formation::sample_times(leader.duration(), kSampleDt);
+  for (auto _ : state) {
+    double checksum = 0.0;
+    for (const double t : times) {
+      const formation::ReferenceState s = leader.state_at(t);
+      checksum += s.x + s.omega;
+    }
+    benchmark::DoNotOptimize(checksum);
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(times.size()));
+  state.counters["samples"] = static_cast<double>(times.size());
+}
+BENCHMARK(BM_LeaderStateAtWholeDuration)->Unit(benchmark::kMillisecond);
+
+// The arc-length inverse alone, the part of state_at that dominates it.
+void BM_ParameterAtWholeLength(benchmark::State& state) {
+  const Plan plan = formation::make_plan(Scenario{});
+  const formation::ArcLengthTable& arc = plan.leader.arc();
+  constexpr int kQueries = 10000;
+  for (auto _ : state) {
+    double checksum = 0.0;
+    for (int i = 0; i <= kQueries; ++i) checksum += arc.parameter_at(arc.length() * i / kQueries);
+    benchmark::DoNotOptimize(checksum);
+  }
+  state.SetItemsProcessed(state.iterations() * (kQueries + 1));
+}
+BENCHMARK(BM_ParameterAtWholeLength)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# The DDS latency benchmark (docs/dds.md): leader state -> followers' commands with 2 and 20 follower
+# processes at 50 Hz (bench_dds_latency), beside ddsperf's round trip on the same machine, both over
+# Cyclone DDS on loopback with config/cyclonedds-loopback.xml. Not a test: numbers depend on the machine.
+#   bench/dds_latency.sh [BUILD_DIR]     (default build-bench, configured Release, no sanitizers)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build=${1:-build-bench}
+if [[ ! -x $build/bench_dds_latency && ! -x $build/dds/bench_dds_latency ]]; then
+  cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DFORMATION_BUILD_TESTS=OFF >/dev/null
+  cmake --build "$build" -j"$(nproc)" --target bench_dds_latency formation_cli
+fi
+bench=$build/dds/bench_dds_latency
+[[ -x $bench ]] || bench=$build/bench_dds_latency
+export CYCLONEDDS_URI=${CYCLONEDDS_URI:-file://$PWD/config/cyclonedds-loopback.xml}
+seconds=${SECONDS_PER_RUN:-20}
+
+echo "== formation: leader state -> follower cmd_vel (one way plus the follower's control step)"
+"$bench" --followers 2,20 --rate 50 --seconds "$seconds"
+
+echo "== ddsperf: ping-pong round trip at 50 Hz, 12-byte samples, same configuration (one way ~ half)"
+domain=$((100 + $$ % 100))
+ddsperf -D $((seconds + 3)) -i "$domain" pong >/dev/null 2>&1 &
+pong=$!
+trap 'kill $pong 2>/dev/null || true; wait $pong 2>/dev/null || true' EXIT
+sleep 1
+ddsperf -D "$seconds" -i "$domain" ping 50Hz 2>&1 | grep -E " size [0-9]+ mean " | tail -n 3
