@@ -249,6 +249,19 @@ Path make_route(PathKind kind, const Pose2& start, const std::vector<Waypoint>& 
   poses.push_back(goal);
   std::vector<PolynomialSegment> legs;
   for (std::size_t i = 1; i < poses.size(); ++i) {
+    // Both headings along the line through the two points: the leg's polynomial stays on that line, and
+    // unless both point from the first point to the second it must stop and reverse on it (a cusp, where
+    // the heading flips by 180° at once), whatever the tangent length.
+    const Eigen::Vector2d chord = (points[i] - points[i - 1]).normalized();
+    const Eigen::Vector2d t0(std::cos(poses[i - 1].heading), std::sin(poses[i - 1].heading));
+    const Eigen::Vector2d t1(std::cos(poses[i].heading), std::sin(poses[i].heading));
+    if (std::abs(cross(chord, t0)) < 1e-9 && std::abs(cross(chord, t1)) < 1e-9 && !(chord.dot(t0) > 0.0 && chord.dot(t1) > 0.0)) {
+      const std::string key = i == poses.size() - 1 ? "leader.goal" : "leader.waypoints[" + std::to_string(i - 1) + "]";
+      throw ParameterError(key, "a leg from (" + format_value(points[i - 1].x()) + ", " + format_value(points[i - 1].y()) +
+                                    ") to (" + format_value(points[i].x()) + ", " + format_value(points[i].y()) +
+                                    ") with both headings along the line between them, not both pointing from the first to the "
+                                    "second, would have to stop and reverse on that line (a cusp); add a waypoint off the line");
+    }
     legs.push_back(make_leg(kind, poses[i - 1], poses[i], best_tangent_length(kind, poses[i - 1], poses[i])));
   }
   return Path(kind, std::move(legs));

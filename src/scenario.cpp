@@ -26,8 +26,13 @@ void LeaderParams::validate(const std::string& prefix) const {
   if (!waypoints.empty() && path == PathKind::cubic) {
     throw ParameterError(join_key(prefix, "waypoints"), "a route needs leader.path: hermite or quintic, not cubic");
   }
-  // The cubic's domain is part of the scenario's validity: refuse before any work (DESIGN item 1).
-  if (path == PathKind::cubic) static_cast<void>(solve_cubic_coefficients(start, goal));
+  // The path's geometry is part of the scenario's validity: refuse before any work (DESIGN item 1 for the
+  // cubic; coincident points and legs that would reverse for a route).
+  if (path == PathKind::cubic) {
+    static_cast<void>(solve_cubic_coefficients(start, goal));
+  } else {
+    static_cast<void>(make_route(path, start, waypoints, goal));
+  }
   require_positive(join_key(prefix, "max_speed"), max_speed);
   require_positive(join_key(prefix, "max_accel"), max_accel);
 }

@@ -85,6 +85,8 @@ RangeSet usable_ranges(std::span<const Eigen::Vector3d> anchors, std::span<const
 // 2(a_i − ā)ᵀp = |a_i|² − mean|a|² − (h_i² − mean h²), linear in p.
 std::optional<Eigen::Vector2d> linear_guess(const std::vector<UsableRange>& set, double min_rcond) {
   if (set.size() < 3) return std::nullopt;
+  // Noise can make a range shorter than the height difference; the guess then takes h = 0.
+  const auto horizontal_sq = [](const UsableRange& r) { return std::max(r.range * r.range - r.dz * r.dz, 0.0); };
   const double n = static_cast<double>(set.size());
   Eigen::Vector2d mean_a = Eigen::Vector2d::Zero();
   double mean_a2 = 0.0;
@@ -92,15 +94,13 @@ std::optional<Eigen::Vector2d> linear_guess(const std::vector<UsableRange>& set,
   for (const UsableRange& r : set) {
     mean_a += r.anchor_xy / n;
     mean_a2 += r.anchor_xy.squaredNorm() / n;
-    // Noise can make the range shorter than the height difference; the guess then takes h = 0.
-    mean_h2 += std::max(r.range * r.range - r.dz * r.dz, 0.0) / n;
+    mean_h2 += horizontal_sq(r) / n;
   }
   Eigen::Matrix2d normal = Eigen::Matrix2d::Zero();
   Eigen::Vector2d rhs = Eigen::Vector2d::Zero();
   for (const UsableRange& r : set) {
     const Eigen::Vector2d row = 2.0 * (r.anchor_xy - mean_a);
-    const double h2 = std::max(r.range * r.range - r.dz * r.dz, 0.0);
-    const double b = (r.anchor_xy.squaredNorm() - mean_a2) - (h2 - mean_h2);
+    const double b = (r.anchor_xy.squaredNorm() - mean_a2) - (horizontal_sq(r) - mean_h2);
     normal += row * row.transpose();
     rhs += row * b;
   }
@@ -111,9 +111,9 @@ std::optional<Eigen::Vector2d> linear_guess(const std::vector<UsableRange>& set,
 }
 
 struct Residuals {
-  Eigen::VectorXd e;                 // measured − predicted range
+  Eigen::VectorXd e;                                  // measured − predicted range
   Eigen::Matrix<double, Eigen::Dynamic, 2> jacobian;  // ∂(predicted range)/∂p
-  double cost = 0.0;                 // Σ e²
+  double cost = 0.0;                                  // Σ e²
 };
 
 Residuals evaluate(const std::vector<UsableRange>& set, const Eigen::Vector2d& p) {
@@ -198,8 +198,8 @@ Solution solve(const std::vector<UsableRange>& set, const UwbEstimatorOptions& o
 // Leave-one-out: the range whose removal gives the lowest residual cost among the solvable subsets.
 // Re-solving each subset, rather than ranking the residuals of the contaminated fit, still finds the
 // outlier when it is the only range constraining one direction and has pulled the fit metres away.
-// Each subset starts from the current fit, not from its own linear guess: a subset of three nearly
-// collinear anchors admits a mirror solution far away, which would fit its ranges just as well.
+// Each subset is solved from its own linear guess and from the current fit, keeping the better: either
+// start alone can land in the wrong basin (a far contaminated fit, a mirror of nearly collinear anchors).
 struct RemovalSearch {
   std::optional<std::size_t> index;  // empty when no removal is possible or the outlier is ambiguous
   Solution solution;                 // the fit without `index`

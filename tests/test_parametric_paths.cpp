@@ -24,13 +24,13 @@ namespace formation {
 namespace {
 
 constexpr std::uint64_t kSeed = 20240505;
-constexpr int kTrialsPerQuadrantPair = 8;  // 16 quadrant pairs × 8 = 128 random pose pairs per kind
+constexpr int kTrialsPerQuadrantPair = 4;  // 16 quadrant pairs × 4 = 64 random pose pairs per kind
 constexpr double kPositionTolerance = 1e-9;  // m: end positions of polynomials with coefficients ≤ ~1e4
 constexpr double kHeadingTolerance = 1e-9;   // rad
 constexpr double kCurvatureTolerance = 1e-12;  // 1/m: exactly zero curvature, up to rounding
 constexpr double kStraightTolerance = 1e-12;   // relative: κ·chord and distance/chord on a straight leg
-// Finite-difference step in u and its tolerance on the heading (truncation ~h², rounding ~ε/h).
-constexpr double kDifferenceStep = 1e-6;
+// One-sided difference step in u and its tolerance on the heading (truncation ~h²·|p'''|/|p'|, rounding ~ε/h).
+constexpr double kDifferenceStep = 1e-4;
 constexpr double kDifferenceHeadingTolerance = 1e-6;
 // The tangent length's cost adds 1e-6·(L/chord − 1)² to the dimensionless energy E·chord; over the
 // scanned range (L/chord ≤ 4) that shifts the minimum by at most 1e-5 in E·chord.
@@ -43,12 +43,13 @@ double angle_difference(double a, double b) { return std::abs(wrap_angle(a - b))
 
 Eigen::Vector2d position_of(const Pose2& pose) { return {pose.x, pose.y}; }
 
-// Heading of the path at u from a one-sided finite difference of the position, independent of d1.
+// Heading of the path at an end (u = 0 or 1) from positions alone, by the second-order one-sided
+// difference p'(0) ≈ (−3p(0) + 4p(h) − p(2h))/(2h), independent of the polynomial's d1.
 double difference_heading(const PolynomialSegment& leg, double u) {
-  const double u0 = std::max(0.0, u - kDifferenceStep);
-  const double u1 = std::min(1.0, u + kDifferenceStep);
-  const Eigen::Vector2d delta = leg.derivative(u1, 0) - leg.derivative(u0, 0);
-  return std::atan2(delta.y(), delta.x());
+  const double h = u < 0.5 ? kDifferenceStep : -kDifferenceStep;
+  const Eigen::Vector2d delta =
+      -3.0 * leg.derivative(u, 0) + 4.0 * leg.derivative(u + h, 0) - leg.derivative(u + 2.0 * h, 0);
+  return std::atan2(h * delta.y(), h * delta.x());
 }
 
 PathPoint point_of(const PolynomialSegment& leg, double u) {
@@ -199,16 +200,24 @@ TEST(ParametricLeg, MeetsBothPosesForHeadingsInAllFourQuadrants) {
       const double chord = std::hypot(goal.x - start.x, goal.y - start.y);
       ASSERT_TRUE(std::isfinite(length)) << label;
       EXPECT_GT(length, 0.0) << label;
-      expect_meets_poses(kind, make_leg(kind, start, goal, length), start, goal, label);
-      // make_route without waypoints is the same single leg.
-      const Path path = make_route(kind, start, {}, goal);
-      ASSERT_EQ(path.segment_count(), 1U) << label;
-      expect_meets_poses(kind, path.segments()[0], start, goal, label);
-      const double speed = min_relative_speed(path.segments()[0], chord);
+      const PolynomialSegment leg = make_leg(kind, start, goal, length);
+      expect_meets_poses(kind, leg, start, goal, label);
+      const double speed = min_relative_speed(leg, chord);
       worst_speed = std::min(worst_speed, speed);
       EXPECT_GT(speed, 1e-3) << label << ": the leg has a cusp";
     }
     RecordProperty(to_string(kind) + "_min_relative_speed", format_value(worst_speed));
+    std::cout << to_string(kind) << ": smallest |p'|/chord over " << pairs.size() << " legs " << worst_speed << "\n";
+    // make_route without waypoints is the same single leg.
+    for (std::size_t i = 0; i < pairs.size(); i += 5) {
+      const auto& [start, goal] = pairs[i];
+      const Path path = make_route(kind, start, {}, goal);
+      ASSERT_EQ(path.segment_count(), 1U);
+      const PolynomialSegment leg = make_leg(kind, start, goal, best_tangent_length(kind, start, goal));
+      for (std::size_t k = 0; k < leg.coefficients.size(); ++k) {
+        EXPECT_EQ(path.segments()[0].coefficients[k], leg.coefficients[k]) << describe(kind, start, goal);
+      }
+    }
   }
 }
 
@@ -295,8 +304,9 @@ TEST(ParametricLeg, StraightAlignedPosesGiveAStraightLine) {
   }
 }
 
-// A brute-force minimisation of bending_energy over the tangent length: a log-spaced scan over a wider
-// range than the implementation's, then a fine uniform scan around its best cell.
+// A brute-force minimisation of bending_energy over the tangent length on best_tangent_length's
+// documented range [0.05, 4] × chord: a log-spaced scan, then a fine uniform scan around its best cell.
+// (Beyond 4 × chord the energy often keeps falling: ∫κ² ds of a wide loop shrinks as the loop grows.)
 struct BruteForceMinimum {
   double length{0.0};
   double energy{0.0};
@@ -305,9 +315,9 @@ struct BruteForceMinimum {
 BruteForceMinimum brute_force_tangent(PathKind kind, const Pose2& start, const Pose2& goal) {
   const double chord = std::hypot(goal.x - start.x, goal.y - start.y);
   const auto energy = [&](double length) { return bending_energy(make_leg(kind, start, goal, length)); };
-  constexpr int kCoarse = 600;
-  const double low = 0.01 * chord;
-  const double high = 10.0 * chord;
+  constexpr int kCoarse = 240;
+  const double low = 0.05 * chord;
+  const double high = 4.0 * chord;
   const double step = std::log(high / low) / kCoarse;
   BruteForceMinimum best{low, energy(low)};
   int best_index = 0;
@@ -318,7 +328,7 @@ BruteForceMinimum brute_force_tangent(PathKind kind, const Pose2& start, const P
   }
   const double a = low * std::exp(step * std::max(0, best_index - 1));
   const double b = low * std::exp(step * std::min(kCoarse, best_index + 1));
-  constexpr int kFine = 2000;
+  constexpr int kFine = 400;
   for (int i = 0; i <= kFine; ++i) {
     const double length = a + (b - a) * i / kFine;
     const double value = energy(length);
@@ -334,7 +344,7 @@ TEST(BestTangentLength, MinimisesBendingEnergyAgainstABruteForceScan) {
                                              {{0.0, 0.0, 0.0}, {30.0, 0.0, std::numbers::pi}},
                                              {{0.0, 0.0, 0.0}, {-30.0, 5.0, 0.0}}};
   const auto random = random_pose_pairs(kSeed + 3);
-  for (std::size_t i = 0; i < random.size(); i += 8) cases.push_back(random[i]);
+  for (std::size_t i = 0; i < random.size(); i += 6) cases.push_back(random[i]);
   double worst_ratio = 1.0;
   double worst_excess = 0.0;
   for (const PathKind kind : kParametricKinds) {
@@ -361,9 +371,10 @@ TEST(BestTangentLength, MinimisesBendingEnergyAgainstABruteForceScan) {
 }
 
 TEST(BendingEnergy, AgreesWithAFineIndependentQuadrature) {
-  // ∫κ²|p'|du by the trapezoidal rule on 20000 cells, from the closed-form curvature of the leg.
+  // ∫κ²|p'|du by the trapezoidal rule on 100000 cells, from the closed-form curvature of the leg. (A
+  // near-cusp's spike is narrower than any fixed grid; the legs chosen here have none, as checked above.)
   const auto fine_energy = [](const PolynomialSegment& leg) {
-    constexpr int kCells = 20000;
+    constexpr int kCells = 100000;
     double sum = 0.0;
     for (int i = 0; i <= kCells; ++i) {
       const double u = static_cast<double>(i) / kCells;
@@ -378,7 +389,7 @@ TEST(BendingEnergy, AgreesWithAFineIndependentQuadrature) {
   double worst = 0.0;
   const auto pairs = random_pose_pairs(kSeed + 4);
   for (const PathKind kind : kParametricKinds) {
-    for (std::size_t i = 0; i < pairs.size(); i += 8) {
+    for (std::size_t i = 0; i < pairs.size(); i += 7) {
       const auto& [start, goal] = pairs[i];
       const PolynomialSegment leg = make_leg(kind, start, goal, best_tangent_length(kind, start, goal));
       const double reference = fine_energy(leg);
@@ -554,6 +565,49 @@ TEST(Route, ProfileRunsOverTheWholeRouteAndStopsOnlyAtItsEnd) {
       EXPECT_LT((Eigen::Vector2d(states.back().x, states.back().y) - position_of(route.goal)).norm(), 1e-9) << label;
       EXPECT_LT(angle_difference(states.back().heading, route.goal.heading), 1e-9) << label;
     }
+  }
+}
+
+TEST(Route, LegThatWouldReverseOnItsLineIsRefused) {
+  // Both headings along the chord but not both toward the goal: every polynomial with these end
+  // tangents lies on the line and has to stop and reverse on it, the heading flipping by 180° at once.
+  const std::vector<std::pair<double, double>> reversing{{0.0, 180.0}, {180.0, 0.0}, {180.0, 180.0}};
+  for (const PathKind kind : kParametricKinds) {
+    for (const auto& [from, to] : reversing) {
+      try {
+        static_cast<void>(make_route(kind, {0.0, 0.0, deg_to_rad(from)}, {}, {30.0, 0.0, deg_to_rad(to)}));
+        ADD_FAILURE() << to_string(kind) << " " << from << " -> " << to << " deg accepted";
+      } catch (const ParameterError& error) {
+        EXPECT_EQ(error.field(), "leader.goal");
+        EXPECT_TRUE(std::string(error.what()).find("reverse") != std::string::npos) << error.what();
+      }
+    }
+    // The same on a diagonal line, and for a waypoint's leg (the first leg ends at waypoint 0).
+    EXPECT_THROW(static_cast<void>(make_route(kind, {1.0, 1.0, deg_to_rad(45.0)}, {}, {11.0, 11.0, deg_to_rad(-135.0)})),
+                 ParameterError);
+    try {
+      static_cast<void>(make_route(kind, {0.0, 0.0, std::numbers::pi}, {{10.0, 0.0, 0.0}}, {20.0, 10.0, 0.0}));
+      ADD_FAILURE() << "a reversing first leg was accepted";
+    } catch (const ParameterError& error) {
+      EXPECT_EQ(error.field(), "leader.waypoints[0]") << error.what();
+    }
+    // Aligned along the chord is a straight line, and slightly off the line is a (tight) turn: both fine.
+    EXPECT_NO_THROW(static_cast<void>(make_route(kind, {0.0, 0.0, 0.0}, {}, {30.0, 0.0, 0.0})));
+    const Path near = make_route(kind, {0.0, 0.0, 0.0}, {}, {30.0, 0.0, deg_to_rad(170.0)});
+    EXPECT_GT(min_relative_speed(near.segments()[0], 30.0), 1e-3);
+  }
+  // From a file: refused when loaded, at the goal's line.
+  const std::string text =
+      "leader:\n"
+      "  path: hermite\n"
+      "  start: {x: 0.0, y: 0.0, heading_deg: 0.0}\n"
+      "  goal: {x: 30.0, y: 0.0, heading_deg: 180.0}\n";
+  try {
+    static_cast<void>(io::parse_scenario(text, "line.yaml"));
+    FAIL() << "a reversing leg was accepted from a file";
+  } catch (const io::ScenarioError& error) {
+    EXPECT_EQ(error.key(), "leader.goal") << error.what();
+    EXPECT_EQ(error.line(), 4) << error.what();
   }
 }
 

@@ -248,6 +248,14 @@ TEST(ScenarioFile, UnknownKeySuggestsTheNearestKnownOne) {
   expect_refusal("formation:\n  followers:\n    - {name: a, x: -1, why: 2}\n", 3, "formation.followers[0].why");
 }
 
+TEST(ScenarioFile, KeySetTwiceIsRefused) {
+  // YAML mapping keys are unique; yaml-cpp would silently keep one of the two values.
+  expect_refusal("leader:\n  max_speed: 1\n  max_accel: 0.5\n  max_speed: 2\n", 4, "leader.max_speed",
+                 "first on line 2");
+  expect_refusal("sim:\n  dt: 0.05\nsim:\n  dt: 0.02\n", 3, "sim", "first on line 1");
+  expect_refusal("formation:\n  followers:\n    - {name: a, x: -1, x: -2}\n", 3, "formation.followers[0].x");
+}
+
 TEST(ScenarioFile, WrongTypeIsRefused) {
   expect_refusal("leader:\n  max_speed: fast\n", 2, "leader.max_speed", "fast");
   expect_refusal("leader:\n  start:\n    x: [1, 2]\n", 3, "leader.start.x");

@@ -181,7 +181,7 @@ TEST(DefaultNoise, ClosedLoopKeepsTheFormationTighterThanOpenLoopAndUwbMeetsTheC
 Scenario pushed(ControlMode mode) {
   Scenario s = noiseless(Scenario{});
   s.control.mode = mode;
-  s.sim.duration = 90.0;
+  s.sim.duration = 75.0;  // the push, its recovery (~7 s) and the hold after it
   s.faults.pushes = {{"left", 60.0, {0.0, kPush}}};
   return s;
 }
@@ -234,17 +234,26 @@ TEST(Faults, PushedFollowerNeverReturnsInOpenLoop) {
   const RunSummary summary = summarize(plan, result);
   ASSERT_EQ(summary.faults.size(), 1u);
   EXPECT_FALSE(summary.faults[0].recovery_time_s.has_value()) << *summary.faults[0].recovery_time_s;
-  const std::vector<double> error = tracking_errors(trace_of(result, "left"));
-  std::cout << "[measured] open-loop push: error at the end " << error.back() << " m\n";
-  EXPECT_NEAR(error.back(), kPush, 0.1);
   // The paper's follower drives on the leader's broadcasts alone: the push translates its whole
-  // future path by the push, exactly.
+  // future path by the push, exactly, and nothing ever takes it back.
   const RobotTrace& a = trace_of(result, "left");
   const RobotTrace& b = trace_of(unpushed, "left");
   for (std::size_t k = index_at(result, 60.5); k < a.truth.size(); k += 100) {
     EXPECT_NEAR(a.truth[k].x - b.truth[k].x, 0.0, 1e-6) << "t = " << result.times[k];
     EXPECT_NEAR(a.truth[k].y - b.truth[k].y, kPush, 1e-6) << "t = " << result.times[k];
   }
+}
+
+// The wording: "in open-loop mode ... the error at the end is still ~1 m", i.e. the push
+// dominates what is left at the end of the noiseless run.
+TEST(Faults, PushedFollowerInOpenLoopEndsAboutThePushAwayFromItsReference) {
+  const Plan plan = make_plan(pushed(ControlMode::open_loop));
+  const SimResult result = simulate(plan);
+  const std::vector<double> error = tracking_errors(trace_of(result, "left"));
+  const std::vector<double> before(error.begin(), error.begin() + static_cast<long>(index_at(result, 60.0)));
+  std::cout << "[measured] open-loop push: error at the end " << error.back() << " m; before the push, max "
+            << max_of(before) << " m, at 60 s " << before.back() << " m\n";
+  EXPECT_NEAR(error.back(), kPush, 0.25 * kPush);
 }
 
 // The leader's broadcast is its estimate, sent at the UWB rate: push the LEADER and compare with the

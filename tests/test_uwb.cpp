@@ -118,8 +118,10 @@ TEST(UwbEstimate, CramerRaoBoundByIndependentFisherInformation) {
     for (const Eigen::Vector3d& a : anchors) {
       const auto range = [&](const Eigen::Vector2d& p) { return (Eigen::Vector3d(p.x(), p.y(), h) - a).norm(); };
       constexpr double step = 1e-5;
-      const Eigen::Vector2d grad((range(xy + Eigen::Vector2d(step, 0)) - range(xy - Eigen::Vector2d(step, 0))) / (2 * step),
-                                 (range(xy + Eigen::Vector2d(0, step)) - range(xy - Eigen::Vector2d(0, step))) / (2 * step));
+      const Eigen::Vector2d dx(step, 0.0);
+      const Eigen::Vector2d dy(0.0, step);
+      const Eigen::Vector2d grad((range(xy + dx) - range(xy - dx)) / (2 * step),
+                                 (range(xy + dy) - range(xy - dy)) / (2 * step));
       information += grad * grad.transpose() / (kSigma * kSigma);
     }
     const Eigen::Matrix2d expected = information.inverse();
@@ -468,6 +470,11 @@ TEST(UwbRanger, DeadAndDistantAnchorsGiveNoRangeAndOthersKeepTheirNoise) {
     }
   }
 
+  // A short flag list leaves the anchors beyond it alive.
+  const std::array<bool, 2> first_two{false, true};
+  for (const RangeMeasurement& r : partial.measure(Eigen::Vector2d(50.0, 20.0), first_two)) EXPECT_NE(r.anchor, 0U);
+  EXPECT_EQ(partial.measure(Eigen::Vector2d(50.0, 20.0), first_two).size(), 3U);
+
   params.max_range = 50.0;
   UwbRanger near(params, 3);
   const Eigen::Vector2d xy(0.0, 0.0);  // 22 m from anchor 0, > 100 m from anchor 2, ~63 m from 1 and 3
@@ -525,7 +532,8 @@ TEST(UwbValidate, EveryErrorNamesTheKeyTheValueAndTheLimit) {
       o.validate();
     };
   };
-  expect_parameter_error(options([](UwbEstimatorOptions& o) { o.max_iterations = 0; }), "uwb.estimator.max_iterations",
+  expect_parameter_error(options([](UwbEstimatorOptions& o) { o.max_iterations = 0; }),
+                         "uwb.estimator.max_iterations",
                          "0 must be at least 1");
   expect_parameter_error(options([](UwbEstimatorOptions& o) { o.step_tolerance = 0.0; }),
                          "uwb.estimator.step_tolerance", "0 must be greater than 0");

@@ -23,6 +23,7 @@
 #include "formation/dds/nodes.hpp"
 #include "formation/plan.hpp"
 #include "formation/scenario.hpp"
+#include "formation/validation.hpp"
 
 namespace formation::dds {
 namespace {
@@ -100,7 +101,7 @@ class WireCapture {
   [[nodiscard]] std::string type_name() const {
     char name[256] = {0};
     const dds_entity_t topic = dds_get_topic(reader_.get());
-    EXPECT_EQ(dds_get_type_name(topic, name, sizeof name), DDS_RETCODE_OK);
+    EXPECT_GT(dds_get_type_name(topic, name, sizeof name), 0);
     return name;
   }
 

@@ -304,7 +304,9 @@ TEST(DdsRuntime, KilledLeaderStopsTheFollowersAndARestartedLeaderResumes) {
       const auto& row = at(t);
       ASSERT_LT(std::abs(num(row, "v")), 0.01) << robot << " moves at t = " << t;
       ASSERT_LT(std::hypot(num(row, "x") - xs, num(row, "y") - ys), 0.01) << robot << " moved by t = " << t;
-      if (robot != "leader") ASSERT_EQ(row.at("status"), "leader_lost") << robot << " at t = " << t;
+      if (robot != "leader") {
+        ASSERT_EQ(row.at("status"), "leader_lost") << robot << " at t = " << t;
+      }
     }
   }
 

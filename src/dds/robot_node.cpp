@@ -32,10 +32,11 @@ std::string format_time(double t) {
 
 /// A robot that starts while the run is under way does not know where it is: it takes its position
 /// from its first UWB fix and its heading from its plan, so its filter starts with wider uncertainty.
-Scenario rejoin_scenario(const Scenario& scenario) {
-  Scenario widened = scenario;
-  widened.ekf.initial_position_std = std::max(widened.ekf.initial_position_std, 0.5);
-  widened.ekf.initial_heading_std = std::max(widened.ekf.initial_heading_std, 0.5);
+/// The plan is the same; only the filter's initial standard deviations differ.
+Plan rejoin_plan(const Plan& plan) {
+  Plan widened = plan;
+  widened.scenario.ekf.initial_position_std = std::max(widened.scenario.ekf.initial_position_std, 0.5);
+  widened.scenario.ekf.initial_heading_std = std::max(widened.scenario.ekf.initial_heading_std, 0.5);
   return widened;
 }
 
@@ -43,7 +44,7 @@ class RobotNode {
  public:
   RobotNode(const Plan& plan, std::size_t index, const NodeOptions& options, std::ostream& log)
       : plan_(plan),
-        rejoin_plan_(make_plan(rejoin_scenario(plan.scenario))),
+        rejoin_plan_(rejoin_plan(plan)),
         index_(index),
         name_(plan.robots.at(index).name),
         leader_(plan.robots.at(index).leader),

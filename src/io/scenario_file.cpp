@@ -99,6 +99,10 @@ struct Reader {
     if (!node.IsMap()) fail(node, prefix, "expected a mapping with keys " + join(known));
     for (const auto& entry : node) {
       const std::string name = entry.first.Scalar();
+      // yaml-cpp keeps the last of two equal keys without a word; a value set twice is a mistake.
+      if (const auto seen = lines.find(join_key(prefix, name)); seen != lines.end()) {
+        fail(entry.first, join_key(prefix, name), "set twice (first on line " + std::to_string(seen->second) + ")");
+      }
       lines[join_key(prefix, name)] = line_of(entry.first);
       if (std::find(known.begin(), known.end(), name) == known.end()) {
         const std::string suggestion = nearest_key(name, known);
@@ -462,6 +466,12 @@ int line_for(const std::map<std::string, int>& lines, std::string key) {
   // The key itself, else the nearest enclosing key that the file sets.
   while (!key.empty()) {
     if (const auto found = lines.find(key); found != lines.end()) return found->second;
+    // A list item ("leader.waypoints[1]") has no line of its own: the line of its first key.
+    int first = 0;
+    for (const auto& [recorded, line] : lines) {
+      if (recorded.rfind(key + ".", 0) == 0 && (first == 0 || line < first)) first = line;
+    }
+    if (first > 0) return first;
     const auto cut = key.find_last_of(".[");
     if (cut == std::string::npos) break;
     key.resize(cut);
