@@ -25,6 +25,9 @@
     <Discovery>
       <ParticipantIndex>auto</ParticipantIndex>
       <MaxAutoParticipantIndex>100</MaxAutoParticipantIndex>
+      <!-- A process that dies without saying goodbye (SIGKILL, a crash) is declared gone after this;
+           the live ones renew their lease with every message and, when idle, on their own. -->
+      <LeaseDuration>5 s</LeaseDuration>
       <Peers>
         <Peer address="127.0.0.1"/>
       </Peers>

@@ -41,6 +41,7 @@ target_link_libraries(formation_cli PRIVATE formation_dds)
 target_compile_definitions(formation_cli PRIVATE FORMATION_HAVE_DDS=1)
 
 if(FORMATION_BUILD_TESTS)
+  enable_testing()  # this directory is added before the top level enables testing
   add_subdirectory(tests)
 endif()
 if(FORMATION_BUILD_BENCH)

@@ -144,41 +144,54 @@ PolynomialSegment make_leg(PathKind kind, const Pose2& start, const Pose2& goal,
 
 namespace {
 
-// Simpson's rule for ∫κ²·|p'| du over [u0, u1], the cell halved until p' changes by at most 10 % of its
-// length across it. Where |p'| dips toward zero (a near-cusp) κ spikes over a width ~ min|p'|/|p''| of u,
-// far narrower than any fixed grid's cell: a fixed grid misses the spike, and best_tangent_length would
-// then pick exactly such a leg, on which the robot stops and turns on the spot.
-double bending_energy_cell(const PolynomialSegment& leg, double u0, double u1, int depth) {
-  constexpr double kMaxChange = 0.1;
+// κ²·|p'| at one parameter, with what the refinement below needs to know about p' there.
+struct EnergySample {
+  double integrand{0.0};
+  double speed{0.0};
+  double d2{0.0};
+};
+
+EnergySample energy_sample(const PolynomialSegment& leg, double u) {
+  const Eigen::Vector2d d1 = leg.derivative(u, 1);
+  const Eigen::Vector2d d2 = leg.derivative(u, 2);
+  const double speed = d1.norm();
+  const double kappa = speed > 0.0 ? cross(d1, d2) / (speed * speed * speed) : 0.0;
+  return {kappa * kappa * speed, speed, d2.norm()};
+}
+
+// Simpson's rule for ∫κ²·|p'| du over [u0, u1], the cell halved until p' changes by at most a quarter
+// of its length across it. Where |p'| dips toward zero (a near-cusp) κ spikes over a width
+// ~ min|p'|/|p''| of u, far narrower than any fixed grid's cell: a fixed grid misses the spike, and
+// best_tangent_length would then pick exactly such a leg, on which the robot stops and turns on the spot.
+double bending_energy_cell(const PolynomialSegment& leg, double u0, const EnergySample& s0, double u1,
+                           const EnergySample& s1, int depth) {
+  constexpr double kMaxChange = 0.25;
   constexpr int kMaxDepth = 40;
   const double width = u1 - u0;
-  const std::array<double, 3> nodes{u0, 0.5 * (u0 + u1), u1};
-  std::array<double, 3> values{};
-  double min_speed = std::numeric_limits<double>::infinity();
-  double max_d2 = 0.0;
-  for (std::size_t i = 0; i < nodes.size(); ++i) {
-    const PathPoint point{leg.derivative(nodes[i], 0), leg.derivative(nodes[i], 1), leg.derivative(nodes[i], 2),
-                          Eigen::Vector2d::Zero()};
-    const double kappa = point.curvature();
-    values[i] = kappa * kappa * point.d1.norm();
-    min_speed = std::min(min_speed, point.d1.norm());
-    max_d2 = std::max(max_d2, point.d2.norm());
-  }
-  max_d2 += 0.5 * width * leg.derivative(nodes[1], 3).norm();  // p'' can grow between the nodes
+  const double um = 0.5 * (u0 + u1);
+  const EnergySample sm = energy_sample(leg, um);
+  // p'' can grow between the nodes: bound it with the third derivative at the middle.
+  const double max_d2 = std::max({s0.d2, sm.d2, s1.d2}) + 0.5 * width * leg.derivative(um, 3).norm();
+  const double min_speed = std::min({s0.speed, sm.speed, s1.speed});
   if (depth < kMaxDepth && width * max_d2 > kMaxChange * min_speed) {
-    return bending_energy_cell(leg, u0, nodes[1], depth + 1) + bending_energy_cell(leg, nodes[1], u1, depth + 1);
+    return bending_energy_cell(leg, u0, s0, um, sm, depth + 1) + bending_energy_cell(leg, um, sm, u1, s1, depth + 1);
   }
-  return width / 6.0 * (values[0] + 4.0 * values[1] + values[2]);
+  return width / 6.0 * (s0.integrand + 4.0 * sm.integrand + s1.integrand);
 }
 
 }  // namespace
 
 double bending_energy(const PolynomialSegment& leg) {
-  // Adaptive composite Simpson's rule on κ²·|p'| over u, from 32 cells.
-  constexpr int kCells = 32;
+  // Adaptive Simpson's rule on κ²·|p'| over u, from 16 cells.
+  constexpr int kCells = 16;
   double sum = 0.0;
+  EnergySample left = energy_sample(leg, 0.0);
   for (int i = 0; i < kCells; ++i) {
-    sum += bending_energy_cell(leg, static_cast<double>(i) / kCells, static_cast<double>(i + 1) / kCells, 0);
+    const double u0 = static_cast<double>(i) / kCells;
+    const double u1 = static_cast<double>(i + 1) / kCells;
+    const EnergySample right = energy_sample(leg, u1);
+    sum += bending_energy_cell(leg, u0, left, u1, right, 0);
+    left = right;
   }
   return sum;
 }

@@ -30,7 +30,7 @@ constexpr double kHeadingTolerance = 1e-9;   // rad
 constexpr double kCurvatureTolerance = 1e-12;  // 1/m: exactly zero curvature, up to rounding
 constexpr double kStraightTolerance = 1e-12;   // relative: κ·chord and distance/chord on a straight leg
 // One-sided difference step in u and its tolerance on the heading (truncation ~h²·|p'''|/|p'|, rounding ~ε/h).
-constexpr double kDifferenceStep = 1e-4;
+constexpr double kDifferenceStep = 1e-5;
 constexpr double kDifferenceHeadingTolerance = 1e-6;
 // The tangent length's cost adds 1e-6·(L/chord − 1)² to the dimensionless energy E·chord; over the
 // scanned range (L/chord ≤ 4) that shifts the minimum by at most 1e-5 in E·chord.
@@ -341,7 +341,7 @@ TEST(BestTangentLength, MinimisesBendingEnergyAgainstABruteForceScan) {
   std::vector<std::pair<Pose2, Pose2>> cases{{kFig6Start, kFig6Goal},
                                              {{0.0, 0.0, 0.0}, {0.0, 20.0, std::numbers::pi}},
                                              {{0.0, 0.0, deg_to_rad(30.0)}, {100.0, 40.0, deg_to_rad(80.0)}},
-                                             {{0.0, 0.0, 0.0}, {30.0, 0.0, std::numbers::pi}},
+                                             {{0.0, 0.0, 0.0}, {30.0, 3.0, std::numbers::pi}},
                                              {{0.0, 0.0, 0.0}, {-30.0, 5.0, 0.0}}};
   const auto random = random_pose_pairs(kSeed + 3);
   for (std::size_t i = 0; i < random.size(); i += 6) cases.push_back(random[i]);

@@ -368,11 +368,11 @@ TEST_P(Direction, PaperVelocitiesConvergeToTheExactOnes) {
 
 TEST_P(Direction, WheelSpeedsFollowTheSignedConvention) {
   std::mt19937_64 rng(kSeed + 5);
+  int left_turns = 0;
+  int right_turns = 0;
   for (int trial = 0; trial < 2; ++trial) {
     const Plan plan = make_plan(random_scenario(rng, GetParam()));
     const double l = plan.scenario.robot.wheel_base;
-    int left_turns = 0;
-    int right_turns = 0;
     for (const RobotPlan& robot : plan.robots) {
       ASSERT_EQ(robot.paper.size(), robot.states.size());
       for (std::size_t k = 0; k < robot.states.size(); ++k) {
@@ -398,8 +398,10 @@ TEST_P(Direction, WheelSpeedsFollowTheSignedConvention) {
         }
       }
     }
-    EXPECT_GT(left_turns + right_turns, 0);
   }
+  // The draws turn both ways, so that both halves of the paper's defect are exercised.
+  EXPECT_GT(left_turns, 0);
+  EXPECT_GT(right_turns, 0);
 }
 
 INSTANTIATE_TEST_SUITE_P(TowardPlusAndMinusX, Direction, ::testing::Values(1.0, -1.0),
@@ -420,6 +422,16 @@ TEST(DefaultScenario, TurnsRightThenLeft) {
     if (sign != 0 && (signs.empty() || signs.back() != sign)) signs.push_back(sign);
   }
   EXPECT_EQ(signs, (std::vector<int>{-1, 1}));
+  // The path of Scenario{} itself (the sampling step does not enter the geometry): the same signs.
+  const Scenario exact;
+  const Path path = make_cubic_path(exact.leader.start, exact.leader.goal);
+  std::vector<int> path_signs;
+  for (int i = 0; i <= 1000; ++i) {
+    const double kappa = path.evaluate(i / 1000.0).curvature();
+    const int sign = kappa > 1e-9 ? 1 : (kappa < -1e-9 ? -1 : 0);
+    if (sign != 0 && (path_signs.empty() || path_signs.back() != sign)) path_signs.push_back(sign);
+  }
+  EXPECT_EQ(path_signs, (std::vector<int>{-1, 1}));
   // The same from the closed form: y'' = 2a₂ + 6a₃x changes sign once in (x1, x2), from − to +.
   const Cubic cubic = cubic_of(plan);
   EXPECT_LT(cubic.d2y(plan.scenario.leader.start.x), 0.0);

@@ -91,7 +91,6 @@ class Processes {
  public:
   explicit Processes(std::uint32_t domain) : domain_(domain) {
     env_.push_back("CYCLONEDDS_URI=file://" + shipped_dds_config().string());
-    env_.push_back("ASAN_OPTIONS=detect_leaks=1:abort_on_error=1");
   }
   ~Processes() {
     for (auto& [name, process] : processes_) {

@@ -96,7 +96,7 @@ int launch(const LaunchOptions& options, std::ostream& out) {
     argv.insert(argv.end(), common.begin(), common.end());
     Member member{name, ChildProcess(argv, {env, true, true}), std::ofstream(options.out_dir / "logs" / (name + ".log")),
                   std::nullopt};
-    out << "launch: started " << name << " (pid " << member.process.pid() << ")\n";
+    out << "launch: started " << name << " (pid " << member.process.pid() << ")" << std::endl;
     members.push_back(std::move(member));
   };
   install_stop_handlers();
@@ -120,7 +120,7 @@ int launch(const LaunchOptions& options, std::ostream& out) {
     }
     if (progress_shown) out << "\n";
     progress_shown = false;
-    out << "[" << member.name << "] " << line << "\n";
+    out << "[" << member.name << "] " << line << std::endl;
   };
   const auto drain = [&](Member& member) {
     for (const std::string& line : member.process.read_output()) print(member, line);
@@ -140,6 +140,7 @@ int launch(const LaunchOptions& options, std::ostream& out) {
     if (stop_requested() && phase != Phase::stopping) {
       out << (progress_shown ? "\n" : "") << "launch: interrupted: stopping every process\n";
       progress_shown = false;
+      out.flush();
       for (Member& member : members) member.process.send(SIGTERM);
       phase = Phase::stopping;
       phase_start = Clock::now();
@@ -156,6 +157,7 @@ int launch(const LaunchOptions& options, std::ostream& out) {
         out << (progress_shown ? "\n" : "") << "launch: " << member.name << " (pid " << member.process.pid() << ") "
             << member.status->describe() << " before the end of the run: stopping every process\n";
         progress_shown = false;
+        out.flush();
         for (Member& other : members) other.process.send(SIGTERM);
         phase = Phase::stopping;
         phase_start = Clock::now();

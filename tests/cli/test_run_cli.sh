@@ -29,23 +29,30 @@ sed 's/seed: 7/seed: 8/' "$work/scenario.yaml" >"$work/other_seed.yaml"
 "$formation" run "$work/other_seed.yaml" --out "$work/third" >"$work/third.log"
 
 status=0
-expected="plan.csv plan.json robots.csv summary.json"
-for dir in first second third; do
-  listed=$(cd "$work/$dir" && ls | sort | tr '\n' ' ' | sed 's/ $//')
-  if [[ "$listed" != "$expected" ]]; then
-    echo "FAIL: $dir holds '$listed', expected '$expected'"
+# The files the issue names must be there; every file the command writes (the report too) must be
+# byte-identical between the two runs.
+required_files="plan.json plan.csv robots.csv summary.json"
+for file in $required_files; do
+  if [[ ! -s "$work/first/$file" ]]; then
+    echo "FAIL: run wrote no $file"
     status=1
   fi
 done
-for file in $expected; do
+first_listing=$(cd "$work/first" && ls | sort)
+second_listing=$(cd "$work/second" && ls | sort)
+if [[ "$first_listing" != "$second_listing" ]]; then
+  echo "FAIL: the two runs wrote different files: '$first_listing' and '$second_listing'"
+  status=1
+fi
+for file in $first_listing; do
   if ! cmp "$work/first/$file" "$work/second/$file"; then
     echo "FAIL: $file differs between two runs of the same scenario and seed"
     status=1
   fi
 done
-if ! cmp -s "$work/first.log" "$work/second.log"; then
+# What the command prints, up to the output directory's name.
+if ! diff <(sed "s|$work/first|OUT|g" "$work/first.log") <(sed "s|$work/second|OUT|g" "$work/second.log"); then
   echo "FAIL: the printed summaries of two identical runs differ"
-  diff "$work/first.log" "$work/second.log" || true
   status=1
 fi
 if cmp -s "$work/first/robots.csv" "$work/third/robots.csv"; then
