@@ -13,7 +13,7 @@ endif()
 option(FORMATION_BUILD_TESTS "Build the unit tests" ON)
 option(FORMATION_BUILD_BENCH "Build the Google Benchmark targets" ON)
 option(FORMATION_BUILD_APPS "Build the I/O library, the report and the formation command" ON)
-option(FORMATION_DDS_RUNTIME_TESTS "Also run the multi-process DDS tests (docs/dds.md)" OFF)
+option(FORMATION_DDS_RUNTIME_TESTS "Also run the multi-process DDS tests (docs/dds.md)" ON)
 option(FORMATION_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
 include(GNUInstallDirs)

@@ -24,4 +24,11 @@ ddsperf -D $((seconds + 3)) -i "$domain" pong >/dev/null 2>&1 &
 pong=$!
 trap 'kill $pong 2>/dev/null || true; wait $pong 2>/dev/null || true' EXIT
 sleep 1
-ddsperf -D "$seconds" -i "$domain" ping 50Hz 2>&1 | grep -E " size [0-9]+ mean " | tail -n 3
+# ddsperf prints one line per second with the percentiles of that second's 50 round trips; summarise
+# the lines after the first: the median of the per-second medians and p90s, the median and worst p99.
+lines=$(ddsperf -D "$seconds" -i "$domain" ping 50Hz 2>&1 | grep -E " size [0-9]+ mean " | tail -n +2)
+column() { sed -E "s/.* $1 ([0-9.]+)us.*/\1/" <<<"$lines" | sort -g; }
+middle() { local values; values=$(column "$1"); sed -n "$(( ($(wc -l <<<"$values") + 1) / 2 ))p" <<<"$values"; }
+[[ -n $lines ]] || { echo "ddsperf: no samples"; exit 1; }
+echo "ddsperf round trip at 50 Hz over $(wc -l <<<"$lines") s: median $(middle '50%') us, p90 $(middle '90%') us," \
+     "p99 $(middle '99%') us (worst second's p99 $(column '99%' | tail -n 1) us)"

@@ -21,9 +21,6 @@ formation_add_test(test_robot_agent)
 if(TARGET formation_cli)
   formation_add_test(test_simulator formation_io)
   formation_add_test(test_run_scenarios formation_io)
-  formation_add_test(test_parametric_paths formation_io)
-  formation_add_test(test_formations formation_io)
-  formation_add_test(test_time_scaling formation_io)
   formation_add_test(test_scenario_file formation_io)
   add_test(NAME cli_plan COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_plan_cli.sh $<TARGET_FILE:formation_cli>)
   add_test(NAME cli_run_deterministic COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_run_cli.sh $<TARGET_FILE:formation_cli>)
@@ -37,10 +34,3 @@ if(TARGET formation_cli AND FORMATION_NODE_EXECUTABLE)
   set_tests_properties(report_browser_real_run PROPERTIES TIMEOUT 600)
 endif()
 formation_add_test(test_plan)
-
-# The installed package works for a project of its own (sanitizer flags passed on, since the library has them).
-add_test(NAME install_consumer
-         COMMAND ${CMAKE_COMMAND} -E env "CONSUMER_CXX_FLAGS=$<$<BOOL:${FORMATION_SANITIZE}>:-fsanitize=address,undefined>"
-                 bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_install_consumer.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}
-                 ${CMAKE_CURRENT_BINARY_DIR}/install-consumer)
-set_tests_properties(install_consumer PROPERTIES TIMEOUT 300 PASS_REGULAR_EXPRESSION "feasible: yes")

@@ -1,20 +1,26 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# Messages, conversions and validation: no DDS traffic.
+# Messages, conversions and validation: no DDS traffic between processes.
 add_executable(test_dds_messages test_dds_messages.cpp)
 target_link_libraries(test_dds_messages PRIVATE formation_dds GTest::gtest formation_warnings)
 gtest_discover_tests(test_dds_messages DISCOVERY_TIMEOUT 60)
 
 # The formation as separate processes on loopback (point 5 of docs/dds.md): each case starts its
-# processes (the `formation` binary) on a DDS domain of its own and ends every one of them. Opt-in until
-# they have been verified under the sanitizer build: -DFORMATION_DDS_RUNTIME_TESTS=ON.
+# processes (the `formation` binary, ddsperf) on a DDS domain of its own and ends every one of them.
+# They run one at a time (RESOURCE_LOCK): each starts four or more processes. -DFORMATION_DDS_RUNTIME_TESTS=OFF
+# leaves them out.
 if(FORMATION_DDS_RUNTIME_TESTS)
+  find_program(FORMATION_DDSPERF ddsperf)
+  if(NOT FORMATION_DDSPERF)
+    set(FORMATION_DDSPERF "")
+  endif()
   add_executable(test_dds_runtime test_dds_runtime.cpp)
   target_link_libraries(test_dds_runtime PRIVATE formation_dds GTest::gtest formation_warnings)
   add_dependencies(test_dds_runtime formation_cli)
   target_compile_definitions(test_dds_runtime PRIVATE
     FORMATION_EXECUTABLE="$<TARGET_FILE:formation_cli>"
+    FORMATION_DDSPERF="${FORMATION_DDSPERF}"
     FORMATION_DDS_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
   gtest_discover_tests(test_dds_runtime DISCOVERY_TIMEOUT 60
                        PROPERTIES TIMEOUT 900 RESOURCE_LOCK formation_dds_runtime LABELS dds)

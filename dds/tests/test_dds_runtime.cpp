@@ -471,6 +471,39 @@ TEST(DdsRuntime, LaunchStopsEveryProcessOnSigint) {
   EXPECT_FALSE(std::filesystem::exists(dir / "summary.json")) << "an interrupted run writes no results";
 }
 
+/// config/cyclonedds-loopback.xml leaves room for 32 processes and more on one host: 34 ddsperf
+/// processes (one participant each, as every formation process) and this one all discover each other.
+TEST(DdsRuntime, LoopbackConfigurationHoldsMoreThan32Processes) {
+  const std::string ddsperf = FORMATION_DDSPERF;
+  if (ddsperf.empty()) GTEST_SKIP() << "ddsperf (cyclonedds-tools) not installed";
+  constexpr int kProcesses = 34;
+  Processes processes(test_domain(6));
+  for (int i = 0; i < kProcesses; ++i) {
+    processes.start("ddsperf" + std::to_string(i),
+                    {ddsperf, "-D", "90", "-i", std::to_string(processes.domain()), "sub"});
+  }
+  Participant participant(processes.domain());
+  const dds_entity_t reader = dds_create_reader(participant.get(), DDS_BUILTIN_TOPIC_DCPSPARTICIPANT, nullptr, nullptr);
+  ASSERT_GT(reader, 0);
+  std::size_t seen = 0;
+  const Clock::time_point start = Clock::now();
+  while (std::chrono::duration<double>(Clock::now() - start).count() < 60.0) {
+    void* samples[128] = {nullptr};
+    dds_sample_info_t infos[128];
+    const dds_return_t count = dds_read(reader, samples, infos, 128, 128);
+    seen = 0;
+    for (dds_return_t i = 0; i < count; ++i) seen += infos[i].instance_state == DDS_ALIVE_INSTANCE_STATE ? 1 : 0;
+    if (count > 0) static_cast<void>(dds_return_loan(reader, samples, count));
+    if (seen >= kProcesses + 1) break;
+    processes.pump();
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  EXPECT_EQ(seen, static_cast<std::size_t>(kProcesses + 1)) << "participants discovered, this one included";
+  for (int i = 0; i < kProcesses; ++i) {
+    EXPECT_TRUE(processes["ddsperf" + std::to_string(i)].running()) << "ddsperf " << i << " could not start";
+  }
+}
+
 }  // namespace
 }  // namespace formation::dds
 
