@@ -34,6 +34,10 @@ target_link_libraries(formation_dds PUBLIC formation formation_io formation_dds_
 target_compile_definitions(formation_dds PRIVATE
   FORMATION_DDS_CONFIG_SOURCE="${PROJECT_SOURCE_DIR}/config/cyclonedds-loopback.xml"
   FORMATION_DDS_CONFIG_INSTALLED="${CMAKE_INSTALL_FULL_DATADIR}/formation/cyclonedds-loopback.xml")
+if(TARGET formation_report)  # the world writes report.html as `formation run` does
+  target_link_libraries(formation_dds PRIVATE formation_report)
+  target_compile_definitions(formation_dds PRIVATE FORMATION_DDS_HAVE_REPORT=1)
+endif()
 install(FILES ${PROJECT_SOURCE_DIR}/config/cyclonedds-loopback.xml DESTINATION ${CMAKE_INSTALL_DATADIR}/formation)
 
 # `formation node` and `formation launch`.

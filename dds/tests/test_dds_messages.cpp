@@ -370,6 +370,8 @@ TEST(DdsPlanGraph, DepthsFollowersAndRangingPeriod) {
   Scenario scenario;
   scenario.formation.shape = FormationShape::column;
   scenario.formation.count = 3;
+  scenario.leader.start = {0.0, 0.0, 0.0};  // a short straight run plans quickly
+  scenario.leader.goal = {20.0, 0.0, 0.0};
   const Plan plan = make_plan(scenario);
   ASSERT_EQ(plan.robots.size(), 4U);
   // A column: whatever the leader of each follower, its depth is one more than its leader's.

@@ -43,13 +43,29 @@ const std::string kShortScenario = std::string(FORMATION_DDS_TEST_DIR) + "/scena
 /// A domain per test case and process, so that concurrent runs do not hear each other.
 std::uint32_t test_domain(int salt) { return 1 + static_cast<std::uint32_t>((getpid() * 7 + salt) % 200); }
 
-std::filesystem::path fresh_dir(const std::string& name) {
-  const std::filesystem::path dir =
-      std::filesystem::temp_directory_path() / ("formation-dds-" + std::to_string(getpid()) + "-" + name);
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
-}
+/// A fresh directory for a test's outputs: removed when the test passes, kept (and named) when it fails.
+class Scratch {
+ public:
+  explicit Scratch(const std::string& name)
+      : path_(std::filesystem::temp_directory_path() / ("formation-dds-" + std::to_string(getpid()) + "-" + name)) {
+    std::filesystem::remove_all(path_);
+    std::filesystem::create_directories(path_);
+  }
+  ~Scratch() {
+    if (::testing::Test::HasFailure()) {
+      std::cerr << "outputs kept in " << path_ << "\n";
+    } else {
+      std::error_code ignored;
+      std::filesystem::remove_all(path_, ignored);
+    }
+  }
+  Scratch(const Scratch&) = delete;
+  Scratch& operator=(const Scratch&) = delete;
+  [[nodiscard]] const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+};
 
 nlohmann::json read_json(const std::filesystem::path& file) {
   std::ifstream in(file);
@@ -194,7 +210,8 @@ nlohmann::json robot_entry(const nlohmann::json& dds, const std::string& robot) 
 
 /// The default scenario as four processes (`formation launch`) against `formation run`.
 TEST(DdsRuntime, DefaultScenarioAsFourProcessesMatchesTheSimulator) {
-  const std::filesystem::path dir = fresh_dir("default");
+  const Scratch dir_scratch("default");
+  const std::filesystem::path& dir = dir_scratch.path();
   Processes processes(test_domain(1));
   processes.start("run", {kFormation, "run", "--out", (dir / "run").string(), "--no-report"});
   processes.start("launch", {kFormation, "launch", "--out", (dir / "launch").string(), "--domain",
@@ -204,7 +221,7 @@ TEST(DdsRuntime, DefaultScenarioAsFourProcessesMatchesTheSimulator) {
   const auto launched = processes.wait("launch", 900.0);
   ASSERT_TRUE(launched.has_value()) << "launch did not finish";
   ASSERT_TRUE(launched->success()) << launched->describe();
-  for (const char* file : {"plan.json", "plan.csv", "robots.csv", "summary.json", "dds.json"}) {
+  for (const char* file : {"plan.json", "plan.csv", "robots.csv", "summary.json", "report.html", "dds.json"}) {
     EXPECT_TRUE(std::filesystem::exists(dir / "launch" / file)) << file;
   }
 
@@ -240,17 +257,18 @@ TEST(DdsRuntime, DefaultScenarioAsFourProcessesMatchesTheSimulator) {
 
 /// The short scenario's world and three nodes, started one by one on the test's domain.
 void start_formation(Processes& processes, const std::filesystem::path& out, double rate) {
-  processes.node("world", {"world", kShortScenario, "--out", out.string(), "--rate", std::to_string(rate)});
+  processes.node("world", {"world", kShortScenario, "--out", out.string(), "--rate", std::to_string(rate), "--no-report"});
   processes.node("leader", {"leader", kShortScenario, "--robot", "leader"});
   processes.node("left", {"follower", kShortScenario, "--robot", "left"});
   processes.node("right", {"follower", kShortScenario, "--robot", "right"});
 }
 
 TEST(DdsRuntime, KilledLeaderStopsTheFollowersAndARestartedLeaderResumes) {
-  const std::filesystem::path dir = fresh_dir("kill");
+  const Scratch dir_scratch("kill");
+  const std::filesystem::path& dir = dir_scratch.path();
   Processes processes(test_domain(2));
   SimClock clock(processes.domain());
-  start_formation(processes, dir, 4.0);
+  start_formation(processes, dir, 3.0);  // paced, so that the kill and the restart land mid-run
   const double kill_at = 15.0;
   const double restart_at = 27.0;
   ASSERT_TRUE(clock.wait_until(kill_at, 120.0, processes)) << "the run did not reach t = " << kill_at << " s";
@@ -340,8 +358,10 @@ TEST(DdsRuntime, KilledLeaderStopsTheFollowersAndARestartedLeaderResumes) {
 }
 
 TEST(DdsRuntime, FloodOfMalformedMessagesIsDroppedAndCounted) {
-  const std::filesystem::path dir = fresh_dir("flood");
-  const std::filesystem::path clean_dir = fresh_dir("flood-reference");
+  const Scratch dir_scratch("flood");
+  const std::filesystem::path& dir = dir_scratch.path();
+  const Scratch clean_dir_scratch("flood-reference");
+  const std::filesystem::path& clean_dir = clean_dir_scratch.path();
   Processes processes(test_domain(3));
   processes.start("run", {kFormation, "run", kShortScenario, "--out", clean_dir.string(), "--no-report"});
   SimClock clock(processes.domain());
@@ -437,11 +457,12 @@ std::map<std::string, pid_t> started_pids(const std::string& output) {
 bool gone(pid_t pid) { return kill(pid, 0) != 0 && errno == ESRCH; }
 
 TEST(DdsRuntime, LaunchStopsEveryProcessWhenOneDies) {
-  const std::filesystem::path dir = fresh_dir("launch-death");
+  const Scratch dir_scratch("launch-death");
+  const std::filesystem::path& dir = dir_scratch.path();
   Processes processes(test_domain(4));
   SimClock clock(processes.domain());
   processes.start("launch", {kFormation, "launch", kShortScenario, "--out", dir.string(), "--domain",
-                             std::to_string(processes.domain()), "--rate", "4"});
+                             std::to_string(processes.domain()), "--rate", "4", "--no-report"});
   ASSERT_TRUE(clock.wait_until(5.0, 120.0, processes));
   processes.pump();
   const auto pids = started_pids(processes.output("launch"));
@@ -455,11 +476,12 @@ TEST(DdsRuntime, LaunchStopsEveryProcessWhenOneDies) {
 }
 
 TEST(DdsRuntime, LaunchStopsEveryProcessOnSigint) {
-  const std::filesystem::path dir = fresh_dir("launch-sigint");
+  const Scratch dir_scratch("launch-sigint");
+  const std::filesystem::path& dir = dir_scratch.path();
   Processes processes(test_domain(5));
   SimClock clock(processes.domain());
   processes.start("launch", {kFormation, "launch", kShortScenario, "--out", dir.string(), "--domain",
-                             std::to_string(processes.domain()), "--rate", "4"});
+                             std::to_string(processes.domain()), "--rate", "4", "--no-report"});
   ASSERT_TRUE(clock.wait_until(5.0, 120.0, processes));
   const auto pids = started_pids(processes.output("launch"));
   ASSERT_EQ(pids.size(), 4U);

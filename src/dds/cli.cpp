@@ -52,6 +52,9 @@ class DdsCommands final : public Commands {
     node_->add_option("--start-timeout", start_timeout_, "world: s to wait for every node before starting")
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
+    node_->add_flag("--no-report", no_report_, "world: do not write DIR/report.html");
+    node_->add_flag("--allow-infeasible", options_.allow_infeasible,
+                    "world: run a plan that breaks a wheel limit or the minimum separation");
 
     launch_ = app.add_subcommand(
         "launch",
@@ -72,6 +75,9 @@ class DdsCommands final : public Commands {
                         "s a process waits for a message of the current step, per level of the leader chain")
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
+    launch_->add_flag("--no-report", launch_no_report_, "Do not write DIR/report.html");
+    launch_->add_flag("--allow-infeasible", launch_options_.allow_infeasible,
+                      "Run a plan that breaks a wheel limit or the minimum separation");
   }
 
   [[nodiscard]] bool parsed() const override { return node_->parsed() || launch_->parsed(); }
@@ -80,6 +86,7 @@ class DdsCommands final : public Commands {
     try {
       if (launch_->parsed()) {
         if (launch_domain_ >= 0) launch_options_.domain = static_cast<std::uint32_t>(launch_domain_);
+        launch_options_.write_report = !launch_no_report_;
         return launch(launch_options_, std::cout);
       }
       return run_node();
@@ -112,6 +119,9 @@ class DdsCommands final : public Commands {
     options_.rate = rate_;
     options_.start_timeout = start_timeout_;
     options_.out_dir = out_dir_;
+    options_.write_report = !no_report_;
+    options_.title = "formation launch — " + (scenario_file_.empty() ? std::string("default scenario")
+                                                                     : std::filesystem::path(scenario_file_).filename().string());
     const Role role = *parse_role(role_);
     if (role == Role::world) return run_world(plan, options_, std::cout);
     const std::string robot = robot_.empty() && role == Role::leader ? plan.robots.front().name : robot_;
@@ -131,6 +141,8 @@ class DdsCommands final : public Commands {
   NodeOptions options_;
   LaunchOptions launch_options_;
   int launch_domain_{-1};
+  bool no_report_{false};
+  bool launch_no_report_{false};
 };
 
 }  // namespace

@@ -69,6 +69,13 @@ int launch(const LaunchOptions& options, std::ostream& out) {
       options.scenario_file.empty() ? Scenario{} : io::load_scenario(options.scenario_file);
   const Plan plan = make_plan(scenario);
   for (const RobotPlan& robot : plan.robots) require_ros_name(robot.name);
+  const std::vector<std::string> reasons = plan.refusals();
+  if (!reasons.empty() && !options.allow_infeasible) {
+    std::string message = "the plan is refused:";
+    for (const std::string& reason : reasons) message += "\n  " + reason;
+    message += "\n(set leader.time_scaling: auto to slow the leader where needed, or pass --allow-infeasible)";
+    throw std::runtime_error(message);
+  }
   const std::uint32_t domain = options.domain.value_or(default_domain());
   const std::string executable = options.executable.empty() ? current_executable() : options.executable;
 
@@ -102,7 +109,10 @@ int launch(const LaunchOptions& options, std::ostream& out) {
   install_stop_handlers();
   out << "launch: " << plan.robots.size() << " robots and the world on DDS domain " << domain << "; logs in "
       << (options.out_dir / "logs").string() << "\n" << std::flush;
-  start("world", {"world", "--out", options.out_dir.string(), "--rate", number(options.rate)});
+  std::vector<std::string> world{"world", "--out", options.out_dir.string(), "--rate", number(options.rate)};
+  if (!options.write_report) world.push_back("--no-report");
+  if (options.allow_infeasible) world.push_back("--allow-infeasible");
+  start("world", world);
   for (std::size_t i = 0; i < plan.robots.size(); ++i) {
     start(plan.robots[i].name, {i == 0 ? "leader" : "follower", "--robot", plan.robots[i].name});
   }

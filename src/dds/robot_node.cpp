@@ -231,15 +231,19 @@ class RobotNode {
     const double t = times_.at(step);
     const auto ranges = uwb_buffer_.find(step);
     const bool have_ranges = ranging(step) && ranges != uwb_buffer_.end();
+    const auto until = leader_buffer_.upper_bound(t + 0.25 * times_.dt());
     if (!agent_) {
       if (step == 0) {
         agent_.emplace(plan_, index_, initial_poses(plan_).at(index_));
       } else {
         // Joining a run under way (a restart): wait for a UWB fix to know where the robot is.
-        if (!have_ranges) return;
         const UwbParams& uwb = plan_.scenario.uwb;
-        const UwbFix fix = estimate_position(uwb.anchors, ranges->second, uwb.tag_height, uwb.range_noise_std);
-        if (fix.status != UwbStatus::ok) return;
+        const UwbFix fix = have_ranges ? estimate_position(uwb.anchors, ranges->second, uwb.tag_height, uwb.range_noise_std)
+                                       : UwbFix{};
+        if (fix.status != UwbStatus::ok) {
+          leader_buffer_.erase(leader_buffer_.begin(), until);
+          return;
+        }
         const double heading = reference_at(plan_, index_, t).heading;
         agent_.emplace(rejoin_plan_, index_, Pose2{fix.position.x(), fix.position.y(), heading});
         info("joined the run at t = " + format_time(t) + " s: position (" + format_time(fix.position.x()) + ", " +
@@ -251,7 +255,6 @@ class RobotNode {
     const WheelSpeeds wheels = joint_buffer_.at(step);
     if (have_ranges) static_cast<void>(agent_->on_ranges(ranges->second));
     // The leader's broadcasts up to this step, in time order; RobotAgent drops the implausible ones.
-    const auto until = leader_buffer_.upper_bound(t + 0.25 * times_.dt());
     for (auto it = leader_buffer_.begin(); it != until; ++it) static_cast<void>(agent_->on_leader_state(it->second));
     leader_buffer_.erase(leader_buffer_.begin(), until);
 

@@ -15,6 +15,10 @@
 #include "formation/run_summary.hpp"
 #include "formation/simulator.hpp"
 #include "formation/world.hpp"
+#ifdef FORMATION_DDS_HAVE_REPORT
+#include "formation/report/report.hpp"
+#include "formation/report/report_data.hpp"
+#endif
 
 namespace formation::dds {
 
@@ -411,6 +415,12 @@ class WorldNode {
     files.emplace_back("robots.csv", robots.str());
     files.emplace_back("summary.json", io::summary_to_json(summary).dump(2) + "\n");
     files.emplace_back("dds.json", dds_report().dump(2) + "\n");
+#ifdef FORMATION_DDS_HAVE_REPORT
+    if (options_.write_report) {
+      files.emplace_back("report.html",
+                         report::render_report(report::run_report_data(plan_, result, summary, options_.title)));
+    }
+#endif
     std::filesystem::create_directories(options_.out_dir);
     std::string written;
     for (const auto& [name, text] : files) {
@@ -445,6 +455,14 @@ class WorldNode {
 }  // namespace
 
 int run_world(const Plan& plan, const NodeOptions& options, std::ostream& log) {
+  // The same refusal as `formation run`: a plan that breaks a limit is not run unless asked for.
+  const std::vector<std::string> reasons = plan.refusals();
+  if (!reasons.empty() && !options.allow_infeasible) {
+    std::string message = "the plan is refused:";
+    for (const std::string& reason : reasons) message += "\n  " + reason;
+    message += "\n(set leader.time_scaling: auto to slow the leader where needed, or pass --allow-infeasible)";
+    throw std::runtime_error(message);
+  }
   WorldNode node(plan, options, log);
   return node.run();
 }

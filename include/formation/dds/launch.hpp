@@ -19,6 +19,8 @@ struct LaunchOptions {
   double rate{0.0};                     ///< simulated s per wall s; 0: as fast as the nodes answer
   double reply_timeout{0.5};            ///< see NodeOptions::reply_timeout
   std::string executable;               ///< the `formation` binary to start; default: this one
+  bool write_report{true};              ///< DIR/report.html, as `formation run`
+  bool allow_infeasible{false};         ///< run a plan that `formation run` would refuse
 };
 
 /// The Cyclone DDS configuration that ships with the project (config/cyclonedds-loopback.xml): the

@@ -46,6 +46,9 @@ struct NodeOptions {
   double rate{0.0};            ///< world: simulated s per wall s; 0 runs as fast as the nodes answer
   double start_timeout{60.0};  ///< world: wall s to wait for every node before starting with those ready
   std::filesystem::path out_dir;  ///< world: the run's files; empty writes none
+  bool write_report{true};        ///< world: also DIR/report.html, as `formation run`
+  bool allow_infeasible{false};   ///< world: run a plan that `formation run` would refuse
+  std::string title{"formation launch"};  ///< world: the report's title
 };
 
 /// SIGINT and SIGTERM set the stop flag that every loop checks (and are not fatal any more).
