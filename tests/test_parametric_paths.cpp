@@ -8,6 +8,8 @@
 
 #include <array>
 #include <cmath>
+#include <iostream>
+#include <limits>
 #include <numbers>
 #include <random>
 #include <string>

@@ -321,12 +321,28 @@ TEST(TimeScaling, AutoBringsThePlanWithinEveryLimit) {
   EXPECT_EQ(untouched.profile().kind(), ProfileKind::trapezoidal);
 }
 
-// The paper's Fig. 6 headings on a Hermite path: a tight loop.
+// A tight Hermite U-turn (20 m across, a triangle of side 6 m) at up to 2 m/s: the outer follower's
+// wheels would need more than 2.5 m/s in the turn.
 Scenario tight_turn_scenario(TimeScaling scaling) {
+  Scenario scenario;
+  scenario.leader.start = {0.0, 0.0, 0.0};
+  scenario.leader.goal = {0.0, 20.0, std::numbers::pi};
+  scenario.leader.path = PathKind::hermite;
+  scenario.leader.max_speed = 2.0;
+  scenario.leader.max_accel = 0.5;
+  scenario.leader.time_scaling = scaling;
+  scenario.formation.side = 6.0;
+  scenario.sim.dt = kPlanDt;
+  return scenario;
+}
+
+// The paper's Fig. 6 headings on a Hermite path (a loop) at up to 2 m/s.
+Scenario fig6_scenario(TimeScaling scaling) {
   Scenario scenario;
   scenario.leader.start = {0.0, 0.0, deg_to_rad(130.0)};
   scenario.leader.goal = {100.0, 40.0, deg_to_rad(80.0)};
   scenario.leader.path = PathKind::hermite;
+  scenario.leader.max_speed = 2.0;
   scenario.leader.time_scaling = scaling;
   scenario.formation.side = 4.0;
   scenario.sim.dt = kPlanDt;
@@ -338,20 +354,20 @@ TEST(TimeScaling, TightHermiteTurnIsRefusedThenScaled) {
   ASSERT_FALSE(refused.refusals().empty());
   for (const std::string& reason : refused.refusals()) {
     EXPECT_TRUE(contains(reason, "left: ") || contains(reason, "right: ") || contains(reason, "leader: ")) << reason;
-    EXPECT_TRUE(contains(reason, "robot.max_wheel_")) << reason;
+    EXPECT_TRUE(contains(reason, "robot.max_wheel_speed 2.5 m/s")) << reason;
     EXPECT_TRUE(contains(reason, " t = ")) << reason;
   }
   const Plan plan = make_plan(tight_turn_scenario(TimeScaling::automatic));
-  expect_within_limits_after_scaling(plan, "Fig. 6 hermite");
+  expect_within_limits_after_scaling(plan, "hermite U-turn");
   EXPECT_TRUE(plan.refusals().empty()) << all_refusals(plan);
-  std::cout << "Fig. 6 hermite, side 4: " << plan.time_scaling.original_duration_s << " s -> " << plan.leader.duration()
+  std::cout << "hermite U-turn, side 6, 2 m/s: " << plan.time_scaling.original_duration_s << " s -> " << plan.leader.duration()
             << " s; max wheel speed " << wheel_extremes(refused).speed << " -> " << wheel_extremes(plan).speed
             << ", max wheel accel " << wheel_extremes(refused).accel << " -> " << wheel_extremes(plan).accel << "\n";
 }
 
 TEST(TimeScaling, WheelAccelerationLimitAloneIsFixedByScaling) {
   // Wheels fast enough but a low acceleration limit: on a curve the wheel acceleration grows with v².
-  Scenario scenario = tight_turn_scenario(TimeScaling::none);
+  Scenario scenario = fig6_scenario(TimeScaling::none);
   scenario.robot.max_wheel_speed = 10.0;
   scenario.robot.max_wheel_accel = 0.6;
   const Plan refused = make_plan(scenario);
@@ -376,7 +392,7 @@ TEST(TimeScaling, ReversingFollowerCannotBeFixedAndStaysARefusal) {
   // A follower beside the leader, farther out than the tightest turning radius on the inside of the
   // turn: its speed v_L·(1 − κ·y) is negative wherever κ·y > 1, at any leader speed.
   for (const double lateral : {-8.0, 8.0}) {
-    Scenario scenario = tight_turn_scenario(TimeScaling::none);
+    Scenario scenario = fig6_scenario(TimeScaling::none);
     scenario.formation.shape = FormationShape::custom;
     scenario.formation.followers = {{"wide", {0.0, lateral}, "leader"}};
     const Plan plan = make_plan(scenario);
@@ -521,36 +537,58 @@ TEST(MinSeparation, ApproachDuringATurnIsRefusedAtItsTime) {
 }
 
 // ---------------------------------------------------------------------------------------------------
-// The examples load and plan without refusals, as a user would run them (at their own sim.dt).
+// The examples load and plan without refusals, as a user would run them (at their own sim.dt: the
+// wheel accelerations are differences over dt). One test per file so that CTest can run them in parallel.
 
-TEST(Examples, AllLoadAndPlanWithoutRefusals) {
-  ASSERT_TRUE(std::filesystem::is_directory(kExamples)) << kExamples;
-  std::vector<std::filesystem::path> files;
-  for (const auto& entry : std::filesystem::directory_iterator(kExamples)) {
-    if (entry.path().extension() == ".yaml") files.push_back(entry.path());
+std::vector<std::string> example_files() {
+  std::vector<std::string> names;
+  if (std::filesystem::is_directory(kExamples)) {
+    for (const auto& entry : std::filesystem::directory_iterator(kExamples)) {
+      if (entry.path().extension() == ".yaml") names.push_back(entry.path().filename().string());
+    }
   }
-  std::sort(files.begin(), files.end());
-  ASSERT_GE(files.size(), 4U);
-  for (const auto& file : files) {
-    const std::string name = file.filename().string();
-    Scenario scenario;
-    ASSERT_NO_THROW(scenario = io::load_scenario(file)) << name;
-    const Plan plan = make_plan(scenario);
-    EXPECT_TRUE(plan.refusals().empty()) << name << ":\n" << all_refusals(plan);
-    EXPECT_TRUE(plan.feasible()) << name;
-    EXPECT_GE(plan.closest.distance_m, scenario.robot.min_separation) << name;
-    const WheelExtremes worst = wheel_extremes(plan);
-    EXPECT_LE(worst.speed, scenario.robot.max_wheel_speed + kLimitTolerance) << name;
-    EXPECT_LE(worst.accel, scenario.robot.max_wheel_accel + kLimitTolerance) << name;
-    EXPECT_LE(leader_max_accel(plan), scenario.leader.max_accel + kAccelTolerance) << name;
-    const ReferenceState& end = plan.robots[0].states.back();
-    EXPECT_NEAR(end.x, scenario.leader.goal.x, 1e-9) << name;
-    EXPECT_NEAR(end.y, scenario.leader.goal.y, 1e-9) << name;
-    std::cout << name << ": " << plan.robots.size() << " robots, " << plan.leader.duration() << " s"
-              << (plan.time_scaling.applied ? " (scaled from " + format_value(plan.time_scaling.original_duration_s) + " s)" : "")
-              << ", max wheel " << worst.speed << " m/s, closest " << plan.closest.distance_m << " m\n";
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+TEST(Examples, AllFourAreFound) {
+  const std::vector<std::string> names = example_files();
+  EXPECT_GE(names.size(), 4U) << kExamples;
+  for (const char* expected : {"fig6_hermite.yaml", "route_wedge.yaml", "tree_column.yaml", "u_turn_quintic.yaml"}) {
+    EXPECT_NE(std::find(names.begin(), names.end(), expected), names.end()) << expected;
   }
 }
+
+class Example : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(Example, LoadsAndPlansWithoutRefusals) {
+  const std::string name = GetParam();
+  Scenario scenario;
+  ASSERT_NO_THROW(scenario = io::load_scenario(kExamples / name)) << name;
+  const Plan plan = make_plan(scenario);
+  EXPECT_TRUE(plan.refusals().empty()) << name << ":\n" << all_refusals(plan);
+  EXPECT_TRUE(plan.feasible()) << name;
+  EXPECT_GE(plan.closest.distance_m, scenario.robot.min_separation) << name;
+  const WheelExtremes worst = wheel_extremes(plan);
+  EXPECT_LE(worst.speed, scenario.robot.max_wheel_speed + kLimitTolerance) << name;
+  EXPECT_LE(worst.accel, scenario.robot.max_wheel_accel + kLimitTolerance) << name;
+  EXPECT_LE(leader_max_accel(plan), scenario.leader.max_accel + kAccelTolerance) << name;
+  const ReferenceState& end = plan.robots[0].states.back();
+  EXPECT_NEAR(end.x, scenario.leader.goal.x, 1e-9) << name;
+  EXPECT_NEAR(end.y, scenario.leader.goal.y, 1e-9) << name;
+  EXPECT_LT(std::abs(wrap_angle(end.heading - scenario.leader.goal.heading)), 1e-9) << name;
+  std::cout << name << ": " << plan.robots.size() << " robots, " << plan.leader.duration() << " s"
+            << (plan.time_scaling.applied ? " (scaled from " + format_value(plan.time_scaling.original_duration_s) + " s)" : "")
+            << ", max wheel " << worst.speed << " m/s, max wheel accel " << worst.accel << " m/s^2, closest "
+            << plan.closest.distance_m << " m\n";
+}
+
+INSTANTIATE_TEST_SUITE_P(Files, Example, ::testing::ValuesIn(example_files()),
+                         [](const ::testing::TestParamInfo<std::string>& info) {
+                           std::string id = info.param.substr(0, info.param.find('.'));
+                           std::replace(id.begin(), id.end(), '-', '_');
+                           return id;
+                         });
 
 }  // namespace
 }  // namespace formation
