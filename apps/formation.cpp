@@ -103,6 +103,15 @@ struct Options {
   bool no_report{false};
 };
 
+// The options `plan` and `run` share, bound to one Options value.
+void add_run_options(CLI::App& command, Options& options, const std::string& allow_infeasible_help) {
+  command.add_option("scenario", options.scenario_file, "Scenario YAML file (default: the built-in default scenario)")
+      ->check(CLI::ExistingFile);
+  command.add_option("-o,--out", options.out_dir, "Output directory")->capture_default_str();
+  command.add_flag("--allow-infeasible", options.allow_infeasible, allow_infeasible_help);
+  command.add_flag("--no-report", options.no_report, "Do not write DIR/report.html");
+}
+
 int plan_command(const Options& options) {
   const Plan plan = checked_plan(options.scenario_file, options.allow_infeasible);
   OutputFiles files = plan_files(plan);
@@ -177,22 +186,12 @@ int main(int argc, char** argv) {
   Options options;
   auto* plan = app.add_subcommand("plan", "Plan the leader's path and profile and every robot's reference.\n"
                                           "Writes DIR/plan.json, DIR/plan.csv and DIR/report.html and prints a summary.");
-  plan->add_option("scenario", options.scenario_file, "Scenario YAML file (default: the built-in default scenario)")
-      ->check(CLI::ExistingFile);
-  plan->add_option("-o,--out", options.out_dir, "Output directory")->capture_default_str();
-  plan->add_flag("--allow-infeasible", options.allow_infeasible,
-                 "Write the files of a plan that breaks a wheel limit or the minimum separation");
-  plan->add_flag("--no-report", options.no_report, "Do not write DIR/report.html");
+  add_run_options(*plan, options, "Write the files of a plan that breaks a wheel limit or the minimum separation");
 
   auto* run = app.add_subcommand("run", "Plan, then simulate the robots in closed loop: wheel motors under PID,\n"
                                         "UWB localization fused with odometry, tracking, faults. Writes the plan's\n"
                                         "files, DIR/robots.csv, DIR/summary.json and DIR/report.html, and prints the metrics.");
-  run->add_option("scenario", options.scenario_file, "Scenario YAML file (default: the built-in default scenario)")
-      ->check(CLI::ExistingFile);
-  run->add_option("-o,--out", options.out_dir, "Output directory")->capture_default_str();
-  run->add_flag("--allow-infeasible", options.allow_infeasible,
-                "Simulate a plan that breaks a wheel limit or the minimum separation");
-  run->add_flag("--no-report", options.no_report, "Do not write DIR/report.html");
+  add_run_options(*run, options, "Simulate a plan that breaks a wheel limit or the minimum separation");
 
   auto* scenario = app.add_subcommand("scenario", "Print the default scenario as a commented YAML file to copy and edit.");
   bool markdown = false;

@@ -2,9 +2,11 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <utility>
 
 #include "formation/angles.hpp"
 #include "formation/validation.hpp"
@@ -121,11 +123,11 @@ Path make_cubic_path(const Pose2& start, const Pose2& goal) {
   return path;
 }
 
-PolynomialSegment make_leg(PathKind kind, const Pose2& start, const Pose2& goal, double tangent_length) {
+PolynomialSegment make_leg(PathKind kind, const Pose2& start, const Pose2& goal, const TangentLengths& lengths) {
   const Eigen::Vector2d p0(start.x, start.y);
   const Eigen::Vector2d p1(goal.x, goal.y);
-  const Eigen::Vector2d m0 = tangent_length * Eigen::Vector2d(std::cos(start.heading), std::sin(start.heading));
-  const Eigen::Vector2d m1 = tangent_length * Eigen::Vector2d(std::cos(goal.heading), std::sin(goal.heading));
+  const Eigen::Vector2d m0 = lengths.start * Eigen::Vector2d(std::cos(start.heading), std::sin(start.heading));
+  const Eigen::Vector2d m1 = lengths.end * Eigen::Vector2d(std::cos(goal.heading), std::sin(goal.heading));
   PolynomialSegment leg;
   auto& c = leg.coefficients;
   c[0] = p0;
@@ -144,14 +146,14 @@ PolynomialSegment make_leg(PathKind kind, const Pose2& start, const Pose2& goal,
 
 namespace {
 
-// κ²·|p'| at one parameter, with what the refinement below needs to know about p' there.
-struct EnergySample {
+// κ²·|p'| and |p'| at one parameter, with what the refinement below needs to know about p' there.
+struct BendingSample {
   double integrand{0.0};
   double speed{0.0};
   double d2{0.0};
 };
 
-EnergySample energy_sample(const PolynomialSegment& leg, double u) {
+BendingSample bending_sample(const PolynomialSegment& leg, double u) {
   const Eigen::Vector2d d1 = leg.derivative(u, 1);
   const Eigen::Vector2d d2 = leg.derivative(u, 2);
   const double speed = d1.norm();
@@ -159,86 +161,98 @@ EnergySample energy_sample(const PolynomialSegment& leg, double u) {
   return {kappa * kappa * speed, speed, d2.norm()};
 }
 
-// Simpson's rule for ∫κ²·|p'| du over [u0, u1], the cell halved until p' changes by at most a quarter
-// of its length across it. Where |p'| dips toward zero (a near-cusp) κ spikes over a width
-// ~ min|p'|/|p''| of u, far narrower than any fixed grid's cell: a fixed grid misses the spike, and
-// best_tangent_length would then pick exactly such a leg, on which the robot stops and turns on the spot.
-double bending_energy_cell(const PolynomialSegment& leg, double u0, const EnergySample& s0, double u1,
-                           const EnergySample& s1, int depth) {
+// Simpson's rule for ∫κ²·|p'| du and ∫|p'| du over [u0, u1], the cell halved until p' changes by at
+// most a quarter of its length across it. Where |p'| dips toward zero (a near-cusp) κ spikes over a
+// width ~ min|p'|/|p''| of u, far narrower than any fixed grid's cell: a fixed grid misses the spike,
+// and best_tangent_length would then pick exactly such a leg, on which the robot stops and turns on the spot.
+LegBending bending_cell(const PolynomialSegment& leg, double u0, const BendingSample& s0, double u1,
+                        const BendingSample& s1, int depth) {
   constexpr double kMaxChange = 0.25;
   constexpr int kMaxDepth = 40;
   const double width = u1 - u0;
   const double um = 0.5 * (u0 + u1);
-  const EnergySample sm = energy_sample(leg, um);
+  const BendingSample sm = bending_sample(leg, um);
   // p'' can grow between the nodes: bound it with the third derivative at the middle.
   const double max_d2 = std::max({s0.d2, sm.d2, s1.d2}) + 0.5 * width * leg.derivative(um, 3).norm();
   const double min_speed = std::min({s0.speed, sm.speed, s1.speed});
   if (depth < kMaxDepth && width * max_d2 > kMaxChange * min_speed) {
-    return bending_energy_cell(leg, u0, s0, um, sm, depth + 1) + bending_energy_cell(leg, um, sm, u1, s1, depth + 1);
+    const LegBending left = bending_cell(leg, u0, s0, um, sm, depth + 1);
+    const LegBending right = bending_cell(leg, um, sm, u1, s1, depth + 1);
+    return {left.energy + right.energy, left.length + right.length};
   }
-  return width / 6.0 * (s0.integrand + 4.0 * sm.integrand + s1.integrand);
+  return {width / 6.0 * (s0.integrand + 4.0 * sm.integrand + s1.integrand),
+          width / 6.0 * (s0.speed + 4.0 * sm.speed + s1.speed)};
 }
 
 }  // namespace
 
-double bending_energy(const PolynomialSegment& leg) {
-  // Adaptive Simpson's rule on κ²·|p'| over u, from 16 cells.
+LegBending leg_bending(const PolynomialSegment& leg) {
+  // Adaptive Simpson's rule over u, from 16 cells.
   constexpr int kCells = 16;
-  double sum = 0.0;
-  EnergySample left = energy_sample(leg, 0.0);
+  LegBending sum;
+  BendingSample left = bending_sample(leg, 0.0);
   for (int i = 0; i < kCells; ++i) {
     const double u0 = static_cast<double>(i) / kCells;
     const double u1 = static_cast<double>(i + 1) / kCells;
-    const EnergySample right = energy_sample(leg, u1);
-    sum += bending_energy_cell(leg, u0, left, u1, right, 0);
+    const BendingSample right = bending_sample(leg, u1);
+    const LegBending cell = bending_cell(leg, u0, left, u1, right, 0);
+    sum.energy += cell.energy;
+    sum.length += cell.length;
     left = right;
   }
   return sum;
 }
 
-double best_tangent_length(PathKind kind, const Pose2& start, const Pose2& goal) {
+double bending_energy(const PolynomialSegment& leg) { return leg_bending(leg).energy; }
+
+double bending_cost(const PolynomialSegment& leg) {
+  const LegBending bending = leg_bending(leg);
+  return bending.energy * bending.length;
+}
+
+TangentLengths best_tangent_lengths(PathKind kind, const Pose2& start, const Pose2& goal) {
   const double chord = std::hypot(goal.x - start.x, goal.y - start.y);
-  // A small pull toward the chord length breaks the tie on straight legs, where every length gives κ = 0.
-  const auto cost = [&](double length) {
-    const double ratio = length / chord - 1.0;
-    return bending_energy(make_leg(kind, start, goal, length)) * chord + 1e-6 * ratio * ratio;
+  // Searched in log space, as ratios to the chord. A small pull toward the chord length breaks the tie on
+  // straight legs, where every length gives κ = 0.
+  const auto cost = [&](double log_start, double log_end) {
+    return bending_cost(make_leg(kind, start, goal, {chord * std::exp(log_start), chord * std::exp(log_end)})) +
+           1e-6 * (log_start * log_start + log_end * log_end);
   };
-  constexpr int kScan = 48;
-  const double low = 0.05 * chord;
-  const double high = 4.0 * chord;
-  const double step = std::log(high / low) / kScan;
-  int best = 0;
-  double best_cost = cost(low);
-  for (int i = 1; i <= kScan; ++i) {
-    const double value = cost(low * std::exp(step * i));
-    if (value < best_cost) {
-      best_cost = value;
-      best = i;
+  const double low = std::log(kMinTangentRatio);
+  const double high = std::log(kMaxTangentRatio);
+  // A grid first, because the cost has several minima (turning either way, with or without a loop) ...
+  constexpr int kGrid = 16;
+  const double step = (high - low) / kGrid;
+  double best_start = low;
+  double best_end = low;
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (int i = 0; i <= kGrid; ++i) {
+    for (int j = 0; j <= kGrid; ++j) {
+      const double value = cost(low + step * i, low + step * j);
+      if (value < best_cost) {
+        best_cost = value;
+        best_start = low + step * i;
+        best_end = low + step * j;
+      }
     }
   }
-  double a = low * std::exp(step * std::max(0, best - 1));
-  double b = low * std::exp(step * std::min(kScan, best + 1));
-  const double golden = (std::sqrt(5.0) - 1.0) / 2.0;
-  double x1 = b - golden * (b - a);
-  double x2 = a + golden * (b - a);
-  double f1 = cost(x1);
-  double f2 = cost(x2);
-  for (int i = 0; i < 60 && b - a > 1e-9 * chord; ++i) {
-    if (f1 < f2) {
-      b = x2;
-      x2 = x1;
-      f2 = f1;
-      x1 = b - golden * (b - a);
-      f1 = cost(x1);
-    } else {
-      a = x1;
-      x1 = x2;
-      f1 = f2;
-      x2 = a + golden * (b - a);
-      f2 = cost(x2);
+  // ... then a compass search from the best grid point, halving the step until it is 1e-9 in log ratio.
+  for (double delta = step; delta > 1e-9;) {
+    bool moved = false;
+    for (const auto& [di, dj] : std::array<std::pair<int, int>, 8>{{{1, 0}, {-1, 0}, {0, 1}, {0, -1}, {1, 1}, {-1, -1}, {1, -1}, {-1, 1}}}) {
+      const double ls = std::clamp(best_start + di * delta, low, high);
+      const double le = std::clamp(best_end + dj * delta, low, high);
+      const double value = cost(ls, le);
+      if (value < best_cost) {
+        best_cost = value;
+        best_start = ls;
+        best_end = le;
+        moved = true;
+      }
     }
+    if (!moved) delta *= 0.5;
   }
-  return 0.5 * (a + b);
+  return {chord * std::exp(best_start), chord * std::exp(best_end)};
 }
 
 Path make_route(PathKind kind, const Pose2& start, const std::vector<Waypoint>& via, const Pose2& goal) {
@@ -275,7 +289,7 @@ Path make_route(PathKind kind, const Pose2& start, const std::vector<Waypoint>& 
                                     ") with both headings along the line between them, not both pointing from the first to the "
                                     "second, would have to stop and reverse on that line (a cusp); add a waypoint off the line");
     }
-    legs.push_back(make_leg(kind, poses[i - 1], poses[i], best_tangent_length(kind, poses[i - 1], poses[i])));
+    legs.push_back(make_leg(kind, poses[i - 1], poses[i], best_tangent_lengths(kind, poses[i - 1], poses[i])));
   }
   return Path(kind, std::move(legs));
 }

@@ -231,25 +231,45 @@ void sample_robots(Plan& plan) {
   }
 }
 
-// How much faster than allowed the worst wheel of any robot is at sample k: wheel speed scales with
-// the leader's speed v, and wheel acceleration on a curve with v², hence the square root.
-double overload(const Plan& plan, const std::vector<std::vector<WheelSpeeds>>& accelerations, std::size_t k) {
+// What limits the leader's motion at one plan sample, for the wheels of every robot. A wheel's speed is
+// v·g(s) and its acceleration a·g(s) + v²·h(s), where v and a are the leader's and g, h depend on the
+// path alone (the formation is rigid in the leader's frame); g and h are read off the sampled plan.
+// Every wheel then satisfies |a|·G + v²·H ≤ max_wheel_accel with G, H the largest |g|, |h| at s.
+struct WheelLoad {
+  double speed_ratio{0.0};  ///< worst |wheel speed| / max_wheel_speed
+  double accel_ratio{0.0};  ///< worst |wheel acceleration| / max_wheel_accel
+  double gain{0.0};         ///< G, dimensionless
+  double curve{0.0};        ///< H, 1/m
+};
+
+WheelLoad wheel_load(const Plan& plan, const std::vector<std::vector<WheelSpeeds>>& accelerations, std::size_t k) {
   const RobotParams& limits = plan.scenario.robot;
-  double factor = 0.0;
+  const ReferenceState& leader = plan.robots[0].states[k];
+  const double dt = k > 0 ? plan.times[k] - plan.times[k - 1] : 0.0;
+  // The leader's acceleration as the wheels' finite differences see it.
+  const double leader_accel = dt > 0.0 ? (leader.v - plan.robots[0].states[k - 1].v) / dt : 0.0;
+  WheelLoad load;
   for (std::size_t r = 0; r < plan.robots.size(); ++r) {
     const ReferenceState& state = plan.robots[r].states[k];
-    const double speed = std::max(std::abs(state.v_left), std::abs(state.v_right)) / limits.max_wheel_speed;
-    const double accel =
-        std::max(std::abs(accelerations[r][k].left), std::abs(accelerations[r][k].right)) / limits.max_wheel_accel;
-    factor = std::max({factor, speed, std::sqrt(accel)});
+    for (const auto& [speed, accel] : {std::pair{state.v_left, accelerations[r][k].left}, std::pair{state.v_right, accelerations[r][k].right}}) {
+      load.speed_ratio = std::max(load.speed_ratio, std::abs(speed) / limits.max_wheel_speed);
+      load.accel_ratio = std::max(load.accel_ratio, std::abs(accel) / limits.max_wheel_accel);
+      const double g = speed / leader.v;
+      load.gain = std::max(load.gain, std::abs(g));
+      load.curve = std::max(load.curve, std::abs(accel - leader_accel * g) / (leader.v * leader.v));
+    }
   }
-  return factor;
+  return load;
 }
 
-// Lowers the leader's speed limit over s where a robot is overloaded, and re-plans, until every wheel
-// is within its limits or the iterations run out (a reversing follower cannot be fixed by speed).
+// Lowers the leader's speed and acceleration limits over s where the robots need it, and re-plans, until
+// every wheel is within its limits or the iterations run out (a reversing follower cannot be fixed by
+// speed). At every sample the acceleration is capped at (max_wheel_accel − v²·H)/G, so that the budget
+// the curve leaves is not exceeded wherever the leader speeds up or slows down; where the curve alone
+// takes most of the budget, the speed is lowered until it takes half.
 void scale_time(Plan& plan) {
   const Scenario& scenario = plan.scenario;
+  const RobotParams& limits = scenario.robot;
   const double length = plan.leader.arc().length();
   constexpr double kGridStep = 0.05;  // m between speed-limit knots
   constexpr double kMargin = 0.97;    // aim a little below each limit so that the re-plan lands inside it
@@ -258,26 +278,43 @@ void scale_time(Plan& plan) {
   std::vector<double> grid(knots);
   for (std::size_t j = 0; j < knots; ++j) grid[j] = length * static_cast<double>(j) / static_cast<double>(knots - 1);
   std::vector<double> limit(knots, scenario.leader.max_speed);
+  std::vector<double> accel_limit(knots - 1, scenario.leader.max_accel);
+  const double budget = kMargin * limits.max_wheel_accel;
   plan.time_scaling.original_duration_s = plan.leader.duration();
   for (int iteration = 1; iteration <= kMaxIterations; ++iteration) {
     std::vector<std::vector<WheelSpeeds>> accelerations;
     for (const RobotPlan& robot : plan.robots) accelerations.push_back(wheel_accelerations(robot.states));
     bool changed = false;
-    for (std::size_t k = 0; k < plan.times.size(); ++k) {
-      const double factor = overload(plan, accelerations, k);
+    double previous_s = 0.0;
+    for (std::size_t k = 1; k < plan.times.size(); ++k) {
       const ProfileSample sample = plan.profile().at(plan.times[k]);
-      if (factor <= 1.0 || sample.v < 1e-6) continue;
-      // The knots around this sample's distance, so that the limit covers the sample's whole cell.
-      const double position = sample.s / length * static_cast<double>(knots - 1);
-      const auto first = static_cast<std::size_t>(std::max(0.0, std::floor(position) - 1.0));
-      const auto last = std::min(knots - 1, static_cast<std::size_t>(std::ceil(position) + 1.0));
-      for (std::size_t j = first; j <= last; ++j) limit[j] = std::min(limit[j], kMargin * sample.v / factor);
-      changed = true;
+      const double leader_v = plan.robots[0].states[k].v;
+      const double cell_start = previous_s;
+      previous_s = sample.s;
+      if (leader_v < 1e-6) continue;
+      const WheelLoad load = wheel_load(plan, accelerations, k);
+      const bool over = load.speed_ratio > 1.0 || load.accel_ratio > 1.0;
+      // The knots from the previous sample's distance to this one's (the finite difference spans them),
+      // widened by one on each side.
+      const auto first = static_cast<std::size_t>(std::max(0.0, std::floor(cell_start / length * static_cast<double>(knots - 1)) - 1.0));
+      const auto last = std::min(knots - 1, static_cast<std::size_t>(std::ceil(sample.s / length * static_cast<double>(knots - 1)) + 1.0));
+      double speed = leader_v;
+      if (load.speed_ratio > 1.0) speed = std::min(speed, kMargin * leader_v / load.speed_ratio);
+      if (over && speed * speed * load.curve > 0.5 * budget) speed = std::min(speed, std::sqrt(0.5 * budget / load.curve));
+      const double room = budget - speed * speed * load.curve;
+      if (over && speed < leader_v) {
+        for (std::size_t j = first; j <= last; ++j) limit[j] = std::min(limit[j], speed);
+      }
+      if (room > 0.0 && load.gain > 0.0) {
+        for (std::size_t j = first; j < last; ++j) accel_limit[j] = std::min(accel_limit[j], room / load.gain);
+      }
+      changed = changed || over;
     }
     if (!changed) break;
     plan.time_scaling.applied = true;
     plan.time_scaling.iterations = iteration;
-    plan.leader = LeaderTrajectory(plan.leader.arc(), MotionProfile::time_scaled(grid, limit, scenario.leader.max_accel),
+    plan.leader = LeaderTrajectory(plan.leader.arc(),
+                                   MotionProfile::time_scaled(grid, limit, scenario.leader.max_accel, accel_limit),
                                    scenario.robot.wheel_base);
     sample_robots(plan);
   }

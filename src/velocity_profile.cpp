@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 #include "formation/validation.hpp"
 
@@ -43,7 +44,7 @@ MotionProfile MotionProfile::trapezoidal(double length, double max_speed, double
 }
 
 MotionProfile MotionProfile::time_scaled(const std::vector<double>& s_grid, const std::vector<double>& speed_limit,
-                                         double max_accel) {
+                                         double max_accel, const std::vector<double>& cell_accel_limit) {
   require_positive("leader.max_accel", max_accel);
   // Rest to rest at constant acceleration per cell needs an interior knot: with two knots both speeds
   // are 0 and the profile would never move.
@@ -58,15 +59,25 @@ MotionProfile MotionProfile::time_scaled(const std::vector<double>& s_grid, cons
     require_positive("speed limit at s=" + format_value(s_grid[i]), speed_limit[i]);
   }
   const std::size_t n = s_grid.size();
+  if (!cell_accel_limit.empty() && cell_accel_limit.size() != n - 1) {
+    throw std::invalid_argument("time_scaled profile: need one acceleration limit per cell (" + std::to_string(n - 1) +
+                                "), got " + std::to_string(cell_accel_limit.size()));
+  }
+  std::vector<double> accel(n - 1, max_accel);
+  for (std::size_t i = 0; i < cell_accel_limit.size(); ++i) {
+    require_positive("acceleration limit between s=" + format_value(s_grid[i]) + " and s=" + format_value(s_grid[i + 1]),
+                     cell_accel_limit[i]);
+    accel[i] = std::min(max_accel, cell_accel_limit[i]);
+  }
   std::vector<double> v(speed_limit);
   v.front() = 0.0;
   v.back() = 0.0;
   // Forward pass bounds acceleration, backward pass bounds deceleration: v² changes by at most 2·a·Δs.
   for (std::size_t i = 1; i < n; ++i) {
-    v[i] = std::min(v[i], std::sqrt(v[i - 1] * v[i - 1] + 2.0 * max_accel * (s_grid[i] - s_grid[i - 1])));
+    v[i] = std::min(v[i], std::sqrt(v[i - 1] * v[i - 1] + 2.0 * accel[i - 1] * (s_grid[i] - s_grid[i - 1])));
   }
   for (std::size_t i = n - 1; i-- > 0;) {
-    v[i] = std::min(v[i], std::sqrt(v[i + 1] * v[i + 1] + 2.0 * max_accel * (s_grid[i + 1] - s_grid[i])));
+    v[i] = std::min(v[i], std::sqrt(v[i + 1] * v[i + 1] + 2.0 * accel[i] * (s_grid[i + 1] - s_grid[i])));
   }
   MotionProfile profile;
   profile.kind_ = ProfileKind::time_scaled;

@@ -1,7 +1,7 @@
 // Parametric paths beyond the paper's y(x) cubic (issue 5): Hermite and quintic legs for any pair of
-// headings, the tangent length that minimises the bending energy, and routes through waypoints.
+// headings, the tangent lengths that minimise the bending cost, and routes through waypoints.
 // Checked against independent computations: the boundary conditions evaluated from the polynomial,
-// atan2 of finite differences of the position, a brute-force scan of tangent lengths, the
+// atan2 of finite differences of the position, a brute-force scan of tangent lengths, the paper's cubic, the
 // Catmull–Rom heading computed here from the points, and a polyline arc length.
 
 #include <gtest/gtest.h>
@@ -34,10 +34,10 @@ constexpr double kStraightTolerance = 1e-12;   // relative: κ·chord and distan
 // One-sided difference step in u and its tolerance on the heading (truncation ~h²·|p'''|/|p'|, rounding ~ε/h).
 constexpr double kDifferenceStep = 1e-5;
 constexpr double kDifferenceHeadingTolerance = 1e-6;
-// The tangent length's cost adds 1e-6·(L/chord − 1)² to the dimensionless energy E·chord; over the
-// scanned range (L/chord ≤ 4) that shifts the minimum by at most 1e-5 in E·chord.
-constexpr double kEnergyAbsoluteTolerance = 1e-5;
-constexpr double kEnergyRelativeTolerance = 1e-7;
+// best_tangent_lengths adds 1e-6·(ln² r0 + ln² r1) to the dimensionless cost L·∫κ² ds; over the searched
+// ratios r ∈ [0.05, 4] that shifts the minimum by at most 2e-5.
+constexpr double kCostAbsoluteTolerance = 2e-5;
+constexpr double kCostRelativeTolerance = 1e-6;
 
 const std::array<PathKind, 2> kParametricKinds{PathKind::hermite, PathKind::quintic};
 
@@ -198,11 +198,14 @@ TEST(ParametricLeg, MeetsBothPosesForHeadingsInAllFourQuadrants) {
     double worst_speed = std::numeric_limits<double>::infinity();
     for (const auto& [start, goal] : pairs) {
       const std::string label = describe(kind, start, goal);
-      const double length = best_tangent_length(kind, start, goal);
+      const TangentLengths lengths = best_tangent_lengths(kind, start, goal);
       const double chord = std::hypot(goal.x - start.x, goal.y - start.y);
-      ASSERT_TRUE(std::isfinite(length)) << label;
-      EXPECT_GT(length, 0.0) << label;
-      const PolynomialSegment leg = make_leg(kind, start, goal, length);
+      for (const double length : {lengths.start, lengths.end}) {
+        ASSERT_TRUE(std::isfinite(length)) << label;
+        EXPECT_GE(length, kMinTangentRatio * chord * (1.0 - 1e-12)) << label;
+        EXPECT_LE(length, kMaxTangentRatio * chord * (1.0 + 1e-12)) << label;
+      }
+      const PolynomialSegment leg = make_leg(kind, start, goal, lengths);
       expect_meets_poses(kind, leg, start, goal, label);
       const double speed = min_relative_speed(leg, chord);
       worst_speed = std::min(worst_speed, speed);
@@ -215,7 +218,7 @@ TEST(ParametricLeg, MeetsBothPosesForHeadingsInAllFourQuadrants) {
       const auto& [start, goal] = pairs[i];
       const Path path = make_route(kind, start, {}, goal);
       ASSERT_EQ(path.segment_count(), 1U);
-      const PolynomialSegment leg = make_leg(kind, start, goal, best_tangent_length(kind, start, goal));
+      const PolynomialSegment leg = make_leg(kind, start, goal, best_tangent_lengths(kind, start, goal));
       for (std::size_t k = 0; k < leg.coefficients.size(); ++k) {
         EXPECT_EQ(path.segments()[0].coefficients[k], leg.coefficients[k]) << describe(kind, start, goal);
       }
@@ -232,12 +235,12 @@ TEST(ParametricLeg, MakeLegMeetsPosesForAnyTangentLength) {
     for (std::size_t i = 0; i < pairs.size(); i += 4) {
       const auto& [start, goal] = pairs[i];
       const double chord = std::hypot(goal.x - start.x, goal.y - start.y);
-      const double length = ratio(rng) * chord;
-      const PolynomialSegment leg = make_leg(kind, start, goal, length);
+      const TangentLengths lengths{ratio(rng) * chord, ratio(rng) * chord};
+      const PolynomialSegment leg = make_leg(kind, start, goal, lengths);
       expect_meets_poses(kind, leg, start, goal, describe(kind, start, goal));
-      // The tangent's length at both ends is the one asked for.
-      EXPECT_NEAR(leg.derivative(0.0, 1).norm(), length, 1e-12 * length);
-      EXPECT_NEAR(leg.derivative(1.0, 1).norm(), length, 1e-9 * length);
+      // The tangent's length at each end is the one asked for.
+      EXPECT_NEAR(leg.derivative(0.0, 1).norm(), lengths.start, 1e-12 * lengths.start);
+      EXPECT_NEAR(leg.derivative(1.0, 1).norm(), lengths.end, 1e-9 * lengths.end);
     }
   }
 }
@@ -255,13 +258,15 @@ TEST(ParametricLeg, UTurnTurnsLeftByHalfATurnWithoutALoop) {
     for (int i = 0; i <= 200; ++i) max_x = std::max(max_x, leg.derivative(i / 200.0, 0).x());
     EXPECT_GT(max_x, 1.0) << to_string(kind);
     EXPECT_GT(min_relative_speed(leg, 20.0), 1e-3) << to_string(kind);
-    // Mirror symmetry about y = 10: the path at u and at 1 − u are mirror images.
+    // Mirror symmetry about y = 10: the path at u and at 1 − u are mirror images. The two tangent lengths
+    // are searched independently and the cost is flat to rounding at its minimum, so they agree to ~1e-9
+    // relative, not exactly.
     for (int i = 0; i <= 20; ++i) {
       const double u = i / 20.0;
       const Eigen::Vector2d p = leg.derivative(u, 0);
       const Eigen::Vector2d q = leg.derivative(1.0 - u, 0);
-      EXPECT_NEAR(p.x(), q.x(), 1e-9) << to_string(kind) << " u=" << u;
-      EXPECT_NEAR(p.y(), 20.0 - q.y(), 1e-9) << to_string(kind) << " u=" << u;
+      EXPECT_NEAR(p.x(), q.x(), 1e-6) << to_string(kind) << " u=" << u;
+      EXPECT_NEAR(p.y(), 20.0 - q.y(), 1e-6) << to_string(kind) << " u=" << u;
     }
     // The whole plan works: the leader arrives at the goal heading the other way.
     Scenario scenario;
@@ -306,70 +311,145 @@ TEST(ParametricLeg, StraightAlignedPosesGiveAStraightLine) {
   }
 }
 
-// A brute-force minimisation of bending_energy over the tangent length on best_tangent_length's
-// documented range [0.05, 4] × chord: a log-spaced scan, then a fine uniform scan around its best cell.
-// (Beyond 4 × chord the energy often keeps falling: ∫κ² ds of a wide loop shrinks as the loop grows.)
+// A brute-force minimisation of bending_cost over both tangent lengths on best_tangent_lengths' range
+// [0.05, 4] × chord: a 60 × 60 log-spaced grid, then a fine 41 × 41 grid over the best cell's neighbours.
 struct BruteForceMinimum {
-  double length{0.0};
-  double energy{0.0};
+  TangentLengths lengths;
+  double cost{0.0};
 };
 
-BruteForceMinimum brute_force_tangent(PathKind kind, const Pose2& start, const Pose2& goal) {
+BruteForceMinimum brute_force_tangents(PathKind kind, const Pose2& start, const Pose2& goal) {
   const double chord = std::hypot(goal.x - start.x, goal.y - start.y);
-  const auto energy = [&](double length) { return bending_energy(make_leg(kind, start, goal, length)); };
-  constexpr int kCoarse = 240;
-  const double low = 0.05 * chord;
-  const double high = 4.0 * chord;
-  const double step = std::log(high / low) / kCoarse;
-  BruteForceMinimum best{low, energy(low)};
-  int best_index = 0;
-  for (int i = 1; i <= kCoarse; ++i) {
-    const double length = low * std::exp(step * i);
-    const double value = energy(length);
-    if (value < best.energy) best = {length, value}, best_index = i;
+  const auto cost = [&](double l0, double l1) { return bending_cost(make_leg(kind, start, goal, {l0, l1})); };
+  constexpr int kCoarse = 60;
+  const double low = kMinTangentRatio * chord;
+  const double step = std::log(kMaxTangentRatio / kMinTangentRatio) / kCoarse;
+  BruteForceMinimum best{{low, low}, cost(low, low)};
+  int best_i = 0;
+  int best_j = 0;
+  for (int i = 0; i <= kCoarse; ++i) {
+    for (int j = 0; j <= kCoarse; ++j) {
+      const double l0 = low * std::exp(step * i);
+      const double l1 = low * std::exp(step * j);
+      const double value = cost(l0, l1);
+      if (value < best.cost) best = {{l0, l1}, value}, best_i = i, best_j = j;
+    }
   }
-  const double a = low * std::exp(step * std::max(0, best_index - 1));
-  const double b = low * std::exp(step * std::min(kCoarse, best_index + 1));
-  constexpr int kFine = 400;
+  const auto range = [&](int index) {
+    return std::pair{low * std::exp(step * std::max(0, index - 1)), low * std::exp(step * std::min(kCoarse, index + 1))};
+  };
+  const auto [a0, b0] = range(best_i);
+  const auto [a1, b1] = range(best_j);
+  constexpr int kFine = 40;
   for (int i = 0; i <= kFine; ++i) {
-    const double length = a + (b - a) * i / kFine;
-    const double value = energy(length);
-    if (value < best.energy) best = {length, value};
+    for (int j = 0; j <= kFine; ++j) {
+      const double l0 = a0 + (b0 - a0) * i / kFine;
+      const double l1 = a1 + (b1 - a1) * j / kFine;
+      const double value = cost(l0, l1);
+      if (value < best.cost) best = {{l0, l1}, value};
+    }
   }
   return best;
 }
 
-TEST(BestTangentLength, MinimisesBendingEnergyAgainstABruteForceScan) {
+TEST(BestTangentLengths, MinimiseTheBendingCostAgainstABruteForceScan) {
   std::vector<std::pair<Pose2, Pose2>> cases{{kFig6Start, kFig6Goal},
                                              {{0.0, 0.0, 0.0}, {0.0, 20.0, std::numbers::pi}},
                                              {{0.0, 0.0, deg_to_rad(30.0)}, {100.0, 40.0, deg_to_rad(80.0)}},
                                              {{0.0, 0.0, 0.0}, {30.0, 3.0, std::numbers::pi}},
                                              {{0.0, 0.0, 0.0}, {-30.0, 5.0, 0.0}}};
   const auto random = random_pose_pairs(kSeed + 3);
-  for (std::size_t i = 0; i < random.size(); i += 6) cases.push_back(random[i]);
-  double worst_ratio = 1.0;
+  for (std::size_t i = 0; i < random.size(); i += 10) cases.push_back(random[i]);
   double worst_excess = 0.0;
   for (const PathKind kind : kParametricKinds) {
     for (const auto& [start, goal] : cases) {
       const std::string label = describe(kind, start, goal);
-      const double chord = std::hypot(goal.x - start.x, goal.y - start.y);
-      const double length = best_tangent_length(kind, start, goal);
-      const double energy = bending_energy(make_leg(kind, start, goal, length));
-      const BruteForceMinimum brute = brute_force_tangent(kind, start, goal);
-      // Dimensionless energies E·chord, so that the tolerance does not depend on the scale.
-      const double excess = (energy - brute.energy) * chord;
-      EXPECT_LE(excess, kEnergyAbsoluteTolerance + kEnergyRelativeTolerance * brute.energy * chord)
-          << label << ": best_tangent_length " << length << " m gives E = " << energy << ", the scan finds "
-          << brute.energy << " at " << brute.length << " m";
+      const TangentLengths lengths = best_tangent_lengths(kind, start, goal);
+      const double chosen = bending_cost(make_leg(kind, start, goal, lengths));
+      const BruteForceMinimum brute = brute_force_tangents(kind, start, goal);
+      const double excess = chosen - brute.cost;
+      EXPECT_LE(excess, kCostAbsoluteTolerance + kCostRelativeTolerance * brute.cost)
+          << label << ": best_tangent_lengths (" << lengths.start << ", " << lengths.end << ") m cost " << chosen
+          << ", the scan finds " << brute.cost << " at (" << brute.lengths.start << ", " << brute.lengths.end << ") m";
       worst_excess = std::max(worst_excess, excess);
-      const double ratio = length / brute.length;
-      if (std::abs(ratio - 1.0) > std::abs(worst_ratio - 1.0)) worst_ratio = ratio;
     }
   }
-  RecordProperty("worst_length_ratio_vs_brute_force", format_value(worst_ratio));
-  RecordProperty("worst_dimensionless_energy_excess", format_value(worst_excess));
-  std::cout << "tangent length vs brute force: worst ratio " << worst_ratio << ", worst energy excess (E*chord) "
-            << worst_excess << "\n";
+  RecordProperty("worst_cost_excess_vs_brute_force", format_value(worst_excess));
+  std::cout << "tangent lengths vs brute force: worst cost excess " << worst_excess << "\n";
+}
+
+// The paper's y(x) cubic is itself a Hermite cubic, with tangent lengths |Δx|/|cos θ| at the ends; it is
+// inside the searched family whenever those lengths are inside the range, so the chosen leg must not bend
+// more. (The cubic's L·∫κ² ds is computed here from its own y(x) polynomial, not through make_leg.)
+TEST(BestTangentLengths, HermiteNeverBendsMoreThanThePapersCubicInsideItsDomain) {
+  std::mt19937_64 rng(kSeed + 5);
+  std::uniform_real_distribution<double> heading(deg_to_rad(-75.0), deg_to_rad(75.0));
+  std::uniform_real_distribution<double> run(10.0, 150.0);
+  std::uniform_real_distribution<double> slope(-0.8, 0.8);
+  int compared = 0;
+  double worst_ratio = 0.0;
+  for (int trial = 0; trial < 60; ++trial) {
+    const double dx = run(rng);
+    const Pose2 start{-20.0, 5.0, heading(rng)};
+    const Pose2 goal{start.x + dx, start.y + slope(rng) * dx, heading(rng)};
+    const double chord = std::hypot(goal.x - start.x, goal.y - start.y);
+    const double cubic_start = dx / std::cos(start.heading);
+    const double cubic_end = dx / std::cos(goal.heading);
+    if (std::max(cubic_start, cubic_end) > kMaxTangentRatio * chord) continue;
+    const std::array<double, 4> a = solve_cubic_coefficients(start, goal);
+    // L·∫κ² ds of y(x) by the trapezoidal rule in x on 200000 cells, with κ = y''/(1 + y'²)^1.5 and ds = √(1 + y'²) dx.
+    constexpr int kCells = 200000;
+    double energy = 0.0;
+    double length = 0.0;
+    for (int i = 0; i <= kCells; ++i) {
+      const double x = start.x + dx * i / kCells;
+      const double y1 = a[1] + 2.0 * a[2] * x + 3.0 * a[3] * x * x;
+      const double y2 = 2.0 * a[2] + 6.0 * a[3] * x;
+      const double ds = std::sqrt(1.0 + y1 * y1);
+      const double kappa = y2 / (ds * ds * ds);
+      const double weight = (i == 0 || i == kCells ? 0.5 : 1.0) * dx / kCells;
+      energy += weight * kappa * kappa * ds;
+      length += weight * ds;
+    }
+    const double cubic_cost = energy * length;
+    const double hermite_cost = bending_cost(make_leg(PathKind::hermite, start, goal, best_tangent_lengths(PathKind::hermite, start, goal)));
+    EXPECT_LE(hermite_cost, cubic_cost * (1.0 + 1e-6) + kCostAbsoluteTolerance) << describe(PathKind::hermite, start, goal);
+    worst_ratio = std::max(worst_ratio, hermite_cost / cubic_cost);
+    ++compared;
+  }
+  EXPECT_GE(compared, 40);
+  RecordProperty("worst_hermite_over_cubic_cost", format_value(worst_ratio));
+  std::cout << compared << " pairs: the Hermite leg's L*int(k^2 ds) is at most " << worst_ratio << " x the cubic's\n";
+}
+
+TEST(BendingCost, IsUnchangedByScalingAndBoundedBelowByTheTurningSquared) {
+  const auto pairs = random_pose_pairs(kSeed + 6);
+  std::mt19937_64 rng(kSeed + 7);
+  std::uniform_real_distribution<double> ratio(0.1, 3.0);
+  std::uniform_real_distribution<double> scale(0.01, 100.0);
+  for (const PathKind kind : kParametricKinds) {
+    for (std::size_t i = 0; i < pairs.size(); i += 3) {
+      const auto& [start, goal] = pairs[i];
+      const double chord = std::hypot(goal.x - start.x, goal.y - start.y);
+      const TangentLengths lengths{ratio(rng) * chord, ratio(rng) * chord};
+      const PolynomialSegment leg = make_leg(kind, start, goal, lengths);
+      const double k = scale(rng);
+      const PolynomialSegment scaled = make_leg(kind, {k * start.x, k * start.y, start.heading},
+                                                {k * goal.x, k * goal.y, goal.heading}, {k * lengths.start, k * lengths.end});
+      const double cost = bending_cost(leg);
+      EXPECT_NEAR(bending_cost(scaled), cost, 1e-6 * cost) << describe(kind, start, goal) << " scaled by " << k;
+      // Cauchy–Schwarz: L·∫κ² ds ≥ (∫|κ| ds)², the absolute turning measured on a fine grid.
+      double turning = 0.0;
+      double previous = std::atan2(leg.derivative(0.0, 1).y(), leg.derivative(0.0, 1).x());
+      for (int j = 1; j <= 4000; ++j) {
+        const Eigen::Vector2d d1 = leg.derivative(j / 4000.0, 1);
+        const double heading = std::atan2(d1.y(), d1.x());
+        turning += std::abs(wrap_angle(heading - previous));
+        previous = heading;
+      }
+      EXPECT_GE(cost, turning * turning * (1.0 - 1e-3)) << describe(kind, start, goal);
+    }
+  }
 }
 
 TEST(BendingEnergy, AgreesWithAFineIndependentQuadrature) {
@@ -393,7 +473,7 @@ TEST(BendingEnergy, AgreesWithAFineIndependentQuadrature) {
   for (const PathKind kind : kParametricKinds) {
     for (std::size_t i = 0; i < pairs.size(); i += 7) {
       const auto& [start, goal] = pairs[i];
-      const PolynomialSegment leg = make_leg(kind, start, goal, best_tangent_length(kind, start, goal));
+      const PolynomialSegment leg = make_leg(kind, start, goal, best_tangent_lengths(kind, start, goal));
       const double reference = fine_energy(leg);
       const double relative = std::abs(bending_energy(leg) - reference) / reference;
       worst = std::max(worst, relative);

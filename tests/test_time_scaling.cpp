@@ -366,10 +366,13 @@ TEST(TimeScaling, TightHermiteTurnIsRefusedThenScaled) {
 }
 
 TEST(TimeScaling, WheelAccelerationLimitAloneIsFixedByScaling) {
-  // Wheels fast enough but a low acceleration limit: on a curve the wheel acceleration grows with v².
+  // Wheels fast enough but an acceleration limit at 60 % of the worst wheel acceleration the plan needs:
+  // on a curve the wheel acceleration grows with v², at the ends with the leader's acceleration.
   Scenario scenario = fig6_scenario(TimeScaling::none);
   scenario.robot.max_wheel_speed = 10.0;
-  scenario.robot.max_wheel_accel = 0.6;
+  scenario.robot.max_wheel_accel = 100.0;
+  const double needed = wheel_extremes(make_plan(scenario)).accel;
+  scenario.robot.max_wheel_accel = 0.6 * needed;
   const Plan refused = make_plan(scenario);
   bool accel_refused = false;
   for (const RobotPlan& robot : refused.robots) {
@@ -377,15 +380,46 @@ TEST(TimeScaling, WheelAccelerationLimitAloneIsFixedByScaling) {
     if (const Violation* v = find_kind(robot, ViolationKind::wheel_accel)) {
       accel_refused = true;
       EXPECT_TRUE(contains(all_refusals(refused), robot.name + ": wheel acceleration ")) << all_refusals(refused);
-      EXPECT_GT(v->worst_value, 0.6);
+      EXPECT_GT(v->worst_value, scenario.robot.max_wheel_accel);
     }
   }
   ASSERT_TRUE(accel_refused) << "expected a wheel acceleration violation";
-  EXPECT_TRUE(contains(all_refusals(refused), "robot.max_wheel_accel 0.6 m/s^2")) << all_refusals(refused);
+  EXPECT_TRUE(contains(all_refusals(refused), "robot.max_wheel_accel " + format_value(scenario.robot.max_wheel_accel) + " m/s^2"))
+      << all_refusals(refused);
   scenario.leader.time_scaling = TimeScaling::automatic;
   const Plan plan = make_plan(scenario);
-  expect_within_limits_after_scaling(plan, "wheel acceleration limit 0.6");
+  expect_within_limits_after_scaling(plan, "wheel acceleration limit 0.6 x needed");
   EXPECT_TRUE(plan.refusals().empty()) << all_refusals(plan);
+}
+
+TEST(TimeScaling, BreachFromTheLeadersOwnAccelerationIsFixedByLoweringIt) {
+  // A straight column: every wheel accelerates exactly as the leader does, at any speed, so only a
+  // lower acceleration can bring it within the limit. The fastest such plan is the trapezoid at the
+  // wheel limit; scaling aims 3 % below each limit, so it may be a few per cent slower, never faster.
+  Scenario scenario;
+  scenario.leader.start = {0.0, 0.0, 0.0};
+  scenario.leader.goal = {60.0, 0.0, 0.0};
+  scenario.leader.path = PathKind::hermite;
+  scenario.leader.max_speed = 1.5;
+  scenario.leader.max_accel = 1.0;
+  scenario.robot.max_wheel_accel = 0.4;
+  scenario.formation.shape = FormationShape::column;
+  scenario.formation.count = 3;
+  scenario.formation.spacing = 2.0;
+  scenario.sim.dt = kPlanDt;
+  const Plan refused = make_plan(scenario);
+  EXPECT_TRUE(contains(all_refusals(refused), "robot.max_wheel_accel 0.4 m/s^2")) << all_refusals(refused);
+  scenario.leader.time_scaling = TimeScaling::automatic;
+  const Plan plan = make_plan(scenario);
+  expect_within_limits_after_scaling(plan, "straight column, wheel accel 0.4 < leader accel 1");
+  EXPECT_TRUE(plan.refusals().empty()) << all_refusals(plan);
+  EXPECT_LE(leader_max_accel(plan), 0.4 + kAccelTolerance);
+  const MotionProfile at_limit = MotionProfile::trapezoidal(60.0, 1.5, 0.4);
+  EXPECT_GE(plan.leader.duration(), at_limit.duration() - 1e-9);
+  EXPECT_LE(plan.leader.duration(), at_limit.duration() * 1.05);
+  std::cout << "straight column, wheel accel limit 0.4: " << plan.time_scaling.original_duration_s << " s -> "
+            << plan.leader.duration() << " s (trapezoid at 0.4 m/s^2: " << at_limit.duration() << " s) in "
+            << plan.time_scaling.iterations << " iterations\n";
 }
 
 TEST(TimeScaling, ReversingFollowerCannotBeFixedAndStaysARefusal) {

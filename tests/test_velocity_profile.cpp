@@ -263,6 +263,61 @@ TEST(TimeScaledProfile, RespectsSpeedLimitAndAcceleration) {
   }
 }
 
+TEST(TimeScaledProfile, RespectsPerCellAccelerationLimitsAndIsTheFastest) {
+  // In cell i the acceleration is (v_(i+1)² − v_i²)/(2Δs), the knot speeds read back through time_at.
+  // Fastest: at every interior knot the speed is at its limit, or the cell before it accelerates at its
+  // limit, or the cell after it decelerates at its limit (otherwise the knot could go faster).
+  std::mt19937_64 rng(kSeed + 8);
+  std::uniform_real_distribution<double> fraction(0.05, 1.5);
+  int binding_speed = 0;
+  int binding_accel = 0;
+  for (int trial = 0; trial < kRandomProfiles; ++trial) {
+    const LimitTable table = random_limit_table(rng);
+    const std::size_t n = table.s.size();
+    std::vector<double> cell_limit(n - 1);
+    for (double& a : cell_limit) a = fraction(rng) * table.max_accel;
+    const MotionProfile profile = MotionProfile::time_scaled(table.s, table.v, table.max_accel, cell_limit);
+    std::vector<double> v(n);
+    for (std::size_t i = 0; i < n; ++i) v[i] = profile.at(profile.time_at(table.s[i])).v;
+    // At the end v = √(2·a·(t_max − t)): a rounding of t in the round trip shows as ~1e-8 m/s.
+    EXPECT_NEAR(v.front(), 0.0, 1e-12);
+    EXPECT_NEAR(v.back(), 0.0, 1e-6);
+    const auto cell_accel = [&](std::size_t i) { return (v[i + 1] * v[i + 1] - v[i] * v[i]) / (2.0 * (table.s[i + 1] - table.s[i])); };
+    for (std::size_t i = 0; i + 1 < n; ++i) {
+      const double allowed = std::min(table.max_accel, cell_limit[i]);
+      EXPECT_LE(std::abs(cell_accel(i)), allowed * (1.0 + 1e-6) + 1e-9) << "trial " << trial << " cell " << i;
+    }
+    for (std::size_t i = 1; i + 1 < n; ++i) {
+      const bool at_speed = v[i] >= table.v[i] * (1.0 - 1e-9);
+      const bool accelerating = cell_accel(i - 1) >= std::min(table.max_accel, cell_limit[i - 1]) * (1.0 - 1e-6);
+      const bool decelerating = -cell_accel(i) >= std::min(table.max_accel, cell_limit[i]) * (1.0 - 1e-6);
+      EXPECT_TRUE(at_speed || accelerating || decelerating) << "trial " << trial << " knot " << i << " v " << v[i];
+      binding_speed += at_speed;
+      binding_accel += !at_speed;
+    }
+  }
+  // Both kinds of bound occur, so the certificate is exercised on each.
+  EXPECT_GT(binding_speed, 0);
+  EXPECT_GT(binding_accel, 0);
+}
+
+TEST(TimeScaledProfile, RefusesBadCellAccelerationLimits) {
+  const std::vector<double> s{0.0, 1.0, 2.0};
+  const std::vector<double> v{1.0, 1.0, 1.0};
+  try {
+    static_cast<void>(MotionProfile::time_scaled(s, v, 1.0, {1.0}));
+    ADD_FAILURE() << "a limit per knot instead of per cell was accepted";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_NE(std::string(error.what()).find("one acceleration limit per cell (2), got 1"), std::string::npos) << error.what();
+  }
+  try {
+    static_cast<void>(MotionProfile::time_scaled(s, v, 1.0, {1.0, 0.0}));
+    ADD_FAILURE() << "a zero acceleration limit was accepted";
+  } catch (const ParameterError& error) {
+    EXPECT_NE(std::string(error.what()).find("acceleration limit between s=1 and s=2"), std::string::npos) << error.what();
+  }
+}
+
 TEST(TimeScaledProfile, TimeOfDistanceInvertsDistanceOfTime) {
   std::mt19937_64 rng(kSeed + 5);
   std::uniform_real_distribution<double> unit(0.0, 1.0);

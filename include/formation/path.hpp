@@ -80,19 +80,49 @@ class Path {
 /// The paper's cubic y(x) as a path, travelled from start.x to goal.x (toward +x or −x).
 [[nodiscard]] Path make_cubic_path(const Pose2& start, const Pose2& goal);
 
-/// One polynomial leg between two poses for a parametric path, with tangents of length
-/// `tangent_length` (m per unit of u) along both headings. `hermite` is a cubic; `quintic` also has
-/// zero second derivative, hence zero curvature, at both ends.
-[[nodiscard]] PolynomialSegment make_leg(PathKind kind, const Pose2& start, const Pose2& goal, double tangent_length);
+/// The lengths of a leg's end tangents |p'(0)| and |p'(1)|, m per unit of u.
+struct TangentLengths {
+  double start{1.0};
+  double end{1.0};
+};
 
-/// ∫κ² ds of a leg, the bending energy that the tangent length is chosen to minimise.
+/// One polynomial leg between two poses for a parametric path, with end tangents along both headings.
+/// `hermite` is a cubic; `quintic` also has zero second derivative, hence zero curvature, at both ends.
+[[nodiscard]] PolynomialSegment make_leg(PathKind kind, const Pose2& start, const Pose2& goal,
+                                         const TangentLengths& lengths);
+
+/// How much a leg bends: its bending energy ∫κ² ds (1/m) and its arc length L (m).
+struct LegBending {
+  double energy{0.0};
+  double length{0.0};
+};
+
+/// ∫κ² ds and the arc length of a leg, by adaptive Simpson quadrature (refined where |p'| dips, so a
+/// near-cusp's curvature spike is not missed).
+[[nodiscard]] LegBending leg_bending(const PolynomialSegment& leg);
+
+/// ∫κ² ds of a leg.
 [[nodiscard]] double bending_energy(const PolynomialSegment& leg);
 
-/// The tangent length that minimises the leg's bending energy: a scan over [0.05, 4] × the chord,
-/// refined by golden-section search. Short tangents make a tight turn at each end and long ones
-/// overshoot into a loop; the energy minimum (a discrete elastica) avoids both, for any pair of
-/// headings, U-turns included.
-[[nodiscard]] double best_tangent_length(PathKind kind, const Pose2& start, const Pose2& goal);
+/// The dimensionless cost the tangent length minimises: L·∫κ² ds. By Cauchy–Schwarz it is at least
+/// (∫|κ| ds)², the square of the total turning, with equality only for constant |κ| (a circular arc).
+/// Unlike ∫κ² ds alone, which falls as 1/R when a loop of radius R grows, it is unchanged by scaling a
+/// curve, so a detour or a wider loop is never cheaper than the same turn made tightly.
+[[nodiscard]] double bending_cost(const PolynomialSegment& leg);
+
+/// The range searched for each tangent length, as a ratio to the chord.
+inline constexpr double kMinTangentRatio = 0.05;
+inline constexpr double kMaxTangentRatio = 4.0;
+
+/// The tangent lengths that minimise bending_cost, each in [kMinTangentRatio, kMaxTangentRatio] × the
+/// chord: a 17 × 17 grid in log ratio, refined by compass search. Short tangents make a tight turn at an
+/// end and long ones swing out into a loop that turns further than it needs; the minimum spreads the
+/// least turning as evenly as it can, for any pair of headings, U-turns included. Two free lengths
+/// contain the paper's y(x) cubic (lengths Δx/cos θ at each end), so within the cubic's domain the
+/// chosen Hermite leg never bends more than the paper's path. Heading pairs that need a loop (the goal
+/// heading pointing back at the start) have a cost that keeps falling slowly as the loop widens; the
+/// cap keeps such a loop within a few chords.
+[[nodiscard]] TangentLengths best_tangent_lengths(PathKind kind, const Pose2& start, const Pose2& goal);
 
 /// A waypoint of a route; without a heading the route chooses one (Catmull–Rom: along the chord from
 /// the previous point to the next).

@@ -29,10 +29,12 @@ class MotionProfile {
   [[nodiscard]] static MotionProfile trapezoidal(double length, double max_speed, double max_accel);
 
   /// The fastest rest-to-rest profile under a speed limit v_limit(s) tabulated at `s_grid` (strictly
-  /// increasing, from 0 to the length, at least three knots), with |a| ≤ max_accel, by forward–backward
-  /// integration.
+  /// increasing, from 0 to the length, at least three knots), with |a| ≤ max_accel, and in cell i
+  /// (between knots i and i+1) |a| ≤ cell_accel_limit[i] when that is given (one per cell), by
+  /// forward–backward integration.
   [[nodiscard]] static MotionProfile time_scaled(const std::vector<double>& s_grid,
-                                                 const std::vector<double>& speed_limit, double max_accel);
+                                                 const std::vector<double>& speed_limit, double max_accel,
+                                                 const std::vector<double>& cell_accel_limit = {});
 
   [[nodiscard]] ProfileKind kind() const noexcept { return kind_; }
   [[nodiscard]] double length() const noexcept { return length_; }
