@@ -14,6 +14,8 @@ namespace {
 constexpr int kRejectionsBeforeReset = 5;
 }  // namespace
 
+
+
 std::string to_string(AgentStatus status) {
   switch (status) {
     case AgentStatus::tracking: return "tracking";
@@ -87,21 +89,25 @@ bool RobotAgent::on_leader_state(const LeaderState& state) {
     return false;
   }
   if (plan_.scenario.control.mode == ControlMode::open_loop) {
-    // The paper's eq 22–25 on the desired positions derived from each broadcast, with the heading by
-    // atan2 and a signed turn rate (DESIGN items 2–3).
-    const Eigen::Vector2d desired =
-        follower_position({state.pose.x, state.pose.y}, state.pose.heading, offset_);
-    if (previous_desired_ && state.t > previous_desired_t_) {
-      const Eigen::Vector2d step = desired - *previous_desired_;
-      const double dt = state.t - previous_desired_t_;
-      const double heading = step.norm() > 1e-9 ? std::atan2(step.y(), step.x()) : previous_desired_heading_;
-      open_loop_command_ = {step.norm() / dt, wrap_angle(heading - previous_desired_heading_) / dt};
-      previous_desired_heading_ = heading;
-    } else if (!previous_desired_) {
-      previous_desired_heading_ = last_reference_.heading;  // the robot's own start heading
+    // The paper's eq 22: speed from successive desired positions derived from each broadcast, over a chord
+    // of at least control.open_loop_min_chord, since at low speed the steps are smaller than the noise of
+    // the leader's estimate (its heading's, times the offset's length). The heading is the chord's, by
+    // atan2 (DESIGN items 2–3), turned toward at the rate that reaches it by the next broadcast.
+    const Eigen::Vector2d desired = follower_position({state.pose.x, state.pose.y}, state.pose.heading, offset_);
+    if (!previous_desired_) {
+      open_loop_target_heading_ = open_loop_heading_ = last_reference_.heading;  // the robot's own start heading
+      previous_desired_ = desired;
+      previous_desired_t_ = state.t;
+    } else if (state.t > previous_desired_t_) {
+      const Eigen::Vector2d chord = desired - *previous_desired_;
+      if (chord.norm() >= plan_.scenario.control.open_loop_min_chord) {
+        open_loop_target_heading_ = std::atan2(chord.y(), chord.x());
+        open_loop_command_ = {chord.norm() / (state.t - previous_desired_t_),
+                              wrap_angle(open_loop_target_heading_ - open_loop_heading_) * plan_.scenario.uwb.rate};
+        previous_desired_ = desired;
+        previous_desired_t_ = state.t;
+      }
     }
-    previous_desired_ = desired;
-    previous_desired_t_ = state.t;
   }
   leader_state_ = state;
   last_leader_time_ = state.t;
@@ -144,6 +150,13 @@ AgentOutput RobotAgent::step(double t) {
     output.command = {};
   } else if (scenario.control.mode == ControlMode::open_loop) {
     output.command = is_leader ? VelocityCommand{output.reference.v, output.reference.omega} : open_loop_command_;
+    if (!is_leader) {
+      // Stop turning at the chord's heading rather than overshoot it when the next chord is late.
+      const double remaining = wrap_angle(open_loop_target_heading_ - open_loop_heading_);
+      if (output.command.omega * remaining <= 0.0 || std::abs(output.command.omega) * scenario.sim.dt > std::abs(remaining)) {
+        output.command.omega = remaining / scenario.sim.dt;
+      }
+    }
   } else {
     // The command acts over the coming step, so feed forward the speed the reference will have at its end.
     ReferenceState ahead = output.reference;
@@ -151,6 +164,9 @@ AgentOutput RobotAgent::step(double t) {
     output.command = kanayama_control(ahead, estimate(), scenario.control.gains);
   }
   output.command = limit_wheel_speeds(output.command, scenario.robot.wheel_base, scenario.robot.max_wheel_speed);
+  if (!is_leader && scenario.control.mode == ControlMode::open_loop && output.status == AgentStatus::tracking) {
+    open_loop_heading_ = wrap_angle(open_loop_heading_ + output.command.omega * scenario.sim.dt);
+  }
   last_reference_ = output.reference;
   last_command_ = output.command;
   return output;

@@ -90,6 +90,7 @@ void ControlParams::validate(const std::string& prefix) const {
   require_non_negative(join_key(prefix, "odometry_noise"), odometry_noise);
   require_positive(join_key(prefix, "leader_timeout"), leader_timeout);
   require_positive(join_key(prefix, "max_decel"), max_decel);
+  require_non_negative(join_key(prefix, "open_loop_min_chord"), open_loop_min_chord);
 }
 
 void FaultParams::validate(const std::string& prefix) const {

@@ -9,11 +9,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <functional>
 #include <limits>
 #include <numbers>
+#include <random>
 #include <vector>
 
 #include "formation/angles.hpp"
+#include "formation/follower.hpp"
 #include "formation/kinematics.hpp"
 #include "formation/simulator.hpp"
 
@@ -22,6 +26,7 @@ namespace {
 
 constexpr double kRoundoff = 1e-9;  // [m, rad] closed forms against the code, coordinates ~100 m
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr std::uint64_t kOpenLoopSeed = 7;
 
 // A short version of the paper's scenario (same headings, a third of the way), so that planning under
 // the sanitizers stays cheap.
@@ -197,6 +202,100 @@ TEST(RobotAgent, FollowerWaitsForItsLeaderWithoutMoving) {
     EXPECT_EQ(out.status, AgentStatus::waiting_for_leader);
     EXPECT_EQ(out.command.v, 0.0);
     EXPECT_EQ(out.command.omega, 0.0);
+  }
+}
+
+// Drives an open-loop follower with leader broadcasts at the UWB rate whose poses carry Gaussian jitter
+// (position σ_p, heading σ_θ), stepping it at sim.dt in between; returns every command.
+std::vector<VelocityCommand> open_loop_commands(const Plan& plan, std::size_t robot, double duration, double sigma_position,
+                                                double sigma_heading, const std::function<Pose2(double)>& leader_pose) {
+  const Scenario& s = plan.scenario;
+  RobotAgent agent(plan, robot, initial_poses(plan)[robot]);
+  std::mt19937_64 rng(kOpenLoopSeed);
+  std::normal_distribution<double> unit(0.0, 1.0);
+  std::vector<VelocityCommand> commands;
+  const double period = 1.0 / s.uwb.rate;
+  const int steps_per_broadcast = static_cast<int>(std::lround(period / s.sim.dt));
+  for (int k = 0; k * s.sim.dt <= duration; ++k) {
+    const double t = k * s.sim.dt;
+    if (k % steps_per_broadcast == 0) {
+      Pose2 pose = leader_pose(t);
+      pose.x += sigma_position * unit(rng);
+      pose.y += sigma_position * unit(rng);
+      pose.heading += sigma_heading * unit(rng);
+      EXPECT_TRUE(agent.on_leader_state({t, pose, 0.0, 0.0, 0.0, 0.0}));
+    }
+    commands.push_back(agent.step(t).command);
+  }
+  return commands;
+}
+
+Scenario open_loop_scenario() {
+  Scenario s = short_scenario();
+  s.control.mode = ControlMode::open_loop;
+  return s;
+}
+
+TEST(RobotAgent, OpenLoopFollowerDoesNotActOnJitterShorterThanItsChord) {
+  // A leader at rest whose estimate jitters by 2 cm and 0.2°: 10 m behind it the desired point jitters by
+  // ~4 cm, below the 0.5 m chord, so the follower stays still. Differentiating every broadcast (chord 0)
+  // turns the same jitter into turn-rate commands of several rad/s: the paper's eq 22 at low speed.
+  Scenario s = open_loop_scenario();
+  const Plan plan = make_plan(s);
+  const std::size_t left = plan.index_of("left");
+  const Pose2 start = initial_poses(plan)[0];
+  const auto at_rest = [&](double) { return start; };
+  for (const VelocityCommand& command : open_loop_commands(plan, left, 5.0, 0.02, deg_to_rad(0.2), at_rest)) {
+    EXPECT_EQ(command.v, 0.0);
+    EXPECT_EQ(command.omega, 0.0);
+  }
+  s.control.open_loop_min_chord = 0.0;
+  const Plan every_broadcast = make_plan(s);
+  double worst_omega = 0.0;
+  for (const VelocityCommand& command : open_loop_commands(every_broadcast, left, 5.0, 0.02, deg_to_rad(0.2), at_rest)) {
+    worst_omega = std::max(worst_omega, std::abs(command.omega));
+  }
+  EXPECT_GT(worst_omega, 1.0);
+}
+
+TEST(RobotAgent, OpenLoopFollowerTurnsExactlyToEachChordsHeadingAndDrivesAtItsSpeed) {
+  // A leader driving a circle of radius 20 m at 1 m/s, broadcast without noise: between chords the
+  // follower's commands turn it by exactly the change of chord heading (wrapped), never beyond, and its
+  // speed is the chord's length over its time.
+  const Plan plan = make_plan(open_loop_scenario());
+  const Scenario& s = plan.scenario;
+  const std::size_t left = plan.index_of("left");
+  const Pose2 start = initial_poses(plan)[0];
+  constexpr double kRadius = 20.0;
+  constexpr double kSpeed = 1.0;
+  const auto circling = [&](double t) {
+    const double angle = kSpeed * t / kRadius;
+    return Pose2{start.x + kRadius * std::sin(angle), start.y + kRadius * (1.0 - std::cos(angle)), angle};
+  };
+  const std::vector<VelocityCommand> commands = open_loop_commands(plan, left, 30.0, 0.0, 0.0, circling);
+  // The follower's desired point, carried by the leader's frame, moves on a concentric circle of radius
+  // |C − o| (C the centre in the leader's frame) at the leader's turn rate. Integrated, the commanded turn
+  // follows the direction of that point's motion: a chord's heading is the motion's at its middle, the next
+  // chord is complete one chord later, at the next broadcast, and is turned to over one more broadcast,
+  // so the lag is within the turn of two chords and two broadcasts.
+  const Eigen::Vector2d offset = plan.robots[left].offset;
+  const double follower_speed = kSpeed / kRadius * (Eigen::Vector2d(0.0, kRadius) - offset).norm();
+  const double chord_time = s.control.open_loop_min_chord / follower_speed;
+  const auto desired = [&](double t) {
+    const Pose2 leader = circling(t);
+    return follower_position({leader.x, leader.y}, leader.heading, offset);
+  };
+  double heading = initial_poses(plan)[left].heading;
+  for (std::size_t k = 0; k < commands.size(); ++k) {
+    const double t = static_cast<double>(k) * s.sim.dt;
+    heading += commands[k].omega * s.sim.dt;
+    ASSERT_TRUE(std::isfinite(commands[k].omega));
+    if (t > 5.0) {
+      const Eigen::Vector2d motion = desired(t + 1e-4) - desired(t - 1e-4);
+      const double expected = std::atan2(motion.y(), motion.x());
+      EXPECT_LT(std::abs(wrap_angle(heading - expected)), kSpeed / kRadius * (2.0 * chord_time + 2.0 / s.uwb.rate)) << "t = " << t;
+      EXPECT_NEAR(commands[k].v, follower_speed, 1e-3 * follower_speed) << "t = " << t;
+    }
   }
 }
 

@@ -99,6 +99,7 @@ const std::vector<BadFile> kBadFiles = {
     {"NegativeKy", "control:\n  k_y: -0.5\n", 2, "control.k_y", "must be at least 0"},
     {"NegativeKtheta", "control:\n  k_theta: -1.5\n", 2, "control.k_theta", "must be at least 0"},
     {"NegativeOdometryNoise", "control:\n  odometry_noise: -0.01\n", 2, "control.odometry_noise", "must be at least 0"},
+    {"NegativeOpenLoopChord", "control:\n  open_loop_min_chord: -0.5\n", 2, "control.open_loop_min_chord", "must be at least 0"},
     {"ZeroLeaderTimeout", "control:\n  leader_timeout: 0\n", 2, "control.leader_timeout", "must be greater than 0"},
     {"ZeroMaxDecel", "control:\n  max_decel: 0\n", 2, "control.max_decel", "must be greater than 0"},
 

@@ -88,10 +88,12 @@ class RobotAgent {
   VelocityCommand last_command_;
   double last_step_time_{0.0};
   std::size_t dropped_messages_{0};
-  // Open-loop (paper) followers: the last two desired positions derived from the leader's messages.
+  // Open-loop (paper) followers: the desired position the last chord started from, the chord's heading,
+  // the heading the robot's own commands have turned it to, and the command.
   std::optional<Eigen::Vector2d> previous_desired_;
   double previous_desired_t_{0.0};
-  double previous_desired_heading_{0.0};
+  double open_loop_target_heading_{0.0};
+  double open_loop_heading_{0.0};
   VelocityCommand open_loop_command_;
 };
 

@@ -85,6 +85,8 @@ struct ControlParams {
   double odometry_noise{0.01};  ///< m/s, standard deviation of each wheel encoder's speed
   double leader_timeout{0.5};   ///< s without a leader state before a follower brakes to a stop
   double max_decel{0.5};        ///< m/s², braking when the leader is lost
+  /// m; open_loop followers differentiate their desired positions over chords at least this long
+  double open_loop_min_chord{0.5};
 
   void validate(const std::string& prefix = "control") const;
 };

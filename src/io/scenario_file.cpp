@@ -373,6 +373,7 @@ const std::vector<Field>& fields() {
     f.push_back(real("control.odometry_noise", "m/s", "sigma of each wheel encoder's speed", [](Scenario& s) -> double& { return s.control.odometry_noise; }));
     f.push_back(real("control.leader_timeout", "s", "without a leader state for this long, a follower brakes to a stop", [](Scenario& s) -> double& { return s.control.leader_timeout; }));
     f.push_back(real("control.max_decel", "m/s^2", "braking when the leader is lost", [](Scenario& s) -> double& { return s.control.max_decel; }));
+    f.push_back(real("control.open_loop_min_chord", "m", "open_loop: differentiate desired positions over chords at least this long", [](Scenario& s) -> double& { return s.control.open_loop_min_chord; }));
 
     f.push_back(real("ekf.speed_noise_std", "m/s", "odometry speed noise the filter assumes", [](Scenario& s) -> double& { return s.ekf.speed_noise_std; }));
     f.push_back(real("ekf.yaw_rate_noise_std", "rad/s", "odometry turn-rate noise the filter assumes", [](Scenario& s) -> double& { return s.ekf.yaw_rate_noise_std; }));
