@@ -22,7 +22,7 @@ double gauss_legendre_length(const Path& path, double u0, double u1) {
   const double mid = 0.5 * (u1 + u0);
   double sum = 0.0;
   for (std::size_t i = 0; i < kNodes.size(); ++i) {
-    sum += kWeights[i] * (path.evaluate(mid - half * kNodes[i]).d1.norm() + path.evaluate(mid + half * kNodes[i]).d1.norm());
+    sum += kWeights[i] * (path.tangent(mid - half * kNodes[i]).norm() + path.tangent(mid + half * kNodes[i]).norm());
   }
   return sum * half;
 }
@@ -68,7 +68,7 @@ double ArcLengthTable::parameter_at(double s) const {
     const double f = s_low + integrate(knots_[cell], u) - s;
     if (std::abs(f) < 1e-12) break;
     if (f > 0.0) high = u; else low = u;
-    const double slope = path_.evaluate(u).d1.norm();
+    const double slope = path_.tangent(u).norm();
     double next = slope > 0.0 ? u - f / slope : 0.5 * (low + high);
     if (!(next > low && next < high)) next = 0.5 * (low + high);
     if (high - low < 1e-15) break;

@@ -68,6 +68,12 @@ PathPoint Path::evaluate(double u) const {
           segment.derivative(local, 3)};
 }
 
+Eigen::Vector2d Path::tangent(double u) const {
+  const double clamped = std::clamp(u, 0.0, parameter_end());
+  const auto index = std::min(static_cast<std::size_t>(clamped), segments_.size() - 1);
+  return segments_[index].derivative(clamped - static_cast<double>(index), 1);
+}
+
 std::array<double, 4> solve_cubic_coefficients(const Pose2& start, const Pose2& goal) {
   const double dx = goal.x - start.x;
   if (dx == 0.0) {

@@ -5,6 +5,7 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <utility>
 
 #include "formation/validation.hpp"
 
@@ -138,9 +139,18 @@ class FrameEvaluator {
     for (std::size_t i = 0; i < followers.size(); ++i) index_[followers[i].name] = i;
   }
 
+  // Every follower of a robot asks for its frame at the same times, and a tree's numerical α asks again
+  // at t ± h: each frame is computed once per time.
   [[nodiscard]] FrameMotion frame(const std::string& name, double t) const {
-    if (name == "leader") return leader_.motion_at(t);
-    const std::size_t i = index_.at(name);
+    const std::size_t robot = name == "leader" ? 0 : index_.at(name) + 1;
+    const auto key = std::pair{robot, t};
+    if (const auto found = frames_.find(key); found != frames_.end()) return found->second;
+    const FrameMotion motion = robot == 0 ? leader_.motion_at(t) : follower_frame(robot - 1, t);
+    frames_.emplace(key, motion);
+    return motion;
+  }
+
+  [[nodiscard]] FrameMotion follower_frame(std::size_t i, double t) const {
     const FrameMotion parent = frame(followers_[i].leader, t);
     FrameMotion motion = attached_point_motion(parent, followers_[i].offset);
     const ReferenceState state = reference_from_motion(t, motion, parent.heading, parent.omega, wheel_base_);
@@ -177,6 +187,7 @@ class FrameEvaluator {
   const std::vector<FollowerSpec>& followers_;
   double wheel_base_;
   std::map<std::string, std::size_t> index_;
+  mutable std::map<std::pair<std::size_t, double>, FrameMotion> frames_;
 };
 
 }  // namespace

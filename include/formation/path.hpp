@@ -59,6 +59,8 @@ class Path {
 
   /// Evaluates the path at global parameter u (clamped to [0, parameter_end()]).
   [[nodiscard]] PathPoint evaluate(double u) const;
+  /// dp/du alone at global parameter u (clamped): what arc length integrates.
+  [[nodiscard]] Eigen::Vector2d tangent(double u) const;
 
   /// The y(x) coefficients [a0, a1, a2, a3] of the paper's eq (1), for a `cubic` path.
   [[nodiscard]] const std::optional<std::array<double, 4>>& cubic_coefficients() const noexcept {
