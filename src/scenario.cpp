@@ -13,9 +13,11 @@ void LeaderParams::validate(const std::string& prefix) const {
   require_finite(join_key(prefix, "goal.x"), goal.x);
   require_finite(join_key(prefix, "goal.y"), goal.y);
   require_finite(join_key(prefix, "goal.heading_deg"), goal.heading);
-  if (start.x == goal.x && start.y == goal.y) {
+  // A closed route (a loop back to the start) goes somewhere through its waypoints.
+  if (start.x == goal.x && start.y == goal.y && waypoints.empty()) {
     throw ParameterError(join_key(prefix, "goal"), "(" + format_value(goal.x) + ", " + format_value(goal.y) +
-                                                       ") equals the start: the leader has nowhere to go");
+                                                       ") equals the start: the leader has nowhere to go "
+                                                       "(a closed route needs leader.waypoints)");
   }
   for (std::size_t i = 0; i < waypoints.size(); ++i) {
     const std::string key = join_key(prefix, "waypoints[" + std::to_string(i) + "]");

@@ -650,6 +650,45 @@ TEST(Route, ProfileRunsOverTheWholeRouteAndStopsOnlyAtItsEnd) {
   }
 }
 
+TEST(Route, ClosedRouteReturnsToItsStartPoseAndIsOneMotion) {
+  // A loop: the goal is the start, reached through three waypoints without headings. The leader comes
+  // back to where it started, heading as it started, stopping only there.
+  for (const PathKind kind : kParametricKinds) {
+    Scenario scenario;
+    scenario.leader.start = {5.0, -3.0, deg_to_rad(15.0)};
+    scenario.leader.waypoints = {{45.0, 5.0, std::nullopt}, {40.0, 40.0, std::nullopt}, {0.0, 35.0, std::nullopt}};
+    scenario.leader.goal = scenario.leader.start;
+    scenario.leader.path = kind;
+    scenario.leader.time_scaling = TimeScaling::automatic;
+    scenario.formation.shape = FormationShape::column;
+    scenario.formation.count = 2;
+    scenario.formation.spacing = 3.0;
+    scenario.sim.dt = 0.05;
+    const Plan plan = make_plan(scenario);
+    for (const std::string& refusal : plan.refusals()) ADD_FAILURE() << to_string(kind) << ": " << refusal;
+    const std::vector<ReferenceState>& leader = plan.robots.at(0).states;
+    EXPECT_NEAR(leader.back().x, leader.front().x, 1e-9) << to_string(kind);
+    EXPECT_NEAR(leader.back().y, leader.front().y, 1e-9) << to_string(kind);
+    EXPECT_LT(angle_difference(leader.back().heading, leader.front().heading), 1e-9) << to_string(kind);
+    // It turns once around, counter-clockwise: +360° of heading in all.
+    double turned = 0.0;
+    for (std::size_t k = 1; k < leader.size(); ++k) turned += wrap_angle(leader[k].heading - leader[k - 1].heading);
+    EXPECT_NEAR(turned, 2.0 * std::numbers::pi, 1e-6) << to_string(kind);
+    for (std::size_t k = 1; k + 1 < leader.size(); ++k) EXPECT_GT(leader[k].v, 0.0) << to_string(kind) << " t " << leader[k].t;
+  }
+  // Without waypoints the same start and goal leave the leader nowhere to go.
+  Scenario nowhere;
+  nowhere.leader.path = PathKind::hermite;
+  nowhere.leader.goal = nowhere.leader.start;
+  try {
+    nowhere.validate();
+    ADD_FAILURE() << "start == goal without waypoints was accepted";
+  } catch (const ParameterError& error) {
+    EXPECT_EQ(error.field(), "leader.goal");
+    EXPECT_NE(std::string(error.what()).find("a closed route needs leader.waypoints"), std::string::npos) << error.what();
+  }
+}
+
 TEST(Route, LegThatWouldReverseOnItsLineIsRefused) {
   // Both headings along the chord but not both toward the goal: every polynomial with these end
   // tangents lies on the line and has to stop and reverse on it, the heading flipping by 180° at once.
