@@ -1,8 +1,11 @@
 #include "formation/follower.hpp"
 
 #include <cmath>
+#include <stdexcept>
+#include <string>
 
 #include "formation/angles.hpp"
+#include "formation/validation.hpp"
 
 namespace formation {
 
@@ -64,6 +67,16 @@ ReferenceState reference_from_motion(double t, const FrameMotion& point, double 
 
 std::vector<PaperVelocity> paper_follower_velocities(const std::vector<Eigen::Vector2d>& positions,
                                                      const std::vector<double>& times, double wheel_base) {
+  if (positions.size() != times.size()) {
+    throw std::invalid_argument("paper_follower_velocities: " + std::to_string(positions.size()) + " positions but " +
+                                std::to_string(times.size()) + " times");
+  }
+  for (std::size_t k = 1; k < times.size(); ++k) {
+    if (!(times[k] > times[k - 1])) {
+      throw std::invalid_argument("paper_follower_velocities: times must increase, but times[" + std::to_string(k) +
+                                  "] = " + format_value(times[k]) + " follows " + format_value(times[k - 1]));
+    }
+  }
   std::vector<PaperVelocity> result(positions.size());
   double last_curvature = 0.0;
   for (std::size_t k = 1; k < positions.size(); ++k) {

@@ -22,34 +22,25 @@ std::string to_string(FormationShape shape) {
 }
 
 void FormationParams::validate(const std::string& prefix) const {
-  switch (shape) {
-    case FormationShape::triangle:
-    case FormationShape::diamond: require_positive(join_key(prefix, "side"), side); break;
-    case FormationShape::grid:
-      if (columns < 1) throw ParameterError(join_key(prefix, "columns"), std::to_string(columns) + " must be at least 1");
-      [[fallthrough]];
-    case FormationShape::line:
-    case FormationShape::column:
-    case FormationShape::wedge:
-      require_positive(join_key(prefix, "spacing"), spacing);
-      if (count < 1 || count > 1000) {
-        throw ParameterError(join_key(prefix, "count"), std::to_string(count) + " must be within [1, 1000]");
-      }
-      break;
-    case FormationShape::custom:
-      if (followers.empty()) throw ParameterError(join_key(prefix, "followers"), "a custom formation needs at least one follower");
-      for (std::size_t i = 0; i < followers.size(); ++i) {
-        const std::string key = join_key(prefix, "followers[" + std::to_string(i) + "]");
-        if (followers[i].name.empty()) throw ParameterError(key + ".name", "must not be empty");
-        require_finite(key + ".x", followers[i].offset.x());
-        require_finite(key + ".y", followers[i].offset.y());
-        if (followers[i].offset.norm() == 0.0 && followers[i].leader == "leader") {
-          throw ParameterError(key, "offset (0, 0) puts " + followers[i].name + " on top of its leader");
-        }
-      }
-      static_cast<void>(order_by_leader(followers, join_key(prefix, "followers")));
-      break;
+  // Every size is checked, also those the shape does not use: a wrong value is never silently ignored.
+  require_positive(join_key(prefix, "side"), side);
+  require_positive(join_key(prefix, "spacing"), spacing);
+  if (count < 1 || count > 1000) {
+    throw ParameterError(join_key(prefix, "count"), std::to_string(count) + " must be within [1, 1000]");
   }
+  if (columns < 1) throw ParameterError(join_key(prefix, "columns"), std::to_string(columns) + " must be at least 1");
+  if (shape != FormationShape::custom) return;
+  if (followers.empty()) throw ParameterError(join_key(prefix, "followers"), "a custom formation needs at least one follower");
+  for (std::size_t i = 0; i < followers.size(); ++i) {
+    const std::string key = join_key(prefix, "followers[" + std::to_string(i) + "]");
+    if (followers[i].name.empty()) throw ParameterError(key + ".name", "must not be empty");
+    require_finite(key + ".x", followers[i].offset.x());
+    require_finite(key + ".y", followers[i].offset.y());
+    if (followers[i].offset.norm() == 0.0 && followers[i].leader == "leader") {
+      throw ParameterError(key, "offset (0, 0) puts " + followers[i].name + " on top of its leader");
+    }
+  }
+  static_cast<void>(order_by_leader(followers, join_key(prefix, "followers")));
 }
 
 std::vector<FollowerSpec> order_by_leader(const std::vector<FollowerSpec>& followers, const std::string& prefix) {

@@ -83,7 +83,7 @@ void expect_distinct_unique_and_rooted(const std::vector<FollowerSpec>& follower
 }
 
 TEST(FormationShapes, TriangleIsThePapersEquilateralTriangleBehindTheLeader) {
-  const auto followers = formation_followers(shape_params(FormationShape::triangle, 0));
+  const auto followers = formation_followers(shape_params(FormationShape::triangle, 7));
   ASSERT_EQ(followers.size(), 2U);
   EXPECT_EQ(followers[0].name, "left");
   EXPECT_EQ(followers[1].name, "right");
@@ -97,7 +97,7 @@ TEST(FormationShapes, TriangleIsThePapersEquilateralTriangleBehindTheLeader) {
 }
 
 TEST(FormationShapes, DiamondIsARhombusOfSideD) {
-  const auto followers = formation_followers(shape_params(FormationShape::diamond, 0));
+  const auto followers = formation_followers(shape_params(FormationShape::diamond, 7));
   ASSERT_EQ(followers.size(), 3U);
   expect_distinct_unique_and_rooted(followers, "diamond");
   const double d = 4.0;
@@ -215,6 +215,32 @@ TEST(FormationShapes, CountOutsideItsRangeIsRefusedNamingTheKey) {
         }
       },
       ParameterError);
+}
+
+TEST(FormationValidation, EverySizeIsCheckedEvenWhereTheShapeDoesNotUseIt) {
+  // A triangle has no spacing and a column no side, but a wrong value written for either is refused,
+  // not silently ignored.
+  for (const FormationShape shape : {FormationShape::triangle, FormationShape::line, FormationShape::column,
+                                     FormationShape::wedge, FormationShape::diamond, FormationShape::grid}) {
+    const auto expect_refused = [&](FormationParams params, const std::string& field, const std::string& part) {
+      try {
+        params.validate();
+        ADD_FAILURE() << to_string(shape) << " accepted a bad " << field;
+      } catch (const ParameterError& error) {
+        EXPECT_EQ(error.field(), field) << to_string(shape);
+        EXPECT_NE(std::string(error.what()).find(part), std::string::npos) << error.what();
+      }
+    };
+    FormationParams params = shape_params(shape, 4);
+    params.side = -10.0;
+    expect_refused(params, "formation.side", "-10 must be greater than 0");
+    params = shape_params(shape, 4);
+    params.spacing = 0.0;
+    expect_refused(params, "formation.spacing", "0 must be greater than 0");
+    params = shape_params(shape, 4);
+    params.columns = 0;
+    expect_refused(params, "formation.columns", "0 must be at least 1");
+  }
 }
 
 // ---------------------------------------------------------------------------------------------------

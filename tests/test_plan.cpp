@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "formation/angles.hpp"
+#include "formation/follower.hpp"
 #include "formation/formation_shape.hpp"
 #include "formation/trajectory.hpp"
 #include "formation/validation.hpp"
@@ -364,6 +365,49 @@ TEST_P(Direction, PaperVelocitiesConvergeToTheExactOnes) {
       EXPECT_LT(fine_omega, 0.01) << name;
     }
   }
+}
+
+TEST(PaperFollowerVelocities, OnACircleAreTheChordSpeedAndTheCircleThroughThreePoints) {
+  // Points on a circle of radius R at constant angular step: eq (22) gives the chord over the time,
+  // 2R·sin(Δφ/2)/Δt, and the circle through three of them is the circle itself, so ω = V/R exactly.
+  std::mt19937_64 rng(kSeed + 9);
+  std::uniform_real_distribution<double> radius(0.5, 200.0);
+  std::uniform_real_distribution<double> step(0.001, 0.3);
+  for (int trial = 0; trial < 20; ++trial) {
+    const double r = radius(rng);
+    const double dphi = step(rng);
+    const double dt = 0.05;
+    std::vector<Eigen::Vector2d> positions;
+    std::vector<double> times;
+    for (int k = 0; k < 30; ++k) {
+      positions.emplace_back(3.0 + r * std::cos(k * dphi), -2.0 + r * std::sin(k * dphi));
+      times.push_back(k * dt);
+    }
+    const double wheel_base = 0.5;
+    const auto paper = paper_follower_velocities(positions, times, wheel_base);
+    ASSERT_EQ(paper.size(), positions.size());
+    EXPECT_EQ(paper.front().v, 0.0);
+    const double chord_speed = 2.0 * r * std::sin(0.5 * dphi) / dt;
+    for (std::size_t k = 1; k < paper.size(); ++k) {
+      EXPECT_NEAR(paper[k].v, chord_speed, 1e-9 * chord_speed) << "trial " << trial << " k " << k;
+      EXPECT_NEAR(paper[k].omega, chord_speed / r, 1e-6 * chord_speed / r) << "trial " << trial << " k " << k;
+    }
+  }
+}
+
+TEST(PaperFollowerVelocities, RefusesMismatchedOrNonIncreasingTimes) {
+  const std::vector<Eigen::Vector2d> positions{{0.0, 0.0}, {1.0, 0.0}, {2.0, 0.5}};
+  const auto expect_refused = [&](const std::vector<double>& times, const std::string& part) {
+    try {
+      static_cast<void>(paper_follower_velocities(positions, times, 0.5));
+      ADD_FAILURE() << "accepted times for " << part;
+    } catch (const std::invalid_argument& error) {
+      EXPECT_NE(std::string(error.what()).find(part), std::string::npos) << error.what();
+    }
+  };
+  expect_refused({0.0, 0.1}, "3 positions but 2 times");
+  expect_refused({0.0, 0.1, 0.1}, "times[2] = 0.1 follows 0.1");
+  expect_refused({0.0, -0.1, 0.2}, "times[1] = -0.1 follows 0");
 }
 
 TEST_P(Direction, WheelSpeedsFollowTheSignedConvention) {

@@ -29,7 +29,8 @@ namespace formation {
 
 /// Eq (22)–(25) on desired positions sampled at `times`: V = |p_k − p_(k−1)|/Δt, R from the circle
 /// through p_(k−1), p_k, p_(k+1), ω = V/R, wheels ω(R ∓ l/2). The first sample has V = 0; the last
-/// reuses the previous radius.
+/// reuses the previous radius. Throws std::invalid_argument unless there is one time per position and
+/// the times increase.
 [[nodiscard]] std::vector<PaperVelocity> paper_follower_velocities(const std::vector<Eigen::Vector2d>& positions,
                                                                    const std::vector<double>& times,
                                                                    double wheel_base);
