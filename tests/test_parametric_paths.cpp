@@ -83,14 +83,15 @@ double min_relative_speed(const PolynomialSegment& leg, double chord) {
   return smallest;
 }
 
-// Total turning ∫κ ds of a leg: the heading change unwrapped along a fine grid.
-double total_turning(const PolynomialSegment& leg) {
+// Total turning of a leg, ∫κ ds (or ∫|κ| ds when `absolute`): the heading change unwrapped along a fine grid.
+double total_turning(const PolynomialSegment& leg, bool absolute = false) {
   double turning = 0.0;
   double previous = std::atan2(leg.derivative(0.0, 1).y(), leg.derivative(0.0, 1).x());
   for (int i = 1; i <= 4000; ++i) {
     const Eigen::Vector2d d1 = leg.derivative(i / 4000.0, 1);
     const double heading = std::atan2(d1.y(), d1.x());
-    turning += wrap_angle(heading - previous);
+    const double change = wrap_angle(heading - previous);
+    turning += absolute ? std::abs(change) : change;
     previous = heading;
   }
   return turning;
@@ -126,10 +127,36 @@ std::vector<std::pair<Pose2, Pose2>> random_pose_pairs(std::uint64_t seed) {
   return pairs;
 }
 
+// Legs of every parametric kind between every `stride`-th pair of random_pose_pairs(seed), with tangent
+// lengths drawn uniformly in [low, high] × the chord.
+struct RandomLeg {
+  PathKind kind;
+  Pose2 start;
+  Pose2 goal;
+  TangentLengths lengths;
+  PolynomialSegment leg;
+};
+
 std::string describe(PathKind kind, const Pose2& start, const Pose2& goal) {
   return to_string(kind) + " from (" + format_value(start.x) + ", " + format_value(start.y) + ", " +
          format_value(rad_to_deg(start.heading)) + " deg) to (" + format_value(goal.x) + ", " + format_value(goal.y) +
          ", " + format_value(rad_to_deg(goal.heading)) + " deg)";
+}
+
+std::vector<RandomLeg> random_legs(std::uint64_t seed, std::size_t stride, double low, double high) {
+  const auto pairs = random_pose_pairs(seed);
+  std::mt19937_64 rng(seed + 1);
+  std::uniform_real_distribution<double> ratio(low, high);
+  std::vector<RandomLeg> legs;
+  for (const PathKind kind : kParametricKinds) {
+    for (std::size_t i = 0; i < pairs.size(); i += stride) {
+      const auto& [start, goal] = pairs[i];
+      const double chord = std::hypot(goal.x - start.x, goal.y - start.y);
+      const TangentLengths lengths{ratio(rng) * chord, ratio(rng) * chord};
+      legs.push_back({kind, start, goal, lengths, make_leg(kind, start, goal, lengths)});
+    }
+  }
+  return legs;
 }
 
 // ---------------------------------------------------------------------------------------------------
@@ -228,20 +255,11 @@ TEST(ParametricLeg, MeetsBothPosesForHeadingsInAllFourQuadrants) {
 
 TEST(ParametricLeg, MakeLegMeetsPosesForAnyTangentLength) {
   // The boundary conditions hold by construction, whatever the tangent length.
-  const auto pairs = random_pose_pairs(kSeed + 1);
-  std::mt19937_64 rng(kSeed + 2);
-  std::uniform_real_distribution<double> ratio(0.05, 4.0);
-  for (const PathKind kind : kParametricKinds) {
-    for (std::size_t i = 0; i < pairs.size(); i += 4) {
-      const auto& [start, goal] = pairs[i];
-      const double chord = std::hypot(goal.x - start.x, goal.y - start.y);
-      const TangentLengths lengths{ratio(rng) * chord, ratio(rng) * chord};
-      const PolynomialSegment leg = make_leg(kind, start, goal, lengths);
-      expect_meets_poses(kind, leg, start, goal, describe(kind, start, goal));
-      // The tangent's length at each end is the one asked for.
-      EXPECT_NEAR(leg.derivative(0.0, 1).norm(), lengths.start, 1e-12 * lengths.start);
-      EXPECT_NEAR(leg.derivative(1.0, 1).norm(), lengths.end, 1e-9 * lengths.end);
-    }
+  for (const auto& [kind, start, goal, lengths, leg] : random_legs(kSeed + 1, 4, kMinTangentRatio, kMaxTangentRatio)) {
+    expect_meets_poses(kind, leg, start, goal, describe(kind, start, goal));
+    // The tangent's length at each end is the one asked for.
+    EXPECT_NEAR(leg.derivative(0.0, 1).norm(), lengths.start, 1e-12 * lengths.start);
+    EXPECT_NEAR(leg.derivative(1.0, 1).norm(), lengths.end, 1e-9 * lengths.end);
   }
 }
 
@@ -423,32 +441,17 @@ TEST(BestTangentLengths, HermiteNeverBendsMoreThanThePapersCubicInsideItsDomain)
 }
 
 TEST(BendingCost, IsUnchangedByScalingAndBoundedBelowByTheTurningSquared) {
-  const auto pairs = random_pose_pairs(kSeed + 6);
   std::mt19937_64 rng(kSeed + 7);
-  std::uniform_real_distribution<double> ratio(0.1, 3.0);
   std::uniform_real_distribution<double> scale(0.01, 100.0);
-  for (const PathKind kind : kParametricKinds) {
-    for (std::size_t i = 0; i < pairs.size(); i += 3) {
-      const auto& [start, goal] = pairs[i];
-      const double chord = std::hypot(goal.x - start.x, goal.y - start.y);
-      const TangentLengths lengths{ratio(rng) * chord, ratio(rng) * chord};
-      const PolynomialSegment leg = make_leg(kind, start, goal, lengths);
-      const double k = scale(rng);
-      const PolynomialSegment scaled = make_leg(kind, {k * start.x, k * start.y, start.heading},
-                                                {k * goal.x, k * goal.y, goal.heading}, {k * lengths.start, k * lengths.end});
-      const double cost = bending_cost(leg);
-      EXPECT_NEAR(bending_cost(scaled), cost, 1e-6 * cost) << describe(kind, start, goal) << " scaled by " << k;
-      // Cauchy–Schwarz: L·∫κ² ds ≥ (∫|κ| ds)², the absolute turning measured on a fine grid.
-      double turning = 0.0;
-      double previous = std::atan2(leg.derivative(0.0, 1).y(), leg.derivative(0.0, 1).x());
-      for (int j = 1; j <= 4000; ++j) {
-        const Eigen::Vector2d d1 = leg.derivative(j / 4000.0, 1);
-        const double heading = std::atan2(d1.y(), d1.x());
-        turning += std::abs(wrap_angle(heading - previous));
-        previous = heading;
-      }
-      EXPECT_GE(cost, turning * turning * (1.0 - 1e-3)) << describe(kind, start, goal);
-    }
+  for (const auto& [kind, start, goal, lengths, leg] : random_legs(kSeed + 6, 3, 0.1, 3.0)) {
+    const double k = scale(rng);
+    const PolynomialSegment scaled = make_leg(kind, {k * start.x, k * start.y, start.heading},
+                                              {k * goal.x, k * goal.y, goal.heading}, {k * lengths.start, k * lengths.end});
+    const double cost = bending_cost(leg);
+    EXPECT_NEAR(bending_cost(scaled), cost, 1e-6 * cost) << describe(kind, start, goal) << " scaled by " << k;
+    // Cauchy–Schwarz: L·∫κ² ds ≥ (∫|κ| ds)², the absolute turning measured on a fine grid.
+    const double turning = total_turning(leg, true);
+    EXPECT_GE(cost, turning * turning * (1.0 - 1e-3)) << describe(kind, start, goal);
   }
 }
 
