@@ -5,6 +5,7 @@ include(GoogleTest)
 function(formation_add_test name)
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE formation GTest::gtest_main formation_warnings ${ARGN})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()
 

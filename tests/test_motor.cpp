@@ -13,9 +13,12 @@
 
 #include "formation/motor.hpp"
 #include "formation/validation.hpp"
+#include "support/expect_parameter_error.hpp"
 
 namespace formation {
 namespace {
+
+using test_support::expect_parameter_error;
 
 constexpr std::uint64_t kSeed = 20210601;
 constexpr int kRandomCases = 50;
@@ -267,22 +270,6 @@ TEST(MotorMismatch, MultipliesEachFieldAndTheDefaultDriveUsesTheDocumentedFactor
   EXPECT_NO_THROW(drive.validate("drive"));
   EXPECT_NO_THROW(kLeftMotorMismatch.validate("left_mismatch"));
   EXPECT_NO_THROW(kRightMotorMismatch.validate("right_mismatch"));
-}
-
-/// Expects `action` to throw ParameterError on `field` with a message containing every fragment.
-template <typename Action>
-void expect_parameter_error(Action action, const std::string& field, const std::string& value,
-                            const std::string& limit) {
-  try {
-    action();
-    ADD_FAILURE() << "no ParameterError for " << field;
-  } catch (const ParameterError& error) {
-    EXPECT_EQ(error.field(), field);
-    const std::string message = error.what();
-    EXPECT_NE(message.find(field), std::string::npos) << message;
-    EXPECT_NE(message.find(value), std::string::npos) << message;
-    EXPECT_NE(message.find(limit), std::string::npos) << message;
-  }
 }
 
 TEST(MotorValidation, EveryMotorFieldMustBePositiveAndFinite) {

@@ -18,25 +18,18 @@
 #include "formation/angles.hpp"
 #include "formation/uwb.hpp"
 #include "formation/validation.hpp"
+#include "support/expect_parameter_error.hpp"
 
 namespace formation {
 namespace {
+
+using test_support::expect_parameter_message;
 
 constexpr double kDt = 0.01;      // [s] odometry step
 constexpr int kStepsPerFix = 10;  // UWB at 10 Hz
 constexpr double kPi = std::numbers::pi;
 
 // Checks that `f` throws ParameterError for `field` with exactly `message` after "field: ".
-void expect_parameter_error(const std::function<void()>& f, const std::string& field, const std::string& message) {
-  try {
-    f();
-    ADD_FAILURE() << "no ParameterError for " << field;
-  } catch (const ParameterError& e) {
-    EXPECT_EQ(e.field(), field);
-    EXPECT_EQ(std::string(e.what()), field + ": " + message);
-  }
-}
-
 Eigen::Vector3d pose_error(const Eigen::Vector3d& truth, const Eigen::Vector3d& estimate) {
   return {truth.x() - estimate.x(), truth.y() - estimate.y(), wrap_angle(truth.z() - estimate.z())};
 }
@@ -387,16 +380,16 @@ TEST(EkfValidate, DefaultsAreValidAndEveryErrorIsNamed) {
       p.validate();
     };
   };
-  expect_parameter_error(with([](EkfParams& p) { p.speed_noise_std = -0.1; }), "ekf.speed_noise_std",
+  expect_parameter_message(with([](EkfParams& p) { p.speed_noise_std = -0.1; }), "ekf.speed_noise_std",
                          "-0.1 must be at least 0");
-  expect_parameter_error(with([](EkfParams& p) { p.yaw_rate_noise_std = std::nan(""); }), "ekf.yaw_rate_noise_std",
+  expect_parameter_message(with([](EkfParams& p) { p.yaw_rate_noise_std = std::nan(""); }), "ekf.yaw_rate_noise_std",
                          "nan is not a finite number");
-  expect_parameter_error(with([](EkfParams& p) { p.initial_position_std = 0.0; }), "ekf.initial_position_std",
+  expect_parameter_message(with([](EkfParams& p) { p.initial_position_std = 0.0; }), "ekf.initial_position_std",
                          "0 must be greater than 0");
-  expect_parameter_error(with([](EkfParams& p) { p.initial_heading_std = -1.0; }), "ekf.initial_heading_std",
+  expect_parameter_message(with([](EkfParams& p) { p.initial_heading_std = -1.0; }), "ekf.initial_heading_std",
                          "-1 must be greater than 0");
-  expect_parameter_error(with([](EkfParams& p) { p.gate = 0.0; }), "ekf.gate", "0 must be greater than 0");
-  expect_parameter_error([] { PoseEkf ekf(EkfParams{.gate = -2.0}); }, "ekf.gate", "-2 must be greater than 0");
+  expect_parameter_message(with([](EkfParams& p) { p.gate = 0.0; }), "ekf.gate", "0 must be greater than 0");
+  expect_parameter_message([] { PoseEkf ekf(EkfParams{.gate = -2.0}); }, "ekf.gate", "-2 must be greater than 0");
 }
 
 }  // namespace

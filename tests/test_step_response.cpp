@@ -17,9 +17,12 @@
 #include "formation/angles.hpp"
 #include "formation/step_response.hpp"
 #include "formation/validation.hpp"
+#include "support/expect_parameter_error.hpp"
 
 namespace formation {
 namespace {
+
+using test_support::expect_parameter_error;
 
 constexpr std::uint64_t kSeed = 119376;
 constexpr int kRandomCases = 20;
@@ -135,20 +138,6 @@ TEST(StepMetrics, ResponsesThatNeverRiseOrNeverSettleAreFlaggedWithNaN) {
   EXPECT_FALSE(zero.rose);
   EXPECT_FALSE(zero.settled);
   EXPECT_GT(zero.steady_state_error, 0.0);
-}
-
-void expect_parameter_error(const std::function<void()>& action, const std::string& field, const std::string& value,
-                            const std::string& limit) {
-  try {
-    action();
-    ADD_FAILURE() << "no ParameterError for " << field;
-  } catch (const ParameterError& error) {
-    EXPECT_EQ(error.field(), field);
-    const std::string message = error.what();
-    EXPECT_NE(message.find(field), std::string::npos) << message;
-    EXPECT_NE(message.find(value), std::string::npos) << message;
-    EXPECT_NE(message.find(limit), std::string::npos) << message;
-  }
 }
 
 TEST(StepMetrics, MalformedSeriesAreRejectedWithTheFieldAndTheValue) {

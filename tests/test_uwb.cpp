@@ -14,9 +14,12 @@
 #include <vector>
 
 #include "formation/validation.hpp"
+#include "support/expect_parameter_error.hpp"
 
 namespace formation {
 namespace {
+
+using test_support::expect_parameter_message;
 
 constexpr double kNoiselessTolerance = 1e-9;  // [m] position error for exact ranges, coordinates ~100 m
 constexpr double kCrbTolerance = 0.10;        // Monte-Carlo RMSE within 10 % of √trace(CRB)
@@ -65,16 +68,6 @@ Eigen::Vector2d random_point_near(const std::vector<Eigen::Vector3d>& anchors, s
 }
 
 // Checks that `f` throws ParameterError for `field` with exactly `message` after "field: ".
-void expect_parameter_error(const std::function<void()>& f, const std::string& field, const std::string& message) {
-  try {
-    f();
-    ADD_FAILURE() << "no ParameterError for " << field;
-  } catch (const ParameterError& e) {
-    EXPECT_EQ(e.field(), field);
-    EXPECT_EQ(std::string(e.what()), field + ": " + message);
-  }
-}
-
 bool all_finite(const UwbFix& fix) { return fix.position.allFinite() && fix.covariance.allFinite(); }
 
 TEST(UwbEstimate, NoiselessRangesRecoverThePositionAndTheLinearGuessIsExact) {
@@ -499,30 +492,30 @@ TEST(UwbValidate, EveryErrorNamesTheKeyTheValueAndTheLimit) {
       p.validate("uwb");
     };
   };
-  expect_parameter_error(with([](UwbParams& p) { p.anchors.resize(2); }), "uwb.anchors",
+  expect_parameter_message(with([](UwbParams& p) { p.anchors.resize(2); }), "uwb.anchors",
                          "2 anchors given, at least 3 are needed to fix a position");
-  expect_parameter_error(with([](UwbParams& p) { p.anchors[2].y() = std::numeric_limits<double>::quiet_NaN(); }),
+  expect_parameter_message(with([](UwbParams& p) { p.anchors[2].y() = std::numeric_limits<double>::quiet_NaN(); }),
                          "uwb.anchors[2]", "(110, nan, 2.5) is not a finite point");
-  expect_parameter_error(
+  expect_parameter_message(
       with([](UwbParams& p) { p.anchors = {{0.0, 0.0, 2.0}, {10.0, 0.0, 1.0}, {20.0, 0.0, 3.0}}; }), "uwb.anchors",
       "all 3 anchors lie on one line in the horizontal plane (RMS distance from it 0 m, spread along it "
       "8.16496580928 m, the distance must exceed 0.001 of the spread); the position would be ambiguous");
-  expect_parameter_error(with([](UwbParams& p) { p.tag_height = std::numeric_limits<double>::infinity(); }),
+  expect_parameter_message(with([](UwbParams& p) { p.tag_height = std::numeric_limits<double>::infinity(); }),
                          "uwb.tag_height", "inf is not a finite number");
-  expect_parameter_error(with([](UwbParams& p) { p.range_noise_std = 0.0; }), "uwb.range_noise_std",
+  expect_parameter_message(with([](UwbParams& p) { p.range_noise_std = 0.0; }), "uwb.range_noise_std",
                          "0 must be greater than 0");
-  expect_parameter_error(with([](UwbParams& p) { p.rate = -10.0; }), "uwb.rate", "-10 must be greater than 0");
-  expect_parameter_error(with([](UwbParams& p) { p.loss_probability = 1.0; }), "uwb.loss_probability",
+  expect_parameter_message(with([](UwbParams& p) { p.rate = -10.0; }), "uwb.rate", "-10 must be greater than 0");
+  expect_parameter_message(with([](UwbParams& p) { p.loss_probability = 1.0; }), "uwb.loss_probability",
                          "1 must be within [0, 1)");
-  expect_parameter_error(with([](UwbParams& p) { p.outlier_probability = -0.1; }), "uwb.outlier_probability",
+  expect_parameter_message(with([](UwbParams& p) { p.outlier_probability = -0.1; }), "uwb.outlier_probability",
                          "-0.1 must be within [0, 1)");
-  expect_parameter_error(with([](UwbParams& p) { p.outlier_magnitude = 0.0; }), "uwb.outlier_magnitude",
+  expect_parameter_message(with([](UwbParams& p) { p.outlier_magnitude = 0.0; }), "uwb.outlier_magnitude",
                          "0 must be greater than 0");
-  expect_parameter_error(with([](UwbParams& p) { p.max_range = -1.0; }), "uwb.max_range",
+  expect_parameter_message(with([](UwbParams& p) { p.max_range = -1.0; }), "uwb.max_range",
                          "-1 must be greater than 0");
-  expect_parameter_error([] { UwbRanger(UwbParams{.range_noise_std = -0.1}, 1); }, "uwb.range_noise_std",
+  expect_parameter_message([] { UwbRanger(UwbParams{.range_noise_std = -0.1}, 1); }, "uwb.range_noise_std",
                          "-0.1 must be greater than 0");
-  expect_parameter_error([] { UwbParams{.anchors = {}}.validate("robots[1].uwb"); }, "robots[1].uwb.anchors",
+  expect_parameter_message([] { UwbParams{.anchors = {}}.validate("robots[1].uwb"); }, "robots[1].uwb.anchors",
                          "0 anchors given, at least 3 are needed to fix a position");
 
   const auto options = [](const std::function<void(UwbEstimatorOptions&)>& edit) {
@@ -532,18 +525,18 @@ TEST(UwbValidate, EveryErrorNamesTheKeyTheValueAndTheLimit) {
       o.validate();
     };
   };
-  expect_parameter_error(options([](UwbEstimatorOptions& o) { o.max_iterations = 0; }),
+  expect_parameter_message(options([](UwbEstimatorOptions& o) { o.max_iterations = 0; }),
                          "uwb.estimator.max_iterations",
                          "0 must be at least 1");
-  expect_parameter_error(options([](UwbEstimatorOptions& o) { o.step_tolerance = 0.0; }),
+  expect_parameter_message(options([](UwbEstimatorOptions& o) { o.step_tolerance = 0.0; }),
                          "uwb.estimator.step_tolerance", "0 must be greater than 0");
-  expect_parameter_error(options([](UwbEstimatorOptions& o) { o.min_reciprocal_condition = 0.0; }),
+  expect_parameter_message(options([](UwbEstimatorOptions& o) { o.min_reciprocal_condition = 0.0; }),
                          "uwb.estimator.min_reciprocal_condition", "0 must be within (0, 1)");
-  expect_parameter_error(options([](UwbEstimatorOptions& o) { o.min_reciprocal_condition = 1.0; }),
+  expect_parameter_message(options([](UwbEstimatorOptions& o) { o.min_reciprocal_condition = 1.0; }),
                          "uwb.estimator.min_reciprocal_condition", "1 must be within (0, 1)");
-  expect_parameter_error(options([](UwbEstimatorOptions& o) { o.outlier_confidence = 1.5; }),
+  expect_parameter_message(options([](UwbEstimatorOptions& o) { o.outlier_confidence = 1.5; }),
                          "uwb.estimator.outlier_confidence", "1.5 must be within (0, 1)");
-  expect_parameter_error(options([](UwbEstimatorOptions& o) { o.outlier_confidence = std::nan(""); }),
+  expect_parameter_message(options([](UwbEstimatorOptions& o) { o.outlier_confidence = std::nan(""); }),
                          "uwb.estimator.outlier_confidence", "nan is not a finite number");
 }
 

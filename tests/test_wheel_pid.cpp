@@ -11,9 +11,15 @@
 
 #include "formation/validation.hpp"
 #include "formation/wheel_pid.hpp"
+#include "support/expect_parameter_error.hpp"
 
 namespace formation {
 namespace {
+
+void expect_gain_error(const WheelPidGains& gains, const std::string& field, const std::string& value,
+                       const std::string& limit) {
+  test_support::expect_parameter_error([&] { gains.validate("wheel_pid"); }, field, value, limit);
+}
 
 constexpr std::uint64_t kSeed = 1190376;
 constexpr int kRandomCases = 200;
@@ -213,20 +219,6 @@ TEST(WheelControl, FeedforwardOnlyModeClampsTheFeedforwardAndKeepsNoState) {
             pid_step(gains, reference, 1.0, 0.2, 3.0, 0.01, 24.0).voltage);
   EXPECT_EQ(to_string(WheelControlMode::pid), "pid");
   EXPECT_EQ(to_string(WheelControlMode::feedforward_only), "feedforward_only");
-}
-
-void expect_gain_error(const WheelPidGains& gains, const std::string& field, const std::string& value,
-                       const std::string& limit) {
-  try {
-    gains.validate("wheel_pid");
-    ADD_FAILURE() << "no ParameterError for " << field;
-  } catch (const ParameterError& error) {
-    EXPECT_EQ(error.field(), field);
-    const std::string message = error.what();
-    EXPECT_NE(message.find(field), std::string::npos) << message;
-    EXPECT_NE(message.find(value), std::string::npos) << message;
-    EXPECT_NE(message.find(limit), std::string::npos) << message;
-  }
 }
 
 TEST(WheelPidValidation, EveryGainMustBeNonNegativeAndTheWeightWithinZeroOne) {
