@@ -585,10 +585,10 @@ std::vector<std::string> example_files() {
   return names;
 }
 
-TEST(Examples, AllFourAreFound) {
+TEST(Examples, AllFiveAreFound) {
   const std::vector<std::string> names = example_files();
-  EXPECT_GE(names.size(), 4U) << kExamples;
-  for (const char* expected : {"fig6_hermite.yaml", "route_wedge.yaml", "tree_column.yaml", "u_turn_quintic.yaml"}) {
+  EXPECT_GE(names.size(), 5U) << kExamples;
+  for (const char* expected : {"fig6_hermite.yaml", "loop_grid.yaml", "route_wedge.yaml", "tree_column.yaml", "u_turn_quintic.yaml"}) {
     EXPECT_NE(std::find(names.begin(), names.end(), expected), names.end()) << expected;
   }
 }
