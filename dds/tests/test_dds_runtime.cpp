@@ -376,7 +376,8 @@ TEST(DdsRuntime, FloodOfMalformedMessagesIsDroppedAndCounted) {
 
   // Four kinds of bad leader state (NaN, a time in the past, an impossible speed, a time ahead of
   // the clock), two of bad command (NaN, a wheel beyond its limit), one of bad encoders (unknown
-  // joint names): kPerKind of each, paced so that no reader's history (keep last 10) overflows.
+  // joint names): kPerKind of each, paced so that no reader's history (keep last 10) overflows even
+  // when a node is descheduled for tens of milliseconds on a loaded machine: four leader states per 20 ms.
   constexpr int kPerKind = 50;
   int sent_states = 0;
   int sent_commands = 0;
@@ -396,7 +397,7 @@ TEST(DdsRuntime, FloodOfMalformedMessagesIsDroppedAndCounted) {
     JointStateMsg msg = make_joint_state(now, {0.1, 0.1}, 0.1, joint_buffer);
     joint_buffer.names[0] = wrong;
     sent_joints += joints.write(msg) ? 1 : 0;
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
     processes.pump();
   }
   const auto world = processes.wait("world", 300.0);
