@@ -170,7 +170,7 @@ BendingSample bending_sample(const PolynomialSegment& leg, double u) {
 // Simpson's rule for ∫κ²·|p'| du and ∫|p'| du over [u0, u1], the cell halved until p' changes by at
 // most a quarter of its length across it. Where |p'| dips toward zero (a near-cusp) κ spikes over a
 // width ~ min|p'|/|p''| of u, far narrower than any fixed grid's cell: a fixed grid misses the spike,
-// and best_tangent_length would then pick exactly such a leg, on which the robot stops and turns on the spot.
+// and best_tangent_lengths would then pick exactly such a leg, on which the robot stops and turns on the spot.
 LegBending bending_cell(const PolynomialSegment& leg, double u0, const BendingSample& s0, double u1,
                         const BendingSample& s1, int depth) {
   constexpr double kMaxChange = 0.25;
@@ -277,6 +277,11 @@ Path make_route(PathKind kind, const Pose2& start, const std::vector<Waypoint>& 
   std::vector<Pose2> poses{start};
   for (std::size_t i = 0; i < via.size(); ++i) {
     const Eigen::Vector2d chord = points[i + 2] - points[i];
+    if (!via[i].heading && chord.norm() < 1e-9) {
+      // Out and back to the same point (a closed route through one waypoint): no direction to follow.
+      throw ParameterError("leader.waypoints[" + std::to_string(i) + "].heading_deg",
+                           "is needed: the points before and after this waypoint coincide, so no heading can be chosen");
+    }
     poses.push_back({via[i].x, via[i].y, via[i].heading.value_or(std::atan2(chord.y(), chord.x()))});
   }
   poses.push_back(goal);

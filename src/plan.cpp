@@ -150,6 +150,9 @@ class FrameEvaluator {
     return motion;
   }
 
+  /// Drops the frames computed so far.
+  void forget() { frames_.clear(); }
+
   [[nodiscard]] FrameMotion follower_frame(std::size_t i, double t) const {
     const FrameMotion parent = frame(followers_[i].leader, t);
     FrameMotion motion = attached_point_motion(parent, followers_[i].offset);
@@ -219,19 +222,22 @@ void sample_robots(Plan& plan) {
   }
   plan.robots.push_back(std::move(leader));
 
-  const FrameEvaluator frames(plan.leader, plan.followers, wheel_base);
+  for (const FollowerSpec& spec : plan.followers) {
+    plan.robots.push_back({spec.name, spec.offset, spec.leader, {}, {}, 0.0, 0.0, {}});
+    plan.robots.back().states.reserve(plan.times.size());
+  }
+  // Time by time, so that the frames shared at one time are forgotten before the next.
+  FrameEvaluator frames(plan.leader, plan.followers, wheel_base);
+  for (const double t : plan.times) {
+    for (std::size_t i = 0; i < plan.followers.size(); ++i) plan.robots[i + 1].states.push_back(frames.reference(i, t));
+    frames.forget();
+  }
   for (std::size_t i = 0; i < plan.followers.size(); ++i) {
-    const FollowerSpec& spec = plan.followers[i];
-    RobotPlan robot{spec.name, spec.offset, spec.leader, {}, {}, 0.0, 0.0, {}};
-    robot.states.reserve(plan.times.size());
+    RobotPlan& robot = plan.robots[i + 1];
     std::vector<Eigen::Vector2d> positions;
-    positions.reserve(plan.times.size());
-    for (const double t : plan.times) {
-      robot.states.push_back(frames.reference(i, t));
-      positions.emplace_back(robot.states.back().x, robot.states.back().y);
-    }
+    positions.reserve(robot.states.size());
+    for (const ReferenceState& state : robot.states) positions.emplace_back(state.x, state.y);
     robot.paper = paper_follower_velocities(positions, plan.times, wheel_base);
-    plan.robots.push_back(std::move(robot));
   }
   for (RobotPlan& robot : plan.robots) {
     for (const ReferenceState& state : robot.states) {
@@ -295,7 +301,10 @@ void scale_time(Plan& plan) {
   for (int iteration = 1; iteration <= kMaxIterations; ++iteration) {
     std::vector<std::vector<WheelSpeeds>> accelerations;
     for (const RobotPlan& robot : plan.robots) accelerations.push_back(wheel_accelerations(robot.states));
-    bool changed = false;
+    // The limits this plan was made with: a breach despite them needs more than them.
+    const std::vector<double> planned_limit = limit;
+    const std::vector<double> planned_accel_limit = accel_limit;
+    bool any_over = false;
     double previous_s = 0.0;
     for (std::size_t k = 1; k < plan.times.size(); ++k) {
       const ProfileSample sample = plan.profile().at(plan.times[k]);
@@ -313,15 +322,27 @@ void scale_time(Plan& plan) {
       if (load.speed_ratio > 1.0) speed = std::min(speed, kMargin * leader_v / load.speed_ratio);
       if (over && speed * speed * load.curve > 0.5 * budget) speed = std::min(speed, std::sqrt(0.5 * budget / load.curve));
       const double room = budget - speed * speed * load.curve;
+      bool tighter = false;  // than the limits this plan was made with
       if (over && speed < leader_v) {
-        for (std::size_t j = first; j <= last; ++j) limit[j] = std::min(limit[j], speed);
+        for (std::size_t j = first; j <= last; ++j) {
+          limit[j] = std::min(limit[j], speed);
+          tighter = tighter || speed < planned_limit[j];
+        }
       }
       if (room > 0.0 && load.gain > 0.0) {
-        for (std::size_t j = first; j < last; ++j) accel_limit[j] = std::min(accel_limit[j], room / load.gain);
+        for (std::size_t j = first; j < last; ++j) {
+          accel_limit[j] = std::min(accel_limit[j], room / load.gain);
+          tighter = tighter || room / load.gain < planned_accel_limit[j];
+        }
       }
-      changed = changed || over;
+      // An overload despite limits as tight as these (the samples do not resolve what causes it): slow down
+      // a little more there, so that every re-plan changes something.
+      if (over && !tighter) {
+        for (std::size_t j = first; j <= last; ++j) limit[j] = std::min(limit[j], kMargin * leader_v);
+      }
+      any_over = any_over || over;
     }
-    if (!changed) break;
+    if (!any_over) break;
     plan.time_scaling.applied = true;
     plan.time_scaling.iterations = iteration;
     plan.leader = LeaderTrajectory(plan.leader.arc(),

@@ -14,8 +14,6 @@ namespace {
 constexpr int kRejectionsBeforeReset = 5;
 }  // namespace
 
-
-
 std::string to_string(AgentStatus status) {
   switch (status) {
     case AgentStatus::tracking: return "tracking";
@@ -80,6 +78,41 @@ UwbStatus RobotAgent::on_ranges(std::span<const RangeMeasurement> ranges) {
   return last_fix_.status;
 }
 
+void RobotAgent::on_open_loop_leader_state(const LeaderState& state) {
+  // The paper's eq 22: speed from successive desired positions derived from each broadcast, over a chord
+  // of at least control.open_loop_min_chord, since at low speed the steps are smaller than the noise of
+  // the leader's estimate (its heading's, times the offset's length). The heading is the chord's, by
+  // atan2 (DESIGN items 2–3).
+  const Scenario& scenario = plan_.scenario;
+  const Eigen::Vector2d desired = follower_position({state.pose.x, state.pose.y}, state.pose.heading, offset_);
+  const bool resumed = chord_start_ && state.t - last_leader_time_ > scenario.control.leader_timeout;
+  if (!chord_start_ || resumed) {
+    // First contact, or the leader is back after the failsafe stopped the robot: start afresh from here.
+    if (!chord_start_) open_loop_heading_ = last_reference_.heading;  // the robot's own start heading
+    open_loop_target_heading_ = open_loop_heading_;
+    chord_start_ = desired;
+    chord_start_t_ = state.t;
+    open_loop_command_ = {};
+    open_loop_chords_ = open_loop_observed_ = open_loop_driven_;
+    return;
+  }
+  if (!(state.t > chord_start_t_)) return;
+  const Eigen::Vector2d chord = desired - *chord_start_;
+  const double length = chord.norm();
+  if (length >= scenario.control.open_loop_min_chord && length > 1e-9) {
+    open_loop_target_heading_ = std::atan2(chord.y(), chord.x());
+    // Turned toward at the rate that reaches it by the next broadcast.
+    open_loop_command_ = {length / (state.t - chord_start_t_),
+                          wrap_angle(open_loop_target_heading_ - open_loop_heading_) * scenario.uwb.rate};
+    open_loop_chords_ += length;
+    open_loop_observed_ = open_loop_chords_;
+    chord_start_ = desired;
+    chord_start_t_ = state.t;
+  } else {
+    open_loop_observed_ = open_loop_chords_ + length;
+  }
+}
+
 bool RobotAgent::on_leader_state(const LeaderState& state) {
   // Twice the plan's speeds leaves room for a leader that catches up after a disturbance.
   const double max_speed = 2.0 * plan_.scenario.robot.max_wheel_speed;
@@ -88,27 +121,7 @@ bool RobotAgent::on_leader_state(const LeaderState& state) {
     ++dropped_messages_;
     return false;
   }
-  if (plan_.scenario.control.mode == ControlMode::open_loop) {
-    // The paper's eq 22: speed from successive desired positions derived from each broadcast, over a chord
-    // of at least control.open_loop_min_chord, since at low speed the steps are smaller than the noise of
-    // the leader's estimate (its heading's, times the offset's length). The heading is the chord's, by
-    // atan2 (DESIGN items 2–3), turned toward at the rate that reaches it by the next broadcast.
-    const Eigen::Vector2d desired = follower_position({state.pose.x, state.pose.y}, state.pose.heading, offset_);
-    if (!previous_desired_) {
-      open_loop_target_heading_ = open_loop_heading_ = last_reference_.heading;  // the robot's own start heading
-      previous_desired_ = desired;
-      previous_desired_t_ = state.t;
-    } else if (state.t > previous_desired_t_) {
-      const Eigen::Vector2d chord = desired - *previous_desired_;
-      if (chord.norm() >= plan_.scenario.control.open_loop_min_chord) {
-        open_loop_target_heading_ = std::atan2(chord.y(), chord.x());
-        open_loop_command_ = {chord.norm() / (state.t - previous_desired_t_),
-                              wrap_angle(open_loop_target_heading_ - open_loop_heading_) * plan_.scenario.uwb.rate};
-        previous_desired_ = desired;
-        previous_desired_t_ = state.t;
-      }
-    }
-  }
+  if (plan_.scenario.control.mode == ControlMode::open_loop) on_open_loop_leader_state(state);
   leader_state_ = state;
   last_leader_time_ = state.t;
   return true;
@@ -141,6 +154,7 @@ AgentOutput RobotAgent::step(double t) {
     const double scale = speed > 0.0 ? slower / speed : 0.0;
     output.command = {last_command_.v * scale, last_command_.omega * scale};
     last_command_ = output.command;
+    if (scenario.control.mode == ControlMode::open_loop) advance_open_loop(output.command);
     return output;
   } else {
     output.reference = follower_reference_at(t);
@@ -151,11 +165,14 @@ AgentOutput RobotAgent::step(double t) {
   } else if (scenario.control.mode == ControlMode::open_loop) {
     output.command = is_leader ? VelocityCommand{output.reference.v, output.reference.omega} : open_loop_command_;
     if (!is_leader) {
-      // Stop turning at the chord's heading rather than overshoot it when the next chord is late.
+      // Stop turning at the chord's heading rather than overshoot it when the next chord is late, and
+      // never drive further than the desired point has been seen to move (a leader that stops completes
+      // no more chords).
       const double remaining = wrap_angle(open_loop_target_heading_ - open_loop_heading_);
       if (output.command.omega * remaining <= 0.0 || std::abs(output.command.omega) * scenario.sim.dt > std::abs(remaining)) {
         output.command.omega = remaining / scenario.sim.dt;
       }
+      output.command.v = std::min(output.command.v, std::max(0.0, open_loop_observed_ - open_loop_driven_) / scenario.sim.dt);
     }
   } else {
     // The command acts over the coming step, so feed forward the speed the reference will have at its end.
@@ -164,12 +181,16 @@ AgentOutput RobotAgent::step(double t) {
     output.command = kanayama_control(ahead, estimate(), scenario.control.gains);
   }
   output.command = limit_wheel_speeds(output.command, scenario.robot.wheel_base, scenario.robot.max_wheel_speed);
-  if (!is_leader && scenario.control.mode == ControlMode::open_loop && output.status == AgentStatus::tracking) {
-    open_loop_heading_ = wrap_angle(open_loop_heading_ + output.command.omega * scenario.sim.dt);
-  }
+  if (!is_leader && scenario.control.mode == ControlMode::open_loop) advance_open_loop(output.command);
   last_reference_ = output.reference;
   last_command_ = output.command;
   return output;
+}
+
+void RobotAgent::advance_open_loop(const VelocityCommand& command) {
+  const double dt = plan_.scenario.sim.dt;
+  open_loop_heading_ = wrap_angle(open_loop_heading_ + command.omega * dt);
+  open_loop_driven_ += std::abs(command.v) * dt;
 }
 
 LeaderState RobotAgent::broadcast(double t) const {

@@ -401,19 +401,24 @@ TEST(BestTangentLengths, MinimiseTheBendingCostAgainstABruteForceScan) {
 // more. (The cubic's L·∫κ² ds is computed here from its own y(x) polynomial, not through make_leg.)
 TEST(BestTangentLengths, HermiteNeverBendsMoreThanThePapersCubicInsideItsDomain) {
   std::mt19937_64 rng(kSeed + 5);
-  std::uniform_real_distribution<double> heading(deg_to_rad(-75.0), deg_to_rad(75.0));
+  // Up to 85°, so that some cubics have a tangent beyond the searched range and are left out.
+  std::uniform_real_distribution<double> heading(deg_to_rad(-85.0), deg_to_rad(85.0));
   std::uniform_real_distribution<double> run(10.0, 150.0);
   std::uniform_real_distribution<double> slope(-0.8, 0.8);
   int compared = 0;
+  int outside = 0;
   double worst_ratio = 0.0;
-  for (int trial = 0; trial < 60; ++trial) {
+  for (int trial = 0; trial < 80; ++trial) {
     const double dx = run(rng);
     const Pose2 start{-20.0, 5.0, heading(rng)};
     const Pose2 goal{start.x + dx, start.y + slope(rng) * dx, heading(rng)};
     const double chord = std::hypot(goal.x - start.x, goal.y - start.y);
     const double cubic_start = dx / std::cos(start.heading);
     const double cubic_end = dx / std::cos(goal.heading);
-    if (std::max(cubic_start, cubic_end) > kMaxTangentRatio * chord) continue;
+    if (std::max(cubic_start, cubic_end) > kMaxTangentRatio * chord) {
+      ++outside;
+      continue;
+    }
     const std::array<double, 4> a = solve_cubic_coefficients(start, goal);
     // L·∫κ² ds of y(x) by the trapezoidal rule in x on 200000 cells, with κ = y''/(1 + y'²)^1.5 and ds = √(1 + y'²) dx.
     constexpr int kCells = 200000;
@@ -436,6 +441,7 @@ TEST(BestTangentLengths, HermiteNeverBendsMoreThanThePapersCubicInsideItsDomain)
     ++compared;
   }
   EXPECT_GE(compared, 40);
+  EXPECT_GT(outside, 0);
   RecordProperty("worst_hermite_over_cubic_cost", format_value(worst_ratio));
   std::cout << compared << " pairs: the Hermite leg's L*int(k^2 ds) is at most " << worst_ratio << " x the cubic's\n";
 }
@@ -679,6 +685,16 @@ TEST(Route, ClosedRouteReturnsToItsStartPoseAndIsOneMotion) {
     EXPECT_NEAR(turned, 2.0 * std::numbers::pi, 1e-6) << to_string(kind);
     for (std::size_t k = 1; k + 1 < leader.size(); ++k) EXPECT_GT(leader[k].v, 0.0) << to_string(kind) << " t " << leader[k].t;
   }
+  // Out and back through one waypoint without a heading: nothing to choose its heading from.
+  try {
+    static_cast<void>(make_route(PathKind::hermite, {0.0, 0.0, 0.0}, {{30.0, 10.0, std::nullopt}}, {0.0, 0.0, 0.0}));
+    ADD_FAILURE() << "a closed route through one waypoint without a heading was accepted";
+  } catch (const ParameterError& error) {
+    EXPECT_EQ(error.field(), "leader.waypoints[0].heading_deg");
+    EXPECT_NE(std::string(error.what()).find("no heading can be chosen"), std::string::npos) << error.what();
+  }
+  // With one, it plans.
+  EXPECT_EQ(make_route(PathKind::hermite, {0.0, 0.0, 0.0}, {{30.0, 10.0, std::numbers::pi / 2.0}}, {0.0, 0.0, 0.0}).segment_count(), 2U);
   // Without waypoints the same start and goal leave the leader nowhere to go.
   Scenario nowhere;
   nowhere.leader.path = PathKind::hermite;

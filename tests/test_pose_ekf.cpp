@@ -29,7 +29,6 @@ constexpr double kDt = 0.01;      // [s] odometry step
 constexpr int kStepsPerFix = 10;  // UWB at 10 Hz
 constexpr double kPi = std::numbers::pi;
 
-// Checks that `f` throws ParameterError for `field` with exactly `message` after "field: ".
 Eigen::Vector3d pose_error(const Eigen::Vector3d& truth, const Eigen::Vector3d& estimate) {
   return {truth.x() - estimate.x(), truth.y() - estimate.y(), wrap_angle(truth.z() - estimate.z())};
 }

@@ -258,10 +258,9 @@ TEST(RobotAgent, OpenLoopFollowerDoesNotActOnJitterShorterThanItsChord) {
   EXPECT_GT(worst_omega, 1.0);
 }
 
-TEST(RobotAgent, OpenLoopFollowerTurnsExactlyToEachChordsHeadingAndDrivesAtItsSpeed) {
-  // A leader driving a circle of radius 20 m at 1 m/s, broadcast without noise: between chords the
-  // follower's commands turn it by exactly the change of chord heading (wrapped), never beyond, and its
-  // speed is the chord's length over its time.
+TEST(RobotAgent, OpenLoopFollowerFollowsEachChordsHeadingAndDrivesAtItsSpeed) {
+  // A leader driving a circle of radius 20 m at 1 m/s, broadcast without noise: the follower's commands
+  // turn it with the chords' headings, and its speed is the chord's length over its time.
   const Plan plan = make_plan(open_loop_scenario());
   const Scenario& s = plan.scenario;
   const std::size_t left = plan.index_of("left");
@@ -297,6 +296,33 @@ TEST(RobotAgent, OpenLoopFollowerTurnsExactlyToEachChordsHeadingAndDrivesAtItsSp
       EXPECT_NEAR(commands[k].v, follower_speed, 1e-3 * follower_speed) << "t = " << t;
     }
   }
+}
+
+TEST(RobotAgent, OpenLoopFollowerStopsWhereItsDesiredPointStops) {
+  // A leader drives 5 m straight ahead at 1 m/s and stops; its last metre completes no chord of 0.5 m
+  // after the last one. The follower's commands take it at most as far as its desired point went, and it
+  // comes to rest: no command moves it after the leader's stop plus one chord's time.
+  const Plan plan = make_plan(open_loop_scenario());
+  const Scenario& s = plan.scenario;
+  const std::size_t left = plan.index_of("left");
+  const Pose2 start = initial_poses(plan)[0];
+  constexpr double kDistance = 5.0;
+  const auto drive_and_stop = [&](double t) {
+    const double travelled = std::min(t, kDistance);
+    return Pose2{start.x + travelled * std::cos(start.heading), start.y + travelled * std::sin(start.heading), start.heading};
+  };
+  const std::vector<VelocityCommand> commands = open_loop_commands(plan, left, 12.0, 0.0, 0.0, drive_and_stop);
+  double driven = 0.0;
+  for (std::size_t k = 0; k < commands.size(); ++k) {
+    const double t = static_cast<double>(k) * s.sim.dt;
+    EXPECT_GE(commands[k].v, 0.0);
+    driven += commands[k].v * s.sim.dt;
+    if (t > kDistance + s.control.open_loop_min_chord + 2.0 / s.uwb.rate) {
+      EXPECT_EQ(commands[k].v, 0.0) << "t = " << t;
+    }
+  }
+  EXPECT_LE(driven, kDistance + 1e-9);
+  EXPECT_GT(driven, kDistance - s.control.open_loop_min_chord);
 }
 
 TEST(RobotAgent, LeaderTracksThePlanThenHoldsAndBroadcastsItsEstimate) {

@@ -67,7 +67,6 @@ Eigen::Vector2d random_point_near(const std::vector<Eigen::Vector3d>& anchors, s
   return (lo - margin).array() + Eigen::Array2d(u(rng), u(rng)) * (hi - lo + 2.0 * margin).array();
 }
 
-// Checks that `f` throws ParameterError for `field` with exactly `message` after "field: ".
 bool all_finite(const UwbFix& fix) { return fix.position.allFinite() && fix.covariance.allFinite(); }
 
 TEST(UwbEstimate, NoiselessRangesRecoverThePositionAndTheLinearGuessIsExact) {

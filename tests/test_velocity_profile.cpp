@@ -306,7 +306,7 @@ TEST(TimeScaledProfile, RefusesBadCellAccelerationLimits) {
   const std::vector<double> v{1.0, 1.0, 1.0};
   try {
     static_cast<void>(MotionProfile::time_scaled(s, v, 1.0, {1.0}));
-    ADD_FAILURE() << "a limit per knot instead of per cell was accepted";
+    ADD_FAILURE() << "one limit for two cells was accepted";
   } catch (const std::invalid_argument& error) {
     EXPECT_NE(std::string(error.what()).find("one acceleration limit per cell (2), got 1"), std::string::npos) << error.what();
   }

@@ -106,10 +106,10 @@ struct LegBending {
 /// ∫κ² ds of a leg.
 [[nodiscard]] double bending_energy(const PolynomialSegment& leg);
 
-/// The dimensionless cost the tangent length minimises: L·∫κ² ds. By Cauchy–Schwarz it is at least
+/// The dimensionless cost the tangent lengths minimise: L·∫κ² ds. By Cauchy–Schwarz it is at least
 /// (∫|κ| ds)², the square of the total turning, with equality only for constant |κ| (a circular arc).
 /// Unlike ∫κ² ds alone, which falls as 1/R when a loop of radius R grows, it is unchanged by scaling a
-/// curve, so a detour or a wider loop is never cheaper than the same turn made tightly.
+/// curve, so it does not reward a turn for being made wider, and it charges for every extra turn.
 [[nodiscard]] double bending_cost(const PolynomialSegment& leg);
 
 /// The range searched for each tangent length, as a ratio to the chord.
@@ -120,10 +120,10 @@ inline constexpr double kMaxTangentRatio = 4.0;
 /// chord: a 17 × 17 grid in log ratio, refined by compass search. Short tangents make a tight turn at an
 /// end and long ones swing out into a loop that turns further than it needs; the minimum spreads the
 /// least turning as evenly as it can, for any pair of headings, U-turns included. Two free lengths
-/// contain the paper's y(x) cubic (lengths Δx/cos θ at each end), so within the cubic's domain the
-/// chosen Hermite leg never bends more than the paper's path. Heading pairs that need a loop (the goal
-/// heading pointing back at the start) have a cost that keeps falling slowly as the loop widens; the
-/// cap keeps such a loop within a few chords.
+/// contain the paper's y(x) cubic (lengths |Δx|/|cos θ| at each end), so wherever those are within the
+/// searched range (|θ| up to about 75° from the chord) the chosen Hermite leg bends no more than the
+/// paper's path, as tested. Heading pairs that need a loop (the goal heading pointing back at the start)
+/// have a cost that keeps falling slowly as the loop widens; the cap keeps such a loop within a few chords.
 [[nodiscard]] TangentLengths best_tangent_lengths(PathKind kind, const Pose2& start, const Pose2& goal);
 
 /// A waypoint of a route; without a heading the route chooses one (Catmull–Rom: along the chord from
@@ -136,7 +136,8 @@ struct Waypoint {
 
 /// A parametric path through the poses `start`, `via`…, `goal` (kind hermite or quintic): one leg
 /// between each pair, with continuous tangent direction (hermite) or also continuous, zero,
-/// curvature at the joints (quintic). Throws ParameterError for a cubic kind or coincident points.
+/// curvature at the joints (quintic). Throws ParameterError for a cubic kind, coincident points, or a
+/// waypoint without a heading whose neighbours coincide.
 [[nodiscard]] Path make_route(PathKind kind, const Pose2& start, const std::vector<Waypoint>& via, const Pose2& goal);
 
 }  // namespace formation
