@@ -12,6 +12,11 @@ Eigen::Vector2d body_velocity(const WheelSpeeds& wheels, double wheel_base) {
   return {0.5 * (wheels.left + wheels.right), (wheels.right - wheels.left) / wheel_base};
 }
 
+Eigen::Vector2d body_velocity_variance(double wheel_noise_std, double wheel_base) {
+  const double variance = wheel_noise_std * wheel_noise_std;
+  return {0.5 * variance, 2.0 * variance / (wheel_base * wheel_base)};
+}
+
 PaperVelocity paper_wheel_speeds(double v, double curvature, double wheel_base) {
   const double omega = v * std::abs(curvature);
   return {v, omega, v - 0.5 * omega * wheel_base, v + 0.5 * omega * wheel_base};

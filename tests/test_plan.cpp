@@ -23,6 +23,7 @@
 #include "formation/angles.hpp"
 #include "formation/follower.hpp"
 #include "formation/formation_shape.hpp"
+#include "formation/kinematics.hpp"
 #include "formation/trajectory.hpp"
 #include "formation/validation.hpp"
 
@@ -364,6 +365,32 @@ TEST_P(Direction, PaperVelocitiesConvergeToTheExactOnes) {
       EXPECT_LT(fine_v, 0.05) << name;
       EXPECT_LT(fine_omega, 0.01) << name;
     }
+  }
+}
+
+TEST(BodyVelocityVariance, MatchesTheSpreadOfNoisyWheelReadings) {
+  // 200 000 seeded readings of two wheels with independent Gaussian noise, through body_velocity.
+  std::mt19937_64 rng(kSeed + 10);
+  for (const auto& [sigma, wheel_base] : {std::pair{0.01, 0.5}, std::pair{0.05, 0.3}, std::pair{0.2, 1.2}}) {
+    std::normal_distribution<double> noise(0.0, sigma);
+    constexpr int kSamples = 200000;
+    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    Eigen::Matrix2d sum_squares = Eigen::Matrix2d::Zero();
+    for (int i = 0; i < kSamples; ++i) {
+      const Eigen::Vector2d error =
+          body_velocity({1.0 + noise(rng), 1.2 + noise(rng)}, wheel_base) - Eigen::Vector2d(1.1, 0.2 / wheel_base);
+      sum += error;
+      sum_squares += error * error.transpose();
+    }
+    const Eigen::Vector2d mean = sum / kSamples;
+    const Eigen::Matrix2d covariance = sum_squares / kSamples - mean * mean.transpose();
+    const double var_v = covariance(0, 0);
+    const double var_w = covariance(1, 1);
+    const Eigen::Vector2d predicted = body_velocity_variance(sigma, wheel_base);
+    // A sample variance of 200 000 Gaussian draws is within 1.5 % of the truth at 5 standard errors.
+    EXPECT_NEAR(var_v, predicted.x(), 0.016 * predicted.x()) << sigma << " " << wheel_base;
+    EXPECT_NEAR(var_w, predicted.y(), 0.016 * predicted.y()) << sigma << " " << wheel_base;
+    EXPECT_NEAR(covariance(0, 1), 0.0, 0.016 * std::sqrt(predicted.x() * predicted.y()));
   }
 }
 

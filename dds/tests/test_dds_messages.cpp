@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
+
 #include <unistd.h>
 
 #include <chrono>
@@ -181,10 +183,26 @@ TEST(DdsWire, OdometryLayout) {
   expected.header(3, 0, "map");
   expected.str("leader/base_link");
   for (const double value : {4.0, 5.0, 0.0, 0.0, 0.0, std::sin(0.5 * yaw), std::cos(0.5 * yaw)}) expected.f64(value);
-  for (int i = 0; i < 36; ++i) expected.f64(0.0);
+  // The pose covariance: (x, y, θ) at rows and columns 0, 1, 5 of the row-major 6 × 6; z, roll and pitch
+  // not estimated.
+  Eigen::Matrix3d pose_covariance;
+  pose_covariance << 0.04, 0.01, 0.002, 0.01, 0.09, -0.003, 0.002, -0.003, 0.25;
+  const double u = kUnestimatedVariance;
+  const std::array<double, 36> pose_expected{0.04,  0.01,  0.0, 0.0, 0.0, 0.002,   //
+                                             0.01,  0.09,  0.0, 0.0, 0.0, -0.003,  //
+                                             0.0,   0.0,   u,   0.0, 0.0, 0.0,     //
+                                             0.0,   0.0,   0.0, u,   0.0, 0.0,     //
+                                             0.0,   0.0,   0.0, 0.0, u,   0.0,     //
+                                             0.002, -0.003, 0.0, 0.0, 0.0, 0.25};
+  for (const double value : pose_expected) expected.f64(value);
   for (const double value : {0.9, 0.0, 0.0, 0.0, 0.0, 0.2}) expected.f64(value);
-  for (int i = 0; i < 36; ++i) expected.f64(0.0);
-  const auto msg = make_odometry(3.0, "leader", {4.0, 5.0, yaw}, {0.9, 0.2}, buffer);
+  // The twist covariance: v at 0, ω at 35, the rest not measured.
+  std::array<double, 36> twist_expected{};
+  for (const std::size_t i : {7U, 14U, 21U, 28U}) twist_expected[i] = u;
+  twist_expected[0] = 5e-5;
+  twist_expected[35] = 8e-4;
+  for (const double value : twist_expected) expected.f64(value);
+  const auto msg = make_odometry(3.0, "leader", {4.0, 5.0, yaw}, pose_covariance, {0.9, 0.2}, {5e-5, 8e-4}, buffer);
   EXPECT_EQ(capture.bytes_of(msg), padded(expected.bytes()));
 }
 

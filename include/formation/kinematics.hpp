@@ -16,6 +16,10 @@ struct WheelSpeeds {
 /// The inverse: v = (v_left + v_right)/2, ω = (v_right − v_left)/l.
 [[nodiscard]] Eigen::Vector2d body_velocity(const WheelSpeeds& wheels, double wheel_base);
 
+/// The variances of body_velocity's (v, ω) when each wheel's speed carries independent noise of standard
+/// deviation `wheel_noise_std` (m/s): σ²/2 and 2σ²/l² (m²/s², rad²/s²); v and ω are uncorrelated.
+[[nodiscard]] Eigen::Vector2d body_velocity_variance(double wheel_noise_std, double wheel_base);
+
 /// A robot's speeds as the paper computes them.
 struct PaperVelocity {
   double v{0.0};        ///< m/s

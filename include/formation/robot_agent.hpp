@@ -69,6 +69,8 @@ class RobotAgent {
   [[nodiscard]] LeaderState broadcast(double t) const;
 
   [[nodiscard]] Pose2 estimate() const;
+  /// The estimate's covariance over (x, y, θ): m², m·rad, rad².
+  [[nodiscard]] const Eigen::Matrix3d& estimate_covariance() const noexcept { return ekf_.covariance(); }
   [[nodiscard]] const UwbFix& last_fix() const noexcept { return last_fix_; }
   [[nodiscard]] const std::string& name() const noexcept { return plan_.robots[robot_].name; }
   [[nodiscard]] std::size_t dropped_messages() const noexcept { return dropped_messages_; }

@@ -1,6 +1,7 @@
 #include "formation/dds/messages.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cctype>
 #include <cstring>
@@ -249,7 +250,8 @@ Checked<LeaderState> check_leader_state(const LeaderStateMsg& msg) noexcept {
 }
 
 OdometryMsg make_odometry(double t, const std::string& robot, const Pose2& estimate,
-                          const Eigen::Vector2d& body_velocity, OdometryBuffer& buffer) noexcept {
+                          const Eigen::Matrix3d& pose_covariance, const Eigen::Vector2d& body_velocity,
+                          const Eigen::Vector2d& twist_variance, OdometryBuffer& buffer) noexcept {
   buffer.child_frame_id = robot + "/base_link";
   OdometryMsg msg{};
   msg.header = make_header(t, kMapFrame.data());
@@ -258,6 +260,21 @@ OdometryMsg make_odometry(double t, const std::string& robot, const Pose2& estim
   msg.pose.pose.orientation = yaw_to_quaternion(estimate.heading);
   msg.twist.twist.linear.x = body_velocity.x();
   msg.twist.twist.angular.z = body_velocity.y();
+  // Row-major 6 × 6 over (x, y, z, roll, pitch, yaw); the planar state is (x, y, yaw).
+  constexpr std::array<std::size_t, 3> kPlanar{0, 1, 5};
+  for (std::size_t i : {2U, 3U, 4U}) {
+    msg.pose.covariance[i * 7] = kUnestimatedVariance;
+    msg.twist.covariance[i * 7] = kUnestimatedVariance;
+  }
+  for (std::size_t r = 0; r < 3; ++r) {
+    for (std::size_t c = 0; c < 3; ++c) {
+      msg.pose.covariance[kPlanar[r] * 6 + kPlanar[c]] =
+          pose_covariance(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c));
+    }
+  }
+  msg.twist.covariance[0] = twist_variance.x();
+  msg.twist.covariance[1 * 7] = kUnestimatedVariance;  // lateral speed: not measured
+  msg.twist.covariance[5 * 7] = twist_variance.y();
   return msg;
 }
 

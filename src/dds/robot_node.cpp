@@ -10,6 +10,7 @@
 #include "formation/dds/messages.hpp"
 #include "formation/dds/nodes.hpp"
 #include "formation/io/plan_output.hpp"
+#include "formation/kinematics.hpp"
 #include "formation/robot_agent.hpp"
 #include "formation/simulator.hpp"
 #include "formation/validation.hpp"
@@ -266,7 +267,9 @@ class RobotNode {
     if (!answer) return;
     static_cast<void>(cmd_.write(make_twist(output.command)));
     const Eigen::Vector2d body = body_velocity(wheels, plan_.scenario.robot.wheel_base);
-    static_cast<void>(odom_.write(make_odometry(t, name_, agent_->estimate(), body, odom_buffer_)));
+    static_cast<void>(odom_.write(make_odometry(t, name_, agent_->estimate(), agent_->estimate_covariance(), body,
+                                                body_velocity_variance(plan_.scenario.control.odometry_noise, plan_.scenario.robot.wheel_base),
+                                                odom_buffer_)));
     NodeStatus status;
     status.code = to_status_code(output.status);
     status.status = output.status;

@@ -169,10 +169,16 @@ struct UwbRangesBuffer {
 struct OdometryBuffer {
   std::string child_frame_id;
 };
-/// The estimate as nav_msgs/Odometry in the "map" frame, child "<robot>/base_link"; the twist is
-/// the body velocity measured by the wheel encoders. Covariances are not published (zeros).
+/// The variance given to what a planar robot does not estimate (z, roll, pitch; their rates): m², rad².
+inline constexpr double kUnestimatedVariance = 1e6;
+
+/// The estimate as nav_msgs/Odometry in the "map" frame, child "<robot>/base_link", with the pose
+/// covariance of (x, y, θ) placed at (x, y, yaw); the twist is the body velocity (v, ω) measured by the
+/// wheel encoders with the variances `twist_variance` (m²/s², rad²/s²). What a planar robot does not
+/// estimate gets kUnestimatedVariance.
 [[nodiscard]] OdometryMsg make_odometry(double t, const std::string& robot, const Pose2& estimate,
-                                        const Eigen::Vector2d& body_velocity, OdometryBuffer& buffer) noexcept;
+                                        const Eigen::Matrix3d& pose_covariance, const Eigen::Vector2d& body_velocity,
+                                        const Eigen::Vector2d& twist_variance, OdometryBuffer& buffer) noexcept;
 /// Finite pose, a unit quaternion (within 1e-6).
 [[nodiscard]] Checked<Stamped<Pose2>> check_odometry(const OdometryMsg& msg) noexcept;
 
