@@ -59,19 +59,21 @@ Path::Path(PathKind kind, std::vector<PolynomialSegment> segments) : kind_(kind)
   if (segments_.empty()) throw std::invalid_argument("a path needs at least one segment");
 }
 
-PathPoint Path::evaluate(double u) const {
+std::pair<const PolynomialSegment*, double> Path::locate(double u) const {
   const double clamped = std::clamp(u, 0.0, parameter_end());
   const auto index = std::min(static_cast<std::size_t>(clamped), segments_.size() - 1);
-  const double local = clamped - static_cast<double>(index);
-  const PolynomialSegment& segment = segments_[index];
-  return {segment.derivative(local, 0), segment.derivative(local, 1), segment.derivative(local, 2),
-          segment.derivative(local, 3)};
+  return {&segments_[index], clamped - static_cast<double>(index)};
+}
+
+PathPoint Path::evaluate(double u) const {
+  const auto [segment, local] = locate(u);
+  return {segment->derivative(local, 0), segment->derivative(local, 1), segment->derivative(local, 2),
+          segment->derivative(local, 3)};
 }
 
 Eigen::Vector2d Path::tangent(double u) const {
-  const double clamped = std::clamp(u, 0.0, parameter_end());
-  const auto index = std::min(static_cast<std::size_t>(clamped), segments_.size() - 1);
-  return segments_[index].derivative(clamped - static_cast<double>(index), 1);
+  const auto [segment, local] = locate(u);
+  return segment->derivative(local, 1);
 }
 
 std::array<double, 4> solve_cubic_coefficients(const Pose2& start, const Pose2& goal) {
@@ -162,9 +164,8 @@ struct BendingSample {
 BendingSample bending_sample(const PolynomialSegment& leg, double u) {
   const Eigen::Vector2d d1 = leg.derivative(u, 1);
   const Eigen::Vector2d d2 = leg.derivative(u, 2);
-  const double speed = d1.norm();
-  const double kappa = speed > 0.0 ? cross(d1, d2) / (speed * speed * speed) : 0.0;
-  return {kappa * kappa * speed, speed, d2.norm()};
+  const double kappa = PathPoint{Eigen::Vector2d::Zero(), d1, d2, Eigen::Vector2d::Zero()}.curvature();
+  return {kappa * kappa * d1.norm(), d1.norm(), d2.norm()};
 }
 
 // Simpson's rule for ∫κ²·|p'| du and ∫|p'| du over [u0, u1], the cell halved until p' changes by at
@@ -248,6 +249,7 @@ TangentLengths best_tangent_lengths(PathKind kind, const Pose2& start, const Pos
     for (const auto& [di, dj] : std::array<std::pair<int, int>, 8>{{{1, 0}, {-1, 0}, {0, 1}, {0, -1}, {1, 1}, {-1, -1}, {1, -1}, {-1, 1}}}) {
       const double ls = std::clamp(best_start + di * delta, low, high);
       const double le = std::clamp(best_end + dj * delta, low, high);
+      if (ls == best_start && le == best_end) continue;  // clamped back onto the best point
       const double value = cost(ls, le);
       if (value < best_cost) {
         best_cost = value;
@@ -261,17 +263,20 @@ TangentLengths best_tangent_lengths(PathKind kind, const Pose2& start, const Pos
   return {chord * std::exp(best_start), chord * std::exp(best_end)};
 }
 
-Path make_route(PathKind kind, const Pose2& start, const std::vector<Waypoint>& via, const Pose2& goal) {
+std::vector<Pose2> route_poses(PathKind kind, const Pose2& start, const std::vector<Waypoint>& via, const Pose2& goal) {
   if (kind == PathKind::cubic) {
     throw ParameterError("leader.path", "cubic describes a single y(x) between two poses; a route needs hermite or quintic");
   }
+  const auto key_of = [&](std::size_t point) {
+    return point == via.size() + 1 ? std::string("leader.goal") : "leader.waypoints[" + std::to_string(point - 1) + "]";
+  };
+  const auto describe = [](const Eigen::Vector2d& p) { return "(" + format_value(p.x()) + ", " + format_value(p.y()) + ")"; };
   std::vector<Eigen::Vector2d> points{{start.x, start.y}};
   for (const Waypoint& w : via) points.emplace_back(w.x, w.y);
   points.emplace_back(goal.x, goal.y);
   for (std::size_t i = 1; i < points.size(); ++i) {
     if ((points[i] - points[i - 1]).norm() < 1e-9) {
-      const std::string key = i == points.size() - 1 ? "leader.goal" : "leader.waypoints[" + std::to_string(i - 1) + "]";
-      throw ParameterError(key, "coincides with the previous point of the route");
+      throw ParameterError(key_of(i), describe(points[i]) + " coincides with the previous point of the route");
     }
   }
   std::vector<Pose2> poses{start};
@@ -280,12 +285,12 @@ Path make_route(PathKind kind, const Pose2& start, const std::vector<Waypoint>& 
     if (!via[i].heading && chord.norm() < 1e-9) {
       // Out and back to the same point (a closed route through one waypoint): no direction to follow.
       throw ParameterError("leader.waypoints[" + std::to_string(i) + "].heading_deg",
-                           "is needed: the points before and after this waypoint coincide, so no heading can be chosen");
+                           "is needed: the points before and after this waypoint are both " + describe(points[i]) +
+                               ", so no heading can be chosen");
     }
     poses.push_back({via[i].x, via[i].y, via[i].heading.value_or(std::atan2(chord.y(), chord.x()))});
   }
   poses.push_back(goal);
-  std::vector<PolynomialSegment> legs;
   for (std::size_t i = 1; i < poses.size(); ++i) {
     // Both headings along the line through the two points: the leg's polynomial stays on that line, and
     // unless both point from the first point to the second it must stop and reverse on it (a cusp, where
@@ -294,12 +299,20 @@ Path make_route(PathKind kind, const Pose2& start, const std::vector<Waypoint>& 
     const Eigen::Vector2d t0(std::cos(poses[i - 1].heading), std::sin(poses[i - 1].heading));
     const Eigen::Vector2d t1(std::cos(poses[i].heading), std::sin(poses[i].heading));
     if (std::abs(cross(chord, t0)) < 1e-9 && std::abs(cross(chord, t1)) < 1e-9 && !(chord.dot(t0) > 0.0 && chord.dot(t1) > 0.0)) {
-      const std::string key = i == poses.size() - 1 ? "leader.goal" : "leader.waypoints[" + std::to_string(i - 1) + "]";
-      throw ParameterError(key, "a leg from (" + format_value(points[i - 1].x()) + ", " + format_value(points[i - 1].y()) +
-                                    ") to (" + format_value(points[i].x()) + ", " + format_value(points[i].y()) +
-                                    ") with both headings along the line between them, not both pointing from the first to the "
-                                    "second, would have to stop and reverse on that line (a cusp); add a waypoint off the line");
+      throw ParameterError(key_of(i), "a leg from " + describe(points[i - 1]) + " to " + describe(points[i]) + " with headings " +
+                                          format_value(rad_to_deg(poses[i - 1].heading)) + " and " +
+                                          format_value(rad_to_deg(poses[i].heading)) +
+                                          " deg, both along the line between them, not both pointing from the first to the "
+                                          "second, would have to stop and reverse on that line (a cusp); add a waypoint off the line");
     }
+  }
+  return poses;
+}
+
+Path make_route(PathKind kind, const Pose2& start, const std::vector<Waypoint>& via, const Pose2& goal) {
+  const std::vector<Pose2> poses = route_poses(kind, start, via, goal);
+  std::vector<PolynomialSegment> legs;
+  for (std::size_t i = 1; i < poses.size(); ++i) {
     legs.push_back(make_leg(kind, poses[i - 1], poses[i], best_tangent_lengths(kind, poses[i - 1], poses[i])));
   }
   return Path(kind, std::move(legs));

@@ -12,8 +12,8 @@ namespace formation {
 
 namespace {
 
-// Below this half-angle sin(u)/u and its derivative come from their series: the closed forms lose
-// every digit to cancellation as u → 0, the series' truncation error is O(u⁴) ≈ 1e-16.
+// Below this half-angle the derivative of sin(u)/u comes from its series, as sinc() does for the value:
+// the closed forms lose every digit to cancellation as u → 0, the series' truncation error is O(u⁴) ≈ 1e-16.
 constexpr double kSeriesHalfAngle = 1e-4;
 
 Eigen::Matrix3d initial_covariance(const EkfParams& p) {
@@ -35,19 +35,13 @@ void EkfParams::validate(const std::string& prefix) const {
 
 ArcStep unicycle_arc_step(const Eigen::Vector3d& pose, double v, double omega, double dt) {
   const double u = 0.5 * omega * dt;  // half the turned angle
-  double sinc = 0.0;                  // sin(u)/u
-  double dsinc_du = 0.0;
-  if (std::abs(u) < kSeriesHalfAngle) {
-    sinc = 1.0 - u * u / 6.0;
-    dsinc_du = -u / 3.0 + u * u * u / 30.0;
-  } else {
-    sinc = std::sin(u) / u;
-    dsinc_du = (u * std::cos(u) - std::sin(u)) / (u * u);
-  }
+  const double sinc_u = sinc(u);
+  const double dsinc_du =
+      std::abs(u) < kSeriesHalfAngle ? -u / 3.0 + u * u * u / 30.0 : (u * std::cos(u) - std::sin(u)) / (u * u);
   const double mid_heading = pose.z() + u;
   const double c = std::cos(mid_heading);
   const double s = std::sin(mid_heading);
-  const double chord = v * dt * sinc;
+  const double chord = v * dt * sinc_u;
   const double dx = chord * c;
   const double dy = chord * s;
 
@@ -56,10 +50,10 @@ ArcStep unicycle_arc_step(const Eigen::Vector3d& pose, double v, double omega, d
   step.F << 1.0, 0.0, -dy,  //
       0.0, 1.0, dx,         //
       0.0, 0.0, 1.0;
-  // ∂u/∂ω = dt/2 moves both the chord length (through sinc) and its direction (through θ + u).
+  // ∂u/∂ω = dt/2 moves both the chord length (through sinc_u) and its direction (through θ + u).
   const double dchord_domega = v * dt * dsinc_du * 0.5 * dt;
-  step.G << dt * sinc * c, dchord_domega * c - dy * 0.5 * dt,  //
-      dt * sinc * s, dchord_domega * s + dx * 0.5 * dt,         //
+  step.G << dt * sinc_u * c, dchord_domega * c - dy * 0.5 * dt,  //
+      dt * sinc_u * s, dchord_domega * s + dx * 0.5 * dt,         //
       0.0, dt;
   return step;
 }

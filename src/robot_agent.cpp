@@ -34,7 +34,7 @@ FrameMotion extrapolate(const LeaderState& state, double t) {
   // Position along the chord of the arc: at the mean heading of the interval, its length the distance
   // travelled times sin(φ/2)/(φ/2), φ = ω·τ (exact for constant v and ω).
   const double half_turn = 0.5 * state.omega * tau;
-  const double chord = std::abs(half_turn) < 1e-4 ? 1.0 - half_turn * half_turn / 6.0 : std::sin(half_turn) / half_turn;
+  const double chord = sinc(half_turn);
   const double mean_heading = state.pose.heading + half_turn;
   const double distance = (state.v * tau + 0.5 * state.accel * tau * tau) * chord;
   frame.position = Eigen::Vector2d(state.pose.x, state.pose.y) +
@@ -93,7 +93,8 @@ void RobotAgent::on_open_loop_leader_state(const LeaderState& state) {
     chord_start_ = desired;
     chord_start_t_ = state.t;
     open_loop_command_ = {};
-    open_loop_chords_ = open_loop_observed_ = open_loop_driven_;
+    open_loop_chords_ = open_loop_driven_;
+    open_loop_partial_chord_ = 0.0;
     return;
   }
   if (!(state.t > chord_start_t_)) return;
@@ -105,11 +106,11 @@ void RobotAgent::on_open_loop_leader_state(const LeaderState& state) {
     open_loop_command_ = {length / (state.t - chord_start_t_),
                           wrap_angle(open_loop_target_heading_ - open_loop_heading_) * scenario.uwb.rate};
     open_loop_chords_ += length;
-    open_loop_observed_ = open_loop_chords_;
+    open_loop_partial_chord_ = 0.0;
     chord_start_ = desired;
     chord_start_t_ = state.t;
   } else {
-    open_loop_observed_ = open_loop_chords_ + length;
+    open_loop_partial_chord_ = length;
   }
 }
 
@@ -172,7 +173,7 @@ AgentOutput RobotAgent::step(double t) {
       if (output.command.omega * remaining <= 0.0 || std::abs(output.command.omega) * scenario.sim.dt > std::abs(remaining)) {
         output.command.omega = remaining / scenario.sim.dt;
       }
-      output.command.v = std::min(output.command.v, std::max(0.0, open_loop_observed_ - open_loop_driven_) / scenario.sim.dt);
+      output.command.v = std::min(output.command.v, std::max(0.0, open_loop_chords_ + open_loop_partial_chord_ - open_loop_driven_) / scenario.sim.dt);
     }
   } else {
     // The command acts over the coming step, so feed forward the speed the reference will have at its end.

@@ -33,7 +33,7 @@ void LeaderParams::validate(const std::string& prefix) const {
   if (path == PathKind::cubic) {
     static_cast<void>(solve_cubic_coefficients(start, goal));
   } else {
-    static_cast<void>(make_route(path, start, waypoints, goal));
+    static_cast<void>(route_poses(path, start, waypoints, goal));
   }
   require_positive(join_key(prefix, "max_speed"), max_speed);
   require_positive(join_key(prefix, "max_accel"), max_accel);

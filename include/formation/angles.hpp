@@ -13,6 +13,9 @@ namespace formation {
   return wrapped;
 }
 
+/// sin(x)/x, by its series 1 − x²/6 where |x| < 1e-4 (there the quotient loses digits).
+[[nodiscard]] inline double sinc(double x) { return std::abs(x) < 1e-4 ? 1.0 - x * x / 6.0 : std::sin(x) / x; }
+
 [[nodiscard]] constexpr double deg_to_rad(double degrees) { return degrees * std::numbers::pi / 180.0; }
 [[nodiscard]] constexpr double rad_to_deg(double radians) { return radians * 180.0 / std::numbers::pi; }
 

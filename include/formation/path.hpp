@@ -7,6 +7,7 @@
 #include <array>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace formation {
@@ -69,6 +70,9 @@ class Path {
   void set_cubic_coefficients(const std::array<double, 4>& coefficients) { cubic_coefficients_ = coefficients; }
 
  private:
+  /// The segment that holds global parameter u (clamped), and u local to it.
+  [[nodiscard]] std::pair<const PolynomialSegment*, double> locate(double u) const;
+
   PathKind kind_;
   std::vector<PolynomialSegment> segments_;
   std::optional<std::array<double, 4>> cubic_coefficients_;
@@ -139,5 +143,10 @@ struct Waypoint {
 /// curvature at the joints (quintic). Throws ParameterError for a cubic kind, coincident points, or a
 /// waypoint without a heading whose neighbours coincide.
 [[nodiscard]] Path make_route(PathKind kind, const Pose2& start, const std::vector<Waypoint>& via, const Pose2& goal);
+
+/// The poses make_route joins, with the headings it chooses for waypoints without one; throws the
+/// ParameterErrors that make_route throws, without building the legs (what validation needs).
+[[nodiscard]] std::vector<Pose2> route_poses(PathKind kind, const Pose2& start, const std::vector<Waypoint>& via,
+                                             const Pose2& goal);
 
 }  // namespace formation

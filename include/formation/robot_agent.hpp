@@ -78,7 +78,8 @@ class RobotAgent {
  private:
   [[nodiscard]] ReferenceState follower_reference_at(double t) const;
   void on_open_loop_leader_state(const LeaderState& state);
-  /// The heading and distance an open-loop follower's own command turns and drives it over one step.
+  /// Advances the heading and distance an open-loop follower's own commands have turned and driven it
+  /// by one step of `command`.
   void advance_open_loop(const VelocityCommand& command);
 
   const Plan& plan_;
@@ -93,14 +94,15 @@ class RobotAgent {
   double last_step_time_{0.0};
   std::size_t dropped_messages_{0};
   // Open-loop (paper) followers: where the next chord starts (the end of the last one) and when; the last
-  // chord's heading and the command from it; the distance the desired point has been seen to move; and
-  // the heading and distance the robot's own commands have turned and driven it.
+  // chord's heading and the command from it; the length of the chords completed and of the one under
+  // way (together, how far the desired point has been seen to move); and the heading and distance the
+  // robot's own commands have turned and driven it.
   std::optional<Eigen::Vector2d> chord_start_;
   double chord_start_t_{0.0};
   double open_loop_target_heading_{0.0};
   VelocityCommand open_loop_command_;
-  double open_loop_observed_{0.0};
   double open_loop_chords_{0.0};
+  double open_loop_partial_chord_{0.0};
   double open_loop_heading_{0.0};
   double open_loop_driven_{0.0};
 };
