@@ -30,7 +30,9 @@ constexpr int kTrialsPerQuadrantPair = 4;  // 16 quadrant pairs × 4 = 64 random
 constexpr double kPositionTolerance = 1e-9;  // m: end positions of polynomials with coefficients ≤ ~1e4
 constexpr double kHeadingTolerance = 1e-9;   // rad
 constexpr double kCurvatureTolerance = 1e-12;  // 1/m: exactly zero curvature, up to rounding
-constexpr double kStraightTolerance = 1e-12;   // relative: κ·chord and distance/chord on a straight leg
+// Relative: κ·chord and distance/chord on a straight leg. The polynomial's terms reach ~1e2 × the chord
+// and cancel to a straight line, so rounding leaves ~1e-13; 1e-9 leaves room without hiding a bend.
+constexpr double kStraightTolerance = 1e-9;
 // One-sided difference step in u and its tolerance on the heading (truncation ~h²·|p'''|/|p'|, rounding ~ε/h).
 constexpr double kDifferenceStep = 1e-5;
 constexpr double kDifferenceHeadingTolerance = 1e-6;
@@ -257,7 +259,8 @@ TEST(ParametricLeg, MakeLegMeetsPosesForAnyTangentLength) {
   // The boundary conditions hold by construction, whatever the tangent length.
   for (const auto& [kind, start, goal, lengths, leg] : random_legs(kSeed + 1, 4, kMinTangentRatio, kMaxTangentRatio)) {
     expect_meets_poses(kind, leg, start, goal, describe(kind, start, goal));
-    // The tangent's length at each end is the one asked for.
+    // The tangent's length at each end is the one asked for: at u = 0 it is the coefficient c1 itself, at
+    // u = 1 a sum of every coefficient that cancels to it, so it carries their rounding.
     EXPECT_NEAR(leg.derivative(0.0, 1).norm(), lengths.start, 1e-12 * lengths.start);
     EXPECT_NEAR(leg.derivative(1.0, 1).norm(), lengths.end, 1e-9 * lengths.end);
   }
@@ -278,13 +281,13 @@ TEST(ParametricLeg, UTurnTurnsLeftByHalfATurnWithoutALoop) {
     EXPECT_GT(min_relative_speed(leg, 20.0), 1e-3) << to_string(kind);
     // Mirror symmetry about y = 10: the path at u and at 1 − u are mirror images. The two tangent lengths
     // are searched independently and the cost is flat to rounding at its minimum, so they agree to ~1e-9
-    // relative, not exactly.
+    // relative, not exactly: ~2e-8 m on this 20 m turn.
     for (int i = 0; i <= 20; ++i) {
       const double u = i / 20.0;
       const Eigen::Vector2d p = leg.derivative(u, 0);
       const Eigen::Vector2d q = leg.derivative(1.0 - u, 0);
-      EXPECT_NEAR(p.x(), q.x(), 1e-6) << to_string(kind) << " u=" << u;
-      EXPECT_NEAR(p.y(), 20.0 - q.y(), 1e-6) << to_string(kind) << " u=" << u;
+      EXPECT_NEAR(p.x(), q.x(), 1e-7) << to_string(kind) << " u=" << u;
+      EXPECT_NEAR(p.y(), 20.0 - q.y(), 1e-7) << to_string(kind) << " u=" << u;
     }
     // The whole plan works: the leader arrives at the goal heading the other way.
     Scenario scenario;
@@ -317,10 +320,10 @@ TEST(ParametricLeg, StraightAlignedPosesGiveAStraightLine) {
       expect_meets_poses(kind, leg, start, goal, label);
       for (int i = 0; i <= 100; ++i) {
         const PathPoint point = point_of(leg, i / 100.0);
-        EXPECT_LT(std::abs(point.curvature()) * chord, kStraightTolerance * 1e3) << label;
+        EXPECT_LT(std::abs(point.curvature()) * chord, kStraightTolerance) << label;
         const Eigen::Vector2d from_start = point.position - position_of(start);
         const double off_line = std::abs(direction.x() * from_start.y() - direction.y() * from_start.x());
-        EXPECT_LT(off_line / chord, kStraightTolerance * 1e3) << label;
+        EXPECT_LT(off_line / chord, kStraightTolerance) << label;
         // Monotone along the line: the path never doubles back.
         EXPECT_GT(point.d1.dot(direction), 0.0) << label;
       }

@@ -329,7 +329,7 @@ TEST_P(Direction, PaperVelocitiesConvergeToTheExactOnes) {
   std::mt19937_64 rng(kSeed + 4);
   constexpr double kCoarseDt = 0.1;
   constexpr int kRefinement = 4;
-  for (int trial = 0; trial < 1; ++trial) {
+  {
     const Plan coarse = random_forward_plan(rng, GetParam());
     ASSERT_EQ(coarse.scenario.sim.dt, kCoarseDt);
     Scenario scenario = coarse.scenario;
@@ -859,9 +859,7 @@ TEST(FollowerTree, RefusesCyclesUnknownLeadersAndDuplicates) {
   params.shape = FormationShape::custom;
   params.followers = {{"a", {-2.0, 0.0}, "leader"}, {"b", {-2.0, 0.0}, "c"}, {"c", {-2.0, 0.0}, "b"}};
   std::string message = refusal(params);
-  EXPECT_NE(message.find("cycle"), std::string::npos) << message;
-  EXPECT_NE(message.find("b"), std::string::npos) << message;
-  EXPECT_NE(message.find("c"), std::string::npos) << message;
+  EXPECT_NE(message.find("the leaders of b, c form a cycle"), std::string::npos) << message;
   EXPECT_NE(message.find("formation.followers"), std::string::npos) << message;
 
   params.followers = {{"a", {-2.0, 0.0}, "leader"}, {"b", {-2.0, 0.0}, "ghost"}};

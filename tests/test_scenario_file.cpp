@@ -4,12 +4,13 @@
 #include "formation/io/scenario_file.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
+#include <yaml-cpp/yaml.h>
 
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -105,10 +106,18 @@ TEST(ScenarioFile, EmptyFileIsTheDefaultScenario) {
 TEST(ScenarioFile, DefaultFileParsesBackToExactlyTheDefaults) {
   const std::string text = default_scenario_yaml();
   expect_same_scenario(parse_scenario(text, "default.yaml"), Scenario{});
-  // Every documented key is in the default file.
+  // Every documented key is in the default file, at its place in the tree.
+  const YAML::Node root = YAML::Load(text);
   for (const KeyDoc& doc : scenario_keys()) {
-    const std::string leaf = doc.key.substr(doc.key.rfind('.') + 1);
-    EXPECT_NE(text.find(leaf + ": "), std::string::npos) << doc.key;
+    std::vector<YAML::Node> chain{root};
+    std::size_t begin = 0;
+    for (std::size_t dot = doc.key.find('.'); begin != std::string::npos; dot = doc.key.find('.', begin)) {
+      const std::string part = doc.key.substr(begin, dot == std::string::npos ? std::string::npos : dot - begin);
+      const YAML::Node& parent = chain.back();
+      chain.push_back(parent.IsMap() ? parent[part] : YAML::Node(YAML::NodeType::Undefined));
+      begin = dot == std::string::npos ? std::string::npos : dot + 1;
+    }
+    EXPECT_TRUE(chain.back().IsDefined()) << doc.key;
   }
 }
 
@@ -315,8 +324,8 @@ TEST(ScenarioFile, FollowerTreeErrorsNameTheFollower) {
 }
 
 TEST(ScenarioFile, LoadScenarioNamesThePath) {
-  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
-                                    ("formation_test_scenario_" + std::to_string(std::random_device{}()));
+  const std::filesystem::path dir = std::filesystem::path(::testing::TempDir()) /
+                                    ("formation_test_scenario_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const std::filesystem::path good = dir / "good.yaml";
   const std::filesystem::path bad = dir / "bad.yaml";

@@ -248,8 +248,8 @@ TEST(Faults, PushedFollowerNeverReturnsInOpenLoop) {
   }
 }
 
-// The wording: "in open-loop mode ... the error at the end is still ~1 m", i.e. the push
-// dominates what is left at the end of the noiseless run.
+// The leader's broadcast is its estimate, sent at the UWB rate: push the LEADER and compare with the
+// same run unpushed (same seed, so every other random draw is the same).
 TEST(Broadcast, FollowersSeeTheLeaderOnlyThroughItsEstimateAtTheUwbRate) {
   Scenario base = short_scenario();
   base.sim.duration = 30.0;

@@ -173,7 +173,9 @@ TEST(FindViolations, ReportsFirstAndWorstOfEachKind) {
   RobotParams exact = robot;
   exact.max_wheel_speed = 2.0;
   exact.max_wheel_accel = 4.0;
-  for (const Violation& v : find_violations(states, exact)) EXPECT_EQ(v.kind, ViolationKind::reverse);
+  const std::vector<Violation> at_limit = find_violations(states, exact);
+  ASSERT_EQ(at_limit.size(), 1U);
+  EXPECT_EQ(at_limit[0].kind, ViolationKind::reverse);
 }
 
 TEST(WheelAccelerations, AreTheDifferencesOfSuccessiveWheelSpeeds) {
@@ -425,6 +427,7 @@ TEST(TimeScaling, BreachFromTheLeadersOwnAccelerationIsFixedByLoweringIt) {
 TEST(TimeScaling, ReversingFollowerCannotBeFixedAndStaysARefusal) {
   // A follower beside the leader, farther out than the tightest turning radius on the inside of the
   // turn: its speed v_L·(1 − κ·y) is negative wherever κ·y > 1, at any leader speed.
+  int reversing = 0;
   for (const double lateral : {-8.0, 8.0}) {
     Scenario scenario = fig6_scenario(TimeScaling::none);
     scenario.formation.shape = FormationShape::custom;
@@ -445,6 +448,7 @@ TEST(TimeScaling, ReversingFollowerCannotBeFixedAndStaysARefusal) {
       continue;
     }
     ASSERT_NE(reverse, nullptr) << "lateral " << lateral;
+    ++reversing;
     EXPECT_NEAR(reverse->first_time_s, first, 1e-12) << "lateral " << lateral;
     scenario.leader.time_scaling = TimeScaling::automatic;
     const Plan scaled = make_plan(scenario);
@@ -454,6 +458,7 @@ TEST(TimeScaling, ReversingFollowerCannotBeFixedAndStaysARefusal) {
     EXPECT_TRUE(contains(reasons, "t = ")) << reasons;
     std::cout << "reverse (lateral " << lateral << " m) after scaling: " << reasons;
   }
+  EXPECT_GT(reversing, 0) << "neither side reverses: the case tests nothing";
 }
 
 // ---------------------------------------------------------------------------------------------------

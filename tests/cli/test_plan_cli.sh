@@ -22,8 +22,10 @@ sim:
 EOF
 
 # --- formation plan: the files, the JSON keys, the CSV columns --------------------------------------
-if ! "$formation" plan "$work/coarse.yaml" --out "$work/out" --no-report >"$work/plan.log" 2>&1; then
-  fail "formation plan on a valid scenario exited with $?"
+rc=0
+"$formation" plan "$work/coarse.yaml" --out "$work/out" --no-report >"$work/plan.log" 2>&1 || rc=$?
+if (( rc != 0 )); then
+  fail "formation plan on a valid scenario exited with $rc"
   cat "$work/plan.log"
 fi
 for file in plan.json plan.csv; do
