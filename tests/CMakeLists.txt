@@ -38,3 +38,14 @@ if(TARGET formation_cli AND FORMATION_NODE_EXECUTABLE)
   set_tests_properties(report_browser_real_run PROPERTIES TIMEOUT 600)
 endif()
 formation_add_test(test_plan)
+
+# The installed package: a separate CMake project (examples/consumer) finds it and plans with it, built
+# with the sanitizers when the library is.
+set(FORMATION_CONSUMER_FLAGS "")
+if(FORMATION_SANITIZE)
+  set(FORMATION_CONSUMER_FLAGS "-fsanitize=address,undefined")
+endif()
+add_test(NAME install_consumer
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_install_consumer.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/consumer)
+set_tests_properties(install_consumer PROPERTIES ENVIRONMENT "CONSUMER_CXX_FLAGS=${FORMATION_CONSUMER_FLAGS}")
