@@ -81,13 +81,7 @@ OutputFiles plan_files(const Plan& plan) {
 Plan checked_plan(const std::string& scenario_file, bool allow_infeasible) {
   Plan plan = formation::make_plan(load_or_default(scenario_file));
   print_plan_summary(plan, std::cout);
-  const std::vector<std::string> reasons = plan.refusals();
-  if (!reasons.empty() && !allow_infeasible) {
-    std::string message = "the plan is refused:";
-    for (const std::string& reason : reasons) message += "\n  " + reason;
-    message += "\n(set leader.time_scaling: auto to slow the leader where needed, or pass --allow-infeasible)";
-    throw std::runtime_error(message);
-  }
+  require_drivable(plan, allow_infeasible);
   return plan;
 }
 
@@ -104,7 +98,7 @@ struct Options {
 };
 
 // The options `plan` and `run` share, bound to one Options value.
-void add_run_options(CLI::App& command, Options& options, const std::string& allow_infeasible_help) {
+void add_plan_and_run_options(CLI::App& command, Options& options, const std::string& allow_infeasible_help) {
   command.add_option("scenario", options.scenario_file, "Scenario YAML file (default: the built-in default scenario)")
       ->check(CLI::ExistingFile);
   command.add_option("-o,--out", options.out_dir, "Output directory")->capture_default_str();
@@ -186,12 +180,12 @@ int main(int argc, char** argv) {
   Options options;
   auto* plan = app.add_subcommand("plan", "Plan the leader's path and profile and every robot's reference.\n"
                                           "Writes DIR/plan.json, DIR/plan.csv and DIR/report.html and prints a summary.");
-  add_run_options(*plan, options, "Write the files of a plan that breaks a wheel limit or the minimum separation");
+  add_plan_and_run_options(*plan, options, "Write the files of a plan that breaks a wheel limit or the minimum separation");
 
   auto* run = app.add_subcommand("run", "Plan, then simulate the robots in closed loop: wheel motors under PID,\n"
                                         "UWB localization fused with odometry, tracking, faults. Writes the plan's\n"
                                         "files, DIR/robots.csv, DIR/summary.json and DIR/report.html, and prints the metrics.");
-  add_run_options(*run, options, "Simulate a plan that breaks a wheel limit or the minimum separation");
+  add_plan_and_run_options(*run, options, "Simulate a plan that breaks a wheel limit or the minimum separation");
 
   auto* scenario = app.add_subcommand("scenario", "Print the default scenario as a commented YAML file to copy and edit.");
   bool markdown = false;

@@ -5,6 +5,7 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <stdexcept>
 #include <utility>
 
 #include "formation/validation.hpp"
@@ -364,6 +365,15 @@ Plan make_plan(const Scenario& scenario) {
   if (scenario.leader.time_scaling == TimeScaling::automatic && !plan.feasible()) scale_time(plan);
   plan.closest = closest_approach(plan.robots);
   return plan;
+}
+
+void require_drivable(const Plan& plan, bool allow_infeasible) {
+  const std::vector<std::string> reasons = plan.refusals();
+  if (reasons.empty() || allow_infeasible) return;
+  std::string message = "the plan is refused:";
+  for (const std::string& reason : reasons) message += "\n  " + reason;
+  message += "\n(set leader.time_scaling: auto to slow the leader where needed, or pass --allow-infeasible)";
+  throw std::runtime_error(message);
 }
 
 }  // namespace formation

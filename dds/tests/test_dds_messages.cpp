@@ -225,10 +225,21 @@ TEST(DdsTopics, RosNamesUnderTheRobotsNamespace) {
   EXPECT_EQ(topic_name("leader", RobotTopic::leader_state), "rt/leader/leader_state");
   EXPECT_EQ(topic_name("f_12", RobotTopic::status), "rt/f_12/status");
   EXPECT_EQ(kClockTopic, "rt/clock");
-  EXPECT_NO_THROW(require_ros_name("f_12"));
-  EXPECT_THROW(require_ros_name("12f"), ParameterError);
-  EXPECT_THROW(require_ros_name("left-1"), ParameterError);
-  EXPECT_THROW(require_ros_name(""), ParameterError);
+  EXPECT_NO_THROW(require_ros_name("f_12", "--robot"));
+  EXPECT_THROW(require_ros_name("12f", "--robot"), ParameterError);
+  EXPECT_THROW(require_ros_name("left-1", "--robot"), ParameterError);
+  EXPECT_THROW(require_ros_name("", "--robot"), ParameterError);
+  // A custom follower's bad name is reported at its scenario key.
+  Scenario scenario;
+  scenario.formation.shape = FormationShape::custom;
+  scenario.formation.followers = {{"ok", {-3.0, 0.0}, "leader"}, {"f-2", {-6.0, 0.0}, "ok"}};
+  try {
+    require_ros_names(make_plan(scenario));
+    ADD_FAILURE() << "f-2 was accepted as a ROS 2 name";
+  } catch (const ParameterError& error) {
+    EXPECT_EQ(error.field(), "formation.followers[1].name");
+    EXPECT_NE(std::string(error.what()).find("\"f-2\" cannot be a ROS 2 namespace"), std::string::npos) << error.what();
+  }
 }
 
 TEST(DdsTime, RosTimeRoundTripsToTheNanosecond) {

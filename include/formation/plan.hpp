@@ -81,6 +81,10 @@ struct Plan {
 /// Plans the scenario. Throws ParameterError for an invalid scenario or a path outside its domain.
 [[nodiscard]] Plan make_plan(const Scenario& scenario);
 
+/// The boundary check of every command that drives a plan: throws std::runtime_error listing
+/// plan.refusals() (and how to get past them) unless there are none or `allow_infeasible` is set.
+void require_drivable(const Plan& plan, bool allow_infeasible);
+
 /// The exact reference of robots[robot] at any time; after the plan's end, its final pose at rest.
 [[nodiscard]] ReferenceState reference_at(const Plan& plan, std::size_t robot, double t);
 

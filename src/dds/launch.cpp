@@ -68,14 +68,8 @@ int launch(const LaunchOptions& options, std::ostream& out) {
   const Scenario scenario =
       options.scenario_file.empty() ? Scenario{} : io::load_scenario(options.scenario_file);
   const Plan plan = make_plan(scenario);
-  for (const RobotPlan& robot : plan.robots) require_ros_name(robot.name);
-  const std::vector<std::string> reasons = plan.refusals();
-  if (!reasons.empty() && !options.allow_infeasible) {
-    std::string message = "the plan is refused:";
-    for (const std::string& reason : reasons) message += "\n  " + reason;
-    message += "\n(set leader.time_scaling: auto to slow the leader where needed, or pass --allow-infeasible)";
-    throw std::runtime_error(message);
-  }
+  require_ros_names(plan);
+  require_drivable(plan, options.allow_infeasible);
   const std::uint32_t domain = options.domain.value_or(default_domain());
   const std::string executable = options.executable.empty() ? current_executable() : options.executable;
 

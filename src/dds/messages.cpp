@@ -46,13 +46,22 @@ std::string topic_name(const std::string& robot, RobotTopic topic) {
   return "rt/" + robot + "/" + suffix;
 }
 
-void require_ros_name(const std::string& robot) {
+void require_ros_name(const std::string& robot, const std::string& field) {
   const auto word = [](char c) { return std::isalnum(static_cast<unsigned char>(c)) != 0 || c == '_'; };
   const bool valid = !robot.empty() && std::isdigit(static_cast<unsigned char>(robot.front())) == 0 &&
                      std::all_of(robot.begin(), robot.end(), word);
   if (!valid) {
-    throw ParameterError("robot", "\"" + robot + "\" cannot be a ROS 2 namespace: use letters, digits and '_', "
-                                  "not starting with a digit");
+    throw ParameterError(field, "\"" + robot + "\" cannot be a ROS 2 namespace: use letters, digits and '_', "
+                                "not starting with a digit");
+  }
+}
+
+void require_ros_names(const Plan& plan) {
+  const std::vector<FollowerSpec>& listed = plan.scenario.formation.followers;
+  for (const RobotPlan& robot : plan.robots) {
+    const auto entry = std::find_if(listed.begin(), listed.end(), [&](const FollowerSpec& f) { return f.name == robot.name; });
+    require_ros_name(robot.name, entry == listed.end() ? "robot"
+                                                       : "formation.followers[" + std::to_string(entry - listed.begin()) + "].name");
   }
 }
 
@@ -249,6 +258,20 @@ Checked<LeaderState> check_leader_state(const LeaderStateMsg& msg) noexcept {
   return {state, DropReason::none};
 }
 
+namespace {
+// A row-major 6 × 6 covariance over (x, y, z, roll, pitch, yaw) from the planar one over (x, y, yaw); what a
+// planar robot does not estimate gets kUnestimatedVariance.
+void set_planar_covariance(double (&covariance)[36], const Eigen::Matrix3d& planar) {
+  constexpr std::array<std::size_t, 3> kPlanar{0, 1, 5};
+  for (const std::size_t i : {2U, 3U, 4U}) covariance[i * 7] = kUnestimatedVariance;
+  for (std::size_t r = 0; r < 3; ++r) {
+    for (std::size_t c = 0; c < 3; ++c) {
+      covariance[kPlanar[r] * 6 + kPlanar[c]] = planar(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c));
+    }
+  }
+}
+}  // namespace
+
 OdometryMsg make_odometry(double t, const std::string& robot, const Pose2& estimate,
                           const Eigen::Matrix3d& pose_covariance, const Eigen::Vector2d& body_velocity,
                           const Eigen::Vector2d& twist_variance, OdometryBuffer& buffer) noexcept {
@@ -260,21 +283,10 @@ OdometryMsg make_odometry(double t, const std::string& robot, const Pose2& estim
   msg.pose.pose.orientation = yaw_to_quaternion(estimate.heading);
   msg.twist.twist.linear.x = body_velocity.x();
   msg.twist.twist.angular.z = body_velocity.y();
-  // Row-major 6 × 6 over (x, y, z, roll, pitch, yaw); the planar state is (x, y, yaw).
-  constexpr std::array<std::size_t, 3> kPlanar{0, 1, 5};
-  for (std::size_t i : {2U, 3U, 4U}) {
-    msg.pose.covariance[i * 7] = kUnestimatedVariance;
-    msg.twist.covariance[i * 7] = kUnestimatedVariance;
-  }
-  for (std::size_t r = 0; r < 3; ++r) {
-    for (std::size_t c = 0; c < 3; ++c) {
-      msg.pose.covariance[kPlanar[r] * 6 + kPlanar[c]] =
-          pose_covariance(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c));
-    }
-  }
-  msg.twist.covariance[0] = twist_variance.x();
-  msg.twist.covariance[1 * 7] = kUnestimatedVariance;  // lateral speed: not measured
-  msg.twist.covariance[5 * 7] = twist_variance.y();
+  set_planar_covariance(msg.pose.covariance, pose_covariance);
+  // The lateral speed is not measured.
+  set_planar_covariance(msg.twist.covariance,
+                        Eigen::Vector3d(twist_variance.x(), kUnestimatedVariance, twist_variance.y()).asDiagonal());
   return msg;
 }
 

@@ -62,7 +62,8 @@ class RobotNode {
         odom_(participant_, topic_name(name_, RobotTopic::odom), QosProfile::ros_default),
         status_(participant_, topic_name(name_, RobotTopic::status), QosProfile::ros_default),
         state_out_(participant_, topic_name(name_, RobotTopic::leader_state), QosProfile::ros_default),
-        waitset_(participant_) {
+        waitset_(participant_),
+        twist_variance_(body_velocity_variance(plan.scenario.control.odometry_noise, plan.scenario.robot.wheel_base)) {
     waitset_.attach(joints_.condition());
     waitset_.attach(uwb_.condition());
     if (!leader_.empty()) {
@@ -268,8 +269,7 @@ class RobotNode {
     static_cast<void>(cmd_.write(make_twist(output.command)));
     const Eigen::Vector2d body = body_velocity(wheels, plan_.scenario.robot.wheel_base);
     static_cast<void>(odom_.write(make_odometry(t, name_, agent_->estimate(), agent_->estimate_covariance(), body,
-                                                body_velocity_variance(plan_.scenario.control.odometry_noise, plan_.scenario.robot.wheel_base),
-                                                odom_buffer_)));
+                                                twist_variance_, odom_buffer_)));
     NodeStatus status;
     status.code = to_status_code(output.status);
     status.status = output.status;
@@ -355,6 +355,7 @@ class RobotNode {
   Writer<LeaderStateMsg> state_out_;
   WaitSet waitset_;
   OdometryBuffer odom_buffer_;
+  Eigen::Vector2d twist_variance_;  // what the encoders' noise makes of (v, ω): the same every step
 
   std::optional<RobotAgent> agent_;
   std::map<std::size_t, WheelSpeeds> joint_buffer_;
@@ -380,21 +381,21 @@ class RobotNode {
 }  // namespace
 
 int run_robot(const Plan& plan, const std::string& robot, Role role, const NodeOptions& options, std::ostream& log) {
-  require_ros_name(robot);
+  if (role == Role::world) throw ParameterError("role", "the world is not a robot");
   const std::size_t index = plan.index_of(robot);
   if (index >= plan.robots.size()) {
     std::string names;
     for (const RobotPlan& r : plan.robots) names += (names.empty() ? "" : ", ") + r.name;
-    throw ParameterError("robot", "\"" + robot + "\" is not a robot of this scenario (robots: " + names + ")");
+    throw ParameterError("--robot", "\"" + robot + "\" is not a robot of this scenario (robots: " + names + ")");
   }
+  require_ros_name(robot, "--robot");
   if (role == Role::leader && index != 0) {
-    throw ParameterError("robot", "\"" + robot + "\" is a follower; the formation's leader is \"" +
+    throw ParameterError("--robot", "\"" + robot + "\" is a follower; the formation's leader is \"" +
                                       plan.robots.front().name + "\"");
   }
   if (role == Role::follower && index == 0) {
-    throw ParameterError("robot", "\"" + robot + "\" is the formation's leader: run it as `node leader`");
+    throw ParameterError("--robot", "\"" + robot + "\" is the formation's leader: run it as `node leader`");
   }
-  if (role == Role::world) throw ParameterError("role", "the world is not a robot");
   RobotNode node(plan, index, options, log);
   return node.run();
 }

@@ -144,11 +144,9 @@ class WorldNode {
 
  private:
   static std::vector<std::string> robot_names(const Plan& plan) {
+    require_ros_names(plan);
     std::vector<std::string> names;
-    for (const RobotPlan& robot : plan.robots) {
-      require_ros_name(robot.name);
-      names.push_back(robot.name);
-    }
+    for (const RobotPlan& robot : plan.robots) names.push_back(robot.name);
     return names;
   }
 
@@ -456,13 +454,7 @@ class WorldNode {
 
 int run_world(const Plan& plan, const NodeOptions& options, std::ostream& log) {
   // The same refusal as `formation run`: a plan that breaks a limit is not run unless asked for.
-  const std::vector<std::string> reasons = plan.refusals();
-  if (!reasons.empty() && !options.allow_infeasible) {
-    std::string message = "the plan is refused:";
-    for (const std::string& reason : reasons) message += "\n  " + reason;
-    message += "\n(set leader.time_scaling: auto to slow the leader where needed, or pass --allow-infeasible)";
-    throw std::runtime_error(message);
-  }
+  require_drivable(plan, options.allow_infeasible);
   WorldNode node(plan, options, log);
   return node.run();
 }

@@ -16,6 +16,7 @@
 
 #include "formation/dds/entities.hpp"
 #include "formation/kinematics.hpp"
+#include "formation/plan.hpp"
 #include "formation/robot_agent.hpp"
 #include "formation/scenario.hpp"
 #include "formation/tracking.hpp"
@@ -47,8 +48,12 @@ enum class RobotTopic { cmd_vel, odom, joint_states, uwb_ranges, leader_state, s
 
 [[nodiscard]] std::string topic_name(const std::string& robot, RobotTopic topic);
 
-/// A robot name is used as a ROS 2 namespace: [A-Za-z_][A-Za-z0-9_]*. Throws ParameterError otherwise.
-void require_ros_name(const std::string& robot);
+/// A robot name is used as a ROS 2 namespace: [A-Za-z_][A-Za-z0-9_]*. Throws ParameterError on `field`
+/// (where the name was given) otherwise.
+void require_ros_name(const std::string& robot, const std::string& field);
+/// Every robot of the plan has a ROS 2 name; an offending follower is named by its scenario key
+/// (formation.followers[i].name).
+void require_ros_names(const Plan& plan);
 
 /// The wheel joints of JointState, in this order.
 inline constexpr std::array<std::string_view, 2> kWheelJoints{"left_wheel_joint", "right_wheel_joint"};
