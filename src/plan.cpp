@@ -137,13 +137,35 @@ class FrameEvaluator {
  public:
   FrameEvaluator(const LeaderTrajectory& leader, const std::vector<FollowerSpec>& followers, double wheel_base)
       : leader_(leader), followers_(followers), wheel_base_(wheel_base) {
-    for (std::size_t i = 0; i < followers.size(); ++i) index_[followers[i].name] = i;
+    std::map<std::string, std::size_t> robot_of{{"leader", 0}};
+    for (std::size_t i = 0; i < followers.size(); ++i) robot_of[followers[i].name] = i + 1;
+    for (const FollowerSpec& follower : followers) parent_.push_back(robot_of.at(follower.leader));
   }
 
-  // Every follower of a robot asks for its frame at the same times, and a tree's numerical α asks again
-  // at t ± h: each frame is computed once per time.
-  [[nodiscard]] FrameMotion frame(const std::string& name, double t) const {
-    const std::size_t robot = name == "leader" ? 0 : index_.at(name) + 1;
+  [[nodiscard]] ReferenceState reference(std::size_t i, double t) const {
+    const FrameMotion parent = frame(parent_[i], t);
+    ReferenceState state = follower_reference(t, parent, followers_[i].offset, wheel_base_);
+    if (state.v == 0.0 && parent_[i] == 0 && leader_.duration() > 0.0) {
+      // At a standstill (the plan's start and end) the turn rate is its limit from the moving side, not
+      // the parent's: a follower arrives still turning, and a jump in ω would be a spurious wheel kick.
+      // Only for followers of the leader, whose ω is exact; deeper in a tree it rests on a numerical α.
+      const double nudge = 1e-7 * leader_.duration();
+      const double moving = t < 0.5 * leader_.duration() ? t + nudge : t - nudge;
+      state.omega = follower_reference(moving, frame(0, moving), followers_[i].offset, wheel_base_).omega;
+      const WheelSpeeds wheels = wheel_speeds(state.v, state.omega, wheel_base_);
+      state.v_left = wheels.left;
+      state.v_right = wheels.right;
+    }
+    return state;
+  }
+
+  /// Drops the frames computed so far.
+  void forget() { frames_.clear(); }
+
+ private:
+  // Robot 0 is the leader, robot i + 1 follower i. Every follower of a robot asks for its frame at the
+  // same times, and a tree's numerical α asks again at t ± h: each frame is computed once per time.
+  [[nodiscard]] FrameMotion frame(std::size_t robot, double t) const {
     const auto key = std::pair{robot, t};
     if (const auto found = frames_.find(key); found != frames_.end()) return found->second;
     const FrameMotion motion = robot == 0 ? leader_.motion_at(t) : follower_frame(robot - 1, t);
@@ -151,11 +173,8 @@ class FrameEvaluator {
     return motion;
   }
 
-  /// Drops the frames computed so far.
-  void forget() { frames_.clear(); }
-
   [[nodiscard]] FrameMotion follower_frame(std::size_t i, double t) const {
-    const FrameMotion parent = frame(followers_[i].leader, t);
+    const FrameMotion parent = frame(parent_[i], t);
     FrameMotion motion = attached_point_motion(parent, followers_[i].offset);
     const ReferenceState state = reference_from_motion(t, motion, parent.heading, parent.omega, wheel_base_);
     motion.heading = state.heading;
@@ -167,30 +186,12 @@ class FrameEvaluator {
     return motion;
   }
 
-  [[nodiscard]] ReferenceState reference(std::size_t i, double t) const {
-    const FrameMotion parent = frame(followers_[i].leader, t);
-    ReferenceState state = follower_reference(t, parent, followers_[i].offset, wheel_base_);
-    if (state.v == 0.0 && followers_[i].leader == "leader" && leader_.duration() > 0.0) {
-      // At a standstill (the plan's start and end) the turn rate is its limit from the moving side, not
-      // the parent's: a follower arrives still turning, and a jump in ω would be a spurious wheel kick.
-      // Only for followers of the leader, whose ω is exact; deeper in a tree it rests on a numerical α.
-      const double nudge = 1e-7 * leader_.duration();
-      const double moving = t < 0.5 * leader_.duration() ? t + nudge : t - nudge;
-      state.omega = follower_reference(moving, frame(followers_[i].leader, moving), followers_[i].offset, wheel_base_).omega;
-      const WheelSpeeds wheels = wheel_speeds(state.v, state.omega, wheel_base_);
-      state.v_left = wheels.left;
-      state.v_right = wheels.right;
-    }
-    return state;
-  }
-
- private:
   [[nodiscard]] double omega(std::size_t i, double t) const { return reference(i, t).omega; }
 
   const LeaderTrajectory& leader_;
   const std::vector<FollowerSpec>& followers_;
   double wheel_base_;
-  std::map<std::string, std::size_t> index_;
+  std::vector<std::size_t> parent_;  // the robot each follower follows
   mutable std::map<std::pair<std::size_t, double>, FrameMotion> frames_;
 };
 
@@ -297,6 +298,8 @@ void scale_time(Plan& plan) {
   for (std::size_t j = 0; j < knots; ++j) grid[j] = length * static_cast<double>(j) / static_cast<double>(knots - 1);
   std::vector<double> limit(knots, scenario.leader.max_speed);
   std::vector<double> accel_limit(knots - 1, scenario.leader.max_accel);
+  // Where distance s falls on the knots, as a fractional index.
+  const auto knot_at = [&](double s) { return s / length * static_cast<double>(knots - 1); };
   const double budget = kMargin * limits.max_wheel_accel;
   plan.time_scaling.original_duration_s = plan.leader.duration();
   for (int iteration = 1; iteration <= kMaxIterations; ++iteration) {
@@ -317,8 +320,8 @@ void scale_time(Plan& plan) {
       const bool over = load.speed_ratio > 1.0 || load.accel_ratio > 1.0;
       // The knots from the previous sample's distance to this one's (the finite difference spans them),
       // widened by one on each side.
-      const auto first = static_cast<std::size_t>(std::max(0.0, std::floor(cell_start / length * static_cast<double>(knots - 1)) - 1.0));
-      const auto last = std::min(knots - 1, static_cast<std::size_t>(std::ceil(sample.s / length * static_cast<double>(knots - 1)) + 1.0));
+      const auto first = static_cast<std::size_t>(std::max(0.0, std::floor(knot_at(cell_start)) - 1.0));
+      const auto last = std::min(knots - 1, static_cast<std::size_t>(std::ceil(knot_at(sample.s)) + 1.0));
       double speed = leader_v;
       if (load.speed_ratio > 1.0) speed = std::min(speed, kMargin * leader_v / load.speed_ratio);
       if (over && speed * speed * load.curve > 0.5 * budget) speed = std::min(speed, std::sqrt(0.5 * budget / load.curve));

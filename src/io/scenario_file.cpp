@@ -99,14 +99,15 @@ struct Reader {
     if (!node.IsMap()) fail(node, prefix, "expected a mapping with keys " + join(known));
     for (const auto& entry : node) {
       const std::string name = entry.first.Scalar();
-      // yaml-cpp keeps the last of two equal keys without a word; a value set twice is a mistake.
-      if (const auto seen = lines.find(join_key(prefix, name)); seen != lines.end()) {
-        fail(entry.first, join_key(prefix, name), "set twice (first on line " + std::to_string(seen->second) + ")");
+      const std::string key = join_key(prefix, name);
+      // yaml-cpp accepts a repeated key without a word (a lookup finds the first, iteration sees both);
+      // a value set twice is a mistake.
+      if (const auto [seen, added] = lines.try_emplace(key, line_of(entry.first)); !added) {
+        fail(entry.first, key, "set twice (first on line " + std::to_string(seen->second) + ")");
       }
-      lines[join_key(prefix, name)] = line_of(entry.first);
       if (std::find(known.begin(), known.end(), name) == known.end()) {
         const std::string suggestion = nearest_key(name, known);
-        fail(entry.first, join_key(prefix, name),
+        fail(entry.first, key,
              "unknown key" + (suggestion.empty() ? "; known keys: " + join(known)
                                                  : "; did you mean \"" + join_key(prefix, suggestion) + "\"?"));
       }
