@@ -21,6 +21,8 @@
 #include <thread>
 #include <vector>
 
+#include <CLI/CLI.hpp>
+
 #include "formation/dds/entities.hpp"
 #include "formation/dds/launch.hpp"
 #include "formation/dds/messages.hpp"
@@ -156,8 +158,12 @@ bool measure(int count, double rate, double seconds, const std::string& executab
   const std::size_t warmup = static_cast<std::size_t>(rate);  // the first second
   const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / rate));
   const auto settle = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(0.25 / rate));
+  // Allocated before the timed loop, so that no reallocation lands between a state and its answers.
   std::vector<double> each;
   std::vector<double> last;
+  each.reserve(steps * links.size());
+  last.reserve(steps);
+  std::vector<bool> answered(links.size());
   std::size_t missing = 0;
   const Clock::time_point begin = Clock::now();
   for (std::size_t k = 0; k < steps; ++k) {
@@ -183,7 +189,7 @@ bool measure(int count, double rate, double seconds, const std::string& executab
     std::this_thread::sleep_until(begin + k * period + settle);
     const Clock::time_point sent = Clock::now();
     static_cast<void>(state_out.write(state));
-    std::vector<bool> answered(links.size(), false);
+    std::fill(answered.begin(), answered.end(), false);
     std::size_t answers = 0;
     double slowest = 0.0;
     const Clock::time_point deadline = begin + (k + 1) * period - settle / 4;
@@ -239,32 +245,30 @@ int main(int argc, char** argv) {
   double rate = 50.0;
   double seconds = 20.0;
   std::string executable = FORMATION_EXECUTABLE;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string key = argv[i];
-    const std::string value = argv[i + 1];
-    if (key == "--followers") {
-      counts.clear();
-      std::stringstream list(value);
-      for (std::string item; std::getline(list, item, ',');) counts.push_back(std::stoi(item));
-    } else if (key == "--rate") {
-      rate = std::stod(value);
-    } else if (key == "--seconds") {
-      seconds = std::stod(value);
-    } else if (key == "--formation") {
-      executable = value;
-    } else {
-      std::cerr << "usage: bench_dds_latency [--followers 2,20] [--rate 50] [--seconds 20] [--formation PATH]\n";
-      return 2;
-    }
-  }
+  CLI::App app{"Latency from a leader's state to its followers' commands over Cyclone DDS (a benchmark, not a test)"};
+  app.add_option("--followers", counts, "Follower counts to measure, comma separated")
+      ->delimiter(',')
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
+  app.add_option("--rate", rate, "Leader state rate, Hz")->check(CLI::Range(1.0, 1000.0))->capture_default_str();
+  app.add_option("--seconds", seconds, "Wall seconds per count; the first is warm-up")
+      ->check(CLI::Range(2.0, 3600.0))
+      ->capture_default_str();
+  app.add_option("--formation", executable, "The formation executable")->check(CLI::ExistingFile)->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
   if (std::getenv("CYCLONEDDS_URI") == nullptr) {
     setenv("CYCLONEDDS_URI", ("file://" + shipped_dds_config().string()).c_str(), 1);
   }
   const auto domain = static_cast<std::uint32_t>(100 + getpid() % 100);
   std::printf("bench_dds_latency: %s, Cyclone DDS on loopback, domain %u, %u cores\n", executable.c_str(), domain,
               std::thread::hardware_concurrency());
-  for (const int count : counts) {
-    if (!measure(count, rate, seconds, executable, domain)) return 1;
+  try {
+    for (const int count : counts) {
+      if (!measure(count, rate, seconds, executable, domain)) return 1;
+    }
+  } catch (const std::exception& error) {
+    std::cerr << "bench_dds_latency: " << error.what() << "\n";
+    return 1;
   }
   return 0;
 }
