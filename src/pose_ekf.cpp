@@ -3,6 +3,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
+#include <algorithm>
 #include <cmath>
 
 #include "formation/angles.hpp"
@@ -85,6 +86,13 @@ EkfPredictStatus PoseEkf::predict(double v, double omega, double dt) {
   pose_ = step.pose;
   covariance_ = 0.5 * (propagated + propagated.transpose());
   return EkfPredictStatus::ok;
+}
+
+void PoseEkf::reanchor(const Eigen::Vector2d& z, const Eigen::Matrix2d& R) {
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  covariance.topLeftCorner<2, 2>() = R;
+  covariance(2, 2) = std::max(covariance_(2, 2), initial_covariance(params_)(2, 2));
+  initialize({z.x(), z.y(), pose_.z()}, covariance);
 }
 
 EkfUpdateStatus PoseEkf::update_position(const Eigen::Vector2d& z, const Eigen::Matrix2d& R) {

@@ -69,11 +69,7 @@ UwbStatus RobotAgent::on_ranges(std::span<const RangeMeasurement> ranges) {
   if (last_fix_.status != UwbStatus::ok) return last_fix_.status;
   if (ekf_.update_position(last_fix_.position, last_fix_.covariance) == EkfUpdateStatus::rejected_by_gate &&
       ekf_.consecutive_rejections() >= kRejectionsBeforeReset) {
-    // The estimate has lost the robot: keep the heading, take the position from UWB.
-    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
-    covariance.topLeftCorner<2, 2>() = last_fix_.covariance;
-    covariance(2, 2) = ekf_.covariance()(2, 2);
-    ekf_.initialize({last_fix_.position.x(), last_fix_.position.y(), ekf_.pose().z()}, covariance);
+    ekf_.reanchor(last_fix_.position, last_fix_.covariance);
   }
   return last_fix_.status;
 }

@@ -175,8 +175,7 @@ struct DriveResult {
   std::vector<double> heading_error;  // |θ error| at each fix
 };
 
-// Fixes rejected in a row after which the caller re-anchors the filter on UWB (as the robot agent does):
-// the position from the fix, the heading kept but with its initial uncertainty restored.
+// Fixes rejected in a row after which the caller re-anchors the filter on UWB, as the robot agent does.
 constexpr int kRejectionsBeforeReanchor = 5;
 
 DriveResult drive(std::uint64_t seed, double seconds, const Eigen::Vector3d& initial_offset,
@@ -215,10 +214,7 @@ DriveResult drive(std::uint64_t seed, double seconds, const Eigen::Vector3d& ini
     if (fix.status != UwbStatus::ok) continue;
     if (ekf.update_position(fix.position, fix.covariance) == EkfUpdateStatus::rejected_by_gate && reanchor &&
         ekf.consecutive_rejections() >= kRejectionsBeforeReanchor) {
-      Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-      cov.topLeftCorner<2, 2>() = fix.covariance;
-      cov(2, 2) = std::max(ekf.covariance()(2, 2), initial_cov(2, 2));
-      ekf.initialize(Eigen::Vector3d(fix.position.x(), fix.position.y(), ekf.pose().z()), cov);
+      ekf.reanchor(fix.position, fix.covariance);
     }
     const Eigen::Vector3d e = pose_error(truth, ekf.pose());
     out.nees.push_back(e.dot(ekf.covariance().inverse() * e));
@@ -308,6 +304,25 @@ TEST(PoseEkf, WrongInitialHeadingConvergesWhileMoving) {
             << worst_settle << " s at worst; without re-anchoring " << plain_converged << " of " << 2 * kSeeds
             << " converge\n";
   EXPECT_GE(plain_converged, 2 * kSeeds * 9 / 10);
+}
+
+TEST(PoseEkf, ReanchorTakesTheFixKeepsTheHeadingAndRestoresItsUncertainty) {
+  EkfParams params;
+  PoseEkf ekf(params);
+  const double initial_variance = params.initial_heading_std * params.initial_heading_std;
+  const Eigen::Matrix2d fix_covariance = Eigen::Vector2d(0.01, 0.02).asDiagonal();
+  // Confident about its heading: the variance goes back up to the initial one.
+  ekf.initialize(Eigen::Vector3d(10.0, 5.0, 0.3), Eigen::Vector3d(0.01, 0.01, 1e-6).asDiagonal());
+  ekf.reanchor({14.0, 2.0}, fix_covariance);
+  EXPECT_EQ(ekf.pose(), Eigen::Vector3d(14.0, 2.0, 0.3));
+  EXPECT_EQ((ekf.covariance().topLeftCorner<2, 2>()), fix_covariance);
+  EXPECT_EQ(ekf.covariance()(2, 2), initial_variance);
+  EXPECT_EQ((ekf.covariance().col(2).head<2>()), Eigen::Vector2d::Zero());
+  EXPECT_EQ(ekf.consecutive_rejections(), 0);
+  // Already less sure than initially: it stays so.
+  ekf.initialize(Eigen::Vector3d(10.0, 5.0, 0.3), Eigen::Vector3d(0.01, 0.01, 4.0 * initial_variance).asDiagonal());
+  ekf.reanchor({14.0, 2.0}, fix_covariance);
+  EXPECT_EQ(ekf.covariance()(2, 2), 4.0 * initial_variance);
 }
 
 TEST(PoseEkf, GateRejectsAFiveMetreOutlierAndCountsRejections) {

@@ -68,6 +68,11 @@ class PoseEkf {
   /// its squared Mahalanobis distance exceeds the gate. Joseph-form covariance update.
   EkfUpdateStatus update_position(const Eigen::Vector2d& z, const Eigen::Matrix2d& R);
 
+  /// Re-anchors a filter that has lost the robot (a push, a long outage): the position and its
+  /// covariance from a fix, the heading kept but at least as uncertain as initially, since whatever
+  /// moved the robot may have turned it and a confident wrong heading makes the gate refuse every fix.
+  void reanchor(const Eigen::Vector2d& z, const Eigen::Matrix2d& R);
+
   [[nodiscard]] const Eigen::Vector3d& pose() const noexcept { return pose_; }
   [[nodiscard]] const Eigen::Matrix3d& covariance() const noexcept { return covariance_; }
   /// Squared Mahalanobis distance of the last valid fix, accepted or not; 0 before any.
