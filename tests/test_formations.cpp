@@ -20,6 +20,7 @@
 #include "formation/io/scenario_file.hpp"
 #include "formation/plan.hpp"
 #include "formation/validation.hpp"
+#include "support/expect_scenario_error.hpp"
 
 namespace formation {
 namespace {
@@ -469,17 +470,8 @@ TEST(FormationTree, MalformedTreesInAFileAreRefusedWithFileAndLine) {
       {"    - {name: leader, x: -3.0, y: 0.0}\n", 4, "formation.followers[0].name", {"leader"}},
   };
   for (const Case& c : cases) {
-    const std::string text = "formation:\n  shape: custom\n  followers:\n" + c.followers;
-    try {
-      static_cast<void>(io::parse_scenario(text, "tree.yaml"));
-      ADD_FAILURE() << "accepted:\n" << text;
-    } catch (const io::ScenarioError& error) {
-      const std::string what = error.what();
-      EXPECT_EQ(error.key(), c.key) << what;
-      EXPECT_EQ(error.line(), c.line) << what;
-      EXPECT_TRUE(contains(what, "tree.yaml:" + std::to_string(c.line) + ": " + c.key + ": ")) << what;
-      for (const std::string& name : c.names) EXPECT_TRUE(contains(what, name)) << what;
-    }
+    test_support::expect_scenario_error("formation:\n  shape: custom\n  followers:\n" + c.followers, "tree.yaml", c.line,
+                                        c.key, c.names);
   }
 }
 

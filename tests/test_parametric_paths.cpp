@@ -21,6 +21,7 @@
 #include "formation/path.hpp"
 #include "formation/plan.hpp"
 #include "formation/validation.hpp"
+#include "support/expect_scenario_error.hpp"
 
 namespace formation {
 namespace {
@@ -740,18 +741,12 @@ TEST(Route, LegThatWouldReverseOnItsLineIsRefused) {
     EXPECT_GT(min_relative_speed(near.segments()[0], 30.0), 1e-3);
   }
   // From a file: refused when loaded, at the goal's line.
-  const std::string text =
+  test_support::expect_scenario_error(
       "leader:\n"
       "  path: hermite\n"
       "  start: {x: 0.0, y: 0.0, heading_deg: 0.0}\n"
-      "  goal: {x: 30.0, y: 0.0, heading_deg: 180.0}\n";
-  try {
-    static_cast<void>(io::parse_scenario(text, "line.yaml"));
-    FAIL() << "a reversing leg was accepted from a file";
-  } catch (const io::ScenarioError& error) {
-    EXPECT_EQ(error.key(), "leader.goal") << error.what();
-    EXPECT_EQ(error.line(), 4) << error.what();
-  }
+      "  goal: {x: 30.0, y: 0.0, heading_deg: 180.0}\n",
+      "line.yaml", 4, "leader.goal");
 }
 
 TEST(Route, CoincidentPointsAreRefusedNamingTheKey) {
@@ -807,19 +802,12 @@ TEST(Route, CubicWithWaypointsIsRefusedNamingTheKey) {
     EXPECT_EQ(error.field(), "leader.waypoints");
     EXPECT_NE(std::string(error.what()).find("cubic"), std::string::npos) << error.what();
   }
-  const std::string text =
+  test_support::expect_scenario_error(
       "leader:\n"
       "  path: cubic\n"
       "  waypoints:\n"
-      "    - {x: 50.0, y: 10.0}\n";
-  try {
-    static_cast<void>(io::parse_scenario(text, "cubic.yaml"));
-    FAIL() << "a cubic route was accepted from a file";
-  } catch (const io::ScenarioError& error) {
-    EXPECT_EQ(error.key(), "leader.waypoints") << error.what();
-    EXPECT_EQ(error.line(), 3) << error.what();
-    EXPECT_NE(std::string(error.what()).find("cubic.yaml:3: leader.waypoints"), std::string::npos) << error.what();
-  }
+      "    - {x: 50.0, y: 10.0}\n",
+      "cubic.yaml", 3, "leader.waypoints");
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 
 #include "formation/io/scenario_file.hpp"
 #include "formation/scenario.hpp"
+#include "support/expect_scenario_error.hpp"
 
 namespace formation {
 namespace {
@@ -28,17 +29,7 @@ class RefusedRunScenario : public ::testing::TestWithParam<BadFile> {};
 
 TEST_P(RefusedRunScenario, NamesTheFileTheLineAndTheKey) {
   const BadFile& bad = GetParam();
-  try {
-    static_cast<void>(io::parse_scenario(bad.yaml, kSource));
-    FAIL() << "accepted:\n" << bad.yaml;
-  } catch (const io::ScenarioError& error) {
-    const std::string what = error.what();
-    const std::string head = std::string(kSource) + ":" + std::to_string(bad.line) + ": " + bad.key + ": ";
-    EXPECT_EQ(what.rfind(head, 0), 0u) << "message: " << what << "\nexpected to start with: " << head;
-    EXPECT_NE(what.find(bad.message), std::string::npos) << "message: " << what << "\nexpected: " << bad.message;
-    EXPECT_EQ(error.line(), bad.line) << what;
-    EXPECT_EQ(error.key(), bad.key) << what;
-  }
+  test_support::expect_scenario_error(bad.yaml, kSource, bad.line, bad.key, {bad.message});
 }
 
 // Each file sets one bad value (or a bad combination); the line is that of the offending key.

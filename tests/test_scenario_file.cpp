@@ -17,6 +17,7 @@
 
 #include "formation/angles.hpp"
 #include "formation/scenario.hpp"
+#include "support/expect_scenario_error.hpp"
 
 namespace formation::io {
 namespace {
@@ -85,17 +86,8 @@ Refusal refuse(const std::string& text, const std::string& source = kSource) {
   return {};
 }
 
-// The message starts "file:line: key: ", and the error's fields agree with it.
 void expect_refusal(const std::string& text, int line, const std::string& key, const std::string& also = "") {
-  const Refusal r = refuse(text);
-  ASSERT_TRUE(r.refused) << "accepted:\n" << text;
-  const std::string prefix = std::string(kSource) + ":" + std::to_string(line) + ": " + key + ": ";
-  EXPECT_EQ(r.what.rfind(prefix, 0), 0U) << "message: " << r.what << "\nexpected to start with: " << prefix;
-  EXPECT_EQ(r.line, line) << r.what;
-  EXPECT_EQ(r.key, key) << r.what;
-  if (!also.empty()) {
-    EXPECT_NE(r.what.find(also), std::string::npos) << r.what << "\nexpected to mention: " << also;
-  }
+  test_support::expect_scenario_error(text, kSource, line, key, also.empty() ? std::vector<std::string>{} : std::vector{also});
 }
 
 TEST(ScenarioFile, EmptyFileIsTheDefaultScenario) {
