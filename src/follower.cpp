@@ -65,6 +65,34 @@ ReferenceState reference_from_motion(double t, const FrameMotion& point, double 
   return state;
 }
 
+ReferenceState reference_from_geometry(double t, const FrameMotion& point, double forward_heading,
+                                       double rest_turn, double v, double a, double wheel_base) {
+  const Eigen::Vector2d& d1 = point.velocity;
+  const Eigen::Vector2d& d2 = point.acceleration;
+  const double gain = d1.norm();  // metres the point moves per metre of the leader's arc
+  ReferenceState state;
+  state.t = t;
+  state.x = point.position.x();
+  state.y = point.position.y();
+  if (gain > kRestSpeed) {
+    const Eigen::Vector2d forward(std::cos(forward_heading), std::sin(forward_heading));
+    const double sign = d1.dot(forward) >= 0.0 ? 1.0 : -1.0;
+    const double turn = cross(d1, d2) / (gain * gain);
+    state.heading = wrap_angle(std::atan2(sign * d1.y(), sign * d1.x()));
+    state.v = sign * gain * v;
+    state.omega = v * turn;
+    state.curvature = sign * turn / gain;
+    state.accel = sign * (a * gain + v * v * d1.dot(d2) / gain);
+  } else {
+    state.heading = wrap_angle(forward_heading);
+    state.omega = v * rest_turn;
+  }
+  const WheelSpeeds wheels = wheel_speeds(state.v, state.omega, wheel_base);
+  state.v_left = wheels.left;
+  state.v_right = wheels.right;
+  return state;
+}
+
 std::vector<PaperVelocity> paper_follower_velocities(const std::vector<Eigen::Vector2d>& positions,
                                                      const std::vector<double>& times, double wheel_base) {
   if (positions.size() != times.size()) {

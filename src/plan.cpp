@@ -131,8 +131,10 @@ Path make_path(const LeaderParams& leader) {
   return make_route(leader.path, leader.start, leader.waypoints, leader.goal);
 }
 
-// The motion of each robot's frame at time t, for followers that follow another follower (a tree):
-// their frame turns with their own heading, whose rate α is a central difference of their exact ω.
+// Each robot's frame along the leader's arc length s (rates per metre of s, see at_speed), for followers
+// that follow another follower (a tree): their frame turns with their own heading, whose second
+// derivative is a central difference of the exact first. Along s rather than in time, nothing divides by
+// a speed that vanishes when the formation stands still.
 class FrameEvaluator {
  public:
   FrameEvaluator(const LeaderTrajectory& leader, const std::vector<FollowerSpec>& followers, double wheel_base)
@@ -142,51 +144,59 @@ class FrameEvaluator {
     for (const FollowerSpec& follower : followers) parent_.push_back(robot_of.at(follower.leader));
   }
 
+  /// Follower i's reference at time t (after the plan's end, at rest at its final pose).
   [[nodiscard]] ReferenceState reference(std::size_t i, double t) const {
-    const FrameMotion parent = frame(parent_[i], t);
-    ReferenceState state = follower_reference(t, parent, followers_[i].offset, wheel_base_);
-    if (state.v == 0.0 && parent_[i] == 0 && leader_.duration() > 0.0) {
-      // At a standstill (the plan's start and end) the turn rate is its limit from the moving side, not
-      // the parent's: a follower arrives still turning, and a jump in ω would be a spurious wheel kick.
-      // Only for followers of the leader, whose ω is exact; deeper in a tree it rests on a numerical α.
-      const double nudge = 1e-7 * leader_.duration();
-      const double moving = t < 0.5 * leader_.duration() ? t + nudge : t - nudge;
-      state.omega = follower_reference(moving, frame(0, moving), followers_[i].offset, wheel_base_).omega;
-      const WheelSpeeds wheels = wheel_speeds(state.v, state.omega, wheel_base_);
-      state.v_left = wheels.left;
-      state.v_right = wheels.right;
-    }
-    return state;
+    const ProfileSample sample = leader_.profile().at(t);
+    const bool moving = t <= leader_.duration();
+    return reference_along(i, sample.s, moving ? sample.v : 0.0, moving ? sample.a : 0.0, t);
+  }
+
+  /// The motion in time of robot `robot`'s frame (0 the leader, i + 1 follower i) at time t.
+  [[nodiscard]] FrameMotion motion(std::size_t robot, double t) const {
+    const ProfileSample sample = leader_.profile().at(t);
+    if (t > leader_.duration()) return at_speed(frame(robot, sample.s), 0.0, 0.0);
+    return at_speed(frame(robot, sample.s), sample.v, sample.a);
   }
 
   /// Drops the frames computed so far.
   void forget() { frames_.clear(); }
 
  private:
-  // Robot 0 is the leader, robot i + 1 follower i. Every follower of a robot asks for its frame at the
-  // same times, and a tree's numerical α asks again at t ± h: each frame is computed once per time.
-  [[nodiscard]] FrameMotion frame(std::size_t robot, double t) const {
-    const auto key = std::pair{robot, t};
+  [[nodiscard]] ReferenceState reference_along(std::size_t i, double s, double v, double a, double t) const {
+    const FrameMotion parent = frame(parent_[i], s);
+    return reference_from_geometry(t, attached_point_motion(parent, followers_[i].offset), parent.heading,
+                                   parent.omega, v, a, wheel_base_);
+  }
+
+  // Every follower of a robot asks for its frame at the same s, and a tree's numerical θ'' asks again at
+  // s ± h: each frame is computed once per arc length.
+  [[nodiscard]] FrameMotion frame(std::size_t robot, double s) const {
+    const auto key = std::pair{robot, s};
     if (const auto found = frames_.find(key); found != frames_.end()) return found->second;
-    const FrameMotion motion = robot == 0 ? leader_.motion_at(t) : follower_frame(robot - 1, t);
-    frames_.emplace(key, motion);
-    return motion;
+    const FrameMotion geometry = robot == 0 ? leader_.geometry_at(s) : follower_frame(robot - 1, s);
+    frames_.emplace(key, geometry);
+    return geometry;
   }
 
-  [[nodiscard]] FrameMotion follower_frame(std::size_t i, double t) const {
-    const FrameMotion parent = frame(parent_[i], t);
-    FrameMotion motion = attached_point_motion(parent, followers_[i].offset);
-    const ReferenceState state = reference_from_motion(t, motion, parent.heading, parent.omega, wheel_base_);
-    motion.heading = state.heading;
-    motion.omega = state.omega;
-    const double h = 1e-3;  // s: balances the difference's truncation (h²) against rounding (ε/h)
-    const double t0 = std::max(0.0, t - h);
-    const double t1 = std::min(leader_.duration(), t + h);
-    motion.alpha = t1 > t0 ? (omega(i, t1) - omega(i, t0)) / (t1 - t0) : 0.0;
-    return motion;
+  [[nodiscard]] FrameMotion follower_frame(std::size_t i, double s) const {
+    FrameMotion geometry = attached_point_motion(frame(parent_[i], s), followers_[i].offset);
+    // At unit speed along s, the reference's heading and ω are the frame's heading and θ'.
+    const ReferenceState unit = reference_along(i, s, 1.0, 0.0, 0.0);
+    geometry.heading = unit.heading;
+    geometry.omega = unit.omega;
+    geometry.alpha = turn_rate(i, s);
+    return geometry;
   }
 
-  [[nodiscard]] double omega(std::size_t i, double t) const { return reference(i, t).omega; }
+  // θ'' by a central difference of the exact θ'. Near the path's ends the stencil reaches past them,
+  // where the leader's geometry continues its end segments: a one-sided stencil would leave a jump where
+  // the stencils meet, and each robot further down the tree would differentiate that jump again.
+  [[nodiscard]] double turn_rate(std::size_t i, double s) const {
+    const double h = 1e-3;  // m: balances the difference's truncation (h²) against rounding (ε/h)
+    return (turn(i, s + h) - turn(i, s - h)) / (2.0 * h);
+  }
+
+  [[nodiscard]] double turn(std::size_t i, double s) const { return reference_along(i, s, 1.0, 0.0, 0.0).omega; }
 
   const LeaderTrajectory& leader_;
   const std::vector<FollowerSpec>& followers_;
@@ -205,6 +215,10 @@ ReferenceState reference_at(const Plan& plan, std::size_t robot, double t) {
   state.t = t;
   if (t > plan.leader.duration()) state.accel = 0.0;  // holding at the goal
   return state;
+}
+
+FrameMotion frame_motion_at(const Plan& plan, std::size_t robot, double t) {
+  return FrameEvaluator(plan.leader, plan.followers, plan.scenario.robot.wheel_base).motion(robot, std::max(0.0, t));
 }
 
 namespace {

@@ -191,10 +191,10 @@ void RobotAgent::advance_open_loop(const VelocityCommand& command) {
 }
 
 LeaderState RobotAgent::broadcast(double t) const {
-  const Pose2 pose = estimate();
-  // Followers of followers get zero α: a follower's turn-rate rate is not part of its reference.
-  return {t, pose, last_reference_.v, last_reference_.omega, last_reference_.accel,
-          robot_ == 0 && t <= plan_.leader.duration() ? plan_.leader.motion_at(t).alpha : 0.0};
+  // α is the planned one: a follower's reference carries no turn-rate rate, and without it its own
+  // followers' ω = (ṗ × p̈)/|ṗ|² would miss a term that grows as 1/v when the formation slows to a stop.
+  return {t, estimate(), last_reference_.v, last_reference_.omega, last_reference_.accel,
+          frame_motion_at(plan_, robot_, t).alpha};
 }
 
 }  // namespace formation

@@ -33,21 +33,63 @@ LeaderTrajectory::Kinematics LeaderTrajectory::kinematics_at(double t) const {
   return {sample, point, point.curvature()};
 }
 
-FrameMotion LeaderTrajectory::motion_at(double t) const {
-  const Kinematics k = kinematics_at(t);
-  const double heading = k.point.heading();
-  const Eigen::Vector2d tangent(std::cos(heading), std::sin(heading));
-  const Eigen::Vector2d normal(-tangent.y(), tangent.x());
-  const double v = k.sample.v;
-  FrameMotion motion;
-  motion.position = k.point.position;
-  motion.velocity = v * tangent;
-  motion.acceleration = k.sample.a * tangent + v * v * k.curvature * normal;
-  motion.heading = heading;
-  motion.omega = v * k.curvature;
-  // ω = v·κ(s) ⇒ dω/dt = a·κ + v²·dκ/ds.
-  motion.alpha = k.sample.a * k.curvature + v * v * k.point.curvature_rate();
+FrameMotion at_speed(const FrameMotion& geometry, double v, double a) {
+  FrameMotion motion = geometry;
+  motion.velocity = v * geometry.velocity;
+  motion.acceleration = a * geometry.velocity + v * v * geometry.acceleration;
+  motion.omega = v * geometry.omega;
+  motion.alpha = a * geometry.omega + v * v * geometry.alpha;
   return motion;
+}
+
+namespace {
+
+// Signed ∫|p'(u)| du from a to b by 3-point Gauss–Legendre: exact to rounding over the few millimetres
+// this is used for.
+double short_arc(const PolynomialSegment& segment, double a, double b) {
+  const double mid = 0.5 * (a + b);
+  const double half = 0.5 * (b - a);
+  const double node = half * std::sqrt(0.6);
+  return half * (5.0 * segment.derivative(mid - node, 1).norm() + 8.0 * segment.derivative(mid, 1).norm() +
+                 5.0 * segment.derivative(mid + node, 1).norm()) / 9.0;
+}
+
+// The path at arc length s; beyond its ends, the end segments' polynomials continued (every derivative
+// continuous), so that differences along s near the ends need no one-sided stencils.
+PathPoint point_at(const ArcLengthTable& arc, double s) {
+  if (s >= 0.0 && s <= arc.length()) return arc.path().evaluate(arc.parameter_at(s));
+  const bool before = s < 0.0;
+  const PolynomialSegment& segment = before ? arc.path().segments().front() : arc.path().segments().back();
+  const double end = before ? 0.0 : 1.0;
+  const double beyond = before ? s : s - arc.length();
+  const double speed = segment.derivative(end, 1).norm();
+  double u = speed > 0.0 ? end + beyond / speed : end;
+  for (int iteration = 0; iteration < 4 && speed > 0.0; ++iteration) {
+    u -= (short_arc(segment, end, u) - beyond) / segment.derivative(u, 1).norm();
+  }
+  return {segment.derivative(u, 0), segment.derivative(u, 1), segment.derivative(u, 2), segment.derivative(u, 3)};
+}
+
+}  // namespace
+
+FrameMotion LeaderTrajectory::geometry_at(double s) const {
+  const PathPoint point = point_at(arc_, s);
+  const double heading = point.heading();
+  const Eigen::Vector2d tangent(std::cos(heading), std::sin(heading));
+  const double curvature = point.curvature();
+  FrameMotion geometry;
+  geometry.position = point.position;
+  geometry.velocity = tangent;
+  geometry.acceleration = curvature * Eigen::Vector2d(-tangent.y(), tangent.x());
+  geometry.heading = heading;
+  geometry.omega = curvature;
+  geometry.alpha = point.curvature_rate();
+  return geometry;
+}
+
+FrameMotion LeaderTrajectory::motion_at(double t) const {
+  const ProfileSample sample = profile_.at(t);
+  return at_speed(geometry_at(sample.s), sample.v, sample.a);
 }
 
 ReferenceState LeaderTrajectory::state_at(double t) const {

@@ -396,6 +396,48 @@ TEST(FormationTree, ReferenceVelocitiesMatchTheMotionOfItsPositions) {
   }
 }
 
+TEST(FormationTree, DeepFollowersStartAndStopFacingTheWayTheyMove) {
+  // Where the formation stands still (the plan's first and last instants) a follower's heading is the
+  // direction it is about to move or has just moved in, and its curvature the limit of its path's: deep in
+  // a tree too, where a turn rate taken from vanishing speeds would blow up. Checked against the
+  // direction of the positions' own chords.
+  Scenario scenario = curvy_scenario();
+  scenario.formation.shape = FormationShape::custom;
+  scenario.formation.followers = {{"f1", {-4.0, 1.0}, "leader"},
+                                  {"f2", {-4.0, -1.0}, "f1"},
+                                  {"f3", {-4.0, 1.0}, "f2"},
+                                  {"f4", {-4.0, 0.0}, "f3"}};
+  const Plan plan = make_plan(scenario);
+  const double end = plan.leader.duration();
+  constexpr double kChordTime = 1e-4;      // s: the chord's direction is the motion's within κ·|chord|
+  constexpr double kHeadingTolerance = 1e-2;  // rad: the positions near rest are known to ~1e-12 m
+  // dκ/ds is below 1e-2 /m² here and a sample moves the robot less than 5 cm: a sample-to-sample change
+  // in κ above this is no curvature of the path.
+  constexpr double kCurvatureStep = 1e-3;  // 1/m
+  for (std::size_t r = 1; r < plan.robots.size(); ++r) {
+    const std::string& name = plan.robots[r].name;
+    for (int k = 0; k <= 100; ++k) {
+      for (const bool starting : {true, false}) {
+        const double t = starting ? 0.01 * k : end - 0.01 * k;
+        const double t0 = starting ? t : t - kChordTime;
+        const Eigen::Vector2d chord = position(reference_at(plan, r, t0 + kChordTime)) - position(reference_at(plan, r, t0));
+        const double moving = std::atan2(chord.y(), chord.x());
+        EXPECT_LT(std::abs(wrap_angle(reference_at(plan, r, t).heading - moving)), kHeadingTolerance)
+            << name << " at t = " << t;
+      }
+    }
+    const std::vector<ReferenceState>& states = plan.robots[r].states;
+    for (std::size_t k = 1; k < states.size(); ++k) {
+      if (states[k].t > 1.0 && states[k].t < end - 1.0) continue;
+      EXPECT_LT(std::abs(states[k].curvature - states[k - 1].curvature), kCurvatureStep) << name << " at t = " << states[k].t;
+      EXPECT_LT(std::abs(wrap_angle(states[k].heading - states[k - 1].heading)), kHeadingTolerance)
+          << name << " at t = " << states[k].t;
+    }
+    EXPECT_EQ(states.back().v, 0.0) << name;
+    EXPECT_EQ(states.back().omega, 0.0) << name;
+  }
+}
+
 // Runs formation_followers on a custom list and returns the error, or fails.
 ParameterError refusal_of(const std::vector<FollowerSpec>& followers) {
   FormationParams params;

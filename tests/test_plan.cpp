@@ -934,6 +934,87 @@ TEST(FollowerReference, AtRestTheHeadingFollowsTheAcceleration) {
   }
 }
 
+TEST(FollowerReference, FromGeometryAgreesWithTheTimeFormWhileMoving) {
+  // One reference by two formulas: from a point's time derivatives, and from its derivatives along the
+  // leader's arc length scaled by the leader's v and a (at_speed). Random points, speeds, accelerations.
+  std::mt19937_64 rng(kSeed);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  constexpr double kWheelBase = 0.5;
+  for (int trial = 0; trial < 1000; ++trial) {
+    FrameMotion point;
+    point.position = {50.0 * unit(rng), 50.0 * unit(rng)};
+    point.velocity = {2.0 * unit(rng), 2.0 * unit(rng)};
+    point.acceleration = {unit(rng), unit(rng)};
+    const double forward = 3.0 * unit(rng);
+    const double v = 0.05 + 2.0 * std::abs(unit(rng));
+    const double a = unit(rng);
+    const ReferenceState along = reference_from_geometry(1.0, point, forward, 0.0, v, a, kWheelBase);
+    const ReferenceState timed = reference_from_motion(1.0, at_speed(point, v, a), forward, 0.0, kWheelBase);
+    const double scale = 1.0 + std::abs(timed.omega) + std::abs(timed.curvature) + std::abs(timed.accel);
+    EXPECT_EQ(along.x, timed.x);
+    EXPECT_EQ(along.y, timed.y);
+    EXPECT_LT(std::abs(wrap_angle(along.heading - timed.heading)), 1e-12) << trial;
+    EXPECT_NEAR(along.v, timed.v, 1e-12 * scale) << trial;
+    EXPECT_NEAR(along.omega, timed.omega, 1e-12 * scale) << trial;
+    EXPECT_NEAR(along.curvature, timed.curvature, 1e-10 * scale) << trial;
+    EXPECT_NEAR(along.accel, timed.accel, 1e-12 * scale) << trial;
+    EXPECT_NEAR(along.v_left, timed.v_left, 1e-12 * scale) << trial;
+    EXPECT_NEAR(along.v_right, timed.v_right, 1e-12 * scale) << trial;
+  }
+  // At rest it keeps the direction the point moves in and does not turn.
+  FrameMotion point;
+  point.velocity = {0.0, -0.7};
+  point.acceleration = {0.3, 0.0};
+  const ReferenceState rest = reference_from_geometry(0.0, point, 0.0, 0.2, 0.0, 0.5, kWheelBase);
+  EXPECT_NEAR(rest.heading, -std::numbers::pi / 2.0, 1e-15);
+  EXPECT_EQ(rest.v, 0.0);
+  EXPECT_EQ(rest.omega, 0.0);
+  EXPECT_NEAR(rest.accel, 0.35, 1e-15);
+  // A point at the frame's centre of rotation turns on the spot with the frame.
+  const ReferenceState spot = reference_from_geometry(0.0, FrameMotion{}, 0.4, 0.2, 1.5, 0.0, kWheelBase);
+  EXPECT_NEAR(spot.heading, 0.4, 1e-15);
+  EXPECT_EQ(spot.v, 0.0);
+  EXPECT_NEAR(spot.omega, 0.3, 1e-15);
+}
+
+TEST(FrameMotionAt, EveryRobotsRatesAreTheDerivativesOfItsMotion) {
+  // What a robot tells its followers: its frame's velocity, ω and α, against central differences of its
+  // positions, headings and ω over time, for every robot of a depth-3 tree, up to the plan's last instant.
+  Scenario scenario = default_scenario();
+  scenario.leader.goal = {40.0, 10.0, deg_to_rad(40.0)};
+  scenario.formation.shape = FormationShape::custom;
+  scenario.formation.followers = {{"a", {-3.0, 1.0}, "leader"}, {"b", {-2.0, -1.0}, "a"}, {"c", {-1.5, 0.5}, "b"}};
+  const Plan plan = make_plan(scenario);
+  const double end = plan.leader.duration();
+  constexpr double h = 1e-4;  // s
+  std::mt19937_64 rng(kSeed + 7);
+  std::uniform_real_distribution<double> time(h, end - h);
+  const auto near_kink = [&](double t) {
+    return std::abs(t - plan.profile().accel_time()) < 2.0 * h || std::abs(t - plan.profile().cruise_end()) < 2.0 * h;
+  };
+  for (int trial = 0; trial < 200; ++trial) {
+    // The first two at the ends, where the formation starts from and comes to rest.
+    const double t = trial == 0 ? h : (trial == 1 ? end - h : time(rng));
+    if (near_kink(t)) continue;
+    for (std::size_t r = 0; r < plan.robots.size(); ++r) {
+      const FrameMotion before = frame_motion_at(plan, r, t - h);
+      const FrameMotion now = frame_motion_at(plan, r, t);
+      const FrameMotion after = frame_motion_at(plan, r, t + h);
+      const std::string& name = plan.robots[r].name;
+      EXPECT_LT(((after.position - before.position) / (2.0 * h) - now.velocity).norm(), 1e-6) << name << " t " << t;
+      EXPECT_NEAR(wrap_angle(after.heading - before.heading) / (2.0 * h), now.omega, 1e-6) << name << " t " << t;
+      EXPECT_NEAR((after.omega - before.omega) / (2.0 * h), now.alpha, 1e-5) << name << " t " << t;
+      EXPECT_EQ(now.heading, reference_at(plan, r, t).heading) << name;
+    }
+  }
+  for (std::size_t r = 0; r < plan.robots.size(); ++r) {
+    const FrameMotion held = frame_motion_at(plan, r, end + 1.0);
+    EXPECT_EQ(held.velocity.norm(), 0.0) << plan.robots[r].name;
+    EXPECT_EQ(held.omega, 0.0) << plan.robots[r].name;
+    EXPECT_EQ(held.alpha, 0.0) << plan.robots[r].name;
+  }
+}
+
 TEST(MakePlan, RefusesInvalidScenarios) {
   Scenario scenario;
   scenario.sim.dt = 0.0;

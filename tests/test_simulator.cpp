@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "formation/angles.hpp"
 #include "formation/io/run_output.hpp"
 #include "formation/plan.hpp"
 #include "formation/run_summary.hpp"
@@ -114,6 +115,28 @@ TEST(ClosedLoop, NoiselessWithMatchedMotorsEveryRobotTracksItsReferenceWithinOne
   }
   // The run covers the whole plan and the settling time after it.
   EXPECT_GE(result.times.back(), plan.leader.duration() + plan.scenario.sim.settle_time - 1e-9);
+}
+
+TEST(ClosedLoop, NoiselessTreeOfDepthThreeTracksItsReferenceWithinOneCentimetreToTheEnd) {
+  // Each robot follows the one in front: a follower's reference comes from its own leader's broadcast,
+  // three deep, and must stay exact as the formation slows to a stop and holds (a follower's broadcast
+  // without its turn-rate rate left the last follower 4.7 m off here).
+  Scenario s = short_scenario();
+  s.leader.path = PathKind::hermite;
+  s.formation.shape = FormationShape::custom;
+  s.formation.followers = {{"second", {-4.0, 0.0}, "leader"},
+                           {"third", {-4.0, 0.0}, "second"},
+                           {"fourth", {-4.0, 0.0}, "third"}};
+  const Plan plan = make_plan(noiseless(s));
+  const SimResult result = simulate(plan);
+  ASSERT_EQ(result.robots.size(), 4u);
+  for (const RobotTrace& trace : result.robots) {
+    const double worst = max_of(tracking_errors(trace));
+    std::cout << "[measured] noiseless tree " << trace.name << ": max tracking error " << worst << " m\n";
+    EXPECT_LT(worst, kNoiselessTrackingLimit) << trace.name;
+    EXPECT_LT(std::abs(wrap_angle(trace.truth.back().heading - trace.reference.back().heading)), deg_to_rad(1.0))
+        << trace.name;
+  }
 }
 
 // The RMS over a run's fixes of √trace(CRB) at the true positions: what an efficient estimator's error

@@ -27,6 +27,15 @@ namespace formation {
 [[nodiscard]] ReferenceState reference_from_motion(double t, const FrameMotion& point, double forward_heading,
                                                    double rest_omega, double wheel_base);
 
+/// The same reference from the point's geometry along the leader's arc length s (`point.velocity` =
+/// dp/ds, `point.acceleration` = d²p/ds²) while the leader moves at v ≥ 0 with acceleration a: v_f = ±v·|p'|,
+/// ω = v·(p' × p'')/|p'|², κ = ω/v_f, heading along ±p'. Unlike the time form it stays exact when the
+/// formation stands still (the heading is the direction the point moves in, ω = 0), so a tree's deep
+/// followers divide by no vanishing speed. Where p' vanishes (the point is the frame's centre of
+/// rotation) the heading is `forward_heading` and ω = v·`rest_turn` (rad per metre of s).
+[[nodiscard]] ReferenceState reference_from_geometry(double t, const FrameMotion& point, double forward_heading,
+                                                     double rest_turn, double v, double a, double wheel_base);
+
 /// Eq (22)–(25) on desired positions sampled at `times`: V = |p_k − p_(k−1)|/Δt, R from the circle
 /// through p_(k−1), p_k, p_(k+1), ω = V/R, wheels ω(R ∓ l/2). The first sample has V = 0; the last
 /// reuses the previous radius. Throws std::invalid_argument unless there is one time per position and

@@ -88,6 +88,10 @@ void require_drivable(const Plan& plan, bool allow_infeasible);
 /// The exact reference of robots[robot] at any time; after the plan's end, its final pose at rest.
 [[nodiscard]] ReferenceState reference_at(const Plan& plan, std::size_t robot, double t);
 
+/// The motion of robots[robot]'s frame at time t: position, velocity, acceleration, heading, ω and its
+/// rate α; what a robot tells its own followers. After the plan's end, at rest at its final pose.
+[[nodiscard]] FrameMotion frame_motion_at(const Plan& plan, std::size_t robot, double t);
+
 /// The limits a robot's sampled reference breaks (DESIGN item 7).
 [[nodiscard]] std::vector<Violation> find_violations(const std::vector<ReferenceState>& states,
                                                      const RobotParams& robot);

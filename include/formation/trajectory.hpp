@@ -10,7 +10,9 @@
 
 namespace formation {
 
-/// The motion of a robot's frame at one time: enough to move a rigidly attached offset with it.
+/// The motion of a robot's frame at one time: enough to move a rigidly attached offset with it. The same
+/// struct also holds a frame's geometry along the leader's arc length s, with every rate per metre of s
+/// instead of per second (see at_speed).
 struct FrameMotion {
   Eigen::Vector2d position{Eigen::Vector2d::Zero()};      ///< m
   Eigen::Vector2d velocity{Eigen::Vector2d::Zero()};      ///< m/s
@@ -34,6 +36,11 @@ struct ReferenceState {
   double accel{0.0};      ///< dv/dt, m/s²
 };
 
+/// The motion in time of a frame given along the leader's arc length s (velocity dp/ds, acceleration
+/// d²p/ds², omega dθ/ds, alpha d²θ/ds²) while the leader moves at v = ds/dt with a = dv/dt:
+/// ṗ = v·p', p̈ = a·p' + v²·p'', ω = v·θ', α = a·θ' + v²·θ''.
+[[nodiscard]] FrameMotion at_speed(const FrameMotion& geometry, double v, double a);
+
 /// Sample times 0, dt, 2·dt, … with the last one exactly at `duration`.
 [[nodiscard]] std::vector<double> sample_times(double duration, double dt);
 
@@ -48,6 +55,9 @@ class LeaderTrajectory {
 
   /// Position, heading (exact tangent through atan2), v = V(t), ω = v·κ and their rates at time t.
   [[nodiscard]] FrameMotion motion_at(double t) const;
+  /// The path's frame at arc length s: position, unit tangent, κ·normal, heading, κ and dκ/ds. Beyond
+  /// [0, length] the end segments continue as the same polynomials.
+  [[nodiscard]] FrameMotion geometry_at(double s) const;
   [[nodiscard]] ReferenceState state_at(double t) const;
   /// The paper's eq (10)–(14) at time t.
   [[nodiscard]] PaperVelocity paper_at(double t) const;
