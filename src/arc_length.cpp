@@ -17,14 +17,26 @@ constexpr std::array<double, 8> kWeights{0.1894506104550685, 0.1826034150449236,
                                          0.0622535239386479, 0.0271524594117541};
 }  // namespace
 
-double gauss_legendre_length(const Path& path, double u0, double u1) {
+namespace {
+// ∫ speed(u) du over [u0, u1] with the 16-point rule.
+template <typename Speed>
+double gauss_legendre(const Speed& speed, double u0, double u1) {
   const double half = 0.5 * (u1 - u0);
   const double mid = 0.5 * (u1 + u0);
   double sum = 0.0;
   for (std::size_t i = 0; i < kNodes.size(); ++i) {
-    sum += kWeights[i] * (path.tangent(mid - half * kNodes[i]).norm() + path.tangent(mid + half * kNodes[i]).norm());
+    sum += kWeights[i] * (speed(mid - half * kNodes[i]) + speed(mid + half * kNodes[i]));
   }
   return sum * half;
+}
+}  // namespace
+
+double gauss_legendre_length(const Path& path, double u0, double u1) {
+  return gauss_legendre([&](double u) { return path.tangent(u).norm(); }, u0, u1);
+}
+
+double gauss_legendre_length(const PolynomialSegment& segment, double u0, double u1) {
+  return gauss_legendre([&](double u) { return segment.derivative(u, 1).norm(); }, u0, u1);
 }
 
 ArcLengthTable::ArcLengthTable(const Path& path, int cells_per_segment) : path_(path) {

@@ -37,28 +37,21 @@ FrameMotion attached_point_motion(const FrameMotion& frame, const Eigen::Vector2
 
 ReferenceState reference_from_motion(double t, const FrameMotion& point, double forward_heading, double rest_omega,
                                      double wheel_base) {
+  // A moving point's time derivatives are its geometry at unit speed; only the standstill differs.
+  if (point.velocity.norm() > kRestSpeed) {
+    return reference_from_geometry(t, point, forward_heading, rest_omega, 1.0, 0.0, wheel_base);
+  }
   const Eigen::Vector2d forward(std::cos(forward_heading), std::sin(forward_heading));
-  const double speed = point.velocity.norm();
+  const Eigen::Vector2d& a = point.acceleration;
+  const bool starting = a.norm() > kRestSpeed;
+  const double sign = (!starting || a.dot(forward) >= 0.0) ? 1.0 : -1.0;
   ReferenceState state;
   state.t = t;
   state.x = point.position.x();
   state.y = point.position.y();
-  if (speed > kRestSpeed) {
-    const double sign = point.velocity.dot(forward) >= 0.0 ? 1.0 : -1.0;
-    state.v = sign * speed;
-    state.heading = wrap_angle(std::atan2(sign * point.velocity.y(), sign * point.velocity.x()));
-    state.omega = cross(point.velocity, point.acceleration) / (speed * speed);
-    state.curvature = state.omega / state.v;
-    state.accel = sign * point.velocity.dot(point.acceleration) / speed;
-  } else {
-    const Eigen::Vector2d& a = point.acceleration;
-    const bool starting = a.norm() > kRestSpeed;
-    const double sign = (!starting || a.dot(forward) >= 0.0) ? 1.0 : -1.0;
-    state.heading = starting ? wrap_angle(std::atan2(sign * a.y(), sign * a.x())) : wrap_angle(forward_heading);
-    state.v = 0.0;
-    state.omega = rest_omega;
-    state.accel = sign * a.norm();
-  }
+  state.heading = starting ? wrap_angle(std::atan2(sign * a.y(), sign * a.x())) : wrap_angle(forward_heading);
+  state.omega = rest_omega;
+  state.accel = sign * a.norm();
   const WheelSpeeds wheels = wheel_speeds(state.v, state.omega, wheel_base);
   state.v_left = wheels.left;
   state.v_right = wheels.right;

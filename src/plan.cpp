@@ -146,22 +146,26 @@ class FrameEvaluator {
 
   /// Follower i's reference at time t (after the plan's end, at rest at its final pose).
   [[nodiscard]] ReferenceState reference(std::size_t i, double t) const {
-    const ProfileSample sample = leader_.profile().at(t);
-    const bool moving = t <= leader_.duration();
-    return reference_along(i, sample.s, moving ? sample.v : 0.0, moving ? sample.a : 0.0, t);
+    const ProfileSample leader = leader_at(t);
+    return reference_along(i, leader.s, leader.v, leader.a, t);
   }
 
   /// The motion in time of robot `robot`'s frame (0 the leader, i + 1 follower i) at time t.
   [[nodiscard]] FrameMotion motion(std::size_t robot, double t) const {
-    const ProfileSample sample = leader_.profile().at(t);
-    if (t > leader_.duration()) return at_speed(frame(robot, sample.s), 0.0, 0.0);
-    return at_speed(frame(robot, sample.s), sample.v, sample.a);
+    const ProfileSample leader = leader_at(t);
+    return at_speed(frame(robot, leader.s), leader.v, leader.a);
   }
 
   /// Drops the frames computed so far.
   void forget() { frames_.clear(); }
 
  private:
+  // The leader's s, v and a at time t; after the plan's end it holds still at the goal.
+  [[nodiscard]] ProfileSample leader_at(double t) const {
+    const ProfileSample sample = leader_.profile().at(t);
+    return t <= leader_.duration() ? sample : ProfileSample{sample.s, 0.0, 0.0};
+  }
+
   [[nodiscard]] ReferenceState reference_along(std::size_t i, double s, double v, double a, double t) const {
     const FrameMotion parent = frame(parent_[i], s);
     return reference_from_geometry(t, attached_point_motion(parent, followers_[i].offset), parent.heading,

@@ -44,16 +44,6 @@ FrameMotion at_speed(const FrameMotion& geometry, double v, double a) {
 
 namespace {
 
-// Signed ∫|p'(u)| du from a to b by 3-point Gauss–Legendre: exact to rounding over the few millimetres
-// this is used for.
-double short_arc(const PolynomialSegment& segment, double a, double b) {
-  const double mid = 0.5 * (a + b);
-  const double half = 0.5 * (b - a);
-  const double node = half * std::sqrt(0.6);
-  return half * (5.0 * segment.derivative(mid - node, 1).norm() + 8.0 * segment.derivative(mid, 1).norm() +
-                 5.0 * segment.derivative(mid + node, 1).norm()) / 9.0;
-}
-
 // The path at arc length s; beyond its ends, the end segments' polynomials continued (every derivative
 // continuous), so that differences along s near the ends need no one-sided stencils.
 PathPoint point_at(const ArcLengthTable& arc, double s) {
@@ -65,7 +55,7 @@ PathPoint point_at(const ArcLengthTable& arc, double s) {
   const double speed = segment.derivative(end, 1).norm();
   double u = speed > 0.0 ? end + beyond / speed : end;
   for (int iteration = 0; iteration < 4 && speed > 0.0; ++iteration) {
-    u -= (short_arc(segment, end, u) - beyond) / segment.derivative(u, 1).norm();
+    u -= (gauss_legendre_length(segment, end, u) - beyond) / segment.derivative(u, 1).norm();
   }
   return {segment.derivative(u, 0), segment.derivative(u, 1), segment.derivative(u, 2), segment.derivative(u, 3)};
 }

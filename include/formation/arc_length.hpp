@@ -36,5 +36,7 @@ class ArcLengthTable {
 
 /// ∫ |p'(u)| du over [u0, u1] by Gauss–Legendre quadrature with 16 nodes (exact for degree 31).
 [[nodiscard]] double gauss_legendre_length(const Path& path, double u0, double u1);
+/// The same on one segment's own parameter, unclamped: beyond [0, 1] the polynomial continues.
+[[nodiscard]] double gauss_legendre_length(const PolynomialSegment& segment, double u0, double u1);
 
 }  // namespace formation
