@@ -32,14 +32,30 @@ if(FORMATION_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
-# Core library: the paper's math, the simulator's models and controllers. Depends on Eigen only.
-file(GLOB FORMATION_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.cpp)
-add_library(formation ${FORMATION_CORE_SOURCES})
+# The library, one target per layer (docs/design.md, "Layers and their dependencies"): a layer links
+# only the layers below it, and scripts/check_layers.py fails the tests when a header reaches higher.
+function(formation_add_layer layer)
+  file(GLOB sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${layer}/*.cpp)
+  add_library(formation_${layer} ${sources})
+  add_library(formation::${layer} ALIAS formation_${layer})
+  target_include_directories(formation_${layer} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                                                       $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_link_libraries(formation_${layer} PUBLIC ${ARGN} PRIVATE $<BUILD_INTERFACE:formation_warnings>)
+  set_target_properties(formation_${layer} PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME ${layer})
+endfunction()
+formation_add_layer(core Eigen3::Eigen)
+formation_add_layer(planning formation_core)
+formation_add_layer(drive formation_core)
+formation_add_layer(localization formation_core)
+formation_add_layer(control formation_planning formation_localization)
+formation_add_layer(sim formation_control formation_drive)
+set(FORMATION_LIBRARY_LAYERS core planning drive localization control sim)
+
+# The whole library for users: every layer up to the simulator. Depends on Eigen only.
+add_library(formation INTERFACE)
 add_library(formation::formation ALIAS formation)
-target_include_directories(formation PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
-                                            $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(formation PUBLIC Eigen3::Eigen PRIVATE $<BUILD_INTERFACE:formation_warnings>)
-set_target_properties(formation PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME formation)
+target_link_libraries(formation INTERFACE formation_sim)
+set_target_properties(formation PROPERTIES EXPORT_NAME formation)
 
 if(FORMATION_BUILD_APPS)
   # Scenario files (YAML) and result files (JSON, CSV).
@@ -64,7 +80,8 @@ if(FORMATION_BUILD_APPS)
   endif()
 endif()
 
-install(TARGETS formation EXPORT formationTargets
+list(TRANSFORM FORMATION_LIBRARY_LAYERS PREPEND formation_ OUTPUT_VARIABLE FORMATION_LIBRARY_TARGETS)
+install(TARGETS formation ${FORMATION_LIBRARY_TARGETS} EXPORT formationTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
@@ -85,4 +102,14 @@ if(FORMATION_BUILD_TESTS)
 endif()
 if(FORMATION_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+
+# Layer rules (scripts/check_layers.py) as CTest tests, and every public header compiled alone.
+if(FORMATION_BUILD_TESTS)
+  include(${PROJECT_SOURCE_DIR}/cmake/LayerChecks.cmake)
+  foreach(layer IN LISTS FORMATION_LIBRARY_LAYERS ITEMS io report dds)
+    if(TARGET formation_${layer})
+      formation_check_headers_alone(formation_${layer} ${layer})
+    endif()
+  endforeach()
 endif()

@@ -4,20 +4,19 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
-#include <optional>
-#include <sstream>
+#include <string>
 
 #include <unistd.h>
 
-#include "formation/io/plan_output.hpp"
-#include "formation/io/run_output.hpp"
+#include "formation/core/angles.hpp"
+#include "formation/core/validation.hpp"
+#include "formation/io/run_files.hpp"
 #include "formation/io/scenario_file.hpp"
-#include "formation/plan.hpp"
+#include "formation/planning/plan.hpp"
 #include "formation/report/report.hpp"
 #include "formation/report/report_data.hpp"
-#include "formation/run_summary.hpp"
-#include "formation/simulator.hpp"
-#include "formation/validation.hpp"
+#include "formation/sim/run_summary.hpp"
+#include "formation/sim/simulator.hpp"
 #ifdef FORMATION_HAVE_DDS
 #include "formation/dds/cli.hpp"
 #endif
@@ -32,55 +31,10 @@ Scenario load_or_default(const std::string& file) {
   return formation::io::load_scenario(file);
 }
 
-void print_plan_summary(const Plan& plan, std::ostream& out) {
-  const auto& profile = plan.profile();
-  out.setf(std::ios::fixed);
-  out.precision(2);
-  out << "path: " << to_string(plan.path().kind()) << ", " << plan.leader.arc().length() << " m\n"
-      << "profile: " << to_string(profile.kind()) << ", accelerate to " << profile.peak_speed() << " m/s by "
-      << profile.accel_time() << " s, decelerate from " << profile.cruise_end() << " s, stop at "
-      << profile.duration() << " s\n";
-  if (plan.time_scaling.applied) {
-    out << "time scaling: the leader slows where a robot would break a limit; " << plan.time_scaling.original_duration_s
-        << " s -> " << profile.duration() << " s (+" << profile.duration() - plan.time_scaling.original_duration_s
-        << " s)\n";
-  }
-  if (plan.robots.size() > 1) {
-    out << "closest approach: " << plan.closest.a << " and " << plan.closest.b << ", " << plan.closest.distance_m
-        << " m at t = " << plan.closest.time_s << " s (minimum " << plan.scenario.robot.min_separation << " m)\n";
-  }
-  for (const auto& robot : plan.robots) {
-    out << "  " << robot.name << ": max speed " << robot.max_speed << " m/s, max wheel speed "
-        << robot.max_wheel_speed << " m/s (limit " << plan.scenario.robot.max_wheel_speed << ")"
-        << (robot.feasible() ? ", feasible\n" : ", INFEASIBLE\n");
-    for (const auto& violation : robot.violations) out << "    " << violation.describe(robot.name) << "\n";
-  }
-}
-
-// The files of a command, all computed before the first is written: a refused scenario or a failed
-// computation leaves nothing behind.
-using OutputFiles = std::vector<std::pair<std::string, std::string>>;
-
-void write_outputs(const std::filesystem::path& out_dir, const OutputFiles& files) {
-  std::filesystem::create_directories(out_dir);
-  std::string names;
-  for (const auto& [name, text] : files) {
-    formation::io::write_file_atomically(out_dir / name, text);
-    names += (names.empty() ? "" : ", ") + (out_dir / name).string();
-  }
-  std::cout << "wrote " << names << "\n";
-}
-
-OutputFiles plan_files(const Plan& plan) {
-  std::ostringstream csv;
-  formation::io::write_plan_csv(csv, plan);
-  return {{"plan.json", formation::io::plan_to_json(plan).dump(2) + "\n"}, {"plan.csv", csv.str()}};
-}
-
 // A plan that breaks a limit is refused (no files) unless the user asks to see it anyway.
-Plan checked_plan(const std::string& scenario_file, bool allow_infeasible) {
-  Plan plan = formation::make_plan(load_or_default(scenario_file));
-  print_plan_summary(plan, std::cout);
+Plan checked_plan(const Scenario& scenario, bool allow_infeasible) {
+  Plan plan = formation::make_plan(scenario.planning());
+  formation::io::print_plan_summary(plan, std::cout);
   require_drivable(plan, allow_infeasible);
   return plan;
 }
@@ -106,62 +60,36 @@ void add_plan_and_run_options(CLI::App& command, Options& options, const std::st
   command.add_flag("--no-report", options.no_report, "Do not write DIR/report.html");
 }
 
+void write_outputs(const std::filesystem::path& out_dir, const formation::io::OutputFiles& files) {
+  std::cout << "wrote " << formation::io::write_output_files(out_dir, files) << "\n";
+}
+
 int plan_command(const Options& options) {
-  const Plan plan = checked_plan(options.scenario_file, options.allow_infeasible);
-  OutputFiles files = plan_files(plan);
+  const Scenario scenario = load_or_default(options.scenario_file);
+  const Plan plan = checked_plan(scenario, options.allow_infeasible);
+  formation::io::OutputFiles files = formation::io::plan_files(plan);
   if (!options.no_report) {
-    files.emplace_back("report.html", formation::report::render_report(
-                                          formation::report::plan_report_data(plan, title("plan", options.scenario_file))));
+    files.emplace_back("report.html", formation::report::render_report(formation::report::plan_report_data(
+                                          scenario, plan, title("plan", options.scenario_file))));
   }
   write_outputs(options.out_dir, files);
   return 0;
 }
 
-void print_run_summary(const formation::RunSummary& summary, std::ostream& out) {
-  out.setf(std::ios::fixed);
-  out.precision(3);
-  out << "run: " << summary.duration_s << " s simulated; formation distance error RMS "
-      << summary.formation_rms_error_m << " m\n";
-  for (const auto& robot : summary.robots) {
-    out << "  " << robot.name << ": tracking RMSE " << robot.position_rmse_m << " m (max " << robot.position_max_m
-        << "), UWB RMSE " << robot.uwb_rmse_m << " m, estimate RMSE " << robot.estimate_rmse_m << " m\n";
-  }
-  for (const auto& pair : summary.pairs) {
-    out << "  distance " << pair.a << "-" << pair.b << " (" << pair.desired_m << " m): RMS error " << pair.rms_error_m
-        << " m, max " << pair.max_error_m << " m\n";
-  }
-  const auto& steps = summary.steps;
-  out << "  wheel steps, steady-state error with/without PID: linear " << steps.linear_pid.metrics.steady_state_error
-      << " / " << steps.linear_feedforward.metrics.steady_state_error << " m/s, angular "
-      << formation::rad_to_deg(steps.angular_pid.metrics.steady_state_error) << " / "
-      << formation::rad_to_deg(steps.angular_feedforward.metrics.steady_state_error) << " deg/s\n";
-  for (const auto& fault : summary.faults) {
-    out << "  fault at " << fault.time_s << " s: " << fault.description << ": ";
-    if (fault.recovery_time_s) {
-      out << "recovered in " << *fault.recovery_time_s << " s\n";
-    } else {
-      out << "did not recover\n";
-    }
-  }
-}
-
 int run_command(const Options& options) {
-  const Plan plan = checked_plan(options.scenario_file, options.allow_infeasible);
+  const Scenario scenario = load_or_default(options.scenario_file);
+  const Plan plan = checked_plan(scenario, options.allow_infeasible);
   const bool terminal = isatty(STDERR_FILENO) != 0;
-  const formation::SimResult result = formation::simulate(plan, [terminal](double fraction) {
+  const formation::SimResult result = formation::simulate(scenario, plan, [terminal](double fraction) {
     if (terminal) std::cerr << "\rsimulating " << static_cast<int>(fraction * 100.0) << "%" << std::flush;
   });
   if (terminal) std::cerr << "\r" << std::string(20, ' ') << "\r";
-  const formation::RunSummary summary = formation::summarize(plan, result);
-  print_run_summary(summary, std::cout);
-  OutputFiles files = plan_files(plan);
-  std::ostringstream robots;
-  formation::io::write_robots_csv(robots, result);
-  files.emplace_back("robots.csv", robots.str());
-  files.emplace_back("summary.json", formation::io::summary_to_json(summary).dump(2) + "\n");
+  const formation::RunSummary summary = formation::summarize(scenario, plan, result);
+  formation::io::print_run_summary(summary, std::cout);
+  formation::io::OutputFiles files = formation::io::run_files(plan, result, summary);
   if (!options.no_report) {
     files.emplace_back("report.html", formation::report::render_report(formation::report::run_report_data(
-                                          plan, result, summary, title("run", options.scenario_file))));
+                                          scenario, plan, result, summary, title("run", options.scenario_file))));
   }
   write_outputs(options.out_dir, files);
   return 0;

@@ -28,10 +28,10 @@
 #include "formation/dds/messages.hpp"
 #include "formation/dds/process.hpp"
 #include "formation/io/scenario_file.hpp"
-#include "formation/plan.hpp"
-#include "formation/robot_agent.hpp"
-#include "formation/simulator.hpp"
-#include "formation/world.hpp"
+#include "formation/planning/plan.hpp"
+#include "formation/control/robot_agent.hpp"
+#include "formation/sim/simulator.hpp"
+#include "formation/sim/world.hpp"
 
 namespace {
 

@@ -7,9 +7,9 @@
 #include <cstdint>
 #include <vector>
 
-#include "formation/arc_length.hpp"
-#include "formation/plan.hpp"
-#include "formation/trajectory.hpp"
+#include "formation/planning/arc_length.hpp"
+#include "formation/planning/plan.hpp"
+#include "formation/planning/trajectory.hpp"
 
 namespace {
 

@@ -4,9 +4,9 @@
 
 #include <benchmark/benchmark.h>
 
-#include "formation/plan.hpp"
-#include "formation/run_summary.hpp"
-#include "formation/simulator.hpp"
+#include "formation/planning/plan.hpp"
+#include "formation/sim/run_summary.hpp"
+#include "formation/sim/simulator.hpp"
 
 namespace {
 

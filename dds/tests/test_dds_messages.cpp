@@ -23,9 +23,9 @@
 #include "formation/dds/launch.hpp"
 #include "formation/dds/messages.hpp"
 #include "formation/dds/nodes.hpp"
-#include "formation/plan.hpp"
-#include "formation/scenario.hpp"
-#include "formation/validation.hpp"
+#include "formation/planning/plan.hpp"
+#include "formation/sim/scenario.hpp"
+#include "formation/core/validation.hpp"
 
 namespace formation::dds {
 namespace {

@@ -30,7 +30,7 @@
 #include "formation/dds/messages.hpp"
 #include "formation/dds/process.hpp"
 #include "formation/io/scenario_file.hpp"
-#include "formation/plan.hpp"
+#include "formation/planning/plan.hpp"
 
 namespace formation::dds {
 namespace {

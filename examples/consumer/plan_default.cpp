@@ -1,7 +1,7 @@
 // Plans the paper's default scenario through the installed library and prints what a user checks first.
 #include <cstdio>
 
-#include "formation/plan.hpp"
+#include "formation/planning/plan.hpp"
 
 int main() {
   const formation::Plan plan = formation::make_plan(formation::Scenario{});

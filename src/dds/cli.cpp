@@ -11,8 +11,8 @@
 #include "formation/dds/launch.hpp"
 #include "formation/dds/nodes.hpp"
 #include "formation/io/scenario_file.hpp"
-#include "formation/plan.hpp"
-#include "formation/validation.hpp"
+#include "formation/planning/plan.hpp"
+#include "formation/core/validation.hpp"
 
 namespace formation::dds {
 
@@ -114,7 +114,7 @@ class DdsCommands final : public Commands {
     install_stop_handlers();
     follow_launcher();
     const Scenario scenario = scenario_file_.empty() ? Scenario{} : io::load_scenario(scenario_file_);
-    const Plan plan = make_plan(scenario);
+    const Plan plan = make_plan(scenario.planning());
     options_.domain = domain_ >= 0 ? static_cast<std::uint32_t>(domain_) : default_domain();
     options_.rate = rate_;
     options_.start_timeout = start_timeout_;
@@ -123,10 +123,10 @@ class DdsCommands final : public Commands {
     options_.title = "formation launch — " + (scenario_file_.empty() ? std::string("default scenario")
                                                                      : std::filesystem::path(scenario_file_).filename().string());
     const Role role = *parse_role(role_);
-    if (role == Role::world) return run_world(plan, options_, std::cout);
+    if (role == Role::world) return run_world(scenario, plan, options_, std::cout);
     const std::string robot = robot_.empty() && role == Role::leader ? plan.robots.front().name : robot_;
     if (robot.empty()) throw ParameterError("--robot", "a follower node needs the name of its robot");
-    return run_robot(plan, robot, role, options_, std::cout);
+    return run_robot(scenario, plan, robot, role, options_, std::cout);
   }
 
   CLI::App* node_{nullptr};

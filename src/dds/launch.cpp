@@ -13,8 +13,8 @@
 #include "formation/dds/nodes.hpp"
 #include "formation/dds/process.hpp"
 #include "formation/io/scenario_file.hpp"
-#include "formation/plan.hpp"
-#include "formation/validation.hpp"
+#include "formation/planning/plan.hpp"
+#include "formation/core/validation.hpp"
 
 #ifndef FORMATION_DDS_CONFIG_INSTALLED
 #define FORMATION_DDS_CONFIG_INSTALLED ""
@@ -30,7 +30,8 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 struct Member {
-  std::string name;  ///< "world" or the robot's name
+  std::string name;  ///< the world's process name or the robot's name
+  bool is_world{false};
   ChildProcess process;
   std::ofstream log;
   std::optional<ExitStatus> status;
@@ -64,74 +65,97 @@ std::uint32_t default_domain() {
   return static_cast<std::uint32_t>(value);
 }
 
-int launch(const LaunchOptions& options, std::ostream& out) {
-  const Scenario scenario =
-      options.scenario_file.empty() ? Scenario{} : io::load_scenario(options.scenario_file);
-  const Plan plan = make_plan(scenario);
-  require_ros_names(plan);
-  require_drivable(plan, options.allow_infeasible);
-  const std::uint32_t domain = options.domain.value_or(default_domain());
-  const std::string executable = options.executable.empty() ? current_executable() : options.executable;
+namespace {
 
+// The environment of every process: the Cyclone DDS configuration, unless the user chose one.
+std::vector<std::string> process_environment(std::ostream& out) {
   std::vector<std::string> env{"FORMATION_LAUNCH_PID=" + std::to_string(getpid())};
   const char* user_uri = std::getenv("CYCLONEDDS_URI");
   if (user_uri != nullptr && *user_uri != '\0') {
     out << "launch: Cyclone DDS configuration from CYCLONEDDS_URI=" << user_uri << "\n";
-  } else {
-    const std::filesystem::path config = shipped_dds_config();
-    if (config.empty()) {
-      out << "launch: warning: config/cyclonedds-loopback.xml not found; Cyclone DDS defaults apply\n";
-    } else {
-      env.push_back("CYCLONEDDS_URI=file://" + std::filesystem::absolute(config).string());
-      out << "launch: Cyclone DDS configuration " << config.string() << " (loopback only)\n";
-    }
+    return env;
   }
-  std::filesystem::create_directories(options.out_dir / "logs");
+  const std::filesystem::path config = shipped_dds_config();
+  if (config.empty()) {
+    out << "launch: warning: config/cyclonedds-loopback.xml not found; Cyclone DDS defaults apply\n";
+  } else {
+    env.push_back("CYCLONEDDS_URI=file://" + std::filesystem::absolute(config).string());
+    out << "launch: Cyclone DDS configuration " << config.string() << " (loopback only)\n";
+  }
+  return env;
+}
 
+// Starts the world, then one node per robot, each with its own log.
+std::vector<Member> start_processes(const LaunchOptions& options, const Plan& plan, std::uint32_t domain,
+                                    const std::vector<std::string>& env, std::ostream& out) {
+  const std::string executable = options.executable.empty() ? current_executable() : options.executable;
   std::vector<std::string> common{"--domain", std::to_string(domain), "--reply-timeout", number(options.reply_timeout)};
   if (!options.scenario_file.empty()) common.insert(common.begin(), options.scenario_file);
   std::vector<Member> members;
-  const auto start = [&](const std::string& name, std::vector<std::string> args) {
+  const auto start = [&](const std::string& name, bool is_world, std::vector<std::string> args) {
     std::vector<std::string> argv{executable, "node"};
     argv.insert(argv.end(), args.begin(), args.end());
     argv.insert(argv.end(), common.begin(), common.end());
-    Member member{name, ChildProcess(argv, {env, true, true}), std::ofstream(options.out_dir / "logs" / (name + ".log")),
-                  std::nullopt};
+    Member member{name, is_world, ChildProcess(argv, {env, true, true}),
+                  std::ofstream(options.out_dir / "logs" / (name + ".log")), std::nullopt};
     out << "launch: started " << name << " (pid " << member.process.pid() << ")" << std::endl;
     members.push_back(std::move(member));
   };
-  install_stop_handlers();
-  out << "launch: " << plan.robots.size() << " robots and the world on DDS domain " << domain << "; logs in "
-      << (options.out_dir / "logs").string() << "\n" << std::flush;
   std::vector<std::string> world{"world", "--out", options.out_dir.string(), "--rate", number(options.rate)};
   if (!options.write_report) world.push_back("--no-report");
   if (options.allow_infeasible) world.push_back("--allow-infeasible");
-  start("world", world);
+  start(std::string(kWorldProcessName), true, world);
   for (std::size_t i = 0; i < plan.robots.size(); ++i) {
-    start(plan.robots[i].name, {i == 0 ? "leader" : "follower", "--robot", plan.robots[i].name});
+    start(plan.robots[i].name, false, {i == 0 ? "leader" : "follower", "--robot", plan.robots[i].name});
+  }
+  return members;
+}
+
+// Every process's output into its log and, prefixed with its name, onto `out`; the world's progress
+// lines overwrite each other on a terminal.
+class OutputMux {
+ public:
+  explicit OutputMux(std::ostream& out) : out_(out), terminal_(isatty(STDOUT_FILENO) != 0) {}
+
+  void drain(Member& member) {
+    for (const std::string& line : member.process.read_output()) print(member, line);
   }
 
-  const bool terminal = isatty(STDOUT_FILENO) != 0;
-  bool progress_shown = false;
-  const auto print = [&](Member& member, const std::string& line) {
+  /// `out`, after ending a progress line in the way.
+  std::ostream& message() {
+    if (progress_shown_) out_ << "\n";
+    progress_shown_ = false;
+    return out_;
+  }
+
+ private:
+  void print(Member& member, const std::string& line) {
     member.log << line << "\n";
     member.log.flush();
-    const bool progress = line.find("world: progress:") != std::string::npos;
-    if (terminal && progress) {
-      out << "\r[" << member.name << "] " << line.substr(line.find("progress:")) << "   " << std::flush;
-      progress_shown = true;
+    if (terminal_ && line.find("world: progress:") != std::string::npos) {
+      out_ << "\r[" << member.name << "] " << line.substr(line.find("progress:")) << "   " << std::flush;
+      progress_shown_ = true;
       return;
     }
-    if (progress_shown) out << "\n";
-    progress_shown = false;
-    out << "[" << member.name << "] " << line << std::endl;
-  };
-  const auto drain = [&](Member& member) {
-    for (const std::string& line : member.process.read_output()) print(member, line);
-  };
+    message() << "[" << member.name << "] " << line << std::endl;
+  }
 
+  std::ostream& out_;
+  bool terminal_;
+  bool progress_shown_{false};
+};
+
+// Waits for every process: stops them all on Ctrl-C or when one fails, and any that outlive the world
+// by 10 s; kills what has not stopped 5 s after being told to. Returns the launch's exit code.
+int supervise(std::vector<Member>& members, std::ostream& out) {
+  OutputMux mux(out);
   enum class Phase { running, finishing, stopping } phase = Phase::running;
   Clock::time_point phase_start = Clock::now();
+  const auto enter = [&](Phase next, int signal) {
+    for (Member& member : members) member.process.send(signal);
+    phase = next;
+    phase_start = Clock::now();
+  };
   int result = kExitOk;
   for (;;) {
     std::vector<pollfd> fds;
@@ -139,15 +163,11 @@ int launch(const LaunchOptions& options, std::ostream& out) {
       if (member.process.output_fd() >= 0) fds.push_back({member.process.output_fd(), POLLIN, 0});
     }
     if (!fds.empty()) static_cast<void>(::poll(fds.data(), fds.size(), 100));
-    for (Member& member : members) drain(member);
+    for (Member& member : members) mux.drain(member);
 
     if (stop_requested() && phase != Phase::stopping) {
-      out << (progress_shown ? "\n" : "") << "launch: interrupted: stopping every process\n";
-      progress_shown = false;
-      out.flush();
-      for (Member& member : members) member.process.send(SIGTERM);
-      phase = Phase::stopping;
-      phase_start = Clock::now();
+      mux.message() << "launch: interrupted: stopping every process" << std::endl;
+      enter(Phase::stopping, SIGTERM);
       result = kExitStopped;
     }
     bool all_done = true;
@@ -158,15 +178,11 @@ int launch(const LaunchOptions& options, std::ostream& out) {
         continue;
       }
       if (phase == Phase::running && !member.status->success()) {
-        out << (progress_shown ? "\n" : "") << "launch: " << member.name << " (pid " << member.process.pid() << ") "
-            << member.status->describe() << " before the end of the run: stopping every process\n";
-        progress_shown = false;
-        out.flush();
-        for (Member& other : members) other.process.send(SIGTERM);
-        phase = Phase::stopping;
-        phase_start = Clock::now();
+        mux.message() << "launch: " << member.name << " (pid " << member.process.pid() << ") "
+                      << member.status->describe() << " before the end of the run: stopping every process" << std::endl;
+        enter(Phase::stopping, SIGTERM);
         result = kExitFailed;
-      } else if (phase == Phase::running && member.name == "world") {
+      } else if (phase == Phase::running && member.is_world) {
         phase = Phase::finishing;  // the run is recorded: the nodes end on their own after the last step
         phase_start = Clock::now();
       }
@@ -175,21 +191,37 @@ int launch(const LaunchOptions& options, std::ostream& out) {
     const double in_phase = std::chrono::duration<double>(Clock::now() - phase_start).count();
     if (phase == Phase::finishing && in_phase > 10.0) {
       out << "launch: nodes still running 10 s after the world finished: stopping them\n";
-      for (Member& member : members) member.process.send(SIGTERM);
-      phase = Phase::stopping;
-      phase_start = Clock::now();
+      enter(Phase::stopping, SIGTERM);
     } else if (phase == Phase::stopping && in_phase > 5.0) {
       for (Member& member : members) member.process.send(SIGKILL);
     }
   }
-  for (Member& member : members) drain(member);
-  if (progress_shown) out << "\n";
+  for (Member& member : members) mux.drain(member);
+  std::ostream& summary = mux.message();
   for (Member& member : members) {
     if (result == kExitOk && !member.status->success()) result = kExitFailed;
-    out << "launch: " << member.name << " " << member.status->describe() << "\n";
+    summary << "launch: " << member.name << " " << member.status->describe() << "\n";
   }
-  out << std::flush;
+  summary << std::flush;
   return result;
+}
+
+}  // namespace
+
+int launch(const LaunchOptions& options, std::ostream& out) {
+  const Scenario scenario =
+      options.scenario_file.empty() ? Scenario{} : io::load_scenario(options.scenario_file);
+  const Plan plan = make_plan(scenario.planning());
+  require_ros_names(plan);
+  require_drivable(plan, options.allow_infeasible);
+  const std::uint32_t domain = options.domain.value_or(default_domain());
+  const std::vector<std::string> env = process_environment(out);
+  std::filesystem::create_directories(options.out_dir / "logs");
+  install_stop_handlers();
+  out << "launch: " << plan.robots.size() << " robots and the world on DDS domain " << domain << "; logs in "
+      << (options.out_dir / "logs").string() << "\n" << std::flush;
+  std::vector<Member> members = start_processes(options, plan, domain, env, out);
+  return supervise(members, out);
 }
 
 }  // namespace formation::dds

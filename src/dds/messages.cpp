@@ -8,8 +8,8 @@
 #include <numbers>
 #include <set>
 
-#include "formation/angles.hpp"
-#include "formation/validation.hpp"
+#include "formation/core/angles.hpp"
+#include "formation/core/validation.hpp"
 
 namespace formation::dds {
 
@@ -57,7 +57,7 @@ void require_ros_name(const std::string& robot, const std::string& field) {
 }
 
 void require_ros_names(const Plan& plan) {
-  const std::vector<FollowerSpec>& listed = plan.scenario.formation.followers;
+  const std::vector<FollowerSpec>& listed = plan.params.formation.followers;
   for (const RobotPlan& robot : plan.robots) {
     const auto entry = std::find_if(listed.begin(), listed.end(), [&](const FollowerSpec& f) { return f.name == robot.name; });
     require_ros_name(robot.name, entry == listed.end() ? "robot"
@@ -228,7 +228,7 @@ Checked<Stamped<std::vector<RangeMeasurement>>> check_uwb_ranges(const UwbRanges
   return {std::move(result), DropReason::none};
 }
 
-LeaderStateMsg make_leader_state(const LeaderState& state) noexcept {
+LeaderStateMsg make_leader_state(const FrameBroadcast& state) noexcept {
   LeaderStateMsg msg{};
   msg.header = make_header(state.t, kMapFrame.data());
   msg.plan_time = state.t;
@@ -240,7 +240,7 @@ LeaderStateMsg make_leader_state(const LeaderState& state) noexcept {
   return msg;
 }
 
-Checked<LeaderState> check_leader_state(const LeaderStateMsg& msg) noexcept {
+Checked<FrameBroadcast> check_leader_state(const LeaderStateMsg& msg) noexcept {
   const std::optional<double> stamp = stamp_of(msg.header);
   if (!stamp) return {{}, DropReason::malformed};
   if (!finite({msg.plan_time, msg.pose.x, msg.pose.y, msg.pose.theta, msg.v, msg.omega, msg.accel, msg.alpha})) {
@@ -248,7 +248,7 @@ Checked<LeaderState> check_leader_state(const LeaderStateMsg& msg) noexcept {
   }
   if (std::abs(*stamp - msg.plan_time) > 1e-3) return {{}, DropReason::malformed};
   if (std::abs(msg.pose.theta) > std::numbers::pi + 1e-9) return {{}, DropReason::out_of_range};
-  LeaderState state;
+  FrameBroadcast state;
   state.t = msg.plan_time;
   state.pose = {msg.pose.x, msg.pose.y, msg.pose.theta};
   state.v = msg.v;

@@ -47,28 +47,6 @@ bool stop_requested() noexcept { return g_stop != 0; }
 
 void request_stop() noexcept { g_stop = 1; }
 
-std::size_t leader_depth(const Plan& plan, std::size_t robot) {
-  std::size_t depth = 0;
-  // Plan validation rules out cycles; the bound only guards against a malformed plan.
-  while (robot != 0 && depth <= plan.robots.size()) {
-    robot = plan.index_of(plan.robots.at(robot).leader);
-    ++depth;
-  }
-  return depth;
-}
-
-std::vector<std::size_t> followers_of(const Plan& plan, std::size_t robot) {
-  std::vector<std::size_t> followers;
-  for (std::size_t i = 1; i < plan.robots.size(); ++i) {
-    if (plan.index_of(plan.robots[i].leader) == robot) followers.push_back(i);
-  }
-  return followers;
-}
-
-std::size_t ranging_period(const Scenario& scenario) {
-  return std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(1.0 / (scenario.uwb.rate * scenario.sim.dt))));
-}
-
 void log_line(std::ostream& log, const std::string& text) {
   const auto now = std::chrono::system_clock::now();
   const std::time_t seconds = std::chrono::system_clock::to_time_t(now);

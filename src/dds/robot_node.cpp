@@ -10,10 +10,10 @@
 #include "formation/dds/messages.hpp"
 #include "formation/dds/nodes.hpp"
 #include "formation/io/plan_output.hpp"
-#include "formation/kinematics.hpp"
-#include "formation/robot_agent.hpp"
-#include "formation/simulator.hpp"
-#include "formation/validation.hpp"
+#include "formation/core/kinematics.hpp"
+#include "formation/control/robot_agent.hpp"
+#include "formation/sim/simulator.hpp"
+#include "formation/core/validation.hpp"
 
 namespace formation::dds {
 
@@ -33,28 +33,30 @@ std::string format_time(double t) {
 
 /// A robot that starts while the run is under way does not know where it is: it takes its position
 /// from its first UWB fix and its heading from its plan, so its filter starts with wider uncertainty.
-/// The plan is the same; only the filter's initial standard deviations differ.
-Plan rejoin_plan(const Plan& plan) {
-  Plan widened = plan;
-  widened.scenario.ekf.initial_position_std = std::max(widened.scenario.ekf.initial_position_std, 0.5);
-  widened.scenario.ekf.initial_heading_std = std::max(widened.scenario.ekf.initial_heading_std, 0.5);
-  return widened;
+AgentParams rejoin_params(AgentParams params) {
+  params.ekf.initial_position_std = std::max(params.ekf.initial_position_std, 0.5);
+  params.ekf.initial_heading_std = std::max(params.ekf.initial_heading_std, 0.5);
+  return params;
 }
 
 class RobotNode {
  public:
-  RobotNode(const Plan& plan, std::size_t index, const NodeOptions& options, std::ostream& log)
-      : plan_(plan),
-        rejoin_plan_(rejoin_plan(plan)),
+  RobotNode(const Scenario& scenario, const Plan& plan, std::size_t index, const NodeOptions& options,
+            std::ostream& log)
+      : scenario_(scenario),
+        plan_(plan),
+        agent_params_(scenario.agent()),
+        rejoin_params_(rejoin_params(agent_params_)),
+        reference_(plan, index),
         index_(index),
         name_(plan.robots.at(index).name),
-        leader_(plan.robots.at(index).leader),
-        depth_(leader_depth(plan, index)),
-        followers_(followers_of(plan, index).size()),
+        leader_(plan.robots.at(index).parent),
+        depth_(plan.depth_of(index)),
+        followers_(plan.children_of(index).size()),
         options_(options),
         log_(log),
-        times_(sample_times(run_duration(plan), plan.scenario.sim.dt), plan.scenario.sim.dt),
-        period_(ranging_period(plan.scenario)),
+        times_(sample_times(run_duration(scenario, plan), scenario.sim.dt), scenario.sim.dt),
+        period_(ranging_period(scenario)),
         participant_(options.domain),
         joints_(participant_, topic_name(name_, RobotTopic::joint_states), QosProfile::ros_default),
         uwb_(participant_, topic_name(name_, RobotTopic::uwb_ranges), QosProfile::ros_default),
@@ -63,7 +65,7 @@ class RobotNode {
         status_(participant_, topic_name(name_, RobotTopic::status), QosProfile::ros_default),
         state_out_(participant_, topic_name(name_, RobotTopic::leader_state), QosProfile::ros_default),
         waitset_(participant_),
-        twist_variance_(body_velocity_variance(plan.scenario.control.odometry_noise, plan.scenario.robot.wheel_base)) {
+        twist_variance_(body_velocity_variance(scenario.sim.odometry_noise, scenario.robot.wheel_base)) {
     waitset_.attach(joints_.condition());
     waitset_.attach(uwb_.condition());
     if (!leader_.empty()) {
@@ -104,6 +106,10 @@ class RobotNode {
   }
 
  private:
+  [[nodiscard]] std::optional<Eigen::Vector2d> parent_offset() const {
+    return index_ == 0 ? std::nullopt : std::optional(plan_.robots[index_].offset);
+  }
+
   void info(const std::string& text) { log_line(log_, name_ + ": " + text); }
 
   /// Connected in both directions to the world (and to the leader and the followers): then READY.
@@ -148,8 +154,8 @@ class RobotNode {
 
   /// Takes every message received and files the valid ones by step; drops and counts the others.
   void poll() {
-    const double wheel_radius = plan_.scenario.motor.nominal.wheel_radius;
-    const double max_wheel = plan_.scenario.robot.max_wheel_speed;
+    const double wheel_radius = scenario_.motor.nominal.wheel_radius;
+    const double max_wheel = scenario_.robot.max_wheel_speed;
     joints_.take_each([&](const JointStateMsg& msg) {
       const auto checked = check_joint_state(msg, wheel_radius, max_wheel);
       if (!checked.ok()) return drop(joints_.topic(), checked.reason);
@@ -161,7 +167,7 @@ class RobotNode {
       latest_world_step_ = std::max(latest_world_step_.value_or(0), *step);
     });
     uwb_.take_each([&](const UwbRangesMsg& msg) {
-      const auto checked = check_uwb_ranges(msg, plan_.scenario.uwb.anchors.size(), plan_.scenario.uwb.max_range);
+      const auto checked = check_uwb_ranges(msg, scenario_.uwb.anchors.size(), scenario_.uwb.max_range);
       if (!checked.ok()) return drop(uwb_.topic(), checked.reason);
       const std::optional<std::size_t> step = times_.index_of(checked.value.t);
       if (!step) return drop(uwb_.topic(), DropReason::malformed);
@@ -236,18 +242,19 @@ class RobotNode {
     const auto until = leader_buffer_.upper_bound(t + 0.25 * times_.dt());
     if (!agent_) {
       if (step == 0) {
-        agent_.emplace(plan_, index_, initial_poses(plan_).at(index_));
+        agent_.emplace(agent_params_, name_, reference_, initial_poses(plan_).at(index_), parent_offset());
       } else {
         // Joining a run under way (a restart): wait for a UWB fix to know where the robot is.
-        const UwbParams& uwb = plan_.scenario.uwb;
+        const UwbParams& uwb = scenario_.uwb;
         const UwbFix fix = have_ranges ? estimate_position(uwb.anchors, ranges->second, uwb.tag_height, uwb.range_noise_std)
                                        : UwbFix{};
         if (fix.status != UwbStatus::ok) {
           leader_buffer_.erase(leader_buffer_.begin(), until);
           return;
         }
-        const double heading = reference_at(plan_, index_, t).heading;
-        agent_.emplace(rejoin_plan_, index_, Pose2{fix.position.x(), fix.position.y(), heading});
+        const double heading = reference_.reference(t).heading;
+        agent_.emplace(rejoin_params_, name_, reference_, Pose2{fix.position.x(), fix.position.y(), heading},
+                       parent_offset());
         info("joined the run at t = " + format_time(t) + " s: position (" + format_time(fix.position.x()) + ", " +
              format_time(fix.position.y()) + ") from UWB, heading from the plan");
       }
@@ -257,7 +264,7 @@ class RobotNode {
     const WheelSpeeds wheels = joint_buffer_.at(step);
     if (have_ranges) static_cast<void>(agent_->on_ranges(ranges->second));
     // The leader's broadcasts up to this step, in time order; RobotAgent drops the implausible ones.
-    for (auto it = leader_buffer_.begin(); it != until; ++it) static_cast<void>(agent_->on_leader_state(it->second));
+    for (auto it = leader_buffer_.begin(); it != until; ++it) static_cast<void>(agent_->on_parent_state(it->second));
     leader_buffer_.erase(leader_buffer_.begin(), until);
 
     const AgentOutput output = agent_->step(t);
@@ -267,7 +274,7 @@ class RobotNode {
     if (ranging(step)) static_cast<void>(state_out_.write(make_leader_state(agent_->broadcast(t))));
     if (!answer) return;
     static_cast<void>(cmd_.write(make_twist(output.command)));
-    const Eigen::Vector2d body = body_velocity(wheels, plan_.scenario.robot.wheel_base);
+    const Eigen::Vector2d body = body_velocity(wheels, scenario_.robot.wheel_base);
     static_cast<void>(odom_.write(make_odometry(t, name_, agent_->estimate(), agent_->estimate_covariance(), body,
                                                 twist_variance_, odom_buffer_)));
     NodeStatus status;
@@ -285,9 +292,9 @@ class RobotNode {
   void report_status_change(AgentStatus status, double t) {
     if (last_status_ && *last_status_ == status) return;
     if (status == AgentStatus::leader_lost) {
-      info("no state from " + leader_ + " for more than " + format_time(plan_.scenario.control.leader_timeout) +
+      info("no state from " + leader_ + " for more than " + format_time(scenario_.control.leader_timeout) +
            " s (t = " + format_time(t) + " s): braking to a stop within " +
-           format_time(plan_.scenario.control.max_decel) + " m/s^2 and holding");
+           format_time(scenario_.control.max_decel) + " m/s^2 and holding");
     } else if (last_status_ == AgentStatus::leader_lost && status == AgentStatus::tracking) {
       info(leader_ + " is back (t = " + format_time(t) + " s): rejoining the formation");
     } else if (status == AgentStatus::holding) {
@@ -333,8 +340,11 @@ class RobotNode {
     return code;
   }
 
+  const Scenario& scenario_;
   const Plan& plan_;
-  const Plan rejoin_plan_;
+  const AgentParams agent_params_;
+  const AgentParams rejoin_params_;
+  const PlanReference reference_;
   std::size_t index_;
   std::string name_;
   std::string leader_;
@@ -360,7 +370,7 @@ class RobotNode {
   std::optional<RobotAgent> agent_;
   std::map<std::size_t, WheelSpeeds> joint_buffer_;
   std::map<std::size_t, std::vector<RangeMeasurement>> uwb_buffer_;
-  std::multimap<double, LeaderState> leader_buffer_;
+  std::multimap<double, FrameBroadcast> leader_buffer_;
   std::optional<std::size_t> last_step_;
   std::optional<double> last_step_time_;
   std::optional<std::size_t> latest_world_step_;
@@ -380,15 +390,17 @@ class RobotNode {
 
 }  // namespace
 
-int run_robot(const Plan& plan, const std::string& robot, Role role, const NodeOptions& options, std::ostream& log) {
+int run_robot(const Scenario& scenario, const Plan& plan, const std::string& robot, Role role,
+              const NodeOptions& options, std::ostream& log) {
   if (role == Role::world) throw ParameterError("role", "the world is not a robot");
-  const std::size_t index = plan.index_of(robot);
-  if (index >= plan.robots.size()) {
+  const std::optional<std::size_t> found = plan.index_of(robot);
+  if (!found) {
     std::string names;
     for (const RobotPlan& r : plan.robots) names += (names.empty() ? "" : ", ") + r.name;
     throw ParameterError("--robot", "\"" + robot + "\" is not a robot of this scenario (robots: " + names + ")");
   }
   require_ros_name(robot, "--robot");
+  const std::size_t index = *found;
   if (role == Role::leader && index != 0) {
     throw ParameterError("--robot", "\"" + robot + "\" is a follower; the formation's leader is \"" +
                                       plan.robots.front().name + "\"");
@@ -396,7 +408,7 @@ int run_robot(const Plan& plan, const std::string& robot, Role role, const NodeO
   if (role == Role::follower && index == 0) {
     throw ParameterError("--robot", "\"" + robot + "\" is the formation's leader: run it as `node leader`");
   }
-  RobotNode node(plan, index, options, log);
+  RobotNode node(scenario, plan, index, options, log);
   return node.run();
 }
 

@@ -10,11 +10,10 @@
 #include "formation/dds/entities.hpp"
 #include "formation/dds/messages.hpp"
 #include "formation/dds/nodes.hpp"
-#include "formation/io/plan_output.hpp"
-#include "formation/io/run_output.hpp"
-#include "formation/run_summary.hpp"
-#include "formation/simulator.hpp"
-#include "formation/world.hpp"
+#include "formation/io/run_files.hpp"
+#include "formation/sim/run_summary.hpp"
+#include "formation/sim/simulator.hpp"
+#include "formation/sim/world.hpp"
 #ifdef FORMATION_DDS_HAVE_REPORT
 #include "formation/report/report.hpp"
 #include "formation/report/report_data.hpp"
@@ -85,21 +84,22 @@ struct Link {
 
 class WorldNode {
  public:
-  WorldNode(const Plan& plan, const NodeOptions& options, std::ostream& log)
-      : plan_(plan),
+  WorldNode(const Scenario& scenario, const Plan& plan, const NodeOptions& options, std::ostream& log)
+      : scenario_(scenario),
+        plan_(plan),
         options_(options),
         log_(log),
         starts_(initial_poses(plan)),
         names_(robot_names(plan)),
-        world_(plan.scenario, names_, starts_),
-        times_(sample_times(run_duration(plan), plan.scenario.sim.dt), plan.scenario.sim.dt),
-        period_(ranging_period(plan.scenario)),
+        world_(scenario, names_, starts_),
+        times_(sample_times(run_duration(scenario, plan), scenario.sim.dt), scenario.sim.dt),
+        period_(ranging_period(scenario)),
         participant_(options.domain),
         clock_(participant_, std::string(kClockTopic), QosProfile::ros_clock),
         waitset_(participant_) {
     links_.reserve(names_.size());
     for (std::size_t i = 0; i < names_.size(); ++i) {
-      Link link(participant_, names_[i], leader_depth(plan, i));
+      Link link(participant_, names_[i], plan.depth_of(i));
       link.estimate = starts_[i];
       link.last_status.status = i == 0 ? AgentStatus::tracking : AgentStatus::waiting_for_leader;
       links_.push_back(std::move(link));
@@ -206,7 +206,7 @@ class WorldNode {
   /// ranges on a ranging step, then the clock.
   std::vector<std::vector<RangeMeasurement>> publish_measurements(std::size_t k) {
     const double t = times_.at(k);
-    const double radius = plan_.scenario.motor.nominal.wheel_radius;
+    const double radius = scenario_.motor.nominal.wheel_radius;
     std::vector<std::vector<RangeMeasurement>> ranges(links_.size());
     for (std::size_t i = 0; i < links_.size(); ++i) {
       Link& link = links_[i];
@@ -226,8 +226,8 @@ class WorldNode {
   /// Takes every message from the robots' topics; `step` is the step being collected (none before
   /// the run starts).
   void poll(std::optional<std::size_t> step) {
-    const double wheel_base = plan_.scenario.robot.wheel_base;
-    const double max_wheel = plan_.scenario.robot.max_wheel_speed;
+    const double wheel_base = scenario_.robot.wheel_base;
+    const double max_wheel = scenario_.robot.max_wheel_speed;
     for (Link& link : links_) {
       link.status.take_each([&](const RobotStatusMsg& msg) {
         const auto checked = check_status(msg);
@@ -313,7 +313,7 @@ class WorldNode {
   /// without a command for control.leader_timeout brakes to a stop within control.max_decel.
   void apply_commands(std::size_t k) {
     const double t = times_.at(k);
-    const ControlParams& control = plan_.scenario.control;
+    const ControlParams& control = scenario_.control;
     for (std::size_t i = 0; i < links_.size(); ++i) {
       Link& link = links_[i];
       std::optional<VelocityCommand> command;
@@ -346,7 +346,7 @@ class WorldNode {
   /// The simulator's trace of step k: the true state before the world steps, what the nodes report.
   void record(std::size_t k, const std::vector<std::vector<RangeMeasurement>>& ranges, SimResult& result) const {
     const double t = times_.at(k);
-    const UwbParams& uwb = plan_.scenario.uwb;
+    const UwbParams& uwb = scenario_.uwb;
     for (std::size_t i = 0; i < links_.size(); ++i) {
       RobotTrace& trace = result.robots[i];
       const RobotBody& body = world_.body(i);
@@ -386,46 +386,29 @@ class WorldNode {
   }
 
   int finish(const SimResult& result) {
-    const RunSummary summary = summarize(plan_, result);
-    info("run: " + fixed(summary.duration_s, 3) + " s simulated in " + fixed(wall_time_, 1) +
-         " s; formation distance error RMS " + fixed(summary.formation_rms_error_m, 3) + " m");
-    for (const RobotMetrics& robot : summary.robots) {
-      info("  " + robot.name + ": tracking RMSE " + fixed(robot.position_rmse_m, 3) + " m (max " +
-           fixed(robot.position_max_m, 3) + "), estimate RMSE " + fixed(robot.estimate_rmse_m, 3) + " m");
-    }
-    for (const PairMetrics& pair : summary.pairs) {
-      info("  distance " + pair.a + "-" + pair.b + " (" + fixed(pair.desired_m, 3) + " m): RMS error " +
-           fixed(pair.rms_error_m, 3) + " m, max " + fixed(pair.max_error_m, 3) + " m");
-    }
+    const RunSummary summary = summarize(scenario_, plan_, result);
+    info("run: " + fixed(summary.duration_s, 3) + " s simulated in " + fixed(wall_time_, 1) + " s");
+    std::istringstream printed([&] {
+      std::ostringstream text;
+      io::print_run_summary(summary, text);
+      return text.str();
+    }());
+    for (std::string line; std::getline(printed, line);) info(line);
     for (const Link& link : links_) {
       info("  " + link.name + ": answered " + std::to_string(link.answers) + " steps, missed " +
            std::to_string(link.missed) + "; the node dropped " + std::to_string(link.last_status.dropped_messages) +
            " messages, the world " + std::to_string(link.dropped.total()) + " of its messages");
     }
     if (options_.out_dir.empty()) return kExitOk;
-    std::vector<std::pair<std::string, std::string>> files;
-    std::ostringstream plan_csv;
-    io::write_plan_csv(plan_csv, plan_);
-    files.emplace_back("plan.json", io::plan_to_json(plan_).dump(2) + "\n");
-    files.emplace_back("plan.csv", plan_csv.str());
-    std::ostringstream robots;
-    io::write_robots_csv(robots, result);
-    files.emplace_back("robots.csv", robots.str());
-    files.emplace_back("summary.json", io::summary_to_json(summary).dump(2) + "\n");
+    io::OutputFiles files = io::run_files(plan_, result, summary);
     files.emplace_back("dds.json", dds_report().dump(2) + "\n");
 #ifdef FORMATION_DDS_HAVE_REPORT
     if (options_.write_report) {
-      files.emplace_back("report.html",
-                         report::render_report(report::run_report_data(plan_, result, summary, options_.title)));
+      files.emplace_back("report.html", report::render_report(
+                                            report::run_report_data(scenario_, plan_, result, summary, options_.title)));
     }
 #endif
-    std::filesystem::create_directories(options_.out_dir);
-    std::string written;
-    for (const auto& [name, text] : files) {
-      io::write_file_atomically(options_.out_dir / name, text);
-      written += (written.empty() ? "" : ", ") + (options_.out_dir / name).string();
-    }
-    info("wrote " + written);
+    info("wrote " + io::write_output_files(options_.out_dir, files));
     return kExitOk;
   }
 
@@ -434,6 +417,7 @@ class WorldNode {
     return kExitStopped;
   }
 
+  const Scenario& scenario_;
   const Plan& plan_;
   NodeOptions options_;
   std::ostream& log_;
@@ -452,10 +436,10 @@ class WorldNode {
 
 }  // namespace
 
-int run_world(const Plan& plan, const NodeOptions& options, std::ostream& log) {
+int run_world(const Scenario& scenario, const Plan& plan, const NodeOptions& options, std::ostream& log) {
   // The same refusal as `formation run`: a plan that breaks a limit is not run unless asked for.
   require_drivable(plan, options.allow_infeasible);
-  WorldNode node(plan, options, log);
+  WorldNode node(scenario, plan, options, log);
   return node.run();
 }
 

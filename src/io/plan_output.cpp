@@ -37,10 +37,10 @@ nlohmann::json plan_to_json(const Plan& plan) {
                          {"offset", {robot.offset.x(), robot.offset.y()}},
                          {"max_speed_mps", robot.max_speed},
                          {"max_wheel_speed_mps", robot.max_wheel_speed},
-                         {"wheel_speed_limit_mps", plan.scenario.robot.max_wheel_speed},
+                         {"wheel_speed_limit_mps", plan.params.robot.max_wheel_speed},
                          {"feasible", robot.feasible()},
                          {"violations", violations}};
-    if (!robot.leader.empty()) entry["leader"] = robot.leader;
+    if (!robot.parent.empty()) entry["leader"] = robot.parent;
     robots.push_back(entry);
   }
   return {{"path", path},
@@ -52,7 +52,7 @@ nlohmann::json plan_to_json(const Plan& plan) {
             {"peak_speed_mps", profile.peak_speed()},
             {"max_accel_mps2", profile.max_accel()}}},
           {"time_scaling",
-           {{"mode", to_string(plan.scenario.leader.time_scaling)},
+           {{"mode", to_string(plan.params.leader.time_scaling)},
             {"applied", plan.time_scaling.applied},
             {"original_duration_s", plan.time_scaling.applied ? nlohmann::json(plan.time_scaling.original_duration_s)
                                                               : nlohmann::json(profile.duration())},
@@ -63,12 +63,12 @@ nlohmann::json plan_to_json(const Plan& plan) {
                                                    {"b", plan.closest.b},
                                                    {"time_s", plan.closest.time_s},
                                                    {"distance_m", plan.closest.distance_m},
-                                                   {"min_separation_m", plan.scenario.robot.min_separation}}
+                                                   {"min_separation_m", plan.params.robot.min_separation}}
                                   : nlohmann::json(nullptr)},
           {"refusals", plan.refusals()},
           {"samples", plan.times.size()},
-          {"dt_s", plan.scenario.sim.dt},
-          {"feasible", plan.feasible()},
+          {"dt_s", plan.params.dt},
+          {"feasible", plan.is_drivable()},
           {"robots", robots}};
 }
 

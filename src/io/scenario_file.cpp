@@ -10,7 +10,7 @@
 #include <map>
 #include <sstream>
 
-#include "formation/validation.hpp"
+#include "formation/core/validation.hpp"
 
 namespace formation::io {
 
@@ -249,7 +249,7 @@ Field followers_field() {
               follower.name = r.text(node[i]["name"], item + ".name");
               if (node[i]["x"]) follower.offset.x() = r.number(node[i]["x"], item + ".x");
               if (node[i]["y"]) follower.offset.y() = r.number(node[i]["y"], item + ".y");
-              if (node[i]["leader"]) follower.leader = r.text(node[i]["leader"], item + ".leader");
+              if (node[i]["leader"]) follower.parent = r.text(node[i]["leader"], item + ".leader");
               s.formation.followers.push_back(follower);
             }
           },
@@ -257,7 +257,7 @@ Field followers_field() {
             std::string out = "[";
             for (const FollowerSpec& f : s.formation.followers) {
               out += (out.size() > 1 ? ", " : "") + std::string("{name: ") + f.name + ", x: " + number_text(f.offset.x()) +
-                     ", y: " + number_text(f.offset.y()) + (f.leader == "leader" ? "" : ", leader: " + f.leader) + "}";
+                     ", y: " + number_text(f.offset.y()) + (f.parent == kLeaderName ? "" : ", leader: " + f.parent) + "}";
             }
             return out + "]";
           }};
@@ -370,8 +370,8 @@ const std::vector<Field>& fields() {
     f.push_back(real("control.k_theta", "1/m", "Kanayama heading gain", [](Scenario& s) -> double& { return s.control.gains.k_theta; }));
     f.push_back(choice<WheelControlMode>("control.wheels", "pid, or feedforward_only (the paper's \"without PID\")",
                                          {{"pid", WheelControlMode::pid}, {"feedforward_only", WheelControlMode::feedforward_only}},
-                                         [](Scenario& s) -> WheelControlMode& { return s.control.wheels; }));
-    f.push_back(real("control.odometry_noise", "m/s", "sigma of each wheel encoder's speed", [](Scenario& s) -> double& { return s.control.odometry_noise; }));
+                                         [](Scenario& s) -> WheelControlMode& { return s.wheels; }));
+    f.push_back(real("control.odometry_noise", "m/s", "sigma of each wheel encoder's speed", [](Scenario& s) -> double& { return s.sim.odometry_noise; }));
     f.push_back(real("control.leader_timeout", "s", "without a leader state for this long, a follower brakes to a stop", [](Scenario& s) -> double& { return s.control.leader_timeout; }));
     f.push_back(real("control.max_decel", "m/s^2", "braking when the leader is lost", [](Scenario& s) -> double& { return s.control.max_decel; }));
     f.push_back(real("control.open_loop_min_chord", "m", "open_loop: differentiate desired positions over chords at least this long", [](Scenario& s) -> double& { return s.control.open_loop_min_chord; }));

@@ -28,9 +28,9 @@ nlohmann::json series(const std::vector<std::size_t>& indices, Get get) {
 
 nlohmann::json pose_json(const Pose2& pose) { return {{"x", pose.x}, {"y", pose.y}, {"heading", pose.heading}}; }
 
-nlohmann::json common(const Plan& plan, const std::string& kind, const std::string& title) {
+nlohmann::json common(const Scenario& scenario, const Plan& plan, const std::string& kind, const std::string& title) {
   nlohmann::json anchors = nlohmann::json::array();
-  for (const Eigen::Vector3d& a : plan.scenario.uwb.anchors) anchors.push_back({a.x(), a.y(), a.z()});
+  for (const Eigen::Vector3d& a : scenario.uwb.anchors) anchors.push_back({a.x(), a.y(), a.z()});
   nlohmann::json robots = nlohmann::json::array();
   for (const RobotPlan& robot : plan.robots) robots.push_back(robot.name);
   nlohmann::json pairs = nlohmann::json::array();
@@ -41,10 +41,10 @@ nlohmann::json common(const Plan& plan, const std::string& kind, const std::stri
   }
   return {{"kind", kind},
           {"title", title},
-          {"scenario", io::scenario_to_json(plan.scenario)},
+          {"scenario", io::scenario_to_json(scenario)},
           {"plan", io::plan_to_json(plan)},
-          {"start", pose_json(plan.scenario.leader.start)},
-          {"goal", pose_json(plan.scenario.leader.goal)},
+          {"start", pose_json(scenario.leader.start)},
+          {"goal", pose_json(scenario.leader.goal)},
           {"anchors", anchors},
           {"robots", robots},
           {"pairs", pairs}};
@@ -68,8 +68,8 @@ nlohmann::json reference_series(const std::vector<std::size_t>& indices, State s
 
 }  // namespace
 
-nlohmann::json plan_report_data(const Plan& plan, const std::string& title) {
-  nlohmann::json data = common(plan, "plan", title);
+nlohmann::json plan_report_data(const Scenario& scenario, const Plan& plan, const std::string& title) {
+  nlohmann::json data = common(scenario, plan, "plan", title);
   const std::vector<std::size_t> indices = decimated(plan.times.size());
   const nlohmann::json t = series(indices, [&](std::size_t k) { return plan.times[k]; });
   data["series"] = nlohmann::json::object();
@@ -92,9 +92,9 @@ nlohmann::json plan_report_data(const Plan& plan, const std::string& title) {
   return data;
 }
 
-nlohmann::json run_report_data(const Plan& plan, const SimResult& result, const RunSummary& summary,
+nlohmann::json run_report_data(const Scenario& scenario, const Plan& plan, const SimResult& result, const RunSummary& summary,
                                const std::string& title) {
-  nlohmann::json data = common(plan, "run", title);
+  nlohmann::json data = common(scenario, plan, "run", title);
   const std::vector<std::size_t> indices = decimated(result.times.size());
   const nlohmann::json t = series(indices, [&](std::size_t k) { return result.times[k]; });
   // The paper's velocities exist on the plan's grid; past the plan's end the robots are at rest.

@@ -6,7 +6,7 @@
 #include <functional>
 #include <string>
 
-#include "formation/validation.hpp"
+#include "formation/core/validation.hpp"
 
 namespace formation::test_support {
 

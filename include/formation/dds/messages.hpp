@@ -15,12 +15,12 @@
 #include <nlohmann/json.hpp>
 
 #include "formation/dds/entities.hpp"
-#include "formation/kinematics.hpp"
-#include "formation/plan.hpp"
-#include "formation/robot_agent.hpp"
-#include "formation/scenario.hpp"
-#include "formation/tracking.hpp"
-#include "formation/uwb.hpp"
+#include "formation/core/kinematics.hpp"
+#include "formation/planning/plan.hpp"
+#include "formation/control/robot_agent.hpp"
+#include "formation/sim/scenario.hpp"
+#include "formation/control/tracking.hpp"
+#include "formation/localization/uwb.hpp"
 
 #include "formation_msgs.h"
 #include "geometry_msgs.h"
@@ -165,10 +165,10 @@ struct UwbRangesBuffer {
                                                                                std::size_t anchors,
                                                                                double max_range);
 
-[[nodiscard]] LeaderStateMsg make_leader_state(const LeaderState& state) noexcept;
+[[nodiscard]] LeaderStateMsg make_leader_state(const FrameBroadcast& state) noexcept;
 /// Finite fields and a stamp within a millisecond of plan_time. The speed limits and the time in the
 /// past are RobotAgent::on_leader_state's check (plausible()); a time ahead of the clock is the caller's.
-[[nodiscard]] Checked<LeaderState> check_leader_state(const LeaderStateMsg& msg) noexcept;
+[[nodiscard]] Checked<FrameBroadcast> check_leader_state(const LeaderStateMsg& msg) noexcept;
 
 /// The storage an Odometry points into.
 struct OdometryBuffer {

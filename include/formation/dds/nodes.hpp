@@ -29,7 +29,8 @@
 #include <string_view>
 #include <vector>
 
-#include "formation/plan.hpp"
+#include "formation/planning/plan.hpp"
+#include "formation/sim/scenario.hpp"
 
 namespace formation::dds {
 
@@ -62,18 +63,12 @@ inline constexpr int kExitFailed = 1;       ///< the run could not complete (pee
 inline constexpr int kExitStopped = 130;    ///< stopped by SIGINT or SIGTERM
 
 /// Runs the world until the run's end; writes the run's files to options.out_dir. Logs to `log`.
-int run_world(const Plan& plan, const NodeOptions& options, std::ostream& log);
+int run_world(const Scenario& scenario, const Plan& plan, const NodeOptions& options, std::ostream& log);
 
 /// Runs robot `robot` of the plan in `role` (leader: the plan's first robot; follower: any other)
 /// until the world's last step.
-int run_robot(const Plan& plan, const std::string& robot, Role role, const NodeOptions& options, std::ostream& log);
-
-/// Hops from robot `robot` to the formation's leader along the chain of leaders (0 for the leader).
-[[nodiscard]] std::size_t leader_depth(const Plan& plan, std::size_t robot);
-/// The robots whose leader is robot `robot`.
-[[nodiscard]] std::vector<std::size_t> followers_of(const Plan& plan, std::size_t robot);
-/// The UWB rate as a whole number of steps, as the simulator schedules it.
-[[nodiscard]] std::size_t ranging_period(const Scenario& scenario);
+int run_robot(const Scenario& scenario, const Plan& plan, const std::string& robot, Role role,
+              const NodeOptions& options, std::ostream& log);
 
 /// One line of a node's log: "<wall time> <text>", flushed.
 void log_line(std::ostream& log, const std::string& text);

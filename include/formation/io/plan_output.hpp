@@ -7,7 +7,7 @@
 #include <ostream>
 #include <string>
 
-#include "formation/plan.hpp"
+#include "formation/planning/plan.hpp"
 
 namespace formation::io {
 

@@ -4,7 +4,7 @@
 #include <nlohmann/json.hpp>
 #include <ostream>
 
-#include "formation/run_summary.hpp"
+#include "formation/sim/run_summary.hpp"
 
 namespace formation::io {
 

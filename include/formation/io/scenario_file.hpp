@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "formation/scenario.hpp"
+#include "formation/sim/scenario.hpp"
 
 namespace formation::io {
 

@@ -4,18 +4,18 @@
 
 #include <nlohmann/json.hpp>
 
-#include "formation/plan.hpp"
-#include "formation/run_summary.hpp"
-#include "formation/simulator.hpp"
+#include "formation/planning/plan.hpp"
+#include "formation/sim/run_summary.hpp"
+#include "formation/sim/simulator.hpp"
 
 namespace formation::report {
 
 /// At most this many points per series in the page, so that a long run stays quick to open.
 inline constexpr std::size_t kMaxPointsPerSeries = 2000;
 
-[[nodiscard]] nlohmann::json plan_report_data(const Plan& plan, const std::string& title);
+[[nodiscard]] nlohmann::json plan_report_data(const Scenario& scenario, const Plan& plan, const std::string& title);
 
-[[nodiscard]] nlohmann::json run_report_data(const Plan& plan, const SimResult& result, const RunSummary& summary,
+[[nodiscard]] nlohmann::json run_report_data(const Scenario& scenario, const Plan& plan, const SimResult& result, const RunSummary& summary,
                                              const std::string& title);
 
 }  // namespace formation::report

@@ -1,0 +1,44 @@
+#pragma once
+// What the software on one robot is configured with: its control law and gains, the limits of its
+// wheels, its control step, its UWB anchors and its pose filter. Nothing of the scenario file or the plan.
+
+#include <string>
+
+#include "formation/control/tracking.hpp"
+#include "formation/localization/pose_ekf.hpp"
+#include "formation/localization/uwb.hpp"
+
+namespace formation {
+
+enum class ControlMode {
+  closed_loop,  ///< feedforward plus feedback on the estimated pose; followers from their parent's estimate
+  open_loop,    ///< the paper: reference speeds only; followers' speeds by eq 22–25 from the parent's UWB poses
+};
+
+[[nodiscard]] std::string to_string(ControlMode mode);
+
+/// The control law of every robot: the scenario file's `control` keys that the robots run.
+struct ControlParams {
+  ControlMode mode{ControlMode::closed_loop};
+  TrackingGains gains;
+  double leader_timeout{0.5};   ///< s without a parent's state before a follower brakes to a stop
+  double max_decel{0.5};        ///< m/s², braking when the parent is lost
+  /// m; open_loop followers differentiate their desired positions over chords at least this long
+  double open_loop_min_chord{0.5};
+
+  void validate(const std::string& prefix = "control") const;
+};
+
+struct AgentParams {
+  ControlParams control;
+  double wheel_base{0.5};       ///< l, m
+  double max_wheel_speed{2.5};  ///< m/s: commands are scaled down to keep both wheels within it
+  double dt{0.01};              ///< s, the control step
+  UwbParams uwb;                ///< the anchors, the tag and the ranges' noise the fixes assume
+  EkfParams ekf;
+
+  /// Throws ParameterError naming the key ("control.k_x", "uwb.rate", "ekf.gate", "wheel_base").
+  void validate() const;
+};
+
+}  // namespace formation

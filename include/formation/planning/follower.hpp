@@ -1,0 +1,47 @@
+#pragma once
+// Follower references from the leader's pose: homogeneous transformation (paper eq 15–21), the exact
+// velocity of a point carried by the leader's frame (DESIGN item 6), and the paper's numerical
+// velocities (eq 22–25).
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "formation/core/kinematics.hpp"
+#include "formation/planning/trajectory.hpp"
+
+namespace formation {
+
+/// Eq (15)/(19)/(21): P_global = O_leader + R(θ)·P_leader.
+[[nodiscard]] Eigen::Vector2d follower_position(const Eigen::Vector2d& leader_position, double leader_heading,
+                                                const Eigen::Vector2d& offset);
+
+/// The exact motion of the point at `offset` in a moving frame: ṗ = ṗ_L + ω·J·R(θ)·o and
+/// p̈ = p̈_L + α·J·R(θ)·o − ω²·R(θ)·o. The result's heading, ω and α are those of the robot that
+/// drives through that point (see follower_reference).
+[[nodiscard]] FrameMotion attached_point_motion(const FrameMotion& frame, const Eigen::Vector2d& offset);
+
+/// A differential-drive reference through a moving point: heading along its velocity, v = ±|ṗ|
+/// (negative when the velocity points against `forward_heading`, i.e. the robot would have to
+/// reverse), ω = (ṗ × p̈)/|ṗ|², κ = ω/v and the wheel speeds. At rest the heading follows p̈, the
+/// direction the point is about to move in, and ω falls back to `rest_omega`.
+[[nodiscard]] ReferenceState reference_from_motion(double t, const FrameMotion& point, double forward_heading,
+                                                   double rest_omega, double wheel_base);
+
+/// The same reference from the point's geometry along the leader's arc length s (`point.velocity` =
+/// dp/ds, `point.acceleration` = d²p/ds²) while the leader moves at v ≥ 0 with acceleration a: v_f = ±v·|p'|,
+/// ω = v·(p' × p'')/|p'|², κ = ω/v_f, heading along ±p'. Unlike the time form it stays exact when the
+/// formation stands still (the heading is the direction the point moves in, ω = 0), so a tree's deep
+/// followers divide by no vanishing speed. Where p' vanishes (the point is the frame's centre of
+/// rotation) the heading is `forward_heading` and ω = v·`rest_turn` (rad per metre of s).
+[[nodiscard]] ReferenceState reference_from_geometry(double t, const FrameMotion& point, double forward_heading,
+                                                     double rest_turn, double v, double a, double wheel_base);
+
+/// Eq (22)–(25) on desired positions sampled at `times`: V = |p_k − p_(k−1)|/Δt, R from the circle
+/// through p_(k−1), p_k, p_(k+1), ω = V/R, wheels ω(R ∓ l/2). The first sample has V = 0; the last
+/// reuses the previous radius. Throws std::invalid_argument unless there is one time per position and
+/// the times increase.
+[[nodiscard]] std::vector<PaperVelocity> paper_follower_velocities(const std::vector<Eigen::Vector2d>& positions,
+                                                                   const std::vector<double>& times,
+                                                                   double wheel_base);
+
+}  // namespace formation

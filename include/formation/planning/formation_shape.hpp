@@ -1,0 +1,57 @@
+#pragma once
+// Where each follower sits in its leader's frame (paper section 2.5, eq 18 and 20, in the REP 103
+// frame of DESIGN item 5: x forward, y left).
+
+#include <Eigen/Core>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace formation {
+
+/// The formation leader's robot name; no follower may take it.
+inline constexpr std::string_view kLeaderName = "leader";
+
+/// The distributed runtime's simulated world process; no robot may take its name.
+inline constexpr std::string_view kWorldProcessName = "world";
+
+enum class FormationShape {
+  triangle,  ///< the paper's equilateral triangle of side d: followers `left` and `right`
+  line,      ///< abreast: followers alternately left and right of the leader, `spacing` apart
+  column,    ///< single file behind the leader
+  wedge,     ///< a V opening backwards, pairs of followers at 30° behind the leader
+  diamond,   ///< leader at the front, `left`, `right` and `rear`
+  grid,      ///< rows of `columns` robots behind the leader's row
+  custom,    ///< the explicit list in `followers`
+};
+
+[[nodiscard]] std::string to_string(FormationShape shape);
+
+struct FollowerSpec {
+  std::string name;
+  Eigen::Vector2d offset{Eigen::Vector2d::Zero()};  ///< m, in the frame of `parent`
+  std::string parent{kLeaderName};                   ///< the robot whose pose this one follows
+};
+
+struct FormationParams {
+  FormationShape shape{FormationShape::triangle};
+  double side{10.0};     ///< d of eq (18)/(20), m (triangle, diamond)
+  double spacing{5.0};   ///< m between neighbours (line, column, wedge, grid)
+  int count{2};          ///< followers (line, column, wedge, grid)
+  int columns{3};        ///< robots per row (grid)
+  std::vector<FollowerSpec> followers;  ///< custom shape only
+
+  /// Throws ParameterError naming the key, e.g. "formation.side".
+  void validate(const std::string& prefix = "formation") const;
+};
+
+/// The followers of a formation, with their offsets and leaders; validated (unique names, known
+/// leaders, no cycles: every chain of leaders ends at `leader`).
+[[nodiscard]] std::vector<FollowerSpec> formation_followers(const FormationParams& params);
+
+/// The followers ordered so that each comes after its own leader. Throws ParameterError on an
+/// unknown leader, a duplicate name or a cycle.
+[[nodiscard]] std::vector<FollowerSpec> order_by_leader(const std::vector<FollowerSpec>& followers,
+                                                        const std::string& prefix = "formation.followers");
+
+}  // namespace formation

@@ -1,0 +1,119 @@
+#pragma once
+// The planner: a function of the scenario that returns every robot's reference over time (the
+// paper's whole section 2 except the controllers). Pure math, no I/O.
+
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "formation/planning/follower.hpp"
+#include "formation/planning/planning_params.hpp"
+#include "formation/planning/trajectory.hpp"
+
+namespace formation {
+
+enum class ViolationKind {
+  wheel_speed,  ///< a wheel would exceed robot.max_wheel_speed
+  reverse,      ///< the robot would have to drive backwards (DESIGN item 7)
+  wheel_accel,  ///< a wheel would accelerate faster than robot.max_wheel_accel
+};
+
+[[nodiscard]] std::string to_string(ViolationKind kind);
+
+/// A limit that a robot's reference breaks: when it first does, and how badly at worst.
+struct Violation {
+  ViolationKind kind{ViolationKind::wheel_speed};
+  double first_time_s{0.0};
+  double first_value{0.0};  ///< the offending value at first_time_s (m/s, or m/s² for wheel_accel)
+  double worst_time_s{0.0};
+  double worst_value{0.0};
+  double limit{0.0};
+
+  [[nodiscard]] std::string describe(const std::string& robot) const;
+};
+
+struct RobotPlan {
+  std::string name;
+  Eigen::Vector2d offset{Eigen::Vector2d::Zero()};  ///< in the frame of `parent`; zero for the leader
+  std::string parent;                               ///< the robot it follows; empty for the formation's leader
+  std::vector<ReferenceState> states;               ///< exact references, one per plan time
+  std::vector<PaperVelocity> paper;                 ///< eq 10–14 (leader) or eq 22–25 (followers)
+  double max_speed{0.0};                            ///< max |v| over the plan, m/s
+  double max_wheel_speed{0.0};                      ///< max |wheel speed| over the plan, m/s
+  std::vector<Violation> violations;
+
+  [[nodiscard]] bool feasible() const noexcept { return violations.empty(); }
+};
+
+/// The closest approach of two robots over the plan.
+struct Separation {
+  std::string a;
+  std::string b;
+  double time_s{0.0};
+  double distance_m{0.0};
+};
+
+/// What automatic time scaling did (leader.time_scaling: auto).
+struct TimeScalingResult {
+  bool applied{false};           ///< the trapezoidal plan broke a limit and the speed was lowered
+  double original_duration_s{0.0};
+  int iterations{0};
+};
+
+struct Plan {
+  PlanningParams params;
+  LeaderTrajectory leader;
+  std::vector<double> times;     ///< s, every params.dt from 0, the last exactly at the duration
+  std::vector<RobotPlan> robots;  ///< the leader first, then each follower after its own parent
+  std::vector<FollowerSpec> followers;  ///< in the order of robots[1…]
+  Separation closest;                   ///< of any two robots' references
+  TimeScalingResult time_scaling;
+
+  [[nodiscard]] const Path& path() const noexcept { return leader.arc().path(); }
+  [[nodiscard]] const MotionProfile& profile() const noexcept { return leader.profile(); }
+  /// Why the plan cannot be driven: every violation and a closest approach below robot.min_separation,
+  /// each naming the robots, the time and the limit. Empty for a plan that can be driven.
+  [[nodiscard]] std::vector<std::string> refusals() const;
+  /// No refusals: what every command that drives a plan requires (unless told to allow it).
+  [[nodiscard]] bool is_drivable() const { return refusals().empty(); }
+  /// Index of the robot named `name` in `robots`, if there is one.
+  [[nodiscard]] std::optional<std::size_t> index_of(const std::string& name) const;
+  /// Index of the robot that robots[robot] follows; none for the formation's leader.
+  [[nodiscard]] std::optional<std::size_t> parent_of(std::size_t robot) const;
+  /// The robots that follow robots[robot], in plan order.
+  [[nodiscard]] std::vector<std::size_t> children_of(std::size_t robot) const;
+  /// Hops from robots[robot] to the formation's leader along the chain of parents (0 for the leader).
+  [[nodiscard]] std::size_t depth_of(std::size_t robot) const;
+};
+
+/// Plans the formation's motion. Throws ParameterError for invalid parameters or a path outside its domain.
+[[nodiscard]] Plan make_plan(const PlanningParams& params);
+
+/// The boundary check of every command that drives a plan: throws std::runtime_error listing
+/// plan.refusals() (and how to get past them) unless the plan is drivable or `allow_infeasible` is set.
+void require_drivable(const Plan& plan, bool allow_infeasible);
+
+/// The exact reference of robots[robot] at any time; after the plan's end, its final pose at rest.
+[[nodiscard]] ReferenceState reference_at(const Plan& plan, std::size_t robot, double t);
+
+/// The motion of robots[robot]'s frame at time t: position, velocity, acceleration, heading, ω and its
+/// rate α; what a robot tells its own followers. After the plan's end, at rest at its final pose.
+[[nodiscard]] FrameMotion frame_motion_at(const Plan& plan, std::size_t robot, double t);
+
+/// The limits a robot's sampled reference breaks (DESIGN item 7).
+[[nodiscard]] std::vector<Violation> find_violations(const std::vector<ReferenceState>& states,
+                                                     const RobotParams& robot);
+
+/// Wheel accelerations (left, right) between successive samples, m/s²; the first sample's is zero.
+[[nodiscard]] std::vector<WheelSpeeds> wheel_accelerations(const std::vector<ReferenceState>& states);
+
+/// The closest approach of any two robots' references.
+[[nodiscard]] Separation closest_approach(const std::vector<RobotPlan>& robots);
+
+/// The exact reference of the follower at `offset` from a leader frame: eq (15)–(21) for the position,
+/// DESIGN item 6 for the velocities.
+[[nodiscard]] ReferenceState follower_reference(double t, const FrameMotion& leader, const Eigen::Vector2d& offset,
+                                                double wheel_base);
+
+}  // namespace formation

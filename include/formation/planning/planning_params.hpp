@@ -1,0 +1,54 @@
+#pragma once
+// What the planner needs, and nothing else: the leader's start, goal and limits, the robots' wheel limits
+// and the formation. The plan is a function of these (make_plan); the scenario file maps onto them.
+
+#include <string>
+#include <vector>
+
+#include "formation/core/angles.hpp"
+#include "formation/core/kinematics.hpp"
+#include "formation/planning/formation_shape.hpp"
+#include "formation/planning/path.hpp"
+
+namespace formation {
+
+enum class TimeScaling {
+  none,  ///< the trapezoidal profile as planned; an infeasible plan is refused
+  automatic,  ///< lower the leader's speed where the path needs it, so that every robot stays within its limits
+};
+
+[[nodiscard]] std::string to_string(TimeScaling scaling);
+
+struct LeaderParams {
+  Pose2 start{0.0, 0.0, deg_to_rad(30.0)};    ///< m, m, rad (the paper's Fig. 5: θ1 = 30°)
+  Pose2 goal{100.0, 40.0, deg_to_rad(80.0)};  ///< m, m, rad (θ2 = 80°)
+  PathKind path{PathKind::cubic};
+  double max_speed{1.0};   ///< V_max, m/s
+  double max_accel{0.25};  ///< a_max, m/s²
+  std::vector<Waypoint> waypoints;  ///< poses between start and goal (hermite and quintic paths)
+  TimeScaling time_scaling{TimeScaling::none};
+
+  void validate(const std::string& prefix = "leader") const;
+};
+
+/// The limits every robot of the formation shares.
+struct RobotParams {
+  double wheel_base{0.5};       ///< l, m
+  double max_wheel_speed{2.5};  ///< m/s, for every wheel of every robot
+  double max_wheel_accel{1.0};  ///< m/s², for every wheel of every robot
+  double min_separation{1.0};   ///< m: a plan whose robots come closer is refused
+
+  void validate(const std::string& prefix = "robot") const;
+};
+
+struct PlanningParams {
+  LeaderParams leader;
+  RobotParams robot;
+  FormationParams formation;
+  double dt{0.01};  ///< s between the plan's samples, the same as the simulator's control step
+
+  /// Validates every part; throws ParameterError naming the key ("leader.max_speed", "dt").
+  void validate() const;
+};
+
+}  // namespace formation

@@ -1,0 +1,78 @@
+#pragma once
+// The leader's trajectory: the path travelled under the velocity profile (paper section 2.3).
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "formation/planning/arc_length.hpp"
+#include "formation/core/kinematics.hpp"
+#include "formation/planning/velocity_profile.hpp"
+
+namespace formation {
+
+/// The motion of a robot's frame at one time: enough to move a rigidly attached offset with it. The same
+/// struct also holds a frame's geometry along the leader's arc length s, with every rate per metre of s
+/// instead of per second (see at_speed).
+struct FrameMotion {
+  Eigen::Vector2d position{Eigen::Vector2d::Zero()};      ///< m
+  Eigen::Vector2d velocity{Eigen::Vector2d::Zero()};      ///< m/s
+  Eigen::Vector2d acceleration{Eigen::Vector2d::Zero()};  ///< m/s²
+  double heading{0.0};                                    ///< rad
+  double omega{0.0};                                      ///< rad/s
+  double alpha{0.0};                                      ///< rad/s²
+};
+
+/// A robot's exact reference at one time.
+struct ReferenceState {
+  double t{0.0};          ///< s
+  double x{0.0};          ///< m
+  double y{0.0};          ///< m
+  double heading{0.0};    ///< rad, (−π, π]
+  double v{0.0};          ///< m/s, negative when the robot would have to reverse
+  double omega{0.0};      ///< rad/s
+  double curvature{0.0};  ///< 1/m, signed: positive turns left
+  double v_left{0.0};     ///< m/s
+  double v_right{0.0};    ///< m/s
+  double accel{0.0};      ///< dv/dt, m/s²
+};
+
+/// The motion in time of a frame given along the leader's arc length s (velocity dp/ds, acceleration
+/// d²p/ds², omega dθ/ds, alpha d²θ/ds²) while the leader moves at v = ds/dt with a = dv/dt:
+/// ṗ = v·p', p̈ = a·p' + v²·p'', ω = v·θ', α = a·θ' + v²·θ''.
+[[nodiscard]] FrameMotion at_speed(const FrameMotion& geometry, double v, double a);
+
+/// Sample times 0, dt, 2·dt, … with the last one exactly at `duration`.
+[[nodiscard]] std::vector<double> sample_times(double duration, double dt);
+
+/// The leader moving along its path with its profile.
+class LeaderTrajectory {
+ public:
+  LeaderTrajectory(ArcLengthTable arc, MotionProfile profile, double wheel_base);
+
+  [[nodiscard]] const ArcLengthTable& arc() const noexcept { return arc_; }
+  [[nodiscard]] const MotionProfile& profile() const noexcept { return profile_; }
+  [[nodiscard]] double duration() const noexcept { return profile_.duration(); }
+
+  /// Position, heading (exact tangent through atan2), v = V(t), ω = v·κ and their rates at time t.
+  [[nodiscard]] FrameMotion motion_at(double t) const;
+  /// The path's frame at arc length s: position, unit tangent, κ·normal, heading, κ and dκ/ds. Beyond
+  /// [0, length] the end segments continue as the same polynomials.
+  [[nodiscard]] FrameMotion geometry_at(double s) const;
+  [[nodiscard]] ReferenceState state_at(double t) const;
+  /// The paper's eq (10)–(14) at time t.
+  [[nodiscard]] PaperVelocity paper_at(double t) const;
+
+ private:
+  struct Kinematics {
+    ProfileSample sample;
+    PathPoint point;
+    double curvature;
+  };
+  [[nodiscard]] Kinematics kinematics_at(double t) const;
+
+  ArcLengthTable arc_;
+  MotionProfile profile_;
+  double wheel_base_;
+};
+
+}  // namespace formation

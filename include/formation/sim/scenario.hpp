@@ -1,0 +1,99 @@
+#pragma once
+// A scenario is a value: every parameter of a plan and a run, each with its default and unit; the
+// scenario file's aggregate. Each layer takes only its own part (planning(), agent(), wheel_driver()),
+// so that nothing below the simulator knows the file. The defaults reproduce the paper's setting
+// (docs/design.md, defect 8).
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "formation/control/agent_params.hpp"
+#include "formation/drive/wheel_driver.hpp"
+#include "formation/drive/wheel_pid.hpp"
+#include "formation/localization/pose_ekf.hpp"
+#include "formation/localization/uwb.hpp"
+#include "formation/planning/plan.hpp"
+#include "formation/planning/planning_params.hpp"
+
+namespace formation {
+
+struct SimParams {
+  double dt{0.01};                  ///< s, the sampling and control step
+  std::optional<double> duration;   ///< s; default: the plan's duration plus settle_time
+  double settle_time{15.0};         ///< s simulated after the plan ends, when duration is not set
+  std::uint64_t seed{1};            ///< seeds every random generator of a run
+  double odometry_noise{0.01};      ///< m/s, standard deviation of each wheel encoder's speed
+
+  void validate(const std::string& prefix = "sim") const;
+};
+
+/// A robot displaced by `displacement` (m, world frame) at `time` (s).
+struct PushFault {
+  std::string robot;
+  double time{0.0};
+  Eigen::Vector2d displacement{Eigen::Vector2d::Zero()};
+};
+
+/// Anchor `anchor` (index into uwb.anchors) stops answering at `time`.
+struct AnchorFailure {
+  std::size_t anchor{0};
+  double time{0.0};
+};
+
+/// From `start` to `end` (s) each range is an outlier with `probability`.
+struct OutlierBurst {
+  double start{0.0};
+  double end{0.0};
+  double probability{0.0};
+};
+
+struct FaultParams {
+  std::vector<PushFault> pushes;
+  std::vector<AnchorFailure> anchor_failures;
+  std::vector<OutlierBurst> outliers;
+  double recovery_tolerance{0.05};  ///< m: recovered once the error is back within this for recovery_hold
+  double recovery_hold{1.0};        ///< s
+
+  void validate(const std::string& prefix = "faults") const;
+};
+
+struct Scenario {
+  LeaderParams leader;
+  RobotParams robot;
+  FormationParams formation;
+  SimParams sim;
+  UwbParams uwb;
+  MotorConfig motor;
+  WheelPidGains pid;
+  WheelControlMode wheels{WheelControlMode::pid};  ///< the file's control.wheels
+  ControlParams control;
+  EkfParams ekf;
+  FaultParams faults;
+
+  /// Validates every part; throws ParameterError naming the key.
+  void validate() const;
+
+  /// What the planner takes: the leader, the robots' limits, the formation, sampled every sim.dt.
+  [[nodiscard]] PlanningParams planning() const { return {leader, robot, formation, sim.dt}; }
+  /// What each robot's agent takes.
+  [[nodiscard]] AgentParams agent() const {
+    return {control, robot.wheel_base, robot.max_wheel_speed, sim.dt, uwb, ekf};
+  }
+  /// What each robot's wheel drivers take.
+  [[nodiscard]] WheelDriverParams wheel_driver() const { return {motor.nominal, motor.body_mass, pid, wheels}; }
+};
+
+/// Where each robot starts: at its plan reference at t = 0.
+[[nodiscard]] std::vector<Pose2> initial_poses(const Plan& plan);
+
+/// The run's end time: sim.duration, or the plan's duration plus sim.settle_time, a whole number of steps.
+[[nodiscard]] double run_duration(const Scenario& scenario, const Plan& plan);
+
+/// The UWB rate as a whole number of control steps, so that ranging times do not drift.
+[[nodiscard]] std::size_t ranging_period(const Scenario& scenario);
+
+}  // namespace formation

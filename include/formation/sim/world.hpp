@@ -1,0 +1,63 @@
+#pragma once
+// The physical side of a run: every robot's body, wheel motors and wheel PIDs (paper section 2.4),
+// its wheel encoders and its UWB tag, and the faults that the scenario injects. On real robots this
+// is the robots' own hardware and drivers.
+
+#include <random>
+#include <string>
+#include <vector>
+
+#include "formation/core/kinematics.hpp"
+#include "formation/drive/wheel_driver.hpp"
+#include "formation/sim/scenario.hpp"
+#include "formation/control/tracking.hpp"
+#include "formation/localization/uwb.hpp"
+#include "formation/drive/wheel_pid.hpp"
+
+namespace formation {
+
+struct RobotBody {
+  Pose2 pose;                ///< true pose
+  DriveState drive;          ///< motor currents and wheel rates
+  WheelDriverState driver;   ///< the wheel PIDs and the setpoint held over the last step
+  VelocityCommand command;   ///< the last (v, ω) received
+  WheelSpeeds wheels;        ///< true wheel ground speeds, m/s
+  double v{0.0};             ///< true body speed, m/s
+  double omega{0.0};         ///< true yaw rate, rad/s
+};
+
+class World {
+ public:
+  /// One body per initial pose, seeded from scenario.sim.seed. Throws ParameterError on an invalid
+  /// scenario (the drive's parameters).
+  World(const Scenario& scenario, const std::vector<std::string>& names, const std::vector<Pose2>& initial_poses);
+
+  /// The wheel drivers' setpoint: v_left/right = v ∓ ω·l/2.
+  void set_command(std::size_t robot, const VelocityCommand& command);
+
+  /// Advances every robot by sim.dt from time t: wheel PIDs (or feedforward only) on the encoders,
+  /// the exact motor model, the body's motion along an arc; then the faults due in (t, t + dt].
+  void step(double t);
+
+  /// Encoder speeds of each wheel (true speed plus Gaussian noise), m/s.
+  [[nodiscard]] WheelSpeeds odometry(std::size_t robot);
+
+  /// UWB ranges from the robot's tag to the anchors alive at time t, with the outliers due at t.
+  [[nodiscard]] std::vector<RangeMeasurement> ranges(std::size_t robot, double t);
+
+  [[nodiscard]] const RobotBody& body(std::size_t robot) const { return bodies_.at(robot); }
+  [[nodiscard]] std::size_t size() const noexcept { return bodies_.size(); }
+  [[nodiscard]] const std::vector<std::string>& names() const noexcept { return names_; }
+
+ private:
+  const Scenario& scenario_;
+  std::vector<std::string> names_;
+  DifferentialDrive drive_;
+  WheelDriverParams driver_;
+  std::vector<RobotBody> bodies_;
+  std::vector<UwbRanger> rangers_;
+  std::mt19937_64 encoder_rng_;
+  std::vector<bool> pushed_;
+};
+
+}  // namespace formation

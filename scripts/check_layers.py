@@ -1,0 +1,326 @@
+#!/usr/bin/env python3
+"""Check that formation's headers and sources respect the layer table of the layered layout (issue 10).
+
+Why: one CMake target per layer only keeps the layers apart if no file includes a layer it may not
+depend on; the compiler does not see that (every layer shares include/), so this script does.
+Run by CTest as `layer_dependencies` (cmake/LayerChecks.cmake); `--self-test` checks the checker.
+
+Usage: check_layers.py [ROOT]      scan ROOT (default: this script's parent's parent)
+       check_layers.py --self-test build small fake trees in a temporary directory and check them
+
+It scans include/formation/**/*.hpp and src/**/*.cpp (and private headers under src/) and reports, one
+line per violation as `path:line: reason`:
+  - an #include "formation/<layer>/..." that the including file's layer may not include;
+  - an #include "formation/X.hpp" without a layer folder (a header left at the top level);
+  - an #include "formation/<name>/..." where <name> is not a layer;
+  - an #include "formation/..." of a file that does not exist under include/;
+  - a header or source that is not in a known layer folder.
+Only lines whose first token is #include are read: an include inside a /* */ comment or an #if 0 block
+is still checked. Exit status: 0 without violations, 1 with, 2 on a usage error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import posixpath
+import re
+import sys
+import tempfile
+from pathlib import Path
+
+# The layer table of /work/notes/layout.md: layer -> the other layers it may include. Every layer may
+# include its own headers. Order is bottom-up.
+_BELOW_IO = ("core", "planning", "drive", "localization", "control", "sim")
+LAYERS: dict[str, tuple[str, ...]] = {
+    "core": (),
+    "planning": ("core",),
+    "drive": ("core",),
+    "localization": ("core",),
+    "control": ("core", "planning", "localization"),
+    "sim": ("core", "planning", "drive", "localization", "control"),
+    "io": _BELOW_IO,
+    "report": _BELOW_IO + ("io",),
+    "dds": _BELOW_IO + ("io", "report"),
+}
+
+HEADER_SUFFIXES = (".hpp", ".h", ".hh", ".hxx", ".ipp", ".inl")
+SOURCE_SUFFIXES = (".cpp", ".cc", ".cxx")
+
+# `#include "formation/..."` or `#include <formation/...>`; "formation_msgs.h" and the like do not match.
+INCLUDE_RE = re.compile(r'^\s*#\s*include\s*([<"])(formation/[^">]*)[">]')
+
+
+def may_include(layer: str, other: str) -> bool:
+    return other == layer or other in LAYERS[layer]
+
+
+def _known_layers() -> str:
+    return ", ".join(LAYERS)
+
+
+def _files(root: Path) -> list[tuple[Path, str]]:
+    """The files to check, with the folder they must sit in: ("include/formation", "src")."""
+    found: list[tuple[Path, str]] = []
+    headers = root / "include" / "formation"
+    for path in headers.rglob("*"):
+        if path.is_file() and path.suffix in HEADER_SUFFIXES:
+            found.append((path, "include/formation"))
+    sources = root / "src"
+    if sources.is_dir():
+        for path in sources.rglob("*"):
+            if path.is_file() and path.suffix in SOURCE_SUFFIXES + HEADER_SUFFIXES:
+                found.append((path, "src"))
+    return sorted(found)
+
+
+def check(root: Path) -> tuple[list[str], int]:
+    """The violations under `root`, one `path:line: reason` string each, and the number of files read."""
+    violations: list[str] = []
+    checked = 0
+    for path, base in _files(root):
+        rel = path.relative_to(root).as_posix()
+        parts = path.relative_to(root / base).parts
+        layer: str | None = None
+        if len(parts) == 1:
+            violations.append(f"{rel}:1: not in a layer folder: move it to {base}/<layer>/ "
+                              f"(layers: {_known_layers()})")
+        elif parts[0] not in LAYERS:
+            violations.append(f"{rel}:1: {parts[0]} is not a layer folder (layers: {_known_layers()})")
+        else:
+            layer = parts[0]
+        try:
+            text = path.read_text(encoding="utf-8", errors="replace")
+        except OSError as error:  # e.g. moved away while the tree is being reorganised
+            violations.append(f"{rel}:1: cannot be read: {error.strerror}")
+            continue
+        checked += 1
+        for number, line in enumerate(text.splitlines(), start=1):
+            match = INCLUDE_RE.match(line)
+            if not match:
+                continue
+            spelled = match.group(2)
+            target = posixpath.normpath(spelled)
+            pieces = target.split("/")
+            if not target.startswith("formation/") or len(pieces) < 2:
+                violations.append(f"{rel}:{number}: {spelled} leaves include/formation/")
+                continue
+            if len(pieces) == 2:
+                violations.append(f"{rel}:{number}: {spelled} has no layer folder: spell it "
+                                  f"formation/<layer>/{pieces[1]}")
+                continue
+            target_layer = pieces[1]
+            if target_layer not in LAYERS:
+                violations.append(f"{rel}:{number}: {spelled}: {target_layer} is not a layer "
+                                  f"(layers: {_known_layers()})")
+                continue
+            if layer is not None and not may_include(layer, target_layer):
+                violations.append(f"{rel}:{number}: {layer} may not include {spelled}")
+            if not (root / "include" / target).is_file():
+                violations.append(f"{rel}:{number}: {spelled} does not exist (no include/{target})")
+    return violations, checked
+
+
+def run(root: Path) -> int:
+    if not (root / "include" / "formation").is_dir():
+        print(f"check_layers: {root} has no include/formation/", file=sys.stderr)
+        return 2
+    violations, checked = check(root)
+    for violation in violations:
+        print(violation)
+    print(f"check_layers: {checked} files, {len(violations)} violations")
+    return 1 if violations else 0
+
+
+# ----------------------------------------------------------------------------------------------------
+# --self-test
+
+
+def _check_table() -> list[str]:
+    """The layer table names only layers, and its graph has no cycle (a layer below may not see above)."""
+    problems = []
+    for layer, others in LAYERS.items():
+        for other in others:
+            if other not in LAYERS:
+                problems.append(f"layer table: {layer} may include unknown layer {other}")
+    state: dict[str, int] = {}
+
+    def visit(layer: str, trail: list[str]) -> None:
+        if state.get(layer) == 2:
+            return
+        if state.get(layer) == 1:
+            problems.append("layer table: cycle " + " -> ".join(trail + [layer]))
+            return
+        state[layer] = 1
+        for other in LAYERS[layer]:
+            if other in LAYERS and other != layer:
+                visit(other, trail + [layer])
+        state[layer] = 2
+
+    for layer in LAYERS:
+        visit(layer, [])
+    return problems
+
+
+def _write(root: Path, rel: str, lines: list[str]) -> None:
+    path = root / rel
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def _valid_tree(root: Path) -> None:
+    """A tree that respects every rule, exercising each allowed edge kind once."""
+    inc = "include/formation"
+    _write(root, f"{inc}/core/angles.hpp", ["#pragma once"])
+    _write(root, f"{inc}/core/kinematics.hpp", ["#pragma once", '#include "formation/core/angles.hpp"'])
+    _write(root, f"{inc}/planning/path.hpp", ["#pragma once", "#include <vector>",
+                                              '#include "formation/core/kinematics.hpp"'])
+    _write(root, f"{inc}/drive/motor.hpp", ["#pragma once", '#include "formation/core/angles.hpp"'])
+    _write(root, f"{inc}/localization/uwb.hpp", ["#pragma once", '#include "formation/core/angles.hpp"'])
+    _write(root, f"{inc}/control/tracking.hpp", ["#pragma once", '#include "formation/planning/path.hpp"',
+                                                 '#include "formation/localization/uwb.hpp"'])
+    _write(root, f"{inc}/sim/world.hpp", ["#pragma once", '#include "formation/control/tracking.hpp"',
+                                          '#include "formation/drive/motor.hpp"'])
+    _write(root, f"{inc}/io/plan_output.hpp", ["#pragma once", '#include "formation/sim/world.hpp"'])
+    _write(root, f"{inc}/report/report.hpp", ["#pragma once", '#include "formation/io/plan_output.hpp"'])
+    _write(root, f"{inc}/dds/nodes.hpp", ["#pragma once", '#include "formation/report/report.hpp"',
+                                          '#include "formation_msgs.h"'])
+    _write(root, f"{inc}/planning/detail/segment.hpp", ["#pragma once",
+                                                        '#include "formation/planning/path.hpp"'])
+    _write(root, "src/planning/path.cpp", [
+        '#include "formation/planning/path.hpp"',
+        "",
+        '#include "path_private.hpp"',
+        "# include <formation/core/angles.hpp>",
+        '// #include "formation/control/tracking.hpp" is a comment, not an include',
+        'static const char* text = "#include \\"formation/sim/world.hpp\\"";',
+    ])
+    _write(root, "src/planning/path_private.hpp", ["#pragma once", '#include "formation/core/angles.hpp"'])
+    _write(root, "src/dds/robot_node.cpp", ['#include "formation/dds/nodes.hpp"',
+                                            '#include "formation/sim/world.hpp"'])
+    # Not scanned: neither a header nor a source.
+    _write(root, f"{inc}/README.md", ['#include "formation/old.hpp"'])
+    _write(root, "src/CMakeLists.txt", ['#include "formation/old.hpp"'])
+
+
+VALID_FILES = 14  # the C++ files of _valid_tree
+
+
+def _case_valid(root: Path) -> tuple[list[str], int]:
+    return [], VALID_FILES
+
+
+def _case_planning_includes_control(root: Path) -> tuple[list[str], int]:
+    _write(root, "include/formation/planning/path.hpp", [
+        "#pragma once", '#include "formation/core/kinematics.hpp"', '#include "formation/control/tracking.hpp"'])
+    return ["include/formation/planning/path.hpp:3: planning may not include formation/control/tracking.hpp"], \
+        VALID_FILES
+
+
+def _case_core_includes_planning_source(root: Path) -> tuple[list[str], int]:
+    _write(root, "src/core/angles.cpp", ['#include "formation/core/angles.hpp"', "",
+                                         '#include <formation/planning/path.hpp>'])
+    return ["src/core/angles.cpp:3: core may not include formation/planning/path.hpp"], VALID_FILES + 1
+
+
+def _case_top_level_header(root: Path) -> tuple[list[str], int]:
+    _write(root, "include/formation/old.hpp", ["#pragma once"])
+    _write(root, "src/sim/world.cpp", ['#include "formation/sim/world.hpp"', '#include "formation/old.hpp"'])
+    return ["include/formation/old.hpp:1: not in a layer folder",
+            "src/sim/world.cpp:2: formation/old.hpp has no layer folder"], VALID_FILES + 2
+
+
+def _case_top_level_source(root: Path) -> tuple[list[str], int]:
+    _write(root, "src/motor.cpp", ['#include "formation/drive/motor.hpp"'])
+    return ["src/motor.cpp:1: not in a layer folder"], VALID_FILES + 1
+
+
+def _case_unknown_layer(root: Path) -> tuple[list[str], int]:
+    _write(root, "include/formation/misc/util.hpp", ["#pragma once"])
+    _write(root, "src/drive/motor.cpp", ['#include "formation/drive/motor.hpp"',
+                                         '#include "formation/misc/util.hpp"'])
+    return ["include/formation/misc/util.hpp:1: misc is not a layer folder",
+            "src/drive/motor.cpp:2: formation/misc/util.hpp: misc is not a layer"], VALID_FILES + 2
+
+
+def _case_missing_include(root: Path) -> tuple[list[str], int]:
+    _write(root, "src/planning/plan.cpp", ['#include "formation/planning/plan.hpp"'])
+    return ["src/planning/plan.cpp:1: formation/planning/plan.hpp does not exist"], VALID_FILES + 1
+
+
+def _case_escaping_include(root: Path) -> tuple[list[str], int]:
+    _write(root, "src/core/angles.cpp", ['#include "formation/core/../../secret.hpp"'])
+    return ["src/core/angles.cpp:1: formation/core/../../secret.hpp leaves include/formation/"], VALID_FILES + 1
+
+
+CASES = [
+    ("a valid tree is accepted", _case_valid),
+    ("a planning header including a control header", _case_planning_includes_control),
+    ("a core source including a planning header (angle brackets)", _case_core_includes_planning_source),
+    ("a top-level header and an include of it", _case_top_level_header),
+    ("a source at the top of src/", _case_top_level_source),
+    ("a folder that is not a layer", _case_unknown_layer),
+    ("an include of a file that does not exist", _case_missing_include),
+    ("an include that leaves include/formation/", _case_escaping_include),
+]
+
+
+def self_test() -> int:
+    failures = _check_table()
+    for problem in failures:
+        print(f"self-test: FAIL {problem}")
+    for name, case in CASES:
+        with tempfile.TemporaryDirectory(prefix="check_layers_") as directory:
+            root = Path(directory)
+            _valid_tree(root)
+            expected, expected_files = case(root)
+            output = io.StringIO()
+            with contextlib.redirect_stdout(output):
+                status = run(root)
+            lines = output.getvalue().splitlines()
+            problems = []
+            want_status = 1 if expected else 0
+            if status != want_status:
+                problems.append(f"exit status {status}, expected {want_status}")
+            summary = f"check_layers: {expected_files} files, {len(expected)} violations"
+            if not lines or lines[-1] != summary:
+                problems.append(f"summary {lines[-1] if lines else '(none)'!r}, expected {summary!r}")
+            reported = lines[:-1]
+            if len(reported) != len(expected):
+                problems.append(f"{len(reported)} violations reported, expected {len(expected)}")
+            for want in expected:
+                if not any(line.startswith(want) for line in reported):
+                    problems.append(f"missing violation {want!r}")
+            for line in reported:
+                if not re.match(r"^[^:]+:\d+: \S", line):
+                    problems.append(f"malformed line {line!r}")
+            if problems:
+                failures.append(name)
+                print(f"self-test: FAIL {name}")
+                for problem in problems:
+                    print(f"    {problem}")
+                for line in lines:
+                    print(f"    | {line}")
+            else:
+                print(f"self-test: ok   {name}")
+    if failures:
+        print(f"check_layers --self-test: {len(failures)} failed")
+        return 1
+    print(f"check_layers --self-test: {len(CASES)} cases passed")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description="Check formation's include layering (issue 10).")
+    parser.add_argument("root", nargs="?", type=Path, default=Path(__file__).resolve().parent.parent,
+                        help="the repository root (default: %(default)s)")
+    parser.add_argument("--self-test", action="store_true", help="check the checker on fake trees")
+    args = parser.parse_args(argv)
+    if args.self_test:
+        return self_test()
+    return run(args.root.resolve())
+
+
+if __name__ == "__main__":
+    sys.exit(main())

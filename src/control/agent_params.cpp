@@ -1,0 +1,25 @@
+#include "formation/control/agent_params.hpp"
+
+#include "formation/core/validation.hpp"
+
+namespace formation {
+
+std::string to_string(ControlMode mode) { return mode == ControlMode::open_loop ? "open_loop" : "closed_loop"; }
+
+void ControlParams::validate(const std::string& prefix) const {
+  gains.validate(prefix);
+  require_positive(join_key(prefix, "leader_timeout"), leader_timeout);
+  require_positive(join_key(prefix, "max_decel"), max_decel);
+  require_non_negative(join_key(prefix, "open_loop_min_chord"), open_loop_min_chord);
+}
+
+void AgentParams::validate() const {
+  control.validate();
+  require_positive("wheel_base", wheel_base);
+  require_positive("max_wheel_speed", max_wheel_speed);
+  require_positive("dt", dt);
+  uwb.validate();
+  ekf.validate();
+}
+
+}  // namespace formation

@@ -1,0 +1,38 @@
+#include "formation/drive/wheel_driver.hpp"
+
+#include "formation/core/validation.hpp"
+
+namespace formation {
+
+DriveParams MotorConfig::simulated_drive(double wheel_base) const {
+  return {apply_mismatch(nominal, left_mismatch), apply_mismatch(nominal, right_mismatch), body_mass, yaw_inertia,
+          wheel_base};
+}
+
+DriveParams MotorConfig::nominal_drive(double wheel_base) const {
+  return {nominal, nominal, body_mass, yaw_inertia, wheel_base};
+}
+
+void MotorConfig::validate(const std::string& prefix) const {
+  nominal.validate(prefix);
+  left_mismatch.validate(join_key(prefix, "left_mismatch"));
+  right_mismatch.validate(join_key(prefix, "right_mismatch"));
+  require_positive(join_key(prefix, "body_mass"), body_mass);
+  require_positive(join_key(prefix, "yaw_inertia"), yaw_inertia);
+}
+
+Eigen::Vector2d wheel_driver_step(const WheelDriverParams& params, WheelDriverState& state,
+                                  const WheelSpeeds& setpoint, const Eigen::Vector2d& measured, double dt) {
+  const double inertia_share = body_inertia_share(params.body_mass, params.nominal.wheel_radius);
+  const auto control = [&](double target, double previous, double speed, PidState& pid) {
+    const double feedforward = feedforward_voltage(params.nominal, target, (target - previous) / dt, inertia_share);
+    return wheel_control_step(params.mode, params.gains, pid, target, speed, feedforward, dt, params.nominal.max_voltage)
+        .voltage;
+  };
+  const Eigen::Vector2d voltages(control(setpoint.left, state.setpoint.left, measured.x(), state.left),
+                                 control(setpoint.right, state.setpoint.right, measured.y(), state.right));
+  state.setpoint = setpoint;
+  return voltages;
+}
+
+}  // namespace formation

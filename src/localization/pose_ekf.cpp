@@ -1,0 +1,101 @@
+#include "formation/localization/pose_ekf.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <cmath>
+
+#include "formation/core/angles.hpp"
+#include "formation/core/validation.hpp"
+
+namespace formation {
+
+namespace {
+
+Eigen::Matrix3d initial_covariance(const EkfParams& p) {
+  return Eigen::Vector3d(p.initial_position_std * p.initial_position_std,
+                         p.initial_position_std * p.initial_position_std,
+                         p.initial_heading_std * p.initial_heading_std)
+      .asDiagonal();
+}
+
+}  // namespace
+
+void EkfParams::validate(const std::string& prefix) const {
+  require_non_negative(join_key(prefix, "speed_noise_std"), speed_noise_std);
+  require_non_negative(join_key(prefix, "yaw_rate_noise_std"), yaw_rate_noise_std);
+  require_positive(join_key(prefix, "initial_position_std"), initial_position_std);
+  require_positive(join_key(prefix, "initial_heading_std"), initial_heading_std);
+  require_positive(join_key(prefix, "gate"), gate);
+}
+
+PoseEkf::PoseEkf(const EkfParams& params) : params_(params) {
+  params_.validate("ekf");
+  covariance_ = initial_covariance(params_);
+}
+
+void PoseEkf::initialize(const Eigen::Vector3d& pose, const Eigen::Matrix3d& covariance) {
+  if (!pose.allFinite() || !covariance.allFinite()) return;
+  pose_ = Eigen::Vector3d(pose.x(), pose.y(), wrap_angle(pose.z()));
+  covariance_ = 0.5 * (covariance + covariance.transpose());
+  last_nis_ = 0.0;
+  consecutive_rejections_ = 0;
+}
+
+void PoseEkf::initialize(const Eigen::Vector3d& pose) { initialize(pose, initial_covariance(params_)); }
+
+EkfPredictStatus PoseEkf::predict(double v, double omega, double dt) {
+  if (!std::isfinite(v) || !std::isfinite(omega) || !std::isfinite(dt) || dt < 0.0) {
+    return EkfPredictStatus::invalid_input;
+  }
+  const ArcStep step = unicycle_arc_step(pose_, v, omega, dt);
+  const Eigen::Vector2d odometry_variance(params_.speed_noise_std * params_.speed_noise_std,
+                                          params_.yaw_rate_noise_std * params_.yaw_rate_noise_std);
+  const Eigen::Matrix3d propagated = step.F * covariance_ * step.F.transpose() +
+                                     step.G * odometry_variance.asDiagonal() * step.G.transpose();
+  pose_ = step.pose;
+  covariance_ = 0.5 * (propagated + propagated.transpose());
+  return EkfPredictStatus::ok;
+}
+
+void PoseEkf::reanchor(const Eigen::Vector2d& z, const Eigen::Matrix2d& R) {
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  covariance.topLeftCorner<2, 2>() = R;
+  covariance(2, 2) = std::max(covariance_(2, 2), initial_covariance(params_)(2, 2));
+  initialize({z.x(), z.y(), pose_.z()}, covariance);
+}
+
+EkfUpdateStatus PoseEkf::update_position(const Eigen::Vector2d& z, const Eigen::Matrix2d& R) {
+  if (!z.allFinite() || !R.allFinite()) return EkfUpdateStatus::invalid_input;
+  const Eigen::Matrix2d r = 0.5 * (R + R.transpose());
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> r_eig;
+  r_eig.computeDirect(r, Eigen::EigenvaluesOnly);
+  if (r_eig.eigenvalues()(0) < 0.0) return EkfUpdateStatus::invalid_input;
+  const Eigen::Matrix2d innovation_cov = covariance_.topLeftCorner<2, 2>() + r;
+  const Eigen::LLT<Eigen::Matrix2d> llt(innovation_cov);
+  if (llt.info() != Eigen::Success) return EkfUpdateStatus::invalid_input;
+
+  const Eigen::Vector2d innovation = z - pose_.head<2>();
+  const double distance = innovation.dot(llt.solve(innovation));
+  if (!std::isfinite(distance)) return EkfUpdateStatus::invalid_input;
+  last_nis_ = distance;
+  if (distance > params_.gate) {
+    ++consecutive_rejections_;
+    return EkfUpdateStatus::rejected_by_gate;
+  }
+  consecutive_rejections_ = 0;
+
+  // K = P Hᵀ S⁻¹ with H = [I₂ 0], so P Hᵀ is the first two columns of P.
+  const Eigen::Matrix<double, 3, 2> gain = llt.solve(covariance_.leftCols<2>().transpose()).transpose();
+  pose_ += gain * innovation;
+  pose_.z() = wrap_angle(pose_.z());
+  Eigen::Matrix3d i_kh = Eigen::Matrix3d::Identity();
+  i_kh.leftCols<2>() -= gain;
+  // Joseph form keeps P symmetric positive semi-definite even with rounding in the gain.
+  const Eigen::Matrix3d updated = i_kh * covariance_ * i_kh.transpose() + gain * r * gain.transpose();
+  covariance_ = 0.5 * (updated + updated.transpose());
+  return EkfUpdateStatus::accepted;
+}
+
+}  // namespace formation

@@ -1,0 +1,442 @@
+#include "formation/localization/uwb.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <Eigen/SVD>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <utility>
+
+#include "formation/core/validation.hpp"
+
+namespace formation {
+
+namespace {
+
+// Anchors whose RMS distance from their best-fit horizontal line is below this fraction of their spread
+// along it fix the position so poorly (and, exactly on the line, only up to a mirror image) that the
+// configuration is refused.
+constexpr double kCollinearTolerance = 1e-3;
+
+void require_probability(const std::string& field, double value) {
+  require_finite(field, value);
+  if (!(value >= 0.0 && value < 1.0)) {
+    throw ParameterError(field, format_value(value) + " must be within [0, 1)");
+  }
+}
+
+void require_open_unit(const std::string& field, double value) {
+  require_finite(field, value);
+  if (!(value > 0.0 && value < 1.0)) {
+    throw ParameterError(field, format_value(value) + " must be within (0, 1)");
+  }
+}
+
+std::string format_point(const Eigen::Vector3d& p) {
+  return "(" + format_value(p.x()) + ", " + format_value(p.y()) + ", " + format_value(p.z()) + ")";
+}
+
+// λmin/λmax of a symmetric 2×2 matrix, 0 when it is not positive definite or not finite.
+double reciprocal_condition(const Eigen::Matrix2d& m) {
+  if (!m.allFinite()) return 0.0;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig;
+  eig.computeDirect(m, Eigen::EigenvaluesOnly);
+  const Eigen::Vector2d lambda = eig.eigenvalues();  // ascending
+  if (!(lambda(1) > 0.0) || !(lambda(0) > 0.0)) return 0.0;
+  return lambda(0) / lambda(1);
+}
+
+// A range that the estimator can use, with its anchor in coordinates centred on the anchors' centroid
+// so that the normal equations stay well scaled far from the world origin.
+struct UsableRange {
+  Eigen::Vector2d anchor_xy;
+  double dz;  // tag height − anchor height
+  double range;
+};
+
+struct RangeSet {
+  std::vector<UsableRange> ranges;
+  Eigen::Vector2d origin = Eigen::Vector2d::Zero();  // world position of the centred frame's origin
+};
+
+// Keeps the ranges that can enter the solution; an empty set when tag_height is not finite.
+RangeSet usable_ranges(std::span<const Eigen::Vector3d> anchors, std::span<const RangeMeasurement> ranges,
+                       double tag_height) {
+  RangeSet set;
+  if (!std::isfinite(tag_height)) return set;
+  for (const RangeMeasurement& m : ranges) {
+    if (m.anchor >= anchors.size() || !std::isfinite(m.range_m) || m.range_m < 0.0) continue;
+    const Eigen::Vector3d& a = anchors[m.anchor];
+    if (!a.allFinite()) continue;
+    set.ranges.push_back({a.head<2>(), tag_height - a.z(), m.range_m});
+  }
+  if (set.ranges.empty()) return set;
+  for (const UsableRange& r : set.ranges) set.origin += r.anchor_xy;
+  set.origin /= static_cast<double>(set.ranges.size());
+  for (UsableRange& r : set.ranges) r.anchor_xy -= set.origin;
+  return set;
+}
+
+// Least squares on the squared horizontal ranges differenced against their mean (section 2.2):
+// 2(a_i − ā)ᵀp = |a_i|² − mean|a|² − (h_i² − mean h²), linear in p.
+std::optional<Eigen::Vector2d> linear_guess(const std::vector<UsableRange>& set, double min_rcond) {
+  if (set.size() < 3) return std::nullopt;
+  // Noise can make a range shorter than the height difference; the guess then takes h = 0.
+  const auto horizontal_sq = [](const UsableRange& r) { return std::max(r.range * r.range - r.dz * r.dz, 0.0); };
+  const double n = static_cast<double>(set.size());
+  Eigen::Vector2d mean_a = Eigen::Vector2d::Zero();
+  double mean_a2 = 0.0;
+  double mean_h2 = 0.0;
+  for (const UsableRange& r : set) {
+    mean_a += r.anchor_xy / n;
+    mean_a2 += r.anchor_xy.squaredNorm() / n;
+    mean_h2 += horizontal_sq(r) / n;
+  }
+  Eigen::Matrix2d normal = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d rhs = Eigen::Vector2d::Zero();
+  for (const UsableRange& r : set) {
+    const Eigen::Vector2d row = 2.0 * (r.anchor_xy - mean_a);
+    const double b = (r.anchor_xy.squaredNorm() - mean_a2) - (horizontal_sq(r) - mean_h2);
+    normal += row * row.transpose();
+    rhs += row * b;
+  }
+  if (!(reciprocal_condition(normal) >= min_rcond)) return std::nullopt;
+  const Eigen::Vector2d p = normal.ldlt().solve(rhs);
+  if (!p.allFinite()) return std::nullopt;
+  return p;
+}
+
+struct Residuals {
+  Eigen::VectorXd e;                                  // measured − predicted range
+  Eigen::Matrix<double, Eigen::Dynamic, 2> jacobian;  // ∂(predicted range)/∂p
+  double cost = 0.0;                                  // Σ e²
+};
+
+Residuals evaluate(const std::vector<UsableRange>& set, const Eigen::Vector2d& p) {
+  Residuals r;
+  r.e.resize(static_cast<Eigen::Index>(set.size()));
+  r.jacobian.resize(static_cast<Eigen::Index>(set.size()), 2);
+  for (std::size_t i = 0; i < set.size(); ++i) {
+    const auto row = static_cast<Eigen::Index>(i);
+    const Eigen::Vector2d diff = p - set[i].anchor_xy;
+    const double d = std::sqrt(diff.squaredNorm() + set[i].dz * set[i].dz);
+    r.e(row) = set[i].range - d;
+    // At the anchor itself the range has no gradient; the conditioning check then catches the rank loss.
+    r.jacobian.row(row) = d > 0.0 ? Eigen::RowVector2d(diff.transpose() / d) : Eigen::RowVector2d::Zero();
+  }
+  r.cost = r.e.squaredNorm();
+  return r;
+}
+
+struct Solution {
+  UwbStatus status = UwbStatus::ok;
+  Eigen::Vector2d p = Eigen::Vector2d::Zero();
+  Residuals residuals;
+  Eigen::Matrix2d normal = Eigen::Matrix2d::Zero();  // JᵀJ at p
+  int iterations = 0;
+};
+
+// Gauss–Newton with step halving: the GN step is a descent direction whenever JᵀJ is positive definite,
+// so a step that does not lower the cost after halving means the minimum is reached to rounding.
+Solution gauss_newton(const std::vector<UsableRange>& set, const Eigen::Vector2d& start,
+                      const UwbEstimatorOptions& options) {
+  constexpr int kMaxHalvings = 30;
+  Solution s;
+  s.p = start;
+  s.residuals = evaluate(set, s.p);
+  s.status = UwbStatus::not_converged;
+  for (int it = 0; it < options.max_iterations; ++it) {
+    s.normal = s.residuals.jacobian.transpose() * s.residuals.jacobian;
+    if (!(reciprocal_condition(s.normal) >= options.min_reciprocal_condition)) {
+      s.status = UwbStatus::degenerate_geometry;
+      return s;
+    }
+    ++s.iterations;
+    const Eigen::Vector2d step = s.normal.ldlt().solve(s.residuals.jacobian.transpose() * s.residuals.e);
+    double scale = 1.0;
+    bool improved = false;
+    for (int h = 0; h <= kMaxHalvings; ++h, scale *= 0.5) {
+      Residuals trial = evaluate(set, s.p + scale * step);
+      if (trial.cost <= s.residuals.cost) {
+        s.p += scale * step;
+        s.residuals = std::move(trial);
+        improved = true;
+        break;
+      }
+    }
+    if (!improved || scale * step.norm() < options.step_tolerance) {
+      s.status = UwbStatus::ok;
+      break;
+    }
+  }
+  s.normal = s.residuals.jacobian.transpose() * s.residuals.jacobian;
+  if (!(reciprocal_condition(s.normal) >= options.min_reciprocal_condition)) {
+    s.status = UwbStatus::degenerate_geometry;
+  }
+  return s;
+}
+
+// The linear guess refined by Gauss–Newton; without a guess the geometry is degenerate and p is NaN.
+Solution solve(const std::vector<UsableRange>& set, const UwbEstimatorOptions& options) {
+  const std::optional<Eigen::Vector2d> guess = linear_guess(set, options.min_reciprocal_condition);
+  if (!guess) {
+    Solution none;
+    none.status = UwbStatus::degenerate_geometry;
+    none.p.setConstant(std::numeric_limits<double>::quiet_NaN());
+    return none;
+  }
+  Solution s = gauss_newton(set, *guess, options);
+  // The iterate of a degenerate solve can be anywhere along the weak direction; the guess is bounded.
+  if (s.status == UwbStatus::degenerate_geometry) s.p = *guess;
+  return s;
+}
+
+// Leave-one-out: the range whose removal gives the lowest residual cost among the solvable subsets.
+// Re-solving each subset, rather than ranking the residuals of the contaminated fit, still finds the
+// outlier when it is the only range constraining one direction and has pulled the fit metres away.
+// Each subset is solved from its own linear guess and from the current fit, keeping the better: either
+// start alone can land in the wrong basin (a far contaminated fit, a mirror of nearly collinear anchors).
+struct RemovalSearch {
+  std::optional<std::size_t> index;  // empty when no removal is possible or the outlier is ambiguous
+  Solution solution;                 // the fit without `index`
+  int iterations = 0;                // Gauss–Newton iterations spent on every candidate
+};
+
+RemovalSearch best_removal(const std::vector<UsableRange>& set, const Eigen::Vector2d& start, double sigma,
+                           const UwbEstimatorOptions& options) {
+  RemovalSearch search;
+  int consistent = 0;
+  const double threshold = chi_square_quantile(options.outlier_confidence, static_cast<int>(set.size()) - 3);
+  for (std::size_t i = 0; i < set.size(); ++i) {
+    std::vector<UsableRange> reduced = set;
+    reduced.erase(reduced.begin() + static_cast<std::ptrdiff_t>(i));
+    Solution candidate = solve(reduced, options);
+    search.iterations += candidate.iterations;
+    if (candidate.status == UwbStatus::degenerate_geometry) continue;
+    Solution from_fit = gauss_newton(reduced, start, options);
+    search.iterations += from_fit.iterations;
+    if (from_fit.status == UwbStatus::ok &&
+        (candidate.status != UwbStatus::ok || from_fit.residuals.cost < candidate.residuals.cost)) {
+      candidate = std::move(from_fit);
+    }
+    if (candidate.status != UwbStatus::ok) continue;
+    if (candidate.residuals.cost / (sigma * sigma) <= threshold) ++consistent;
+    if (!search.index || candidate.residuals.cost < search.solution.residuals.cost) {
+      search.index = i;
+      search.solution = std::move(candidate);
+    }
+  }
+  // Two subsets that both fit mean the ranges cannot tell which one is the outlier (typical with 4
+  // ranges): keep them all and let the widened covariance say so, rather than guess.
+  if (consistent > 1) search.index.reset();
+  return search;
+}
+
+// Upper tail Q(x) of χ² with integer k dof, in closed form (Abramowitz & Stegun 26.4.4–26.4.5).
+double chi_square_survival(double x, int k) {
+  if (x <= 0.0) return 1.0;
+  double q = 0.0;
+  if (k % 2 == 0) {
+    double term = std::exp(-0.5 * x);
+    for (int j = 0; j < k / 2; ++j) {
+      q += term;
+      term *= 0.5 * x / (j + 1);
+    }
+  } else {
+    q = std::erfc(std::sqrt(0.5 * x));
+    double term = std::sqrt(2.0 * x / std::numbers::pi) * std::exp(-0.5 * x);
+    for (int j = 1; j <= (k - 1) / 2; ++j) {
+      q += term;
+      term *= x / (2 * j + 1);
+    }
+  }
+  return q;
+}
+
+Eigen::Vector2d anchor_centroid(std::span<const Eigen::Vector3d> anchors) {
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  int count = 0;
+  for (const Eigen::Vector3d& a : anchors) {
+    if (!a.allFinite()) continue;
+    sum += a.head<2>();
+    ++count;
+  }
+  return count > 0 ? Eigen::Vector2d(sum / count) : Eigen::Vector2d::Zero();
+}
+
+}  // namespace
+
+void UwbParams::validate(const std::string& prefix) const {
+  const std::string key = join_key(prefix, "anchors");
+  if (anchors.size() < 3) {
+    throw ParameterError(key, std::to_string(anchors.size()) +
+                                  " anchors given, at least 3 are needed to fix a position");
+  }
+  for (std::size_t i = 0; i < anchors.size(); ++i) {
+    if (!anchors[i].allFinite()) {
+      throw ParameterError(key + "[" + std::to_string(i) + "]",
+                           format_point(anchors[i]) + " is not a finite point");
+    }
+  }
+  Eigen::MatrixX2d xy(static_cast<Eigen::Index>(anchors.size()), 2);
+  for (std::size_t i = 0; i < anchors.size(); ++i) xy.row(static_cast<Eigen::Index>(i)) = anchors[i].head<2>();
+  xy.rowwise() -= xy.colwise().mean();
+  // Singular values of the centred coordinates over √n: RMS spread along and across the best-fit line.
+  const Eigen::Vector2d spread =
+      Eigen::JacobiSVD<Eigen::MatrixX2d>(xy).singularValues() / std::sqrt(static_cast<double>(anchors.size()));
+  if (!(spread(1) > kCollinearTolerance * spread(0))) {
+    throw ParameterError(key, "all " + std::to_string(anchors.size()) +
+                                  " anchors lie on one line in the horizontal plane (RMS distance from it " +
+                                  format_value(spread(1)) + " m, spread along it " + format_value(spread(0)) +
+                                  " m, the distance must exceed " + format_value(kCollinearTolerance) +
+                                  " of the spread); the position would be ambiguous");
+  }
+  require_finite(join_key(prefix, "tag_height"), tag_height);
+  require_positive(join_key(prefix, "range_noise_std"), range_noise_std);
+  require_positive(join_key(prefix, "rate"), rate);
+  require_probability(join_key(prefix, "loss_probability"), loss_probability);
+  require_probability(join_key(prefix, "outlier_probability"), outlier_probability);
+  require_positive(join_key(prefix, "outlier_magnitude"), outlier_magnitude);
+  require_positive(join_key(prefix, "max_range"), max_range);
+}
+
+void UwbEstimatorOptions::validate(const std::string& prefix) const {
+  const std::string iterations_key = join_key(prefix, "max_iterations");
+  if (max_iterations < 1) {
+    throw ParameterError(iterations_key, std::to_string(max_iterations) + " must be at least 1");
+  }
+  require_positive(join_key(prefix, "step_tolerance"), step_tolerance);
+  require_open_unit(join_key(prefix, "min_reciprocal_condition"), min_reciprocal_condition);
+  require_open_unit(join_key(prefix, "outlier_confidence"), outlier_confidence);
+}
+
+UwbRanger::UwbRanger(UwbParams params, std::uint64_t seed) : params_(std::move(params)), rng_(seed) {
+  params_.validate("uwb");
+}
+
+std::vector<RangeMeasurement> UwbRanger::measure(const Eigen::Vector2d& tag_xy,
+                                                 std::span<const bool> anchor_alive) {
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
+  std::normal_distribution<double> noise(0.0, params_.range_noise_std);
+  const Eigen::Vector3d tag(tag_xy.x(), tag_xy.y(), params_.tag_height);
+  std::vector<RangeMeasurement> out;
+  out.reserve(params_.anchors.size());
+  for (std::size_t i = 0; i < params_.anchors.size(); ++i) {
+    // All four draws happen for every anchor so that the stream does not depend on which ranges survive.
+    const double loss_draw = uniform(rng_);
+    const double noise_draw = noise(rng_);
+    const double outlier_draw = uniform(rng_);
+    const double magnitude_draw = uniform(rng_);
+    const bool alive = i >= anchor_alive.size() || anchor_alive[i];
+    const double distance = (tag - params_.anchors[i]).norm();
+    if (!alive || loss_draw < params_.loss_probability || !(distance <= params_.max_range)) continue;
+    // 1 − U[0, 1) lies in (0, 1], so the NLOS bias is strictly positive as specified.
+    const double bias =
+        outlier_draw < params_.outlier_probability ? params_.outlier_magnitude * (1.0 - magnitude_draw) : 0.0;
+    out.push_back({i, std::max(distance + noise_draw + bias, 0.0)});
+  }
+  return out;
+}
+
+bool UwbRanger::set_outlier_probability(double probability) noexcept {
+  if (!(probability >= 0.0 && probability <= 1.0)) return false;
+  params_.outlier_probability = probability;
+  return true;
+}
+
+std::vector<RangeMeasurement> UwbRanger::measure(const Eigen::Vector2d& tag_xy) {
+  return measure(tag_xy, std::span<const bool>{});
+}
+
+double chi_square_quantile(double probability, int dof) {
+  if (!(probability > 0.0 && probability < 1.0) || dof < 1) return std::numeric_limits<double>::quiet_NaN();
+  const double tail = 1.0 - probability;
+  double lo = 0.0;
+  double hi = std::max(2.0 * dof, 1.0);
+  while (chi_square_survival(hi, dof) > tail) hi *= 2.0;
+  // The survival function is monotone, so bisection converges to the last representable digit.
+  for (int i = 0; i < 200 && hi - lo > 1e-14 * hi; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (chi_square_survival(mid, dof) > tail ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+std::optional<Eigen::Vector2d> linear_position_guess(std::span<const Eigen::Vector3d> anchors,
+                                                     std::span<const RangeMeasurement> ranges,
+                                                     double tag_height, const UwbEstimatorOptions& options) {
+  const RangeSet set = usable_ranges(anchors, ranges, tag_height);
+  const std::optional<Eigen::Vector2d> p = linear_guess(set.ranges, options.min_reciprocal_condition);
+  if (!p) return std::nullopt;
+  return Eigen::Vector2d(*p + set.origin);
+}
+
+UwbFix estimate_position(std::span<const Eigen::Vector3d> anchors, std::span<const RangeMeasurement> ranges,
+                         double tag_height, double range_noise_std, const UwbEstimatorOptions& options) {
+  UwbFix fix;
+  fix.position = anchor_centroid(anchors);
+  if (!(range_noise_std > 0.0) || !std::isfinite(range_noise_std)) return fix;
+  RangeSet set = usable_ranges(anchors, ranges, tag_height);
+  fix.ranges_used = set.ranges.size();
+  if (set.ranges.size() < 3) return fix;
+
+  const double variance = range_noise_std * range_noise_std;
+  Solution s = solve(set.ranges, options);
+  fix.iterations = s.iterations;
+  if (s.status == UwbStatus::degenerate_geometry) {
+    fix.status = s.status;
+    // Collinear anchors leave no guess at all; the centroid placeholder then stays.
+    if (s.p.allFinite()) fix.position = s.p + set.origin;
+    return fix;
+  }
+  double chi2 = 0.0;
+  double threshold = 0.0;
+  while (true) {
+    chi2 = s.residuals.cost / variance;
+    threshold = chi_square_quantile(options.outlier_confidence, static_cast<int>(set.ranges.size()) - 2);
+    if (!(chi2 > threshold) || !options.reject_outliers || set.ranges.size() < 4) break;
+    RemovalSearch removal = best_removal(set.ranges, s.p, range_noise_std, options);
+    fix.iterations += removal.iterations;
+    if (!removal.index) break;
+    set.ranges.erase(set.ranges.begin() + static_cast<std::ptrdiff_t>(*removal.index));
+    s = std::move(removal.solution);
+    ++fix.rejected;
+    fix.ranges_used = set.ranges.size();
+  }
+
+  Eigen::Matrix2d covariance = variance * s.normal.inverse();
+  // A residual still inconsistent with σ means σ understates the error: widen by the variance factor.
+  if (chi2 > threshold) covariance *= chi2 / static_cast<double>(set.ranges.size() - 2);
+  const Eigen::Vector2d position = s.p + set.origin;
+  if (!position.allFinite() || !covariance.allFinite()) {
+    fix.status = UwbStatus::not_converged;
+    return fix;
+  }
+  fix.status = s.status;
+  fix.position = position;
+  fix.covariance = 0.5 * (covariance + covariance.transpose());
+  return fix;
+}
+
+Eigen::Matrix2d position_crb(std::span<const Eigen::Vector3d> anchors, const Eigen::Vector2d& xy,
+                             double tag_height, double range_noise_std) {
+  Eigen::Matrix2d information = Eigen::Matrix2d::Zero();
+  for (const Eigen::Vector3d& a : anchors) {
+    const Eigen::Vector3d diff(xy.x() - a.x(), xy.y() - a.y(), tag_height - a.z());
+    const double d = diff.norm();
+    if (!(d > 0.0)) continue;
+    const Eigen::Vector2d u = diff.head<2>() / d;
+    information += u * u.transpose();
+  }
+  information /= range_noise_std * range_noise_std;
+  if (!(reciprocal_condition(information) > std::numeric_limits<double>::epsilon())) {
+    return Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity()).asDiagonal();
+  }
+  return information.inverse();
+}
+
+}  // namespace formation

@@ -1,0 +1,111 @@
+#include "formation/planning/follower.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "formation/core/angles.hpp"
+#include "formation/core/validation.hpp"
+
+namespace formation {
+
+namespace {
+Eigen::Matrix2d rotation(double angle) {
+  const double c = std::cos(angle);
+  const double s = std::sin(angle);
+  return (Eigen::Matrix2d() << c, -s, s, c).finished();
+}
+Eigen::Vector2d perpendicular(const Eigen::Vector2d& v) { return {-v.y(), v.x()}; }  // J·v, J the 90° rotation
+double cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
+// Below this speed a reference is treated as at rest; far below any speed a robot drives.
+constexpr double kRestSpeed = 1e-9;
+}  // namespace
+
+Eigen::Vector2d follower_position(const Eigen::Vector2d& leader_position, double leader_heading,
+                                  const Eigen::Vector2d& offset) {
+  return leader_position + rotation(leader_heading) * offset;
+}
+
+FrameMotion attached_point_motion(const FrameMotion& frame, const Eigen::Vector2d& offset) {
+  const Eigen::Vector2d arm = rotation(frame.heading) * offset;
+  FrameMotion point = frame;
+  point.position = frame.position + arm;
+  point.velocity = frame.velocity + frame.omega * perpendicular(arm);
+  point.acceleration = frame.acceleration + frame.alpha * perpendicular(arm) - frame.omega * frame.omega * arm;
+  return point;
+}
+
+ReferenceState reference_from_motion(double t, const FrameMotion& point, double forward_heading, double rest_omega,
+                                     double wheel_base) {
+  // A moving point's time derivatives are its geometry at unit speed; only the standstill differs.
+  if (point.velocity.norm() > kRestSpeed) {
+    return reference_from_geometry(t, point, forward_heading, rest_omega, 1.0, 0.0, wheel_base);
+  }
+  const Eigen::Vector2d forward(std::cos(forward_heading), std::sin(forward_heading));
+  const Eigen::Vector2d& a = point.acceleration;
+  const bool starting = a.norm() > kRestSpeed;
+  const double sign = (!starting || a.dot(forward) >= 0.0) ? 1.0 : -1.0;
+  ReferenceState state;
+  state.t = t;
+  state.x = point.position.x();
+  state.y = point.position.y();
+  state.heading = starting ? wrap_angle(std::atan2(sign * a.y(), sign * a.x())) : wrap_angle(forward_heading);
+  state.omega = rest_omega;
+  state.accel = sign * a.norm();
+  const WheelSpeeds wheels = wheel_speeds(state.v, state.omega, wheel_base);
+  state.v_left = wheels.left;
+  state.v_right = wheels.right;
+  return state;
+}
+
+ReferenceState reference_from_geometry(double t, const FrameMotion& point, double forward_heading,
+                                       double rest_turn, double v, double a, double wheel_base) {
+  const Eigen::Vector2d& d1 = point.velocity;
+  const Eigen::Vector2d& d2 = point.acceleration;
+  const double gain = d1.norm();  // metres the point moves per metre of the leader's arc
+  ReferenceState state;
+  state.t = t;
+  state.x = point.position.x();
+  state.y = point.position.y();
+  if (gain > kRestSpeed) {
+    const Eigen::Vector2d forward(std::cos(forward_heading), std::sin(forward_heading));
+    const double sign = d1.dot(forward) >= 0.0 ? 1.0 : -1.0;
+    const double turn = cross(d1, d2) / (gain * gain);
+    state.heading = wrap_angle(std::atan2(sign * d1.y(), sign * d1.x()));
+    state.v = sign * gain * v;
+    state.omega = v * turn;
+    state.curvature = sign * turn / gain;
+    state.accel = sign * (a * gain + v * v * d1.dot(d2) / gain);
+  } else {
+    state.heading = wrap_angle(forward_heading);
+    state.omega = v * rest_turn;
+  }
+  const WheelSpeeds wheels = wheel_speeds(state.v, state.omega, wheel_base);
+  state.v_left = wheels.left;
+  state.v_right = wheels.right;
+  return state;
+}
+
+std::vector<PaperVelocity> paper_follower_velocities(const std::vector<Eigen::Vector2d>& positions,
+                                                     const std::vector<double>& times, double wheel_base) {
+  if (positions.size() != times.size()) {
+    throw std::invalid_argument("paper_follower_velocities: " + std::to_string(positions.size()) + " positions but " +
+                                std::to_string(times.size()) + " times");
+  }
+  for (std::size_t k = 1; k < times.size(); ++k) {
+    if (!(times[k] > times[k - 1])) {
+      throw std::invalid_argument("paper_follower_velocities: times must increase, but times[" + std::to_string(k) +
+                                  "] = " + format_value(times[k]) + " follows " + format_value(times[k - 1]));
+    }
+  }
+  std::vector<PaperVelocity> result(positions.size());
+  double last_curvature = 0.0;
+  for (std::size_t k = 1; k < positions.size(); ++k) {
+    const double v = (positions[k] - positions[k - 1]).norm() / (times[k] - times[k - 1]);  // eq (22) on successive samples
+    if (k + 1 < positions.size()) last_curvature = circumcircle_curvature(positions[k - 1], positions[k], positions[k + 1]);
+    result[k] = paper_wheel_speeds(v, last_curvature, wheel_base);  // eq (23)–(25)
+  }
+  return result;
+}
+
+}  // namespace formation

@@ -1,0 +1,132 @@
+#include "formation/planning/formation_shape.hpp"
+
+#include <cmath>
+#include <map>
+#include <set>
+
+#include "formation/core/validation.hpp"
+
+namespace formation {
+
+std::string to_string(FormationShape shape) {
+  switch (shape) {
+    case FormationShape::triangle: return "triangle";
+    case FormationShape::line: return "line";
+    case FormationShape::column: return "column";
+    case FormationShape::wedge: return "wedge";
+    case FormationShape::diamond: return "diamond";
+    case FormationShape::grid: return "grid";
+    case FormationShape::custom: return "custom";
+  }
+  return "unknown";
+}
+
+void FormationParams::validate(const std::string& prefix) const {
+  // Every size is checked, also those the shape does not use: a wrong value is never silently ignored.
+  require_positive(join_key(prefix, "side"), side);
+  require_positive(join_key(prefix, "spacing"), spacing);
+  if (count < 1 || count > 1000) {
+    throw ParameterError(join_key(prefix, "count"), std::to_string(count) + " must be within [1, 1000]");
+  }
+  if (columns < 1) throw ParameterError(join_key(prefix, "columns"), std::to_string(columns) + " must be at least 1");
+  if (shape != FormationShape::custom) return;
+  if (followers.empty()) throw ParameterError(join_key(prefix, "followers"), "a custom formation needs at least one follower");
+  for (std::size_t i = 0; i < followers.size(); ++i) {
+    const std::string key = join_key(prefix, "followers[" + std::to_string(i) + "]");
+    if (followers[i].name.empty()) throw ParameterError(key + ".name", "must not be empty");
+    require_finite(key + ".x", followers[i].offset.x());
+    require_finite(key + ".y", followers[i].offset.y());
+    if (followers[i].offset.norm() == 0.0 && followers[i].parent == "leader") {
+      throw ParameterError(key, "offset (0, 0) puts " + followers[i].name + " on top of its leader");
+    }
+  }
+  static_cast<void>(order_by_leader(followers, join_key(prefix, "followers")));
+}
+
+std::vector<FollowerSpec> order_by_leader(const std::vector<FollowerSpec>& followers, const std::string& prefix) {
+  std::map<std::string, std::size_t> index;
+  for (std::size_t i = 0; i < followers.size(); ++i) {
+    const std::string key = prefix + "[" + std::to_string(i) + "].name";
+    if (followers[i].name == "leader") throw ParameterError(key, "\"leader\" is the name of the formation's leader");
+    if (!index.emplace(followers[i].name, i).second) {
+      throw ParameterError(key, "\"" + followers[i].name + "\" is used by more than one follower");
+    }
+  }
+  for (std::size_t i = 0; i < followers.size(); ++i) {
+    if (followers[i].parent != "leader" && !index.contains(followers[i].parent)) {
+      throw ParameterError(prefix + "[" + std::to_string(i) + "].leader",
+                           "\"" + followers[i].parent + "\" is not a robot of this formation");
+    }
+  }
+  std::vector<FollowerSpec> ordered;
+  std::set<std::string> placed{"leader"};
+  // Repeatedly place every follower whose leader is placed; a pass that places nothing means a cycle.
+  while (ordered.size() < followers.size()) {
+    const std::size_t before = ordered.size();
+    for (const FollowerSpec& follower : followers) {
+      if (!placed.contains(follower.name) && placed.contains(follower.parent)) {
+        ordered.push_back(follower);
+        placed.insert(follower.name);
+      }
+    }
+    if (ordered.size() == before) {
+      std::string cycle;
+      for (const FollowerSpec& follower : followers) {
+        if (!placed.contains(follower.name)) cycle += (cycle.empty() ? "" : ", ") + follower.name;
+      }
+      throw ParameterError(prefix, "the leaders of " + cycle + " form a cycle: every chain of leaders must end at \"leader\"");
+    }
+  }
+  return ordered;
+}
+
+std::vector<FollowerSpec> formation_followers(const FormationParams& params) {
+  params.validate();
+  const double half_sqrt3 = std::sqrt(3.0) / 2.0;
+  std::vector<FollowerSpec> followers;
+  const auto add = [&](std::string name, double x, double y) { followers.push_back({std::move(name), {x, y}, "leader"}); };
+  const auto numbered = [](const char* stem, int k) { return std::string(stem) + std::to_string(k); };
+  switch (params.shape) {
+    case FormationShape::triangle:
+      add("left", -params.side * half_sqrt3, params.side / 2.0);
+      add("right", -params.side * half_sqrt3, -params.side / 2.0);
+      break;
+    case FormationShape::diamond:
+      add("left", -params.side * half_sqrt3, params.side / 2.0);
+      add("right", -params.side * half_sqrt3, -params.side / 2.0);
+      add("rear", -2.0 * params.side * half_sqrt3, 0.0);
+      break;
+    case FormationShape::line:
+      for (int k = 1; k <= params.count; ++k) {
+        const double side = (k % 2 == 1) ? 1.0 : -1.0;
+        add(numbered("f", k), 0.0, side * params.spacing * ((k + 1) / 2));
+      }
+      break;
+    case FormationShape::column:
+      for (int k = 1; k <= params.count; ++k) add(numbered("f", k), -params.spacing * k, 0.0);
+      break;
+    case FormationShape::wedge:
+      // Each arm runs back at 30° from the leader's axis, `spacing` between neighbours on an arm.
+      for (int k = 1; k <= params.count; ++k) {
+        const int rank = (k + 1) / 2;
+        const double side = (k % 2 == 1) ? 1.0 : -1.0;
+        add(numbered("f", k), -params.spacing * rank * half_sqrt3, side * params.spacing * rank / 2.0);
+      }
+      break;
+    case FormationShape::grid:
+      // Row 0 holds the leader at its centre column; the followers fill the other slots row by row.
+      for (int k = 1; k <= params.count; ++k) {
+        const int leader_slot = (params.columns - 1) / 2;
+        const int slot = (k - 1 < leader_slot) ? k - 1 : k;
+        const int row = slot / params.columns;
+        const int column = slot % params.columns;
+        const double lateral = static_cast<double>(leader_slot - column) * params.spacing;
+        add(numbered("f", k), -row * params.spacing, lateral);
+      }
+      break;
+    case FormationShape::custom: return order_by_leader(params.followers);
+  }
+  return followers;
+}
+
+}  // namespace formation

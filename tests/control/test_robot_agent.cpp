@@ -1,0 +1,446 @@
+// The software of one robot (robot_agent.hpp), driven directly: the extrapolation of a leader's
+// broadcast, the plausibility check on every message, the leader-lost failsafe and its recovery.
+
+#include "formation/control/robot_agent.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <functional>
+#include <limits>
+#include <numbers>
+#include <random>
+#include <vector>
+
+#include "formation/core/angles.hpp"
+#include "formation/planning/follower.hpp"
+#include "formation/core/kinematics.hpp"
+#include "formation/sim/simulator.hpp"
+
+namespace formation {
+namespace {
+
+constexpr double kRoundoff = 1e-9;  // [m, rad] closed forms against the code, coordinates ~100 m
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr std::uint64_t kOpenLoopSeed = 7;
+
+// A short version of the paper's scenario (same headings, a third of the way), so that planning under
+// the sanitizers stays cheap.
+Scenario short_scenario() {
+  Scenario s;
+  s.leader.goal = {40.0, 10.0, deg_to_rad(30.0)};
+  return s;
+}
+
+// What the leader would broadcast if it were exactly on its plan.
+LeaderState planned_leader_state(const Plan& plan, double t) {
+  const ReferenceState r = plan.leader.state_at(t);
+  return {t, {r.x, r.y, r.heading}, r.v, r.omega, r.accel, plan.leader.motion_at(t).alpha};
+}
+
+// The exact arc of a unicycle with constant (v, ω) from `start` after τ: the textbook closed form,
+// in long double so that its cancellation at tiny ω stays far below the tolerance.
+Eigen::Vector3d exact_arc(const Pose2& start, double v, double omega, double tau) {
+  const long double heading = static_cast<long double>(start.heading) + static_cast<long double>(omega) * tau;
+  if (omega == 0.0) {
+    return {start.x + v * tau * std::cos(start.heading), start.y + v * tau * std::sin(start.heading),
+            static_cast<double>(heading)};
+  }
+  const long double radius = static_cast<long double>(v) / omega;
+  return {static_cast<double>(start.x + radius * (std::sin(heading) - std::sin(static_cast<long double>(start.heading)))),
+          static_cast<double>(start.y - radius * (std::cos(heading) - std::cos(static_cast<long double>(start.heading)))),
+          static_cast<double>(heading)};
+}
+
+TEST(Extrapolate, MatchesTheExactConstantSpeedAndTurnRateArc) {
+  const Pose2 start{12.0, -7.0, deg_to_rad(150.0)};
+  for (const double v : {1.0, 0.3, -0.5}) {
+    for (const double omega : {0.0, 1e-7, 0.2, -0.7, 2.0}) {
+      // From one control step to longer than the leader timeout, and several turns.
+      for (const double tau : {0.0, 0.01, 0.1, 0.5, 3.0, 20.0}) {
+        const LeaderState state{100.0, start, v, omega, 0.0, 0.0};
+        const FrameMotion frame = extrapolate(state, state.t + tau);
+        const Eigen::Vector3d expected = exact_arc(start, v, omega, tau);
+        const auto where = ::testing::Message() << "v " << v << " ω " << omega << " τ " << tau;
+        EXPECT_NEAR(frame.position.x(), expected.x(), kRoundoff) << where;
+        EXPECT_NEAR(frame.position.y(), expected.y(), kRoundoff) << where;
+        EXPECT_NEAR(wrap_angle(frame.heading - expected.z()), 0.0, kRoundoff) << where;
+        EXPECT_GT(frame.heading, -std::numbers::pi);
+        EXPECT_LE(frame.heading, std::numbers::pi);
+        EXPECT_NEAR(frame.omega, omega, kRoundoff) << where;
+        EXPECT_EQ(frame.alpha, 0.0);
+        // The frame moves along its heading at v and accelerates toward the centre, v·ω to the left.
+        const Eigen::Vector2d tangent(std::cos(expected.z()), std::sin(expected.z()));
+        const Eigen::Vector2d left(-tangent.y(), tangent.x());
+        EXPECT_NEAR((frame.velocity - v * tangent).norm(), 0.0, kRoundoff) << where;
+        EXPECT_NEAR((frame.acceleration - v * omega * left).norm(), 0.0, kRoundoff) << where;
+      }
+    }
+  }
+}
+
+TEST(Extrapolate, BeforeTheStateTimeItIsTheStateItself) {
+  const LeaderState state{5.0, {1.0, 2.0, 0.5}, 0.8, 0.1, 0.2, 0.01};
+  const FrameMotion frame = extrapolate(state, 4.0);
+  EXPECT_TRUE(frame.position == Eigen::Vector2d(1.0, 2.0));
+  EXPECT_EQ(frame.heading, 0.5);
+  EXPECT_EQ(frame.omega, 0.1);
+  EXPECT_NEAR((frame.velocity - 0.8 * Eigen::Vector2d(std::cos(0.5), std::sin(0.5))).norm(), 0.0, kRoundoff);
+}
+
+TEST(Extrapolate, ConstantAccelerationOnAStraightLineIsExact) {
+  const LeaderState state{0.0, {3.0, 4.0, -2.0}, 0.4, 0.0, 0.25, 0.0};
+  for (const double tau : {0.1, 1.0, 4.0}) {
+    const FrameMotion frame = extrapolate(state, tau);
+    const double distance = 0.4 * tau + 0.5 * 0.25 * tau * tau;
+    const Eigen::Vector2d direction(std::cos(-2.0), std::sin(-2.0));
+    EXPECT_NEAR((frame.position - (Eigen::Vector2d(3.0, 4.0) + distance * direction)).norm(), 0.0, kRoundoff);
+    EXPECT_NEAR((frame.velocity - (0.4 + 0.25 * tau) * direction).norm(), 0.0, kRoundoff);
+    EXPECT_NEAR((frame.acceleration - 0.25 * direction).norm(), 0.0, kRoundoff);
+  }
+}
+
+TEST(Extrapolate, OverOneBroadcastPeriodAgreesWithABruteForceIntegrator) {
+  // With α ≠ 0 there is no closed form; over the 0.1 s between broadcasts the extrapolation must agree
+  // with a fine integration of ẋ = v(t)·cos θ(t), ẏ = v(t)·sin θ(t) to a few micrometres.
+  constexpr double kPeriod = 0.1;           // [s] the default UWB rate
+  constexpr double kPeriodTolerance = 1e-5;  // [m]
+  const LeaderState state{0.0, {10.0, 20.0, 1.0}, 0.9, 0.15, -0.2, 0.05};
+  const auto speed = [&](double t) { return state.v + state.accel * t; };
+  const auto heading = [&](double t) { return state.pose.heading + state.omega * t + 0.5 * state.alpha * t * t; };
+  // Simpson's rule on 1000 intervals.
+  constexpr int kIntervals = 1000;
+  Eigen::Vector2d displacement = Eigen::Vector2d::Zero();
+  for (int i = 0; i <= kIntervals; ++i) {
+    const double t = kPeriod * i / kIntervals;
+    const double weight = (i == 0 || i == kIntervals) ? 1.0 : (i % 2 ? 4.0 : 2.0);
+    displacement += weight * speed(t) * Eigen::Vector2d(std::cos(heading(t)), std::sin(heading(t)));
+  }
+  displacement *= kPeriod / kIntervals / 3.0;
+  const FrameMotion frame = extrapolate(state, kPeriod);
+  EXPECT_NEAR((frame.position - (Eigen::Vector2d(10.0, 20.0) + displacement)).norm(), 0.0, kPeriodTolerance);
+  EXPECT_NEAR(frame.heading, heading(kPeriod), kRoundoff);
+  EXPECT_NEAR(frame.omega, state.omega + state.alpha * kPeriod, kRoundoff);
+  EXPECT_NEAR(frame.velocity.norm(), speed(kPeriod), kRoundoff);
+}
+
+TEST(Plausible, RejectsNonFiniteStaleAndImpossibleStates) {
+  const LeaderState good{2.0, {1.0, 2.0, 0.3}, 1.0, 0.2, 0.1, 0.0};
+  EXPECT_TRUE(plausible(good, 1.0, 5.0, 20.0));
+  EXPECT_TRUE(plausible(good, 2.0, 5.0, 20.0));  // a repeat of the latest time is not in the past
+  EXPECT_FALSE(plausible(good, 2.5, 5.0, 20.0));  // older than the latest
+  EXPECT_FALSE(plausible(good, 1.0, 0.5, 20.0));  // faster than max_speed
+  EXPECT_FALSE(plausible(good, 1.0, 5.0, 0.1));   // turning faster than max_omega
+  LeaderState reverse = good;
+  reverse.v = -6.0;
+  EXPECT_FALSE(plausible(reverse, 1.0, 5.0, 20.0));
+  for (int field = 0; field < 8; ++field) {
+    for (const double bad : {kNaN, std::numeric_limits<double>::infinity()}) {
+      LeaderState s = good;
+      double* targets[] = {&s.t, &s.pose.x, &s.pose.y, &s.pose.heading, &s.v, &s.omega, &s.accel, &s.alpha};
+      *targets[field] = bad;
+      EXPECT_FALSE(plausible(s, 1.0, 5.0, 20.0)) << "field " << field << " = " << bad;
+    }
+  }
+}
+
+TEST(RobotAgent, DropsAndCountsImplausibleLeaderStatesAndIgnoresThem) {
+  const Plan plan = make_plan(short_scenario());
+  const std::size_t left = plan.index_of("left");
+  const std::vector<Pose2> starts = initial_poses(plan);
+  RobotAgent clean(plan, left, starts[left]);
+  RobotAgent noisy(plan, left, starts[left]);
+  const double max_speed = 2.0 * plan.scenario.robot.max_wheel_speed;  // the receiver's documented allowance
+
+  std::size_t expected_drops = 0;
+  for (int k = 0; k <= 50; ++k) {
+    const double t = 0.1 * k;
+    const LeaderState state = planned_leader_state(plan, t);
+    ASSERT_TRUE(clean.on_leader_state(state));
+    ASSERT_TRUE(noisy.on_leader_state(state));
+    // Between the good messages, garbage: each must be refused and counted.
+    LeaderState nan_pose = state;
+    nan_pose.pose.x = kNaN;
+    LeaderState stale = state;
+    stale.t = t - 0.05;
+    LeaderState too_fast = state;
+    too_fast.v = 1.01 * max_speed;
+    LeaderState spinning = state;
+    spinning.omega = 1e3;
+    LeaderState nan_time = state;
+    nan_time.t = kNaN;
+    for (const LeaderState& bad : {nan_pose, stale, too_fast, spinning, nan_time}) {
+      EXPECT_FALSE(noisy.on_leader_state(bad)) << "t = " << t;
+      ++expected_drops;
+    }
+    EXPECT_EQ(noisy.dropped_messages(), expected_drops);
+    // The refused messages changed nothing: both agents command the same.
+    for (int j = 0; j < 10; ++j) {
+      const double now = t + 0.01 * j;
+      const AgentOutput a = clean.step(now);
+      const AgentOutput b = noisy.step(now);
+      ASSERT_EQ(a.command.v, b.command.v) << "t = " << now;
+      ASSERT_EQ(a.command.omega, b.command.omega) << "t = " << now;
+      ASSERT_EQ(a.reference.x, b.reference.x);
+      ASSERT_EQ(a.status, AgentStatus::tracking);
+    }
+  }
+  EXPECT_EQ(clean.dropped_messages(), 0u);
+  EXPECT_EQ(noisy.dropped_messages(), 51u * 5u);
+}
+
+TEST(RobotAgent, FollowerWaitsForItsLeaderWithoutMoving) {
+  const Plan plan = make_plan(short_scenario());
+  const std::size_t right = plan.index_of("right");
+  RobotAgent agent(plan, right, initial_poses(plan)[right]);
+  for (int k = 0; k < 20; ++k) {
+    const AgentOutput out = agent.step(0.01 * k);
+    EXPECT_EQ(out.status, AgentStatus::waiting_for_leader);
+    EXPECT_EQ(out.command.v, 0.0);
+    EXPECT_EQ(out.command.omega, 0.0);
+  }
+}
+
+// Drives an open-loop follower with leader broadcasts at the UWB rate whose poses carry Gaussian jitter
+// (position σ_p, heading σ_θ), stepping it at sim.dt in between; returns every command.
+std::vector<VelocityCommand> open_loop_commands(const Plan& plan, std::size_t robot, double duration, double sigma_position,
+                                                double sigma_heading, const std::function<Pose2(double)>& leader_pose) {
+  const Scenario& s = plan.scenario;
+  RobotAgent agent(plan, robot, initial_poses(plan)[robot]);
+  std::mt19937_64 rng(kOpenLoopSeed);
+  std::normal_distribution<double> unit(0.0, 1.0);
+  std::vector<VelocityCommand> commands;
+  const double period = 1.0 / s.uwb.rate;
+  const int steps_per_broadcast = static_cast<int>(std::lround(period / s.sim.dt));
+  for (int k = 0; k * s.sim.dt <= duration; ++k) {
+    const double t = k * s.sim.dt;
+    if (k % steps_per_broadcast == 0) {
+      Pose2 pose = leader_pose(t);
+      pose.x += sigma_position * unit(rng);
+      pose.y += sigma_position * unit(rng);
+      pose.heading += sigma_heading * unit(rng);
+      EXPECT_TRUE(agent.on_leader_state({t, pose, 0.0, 0.0, 0.0, 0.0}));
+    }
+    commands.push_back(agent.step(t).command);
+  }
+  return commands;
+}
+
+Scenario open_loop_scenario() {
+  Scenario s = short_scenario();
+  s.control.mode = ControlMode::open_loop;
+  return s;
+}
+
+TEST(RobotAgent, OpenLoopFollowerDoesNotActOnJitterShorterThanItsChord) {
+  // A leader at rest whose estimate jitters by 2 cm and 0.2°: 10 m behind it the desired point jitters by
+  // ~4 cm, below the 0.5 m chord, so the follower stays still. Differentiating every broadcast (chord 0)
+  // turns the same jitter into turn-rate commands of several rad/s: the paper's eq 22 at low speed.
+  Scenario s = open_loop_scenario();
+  const Plan plan = make_plan(s);
+  const std::size_t left = plan.index_of("left");
+  const Pose2 start = initial_poses(plan)[0];
+  const auto at_rest = [&](double) { return start; };
+  for (const VelocityCommand& command : open_loop_commands(plan, left, 5.0, 0.02, deg_to_rad(0.2), at_rest)) {
+    EXPECT_EQ(command.v, 0.0);
+    EXPECT_EQ(command.omega, 0.0);
+  }
+  s.control.open_loop_min_chord = 0.0;
+  const Plan every_broadcast = make_plan(s);
+  double worst_omega = 0.0;
+  for (const VelocityCommand& command : open_loop_commands(every_broadcast, left, 5.0, 0.02, deg_to_rad(0.2), at_rest)) {
+    worst_omega = std::max(worst_omega, std::abs(command.omega));
+  }
+  EXPECT_GT(worst_omega, 1.0);
+}
+
+TEST(RobotAgent, OpenLoopFollowerFollowsEachChordsHeadingAndDrivesAtItsSpeed) {
+  // A leader driving a circle of radius 20 m at 1 m/s, broadcast without noise: the follower's commands
+  // turn it with the chords' headings, and its speed is the chord's length over its time.
+  const Plan plan = make_plan(open_loop_scenario());
+  const Scenario& s = plan.scenario;
+  const std::size_t left = plan.index_of("left");
+  const Pose2 start = initial_poses(plan)[0];
+  constexpr double kRadius = 20.0;
+  constexpr double kSpeed = 1.0;
+  const auto circling = [&](double t) {
+    const double angle = kSpeed * t / kRadius;
+    return Pose2{start.x + kRadius * std::sin(angle), start.y + kRadius * (1.0 - std::cos(angle)), angle};
+  };
+  const std::vector<VelocityCommand> commands = open_loop_commands(plan, left, 30.0, 0.0, 0.0, circling);
+  // The follower's desired point, carried by the leader's frame, moves on a concentric circle of radius
+  // |C − o| (C the centre in the leader's frame) at the leader's turn rate. Integrated, the commanded turn
+  // follows the direction of that point's motion: a chord's heading is the motion's at its middle, the next
+  // chord is complete one chord later, at the next broadcast, and is turned to over one more broadcast,
+  // so the lag is within the turn of two chords and two broadcasts.
+  const Eigen::Vector2d offset = plan.robots[left].offset;
+  const double follower_speed = kSpeed / kRadius * (Eigen::Vector2d(0.0, kRadius) - offset).norm();
+  const double chord_time = s.control.open_loop_min_chord / follower_speed;
+  const auto desired = [&](double t) {
+    const Pose2 leader = circling(t);
+    return follower_position({leader.x, leader.y}, leader.heading, offset);
+  };
+  double heading = initial_poses(plan)[left].heading;
+  for (std::size_t k = 0; k < commands.size(); ++k) {
+    const double t = static_cast<double>(k) * s.sim.dt;
+    heading += commands[k].omega * s.sim.dt;
+    ASSERT_TRUE(std::isfinite(commands[k].omega));
+    if (t > 5.0) {
+      const Eigen::Vector2d motion = desired(t + 1e-4) - desired(t - 1e-4);
+      const double expected = std::atan2(motion.y(), motion.x());
+      EXPECT_LT(std::abs(wrap_angle(heading - expected)), kSpeed / kRadius * (2.0 * chord_time + 2.0 / s.uwb.rate)) << "t = " << t;
+      EXPECT_NEAR(commands[k].v, follower_speed, 1e-3 * follower_speed) << "t = " << t;
+    }
+  }
+}
+
+TEST(RobotAgent, OpenLoopFollowerStopsWhereItsDesiredPointStops) {
+  // A leader drives 5 m straight ahead at 1 m/s and stops; its last metre completes no chord of 0.5 m
+  // after the last one. The follower's commands take it at most as far as its desired point went, and it
+  // comes to rest: no command moves it after the leader's stop plus one chord's time.
+  const Plan plan = make_plan(open_loop_scenario());
+  const Scenario& s = plan.scenario;
+  const std::size_t left = plan.index_of("left");
+  const Pose2 start = initial_poses(plan)[0];
+  constexpr double kDistance = 5.0;
+  const auto drive_and_stop = [&](double t) {
+    const double travelled = std::min(t, kDistance);
+    return Pose2{start.x + travelled * std::cos(start.heading), start.y + travelled * std::sin(start.heading), start.heading};
+  };
+  const std::vector<VelocityCommand> commands = open_loop_commands(plan, left, 12.0, 0.0, 0.0, drive_and_stop);
+  double driven = 0.0;
+  for (std::size_t k = 0; k < commands.size(); ++k) {
+    const double t = static_cast<double>(k) * s.sim.dt;
+    EXPECT_GE(commands[k].v, 0.0);
+    driven += commands[k].v * s.sim.dt;
+    if (t > kDistance + s.control.open_loop_min_chord + 2.0 / s.uwb.rate) {
+      EXPECT_EQ(commands[k].v, 0.0) << "t = " << t;
+    }
+  }
+  EXPECT_LE(driven, kDistance + 1e-9);
+  EXPECT_GT(driven, kDistance - s.control.open_loop_min_chord);
+}
+
+TEST(RobotAgent, LeaderTracksThePlanThenHoldsAndBroadcastsItsEstimate) {
+  const Plan plan = make_plan(short_scenario());
+  const Pose2 start = initial_poses(plan)[0];
+  RobotAgent leader(plan, 0, start);
+  const AgentOutput first = leader.step(0.0);
+  EXPECT_EQ(first.status, AgentStatus::tracking);
+  EXPECT_EQ(first.reference.x, reference_at(plan, 0, 0.0).x);
+  // Its broadcast carries its estimate, not its plan.
+  leader.on_odometry({0.5, 0.5}, 1.0);  // 0.5 m straight ahead, as far as the robot can tell
+  const LeaderState said = leader.broadcast(1.0);
+  EXPECT_EQ(said.t, 1.0);
+  EXPECT_EQ(said.pose.x, leader.estimate().x);
+  EXPECT_EQ(said.pose.y, leader.estimate().y);
+  EXPECT_EQ(said.pose.heading, leader.estimate().heading);
+  EXPECT_NEAR(said.pose.x, start.x + 0.5 * std::cos(start.heading), kRoundoff);
+  EXPECT_EQ(said.v, first.reference.v);
+  const double end = plan.leader.duration();
+  const AgentOutput after = leader.step(end + 1.0);
+  EXPECT_EQ(after.status, AgentStatus::holding);
+  EXPECT_NEAR(after.reference.v, 0.0, 1e-12);
+}
+
+TEST(RobotAgent, FollowerWhoseLeaderFallsSilentBrakesWithinMaxDecelAndResumesOnAFreshState) {
+  const Plan plan = make_plan(short_scenario());
+  const Scenario& s = plan.scenario;
+  const std::size_t left = plan.index_of("left");
+  RobotAgent agent(plan, left, initial_poses(plan)[left]);
+  const double dt = s.sim.dt;
+  constexpr int kBroadcastEvery = 10;  // 10 Hz
+  constexpr int kSilentFrom = 1000;    // the leader's last state is at 10 s, at cruise speed
+  const double timeout = s.control.leader_timeout;
+  const double max_decel = s.control.max_decel;
+  // The agent drives a perfect robot: its encoders read the wheel speeds it commanded.
+  VelocityCommand previous;
+  std::vector<AgentOutput> outputs;
+  for (int k = 0; k <= 1500; ++k) {
+    const double t = k * dt;
+    if (k > 0) agent.on_odometry(wheel_speeds(previous.v, previous.omega, s.robot.wheel_base), dt);
+    if (k % kBroadcastEvery == 0 && k <= kSilentFrom) {
+      ASSERT_TRUE(agent.on_leader_state(planned_leader_state(plan, t)));
+    }
+    const AgentOutput out = agent.step(t);
+    outputs.push_back(out);
+    previous = out.command;
+    ASSERT_TRUE(std::isfinite(out.command.v) && std::isfinite(out.command.omega)) << "t = " << t;
+  }
+  const double last_state = kSilentFrom * dt;
+  // Tracking while the last state is fresh, and it was moving at cruise speed when the leader fell silent.
+  const double speed_at_loss = outputs[kSilentFrom].command.v;
+  EXPECT_GT(speed_at_loss, 0.5);
+  std::size_t first_lost = 0;
+  for (std::size_t k = 0; k < outputs.size(); ++k) {
+    const double t = static_cast<double>(k) * dt;
+    if (t - last_state < timeout - 1e-6) {
+      EXPECT_EQ(outputs[k].status, AgentStatus::tracking) << "t = " << t;
+    } else if (t - last_state > timeout + 1e-6) {
+      EXPECT_EQ(outputs[k].status, AgentStatus::leader_lost) << "t = " << t;
+      if (first_lost == 0) first_lost = k;
+    }
+  }
+  ASSERT_GT(first_lost, 0u);
+  // From the loss on: |v| never grows, falls by at most max_decel·dt a step, keeps the curvature, and
+  // reaches exactly 0 as soon as braking at max_decel allows.
+  const double braking_speed = std::abs(outputs[first_lost - 1].command.v);
+  const double curvature = outputs[first_lost - 1].command.omega / outputs[first_lost - 1].command.v;
+  std::size_t stopped = 0;
+  for (std::size_t k = first_lost; k < outputs.size(); ++k) {
+    const double before = std::abs(outputs[k - 1].command.v);
+    const double now = std::abs(outputs[k].command.v);
+    EXPECT_LE(now, before) << "k = " << k;
+    EXPECT_LE(before - now, max_decel * dt * (1.0 + 1e-9)) << "k = " << k;
+    if (now > 0.0) {
+      EXPECT_NEAR(outputs[k].command.omega / outputs[k].command.v, curvature, 1e-9) << "k = " << k;
+    } else {
+      EXPECT_EQ(outputs[k].command.omega, 0.0) << "k = " << k;
+      if (stopped == 0) stopped = k;
+    }
+  }
+  ASSERT_GT(stopped, 0u) << "never came to a stop";
+  const double braking_time = static_cast<double>(stopped - first_lost + 1) * dt;
+  EXPECT_NEAR(braking_time, braking_speed / max_decel, dt + 1e-9);
+
+  // A state older than the last one is refused; a fresh one resumes tracking toward the leader.
+  EXPECT_FALSE(agent.on_leader_state(planned_leader_state(plan, last_state - 1.0)));
+  EXPECT_EQ(agent.step(15.01).status, AgentStatus::leader_lost);
+  ASSERT_TRUE(agent.on_leader_state(planned_leader_state(plan, 15.02)));
+  const AgentOutput resumed = agent.step(15.02);
+  EXPECT_EQ(resumed.status, AgentStatus::tracking);
+  EXPECT_GT(resumed.command.v, 0.5);  // the reference is far ahead: drive after it
+  const WheelSpeeds wheels = wheel_speeds(resumed.command.v, resumed.command.omega, s.robot.wheel_base);
+  EXPECT_LE(std::max(std::abs(wheels.left), std::abs(wheels.right)), s.robot.max_wheel_speed + 1e-12);
+  // Its reference is the formation's place behind the fresh state, not the stale one.
+  const ReferenceState expected =
+      follower_reference(15.02, extrapolate(planned_leader_state(plan, 15.02), 15.02), plan.robots[left].offset,
+                         s.robot.wheel_base);
+  EXPECT_NEAR(resumed.reference.x, expected.x, kRoundoff);
+  EXPECT_NEAR(resumed.reference.y, expected.y, kRoundoff);
+}
+
+TEST(RobotAgent, FollowerReferenceIsItsOffsetBehindTheLastBroadcastExtrapolated) {
+  const Plan plan = make_plan(short_scenario());
+  const std::size_t right = plan.index_of("right");
+  RobotAgent agent(plan, right, initial_poses(plan)[right]);
+  // A leader state that is NOT on the plan: the follower must follow it anyway.
+  const LeaderState state{7.0, {3.0, -4.0, 0.9}, 0.8, 0.05, 0.0, 0.0};
+  ASSERT_TRUE(agent.on_leader_state(state));
+  for (const double t : {7.0, 7.05, 7.3}) {
+    const AgentOutput out = agent.step(t);
+    const FrameMotion frame = extrapolate(state, t);
+    const Eigen::Vector2d offset = plan.robots[right].offset;
+    const Eigen::Vector2d place = frame.position + Eigen::Rotation2Dd(frame.heading) * offset;
+    EXPECT_NEAR(out.reference.x, place.x(), kRoundoff) << "t = " << t;
+    EXPECT_NEAR(out.reference.y, place.y(), kRoundoff) << "t = " << t;
+    EXPECT_EQ(out.status, AgentStatus::tracking);
+  }
+}
+
+}  // namespace
+}  // namespace formation

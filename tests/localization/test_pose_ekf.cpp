@@ -1,0 +1,410 @@
+#include "formation/localization/pose_ekf.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <functional>
+#include <iostream>
+#include <limits>
+#include <numbers>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "formation/core/angles.hpp"
+#include "formation/localization/uwb.hpp"
+#include "formation/core/validation.hpp"
+#include "support/expect_parameter_error.hpp"
+
+namespace formation {
+namespace {
+
+using test_support::expect_parameter_message;
+
+constexpr double kDt = 0.01;      // [s] odometry step
+constexpr int kStepsPerFix = 10;  // UWB at 10 Hz
+constexpr double kPi = std::numbers::pi;
+
+Eigen::Vector3d pose_error(const Eigen::Vector3d& truth, const Eigen::Vector3d& estimate) {
+  return {truth.x() - estimate.x(), truth.y() - estimate.y(), wrap_angle(truth.z() - estimate.z())};
+}
+
+// The unicycle's closed form for ω ≠ 0, written independently of unicycle_arc_step's chord form.
+Eigen::Vector3d closed_form_arc(const Eigen::Vector3d& p, double v, double omega, double t) {
+  const double r = v / omega;
+  return {p.x() + r * (std::sin(p.z() + omega * t) - std::sin(p.z())),
+          p.y() - r * (std::cos(p.z() + omega * t) - std::cos(p.z())), wrap_angle(p.z() + omega * t)};
+}
+
+// Brute-force RK4 of ẋ = v cos θ, ẏ = v sin θ, θ̇ = ω.
+Eigen::Vector3d rk4(Eigen::Vector3d p, double v, double omega, double t, int steps) {
+  const auto f = [&](const Eigen::Vector3d& s) {
+    return Eigen::Vector3d(v * std::cos(s.z()), v * std::sin(s.z()), omega);
+  };
+  const double h = t / steps;
+  for (int i = 0; i < steps; ++i) {
+    const Eigen::Vector3d k1 = f(p);
+    const Eigen::Vector3d k2 = f(p + 0.5 * h * k1);
+    const Eigen::Vector3d k3 = f(p + 0.5 * h * k2);
+    const Eigen::Vector3d k4 = f(p + h * k3);
+    p += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+  }
+  p.z() = wrap_angle(p.z());
+  return p;
+}
+
+TEST(UnicycleArc, MatchesTheClosedFormAndABruteForceIntegrator) {
+  std::mt19937_64 rng(1);
+  std::uniform_real_distribution<double> pos(-50.0, 50.0);
+  std::uniform_real_distribution<double> heading(-kPi, kPi);
+  std::uniform_real_distribution<double> speed(-2.0, 2.0);
+  std::uniform_real_distribution<double> rate(-1.5, 1.5);
+  std::uniform_real_distribution<double> duration(0.0, 3.0);
+  for (int trial = 0; trial < 1000; ++trial) {
+    const Eigen::Vector3d p(pos(rng), pos(rng), heading(rng));
+    const double v = speed(rng);
+    const double omega = rate(rng);
+    const double t = duration(rng);
+    const ArcStep step = unicycle_arc_step(p, v, omega, t);
+    if (std::abs(omega * t) > 1e-3) {
+      const Eigen::Vector3d expected = closed_form_arc(p, v, omega, t);
+      EXPECT_LT(pose_error(expected, step.pose).norm(), 1e-10) << "trial " << trial;
+    }
+    EXPECT_GT(step.pose.z(), -kPi);
+    EXPECT_LE(step.pose.z(), kPi);
+  }
+  // Straight and nearly straight motion, where the closed form cancels: against RK4.
+  for (const double omega : {0.0, 1e-12, -1e-7, 3e-5, 1e-4, 2.5e-4}) {
+    const Eigen::Vector3d p(1.0, -2.0, 0.7);
+    const ArcStep step = unicycle_arc_step(p, 1.3, omega, 2.0);
+    EXPECT_LT(pose_error(rk4(p, 1.3, omega, 2.0, 2000), step.pose).norm(), 1e-12) << "omega " << omega;
+  }
+  // Crossing ±π wraps the heading.
+  const ArcStep wrapped = unicycle_arc_step(Eigen::Vector3d(0.0, 0.0, 3.1), 1.0, 1.0, 0.1);
+  EXPECT_NEAR(wrapped.pose.z(), 3.2 - 2.0 * kPi, 1e-12);
+}
+
+TEST(UnicycleArc, JacobiansMatchCentralDifferences) {
+  std::mt19937_64 rng(2);
+  std::uniform_real_distribution<double> heading(-kPi, kPi);
+  std::uniform_real_distribution<double> speed(-2.0, 2.0);
+  constexpr double h = 1e-6;
+  // Rates on both sides of the series switch (|ω·dt/2| = 1e-4) as well as ordinary and zero ones.
+  for (const double omega : {0.0, 1.9e-3, 2.1e-3, -0.4, 1.2, 3.0}) {
+    for (int trial = 0; trial < 50; ++trial) {
+      const Eigen::Vector3d p(3.0, -4.0, heading(rng));
+      const double v = speed(rng);
+      const double dt = 0.1;
+      const ArcStep step = unicycle_arc_step(p, v, omega, dt);
+      Eigen::Matrix3d f_numeric;
+      for (int k = 0; k < 3; ++k) {
+        const Eigen::Vector3d d = h * Eigen::Vector3d::Unit(k);
+        f_numeric.col(k) = pose_error(unicycle_arc_step(p + d, v, omega, dt).pose,
+                                      unicycle_arc_step(p - d, v, omega, dt).pose) / (2.0 * h);
+      }
+      Eigen::Matrix<double, 3, 2> g_numeric;
+      g_numeric.col(0) = pose_error(unicycle_arc_step(p, v + h, omega, dt).pose,
+                                    unicycle_arc_step(p, v - h, omega, dt).pose) / (2.0 * h);
+      g_numeric.col(1) = pose_error(unicycle_arc_step(p, v, omega + h, dt).pose,
+                                    unicycle_arc_step(p, v, omega - h, dt).pose) / (2.0 * h);
+      EXPECT_LT((step.F - f_numeric).norm(), 1e-8) << "omega " << omega;
+      EXPECT_LT((step.G - g_numeric).norm(), 1e-8) << "omega " << omega;
+    }
+  }
+}
+
+TEST(PoseEkf, NoiselessPredictFollowsTheArcAndTransportsTheCovariance) {
+  EkfParams params;
+  params.speed_noise_std = 0.0;
+  params.yaw_rate_noise_std = 0.0;
+  PoseEkf ekf(params);
+  const Eigen::Vector3d start(5.0, -3.0, 2.8);
+  const Eigen::Matrix3d p0 = Eigen::Vector3d(0.04, 0.09, 0.01).asDiagonal();
+  ekf.initialize(start, p0);
+  const double v = 1.2;
+  const double omega = 0.25;
+  for (int i = 0; i < 1000; ++i) ASSERT_EQ(ekf.predict(v, omega, kDt), EkfPredictStatus::ok);
+  const Eigen::Vector3d expected = closed_form_arc(start, v, omega, 1000 * kDt);
+  EXPECT_LT(pose_error(expected, ekf.pose()).norm(), 1e-9);
+  // Without process noise, P is carried by the Jacobian of the whole displacement.
+  Eigen::Matrix3d f_total = Eigen::Matrix3d::Identity();
+  f_total(0, 2) = -(expected.y() - start.y());
+  f_total(1, 2) = expected.x() - start.x();
+  EXPECT_LT((ekf.covariance() - f_total * p0 * f_total.transpose()).norm(), 1e-9);
+}
+
+TEST(PoseEkf, UpdateMatchesTheInformationForm) {
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> n(0.0, 1.0);
+  EkfParams params;
+  params.gate = 1e9;
+  for (int trial = 0; trial < 200; ++trial) {
+    Eigen::Matrix3d a;
+    Eigen::Matrix2d b;
+    for (int i = 0; i < 9; ++i) a(i / 3, i % 3) = n(rng);
+    for (int i = 0; i < 4; ++i) b(i / 2, i % 2) = n(rng);
+    const Eigen::Matrix3d p = a * a.transpose() + 0.1 * Eigen::Matrix3d::Identity();
+    const Eigen::Matrix2d r = b * b.transpose() + 0.1 * Eigen::Matrix2d::Identity();
+    const Eigen::Vector3d x(n(rng), n(rng), 0.3 * n(rng));
+    const Eigen::Vector2d z(n(rng), n(rng));
+
+    PoseEkf ekf(params);
+    ekf.initialize(x, p);
+    ASSERT_EQ(ekf.update_position(z, r), EkfUpdateStatus::accepted);
+
+    Eigen::Matrix<double, 2, 3> h = Eigen::Matrix<double, 2, 3>::Zero();
+    h.leftCols<2>().setIdentity();
+    const Eigen::Matrix3d p_post = (p.inverse() + h.transpose() * r.inverse() * h).inverse();
+    const Eigen::Vector3d x_post = x + p_post * h.transpose() * r.inverse() * (z - x.head<2>());
+    EXPECT_LT((ekf.covariance() - p_post).norm(), 1e-9 * p_post.norm()) << "trial " << trial;
+    EXPECT_LT(pose_error(x_post, ekf.pose()).norm(), 1e-9) << "trial " << trial;
+  }
+}
+
+// A seeded random drive through the default UWB hall with noisy odometry at 100 Hz and UWB fixes at
+// 10 Hz, the filter given exactly the noise it faces.
+struct DriveResult {
+  std::vector<double> nees;  // at each fix, after the update
+  double ekf_position_sq = 0.0;
+  double uwb_position_sq = 0.0;
+  int fixes = 0;
+  std::vector<double> heading_error;  // |θ error| at each fix
+};
+
+// Fixes rejected in a row after which the caller re-anchors the filter on UWB, as the robot agent does.
+constexpr int kRejectionsBeforeReanchor = 5;
+
+DriveResult drive(std::uint64_t seed, double seconds, const Eigen::Vector3d& initial_offset,
+                  const Eigen::Matrix3d& initial_cov, const EkfParams& params, bool reanchor = false) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> n(0.0, 1.0);
+  std::uniform_real_distribution<double> speed(0.5, 1.5);
+  std::uniform_real_distribution<double> rate(-0.3, 0.3);
+  const UwbParams uwb;
+  UwbRanger ranger(uwb, seed + 1000);
+
+  Eigen::Vector3d truth(20.0, 10.0, 0.4);
+  PoseEkf ekf(params);
+  ekf.initialize(truth + initial_offset, initial_cov);
+  DriveResult out;
+  double v = speed(rng);
+  double omega = rate(rng);
+  const int steps = static_cast<int>(seconds / kDt);
+  for (int k = 1; k <= steps; ++k) {
+    if (k % 200 == 0) {
+      v = speed(rng);
+      omega = rate(rng);
+    }
+    // Steer back toward the middle of the hall so that the drive stays among the anchors.
+    const Eigen::Vector2d to_centre = Eigen::Vector2d(50.0, 20.0) - truth.head<2>();
+    const double steer = to_centre.norm() > 30.0
+                             ? std::clamp(wrap_angle(std::atan2(to_centre.y(), to_centre.x()) - truth.z()), -0.5, 0.5)
+                             : 0.0;
+    const double w = omega + steer;
+    truth = unicycle_arc_step(truth, v, w, kDt).pose;
+    EXPECT_EQ(ekf.predict(v + params.speed_noise_std * n(rng), w + params.yaw_rate_noise_std * n(rng), kDt),
+              EkfPredictStatus::ok);
+    if (k % kStepsPerFix != 0) continue;
+    const std::vector<RangeMeasurement> ranges = ranger.measure(truth.head<2>());
+    const UwbFix fix = estimate_position(uwb.anchors, ranges, uwb.tag_height, uwb.range_noise_std);
+    if (fix.status != UwbStatus::ok) continue;
+    if (ekf.update_position(fix.position, fix.covariance) == EkfUpdateStatus::rejected_by_gate && reanchor &&
+        ekf.consecutive_rejections() >= kRejectionsBeforeReanchor) {
+      ekf.reanchor(fix.position, fix.covariance);
+    }
+    const Eigen::Vector3d e = pose_error(truth, ekf.pose());
+    out.nees.push_back(e.dot(ekf.covariance().inverse() * e));
+    out.ekf_position_sq += e.head<2>().squaredNorm();
+    out.uwb_position_sq += (fix.position - truth.head<2>()).squaredNorm();
+    out.heading_error.push_back(std::abs(e.z()));
+    ++out.fixes;
+  }
+  return out;
+}
+
+TEST(PoseEkf, RandomDriveIsConsistentAndBeatsUwbAlone) {
+  constexpr int kRuns = 10;
+  constexpr double kSeconds = 60.0;
+  const EkfParams params;
+  const Eigen::Matrix3d p0 = Eigen::Vector3d(0.25, 0.25, 0.01).asDiagonal();
+  std::mt19937_64 rng(99);
+  std::normal_distribution<double> n(0.0, 1.0);
+  const Eigen::Matrix3d l0 = p0.llt().matrixL();
+  double nees_sum = 0.0;
+  int nees_count = 0;
+  double ekf_sq = 0.0;
+  double uwb_sq = 0.0;
+  int fixes = 0;
+  for (int run = 0; run < kRuns; ++run) {
+    // The initial error is drawn from the covariance the filter is told, as consistency requires.
+    const Eigen::Vector3d offset = l0 * Eigen::Vector3d(n(rng), n(rng), n(rng));
+    const DriveResult r = drive(static_cast<std::uint64_t>(run), kSeconds, offset, p0, params);
+    for (const double value : r.nees) nees_sum += value;
+    nees_count += static_cast<int>(r.nees.size());
+    ekf_sq += r.ekf_position_sq;
+    uwb_sq += r.uwb_position_sq;
+    fixes += r.fixes;
+  }
+  ASSERT_EQ(fixes, kRuns * static_cast<int>(kSeconds * 10.0));
+  const double mean_nees = nees_sum / nees_count;
+  // Generous: the two-sided 99.9 % interval of the mean of kRuns independent 3-dof NEES at one time;
+  // averaging over time as well only narrows the true spread.
+  const double low = chi_square_quantile(0.0005, 3 * kRuns) / kRuns;
+  const double high = chi_square_quantile(0.9995, 3 * kRuns) / kRuns;
+  const double ekf_rmse = std::sqrt(ekf_sq / fixes);
+  const double uwb_rmse = std::sqrt(uwb_sq / fixes);
+  std::cout << "average NEES " << mean_nees << " (bound [" << low << ", " << high << "]), position RMSE EKF "
+            << ekf_rmse << " m, UWB alone " << uwb_rmse << " m\n";
+  EXPECT_GT(mean_nees, low);
+  EXPECT_LT(mean_nees, high);
+  EXPECT_LT(ekf_rmse, 0.8 * uwb_rmse);
+}
+
+// Seconds after which the heading error stays below 5°.
+double heading_settle_time(const DriveResult& r) {
+  std::size_t last_bad = 0;
+  for (std::size_t i = 0; i < r.heading_error.size(); ++i) {
+    if (r.heading_error[i] > deg_to_rad(5.0)) last_bad = i + 1;
+  }
+  return static_cast<double>(last_bad) * kStepsPerFix * kDt;
+}
+
+TEST(PoseEkf, WrongInitialHeadingConvergesWhileMoving) {
+  const EkfParams params;  // initial heading std 1 rad covers a 60° error
+  const Eigen::Matrix3d p0 = Eigen::Vector3d(params.initial_position_std * params.initial_position_std,
+                                             params.initial_position_std * params.initial_position_std,
+                                             params.initial_heading_std * params.initial_heading_std)
+                                 .asDiagonal();
+  constexpr int kSeeds = 10;
+  constexpr double kSeconds = 20.0;
+  int plain_converged = 0;
+  double worst_settle = 0.0;
+  double sum_settle = 0.0;
+  for (const double offset_deg : {60.0, -60.0}) {
+    for (std::uint64_t seed = 0; seed < kSeeds; ++seed) {
+      const Eigen::Vector3d offset(0.0, 0.0, deg_to_rad(offset_deg));
+      // Alone, the filter can lock itself out: an early, noise-driven heading update leaves it
+      // confident and wrong, and the gate then refuses every fix.
+      const DriveResult plain = drive(seed + 50, kSeconds, offset, p0, params);
+      if (heading_settle_time(plain) < 10.0) ++plain_converged;
+      const DriveResult r = drive(seed + 50, kSeconds, offset, p0, params, true);
+      ASSERT_FALSE(r.heading_error.empty());
+      const double settle = heading_settle_time(r);
+      worst_settle = std::max(worst_settle, settle);
+      sum_settle += settle;
+      EXPECT_LT(settle, 10.0) << offset_deg << " deg, seed " << seed;
+      EXPECT_LT(r.heading_error.back(), deg_to_rad(2.0)) << offset_deg << " deg, seed " << seed;
+    }
+  }
+  std::cout << "60 deg initial heading error: below 5 deg after " << sum_settle / (2 * kSeeds) << " s on average, "
+            << worst_settle << " s at worst; without re-anchoring " << plain_converged << " of " << 2 * kSeeds
+            << " converge\n";
+  EXPECT_GE(plain_converged, 2 * kSeeds * 9 / 10);
+}
+
+TEST(PoseEkf, ReanchorTakesTheFixKeepsTheHeadingAndRestoresItsUncertainty) {
+  EkfParams params;
+  PoseEkf ekf(params);
+  const double initial_variance = params.initial_heading_std * params.initial_heading_std;
+  const Eigen::Matrix2d fix_covariance = Eigen::Vector2d(0.01, 0.02).asDiagonal();
+  // Confident about its heading: the variance goes back up to the initial one.
+  ekf.initialize(Eigen::Vector3d(10.0, 5.0, 0.3), Eigen::Vector3d(0.01, 0.01, 1e-6).asDiagonal());
+  ekf.reanchor({14.0, 2.0}, fix_covariance);
+  EXPECT_EQ(ekf.pose(), Eigen::Vector3d(14.0, 2.0, 0.3));
+  EXPECT_EQ((ekf.covariance().topLeftCorner<2, 2>()), fix_covariance);
+  EXPECT_EQ(ekf.covariance()(2, 2), initial_variance);
+  EXPECT_EQ((ekf.covariance().col(2).head<2>()), Eigen::Vector2d::Zero());
+  EXPECT_EQ(ekf.consecutive_rejections(), 0);
+  // Already less sure than initially: it stays so.
+  ekf.initialize(Eigen::Vector3d(10.0, 5.0, 0.3), Eigen::Vector3d(0.01, 0.01, 4.0 * initial_variance).asDiagonal());
+  ekf.reanchor({14.0, 2.0}, fix_covariance);
+  EXPECT_EQ(ekf.covariance()(2, 2), 4.0 * initial_variance);
+}
+
+TEST(PoseEkf, GateRejectsAFiveMetreOutlierAndCountsRejections) {
+  PoseEkf ekf;
+  ekf.initialize(Eigen::Vector3d(10.0, 5.0, 0.3), Eigen::Vector3d(0.01, 0.01, 0.001).asDiagonal());
+  const Eigen::Matrix2d r = 0.005 * Eigen::Matrix2d::Identity();  // a UWB fix's covariance, ~7 cm
+  for (int i = 0; i < 10; ++i) {
+    ASSERT_EQ(ekf.predict(1.0, 0.0, kDt), EkfPredictStatus::ok);
+  }
+  const Eigen::Vector3d before = ekf.pose();
+  const Eigen::Matrix3d cov_before = ekf.covariance();
+  EXPECT_EQ(ekf.update_position(before.head<2>() + Eigen::Vector2d(3.0, 4.0), r), EkfUpdateStatus::rejected_by_gate);
+  EXPECT_EQ(ekf.pose(), before);
+  EXPECT_EQ(ekf.covariance(), cov_before);
+  EXPECT_EQ(ekf.consecutive_rejections(), 1);
+  // 25 m² over S ≈ 0.015 m² per axis.
+  EXPECT_GT(ekf.last_innovation_distance(), 1000.0);
+  EXPECT_EQ(ekf.update_position(before.head<2>() + Eigen::Vector2d(0.05, -0.05), r), EkfUpdateStatus::accepted);
+  EXPECT_EQ(ekf.consecutive_rejections(), 0);
+  EXPECT_LT(ekf.covariance().trace(), cov_before.trace());
+}
+
+TEST(PoseEkf, InvalidInputLeavesTheStateUntouched) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  PoseEkf ekf;
+  ekf.initialize(Eigen::Vector3d(1.0, 2.0, 0.5));
+  const Eigen::Vector3d pose = ekf.pose();
+  const Eigen::Matrix3d cov = ekf.covariance();
+  const Eigen::Matrix2d r = 0.01 * Eigen::Matrix2d::Identity();
+  EXPECT_EQ(ekf.update_position(Eigen::Vector2d(nan, 2.0), r), EkfUpdateStatus::invalid_input);
+  EXPECT_EQ(ekf.update_position(Eigen::Vector2d(1.0, inf), r), EkfUpdateStatus::invalid_input);
+  Eigen::Matrix2d bad_r = r;
+  bad_r(0, 1) = nan;
+  EXPECT_EQ(ekf.update_position(Eigen::Vector2d(1.0, 2.0), bad_r), EkfUpdateStatus::invalid_input);
+  EXPECT_EQ(ekf.update_position(Eigen::Vector2d(1.0, 2.0), -r), EkfUpdateStatus::invalid_input);
+  EXPECT_EQ(ekf.predict(nan, 0.0, kDt), EkfPredictStatus::invalid_input);
+  EXPECT_EQ(ekf.predict(1.0, inf, kDt), EkfPredictStatus::invalid_input);
+  EXPECT_EQ(ekf.predict(1.0, 0.0, nan), EkfPredictStatus::invalid_input);
+  EXPECT_EQ(ekf.predict(1.0, 0.0, -kDt), EkfPredictStatus::invalid_input);
+  ekf.initialize(Eigen::Vector3d(nan, 0.0, 0.0));
+  ekf.initialize(Eigen::Vector3d::Zero(), Eigen::Matrix3d::Constant(nan));
+  EXPECT_EQ(ekf.pose(), pose);
+  EXPECT_EQ(ekf.covariance(), cov);
+  // A zero R (a perfect fix) is valid: the prior keeps the innovation covariance positive definite.
+  EXPECT_EQ(ekf.update_position(Eigen::Vector2d(1.01, 2.0), Eigen::Matrix2d::Zero()), EkfUpdateStatus::accepted);
+  EXPECT_NEAR(ekf.pose().x(), 1.01, 1e-12);
+}
+
+TEST(PoseEkf, StartsAtTheOriginWithTheInitialDeviations) {
+  EkfParams params;
+  params.initial_position_std = 2.0;
+  params.initial_heading_std = 0.5;
+  const PoseEkf ekf(params);
+  EXPECT_EQ(ekf.pose(), Eigen::Vector3d::Zero());
+  EXPECT_EQ(ekf.covariance(), Eigen::Matrix3d(Eigen::Vector3d(4.0, 4.0, 0.25).asDiagonal()));
+  PoseEkf wrapped(params);
+  wrapped.initialize(Eigen::Vector3d(0.0, 0.0, 3.0 * kPi));
+  EXPECT_NEAR(wrapped.pose().z(), kPi, 1e-12);
+}
+
+TEST(EkfValidate, DefaultsAreValidAndEveryErrorIsNamed) {
+  EXPECT_NO_THROW(EkfParams{}.validate());
+  EXPECT_NEAR(EkfParams{}.gate, chi_square_quantile(0.999, 2), 1e-9);
+  const auto with = [](const std::function<void(EkfParams&)>& edit) {
+    return [edit] {
+      EkfParams p;
+      edit(p);
+      p.validate();
+    };
+  };
+  expect_parameter_message(with([](EkfParams& p) { p.speed_noise_std = -0.1; }), "ekf.speed_noise_std",
+                         "-0.1 must be at least 0");
+  expect_parameter_message(with([](EkfParams& p) { p.yaw_rate_noise_std = std::nan(""); }), "ekf.yaw_rate_noise_std",
+                         "nan is not a finite number");
+  expect_parameter_message(with([](EkfParams& p) { p.initial_position_std = 0.0; }), "ekf.initial_position_std",
+                         "0 must be greater than 0");
+  expect_parameter_message(with([](EkfParams& p) { p.initial_heading_std = -1.0; }), "ekf.initial_heading_std",
+                         "-1 must be greater than 0");
+  expect_parameter_message(with([](EkfParams& p) { p.gate = 0.0; }), "ekf.gate", "0 must be greater than 0");
+  expect_parameter_message([] { PoseEkf ekf(EkfParams{.gate = -2.0}); }, "ekf.gate", "-2 must be greater than 0");
+}
+
+}  // namespace
+}  // namespace formation

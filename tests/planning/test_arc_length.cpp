@@ -1,0 +1,197 @@
+// Arc length (paper eq 4) and its inverse, against closed forms (a straight line, the parabola y = x²)
+// and a brute-force polyline sum, Richardson-extrapolated, on random cubic paths.
+
+#include "formation/planning/arc_length.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "formation/core/angles.hpp"
+#include "formation/planning/path.hpp"
+
+namespace formation {
+namespace {
+
+constexpr std::uint64_t kSeed = 4242;
+constexpr int kRandomPaths = 20;
+constexpr double kClosedFormTolerance = 1e-12;  // relative, against exact lengths
+constexpr double kPolylineTolerance = 1e-9;     // relative, against the extrapolated polyline
+constexpr double kInverseParameterTolerance = 1e-10;  // |u(s(u)) − u|
+constexpr double kInverseLengthTolerance = 1e-9;      // |s(u(s)) − s| in m (lengths up to ~1000 m)
+constexpr int kPolylineChords = 4096;  // and twice that, for the extrapolation
+
+// Length of y = x² from 0 to a.
+double parabola_length(double a) { return 0.5 * a * std::sqrt(1.0 + 4.0 * a * a) + 0.25 * std::asinh(2.0 * a); }
+
+// p(u) = (a·u, a²·u²) for u ∈ [0, 1]: the parabola y = x² from x = 0 to x = a.
+PolynomialSegment parabola_segment(double a) {
+  PolynomialSegment segment;
+  segment.coefficients[1] = {a, 0.0};
+  segment.coefficients[2] = {0.0, a * a};
+  return segment;
+}
+
+PolynomialSegment line_segment(const Eigen::Vector2d& from, const Eigen::Vector2d& to) {
+  PolynomialSegment segment;
+  segment.coefficients[0] = from;
+  segment.coefficients[1] = to - from;
+  return segment;
+}
+
+// Sum of chords of the path between parameters u0 and u1, `chords` of them of equal parameter step.
+// Single-segment paths only; the points are the segment's polynomial evaluated directly.
+double polyline_length(const Path& path, double u0, double u1, int chords) {
+  const PolynomialSegment& segment = path.segments().front();
+  double sum = 0.0;
+  Eigen::Vector2d previous = segment.derivative(u0, 0);
+  for (int i = 1; i <= chords; ++i) {
+    const Eigen::Vector2d next = segment.derivative(u0 + (u1 - u0) * i / chords, 0);
+    sum += (next - previous).norm();
+    previous = next;
+  }
+  return sum;
+}
+
+// The chord sum's error is c₂/N² + c₄/N⁴ + …; one Richardson step removes the N⁻² term.
+double extrapolated_polyline_length(const Path& path, double u0, double u1) {
+  const double coarse = polyline_length(path, u0, u1, kPolylineChords);
+  const double fine = polyline_length(path, u0, u1, 2 * kPolylineChords);
+  return (4.0 * fine - coarse) / 3.0;
+}
+
+Path random_cubic(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> coordinate(-50.0, 50.0);
+  std::uniform_real_distribution<double> distance(5.0, 150.0);
+  std::uniform_real_distribution<double> deviation(-deg_to_rad(70.0), deg_to_rad(70.0));
+  std::bernoulli_distribution plus_x(0.5);
+  const double sigma = plus_x(rng) ? 1.0 : -1.0;
+  const double base = sigma > 0.0 ? 0.0 : std::numbers::pi;
+  const Pose2 start{coordinate(rng), coordinate(rng), base + deviation(rng)};
+  const Pose2 goal{start.x + sigma * distance(rng), coordinate(rng), base + deviation(rng)};
+  return make_cubic_path(start, goal);
+}
+
+TEST(ArcLength, StraightLineIsExact) {
+  std::mt19937_64 rng(kSeed);
+  std::uniform_real_distribution<double> coordinate(-100.0, 100.0);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int trial = 0; trial < 20; ++trial) {
+    const Eigen::Vector2d from(coordinate(rng), coordinate(rng));
+    const Eigen::Vector2d to(coordinate(rng), coordinate(rng));
+    const ArcLengthTable table(Path(PathKind::hermite, {line_segment(from, to)}));
+    const double length = (to - from).norm();
+    EXPECT_NEAR(table.length(), length, kClosedFormTolerance * length);
+    for (int i = 0; i < 10; ++i) {
+      const double u = unit(rng);
+      EXPECT_NEAR(table.arc_length_at(u), u * length, kClosedFormTolerance * length);
+      EXPECT_NEAR(table.parameter_at(u * length), u, kInverseParameterTolerance);
+    }
+  }
+}
+
+TEST(ArcLength, ParabolaMatchesClosedForm) {
+  for (const double a : {0.1, 0.5, 1.0, 3.0, 10.0, 30.0}) {
+    const ArcLengthTable table(Path(PathKind::hermite, {parabola_segment(a)}));
+    EXPECT_NEAR(table.length(), parabola_length(a), kClosedFormTolerance * parabola_length(a)) << "a = " << a;
+    // Part way along: x = a·u, so the arc length to u is the closed form at a·u.
+    for (const double u : {0.1, 0.25, 0.5, 0.9}) {
+      EXPECT_NEAR(table.arc_length_at(u), parabola_length(a * u), kClosedFormTolerance * parabola_length(a))
+          << "a = " << a << " u = " << u;
+    }
+    EXPECT_NEAR(gauss_legendre_length(table.path(), 0.0, 1.0), parabola_length(a),
+                // a single 16-point rule over the whole parabola is still accurate for moderate a
+                (a <= 3.0 ? 1e-6 : 1e-2) * parabola_length(a));
+  }
+}
+
+TEST(ArcLength, CubicPathsMatchBruteForcePolyline) {
+  std::mt19937_64 rng(kSeed + 1);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int trial = 0; trial < kRandomPaths; ++trial) {
+    const Path path = random_cubic(rng);
+    const ArcLengthTable table(path);
+    const double reference = extrapolated_polyline_length(path, 0.0, 1.0);
+    EXPECT_NEAR(table.length(), reference, kPolylineTolerance * reference) << "trial " << trial;
+    const double u = unit(rng);
+    const double partial = extrapolated_polyline_length(path, 0.0, u);
+    EXPECT_NEAR(table.arc_length_at(u), partial, kPolylineTolerance * reference) << "trial " << trial << " u " << u;
+    // Never shorter than the straight line between the poses.
+    const double chord = (path.evaluate(1.0).position - path.evaluate(0.0).position).norm();
+    EXPECT_GE(table.length(), chord * (1.0 - 1e-15));
+  }
+}
+
+TEST(ArcLength, MultiSegmentPathAddsSegments) {
+  // A 3-4-5 line, then the parabola y = x² moved to the line's end.
+  const Eigen::Vector2d corner(3.0, 4.0);
+  PolynomialSegment parabola = parabola_segment(2.0);
+  parabola.coefficients[0] = corner;
+  const ArcLengthTable table(Path(PathKind::hermite, {line_segment({0.0, 0.0}, corner), parabola}), 16);
+  EXPECT_NEAR(table.length(), 5.0 + parabola_length(2.0), kClosedFormTolerance * table.length());
+  EXPECT_NEAR(table.arc_length_at(1.0), 5.0, kClosedFormTolerance * 5.0);
+  EXPECT_NEAR(table.arc_length_at(1.5), 5.0 + parabola_length(1.0), kClosedFormTolerance * table.length());
+  EXPECT_NEAR(table.parameter_at(5.0 + parabola_length(1.0)), 1.5, kInverseParameterTolerance);
+  EXPECT_NEAR(table.parameter_at(2.5), 0.5, kInverseParameterTolerance);
+}
+
+TEST(ArcLength, InverseMapRoundTrips) {
+  std::mt19937_64 rng(kSeed + 2);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int trial = 0; trial < kRandomPaths; ++trial) {
+    const Path path = random_cubic(rng);
+    const ArcLengthTable table(path);
+    for (int i = 0; i < 25; ++i) {
+      const double u = unit(rng);
+      EXPECT_NEAR(table.parameter_at(table.arc_length_at(u)), u, kInverseParameterTolerance)
+          << "trial " << trial << " u " << u;
+      const double s = unit(rng) * table.length();
+      EXPECT_NEAR(table.arc_length_at(table.parameter_at(s)), s, kInverseLengthTolerance)
+          << "trial " << trial << " s " << s;
+    }
+    // The knots of the internal table and the ends are hit exactly too.
+    EXPECT_NEAR(table.parameter_at(table.arc_length_at(0.5)), 0.5, kInverseParameterTolerance);
+    EXPECT_EQ(table.arc_length_at(0.0), 0.0);
+    EXPECT_EQ(table.parameter_at(0.0), 0.0);
+    EXPECT_EQ(table.parameter_at(table.length()), 1.0);
+  }
+}
+
+TEST(ArcLength, ClampsOutsideThePath) {
+  const ArcLengthTable table(Path(PathKind::hermite, {line_segment({0.0, 0.0}, {10.0, 0.0})}));
+  EXPECT_EQ(table.parameter_at(-1.0), 0.0);
+  EXPECT_EQ(table.parameter_at(11.0), 1.0);
+  EXPECT_EQ(table.arc_length_at(-0.5), 0.0);
+  EXPECT_NEAR(table.arc_length_at(1.5), 10.0, 1e-12);
+}
+
+TEST(ArcLength, IsMonotoneAndItsRateIsTheSpeed) {
+  std::mt19937_64 rng(kSeed + 3);
+  constexpr double kStep = 1e-4;
+  for (int trial = 0; trial < 5; ++trial) {
+    const Path path = random_cubic(rng);
+    const ArcLengthTable table(path);
+    double previous = -1.0;
+    for (int i = 0; i <= 200; ++i) {
+      const double u = i / 200.0;
+      const double s = table.arc_length_at(u);
+      EXPECT_GT(s, previous);
+      previous = s;
+      if (i > 0 && i < 200) {
+        const double rate = (table.arc_length_at(u + kStep) - table.arc_length_at(u - kStep)) / (2.0 * kStep);
+        const double speed = path.evaluate(u).d1.norm();
+        EXPECT_NEAR(rate, speed, 1e-5 * speed);
+      }
+    }
+  }
+}
+
+TEST(ArcLength, RefusesAnEmptyGrid) {
+  const Path path(PathKind::hermite, {line_segment({0.0, 0.0}, {1.0, 0.0})});
+  EXPECT_THROW(ArcLengthTable(path, 0), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace formation

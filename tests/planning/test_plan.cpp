@@ -1,0 +1,1033 @@
+// The planner end to end: sample times, the leader's trajectory, the followers' references (paper
+// eq 15–25, DESIGN items 5–7), the feasibility report and the formation shapes. Every check is
+// against an independent computation: the closed-form cubic and its arc length by Simpson's rule,
+// the rigid-body geometry of the formation, finite differences of the sampled positions and headings,
+// and brute-force scans of the sampled wheel speeds.
+
+#include "formation/planning/plan.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <numbers>
+#include <random>
+#include <set>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "formation/core/angles.hpp"
+#include "formation/planning/follower.hpp"
+#include "formation/planning/formation_shape.hpp"
+#include "formation/core/kinematics.hpp"
+#include "formation/planning/trajectory.hpp"
+#include "formation/core/validation.hpp"
+
+namespace formation {
+namespace {
+
+constexpr std::uint64_t kSeed = 9;
+constexpr int kScenariosPerDirection = 3;
+constexpr double kRandomDt = 0.1;             // s, sampling of the random scenarios (the largest sim.dt)
+constexpr double kGeometryTolerance = 1e-9;   // m: offsets and sides, exact up to rounding at ~100 m
+constexpr double kArcTolerance = 1e-7;        // m: S(t) against Simpson's arc length of the sample's x
+constexpr double kDerivativeTolerance = 2e-5;  // m/s and rad/s: Richardson-extrapolated central differences
+constexpr double kWheelTolerance = 1e-12;     // m/s: v ∓ ω·l/2 is exact arithmetic
+
+Eigen::Matrix2d rotation(double angle) {
+  return (Eigen::Matrix2d() << std::cos(angle), -std::sin(angle), std::sin(angle), std::cos(angle)).finished();
+}
+
+Eigen::Vector2d position_of(const ReferenceState& s) { return {s.x, s.y}; }
+
+// The default scenario, sampled every 0.1 s instead of 0.01 s to keep the suite fast under sanitizers
+// (the path, the profile and the limits are those of Scenario{}); planned once for every test.
+Scenario default_scenario() {
+  Scenario scenario;
+  scenario.sim.dt = 0.1;
+  return scenario;
+}
+
+const Plan& default_plan() {
+  static const Plan plan = make_plan(default_scenario());
+  return plan;
+}
+
+// T(S) of eq (9), for the profile's own peak speed (triangular profiles included), as a closed form.
+double time_of_distance(double s, double length, double max_speed, double max_accel) {
+  const double peak = std::min(max_speed, std::sqrt(length * max_accel));
+  const double t1 = peak / max_accel;
+  const double accel_distance = 0.5 * peak * t1;
+  const double t_max = 2.0 * t1 + (length - 2.0 * accel_distance) / peak;
+  if (s <= accel_distance) return std::sqrt(2.0 * s / max_accel);
+  if (s <= length - accel_distance) return (s - accel_distance) / peak + t1;
+  return t_max - std::sqrt(2.0 * (length - s) / max_accel);
+}
+
+// A scenario in the cubic's valid domain: goal 30–70 m away along x (toward +x for sigma = +1),
+// headings within ±60° of the direction of travel, random formation side and limits. Short and fast,
+// so that a plan has about a thousand samples.
+Scenario random_scenario(std::mt19937_64& rng, double sigma) {
+  std::uniform_real_distribution<double> coordinate(-50.0, 50.0);
+  std::uniform_real_distribution<double> distance(30.0, 70.0);
+  std::uniform_real_distribution<double> lateral(-0.5, 0.5);
+  std::uniform_real_distribution<double> deviation(-deg_to_rad(60.0), deg_to_rad(60.0));
+  std::uniform_real_distribution<double> side(2.0, 12.0);
+  std::uniform_real_distribution<double> speed(1.5, 3.0);
+  std::uniform_real_distribution<double> accel(0.3, 1.5);
+  const double base = sigma > 0.0 ? 0.0 : std::numbers::pi;
+  Scenario scenario;
+  const double length = distance(rng);
+  scenario.leader.start = {coordinate(rng), coordinate(rng), wrap_angle(base + deviation(rng))};
+  scenario.leader.goal = {scenario.leader.start.x + sigma * length, scenario.leader.start.y + lateral(rng) * length,
+                          wrap_angle(base + deviation(rng))};
+  scenario.leader.max_speed = speed(rng);
+  scenario.leader.max_accel = accel(rng);
+  scenario.formation.side = side(rng);
+  scenario.robot.max_wheel_speed = 100.0;  // the wheel limits are not what these scenarios test
+  scenario.robot.max_wheel_accel = 100.0;
+  scenario.sim.dt = kRandomDt;
+  return scenario;
+}
+
+// A plan of a random scenario in which no follower has to reverse: its velocities are smooth
+// between the profile's phase changes, so finite differences apply.
+Plan random_forward_plan(std::mt19937_64& rng, double sigma) {
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    Plan plan = make_plan(random_scenario(rng, sigma));
+    const bool forward = std::all_of(plan.robots.begin(), plan.robots.end(), [](const RobotPlan& r) {
+      return std::all_of(r.states.begin(), r.states.end(), [](const ReferenceState& s) { return s.v >= 0.0; });
+    });
+    if (forward) return plan;
+  }
+  ADD_FAILURE() << "no forward-only scenario in 100 draws";
+  return make_plan(default_scenario());
+}
+
+// The closed-form cubic of a plan, y(x) and its derivatives.
+struct Cubic {
+  std::array<double, 4> a;
+  double y(double x) const { return a[0] + x * (a[1] + x * (a[2] + x * a[3])); }
+  double dy(double x) const { return a[1] + x * (2.0 * a[2] + 3.0 * a[3] * x); }
+  double d2y(double x) const { return 2.0 * a[2] + 6.0 * a[3] * x; }
+  // ∫ √(1 + y'²) dx from x0 to x1 (absolute), composite Simpson with n (even) intervals.
+  double arc(double x0, double x1, int n = 2000) const {
+    const double h = (x1 - x0) / n;
+    const auto f = [&](double x) { return std::sqrt(1.0 + dy(x) * dy(x)); };
+    double sum = f(x0) + f(x1);
+    for (int i = 1; i < n; ++i) sum += (i % 2 == 1 ? 4.0 : 2.0) * f(x0 + i * h);
+    return std::abs(sum * h / 3.0);
+  }
+};
+
+Cubic cubic_of(const Plan& plan) {
+  EXPECT_TRUE(plan.path().cubic_coefficients().has_value());
+  return {*plan.path().cubic_coefficients()};
+}
+
+// True when t is within `margin` of a time at which the profile's acceleration jumps (or an end).
+bool near_phase_change(const MotionProfile& profile, double t, double margin) {
+  for (const double kink : {0.0, profile.accel_time(), profile.cruise_end(), profile.duration()}) {
+    if (std::abs(t - kink) < margin) return true;
+  }
+  return false;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Sample times
+
+TEST(SampleTimes, StartAtZeroStepDtEndExactlyAtTheDuration) {
+  const std::vector<std::pair<double, double>> cases{
+      {1.0, 0.1}, {0.3, 0.1}, {0.95, 0.1}, {123.456, 0.01}, {10.0, 0.01}, {2.0, 0.3}, {0.05, 0.1},
+      {1.0 + 1e-9, 0.1},  // a remainder far below dt: no extra sample of width 1e-9
+      {7.0, 7.0}, {0.0, 0.1}};
+  for (const auto& [duration, dt] : cases) {
+    const std::vector<double> t = sample_times(duration, dt);
+    ASSERT_FALSE(t.empty());
+    EXPECT_EQ(t.front(), 0.0) << duration << "/" << dt;
+    EXPECT_EQ(t.back(), duration) << duration << "/" << dt;
+    // Samples land on k·dt; only the last step may differ from dt, and it is never (almost) zero.
+    const auto expected_count = static_cast<std::size_t>(std::ceil(duration / dt - 1e-6)) + 1;
+    EXPECT_EQ(t.size(), duration == 0.0 ? 1U : expected_count) << duration << "/" << dt;
+    for (std::size_t k = 1; k < t.size(); ++k) {
+      const double step = t[k] - t[k - 1];
+      EXPECT_GT(step, 1e-6 * dt) << duration << "/" << dt << " k " << k;
+      if (k + 1 < t.size()) {
+        EXPECT_NEAR(t[k], static_cast<double>(k) * dt, 1e-12 * duration) << duration << "/" << dt << " k " << k;
+      } else {
+        EXPECT_LE(step, dt * (1.0 + 1e-6)) << duration << "/" << dt;
+      }
+    }
+  }
+}
+
+TEST(SampleTimes, RefusesBadSteps) {
+  EXPECT_THROW(static_cast<void>(sample_times(1.0, 0.0)), ParameterError);
+  EXPECT_THROW(static_cast<void>(sample_times(1.0, -0.1)), ParameterError);
+  EXPECT_THROW(static_cast<void>(sample_times(1.0, std::numeric_limits<double>::quiet_NaN())), ParameterError);
+  EXPECT_THROW(static_cast<void>(sample_times(-1.0, 0.1)), ParameterError);
+  try {
+    static_cast<void>(sample_times(1.0, 0.0));
+  } catch (const ParameterError& error) {
+    EXPECT_EQ(error.field(), "sim.dt");
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The leader's trajectory
+
+class Direction : public ::testing::TestWithParam<double> {};
+
+TEST_P(Direction, LeaderPositionsAreTheProfileDistanceAlongTheCubic) {
+  std::mt19937_64 rng(kSeed);
+  for (int trial = 0; trial < kScenariosPerDirection; ++trial) {
+    const Plan plan = make_plan(random_scenario(rng, GetParam()));
+    const Cubic cubic = cubic_of(plan);
+    const Pose2 start = plan.scenario.leader.start;
+    const double sigma = GetParam();
+    const RobotPlan& leader = plan.robots.front();
+    ASSERT_EQ(leader.name, "leader");
+    ASSERT_EQ(leader.states.size(), plan.times.size());
+    // S_max of eq (4), by Simpson on y(x), and the duration of eq (7) from the closed-form profile.
+    const double length = cubic.arc(start.x, plan.scenario.leader.goal.x, 20000);
+    EXPECT_NEAR(plan.leader.arc().length(), length, 1e-9 * length);
+    for (std::size_t k = 0; k < plan.times.size(); k += 37) {
+      const ReferenceState& s = leader.states[k];
+      EXPECT_EQ(s.t, plan.times[k]);
+      // On the curve: y = y(x); and the arc length from the start to x is S(t).
+      EXPECT_NEAR(s.y, cubic.y(s.x), 1e-9 * (1.0 + std::abs(s.y))) << "t " << s.t;
+      EXPECT_NEAR(cubic.arc(start.x, s.x), plan.profile().at(s.t).s, kArcTolerance * (1.0 + length)) << "t " << s.t;
+      // Heading: the exact tangent σ·(1, y') through atan2; v = V(t); ω = v·κ with κ of DESIGN item 3.
+      const double slope = cubic.dy(s.x);
+      EXPECT_LT(std::abs(wrap_angle(s.heading - std::atan2(sigma * slope, sigma))), 1e-9) << "t " << s.t;
+      const double kappa = sigma * cubic.d2y(s.x) / std::pow(1.0 + slope * slope, 1.5);
+      EXPECT_NEAR(s.curvature, kappa, 1e-9 * (1.0 + std::abs(kappa)));
+      EXPECT_NEAR(s.v, plan.profile().at(s.t).v, 1e-12);
+      EXPECT_NEAR(s.omega, s.v * kappa, 1e-9);
+    }
+    EXPECT_NEAR(leader.states.front().x, start.x, 1e-12 * (1.0 + std::abs(start.x)));
+    EXPECT_NEAR(leader.states.back().x, plan.scenario.leader.goal.x, 1e-9 * (1.0 + length));
+    EXPECT_NEAR(leader.states.back().y, plan.scenario.leader.goal.y, 1e-9 * (1.0 + length));
+    EXPECT_EQ(leader.states.front().v, 0.0);
+    EXPECT_NEAR(leader.states.back().v, 0.0, 1e-12);
+  }
+}
+
+TEST_P(Direction, LeaderMotionDerivativesMatchFiniteDifferences) {
+  // motion_at's acceleration and α are what carry the followers' exact velocities (DESIGN item 6).
+  std::mt19937_64 rng(kSeed + 1);
+  constexpr double kStep = 1e-3;
+  for (int trial = 0; trial < kScenariosPerDirection; ++trial) {
+    const Plan plan = make_plan(random_scenario(rng, GetParam()));
+    const LeaderTrajectory& leader = plan.leader;
+    for (int i = 1; i < 40; ++i) {
+      const double t = leader.duration() * i / 40.0;
+      if (near_phase_change(plan.profile(), t, 2.0 * kStep)) continue;
+      const FrameMotion m = leader.motion_at(t);
+      const FrameMotion before = leader.motion_at(t - kStep);
+      const FrameMotion after = leader.motion_at(t + kStep);
+      const Eigen::Vector2d velocity = (after.position - before.position) / (2.0 * kStep);
+      const Eigen::Vector2d acceleration = (after.velocity - before.velocity) / (2.0 * kStep);
+      EXPECT_LT((m.velocity - velocity).norm(), 1e-5) << "t " << t;
+      EXPECT_LT((m.acceleration - acceleration).norm(), 1e-5) << "t " << t;
+      EXPECT_NEAR(m.omega, wrap_angle(after.heading - before.heading) / (2.0 * kStep), 1e-6) << "t " << t;
+      EXPECT_NEAR(m.alpha, (after.omega - before.omega) / (2.0 * kStep), 1e-6) << "t " << t;
+      const ReferenceState s = leader.state_at(t);
+      EXPECT_EQ(s.x, m.position.x());
+      EXPECT_EQ(s.heading, m.heading);
+      EXPECT_EQ(s.omega, m.omega);
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The followers
+
+TEST_P(Direction, FollowersHoldTheTriangleBehindTheLeader) {
+  std::mt19937_64 rng(kSeed + 2);
+  const double root3_2 = std::sqrt(3.0) / 2.0;
+  for (int trial = 0; trial < kScenariosPerDirection; ++trial) {
+    const Plan plan = make_plan(random_scenario(rng, GetParam()));
+    const double d = plan.scenario.formation.side;
+    ASSERT_EQ(plan.robots.size(), 3U);
+    const RobotPlan& leader = plan.robots[plan.index_of("leader")];
+    const RobotPlan& left = plan.robots[plan.index_of("left")];
+    const RobotPlan& right = plan.robots[plan.index_of("right")];
+    EXPECT_EQ(left.leader, "leader");
+    EXPECT_TRUE(leader.leader.empty());
+    // DESIGN item 5: (−d√3/2, ±d/2) in the REP 103 leader frame.
+    const Eigen::Vector2d left_offset(-d * root3_2, d / 2.0);
+    const Eigen::Vector2d right_offset(-d * root3_2, -d / 2.0);
+    EXPECT_LT((left.offset - left_offset).norm(), kGeometryTolerance);
+    EXPECT_LT((right.offset - right_offset).norm(), kGeometryTolerance);
+    for (std::size_t k = 0; k < plan.times.size(); ++k) {
+      const Eigen::Vector2d p_leader = position_of(leader.states[k]);
+      const Eigen::Vector2d p_left = position_of(left.states[k]);
+      const Eigen::Vector2d p_right = position_of(right.states[k]);
+      const Eigen::Matrix2d r_t = rotation(leader.states[k].heading).transpose();
+      const Eigen::Vector2d in_frame_left = r_t * (p_left - p_leader);
+      const Eigen::Vector2d in_frame_right = r_t * (p_right - p_leader);
+      ASSERT_LT((in_frame_left - left_offset).norm(), kGeometryTolerance) << "t " << plan.times[k];
+      ASSERT_LT((in_frame_right - right_offset).norm(), kGeometryTolerance) << "t " << plan.times[k];
+      // Behind the leader, the left one on its left.
+      ASSERT_LT(in_frame_left.x(), 0.0);
+      ASSERT_LT(in_frame_right.x(), 0.0);
+      ASSERT_GT(in_frame_left.y(), 0.0);
+      ASSERT_LT(in_frame_right.y(), 0.0);
+      // An equilateral triangle of side d at every sample.
+      ASSERT_NEAR((p_left - p_leader).norm(), d, kGeometryTolerance);
+      ASSERT_NEAR((p_right - p_leader).norm(), d, kGeometryTolerance);
+      ASSERT_NEAR((p_left - p_right).norm(), d, kGeometryTolerance);
+      ASSERT_EQ(left.states[k].t, plan.times[k]);
+    }
+  }
+}
+
+TEST_P(Direction, ExactVelocitiesAreTheDerivativesOfTheSampledReferences) {
+  // Central differences over ±dt and ±2·dt, Richardson-combined (error O(dt⁴)), away from the times
+  // at which the leader's acceleration jumps (there the references are only once differentiable).
+  std::mt19937_64 rng(kSeed + 3);
+  for (int trial = 0; trial < kScenariosPerDirection; ++trial) {
+    const Plan plan = random_forward_plan(rng, GetParam());
+    const double dt = plan.scenario.sim.dt;
+    const std::size_t n = plan.times.size();
+    for (const RobotPlan& robot : plan.robots) {
+      int checked = 0;
+      for (std::size_t k = 2; k + 3 < n; ++k) {
+        const double t = plan.times[k];
+        if (near_phase_change(plan.profile(), t, 3.0 * dt)) continue;
+        const auto& s = robot.states;
+        const Eigen::Vector2d d1 = (position_of(s[k + 1]) - position_of(s[k - 1])) / (2.0 * dt);
+        const Eigen::Vector2d d2 = (position_of(s[k + 2]) - position_of(s[k - 2])) / (4.0 * dt);
+        const Eigen::Vector2d velocity = (4.0 * d1 - d2) / 3.0;
+        const Eigen::Vector2d exact(s[k].v * std::cos(s[k].heading), s[k].v * std::sin(s[k].heading));
+        ASSERT_LT((exact - velocity).norm(), kDerivativeTolerance * (1.0 + velocity.norm()))
+            << robot.name << " t " << t;
+        const double w1 = wrap_angle(s[k + 1].heading - s[k - 1].heading) / (2.0 * dt);
+        const double w2 = wrap_angle(s[k + 2].heading - s[k - 2].heading) / (4.0 * dt);
+        ASSERT_NEAR(s[k].omega, (4.0 * w1 - w2) / 3.0, kDerivativeTolerance) << robot.name << " t " << t;
+        const double a1 = (s[k + 1].v - s[k - 1].v) / (2.0 * dt);
+        const double a2 = (s[k + 2].v - s[k - 2].v) / (4.0 * dt);
+        ASSERT_NEAR(s[k].accel, (4.0 * a1 - a2) / 3.0, kDerivativeTolerance) << robot.name << " t " << t;
+        if (std::abs(s[k].v) > 1e-3) {
+          EXPECT_NEAR(s[k].curvature, s[k].omega / s[k].v, 1e-9 * (1.0 + std::abs(s[k].curvature)));
+        }
+        ++checked;
+      }
+      EXPECT_GT(checked, static_cast<int>(n) / 2) << robot.name;
+    }
+  }
+}
+
+TEST_P(Direction, PaperVelocitiesConvergeToTheExactOnes) {
+  // Eq (22)–(25) differentiate sampled positions: their error shrinks with dt. The paper's ω uses the
+  // unsigned radius, so it is compared with |ω|, and its V with |v|.
+  std::mt19937_64 rng(kSeed + 4);
+  constexpr double kCoarseDt = 0.1;
+  constexpr int kRefinement = 4;
+  {
+    const Plan coarse = random_forward_plan(rng, GetParam());
+    ASSERT_EQ(coarse.scenario.sim.dt, kCoarseDt);
+    Scenario scenario = coarse.scenario;
+    scenario.sim.dt = kCoarseDt / kRefinement;
+    const Plan fine = make_plan(scenario);
+    for (std::size_t r = 0; r < coarse.robots.size(); ++r) {
+      const auto errors = [&](const Plan& plan, int stride) {
+        double v_error = 0.0;
+        double omega_error = 0.0;
+        // The common times k·coarse_dt, leaving out the last sample (the paper reuses a radius there).
+        for (std::size_t k = 1; k + 1 < coarse.times.size(); ++k) {
+          const std::size_t i = k * static_cast<std::size_t>(stride);
+          EXPECT_NEAR(plan.times[i], coarse.times[k], 1e-9);
+          const ReferenceState& exact = plan.robots[r].states[i];
+          const PaperVelocity& paper = plan.robots[r].paper[i];
+          v_error = std::max(v_error, std::abs(paper.v - std::abs(exact.v)));
+          omega_error = std::max(omega_error, std::abs(paper.omega - std::abs(exact.omega)));
+        }
+        return std::pair{v_error, omega_error};
+      };
+      const auto [coarse_v, coarse_omega] = errors(coarse, 1);
+      const auto [fine_v, fine_omega] = errors(fine, kRefinement);
+      const std::string& name = coarse.robots[r].name;
+      if (name == "leader") {
+        // The leader's paper velocities come from the path's own curvature: only ω's sign is lost.
+        EXPECT_LT(coarse_v, 1e-12);
+        EXPECT_LT(coarse_omega, 1e-12);
+        continue;
+      }
+      EXPECT_GT(coarse_v, 1e-6) << name;  // eq (22) really is a numerical derivative
+      EXPECT_LT(fine_v, 0.5 * coarse_v) << name;
+      EXPECT_LT(fine_omega, 0.5 * coarse_omega) << name;
+      EXPECT_LT(fine_v, 0.05) << name;
+      EXPECT_LT(fine_omega, 0.01) << name;
+    }
+  }
+}
+
+TEST(BodyVelocityVariance, MatchesTheSpreadOfNoisyWheelReadings) {
+  // 200 000 seeded readings of two wheels with independent Gaussian noise, through body_velocity.
+  std::mt19937_64 rng(kSeed + 10);
+  for (const auto& [sigma, wheel_base] : {std::pair{0.01, 0.5}, std::pair{0.05, 0.3}, std::pair{0.2, 1.2}}) {
+    std::normal_distribution<double> noise(0.0, sigma);
+    constexpr int kSamples = 200000;
+    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    Eigen::Matrix2d sum_squares = Eigen::Matrix2d::Zero();
+    for (int i = 0; i < kSamples; ++i) {
+      const Eigen::Vector2d error =
+          body_velocity({1.0 + noise(rng), 1.2 + noise(rng)}, wheel_base) - Eigen::Vector2d(1.1, 0.2 / wheel_base);
+      sum += error;
+      sum_squares += error * error.transpose();
+    }
+    const Eigen::Vector2d mean = sum / kSamples;
+    const Eigen::Matrix2d covariance = sum_squares / kSamples - mean * mean.transpose();
+    const double var_v = covariance(0, 0);
+    const double var_w = covariance(1, 1);
+    const Eigen::Vector2d predicted = body_velocity_variance(sigma, wheel_base);
+    // A sample variance of 200 000 Gaussian draws is within 1.5 % of the truth at 5 standard errors.
+    EXPECT_NEAR(var_v, predicted.x(), 0.016 * predicted.x()) << sigma << " " << wheel_base;
+    EXPECT_NEAR(var_w, predicted.y(), 0.016 * predicted.y()) << sigma << " " << wheel_base;
+    EXPECT_NEAR(covariance(0, 1), 0.0, 0.016 * std::sqrt(predicted.x() * predicted.y()));
+  }
+}
+
+TEST(PaperFollowerVelocities, OnACircleAreTheChordSpeedAndTheCircleThroughThreePoints) {
+  // Points on a circle of radius R at constant angular step: eq (22) gives the chord over the time,
+  // 2R·sin(Δφ/2)/Δt, and the circle through three of them is the circle itself, so ω = V/R exactly.
+  std::mt19937_64 rng(kSeed + 9);
+  std::uniform_real_distribution<double> radius(0.5, 200.0);
+  std::uniform_real_distribution<double> step(0.001, 0.3);
+  for (int trial = 0; trial < 20; ++trial) {
+    const double r = radius(rng);
+    const double dphi = step(rng);
+    const double dt = 0.05;
+    std::vector<Eigen::Vector2d> positions;
+    std::vector<double> times;
+    for (int k = 0; k < 30; ++k) {
+      positions.emplace_back(3.0 + r * std::cos(k * dphi), -2.0 + r * std::sin(k * dphi));
+      times.push_back(k * dt);
+    }
+    const double wheel_base = 0.5;
+    const auto paper = paper_follower_velocities(positions, times, wheel_base);
+    ASSERT_EQ(paper.size(), positions.size());
+    EXPECT_EQ(paper.front().v, 0.0);
+    const double chord_speed = 2.0 * r * std::sin(0.5 * dphi) / dt;
+    for (std::size_t k = 1; k < paper.size(); ++k) {
+      EXPECT_NEAR(paper[k].v, chord_speed, 1e-9 * chord_speed) << "trial " << trial << " k " << k;
+      EXPECT_NEAR(paper[k].omega, chord_speed / r, 1e-6 * chord_speed / r) << "trial " << trial << " k " << k;
+    }
+  }
+}
+
+TEST(PaperFollowerVelocities, RefusesMismatchedOrNonIncreasingTimes) {
+  const std::vector<Eigen::Vector2d> positions{{0.0, 0.0}, {1.0, 0.0}, {2.0, 0.5}};
+  const auto expect_refused = [&](const std::vector<double>& times, const std::string& part) {
+    try {
+      static_cast<void>(paper_follower_velocities(positions, times, 0.5));
+      ADD_FAILURE() << "accepted times for " << part;
+    } catch (const std::invalid_argument& error) {
+      EXPECT_NE(std::string(error.what()).find(part), std::string::npos) << error.what();
+    }
+  };
+  expect_refused({0.0, 0.1}, "3 positions but 2 times");
+  expect_refused({0.0, 0.1, 0.1}, "times[2] = 0.1 follows 0.1");
+  expect_refused({0.0, -0.1, 0.2}, "times[1] = -0.1 follows 0");
+}
+
+TEST_P(Direction, WheelSpeedsFollowTheSignedConvention) {
+  std::mt19937_64 rng(kSeed + 5);
+  int left_turns = 0;
+  int right_turns = 0;
+  for (int trial = 0; trial < 2; ++trial) {
+    const Plan plan = make_plan(random_scenario(rng, GetParam()));
+    const double l = plan.scenario.robot.wheel_base;
+    for (const RobotPlan& robot : plan.robots) {
+      ASSERT_EQ(robot.paper.size(), robot.states.size());
+      for (std::size_t k = 0; k < robot.states.size(); ++k) {
+        const ReferenceState& s = robot.states[k];
+        ASSERT_NEAR(s.v_left, s.v - s.omega * l / 2.0, kWheelTolerance);
+        ASSERT_NEAR(s.v_right, s.v + s.omega * l / 2.0, kWheelTolerance);
+        const PaperVelocity& p = robot.paper[k];
+        // Eq (13)–(14), ω(R ∓ l/2), is V ∓ ω·l/2 with the paper's unsigned ω.
+        ASSERT_GE(p.omega, 0.0);
+        ASSERT_NEAR(p.v_left, p.v - p.omega * l / 2.0, kWheelTolerance);
+        ASSERT_NEAR(p.v_right, p.v + p.omega * l / 2.0, kWheelTolerance);
+        if (robot.name != "leader" || s.v <= 0.0) continue;
+        // DESIGN item 3: the paper's formula is right on left turns and swaps the wheels on right turns.
+        if (s.curvature > 1e-9) {
+          ++left_turns;
+          ASSERT_NEAR(p.v_left, s.v_left, kWheelTolerance) << "t " << s.t;
+          ASSERT_NEAR(p.v_right, s.v_right, kWheelTolerance) << "t " << s.t;
+        } else if (s.curvature < -1e-9) {
+          ++right_turns;
+          ASSERT_NEAR(p.v_left, s.v_right, kWheelTolerance) << "t " << s.t;
+          ASSERT_NEAR(p.v_right, s.v_left, kWheelTolerance) << "t " << s.t;
+          ASSERT_GT(s.v_left, s.v_right);  // the outer (left) wheel is the faster one on a right turn
+        }
+      }
+    }
+  }
+  // The draws turn both ways, so that both halves of the paper's defect are exercised.
+  EXPECT_GT(left_turns, 0);
+  EXPECT_GT(right_turns, 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(TowardPlusAndMinusX, Direction, ::testing::Values(1.0, -1.0),
+                         [](const ::testing::TestParamInfo<double>& info) {
+                           return info.param > 0.0 ? std::string("plus_x") : std::string("minus_x");
+                         });
+
+// ---------------------------------------------------------------------------------------------
+// The paper's scenario and its figures
+
+TEST(DefaultScenario, TurnsRightThenLeft) {
+  // The paper's Fig. 9: the robots first turn right, then left.
+  const Plan& plan = default_plan();
+  const RobotPlan& leader = plan.robots.front();
+  std::vector<int> signs;
+  for (const ReferenceState& s : leader.states) {
+    const int sign = s.curvature > 1e-9 ? 1 : (s.curvature < -1e-9 ? -1 : 0);
+    if (sign != 0 && (signs.empty() || signs.back() != sign)) signs.push_back(sign);
+  }
+  EXPECT_EQ(signs, (std::vector<int>{-1, 1}));
+  // The path of Scenario{} itself (the sampling step does not enter the geometry): the same signs.
+  const Scenario exact;
+  const Path path = make_cubic_path(exact.leader.start, exact.leader.goal);
+  std::vector<int> path_signs;
+  for (int i = 0; i <= 1000; ++i) {
+    const double kappa = path.evaluate(i / 1000.0).curvature();
+    const int sign = kappa > 1e-9 ? 1 : (kappa < -1e-9 ? -1 : 0);
+    if (sign != 0 && (path_signs.empty() || path_signs.back() != sign)) path_signs.push_back(sign);
+  }
+  EXPECT_EQ(path_signs, (std::vector<int>{-1, 1}));
+  // The same from the closed form: y'' = 2a₂ + 6a₃x changes sign once in (x1, x2), from − to +.
+  const Cubic cubic = cubic_of(plan);
+  EXPECT_LT(cubic.d2y(plan.scenario.leader.start.x), 0.0);
+  EXPECT_GT(cubic.d2y(plan.scenario.leader.goal.x), 0.0);
+  EXPECT_TRUE(plan.feasible());
+  EXPECT_EQ(plan.robots.size(), 3U);
+}
+
+TEST(DefaultScenario, IsFeasibleByABruteForceScan) {
+  const Plan& plan = default_plan();
+  EXPECT_TRUE(plan.feasible());
+  for (const RobotPlan& robot : plan.robots) {
+    EXPECT_TRUE(robot.feasible()) << robot.name;
+    double max_wheel = 0.0;
+    double max_speed = 0.0;
+    for (const ReferenceState& s : robot.states) {
+      EXPECT_GE(s.v, 0.0) << robot.name << " t " << s.t;
+      max_wheel = std::max({max_wheel, std::abs(s.v_left), std::abs(s.v_right)});
+      max_speed = std::max(max_speed, std::abs(s.v));
+    }
+    EXPECT_LE(max_wheel, plan.scenario.robot.max_wheel_speed) << robot.name;
+    EXPECT_EQ(robot.max_wheel_speed, max_wheel) << robot.name;
+    EXPECT_EQ(robot.max_speed, max_speed) << robot.name;
+  }
+  // The outer follower drives faster than the leader somewhere in the turns (DESIGN item 7).
+  EXPECT_GT(std::max(plan.robots[1].max_speed, plan.robots[2].max_speed), plan.robots[0].max_speed);
+}
+
+TEST(Scenario2ndAnd3rdQuadrants, TravelTowardMinusXIsNotFolded) {
+  Scenario scenario = default_scenario();
+  scenario.leader.start = {0.0, 0.0, deg_to_rad(150.0)};
+  scenario.leader.goal = {-100.0, -30.0, deg_to_rad(200.0)};
+  const Plan plan = make_plan(scenario);
+  const RobotPlan& leader = plan.robots.front();
+  EXPECT_NEAR(leader.states.front().heading, deg_to_rad(150.0), 1e-9);
+  EXPECT_NEAR(leader.states.back().heading, deg_to_rad(-160.0), 1e-9);
+  EXPECT_NEAR(leader.states.back().x, -100.0, 1e-9);
+  EXPECT_NEAR(leader.states.back().y, -30.0, 1e-9);
+  for (const ReferenceState& s : leader.states) {
+    ASSERT_GT(std::abs(s.heading), std::numbers::pi / 2.0) << "t " << s.t;  // 2nd or 3rd quadrant
+  }
+  // The followers are still behind the leader, the left one on the leader's left.
+  for (std::size_t k = 0; k < plan.times.size(); k += 50) {
+    const Eigen::Matrix2d r_t = rotation(leader.states[k].heading).transpose();
+    const Eigen::Vector2d left = r_t * (position_of(plan.robots[plan.index_of("left")].states[k]) - position_of(leader.states[k]));
+    EXPECT_LT(left.x(), 0.0);
+    EXPECT_GT(left.y(), 0.0);
+  }
+}
+
+TEST(Scenario2ndAnd3rdQuadrants, Fig6HeadingsAreRefused) {
+  // θ1 = 130°, θ2 = 80°, goal toward +x: the paper's Fig. 6 silently folds this; the planner refuses.
+  Scenario scenario;
+  scenario.leader.start.heading = deg_to_rad(130.0);
+  scenario.leader.goal.heading = deg_to_rad(80.0);
+  try {
+    static_cast<void>(make_plan(scenario));
+    FAIL() << "the Fig. 6 headings were accepted";
+  } catch (const ParameterError& error) {
+    const std::string what = error.what();
+    EXPECT_EQ(error.field(), "leader.start.heading_deg");
+    EXPECT_EQ(what.rfind("leader.start.heading_deg: ", 0), 0U) << what;
+    EXPECT_NE(what.find("130"), std::string::npos) << what;
+    EXPECT_NE(what.find("outside the cubic path's domain"), std::string::npos) << what;
+    EXPECT_NE(what.find("toward +x"), std::string::npos) << what;
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Feasibility (DESIGN item 7)
+
+TEST(Feasibility, FollowerBeyondTheTurningCentreMustReverse) {
+  // The default path turns right first. A follower on the leader's right whose lateral offset exceeds
+  // the turn's radius lies beyond the instantaneous centre of rotation: its velocity in the leader
+  // frame is v·(1 − κ·o_y, κ·o_x), backwards wherever κ·o_y > 1.
+  Scenario scenario = default_scenario();
+  const Cubic cubic = cubic_of(default_plan());
+  const double x1 = scenario.leader.start.x;
+  const double x2 = scenario.leader.goal.x;
+  const auto kappa = [&](double x) { return cubic.d2y(x) / std::pow(1.0 + cubic.dy(x) * cubic.dy(x), 1.5); };
+  constexpr int kScan = 20000;
+  double min_kappa = 0.0;
+  for (int i = 0; i <= kScan; ++i) min_kappa = std::min(min_kappa, kappa(x1 + (x2 - x1) * i / kScan));
+  ASSERT_LT(min_kappa, 0.0);
+  // Just past the tightest radius: κ·o_y > 1 only around the tightest point of the right turn, so
+  // the violation starts part way along the path.
+  const double lateral = -1.0 / (0.9 * std::abs(min_kappa));
+  ASSERT_LT(kappa(x1) * lateral, 1.0);
+  scenario.formation.shape = FormationShape::custom;
+  scenario.formation.followers = {{"wide", {-1.0, lateral}, "leader"}, {"near", {-2.0, 1.0}, "leader"}};
+  const Plan plan = make_plan(scenario);
+  EXPECT_FALSE(plan.feasible());
+  const RobotPlan& wide = plan.robots[plan.index_of("wide")];
+  const RobotPlan& near = plan.robots[plan.index_of("near")];
+  const auto reverse_of = [](const RobotPlan& robot) {
+    return std::find_if(robot.violations.begin(), robot.violations.end(),
+                        [](const Violation& v) { return v.kind == ViolationKind::reverse; });
+  };
+  EXPECT_EQ(reverse_of(near), near.violations.end());
+  const auto reverse = reverse_of(wide);
+  ASSERT_NE(reverse, wide.violations.end());
+  EXPECT_LT(reverse->first_value, 0.0);
+  EXPECT_EQ(reverse->limit, 0.0);
+  EXPECT_LE(reverse->worst_value, reverse->first_value);
+  EXPECT_GE(reverse->worst_time_s, reverse->first_time_s);
+
+  // When it starts: the first x with κ(x)·o_y > 1 (scan, then bisection), its arc length by Simpson,
+  // and T(s) of eq (9). The first sample at or after that time reports it.
+  double lo = x1;
+  for (int i = 0; i <= kScan; ++i) {
+    const double x = x1 + (x2 - x1) * i / kScan;
+    if (kappa(x) * lateral > 1.0) break;
+    lo = x;
+  }
+  double hi = lo + (x2 - x1) / kScan;
+  for (int i = 0; i < 60; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (kappa(mid) * lateral > 1.0 ? hi : lo) = mid;
+  }
+  const double t_star = time_of_distance(cubic.arc(x1, hi), cubic.arc(x1, x2, 20000), scenario.leader.max_speed,
+                                         scenario.leader.max_accel);
+  EXPECT_GT(t_star, scenario.sim.dt);
+  EXPECT_GE(reverse->first_time_s, t_star - 1e-6);
+  EXPECT_LE(reverse->first_time_s, t_star + scenario.sim.dt + 1e-6);
+
+  const std::string message = reverse->describe("wide");
+  EXPECT_EQ(message.rfind("wide: ", 0), 0U) << message;
+  EXPECT_NE(message.find("reverse"), std::string::npos) << message;
+  EXPECT_NE(message.find(format_value(reverse->first_time_s)), std::string::npos) << message;
+  EXPECT_NE(message.find(format_value(reverse->first_value)), std::string::npos) << message;
+  // The plan's refusals carry it too.
+  const std::vector<std::string> refusals = plan.refusals();
+  EXPECT_NE(std::find(refusals.begin(), refusals.end(), message), refusals.end());
+}
+
+TEST(Feasibility, LowWheelLimitIsReportedAsABruteForceScanFindsIt) {
+  Scenario scenario = default_scenario();
+  scenario.robot.max_wheel_speed = 0.8;  // below V_max = 1 m/s
+  const Plan plan = make_plan(scenario);
+  EXPECT_FALSE(plan.feasible());
+  for (const RobotPlan& robot : plan.robots) {
+    // Brute force: the first sample with a wheel over the limit, and the worst one.
+    double first_time = -1.0;
+    double first_value = 0.0;
+    double worst = 0.0;
+    for (const ReferenceState& s : robot.states) {
+      const double wheel = std::max(std::abs(s.v_left), std::abs(s.v_right));
+      if (wheel > scenario.robot.max_wheel_speed && first_time < 0.0) {
+        first_time = s.t;
+        first_value = wheel;
+      }
+      worst = std::max(worst, wheel);
+    }
+    ASSERT_GE(first_time, 0.0) << robot.name;  // every robot exceeds 0.8 m/s at cruise
+    const auto found = std::find_if(robot.violations.begin(), robot.violations.end(),
+                                    [](const Violation& v) { return v.kind == ViolationKind::wheel_speed; });
+    ASSERT_NE(found, robot.violations.end()) << robot.name;
+    EXPECT_GE(found->first_time_s, 0.0);
+    EXPECT_EQ(found->first_time_s, first_time) << robot.name;
+    EXPECT_EQ(found->first_value, first_value) << robot.name;
+    EXPECT_GT(found->first_value, found->limit);
+    EXPECT_EQ(found->limit, 0.8);
+    EXPECT_EQ(found->worst_value, worst) << robot.name;
+    const std::string message = found->describe(robot.name);
+    EXPECT_NE(message.find(robot.name), std::string::npos) << message;
+    EXPECT_NE(message.find("robot.max_wheel_speed"), std::string::npos) << message;
+    EXPECT_NE(message.find("0.8"), std::string::npos) << message;
+  }
+}
+
+TEST(Feasibility, FindViolationsOnHandMadeStates) {
+  RobotParams robot;
+  robot.max_wheel_speed = 1.0;
+  robot.max_wheel_accel = 1.0;
+  std::vector<ReferenceState> states(5);
+  for (std::size_t k = 0; k < states.size(); ++k) states[k].t = static_cast<double>(k);
+  states[1].v_right = 1.5;
+  states[2].v_left = -2.0;  // |wheel| counts: a wheel spinning backwards fast also breaks the limit
+  states[3].v = -0.1;
+  states[4].v = -0.3;
+  // Wheel accelerations by hand, one second apart: 1.5 (right, t = 1), 2 (left, t = 2), 2 (left, t = 3).
+  const std::vector<WheelSpeeds> accelerations = wheel_accelerations(states);
+  ASSERT_EQ(accelerations.size(), states.size());
+  EXPECT_EQ(accelerations[0].left, 0.0);
+  EXPECT_EQ(accelerations[1].right, 1.5);
+  EXPECT_EQ(accelerations[2].left, -2.0);
+  EXPECT_EQ(accelerations[2].right, -1.5);
+  EXPECT_EQ(accelerations[3].left, 2.0);
+  const std::vector<Violation> found = find_violations(states, robot);
+  ASSERT_EQ(found.size(), 3U);
+  std::set<ViolationKind> kinds;
+  for (const Violation& v : found) {
+    kinds.insert(v.kind);
+    switch (v.kind) {
+      case ViolationKind::wheel_speed:
+        EXPECT_EQ(v.first_time_s, 1.0);
+        EXPECT_EQ(v.first_value, 1.5);
+        EXPECT_EQ(v.worst_time_s, 2.0);
+        EXPECT_EQ(v.worst_value, 2.0);
+        EXPECT_EQ(v.limit, 1.0);
+        break;
+      case ViolationKind::wheel_accel:
+        EXPECT_EQ(v.first_time_s, 1.0);
+        EXPECT_EQ(v.first_value, 1.5);
+        EXPECT_EQ(v.worst_time_s, 2.0);  // the first of the two equal worst ones
+        EXPECT_EQ(v.worst_value, 2.0);
+        EXPECT_EQ(v.limit, 1.0);
+        break;
+      case ViolationKind::reverse:
+        EXPECT_EQ(v.first_time_s, 3.0);
+        EXPECT_EQ(v.first_value, -0.1);
+        EXPECT_EQ(v.worst_time_s, 4.0);
+        EXPECT_EQ(v.worst_value, -0.3);
+        EXPECT_EQ(v.limit, 0.0);
+        break;
+    }
+  }
+  EXPECT_EQ(kinds.size(), 3U);
+  EXPECT_TRUE(find_violations(std::vector<ReferenceState>(3), robot).empty());
+  EXPECT_EQ(to_string(ViolationKind::wheel_speed), "wheel_speed");
+  EXPECT_EQ(to_string(ViolationKind::reverse), "reverse");
+  EXPECT_EQ(to_string(ViolationKind::wheel_accel), "wheel_accel");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Formation shapes and follower trees
+
+TEST(FormationShapes, TriangleOffsetsAreEq18And20InTheRep103Frame) {
+  FormationParams params;
+  params.side = 7.0;
+  const std::vector<FollowerSpec> followers = formation_followers(params);
+  ASSERT_EQ(followers.size(), 2U);
+  EXPECT_EQ(followers[0].name, "left");
+  EXPECT_EQ(followers[1].name, "right");
+  EXPECT_NEAR(followers[0].offset.x(), -7.0 * std::sqrt(3.0) / 2.0, 1e-15);
+  EXPECT_NEAR(followers[0].offset.y(), 3.5, 1e-15);
+  EXPECT_NEAR(followers[1].offset.x(), -7.0 * std::sqrt(3.0) / 2.0, 1e-15);
+  EXPECT_NEAR(followers[1].offset.y(), -3.5, 1e-15);
+  // The three robots form an equilateral triangle of side d.
+  EXPECT_NEAR(followers[0].offset.norm(), 7.0, 1e-12);
+  EXPECT_NEAR((followers[0].offset - followers[1].offset).norm(), 7.0, 1e-12);
+}
+
+void expect_distinct(const std::vector<FollowerSpec>& followers, const std::string& label) {
+  std::set<std::string> names;
+  for (std::size_t i = 0; i < followers.size(); ++i) {
+    EXPECT_TRUE(names.insert(followers[i].name).second) << label << ": duplicate name " << followers[i].name;
+    EXPECT_NE(followers[i].name, "leader") << label;
+    EXPECT_GT(followers[i].offset.norm(), 1e-9) << label << ": " << followers[i].name << " on the leader";
+    EXPECT_LE(followers[i].offset.x(), 0.0) << label << ": " << followers[i].name << " ahead of the leader";
+    for (std::size_t j = 0; j < i; ++j) {
+      EXPECT_GT((followers[i].offset - followers[j].offset).norm(), 1e-9)
+          << label << ": " << followers[i].name << " and " << followers[j].name << " share an offset";
+    }
+  }
+}
+
+TEST(FormationShapes, EveryShapeGivesTheRequestedCountAtDistinctSlots) {
+  for (const FormationShape shape : {FormationShape::line, FormationShape::column, FormationShape::wedge,
+                                     FormationShape::grid}) {
+    for (const int count : {1, 2, 3, 4, 5, 8, 13}) {
+      for (const int columns : {1, 2, 3, 4}) {
+        if (shape != FormationShape::grid && columns != 1) continue;
+        FormationParams params;
+        params.shape = shape;
+        params.count = count;
+        params.columns = columns;
+        params.spacing = 2.5;
+        const std::vector<FollowerSpec> followers = formation_followers(params);
+        const std::string label = to_string(shape) + " count " + std::to_string(count) + " columns " +
+                                  std::to_string(columns);
+        ASSERT_EQ(followers.size(), static_cast<std::size_t>(count)) << label;
+        expect_distinct(followers, label);
+        for (const FollowerSpec& f : followers) {
+          EXPECT_EQ(f.leader, "leader") << label;
+          switch (shape) {
+            case FormationShape::line: EXPECT_EQ(f.offset.x(), 0.0) << label; break;  // abreast
+            case FormationShape::column: EXPECT_EQ(f.offset.y(), 0.0) << label; break;  // single file
+            case FormationShape::wedge:  // arms at 30° from the leader's axis, backwards
+              EXPECT_NEAR(std::atan2(std::abs(f.offset.y()), -f.offset.x()), deg_to_rad(30.0), 1e-12) << label;
+              break;
+            case FormationShape::grid: {  // on the lattice `spacing` apart, at most `columns` per row
+              const double row = -f.offset.x() / params.spacing;
+              const double lateral = f.offset.y() / params.spacing;
+              EXPECT_NEAR(row, std::round(row), 1e-12) << label;
+              EXPECT_NEAR(lateral, std::round(lateral), 1e-12) << label;
+              break;
+            }
+            default: break;
+          }
+        }
+        if (shape == FormationShape::grid) {
+          std::map<long, int> per_row;
+          for (const FollowerSpec& f : followers) ++per_row[std::lround(-f.offset.x() / params.spacing)];
+          ++per_row[0];  // the leader's row
+          for (const auto& [row, robots] : per_row) EXPECT_LE(robots, columns) << label << " row " << row;
+        }
+        // Neighbours are `spacing` apart: the nearest other robot (leader included) of every follower.
+        for (const FollowerSpec& f : followers) {
+          double nearest = f.offset.norm();
+          for (const FollowerSpec& g : followers) {
+            if (&g != &f) nearest = std::min(nearest, (f.offset - g.offset).norm());
+          }
+          EXPECT_NEAR(nearest, params.spacing, 1e-12) << label << " " << f.name;
+        }
+      }
+    }
+  }
+  FormationParams diamond;
+  diamond.shape = FormationShape::diamond;
+  diamond.side = 4.0;
+  const std::vector<FollowerSpec> followers = formation_followers(diamond);
+  ASSERT_EQ(followers.size(), 3U);
+  expect_distinct(followers, "diamond");
+  // A rhombus of side d: every follower's two neighbours are d away.
+  EXPECT_NEAR(followers[0].offset.norm(), 4.0, 1e-12);
+  EXPECT_NEAR((followers[2].offset - followers[0].offset).norm(), 4.0, 1e-12);
+  EXPECT_NEAR((followers[2].offset - followers[1].offset).norm(), 4.0, 1e-12);
+}
+
+std::string refusal(const FormationParams& params) {
+  try {
+    static_cast<void>(formation_followers(params));
+  } catch (const ParameterError& error) {
+    return error.what();
+  }
+  return "accepted";
+}
+
+TEST(FormationShapes, RefusesBadParameters) {
+  FormationParams params;
+  params.side = 0.0;
+  EXPECT_NE(refusal(params).find("formation.side"), std::string::npos);
+  params = {};
+  params.shape = FormationShape::line;
+  params.count = 0;
+  EXPECT_NE(refusal(params).find("formation.count"), std::string::npos);
+  params.count = 3;
+  params.spacing = -1.0;
+  EXPECT_NE(refusal(params).find("formation.spacing"), std::string::npos);
+  params = {};
+  params.shape = FormationShape::grid;
+  params.columns = 0;
+  EXPECT_NE(refusal(params).find("formation.columns"), std::string::npos);
+  params = {};
+  params.shape = FormationShape::custom;
+  EXPECT_NE(refusal(params).find("formation.followers"), std::string::npos);
+  params.followers = {{"a", {0.0, 0.0}, "leader"}};
+  EXPECT_NE(refusal(params).find("on top of its leader"), std::string::npos);
+}
+
+TEST(FollowerTree, RefusesCyclesUnknownLeadersAndDuplicates) {
+  FormationParams params;
+  params.shape = FormationShape::custom;
+  params.followers = {{"a", {-2.0, 0.0}, "leader"}, {"b", {-2.0, 0.0}, "c"}, {"c", {-2.0, 0.0}, "b"}};
+  std::string message = refusal(params);
+  EXPECT_NE(message.find("the leaders of b, c form a cycle"), std::string::npos) << message;
+  EXPECT_NE(message.find("formation.followers"), std::string::npos) << message;
+
+  params.followers = {{"a", {-2.0, 0.0}, "leader"}, {"b", {-2.0, 0.0}, "ghost"}};
+  message = refusal(params);
+  EXPECT_NE(message.find("ghost"), std::string::npos) << message;
+  EXPECT_NE(message.find("formation.followers[1].leader"), std::string::npos) << message;
+
+  params.followers = {{"a", {-2.0, 0.0}, "leader"}, {"a", {-4.0, 0.0}, "leader"}};
+  message = refusal(params);
+  EXPECT_NE(message.find("\"a\""), std::string::npos) << message;
+  EXPECT_NE(message.find("formation.followers[1].name"), std::string::npos) << message;
+
+  params.followers = {{"leader", {-2.0, 0.0}, "leader"}};
+  EXPECT_NE(refusal(params).find("formation.followers[0].name"), std::string::npos);
+
+  // A self-loop is a cycle too, and make_plan refuses the same way.
+  Scenario scenario;
+  scenario.formation.shape = FormationShape::custom;
+  scenario.formation.followers = {{"solo", {-2.0, 0.0}, "solo"}};
+  EXPECT_THROW(static_cast<void>(make_plan(scenario)), ParameterError);
+}
+
+TEST(FollowerTree, FollowersOfFollowersComposeTheTransforms) {
+  // leader → a → b → c, listed out of order: the plan orders each robot after its own leader.
+  Scenario scenario = default_scenario();
+  scenario.leader.goal = {40.0, 10.0, deg_to_rad(40.0)};  // a short S-bend: a quarter of the default's samples
+  scenario.leader.max_speed = 2.0;
+  scenario.formation.shape = FormationShape::custom;
+  scenario.formation.followers = {{"c", {-1.5, 0.5}, "b"}, {"a", {-3.0, 1.0}, "leader"}, {"b", {-2.0, -1.0}, "a"}};
+  const Plan plan = make_plan(scenario);
+  ASSERT_EQ(plan.robots.size(), 4U);
+  EXPECT_LT(plan.index_of("leader"), plan.index_of("a"));
+  EXPECT_LT(plan.index_of("a"), plan.index_of("b"));
+  EXPECT_LT(plan.index_of("b"), plan.index_of("c"));
+  EXPECT_EQ(plan.index_of("nobody"), plan.robots.size());
+  const double dt = scenario.sim.dt;
+  for (const char* name : {"a", "b", "c"}) {
+    const RobotPlan& child = plan.robots[plan.index_of(name)];
+    const RobotPlan& parent = plan.robots[plan.index_of(child.leader)];
+    for (std::size_t k = 0; k < plan.times.size(); ++k) {
+      // Eq (15) applied to the parent's own pose: p_child = p_parent + R(θ_parent)·offset.
+      const Eigen::Vector2d expected = position_of(parent.states[k]) + rotation(parent.states[k].heading) * child.offset;
+      ASSERT_LT((position_of(child.states[k]) - expected).norm(), kGeometryTolerance) << name << " t " << plan.times[k];
+    }
+    // The composed velocities are still the derivatives of the composed positions.
+    for (std::size_t k = 2; k + 3 < plan.times.size(); ++k) {
+      if (near_phase_change(plan.profile(), plan.times[k], 3.0 * dt)) continue;
+      const auto& s = child.states;
+      const Eigen::Vector2d d1 = (position_of(s[k + 1]) - position_of(s[k - 1])) / (2.0 * dt);
+      const Eigen::Vector2d d2 = (position_of(s[k + 2]) - position_of(s[k - 2])) / (4.0 * dt);
+      const Eigen::Vector2d velocity = (4.0 * d1 - d2) / 3.0;
+      const Eigen::Vector2d exact(s[k].v * std::cos(s[k].heading), s[k].v * std::sin(s[k].heading));
+      ASSERT_LT((exact - velocity).norm(), 1e-4) << name << " t " << plan.times[k];
+      const double w1 = wrap_angle(s[k + 1].heading - s[k - 1].heading) / (2.0 * dt);
+      const double w2 = wrap_angle(s[k + 2].heading - s[k - 2].heading) / (4.0 * dt);
+      // α of an inner frame is itself a numerical derivative inside the planner: a looser bound.
+      ASSERT_NEAR(s[k].omega, (4.0 * w1 - w2) / 3.0, 1e-4) << name << " t " << plan.times[k];
+    }
+  }
+}
+
+TEST(FollowerReference, AtRestTheHeadingFollowsTheAcceleration) {
+  // At t = 0 the leader is at rest and accelerating along its heading; a follower's reference heading
+  // is the direction it is about to move in.
+  const Plan& plan = default_plan();
+  for (const RobotPlan& robot : plan.robots) {
+    const ReferenceState& s0 = robot.states.front();
+    const ReferenceState& s1 = robot.states[1];
+    EXPECT_EQ(s0.v, 0.0) << robot.name;
+    const Eigen::Vector2d moved = position_of(s1) - position_of(s0);
+    EXPECT_LT(std::abs(wrap_angle(s0.heading - std::atan2(moved.y(), moved.x()))), 1e-3) << robot.name;
+  }
+}
+
+TEST(FollowerReference, FromGeometryAgreesWithTheTimeFormWhileMoving) {
+  // One reference by two formulas: from a point's time derivatives, and from its derivatives along the
+  // leader's arc length scaled by the leader's v and a (at_speed). Random points, speeds, accelerations.
+  std::mt19937_64 rng(kSeed);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  constexpr double kWheelBase = 0.5;
+  for (int trial = 0; trial < 1000; ++trial) {
+    FrameMotion point;
+    point.position = {50.0 * unit(rng), 50.0 * unit(rng)};
+    point.velocity = {2.0 * unit(rng), 2.0 * unit(rng)};
+    point.acceleration = {unit(rng), unit(rng)};
+    const double forward = 3.0 * unit(rng);
+    const double v = 0.05 + 2.0 * std::abs(unit(rng));
+    const double a = unit(rng);
+    const ReferenceState along = reference_from_geometry(1.0, point, forward, 0.0, v, a, kWheelBase);
+    const ReferenceState timed = reference_from_motion(1.0, at_speed(point, v, a), forward, 0.0, kWheelBase);
+    const double scale = 1.0 + std::abs(timed.omega) + std::abs(timed.curvature) + std::abs(timed.accel);
+    EXPECT_EQ(along.x, timed.x);
+    EXPECT_EQ(along.y, timed.y);
+    EXPECT_LT(std::abs(wrap_angle(along.heading - timed.heading)), 1e-12) << trial;
+    EXPECT_NEAR(along.v, timed.v, 1e-12 * scale) << trial;
+    EXPECT_NEAR(along.omega, timed.omega, 1e-12 * scale) << trial;
+    EXPECT_NEAR(along.curvature, timed.curvature, 1e-10 * scale) << trial;
+    EXPECT_NEAR(along.accel, timed.accel, 1e-12 * scale) << trial;
+    EXPECT_NEAR(along.v_left, timed.v_left, 1e-12 * scale) << trial;
+    EXPECT_NEAR(along.v_right, timed.v_right, 1e-12 * scale) << trial;
+  }
+  // At rest it keeps the direction the point moves in and does not turn.
+  FrameMotion point;
+  point.velocity = {0.0, -0.7};
+  point.acceleration = {0.3, 0.0};
+  const ReferenceState rest = reference_from_geometry(0.0, point, 0.0, 0.2, 0.0, 0.5, kWheelBase);
+  EXPECT_NEAR(rest.heading, -std::numbers::pi / 2.0, 1e-15);
+  EXPECT_EQ(rest.v, 0.0);
+  EXPECT_EQ(rest.omega, 0.0);
+  EXPECT_NEAR(rest.accel, 0.35, 1e-15);
+  // A point at the frame's centre of rotation turns on the spot with the frame.
+  const ReferenceState spot = reference_from_geometry(0.0, FrameMotion{}, 0.4, 0.2, 1.5, 0.0, kWheelBase);
+  EXPECT_NEAR(spot.heading, 0.4, 1e-15);
+  EXPECT_EQ(spot.v, 0.0);
+  EXPECT_NEAR(spot.omega, 0.3, 1e-15);
+}
+
+TEST(FrameMotionAt, EveryRobotsRatesAreTheDerivativesOfItsMotion) {
+  // What a robot tells its followers: its frame's velocity, ω and α, against central differences of its
+  // positions, headings and ω over time, for every robot of a depth-3 tree, up to the plan's last instant.
+  Scenario scenario = default_scenario();
+  scenario.leader.goal = {40.0, 10.0, deg_to_rad(40.0)};
+  scenario.formation.shape = FormationShape::custom;
+  scenario.formation.followers = {{"a", {-3.0, 1.0}, "leader"}, {"b", {-2.0, -1.0}, "a"}, {"c", {-1.5, 0.5}, "b"}};
+  const Plan plan = make_plan(scenario);
+  const double end = plan.leader.duration();
+  constexpr double h = 1e-4;  // s
+  std::mt19937_64 rng(kSeed + 7);
+  std::uniform_real_distribution<double> time(h, end - h);
+  const auto near_kink = [&](double t) {
+    return std::abs(t - plan.profile().accel_time()) < 2.0 * h || std::abs(t - plan.profile().cruise_end()) < 2.0 * h;
+  };
+  for (int trial = 0; trial < 200; ++trial) {
+    // The first two at the ends, where the formation starts from and comes to rest.
+    const double t = trial == 0 ? h : (trial == 1 ? end - h : time(rng));
+    if (near_kink(t)) continue;
+    for (std::size_t r = 0; r < plan.robots.size(); ++r) {
+      const FrameMotion before = frame_motion_at(plan, r, t - h);
+      const FrameMotion now = frame_motion_at(plan, r, t);
+      const FrameMotion after = frame_motion_at(plan, r, t + h);
+      const std::string& name = plan.robots[r].name;
+      EXPECT_LT(((after.position - before.position) / (2.0 * h) - now.velocity).norm(), 1e-6) << name << " t " << t;
+      EXPECT_NEAR(wrap_angle(after.heading - before.heading) / (2.0 * h), now.omega, 1e-6) << name << " t " << t;
+      EXPECT_NEAR((after.omega - before.omega) / (2.0 * h), now.alpha, 1e-5) << name << " t " << t;
+      EXPECT_EQ(now.heading, reference_at(plan, r, t).heading) << name;
+    }
+  }
+  for (std::size_t r = 0; r < plan.robots.size(); ++r) {
+    const FrameMotion held = frame_motion_at(plan, r, end + 1.0);
+    EXPECT_EQ(held.velocity.norm(), 0.0) << plan.robots[r].name;
+    EXPECT_EQ(held.omega, 0.0) << plan.robots[r].name;
+    EXPECT_EQ(held.alpha, 0.0) << plan.robots[r].name;
+  }
+}
+
+TEST(MakePlan, RefusesInvalidScenarios) {
+  Scenario scenario;
+  scenario.sim.dt = 0.0;
+  EXPECT_THROW(static_cast<void>(make_plan(scenario)), ParameterError);
+  scenario = {};
+  scenario.leader.goal = {scenario.leader.start.x, scenario.leader.start.y, 0.0};
+  try {
+    static_cast<void>(make_plan(scenario));
+    FAIL();
+  } catch (const ParameterError& error) {
+    EXPECT_EQ(error.field(), "leader.goal");
+  }
+}
+
+}  // namespace
+}  // namespace formation
