@@ -33,7 +33,7 @@ Scenario load_or_default(const std::string& file) {
 
 // A plan that breaks a limit is refused (no files) unless the user asks to see it anyway.
 Plan checked_plan(const Scenario& scenario, bool allow_infeasible) {
-  Plan plan = formation::make_plan(scenario.planning());
+  Plan plan = formation::make_plan(scenario);
   formation::io::print_plan_summary(plan, std::cout);
   require_drivable(plan, allow_infeasible);
   return plan;

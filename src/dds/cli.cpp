@@ -114,7 +114,7 @@ class DdsCommands final : public Commands {
     install_stop_handlers();
     follow_launcher();
     const Scenario scenario = scenario_file_.empty() ? Scenario{} : io::load_scenario(scenario_file_);
-    const Plan plan = make_plan(scenario.planning());
+    const Plan plan = make_plan(scenario);
     options_.domain = domain_ >= 0 ? static_cast<std::uint32_t>(domain_) : default_domain();
     options_.rate = rate_;
     options_.start_timeout = start_timeout_;

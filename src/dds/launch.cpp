@@ -211,7 +211,7 @@ int supervise(std::vector<Member>& members, std::ostream& out) {
 int launch(const LaunchOptions& options, std::ostream& out) {
   const Scenario scenario =
       options.scenario_file.empty() ? Scenario{} : io::load_scenario(options.scenario_file);
-  const Plan plan = make_plan(scenario.planning());
+  const Plan plan = make_plan(scenario);
   require_ros_names(plan);
   require_drivable(plan, options.allow_infeasible);
   const std::uint32_t domain = options.domain.value_or(default_domain());

@@ -65,6 +65,11 @@ void Scenario::validate() const {
   }
 }
 
+Plan make_plan(const Scenario& scenario) {
+  scenario.validate();
+  return make_plan(scenario.planning());
+}
+
 std::vector<Pose2> initial_poses(const Plan& plan) {
   std::vector<Pose2> poses;
   for (const RobotPlan& robot : plan.robots) {

@@ -87,6 +87,9 @@ struct Scenario {
   [[nodiscard]] WheelDriverParams wheel_driver() const { return {motor.nominal, motor.body_mass, pid, wheels}; }
 };
 
+/// Validates the whole scenario, every key as a file's, then plans its planning() part.
+[[nodiscard]] Plan make_plan(const Scenario& scenario);
+
 /// Where each robot starts: at its plan reference at t = 0.
 [[nodiscard]] std::vector<Pose2> initial_poses(const Plan& plan);
 
