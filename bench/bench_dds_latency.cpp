@@ -29,7 +29,9 @@
 #include "formation/dds/process.hpp"
 #include "formation/io/scenario_file.hpp"
 #include "formation/planning/plan.hpp"
+#include "formation/control/reference_source.hpp"
 #include "formation/control/robot_agent.hpp"
+#include "formation/sim/scenario.hpp"
 #include "formation/sim/simulator.hpp"
 #include "formation/sim/world.hpp"
 
@@ -96,8 +98,9 @@ bool measure(int count, double rate, double seconds, const std::string& executab
   const std::vector<Pose2> starts = initial_poses(plan);
   std::vector<std::string> names;
   for (const RobotPlan& robot : plan.robots) names.push_back(robot.name);
-  World world(plan.scenario, names, starts);
-  RobotAgent leader(plan, 0, starts[0]);
+  World world(scenario, names, starts);
+  const PlanReference leader_reference(plan, 0);  // outlives the agent
+  RobotAgent leader(scenario.agent(), names[0], leader_reference, starts[0]);
 
   Participant participant(domain);
   Writer<LeaderStateMsg> state_out(participant, topic_name(names[0], RobotTopic::leader_state), QosProfile::ros_default);
@@ -153,7 +156,7 @@ bool measure(int count, double rate, double seconds, const std::string& executab
     static_cast<void>(waitset.wait(0.05));
   }
 
-  const double dt = plan.scenario.sim.dt;
+  const double dt = scenario.sim.dt;
   const auto steps = static_cast<std::size_t>(seconds * rate);
   const std::size_t warmup = static_cast<std::size_t>(rate);  // the first second
   const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / rate));
@@ -180,7 +183,7 @@ bool measure(int count, double rate, double seconds, const std::string& executab
         continue;
       }
       FollowerLink& link = links[i - 1];
-      static_cast<void>(link.joints.write(make_joint_state(t, wheels, plan.scenario.motor.nominal.wheel_radius, link.joint_buffer)));
+      static_cast<void>(link.joints.write(make_joint_state(t, wheels, scenario.motor.nominal.wheel_radius, link.joint_buffer)));
       static_cast<void>(link.uwb.write(make_uwb_ranges(t, link.name, ranges, link.uwb_buffer)));
     }
     const AgentOutput output = leader.step(t);

@@ -10,6 +10,7 @@
 #include "formation/planning/arc_length.hpp"
 #include "formation/planning/plan.hpp"
 #include "formation/planning/trajectory.hpp"
+#include "formation/sim/scenario.hpp"
 
 namespace {
 

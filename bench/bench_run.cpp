@@ -6,6 +6,7 @@
 
 #include "formation/planning/plan.hpp"
 #include "formation/sim/run_summary.hpp"
+#include "formation/sim/scenario.hpp"
 #include "formation/sim/simulator.hpp"
 
 namespace {
@@ -22,24 +23,26 @@ void BM_PlanDefault(benchmark::State& state) {
 BENCHMARK(BM_PlanDefault)->Unit(benchmark::kMillisecond);
 
 void BM_SimulateDefault(benchmark::State& state) {
-  const Plan plan = formation::make_plan(Scenario{});
+  const Scenario scenario{};
+  const Plan plan = formation::make_plan(scenario);
   std::size_t samples = 0;
   for (auto _ : state) {
-    formation::SimResult result = formation::simulate(plan);
+    formation::SimResult result = formation::simulate(scenario, plan);
     samples = result.times.size();
     benchmark::DoNotOptimize(result);
   }
   // Simulated robot-steps per second of wall time.
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(samples * plan.robots.size()));
-  state.counters["simulated_s"] = formation::run_duration(plan);
+  state.counters["simulated_s"] = formation::run_duration(scenario, plan);
 }
 BENCHMARK(BM_SimulateDefault)->Unit(benchmark::kMillisecond);
 
 void BM_SummarizeDefault(benchmark::State& state) {
-  const Plan plan = formation::make_plan(Scenario{});
-  const formation::SimResult result = formation::simulate(plan);
+  const Scenario scenario{};
+  const Plan plan = formation::make_plan(scenario);
+  const formation::SimResult result = formation::simulate(scenario, plan);
   for (auto _ : state) {
-    formation::RunSummary summary = formation::summarize(plan, result);
+    formation::RunSummary summary = formation::summarize(scenario, plan, result);
     benchmark::DoNotOptimize(summary);
   }
 }
@@ -48,9 +51,10 @@ BENCHMARK(BM_SummarizeDefault)->Unit(benchmark::kMillisecond);
 // What `formation run` computes for the default scenario.
 void BM_RunDefault(benchmark::State& state) {
   for (auto _ : state) {
-    const Plan plan = formation::make_plan(Scenario{});
-    const formation::SimResult result = formation::simulate(plan);
-    formation::RunSummary summary = formation::summarize(plan, result);
+    const Scenario scenario{};
+    const Plan plan = formation::make_plan(scenario);
+    const formation::SimResult result = formation::simulate(scenario, plan);
+    formation::RunSummary summary = formation::summarize(scenario, plan, result);
     benchmark::DoNotOptimize(summary);
   }
 }

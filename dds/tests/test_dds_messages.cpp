@@ -14,6 +14,7 @@
 #include <cstring>
 #include <limits>
 #include <numbers>
+#include <optional>
 #include <thread>
 #include <vector>
 
@@ -23,6 +24,7 @@
 #include "formation/dds/launch.hpp"
 #include "formation/dds/messages.hpp"
 #include "formation/dds/nodes.hpp"
+#include "formation/control/frame_broadcast.hpp"
 #include "formation/planning/plan.hpp"
 #include "formation/sim/scenario.hpp"
 #include "formation/core/validation.hpp"
@@ -135,7 +137,7 @@ TEST(DdsWire, TwistIsSixLittleEndianDoublesAfterTheCdrLeHeader) {
 TEST(DdsWire, LeaderStateLayout) {
   WireCapture<LeaderStateMsg> capture("rt/test/leader_state");
   EXPECT_EQ(capture.type_name(), "formation_msgs::msg::dds_::LeaderState_");
-  const LeaderState state{12.25, {1.5, -2.0, 0.5}, 0.8, 0.1, 0.25, -0.01};
+  const FrameBroadcast state{12.25, {1.5, -2.0, 0.5}, 0.8, 0.1, 0.25, -0.01};
   CdrLittleEndian expected;
   expected.header(12, 250'000'000, "map");
   for (const double value : {12.25, 1.5, -2.0, 0.5, 0.8, 0.1, 0.25, -0.01}) expected.f64(value);
@@ -341,7 +343,7 @@ TEST(DdsChecks, UwbRangesNeedKnownUniqueAnchorsAndPlausibleRanges) {
 }
 
 TEST(DdsChecks, LeaderStateRoundTripAndItsFaults) {
-  const LeaderState state{3.5, {10.0, -4.0, 2.0}, 0.9, -0.05, 0.25, 0.01};
+  const FrameBroadcast state{3.5, {10.0, -4.0, 2.0}, 0.9, -0.05, 0.25, 0.01};
   const auto checked = check_leader_state(make_leader_state(state));
   ASSERT_TRUE(checked.ok());
   EXPECT_EQ(checked.value.t, 3.5);
@@ -357,7 +359,7 @@ TEST(DdsChecks, LeaderStateRoundTripAndItsFaults) {
   unwrapped.pose.theta = 4.0;
   EXPECT_EQ(check_leader_state(unwrapped).reason, DropReason::out_of_range);
   // Speeds and times in the past are RobotAgent's plausibility check, which every follower applies.
-  LeaderState fast = state;
+  FrameBroadcast fast = state;
   fast.v = 50.0;
   EXPECT_FALSE(plausible(fast, 0.0, 5.0, 20.0));
   EXPECT_FALSE(plausible(state, 4.0, 5.0, 20.0)) << "older than the last state used";
@@ -405,13 +407,16 @@ TEST(DdsPlanGraph, DepthsFollowersAndRangingPeriod) {
   ASSERT_EQ(plan.robots.size(), 4U);
   // A column: whatever the leader of each follower, its depth is one more than its leader's.
   for (std::size_t i = 1; i < plan.robots.size(); ++i) {
-    EXPECT_EQ(leader_depth(plan, i), leader_depth(plan, plan.index_of(plan.robots[i].leader)) + 1);
+    const std::optional<std::size_t> parent = plan.index_of(plan.robots[i].parent);
+    ASSERT_TRUE(parent.has_value()) << plan.robots[i].name;
+    EXPECT_EQ(plan.parent_of(i), parent) << plan.robots[i].name;
+    EXPECT_EQ(plan.depth_of(i), plan.depth_of(*parent) + 1);
   }
-  EXPECT_EQ(leader_depth(plan, 0), 0U);
+  EXPECT_EQ(plan.depth_of(0), 0U);
   std::size_t followers = 0;
-  for (std::size_t i = 0; i < plan.robots.size(); ++i) followers += followers_of(plan, i).size();
+  for (std::size_t i = 0; i < plan.robots.size(); ++i) followers += plan.children_of(i).size();
   EXPECT_EQ(followers, 3U);
-  EXPECT_EQ(ranging_period(plan.scenario), 10U) << "10 Hz UWB at dt = 0.01 s";
+  EXPECT_EQ(ranging_period(scenario), 10U) << "10 Hz UWB at dt = 0.01 s";
 }
 
 TEST(DdsConfig, TheLoopbackConfigurationShips) {

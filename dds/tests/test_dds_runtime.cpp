@@ -25,12 +25,14 @@
 
 #include <nlohmann/json.hpp>
 
+#include "formation/control/frame_broadcast.hpp"
 #include "formation/dds/entities.hpp"
 #include "formation/dds/launch.hpp"
 #include "formation/dds/messages.hpp"
 #include "formation/dds/process.hpp"
 #include "formation/io/scenario_file.hpp"
 #include "formation/planning/plan.hpp"
+#include "formation/sim/scenario.hpp"
 
 namespace formation::dds {
 namespace {
@@ -386,12 +388,12 @@ TEST(DdsRuntime, FloodOfMalformedMessagesIsDroppedAndCounted) {
   char wrong[] = "front_wheel_joint";
   for (int i = 0; i < kPerKind; ++i) {
     const double now = clock.now();
-    LeaderState nan{now, {20.0, 10.0, 0.0}, 1.0, 0.0, 0.0, 0.0};
+    FrameBroadcast nan{now, {20.0, 10.0, 0.0}, 1.0, 0.0, 0.0, 0.0};
     nan.pose.x = std::numeric_limits<double>::quiet_NaN();
-    const LeaderState past{1.0, {20.0, 10.0, 0.0}, 1.0, 0.0, 0.0, 0.0};
-    const LeaderState fast{now, {20.0, 10.0, 0.0}, 40.0, 0.0, 0.0, 0.0};
-    const LeaderState future{now + 30.0, {20.0, 10.0, 0.0}, 1.0, 0.0, 0.0, 0.0};
-    for (const LeaderState& state : {nan, past, fast, future}) sent_states += states.write(make_leader_state(state)) ? 1 : 0;
+    const FrameBroadcast past{1.0, {20.0, 10.0, 0.0}, 1.0, 0.0, 0.0, 0.0};
+    const FrameBroadcast fast{now, {20.0, 10.0, 0.0}, 40.0, 0.0, 0.0, 0.0};
+    const FrameBroadcast future{now + 30.0, {20.0, 10.0, 0.0}, 1.0, 0.0, 0.0, 0.0};
+    for (const FrameBroadcast& state : {nan, past, fast, future}) sent_states += states.write(make_leader_state(state)) ? 1 : 0;
     sent_commands += commands.write(make_twist({std::numeric_limits<double>::quiet_NaN(), 0.0})) ? 1 : 0;
     sent_commands += commands.write(make_twist({9.0, 0.0})) ? 1 : 0;
     JointStateMsg msg = make_joint_state(now, {0.1, 0.1}, 0.1, joint_buffer);

@@ -2,10 +2,12 @@
 #include <cstdio>
 
 #include "formation/planning/plan.hpp"
+#include "formation/sim/scenario.hpp"
 
 int main() {
   const formation::Plan plan = formation::make_plan(formation::Scenario{});
-  std::printf("path length %.3f m, duration %.3f s, %zu robots, feasible: %s\n", plan.leader.arc().length(),
-              plan.profile().duration(), plan.robots.size(), plan.feasible() ? "yes" : "no");
-  return plan.feasible() && plan.robots.size() == 3 ? 0 : 1;
+  const bool drivable = plan.is_drivable();
+  std::printf("path length %.3f m, duration %.3f s, %zu robots, drivable: %s\n", plan.leader.arc().length(),
+              plan.profile().duration(), plan.robots.size(), drivable ? "yes" : "no");
+  return drivable && plan.robots.size() == 3 ? 0 : 1;
 }

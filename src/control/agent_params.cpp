@@ -4,7 +4,7 @@
 
 namespace formation {
 
-std::string to_string(ControlMode mode) { return mode == ControlMode::open_loop ? "open_loop" : "closed_loop"; }
+std::string to_string(ControlMode mode) { return enum_name<ControlMode>(kControlModeNames, mode); }
 
 void ControlParams::validate(const std::string& prefix) const {
   gains.validate(prefix);

@@ -116,7 +116,7 @@ StepResponse simulate_step_response(const DriveParams& simulated, const WheelDri
   require_positive("step.dt", dt);
   require_less("step.dt", dt, "step.duration", duration);
 
-  // The last step is shortened so that the last sample falls on `duration` (DESIGN: time conventions).
+  // The last step is shortened so that the last sample falls on `duration` (docs/design.md, "Conventions").
   const auto steps = static_cast<std::size_t>(std::ceil(duration / dt - 1e-9));
   const double last_dt = duration - static_cast<double>(steps - 1) * dt;
   const DifferentialDrive drive(simulated, dt);

@@ -65,15 +65,7 @@ PidOutput pid_step(const WheelPidGains& gains, PidState& state, double setpoint,
   return out;
 }
 
-std::string to_string(WheelControlMode mode) {
-  switch (mode) {
-    case WheelControlMode::pid:
-      return "pid";
-    case WheelControlMode::feedforward_only:
-      return "feedforward_only";
-  }
-  return "unknown";
-}
+std::string to_string(WheelControlMode mode) { return enum_name<WheelControlMode>(kWheelControlModeNames, mode); }
 
 PidOutput wheel_control_step(WheelControlMode mode, const WheelPidGains& gains, PidState& state, double setpoint,
                              double measurement, double feedforward, double dt, double voltage_limit) {

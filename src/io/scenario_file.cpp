@@ -8,6 +8,7 @@
 #include <fstream>
 #include <functional>
 #include <map>
+#include <span>
 #include <sstream>
 
 #include "formation/core/validation.hpp"
@@ -152,7 +153,9 @@ Field angle(std::string key, std::string meaning, Access access) {
 }
 
 template <class Enum, class Access>
-Field choice(std::string key, std::string meaning, std::vector<std::pair<std::string, Enum>> names, Access access) {
+Field choice(std::string key, std::string meaning, std::span<const EnumName<Enum>> table, Access access) {
+  std::vector<std::pair<std::string, Enum>> names;
+  for (const EnumName<Enum>& entry : table) names.emplace_back(entry.name, entry.value);
   std::string options;
   for (const auto& [name, value] : names) options += (options.empty() ? "" : " | ") + name;
   const auto name_of = [names](Enum value) {
@@ -273,7 +276,7 @@ const std::vector<Field>& fields() {
     f.push_back(real("leader.goal.y", "m", "", [](Scenario& s) -> double& { return s.leader.goal.y; }));
     f.push_back(angle("leader.goal.heading_deg", "θ2", [](Scenario& s) -> double& { return s.leader.goal.heading; }));
     f.push_back(choice<PathKind>("leader.path", "path between the poses (cubic: the paper's y(x), eq 1-2)",
-                                 {{"cubic", PathKind::cubic}, {"hermite", PathKind::hermite}, {"quintic", PathKind::quintic}},
+                                 kPathKindNames,
                                  [](Scenario& s) -> PathKind& { return s.leader.path; }));
     f.push_back(real("leader.max_speed", "m/s", "V_max of the trapezoidal profile", [](Scenario& s) -> double& { return s.leader.max_speed; }));
     f.push_back(real("leader.max_accel", "m/s^2", "a_max of the trapezoidal profile", [](Scenario& s) -> double& { return s.leader.max_accel; }));
@@ -293,7 +296,7 @@ const std::vector<Field>& fields() {
                  (w.heading ? ", heading_deg: " + degrees_text(*w.heading) : std::string()) + "}";
         }));
     f.push_back(choice<TimeScaling>("leader.time_scaling", "auto: slow the leader where a robot would break a wheel limit",
-                                    {{"none", TimeScaling::none}, {"auto", TimeScaling::automatic}},
+                                    kTimeScalingNames,
                                     [](Scenario& s) -> TimeScaling& { return s.leader.time_scaling; }));
     f.push_back(real("robot.wheel_base", "m", "l, distance between the wheels", [](Scenario& s) -> double& { return s.robot.wheel_base; }));
     f.push_back(real("robot.max_wheel_speed", "m/s", "limit of every wheel", [](Scenario& s) -> double& { return s.robot.max_wheel_speed; }));
@@ -301,9 +304,7 @@ const std::vector<Field>& fields() {
     f.push_back(real("robot.min_separation", "m", "a plan whose robots come closer is refused", [](Scenario& s) -> double& { return s.robot.min_separation; }));
     f.push_back(choice<FormationShape>(
         "formation.shape", "formation shape (custom: the followers list)",
-        {{"triangle", FormationShape::triangle}, {"line", FormationShape::line}, {"column", FormationShape::column},
-         {"wedge", FormationShape::wedge}, {"diamond", FormationShape::diamond}, {"grid", FormationShape::grid},
-         {"custom", FormationShape::custom}},
+        kFormationShapeNames,
         [](Scenario& s) -> FormationShape& { return s.formation.shape; }));
     f.push_back(real("formation.side", "m", "d, side of the triangle (eq 18, 20) and the diamond", [](Scenario& s) -> double& { return s.formation.side; }));
     f.push_back(real("formation.spacing", "m", "distance between neighbours: line, column, wedge, grid", [](Scenario& s) -> double& { return s.formation.spacing; }));
@@ -363,13 +364,13 @@ const std::vector<Field>& fields() {
     f.push_back(real("pid.setpoint_weight", "", "weight of the setpoint in the proportional term", [](Scenario& s) -> double& { return s.pid.setpoint_weight; }));
 
     f.push_back(choice<ControlMode>("control.mode", "closed_loop: feedback on the estimated pose; open_loop: the paper's",
-                                    {{"closed_loop", ControlMode::closed_loop}, {"open_loop", ControlMode::open_loop}},
+                                    kControlModeNames,
                                     [](Scenario& s) -> ControlMode& { return s.control.mode; }));
     f.push_back(real("control.k_x", "1/s", "Kanayama along-track gain", [](Scenario& s) -> double& { return s.control.gains.k_x; }));
     f.push_back(real("control.k_y", "1/m^2", "Kanayama cross-track gain", [](Scenario& s) -> double& { return s.control.gains.k_y; }));
     f.push_back(real("control.k_theta", "1/m", "Kanayama heading gain", [](Scenario& s) -> double& { return s.control.gains.k_theta; }));
     f.push_back(choice<WheelControlMode>("control.wheels", "pid, or feedforward_only (the paper's \"without PID\")",
-                                         {{"pid", WheelControlMode::pid}, {"feedforward_only", WheelControlMode::feedforward_only}},
+                                         kWheelControlModeNames,
                                          [](Scenario& s) -> WheelControlMode& { return s.wheels; }));
     f.push_back(real("control.odometry_noise", "m/s", "sigma of each wheel encoder's speed", [](Scenario& s) -> double& { return s.sim.odometry_noise; }));
     f.push_back(real("control.leader_timeout", "s", "without a leader state for this long, a follower brakes to a stop", [](Scenario& s) -> double& { return s.control.leader_timeout; }));

@@ -8,18 +8,7 @@
 
 namespace formation {
 
-std::string to_string(FormationShape shape) {
-  switch (shape) {
-    case FormationShape::triangle: return "triangle";
-    case FormationShape::line: return "line";
-    case FormationShape::column: return "column";
-    case FormationShape::wedge: return "wedge";
-    case FormationShape::diamond: return "diamond";
-    case FormationShape::grid: return "grid";
-    case FormationShape::custom: return "custom";
-  }
-  return "unknown";
-}
+std::string to_string(FormationShape shape) { return enum_name<FormationShape>(kFormationShapeNames, shape); }
 
 void FormationParams::validate(const std::string& prefix) const {
   // Every size is checked, also those the shape does not use: a wrong value is never silently ignored.
@@ -47,19 +36,22 @@ std::vector<FollowerSpec> order_by_leader(const std::vector<FollowerSpec>& follo
   std::map<std::string, std::size_t> index;
   for (std::size_t i = 0; i < followers.size(); ++i) {
     const std::string key = prefix + "[" + std::to_string(i) + "].name";
-    if (followers[i].name == "leader") throw ParameterError(key, "\"leader\" is the name of the formation's leader");
+    if (followers[i].name == kLeaderName) throw ParameterError(key, "\"leader\" is the name of the formation's leader");
+    if (followers[i].name == kWorldProcessName) {
+      throw ParameterError(key, "\"world\" is the name of the distributed runtime's world process");
+    }
     if (!index.emplace(followers[i].name, i).second) {
       throw ParameterError(key, "\"" + followers[i].name + "\" is used by more than one follower");
     }
   }
   for (std::size_t i = 0; i < followers.size(); ++i) {
-    if (followers[i].parent != "leader" && !index.contains(followers[i].parent)) {
+    if (followers[i].parent != kLeaderName && !index.contains(followers[i].parent)) {
       throw ParameterError(prefix + "[" + std::to_string(i) + "].leader",
                            "\"" + followers[i].parent + "\" is not a robot of this formation");
     }
   }
   std::vector<FollowerSpec> ordered;
-  std::set<std::string> placed{"leader"};
+  std::set<std::string> placed{std::string(kLeaderName)};
   // Repeatedly place every follower whose leader is placed; a pass that places nothing means a cycle.
   while (ordered.size() < followers.size()) {
     const std::size_t before = ordered.size();

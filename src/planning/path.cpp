@@ -13,14 +13,7 @@
 
 namespace formation {
 
-std::string to_string(PathKind kind) {
-  switch (kind) {
-    case PathKind::cubic: return "cubic";
-    case PathKind::hermite: return "hermite";
-    case PathKind::quintic: return "quintic";
-  }
-  return "unknown";
-}
+std::string to_string(PathKind kind) { return enum_name<PathKind>(kPathKindNames, kind); }
 
 Eigen::Vector2d PolynomialSegment::derivative(double u, int order) const {
   // Horner's rule on the differentiated coefficients k!/(k−order)!·c_k.

@@ -4,7 +4,7 @@
 
 namespace formation {
 
-std::string to_string(TimeScaling scaling) { return scaling == TimeScaling::automatic ? "auto" : "none"; }
+std::string to_string(TimeScaling scaling) { return enum_name<TimeScaling>(kTimeScalingNames, scaling); }
 
 void LeaderParams::validate(const std::string& prefix) const {
   require_finite(join_key(prefix, "start.x"), start.x);
@@ -28,7 +28,7 @@ void LeaderParams::validate(const std::string& prefix) const {
   if (!waypoints.empty() && path == PathKind::cubic) {
     throw ParameterError(join_key(prefix, "waypoints"), "a route needs leader.path: hermite or quintic, not cubic");
   }
-  // The path's geometry is part of the scenario's validity: refuse before any work (DESIGN item 1 for the
+  // The path's geometry is part of the scenario's validity: refuse before any work (docs/design.md, defect 1 for the
   // cubic; coincident points and legs that would reverse for a route).
   if (path == PathKind::cubic) {
     static_cast<void>(solve_cubic_coefficients(start, goal));

@@ -13,13 +13,18 @@
 #include <functional>
 #include <limits>
 #include <numbers>
+#include <optional>
 #include <random>
+#include <string>
 #include <vector>
 
+#include "formation/control/frame_broadcast.hpp"
+#include "formation/control/reference_source.hpp"
 #include "formation/core/angles.hpp"
 #include "formation/planning/follower.hpp"
 #include "formation/core/kinematics.hpp"
-#include "formation/sim/simulator.hpp"
+#include "formation/planning/plan.hpp"
+#include "formation/sim/scenario.hpp"
 
 namespace formation {
 namespace {
@@ -36,8 +41,24 @@ Scenario short_scenario() {
   return s;
 }
 
+// Robot `name` of `plan`, whose index must exist.
+std::size_t index(const Plan& plan, const std::string& name) {
+  const std::optional<std::size_t> i = plan.index_of(name);
+  EXPECT_TRUE(i.has_value()) << name;
+  return i.value();
+}
+
+// The agent of plan.robots[robot] as the simulator builds it: the scenario's agent parameters, its
+// reference in the plan (`reference`, which must outlive the agent) and, for a follower, its offset.
+RobotAgent make_agent(const Scenario& scenario, const Plan& plan, const ReferenceSource& reference, std::size_t robot,
+                      const Pose2& initial_pose) {
+  const std::optional<Eigen::Vector2d> offset =
+      plan.parent_of(robot) ? std::optional(plan.robots[robot].offset) : std::nullopt;
+  return RobotAgent(scenario.agent(), plan.robots[robot].name, reference, initial_pose, offset);
+}
+
 // What the leader would broadcast if it were exactly on its plan.
-LeaderState planned_leader_state(const Plan& plan, double t) {
+FrameBroadcast planned_leader_state(const Plan& plan, double t) {
   const ReferenceState r = plan.leader.state_at(t);
   return {t, {r.x, r.y, r.heading}, r.v, r.omega, r.accel, plan.leader.motion_at(t).alpha};
 }
@@ -62,7 +83,7 @@ TEST(Extrapolate, MatchesTheExactConstantSpeedAndTurnRateArc) {
     for (const double omega : {0.0, 1e-7, 0.2, -0.7, 2.0}) {
       // From one control step to longer than the leader timeout, and several turns.
       for (const double tau : {0.0, 0.01, 0.1, 0.5, 3.0, 20.0}) {
-        const LeaderState state{100.0, start, v, omega, 0.0, 0.0};
+        const FrameBroadcast state{100.0, start, v, omega, 0.0, 0.0};
         const FrameMotion frame = extrapolate(state, state.t + tau);
         const Eigen::Vector3d expected = exact_arc(start, v, omega, tau);
         const auto where = ::testing::Message() << "v " << v << " ω " << omega << " τ " << tau;
@@ -84,7 +105,7 @@ TEST(Extrapolate, MatchesTheExactConstantSpeedAndTurnRateArc) {
 }
 
 TEST(Extrapolate, BeforeTheStateTimeItIsTheStateItself) {
-  const LeaderState state{5.0, {1.0, 2.0, 0.5}, 0.8, 0.1, 0.2, 0.01};
+  const FrameBroadcast state{5.0, {1.0, 2.0, 0.5}, 0.8, 0.1, 0.2, 0.01};
   const FrameMotion frame = extrapolate(state, 4.0);
   EXPECT_TRUE(frame.position == Eigen::Vector2d(1.0, 2.0));
   EXPECT_EQ(frame.heading, 0.5);
@@ -93,7 +114,7 @@ TEST(Extrapolate, BeforeTheStateTimeItIsTheStateItself) {
 }
 
 TEST(Extrapolate, ConstantAccelerationOnAStraightLineIsExact) {
-  const LeaderState state{0.0, {3.0, 4.0, -2.0}, 0.4, 0.0, 0.25, 0.0};
+  const FrameBroadcast state{0.0, {3.0, 4.0, -2.0}, 0.4, 0.0, 0.25, 0.0};
   for (const double tau : {0.1, 1.0, 4.0}) {
     const FrameMotion frame = extrapolate(state, tau);
     const double distance = 0.4 * tau + 0.5 * 0.25 * tau * tau;
@@ -109,7 +130,7 @@ TEST(Extrapolate, OverOneBroadcastPeriodAgreesWithABruteForceIntegrator) {
   // with a fine integration of ẋ = v(t)·cos θ(t), ẏ = v(t)·sin θ(t) to a few micrometres.
   constexpr double kPeriod = 0.1;           // [s] the default UWB rate
   constexpr double kPeriodTolerance = 1e-5;  // [m]
-  const LeaderState state{0.0, {10.0, 20.0, 1.0}, 0.9, 0.15, -0.2, 0.05};
+  const FrameBroadcast state{0.0, {10.0, 20.0, 1.0}, 0.9, 0.15, -0.2, 0.05};
   const auto speed = [&](double t) { return state.v + state.accel * t; };
   const auto heading = [&](double t) { return state.pose.heading + state.omega * t + 0.5 * state.alpha * t * t; };
   // Simpson's rule on 1000 intervals.
@@ -129,18 +150,18 @@ TEST(Extrapolate, OverOneBroadcastPeriodAgreesWithABruteForceIntegrator) {
 }
 
 TEST(Plausible, RejectsNonFiniteStaleAndImpossibleStates) {
-  const LeaderState good{2.0, {1.0, 2.0, 0.3}, 1.0, 0.2, 0.1, 0.0};
+  const FrameBroadcast good{2.0, {1.0, 2.0, 0.3}, 1.0, 0.2, 0.1, 0.0};
   EXPECT_TRUE(plausible(good, 1.0, 5.0, 20.0));
   EXPECT_TRUE(plausible(good, 2.0, 5.0, 20.0));  // a repeat of the latest time is not in the past
   EXPECT_FALSE(plausible(good, 2.5, 5.0, 20.0));  // older than the latest
   EXPECT_FALSE(plausible(good, 1.0, 0.5, 20.0));  // faster than max_speed
   EXPECT_FALSE(plausible(good, 1.0, 5.0, 0.1));   // turning faster than max_omega
-  LeaderState reverse = good;
+  FrameBroadcast reverse = good;
   reverse.v = -6.0;
   EXPECT_FALSE(plausible(reverse, 1.0, 5.0, 20.0));
   for (int field = 0; field < 8; ++field) {
     for (const double bad : {kNaN, std::numeric_limits<double>::infinity()}) {
-      LeaderState s = good;
+      FrameBroadcast s = good;
       double* targets[] = {&s.t, &s.pose.x, &s.pose.y, &s.pose.heading, &s.v, &s.omega, &s.accel, &s.alpha};
       *targets[field] = bad;
       EXPECT_FALSE(plausible(s, 1.0, 5.0, 20.0)) << "field " << field << " = " << bad;
@@ -148,33 +169,35 @@ TEST(Plausible, RejectsNonFiniteStaleAndImpossibleStates) {
   }
 }
 
-TEST(RobotAgent, DropsAndCountsImplausibleLeaderStatesAndIgnoresThem) {
-  const Plan plan = make_plan(short_scenario());
-  const std::size_t left = plan.index_of("left");
+TEST(RobotAgent, DropsAndCountsImplausibleFrameBroadcastsAndIgnoresThem) {
+  const Scenario s = short_scenario();
+  const Plan plan = make_plan(s);
+  const std::size_t left = index(plan, "left");
   const std::vector<Pose2> starts = initial_poses(plan);
-  RobotAgent clean(plan, left, starts[left]);
-  RobotAgent noisy(plan, left, starts[left]);
-  const double max_speed = 2.0 * plan.scenario.robot.max_wheel_speed;  // the receiver's documented allowance
+  const PlanReference reference(plan, left);
+  RobotAgent clean = make_agent(s, plan, reference, left, starts[left]);
+  RobotAgent noisy = make_agent(s, plan, reference, left, starts[left]);
+  const double max_speed = 2.0 * plan.params.robot.max_wheel_speed;  // the receiver's documented allowance
 
   std::size_t expected_drops = 0;
   for (int k = 0; k <= 50; ++k) {
     const double t = 0.1 * k;
-    const LeaderState state = planned_leader_state(plan, t);
-    ASSERT_TRUE(clean.on_leader_state(state));
-    ASSERT_TRUE(noisy.on_leader_state(state));
+    const FrameBroadcast state = planned_leader_state(plan, t);
+    ASSERT_TRUE(clean.on_parent_state(state));
+    ASSERT_TRUE(noisy.on_parent_state(state));
     // Between the good messages, garbage: each must be refused and counted.
-    LeaderState nan_pose = state;
+    FrameBroadcast nan_pose = state;
     nan_pose.pose.x = kNaN;
-    LeaderState stale = state;
+    FrameBroadcast stale = state;
     stale.t = t - 0.05;
-    LeaderState too_fast = state;
+    FrameBroadcast too_fast = state;
     too_fast.v = 1.01 * max_speed;
-    LeaderState spinning = state;
+    FrameBroadcast spinning = state;
     spinning.omega = 1e3;
-    LeaderState nan_time = state;
+    FrameBroadcast nan_time = state;
     nan_time.t = kNaN;
-    for (const LeaderState& bad : {nan_pose, stale, too_fast, spinning, nan_time}) {
-      EXPECT_FALSE(noisy.on_leader_state(bad)) << "t = " << t;
+    for (const FrameBroadcast& bad : {nan_pose, stale, too_fast, spinning, nan_time}) {
+      EXPECT_FALSE(noisy.on_parent_state(bad)) << "t = " << t;
       ++expected_drops;
     }
     EXPECT_EQ(noisy.dropped_messages(), expected_drops);
@@ -194,9 +217,11 @@ TEST(RobotAgent, DropsAndCountsImplausibleLeaderStatesAndIgnoresThem) {
 }
 
 TEST(RobotAgent, FollowerWaitsForItsLeaderWithoutMoving) {
-  const Plan plan = make_plan(short_scenario());
-  const std::size_t right = plan.index_of("right");
-  RobotAgent agent(plan, right, initial_poses(plan)[right]);
+  const Scenario s = short_scenario();
+  const Plan plan = make_plan(s);
+  const std::size_t right = index(plan, "right");
+  const PlanReference reference(plan, right);
+  RobotAgent agent = make_agent(s, plan, reference, right, initial_poses(plan)[right]);
   for (int k = 0; k < 20; ++k) {
     const AgentOutput out = agent.step(0.01 * k);
     EXPECT_EQ(out.status, AgentStatus::waiting_for_leader);
@@ -207,10 +232,11 @@ TEST(RobotAgent, FollowerWaitsForItsLeaderWithoutMoving) {
 
 // Drives an open-loop follower with leader broadcasts at the UWB rate whose poses carry Gaussian jitter
 // (position σ_p, heading σ_θ), stepping it at sim.dt in between; returns every command.
-std::vector<VelocityCommand> open_loop_commands(const Plan& plan, std::size_t robot, double duration, double sigma_position,
-                                                double sigma_heading, const std::function<Pose2(double)>& leader_pose) {
-  const Scenario& s = plan.scenario;
-  RobotAgent agent(plan, robot, initial_poses(plan)[robot]);
+std::vector<VelocityCommand> open_loop_commands(const Scenario& s, const Plan& plan, std::size_t robot, double duration,
+                                                double sigma_position, double sigma_heading,
+                                                const std::function<Pose2(double)>& leader_pose) {
+  const PlanReference reference(plan, robot);
+  RobotAgent agent = make_agent(s, plan, reference, robot, initial_poses(plan)[robot]);
   std::mt19937_64 rng(kOpenLoopSeed);
   std::normal_distribution<double> unit(0.0, 1.0);
   std::vector<VelocityCommand> commands;
@@ -223,7 +249,7 @@ std::vector<VelocityCommand> open_loop_commands(const Plan& plan, std::size_t ro
       pose.x += sigma_position * unit(rng);
       pose.y += sigma_position * unit(rng);
       pose.heading += sigma_heading * unit(rng);
-      EXPECT_TRUE(agent.on_leader_state({t, pose, 0.0, 0.0, 0.0, 0.0}));
+      EXPECT_TRUE(agent.on_parent_state({t, pose, 0.0, 0.0, 0.0, 0.0}));
     }
     commands.push_back(agent.step(t).command);
   }
@@ -242,17 +268,16 @@ TEST(RobotAgent, OpenLoopFollowerDoesNotActOnJitterShorterThanItsChord) {
   // turns the same jitter into turn-rate commands of several rad/s: the paper's eq 22 at low speed.
   Scenario s = open_loop_scenario();
   const Plan plan = make_plan(s);
-  const std::size_t left = plan.index_of("left");
+  const std::size_t left = index(plan, "left");
   const Pose2 start = initial_poses(plan)[0];
   const auto at_rest = [&](double) { return start; };
-  for (const VelocityCommand& command : open_loop_commands(plan, left, 5.0, 0.02, deg_to_rad(0.2), at_rest)) {
+  for (const VelocityCommand& command : open_loop_commands(s, plan, left, 5.0, 0.02, deg_to_rad(0.2), at_rest)) {
     EXPECT_EQ(command.v, 0.0);
     EXPECT_EQ(command.omega, 0.0);
   }
-  s.control.open_loop_min_chord = 0.0;
-  const Plan every_broadcast = make_plan(s);
+  s.control.open_loop_min_chord = 0.0;  // the agent's parameter, not the plan's
   double worst_omega = 0.0;
-  for (const VelocityCommand& command : open_loop_commands(every_broadcast, left, 5.0, 0.02, deg_to_rad(0.2), at_rest)) {
+  for (const VelocityCommand& command : open_loop_commands(s, plan, left, 5.0, 0.02, deg_to_rad(0.2), at_rest)) {
     worst_omega = std::max(worst_omega, std::abs(command.omega));
   }
   EXPECT_GT(worst_omega, 1.0);
@@ -261,9 +286,9 @@ TEST(RobotAgent, OpenLoopFollowerDoesNotActOnJitterShorterThanItsChord) {
 TEST(RobotAgent, OpenLoopFollowerFollowsEachChordsHeadingAndDrivesAtItsSpeed) {
   // A leader driving a circle of radius 20 m at 1 m/s, broadcast without noise: the follower's commands
   // turn it with the chords' headings, and its speed is the chord's length over its time.
-  const Plan plan = make_plan(open_loop_scenario());
-  const Scenario& s = plan.scenario;
-  const std::size_t left = plan.index_of("left");
+  const Scenario s = open_loop_scenario();
+  const Plan plan = make_plan(s);
+  const std::size_t left = index(plan, "left");
   const Pose2 start = initial_poses(plan)[0];
   constexpr double kRadius = 20.0;
   constexpr double kSpeed = 1.0;
@@ -271,7 +296,7 @@ TEST(RobotAgent, OpenLoopFollowerFollowsEachChordsHeadingAndDrivesAtItsSpeed) {
     const double angle = kSpeed * t / kRadius;
     return Pose2{start.x + kRadius * std::sin(angle), start.y + kRadius * (1.0 - std::cos(angle)), angle};
   };
-  const std::vector<VelocityCommand> commands = open_loop_commands(plan, left, 30.0, 0.0, 0.0, circling);
+  const std::vector<VelocityCommand> commands = open_loop_commands(s, plan, left, 30.0, 0.0, 0.0, circling);
   // The follower's desired point, carried by the leader's frame, moves on a concentric circle of radius
   // |C − o| (C the centre in the leader's frame) at the leader's turn rate. Integrated, the commanded turn
   // follows the direction of that point's motion: a chord's heading is the motion's at its middle, the next
@@ -302,16 +327,16 @@ TEST(RobotAgent, OpenLoopFollowerStopsWhereItsDesiredPointStops) {
   // A leader drives 5 m straight ahead at 1 m/s and stops; its last metre completes no chord of 0.5 m
   // after the last one. The follower's commands take it at most as far as its desired point went, and it
   // comes to rest: no command moves it after the leader's stop plus one chord's time.
-  const Plan plan = make_plan(open_loop_scenario());
-  const Scenario& s = plan.scenario;
-  const std::size_t left = plan.index_of("left");
+  const Scenario s = open_loop_scenario();
+  const Plan plan = make_plan(s);
+  const std::size_t left = index(plan, "left");
   const Pose2 start = initial_poses(plan)[0];
   constexpr double kDistance = 5.0;
   const auto drive_and_stop = [&](double t) {
     const double travelled = std::min(t, kDistance);
     return Pose2{start.x + travelled * std::cos(start.heading), start.y + travelled * std::sin(start.heading), start.heading};
   };
-  const std::vector<VelocityCommand> commands = open_loop_commands(plan, left, 12.0, 0.0, 0.0, drive_and_stop);
+  const std::vector<VelocityCommand> commands = open_loop_commands(s, plan, left, 12.0, 0.0, 0.0, drive_and_stop);
   double driven = 0.0;
   for (std::size_t k = 0; k < commands.size(); ++k) {
     const double t = static_cast<double>(k) * s.sim.dt;
@@ -326,15 +351,17 @@ TEST(RobotAgent, OpenLoopFollowerStopsWhereItsDesiredPointStops) {
 }
 
 TEST(RobotAgent, LeaderTracksThePlanThenHoldsAndBroadcastsItsEstimate) {
-  const Plan plan = make_plan(short_scenario());
+  const Scenario s = short_scenario();
+  const Plan plan = make_plan(s);
   const Pose2 start = initial_poses(plan)[0];
-  RobotAgent leader(plan, 0, start);
+  const PlanReference reference(plan, 0);
+  RobotAgent leader = make_agent(s, plan, reference, 0, start);
   const AgentOutput first = leader.step(0.0);
   EXPECT_EQ(first.status, AgentStatus::tracking);
   EXPECT_EQ(first.reference.x, reference_at(plan, 0, 0.0).x);
   // Its broadcast carries its estimate, not its plan.
   leader.on_odometry({0.5, 0.5}, 1.0);  // 0.5 m straight ahead, as far as the robot can tell
-  const LeaderState said = leader.broadcast(1.0);
+  const FrameBroadcast said = leader.broadcast(1.0);
   EXPECT_EQ(said.t, 1.0);
   EXPECT_EQ(said.pose.x, leader.estimate().x);
   EXPECT_EQ(said.pose.y, leader.estimate().y);
@@ -348,10 +375,11 @@ TEST(RobotAgent, LeaderTracksThePlanThenHoldsAndBroadcastsItsEstimate) {
 }
 
 TEST(RobotAgent, FollowerWhoseLeaderFallsSilentBrakesWithinMaxDecelAndResumesOnAFreshState) {
-  const Plan plan = make_plan(short_scenario());
-  const Scenario& s = plan.scenario;
-  const std::size_t left = plan.index_of("left");
-  RobotAgent agent(plan, left, initial_poses(plan)[left]);
+  const Scenario s = short_scenario();
+  const Plan plan = make_plan(s);
+  const std::size_t left = index(plan, "left");
+  const PlanReference reference(plan, left);
+  RobotAgent agent = make_agent(s, plan, reference, left, initial_poses(plan)[left]);
   const double dt = s.sim.dt;
   constexpr int kBroadcastEvery = 10;  // 10 Hz
   constexpr int kSilentFrom = 1000;    // the leader's last state is at 10 s, at cruise speed
@@ -364,7 +392,7 @@ TEST(RobotAgent, FollowerWhoseLeaderFallsSilentBrakesWithinMaxDecelAndResumesOnA
     const double t = k * dt;
     if (k > 0) agent.on_odometry(wheel_speeds(previous.v, previous.omega, s.robot.wheel_base), dt);
     if (k % kBroadcastEvery == 0 && k <= kSilentFrom) {
-      ASSERT_TRUE(agent.on_leader_state(planned_leader_state(plan, t)));
+      ASSERT_TRUE(agent.on_parent_state(planned_leader_state(plan, t)));
     }
     const AgentOutput out = agent.step(t);
     outputs.push_back(out);
@@ -408,9 +436,9 @@ TEST(RobotAgent, FollowerWhoseLeaderFallsSilentBrakesWithinMaxDecelAndResumesOnA
   EXPECT_NEAR(braking_time, braking_speed / max_decel, dt + 1e-9);
 
   // A state older than the last one is refused; a fresh one resumes tracking toward the leader.
-  EXPECT_FALSE(agent.on_leader_state(planned_leader_state(plan, last_state - 1.0)));
+  EXPECT_FALSE(agent.on_parent_state(planned_leader_state(plan, last_state - 1.0)));
   EXPECT_EQ(agent.step(15.01).status, AgentStatus::leader_lost);
-  ASSERT_TRUE(agent.on_leader_state(planned_leader_state(plan, 15.02)));
+  ASSERT_TRUE(agent.on_parent_state(planned_leader_state(plan, 15.02)));
   const AgentOutput resumed = agent.step(15.02);
   EXPECT_EQ(resumed.status, AgentStatus::tracking);
   EXPECT_GT(resumed.command.v, 0.5);  // the reference is far ahead: drive after it
@@ -425,12 +453,14 @@ TEST(RobotAgent, FollowerWhoseLeaderFallsSilentBrakesWithinMaxDecelAndResumesOnA
 }
 
 TEST(RobotAgent, FollowerReferenceIsItsOffsetBehindTheLastBroadcastExtrapolated) {
-  const Plan plan = make_plan(short_scenario());
-  const std::size_t right = plan.index_of("right");
-  RobotAgent agent(plan, right, initial_poses(plan)[right]);
+  const Scenario s = short_scenario();
+  const Plan plan = make_plan(s);
+  const std::size_t right = index(plan, "right");
+  const PlanReference reference(plan, right);
+  RobotAgent agent = make_agent(s, plan, reference, right, initial_poses(plan)[right]);
   // A leader state that is NOT on the plan: the follower must follow it anyway.
-  const LeaderState state{7.0, {3.0, -4.0, 0.9}, 0.8, 0.05, 0.0, 0.0};
-  ASSERT_TRUE(agent.on_leader_state(state));
+  const FrameBroadcast state{7.0, {3.0, -4.0, 0.9}, 0.8, 0.05, 0.0, 0.0};
+  ASSERT_TRUE(agent.on_parent_state(state));
   for (const double t : {7.0, 7.05, 7.3}) {
     const AgentOutput out = agent.step(t);
     const FrameMotion frame = extrapolate(state, t);

@@ -274,7 +274,8 @@ double heading_settle_time(const DriveResult& r) {
 }
 
 TEST(PoseEkf, WrongInitialHeadingConvergesWhileMoving) {
-  const EkfParams params;  // initial heading std 1 rad covers a 60° error
+  // Placed roughly: 0.5 m per axis, and an initial heading std of 1 rad covers a 60° error.
+  const EkfParams params{.initial_position_std = 0.5, .initial_heading_std = 1.0};
   const Eigen::Matrix3d p0 = Eigen::Vector3d(params.initial_position_std * params.initial_position_std,
                                              params.initial_position_std * params.initial_position_std,
                                              params.initial_heading_std * params.initial_heading_std)

@@ -36,7 +36,7 @@ constexpr double kTinyRangeNoise = 1e-6;
 
 Scenario noiseless(Scenario s) {
   s.uwb.range_noise_std = kTinyRangeNoise;
-  s.control.odometry_noise = 0.0;
+  s.sim.odometry_noise = 0.0;
   s.motor.left_mismatch = MotorMismatch{};
   s.motor.right_mismatch = MotorMismatch{};
   return s;
@@ -102,9 +102,10 @@ bool all_finite(const RobotTrace& trace) {
 }
 
 TEST(ClosedLoop, NoiselessWithMatchedMotorsEveryRobotTracksItsReferenceWithinOneCentimetre) {
-  const Plan plan = make_plan(noiseless(Scenario{}));  // the paper's whole scenario
-  const SimResult result = simulate(plan);
-  const RunSummary summary = summarize(plan, result);
+  const Scenario s = noiseless(Scenario{});  // the paper's whole scenario
+  const Plan plan = make_plan(s);
+  const SimResult result = simulate(s, plan);
+  const RunSummary summary = summarize(s, plan, result);
   ASSERT_EQ(result.robots.size(), 3u);
   for (std::size_t i = 0; i < result.robots.size(); ++i) {
     const double worst = max_of(tracking_errors(result.robots[i]));
@@ -114,7 +115,7 @@ TEST(ClosedLoop, NoiselessWithMatchedMotorsEveryRobotTracksItsReferenceWithinOne
     EXPECT_TRUE(all_finite(result.robots[i]));
   }
   // The run covers the whole plan and the settling time after it.
-  EXPECT_GE(result.times.back(), plan.leader.duration() + plan.scenario.sim.settle_time - 1e-9);
+  EXPECT_GE(result.times.back(), plan.leader.duration() + s.sim.settle_time - 1e-9);
 }
 
 TEST(ClosedLoop, NoiselessTreeOfDepthThreeTracksItsReferenceWithinOneCentimetreToTheEnd) {
@@ -127,8 +128,9 @@ TEST(ClosedLoop, NoiselessTreeOfDepthThreeTracksItsReferenceWithinOneCentimetreT
   s.formation.followers = {{"second", {-4.0, 0.0}, "leader"},
                            {"third", {-4.0, 0.0}, "second"},
                            {"fourth", {-4.0, 0.0}, "third"}};
-  const Plan plan = make_plan(noiseless(s));
-  const SimResult result = simulate(plan);
+  s = noiseless(s);
+  const Plan plan = make_plan(s);
+  const SimResult result = simulate(s, plan);
   ASSERT_EQ(result.robots.size(), 4u);
   for (const RobotTrace& trace : result.robots) {
     const double worst = max_of(tracking_errors(trace));
@@ -154,10 +156,10 @@ TEST(DefaultNoise, ClosedLoopKeepsTheFormationTighterThanOpenLoopAndUwbMeetsTheC
   open_scenario.control.mode = ControlMode::open_loop;
   const Plan closed_plan = make_plan(closed_scenario);
   const Plan open_plan = make_plan(open_scenario);
-  const SimResult closed = simulate(closed_plan);
-  const SimResult open = simulate(open_plan);
-  const RunSummary closed_summary = summarize(closed_plan, closed);
-  const RunSummary open_summary = summarize(open_plan, open);
+  const SimResult closed = simulate(closed_scenario, closed_plan);
+  const SimResult open = simulate(open_scenario, open_plan);
+  const RunSummary closed_summary = summarize(closed_scenario, closed_plan, closed);
+  const RunSummary open_summary = summarize(open_scenario, open_plan, open);
 
   const double closed_rms = formation_rms(closed);
   const double open_rms = formation_rms(open);
@@ -210,9 +212,10 @@ Scenario pushed(ControlMode mode) {
 }
 
 TEST(Faults, PushedFollowerReturnsWithinFiveCentimetresInClosedLoop) {
-  const Plan plan = make_plan(pushed(ControlMode::closed_loop));
-  const SimResult result = simulate(plan);
-  const RunSummary summary = summarize(plan, result);
+  const Scenario s = pushed(ControlMode::closed_loop);
+  const Plan plan = make_plan(s);
+  const SimResult result = simulate(s, plan);
+  const RunSummary summary = summarize(s, plan, result);
   ASSERT_EQ(summary.faults.size(), 1u);
   const FaultRecovery& fault = summary.faults[0];
   EXPECT_EQ(fault.kind, "push");
@@ -238,7 +241,7 @@ TEST(Faults, PushedFollowerReturnsWithinFiveCentimetresInClosedLoop) {
   // Recovery is a property of the error, recomputed from the trace: the first time after the push
   // from which it stays within the tolerance for recovery_hold.
   for (std::size_t k = push + 1; k < back; ++k) {
-    const double hold_end = result.times[k] + plan.scenario.faults.recovery_hold;
+    const double hold_end = result.times[k] + s.faults.recovery_hold;
     bool held = true;
     for (std::size_t j = k; j < error.size() && result.times[j] <= hold_end + 1e-9; ++j) {
       held = held && error[j] <= kRecoveryTolerance;
@@ -252,13 +255,14 @@ TEST(Faults, PushedFollowerReturnsWithinFiveCentimetresInClosedLoop) {
 }
 
 TEST(Faults, PushedFollowerNeverReturnsInOpenLoop) {
-  const Plan plan = make_plan(pushed(ControlMode::open_loop));
+  const Scenario s = pushed(ControlMode::open_loop);
+  const Plan plan = make_plan(s);
   Scenario unpushed_scenario = pushed(ControlMode::open_loop);
   unpushed_scenario.faults.pushes.clear();
   const Plan unpushed_plan = make_plan(unpushed_scenario);
-  const SimResult result = simulate(plan);
-  const SimResult unpushed = simulate(unpushed_plan);
-  const RunSummary summary = summarize(plan, result);
+  const SimResult result = simulate(s, plan);
+  const SimResult unpushed = simulate(unpushed_scenario, unpushed_plan);
+  const RunSummary summary = summarize(s, plan, result);
   ASSERT_EQ(summary.faults.size(), 1u);
   EXPECT_FALSE(summary.faults[0].recovery_time_s.has_value()) << *summary.faults[0].recovery_time_s;
   // The paper's follower drives on the leader's broadcasts alone: the push translates its whole
@@ -280,8 +284,8 @@ TEST(Broadcast, FollowersSeeTheLeaderOnlyThroughItsEstimateAtTheUwbRate) {
   push.faults.pushes = {{"leader", 20.045, {0.0, kPush}}};  // between two fixes: the truth jumps at 20.05 s
   const Plan base_plan = make_plan(base);
   const Plan push_plan = make_plan(push);
-  const SimResult a = simulate(base_plan);
-  const SimResult b = simulate(push_plan);
+  const SimResult a = simulate(base, base_plan);
+  const SimResult b = simulate(push, push_plan);
   const auto first_difference = [&](auto&& differs) {
     for (std::size_t k = 0; k < a.times.size(); ++k) {
       if (differs(k)) return k;
@@ -349,8 +353,8 @@ TEST(Faults, OneOfFourAnchorsFailingLeavesThreeAndLocalizationKeepsWorking) {
   s.sim.duration = 40.0;
   s.faults.anchor_failures = {{0, 10.0}};
   const Plan plan = make_plan(s);
-  const SimResult result = simulate(plan);
-  const RunSummary summary = summarize(plan, result);
+  const SimResult result = simulate(s, plan);
+  const RunSummary summary = summarize(s, plan, result);
   std::vector<Eigen::Vector3d> remaining(s.uwb.anchors.begin() + 1, s.uwb.anchors.end());
   for (std::size_t i = 0; i < result.robots.size(); ++i) {
     const RobotTrace& trace = result.robots[i];
@@ -382,8 +386,8 @@ TEST(Faults, OneOfThreeAnchorsFailingStopsTheFixesAndTheRobotsCarryOnWithOdometr
   s.uwb.anchors.resize(3);
   s.faults.anchor_failures = {{1, 10.0}};
   const Plan plan = make_plan(s);
-  const SimResult result = simulate(plan);
-  const RunSummary summary = summarize(plan, result);
+  const SimResult result = simulate(s, plan);
+  const RunSummary summary = summarize(s, plan, result);
   for (std::size_t i = 0; i < result.robots.size(); ++i) {
     const RobotTrace& trace = result.robots[i];
     std::size_t after = 0;
@@ -470,15 +474,15 @@ TEST(Determinism, SameSeedSameRunAndAnotherSeedChangesTheRobots) {
   s.uwb.outlier_probability = 0.05;
   s.faults.pushes = {{"right", 5.0, {0.2, 0.0}}};
   const Plan plan = make_plan(s);
-  const SimResult first = simulate(plan);
-  const SimResult second = simulate(plan);
+  const SimResult first = simulate(s, plan);
+  const SimResult second = simulate(s, plan);
   expect_identical(first, second);
   EXPECT_EQ(robots_csv(first), robots_csv(second));
-  EXPECT_EQ(io::summary_to_json(summarize(plan, first)).dump(), io::summary_to_json(summarize(plan, second)).dump());
+  EXPECT_EQ(io::summary_to_json(summarize(s, plan, first)).dump(), io::summary_to_json(summarize(s, plan, second)).dump());
   Scenario other = s;
   other.sim.seed = s.sim.seed + 1;
   const Plan other_plan = make_plan(other);
-  const SimResult third = simulate(other_plan);
+  const SimResult third = simulate(other, other_plan);
   EXPECT_NE(robots_csv(first), robots_csv(third));
   // Every robot's noise changes, not just one's.
   for (std::size_t i = 0; i < first.robots.size(); ++i) {
@@ -492,8 +496,8 @@ TEST(Summary, JsonHasEveryMetricTheIssueAsksForWithTheTracesValues) {
   s.sim.duration = 30.0;
   s.faults.pushes = {{"left", 10.0, {0.0, 0.5}}};
   const Plan plan = make_plan(s);
-  const SimResult result = simulate(plan);
-  const nlohmann::json json = io::summary_to_json(summarize(plan, result));
+  const SimResult result = simulate(s, plan);
+  const nlohmann::json json = io::summary_to_json(summarize(s, plan, result));
 
   ASSERT_TRUE(json.contains("formation_rms_error_m"));
   EXPECT_NEAR(json["formation_rms_error_m"].get<double>(), formation_rms(result), 1e-12);
@@ -576,7 +580,7 @@ TEST(Summary, RobotsCsvHasTheRequiredColumnsAndOneRowPerRobotPerSample) {
   Scenario s = short_scenario();
   s.sim.duration = 5.0;
   const Plan plan = make_plan(s);
-  const SimResult result = simulate(plan);
+  const SimResult result = simulate(s, plan);
   std::istringstream csv(robots_csv(result));
   std::string header;
   std::getline(csv, header);

@@ -4,6 +4,7 @@
 
 #include <string>
 
+#include "formation/core/enum_names.hpp"
 #include "formation/control/tracking.hpp"
 #include "formation/localization/pose_ekf.hpp"
 #include "formation/localization/uwb.hpp"
@@ -16,6 +17,8 @@ enum class ControlMode {
 };
 
 [[nodiscard]] std::string to_string(ControlMode mode);
+
+inline constexpr EnumName<ControlMode> kControlModeNames[]{{ControlMode::closed_loop, "closed_loop"}, {ControlMode::open_loop, "open_loop"}};
 
 /// The control law of every robot: the scenario file's `control` keys that the robots run.
 struct ControlParams {

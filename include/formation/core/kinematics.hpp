@@ -1,5 +1,5 @@
 #pragma once
-// Differential-drive kinematics: the project's signed convention (DESIGN) and the paper's eq 11–14.
+// Differential-drive kinematics: the project's signed convention (docs/design.md, "Conventions") and the paper's eq 11–14.
 
 #include <Eigen/Core>
 
@@ -22,7 +22,7 @@ struct WheelSpeeds {
   double right{0.0};  ///< m/s
 };
 
-/// v_left = v − ω·l/2, v_right = v + ω·l/2 (DESIGN: positive ω turns left).
+/// v_left = v − ω·l/2, v_right = v + ω·l/2 (docs/design.md, "Conventions": positive ω turns left).
 [[nodiscard]] WheelSpeeds wheel_speeds(double v, double omega, double wheel_base);
 
 /// The inverse: v = (v_left + v_right)/2, ω = (v_right − v_left)/l.
@@ -41,7 +41,7 @@ struct PaperVelocity {
 };
 
 /// Eq (11)–(14) as printed: R = 1/|κ|, ω = V/R, V_left = ω(R − l/2), V_right = ω(R + l/2). The
-/// formula is right only for left turns (DESIGN item 3). It is evaluated as V ∓ ω·l/2, the same
+/// formula is right only for left turns (docs/design.md, defect 3). It is evaluated as V ∓ ω·l/2, the same
 /// algebra, so that a straight segment (R = ∞) gives V on both wheels instead of ∞·0.
 [[nodiscard]] PaperVelocity paper_wheel_speeds(double v, double curvature, double wheel_base);
 

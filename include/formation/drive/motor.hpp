@@ -1,7 +1,7 @@
 #pragma once
 // The simulated robot's drive train (paper section 2.4): two armature-controlled DC motors coupled
 // through the rigid body they push. The paper gives no motor model; every default here is the
-// project's (DESIGN item 8), and the simulated motors differ from the nominal one on purpose, as the
+// project's (docs/design.md, defect 8), and the simulated motors differ from the nominal one on purpose, as the
 // paper's "designed a little differently to consider some error".
 
 #include <Eigen/Core>

@@ -5,6 +5,8 @@
 
 #include <string>
 
+#include "formation/core/enum_names.hpp"
+
 namespace formation {
 
 /// Gains of the wheel speed PID on the ground-speed error e = v_ref − v [m/s], output in volts.
@@ -76,6 +78,8 @@ struct PidOutput {
 enum class WheelControlMode { pid, feedforward_only };
 
 [[nodiscard]] std::string to_string(WheelControlMode mode);
+
+inline constexpr EnumName<WheelControlMode> kWheelControlModeNames[]{{WheelControlMode::pid, "pid"}, {WheelControlMode::feedforward_only, "feedforward_only"}};
 
 /// One control step in either mode: pid_step() for `pid`; for `feedforward_only` the feedforward
 /// clamped to ±voltage_limit, with `state` untouched. Never throws.

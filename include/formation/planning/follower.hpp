@@ -1,6 +1,6 @@
 #pragma once
 // Follower references from the leader's pose: homogeneous transformation (paper eq 15–21), the exact
-// velocity of a point carried by the leader's frame (DESIGN item 6), and the paper's numerical
+// velocity of a point carried by the leader's frame (docs/design.md, defect 6), and the paper's numerical
 // velocities (eq 22–25).
 
 #include <Eigen/Core>

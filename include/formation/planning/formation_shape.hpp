@@ -1,11 +1,13 @@
 #pragma once
 // Where each follower sits in its leader's frame (paper section 2.5, eq 18 and 20, in the REP 103
-// frame of DESIGN item 5: x forward, y left).
+// frame of docs/design.md, defect 5: x forward, y left).
 
 #include <Eigen/Core>
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include "formation/core/enum_names.hpp"
 
 namespace formation {
 
@@ -26,6 +28,8 @@ enum class FormationShape {
 };
 
 [[nodiscard]] std::string to_string(FormationShape shape);
+
+inline constexpr EnumName<FormationShape> kFormationShapeNames[]{{FormationShape::triangle, "triangle"}, {FormationShape::line, "line"}, {FormationShape::column, "column"}, {FormationShape::wedge, "wedge"}, {FormationShape::diamond, "diamond"}, {FormationShape::grid, "grid"}, {FormationShape::custom, "custom"}};
 
 struct FollowerSpec {
   std::string name;

@@ -10,6 +10,7 @@
 #include <utility>
 #include <vector>
 
+#include "formation/core/enum_names.hpp"
 #include "formation/core/kinematics.hpp"
 
 namespace formation {
@@ -17,6 +18,8 @@ namespace formation {
 enum class PathKind { cubic, hermite, quintic };
 
 [[nodiscard]] std::string to_string(PathKind kind);
+
+inline constexpr EnumName<PathKind> kPathKindNames[]{{PathKind::cubic, "cubic"}, {PathKind::hermite, "hermite"}, {PathKind::quintic, "quintic"}};
 
 /// One polynomial piece of degree ≤ 5, parameter u ∈ [0, 1].
 struct PolynomialSegment {
@@ -35,9 +38,9 @@ struct PathPoint {
   Eigen::Vector2d d2;
   Eigen::Vector2d d3;
 
-  /// Exact tangent direction through atan2 (fixes the paper's eq 16, DESIGN item 2).
+  /// Exact tangent direction through atan2 (fixes the paper's eq 16, docs/design.md, defect 2).
   [[nodiscard]] double heading() const;
-  /// Signed curvature κ, positive for left turns (DESIGN item 3).
+  /// Signed curvature κ, positive for left turns (docs/design.md, defect 3).
   [[nodiscard]] double curvature() const;
   /// dκ/ds: how fast the curvature changes along the arc, needed for the angular acceleration.
   [[nodiscard]] double curvature_rate() const;
@@ -74,7 +77,7 @@ class Path {
 };
 
 /// Solves eq (2) for the coefficients [a0, a1, a2, a3] of eq (1). Throws ParameterError (on the
-/// heading's key) outside the domain where y(x) can describe the path (DESIGN item 1): cos θ1, cos θ2
+/// heading's key) outside the domain where y(x) can describe the path (docs/design.md, defect 1): cos θ1, cos θ2
 /// and x2 − x1 must all have the same non-zero sign.
 [[nodiscard]] std::array<double, 4> solve_cubic_coefficients(const Pose2& start, const Pose2& goal);
 

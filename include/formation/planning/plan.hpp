@@ -15,7 +15,7 @@ namespace formation {
 
 enum class ViolationKind {
   wheel_speed,  ///< a wheel would exceed robot.max_wheel_speed
-  reverse,      ///< the robot would have to drive backwards (DESIGN item 7)
+  reverse,      ///< the robot would have to drive backwards (docs/design.md, defect 7)
   wheel_accel,  ///< a wheel would accelerate faster than robot.max_wheel_accel
 };
 
@@ -101,7 +101,7 @@ void require_drivable(const Plan& plan, bool allow_infeasible);
 /// rate α; what a robot tells its own followers. After the plan's end, at rest at its final pose.
 [[nodiscard]] FrameMotion frame_motion_at(const Plan& plan, std::size_t robot, double t);
 
-/// The limits a robot's sampled reference breaks (DESIGN item 7).
+/// The limits a robot's sampled reference breaks (docs/design.md, defect 7).
 [[nodiscard]] std::vector<Violation> find_violations(const std::vector<ReferenceState>& states,
                                                      const RobotParams& robot);
 
@@ -112,7 +112,7 @@ void require_drivable(const Plan& plan, bool allow_infeasible);
 [[nodiscard]] Separation closest_approach(const std::vector<RobotPlan>& robots);
 
 /// The exact reference of the follower at `offset` from a leader frame: eq (15)–(21) for the position,
-/// DESIGN item 6 for the velocities.
+/// docs/design.md, defect 6 for the velocities.
 [[nodiscard]] ReferenceState follower_reference(double t, const FrameMotion& leader, const Eigen::Vector2d& offset,
                                                 double wheel_base);
 

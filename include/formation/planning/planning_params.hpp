@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "formation/core/enum_names.hpp"
 #include "formation/core/angles.hpp"
 #include "formation/core/kinematics.hpp"
 #include "formation/planning/formation_shape.hpp"
@@ -18,6 +19,8 @@ enum class TimeScaling {
 };
 
 [[nodiscard]] std::string to_string(TimeScaling scaling);
+
+inline constexpr EnumName<TimeScaling> kTimeScalingNames[]{{TimeScaling::none, "none"}, {TimeScaling::automatic, "auto"}};
 
 struct LeaderParams {
   Pose2 start{0.0, 0.0, deg_to_rad(30.0)};    ///< m, m, rad (the paper's Fig. 5: θ1 = 30°)

@@ -1,5 +1,5 @@
 #pragma once
-// The leader's speed along its path over time (paper eq 3–10, corrected as in DESIGN item 4).
+// The leader's speed along its path over time (paper eq 3–10, corrected as in docs/design.md, defect 4).
 
 #include <string>
 #include <vector>
