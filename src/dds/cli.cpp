@@ -7,12 +7,12 @@
 #include <cstdlib>
 #include <iostream>
 
+#include "formation/core/validation.hpp"
 #include "formation/dds/entities.hpp"
 #include "formation/dds/launch.hpp"
 #include "formation/dds/nodes.hpp"
 #include "formation/io/scenario_file.hpp"
 #include "formation/planning/plan.hpp"
-#include "formation/core/validation.hpp"
 
 namespace formation::dds {
 

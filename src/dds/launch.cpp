@@ -9,12 +9,12 @@
 #include <fstream>
 #include <sstream>
 
+#include "formation/core/validation.hpp"
 #include "formation/dds/messages.hpp"
 #include "formation/dds/nodes.hpp"
 #include "formation/dds/process.hpp"
 #include "formation/io/scenario_file.hpp"
 #include "formation/planning/plan.hpp"
-#include "formation/core/validation.hpp"
 
 #ifndef FORMATION_DDS_CONFIG_INSTALLED
 #define FORMATION_DDS_CONFIG_INSTALLED ""

@@ -6,14 +6,14 @@
 #include <memory>
 #include <sstream>
 
+#include "formation/control/robot_agent.hpp"
+#include "formation/core/kinematics.hpp"
+#include "formation/core/validation.hpp"
 #include "formation/dds/entities.hpp"
 #include "formation/dds/messages.hpp"
 #include "formation/dds/nodes.hpp"
 #include "formation/io/plan_output.hpp"
-#include "formation/core/kinematics.hpp"
-#include "formation/control/robot_agent.hpp"
 #include "formation/sim/simulator.hpp"
-#include "formation/core/validation.hpp"
 
 namespace formation::dds {
 

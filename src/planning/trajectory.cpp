@@ -8,7 +8,7 @@ namespace formation {
 
 std::vector<double> sample_times(double duration, double dt) {
   require_non_negative("duration", duration);
-  require_positive("sim.dt", dt);
+  require_positive("sample_times dt", dt);
   // Integer steps avoid accumulating t += dt; a last step shorter than dt/1e6 would duplicate t_max.
   const auto full_steps = static_cast<std::size_t>(std::floor(duration / dt * (1.0 + 1e-12)));
   std::vector<double> times;
@@ -24,7 +24,7 @@ std::vector<double> sample_times(double duration, double dt) {
 
 LeaderTrajectory::LeaderTrajectory(ArcLengthTable arc, MotionProfile profile, double wheel_base)
     : arc_(std::move(arc)), profile_(std::move(profile)), wheel_base_(wheel_base) {
-  require_positive("robot.wheel_base", wheel_base);
+  require_positive("LeaderTrajectory wheel_base", wheel_base);
 }
 
 LeaderTrajectory::Kinematics LeaderTrajectory::kinematics_at(double t) const {

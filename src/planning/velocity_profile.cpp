@@ -20,8 +20,8 @@ std::string to_string(ProfileKind kind) {
 
 MotionProfile MotionProfile::trapezoidal(double length, double max_speed, double max_accel) {
   require_positive("path length", length);
-  require_positive("leader.max_speed", max_speed);
-  require_positive("leader.max_accel", max_accel);
+  require_positive("MotionProfile max_speed", max_speed);
+  require_positive("MotionProfile max_accel", max_accel);
   MotionProfile profile;
   profile.length_ = length;
   profile.max_speed_ = max_speed;
@@ -45,7 +45,7 @@ MotionProfile MotionProfile::trapezoidal(double length, double max_speed, double
 
 MotionProfile MotionProfile::time_scaled(const std::vector<double>& s_grid, const std::vector<double>& speed_limit,
                                          double max_accel, const std::vector<double>& cell_accel_limit) {
-  require_positive("leader.max_accel", max_accel);
+  require_positive("MotionProfile max_accel", max_accel);
   // Rest to rest at constant acceleration per cell needs an interior knot: with two knots both speeds
   // are 0 and the profile would never move.
   if (s_grid.size() < 3 || s_grid.size() != speed_limit.size()) {

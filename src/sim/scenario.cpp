@@ -12,6 +12,7 @@ void SimParams::validate(const std::string& prefix) const {
   if (dt > 0.1) throw ParameterError(join_key(prefix, "dt"), format_value(dt) + " s must be at most 0.1 s");
   if (duration) require_positive(join_key(prefix, "duration"), *duration);
   require_non_negative(join_key(prefix, "settle_time"), settle_time);
+  require_non_negative("control.odometry_noise", odometry_noise);  // the file keeps it with the control keys
 }
 
 void FaultParams::validate(const std::string& prefix) const {
@@ -43,7 +44,6 @@ void Scenario::validate() const {
   motor.validate("motor");
   pid.validate("pid");
   control.validate("control");
-  require_non_negative("control.odometry_noise", sim.odometry_noise);
   ekf.validate("ekf");
   faults.validate("faults");
   // Cross-checks that need more than one section.

@@ -172,7 +172,7 @@ const DefaultRuns& default_runs() {
     const MotorParams nominal;
     const WheelPidGains gains;
     const auto run = [&](WheelControlMode mode, StepKind kind, double magnitude) {
-      return simulate_step_response(drive, nominal, gains, mode, kind, magnitude, 0.01, 5.0);
+      return simulate_step_response(drive, {nominal, drive.body_mass, gains, mode}, kind, magnitude, 0.01, 5.0);
     };
     return DefaultRuns{run(WheelControlMode::pid, StepKind::linear, 1.0),
                        run(WheelControlMode::pid, StepKind::angular, 0.5),
@@ -211,8 +211,9 @@ TEST(StepResponse, FeedforwardOnlyEndsAtTheMismatchedMotorsClosedFormSteadyState
   const MotorParams nominal;
   for (const StepKind kind : {StepKind::linear, StepKind::angular}) {
     const double magnitude = kind == StepKind::linear ? 0.8 : -0.6;
-    const StepResponse r = simulate_step_response(drive, nominal, WheelPidGains{}, WheelControlMode::feedforward_only,
-                                                  kind, magnitude, 0.01, 8.0);
+    const StepResponse r = simulate_step_response(
+        drive, {nominal, drive.body_mass, WheelPidGains{}, WheelControlMode::feedforward_only}, kind, magnitude, 0.01,
+        8.0);
     const double v = kind == StepKind::linear ? magnitude : 0.0;
     const double w = kind == StepKind::angular ? magnitude : 0.0;
     const double setpoint[2] = {v - w * drive.wheel_base / 2.0, v + w * drive.wheel_base / 2.0};
@@ -233,13 +234,11 @@ TEST(StepResponse, FeedforwardOnlyEndsAtTheMismatchedMotorsClosedFormSteadyState
 
 TEST(StepResponse, SamplesEndAtTheDurationExactly) {
   const DriveParams drive = default_simulated_drive();
-  const MotorParams nominal;
-  const StepResponse exact =
-      simulate_step_response(drive, nominal, WheelPidGains{}, WheelControlMode::pid, StepKind::linear, 1.0, 0.01, 0.25);
+  const WheelDriverParams driver{MotorParams{}, drive.body_mass, WheelPidGains{}, WheelControlMode::pid};
+  const StepResponse exact = simulate_step_response(drive, driver, StepKind::linear, 1.0, 0.01, 0.25);
   EXPECT_EQ(exact.time.size(), 26U);
   EXPECT_EQ(exact.time.back(), 0.25);
-  const StepResponse ragged = simulate_step_response(drive, nominal, WheelPidGains{}, WheelControlMode::pid,
-                                                     StepKind::linear, 1.0, 0.01, 0.255);
+  const StepResponse ragged = simulate_step_response(drive, driver, StepKind::linear, 1.0, 0.01, 0.255);
   ASSERT_EQ(ragged.time.size(), 27U);
   EXPECT_EQ(ragged.time.back(), 0.255);
   EXPECT_NEAR(ragged.time[25], 0.25, 1e-12);
@@ -249,8 +248,7 @@ TEST(StepResponse, SamplesEndAtTheDurationExactly) {
   }
   // The shortened last step lies between its neighbours on the rising response.
   EXPECT_GT(ragged.linear_velocity[26], ragged.linear_velocity[25]);
-  const StepResponse longer = simulate_step_response(drive, nominal, WheelPidGains{}, WheelControlMode::pid,
-                                                     StepKind::linear, 1.0, 0.01, 0.26);
+  const StepResponse longer = simulate_step_response(drive, driver, StepKind::linear, 1.0, 0.01, 0.26);
   EXPECT_LT(ragged.linear_velocity[26], longer.linear_velocity[26]);
 }
 
@@ -259,8 +257,9 @@ TEST(StepResponse, InvalidInputsNameTheirKey) {
   const MotorParams nominal;
   const WheelPidGains gains;
   const auto run = [](const DriveParams& d, const MotorParams& n, const WheelPidGains& g, double magnitude, double dt,
-                      double duration) {
-    (void)simulate_step_response(d, n, g, WheelControlMode::pid, StepKind::linear, magnitude, dt, duration);
+                      double duration, double body_mass = 12.0) {
+    (void)simulate_step_response(d, {n, body_mass, g, WheelControlMode::pid}, StepKind::linear, magnitude, dt,
+                                 duration);
   };
   DriveParams bad_drive = drive;
   bad_drive.left.resistance = -1.0;
@@ -273,6 +272,8 @@ TEST(StepResponse, InvalidInputsNameTheirKey) {
   WheelPidGains bad_gains;
   bad_gains.ki = -2.0;
   expect_parameter_error([&] { run(drive, nominal, bad_gains, 1.0, 0.01, 1.0); }, "wheel_pid.ki", "-2", "at least 0");
+  expect_parameter_error([&] { run(drive, nominal, gains, 1.0, 0.01, 1.0, 0.0); }, "nominal_motor.body_mass", "0",
+                         "greater than 0");
   expect_parameter_error([&] { run(drive, nominal, gains, 0.0, 0.01, 1.0); }, "step.magnitude", "0", "non-zero");
   expect_parameter_error([&] { run(drive, nominal, gains, std::numeric_limits<double>::quiet_NaN(), 0.01, 1.0); },
                          "step.magnitude", "nan", "not a finite number");

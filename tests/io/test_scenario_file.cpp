@@ -180,10 +180,10 @@ sim:
   ASSERT_EQ(s.formation.followers.size(), 2U);
   EXPECT_EQ(s.formation.followers[0].name, "a");
   EXPECT_EQ(s.formation.followers[0].offset, Eigen::Vector2d(-3.0, 2.0));
-  EXPECT_EQ(s.formation.followers[0].leader, "leader");
+  EXPECT_EQ(s.formation.followers[0].parent, "leader");
   EXPECT_EQ(s.formation.followers[1].name, "b");
   EXPECT_EQ(s.formation.followers[1].offset, Eigen::Vector2d(-2.0, -1.0));
-  EXPECT_EQ(s.formation.followers[1].leader, "a");
+  EXPECT_EQ(s.formation.followers[1].parent, "a");
   EXPECT_EQ(s.sim.dt, 0.05);
   ASSERT_TRUE(s.sim.duration.has_value());
   EXPECT_EQ(*s.sim.duration, 200.0);
@@ -216,7 +216,7 @@ faults:
   EXPECT_EQ(s.uwb.anchors[1], Eigen::Vector3d(50.0, 0.0, 2.0));
   EXPECT_EQ(s.uwb.rate, 20.0);
   EXPECT_EQ(s.control.mode, ControlMode::open_loop);
-  EXPECT_EQ(s.control.wheels, WheelControlMode::feedforward_only);
+  EXPECT_EQ(s.wheels, WheelControlMode::feedforward_only);
   ASSERT_EQ(s.faults.pushes.size(), 1U);
   EXPECT_EQ(s.faults.pushes[0].robot, "f2");
   EXPECT_EQ(s.faults.pushes[0].displacement, Eigen::Vector2d(0.0, 0.5));

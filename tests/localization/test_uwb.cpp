@@ -27,6 +27,12 @@ constexpr double kCovarianceTolerance = 0.15;  // whitened sample covariance eig
 constexpr int kMonteCarloTrials = 2000;
 constexpr double kSigma = 0.1;  // [m]
 
+// A hall of four anchors 2.5 m high around (0, 0)-(100, 40), the geometry the ranger's distance and
+// validation cases below are worked out for (set here, not taken from UwbParams' defaults).
+std::vector<Eigen::Vector3d> hall_anchors() {
+  return {{-10.0, -20.0, 2.5}, {110.0, -20.0, 2.5}, {110.0, 60.0, 2.5}, {-10.0, 60.0, 2.5}};
+}
+
 std::vector<RangeMeasurement> exact_ranges(const std::vector<Eigen::Vector3d>& anchors, const Eigen::Vector2d& xy,
                                            double tag_height) {
   std::vector<RangeMeasurement> out;
@@ -447,6 +453,7 @@ TEST(UwbRanger, OutliersArePositiveBoundedAndAsFrequentAsConfigured) {
 
 TEST(UwbRanger, DeadAndDistantAnchorsGiveNoRangeAndOthersKeepTheirNoise) {
   UwbParams params;
+  params.anchors = hall_anchors();
   UwbRanger all(params, 21);
   UwbRanger partial(params, 21);
   const std::array<bool, 4> alive{true, false, true, true};
@@ -493,8 +500,11 @@ TEST(UwbValidate, EveryErrorNamesTheKeyTheValueAndTheLimit) {
   };
   expect_parameter_message(with([](UwbParams& p) { p.anchors.resize(2); }), "uwb.anchors",
                          "2 anchors given, at least 3 are needed to fix a position");
-  expect_parameter_message(with([](UwbParams& p) { p.anchors[2].y() = std::numeric_limits<double>::quiet_NaN(); }),
-                         "uwb.anchors[2]", "(110, nan, 2.5) is not a finite point");
+  expect_parameter_message(with([](UwbParams& p) {
+                             p.anchors = hall_anchors();
+                             p.anchors[2].y() = std::numeric_limits<double>::quiet_NaN();
+                           }),
+                           "uwb.anchors[2]", "(110, nan, 2.5) is not a finite point");
   expect_parameter_message(
       with([](UwbParams& p) { p.anchors = {{0.0, 0.0, 2.0}, {10.0, 0.0, 1.0}, {20.0, 0.0, 3.0}}; }), "uwb.anchors",
       "all 3 anchors lie on one line in the horizontal plane (RMS distance from it 0 m, spread along it "

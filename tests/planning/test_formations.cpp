@@ -10,6 +10,7 @@
 #include <cmath>
 #include <map>
 #include <numbers>
+#include <optional>
 #include <random>
 #include <set>
 #include <string>
@@ -73,7 +74,7 @@ void expect_distinct_unique_and_rooted(const std::vector<FollowerSpec>& follower
   for (const FollowerSpec& f : followers) {
     EXPECT_TRUE(names.insert(f.name).second) << label << ": duplicate name " << f.name;
     EXPECT_NE(f.name, "leader") << label;
-    EXPECT_EQ(f.leader, "leader") << label;
+    EXPECT_EQ(f.parent, "leader") << label;
   }
   const auto points = offsets_with_leader(followers);
   for (std::size_t i = 0; i < points.size(); ++i) {
@@ -291,8 +292,8 @@ TEST(FormationPlan, EveryShapeMovesAsARigidBody) {
     std::set<std::string> names;
     for (const RobotPlan& robot : plan.robots) EXPECT_TRUE(names.insert(robot.name).second) << label << " " << robot.name;
     for (std::size_t i = 1; i < plan.robots.size(); ++i) {
-      EXPECT_EQ(plan.robots[i].leader, "leader") << label;
-      EXPECT_EQ(plan.index_of(plan.robots[i].name), i) << label;
+      EXPECT_EQ(plan.robots[i].parent, "leader") << label;
+      EXPECT_EQ(plan.index_of(plan.robots[i].name), std::optional<std::size_t>(i)) << label;
     }
     expect_rigid(plan, label);
     // Eq (15) directly, at every sample: p_f = p_L + R(θ_L)·o.
@@ -319,16 +320,19 @@ TEST(FormationTree, DepthThreeComposesItsTransforms) {
                                   {"alpha", {-4.0, 3.0}, "leader"},
                                   {"bravo", {-3.0, -2.0}, "alpha"}};
   const Plan plan = make_plan(scenario);
-  const std::size_t a = plan.index_of("alpha");
-  const std::size_t b = plan.index_of("bravo");
-  const std::size_t c = plan.index_of("charlie");
+  const std::optional<std::size_t> alpha = plan.index_of("alpha");
+  const std::optional<std::size_t> bravo = plan.index_of("bravo");
+  const std::optional<std::size_t> charlie = plan.index_of("charlie");
   ASSERT_EQ(plan.robots.size(), 4U);
+  ASSERT_TRUE(alpha && bravo && charlie);
+  const std::size_t a = *alpha;
+  const std::size_t b = *bravo;
+  const std::size_t c = *charlie;
   ASSERT_LT(a, b);
   ASSERT_LT(b, c);
-  ASSERT_LT(c, plan.robots.size());
-  EXPECT_EQ(plan.robots[a].leader, "leader");
-  EXPECT_EQ(plan.robots[b].leader, "alpha");
-  EXPECT_EQ(plan.robots[c].leader, "bravo");
+  EXPECT_EQ(plan.robots[a].parent, "leader");
+  EXPECT_EQ(plan.robots[b].parent, "alpha");
+  EXPECT_EQ(plan.robots[c].parent, "bravo");
   EXPECT_TRUE(plan.robots[b].offset.isApprox(Eigen::Vector2d(-3.0, -2.0)));
   // (Feasibility is not the point here: at the waypoint a Hermite route's curvature jumps, and so do the
   // followers' wheel speeds.)

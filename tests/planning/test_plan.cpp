@@ -44,17 +44,23 @@ Eigen::Matrix2d rotation(double angle) {
 
 Eigen::Vector2d position_of(const ReferenceState& s) { return {s.x, s.y}; }
 
-// The default scenario, sampled every 0.1 s instead of 0.01 s to keep the suite fast under sanitizers
-// (the path, the profile and the limits are those of Scenario{}); planned once for every test.
-Scenario default_scenario() {
-  Scenario scenario;
-  scenario.sim.dt = 0.1;
-  return scenario;
+// The default scenario's planning parameters, sampled every 0.1 s instead of 0.01 s to keep the suite
+// fast under sanitizers (the path, the profile and the limits are those of PlanningParams{}); planned
+// once for every test.
+PlanningParams default_params() {
+  PlanningParams params;
+  params.dt = 0.1;
+  return params;
 }
 
 const Plan& default_plan() {
-  static const Plan plan = make_plan(default_scenario());
+  static const Plan plan = make_plan(default_params());
   return plan;
+}
+
+// No robot's reference breaks a limit (what Plan::feasible() was; the separation is not looked at).
+bool every_robot_feasible(const Plan& plan) {
+  return std::all_of(plan.robots.begin(), plan.robots.end(), [](const RobotPlan& r) { return r.feasible(); });
 }
 
 // T(S) of eq (9), for the profile's own peak speed (triangular profiles included), as a closed form.
@@ -71,7 +77,7 @@ double time_of_distance(double s, double length, double max_speed, double max_ac
 // A scenario in the cubic's valid domain: goal 30–70 m away along x (toward +x for sigma = +1),
 // headings within ±60° of the direction of travel, random formation side and limits. Short and fast,
 // so that a plan has about a thousand samples.
-Scenario random_scenario(std::mt19937_64& rng, double sigma) {
+PlanningParams random_params(std::mt19937_64& rng, double sigma) {
   std::uniform_real_distribution<double> coordinate(-50.0, 50.0);
   std::uniform_real_distribution<double> distance(30.0, 70.0);
   std::uniform_real_distribution<double> lateral(-0.5, 0.5);
@@ -80,32 +86,32 @@ Scenario random_scenario(std::mt19937_64& rng, double sigma) {
   std::uniform_real_distribution<double> speed(1.5, 3.0);
   std::uniform_real_distribution<double> accel(0.3, 1.5);
   const double base = sigma > 0.0 ? 0.0 : std::numbers::pi;
-  Scenario scenario;
+  PlanningParams params;
   const double length = distance(rng);
-  scenario.leader.start = {coordinate(rng), coordinate(rng), wrap_angle(base + deviation(rng))};
-  scenario.leader.goal = {scenario.leader.start.x + sigma * length, scenario.leader.start.y + lateral(rng) * length,
-                          wrap_angle(base + deviation(rng))};
-  scenario.leader.max_speed = speed(rng);
-  scenario.leader.max_accel = accel(rng);
-  scenario.formation.side = side(rng);
-  scenario.robot.max_wheel_speed = 100.0;  // the wheel limits are not what these scenarios test
-  scenario.robot.max_wheel_accel = 100.0;
-  scenario.sim.dt = kRandomDt;
-  return scenario;
+  params.leader.start = {coordinate(rng), coordinate(rng), wrap_angle(base + deviation(rng))};
+  params.leader.goal = {params.leader.start.x + sigma * length, params.leader.start.y + lateral(rng) * length,
+                        wrap_angle(base + deviation(rng))};
+  params.leader.max_speed = speed(rng);
+  params.leader.max_accel = accel(rng);
+  params.formation.side = side(rng);
+  params.robot.max_wheel_speed = 100.0;  // the wheel limits are not what these scenarios test
+  params.robot.max_wheel_accel = 100.0;
+  params.dt = kRandomDt;
+  return params;
 }
 
 // A plan of a random scenario in which no follower has to reverse: its velocities are smooth
 // between the profile's phase changes, so finite differences apply.
 Plan random_forward_plan(std::mt19937_64& rng, double sigma) {
   for (int attempt = 0; attempt < 100; ++attempt) {
-    Plan plan = make_plan(random_scenario(rng, sigma));
+    Plan plan = make_plan(random_params(rng, sigma));
     const bool forward = std::all_of(plan.robots.begin(), plan.robots.end(), [](const RobotPlan& r) {
       return std::all_of(r.states.begin(), r.states.end(), [](const ReferenceState& s) { return s.v >= 0.0; });
     });
     if (forward) return plan;
   }
   ADD_FAILURE() << "no forward-only scenario in 100 draws";
-  return make_plan(default_scenario());
+  return make_plan(default_params());
 }
 
 // The closed-form cubic of a plan, y(x) and its derivatives.
@@ -173,7 +179,7 @@ TEST(SampleTimes, RefusesBadSteps) {
   try {
     static_cast<void>(sample_times(1.0, 0.0));
   } catch (const ParameterError& error) {
-    EXPECT_EQ(error.field(), "sim.dt");
+    EXPECT_EQ(error.field(), "sample_times dt");
   }
 }
 
@@ -185,15 +191,15 @@ class Direction : public ::testing::TestWithParam<double> {};
 TEST_P(Direction, LeaderPositionsAreTheProfileDistanceAlongTheCubic) {
   std::mt19937_64 rng(kSeed);
   for (int trial = 0; trial < kScenariosPerDirection; ++trial) {
-    const Plan plan = make_plan(random_scenario(rng, GetParam()));
+    const Plan plan = make_plan(random_params(rng, GetParam()));
     const Cubic cubic = cubic_of(plan);
-    const Pose2 start = plan.scenario.leader.start;
+    const Pose2 start = plan.params.leader.start;
     const double sigma = GetParam();
     const RobotPlan& leader = plan.robots.front();
     ASSERT_EQ(leader.name, "leader");
     ASSERT_EQ(leader.states.size(), plan.times.size());
     // S_max of eq (4), by Simpson on y(x), and the duration of eq (7) from the closed-form profile.
-    const double length = cubic.arc(start.x, plan.scenario.leader.goal.x, 20000);
+    const double length = cubic.arc(start.x, plan.params.leader.goal.x, 20000);
     EXPECT_NEAR(plan.leader.arc().length(), length, 1e-9 * length);
     for (std::size_t k = 0; k < plan.times.size(); k += 37) {
       const ReferenceState& s = leader.states[k];
@@ -210,8 +216,8 @@ TEST_P(Direction, LeaderPositionsAreTheProfileDistanceAlongTheCubic) {
       EXPECT_NEAR(s.omega, s.v * kappa, 1e-9);
     }
     EXPECT_NEAR(leader.states.front().x, start.x, 1e-12 * (1.0 + std::abs(start.x)));
-    EXPECT_NEAR(leader.states.back().x, plan.scenario.leader.goal.x, 1e-9 * (1.0 + length));
-    EXPECT_NEAR(leader.states.back().y, plan.scenario.leader.goal.y, 1e-9 * (1.0 + length));
+    EXPECT_NEAR(leader.states.back().x, plan.params.leader.goal.x, 1e-9 * (1.0 + length));
+    EXPECT_NEAR(leader.states.back().y, plan.params.leader.goal.y, 1e-9 * (1.0 + length));
     EXPECT_EQ(leader.states.front().v, 0.0);
     EXPECT_NEAR(leader.states.back().v, 0.0, 1e-12);
   }
@@ -222,7 +228,7 @@ TEST_P(Direction, LeaderMotionDerivativesMatchFiniteDifferences) {
   std::mt19937_64 rng(kSeed + 1);
   constexpr double kStep = 1e-3;
   for (int trial = 0; trial < kScenariosPerDirection; ++trial) {
-    const Plan plan = make_plan(random_scenario(rng, GetParam()));
+    const Plan plan = make_plan(random_params(rng, GetParam()));
     const LeaderTrajectory& leader = plan.leader;
     for (int i = 1; i < 40; ++i) {
       const double t = leader.duration() * i / 40.0;
@@ -251,14 +257,14 @@ TEST_P(Direction, FollowersHoldTheTriangleBehindTheLeader) {
   std::mt19937_64 rng(kSeed + 2);
   const double root3_2 = std::sqrt(3.0) / 2.0;
   for (int trial = 0; trial < kScenariosPerDirection; ++trial) {
-    const Plan plan = make_plan(random_scenario(rng, GetParam()));
-    const double d = plan.scenario.formation.side;
+    const Plan plan = make_plan(random_params(rng, GetParam()));
+    const double d = plan.params.formation.side;
     ASSERT_EQ(plan.robots.size(), 3U);
-    const RobotPlan& leader = plan.robots[plan.index_of("leader")];
-    const RobotPlan& left = plan.robots[plan.index_of("left")];
-    const RobotPlan& right = plan.robots[plan.index_of("right")];
-    EXPECT_EQ(left.leader, "leader");
-    EXPECT_TRUE(leader.leader.empty());
+    const RobotPlan& leader = plan.robots[plan.index_of("leader").value()];
+    const RobotPlan& left = plan.robots[plan.index_of("left").value()];
+    const RobotPlan& right = plan.robots[plan.index_of("right").value()];
+    EXPECT_EQ(left.parent, "leader");
+    EXPECT_TRUE(leader.parent.empty());
     // DESIGN item 5: (−d√3/2, ±d/2) in the REP 103 leader frame.
     const Eigen::Vector2d left_offset(-d * root3_2, d / 2.0);
     const Eigen::Vector2d right_offset(-d * root3_2, -d / 2.0);
@@ -293,7 +299,7 @@ TEST_P(Direction, ExactVelocitiesAreTheDerivativesOfTheSampledReferences) {
   std::mt19937_64 rng(kSeed + 3);
   for (int trial = 0; trial < kScenariosPerDirection; ++trial) {
     const Plan plan = random_forward_plan(rng, GetParam());
-    const double dt = plan.scenario.sim.dt;
+    const double dt = plan.params.dt;
     const std::size_t n = plan.times.size();
     for (const RobotPlan& robot : plan.robots) {
       int checked = 0;
@@ -331,10 +337,10 @@ TEST_P(Direction, PaperVelocitiesConvergeToTheExactOnes) {
   constexpr int kRefinement = 4;
   {
     const Plan coarse = random_forward_plan(rng, GetParam());
-    ASSERT_EQ(coarse.scenario.sim.dt, kCoarseDt);
-    Scenario scenario = coarse.scenario;
-    scenario.sim.dt = kCoarseDt / kRefinement;
-    const Plan fine = make_plan(scenario);
+    ASSERT_EQ(coarse.params.dt, kCoarseDt);
+    PlanningParams params = coarse.params;
+    params.dt = kCoarseDt / kRefinement;
+    const Plan fine = make_plan(params);
     for (std::size_t r = 0; r < coarse.robots.size(); ++r) {
       const auto errors = [&](const Plan& plan, int stride) {
         double v_error = 0.0;
@@ -442,8 +448,8 @@ TEST_P(Direction, WheelSpeedsFollowTheSignedConvention) {
   int left_turns = 0;
   int right_turns = 0;
   for (int trial = 0; trial < 2; ++trial) {
-    const Plan plan = make_plan(random_scenario(rng, GetParam()));
-    const double l = plan.scenario.robot.wheel_base;
+    const Plan plan = make_plan(random_params(rng, GetParam()));
+    const double l = plan.params.robot.wheel_base;
     for (const RobotPlan& robot : plan.robots) {
       ASSERT_EQ(robot.paper.size(), robot.states.size());
       for (std::size_t k = 0; k < robot.states.size(); ++k) {
@@ -493,8 +499,8 @@ TEST(DefaultScenario, TurnsRightThenLeft) {
     if (sign != 0 && (signs.empty() || signs.back() != sign)) signs.push_back(sign);
   }
   EXPECT_EQ(signs, (std::vector<int>{-1, 1}));
-  // The path of Scenario{} itself (the sampling step does not enter the geometry): the same signs.
-  const Scenario exact;
+  // The path of PlanningParams{} itself (the sampling step does not enter the geometry): the same signs.
+  const PlanningParams exact;
   const Path path = make_cubic_path(exact.leader.start, exact.leader.goal);
   std::vector<int> path_signs;
   for (int i = 0; i <= 1000; ++i) {
@@ -505,15 +511,15 @@ TEST(DefaultScenario, TurnsRightThenLeft) {
   EXPECT_EQ(path_signs, (std::vector<int>{-1, 1}));
   // The same from the closed form: y'' = 2a₂ + 6a₃x changes sign once in (x1, x2), from − to +.
   const Cubic cubic = cubic_of(plan);
-  EXPECT_LT(cubic.d2y(plan.scenario.leader.start.x), 0.0);
-  EXPECT_GT(cubic.d2y(plan.scenario.leader.goal.x), 0.0);
-  EXPECT_TRUE(plan.feasible());
+  EXPECT_LT(cubic.d2y(plan.params.leader.start.x), 0.0);
+  EXPECT_GT(cubic.d2y(plan.params.leader.goal.x), 0.0);
+  EXPECT_TRUE(every_robot_feasible(plan));
   EXPECT_EQ(plan.robots.size(), 3U);
 }
 
 TEST(DefaultScenario, IsFeasibleByABruteForceScan) {
   const Plan& plan = default_plan();
-  EXPECT_TRUE(plan.feasible());
+  EXPECT_TRUE(every_robot_feasible(plan));
   for (const RobotPlan& robot : plan.robots) {
     EXPECT_TRUE(robot.feasible()) << robot.name;
     double max_wheel = 0.0;
@@ -523,7 +529,7 @@ TEST(DefaultScenario, IsFeasibleByABruteForceScan) {
       max_wheel = std::max({max_wheel, std::abs(s.v_left), std::abs(s.v_right)});
       max_speed = std::max(max_speed, std::abs(s.v));
     }
-    EXPECT_LE(max_wheel, plan.scenario.robot.max_wheel_speed) << robot.name;
+    EXPECT_LE(max_wheel, plan.params.robot.max_wheel_speed) << robot.name;
     EXPECT_EQ(robot.max_wheel_speed, max_wheel) << robot.name;
     EXPECT_EQ(robot.max_speed, max_speed) << robot.name;
   }
@@ -532,10 +538,10 @@ TEST(DefaultScenario, IsFeasibleByABruteForceScan) {
 }
 
 TEST(Scenario2ndAnd3rdQuadrants, TravelTowardMinusXIsNotFolded) {
-  Scenario scenario = default_scenario();
-  scenario.leader.start = {0.0, 0.0, deg_to_rad(150.0)};
-  scenario.leader.goal = {-100.0, -30.0, deg_to_rad(200.0)};
-  const Plan plan = make_plan(scenario);
+  PlanningParams params = default_params();
+  params.leader.start = {0.0, 0.0, deg_to_rad(150.0)};
+  params.leader.goal = {-100.0, -30.0, deg_to_rad(200.0)};
+  const Plan plan = make_plan(params);
   const RobotPlan& leader = plan.robots.front();
   EXPECT_NEAR(leader.states.front().heading, deg_to_rad(150.0), 1e-9);
   EXPECT_NEAR(leader.states.back().heading, deg_to_rad(-160.0), 1e-9);
@@ -547,7 +553,8 @@ TEST(Scenario2ndAnd3rdQuadrants, TravelTowardMinusXIsNotFolded) {
   // The followers are still behind the leader, the left one on the leader's left.
   for (std::size_t k = 0; k < plan.times.size(); k += 50) {
     const Eigen::Matrix2d r_t = rotation(leader.states[k].heading).transpose();
-    const Eigen::Vector2d left = r_t * (position_of(plan.robots[plan.index_of("left")].states[k]) - position_of(leader.states[k]));
+    const ReferenceState& left_state = plan.robots[plan.index_of("left").value()].states[k];
+    const Eigen::Vector2d left = r_t * (position_of(left_state) - position_of(leader.states[k]));
     EXPECT_LT(left.x(), 0.0);
     EXPECT_GT(left.y(), 0.0);
   }
@@ -555,11 +562,11 @@ TEST(Scenario2ndAnd3rdQuadrants, TravelTowardMinusXIsNotFolded) {
 
 TEST(Scenario2ndAnd3rdQuadrants, Fig6HeadingsAreRefused) {
   // θ1 = 130°, θ2 = 80°, goal toward +x: the paper's Fig. 6 silently folds this; the planner refuses.
-  Scenario scenario;
-  scenario.leader.start.heading = deg_to_rad(130.0);
-  scenario.leader.goal.heading = deg_to_rad(80.0);
+  PlanningParams params;
+  params.leader.start.heading = deg_to_rad(130.0);
+  params.leader.goal.heading = deg_to_rad(80.0);
   try {
-    static_cast<void>(make_plan(scenario));
+    static_cast<void>(make_plan(params));
     FAIL() << "the Fig. 6 headings were accepted";
   } catch (const ParameterError& error) {
     const std::string what = error.what();
@@ -578,10 +585,10 @@ TEST(Feasibility, FollowerBeyondTheTurningCentreMustReverse) {
   // The default path turns right first. A follower on the leader's right whose lateral offset exceeds
   // the turn's radius lies beyond the instantaneous centre of rotation: its velocity in the leader
   // frame is v·(1 − κ·o_y, κ·o_x), backwards wherever κ·o_y > 1.
-  Scenario scenario = default_scenario();
+  PlanningParams params = default_params();
   const Cubic cubic = cubic_of(default_plan());
-  const double x1 = scenario.leader.start.x;
-  const double x2 = scenario.leader.goal.x;
+  const double x1 = params.leader.start.x;
+  const double x2 = params.leader.goal.x;
   const auto kappa = [&](double x) { return cubic.d2y(x) / std::pow(1.0 + cubic.dy(x) * cubic.dy(x), 1.5); };
   constexpr int kScan = 20000;
   double min_kappa = 0.0;
@@ -591,12 +598,12 @@ TEST(Feasibility, FollowerBeyondTheTurningCentreMustReverse) {
   // the violation starts part way along the path.
   const double lateral = -1.0 / (0.9 * std::abs(min_kappa));
   ASSERT_LT(kappa(x1) * lateral, 1.0);
-  scenario.formation.shape = FormationShape::custom;
-  scenario.formation.followers = {{"wide", {-1.0, lateral}, "leader"}, {"near", {-2.0, 1.0}, "leader"}};
-  const Plan plan = make_plan(scenario);
-  EXPECT_FALSE(plan.feasible());
-  const RobotPlan& wide = plan.robots[plan.index_of("wide")];
-  const RobotPlan& near = plan.robots[plan.index_of("near")];
+  params.formation.shape = FormationShape::custom;
+  params.formation.followers = {{"wide", {-1.0, lateral}, "leader"}, {"near", {-2.0, 1.0}, "leader"}};
+  const Plan plan = make_plan(params);
+  EXPECT_FALSE(every_robot_feasible(plan));
+  const RobotPlan& wide = plan.robots[plan.index_of("wide").value()];
+  const RobotPlan& near = plan.robots[plan.index_of("near").value()];
   const auto reverse_of = [](const RobotPlan& robot) {
     return std::find_if(robot.violations.begin(), robot.violations.end(),
                         [](const Violation& v) { return v.kind == ViolationKind::reverse; });
@@ -622,11 +629,11 @@ TEST(Feasibility, FollowerBeyondTheTurningCentreMustReverse) {
     const double mid = 0.5 * (lo + hi);
     (kappa(mid) * lateral > 1.0 ? hi : lo) = mid;
   }
-  const double t_star = time_of_distance(cubic.arc(x1, hi), cubic.arc(x1, x2, 20000), scenario.leader.max_speed,
-                                         scenario.leader.max_accel);
-  EXPECT_GT(t_star, scenario.sim.dt);
+  const double t_star = time_of_distance(cubic.arc(x1, hi), cubic.arc(x1, x2, 20000), params.leader.max_speed,
+                                         params.leader.max_accel);
+  EXPECT_GT(t_star, params.dt);
   EXPECT_GE(reverse->first_time_s, t_star - 1e-6);
-  EXPECT_LE(reverse->first_time_s, t_star + scenario.sim.dt + 1e-6);
+  EXPECT_LE(reverse->first_time_s, t_star + params.dt + 1e-6);
 
   const std::string message = reverse->describe("wide");
   EXPECT_EQ(message.rfind("wide: ", 0), 0U) << message;
@@ -639,10 +646,10 @@ TEST(Feasibility, FollowerBeyondTheTurningCentreMustReverse) {
 }
 
 TEST(Feasibility, LowWheelLimitIsReportedAsABruteForceScanFindsIt) {
-  Scenario scenario = default_scenario();
-  scenario.robot.max_wheel_speed = 0.8;  // below V_max = 1 m/s
-  const Plan plan = make_plan(scenario);
-  EXPECT_FALSE(plan.feasible());
+  PlanningParams params = default_params();
+  params.robot.max_wheel_speed = 0.8;  // below V_max = 1 m/s
+  const Plan plan = make_plan(params);
+  EXPECT_FALSE(every_robot_feasible(plan));
   for (const RobotPlan& robot : plan.robots) {
     // Brute force: the first sample with a wheel over the limit, and the worst one.
     double first_time = -1.0;
@@ -650,7 +657,7 @@ TEST(Feasibility, LowWheelLimitIsReportedAsABruteForceScanFindsIt) {
     double worst = 0.0;
     for (const ReferenceState& s : robot.states) {
       const double wheel = std::max(std::abs(s.v_left), std::abs(s.v_right));
-      if (wheel > scenario.robot.max_wheel_speed && first_time < 0.0) {
+      if (wheel > params.robot.max_wheel_speed && first_time < 0.0) {
         first_time = s.t;
         first_value = wheel;
       }
@@ -777,7 +784,7 @@ TEST(FormationShapes, EveryShapeGivesTheRequestedCountAtDistinctSlots) {
         ASSERT_EQ(followers.size(), static_cast<std::size_t>(count)) << label;
         expect_distinct(followers, label);
         for (const FollowerSpec& f : followers) {
-          EXPECT_EQ(f.leader, "leader") << label;
+          EXPECT_EQ(f.parent, "leader") << label;
           switch (shape) {
             case FormationShape::line: EXPECT_EQ(f.offset.x(), 0.0) << label; break;  // abreast
             case FormationShape::column: EXPECT_EQ(f.offset.y(), 0.0) << label; break;  // single file
@@ -876,29 +883,30 @@ TEST(FollowerTree, RefusesCyclesUnknownLeadersAndDuplicates) {
   EXPECT_NE(refusal(params).find("formation.followers[0].name"), std::string::npos);
 
   // A self-loop is a cycle too, and make_plan refuses the same way.
-  Scenario scenario;
-  scenario.formation.shape = FormationShape::custom;
-  scenario.formation.followers = {{"solo", {-2.0, 0.0}, "solo"}};
-  EXPECT_THROW(static_cast<void>(make_plan(scenario)), ParameterError);
+  PlanningParams planning;
+  planning.formation.shape = FormationShape::custom;
+  planning.formation.followers = {{"solo", {-2.0, 0.0}, "solo"}};
+  EXPECT_THROW(static_cast<void>(make_plan(planning)), ParameterError);
 }
 
 TEST(FollowerTree, FollowersOfFollowersComposeTheTransforms) {
   // leader → a → b → c, listed out of order: the plan orders each robot after its own leader.
-  Scenario scenario = default_scenario();
-  scenario.leader.goal = {40.0, 10.0, deg_to_rad(40.0)};  // a short S-bend: a quarter of the default's samples
-  scenario.leader.max_speed = 2.0;
-  scenario.formation.shape = FormationShape::custom;
-  scenario.formation.followers = {{"c", {-1.5, 0.5}, "b"}, {"a", {-3.0, 1.0}, "leader"}, {"b", {-2.0, -1.0}, "a"}};
-  const Plan plan = make_plan(scenario);
+  PlanningParams params = default_params();
+  params.leader.goal = {40.0, 10.0, deg_to_rad(40.0)};  // a short S-bend: a quarter of the default's samples
+  params.leader.max_speed = 2.0;
+  params.formation.shape = FormationShape::custom;
+  params.formation.followers = {{"c", {-1.5, 0.5}, "b"}, {"a", {-3.0, 1.0}, "leader"}, {"b", {-2.0, -1.0}, "a"}};
+  const Plan plan = make_plan(params);
   ASSERT_EQ(plan.robots.size(), 4U);
-  EXPECT_LT(plan.index_of("leader"), plan.index_of("a"));
-  EXPECT_LT(plan.index_of("a"), plan.index_of("b"));
-  EXPECT_LT(plan.index_of("b"), plan.index_of("c"));
-  EXPECT_EQ(plan.index_of("nobody"), plan.robots.size());
-  const double dt = scenario.sim.dt;
+  ASSERT_TRUE(plan.index_of("leader") && plan.index_of("a") && plan.index_of("b") && plan.index_of("c"));
+  EXPECT_LT(*plan.index_of("leader"), *plan.index_of("a"));
+  EXPECT_LT(*plan.index_of("a"), *plan.index_of("b"));
+  EXPECT_LT(*plan.index_of("b"), *plan.index_of("c"));
+  EXPECT_FALSE(plan.index_of("nobody").has_value());
+  const double dt = params.dt;
   for (const char* name : {"a", "b", "c"}) {
-    const RobotPlan& child = plan.robots[plan.index_of(name)];
-    const RobotPlan& parent = plan.robots[plan.index_of(child.leader)];
+    const RobotPlan& child = plan.robots[plan.index_of(name).value()];
+    const RobotPlan& parent = plan.robots[plan.index_of(child.parent).value()];
     for (std::size_t k = 0; k < plan.times.size(); ++k) {
       // Eq (15) applied to the parent's own pose: p_child = p_parent + R(θ_parent)·offset.
       const Eigen::Vector2d expected = position_of(parent.states[k]) + rotation(parent.states[k].heading) * child.offset;
@@ -980,11 +988,11 @@ TEST(FollowerReference, FromGeometryAgreesWithTheTimeFormWhileMoving) {
 TEST(FrameMotionAt, EveryRobotsRatesAreTheDerivativesOfItsMotion) {
   // What a robot tells its followers: its frame's velocity, ω and α, against central differences of its
   // positions, headings and ω over time, for every robot of a depth-3 tree, up to the plan's last instant.
-  Scenario scenario = default_scenario();
-  scenario.leader.goal = {40.0, 10.0, deg_to_rad(40.0)};
-  scenario.formation.shape = FormationShape::custom;
-  scenario.formation.followers = {{"a", {-3.0, 1.0}, "leader"}, {"b", {-2.0, -1.0}, "a"}, {"c", {-1.5, 0.5}, "b"}};
-  const Plan plan = make_plan(scenario);
+  PlanningParams params = default_params();
+  params.leader.goal = {40.0, 10.0, deg_to_rad(40.0)};
+  params.formation.shape = FormationShape::custom;
+  params.formation.followers = {{"a", {-3.0, 1.0}, "leader"}, {"b", {-2.0, -1.0}, "a"}, {"c", {-1.5, 0.5}, "b"}};
+  const Plan plan = make_plan(params);
   const double end = plan.leader.duration();
   constexpr double h = 1e-4;  // s
   std::mt19937_64 rng(kSeed + 7);
@@ -1016,13 +1024,13 @@ TEST(FrameMotionAt, EveryRobotsRatesAreTheDerivativesOfItsMotion) {
 }
 
 TEST(MakePlan, RefusesInvalidScenarios) {
-  Scenario scenario;
-  scenario.sim.dt = 0.0;
-  EXPECT_THROW(static_cast<void>(make_plan(scenario)), ParameterError);
-  scenario = {};
-  scenario.leader.goal = {scenario.leader.start.x, scenario.leader.start.y, 0.0};
+  PlanningParams params;
+  params.dt = 0.0;
+  EXPECT_THROW(static_cast<void>(make_plan(params)), ParameterError);
+  params = {};
+  params.leader.goal = {params.leader.start.x, params.leader.start.y, 0.0};
   try {
-    static_cast<void>(make_plan(scenario));
+    static_cast<void>(make_plan(params));
     FAIL();
   } catch (const ParameterError& error) {
     EXPECT_EQ(error.field(), "leader.goal");

@@ -29,7 +29,9 @@ constexpr double kLimitTolerance = 1e-9;  // m/s or m/s²: find_violations' own 
 constexpr double kAccelTolerance = 1e-9;  // m/s²: the leader's |Δv/Δt| against leader.max_accel
 constexpr double kPlanDt = 0.05;          // s
 
-const std::filesystem::path kExamples = std::filesystem::path(__FILE__).parent_path().parent_path() / "examples";
+// This file is tests/planning/test_time_scaling.cpp; the examples are at the project's root.
+const std::filesystem::path kExamples =
+    std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() / "examples";
 
 bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
 
@@ -39,6 +41,11 @@ std::string all_refusals(const Plan& plan) {
   std::string text;
   for (const std::string& reason : plan.refusals()) text += reason + "\n";
   return text;
+}
+
+// No robot's reference breaks a limit (what Plan::feasible() was; the separation is not looked at).
+bool every_robot_feasible(const Plan& plan) {
+  return std::all_of(plan.robots.begin(), plan.robots.end(), [](const RobotPlan& r) { return r.feasible(); });
 }
 
 const Violation* find_kind(const RobotPlan& robot, ViolationKind kind) {
@@ -80,7 +87,7 @@ double leader_max_accel(const Plan& plan) {
 
 // Every property a time-scaled plan must have.
 void expect_within_limits_after_scaling(const Plan& plan, const std::string& label) {
-  const Scenario& scenario = plan.scenario;
+  const PlanningParams& params = plan.params;
   EXPECT_TRUE(plan.time_scaling.applied) << label;
   EXPECT_GT(plan.leader.duration(), plan.time_scaling.original_duration_s) << label;
   EXPECT_EQ(plan.profile().kind(), ProfileKind::time_scaled) << label;
@@ -89,15 +96,15 @@ void expect_within_limits_after_scaling(const Plan& plan, const std::string& lab
     EXPECT_EQ(find_kind(robot, ViolationKind::wheel_accel), nullptr) << label << " " << robot.name;
   }
   const WheelExtremes worst = wheel_extremes(plan);
-  EXPECT_LE(worst.speed, scenario.robot.max_wheel_speed + kLimitTolerance) << label;
-  EXPECT_LE(worst.accel, scenario.robot.max_wheel_accel + kLimitTolerance) << label;
-  EXPECT_LE(leader_max_accel(plan), scenario.leader.max_accel + kAccelTolerance) << label;
+  EXPECT_LE(worst.speed, params.robot.max_wheel_speed + kLimitTolerance) << label;
+  EXPECT_LE(worst.accel, params.robot.max_wheel_accel + kLimitTolerance) << label;
+  EXPECT_LE(leader_max_accel(plan), params.leader.max_accel + kAccelTolerance) << label;
   const auto& leader = plan.robots.at(0).states;
   double s_previous = -1.0;
   for (const ReferenceState& state : leader) {
     EXPECT_GE(state.v, 0.0) << label;
-    EXPECT_LE(state.v, scenario.leader.max_speed + 1e-12) << label;
-    EXPECT_LE(std::abs(state.accel), scenario.leader.max_accel + 1e-12) << label;
+    EXPECT_LE(state.v, params.leader.max_speed + 1e-12) << label;
+    EXPECT_LE(std::abs(state.accel), params.leader.max_accel + 1e-12) << label;
     const double s = plan.profile().at(state.t).s;
     EXPECT_GE(s, s_previous) << label;
     s_previous = s;
@@ -262,7 +269,7 @@ Scenario slow_wheels_scenario(TimeScaling scaling) {
 
 TEST(TimeScaling, InfeasiblePlanIsRefusedNamingRobotTimeAndLimit) {
   const Plan plan = make_plan(slow_wheels_scenario(TimeScaling::none));
-  EXPECT_FALSE(plan.feasible());
+  EXPECT_FALSE(every_robot_feasible(plan));
   EXPECT_FALSE(plan.time_scaling.applied);
   const std::vector<std::string> refusals = plan.refusals();
   ASSERT_FALSE(refusals.empty());
@@ -302,7 +309,7 @@ TEST(TimeScaling, AutoBringsThePlanWithinEveryLimit) {
   const Plan original = make_plan(slow_wheels_scenario(TimeScaling::none));
   const Plan plan = make_plan(slow_wheels_scenario(TimeScaling::automatic));
   expect_within_limits_after_scaling(plan, "default scenario, max_wheel_speed 1.2");
-  EXPECT_TRUE(plan.feasible()) << all_refusals(plan);
+  EXPECT_TRUE(every_robot_feasible(plan)) << all_refusals(plan);
   EXPECT_TRUE(plan.refusals().empty()) << all_refusals(plan);
   EXPECT_EQ(plan.time_scaling.original_duration_s, original.leader.duration());
   // Same path, so the same end pose, reached later.
@@ -441,7 +448,7 @@ TEST(TimeScaling, ReversingFollowerCannotBeFixedAndStaysARefusal) {
         break;
       }
     }
-    const RobotPlan& wide = plan.robots.at(plan.index_of("wide"));
+    const RobotPlan& wide = plan.robots.at(plan.index_of("wide").value());
     const Violation* reverse = find_kind(wide, ViolationKind::reverse);
     if (first < 0.0) {
       EXPECT_EQ(reverse, nullptr) << "lateral " << lateral;
@@ -452,7 +459,7 @@ TEST(TimeScaling, ReversingFollowerCannotBeFixedAndStaysARefusal) {
     EXPECT_NEAR(reverse->first_time_s, first, 1e-12) << "lateral " << lateral;
     scenario.leader.time_scaling = TimeScaling::automatic;
     const Plan scaled = make_plan(scenario);
-    EXPECT_FALSE(scaled.feasible());
+    EXPECT_FALSE(every_robot_feasible(scaled));
     const std::string reasons = all_refusals(scaled);
     EXPECT_TRUE(contains(reasons, "wide: would have to reverse")) << reasons;
     EXPECT_TRUE(contains(reasons, "t = ")) << reasons;
@@ -543,7 +550,7 @@ TEST(MinSeparation, CustomFormationTooCloseIsRefusedNamingThePairAndTheTime) {
   Scenario scenario = swinging_tree();
   scenario.formation.followers = {{"near", {-3.0, 0.4}, "leader"}, {"far", {-3.0, -0.4}, "leader"}};
   const Plan plan = make_plan(scenario);
-  EXPECT_TRUE(plan.feasible());  // every wheel is within its limits; the separation is what is refused
+  EXPECT_TRUE(every_robot_feasible(plan));  // every wheel is within its limits; the separation is what is refused
   const std::vector<std::string> refusals = plan.refusals();
   ASSERT_EQ(refusals.size(), 1U) << all_refusals(plan);
   const Separation brute = brute_force_closest(plan);
@@ -606,7 +613,7 @@ TEST_P(Example, LoadsAndPlansWithoutRefusals) {
   ASSERT_NO_THROW(scenario = io::load_scenario(kExamples / name)) << name;
   const Plan plan = make_plan(scenario);
   EXPECT_TRUE(plan.refusals().empty()) << name << ":\n" << all_refusals(plan);
-  EXPECT_TRUE(plan.feasible()) << name;
+  EXPECT_TRUE(every_robot_feasible(plan)) << name;
   EXPECT_GE(plan.closest.distance_m, scenario.robot.min_separation) << name;
   const WheelExtremes worst = wheel_extremes(plan);
   EXPECT_LE(worst.speed, scenario.robot.max_wheel_speed + kLimitTolerance) << name;

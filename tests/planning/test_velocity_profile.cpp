@@ -198,11 +198,11 @@ TEST(TrapezoidalProfile, RefusesNonPositiveOrNonFiniteInputs) {
   EXPECT_EQ(error_field(0.0, 1.0, 1.0), "path length");
   EXPECT_EQ(error_field(-1.0, 1.0, 1.0), "path length");
   EXPECT_EQ(error_field(nan, 1.0, 1.0), "path length");
-  EXPECT_EQ(error_field(10.0, 0.0, 1.0), "leader.max_speed");
-  EXPECT_EQ(error_field(10.0, -2.0, 1.0), "leader.max_speed");
-  EXPECT_EQ(error_field(10.0, inf, 1.0), "leader.max_speed");
-  EXPECT_EQ(error_field(10.0, 1.0, 0.0), "leader.max_accel");
-  EXPECT_EQ(error_field(10.0, 1.0, nan), "leader.max_accel");
+  EXPECT_EQ(error_field(10.0, 0.0, 1.0), "MotionProfile max_speed");
+  EXPECT_EQ(error_field(10.0, -2.0, 1.0), "MotionProfile max_speed");
+  EXPECT_EQ(error_field(10.0, inf, 1.0), "MotionProfile max_speed");
+  EXPECT_EQ(error_field(10.0, 1.0, 0.0), "MotionProfile max_accel");
+  EXPECT_EQ(error_field(10.0, 1.0, nan), "MotionProfile max_accel");
 }
 
 // A random speed limit over a random, non-uniform grid of s.

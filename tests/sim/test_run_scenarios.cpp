@@ -193,9 +193,9 @@ faults:
   EXPECT_EQ(s.pid.kp, 40.0);
   EXPECT_EQ(s.pid.setpoint_weight, 1.0);
   EXPECT_EQ(s.control.mode, ControlMode::open_loop);
-  EXPECT_EQ(s.control.wheels, WheelControlMode::feedforward_only);
+  EXPECT_EQ(s.wheels, WheelControlMode::feedforward_only);
   EXPECT_EQ(s.control.gains.k_x, 1.0);
-  EXPECT_EQ(s.control.odometry_noise, 0.0);
+  EXPECT_EQ(s.sim.odometry_noise, 0.0);
   EXPECT_EQ(s.control.leader_timeout, 0.3);
   EXPECT_EQ(s.control.max_decel, 0.8);
   EXPECT_EQ(s.ekf.gate, 20.0);

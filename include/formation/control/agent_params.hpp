@@ -4,8 +4,8 @@
 
 #include <string>
 
-#include "formation/core/enum_names.hpp"
 #include "formation/control/tracking.hpp"
+#include "formation/core/enum_names.hpp"
 #include "formation/localization/pose_ekf.hpp"
 #include "formation/localization/uwb.hpp"
 

@@ -24,6 +24,7 @@ class ReferenceSource {
 class PlanReference final : public ReferenceSource {
  public:
   PlanReference(const Plan& plan, std::size_t robot) : plan_(plan), robot_(robot) {}
+  PlanReference(Plan&&, std::size_t) = delete;  // it would dangle
 
   [[nodiscard]] ReferenceState reference(double t) const override { return reference_at(plan_, robot_, t); }
   [[nodiscard]] FrameMotion frame_motion(double t) const override { return frame_motion_at(plan_, robot_, t); }

@@ -42,6 +42,8 @@ class RobotAgent {
   /// the agent. `initial_pose` is where the robot is placed (and knows it is).
   RobotAgent(const AgentParams& params, std::string name, const ReferenceSource& reference,
              const Pose2& initial_pose, std::optional<Eigen::Vector2d> parent_offset = std::nullopt);
+  RobotAgent(const AgentParams&, std::string, ReferenceSource&&, const Pose2&,
+             std::optional<Eigen::Vector2d> = std::nullopt) = delete;  // the reference would dangle
 
   /// Wheel encoders: predicts the pose estimate over dt.
   void on_odometry(const WheelSpeeds& measured, double dt);

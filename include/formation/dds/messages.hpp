@@ -14,13 +14,13 @@
 
 #include <nlohmann/json.hpp>
 
-#include "formation/dds/entities.hpp"
-#include "formation/core/kinematics.hpp"
-#include "formation/planning/plan.hpp"
 #include "formation/control/robot_agent.hpp"
-#include "formation/sim/scenario.hpp"
 #include "formation/control/tracking.hpp"
+#include "formation/core/kinematics.hpp"
+#include "formation/dds/entities.hpp"
 #include "formation/localization/uwb.hpp"
+#include "formation/planning/plan.hpp"
+#include "formation/sim/scenario.hpp"
 
 #include "formation_msgs.h"
 #include "geometry_msgs.h"

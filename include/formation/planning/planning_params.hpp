@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
-#include "formation/core/enum_names.hpp"
 #include "formation/core/angles.hpp"
+#include "formation/core/enum_names.hpp"
 #include "formation/core/kinematics.hpp"
 #include "formation/planning/formation_shape.hpp"
 #include "formation/planning/path.hpp"

@@ -4,8 +4,8 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "formation/planning/arc_length.hpp"
 #include "formation/core/kinematics.hpp"
+#include "formation/planning/arc_length.hpp"
 #include "formation/planning/velocity_profile.hpp"
 
 namespace formation {

@@ -6,8 +6,8 @@
 #include <string>
 #include <vector>
 
-#include "formation/sim/simulator.hpp"
 #include "formation/drive/step_response.hpp"
+#include "formation/sim/simulator.hpp"
 
 namespace formation {
 

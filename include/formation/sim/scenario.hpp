@@ -26,7 +26,7 @@ struct SimParams {
   std::optional<double> duration;   ///< s; default: the plan's duration plus settle_time
   double settle_time{15.0};         ///< s simulated after the plan ends, when duration is not set
   std::uint64_t seed{1};            ///< seeds every random generator of a run
-  double odometry_noise{0.01};      ///< m/s, standard deviation of each wheel encoder's speed
+  double odometry_noise{0.01};      ///< m/s, standard deviation of each wheel encoder's speed (control.odometry_noise)
 
   void validate(const std::string& prefix = "sim") const;
 };

@@ -9,10 +9,8 @@
 
 #include "formation/core/kinematics.hpp"
 #include "formation/drive/wheel_driver.hpp"
-#include "formation/sim/scenario.hpp"
-#include "formation/control/tracking.hpp"
 #include "formation/localization/uwb.hpp"
-#include "formation/drive/wheel_pid.hpp"
+#include "formation/sim/scenario.hpp"
 
 namespace formation {
 
