@@ -1,4 +1,4 @@
-# Build checks of the layered layout (issue 10). Why: every layer shares include/, so the compiler alone
+# Build checks of the layered layout (docs/design.md). Why: every layer shares include/, so the compiler alone
 # neither stops a layer from including one above it nor notices a header that compiles only after another.
 #   - CTest tests layer_dependencies (scripts/check_layers.py on the source tree: each file includes only
 #     the layers its own may, no top-level or missing headers) and layer_dependencies_self_test.

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Check that formation's headers and sources respect the layer table of the layered layout (issue 10).
+"""Check that formation's headers and sources respect the layer table (docs/design.md, "Layers and their dependencies").
 
 Why: one CMake target per layer only keeps the layers apart if no file includes a layer it may not
 depend on; the compiler does not see that (every layer shares include/), so this script does.
@@ -30,7 +30,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-# The layer table of /work/notes/layout.md: layer -> the other layers it may include. Every layer may
+# The layer table of docs/design.md: layer -> the other layers it may include. Every layer may
 # include its own headers. Order is bottom-up.
 _BELOW_IO = ("core", "planning", "drive", "localization", "control", "sim")
 LAYERS: dict[str, tuple[str, ...]] = {
@@ -312,7 +312,7 @@ def self_test() -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description="Check formation's include layering (issue 10).")
+    parser = argparse.ArgumentParser(description="Check formation's include layering (docs/design.md).")
     parser.add_argument("root", nargs="?", type=Path, default=Path(__file__).resolve().parent.parent,
                         help="the repository root (default: %(default)s)")
     parser.add_argument("--self-test", action="store_true", help="check the checker on fake trees")

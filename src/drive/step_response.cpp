@@ -127,8 +127,7 @@ StepResponse simulate_step_response(const DriveParams& simulated, const WheelDri
   response.target = magnitude;
   const double v_ref = kind == StepKind::linear ? magnitude : 0.0;
   const double w_ref = kind == StepKind::angular ? magnitude : 0.0;
-  const double half_base = 0.5 * simulated.wheel_base;
-  const WheelSpeeds setpoint{v_ref - w_ref * half_base, v_ref + w_ref * half_base};
+  const WheelSpeeds setpoint = wheel_speeds(v_ref, w_ref, simulated.wheel_base);
 
   for (std::vector<double>* series : {&response.time, &response.linear_velocity, &response.angular_velocity,
                                       &response.left_voltage, &response.right_voltage}) {
