@@ -1,5 +1,7 @@
 #include "formation/drive/wheel_driver.hpp"
 
+#include <algorithm>
+
 #include "formation/core/validation.hpp"
 
 namespace formation {
@@ -25,9 +27,12 @@ Eigen::Vector2d wheel_driver_step(const WheelDriverParams& params, WheelDriverSt
                                   const WheelSpeeds& setpoint, const Eigen::Vector2d& measured, double dt) {
   const double inertia_share = body_inertia_share(params.body_mass, params.nominal.wheel_radius);
   const auto control = [&](double target, double previous, double speed, PidState& pid) {
-    const double feedforward = feedforward_voltage(params.nominal, target, (target - previous) / dt, inertia_share);
-    return wheel_control_step(params.mode, params.gains, pid, target, speed, feedforward, dt, params.nominal.max_voltage)
-        .voltage;
+    // Clamped to the rail before the PID: the back-calculation would otherwise unwind the integrator by
+    // what the feedforward alone asks beyond the supply (a step asks for an infinite rate).
+    const double limit = params.nominal.max_voltage;
+    const double feedforward =
+        std::clamp(feedforward_voltage(params.nominal, target, (target - previous) / dt, inertia_share), -limit, limit);
+    return wheel_control_step(params.mode, params.gains, pid, target, speed, feedforward, dt, limit).voltage;
   };
   const Eigen::Vector2d voltages(control(setpoint.left, state.setpoint.left, measured.x(), state.left),
                                  control(setpoint.right, state.setpoint.right, measured.y(), state.right));

@@ -167,7 +167,7 @@ struct UwbRangesBuffer {
 
 [[nodiscard]] LeaderStateMsg make_leader_state(const FrameBroadcast& state) noexcept;
 /// Finite fields and a stamp within a millisecond of plan_time. The speed limits and the time in the
-/// past are RobotAgent::on_leader_state's check (plausible()); a time ahead of the clock is the caller's.
+/// past are RobotAgent::on_parent_state's check (plausible()); a time ahead of the clock is the caller's.
 [[nodiscard]] Checked<FrameBroadcast> check_leader_state(const LeaderStateMsg& msg) noexcept;
 
 /// The storage an Odometry points into.

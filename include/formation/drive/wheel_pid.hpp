@@ -13,14 +13,17 @@ namespace formation {
 ///
 /// How the defaults were tuned: a grid search (kp 20…60 step 5, ki 20…300 step 10, kd ∈ {0, 0.1,
 /// 0.25}, antiwindup_gain ∈ {1, 2, 2.5, 5, 10}, setpoint_weight 0.5…1 step 0.05) with the feedforward
-/// from the nominal MotorParams, dt = 10 ms, over a 1 m/s linear and a 0.5 rad/s angular step of 5 s.
+/// from the nominal MotorParams (steady state only, without the rate term the robots' wheel driver
+/// adds), dt = 10 ms, over a 1 m/s linear and a 0.5 rad/s angular step of 5 s.
 /// Criterion: the smallest sum of the two 2 % settling times on default_simulated_drive(), subject to
 /// overshoot ≤ 1.5 % and steady-state error ≤ 1e-4 m/s and ≤ 1e-5 rad/s on three drives (the default
 /// mismatch, no mismatch, and the two mismatches swapped). kp is capped at 60 V/(m/s), so that a
 /// 0.1 m/s error asks for a quarter of the 24 V rail. 11268 points met the constraints; the best, on
 /// the default drive: linear step rise 0.118 s, overshoot 0.72 %, settling 0.184 s, steady-state error
 /// 1.4e-6 m/s; angular step rise 0.061 s, overshoot 1.16 %, settling 0.106 s, steady-state error
-/// 1.0e-6 rad/s (feedforward alone: 2.2e-2 m/s and 1.1e-2 rad/s, never within 2 %). As in the paper's
+/// 1.0e-6 rad/s (feedforward alone: 2.2e-2 m/s and 1.1e-2 rad/s, never within 2 %). Through the
+/// robots' wheel driver (wheel_driver.hpp), which also feeds forward the setpoint's rate, the README gives
+/// the step responses the simulation runs. As in the paper's
 /// section 2.4, P does the work and a little I removes the mismatch; D on the measured speed only
 /// adds apparent inertia to this first-order plant (kd = 0.25 was slower with more overshoot), so
 /// kd is 0 by default. antiwindup_gain ≈ ki/kp = 1/Ti is the usual T_t = Ti choice for a PI.

@@ -29,6 +29,7 @@ class World {
   /// One body per initial pose, seeded from scenario.sim.seed. Throws ParameterError on an invalid
   /// scenario (the drive's parameters).
   World(const Scenario& scenario, const std::vector<std::string>& names, const std::vector<Pose2>& initial_poses);
+  World(Scenario&&, const std::vector<std::string>&, const std::vector<Pose2>&) = delete;  // it keeps a reference
 
   /// The wheel drivers' setpoint: v_left/right = v ∓ ω·l/2.
   void set_command(std::size_t robot, const VelocityCommand& command);
