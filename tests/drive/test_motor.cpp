@@ -184,7 +184,7 @@ TEST(DifferentialDrive, WheelAndBodyKinematicsAgree) {
     const double w = drive.angular_velocity(state);
     EXPECT_NEAR(speeds.x(), left, 1e-12 * (1.0 + std::abs(left)));
     EXPECT_NEAR(speeds.y(), right, 1e-12 * (1.0 + std::abs(right)));
-    // DESIGN conventions: v_left = v − ω·l/2, v_right = v + ω·l/2.
+    // docs/design.md, "Conventions": v_left = v − ω·l/2, v_right = v + ω·l/2.
     EXPECT_NEAR(v - w * d.wheel_base / 2.0, left, 1e-12 * (1.0 + std::abs(left)));
     EXPECT_NEAR(v + w * d.wheel_base / 2.0, right, 1e-12 * (1.0 + std::abs(right)));
   }

@@ -1,7 +1,7 @@
 // The paper's cubic y(x) path (eq 1–2) and the parametric polynomial segments it is stored as,
 // checked against independent computations: the four boundary conditions of eq (2), a separate
 // Gaussian elimination in long double, the closed-form derivatives of y(x), the signed curvature of
-// DESIGN item 3 and finite differences.
+// docs/design.md, defect 3 and finite differences.
 
 #include "formation/planning/path.hpp"
 

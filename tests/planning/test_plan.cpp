@@ -1,5 +1,5 @@
 // The planner end to end: sample times, the leader's trajectory, the followers' references (paper
-// eq 15–25, DESIGN items 5–7), the feasibility report and the formation shapes. Every check is
+// eq 15–25, docs/design.md, defects 5–7), the feasibility report and the formation shapes. Every check is
 // against an independent computation: the closed-form cubic and its arc length by Simpson's rule,
 // the rigid-body geometry of the formation, finite differences of the sampled positions and headings,
 // and brute-force scans of the sampled wheel speeds.
@@ -207,7 +207,7 @@ TEST_P(Direction, LeaderPositionsAreTheProfileDistanceAlongTheCubic) {
       // On the curve: y = y(x); and the arc length from the start to x is S(t).
       EXPECT_NEAR(s.y, cubic.y(s.x), 1e-9 * (1.0 + std::abs(s.y))) << "t " << s.t;
       EXPECT_NEAR(cubic.arc(start.x, s.x), plan.profile().at(s.t).s, kArcTolerance * (1.0 + length)) << "t " << s.t;
-      // Heading: the exact tangent σ·(1, y') through atan2; v = V(t); ω = v·κ with κ of DESIGN item 3.
+      // Heading: the exact tangent σ·(1, y') through atan2; v = V(t); ω = v·κ with κ of docs/design.md, defect 3.
       const double slope = cubic.dy(s.x);
       EXPECT_LT(std::abs(wrap_angle(s.heading - std::atan2(sigma * slope, sigma))), 1e-9) << "t " << s.t;
       const double kappa = sigma * cubic.d2y(s.x) / std::pow(1.0 + slope * slope, 1.5);
@@ -224,7 +224,7 @@ TEST_P(Direction, LeaderPositionsAreTheProfileDistanceAlongTheCubic) {
 }
 
 TEST_P(Direction, LeaderMotionDerivativesMatchFiniteDifferences) {
-  // motion_at's acceleration and α are what carry the followers' exact velocities (DESIGN item 6).
+  // motion_at's acceleration and α are what carry the followers' exact velocities (docs/design.md, defect 6).
   std::mt19937_64 rng(kSeed + 1);
   constexpr double kStep = 1e-3;
   for (int trial = 0; trial < kScenariosPerDirection; ++trial) {
@@ -265,7 +265,7 @@ TEST_P(Direction, FollowersHoldTheTriangleBehindTheLeader) {
     const RobotPlan& right = plan.robots[plan.index_of("right").value()];
     EXPECT_EQ(left.parent, "leader");
     EXPECT_TRUE(leader.parent.empty());
-    // DESIGN item 5: (−d√3/2, ±d/2) in the REP 103 leader frame.
+    // docs/design.md, defect 5: (−d√3/2, ±d/2) in the REP 103 leader frame.
     const Eigen::Vector2d left_offset(-d * root3_2, d / 2.0);
     const Eigen::Vector2d right_offset(-d * root3_2, -d / 2.0);
     EXPECT_LT((left.offset - left_offset).norm(), kGeometryTolerance);
@@ -462,7 +462,7 @@ TEST_P(Direction, WheelSpeedsFollowTheSignedConvention) {
         ASSERT_NEAR(p.v_left, p.v - p.omega * l / 2.0, kWheelTolerance);
         ASSERT_NEAR(p.v_right, p.v + p.omega * l / 2.0, kWheelTolerance);
         if (robot.name != "leader" || s.v <= 0.0) continue;
-        // DESIGN item 3: the paper's formula is right on left turns and swaps the wheels on right turns.
+        // docs/design.md, defect 3: the paper's formula is right on left turns and swaps the wheels on right turns.
         if (s.curvature > 1e-9) {
           ++left_turns;
           ASSERT_NEAR(p.v_left, s.v_left, kWheelTolerance) << "t " << s.t;
@@ -533,7 +533,7 @@ TEST(DefaultScenario, IsFeasibleByABruteForceScan) {
     EXPECT_EQ(robot.max_wheel_speed, max_wheel) << robot.name;
     EXPECT_EQ(robot.max_speed, max_speed) << robot.name;
   }
-  // The outer follower drives faster than the leader somewhere in the turns (DESIGN item 7).
+  // The outer follower drives faster than the leader somewhere in the turns (docs/design.md, defect 7).
   EXPECT_GT(std::max(plan.robots[1].max_speed, plan.robots[2].max_speed), plan.robots[0].max_speed);
 }
 
@@ -579,7 +579,7 @@ TEST(Scenario2ndAnd3rdQuadrants, Fig6HeadingsAreRefused) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Feasibility (DESIGN item 7)
+// Feasibility (docs/design.md, defect 7)
 
 TEST(Feasibility, FollowerBeyondTheTurningCentreMustReverse) {
   // The default path turns right first. A follower on the leader's right whose lateral offset exceeds

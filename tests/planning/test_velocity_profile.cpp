@@ -1,4 +1,4 @@
-// The leader's velocity profile (paper eq 3–10 with DESIGN item 4), checked by integrating V(t) back
+// The leader's velocity profile (paper eq 3–10 with docs/design.md, defect 4), checked by integrating V(t) back
 // to S_max with a fine trapezoid rule, by finite differences of the sampled speed, by the closed-form
 // phase times and by the inverse map T(S(t)) = t.
 
@@ -131,7 +131,7 @@ TEST(TrapezoidalProfile, PhaseTimesFollowCorrectedEq6) {
     ++checked;
     const MotionProfile profile = MotionProfile::trapezoidal(l.length, l.max_speed, l.max_accel);
     const double t1 = l.max_speed / l.max_accel;                           // eq (3)
-    const double t2 = t1 + (l.length - 2.0 * accel_distance) / l.max_speed;  // DESIGN item 4
+    const double t2 = t1 + (l.length - 2.0 * accel_distance) / l.max_speed;  // docs/design.md, defect 4
     ASSERT_EQ(profile.kind(), ProfileKind::trapezoidal);
     EXPECT_NEAR(profile.accel_time(), t1, kPhaseTolerance * t2);
     EXPECT_NEAR(profile.cruise_end(), t2, kPhaseTolerance * t2);

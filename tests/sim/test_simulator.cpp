@@ -552,7 +552,7 @@ TEST(Summary, JsonHasEveryMetricTheIssueAsksForWithTheTracesValues) {
     EXPECT_NEAR(p["max_error_m"].get<double>(), worst, 1e-12);
   }
 
-  // Wheel step responses with and without PID, and the paper's steady-state targets (DESIGN item 8).
+  // Wheel step responses with and without PID, and the paper's steady-state targets (docs/design.md, defect 8).
   for (const char* axis : {"linear", "angular"}) {
     const nlohmann::json& step = json["step_responses"][axis];
     for (const char* mode : {"with_pid", "without_pid"}) {
