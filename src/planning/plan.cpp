@@ -319,76 +319,90 @@ WheelLoad wheel_load(const Plan& plan, const std::vector<std::vector<WheelSpeeds
   return load;
 }
 
-// Lowers the leader's speed and acceleration limits over s where the robots need it, and re-plans, until
-// every wheel is within its limits or the iterations run out (a reversing follower cannot be fixed by
-// speed). At every sample the acceleration is capped at (max_wheel_accel − v²·H)/G, so that the budget
-// the curve leaves is not exceeded wherever the leader speeds up or slows down; where the curve alone
-// takes most of the budget, the speed is lowered until it takes half.
+// The leader's speed limit at knots in s and acceleration limit over the cells between them.
+struct LeaderLimits {
+  std::vector<double> grid;   ///< m, the knots
+  std::vector<double> speed;  ///< m/s at each knot
+  std::vector<double> accel;  ///< m/s² over each cell
+};
+
+constexpr double kScalingMargin = 0.97;  // aim a little below each limit so that the re-plan lands inside it
+
+// Lowers `limits` over the knots that sample k of `plan` spans, where its wheels need it, given the limits
+// the plan was made with (`planned`). Returns whether the sample overloads a wheel. At the sample the
+// acceleration is capped at (max_wheel_accel − v²·H)/G, so that the budget the curve leaves is not
+// exceeded wherever the leader speeds up or slows down; where the curve alone takes most of the budget,
+// the speed is lowered until it takes half.
+bool lower_limits_at(const Plan& plan, const std::vector<std::vector<WheelSpeeds>>& accelerations, std::size_t k,
+                     double cell_start, const LeaderLimits& planned, LeaderLimits& limits) {
+  const double length = plan.leader.arc().length();
+  const std::size_t knots = limits.grid.size();
+  const double budget = kScalingMargin * plan.params.robot.max_wheel_accel;
+  const double s = plan.profile().at(plan.times[k]).s;
+  const double leader_v = plan.robots[0].states[k].v;
+  const WheelLoad load = wheel_load(plan, accelerations, k);
+  const bool over = load.speed_ratio > 1.0 || load.accel_ratio > 1.0;
+  // The knots from the previous sample's distance to this one's (the finite difference spans them),
+  // widened by one on each side.
+  const auto knot_at = [&](double distance) { return distance / length * static_cast<double>(knots - 1); };
+  const auto first = static_cast<std::size_t>(std::max(0.0, std::floor(knot_at(cell_start)) - 1.0));
+  const auto last = std::min(knots - 1, static_cast<std::size_t>(std::ceil(knot_at(s)) + 1.0));
+  double speed = leader_v;
+  if (load.speed_ratio > 1.0) speed = std::min(speed, kScalingMargin * leader_v / load.speed_ratio);
+  if (over && speed * speed * load.curve > 0.5 * budget) speed = std::min(speed, std::sqrt(0.5 * budget / load.curve));
+  const double room = budget - speed * speed * load.curve;
+  bool tighter = false;  // than the limits this plan was made with
+  if (over && speed < leader_v) {
+    for (std::size_t j = first; j <= last; ++j) {
+      limits.speed[j] = std::min(limits.speed[j], speed);
+      tighter = tighter || speed < planned.speed[j];
+    }
+  }
+  if (room > 0.0 && load.gain > 0.0) {
+    for (std::size_t j = first; j < last; ++j) {
+      limits.accel[j] = std::min(limits.accel[j], room / load.gain);
+      tighter = tighter || room / load.gain < planned.accel[j];
+    }
+  }
+  // An overload despite limits as tight as these (the samples do not resolve what causes it): slow down
+  // a little more there, so that every re-plan changes something.
+  if (over && !tighter) {
+    for (std::size_t j = first; j <= last; ++j) limits.speed[j] = std::min(limits.speed[j], kScalingMargin * leader_v);
+  }
+  return over;
+}
+
+// Lowers the leader's speed and acceleration limits over s where the robots need them (lower_limits_at)
+// and re-plans, until every wheel is within its limits or the iterations run out (a reversing follower
+// cannot be fixed by speed).
 void scale_time(Plan& plan) {
   const PlanningParams& params = plan.params;
-  const RobotParams& limits = params.robot;
   const double length = plan.leader.arc().length();
   constexpr double kGridStep = 0.05;  // m between speed-limit knots
-  constexpr double kMargin = 0.97;    // aim a little below each limit so that the re-plan lands inside it
   constexpr int kMaxIterations = 12;
   const auto knots = static_cast<std::size_t>(std::max(200.0, std::ceil(length / kGridStep))) + 1;
-  std::vector<double> grid(knots);
-  for (std::size_t j = 0; j < knots; ++j) grid[j] = length * static_cast<double>(j) / static_cast<double>(knots - 1);
-  std::vector<double> limit(knots, params.leader.max_speed);
-  std::vector<double> accel_limit(knots - 1, params.leader.max_accel);
-  // Where distance s falls on the knots, as a fractional index.
-  const auto knot_at = [&](double s) { return s / length * static_cast<double>(knots - 1); };
-  const double budget = kMargin * limits.max_wheel_accel;
+  LeaderLimits limits{std::vector<double>(knots), std::vector<double>(knots, params.leader.max_speed),
+                      std::vector<double>(knots - 1, params.leader.max_accel)};
+  for (std::size_t j = 0; j < knots; ++j) limits.grid[j] = length * static_cast<double>(j) / static_cast<double>(knots - 1);
   plan.time_scaling.original_duration_s = plan.leader.duration();
   for (int iteration = 1; iteration <= kMaxIterations; ++iteration) {
     std::vector<std::vector<WheelSpeeds>> accelerations;
     for (const RobotPlan& robot : plan.robots) accelerations.push_back(wheel_accelerations(robot.states));
     // The limits this plan was made with: a breach despite them needs more than them.
-    const std::vector<double> planned_limit = limit;
-    const std::vector<double> planned_accel_limit = accel_limit;
+    const LeaderLimits planned = limits;
     bool any_over = false;
     double previous_s = 0.0;
     for (std::size_t k = 1; k < plan.times.size(); ++k) {
-      const ProfileSample sample = plan.profile().at(plan.times[k]);
-      const double leader_v = plan.robots[0].states[k].v;
       const double cell_start = previous_s;
-      previous_s = sample.s;
-      if (leader_v < 1e-6) continue;
-      const WheelLoad load = wheel_load(plan, accelerations, k);
-      const bool over = load.speed_ratio > 1.0 || load.accel_ratio > 1.0;
-      // The knots from the previous sample's distance to this one's (the finite difference spans them),
-      // widened by one on each side.
-      const auto first = static_cast<std::size_t>(std::max(0.0, std::floor(knot_at(cell_start)) - 1.0));
-      const auto last = std::min(knots - 1, static_cast<std::size_t>(std::ceil(knot_at(sample.s)) + 1.0));
-      double speed = leader_v;
-      if (load.speed_ratio > 1.0) speed = std::min(speed, kMargin * leader_v / load.speed_ratio);
-      if (over && speed * speed * load.curve > 0.5 * budget) speed = std::min(speed, std::sqrt(0.5 * budget / load.curve));
-      const double room = budget - speed * speed * load.curve;
-      bool tighter = false;  // than the limits this plan was made with
-      if (over && speed < leader_v) {
-        for (std::size_t j = first; j <= last; ++j) {
-          limit[j] = std::min(limit[j], speed);
-          tighter = tighter || speed < planned_limit[j];
-        }
-      }
-      if (room > 0.0 && load.gain > 0.0) {
-        for (std::size_t j = first; j < last; ++j) {
-          accel_limit[j] = std::min(accel_limit[j], room / load.gain);
-          tighter = tighter || room / load.gain < planned_accel_limit[j];
-        }
-      }
-      // An overload despite limits as tight as these (the samples do not resolve what causes it): slow down
-      // a little more there, so that every re-plan changes something.
-      if (over && !tighter) {
-        for (std::size_t j = first; j <= last; ++j) limit[j] = std::min(limit[j], kMargin * leader_v);
-      }
-      any_over = any_over || over;
+      previous_s = plan.profile().at(plan.times[k]).s;
+      if (plan.robots[0].states[k].v < 1e-6) continue;
+      any_over = lower_limits_at(plan, accelerations, k, cell_start, planned, limits) || any_over;
     }
     if (!any_over) break;
     plan.time_scaling.applied = true;
     plan.time_scaling.iterations = iteration;
     plan.leader = LeaderTrajectory(plan.leader.arc(),
-                                   MotionProfile::time_scaled(grid, limit, params.leader.max_accel, accel_limit),
+                                   MotionProfile::time_scaled(limits.grid, limits.speed, params.leader.max_accel, limits.accel),
                                    params.robot.wheel_base);
     sample_robots(plan);
   }
