@@ -439,6 +439,7 @@ class WorldNode {
 int run_world(const Scenario& scenario, const Plan& plan, const NodeOptions& options, std::ostream& log) {
   // The same refusal as `formation run`: a plan that breaks a limit is not run unless asked for.
   require_drivable(plan, options.allow_infeasible);
+  require_runnable(scenario, plan);
   WorldNode node(scenario, plan, options, log);
   return node.run();
 }

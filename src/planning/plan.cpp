@@ -319,6 +319,18 @@ WheelLoad wheel_load(const Plan& plan, const std::vector<std::vector<WheelSpeeds
   return load;
 }
 
+// Refuses, before any sampling, a plan whose samples of every robot would exceed params.max_samples; `key`
+// is what the user would change.
+void require_budget(const PlanningParams& params, double duration, std::size_t robots, const std::string& key,
+                    const std::string& why) {
+  const double samples = (std::floor(duration / params.dt) + 2.0) * static_cast<double>(robots);
+  if (!(samples <= params.max_samples)) {
+    throw ParameterError(key, why + " would need " + format_value(samples) + " samples (" + std::to_string(robots) +
+                                  " robots × " + format_value(duration) + " s / " + format_value(params.dt) +
+                                  " s; limit " + format_value(params.max_samples) + ", raise it with --max-samples)");
+  }
+}
+
 // The leader's speed limit at knots in s and acceleration limit over the cells between them.
 struct LeaderLimits {
   std::vector<double> grid;   ///< m, the knots
@@ -378,9 +390,10 @@ bool lower_limits_at(const Plan& plan, const std::vector<std::vector<WheelSpeeds
 void scale_time(Plan& plan) {
   const PlanningParams& params = plan.params;
   const double length = plan.leader.arc().length();
-  constexpr double kGridStep = 0.05;  // m between speed-limit knots
+  constexpr double kGridStep = 0.05;      // m between speed-limit knots
+  constexpr double kMaxKnots = 1e6;       // beyond 50 km the knots spread out, so that memory stays bounded
   constexpr int kMaxIterations = 12;
-  const auto knots = static_cast<std::size_t>(std::max(200.0, std::ceil(length / kGridStep))) + 1;
+  const auto knots = static_cast<std::size_t>(std::min(kMaxKnots, std::max(200.0, std::ceil(length / kGridStep)))) + 1;
   LeaderLimits limits{std::vector<double>(knots), std::vector<double>(knots, params.leader.max_speed),
                       std::vector<double>(knots - 1, params.leader.max_accel)};
   for (std::size_t j = 0; j < knots; ++j) limits.grid[j] = length * static_cast<double>(j) / static_cast<double>(knots - 1);
@@ -401,9 +414,10 @@ void scale_time(Plan& plan) {
     if (!any_over) break;
     plan.time_scaling.applied = true;
     plan.time_scaling.iterations = iteration;
-    plan.leader = LeaderTrajectory(plan.leader.arc(),
-                                   MotionProfile::time_scaled(limits.grid, limits.speed, params.leader.max_accel, limits.accel),
-                                   params.robot.wheel_base);
+    MotionProfile scaled = MotionProfile::time_scaled(limits.grid, limits.speed, params.leader.max_accel, limits.accel);
+    require_budget(params, scaled.duration(), plan.robots.size(), "leader.time_scaling",
+                   "slowing the leader to " + format_value(scaled.duration()) + " s so that every wheel fits its limits");
+    plan.leader = LeaderTrajectory(plan.leader.arc(), std::move(scaled), params.robot.wheel_base);
     sample_robots(plan);
   }
 }
@@ -414,8 +428,10 @@ Plan make_plan(const PlanningParams& params) {
   params.validate();
   ArcLengthTable arc(make_path(params.leader));
   MotionProfile profile = MotionProfile::trapezoidal(arc.length(), params.leader.max_speed, params.leader.max_accel);
+  std::vector<FollowerSpec> followers = formation_followers(params.formation);
+  require_budget(params, profile.duration(), followers.size() + 1, "dt", "sampling the plan");
   Plan plan{params, LeaderTrajectory(std::move(arc), std::move(profile), params.robot.wheel_base), {}, {}, {}, {}, {}};
-  plan.followers = formation_followers(params.formation);
+  plan.followers = std::move(followers);
   sample_robots(plan);
   const bool violated = std::any_of(plan.robots.begin(), plan.robots.end(),
                                     [](const RobotPlan& robot) { return !robot.feasible(); });

@@ -51,6 +51,7 @@ void PlanningParams::validate() const {
   robot.validate();
   formation.validate();
   require_positive("dt", dt);
+  require_positive("max_samples", max_samples);
 }
 
 }  // namespace formation

@@ -67,7 +67,39 @@ void Scenario::validate() const {
 
 Plan make_plan(const Scenario& scenario) {
   scenario.validate();
-  return make_plan(scenario.planning());
+  try {
+    return make_plan(scenario.planning());
+  } catch (const ParameterError& error) {
+    // The planner's step is the file's sim.dt; its other keys are the file's already.
+    if (error.field() != "dt") throw;
+    const std::string what = error.what();
+    throw ParameterError("sim.dt", what.substr(what.find(": ") + 2));
+  }
+}
+
+void require_runnable(const Scenario& scenario, const Plan& plan) {
+  const double end = run_duration(scenario, plan);
+  const double samples = (std::floor(end / scenario.sim.dt) + 2.0) * static_cast<double>(plan.robots.size());
+  if (!(samples <= scenario.max_samples)) {
+    const std::string key = scenario.sim.duration ? "sim.duration" : "sim.dt";
+    throw ParameterError(key, "a run of " + format_value(end) + " s in steps of " + format_value(scenario.sim.dt) +
+                                  " s for " + std::to_string(plan.robots.size()) + " robots would need " +
+                                  format_value(samples) + " samples (limit " + format_value(scenario.max_samples) +
+                                  ", raise it with --max-samples)");
+  }
+  // A fault outside the run would be reported as never recovered.
+  const auto inside = [&](const std::string& key, double time) {
+    if (time >= end) {
+      throw ParameterError(key, format_value(time) + " s is not before the run's end at " + format_value(end) +
+                                    " s (sim.duration, or the plan's duration plus sim.settle_time)");
+    }
+  };
+  const FaultParams& faults = scenario.faults;
+  for (std::size_t i = 0; i < faults.pushes.size(); ++i) inside("faults.pushes[" + std::to_string(i) + "].time", faults.pushes[i].time);
+  for (std::size_t i = 0; i < faults.anchor_failures.size(); ++i) {
+    inside("faults.anchor_failures[" + std::to_string(i) + "].time", faults.anchor_failures[i].time);
+  }
+  for (std::size_t i = 0; i < faults.outliers.size(); ++i) inside("faults.outliers[" + std::to_string(i) + "].start", faults.outliers[i].start);
 }
 
 std::vector<Pose2> initial_poses(const Plan& plan) {

@@ -5,6 +5,7 @@
 namespace formation {
 
 SimResult simulate(const Scenario& scenario, const Plan& plan, const std::function<void(double)>& progress) {
+  require_runnable(scenario, plan);
   const std::vector<Pose2> starts = initial_poses(plan);
   std::vector<std::string> names;
   for (const RobotPlan& robot : plan.robots) names.push_back(robot.name);

@@ -73,12 +73,14 @@ struct Scenario {
   ControlParams control;
   EkfParams ekf;
   FaultParams faults;
+  /// Robot-samples a plan or a run may hold; not a file key: the command's --max-samples.
+  double max_samples{kDefaultMaxSamples};
 
   /// Validates every part; throws ParameterError naming the key.
   void validate() const;
 
   /// What the planner takes: the leader, the robots' limits, the formation, sampled every sim.dt.
-  [[nodiscard]] PlanningParams planning() const { return {leader, robot, formation, sim.dt}; }
+  [[nodiscard]] PlanningParams planning() const { return {leader, robot, formation, sim.dt, max_samples}; }
   /// What each robot's agent takes.
   [[nodiscard]] AgentParams agent() const {
     return {control, robot.wheel_base, robot.max_wheel_speed, sim.dt, uwb, ekf};
@@ -87,8 +89,13 @@ struct Scenario {
   [[nodiscard]] WheelDriverParams wheel_driver() const { return {motor.nominal, motor.body_mass, pid, wheels}; }
 };
 
-/// Validates the whole scenario, every key as a file's, then plans its planning() part.
+/// Validates the whole scenario, every key as a file's, then plans its planning() part. A refusal names
+/// the file's key (sim.dt for the plan's step).
 [[nodiscard]] Plan make_plan(const Scenario& scenario);
+
+/// What a run of `plan` must satisfy before it starts: its steps for every robot within
+/// scenario.max_samples, and every fault inside the run. Throws ParameterError naming the key.
+void require_runnable(const Scenario& scenario, const Plan& plan);
 
 /// Where each robot starts: at its plan reference at t = 0.
 [[nodiscard]] std::vector<Pose2> initial_poses(const Plan& plan);

@@ -42,7 +42,8 @@ struct SimResult {
 };
 
 /// Runs `scenario` along `plan` (its make_plan(scenario.planning())). `progress` (optional) is called with
-/// the fraction done, about 100 times.
+/// the fraction done, about 100 times. Throws ParameterError, before any work, for a run that is not
+/// require_runnable.
 [[nodiscard]] SimResult simulate(const Scenario& scenario, const Plan& plan,
                                  const std::function<void(double)>& progress = {});
 
