@@ -26,10 +26,6 @@ namespace {
 using formation::Plan;
 using formation::Scenario;
 
-Scenario load_or_default(const std::string& file) {
-  if (file.empty()) return Scenario{};
-  return formation::io::load_scenario(file);
-}
 
 // A plan that breaks a limit is refused (no files) unless the user asks to see it anyway.
 Plan checked_plan(const Scenario& scenario, bool allow_infeasible) {
@@ -49,23 +45,43 @@ struct Options {
   std::filesystem::path out_dir{"formation-out"};
   bool allow_infeasible{false};
   bool no_report{false};
+  double max_samples{formation::kDefaultMaxSamples};
 };
 
 // The options `plan` and `run` share, bound to one Options value.
 void add_plan_and_run_options(CLI::App& command, Options& options, const std::string& allow_infeasible_help) {
-  command.add_option("scenario", options.scenario_file, "Scenario YAML file (default: the built-in default scenario)")
-      ->check(CLI::ExistingFile);
-  command.add_option("-o,--out", options.out_dir, "Output directory")->capture_default_str();
+  command.add_option("scenario", options.scenario_file, "Scenario YAML file (default: the built-in default scenario)");
+  command.add_option("-o,--out", options.out_dir,
+                     "Output directory: a new or empty folder, or an earlier output, which is replaced whole")
+      ->capture_default_str();
   command.add_flag("--allow-infeasible", options.allow_infeasible, allow_infeasible_help);
   command.add_flag("--no-report", options.no_report, "Do not write DIR/report.html");
+  command.add_option("--max-samples", options.max_samples,
+                     "Refuse a plan or a run whose samples x robots exceed this (the work budget; raise it for long runs)")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 1e12));
 }
 
+Scenario load_or_default(const Options& options) {
+  Scenario scenario = options.scenario_file.empty() ? Scenario{} : formation::io::load_scenario(options.scenario_file);
+  scenario.max_samples = options.max_samples;
+  return scenario;
+}
+
+// What every command checks before it computes anything: that its output folder may be written.
+void check_before_computing(const Options& options) {
+  formation::io::check_output_dir(options.out_dir, options.scenario_file);
+}
+
+// The whole set replaces DIR at once, or DIR is left as it was.
 void write_outputs(const std::filesystem::path& out_dir, const formation::io::OutputFiles& files) {
-  std::cout << "wrote " << formation::io::write_output_files(out_dir, files) << "\n";
+  const std::string written = formation::io::write_output_files(out_dir, files);
+  std::cout << "wrote " << written << "\n";
 }
 
 int plan_command(const Options& options) {
-  const Scenario scenario = load_or_default(options.scenario_file);
+  check_before_computing(options);
+  const Scenario scenario = load_or_default(options);
   const Plan plan = checked_plan(scenario, options.allow_infeasible);
   formation::io::OutputFiles files = formation::io::plan_files(plan);
   if (!options.no_report) {
@@ -77,7 +93,8 @@ int plan_command(const Options& options) {
 }
 
 int run_command(const Options& options) {
-  const Scenario scenario = load_or_default(options.scenario_file);
+  check_before_computing(options);
+  const Scenario scenario = load_or_default(options);
   const Plan plan = checked_plan(scenario, options.allow_infeasible);
   const bool terminal = isatty(STDERR_FILENO) != 0;
   const formation::SimResult result = formation::simulate(scenario, plan, [terminal](double fraction) {
@@ -117,7 +134,7 @@ int main(int argc, char** argv) {
 
   auto* scenario = app.add_subcommand("scenario", "Print the default scenario as a commented YAML file to copy and edit.");
   bool markdown = false;
-  scenario->add_flag("--markdown", markdown, "Print the table of scenario keys (key, default, unit, meaning) in Markdown");
+  scenario->add_flag("--markdown", markdown, "Print the table of scenario keys (key, default, unit, range, meaning) in Markdown");
 
 #ifdef FORMATION_HAVE_DDS
   const auto dds_commands = formation::dds::add_commands(app);  // `node` and `launch` (docs/dds.md)
@@ -135,10 +152,7 @@ int main(int argc, char** argv) {
     if (plan->parsed()) return plan_command(options);
     if (run->parsed()) return run_command(options);
     if (markdown) {
-      std::cout << "| key | default | unit | meaning |\n|---|---|---|---|\n";
-      for (const auto& key : formation::io::scenario_keys()) {
-        std::cout << "| `" << key.key << "` | `" << key.default_value << "` | " << key.unit << " | " << key.meaning << " |\n";
-      }
+      std::cout << formation::io::scenario_keys_markdown();
     } else {
       std::cout << formation::io::default_scenario_yaml();
     }
@@ -146,8 +160,12 @@ int main(int argc, char** argv) {
   } catch (const formation::io::ScenarioError& error) {
     std::cerr << "error: " << error.what() << "\n";
   } catch (const formation::ParameterError& error) {
-    std::cerr << "error: " << (options.scenario_file.empty() ? std::string("default scenario") : options.scenario_file) << ": "
-              << error.what() << "\n";
+    // A refusal after loading (planning, the budget) is shown at its key's line, as the loader's are.
+    if (options.scenario_file.empty()) {
+      std::cerr << "error: default scenario: " << error.what() << "\n";
+    } else {
+      std::cerr << "error: " << formation::io::locate_error(error, options.scenario_file).what() << "\n";
+    }
   } catch (const std::exception& error) {
     std::cerr << "error: " << error.what() << "\n";
   }

@@ -19,7 +19,9 @@
 //                  metrics: {with_pid|without_pid: {rise_time_s, overshoot_percent, settling_time_s,
 //                  steady_state_error}}}}
 //   summary       (run) nested metrics object (shown as tables)
-// Any number may be null where it is undefined; tables show it as "—".
+// Any number may be null where it is undefined, and a metric the run never reached is left out
+// (rise_time_s, settling_time_s, a fault's recovery_time_s, closest_approach of a single robot);
+// tables show both as "—".
 //
 // For tests and scripting the page exposes window.formationReport:
 //   {kind, ready, errors, figures: {id: {title, seriesCount, element}}, tables: {id: element},

@@ -12,9 +12,14 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <limits>
 #include <numbers>
 #include <optional>
+#include <sstream>
+#include <stdexcept>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -423,6 +428,62 @@ TEST(DdsConfig, TheLoopbackConfigurationShips) {
   const std::filesystem::path config = shipped_dds_config();
   ASSERT_FALSE(config.empty());
   EXPECT_TRUE(std::filesystem::exists(config));
+}
+
+/// The highest port of a domain is PB + DG·domain + d3 + PG·MaxAutoParticipantIndex (Cyclone DDS's
+/// port mapping); a domain whose ports pass 65535 is refused with the port and the largest domain.
+TEST(DdsConfig, DomainsWhosePortsPass65535AreRefused) {
+  const DdsPortMapping defaults;
+  EXPECT_EQ(defaults.highest_port(0), 7400U + 11U + 2U * 9U);
+  EXPECT_EQ(defaults.largest_domain(), 232U);
+
+  std::ifstream in(shipped_dds_config());
+  std::ostringstream text;
+  text << in.rdbuf();
+  const DdsPortMapping shipped = parse_port_mapping(text.str());
+  EXPECT_EQ(shipped.max_participant_index, 100U) << "config/cyclonedds-loopback.xml's MaxAutoParticipantIndex";
+  EXPECT_EQ(shipped.base, 7400U);
+  EXPECT_EQ(shipped.highest_port(231), 7400U + 250U * 231U + 11U + 2U * 100U);
+  EXPECT_EQ(shipped.highest_port(232), 65611U);
+  EXPECT_EQ(shipped.largest_domain(), 231U);
+  EXPECT_NO_THROW(require_domain_fits(231, shipped, "--domain 231"));
+  try {
+    require_domain_fits(232, shipped, "--domain 232");
+    ADD_FAILURE() << "domain 232 accepted";
+  } catch (const std::runtime_error& error) {
+    const std::string what = error.what();
+    EXPECT_EQ(what.rfind("--domain 232: domain 232 needs UDP port 65611", 0), 0U) << what;
+    EXPECT_NE(what.find("the largest domain that fits is 231"), std::string::npos) << what;
+  }
+
+  // Comments are skipped, namespaced and spaced elements read, the rest keeps the defaults; the
+  // largest of several domain sections counts.
+  const DdsPortMapping parsed = parse_port_mapping(
+      "<!-- <MaxAutoParticipantIndex>999</MaxAutoParticipantIndex> -->"
+      "<cdds:Domain Id=\"0\"><cdds:Discovery><cdds:MaxAutoParticipantIndex> 20 </cdds:MaxAutoParticipantIndex>"
+      "<Ports><BasePort>10000</BasePort><DomainGain>100</DomainGain></Ports></cdds:Discovery></cdds:Domain>"
+      "<Domain Id=\"1\"><Discovery><MaxAutoParticipantIndex>30</MaxAutoParticipantIndex></Discovery></Domain>");
+  EXPECT_EQ(parsed.max_participant_index, 30U);
+  EXPECT_EQ(parsed.base, 10000U);
+  EXPECT_EQ(parsed.domain_gain, 100U);
+  EXPECT_EQ(parsed.participant_gain, 2U);
+  EXPECT_EQ(parsed.largest_domain(), (65535U - 10000U - 11U - 60U) / 100U);
+
+  // A configuration in which not even domain 0 fits.
+  DdsPortMapping huge;
+  huge.base = 65000;
+  huge.max_participant_index = 1000;
+  EXPECT_FALSE(huge.largest_domain().has_value());
+  EXPECT_THROW(require_domain_fits(0, huge, "--domain 0"), std::runtime_error);
+
+  // CYCLONEDDS_URI: a readable file (file:// or not), inline XML, or the defaults.
+  EXPECT_EQ(port_mapping_of_uri("file://" + shipped_dds_config().string()).max_participant_index, 100U);
+  EXPECT_EQ(port_mapping_of_uri(shipped_dds_config().string()).largest_domain(), 231U);
+  EXPECT_EQ(port_mapping_of_uri("file:///nonexistent/cyclonedds.xml").max_participant_index, 9U);
+  EXPECT_EQ(port_mapping_of_uri("<CycloneDDS><Domain><Discovery><MaxAutoParticipantIndex>50</MaxAutoParticipantIndex>"
+                                "</Discovery></Domain></CycloneDDS>")
+                .max_participant_index,
+            50U);
 }
 
 }  // namespace

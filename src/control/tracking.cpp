@@ -13,6 +13,10 @@ void TrackingGains::validate(const std::string& prefix) const {
   require_non_negative(join_key(prefix, "k_x"), k_x);
   require_non_negative(join_key(prefix, "k_y"), k_y);
   require_non_negative(join_key(prefix, "k_theta"), k_theta);
+  // The ranges of the scenario file's key table (src/io/scenario_file.cpp).
+  require_in_range(join_key(prefix, "k_x"), k_x, 0.0, 1e4);
+  require_in_range(join_key(prefix, "k_y"), k_y, 0.0, 1e4);
+  require_in_range(join_key(prefix, "k_theta"), k_theta, 0.0, 1e4);
 }
 
 TrackingError tracking_error(const Pose2& reference, const Pose2& estimate) {

@@ -5,18 +5,27 @@
 
 #include <csignal>
 #include <cstdlib>
+#include <cstdint>
 #include <iostream>
+#include <limits>
 
 #include "formation/core/validation.hpp"
 #include "formation/dds/entities.hpp"
 #include "formation/dds/launch.hpp"
 #include "formation/dds/nodes.hpp"
+#include "formation/io/run_files.hpp"
 #include "formation/io/scenario_file.hpp"
 #include "formation/planning/plan.hpp"
 
 namespace formation::dds {
 
 namespace {
+
+// A domain's ports must fit below 65535 with the Cyclone DDS configuration in use (require_domain_fits):
+// 231 with config/cyclonedds-loopback.xml, 232 with Cyclone DDS's defaults.
+constexpr const char* kDomainHelp =
+    "DDS domain id (default: ROS_DOMAIN_ID, else 0); at most 231 with config/cyclonedds-loopback.xml";
+const CLI::Range kDomainRange(std::int64_t{0}, std::int64_t{std::numeric_limits<std::uint32_t>::max()});
 
 /// Under `formation launch`, a node ends with its launcher (SIGTERM when the launcher dies).
 void follow_launcher() {
@@ -41,8 +50,7 @@ class DdsCommands final : public Commands {
     node_->add_option("role", role_, "world, leader or follower")
         ->required()
         ->check(CLI::IsMember({"world", "leader", "follower"}));
-    node_->add_option("scenario", scenario_file_, "Scenario YAML file (default: the built-in default scenario)")
-        ->check(CLI::ExistingFile);
+    node_->add_option("scenario", scenario_file_, "Scenario YAML file (default: the built-in default scenario)");
     node_->add_option("-r,--robot", robot_, "The robot this node runs (leader: default the formation's leader)");
     add_common(node_);
     node_->add_option("-o,--out", out_dir_, "world: output directory for the run's files (default: none)");
@@ -63,11 +71,11 @@ class DdsCommands final : public Commands {
         "Shows their progress, writes the files of `formation run` plus DIR/dds.json and DIR/logs/,\n"
         "and stops every process on completion, on Ctrl-C, or when any of them dies.");
     launch_->add_option("scenario", launch_options_.scenario_file,
-                        "Scenario YAML file (default: the built-in default scenario)")
-        ->check(CLI::ExistingFile);
-    launch_->add_option("-o,--out", launch_options_.out_dir, "Output directory")->capture_default_str();
-    launch_->add_option("--domain", launch_domain_, "DDS domain id (default: ROS_DOMAIN_ID, else 0)")
-        ->check(CLI::Range(0, 232));
+                        "Scenario YAML file (default: the built-in default scenario)");
+    launch_->add_option("-o,--out", launch_options_.out_dir,
+                        "Output directory: a new or empty folder, or an earlier output, which is replaced whole")
+        ->capture_default_str();
+    launch_->add_option("--domain", launch_domain_, kDomainHelp)->check(kDomainRange);
     launch_->add_option("--rate", launch_options_.rate, "Simulated seconds per wall second (0: as fast as possible)")
         ->check(CLI::NonNegativeNumber)
         ->capture_default_str();
@@ -103,7 +111,7 @@ class DdsCommands final : public Commands {
 
  private:
   void add_common(CLI::App* command) {
-    command->add_option("--domain", domain_, "DDS domain id (default: ROS_DOMAIN_ID, else 0)")->check(CLI::Range(0, 232));
+    command->add_option("--domain", domain_, kDomainHelp)->check(kDomainRange);
     command->add_option("--reply-timeout", options_.reply_timeout,
                         "s to wait for a message of the current step, per level of the leader chain")
         ->check(CLI::PositiveNumber)
@@ -113,9 +121,17 @@ class DdsCommands final : public Commands {
   int run_node() {
     install_stop_handlers();
     follow_launcher();
+    // Before any computing: the output folder and the domain's ports (with the configuration this
+    // process uses: CYCLONEDDS_URI, else Cyclone DDS's defaults).
+    if (!out_dir_.empty()) io::check_output_dir(out_dir_, scenario_file_);
+    options_.domain = domain_ >= 0 ? static_cast<std::uint32_t>(domain_) : default_domain();
+    const char* ros_domain = std::getenv("ROS_DOMAIN_ID");
+    require_domain_fits(options_.domain, port_mapping_in_use({}),
+                        domain_ >= 0                                  ? "--domain " + std::to_string(domain_)
+                        : ros_domain != nullptr && *ros_domain != '\0' ? "ROS_DOMAIN_ID=" + std::string(ros_domain)
+                                                                        : std::string("the default domain 0"));
     const Scenario scenario = scenario_file_.empty() ? Scenario{} : io::load_scenario(scenario_file_);
     const Plan plan = make_plan(scenario);
-    options_.domain = domain_ >= 0 ? static_cast<std::uint32_t>(domain_) : default_domain();
     options_.rate = rate_;
     options_.start_timeout = start_timeout_;
     options_.out_dir = out_dir_;
@@ -135,12 +151,12 @@ class DdsCommands final : public Commands {
   std::string scenario_file_;
   std::string robot_;
   std::filesystem::path out_dir_;
-  int domain_{-1};
+  std::int64_t domain_{-1};
   double rate_{0.0};
   double start_timeout_{60.0};
   NodeOptions options_;
   LaunchOptions launch_options_;
-  int launch_domain_{-1};
+  std::int64_t launch_domain_{-1};
   bool no_report_{false};
   bool launch_no_report_{false};
 };

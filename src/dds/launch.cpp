@@ -3,16 +3,21 @@
 #include <poll.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
 #include <chrono>
 #include <csignal>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include "formation/core/validation.hpp"
 #include "formation/dds/messages.hpp"
 #include "formation/dds/nodes.hpp"
 #include "formation/dds/process.hpp"
+#include "formation/io/run_files.hpp"
 #include "formation/io/scenario_file.hpp"
 #include "formation/planning/plan.hpp"
 
@@ -58,11 +63,184 @@ std::uint32_t default_domain() {
   const char* text = std::getenv("ROS_DOMAIN_ID");
   if (text == nullptr || *text == '\0') return 0;
   char* end = nullptr;
-  const long value = std::strtol(text, &end, 10);
-  if (*end != '\0' || value < 0 || value > 232) {
-    throw ParameterError("ROS_DOMAIN_ID", std::string("\"") + text + "\" is not a domain id in [0, 232]");
+  errno = 0;
+  const unsigned long long value = std::strtoull(text, &end, 10);
+  if (*end != '\0' || *text == '-' || *text == '+' || errno == ERANGE || value > std::numeric_limits<std::uint32_t>::max()) {
+    throw std::runtime_error(std::string("ROS_DOMAIN_ID=") + text + ": not a domain id (a non-negative integer)");
   }
   return static_cast<std::uint32_t>(value);
+}
+
+std::uint64_t DdsPortMapping::highest_port(std::uint64_t domain) const {
+  const std::uint64_t unicast = std::max(unicast_meta_offset, unicast_data_offset) + participant_gain * max_participant_index;
+  return base + domain_gain * domain + std::max({multicast_meta_offset, multicast_data_offset, unicast});
+}
+
+std::optional<std::uint32_t> DdsPortMapping::largest_domain() const {
+  constexpr std::uint64_t kLastPort = 65535;
+  const std::uint64_t lowest = highest_port(0);
+  if (lowest > kLastPort) return std::nullopt;
+  const std::uint64_t largest = domain_gain == 0 ? std::numeric_limits<std::uint32_t>::max() : (kLastPort - lowest) / domain_gain;
+  return static_cast<std::uint32_t>(std::min<std::uint64_t>(largest, std::numeric_limits<std::uint32_t>::max()));
+}
+
+namespace {
+
+/// `xml` without its comments.
+std::string without_comments(std::string_view xml) {
+  std::string text;
+  for (std::size_t at = 0; at < xml.size();) {
+    const std::size_t open = xml.find("<!--", at);
+    text.append(xml.substr(at, open == std::string_view::npos ? std::string_view::npos : open - at));
+    if (open == std::string_view::npos) break;
+    const std::size_t close = xml.find("-->", open + 4);
+    at = close == std::string_view::npos ? xml.size() : close + 3;
+  }
+  return text;
+}
+
+bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; }
+
+/// The values of every element <tag>N</tag> (or <prefix:tag attributes>N</...>) that holds an integer.
+std::vector<std::uint64_t> element_values(const std::string& text, std::string_view tag) {
+  std::vector<std::uint64_t> values;
+  for (std::size_t at = text.find(tag); at != std::string::npos; at = text.find(tag, at + 1)) {
+    std::size_t start = at;  // the name's prefix, if any, back to its '<'
+    while (start > 0 && (std::isalnum(static_cast<unsigned char>(text[start - 1])) != 0 || text[start - 1] == ':' ||
+                         text[start - 1] == '_' || text[start - 1] == '-' || text[start - 1] == '.')) {
+      --start;
+    }
+    if (start == 0 || text[start - 1] != '<') continue;
+    if (start != at && text[at - 1] != ':') continue;  // part of a longer name
+    std::size_t end = at + tag.size();
+    if (end >= text.size() || (text[end] != '>' && !is_space(text[end]))) continue;
+    end = text.find('>', end);
+    if (end == std::string::npos || text[end - 1] == '/') continue;
+    std::size_t digit = end + 1;
+    while (digit < text.size() && is_space(text[digit])) ++digit;
+    std::size_t stop = digit;
+    while (stop < text.size() && stop - digit < 9 && std::isdigit(static_cast<unsigned char>(text[stop])) != 0) ++stop;
+    std::size_t after = stop;
+    while (after < text.size() && is_space(text[after])) ++after;
+    if (stop == digit || after >= text.size() || text[after] != '<') continue;
+    values.push_back(std::stoull(text.substr(digit, stop - digit)));
+  }
+  return values;
+}
+
+}  // namespace
+
+DdsPortMapping parse_port_mapping(std::string_view xml, const DdsPortMapping& defaults) {
+  const std::string text = without_comments(xml);
+  DdsPortMapping ports = defaults;
+  // The largest where an element appears more than once (one per <Domain>): every section must fit.
+  const auto read = [&text](std::string_view tag, std::uint64_t& value) {
+    const std::vector<std::uint64_t> values = element_values(text, tag);
+    if (!values.empty()) value = *std::max_element(values.begin(), values.end());
+  };
+  read("BasePort", ports.base);
+  read("DomainGain", ports.domain_gain);
+  read("ParticipantGain", ports.participant_gain);
+  read("MulticastMetaOffset", ports.multicast_meta_offset);
+  read("UnicastMetaOffset", ports.unicast_meta_offset);
+  read("MulticastDataOffset", ports.multicast_data_offset);
+  read("UnicastDataOffset", ports.unicast_data_offset);
+  read("MaxAutoParticipantIndex", ports.max_participant_index);
+  return ports;
+}
+
+namespace {
+
+/// The text of a configuration file, or nothing when it is not a readable regular file of at most 1 MiB.
+std::optional<std::string> read_config(const std::filesystem::path& file) {
+  std::error_code error;
+  if (!std::filesystem::is_regular_file(file, error) || std::filesystem::file_size(file, error) > (1U << 20U) || error) {
+    return std::nullopt;
+  }
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return std::nullopt;
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+std::string trimmed(std::string_view text) {
+  const auto first = text.find_first_not_of(" \t\r\n");
+  if (first == std::string_view::npos) return {};
+  return std::string(text.substr(first, text.find_last_not_of(" \t\r\n") - first + 1));
+}
+
+}  // namespace
+
+DdsPortMapping port_mapping_of_uri(std::string_view uri) {
+  DdsPortMapping ports;
+  const std::string whole = trimmed(uri);
+  if (whole.starts_with("<")) {
+    ports = parse_port_mapping(whole, ports);
+    ports.source = "the inline configuration of CYCLONEDDS_URI";
+    return ports;
+  }
+  std::vector<std::string> read;
+  for (std::size_t start = 0; start <= whole.size();) {
+    const std::size_t comma = std::min(whole.find(',', start), whole.size());
+    std::string part = trimmed(std::string_view(whole).substr(start, comma - start));
+    start = comma + 1;
+    if (part.empty()) continue;
+    if (part.starts_with("<")) {
+      ports = parse_port_mapping(part, ports);
+      read.push_back("an inline part of CYCLONEDDS_URI");
+      continue;
+    }
+    if (part.starts_with("file://")) part = part.substr(7);
+    if (const auto text = read_config(part)) {
+      ports = parse_port_mapping(*text, ports);
+      read.push_back(part);
+    }
+  }
+  if (read.empty()) {
+    ports.source = "the Cyclone DDS defaults (CYCLONEDDS_URI=" + whole + " could not be read)";
+  } else {
+    ports.source = "CYCLONEDDS_URI (";
+    for (std::size_t i = 0; i < read.size(); ++i) ports.source += (i == 0 ? "" : ", ") + read[i];
+    ports.source += ")";
+  }
+  return ports;
+}
+
+DdsPortMapping port_mapping_in_use(const std::filesystem::path& fallback) {
+  const char* uri = std::getenv("CYCLONEDDS_URI");
+  if (uri != nullptr && *uri != '\0') return port_mapping_of_uri(uri);
+  if (!fallback.empty()) {
+    if (const auto text = read_config(fallback)) {
+      DdsPortMapping ports = parse_port_mapping(*text);
+      ports.source = fallback.string();
+      return ports;
+    }
+  }
+  return DdsPortMapping{};
+}
+
+void require_domain_fits(std::uint32_t domain, const DdsPortMapping& ports, std::string_view source) {
+  const std::uint64_t port = ports.highest_port(domain);
+  if (port <= 65535) return;
+  const std::optional<std::uint32_t> largest = ports.largest_domain();
+  const std::uint64_t unicast = std::max(ports.unicast_meta_offset, ports.unicast_data_offset);
+  std::ostringstream message;
+  message << source << ": domain " << domain << " needs UDP port " << port << " = " << ports.base << " + "
+          << ports.domain_gain << "*" << domain << " + ";
+  if (ports.highest_port(0) == ports.base + unicast + ports.participant_gain * ports.max_participant_index) {
+    message << unicast << " + " << ports.participant_gain << "*" << ports.max_participant_index
+            << " (MaxAutoParticipantIndex " << ports.max_participant_index << ", from " << ports.source << ")";
+  } else {
+    message << ports.highest_port(0) - ports.base << " (from " << ports.source << ")";
+  }
+  message << ", above 65535; ";
+  if (largest) {
+    message << "the largest domain that fits is " << *largest;
+  } else {
+    message << "no domain fits this configuration";
+  }
+  throw std::runtime_error(message.str());
 }
 
 namespace {
@@ -87,7 +265,8 @@ std::vector<std::string> process_environment(std::ostream& out) {
 
 // Starts the world, then one node per robot, each with its own log.
 std::vector<Member> start_processes(const LaunchOptions& options, const Plan& plan, std::uint32_t domain,
-                                    const std::vector<std::string>& env, std::ostream& out) {
+                                    const std::vector<std::string>& env, const std::filesystem::path& stage,
+                                    std::ostream& out) {
   const std::string executable = options.executable.empty() ? current_executable() : options.executable;
   std::vector<std::string> common{"--domain", std::to_string(domain), "--reply-timeout", number(options.reply_timeout)};
   if (!options.scenario_file.empty()) common.insert(common.begin(), options.scenario_file);
@@ -97,11 +276,13 @@ std::vector<Member> start_processes(const LaunchOptions& options, const Plan& pl
     argv.insert(argv.end(), args.begin(), args.end());
     argv.insert(argv.end(), common.begin(), common.end());
     Member member{name, is_world, ChildProcess(argv, {env, true, true}),
-                  std::ofstream(options.out_dir / "logs" / (name + ".log")), std::nullopt};
+                  std::ofstream(stage / "logs" / (name + ".log")), std::nullopt};
     out << "launch: started " << name << " (pid " << member.process.pid() << ")" << std::endl;
     members.push_back(std::move(member));
   };
-  std::vector<std::string> world{"world", "--out", options.out_dir.string(), "--rate", number(options.rate)};
+  // The world writes its files into the launch's stage, which the launch puts in place once every
+  // process has completed.
+  std::vector<std::string> world{"world", "--out", stage.string(), "--rate", number(options.rate)};
   if (!options.write_report) world.push_back("--no-report");
   if (options.allow_infeasible) world.push_back("--allow-infeasible");
   start(std::string(kWorldProcessName), true, world);
@@ -209,19 +390,38 @@ int supervise(std::vector<Member>& members, std::ostream& out) {
 }  // namespace
 
 int launch(const LaunchOptions& options, std::ostream& out) {
+  // Before any computing: the output folder and the domain's ports.
+  io::check_output_dir(options.out_dir, options.scenario_file);
+  const std::uint32_t domain = options.domain.value_or(default_domain());
+  const char* ros_domain = std::getenv("ROS_DOMAIN_ID");
+  require_domain_fits(domain, port_mapping_in_use(shipped_dds_config()),
+                      options.domain                                ? "--domain " + std::to_string(domain)
+                      : ros_domain != nullptr && *ros_domain != '\0' ? "ROS_DOMAIN_ID=" + std::string(ros_domain)
+                                                                      : std::string("the default domain 0"));
   const Scenario scenario =
       options.scenario_file.empty() ? Scenario{} : io::load_scenario(options.scenario_file);
   const Plan plan = make_plan(scenario);
   require_ros_names(plan);
   require_drivable(plan, options.allow_infeasible);
-  const std::uint32_t domain = options.domain.value_or(default_domain());
   const std::vector<std::string> env = process_environment(out);
-  std::filesystem::create_directories(options.out_dir / "logs");
+  // Every file of the run (the world's, dds.json, the logs) goes into a stage next to DIR, which
+  // replaces DIR whole only when every process has completed: DIR holds one complete run or is left
+  // as it was. (Every line of the logs is also shown on `out`.)
+  io::OutputStage stage(options.out_dir);
+  std::filesystem::create_directories(stage.path() / "logs");
   install_stop_handlers();
   out << "launch: " << plan.robots.size() << " robots and the world on DDS domain " << domain << "; logs in "
-      << (options.out_dir / "logs").string() << "\n" << std::flush;
-  std::vector<Member> members = start_processes(options, plan, domain, env, out);
-  return supervise(members, out);
+      << (options.out_dir / "logs").string() << " when the run completes\n" << std::flush;
+  std::vector<Member> members = start_processes(options, plan, domain, env, stage.path(), out);
+  const int result = supervise(members, out);
+  members.clear();  // closes the logs
+  if (result != kExitOk) {
+    out << "launch: no files written; " << options.out_dir.string() << " is left as it was\n" << std::flush;
+    return result;
+  }
+  stage.commit();
+  out << "launch: wrote " << options.out_dir.string() << "\n" << std::flush;
+  return result;
 }
 
 }  // namespace formation::dds

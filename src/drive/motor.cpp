@@ -12,36 +12,49 @@
 namespace formation {
 namespace {
 
+/// A field that must be > 0 and within [min, max].
+template <typename Struct>
+struct PositiveField {
+  const char* name;
+  double Struct::*member;
+  double min;
+  double max;
+};
+
 template <typename Struct, std::size_t N>
-void require_all_positive(const Struct& value, const std::string& prefix,
-                          const std::array<std::pair<const char*, double Struct::*>, N>& fields) {
-  for (const auto& [name, member] : fields) require_positive(join_key(prefix, name), value.*member);
+void require_all_positive(const Struct& value, const std::string& prefix, const std::array<PositiveField<Struct>, N>& fields) {
+  for (const auto& field : fields) require_positive(join_key(prefix, field.name), value.*field.member);
+  for (const auto& field : fields) require_in_range(join_key(prefix, field.name), value.*field.member, field.min, field.max);
 }
 
-constexpr std::array<std::pair<const char*, double MotorParams::*>, 8> kMotorFields{{
-    {"resistance", &MotorParams::resistance},
-    {"inductance", &MotorParams::inductance},
-    {"torque_constant", &MotorParams::torque_constant},
-    {"backemf_constant", &MotorParams::backemf_constant},
-    {"rotor_inertia", &MotorParams::rotor_inertia},
-    {"viscous_friction", &MotorParams::viscous_friction},
-    {"wheel_radius", &MotorParams::wheel_radius},
-    {"max_voltage", &MotorParams::max_voltage},
+// The ranges: the scenario file's key table (src/io/scenario_file.cpp) gives the nominal motor's, each
+// constant within about three decades of the default. The same struct holds a simulated motor, the
+// nominal one times its mismatch factors (each within [0.01, 100]), so the mismatched constants may
+// be a hundred times beyond the nominal range either way.
+constexpr std::array<PositiveField<MotorParams>, 8> kMotorFields{{
+    {"resistance", &MotorParams::resistance, 1e-5, 1e5},
+    {"inductance", &MotorParams::inductance, 1e-8, 100.0},
+    {"torque_constant", &MotorParams::torque_constant, 1e-5, 1e5},
+    {"backemf_constant", &MotorParams::backemf_constant, 1e-5, 1e5},
+    {"rotor_inertia", &MotorParams::rotor_inertia, 1e-8, 1e4},
+    {"viscous_friction", &MotorParams::viscous_friction, 1e-8, 1e4},
+    {"wheel_radius", &MotorParams::wheel_radius, 1e-3, 10.0},
+    {"max_voltage", &MotorParams::max_voltage, 0.1, 1000.0},
 }};
 
-constexpr std::array<std::pair<const char*, double MotorMismatch::*>, 6> kMismatchFields{{
-    {"resistance", &MotorMismatch::resistance},
-    {"inductance", &MotorMismatch::inductance},
-    {"torque_constant", &MotorMismatch::torque_constant},
-    {"backemf_constant", &MotorMismatch::backemf_constant},
-    {"rotor_inertia", &MotorMismatch::rotor_inertia},
-    {"viscous_friction", &MotorMismatch::viscous_friction},
+constexpr std::array<PositiveField<MotorMismatch>, 6> kMismatchFields{{
+    {"resistance", &MotorMismatch::resistance, 0.01, 100.0},
+    {"inductance", &MotorMismatch::inductance, 0.01, 100.0},
+    {"torque_constant", &MotorMismatch::torque_constant, 0.01, 100.0},
+    {"backemf_constant", &MotorMismatch::backemf_constant, 0.01, 100.0},
+    {"rotor_inertia", &MotorMismatch::rotor_inertia, 0.01, 100.0},
+    {"viscous_friction", &MotorMismatch::viscous_friction, 0.01, 100.0},
 }};
 
-constexpr std::array<std::pair<const char*, double DriveParams::*>, 3> kBodyFields{{
-    {"body_mass", &DriveParams::body_mass},
-    {"yaw_inertia", &DriveParams::yaw_inertia},
-    {"wheel_base", &DriveParams::wheel_base},
+constexpr std::array<PositiveField<DriveParams>, 3> kBodyFields{{
+    {"body_mass", &DriveParams::body_mass, 1e-3, 1e5},
+    {"yaw_inertia", &DriveParams::yaw_inertia, 1e-6, 1e5},
+    {"wheel_base", &DriveParams::wheel_base, 1e-3, 100.0},
 }};
 
 double clamp_voltage(double voltage, double rail) {

@@ -21,6 +21,9 @@ void MotorConfig::validate(const std::string& prefix) const {
   right_mismatch.validate(join_key(prefix, "right_mismatch"));
   require_positive(join_key(prefix, "body_mass"), body_mass);
   require_positive(join_key(prefix, "yaw_inertia"), yaw_inertia);
+  // The ranges of the scenario file's key table (src/io/scenario_file.cpp).
+  require_in_range(join_key(prefix, "body_mass"), body_mass, 1e-3, 1e5);
+  require_in_range(join_key(prefix, "yaw_inertia"), yaw_inertia, 1e-6, 1e5);
 }
 
 Eigen::Vector2d wheel_driver_step(const WheelDriverParams& params, WheelDriverState& state,

@@ -43,6 +43,12 @@ PidOutput invalid_output() {
 void WheelPidGains::validate(const std::string& prefix) const {
   for (const auto& [name, member] : kGainFields) require_non_negative(join_key(prefix, name), this->*member);
   require_in_range(join_key(prefix, "setpoint_weight"), setpoint_weight, 0.0, 1.0);
+  // The ranges of the scenario file's key table (src/io/scenario_file.cpp): every gain at most 1e4 in
+  // its unit, the derivative filter at most 100 s.
+  for (const auto& [name, member] : kGainFields) {
+    const double limit = std::string_view(name) == "derivative_filter_time" ? 100.0 : 1e4;
+    require_in_range(join_key(prefix, name), this->*member, 0.0, limit);
+  }
 }
 
 PidOutput pid_step(const WheelPidGains& gains, PidState& state, double setpoint, double measurement,

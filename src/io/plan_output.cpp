@@ -1,10 +1,8 @@
 #include "formation/io/plan_output.hpp"
 
+#include <array>
 #include <charconv>
 #include <cmath>
-#include <fstream>
-#include <sstream>
-#include <stdexcept>
 
 namespace formation::io {
 
@@ -15,6 +13,50 @@ std::string csv_number(double value) {
   const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
   return {buffer, result.ptr};
 }
+
+std::string csv_field(std::string_view text) {
+  if (text.find_first_of(",\"\r\n") == std::string_view::npos) return std::string(text);
+  std::string quoted = "\"";
+  for (const char c : text) {
+    if (c == '"') quoted += '"';
+    quoted += c;
+  }
+  return quoted + '"';
+}
+
+namespace {
+
+void find_non_finite(const nlohmann::json& node, const std::string& path, std::string_view file) {
+  if (node.is_number_float()) {
+    const double value = node.get<double>();
+    if (!std::isfinite(value)) {
+      throw OutputError(std::string(file) + ": " + (path.empty() ? "the document" : path) + " is " + csv_number(value));
+    }
+  } else if (node.is_object()) {
+    for (const auto& [key, child] : node.items()) find_non_finite(child, path.empty() ? key : path + "." + key, file);
+  } else if (node.is_array()) {
+    for (std::size_t i = 0; i < node.size(); ++i) {
+      const nlohmann::json& child = node[i];
+      const auto name = child.is_object() ? child.find("name") : child.end();
+      const bool named = child.is_object() && name != child.end() && name->is_string();
+      find_non_finite(child, path + "[" + (named ? name->get<std::string>() : std::to_string(i)) + "]", file);
+    }
+  }
+}
+
+constexpr std::array<const char*, 13> kPlanColumns{"x",     "y",       "heading", "v",           "omega",
+                                                   "curvature", "v_left", "v_right", "accel",  "v_paper",
+                                                   "omega_paper", "v_left_paper", "v_right_paper"};
+
+std::array<double, kPlanColumns.size()> plan_row(const RobotPlan& robot, std::size_t k) {
+  const ReferenceState& s = robot.states[k];
+  const PaperVelocity& p = robot.paper[k];
+  return {s.x, s.y, s.heading, s.v, s.omega, s.curvature, s.v_left, s.v_right, s.accel, p.v, p.omega, p.v_left, p.v_right};
+}
+
+}  // namespace
+
+void require_finite_json(const nlohmann::json& document, std::string_view file) { find_non_finite(document, "", file); }
 
 nlohmann::json plan_to_json(const Plan& plan) {
   nlohmann::json path{{"kind", to_string(plan.path().kind())}, {"length_m", plan.leader.arc().length()},
@@ -43,62 +85,64 @@ nlohmann::json plan_to_json(const Plan& plan) {
     if (!robot.parent.empty()) entry["leader"] = robot.parent;
     robots.push_back(entry);
   }
-  return {{"path", path},
-          {"profile",
-           {{"kind", to_string(profile.kind())},
-            {"accel_time_s", profile.accel_time()},
-            {"cruise_end_s", profile.cruise_end()},
-            {"duration_s", profile.duration()},
-            {"peak_speed_mps", profile.peak_speed()},
-            {"max_accel_mps2", profile.max_accel()}}},
-          {"time_scaling",
-           {{"mode", to_string(plan.params.leader.time_scaling)},
-            {"applied", plan.time_scaling.applied},
-            {"original_duration_s", plan.time_scaling.applied ? nlohmann::json(plan.time_scaling.original_duration_s)
-                                                              : nlohmann::json(profile.duration())},
-            {"extra_time_s", plan.time_scaling.applied ? profile.duration() - plan.time_scaling.original_duration_s : 0.0},
-            {"iterations", plan.time_scaling.iterations}}},
-          {"closest_approach",
-           plan.robots.size() > 1 ? nlohmann::json{{"a", plan.closest.a},
-                                                   {"b", plan.closest.b},
-                                                   {"time_s", plan.closest.time_s},
-                                                   {"distance_m", plan.closest.distance_m},
-                                                   {"min_separation_m", plan.params.robot.min_separation}}
-                                  : nlohmann::json(nullptr)},
-          {"refusals", plan.refusals()},
-          {"samples", plan.times.size()},
-          {"dt_s", plan.params.dt},
-          {"feasible", plan.is_drivable()},
-          {"robots", robots}};
+  nlohmann::json document{
+      {"path", path},
+      {"profile",
+       {{"kind", to_string(profile.kind())},
+        {"accel_time_s", profile.accel_time()},
+        {"cruise_end_s", profile.cruise_end()},
+        {"duration_s", profile.duration()},
+        {"peak_speed_mps", profile.peak_speed()},
+        {"max_accel_mps2", profile.max_accel()}}},
+      {"time_scaling",
+       {{"mode", to_string(plan.params.leader.time_scaling)},
+        {"applied", plan.time_scaling.applied},
+        {"original_duration_s", plan.time_scaling.applied ? plan.time_scaling.original_duration_s : profile.duration()},
+        {"extra_time_s", plan.time_scaling.applied ? profile.duration() - plan.time_scaling.original_duration_s : 0.0},
+        {"iterations", plan.time_scaling.iterations}}},
+      {"refusals", plan.refusals()},
+      {"samples", plan.times.size()},
+      {"dt_s", plan.params.dt},
+      {"feasible", plan.is_drivable()},
+      {"robots", robots}};
+  // A single robot has no pair, so no closest approach: the key is left out rather than null.
+  if (plan.robots.size() > 1) {
+    document["closest_approach"] = {{"a", plan.closest.a},
+                                    {"b", plan.closest.b},
+                                    {"time_s", plan.closest.time_s},
+                                    {"distance_m", plan.closest.distance_m},
+                                    {"min_separation_m", plan.params.robot.min_separation}};
+  }
+  return document;
 }
 
 void write_plan_csv(std::ostream& out, const Plan& plan) {
-  out << "t,robot,x,y,heading,v,omega,curvature,v_left,v_right,accel,v_paper,omega_paper,v_left_paper,v_right_paper\n";
+  // Every value is checked before the first is written.
   for (std::size_t k = 0; k < plan.times.size(); ++k) {
     for (const RobotPlan& robot : plan.robots) {
-      const ReferenceState& s = robot.states[k];
-      const PaperVelocity& p = robot.paper[k];
-      out << csv_number(s.t) << ',' << robot.name;
-      for (const double value : {s.x, s.y, s.heading, s.v, s.omega, s.curvature, s.v_left, s.v_right, s.accel, p.v,
-                                 p.omega, p.v_left, p.v_right}) {
-        out << ',' << csv_number(value);
+      const double t = robot.states[k].t;
+      if (!std::isfinite(t)) {
+        throw OutputError("plan.csv: t of " + robot.name + " at sample " + std::to_string(k) + " is " + csv_number(t));
       }
+      const auto row = plan_row(robot, k);
+      for (std::size_t c = 0; c < row.size(); ++c) {
+        if (!std::isfinite(row[c])) {
+          throw OutputError("plan.csv: " + std::string(kPlanColumns[c]) + " of " + robot.name + " at t = " +
+                            csv_number(t) + " s is " + csv_number(row[c]));
+        }
+      }
+    }
+  }
+  out << "t,robot";
+  for (const char* column : kPlanColumns) out << ',' << column;
+  out << '\n';
+  for (std::size_t k = 0; k < plan.times.size(); ++k) {
+    for (const RobotPlan& robot : plan.robots) {
+      out << csv_number(robot.states[k].t) << ',' << csv_field(robot.name);
+      for (const double value : plan_row(robot, k)) out << ',' << csv_number(value);
       out << '\n';
     }
   }
-}
-
-void write_file_atomically(const std::filesystem::path& file, const std::string& text) {
-  const std::filesystem::path temporary = file.string() + ".partial";
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(file.string() + ": cannot open for writing");
-    out << text;
-    if (!out.flush()) throw std::runtime_error(file.string() + ": write failed");
-  }
-  std::error_code error;
-  std::filesystem::rename(temporary, file, error);
-  if (error) throw std::runtime_error(file.string() + ": " + error.message());
 }
 
 }  // namespace formation::io

@@ -1,35 +1,334 @@
 #include "formation/io/run_files.hpp"
 
+#include <fcntl.h>
+#include <pwd.h>
+#include <signal.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <set>
 #include <sstream>
 
 #include "formation/core/angles.hpp"
-#include "formation/io/plan_output.hpp"
 #include "formation/io/run_output.hpp"
 
 namespace formation::io {
 
+namespace fs = std::filesystem;
+
 OutputFiles plan_files(const Plan& plan) {
   std::ostringstream csv;
   write_plan_csv(csv, plan);
-  return {{"plan.json", plan_to_json(plan).dump(2) + "\n"}, {"plan.csv", csv.str()}};
+  const nlohmann::json json = plan_to_json(plan);
+  require_finite_json(json, "plan.json");
+  return {{"plan.json", json.dump(2) + "\n"}, {"plan.csv", csv.str()}};
 }
 
 OutputFiles run_files(const Plan& plan, const SimResult& result, const RunSummary& summary) {
   OutputFiles files = plan_files(plan);
   std::ostringstream robots;
   write_robots_csv(robots, result);
+  const nlohmann::json json = summary_to_json(summary);
+  require_finite_json(json, "summary.json");
   files.emplace_back("robots.csv", robots.str());
-  files.emplace_back("summary.json", summary_to_json(summary).dump(2) + "\n");
+  files.emplace_back("summary.json", json.dump(2) + "\n");
   return files;
 }
 
-std::string write_output_files(const std::filesystem::path& out_dir, const OutputFiles& files) {
-  std::filesystem::create_directories(out_dir);
+namespace {
+
+/// Marks a stage that its owner (not the writer) commits; removed by commit().
+constexpr std::string_view kStageMarker = ".formation-stage";
+
+constexpr std::string_view kMarkerText =
+    "This folder is the output of a formation command (formation plan, run or launch).\n"
+    "The next such command into this folder replaces it whole.\n";
+
+[[noreturn]] void refuse(const fs::path& out_dir, const std::string& reason) {
+  throw OutputError("--out " + out_dir.string() + ": " + reason);
+}
+
+/// Absolute, with every existing part's symbolic links resolved, `.` and `..` removed and no trailing
+/// separator.
+fs::path resolve(const fs::path& path) {
+  std::error_code error;
+  fs::path absolute = fs::absolute(path, error);
+  if (error) absolute = path;
+  fs::path resolved = fs::weakly_canonical(absolute, error);
+  if (error) resolved = absolute;
+  resolved = resolved.lexically_normal();
+  if (resolved.filename().empty() && resolved != resolved.root_path()) resolved = resolved.parent_path();
+  return resolved;
+}
+
+/// `inner` is `outer` or lies inside it; both resolved.
+bool within(const fs::path& inner, const fs::path& outer) {
+  auto i = inner.begin();
+  for (auto o = outer.begin(); o != outer.end(); ++o, ++i) {
+    if (i == inner.end() || *i != *o) return false;
+  }
+  return true;
+}
+
+bool exists_entry(const fs::path& path) {
+  std::error_code error;
+  return fs::symlink_status(path, error).type() != fs::file_type::not_found;
+}
+
+/// $HOME, the user's home in the password database, /root and every folder in /home. (The whole
+/// password database is not enumerated: on a networked directory that can take long.)
+std::vector<fs::path> home_folders() {
+  std::vector<fs::path> homes{"/root"};
+  if (const char* home = std::getenv("HOME"); home != nullptr && *home != '\0') homes.emplace_back(home);
+  if (const passwd* entry = getpwuid(::geteuid()); entry != nullptr && entry->pw_dir != nullptr && *entry->pw_dir != '\0') {
+    homes.emplace_back(entry->pw_dir);
+  }
+  std::error_code error;
+  for (const fs::directory_entry& entry : fs::directory_iterator("/home", error)) {
+    if (entry.is_directory(error)) homes.push_back(entry.path());
+  }
+  return homes;
+}
+
+/// The files a formation command writes: a folder that holds only these (from a version of formation
+/// before the marker) is a formation output too.
+bool is_unmarked_output(const fs::path& dir) {
+  static const std::set<std::string> kFiles{"plan.json", "plan.csv", "robots.csv", "summary.json", "report.html",
+                                            "dds.json"};
+  std::error_code error;
+  for (const fs::directory_entry& entry : fs::directory_iterator(dir, error)) {
+    const std::string name = entry.path().filename().string();
+    const bool partial = name.size() > 8 && name.ends_with(".partial") && kFiles.count(name.substr(0, name.size() - 8)) > 0;
+    if (entry.is_regular_file(error) && (kFiles.count(name) > 0 || partial)) continue;
+    if (name == "logs" && entry.is_directory(error)) {
+      for (const fs::directory_entry& log : fs::directory_iterator(entry.path(), error)) {
+        if (!log.is_regular_file(error) || log.path().extension() != ".log") return false;
+      }
+      if (!error) continue;
+    }
+    return false;
+  }
+  return !error;
+}
+
+/// An existing folder that a command may replace: empty, marked, or an unmarked formation output.
+/// Empty when it may; else why not.
+std::string why_not_replaceable(const fs::path& dir) {
+  std::error_code error;
+  if (!fs::is_directory(fs::status(dir, error))) return "exists and is not a folder";
+  fs::directory_iterator entries(dir, error);
+  if (error) return "cannot be read: " + error.message();
+  if (entries == fs::directory_iterator{}) return {};
+  if (fs::is_regular_file(dir / kOutputMarker, error) || is_unmarked_output(dir)) return {};
+  return "holds files that are not a formation output; choose an empty or new folder";
+}
+
+/// Writes `text` into `file` and flushes it to the disk. Throws OutputError naming `shown`.
+void write_text(const fs::path& file, std::string_view text, const std::string& shown) {
+  const int fd = ::open(file.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  if (fd < 0) throw OutputError(shown + ": cannot be written: " + std::strerror(errno));
+  std::size_t done = 0;
+  while (done < text.size()) {
+    const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      const int code = errno;
+      ::close(fd);
+      throw OutputError(shown + ": write failed: " + std::strerror(code));
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  if (::fsync(fd) != 0 && errno != EINVAL) {
+    const int code = errno;
+    ::close(fd);
+    throw OutputError(shown + ": write failed: " + std::strerror(code));
+  }
+  if (::close(fd) != 0) throw OutputError(shown + ": write failed: " + std::strerror(errno));
+}
+
+void sync_folder(const fs::path& dir) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) return;
+  static_cast<void>(::fsync(fd));
+  ::close(fd);
+}
+
+/// Removes the stages `.NAME.tmp-<pid>[-n]` and set-aside folders `.NAME.old-<pid>` in `parent` that a
+/// process which no longer exists left behind (killed while it wrote), when they hold a marker.
+void remove_abandoned_stages(const fs::path& parent, const std::string& name) {
+  std::error_code error;
+  for (const fs::directory_entry& entry : fs::directory_iterator(parent, error)) {
+    const std::string entry_name = entry.path().filename().string();
+    std::string_view rest = entry_name;
+    const std::string stage_prefix = "." + name + ".tmp-";
+    const std::string old_prefix = "." + name + ".old-";
+    if (rest.starts_with(stage_prefix)) {
+      rest.remove_prefix(stage_prefix.size());
+    } else if (rest.starts_with(old_prefix)) {
+      rest.remove_prefix(old_prefix.size());
+    } else {
+      continue;
+    }
+    const std::string_view pid_text = rest.substr(0, rest.find('-'));
+    if (pid_text.empty() || pid_text.size() > 9 || pid_text.find_first_not_of("0123456789") != std::string_view::npos) continue;
+    const pid_t pid = static_cast<pid_t>(std::stol(std::string(pid_text)));
+    if (pid <= 0 || pid == ::getpid() || ::kill(pid, 0) == 0 || errno != ESRCH) continue;
+    std::error_code kind;
+    if (!entry.is_directory(kind) || entry.is_symlink(kind)) continue;
+    if (!fs::is_regular_file(entry.path() / kOutputMarker, kind) && !fs::is_regular_file(entry.path() / kStageMarker, kind)) {
+      continue;
+    }
+    fs::remove_all(entry.path(), kind);
+  }
+}
+
+std::string write_into(const fs::path& dir, const fs::path& shown_dir, const OutputFiles& files) {
   std::string names;
   for (const auto& [name, text] : files) {
-    write_file_atomically(out_dir / name, text);
-    names += (names.empty() ? "" : ", ") + (out_dir / name).string();
+    write_text(dir / name, text, (shown_dir / name).string());
+    names += (names.empty() ? "" : ", ") + (shown_dir / name).string();
   }
+  return names;
+}
+
+}  // namespace
+
+void check_output_dir(const fs::path& out_dir, const fs::path& scenario_file) {
+  const fs::path dir = resolve(out_dir);
+  if (dir == dir.root_path()) refuse(out_dir, "is the root folder; choose an empty or new folder");
+  for (const fs::path& home : home_folders()) {
+    if (!exists_entry(home)) continue;
+    const fs::path resolved_home = resolve(home);
+    if (resolved_home == dir) refuse(out_dir, "is a home folder; choose an empty or new folder");
+    if (within(resolved_home, dir)) refuse(out_dir, "holds the home folder " + home.string() + "; choose an empty or new folder");
+  }
+  std::error_code error;
+  const fs::path cwd = fs::current_path(error);
+  if (!error) {
+    const fs::path working = resolve(cwd);
+    if (working == dir) refuse(out_dir, "is the working folder; choose an empty or new folder");
+    if (within(working, dir)) refuse(out_dir, "holds the working folder " + cwd.string() + "; choose an empty or new folder");
+  }
+  if (!scenario_file.empty()) {
+    const fs::path scenario = resolve(scenario_file);
+    if (scenario == dir) refuse(out_dir, "is the scenario file; choose an empty or new folder");
+    if (scenario.parent_path() == dir) {
+      refuse(out_dir, "is the folder of the scenario file " + scenario_file.string() + "; choose an empty or new folder");
+    }
+    if (within(scenario, dir)) refuse(out_dir, "holds the scenario file " + scenario_file.string() + "; choose an empty or new folder");
+  }
+  if (exists_entry(dir)) {
+    if (const std::string why = why_not_replaceable(dir); !why.empty()) refuse(out_dir, why);
+    // A folder is replaced by a rename, which a mount point does not allow.
+    struct stat own {};
+    struct stat parent {};
+    if (::stat(dir.c_str(), &own) == 0 && ::stat(dir.parent_path().c_str(), &parent) == 0 && own.st_dev != parent.st_dev) {
+      refuse(out_dir, "is a mount point, which cannot be replaced whole; choose a folder inside it");
+    }
+  }
+  fs::path ancestor = dir.parent_path();
+  while (!exists_entry(ancestor) && ancestor != ancestor.parent_path()) ancestor = ancestor.parent_path();
+  if (!fs::is_directory(ancestor, error)) refuse(out_dir, "cannot be created: " + ancestor.string() + " is not a folder");
+  if (::access(ancestor.c_str(), W_OK | X_OK) != 0) {
+    refuse(out_dir, "cannot be written: " + ancestor.string() + ": " + std::strerror(errno));
+  }
+}
+
+OutputStage::OutputStage(fs::path out_dir) : out_dir_(std::move(out_dir)), target_(resolve(out_dir_)) {
+  try {
+    const fs::path parent = target_.parent_path();
+    std::vector<fs::path> missing;
+    for (fs::path p = parent; !exists_entry(p) && p != p.parent_path(); p = p.parent_path()) missing.push_back(p);
+    for (auto p = missing.rbegin(); p != missing.rend(); ++p) {
+      std::error_code error;
+      if (fs::create_directory(*p, error)) {
+        created_parents_.push_back(*p);
+      } else if (error) {
+        refuse(out_dir_, "cannot create " + p->string() + ": " + error.message());
+      }
+    }
+    remove_abandoned_stages(parent, target_.filename().string());
+    const std::string base = "." + target_.filename().string() + ".tmp-" + std::to_string(::getpid());
+    for (int n = 0;; ++n) {
+      path_ = parent / (n == 0 ? base : base + "-" + std::to_string(n));
+      std::error_code error;
+      if (fs::create_directory(path_, error)) break;
+      if (error || n == 100) {
+        path_.clear();
+        refuse(out_dir_, "cannot create a folder in " + parent.string() + ": " +
+                             (error ? error.message() : std::string("too many left-over temporary folders")));
+      }
+    }
+    write_text(path_ / kOutputMarker, kMarkerText, (path_ / kOutputMarker).string());
+    write_text(path_ / kStageMarker, std::to_string(::getpid()) + "\n", (path_ / kStageMarker).string());
+  } catch (...) {
+    std::error_code error;
+    if (!path_.empty()) fs::remove_all(path_, error);
+    for (auto p = created_parents_.rbegin(); p != created_parents_.rend(); ++p) fs::remove(*p, error);
+    throw;
+  }
+}
+
+OutputStage::~OutputStage() {
+  if (committed_) return;
+  std::error_code error;
+  fs::remove_all(path_, error);
+  for (auto p = created_parents_.rbegin(); p != created_parents_.rend(); ++p) fs::remove(*p, error);
+}
+
+std::string OutputStage::write(const OutputFiles& files) { return write_into(path_, out_dir_, files); }
+
+void OutputStage::commit() {
+  if (committed_) return;
+  std::error_code error;
+  fs::remove(path_ / kStageMarker, error);
+  sync_folder(path_);
+  const fs::path parent = target_.parent_path();
+  const auto failed = [&](const std::string& what, int code) {
+    refuse(out_dir_, what + ": " + std::strerror(code) + "; left as it was");
+  };
+  if (exists_entry(target_)) {
+    // Checked again: it may have changed while the files were computed.
+    if (const std::string why = why_not_replaceable(target_); !why.empty()) refuse(out_dir_, why + "; left as it was");
+    fs::path old = path_;  // after the exchange, the stage's name holds the old folder
+    if (::renameat2(AT_FDCWD, path_.c_str(), AT_FDCWD, target_.c_str(), RENAME_EXCHANGE) != 0) {
+      if (errno != EINVAL && errno != ENOSYS && errno != ENOTSUP) failed("cannot be replaced", errno);
+      // A file system without an atomic exchange: the old folder aside, then the new one in.
+      old = parent / ("." + target_.filename().string() + ".old-" + std::to_string(::getpid()));
+      if (::rename(target_.c_str(), old.c_str()) != 0) failed("cannot be replaced", errno);
+      if (::rename(path_.c_str(), target_.c_str()) != 0) {
+        const int code = errno;
+        static_cast<void>(::rename(old.c_str(), target_.c_str()));
+        failed("cannot be replaced", code);
+      }
+    }
+    committed_ = true;
+    fs::remove_all(old, error);
+  } else {
+    if (::renameat2(AT_FDCWD, path_.c_str(), AT_FDCWD, target_.c_str(), RENAME_NOREPLACE) != 0) {
+      if (errno != EINVAL && errno != ENOSYS && errno != ENOTSUP) failed("cannot be created", errno);
+      if (::rename(path_.c_str(), target_.c_str()) != 0) failed("cannot be created", errno);
+    }
+    committed_ = true;
+  }
+  sync_folder(parent);
+}
+
+bool is_output_stage(const fs::path& dir) {
+  std::error_code error;
+  return fs::is_regular_file(dir / kStageMarker, error);
+}
+
+std::string write_output_files(const fs::path& out_dir, const OutputFiles& files) {
+  if (is_output_stage(out_dir)) return write_into(out_dir, out_dir, files);
+  check_output_dir(out_dir);
+  OutputStage stage(out_dir);
+  std::string names = stage.write(files);
+  stage.commit();
   return names;
 }
 

@@ -1,24 +1,24 @@
 #include "formation/io/run_output.hpp"
 
+#include <array>
 #include <cmath>
 
 #include "formation/io/plan_output.hpp"
 
 namespace formation::io {
 
-namespace {
-// NaN and infinity are not JSON: an undefined metric is null.
-nlohmann::json number(double value) { return std::isfinite(value) ? nlohmann::json(value) : nlohmann::json(nullptr); }
-}  // namespace
-
 nlohmann::json step_metrics_to_json(const StepMetrics& metrics) {
-  return {{"rise_time_s", number(metrics.rise_time_s)},
-          {"overshoot_percent", number(metrics.overshoot_percent)},
-          {"settling_time_s", number(metrics.settling_time_s)},
-          {"steady_state_error", number(metrics.steady_state_error)},
-          {"final_value", number(metrics.final_value)},
-          {"rose", metrics.rose},
-          {"settled", metrics.settled}};
+  nlohmann::json json{{"steady_state_error", metrics.steady_state_error},
+                      {"final_value", metrics.final_value},
+                      {"rose", metrics.rose},
+                      {"settled", metrics.settled}};
+  // compute_step_metrics gives NaN exactly where a metric is undefined: a rise time for a response
+  // that never rose, a settling time for one that never settled, an overshoot for a step of zero.
+  // Any other non-finite value is left in, for require_finite_json to refuse.
+  if (metrics.rose || !std::isnan(metrics.rise_time_s)) json["rise_time_s"] = metrics.rise_time_s;
+  if (metrics.settled || !std::isnan(metrics.settling_time_s)) json["settling_time_s"] = metrics.settling_time_s;
+  if (metrics.rose || metrics.settled || !std::isnan(metrics.overshoot_percent)) json["overshoot_percent"] = metrics.overshoot_percent;
+  return json;
 }
 
 nlohmann::json summary_to_json(const RunSummary& summary) {
@@ -44,12 +44,13 @@ nlohmann::json summary_to_json(const RunSummary& summary) {
   }
   nlohmann::json faults = nlohmann::json::array();
   for (const FaultRecovery& f : summary.faults) {
-    faults.push_back({{"kind", f.kind},
-                      {"description", f.description},
-                      {"time_s", f.time_s},
-                      {"peak_error_m", f.peak_error_m},
-                      {"recovered", f.recovery_time_s.has_value()},
-                      {"recovery_time_s", f.recovery_time_s ? nlohmann::json(*f.recovery_time_s) : nlohmann::json(nullptr)}});
+    nlohmann::json fault{{"kind", f.kind},
+                         {"description", f.description},
+                         {"time_s", f.time_s},
+                         {"peak_error_m", f.peak_error_m},
+                         {"recovered", f.recovery_time_s.has_value()}};
+    if (f.recovery_time_s) fault["recovery_time_s"] = *f.recovery_time_s;
+    faults.push_back(fault);
   }
   const auto step = [](const StepResponse& pid, const StepResponse& feedforward, const char* unit) {
     return nlohmann::json{{"unit", unit},
@@ -67,21 +68,48 @@ nlohmann::json summary_to_json(const RunSummary& summary) {
             {"angular", step(summary.steps.angular_pid, summary.steps.angular_feedforward, "rad/s")}}}};
 }
 
+namespace {
+
+constexpr std::array<const char*, 17> kRobotColumns{
+    "x_ref", "y_ref", "heading_ref", "v_ref", "omega_ref", "x",     "y",           "heading",  "v",
+    "omega", "v_left", "v_right",    "x_est", "y_est",     "heading_est", "v_cmd", "omega_cmd"};
+
+std::array<double, kRobotColumns.size()> robot_row(const RobotTrace& trace, std::size_t k) {
+  const ReferenceState& ref = trace.reference[k];
+  const Pose2& truth = trace.truth[k];
+  const Pose2& estimate = trace.estimate[k];
+  return {ref.x,        ref.y,       ref.heading,          ref.v,
+          ref.omega,    truth.x,     truth.y,              truth.heading,
+          trace.v[k],   trace.omega[k], trace.wheels[k].left, trace.wheels[k].right,
+          estimate.x,   estimate.y,  estimate.heading,     trace.command[k].v,
+          trace.command[k].omega};
+}
+
+}  // namespace
+
 void write_robots_csv(std::ostream& out, const SimResult& result) {
-  out << "t,robot,x_ref,y_ref,heading_ref,v_ref,omega_ref,x,y,heading,v,omega,v_left,v_right,x_est,y_est,"
-         "heading_est,v_cmd,omega_cmd,status\n";
+  // Every value is checked before the first is written.
+  for (std::size_t k = 0; k < result.times.size(); ++k) {
+    const double t = result.times[k];
+    if (!std::isfinite(t)) throw OutputError("robots.csv: t at sample " + std::to_string(k) + " is " + csv_number(t));
+    for (const RobotTrace& trace : result.robots) {
+      const auto row = robot_row(trace, k);
+      for (std::size_t c = 0; c < row.size(); ++c) {
+        if (!std::isfinite(row[c])) {
+          throw OutputError("robots.csv: " + std::string(kRobotColumns[c]) + " of " + trace.name + " at t = " +
+                            csv_number(t) + " s is " + csv_number(row[c]));
+        }
+      }
+    }
+  }
+  out << "t,robot";
+  for (const char* column : kRobotColumns) out << ',' << column;
+  out << ",status\n";
   for (std::size_t k = 0; k < result.times.size(); ++k) {
     for (const RobotTrace& trace : result.robots) {
-      const ReferenceState& ref = trace.reference[k];
-      const Pose2& truth = trace.truth[k];
-      const Pose2& estimate = trace.estimate[k];
-      out << csv_number(result.times[k]) << ',' << trace.name;
-      for (const double value : {ref.x, ref.y, ref.heading, ref.v, ref.omega, truth.x, truth.y, truth.heading,
-                                 trace.v[k], trace.omega[k], trace.wheels[k].left, trace.wheels[k].right, estimate.x,
-                                 estimate.y, estimate.heading, trace.command[k].v, trace.command[k].omega}) {
-        out << ',' << csv_number(value);
-      }
-      out << ',' << to_string(trace.status[k]) << '\n';
+      out << csv_number(result.times[k]) << ',' << csv_field(trace.name);
+      for (const double value : robot_row(trace, k)) out << ',' << csv_number(value);
+      out << ',' << csv_field(to_string(trace.status[k])) << '\n';
     }
   }
 }

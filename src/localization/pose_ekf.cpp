@@ -28,6 +28,13 @@ void EkfParams::validate(const std::string& prefix) const {
   require_positive(join_key(prefix, "initial_position_std"), initial_position_std);
   require_positive(join_key(prefix, "initial_heading_std"), initial_heading_std);
   require_positive(join_key(prefix, "gate"), gate);
+  // The ranges of the scenario file's key table (src/io/scenario_file.cpp); a gate of 1e10 lets every
+  // fix through.
+  require_in_range(join_key(prefix, "speed_noise_std"), speed_noise_std, 0.0, 1e3);
+  require_in_range(join_key(prefix, "yaw_rate_noise_std"), yaw_rate_noise_std, 0.0, 1e3);
+  require_in_range(join_key(prefix, "initial_position_std"), initial_position_std, 1e-9, 1e3);
+  require_in_range(join_key(prefix, "initial_heading_std"), initial_heading_std, 1e-9, 1e3);
+  require_in_range(join_key(prefix, "gate"), gate, 1e-3, 1e10);
 }
 
 PoseEkf::PoseEkf(const EkfParams& params) : params_(params) {

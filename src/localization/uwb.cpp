@@ -271,15 +271,27 @@ Eigen::Vector2d anchor_centroid(std::span<const Eigen::Vector3d> anchors) {
 }  // namespace
 
 void UwbParams::validate(const std::string& prefix) const {
+  // The ranges of the scenario file's key table (src/io/scenario_file.cpp), checked here too for
+  // parameters built in code.
+  constexpr std::size_t kMaxAnchors = 64;
+  constexpr double kMaxCoordinate = 1e6;  // m
   const std::string key = join_key(prefix, "anchors");
   if (anchors.size() < 3) {
     throw ParameterError(key, std::to_string(anchors.size()) +
                                   " anchors given, at least 3 are needed to fix a position");
   }
+  if (anchors.size() > kMaxAnchors) {
+    throw ParameterError(key, std::to_string(anchors.size()) + " items given, at most " + std::to_string(kMaxAnchors) +
+                                  " are allowed");
+  }
   for (std::size_t i = 0; i < anchors.size(); ++i) {
     if (!anchors[i].allFinite()) {
       throw ParameterError(key + "[" + std::to_string(i) + "]",
                            format_point(anchors[i]) + " is not a finite point");
+    }
+    if (anchors[i].cwiseAbs().maxCoeff() > kMaxCoordinate) {
+      throw ParameterError(key + "[" + std::to_string(i) + "]", format_point(anchors[i]) +
+                                                                    " has a coordinate beyond [-1e6, 1e6] m");
     }
   }
   Eigen::MatrixX2d xy(static_cast<Eigen::Index>(anchors.size()), 2);
@@ -302,6 +314,11 @@ void UwbParams::validate(const std::string& prefix) const {
   require_probability(join_key(prefix, "outlier_probability"), outlier_probability);
   require_positive(join_key(prefix, "outlier_magnitude"), outlier_magnitude);
   require_positive(join_key(prefix, "max_range"), max_range);
+  require_in_range(join_key(prefix, "tag_height"), tag_height, -1e4, 1e4);
+  require_in_range(join_key(prefix, "range_noise_std"), range_noise_std, 1e-9, 1e3);
+  require_in_range(join_key(prefix, "rate"), rate, 0.1, 1000.0);
+  require_in_range(join_key(prefix, "outlier_magnitude"), outlier_magnitude, 1e-9, 1e4);
+  require_in_range(join_key(prefix, "max_range"), max_range, 1e-3, 1e7);
 }
 
 void UwbEstimatorOptions::validate(const std::string& prefix) const {

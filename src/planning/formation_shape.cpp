@@ -7,6 +7,33 @@
 #include "formation/core/validation.hpp"
 
 namespace formation {
+namespace {
+
+// The limits the scenario file's key table documents (src/io/scenario_file.cpp), checked here too for
+// parameters built in code.
+constexpr double kMaxSize = 1e4;         // m: side, spacing, and a custom follower's offset
+constexpr double kMinSize = 1e-3;        // m: the smallest side and spacing
+constexpr int kMaxColumns = 10000;
+constexpr std::size_t kMaxFollowers = 10000;
+
+// The name is not repeated: it may hold anything, newlines included.
+void require_robot_name(const std::string& key, const std::string& name) {
+  if (!is_robot_name(name)) {
+    throw ParameterError(key, "is not a robot name: " + std::string(kRobotNameRule));
+  }
+}
+
+}  // namespace
+
+bool is_robot_name(std::string_view name) {
+  const auto letter = [](char c) { return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z'); };
+  const auto digit = [](char c) { return c >= '0' && c <= '9'; };
+  if (name.empty() || name.size() > kMaxRobotNameLength || !letter(name.front())) return false;
+  for (const char c : name) {
+    if (!letter(c) && !digit(c) && c != '_') return false;
+  }
+  return true;
+}
 
 std::string to_string(FormationShape shape) { return enum_name<FormationShape>(kFormationShapeNames, shape); }
 
@@ -14,17 +41,30 @@ void FormationParams::validate(const std::string& prefix) const {
   // Every size is checked, also those the shape does not use: a wrong value is never silently ignored.
   require_positive(join_key(prefix, "side"), side);
   require_positive(join_key(prefix, "spacing"), spacing);
+  require_in_range(join_key(prefix, "side"), side, kMinSize, kMaxSize);
+  require_in_range(join_key(prefix, "spacing"), spacing, kMinSize, kMaxSize);
   if (count < 1 || count > 1000) {
     throw ParameterError(join_key(prefix, "count"), std::to_string(count) + " must be within [1, 1000]");
   }
   if (columns < 1) throw ParameterError(join_key(prefix, "columns"), std::to_string(columns) + " must be at least 1");
+  if (columns > kMaxColumns) {
+    throw ParameterError(join_key(prefix, "columns"), std::to_string(columns) + " must be at most " + std::to_string(kMaxColumns));
+  }
   if (shape != FormationShape::custom) return;
   if (followers.empty()) throw ParameterError(join_key(prefix, "followers"), "a custom formation needs at least one follower");
+  if (followers.size() > kMaxFollowers) {
+    throw ParameterError(join_key(prefix, "followers"), std::to_string(followers.size()) + " items given, at most " +
+                                                            std::to_string(kMaxFollowers) + " are allowed");
+  }
   for (std::size_t i = 0; i < followers.size(); ++i) {
     const std::string key = join_key(prefix, "followers[" + std::to_string(i) + "]");
     if (followers[i].name.empty()) throw ParameterError(key + ".name", "must not be empty");
+    require_robot_name(key + ".name", followers[i].name);
+    if (followers[i].parent != kLeaderName) require_robot_name(key + ".leader", followers[i].parent);
     require_finite(key + ".x", followers[i].offset.x());
     require_finite(key + ".y", followers[i].offset.y());
+    require_in_range(key + ".x", followers[i].offset.x(), -kMaxSize, kMaxSize);
+    require_in_range(key + ".y", followers[i].offset.y(), -kMaxSize, kMaxSize);
     if (followers[i].offset.norm() == 0.0 && followers[i].parent == "leader") {
       throw ParameterError(key, "offset (0, 0) puts " + followers[i].name + " on top of its leader");
     }

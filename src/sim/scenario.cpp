@@ -6,33 +6,76 @@
 #include "formation/core/validation.hpp"
 
 namespace formation {
+namespace {
+
+// The ranges the scenario file's key table documents (src/io/scenario_file.cpp), checked here too for
+// scenarios built in code.
+constexpr double kMinDt = 1e-5;            // s: below it a run of any length is only round-off
+constexpr double kMaxTime = 1e6;           // s: sim.duration and every fault time (11.6 days)
+constexpr double kMaxSettle = 1e5;         // s: sim.settle_time and faults.recovery_hold
+constexpr double kMaxDisplacement = 1e4;   // m: a push
+constexpr double kMaxNoise = 1e3;          // m/s: control.odometry_noise
+constexpr std::size_t kMaxFaults = 1000;   // items of each fault list
+
+void require_list_length(const std::string& key, std::size_t size, std::size_t limit) {
+  if (size > limit) {
+    throw ParameterError(key, std::to_string(size) + " items given, at most " + std::to_string(limit) + " are allowed");
+  }
+}
+
+
+}  // namespace
 
 void SimParams::validate(const std::string& prefix) const {
   require_positive(join_key(prefix, "dt"), dt);
   if (dt > 0.1) throw ParameterError(join_key(prefix, "dt"), format_value(dt) + " s must be at most 0.1 s");
-  if (duration) require_positive(join_key(prefix, "duration"), *duration);
+  if (dt < kMinDt) {
+    throw ParameterError(join_key(prefix, "dt"), format_value(dt) + " s must be at least " + format_value(kMinDt) + " s");
+  }
+  if (duration) {
+    require_positive(join_key(prefix, "duration"), *duration);
+    require_in_range(join_key(prefix, "duration"), *duration, kMinDt, kMaxTime);
+    // A run takes at least one step.
+    if (*duration < dt) {
+      throw ParameterError(join_key(prefix, "duration"), format_value(*duration) + " s is shorter than one step (" +
+                                                             join_key(prefix, "dt") + " = " + format_value(dt) + " s)");
+    }
+  }
   require_non_negative(join_key(prefix, "settle_time"), settle_time);
+  require_in_range(join_key(prefix, "settle_time"), settle_time, 0.0, kMaxSettle);
   require_non_negative("control.odometry_noise", odometry_noise);  // the file keeps it with the control keys
+  require_in_range("control.odometry_noise", odometry_noise, 0.0, kMaxNoise);
 }
 
 void FaultParams::validate(const std::string& prefix) const {
+  require_list_length(join_key(prefix, "pushes"), pushes.size(), kMaxFaults);
+  require_list_length(join_key(prefix, "anchor_failures"), anchor_failures.size(), kMaxFaults);
+  require_list_length(join_key(prefix, "outliers"), outliers.size(), kMaxFaults);
   for (std::size_t i = 0; i < pushes.size(); ++i) {
     const std::string key = join_key(prefix, "pushes[" + std::to_string(i) + "]");
     require_non_negative(key + ".time", pushes[i].time);
     require_finite(key + ".dx", pushes[i].displacement.x());
     require_finite(key + ".dy", pushes[i].displacement.y());
+    require_in_range(key + ".time", pushes[i].time, 0.0, kMaxTime);
+    require_in_range(key + ".dx", pushes[i].displacement.x(), -kMaxDisplacement, kMaxDisplacement);
+    require_in_range(key + ".dy", pushes[i].displacement.y(), -kMaxDisplacement, kMaxDisplacement);
   }
   for (std::size_t i = 0; i < anchor_failures.size(); ++i) {
-    require_non_negative(join_key(prefix, "anchor_failures[" + std::to_string(i) + "].time"), anchor_failures[i].time);
+    const std::string key = join_key(prefix, "anchor_failures[" + std::to_string(i) + "].time");
+    require_non_negative(key, anchor_failures[i].time);
+    require_in_range(key, anchor_failures[i].time, 0.0, kMaxTime);
   }
   for (std::size_t i = 0; i < outliers.size(); ++i) {
     const std::string key = join_key(prefix, "outliers[" + std::to_string(i) + "]");
     require_non_negative(key + ".start", outliers[i].start);
     require_less(key + ".start", outliers[i].start, key + ".end", outliers[i].end);
+    require_in_range(key + ".end", outliers[i].end, 0.0, kMaxTime);
     require_in_range(key + ".probability", outliers[i].probability, 0.0, 1.0);
   }
   require_positive(join_key(prefix, "recovery_tolerance"), recovery_tolerance);
+  require_in_range(join_key(prefix, "recovery_tolerance"), recovery_tolerance, 1e-6, kMaxDisplacement);
   require_non_negative(join_key(prefix, "recovery_hold"), recovery_hold);
+  require_in_range(join_key(prefix, "recovery_hold"), recovery_hold, 0.0, kMaxSettle);
 }
 
 void Scenario::validate() const {
@@ -47,6 +90,11 @@ void Scenario::validate() const {
   ekf.validate("ekf");
   faults.validate("faults");
   // Cross-checks that need more than one section.
+  // At most one UWB fix per control step: the ranging period is a whole number of steps.
+  if (uwb.rate * sim.dt > 1.0 + 1e-9) {
+    throw ParameterError("uwb.rate", format_value(uwb.rate) + " Hz is more than one fix per control step: at most 1/sim.dt = " +
+                                         format_value(1.0 / sim.dt) + " Hz");
+  }
   for (std::size_t i = 0; i < faults.anchor_failures.size(); ++i) {
     if (faults.anchor_failures[i].anchor >= uwb.anchors.size()) {
       throw ParameterError("faults.anchor_failures[" + std::to_string(i) + "].anchor",
@@ -57,6 +105,11 @@ void Scenario::validate() const {
   const std::vector<FollowerSpec> followers = formation_followers(formation);
   for (std::size_t i = 0; i < faults.pushes.size(); ++i) {
     const std::string& name = faults.pushes[i].robot;
+    // The name is not repeated unless it is a robot name: it may hold anything, newlines included.
+    if (!is_robot_name(name)) {
+      throw ParameterError("faults.pushes[" + std::to_string(i) + "].robot",
+                           "is not a robot name: " + std::string(kRobotNameRule));
+    }
     const bool known = name == "leader" || std::any_of(followers.begin(), followers.end(),
                                                         [&](const FollowerSpec& f) { return f.name == name; });
     if (!known) {

@@ -4,6 +4,7 @@
 #include "formation/io/scenario_file.hpp"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
@@ -11,11 +12,14 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "formation/core/angles.hpp"
+#include "formation/core/validation.hpp"
 #include "formation/sim/scenario.hpp"
 #include "support/expect_scenario_error.hpp"
 
@@ -359,6 +363,448 @@ TEST(ScenarioFile, KeyTableIsUniqueAndDocumented) {
                           "formation.shape", "formation.side", "formation.followers", "sim.dt"}) {
     EXPECT_EQ(std::count(seen.begin(), seen.end(), std::string(key)), 1) << key;
   }
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Hardening (issue 12): YAML that would be misread, values outside their key's range, lists past their
+// limit, names that would break the files they go into, paths that are not files.
+
+// A refusal that names no key (the whole file): "file:line: message".
+void expect_file_refusal(const std::string& text, int line, const std::string& message) {
+  const Refusal r = refuse(text);
+  ASSERT_TRUE(r.refused) << "accepted:\n" << text;
+  EXPECT_EQ(r.line, line) << r.what;
+  EXPECT_EQ(r.key, "") << r.what;
+  const std::string head = std::string(kSource) + ":" + std::to_string(line) + ": ";
+  EXPECT_EQ(r.what.rfind(head, 0), 0U) << r.what << "\nexpected to start with: " << head;
+  EXPECT_NE(r.what.find(message), std::string::npos) << r.what << "\nexpected to mention: " << message;
+}
+
+TEST(ScenarioFile, ASecondYamlDocumentIsRefused) {
+  expect_file_refusal("leader:\n  max_speed: 1.0\n---\nleader:\n  max_speed: 2.0\n", 3,
+                      "a second YAML document (after the first one's end, `---` or `...`) is not read");
+  expect_file_refusal("leader:\n  max_speed: 1.0\n...\nsim: {dt: 0.05}\n", 4, "a second YAML document");
+  expect_file_refusal("# one\n---\nleader: {max_speed: 1.0}\n--- # two\n- 1\n", 4, "a second YAML document");
+  // Even an empty first document does not hide a second one.
+  expect_file_refusal("---\n---\nleader: {max_speed: 1.5}\n", 2, "a second YAML document");
+  // An empty second document too: a trailing `---` starts one.
+  expect_file_refusal("leader:\n  max_speed: 1.5\n---\n# nothing more\n", 3, "a second YAML document");
+  // One document, with its optional markers, is read as before.
+  EXPECT_EQ(parse_scenario("---\nleader:\n  max_speed: 1.5\n", kSource).leader.max_speed, 1.5);
+  EXPECT_EQ(parse_scenario("# a comment first\n--- # the start\nleader:\n  max_speed: 1.5\n...\n", kSource).leader.max_speed, 1.5);
+  EXPECT_EQ(parse_scenario("---\n", kSource).leader.max_speed, Scenario{}.leader.max_speed);
+}
+
+TEST(ScenarioFile, ADocumentThatIsNotAMappingIsRefused) {
+  expect_file_refusal("- leader\n- robot\n", 1, "the document must be a YAML mapping with keys leader, robot");
+  expect_file_refusal("just text\n", 1, "the document must be a YAML mapping");
+}
+
+TEST(ScenarioFile, AQuotedStringWhereANumberIsRequiredIsRefused) {
+  expect_refusal("leader:\n  max_speed: \"1.0\"\n", 2, "leader.max_speed", "expected a number, got the quoted string \"1.0\"");
+  expect_refusal("formation:\n  shape: line\n  count: '3'\n", 3, "formation.count", "expected an integer, got the quoted string \"3\"");
+  expect_refusal("sim:\n  seed: \"7\"\n", 2, "sim.seed", "expected a non-negative integer, got the quoted string \"7\"");
+  expect_refusal("leader:\n  start: {x: !!str 1, y: 0}\n", 2, "leader.start.x", "quoted string \"1\"");
+  expect_refusal("leader:\n  path: hermite\n  waypoints: [{x: '40', y: 10}]\n", 3, "leader.waypoints[0].x", "quoted");
+  expect_refusal("uwb:\n  anchors: [[0, 0, 2], [50, \"0\", 2], [0, 50, 2]]\n", 2, "uwb.anchors[1][1]", "quoted");
+  expect_refusal("faults:\n  anchor_failures: [{anchor: \"1\", time: 5}]\n", 2, "faults.anchor_failures[0].anchor", "quoted");
+  expect_refusal("formation:\n  followers: [{name: a, x: \"-3\"}]\n", 2, "formation.followers[0].x", "quoted");
+  // Plain numbers stay accepted, and a quoted name or choice is a string as it should be.
+  const Scenario s = parse_scenario(
+      "leader:\n  max_speed: 1.0\n  max_accel: 5e-1\nformation:\n  shape: \"line\"\n  count: 3\n"
+      "faults:\n  pushes: [{robot: 'f2', time: 12}]\n",
+      kSource);
+  EXPECT_EQ(s.leader.max_speed, 1.0);
+  EXPECT_EQ(s.leader.max_accel, 0.5);
+  EXPECT_EQ(s.formation.shape, FormationShape::line);
+  EXPECT_EQ(s.formation.count, 3);
+  EXPECT_EQ(s.faults.pushes.at(0).robot, "f2");
+}
+
+TEST(ScenarioFile, AValueOutsideItsRangeIsRefusedWithTheLimit) {
+  expect_refusal("leader:\n  max_speed: 1e+308\n", 2, "leader.max_speed", "1e+308 m/s must be at most 100 m/s");
+  expect_refusal("motor:\n  resistance: 1e308\n", 2, "motor.resistance", "1e+308 ohm must be at most 1000 ohm");
+  expect_refusal("motor:\n  resistance: 1e-300\n", 2, "motor.resistance", "1e-300 ohm must be at least 0.001 ohm");
+  expect_refusal("pid:\n  kp: 1e308\n", 2, "pid.kp", "1e+308 V/(m/s) must be at most 10000 V/(m/s)");
+  expect_refusal("ekf:\n  initial_position_std: 1e308\n", 2, "ekf.initial_position_std", "must be at most 1000 m");
+  expect_refusal("formation:\n  side: 1e300\n", 2, "formation.side", "1e+300 m must be at most 10000 m");
+  expect_refusal("formation:\n  followers: [{name: a, x: -1e5, y: 0}]\n", 2, "formation.followers[0].x",
+                 "-100000 m must be at least -10000 m");
+  expect_refusal("faults:\n  pushes:\n    - {robot: left, time: 5, dy: 1e308}\n", 3, "faults.pushes[0].dy",
+                 "1e+308 m must be at most 10000 m");
+  expect_refusal("faults:\n  pushes:\n    - {robot: left, time: 2e6}\n", 3, "faults.pushes[0].time", "2000000 s must be at most 1e6 s");
+  expect_refusal("leader:\n  start:\n    heading_deg: 720\n", 3, "leader.start.heading_deg", "720 deg must be at most 360 deg");
+  expect_refusal("leader:\n  goal: {x: 2e6, y: 0}\n", 2, "leader.goal.x", "2000000 m must be at most 1e6 m");
+  expect_refusal("uwb:\n  anchors: [[0, 0, 2], [5e6, 0, 2], [0, 50, 2]]\n", 2, "uwb.anchors[1][0]", "must be at most 1e6 m");
+  expect_refusal("formation:\n  shape: grid\n  columns: 20000\n", 3, "formation.columns", "20000 must be at most 10000");
+  // A denormal step, and durations of 1e300 and 1e-300 s.
+  expect_refusal("sim:\n  dt: 4.9e-324\n", 2, "sim.dt", "s must be at least 1e-5 s");
+  expect_refusal("sim:\n  duration: 1e300\n", 2, "sim.duration", "1e+300 s must be at most 1e6 s");
+  expect_refusal("sim:\n  duration: 1e-300\n", 2, "sim.duration", "1e-300 s must be at least 1e-5 s");
+  expect_refusal("sim:\n  settle_time: 1e9\n", 2, "sim.settle_time", "must be at most 1e5 s");
+  // What validate() refused before the ranges existed keeps its words.
+  expect_refusal("sim:\n  dt: 0.2\n", 2, "sim.dt", "0.2 s must be at most 0.1 s");
+  expect_refusal("motor:\n  resistance: 0\n", 2, "motor.resistance", "0 must be greater than 0");
+  expect_refusal("pid:\n  kp: -1\n", 2, "pid.kp", "-1 must be at least 0");
+  expect_refusal("pid:\n  setpoint_weight: 2\n", 2, "pid.setpoint_weight", "2 must be within [0, 1]");
+  expect_refusal("uwb:\n  loss_probability: 1\n", 2, "uwb.loss_probability", "1 must be within [0, 1)");
+  expect_refusal("formation:\n  shape: line\n  count: 1001\n", 3, "formation.count", "1001 must be within [1, 1000]");
+  expect_refusal("formation:\n  shape: grid\n  columns: 0\n", 3, "formation.columns", "0 must be at least 1");
+}
+
+TEST(ScenarioFile, RangesThatDependOnAnotherKey) {
+  // At least one step.
+  expect_refusal("sim:\n  dt: 0.05\n  duration: 0.01\n", 3, "sim.duration", "0.01 s is shorter than one step (sim.dt = 0.05 s)");
+  EXPECT_EQ(parse_scenario("sim:\n  dt: 0.05\n  duration: 0.05\n", kSource).sim.duration, 0.05);
+  // At most one UWB fix per control step.
+  expect_refusal("sim:\n  dt: 0.01\nuwb:\n  rate: 200\n", 4, "uwb.rate", "200 Hz is more than one fix per control step: at most 1/sim.dt = 100 Hz");
+  EXPECT_EQ(parse_scenario("uwb:\n  rate: 100\n", kSource).uwb.rate, 100.0);
+  EXPECT_EQ(parse_scenario("sim:\n  dt: 0.001\nuwb:\n  rate: 1000\n", kSource).uwb.rate, 1000.0);
+}
+
+// The key table's range ("[0.001, 100]", "null or [1e-5, 1e6]; at least sim.dt") as [low, high]:
+// the texts of the two limits and whether the upper one is excluded.
+struct TableRange {
+  std::string low;
+  std::string high;
+  bool high_open{false};
+};
+
+std::optional<TableRange> table_range(const std::string& text) {
+  const std::size_t open = text.find('[');
+  const std::size_t comma = text.find(", ", open);
+  const std::size_t close = text.find_first_of("])", comma);
+  if (open == std::string::npos || comma == std::string::npos || close == std::string::npos) return std::nullopt;
+  if (open > 0 && text.substr(0, open) != "null or ") return std::nullopt;  // a list: "at most N items; x in [...]"
+  return TableRange{text.substr(open + 1, comma - open - 1), text.substr(comma + 2, close - comma - 2), text[close] == ')'};
+}
+
+std::string yaml_number(double value) {
+  std::ostringstream out;
+  out.precision(17);
+  out << value;
+  return out.str();
+}
+
+// Every numeric key refuses the values just outside the range the key table documents, naming the
+// limit as the table prints it, and accepts its limits themselves.
+TEST(ScenarioFile, EveryNumericKeyEnforcesTheRangeOfTheKeyTable) {
+  int checked = 0;
+  for (const KeyDoc& doc : scenario_keys()) {
+    const std::optional<TableRange> range = table_range(doc.range);
+    if (!range || doc.key == "sim.seed") continue;
+    ++checked;
+    const bool integer = doc.default_value.find_first_of(".en") == std::string::npos;
+    const double low = std::stod(range->low);
+    const double high = std::stod(range->high);
+    const int line = static_cast<int>(std::count(doc.key.begin(), doc.key.end(), '.')) + 1;
+    const std::string unit = doc.unit.empty() ? "" : " " + doc.unit;
+    const bool within = doc.key == "formation.count" || doc.key.find("probability") != std::string::npos ||
+                        doc.key == "pid.setpoint_weight";
+    const std::string interval = "[" + range->low + ", " + range->high + (range->high_open ? ")" : "]");
+
+    const double above = integer ? high * 10.0 : (range->high_open ? high : high * 10.0);
+    expect_refusal(nested(doc.key, yaml_number(above)), line, doc.key,
+                   within ? "must be within " + interval : "must be at most " + range->high + unit);
+    const double below = integer ? low - 1.0 : (low > 0.0 ? low / 10.0 : (low == 0.0 ? -1.0 : low * 10.0));
+    expect_refusal(nested(doc.key, yaml_number(below)), line, doc.key,
+                   within        ? "must be within " + interval
+                   : low == 0.0 ? std::string("must be at least 0")
+                                : "must be at least " + range->low + unit);
+
+    // The limits themselves are accepted, where no other key's default refuses them (a cubic from
+    // x = 1e6 back to the default goal, a duration shorter than the default step, a rate above 1/dt).
+    const std::vector<std::string> coupled{"leader.start.x", "leader.goal.x", "sim.duration", "uwb.rate"};
+    if (std::find(coupled.begin(), coupled.end(), doc.key) != coupled.end()) continue;
+    for (const double limit : {low, high}) {
+      if (limit == high && range->high_open) continue;
+      const std::string text = nested(doc.key, limit == low ? range->low : range->high);
+      try {
+        static_cast<void>(parse_scenario(text, kSource));
+      } catch (const std::exception& error) {
+        ADD_FAILURE() << doc.key << " = " << limit << " (its limit) was refused: " << error.what();
+      }
+    }
+  }
+  EXPECT_GT(checked, 60);
+}
+
+TEST(ScenarioFile, ListsLongerThanTheirLimitAreRefused) {
+  const auto items = [](std::size_t count, const std::string& item) {
+    std::string out = "[";
+    for (std::size_t i = 0; i < count; ++i) out += (i == 0 ? "" : ", ") + item;
+    return out + "]";
+  };
+  expect_refusal("leader:\n  path: hermite\n  waypoints: " + items(1001, "{x: 1, y: 2}") + "\n", 3, "leader.waypoints",
+                 "1001 items given, at most 1000 are allowed");
+  expect_refusal("formation:\n  followers: " + items(10001, "{name: a}") + "\n", 2, "formation.followers",
+                 "10001 items given, at most 10000 are allowed");
+  expect_refusal("uwb:\n  anchors: " + items(65, "[0, 0, 0]") + "\n", 2, "uwb.anchors", "65 items given, at most 64 are allowed");
+  for (const char* list : {"pushes", "anchor_failures", "outliers"}) {
+    expect_refusal(std::string("faults:\n  ") + list + ": " + items(1001, "{}") + "\n", 2, std::string("faults.") + list,
+                   "1001 items given, at most 1000 are allowed");
+  }
+}
+
+// The largest scenario the lists allow is read (within kMaxScenarioNodes); more nodes than that are
+// refused by the streaming count before any node is built.
+TEST(ScenarioFile, TheLargestScenarioLoadsAndMoreNodesAreRefused) {
+  std::ostringstream text;
+  text << "leader:\n  path: hermite\n  goal: {x: 20000, y: 0, heading_deg: 0}\n  start: {heading_deg: 0}\n  waypoints:\n";
+  for (int i = 1; i <= 1000; ++i) text << "    - {x: " << 10 * i << ", y: " << (i % 2) << ", heading_deg: 0}\n";
+  text << "formation:\n  followers:\n";
+  for (int i = 1; i <= 10000; ++i) {
+    text << "    - {name: f" << i << ", x: " << -(i % 100) - 1 << ", y: " << i / 100 << ", leader: leader}\n";
+  }
+  text << "uwb:\n  anchors:\n";
+  for (int i = 0; i < 64; ++i) {
+    text << "    - [" << 100.0 * std::cos(i * 0.1) << ", " << 100.0 * std::sin(i * 0.1) << ", 3]\n";
+  }
+  text << "faults:\n  pushes:\n";
+  for (int i = 0; i < 1000; ++i) text << "    - {robot: f" << i + 1 << ", time: " << i << ", dx: 0.5, dy: -0.5}\n";
+  text << "  anchor_failures:\n";
+  for (int i = 0; i < 1000; ++i) text << "    - {anchor: " << i % 64 << ", time: " << i << "}\n";
+  text << "  outliers:\n";
+  for (int i = 0; i < 1000; ++i) text << "    - {start: " << i << ", end: " << i + 1 << ", probability: 0.5}\n";
+  const Scenario s = parse_scenario(text.str(), kSource);
+  EXPECT_EQ(s.leader.waypoints.size(), 1000U);
+  EXPECT_EQ(s.formation.followers.size(), 10000U);
+  EXPECT_EQ(s.uwb.anchors.size(), 64U);
+  EXPECT_EQ(s.faults.outliers.size(), 1000U);
+
+  std::string flood = "sim:\n  seed: [";
+  for (std::size_t i = 0; i <= kMaxScenarioNodes; ++i) flood += "1,";
+  flood += "1]\n";
+  expect_file_refusal(flood, 2, "more than 250000 YAML nodes");
+}
+
+TEST(ScenarioFile, RobotNamesMustBeRos2Tokens) {
+  const auto follower = [](const std::string& name) {
+    return "formation:\n  followers:\n    - {name: " + name + ", x: -3, y: 0}\n";
+  };
+  const std::string rule = "is not a robot name: a robot name is a letter, then letters, digits or '_', at most 64 characters";
+  expect_refusal(follower("\"a,b\""), 3, "formation.followers[0].name", "\"a,b\" " + rule);
+  expect_refusal(follower("'two words'"), 3, "formation.followers[0].name", "\"two words\" " + rule);
+  expect_refusal(follower("'say \"hi\"'"), 3, "formation.followers[0].name", "\"say \\\"hi\\\"\" is not a robot name");
+  expect_refusal(follower("a/b"), 3, "formation.followers[0].name", "\"a/b\" is not a robot name");
+  expect_refusal(follower("1st"), 3, "formation.followers[0].name", "\"1st\" is not a robot name");
+  expect_refusal(follower("_hidden"), 3, "formation.followers[0].name", "\"_hidden\" is not a robot name");
+  expect_refusal(follower("robot-1"), 3, "formation.followers[0].name", "\"robot-1\" is not a robot name");
+  expect_refusal(follower("\"\\u00e9t\\u00e9\""), 3, "formation.followers[0].name", "\"\\xc3\\xa9t\\xc3\\xa9\" is not a robot name");
+  expect_refusal(follower("''"), 3, "formation.followers[0].name", "must not be empty");
+  expect_refusal(follower(std::string(65, 'a')), 3, "formation.followers[0].name",
+                 "\"" + std::string(40, 'a') + "\"\u2026 (65 bytes) is not a robot name");
+  // Control characters and newlines are escaped: the message stays one clean line.
+  for (const auto& [yaml, escaped] : std::vector<std::pair<std::string, std::string>>{
+           {"\"a\\nb\"", "\"a\\nb\""}, {"\"a\\x01b\"", "\"a\\x01b\""}, {"\"tab\\there\"", "\"tab\\there\""}}) {
+    const Refusal r = refuse(follower(yaml));
+    ASSERT_TRUE(r.refused) << yaml;
+    EXPECT_EQ(r.key, "formation.followers[0].name") << r.what;
+    EXPECT_NE(r.what.find(escaped + " is not a robot name"), std::string::npos) << r.what;
+    EXPECT_TRUE(std::none_of(r.what.begin(), r.what.end(), [](char c) { return static_cast<unsigned char>(c) < 0x20; }))
+        << r.what;
+  }
+  // A name of thousands of characters is cut to 40 in the message.
+  const Refusal long_name = refuse(follower(std::string(5000, 'x') + "!"));
+  ASSERT_TRUE(long_name.refused);
+  EXPECT_NE(long_name.what.find("\"" + std::string(40, 'x') + "\"\u2026 (5001 bytes)"), std::string::npos) << long_name.what;
+  EXPECT_LT(long_name.what.size(), 300U) << long_name.what;
+  // The other places a name appears: a follower's leader, a push's robot.
+  expect_refusal("formation:\n  followers:\n    - {name: a, x: -3}\n    - {name: b, x: -6, leader: \"a b\"}\n", 4,
+                 "formation.followers[1].leader", "\"a b\" is not a robot name");
+  expect_refusal("faults:\n  pushes:\n    - {robot: \"left\\n\", time: 3}\n", 3, "faults.pushes[0].robot",
+                 "\"left\\n\" is not a robot name");
+  // The longest name and every kind of character allowed.
+  const std::string longest = "R2_d2" + std::string(59, 'z');
+  const Scenario s = parse_scenario(follower(longest) + "faults:\n  pushes: [{robot: " + longest + ", time: 1}]\n", kSource);
+  EXPECT_EQ(s.formation.followers.at(0).name, longest);
+}
+
+TEST(ScenarioFile, AnUnknownKeyOfAnyBytesIsShownEscaped) {
+  const Refusal control = refuse("leader:\n  \"max\\nspeed\\x01\": 1\n");
+  ASSERT_TRUE(control.refused);
+  EXPECT_EQ(control.key, "leader.\"max\\nspeed\\x01\"") << control.what;
+  EXPECT_EQ(control.line, 2) << control.what;
+  EXPECT_TRUE(std::none_of(control.what.begin(), control.what.end(), [](char c) { return static_cast<unsigned char>(c) < 0x20; }))
+      << control.what;
+  // (YAML allows implicit keys of up to 1024 characters; an explicit "? key" has no limit.)
+  const Refusal long_key = refuse("sim:\n  ? " + std::string(100000, 'k') + "\n  : 1\n");
+  ASSERT_TRUE(long_key.refused);
+  EXPECT_NE(long_key.what.find("\u2026 (100000 bytes): unknown key"), std::string::npos) << long_key.what.substr(0, 200);
+  EXPECT_LT(long_key.what.size(), 300U);
+  // A plain typo still gets its suggestion.
+  expect_refusal("leader:\n  max-speed: 1\n", 2, "leader.max-speed", "did you mean \"leader.max_speed\"");
+}
+
+// Parameters built in code meet the same rules in validate().
+TEST(ScenarioFile, ValidateRefusesWhatTheFileWouldRefuse) {
+  const auto expect_refused = [](const Scenario& s, const std::string& field) {
+    try {
+      s.validate();
+      ADD_FAILURE() << field << " accepted";
+    } catch (const ParameterError& error) {
+      EXPECT_EQ(error.field(), field) << error.what();
+    }
+  };
+  Scenario s;
+  s.leader.max_speed = 1e308;
+  expect_refused(s, "leader.max_speed");
+  s = Scenario{};
+  s.leader.start.heading = deg_to_rad(400.0);
+  expect_refused(s, "leader.start.heading_deg");
+  s = Scenario{};
+  s.motor.nominal.resistance = 1e308;
+  expect_refused(s, "motor.resistance");
+  s = Scenario{};
+  s.motor.right_mismatch.inductance = 1e-9;
+  expect_refused(s, "motor.right_mismatch.inductance");
+  s = Scenario{};
+  s.pid.ki = 1e9;
+  expect_refused(s, "pid.ki");
+  s = Scenario{};
+  s.ekf.initial_heading_std = 1e300;
+  expect_refused(s, "ekf.initial_heading_std");
+  s = Scenario{};
+  s.control.gains.k_y = 1e300;
+  expect_refused(s, "control.k_y");
+  s = Scenario{};
+  s.control.max_decel = 1e300;
+  expect_refused(s, "control.max_decel");
+  s = Scenario{};
+  s.uwb.range_noise_std = 1e300;
+  expect_refused(s, "uwb.range_noise_std");
+  s = Scenario{};
+  s.uwb.anchors.push_back({2e6, 0.0, 0.0});
+  expect_refused(s, "uwb.anchors[4]");
+  s = Scenario{};
+  s.sim.dt = 1e-300;
+  expect_refused(s, "sim.dt");
+  s = Scenario{};
+  s.sim.duration = 1e300;
+  expect_refused(s, "sim.duration");
+  s = Scenario{};
+  s.uwb.rate = 1000.0;
+  expect_refused(s, "uwb.rate");
+  s = Scenario{};
+  s.formation.shape = FormationShape::custom;
+  s.formation.followers = {{"a\nb", {-3.0, 0.0}, "leader"}};
+  expect_refused(s, "formation.followers[0].name");
+  s.formation.followers = {{"a", {-3e5, 0.0}, "leader"}};
+  expect_refused(s, "formation.followers[0].x");
+  s = Scenario{};
+  s.faults.pushes = {{"left,1", 3.0, {0.0, 1.0}}};
+  expect_refused(s, "faults.pushes[0].robot");
+  s.faults.pushes = {{"left", 3.0, {0.0, 1e300}}};
+  expect_refused(s, "faults.pushes[0].dy");
+  s = Scenario{};
+  s.faults.outliers.assign(1001, OutlierBurst{0.0, 1.0, 0.5});
+  expect_refused(s, "faults.outliers");
+}
+
+// A GoogleTest temporary folder of this test's own.
+class ScenarioPath : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::path(::testing::TempDir()) /
+           ("formation_scenario_path_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+
+  // The message of load_scenario's refusal, or "" when it loaded.
+  static std::string refusal(const std::filesystem::path& path) {
+    try {
+      static_cast<void>(load_scenario(path));
+    } catch (const ScenarioError& error) {
+      EXPECT_EQ(error.line(), 0) << error.what();
+      return error.what();
+    }
+    return "";
+  }
+
+  std::filesystem::path dir_;
+};
+
+TEST_F(ScenarioPath, OnlyRegularFilesAreRead) {
+  EXPECT_EQ(refusal("/dev/zero"), "/dev/zero: not a regular file (a character device)");
+  if (std::filesystem::exists("/dev/urandom")) {
+    EXPECT_EQ(refusal("/dev/urandom"), "/dev/urandom: not a regular file (a character device)");
+  }
+  // A FIFO with no writer: opening it would block forever; it is refused without being opened.
+  const std::filesystem::path fifo = dir_ / "scenario.fifo";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_EQ(refusal(fifo), fifo.string() + ": not a regular file (a FIFO)");
+  EXPECT_EQ(refusal(dir_), dir_.string() + ": not a regular file (a directory)");
+  // A symbolic link to a regular file is that file; a dangling one is a missing file.
+  const std::filesystem::path target = dir_ / "target.yaml";
+  std::ofstream(target) << "leader:\n  max_speed: 0.5\n";
+  std::filesystem::create_symlink(target, dir_ / "link.yaml");
+  EXPECT_EQ(load_scenario(dir_ / "link.yaml").leader.max_speed, 0.5);
+  std::filesystem::create_symlink(dir_ / "nowhere.yaml", dir_ / "dangling.yaml");
+  EXPECT_EQ(refusal(dir_ / "dangling.yaml").rfind((dir_ / "dangling.yaml").string() + ": cannot open the scenario file", 0), 0U);
+}
+
+TEST_F(ScenarioPath, FilesBeyondTheSizeLimitAreRefusedBeforeReading) {
+  EXPECT_EQ(kMaxScenarioFileBytes, 16U * 1024U * 1024U);
+  const std::filesystem::path big = dir_ / "big.yaml";
+  std::ofstream(big) << "leader:\n  max_speed: 0.5\n";
+  std::filesystem::resize_file(big, kMaxScenarioFileBytes + 1);  // sparse: no disk, and never read
+  EXPECT_EQ(refusal(big), big.string() + ": the file is 16777217 bytes (limit 16777216)");
+  // At the limit exactly, a file is read: here one long comment.
+  const std::filesystem::path full = dir_ / "full.yaml";
+  {
+    std::ofstream out(full);
+    out << "leader:\n  max_speed: 0.5\n# " << std::string(kMaxScenarioFileBytes - 28, 'x') << "\n";
+  }
+  ASSERT_EQ(std::filesystem::file_size(full), kMaxScenarioFileBytes);
+  EXPECT_EQ(load_scenario(full).leader.max_speed, 0.5);
+}
+
+TEST_F(ScenarioPath, LocateErrorPointsAnErrorAfterLoadingAtItsLine) {
+  const std::filesystem::path file = dir_ / "late.yaml";
+  std::ofstream(file) << "# refused by the planner, not by the loader\nleader:\n  max_speed: 1.0\nsim:\n  dt: 0.00001\n"
+                         "formation:\n  followers:\n    - {name: a, x: -3}\n    - {name: b, x: -6}\n";
+  const Scenario scenario = load_scenario(file);
+  try {
+    static_cast<void>(make_plan(scenario));
+    ADD_FAILURE() << "a plan of 5.7e7 samples was made";
+  } catch (const ParameterError& error) {
+    const ScenarioError located = locate_error(error, file);
+    EXPECT_EQ(located.line(), 5) << located.what();
+    EXPECT_EQ(located.key(), "sim.dt");
+    EXPECT_EQ(std::string(located.what()).rfind(file.string() + ":5: sim.dt: ", 0), 0U) << located.what();
+    EXPECT_NE(std::string(located.what()).find("samples"), std::string::npos) << located.what();
+  }
+  // A list item's key, a key the file does not set (its section's line, else none), a file gone.
+  const ParameterError item("formation.followers[1].x", "-6 m is too far");
+  EXPECT_EQ(std::string(locate_error(item, file).what()), file.string() + ":9: formation.followers[1].x: -6 m is too far");
+  EXPECT_EQ(locate_error(ParameterError("sim.duration", "too long"), file).line(), 4);
+  const ScenarioError nowhere = locate_error(ParameterError("uwb.rate", "too fast"), file);
+  EXPECT_EQ(nowhere.line(), 0);
+  EXPECT_EQ(std::string(nowhere.what()), file.string() + ": uwb.rate: too fast");
+  const ScenarioError gone = locate_error(ParameterError("sim.dt", "too small"), dir_ / "gone.yaml");
+  EXPECT_EQ(std::string(gone.what()), (dir_ / "gone.yaml").string() + ": sim.dt: too small");
+  EXPECT_EQ(locate_error(ParameterError("sim.dt", "too small"), "/dev/zero").line(), 0);
+}
+
+// README.md's key table is the output of `formation scenario --markdown` (scenario_keys_markdown()).
+TEST(ScenarioFile, TheReadmeKeyTableIsTheGeneratedOne) {
+  const std::filesystem::path readme =
+      std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() / "README.md";
+  std::ifstream in(readme);
+  ASSERT_TRUE(in) << readme;
+  std::string table;
+  bool inside = false;
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("| key | default | unit |", 0) == 0) inside = true;
+    if (!inside) continue;
+    if (line.empty()) break;
+    table += line + "\n";
+  }
+  EXPECT_EQ(table, scenario_keys_markdown()) << "regenerate README.md's key table from `formation scenario --markdown`";
+  EXPECT_NE(scenario_keys_markdown().find("| `leader.max_speed` | `1.0` | m/s | [0.001, 100] | "), std::string::npos);
 }
 
 }  // namespace

@@ -556,9 +556,12 @@ TEST(Summary, JsonHasEveryMetricTheIssueAsksForWithTheTracesValues) {
   for (const char* axis : {"linear", "angular"}) {
     const nlohmann::json& step = json["step_responses"][axis];
     for (const char* mode : {"with_pid", "without_pid"}) {
-      for (const char* key : {"rise_time_s", "overshoot_percent", "settling_time_s", "steady_state_error"}) {
+      for (const char* key : {"overshoot_percent", "steady_state_error", "rose", "settled"}) {
         EXPECT_TRUE(step[mode].contains(key)) << axis << " " << mode << " " << key;
       }
+      // A time that does not exist (never rose, never settled) is left out rather than written as null.
+      EXPECT_EQ(step[mode].contains("rise_time_s"), step[mode]["rose"].get<bool>()) << axis << " " << mode;
+      EXPECT_EQ(step[mode].contains("settling_time_s"), step[mode]["settled"].get<bool>()) << axis << " " << mode;
     }
     EXPECT_LT(step["with_pid"]["steady_state_error"].get<double>(), step["without_pid"]["steady_state_error"].get<double>())
         << axis;
@@ -569,9 +572,10 @@ TEST(Summary, JsonHasEveryMetricTheIssueAsksForWithTheTracesValues) {
   // The push and its recovery time.
   ASSERT_EQ(json["faults"].size(), 1u);
   const nlohmann::json& fault = json["faults"][0];
-  for (const char* key : {"kind", "description", "time_s", "peak_error_m", "recovered", "recovery_time_s"}) {
+  for (const char* key : {"kind", "description", "time_s", "peak_error_m", "recovered"}) {
     EXPECT_TRUE(fault.contains(key)) << key;
   }
+  EXPECT_EQ(fault.contains("recovery_time_s"), fault["recovered"].get<bool>());
   EXPECT_EQ(fault["kind"], "push");
   EXPECT_EQ(fault["time_s"].get<double>(), 10.0);
 }

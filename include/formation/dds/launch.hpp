@@ -9,6 +9,7 @@
 #include <optional>
 #include <ostream>
 #include <string>
+#include <string_view>
 
 namespace formation::dds {
 
@@ -27,9 +28,46 @@ struct LaunchOptions {
 /// installed copy, else the source tree's. Empty when neither exists.
 [[nodiscard]] std::filesystem::path shipped_dds_config();
 
-/// The domain of ROS_DOMAIN_ID, or 0 when it is not set. Throws ParameterError when it is not a
-/// number in [0, 232].
+/// The domain of ROS_DOMAIN_ID, or 0 when it is not set. Throws std::runtime_error when it is not a
+/// non-negative integer. (Whether it fits the ports: require_domain_fits.)
 [[nodiscard]] std::uint32_t default_domain();
+
+/// Cyclone DDS's mapping of a domain and a participant index to UDP ports: the port of a kind is
+/// base + domain_gain·domain + offset, plus participant_gain·index for the unicast ones. The
+/// defaults are Cyclone DDS's own (Discovery/Ports and Discovery/MaxAutoParticipantIndex).
+struct DdsPortMapping {
+  std::uint64_t base{7400};
+  std::uint64_t domain_gain{250};
+  std::uint64_t participant_gain{2};
+  std::uint64_t multicast_meta_offset{0};  ///< d0
+  std::uint64_t unicast_meta_offset{10};   ///< d1
+  std::uint64_t multicast_data_offset{1};  ///< d2
+  std::uint64_t unicast_data_offset{11};   ///< d3
+  std::uint64_t max_participant_index{9};  ///< the highest index a participant of the domain may take
+  std::string source{"the Cyclone DDS defaults"};  ///< where the values come from, for messages
+
+  /// The highest port a participant of `domain` may bind or send to.
+  [[nodiscard]] std::uint64_t highest_port(std::uint64_t domain) const;
+  /// The largest domain whose highest port is at most 65535; empty when not even domain 0 fits.
+  [[nodiscard]] std::optional<std::uint32_t> largest_domain() const;
+};
+
+/// The mapping a Cyclone DDS XML configuration sets (Discovery/Ports/* and
+/// Discovery/MaxAutoParticipantIndex, outside comments); what it does not set keeps `defaults`.
+[[nodiscard]] DdsPortMapping parse_port_mapping(std::string_view xml, const DdsPortMapping& defaults = {});
+
+/// The mapping of a CYCLONEDDS_URI value: each of its comma-separated parts in turn, a file
+/// (file://PATH or PATH) that can be read or an inline <CycloneDDS> text; the Cyclone DDS defaults where
+/// none says otherwise.
+[[nodiscard]] DdsPortMapping port_mapping_of_uri(std::string_view uri);
+
+/// The mapping of the configuration a process uses: CYCLONEDDS_URI when it is set, else the file
+/// `fallback` (`formation launch` gives its processes the shipped configuration), else the defaults.
+[[nodiscard]] DdsPortMapping port_mapping_in_use(const std::filesystem::path& fallback);
+
+/// Throws std::runtime_error when `domain` needs a port above 65535 with `ports`, naming `source` (the
+/// option or variable that chose the domain), the port it would need and the largest domain allowed.
+void require_domain_fits(std::uint32_t domain, const DdsPortMapping& ports, std::string_view source);
 
 /// Runs the formation; returns the exit code (0 when every process completed the run).
 int launch(const LaunchOptions& options, std::ostream& out);

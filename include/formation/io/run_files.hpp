@@ -1,13 +1,19 @@
 #pragma once
-// The result files of `formation plan`, `formation run` and the DDS world, and the summaries they print:
-// one writer for every command, so that their files and their text cannot drift apart.
+// The result files of `formation plan`, `formation run` and the DDS world, the output folder they go
+// into, and the summaries they print: one writer for every command, so that their files and their text
+// cannot drift apart.
+//
+// An output folder always holds one complete set of files or is left as it was: the files are written
+// into a new folder next to it, which then replaces it whole (OutputStage).
 
 #include <filesystem>
 #include <ostream>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
+#include "formation/io/plan_output.hpp"
 #include "formation/planning/plan.hpp"
 #include "formation/sim/run_summary.hpp"
 #include "formation/sim/simulator.hpp"
@@ -18,14 +24,62 @@ namespace formation::io {
 /// failed computation leaves nothing behind.
 using OutputFiles = std::vector<std::pair<std::string, std::string>>;
 
-/// plan.json and plan.csv.
+/// plan.json and plan.csv. Throws OutputError naming the file, the column or key, the robot and the
+/// time when a number is not finite.
 [[nodiscard]] OutputFiles plan_files(const Plan& plan);
 
-/// The plan's files, robots.csv and summary.json.
+/// The plan's files, robots.csv and summary.json; throws as plan_files.
 [[nodiscard]] OutputFiles run_files(const Plan& plan, const SimResult& result, const RunSummary& summary);
 
-/// Writes every file into `out_dir` (created if missing), each through a temporary and a rename.
-/// Returns the paths written, comma-separated. Throws std::runtime_error naming a file that fails.
+/// The file that marks a folder as a formation output, which a later command may replace whole.
+inline constexpr std::string_view kOutputMarker = ".formation-output";
+
+/// Refuses an output folder, before any computing, that must not be replaced or cannot be written:
+/// the root folder, a home folder or a folder that holds one, the working folder or one of its
+/// ancestors, the folder of `scenario_file` (when given) or one of its ancestors, an existing path that
+/// is not a folder, a non-empty folder without the kOutputMarker, and a folder whose nearest existing
+/// ancestor is not a writable folder. Throws OutputError naming the path.
+void check_output_dir(const std::filesystem::path& out_dir, const std::filesystem::path& scenario_file = {});
+
+/// A new output folder, `.NAME.tmp-<pid>` next to the folder NAME it will replace (missing parents are
+/// created). It holds the kOutputMarker from the start. commit() puts it in the place of NAME (an
+/// existing NAME is swapped out and removed); until then NAME is untouched, and a stage that is not
+/// committed is removed with the parents it created.
+class OutputStage {
+ public:
+  /// Throws OutputError naming `out_dir` when the folder cannot be created.
+  explicit OutputStage(std::filesystem::path out_dir);
+  OutputStage(const OutputStage&) = delete;
+  OutputStage& operator=(const OutputStage&) = delete;
+  ~OutputStage();
+
+  /// The temporary folder being filled.
+  [[nodiscard]] const std::filesystem::path& path() const noexcept { return path_; }
+
+  /// Writes each file into path(); returns their paths as they will be after commit(), comma-separated.
+  /// Throws OutputError naming a file that fails.
+  std::string write(const OutputFiles& files);
+
+  /// Replaces the output folder with the stage. Throws OutputError, leaving the output folder as it
+  /// was, when the rename fails.
+  void commit();
+
+ private:
+  std::filesystem::path out_dir_;  ///< as the user named it
+  std::filesystem::path target_;   ///< out_dir_ resolved
+  std::filesystem::path path_;
+  std::vector<std::filesystem::path> created_parents_;  ///< outermost first
+  bool committed_{false};
+};
+
+/// True when `dir` is a stage that another process owns and commits (`formation launch` hands its stage
+/// to the world process as its --out): write_output_files writes into it without replacing it.
+[[nodiscard]] bool is_output_stage(const std::filesystem::path& dir);
+
+/// Replaces `out_dir` whole with a folder holding exactly `files` (and the marker), through an
+/// OutputStage; into a stage (is_output_stage) it only adds the files. Checks `out_dir` first
+/// (check_output_dir). Returns the paths written, comma-separated. Throws OutputError naming a path
+/// that fails; `out_dir` is then left as it was.
 std::string write_output_files(const std::filesystem::path& out_dir, const OutputFiles& files);
 
 /// The path, the profile, time scaling, the closest approach and each robot's limits and violations.

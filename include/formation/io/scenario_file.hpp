@@ -3,12 +3,15 @@
 // and the key. Every key is optional; the table of keys is the single source of the defaults, the
 // commented default file and the README's key table.
 
+#include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "formation/core/validation.hpp"
 #include "formation/sim/scenario.hpp"
 
 namespace formation::io {
@@ -25,11 +28,31 @@ class ScenarioError : public std::runtime_error {
   std::string key_;
 };
 
-/// Parses and validates a scenario; `source` names it in messages.
+/// The largest scenario file load_scenario reads: 16 MiB. The largest scenario the key table allows
+/// (10 000 followers, 1000 waypoints, 1000 faults of each kind) is under 2 MiB of YAML; a bigger file is
+/// a mistaken path (a log, an image), and refusing it before reading keeps it out of memory.
+inline constexpr std::uintmax_t kMaxScenarioFileBytes = 16U * 1024U * 1024U;
+
+/// The most YAML nodes (scalars, lists and mappings) a scenario may hold, counted by a streaming pass
+/// before the document is built: yaml-cpp needs about 500 bytes and 8 µs per node, so a 16 MiB file of
+/// `[1,1,1,...]` (8 million nodes) would take 4 GB and a minute. The largest scenario the key table
+/// allows holds about 120 000 nodes.
+inline constexpr std::size_t kMaxScenarioNodes = 250000;
+
+/// Parses and validates a scenario; `source` names it in messages. Refused: malformed YAML, a second
+/// YAML document, more than kMaxScenarioNodes nodes, an unknown key, a wrong type (a quoted string
+/// where a number is required), a value outside its key's range, a list longer than its limit, a
+/// robot name that is not a ROS 2 name token, and whatever the scenario's validate() refuses.
 [[nodiscard]] Scenario parse_scenario(const std::string& text, const std::string& source);
 
-/// Reads, parses and validates a scenario file.
+/// Reads, parses and validates a scenario file. Only a regular file of at most kMaxScenarioFileBytes
+/// is read: a device, a FIFO (never opened, so never blocks), a directory or a socket is refused.
 [[nodiscard]] Scenario load_scenario(const std::filesystem::path& file);
+
+/// A ParameterError raised after loading (by planning, or a run's checks) as "file:line: key: message":
+/// re-reads `file` (when it is a readable regular file within kMaxScenarioFileBytes) for the line that
+/// sets error.field() or its nearest enclosing key; line 0 (no line in the message) when none is found.
+[[nodiscard]] ScenarioError locate_error(const ParameterError& error, const std::filesystem::path& file);
 
 /// The default scenario as a commented YAML file that parses back to Scenario{}.
 [[nodiscard]] std::string default_scenario_yaml();
@@ -43,8 +66,13 @@ struct KeyDoc {
   std::string default_value;
   std::string unit;
   std::string meaning;
+  std::string range;  ///< the values the loader accepts ("[0.001, 100]", list lengths), "" for a choice
 };
 [[nodiscard]] std::vector<KeyDoc> scenario_keys();
+
+/// The key table in Markdown, as `formation scenario --markdown` prints it and the README holds it:
+/// | key | default | unit | range | meaning |.
+[[nodiscard]] std::string scenario_keys_markdown();
 
 /// The key among `candidates` closest to `key` by edit distance, or "" when none is close.
 [[nodiscard]] std::string nearest_key(const std::string& key, const std::vector<std::string>& candidates);

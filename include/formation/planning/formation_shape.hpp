@@ -14,6 +14,14 @@ namespace formation {
 /// The formation leader's robot name; no follower may take it.
 inline constexpr std::string_view kLeaderName = "leader";
 
+/// A robot's name becomes a CSV field, a DDS topic and a ROS 2 node name: a ROS 2 name token.
+inline constexpr std::size_t kMaxRobotNameLength = 64;
+inline constexpr std::string_view kRobotNameRule =
+    "a robot name is a letter, then letters, digits or '_', at most 64 characters (a ROS 2 name token)";
+
+/// Whether `name` follows kRobotNameRule.
+[[nodiscard]] bool is_robot_name(std::string_view name);
+
 /// The distributed runtime's simulated world process; no robot may take its name.
 inline constexpr std::string_view kWorldProcessName = "world";
 
