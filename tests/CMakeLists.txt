@@ -29,9 +29,18 @@ if(TARGET formation_cli)
   formation_add_test(sim/test_run_scenarios formation_io)
   formation_add_test(io/test_scenario_file formation_io)
   formation_add_test(io/test_run_files formation_io)
+  formation_add_test(sim/test_finite_outputs formation_io)
   formation_add_test(planning/test_parametric_paths formation_io)
   formation_add_test(planning/test_formations formation_io)
   formation_add_test(planning/test_time_scaling formation_io)
+  # The seeded YAML mutator: 10^5 inputs to the loader, every 10th accepted one planned, in CI under the
+  # sanitizers; FORMATION_FUZZ_INPUTS=10000000 build/tests/test_scenario_fuzz is the long run.
+  add_executable(test_scenario_fuzz io/test_scenario_fuzz.cpp)
+  target_link_libraries(test_scenario_fuzz PRIVATE formation formation_io GTest::gtest_main formation_warnings)
+  target_include_directories(test_scenario_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  add_test(NAME scenario_fuzz COMMAND test_scenario_fuzz)
+  set_tests_properties(scenario_fuzz PROPERTIES ENVIRONMENT "FORMATION_FUZZ_INPUTS=100000;FORMATION_FUZZ_PLAN_EVERY=10"
+                                                TIMEOUT 1800)
   add_test(NAME cli_plan COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_plan_cli.sh $<TARGET_FILE:formation_cli>)
   add_test(NAME cli_outputs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_outputs_cli.sh $<TARGET_FILE:formation_cli>)
   add_test(NAME cli_run_deterministic COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_run_cli.sh $<TARGET_FILE:formation_cli>)
