@@ -368,9 +368,10 @@ void use_custom_shape(Rng& rng, Input& input, const Template& t) {
 }
 
 void mutate_list(Rng& rng, Input& input, const Template& t) {
-  const std::size_t n = list_length(rng);
+  std::size_t n = list_length(rng);
   switch (rng.below(6)) {
-    case 0: {  // waypoints
+    case 0: {  // waypoints: each leg of a route costs the planner ~20 ms (0.2 s under ASan), so mostly few
+      if (n > 3 && rng.chance(0.9)) n = rng.below(4);
       if (rng.chance(0.8)) set_value(input, key_named(t, "leader.path"), rng.chance(0.5) ? "hermite" : "quintic");
       const bool headings = rng.chance(0.5);
       set_value(input, key_named(t, "leader.waypoints"), many(n, [&](std::size_t i) {
