@@ -236,7 +236,8 @@ TEST(DdsTopics, RosNamesUnderTheRobotsNamespace) {
   EXPECT_THROW(require_ros_name("12f", "--robot"), ParameterError);
   EXPECT_THROW(require_ros_name("left-1", "--robot"), ParameterError);
   EXPECT_THROW(require_ros_name("", "--robot"), ParameterError);
-  // A custom follower's bad name is reported at its scenario key.
+  EXPECT_THROW(require_ros_name("a" + std::string(64, 'b'), "--robot"), ParameterError);
+  // A custom follower's bad name is refused by the formation itself, at its scenario key, before any DDS.
   Scenario scenario;
   scenario.formation.shape = FormationShape::custom;
   scenario.formation.followers = {{"ok", {-3.0, 0.0}, "leader"}, {"f-2", {-6.0, 0.0}, "ok"}};
@@ -245,7 +246,7 @@ TEST(DdsTopics, RosNamesUnderTheRobotsNamespace) {
     ADD_FAILURE() << "f-2 was accepted as a ROS 2 name";
   } catch (const ParameterError& error) {
     EXPECT_EQ(error.field(), "formation.followers[1].name");
-    EXPECT_NE(std::string(error.what()).find("\"f-2\" cannot be a ROS 2 namespace"), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find("is not a robot name"), std::string::npos) << error.what();
   }
 }
 

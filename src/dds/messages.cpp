@@ -47,12 +47,10 @@ std::string topic_name(const std::string& robot, RobotTopic topic) {
 }
 
 void require_ros_name(const std::string& robot, const std::string& field) {
-  const auto word = [](char c) { return std::isalnum(static_cast<unsigned char>(c)) != 0 || c == '_'; };
-  const bool valid = !robot.empty() && std::isdigit(static_cast<unsigned char>(robot.front())) == 0 &&
-                     std::all_of(robot.begin(), robot.end(), word);
-  if (!valid) {
-    throw ParameterError(field, "\"" + robot + "\" cannot be a ROS 2 namespace: use letters, digits and '_', "
-                                "not starting with a digit");
+  if (!is_robot_name(robot)) {
+    // The name is only shown when it is short: it comes from the command line as the user typed it.
+    const std::string shown = robot.size() <= kMaxRobotNameLength ? "\"" + robot + "\" " : std::string();
+    throw ParameterError(field, shown + "cannot be a ROS 2 namespace: " + std::string(kRobotNameRule));
   }
 }
 

@@ -3,29 +3,41 @@
 // exhaust memory or be refused without naming a key, and no accepted plan may hold a NaN or an inf.
 //
 // Every input starts from the default file (io::default_scenario_yaml()) and the key table
-// (io::scenario_keys()) and applies 1 to 6 mutations to the file's lines: a value replaced by an extreme
-// number (±1e308, 1e-308, 4.9e-324, ±0, -1, huge integers, .nan, ±.inf), a plausible number, a quoted
-// number, a string, a list, a map, null, an alias or deep nesting; keys deleted, duplicated, misspelled,
-// unknown keys added; a second YAML document; random bytes (control characters, tabs, invalid UTF-8,
-// unicode, YAML indicators) inserted; lines and the file truncated, moved, re-indented; very long or
-// ill-formed robot names; lists of up to a few thousand waypoints, followers, anchors and faults.
+// (io::scenario_keys()): a part of the file (every key is optional; mostly some keys of one or two
+// sections, as parsing costs about 7 µs a key, 25 µs under ASan), then 1 to 6 mutations of its lines:
+// a value replaced by an extreme number (±1e308, 1e-308, 4.9e-324, ±0, -1, huge integers, .nan, ±.inf),
+// a plausible number, a quoted number, a string, a list, a map, null, an alias or deep nesting; keys
+// deleted, duplicated, misspelled, unknown keys added; a second YAML document; random bytes (control
+// characters, tabs, invalid UTF-8, unicode, YAML indicators) inserted; lines and the file truncated,
+// moved, re-indented; very long (10^4 characters), ill-formed or odd robot names; lists of up to a few
+// thousand waypoints, followers, anchors and faults.
 //
 // Each input goes to io::parse_scenario(text, "fuzz"). A refusal must be an io::ScenarioError whose
 // message starts with "fuzz:" and names a key, or, for malformed YAML and a second document, a line.
-// An accepted scenario is planned with a budget of 2e4 robot-samples (make_plan, require_runnable); a
-// planning refusal must be a ParameterError naming its field; an accepted plan must hold only finite
-// references. Any other exception (std::bad_alloc, std::length_error, a std::runtime_error without a
-// key) fails with the input. One input that runs longer than FORMATION_FUZZ_HANG_SECONDS (default 120)
-// aborts the test with the input printed.
+// A lone mutation that the loader must refuse (issue 12 classes 3 and 4: a second document, a quoted
+// string for a number, a robot name that is not a ROS 2 name token or longer than 64 characters) fails
+// the test when accepted. An accepted scenario is planned with a budget of 2e4 robot-samples
+// (make_plan, require_runnable): a planning refusal must be a ParameterError naming a scenario key, an
+// accepted plan must hold only finite references. Any other exception (std::bad_alloc,
+// std::length_error, a std::runtime_error without a key) fails with the input. An input that runs longer
+// than FORMATION_FUZZ_HANG_SECONDS (default 120) aborts the test with the input printed.
+//
+// The planner costs about 50 times the loader, so by default (the CI run: 10^5 inputs, about 25 s in a
+// Release build, 60 s under ASan) it sees every accepted input that holds an extreme number and every
+// 20th other accepted input. The inputs are split into 4 shards, 4 tests that CTest runs in parallel.
 //
 // Environment:
-//   FORMATION_FUZZ_INPUTS      number of inputs (default 100000: the CI run, loader and planner)
-//   FORMATION_FUZZ_SEED        seed (default 1); input i depends on (seed, i) only
-//   FORMATION_FUZZ_PLAN_EVERY  plan every Nth accepted input (default 1: all of them)
-//   FORMATION_FUZZ_SHOW        print input number N in full, then run only it
-// The long run of issue 12 (10^7 inputs, about 20 minutes in a Release build on one core):
+//   FORMATION_FUZZ_INPUTS       number of inputs over all shards (default 100000)
+//   FORMATION_FUZZ_SEED         seed (default 1); input i depends on (seed, i) only
+//   FORMATION_FUZZ_PLAN_EVERY   plan every Nth accepted input (default 20; 1: all of them)
+//   FORMATION_FUZZ_SHOW         print input number N in full and run only it
+//   FORMATION_FUZZ_SLOW_MS      print every input slower than this
+//   FORMATION_FUZZ_HANG_SECONDS see above
+// The long run of issue 12, 10^7 inputs (about 40 minutes in a Release build on one core; the planner
+// on every accepted input about twice that):
 //   FORMATION_FUZZ_INPUTS=10000000 build/tests/test_scenario_fuzz
-// Several seeds in parallel: FORMATION_FUZZ_SEED=2 FORMATION_FUZZ_INPUTS=... build/tests/test_scenario_fuzz
+//   FORMATION_FUZZ_INPUTS=10000000 FORMATION_FUZZ_PLAN_EVERY=1 build/tests/test_scenario_fuzz
+// One shard of it on each core: --gtest_filter='*/0' ... '*/3'; other seeds: FORMATION_FUZZ_SEED=2.
 
 #include <gtest/gtest.h>
 
@@ -63,6 +75,10 @@ namespace {
 
 constexpr const char* kSource = "fuzz";
 constexpr double kPlanBudget = 2e4;  // robot-samples: keeps a plan below a few ms
+// The planner costs ~25 ms an input under ASan, 50 times the loader: in CI it sees every accepted input
+// that holds an extreme number and every 20th other accepted input; FORMATION_FUZZ_PLAN_EVERY=1 plans
+// them all.
+constexpr std::uint64_t kDefaultPlanEvery = 20;
 
 std::uint64_t env_number(const char* name, std::uint64_t fallback) {
   const char* text = std::getenv(name);
@@ -226,7 +242,8 @@ std::string plausible(Rng& rng, const KeyLine& k) {
 }
 
 std::string deep_nesting(Rng& rng) {
-  const std::size_t depth = rng.pick(std::vector<std::size_t>{10, 100, 1000, 1999, 2001, 5000});
+  static const std::vector<std::size_t> kDepths{10, 100, 1000, 1999, 2001, 5000};  // yaml-cpp stops at 2000
+  const std::size_t depth = rng.pick(kDepths);
   if (rng.chance(0.5)) return std::string(depth, '[') + std::string(depth, ']');
   std::string out;
   for (std::size_t i = 0; i < depth; ++i) out += "{a: ";
@@ -296,6 +313,8 @@ struct Input {
   std::size_t truncate_at{std::string::npos};
   /// A single mutation that the loader must refuse (issue 12, classes 3 and 4): its description.
   std::string must_refuse;
+  /// A value was set to one of kExtremeNumbers: if accepted, the planner always sees it.
+  bool extreme{false};
 
   [[nodiscard]] const std::string& line(std::size_t row) const { return slots[row].edited ? slots[row].text : t->lines[row]; }
   /// The line to change in place (copied from the template the first time).
@@ -345,7 +364,8 @@ std::size_t present_row(Rng& rng, const Input& input, const Template& t) {
 /// Lists of every size up to a few thousand items; the long ones rare, as each item costs about as much
 /// as a key (a list of 3000 pushes: 0.4 s under ASan).
 std::size_t list_length(Rng& rng) {
-  if (rng.chance(0.002)) return rng.pick(std::vector<std::size_t>{500, 999, 1000, 1001, 2000, 3000});
+  static const std::vector<std::size_t> kLong{500, 999, 1000, 1001, 2000, 3000};  // around the limits of 1000
+  if (rng.chance(0.002)) return rng.pick(kLong);
   if (rng.chance(0.05)) return 11 + rng.below(90);
   return rng.below(11);
 }
@@ -469,6 +489,7 @@ void mutate_once(Rng& rng, Input& input, const Template& t) {
       set_value(input, k, value);
       input.done.push_back(k.key + ": " + (value.size() > 60 ? value.substr(0, 60) + "... (" + std::to_string(value.size()) + " chars)" : value));
       const bool quoted = value.front() == '"' || value.front() == '\'' || value.rfind("!!str", 0) == 0;
+      input.extreme = input.extreme || std::find(kExtremeNumbers.begin(), kExtremeNumbers.end(), value) != kExtremeNumbers.end();
       if (k.numeric && quoted) input.must_refuse = input.done.back() + " (a quoted string where a number is required)";
       break;
     }
@@ -510,15 +531,17 @@ void mutate_once(Rng& rng, Input& input, const Template& t) {
     case 10: {  // an unknown key, beside a known one
       const KeyLine& k = rng.pick(t.keys);
       enable(input, k);
-      const std::string name = rng.pick(std::vector<std::string>{"bogus", "max_speeed", "x", "info", "leader", "nan", "<<", "\"\"", "? [a]"});
+      static const std::vector<std::string> kUnknown{"bogus", "max_speeed", "x", "info", "leader", "nan", "<<", "\"\"", "? [a]"};
+      const std::string& name = rng.pick(kUnknown);
       input.slots[k.row].after.push_back(k.indent + name + ": 1");
       input.done.push_back("unknown key " + name + " beside " + k.key);
       break;
     }
     case 11: {  // a second document
-      const std::string second = rng.pick(std::vector<std::string>{
+      static const std::vector<std::string> kSecond{
           "---\nleader:\n  max_speed: 2.0\n", "---\n", "...\n---\nfoo: 1\n", "--- {}\n", "---\n# nothing\n",
-          "---\n" + default_scenario_yaml(), "--- !!str x\n", "...\n"});
+          "---\n" + default_scenario_yaml(), "--- !!str x\n", "...\n"};
+      const std::string& second = rng.pick(kSecond);
       if (rng.chance(0.8)) {
         input.suffix += second;
         input.done.push_back("appended \"" + printable(second.substr(0, 30)) + "\"");
@@ -618,10 +641,10 @@ Input make_input(const Template& t, std::uint64_t seed, std::uint64_t index) {
   }
   if (rng.chance(0.6)) {
     // The default plan lasts 192 s: at most 2e4 robot-samples for its 3 robots need a step of 0.035 s.
-    const std::string dt = number(rng.uniform(0.035, 0.1));  // planning costs ~30 µs a sample under ASan
+    const std::string dt = number(rng.uniform(0.05, 0.1));  // planning costs ~30 µs a sample under ASan
     set_value(input, key_named(t, "sim.dt"), dt);
     base += ", sim.dt: " + dt;
-    if (rng.chance(0.7)) {
+    if (rng.chance(0.9)) {
       // A goal 15 to 35 m away, in the cubic's domain: a plan of a few hundred samples, cheap to make.
       const std::string x = number(rng.uniform(15.0, 35.0));
       const std::string y = number(rng.uniform(-10.0, 15.0));
@@ -790,11 +813,49 @@ std::string check_refusal(const ScenarioError& error) {
   return {};
 }
 
-TEST(ScenarioFuzz, EveryInputIsRefusedByKeyOrPlannedFinite) {
+/// The inputs of every shard together, printed at the end when more than one shard ran.
+struct Totals {
+  Counts counts;
+  double elapsed_s{0.0};
+  int shards{0};
+};
+Totals& totals() {
+  static Totals all;
+  return all;
+}
+
+class PrintTotals : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    const Totals& all = totals();
+    if (all.shards < 2) return;
+    std::cout << "scenario fuzz, all " << all.shards << " shards: " << all.counts.inputs << " inputs in " << all.elapsed_s
+              << " s: " << all.counts.accepted << " accepted, " << all.counts.refused_by_loader
+              << " refused by the loader, " << all.counts.refused_by_planner << " refused by the planner, "
+              << all.counts.planned << " planned, " << all.counts.not_planned << " accepted but not planned" << std::endl;
+  }
+};
+[[maybe_unused]] const ::testing::Environment* const kPrintTotals = ::testing::AddGlobalTestEnvironment(new PrintTotals);
+
+/// The inputs are split into kShards consecutive ranges, each its own test, so that CTest can run them
+/// on several cores; run in one process (the binary alone), they cover the same inputs one after the other.
+constexpr std::uint64_t kShards = 4;
+
+class ScenarioFuzz : public ::testing::TestWithParam<std::uint64_t> {};
+
+TEST_P(ScenarioFuzz, EveryInputIsRefusedByKeyOrPlannedFinite) {
   const std::uint64_t inputs = env_number("FORMATION_FUZZ_INPUTS", 100000);
   const std::uint64_t seed = env_number("FORMATION_FUZZ_SEED", 1);
-  const std::uint64_t plan_every = std::max<std::uint64_t>(1, env_number("FORMATION_FUZZ_PLAN_EVERY", 1));
+  const std::uint64_t plan_every = std::max<std::uint64_t>(1, env_number("FORMATION_FUZZ_PLAN_EVERY", kDefaultPlanEvery));
   const std::uint64_t show = env_number("FORMATION_FUZZ_SHOW", UINT64_MAX);
+  const std::uint64_t shard = GetParam();
+  std::uint64_t first = inputs / kShards * shard + std::min(shard, inputs % kShards);
+  std::uint64_t last = first + inputs / kShards + (shard < inputs % kShards ? 1 : 0);
+  if (show != UINT64_MAX) {
+    if (shard != 0) GTEST_SKIP() << "FORMATION_FUZZ_SHOW runs its one input in shard 0";
+    first = show;
+    last = show + 1;
+  }
   const Template t = make_template();
   ASSERT_EQ(t.keys.size(), scenario_keys().size());
   // The unmutated file: accepted (the mutations start from a good file).
@@ -811,7 +872,7 @@ TEST(ScenarioFuzz, EveryInputIsRefusedByKeyOrPlannedFinite) {
   std::map<std::string, std::uint64_t> planner_fields;
   const auto begin = std::chrono::steady_clock::now();
 
-  for (std::uint64_t i = (show == UINT64_MAX ? 0 : show); i < (show == UINT64_MAX ? inputs : show + 1); ++i) {
+  for (std::uint64_t i = first; i < last; ++i) {
     const Input input = make_input(t, seed, i);
     const std::string text = input.text();
     const auto description = [&] { return describe(seed, i, input, text); };
@@ -845,7 +906,7 @@ TEST(ScenarioFuzz, EveryInputIsRefusedByKeyOrPlannedFinite) {
     if (scenario) {
       ++counts.accepted;
       if (!input.must_refuse.empty()) failures.add("silently misread, accepted", with(input.must_refuse));
-      if ((counts.accepted - 1) % plan_every != 0) {
+      if (!input.extreme && (counts.accepted - 1) % plan_every != 0) {
         ++counts.not_planned;
       } else {
         scenario->max_samples = kPlanBudget;
@@ -887,7 +948,17 @@ TEST(ScenarioFuzz, EveryInputIsRefusedByKeyOrPlannedFinite) {
   }
 
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
-  std::cout << "scenario fuzz, seed " << seed << ": " << counts.inputs << " inputs in " << elapsed << " s: "
+  Totals& all = totals();
+  all.counts.inputs += counts.inputs;
+  all.counts.accepted += counts.accepted;
+  all.counts.refused_by_loader += counts.refused_by_loader;
+  all.counts.refused_by_planner += counts.refused_by_planner;
+  all.counts.planned += counts.planned;
+  all.counts.not_planned += counts.not_planned;
+  all.elapsed_s += elapsed;
+  ++all.shards;
+  std::cout << "scenario fuzz, seed " << seed << ", shard " << shard << " of " << kShards << " (inputs " << first << " to "
+            << last << "): " << counts.inputs << " inputs in " << elapsed << " s: "
             << counts.accepted << " accepted, " << counts.refused_by_loader << " refused by the loader, "
             << counts.refused_by_planner << " refused by the planner, " << counts.planned << " planned (loader "
             << loader_s << " s, planner " << planner_s << " s)";
@@ -906,12 +977,14 @@ TEST(ScenarioFuzz, EveryInputIsRefusedByKeyOrPlannedFinite) {
   }
   EXPECT_EQ(failures.total(), 0U);
   // The mutations must reach every stage, or the fuzzer tests nothing.
-  if (show == UINT64_MAX && inputs >= 1000) {
+  if (show == UINT64_MAX && counts.inputs >= 1000) {
     EXPECT_GT(counts.refused_by_loader, counts.inputs / 10);
     EXPECT_GT(counts.accepted, counts.inputs / 20);
     EXPECT_GE(20 * counts.planned, counts.planned + counts.refused_by_planner);
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(Shard, ScenarioFuzz, ::testing::Range<std::uint64_t>(0, kShards));
 
 }  // namespace
 }  // namespace formation::io
