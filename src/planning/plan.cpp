@@ -427,6 +427,12 @@ void scale_time(Plan& plan) {
 Plan make_plan(const PlanningParams& params) {
   params.validate();
   ArcLengthTable arc(make_path(params.leader));
+  // A goal a denormal away along x still passes the cubic's domain check, with a path of no length.
+  constexpr double kMinPathLength = 1e-3;  // m
+  if (!(arc.length() >= kMinPathLength)) {
+    throw ParameterError("leader.goal", "the path from the start is " + format_value(arc.length()) +
+                                            " m long; it must be at least " + format_value(kMinPathLength) + " m");
+  }
   MotionProfile profile = MotionProfile::trapezoidal(arc.length(), params.leader.max_speed, params.leader.max_accel);
   std::vector<FollowerSpec> followers = formation_followers(params.formation);
   require_budget(params, profile.duration(), followers.size() + 1, "dt", "sampling the plan");

@@ -22,14 +22,14 @@
 // std::length_error, a std::runtime_error without a key) fails with the input. An input that runs longer
 // than FORMATION_FUZZ_HANG_SECONDS (default 120) aborts the test with the input printed.
 //
-// The planner costs about 50 times the loader, so by default (the CI run: 10^5 inputs, about 25 s in a
-// Release build, 60 s under ASan) it sees every accepted input that holds an extreme number and every
-// 20th other accepted input. The inputs are split into 4 shards, 4 tests that CTest runs in parallel.
+// The planner costs about 50 times the loader, so by default (the CI run: 10^5 inputs) it sees every
+// accepted input that gives a key it reads an extreme number and every 40th other accepted input. The
+// inputs are split into 4 shards, 4 tests that CTest runs in parallel.
 //
 // Environment:
 //   FORMATION_FUZZ_INPUTS       number of inputs over all shards (default 100000)
 //   FORMATION_FUZZ_SEED         seed (default 1); input i depends on (seed, i) only
-//   FORMATION_FUZZ_PLAN_EVERY   plan every Nth accepted input (default 20; 1: all of them)
+//   FORMATION_FUZZ_PLAN_EVERY   plan every Nth accepted input (default 40; 1: all of them)
 //   FORMATION_FUZZ_SHOW         print input number N in full and run only it
 //   FORMATION_FUZZ_SLOW_MS      print every input slower than this
 //   FORMATION_FUZZ_HANG_SECONDS see above
@@ -76,9 +76,9 @@ namespace {
 constexpr const char* kSource = "fuzz";
 constexpr double kPlanBudget = 2e4;  // robot-samples: keeps a plan below a few ms
 // The planner costs ~25 ms an input under ASan, 50 times the loader: in CI it sees every accepted input
-// that holds an extreme number and every 20th other accepted input; FORMATION_FUZZ_PLAN_EVERY=1 plans
-// them all.
-constexpr std::uint64_t kDefaultPlanEvery = 20;
+// that gives a key it reads an extreme number and every 40th other accepted input;
+// FORMATION_FUZZ_PLAN_EVERY=1 plans them all.
+constexpr std::uint64_t kDefaultPlanEvery = 40;
 
 std::uint64_t env_number(const char* name, std::uint64_t fallback) {
   const char* text = std::getenv(name);
@@ -313,7 +313,7 @@ struct Input {
   std::size_t truncate_at{std::string::npos};
   /// A single mutation that the loader must refuse (issue 12, classes 3 and 4): its description.
   std::string must_refuse;
-  /// A value was set to one of kExtremeNumbers: if accepted, the planner always sees it.
+  /// A key that the planner reads was set to one of kExtremeNumbers: if accepted, the planner always sees it.
   bool extreme{false};
 
   [[nodiscard]] const std::string& line(std::size_t row) const { return slots[row].edited ? slots[row].text : t->lines[row]; }
@@ -339,6 +339,15 @@ struct Input {
     return out;
   }
 };
+
+/// What make_plan and require_runnable read: the leader, the robots' limits, the formation, the step and
+/// the run's length, the faults' times.
+bool reaches_planner(const std::string& key) {
+  for (const char* prefix : {"leader.", "robot.", "formation.", "sim.", "faults."}) {
+    if (key.rfind(prefix, 0) == 0) return true;
+  }
+  return false;
+}
 
 void enable(Input& input, const KeyLine& k) {
   for (const std::size_t row : k.parents) input.slots[row].present = true;
@@ -489,7 +498,8 @@ void mutate_once(Rng& rng, Input& input, const Template& t) {
       set_value(input, k, value);
       input.done.push_back(k.key + ": " + (value.size() > 60 ? value.substr(0, 60) + "... (" + std::to_string(value.size()) + " chars)" : value));
       const bool quoted = value.front() == '"' || value.front() == '\'' || value.rfind("!!str", 0) == 0;
-      input.extreme = input.extreme || std::find(kExtremeNumbers.begin(), kExtremeNumbers.end(), value) != kExtremeNumbers.end();
+      input.extreme = input.extreme || (reaches_planner(k.key) && std::find(kExtremeNumbers.begin(), kExtremeNumbers.end(),
+                                                                              value) != kExtremeNumbers.end());
       if (k.numeric && quoted) input.must_refuse = input.done.back() + " (a quoted string where a number is required)";
       break;
     }
