@@ -430,7 +430,7 @@ Plan make_plan(const PlanningParams& params) {
   // A goal a denormal away along x still passes the cubic's domain check, with a path of no length.
   constexpr double kMinPathLength = 1e-3;  // m
   if (!(arc.length() >= kMinPathLength)) {
-    throw ParameterError("leader.goal", "the path from the start is " + format_value(arc.length()) +
+    throw ParameterError("leader.goal.x", "the path from the start to the goal is " + format_value(arc.length()) +
                                             " m long; it must be at least " + format_value(kMinPathLength) + " m");
   }
   MotionProfile profile = MotionProfile::trapezoidal(arc.length(), params.leader.max_speed, params.leader.max_accel);
