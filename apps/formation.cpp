@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <sstream>
 #include <string>
 
 #include <unistd.h>
@@ -11,6 +12,7 @@
 #include "formation/core/angles.hpp"
 #include "formation/core/validation.hpp"
 #include "formation/io/run_files.hpp"
+#include "formation/io/run_output.hpp"
 #include "formation/io/scenario_file.hpp"
 #include "formation/planning/plan.hpp"
 #include "formation/report/report.hpp"
@@ -83,7 +85,7 @@ int plan_command(const Options& options) {
   check_before_computing(options);
   const Scenario scenario = load_or_default(options);
   const Plan plan = checked_plan(scenario, options.allow_infeasible);
-  formation::io::OutputFiles files = formation::io::plan_files(plan);
+  formation::io::OutputFiles files = formation::io::plan_files(plan, formation::io::row_selection(scenario, plan));
   if (!options.no_report) {
     files.emplace_back("report.html", formation::report::render_report(formation::report::plan_report_data(
                                           scenario, plan, title("plan", options.scenario_file))));
@@ -96,17 +98,27 @@ int run_command(const Options& options) {
   check_before_computing(options);
   const Scenario scenario = load_or_default(options);
   const Plan plan = checked_plan(scenario, options.allow_infeasible);
+  const formation::io::RowSelection rows = formation::io::row_selection(scenario, plan);
+  const std::size_t steps = formation::TimeGrid(formation::run_duration(scenario, plan), scenario.sim.dt).size();
+  // The run is observed as it happens: metrics, the rows of robots.csv and what the report draws.
+  formation::RunMetrics metrics(scenario, plan);
+  std::ostringstream robots_csv;
+  std::vector<std::string> names;
+  for (const formation::RobotPlan& robot : plan.robots) names.push_back(robot.name);
+  formation::io::RobotsCsvWriter csv(robots_csv, names, steps, rows);
+  formation::report::DrawnRun drawn(plan, steps);
+  formation::ObserverList observers({&metrics, &csv, &drawn});
   const bool terminal = isatty(STDERR_FILENO) != 0;
-  const formation::SimResult result = formation::simulate(scenario, plan, [terminal](double fraction) {
+  formation::simulate(scenario, plan, observers, [terminal](double fraction) {
     if (terminal) std::cerr << "\rsimulating " << static_cast<int>(fraction * 100.0) << "%" << std::flush;
   });
   if (terminal) std::cerr << "\r" << std::string(20, ' ') << "\r";
-  const formation::RunSummary summary = formation::summarize(scenario, plan, result);
+  const formation::RunSummary summary = metrics.summary();
   formation::io::print_run_summary(summary, std::cout);
-  formation::io::OutputFiles files = formation::io::run_files(plan, result, summary);
+  formation::io::OutputFiles files = formation::io::run_files(plan, std::move(robots_csv).str(), summary, rows);
   if (!options.no_report) {
     files.emplace_back("report.html", formation::report::render_report(formation::report::run_report_data(
-                                          scenario, plan, result, summary, title("run", options.scenario_file))));
+                                          scenario, plan, drawn, summary, title("run", options.scenario_file))));
   }
   write_outputs(options.out_dir, files);
   return 0;

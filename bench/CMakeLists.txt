@@ -7,3 +7,4 @@ endfunction()
 
 formation_add_bench(bench_run)
 formation_add_bench(bench_plan)
+formation_add_bench(bench_proximity)

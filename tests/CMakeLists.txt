@@ -13,6 +13,7 @@ endfunction()
 
 formation_add_test(localization/test_uwb)
 formation_add_test(localization/test_pose_ekf)
+formation_add_test(core/test_proximity)
 formation_add_test(drive/test_motor)
 formation_add_test(planning/test_path)
 formation_add_test(drive/test_wheel_pid)

@@ -245,9 +245,10 @@ TEST(DdsRuntime, DefaultScenarioAsFourProcessesMatchesTheSimulator) {
   // Every robot ends at its plan's final pose (the leader at the scenario's goal).
   const Plan plan = make_plan(Scenario{});
   const Trace trace = Trace::read(dir / "launch" / "robots.csv");
-  for (const RobotPlan& robot : plan.robots) {
+  for (std::size_t r = 0; r < plan.robots.size(); ++r) {
+    const RobotPlan& robot = plan.robots[r];
     const auto& last = trace.of(robot.name).back();
-    const ReferenceState& goal = robot.states.back();
+    const ReferenceState goal = reference_at(plan, r, plan.leader.duration());
     EXPECT_LT(std::hypot(num(last, "x") - goal.x, num(last, "y") - goal.y), 0.3) << robot.name;
     EXPECT_LT(std::abs(num(last, "v")), 0.02) << robot.name;
   }
@@ -340,9 +341,10 @@ TEST(DdsRuntime, KilledLeaderStopsTheFollowersAndARestartedLeaderResumes) {
     EXPECT_TRUE(tracking) << robot << " never tracked again";
   }
   const Plan plan = make_plan(scenario);
-  for (const RobotPlan& robot : plan.robots) {
+  for (std::size_t r = 0; r < plan.robots.size(); ++r) {
+    const RobotPlan& robot = plan.robots[r];
     const auto& last = trace.of(robot.name).back();
-    const ReferenceState& goal = robot.states.back();
+    const ReferenceState goal = reference_at(plan, r, plan.leader.duration());
     EXPECT_LT(std::hypot(num(last, "x") - goal.x, num(last, "y") - goal.y), 0.5) << robot.name << " did not reach its goal";
   }
   const nlohmann::json summary = read_json(dir / "summary.json");

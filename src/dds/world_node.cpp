@@ -11,6 +11,7 @@
 #include "formation/dds/messages.hpp"
 #include "formation/dds/nodes.hpp"
 #include "formation/io/run_files.hpp"
+#include "formation/io/run_output.hpp"
 #include "formation/sim/run_summary.hpp"
 #include "formation/sim/simulator.hpp"
 #include "formation/sim/world.hpp"
@@ -400,12 +401,17 @@ class WorldNode {
            " messages, the world " + std::to_string(link.dropped.total()) + " of its messages");
     }
     if (options_.out_dir.empty()) return kExitOk;
-    io::OutputFiles files = io::run_files(plan_, result, summary);
+    const io::RowSelection rows = io::row_selection(scenario_, plan_);
+    std::ostringstream robots_csv;
+    io::write_robots_csv(robots_csv, result, rows);
+    io::OutputFiles files = io::run_files(plan_, std::move(robots_csv).str(), summary, rows);
     files.emplace_back("dds.json", dds_report().dump(2) + "\n");
 #ifdef FORMATION_DDS_HAVE_REPORT
     if (options_.write_report) {
+      report::DrawnRun drawn(plan_, result.times.size());
+      replay(result, drawn);
       files.emplace_back("report.html", report::render_report(
-                                            report::run_report_data(scenario_, plan_, result, summary, options_.title)));
+                                            report::run_report_data(scenario_, plan_, drawn, summary, options_.title)));
     }
 #endif
     info("wrote " + io::write_output_files(options_.out_dir, files));

@@ -48,9 +48,7 @@ constexpr std::array<const char*, 13> kPlanColumns{"x",     "y",       "heading"
                                                    "curvature", "v_left", "v_right", "accel",  "v_paper",
                                                    "omega_paper", "v_left_paper", "v_right_paper"};
 
-std::array<double, kPlanColumns.size()> plan_row(const RobotPlan& robot, std::size_t k) {
-  const ReferenceState& s = robot.states[k];
-  const PaperVelocity& p = robot.paper[k];
+std::array<double, kPlanColumns.size()> plan_row(const ReferenceState& s, const PaperVelocity& p) {
   return {s.x, s.y, s.heading, s.v, s.omega, s.curvature, s.v_left, s.v_right, s.accel, p.v, p.omega, p.v_left, p.v_right};
 }
 
@@ -116,30 +114,30 @@ nlohmann::json plan_to_json(const Plan& plan) {
   return document;
 }
 
-void write_plan_csv(std::ostream& out, const Plan& plan) {
-  // Every value is checked before the first is written.
+void write_plan_csv(std::ostream& out, const Plan& plan, const RowSelection& rows) {
+  out << "t,robot";
+  for (const char* column : kPlanColumns) out << ',' << column;
+  out << '\n';
+  PlanSampler sampler(plan);
   for (std::size_t k = 0; k < plan.times.size(); ++k) {
-    for (const RobotPlan& robot : plan.robots) {
-      const double t = robot.states[k].t;
+    if (!rows.has_sample(k, plan.times.size())) continue;
+    const std::vector<ReferenceState>& references = sampler.at(plan.times[k]);
+    for (std::size_t r = 0; r < plan.robots.size(); ++r) {
+      if (!rows.has_robot(r)) continue;
+      const RobotPlan& robot = plan.robots[r];
+      const double t = references[r].t;
       if (!std::isfinite(t)) {
         throw OutputError("plan.csv: t of " + robot.name + " at sample " + std::to_string(k) + " is " + csv_number(t));
       }
-      const auto row = plan_row(robot, k);
+      const auto row = plan_row(references[r], paper_velocity_at(plan, r, k));
       for (std::size_t c = 0; c < row.size(); ++c) {
         if (!std::isfinite(row[c])) {
           throw OutputError("plan.csv: " + std::string(kPlanColumns[c]) + " of " + robot.name + " at t = " +
                             csv_number(t) + " s is " + csv_number(row[c]));
         }
       }
-    }
-  }
-  out << "t,robot";
-  for (const char* column : kPlanColumns) out << ',' << column;
-  out << '\n';
-  for (std::size_t k = 0; k < plan.times.size(); ++k) {
-    for (const RobotPlan& robot : plan.robots) {
-      out << csv_number(robot.states[k].t) << ',' << csv_field(robot.name);
-      for (const double value : plan_row(robot, k)) out << ',' << csv_number(value);
+      out << csv_number(t) << ',' << csv_field(robot.name);
+      for (const double value : row) out << ',' << csv_number(value);
       out << '\n';
     }
   }

@@ -20,21 +20,23 @@ namespace formation::io {
 
 namespace fs = std::filesystem;
 
-OutputFiles plan_files(const Plan& plan) {
+RowSelection row_selection(const Scenario& scenario, const Plan& plan) {
+  return {output_stride(scenario), output_robots(scenario, plan)};
+}
+
+OutputFiles plan_files(const Plan& plan, const RowSelection& rows) {
   std::ostringstream csv;
-  write_plan_csv(csv, plan);
+  write_plan_csv(csv, plan, rows);
   const nlohmann::json json = plan_to_json(plan);
   require_finite_json(json, "plan.json");
   return {{"plan.json", json.dump(2) + "\n"}, {"plan.csv", csv.str()}};
 }
 
-OutputFiles run_files(const Plan& plan, const SimResult& result, const RunSummary& summary) {
-  OutputFiles files = plan_files(plan);
-  std::ostringstream robots;
-  write_robots_csv(robots, result);
+OutputFiles run_files(const Plan& plan, std::string robots_csv, const RunSummary& summary, const RowSelection& rows) {
+  OutputFiles files = plan_files(plan, rows);
   const nlohmann::json json = summary_to_json(summary);
   require_finite_json(json, "summary.json");
-  files.emplace_back("robots.csv", robots.str());
+  files.emplace_back("robots.csv", std::move(robots_csv));
   files.emplace_back("summary.json", json.dump(2) + "\n");
   return files;
 }

@@ -74,44 +74,45 @@ constexpr std::array<const char*, 17> kRobotColumns{
     "x_ref", "y_ref", "heading_ref", "v_ref", "omega_ref", "x",     "y",           "heading",  "v",
     "omega", "v_left", "v_right",    "x_est", "y_est",     "heading_est", "v_cmd", "omega_cmd"};
 
-std::array<double, kRobotColumns.size()> robot_row(const RobotTrace& trace, std::size_t k) {
-  const ReferenceState& ref = trace.reference[k];
-  const Pose2& truth = trace.truth[k];
-  const Pose2& estimate = trace.estimate[k];
-  return {ref.x,        ref.y,       ref.heading,          ref.v,
-          ref.omega,    truth.x,     truth.y,              truth.heading,
-          trace.v[k],   trace.omega[k], trace.wheels[k].left, trace.wheels[k].right,
-          estimate.x,   estimate.y,  estimate.heading,     trace.command[k].v,
-          trace.command[k].omega};
+std::array<double, kRobotColumns.size()> robot_row(const RobotStep& step) {
+  const ReferenceState& ref = step.reference;
+  return {ref.x,          ref.y,           ref.heading,       ref.v,           ref.omega,       step.truth.x,
+          step.truth.y,   step.truth.heading, step.v,          step.omega,      step.wheels.left, step.wheels.right,
+          step.estimate.x, step.estimate.y, step.estimate.heading, step.command.v, step.command.omega};
 }
 
 }  // namespace
 
-void write_robots_csv(std::ostream& out, const SimResult& result) {
-  // Every value is checked before the first is written.
-  for (std::size_t k = 0; k < result.times.size(); ++k) {
-    const double t = result.times[k];
-    if (!std::isfinite(t)) throw OutputError("robots.csv: t at sample " + std::to_string(k) + " is " + csv_number(t));
-    for (const RobotTrace& trace : result.robots) {
-      const auto row = robot_row(trace, k);
-      for (std::size_t c = 0; c < row.size(); ++c) {
-        if (!std::isfinite(row[c])) {
-          throw OutputError("robots.csv: " + std::string(kRobotColumns[c]) + " of " + trace.name + " at t = " +
-                            csv_number(t) + " s is " + csv_number(row[c]));
-        }
+RobotsCsvWriter::RobotsCsvWriter(std::ostream& out, std::vector<std::string> names, std::size_t steps, RowSelection rows)
+    : out_(out), names_(std::move(names)), steps_(steps), rows_(std::move(rows)) {
+  out_ << "t,robot";
+  for (const char* column : kRobotColumns) out_ << ',' << column;
+  out_ << ",status\n";
+}
+
+void RobotsCsvWriter::on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) {
+  if (!rows_.has_sample(k, steps_)) return;
+  if (!std::isfinite(t)) throw OutputError("robots.csv: t at sample " + std::to_string(k) + " is " + csv_number(t));
+  for (std::size_t r = 0; r < robots.size(); ++r) {
+    if (!rows_.has_robot(r)) continue;
+    const auto row = robot_row(robots[r]);
+    for (std::size_t c = 0; c < row.size(); ++c) {
+      if (!std::isfinite(row[c])) {
+        throw OutputError("robots.csv: " + std::string(kRobotColumns[c]) + " of " + names_[r] + " at t = " +
+                          csv_number(t) + " s is " + csv_number(row[c]));
       }
     }
+    out_ << csv_number(t) << ',' << csv_field(names_[r]);
+    for (const double value : row) out_ << ',' << csv_number(value);
+    out_ << ',' << csv_field(to_string(robots[r].status)) << '\n';
   }
-  out << "t,robot";
-  for (const char* column : kRobotColumns) out << ',' << column;
-  out << ",status\n";
-  for (std::size_t k = 0; k < result.times.size(); ++k) {
-    for (const RobotTrace& trace : result.robots) {
-      out << csv_number(result.times[k]) << ',' << csv_field(trace.name);
-      for (const double value : robot_row(trace, k)) out << ',' << csv_number(value);
-      out << ',' << csv_field(to_string(trace.status[k])) << '\n';
-    }
-  }
+}
+
+void write_robots_csv(std::ostream& out, const SimResult& result, const RowSelection& rows) {
+  std::vector<std::string> names;
+  for (const RobotTrace& trace : result.robots) names.push_back(trace.name);
+  RobotsCsvWriter writer(out, std::move(names), result.times.size(), rows);
+  replay(result, writer);
 }
 
 }  // namespace formation::io

@@ -442,6 +442,30 @@ Field followers_field() {
               " m; name, leader: a letter, then letters, digits or _, at most 64 characters"};
 }
 
+Field output_robots_field() {
+  const std::string key = "output.robots";
+  return {key, "", "robots whose rows plan.csv and robots.csv hold: all, or a list of names",
+          [key](const YAML::Node& node, Scenario& s, Reader& r) {
+            if (node.IsScalar() && node.Scalar() == "all") {
+              s.output.robots.clear();
+              return;
+            }
+            if (!node.IsSequence()) r.fail(node, key, "expected all or a list of robot names");
+            r.require_length(node, key, kMaxFollowers + 1);
+            s.output.robots.clear();
+            for (std::size_t i = 0; i < node.size(); ++i) {
+              s.output.robots.push_back(r.robot_name(node[i], key + "[" + std::to_string(i) + "]"));
+            }
+          },
+          [](const Scenario& s) {
+            if (s.output.robots.empty()) return std::string("all");
+            std::string out = "[";
+            for (const std::string& name : s.output.robots) out += (out.size() > 1 ? ", " : "") + name;
+            return out + "]";
+          },
+          "all, or at most " + std::to_string(kMaxFollowers + 1) + " names"};
+}
+
 const std::vector<Field>& fields() {
   static const std::vector<Field> table = [] {
     std::vector<Field> f;
@@ -497,6 +521,9 @@ const std::vector<Field>& fields() {
                               [](Scenario& s) -> std::optional<double>& { return s.sim.duration; }));
     f.push_back(real("sim.settle_time", "s", "simulated after the plan ends", bounds(0.0, 1e5), [](Scenario& s) -> double& { return s.sim.settle_time; }));
     f.push_back(seed("sim.seed", "seeds every random generator: same seed, same outputs", [](Scenario& s) -> std::uint64_t& { return s.sim.seed; }));
+    f.push_back(real("output.rate", "Hz", "rows per second of plan.csv and robots.csv (0: every sim.dt sample)",
+                     bounds(0.0, 1e5), [](Scenario& s) -> double& { return s.output.rate; }));
+    f.push_back(output_robots_field());
 
     f.push_back(list<Eigen::Vector3d>(
         "uwb.anchors", "m", "fixed anchors [x, y, z]; at least 3, not all on one line", kMaxAnchors,

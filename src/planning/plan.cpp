@@ -5,9 +5,12 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <optional>
+#include <unordered_map>
 #include <stdexcept>
 #include <utility>
 
+#include "formation/core/proximity.hpp"
 #include "formation/core/validation.hpp"
 
 namespace formation {
@@ -57,7 +60,7 @@ std::optional<std::size_t> Plan::index_of(const std::string& name) const {
 
 std::optional<std::size_t> Plan::parent_of(std::size_t robot) const {
   if (robot == 0 || robot >= robots.size()) return std::nullopt;
-  return index_of(robots[robot].parent);
+  return robots[robot].parent_index;
 }
 
 std::vector<std::size_t> Plan::children_of(std::size_t robot) const {
@@ -83,40 +86,49 @@ ReferenceState follower_reference(double t, const FrameMotion& leader, const Eig
   return reference_from_motion(t, attached_point_motion(leader, offset), leader.heading, leader.omega, wheel_base);
 }
 
-std::vector<Violation> find_violations(const std::vector<ReferenceState>& states, const RobotParams& robot) {
+void ViolationTracker::add(const ReferenceState& state) {
   // A hair of tolerance so that a wheel exactly at its limit (a plan scaled to it) is not reported.
   constexpr double kTolerance = 1e-9;
-  std::map<ViolationKind, Violation> found;
-  const auto record = [&](ViolationKind kind, double t, double value, double limit, bool worse) {
-    auto [it, inserted] = found.try_emplace(kind, Violation{kind, t, value, t, value, limit});
-    if (!inserted && worse) {
-      it->second.worst_time_s = t;
-      it->second.worst_value = value;
+  const auto record = [&](ViolationKind kind, double value, double limit, auto worse) {
+    std::optional<Violation>& found = found_[static_cast<std::size_t>(kind)];
+    if (!found) {
+      found = Violation{kind, state.t, value, state.t, value, limit};
+    } else if (worse(found->worst_value)) {
+      found->worst_time_s = state.t;
+      found->worst_value = value;
     }
   };
-  const std::vector<WheelSpeeds> accelerations = wheel_accelerations(states);
-  for (std::size_t k = 0; k < states.size(); ++k) {
-    const ReferenceState& state = states[k];
-    const double accel = std::max(std::abs(accelerations[k].left), std::abs(accelerations[k].right));
-    if (accel > robot.max_wheel_accel + kTolerance) {
-      const auto existing = found.find(ViolationKind::wheel_accel);
-      record(ViolationKind::wheel_accel, state.t, accel, robot.max_wheel_accel,
-             existing != found.end() && accel > existing->second.worst_value);
-    }
-    const double wheel = std::max(std::abs(state.v_left), std::abs(state.v_right));
-    if (wheel > robot.max_wheel_speed + kTolerance) {
-      const auto existing = found.find(ViolationKind::wheel_speed);
-      record(ViolationKind::wheel_speed, state.t, wheel, robot.max_wheel_speed,
-             existing != found.end() && wheel > existing->second.worst_value);
-    }
-    if (state.v < -kTolerance) {
-      const auto existing = found.find(ViolationKind::reverse);
-      record(ViolationKind::reverse, state.t, state.v, 0.0, existing != found.end() && state.v < existing->second.worst_value);
-    }
+  WheelSpeeds acceleration;
+  if (previous_ && state.t - previous_->t > 0.0) {
+    const double dt = state.t - previous_->t;
+    acceleration = {(state.v_left - previous_->v_left) / dt, (state.v_right - previous_->v_right) / dt};
   }
+  const double accel = std::max(std::abs(acceleration.left), std::abs(acceleration.right));
+  if (accel > limits_.max_wheel_accel + kTolerance) {
+    record(ViolationKind::wheel_accel, accel, limits_.max_wheel_accel, [&](double worst) { return accel > worst; });
+  }
+  const double wheel = std::max(std::abs(state.v_left), std::abs(state.v_right));
+  if (wheel > limits_.max_wheel_speed + kTolerance) {
+    record(ViolationKind::wheel_speed, wheel, limits_.max_wheel_speed, [&](double worst) { return wheel > worst; });
+  }
+  if (state.v < -kTolerance) {
+    record(ViolationKind::reverse, state.v, 0.0, [&](double worst) { return state.v < worst; });
+  }
+  previous_ = state;
+}
+
+std::vector<Violation> ViolationTracker::violations() const {
   std::vector<Violation> violations;
-  for (auto& [kind, violation] : found) violations.push_back(violation);
+  for (const std::optional<Violation>& found : found_) {
+    if (found) violations.push_back(*found);
+  }
   return violations;
+}
+
+std::vector<Violation> find_violations(const std::vector<ReferenceState>& states, const RobotParams& robot) {
+  ViolationTracker tracker(robot);
+  for (const ReferenceState& state : states) tracker.add(state);
+  return tracker.violations();
 }
 
 std::vector<WheelSpeeds> wheel_accelerations(const std::vector<ReferenceState>& states) {
@@ -129,27 +141,7 @@ std::vector<WheelSpeeds> wheel_accelerations(const std::vector<ReferenceState>& 
   return accelerations;
 }
 
-Separation closest_approach(const std::vector<RobotPlan>& robots) {
-  Separation closest{"", "", 0.0, std::numeric_limits<double>::infinity()};
-  for (std::size_t a = 0; a < robots.size(); ++a) {
-    for (std::size_t b = a + 1; b < robots.size(); ++b) {
-      const auto& sa = robots[a].states;
-      const auto& sb = robots[b].states;
-      for (std::size_t k = 0; k < std::min(sa.size(), sb.size()); ++k) {
-        const double d = std::hypot(sa[k].x - sb[k].x, sa[k].y - sb[k].y);
-        if (d < closest.distance_m) closest = {robots[a].name, robots[b].name, sa[k].t, d};
-      }
-    }
-  }
-  return closest;
-}
-
 namespace {
-
-Path make_path(const LeaderParams& leader) {
-  if (leader.path == PathKind::cubic) return make_cubic_path(leader.start, leader.goal);
-  return make_route(leader.path, leader.start, leader.waypoints, leader.goal);
-}
 
 // Each robot's frame along the leader's arc length s (rates per metre of s, see at_speed), for followers
 // that follow another follower (a tree): their frame turns with their own heading, whose second
@@ -157,12 +149,8 @@ Path make_path(const LeaderParams& leader) {
 // a speed that vanishes when the formation stands still.
 class FrameEvaluator {
  public:
-  FrameEvaluator(const LeaderTrajectory& leader, const std::vector<FollowerSpec>& followers, double wheel_base)
-      : leader_(leader), followers_(followers), wheel_base_(wheel_base) {
-    std::map<std::string, std::size_t> robot_of{{std::string(kLeaderName), 0}};
-    for (std::size_t i = 0; i < followers.size(); ++i) robot_of[followers[i].name] = i + 1;
-    for (const FollowerSpec& follower : followers) parent_.push_back(robot_of.at(follower.parent));
-  }
+  FrameEvaluator(const LeaderTrajectory& leader, const std::vector<RobotPlan>& robots, double wheel_base)
+      : leader_(leader), robots_(robots), wheel_base_(wheel_base) {}
 
   /// Follower i's reference at time t (after the plan's end, at rest at its final pose).
   [[nodiscard]] ReferenceState reference(std::size_t i, double t) const {
@@ -187,8 +175,8 @@ class FrameEvaluator {
   }
 
   [[nodiscard]] ReferenceState reference_along(std::size_t i, double s, double v, double a, double t) const {
-    const FrameMotion parent = frame(parent_[i], s);
-    return reference_from_geometry(t, attached_point_motion(parent, followers_[i].offset), parent.heading,
+    const FrameMotion parent = frame(parent_index(i), s);
+    return reference_from_geometry(t, attached_point_motion(parent, robots_[i + 1].offset), parent.heading,
                                    parent.omega, v, a, wheel_base_);
   }
 
@@ -203,7 +191,7 @@ class FrameEvaluator {
   }
 
   [[nodiscard]] FrameMotion follower_frame(std::size_t i, double s) const {
-    FrameMotion geometry = attached_point_motion(frame(parent_[i], s), followers_[i].offset);
+    FrameMotion geometry = attached_point_motion(frame(parent_index(i), s), robots_[i + 1].offset);
     // At unit speed along s, the reference's heading and ω are the frame's heading and θ'.
     const ReferenceState unit = reference_along(i, s, 1.0, 0.0, 0.0);
     geometry.heading = unit.heading;
@@ -222,10 +210,12 @@ class FrameEvaluator {
 
   [[nodiscard]] double turn(std::size_t i, double s) const { return reference_along(i, s, 1.0, 0.0, 0.0).omega; }
 
+  // The robot follower i follows; a plan's followers all have one.
+  [[nodiscard]] std::size_t parent_index(std::size_t i) const { return robots_[i + 1].parent_index.value_or(0); }
+
   const LeaderTrajectory& leader_;
-  const std::vector<FollowerSpec>& followers_;
+  const std::vector<RobotPlan>& robots_;
   double wheel_base_;
-  std::vector<std::size_t> parent_;  // the robot each follower follows
   mutable std::map<std::pair<std::size_t, double>, FrameMotion> frames_;
 };
 
@@ -234,7 +224,7 @@ class FrameEvaluator {
 ReferenceState reference_at(const Plan& plan, std::size_t robot, double t) {
   const double clamped = std::clamp(t, 0.0, plan.leader.duration());
   ReferenceState state = robot == 0 ? plan.leader.state_at(clamped)
-                                    : FrameEvaluator(plan.leader, plan.followers, plan.params.robot.wheel_base)
+                                    : FrameEvaluator(plan.leader, plan.robots, plan.params.robot.wheel_base)
                                           .reference(robot - 1, clamped);
   state.t = t;
   if (t > plan.leader.duration()) state.accel = 0.0;  // holding at the goal
@@ -242,51 +232,106 @@ ReferenceState reference_at(const Plan& plan, std::size_t robot, double t) {
 }
 
 FrameMotion frame_motion_at(const Plan& plan, std::size_t robot, double t) {
-  return FrameEvaluator(plan.leader, plan.followers, plan.params.robot.wheel_base).motion(robot, std::max(0.0, t));
+  return FrameEvaluator(plan.leader, plan.robots, plan.params.robot.wheel_base).motion(robot, std::max(0.0, t));
+}
+
+PlanSampler::PlanSampler(const Plan& plan) : plan_(plan), references_(plan.robots.size()) {}
+
+const std::vector<ReferenceState>& PlanSampler::at(double t) {
+  const double duration = plan_.leader.duration();
+  const double clamped = std::clamp(t, 0.0, duration);
+  references_[0] = plan_.leader.state_at(clamped);
+  if (references_.size() > 1) {
+    // The leader's frame once for all its followers; a tree's deeper robots share theirs in the evaluator.
+    const ProfileSample sample = plan_.profile().at(clamped);
+    const FrameMotion leader = plan_.leader.geometry_at(sample.s);
+    const double wheel_base = plan_.params.robot.wheel_base;
+    std::optional<FrameEvaluator> tree;
+    for (std::size_t r = 1; r < references_.size(); ++r) {
+      const RobotPlan& robot = plan_.robots[r];
+      if (robot.parent_index.value_or(0) == 0) {
+        references_[r] = reference_from_geometry(clamped, attached_point_motion(leader, robot.offset), leader.heading,
+                                                 leader.omega, sample.v, sample.a, wheel_base);
+      } else {
+        if (!tree) tree.emplace(plan_.leader, plan_.robots, wheel_base);
+        references_[r] = tree->reference(r - 1, clamped);
+      }
+    }
+  }
+  for (ReferenceState& reference : references_) {
+    reference.t = t;
+    if (t > duration) reference.accel = 0.0;  // holding at the goal
+  }
+  return references_;
+}
+
+PaperVelocity paper_velocity_at(const Plan& plan, std::size_t robot, std::size_t k) {
+  if (robot == 0) return plan.leader.paper_at(plan.times[k]);
+  const std::size_t samples = plan.times.size();
+  if (k == 0 || k >= samples) return {};
+  const auto position = [&](std::size_t j) {
+    const ReferenceState state = reference_at(plan, robot, plan.times[j]);
+    return Eigen::Vector2d(state.x, state.y);
+  };
+  const Eigen::Vector2d here = position(k);
+  const Eigen::Vector2d before = position(k - 1);
+  const double v = (here - before).norm() / (plan.times[k] - plan.times[k - 1]);  // eq (22) on successive samples
+  double curvature = 0.0;
+  if (k + 1 < samples) {
+    curvature = circumcircle_curvature(before, here, position(k + 1));
+  } else if (k >= 2) {
+    curvature = circumcircle_curvature(position(k - 2), before, here);
+  }
+  return paper_wheel_speeds(v, curvature, plan.params.robot.wheel_base);  // eq (23)–(25)
 }
 
 namespace {
 
-// Samples every robot's reference on the plan's time grid, with the paper's velocities and the limits
-// each breaks.
-void sample_robots(Plan& plan) {
-  const PlanningParams& params = plan.params;
-  const double wheel_base = params.robot.wheel_base;
-  plan.times = sample_times(plan.leader.duration(), params.dt);
-  plan.robots.clear();
-  RobotPlan leader{std::string(kLeaderName), Eigen::Vector2d::Zero(), "", {}, {}, 0.0, 0.0, {}};
-  leader.states.reserve(plan.times.size());
-  for (const double t : plan.times) {
-    leader.states.push_back(plan.leader.state_at(t));
-    leader.paper.push_back(plan.leader.paper_at(t));
-  }
-  plan.robots.push_back(std::move(leader));
+// The closest approach so far of any two robots, sample by sample; of equal distances the pair first in
+// plan order wins, and of its equal distances the first time.
+class ClosestTracker {
+ public:
+  explicit ClosestTracker(std::size_t robots) : positions_(robots) {}
 
-  for (const FollowerSpec& spec : plan.followers) {
-    plan.robots.push_back({spec.name, spec.offset, spec.parent, {}, {}, 0.0, 0.0, {}});
-    plan.robots.back().states.reserve(plan.times.size());
-  }
-  // Time by time, so that the frames shared at one time are forgotten before the next.
-  FrameEvaluator frames(plan.leader, plan.followers, wheel_base);
-  for (const double t : plan.times) {
-    for (std::size_t i = 0; i < plan.followers.size(); ++i) plan.robots[i + 1].states.push_back(frames.reference(i, t));
-    frames.forget();
-  }
-  for (std::size_t i = 0; i < plan.followers.size(); ++i) {
-    RobotPlan& robot = plan.robots[i + 1];
-    std::vector<Eigen::Vector2d> positions;
-    positions.reserve(robot.states.size());
-    for (const ReferenceState& state : robot.states) positions.emplace_back(state.x, state.y);
-    robot.paper = paper_follower_velocities(positions, plan.times, wheel_base);
-  }
-  for (RobotPlan& robot : plan.robots) {
-    for (const ReferenceState& state : robot.states) {
-      robot.max_speed = std::max(robot.max_speed, std::abs(state.v));
-      robot.max_wheel_speed = std::max({robot.max_wheel_speed, std::abs(state.v_left), std::abs(state.v_right)});
+  void add(const std::vector<ReferenceState>& references) {
+    if (references.size() < 2) return;
+    for (std::size_t r = 0; r < references.size(); ++r) positions_[r] = {references[r].x, references[r].y};
+    if (!neighbors_) {
+      // The first sample's closest distance sizes the neighbour list: later ones can only be closer to count.
+      radius_ = min_pair_distance(positions_);
+      neighbors_.emplace(std::isfinite(radius_) && radius_ > 0.0 ? 0.5 * radius_ : kMinMargin);
     }
-    robot.violations = find_violations(robot.states, params.robot);
+    neighbors_->within(positions_, best_ ? best_->distance : radius_, pairs_);
+    for (const PointPair& pair : pairs_) {
+      if (!best_ || pair.distance < best_->distance ||
+          (pair.distance == best_->distance && std::pair{pair.a, pair.b} < std::pair{best_->a, best_->b})) {
+        best_ = pair;
+        time_ = references[0].t;
+      }
+    }
   }
-}
+
+  [[nodiscard]] Separation result(const std::vector<RobotPlan>& robots) const {
+    if (!best_) return {"", "", 0.0, std::numeric_limits<double>::infinity()};
+    return {robots[best_->a].name, robots[best_->b].name, time_, best_->distance};
+  }
+
+ private:
+  static constexpr double kMinMargin = 1e-3;  // m, for robots that start on top of each other
+  std::vector<Eigen::Vector2d> positions_;
+  std::optional<NeighborPairs> neighbors_;
+  std::vector<PointPair> pairs_;
+  double radius_{0.0};
+  std::optional<PointPair> best_;
+  double time_{0.0};
+};
+
+// The leader's speed limit at knots in s and acceleration limit over the cells between them.
+struct LeaderLimits {
+  std::vector<double> grid;   ///< m, the knots
+  std::vector<double> speed;  ///< m/s at each knot
+  std::vector<double> accel;  ///< m/s² over each cell
+};
 
 // What limits the leader's motion at one plan sample, for the wheels of every robot. A wheel's speed is
 // v·g(s) and its acceleration a·g(s) + v²·h(s), where v and a are the leader's and g, h depend on the
@@ -299,16 +344,19 @@ struct WheelLoad {
   double curve{0.0};        ///< H, 1/m
 };
 
-WheelLoad wheel_load(const Plan& plan, const std::vector<std::vector<WheelSpeeds>>& accelerations, std::size_t k) {
-  const RobotParams& limits = plan.params.robot;
-  const ReferenceState& leader = plan.robots[0].states[k];
-  const double dt = k > 0 ? plan.times[k] - plan.times[k - 1] : 0.0;
+// The wheel load at a sample, from every robot's reference there (`now`) and at the sample before.
+WheelLoad wheel_load(const RobotParams& limits, const std::vector<ReferenceState>& before,
+                     const std::vector<ReferenceState>& now) {
+  const ReferenceState& leader = now[0];
+  const double dt = leader.t - before[0].t;
+  const auto rate = [dt](double from, double to) { return dt > 0.0 ? (to - from) / dt : 0.0; };
   // The leader's acceleration as the wheels' finite differences see it.
-  const double leader_accel = dt > 0.0 ? (leader.v - plan.robots[0].states[k - 1].v) / dt : 0.0;
+  const double leader_accel = rate(before[0].v, leader.v);
   WheelLoad load;
-  for (std::size_t r = 0; r < plan.robots.size(); ++r) {
-    const ReferenceState& state = plan.robots[r].states[k];
-    for (const auto& [speed, accel] : {std::pair{state.v_left, accelerations[r][k].left}, std::pair{state.v_right, accelerations[r][k].right}}) {
+  for (std::size_t r = 0; r < now.size(); ++r) {
+    const ReferenceState& state = now[r];
+    for (const auto& [speed, accel] : {std::pair{state.v_left, rate(before[r].v_left, state.v_left)},
+                                       std::pair{state.v_right, rate(before[r].v_right, state.v_right)}}) {
       load.speed_ratio = std::max(load.speed_ratio, std::abs(speed) / limits.max_wheel_speed);
       load.accel_ratio = std::max(load.accel_ratio, std::abs(accel) / limits.max_wheel_accel);
       const double g = speed / leader.v;
@@ -331,28 +379,18 @@ void require_budget(const PlanningParams& params, double duration, std::size_t r
   }
 }
 
-// The leader's speed limit at knots in s and acceleration limit over the cells between them.
-struct LeaderLimits {
-  std::vector<double> grid;   ///< m, the knots
-  std::vector<double> speed;  ///< m/s at each knot
-  std::vector<double> accel;  ///< m/s² over each cell
-};
-
 constexpr double kScalingMargin = 0.97;  // aim a little below each limit so that the re-plan lands inside it
 
-// Lowers `limits` over the knots that sample k of `plan` spans, where its wheels need it, given the limits
-// the plan was made with (`planned`). Returns whether the sample overloads a wheel. At the sample the
-// acceleration is capped at (max_wheel_accel − v²·H)/G, so that the budget the curve leaves is not
-// exceeded wherever the leader speeds up or slows down; where the curve alone takes most of the budget,
-// the speed is lowered until it takes half.
-bool lower_limits_at(const Plan& plan, const std::vector<std::vector<WheelSpeeds>>& accelerations, std::size_t k,
-                     double cell_start, const LeaderLimits& planned, LeaderLimits& limits) {
+// Lowers `limits` over the knots that the sample at leader arc length `s` spans from `cell_start`, where
+// its wheels need it (`load`), given the limits the plan was made with (`planned`). Returns whether the
+// sample overloads a wheel. At the sample the acceleration is capped at (max_wheel_accel − v²·H)/G, so
+// that the budget the curve leaves is not exceeded wherever the leader speeds up or slows down; where the
+// curve alone takes most of the budget, the speed is lowered until it takes half.
+bool lower_limits_at(const Plan& plan, const WheelLoad& load, double leader_v, double s, double cell_start,
+                     const LeaderLimits& planned, LeaderLimits& limits) {
   const double length = plan.leader.arc().length();
   const std::size_t knots = limits.grid.size();
   const double budget = kScalingMargin * plan.params.robot.max_wheel_accel;
-  const double s = plan.profile().at(plan.times[k]).s;
-  const double leader_v = plan.robots[0].states[k].v;
-  const WheelLoad load = wheel_load(plan, accelerations, k);
   const bool over = load.speed_ratio > 1.0 || load.accel_ratio > 1.0;
   // The knots from the previous sample's distance to this one's (the finite difference spans them),
   // widened by one on each side.
@@ -384,45 +422,104 @@ bool lower_limits_at(const Plan& plan, const std::vector<std::vector<WheelSpeeds
   return over;
 }
 
-// Lowers the leader's speed and acceleration limits over s where the robots need them (lower_limits_at)
-// and re-plans, until every wheel is within its limits or the iterations run out (a reversing follower
-// cannot be fixed by speed).
-void scale_time(Plan& plan) {
+// One pass over every sample of the plan, in O(robots) memory: each robot's speeds and violations, the
+// closest approach and, when `limits` is given, the limits that time scaling would lower (lower_limits_at);
+// returns whether any sample overloads a wheel.
+bool evaluate(Plan& plan, LeaderLimits* limits) {
+  const std::size_t robots = plan.robots.size();
+  std::vector<ViolationTracker> trackers(robots, ViolationTracker(plan.params.robot));
+  for (RobotPlan& robot : plan.robots) robot.max_speed = robot.max_wheel_speed = 0.0;
+  ClosestTracker closest(robots);
+  PlanSampler sampler(plan);
+  // The limits this plan was made with: a breach despite them needs more than them.
+  const LeaderLimits planned = limits ? *limits : LeaderLimits{};
+  std::vector<ReferenceState> before;
+  double previous_s = 0.0;
+  bool any_over = false;
+  for (std::size_t k = 0; k < plan.times.size(); ++k) {
+    const std::vector<ReferenceState>& now = sampler.at(plan.times[k]);
+    for (std::size_t r = 0; r < robots; ++r) {
+      const ReferenceState& state = now[r];
+      RobotPlan& robot = plan.robots[r];
+      robot.max_speed = std::max(robot.max_speed, std::abs(state.v));
+      robot.max_wheel_speed = std::max({robot.max_wheel_speed, std::abs(state.v_left), std::abs(state.v_right)});
+      trackers[r].add(state);
+    }
+    closest.add(now);
+    if (limits && k > 0) {
+      const double cell_start = previous_s;
+      previous_s = plan.profile().at(plan.times[k]).s;
+      if (now[0].v >= 1e-6) {
+        const WheelLoad load = wheel_load(plan.params.robot, before, now);
+        any_over = lower_limits_at(plan, load, now[0].v, previous_s, cell_start, planned, *limits) || any_over;
+      }
+    }
+    before = now;
+  }
+  for (std::size_t r = 0; r < robots; ++r) plan.robots[r].violations = trackers[r].violations();
+  plan.closest = closest.result(plan.robots);
+  return any_over;
+}
+
+// The limits time scaling starts from: the leader's own, at knots every 5 cm of its path.
+LeaderLimits leader_limits(const Plan& plan) {
   const PlanningParams& params = plan.params;
   const double length = plan.leader.arc().length();
-  constexpr double kGridStep = 0.05;      // m between speed-limit knots
-  constexpr double kMaxKnots = 1e6;       // beyond 50 km the knots spread out, so that memory stays bounded
-  constexpr int kMaxIterations = 12;
+  constexpr double kGridStep = 0.05;  // m between speed-limit knots
+  constexpr double kMaxKnots = 1e6;   // beyond 50 km the knots spread out, so that memory stays bounded
   const auto knots = static_cast<std::size_t>(std::min(kMaxKnots, std::max(200.0, std::ceil(length / kGridStep)))) + 1;
   LeaderLimits limits{std::vector<double>(knots), std::vector<double>(knots, params.leader.max_speed),
                       std::vector<double>(knots - 1, params.leader.max_accel)};
   for (std::size_t j = 0; j < knots; ++j) limits.grid[j] = length * static_cast<double>(j) / static_cast<double>(knots - 1);
+  return limits;
+}
+
+// Lowers the leader's speed and acceleration limits over s where the robots need them (lower_limits_at)
+// and re-plans, until every wheel is within its limits or the iterations run out (a reversing follower
+// cannot be fixed by speed). `limits` and `over` come from the pass over the plan as it is.
+void scale_time(Plan& plan, LeaderLimits& limits, bool over) {
+  const PlanningParams& params = plan.params;
+  constexpr int kMaxIterations = 12;
   plan.time_scaling.original_duration_s = plan.leader.duration();
-  for (int iteration = 1; iteration <= kMaxIterations; ++iteration) {
-    std::vector<std::vector<WheelSpeeds>> accelerations;
-    for (const RobotPlan& robot : plan.robots) accelerations.push_back(wheel_accelerations(robot.states));
-    // The limits this plan was made with: a breach despite them needs more than them.
-    const LeaderLimits planned = limits;
-    bool any_over = false;
-    double previous_s = 0.0;
-    for (std::size_t k = 1; k < plan.times.size(); ++k) {
-      const double cell_start = previous_s;
-      previous_s = plan.profile().at(plan.times[k]).s;
-      if (plan.robots[0].states[k].v < 1e-6) continue;
-      any_over = lower_limits_at(plan, accelerations, k, cell_start, planned, limits) || any_over;
-    }
-    if (!any_over) break;
+  for (int iteration = 1; iteration <= kMaxIterations && over; ++iteration) {
     plan.time_scaling.applied = true;
     plan.time_scaling.iterations = iteration;
     MotionProfile scaled = MotionProfile::time_scaled(limits.grid, limits.speed, params.leader.max_accel, limits.accel);
     require_budget(params, scaled.duration(), plan.robots.size(), "leader.time_scaling",
                    "slowing the leader to " + format_value(scaled.duration()) + " s so that every wheel fits its limits");
     plan.leader = LeaderTrajectory(plan.leader.arc(), std::move(scaled), params.robot.wheel_base);
-    sample_robots(plan);
+    plan.times = TimeGrid(plan.leader.duration(), params.dt);
+    over = evaluate(plan, &limits);
   }
 }
 
+// The plan's robots: the leader, then each follower with the index of the robot it follows.
+std::vector<RobotPlan> robot_plans(const std::vector<FollowerSpec>& followers) {
+  std::vector<RobotPlan> robots;
+  robots.reserve(followers.size() + 1);
+  robots.push_back({std::string(kLeaderName), Eigen::Vector2d::Zero(), "", std::nullopt, 0.0, 0.0, {}});
+  std::unordered_map<std::string, std::size_t> index_of{{std::string(kLeaderName), 0}};
+  for (const FollowerSpec& spec : followers) {
+    // formation_followers orders each follower after its parent.
+    robots.push_back({spec.name, spec.offset, spec.parent, index_of.at(spec.parent), 0.0, 0.0, {}});
+    index_of.emplace(spec.name, robots.size() - 1);
+  }
+  return robots;
+}
+
+Path make_path(const LeaderParams& leader) {
+  if (leader.path == PathKind::cubic) return make_cubic_path(leader.start, leader.goal);
+  return make_route(leader.path, leader.start, leader.waypoints, leader.goal);
+}
+
 }  // namespace
+
+Separation closest_approach(const Plan& plan) {
+  ClosestTracker closest(plan.robots.size());
+  PlanSampler sampler(plan);
+  for (std::size_t k = 0; k < plan.times.size(); ++k) closest.add(sampler.at(plan.times[k]));
+  return closest.result(plan.robots);
+}
 
 Plan make_plan(const PlanningParams& params) {
   params.validate();
@@ -437,12 +534,15 @@ Plan make_plan(const PlanningParams& params) {
   std::vector<FollowerSpec> followers = formation_followers(params.formation);
   require_budget(params, profile.duration(), followers.size() + 1, "dt", "sampling the plan");
   Plan plan{params, LeaderTrajectory(std::move(arc), std::move(profile), params.robot.wheel_base), {}, {}, {}, {}, {}};
+  plan.times = TimeGrid(plan.leader.duration(), params.dt);
+  plan.robots = robot_plans(followers);
   plan.followers = std::move(followers);
-  sample_robots(plan);
+  const bool scaling = params.leader.time_scaling == TimeScaling::automatic;
+  LeaderLimits limits = scaling ? leader_limits(plan) : LeaderLimits{};
+  const bool over = evaluate(plan, scaling ? &limits : nullptr);
   const bool violated = std::any_of(plan.robots.begin(), plan.robots.end(),
                                     [](const RobotPlan& robot) { return !robot.feasible(); });
-  if (params.leader.time_scaling == TimeScaling::automatic && violated) scale_time(plan);
-  plan.closest = closest_approach(plan.robots);
+  if (scaling && violated) scale_time(plan, limits, over);
   return plan;
 }
 

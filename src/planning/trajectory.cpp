@@ -6,19 +6,18 @@
 
 namespace formation {
 
-std::vector<double> sample_times(double duration, double dt) {
+TimeGrid::TimeGrid(double duration, double dt) : duration_(duration), dt_(dt) {
   require_non_negative("duration", duration);
   require_positive("sample_times dt", dt);
   // Integer steps avoid accumulating t += dt; a last step shorter than dt/1e6 would duplicate t_max.
   const auto full_steps = static_cast<std::size_t>(std::floor(duration / dt * (1.0 + 1e-12)));
-  std::vector<double> times;
-  times.reserve(full_steps + 2);
-  for (std::size_t k = 0; k <= full_steps; ++k) times.push_back(static_cast<double>(k) * dt);
-  if (duration - times.back() > dt * 1e-6) {
-    times.push_back(duration);
-  } else {
-    times.back() = duration;
-  }
+  size_ = full_steps + (duration - static_cast<double>(full_steps) * dt > dt * 1e-6 ? 2 : 1);
+}
+
+std::vector<double> sample_times(double duration, double dt) {
+  const TimeGrid grid(duration, dt);
+  std::vector<double> times(grid.size());
+  for (std::size_t k = 0; k < grid.size(); ++k) times[k] = grid[k];
   return times;
 }
 

@@ -34,9 +34,11 @@ nlohmann::json common(const Scenario& scenario, const Plan& plan, const std::str
   nlohmann::json robots = nlohmann::json::array();
   for (const RobotPlan& robot : plan.robots) robots.push_back(robot.name);
   nlohmann::json pairs = nlohmann::json::array();
+  PlanSampler sampler(plan);
+  const std::vector<ReferenceState>& start = sampler.at(0.0);
   for (const auto& [a, b] : formation_pairs(plan)) {
-    const ReferenceState& sa = plan.robots[a].states.front();
-    const ReferenceState& sb = plan.robots[b].states.front();
+    const ReferenceState& sa = start[a];
+    const ReferenceState& sb = start[b];
     pairs.push_back({{"a", plan.robots[a].name}, {"b", plan.robots[b].name}, {"desired_m", std::hypot(sa.x - sb.x, sa.y - sb.y)}});
   }
   return {{"kind", kind},
@@ -50,20 +52,32 @@ nlohmann::json common(const Scenario& scenario, const Plan& plan, const std::str
           {"pairs", pairs}};
 }
 
-// Reference columns shared by plans and runs: `state(r, k)` and `paper(r, k)` give robot r's sample k.
-template <class State, class Paper>
-nlohmann::json reference_series(const std::vector<std::size_t>& indices, State state, Paper paper) {
-  return {{"x_ref", series(indices, [&](std::size_t k) { return state(k).x; })},
-          {"y_ref", series(indices, [&](std::size_t k) { return state(k).y; })},
-          {"heading_ref", series(indices, [&](std::size_t k) { return state(k).heading; })},
-          {"v_ref", series(indices, [&](std::size_t k) { return state(k).v; })},
-          {"omega_ref", series(indices, [&](std::size_t k) { return state(k).omega; })},
-          {"v_left_ref", series(indices, [&](std::size_t k) { return state(k).v_left; })},
-          {"v_right_ref", series(indices, [&](std::size_t k) { return state(k).v_right; })},
-          {"v_paper", series(indices, [&](std::size_t k) { return paper(k).v; })},
-          {"omega_paper", series(indices, [&](std::size_t k) { return paper(k).omega; })},
-          {"v_left_paper", series(indices, [&](std::size_t k) { return paper(k).v_left; })},
-          {"v_right_paper", series(indices, [&](std::size_t k) { return paper(k).v_right; })}};
+// Reference columns shared by plans and runs, of one robot's drawn samples.
+nlohmann::json reference_series(const std::vector<ReferenceState>& states, const std::vector<PaperVelocity>& paper) {
+  const auto column = [](const auto& samples, auto get) {
+    nlohmann::json values = nlohmann::json::array();
+    for (const auto& sample : samples) values.push_back(get(sample));
+    return values;
+  };
+  return {{"x_ref", column(states, [](const ReferenceState& s) { return s.x; })},
+          {"y_ref", column(states, [](const ReferenceState& s) { return s.y; })},
+          {"heading_ref", column(states, [](const ReferenceState& s) { return s.heading; })},
+          {"v_ref", column(states, [](const ReferenceState& s) { return s.v; })},
+          {"omega_ref", column(states, [](const ReferenceState& s) { return s.omega; })},
+          {"v_left_ref", column(states, [](const ReferenceState& s) { return s.v_left; })},
+          {"v_right_ref", column(states, [](const ReferenceState& s) { return s.v_right; })},
+          {"v_paper", column(paper, [](const PaperVelocity& p) { return p.v; })},
+          {"omega_paper", column(paper, [](const PaperVelocity& p) { return p.omega; })},
+          {"v_left_paper", column(paper, [](const PaperVelocity& p) { return p.v_left; })},
+          {"v_right_paper", column(paper, [](const PaperVelocity& p) { return p.v_right; })}};
+}
+
+// Robot r's paper velocities at the drawn samples: the plan's grid, and at rest past the plan's end.
+std::vector<PaperVelocity> drawn_paper(const Plan& plan, std::size_t r, const std::vector<std::size_t>& indices) {
+  std::vector<PaperVelocity> paper;
+  paper.reserve(indices.size());
+  for (const std::size_t k : indices) paper.push_back(k < plan.times.size() ? paper_velocity_at(plan, r, k) : PaperVelocity{});
+  return paper;
 }
 
 }  // namespace
@@ -73,41 +87,65 @@ nlohmann::json plan_report_data(const Scenario& scenario, const Plan& plan, cons
   const std::vector<std::size_t> indices = decimated(plan.times.size());
   const nlohmann::json t = series(indices, [&](std::size_t k) { return plan.times[k]; });
   data["series"] = nlohmann::json::object();
-  for (const RobotPlan& robot : plan.robots) {
-    nlohmann::json columns = reference_series(
-        indices, [&](std::size_t k) -> const ReferenceState& { return robot.states[k]; },
-        [&](std::size_t k) -> const PaperVelocity& { return robot.paper[k]; });
+  for (std::size_t r = 0; r < plan.robots.size(); ++r) {
+    std::vector<ReferenceState> states;
+    states.reserve(indices.size());
+    for (const std::size_t k : indices) states.push_back(reference_at(plan, r, plan.times[k]));
+    nlohmann::json columns = reference_series(states, drawn_paper(plan, r, indices));
     columns["t"] = t;
-    data["series"][robot.name] = columns;
+    data["series"][plan.robots[r].name] = columns;
   }
   nlohmann::json pair_errors{{"t", t}};
   for (const auto& [a, b] : formation_pairs(plan)) {
-    const auto& sa = plan.robots[a].states;
-    const auto& sb = plan.robots[b].states;
-    const double desired = std::hypot(sa.front().x - sb.front().x, sa.front().y - sb.front().y);
+    const auto distance = [&](double time) {
+      const ReferenceState sa = reference_at(plan, a, time);
+      const ReferenceState sb = reference_at(plan, b, time);
+      return std::hypot(sa.x - sb.x, sa.y - sb.y);
+    };
+    const double desired = distance(0.0);
     pair_errors[plan.robots[a].name + "-" + plan.robots[b].name] =
-        series(indices, [&](std::size_t k) { return std::hypot(sa[k].x - sb[k].x, sa[k].y - sb[k].y) - desired; });
+        series(indices, [&](std::size_t k) { return distance(plan.times[k]) - desired; });
   }
   data["pair_errors"] = pair_errors;
   return data;
 }
 
-nlohmann::json run_report_data(const Scenario& scenario, const Plan& plan, const SimResult& result, const RunSummary& summary,
+DrawnRun::DrawnRun(const Plan& plan, std::size_t steps) : indices_(decimated(steps)) {
+  result_.robots.resize(plan.robots.size());
+  for (std::size_t r = 0; r < plan.robots.size(); ++r) result_.robots[r].name = plan.robots[r].name;
+}
+
+void DrawnRun::on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) {
+  if (next_ >= indices_.size() || indices_[next_] != k) return;
+  ++next_;
+  result_.times.push_back(t);
+  for (std::size_t r = 0; r < robots.size(); ++r) {
+    RobotTrace& trace = result_.robots[r];
+    const RobotStep& step = robots[r];
+    trace.reference.push_back(step.reference);
+    trace.truth.push_back(step.truth);
+    trace.v.push_back(step.v);
+    trace.omega.push_back(step.omega);
+    trace.wheels.push_back(step.wheels);
+    trace.estimate.push_back(step.estimate);
+  }
+}
+
+nlohmann::json run_report_data(const Scenario& scenario, const Plan& plan, const DrawnRun& drawn, const RunSummary& summary,
                                const std::string& title) {
   nlohmann::json data = common(scenario, plan, "run", title);
-  const std::vector<std::size_t> indices = decimated(result.times.size());
+  const SimResult& result = drawn.result();
+  // The drawn steps, by their place in `result`; their step numbers are drawn.indices().
+  std::vector<std::size_t> indices(result.times.size());
+  for (std::size_t j = 0; j < indices.size(); ++j) indices[j] = j;
   const nlohmann::json t = series(indices, [&](std::size_t k) { return result.times[k]; });
-  // The paper's velocities exist on the plan's grid; past the plan's end the robots are at rest.
-  const auto paper_at = [&](std::size_t robot, std::size_t k) {
-    const std::vector<PaperVelocity>& paper = plan.robots[robot].paper;
-    return k < paper.size() ? paper[k] : PaperVelocity{};
-  };
   data["series"] = nlohmann::json::object();
   for (std::size_t r = 0; r < result.robots.size(); ++r) {
     const RobotTrace& trace = result.robots[r];
-    nlohmann::json columns = reference_series(
-        indices, [&](std::size_t k) -> const ReferenceState& { return trace.reference[k]; },
-        [&](std::size_t k) { return paper_at(r, k); });
+    std::vector<ReferenceState> states;
+    states.reserve(indices.size());
+    for (const std::size_t k : indices) states.push_back(trace.reference[k]);
+    nlohmann::json columns = reference_series(states, drawn_paper(plan, r, drawn.indices()));
     columns["t"] = t;
     columns["x"] = series(indices, [&](std::size_t k) { return trace.truth[k].x; });
     columns["y"] = series(indices, [&](std::size_t k) { return trace.truth[k].y; });

@@ -4,77 +4,64 @@
 #include <cmath>
 #include <limits>
 
+#include "formation/core/angles.hpp"
+#include "formation/core/proximity.hpp"
+
 namespace formation {
 
 namespace {
-
-struct Accumulator {
-  double sum_squares{0.0};
-  double max{0.0};
-  std::size_t count{0};
-  void add(double error) {
-    sum_squares += error * error;
-    max = std::max(max, std::abs(error));
-    ++count;
-  }
-  [[nodiscard]] double rms() const { return count ? std::sqrt(sum_squares / static_cast<double>(count)) : 0.0; }
-};
 
 double distance(const Pose2& a, const Pose2& b) { return std::hypot(a.x - b.x, a.y - b.y); }
 double distance(const ReferenceState& a, const ReferenceState& b) { return std::hypot(a.x - b.x, a.y - b.y); }
 double distance(const Pose2& a, const ReferenceState& b) { return std::hypot(a.x - b.x, a.y - b.y); }
 
-// First time at or after `from` when `error` stays within `tolerance` for `hold` seconds.
-std::optional<double> recovered_at(const std::vector<double>& times, const std::vector<double>& error, double from,
-                                   double tolerance, double hold) {
-  std::optional<double> candidate;
-  for (std::size_t k = 0; k < times.size(); ++k) {
-    if (times[k] < from) continue;
-    if (error[k] > tolerance) {
-      candidate.reset();
-    } else if (!candidate) {
-      candidate = times[k];
-    }
-    if (candidate && times[k] - *candidate >= hold) return candidate;
-  }
-  return std::nullopt;
-}
-
-std::vector<double> tracking_error(const RobotTrace& trace) {
-  std::vector<double> error(trace.truth.size());
-  for (std::size_t k = 0; k < error.size(); ++k) error[k] = distance(trace.truth[k], trace.reference[k]);
-  return error;
-}
+constexpr std::size_t kAllPairsUpTo = 20;  // robots: beyond, only the formation's edges
 
 }  // namespace
 
 std::vector<std::pair<std::size_t, std::size_t>> formation_pairs(const Plan& plan) {
   const std::size_t n = plan.robots.size();
   std::vector<std::pair<std::size_t, std::size_t>> pairs;
-  constexpr std::size_t kAllPairsUpTo = 6;
   if (n <= kAllPairsUpTo) {
     for (std::size_t a = 0; a < n; ++a) {
       for (std::size_t b = a + 1; b < n; ++b) pairs.emplace_back(a, b);
     }
     return pairs;
   }
-  const auto add = [&](std::size_t a, std::size_t b) {
-    const std::pair<std::size_t, std::size_t> pair(std::min(a, b), std::max(a, b));
-    if (std::find(pairs.begin(), pairs.end(), pair) == pairs.end()) pairs.emplace_back(pair);
-  };
-  for (std::size_t i = 1; i < n; ++i) {
-    add(*plan.parent_of(i), i);
-    std::size_t nearest = i;
-    double best = std::numeric_limits<double>::infinity();
-    for (std::size_t j = 0; j < n; ++j) {
-      const double d = j == i ? best : distance(plan.robots[i].states.front(), plan.robots[j].states.front());
-      if (d < best) {
-        best = d;
-        nearest = j;
-      }
-    }
-    add(i, nearest);
+  for (std::size_t i = 1; i < n; ++i) pairs.emplace_back(*plan.parent_of(i), i);
+  PlanSampler sampler(plan);
+  std::vector<Eigen::Vector2d> start;
+  for (const ReferenceState& state : sampler.at(0.0)) start.emplace_back(state.x, state.y);
+  // Each robot's nearest distance, from the pairs within a little more than the closest of all; a robot
+  // with no pair that near (set apart from the rest) is measured against every other.
+  constexpr double kTies = 1.0 + 1e-9;  // neighbours as near as the nearest, up to rounding
+  const double closest = min_pair_distance(start);
+  const std::vector<PointPair> near = pairs_within(start, std::max(2.0 * closest, 1e-9));
+  std::vector<double> nearest(n, std::numeric_limits<double>::infinity());
+  for (const PointPair& pair : near) {
+    nearest[pair.a] = std::min(nearest[pair.a], pair.distance);
+    nearest[pair.b] = std::min(nearest[pair.b], pair.distance);
   }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (std::isfinite(nearest[i])) continue;
+    for (std::size_t j = 0; j < n; ++j) {
+      if (j == i) continue;
+      const double d = std::hypot(start[i].x() - start[j].x(), start[i].y() - start[j].y());
+      if (d < nearest[i]) nearest[i] = d;
+    }
+    for (std::size_t j = 0; j < n; ++j) {
+      const double d = std::hypot(start[i].x() - start[j].x(), start[i].y() - start[j].y());
+      if (j != i && d <= nearest[i] * kTies) pairs.emplace_back(std::min(i, j), std::max(i, j));
+    }
+  }
+  for (const PointPair& pair : near) {
+    if (pair.distance <= nearest[pair.a] * kTies || pair.distance <= nearest[pair.b] * kTies) pairs.emplace_back(pair.a, pair.b);
+  }
+  for (auto& [a, b] : pairs) {
+    if (a > b) std::swap(a, b);
+  }
+  std::sort(pairs.begin(), pairs.end());
+  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
   return pairs;
 }
 
@@ -94,100 +81,45 @@ StepResponseSet wheel_step_responses(const Scenario& scenario) {
           run(WheelControlMode::feedforward_only, StepKind::angular, kTurnRate)};
 }
 
-std::vector<RobotMetrics> robot_metrics(const SimResult& result) {
-  std::vector<RobotMetrics> robots;
-  for (const RobotTrace& trace : result.robots) {
-    RobotMetrics metrics;
-    metrics.name = trace.name;
-    Accumulator position, heading, estimate, v, omega, uwb;
-    for (std::size_t k = 0; k < trace.truth.size(); ++k) {
-      const ReferenceState& ref = trace.reference[k];
-      position.add(distance(trace.truth[k], ref));
-      heading.add(wrap_angle(trace.truth[k].heading - ref.heading));
-      estimate.add(distance(trace.estimate[k], trace.truth[k]));
-      v.add(trace.v[k] - ref.v);
-      omega.add(trace.omega[k] - ref.omega);
-    }
-    for (const FixSample& fix : trace.fixes) {
-      ++metrics.fixes;
-      if (fix.status != UwbStatus::ok) {
-        ++metrics.failed_fixes;
-        continue;
-      }
-      uwb.add((fix.position - fix.truth).norm());
-    }
-    metrics.position_rmse_m = position.rms();
-    metrics.position_max_m = position.max;
-    metrics.heading_rmse_rad = heading.rms();
-    metrics.estimate_rmse_m = estimate.rms();
-    metrics.estimate_max_m = estimate.max;
-    metrics.v_rmse_mps = v.rms();
-    metrics.omega_rmse_radps = omega.rms();
-    metrics.uwb_rmse_m = uwb.rms();
-    metrics.uwb_max_m = uwb.max;
-    robots.push_back(metrics);
-  }
-  return robots;
+void RunMetrics::Accumulator::add(double error) {
+  sum_squares += error * error;
+  max = std::max(max, std::abs(error));
+  ++count;
 }
 
-FormationMetrics formation_metrics(const Plan& plan, const SimResult& result) {
-  FormationMetrics formation;
-  Accumulator all_pairs;
-  for (const auto& [a, b] : formation_pairs(plan)) {
-    const RobotTrace& ta = result.robots[a];
-    const RobotTrace& tb = result.robots[b];
-    Accumulator pair;
-    for (std::size_t k = 0; k < result.times.size(); ++k) {
-      const double error = distance(ta.truth[k], tb.truth[k]) - distance(ta.reference[k], tb.reference[k]);
-      pair.add(error);
-      all_pairs.add(error);
-    }
-    formation.pairs.push_back({ta.name, tb.name, distance(ta.reference.front(), tb.reference.front()), pair.rms(), pair.max});
+double RunMetrics::Accumulator::rms() const { return count ? std::sqrt(sum_squares / static_cast<double>(count)) : 0.0; }
+
+void RunMetrics::RecoveryWatch::add(double t, double error, double hold) {
+  if (recovered || t < from) return;
+  if (error > tolerance) {
+    candidate.reset();
+  } else if (!candidate) {
+    candidate = t;
   }
-  formation.rms_error_m = all_pairs.rms();
-  return formation;
+  if (candidate && t - *candidate >= hold) recovered = candidate;
 }
 
-std::vector<FaultRecovery> fault_recoveries(const Scenario& scenario, const Plan& plan, const SimResult& result) {
-  std::vector<FaultRecovery> recoveries;
+RunMetrics::RunMetrics(const Scenario& scenario, const Plan& plan)
+    : scenario_(scenario), plan_(plan), robots_(plan.robots.size()) {
+  for (const auto& [a, b] : formation_pairs(plan)) pairs_.push_back({a, b, std::nullopt, {}});
   const FaultParams& faults = scenario.faults;
   for (const PushFault& push : faults.pushes) {
-    // Scenario validation names only robots of the formation.
-    const std::size_t robot = plan.index_of(push.robot).value();
-    const std::vector<double> error = tracking_error(result.robots[robot]);
-    FaultRecovery recovery{"push", push.robot + " pushed by (" + std::to_string(push.displacement.x()) + ", " +
-                                       std::to_string(push.displacement.y()) + ") m",
-                           push.time, std::nullopt, 0.0};
-    for (std::size_t k = 0; k < error.size(); ++k) {
-      if (result.times[k] > push.time) recovery.peak_error_m = std::max(recovery.peak_error_m, error[k]);
-    }
-    if (const auto at = recovered_at(result.times, error, push.time + scenario.sim.dt,
-                                     faults.recovery_tolerance, faults.recovery_hold)) {
-      recovery.recovery_time_s = *at - push.time;
-    }
-    recoveries.push_back(recovery);
+    FaultWatch fault;
+    fault.recovery = {"push", push.robot + " pushed by (" + std::to_string(push.displacement.x()) + ", " +
+                                  std::to_string(push.displacement.y()) + ") m",
+                      push.time, std::nullopt, 0.0};
+    fault.robot = plan.index_of(push.robot).value();  // scenario validation names only robots of the formation
+    fault.watch = {push.time + scenario.sim.dt, faults.recovery_tolerance, std::nullopt, std::nullopt};
+    fault.started = true;
+    faults_.push_back(fault);
   }
   // Localization faults disturb everyone: the worst robot's tracking error, against the larger of the
   // tolerance and 1.5 × its RMS in the 5 s before the fault (UWB noise alone may exceed the tolerance).
-  std::vector<double> worst(result.times.size(), 0.0);
-  for (const RobotTrace& trace : result.robots) {
-    const std::vector<double> error = tracking_error(trace);
-    for (std::size_t k = 0; k < worst.size(); ++k) worst[k] = std::max(worst[k], error[k]);
-  }
   const auto localization_fault = [&](std::string kind, std::string description, double start) {
-    Accumulator before;
-    for (std::size_t k = 0; k < worst.size(); ++k) {
-      if (result.times[k] >= start - 5.0 && result.times[k] < start) before.add(worst[k]);
-    }
-    FaultRecovery recovery{std::move(kind), std::move(description), start, std::nullopt, 0.0};
-    for (std::size_t k = 0; k < worst.size(); ++k) {
-      if (result.times[k] >= start) recovery.peak_error_m = std::max(recovery.peak_error_m, worst[k]);
-    }
-    const double tolerance = std::max(faults.recovery_tolerance, 1.5 * before.rms());
-    if (const auto at = recovered_at(result.times, worst, start, tolerance, faults.recovery_hold)) {
-      recovery.recovery_time_s = *at - start;
-    }
-    recoveries.push_back(recovery);
+    FaultWatch fault;
+    fault.recovery = {std::move(kind), std::move(description), start, std::nullopt, 0.0};
+    fault.watch.from = start;
+    faults_.push_back(fault);
   };
   for (const AnchorFailure& failure : faults.anchor_failures) {
     localization_fault("anchor_failure", "anchor " + std::to_string(failure.anchor) + " fails", failure.time);
@@ -197,19 +129,96 @@ std::vector<FaultRecovery> fault_recoveries(const Scenario& scenario, const Plan
                                        std::to_string(burst.end) + " s",
                        burst.start);
   }
-  return recoveries;
+}
+
+void RunMetrics::on_fix(std::size_t robot, const FixSample& fix) {
+  RobotErrors& errors = robots_[robot];
+  ++errors.fixes;
+  if (fix.status != UwbStatus::ok) {
+    ++errors.failed_fixes;
+    return;
+  }
+  errors.uwb.add((fix.position - fix.truth).norm());
+}
+
+void RunMetrics::on_step(std::size_t, double t, const std::vector<RobotStep>& robots) {
+  duration_ = t;
+  double worst = 0.0;
+  for (std::size_t i = 0; i < robots.size(); ++i) {
+    const RobotStep& step = robots[i];
+    RobotErrors& errors = robots_[i];
+    const double tracking = distance(step.truth, step.reference);
+    errors.position.add(tracking);
+    errors.heading.add(wrap_angle(step.truth.heading - step.reference.heading));
+    errors.estimate.add(distance(step.estimate, step.truth));
+    errors.v.add(step.v - step.reference.v);
+    errors.omega.add(step.omega - step.reference.omega);
+    worst = std::max(worst, tracking);
+  }
+  for (PairErrors& pair : pairs_) {
+    const RobotStep& a = robots[pair.a];
+    const RobotStep& b = robots[pair.b];
+    if (!pair.desired) pair.desired = distance(a.reference, b.reference);
+    const double error = distance(a.truth, b.truth) - distance(a.reference, b.reference);
+    pair.error.add(error);
+    all_pairs_.add(error);
+  }
+  const FaultParams& faults = scenario_.faults;
+  for (FaultWatch& fault : faults_) {
+    const double start = fault.recovery.time_s;
+    const double error = fault.robot ? distance(robots[*fault.robot].truth, robots[*fault.robot].reference) : worst;
+    if (fault.robot) {
+      if (t > start) fault.recovery.peak_error_m = std::max(fault.recovery.peak_error_m, error);
+    } else if (t < start) {
+      if (t >= start - 5.0) fault.before.add(error);
+      continue;
+    } else {
+      if (!fault.started) fault.watch.tolerance = std::max(faults.recovery_tolerance, 1.5 * fault.before.rms());
+      fault.started = true;
+      fault.recovery.peak_error_m = std::max(fault.recovery.peak_error_m, error);
+    }
+    fault.watch.add(t, error, faults.recovery_hold);
+  }
+}
+
+RunSummary RunMetrics::summary() const {
+  RunSummary summary;
+  summary.duration_s = duration_;
+  for (std::size_t i = 0; i < robots_.size(); ++i) {
+    const RobotErrors& errors = robots_[i];
+    RobotMetrics metrics;
+    metrics.name = plan_.robots[i].name;
+    metrics.position_rmse_m = errors.position.rms();
+    metrics.position_max_m = errors.position.max;
+    metrics.heading_rmse_rad = errors.heading.rms();
+    metrics.estimate_rmse_m = errors.estimate.rms();
+    metrics.estimate_max_m = errors.estimate.max;
+    metrics.v_rmse_mps = errors.v.rms();
+    metrics.omega_rmse_radps = errors.omega.rms();
+    metrics.uwb_rmse_m = errors.uwb.rms();
+    metrics.uwb_max_m = errors.uwb.max;
+    metrics.fixes = errors.fixes;
+    metrics.failed_fixes = errors.failed_fixes;
+    summary.robots.push_back(metrics);
+  }
+  for (const PairErrors& pair : pairs_) {
+    summary.pairs.push_back({plan_.robots[pair.a].name, plan_.robots[pair.b].name, pair.desired.value_or(0.0),
+                             pair.error.rms(), pair.error.max});
+  }
+  summary.formation_rms_error_m = all_pairs_.rms();
+  for (const FaultWatch& fault : faults_) {
+    FaultRecovery recovery = fault.recovery;
+    if (fault.watch.recovered) recovery.recovery_time_s = *fault.watch.recovered - recovery.time_s;
+    summary.faults.push_back(recovery);
+  }
+  summary.steps = wheel_step_responses(scenario_);
+  return summary;
 }
 
 RunSummary summarize(const Scenario& scenario, const Plan& plan, const SimResult& result) {
-  RunSummary summary;
-  summary.duration_s = result.times.empty() ? 0.0 : result.times.back();
-  summary.robots = robot_metrics(result);
-  FormationMetrics formation = formation_metrics(plan, result);
-  summary.pairs = std::move(formation.pairs);
-  summary.formation_rms_error_m = formation.rms_error_m;
-  summary.faults = fault_recoveries(scenario, plan, result);
-  summary.steps = wheel_step_responses(scenario);
-  return summary;
+  RunMetrics metrics(scenario, plan);
+  replay(result, metrics);
+  return metrics.summary();
 }
 
 }  // namespace formation

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <unordered_map>
 
 #include "formation/core/validation.hpp"
 
@@ -78,6 +79,37 @@ void FaultParams::validate(const std::string& prefix) const {
   require_in_range(join_key(prefix, "recovery_hold"), recovery_hold, 0.0, kMaxSettle);
 }
 
+void OutputParams::validate(const std::string& prefix) const {
+  require_non_negative(join_key(prefix, "rate"), rate);
+  for (std::size_t i = 0; i < robots.size(); ++i) {
+    const std::string key = join_key(prefix, "robots") + "[" + std::to_string(i) + "]";
+    if (std::find(robots.begin(), robots.begin() + static_cast<std::ptrdiff_t>(i), robots[i]) != robots.begin() + static_cast<std::ptrdiff_t>(i)) {
+      throw ParameterError(key, robots[i] + " is listed twice");
+    }
+  }
+}
+
+std::size_t output_stride(const Scenario& scenario) {
+  if (scenario.output.rate <= 0.0) return 1;
+  return std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(1.0 / (scenario.output.rate * scenario.sim.dt))));
+}
+
+std::vector<bool> output_robots(const Scenario& scenario, const Plan& plan) {
+  const std::vector<std::string>& names = scenario.output.robots;
+  if (names.empty()) return {};
+  std::vector<bool> chosen(plan.robots.size(), false);
+  std::unordered_map<std::string, std::size_t> index;
+  for (std::size_t r = 0; r < plan.robots.size(); ++r) index.emplace(plan.robots[r].name, r);
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    const auto found = index.find(names[i]);
+    if (found == index.end()) {
+      throw ParameterError("output.robots[" + std::to_string(i) + "]", names[i] + " is not a robot of the formation");
+    }
+    chosen[found->second] = true;
+  }
+  return chosen;
+}
+
 void Scenario::validate() const {
   leader.validate();
   robot.validate();
@@ -89,7 +121,12 @@ void Scenario::validate() const {
   control.validate("control");
   ekf.validate("ekf");
   faults.validate("faults");
+  output.validate("output");
   // Cross-checks that need more than one section.
+  if (output.rate * sim.dt > 1.0 + 1e-9) {
+    throw ParameterError("output.rate", format_value(output.rate) + " Hz is more than one row per sim.dt step: at most " +
+                                            format_value(1.0 / sim.dt) + " Hz");
+  }
   // At most one UWB fix per control step: the ranging period is a whole number of steps.
   if (uwb.rate * sim.dt > 1.0 + 1e-9) {
     throw ParameterError("uwb.rate", format_value(uwb.rate) + " Hz is more than one fix per control step: at most 1/sim.dt = " +
@@ -157,10 +194,8 @@ void require_runnable(const Scenario& scenario, const Plan& plan) {
 
 std::vector<Pose2> initial_poses(const Plan& plan) {
   std::vector<Pose2> poses;
-  for (const RobotPlan& robot : plan.robots) {
-    const ReferenceState& start = robot.states.front();
-    poses.push_back({start.x, start.y, start.heading});
-  }
+  PlanSampler sampler(plan);
+  for (const ReferenceState& start : sampler.at(0.0)) poses.push_back({start.x, start.y, start.heading});
   return poses;
 }
 

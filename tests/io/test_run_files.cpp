@@ -190,15 +190,40 @@ TEST(RobotsCsv, ANameWithACommaAQuoteAndANewlineReadsBackAsOneField) {
 
 // --- finite numbers only ----------------------------------------------------------------------------
 
+// The first `lines` lines of `text`, each with its newline.
+std::string first_lines(const std::string& text, std::size_t lines) {
+  std::size_t end = 0;
+  for (std::size_t i = 0; i < lines; ++i) {
+    end = text.find('\n', end);
+    if (end == std::string::npos) return text;
+    ++end;
+  }
+  return text.substr(0, end);
+}
+
 TEST(PlanFiles, ANonFiniteValueIsRefusedWithItsFileColumnRobotAndTime) {
+  const Plan clean = coarse_plan();
+  std::ostringstream clean_csv;
+  write_plan_csv(clean_csv, clean);
+  // A follower's offset that is not a number: its reference is not finite from the first sample on, x first.
+  for (const std::size_t robot : {std::size_t{1}, std::size_t{2}}) {
+    Plan plan = coarse_plan();
+    plan.robots[robot].offset.x() = kNaN;
+    std::ostringstream csv;
+    EXPECT_EQ(output_error([&] { write_plan_csv(csv, plan); }),
+              "plan.csv: x of " + plan.robots[robot].name + " at t = " + csv_number(0.0) + " s is nan");
+    // The stream holds the header and the rows written before the refused one (t = 0 of the robots before it),
+    // exactly as a plan without the fault writes them.
+    EXPECT_EQ(csv.str(), first_lines(clean_csv.str(), 1 + robot)) << "robot " << robot;
+    EXPECT_NE(output_error([&] { static_cast<void>(plan_files(plan)); })
+                  .find("plan.csv: x of " + plan.robots[robot].name + " at t = 0 s is nan"),
+              std::string::npos);
+  }
   Plan plan = coarse_plan();
-  plan.robots[1].states[123].v_left = kInf;
-  const double t = plan.robots[1].states[123].t;
+  plan.robots[1].offset.y() = kInf;
   std::ostringstream csv;
-  EXPECT_EQ(output_error([&] { write_plan_csv(csv, plan); }),
-            "plan.csv: v_left of " + plan.robots[1].name + " at t = " + csv_number(t) + " s is inf");
-  EXPECT_TRUE(csv.str().empty());
-  EXPECT_NE(output_error([&] { static_cast<void>(plan_files(plan)); }).find("plan.csv: v_left of left"), std::string::npos);
+  EXPECT_EQ(output_error([&] { write_plan_csv(csv, plan); }), "plan.csv: x of left at t = 0 s is -inf");  // heading 30°: x − sin·inf
+  EXPECT_EQ(csv.str(), first_lines(clean_csv.str(), 2));
 }
 
 TEST(PlanFiles, ANonFiniteJsonValueIsRefusedWithItsKeyAndRobot) {

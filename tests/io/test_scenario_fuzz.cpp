@@ -788,17 +788,27 @@ std::string first_non_finite(const Plan& plan) {
   for (std::size_t k = 0; k < plan.times.size(); ++k) {
     if (!std::isfinite(plan.times[k])) return "plan.times[" + std::to_string(k) + "] = " + number(plan.times[k]);
   }
-  for (const RobotPlan& robot : plan.robots) {
-    for (std::size_t k = 0; k < robot.states.size(); ++k) {
-      const ReferenceState& s = robot.states[k];
-      if (finite(s)) continue;
-      return "robot " + robot.name.substr(0, 80) + ", sample " + std::to_string(k) + ": t " + number(s.t) + ", x " +
-             number(s.x) + ", y " + number(s.y) + ", heading " + number(s.heading) + ", v " + number(s.v) +
-             ", omega " + number(s.omega) + ", curvature " + number(s.curvature) + ", v_left " + number(s.v_left) +
-             ", v_right " + number(s.v_right) + ", accel " + number(s.accel);
+  // Every robot's reference at every sample, as the plan's outputs evaluate them; the first robot in plan
+  // order with a value that is not finite, at its first such sample.
+  struct Found {
+    std::size_t robot;
+    std::size_t k;
+    ReferenceState state;
+  };
+  std::optional<Found> found;
+  PlanSampler sampler(plan);
+  for (std::size_t k = 0; k < plan.times.size(); ++k) {
+    const std::vector<ReferenceState>& states = sampler.at(plan.times[k]);
+    for (std::size_t r = 0; r < states.size() && (!found || r < found->robot); ++r) {
+      if (!finite(states[r])) found = Found{r, k, states[r]};
     }
   }
-  return {};
+  if (!found) return {};
+  const ReferenceState& s = found->state;
+  return "robot " + plan.robots[found->robot].name.substr(0, 80) + ", sample " + std::to_string(found->k) + ": t " +
+         number(s.t) + ", x " + number(s.x) + ", y " + number(s.y) + ", heading " + number(s.heading) + ", v " +
+         number(s.v) + ", omega " + number(s.omega) + ", curvature " + number(s.curvature) + ", v_left " +
+         number(s.v_left) + ", v_right " + number(s.v_right) + ", accel " + number(s.accel);
 }
 
 /// A key of the table ("sim.dt"), or an item of one of its lists ("faults.pushes[2].time").

@@ -22,6 +22,7 @@
 #include "formation/planning/plan.hpp"
 #include "formation/core/validation.hpp"
 #include "support/expect_scenario_error.hpp"
+#include "support/sampled_plan.hpp"
 
 namespace formation {
 namespace {
@@ -252,10 +253,11 @@ void expect_rigid(const Plan& plan, const std::string& label) {
   std::size_t worst_i = 0;
   std::size_t worst_j = 0;
   double worst = 0.0;
+  const std::vector<SampledRobot> samples = sample_plan(plan);
   for (std::size_t i = 0; i < plan.robots.size(); ++i) {
     for (std::size_t j = i + 1; j < plan.robots.size(); ++j) {
-      const auto& a = plan.robots[i].states;
-      const auto& b = plan.robots[j].states;
+      const auto& a = samples[i].states;
+      const auto& b = samples[j].states;
       ASSERT_EQ(a.size(), plan.times.size());
       ASSERT_EQ(b.size(), plan.times.size());
       const double desired = (position(a.front()) - position(b.front())).norm();
@@ -297,12 +299,13 @@ TEST(FormationPlan, EveryShapeMovesAsARigidBody) {
     }
     expect_rigid(plan, label);
     // Eq (15) directly, at every sample: p_f = p_L + R(θ_L)·o.
+    const std::vector<SampledRobot> samples = sample_plan(plan);
     double worst = 0.0;
     for (std::size_t i = 1; i < plan.robots.size(); ++i) {
       for (std::size_t k = 0; k < plan.times.size(); ++k) {
-        const ReferenceState& leader = plan.robots[0].states[k];
+        const ReferenceState& leader = samples[0].states[k];
         const Eigen::Vector2d expected = position(leader) + rotation(leader.heading) * plan.robots[i].offset;
-        worst = std::max(worst, (position(plan.robots[i].states[k]) - expected).norm());
+        worst = std::max(worst, (position(samples[i].states[k]) - expected).norm());
       }
     }
     EXPECT_LT(worst, kCompositionTolerance) << label;
@@ -342,13 +345,14 @@ TEST(FormationTree, DepthThreeComposesItsTransforms) {
     const Eigen::Vector2d expected = position(parent) + rotation(parent.heading) * offset;
     EXPECT_LT((position(child) - expected).norm(), kCompositionTolerance) << label << " at t = " << child.t;
   };
+  const std::vector<SampledRobot> samples = sample_plan(plan);
   std::mt19937_64 rng(kSeed);
   std::uniform_int_distribution<std::size_t> sample(0, plan.times.size() - 1);
   for (int trial = 0; trial < 200; ++trial) {
     const std::size_t k = trial == 0 ? 0 : (trial == 1 ? plan.times.size() - 1 : sample(rng));
-    expect_composed(plan.robots[0].states[k], plan.robots[a].states[k], {-4.0, 3.0}, "alpha from leader");
-    expect_composed(plan.robots[a].states[k], plan.robots[b].states[k], {-3.0, -2.0}, "bravo from alpha");
-    expect_composed(plan.robots[b].states[k], plan.robots[c].states[k], {-2.5, 1.0}, "charlie from bravo");
+    expect_composed(samples[0].states[k], samples[a].states[k], {-4.0, 3.0}, "alpha from leader");
+    expect_composed(samples[a].states[k], samples[b].states[k], {-3.0, -2.0}, "bravo from alpha");
+    expect_composed(samples[b].states[k], samples[c].states[k], {-2.5, 1.0}, "charlie from bravo");
   }
   // Between samples too, with reference_at.
   std::uniform_real_distribution<double> time(0.0, plan.leader.duration());
@@ -364,11 +368,11 @@ TEST(FormationTree, DepthThreeComposesItsTransforms) {
   double largest_heading_gap = 0.0;
   const Eigen::Vector2d summed(-9.5, 2.0);
   for (std::size_t k = 0; k < plan.times.size(); ++k) {
-    const ReferenceState& leader = plan.robots[0].states[k];
-    largest_swing = std::max(largest_swing, (position(plan.robots[c].states[k]) - position(leader) -
+    const ReferenceState& leader = samples[0].states[k];
+    largest_swing = std::max(largest_swing, (position(samples[c].states[k]) - position(leader) -
                                              rotation(leader.heading) * summed).norm());
     largest_heading_gap =
-        std::max(largest_heading_gap, std::abs(wrap_angle(plan.robots[b].states[k].heading - leader.heading)));
+        std::max(largest_heading_gap, std::abs(wrap_angle(samples[b].states[k].heading - leader.heading)));
   }
   EXPECT_GT(largest_swing, 0.1);
   EXPECT_GT(largest_heading_gap, deg_to_rad(1.0));
@@ -412,6 +416,7 @@ TEST(FormationTree, DeepFollowersStartAndStopFacingTheWayTheyMove) {
                                   {"f3", {-4.0, 1.0}, "f2"},
                                   {"f4", {-4.0, 0.0}, "f3"}};
   const Plan plan = make_plan(scenario);
+  const std::vector<SampledRobot> samples = sample_plan(plan);
   const double end = plan.leader.duration();
   constexpr double kChordTime = 1e-4;      // s: the chord's direction is the motion's within κ·|chord|
   constexpr double kHeadingTolerance = 1e-2;  // rad: the positions near rest are known to ~1e-12 m
@@ -430,7 +435,7 @@ TEST(FormationTree, DeepFollowersStartAndStopFacingTheWayTheyMove) {
             << name << " at t = " << t;
       }
     }
-    const std::vector<ReferenceState>& states = plan.robots[r].states;
+    const std::vector<ReferenceState>& states = samples[r].states;
     for (std::size_t k = 1; k < states.size(); ++k) {
       if (states[k].t > 1.0 && states[k].t < end - 1.0) continue;
       EXPECT_LT(std::abs(states[k].curvature - states[k - 1].curvature), kCurvatureStep) << name << " at t = " << states[k].t;
@@ -547,11 +552,14 @@ TEST(FormationTree, ATreeFromAFilePlansLikeTheSameTreeBuiltInCode) {
   const Plan a = make_plan(from_file);
   const Plan b = make_plan(in_code);
   ASSERT_EQ(a.robots.size(), b.robots.size());
+  ASSERT_EQ(a.times.size(), b.times.size());
+  const std::vector<SampledRobot> a_samples = sample_plan(a);
+  const std::vector<SampledRobot> b_samples = sample_plan(b);
   for (std::size_t r = 0; r < a.robots.size(); ++r) {
     EXPECT_EQ(a.robots[r].name, b.robots[r].name);
-    ASSERT_EQ(a.robots[r].states.size(), b.robots[r].states.size());
-    EXPECT_EQ(a.robots[r].states.back().x, b.robots[r].states.back().x);
-    EXPECT_EQ(a.robots[r].states.back().y, b.robots[r].states.back().y);
+    ASSERT_EQ(a_samples[r].states.size(), b_samples[r].states.size());
+    EXPECT_EQ(a_samples[r].states.back().x, b_samples[r].states.back().x);
+    EXPECT_EQ(a_samples[r].states.back().y, b_samples[r].states.back().y);
   }
 }
 

@@ -22,6 +22,7 @@
 #include "formation/planning/plan.hpp"
 #include "formation/core/validation.hpp"
 #include "support/expect_scenario_error.hpp"
+#include "support/sampled_plan.hpp"
 
 namespace formation {
 namespace {
@@ -202,7 +203,7 @@ TEST(Fig6Headings, LeaderTrajectoryStartsAt130AndEndsAt80Degrees) {
     scenario.leader.path = kind;
     scenario.sim.dt = 0.05;
     const Plan plan = make_plan(scenario);
-    const std::vector<ReferenceState>& leader = plan.robots.at(0).states;
+    const std::vector<ReferenceState> leader = sample_plan(plan).at(0).states;
     ASSERT_GE(leader.size(), 3U);
     EXPECT_NEAR(rad_to_deg(leader.front().heading), 130.0, 1e-9) << to_string(kind);
     EXPECT_NEAR(rad_to_deg(leader.back().heading), 80.0, 1e-9) << to_string(kind);
@@ -300,7 +301,7 @@ TEST(ParametricLeg, UTurnTurnsLeftByHalfATurnWithoutALoop) {
     scenario.formation.spacing = 3.0;
     scenario.sim.dt = 0.05;
     const Plan plan = make_plan(scenario);
-    const ReferenceState& end = plan.robots.at(0).states.back();
+    const ReferenceState end = sample_plan(plan).at(0).states.back();
     EXPECT_NEAR(end.x, 0.0, 1e-9);
     EXPECT_NEAR(end.y, 20.0, 1e-9);
     EXPECT_LT(angle_difference(end.heading, std::numbers::pi), 1e-9);
@@ -649,7 +650,7 @@ TEST(Route, ProfileRunsOverTheWholeRouteAndStopsOnlyAtItsEnd) {
         EXPECT_LT((Eigen::Vector2d(state.x, state.y) - Eigen::Vector2d(route.via[joint - 1].x, route.via[joint - 1].y)).norm(), 1e-6)
             << label << " joint " << joint;
       }
-      const std::vector<ReferenceState>& states = plan.robots.at(0).states;
+      const std::vector<ReferenceState> states = sample_plan(plan).at(0).states;
       ASSERT_GE(states.size(), 3U);
       EXPECT_EQ(states.front().v, 0.0) << label;
       EXPECT_NEAR(states.back().v, 0.0, 1e-12) << label;
@@ -679,7 +680,7 @@ TEST(Route, ClosedRouteReturnsToItsStartPoseAndIsOneMotion) {
     scenario.sim.dt = 0.05;
     const Plan plan = make_plan(scenario);
     for (const std::string& refusal : plan.refusals()) ADD_FAILURE() << to_string(kind) << ": " << refusal;
-    const std::vector<ReferenceState>& leader = plan.robots.at(0).states;
+    const std::vector<ReferenceState> leader = sample_plan(plan).at(0).states;
     EXPECT_NEAR(leader.back().x, leader.front().x, 1e-9) << to_string(kind);
     EXPECT_NEAR(leader.back().y, leader.front().y, 1e-9) << to_string(kind);
     EXPECT_LT(angle_difference(leader.back().heading, leader.front().heading), 1e-9) << to_string(kind);

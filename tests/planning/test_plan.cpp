@@ -10,10 +10,14 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
+#include <cstdint>
+#include <cstddef>
 #include <cmath>
 #include <limits>
 #include <map>
 #include <numbers>
+#include <optional>
 #include <random>
 #include <set>
 #include <string>
@@ -26,6 +30,7 @@
 #include "formation/core/kinematics.hpp"
 #include "formation/planning/trajectory.hpp"
 #include "formation/core/validation.hpp"
+#include "support/sampled_plan.hpp"
 
 namespace formation {
 namespace {
@@ -105,7 +110,8 @@ PlanningParams random_params(std::mt19937_64& rng, double sigma) {
 Plan random_forward_plan(std::mt19937_64& rng, double sigma) {
   for (int attempt = 0; attempt < 100; ++attempt) {
     Plan plan = make_plan(random_params(rng, sigma));
-    const bool forward = std::all_of(plan.robots.begin(), plan.robots.end(), [](const RobotPlan& r) {
+    const std::vector<SampledRobot> samples = sample_plan(plan);
+    const bool forward = std::all_of(samples.begin(), samples.end(), [](const SampledRobot& r) {
       return std::all_of(r.states.begin(), r.states.end(), [](const ReferenceState& s) { return s.v >= 0.0; });
     });
     if (forward) return plan;
@@ -195,8 +201,8 @@ TEST_P(Direction, LeaderPositionsAreTheProfileDistanceAlongTheCubic) {
     const Cubic cubic = cubic_of(plan);
     const Pose2 start = plan.params.leader.start;
     const double sigma = GetParam();
-    const RobotPlan& leader = plan.robots.front();
-    ASSERT_EQ(leader.name, "leader");
+    ASSERT_EQ(plan.robots.front().name, "leader");
+    const SampledRobot leader = sample_plan(plan).front();
     ASSERT_EQ(leader.states.size(), plan.times.size());
     // S_max of eq (4), by Simpson on y(x), and the duration of eq (7) from the closed-form profile.
     const double length = cubic.arc(start.x, plan.params.leader.goal.x, 20000);
@@ -260,21 +266,27 @@ TEST_P(Direction, FollowersHoldTheTriangleBehindTheLeader) {
     const Plan plan = make_plan(random_params(rng, GetParam()));
     const double d = plan.params.formation.side;
     ASSERT_EQ(plan.robots.size(), 3U);
-    const RobotPlan& leader = plan.robots[plan.index_of("leader").value()];
-    const RobotPlan& left = plan.robots[plan.index_of("left").value()];
-    const RobotPlan& right = plan.robots[plan.index_of("right").value()];
+    const std::vector<SampledRobot> samples = sample_plan(plan);
+    const std::size_t leader_index = plan.index_of("leader").value();
+    const std::size_t left_index = plan.index_of("left").value();
+    const std::size_t right_index = plan.index_of("right").value();
+    const RobotPlan& left = plan.robots[left_index];
+    const RobotPlan& right = plan.robots[right_index];
     EXPECT_EQ(left.parent, "leader");
-    EXPECT_TRUE(leader.parent.empty());
+    EXPECT_TRUE(plan.robots[leader_index].parent.empty());
+    const std::vector<ReferenceState>& leader_states = samples[leader_index].states;
+    const std::vector<ReferenceState>& left_states = samples[left_index].states;
+    const std::vector<ReferenceState>& right_states = samples[right_index].states;
     // docs/design.md, defect 5: (−d√3/2, ±d/2) in the REP 103 leader frame.
     const Eigen::Vector2d left_offset(-d * root3_2, d / 2.0);
     const Eigen::Vector2d right_offset(-d * root3_2, -d / 2.0);
     EXPECT_LT((left.offset - left_offset).norm(), kGeometryTolerance);
     EXPECT_LT((right.offset - right_offset).norm(), kGeometryTolerance);
     for (std::size_t k = 0; k < plan.times.size(); ++k) {
-      const Eigen::Vector2d p_leader = position_of(leader.states[k]);
-      const Eigen::Vector2d p_left = position_of(left.states[k]);
-      const Eigen::Vector2d p_right = position_of(right.states[k]);
-      const Eigen::Matrix2d r_t = rotation(leader.states[k].heading).transpose();
+      const Eigen::Vector2d p_leader = position_of(leader_states[k]);
+      const Eigen::Vector2d p_left = position_of(left_states[k]);
+      const Eigen::Vector2d p_right = position_of(right_states[k]);
+      const Eigen::Matrix2d r_t = rotation(leader_states[k].heading).transpose();
       const Eigen::Vector2d in_frame_left = r_t * (p_left - p_leader);
       const Eigen::Vector2d in_frame_right = r_t * (p_right - p_leader);
       ASSERT_LT((in_frame_left - left_offset).norm(), kGeometryTolerance) << "t " << plan.times[k];
@@ -288,7 +300,7 @@ TEST_P(Direction, FollowersHoldTheTriangleBehindTheLeader) {
       ASSERT_NEAR((p_left - p_leader).norm(), d, kGeometryTolerance);
       ASSERT_NEAR((p_right - p_leader).norm(), d, kGeometryTolerance);
       ASSERT_NEAR((p_left - p_right).norm(), d, kGeometryTolerance);
-      ASSERT_EQ(left.states[k].t, plan.times[k]);
+      ASSERT_EQ(left_states[k].t, plan.times[k]);
     }
   }
 }
@@ -301,12 +313,14 @@ TEST_P(Direction, ExactVelocitiesAreTheDerivativesOfTheSampledReferences) {
     const Plan plan = random_forward_plan(rng, GetParam());
     const double dt = plan.params.dt;
     const std::size_t n = plan.times.size();
-    for (const RobotPlan& robot : plan.robots) {
+    const std::vector<SampledRobot> samples = sample_plan(plan);
+    for (std::size_t r = 0; r < plan.robots.size(); ++r) {
+      const RobotPlan& robot = plan.robots[r];
       int checked = 0;
       for (std::size_t k = 2; k + 3 < n; ++k) {
         const double t = plan.times[k];
         if (near_phase_change(plan.profile(), t, 3.0 * dt)) continue;
-        const auto& s = robot.states;
+        const auto& s = samples[r].states;
         const Eigen::Vector2d d1 = (position_of(s[k + 1]) - position_of(s[k - 1])) / (2.0 * dt);
         const Eigen::Vector2d d2 = (position_of(s[k + 2]) - position_of(s[k - 2])) / (4.0 * dt);
         const Eigen::Vector2d velocity = (4.0 * d1 - d2) / 3.0;
@@ -341,23 +355,25 @@ TEST_P(Direction, PaperVelocitiesConvergeToTheExactOnes) {
     PlanningParams params = coarse.params;
     params.dt = kCoarseDt / kRefinement;
     const Plan fine = make_plan(params);
+    const std::vector<SampledRobot> coarse_samples = sample_plan(coarse);
+    const std::vector<SampledRobot> fine_samples = sample_plan(fine);
     for (std::size_t r = 0; r < coarse.robots.size(); ++r) {
-      const auto errors = [&](const Plan& plan, int stride) {
+      const auto errors = [&](const Plan& plan, const std::vector<SampledRobot>& samples, int stride) {
         double v_error = 0.0;
         double omega_error = 0.0;
         // The common times k·coarse_dt, leaving out the last sample (the paper reuses a radius there).
         for (std::size_t k = 1; k + 1 < coarse.times.size(); ++k) {
           const std::size_t i = k * static_cast<std::size_t>(stride);
           EXPECT_NEAR(plan.times[i], coarse.times[k], 1e-9);
-          const ReferenceState& exact = plan.robots[r].states[i];
-          const PaperVelocity& paper = plan.robots[r].paper[i];
+          const ReferenceState& exact = samples[r].states[i];
+          const PaperVelocity& paper = samples[r].paper[i];
           v_error = std::max(v_error, std::abs(paper.v - std::abs(exact.v)));
           omega_error = std::max(omega_error, std::abs(paper.omega - std::abs(exact.omega)));
         }
         return std::pair{v_error, omega_error};
       };
-      const auto [coarse_v, coarse_omega] = errors(coarse, 1);
-      const auto [fine_v, fine_omega] = errors(fine, kRefinement);
+      const auto [coarse_v, coarse_omega] = errors(coarse, coarse_samples, 1);
+      const auto [fine_v, fine_omega] = errors(fine, fine_samples, kRefinement);
       const std::string& name = coarse.robots[r].name;
       if (name == "leader") {
         // The leader's paper velocities come from the path's own curvature: only ω's sign is lost.
@@ -450,13 +466,16 @@ TEST_P(Direction, WheelSpeedsFollowTheSignedConvention) {
   for (int trial = 0; trial < 2; ++trial) {
     const Plan plan = make_plan(random_params(rng, GetParam()));
     const double l = plan.params.robot.wheel_base;
-    for (const RobotPlan& robot : plan.robots) {
-      ASSERT_EQ(robot.paper.size(), robot.states.size());
-      for (std::size_t k = 0; k < robot.states.size(); ++k) {
-        const ReferenceState& s = robot.states[k];
+    const std::vector<SampledRobot> samples = sample_plan(plan);
+    for (std::size_t r = 0; r < plan.robots.size(); ++r) {
+      const RobotPlan& robot = plan.robots[r];
+      const SampledRobot& sampled = samples[r];
+      ASSERT_EQ(sampled.paper.size(), sampled.states.size());
+      for (std::size_t k = 0; k < sampled.states.size(); ++k) {
+        const ReferenceState& s = sampled.states[k];
         ASSERT_NEAR(s.v_left, s.v - s.omega * l / 2.0, kWheelTolerance);
         ASSERT_NEAR(s.v_right, s.v + s.omega * l / 2.0, kWheelTolerance);
-        const PaperVelocity& p = robot.paper[k];
+        const PaperVelocity& p = sampled.paper[k];
         // Eq (13)–(14), ω(R ∓ l/2), is V ∓ ω·l/2 with the paper's unsigned ω.
         ASSERT_GE(p.omega, 0.0);
         ASSERT_NEAR(p.v_left, p.v - p.omega * l / 2.0, kWheelTolerance);
@@ -492,7 +511,7 @@ INSTANTIATE_TEST_SUITE_P(TowardPlusAndMinusX, Direction, ::testing::Values(1.0, 
 TEST(DefaultScenario, TurnsRightThenLeft) {
   // The paper's Fig. 9: the robots first turn right, then left.
   const Plan& plan = default_plan();
-  const RobotPlan& leader = plan.robots.front();
+  const SampledRobot leader = sample_plan(plan).front();
   std::vector<int> signs;
   for (const ReferenceState& s : leader.states) {
     const int sign = s.curvature > 1e-9 ? 1 : (s.curvature < -1e-9 ? -1 : 0);
@@ -520,11 +539,13 @@ TEST(DefaultScenario, TurnsRightThenLeft) {
 TEST(DefaultScenario, IsFeasibleByABruteForceScan) {
   const Plan& plan = default_plan();
   EXPECT_TRUE(every_robot_feasible(plan));
-  for (const RobotPlan& robot : plan.robots) {
+  const std::vector<SampledRobot> samples = sample_plan(plan);
+  for (std::size_t r = 0; r < plan.robots.size(); ++r) {
+    const RobotPlan& robot = plan.robots[r];
     EXPECT_TRUE(robot.feasible()) << robot.name;
     double max_wheel = 0.0;
     double max_speed = 0.0;
-    for (const ReferenceState& s : robot.states) {
+    for (const ReferenceState& s : samples[r].states) {
       EXPECT_GE(s.v, 0.0) << robot.name << " t " << s.t;
       max_wheel = std::max({max_wheel, std::abs(s.v_left), std::abs(s.v_right)});
       max_speed = std::max(max_speed, std::abs(s.v));
@@ -542,7 +563,8 @@ TEST(Scenario2ndAnd3rdQuadrants, TravelTowardMinusXIsNotFolded) {
   params.leader.start = {0.0, 0.0, deg_to_rad(150.0)};
   params.leader.goal = {-100.0, -30.0, deg_to_rad(200.0)};
   const Plan plan = make_plan(params);
-  const RobotPlan& leader = plan.robots.front();
+  const std::vector<SampledRobot> samples = sample_plan(plan);
+  const SampledRobot& leader = samples.front();
   EXPECT_NEAR(leader.states.front().heading, deg_to_rad(150.0), 1e-9);
   EXPECT_NEAR(leader.states.back().heading, deg_to_rad(-160.0), 1e-9);
   EXPECT_NEAR(leader.states.back().x, -100.0, 1e-9);
@@ -553,7 +575,7 @@ TEST(Scenario2ndAnd3rdQuadrants, TravelTowardMinusXIsNotFolded) {
   // The followers are still behind the leader, the left one on the leader's left.
   for (std::size_t k = 0; k < plan.times.size(); k += 50) {
     const Eigen::Matrix2d r_t = rotation(leader.states[k].heading).transpose();
-    const ReferenceState& left_state = plan.robots[plan.index_of("left").value()].states[k];
+    const ReferenceState& left_state = samples[plan.index_of("left").value()].states[k];
     const Eigen::Vector2d left = r_t * (position_of(left_state) - position_of(leader.states[k]));
     EXPECT_LT(left.x(), 0.0);
     EXPECT_GT(left.y(), 0.0);
@@ -650,12 +672,14 @@ TEST(Feasibility, LowWheelLimitIsReportedAsABruteForceScanFindsIt) {
   params.robot.max_wheel_speed = 0.8;  // below V_max = 1 m/s
   const Plan plan = make_plan(params);
   EXPECT_FALSE(every_robot_feasible(plan));
-  for (const RobotPlan& robot : plan.robots) {
+  const std::vector<SampledRobot> samples = sample_plan(plan);
+  for (std::size_t r = 0; r < plan.robots.size(); ++r) {
+    const RobotPlan& robot = plan.robots[r];
     // Brute force: the first sample with a wheel over the limit, and the worst one.
     double first_time = -1.0;
     double first_value = 0.0;
     double worst = 0.0;
-    for (const ReferenceState& s : robot.states) {
+    for (const ReferenceState& s : samples[r].states) {
       const double wheel = std::max(std::abs(s.v_left), std::abs(s.v_right));
       if (wheel > params.robot.max_wheel_speed && first_time < 0.0) {
         first_time = s.t;
@@ -904,18 +928,22 @@ TEST(FollowerTree, FollowersOfFollowersComposeTheTransforms) {
   EXPECT_LT(*plan.index_of("b"), *plan.index_of("c"));
   EXPECT_FALSE(plan.index_of("nobody").has_value());
   const double dt = params.dt;
+  const std::vector<SampledRobot> samples = sample_plan(plan);
   for (const char* name : {"a", "b", "c"}) {
-    const RobotPlan& child = plan.robots[plan.index_of(name).value()];
-    const RobotPlan& parent = plan.robots[plan.index_of(child.parent).value()];
+    const std::size_t child_index = plan.index_of(name).value();
+    const RobotPlan& child = plan.robots[child_index];
+    ASSERT_EQ(child.parent_index, plan.index_of(child.parent));
+    const std::vector<ReferenceState>& child_states = samples[child_index].states;
+    const std::vector<ReferenceState>& parent_states = samples[plan.index_of(child.parent).value()].states;
     for (std::size_t k = 0; k < plan.times.size(); ++k) {
       // Eq (15) applied to the parent's own pose: p_child = p_parent + R(θ_parent)·offset.
-      const Eigen::Vector2d expected = position_of(parent.states[k]) + rotation(parent.states[k].heading) * child.offset;
-      ASSERT_LT((position_of(child.states[k]) - expected).norm(), kGeometryTolerance) << name << " t " << plan.times[k];
+      const Eigen::Vector2d expected = position_of(parent_states[k]) + rotation(parent_states[k].heading) * child.offset;
+      ASSERT_LT((position_of(child_states[k]) - expected).norm(), kGeometryTolerance) << name << " t " << plan.times[k];
     }
     // The composed velocities are still the derivatives of the composed positions.
     for (std::size_t k = 2; k + 3 < plan.times.size(); ++k) {
       if (near_phase_change(plan.profile(), plan.times[k], 3.0 * dt)) continue;
-      const auto& s = child.states;
+      const auto& s = child_states;
       const Eigen::Vector2d d1 = (position_of(s[k + 1]) - position_of(s[k - 1])) / (2.0 * dt);
       const Eigen::Vector2d d2 = (position_of(s[k + 2]) - position_of(s[k - 2])) / (4.0 * dt);
       const Eigen::Vector2d velocity = (4.0 * d1 - d2) / 3.0;
@@ -933,9 +961,11 @@ TEST(FollowerReference, AtRestTheHeadingFollowsTheAcceleration) {
   // At t = 0 the leader is at rest and accelerating along its heading; a follower's reference heading
   // is the direction it is about to move in.
   const Plan& plan = default_plan();
-  for (const RobotPlan& robot : plan.robots) {
-    const ReferenceState& s0 = robot.states.front();
-    const ReferenceState& s1 = robot.states[1];
+  const std::vector<SampledRobot> samples = sample_plan(plan);
+  for (std::size_t r = 0; r < plan.robots.size(); ++r) {
+    const RobotPlan& robot = plan.robots[r];
+    const ReferenceState& s0 = samples[r].states.front();
+    const ReferenceState& s1 = samples[r].states[1];
     EXPECT_EQ(s0.v, 0.0) << robot.name;
     const Eigen::Vector2d moved = position_of(s1) - position_of(s0);
     EXPECT_LT(std::abs(wrap_angle(s0.heading - std::atan2(moved.y(), moved.x()))), 1e-3) << robot.name;
@@ -1035,6 +1065,318 @@ TEST(MakePlan, RefusesInvalidScenarios) {
   } catch (const ParameterError& error) {
     EXPECT_EQ(error.field(), "leader.goal");
   }
+}
+
+// ---------------------------------------------------------------------------------------------
+// A plan as a function: the sampler, the paper's velocities at a sample, the sample-by-sample
+// violations and the plan's own summary, each against an independent evaluation (support/sampled_plan.hpp)
+
+bool same_bits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
+
+// The first field in which two states differ bit for bit, with both values; empty when none does.
+std::string state_difference(const ReferenceState& a, const ReferenceState& b) {
+  const std::array<std::pair<const char*, std::pair<double, double>>, 10> fields{{
+      {"t", {a.t, b.t}},
+      {"x", {a.x, b.x}},
+      {"y", {a.y, b.y}},
+      {"heading", {a.heading, b.heading}},
+      {"v", {a.v, b.v}},
+      {"omega", {a.omega, b.omega}},
+      {"curvature", {a.curvature, b.curvature}},
+      {"v_left", {a.v_left, b.v_left}},
+      {"v_right", {a.v_right, b.v_right}},
+      {"accel", {a.accel, b.accel}},
+  }};
+  for (const auto& [name, values] : fields) {
+    if (!same_bits(values.first, values.second)) {
+      return std::string(name) + ": " + format_value(values.first) + " vs " + format_value(values.second);
+    }
+  }
+  return "";
+}
+
+std::string paper_difference(const PaperVelocity& a, const PaperVelocity& b) {
+  const std::array<std::pair<const char*, std::pair<double, double>>, 4> fields{{
+      {"v", {a.v, b.v}}, {"omega", {a.omega, b.omega}}, {"v_left", {a.v_left, b.v_left}}, {"v_right", {a.v_right, b.v_right}},
+  }};
+  for (const auto& [name, values] : fields) {
+    if (!same_bits(values.first, values.second)) {
+      return std::string(name) + ": " + format_value(values.first) + " vs " + format_value(values.second);
+    }
+  }
+  return "";
+}
+
+std::string violations_difference(const std::vector<Violation>& a, const std::vector<Violation>& b) {
+  if (a.size() != b.size()) return std::to_string(a.size()) + " violations vs " + std::to_string(b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    if (a[i].kind != b[i].kind) return "violation " + std::to_string(i) + ": " + to_string(a[i].kind) + " vs " + to_string(b[i].kind);
+    const std::array<std::pair<const char*, std::pair<double, double>>, 5> fields{{
+        {"first_time_s", {a[i].first_time_s, b[i].first_time_s}},
+        {"first_value", {a[i].first_value, b[i].first_value}},
+        {"worst_time_s", {a[i].worst_time_s, b[i].worst_time_s}},
+        {"worst_value", {a[i].worst_value, b[i].worst_value}},
+        {"limit", {a[i].limit, b[i].limit}},
+    }};
+    for (const auto& [name, values] : fields) {
+      if (!same_bits(values.first, values.second)) {
+        return to_string(a[i].kind) + " " + name + ": " + format_value(values.first) + " vs " + format_value(values.second);
+      }
+    }
+  }
+  return "";
+}
+
+// The formations the function-of-a-plan tests run on: the paper's triangle, a 3-column grid of 12 robots
+// and a depth-3 tree on a hermite path, each short enough for a brute-force evaluation of every sample.
+struct NamedParams {
+  std::string label;
+  PlanningParams params;
+};
+
+std::vector<NamedParams> function_formations() {
+  std::vector<NamedParams> formations;
+  PlanningParams triangle = default_params();
+  formations.push_back({"triangle", triangle});
+  PlanningParams grid = default_params();
+  grid.leader.goal = {60.0, 20.0, deg_to_rad(50.0)};
+  grid.formation.shape = FormationShape::grid;
+  grid.formation.count = 11;  // followers: 12 robots with the leader
+  grid.formation.columns = 3;
+  grid.formation.spacing = 2.0;
+  formations.push_back({"grid of 12", grid});
+  // leader ← a ← {b, c}, c ← d (tests/planning/test_plan_queries.cpp), listed out of order.
+  PlanningParams tree = default_params();
+  tree.leader.path = PathKind::hermite;
+  tree.leader.goal = {40.0, 10.0, deg_to_rad(40.0)};
+  tree.formation.shape = FormationShape::custom;
+  tree.formation.followers = {{"d", {-5.0, 0.0}, "c"},
+                              {"a", {-5.0, 0.0}, "leader"},
+                              {"b", {-5.0, 3.0}, "a"},
+                              {"c", {-5.0, -3.0}, "a"}};
+  formations.push_back({"tree", tree});
+  return formations;
+}
+
+TEST(PlanSampler, EqualsReferenceAtBitForBitAtEveryTimeAndBeyondTheEnds) {
+  for (const auto& [label, params] : function_formations()) {
+    const Plan plan = make_plan(params);
+    ASSERT_GE(plan.robots.size(), 3U) << label;
+    if (label == "grid of 12") {
+      ASSERT_EQ(plan.robots.size(), 12U);
+    }
+    if (label == "tree") {
+      ASSERT_EQ(plan.depth_of(plan.index_of("d").value()), 3U);
+    }
+    const double end = plan.leader.duration();
+    ASSERT_EQ(plan.times.back(), end) << label;
+    std::vector<double> times;
+    for (std::size_t k = 0; k < plan.times.size(); ++k) times.push_back(plan.times[k]);
+    // Past the end (holding at the goal) and before 0 (at rest at the start), and seeded random times in
+    // between, out of order: the sampler keeps nothing from one call to the next that changes a value.
+    for (const double t : {end + 1e-9, end + 0.5 * params.dt, end + 1.0, end + 100.0, -1e-9, -0.05, -3.0}) {
+      times.push_back(t);
+    }
+    std::mt19937_64 rng(kSeed + 20);
+    std::uniform_real_distribution<double> anywhere(-1.0, end + 1.0);
+    for (int i = 0; i < 50; ++i) times.push_back(anywhere(rng));
+    times.push_back(plan.times[0]);  // a time again, after the others
+    PlanSampler sampler(plan);
+    for (const double t : times) {
+      const std::vector<ReferenceState>& all = sampler.at(t);
+      ASSERT_EQ(all.size(), plan.robots.size()) << label;
+      for (std::size_t r = 0; r < plan.robots.size(); ++r) {
+        const ReferenceState expected = reference_at(plan, r, t);
+        ASSERT_EQ(state_difference(all[r], expected), "")
+            << label << ", " << plan.robots[r].name << " at t = " << format_value(t);
+      }
+    }
+  }
+}
+
+TEST(PaperVelocityAt, EqualsTheTableOfEverySampleBitForBit) {
+  for (const auto& [label, params] : function_formations()) {
+    const Plan plan = make_plan(params);
+    const std::vector<SampledRobot> samples = sample_plan(plan);
+    ASSERT_EQ(samples.size(), plan.robots.size()) << label;
+    for (std::size_t r = 0; r < plan.robots.size(); ++r) {
+      ASSERT_EQ(samples[r].paper.size(), plan.times.size()) << label;
+      for (std::size_t k = 0; k < plan.times.size(); ++k) {  // k = 0 and the last (a reused radius) included
+        ASSERT_EQ(paper_difference(paper_velocity_at(plan, r, k), samples[r].paper[k]), "")
+            << label << ", " << plan.robots[r].name << " at sample " << k << " of " << plan.times.size();
+      }
+      if (r > 0) {  // the followers' first sample has no speed yet; the table is not all zeros
+        EXPECT_EQ(paper_velocity_at(plan, r, 0).v, 0.0) << label;
+        EXPECT_GT(paper_velocity_at(plan, r, plan.times.size() / 2).v, 0.0) << label;
+      }
+    }
+  }
+}
+
+// Random hand-made state sequences: wheels and speeds around and over the limits (a few exactly at a
+// limit or a hair above it, inside the tracker's tolerance), times increasing with some repeated.
+std::vector<ReferenceState> random_states(std::mt19937_64& rng, const RobotParams& limits) {
+  std::uniform_int_distribution<int> length(0, 60);
+  std::uniform_real_distribution<double> wheel(-1.8 * limits.max_wheel_speed, 1.8 * limits.max_wheel_speed);
+  std::uniform_real_distribution<double> speed(-0.5, 2.0);
+  std::uniform_real_distribution<double> step(0.01, 0.5);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const auto special = [&](double value) {
+    const double u = unit(rng);
+    if (u < 0.05) return limits.max_wheel_speed;
+    if (u < 0.08) return -limits.max_wheel_speed - 0.5e-9;
+    if (u < 0.10) return 0.0;
+    return value;
+  };
+  std::vector<ReferenceState> states(static_cast<std::size_t>(length(rng)));
+  double t = unit(rng) < 0.5 ? 0.0 : step(rng);
+  for (std::size_t k = 0; k < states.size(); ++k) {
+    if (k > 0 && unit(rng) >= 0.15) t += step(rng);  // else the time repeats
+    states[k].t = t;
+    states[k].v_left = special(wheel(rng));
+    states[k].v_right = special(wheel(rng));
+    states[k].v = unit(rng) < 0.05 ? -0.5e-9 : speed(rng);
+    // A run of equal states now and then: accelerations of zero, and equal worst values.
+    if (k > 0 && unit(rng) < 0.1) {
+      const double time = states[k].t;
+      states[k] = states[k - 1];
+      states[k].t = time;
+    }
+  }
+  return states;
+}
+
+// The violations of a sequence as docs/design.md, defect 7 defines them, by a scan of the whole sequence:
+// a value beyond its limit by more than 1e-9; the first such sample, and the first of the worst.
+std::vector<Violation> brute_force_violations(const std::vector<ReferenceState>& states, const RobotParams& limits) {
+  constexpr double kTolerance = 1e-9;
+  const std::vector<WheelSpeeds> accelerations = wheel_accelerations(states);
+  std::array<std::optional<Violation>, 3> found;
+  const auto scan = [&](ViolationKind kind, double limit, const auto& value_of, const auto& breaks, const auto& worse) {
+    for (std::size_t k = 0; k < states.size(); ++k) {
+      const double value = value_of(k);
+      if (!breaks(value)) continue;
+      std::optional<Violation>& v = found[static_cast<std::size_t>(kind)];
+      if (!v) {
+        v = Violation{kind, states[k].t, value, states[k].t, value, limit};
+      } else if (worse(value, v->worst_value)) {
+        v->worst_time_s = states[k].t;
+        v->worst_value = value;
+      }
+    }
+  };
+  scan(ViolationKind::wheel_speed, limits.max_wheel_speed,
+       [&](std::size_t k) { return std::max(std::abs(states[k].v_left), std::abs(states[k].v_right)); },
+       [&](double value) { return value > limits.max_wheel_speed + kTolerance; },
+       [](double value, double worst) { return value > worst; });
+  scan(ViolationKind::reverse, 0.0, [&](std::size_t k) { return states[k].v; },
+       [&](double value) { return value < -kTolerance; }, [](double value, double worst) { return value < worst; });
+  scan(ViolationKind::wheel_accel, limits.max_wheel_accel,
+       [&](std::size_t k) { return std::max(std::abs(accelerations[k].left), std::abs(accelerations[k].right)); },
+       [&](double value) { return value > limits.max_wheel_accel + kTolerance; },
+       [](double value, double worst) { return value > worst; });
+  std::vector<Violation> violations;
+  for (const std::optional<Violation>& v : found) {
+    if (v) violations.push_back(*v);
+  }
+  return violations;
+}
+
+TEST(ViolationTracker, OneByOneEqualsFindViolationsOnTheWholeSequence) {
+  std::mt19937_64 rng(kSeed + 21);
+  std::uniform_real_distribution<double> limit(0.5, 2.0);
+  int with_violations = 0;
+  std::set<ViolationKind> kinds_seen;
+  for (int trial = 0; trial < 500; ++trial) {
+    RobotParams limits;
+    limits.max_wheel_speed = limit(rng);
+    limits.max_wheel_accel = 2.0 * limit(rng);
+    const std::vector<ReferenceState> states = random_states(rng, limits);
+    ViolationTracker tracker(limits);
+    EXPECT_TRUE(tracker.violations().empty()) << trial;
+    for (std::size_t k = 0; k < states.size(); ++k) {
+      tracker.add(states[k]);
+      // After every sample, what the prefix so far breaks.
+      const std::vector<ReferenceState> prefix(states.begin(), states.begin() + static_cast<std::ptrdiff_t>(k + 1));
+      ASSERT_EQ(violations_difference(tracker.violations(), find_violations(prefix, limits)), "")
+          << "trial " << trial << " after sample " << k;
+    }
+    const std::vector<Violation> whole = find_violations(states, limits);
+    ASSERT_EQ(violations_difference(tracker.violations(), whole), "") << "trial " << trial;
+    ASSERT_EQ(violations_difference(whole, brute_force_violations(states, limits)), "") << "trial " << trial;
+    for (std::size_t i = 1; i < whole.size(); ++i) EXPECT_LT(whole[i - 1].kind, whole[i].kind) << trial;
+    if (!whole.empty()) ++with_violations;
+    for (const Violation& v : whole) kinds_seen.insert(v.kind);
+  }
+  // The draws break every limit, and not every sequence breaks one.
+  EXPECT_EQ(kinds_seen.size(), 3U);
+  EXPECT_GT(with_violations, 100);
+  EXPECT_LT(with_violations, 500);
+}
+
+TEST(PlanSummary, SpeedsAndViolationsAreABruteForceScanOfTheSampledReferences) {
+  int infeasible = 0;
+  int feasible = 0;
+  int scaled = 0;
+  for (const TimeScaling scaling : {TimeScaling::none, TimeScaling::automatic}) {
+    for (const auto& [label, base] : function_formations()) {
+      // A wheel limit halfway between the leader's fastest wheel and the fastest follower's: the outer
+      // followers break it in the turns, the leader does not.
+      const Plan unlimited = make_plan(base);
+      double follower_wheel = 0.0;
+      for (std::size_t r = 1; r < unlimited.robots.size(); ++r) {
+        follower_wheel = std::max(follower_wheel, unlimited.robots[r].max_wheel_speed);
+      }
+      const double leader_wheel = unlimited.robots[0].max_wheel_speed;
+      ASSERT_GT(follower_wheel, leader_wheel + 0.05) << label;
+      const double tight_limit = 0.5 * (leader_wheel + follower_wheel);
+      for (const bool tight : {false, true}) {
+        PlanningParams params = base;
+        params.leader.time_scaling = scaling;
+        if (tight) params.robot.max_wheel_speed = tight_limit;
+        const std::string name = label + (tight ? ", max_wheel_speed " + format_value(tight_limit) : "") +
+                                 (scaling == TimeScaling::automatic ? ", time_scaling auto" : "");
+        const Plan plan = make_plan(params);
+        const std::vector<SampledRobot> samples = sample_plan(plan);
+        if (tight && scaling == TimeScaling::none) {
+          for (const Violation& v : plan.robots[0].violations) EXPECT_NE(v.kind, ViolationKind::wheel_speed) << name;
+        }
+        bool any_violation = false;
+        for (std::size_t r = 0; r < plan.robots.size(); ++r) {
+          const RobotPlan& robot = plan.robots[r];
+          double max_speed = 0.0;
+          double max_wheel = 0.0;
+          for (const ReferenceState& s : samples[r].states) {
+            max_speed = std::max(max_speed, std::abs(s.v));
+            max_wheel = std::max({max_wheel, std::abs(s.v_left), std::abs(s.v_right)});
+          }
+          EXPECT_TRUE(same_bits(robot.max_speed, max_speed))
+              << name << ", " << robot.name << ": " << format_value(robot.max_speed) << " vs " << format_value(max_speed);
+          EXPECT_TRUE(same_bits(robot.max_wheel_speed, max_wheel))
+              << name << ", " << robot.name << ": " << format_value(robot.max_wheel_speed) << " vs "
+              << format_value(max_wheel);
+          EXPECT_EQ(violations_difference(robot.violations, find_violations(samples[r].states, params.robot)), "")
+              << name << ", " << robot.name;
+          any_violation = any_violation || !robot.violations.empty();
+        }
+        (any_violation ? infeasible : feasible) += 1;
+        if (plan.time_scaling.applied) ++scaled;
+        // The tight limit breaks the unscaled plans of every formation; time scaling is what it takes.
+        if (tight && scaling == TimeScaling::none) {
+          EXPECT_TRUE(any_violation) << name;
+        }
+        if (tight && scaling == TimeScaling::automatic) {
+          EXPECT_TRUE(plan.time_scaling.applied) << name;
+        }
+        if (!tight && scaling == TimeScaling::none) {
+          EXPECT_FALSE(any_violation) << name;
+        }
+      }
+    }
+  }
+  EXPECT_GE(infeasible, 3);
+  EXPECT_GE(feasible, 3);
+  EXPECT_GE(scaled, 3);
 }
 
 }  // namespace

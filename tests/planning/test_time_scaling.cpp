@@ -7,11 +7,14 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <bit>
+#include <cstdint>
 #include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <limits>
 #include <numbers>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -21,6 +24,7 @@
 #include "formation/planning/plan.hpp"
 #include "formation/core/validation.hpp"
 #include "formation/planning/velocity_profile.hpp"
+#include "support/sampled_plan.hpp"
 
 namespace formation {
 namespace {
@@ -63,21 +67,29 @@ struct WheelExtremes {
 
 WheelExtremes wheel_extremes(const Plan& plan) {
   WheelExtremes worst;
-  for (const RobotPlan& robot : plan.robots) {
-    for (std::size_t k = 0; k < robot.states.size(); ++k) {
-      worst.speed = std::max(worst.speed, wheel_of(robot.states[k]));
+  for (const SampledRobot& robot : sample_plan(plan)) {
+    const std::vector<ReferenceState>& states = robot.states;
+    for (std::size_t k = 0; k < states.size(); ++k) {
+      worst.speed = std::max(worst.speed, wheel_of(states[k]));
       if (k == 0) continue;
-      const double dt = robot.states[k].t - robot.states[k - 1].t;
-      worst.accel = std::max({worst.accel, std::abs(robot.states[k].v_left - robot.states[k - 1].v_left) / dt,
-                              std::abs(robot.states[k].v_right - robot.states[k - 1].v_right) / dt});
+      const double dt = states[k].t - states[k - 1].t;
+      worst.accel = std::max({worst.accel, std::abs(states[k].v_left - states[k - 1].v_left) / dt,
+                              std::abs(states[k].v_right - states[k - 1].v_right) / dt});
     }
   }
   return worst;
 }
 
+// The leader's states at the plan's samples.
+std::vector<ReferenceState> leader_states(const Plan& plan) {
+  std::vector<ReferenceState> states;
+  for (std::size_t k = 0; k < plan.times.size(); ++k) states.push_back(reference_at(plan, 0, plan.times[k]));
+  return states;
+}
+
 // The leader's largest |Δv/Δt| between successive samples.
 double leader_max_accel(const Plan& plan) {
-  const auto& states = plan.robots.at(0).states;
+  const std::vector<ReferenceState> states = leader_states(plan);
   double worst = 0.0;
   for (std::size_t k = 1; k < states.size(); ++k) {
     worst = std::max(worst, std::abs(states[k].v - states[k - 1].v) / (states[k].t - states[k - 1].t));
@@ -99,7 +111,7 @@ void expect_within_limits_after_scaling(const Plan& plan, const std::string& lab
   EXPECT_LE(worst.speed, params.robot.max_wheel_speed + kLimitTolerance) << label;
   EXPECT_LE(worst.accel, params.robot.max_wheel_accel + kLimitTolerance) << label;
   EXPECT_LE(leader_max_accel(plan), params.leader.max_accel + kAccelTolerance) << label;
-  const auto& leader = plan.robots.at(0).states;
+  const std::vector<ReferenceState> leader = leader_states(plan);
   double s_previous = -1.0;
   for (const ReferenceState& state : leader) {
     EXPECT_GE(state.v, 0.0) << label;
@@ -275,11 +287,13 @@ TEST(TimeScaling, InfeasiblePlanIsRefusedNamingRobotTimeAndLimit) {
   ASSERT_FALSE(refusals.empty());
   // Brute force: which robots exceed 1.2 m/s on a wheel, from when, and how badly.
   bool any = false;
-  for (const RobotPlan& robot : plan.robots) {
+  const std::vector<SampledRobot> samples = sample_plan(plan);
+  for (std::size_t r = 0; r < plan.robots.size(); ++r) {
+    const RobotPlan& robot = plan.robots[r];
     double first = -1.0;
     double worst = 0.0;
     double worst_time = 0.0;
-    for (const ReferenceState& s : robot.states) {
+    for (const ReferenceState& s : samples[r].states) {
       if (wheel_of(s) > 1.2 + kLimitTolerance && first < 0.0) first = s.t;
       if (wheel_of(s) > worst) worst = wheel_of(s), worst_time = s.t;
     }
@@ -314,8 +328,8 @@ TEST(TimeScaling, AutoBringsThePlanWithinEveryLimit) {
   EXPECT_EQ(plan.time_scaling.original_duration_s, original.leader.duration());
   // Same path, so the same end pose, reached later.
   EXPECT_EQ(plan.leader.arc().length(), original.leader.arc().length());
-  EXPECT_NEAR(plan.robots[0].states.back().x, original.robots[0].states.back().x, 1e-9);
-  EXPECT_NEAR(plan.robots[0].states.back().y, original.robots[0].states.back().y, 1e-9);
+  EXPECT_NEAR(leader_states(plan).back().x, leader_states(original).back().x, 1e-9);
+  EXPECT_NEAR(leader_states(plan).back().y, leader_states(original).back().y, 1e-9);
   const WheelExtremes worst = wheel_extremes(plan);
   std::cout << "default, max_wheel_speed 1.2: " << original.leader.duration() << " s -> " << plan.leader.duration()
             << " s (+" << plan.leader.duration() - original.leader.duration() << " s) in "
@@ -442,7 +456,7 @@ TEST(TimeScaling, ReversingFollowerCannotBeFixedAndStaysARefusal) {
     const Plan plan = make_plan(scenario);
     // Brute force from the leader's states alone.
     double first = -1.0;
-    for (const ReferenceState& s : plan.robots[0].states) {
+    for (const ReferenceState& s : leader_states(plan)) {
       if (s.v * (1.0 - s.curvature * lateral) < -kLimitTolerance) {
         first = s.t;
         break;
@@ -471,33 +485,6 @@ TEST(TimeScaling, ReversingFollowerCannotBeFixedAndStaysARefusal) {
 // ---------------------------------------------------------------------------------------------------
 // Safety: closest approach and robot.min_separation.
 
-RobotPlan moving(const std::string& name, const std::vector<double>& times, Eigen::Vector2d from, Eigen::Vector2d velocity) {
-  RobotPlan robot;
-  robot.name = name;
-  for (const double t : times) {
-    ReferenceState s;
-    s.t = t;
-    s.x = from.x() + velocity.x() * t;
-    s.y = from.y() + velocity.y() * t;
-    robot.states.push_back(s);
-  }
-  return robot;
-}
-
-TEST(ClosestApproach, FindsThePairAndTheTimeOfTheMinimumDistance) {
-  std::vector<double> times;
-  for (int k = 0; k <= 40; ++k) times.push_back(0.25 * k);
-  // a and b pass each other at t = 5 s, 1 m apart; c stays far away.
-  const std::vector<RobotPlan> robots{moving("a", times, {0.0, 0.0}, {1.0, 0.0}),
-                                      moving("c", times, {0.0, 50.0}, {0.0, 0.0}),
-                                      moving("b", times, {10.0, 1.0}, {-1.0, 0.0})};
-  const Separation closest = closest_approach(robots);
-  EXPECT_EQ(closest.a, "a");
-  EXPECT_EQ(closest.b, "b");
-  EXPECT_NEAR(closest.time_s, 5.0, 1e-12);
-  EXPECT_NEAR(closest.distance_m, 1.0, 1e-12);
-}
-
 // A tree whose distances change in the turns: a column of two behind the leader and a robot to its side.
 Scenario swinging_tree() {
   Scenario scenario;
@@ -513,20 +500,132 @@ Scenario swinging_tree() {
   return scenario;
 }
 
+// The closest approach by checking every pair at every sample of sample_plan (O(N²·T)): the smallest
+// distance, std::hypot(xa − xb, ya − yb) with a before b in plan order; of equal distances the pair first
+// in plan order, then the earliest time.
 Separation brute_force_closest(const Plan& plan) {
+  const std::vector<SampledRobot> samples = sample_plan(plan);
   Separation best{"", "", 0.0, std::numeric_limits<double>::infinity()};
+  std::optional<std::pair<std::size_t, std::size_t>> best_pair;
   for (std::size_t k = 0; k < plan.times.size(); ++k) {
-    for (std::size_t i = 0; i < plan.robots.size(); ++i) {
-      for (std::size_t j = 0; j < plan.robots.size(); ++j) {
-        if (i == j) continue;
-        const ReferenceState& p = plan.robots[i].states[k];
-        const ReferenceState& q = plan.robots[j].states[k];
-        const double d = std::sqrt((p.x - q.x) * (p.x - q.x) + (p.y - q.y) * (p.y - q.y));
-        if (d < best.distance_m) best = {plan.robots[i].name, plan.robots[j].name, plan.times[k], d};
+    for (std::size_t a = 0; a < plan.robots.size(); ++a) {
+      for (std::size_t b = a + 1; b < plan.robots.size(); ++b) {
+        const ReferenceState& p = samples[a].states[k];
+        const ReferenceState& q = samples[b].states[k];
+        const double d = std::hypot(p.x - q.x, p.y - q.y);
+        // Times come in order, so a later sample never wins a tie of the same pair.
+        if (d < best.distance_m || (d == best.distance_m && best_pair && std::pair{a, b} < *best_pair)) {
+          best = {plan.robots[a].name, plan.robots[b].name, plan.times[k], d};
+          best_pair = std::pair{a, b};
+        }
       }
     }
   }
   return best;
+}
+
+bool same_bits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
+
+void expect_closest_is_the_brute_force_one(const Plan& plan, const std::string& label) {
+  const Separation brute = brute_force_closest(plan);
+  const Separation fast = closest_approach(plan);
+  ASSERT_TRUE(std::isfinite(brute.distance_m)) << label;
+  EXPECT_EQ(fast.a, brute.a) << label;
+  EXPECT_EQ(fast.b, brute.b) << label;
+  EXPECT_TRUE(same_bits(fast.time_s, brute.time_s))
+      << label << ": t = " << format_value(fast.time_s) << " vs " << format_value(brute.time_s);
+  EXPECT_TRUE(same_bits(fast.distance_m, brute.distance_m))
+      << label << ": " << format_value(fast.distance_m) << " m vs " << format_value(brute.distance_m) << " m";
+  // The plan's own closest approach is the same one.
+  EXPECT_EQ(plan.closest.a, fast.a) << label;
+  EXPECT_EQ(plan.closest.b, fast.b) << label;
+  EXPECT_TRUE(same_bits(plan.closest.time_s, fast.time_s)) << label;
+  EXPECT_TRUE(same_bits(plan.closest.distance_m, fast.distance_m)) << label;
+}
+
+// A random custom formation of 2 to 12 followers, some following other followers (at most three deep, so
+// that the brute force stays quick), on a random cubic or hermite path.
+PlanningParams random_formation(std::mt19937_64& rng, PathKind path) {
+  std::uniform_int_distribution<int> followers(2, 12);
+  std::uniform_real_distribution<double> behind(-8.0, -0.5);
+  std::uniform_real_distribution<double> beside(-6.0, 6.0);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::uniform_real_distribution<double> distance(40.0, 60.0);
+  std::uniform_real_distribution<double> lateral(-15.0, 15.0);
+  std::uniform_real_distribution<double> heading(-deg_to_rad(40.0), deg_to_rad(40.0));
+  PlanningParams params;
+  params.dt = 0.1;
+  params.leader.path = path;
+  params.leader.start = {0.0, 0.0, heading(rng)};
+  params.leader.goal = {distance(rng), lateral(rng), heading(rng)};
+  params.leader.max_speed = 1.5;
+  params.leader.max_accel = 0.5;
+  params.formation.shape = FormationShape::custom;
+  const int count = followers(rng);
+  std::vector<std::size_t> depth;  // of each follower so far
+  for (int i = 0; i < count; ++i) {
+    std::string parent(kLeaderName);
+    std::size_t parent_depth = 0;
+    if (i > 0 && unit(rng) < 0.4) {
+      const auto j = std::uniform_int_distribution<std::size_t>(0, static_cast<std::size_t>(i - 1))(rng);
+      if (depth[j] < 3) {
+        parent = "f" + std::to_string(j);
+        parent_depth = depth[j];
+      }
+    }
+    depth.push_back(parent_depth + 1);
+    params.formation.followers.push_back({"f" + std::to_string(i), {behind(rng), beside(rng)}, parent});
+  }
+  return params;
+}
+
+TEST(ClosestApproach, OfRandomFormationsIsExactlyTheBruteForceOne) {
+  std::mt19937_64 rng(20240611);
+  int trees = 0;
+  for (int trial = 0; trial < 8; ++trial) {
+    const PathKind path = trial % 2 == 0 ? PathKind::cubic : PathKind::hermite;
+    const PlanningParams params = random_formation(rng, path);
+    const Plan plan = make_plan(params);
+    std::size_t deepest = 0;
+    for (std::size_t r = 0; r < plan.robots.size(); ++r) deepest = std::max(deepest, plan.depth_of(r));
+    if (deepest > 1) ++trees;
+    expect_closest_is_the_brute_force_one(plan, "trial " + std::to_string(trial) + " (" + to_string(path) + ", " +
+                                                    std::to_string(plan.robots.size()) + " robots)");
+  }
+  EXPECT_GE(trees, 3) << "the draws should include followers of followers";
+}
+
+TEST(ClosestApproach, OfAGridOfThirtyIsExactlyTheBruteForceOne) {
+  // A rigid grid: every neighbour is `spacing` away at every sample up to rounding, so the answer hangs on
+  // the last bits of the distances and on the rule for ties.
+  for (const PathKind path : {PathKind::cubic, PathKind::hermite}) {
+    PlanningParams params;
+    params.dt = 0.1;
+    params.leader.path = path;
+    params.leader.goal = {60.0, 20.0, deg_to_rad(40.0)};
+    params.formation.shape = FormationShape::grid;
+    params.formation.count = 29;
+    params.formation.columns = 5;
+    params.formation.spacing = 2.0;
+    const Plan plan = make_plan(params);
+    ASSERT_EQ(plan.robots.size(), 30U);
+    expect_closest_is_the_brute_force_one(plan, "grid of 30, " + to_string(path));
+    EXPECT_NEAR(plan.closest.distance_m, 2.0, 1e-9);
+  }
+  // A column on a straight path along x: at t = 0 every neighbour is exactly 2 m away (the positions are
+  // multiples of 2), a tie of four pairs that only the order rule settles, unless rounding later brings a
+  // pair closer by an ulp.
+  PlanningParams straight;
+  straight.dt = 0.25;
+  straight.leader.path = PathKind::hermite;
+  straight.leader.start = {0.0, 0.0, 0.0};
+  straight.leader.goal = {40.0, 0.0, 0.0};
+  straight.formation.shape = FormationShape::column;
+  straight.formation.count = 4;
+  straight.formation.spacing = 2.0;
+  const Plan column = make_plan(straight);
+  expect_closest_is_the_brute_force_one(column, "straight column");
+  EXPECT_NEAR(column.closest.distance_m, 2.0, 1e-9);
 }
 
 TEST(ClosestApproach, OfAPlanAgreesWithABruteForcePass) {
@@ -619,7 +718,7 @@ TEST_P(Example, LoadsAndPlansWithoutRefusals) {
   EXPECT_LE(worst.speed, scenario.robot.max_wheel_speed + kLimitTolerance) << name;
   EXPECT_LE(worst.accel, scenario.robot.max_wheel_accel + kLimitTolerance) << name;
   EXPECT_LE(leader_max_accel(plan), scenario.leader.max_accel + kAccelTolerance) << name;
-  const ReferenceState& end = plan.robots[0].states.back();
+  const ReferenceState end = leader_states(plan).back();
   EXPECT_NEAR(end.x, scenario.leader.goal.x, 1e-9) << name;
   EXPECT_NEAR(end.y, scenario.leader.goal.y, 1e-9) << name;
   EXPECT_LT(std::abs(wrap_angle(end.heading - scenario.leader.goal.heading)), 1e-9) << name;

@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "formation/planning/plan.hpp"
 
@@ -24,10 +25,22 @@ class OutputError : public std::runtime_error {
 /// is left out for a single robot.
 [[nodiscard]] nlohmann::json plan_to_json(const Plan& plan);
 
-/// Columns: t,robot,x,y,heading,v,omega,curvature,v_left,v_right,accel,v_paper,omega_paper,v_left_paper,v_right_paper.
-/// Throws OutputError ("plan.csv: x of left at t = 12.3 s is nan") before writing anything when a
-/// value is not finite.
-void write_plan_csv(std::ostream& out, const Plan& plan);
+/// Which rows plan.csv and robots.csv hold (output.rate, output.robots): every `stride`-th sample and the
+/// last, of the robots marked.
+struct RowSelection {
+  std::size_t stride{1};
+  std::vector<bool> robots;  ///< by index in Plan::robots; empty: every robot
+
+  [[nodiscard]] bool has_sample(std::size_t k, std::size_t samples) const noexcept {
+    return k % stride == 0 || k + 1 == samples;
+  }
+  [[nodiscard]] bool has_robot(std::size_t robot) const noexcept { return robots.empty() || robots[robot]; }
+};
+
+/// Columns: t,robot,x,y,heading,v,omega,curvature,v_left,v_right,accel,v_paper,omega_paper,v_left_paper,v_right_paper;
+/// the references evaluated as they are written. Throws OutputError ("plan.csv: x of left at t = 12.3 s is
+/// nan") when a value is not finite; `out` then holds the rows before it.
+void write_plan_csv(std::ostream& out, const Plan& plan, const RowSelection& rows = {});
 
 /// Shortest text that reads back to the same double; deterministic across runs.
 [[nodiscard]] std::string csv_number(double value);

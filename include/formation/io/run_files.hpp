@@ -24,12 +24,17 @@ namespace formation::io {
 /// failed computation leaves nothing behind.
 using OutputFiles = std::vector<std::pair<std::string, std::string>>;
 
-/// plan.json and plan.csv. Throws OutputError naming the file, the column or key, the robot and the
-/// time when a number is not finite.
-[[nodiscard]] OutputFiles plan_files(const Plan& plan);
+/// The rows the scenario's output keys select of `plan` (output.rate, output.robots). Throws ParameterError
+/// for a name that is not a robot of the plan.
+[[nodiscard]] RowSelection row_selection(const Scenario& scenario, const Plan& plan);
 
-/// The plan's files, robots.csv and summary.json; throws as plan_files.
-[[nodiscard]] OutputFiles run_files(const Plan& plan, const SimResult& result, const RunSummary& summary);
+/// plan.json and plan.csv (the rows `rows` selects). Throws OutputError naming the file, the column or
+/// key, the robot and the time when a number is not finite.
+[[nodiscard]] OutputFiles plan_files(const Plan& plan, const RowSelection& rows = {});
+
+/// The plan's files, robots.csv (as a RobotsCsvWriter wrote it) and summary.json; throws as plan_files.
+[[nodiscard]] OutputFiles run_files(const Plan& plan, std::string robots_csv, const RunSummary& summary,
+                                    const RowSelection& rows = {});
 
 /// The file that marks a folder as a formation output, which a later command may replace whole.
 inline constexpr std::string_view kOutputMarker = ".formation-output";

@@ -3,7 +3,11 @@
 
 #include <nlohmann/json.hpp>
 #include <ostream>
+#include <string>
+#include <vector>
 
+#include "formation/io/plan_output.hpp"
+#include "formation/sim/run_observer.hpp"
 #include "formation/sim/run_summary.hpp"
 
 namespace formation::io {
@@ -17,9 +21,25 @@ namespace formation::io {
 /// own start value has no overshoot, rise or settling time: only the flags and the other two remain.
 [[nodiscard]] nlohmann::json step_metrics_to_json(const StepMetrics& metrics);
 
-/// Columns: t,robot,x_ref,y_ref,heading_ref,v_ref,omega_ref,x,y,heading,v,omega,v_left,v_right,
-/// x_est,y_est,heading_est,v_cmd,omega_cmd,status. Throws OutputError ("robots.csv: x of left at
-/// t = 12.3 s is nan") before writing anything when a value is not finite.
-void write_robots_csv(std::ostream& out, const SimResult& result);
+/// robots.csv written as the run happens, the rows `rows` selects. Columns: t,robot,x_ref,y_ref,
+/// heading_ref,v_ref,omega_ref,x,y,heading,v,omega,v_left,v_right,x_est,y_est,heading_est,v_cmd,
+/// omega_cmd,status. on_step throws OutputError ("robots.csv: x of left at t = 12.3 s is nan") when a
+/// value is not finite, the rows before it written.
+class RobotsCsvWriter final : public RunObserver {
+ public:
+  /// `steps`: how many steps the run has (its last is always written).
+  RobotsCsvWriter(std::ostream& out, std::vector<std::string> names, std::size_t steps, RowSelection rows = {});
+  void on_fix(std::size_t, const FixSample&) override {}
+  void on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) override;
+
+ private:
+  std::ostream& out_;
+  std::vector<std::string> names_;
+  std::size_t steps_;
+  RowSelection rows_;
+};
+
+/// Every row of a recorded run, as RobotsCsvWriter writes them.
+void write_robots_csv(std::ostream& out, const SimResult& result, const RowSelection& rows = {});
 
 }  // namespace formation::io

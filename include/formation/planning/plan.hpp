@@ -1,7 +1,10 @@
 #pragma once
 // The planner: a function of the scenario that returns every robot's reference over time (the
-// paper's whole section 2 except the controllers). Pure math, no I/O.
+// paper's whole section 2 except the controllers). Pure math, no I/O. A plan is the leader's trajectory
+// and each robot's place in the formation; a reference is evaluated when asked for, so a plan's memory
+// grows with its robots, not with its duration.
 
+#include <array>
 #include <cstddef>
 #include <optional>
 #include <string>
@@ -37,8 +40,7 @@ struct RobotPlan {
   std::string name;
   Eigen::Vector2d offset{Eigen::Vector2d::Zero()};  ///< in the frame of `parent`; zero for the leader
   std::string parent;                               ///< the robot it follows; empty for the formation's leader
-  std::vector<ReferenceState> states;               ///< exact references, one per plan time
-  std::vector<PaperVelocity> paper;                 ///< eq 10–14 (leader) or eq 22–25 (followers)
+  std::optional<std::size_t> parent_index;          ///< index of `parent` in Plan::robots; none for the leader
   double max_speed{0.0};                            ///< max |v| over the plan, m/s
   double max_wheel_speed{0.0};                      ///< max |wheel speed| over the plan, m/s
   std::vector<Violation> violations;
@@ -64,7 +66,7 @@ struct TimeScalingResult {
 struct Plan {
   PlanningParams params;
   LeaderTrajectory leader;
-  std::vector<double> times;     ///< s, every params.dt from 0, the last exactly at the duration
+  TimeGrid times;                ///< s, every params.dt from 0, the last exactly at the duration
   std::vector<RobotPlan> robots;  ///< the leader first, then each follower after its own parent
   std::vector<FollowerSpec> followers;  ///< in the order of robots[1…]
   Separation closest;                   ///< of any two robots' references
@@ -101,15 +103,52 @@ void require_drivable(const Plan& plan, bool allow_infeasible);
 /// rate α; what a robot tells its own followers. After the plan's end, at rest at its final pose.
 [[nodiscard]] FrameMotion frame_motion_at(const Plan& plan, std::size_t robot, double t);
 
-/// The limits a robot's sampled reference breaks (docs/design.md, defect 7).
+/// Every robot's reference at one time after another, in O(robots) memory: the leader's frame is computed
+/// once per time and shared by its followers, as the frames of a tree's inner robots are by theirs.
+class PlanSampler {
+ public:
+  explicit PlanSampler(const Plan& plan);
+  PlanSampler(Plan&&) = delete;  // it keeps a reference
+
+  /// reference_at(plan, r, t) of every robot r, indexed like Plan::robots; valid until the next call.
+  [[nodiscard]] const std::vector<ReferenceState>& at(double t);
+
+ private:
+  const Plan& plan_;
+  std::vector<ReferenceState> references_;
+};
+
+/// The paper's velocities of robots[robot] at plan sample k: eq 10–14 for the leader; eq 22–25 for a
+/// follower, from its reference positions at samples k − 1, k and k + 1 (the last sample reuses the
+/// previous radius, the first has none: zero).
+[[nodiscard]] PaperVelocity paper_velocity_at(const Plan& plan, std::size_t robot, std::size_t k);
+
+/// Sample by sample, the limits one robot's reference breaks (docs/design.md, defect 7).
+class ViolationTracker {
+ public:
+  explicit ViolationTracker(const RobotParams& limits) : limits_(limits) {}
+  /// The next sample, in time order.
+  void add(const ReferenceState& state);
+  /// What the samples added so far break, in the order of ViolationKind.
+  [[nodiscard]] std::vector<Violation> violations() const;
+
+ private:
+  RobotParams limits_;
+  std::optional<ReferenceState> previous_;
+  std::array<std::optional<Violation>, 3> found_;  // by ViolationKind
+};
+
+/// The limits a robot's sampled reference breaks: a ViolationTracker fed every state.
 [[nodiscard]] std::vector<Violation> find_violations(const std::vector<ReferenceState>& states,
                                                      const RobotParams& robot);
 
 /// Wheel accelerations (left, right) between successive samples, m/s²; the first sample's is zero.
 [[nodiscard]] std::vector<WheelSpeeds> wheel_accelerations(const std::vector<ReferenceState>& states);
 
-/// The closest approach of any two robots' references.
-[[nodiscard]] Separation closest_approach(const std::vector<RobotPlan>& robots);
+/// The closest approach of any two robots' references at the plan's samples. Of equal distances, the pair
+/// first in plan order, and its first time. A neighbour list over a uniform grid (core/proximity.hpp)
+/// finds the candidates, so a sample costs O(robots), not O(robots²).
+[[nodiscard]] Separation closest_approach(const Plan& plan);
 
 /// The exact reference of the follower at `offset` from a leader frame: eq (15)–(21) for the position,
 /// docs/design.md, defect 6 for the velocities.

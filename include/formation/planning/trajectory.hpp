@@ -41,7 +41,30 @@ struct ReferenceState {
 /// ṗ = v·p', p̈ = a·p' + v²·p'', ω = v·θ', α = a·θ' + v²·θ''.
 [[nodiscard]] FrameMotion at_speed(const FrameMotion& geometry, double v, double a);
 
-/// Sample times 0, dt, 2·dt, … with the last one exactly at `duration`.
+/// The sample times 0, dt, 2·dt, … with the last one exactly at `duration`, each computed when asked for:
+/// a plan's or a run's clock costs no memory however long it lasts.
+class TimeGrid {
+ public:
+  TimeGrid() = default;
+  /// Throws ParameterError for a negative duration or a dt that is not positive.
+  TimeGrid(double duration, double dt);
+
+  [[nodiscard]] std::size_t size() const noexcept { return size_; }
+  [[nodiscard]] bool empty() const noexcept { return size_ == 0; }
+  [[nodiscard]] double dt() const noexcept { return dt_; }
+  /// Time k (k < size()): k·dt, and exactly `duration` for the last.
+  [[nodiscard]] double operator[](std::size_t k) const noexcept {
+    return k + 1 == size_ ? duration_ : static_cast<double>(k) * dt_;
+  }
+  [[nodiscard]] double back() const noexcept { return duration_; }
+
+ private:
+  double duration_{0.0};
+  double dt_{1.0};
+  std::size_t size_{0};
+};
+
+/// Every time of TimeGrid(duration, dt), as a list.
 [[nodiscard]] std::vector<double> sample_times(double duration, double dt);
 
 /// The leader moving along its path with its profile.

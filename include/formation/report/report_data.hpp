@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "formation/planning/plan.hpp"
+#include "formation/sim/run_observer.hpp"
 #include "formation/sim/run_summary.hpp"
 #include "formation/sim/simulator.hpp"
 
@@ -15,7 +16,26 @@ inline constexpr std::size_t kMaxPointsPerSeries = 2000;
 
 [[nodiscard]] nlohmann::json plan_report_data(const Scenario& scenario, const Plan& plan, const std::string& title);
 
-[[nodiscard]] nlohmann::json run_report_data(const Scenario& scenario, const Plan& plan, const SimResult& result, const RunSummary& summary,
-                                             const std::string& title);
+/// What the run report draws, kept as the run happens: every robot's steps at the drawn times only (at most
+/// kMaxPointsPerSeries of them, evenly spaced, and the last), so that a long run costs it no more memory.
+class DrawnRun final : public RunObserver {
+ public:
+  /// `steps`: how many steps the run has.
+  DrawnRun(const Plan& plan, std::size_t steps);
+  void on_fix(std::size_t, const FixSample&) override {}
+  void on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) override;
+  /// The drawn steps (fixes, commands and statuses are not kept).
+  [[nodiscard]] const SimResult& result() const noexcept { return result_; }
+  /// The step number of each drawn step.
+  [[nodiscard]] const std::vector<std::size_t>& indices() const noexcept { return indices_; }
+
+ private:
+  std::vector<std::size_t> indices_;
+  std::size_t next_{0};
+  SimResult result_;
+};
+
+[[nodiscard]] nlohmann::json run_report_data(const Scenario& scenario, const Plan& plan, const DrawnRun& drawn,
+                                             const RunSummary& summary, const std::string& title);
 
 }  // namespace formation::report

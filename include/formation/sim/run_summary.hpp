@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "formation/drive/step_response.hpp"
+#include "formation/sim/run_observer.hpp"
 #include "formation/sim/simulator.hpp"
 
 namespace formation {
@@ -58,29 +59,76 @@ struct RunSummary {
   StepResponseSet steps;
 };
 
-/// The pairs whose distance is reported: all pairs of a small formation; in a larger one each robot
-/// with its parent and with its nearest neighbour, so that the count grows linearly.
+/// The pairs whose distance is reported: every pair of a formation of up to 20 robots; in a larger one
+/// the formation's edges, each follower with its parent and each robot with its nearest neighbours at
+/// the start (all those as near as the nearest), so that their number grows linearly.
 [[nodiscard]] std::vector<std::pair<std::size_t, std::size_t>> formation_pairs(const Plan& plan);
 
 /// Linear and angular velocity steps of the scenario's simulated drive with and without PID (Fig. 12–15):
 /// a step to leader.max_speed and to the same speed over a 2 m radius as a turn rate.
 [[nodiscard]] StepResponseSet wheel_step_responses(const Scenario& scenario);
 
-/// Each robot's tracking, localization and velocity errors over the run.
-[[nodiscard]] std::vector<RobotMetrics> robot_metrics(const SimResult& result);
+/// The summary's metrics accumulated as the run happens: each robot's tracking, localization and velocity
+/// errors, the distance errors of the formation_pairs and how long each fault took to recover from, in
+/// memory that grows with the robots and the pairs, not with the duration.
+class RunMetrics final : public RunObserver {
+ public:
+  /// Both must outlive it.
+  RunMetrics(const Scenario& scenario, const Plan& plan);
+  RunMetrics(Scenario&&, const Plan&) = delete;
+  RunMetrics(const Scenario&, Plan&&) = delete;
 
-/// The distance errors of the formation_pairs and their RMS over all pairs and times.
-struct FormationMetrics {
-  std::vector<PairMetrics> pairs;
-  double rms_error_m{0.0};
+  void on_fix(std::size_t robot, const FixSample& fix) override;
+  void on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) override;
+
+  /// The metrics of the steps so far and the wheel step responses of the scenario's drive.
+  [[nodiscard]] RunSummary summary() const;
+
+ private:
+  // The first time at or after `from` when an error stays within `tolerance` for `hold` seconds.
+  struct RecoveryWatch {
+    double from{0.0};
+    double tolerance{0.0};
+    std::optional<double> candidate;
+    std::optional<double> recovered;
+    void add(double t, double error, double hold);
+  };
+  struct Accumulator {
+    double sum_squares{0.0};
+    double max{0.0};
+    std::size_t count{0};
+    void add(double error);
+    [[nodiscard]] double rms() const;
+  };
+  struct RobotErrors {
+    Accumulator position, heading, estimate, v, omega, uwb;
+    std::size_t fixes{0};
+    std::size_t failed_fixes{0};
+  };
+  struct PairErrors {
+    std::size_t a{0};
+    std::size_t b{0};
+    std::optional<double> desired;
+    Accumulator error;
+  };
+  struct FaultWatch {
+    FaultRecovery recovery;
+    std::optional<std::size_t> robot;  ///< the pushed robot; none for a localization fault (the worst robot)
+    Accumulator before;                ///< the worst error in the 5 s before a localization fault
+    RecoveryWatch watch;
+    bool started{false};
+  };
+
+  const Scenario& scenario_;
+  const Plan& plan_;
+  double duration_{0.0};
+  std::vector<RobotErrors> robots_;
+  std::vector<PairErrors> pairs_;
+  Accumulator all_pairs_;
+  std::vector<FaultWatch> faults_;
 };
-[[nodiscard]] FormationMetrics formation_metrics(const Plan& plan, const SimResult& result);
 
-/// How long each of the scenario's faults took to recover from.
-[[nodiscard]] std::vector<FaultRecovery> fault_recoveries(const Scenario& scenario, const Plan& plan,
-                                                          const SimResult& result);
-
-/// Everything above, and the wheel step responses of the scenario's drive.
+/// Everything above for a recorded run (replayed through RunMetrics).
 [[nodiscard]] RunSummary summarize(const Scenario& scenario, const Plan& plan, const SimResult& result);
 
 }  // namespace formation

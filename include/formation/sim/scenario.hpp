@@ -61,6 +61,14 @@ struct FaultParams {
   void validate(const std::string& prefix = "faults") const;
 };
 
+/// Which rows plan.csv and robots.csv hold; the summary and plan.json are always complete.
+struct OutputParams {
+  double rate{0.0};                 ///< Hz of the rows written; 0: every sim.dt sample
+  std::vector<std::string> robots;  ///< the robots whose rows are written; empty: all
+
+  void validate(const std::string& prefix = "output") const;
+};
+
 struct Scenario {
   LeaderParams leader;
   RobotParams robot;
@@ -73,6 +81,7 @@ struct Scenario {
   ControlParams control;
   EkfParams ekf;
   FaultParams faults;
+  OutputParams output;
   /// Robot-samples a plan or a run may hold; not a file key: the command's --max-samples.
   double max_samples{kDefaultMaxSamples};
 
@@ -96,6 +105,13 @@ struct Scenario {
 /// What a run of `plan` must satisfy before it starts: its steps for every robot within
 /// scenario.max_samples, and every fault inside the run. Throws ParameterError naming the key.
 void require_runnable(const Scenario& scenario, const Plan& plan);
+
+/// Every how many samples a row of plan.csv and robots.csv is written (output.rate; 1 for every one).
+[[nodiscard]] std::size_t output_stride(const Scenario& scenario);
+
+/// Which of the plan's robots output.robots names, by index in Plan::robots; empty for all of them.
+/// Throws ParameterError ("output.robots[2]: zed is not a robot of the formation").
+[[nodiscard]] std::vector<bool> output_robots(const Scenario& scenario, const Plan& plan);
 
 /// Where each robot starts: at its plan reference at t = 0.
 [[nodiscard]] std::vector<Pose2> initial_poses(const Plan& plan);

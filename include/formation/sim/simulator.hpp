@@ -9,41 +9,20 @@
 
 #include "formation/control/robot_agent.hpp"
 #include "formation/planning/plan.hpp"
+#include "formation/sim/run_observer.hpp"
 #include "formation/sim/scenario.hpp"
 #include "formation/sim/world.hpp"
 
 namespace formation {
 
-/// One UWB fix of one robot.
-struct FixSample {
-  double t{0.0};
-  UwbStatus status{UwbStatus::ok};
-  Eigen::Vector2d position{Eigen::Vector2d::Zero()};
-  Eigen::Vector2d truth{Eigen::Vector2d::Zero()};
-};
-
-/// Everything recorded about one robot, one entry per simulation time.
-struct RobotTrace {
-  std::string name;
-  std::vector<ReferenceState> reference;  ///< the plan's exact reference
-  std::vector<Pose2> truth;
-  std::vector<double> v;
-  std::vector<double> omega;
-  std::vector<WheelSpeeds> wheels;
-  std::vector<Pose2> estimate;
-  std::vector<VelocityCommand> command;
-  std::vector<AgentStatus> status;
-  std::vector<FixSample> fixes;  ///< at the UWB rate
-};
-
-struct SimResult {
-  std::vector<double> times;  ///< s, every sim.dt
-  std::vector<RobotTrace> robots;
-};
-
-/// Runs `scenario` along `plan` (its make_plan(scenario.planning())). `progress` (optional) is called with
+/// Runs `scenario` along `plan` (its make_plan(scenario.planning())), handing every step to `observer` as
+/// it happens: memory grows with the robots, not with the duration. `progress` (optional) is called with
 /// the fraction done, about 100 times. Throws ParameterError, before any work, for a run that is not
 /// require_runnable.
+void simulate(const Scenario& scenario, const Plan& plan, RunObserver& observer,
+              const std::function<void(double)>& progress = {});
+
+/// The same run, every step of every robot kept (a TraceRecorder): for tests and small runs.
 [[nodiscard]] SimResult simulate(const Scenario& scenario, const Plan& plan,
                                  const std::function<void(double)>& progress = {});
 

@@ -1,0 +1,95 @@
+#pragma once
+// A run as it happens: the simulator (and the DDS world) hand each step of every robot to observers
+// that write rows, accumulate metrics or keep what a report draws, so that a run's memory does not grow
+// with its duration. TraceRecorder keeps everything, for tests and for callers that want the traces.
+
+#include <cstddef>
+#include <vector>
+
+#include "formation/control/robot_agent.hpp"
+#include "formation/core/kinematics.hpp"
+#include "formation/localization/uwb.hpp"
+#include "formation/planning/trajectory.hpp"
+
+namespace formation {
+
+/// One UWB fix of one robot.
+struct FixSample {
+  double t{0.0};
+  UwbStatus status{UwbStatus::ok};
+  Eigen::Vector2d position{Eigen::Vector2d::Zero()};
+  Eigen::Vector2d truth{Eigen::Vector2d::Zero()};
+};
+
+/// One robot at one simulation time.
+struct RobotStep {
+  ReferenceState reference;  ///< the plan's exact reference
+  Pose2 truth;
+  double v{0.0};             ///< true body speed, m/s
+  double omega{0.0};         ///< true yaw rate, rad/s
+  WheelSpeeds wheels;        ///< true wheel ground speeds, m/s
+  Pose2 estimate;
+  VelocityCommand command;
+  AgentStatus status{AgentStatus::tracking};
+};
+
+/// Receives a run step by step. Calls come from one thread, in time order: at each time the fixes taken
+/// then (robot by robot), then the step of every robot.
+class RunObserver {
+ public:
+  virtual ~RunObserver() = default;
+  virtual void on_fix(std::size_t robot, const FixSample& fix) = 0;
+  /// `robots` is indexed like Plan::robots; k counts the steps from 0.
+  virtual void on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) = 0;
+};
+
+/// Everything recorded about one robot, one entry per simulation time.
+struct RobotTrace {
+  std::string name;
+  std::vector<ReferenceState> reference;  ///< the plan's exact reference
+  std::vector<Pose2> truth;
+  std::vector<double> v;
+  std::vector<double> omega;
+  std::vector<WheelSpeeds> wheels;
+  std::vector<Pose2> estimate;
+  std::vector<VelocityCommand> command;
+  std::vector<AgentStatus> status;
+  std::vector<FixSample> fixes;  ///< at the UWB rate
+
+  [[nodiscard]] RobotStep step(std::size_t k) const {
+    return {reference[k], truth[k], v[k], omega[k], wheels[k], estimate[k], command[k], status[k]};
+  }
+};
+
+struct SimResult {
+  std::vector<double> times;  ///< s, every sim.dt
+  std::vector<RobotTrace> robots;
+};
+
+/// Keeps every step of every robot: memory grows with robots × duration.
+class TraceRecorder final : public RunObserver {
+ public:
+  explicit TraceRecorder(const std::vector<std::string>& names);
+  void on_fix(std::size_t robot, const FixSample& fix) override;
+  void on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) override;
+  [[nodiscard]] SimResult& result() noexcept { return result_; }
+
+ private:
+  SimResult result_;
+};
+
+/// Hands a recorded run to `observer` as the simulator would have, step by step.
+void replay(const SimResult& result, RunObserver& observer);
+
+/// Hands every call on to each of several observers, in order.
+class ObserverList final : public RunObserver {
+ public:
+  explicit ObserverList(std::vector<RunObserver*> observers) : observers_(std::move(observers)) {}
+  void on_fix(std::size_t robot, const FixSample& fix) override;
+  void on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) override;
+
+ private:
+  std::vector<RunObserver*> observers_;
+};
+
+}  // namespace formation

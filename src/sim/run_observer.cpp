@@ -1,0 +1,50 @@
+#include "formation/sim/run_observer.hpp"
+
+namespace formation {
+
+TraceRecorder::TraceRecorder(const std::vector<std::string>& names) {
+  result_.robots.resize(names.size());
+  for (std::size_t i = 0; i < names.size(); ++i) result_.robots[i].name = names[i];
+}
+
+void TraceRecorder::on_fix(std::size_t robot, const FixSample& fix) { result_.robots[robot].fixes.push_back(fix); }
+
+void TraceRecorder::on_step(std::size_t, double t, const std::vector<RobotStep>& robots) {
+  result_.times.push_back(t);
+  for (std::size_t i = 0; i < robots.size(); ++i) {
+    RobotTrace& trace = result_.robots[i];
+    const RobotStep& step = robots[i];
+    trace.reference.push_back(step.reference);
+    trace.truth.push_back(step.truth);
+    trace.v.push_back(step.v);
+    trace.omega.push_back(step.omega);
+    trace.wheels.push_back(step.wheels);
+    trace.estimate.push_back(step.estimate);
+    trace.command.push_back(step.command);
+    trace.status.push_back(step.status);
+  }
+}
+
+void replay(const SimResult& result, RunObserver& observer) {
+  std::vector<std::size_t> next_fix(result.robots.size(), 0);
+  std::vector<RobotStep> steps(result.robots.size());
+  for (std::size_t k = 0; k < result.times.size(); ++k) {
+    const double t = result.times[k];
+    for (std::size_t i = 0; i < result.robots.size(); ++i) {
+      const std::vector<FixSample>& fixes = result.robots[i].fixes;
+      for (; next_fix[i] < fixes.size() && fixes[next_fix[i]].t <= t; ++next_fix[i]) observer.on_fix(i, fixes[next_fix[i]]);
+      steps[i] = result.robots[i].step(k);
+    }
+    observer.on_step(k, t, steps);
+  }
+}
+
+void ObserverList::on_fix(std::size_t robot, const FixSample& fix) {
+  for (RunObserver* observer : observers_) observer->on_fix(robot, fix);
+}
+
+void ObserverList::on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) {
+  for (RunObserver* observer : observers_) observer->on_step(k, t, robots);
+}
+
+}  // namespace formation
