@@ -11,6 +11,7 @@
 #include "formation/planning/plan.hpp"
 #include "formation/planning/trajectory.hpp"
 #include "formation/sim/scenario.hpp"
+#include "grid_scenario.hpp"
 
 namespace {
 
@@ -64,6 +65,21 @@ void BM_ParameterAtWholeLength(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * (kQueries + 1));
 }
 BENCHMARK(BM_ParameterAtWholeLength)->Unit(benchmark::kMillisecond);
+
+// Swarms: a grid of state.range(0) robots planned for 60 s at sim.dt (grid_scenario.hpp).
+void BM_MakePlanGrid(benchmark::State& state) {
+  const Scenario scenario = formation::bench::grid_scenario(static_cast<std::size_t>(state.range(0)));
+  std::size_t samples = 0;
+  for (auto _ : state) {
+    Plan plan = formation::make_plan(scenario);
+    samples = plan.times.size() * plan.robots.size();
+    benchmark::DoNotOptimize(plan);
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(samples));
+  state.counters["robot_samples"] = static_cast<double>(samples);
+  state.counters["peak_MB"] = formation::bench::peak_memory_mb();
+}
+BENCHMARK(BM_MakePlanGrid)->Arg(100)->Arg(1000)->Arg(10000)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 }  // namespace
 

@@ -4,10 +4,16 @@
 
 #include <benchmark/benchmark.h>
 
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "formation/io/run_output.hpp"
 #include "formation/planning/plan.hpp"
 #include "formation/sim/run_summary.hpp"
 #include "formation/sim/scenario.hpp"
 #include "formation/sim/simulator.hpp"
+#include "grid_scenario.hpp"
 
 namespace {
 
@@ -22,20 +28,44 @@ void BM_PlanDefault(benchmark::State& state) {
 }
 BENCHMARK(BM_PlanDefault)->Unit(benchmark::kMillisecond);
 
+// What `formation run` simulates, its observers included: the metrics, robots.csv's rows at output.rate
+// (into memory) and nothing kept of the traces.
+std::size_t simulate_streaming(const Scenario& scenario, const Plan& plan) {
+  const std::size_t steps = formation::TimeGrid(formation::run_duration(scenario, plan), scenario.sim.dt).size();
+  formation::RunMetrics metrics(scenario, plan);
+  std::ostringstream text;
+  std::vector<std::string> names;
+  for (const formation::RobotPlan& robot : plan.robots) names.push_back(robot.name);
+  formation::io::RobotsCsvWriter csv(text, names, steps, {formation::output_stride(scenario), {}});
+  formation::ObserverList observers({&metrics, &csv});
+  formation::simulate(scenario, plan, observers);
+  benchmark::DoNotOptimize(metrics.summary());
+  return steps;
+}
+
 void BM_SimulateDefault(benchmark::State& state) {
   const Scenario scenario{};
   const Plan plan = formation::make_plan(scenario);
   std::size_t samples = 0;
-  for (auto _ : state) {
-    formation::SimResult result = formation::simulate(scenario, plan);
-    samples = result.times.size();
-    benchmark::DoNotOptimize(result);
-  }
+  for (auto _ : state) samples = simulate_streaming(scenario, plan);
   // Simulated robot-steps per second of wall time.
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(samples * plan.robots.size()));
   state.counters["simulated_s"] = formation::run_duration(scenario, plan);
 }
 BENCHMARK(BM_SimulateDefault)->Unit(benchmark::kMillisecond);
+
+// Swarms: a grid of state.range(0) robots, 60 s of robot time, rows at 1 Hz (grid_scenario.hpp).
+void BM_SimulateGrid(benchmark::State& state) {
+  const Scenario scenario = formation::bench::grid_scenario(static_cast<std::size_t>(state.range(0)));
+  const Plan plan = formation::make_plan(scenario);
+  std::size_t steps = 0;
+  for (auto _ : state) steps = simulate_streaming(scenario, plan);
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(steps * plan.robots.size()));
+  state.counters["real_time_fraction"] = benchmark::Counter(60.0 * static_cast<double>(state.iterations()),
+                                                            benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["peak_MB"] = formation::bench::peak_memory_mb();
+}
+BENCHMARK(BM_SimulateGrid)->Arg(100)->Arg(1000)->Arg(10000)->Unit(benchmark::kSecond)->Iterations(1);
 
 void BM_SummarizeDefault(benchmark::State& state) {
   const Scenario scenario{};

@@ -10,10 +10,13 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <algorithm>
+#include <cmath>
 #include <set>
 #include <sstream>
 
 #include "formation/core/angles.hpp"
+#include "formation/core/validation.hpp"
 #include "formation/io/run_output.hpp"
 
 namespace formation::io {
@@ -21,7 +24,16 @@ namespace formation::io {
 namespace fs = std::filesystem;
 
 RowSelection row_selection(const Scenario& scenario, const Plan& plan) {
-  return {output_stride(scenario), output_robots(scenario, plan)};
+  RowSelection rows{output_stride(scenario), output_robots(scenario, plan)};
+  const double robots = rows.robots.empty() ? static_cast<double>(plan.robots.size())
+                                            : static_cast<double>(std::count(rows.robots.begin(), rows.robots.end(), true));
+  const double steps = std::ceil(run_duration(scenario, plan) / scenario.sim.dt) + 1.0;
+  const double written = (std::ceil(steps / static_cast<double>(rows.stride)) + 1.0) * robots;
+  if (written > kMaxCsvRows) {
+    throw ParameterError("output.rate", "robots.csv would hold " + format_value(written) + " rows (limit " +
+                                            format_value(kMaxCsvRows) + "); set a lower output.rate or list output.robots");
+  }
+  return rows;
 }
 
 OutputFiles plan_files(const Plan& plan, const RowSelection& rows) {

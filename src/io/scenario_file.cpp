@@ -510,7 +510,7 @@ const std::vector<Field>& fields() {
     f.push_back(real("formation.side", "m", "d, side of the triangle (eq 18, 20) and the diamond", positive(1e-3, 1e4), [](Scenario& s) -> double& { return s.formation.side; }));
     f.push_back(real("formation.spacing", "m", "distance between neighbours: line, column, wedge, grid", positive(1e-3, 1e4), [](Scenario& s) -> double& { return s.formation.spacing; }));
     // count keeps the limit (and the words) FormationParams::validate has always had.
-    f.push_back(integer("formation.count", "", "number of followers: line, column, wedge, grid", within(1.0, 1000.0), [](Scenario& s) -> int& { return s.formation.count; }));
+    f.push_back(integer("formation.count", "", "number of followers: line, column, wedge, grid", within(1.0, 1e5), [](Scenario& s) -> int& { return s.formation.count; }));
     f.push_back(integer("formation.columns", "", "robots per row: grid", bounds(1.0, 1e4), [](Scenario& s) -> int& { return s.formation.columns; }));
     f.push_back(followers_field());
     // dt: at most 0.1 s, the control step the tracking and the wheel PIDs were designed for; at least

@@ -14,6 +14,7 @@ namespace {
 constexpr double kMaxSize = 1e4;         // m: side, spacing, and a custom follower's offset
 constexpr double kMinSize = 1e-3;        // m: the smallest side and spacing
 constexpr int kMaxColumns = 10000;
+constexpr int kMaxCount = 100000;  // followers of a generated shape: a swarm of 10^5 plans in about a minute
 constexpr std::size_t kMaxFollowers = 10000;
 
 // The name is not repeated: it may hold anything, newlines included.
@@ -43,8 +44,8 @@ void FormationParams::validate(const std::string& prefix) const {
   require_positive(join_key(prefix, "spacing"), spacing);
   require_in_range(join_key(prefix, "side"), side, kMinSize, kMaxSize);
   require_in_range(join_key(prefix, "spacing"), spacing, kMinSize, kMaxSize);
-  if (count < 1 || count > 1000) {
-    throw ParameterError(join_key(prefix, "count"), std::to_string(count) + " must be within [1, 1000]");
+  if (count < 1 || count > kMaxCount) {
+    throw ParameterError(join_key(prefix, "count"), std::to_string(count) + " must be within [1, " + std::to_string(kMaxCount) + "]");
   }
   if (columns < 1) throw ParameterError(join_key(prefix, "columns"), std::to_string(columns) + " must be at least 1");
   if (columns > kMaxColumns) {

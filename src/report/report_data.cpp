@@ -1,5 +1,6 @@
 #include "formation/report/report_data.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "formation/io/plan_output.hpp"
@@ -72,6 +73,13 @@ nlohmann::json reference_series(const std::vector<ReferenceState>& states, const
           {"v_right_paper", column(paper, [](const PaperVelocity& p) { return p.v_right; })}};
 }
 
+// The formation_pairs among the drawn robots.
+std::vector<std::pair<std::size_t, std::size_t>> drawn_pairs(const Plan& plan) {
+  std::vector<std::pair<std::size_t, std::size_t>> pairs = formation_pairs(plan);
+  std::erase_if(pairs, [](const auto& pair) { return pair.second >= kMaxDrawnRobots; });
+  return pairs;
+}
+
 // Robot r's paper velocities at the drawn samples: the plan's grid, and at rest past the plan's end.
 std::vector<PaperVelocity> drawn_paper(const Plan& plan, std::size_t r, const std::vector<std::size_t>& indices) {
   std::vector<PaperVelocity> paper;
@@ -87,7 +95,7 @@ nlohmann::json plan_report_data(const Scenario& scenario, const Plan& plan, cons
   const std::vector<std::size_t> indices = decimated(plan.times.size());
   const nlohmann::json t = series(indices, [&](std::size_t k) { return plan.times[k]; });
   data["series"] = nlohmann::json::object();
-  for (std::size_t r = 0; r < plan.robots.size(); ++r) {
+  for (std::size_t r = 0; r < std::min(plan.robots.size(), kMaxDrawnRobots); ++r) {
     std::vector<ReferenceState> states;
     states.reserve(indices.size());
     for (const std::size_t k : indices) states.push_back(reference_at(plan, r, plan.times[k]));
@@ -96,7 +104,7 @@ nlohmann::json plan_report_data(const Scenario& scenario, const Plan& plan, cons
     data["series"][plan.robots[r].name] = columns;
   }
   nlohmann::json pair_errors{{"t", t}};
-  for (const auto& [a, b] : formation_pairs(plan)) {
+  for (const auto& [a, b] : drawn_pairs(plan)) {
     const auto distance = [&](double time) {
       const ReferenceState sa = reference_at(plan, a, time);
       const ReferenceState sb = reference_at(plan, b, time);
@@ -119,7 +127,7 @@ void DrawnRun::on_step(std::size_t k, double t, const std::vector<RobotStep>& ro
   if (next_ >= indices_.size() || indices_[next_] != k) return;
   ++next_;
   result_.times.push_back(t);
-  for (std::size_t r = 0; r < robots.size(); ++r) {
+  for (std::size_t r = 0; r < std::min(robots.size(), kMaxDrawnRobots); ++r) {
     RobotTrace& trace = result_.robots[r];
     const RobotStep& step = robots[r];
     trace.reference.push_back(step.reference);
@@ -140,7 +148,7 @@ nlohmann::json run_report_data(const Scenario& scenario, const Plan& plan, const
   for (std::size_t j = 0; j < indices.size(); ++j) indices[j] = j;
   const nlohmann::json t = series(indices, [&](std::size_t k) { return result.times[k]; });
   data["series"] = nlohmann::json::object();
-  for (std::size_t r = 0; r < result.robots.size(); ++r) {
+  for (std::size_t r = 0; r < std::min(result.robots.size(), kMaxDrawnRobots); ++r) {
     const RobotTrace& trace = result.robots[r];
     std::vector<ReferenceState> states;
     states.reserve(indices.size());
@@ -160,7 +168,7 @@ nlohmann::json run_report_data(const Scenario& scenario, const Plan& plan, const
     data["series"][trace.name] = columns;
   }
   nlohmann::json pair_errors{{"t", t}};
-  for (const auto& [a, b] : formation_pairs(plan)) {
+  for (const auto& [a, b] : drawn_pairs(plan)) {
     const RobotTrace& ta = result.robots[a];
     const RobotTrace& tb = result.robots[b];
     pair_errors[ta.name + "-" + tb.name] = series(indices, [&](std::size_t k) {

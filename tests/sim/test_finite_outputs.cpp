@@ -32,6 +32,7 @@
 #include <nlohmann/json.hpp>
 
 #include "formation/io/run_files.hpp"
+#include "formation/io/run_output.hpp"
 #include "formation/io/scenario_file.hpp"
 #include "formation/planning/plan.hpp"
 #include "formation/sim/run_summary.hpp"
@@ -196,7 +197,9 @@ void expect_finite_outputs(const Scenario& scenario) {
   const RunSummary summary = summarize(scenario, plan, result);
   io::OutputFiles files;
   try {
-    files = io::run_files(plan, result, summary);
+    std::ostringstream robots_csv;
+    io::write_robots_csv(robots_csv, result);
+    files = io::run_files(plan, robots_csv.str(), summary);
   } catch (const std::exception& error) {
     FAIL() << "the outputs refused to be written: " << error.what();
   }

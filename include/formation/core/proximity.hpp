@@ -26,9 +26,9 @@ struct PointPair {
 /// each distance computed as PointPair::distance; +infinity for fewer than two finite points.
 [[nodiscard]] double min_pair_distance(const std::vector<Eigen::Vector2d>& points);
 
-/// Every pair of `points` within `radius` (distance <= radius), as a uniform grid of cell `radius` finds them,
-/// sorted by (a, b). O(N log N) plus O(log k) per pair, k the most pairs of one point. radius must be finite
-/// and > 0 (else returns empty).
+/// Every pair of `points` within `radius` (distance <= radius), sorted by (a, b), found in a uniform grid of cells
+/// `radius` wide (and a rounding wider, so that no pair at exactly `radius` is missed). O(N log N) plus O(log k)
+/// per pair, k the most pairs of one point. radius must be finite and > 0 (else returns empty).
 [[nodiscard]] std::vector<PointPair> pairs_within(const std::vector<Eigen::Vector2d>& points, double radius);
 
 /// Pairs closer than a radius over a sequence of positions that move a little at a time: a list of candidate

@@ -24,8 +24,11 @@ namespace formation::io {
 /// failed computation leaves nothing behind.
 using OutputFiles = std::vector<std::pair<std::string, std::string>>;
 
+/// The most rows robots.csv (and so plan.csv, which is shorter) may hold: about 3 GB of text in memory.
+inline constexpr double kMaxCsvRows = 2e7;
+
 /// The rows the scenario's output keys select of `plan` (output.rate, output.robots). Throws ParameterError
-/// for a name that is not a robot of the plan.
+/// for a name that is not a robot of the plan, and at output.rate for more than kMaxCsvRows rows.
 [[nodiscard]] RowSelection row_selection(const Scenario& scenario, const Plan& plan);
 
 /// plan.json and plan.csv (the rows `rows` selects). Throws OutputError naming the file, the column or

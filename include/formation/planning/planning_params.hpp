@@ -44,16 +44,16 @@ struct RobotParams {
   void validate(const std::string& prefix = "robot") const;
 };
 
-/// The most robot-samples (samples × robots) a plan, or a run, may hold unless the user raises it: each
-/// costs up to ~700 bytes between the traces in memory and the CSV text, so the default stays under 4 GB.
-inline constexpr double kDefaultMaxSamples = 5e6;
+/// The most robot-samples (samples × robots) a plan, or a run, may compute unless the user raises it: neither
+/// holds them in memory any more, so this bounds the work (about a minute of planning, a few of simulation).
+inline constexpr double kDefaultMaxSamples = 1e9;
 
 struct PlanningParams {
   LeaderParams leader;
   RobotParams robot;
   FormationParams formation;
   double dt{0.01};  ///< s between the plan's samples, the same as the simulator's control step
-  double max_samples{kDefaultMaxSamples};  ///< robot-samples the plan may hold: refused beyond, before the work
+  double max_samples{kDefaultMaxSamples};  ///< robot-samples the plan may compute: refused beyond, before the work
 
   /// Validates every part; throws ParameterError naming the key ("leader.max_speed", "dt").
   void validate() const;

@@ -13,11 +13,15 @@ namespace formation::report {
 
 /// At most this many points per series in the page, so that a long run stays quick to open.
 inline constexpr std::size_t kMaxPointsPerSeries = 2000;
+/// The report draws the series of the first this many robots (plan order) and the pairs among them; the
+/// summary and the CSV files keep every robot.
+inline constexpr std::size_t kMaxDrawnRobots = 50;
 
 [[nodiscard]] nlohmann::json plan_report_data(const Scenario& scenario, const Plan& plan, const std::string& title);
 
-/// What the run report draws, kept as the run happens: every robot's steps at the drawn times only (at most
-/// kMaxPointsPerSeries of them, evenly spaced, and the last), so that a long run costs it no more memory.
+/// What the run report draws, kept as the run happens: the drawn robots' steps at the drawn times only (at
+/// most kMaxPointsPerSeries of them, evenly spaced, and the last; at most kMaxDrawnRobots robots), so that
+/// neither a long run nor a large formation costs it more memory.
 class DrawnRun final : public RunObserver {
  public:
   /// `steps`: how many steps the run has.
