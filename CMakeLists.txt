@@ -49,6 +49,15 @@ formation_add_layer(drive formation_core)
 formation_add_layer(localization formation_core)
 formation_add_layer(control formation_planning formation_localization)
 formation_add_layer(sim formation_control formation_drive)
+# The simulator steps large formations on every core with OpenMP, the compiler's own runtime; without it
+# the same code runs on one thread.
+find_package(OpenMP COMPONENTS CXX)
+if(OpenMP_CXX_FOUND)
+  target_link_libraries(formation_sim PUBLIC OpenMP::OpenMP_CXX)
+  target_compile_definitions(formation_sim PRIVATE FORMATION_HAVE_OPENMP)
+else()
+  target_compile_options(formation_sim PRIVATE -Wno-unknown-pragmas)
+endif()
 set(FORMATION_LIBRARY_LAYERS core planning drive localization control sim)
 
 # The whole library for users: every layer up to the simulator. Depends on Eigen only.

@@ -65,7 +65,7 @@ void BM_SimulateGrid(benchmark::State& state) {
                                                             benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
   state.counters["peak_MB"] = formation::bench::peak_memory_mb();
 }
-BENCHMARK(BM_SimulateGrid)->Arg(100)->Arg(1000)->Arg(10000)->Unit(benchmark::kSecond)->Iterations(1);
+BENCHMARK(BM_SimulateGrid)->Arg(100)->Arg(1000)->Arg(10000)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 
 void BM_SummarizeDefault(benchmark::State& state) {
   const Scenario scenario{};

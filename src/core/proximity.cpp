@@ -85,8 +85,7 @@ struct PairGrid {
     std::size_t end{0};
   };
   struct Cell {
-    std::size_t begin{0};        ///< its points are entries[begin, end)
-    std::size_t end{0};
+    std::size_t begin{0};        ///< its first point in entries
     std::array<Span, 3> rows{};  ///< the entries of cells (cx + d, cy - 1 … cy + 1), d = -1, 0, 1
   };
 
@@ -111,6 +110,7 @@ void PairGrid::sort_into_cells(const Points& points, double radius) {
   };
 
   entries.clear();
+  entries.reserve(points.size());
   for (std::size_t i = 0; i < points.size(); ++i) {
     if (is_finite(points[i])) entries.push_back({cell_coordinate(points[i].x()), cell_coordinate(points[i].y()), i});
   }
@@ -120,27 +120,23 @@ void PairGrid::sort_into_cells(const Points& points, double radius) {
   cells.clear();
   cell_of.resize(points.size());
   for (std::size_t k = 0; k < entries.size(); ++k) {
-    if (k == 0 || entries[k - 1].cx != entries[k].cx || entries[k - 1].cy != entries[k].cy) cells.push_back({k, k, {}});
-    cells.back().end = k + 1;
+    if (k == 0 || entries[k - 1].cx != entries[k].cx || entries[k - 1].cy != entries[k].cy) cells.push_back({k, {}});
     cell_of[entries[k].index] = cells.size() - 1;
   }
 
   // The cells are sorted, so the first cell at or after (cx + d, cy - 1) is found by a cursor per row that
   // only moves forward: O(cells) in all.
+  const auto key = [this](std::size_t c) -> const Entry& { return entries[cells[c].begin]; };
   std::array<std::size_t, 3> cursor{};
-  for (Cell& cell : cells) {
-    const Entry& key = entries[cell.begin];
+  for (std::size_t c = 0; c < cells.size(); ++c) {
     for (std::size_t row = 0; row < cursor.size(); ++row) {
-      const std::int64_t cx = key.cx + static_cast<std::int64_t>(row) - 1;
+      const std::int64_t cx = key(c).cx + static_cast<std::int64_t>(row) - 1;
       std::size_t& first = cursor[row];
-      while (first < cells.size() && cell_less(entries[cells[first].begin].cx, entries[cells[first].begin].cy, cx, key.cy - 1)) {
-        ++first;
-      }
+      while (first < cells.size() && cell_less(key(first).cx, key(first).cy, cx, key(c).cy - 1)) ++first;
       std::size_t last = first;
-      while (last < cells.size() && entries[cells[last].begin].cx == cx && entries[cells[last].begin].cy <= key.cy + 1) {
-        ++last;
-      }
-      cell.rows[row] = first < last ? Span{cells[first].begin, cells[last - 1].end} : Span{};
+      while (last < cells.size() && key(last).cx == cx && key(last).cy <= key(c).cy + 1) ++last;
+      cells[c].rows[row] = {first < cells.size() ? cells[first].begin : entries.size(),
+                            last < cells.size() ? cells[last].begin : entries.size()};
     }
   }
 }

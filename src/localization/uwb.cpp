@@ -1,5 +1,7 @@
 #include "formation/localization/uwb.hpp"
 
+#include <array>
+
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
@@ -369,7 +371,9 @@ std::vector<RangeMeasurement> UwbRanger::measure(const Eigen::Vector2d& tag_xy) 
   return measure(tag_xy, std::span<const bool>{});
 }
 
-double chi_square_quantile(double probability, int dof) {
+namespace {
+
+double compute_chi_square_quantile(double probability, int dof) {
   if (!(probability > 0.0 && probability < 1.0) || dof < 1) return std::numeric_limits<double>::quiet_NaN();
   const double tail = 1.0 - probability;
   double lo = 0.0;
@@ -381,6 +385,26 @@ double chi_square_quantile(double probability, int dof) {
     (chi_square_survival(mid, dof) > tail ? lo : hi) = mid;
   }
   return 0.5 * (lo + hi);
+}
+
+}  // namespace
+
+double chi_square_quantile(double probability, int dof) {
+  // Every fix asks for one of a few quantiles, each a bisection of ~50 survival functions: the last ones
+  // asked are kept, per thread (the simulator fixes robots in parallel).
+  struct Entry {
+    double probability{0.0};
+    int dof{0};
+    double value{0.0};
+  };
+  thread_local std::array<Entry, 8> cache{};
+  thread_local std::size_t next = 0;
+  for (const Entry& entry : cache) {
+    if (entry.dof == dof && dof >= 1 && entry.probability == probability) return entry.value;
+  }
+  const double value = compute_chi_square_quantile(probability, dof);
+  cache[next++ % cache.size()] = {probability, dof, value};
+  return value;
 }
 
 std::optional<Eigen::Vector2d> linear_position_guess(std::span<const Eigen::Vector3d> anchors,

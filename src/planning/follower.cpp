@@ -10,11 +10,10 @@
 namespace formation {
 
 namespace {
-Eigen::Matrix2d rotation(double angle) {
-  const double c = std::cos(angle);
-  const double s = std::sin(angle);
-  return (Eigen::Matrix2d() << c, -s, s, c).finished();
+Eigen::Matrix2d rotation(const Eigen::Vector2d& unit) {
+  return (Eigen::Matrix2d() << unit.x(), -unit.y(), unit.y(), unit.x()).finished();
 }
+Eigen::Matrix2d rotation(double angle) { return rotation(heading_vector(angle)); }
 Eigen::Vector2d perpendicular(const Eigen::Vector2d& v) { return {-v.y(), v.x()}; }  // J·v, J the 90° rotation
 double cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 // Below this speed a reference is treated as at rest; far below any speed a robot drives.
@@ -26,8 +25,14 @@ Eigen::Vector2d follower_position(const Eigen::Vector2d& leader_position, double
   return leader_position + rotation(leader_heading) * offset;
 }
 
+Eigen::Vector2d heading_vector(double heading) { return {std::cos(heading), std::sin(heading)}; }
+
 FrameMotion attached_point_motion(const FrameMotion& frame, const Eigen::Vector2d& offset) {
-  const Eigen::Vector2d arm = rotation(frame.heading) * offset;
+  return attached_point_motion(frame, offset, heading_vector(frame.heading));
+}
+
+FrameMotion attached_point_motion(const FrameMotion& frame, const Eigen::Vector2d& offset, const Eigen::Vector2d& heading) {
+  const Eigen::Vector2d arm = rotation(heading) * offset;
   FrameMotion point = frame;
   point.position = frame.position + arm;
   point.velocity = frame.velocity + frame.omega * perpendicular(arm);
@@ -60,6 +65,12 @@ ReferenceState reference_from_motion(double t, const FrameMotion& point, double 
 
 ReferenceState reference_from_geometry(double t, const FrameMotion& point, double forward_heading,
                                        double rest_turn, double v, double a, double wheel_base) {
+  return reference_from_geometry(t, point, forward_heading, heading_vector(forward_heading), rest_turn, v, a, wheel_base);
+}
+
+ReferenceState reference_from_geometry(double t, const FrameMotion& point, double forward_heading,
+                                       const Eigen::Vector2d& forward, double rest_turn, double v, double a,
+                                       double wheel_base) {
   const Eigen::Vector2d& d1 = point.velocity;
   const Eigen::Vector2d& d2 = point.acceleration;
   const double gain = d1.norm();  // metres the point moves per metre of the leader's arc
@@ -68,7 +79,6 @@ ReferenceState reference_from_geometry(double t, const FrameMotion& point, doubl
   state.x = point.position.x();
   state.y = point.position.y();
   if (gain > kRestSpeed) {
-    const Eigen::Vector2d forward(std::cos(forward_heading), std::sin(forward_heading));
     const double sign = d1.dot(forward) >= 0.0 ? 1.0 : -1.0;
     const double turn = cross(d1, d2) / (gain * gain);
     state.heading = wrap_angle(std::atan2(sign * d1.y(), sign * d1.x()));

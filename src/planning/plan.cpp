@@ -240,18 +240,20 @@ PlanSampler::PlanSampler(const Plan& plan) : plan_(plan), references_(plan.robot
 const std::vector<ReferenceState>& PlanSampler::at(double t) {
   const double duration = plan_.leader.duration();
   const double clamped = std::clamp(t, 0.0, duration);
-  references_[0] = plan_.leader.state_at(clamped);
+  const LeaderSample sample = plan_.leader.sample_at(clamped);
+  references_[0] = sample.state;
   if (references_.size() > 1) {
     // The leader's frame once for all its followers; a tree's deeper robots share theirs in the evaluator.
-    const ProfileSample sample = plan_.profile().at(clamped);
-    const FrameMotion leader = plan_.leader.geometry_at(sample.s);
+    const FrameMotion& leader = sample.geometry;
+    const Eigen::Vector2d heading = heading_vector(leader.heading);
     const double wheel_base = plan_.params.robot.wheel_base;
     std::optional<FrameEvaluator> tree;
     for (std::size_t r = 1; r < references_.size(); ++r) {
       const RobotPlan& robot = plan_.robots[r];
       if (robot.parent_index.value_or(0) == 0) {
-        references_[r] = reference_from_geometry(clamped, attached_point_motion(leader, robot.offset), leader.heading,
-                                                 leader.omega, sample.v, sample.a, wheel_base);
+        references_[r] = reference_from_geometry(clamped, attached_point_motion(leader, robot.offset, heading),
+                                                 leader.heading, heading, leader.omega, sample.profile.v,
+                                                 sample.profile.a, wheel_base);
       } else {
         if (!tree) tree.emplace(plan_.leader, plan_.robots, wheel_base);
         references_[r] = tree->reference(r - 1, clamped);
@@ -288,21 +290,29 @@ PaperVelocity paper_velocity_at(const Plan& plan, std::size_t robot, std::size_t
 namespace {
 
 // The closest approach so far of any two robots, sample by sample; of equal distances the pair first in
-// plan order wins, and of its equal distances the first time.
+// plan order wins, and of its equal distances the first time. The leader and its own followers ride one
+// rigid frame, so their distances never change: after the first sample only pairs with another robot
+// (a tree's inner followers and theirs) are looked at.
 class ClosestTracker {
  public:
-  explicit ClosestTracker(std::size_t robots) : positions_(robots) {}
+  explicit ClosestTracker(const std::vector<RobotPlan>& robots) : positions_(robots.size()), rigid_(robots.size()) {
+    for (std::size_t r = 0; r < robots.size(); ++r) rigid_[r] = robots[r].parent_index.value_or(0) == 0;
+    all_rigid_ = std::all_of(rigid_.begin(), rigid_.end(), [](bool rigid) { return rigid; });
+  }
 
   void add(const std::vector<ReferenceState>& references) {
     if (references.size() < 2) return;
+    const bool first = !neighbors_;
+    if (!first && all_rigid_) return;
     for (std::size_t r = 0; r < references.size(); ++r) positions_[r] = {references[r].x, references[r].y};
-    if (!neighbors_) {
+    if (first) {
       // The first sample's closest distance sizes the neighbour list: later ones can only be closer to count.
       radius_ = min_pair_distance(positions_);
       neighbors_.emplace(std::isfinite(radius_) && radius_ > 0.0 ? 0.5 * radius_ : kMinMargin);
     }
     neighbors_->within(positions_, best_ ? best_->distance : radius_, pairs_);
     for (const PointPair& pair : pairs_) {
+      if (!first && rigid_[pair.a] && rigid_[pair.b]) continue;
       if (!best_ || pair.distance < best_->distance ||
           (pair.distance == best_->distance && std::pair{pair.a, pair.b} < std::pair{best_->a, best_->b})) {
         best_ = pair;
@@ -319,6 +329,8 @@ class ClosestTracker {
  private:
   static constexpr double kMinMargin = 1e-3;  // m, for robots that start on top of each other
   std::vector<Eigen::Vector2d> positions_;
+  std::vector<bool> rigid_;
+  bool all_rigid_{false};
   std::optional<NeighborPairs> neighbors_;
   std::vector<PointPair> pairs_;
   double radius_{0.0};
@@ -429,7 +441,7 @@ bool evaluate(Plan& plan, LeaderLimits* limits) {
   const std::size_t robots = plan.robots.size();
   std::vector<ViolationTracker> trackers(robots, ViolationTracker(plan.params.robot));
   for (RobotPlan& robot : plan.robots) robot.max_speed = robot.max_wheel_speed = 0.0;
-  ClosestTracker closest(robots);
+  ClosestTracker closest(plan.robots);
   PlanSampler sampler(plan);
   // The limits this plan was made with: a breach despite them needs more than them.
   const LeaderLimits planned = limits ? *limits : LeaderLimits{};
@@ -515,7 +527,7 @@ Path make_path(const LeaderParams& leader) {
 }  // namespace
 
 Separation closest_approach(const Plan& plan) {
-  ClosestTracker closest(plan.robots.size());
+  ClosestTracker closest(plan.robots);
   PlanSampler sampler(plan);
   for (std::size_t k = 0; k < plan.times.size(); ++k) closest.add(sampler.at(plan.times[k]));
   return closest.result(plan.robots);

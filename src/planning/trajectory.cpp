@@ -61,8 +61,9 @@ PathPoint point_at(const ArcLengthTable& arc, double s) {
 
 }  // namespace
 
-FrameMotion LeaderTrajectory::geometry_at(double s) const {
-  const PathPoint point = point_at(arc_, s);
+FrameMotion LeaderTrajectory::geometry_at(double s) const { return geometry_of(point_at(arc_, s)); }
+
+FrameMotion LeaderTrajectory::geometry_of(const PathPoint& point) {
   const double heading = point.heading();
   const Eigen::Vector2d tangent(std::cos(heading), std::sin(heading));
   const double curvature = point.curvature();
@@ -81,12 +82,20 @@ FrameMotion LeaderTrajectory::motion_at(double t) const {
   return at_speed(geometry_at(sample.s), sample.v, sample.a);
 }
 
-ReferenceState LeaderTrajectory::state_at(double t) const {
-  const Kinematics k = kinematics_at(t);
+ReferenceState LeaderTrajectory::state_at(double t) const { return state_of(t, kinematics_at(t)); }
+
+ReferenceState LeaderTrajectory::state_of(double t, const Kinematics& k) const {
   const double omega = k.sample.v * k.curvature;
   const WheelSpeeds wheels = wheel_speeds(k.sample.v, omega, wheel_base_);
   return {t, k.point.position.x(), k.point.position.y(), k.point.heading(), k.sample.v, omega, k.curvature,
           wheels.left, wheels.right, k.sample.a};
+}
+
+LeaderSample LeaderTrajectory::sample_at(double t) const {
+  const Kinematics k = kinematics_at(t);
+  // Within the path both are the same point; beyond its ends (a rounding past them) geometry_at continues it.
+  const bool inside = k.sample.s >= 0.0 && k.sample.s <= arc_.length();
+  return {k.sample, state_of(t, k), inside ? geometry_of(k.point) : geometry_at(k.sample.s)};
 }
 
 PaperVelocity LeaderTrajectory::paper_at(double t) const {

@@ -2,10 +2,33 @@
 
 #include <optional>
 
+#ifdef FORMATION_HAVE_OPENMP
+#include <omp.h>
+#endif
+
 namespace formation {
 
+namespace {
+
+// Below this many robots a step is too short to share between threads.
+constexpr std::size_t kParallelFrom = 64;
+
+// The robots by depth in the tree of parents, each level in plan order: a level's robots act at the
+// same time, after their parents.
+std::vector<std::vector<std::size_t>> levels_of(const Plan& plan) {
+  std::vector<std::vector<std::size_t>> levels;
+  for (std::size_t i = 0; i < plan.robots.size(); ++i) {
+    const std::size_t depth = plan.depth_of(i);
+    if (levels.size() <= depth) levels.resize(depth + 1);
+    levels[depth].push_back(i);
+  }
+  return levels;
+}
+
+}  // namespace
+
 void simulate(const Scenario& scenario, const Plan& plan, RunObserver& observer,
-              const std::function<void(double)>& progress) {
+              const std::function<void(double)>& progress, int threads) {
   require_runnable(scenario, plan);
   const std::vector<Pose2> starts = initial_poses(plan);
   std::vector<std::string> names;
@@ -27,46 +50,69 @@ void simulate(const Scenario& scenario, const Plan& plan, RunObserver& observer,
   const TimeGrid times(run_duration(scenario, plan), scenario.sim.dt);
   const std::size_t period = ranging_period(scenario);
   const std::size_t progress_every = std::max<std::size_t>(1, times.size() / 100);
+  const std::vector<std::vector<std::size_t>> levels = levels_of(plan);
+  const auto robots = static_cast<std::ptrdiff_t>(agents.size());
+  const bool parallel = agents.size() >= kParallelFrom;
+#ifdef FORMATION_HAVE_OPENMP
+  const int team = threads > 0 ? threads : omp_get_max_threads();
+#else
+  static_cast<void>(threads);
+#endif
   std::vector<RobotStep> steps(agents.size());
+  std::vector<FixSample> fixes(agents.size());
   PlanSampler sampler(plan);
+  // Each robot's work depends only on its own state and its parent's broadcast, and every robot has its
+  // own random generators: the bytes are the same whatever the number of threads.
   for (std::size_t k = 0; k < times.size(); ++k) {
     const double t = times[k];
     const bool ranging = k % period == 0;
     if (k > 0) {
-      for (std::size_t i = 0; i < agents.size(); ++i) agents[i].on_odometry(world.odometry(i), t - times[k - 1]);
+      const double dt = t - times[k - 1];
+#pragma omp parallel for schedule(static) num_threads(team) if (parallel)
+      for (std::ptrdiff_t i = 0; i < robots; ++i) agents[i].on_odometry(world.odometry(i), dt);
     }
     if (ranging) {
-      for (std::size_t i = 0; i < agents.size(); ++i) {
-        const std::vector<RangeMeasurement> ranges = world.ranges(i, t);
-        const UwbStatus status = agents[i].on_ranges(ranges);
+#pragma omp parallel for schedule(static) num_threads(team) if (parallel)
+      for (std::ptrdiff_t i = 0; i < robots; ++i) {
+        const UwbStatus status = agents[i].on_ranges(world.ranges(i, t));
         const Pose2& truth = world.body(i).pose;
-        observer.on_fix(i, {t, status, agents[i].last_fix().position, {truth.x, truth.y}});
+        fixes[i] = {t, status, agents[i].last_fix().position, {truth.x, truth.y}};
       }
+      for (std::size_t i = 0; i < agents.size(); ++i) observer.on_fix(i, fixes[i]);
     }
     const std::vector<ReferenceState>& planned = sampler.at(t);
-    // Parents act before their children (plan order), and broadcast what they just decided.
-    for (std::size_t i = 0; i < agents.size(); ++i) {
-      const AgentOutput output = agents[i].step(t);
-      world.set_command(i, output.command);
-      if (ranging) {
-        const FrameBroadcast state = agents[i].broadcast(t);
-        for (const std::size_t child : children[i]) static_cast<void>(agents[child].on_parent_state(state));
+    // Parents act before their children, and broadcast what they just decided.
+    for (const std::vector<std::size_t>& level : levels) {
+      const auto size = static_cast<std::ptrdiff_t>(level.size());
+#pragma omp parallel for schedule(static) num_threads(team) if (parallel && level.size() >= kParallelFrom)
+      for (std::ptrdiff_t j = 0; j < size; ++j) {
+        const std::size_t i = level[j];
+        const AgentOutput output = agents[i].step(t);
+        world.set_command(i, output.command);
+        if (ranging && !children[i].empty()) {
+          const FrameBroadcast state = agents[i].broadcast(t);
+          for (const std::size_t child : children[i]) static_cast<void>(agents[child].on_parent_state(state));
+        }
+        const RobotBody& body = world.body(i);
+        steps[i] = {planned[i], body.pose, body.v, body.omega, body.wheels, agents[i].estimate(), output.command, output.status};
       }
-      const RobotBody& body = world.body(i);
-      steps[i] = {planned[i], body.pose, body.v, body.omega, body.wheels, agents[i].estimate(), output.command, output.status};
     }
     observer.on_step(k, t, steps);
-    if (k + 1 < times.size()) world.step(t);
+    if (k + 1 < times.size()) {
+#pragma omp parallel for schedule(static) num_threads(team) if (parallel)
+      for (std::ptrdiff_t i = 0; i < robots; ++i) world.step_robot(i);
+      world.apply_faults(t);
+    }
     if (progress && k % progress_every == 0) progress(static_cast<double>(k) / static_cast<double>(times.size()));
   }
   if (progress) progress(1.0);
 }
 
-SimResult simulate(const Scenario& scenario, const Plan& plan, const std::function<void(double)>& progress) {
+SimResult simulate(const Scenario& scenario, const Plan& plan, const std::function<void(double)>& progress, int threads) {
   std::vector<std::string> names;
   for (const RobotPlan& robot : plan.robots) names.push_back(robot.name);
   TraceRecorder recorder(names);
-  simulate(scenario, plan, recorder, progress);
+  simulate(scenario, plan, recorder, progress, threads);
   return std::move(recorder.result());
 }
 

@@ -12,7 +12,6 @@ World::World(const Scenario& scenario, const std::vector<std::string>& names, co
       names_(names),
       drive_(scenario.motor.simulated_drive(scenario.robot.wheel_base), scenario.sim.dt),
       driver_(scenario.wheel_driver()),
-      encoder_rng_(scenario.sim.seed ^ 0x5eed'0dd0'e7c0'de00ULL),
       pushed_(scenario.faults.pushes.size(), false) {
   if (names.size() != initial_poses.size()) throw std::invalid_argument("World: one name per initial pose");
   for (std::size_t i = 0; i < initial_poses.size(); ++i) {
@@ -21,30 +20,38 @@ World::World(const Scenario& scenario, const std::vector<std::string>& names, co
     bodies_.push_back(body);
     // One generator per robot, so that adding a robot leaves the others' ranges unchanged.
     rangers_.emplace_back(scenario.uwb, scenario.sim.seed * 1000003ULL + i);
+    encoder_rngs_.emplace_back((scenario.sim.seed ^ 0x5eed'0dd0'e7c0'de00ULL) + 0x9e37'79b9'7f4a'7c15ULL * i);
   }
 }
 
 void World::set_command(std::size_t robot, const VelocityCommand& command) { bodies_.at(robot).command = command; }
 
 void World::step(double t) {
+  for (std::size_t robot = 0; robot < bodies_.size(); ++robot) step_robot(robot);
+  apply_faults(t);
+}
+
+void World::step_robot(std::size_t robot) {
   const double dt = scenario_.sim.dt;
-  const double wheel_base = scenario_.robot.wheel_base;
-  for (RobotBody& body : bodies_) {
-    const WheelSpeeds setpoint = wheel_speeds(body.command.v, body.command.omega, wheel_base);
-    const Eigen::Vector2d voltages =
-        wheel_driver_step(driver_, body.driver, setpoint, drive_.wheel_linear_speeds(body.drive), dt);
-    const double v0 = drive_.linear_velocity(body.drive);
-    const double omega0 = drive_.angular_velocity(body.drive);
-    body.drive = drive_.step(body.drive, voltages);
-    body.v = drive_.linear_velocity(body.drive);
-    body.omega = drive_.angular_velocity(body.drive);
-    const Eigen::Vector2d wheels = drive_.wheel_linear_speeds(body.drive);
-    body.wheels = {wheels.x(), wheels.y()};
-    // The speeds change smoothly within a step (the motors' lag); their mean moves the body along an arc.
-    const ArcStep arc = unicycle_arc_step({body.pose.x, body.pose.y, body.pose.heading}, 0.5 * (v0 + body.v),
-                                          0.5 * (omega0 + body.omega), dt);
-    body.pose = {arc.pose.x(), arc.pose.y(), arc.pose.z()};
-  }
+  RobotBody& body = bodies_[robot];
+  const WheelSpeeds setpoint = wheel_speeds(body.command.v, body.command.omega, scenario_.robot.wheel_base);
+  const Eigen::Vector2d voltages =
+      wheel_driver_step(driver_, body.driver, setpoint, drive_.wheel_linear_speeds(body.drive), dt);
+  const double v0 = drive_.linear_velocity(body.drive);
+  const double omega0 = drive_.angular_velocity(body.drive);
+  body.drive = drive_.step(body.drive, voltages);
+  body.v = drive_.linear_velocity(body.drive);
+  body.omega = drive_.angular_velocity(body.drive);
+  const Eigen::Vector2d wheels = drive_.wheel_linear_speeds(body.drive);
+  body.wheels = {wheels.x(), wheels.y()};
+  // The speeds change smoothly within a step (the motors' lag); their mean moves the body along an arc.
+  const ArcStep arc = unicycle_arc_step({body.pose.x, body.pose.y, body.pose.heading}, 0.5 * (v0 + body.v),
+                                        0.5 * (omega0 + body.omega), dt);
+  body.pose = {arc.pose.x(), arc.pose.y(), arc.pose.z()};
+}
+
+void World::apply_faults(double t) {
+  const double dt = scenario_.sim.dt;
   const auto& pushes = scenario_.faults.pushes;
   for (std::size_t i = 0; i < pushes.size(); ++i) {
     if (!pushed_[i] && pushes[i].time <= t + dt) {
@@ -64,8 +71,9 @@ WheelSpeeds World::odometry(std::size_t robot) {
   const double sigma = scenario_.sim.odometry_noise;
   if (sigma <= 0.0) return body.wheels;
   std::normal_distribution<double> noise(0.0, sigma);
-  const double left = body.wheels.left + noise(encoder_rng_);
-  return {left, body.wheels.right + noise(encoder_rng_)};
+  std::mt19937_64& rng = encoder_rngs_[robot];
+  const double left = body.wheels.left + noise(rng);
+  return {left, body.wheels.right + noise(rng)};
 }
 
 std::vector<RangeMeasurement> World::ranges(std::size_t robot, double t) {

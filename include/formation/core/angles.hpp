@@ -8,6 +8,8 @@ namespace formation {
 
 /// Wraps an angle to (−π, π].
 [[nodiscard]] inline double wrap_angle(double angle) {
+  // Most angles are in range already, where std::remainder would return them unchanged, only slower.
+  if (angle > -std::numbers::pi && angle <= std::numbers::pi) return angle;
   double wrapped = std::remainder(angle, 2.0 * std::numbers::pi);
   if (wrapped <= -std::numbers::pi) wrapped += 2.0 * std::numbers::pi;
   return wrapped;

@@ -19,6 +19,12 @@ namespace formation {
 /// p̈ = p̈_L + α·J·R(θ)·o − ω²·R(θ)·o. The result's heading, ω and α are those of the robot that
 /// drives through that point (see follower_reference).
 [[nodiscard]] FrameMotion attached_point_motion(const FrameMotion& frame, const Eigen::Vector2d& offset);
+/// The same with (cos, sin) of the frame's heading given: what every follower of one frame shares.
+[[nodiscard]] FrameMotion attached_point_motion(const FrameMotion& frame, const Eigen::Vector2d& offset,
+                                              const Eigen::Vector2d& heading);
+
+/// (cos θ, sin θ).
+[[nodiscard]] Eigen::Vector2d heading_vector(double heading);
 
 /// A differential-drive reference through a moving point: heading along its velocity, v = ±|ṗ|
 /// (negative when the velocity points against `forward_heading`, i.e. the robot would have to
@@ -35,6 +41,10 @@ namespace formation {
 /// rotation) the heading is `forward_heading` and ω = v·`rest_turn` (rad per metre of s).
 [[nodiscard]] ReferenceState reference_from_geometry(double t, const FrameMotion& point, double forward_heading,
                                                      double rest_turn, double v, double a, double wheel_base);
+/// The same with `forward` = heading_vector(forward_heading) given.
+[[nodiscard]] ReferenceState reference_from_geometry(double t, const FrameMotion& point, double forward_heading,
+                                                     const Eigen::Vector2d& forward, double rest_turn, double v,
+                                                     double a, double wheel_base);
 
 /// Eq (22)–(25) on desired positions sampled at `times`: V = |p_k − p_(k−1)|/Δt, R from the circle
 /// through p_(k−1), p_k, p_(k+1), ω = V/R, wheels ω(R ∓ l/2). The first sample has V = 0; the last

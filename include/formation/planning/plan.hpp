@@ -146,8 +146,9 @@ class ViolationTracker {
 [[nodiscard]] std::vector<WheelSpeeds> wheel_accelerations(const std::vector<ReferenceState>& states);
 
 /// The closest approach of any two robots' references at the plan's samples. Of equal distances, the pair
-/// first in plan order, and its first time. A neighbour list over a uniform grid (core/proximity.hpp)
-/// finds the candidates, so a sample costs O(robots), not O(robots²).
+/// first in plan order, and its first time. The leader and its own followers are one rigid body, whose
+/// distances are those at t = 0; pairs with any other robot are checked at every sample, the candidates
+/// found by a neighbour list over a uniform grid (core/proximity.hpp): O(robots) per sample, not O(robots²).
 [[nodiscard]] Separation closest_approach(const Plan& plan);
 
 /// The exact reference of the follower at `offset` from a leader frame: eq (15)–(21) for the position,

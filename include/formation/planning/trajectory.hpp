@@ -68,6 +68,8 @@ class TimeGrid {
 [[nodiscard]] std::vector<double> sample_times(double duration, double dt);
 
 /// The leader moving along its path with its profile.
+struct LeaderSample;
+
 class LeaderTrajectory {
  public:
   LeaderTrajectory(ArcLengthTable arc, MotionProfile profile, double wheel_base);
@@ -82,6 +84,8 @@ class LeaderTrajectory {
   /// [0, length] the end segments continue as the same polynomials.
   [[nodiscard]] FrameMotion geometry_at(double s) const;
   [[nodiscard]] ReferenceState state_at(double t) const;
+  /// state_at(t) and geometry_at(profile().at(t).s) at once, the path evaluated once for both.
+  [[nodiscard]] LeaderSample sample_at(double t) const;
   /// The paper's eq (10)–(14) at time t.
   [[nodiscard]] PaperVelocity paper_at(double t) const;
 
@@ -92,10 +96,19 @@ class LeaderTrajectory {
     double curvature;
   };
   [[nodiscard]] Kinematics kinematics_at(double t) const;
+  [[nodiscard]] ReferenceState state_of(double t, const Kinematics& k) const;
+  [[nodiscard]] static FrameMotion geometry_of(const PathPoint& point);
 
   ArcLengthTable arc_;
   MotionProfile profile_;
   double wheel_base_;
+};
+
+/// The leader at one time: its profile, its reference and its frame's geometry along s.
+struct LeaderSample {
+  ProfileSample profile;
+  ReferenceState state;
+  FrameMotion geometry;
 };
 
 }  // namespace formation

@@ -38,7 +38,13 @@ class World {
   /// the exact motor model, the body's motion along an arc; then the faults due in (t, t + dt].
   void step(double t);
 
-  /// Encoder speeds of each wheel (true speed plus Gaussian noise), m/s.
+  /// step() in two parts, for robots stepped in parallel: each robot's body (calls for different robots
+  /// may run at the same time), then, once all are done, the faults due in (t, t + dt].
+  void step_robot(std::size_t robot);
+  void apply_faults(double t);
+
+  /// Encoder speeds of each wheel (true speed plus Gaussian noise from the robot's own generator), m/s.
+  /// Calls for different robots may run at the same time, as may ranges() and step_robot().
   [[nodiscard]] WheelSpeeds odometry(std::size_t robot);
 
   /// UWB ranges from the robot's tag to the anchors alive at time t, with the outliers due at t.
@@ -55,7 +61,7 @@ class World {
   WheelDriverParams driver_;
   std::vector<RobotBody> bodies_;
   std::vector<UwbRanger> rangers_;
-  std::mt19937_64 encoder_rng_;
+  std::vector<std::mt19937_64> encoder_rngs_;  ///< one per robot, so that robots can be stepped in parallel
   std::vector<bool> pushed_;
 };
 
