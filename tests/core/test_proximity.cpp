@@ -12,6 +12,7 @@
 #include <random>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "support/expect_parameter_error.hpp"
@@ -332,6 +333,15 @@ TEST(NeighborPairs, RebuildsWhenTheCountChangesOrTheRadiusGrows) {
   neighbours.within(points, 0.0, out);
   expect_same_pairs(out, brute_pairs(points, 0.0), "a duplicate at radius 0");
   EXPECT_EQ(out.size(), 1u);
+  EXPECT_EQ(neighbours.rebuilds(), 4u);
+
+  // Moved, the list goes along.
+  NeighborPairs moved = std::move(neighbours);
+  moved.within(points, 0.0, out);
+  EXPECT_EQ(moved.rebuilds(), 4u);
+  neighbours = NeighborPairs(0.5);
+  neighbours.within(points, 1.0, out);
+  expect_same_pairs(out, brute_pairs(points, 1.0), "after a move");
 }
 
 TEST(NeighborPairs, RefusesAMarginThatIsNotPositiveAndFinite) {
