@@ -1,6 +1,10 @@
 // The `formation` command: plan a formation's references, print the default scenario.
 
 #include <CLI/CLI.hpp>
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -30,8 +34,52 @@ using formation::Scenario;
 
 
 // A plan that breaks a limit is refused (no files) unless the user asks to see it anyway.
+// A line on the terminal that long work keeps rewriting: what it does, how far, how fast, how much memory.
+class ProgressLine {
+ public:
+  explicit ProgressLine(std::string what) : what_(std::move(what)), terminal_(isatty(STDERR_FILENO) != 0) {}
+  ProgressLine(const ProgressLine&) = delete;
+  ProgressLine& operator=(const ProgressLine&) = delete;
+  ~ProgressLine() {
+    if (shown_) std::cerr << "\r" << std::string(width_, ' ') << "\r" << std::flush;
+  }
+
+  /// `done` in [0, 1], `detail` what to add (robots, simulated time), `items` robot-steps or -samples so far.
+  void show(double done, const std::string& detail, double items) {
+    if (!terminal_) return;
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    rusage usage{};
+    getrusage(RUSAGE_SELF, &usage);
+    std::ostringstream line;
+    line.setf(std::ios::fixed);
+    line.precision(0);
+    line << "\r" << what_ << " " << done * 100.0 << "% · " << detail;
+    line.precision(2);
+    if (elapsed > 0.0) line << " · " << std::scientific << items / elapsed << std::fixed << " robot-steps/s";
+    line.precision(0);
+    line << " · " << static_cast<double>(usage.ru_maxrss) / 1024.0 << " MB";
+    const std::string text = line.str();
+    width_ = std::max(width_, text.size());
+    std::cerr << text << std::string(width_ - text.size(), ' ') << std::flush;
+    shown_ = true;
+  }
+
+ private:
+  std::string what_;
+  bool terminal_;
+  bool shown_{false};
+  std::size_t width_{0};
+  std::chrono::steady_clock::time_point start_{std::chrono::steady_clock::now()};
+};
+
 Plan checked_plan(const Scenario& scenario, bool allow_infeasible) {
-  Plan plan = formation::make_plan(scenario);
+  const std::size_t robots = formation::formation_followers(scenario.formation).size() + 1;
+  Plan plan = [&] {
+    ProgressLine line("planning");
+    return formation::make_plan(scenario, [&](double done, double samples) {
+      line.show(done, std::to_string(robots) + " robots", samples);
+    });
+  }();
   formation::io::print_plan_summary(plan, std::cout);
   require_drivable(plan, allow_infeasible);
   return plan;
@@ -48,6 +96,7 @@ struct Options {
   bool allow_infeasible{false};
   bool no_report{false};
   double max_samples{formation::kDefaultMaxSamples};
+  int threads{0};
 };
 
 // The options `plan` and `run` share, bound to one Options value.
@@ -62,6 +111,9 @@ void add_plan_and_run_options(CLI::App& command, Options& options, const std::st
                      "Refuse a plan or a run whose samples x robots exceed this (the work budget; raise it for long runs)")
       ->capture_default_str()
       ->check(CLI::Range(1.0, 1e12));
+  command.add_option("--threads", options.threads, "Threads that step a run's robots (0: every core); the results do not depend on it")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 1024));
 }
 
 Scenario load_or_default(const Options& options) {
@@ -108,11 +160,21 @@ int run_command(const Options& options) {
   formation::io::RobotsCsvWriter csv(robots_csv, names, steps, rows);
   formation::report::DrawnRun drawn(plan, steps);
   formation::ObserverList observers({&metrics, &csv, &drawn});
-  const bool terminal = isatty(STDERR_FILENO) != 0;
-  formation::simulate(scenario, plan, observers, [terminal](double fraction) {
-    if (terminal) std::cerr << "\rsimulating " << static_cast<int>(fraction * 100.0) << "%" << std::flush;
-  });
-  if (terminal) std::cerr << "\r" << std::string(20, ' ') << "\r";
+  {
+    ProgressLine line("simulating");
+    const double duration = formation::run_duration(scenario, plan);
+    const std::string robots = std::to_string(plan.robots.size()) + " robots · ";
+    formation::simulate(
+        scenario, plan, observers,
+        [&](double fraction) {
+          std::ostringstream detail;
+          detail.setf(std::ios::fixed);
+          detail.precision(1);
+          detail << robots << fraction * duration << " of " << duration << " s";
+          line.show(fraction, detail.str(), fraction * static_cast<double>(steps * plan.robots.size()));
+        },
+        options.threads);
+  }
   const formation::RunSummary summary = metrics.summary();
   formation::io::print_run_summary(summary, std::cout);
   formation::io::OutputFiles files = formation::io::run_files(plan, std::move(robots_csv).str(), summary, rows);

@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <cmath>
 #include <set>
+#include <span>
 #include <sstream>
 
 #include "formation/core/angles.hpp"
@@ -346,6 +347,10 @@ std::string write_output_files(const fs::path& out_dir, const OutputFiles& files
   return names;
 }
 
+namespace {
+constexpr std::size_t kPrintedRobots = 20;  // robots and pairs printed in full; the files list all
+}  // namespace
+
 void print_plan_summary(const Plan& plan, std::ostream& out) {
   const auto& profile = plan.profile();
   out.setf(std::ios::fixed);
@@ -363,12 +368,16 @@ void print_plan_summary(const Plan& plan, std::ostream& out) {
     out << "closest approach: " << plan.closest.a << " and " << plan.closest.b << ", " << plan.closest.distance_m
         << " m at t = " << plan.closest.time_s << " s (minimum " << plan.params.robot.min_separation << " m)\n";
   }
+  std::size_t shown = 0;
   for (const auto& robot : plan.robots) {
+    // Every infeasible robot, and the first few others: a swarm's list is in plan.json.
+    if (robot.feasible() && ++shown > kPrintedRobots) continue;
     out << "  " << robot.name << ": max speed " << robot.max_speed << " m/s, max wheel speed "
         << robot.max_wheel_speed << " m/s (limit " << plan.params.robot.max_wheel_speed << ")"
         << (robot.feasible() ? ", feasible\n" : ", INFEASIBLE\n");
     for (const auto& violation : robot.violations) out << "    " << violation.describe(robot.name) << "\n";
   }
+  if (shown > kPrintedRobots) out << "  ... and " << shown - kPrintedRobots << " more feasible robots (plan.json lists all)\n";
 }
 
 void print_run_summary(const RunSummary& summary, std::ostream& out) {
@@ -376,13 +385,29 @@ void print_run_summary(const RunSummary& summary, std::ostream& out) {
   out.precision(3);
   out << "run: " << summary.duration_s << " s simulated; formation distance error RMS "
       << summary.formation_rms_error_m << " m\n";
-  for (const auto& robot : summary.robots) {
+  const auto more = [&out](std::size_t count, const char* what) {
+    if (count > kPrintedRobots) out << "  ... and " << count - kPrintedRobots << " more " << what << " (summary.json lists all)\n";
+  };
+  for (const auto& robot : std::span(summary.robots).first(std::min(summary.robots.size(), kPrintedRobots))) {
     out << "  " << robot.name << ": tracking RMSE " << robot.position_rmse_m << " m (max " << robot.position_max_m
         << "), UWB RMSE " << robot.uwb_rmse_m << " m, estimate RMSE " << robot.estimate_rmse_m << " m\n";
   }
-  for (const auto& pair : summary.pairs) {
+  more(summary.robots.size(), "robots");
+  for (const auto& pair : std::span(summary.pairs).first(std::min(summary.pairs.size(), kPrintedRobots))) {
     out << "  distance " << pair.a << "-" << pair.b << " (" << pair.desired_m << " m): RMS error " << pair.rms_error_m
         << " m, max " << pair.max_error_m << " m\n";
+  }
+  more(summary.pairs.size(), "pairs");
+  for (const ProximityEvents* events : {&summary.near_misses, &summary.collisions}) {
+    if (events->count == 0) continue;
+    const bool collision = events == &summary.collisions;
+    out << "  " << events->count << (collision ? " collisions" : " near misses") << " (closer than " << events->limit_m
+        << " m)";
+    if (!events->events.empty()) {
+      const ProximityEvent& first = events->events.front();
+      out << ", the first " << first.a << "-" << first.b << " at t = " << first.time_s << " s, " << first.closest_m << " m";
+    }
+    out << "\n";
   }
   const auto& steps = summary.steps;
   out << "  wheel steps, steady-state error with/without PID: linear " << steps.linear_pid.metrics.steady_state_error

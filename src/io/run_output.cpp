@@ -52,6 +52,13 @@ nlohmann::json summary_to_json(const RunSummary& summary) {
     if (f.recovery_time_s) fault["recovery_time_s"] = *f.recovery_time_s;
     faults.push_back(fault);
   }
+  const auto proximity = [](const ProximityEvents& events) {
+    nlohmann::json list = nlohmann::json::array();
+    for (const ProximityEvent& e : events.events) {
+      list.push_back({{"a", e.a}, {"b", e.b}, {"time_s", e.time_s}, {"closest_m", e.closest_m}, {"closest_time_s", e.closest_time_s}});
+    }
+    return nlohmann::json{{"limit_m", events.limit_m}, {"count", events.count}, {"events", list}};
+  };
   const auto step = [](const StepResponse& pid, const StepResponse& feedforward, const char* unit) {
     return nlohmann::json{{"unit", unit},
                           {"target", pid.target},
@@ -63,6 +70,8 @@ nlohmann::json summary_to_json(const RunSummary& summary) {
           {"robots", robots},
           {"pairs", pairs},
           {"faults", faults},
+          {"near_misses", proximity(summary.near_misses)},
+          {"collisions", proximity(summary.collisions)},
           {"step_responses",
            {{"linear", step(summary.steps.linear_pid, summary.steps.linear_feedforward, "m/s")},
             {"angular", step(summary.steps.angular_pid, summary.steps.angular_feedforward, "rad/s")}}}};

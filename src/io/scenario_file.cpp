@@ -502,7 +502,8 @@ const std::vector<Field>& fields() {
     f.push_back(real("robot.wheel_base", "m", "l, distance between the wheels", positive(1e-3, 100.0), [](Scenario& s) -> double& { return s.robot.wheel_base; }));
     f.push_back(real("robot.max_wheel_speed", "m/s", "limit of every wheel", kSpeed, [](Scenario& s) -> double& { return s.robot.max_wheel_speed; }));
     f.push_back(real("robot.max_wheel_accel", "m/s^2", "limit of every wheel", kAccel, [](Scenario& s) -> double& { return s.robot.max_wheel_accel; }));
-    f.push_back(real("robot.min_separation", "m", "a plan whose robots come closer is refused", bounds(0.0, 1e4), [](Scenario& s) -> double& { return s.robot.min_separation; }));
+    f.push_back(real("robot.min_separation", "m", "a plan whose robots come closer is refused; closer in a run: a near miss", bounds(0.0, 1e4), [](Scenario& s) -> double& { return s.robot.min_separation; }));
+    f.push_back(real("robot.radius", "m", "each robot's footprint: closer than twice it in a run, two robots collide", bounds(1e-3, 100.0), [](Scenario& s) -> double& { return s.robot.radius; }));
     f.push_back(choice<FormationShape>(
         "formation.shape", "formation shape (custom: the followers list)",
         kFormationShapeNames,

@@ -437,7 +437,7 @@ bool lower_limits_at(const Plan& plan, const WheelLoad& load, double leader_v, d
 // One pass over every sample of the plan, in O(robots) memory: each robot's speeds and violations, the
 // closest approach and, when `limits` is given, the limits that time scaling would lower (lower_limits_at);
 // returns whether any sample overloads a wheel.
-bool evaluate(Plan& plan, LeaderLimits* limits) {
+bool evaluate(Plan& plan, LeaderLimits* limits, const PlanProgress& progress, double& robot_samples) {
   const std::size_t robots = plan.robots.size();
   std::vector<ViolationTracker> trackers(robots, ViolationTracker(plan.params.robot));
   for (RobotPlan& robot : plan.robots) robot.max_speed = robot.max_wheel_speed = 0.0;
@@ -448,7 +448,12 @@ bool evaluate(Plan& plan, LeaderLimits* limits) {
   std::vector<ReferenceState> before;
   double previous_s = 0.0;
   bool any_over = false;
+  const std::size_t progress_every = std::max<std::size_t>(1, plan.times.size() / 100);
   for (std::size_t k = 0; k < plan.times.size(); ++k) {
+    if (progress && k % progress_every == 0) {
+      progress(static_cast<double>(k) / static_cast<double>(plan.times.size()), robot_samples);
+    }
+    robot_samples += static_cast<double>(robots);
     const std::vector<ReferenceState>& now = sampler.at(plan.times[k]);
     for (std::size_t r = 0; r < robots; ++r) {
       const ReferenceState& state = now[r];
@@ -489,7 +494,7 @@ LeaderLimits leader_limits(const Plan& plan) {
 // Lowers the leader's speed and acceleration limits over s where the robots need them (lower_limits_at)
 // and re-plans, until every wheel is within its limits or the iterations run out (a reversing follower
 // cannot be fixed by speed). `limits` and `over` come from the pass over the plan as it is.
-void scale_time(Plan& plan, LeaderLimits& limits, bool over) {
+void scale_time(Plan& plan, LeaderLimits& limits, bool over, const PlanProgress& progress, double& robot_samples) {
   const PlanningParams& params = plan.params;
   constexpr int kMaxIterations = 12;
   plan.time_scaling.original_duration_s = plan.leader.duration();
@@ -501,7 +506,7 @@ void scale_time(Plan& plan, LeaderLimits& limits, bool over) {
                    "slowing the leader to " + format_value(scaled.duration()) + " s so that every wheel fits its limits");
     plan.leader = LeaderTrajectory(plan.leader.arc(), std::move(scaled), params.robot.wheel_base);
     plan.times = TimeGrid(plan.leader.duration(), params.dt);
-    over = evaluate(plan, &limits);
+    over = evaluate(plan, &limits, progress, robot_samples);
   }
 }
 
@@ -533,7 +538,7 @@ Separation closest_approach(const Plan& plan) {
   return closest.result(plan.robots);
 }
 
-Plan make_plan(const PlanningParams& params) {
+Plan make_plan(const PlanningParams& params, const PlanProgress& progress) {
   params.validate();
   ArcLengthTable arc(make_path(params.leader));
   // A goal a denormal away along x still passes the cubic's domain check, with a path of no length.
@@ -551,10 +556,12 @@ Plan make_plan(const PlanningParams& params) {
   plan.followers = std::move(followers);
   const bool scaling = params.leader.time_scaling == TimeScaling::automatic;
   LeaderLimits limits = scaling ? leader_limits(plan) : LeaderLimits{};
-  const bool over = evaluate(plan, scaling ? &limits : nullptr);
+  double robot_samples = 0.0;
+  const bool over = evaluate(plan, scaling ? &limits : nullptr, progress, robot_samples);
   const bool violated = std::any_of(plan.robots.begin(), plan.robots.end(),
                                     [](const RobotPlan& robot) { return !robot.feasible(); });
-  if (scaling && violated) scale_time(plan, limits, over);
+  if (scaling && violated) scale_time(plan, limits, over, progress, robot_samples);
+  if (progress) progress(1.0, robot_samples);
   return plan;
 }
 

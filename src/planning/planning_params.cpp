@@ -81,6 +81,8 @@ void RobotParams::validate(const std::string& prefix) const {
   require_in_range(join_key(prefix, "max_wheel_speed"), max_wheel_speed, kMinRate, kMaxSpeed);
   require_in_range(join_key(prefix, "max_wheel_accel"), max_wheel_accel, kMinRate, kMaxAccel);
   require_in_range(join_key(prefix, "min_separation"), min_separation, 0.0, 1e4);
+  require_positive(join_key(prefix, "radius"), radius);
+  require_in_range(join_key(prefix, "radius"), radius, 1e-3, 100.0);
 }
 
 void PlanningParams::validate() const {

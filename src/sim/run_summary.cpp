@@ -99,8 +99,39 @@ void RunMetrics::RecoveryWatch::add(double t, double error, double hold) {
   if (candidate && t - *candidate >= hold) recovered = candidate;
 }
 
+void RunMetrics::ProximityWatch::add(std::size_t k, double t, const PointPair& pair, const std::vector<std::string>& names) {
+  if (!(pair.distance < events.limit_m)) return;
+  const auto [found, began] = open.try_emplace({pair.a, pair.b}, Open{kMaxProximityEvents, k});
+  found->second.seen = k;
+  if (began) {
+    ++events.count;
+    if (events.events.size() < kMaxProximityEvents) {
+      found->second.event = events.events.size();
+      events.events.push_back({names[pair.a], names[pair.b], t, pair.distance, t});
+    }
+    return;
+  }
+  if (found->second.event == kMaxProximityEvents) return;
+  ProximityEvent& event = events.events[found->second.event];
+  if (pair.distance < event.closest_m) {
+    event.closest_m = pair.distance;
+    event.closest_time_s = t;
+  }
+}
+
+void RunMetrics::ProximityWatch::close_unseen(std::size_t k) {
+  std::erase_if(open, [k](const auto& entry) { return entry.second.seen != k; });
+}
+
+// The neighbour list's slack: robots move a few centimetres per step, so it is rebuilt every few seconds.
+constexpr double kProximityMargin = 0.5;  // m
+
 RunMetrics::RunMetrics(const Scenario& scenario, const Plan& plan)
-    : scenario_(scenario), plan_(plan), robots_(plan.robots.size()) {
+    : scenario_(scenario), plan_(plan), robots_(plan.robots.size()), neighbors_(kProximityMargin),
+      positions_(plan.robots.size()) {
+  for (const RobotPlan& robot : plan.robots) names_.push_back(robot.name);
+  near_misses_.events.limit_m = scenario.robot.min_separation;
+  collisions_.events.limit_m = 2.0 * scenario.robot.radius;
   for (const auto& [a, b] : formation_pairs(plan)) pairs_.push_back({a, b, std::nullopt, {}});
   const FaultParams& faults = scenario.faults;
   for (const PushFault& push : faults.pushes) {
@@ -141,8 +172,16 @@ void RunMetrics::on_fix(std::size_t robot, const FixSample& fix) {
   errors.uwb.add((fix.position - fix.truth).norm());
 }
 
-void RunMetrics::on_step(std::size_t, double t, const std::vector<RobotStep>& robots) {
+void RunMetrics::on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) {
   duration_ = t;
+  for (std::size_t i = 0; i < robots.size(); ++i) positions_[i] = {robots[i].truth.x, robots[i].truth.y};
+  neighbors_.within(positions_, std::max(near_misses_.events.limit_m, collisions_.events.limit_m), close_pairs_);
+  for (const PointPair& pair : close_pairs_) {
+    near_misses_.add(k, t, pair, names_);
+    collisions_.add(k, t, pair, names_);
+  }
+  near_misses_.close_unseen(k);
+  collisions_.close_unseen(k);
   double worst = 0.0;
   for (std::size_t i = 0; i < robots.size(); ++i) {
     const RobotStep& step = robots[i];
@@ -211,6 +250,8 @@ RunSummary RunMetrics::summary() const {
     if (fault.watch.recovered) recovery.recovery_time_s = *fault.watch.recovered - recovery.time_s;
     summary.faults.push_back(recovery);
   }
+  summary.near_misses = near_misses_.events;
+  summary.collisions = collisions_.events;
   summary.steps = wheel_step_responses(scenario_);
   return summary;
 }

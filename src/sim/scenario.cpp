@@ -155,10 +155,10 @@ void Scenario::validate() const {
   }
 }
 
-Plan make_plan(const Scenario& scenario) {
+Plan make_plan(const Scenario& scenario, const PlanProgress& progress) {
   scenario.validate();
   try {
-    return make_plan(scenario.planning());
+    return make_plan(scenario.planning(), progress);
   } catch (const ParameterError& error) {
     // The planner's step is the file's sim.dt; its other keys are the file's already.
     if (error.field() != "dt") throw;

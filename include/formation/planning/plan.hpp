@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cstddef>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -89,8 +90,13 @@ struct Plan {
   [[nodiscard]] std::size_t depth_of(std::size_t robot) const;
 };
 
+/// How far a long computation is: the fraction done of its current pass, and its robot-samples so far.
+using PlanProgress = std::function<void(double fraction, double robot_samples)>;
+
 /// Plans the formation's motion. Throws ParameterError for invalid parameters or a path outside its domain.
-[[nodiscard]] Plan make_plan(const PlanningParams& params);
+/// `progress` (optional) is called about 100 times per pass over the samples (one, or one per time
+/// scaling iteration).
+[[nodiscard]] Plan make_plan(const PlanningParams& params, const PlanProgress& progress = {});
 
 /// The boundary check of every command that drives a plan: throws std::runtime_error listing
 /// plan.refusals() (and how to get past them) unless the plan is drivable or `allow_infeasible` is set.

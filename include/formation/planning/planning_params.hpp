@@ -39,7 +39,8 @@ struct RobotParams {
   double wheel_base{0.5};       ///< l, m
   double max_wheel_speed{2.5};  ///< m/s, for every wheel of every robot
   double max_wheel_accel{1.0};  ///< m/s², for every wheel of every robot
-  double min_separation{1.0};   ///< m: a plan whose robots come closer is refused
+  double min_separation{1.0};   ///< m: a plan whose robots come closer is refused; closer in a run, a near miss
+  double radius{0.3};           ///< m, each robot's footprint: two closer than 2·radius in a run collide
 
   void validate(const std::string& prefix = "robot") const;
 };

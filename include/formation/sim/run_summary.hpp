@@ -2,10 +2,12 @@
 // The measured quality of a run (the paper's Fig. 7, 8, 10–15): tracking, localization, formation
 // distances, velocity errors, wheel step responses and fault recovery.
 
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "formation/core/proximity.hpp"
 #include "formation/drive/step_response.hpp"
 #include "formation/sim/run_observer.hpp"
 #include "formation/sim/simulator.hpp"
@@ -43,6 +45,25 @@ struct FaultRecovery {
   double peak_error_m{0.0};
 };
 
+/// Two robots closer than a limit in a run, from when they came closer until they parted again.
+struct ProximityEvent {
+  std::string a;
+  std::string b;
+  double time_s{0.0};          ///< when they came closer than the limit
+  double closest_m{0.0};       ///< their least distance until they parted (or the run ended)
+  double closest_time_s{0.0};
+};
+
+/// Every pair that came closer than a limit: how often, and the first kMaxProximityEvents in full.
+struct ProximityEvents {
+  double limit_m{0.0};
+  std::size_t count{0};
+  std::vector<ProximityEvent> events;  ///< in the order they began
+};
+
+/// Events kept in full per kind; beyond, they are only counted.
+inline constexpr std::size_t kMaxProximityEvents = 1000;
+
 struct StepResponseSet {
   StepResponse linear_pid;
   StepResponse linear_feedforward;
@@ -56,6 +77,8 @@ struct RunSummary {
   std::vector<PairMetrics> pairs;
   double formation_rms_error_m{0.0};  ///< RMS over all pairs and times
   std::vector<FaultRecovery> faults;
+  ProximityEvents near_misses;  ///< true positions closer than robot.min_separation
+  ProximityEvents collisions;   ///< true positions closer than 2·robot.radius
   StepResponseSet steps;
 };
 
@@ -111,6 +134,17 @@ class RunMetrics final : public RunObserver {
     std::optional<double> desired;
     Accumulator error;
   };
+  // The pairs closer than one limit that are still close, and the events so far.
+  struct ProximityWatch {
+    struct Open {
+      std::size_t event{0};  ///< index in events.events, or kMaxProximityEvents when not kept
+      std::size_t seen{0};   ///< the last step it was close
+    };
+    ProximityEvents events;
+    std::map<std::pair<std::size_t, std::size_t>, Open> open;
+    void add(std::size_t k, double t, const PointPair& pair, const std::vector<std::string>& names);
+    void close_unseen(std::size_t k);
+  };
   struct FaultWatch {
     FaultRecovery recovery;
     std::optional<std::size_t> robot;  ///< the pushed robot; none for a localization fault (the worst robot)
@@ -126,6 +160,12 @@ class RunMetrics final : public RunObserver {
   std::vector<PairErrors> pairs_;
   Accumulator all_pairs_;
   std::vector<FaultWatch> faults_;
+  std::vector<std::string> names_;
+  NeighborPairs neighbors_;
+  std::vector<Eigen::Vector2d> positions_;
+  std::vector<PointPair> close_pairs_;
+  ProximityWatch near_misses_;
+  ProximityWatch collisions_;
 };
 
 /// Everything above for a recorded run (replayed through RunMetrics).

@@ -100,7 +100,7 @@ struct Scenario {
 
 /// Validates the whole scenario, every key as a file's, then plans its planning() part. A refusal names
 /// the file's key (sim.dt for the plan's step).
-[[nodiscard]] Plan make_plan(const Scenario& scenario);
+[[nodiscard]] Plan make_plan(const Scenario& scenario, const PlanProgress& progress = {});
 
 /// What a run of `plan` must satisfy before it starts: its steps for every robot within
 /// scenario.max_samples, and every fault inside the run. Throws ParameterError naming the key.
