@@ -511,7 +511,7 @@ const std::vector<Field>& fields() {
     f.push_back(real("formation.side", "m", "d, side of the triangle (eq 18, 20) and the diamond", positive(1e-3, 1e4), [](Scenario& s) -> double& { return s.formation.side; }));
     f.push_back(real("formation.spacing", "m", "distance between neighbours: line, column, wedge, grid", positive(1e-3, 1e4), [](Scenario& s) -> double& { return s.formation.spacing; }));
     // count keeps the limit (and the words) FormationParams::validate has always had.
-    f.push_back(integer("formation.count", "", "number of followers: line, column, wedge, grid", within(1.0, 1e5), [](Scenario& s) -> int& { return s.formation.count; }));
+    f.push_back(integer("formation.count", "", "number of followers: line, column, wedge, grid", within(1.0, 50000.0), [](Scenario& s) -> int& { return s.formation.count; }));
     f.push_back(integer("formation.columns", "", "robots per row: grid", bounds(1.0, 1e4), [](Scenario& s) -> int& { return s.formation.columns; }));
     f.push_back(followers_field());
     // dt: at most 0.1 s, the control step the tracking and the wheel PIDs were designed for; at least
@@ -523,7 +523,7 @@ const std::vector<Field>& fields() {
     f.push_back(real("sim.settle_time", "s", "simulated after the plan ends", bounds(0.0, 1e5), [](Scenario& s) -> double& { return s.sim.settle_time; }));
     f.push_back(seed("sim.seed", "seeds every random generator: same seed, same outputs", [](Scenario& s) -> std::uint64_t& { return s.sim.seed; }));
     f.push_back(real("output.rate", "Hz", "rows per second of plan.csv and robots.csv (0: every sim.dt sample)",
-                     bounds(0.0, 1e5), [](Scenario& s) -> double& { return s.output.rate; }));
+                     bounds(0.0, 1e5, "at most 1/sim.dt"), [](Scenario& s) -> double& { return s.output.rate; }));
     f.push_back(output_robots_field());
 
     f.push_back(list<Eigen::Vector3d>(

@@ -14,7 +14,7 @@ namespace {
 constexpr double kMaxSize = 1e4;         // m: side, spacing, and a custom follower's offset
 constexpr double kMinSize = 1e-3;        // m: the smallest side and spacing
 constexpr int kMaxColumns = 10000;
-constexpr int kMaxCount = 100000;  // followers of a generated shape: a swarm of 10^5 plans in about a minute
+constexpr int kMaxCount = 50000;  // followers of a generated shape: a swarm this size plans in seconds
 constexpr std::size_t kMaxFollowers = 10000;
 
 // The name is not repeated: it may hold anything, newlines included.

@@ -21,6 +21,8 @@
 #include "formation/core/angles.hpp"
 #include "formation/core/validation.hpp"
 #include "formation/sim/scenario.hpp"
+#include "formation/io/run_files.hpp"
+#include "support/expect_parameter_error.hpp"
 #include "support/expect_scenario_error.hpp"
 
 namespace formation::io {
@@ -448,7 +450,7 @@ TEST(ScenarioFile, AValueOutsideItsRangeIsRefusedWithTheLimit) {
   expect_refusal("pid:\n  kp: -1\n", 2, "pid.kp", "-1 must be at least 0");
   expect_refusal("pid:\n  setpoint_weight: 2\n", 2, "pid.setpoint_weight", "2 must be within [0, 1]");
   expect_refusal("uwb:\n  loss_probability: 1\n", 2, "uwb.loss_probability", "1 must be within [0, 1)");
-  expect_refusal("formation:\n  shape: line\n  count: 1001\n", 3, "formation.count", "1001 must be within [1, 1000]");
+  expect_refusal("formation:\n  shape: line\n  count: 50001\n", 3, "formation.count", "50001 must be within [1, 50000]");
   expect_refusal("formation:\n  shape: grid\n  columns: 0\n", 3, "formation.columns", "0 must be at least 1");
 }
 
@@ -460,6 +462,40 @@ TEST(ScenarioFile, RangesThatDependOnAnotherKey) {
   expect_refusal("sim:\n  dt: 0.01\nuwb:\n  rate: 200\n", 4, "uwb.rate", "200 Hz is more than one fix per control step: at most 1/sim.dt = 100 Hz");
   EXPECT_EQ(parse_scenario("uwb:\n  rate: 100\n", kSource).uwb.rate, 100.0);
   EXPECT_EQ(parse_scenario("sim:\n  dt: 0.001\nuwb:\n  rate: 1000\n", kSource).uwb.rate, 1000.0);
+}
+
+TEST(ScenarioFile, OutputKeysSelectRowsAndRefuseWhatCannotBeWritten) {
+  const Scenario chosen = parse_scenario("output:\n  rate: 2\n  robots: [leader, left]\n", kSource);
+  EXPECT_EQ(chosen.output.rate, 2.0);
+  EXPECT_EQ(chosen.output.robots, (std::vector<std::string>{"leader", "left"}));
+  EXPECT_TRUE(parse_scenario("output:\n  robots: all\n", kSource).output.robots.empty());
+  expect_refusal("output:\n  robots: everyone\n", 2, "output.robots", "expected all or a list of robot names");
+  expect_refusal("output:\n  robots: [leader, 1abc]\n", 2, "output.robots[1]", "is not a robot name");
+  expect_refusal("output:\n  robots: [left, left]\n", 2, "output.robots[1]", "left is listed twice");
+  expect_refusal("output:\n  rate: -1\n", 2, "output.rate");
+  expect_refusal("sim:\n  dt: 0.01\noutput:\n  rate: 200\n", 4, "output.rate",
+                 "200 Hz is more than one row per sim.dt step: at most 100 Hz");
+  expect_refusal("robot:\n  radius: 0\n", 2, "robot.radius");
+
+  // Against a plan: the stride of the rate, the robots by name, and no more rows than robots.csv may hold.
+  Scenario scenario;
+  scenario.output.rate = 10.0;
+  scenario.output.robots = {"right", "leader"};
+  const Plan plan = make_plan(scenario);
+  const io::RowSelection rows = io::row_selection(scenario, plan);
+  EXPECT_EQ(rows.stride, 10U);
+  EXPECT_EQ(rows.robots, (std::vector<bool>{true, false, true}));
+  EXPECT_EQ(io::row_selection(Scenario{}, plan).stride, 1U);
+  EXPECT_TRUE(io::row_selection(Scenario{}, plan).robots.empty());
+  scenario.output.robots = {"leader", "nobody"};
+  test_support::expect_parameter_message([&] { static_cast<void>(io::row_selection(scenario, plan)); }, "output.robots[1]",
+                                         "nobody is not a robot of the formation");
+  Scenario endless;
+  endless.sim.duration = 1e6;  // 10^8 steps of three robots
+  test_support::expect_parameter_error([&] { static_cast<void>(io::row_selection(endless, plan)); }, "output.rate",
+                                       "300000006 rows", "(limit 20000000); set a lower output.rate or list output.robots");
+  endless.output.rate = 0.01;
+  EXPECT_EQ(io::row_selection(endless, plan).stride, 10000U);
 }
 
 // The key table's range ("[0.001, 100]", "null or [1e-5, 1e6]; at least sim.dt") as [low, high]:
@@ -514,7 +550,7 @@ TEST(ScenarioFile, EveryNumericKeyEnforcesTheRangeOfTheKeyTable) {
 
     // The limits themselves are accepted, where no other key's default refuses them (a cubic from
     // x = 1e6 back to the default goal, a duration shorter than the default step, a rate above 1/dt).
-    const std::vector<std::string> coupled{"leader.start.x", "leader.goal.x", "sim.duration", "uwb.rate"};
+    const std::vector<std::string> coupled{"leader.start.x", "leader.goal.x", "sim.duration", "uwb.rate", "output.rate"};
     if (std::find(coupled.begin(), coupled.end(), doc.key) != coupled.end()) continue;
     for (const double limit : {low, high}) {
       if (limit == high && range->high_open) continue;
@@ -764,12 +800,12 @@ TEST_F(ScenarioPath, FilesBeyondTheSizeLimitAreRefusedBeforeReading) {
 
 TEST_F(ScenarioPath, LocateErrorPointsAnErrorAfterLoadingAtItsLine) {
   const std::filesystem::path file = dir_ / "late.yaml";
-  std::ofstream(file) << "# refused by the planner, not by the loader\nleader:\n  max_speed: 1.0\nsim:\n  dt: 0.00001\n"
+  std::ofstream(file) << "# refused by the planner, not by the loader\nleader:\n  max_speed: 0.01\nsim:\n  dt: 0.00001\n"
                          "formation:\n  followers:\n    - {name: a, x: -3}\n    - {name: b, x: -6}\n";
   const Scenario scenario = load_scenario(file);
   try {
     static_cast<void>(make_plan(scenario));
-    ADD_FAILURE() << "a plan of 5.7e7 samples was made";
+    ADD_FAILURE() << "a plan of 3e9 samples was made";
   } catch (const ParameterError& error) {
     const ScenarioError located = locate_error(error, file);
     EXPECT_EQ(located.line(), 5) << located.what();
