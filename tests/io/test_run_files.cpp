@@ -137,6 +137,17 @@ TEST(CsvField, QuotesOnlyWhatNeedsIt) {
   EXPECT_EQ(csv_field("cr\rhere"), "\"cr\rhere\"");
 }
 
+// The first `lines` lines of `text`, each with its newline.
+std::string first_lines(const std::string& text, std::size_t lines) {
+  std::size_t end = 0;
+  for (std::size_t i = 0; i < lines; ++i) {
+    end = text.find('\n', end);
+    if (end == std::string::npos) return text;
+    ++end;
+  }
+  return text.substr(0, end);
+}
+
 TEST(PlanCsv, ANameWithACommaAQuoteAndANewlineReadsBackAsOneField) {
   Plan plan = coarse_plan();
   const std::string name = "le,\"ft\"\nrobot";
@@ -180,26 +191,18 @@ TEST(RobotsCsv, ANameWithACommaAQuoteAndANewlineReadsBackAsOneField) {
     EXPECT_EQ(records[i][1], name);
   }
 
-  // A value that is not finite is refused with its column, robot and time, and nothing is written.
+  // A value that is not finite is refused with its column, robot and time; the stream holds the header and
+  // the rows before it, exactly as a run without the fault writes them.
   result.robots[0].name = "left";
+  std::ostringstream clean;
+  write_robots_csv(clean, result);
   result.robots[0].truth[1].x = kNaN;
   std::ostringstream refused;
   EXPECT_EQ(output_error([&] { write_robots_csv(refused, result); }), "robots.csv: x of left at t = 0.1 s is nan");
-  EXPECT_TRUE(refused.str().empty());
+  EXPECT_EQ(refused.str(), first_lines(clean.str(), 2));
 }
 
 // --- finite numbers only ----------------------------------------------------------------------------
-
-// The first `lines` lines of `text`, each with its newline.
-std::string first_lines(const std::string& text, std::size_t lines) {
-  std::size_t end = 0;
-  for (std::size_t i = 0; i < lines; ++i) {
-    end = text.find('\n', end);
-    if (end == std::string::npos) return text;
-    ++end;
-  }
-  return text.substr(0, end);
-}
 
 TEST(PlanFiles, ANonFiniteValueIsRefusedWithItsFileColumnRobotAndTime) {
   const Plan clean = coarse_plan();

@@ -196,7 +196,7 @@ TEST(FormationShapes, LineColumnWedgeAndGridForManySizes) {
 
 TEST(FormationShapes, CountOutsideItsRangeIsRefusedNamingTheKey) {
   for (const FormationShape shape : {FormationShape::line, FormationShape::column, FormationShape::wedge, FormationShape::grid}) {
-    for (const int count : {0, -3, 1001}) {
+    for (const int count : {0, -3, 50001}) {  // formation.count is within [1, 50000]
       try {
         static_cast<void>(formation_followers(shape_params(shape, count)));
         ADD_FAILURE() << to_string(shape) << " accepted count " << count;

@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <cmath>
 #include <filesystem>
+#include <iomanip>
 #include <iostream>
 #include <limits>
 #include <numbers>
@@ -503,17 +504,25 @@ Scenario swinging_tree() {
 // The closest approach by checking every pair at every sample of sample_plan (O(N²·T)): the smallest
 // distance, std::hypot(xa − xb, ya − yb) with a before b in plan order; of equal distances the pair first
 // in plan order, then the earliest time.
-Separation brute_force_closest(const Plan& plan) {
+// `ties`, when given, counts the (pair, sample)s at exactly the closest distance.
+// Every pair at every sample, except that the leader and its direct followers (one rigid frame, whose
+// distances cannot change) are compared at the first sample only, as closest_approach documents.
+Separation brute_force_closest(const Plan& plan, std::size_t* ties = nullptr) {
   const std::vector<SampledRobot> samples = sample_plan(plan);
+  const auto rigid = [&](std::size_t r) { return plan.robots[r].parent_index.value_or(0) == 0; };
+  std::size_t equal = 0;
   Separation best{"", "", 0.0, std::numeric_limits<double>::infinity()};
   std::optional<std::pair<std::size_t, std::size_t>> best_pair;
   for (std::size_t k = 0; k < plan.times.size(); ++k) {
     for (std::size_t a = 0; a < plan.robots.size(); ++a) {
       for (std::size_t b = a + 1; b < plan.robots.size(); ++b) {
+        if (k > 0 && rigid(a) && rigid(b)) continue;
         const ReferenceState& p = samples[a].states[k];
         const ReferenceState& q = samples[b].states[k];
         const double d = std::hypot(p.x - q.x, p.y - q.y);
         // Times come in order, so a later sample never wins a tie of the same pair.
+        if (d < best.distance_m) equal = 0;
+        if (d <= best.distance_m) ++equal;
         if (d < best.distance_m || (d == best.distance_m && best_pair && std::pair{a, b} < *best_pair)) {
           best = {plan.robots[a].name, plan.robots[b].name, plan.times[k], d};
           best_pair = std::pair{a, b};
@@ -521,21 +530,25 @@ Separation brute_force_closest(const Plan& plan) {
       }
     }
   }
+  if (ties) *ties = equal;
   return best;
 }
 
 bool same_bits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
 
 void expect_closest_is_the_brute_force_one(const Plan& plan, const std::string& label) {
-  const Separation brute = brute_force_closest(plan);
+  std::size_t ties = 0;
+  const Separation brute = brute_force_closest(plan, &ties);
+  std::cout << label << ": closest " << brute.a << "-" << brute.b << " " << format_value(brute.distance_m) << " m at t = "
+            << format_value(brute.time_s) << " s, " << ties << " (pair, sample)s at exactly that distance\n";
   const Separation fast = closest_approach(plan);
   ASSERT_TRUE(std::isfinite(brute.distance_m)) << label;
   EXPECT_EQ(fast.a, brute.a) << label;
   EXPECT_EQ(fast.b, brute.b) << label;
   EXPECT_TRUE(same_bits(fast.time_s, brute.time_s))
-      << label << ": t = " << format_value(fast.time_s) << " vs " << format_value(brute.time_s);
+      << label << ": t = " << std::setprecision(17) << fast.time_s << " vs " << brute.time_s;
   EXPECT_TRUE(same_bits(fast.distance_m, brute.distance_m))
-      << label << ": " << format_value(fast.distance_m) << " m vs " << format_value(brute.distance_m) << " m";
+      << label << ": " << std::setprecision(17) << fast.distance_m << " m vs " << brute.distance_m << " m";
   // The plan's own closest approach is the same one.
   EXPECT_EQ(plan.closest.a, fast.a) << label;
   EXPECT_EQ(plan.closest.b, fast.b) << label;
@@ -582,7 +595,7 @@ PlanningParams random_formation(std::mt19937_64& rng, PathKind path) {
 TEST(ClosestApproach, OfRandomFormationsIsExactlyTheBruteForceOne) {
   std::mt19937_64 rng(20240611);
   int trees = 0;
-  for (int trial = 0; trial < 8; ++trial) {
+  for (int trial = 0; trial < 16; ++trial) {
     const PathKind path = trial % 2 == 0 ? PathKind::cubic : PathKind::hermite;
     const PlanningParams params = random_formation(rng, path);
     const Plan plan = make_plan(params);
@@ -592,7 +605,7 @@ TEST(ClosestApproach, OfRandomFormationsIsExactlyTheBruteForceOne) {
     expect_closest_is_the_brute_force_one(plan, "trial " + std::to_string(trial) + " (" + to_string(path) + ", " +
                                                     std::to_string(plan.robots.size()) + " robots)");
   }
-  EXPECT_GE(trees, 3) << "the draws should include followers of followers";
+  EXPECT_GE(trees, 6) << "the draws should include followers of followers";
 }
 
 TEST(ClosestApproach, OfAGridOfThirtyIsExactlyTheBruteForceOne) {
