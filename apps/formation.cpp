@@ -127,22 +127,41 @@ void check_before_computing(const Options& options) {
   formation::io::check_output_dir(options.out_dir, options.scenario_file);
 }
 
-// The whole set replaces DIR at once, or DIR is left as it was.
-void write_outputs(const std::filesystem::path& out_dir, const formation::io::OutputFiles& files) {
-  const std::string written = formation::io::write_output_files(out_dir, files);
-  std::cout << "wrote " << written << "\n";
+// The files in the order the commands list them.
+std::string written(const std::filesystem::path& out_dir, const std::vector<std::string>& names) {
+  std::string list;
+  for (const std::string& name : names) list += (list.empty() ? "" : ", ") + (out_dir / name).string();
+  return list;
+}
+
+// plan.json and, streamed into the stage as it is computed, plan.csv.
+formation::io::OutputFiles stream_plan(formation::io::OutputStage& stage, const Options& options, const Plan& plan,
+                                       const formation::io::RowSelection& rows) {
+  formation::io::StreamedFile csv(stage, "plan.csv", options.out_dir);
+  formation::io::write_plan_csv(csv.stream(), plan, rows);
+  csv.close();
+  const nlohmann::json json = formation::io::plan_to_json(plan);
+  formation::io::require_finite_json(json, "plan.json");
+  return {{"plan.json", json.dump(2) + "\n"}};
 }
 
 int plan_command(const Options& options) {
   check_before_computing(options);
   const Scenario scenario = load_or_default(options);
   const Plan plan = checked_plan(scenario, options.allow_infeasible);
-  formation::io::OutputFiles files = formation::io::plan_files(plan, formation::io::row_selection(scenario, plan));
+  const formation::io::RowSelection rows = formation::io::row_selection(scenario, plan);
+  // The whole set replaces the output folder at once, or the folder is left as it was.
+  formation::io::OutputStage stage(options.out_dir);
+  formation::io::OutputFiles files = stream_plan(stage, options, plan, rows);
+  std::vector<std::string> names{"plan.json", "plan.csv"};
   if (!options.no_report) {
     files.emplace_back("report.html", formation::report::render_report(formation::report::plan_report_data(
                                           scenario, plan, title("plan", options.scenario_file))));
+    names.emplace_back("report.html");
   }
-  write_outputs(options.out_dir, files);
+  static_cast<void>(stage.write(files));
+  stage.commit();
+  std::cout << "wrote " << written(options.out_dir, names) << "\n";
   return 0;
 }
 
@@ -152,12 +171,14 @@ int run_command(const Options& options) {
   const Plan plan = checked_plan(scenario, options.allow_infeasible);
   const formation::io::RowSelection rows = formation::io::row_selection(scenario, plan);
   const std::size_t steps = formation::TimeGrid(formation::run_duration(scenario, plan), scenario.sim.dt).size();
-  // The run is observed as it happens: metrics, the rows of robots.csv and what the report draws.
+  formation::io::OutputStage stage(options.out_dir);
+  formation::io::OutputFiles files = stream_plan(stage, options, plan, rows);
+  // The run is observed as it happens: metrics, the rows of robots.csv (to disk) and what the report draws.
   formation::RunMetrics metrics(scenario, plan);
-  std::ostringstream robots_csv;
+  formation::io::StreamedFile robots_csv(stage, "robots.csv", options.out_dir);
   std::vector<std::string> names;
   for (const formation::RobotPlan& robot : plan.robots) names.push_back(robot.name);
-  formation::io::RobotsCsvWriter csv(robots_csv, names, steps, rows);
+  formation::io::RobotsCsvWriter csv(robots_csv.stream(), names, steps, rows);
   formation::report::DrawnRun drawn(plan, steps);
   formation::ObserverList observers({&metrics, &csv, &drawn});
   {
@@ -175,14 +196,21 @@ int run_command(const Options& options) {
         },
         options.threads);
   }
+  robots_csv.close();
   const formation::RunSummary summary = metrics.summary();
   formation::io::print_run_summary(summary, std::cout);
-  formation::io::OutputFiles files = formation::io::run_files(plan, std::move(robots_csv).str(), summary, rows);
+  const nlohmann::json json = formation::io::summary_to_json(summary);
+  formation::io::require_finite_json(json, "summary.json");
+  files.emplace_back("summary.json", json.dump(2) + "\n");
+  std::vector<std::string> written_names{"plan.json", "plan.csv", "robots.csv", "summary.json"};
   if (!options.no_report) {
     files.emplace_back("report.html", formation::report::render_report(formation::report::run_report_data(
                                           scenario, plan, drawn, summary, title("run", options.scenario_file))));
+    written_names.emplace_back("report.html");
   }
-  write_outputs(options.out_dir, files);
+  static_cast<void>(stage.write(files));
+  stage.commit();
+  std::cout << "wrote " << written(options.out_dir, written_names) << "\n";
   return 0;
 }
 

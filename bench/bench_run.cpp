@@ -28,17 +28,25 @@ void BM_PlanDefault(benchmark::State& state) {
 }
 BENCHMARK(BM_PlanDefault)->Unit(benchmark::kMillisecond);
 
+// Formats every row as robots.csv would and keeps none: the disk's speed is not the simulator's.
+class DiscardingBuffer final : public std::streambuf {
+ protected:
+  int_type overflow(int_type c) override { return traits_type::not_eof(c); }
+  std::streamsize xsputn(const char*, std::streamsize count) override { return count; }
+};
+
 // What `formation run` simulates, its observers included: the metrics, robots.csv's rows at output.rate
-// (into memory) and nothing kept of the traces.
-std::size_t simulate_streaming(const Scenario& scenario, const Plan& plan) {
+// (formatted, then discarded) and nothing kept of the traces.
+std::size_t simulate_streaming(const Scenario& scenario, const Plan& plan, int threads = 0) {
   const std::size_t steps = formation::TimeGrid(formation::run_duration(scenario, plan), scenario.sim.dt).size();
   formation::RunMetrics metrics(scenario, plan);
-  std::ostringstream text;
+  DiscardingBuffer discard;
+  std::ostream text(&discard);
   std::vector<std::string> names;
   for (const formation::RobotPlan& robot : plan.robots) names.push_back(robot.name);
   formation::io::RobotsCsvWriter csv(text, names, steps, {formation::output_stride(scenario), {}});
   formation::ObserverList observers({&metrics, &csv});
-  formation::simulate(scenario, plan, observers);
+  formation::simulate(scenario, plan, observers, {}, threads);
   benchmark::DoNotOptimize(metrics.summary());
   return steps;
 }
@@ -54,18 +62,25 @@ void BM_SimulateDefault(benchmark::State& state) {
 }
 BENCHMARK(BM_SimulateDefault)->Unit(benchmark::kMillisecond);
 
-// Swarms: a grid of state.range(0) robots, 60 s of robot time, rows at 1 Hz (grid_scenario.hpp).
+// Swarms: a grid of state.range(0) robots on state.range(1) threads, 60 s of robot time, rows at 1 Hz
+// (grid_scenario.hpp).
 void BM_SimulateGrid(benchmark::State& state) {
   const Scenario scenario = formation::bench::grid_scenario(static_cast<std::size_t>(state.range(0)));
   const Plan plan = formation::make_plan(scenario);
   std::size_t steps = 0;
-  for (auto _ : state) steps = simulate_streaming(scenario, plan);
+  for (auto _ : state) steps = simulate_streaming(scenario, plan, static_cast<int>(state.range(1)));
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(steps * plan.robots.size()));
   state.counters["real_time_fraction"] = benchmark::Counter(60.0 * static_cast<double>(state.iterations()),
                                                             benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
   state.counters["peak_MB"] = formation::bench::peak_memory_mb();
 }
-BENCHMARK(BM_SimulateGrid)->Arg(100)->Arg(1000)->Arg(10000)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+// Robots, threads.
+BENCHMARK(BM_SimulateGrid)
+    ->ArgsProduct({{100, 1000, 10000}, {1, 2}})
+    ->ArgNames({"robots", "threads"})
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
 
 void BM_SummarizeDefault(benchmark::State& state) {
   const Scenario scenario{};

@@ -297,6 +297,24 @@ OutputStage::~OutputStage() {
 
 std::string OutputStage::write(const OutputFiles& files) { return write_into(path_, out_dir_, files); }
 
+StreamedFile::StreamedFile(const OutputStage& stage, const std::string& name, const fs::path& shown_dir)
+    : path_(stage.path() / name), shown_((shown_dir / name).string()), out_(path_, std::ios::binary | std::ios::trunc) {
+  if (!out_) throw OutputError(shown_ + ": cannot be written: " + std::strerror(errno));
+}
+
+void StreamedFile::close() {
+  out_.close();
+  if (out_.fail()) throw OutputError(shown_ + ": write failed");
+  // The stream has no descriptor to sync; any descriptor of the file flushes its data.
+  const int fd = ::open(path_.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0 || (::fsync(fd) != 0 && errno != EINVAL)) {
+    const int code = errno;
+    if (fd >= 0) ::close(fd);
+    throw OutputError(shown_ + ": write failed: " + std::strerror(code));
+  }
+  ::close(fd);
+}
+
 void OutputStage::commit() {
   if (committed_) return;
   std::error_code error;

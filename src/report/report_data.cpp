@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "formation/io/plan_output.hpp"
 #include "formation/io/run_output.hpp"
@@ -10,6 +11,8 @@
 namespace formation::report {
 
 namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // Every stride-th index, and always the last, so that the end of a run is drawn.
 std::vector<std::size_t> decimated(std::size_t count) {
@@ -53,6 +56,37 @@ nlohmann::json common(const Scenario& scenario, const Plan& plan, const std::str
           {"pairs", pairs}};
 }
 
+// `value` to the nearest multiple of `step` (1e-3: dividing by 1000 gives the double nearest to the decimal).
+double rounded(double value, double step) {
+  const double scale = std::round(1.0 / step);
+  return std::isfinite(value) ? std::round(value * scale) / scale : value;
+}
+
+// The swarm member: the frames' times, then per frame one value per robot of x, y and heading.
+nlohmann::json swarm_json(const std::vector<double>& times, const std::vector<Pose2>& poses, std::size_t robots) {
+  nlohmann::json x = nlohmann::json::array();
+  nlohmann::json y = nlohmann::json::array();
+  nlohmann::json heading = nlohmann::json::array();
+  for (std::size_t f = 0; f < times.size(); ++f) {
+    nlohmann::json fx = nlohmann::json::array();
+    nlohmann::json fy = nlohmann::json::array();
+    nlohmann::json fh = nlohmann::json::array();
+    fx.get_ref<nlohmann::json::array_t&>().reserve(robots);
+    fy.get_ref<nlohmann::json::array_t&>().reserve(robots);
+    fh.get_ref<nlohmann::json::array_t&>().reserve(robots);
+    for (std::size_t r = 0; r < robots; ++r) {
+      const Pose2& p = poses[f * robots + r];
+      fx.push_back(p.x);
+      fy.push_back(p.y);
+      fh.push_back(p.heading);
+    }
+    x.push_back(std::move(fx));
+    y.push_back(std::move(fy));
+    heading.push_back(std::move(fh));
+  }
+  return {{"t", times}, {"x", std::move(x)}, {"y", std::move(y)}, {"heading", std::move(heading)}};
+}
+
 // Reference columns shared by plans and runs, of one robot's drawn samples.
 nlohmann::json reference_series(const std::vector<ReferenceState>& states, const std::vector<PaperVelocity>& paper) {
   const auto column = [](const auto& samples, auto get) {
@@ -90,6 +124,22 @@ std::vector<PaperVelocity> drawn_paper(const Plan& plan, std::size_t r, const st
 
 }  // namespace
 
+std::vector<std::size_t> swarm_frames(std::size_t count, std::size_t robots) {
+  if (robots <= kMaxDrawnRobots || count == 0) return {};
+  const std::size_t frames =
+      std::min({kMaxSwarmFrames, std::max<std::size_t>(2, kMaxSwarmNumbers / (3 * robots)), count});
+  if (frames == 1) return {0};
+  std::vector<std::size_t> indices(frames);
+  // Rounded to the nearest step; distinct because count - 1 >= frames - 1.
+  for (std::size_t j = 0; j < frames; ++j) indices[j] = (j * (count - 1) + (frames - 1) / 2) / (frames - 1);
+  return indices;
+}
+
+Pose2 swarm_pose(const Pose2& pose) {
+  return {rounded(pose.x, kSwarmPositionStep), rounded(pose.y, kSwarmPositionStep),
+          rounded(pose.heading, kSwarmHeadingStep)};
+}
+
 nlohmann::json plan_report_data(const Scenario& scenario, const Plan& plan, const std::string& title) {
   nlohmann::json data = common(scenario, plan, "plan", title);
   const std::vector<std::size_t> indices = decimated(plan.times.size());
@@ -115,15 +165,38 @@ nlohmann::json plan_report_data(const Scenario& scenario, const Plan& plan, cons
         series(indices, [&](std::size_t k) { return distance(plan.times[k]) - desired; });
   }
   data["pair_errors"] = pair_errors;
+  if (const std::vector<std::size_t> frames = swarm_frames(plan.times.size(), plan.robots.size()); !frames.empty()) {
+    std::vector<double> times;
+    std::vector<Pose2> poses;
+    times.reserve(frames.size());
+    poses.reserve(frames.size() * plan.robots.size());
+    PlanSampler sampler(plan);
+    for (const std::size_t k : frames) {
+      times.push_back(plan.times[k]);
+      for (const ReferenceState& s : sampler.at(plan.times[k])) poses.push_back(swarm_pose({s.x, s.y, s.heading}));
+    }
+    data["swarm"] = swarm_json(times, poses, plan.robots.size());
+  }
   return data;
 }
 
-DrawnRun::DrawnRun(const Plan& plan, std::size_t steps) : indices_(decimated(steps)) {
+DrawnRun::DrawnRun(const Plan& plan, std::size_t steps)
+    : indices_(decimated(steps)), swarm_indices_(swarm_frames(steps, plan.robots.size())) {
   result_.robots.resize(plan.robots.size());
   for (std::size_t r = 0; r < plan.robots.size(); ++r) result_.robots[r].name = plan.robots[r].name;
+  swarm_times_.reserve(swarm_indices_.size());
+  swarm_poses_.reserve(swarm_indices_.size() * plan.robots.size());
 }
 
 void DrawnRun::on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) {
+  if (swarm_next_ < swarm_indices_.size() && swarm_indices_[swarm_next_] == k) {
+    ++swarm_next_;
+    swarm_times_.push_back(t);
+    const std::size_t count = result_.robots.size();  // one pose per plan robot, whatever the call holds
+    for (std::size_t r = 0; r < count; ++r) {
+      swarm_poses_.push_back(r < robots.size() ? swarm_pose(robots[r].truth) : Pose2{kNaN, kNaN, kNaN});
+    }
+  }
   if (next_ >= indices_.size() || indices_[next_] != k) return;
   ++next_;
   result_.times.push_back(t);
@@ -193,6 +266,9 @@ nlohmann::json run_report_data(const Scenario& scenario, const Plan& plan, const
   data["step_responses"] = {{"linear", step(summary.steps.linear_pid, summary.steps.linear_feedforward, "m/s")},
                             {"angular", step(summary.steps.angular_pid, summary.steps.angular_feedforward, "rad/s")}};
   data["summary"] = io::summary_to_json(summary);
+  if (!drawn.swarm_times().empty()) {
+    data["swarm"] = swarm_json(drawn.swarm_times(), drawn.swarm_poses(), result.robots.size());
+  }
   return data;
 }
 

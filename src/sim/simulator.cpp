@@ -13,6 +13,19 @@ namespace {
 // Below this many robots a step is too short to share between threads.
 constexpr std::size_t kParallelFrom = 64;
 
+// Calls work(i) for i in [0, count), on `team` threads when `parallel` (a serial loop otherwise: even a
+// one-thread parallel region costs a microsecond, as much as a small formation's step).
+template <class Work>
+void for_each_robot(std::size_t count, bool parallel, [[maybe_unused]] int team, Work work) {
+  if (!parallel) {
+    for (std::size_t i = 0; i < count; ++i) work(i);
+    return;
+  }
+  const auto size = static_cast<std::ptrdiff_t>(count);
+#pragma omp parallel for schedule(static) num_threads(team)
+  for (std::ptrdiff_t i = 0; i < size; ++i) work(static_cast<std::size_t>(i));
+}
+
 // The robots by depth in the tree of parents, each level in plan order: a level's robots act at the
 // same time, after their parents.
 std::vector<std::vector<std::size_t>> levels_of(const Plan& plan) {
@@ -51,12 +64,12 @@ void simulate(const Scenario& scenario, const Plan& plan, RunObserver& observer,
   const std::size_t period = ranging_period(scenario);
   const std::size_t progress_every = std::max<std::size_t>(1, times.size() / 100);
   const std::vector<std::vector<std::size_t>> levels = levels_of(plan);
-  const auto robots = static_cast<std::ptrdiff_t>(agents.size());
-  const bool parallel = agents.size() >= kParallelFrom;
+  const std::size_t robots = agents.size();
+  const bool parallel = robots >= kParallelFrom;
 #ifdef FORMATION_HAVE_OPENMP
   const int team = threads > 0 ? threads : omp_get_max_threads();
 #else
-  static_cast<void>(threads);
+  const int team = threads;
 #endif
   std::vector<RobotStep> steps(agents.size());
   std::vector<FixSample> fixes(agents.size());
@@ -68,24 +81,20 @@ void simulate(const Scenario& scenario, const Plan& plan, RunObserver& observer,
     const bool ranging = k % period == 0;
     if (k > 0) {
       const double dt = t - times[k - 1];
-#pragma omp parallel for schedule(static) num_threads(team) if (parallel)
-      for (std::ptrdiff_t i = 0; i < robots; ++i) agents[i].on_odometry(world.odometry(i), dt);
+      for_each_robot(robots, parallel, team, [&](std::size_t i) { agents[i].on_odometry(world.odometry(i), dt); });
     }
     if (ranging) {
-#pragma omp parallel for schedule(static) num_threads(team) if (parallel)
-      for (std::ptrdiff_t i = 0; i < robots; ++i) {
+      for_each_robot(robots, parallel, team, [&](std::size_t i) {
         const UwbStatus status = agents[i].on_ranges(world.ranges(i, t));
         const Pose2& truth = world.body(i).pose;
         fixes[i] = {t, status, agents[i].last_fix().position, {truth.x, truth.y}};
-      }
-      for (std::size_t i = 0; i < agents.size(); ++i) observer.on_fix(i, fixes[i]);
+      });
+      for (std::size_t i = 0; i < robots; ++i) observer.on_fix(i, fixes[i]);
     }
     const std::vector<ReferenceState>& planned = sampler.at(t);
     // Parents act before their children, and broadcast what they just decided.
     for (const std::vector<std::size_t>& level : levels) {
-      const auto size = static_cast<std::ptrdiff_t>(level.size());
-#pragma omp parallel for schedule(static) num_threads(team) if (parallel && level.size() >= kParallelFrom)
-      for (std::ptrdiff_t j = 0; j < size; ++j) {
+      for_each_robot(level.size(), parallel && level.size() >= kParallelFrom, team, [&](std::size_t j) {
         const std::size_t i = level[j];
         const AgentOutput output = agents[i].step(t);
         world.set_command(i, output.command);
@@ -95,12 +104,11 @@ void simulate(const Scenario& scenario, const Plan& plan, RunObserver& observer,
         }
         const RobotBody& body = world.body(i);
         steps[i] = {planned[i], body.pose, body.v, body.omega, body.wheels, agents[i].estimate(), output.command, output.status};
-      }
+      });
     }
     observer.on_step(k, t, steps);
     if (k + 1 < times.size()) {
-#pragma omp parallel for schedule(static) num_threads(team) if (parallel)
-      for (std::ptrdiff_t i = 0; i < robots; ++i) world.step_robot(i);
+      for_each_robot(robots, parallel, team, [&](std::size_t i) { world.step_robot(i); });
       world.apply_faults(t);
     }
     if (progress && k % progress_every == 0) progress(static_cast<double>(k) / static_cast<double>(times.size()));

@@ -7,6 +7,7 @@
 // into a new folder next to it, which then replaces it whole (OutputStage).
 
 #include <filesystem>
+#include <fstream>
 #include <ostream>
 #include <string>
 #include <string_view>
@@ -78,6 +79,22 @@ class OutputStage {
   std::filesystem::path path_;
   std::vector<std::filesystem::path> created_parents_;  ///< outermost first
   bool committed_{false};
+};
+
+/// A result file written while it is computed (a CSV row by row) into an OutputStage, through the stream's
+/// bounded buffer: its size costs no memory.
+class StreamedFile {
+ public:
+  /// Throws OutputError naming the file when it cannot be created.
+  StreamedFile(const OutputStage& stage, const std::string& name, const std::filesystem::path& shown_dir);
+  [[nodiscard]] std::ostream& stream() noexcept { return out_; }
+  /// Flushes the file to disk and closes it. Throws OutputError naming it when a write failed.
+  void close();
+
+ private:
+  std::filesystem::path path_;
+  std::string shown_;
+  std::ofstream out_;
 };
 
 /// True when `dir` is a stage that another process owns and commits (`formation launch` hands its stage

@@ -2,6 +2,10 @@
 // The report's data object (see report/report.js for its layout) from a plan and, for a run, its
 // simulation and summary. Long series are decimated for display; the CSV files keep every sample.
 
+#include <cstddef>
+#include <string>
+#include <vector>
+
 #include <nlohmann/json.hpp>
 
 #include "formation/planning/plan.hpp"
@@ -17,11 +21,28 @@ inline constexpr std::size_t kMaxPointsPerSeries = 2000;
 /// summary and the CSV files keep every robot.
 inline constexpr std::size_t kMaxDrawnRobots = 50;
 
+/// A plan or run of more than kMaxDrawnRobots robots also carries `swarm`, every robot's pose at a few
+/// frames (the playback draws them): at most kMaxSwarmFrames frames, and at most kMaxSwarmNumbers numbers
+/// (x, y and heading of each robot at each frame), but at least two frames, the first and the last.
+inline constexpr std::size_t kMaxSwarmFrames = 200;
+inline constexpr std::size_t kMaxSwarmNumbers = 2'000'000;
+/// The swarm's positions are rounded to this many metres and its headings to this many radians.
+inline constexpr double kSwarmPositionStep = 1e-3;
+inline constexpr double kSwarmHeadingStep = 1e-3;
+
+/// The swarm's frames among `count` steps (or plan samples) of `robots` robots: evenly spaced step
+/// numbers, the first and the last included; empty for at most kMaxDrawnRobots robots.
+[[nodiscard]] std::vector<std::size_t> swarm_frames(std::size_t count, std::size_t robots);
+
+/// `pose` rounded as the swarm keeps it (kSwarmPositionStep, kSwarmHeadingStep); non-finite values stay so.
+[[nodiscard]] Pose2 swarm_pose(const Pose2& pose);
+
 [[nodiscard]] nlohmann::json plan_report_data(const Scenario& scenario, const Plan& plan, const std::string& title);
 
 /// What the run report draws, kept as the run happens: the drawn robots' steps at the drawn times only (at
-/// most kMaxPointsPerSeries of them, evenly spaced, and the last; at most kMaxDrawnRobots robots), so that
-/// neither a long run nor a large formation costs it more memory.
+/// most kMaxPointsPerSeries of them, evenly spaced, and the last; at most kMaxDrawnRobots robots), and for
+/// more robots every robot's true pose at the swarm's frames (swarm_frames, rounded by swarm_pose), so
+/// that neither a long run nor a large formation costs it more memory than O(frames × robots).
 class DrawnRun final : public RunObserver {
  public:
   /// `steps`: how many steps the run has.
@@ -32,11 +53,22 @@ class DrawnRun final : public RunObserver {
   [[nodiscard]] const SimResult& result() const noexcept { return result_; }
   /// The step number of each drawn step.
   [[nodiscard]] const std::vector<std::size_t>& indices() const noexcept { return indices_; }
+  /// The step number of each swarm frame (empty for at most kMaxDrawnRobots robots).
+  [[nodiscard]] const std::vector<std::size_t>& swarm_indices() const noexcept { return swarm_indices_; }
+  /// The time of each swarm frame recorded so far.
+  [[nodiscard]] const std::vector<double>& swarm_times() const noexcept { return swarm_times_; }
+  /// Every robot's rounded true pose at each swarm frame recorded so far: frame f, robot r at
+  /// [f * robots + r].
+  [[nodiscard]] const std::vector<Pose2>& swarm_poses() const noexcept { return swarm_poses_; }
 
  private:
   std::vector<std::size_t> indices_;
   std::size_t next_{0};
   SimResult result_;
+  std::vector<std::size_t> swarm_indices_;
+  std::size_t swarm_next_{0};
+  std::vector<double> swarm_times_;
+  std::vector<Pose2> swarm_poses_;
 };
 
 [[nodiscard]] nlohmann::json run_report_data(const Scenario& scenario, const Plan& plan, const DrawnRun& drawn,
