@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <unordered_map>
+#include <unordered_set>
 
 #include "formation/core/validation.hpp"
 
@@ -122,6 +123,16 @@ void Scenario::validate() const {
   ekf.validate("ekf");
   faults.validate("faults");
   output.validate("output");
+  if (!output.robots.empty()) {
+    // Refused before any work: the formation's names are known without planning.
+    std::unordered_set<std::string> names{std::string(kLeaderName)};
+    for (const FollowerSpec& follower : formation_followers(formation)) names.insert(follower.name);
+    for (std::size_t i = 0; i < output.robots.size(); ++i) {
+      if (!names.contains(output.robots[i])) {
+        throw ParameterError("output.robots[" + std::to_string(i) + "]", output.robots[i] + " is not a robot of the formation");
+      }
+    }
+  }
   // Cross-checks that need more than one section.
   if (output.rate * sim.dt > 1.0 + 1e-9) {
     throw ParameterError("output.rate", format_value(output.rate) + " Hz is more than one row per sim.dt step: at most " +

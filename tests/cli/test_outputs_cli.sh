@@ -115,6 +115,36 @@ mkdir -p "$work/empty"
 "$formation" plan "$work/short.yaml" --out "$work/new/deeper/out" --no-report >/dev/null 2>&1 || fail "a plan into a new folder failed"
 [[ -f "$work/new/deeper/out/plan.json" ]] || fail "the new folder was not created"
 
+# --- output.rate and output.robots thin the CSV rows; the summary stays whole; threads change nothing --
+cat >"$work/thin.yaml" <<'EOF'
+leader:
+  goal: {x: 20, y: 5, heading_deg: 30}
+sim:
+  dt: 0.1
+  duration: 30
+output:
+  rate: 2
+  robots: [leader, right]
+EOF
+"$formation" run "$work/thin.yaml" --out "$work/thin" --no-report --threads 1 >/dev/null 2>&1 || fail "the thinned run exited $?"
+# 30 s at 2 Hz: t = 0, 0.5, ..., 30 (61 rows) for two robots, plus the header.
+[[ $(wc -l <"$work/thin/robots.csv") -eq 123 ]] || fail "robots.csv has $(wc -l <"$work/thin/robots.csv") lines, not 123"
+[[ -z "$(cut -d, -f2 "$work/thin/robots.csv" | tail -n +2 | sort -u | grep -vx -e leader -e right)" ]] ||
+  fail "robots.csv holds a robot output.robots does not name"
+grep -q '"name": "left"' "$work/thin/summary.json" || fail "the summary lost the robot the rows leave out"
+"$formation" run "$work/thin.yaml" --out "$work/thin2" --no-report --threads 2 >/dev/null 2>&1 || fail "the 2-thread run exited $?"
+cmp -s "$work/thin/robots.csv" "$work/thin2/robots.csv" || fail "robots.csv differs between 1 and 2 threads"
+cmp -s "$work/thin/summary.json" "$work/thin2/summary.json" || fail "summary.json differs between 1 and 2 threads"
+printf 'output:\n  robots: [leader, nobody]\n' >"$work/unknown.yaml"
+expect_refusal unknown_robot "output.robots[1]: nobody is not a robot of the formation" \
+  "$formation" plan "$work/unknown.yaml" --out "$work/unknown-out"
+[[ -e "$work/unknown-out" ]] && fail "a refused output.robots created its output folder"
+# A bad option is a usage error (CLI11's exit status), before any work.
+"$formation" run "$work/thin.yaml" --out "$work/t" --threads -1 >"$work/threads.out" 2>"$work/threads.err" &&
+  fail "--threads -1 was accepted"
+grep -qF -- "--threads" "$work/threads.err" || fail "the refusal of --threads -1 does not name the option"
+[[ -e "$work/t" ]] && fail "a refused --threads created its output folder"
+
 # --- DDS: a domain whose ports pass 65535 is refused ---------------------------------------------
 if "$formation" launch --help >/dev/null 2>&1; then
   # config/cyclonedds-loopback.xml: MaxAutoParticipantIndex 100, so 7400 + 250*231 + 11 + 2*100 = 65361 fits

@@ -1,8 +1,19 @@
 #!/usr/bin/env bash
-# The real report of `formation run` and `formation plan`, opened in headless Chromium.
+# The real report of `formation run` and `formation plan`, opened in headless Chromium; and the report of a
+# 1,000-robot run (series of the first 50 robots, the playback drawing all of them from `swarm`).
 set -euo pipefail
 formation=$1 node=$2 checker=$3 out=$4
 rm -rf "$out"
+mkdir -p "$out"
 "$formation" run --out "$out/run" >/dev/null
 "$formation" plan "$(dirname "$0")/../../examples/route_wedge.yaml" --out "$out/plan" >/dev/null
-"$node" "$checker" --out "$out/screenshots" --kind run "$out/run/report.html" --kind plan "$out/plan/report.html"
+cat >"$out/swarm.yaml" <<'YAML'
+# 1,000 robots: the leader and a grid of 999 followers.
+formation: {shape: grid, count: 999, columns: 32, spacing: 3.0}
+leader: {start: {x: 0, y: 0, heading_deg: 0}, goal: {x: 30, y: 0, heading_deg: 0}}
+sim: {duration: 10}
+output: {rate: 1}
+YAML
+"$formation" run "$out/swarm.yaml" --out "$out/swarm" >/dev/null
+"$node" "$checker" --out "$out/screenshots" --kind run "$out/run/report.html" --kind plan "$out/plan/report.html" \
+  --kind run "$out/swarm/report.html"

@@ -375,6 +375,36 @@ TEST(OutputFolder, AStageThatIsNotCommittedIsRemoved) {
   EXPECT_TRUE(hidden_leftovers(scratch.path()).empty());
 }
 
+TEST(OutputFolder, AStreamedFileLandsWithTheStageOrNotAtAll) {
+  const Scratch scratch("streamed");
+  const fs::path out = scratch.path() / "out";
+  std::string rows;
+  for (int i = 0; i < 100000; ++i) rows += std::to_string(i) + ",row\n";  // several stream buffers' worth
+  {
+    OutputStage stage(out);
+    StreamedFile csv(stage, "robots.csv", out);
+    csv.stream() << rows;
+    csv.close();
+    static_cast<void>(stage.write(kPlanSet));
+    stage.commit();
+  }
+  std::ifstream in(out / "robots.csv", std::ios::binary);
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(in), {}), rows);
+  EXPECT_EQ(listing(out), (std::set<std::string>{".formation-output", "plan.csv", "plan.json", "robots.csv"}));
+  // Not committed (the run failed half way): the folder keeps its earlier set, and nothing is left over.
+  {
+    OutputStage stage(out);
+    StreamedFile csv(stage, "robots.csv", out);
+    csv.stream() << "half a run";
+  }
+  EXPECT_EQ(listing(out), (std::set<std::string>{".formation-output", "plan.csv", "plan.json", "robots.csv"}));
+  EXPECT_TRUE(hidden_leftovers(scratch.path()).empty());
+  // A file that cannot be created is refused with its name.
+  OutputStage stage(out);
+  fs::create_directory(stage.path() / "taken");
+  EXPECT_EQ(output_error([&] { StreamedFile blocked(stage, "taken", out); }).rfind((out / "taken").string() + ": cannot be written", 0), 0U);
+}
+
 TEST(OutputFolder, StagesOfAProcessThatDiedAreRemovedByTheNextWrite) {
   const Scratch scratch("abandoned");
   const pid_t child = ::fork();

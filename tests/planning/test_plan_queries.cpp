@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <optional>
+#include <random>
 #include <set>
 #include <string>
 #include <vector>
@@ -88,6 +89,47 @@ TEST(PlanQueries, ReservedNamesAreRefused) {
     params.formation.followers[1].name = std::string(reserved);
     test_support::expect_parameter_error([&] { static_cast<void>(make_plan(params)); }, "formation.followers[1].name",
                                          "\"" + std::string(reserved) + "\"", "is the name of");
+  }
+}
+
+TEST(TimeGrid, EqualsTheListOfSampleTimes) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> duration(0.0, 500.0);
+  std::uniform_real_distribution<double> step(1e-3, 0.5);
+  for (int trial = 0; trial < 200; ++trial) {
+    const double d = trial == 0 ? 0.0 : duration(rng);
+    const double dt = trial == 1 ? 0.1 : step(rng);
+    const TimeGrid grid(d, dt);
+    const std::vector<double> times = sample_times(d, dt);
+    ASSERT_EQ(grid.size(), times.size()) << d << " " << dt;
+    for (std::size_t k = 0; k < times.size(); ++k) ASSERT_EQ(grid[k], times[k]) << k;
+    EXPECT_EQ(grid.back(), d);
+  }
+  test_support::expect_parameter_error([] { static_cast<void>(TimeGrid(-1.0, 0.1)); }, "duration", "-1", "at least 0");
+}
+
+TEST(PlanQueries, ProgressCountsEverySampleOfEveryPass) {
+  for (const TimeScaling scaling : {TimeScaling::none, TimeScaling::automatic}) {
+    PlanningParams params = tree();
+    params.leader.time_scaling = scaling;
+    params.robot.max_wheel_speed = 1.05;  // the tree's outer followers break it: time scaling has work to do
+    std::vector<double> fractions;
+    double counted = 0.0;
+    const Plan plan = make_plan(params, [&](double fraction, double samples) {
+      fractions.push_back(fraction);
+      counted = samples;
+    });
+    ASSERT_FALSE(fractions.empty());
+    EXPECT_EQ(fractions.back(), 1.0);
+    for (const double fraction : fractions) {
+      EXPECT_TRUE(fraction >= 0.0 && fraction <= 1.0) << fraction;
+    }
+    // One pass, and one more per time scaling iteration, each over every sample of every robot; each
+    // re-plan is slower than the one before, so the last has the most samples.
+    const double passes = 1.0 + plan.time_scaling.iterations;
+    EXPECT_GE(counted, static_cast<double>(plan.times.size() * plan.robots.size())) << to_string(scaling);
+    EXPECT_LE(counted, passes * static_cast<double>(plan.times.size() * plan.robots.size())) << to_string(scaling);
+    EXPECT_EQ(plan.time_scaling.applied, scaling == TimeScaling::automatic);
   }
 }
 
