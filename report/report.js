@@ -19,13 +19,27 @@
 //                  metrics: {with_pid|without_pid: {rise_time_s, overshoot_percent, settling_time_s,
 //                  steady_state_error}}}}
 //   summary       (run) nested metrics object (shown as tables)
+//   swarm         only for more than 50 robots (series and pair_errors then hold the first 50 robots, in
+//                 plan order, and the pairs among them): every robot's pose at a few frames,
+//                 {t: [frame times (s)], x: [[robot0, robot1, ...] per frame] (m), y: [[...]] (m),
+//                  heading: [[...]] (rad)}, frames × robots, at most 200 frames and 2·10⁶ numbers, the
+//                 first and the last time included; true poses for a run, references for a plan, rounded
+//                 to 1 mm and 1 mrad. The playback then draws every robot from it and steps through its
+//                 frames, and the paths figure draws the whole formation at its snapshots.
 // Any number may be null where it is undefined, and a metric the run never reached is left out
 // (rise_time_s, settling_time_s, a fault's recovery_time_s, closest_approach of a single robot);
 // tables show both as "—".
 //
 // For tests and scripting the page exposes window.formationReport:
-//   {kind, ready, errors, figures: {id: {title, seriesCount, element}}, tables: {id: element},
-//    playback: {index, time, setIndex(i), play(), pause(), playing, robotTraces}}
+//   {kind, ready, errors, figures: {id: {title, seriesCount, element, pointCount, drawnPointCount}},
+//    tables: {id: element}, timings: {id: ms to draw}, rowRobots, setRowRobots(names) → Promise,
+//    playback: {index, time, frames, setIndex(i), play(), pause(), playing, robotTraces, swarmTrace}}
+// robotTraces are the playback's trace indices that draw robots: one per robot, or with `swarm` the single
+// marker trace of every robot (also swarmTrace; -1 without `swarm`). rowRobots are the robots of the
+// figures with a row of plots per robot: every robot with series, or for a large formation a chosen few
+// (the first 6, then those given to setRowRobots or chosen in the overview). A figure of more than 100 000
+// points has its lines thinned to about that many, keeping each stretch's lowest and highest point
+// (pointCount: before, drawnPointCount: after).
 // Each figure's graph div has the figure id, class "plot" and a data-series-count attribute.
 
 (function () {
@@ -298,11 +312,22 @@
                              Object.values(r).every((v) => !isPlainObject(v) && !Array.isArray(v)));
   }
 
+  /** True for a list of more than `limit` flat records with the same keys (one per robot or pair, say). */
+  function isLongRecordList(value, limit) {
+    if (!Array.isArray(value) || value.length <= limit || !value.every(isPlainObject)) return false;
+    const keys = Object.keys(value[0]).join('\u0000');
+    return value.every((r) => Object.keys(r).join('\u0000') === keys &&
+                              Object.values(r).every((v) => !isPlainObject(v) && !Array.isArray(v)));
+  }
+
   function valueTables(parent, idPrefix, obj) {
     const scalars = {};
     const groups = [];
+    const lists = [];
     for (const [key, value] of Object.entries(obj || {})) {
-      if (isPlainObject(value)) groups.push([key, value]); else scalars[key] = value;
+      if (isPlainObject(value)) groups.push([key, value]);
+      else if (limited && isLongRecordList(value, robots.length)) lists.push([key, value]);
+      else scalars[key] = value;
     }
     const made = [];
     if (Object.keys(scalars).length) {
@@ -319,6 +344,15 @@
       } else {
         made.push(table(parent, id, ['key', 'value'], flatten(value, '', []), {rowHeaders: true, caption: key}));
       }
+    }
+    // A large formation's lists of records (per robot, per pair): the first ones as a matrix, one row each.
+    for (const [key, value] of lists) {
+      const columns = Object.keys(value[0]).filter((c) => c !== 'name');
+      const rows = value.slice(0, robots.length).map((r, i) => ['name' in r ? String(r.name)
+        : 'a' in r && 'b' in r ? r.a + '–' + r.b : String(i)].concat(columns.map((c) => r[c])));
+      made.push(table(parent, idPrefix + '-' + key.replace(/[^A-Za-z0-9_-]/g, '_'), [''].concat(columns), rows,
+                      {rowHeaders: true, caption: key + ' (the first ' + rows.length + ' of ' + value.length +
+                                                  '; every one is in the summary file)'}));
     }
     return made;
   }
@@ -337,14 +371,35 @@
   }
   const isRun = DATA.kind === 'run';
   report.kind = DATA.kind;
-  const robots = Array.isArray(DATA.robots) ? DATA.robots : Object.keys(DATA.series || {});
-  const pairs = Array.isArray(DATA.pairs) ? DATA.pairs : [];
+  const allRobots = Array.isArray(DATA.robots) ? DATA.robots : Object.keys(DATA.series || {});
+  const allPairs = Array.isArray(DATA.pairs) ? DATA.pairs : [];
+  // A large formation's page holds the series of its first robots only (and the pairs among them): the
+  // figures draw those, the playback and the formation snapshots every robot from `swarm`.
+  const seriesRobots = isPlainObject(DATA.series) ? allRobots.filter((r) => isPlainObject(DATA.series[r])) : [];
+  const limited = seriesRobots.length > 0 && seriesRobots.length < allRobots.length;
+  const robots = limited ? seriesRobots : allRobots;
+  const pairs = limited ? allPairs.filter((p) => Array.isArray((DATA.pair_errors || {})[pairKey(p)])) : allPairs;
+  const swarm = swarmOf(DATA.swarm);
+  // The robots of the figures with a row of plots per robot (ROW_FIGURES): every drawn robot, or for a large
+  // formation a chosen few, at first the first ROW_ROBOTS (the overview's chooser, or setRowRobots, changes them).
+  const ROW_FIGURES = ['fig-estimate-errors', 'fig-velocities', 'fig-velocity-compare', 'fig-velocity-errors'];
+  const ROW_ROBOTS = 6;
+  let rowRobots = limited ? robots.slice(0, ROW_ROBOTS) : robots;
   const anchors = (Array.isArray(DATA.anchors) ? DATA.anchors : []).filter((a) => Array.isArray(a) && a.length >= 2);
   const plan = DATA.plan || {};
   const planRobots = Array.isArray(plan.robots) ? plan.robots : [];
   const t0 = arr(seriesOf(robots[0]), 't');
   const duration = t0.length ? t0[t0.length - 1] - t0[0] : null;
   document.body.classList.add('kind-' + (isRun ? 'run' : 'plan'));
+  if (limited) document.body.classList.add('limited-formation');
+
+  /** DATA.swarm if it has frames with a row of x and of y for each, else null. */
+  function swarmOf(value) {
+    if (!isPlainObject(value) || !Array.isArray(value.t) || value.t.length === 0) return null;
+    const rows = (key) => Array.isArray(value[key]) && value[key].length === value.t.length && value[key].every(Array.isArray);
+    if (!rows('x') || !rows('y')) return null;
+    return {t: value.t, x: value.x, y: value.y, heading: rows('heading') ? value.heading : null};
+  }
 
   // Positions drawn for "where the robots are": the true ones for a run, the references for a plan.
   function poseKeys() { return isRun ? ['x', 'y', 'heading'] : ['x_ref', 'y_ref', 'heading_ref']; }
@@ -359,6 +414,7 @@
   }
   allX.push(anchors.map((a) => a[0]));
   allY.push(anchors.map((a) => a[1]));
+  if (swarm) { allX.push(...swarm.x); allY.push(...swarm.y); }
   const xRange = finiteRange(allX);
   const yRange = finiteRange(allY);
   const sceneExtent = Math.max(xRange[1] - xRange[0], yRange[1] - yRange[0], 1);
@@ -366,7 +422,7 @@
   // ---------------------------------------------------------------------------------------------
   // Header and overview.
 
-  const subtitle = [isRun ? 'Simulation run' : 'Plan', robots.length + ' robots'];
+  const subtitle = [isRun ? 'Simulation run' : 'Plan', allRobots.length + ' robots'];
   if (isNumber(duration)) subtitle.push(fmt(duration) + ' s');
   if (plan.path && plan.path.kind) subtitle.push(plan.path.kind + ' path');
   document.getElementById('report-subtitle').textContent = subtitle.join(' · ');
@@ -376,8 +432,11 @@
     const infeasible = planRobots.filter((r) => r && r.feasible === false).map((r) => r.name);
     const rows = [
       ['report', isRun ? 'run (plan, simulation, UWB localization)' : 'plan (references only)'],
-      ['robots', robots.join(', ')],
-      ['formation pairs', pairs.map(pairLabel).join('; ') || '—'],
+      ['robots', limited ? allRobots.length + '; the figures draw the first ' + robots.length + ': ' + robots.join(', ')
+                         : robots.join(', ')],
+      ['formation pairs', limited ? allPairs.length + '; the figures draw the ' + pairs.length + ' among the first ' +
+                                    robots.length + ' robots: ' + (pairs.map(pairLabel).join('; ') || '—')
+                                  : pairs.map(pairLabel).join('; ') || '—'],
       ['path', plan.path ? (plan.path.kind || '—') + ', length ' + fmt(plan.path.length_m) + ' m' : '—'],
       ['velocity profile', plan.profile ? (plan.profile.kind || '—') + ', peak ' + fmt(plan.profile.peak_speed_mps) +
         ' m/s, duration ' + fmt(plan.profile.duration_s) + ' s' : '—'],
@@ -387,6 +446,24 @@
       ['feasible', planRobots.length ? (infeasible.length ? 'no: ' + infeasible.join(', ') : 'yes') : '—'],
     ];
     table(s, 'table-overview', null, rows, {rowHeaders: true});
+    if (limited) {
+      message(s, 'This ' + (isRun ? 'run' : 'plan') + ' has ' + allRobots.length + ' robots: the figures draw the ' +
+              'series of the first ' + robots.length + ' (plan order) and the pairs among them, the figures with a ' +
+              'row per robot those chosen below' +
+              (swarm ? '; the playback and the formation snapshots draw every robot, at ' + swarm.t.length +
+                       ' instants' : '') + '. The CSV files hold every robot.');
+      const chooser = el('select', {id: 'row-robots', multiple: 'multiple', size: '6',
+                                    'aria-label': 'Robots drawn in the figures with a row per robot'});
+      for (const r of robots) {
+        const option = el('option', {value: r, text: r});
+        option.selected = rowRobots.includes(r);
+        chooser.appendChild(option);
+      }
+      chooser.addEventListener('change', () => setRowRobots([...chooser.selectedOptions].map((o) => o.value)));
+      s.appendChild(el('p', {class: 'row-chooser'}, [
+        el('label', {for: 'row-robots', text: 'Robots in the figures with a row per robot (Ctrl- or ⌘-click for several): '}),
+        chooser]));
+    }
     if (infeasible.length) {
       message(s, 'The plan is infeasible for ' + infeasible.join(', ') + ': see the violations in “Plan and ' +
               'feasibility”.', 'warning');
@@ -474,12 +551,17 @@
   }
 
   {
+    // With the swarm, fewer snapshots for more robots: at most 10 000 robot poses (about a second to draw).
+    const snapshots = swarm ? Math.max(2, Math.min(FORMATION_SNAPSHOTS, Math.floor(10000 / allRobots.length)))
+                            : FORMATION_SNAPSHOTS;
     const s = section('paths', 'Paths and formation',
-      'The robots\' paths (Fig. 5–6 of the paper), the formation drawn at ' + FORMATION_SNAPSHOTS +
+      'The robots\' paths (Fig. 5–6 of the paper), the formation drawn at ' + snapshots +
       ' regular instants, the start and goal poses, and the UWB anchors. Both axes use the same scale.');
     figure(s, 'fig-paths', 'Paths of all robots',
-      isRun ? 'Dashed: planned references; solid: simulated (true) paths. Grey polygons: the formation at ' +
-              'regular instants.' : 'Planned reference paths. Grey polygons: the formation at regular instants.',
+      (isRun ? 'Dashed: planned references; solid: simulated (true) paths. ' : 'Planned reference paths. ') +
+      (swarm ? 'Grey strokes: every robot at regular instants, along its heading' +
+               (limited ? '; coloured lines: the first ' + robots.length + ' robots.' : '.')
+             : 'Grey polygons: the formation at regular instants.'),
       () => {
         const traces = [];
         robots.forEach((r, i) => {
@@ -492,21 +574,43 @@
                          legendgroup: r, line: {color: robotColor(i), width: 2.2}});
           }
         });
-        // Formation polygons through the robots in order, closed.
-        const keys = poseKeys();
-        const fx = [];
-        const fy = [];
-        const ft = [];
-        for (const i of snapshotIndices(t0, FORMATION_SNAPSHOTS)) {
-          const points = robots.map((r) => robotPose(r, i, keys));
-          if (points.length > 2) points.push(points[0]);
-          for (const p of points) { fx.push(p.x); fy.push(p.y); ft.push('t = ' + fmt(t0[i]) + ' s'); }
-          fx.push(null); fy.push(null); ft.push('');
+        const every = fmt(isNumber(duration) ? duration / (snapshots - 1) : null, 3);
+        if (swarm) {
+          // Every robot at the swarm's frames nearest to the regular instants, as a short stroke along its
+          // heading: one SVG path for them all, where markers would be one element per robot and instant.
+          const fx = [];
+          const fy = [];
+          const ft = [];
+          const length = 0.4 * sceneExtent / Math.sqrt(allRobots.length);
+          for (const i of snapshotIndices(swarm.t, snapshots)) {
+            const label = ' at t = ' + fmt(swarm.t[i]) + ' s';
+            const h = swarm.heading ? swarm.heading[i] : [];
+            swarm.x[i].forEach((x, k) => {
+              const y = swarm.y[i][k];
+              const a = isNumber(h[k]) ? h[k] : 0;
+              fx.push(x, isNumber(x) ? x + length * Math.cos(a) : null, null);
+              fy.push(y, isNumber(y) ? y + length * Math.sin(a) : null, null);
+              ft.push(allRobots[k] + label, allRobots[k] + label, '');
+            });
+          }
+          traces.push({type: 'scatter', mode: 'lines', name: 'all ' + allRobots.length + ' robots (every ' + every + ' s)',
+                       x: fx, y: fy, text: ft, hoverinfo: 'text', line: {color: 'rgba(60,60,60,0.7)', width: 2.5}});
+        } else {
+          // Formation polygons through the robots in order, closed.
+          const keys = poseKeys();
+          const fx = [];
+          const fy = [];
+          const ft = [];
+          for (const i of snapshotIndices(t0, snapshots)) {
+            const points = robots.map((r) => robotPose(r, i, keys));
+            if (points.length > 2) points.push(points[0]);
+            for (const p of points) { fx.push(p.x); fy.push(p.y); ft.push('t = ' + fmt(t0[i]) + ' s'); }
+            fx.push(null); fy.push(null); ft.push('');
+          }
+          traces.push({type: 'scatter', mode: 'lines+markers', name: 'formation (every ' + every + ' s)',
+                       x: fx, y: fy, text: ft, hoverinfo: 'text',
+                       line: {color: 'rgba(90,90,90,0.75)', width: 1.2}, marker: {color: '#555', size: 5}});
         }
-        traces.push({type: 'scatter', mode: 'lines+markers', name: 'formation (every ' +
-                       fmt(isNumber(duration) ? duration / (FORMATION_SNAPSHOTS - 1) : null, 3) + ' s)',
-                     x: fx, y: fy, text: ft, hoverinfo: 'text',
-                     line: {color: 'rgba(90,90,90,0.75)', width: 1.2}, marker: {color: '#555', size: 5}});
         const arrowLength = sceneExtent / 14;
         const last = t0.length - 1;
         traces.push(poseArrows(robots.map((r) => robotPose(r, 0, ['x_ref', 'y_ref', 'heading_ref'])),
@@ -524,13 +628,19 @@
   {
     const s = section('playback', 'Playback',
       'The ' + (isRun ? 'simulated' : 'planned') + ' motion over time. Robots are drawn as triangles pointing ' +
-      'along their heading, enlarged so that they can be seen (not to scale).');
+      'along their heading, enlarged so that they can be seen (not to scale).' +
+      (swarm ? ' Every one of the ' + allRobots.length + ' robots is drawn, at ' + swarm.t.length + ' instants.' : ''));
+    // The playback's frames: the swarm's for a large formation, else the drawn samples. si(i) is the drawn
+    // sample nearest to frame i.
+    const pt = swarm ? swarm.t : t0;
+    const si = (i) => (swarm ? nearestIndex(t0, pt[i]) : i);
+    const swarmColumn = robots.map((r) => allRobots.indexOf(r));  // each drawn robot's place in a swarm frame
     const panel = el('div', {class: 'playback'});
     s.appendChild(panel);
     const controls = el('div', {class: 'playback-controls'});
     const play = el('button', {id: 'playback-play', type: 'button', class: 'play', text: '▶ Play',
                                'aria-label': 'Play'});
-    const slider = el('input', {id: 'playback-slider', type: 'range', min: '0', max: String(Math.max(t0.length - 1, 0)),
+    const slider = el('input', {id: 'playback-slider', type: 'range', min: '0', max: String(Math.max(pt.length - 1, 0)),
                                 step: '1', value: '0', 'aria-label': 'Time'});
     const speed = el('select', {id: 'playback-speed', 'aria-label': 'Playback speed'});
     const defaultSpeed = niceSpeed(isNumber(duration) ? duration / 20 : 1);
@@ -559,6 +669,7 @@
     const robotTraceIndices = [];
     let formationTraceIndex = -1;
     let estimateTraceIndex = -1;
+    let swarmTraceIndex = -1;
     let cursorPlot = null;
     let graph = null;
 
@@ -571,6 +682,18 @@
               y: local.map(([a, b]) => p.y + size * (a * sn + b * c))};
     }
 
+    /** Every robot at swarm frame i: positions, and marker angles (clockwise degrees from up). */
+    function swarmAt(i) {
+      const h = swarm.heading ? swarm.heading[i] : null;
+      return {x: swarm.x[i], y: swarm.y[i],
+              angle: swarm.x[i].map((x, k) => (h && isNumber(h[k]) ? 90 - h[k] * 180 / Math.PI : 0))};
+    }
+
+    /** Markers about half the distance between robots if they were spread evenly, 4 to 12 px. */
+    function swarmMarkerSize() {
+      return Math.max(4, Math.min(12, Math.round(0.5 * plotWidth('fig-playback') / Math.sqrt(allRobots.length))));
+    }
+
     function formationAt(i) {
       const points = robots.map((r) => robotPose(r, i, keys));
       if (points.length > 2) points.push(points[0]);
@@ -581,27 +704,61 @@
       'Slider or ▶ to move in time; faint lines are the full paths' + (isRun ? ', crosses the UWB estimates.' : '.'),
       () => {
         const traces = [];
-        robots.forEach((r, i) => {
-          const ser = seriesOf(r);
-          traces.push({type: 'scatter', mode: 'lines', name: r + ' path', showlegend: false, hoverinfo: 'skip',
-                       x: arr(ser, keys[0]), y: arr(ser, keys[1]),
-                       line: {color: robotColor(i), width: 1.2}, opacity: 0.35});
-        });
-        formationTraceIndex = traces.length;
-        const f = formationAt(0);
-        traces.push({type: 'scatter', mode: 'lines', name: 'formation', x: f.x, y: f.y, hoverinfo: 'skip',
-                     line: {color: '#666', width: 1.2, dash: 'dot'}});
-        robots.forEach((r, i) => {
+        if (swarm) {
+          // One trace per colour, its robots' paths apart: each frame redraws every trace of the figure,
+          // and Plotly's cost per trace, not per point, is what makes a step slow.
+          const byColor = new Map();
+          robots.forEach((r, i) => {
+            const ser = seriesOf(r);
+            const color = robotColor(i);
+            if (!byColor.has(color)) byColor.set(color, {x: [], y: [], names: []});
+            const path = byColor.get(color);
+            if (path.x.length) { path.x.push(null); path.y.push(null); }
+            path.x.push(...arr(ser, keys[0]));
+            path.y.push(...arr(ser, keys[1]));
+            path.names.push(r);
+          });
+          for (const [color, path] of byColor) {
+            traces.push({type: 'scatter', mode: 'lines', name: path.names.join(', ') + ' paths', showlegend: false,
+                         hoverinfo: 'skip', x: path.x, y: path.y, line: {color: color, width: 1.2}, opacity: 0.35});
+          }
+        } else {
+          robots.forEach((r, i) => {
+            const ser = seriesOf(r);
+            traces.push({type: 'scatter', mode: 'lines', name: r + ' path', showlegend: false, hoverinfo: 'skip',
+                         x: arr(ser, keys[0]), y: arr(ser, keys[1]),
+                         line: {color: robotColor(i), width: 1.2}, opacity: 0.35});
+          });
+        }
+        if (swarm) {
+          const leader = seriesOf(robots[0]);
+          traces.push({type: 'scatter', mode: 'lines', name: robots[0] + ' planned path', hoverinfo: 'skip',
+                       x: arr(leader, 'x_ref'), y: arr(leader, 'y_ref'), line: {color: '#1a1a1a', width: 1.4, dash: 'dash'}});
+          swarmTraceIndex = traces.length;
           robotTraceIndices.push(traces.length);
-          const tri = triangle(robotPose(r, 0, keys));
-          traces.push({type: 'scatter', mode: 'lines', name: r, x: tri.x, y: tri.y, fill: 'toself',
-                       fillcolor: robotColor(i), line: {color: '#111', width: 1}, hoverinfo: 'name'});
-        });
+          const m = swarmAt(0);
+          traces.push({type: 'scatter', mode: 'markers', name: 'all ' + allRobots.length + ' robots', x: m.x, y: m.y,
+                       hovertext: allRobots, hoverinfo: 'text',
+                       marker: {symbol: 'triangle-up', size: swarmMarkerSize(), angle: m.angle,
+                                color: allRobots.map((r, k) => (swarmColumn.includes(k) ? robotColor(swarmColumn.indexOf(k)) : '#7a7a7a')),
+                                line: {color: '#111', width: 0.5}}});
+        } else {
+          formationTraceIndex = traces.length;
+          const f = formationAt(0);
+          traces.push({type: 'scatter', mode: 'lines', name: 'formation', x: f.x, y: f.y, hoverinfo: 'skip',
+                       line: {color: '#666', width: 1.2, dash: 'dot'}});
+          robots.forEach((r, i) => {
+            robotTraceIndices.push(traces.length);
+            const tri = triangle(robotPose(r, 0, keys));
+            traces.push({type: 'scatter', mode: 'lines', name: r, x: tri.x, y: tri.y, fill: 'toself',
+                         fillcolor: robotColor(i), line: {color: '#111', width: 1}, hoverinfo: 'name'});
+          });
+        }
         if (isRun && robots.some((r) => hasData(arr(seriesOf(r), 'x_est')))) {
           estimateTraceIndex = traces.length;
           traces.push({type: 'scatter', mode: 'markers', name: 'UWB estimates', hoverinfo: 'skip',
-                       x: robots.map((r) => arr(seriesOf(r), 'x_est')[0]),
-                       y: robots.map((r) => arr(seriesOf(r), 'y_est')[0]),
+                       x: robots.map((r) => arr(seriesOf(r), 'x_est')[si(0)]),
+                       y: robots.map((r) => arr(seriesOf(r), 'y_est')[si(0)]),
                        marker: {symbol: 'x-thin', size: 11, line: {width: 2, color: robots.map((r, i) => robotColor(i))}}});
         }
         if (anchors.length) traces.push(anchorTrace());
@@ -641,7 +798,7 @@
       return best;
     }
 
-    const state = {index: 0, playing: false, lastFrame: null, simTime: t0.length ? t0[0] : 0};
+    const state = {index: 0, playing: false, lastFrame: null, simTime: pt.length ? pt[0] : 0};
 
     function setCell(tableNode, row, col, value) {
       const cell = tableNode.tBodies[0].rows[row].cells[col];
@@ -652,10 +809,22 @@
     function draw(i) {
       state.index = i;
       slider.value = String(i);
-      const time = t0[i];
+      const time = pt[i];
       clock.textContent = 't = ' + (isNumber(time) ? time.toFixed(2) : '—') + ' s / ' +
                           (isNumber(duration) ? duration.toFixed(1) : '—') + ' s';
-      if (graph) {
+      const j = si(i);  // the drawn sample nearest to frame i
+      if (graph && swarm) {
+        const m = swarmAt(i);
+        const update = {x: [m.x], y: [m.y], 'marker.angle': [m.angle]};
+        const indices = [swarmTraceIndex];
+        if (estimateTraceIndex >= 0) {
+          update.x.push(robots.map((r) => arr(seriesOf(r), 'x_est')[j]));
+          update.y.push(robots.map((r) => arr(seriesOf(r), 'y_est')[j]));
+          update['marker.angle'].push(0);
+          indices.push(estimateTraceIndex);
+        }
+        Plotly.restyle(graph, update, indices);
+      } else if (graph) {
         const xs = [];
         const ys = [];
         robots.forEach((r) => { const tri = triangle(robotPose(r, i, keys)); xs.push(tri.x); ys.push(tri.y); });
@@ -672,17 +841,20 @@
       if (cursorPlot && isNumber(time)) Plotly.relayout(cursorPlot, {shapes: [cursorShape(time)]});
       const poses = {};
       robots.forEach((r, k) => {
-        const p = robotPose(r, i, keys);
+        // With the swarm, the positions at its frame; the speed at the nearest drawn sample.
+        const n = swarmColumn[k];
+        const p = swarm ? {x: swarm.x[i][n], y: swarm.y[i][n], heading: swarm.heading ? swarm.heading[i][n] : null, label: r}
+                        : robotPose(r, i, keys);
         poses[r] = p;
         setCell(robotTable, k, 1, p.x);
         setCell(robotTable, k, 2, p.y);
         setCell(robotTable, k, 3, isNumber(p.heading) ? p.heading * 180 / Math.PI : null);
-        setCell(robotTable, k, 4, arr(seriesOf(r), isRun ? 'v' : 'v_ref')[i]);
+        setCell(robotTable, k, 4, arr(seriesOf(r), isRun ? 'v' : 'v_ref')[j]);
       });
-      const j = isNumber(time) ? nearestIndex(peT, time) : -1;
+      const q = isNumber(time) ? nearestIndex(peT, time) : -1;
       pairs.forEach((p, k) => {
         // The error as computed by formation (full precision), else from the positions drawn.
-        const given = j >= 0 && Array.isArray(pe[pairKey(p)]) ? pe[pairKey(p)][j] : null;
+        const given = q >= 0 && Array.isArray(pe[pairKey(p)]) ? pe[pairKey(p)][q] : null;
         const a = poses[p.a];
         const b = poses[p.b];
         const drawn = a && b && isNumber(a.x) && isNumber(b.x) ? Math.hypot(a.x - b.x, a.y - b.y) : null;
@@ -701,22 +873,22 @@
         state.simTime += (now - state.lastFrame) / 1000 * Number(speed.value);
       }
       state.lastFrame = now;
-      const end = t0[t0.length - 1];
+      const end = pt[pt.length - 1];
       if (state.simTime >= end) {
         state.simTime = end;
-        draw(t0.length - 1);
+        draw(pt.length - 1);
         pause();
         return;
       }
-      const i = nearestIndex(t0, state.simTime);
+      const i = nearestIndex(pt, state.simTime);
       if (i !== state.index) draw(i);
       requestAnimationFrame(frame);
     }
 
     function playNow() {
-      if (t0.length < 2) return;
-      if (state.index >= t0.length - 1) { state.index = 0; state.simTime = t0[0]; }
-      state.simTime = t0[state.index];
+      if (pt.length < 2) return;
+      if (state.index >= pt.length - 1) { state.index = 0; state.simTime = pt[0]; }
+      state.simTime = pt[state.index];
       state.playing = true;
       state.lastFrame = null;
       play.textContent = '❚❚ Pause';
@@ -735,16 +907,18 @@
     play.addEventListener('click', () => (state.playing ? pause() : playNow()));
     slider.addEventListener('input', () => {
       const i = Number(slider.value);
-      state.simTime = t0[i];
+      state.simTime = pt[i];
       draw(i);
     });
 
     report.playback = {
       get index() { return state.index; },
-      get time() { return t0[state.index]; },
+      get time() { return pt[state.index]; },
       get playing() { return state.playing; },
+      get frames() { return pt.length; },
       robotTraces: robotTraceIndices,
-      setIndex: (i) => { state.simTime = t0[i]; draw(Math.max(0, Math.min(t0.length - 1, i))); },
+      get swarmTrace() { return swarmTraceIndex; },
+      setIndex: (i) => { state.simTime = pt[i]; draw(Math.max(0, Math.min(pt.length - 1, i))); },
       play: playNow,
       pause: pause,
       attach: () => {
@@ -774,7 +948,7 @@
         ? timeAxis(t, {anchor: 'y', showticklabels: last, title: last ? {text: 't (s)'} : {text: ''}})
         : axis(last ? 't (s)' : '', {anchor: 'y' + suffix, matches: 'x', showticklabels: last});
       layout['yaxis' + suffix] = axis(yTitle, {domain: [top - h, top], anchor: 'x' + suffix});
-      layout.annotations.push({text: '<b>' + robots[k] + '</b>', xref: 'paper', yref: 'paper', x: 0, xanchor: 'left',
+      layout.annotations.push({text: '<b>' + rowRobots[k] + '</b>', xref: 'paper', yref: 'paper', x: 0, xanchor: 'left',
                                y: top, yanchor: 'bottom', showarrow: false, font: {size: 14}});
     }
     return layout;
@@ -802,8 +976,8 @@
       'Solid: distance between the desired and the estimated position; dotted: distance between the estimated ' +
       'and the true position (the localization error).', () => {
         const traces = [];
-        const layout = robotRowsLayout(robots.length, 'error (m)', t0);
-        robots.forEach((r, k) => {
+        const layout = robotRowsLayout(rowRobots.length, 'error (m)', t0);
+        rowRobots.forEach((r, k) => {
           const ser = seriesOf(r);
           const t = arr(ser, 't');
           const refs = axisRefs(k);
@@ -851,9 +1025,9 @@
       ' Grey dotted lines: the wheel speed limits; red dashed lines: the first time a limit is broken.');
     figure(s, 'fig-velocities', 'Velocity profiles of all robots', null, () => {
       const traces = [];
-      const layout = robotRowsLayout(robots.length, 'velocity (m/s)', t0);
+      const layout = robotRowsLayout(rowRobots.length, 'velocity (m/s)', t0);
       const tMid = t0.length ? (t0[0] + t0[t0.length - 1]) / 2 : 0;
-      robots.forEach((r, k) => {
+      rowRobots.forEach((r, k) => {
         const ser = seriesOf(r);
         const t = arr(ser, 't');
         const refs = axisRefs(k);
@@ -938,7 +1112,7 @@
           : axis(last ? 't (s)' : '', Object.assign(common, {matches: 'x'}));
         layout['yaxis' + suffix] = axis(titles[c], {domain: [top - h, top], anchor: 'x' + suffix});
       }
-      layout.annotations.push({text: '<b>' + robots[k] + '</b>', xref: 'paper', yref: 'paper', x: 0, xanchor: 'left',
+      layout.annotations.push({text: '<b>' + rowRobots[k] + '</b>', xref: 'paper', yref: 'paper', x: 0, xanchor: 'left',
                                y: top, yanchor: 'bottom', showarrow: false, font: {size: 14}});
     }
     return layout;
@@ -964,9 +1138,9 @@
       (isRun ? ' and against the simulated velocities' : '') + ', and their errors (Fig. 11).');
     figure(s, 'fig-velocity-compare', 'Desired and calculated velocities', null, () => {
       const traces = [];
-      const layout = twoColumnLayout(robots.length, ['v (m/s)', 'ω (rad/s)']);
+      const layout = twoColumnLayout(rowRobots.length, ['v (m/s)', 'ω (rad/s)']);
       let clipped = false;
-      robots.forEach((r, k) => {
+      rowRobots.forEach((r, k) => {
         const ser = seriesOf(r);
         const t = arr(ser, 't');
         [['v', 0], ['omega', 1]].forEach(([q, c]) => {
@@ -990,9 +1164,9 @@
     figure(s, 'fig-velocity-errors', 'Velocity errors',
       'Calculated minus desired' + (isRun ? ', and simulated minus desired.' : '.'), () => {
         const traces = [];
-        const layout = twoColumnLayout(robots.length, ['v error (m/s)', 'ω error (rad/s)']);
+        const layout = twoColumnLayout(rowRobots.length, ['v error (m/s)', 'ω error (rad/s)']);
         let clipped = false;
-        robots.forEach((r, k) => {
+        rowRobots.forEach((r, k) => {
           const ser = seriesOf(r);
           const t = arr(ser, 't');
           [['v', 0], ['omega', 1]].forEach(([q, c]) => {
@@ -1113,21 +1287,97 @@
 
   function nextFrame() { return new Promise((resolve) => requestAnimationFrame(() => resolve())); }
 
+  // A figure of more than LARGE_POINTS points has its line traces thinned to about that many (forSize).
+  // Not WebGL: plotly.js's scattergl is not in the embedded basic bundle, its shaders are compiled with
+  // eval, which the page's content security policy forbids, and without a GPU it draws more slowly than SVG.
+  const LARGE_POINTS = 100000;
+
+  function pointCount(traces) { return traces.reduce((n, t) => n + (Array.isArray(t.x) ? t.x.length : 0), 0); }
+
+  /** True for a line trace whose points carry nothing but x and y (no per-point text, sizes or symbols). */
+  function plainLine(trace) {
+    if (trace.mode !== 'lines' || !Array.isArray(trace.x) || !Array.isArray(trace.y) || trace.x.length !== trace.y.length) {
+      return false;
+    }
+    return !Array.isArray(trace.text) && !Array.isArray(trace.hovertext) && !trace.fill;
+  }
+
+  /**
+   * The line trace's points thinned to about `maxPoints`, keeping in each run of consecutive points its
+   * lowest and highest (so that spikes stay drawn), the first and the last point, and gaps (null).
+   */
+  function minMaxThin(trace, maxPoints) {
+    const n = trace.x.length;
+    if (n <= maxPoints) return;
+    const buckets = Math.max(1, Math.floor((maxPoints - 2) / 2));
+    const size = (n - 2) / buckets;
+    const keep = [0];
+    for (let b = 0; b < buckets; ++b) {
+      const from = 1 + Math.floor(b * size);
+      const to = Math.min(n - 1, 1 + Math.floor((b + 1) * size));
+      let lo = -1;
+      let hi = -1;
+      let gap = -1;
+      for (let i = from; i < to; ++i) {
+        const v = trace.y[i];
+        if (!isNumber(v) || !isNumber(trace.x[i])) { if (gap < 0) gap = i; continue; }
+        if (lo < 0 || v < trace.y[lo]) lo = i;
+        if (hi < 0 || v > trace.y[hi]) hi = i;
+      }
+      for (const i of [lo, hi, gap].filter((k) => k >= 0).sort((a, c) => a - c)) if (keep[keep.length - 1] !== i) keep.push(i);
+    }
+    if (keep[keep.length - 1] !== n - 1) keep.push(n - 1);
+    trace.x = keep.map((i) => trace.x[i]);
+    trace.y = keep.map((i) => trace.y[i]);
+  }
+
+  /** Thins the line traces of a figure of more than LARGE_POINTS points (minMaxThin) to about that many. */
+  function forSize(traces) {
+    const points = pointCount(traces);
+    if (points <= LARGE_POINTS) return;
+    const lines = traces.filter(plainLine);
+    const budget = Math.max(LARGE_POINTS - (points - pointCount(lines)), 0);
+    const each = Math.max(200, Math.floor(budget / Math.max(lines.length, 1)));
+    for (const trace of lines) minMaxThin(trace, each);
+  }
+
+  async function drawJob(job) {
+    const began = performance.now();
+    try {
+      const {traces, layout} = job.build();
+      job.plot.setAttribute('data-series-count', String(traces.length));
+      report.figures[job.id].seriesCount = traces.length;
+      report.figures[job.id].pointCount = pointCount(traces);
+      forSize(traces);
+      report.figures[job.id].drawnPointCount = pointCount(traces);
+      await Plotly.newPlot(job.plot, traces, layout, Object.assign({}, PLOT_CONFIG, {
+        toImageButtonOptions: Object.assign({}, PLOT_CONFIG.toImageButtonOptions, {filename: job.id})}));
+    } catch (error) {
+      report.errors.push(job.id + ': ' + error.message);
+      job.plot.appendChild(el('p', {class: 'error', text: 'This figure could not be drawn: ' + error.message}));
+      console.error('figure ' + job.id + ':', error);
+    }
+    report.timings[job.id] = Math.round(performance.now() - began);
+  }
+
+  /** Draws the per-robot figures again for `names` (drawn robots, kept in plan order; at least one). */
+  async function setRowRobots(names) {
+    const chosen = robots.filter((r) => names.includes(r));
+    if (!chosen.length) return rowRobots.slice();
+    rowRobots = chosen;
+    const chooser = document.getElementById('row-robots');
+    if (chooser) for (const o of chooser.options) o.selected = chosen.includes(o.value);
+    for (const job of pending) {
+      if (ROW_FIGURES.includes(job.id) && report.figures[job.id]) { await drawJob(job); await nextFrame(); }
+    }
+    return rowRobots.slice();
+  }
+  Object.defineProperty(report, 'rowRobots', {get: () => rowRobots.slice(), enumerable: true});
+  report.setRowRobots = setRowRobots;
+
   async function drawAll() {
     for (const job of pending) {
-      const began = performance.now();
-      try {
-        const {traces, layout} = job.build();
-        job.plot.setAttribute('data-series-count', String(traces.length));
-        report.figures[job.id].seriesCount = traces.length;
-        await Plotly.newPlot(job.plot, traces, layout, Object.assign({}, PLOT_CONFIG, {
-          toImageButtonOptions: Object.assign({}, PLOT_CONFIG.toImageButtonOptions, {filename: job.id})}));
-      } catch (error) {
-        report.errors.push(job.id + ': ' + error.message);
-        job.plot.appendChild(el('p', {class: 'error', text: 'This figure could not be drawn: ' + error.message}));
-        console.error('figure ' + job.id + ':', error);
-      }
-      report.timings[job.id] = Math.round(performance.now() - began);
+      await drawJob(job);
       await nextFrame();
     }
     if (report.playback) report.playback.attach();

@@ -56,10 +56,11 @@ nlohmann::json common(const Scenario& scenario, const Plan& plan, const std::str
           {"pairs", pairs}};
 }
 
-// `value` to the nearest multiple of `step` (1e-3: dividing by 1000 gives the double nearest to the decimal).
+// `value` to the nearest multiple of `step` (1e-3: dividing by 1000 gives the double nearest to the decimal);
+// never -0, which the page would spell "-0.0".
 double rounded(double value, double step) {
   const double scale = std::round(1.0 / step);
-  return std::isfinite(value) ? std::round(value * scale) / scale : value;
+  return std::isfinite(value) ? std::round(value * scale) / scale + 0.0 : value;
 }
 
 // The swarm member: the frames' times, then per frame one value per robot of x, y and heading.

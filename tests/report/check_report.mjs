@@ -6,7 +6,11 @@
 //     data; the figures a plan cannot have are absent;
 //   - axes carry units, x-y plots have equal aspect, legends and fonts are readable;
 //   - the playback moves the robots (slider and play/pause) and updates the current distance errors;
-//   - the scenario (and for a run the summary) tables are filled, with "—" rather than null/NaN.
+//   - the scenario (and for a run the summary) tables are filled, with "—" rather than null/NaN;
+//   - for a large formation (data.swarm: more robots than the page has series for), that the figures draw
+//     the robots that have series and the pairs among them, and that the playback draws every robot from
+//     data.swarm as one trace that follows the swarm's frames (setIndex, slider). Such a page's time to
+//     become ready is printed, not checked: the checks are of behaviour.
 // It saves a PNG screenshot of every figure, and of the whole page, into the output directory.
 //
 // Usage: node tests/report/check_report.mjs [--out DIR] --kind run|plan FILE.html [[--kind K] FILE.html ...]
@@ -111,26 +115,51 @@ mkdirSync(outDir, {recursive: true});
 // ---------------------------------------------------------------------------------------------------------
 // What each kind of report must hold, computed from the data embedded in the page.
 
-function expectedFigures(data, kind) {
-  const n = (data.robots || []).length;
-  const pairs = (data.pairs || []).length;
+// The robots the figures draw: those with series (a large formation's first ones), else every robot.
+function drawnRobots(data) {
+  const all = data.robots || [];
+  const withSeries = all.filter((r) => (data.series || {})[r]);
+  return withSeries.length > 0 && withSeries.length < all.length ? withSeries : all;
+}
+
+// The pairs the figures draw: among the drawn robots, those with distance errors.
+function drawnPairs(data) {
+  const all = data.pairs || [];
+  if (drawnRobots(data).length === (data.robots || []).length) return all;
+  return all.filter((p) => Array.isArray((data.pair_errors || {})[p.a + '-' + p.b]));
+}
+
+// How many robots the figures with a row per robot draw at first: every drawn robot, or for a large
+// formation the first 6.
+const ROW_FIGURES = ['fig-estimate-errors', 'fig-velocities', 'fig-velocity-compare', 'fig-velocity-errors'];
+function rowRobotCount(data) {
+  const n = drawnRobots(data).length;
+  return n < (data.robots || []).length ? Math.min(6, n) : n;
+}
+
+function expectedFigures(data, kind, rows) {
+  const n = drawnRobots(data).length;
+  if (rows === undefined) rows = rowRobotCount(data);
+  const pairs = drawnPairs(data).length;
   const anchors = (data.anchors || []).length > 0 ? 1 : 0;
   const run = kind === 'run';
-  const estimates = run && (data.robots || []).some((r) => ((data.series || {})[r] || {}).x_est) ? 1 : 0;
+  const estimates = run && drawnRobots(data).some((r) => ((data.series || {})[r] || {}).x_est) ? 1 : 0;
   const figures = {
     'fig-paths': n * (run ? 2 : 1) + 1 + 2 + anchors,
-    'fig-playback': n + 1 + n + estimates + anchors,
+    // With the swarm: the drawn paths (one trace per colour of the page's 8), the leader's planned path and
+    // one trace of every robot.
+    'fig-playback': data.swarm ? Math.min(n, 8) + 1 + 1 + estimates + anchors : n + 1 + n + estimates + anchors,
     'fig-playback-errors': pairs,
     'fig-pair-errors': pairs,
-    'fig-velocities': n * (run ? 6 : 3),
+    'fig-velocities': rows * (run ? 6 : 3),
     'fig-angular': n * (run ? 2 : 1),
-    'fig-velocity-compare': n * 2 * (run ? 3 : 2),
-    'fig-velocity-errors': n * 2 * (run ? 2 : 1),
+    'fig-velocity-compare': rows * 2 * (run ? 3 : 2),
+    'fig-velocity-errors': rows * 2 * (run ? 2 : 1),
   };
   if (run) {
     Object.assign(figures, {
       'fig-estimates': 2 * n,
-      'fig-estimate-errors': 2 * n,
+      'fig-estimate-errors': 2 * rows,
       'fig-step-linear': 3,
       'fig-step-angular': 3,
     });
@@ -166,6 +195,8 @@ function inspectFigures() {
       showlegend: full.showlegend,
       legendItems: gd.querySelectorAll('.legend .traces').length,
       svgPaths: gd.querySelectorAll('.scatterlayer .trace path.js-line, .scatterlayer .trace path.js-fill').length,
+      pointCount: info.pointCount,
+      drawnPointCount: info.drawnPointCount,
       hasError: !!gd.querySelector('.error'),
     };
   }
@@ -186,8 +217,9 @@ function readTable(id) {
 // One report.
 
 async function checkReport(context, job, index) {
-  const label = job.kind + ' ' + path.basename(job.file);
-  const stem = String(index + 1).padStart(2, '0') + '-' + job.kind + '-' + path.basename(job.file, '.html');
+  const name = path.basename(path.dirname(job.file)) + '/' + path.basename(job.file);
+  const label = job.kind + ' ' + name;
+  const stem = String(index + 1).padStart(2, '0') + '-' + job.kind + '-' + name.replace('/', '-').replace(/\.html$/, '');
   const page = await context.newPage();
   const consoleErrors = [];
   const foreignRequests = [];
@@ -211,14 +243,26 @@ async function checkReport(context, job, index) {
   }
   const seconds = (Date.now() - started) / 1000;
   const size = statSync(job.file).size;
-  check(seconds < 30, label + ': opens and draws in ' + seconds.toFixed(1) + ' s (' + (size / 1e6).toFixed(1) + ' MB)');
-
   const data = await page.evaluate(() => JSON.parse(document.getElementById('formation-data').textContent));
+  const opened = 'opens and draws in ' + seconds.toFixed(1) + ' s (' + (size / 1e6).toFixed(1) + ' MB)';
+  if (data.swarm) {
+    const timings = await page.evaluate(() => window.formationReport.timings);
+    console.log('# ' + label + ': ' + (data.robots || []).length + ' robots, ' + opened + '; ms per figure: ' +
+                JSON.stringify(timings));
+  } else {
+    check(seconds < 30, label + ': ' + opened);
+  }
+
   const reportErrors = await page.evaluate(() => window.formationReport.errors.slice());
   check(data.kind === job.kind, label + ': the data say kind "' + job.kind + '"', 'found ' + JSON.stringify(data.kind));
   check(reportErrors.length === 0, label + ': every figure drawn without error', reportErrors.join(' | '));
 
   // Figures: presence, series counts, data, axes, aspect, legends.
+  const rowRobots = await page.evaluate(() => window.formationReport.rowRobots);
+  const wantRows = drawnRobots(data).slice(0, rowRobotCount(data));
+  check(JSON.stringify(rowRobots) === JSON.stringify(wantRows),
+        label + ': the figures with a row per robot draw ' + (wantRows.length === (data.robots || []).length ? 'every robot'
+          : 'the first ' + wantRows.length + ' of ' + (data.robots || []).length), JSON.stringify(rowRobots));
   const figures = await page.evaluate(inspectFigures);
   const expected = expectedFigures(data, job.kind);
   for (const [id, count] of Object.entries(expected)) {
@@ -230,6 +274,10 @@ async function checkReport(context, job, index) {
     const empty = f.traces.filter((t) => t.n === 0 || t.finiteX === 0 || t.finiteY === 0).map((t) => t.name);
     check(empty.length === 0, label + ': ' + id + ' has data in every series', 'empty: ' + empty.join(', '));
     check(f.svgPaths > 0, label + ': ' + id + ' drew lines into its SVG', 'no drawn paths');
+    if (f.pointCount > 100000) {
+      check(f.drawnPointCount <= 0.9 * f.pointCount && f.traces.every((t) => t.n >= 2),
+            label + ': ' + id + ' thins its ' + f.pointCount + ' points (drew ' + f.drawnPointCount + ')');
+    }
     const axes = Object.entries(f.axes);
     const yWithoutUnits = axes.filter(([k, a]) => k.startsWith('y') && a.visible && !/\(.+\)/.test(a.title));
     check(yWithoutUnits.length === 0, label + ': ' + id + ' y axes carry units',
@@ -265,6 +313,7 @@ async function checkReport(context, job, index) {
   }
   const unexpected = Object.keys(figures).filter((id) => !(id in expected));
   check(unexpected.length === 0, label + ': no unexpected figure', unexpected.join(', '));
+  if (wantRows.length < drawnRobots(data).length) await checkRowChooser(page, label, data, job.kind);
 
   // Tables.
   const scenarioRows = await page.evaluate(readTable, 'table-scenario');
@@ -320,7 +369,7 @@ async function checkReport(context, job, index) {
     const t = pe.t || [];
     let j = 0;
     for (let k = 1; k < t.length; ++k) if (Math.abs(t[k] - time) < Math.abs(t[j] - time)) j = k;
-    const mismatches = (data.pairs || []).filter((p, k) => {
+    const mismatches = drawnPairs(data).filter((p, k) => {
       const want = (pe[p.a + '-' + p.b] || [])[j];
       const row = middleErrors && middleErrors[k];
       if (!row || typeof want !== 'number') return true;
@@ -328,7 +377,7 @@ async function checkReport(context, job, index) {
       return !(Math.abs(got - want) <= 1e-3 * Math.abs(want) + 1e-9) ||
              !(Math.abs(Number(row[2]) - (p.desired_m + want)) <= 1e-3 * p.desired_m);
     });
-    check(middleErrors && middleErrors.length === (data.pairs || []).length && mismatches.length === 0,
+    check(middleErrors && middleErrors.length === drawnPairs(data).length && mismatches.length === 0,
           label + ': the current distance errors are those at the slider\'s time',
           'table ' + JSON.stringify(middleErrors) + ' at t = ' + time + ', was ' + JSON.stringify(startErrors));
     const robotsStart = startRobots.map((r) => r.slice(1, 3).join());
@@ -359,11 +408,92 @@ async function checkReport(context, job, index) {
   const afterPause = await page.evaluate(robotPositions);
   check(paused && JSON.stringify(atPause) === JSON.stringify(afterPause), label + ': pause stops the robots');
 
+  if (data.swarm) await checkSwarm(page, label, stem, data);
+
   await page.screenshot({path: path.join(outDir, stem + '-page.png'), fullPage: true});
 
   check(consoleErrors.length === 0, label + ': no console errors', consoleErrors.join(' | '));
   check(foreignRequests.length === 0, label + ': nothing fetched beyond the file', foreignRequests.join(', '));
   await page.close();
+}
+
+// A large formation's figures with a row per robot follow the robots chosen in the overview.
+async function checkRowChooser(page, label, data, kind) {
+  const drawn = drawnRobots(data);
+  const chosen = [drawn[drawn.length - 1], drawn[Math.floor(drawn.length / 2)]];
+  await page.locator('#row-robots').selectOption(chosen);
+  const want = drawn.filter((r) => chosen.includes(r));
+  const counts = expectedFigures(data, kind, want.length);
+  const done = await page.waitForFunction(([ids, counts]) => ids.every((id) => {
+    const gd = document.getElementById(id);
+    return !gd || Number(gd.getAttribute('data-series-count')) === counts[id];
+  }) && window.formationReport.errors.length === 0, [ROW_FIGURES, counts], {timeout: 60000}).then(() => true, () => false);
+  const state = await page.evaluate((ids) => ({
+    rows: window.formationReport.rowRobots,
+    figures: ids.filter((id) => document.getElementById(id)).map((id) => {
+      const gd = document.getElementById(id);
+      return {id: id, traces: gd.data.length, labels: (gd.layout.annotations || []).map((a) => a.text).filter((t) => /^<b>/.test(t))};
+    }),
+  }), ROW_FIGURES);
+  const bad = state.figures.filter((f) => f.traces !== counts[f.id] ||
+                                    JSON.stringify(f.labels) !== JSON.stringify(want.map((r) => '<b>' + r + '</b>')));
+  check(done && JSON.stringify(state.rows) === JSON.stringify(want) && bad.length === 0 && state.figures.length > 0,
+        label + ': choosing ' + want.join(', ') + ' redraws the figures with a row per robot for them',
+        JSON.stringify(state));
+}
+
+// A large formation's playback: every robot in one trace, at the swarm's frames.
+async function checkSwarm(page, label, stem, data) {
+  const swarm = data.swarm;
+  const n = (data.robots || []).length;
+  const frames = Array.isArray(swarm.t) ? swarm.t.length : 0;
+  const rows = (key) => Array.isArray(swarm[key]) && swarm[key].length === frames &&
+                        swarm[key].every((row) => Array.isArray(row) && row.length === n);
+  check(frames >= 2 && frames <= 200 && rows('x') && rows('y') && rows('heading') && 3 * frames * n <= 2e6,
+        label + ': the swarm holds ' + frames + ' frames of all ' + n + ' robots',
+        'frames ' + frames + ', rows x ' + rows('x') + ' y ' + rows('y') + ' heading ' + rows('heading'));
+  const steps = await page.evaluate(() => Number(document.getElementById('playback-slider').max));
+  const api = await page.evaluate(() => window.formationReport.playback.frames);
+  check(steps === frames - 1 && api === frames, label + ': the slider steps through the swarm\'s ' + frames + ' frames',
+        'slider max ' + steps + ', playback.frames ' + api);
+
+  const at = (k) => page.evaluate((k) => {
+    const pb = window.formationReport.playback;
+    pb.setIndex(k);
+    const gd = document.getElementById('fig-playback');
+    const t = gd.data[pb.swarmTrace] || {};
+    return {index: pb.index, time: pb.time, swarmTrace: pb.swarmTrace, robotTraces: pb.robotTraces.slice(),
+            x: Array.isArray(t.x) ? t.x.slice() : [], y: Array.isArray(t.y) ? t.y.slice() : [],
+            clock: document.getElementById('playback-time').textContent};
+  }, k);
+  const same = (a, b) => a.length === b.length && a.every((v, i) => v === b[i]);
+  const first = await at(0);
+  check(first.swarmTrace >= 0 && same(first.robotTraces, [first.swarmTrace]),
+        label + ': the playback draws the robots as one trace',
+        'swarmTrace ' + first.swarmTrace + ', robotTraces ' + JSON.stringify(first.robotTraces));
+  const finite = (a) => a.filter((v) => typeof v === 'number' && Number.isFinite(v)).length;
+  check(first.x.length === n && finite(first.x) === n && finite(first.y) === n,
+        label + ': the swarm trace holds ' + n + ' points at a frame', first.x.length + ' points, ' + finite(first.x) + ' finite');
+  check(same(first.x, swarm.x[0]) && same(first.y, swarm.y[0]) && first.time === swarm.t[0],
+        label + ': at frame 0 the swarm trace shows the swarm\'s first frame');
+  const k = frames - 1;
+  const last = await at(k);
+  check(last.index === k && last.time === swarm.t[k] && same(last.x, swarm.x[k]) && same(last.y, swarm.y[k]),
+        label + ': setIndex(' + k + ') moves the swarm trace to the swarm\'s last frame',
+        'index ' + last.index + ', time ' + last.time + ' (want ' + swarm.t[k] + ')');
+  const moved = first.x.filter((x, i) => Math.hypot(last.x[i] - x, last.y[i] - first.y[i]) > 1e-6).length;
+  check(moved === n && first.clock !== last.clock, label + ': every robot of the swarm moved from the first to the last frame',
+        moved + ' of ' + n + ' moved; clock ' + first.clock + ' → ' + last.clock);
+  await page.locator('#playback').screenshot({path: path.join(outDir, stem + '-playback-swarm-end.png')});
+  const middle = Math.round(k / 2);
+  await page.locator('#playback-slider').fill(String(middle));
+  const slid = await page.evaluate(() => {
+    const pb = window.formationReport.playback;
+    const t = document.getElementById('fig-playback').data[pb.swarmTrace];
+    return {index: pb.index, x: t.x.slice()};
+  });
+  check(slid.index === middle && same(slid.x, swarm.x[middle]), label + ': the slider moves the swarm trace to its frame',
+        'index ' + slid.index + ', want ' + middle);
 }
 
 // ---------------------------------------------------------------------------------------------------------
@@ -388,7 +518,7 @@ try {
     try {
       await checkReport(context, job, i);
     } catch (error) {
-      check(false, job.kind + ' ' + path.basename(job.file) + ': the checks ran to the end', error.stack || error.message);
+      check(false, job.kind + ' ' + path.basename(path.dirname(job.file)) + '/' + path.basename(job.file) + ': the checks ran to the end', error.stack || error.message);
     }
   }
 } finally {

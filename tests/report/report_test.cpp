@@ -1,10 +1,13 @@
 // render_report and write_report: the page is complete, the data survive the trip into the page, and
-// nothing in the data can break out of the <script> element that holds it.
+// nothing in the data can break out of the <script> element that holds it. report_data's `swarm`: absent
+// up to kMaxDrawnRobots robots, and above every robot's rounded true pose (run) or reference (plan) at
+// each frame.
 
 #include "formation/report/report.hpp"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -12,6 +15,11 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <vector>
+
+#include "formation/report/report_data.hpp"
+#include "formation/sim/run_summary.hpp"
+#include "formation/sim/simulator.hpp"
 
 namespace {
 
@@ -125,6 +133,178 @@ TEST(Report, WriteReportNamesTheFileItCannotWrite) {
 
 TEST(Report, NamesThePlottingLibrary) {
   EXPECT_EQ(formation::report::plotting_library_version().rfind("plotly.js ", 0), 0U);
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// The swarm: every robot's pose at a few frames, for formations larger than the report's series.
+
+namespace report = formation::report;
+
+/// A grid of `robots` robots (the leader and robots - 1 followers), run for `duration` seconds.
+formation::Scenario grid(int robots, double duration) {
+  formation::Scenario s;
+  s.leader.start = {0.0, 0.0, 0.0};
+  s.leader.goal = {20.0, 3.0, 0.0};
+  s.formation.shape = formation::FormationShape::grid;
+  s.formation.count = robots - 1;
+  s.formation.columns = 8;
+  s.formation.spacing = 3.0;
+  s.sim.duration = duration;
+  return s;
+}
+
+struct RunData {
+  formation::Plan plan;
+  formation::SimResult result;  // every step, to compare with what the report kept
+  json data;
+};
+
+RunData run_of(const formation::Scenario& scenario) {
+  RunData run{formation::make_plan(scenario), {}, {}};
+  run.result = formation::simulate(scenario, run.plan, {}, 1);
+  report::DrawnRun drawn(run.plan, run.result.times.size());
+  formation::replay(run.result, drawn);
+  run.data = report::run_report_data(scenario, run.plan, drawn, formation::summarize(scenario, run.plan, run.result), "t");
+  return run;
+}
+
+// Half a rounding step, and a little for the binary representation.
+constexpr double kPositionTolerance = report::kSwarmPositionStep / 2 + 1e-9;
+constexpr double kHeadingTolerance = report::kSwarmHeadingStep / 2 + 1e-9;
+
+/// The swarm has `frames` rows of x, y and heading with one value per robot.
+void expect_shape(const json& swarm, std::size_t frames, std::size_t robots) {
+  ASSERT_TRUE(swarm.is_object());
+  ASSERT_EQ(swarm["t"].size(), frames);
+  for (const char* key : {"x", "y", "heading"}) {
+    ASSERT_TRUE(swarm[key].is_array()) << key;
+    ASSERT_EQ(swarm[key].size(), frames) << key;
+    for (const json& row : swarm[key]) ASSERT_EQ(row.size(), robots) << key;
+  }
+}
+
+/// Each value is a whole number of rounding steps (1 mm, 1 mrad).
+void expect_rounded(const json& swarm) {
+  for (const auto& [key, step] : {std::pair{"x", report::kSwarmPositionStep}, std::pair{"y", report::kSwarmPositionStep},
+                                  std::pair{"heading", report::kSwarmHeadingStep}}) {
+    for (const json& row : swarm[key]) {
+      for (const json& value : row) {
+        const double v = value.get<double>();
+        ASSERT_NEAR(v / step, std::round(v / step), 1e-6) << key << " " << v;
+      }
+    }
+  }
+}
+
+/// The page's copy of the swarm's positions and headings is the data's, digit for digit.
+void expect_kept_by_the_page(const json& data) {
+  const json page = embedded_data(report::render_report(data))["swarm"];
+  for (const char* key : {"x", "y", "heading"}) EXPECT_EQ(page[key], data["swarm"][key]) << key;
+}
+
+TEST(ReportSwarm, FramesAreEvenlySpacedFromFirstToLast) {
+  EXPECT_TRUE(report::swarm_frames(1000, report::kMaxDrawnRobots).empty());
+  EXPECT_TRUE(report::swarm_frames(1000, 1).empty());
+  EXPECT_TRUE(report::swarm_frames(0, 1000).empty());
+  EXPECT_EQ(report::swarm_frames(1, 1000), std::vector<std::size_t>{0});
+  EXPECT_EQ(report::swarm_frames(3, 1000), (std::vector<std::size_t>{0, 1, 2}));
+  for (const std::size_t robots : {51UL, 1000UL, 10'000UL, 100'000UL, 2'000'000UL}) {
+    for (const std::size_t steps : {2UL, 199UL, 1001UL, 30'001UL}) {
+      const std::vector<std::size_t> frames = report::swarm_frames(steps, robots);
+      const std::size_t want = std::min({report::kMaxSwarmFrames,
+                                         std::max<std::size_t>(2, report::kMaxSwarmNumbers / (3 * robots)), steps});
+      ASSERT_EQ(frames.size(), want) << robots << " robots, " << steps << " steps";
+      EXPECT_EQ(frames.front(), 0U);
+      EXPECT_EQ(frames.back(), steps - 1);
+      const double spacing = static_cast<double>(steps - 1) / static_cast<double>(frames.size() - 1);
+      for (std::size_t j = 1; j < frames.size(); ++j) {
+        EXPECT_LT(frames[j - 1], frames[j]);
+        EXPECT_LE(std::abs(static_cast<double>(frames[j] - frames[j - 1]) - spacing), 1.0);
+      }
+      if (want > 2) {
+        EXPECT_LE(3 * frames.size() * robots, report::kMaxSwarmNumbers);
+      }
+    }
+  }
+  // 1,000 robots: the most frames; 10,000: as many as 2·10⁶ numbers allow.
+  EXPECT_EQ(report::swarm_frames(1001, 1000).size(), 200U);
+  EXPECT_EQ(report::swarm_frames(1001, 10'000).size(), 66U);
+}
+
+TEST(ReportSwarm, AbsentUpToTheDrawnRobots) {
+  const formation::Scenario scenario = grid(static_cast<int>(report::kMaxDrawnRobots), 2.0);
+  const RunData run = run_of(scenario);
+  ASSERT_EQ(run.plan.robots.size(), report::kMaxDrawnRobots);
+  EXPECT_FALSE(run.data.contains("swarm"));
+  EXPECT_EQ(run.data["series"].size(), report::kMaxDrawnRobots);
+  EXPECT_FALSE(report::plan_report_data(scenario, run.plan, "t").contains("swarm"));
+  const formation::Scenario few = grid(3, 2.0);
+  EXPECT_FALSE(report::plan_report_data(few, formation::make_plan(few), "t").contains("swarm"));
+}
+
+TEST(ReportSwarm, RunHoldsEveryRobotsTruePoseAtEachFrame) {
+  const formation::Scenario scenario = grid(60, 3.0);
+  const RunData run = run_of(scenario);
+  const std::size_t n = run.plan.robots.size();
+  ASSERT_EQ(n, 60U);
+  EXPECT_EQ(run.data["series"].size(), report::kMaxDrawnRobots);  // the series stay those of the first 50
+  const std::vector<std::size_t> frames = report::swarm_frames(run.result.times.size(), n);
+  ASSERT_GE(frames.size(), 2U);
+  ASSERT_TRUE(run.data.contains("swarm"));
+  const json& swarm = run.data["swarm"];
+  expect_shape(swarm, frames.size(), n);
+  expect_rounded(swarm);
+  for (std::size_t f = 0; f < frames.size(); ++f) {
+    const std::size_t k = frames[f];
+    EXPECT_EQ(swarm["t"][f].get<double>(), run.result.times[k]) << f;
+    for (std::size_t r = 0; r < n; ++r) {
+      const formation::Pose2& truth = run.result.robots[r].truth[k];
+      ASSERT_NEAR(swarm["x"][f][r].get<double>(), truth.x, kPositionTolerance) << "frame " << f << " robot " << r;
+      ASSERT_NEAR(swarm["y"][f][r].get<double>(), truth.y, kPositionTolerance) << "frame " << f << " robot " << r;
+      ASSERT_NEAR(swarm["heading"][f][r].get<double>(), truth.heading, kHeadingTolerance) << "frame " << f << " robot " << r;
+    }
+  }
+  // The robots move: the last frame differs from the first.
+  EXPECT_NE(swarm["x"].front(), swarm["x"].back());
+  // The page keeps the rounded values as they are (7 significant digits hold millimetres below 10 km).
+  expect_kept_by_the_page(run.data);
+}
+
+TEST(ReportSwarm, PlanHoldsEveryRobotsReferenceAtEachFrame) {
+  const formation::Scenario scenario = grid(60, 3.0);
+  const formation::Plan plan = formation::make_plan(scenario);
+  const std::size_t n = plan.robots.size();
+  ASSERT_EQ(n, 60U);
+  const json data = report::plan_report_data(scenario, plan, "t");
+  EXPECT_EQ(data["series"].size(), report::kMaxDrawnRobots);
+  const std::vector<std::size_t> frames = report::swarm_frames(plan.times.size(), n);
+  ASSERT_GE(frames.size(), 2U);
+  ASSERT_TRUE(data.contains("swarm"));
+  const json& swarm = data["swarm"];
+  expect_shape(swarm, frames.size(), n);
+  expect_rounded(swarm);
+  for (std::size_t f = 0; f < frames.size(); ++f) {
+    const double t = plan.times[frames[f]];
+    EXPECT_EQ(swarm["t"][f].get<double>(), t) << f;
+    for (std::size_t r = 0; r < n; ++r) {
+      const formation::ReferenceState ref = formation::reference_at(plan, r, t);
+      ASSERT_NEAR(swarm["x"][f][r].get<double>(), ref.x, kPositionTolerance) << "frame " << f << " robot " << r;
+      ASSERT_NEAR(swarm["y"][f][r].get<double>(), ref.y, kPositionTolerance) << "frame " << f << " robot " << r;
+      ASSERT_NEAR(swarm["heading"][f][r].get<double>(), ref.heading, kHeadingTolerance) << "frame " << f << " robot " << r;
+    }
+  }
+  expect_kept_by_the_page(data);
+}
+
+TEST(ReportSwarm, DrawnRunKeepsOnlyTheFrames) {
+  // Its memory is frames × robots, whatever the duration: the same frame count for a short and a long run.
+  const formation::Scenario scenario = grid(60, 1.0);
+  const formation::Plan plan = formation::make_plan(scenario);
+  for (const std::size_t steps : {1'000UL, 1'000'000UL}) {
+    report::DrawnRun drawn(plan, steps);
+    EXPECT_EQ(drawn.swarm_indices(), report::swarm_frames(steps, plan.robots.size()));
+    EXPECT_LE(drawn.swarm_indices().size(), report::kMaxSwarmFrames);
+  }
 }
 
 }  // namespace
