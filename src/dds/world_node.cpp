@@ -357,14 +357,8 @@ class WorldNode {
         const UwbFix fix = estimate_position(uwb.anchors, ranges[i], uwb.tag_height, uwb.range_noise_std);
         trace.fixes.push_back({t, fix.status, fix.position, {body.pose.x, body.pose.y}});
       }
-      trace.reference.push_back(reference_at(plan_, i, t));
-      trace.truth.push_back(body.pose);
-      trace.v.push_back(body.v);
-      trace.omega.push_back(body.omega);
-      trace.wheels.push_back(body.wheels);
-      trace.estimate.push_back(link.estimate);
-      trace.command.push_back(link.applied);
-      trace.status.push_back(link.last_status.status);
+      trace.push({reference_at(plan_, i, t), body.pose, body.v, body.omega, body.wheels, link.estimate, link.applied,
+                  link.last_status.status});
     }
   }
 

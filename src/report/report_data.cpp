@@ -201,16 +201,7 @@ void DrawnRun::on_step(std::size_t k, double t, const std::vector<RobotStep>& ro
   if (next_ >= indices_.size() || indices_[next_] != k) return;
   ++next_;
   result_.times.push_back(t);
-  for (std::size_t r = 0; r < std::min(robots.size(), kMaxDrawnRobots); ++r) {
-    RobotTrace& trace = result_.robots[r];
-    const RobotStep& step = robots[r];
-    trace.reference.push_back(step.reference);
-    trace.truth.push_back(step.truth);
-    trace.v.push_back(step.v);
-    trace.omega.push_back(step.omega);
-    trace.wheels.push_back(step.wheels);
-    trace.estimate.push_back(step.estimate);
-  }
+  for (std::size_t r = 0; r < std::min(robots.size(), kMaxDrawnRobots); ++r) result_.robots[r].push(robots[r]);
 }
 
 nlohmann::json run_report_data(const Scenario& scenario, const Plan& plan, const DrawnRun& drawn, const RunSummary& summary,

@@ -9,20 +9,20 @@ TraceRecorder::TraceRecorder(const std::vector<std::string>& names) {
 
 void TraceRecorder::on_fix(std::size_t robot, const FixSample& fix) { result_.robots[robot].fixes.push_back(fix); }
 
+void RobotTrace::push(const RobotStep& step) {
+  reference.push_back(step.reference);
+  truth.push_back(step.truth);
+  v.push_back(step.v);
+  omega.push_back(step.omega);
+  wheels.push_back(step.wheels);
+  estimate.push_back(step.estimate);
+  command.push_back(step.command);
+  status.push_back(step.status);
+}
+
 void TraceRecorder::on_step(std::size_t, double t, const std::vector<RobotStep>& robots) {
   result_.times.push_back(t);
-  for (std::size_t i = 0; i < robots.size(); ++i) {
-    RobotTrace& trace = result_.robots[i];
-    const RobotStep& step = robots[i];
-    trace.reference.push_back(step.reference);
-    trace.truth.push_back(step.truth);
-    trace.v.push_back(step.v);
-    trace.omega.push_back(step.omega);
-    trace.wheels.push_back(step.wheels);
-    trace.estimate.push_back(step.estimate);
-    trace.command.push_back(step.command);
-    trace.status.push_back(step.status);
-  }
+  for (std::size_t i = 0; i < robots.size(); ++i) result_.robots[i].push(robots[i]);
 }
 
 void replay(const SimResult& result, RunObserver& observer) {

@@ -49,7 +49,7 @@ class DrawnRun final : public RunObserver {
   DrawnRun(const Plan& plan, std::size_t steps);
   void on_fix(std::size_t, const FixSample&) override {}
   void on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) override;
-  /// The drawn steps (fixes, commands and statuses are not kept).
+  /// The drawn steps of the drawn robots (their fixes are not kept).
   [[nodiscard]] const SimResult& result() const noexcept { return result_; }
   /// The step number of each drawn step.
   [[nodiscard]] const std::vector<std::size_t>& indices() const noexcept { return indices_; }

@@ -59,6 +59,8 @@ struct RobotTrace {
   [[nodiscard]] RobotStep step(std::size_t k) const {
     return {reference[k], truth[k], v[k], omega[k], wheels[k], estimate[k], command[k], status[k]};
   }
+  /// Appends one step, the inverse of step().
+  void push(const RobotStep& step);
 };
 
 struct SimResult {
