@@ -73,7 +73,7 @@ if(FORMATION_BUILD_APPS)
   add_library(formation::io ALIAS formation_io)
   target_link_libraries(formation_io PUBLIC formation nlohmann_json::nlohmann_json
                                      PRIVATE yaml-cpp $<BUILD_INTERFACE:formation_warnings>)
-  set_target_properties(formation_io PROPERTIES EXPORT_NAME io)
+  set_target_properties(formation_io PROPERTIES EXPORT_NAME io POSITION_INDEPENDENT_CODE ON)
 
   add_subdirectory(report)
 
@@ -86,6 +86,15 @@ if(FORMATION_BUILD_APPS)
   option(FORMATION_BUILD_DDS "Build the DDS runtime (formation node, formation launch) when Cyclone DDS is found" ON)
   if(FORMATION_BUILD_DDS)
     add_subdirectory(dds)
+  endif()
+
+  # The Python module (python/): built when Python's development files and pybind11 are found.
+  option(FORMATION_BUILD_PYTHON "Build the Python module formation when Python and pybind11 are found" ON)
+  if(FORMATION_BUILD_PYTHON)
+    if(FORMATION_BUILD_TESTS)
+      enable_testing()  # this directory is added before the top level enables testing
+    endif()
+    add_subdirectory(python)
   endif()
 endif()
 

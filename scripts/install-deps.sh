@@ -7,6 +7,8 @@ cd "$(dirname "$0")/.."
 packages=(build-essential cmake pkg-config libeigen3-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
           libgtest-dev libgmock-dev libbenchmark-dev cyclonedds-dev cyclonedds-tools chromium)
 command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
+# The Python module and its tests and examples (python/, examples/python/).
+packages+=(python3-dev pybind11-dev python3-numpy python3-pytest python3-matplotlib)
 
 missing=()
 for package in "${packages[@]}"; do

@@ -924,9 +924,20 @@ nlohmann::json yaml_to_json(const YAML::Node& node) {
   }
   if (!node.IsScalar()) return nullptr;
   const std::string& text = node.Scalar();
+  const char* const last = text.data() + text.size();
+  // Integers stay integers (a count, a seed beyond 2^53) and flags stay flags, so that the document reads
+  // back as the same scenario.
+  std::int64_t integer = 0;
+  if (const auto [end, error] = std::from_chars(text.data(), last, integer); error == std::errc() && end == last) {
+    return integer;
+  }
+  std::uint64_t unsigned_integer = 0;
+  if (const auto [end, error] = std::from_chars(text.data(), last, unsigned_integer); error == std::errc() && end == last) {
+    return unsigned_integer;
+  }
   double value = 0.0;
-  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
-  if (error == std::errc() && end == text.data() + text.size()) return value;
+  if (const auto [end, error] = std::from_chars(text.data(), last, value); error == std::errc() && end == last) return value;
+  if (text == "true" || text == "false") return text == "true";
   return text;
 }
 }  // namespace

@@ -1,0 +1,384 @@
+#include "building_blocks.hpp"
+
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+
+#include <cmath>
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "convert.hpp"
+#include "formation/control/tracking.hpp"
+#include "formation/core/validation.hpp"
+#include "formation/localization/uwb.hpp"
+#include "formation/planning/arc_length.hpp"
+#include "formation/planning/formation_shape.hpp"
+#include "formation/planning/path.hpp"
+#include "formation/planning/velocity_profile.hpp"
+
+namespace formation::python {
+namespace {
+
+using namespace pybind11::literals;
+
+Pose2 pose(const std::vector<double>& values, const std::string& name) {
+  if (values.size() != 3) throw std::invalid_argument(name + ": expected (x, y, heading), got " + std::to_string(values.size()) + " values");
+  for (double value : values) {
+    if (!std::isfinite(value)) throw std::invalid_argument(name + ": " + std::to_string(value) + " is not finite");
+  }
+  return {values[0], values[1], values[2]};
+}
+
+template <typename T>
+T enum_value(const std::string& text, std::span<const EnumName<T>> names, const std::string& key) {
+  for (const auto& entry : names) {
+    if (entry.name == text) return entry.value;
+  }
+  throw ScenarioRefusal(key + ": unknown value '" + text + "'", key);
+}
+
+/// A path with its arc-length table: what the planner builds for the leader.
+class PyPath {
+ public:
+  explicit PyPath(Path path) : arc_(std::move(path)) {}
+
+  [[nodiscard]] const ArcLengthTable& arc() const noexcept { return arc_; }
+
+  /// Position, dp/du, heading, curvature and dκ/ds at global parameters u (clamped to the path).
+  [[nodiscard]] py::dict evaluate(const py::object& u_values) const {
+    const auto u = finite_vector(u_values, "u");
+    return points(u, false);
+  }
+
+  [[nodiscard]] py::dict at_arc_length(const py::object& s_values) const {
+    const auto s = finite_vector(s_values, "s");
+    return points(s, true);
+  }
+
+  [[nodiscard]] py::array_t<double> arc_length(const py::object& u_values) const {
+    const auto u = finite_vector(u_values, "u");
+    return map(u, [this](double value) { return arc_.arc_length_at(value); });
+  }
+
+  [[nodiscard]] py::array_t<double> parameter_at(const py::object& s_values) const {
+    const auto s = finite_vector(s_values, "s");
+    return map(s, [this](double value) { return arc_.parameter_at(value); });
+  }
+
+  template <typename F>
+  static py::array_t<double> map(const py::array_t<double, py::array::c_style | py::array::forcecast>& in, F f) {
+    const std::size_t size = static_cast<std::size_t>(in.size());
+    py::array_t<double> out = new_vector(size);
+    double* result = out.mutable_data();
+    const double* values = in.data();
+    py::gil_scoped_release release;
+    for (std::size_t i = 0; i < size; ++i) result[i] = f(values[i]);
+    return out;
+  }
+
+ private:
+  [[nodiscard]] py::dict points(const py::array_t<double, py::array::c_style | py::array::forcecast>& in,
+                                bool by_arc_length) const {
+    static constexpr const char* kFields[] = {"u", "x", "y", "dx", "dy", "heading", "curvature", "curvature_rate"};
+    const std::size_t size = static_cast<std::size_t>(in.size());
+    std::vector<py::array_t<double>> arrays;
+    std::vector<double*> out;
+    for (std::size_t field = 0; field < std::size(kFields); ++field) {
+      arrays.push_back(new_vector(size));
+      out.push_back(arrays.back().mutable_data());
+    }
+    const double* values = in.data();
+    {
+      py::gil_scoped_release release;
+      for (std::size_t i = 0; i < size; ++i) {
+        const double u = by_arc_length ? arc_.parameter_at(values[i]) : std::clamp(values[i], 0.0, arc_.path().parameter_end());
+        const PathPoint point = arc_.path().evaluate(u);
+        out[0][i] = u;
+        out[1][i] = point.position.x();
+        out[2][i] = point.position.y();
+        out[3][i] = point.d1.x();
+        out[4][i] = point.d1.y();
+        out[5][i] = point.heading();
+        out[6][i] = point.curvature();
+        out[7][i] = point.curvature_rate();
+      }
+    }
+    py::dict result;
+    for (std::size_t field = 0; field < std::size(kFields); ++field) result[kFields[field]] = arrays[field];
+    return result;
+  }
+
+  ArcLengthTable arc_;
+};
+
+std::vector<Waypoint> waypoints(const std::vector<std::vector<double>>& via) {
+  std::vector<Waypoint> points;
+  for (std::size_t i = 0; i < via.size(); ++i) {
+    const std::vector<double>& values = via[i];
+    const std::string name = "via[" + std::to_string(i) + "]";
+    if (values.size() != 2 && values.size() != 3) {
+      throw std::invalid_argument(name + ": expected (x, y) or (x, y, heading), got " + std::to_string(values.size()) + " values");
+    }
+    for (double value : values) {
+      if (!std::isfinite(value)) throw std::invalid_argument(name + ": " + std::to_string(value) + " is not finite");
+    }
+    Waypoint point{values[0], values[1], std::nullopt};
+    if (values.size() == 3) point.heading = values[2];
+    points.push_back(point);
+  }
+  return points;
+}
+
+// Anchors as an (N, 3) array of positions.
+std::vector<Eigen::Vector3d> anchors_of(const py::object& anchors_values) {
+  const auto anchors = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(anchors_values);
+  if (!anchors || anchors.ndim() != 2 || anchors.shape(1) != 3) throw std::invalid_argument("anchors: expected an (N, 3) array");
+  if (anchors.shape(0) > 64) throw std::invalid_argument("anchors: " + std::to_string(anchors.shape(0)) + " anchors is more than the limit of 64");
+  std::vector<Eigen::Vector3d> result;
+  for (py::ssize_t i = 0; i < anchors.shape(0); ++i) {
+    const Eigen::Vector3d anchor(anchors.at(i, 0), anchors.at(i, 1), anchors.at(i, 2));
+    if (!anchor.allFinite()) throw std::invalid_argument("anchors[" + std::to_string(i) + "]: not finite");
+    result.push_back(anchor);
+  }
+  return result;
+}
+
+void require_positive(double value, const std::string& name) {
+  if (!(value > 0.0) || !std::isfinite(value)) throw std::invalid_argument(name + ": " + std::to_string(value) + " must be a finite number greater than 0");
+}
+
+py::dict uwb_fix(const py::object& anchors_values, const py::object& ranges_values, double tag_height,
+                 double range_noise_std, bool reject_outliers) {
+  const std::vector<Eigen::Vector3d> anchors = anchors_of(anchors_values);
+  if (!std::isfinite(tag_height)) throw std::invalid_argument("tag_height: " + std::to_string(tag_height) + " is not finite");
+  require_positive(range_noise_std, "range_noise_std");
+  auto ranges = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(ranges_values);
+  if (!ranges || (ranges.ndim() != 1 && ranges.ndim() != 2) || ranges.shape(ranges.ndim() - 1) != static_cast<py::ssize_t>(anchors.size())) {
+    throw std::invalid_argument("ranges: expected an array of shape (N,) or (M, N), N = " + std::to_string(anchors.size()) + " anchors");
+  }
+  const bool single = ranges.ndim() == 1;
+  const std::size_t rounds = single ? 1 : static_cast<std::size_t>(ranges.shape(0));
+  if (rounds * anchors.size() > kMaxArrayElements) throw std::invalid_argument("ranges: more than the limit of " + std::to_string(kMaxArrayElements) + " values");
+  py::array_t<double> x = new_vector(rounds);
+  py::array_t<double> y = new_vector(rounds);
+  py::array_t<double> covariance({static_cast<py::ssize_t>(rounds), py::ssize_t{2}, py::ssize_t{2}});
+  std::vector<UwbStatus> status(rounds);
+  py::array_t<std::int64_t> used(static_cast<py::ssize_t>(rounds));
+  py::array_t<std::int64_t> rejected(static_cast<py::ssize_t>(rounds));
+  UwbEstimatorOptions options;
+  options.reject_outliers = reject_outliers;
+  {
+    const double* in = ranges.data();
+    double* xs = x.mutable_data();
+    double* ys = y.mutable_data();
+    double* cov = covariance.mutable_data();
+    std::int64_t* used_out = used.mutable_data();
+    std::int64_t* rejected_out = rejected.mutable_data();
+    py::gil_scoped_release release;
+    std::vector<RangeMeasurement> round;
+    for (std::size_t m = 0; m < rounds; ++m) {
+      round.clear();
+      for (std::size_t a = 0; a < anchors.size(); ++a) {
+        const double range = in[m * anchors.size() + a];
+        if (!std::isnan(range)) round.push_back({a, range});
+      }
+      const UwbFix fix = estimate_position(anchors, round, tag_height, range_noise_std, options);
+      xs[m] = fix.position.x();
+      ys[m] = fix.position.y();
+      for (int i = 0; i < 4; ++i) cov[m * 4 + static_cast<std::size_t>(i)] = fix.covariance(i / 2, i % 2);
+      status[m] = fix.status;
+      used_out[m] = static_cast<std::int64_t>(fix.ranges_used);
+      rejected_out[m] = static_cast<std::int64_t>(fix.rejected);
+    }
+  }
+  static constexpr const char* kStatus[] = {"ok", "too_few_ranges", "degenerate_geometry", "not_converged"};
+  py::list names;
+  for (UwbStatus s : status) names.append(kStatus[static_cast<int>(s)]);
+  py::dict result;
+  if (single) {
+    result["x"] = py::float_(x.at(0));
+    result["y"] = py::float_(y.at(0));
+    result["covariance"] = covariance[py::int_(0)];
+    result["status"] = names[0];
+    result["ranges_used"] = py::int_(used.at(0));
+    result["rejected"] = py::int_(rejected.at(0));
+  } else {
+    result["x"] = x;
+    result["y"] = y;
+    result["covariance"] = covariance;
+    result["status"] = names;
+    result["ranges_used"] = used;
+    result["rejected"] = rejected;
+  }
+  return result;
+}
+
+py::array_t<double> crb(const py::object& anchors_values, const py::object& xy_values, double tag_height, double range_noise_std) {
+  const std::vector<Eigen::Vector3d> anchors = anchors_of(anchors_values);
+  if (!std::isfinite(tag_height)) throw std::invalid_argument("tag_height: " + std::to_string(tag_height) + " is not finite");
+  require_positive(range_noise_std, "range_noise_std");
+  auto xy = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(xy_values);
+  if (!xy || (xy.ndim() != 1 && xy.ndim() != 2) || xy.shape(xy.ndim() - 1) != 2) throw std::invalid_argument("xy: expected an array of shape (2,) or (M, 2)");
+  const bool single = xy.ndim() == 1;
+  const std::size_t points = single ? 1 : static_cast<std::size_t>(xy.shape(0));
+  if (points > kMaxArrayElements) throw std::invalid_argument("xy: more than the limit of " + std::to_string(kMaxArrayElements) + " points");
+  const double* in = xy.data();
+  for (std::size_t i = 0; i < 2 * points; ++i) {
+    if (!std::isfinite(in[i])) throw std::invalid_argument("xy: " + std::to_string(in[i]) + " is not finite");
+  }
+  py::array_t<double> out({static_cast<py::ssize_t>(points), py::ssize_t{2}, py::ssize_t{2}});
+  double* result = out.mutable_data();
+  {
+    py::gil_scoped_release release;
+    for (std::size_t m = 0; m < points; ++m) {
+      const Eigen::Matrix2d bound = position_crb(anchors, {in[2 * m], in[2 * m + 1]}, tag_height, range_noise_std);
+      for (int i = 0; i < 4; ++i) result[m * 4 + static_cast<std::size_t>(i)] = bound(i / 2, i % 2);
+    }
+  }
+  if (single) return out[py::int_(0)].cast<py::array_t<double>>();
+  return out;
+}
+
+py::dict kanayama(const py::dict& reference, const py::object& x_values, const py::object& y_values,
+                  const py::object& heading_values, double k_x, double k_y, double k_theta) {
+  const TrackingGains gains{k_x, k_y, k_theta};
+  gains.validate("");
+  const auto field = [&](const char* name) {
+    if (!reference.contains(name)) throw py::key_error(std::string("reference: no '") + name + "' (give x, y, heading, v, omega)");
+    return finite_vector(reference[name], std::string("reference['") + name + "']");
+  };
+  const auto xr = field("x");
+  const auto yr = field("y");
+  const auto hr = field("heading");
+  const auto vr = field("v");
+  const auto wr = field("omega");
+  const auto x = finite_vector(x_values, "x");
+  const auto y = finite_vector(y_values, "y");
+  const auto heading = finite_vector(heading_values, "heading");
+  const py::ssize_t size = xr.size();
+  for (const auto* array : {&yr, &hr, &vr, &wr, &x, &y, &heading}) {
+    if (array->size() != size) throw std::invalid_argument("kanayama: the reference and the estimate must have the same length");
+  }
+  py::array_t<double> v = new_vector(static_cast<std::size_t>(size));
+  py::array_t<double> omega = new_vector(static_cast<std::size_t>(size));
+  {
+    double* v_out = v.mutable_data();
+    double* omega_out = omega.mutable_data();
+    const double *xr_in = xr.data(), *yr_in = yr.data(), *hr_in = hr.data(), *vr_in = vr.data(), *wr_in = wr.data();
+    const double *x_in = x.data(), *y_in = y.data(), *h_in = heading.data();
+    py::gil_scoped_release release;
+    for (py::ssize_t i = 0; i < size; ++i) {
+      ReferenceState state;
+      state.x = xr_in[i];
+      state.y = yr_in[i];
+      state.heading = hr_in[i];
+      state.v = vr_in[i];
+      state.omega = wr_in[i];
+      const VelocityCommand command = kanayama_control(state, {x_in[i], y_in[i], h_in[i]}, gains);
+      v_out[i] = command.v;
+      omega_out[i] = command.omega;
+    }
+  }
+  py::dict result;
+  result["v"] = v;
+  result["omega"] = omega;
+  return result;
+}
+
+py::list offsets(const std::string& shape, double side, double spacing, int count, int columns,
+                 const std::vector<py::dict>& followers) {
+  FormationParams params;
+  params.shape = [&] {
+    for (const auto& entry : kFormationShapeNames) {
+      if (entry.name == shape) return entry.value;
+    }
+    throw ScenarioRefusal("formation.shape: unknown shape '" + shape + "'", "formation.shape");
+  }();
+  params.side = side;
+  params.spacing = spacing;
+  params.count = count;
+  params.columns = columns;
+  for (std::size_t i = 0; i < followers.size(); ++i) {
+    const py::dict& item = followers[i];
+    FollowerSpec spec;
+    spec.name = item["name"].cast<std::string>();
+    spec.offset = {item["x"].cast<double>(), item["y"].cast<double>()};
+    if (item.contains("parent")) spec.parent = item["parent"].cast<std::string>();
+    params.followers.push_back(spec);
+  }
+  params.validate();
+  py::list result;
+  for (const FollowerSpec& spec : formation_followers(params)) {
+    py::dict item;
+    item["name"] = spec.name;
+    item["parent"] = spec.parent;
+    item["x"] = spec.offset.x();
+    item["y"] = spec.offset.y();
+    result.append(item);
+  }
+  return result;
+}
+
+}  // namespace
+
+void add_building_blocks(py::module_& module) {
+  py::class_<PyPath>(module, "Path", "A leader path: polynomial segments and their arc-length table.")
+      .def_property_readonly("kind", [](const PyPath& p) { return to_string(p.arc().path().kind()); })
+      .def_property_readonly("length", [](const PyPath& p) { return p.arc().length(); }, "m, S_max of eq (4).")
+      .def_property_readonly("parameter_end", [](const PyPath& p) { return p.arc().path().parameter_end(); })
+      .def_property_readonly("cubic_coefficients", [](const PyPath& p) { return p.arc().path().cubic_coefficients(); })
+      .def("evaluate", &PyPath::evaluate, "u"_a)
+      .def("at_arc_length", &PyPath::at_arc_length, "s"_a)
+      .def("arc_length", &PyPath::arc_length, "u"_a)
+      .def("parameter_at", &PyPath::parameter_at, "s"_a);
+  module.def("cubic_path", [](const std::vector<double>& start, const std::vector<double>& goal) {
+    return PyPath(make_cubic_path(pose(start, "start"), pose(goal, "goal")));
+  }, "start"_a, "goal"_a);
+  module.def("route", [](const std::string& kind, const std::vector<double>& start, const std::vector<double>& goal,
+                         const std::vector<std::vector<double>>& via) {
+    const PathKind path_kind = enum_value<PathKind>(kind, kPathKindNames, "kind");
+    if (path_kind == PathKind::cubic) throw ScenarioRefusal("kind: a route is hermite or quintic; use cubic_path for the cubic", "kind");
+    return PyPath(make_route(path_kind, pose(start, "start"), waypoints(via), pose(goal, "goal")));
+  }, "kind"_a, "start"_a, "goal"_a, "via"_a);
+
+  py::class_<MotionProfile>(module, "VelocityProfile", "The leader's speed along its path over time.")
+      .def_property_readonly("kind", [](const MotionProfile& p) { return to_string(p.kind()); })
+      .def_property_readonly("length", &MotionProfile::length)
+      .def_property_readonly("duration", &MotionProfile::duration)
+      .def_property_readonly("accel_time", &MotionProfile::accel_time)
+      .def_property_readonly("cruise_end", &MotionProfile::cruise_end)
+      .def_property_readonly("peak_speed", &MotionProfile::peak_speed)
+      .def("at", [](const MotionProfile& p, const py::object& t_values) {
+        const auto t = finite_vector(t_values, "t");
+        const std::size_t size = static_cast<std::size_t>(t.size());
+        py::array_t<double> s = new_vector(size), v = new_vector(size), a = new_vector(size);
+        double *s_out = s.mutable_data(), *v_out = v.mutable_data(), *a_out = a.mutable_data();
+        const double* in = t.data();
+        {
+          py::gil_scoped_release release;
+          for (std::size_t i = 0; i < size; ++i) {
+            const ProfileSample sample = p.at(in[i]);
+            s_out[i] = sample.s;
+            v_out[i] = sample.v;
+            a_out[i] = sample.a;
+          }
+        }
+        py::dict result;
+        result["s"] = s;
+        result["v"] = v;
+        result["a"] = a;
+        return result;
+      }, "t"_a)
+      .def("time_at", [](const MotionProfile& p, const py::object& s_values) {
+        return PyPath::map(finite_vector(s_values, "s"), [&p](double s) { return p.time_at(s); });
+      }, "s"_a);
+  module.def("velocity_profile", &MotionProfile::trapezoidal, "length"_a, "max_speed"_a, "max_accel"_a);
+  module.def("formation_offsets", &offsets, "shape"_a, "side"_a, "spacing"_a, "count"_a, "columns"_a, "followers"_a);
+  module.def("uwb_fix", &uwb_fix, "anchors"_a, "ranges"_a, "tag_height"_a, "range_noise_std"_a, "reject_outliers"_a);
+  module.def("position_crb", &crb, "anchors"_a, "xy"_a, "tag_height"_a, "range_noise_std"_a);
+  module.def("kanayama", &kanayama, "reference"_a, "x"_a, "y"_a, "heading"_a, "k_x"_a, "k_y"_a, "k_theta"_a);
+}
+
+}  // namespace formation::python

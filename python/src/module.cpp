@@ -1,0 +1,401 @@
+// The Python module `formation._core`: the scenario, the plan as a function of time, the streaming
+// simulator and the result files of the `formation` command, through the same library calls. The public
+// API and its documentation are in formation/__init__.py and __init__.pyi.
+#include <pybind11/functional.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
+
+#include <charconv>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "building_blocks.hpp"
+#include "convert.hpp"
+#include "formation/core/validation.hpp"
+#include "formation/io/plan_output.hpp"
+#include "formation/io/run_files.hpp"
+#include "formation/io/run_output.hpp"
+#include "formation/io/scenario_file.hpp"
+#include "formation/planning/plan.hpp"
+#include "formation/report/report.hpp"
+#include "formation/report/report_data.hpp"
+#include "formation/sim/run_summary.hpp"
+#include "formation/sim/scenario.hpp"
+#include "formation/sim/simulator.hpp"
+
+namespace formation::python {
+namespace {
+
+using namespace pybind11::literals;
+
+// The name a dict's errors carry before they are stripped: a dict has keys, not lines.
+constexpr const char* kDictSource = "scenario";
+
+/// A scenario and where it came from: its file, or none for a dict or the default.
+struct ScenarioSource {
+  Scenario scenario;
+  std::filesystem::path file;
+  std::string title;  ///< as the command's titles name it
+};
+
+// The library's refusal as Python's: a file's keeps its file:line, a dict's is the key and the message.
+ScenarioRefusal refusal(const ParameterError& error, const ScenarioSource& source) {
+  if (source.file.empty()) return {error.what(), error.field()};
+  const io::ScenarioError located = io::locate_error(error, source.file);
+  return {located.what(), error.field()};
+}
+
+ScenarioSource source_from_text(const std::string& text) {
+  try {
+    return {io::parse_scenario(text, kDictSource), {}, "scenario from Python"};
+  } catch (const io::ScenarioError& error) {
+    std::string prefix = std::string(kDictSource) + (error.line() > 0 ? ":" + std::to_string(error.line()) : "") + ": ";
+    std::string message = error.what();
+    if (message.rfind(prefix, 0) == 0) message.erase(0, prefix.size());
+    throw ScenarioRefusal(message, error.key());
+  }
+}
+
+ScenarioSource source_from_file(const std::filesystem::path& file) {
+  try {
+    return {io::load_scenario(file), file, file.filename().string()};
+  } catch (const io::ScenarioError& error) {
+    throw ScenarioRefusal(error.what(), error.key());
+  }
+}
+
+ScenarioSource source_default() { return {Scenario{}, {}, "default scenario"}; }
+
+std::string title(const char* command, const std::string& name) { return std::string("formation ") + command + " — " + name; }
+
+// A Python callable called with fractions while the GIL is released; it takes the GIL for each call.
+std::function<void(double)> progress_callback(const py::object& progress) {
+  if (progress.is_none()) return {};
+  if (!PyCallable_Check(progress.ptr())) throw std::invalid_argument("progress: expected a callable or None");
+  return [progress](double fraction) {
+    py::gil_scoped_acquire gil;
+    progress(fraction);
+  };
+}
+
+/// Columns of a result CSV as NumPy arrays: text columns (robot, status) as str arrays, the others float64,
+/// parsed back exactly (the writer prints the shortest text that reads back to the same double).
+py::dict csv_columns(const std::string& csv) {
+  std::istringstream in(csv);
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> names;
+  {
+    std::istringstream header(line);
+    std::string name;
+    while (std::getline(header, name, ',')) names.push_back(name);
+  }
+  const auto is_text = [](const std::string& name) { return name == "robot" || name == "status"; };
+  std::vector<std::vector<double>> numbers(names.size());
+  std::vector<std::vector<std::string>> texts(names.size());
+  while (std::getline(in, line)) {
+    std::size_t start = 0;
+    for (std::size_t column = 0; column < names.size(); ++column) {
+      const std::size_t end = std::min(line.find(',', start), line.size());
+      const std::string_view field(line.data() + start, end - start);
+      if (is_text(names[column])) {
+        texts[column].emplace_back(field);
+      } else {
+        double value = 0.0;
+        const auto [next, error] = std::from_chars(field.data(), field.data() + field.size(), value);
+        if (error != std::errc() || next != field.data() + field.size()) {
+          throw std::runtime_error("cannot read back the number '" + std::string(field) + "' of column " + names[column]);
+        }
+        numbers[column].push_back(value);
+      }
+      start = end + 1;
+    }
+  }
+  py::dict columns;
+  const py::object numpy_array = py::module_::import("numpy").attr("array");
+  for (std::size_t column = 0; column < names.size(); ++column) {
+    if (is_text(names[column])) {
+      columns[py::str(names[column])] = numpy_array(py::cast(texts[column]), "dtype"_a = "str");
+    } else {
+      auto* owned = new std::vector<double>(std::move(numbers[column]));
+      const py::capsule free_when_done(owned, [](void* data) { delete static_cast<std::vector<double>*>(data); });
+      columns[py::str(names[column])] =
+          py::array_t<double>(static_cast<py::ssize_t>(owned->size()), owned->data(), free_when_done);
+    }
+  }
+  return columns;
+}
+
+/// A plan and the scenario it was made from. Immutable once made; shared by the runs made from it.
+struct PlanState {
+  ScenarioSource source;
+  Plan plan;
+  io::RowSelection rows;
+};
+
+class PyPlan {
+ public:
+  explicit PyPlan(std::shared_ptr<const PlanState> state) : state_(std::move(state)) {}
+
+  [[nodiscard]] const std::shared_ptr<const PlanState>& state() const noexcept { return state_; }
+  [[nodiscard]] const Plan& plan() const noexcept { return state_->plan; }
+
+  [[nodiscard]] py::object info() const { return to_python(io::plan_to_json(plan())); }
+
+  [[nodiscard]] std::vector<std::string> robots() const {
+    std::vector<std::string> names;
+    for (const RobotPlan& robot : plan().robots) names.push_back(robot.name);
+    return names;
+  }
+
+  [[nodiscard]] std::size_t robot_index(const py::object& robot) const {
+    if (py::isinstance<py::str>(robot)) {
+      const std::string name = robot.cast<std::string>();
+      if (const auto index = plan().index_of(name)) return *index;
+      throw py::key_error("robot '" + name + "' is not in the plan (robots: " + py::str(py::cast(robots())).cast<std::string>() + ")");
+    }
+    if (py::isinstance<py::int_>(robot)) {
+      const long long index = robot.cast<long long>();
+      if (index < 0 || static_cast<std::size_t>(index) >= plan().robots.size()) {
+        throw py::index_error("robot index " + std::to_string(index) + " is not in [0, " +
+                              std::to_string(plan().robots.size()) + ")");
+      }
+      return static_cast<std::size_t>(index);
+    }
+    throw py::type_error("robot: expected a robot's name or index");
+  }
+
+  [[nodiscard]] py::dict reference(const py::object& robot, const py::object& t) const {
+    const std::size_t index = robot_index(robot);
+    const bool scalar = PyFloat_Check(t.ptr()) || PyLong_Check(t.ptr()) || (py::isinstance<py::array>(t) && py::array(t).ndim() == 0);
+    const auto times = finite_vector(t, "t");
+    const std::size_t size = static_cast<std::size_t>(times.size());
+    static constexpr const char* kFields[] = {"x", "y", "heading", "v", "omega", "curvature", "v_left", "v_right", "accel"};
+    std::vector<py::array_t<double>> arrays;
+    std::vector<double*> out;
+    for (std::size_t field = 0; field < std::size(kFields); ++field) {
+      arrays.push_back(new_vector(size));
+      out.push_back(arrays.back().mutable_data());
+    }
+    const double* in = times.data();
+    {
+      py::gil_scoped_release release;
+      for (std::size_t i = 0; i < size; ++i) {
+        const ReferenceState s = reference_at(plan(), index, in[i]);
+        out[0][i] = s.x;
+        out[1][i] = s.y;
+        out[2][i] = s.heading;
+        out[3][i] = s.v;
+        out[4][i] = s.omega;
+        out[5][i] = s.curvature;
+        out[6][i] = s.v_left;
+        out[7][i] = s.v_right;
+        out[8][i] = s.accel;
+      }
+    }
+    py::dict result;
+    for (std::size_t field = 0; field < std::size(kFields); ++field) {
+      if (scalar) {
+        result[kFields[field]] = py::float_(out[field][0]);
+      } else {
+        result[kFields[field]] = arrays[field];
+      }
+    }
+    return result;
+  }
+
+  [[nodiscard]] py::array_t<double> times() const {
+    const TimeGrid& grid = plan().times;
+    py::array_t<double> array = new_vector(grid.size());
+    double* out = array.mutable_data();
+    for (std::size_t k = 0; k < grid.size(); ++k) out[k] = grid[k];
+    return array;
+  }
+
+  [[nodiscard]] std::string plan_csv() const {
+    std::ostringstream csv;
+    {
+      py::gil_scoped_release release;
+      io::write_plan_csv(csv, plan(), state_->rows);
+    }
+    return csv.str();
+  }
+
+  [[nodiscard]] py::dict table() const { return csv_columns(plan_csv()); }
+
+  [[nodiscard]] std::vector<std::string> write(const std::filesystem::path& out_dir, bool report) const {
+    io::check_output_dir(out_dir, state_->source.file);
+    io::OutputFiles files;
+    {
+      py::gil_scoped_release release;
+      files = io::plan_files(plan(), state_->rows);
+      if (report) {
+        files.emplace_back("report.html", report::render_report(report::plan_report_data(
+                                              state_->source.scenario, plan(), title("plan", state_->source.title))));
+      }
+      static_cast<void>(io::write_output_files(out_dir, files));
+    }
+    return written(out_dir, files);
+  }
+
+  static std::vector<std::string> written(const std::filesystem::path& out_dir, const io::OutputFiles& files) {
+    std::vector<std::string> paths;
+    for (const auto& file : files) paths.push_back((out_dir / file.first).string());
+    return paths;
+  }
+
+ private:
+  std::shared_ptr<const PlanState> state_;
+};
+
+PyPlan make_py_plan(ScenarioSource source, bool allow_infeasible, double max_samples, const py::object& progress) {
+  if (!(max_samples >= 1.0 && max_samples <= 1e12)) {
+    throw std::invalid_argument("max_samples: " + std::to_string(max_samples) + " is not in [1, 1e12]");
+  }
+  source.scenario.max_samples = max_samples;
+  const std::function<void(double)> report = progress_callback(progress);
+  std::shared_ptr<PlanState> state;
+  try {
+    py::gil_scoped_release release;
+    Plan plan = make_plan(source.scenario, [&](double fraction, double) {
+      if (report) report(fraction);
+    });
+    io::RowSelection rows = io::row_selection(source.scenario, plan);
+    state = std::make_shared<PlanState>(PlanState{std::move(source), std::move(plan), std::move(rows)});
+  } catch (const ParameterError& error) {
+    throw refusal(error, source);
+  }
+  if (!allow_infeasible) {
+    std::vector<std::string> refusals = state->plan.refusals();
+    if (!refusals.empty()) {
+      std::string message = "the plan is refused:";
+      for (const std::string& reason : refusals) message += "\n  " + reason;
+      message += "\n(set leader.time_scaling: auto to slow the leader where needed, or pass allow_infeasible=True)";
+      throw InfeasiblePlan(message, std::move(refusals));
+    }
+  }
+  return PyPlan(std::move(state));
+}
+
+/// A finished run: its summary, its rows, and what the report draws.
+struct RunState {
+  std::shared_ptr<const PlanState> plan;
+  Scenario scenario;  ///< the plan's, with the run's seed
+  std::string robots_csv;
+  RunSummary summary;
+  std::unique_ptr<report::DrawnRun> drawn;
+};
+
+class PyRun {
+ public:
+  explicit PyRun(std::shared_ptr<const RunState> state) : state_(std::move(state)) {}
+
+  [[nodiscard]] PyPlan plan() const { return PyPlan(state_->plan); }
+  [[nodiscard]] py::object summary() const { return to_python(io::summary_to_json(state_->summary)); }
+  [[nodiscard]] py::dict table() const { return csv_columns(state_->robots_csv); }
+  [[nodiscard]] std::uint64_t seed() const noexcept { return state_->scenario.sim.seed; }
+
+  [[nodiscard]] std::vector<std::string> write(const std::filesystem::path& out_dir, bool report) const {
+    const PlanState& plan = *state_->plan;
+    io::check_output_dir(out_dir, plan.source.file);
+    io::OutputFiles files;
+    {
+      py::gil_scoped_release release;
+      files = io::run_files(plan.plan, state_->robots_csv, state_->summary, plan.rows);
+      if (report) {
+        files.emplace_back("report.html",
+                           report::render_report(report::run_report_data(state_->scenario, plan.plan, *state_->drawn,
+                                                                         state_->summary,
+                                                                         title("run", plan.source.title))));
+      }
+      static_cast<void>(io::write_output_files(out_dir, files));
+    }
+    return PyPlan::written(out_dir, files);
+  }
+
+ private:
+  std::shared_ptr<const RunState> state_;
+};
+
+PyRun simulate_plan(const PyPlan& plan, std::optional<std::uint64_t> seed, const py::object& progress, int threads) {
+  if (threads < 0 || threads > 1024) throw std::invalid_argument("threads: " + std::to_string(threads) + " is not in [0, 1024]");
+  const std::function<void(double)> report = progress_callback(progress);
+  auto state = std::make_shared<RunState>();
+  state->plan = plan.state();
+  state->scenario = plan.state()->source.scenario;
+  if (seed) state->scenario.sim.seed = *seed;
+  const Plan& p = plan.plan();
+  try {
+    py::gil_scoped_release release;
+    require_runnable(state->scenario, p);
+    const std::size_t steps = TimeGrid(run_duration(state->scenario, p), state->scenario.sim.dt).size();
+    RunMetrics metrics(state->scenario, p);
+    std::ostringstream csv;
+    io::RobotsCsvWriter writer(csv, [&] {
+      std::vector<std::string> names;
+      for (const RobotPlan& robot : p.robots) names.push_back(robot.name);
+      return names;
+    }(), steps, plan.state()->rows);
+    state->drawn = std::make_unique<report::DrawnRun>(p, steps);
+    ObserverList observers({&metrics, &writer, state->drawn.get()});
+    simulate(state->scenario, p, observers, report, threads);
+    state->summary = metrics.summary();
+    state->robots_csv = std::move(csv).str();
+  } catch (const ParameterError& error) {
+    throw refusal(error, plan.state()->source);
+  }
+  return PyRun(std::move(state));
+}
+
+}  // namespace
+}  // namespace formation::python
+
+PYBIND11_MODULE(_core, module) {
+  namespace py = pybind11;
+  using namespace formation::python;
+  using namespace pybind11::literals;
+  module.doc() = "The compiled part of the formation module; use `import formation`.";
+  register_errors(module);
+
+  module.def("default_scenario", [] { return to_python(formation::io::scenario_to_json(formation::Scenario{})); });
+  module.def("load_scenario", [](const std::filesystem::path& file) {
+    return to_python(formation::io::scenario_to_json(source_from_file(file).scenario));
+  });
+  module.def("plan_from_text", [](const std::string& text, bool allow_infeasible, double max_samples, const py::object& progress) {
+    return make_py_plan(source_from_text(text), allow_infeasible, max_samples, progress);
+  }, "text"_a, "allow_infeasible"_a, "max_samples"_a, "progress"_a);
+  module.def("plan_from_file", [](const std::filesystem::path& file, bool allow_infeasible, double max_samples, const py::object& progress) {
+    return make_py_plan(source_from_file(file), allow_infeasible, max_samples, progress);
+  }, "file"_a, "allow_infeasible"_a, "max_samples"_a, "progress"_a);
+  module.def("plan_default", [](bool allow_infeasible, double max_samples, const py::object& progress) {
+    return make_py_plan(source_default(), allow_infeasible, max_samples, progress);
+  }, "allow_infeasible"_a, "max_samples"_a, "progress"_a);
+  module.def("simulate", &simulate_plan, "plan"_a, "seed"_a, "progress"_a, "threads"_a);
+  module.attr("DEFAULT_MAX_SAMPLES") = formation::kDefaultMaxSamples;
+  module.attr("MAX_ARRAY_ELEMENTS") = kMaxArrayElements;
+
+  py::class_<PyPlan>(module, "Plan", "Every robot's reference over time; made by formation.plan().")
+      .def_property_readonly("info", &PyPlan::info, "What plan.json holds, as a dict.")
+      .def_property_readonly("robots", &PyPlan::robots, "The robots' names, the leader first.")
+      .def_property_readonly("duration", [](const PyPlan& p) { return p.plan().leader.duration(); }, "s, the leader's motion.")
+      .def_property_readonly("times", &PyPlan::times, "s, the plan's samples (every sim.dt, the last at the duration).")
+      .def("reference", &PyPlan::reference, "robot"_a, "t"_a, "The exact reference of one robot at times t (s).")
+      .def("table", &PyPlan::table, "plan.csv's columns as NumPy arrays.")
+      .def("write", &PyPlan::write, "out_dir"_a, "report"_a = true, "Writes the files of `formation plan`.");
+
+  py::class_<PyRun>(module, "Run", "A simulated run of a plan; made by formation.simulate().")
+      .def_property_readonly("plan", &PyRun::plan, "The plan it ran.")
+      .def_property_readonly("summary", &PyRun::summary, "What summary.json holds, as a dict.")
+      .def_property_readonly("seed", &PyRun::seed, "The seed of its random generators.")
+      .def("table", &PyRun::table, "robots.csv's columns as NumPy arrays.")
+      .def("write", &PyRun::write, "out_dir"_a, "report"_a = true, "Writes the files of `formation run`.");
+
+  add_building_blocks(module);
+}
