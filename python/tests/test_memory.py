@@ -1,0 +1,53 @@
+"""A loop of 10⁴ plans and runs keeps memory flat and leaks no reference."""
+
+import gc
+import resource
+import sys
+
+import pytest
+
+import formation
+
+TINY = {
+    "leader": {"start": {"x": 0.0, "y": 0.0, "heading_deg": 0.0}, "goal": {"x": 2.0, "y": 0.0, "heading_deg": 0.0}},
+    "formation": {"side": 1.0},
+    "robot": {"min_separation": 0.3, "radius": 0.1},
+    "sim": {"dt": 0.1, "settle_time": 0.4},
+}
+
+
+def resident_kib() -> int:
+    with open("/proc/self/statm") as file:
+        return int(file.read().split()[1]) * resource.getpagesize() // 1024
+
+
+@pytest.mark.slow
+def test_ten_thousand_plans_keep_memory_flat():
+    def one():
+        plan = formation.plan(TINY)
+        plan.reference("left", plan.times)
+        return plan.info
+
+    for _ in range(500):  # allocators and caches reach their steady state
+        one()
+    gc.collect()
+    references, before = sys.getrefcount(TINY), resident_kib()
+    for _ in range(10_000):
+        one()
+    gc.collect()
+    assert sys.getrefcount(TINY) == references
+    assert resident_kib() - before < 8 * 1024
+
+
+@pytest.mark.slow
+def test_a_thousand_runs_keep_memory_flat():
+    plan = formation.plan(TINY)
+    for _ in range(100):
+        formation.simulate(plan).table()
+    gc.collect()
+    references, before = sys.getrefcount(plan), resident_kib()
+    for _ in range(1000):
+        formation.simulate(plan).table()
+    gc.collect()
+    assert sys.getrefcount(plan) == references
+    assert resident_kib() - before < 8 * 1024
