@@ -52,6 +52,28 @@ void BM_LeaderStateAtWholeDuration(benchmark::State& state) {
 }
 BENCHMARK(BM_LeaderStateAtWholeDuration)->Unit(benchmark::kMillisecond);
 
+// A follower's reference at 10^6 random times, one reference_at call each: the C++ loop that the Python
+// module's Plan.reference runs (bench/bench_python_reference.py times that call on the same times).
+void BM_ReferenceAtMillionTimes(benchmark::State& state) {
+  const Plan plan = formation::make_plan(Scenario{});
+  std::vector<double> times(1'000'000);
+  std::uint64_t bits = 20261216;
+  for (double& t : times) {
+    bits = bits * 6364136223846793005ULL + 1442695040888963407ULL;  // a fixed LCG: the same times every run
+    t = static_cast<double>(bits >> 11) * 0x1.0p-53 * plan.leader.duration();
+  }
+  for (auto _ : state) {
+    double checksum = 0.0;
+    for (const double t : times) {
+      const formation::ReferenceState s = formation::reference_at(plan, 1, t);
+      checksum += s.x + s.v_right;
+    }
+    benchmark::DoNotOptimize(checksum);
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(times.size()));
+}
+BENCHMARK(BM_ReferenceAtMillionTimes)->Unit(benchmark::kMillisecond);
+
 // The arc-length inverse alone, the part of state_at that dominates it.
 void BM_ParameterAtWholeLength(benchmark::State& state) {
   const Plan plan = formation::make_plan(Scenario{});

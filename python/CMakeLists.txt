@@ -67,3 +67,13 @@ if(FORMATION_BUILD_TESTS)
   add_test(NAME Python.Slow COMMAND ${pytest} -m slow ${CMAKE_CURRENT_SOURCE_DIR}/tests)
   set_tests_properties(Python.Module Python.Slow PROPERTIES ENVIRONMENT "${FORMATION_PYTHON_TEST_ENV}" TIMEOUT 900)
 endif()
+
+if(FORMATION_BUILD_TESTS)
+  # The examples run as a user runs them (fewer noise levels and seeds), and draw their figures.
+  set(examples ${PROJECT_SOURCE_DIR}/examples/python)
+  set(figures ${CMAKE_CURRENT_BINARY_DIR}/example-figures)
+  add_test(NAME Python.Examples
+           COMMAND ${CMAKE_COMMAND} -E env ${FORMATION_PYTHON_TEST_ENV}
+                   sh -c "rm -rf '${figures}' && '${Python_EXECUTABLE}' '${examples}/paper_figures.py' --out '${figures}' && '${Python_EXECUTABLE}' '${examples}/uwb_noise_sweep.py' --out '${figures}' --sigmas 0.05 0.3 --seeds 1 && test -s '${figures}/fig5_paths.png' && test -s '${figures}/fig8_formation_error.png' && test -s '${figures}/uwb_noise_sweep.png'")
+  set_tests_properties(Python.Examples PROPERTIES TIMEOUT 900)
+endif()
