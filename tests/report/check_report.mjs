@@ -237,7 +237,8 @@ async function checkReport(context, job, index) {
                                {timeout: READY_TIMEOUT_MS});
   } catch (error) {
     check(false, label + ': the report finished drawing', error.message.split('\n')[0] + '; console: ' + consoleErrors.join(' | '));
-    await page.screenshot({path: path.join(outDir, stem + '-page.png'), fullPage: true});
+    // A full-page screenshot of a 1000-robot page takes tens of seconds on a busy machine.
+  await page.screenshot({path: path.join(outDir, stem + '-page.png'), fullPage: true, timeout: READY_TIMEOUT_MS});
     await page.close();
     return;
   }
@@ -410,7 +411,8 @@ async function checkReport(context, job, index) {
 
   if (data.swarm) await checkSwarm(page, label, stem, data);
 
-  await page.screenshot({path: path.join(outDir, stem + '-page.png'), fullPage: true});
+  // A full-page screenshot of a 1000-robot page takes tens of seconds on a busy machine.
+  await page.screenshot({path: path.join(outDir, stem + '-page.png'), fullPage: true, timeout: READY_TIMEOUT_MS});
 
   check(consoleErrors.length === 0, label + ': no console errors', consoleErrors.join(' | '));
   check(foreignRequests.length === 0, label + ': nothing fetched beyond the file', foreignRequests.join(', '));
