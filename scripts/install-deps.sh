@@ -5,7 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(build-essential cmake pkg-config libeigen3-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
-          libgtest-dev libgmock-dev libbenchmark-dev cyclonedds-dev cyclonedds-tools chromium)
+          libgtest-dev libgmock-dev libbenchmark-dev cyclonedds-dev cyclonedds-tools libssl-dev chromium)
 command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
 # The Python module and its tests and examples (python/, examples/python/).
 packages+=(python3-dev pybind11-dev python3-numpy python3-pytest python3-matplotlib)

@@ -2,8 +2,12 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # Messages, conversions and validation: no DDS traffic between processes.
-add_executable(test_dds_messages test_dds_messages.cpp)
+add_executable(test_dds_messages test_dds_messages.cpp test_dds_definitions.cpp)
 target_link_libraries(test_dds_messages PRIVATE formation_dds GTest::gtest formation_warnings)
+# The type hashes are also checked against tests/type_hash_reference.py, run by python3.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+target_compile_definitions(test_dds_messages PRIVATE FORMATION_PYTHON3="${Python3_EXECUTABLE}"
+                                                     FORMATION_DDS_SOURCE_DIR="${PROJECT_SOURCE_DIR}/dds")
 gtest_discover_tests(test_dds_messages DISCOVERY_TIMEOUT 60)
 
 # The formation as separate processes on loopback (point 5 of docs/dds.md): each case starts its
