@@ -21,7 +21,7 @@ idlc_generate(TARGET formation_dds_idl
               FILES ${FORMATION_IDL_DIR}/builtin_interfaces.idl ${FORMATION_IDL_DIR}/std_msgs.idl
                     ${FORMATION_IDL_DIR}/geometry_msgs.idl ${FORMATION_IDL_DIR}/nav_msgs.idl
                     ${FORMATION_IDL_DIR}/sensor_msgs.idl ${FORMATION_IDL_DIR}/rosgraph_msgs.idl
-                    ${FORMATION_IDL_DIR}/formation_msgs.idl
+                    ${FORMATION_IDL_DIR}/formation_msgs.idl ${FORMATION_IDL_DIR}/rmw_dds_common.idl
               INCLUDES ${FORMATION_IDL_DIR}
               DEFAULT_EXTENSIBILITY final)
 add_library(formation_dds_msgs STATIC)

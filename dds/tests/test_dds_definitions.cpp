@@ -1,10 +1,13 @@
 // The embedded ROS 2 message definitions: REP 2011 type hashes against the values rosidl generated
 // for ROS 2 (and, for every type, against an independent Python computation), rosbag2's ros2msg
-// schema layout, and the refusal of unknown types.
+// schema layout, and the refusal of unknown types. And docs/foxglove-layout.json, which draws the
+// recorded topics.
 
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <fstream>
+#include <functional>
 #include <map>
 #include <memory>
 #include <set>
@@ -13,8 +16,12 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "formation/dds/message_definitions.hpp"
 #include "formation/dds/messages.hpp"
+#include "formation/planning/plan.hpp"
+#include "formation/sim/scenario.hpp"
 
 namespace formation::dds {
 namespace {
@@ -159,6 +166,67 @@ TEST(DdsMessageDefinitions, UnknownTypesAreRefusedByName) {
       }
     }
   }
+}
+
+// The layout is what Foxglove imports: JSON with a panel tree over configById. Every topic it draws is
+// one a recording of the default scenario holds (the robots' topics, /clock and the references), and
+// it draws every robot's pose and reference path and every robot's cmd_vel.
+TEST(DdsFoxgloveLayout, DrawsOnlyTopicsTheDefaultScenarioRecords) {
+  std::ifstream in(std::string(FORMATION_DDS_SOURCE_DIR) + "/../docs/foxglove-layout.json");
+  ASSERT_TRUE(in.good());
+  const nlohmann::json layout = nlohmann::json::parse(in);  // throws on invalid JSON
+  const nlohmann::json& panels = layout.at("configById");
+
+  std::set<std::string> recorded{"/clock"};
+  std::set<std::string> robots;
+  for (const RobotPlan& robot : make_plan(Scenario{}).robots) {
+    robots.insert(robot.name);
+    for (const char* topic : {"cmd_vel", "odom", "joint_states", "uwb/ranges", "leader_state", "status", "reference",
+                              "reference_pose"}) {
+      recorded.insert("/" + robot.name + "/" + topic);
+    }
+  }
+  std::set<std::string> drawn_3d;
+  std::set<std::string> plotted;
+  for (const auto& [id, config] : panels.items()) {
+    if (id.starts_with("3D!")) {
+      EXPECT_EQ(config.at("followTf"), "map");
+      for (const auto& [topic, settings] : config.at("topics").items()) {
+        drawn_3d.insert(topic);
+        EXPECT_TRUE(settings.at("visible").get<bool>()) << topic;
+      }
+    } else if (id.starts_with("Plot!")) {
+      for (const nlohmann::json& path : config.at("paths")) {
+        const std::string value = path.at("value");
+        plotted.insert(value);
+        // A message path is the topic, then '.' and the field ("/left/odom.pose.pose.position.x").
+        EXPECT_TRUE(recorded.contains(value.substr(0, value.find('.')))) << value;
+      }
+    } else {
+      ADD_FAILURE() << "unexpected panel " << id;
+    }
+  }
+  for (const std::string& topic : drawn_3d) EXPECT_TRUE(recorded.contains(topic)) << topic;
+  for (const std::string& robot : robots) {
+    EXPECT_TRUE(drawn_3d.contains("/" + robot + "/odom")) << robot;
+    EXPECT_TRUE(drawn_3d.contains("/" + robot + "/reference")) << robot;
+    EXPECT_TRUE(plotted.contains("/" + robot + "/cmd_vel.linear.x")) << robot;
+    EXPECT_TRUE(plotted.contains("/" + robot + "/cmd_vel.angular.z")) << robot;
+  }
+  // Every panel the tree shows is configured, and every configured panel is shown.
+  std::set<std::string> shown;
+  const std::function<void(const nlohmann::json&)> collect = [&](const nlohmann::json& node) {
+    if (node.is_string()) {
+      shown.insert(node.get<std::string>());
+    } else {
+      collect(node.at("first"));
+      collect(node.at("second"));
+    }
+  };
+  collect(layout.at("layout"));
+  std::set<std::string> configured;
+  for (const auto& [id, config] : panels.items()) configured.insert(id);
+  EXPECT_EQ(shown, configured);
 }
 
 }  // namespace

@@ -4,7 +4,9 @@
 //   - killing the leader's process mid-run makes both followers stop within the failsafe bound and
 //     nothing moves afterwards; a restarted leader resumes and the followers rejoin;
 //   - a flood of malformed messages is dropped and counted;
-//   - `formation launch` stops every process when one dies, and on SIGINT.
+//   - `formation launch` stops every process when one dies, and on SIGINT;
+//   - every process announces its ROS 2 node on ros_discovery_info with the GIDs of its endpoints,
+//     and every endpoint carries its type hash in USER_DATA, as rmw_cyclonedds does.
 // Every case runs on a DDS domain of its own and ends every process it starts (ChildProcess kills
 // and reaps its child when it goes out of scope, whatever the outcome).
 
@@ -19,7 +21,9 @@
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
+#include <cstring>
 #include <map>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -28,6 +32,7 @@
 #include "formation/control/frame_broadcast.hpp"
 #include "formation/dds/entities.hpp"
 #include "formation/dds/launch.hpp"
+#include "formation/dds/message_definitions.hpp"
 #include "formation/dds/messages.hpp"
 #include "formation/dds/process.hpp"
 #include "formation/io/scenario_file.hpp"
@@ -496,6 +501,177 @@ TEST(DdsRuntime, LaunchStopsEveryProcessOnSigint) {
   EXPECT_EQ(status->code, 130) << status->describe();
   for (const auto& [name, pid] : pids) EXPECT_TRUE(gone(pid)) << name << " (pid " << pid << ") still exists";
   EXPECT_FALSE(std::filesystem::exists(dir / "summary.json")) << "an interrupted run writes no results";
+}
+
+/// One entry of a DCPS builtin topic as a ROS 2 graph cache sees it.
+struct BuiltinEndpoint {
+  Gid participant;
+  std::string topic;
+  std::string type;
+  std::string user_data;
+  dds_durability_kind_t durability{DDS_DURABILITY_VOLATILE};
+};
+
+std::string user_data_of(const dds_qos_t* qos) {
+  void* data = nullptr;
+  std::size_t size = 0;
+  if (qos == nullptr || !dds_qget_userdata(qos, &data, &size)) return {};
+  std::string text(static_cast<const char*>(data), size);
+  dds_free(data);
+  return text;
+}
+
+Gid to_gid(const dds_guid_t& guid) {
+  Gid gid{};
+  std::memcpy(gid.data(), guid.v, gid.size());
+  return gid;
+}
+
+/// The alive endpoints (DCPSPublication or DCPSSubscription) by GUID.
+std::map<Gid, BuiltinEndpoint> read_endpoints(dds_entity_t reader) {
+  std::map<Gid, BuiltinEndpoint> endpoints;
+  void* samples[512] = {nullptr};
+  dds_sample_info_t infos[512];
+  const dds_return_t count = dds_read(reader, samples, infos, 512, 512);
+  for (dds_return_t i = 0; i < count; ++i) {
+    if (!infos[i].valid_data || infos[i].instance_state != DDS_ALIVE_INSTANCE_STATE) continue;
+    const auto* sample = static_cast<const dds_builtintopic_endpoint_t*>(samples[i]);
+    BuiltinEndpoint endpoint{to_gid(sample->participant_key), sample->topic_name, sample->type_name,
+                             user_data_of(sample->qos)};
+    dds_durability_kind_t durability{};
+    if (sample->qos != nullptr && dds_qget_durability(sample->qos, &durability)) endpoint.durability = durability;
+    endpoints.emplace(to_gid(sample->key), std::move(endpoint));
+  }
+  if (count > 0) static_cast<void>(dds_return_loan(reader, samples, count));
+  return endpoints;
+}
+
+std::string ros_name_of(const std::string& dds_name) {
+  for (const MessageType& type : message_types()) {
+    if (type.dds_name == dds_name) return std::string(type.ros_name);
+  }
+  return "(no ROS 2 type for " + dds_name + ")";
+}
+
+/// What a ROS 2 process learns of the formation's graph: `ros2 node list` reads the nodes from
+/// ros_discovery_info and `ros2 topic info -v` the endpoints, with their type hashes, from the DCPS
+/// builtin topics. One paced launch of the short scenario, stopped once every node is known.
+TEST(DdsRuntime, EveryProcessIsARos2NodeWithItsEndpointsAndTypeHashes) {
+  const Scratch dir_scratch("graph");
+  Processes processes(test_domain(7));
+  Participant participant(processes.domain());
+  Reader<ParticipantEntitiesInfoMsg> discovery(participant, kDiscoveryInfoTopic, QosProfile::ros_discovery_info);
+  const Entity participants(dds_create_reader(participant.get(), DDS_BUILTIN_TOPIC_DCPSPARTICIPANT, nullptr, nullptr),
+                            "DCPSParticipant reader");
+  const Entity publications(dds_create_reader(participant.get(), DDS_BUILTIN_TOPIC_DCPSPUBLICATION, nullptr, nullptr),
+                            "DCPSPublication reader");
+  const Entity subscriptions(dds_create_reader(participant.get(), DDS_BUILTIN_TOPIC_DCPSSUBSCRIPTION, nullptr, nullptr),
+                             "DCPSSubscription reader");
+  processes.start("launch", {kFormation, "launch", kShortScenario, "--out", dir_scratch.path().string(), "--domain",
+                             std::to_string(processes.domain()), "--rate", "4", "--no-report"});
+
+  struct Node {
+    std::string node_namespace;
+    Gid participant;
+    std::set<Gid> readers;
+    std::set<Gid> writers;
+  };
+  const std::set<std::string> expected_nodes{"leader", "left", "right", "world"};  // short.yaml's robots
+  std::map<std::string, Node> nodes;
+  std::map<Gid, BuiltinEndpoint> writers;
+  std::map<Gid, BuiltinEndpoint> readers;
+  const auto complete = [&] {
+    if (nodes.size() != expected_nodes.size()) return false;
+    for (const auto& [name, node] : nodes) {
+      for (const Gid& gid : node.writers) if (!writers.contains(gid)) return false;
+      for (const Gid& gid : node.readers) if (!readers.contains(gid)) return false;
+    }
+    return true;
+  };
+  const Clock::time_point start = Clock::now();
+  while (!complete() && std::chrono::duration<double>(Clock::now() - start).count() < 60.0) {
+    discovery.take_each([&](const ParticipantEntitiesInfoMsg& msg) {
+      for (std::uint32_t i = 0; i < msg.node_entities_info_seq._length; ++i) {
+        const auto& info = msg.node_entities_info_seq._buffer[i];
+        Node node{info.node_namespace, {}, {}, {}};
+        std::memcpy(node.participant.data(), msg.gid.data, node.participant.size());
+        for (std::uint32_t j = 0; j < info.reader_gid_seq._length; ++j) {
+          Gid gid{};
+          std::memcpy(gid.data(), info.reader_gid_seq._buffer[j].data, gid.size());
+          node.readers.insert(gid);
+        }
+        for (std::uint32_t j = 0; j < info.writer_gid_seq._length; ++j) {
+          Gid gid{};
+          std::memcpy(gid.data(), info.writer_gid_seq._buffer[j].data, gid.size());
+          node.writers.insert(gid);
+        }
+        nodes[info.node_name] = std::move(node);
+      }
+    });
+    writers = read_endpoints(publications.get());
+    readers = read_endpoints(subscriptions.get());
+    processes.pump();
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  std::map<Gid, std::string> enclaves;
+  {
+    void* samples[64] = {nullptr};
+    dds_sample_info_t infos[64];
+    const dds_return_t count = dds_read(participants.get(), samples, infos, 64, 64);
+    for (dds_return_t i = 0; i < count; ++i) {
+      if (!infos[i].valid_data) continue;
+      const auto* sample = static_cast<const dds_builtintopic_participant_t*>(samples[i]);
+      enclaves[to_gid(sample->key)] = user_data_of(sample->qos);
+    }
+    if (count > 0) static_cast<void>(dds_return_loan(participants.get(), samples, count));
+  }
+  processes["launch"].send(SIGINT);
+  ASSERT_TRUE(processes.wait("launch", 60.0).has_value()) << "launch did not stop";
+
+  std::set<std::string> names;
+  for (const auto& [name, node] : nodes) names.insert(name);
+  ASSERT_EQ(names, expected_nodes) << "ros2 node list";
+  for (const auto& [name, node] : nodes) {
+    SCOPED_TRACE("node /" + name);
+    EXPECT_EQ(node.node_namespace, "/");
+    EXPECT_EQ(enclaves[node.participant], "enclave=/;") << "the participant's USER_DATA";
+    // The node's endpoints are exactly its participant's, but for the ros_discovery_info writer (which
+    // rmw does not count as a node's).
+    std::set<Gid> own_writers;
+    std::set<std::string> writer_topics;
+    for (const auto& [gid, endpoint] : writers) {
+      if (endpoint.participant != node.participant) continue;
+      EXPECT_EQ(endpoint.user_data, "typehash=" + type_hash(ros_name_of(endpoint.type)) + ";") << endpoint.topic;
+      if (endpoint.topic == kDiscoveryInfoTopic) {
+        EXPECT_EQ(endpoint.type, "rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_");
+        EXPECT_EQ(endpoint.durability, DDS_DURABILITY_TRANSIENT_LOCAL);
+        continue;
+      }
+      own_writers.insert(gid);
+      writer_topics.insert(endpoint.topic);
+    }
+    std::set<Gid> own_readers;
+    std::set<std::string> reader_topics;
+    for (const auto& [gid, endpoint] : readers) {
+      if (endpoint.participant != node.participant) continue;
+      EXPECT_EQ(endpoint.user_data, "typehash=" + type_hash(ros_name_of(endpoint.type)) + ";") << endpoint.topic;
+      own_readers.insert(gid);
+      reader_topics.insert(endpoint.topic);
+    }
+    EXPECT_EQ(node.writers, own_writers);
+    EXPECT_EQ(node.readers, own_readers);
+    if (name == "world") {
+      EXPECT_TRUE(writer_topics.contains("rt/clock"));
+      EXPECT_TRUE(reader_topics.contains("rt/left/cmd_vel"));
+      EXPECT_EQ(own_writers.size(), 1 + 2 * 3U) << "clock, and each robot's joint_states and uwb/ranges";
+      EXPECT_EQ(own_readers.size(), 3 * 3U) << "each robot's cmd_vel, odom and status";
+    } else {
+      EXPECT_TRUE(writer_topics.contains("rt/" + name + "/cmd_vel"));
+      EXPECT_TRUE(reader_topics.contains("rt/" + name + "/joint_states"));
+      EXPECT_EQ(own_writers.size(), 4U) << "cmd_vel, odom, status, leader_state";
+      EXPECT_EQ(own_readers.size(), name == "leader" ? 2U : 3U) << "joint_states, uwb/ranges (and the leader's state)";
+    }
+  }
 }
 
 /// config/cyclonedds-loopback.xml leaves room for 32 processes and more on one host: 34 ddsperf

@@ -1,35 +1,101 @@
 #include "formation/dds/entities.hpp"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+
+#include "formation/dds/message_definitions.hpp"
 
 namespace formation::dds {
 
 namespace {
 
+/// "typehash=RIHS01_...;": the USER_DATA rmw_cyclonedds (Iron and later) gives every reader and
+/// writer of a topic (rmw_dds_common::encode_type_hash_for_user_data_qos), for the ROS 2 type whose
+/// DDS name the idlc descriptor carries. Computed once per type.
+const std::string& type_hash_user_data(const dds_topic_descriptor_t* descriptor) {
+  static const std::map<std::string, std::string, std::less<>> kUserData = [] {
+    std::map<std::string, std::string, std::less<>> user_data;
+    for (const MessageType& type : message_types()) {
+      user_data.emplace(std::string(type.dds_name), "typehash=" + type_hash(type.ros_name) + ";");
+    }
+    return user_data;
+  }();
+  const auto found = kUserData.find(std::string_view(descriptor->m_typename));
+  if (found == kUserData.end()) {
+    throw std::invalid_argument(std::string("DDS type ") + descriptor->m_typename +
+                                " has no ROS 2 message definition (formation::dds::message_types())");
+  }
+  return found->second;
+}
+
 /// The QoS of `profile`, as rmw_cyclonedds builds it (create_readwrite_qos in rmw_node.cpp), plus the
-/// XCDR1 representation that rmw_cyclonedds writes and reads.
-dds_qos_t* make_qos(QosProfile profile, bool reader) {
-  dds_qos_t* qos = dds_create_qos();
-  dds_qset_writer_data_lifecycle(qos, false);  // rmw_cyclonedds: no autodispose
+/// XCDR1 representation that rmw_cyclonedds writes and reads and the type hash in USER_DATA.
+std::unique_ptr<dds_qos_t, void (*)(dds_qos_t*)> make_qos(QosProfile profile, bool reader,
+                                                         const dds_topic_descriptor_t* descriptor) {
+  std::unique_ptr<dds_qos_t, void (*)(dds_qos_t*)> qos(dds_create_qos(), dds_delete_qos);
+  dds_qset_writer_data_lifecycle(qos.get(), false);  // rmw_cyclonedds: no autodispose
+  dds_qset_durability(qos.get(), DDS_DURABILITY_VOLATILE);
   switch (profile) {
     case QosProfile::ros_default:
-      dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, 10);
-      dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_INFINITY);
+      dds_qset_history(qos.get(), DDS_HISTORY_KEEP_LAST, 10);
+      dds_qset_reliability(qos.get(), DDS_RELIABILITY_RELIABLE, DDS_INFINITY);
       break;
     case QosProfile::ros_clock:
-      dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, 1);
-      dds_qset_reliability(qos, DDS_RELIABILITY_BEST_EFFORT, 0);
+      dds_qset_history(qos.get(), DDS_HISTORY_KEEP_LAST, 1);
+      dds_qset_reliability(qos.get(), DDS_RELIABILITY_BEST_EFFORT, 0);
+      break;
+    case QosProfile::ros_discovery_info:
+      // rmw_cyclonedds's rmw_context_impl_s::init: the subscription keeps all ("keyed topics =>
+      // KEEP_LAST and depth 1" is a FIXME there: the type has no key).
+      if (reader) {
+        dds_qset_history(qos.get(), DDS_HISTORY_KEEP_ALL, 0);
+      } else {
+        dds_qset_history(qos.get(), DDS_HISTORY_KEEP_LAST, 1);
+      }
+      dds_qset_reliability(qos.get(), DDS_RELIABILITY_RELIABLE, DDS_INFINITY);
+      dds_qset_durability(qos.get(), DDS_DURABILITY_TRANSIENT_LOCAL);
       break;
   }
-  dds_qset_durability(qos, DDS_DURABILITY_VOLATILE);
-  dds_qset_liveliness(qos, DDS_LIVELINESS_AUTOMATIC, DDS_INFINITY);
+  dds_qset_liveliness(qos.get(), DDS_LIVELINESS_AUTOMATIC, DDS_INFINITY);
   const dds_data_representation_id_t xcdr1 = DDS_DATA_REPRESENTATION_XCDR1;
-  dds_qset_data_representation(qos, 1, &xcdr1);
-  if (reader) dds_qset_ignorelocal(qos, DDS_IGNORELOCAL_PARTICIPANT);
+  dds_qset_data_representation(qos.get(), 1, &xcdr1);
+  if (reader) dds_qset_ignorelocal(qos.get(), DDS_IGNORELOCAL_PARTICIPANT);
+  const std::string& user_data = type_hash_user_data(descriptor);
+  dds_qset_userdata(qos.get(), user_data.data(), user_data.size());
   return qos;
 }
 
+dds_entity_t make_participant(std::uint32_t domain) {
+  std::unique_ptr<dds_qos_t, void (*)(dds_qos_t*)> qos(dds_create_qos(), dds_delete_qos);
+  // rmw_cyclonedds: the enclave, "/" unless ROS 2 security says otherwise.
+  static constexpr std::string_view kEnclave = "enclave=/;";
+  dds_qset_userdata(qos.get(), kEnclave.data(), kEnclave.size());
+  return dds_create_participant(domain, qos.get(), nullptr);
+}
+
+dds_entity_t make_endpoint(Participant& participant, const std::string& topic, const dds_topic_descriptor_t* descriptor,
+                           QosProfile profile, bool reader) {
+  const dds_entity_t handle = participant.topic(topic, descriptor);
+  const auto qos = make_qos(profile, reader, descriptor);
+  return reader ? dds_create_reader(participant.get(), handle, qos.get(), nullptr)
+                : dds_create_writer(participant.get(), handle, qos.get(), nullptr);
+}
+
 }  // namespace
+
+Gid gid_of(dds_entity_t entity) {
+  dds_guid_t guid{};
+  const dds_return_t result = dds_get_guid(entity, &guid);
+  if (result < 0) throw DdsError("dds_get_guid", result);
+  static_assert(sizeof guid.v == std::tuple_size_v<Gid>);
+  Gid gid{};
+  std::memcpy(gid.data(), guid.v, gid.size());
+  return gid;
+}
 
 DdsError::DdsError(const std::string& what, dds_return_t code)
     : std::runtime_error(what + ": " + dds_strretcode(code)) {}
@@ -57,14 +123,14 @@ std::string to_string(QosProfile profile) {
   switch (profile) {
     case QosProfile::ros_default: return "reliable, volatile, keep last 10 (ROS 2 default)";
     case QosProfile::ros_clock: return "best effort, volatile, keep last 1 (ROS 2 ClockQoS)";
+    case QosProfile::ros_discovery_info: return "reliable, transient local, keep last 1 (ROS 2 ros_discovery_info)";
   }
   return "unknown";
 }
 
 Participant::Participant(std::uint32_t domain)
     : domain_(domain),
-      participant_(dds_create_participant(domain, nullptr, nullptr),
-                   "dds_create_participant(domain " + std::to_string(domain) + ")") {}
+      participant_(make_participant(domain), "dds_create_participant(domain " + std::to_string(domain) + ")") {}
 
 dds_entity_t Participant::topic(const std::string& name, const dds_topic_descriptor_t* descriptor) {
   const auto found = topics_.find(name);
@@ -74,6 +140,51 @@ dds_entity_t Participant::topic(const std::string& name, const dds_topic_descrip
   const dds_entity_t handle = created.get();
   topics_.emplace(name, std::move(created));
   return handle;
+}
+
+void Participant::announce_node(const std::string& name) {
+  const bool valid = !name.empty() && name.size() <= 256 && !std::isdigit(static_cast<unsigned char>(name.front())) &&
+                     std::all_of(name.begin(), name.end(), [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; });
+  if (!valid) {
+    throw std::invalid_argument("ROS 2 node name \"" + name +
+                                "\": must be 1 to 256 letters, digits and '_', not starting with a digit");
+  }
+  if (!node_name_.empty()) throw std::logic_error("participant already announced as node " + node_name_);
+  node_name_ = name;
+  discovery_writer_ = Entity(make_endpoint(*this, kDiscoveryInfoTopic, Descriptor<ParticipantEntitiesInfoMsg>::get(),
+                                           QosProfile::ros_discovery_info, false),
+                             std::string("dds_create_writer(") + kDiscoveryInfoTopic + ")");
+  publish_entities_info();
+}
+
+void Participant::add_endpoint(dds_entity_t endpoint, bool is_reader) {
+  (is_reader ? readers_ : writers_).push_back(gid_of(endpoint));
+  if (!node_name_.empty()) publish_entities_info();
+}
+
+void Participant::publish_entities_info() {
+  // What rmw_dds_common::Context publishes for a participant with one node: the participant's GID and
+  // the node's name, namespace and endpoint GIDs.
+  const auto to_msg = [](const std::vector<Gid>& gids) {
+    std::vector<rmw_dds_common_msg_dds__Gid_> msgs(gids.size());
+    for (std::size_t i = 0; i < gids.size(); ++i) std::memcpy(msgs[i].data, gids[i].data(), gids[i].size());
+    return msgs;
+  };
+  std::vector<rmw_dds_common_msg_dds__Gid_> readers = to_msg(readers_);
+  std::vector<rmw_dds_common_msg_dds__Gid_> writers = to_msg(writers_);
+  rmw_dds_common_msg_dds__NodeEntitiesInfo_ node{};
+  std::snprintf(node.node_namespace, sizeof node.node_namespace, "%s", "/");
+  std::snprintf(node.node_name, sizeof node.node_name, "%s", node_name_.c_str());
+  node.reader_gid_seq = {static_cast<std::uint32_t>(readers.size()), static_cast<std::uint32_t>(readers.size()),
+                         readers.data(), false};
+  node.writer_gid_seq = {static_cast<std::uint32_t>(writers.size()), static_cast<std::uint32_t>(writers.size()),
+                         writers.data(), false};
+  ParticipantEntitiesInfoMsg info{};
+  const Gid participant = gid_of(participant_.get());
+  std::memcpy(info.gid.data, participant.data(), participant.size());
+  info.node_entities_info_seq = {1, 1, &node, false};
+  const dds_return_t result = dds_write(discovery_writer_.get(), &info);
+  if (result < 0) throw DdsError(std::string("dds_write(") + kDiscoveryInfoTopic + ")", result);
 }
 
 WaitSet::WaitSet(Participant& participant)
@@ -93,19 +204,15 @@ namespace detail {
 
 dds_entity_t create_writer(Participant& participant, const std::string& topic, const dds_topic_descriptor_t* descriptor,
                            QosProfile profile) {
-  const dds_entity_t handle = participant.topic(topic, descriptor);
-  dds_qos_t* qos = make_qos(profile, false);
-  const dds_entity_t writer = dds_create_writer(participant.get(), handle, qos, nullptr);
-  dds_delete_qos(qos);
+  const dds_entity_t writer = make_endpoint(participant, topic, descriptor, profile, false);
+  if (writer > 0) participant.add_endpoint(writer, false);
   return writer;
 }
 
 dds_entity_t create_reader(Participant& participant, const std::string& topic, const dds_topic_descriptor_t* descriptor,
                            QosProfile profile) {
-  const dds_entity_t handle = participant.topic(topic, descriptor);
-  dds_qos_t* qos = make_qos(profile, true);
-  const dds_entity_t reader = dds_create_reader(participant.get(), handle, qos, nullptr);
-  dds_delete_qos(qos);
+  const dds_entity_t reader = make_endpoint(participant, topic, descriptor, profile, true);
+  if (reader > 0) participant.add_endpoint(reader, true);
   return reader;
 }
 

@@ -72,6 +72,7 @@ class RobotNode {
       leader_in_.emplace(participant_, topic_name(leader_, RobotTopic::leader_state), QosProfile::ros_default);
       waitset_.attach(leader_in_->condition());
     }
+    participant_.announce_node(name_);  // `ros2 node list` shows /<robot>
   }
 
   int run() {

@@ -110,6 +110,7 @@ class WorldNode {
       waitset_.attach(link.odom.condition());
       waitset_.attach(link.status.condition());
     }
+    participant_.announce_node("world");  // `ros2 node list` shows /world
   }
 
   int run() {

@@ -1,15 +1,21 @@
 #pragma once
 // A thin C++ layer over the Cyclone DDS C API (dds/dds.h): owned entities, typed readers and writers
-// of the idlc-generated C types, ROS 2's QoS profiles, and a wait set. Nothing here knows about the
-// formation; the role loops in nodes.hpp use it.
+// of the idlc-generated C types, ROS 2's QoS profiles, and a wait set. Like rmw_cyclonedds, every
+// reader and writer carries its type's hash in USER_DATA ("typehash=RIHS01_...;") and a participant
+// can announce itself as a ROS 2 node on ros_discovery_info. Nothing here knows about the formation;
+// the role loops in nodes.hpp use it.
 
 #include <dds/dds.h>
 
+#include <array>
 #include <cstdint>
 #include <map>
 #include <stdexcept>
 #include <string>
 #include <utility>
+#include <vector>
+
+#include "rmw_dds_common.h"  // generated from dds/idl/rmw_dds_common.idl
 
 namespace formation::dds {
 
@@ -40,13 +46,24 @@ class Entity {
 /// The QoS of ROS 2 (rmw_cyclonedds maps rmw's profiles to these), with XCDR1 as rmw_cyclonedds
 /// puts on the wire.
 enum class QosProfile {
-  ros_default,  ///< rmw_qos_profile_default: reliable, volatile, keep last 10
-  ros_clock,    ///< rclcpp::ClockQoS: best effort, volatile, keep last 1
+  ros_default,         ///< rmw_qos_profile_default: reliable, volatile, keep last 10
+  ros_clock,           ///< rclcpp::ClockQoS: best effort, volatile, keep last 1
+  ros_discovery_info,  ///< rmw_dds_common's ros_discovery_info: reliable, transient local, writers keep
+                       ///< last 1, readers keep all
 };
+
+/// A ROS 2 GID as Iron and later make it from a DDS entity: the 16 bytes of its DDS GUID.
+using Gid = std::array<std::uint8_t, 16>;
+[[nodiscard]] Gid gid_of(dds_entity_t entity);
+
+/// The DDS topic on which ROS 2 processes announce their nodes (no rt/ prefix).
+inline constexpr const char* kDiscoveryInfoTopic = "ros_discovery_info";
+using ParticipantEntitiesInfoMsg = rmw_dds_common_msg_dds__ParticipantEntitiesInfo_;
 
 [[nodiscard]] std::string to_string(QosProfile profile);
 
-/// One participant in a domain, and the topics its readers and writers use (created once per name).
+/// One participant in a domain (USER_DATA "enclave=/;" as rmw_cyclonedds sets it), the topics its
+/// readers and writers use (created once per name), and the GIDs of those readers and writers.
 class Participant {
  public:
   explicit Participant(std::uint32_t domain);
@@ -56,15 +73,34 @@ class Participant {
   /// The topic `name` of type `descriptor`, created on first use.
   [[nodiscard]] dds_entity_t topic(const std::string& name, const dds_topic_descriptor_t* descriptor);
 
+  /// Announces the participant on ros_discovery_info as rmw_dds_common does, as the host of the
+  /// ROS 2 node /`name` with the GIDs of the readers and writers created on it, and again whenever
+  /// one is added, so that `ros2 node list` and `ros2 node info` show it. `name` must be a ROS 2 node
+  /// name (letters, digits, '_', not starting with a digit, at most 256 characters); once per
+  /// participant.
+  void announce_node(const std::string& name);
+  /// Records a reader or writer created on this participant (Reader and Writer do).
+  void add_endpoint(dds_entity_t endpoint, bool is_reader);
+
  private:
+  void publish_entities_info();
+
   std::uint32_t domain_;
   Entity participant_;
   std::map<std::string, Entity> topics_;
+  std::vector<Gid> readers_;
+  std::vector<Gid> writers_;
+  std::string node_name_;  ///< empty until announce_node
+  Entity discovery_writer_;
 };
 
 /// The idlc-generated descriptor of a C type; specialised for every message type in messages.hpp.
 template <typename T>
 struct Descriptor;
+template <>
+struct Descriptor<ParticipantEntitiesInfoMsg> {
+  static const dds_topic_descriptor_t* get() noexcept { return &rmw_dds_common_msg_dds__ParticipantEntitiesInfo__desc; }
+};
 
 /// A writer of T, on `topic` with `profile`.
 template <typename T>
