@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cstdio>
 #include <fstream>
 #include <functional>
@@ -18,6 +20,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "formation/dds/entities.hpp"
 #include "formation/dds/message_definitions.hpp"
 #include "formation/dds/messages.hpp"
 #include "formation/planning/plan.hpp"
@@ -165,6 +168,27 @@ TEST(DdsMessageDefinitions, UnknownTypesAreRefusedByName) {
         EXPECT_NE(std::string(error.what()).find("unknown message type '" + name + "'"), std::string::npos) << error.what();
       }
     }
+  }
+}
+
+TEST(DdsGraph, NodeNamesMustBeRos2NamesAndAParticipantIsOneNode) {
+  Participant participant(160 + static_cast<std::uint32_t>(getpid() % 20));  // no traffic: any domain
+  for (const std::string& name : {std::string(), std::string("3d"), std::string("a-b"), std::string(257, 'a')}) {
+    try {
+      participant.announce_node(name);
+      ADD_FAILURE() << "accepted node name '" << name << "'";
+    } catch (const std::invalid_argument& error) {
+      EXPECT_NE(std::string(error.what()).find("ROS 2 node name \"" + name + "\": must be 1 to 256 letters"),
+                std::string::npos)
+          << error.what();
+    }
+  }
+  participant.announce_node(std::string(256, 'a'));
+  try {
+    participant.announce_node("left");
+    ADD_FAILURE() << "announced twice";
+  } catch (const std::logic_error& error) {
+    EXPECT_EQ(std::string(error.what()), "participant already announced as node " + std::string(256, 'a'));
   }
 }
 
