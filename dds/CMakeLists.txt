@@ -80,13 +80,15 @@ add_library(formation::dds ALIAS formation_dds)
 target_link_libraries(formation_dds PUBLIC formation formation_io formation_dds_msgs CycloneDDS::ddsc CLI11::CLI11
                                     PRIVATE OpenSSL::Crypto $<BUILD_INTERFACE:formation_warnings>)
 target_compile_definitions(formation_dds PRIVATE
-  FORMATION_DDS_CONFIG_SOURCE="${PROJECT_SOURCE_DIR}/config/cyclonedds-loopback.xml"
-  FORMATION_DDS_CONFIG_INSTALLED="${CMAKE_INSTALL_FULL_DATADIR}/formation/cyclonedds-loopback.xml")
+  FORMATION_DDS_CONFIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}/config"
+  FORMATION_DDS_CONFIG_INSTALLED_DIR="${CMAKE_INSTALL_FULL_DATADIR}/formation")
 if(TARGET formation_report)  # the world writes report.html as `formation run` does
   target_link_libraries(formation_dds PRIVATE formation_report)
   target_compile_definitions(formation_dds PRIVATE FORMATION_DDS_HAVE_REPORT=1)
 endif()
-install(FILES ${PROJECT_SOURCE_DIR}/config/cyclonedds-loopback.xml DESTINATION ${CMAKE_INSTALL_DATADIR}/formation)
+# The configurations of `--network loopback` and `--network host`.
+install(FILES ${PROJECT_SOURCE_DIR}/config/cyclonedds-loopback.xml ${PROJECT_SOURCE_DIR}/config/cyclonedds-host.xml
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/formation)
 
 # `formation node` and `formation launch`.
 target_link_libraries(formation_cli PRIVATE formation_dds)
@@ -94,6 +96,9 @@ target_compile_definitions(formation_cli PRIVATE FORMATION_HAVE_DDS=1)
 
 if(FORMATION_BUILD_TESTS)
   enable_testing()  # this directory is added before the top level enables testing
+  if(FORMATION_DDS_RUNTIME_TESTS)
+    add_subdirectory(fastdds)  # the cross-vendor test's Fast DDS peer, when Fast DDS is installed
+  endif()
   add_subdirectory(tests)
 endif()
 if(FORMATION_BUILD_BENCH)

@@ -29,3 +29,31 @@ if(FORMATION_DDS_RUNTIME_TESTS)
   gtest_discover_tests(test_dds_runtime DISCOVERY_TIMEOUT 60
                        PROPERTIES TIMEOUT 900 RESOURCE_LOCK formation_dds_runtime LABELS dds)
 endif()
+
+# The cross-vendor tests (docs/dds.md, "Networks"): stand-ins for ROS 2 nodes with no configuration
+# (Fast DDS as rmw_fastrtps sets it up: dds/fastdds, built when Fast DDS is installed; Cyclone DDS on
+# its defaults) against the formation on --network loopback and host. Each case runs in a network
+# namespace of its own (in_netns.sh; skipped when none can be made), one at a time like the others.
+if(FORMATION_DDS_RUNTIME_TESTS)
+  add_executable(test_dds_interop test_dds_interop.cpp)
+  target_link_libraries(test_dds_interop PRIVATE formation_dds GTest::gtest formation_warnings)
+  add_dependencies(test_dds_interop formation_cli)
+  target_compile_definitions(test_dds_interop PRIVATE
+    FORMATION_EXECUTABLE="$<TARGET_FILE:formation_cli>"
+    FORMATION_DDS_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+  set(interop_cases CycloneDefaultsMatchOnHost)
+  if(TARGET formation_fastdds_peer)
+    add_dependencies(test_dds_interop formation_fastdds_peer)
+    target_compile_definitions(test_dds_interop PRIVATE FORMATION_FASTDDS_PEER="$<TARGET_FILE:formation_fastdds_peer>")
+    foreach(mode Loopback Host)
+      list(APPEND interop_cases FastDdsDefaultsMatchOn${mode} FastDdsHumbleLocalhostOnlyMatchesOn${mode}
+                                FastDdsJazzyLocalhostRangeMatchesOn${mode})
+    endforeach()
+  endif()
+  foreach(case IN LISTS interop_cases)
+    add_test(NAME DdsInterop.${case}
+             COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/in_netns.sh $<TARGET_FILE:test_dds_interop> --gtest_filter=DdsInterop.${case})
+    set_tests_properties(DdsInterop.${case} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300
+                         RESOURCE_LOCK formation_dds_runtime LABELS dds)
+  endforeach()
+endif()

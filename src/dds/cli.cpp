@@ -61,13 +61,14 @@ class DdsCommands final : public Commands {
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
     node_->add_flag("--no-report", no_report_, "world: do not write DIR/report.html");
+    add_network(node_, network_);
     node_->add_flag("--allow-infeasible", options_.allow_infeasible,
                     "world: run a plan that breaks a wheel limit or the minimum separation");
 
     launch_ = app.add_subcommand(
         "launch",
         "Run the whole formation on this machine: the world and one process per robot, over Cyclone DDS\n"
-        "on the loopback interface (config/cyclonedds-loopback.xml unless CYCLONEDDS_URI is set).\n"
+        "(--network: seen on this host only, or by the network; CYCLONEDDS_URI, when set, wins).\n"
         "Shows their progress, writes the files of `formation run` plus DIR/dds.json and DIR/logs/,\n"
         "and stops every process on completion, on Ctrl-C, or when any of them dies.");
     launch_->add_option("scenario", launch_options_.scenario_file,
@@ -84,6 +85,7 @@ class DdsCommands final : public Commands {
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
     launch_->add_flag("--no-report", launch_no_report_, "Do not write DIR/report.html");
+    add_network(launch_, launch_network_);
     launch_->add_flag("--allow-infeasible", launch_options_.allow_infeasible,
                       "Run a plan that breaks a wheel limit or the minimum separation");
   }
@@ -95,6 +97,7 @@ class DdsCommands final : public Commands {
       if (launch_->parsed()) {
         if (launch_domain_ >= 0) launch_options_.domain = static_cast<std::uint32_t>(launch_domain_);
         launch_options_.write_report = !launch_no_report_;
+        launch_options_.network = parse_network_mode(launch_network_);
         return launch(launch_options_, std::cout);
       }
       return run_node();
@@ -118,11 +121,24 @@ class DdsCommands final : public Commands {
         ->capture_default_str();
   }
 
+  static void add_network(CLI::App* command, std::string& mode) {
+    command->add_option("--network", mode,
+                        "loopback: DDS discovery on this host only, nothing sent to another host; host: also\n"
+                        "multicast discovery on the default interface, for ROS 2 nodes here and on other hosts\n"
+                        "(docs/dds.md, \"Networks\"). Not applied when CYCLONEDDS_URI is set")
+        ->check(CLI::IsMember({"loopback", "host"}))
+        ->capture_default_str();
+  }
+
   int run_node() {
     install_stop_handlers();
     follow_launcher();
-    // Before any computing: the output folder and the domain's ports (with the configuration this
-    // process uses: CYCLONEDDS_URI, else Cyclone DDS's defaults).
+    // The Cyclone DDS configuration, for this process's participant (Cyclone reads CYCLONEDDS_URI when
+    // it creates the domain): the user's or the launcher's CYCLONEDDS_URI, else --network's.
+    std::string chosen;
+    const std::string uri = dds_config_in_use(parse_network_mode(network_), chosen);
+    if (!uri.empty()) setenv("CYCLONEDDS_URI", uri.c_str(), 1);
+    // Before any computing: the output folder and the domain's ports (with that configuration).
     if (!out_dir_.empty()) io::check_output_dir(out_dir_, scenario_file_);
     options_.domain = domain_ >= 0 ? static_cast<std::uint32_t>(domain_) : default_domain();
     const char* ros_domain = std::getenv("ROS_DOMAIN_ID");
@@ -157,6 +173,8 @@ class DdsCommands final : public Commands {
   NodeOptions options_;
   LaunchOptions launch_options_;
   std::int64_t launch_domain_{-1};
+  std::string network_{"loopback"};
+  std::string launch_network_{"loopback"};
   bool no_report_{false};
   bool launch_no_report_{false};
 };

@@ -1,5 +1,8 @@
 #include "formation/dds/launch.hpp"
 
+#include <ifaddrs.h>
+#include <net/if.h>
+#include <netinet/in.h>
 #include <poll.h>
 #include <unistd.h>
 
@@ -12,6 +15,7 @@
 #include <fstream>
 #include <limits>
 #include <sstream>
+#include <stdexcept>
 
 #include "formation/core/validation.hpp"
 #include "formation/dds/messages.hpp"
@@ -21,11 +25,12 @@
 #include "formation/io/scenario_file.hpp"
 #include "formation/planning/plan.hpp"
 
-#ifndef FORMATION_DDS_CONFIG_INSTALLED
-#define FORMATION_DDS_CONFIG_INSTALLED ""
+// The folders of the shipped configurations: installed (share/formation) and in the source tree.
+#ifndef FORMATION_DDS_CONFIG_INSTALLED_DIR
+#define FORMATION_DDS_CONFIG_INSTALLED_DIR ""
 #endif
-#ifndef FORMATION_DDS_CONFIG_SOURCE
-#define FORMATION_DDS_CONFIG_SOURCE ""
+#ifndef FORMATION_DDS_CONFIG_SOURCE_DIR
+#define FORMATION_DDS_CONFIG_SOURCE_DIR ""
 #endif
 
 namespace formation::dds {
@@ -51,12 +56,66 @@ std::string number(double value) {
 
 }  // namespace
 
-std::filesystem::path shipped_dds_config() {
-  for (const char* candidate : {FORMATION_DDS_CONFIG_INSTALLED, FORMATION_DDS_CONFIG_SOURCE}) {
-    const std::filesystem::path path(candidate);
-    if (!path.empty() && std::filesystem::exists(path)) return path;
+std::string to_string(NetworkMode mode) { return mode == NetworkMode::host ? "host" : "loopback"; }
+
+NetworkMode parse_network_mode(std::string_view text) {
+  if (text == "loopback") return NetworkMode::loopback;
+  if (text == "host") return NetworkMode::host;
+  throw std::invalid_argument("--network " + std::string(text) + ": not a network mode (loopback or host)");
+}
+
+std::filesystem::path shipped_dds_config(NetworkMode mode) {
+  const std::string name = "cyclonedds-" + to_string(mode) + ".xml";
+  for (const char* folder : {FORMATION_DDS_CONFIG_INSTALLED_DIR, FORMATION_DDS_CONFIG_SOURCE_DIR}) {
+    if (*folder == '\0') continue;
+    const std::filesystem::path path = std::filesystem::path(folder) / name;
+    if (std::filesystem::exists(path)) return path;
   }
   return {};
+}
+
+bool has_network_interface() {
+  ifaddrs* list = nullptr;
+  if (getifaddrs(&list) != 0) return false;
+  bool found = false;
+  for (const ifaddrs* entry = list; entry != nullptr && !found; entry = entry->ifa_next) {
+    const unsigned flags = entry->ifa_flags;
+    found = entry->ifa_addr != nullptr && entry->ifa_addr->sa_family == AF_INET && (flags & IFF_UP) != 0 &&
+            (flags & IFF_RUNNING) != 0 && (flags & IFF_LOOPBACK) == 0;
+  }
+  freeifaddrs(list);
+  return found;
+}
+
+std::string dds_config_uri(NetworkMode mode, bool network_interface) {
+  const std::filesystem::path file = shipped_dds_config(mode);
+  if (file.empty()) return {};
+  std::string uri = "file://" + std::filesystem::absolute(file).string();
+  // No comma inside: Cyclone DDS splits CYCLONEDDS_URI at commas.
+  if (network_interface) {
+    uri += std::string(",<CycloneDDS xmlns=\"https://cdds.io/config\"><Domain Id=\"any\"><General><Interfaces>") +
+           (mode == NetworkMode::host ? "<NetworkInterface autodetermine=\"true\" priority=\"default\"/>"
+                                      : "<NetworkInterface autodetermine=\"true\" multicast=\"false\"/>") +
+           "</Interfaces></General></Domain></CycloneDDS>";
+  }
+  return uri;
+}
+
+std::string dds_config_in_use(NetworkMode mode, std::string& chosen) {
+  const char* user_uri = std::getenv("CYCLONEDDS_URI");
+  if (user_uri != nullptr && *user_uri != '\0') {
+    chosen = "from CYCLONEDDS_URI=" + std::string(user_uri) + " (--network does not apply)";
+    return user_uri;
+  }
+  const bool interface = has_network_interface();
+  std::string uri = dds_config_uri(mode, interface);
+  if (uri.empty()) {
+    chosen = "warning: config/cyclonedds-" + to_string(mode) + ".xml not found; Cyclone DDS defaults apply";
+  } else {
+    chosen = shipped_dds_config(mode).string() + " (--network " + to_string(mode) +
+             (interface ? ", with this host's default interface" : ", lo only: no other interface") + ")";
+  }
+  return uri;
 }
 
 std::uint32_t default_domain() {
@@ -245,21 +304,14 @@ void require_domain_fits(std::uint32_t domain, const DdsPortMapping& ports, std:
 
 namespace {
 
-// The environment of every process: the Cyclone DDS configuration, unless the user chose one.
-std::vector<std::string> process_environment(std::ostream& out) {
+// The environment of every process: the Cyclone DDS configuration of the network mode, unless the
+// user chose one.
+std::vector<std::string> process_environment(NetworkMode mode, std::ostream& out) {
   std::vector<std::string> env{"FORMATION_LAUNCH_PID=" + std::to_string(getpid())};
-  const char* user_uri = std::getenv("CYCLONEDDS_URI");
-  if (user_uri != nullptr && *user_uri != '\0') {
-    out << "launch: Cyclone DDS configuration from CYCLONEDDS_URI=" << user_uri << "\n";
-    return env;
-  }
-  const std::filesystem::path config = shipped_dds_config();
-  if (config.empty()) {
-    out << "launch: warning: config/cyclonedds-loopback.xml not found; Cyclone DDS defaults apply\n";
-  } else {
-    env.push_back("CYCLONEDDS_URI=file://" + std::filesystem::absolute(config).string());
-    out << "launch: Cyclone DDS configuration " << config.string() << " (loopback only)\n";
-  }
+  std::string chosen;
+  const std::string uri = dds_config_in_use(mode, chosen);
+  out << "launch: Cyclone DDS configuration " << chosen << "\n";
+  if (!uri.empty()) env.push_back("CYCLONEDDS_URI=" + uri);
   return env;
 }
 
@@ -394,7 +446,7 @@ int launch(const LaunchOptions& options, std::ostream& out) {
   io::check_output_dir(options.out_dir, options.scenario_file);
   const std::uint32_t domain = options.domain.value_or(default_domain());
   const char* ros_domain = std::getenv("ROS_DOMAIN_ID");
-  require_domain_fits(domain, port_mapping_in_use(shipped_dds_config()),
+  require_domain_fits(domain, port_mapping_in_use(shipped_dds_config(options.network)),
                       options.domain                                ? "--domain " + std::to_string(domain)
                       : ros_domain != nullptr && *ros_domain != '\0' ? "ROS_DOMAIN_ID=" + std::string(ros_domain)
                                                                       : std::string("the default domain 0"));
@@ -403,7 +455,7 @@ int launch(const LaunchOptions& options, std::ostream& out) {
   const Plan plan = make_plan(scenario);
   require_ros_names(plan);
   require_drivable(plan, options.allow_infeasible);
-  const std::vector<std::string> env = process_environment(out);
+  const std::vector<std::string> env = process_environment(options.network, out);
   // Every file of the run (the world's, dds.json, the logs) goes into a stage next to DIR, which
   // replaces DIR whole only when every process has completed: DIR holds one complete run or is left
   // as it was. (Every line of the logs is also shown on `out`.)

@@ -1,6 +1,6 @@
 #pragma once
 // `formation launch`: the whole formation on this machine, one process per robot and one for the
-// world, over DDS on the loopback interface. It shows their progress, writes the outputs of
+// world, over DDS (on this host only, or seen by the network: NetworkMode). It shows their progress, writes the outputs of
 // `formation run` (the world records them) and stops every process on completion, on SIGINT or
 // SIGTERM, or as soon as any of them dies.
 
@@ -13,6 +13,16 @@
 
 namespace formation::dds {
 
+/// Whom the processes' Cyclone DDS configuration reaches (docs/dds.md, "Networks").
+enum class NetworkMode {
+  loopback,  ///< config/cyclonedds-loopback.xml: discovery to 127.0.0.1 only, no multicast; nothing goes to another host
+  host,      ///< config/cyclonedds-host.xml: multicast discovery on the default interface and lo, plus 127.0.0.1
+};
+
+[[nodiscard]] std::string to_string(NetworkMode mode);
+/// "loopback" or "host"; throws std::invalid_argument naming the value otherwise.
+[[nodiscard]] NetworkMode parse_network_mode(std::string_view text);
+
 struct LaunchOptions {
   std::string scenario_file;  ///< empty: the built-in default scenario
   std::filesystem::path out_dir{"formation-out"};
@@ -22,11 +32,25 @@ struct LaunchOptions {
   std::string executable;               ///< the `formation` binary to start; default: this one
   bool write_report{true};              ///< DIR/report.html, as `formation run`
   bool allow_infeasible{false};         ///< run a plan that `formation run` would refuse
+  NetworkMode network{NetworkMode::loopback};  ///< unless CYCLONEDDS_URI is set
 };
 
-/// The Cyclone DDS configuration that ships with the project (config/cyclonedds-loopback.xml): the
-/// installed copy, else the source tree's. Empty when neither exists.
-[[nodiscard]] std::filesystem::path shipped_dds_config();
+/// The Cyclone DDS configuration of `mode` that ships with the project (config/cyclonedds-<mode>.xml):
+/// the installed copy, else the source tree's. Empty when neither exists.
+[[nodiscard]] std::filesystem::path shipped_dds_config(NetworkMode mode = NetworkMode::loopback);
+
+/// True when this host has an IPv4 interface that is up, running and not a loopback one: Cyclone's
+/// choice of default interface is then not lo.
+[[nodiscard]] bool has_network_interface();
+
+/// The CYCLONEDDS_URI of `mode`: file://<shipped_dds_config(mode)>, followed, when
+/// `network_interface` (has_network_interface()), by an inline part adding the default interface
+/// (loopback: with multicast off). Empty when the shipped file is missing.
+[[nodiscard]] std::string dds_config_uri(NetworkMode mode, bool network_interface);
+
+/// The CYCLONEDDS_URI a process of the formation uses: the user's when it is set (returned as is),
+/// else dds_config_uri(mode, has_network_interface()). `chosen` says which, for the log.
+[[nodiscard]] std::string dds_config_in_use(NetworkMode mode, std::string& chosen);
 
 /// The domain of ROS_DOMAIN_ID, or 0 when it is not set. Throws std::runtime_error when it is not a
 /// non-negative integer. (Whether it fits the ports: require_domain_fits.)

@@ -1,0 +1,380 @@
+// The cross-vendor tests (docs/dds.md, "Networks"): the formation's processes against a stand-in for
+// a ROS 2 node that has no configuration of its own.
+//   - Fast DDS (dds/fastdds/ros2_peer.cpp, Debian's Fast DDS, types from fastddsgen) with the
+//     participant settings of rmw_fastrtps: its defaults, Humble's ROS_LOCALHOST_ONLY=1 and Jazzy's
+//     ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST;
+//   - Cyclone DDS on its defaults (this process, CYCLONEDDS_URI unset), as rmw_cyclonedds uses it.
+// Each case runs dds/tests/scenarios/interop.yaml as `formation node` processes (world, leader, left;
+// the robot "right" has no node) on domain 0 with a --network mode, while the peer subscribes to
+// rt/clock, rt/left/cmd_vel and rt/left/odom and publishes a constant Twist on rt/right/cmd_vel. Then
+// every sample received is compared with robots.csv exactly, and right must have driven at that
+// command. Every case runs in a network namespace of its own (in_netns.sh: lo and a LAN-like eth0
+// leading nowhere), so multicast discovery is tried for real without reaching any network, and
+// domain 0 is nobody else's.
+
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <sstream>
+#include <thread>
+
+#include "formation/dds/entities.hpp"
+#include "formation/dds/launch.hpp"
+#include "formation/dds/messages.hpp"
+#include "formation/dds/process.hpp"
+#include "formation/io/scenario_file.hpp"
+
+namespace formation::dds {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+const std::string kFormation = FORMATION_EXECUTABLE;
+const std::string kScenario = std::string(FORMATION_DDS_TEST_DIR) + "/scenarios/interop.yaml";
+constexpr std::uint32_t kDomain = 0;  // ROS 2's default, in this test's own network namespace
+// The Twist published on the node-less robot's cmd_vel, within its wheel limits.
+constexpr double kRightV = 0.2;
+constexpr double kRightOmega = 0.1;
+
+double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+struct OdomSample {
+  TimeMsg stamp{};
+  std::string frame;
+  std::string child;
+  std::array<double, 3> position{};
+  geometry_msgs_msg_dds__Quaternion_ orientation{};
+  std::array<double, 6> twist{};
+};
+
+/// What the peer received and sent.
+struct Received {
+  std::vector<TimeMsg> clock;
+  std::vector<std::array<double, 6>> cmd_vel;
+  std::vector<OdomSample> odom;
+  std::size_t sent{0};
+};
+
+/// The Fast DDS peer's output (its header comment gives the lines).
+Received parse_peer_output(const std::string& text) {
+  Received received;
+  std::istringstream lines(text);
+  for (std::string line; std::getline(lines, line);) {
+    std::istringstream fields(line);
+    std::string kind;
+    fields >> kind;
+    const auto next = [&fields] {
+      std::string word;
+      fields >> word;
+      return std::strtod(word.c_str(), nullptr);  // hexadecimal floating point, exact
+    };
+    if (kind == "clock") {
+      TimeMsg t{};
+      fields >> t.sec >> t.nanosec;
+      received.clock.push_back(t);
+    } else if (kind == "cmd_vel") {
+      std::array<double, 6> twist{};
+      for (double& value : twist) value = next();
+      received.cmd_vel.push_back(twist);
+    } else if (kind == "odom") {
+      OdomSample odom;
+      fields >> odom.stamp.sec >> odom.stamp.nanosec >> odom.frame >> odom.child;
+      for (double& value : odom.position) value = next();
+      odom.orientation.x = next();
+      odom.orientation.y = next();
+      odom.orientation.z = next();
+      odom.orientation.w = next();
+      for (double& value : odom.twist) value = next();
+      received.odom.push_back(odom);
+    } else if (kind == "sent") {
+      fields >> received.sent;
+    }
+  }
+  return received;
+}
+
+/// robots.csv: each robot's rows in time order, by column name.
+std::map<std::string, std::vector<std::map<std::string, std::string>>> read_robots_csv(const std::filesystem::path& file) {
+  std::map<std::string, std::vector<std::map<std::string, std::string>>> rows;
+  std::ifstream in(file);
+  EXPECT_TRUE(in.good()) << file;
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> names;
+  std::stringstream header(line);
+  for (std::string name; std::getline(header, name, ',');) names.push_back(name);
+  while (std::getline(in, line)) {
+    std::stringstream fields(line);
+    std::map<std::string, std::string> row;
+    std::size_t i = 0;
+    for (std::string field; std::getline(fields, field, ',') && i < names.size(); ++i) row[names[i]] = field;
+    rows[row["robot"]].push_back(row);
+  }
+  return rows;
+}
+
+double num(const std::map<std::string, std::string>& row, const std::string& column) { return std::stod(row.at(column)); }
+
+/// The formation's processes of one case, their outputs kept and shown when the case fails.
+class Formation {
+ public:
+  explicit Formation(std::string network) : network_(std::move(network)), dir_(make_dir()) {}
+  ~Formation() {
+    for (auto& [name, process] : processes_) {
+      if (process.running()) static_cast<void>(process.stop(5.0));
+    }
+    pump();
+    if (::testing::Test::HasFailure()) {
+      for (const auto& [name, text] : output_) std::cerr << "----- " << name << " -----\n" << text;
+      std::cerr << "outputs kept in " << dir_ << "\n";
+    } else {
+      std::error_code ignored;
+      std::filesystem::remove_all(dir_, ignored);
+    }
+  }
+  Formation(const Formation&) = delete;
+  Formation& operator=(const Formation&) = delete;
+
+  /// `formation node ROLE ... --network <mode>`; CYCLONEDDS_URI is emptied so that --network applies.
+  void node(const std::string& name, std::vector<std::string> args) {
+    args.insert(args.begin(), {kFormation, "node"});
+    args.insert(args.end(), {kScenario, "--domain", std::to_string(kDomain), "--network", network_});
+    start(name, args, {"CYCLONEDDS_URI="});
+  }
+  void start(const std::string& name, const std::vector<std::string>& argv, const std::vector<std::string>& env) {
+    processes_.emplace(name, ChildProcess(argv, {env, true, true}));
+  }
+  void pump() {
+    for (auto& [name, process] : processes_) {
+      for (const std::string& line : process.read_output()) output_[name] += line + "\n";
+    }
+  }
+  std::optional<ExitStatus> poll(const std::string& name) { return processes_.at(name).poll(); }
+  std::optional<ExitStatus> wait(const std::string& name, double seconds) {
+    const Clock::time_point start = Clock::now();
+    while (seconds_since(start) < seconds) {
+      pump();
+      if (auto status = processes_.at(name).poll()) return status;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return std::nullopt;
+  }
+  [[nodiscard]] const std::string& output(const std::string& name) { return output_[name]; }
+  [[nodiscard]] const std::filesystem::path& dir() const { return dir_; }
+
+  /// The world, after the peer has matched the robots' writers. While it waits for the node-less
+  /// robot (--start-timeout) the formation's side matches the peer's endpoints: up to Fast DDS's
+  /// announcement period (3 s) when Cyclone does not listen to multicast. Paced (--rate 2) so that
+  /// a late match on a loaded machine misses only the first steps.
+  void start_world() {
+    node("world", {"world", "--out", dir_.string(), "--no-report", "--start-timeout", "5", "--rate", "2"});
+  }
+
+  /// Waits for the world and the two nodes to complete the run.
+  void finish() {
+    const auto world = wait("world", 120.0);
+    ASSERT_TRUE(world && world->success()) << "world: " << (world ? world->describe() : "still running");
+    for (const char* name : {"leader", "left"}) {
+      const auto status = wait(name, 30.0);
+      EXPECT_TRUE(status && status->success()) << name;
+    }
+  }
+
+ private:
+  static std::filesystem::path make_dir() {
+    const std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    const std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                                      ("formation-interop-" + std::to_string(getpid()) + "-" + name);
+    std::filesystem::remove_all(dir);
+    return dir;
+  }
+
+  std::string network_;
+  std::filesystem::path dir_;
+  std::map<std::string, ChildProcess> processes_;
+  std::map<std::string, std::string> output_;
+};
+
+/// Every received sample against robots.csv, and the node-less robot against the Twist sent to it.
+void check_against_run(const Received& received, const std::filesystem::path& dir) {
+  const Scenario scenario = io::load_scenario(kScenario);
+  const auto rows = read_robots_csv(dir / "robots.csv");
+  const auto& left = rows.at("left");
+  const auto& right = rows.at("right");
+  const std::size_t steps = left.size();
+  const double dt = scenario.sim.dt;
+  std::cout << "received " << received.clock.size() << " /clock, " << received.cmd_vel.size() << " cmd_vel, "
+            << received.odom.size() << " odom of " << steps << " steps; sent " << received.sent << " Twists\n";
+
+  // /clock (best effort, keep last 1: some may be lost): each a step of the run, in order.
+  ASSERT_FALSE(received.clock.empty());
+  double previous = -1.0;
+  for (const TimeMsg& stamp : received.clock) {
+    const std::optional<double> t = from_ros_time(stamp);
+    ASSERT_TRUE(t.has_value());
+    const auto k = static_cast<std::size_t>(std::lround(*t / dt));
+    ASSERT_LT(k, steps) << *t;
+    EXPECT_EQ(to_ros_time(num(left[k], "t")).sec, stamp.sec) << *t;
+    EXPECT_EQ(to_ros_time(num(left[k], "t")).nanosec, stamp.nanosec) << *t;
+    EXPECT_GT(*t, previous);
+    previous = *t;
+  }
+
+  // odom (reliable): the pose estimate the world recorded at the step of the stamp, bit for bit.
+  ASSERT_GE(received.odom.size(), steps / 2) << "too few odom samples: the writer matched late";
+  for (const OdomSample& odom : received.odom) {
+    const std::optional<double> t = from_ros_time(odom.stamp);
+    ASSERT_TRUE(t.has_value());
+    const auto k = static_cast<std::size_t>(std::lround(*t / dt));
+    ASSERT_LT(k, steps);
+    EXPECT_EQ(to_ros_time(num(left[k], "t")).nanosec, odom.stamp.nanosec);
+    EXPECT_EQ(odom.frame, "map");
+    EXPECT_EQ(odom.child, "left/base_link");
+    EXPECT_EQ(odom.position[0], num(left[k], "x_est")) << "t = " << *t;
+    EXPECT_EQ(odom.position[1], num(left[k], "y_est")) << "t = " << *t;
+    EXPECT_EQ(odom.position[2], 0.0);
+    EXPECT_EQ(quaternion_to_yaw(odom.orientation), num(left[k], "heading_est")) << "t = " << *t;
+    for (const double value : odom.twist) EXPECT_TRUE(std::isfinite(value));
+  }
+
+  // cmd_vel (reliable, no stamp): in order, each one a command the world applied, bit for bit (the
+  // first ones may be missed while the writer matches the reader).
+  ASSERT_GE(received.cmd_vel.size(), steps / 2) << "too few cmd_vel samples: the writer matched late";
+  std::size_t row = 0;
+  for (std::size_t i = 0; i < received.cmd_vel.size(); ++i, ++row) {
+    const auto& twist = received.cmd_vel[i];
+    EXPECT_EQ(twist[1], 0.0);
+    EXPECT_EQ(twist[2], 0.0);
+    EXPECT_EQ(twist[3], 0.0);
+    EXPECT_EQ(twist[4], 0.0);
+    while (row < steps && (twist[0] != num(left[row], "v_cmd") || twist[5] != num(left[row], "omega_cmd"))) ++row;
+    ASSERT_LT(row, steps) << "cmd_vel sample " << i << " (" << twist[0] << ", " << twist[5]
+                          << ") is not among the commands of robots.csv that follow the previous one";
+  }
+  bool moving = false;
+  for (const auto& twist : received.cmd_vel) moving = moving || twist[0] != 0.0;
+  EXPECT_TRUE(moving) << "only zero commands: nothing was compared";
+
+  // The node-less robot drove at the Twist it was sent: the world applied exactly that command and
+  // the robot reached its speed.
+  ASSERT_GT(received.sent, 0U);
+  std::size_t obeyed = 0;
+  for (const auto& row : right) obeyed += num(row, "v_cmd") == kRightV && num(row, "omega_cmd") == kRightOmega ? 1 : 0;
+  EXPECT_GE(obeyed, steps / 2) << "steps at which right's applied command is the Twist sent";
+  EXPECT_EQ(num(right.back(), "v_cmd"), kRightV);
+  EXPECT_EQ(num(right.back(), "omega_cmd"), kRightOmega);
+  EXPECT_NEAR(num(right.back(), "v"), kRightV, 0.01);
+  EXPECT_NEAR(num(right.back(), "omega"), kRightOmega, 0.01);
+}
+
+#ifdef FORMATION_FASTDDS_PEER
+const std::string kFastDdsPeer = FORMATION_FASTDDS_PEER;
+
+/// A Fast DDS peer with rmw_fastrtps's settings for `transport`, the formation with `network`.
+void run_with_fastdds(const std::string& transport, const std::string& network) {
+  Formation run(network);
+  // The peer first, as a ROS 2 node already running; FASTRTPS_DEFAULT_PROFILES_FILE emptied so that no
+  // XML profile changes its defaults.
+  run.start("peer",
+            {kFastDdsPeer, "--domain", std::to_string(kDomain), "--transport", transport, "--listen", "left",
+             "--command", "right", "--v", std::to_string(kRightV), "--omega", std::to_string(kRightOmega),
+             "--seconds", "90", "--quiet", "2"},
+            {"FASTRTPS_DEFAULT_PROFILES_FILE="});
+  run.node("leader", {"leader"});
+  run.node("left", {"follower", "--robot", "left"});
+  const Clock::time_point start = Clock::now();
+  while (run.output("peer").find("ready") == std::string::npos && seconds_since(start) < 30.0) {
+    run.pump();
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_NE(run.output("peer").find("ready"), std::string::npos) << "the Fast DDS peer matched no writer of left";
+  run.start_world();
+  run.finish();
+  const auto peer = run.wait("peer", 60.0);
+  ASSERT_TRUE(peer && peer->success()) << "peer: " << (peer ? peer->describe() : "still running");
+  check_against_run(parse_peer_output(run.output("peer")), run.dir());
+}
+
+TEST(DdsInterop, FastDdsDefaultsMatchOnLoopback) { run_with_fastdds("default", "loopback"); }
+TEST(DdsInterop, FastDdsHumbleLocalhostOnlyMatchesOnLoopback) { run_with_fastdds("localhost-only", "loopback"); }
+TEST(DdsInterop, FastDdsJazzyLocalhostRangeMatchesOnLoopback) { run_with_fastdds("localhost-range", "loopback"); }
+TEST(DdsInterop, FastDdsDefaultsMatchOnHost) { run_with_fastdds("default", "host"); }
+TEST(DdsInterop, FastDdsHumbleLocalhostOnlyMatchesOnHost) { run_with_fastdds("localhost-only", "host"); }
+TEST(DdsInterop, FastDdsJazzyLocalhostRangeMatchesOnHost) { run_with_fastdds("localhost-range", "host"); }
+#endif
+
+/// Cyclone DDS on its defaults in this process (main unsets CYCLONEDDS_URI), the formation on `host`.
+TEST(DdsInterop, CycloneDefaultsMatchOnHost) {
+  ASSERT_EQ(std::getenv("CYCLONEDDS_URI"), nullptr);
+  Formation run("host");
+  Participant participant(kDomain);
+  Reader<ClockMsg> clock(participant, std::string(kClockTopic), QosProfile::ros_clock);
+  Reader<TwistMsg> cmd(participant, topic_name("left", RobotTopic::cmd_vel), QosProfile::ros_default);
+  Reader<OdometryMsg> odom(participant, topic_name("left", RobotTopic::odom), QosProfile::ros_default);
+  Writer<TwistMsg> command(participant, topic_name("right", RobotTopic::cmd_vel), QosProfile::ros_default);
+  WaitSet waitset(participant);
+  for (const dds_entity_t condition : {clock.condition(), cmd.condition(), odom.condition()}) waitset.attach(condition);
+  run.node("leader", {"leader"});
+  run.node("left", {"follower", "--robot", "left"});
+  const Clock::time_point start = Clock::now();
+  while ((cmd.matched() == 0 || odom.matched() == 0) && seconds_since(start) < 30.0) {
+    run.pump();
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_GT(cmd.matched(), 0U) << "Cyclone DDS on its defaults matched no writer of left";
+  ASSERT_GT(odom.matched(), 0U);
+  run.start_world();
+
+  Received received;
+  const TwistMsg twist = make_twist({kRightV, kRightOmega});
+  const auto take = [&] {
+    clock.take_each([&](const ClockMsg& msg) {
+      received.clock.push_back(msg.clock);
+      received.sent += command.write(twist) ? 1 : 0;
+    });
+    cmd.take_each([&](const TwistMsg& msg) {
+      received.cmd_vel.push_back({msg.linear.x, msg.linear.y, msg.linear.z, msg.angular.x, msg.angular.y, msg.angular.z});
+    });
+    odom.take_each([&](const OdometryMsg& msg) {
+      const auto& p = msg.pose.pose.position;
+      const auto& v = msg.twist.twist;
+      received.odom.push_back({msg.header.stamp, msg.header.frame_id, msg.child_frame_id, {p.x, p.y, p.z},
+                               msg.pose.pose.orientation,
+                               {v.linear.x, v.linear.y, v.linear.z, v.angular.x, v.angular.y, v.angular.z}});
+    });
+  };
+  std::optional<ExitStatus> world;
+  const Clock::time_point begin = Clock::now();
+  while (!world && seconds_since(begin) < 120.0) {
+    take();
+    run.pump();
+    static_cast<void>(waitset.wait(0.01));
+    world = run.poll("world");
+  }
+  take();  // what arrived with the last step
+  ASSERT_TRUE(world && world->success()) << "world: " << (world ? world->describe() : "still running");
+  run.finish();
+  check_against_run(received, run.dir());
+}
+
+}  // namespace
+}  // namespace formation::dds
+
+int main(int argc, char** argv) {
+  ::testing::InitGoogleTest(&argc, argv);
+  // Multicast discovery on domain 0 belongs in the namespace of in_netns.sh, not on a real network.
+  if (std::getenv("FORMATION_IN_NETNS") == nullptr) {
+    std::cerr << "test_dds_interop: run it through dds/tests/in_netns.sh (ctest does)\n";
+    return 77;
+  }
+  unsetenv("CYCLONEDDS_URI");  // the Cyclone peer is on Cyclone's defaults
+  return RUN_ALL_TESTS();
+}
