@@ -1,7 +1,7 @@
 // A stand-in for a ROS 2 node on rmw_fastrtps, for the cross-vendor tests (dds/tests/test_dds_interop.cpp):
 // an eProsima Fast DDS participant, built against Debian's Fast DDS with types that fastddsgen
 // generates from dds/idl/*.idl (the ROS 2 type names), that
-//   - subscribes to rt/clock and to rt/<listen>/cmd_vel and rt/<listen>/odom,
+//   - subscribes to rt/clock and to rt/<listen>/cmd_vel, rt/<listen>/odom and rt/<listen>/status,
 //   - publishes a constant geometry_msgs Twist on rt/<command>/cmd_vel once per /clock message,
 // and prints every sample it receives, exactly (hexadecimal floating point), for the test to check
 // against the run's robots.csv. Its participant is configured as rmw_fastrtps configures it:
@@ -10,7 +10,8 @@
 //                    the interface whitelist 127.0.0.1 and shared memory;
 //   localhost-range  ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST on Jazzy: no multicast listening
 //                    locator, a default unicast one, 127.0.0.1 as initial peer.
-// Output lines: "ready" once both robot readers are matched; "clock S N", "cmd_vel LX LY LZ AX AY AZ",
+// Output lines: "ready" once the robot's cmd_vel and odom readers are matched; "status" when the
+// robot's first status arrives (data flows from its participant to this one); "clock S N", "cmd_vel LX LY LZ AX AY AZ",
 // "odom S N FRAME CHILD PX PY PZ QX QY QZ QW VX VY VZ WX WY WZ", "sent K"; "done" at the end, which
 // comes once /clock has been silent for --quiet seconds after it started, or after --seconds.
 
@@ -38,6 +39,7 @@
 #include <string>
 #include <thread>
 
+#include "formation_msgsPubSubTypes.h"
 #include "geometry_msgsPubSubTypes.h"
 #include "nav_msgsPubSubTypes.h"
 #include "rosgraph_msgsPubSubTypes.h"
@@ -155,7 +157,8 @@ int run(const Options& options) {
   fdds::TypeSupport clock_type(new rosgraph_msgs::msg::dds_::Clock_PubSubType());
   fdds::TypeSupport twist_type(new geometry_msgs::msg::dds_::Twist_PubSubType());
   fdds::TypeSupport odom_type(new nav_msgs::msg::dds_::Odometry_PubSubType());
-  for (fdds::TypeSupport* type : {&clock_type, &twist_type, &odom_type}) type->register_type(participant);
+  fdds::TypeSupport status_type(new formation_msgs::msg::dds_::RobotStatus_PubSubType());
+  for (fdds::TypeSupport* type : {&clock_type, &twist_type, &odom_type, &status_type}) type->register_type(participant);
   fdds::Topic* clock_topic = participant->create_topic("rt/clock", clock_type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
   fdds::Topic* listen_cmd = participant->create_topic("rt/" + options.listen + "/cmd_vel", twist_type.get_type_name(),
                                                       fdds::TOPIC_QOS_DEFAULT);
@@ -163,7 +166,10 @@ int run(const Options& options) {
                                                        fdds::TOPIC_QOS_DEFAULT);
   fdds::Topic* command_topic = participant->create_topic("rt/" + options.command + "/cmd_vel",
                                                          twist_type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
-  if (clock_topic == nullptr || listen_cmd == nullptr || listen_odom == nullptr || command_topic == nullptr) {
+  fdds::Topic* listen_status = participant->create_topic("rt/" + options.listen + "/status",
+                                                         status_type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+  if (clock_topic == nullptr || listen_cmd == nullptr || listen_odom == nullptr || command_topic == nullptr ||
+      listen_status == nullptr) {
     throw std::runtime_error("cannot create the topics");
   }
   fdds::Subscriber* subscriber = participant->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
@@ -171,8 +177,10 @@ int run(const Options& options) {
   fdds::DataReader* clock_reader = subscriber->create_datareader(clock_topic, ros_clock_reader());
   fdds::DataReader* cmd_reader = subscriber->create_datareader(listen_cmd, ros_default_reader());
   fdds::DataReader* odom_reader = subscriber->create_datareader(listen_odom, ros_default_reader());
+  fdds::DataReader* status_reader = subscriber->create_datareader(listen_status, ros_default_reader());
   fdds::DataWriter* writer = publisher->create_datawriter(command_topic, ros_default_writer());
-  if (clock_reader == nullptr || cmd_reader == nullptr || odom_reader == nullptr || writer == nullptr) {
+  if (clock_reader == nullptr || cmd_reader == nullptr || odom_reader == nullptr || status_reader == nullptr ||
+      writer == nullptr) {
     throw std::runtime_error("cannot create the readers and the writer");
   }
 
@@ -180,6 +188,7 @@ int run(const Options& options) {
   command.linear().x(options.v);
   command.angular().z(options.omega);
   bool ready = false;
+  bool status_seen = false;
   std::size_t sent = 0;
   const Clock::time_point start = Clock::now();
   std::optional<Clock::time_point> last_clock;
@@ -200,6 +209,12 @@ int run(const Options& options) {
     }
     bool any = false;
     fdds::SampleInfo info;
+    formation_msgs::msg::dds_::RobotStatus_ status;
+    while (!status_seen && status_reader->take_next_sample(&status, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      status_seen = true;
+      std::printf("status\n");
+    }
     rosgraph_msgs::msg::dds_::Clock_ clock;
     while (clock_reader->take_next_sample(&clock, &info) == ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;

@@ -170,12 +170,12 @@ class Formation {
   [[nodiscard]] const std::string& output(const std::string& name) { return output_[name]; }
   [[nodiscard]] const std::filesystem::path& dir() const { return dir_; }
 
-  /// The world, after the peer has matched the robots' writers. While it waits for the node-less
-  /// robot (--start-timeout) the formation's side matches the peer's endpoints: up to Fast DDS's
-  /// announcement period (3 s) when Cyclone does not listen to multicast. Paced (--rate 2) so that
-  /// a late match on a loaded machine misses only the first steps.
+  /// The world, after the peer has matched left's writers. While it waits for the node-less robot
+  /// (--start-timeout) the formation's side matches the peer's readers: measured up to 5.5 s after
+  /// the peer matched, with Fast DDS on the Humble localhost-only settings. Paced (--rate 2) so that
+  /// a later match on a loaded machine misses only the first steps.
   void start_world() {
-    node("world", {"world", "--out", dir_.string(), "--no-report", "--start-timeout", "5", "--rate", "2"});
+    node("world", {"world", "--out", dir_.string(), "--no-report", "--start-timeout", "8", "--rate", "2"});
   }
 
   /// Waits for the world and the two nodes to complete the run.
