@@ -429,6 +429,46 @@ TEST(DdsConfig, TheLoopbackConfigurationShips) {
   const std::filesystem::path config = shipped_dds_config();
   ASSERT_FALSE(config.empty());
   EXPECT_TRUE(std::filesystem::exists(config));
+  EXPECT_EQ(config.filename(), "cyclonedds-loopback.xml");
+  const std::filesystem::path host = shipped_dds_config(NetworkMode::host);
+  ASSERT_FALSE(host.empty());
+  EXPECT_EQ(host.filename(), "cyclonedds-host.xml");
+  std::ifstream in(host);
+  std::ostringstream text;
+  text << in.rdbuf();
+  EXPECT_EQ(parse_port_mapping(text.str()).largest_domain(), 231U) << "the same ports as the loopback file";
+}
+
+/// --network: the mode's file, plus the default interface (loopback: without multicast) when the host
+/// has one; the user's CYCLONEDDS_URI wins; an unknown mode is refused with its name.
+TEST(DdsConfig, NetworkModesChooseTheirConfiguration) {
+  EXPECT_EQ(parse_network_mode("loopback"), NetworkMode::loopback);
+  EXPECT_EQ(parse_network_mode("host"), NetworkMode::host);
+  try {
+    static_cast<void>(parse_network_mode("lan"));
+    ADD_FAILURE() << "lan accepted";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_STREQ(error.what(), "--network lan: not a network mode (loopback or host)");
+  }
+  for (const NetworkMode mode : {NetworkMode::loopback, NetworkMode::host}) {
+    const std::string file = "file://" + std::filesystem::absolute(shipped_dds_config(mode)).string();
+    EXPECT_EQ(dds_config_uri(mode, false), file);
+    const std::string with_interface = dds_config_uri(mode, true);
+    EXPECT_EQ(with_interface.rfind(file + ",<CycloneDDS", 0), 0U) << with_interface;
+    EXPECT_EQ(with_interface.find(',', file.size() + 1), std::string::npos) << "Cyclone splits CYCLONEDDS_URI at commas";
+    EXPECT_NE(with_interface.find("autodetermine=\"true\""), std::string::npos);
+    EXPECT_EQ(with_interface.find("multicast=\"false\"") != std::string::npos, mode == NetworkMode::loopback);
+    EXPECT_EQ(port_mapping_of_uri(with_interface).largest_domain(), 231U);
+  }
+  const std::string saved = std::getenv("CYCLONEDDS_URI") != nullptr ? std::getenv("CYCLONEDDS_URI") : "";
+  std::string chosen;
+  setenv("CYCLONEDDS_URI", "file:///elsewhere.xml", 1);
+  EXPECT_EQ(dds_config_in_use(NetworkMode::host, chosen), "file:///elsewhere.xml");
+  EXPECT_NE(chosen.find("--network does not apply"), std::string::npos) << chosen;
+  unsetenv("CYCLONEDDS_URI");
+  EXPECT_EQ(dds_config_in_use(NetworkMode::host, chosen), dds_config_uri(NetworkMode::host, has_network_interface()));
+  EXPECT_NE(chosen.find("cyclonedds-host.xml (--network host"), std::string::npos) << chosen;
+  if (!saved.empty()) setenv("CYCLONEDDS_URI", saved.c_str(), 1);
 }
 
 /// The highest port of a domain is PB + DG·domain + d3 + PG·MaxAutoParticipantIndex (Cyclone DDS's
