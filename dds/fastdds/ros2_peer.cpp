@@ -256,6 +256,15 @@ int run(const Options& options) {
 
 }  // namespace
 
+#if defined(__SANITIZE_ADDRESS__)
+// Debian's Fast DDS 2.9.1 deletes its statistics readers through a base of another size
+// (StatisticsReaderImpl, allocated 64 bytes, freed as 56 in RTPSReader's destructor), which
+// AddressSanitizer reports as new-delete-type-mismatch when the participant is deleted. That check
+// only is off in this program, where the sanitizers cover the project's code built into it;
+// ASAN_OPTIONS still applies on top.
+extern "C" const char* __asan_default_options() { return "new_delete_type_mismatch=0"; }
+#endif
+
 int main(int argc, char** argv) {
   try {
     return run(parse(argc, argv));
