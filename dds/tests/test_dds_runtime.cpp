@@ -672,6 +672,20 @@ TEST(DdsRuntime, EveryProcessIsARos2NodeWithItsEndpointsAndTypeHashes) {
       EXPECT_EQ(own_readers.size(), name == "leader" ? 2U : 3U) << "joint_states, uwb/ranges (and the leader's state)";
     }
   }
+
+/// `--network` takes loopback or host only, for `launch` and `node`, and says so before starting anything.
+TEST(DdsRuntime, UnknownNetworkModeIsRefused) {
+  Processes processes(test_domain(7));
+  processes.start("launch", {kFormation, "launch", "--network", "lan", "--out", "unused"});
+  processes.start("node", {kFormation, "node", "world", "--network", "lan"});
+  for (const char* name : {"launch", "node"}) {
+    const auto status = processes.wait(name, 30.0);
+    ASSERT_TRUE(status.has_value()) << name;
+    EXPECT_FALSE(status->success()) << name;
+    EXPECT_NE(processes.output(name).find("--network: lan not in {loopback,host}"), std::string::npos)
+        << processes.output(name);
+  }
+  EXPECT_FALSE(std::filesystem::exists("unused"));
 }
 
 /// config/cyclonedds-loopback.xml leaves room for 32 processes and more on one host: 34 ddsperf
