@@ -672,10 +672,11 @@ TEST(DdsRuntime, EveryProcessIsARos2NodeWithItsEndpointsAndTypeHashes) {
       EXPECT_EQ(own_readers.size(), name == "leader" ? 2U : 3U) << "joint_states, uwb/ranges (and the leader's state)";
     }
   }
+}
 
 /// `--network` takes loopback or host only, for `launch` and `node`, and says so before starting anything.
 TEST(DdsRuntime, UnknownNetworkModeIsRefused) {
-  Processes processes(test_domain(7));
+  Processes processes(test_domain(8));
   processes.start("launch", {kFormation, "launch", "--network", "lan", "--out", "unused"});
   processes.start("node", {kFormation, "node", "world", "--network", "lan"});
   for (const char* name : {"launch", "node"}) {
