@@ -77,6 +77,17 @@ if(FORMATION_BUILD_APPS)
 
   add_subdirectory(report)
 
+  # rosbag2 MCAP files (`--record`, docs/dds.md "Recording"): the MCAP writer, on Debian's libzstd for the
+  # chunks and zlib's CRC-32. Knows nothing of DDS.
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(FORMATION_ZSTD REQUIRED IMPORTED_TARGET libzstd)
+  find_package(ZLIB REQUIRED)
+  add_library(formation_record ${PROJECT_SOURCE_DIR}/src/record/mcap_writer.cpp)
+  add_library(formation::record ALIAS formation_record)
+  target_include_directories(formation_record PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>)
+  target_link_libraries(formation_record PRIVATE PkgConfig::FORMATION_ZSTD ZLIB::ZLIB $<BUILD_INTERFACE:formation_warnings>)
+  set_target_properties(formation_record PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
   add_executable(formation_cli apps/formation.cpp)
   target_link_libraries(formation_cli PRIVATE formation formation_io formation_report CLI11::CLI11
                                               formation_warnings)
@@ -125,7 +136,7 @@ endif()
 # Layer rules (scripts/check_layers.py) as CTest tests, and every public header compiled alone.
 if(FORMATION_BUILD_TESTS)
   include(${PROJECT_SOURCE_DIR}/cmake/LayerChecks.cmake)
-  foreach(layer IN LISTS FORMATION_LIBRARY_LAYERS ITEMS io report dds)
+  foreach(layer IN LISTS FORMATION_LIBRARY_LAYERS ITEMS io report record dds)
     if(TARGET formation_${layer})
       formation_check_headers_alone(formation_${layer} ${layer})
     endif()

@@ -42,7 +42,8 @@ LAYERS: dict[str, tuple[str, ...]] = {
     "sim": ("core", "planning", "drive", "localization", "control"),
     "io": _BELOW_IO,
     "report": _BELOW_IO + ("io",),
-    "dds": _BELOW_IO + ("io", "report"),
+    "record": (),
+    "dds": _BELOW_IO + ("io", "report", "record"),
 }
 
 HEADER_SUFFIXES = (".hpp", ".h", ".hh", ".hxx", ".ipp", ".inl")

@@ -6,10 +6,11 @@ cd "$(dirname "$0")/.."
 
 packages=(build-essential cmake pkg-config libeigen3-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
           libgtest-dev libgmock-dev libbenchmark-dev cyclonedds-dev cyclonedds-tools libssl-dev chromium
-          libfastrtps-dev libfastcdr-dev fastddsgen default-jre-headless iproute2)
+          libfastrtps-dev libfastcdr-dev fastddsgen default-jre-headless iproute2 libzstd-dev zlib1g-dev)
 # Fast DDS and fastddsgen: the cross-vendor tests' stand-in for a ROS 2 node on rmw_fastrtps. fastddsgen
 # is a Java program whose dependencies bring a JRE only through alternatives, so one is named here;
-# iproute2 (ip) sets up the tests' network namespaces (dds/tests/in_netns.sh).
+# iproute2 (ip) sets up the tests' network namespaces (dds/tests/in_netns.sh). libzstd and zlib: the
+# MCAP recordings' chunks and CRCs.
 command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
 # The Python module and its tests and examples (python/, examples/python/).
 packages+=(python3-dev pybind11-dev python3-numpy python3-pytest python3-matplotlib)
@@ -32,4 +33,11 @@ stamp=report/node_modules/.package-lock.json
 if [[ ! -f $stamp || report/package-lock.json -nt $stamp ]]; then
   echo "install-deps: npm ci in report/"
   npm ci --prefix report --no-audit --no-fund --loglevel=error
+fi
+
+# The independent reader of the MCAP recordings (@mcap/core, the ROS 2 message decoder), pinned the same way.
+stamp=tests/record/node_modules/.package-lock.json
+if [[ ! -f $stamp || tests/record/package-lock.json -nt $stamp ]]; then
+  echo "install-deps: npm ci in tests/record/"
+  npm ci --prefix tests/record --no-audit --no-fund --loglevel=error
 fi

@@ -35,6 +35,8 @@ if(TARGET formation_cli)
   formation_add_test(planning/test_parametric_paths formation_io)
   formation_add_test(planning/test_formations formation_io)
   formation_add_test(planning/test_time_scaling formation_io)
+  # The MCAP writer of `--record` against a minimal reader of the specification.
+  formation_add_test(record/test_mcap_writer formation_record PkgConfig::FORMATION_ZSTD ZLIB::ZLIB)
   # The seeded YAML mutator: 10^5 inputs to the loader, every 10th accepted one planned, in CI under the
   # sanitizers; FORMATION_FUZZ_INPUTS=10000000 build/tests/test_scenario_fuzz is the long run.
   add_executable(test_scenario_fuzz io/test_scenario_fuzz.cpp)
