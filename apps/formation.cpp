@@ -8,8 +8,10 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <unistd.h>
 
@@ -25,6 +27,7 @@
 #include "formation/sim/simulator.hpp"
 #ifdef FORMATION_HAVE_DDS
 #include "formation/dds/cli.hpp"
+#include "formation/dds/recording.hpp"
 #endif
 
 namespace {
@@ -97,6 +100,7 @@ struct Options {
   bool no_report{false};
   double max_samples{formation::kDefaultMaxSamples};
   int threads{0};
+  std::filesystem::path record;  ///< run: every topic as rosbag2 MCAP (docs/dds.md, "Recording")
 };
 
 // The options `plan` and `run` share, bound to one Options value.
@@ -180,7 +184,18 @@ int run_command(const Options& options) {
   for (const formation::RobotPlan& robot : plan.robots) names.push_back(robot.name);
   formation::io::RobotsCsvWriter csv(robots_csv.stream(), names, steps, rows);
   formation::report::DrawnRun drawn(plan, steps);
-  formation::ObserverList observers({&metrics, &csv, &drawn});
+  std::vector<formation::RunObserver*> observed{&metrics, &csv, &drawn};
+#ifdef FORMATION_HAVE_DDS
+  // The topics `formation launch --record` writes, from this process's steps.
+  std::optional<formation::dds::Recorder> recorder;
+  std::optional<formation::dds::RunRecorder> recording;
+  if (!options.record.empty()) {
+    recorder.emplace(options.record, scenario, plan);
+    recording.emplace(*recorder, scenario, plan);
+    observed.push_back(&*recording);
+  }
+#endif
+  formation::ObserverList observers(observed);
   {
     ProgressLine line("simulating");
     const double duration = formation::run_duration(scenario, plan);
@@ -197,6 +212,14 @@ int run_command(const Options& options) {
         options.threads);
   }
   robots_csv.close();
+#ifdef FORMATION_HAVE_DDS
+  if (recorder) {
+    recorder->close();
+    std::cout << "recorded " << recorder->messages() << " messages into " << options.record.string();
+    if (recorder->failed() > 0) std::cout << " (" << recorder->failed() << " could not be written)";
+    std::cout << "\n";
+  }
+#endif
   const formation::RunSummary summary = metrics.summary();
   formation::io::print_run_summary(summary, std::cout);
   const nlohmann::json json = formation::io::summary_to_json(summary);
@@ -233,6 +256,10 @@ int main(int argc, char** argv) {
                                         "UWB localization fused with odometry, tracking, faults. Writes the plan's\n"
                                         "files, DIR/robots.csv, DIR/summary.json and DIR/report.html, and prints the metrics.");
   add_plan_and_run_options(*run, options, "Simulate a plan that breaks a wheel limit or the minimum separation");
+#ifdef FORMATION_HAVE_DDS
+  run->add_option("--record", options.record,
+                  "Also record every topic of `formation launch` as rosbag2 MCAP into FILE.mcap (ros2 bag play, Foxglove)");
+#endif
 
   auto* scenario = app.add_subcommand("scenario", "Print the default scenario as a commented YAML file to copy and edit.");
   bool markdown = false;

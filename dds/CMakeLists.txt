@@ -77,7 +77,7 @@ std::span<const MessageType> message_types() {
 file(GLOB FORMATION_DDS_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/dds/*.cpp)
 add_library(formation_dds ${FORMATION_DDS_SOURCES} ${CMAKE_CURRENT_BINARY_DIR}/message_definitions_data.cpp)
 add_library(formation::dds ALIAS formation_dds)
-target_link_libraries(formation_dds PUBLIC formation formation_io formation_dds_msgs CycloneDDS::ddsc CLI11::CLI11
+target_link_libraries(formation_dds PUBLIC formation formation_io formation_record formation_dds_msgs CycloneDDS::ddsc CLI11::CLI11
                                     PRIVATE OpenSSL::Crypto $<BUILD_INTERFACE:formation_warnings>)
 target_compile_definitions(formation_dds PRIVATE
   FORMATION_DDS_CONFIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}/config"

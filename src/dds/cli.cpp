@@ -64,6 +64,7 @@ class DdsCommands final : public Commands {
     add_network(node_, network_);
     node_->add_flag("--allow-infeasible", options_.allow_infeasible,
                     "world: run a plan that breaks a wheel limit or the minimum separation");
+    node_->add_option("--record", options_.record, "world: record every topic as rosbag2 MCAP into FILE.mcap");
 
     launch_ = app.add_subcommand(
         "launch",
@@ -88,6 +89,8 @@ class DdsCommands final : public Commands {
     add_network(launch_, launch_network_);
     launch_->add_flag("--allow-infeasible", launch_options_.allow_infeasible,
                       "Run a plan that breaks a wheel limit or the minimum separation");
+    launch_->add_option("--record", launch_options_.record,
+                        "Record every topic as rosbag2 MCAP into FILE.mcap (ros2 bag play, Foxglove)");
   }
 
   [[nodiscard]] bool parsed() const override { return node_->parsed() || launch_->parsed(); }

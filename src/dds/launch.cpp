@@ -21,6 +21,7 @@
 #include "formation/dds/messages.hpp"
 #include "formation/dds/nodes.hpp"
 #include "formation/dds/process.hpp"
+#include "formation/dds/recording.hpp"
 #include "formation/io/run_files.hpp"
 #include "formation/io/scenario_file.hpp"
 #include "formation/planning/plan.hpp"
@@ -337,6 +338,10 @@ std::vector<Member> start_processes(const LaunchOptions& options, const Plan& pl
   std::vector<std::string> world{"world", "--out", stage.string(), "--rate", number(options.rate)};
   if (!options.write_report) world.push_back("--no-report");
   if (options.allow_infeasible) world.push_back("--allow-infeasible");
+  if (!options.record.empty()) {
+    world.push_back("--record");
+    world.push_back(std::filesystem::absolute(options.record).string());
+  }
   start(std::string(kWorldProcessName), true, world);
   for (std::size_t i = 0; i < plan.robots.size(); ++i) {
     start(plan.robots[i].name, false, {i == 0 ? "leader" : "follower", "--robot", plan.robots[i].name});
@@ -455,6 +460,7 @@ int launch(const LaunchOptions& options, std::ostream& out) {
   const Plan plan = make_plan(scenario);
   require_ros_names(plan);
   require_drivable(plan, options.allow_infeasible);
+  if (!options.record.empty()) Recorder::require_within_budget(scenario, plan);
   const std::vector<std::string> env = process_environment(options.network, out);
   // Every file of the run (the world's, dds.json, the logs) goes into a stage next to DIR, which
   // replaces DIR whole only when every process has completed: DIR holds one complete run or is left

@@ -1,6 +1,7 @@
 // The world's process: every robot's body, motors, encoders and UWB tag (World), driven in lock-step
 // with the robot nodes, and the recorder of the run (the same SimResult as the single-process
-// simulator, so the same files and metrics).
+// simulator, so the same files and metrics), and with --record the recorder of every topic (it
+// publishes the measurements and the clock, and reads every robot's answers and leader state).
 
 #include <chrono>
 #include <cmath>
@@ -10,6 +11,7 @@
 #include "formation/dds/entities.hpp"
 #include "formation/dds/messages.hpp"
 #include "formation/dds/nodes.hpp"
+#include "formation/dds/recording.hpp"
 #include "formation/io/run_files.hpp"
 #include "formation/io/run_output.hpp"
 #include "formation/sim/run_summary.hpp"
@@ -56,6 +58,7 @@ struct Link {
   Reader<TwistMsg> cmd;
   Reader<OdometryMsg> odom;
   Reader<RobotStatusMsg> status;
+  std::optional<Reader<LeaderStateMsg>> state;  ///< read only to record it
   JointStateBuffer joint_buffer;
   UwbRangesBuffer uwb_buffer;
 
@@ -103,8 +106,12 @@ class WorldNode {
       Link link(participant_, names_[i], plan.depth_of(i));
       link.estimate = starts_[i];
       link.last_status.status = i == 0 ? AgentStatus::tracking : AgentStatus::waiting_for_leader;
+      if (!options.record.empty()) {
+        link.state.emplace(participant_, topic_name(names_[i], RobotTopic::leader_state), QosProfile::ros_default);
+      }
       links_.push_back(std::move(link));
     }
+    if (!options.record.empty()) recorder_.emplace(options.record, scenario, plan);
     for (const Link& link : links_) {
       waitset_.attach(link.cmd.condition());
       waitset_.attach(link.odom.condition());
@@ -161,7 +168,7 @@ class WorldNode {
 
   bool writers_matched(const Link& link) const {
     return link.joints.matched() > 0 && link.uwb.matched() > 0 && link.cmd.matched() > 0 && link.odom.matched() > 0 &&
-           link.status.matched() > 0;
+           link.status.matched() > 0 && (!link.state || link.state->matched() > 0);
   }
 
   /// Waits for every node's READY (and for the world's own endpoints to see it), at most start_timeout.
@@ -213,15 +220,20 @@ class WorldNode {
     for (std::size_t i = 0; i < links_.size(); ++i) {
       Link& link = links_[i];
       const WheelSpeeds wheels = k > 0 ? world_.odometry(i) : world_.body(i).wheels;
-      static_cast<void>(link.joints.write(make_joint_state(t, wheels, radius, link.joint_buffer)));
+      const JointStateMsg msg = make_joint_state(t, wheels, radius, link.joint_buffer);
+      static_cast<void>(link.joints.write(msg));
+      if (recorder_) static_cast<void>(recorder_->write(i, RecordedTopic::joint_states, t, msg));
     }
     if (k % period_ == 0) {
       for (std::size_t i = 0; i < links_.size(); ++i) {
         ranges[i] = world_.ranges(i, t);
-        static_cast<void>(links_[i].uwb.write(make_uwb_ranges(t, names_[i], ranges[i], links_[i].uwb_buffer)));
+        const UwbRangesMsg msg = make_uwb_ranges(t, names_[i], ranges[i], links_[i].uwb_buffer);
+        static_cast<void>(links_[i].uwb.write(msg));
+        if (recorder_) static_cast<void>(recorder_->write(i, RecordedTopic::uwb_ranges, t, msg));
       }
     }
     static_cast<void>(clock_.write(make_clock(t)));
+    if (recorder_) static_cast<void>(recorder_->write_clock(t));
     return ranges;
   }
 
@@ -230,8 +242,13 @@ class WorldNode {
   void poll(std::optional<std::size_t> step) {
     const double wheel_base = scenario_.robot.wheel_base;
     const double max_wheel = scenario_.robot.max_wheel_speed;
-    for (Link& link : links_) {
+    for (std::size_t i = 0; i < links_.size(); ++i) {
+      Link& link = links_[i];
+      if (link.state) {
+        link.state->take_each([&](const LeaderStateMsg& msg) { record_received(i, RecordedTopic::leader_state, step, &msg.header, msg); });
+      }
       link.status.take_each([&](const RobotStatusMsg& msg) {
+        if (msg.status != kStatusReady) record_received(i, RecordedTopic::status, step, &msg.header, msg);
         const auto checked = check_status(msg);
         if (!checked.ok()) return drop(link, link.status.topic(), checked.reason);
         if (checked.value.value.code == kStatusReady) {
@@ -245,11 +262,13 @@ class WorldNode {
         link.last_status = checked.value.value;
       });
       link.cmd.take_each([&](const TwistMsg& msg) {
+        record_received(i, RecordedTopic::cmd_vel, step, nullptr, msg);
         const auto checked = check_twist(msg, wheel_base, max_wheel);
         if (!checked.ok()) return drop(link, link.cmd.topic(), checked.reason);
         link.fresh_commands.push_back(checked.value);
       });
       link.odom.take_each([&](const OdometryMsg& msg) {
+        record_received(i, RecordedTopic::odom, step, &msg.header, msg);
         const auto checked = check_odometry(msg);
         if (!checked.ok()) return drop(link, link.odom.topic(), checked.reason);
         const std::optional<std::size_t> answered = times_.index_of(checked.value.t);
@@ -262,6 +281,16 @@ class WorldNode {
       if (matched == 0 && link.status_matched > 0) info(link.name + ": its node is gone (no publisher on " + link.status.topic() + ")");
       link.status_matched = matched;
     }
+  }
+
+  /// A message received during the run, recorded at its stamp (a Twist has none: the step being
+  /// collected when it arrives).
+  template <typename T>
+  void record_received(std::size_t robot, RecordedTopic topic, std::optional<std::size_t> step,
+                       const std_msgs_msg_dds__Header_* header, const T& msg) {
+    if (!recorder_ || !step) return;
+    const std::optional<double> stamp = header != nullptr ? from_ros_time(header->stamp) : std::nullopt;
+    static_cast<void>(recorder_->write(robot, topic, stamp.value_or(times_.at(*step)), msg));
   }
 
   void drop(Link& link, const std::string& topic, DropReason reason) {
@@ -346,7 +375,7 @@ class WorldNode {
   }
 
   /// The simulator's trace of step k: the true state before the world steps, what the nodes report.
-  void record(std::size_t k, const std::vector<std::vector<RangeMeasurement>>& ranges, SimResult& result) const {
+  void record(std::size_t k, const std::vector<std::vector<RangeMeasurement>>& ranges, SimResult& result) {
     const double t = times_.at(k);
     const UwbParams& uwb = scenario_.uwb;
     for (std::size_t i = 0; i < links_.size(); ++i) {
@@ -360,6 +389,11 @@ class WorldNode {
       }
       trace.push({reference_at(plan_, i, t), body.pose, body.v, body.omega, body.wheels, link.estimate, link.applied,
                   link.last_status.status});
+    }
+    if (recorder_) {
+      std::vector<ReferenceState> references;
+      for (const RobotTrace& trace : result.robots) references.push_back(trace.reference.back());
+      static_cast<void>(recorder_->write_references(t, references));
     }
   }
 
@@ -382,6 +416,12 @@ class WorldNode {
   }
 
   int finish(const SimResult& result) {
+    if (recorder_) {
+      poll(times_.size() - 1);  // what the nodes sent with their last answers
+      recorder_->close();
+      info("recorded " + std::to_string(recorder_->messages()) + " messages into " + recorder_->path().string() +
+           (recorder_->failed() > 0 ? " (" + std::to_string(recorder_->failed()) + " could not be written)" : ""));
+    }
     const RunSummary summary = summarize(scenario_, plan_, result);
     info("run: " + fixed(summary.duration_s, 3) + " s simulated in " + fixed(wall_time_, 1) + " s");
     std::istringstream printed([&] {
@@ -430,6 +470,7 @@ class WorldNode {
   Participant participant_;
   Writer<ClockMsg> clock_;
   WaitSet waitset_;
+  std::optional<Recorder> recorder_;
   std::vector<Link> links_;
   nlohmann::json events_ = nlohmann::json::array();
   double wall_time_{0.0};

@@ -33,6 +33,7 @@ struct LaunchOptions {
   bool write_report{true};              ///< DIR/report.html, as `formation run`
   bool allow_infeasible{false};         ///< run a plan that `formation run` would refuse
   NetworkMode network{NetworkMode::loopback};  ///< unless CYCLONEDDS_URI is set
+  std::filesystem::path record;  ///< the run as rosbag2 MCAP, written by the world; empty: none
 };
 
 /// The Cyclone DDS configuration of `mode` that ships with the project (config/cyclonedds-<mode>.xml):

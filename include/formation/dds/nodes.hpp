@@ -50,6 +50,7 @@ struct NodeOptions {
   bool write_report{true};        ///< world: also DIR/report.html, as `formation run`
   bool allow_infeasible{false};   ///< world: run a plan that `formation run` would refuse
   std::string title{"formation launch"};  ///< world: the report's title
+  std::filesystem::path record;  ///< world: the run as rosbag2 MCAP (recording.hpp); empty records nothing
 };
 
 /// SIGINT and SIGTERM set the stop flag that every loop checks (and are not fatal any more).
