@@ -10,6 +10,21 @@ target_compile_definitions(test_dds_messages PRIVATE FORMATION_PYTHON3="${Python
                                                      FORMATION_DDS_SOURCE_DIR="${PROJECT_SOURCE_DIR}/dds")
 gtest_discover_tests(test_dds_messages DISCOVERY_TIMEOUT 60)
 
+# The recording (--record): its bytes against the wire's, its budget; then the files of `formation run
+# --record` and of `formation launch --record` (default scenario) read back by the npm reader
+# tests/record/check_mcap.mjs (installed by scripts/install-deps.sh).
+add_executable(test_recording test_recording.cpp)
+target_link_libraries(test_recording PRIVATE formation_dds GTest::gtest_main formation_warnings)
+gtest_discover_tests(test_recording DISCOVERY_TIMEOUT 60 PROPERTIES RESOURCE_LOCK formation_record_domain)
+if(FORMATION_DDS_RUNTIME_TESTS AND FORMATION_NODE_EXECUTABLE)
+  add_test(NAME record_run_and_launch
+           COMMAND bash ${PROJECT_SOURCE_DIR}/tests/record/test_record.sh $<TARGET_FILE:formation_cli>
+                   ${FORMATION_NODE_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tests/record/check_mcap.mjs
+                   ${CMAKE_CURRENT_BINARY_DIR}/record)
+  set_tests_properties(record_run_and_launch PROPERTIES TIMEOUT 900 LABELS dds
+                       RESOURCE_LOCK "formation_dds_runtime;formation_record_domain")
+endif()
+
 # The formation as separate processes on loopback (point 5 of docs/dds.md): each case starts its
 # processes (the `formation` binary, ddsperf) on a DDS domain of its own and ends every one of them.
 # They run one at a time (RESOURCE_LOCK): each starts four or more processes. -DFORMATION_DDS_RUNTIME_TESTS=OFF
