@@ -171,6 +171,9 @@ int plan_command(const Options& options) {
 
 int run_command(const Options& options) {
   check_before_computing(options);
+#ifdef FORMATION_HAVE_DDS
+  if (!options.record.empty()) formation::dds::Recorder::require_creatable(options.record);
+#endif
   const Scenario scenario = load_or_default(options);
   const Plan plan = checked_plan(scenario, options.allow_infeasible);
   const formation::io::RowSelection rows = formation::io::row_selection(scenario, plan);

@@ -449,6 +449,7 @@ int supervise(std::vector<Member>& members, std::ostream& out) {
 int launch(const LaunchOptions& options, std::ostream& out) {
   // Before any computing: the output folder and the domain's ports.
   io::check_output_dir(options.out_dir, options.scenario_file);
+  if (!options.record.empty()) Recorder::require_creatable(options.record);
   const std::uint32_t domain = options.domain.value_or(default_domain());
   const char* ros_domain = std::getenv("ROS_DOMAIN_ID");
   require_domain_fits(domain, port_mapping_in_use(shipped_dds_config(options.network)),

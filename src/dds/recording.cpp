@@ -4,7 +4,9 @@
 
 #include <algorithm>
 #include <array>
+#include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <string_view>
 
@@ -150,6 +152,15 @@ void Recorder::require_within_budget(const Scenario& scenario, const Plan& plan)
                                          std::to_string(kMaxRecordBytes >> 20U) +
                                          " MiB (fewer robots, a shorter run or a larger sim.dt)");
   }
+}
+
+void Recorder::require_creatable(const std::filesystem::path& path) {
+  std::error_code ignored;
+  const bool existed = std::filesystem::exists(path, ignored);
+  std::FILE* file = std::fopen(path.c_str(), "ab");
+  if (file == nullptr) throw ParameterError("--record", "cannot create " + path.string() + ": " + std::strerror(errno));
+  std::fclose(file);
+  if (!existed) std::filesystem::remove(path, ignored);
 }
 
 Recorder::Recorder(const std::filesystem::path& path, const Scenario& scenario, const Plan& plan) : path_(path) {

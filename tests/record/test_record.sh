@@ -31,6 +31,9 @@ expect_error() {  # expect_error TEXT COMMAND...: the command fails and says TEX
 }
 expect_error "error: default scenario: --record: cannot create /nonexistent-dir/run.mcap" \
   "$formation" run --record /nonexistent-dir/run.mcap -o "$work/refused" --no-report
+expect_error "error: default scenario: --record: cannot create /nonexistent-dir/run.mcap" \
+  "$formation" launch --record /nonexistent-dir/run.mcap -o "$work/refused" --no-report --domain "$domain"
+grep -q "started" "$work/out.txt" && { echo "launch started processes before refusing" >&2; exit 1; }
 printf 'sim:\n  dt: 0.001\n  duration: 2000.0\n' > "$work/long.yaml"
 expect_error "--record: the run would record 32120025 messages, more than the limit of 20000000" \
   "$formation" run "$work/long.yaml" --max-samples 1e12 --record "$work/long.mcap" -o "$work/refused" --no-report
