@@ -179,6 +179,8 @@ if (sameAs !== undefined) {
   const other = await readAll(await open(sameAs));
   const types = (d) => JSON.stringify([...d.values()].map(({ topic, type }) => `${topic} ${type}`).sort());
   check(types(decoders) === types(other.decoders), `topics or types differ from ${sameAs}`);
+  // Within this file's time span, the other's messages of each topic are this one's (all, or 99.9 %).
+  const end = times[steps - 1];
   let shared = 0;
   for (const [topic, list] of topics) {
     const theirs = new Set(other.topics.get(topic).map(({ logTime }) => logTime));
@@ -186,6 +188,9 @@ if (sameAs !== undefined) {
       check(theirs.has(logTime), `${topic}: stamp ${logTime} ns is not in ${sameAs}`);
       ++shared;
     }
+    const within = [...theirs].filter((t) => t <= end).length;
+    check(launch ? list.length >= kCompleteness * within : list.length === within,
+          `${topic}: ${list.length} messages, ${sameAs} has ${within} up to ${end} ns`);
   }
   result.same_as = { file: sameAs, shared_stamps: shared };
 }
