@@ -243,6 +243,7 @@ RunRecorder::RunRecorder(Recorder& recorder, const Scenario& scenario, const Pla
   for (const RobotPlan& robot : plan.robots) names_.push_back(robot.name);
 }
 
+// A fix is computed inside each robot's node and never published: nothing to record.
 void RunRecorder::on_fix(std::size_t /*robot*/, const FixSample& /*fix*/) {}
 
 void RunRecorder::on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) {
