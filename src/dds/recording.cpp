@@ -52,9 +52,9 @@ std::string qos_yaml(QosProfile profile, bool latched) {
          infinite + "\n  avoid_ros_namespace_conventions: false";
 }
 
-std::uint64_t nanoseconds(double t) noexcept {
-  const TimeMsg time = to_ros_time(t);
-  return static_cast<std::uint64_t>(std::max(0, time.sec)) * 1'000'000'000ULL + time.nanosec;
+// MCAP times are unsigned nanoseconds: a time before 0 is recorded at 0.
+std::uint64_t nanoseconds(const TimeMsg& time) noexcept {
+  return time.sec < 0 ? 0 : static_cast<std::uint64_t>(time.sec) * 1'000'000'000ULL + time.nanosec;
 }
 
 std_msgs_msg_dds__Header_ map_header(double t) noexcept {
@@ -204,10 +204,11 @@ void Recorder::write_paths(const Scenario& scenario, const Plan& plan) {
   }
 }
 
-bool Recorder::put(std::uint16_t channel, double t, const void* sample, const dds_topic_descriptor_t* descriptor) noexcept {
+bool Recorder::put(std::uint16_t channel, const TimeMsg& stamp, const void* sample,
+                   const dds_topic_descriptor_t* descriptor) noexcept {
   try {
     const std::vector<unsigned char> bytes = serialize(sample, descriptor);
-    const std::uint64_t time = nanoseconds(t);
+    const std::uint64_t time = nanoseconds(stamp);
     if (writer_->write(channel, time, time, {reinterpret_cast<const std::byte*>(bytes.data()), bytes.size()})) return true;
   } catch (const std::bad_alloc&) {
     // counted below
@@ -218,7 +219,7 @@ bool Recorder::put(std::uint16_t channel, double t, const void* sample, const dd
 
 bool Recorder::write_clock(double t) noexcept {
   const ClockMsg clock = make_clock(t);
-  return put(clock_, t, &clock, Descriptor<ClockMsg>::get());
+  return put(clock_, clock.clock, &clock, Descriptor<ClockMsg>::get());
 }
 
 bool Recorder::write_references(double t, const std::vector<ReferenceState>& references) noexcept {

@@ -289,8 +289,11 @@ class WorldNode {
   void record_received(std::size_t robot, RecordedTopic topic, std::optional<std::size_t> step,
                        const std_msgs_msg_dds__Header_* header, const T& msg) {
     if (!recorder_ || !step) return;
-    const std::optional<double> stamp = header != nullptr ? from_ros_time(header->stamp) : std::nullopt;
-    static_cast<void>(recorder_->write(robot, topic, stamp.value_or(times_.at(*step)), msg));
+    if (header != nullptr && from_ros_time(header->stamp)) {
+      static_cast<void>(recorder_->write(robot, topic, header->stamp, msg));
+    } else {
+      static_cast<void>(recorder_->write(robot, topic, times_.at(*step), msg));
+    }
   }
 
   void drop(Link& link, const std::string& topic, DropReason reason) {

@@ -71,12 +71,17 @@ class Recorder {
   /// when it could not be written; never throws.
   template <typename T>
   bool write(std::size_t robot, RecordedTopic topic, double t, const T& sample) noexcept {
+    return write(robot, topic, to_ros_time(t), sample);
+  }
+  /// The same at a ROS time (a received message's stamp, exactly).
+  template <typename T>
+  bool write(std::size_t robot, RecordedTopic topic, const TimeMsg& stamp, const T& sample) noexcept {
     const std::size_t index = robot * kTopics + static_cast<std::size_t>(topic);
     if (index >= channels_.size()) {
       ++failed_;
       return false;
     }
-    return put(channels_[index], t, &sample, Descriptor<T>::get());
+    return put(channels_[index], stamp, &sample, Descriptor<T>::get());
   }
   bool write_clock(double t) noexcept;
   /// /<robot>/reference_pose of every robot at time t: the plan's references.
@@ -91,7 +96,8 @@ class Recorder {
 
  private:
   static constexpr std::size_t kTopics = 8;
-  bool put(std::uint16_t channel, double t, const void* sample, const dds_topic_descriptor_t* descriptor) noexcept;
+  bool put(std::uint16_t channel, const TimeMsg& stamp, const void* sample,
+           const dds_topic_descriptor_t* descriptor) noexcept;
   void write_paths(const Scenario& scenario, const Plan& plan);
 
   std::filesystem::path path_;
