@@ -20,8 +20,9 @@ namespace {
 /// What a reader in another participant of this process receives for `sample` on `topic`.
 template <typename T>
 std::vector<unsigned char> wire_bytes(const std::string& topic, const T& sample) {
-  // Domains 230-232: above the other DDS tests' (test_dds_runtime: 1-200, test_dds_messages: 200-229).
-  const std::uint32_t domain = 230 + static_cast<std::uint32_t>(getpid() % 3);
+  // Domains 230-231: above the other DDS tests' (test_dds_runtime: 1-200, test_dds_messages: 200-229) and
+  // the highest that the shipped configuration (MaxAutoParticipantIndex 100) allows.
+  const std::uint32_t domain = 230 + static_cast<std::uint32_t>(getpid() % 2);
   Participant writer_participant(domain);
   Participant reader_participant(domain);
   Writer<T> writer(writer_participant, topic, QosProfile::ros_default);

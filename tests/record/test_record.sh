@@ -14,8 +14,8 @@ mkdir -p "$work"
 grep -q "^recorded [0-9]* messages into $work/run.mcap" "$work/run.log"
 "$node" "$check" "$work/run.mcap" "$work/run/robots.csv" > "$work/run.json"
 
-# Domains 230-232: above the other DDS tests' (see test_recording.cpp).
-domain=$((230 + $$ % 3))
+# Domains 230-231: above the other DDS tests' and the highest the shipped configuration allows (see test_recording.cpp).
+domain=$((230 + $$ % 2))
 "$formation" launch "$here/first_30s.yaml" --record "$work/launch.mcap" -o "$work/launch" --no-report \
   --domain "$domain" > "$work/launch.log"
 "$node" "$check" "$work/launch.mcap" "$work/launch/robots.csv" --launch --same-as "$work/run.mcap" > "$work/launch.json"
