@@ -24,6 +24,14 @@ if(FORMATION_DDS_RUNTIME_TESTS AND FORMATION_NODE_EXECUTABLE)
   set_tests_properties(record_run_and_launch PROPERTIES TIMEOUT 900 LABELS dds
                        RESOURCE_LOCK "formation_dds_runtime;formation_record_domain")
 endif()
+# scripts/recording_preview.mjs (the README's picture of a recording) on a 30 s `run --record`, its page
+# checked against the run's robots.csv: one process, no DDS traffic.
+if(FORMATION_NODE_EXECUTABLE)
+  add_test(NAME record_preview
+           COMMAND bash ${PROJECT_SOURCE_DIR}/tests/record/test_preview.sh $<TARGET_FILE:formation_cli>
+                   ${FORMATION_NODE_EXECUTABLE} ${CMAKE_CURRENT_BINARY_DIR}/record_preview)
+  set_tests_properties(record_preview PROPERTIES TIMEOUT 120)
+endif()
 
 # The formation as separate processes on loopback (point 5 of docs/dds.md): each case starts its
 # processes (the `formation` binary, ddsperf) on a DDS domain of its own and ends every one of them.
