@@ -7,6 +7,8 @@
 // its /<robot>/odom trajectory and final pose, frame map), the cmd_vel linear.x and angular.z plots, and
 // each follower's odom position against its /<robot>/reference_pose. Every drawn series carries
 // data-topic (and data-field or data-kind) so that tests/record/check_preview.mjs can count them.
+// Limits: the file is read whole, so at most 2 GiB (Node refuses more: "cannot read: File size ... is
+// greater than 2 GiB"); the drawn topics' points stay in memory, about 100 bytes a message.
 import { createRequire } from "node:module";
 import { readFileSync, writeFileSync } from "node:fs";
 import { basename } from "node:path";
