@@ -3,12 +3,11 @@
 #include <openssl/evp.h>
 
 #include <algorithm>
-#include <cctype>
 #include <array>
+#include <cctype>
 #include <cstdint>
 #include <functional>
 #include <optional>
-#include <regex>
 #include <set>
 #include <stdexcept>
 #include <string>
@@ -175,13 +174,32 @@ std::string individual_json(std::string_view type_name, const std::vector<FieldD
 /// The dependencies rosbag2 finds in a .msg text: the first word of every line that is not a
 /// primitive, qualified with the package when it has none, in std::set order.
 std::set<std::string> rosbag2_dependencies(std::string_view text, std::string_view package) {
-  static const std::regex kFieldType{R"((?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+)"};
+  // rosbag2's pattern, (?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+, read line by line: std::regex trips
+  // GCC 12's -Wmaybe-uninitialized in optimised sanitizer builds.
   static const std::unordered_set<std::string> kPrimitives{"bool", "byte", "char", "float32", "float64", "int8", "uint8",
                                                            "int16", "uint16", "int32", "uint32", "int64", "uint64", "string"};
+  const auto is_name_char = [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) != 0 || c == '_' || c == '/';
+  };
+  const auto is_space = [](char c) { return std::isspace(static_cast<unsigned char>(c)) != 0; };
   std::set<std::string> dependencies;
-  const std::string copy(text);
-  for (auto match = std::sregex_iterator(copy.begin(), copy.end(), kFieldType); match != std::sregex_iterator(); ++match) {
-    std::string name = (*match)[1];
+  std::size_t start = 0;
+  while (start < text.size()) {
+    const std::size_t end = std::min(text.find('\n', start), text.size());
+    const std::string_view line = text.substr(start, end - start);
+    start = end + 1;
+    std::size_t i = 0;
+    while (i < line.size() && is_space(line[i])) ++i;
+    const std::size_t first = i;
+    while (i < line.size() && is_name_char(line[i])) ++i;
+    if (i == first) continue;
+    const std::string name(line.substr(first, i - first));
+    if (i < line.size() && line[i] == '[') {
+      const std::size_t close = line.find(']', i);
+      if (close == std::string_view::npos) continue;
+      i = close + 1;
+    }
+    if (i < line.size() && !is_space(line[i])) continue;  // the end of the line is the pattern's \n
     if (kPrimitives.contains(name)) continue;
     dependencies.insert(name.find('/') == std::string::npos ? std::string(package) + "/" + name : name);
   }
