@@ -42,10 +42,17 @@ add_custom_target(formation_python_files ALL
                   WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
                   SOURCES ${FORMATION_PYTHON_FILES})
 
-set(FORMATION_PYTHON_INSTALL_DIR ${CMAKE_INSTALL_LIBDIR}/python3/dist-packages CACHE PATH
+# Debian's interpreter looks in <prefix>/lib/python3.X/dist-packages for /usr/local (the default prefix);
+# other builds of Python in site-packages.
+if(Python_SITEARCH MATCHES "dist-packages")
+  set(site dist-packages)
+else()
+  set(site site-packages)
+endif()
+set(FORMATION_PYTHON_INSTALL_DIR lib/python${Python_VERSION_MAJOR}.${Python_VERSION_MINOR}/${site} CACHE PATH
     "Where `cmake --install` puts the Python package formation/ (relative to the prefix)")
-install(TARGETS formation_python LIBRARY DESTINATION ${FORMATION_PYTHON_INSTALL_DIR}/formation)
-install(FILES ${FORMATION_PYTHON_FILES} DESTINATION ${FORMATION_PYTHON_INSTALL_DIR}/formation)
+install(TARGETS formation_python LIBRARY DESTINATION ${FORMATION_PYTHON_INSTALL_DIR}/formation COMPONENT python)
+install(FILES ${FORMATION_PYTHON_FILES} DESTINATION ${FORMATION_PYTHON_INSTALL_DIR}/formation COMPONENT python)
 
 if(FORMATION_BUILD_TESTS)
   set(FORMATION_PYTHON_TEST_ENV
@@ -59,7 +66,8 @@ if(FORMATION_BUILD_TESTS)
     # allocations live until exit, so leak detection is left to the C++ tests.
     execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so OUTPUT_VARIABLE asan OUTPUT_STRIP_TRAILING_WHITESPACE)
     execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libubsan.so OUTPUT_VARIABLE ubsan OUTPUT_STRIP_TRAILING_WHITESPACE)
-    list(APPEND FORMATION_PYTHON_TEST_ENV "LD_PRELOAD=${asan}:${ubsan}"
+    set(FORMATION_PYTHON_PRELOAD "${asan}:${ubsan}")
+    list(APPEND FORMATION_PYTHON_TEST_ENV "LD_PRELOAD=${FORMATION_PYTHON_PRELOAD}"
          "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1:quarantine_size_mb=16")
   endif()
   set(pytest ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider)
@@ -76,4 +84,14 @@ if(FORMATION_BUILD_TESTS)
            COMMAND ${CMAKE_COMMAND} -E env ${FORMATION_PYTHON_TEST_ENV}
                    sh -c "rm -rf '${figures}' && '${Python_EXECUTABLE}' '${examples}/paper_figures.py' --out '${figures}' && '${Python_EXECUTABLE}' '${examples}/uwb_noise_sweep.py' --out '${figures}' --sigmas 0.05 0.3 --seeds 1 && test -s '${figures}/fig5_paths.png' && test -s '${figures}/fig8_formation_error.png' && test -s '${figures}/uwb_noise_sweep.png'")
   set_tests_properties(Python.Examples PROPERTIES TIMEOUT 900)
+endif()
+
+if(FORMATION_BUILD_TESTS)
+  # The installed package imports and plans, from outside the build tree.
+  add_test(NAME Python.Installed
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_installed.sh ${PROJECT_BINARY_DIR}
+                   ${CMAKE_CURRENT_BINARY_DIR}/installed ${Python_EXECUTABLE} ${FORMATION_PYTHON_INSTALL_DIR})
+  set_tests_properties(Python.Installed PROPERTIES
+                       ENVIRONMENT "FORMATION_PYTHON_PRELOAD=${FORMATION_PYTHON_PRELOAD};ASAN_OPTIONS=detect_leaks=0:abort_on_error=1"
+                       TIMEOUT 300)
 endif()

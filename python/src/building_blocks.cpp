@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <optional>
 #include <string>
 #include <vector>
@@ -23,11 +24,22 @@ namespace {
 
 using namespace pybind11::literals;
 
+// The scenario file's limits: positions within 1e6 m, headings within two turns, at most 1000 waypoints.
+constexpr double kMaxCoordinate = 1e6;
+constexpr double kMaxHeading = 4.0 * std::numbers::pi;
+constexpr std::size_t kMaxWaypoints = 1000;
+
+void require_in(double value, double limit, const std::string& name) {
+  if (!std::isfinite(value) || std::abs(value) > limit) {
+    throw std::invalid_argument(name + ": " + std::to_string(value) + " is not a finite number within ±" + std::to_string(limit));
+  }
+}
+
 Pose2 pose(const std::vector<double>& values, const std::string& name) {
   if (values.size() != 3) throw std::invalid_argument(name + ": expected (x, y, heading), got " + std::to_string(values.size()) + " values");
-  for (double value : values) {
-    if (!std::isfinite(value)) throw std::invalid_argument(name + ": " + std::to_string(value) + " is not finite");
-  }
+  require_in(values[0], kMaxCoordinate, name + " x (m)");
+  require_in(values[1], kMaxCoordinate, name + " y (m)");
+  require_in(values[2], kMaxHeading, name + " heading (rad)");
   return {values[0], values[1], values[2]};
 }
 
@@ -73,8 +85,10 @@ class PyPath {
     py::array_t<double> out = new_vector(size);
     double* result = out.mutable_data();
     const double* values = in.data();
-    py::gil_scoped_release release;
-    for (std::size_t i = 0; i < size; ++i) result[i] = f(values[i]);
+    {
+      py::gil_scoped_release release;
+      for (std::size_t i = 0; i < size; ++i) result[i] = f(values[i]);
+    }
     return out;
   }
 
@@ -114,6 +128,10 @@ class PyPath {
 };
 
 std::vector<Waypoint> waypoints(const std::vector<std::vector<double>>& via) {
+  if (via.size() > kMaxWaypoints) {
+    throw std::invalid_argument("via: " + std::to_string(via.size()) + " waypoints is more than the limit of " +
+                                std::to_string(kMaxWaypoints));
+  }
   std::vector<Waypoint> points;
   for (std::size_t i = 0; i < via.size(); ++i) {
     const std::vector<double>& values = via[i];
@@ -121,9 +139,9 @@ std::vector<Waypoint> waypoints(const std::vector<std::vector<double>>& via) {
     if (values.size() != 2 && values.size() != 3) {
       throw std::invalid_argument(name + ": expected (x, y) or (x, y, heading), got " + std::to_string(values.size()) + " values");
     }
-    for (double value : values) {
-      if (!std::isfinite(value)) throw std::invalid_argument(name + ": " + std::to_string(value) + " is not finite");
-    }
+    require_in(values[0], kMaxCoordinate, name + " x (m)");
+    require_in(values[1], kMaxCoordinate, name + " y (m)");
+    if (values.size() == 3) require_in(values[2], kMaxHeading, name + " heading (rad)");
     Waypoint point{values[0], values[1], std::nullopt};
     if (values.size() == 3) point.heading = values[2];
     points.push_back(point);

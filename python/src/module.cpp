@@ -7,6 +7,7 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cstdint>
 #include <filesystem>
@@ -85,22 +86,28 @@ std::function<void(double)> progress_callback(const py::object& progress) {
   };
 }
 
-/// Columns of a result CSV as NumPy arrays: text columns (robot, status) as str arrays, the others float64,
-/// parsed back exactly (the writer prints the shortest text that reads back to the same double).
-py::dict csv_columns(const std::string& csv) {
+/// The header and the columns of a result CSV written by the library (no quoted fields: robot names and
+/// statuses are tokens). Throws std::runtime_error for a row that does not fit the header.
+template <typename IsText>
+void parse_csv(const std::string& csv, const IsText& is_text, std::vector<std::string>& names,
+               std::vector<std::vector<double>>& numbers, std::vector<std::vector<std::string>>& texts) {
   std::istringstream in(csv);
   std::string line;
   std::getline(in, line);
-  std::vector<std::string> names;
   {
     std::istringstream header(line);
     std::string name;
     while (std::getline(header, name, ',')) names.push_back(name);
   }
-  const auto is_text = [](const std::string& name) { return name == "robot" || name == "status"; };
-  std::vector<std::vector<double>> numbers(names.size());
-  std::vector<std::vector<std::string>> texts(names.size());
+  numbers.resize(names.size());
+  texts.resize(names.size());
+  std::size_t row = 1;
   while (std::getline(in, line)) {
+    ++row;
+    if (static_cast<std::size_t>(std::count(line.begin(), line.end(), ',')) + 1 != names.size()) {
+      throw std::runtime_error("CSV row " + std::to_string(row) + " does not have the header's " +
+                               std::to_string(names.size()) + " fields");
+    }
     std::size_t start = 0;
     for (std::size_t column = 0; column < names.size(); ++column) {
       const std::size_t end = std::min(line.find(',', start), line.size());
@@ -117,6 +124,19 @@ py::dict csv_columns(const std::string& csv) {
       }
       start = end + 1;
     }
+  }
+}
+
+/// Columns of a result CSV as NumPy arrays: text columns (robot, status) as str arrays, the others float64,
+/// parsed back exactly (the writer prints the shortest text that reads back to the same double).
+py::dict csv_columns(const std::string& csv) {
+  std::vector<std::string> names;
+  std::vector<std::vector<double>> numbers;
+  std::vector<std::vector<std::string>> texts;
+  const auto is_text = [](const std::string& name) { return name == "robot" || name == "status"; };
+  {
+    py::gil_scoped_release release;
+    parse_csv(csv, is_text, names, numbers, texts);
   }
   py::dict columns;
   const py::object numpy_array = py::module_::import("numpy").attr("array");
@@ -161,8 +181,8 @@ class PyPlan {
       if (const auto index = plan().index_of(name)) return *index;
       throw py::key_error("robot '" + name + "' is not in the plan (robots: " + py::str(py::cast(robots())).cast<std::string>() + ")");
     }
-    if (py::isinstance<py::int_>(robot)) {
-      const long long index = robot.cast<long long>();
+    if (PyIndex_Check(robot.ptr()) != 0 && !PyBool_Check(robot.ptr())) {  // int, numpy integers
+      const long long index = py::reinterpret_steal<py::object>(PyNumber_Index(robot.ptr())).cast<long long>();
       if (index < 0 || static_cast<std::size_t>(index) >= plan().robots.size()) {
         throw py::index_error("robot index " + std::to_string(index) + " is not in [0, " +
                               std::to_string(plan().robots.size()) + ")");
@@ -174,7 +194,8 @@ class PyPlan {
 
   [[nodiscard]] py::dict reference(const py::object& robot, const py::object& t) const {
     const std::size_t index = robot_index(robot);
-    const bool scalar = PyFloat_Check(t.ptr()) || PyLong_Check(t.ptr()) || (py::isinstance<py::array>(t) && py::array(t).ndim() == 0);
+    // A float, an int or a NumPy scalar gives floats; anything with a dimension gives arrays.
+    const bool scalar = py::module_::import("numpy").attr("ndim")(t).cast<int>() == 0;
     const auto times = finite_vector(t, "t");
     const std::size_t size = static_cast<std::size_t>(times.size());
     static constexpr const char* kFields[] = {"x", "y", "heading", "v", "omega", "curvature", "v_left", "v_right", "accel"};

@@ -81,6 +81,7 @@ def test_bad_reference_queries():
         plan.reference(3, 1.0)
     with pytest.raises(TypeError, match="robot"):
         plan.reference(1.5, 1.0)
+    assert plan.reference(np.int64(1), np.float32(2.0)) == plan.reference("left", 2.0)
     with pytest.raises(ValueError, match=r"t\[1\]: nan is not finite"):
         plan.reference("left", [0.0, np.nan])
     with pytest.raises(ValueError, match="1-D"):
@@ -109,6 +110,12 @@ def test_bad_building_block_arguments():
         formation.route("spline", (0, 0, 0), (10, 0, 0))
     with pytest.raises(ValueError, match=r"via\[0\]"):
         formation.route("hermite", (0, 0, 0), (10, 0, 0), via=[(1,)])
+    with pytest.raises(ValueError, match=r"via\[1\] y \(m\): 2000000\.0+ is not a finite number within ±1000000"):
+        formation.route("hermite", (0, 0, 0), (10, 0, 0), via=[(1, 1), (2, 2e6)])
+    with pytest.raises(ValueError, match="via: 1001 waypoints is more than the limit of 1000"):
+        formation.route("hermite", (0, 0, 0), (10, 0, 0), via=[(i, 1.0) for i in range(1001)])
+    with pytest.raises(ValueError, match=r"goal heading \(rad\): nan"):
+        formation.cubic_path((0, 0, 0), (10, 0, float("nan")))
     with pytest.raises(formation.ScenarioError):
         formation.velocity_profile(-1.0, 1.0, 1.0)
     with pytest.raises(formation.ScenarioError, match="formation.shape: unknown shape 'blob'"):

@@ -84,13 +84,18 @@ McapWriter::McapWriter(const std::filesystem::path& path, McapWriterOptions opti
   str(header, options_.profile);
   str(header, options_.library);
   put(std::string(kMagic) + record(kHeader, header));
-  if (!error_.empty()) throw McapError(error_);
+  if (!error_.empty()) {
+    // The destructor does not run for a constructor that throws: the file is closed here.
+    std::fclose(file_);
+    file_ = nullptr;
+    throw McapError(error_);
+  }
 }
 
 McapWriter::~McapWriter() {
   try {
     close();
-  } catch (const McapError&) {
+  } catch (...) {
     // Reported by close() to a caller that calls it; a destructor cannot.
   }
 }
