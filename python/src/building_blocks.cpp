@@ -392,7 +392,12 @@ void add_building_blocks(py::module_& module) {
       .def("time_at", [](const MotionProfile& p, const py::object& s_values) {
         return PyPath::map(finite_vector(s_values, "s"), [&p](double s) { return p.time_at(s); });
       }, "s"_a);
-  module.def("velocity_profile", &MotionProfile::trapezoidal, "length"_a, "max_speed"_a, "max_accel"_a);
+  module.def("velocity_profile", [](double length, double max_speed, double max_accel) {
+    require_positive(length, "length");
+    require_positive(max_speed, "max_speed");
+    require_positive(max_accel, "max_accel");
+    return MotionProfile::trapezoidal(length, max_speed, max_accel);
+  }, "length"_a, "max_speed"_a, "max_accel"_a);
   module.def("formation_offsets", &offsets, "shape"_a, "side"_a, "spacing"_a, "count"_a, "columns"_a, "followers"_a);
   module.def("uwb_fix", &uwb_fix, "anchors"_a, "ranges"_a, "tag_height"_a, "range_noise_std"_a, "reject_outliers"_a);
   module.def("position_crb", &crb, "anchors"_a, "xy"_a, "tag_height"_a, "range_noise_std"_a);

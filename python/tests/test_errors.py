@@ -116,8 +116,10 @@ def test_bad_building_block_arguments():
         formation.route("hermite", (0, 0, 0), (10, 0, 0), via=[(i, 1.0) for i in range(1001)])
     with pytest.raises(ValueError, match=r"goal heading \(rad\): nan"):
         formation.cubic_path((0, 0, 0), (10, 0, float("nan")))
-    with pytest.raises(formation.ScenarioError):
+    with pytest.raises(ValueError, match="length: -1.0+ must be a finite number greater than 0"):
         formation.velocity_profile(-1.0, 1.0, 1.0)
+    with pytest.raises(ValueError, match="max_accel: inf must be a finite number greater than 0"):
+        formation.velocity_profile(1.0, 1.0, float("inf"))
     with pytest.raises(formation.ScenarioError, match="formation.shape: unknown shape 'blob'"):
         formation.formation_offsets("blob")
     with pytest.raises(formation.ScenarioError, match="formation.count"):
