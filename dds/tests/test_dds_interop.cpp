@@ -31,6 +31,7 @@
 #include "formation/dds/messages.hpp"
 #include "formation/dds/process.hpp"
 #include "formation/io/scenario_file.hpp"
+#include "robots_csv.hpp"
 
 namespace formation::dds {
 namespace {
@@ -101,25 +102,7 @@ Received parse_peer_output(const std::string& text) {
   return received;
 }
 
-/// robots.csv: each robot's rows in time order, by column name.
-std::map<std::string, std::vector<std::map<std::string, std::string>>> read_robots_csv(const std::filesystem::path& file) {
-  std::map<std::string, std::vector<std::map<std::string, std::string>>> rows;
-  std::ifstream in(file);
-  EXPECT_TRUE(in.good()) << file;
-  std::string line;
-  std::getline(in, line);
-  std::vector<std::string> names;
-  std::stringstream header(line);
-  for (std::string name; std::getline(header, name, ',');) names.push_back(name);
-  while (std::getline(in, line)) {
-    std::stringstream fields(line);
-    std::map<std::string, std::string> row;
-    std::size_t i = 0;
-    for (std::string field; std::getline(fields, field, ',') && i < names.size(); ++i) row[names[i]] = field;
-    rows[row["robot"]].push_back(row);
-  }
-  return rows;
-}
+using formation::dds::test::read_robots_csv;
 
 double num(const std::map<std::string, std::string>& row, const std::string& column) { return std::stod(row.at(column)); }
 

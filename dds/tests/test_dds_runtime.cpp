@@ -38,6 +38,7 @@
 #include "formation/io/scenario_file.hpp"
 #include "formation/planning/plan.hpp"
 #include "formation/sim/scenario.hpp"
+#include "robots_csv.hpp"
 
 namespace formation::dds {
 namespace {
@@ -84,24 +85,7 @@ nlohmann::json read_json(const std::filesystem::path& file) {
 struct Trace {
   std::map<std::string, std::vector<std::map<std::string, std::string>>> rows;
 
-  static Trace read(const std::filesystem::path& file) {
-    Trace trace;
-    std::ifstream in(file);
-    EXPECT_TRUE(in.good()) << file;
-    std::string line;
-    std::getline(in, line);
-    std::vector<std::string> names;
-    std::stringstream header(line);
-    for (std::string name; std::getline(header, name, ',');) names.push_back(name);
-    while (std::getline(in, line)) {
-      std::stringstream fields(line);
-      std::map<std::string, std::string> row;
-      std::size_t i = 0;
-      for (std::string field; std::getline(fields, field, ',') && i < names.size(); ++i) row[names[i]] = field;
-      trace.rows[row["robot"]].push_back(row);
-    }
-    return trace;
-  }
+  static Trace read(const std::filesystem::path& file) { return {test::read_robots_csv(file)}; }
   [[nodiscard]] const std::vector<std::map<std::string, std::string>>& of(const std::string& robot) const {
     return rows.at(robot);
   }

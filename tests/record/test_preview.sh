@@ -14,15 +14,8 @@ mkdir -p "$work"
 grep -q "^recording_preview: wrote $work/preview.html (3 robots, 4 plots, 27012 messages)$" "$work/preview.log"
 "$node" "$here/check_preview.mjs" "$work/preview.html" "$work/run/robots.csv"
 
-expect_error() {  # expect_error TEXT COMMAND...: the command fails and says TEXT
-  local text=$1
-  shift
-  if "$@" > "$work/out.txt" 2> "$work/err.txt"; then
-    echo "expected a failure: $*" >&2
-    exit 1
-  fi
-  grep -qF -- "$text" "$work/err.txt" || { echo "expected '$text' in:" >&2; cat "$work/err.txt" >&2; exit 1; }
-}
+# shellcheck source=expect_error.sh
+source "$here/expect_error.sh"
 expect_error "usage: node scripts/recording_preview.mjs FILE.mcap OUT.html" "$node" "$preview" "$work/run.mcap"
 expect_error "recording_preview: $work/none.mcap: cannot read: ENOENT" "$node" "$preview" "$work/none.mcap" "$work/x.html"
 expect_error "recording_preview: $work/run/robots.csv: not a readable MCAP file" \

@@ -20,15 +20,8 @@ domain=$((230 + $$ % 2))
   --domain "$domain" > "$work/launch.log"
 "$node" "$check" "$work/launch.mcap" "$work/launch/robots.csv" --launch --same-as "$work/run.mcap" > "$work/launch.json"
 
-expect_error() {  # expect_error TEXT COMMAND...: the command fails and says TEXT
-  local text=$1
-  shift
-  if "$@" > "$work/out.txt" 2> "$work/err.txt"; then
-    echo "expected a failure: $*" >&2
-    exit 1
-  fi
-  grep -qF -- "$text" "$work/err.txt" || { echo "expected '$text' in:" >&2; cat "$work/err.txt" >&2; exit 1; }
-}
+# shellcheck source=expect_error.sh
+source "$here/expect_error.sh"
 expect_error "error: default scenario: --record: cannot create /nonexistent-dir/run.mcap" \
   "$formation" run --record /nonexistent-dir/run.mcap -o "$work/refused" --no-report
 expect_error "error: default scenario: --record: cannot create /nonexistent-dir/run.mcap" \
