@@ -5,7 +5,9 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <iostream>
 #include <optional>
@@ -17,6 +19,7 @@
 
 #include "formation/core/angles.hpp"
 #include "formation/core/validation.hpp"
+#include "formation/io/command_line.hpp"
 #include "formation/io/run_files.hpp"
 #include "formation/io/run_output.hpp"
 #include "formation/io/scenario_file.hpp"
@@ -114,7 +117,7 @@ void add_plan_and_run_options(CLI::App& command, Options& options, const std::st
   command.add_option("--max-samples", options.max_samples,
                      "Refuse a plan or a run whose samples x robots exceed this (the work budget; raise it for long runs)")
       ->capture_default_str()
-      ->check(CLI::Range(1.0, 1e12));
+      ->check(formation::io::finite_number(1.0, 1e12));
   command.add_option("--threads", options.threads, "Threads that step a run's robots (0: every core); the results do not depend on it")
       ->capture_default_str()
       ->check(CLI::Range(0, 1024));
@@ -240,6 +243,15 @@ int run_command(const Options& options) {
   return 0;
 }
 
+// 0 when everything printed reached the standard output, else 1 with a message: `formation scenario >
+// file` on a full disk must not exit 0 with an empty file.
+int standard_output_written() {
+  std::cout.flush();
+  if (std::cout) return 0;
+  std::cerr << "error: could not write the standard output (" << std::strerror(errno) << ")\n";
+  return 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -275,20 +287,22 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& error) {
-    return app.exit(error);
+    // CLI11 prints the message (or the help, which exits 0); every refused command line exits 1, as
+    // every other refusal does, not with CLI11's own codes (105, 109, ...).
+    return app.exit(error) == 0 ? 0 : 1;
   }
   try {
 #ifdef FORMATION_HAVE_DDS
     if (dds_commands->parsed()) return dds_commands->run();
 #endif
-    if (plan->parsed()) return plan_command(options);
-    if (run->parsed()) return run_command(options);
+    if (plan->parsed()) return plan_command(options) == 0 ? standard_output_written() : 1;
+    if (run->parsed()) return run_command(options) == 0 ? standard_output_written() : 1;
     if (markdown) {
       std::cout << formation::io::scenario_keys_markdown();
     } else {
       std::cout << formation::io::default_scenario_yaml();
     }
-    return 0;
+    return standard_output_written();
   } catch (const formation::io::ScenarioError& error) {
     std::cerr << "error: " << error.what() << "\n";
   } catch (const formation::ParameterError& error) {

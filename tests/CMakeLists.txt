@@ -48,6 +48,7 @@ if(TARGET formation_cli)
   add_test(NAME cli_plan COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_plan_cli.sh $<TARGET_FILE:formation_cli>)
   add_test(NAME cli_outputs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_outputs_cli.sh $<TARGET_FILE:formation_cli>)
   add_test(NAME cli_run_deterministic COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_run_cli.sh $<TARGET_FILE:formation_cli>)
+  add_test(NAME cli_options COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_options_cli.sh $<TARGET_FILE:formation_cli>)
 endif()
 
 if(TARGET formation_cli AND FORMATION_NODE_EXECUTABLE)

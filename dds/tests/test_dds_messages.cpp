@@ -517,6 +517,32 @@ TEST(DdsConfig, DomainsWhosePortsPass65535AreRefused) {
   EXPECT_FALSE(huge.largest_domain().has_value());
   EXPECT_THROW(require_domain_fits(0, huge, "--domain 0"), std::runtime_error);
 
+  // One participant index per process: the shipped configuration's 101 indices hold the world and
+  // 100 robots; one more, or more than a host runs, is refused before any process starts.
+  EXPECT_NO_THROW(require_processes_fit(101, shipped));
+  try {
+    require_processes_fit(112, shipped);
+    ADD_FAILURE() << "112 processes accepted with 101 participant indices";
+  } catch (const std::runtime_error& error) {
+    const std::string what = error.what();
+    EXPECT_EQ(what.rfind("launch: 112 processes (the world and 111 robots) need as many DDS participant indices, and ", 0), 0U)
+        << what;
+    EXPECT_NE(what.find("allows 101 (MaxAutoParticipantIndex 100); raise Discovery/MaxAutoParticipantIndex in a "
+                        "configuration given by CYCLONEDDS_URI, or use `formation run`"),
+              std::string::npos)
+        << what;
+  }
+  DdsPortMapping wide = shipped;
+  wide.max_participant_index = 100000;
+  EXPECT_NO_THROW(require_processes_fit(kMaxLaunchProcesses, wide));
+  try {
+    require_processes_fit(50001, wide);
+    ADD_FAILURE() << "50001 processes accepted";
+  } catch (const std::runtime_error& error) {
+    EXPECT_STREQ(error.what(), "launch: 50001 processes (the world and 50000 robots), at most 256 run on one host; "
+                               "simulate a formation this large in one process with `formation run`");
+  }
+
   // CYCLONEDDS_URI: a readable file (file:// or not), inline XML, or the defaults.
   EXPECT_EQ(port_mapping_of_uri("file://" + shipped_dds_config().string()).max_participant_index, 100U);
   EXPECT_EQ(port_mapping_of_uri(shipped_dds_config().string()).largest_domain(), 231U);

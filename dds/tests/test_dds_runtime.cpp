@@ -673,6 +673,25 @@ TEST(DdsRuntime, UnknownNetworkModeIsRefused) {
   EXPECT_FALSE(std::filesystem::exists("unused"));
 }
 
+/// A formation with more robots than the configuration has participant indices is refused before
+/// planning or starting a process: 111 robots and the world against the shipped 101 indices.
+TEST(DdsRuntime, LaunchBeyondTheParticipantIndicesIsRefused) {
+  const std::filesystem::path scenario = std::filesystem::temp_directory_path() / "formation-111-robots.yaml";
+  std::ofstream(scenario) << "formation: {shape: line, count: 110}\n";
+  Processes processes(test_domain(9));
+  processes.start("launch", {kFormation, "launch", scenario.string(), "--out", "unused-111"});
+  const auto status = processes.wait("launch", 30.0);
+  ASSERT_TRUE(status.has_value());
+  EXPECT_FALSE(status->success());
+  const std::string output = processes.output("launch");
+  EXPECT_NE(output.find("error: launch: 112 processes (the world and 111 robots) need as many DDS participant indices"),
+            std::string::npos)
+      << output;
+  EXPECT_EQ(output.find("robots and the world on DDS domain"), std::string::npos) << "processes were started: " << output;
+  EXPECT_FALSE(std::filesystem::exists("unused-111"));
+  std::filesystem::remove(scenario);
+}
+
 /// config/cyclonedds-loopback.xml leaves room for 32 processes and more on one host: 34 ddsperf
 /// processes (one participant each, as every formation process) and this one all discover each other.
 TEST(DdsRuntime, LoopbackConfigurationHoldsMoreThan32Processes) {

@@ -13,6 +13,7 @@
 #include "formation/dds/entities.hpp"
 #include "formation/dds/launch.hpp"
 #include "formation/dds/nodes.hpp"
+#include "formation/io/command_line.hpp"
 #include "formation/io/run_files.hpp"
 #include "formation/io/scenario_file.hpp"
 #include "formation/planning/plan.hpp"
@@ -25,6 +26,10 @@ namespace {
 // 231 with config/cyclonedds-loopback.xml, 232 with Cyclone DDS's defaults.
 constexpr const char* kDomainHelp =
     "DDS domain id (default: ROS_DOMAIN_ID, else 0); at most 231 with config/cyclonedds-loopback.xml";
+// The waits and the pace a user may ask for: an hour is longer than any discovery or step should take,
+// and a million simulated seconds per wall second is past any run's own speed.
+constexpr double kMaxTimeout = 3600.0;  // s
+constexpr double kMaxRate = 1e6;
 const CLI::Range kDomainRange(std::int64_t{0}, std::int64_t{std::numeric_limits<std::uint32_t>::max()});
 
 /// Under `formation launch`, a node ends with its launcher (SIGTERM when the launcher dies).
@@ -55,10 +60,10 @@ class DdsCommands final : public Commands {
     add_common(node_);
     node_->add_option("-o,--out", out_dir_, "world: output directory for the run's files (default: none)");
     node_->add_option("--rate", rate_, "world: simulated seconds per wall second (0: as fast as the nodes answer)")
-        ->check(CLI::NonNegativeNumber)
+        ->check(io::finite_number(0.0, kMaxRate))
         ->capture_default_str();
     node_->add_option("--start-timeout", start_timeout_, "world: s to wait for every node before starting")
-        ->check(CLI::PositiveNumber)
+        ->check(io::finite_positive(kMaxTimeout, "s"))
         ->capture_default_str();
     node_->add_flag("--no-report", no_report_, "world: do not write DIR/report.html");
     add_network(node_, network_);
@@ -79,11 +84,11 @@ class DdsCommands final : public Commands {
         ->capture_default_str();
     launch_->add_option("--domain", launch_domain_, kDomainHelp)->check(kDomainRange);
     launch_->add_option("--rate", launch_options_.rate, "Simulated seconds per wall second (0: as fast as possible)")
-        ->check(CLI::NonNegativeNumber)
+        ->check(io::finite_number(0.0, kMaxRate))
         ->capture_default_str();
     launch_->add_option("--reply-timeout", launch_options_.reply_timeout,
                         "s a process waits for a message of the current step, per level of the leader chain")
-        ->check(CLI::PositiveNumber)
+        ->check(io::finite_positive(kMaxTimeout, "s"))
         ->capture_default_str();
     launch_->add_flag("--no-report", launch_no_report_, "Do not write DIR/report.html");
     add_network(launch_, launch_network_);
@@ -120,7 +125,7 @@ class DdsCommands final : public Commands {
     command->add_option("--domain", domain_, kDomainHelp)->check(kDomainRange);
     command->add_option("--reply-timeout", options_.reply_timeout,
                         "s to wait for a message of the current step, per level of the leader chain")
-        ->check(CLI::PositiveNumber)
+        ->check(io::finite_positive(kMaxTimeout, "s"))
         ->capture_default_str();
   }
 

@@ -303,6 +303,23 @@ void require_domain_fits(std::uint32_t domain, const DdsPortMapping& ports, std:
   throw std::runtime_error(message.str());
 }
 
+void require_processes_fit(std::size_t processes, const DdsPortMapping& ports) {
+  const std::uint64_t indices = ports.max_participant_index + 1;
+  if (processes > kMaxLaunchProcesses) {
+    throw std::runtime_error("launch: " + std::to_string(processes) + " processes (the world and " +
+                             std::to_string(processes - 1) + " robots), at most " + std::to_string(kMaxLaunchProcesses) +
+                             " run on one host; simulate a formation this large in one process with `formation run`");
+  }
+  if (processes > indices) {
+    throw std::runtime_error("launch: " + std::to_string(processes) + " processes (the world and " +
+                             std::to_string(processes - 1) + " robots) need as many DDS participant indices, and " +
+                             ports.source + " allows " + std::to_string(indices) + " (MaxAutoParticipantIndex " +
+                             std::to_string(ports.max_participant_index) +
+                             "); raise Discovery/MaxAutoParticipantIndex in a configuration given by CYCLONEDDS_URI, "
+                             "or use `formation run`");
+  }
+}
+
 namespace {
 
 // The environment of every process: the Cyclone DDS configuration of the network mode, unless the
@@ -452,12 +469,15 @@ int launch(const LaunchOptions& options, std::ostream& out) {
   if (!options.record.empty()) Recorder::require_creatable(options.record);
   const std::uint32_t domain = options.domain.value_or(default_domain());
   const char* ros_domain = std::getenv("ROS_DOMAIN_ID");
-  require_domain_fits(domain, port_mapping_in_use(shipped_dds_config(options.network)),
+  const DdsPortMapping ports = port_mapping_in_use(shipped_dds_config(options.network));
+  require_domain_fits(domain, ports,
                       options.domain                                ? "--domain " + std::to_string(domain)
                       : ros_domain != nullptr && *ros_domain != '\0' ? "ROS_DOMAIN_ID=" + std::string(ros_domain)
                                                                       : std::string("the default domain 0"));
   const Scenario scenario =
       options.scenario_file.empty() ? Scenario{} : io::load_scenario(options.scenario_file);
+  // Before planning: the robots of the formation, and so the processes, are known from the scenario.
+  require_processes_fit(formation_followers(scenario.formation).size() + 2, ports);
   const Plan plan = make_plan(scenario);
   require_ros_names(plan);
   require_drivable(plan, options.allow_infeasible);

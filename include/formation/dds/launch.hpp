@@ -94,6 +94,15 @@ struct DdsPortMapping {
 /// option or variable that chose the domain), the port it would need and the largest domain allowed.
 void require_domain_fits(std::uint32_t domain, const DdsPortMapping& ports, std::string_view source);
 
+/// The most processes `formation launch` starts on one host (the world and one per robot), whatever the
+/// configuration allows: each is a whole Cyclone DDS participant with its own threads and memory.
+inline constexpr std::size_t kMaxLaunchProcesses = 256;
+
+/// Throws std::runtime_error when `processes` participants (the world and one per robot) do not fit
+/// `ports`' participant indices (0..MaxAutoParticipantIndex) or kMaxLaunchProcesses, saying how to
+/// raise the limit or what to run instead.
+void require_processes_fit(std::size_t processes, const DdsPortMapping& ports);
+
 /// Runs the formation; returns the exit code (0 when every process completed the run).
 int launch(const LaunchOptions& options, std::ostream& out);
 
