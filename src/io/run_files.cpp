@@ -12,7 +12,6 @@
 #include <cstring>
 #include <algorithm>
 #include <cmath>
-#include <set>
 #include <span>
 #include <sstream>
 
@@ -109,28 +108,8 @@ std::vector<fs::path> home_folders() {
   return homes;
 }
 
-/// The files a formation command writes: a folder that holds only these (from a version of formation
-/// before the marker) is a formation output too.
-bool is_unmarked_output(const fs::path& dir) {
-  static const std::set<std::string> kFiles{"plan.json", "plan.csv", "robots.csv", "summary.json", "report.html",
-                                            "dds.json"};
-  std::error_code error;
-  for (const fs::directory_entry& entry : fs::directory_iterator(dir, error)) {
-    const std::string name = entry.path().filename().string();
-    const bool partial = name.size() > 8 && name.ends_with(".partial") && kFiles.count(name.substr(0, name.size() - 8)) > 0;
-    if (entry.is_regular_file(error) && (kFiles.count(name) > 0 || partial)) continue;
-    if (name == "logs" && entry.is_directory(error)) {
-      for (const fs::directory_entry& log : fs::directory_iterator(entry.path(), error)) {
-        if (!log.is_regular_file(error) || log.path().extension() != ".log") return false;
-      }
-      if (!error) continue;
-    }
-    return false;
-  }
-  return !error;
-}
-
-/// An existing folder that a command may replace: empty, marked, or an unmarked formation output.
+/// An existing folder that a command may replace: empty, or marked as a formation output. A folder
+/// that merely holds files of the same names (summary.json, logs/*.log) may be the user's own.
 /// Empty when it may; else why not.
 std::string why_not_replaceable(const fs::path& dir) {
   std::error_code error;
@@ -138,8 +117,9 @@ std::string why_not_replaceable(const fs::path& dir) {
   fs::directory_iterator entries(dir, error);
   if (error) return "cannot be read: " + error.message();
   if (entries == fs::directory_iterator{}) return {};
-  if (fs::is_regular_file(dir / kOutputMarker, error) || is_unmarked_output(dir)) return {};
-  return "holds files that are not a formation output; choose an empty or new folder";
+  if (fs::is_regular_file(dir / kOutputMarker, error)) return {};
+  return "holds files that are not a formation output (it has no " + std::string(kOutputMarker) +
+         " marker); choose an empty or new folder";
 }
 
 /// Writes `text` into `file` and flushes it to the disk. Throws OutputError naming `shown`.

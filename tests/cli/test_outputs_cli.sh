@@ -94,7 +94,7 @@ expect_refusal scenario_ancestor "holds the scenario file $work/examples/short.y
 
 mkdir -p "$work/thesis"
 echo "precious" >"$work/thesis/chapter1.tex"
-expect_refusal foreign "--out $work/thesis: holds files that are not a formation output; choose an empty or new folder" \
+expect_refusal foreign "--out $work/thesis: holds files that are not a formation output (it has no .formation-output marker); choose an empty or new folder" \
   "$formation" plan "$work/short.yaml" --out "$work/thesis"
 [[ "$(listing "$work/thesis")" == "chapter1.tex" && "$(cat "$work/thesis/chapter1.tex")" == "precious" ]] ||
   fail "a refused foreign folder was changed"

@@ -454,7 +454,21 @@ TEST(OutputFolder, DangerousOrForeignTargetsAreRefusedAndLeftAlone) {
   fs::create_directories(dir / "mine");
   write(dir / "mine" / "thesis.tex", "precious");
   EXPECT_EQ(refused(dir / "mine"), "--out " + (dir / "mine").string() +
-                                       ": holds files that are not a formation output; choose an empty or new folder");
+                                       ": holds files that are not a formation output (it has no .formation-output "
+                                       "marker); choose an empty or new folder");
+  // Folders of the user's that hold only names a formation output has are theirs all the same.
+  fs::create_directories(dir / "notes" / "logs");
+  write(dir / "notes" / "logs" / "monday.log", "lab notes");
+  fs::create_directories(dir / "site");
+  write(dir / "site" / "report.html", "<html>mine</html>");
+  write(dir / "site" / "summary.json", "{}");
+  for (const char* folder : {"notes", "site"}) {
+    EXPECT_NE(refused(dir / folder).find("holds files that are not a formation output"), std::string::npos) << folder;
+    static_cast<void>(output_error([&] { write_output_files(dir / folder, kPlanSet); }));
+  }
+  EXPECT_EQ(read(dir / "notes" / "logs" / "monday.log"), "lab notes");
+  EXPECT_EQ(read(dir / "site" / "report.html"), "<html>mine</html>");
+  EXPECT_EQ(listing(dir / "site"), (std::set<std::string>{"report.html", "summary.json"}));
   static_cast<void>(output_error([&] { write_output_files(dir / "mine", kPlanSet); }));
   EXPECT_EQ(read(dir / "mine" / "thesis.tex"), "precious");
   EXPECT_EQ(listing(dir / "mine"), (std::set<std::string>{"thesis.tex"}));
@@ -467,21 +481,15 @@ TEST(OutputFolder, DangerousOrForeignTargetsAreRefusedAndLeftAlone) {
   EXPECT_TRUE(hidden_leftovers(dir).empty());
 }
 
-TEST(OutputFolder, EmptyMarkedAndUnmarkedEarlierOutputsMayBeReplaced) {
+TEST(OutputFolder, EmptyAndMarkedFoldersMayBeReplaced) {
   const Scratch scratch("accept");
   const fs::path& dir = scratch.path();
   fs::create_directories(dir / "empty");
   check_output_dir(dir / "empty");
   check_output_dir(dir / "new");
-  // An output of a formation without the marker: only the names it writes.
-  fs::create_directories(dir / "old" / "logs");
-  write(dir / "old" / "plan.json", "{}");
-  write(dir / "old" / "report.html", "<html>");
-  write(dir / "old" / "summary.json.partial", "{");
-  write(dir / "old" / "logs" / "world.log", "");
-  check_output_dir(dir / "old");
-  write_output_files(dir / "old", kPlanSet);
-  EXPECT_EQ(listing(dir / "old"), (std::set<std::string>{".formation-output", "plan.csv", "plan.json"}));
+  write_output_files(dir / "empty", kPlanSet);
+  EXPECT_EQ(listing(dir / "empty"), (std::set<std::string>{".formation-output", "plan.csv", "plan.json"}));
+  write_output_files(dir / "empty", kPlanSet);
   // The marker makes any folder replaceable.
   fs::create_directories(dir / "marked");
   write(dir / "marked" / std::string(kOutputMarker), "");
