@@ -60,7 +60,7 @@ else()
 endif()
 set(FORMATION_LIBRARY_LAYERS core planning drive localization control sim)
 
-# The whole library for users: every layer up to the simulator. Depends on Eigen only.
+# The whole library for users: every layer up to the simulator. Depends on Eigen, and on OpenMP when found.
 add_library(formation INTERFACE)
 add_library(formation::formation ALIAS formation)
 target_link_libraries(formation INTERFACE formation_sim)

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The output folder from the outside (issue 12, class 5): --out always holds one complete set of files
+# The output folder from the outside: --out always holds one complete set of files
 # or is left as it was. A plan into a folder that held a run leaves only the plan's files; a write that
 # fails half-way leaves the old folder intact and no temporary folder; dangerous or foreign targets are
 # refused before any computing, with exit 1, a message naming the path and nothing written. Also the

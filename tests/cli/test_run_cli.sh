@@ -29,7 +29,7 @@ sed 's/seed: 7/seed: 8/' "$work/scenario.yaml" >"$work/other_seed.yaml"
 "$formation" run "$work/other_seed.yaml" --out "$work/third" >"$work/third.log"
 
 status=0
-# The files the issue names must be there; every file the command writes (the report too) must be
+# The files docs/outputs.md names must be there; every file the command writes (the report too) must be
 # byte-identical between the two runs.
 required_files="plan.json plan.csv robots.csv summary.json"
 for file in $required_files; do
@@ -64,7 +64,7 @@ if ! cmp "$work/first/plan.csv" "$work/third/plan.csv"; then
   echo "FAIL: plan.csv depends on sim.seed"
   status=1
 fi
-# The file has the columns the issue asks for, in order, and one row per robot per sample.
+# The file has the columns docs/outputs.md lists, in order, and one row per robot per sample.
 required="t,robot,x_ref,y_ref,heading_ref,v_ref,omega_ref,x,y,heading,v,omega,v_left,v_right,x_est,y_est,heading_est"
 header=$(head -n 1 "$work/first/robots.csv")
 if [[ "$header" != "$required"* ]]; then

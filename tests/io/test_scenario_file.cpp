@@ -368,7 +368,7 @@ TEST(ScenarioFile, KeyTableIsUniqueAndDocumented) {
 }
 
 // ---------------------------------------------------------------------------------------------------
-// Hardening (issue 12): YAML that would be misread, values outside their key's range, lists past their
+// Hardening: YAML that would be misread, values outside their key's range, lists past their
 // limit, names that would break the files they go into, paths that are not files.
 
 // A refusal that names no key (the whole file): "file:line: message".

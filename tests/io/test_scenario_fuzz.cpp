@@ -1,5 +1,5 @@
 // A seeded random mutator of scenario files (docs/design.md, "Data flow through the layers": file ->
-// Scenario -> make_plan; issue 12, "How it must be shown"): no input, however hostile, may crash, hang,
+// Scenario -> make_plan): no input, however hostile, may crash, hang,
 // exhaust memory or be refused without naming a key, and no accepted plan may hold a NaN or an inf.
 //
 // Every input starts from the default file (io::default_scenario_yaml()) and the key table
@@ -14,7 +14,7 @@
 //
 // Each input goes to io::parse_scenario(text, "fuzz"). A refusal must be an io::ScenarioError whose
 // message starts with "fuzz:" and names a key, or, for malformed YAML and a second document, a line.
-// A lone mutation that the loader must refuse (issue 12 classes 3 and 4: a second document, a quoted
+// A lone mutation that the loader must refuse (a second document, a quoted
 // string for a number, a robot name that is not a ROS 2 name token or longer than 64 characters) fails
 // the test when accepted. An accepted scenario is planned with a budget of 2e4 robot-samples
 // (make_plan, require_runnable): a planning refusal must be a ParameterError naming a scenario key, an
@@ -33,7 +33,7 @@
 //   FORMATION_FUZZ_SHOW         print input number N in full and run only it
 //   FORMATION_FUZZ_SLOW_MS      print every input slower than this
 //   FORMATION_FUZZ_HANG_SECONDS see above
-// The long run of issue 12, 10^7 inputs (about 40 minutes in a Release build on one core; the planner
+// The long run, 10^7 inputs (about 40 minutes in a Release build on one core; the planner
 // on every accepted input about twice that):
 //   FORMATION_FUZZ_INPUTS=10000000 build/tests/test_scenario_fuzz
 //   FORMATION_FUZZ_INPUTS=10000000 FORMATION_FUZZ_PLAN_EVERY=1 build/tests/test_scenario_fuzz
@@ -311,7 +311,7 @@ struct Input {
   std::vector<std::string> done;  ///< what was done, in order
   std::size_t mutations{0};
   std::size_t truncate_at{std::string::npos};
-  /// A single mutation that the loader must refuse (issue 12, classes 3 and 4): its description.
+  /// A single mutation that the loader must refuse (a second document, a quoted number, a bad name): its description.
   std::string must_refuse;
   /// A key that the planner reads was set to one of kExtremeNumbers: if accepted, the planner always sees it.
   bool extreme{false};

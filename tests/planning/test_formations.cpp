@@ -1,4 +1,4 @@
-// Formations of any size and trees of leaders (issue 5). The shapes are checked against their
+// Formations of any size and trees of leaders. The shapes are checked against their
 // geometric definitions; a planned formation against the rigid-body invariant (every pairwise distance
 // is constant when every follower follows the leader); a tree against the composition of its frame
 // transforms, eq (15) applied at each level with the plan's own reference headings; and refusals of

@@ -1,4 +1,4 @@
-// Parametric paths beyond the paper's y(x) cubic (issue 5): Hermite and quintic legs for any pair of
+// Parametric paths beyond the paper's y(x) cubic: Hermite and quintic legs for any pair of
 // headings, the tangent lengths that minimise the bending cost, and routes through waypoints.
 // Checked against independent computations: the boundary conditions evaluated from the polynomial,
 // atan2 of finite differences of the position, a brute-force scan of tangent lengths, the paper's cubic, the

@@ -1,4 +1,4 @@
-// Feasibility and automatic time scaling (issue 5): limits that a plan breaks are found and refused
+// Feasibility and automatic time scaling: limits that a plan breaks are found and refused
 // with the robot, the time and the limit; leader.time_scaling auto brings a plan within the wheel
 // limits without breaking the leader's acceleration limit; a reversing follower stays a refusal; the
 // closest approach and robot.min_separation; the example scenarios. Checked against brute-force passes

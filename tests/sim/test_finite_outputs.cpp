@@ -1,4 +1,4 @@
-// Every output holds only finite numbers (issue 12, "How it must be shown"; docs/design.md, "Data flow
+// Every output holds only finite numbers, so that a NaN never reaches a reader (docs/design.md, "Data flow
 // through the layers": Scenario -> make_plan -> simulate -> summarize -> plan.json, plan.csv,
 // robots.csv, summary.json): each example in examples/*.yaml, the default scenario and a seeded sample
 // of random valid scenarios is planned, run and rendered by io::run_files, and every file is read back

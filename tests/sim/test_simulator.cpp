@@ -3,7 +3,7 @@
 // (pushes, anchor failures), the leader's broadcast, determinism and the result files.
 //
 // Every number asserted here comes from an independent computation (the geometry's CRB, the trace
-// itself, a second run) or from the issue's requirement, never from a previous output of the code.
+// itself, a second run) or from a documented requirement, never from a previous output of the code.
 
 #include <gtest/gtest.h>
 
@@ -26,7 +26,7 @@
 namespace formation {
 namespace {
 
-// The issue's numbers.
+// The requirements these tests hold the closed loop to.
 constexpr double kNoiselessTrackingLimit = 0.01;  // [m] every robot, the whole run
 constexpr double kRecoveryTolerance = 0.05;       // [m] FaultParams::recovery_tolerance default
 constexpr double kPush = 1.0;                     // [m]
@@ -491,7 +491,7 @@ TEST(Determinism, SameSeedSameRunAndAnotherSeedChangesTheRobots) {
 }
 
 // The summary that summary.json carries: its keys, and its values recomputed from the trace.
-TEST(Summary, JsonHasEveryMetricTheIssueAsksForWithTheTracesValues) {
+TEST(Summary, JsonHasEveryDocumentedMetricWithTheTracesValues) {
   Scenario s = short_scenario();
   s.sim.duration = 30.0;
   s.faults.pushes = {{"left", 10.0, {0.0, 0.5}}};
