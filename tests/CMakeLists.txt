@@ -69,3 +69,31 @@ add_test(NAME install_consumer
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_install_consumer.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR}
                  ${CMAKE_CURRENT_BINARY_DIR}/consumer)
 set_tests_properties(install_consumer PROPERTIES ENVIRONMENT "CONSUMER_CXX_FLAGS=${FORMATION_CONSUMER_FLAGS}")
+
+# ---------------------------------------------------------------------------------------------------
+# The documentation against the build: every code block of README.md and docs/*.md runs (except those
+# marked <!-- not run: REASON -->), docs/scenario-keys.md is `formation scenario --markdown`,
+# docs/python.md gives the module's signatures, and the messages of dds/idl agree with their .msg files.
+find_package(Python 3.9 COMPONENTS Interpreter)
+if(Python_Interpreter_FOUND)
+  add_test(NAME docs_msg_idl COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_msg_idl.py
+                                     ${PROJECT_SOURCE_DIR}/dds)
+endif()
+if(TARGET formation_cli)
+  add_test(NAME docs_scenario_keys
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docs/test_scenario_keys.sh $<TARGET_FILE:formation_cli>
+                   ${PROJECT_SOURCE_DIR}/docs/scenario-keys.md)
+endif()
+if(TARGET formation_cli AND TARGET formation_dds AND TARGET formation_python AND Python_Interpreter_FOUND)
+  file(GLOB FORMATION_DOC_PAGES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/docs/*.md)
+  add_test(NAME docs_code_blocks
+           COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/docs/run_doc_blocks.py
+                   --formation $<TARGET_FILE:formation_cli> --source ${PROJECT_SOURCE_DIR}
+                   --work ${CMAKE_CURRENT_BINARY_DIR}/doc-blocks --python ${Python_EXECUTABLE}
+                   --python-path ${PROJECT_BINARY_DIR}/python ${PROJECT_SOURCE_DIR}/README.md ${FORMATION_DOC_PAGES})
+  set_tests_properties(docs_code_blocks PROPERTIES TIMEOUT 1800)
+  add_test(NAME docs_python_signatures
+           COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${PROJECT_BINARY_DIR}/python
+                   ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_python_signatures.py
+                   ${PROJECT_SOURCE_DIR}/docs/python.md)
+endif()
