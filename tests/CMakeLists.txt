@@ -72,8 +72,9 @@ set_tests_properties(install_consumer PROPERTIES ENVIRONMENT "CONSUMER_CXX_FLAGS
 
 # ---------------------------------------------------------------------------------------------------
 # The documentation against the build: every code block of README.md and docs/*.md runs (except those
-# marked <!-- not run: REASON -->), docs/scenario-keys.md is `formation scenario --markdown`,
-# docs/python.md gives the module's signatures, and the messages of dds/idl agree with their .msg files.
+# marked <!-- not run: REASON -->), docs/scenario-keys.md is `formation scenario --markdown`, docs/outputs.md
+# names every key and column the command writes, docs/python.md gives the module's signatures, and the
+# messages of dds/idl agree with their .msg files.
 find_package(Python 3.9 COMPONENTS Interpreter)
 if(Python_Interpreter_FOUND)
   add_test(NAME docs_msg_idl COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_msg_idl.py
@@ -83,6 +84,11 @@ if(TARGET formation_cli)
   add_test(NAME docs_scenario_keys
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docs/test_scenario_keys.sh $<TARGET_FILE:formation_cli>
                    ${PROJECT_SOURCE_DIR}/docs/scenario-keys.md)
+endif()
+if(TARGET formation_cli AND Python_Interpreter_FOUND)
+  add_test(NAME docs_outputs
+           COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_outputs_doc.py $<TARGET_FILE:formation_cli>
+                   ${PROJECT_SOURCE_DIR}/docs/outputs.md ${CMAKE_CURRENT_BINARY_DIR}/docs-outputs)
 endif()
 if(TARGET formation_cli AND TARGET formation_dds AND TARGET formation_python AND Python_Interpreter_FOUND)
   file(GLOB FORMATION_DOC_PAGES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/docs/*.md)

@@ -140,7 +140,7 @@ def main():
     for name in sorted(set(msg) - set(idl)):
         failures.append(f"{name}: {msg[name][0]} has no IDL struct")
     for name in sorted(set(idl) & set(msg)):
-        path, from_msg = msg[name]
+        from_msg = msg[name][1]
         if idl[name]["fields"] != from_msg["fields"]:
             failures.append(f"{name}: the fields differ\n  IDL:  {idl[name]['fields']}\n  .msg: {from_msg['fields']}")
         if idl[name]["constants"] != from_msg["constants"]:
