@@ -1,5 +1,5 @@
 // A picture of a `formation run --record` / `formation launch --record` file laid out like
-// docs/foxglove-layout.json, for where the Foxglove app is not at hand (a README screenshot, CI):
+// docs/foxglove-layout.json, for where the Foxglove app is not at hand (the README's picture, CI):
 //   node scripts/recording_preview.mjs FILE.mcap OUT.html
 // Reads the file with the packages pinned in tests/record/ (@mcap/core, fzstd, and the ros2msg parser and
 // CDR reader), decodes every message it draws with the schema stored in the file, and writes one HTML page
@@ -29,7 +29,7 @@ function fail(message) {
   process.exit(1);
 }
 
-// Robot names are ROS 2 name tokens and `leader` is reserved for the formation's root (README, limits).
+// Robot names are ROS 2 name tokens and `leader` is reserved for the formation's root (docs/refusals.md).
 const kLeader = "leader";
 // The layout's colours for the default scenario's robots, then more for larger formations.
 const kPalette = ["#e6194b", "#3cb44b", "#4363d8", "#f58231", "#911eb4", "#42d4f4", "#f032e6", "#bfef45",

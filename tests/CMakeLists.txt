@@ -72,18 +72,13 @@ set_tests_properties(install_consumer PROPERTIES ENVIRONMENT "CONSUMER_CXX_FLAGS
 
 # ---------------------------------------------------------------------------------------------------
 # The documentation against the build: every code block of README.md and docs/*.md runs (except those
-# marked <!-- not run: REASON -->), docs/scenario-keys.md is `formation scenario --markdown`, docs/outputs.md
-# names every key and column the command writes, docs/python.md gives the module's signatures, and the
-# messages of dds/idl agree with their .msg files.
+# marked <!-- not run: REASON -->), docs/outputs.md names every key and column the command writes,
+# docs/python.md gives the module's signatures, and the messages of dds/idl agree with their .msg files.
+# (docs/scenario-keys.md is checked by ScenarioFile.TheKeyTablePageIsTheGeneratedOne.)
 find_package(Python 3.9 COMPONENTS Interpreter)
 if(Python_Interpreter_FOUND)
   add_test(NAME docs_msg_idl COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_msg_idl.py
                                      ${PROJECT_SOURCE_DIR}/dds)
-endif()
-if(TARGET formation_cli)
-  add_test(NAME docs_scenario_keys
-           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docs/test_scenario_keys.sh $<TARGET_FILE:formation_cli>
-                   ${PROJECT_SOURCE_DIR}/docs/scenario-keys.md)
 endif()
 if(TARGET formation_cli AND Python_Interpreter_FOUND)
   add_test(NAME docs_outputs

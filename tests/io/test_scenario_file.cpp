@@ -825,12 +825,12 @@ TEST_F(ScenarioPath, LocateErrorPointsAnErrorAfterLoadingAtItsLine) {
   EXPECT_EQ(locate_error(ParameterError("sim.dt", "too small"), "/dev/zero").line(), 0);
 }
 
-// README.md's key table is the output of `formation scenario --markdown` (scenario_keys_markdown()).
-TEST(ScenarioFile, TheReadmeKeyTableIsTheGeneratedOne) {
-  const std::filesystem::path readme =
-      std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() / "README.md";
-  std::ifstream in(readme);
-  ASSERT_TRUE(in) << readme;
+// docs/scenario-keys.md's table is the output of `formation scenario --markdown` (scenario_keys_markdown()).
+TEST(ScenarioFile, TheKeyTablePageIsTheGeneratedOne) {
+  const std::filesystem::path page =
+      std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() / "docs" / "scenario-keys.md";
+  std::ifstream in(page);
+  ASSERT_TRUE(in) << page;
   std::string table;
   bool inside = false;
   for (std::string line; std::getline(in, line);) {
@@ -839,7 +839,7 @@ TEST(ScenarioFile, TheReadmeKeyTableIsTheGeneratedOne) {
     if (line.empty()) break;
     table += line + "\n";
   }
-  EXPECT_EQ(table, scenario_keys_markdown()) << "regenerate README.md's key table from `formation scenario --markdown`";
+  EXPECT_EQ(table, scenario_keys_markdown()) << "regenerate docs/scenario-keys.md: scripts/update_scenario_keys.sh build/formation";
   EXPECT_NE(scenario_keys_markdown().find("| `leader.max_speed` | `1.0` | m/s | [0.001, 100] | "), std::string::npos);
 }
 

@@ -22,7 +22,7 @@ namespace formation {
 /// the default drive: linear step rise 0.118 s, overshoot 0.72 %, settling 0.184 s, steady-state error
 /// 1.4e-6 m/s; angular step rise 0.061 s, overshoot 1.16 %, settling 0.106 s, steady-state error
 /// 1.0e-6 rad/s (feedforward alone: 2.2e-2 m/s and 1.1e-2 rad/s, never within 2 %). Through the
-/// robots' wheel driver (wheel_driver.hpp), which also feeds forward the setpoint's rate, the README gives
+/// robots' wheel driver (wheel_driver.hpp), which also feeds forward the setpoint's rate, docs/simulation.md gives
 /// the step responses the simulation runs. As in the paper's
 /// section 2.4, P does the work and a little I removes the mismatch; D on the measured speed only
 /// adds apparent inertia to this first-order plant (kd = 0.25 was slower with more overshoot), so

@@ -1,7 +1,7 @@
 #pragma once
 // Scenario files: YAML in, a validated Scenario out, with every error pointing at the file, the line
 // and the key. Every key is optional; the table of keys is the single source of the defaults, the
-// commented default file and the README's key table.
+// commented default file and the key table of docs/scenario-keys.md.
 
 #include <cstddef>
 #include <cstdint>
@@ -60,7 +60,7 @@ inline constexpr std::size_t kMaxScenarioNodes = 250000;
 /// The scenario's keys and values as nested JSON (angles in degrees under their `_deg` keys).
 [[nodiscard]] nlohmann::json scenario_to_json(const Scenario& scenario);
 
-/// One documented key, for the README's table.
+/// One documented key, for the table of docs/scenario-keys.md.
 struct KeyDoc {
   std::string key;
   std::string default_value;
@@ -70,7 +70,7 @@ struct KeyDoc {
 };
 [[nodiscard]] std::vector<KeyDoc> scenario_keys();
 
-/// The key table in Markdown, as `formation scenario --markdown` prints it and the README holds it:
+/// The key table in Markdown, as `formation scenario --markdown` prints it and docs/scenario-keys.md holds it:
 /// | key | default | unit | range | meaning |.
 [[nodiscard]] std::string scenario_keys_markdown();
 
