@@ -839,7 +839,7 @@ TEST(ScenarioFile, TheKeyTablePageIsTheGeneratedOne) {
     if (line.empty()) break;
     table += line + "\n";
   }
-  EXPECT_EQ(table, scenario_keys_markdown()) << "regenerate docs/scenario-keys.md: scripts/update_scenario_keys.sh build/formation";
+  EXPECT_EQ(table, scenario_keys_markdown()) << "regenerate it: scripts/update_scenario_keys.sh";
   EXPECT_NE(scenario_keys_markdown().find("| `leader.max_speed` | `1.0` | m/s | [0.001, 100] | "), std::string::npos);
 }
 
