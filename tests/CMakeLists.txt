@@ -1,15 +1,38 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# One executable per test file; CTest sees every GoogleTest case on its own.
-# `file` is the test's path under tests/, in its layer's folder (planning/test_path).
+# One test executable per layer: test_<layer> holds every test file of tests/<layer>/ that is added here
+# (under the sanitizers, building and linking one executable per file cost more than running the tests).
+# CTest still sees every GoogleTest case on its own, under its own name (Suite.Case).
+# Adding a test file is one line: formation_add_test(<layer>/<file> [libraries]), for tests/<layer>/<file>.cpp
+# and the libraries beyond `formation` that it needs. The files of a layer are linked together: helpers of
+# one file go in an anonymous namespace, and TEST names are unique within a layer.
 function(formation_add_test file)
-  get_filename_component(name ${file} NAME)
-  add_executable(${name} ${file}.cpp)
-  target_link_libraries(${name} PRIVATE formation GTest::gtest_main formation_warnings ${ARGN})
-  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  cmake_path(GET file PARENT_PATH layer)
+  if(NOT layer OR layer MATCHES "/")
+    message(FATAL_ERROR "formation_add_test(${file}): expected <layer>/<file>, as in planning/test_path")
+  endif()
+  set_property(DIRECTORY ${CMAKE_CURRENT_FUNCTION_LIST_DIR} APPEND PROPERTY FORMATION_TEST_LAYERS ${layer})
+  set_property(DIRECTORY ${CMAKE_CURRENT_FUNCTION_LIST_DIR} APPEND PROPERTY FORMATION_TEST_SOURCES_${layer}
+               ${CMAKE_CURRENT_FUNCTION_LIST_DIR}/${file}.cpp)
+  set_property(DIRECTORY ${CMAKE_CURRENT_FUNCTION_LIST_DIR} APPEND PROPERTY FORMATION_TEST_LIBRARIES_${layer} ${ARGN})
 endfunction()
+
+# Run once at the end of this file, when every formation_add_test has been seen.
+function(formation_add_test_executables)
+  get_property(layers DIRECTORY PROPERTY FORMATION_TEST_LAYERS)
+  list(REMOVE_DUPLICATES layers)
+  foreach(layer IN LISTS layers)
+    get_property(sources DIRECTORY PROPERTY FORMATION_TEST_SOURCES_${layer})
+    get_property(libraries DIRECTORY PROPERTY FORMATION_TEST_LIBRARIES_${layer})
+    list(REMOVE_DUPLICATES libraries)
+    add_executable(test_${layer} ${sources})
+    target_link_libraries(test_${layer} PRIVATE formation GTest::gtest_main formation_warnings ${libraries})
+    target_include_directories(test_${layer} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    gtest_discover_tests(test_${layer} DISCOVERY_TIMEOUT 60)
+  endforeach()
+endfunction()
+cmake_language(DEFER CALL formation_add_test_executables)
 
 formation_add_test(localization/test_uwb)
 formation_add_test(localization/test_pose_ekf)
