@@ -1,24 +1,23 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# One test executable per layer: test_<layer> holds every test file of tests/<layer>/ that is added here
-# (under the sanitizers, building and linking one executable per file cost more than running the tests).
-# CTest still sees every GoogleTest case on its own, under its own name (Suite.Case).
-# Adding a test file is one line: formation_add_test(<layer>/<file> [libraries]), for tests/<layer>/<file>.cpp
-# and the libraries beyond `formation` that it needs. The files of a layer are linked together: helpers of
-# one file go in an anonymous namespace, and TEST names are unique within a layer.
+# One test executable per layer: test_<layer> holds every test file of tests/<layer>/ added here, so that a
+# new file costs one compile, not also a link and a discovery run under the sanitizers. CTest still sees
+# every GoogleTest case on its own, under its own name (Suite.Case), run in a process of its own.
+# Adding a test file is one line: formation_add_test(<layer>/<file> [libraries]) for tests/<layer>/<file>.cpp,
+# naming the libraries beyond `formation` that it needs. A layer's files are linked together: a file's
+# helpers go in an anonymous namespace, and no TEST(Suite, Case) appears in two files of a layer.
 function(formation_add_test file)
   cmake_path(GET file PARENT_PATH layer)
   if(NOT layer OR layer MATCHES "/")
     message(FATAL_ERROR "formation_add_test(${file}): expected <layer>/<file>, as in planning/test_path")
   endif()
-  set_property(DIRECTORY ${CMAKE_CURRENT_FUNCTION_LIST_DIR} APPEND PROPERTY FORMATION_TEST_LAYERS ${layer})
-  set_property(DIRECTORY ${CMAKE_CURRENT_FUNCTION_LIST_DIR} APPEND PROPERTY FORMATION_TEST_SOURCES_${layer}
-               ${CMAKE_CURRENT_FUNCTION_LIST_DIR}/${file}.cpp)
-  set_property(DIRECTORY ${CMAKE_CURRENT_FUNCTION_LIST_DIR} APPEND PROPERTY FORMATION_TEST_LIBRARIES_${layer} ${ARGN})
+  set_property(DIRECTORY APPEND PROPERTY FORMATION_TEST_LAYERS ${layer})
+  set_property(DIRECTORY APPEND PROPERTY FORMATION_TEST_SOURCES_${layer} ${CMAKE_CURRENT_SOURCE_DIR}/${file}.cpp)
+  set_property(DIRECTORY APPEND PROPERTY FORMATION_TEST_LIBRARIES_${layer} ${ARGN})
 endfunction()
 
-# Run once at the end of this file, when every formation_add_test has been seen.
+# Called once at the end of this file, after every formation_add_test.
 function(formation_add_test_executables)
   get_property(layers DIRECTORY PROPERTY FORMATION_TEST_LAYERS)
   list(REMOVE_DUPLICATES layers)
