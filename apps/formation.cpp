@@ -23,6 +23,7 @@
 #include "formation/planning/plan.hpp"
 #include "formation/report/report.hpp"
 #include "formation/report/report_data.hpp"
+#include "formation/report/run_session.hpp"
 #include "formation/sim/run_summary.hpp"
 #include "formation/sim/simulator.hpp"
 #ifdef FORMATION_HAVE_DDS
@@ -131,22 +132,10 @@ void check_before_computing(const Options& options) {
   formation::io::check_output_dir(options.out_dir, options.scenario_file);
 }
 
-// The files in the order the commands list them.
-std::string written(const std::filesystem::path& out_dir, const std::vector<std::string>& names) {
-  std::string list;
-  for (const std::string& name : names) list += (list.empty() ? "" : ", ") + (out_dir / name).string();
-  return list;
-}
-
-// plan.json and, streamed into the stage as it is computed, plan.csv.
-formation::io::OutputFiles stream_plan(formation::io::OutputStage& stage, const Options& options, const Plan& plan,
-                                       const formation::io::RowSelection& rows) {
-  formation::io::StreamedFile csv(stage, "plan.csv", options.out_dir);
-  formation::io::write_plan_csv(csv.stream(), plan, rows);
-  csv.close();
-  const nlohmann::json json = formation::io::plan_to_json(plan);
-  formation::io::require_finite_json(json, "plan.json");
-  return {{"plan.json", json.dump(2) + "\n"}};
+// Replaces the output folder with the stage and lists what it holds.
+void commit(formation::io::OutputStage& stage) {
+  stage.commit();
+  std::cout << "wrote " << formation::io::path_list(stage.files()) << "\n";
 }
 
 int plan_command(const Options& options) {
@@ -156,16 +145,12 @@ int plan_command(const Options& options) {
   const formation::io::RowSelection rows = formation::io::row_selection(scenario, plan);
   // The whole set replaces the output folder at once, or the folder is left as it was.
   formation::io::OutputStage stage(options.out_dir);
-  formation::io::OutputFiles files = stream_plan(stage, options, plan, rows);
-  std::vector<std::string> names{"plan.json", "plan.csv"};
+  formation::io::write_plan_files(stage, plan, rows);
   if (!options.no_report) {
-    files.emplace_back("report.html", formation::report::render_report(formation::report::plan_report_data(
-                                          scenario, plan, title("plan", options.scenario_file))));
-    names.emplace_back("report.html");
+    static_cast<void>(stage.write({{"report.html", formation::report::render_report(formation::report::plan_report_data(
+                                                       scenario, plan, title("plan", options.scenario_file)))}}));
   }
-  static_cast<void>(stage.write(files));
-  stage.commit();
-  std::cout << "wrote " << written(options.out_dir, names) << "\n";
+  commit(stage);
   return 0;
 }
 
@@ -176,18 +161,9 @@ int run_command(const Options& options) {
 #endif
   const Scenario scenario = load_or_default(options);
   const Plan plan = checked_plan(scenario, options.allow_infeasible);
-  const formation::io::RowSelection rows = formation::io::row_selection(scenario, plan);
-  const std::size_t steps = formation::TimeGrid(formation::run_duration(scenario, plan), scenario.sim.dt).size();
   formation::io::OutputStage stage(options.out_dir);
-  formation::io::OutputFiles files = stream_plan(stage, options, plan, rows);
   // The run is observed as it happens: metrics, the rows of robots.csv (to disk) and what the report draws.
-  formation::RunMetrics metrics(scenario, plan);
-  formation::io::StreamedFile robots_csv(stage, "robots.csv", options.out_dir);
-  std::vector<std::string> names;
-  for (const formation::RobotPlan& robot : plan.robots) names.push_back(robot.name);
-  formation::io::RobotsCsvWriter csv(robots_csv.stream(), names, steps, rows);
-  formation::report::DrawnRun drawn(plan, steps);
-  std::vector<formation::RunObserver*> observed{&metrics, &csv, &drawn};
+  formation::report::RunSession session(scenario, plan, stage);
 #ifdef FORMATION_HAVE_DDS
   // The topics `formation launch --record` writes, from this process's steps.
   std::optional<formation::dds::Recorder> recorder;
@@ -195,16 +171,16 @@ int run_command(const Options& options) {
   if (!options.record.empty()) {
     recorder.emplace(options.record, scenario, plan);
     recording.emplace(*recorder, scenario, plan);
-    observed.push_back(&*recording);
+    session.observe(*recording);
   }
 #endif
-  formation::ObserverList observers(observed);
   {
     ProgressLine line("simulating");
     const double duration = formation::run_duration(scenario, plan);
     const std::string robots = std::to_string(plan.robots.size()) + " robots · ";
+    const std::size_t steps = session.steps();
     formation::simulate(
-        scenario, plan, observers,
+        scenario, plan, session,
         [&](double fraction) {
           std::ostringstream detail;
           detail.setf(std::ios::fixed);
@@ -214,7 +190,7 @@ int run_command(const Options& options) {
         },
         options.threads);
   }
-  robots_csv.close();
+  const formation::RunSummary& summary = session.finish();
 #ifdef FORMATION_HAVE_DDS
   if (recorder) {
     recorder->close();
@@ -223,20 +199,11 @@ int run_command(const Options& options) {
     std::cout << "\n";
   }
 #endif
-  const formation::RunSummary summary = metrics.summary();
   formation::io::print_run_summary(summary, std::cout);
-  const nlohmann::json json = formation::io::summary_to_json(summary);
-  formation::io::require_finite_json(json, "summary.json");
-  files.emplace_back("summary.json", json.dump(2) + "\n");
-  std::vector<std::string> written_names{"plan.json", "plan.csv", "robots.csv", "summary.json"};
-  if (!options.no_report) {
-    files.emplace_back("report.html", formation::report::render_report(formation::report::run_report_data(
-                                          scenario, plan, drawn, summary, title("run", options.scenario_file))));
-    written_names.emplace_back("report.html");
-  }
-  static_cast<void>(stage.write(files));
-  stage.commit();
-  std::cout << "wrote " << written(options.out_dir, written_names) << "\n";
+  const std::optional<std::string> report_title =
+      options.no_report ? std::nullopt : std::optional(title("run", options.scenario_file));
+  static_cast<void>(stage.write(session.files(report_title)));
+  commit(stage);
   return 0;
 }
 

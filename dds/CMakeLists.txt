@@ -82,10 +82,8 @@ target_link_libraries(formation_dds PUBLIC formation formation_io formation_reco
 target_compile_definitions(formation_dds PRIVATE
   FORMATION_DDS_CONFIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}/config"
   FORMATION_DDS_CONFIG_INSTALLED_DIR="${CMAKE_INSTALL_FULL_DATADIR}/formation")
-if(TARGET formation_report)  # the world writes report.html as `formation run` does
-  target_link_libraries(formation_dds PRIVATE formation_report)
-  target_compile_definitions(formation_dds PRIVATE FORMATION_DDS_HAVE_REPORT=1)
-endif()
+# The world writes its files, report.html included, through the run session as `formation run` does.
+target_link_libraries(formation_dds PRIVATE formation_report)
 # The configurations of `--network loopback` and `--network host`.
 install(FILES ${PROJECT_SOURCE_DIR}/config/cyclonedds-loopback.xml ${PROJECT_SOURCE_DIR}/config/cyclonedds-host.xml
         DESTINATION ${CMAKE_INSTALL_DATADIR}/formation)

@@ -103,13 +103,15 @@ add_custom_target(formation_report_check_assets
 
 add_library(formation_report STATIC ${PROJECT_SOURCE_DIR}/src/report/report.cpp
                                     ${PROJECT_SOURCE_DIR}/src/report/report_data.cpp
+                                    ${PROJECT_SOURCE_DIR}/src/report/run_session.cpp
                                     ${FORMATION_REPORT_EMBED_SOURCE})
 add_library(formation::report ALIAS formation_report)
 add_dependencies(formation_report formation_report_check_assets)
 target_include_directories(formation_report PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
                                                    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(formation_report PUBLIC formation nlohmann_json::nlohmann_json
-                                       PRIVATE formation_io $<BUILD_INTERFACE:formation_warnings>)
+# PUBLIC formation_io: the run session's header (run_session.hpp) holds io's stage and writers.
+target_link_libraries(formation_report PUBLIC formation formation_io nlohmann_json::nlohmann_json
+                                       PRIVATE $<BUILD_INTERFACE:formation_warnings>)
 target_compile_definitions(formation_report
                            PRIVATE "FORMATION_REPORT_PLOTLY_VERSION=\"plotly.js ${FORMATION_REPORT_PLOTLY_VERSION}\"")
 set_target_properties(formation_report PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME report)

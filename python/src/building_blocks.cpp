@@ -211,9 +211,8 @@ py::dict uwb_fix(const py::object& anchors_values, const py::object& ranges_valu
       rejected_out[m] = static_cast<std::int64_t>(fix.rejected);
     }
   }
-  static constexpr const char* kStatus[] = {"ok", "too_few_ranges", "degenerate_geometry", "not_converged"};
   py::list names;
-  for (UwbStatus s : status) names.append(kStatus[static_cast<int>(s)]);
+  for (UwbStatus s : status) names.append(to_string(s));
   py::dict result;
   if (single) {
     result["x"] = py::float_(x.at(0));

@@ -27,6 +27,7 @@
 #include "formation/planning/plan.hpp"
 #include "formation/report/report.hpp"
 #include "formation/report/report_data.hpp"
+#include "formation/report/run_session.hpp"
 #include "formation/sim/run_summary.hpp"
 #include "formation/sim/scenario.hpp"
 #include "formation/sim/simulator.hpp"
@@ -253,23 +254,13 @@ class PyPlan {
 
   [[nodiscard]] std::vector<std::string> write(const std::filesystem::path& out_dir, bool report) const {
     io::check_output_dir(out_dir, state_->source.file);
-    io::OutputFiles files;
-    {
-      py::gil_scoped_release release;
-      files = io::plan_files(plan(), state_->rows);
-      if (report) {
-        files.emplace_back("report.html", report::render_report(report::plan_report_data(
-                                              state_->source.scenario, plan(), title("plan", state_->source.title))));
-      }
-      static_cast<void>(io::write_output_files(out_dir, files));
+    py::gil_scoped_release release;
+    io::OutputFiles files = io::plan_files(plan(), state_->rows);
+    if (report) {
+      files.emplace_back("report.html", report::render_report(report::plan_report_data(
+                                            state_->source.scenario, plan(), title("plan", state_->source.title))));
     }
-    return written(out_dir, files);
-  }
-
-  static std::vector<std::string> written(const std::filesystem::path& out_dir, const io::OutputFiles& files) {
-    std::vector<std::string> paths;
-    for (const auto& file : files) paths.push_back((out_dir / file.first).string());
-    return paths;
+    return io::write_output_files(out_dir, files);
   }
 
  private:
@@ -305,13 +296,11 @@ PyPlan make_py_plan(ScenarioSource source, bool allow_infeasible, double max_sam
   return PyPlan(std::move(state));
 }
 
-/// A finished run: its summary, its rows, and what the report draws.
+/// A finished run: its outputs (summary, rows, what the report draws) in its session.
 struct RunState {
   std::shared_ptr<const PlanState> plan;
   Scenario scenario;  ///< the plan's, with the run's seed
-  std::string robots_csv;
-  RunSummary summary;
-  std::unique_ptr<report::DrawnRun> drawn;
+  std::unique_ptr<report::RunSession> session;
 };
 
 class PyRun {
@@ -319,26 +308,16 @@ class PyRun {
   explicit PyRun(std::shared_ptr<const RunState> state) : state_(std::move(state)) {}
 
   [[nodiscard]] PyPlan plan() const { return PyPlan(state_->plan); }
-  [[nodiscard]] py::object summary() const { return to_python(io::summary_to_json(state_->summary)); }
-  [[nodiscard]] py::dict table() const { return csv_columns(state_->robots_csv); }
+  [[nodiscard]] py::object summary() const { return to_python(io::summary_to_json(state_->session->summary())); }
+  [[nodiscard]] py::dict table() const { return csv_columns(state_->session->robots_csv()); }
   [[nodiscard]] std::uint64_t seed() const noexcept { return state_->scenario.sim.seed; }
 
   [[nodiscard]] std::vector<std::string> write(const std::filesystem::path& out_dir, bool report) const {
     const PlanState& plan = *state_->plan;
     io::check_output_dir(out_dir, plan.source.file);
-    io::OutputFiles files;
-    {
-      py::gil_scoped_release release;
-      files = io::run_files(plan.plan, state_->robots_csv, state_->summary, plan.rows);
-      if (report) {
-        files.emplace_back("report.html",
-                           report::render_report(report::run_report_data(state_->scenario, plan.plan, *state_->drawn,
-                                                                         state_->summary,
-                                                                         title("run", plan.source.title))));
-      }
-      static_cast<void>(io::write_output_files(out_dir, files));
-    }
-    return PyPlan::written(out_dir, files);
+    py::gil_scoped_release release;
+    return io::write_output_files(
+        out_dir, state_->session->files(report ? std::optional(title("run", plan.source.title)) : std::nullopt));
   }
 
  private:
@@ -356,19 +335,9 @@ PyRun simulate_plan(const PyPlan& plan, std::optional<std::uint64_t> seed, const
   try {
     py::gil_scoped_release release;
     require_runnable(state->scenario, p);
-    const std::size_t steps = TimeGrid(run_duration(state->scenario, p), state->scenario.sim.dt).size();
-    RunMetrics metrics(state->scenario, p);
-    std::ostringstream csv;
-    io::RobotsCsvWriter writer(csv, [&] {
-      std::vector<std::string> names;
-      for (const RobotPlan& robot : p.robots) names.push_back(robot.name);
-      return names;
-    }(), steps, plan.state()->rows);
-    state->drawn = std::make_unique<report::DrawnRun>(p, steps);
-    ObserverList observers({&metrics, &writer, state->drawn.get()});
-    simulate(state->scenario, p, observers, report, threads);
-    state->summary = metrics.summary();
-    state->robots_csv = std::move(csv).str();
+    state->session = std::make_unique<report::RunSession>(state->scenario, p);
+    simulate(state->scenario, p, *state->session, report, threads);
+    static_cast<void>(state->session->finish());
   } catch (const ParameterError& error) {
     throw refusal(error, plan.state()->source);
   }

@@ -14,15 +14,7 @@ namespace {
 constexpr int kRejectionsBeforeReset = 5;
 }  // namespace
 
-std::string to_string(AgentStatus status) {
-  switch (status) {
-    case AgentStatus::tracking: return "tracking";
-    case AgentStatus::holding: return "holding";
-    case AgentStatus::leader_lost: return "leader_lost";
-    case AgentStatus::waiting_for_leader: return "waiting_for_leader";
-  }
-  return "unknown";
-}
+std::string to_string(AgentStatus status) { return enum_name<AgentStatus>(kAgentStatusNames, status); }
 
 RobotAgent::RobotAgent(const AgentParams& params, std::string name, const ReferenceSource& reference,
                        const Pose2& initial_pose, std::optional<Eigen::Vector2d> parent_offset)
@@ -44,8 +36,7 @@ void RobotAgent::on_odometry(const WheelSpeeds& measured, double dt) {
 }
 
 UwbStatus RobotAgent::on_ranges(std::span<const RangeMeasurement> ranges) {
-  const UwbParams& uwb = params_.uwb;
-  last_fix_ = estimate_position(uwb.anchors, ranges, uwb.tag_height, uwb.range_noise_std);
+  last_fix_ = uwb_fix(params_.uwb, ranges);
   if (last_fix_.status != UwbStatus::ok) return last_fix_.status;
   if (ekf_.update_position(last_fix_.position, last_fix_.covariance) == EkfUpdateStatus::rejected_by_gate &&
       ekf_.consecutive_rejections() >= kRejectionsBeforeReset) {

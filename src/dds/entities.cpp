@@ -119,14 +119,7 @@ Entity& Entity::operator=(Entity&& other) noexcept {
   return *this;
 }
 
-std::string to_string(QosProfile profile) {
-  switch (profile) {
-    case QosProfile::ros_default: return "reliable, volatile, keep last 10 (ROS 2 default)";
-    case QosProfile::ros_clock: return "best effort, volatile, keep last 1 (ROS 2 ClockQoS)";
-    case QosProfile::ros_discovery_info: return "reliable, transient local, keep last 1 (ROS 2 ros_discovery_info)";
-  }
-  return "unknown";
-}
+std::string to_string(QosProfile profile) { return enum_name<QosProfile>(kQosProfileNames, profile); }
 
 Participant::Participant(std::uint32_t domain)
     : domain_(domain),

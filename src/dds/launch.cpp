@@ -57,11 +57,10 @@ std::string number(double value) {
 
 }  // namespace
 
-std::string to_string(NetworkMode mode) { return mode == NetworkMode::host ? "host" : "loopback"; }
+std::string to_string(NetworkMode mode) { return enum_name<NetworkMode>(kNetworkModeNames, mode); }
 
 NetworkMode parse_network_mode(std::string_view text) {
-  if (text == "loopback") return NetworkMode::loopback;
-  if (text == "host") return NetworkMode::host;
+  if (const std::optional<NetworkMode> mode = enum_value<NetworkMode>(kNetworkModeNames, text)) return *mode;
   throw std::invalid_argument("--network " + std::string(text) + ": not a network mode (loopback or host)");
 }
 

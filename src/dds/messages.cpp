@@ -34,16 +34,7 @@ std_msgs_msg_dds__Header_ make_header(double t, const char* frame_id) noexcept {
 }  // namespace
 
 std::string topic_name(const std::string& robot, RobotTopic topic) {
-  const char* suffix = "";
-  switch (topic) {
-    case RobotTopic::cmd_vel: suffix = "cmd_vel"; break;
-    case RobotTopic::odom: suffix = "odom"; break;
-    case RobotTopic::joint_states: suffix = "joint_states"; break;
-    case RobotTopic::uwb_ranges: suffix = "uwb/ranges"; break;
-    case RobotTopic::leader_state: suffix = "leader_state"; break;
-    case RobotTopic::status: suffix = "status"; break;
-  }
-  return "rt/" + robot + "/" + suffix;
+  return "rt/" + robot + "/" + enum_name<RobotTopic>(kRobotTopicNames, topic);
 }
 
 void require_ros_name(const std::string& robot, const std::string& field) {
@@ -63,17 +54,7 @@ void require_ros_names(const Plan& plan) {
   }
 }
 
-std::string to_string(DropReason reason) {
-  switch (reason) {
-    case DropReason::none: return "none";
-    case DropReason::non_finite: return "non_finite";
-    case DropReason::out_of_range: return "out_of_range";
-    case DropReason::stale: return "stale";
-    case DropReason::future: return "future";
-    case DropReason::malformed: return "malformed";
-  }
-  return "unknown";
-}
+std::string to_string(DropReason reason) { return enum_name<DropReason>(kDropReasonNames, reason); }
 
 void DropCounters::record(DropReason reason) noexcept {
   if (reason != DropReason::none) ++counts_[static_cast<std::size_t>(reason)];

@@ -18,21 +18,9 @@ extern "C" void on_stop_signal(int /*signal*/) { g_stop = 1; }
 
 }  // namespace
 
-std::string to_string(Role role) {
-  switch (role) {
-    case Role::world: return "world";
-    case Role::leader: return "leader";
-    case Role::follower: return "follower";
-  }
-  return "unknown";
-}
+std::string to_string(Role role) { return enum_name<Role>(kRoleNames, role); }
 
-std::optional<Role> parse_role(std::string_view text) {
-  if (text == "world") return Role::world;
-  if (text == "leader") return Role::leader;
-  if (text == "follower") return Role::follower;
-  return std::nullopt;
-}
+std::optional<Role> parse_role(std::string_view text) { return enum_value<Role>(kRoleNames, text); }
 
 void install_stop_handlers() {
   struct sigaction action {};

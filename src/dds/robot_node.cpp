@@ -246,9 +246,7 @@ class RobotNode {
         agent_.emplace(agent_params_, name_, reference_, initial_poses(plan_).at(index_), parent_offset());
       } else {
         // Joining a run under way (a restart): wait for a UWB fix to know where the robot is.
-        const UwbParams& uwb = scenario_.uwb;
-        const UwbFix fix = have_ranges ? estimate_position(uwb.anchors, ranges->second, uwb.tag_height, uwb.range_noise_std)
-                                       : UwbFix{};
+        const UwbFix fix = have_ranges ? uwb_fix(scenario_.uwb, ranges->second) : UwbFix{};
         if (fix.status != UwbStatus::ok) {
           leader_buffer_.erase(leader_buffer_.begin(), until);
           return;

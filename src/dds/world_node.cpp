@@ -17,10 +17,7 @@
 #include "formation/sim/run_summary.hpp"
 #include "formation/sim/simulator.hpp"
 #include "formation/sim/world.hpp"
-#ifdef FORMATION_DDS_HAVE_REPORT
-#include "formation/report/report.hpp"
-#include "formation/report/report_data.hpp"
-#endif
+#include "formation/report/run_session.hpp"
 
 namespace formation::dds {
 
@@ -380,14 +377,13 @@ class WorldNode {
   /// The simulator's trace of step k: the true state before the world steps, what the nodes report.
   void record(std::size_t k, const std::vector<std::vector<RangeMeasurement>>& ranges, SimResult& result) {
     const double t = times_.at(k);
-    const UwbParams& uwb = scenario_.uwb;
     for (std::size_t i = 0; i < links_.size(); ++i) {
       RobotTrace& trace = result.robots[i];
       const RobotBody& body = world_.body(i);
       const Link& link = links_[i];
       if (k % period_ == 0) {
         // The fix each node computes from these ranges (RobotAgent::on_ranges), for the UWB metrics.
-        const UwbFix fix = estimate_position(uwb.anchors, ranges[i], uwb.tag_height, uwb.range_noise_std);
+        const UwbFix fix = uwb_fix(scenario_.uwb, ranges[i]);
         trace.fixes.push_back({t, fix.status, fix.position, {body.pose.x, body.pose.y}});
       }
       trace.push({reference_at(plan_, i, t), body.pose, body.v, body.omega, body.wheels, link.estimate, link.applied,
@@ -425,7 +421,13 @@ class WorldNode {
       info("recorded " + std::to_string(recorder_->messages()) + " messages into " + recorder_->path().string() +
            (recorder_->failed() > 0 ? " (" + std::to_string(recorder_->failed()) + " could not be written)" : ""));
     }
-    const RunSummary summary = summarize(scenario_, plan_, result);
+    // With no files to write, the metrics alone: the rows the scenario selects matter only for files.
+    std::optional<report::RunSession> session;
+    if (!options_.out_dir.empty()) {
+      session.emplace(scenario_, plan_);
+      replay(result, *session);
+    }
+    const RunSummary summary = session ? session->finish() : summarize(scenario_, plan_, result);
     info("run: " + fixed(summary.duration_s, 3) + " s simulated in " + fixed(wall_time_, 1) + " s");
     std::istringstream printed([&] {
       std::ostringstream text;
@@ -438,21 +440,10 @@ class WorldNode {
            std::to_string(link.missed) + "; the node dropped " + std::to_string(link.last_status.dropped_messages) +
            " messages, the world " + std::to_string(link.dropped.total()) + " of its messages");
     }
-    if (options_.out_dir.empty()) return kExitOk;
-    const io::RowSelection rows = io::row_selection(scenario_, plan_);
-    std::ostringstream robots_csv;
-    io::write_robots_csv(robots_csv, result, rows);
-    io::OutputFiles files = io::run_files(plan_, std::move(robots_csv).str(), summary, rows);
-    files.emplace_back("dds.json", dds_report().dump(2) + "\n");
-#ifdef FORMATION_DDS_HAVE_REPORT
-    if (options_.write_report) {
-      report::DrawnRun drawn(plan_, result.times.size());
-      replay(result, drawn);
-      files.emplace_back("report.html", report::render_report(
-                                            report::run_report_data(scenario_, plan_, drawn, summary, options_.title)));
-    }
-#endif
-    info("wrote " + io::write_output_files(options_.out_dir, files));
+    if (!session) return kExitOk;
+    const io::OutputFiles files = session->files(options_.write_report ? std::optional(options_.title) : std::nullopt,
+                                                 {{"dds.json", dds_report().dump(2) + "\n"}});
+    info("wrote " + io::path_list(io::write_output_files(options_.out_dir, files)));
     return kExitOk;
   }
 

@@ -45,12 +45,16 @@ OutputFiles plan_files(const Plan& plan, const RowSelection& rows) {
   return {{"plan.json", json.dump(2) + "\n"}, {"plan.csv", csv.str()}};
 }
 
-OutputFiles run_files(const Plan& plan, std::string robots_csv, const RunSummary& summary, const RowSelection& rows) {
-  OutputFiles files = plan_files(plan, rows);
+OutputFiles::value_type summary_file(const RunSummary& summary) {
   const nlohmann::json json = summary_to_json(summary);
   require_finite_json(json, "summary.json");
+  return {"summary.json", json.dump(2) + "\n"};
+}
+
+OutputFiles run_files(const Plan& plan, std::string robots_csv, const RunSummary& summary, const RowSelection& rows) {
+  OutputFiles files = plan_files(plan, rows);
   files.emplace_back("robots.csv", std::move(robots_csv));
-  files.emplace_back("summary.json", json.dump(2) + "\n");
+  files.push_back(summary_file(summary));
   return files;
 }
 
@@ -201,11 +205,11 @@ void remove_abandoned_stages(const fs::path& parent, const std::string& name) {
   }
 }
 
-std::string write_into(const fs::path& dir, const fs::path& shown_dir, const OutputFiles& files) {
-  std::string names;
+std::vector<std::string> write_into(const fs::path& dir, const fs::path& shown_dir, const OutputFiles& files) {
+  std::vector<std::string> names;
   for (const auto& [name, text] : files) {
-    write_text(dir / name, text, (shown_dir / name).string());
-    names += (names.empty() ? "" : ", ") + (shown_dir / name).string();
+    names.push_back((shown_dir / name).string());
+    write_text(dir / name, text, names.back());
   }
   return names;
 }
@@ -295,11 +299,16 @@ OutputStage::~OutputStage() {
   for (auto p = created_parents_.rbegin(); p != created_parents_.rend(); ++p) fs::remove(*p, error);
 }
 
-std::string OutputStage::write(const OutputFiles& files) { return write_into(path_, out_dir_, files); }
+const std::vector<std::string>& OutputStage::write(const OutputFiles& files) {
+  const std::vector<std::string> written = write_into(path_, out_dir_, files);
+  files_.insert(files_.end(), written.begin(), written.end());
+  return files_;
+}
 
-StreamedFile::StreamedFile(const OutputStage& stage, const std::string& name, const fs::path& shown_dir)
+StreamedFile::StreamedFile(OutputStage& stage, const std::string& name, const fs::path& shown_dir)
     : path_(stage.path() / name), shown_((shown_dir / name).string()), out_(path_, std::ios::binary | std::ios::trunc) {
   if (!out_) throw OutputError(shown_ + ": cannot be written: " + std::strerror(errno));
+  stage.files_.push_back(shown_);
 }
 
 void StreamedFile::close() {
@@ -356,13 +365,28 @@ bool is_output_stage(const fs::path& dir) {
   return fs::is_regular_file(dir / kStageMarker, error);
 }
 
-std::string write_output_files(const fs::path& out_dir, const OutputFiles& files) {
+std::vector<std::string> write_output_files(const fs::path& out_dir, const OutputFiles& files) {
   if (is_output_stage(out_dir)) return write_into(out_dir, out_dir, files);
   check_output_dir(out_dir);
   OutputStage stage(out_dir);
-  std::string names = stage.write(files);
+  std::vector<std::string> names = stage.write(files);
   stage.commit();
   return names;
+}
+
+std::string path_list(const std::vector<std::string>& paths) {
+  std::string list;
+  for (const std::string& path : paths) list += (list.empty() ? "" : ", ") + path;
+  return list;
+}
+
+void write_plan_files(OutputStage& stage, const Plan& plan, const RowSelection& rows) {
+  const nlohmann::json json = plan_to_json(plan);
+  require_finite_json(json, "plan.json");
+  static_cast<void>(stage.write({{"plan.json", json.dump(2) + "\n"}}));
+  StreamedFile csv(stage, "plan.csv", stage.shown_dir());
+  write_plan_csv(csv.stream(), plan, rows);
+  csv.close();
 }
 
 namespace {

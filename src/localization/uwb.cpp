@@ -416,6 +416,12 @@ std::optional<Eigen::Vector2d> linear_position_guess(std::span<const Eigen::Vect
   return Eigen::Vector2d(*p + set.origin);
 }
 
+std::string to_string(UwbStatus status) { return enum_name<UwbStatus>(kUwbStatusNames, status); }
+
+UwbFix uwb_fix(const UwbParams& uwb, std::span<const RangeMeasurement> ranges) {
+  return estimate_position(uwb.anchors, ranges, uwb.tag_height, uwb.range_noise_std);
+}
+
 UwbFix estimate_position(std::span<const Eigen::Vector3d> anchors, std::span<const RangeMeasurement> ranges,
                          double tag_height, double range_noise_std, const UwbEstimatorOptions& options) {
   UwbFix fix;

@@ -15,14 +15,7 @@
 
 namespace formation {
 
-std::string to_string(ViolationKind kind) {
-  switch (kind) {
-    case ViolationKind::wheel_speed: return "wheel_speed";
-    case ViolationKind::reverse: return "reverse";
-    case ViolationKind::wheel_accel: return "wheel_accel";
-  }
-  return "unknown";
-}
+std::string to_string(ViolationKind kind) { return enum_name<ViolationKind>(kViolationKindNames, kind); }
 
 std::string Violation::describe(const std::string& robot) const {
   const std::string from = " from t = " + format_value(first_time_s) + " s (worst " + format_value(worst_value);

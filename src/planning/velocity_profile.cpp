@@ -9,14 +9,7 @@
 
 namespace formation {
 
-std::string to_string(ProfileKind kind) {
-  switch (kind) {
-    case ProfileKind::trapezoidal: return "trapezoidal";
-    case ProfileKind::triangular: return "triangular";
-    case ProfileKind::time_scaled: return "time_scaled";
-  }
-  return "unknown";
-}
+std::string to_string(ProfileKind kind) { return enum_name<ProfileKind>(kProfileKindNames, kind); }
 
 MotionProfile MotionProfile::trapezoidal(double length, double max_speed, double max_accel) {
   require_positive("path length", length);

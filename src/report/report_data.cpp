@@ -236,10 +236,8 @@ nlohmann::json run_report_data(const Scenario& scenario, const Plan& plan, const
   for (const auto& [a, b] : drawn_pairs(plan)) {
     const RobotTrace& ta = result.robots[a];
     const RobotTrace& tb = result.robots[b];
-    pair_errors[ta.name + "-" + tb.name] = series(indices, [&](std::size_t k) {
-      return std::hypot(ta.truth[k].x - tb.truth[k].x, ta.truth[k].y - tb.truth[k].y) -
-             std::hypot(ta.reference[k].x - tb.reference[k].x, ta.reference[k].y - tb.reference[k].y);
-    });
+    pair_errors[ta.name + "-" + tb.name] =
+        series(indices, [&](std::size_t k) { return pair_distance_error(ta.step(k), tb.step(k)); });
   }
   data["pair_errors"] = pair_errors;
   const auto step = [](const StepResponse& pid, const StepResponse& feedforward, const char* unit) {

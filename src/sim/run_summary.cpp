@@ -65,6 +65,10 @@ std::vector<std::pair<std::size_t, std::size_t>> formation_pairs(const Plan& pla
   return pairs;
 }
 
+double pair_distance_error(const RobotStep& a, const RobotStep& b) {
+  return distance(a.truth, b.truth) - distance(a.reference, b.reference);
+}
+
 StepResponseSet wheel_step_responses(const Scenario& scenario) {
   const DriveParams simulated = scenario.motor.simulated_drive(scenario.robot.wheel_base);
   const double dt = scenario.sim.dt;
@@ -198,7 +202,7 @@ void RunMetrics::on_step(std::size_t k, double t, const std::vector<RobotStep>& 
     const RobotStep& a = robots[pair.a];
     const RobotStep& b = robots[pair.b];
     if (!pair.desired) pair.desired = distance(a.reference, b.reference);
-    const double error = distance(a.truth, b.truth) - distance(a.reference, b.reference);
+    const double error = pair_distance_error(a, b);
     pair.error.add(error);
     all_pairs_.add(error);
   }

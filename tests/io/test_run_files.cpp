@@ -313,8 +313,8 @@ TEST(OutputFolder, APlanIntoAnEarlierRunLeavesOnlyThePlansFiles) {
   const fs::path out = scratch.path() / "out";
   write_output_files(out, kRunSet);
   EXPECT_EQ(listing(out), (std::set<std::string>{".formation-output", "plan.csv", "plan.json", "robots.csv", "summary.json"}));
-  const std::string names = write_output_files(out, kPlanSet);
-  EXPECT_EQ(names, (out / "plan.json").string() + ", " + (out / "plan.csv").string());
+  const std::vector<std::string> names = write_output_files(out, kPlanSet);
+  EXPECT_EQ(names, (std::vector<std::string>{(out / "plan.json").string(), (out / "plan.csv").string()}));
   EXPECT_EQ(listing(out), (std::set<std::string>{".formation-output", "plan.csv", "plan.json"}));
   EXPECT_EQ(read(out / "plan.csv"), "t\n0\n");
   EXPECT_TRUE(hidden_leftovers(scratch.path()).empty());
@@ -385,7 +385,9 @@ TEST(OutputFolder, AStreamedFileLandsWithTheStageOrNotAtAll) {
     StreamedFile csv(stage, "robots.csv", out);
     csv.stream() << rows;
     csv.close();
-    static_cast<void>(stage.write(kPlanSet));
+    // The stage lists what it holds, streamed or written, in the order each was added.
+    EXPECT_EQ(stage.write(kPlanSet), (std::vector<std::string>{(out / "robots.csv").string(), (out / "plan.json").string(),
+                                                               (out / "plan.csv").string()}));
     stage.commit();
   }
   std::ifstream in(out / "robots.csv", std::ios::binary);

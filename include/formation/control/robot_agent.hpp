@@ -14,6 +14,7 @@
 #include "formation/control/frame_broadcast.hpp"
 #include "formation/control/open_loop_follower.hpp"
 #include "formation/control/reference_source.hpp"
+#include "formation/core/enum_names.hpp"
 #include "formation/localization/pose_ekf.hpp"
 #include "formation/localization/uwb.hpp"
 
@@ -27,6 +28,11 @@ enum class AgentStatus {
 };
 
 [[nodiscard]] std::string to_string(AgentStatus status);
+
+inline constexpr EnumName<AgentStatus> kAgentStatusNames[]{{AgentStatus::tracking, "tracking"},
+                                                           {AgentStatus::holding, "holding"},
+                                                           {AgentStatus::leader_lost, "leader_lost"},
+                                                           {AgentStatus::waiting_for_leader, "waiting_for_leader"}};
 
 struct AgentOutput {
   VelocityCommand command;

@@ -15,6 +15,8 @@
 #include <utility>
 #include <vector>
 
+#include "formation/core/enum_names.hpp"
+
 #include "rmw_dds_common.h"  // generated from dds/idl/rmw_dds_common.idl
 
 namespace formation::dds {
@@ -60,7 +62,13 @@ using Gid = std::array<std::uint8_t, 16>;
 inline constexpr const char* kDiscoveryInfoTopic = "ros_discovery_info";
 using ParticipantEntitiesInfoMsg = rmw_dds_common_msg_dds__ParticipantEntitiesInfo_;
 
+/// The profile described as ROS 2 names it.
 [[nodiscard]] std::string to_string(QosProfile profile);
+
+inline constexpr EnumName<QosProfile> kQosProfileNames[]{
+    {QosProfile::ros_default, "reliable, volatile, keep last 10 (ROS 2 default)"},
+    {QosProfile::ros_clock, "best effort, volatile, keep last 1 (ROS 2 ClockQoS)"},
+    {QosProfile::ros_discovery_info, "reliable, transient local, keep last 1 (ROS 2 ros_discovery_info)"}};
 
 /// One participant in a domain (USER_DATA "enclave=/;" as rmw_cyclonedds sets it), the topics its
 /// readers and writers use (created once per name), and the GIDs of those readers and writers.

@@ -11,6 +11,8 @@
 #include <string>
 #include <string_view>
 
+#include "formation/core/enum_names.hpp"
+
 namespace formation::dds {
 
 /// Whom the processes' Cyclone DDS configuration reaches (docs/dds.md, "Networks").
@@ -20,6 +22,8 @@ enum class NetworkMode {
 };
 
 [[nodiscard]] std::string to_string(NetworkMode mode);
+
+inline constexpr EnumName<NetworkMode> kNetworkModeNames[]{{NetworkMode::loopback, "loopback"}, {NetworkMode::host, "host"}};
 /// "loopback" or "host"; throws std::invalid_argument naming the value otherwise.
 [[nodiscard]] NetworkMode parse_network_mode(std::string_view text);
 

@@ -16,6 +16,7 @@
 
 #include "formation/control/robot_agent.hpp"
 #include "formation/control/tracking.hpp"
+#include "formation/core/enum_names.hpp"
 #include "formation/core/kinematics.hpp"
 #include "formation/dds/entities.hpp"
 #include "formation/localization/uwb.hpp"
@@ -46,6 +47,12 @@ inline constexpr std::string_view kClockTopic = "rt/clock";
 /// The per-robot topics, under the robot's namespace: rt/<robot>/<suffix>.
 enum class RobotTopic { cmd_vel, odom, joint_states, uwb_ranges, leader_state, status };
 
+/// Each topic's name under the robot's namespace.
+inline constexpr EnumName<RobotTopic> kRobotTopicNames[]{
+    {RobotTopic::cmd_vel, "cmd_vel"},       {RobotTopic::odom, "odom"},
+    {RobotTopic::joint_states, "joint_states"}, {RobotTopic::uwb_ranges, "uwb/ranges"},
+    {RobotTopic::leader_state, "leader_state"}, {RobotTopic::status, "status"}};
+
 [[nodiscard]] std::string topic_name(const std::string& robot, RobotTopic topic);
 
 /// A robot name is used as a ROS 2 namespace: [A-Za-z_][A-Za-z0-9_]*. Throws ParameterError on `field`
@@ -71,6 +78,10 @@ enum class DropReason : std::uint8_t {
 inline constexpr std::size_t kDropReasons = 6;
 
 [[nodiscard]] std::string to_string(DropReason reason);
+
+inline constexpr EnumName<DropReason> kDropReasonNames[]{
+    {DropReason::none, "none"},   {DropReason::non_finite, "non_finite"}, {DropReason::out_of_range, "out_of_range"},
+    {DropReason::stale, "stale"}, {DropReason::future, "future"},         {DropReason::malformed, "malformed"}};
 
 /// Dropped messages, by reason.
 class DropCounters {

@@ -29,6 +29,7 @@
 #include <string_view>
 #include <vector>
 
+#include "formation/core/enum_names.hpp"
 #include "formation/planning/plan.hpp"
 #include "formation/sim/scenario.hpp"
 
@@ -37,6 +38,8 @@ namespace formation::dds {
 enum class Role { world, leader, follower };
 
 [[nodiscard]] std::string to_string(Role role);
+
+inline constexpr EnumName<Role> kRoleNames[]{{Role::world, "world"}, {Role::leader, "leader"}, {Role::follower, "follower"}};
 [[nodiscard]] std::optional<Role> parse_role(std::string_view text);
 
 struct NodeOptions {

@@ -36,6 +36,9 @@ inline constexpr double kMaxCsvRows = 2e7;
 /// key, the robot and the time when a number is not finite.
 [[nodiscard]] OutputFiles plan_files(const Plan& plan, const RowSelection& rows = {});
 
+/// summary.json: the summary's JSON text. Throws OutputError as require_finite_json.
+[[nodiscard]] OutputFiles::value_type summary_file(const RunSummary& summary);
+
 /// The plan's files, robots.csv (as a RobotsCsvWriter wrote it) and summary.json; throws as plan_files.
 [[nodiscard]] OutputFiles run_files(const Plan& plan, std::string robots_csv, const RunSummary& summary,
                                     const RowSelection& rows = {});
@@ -64,10 +67,16 @@ class OutputStage {
 
   /// The temporary folder being filled.
   [[nodiscard]] const std::filesystem::path& path() const noexcept { return path_; }
+  /// The output folder as the user named it: where its files are shown.
+  [[nodiscard]] const std::filesystem::path& shown_dir() const noexcept { return out_dir_; }
 
-  /// Writes each file into path(); returns their paths as they will be after commit(), comma-separated.
-  /// Throws OutputError naming a file that fails.
-  std::string write(const OutputFiles& files);
+  /// Writes each file into path(). Returns every file the stage holds, written or streamed
+  /// (StreamedFile), in the order they were added, as their paths will be after commit(). Throws
+  /// OutputError naming a file that fails.
+  const std::vector<std::string>& write(const OutputFiles& files);
+
+  /// Every file the stage holds so far, as write() returns them.
+  [[nodiscard]] const std::vector<std::string>& files() const noexcept { return files_; }
 
   /// Replaces the output folder with the stage. Throws OutputError, leaving the output folder as it
   /// was, when the rename fails.
@@ -78,15 +87,18 @@ class OutputStage {
   std::filesystem::path target_;   ///< out_dir_ resolved
   std::filesystem::path path_;
   std::vector<std::filesystem::path> created_parents_;  ///< outermost first
+  std::vector<std::string> files_;                       ///< as shown after commit(), in the order added
   bool committed_{false};
+
+  friend class StreamedFile;
 };
 
 /// A result file written while it is computed (a CSV row by row) into an OutputStage, through the stream's
 /// bounded buffer: its size costs no memory.
 class StreamedFile {
  public:
-  /// Throws OutputError naming the file when it cannot be created.
-  StreamedFile(const OutputStage& stage, const std::string& name, const std::filesystem::path& shown_dir);
+  /// Throws OutputError naming the file when it cannot be created. The stage lists it from now on.
+  StreamedFile(OutputStage& stage, const std::string& name, const std::filesystem::path& shown_dir);
   [[nodiscard]] std::ostream& stream() noexcept { return out_; }
   /// Flushes the file to disk and closes it. Throws OutputError naming it when a write failed.
   void close();
@@ -103,9 +115,16 @@ class StreamedFile {
 
 /// Replaces `out_dir` whole with a folder holding exactly `files` (and the marker), through an
 /// OutputStage; into a stage (is_output_stage) it only adds the files. Checks `out_dir` first
-/// (check_output_dir). Returns the paths written, comma-separated. Throws OutputError naming a path
-/// that fails; `out_dir` is then left as it was.
-std::string write_output_files(const std::filesystem::path& out_dir, const OutputFiles& files);
+/// (check_output_dir). Returns the paths written, in order. Throws OutputError naming a path that
+/// fails; `out_dir` is then left as it was.
+std::vector<std::string> write_output_files(const std::filesystem::path& out_dir, const OutputFiles& files);
+
+/// `paths` as the commands print them: comma-separated.
+[[nodiscard]] std::string path_list(const std::vector<std::string>& paths);
+
+/// A plan's files into `stage`: plan.json, then plan.csv streamed as it is evaluated (the rows `rows`
+/// selects). Throws as plan_files.
+void write_plan_files(OutputStage& stage, const Plan& plan, const RowSelection& rows);
 
 /// The path, the profile, time scaling, the closest approach and each robot's limits and violations.
 void print_plan_summary(const Plan& plan, std::ostream& out);

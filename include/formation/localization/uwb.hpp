@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "formation/core/enum_names.hpp"
+
 namespace formation {
 
 /// The UWB installation and its error model (paper section 2.2). SI units; every field has a default.
@@ -76,6 +78,13 @@ enum class UwbStatus {
   not_converged,        ///< Gauss–Newton hit max_iterations; position and covariance are its last iterate
 };
 
+[[nodiscard]] std::string to_string(UwbStatus status);
+
+inline constexpr EnumName<UwbStatus> kUwbStatusNames[]{{UwbStatus::ok, "ok"},
+                                                       {UwbStatus::too_few_ranges, "too_few_ranges"},
+                                                       {UwbStatus::degenerate_geometry, "degenerate_geometry"},
+                                                       {UwbStatus::not_converged, "not_converged"}};
+
 /// Position variance [m²] reported when there is no fix, so that a filter that ignores the status
 /// gives the placeholder position no weight.
 inline constexpr double kUnknownPositionVariance = 1e12;
@@ -126,6 +135,11 @@ struct UwbEstimatorOptions {
 [[nodiscard]] UwbFix estimate_position(std::span<const Eigen::Vector3d> anchors,
                                        std::span<const RangeMeasurement> ranges, double tag_height,
                                        double range_noise_std, const UwbEstimatorOptions& options = {});
+
+/// The fix a robot takes from one round of its ranges: estimate_position with the anchors, the tag
+/// height and the range noise of `uwb`. The one fix of a robot, whether its agent, the DDS world (for the
+/// UWB metrics) or a rejoining node takes it. Never throws.
+[[nodiscard]] UwbFix uwb_fix(const UwbParams& uwb, std::span<const RangeMeasurement> ranges);
 
 /// Cramér–Rao bound of the 2-D position at `xy` with the tag height known, one range per anchor with
 /// noise σ: (Σ u_i u_iᵀ / σ²)⁻¹ with u_i the horizontal part of the unit vector from anchor to tag.

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "formation/core/enum_names.hpp"
 #include "formation/planning/follower.hpp"
 #include "formation/planning/planning_params.hpp"
 #include "formation/planning/trajectory.hpp"
@@ -22,6 +23,9 @@ enum class ViolationKind {
   reverse,      ///< the robot would have to drive backwards (docs/design.md, defect 7)
   wheel_accel,  ///< a wheel would accelerate faster than robot.max_wheel_accel
 };
+
+inline constexpr EnumName<ViolationKind> kViolationKindNames[]{
+    {ViolationKind::wheel_speed, "wheel_speed"}, {ViolationKind::reverse, "reverse"}, {ViolationKind::wheel_accel, "wheel_accel"}};
 
 [[nodiscard]] std::string to_string(ViolationKind kind);
 

@@ -4,6 +4,8 @@
 #include <string>
 #include <vector>
 
+#include "formation/core/enum_names.hpp"
+
 namespace formation {
 
 enum class ProfileKind {
@@ -11,6 +13,9 @@ enum class ProfileKind {
   triangular,   ///< S_max < V_max²/a_max: the peak speed √(S_max·a_max) is below V_max
   time_scaled,  ///< speed lowered where the path needs it, from a tabulated speed limit over s
 };
+
+inline constexpr EnumName<ProfileKind> kProfileKindNames[]{
+    {ProfileKind::trapezoidal, "trapezoidal"}, {ProfileKind::triangular, "triangular"}, {ProfileKind::time_scaled, "time_scaled"}};
 
 [[nodiscard]] std::string to_string(ProfileKind kind);
 

@@ -87,6 +87,10 @@ struct RunSummary {
 /// the start (all those as near as the nearest), so that their number grows linearly.
 [[nodiscard]] std::vector<std::pair<std::size_t, std::size_t>> formation_pairs(const Plan& plan);
 
+/// How far two robots' true distance is from their planned distance at the same step (Fig. 8):
+/// |p_a − p_b| − |r_a − r_b|. The one definition of a pair's error, for the summary and the report.
+[[nodiscard]] double pair_distance_error(const RobotStep& a, const RobotStep& b);
+
 /// Linear and angular velocity steps of the scenario's simulated drive with and without PID (Fig. 12–15):
 /// a step to leader.max_speed and to the same speed over a 2 m radius as a turn rate.
 [[nodiscard]] StepResponseSet wheel_step_responses(const Scenario& scenario);
