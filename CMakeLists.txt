@@ -136,9 +136,12 @@ endif()
 # Layer rules (scripts/check_layers.py) as CTest tests, and every public header compiled alone.
 if(FORMATION_BUILD_TESTS)
   include(${PROJECT_SOURCE_DIR}/cmake/LayerChecks.cmake)
-  foreach(layer IN LISTS FORMATION_LIBRARY_LAYERS ITEMS io report record dds)
+  foreach(layer IN LISTS FORMATION_LIBRARY_LAYERS ITEMS io report record)
     if(TARGET formation_${layer})
       formation_check_headers_alone(formation_${layer} ${layer})
     endif()
   endforeach()
+  if(TARGET formation_dds)  # its headers with the generated message headers, private to formation_dds
+    formation_check_headers_alone(formation_dds_with_messages dds)
+  endif()
 endif()

@@ -28,7 +28,7 @@
 #include "formation/sim/simulator.hpp"
 #ifdef FORMATION_HAVE_DDS
 #include "formation/dds/cli.hpp"
-#include "formation/dds/recording.hpp"
+#include "formation/dds/run_recording.hpp"
 #endif
 
 namespace {
@@ -76,13 +76,13 @@ class ProgressLine {
   std::chrono::steady_clock::time_point start_{std::chrono::steady_clock::now()};
 };
 
-Plan checked_plan(const Scenario& scenario, bool allow_infeasible) {
+Plan checked_plan(const Scenario& scenario, bool allow_infeasible, double max_samples) {
   const std::size_t robots = formation::formation_followers(scenario.formation).size() + 1;
   Plan plan = [&] {
     ProgressLine line("planning");
-    return formation::make_plan(scenario, [&](double done, double samples) {
-      line.show(done, std::to_string(robots) + " robots", samples);
-    });
+    return formation::make_plan(
+        scenario, [&](double done, double samples) { line.show(done, std::to_string(robots) + " robots", samples); },
+        max_samples);
   }();
   formation::io::print_plan_summary(plan, std::cout);
   require_drivable(plan, allow_infeasible);
@@ -122,9 +122,7 @@ void add_plan_and_run_options(CLI::App& command, Options& options, const std::st
 }
 
 Scenario load_or_default(const Options& options) {
-  Scenario scenario = options.scenario_file.empty() ? Scenario{} : formation::io::load_scenario(options.scenario_file);
-  scenario.max_samples = options.max_samples;
-  return scenario;
+  return options.scenario_file.empty() ? Scenario{} : formation::io::load_scenario(options.scenario_file);
 }
 
 // What every command checks before it computes anything: that its output folder may be written.
@@ -141,7 +139,7 @@ void commit(formation::io::OutputStage& stage) {
 int plan_command(const Options& options) {
   check_before_computing(options);
   const Scenario scenario = load_or_default(options);
-  const Plan plan = checked_plan(scenario, options.allow_infeasible);
+  const Plan plan = checked_plan(scenario, options.allow_infeasible, options.max_samples);
   const formation::io::RowSelection rows = formation::io::row_selection(scenario, plan);
   // The whole set replaces the output folder at once, or the folder is left as it was.
   formation::io::OutputStage stage(options.out_dir);
@@ -157,22 +155,17 @@ int plan_command(const Options& options) {
 int run_command(const Options& options) {
   check_before_computing(options);
 #ifdef FORMATION_HAVE_DDS
-  if (!options.record.empty()) formation::dds::Recorder::require_creatable(options.record);
+  if (!options.record.empty()) formation::dds::RunRecording::require_creatable(options.record);
 #endif
   const Scenario scenario = load_or_default(options);
-  const Plan plan = checked_plan(scenario, options.allow_infeasible);
+  const Plan plan = checked_plan(scenario, options.allow_infeasible, options.max_samples);
   formation::io::OutputStage stage(options.out_dir);
   // The run is observed as it happens: metrics, the rows of robots.csv (to disk) and what the report draws.
   formation::report::RunSession session(scenario, plan, stage);
 #ifdef FORMATION_HAVE_DDS
   // The topics `formation launch --record` writes, from this process's steps.
-  std::optional<formation::dds::Recorder> recorder;
-  std::optional<formation::dds::RunRecorder> recording;
-  if (!options.record.empty()) {
-    recorder.emplace(options.record, scenario, plan);
-    recording.emplace(*recorder, scenario, plan);
-    session.observe(*recording);
-  }
+  std::optional<formation::dds::RunRecording> recorder;
+  if (!options.record.empty()) session.observe(recorder.emplace(options.record, scenario, plan));
 #endif
   {
     ProgressLine line("simulating");
@@ -188,7 +181,7 @@ int run_command(const Options& options) {
           detail << robots << fraction * duration << " of " << duration << " s";
           line.show(fraction, detail.str(), fraction * static_cast<double>(steps * plan.robots.size()));
         },
-        options.threads);
+        options.threads, options.max_samples);
   }
   const formation::RunSummary& summary = session.finish();
 #ifdef FORMATION_HAVE_DDS

@@ -31,6 +31,7 @@
 #include "formation/planning/plan.hpp"
 #include "formation/control/reference_source.hpp"
 #include "formation/control/robot_agent.hpp"
+#include "formation/sim/plan_reference.hpp"
 #include "formation/sim/scenario.hpp"
 #include "formation/sim/simulator.hpp"
 #include "formation/sim/world.hpp"

@@ -23,7 +23,6 @@ inline Scenario grid_scenario(std::size_t robots) {
   scenario.formation.spacing = 3.0;
   scenario.sim.duration = 60.0;
   scenario.output.rate = 1.0;
-  scenario.max_samples = 1e12;
   return scenario;
 }
 

@@ -1,7 +1,8 @@
 # Build checks of the layered layout (docs/design.md). Why: every layer shares include/, so the compiler alone
 # neither stops a layer from including one above it nor notices a header that compiles only after another.
-#   - CTest tests layer_dependencies (scripts/check_layers.py on the source tree: each file includes only
-#     the layers its own may, no top-level or missing headers) and layer_dependencies_self_test.
+#   - CTest tests layer_dependencies (scripts/check_layers.py on the source tree: each file of a layer, of
+#     apps/, python/src/ and the tests includes only the layers it may, no header private to the dds target
+#     outside dds, no top-level or missing headers) and layer_dependencies_self_test.
 #   - formation_check_headers_alone(<target> <layer>): each include/formation/<layer>/*.hpp compiles alone,
 #     and twice in one translation unit (include guard / #pragma once), with <target>'s usage requirements
 #     and formation_warnings, as part of the default build (OBJECT library formation_headers_<layer>).

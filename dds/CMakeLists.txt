@@ -77,8 +77,13 @@ std::span<const MessageType> message_types() {
 file(GLOB FORMATION_DDS_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/dds/*.cpp)
 add_library(formation_dds ${FORMATION_DDS_SOURCES} ${CMAKE_CURRENT_BINARY_DIR}/message_definitions_data.cpp)
 add_library(formation::dds ALIAS formation_dds)
-target_link_libraries(formation_dds PUBLIC formation formation_io formation_record formation_dds_msgs CycloneDDS::ddsc CLI11::CLI11
-                                    PRIVATE OpenSSL::Crypto $<BUILD_INTERFACE:formation_warnings>)
+# The generated message headers stay private: the command sees only the headers that do not include them
+# (cli.hpp, run_recording.hpp). Code that uses the messages (the DDS tests, the latency benchmark, the
+# headers' own check) links formation_dds_with_messages.
+target_link_libraries(formation_dds PUBLIC formation formation_io formation_record CycloneDDS::ddsc CLI11::CLI11
+                                    PRIVATE formation_dds_msgs OpenSSL::Crypto $<BUILD_INTERFACE:formation_warnings>)
+add_library(formation_dds_with_messages INTERFACE)
+target_link_libraries(formation_dds_with_messages INTERFACE formation_dds formation_dds_msgs)
 target_compile_definitions(formation_dds PRIVATE
   FORMATION_DDS_CONFIG_SOURCE_DIR="${PROJECT_SOURCE_DIR}/config"
   FORMATION_DDS_CONFIG_INSTALLED_DIR="${CMAKE_INSTALL_FULL_DATADIR}/formation")
@@ -102,7 +107,7 @@ endif()
 if(FORMATION_BUILD_BENCH)
   # Not a test: latency from a leader's state to its followers' commands (bench/bench_dds_latency.cpp).
   add_executable(bench_dds_latency ${PROJECT_SOURCE_DIR}/bench/bench_dds_latency.cpp)
-  target_link_libraries(bench_dds_latency PRIVATE formation_dds formation_warnings)
+  target_link_libraries(bench_dds_latency PRIVATE formation_dds_with_messages formation_warnings)
   add_dependencies(bench_dds_latency formation_cli)
   target_compile_definitions(bench_dds_latency PRIVATE FORMATION_EXECUTABLE="$<TARGET_FILE:formation_cli>")
 endif()

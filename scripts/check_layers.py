@@ -8,13 +8,18 @@ Run by CTest as `layer_dependencies` (cmake/LayerChecks.cmake); `--self-test` ch
 Usage: check_layers.py [ROOT]      scan ROOT (default: this script's parent's parent)
        check_layers.py --self-test build small fake trees in a temporary directory and check them
 
-It scans include/formation/**/*.hpp and src/**/*.cpp (and private headers under src/) and reports, one
-line per violation as `path:line: reason`:
-  - an #include "formation/<layer>/..." that the including file's layer may not include;
+It scans include/formation/**/*.hpp and src/**/*.cpp (and private headers under src/), and the code that
+uses the library: apps/, python/src/, tests/<layer>/ and dds/tests/ (CONSUMERS). It reports, one line per
+violation as `path:line: reason`:
+  - an #include "formation/<layer>/..." that the including file's layer (or consumer) may not include;
+  - an #include of a header private to its layer's target (PRIVATE_TO_TARGET: one that includes a
+    generated header, such as Cyclone's message types) from outside that layer;
+  - an #include of a header a layer may not see although it may see its layer (FORBIDDEN: the control
+    layer's agent never sees a Plan);
   - an #include "formation/X.hpp" without a layer folder (a header left at the top level);
   - an #include "formation/<name>/..." where <name> is not a layer;
   - an #include "formation/..." of a file that does not exist under include/;
-  - a header or source that is not in a known layer folder.
+  - a header or source that is not in a known layer folder (a test not in tests/<layer>/ or tests/support/).
 Only lines whose first token is #include are read: an include inside a /* */ comment or an #if 0 block
 is still checked. Exit status: 0 without violations, 1 with, 2 on a usage error.
 """
@@ -46,11 +51,39 @@ LAYERS: dict[str, tuple[str, ...]] = {
     "dds": _BELOW_IO + ("io", "report", "record"),
 }
 
+_ALL = tuple(LAYERS)
+
+# Headers a layer may not include although it may include their layer: docs/design.md, "an agent never
+# sees a Plan".
+FORBIDDEN: dict[str, tuple[str, ...]] = {
+    "control": ("formation/planning/plan.hpp",),
+}
+
+# Layers whose target keeps some of its dependencies' headers private (dds: the Cyclone-generated message
+# types). A header of such a layer that includes a header of no project folder ("formation_msgs.h"), or
+# a header that does, is private: only the layer's own files and PRIVATE_USERS may include it.
+PRIVATE_TO_TARGET = ("dds",)
+PRIVATE_USERS = ("dds/tests",)
+
+# The folders of code that uses the library, and the layers each may include. A test sits in the
+# folder of the layer it tests and may also use the layers above it up to report for its fixtures
+# (scenarios loaded, files written); the DDS tests live with the DDS runtime.
+_FIXTURES = ("core", "planning", "drive", "localization", "control", "sim", "io", "report")
+CONSUMERS: dict[str, tuple[str, ...]] = {
+    "apps": _ALL,
+    "python/src": _FIXTURES,  # docs/design.md: the module wraps core to report
+    "dds/tests": _ALL,
+    "tests": _FIXTURES + ("record",),  # tests/<layer>/: narrowed to the test's own layer below
+}
+TEST_SUPPORT = "support"  # tests/support/: helpers shared by every layer's tests
+
 HEADER_SUFFIXES = (".hpp", ".h", ".hh", ".hxx", ".ipp", ".inl")
 SOURCE_SUFFIXES = (".cpp", ".cc", ".cxx")
 
 # `#include "formation/..."` or `#include <formation/...>`; "formation_msgs.h" and the like do not match.
 INCLUDE_RE = re.compile(r'^\s*#\s*include\s*([<"])(formation/[^">]*)[">]')
+# `#include "name.h"` of no folder: a generated header found through a target's include directories.
+GENERATED_RE = re.compile(r'^\s*#\s*include\s*"([^"/]+\.h)"')
 
 
 def may_include(layer: str, other: str) -> bool:
@@ -61,36 +94,80 @@ def _known_layers() -> str:
     return ", ".join(LAYERS)
 
 
+def _sources(folder: Path, suffixes: tuple[str, ...]) -> list[Path]:
+    if not folder.is_dir():
+        return []
+    return [path for path in folder.rglob("*")
+            if path.is_file() and path.suffix in suffixes and "node_modules" not in path.parts]
+
+
 def _files(root: Path) -> list[tuple[Path, str]]:
-    """The files to check, with the folder they must sit in: ("include/formation", "src")."""
+    """The files to check, with the folder they sit in: "include/formation", "src" or a CONSUMERS key."""
     found: list[tuple[Path, str]] = []
-    headers = root / "include" / "formation"
-    for path in headers.rglob("*"):
-        if path.is_file() and path.suffix in HEADER_SUFFIXES:
-            found.append((path, "include/formation"))
-    sources = root / "src"
-    if sources.is_dir():
-        for path in sources.rglob("*"):
-            if path.is_file() and path.suffix in SOURCE_SUFFIXES + HEADER_SUFFIXES:
-                found.append((path, "src"))
+    for path in _sources(root / "include" / "formation", HEADER_SUFFIXES):
+        found.append((path, "include/formation"))
+    for path in _sources(root / "src", SOURCE_SUFFIXES + HEADER_SUFFIXES):
+        found.append((path, "src"))
+    for consumer in CONSUMERS:
+        for path in _sources(root / consumer, SOURCE_SUFFIXES + HEADER_SUFFIXES):
+            found.append((path, consumer))
     return sorted(found)
+
+
+def _private_headers(root: Path) -> set[str]:
+    """The headers ("formation/dds/messages.hpp") private to their layer's target (PRIVATE_TO_TARGET)."""
+    includes: dict[str, set[str]] = {}
+    private: set[str] = set()
+    for layer in PRIVATE_TO_TARGET:
+        for path in _sources(root / "include" / "formation" / layer, HEADER_SUFFIXES):
+            spelled = path.relative_to(root / "include").as_posix()
+            includes[spelled] = set()
+            for line in path.read_text(encoding="utf-8", errors="replace").splitlines():
+                if GENERATED_RE.match(line):
+                    private.add(spelled)
+                elif match := INCLUDE_RE.match(line):
+                    includes[spelled].add(posixpath.normpath(match.group(2)))
+    grown = True
+    while grown:
+        grown = False
+        for header, included in includes.items():
+            if header not in private and included & private:
+                private.add(header)
+                grown = True
+    return private
+
+
+def _owner(base: str, parts: tuple[str, ...]) -> tuple[str | None, tuple[str, ...] | None, str | None]:
+    """The layer a file belongs to (None for a consumer), the layers it may include (None: its layer's),
+    and why it is misplaced (None when it is not)."""
+    if base in ("include/formation", "src"):
+        if len(parts) == 1:
+            return None, (), f"not in a layer folder: move it to {base}/<layer>/ (layers: {_known_layers()})"
+        if parts[0] not in LAYERS:
+            return None, (), f"{parts[0]} is not a layer folder (layers: {_known_layers()})"
+        return parts[0], None, None
+    if base != "tests":
+        return None, CONSUMERS[base], None
+    if len(parts) == 1 or (parts[0] not in LAYERS and parts[0] != TEST_SUPPORT):
+        return None, (), (f"a test not in tests/<layer>/ or tests/{TEST_SUPPORT}/ "
+                          f"(layers: {_known_layers()})")
+    own = () if parts[0] == TEST_SUPPORT else (parts[0],)
+    return None, CONSUMERS["tests"] + own, None
 
 
 def check(root: Path) -> tuple[list[str], int]:
     """The violations under `root`, one `path:line: reason` string each, and the number of files read."""
     violations: list[str] = []
     checked = 0
+    private = _private_headers(root)
     for path, base in _files(root):
         rel = path.relative_to(root).as_posix()
         parts = path.relative_to(root / base).parts
-        layer: str | None = None
-        if len(parts) == 1:
-            violations.append(f"{rel}:1: not in a layer folder: move it to {base}/<layer>/ "
-                              f"(layers: {_known_layers()})")
-        elif parts[0] not in LAYERS:
-            violations.append(f"{rel}:1: {parts[0]} is not a layer folder (layers: {_known_layers()})")
-        else:
-            layer = parts[0]
+        layer, allowed, misplaced = _owner(base, parts)
+        if misplaced:
+            violations.append(f"{rel}:1: {misplaced}")
+        who = layer if layer is not None else base if base != "tests" else f"tests/{parts[0]}"
+        may_see_private = (layer in PRIVATE_TO_TARGET) or base in PRIVATE_USERS
         try:
             text = path.read_text(encoding="utf-8", errors="replace")
         except OSError as error:  # e.g. moved away while the tree is being reorganised
@@ -118,6 +195,13 @@ def check(root: Path) -> tuple[list[str], int]:
                 continue
             if layer is not None and not may_include(layer, target_layer):
                 violations.append(f"{rel}:{number}: {layer} may not include {spelled}")
+            elif allowed is not None and not misplaced and target_layer not in allowed:
+                violations.append(f"{rel}:{number}: {who} may not include {spelled}")
+            elif layer is not None and target in FORBIDDEN.get(layer, ()):
+                violations.append(f"{rel}:{number}: {layer} may not include {spelled}")
+            elif target in private and not may_see_private:
+                violations.append(f"{rel}:{number}: {who} may not include {spelled}, private to the "
+                                  f"{target_layer} target (it includes generated headers)")
             if not (root / "include" / target).is_file():
                 violations.append(f"{rel}:{number}: {spelled} does not exist (no include/{target})")
     return violations, checked
@@ -200,12 +284,20 @@ def _valid_tree(root: Path) -> None:
     _write(root, "src/planning/path_private.hpp", ["#pragma once", '#include "formation/core/angles.hpp"'])
     _write(root, "src/dds/robot_node.cpp", ['#include "formation/dds/nodes.hpp"',
                                             '#include "formation/sim/world.hpp"'])
+    # The library's users; nodes.hpp includes a generated header, so it is private to the dds target.
+    _write(root, f"{inc}/dds/cli.hpp", ["#pragma once", '#include "formation/sim/world.hpp"'])
+    _write(root, "apps/main.cpp", ['#include "formation/report/report.hpp"', '#include "formation/dds/cli.hpp"'])
+    _write(root, "python/src/module.cpp", ['#include "formation/io/plan_output.hpp"', '#include "local.hpp"'])
+    _write(root, "tests/planning/test_path.cpp", ['#include "formation/planning/path.hpp"',
+                                                  '#include "formation/io/plan_output.hpp"'])
+    _write(root, "tests/support/helper.hpp", ["#pragma once", '#include "formation/core/angles.hpp"'])
+    _write(root, "dds/tests/test_nodes.cpp", ['#include "formation/dds/nodes.hpp"'])
     # Not scanned: neither a header nor a source.
     _write(root, f"{inc}/README.md", ['#include "formation/old.hpp"'])
     _write(root, "src/CMakeLists.txt", ['#include "formation/old.hpp"'])
 
 
-VALID_FILES = 14  # the C++ files of _valid_tree
+VALID_FILES = 20  # the C++ files of _valid_tree
 
 
 def _case_valid(root: Path) -> tuple[list[str], int]:
@@ -255,6 +347,39 @@ def _case_escaping_include(root: Path) -> tuple[list[str], int]:
     return ["src/core/angles.cpp:1: formation/core/../../secret.hpp leaves include/formation/"], VALID_FILES + 1
 
 
+def _case_app_includes_private_header(root: Path) -> tuple[list[str], int]:
+    _write(root, "apps/main.cpp", ['#include "formation/report/report.hpp"', '#include "formation/dds/nodes.hpp"'])
+    return ["apps/main.cpp:2: apps may not include formation/dds/nodes.hpp, private to the dds target"], VALID_FILES
+
+
+def _case_header_including_private_header_is_private(root: Path) -> tuple[list[str], int]:
+    _write(root, "include/formation/dds/cli.hpp", ["#pragma once", '#include "formation/dds/nodes.hpp"'])
+    return ["apps/main.cpp:2: apps may not include formation/dds/cli.hpp, private to the dds target"], VALID_FILES
+
+
+def _case_python_includes_dds(root: Path) -> tuple[list[str], int]:
+    _write(root, "python/src/module.cpp", ['#include "formation/io/plan_output.hpp"', '#include "formation/dds/cli.hpp"'])
+    return ["python/src/module.cpp:2: python/src may not include formation/dds/cli.hpp"], VALID_FILES
+
+
+def _case_test_includes_dds(root: Path) -> tuple[list[str], int]:
+    _write(root, "tests/planning/test_path.cpp", ['#include "formation/planning/path.hpp"',
+                                                  '#include "formation/dds/cli.hpp"'])
+    return ["tests/planning/test_path.cpp:2: tests/planning may not include formation/dds/cli.hpp"], VALID_FILES
+
+
+def _case_test_outside_a_layer_folder(root: Path) -> tuple[list[str], int]:
+    _write(root, "tests/test_loose.cpp", ['#include "formation/core/angles.hpp"'])
+    return ["tests/test_loose.cpp:1: a test not in tests/<layer>/"], VALID_FILES + 1
+
+
+def _case_control_includes_plan(root: Path) -> tuple[list[str], int]:
+    _write(root, "include/formation/planning/plan.hpp", ["#pragma once", '#include "formation/planning/path.hpp"'])
+    _write(root, "src/control/agent.cpp", ['#include "formation/control/tracking.hpp"',
+                                           '#include "formation/planning/plan.hpp"'])
+    return ["src/control/agent.cpp:2: control may not include formation/planning/plan.hpp"], VALID_FILES + 2
+
+
 CASES = [
     ("a valid tree is accepted", _case_valid),
     ("a planning header including a control header", _case_planning_includes_control),
@@ -264,6 +389,12 @@ CASES = [
     ("a folder that is not a layer", _case_unknown_layer),
     ("an include of a file that does not exist", _case_missing_include),
     ("an include that leaves include/formation/", _case_escaping_include),
+    ("an app including a header private to the dds target", _case_app_includes_private_header),
+    ("a header including a private header is private too", _case_header_including_private_header_is_private),
+    ("the Python module including dds", _case_python_includes_dds),
+    ("a planning test including dds", _case_test_includes_dds),
+    ("a test outside tests/<layer>/", _case_test_outside_a_layer_folder),
+    ("the control layer including the Plan", _case_control_includes_plan),
 ]
 
 

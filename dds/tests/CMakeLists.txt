@@ -3,7 +3,7 @@ include(GoogleTest)
 
 # Messages, conversions and validation: no DDS traffic between processes.
 add_executable(test_dds_messages test_dds_messages.cpp test_dds_definitions.cpp)
-target_link_libraries(test_dds_messages PRIVATE formation_dds GTest::gtest formation_warnings)
+target_link_libraries(test_dds_messages PRIVATE formation_dds_with_messages GTest::gtest formation_warnings)
 # The type hashes are also checked against tests/type_hash_reference.py, run by python3.
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
 target_compile_definitions(test_dds_messages PRIVATE FORMATION_PYTHON3="${Python3_EXECUTABLE}"
@@ -14,7 +14,7 @@ gtest_discover_tests(test_dds_messages DISCOVERY_TIMEOUT 60)
 # --record` and of `formation launch --record` (default scenario) read back by the npm reader
 # tests/record/check_mcap.mjs (installed by scripts/install-deps.sh).
 add_executable(test_recording test_recording.cpp)
-target_link_libraries(test_recording PRIVATE formation_dds GTest::gtest_main formation_warnings)
+target_link_libraries(test_recording PRIVATE formation_dds_with_messages GTest::gtest_main formation_warnings)
 gtest_discover_tests(test_recording DISCOVERY_TIMEOUT 60 PROPERTIES RESOURCE_LOCK formation_record_domain)
 if(FORMATION_DDS_RUNTIME_TESTS AND FORMATION_NODE_EXECUTABLE)
   add_test(NAME record_run_and_launch
@@ -43,7 +43,7 @@ if(FORMATION_DDS_RUNTIME_TESTS)
     set(FORMATION_DDSPERF "")
   endif()
   add_executable(test_dds_runtime test_dds_runtime.cpp)
-  target_link_libraries(test_dds_runtime PRIVATE formation_dds GTest::gtest formation_warnings)
+  target_link_libraries(test_dds_runtime PRIVATE formation_dds_with_messages GTest::gtest formation_warnings)
   add_dependencies(test_dds_runtime formation_cli)
   target_compile_definitions(test_dds_runtime PRIVATE
     FORMATION_EXECUTABLE="$<TARGET_FILE:formation_cli>"
@@ -59,7 +59,7 @@ endif()
 # namespace of its own (in_netns.sh; skipped when none can be made), one at a time like the others.
 if(FORMATION_DDS_RUNTIME_TESTS)
   add_executable(test_dds_interop test_dds_interop.cpp)
-  target_link_libraries(test_dds_interop PRIVATE formation_dds GTest::gtest formation_warnings)
+  target_link_libraries(test_dds_interop PRIVATE formation_dds_with_messages GTest::gtest formation_warnings)
   add_dependencies(test_dds_interop formation_cli)
   target_compile_definitions(test_dds_interop PRIVATE
     FORMATION_EXECUTABLE="$<TARGET_FILE:formation_cli>"

@@ -159,6 +159,7 @@ struct PlanState {
   ScenarioSource source;
   Plan plan;
   io::RowSelection rows;
+  double max_samples;  ///< the work budget it was planned within, for its runs too
 };
 
 class PyPlan {
@@ -271,16 +272,14 @@ PyPlan make_py_plan(ScenarioSource source, bool allow_infeasible, double max_sam
   if (!(max_samples >= 1.0 && max_samples <= 1e12)) {
     throw std::invalid_argument("max_samples: " + std::to_string(max_samples) + " is not in [1, 1e12]");
   }
-  source.scenario.max_samples = max_samples;
   const std::function<void(double)> report = progress_callback(progress);
   std::shared_ptr<PlanState> state;
   try {
     py::gil_scoped_release release;
-    Plan plan = make_plan(source.scenario, [&](double fraction, double) {
-      if (report) report(fraction);
-    });
+    Plan plan = make_plan(
+        source.scenario, [&](double fraction, double) { if (report) report(fraction); }, max_samples);
     io::RowSelection rows = io::row_selection(source.scenario, plan);
-    state = std::make_shared<PlanState>(PlanState{std::move(source), std::move(plan), std::move(rows)});
+    state = std::make_shared<PlanState>(PlanState{std::move(source), std::move(plan), std::move(rows), max_samples});
   } catch (const ParameterError& error) {
     throw refusal(error, source);
   }
@@ -334,9 +333,10 @@ PyRun simulate_plan(const PyPlan& plan, std::optional<std::uint64_t> seed, const
   const Plan& p = plan.plan();
   try {
     py::gil_scoped_release release;
-    require_runnable(state->scenario, p);
+    const double max_samples = plan.state()->max_samples;
+    require_runnable(state->scenario, p, max_samples);
     state->session = std::make_unique<report::RunSession>(state->scenario, p);
-    simulate(state->scenario, p, *state->session, report, threads);
+    simulate(state->scenario, p, *state->session, report, threads, max_samples);
     static_cast<void>(state->session->finish());
   } catch (const ParameterError& error) {
     throw refusal(error, plan.state()->source);

@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "formation/core/angles.hpp"
+#include "formation/planning/follower.hpp"
 
 namespace formation {
 
@@ -13,8 +14,6 @@ namespace {
 // UWB: half a second at the default 10 Hz.
 constexpr int kRejectionsBeforeReset = 5;
 }  // namespace
-
-std::string to_string(AgentStatus status) { return enum_name<AgentStatus>(kAgentStatusNames, status); }
 
 RobotAgent::RobotAgent(const AgentParams& params, std::string name, const ReferenceSource& reference,
                        const Pose2& initial_pose, std::optional<Eigen::Vector2d> parent_offset)

@@ -13,6 +13,7 @@
 #include "formation/dds/messages.hpp"
 #include "formation/dds/nodes.hpp"
 #include "formation/io/plan_output.hpp"
+#include "formation/sim/plan_reference.hpp"
 #include "formation/sim/simulator.hpp"
 
 namespace formation::dds {

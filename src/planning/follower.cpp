@@ -118,4 +118,9 @@ std::vector<PaperVelocity> paper_follower_velocities(const std::vector<Eigen::Ve
   return result;
 }
 
+ReferenceState follower_reference(double t, const FrameMotion& leader, const Eigen::Vector2d& offset,
+                                  double wheel_base) {
+  return reference_from_motion(t, attached_point_motion(leader, offset), leader.heading, leader.omega, wheel_base);
+}
+
 }  // namespace formation

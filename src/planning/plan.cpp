@@ -74,11 +74,6 @@ std::size_t Plan::depth_of(std::size_t robot) const {
   return depth;
 }
 
-ReferenceState follower_reference(double t, const FrameMotion& leader, const Eigen::Vector2d& offset,
-                                  double wheel_base) {
-  return reference_from_motion(t, attached_point_motion(leader, offset), leader.heading, leader.omega, wheel_base);
-}
-
 void ViolationTracker::add(const ReferenceState& state) {
   // A hair of tolerance so that a wheel exactly at its limit (a plan scaled to it) is not reported.
   constexpr double kTolerance = 1e-9;

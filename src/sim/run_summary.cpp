@@ -132,7 +132,7 @@ constexpr double kProximityMargin = 0.5;  // m
 
 RunMetrics::RunMetrics(const Scenario& scenario, const Plan& plan)
     : scenario_(scenario), plan_(plan), robots_(plan.robots.size()), neighbors_(kProximityMargin),
-      positions_(plan.robots.size()) {
+      positions_(plan.robots.size()), step_responses_(wheel_step_responses(scenario)) {
   for (const RobotPlan& robot : plan.robots) names_.push_back(robot.name);
   near_misses_.events.limit_m = scenario.robot.min_separation;
   collisions_.events.limit_m = 2.0 * scenario.robot.radius;
@@ -256,7 +256,7 @@ RunSummary RunMetrics::summary() const {
   }
   summary.near_misses = near_misses_.events;
   summary.collisions = collisions_.events;
-  summary.steps = wheel_step_responses(scenario_);
+  summary.steps = step_responses_;
   return summary;
 }
 

@@ -166,10 +166,10 @@ void Scenario::validate() const {
   }
 }
 
-Plan make_plan(const Scenario& scenario, const PlanProgress& progress) {
+Plan make_plan(const Scenario& scenario, const PlanProgress& progress, double max_samples) {
   scenario.validate();
   try {
-    return make_plan(scenario.planning(), progress);
+    return make_plan(scenario.planning(max_samples), progress);
   } catch (const ParameterError& error) {
     // The planner's step is the file's sim.dt; its other keys are the file's already.
     if (error.field() != "dt") throw;
@@ -178,14 +178,14 @@ Plan make_plan(const Scenario& scenario, const PlanProgress& progress) {
   }
 }
 
-void require_runnable(const Scenario& scenario, const Plan& plan) {
+void require_runnable(const Scenario& scenario, const Plan& plan, double max_samples) {
   const double end = run_duration(scenario, plan);
   const double samples = (std::floor(end / scenario.sim.dt) + 2.0) * static_cast<double>(plan.robots.size());
-  if (!(samples <= scenario.max_samples)) {
+  if (!(samples <= max_samples)) {
     const std::string key = scenario.sim.duration ? "sim.duration" : "sim.dt";
     throw ParameterError(key, "a run of " + format_value(end) + " s in steps of " + format_value(scenario.sim.dt) +
                                   " s for " + std::to_string(plan.robots.size()) + " robots would need " +
-                                  format_value(samples) + " samples (limit " + format_value(scenario.max_samples) +
+                                  format_value(samples) + " samples (limit " + format_value(max_samples) +
                                   ", raise it with --max-samples)");
   }
   // A fault outside the run would be reported as never recovered.

@@ -2,6 +2,8 @@
 
 #include <optional>
 
+#include "formation/sim/plan_reference.hpp"
+
 #ifdef FORMATION_HAVE_OPENMP
 #include <omp.h>
 #endif
@@ -41,8 +43,8 @@ std::vector<std::vector<std::size_t>> levels_of(const Plan& plan) {
 }  // namespace
 
 void simulate(const Scenario& scenario, const Plan& plan, RunObserver& observer,
-              const std::function<void(double)>& progress, int threads) {
-  require_runnable(scenario, plan);
+              const std::function<void(double)>& progress, int threads, double max_samples) {
+  require_runnable(scenario, plan, max_samples);
   const std::vector<Pose2> starts = initial_poses(plan);
   std::vector<std::string> names;
   for (const RobotPlan& robot : plan.robots) names.push_back(robot.name);
@@ -116,11 +118,12 @@ void simulate(const Scenario& scenario, const Plan& plan, RunObserver& observer,
   if (progress) progress(1.0);
 }
 
-SimResult simulate(const Scenario& scenario, const Plan& plan, const std::function<void(double)>& progress, int threads) {
+SimResult simulate(const Scenario& scenario, const Plan& plan, const std::function<void(double)>& progress, int threads,
+                   double max_samples) {
   std::vector<std::string> names;
   for (const RobotPlan& robot : plan.robots) names.push_back(robot.name);
   TraceRecorder recorder(names);
-  simulate(scenario, plan, recorder, progress, threads);
+  simulate(scenario, plan, recorder, progress, threads, max_samples);
   return std::move(recorder.result());
 }
 

@@ -24,6 +24,7 @@
 #include "formation/planning/follower.hpp"
 #include "formation/core/kinematics.hpp"
 #include "formation/planning/plan.hpp"
+#include "formation/sim/plan_reference.hpp"
 #include "formation/sim/scenario.hpp"
 
 namespace formation {

@@ -929,11 +929,10 @@ TEST_P(ScenarioFuzz, EveryInputIsRefusedByKeyOrPlannedFinite) {
       if (!input.extreme && (counts.accepted - 1) % plan_every != 0) {
         ++counts.not_planned;
       } else {
-        scenario->max_samples = kPlanBudget;
         const Stopwatch planner_watch(planner_s);
         try {
-          const Plan plan = make_plan(*scenario);
-          require_runnable(*scenario, plan);
+          const Plan plan = make_plan(*scenario, {}, kPlanBudget);
+          require_runnable(*scenario, plan, kPlanBudget);
           ++counts.planned;
           if (show != UINT64_MAX) std::cout << "planned: " << plan.times.size() << " samples, " << plan.robots.size() << " robots\n";
           if (const std::string bad = first_non_finite(plan); !bad.empty()) failures.add("accepted plan not finite", with(bad));

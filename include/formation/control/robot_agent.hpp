@@ -11,28 +11,14 @@
 #include <Eigen/Core>
 
 #include "formation/control/agent_params.hpp"
+#include "formation/control/agent_status.hpp"
 #include "formation/control/frame_broadcast.hpp"
 #include "formation/control/open_loop_follower.hpp"
 #include "formation/control/reference_source.hpp"
-#include "formation/core/enum_names.hpp"
 #include "formation/localization/pose_ekf.hpp"
 #include "formation/localization/uwb.hpp"
 
 namespace formation {
-
-enum class AgentStatus {
-  tracking,            ///< following a fresh reference
-  holding,             ///< the plan is over: at rest at the goal
-  leader_lost,         ///< no parent state for longer than the timeout: braking to a stop, then holding
-  waiting_for_leader,  ///< no parent state received yet
-};
-
-[[nodiscard]] std::string to_string(AgentStatus status);
-
-inline constexpr EnumName<AgentStatus> kAgentStatusNames[]{{AgentStatus::tracking, "tracking"},
-                                                           {AgentStatus::holding, "holding"},
-                                                           {AgentStatus::leader_lost, "leader_lost"},
-                                                           {AgentStatus::waiting_for_leader, "waiting_for_leader"}};
 
 struct AgentOutput {
   VelocityCommand command;

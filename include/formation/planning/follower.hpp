@@ -54,4 +54,9 @@ namespace formation {
                                                                    const std::vector<double>& times,
                                                                    double wheel_base);
 
+/// The exact reference of the follower at `offset` from a leader frame: eq (15)–(21) for the position,
+/// docs/design.md, defect 6 for the velocities.
+[[nodiscard]] ReferenceState follower_reference(double t, const FrameMotion& leader, const Eigen::Vector2d& offset,
+                                                double wheel_base);
+
 }  // namespace formation

@@ -161,9 +161,4 @@ class ViolationTracker {
 /// found by a neighbour list over a uniform grid (core/proximity.hpp): O(robots) per sample, not O(robots²).
 [[nodiscard]] Separation closest_approach(const Plan& plan);
 
-/// The exact reference of the follower at `offset` from a leader frame: eq (15)–(21) for the position,
-/// docs/design.md, defect 6 for the velocities.
-[[nodiscard]] ReferenceState follower_reference(double t, const FrameMotion& leader, const Eigen::Vector2d& offset,
-                                                double wheel_base);
-
 }  // namespace formation

@@ -4,9 +4,10 @@
 // with its duration. TraceRecorder keeps everything, for tests and for callers that want the traces.
 
 #include <cstddef>
+#include <string>
 #include <vector>
 
-#include "formation/control/robot_agent.hpp"
+#include "formation/control/agent_status.hpp"
 #include "formation/core/kinematics.hpp"
 #include "formation/localization/uwb.hpp"
 #include "formation/planning/trajectory.hpp"

@@ -100,7 +100,7 @@ struct RunSummary {
 /// memory that grows with the robots and the pairs, not with the duration.
 class RunMetrics final : public RunObserver {
  public:
-  /// Both must outlive it.
+  /// Both must outlive it. Simulates the wheel step responses of the scenario's drive once, here.
   RunMetrics(const Scenario& scenario, const Plan& plan);
   RunMetrics(Scenario&&, const Plan&) = delete;
   RunMetrics(const Scenario&, Plan&&) = delete;
@@ -170,6 +170,7 @@ class RunMetrics final : public RunObserver {
   std::vector<PointPair> close_pairs_;
   ProximityWatch near_misses_;
   ProximityWatch collisions_;
+  StepResponseSet step_responses_;  ///< they depend on the scenario's drive alone, not on the run
 };
 
 /// Everything above for a recorded run (replayed through RunMetrics).

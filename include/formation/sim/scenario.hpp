@@ -82,14 +82,15 @@ struct Scenario {
   EkfParams ekf;
   FaultParams faults;
   OutputParams output;
-  /// Robot-samples a plan or a run may hold; not a file key: the command's --max-samples.
-  double max_samples{kDefaultMaxSamples};
 
   /// Validates every part; throws ParameterError naming the key.
   void validate() const;
 
-  /// What the planner takes: the leader, the robots' limits, the formation, sampled every sim.dt.
-  [[nodiscard]] PlanningParams planning() const { return {leader, robot, formation, sim.dt, max_samples}; }
+  /// What the planner takes: the leader, the robots' limits, the formation, sampled every sim.dt, within
+  /// the work budget `max_samples` (not scenario data: the command's --max-samples).
+  [[nodiscard]] PlanningParams planning(double max_samples = kDefaultMaxSamples) const {
+    return {leader, robot, formation, sim.dt, max_samples};
+  }
   /// What each robot's agent takes.
   [[nodiscard]] AgentParams agent() const {
     return {control, robot.wheel_base, robot.max_wheel_speed, sim.dt, uwb, ekf};
@@ -98,13 +99,14 @@ struct Scenario {
   [[nodiscard]] WheelDriverParams wheel_driver() const { return {motor.nominal, motor.body_mass, pid, wheels}; }
 };
 
-/// Validates the whole scenario, every key as a file's, then plans its planning() part. A refusal names
-/// the file's key (sim.dt for the plan's step).
-[[nodiscard]] Plan make_plan(const Scenario& scenario, const PlanProgress& progress = {});
+/// Validates the whole scenario, every key as a file's, then plans its planning(max_samples) part. A
+/// refusal names the file's key (sim.dt for the plan's step).
+[[nodiscard]] Plan make_plan(const Scenario& scenario, const PlanProgress& progress = {},
+                             double max_samples = kDefaultMaxSamples);
 
-/// What a run of `plan` must satisfy before it starts: its steps for every robot within
-/// scenario.max_samples, and every fault inside the run. Throws ParameterError naming the key.
-void require_runnable(const Scenario& scenario, const Plan& plan);
+/// What a run of `plan` must satisfy before it starts: its steps for every robot within the work budget
+/// `max_samples` (robot-samples), and every fault inside the run. Throws ParameterError naming the key.
+void require_runnable(const Scenario& scenario, const Plan& plan, double max_samples = kDefaultMaxSamples);
 
 /// Every how many samples a row of plan.csv and robots.csv is written (output.rate; 1 for every one).
 [[nodiscard]] std::size_t output_stride(const Scenario& scenario);

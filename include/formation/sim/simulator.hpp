@@ -19,12 +19,14 @@ namespace formation {
 /// it happens: memory grows with the robots, not with the duration. `progress` (optional) is called with
 /// the fraction done, about 100 times. From 64 robots on, the robots are stepped on `threads` threads
 /// (0: every core), with the same results whatever their number. Throws ParameterError, before any work,
-/// for a run that is not require_runnable.
+/// for a run that is not require_runnable within the work budget `max_samples`.
 void simulate(const Scenario& scenario, const Plan& plan, RunObserver& observer,
-              const std::function<void(double)>& progress = {}, int threads = 0);
+              const std::function<void(double)>& progress = {}, int threads = 0,
+              double max_samples = kDefaultMaxSamples);
 
 /// The same run, every step of every robot kept (a TraceRecorder): for tests and small runs.
 [[nodiscard]] SimResult simulate(const Scenario& scenario, const Plan& plan,
-                                 const std::function<void(double)>& progress = {}, int threads = 0);
+                                 const std::function<void(double)>& progress = {}, int threads = 0,
+                                 double max_samples = kDefaultMaxSamples);
 
 }  // namespace formation

@@ -1,0 +1,33 @@
+#include "formation/dds/run_recording.hpp"
+
+#include "formation/dds/recording.hpp"
+
+namespace formation::dds {
+
+struct RunRecording::Parts {
+  Parts(const std::filesystem::path& path, const Scenario& scenario, const Plan& plan)
+      : recorder(path, scenario, plan), recording(recorder, scenario, plan) {}
+  Recorder recorder;
+  RunRecorder recording;
+};
+
+RunRecording::RunRecording(const std::filesystem::path& path, const Scenario& scenario, const Plan& plan)
+    : parts_(std::make_unique<Parts>(path, scenario, plan)) {}
+
+RunRecording::~RunRecording() = default;
+
+void RunRecording::require_creatable(const std::filesystem::path& path) { Recorder::require_creatable(path); }
+
+void RunRecording::on_fix(std::size_t robot, const FixSample& fix) { parts_->recording.on_fix(robot, fix); }
+
+void RunRecording::on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) {
+  parts_->recording.on_step(k, t, robots);
+}
+
+void RunRecording::close() { parts_->recorder.close(); }
+
+std::uint64_t RunRecording::messages() const noexcept { return parts_->recorder.messages(); }
+
+std::uint64_t RunRecording::failed() const noexcept { return parts_->recorder.failed(); }
+
+}  // namespace formation::dds
