@@ -80,7 +80,7 @@ Plan checked_plan(const Scenario& scenario, bool allow_infeasible, double max_sa
   const std::size_t robots = formation::formation_followers(scenario.formation).size() + 1;
   Plan plan = [&] {
     ProgressLine line("planning");
-    return formation::make_plan(
+    return formation::plan_scenario(
         scenario, [&](double done, double samples) { line.show(done, std::to_string(robots) + " robots", samples); },
         max_samples);
   }();

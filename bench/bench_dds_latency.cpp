@@ -95,7 +95,7 @@ bool measure(int count, double rate, double seconds, const std::string& executab
   const std::filesystem::path file = dir / "scenario.yaml";
   std::ofstream(file) << scenario_yaml(count, rate);
   const Scenario scenario = io::load_scenario(file);
-  const Plan plan = make_plan(scenario);
+  const Plan plan = plan_scenario(scenario);
   const std::vector<Pose2> starts = initial_poses(plan);
   std::vector<std::string> names;
   for (const RobotPlan& robot : plan.robots) names.push_back(robot.name);
@@ -104,7 +104,7 @@ bool measure(int count, double rate, double seconds, const std::string& executab
   RobotAgent leader(scenario.agent(), names[0], leader_reference, starts[0]);
 
   Participant participant(domain);
-  Writer<LeaderStateMsg> state_out(participant, topic_name(names[0], RobotTopic::leader_state), QosProfile::ros_default);
+  Writer<FrameBroadcastMsg> state_out(participant, topic_name(names[0], RobotTopic::frame_broadcast), QosProfile::ros_default);
   std::vector<FollowerLink> links;
   links.reserve(names.size() - 1);
   for (std::size_t i = 1; i < names.size(); ++i) {
@@ -187,8 +187,8 @@ bool measure(int count, double rate, double seconds, const std::string& executab
       static_cast<void>(link.joints.write(make_joint_state(t, wheels, scenario.motor.nominal.wheel_radius, link.joint_buffer)));
       static_cast<void>(link.uwb.write(make_uwb_ranges(t, link.name, ranges, link.uwb_buffer)));
     }
-    const AgentOutput output = leader.step(t);
-    const LeaderStateMsg state = make_leader_state(leader.broadcast(t));
+    const AgentOutput output = leader.act(t);
+    const FrameBroadcastMsg state = make_frame_broadcast(leader.broadcast(t));
     // The followers now wait for the leader's state; time it from its publication to their commands.
     std::this_thread::sleep_until(begin + k * period + settle);
     const Clock::time_point sent = Clock::now();
@@ -225,7 +225,7 @@ bool measure(int count, double rate, double seconds, const std::string& executab
     }
     world.set_command(0, output.command);
     for (std::size_t j = 0; j < links.size(); ++j) world.set_command(j + 1, links[j].command);
-    world.step(t);
+    world.advance(t);
   }
   for (ChildProcess& process : processes) static_cast<void>(process.stop(5.0));
   std::filesystem::remove_all(dir);

@@ -24,7 +24,7 @@ void BM_MakePlanDefault(benchmark::State& state) {
   std::size_t samples = 0;
   std::size_t robots = 0;
   for (auto _ : state) {
-    Plan plan = formation::make_plan(Scenario{});
+    Plan plan = formation::plan_scenario(Scenario{});
     samples = plan.times.size();
     robots = plan.robots.size();
     benchmark::DoNotOptimize(plan);
@@ -36,7 +36,7 @@ void BM_MakePlanDefault(benchmark::State& state) {
 BENCHMARK(BM_MakePlanDefault)->Unit(benchmark::kMillisecond);
 
 void BM_LeaderStateAtWholeDuration(benchmark::State& state) {
-  const Plan plan = formation::make_plan(Scenario{});
+  const Plan plan = formation::plan_scenario(Scenario{});
   const formation::LeaderTrajectory& leader = plan.leader;
   const std::vector<double> times = formation::sample_times(leader.duration(), kSampleDt);
   for (auto _ : state) {
@@ -55,7 +55,7 @@ BENCHMARK(BM_LeaderStateAtWholeDuration)->Unit(benchmark::kMillisecond);
 // A follower's reference at 10^6 random times, one reference_at call each: the C++ loop that the Python
 // module's Plan.reference runs (bench/bench_python_reference.py times that call on the same times).
 void BM_ReferenceAtMillionTimes(benchmark::State& state) {
-  const Plan plan = formation::make_plan(Scenario{});
+  const Plan plan = formation::plan_scenario(Scenario{});
   std::vector<double> times(1'000'000);
   std::uint64_t bits = 20261216;
   for (double& t : times) {
@@ -76,7 +76,7 @@ BENCHMARK(BM_ReferenceAtMillionTimes)->Unit(benchmark::kMillisecond);
 
 // The arc-length inverse alone, the part of state_at that dominates it.
 void BM_ParameterAtWholeLength(benchmark::State& state) {
-  const Plan plan = formation::make_plan(Scenario{});
+  const Plan plan = formation::plan_scenario(Scenario{});
   const formation::ArcLengthTable& arc = plan.leader.arc();
   constexpr int kQueries = 10000;
   for (auto _ : state) {
@@ -93,7 +93,7 @@ void BM_MakePlanGrid(benchmark::State& state) {
   const Scenario scenario = formation::bench::grid_scenario(static_cast<std::size_t>(state.range(0)));
   std::size_t samples = 0;
   for (auto _ : state) {
-    Plan plan = formation::make_plan(scenario);
+    Plan plan = formation::plan_scenario(scenario);
     samples = plan.times.size() * plan.robots.size();
     benchmark::DoNotOptimize(plan);
   }

@@ -22,7 +22,7 @@ using formation::Scenario;
 
 void BM_PlanDefault(benchmark::State& state) {
   for (auto _ : state) {
-    Plan plan = formation::make_plan(Scenario{});
+    Plan plan = formation::plan_scenario(Scenario{});
     benchmark::DoNotOptimize(plan);
   }
 }
@@ -53,7 +53,7 @@ std::size_t simulate_streaming(const Scenario& scenario, const Plan& plan, int t
 
 void BM_SimulateDefault(benchmark::State& state) {
   const Scenario scenario{};
-  const Plan plan = formation::make_plan(scenario);
+  const Plan plan = formation::plan_scenario(scenario);
   std::size_t samples = 0;
   for (auto _ : state) samples = simulate_streaming(scenario, plan);
   // Simulated robot-steps per second of wall time.
@@ -66,7 +66,7 @@ BENCHMARK(BM_SimulateDefault)->Unit(benchmark::kMillisecond);
 // (grid_scenario.hpp).
 void BM_SimulateGrid(benchmark::State& state) {
   const Scenario scenario = formation::bench::grid_scenario(static_cast<std::size_t>(state.range(0)));
-  const Plan plan = formation::make_plan(scenario);
+  const Plan plan = formation::plan_scenario(scenario);
   std::size_t steps = 0;
   for (auto _ : state) steps = simulate_streaming(scenario, plan, static_cast<int>(state.range(1)));
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(steps * plan.robots.size()));
@@ -84,7 +84,7 @@ BENCHMARK(BM_SimulateGrid)
 
 void BM_SummarizeDefault(benchmark::State& state) {
   const Scenario scenario{};
-  const Plan plan = formation::make_plan(scenario);
+  const Plan plan = formation::plan_scenario(scenario);
   const formation::SimResult result = formation::simulate(scenario, plan);
   for (auto _ : state) {
     formation::RunSummary summary = formation::summarize(scenario, plan, result);
@@ -97,7 +97,7 @@ BENCHMARK(BM_SummarizeDefault)->Unit(benchmark::kMillisecond);
 void BM_RunDefault(benchmark::State& state) {
   for (auto _ : state) {
     const Scenario scenario{};
-    const Plan plan = formation::make_plan(scenario);
+    const Plan plan = formation::plan_scenario(scenario);
     const formation::SimResult result = formation::simulate(scenario, plan);
     formation::RunSummary summary = formation::summarize(scenario, plan, result);
     benchmark::DoNotOptimize(summary);

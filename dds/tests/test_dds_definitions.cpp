@@ -109,7 +109,7 @@ TEST(DdsMessageDefinitions, EveryRuntimeTypeIsDefinedUnderItsDdsName) {
   }
   for (const dds_topic_descriptor_t* descriptor :
        {Descriptor<TwistMsg>::get(), Descriptor<OdometryMsg>::get(), Descriptor<JointStateMsg>::get(),
-        Descriptor<ClockMsg>::get(), Descriptor<LeaderStateMsg>::get(), Descriptor<UwbRangesMsg>::get(),
+        Descriptor<ClockMsg>::get(), Descriptor<FrameBroadcastMsg>::get(), Descriptor<UwbRangesMsg>::get(),
         Descriptor<RobotStatusMsg>::get()}) {
     EXPECT_TRUE(dds_names.contains(descriptor->m_typename)) << descriptor->m_typename;
   }
@@ -203,7 +203,7 @@ TEST(DdsFoxgloveLayout, DrawsOnlyTopicsTheDefaultScenarioRecords) {
 
   std::set<std::string> recorded{"/clock"};
   std::set<std::string> robots;
-  for (const RobotPlan& robot : make_plan(Scenario{}).robots) {
+  for (const RobotPlan& robot : plan_scenario(Scenario{}).robots) {
     robots.insert(robot.name);
     for (const char* topic : {"cmd_vel", "odom", "joint_states", "uwb/ranges", "leader_state", "status", "reference",
                               "reference_pose"}) {

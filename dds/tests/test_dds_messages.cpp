@@ -140,13 +140,13 @@ TEST(DdsWire, TwistIsSixLittleEndianDoublesAfterTheCdrLeHeader) {
 }
 
 TEST(DdsWire, LeaderStateLayout) {
-  WireCapture<LeaderStateMsg> capture("rt/test/leader_state");
+  WireCapture<FrameBroadcastMsg> capture("rt/test/leader_state");
   EXPECT_EQ(capture.type_name(), "formation_msgs::msg::dds_::LeaderState_");
   const FrameBroadcast state{12.25, {1.5, -2.0, 0.5}, 0.8, 0.1, 0.25, -0.01};
   CdrLittleEndian expected;
   expected.header(12, 250'000'000, "map");
   for (const double value : {12.25, 1.5, -2.0, 0.5, 0.8, 0.1, 0.25, -0.01}) expected.f64(value);
-  EXPECT_EQ(capture.bytes_of(make_leader_state(state)), padded(expected.bytes()));
+  EXPECT_EQ(capture.bytes_of(make_frame_broadcast(state)), padded(expected.bytes()));
 }
 
 TEST(DdsWire, UwbRangesLayout) {
@@ -229,7 +229,7 @@ TEST(DdsTopics, RosNamesUnderTheRobotsNamespace) {
   EXPECT_EQ(topic_name("left", RobotTopic::odom), "rt/left/odom");
   EXPECT_EQ(topic_name("left", RobotTopic::joint_states), "rt/left/joint_states");
   EXPECT_EQ(topic_name("right", RobotTopic::uwb_ranges), "rt/right/uwb/ranges");
-  EXPECT_EQ(topic_name("leader", RobotTopic::leader_state), "rt/leader/leader_state");
+  EXPECT_EQ(topic_name("leader", RobotTopic::frame_broadcast), "rt/leader/leader_state");
   EXPECT_EQ(topic_name("f_12", RobotTopic::status), "rt/f_12/status");
   EXPECT_EQ(kClockTopic, "rt/clock");
   EXPECT_NO_THROW(require_ros_name("f_12", "--robot"));
@@ -242,7 +242,7 @@ TEST(DdsTopics, RosNamesUnderTheRobotsNamespace) {
   scenario.formation.shape = FormationShape::custom;
   scenario.formation.followers = {{"ok", {-3.0, 0.0}, "leader"}, {"f-2", {-6.0, 0.0}, "ok"}};
   try {
-    require_ros_names(make_plan(scenario));
+    require_ros_names(plan_scenario(scenario));
     ADD_FAILURE() << "f-2 was accepted as a ROS 2 name";
   } catch (const ParameterError& error) {
     EXPECT_EQ(error.field(), "formation.followers[1].name");
@@ -350,20 +350,20 @@ TEST(DdsChecks, UwbRangesNeedKnownUniqueAnchorsAndPlausibleRanges) {
 
 TEST(DdsChecks, LeaderStateRoundTripAndItsFaults) {
   const FrameBroadcast state{3.5, {10.0, -4.0, 2.0}, 0.9, -0.05, 0.25, 0.01};
-  const auto checked = check_leader_state(make_leader_state(state));
+  const auto checked = check_frame_broadcast(make_frame_broadcast(state));
   ASSERT_TRUE(checked.ok());
   EXPECT_EQ(checked.value.t, 3.5);
   EXPECT_EQ(checked.value.pose.heading, 2.0);
   EXPECT_EQ(checked.value.alpha, 0.01);
-  LeaderStateMsg nan = make_leader_state(state);
+  FrameBroadcastMsg nan = make_frame_broadcast(state);
   nan.omega = kNaN;
-  EXPECT_EQ(check_leader_state(nan).reason, DropReason::non_finite);
-  LeaderStateMsg inconsistent = make_leader_state(state);
+  EXPECT_EQ(check_frame_broadcast(nan).reason, DropReason::non_finite);
+  FrameBroadcastMsg inconsistent = make_frame_broadcast(state);
   inconsistent.plan_time = 4.0;  // the stamp says 3.5
-  EXPECT_EQ(check_leader_state(inconsistent).reason, DropReason::malformed);
-  LeaderStateMsg unwrapped = make_leader_state(state);
+  EXPECT_EQ(check_frame_broadcast(inconsistent).reason, DropReason::malformed);
+  FrameBroadcastMsg unwrapped = make_frame_broadcast(state);
   unwrapped.pose.theta = 4.0;
-  EXPECT_EQ(check_leader_state(unwrapped).reason, DropReason::out_of_range);
+  EXPECT_EQ(check_frame_broadcast(unwrapped).reason, DropReason::out_of_range);
   // Speeds and times in the past are RobotAgent's plausibility check, which every follower applies.
   FrameBroadcast fast = state;
   fast.v = 50.0;
@@ -372,8 +372,8 @@ TEST(DdsChecks, LeaderStateRoundTripAndItsFaults) {
 }
 
 TEST(DdsChecks, StatusCodesMapBothWays) {
-  for (const AgentStatus status : {AgentStatus::tracking, AgentStatus::holding, AgentStatus::leader_lost,
-                                   AgentStatus::waiting_for_leader}) {
+  for (const AgentStatus status : {AgentStatus::tracking, AgentStatus::holding, AgentStatus::parent_lost,
+                                   AgentStatus::waiting_for_parent}) {
     NodeStatus sent;
     sent.code = to_status_code(status);
     sent.status = status;
@@ -409,7 +409,7 @@ TEST(DdsPlanGraph, DepthsFollowersAndRangingPeriod) {
   scenario.formation.count = 3;
   scenario.leader.start = {0.0, 0.0, 0.0};  // a short straight run plans quickly
   scenario.leader.goal = {20.0, 0.0, 0.0};
-  const Plan plan = make_plan(scenario);
+  const Plan plan = plan_scenario(scenario);
   ASSERT_EQ(plan.robots.size(), 4U);
   // A column: whatever the leader of each follower, its depth is one more than its leader's.
   for (std::size_t i = 1; i < plan.robots.size(); ++i) {

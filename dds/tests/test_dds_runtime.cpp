@@ -232,7 +232,7 @@ TEST(DdsRuntime, DefaultScenarioAsFourProcessesMatchesTheSimulator) {
   }
 
   // Every robot ends at its plan's final pose (the leader at the scenario's goal).
-  const Plan plan = make_plan(Scenario{});
+  const Plan plan = plan_scenario(Scenario{});
   const Trace trace = Trace::read(dir / "launch" / "robots.csv");
   for (std::size_t r = 0; r < plan.robots.size(); ++r) {
     const RobotPlan& robot = plan.robots[r];
@@ -289,7 +289,7 @@ TEST(DdsRuntime, KilledLeaderStopsTheFollowersAndARestartedLeaderResumes) {
 
   // The failsafe bound: a follower moving at v when its leader's last state was sent stops within
   // leader_timeout + v / max_decel, after at most v·leader_timeout + v²/(2·max_decel).
-  const double timeout = scenario.control.leader_timeout;
+  const double timeout = scenario.control.parent_timeout;
   const double decel = scenario.control.max_decel;
   const double dt = scenario.sim.dt;
   const Trace trace = Trace::read(dir / "robots.csv");
@@ -329,7 +329,7 @@ TEST(DdsRuntime, KilledLeaderStopsTheFollowersAndARestartedLeaderResumes) {
     }
     EXPECT_TRUE(tracking) << robot << " never tracked again";
   }
-  const Plan plan = make_plan(scenario);
+  const Plan plan = plan_scenario(scenario);
   for (std::size_t r = 0; r < plan.robots.size(); ++r) {
     const RobotPlan& robot = plan.robots[r];
     const auto& last = trace.of(robot.name).back();
@@ -359,7 +359,7 @@ TEST(DdsRuntime, FloodOfMalformedMessagesIsDroppedAndCounted) {
   processes.start("run", {kFormation, "run", kShortScenario, "--out", clean_dir.string(), "--no-report"});
   SimClock clock(processes.domain());
   start_formation(processes, dir, 4.0);
-  Writer<LeaderStateMsg> states(clock.participant(), topic_name("leader", RobotTopic::leader_state), QosProfile::ros_default);
+  Writer<FrameBroadcastMsg> states(clock.participant(), topic_name("leader", RobotTopic::frame_broadcast), QosProfile::ros_default);
   Writer<TwistMsg> commands(clock.participant(), topic_name("left", RobotTopic::cmd_vel), QosProfile::ros_default);
   Writer<JointStateMsg> joints(clock.participant(), topic_name("right", RobotTopic::joint_states), QosProfile::ros_default);
   ASSERT_TRUE(clock.wait_until(10.0, 120.0, processes));
@@ -384,7 +384,7 @@ TEST(DdsRuntime, FloodOfMalformedMessagesIsDroppedAndCounted) {
     const FrameBroadcast past{1.0, {20.0, 10.0, 0.0}, 1.0, 0.0, 0.0, 0.0};
     const FrameBroadcast fast{now, {20.0, 10.0, 0.0}, 40.0, 0.0, 0.0, 0.0};
     const FrameBroadcast future{now + 30.0, {20.0, 10.0, 0.0}, 1.0, 0.0, 0.0, 0.0};
-    for (const FrameBroadcast& state : {nan, past, fast, future}) sent_states += states.write(make_leader_state(state)) ? 1 : 0;
+    for (const FrameBroadcast& state : {nan, past, fast, future}) sent_states += states.write(make_frame_broadcast(state)) ? 1 : 0;
     sent_commands += commands.write(make_twist({std::numeric_limits<double>::quiet_NaN(), 0.0})) ? 1 : 0;
     sent_commands += commands.write(make_twist({9.0, 0.0})) ? 1 : 0;
     JointStateMsg msg = make_joint_state(now, {0.1, 0.1}, 0.1, joint_buffer);

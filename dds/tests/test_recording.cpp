@@ -69,7 +69,7 @@ TEST(Recording, EveryRecordedTypeSerializesAsOnTheWire) {
   expect_wire_bytes("rt/a/status", make_status(3.0, status));
   FrameBroadcast state;
   state.t = 0.2;
-  expect_wire_bytes("rt/a/leader_state", make_leader_state(state));
+  expect_wire_bytes("rt/a/leader_state", make_frame_broadcast(state));
   PoseStampedMsg pose{};
   pose.header.frame_id = const_cast<char*>("map");
   pose.pose.orientation.w = 1.0;
@@ -84,7 +84,7 @@ TEST(Recording, EveryRecordedTypeSerializesAsOnTheWire) {
 
 TEST(Recording, TheBudgetRefusesALongRunBeforeAnyWork) {
   Scenario scenario;
-  const Plan plan = make_plan(scenario);
+  const Plan plan = plan_scenario(scenario);
   const RecordEstimate small = Recorder::estimate(scenario, plan);
   EXPECT_LT(small.messages, kMaxRecordMessages);
   scenario.sim.dt = 0.001;

@@ -5,7 +5,7 @@
 #include "formation/sim/scenario.hpp"
 
 int main() {
-  const formation::Plan plan = formation::make_plan(formation::Scenario{});
+  const formation::Plan plan = formation::plan_scenario(formation::Scenario{});
   const bool drivable = plan.is_drivable();
   std::printf("path length %.3f m, duration %.3f s, %zu robots, drivable: %s\n", plan.leader.arc().length(),
               plan.profile().duration(), plan.robots.size(), drivable ? "yes" : "no");

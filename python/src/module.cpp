@@ -276,7 +276,7 @@ PyPlan make_py_plan(ScenarioSource source, bool allow_infeasible, double max_sam
   std::shared_ptr<PlanState> state;
   try {
     py::gil_scoped_release release;
-    Plan plan = make_plan(
+    Plan plan = plan_scenario(
         source.scenario, [&](double fraction, double) { if (report) report(fraction); }, max_samples);
     io::RowSelection rows = io::row_selection(source.scenario, plan);
     state = std::make_shared<PlanState>(PlanState{std::move(source), std::move(plan), std::move(rows), max_samples});

@@ -53,7 +53,7 @@ bool RobotAgent::on_parent_state(const FrameBroadcast& state) {
     return false;
   }
   if (open_loop_) {
-    open_loop_->on_parent_state(state, state.t - last_parent_time_ > params_.control.leader_timeout,
+    open_loop_->on_parent_state(state, state.t - last_parent_time_ > params_.control.parent_timeout,
                                 last_reference_.heading);
   }
   parent_state_ = state;
@@ -65,7 +65,7 @@ Pose2 RobotAgent::estimate() const { return {ekf_.pose().x(), ekf_.pose().y(), e
 
 AgentOutput RobotAgent::brake(double elapsed) {
   AgentOutput output;
-  output.status = AgentStatus::leader_lost;
+  output.status = AgentStatus::parent_lost;
   output.reference = last_reference_;
   const double speed = std::abs(last_command_.v);
   const double slower = std::max(0.0, speed - params_.control.max_decel * elapsed);
@@ -86,22 +86,22 @@ VelocityCommand RobotAgent::control_command(const ReferenceState& reference) con
   return kanayama_control(ahead, estimate(), params_.control.gains);
 }
 
-AgentOutput RobotAgent::step(double t) {
+AgentOutput RobotAgent::act(double t) {
   const double elapsed = std::max(0.0, t - last_step_time_);
   last_step_time_ = t;
-  if (is_follower() && parent_state_ && t - last_parent_time_ > params_.control.leader_timeout) return brake(elapsed);
+  if (is_follower() && parent_state_ && t - last_parent_time_ > params_.control.parent_timeout) return brake(elapsed);
   AgentOutput output;
   if (!is_follower()) {
     output.reference = reference_.reference(t);
     output.status = t > reference_.duration() ? AgentStatus::holding : AgentStatus::tracking;
   } else if (!parent_state_) {
     output.reference = last_reference_;
-    output.status = AgentStatus::waiting_for_leader;
+    output.status = AgentStatus::waiting_for_parent;
   } else {
     output.reference = follower_reference(t, extrapolate(*parent_state_, t), *parent_offset_, params_.wheel_base);
     output.status = AgentStatus::tracking;
   }
-  if (output.status != AgentStatus::waiting_for_leader) output.command = control_command(output.reference);
+  if (output.status != AgentStatus::waiting_for_parent) output.command = control_command(output.reference);
   output.command = limit_wheel_speeds(output.command, params_.wheel_base, params_.max_wheel_speed);
   if (open_loop_) open_loop_->advance(output.command, params_.dt);
   last_reference_ = output.reference;

@@ -457,7 +457,7 @@ int launch(const LaunchOptions& options, std::ostream& out) {
                                                                       : std::string("the default domain 0"));
   const Scenario scenario =
       options.scenario_file.empty() ? Scenario{} : io::load_scenario(options.scenario_file);
-  const Plan plan = make_plan(scenario);
+  const Plan plan = plan_scenario(scenario);
   require_ros_names(plan);
   require_drivable(plan, options.allow_infeasible);
   if (!options.record.empty()) Recorder::require_within_budget(scenario, plan);

@@ -207,8 +207,8 @@ Checked<Stamped<std::vector<RangeMeasurement>>> check_uwb_ranges(const UwbRanges
   return {std::move(result), DropReason::none};
 }
 
-LeaderStateMsg make_leader_state(const FrameBroadcast& state) noexcept {
-  LeaderStateMsg msg{};
+FrameBroadcastMsg make_frame_broadcast(const FrameBroadcast& state) noexcept {
+  FrameBroadcastMsg msg{};
   msg.header = make_header(state.t, kMapFrame.data());
   msg.plan_time = state.t;
   msg.pose = {state.pose.x, state.pose.y, state.pose.heading};
@@ -219,7 +219,7 @@ LeaderStateMsg make_leader_state(const FrameBroadcast& state) noexcept {
   return msg;
 }
 
-Checked<FrameBroadcast> check_leader_state(const LeaderStateMsg& msg) noexcept {
+Checked<FrameBroadcast> check_frame_broadcast(const FrameBroadcastMsg& msg) noexcept {
   const std::optional<double> stamp = stamp_of(msg.header);
   if (!stamp) return {{}, DropReason::malformed};
   if (!finite({msg.plan_time, msg.pose.x, msg.pose.y, msg.pose.theta, msg.v, msg.omega, msg.accel, msg.alpha})) {
@@ -283,8 +283,8 @@ std::uint8_t to_status_code(AgentStatus status) noexcept {
   switch (status) {
     case AgentStatus::tracking: return formation_msgs_msg_dds__RobotStatus_Constants_TRACKING;
     case AgentStatus::holding: return formation_msgs_msg_dds__RobotStatus_Constants_HOLDING;
-    case AgentStatus::leader_lost: return formation_msgs_msg_dds__RobotStatus_Constants_LEADER_LOST;
-    case AgentStatus::waiting_for_leader: return formation_msgs_msg_dds__RobotStatus_Constants_WAITING_FOR_LEADER;
+    case AgentStatus::parent_lost: return formation_msgs_msg_dds__RobotStatus_Constants_LEADER_LOST;
+    case AgentStatus::waiting_for_parent: return formation_msgs_msg_dds__RobotStatus_Constants_WAITING_FOR_LEADER;
   }
   return formation_msgs_msg_dds__RobotStatus_Constants_WAITING_FOR_LEADER;
 }
@@ -307,9 +307,9 @@ Checked<Stamped<NodeStatus>> check_status(const RobotStatusMsg& msg) noexcept {
     case formation_msgs_msg_dds__RobotStatus_Constants_READY: break;
     case formation_msgs_msg_dds__RobotStatus_Constants_TRACKING: status.status = AgentStatus::tracking; break;
     case formation_msgs_msg_dds__RobotStatus_Constants_HOLDING: status.status = AgentStatus::holding; break;
-    case formation_msgs_msg_dds__RobotStatus_Constants_LEADER_LOST: status.status = AgentStatus::leader_lost; break;
+    case formation_msgs_msg_dds__RobotStatus_Constants_LEADER_LOST: status.status = AgentStatus::parent_lost; break;
     case formation_msgs_msg_dds__RobotStatus_Constants_WAITING_FOR_LEADER:
-      status.status = AgentStatus::waiting_for_leader;
+      status.status = AgentStatus::waiting_for_parent;
       break;
     default: return {{}, DropReason::malformed};
   }

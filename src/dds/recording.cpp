@@ -123,7 +123,7 @@ RecordEstimate Recorder::estimate(const Scenario& scenario, const Plan& plan) {
   const std::uint64_t per_step_robot = size_of(make_joint_state(0.0, {}, 1.0, joints)) + size_of(make_twist({})) +
                                        size_of(make_odometry(0.0, name, {}, Eigen::Matrix3d::Zero(), {}, {}, odom)) +
                                        size_of(make_status(0.0, {})) + size_of(pose_stamped({}));
-  const std::uint64_t per_ranging_robot = size_of(make_uwb_ranges(0.0, name, ranges, uwb)) + size_of(make_leader_state({}));
+  const std::uint64_t per_ranging_robot = size_of(make_uwb_ranges(0.0, name, ranges, uwb)) + size_of(make_frame_broadcast({}));
   std::vector<PoseStampedMsg> poses(path_steps(steps).size(), pose_stamped({}));
   PathMsg reference{};
   reference.header = map_header(0.0);
@@ -247,7 +247,7 @@ RunRecorder::RunRecorder(Recorder& recorder, const Scenario& scenario, const Pla
 // A fix is computed inside each robot's node and never published: nothing to record.
 void RunRecorder::on_fix(std::size_t /*robot*/, const FixSample& /*fix*/) {}
 
-void RunRecorder::on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) {
+void RunRecorder::on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) {
   const bool ranging = k % period_ == 0;
   const UwbParams& uwb = scenario_.uwb;
   const double radius = scenario_.motor.nominal.wheel_radius;
@@ -270,10 +270,10 @@ void RunRecorder::on_step(std::size_t k, double t, const std::vector<RobotStep>&
   }
   static_cast<void>(recorder_.write_clock(t));
   for (std::size_t i = 0; i < robots.size(); ++i) {
-    const RobotStep& step = robots[i];
+    const RobotSample& step = robots[i];
     if (ranging) {
       const FrameBroadcast state{t, step.estimate, step.reference.v, step.reference.omega, step.reference.accel, 0.0};
-      static_cast<void>(recorder_.write(i, RecordedTopic::leader_state, t, make_leader_state(state)));
+      static_cast<void>(recorder_.write(i, RecordedTopic::frame_broadcast, t, make_frame_broadcast(state)));
     }
     static_cast<void>(recorder_.write(i, RecordedTopic::cmd_vel, t, make_twist(step.command)));
     static_cast<void>(recorder_.write(i, RecordedTopic::odom, t,
@@ -287,7 +287,7 @@ void RunRecorder::on_step(std::size_t k, double t, const std::vector<RobotStep>&
   }
   std::vector<ReferenceState> references;
   references.reserve(robots.size());
-  for (const RobotStep& step : robots) references.push_back(step.reference);
+  for (const RobotSample& step : robots) references.push_back(step.reference);
   static_cast<void>(recorder_.write_references(t, references));
 }
 

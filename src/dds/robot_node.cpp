@@ -1,5 +1,5 @@
 // A robot's process (leader or follower): the RobotAgent on the measurements the world publishes and
-// the state its leader broadcasts, answering every step of the world's clock.
+// the state its parent broadcasts, answering every step of the world's clock.
 
 #include <chrono>
 #include <map>
@@ -51,7 +51,7 @@ class RobotNode {
         reference_(plan, index),
         index_(index),
         name_(plan.robots.at(index).name),
-        leader_(plan.robots.at(index).parent),
+        parent_(plan.robots.at(index).parent),
         depth_(plan.depth_of(index)),
         followers_(plan.children_of(index).size()),
         options_(options),
@@ -64,20 +64,20 @@ class RobotNode {
         cmd_(participant_, topic_name(name_, RobotTopic::cmd_vel), QosProfile::ros_default),
         odom_(participant_, topic_name(name_, RobotTopic::odom), QosProfile::ros_default),
         status_(participant_, topic_name(name_, RobotTopic::status), QosProfile::ros_default),
-        state_out_(participant_, topic_name(name_, RobotTopic::leader_state), QosProfile::ros_default),
+        state_out_(participant_, topic_name(name_, RobotTopic::frame_broadcast), QosProfile::ros_default),
         waitset_(participant_),
         twist_variance_(body_velocity_variance(scenario.sim.odometry_noise, scenario.robot.wheel_base)) {
     waitset_.attach(joints_.condition());
     waitset_.attach(uwb_.condition());
-    if (!leader_.empty()) {
-      leader_in_.emplace(participant_, topic_name(leader_, RobotTopic::leader_state), QosProfile::ros_default);
-      waitset_.attach(leader_in_->condition());
+    if (!parent_.empty()) {
+      parent_in_.emplace(participant_, topic_name(parent_, RobotTopic::frame_broadcast), QosProfile::ros_default);
+      waitset_.attach(parent_in_->condition());
     }
     participant_.announce_node(name_);  // `ros2 node list` shows /<robot>
   }
 
   int run() {
-    info("started: robot " + name_ + (leader_.empty() ? " (formation leader)" : ", follows " + leader_) +
+    info("started: robot " + name_ + (parent_.empty() ? " (formation leader)" : ", follows " + parent_) +
          ", domain " + std::to_string(options_.domain) + ", " + std::to_string(times_.size()) + " steps");
     if (!wait_for_first_step()) return finish(kExitStopped);
     while (!stop_requested()) {
@@ -114,7 +114,7 @@ class RobotNode {
 
   void info(const std::string& text) { log_line(log_, name_ + ": " + text); }
 
-  /// Connected in both directions to the world (and to the leader and the followers): then READY.
+  /// Connected in both directions to the world (and to the parent and the children): then READY.
   [[nodiscard]] std::string missing_connections() const {
     std::string missing;
     const auto need = [&missing](bool ok, const std::string& what) {
@@ -123,7 +123,7 @@ class RobotNode {
     need(joints_.matched() > 0, "world on " + joints_.topic());
     need(uwb_.matched() > 0, "world on " + uwb_.topic());
     need(cmd_.matched() > 0 && odom_.matched() > 0 && status_.matched() > 0, "world reading this robot's topics");
-    if (leader_in_) need(leader_in_->matched() > 0, leader_ + " on " + leader_in_->topic());
+    if (parent_in_) need(parent_in_->matched() > 0, parent_ + " on " + parent_in_->topic());
     need(state_out_.matched() >= followers_, std::to_string(followers_) + " followers on " + state_out_.topic());
     return missing;
   }
@@ -176,17 +176,17 @@ class RobotNode {
       if (last_step_ && *step <= *last_step_) return drop(uwb_.topic(), DropReason::stale);
       uwb_buffer_[*step] = checked.value.value;
     });
-    if (leader_in_) {
-      leader_in_->take_each([&](const LeaderStateMsg& msg) {
-        const auto checked = check_leader_state(msg);
-        if (!checked.ok()) return drop(leader_in_->topic(), checked.reason);
+    if (parent_in_) {
+      parent_in_->take_each([&](const FrameBroadcastMsg& msg) {
+        const auto checked = check_frame_broadcast(msg);
+        if (!checked.ok()) return drop(parent_in_->topic(), checked.reason);
         // Not ahead of the world's clock by more than a step (the world may be one step on).
         const double now = latest_world_step_ ? times_.at(*latest_world_step_) : 0.0;
-        if (checked.value.t > now + 1.5 * times_.dt()) return drop(leader_in_->topic(), DropReason::future);
-        leader_buffer_.emplace(checked.value.t, checked.value);
-        if (!wait_for_leader_) {
-          info("state from " + leader_ + " again (t = " + format_time(checked.value.t) + " s)");
-          wait_for_leader_ = true;
+        if (checked.value.t > now + 1.5 * times_.dt()) return drop(parent_in_->topic(), DropReason::future);
+        parent_buffer_.emplace(checked.value.t, checked.value);
+        if (!wait_for_parent_) {
+          info("state from " + parent_ + " again (t = " + format_time(checked.value.t) + " s)");
+          wait_for_parent_ = true;
         }
       });
     }
@@ -200,26 +200,26 @@ class RobotNode {
 
   [[nodiscard]] bool ranging(std::size_t step) const noexcept { return step % period_ == 0; }
 
-  /// A broadcast of the leader for the step's time is buffered.
-  [[nodiscard]] bool have_leader_state(std::size_t step) const {
+  /// A broadcast of the parent for the step's time is buffered.
+  [[nodiscard]] bool have_parent_state(std::size_t step) const {
     const double t = times_.at(step);
-    const auto found = leader_buffer_.lower_bound(t - 0.25 * times_.dt());
-    return found != leader_buffer_.end() && found->first <= t + 0.25 * times_.dt();
+    const auto found = parent_buffer_.lower_bound(t - 0.25 * times_.dt());
+    return found != parent_buffer_.end() && found->first <= t + 0.25 * times_.dt();
   }
 
-  /// Waits (bounded) for the ranges and the leader's state of a ranging step.
+  /// Waits (bounded) for the ranges and the parent's state of a ranging step.
   void wait_for_step_inputs(std::size_t step) {
     if (!ranging(step)) return;
     const double t = times_.at(step);
     if (!uwb_buffer_.contains(step) && !wait_until([&] { return uwb_buffer_.contains(step); }, options_.reply_timeout)) {
       info("no UWB ranges for t = " + format_time(t) + " s within " + format_time(options_.reply_timeout) + " s");
     }
-    if (!leader_in_ || !wait_for_leader_ || have_leader_state(step)) return;
+    if (!parent_in_ || !wait_for_parent_ || have_parent_state(step)) return;
     const double timeout = options_.reply_timeout * static_cast<double>(std::max<std::size_t>(1, depth_));
-    if (!wait_until([&] { return have_leader_state(step); }, timeout)) {
-      info("no state from " + leader_ + " for t = " + format_time(t) + " s within " + format_time(timeout) +
+    if (!wait_until([&] { return have_parent_state(step); }, timeout)) {
+      info("no state from " + parent_ + " for t = " + format_time(t) + " s within " + format_time(timeout) +
            " s: going on without waiting for it until it is heard again");
-      wait_for_leader_ = false;
+      wait_for_parent_ = false;
     }
   }
 
@@ -241,7 +241,7 @@ class RobotNode {
     const double t = times_.at(step);
     const auto ranges = uwb_buffer_.find(step);
     const bool have_ranges = ranging(step) && ranges != uwb_buffer_.end();
-    const auto until = leader_buffer_.upper_bound(t + 0.25 * times_.dt());
+    const auto until = parent_buffer_.upper_bound(t + 0.25 * times_.dt());
     if (!agent_) {
       if (step == 0) {
         agent_.emplace(agent_params_, name_, reference_, initial_poses(plan_).at(index_), parent_offset());
@@ -249,7 +249,7 @@ class RobotNode {
         // Joining a run under way (a restart): wait for a UWB fix to know where the robot is.
         const UwbFix fix = have_ranges ? uwb_fix(scenario_.uwb, ranges->second) : UwbFix{};
         if (fix.status != UwbStatus::ok) {
-          leader_buffer_.erase(leader_buffer_.begin(), until);
+          parent_buffer_.erase(parent_buffer_.begin(), until);
           return;
         }
         const double heading = reference_.reference(t).heading;
@@ -263,15 +263,15 @@ class RobotNode {
     }
     const WheelSpeeds wheels = joint_buffer_.at(step);
     if (have_ranges) static_cast<void>(agent_->on_ranges(ranges->second));
-    // The leader's broadcasts up to this step, in time order; RobotAgent drops the implausible ones.
-    for (auto it = leader_buffer_.begin(); it != until; ++it) static_cast<void>(agent_->on_parent_state(it->second));
-    leader_buffer_.erase(leader_buffer_.begin(), until);
+    // The parent's broadcasts up to this step, in time order; RobotAgent drops the implausible ones.
+    for (auto it = parent_buffer_.begin(); it != until; ++it) static_cast<void>(agent_->on_parent_state(it->second));
+    parent_buffer_.erase(parent_buffer_.begin(), until);
 
-    const AgentOutput output = agent_->step(t);
+    const AgentOutput output = agent_->act(t);
     last_step_ = step;
     last_step_time_ = t;
     report_status_change(output.status, t);
-    if (ranging(step)) static_cast<void>(state_out_.write(make_leader_state(agent_->broadcast(t))));
+    if (ranging(step)) static_cast<void>(state_out_.write(make_frame_broadcast(agent_->broadcast(t))));
     if (!answer) return;
     static_cast<void>(cmd_.write(make_twist(output.command)));
     const Eigen::Vector2d body = body_velocity(wheels, scenario_.robot.wheel_base);
@@ -291,12 +291,12 @@ class RobotNode {
 
   void report_status_change(AgentStatus status, double t) {
     if (last_status_ && *last_status_ == status) return;
-    if (status == AgentStatus::leader_lost) {
-      info("no state from " + leader_ + " for more than " + format_time(scenario_.control.leader_timeout) +
+    if (status == AgentStatus::parent_lost) {
+      info("no state from " + parent_ + " for more than " + format_time(scenario_.control.parent_timeout) +
            " s (t = " + format_time(t) + " s): braking to a stop within " +
            format_time(scenario_.control.max_decel) + " m/s^2 and holding");
-    } else if (last_status_ == AgentStatus::leader_lost && status == AgentStatus::tracking) {
-      info(leader_ + " is back (t = " + format_time(t) + " s): rejoining the formation");
+    } else if (last_status_ == AgentStatus::parent_lost && status == AgentStatus::tracking) {
+      info(parent_ + " is back (t = " + format_time(t) + " s): rejoining the formation");
     } else if (status == AgentStatus::holding) {
       info("the plan is over (t = " + format_time(t) + " s): holding at the goal");
     }
@@ -315,12 +315,12 @@ class RobotNode {
     }
     world_matched_ = world;
     if (world_lost_at_ && seconds_since(*world_lost_at_) > 2.0) world_gone_ = true;
-    if (leader_in_) {
-      const std::uint32_t leader = leader_in_->matched();
-      if (leader == 0 && leader_matched_ > 0) info("lost " + leader_ + " (no publisher on " + leader_in_->topic() + ")");
-      if (leader > 0 && leader_matched_ == 0 && leader_seen_) info(leader_ + " is back on " + leader_in_->topic());
-      if (leader > 0) leader_seen_ = true;
-      leader_matched_ = leader;
+    if (parent_in_) {
+      const std::uint32_t parent = parent_in_->matched();
+      if (parent == 0 && parent_matched_ > 0) info("lost " + parent_ + " (no publisher on " + parent_in_->topic() + ")");
+      if (parent > 0 && parent_matched_ == 0 && parent_seen_) info(parent_ + " is back on " + parent_in_->topic());
+      if (parent > 0) parent_seen_ = true;
+      parent_matched_ = parent;
     }
     if (last_world_message_ && seconds_since(*last_world_message_) > 3.0 && !silence_reported_) {
       info("nothing from the world for 3 s (last step t = " +
@@ -347,7 +347,7 @@ class RobotNode {
   const PlanReference reference_;
   std::size_t index_;
   std::string name_;
-  std::string leader_;
+  std::string parent_;
   std::size_t depth_;
   std::size_t followers_;
   NodeOptions options_;
@@ -358,11 +358,11 @@ class RobotNode {
   Participant participant_;
   Reader<JointStateMsg> joints_;
   Reader<UwbRangesMsg> uwb_;
-  std::optional<Reader<LeaderStateMsg>> leader_in_;
+  std::optional<Reader<FrameBroadcastMsg>> parent_in_;
   Writer<TwistMsg> cmd_;
   Writer<OdometryMsg> odom_;
   Writer<RobotStatusMsg> status_;
-  Writer<LeaderStateMsg> state_out_;
+  Writer<FrameBroadcastMsg> state_out_;
   WaitSet waitset_;
   OdometryBuffer odom_buffer_;
   Eigen::Vector2d twist_variance_;  // what the encoders' noise makes of (v, ω): the same every step
@@ -370,18 +370,18 @@ class RobotNode {
   std::optional<RobotAgent> agent_;
   std::map<std::size_t, WheelSpeeds> joint_buffer_;
   std::map<std::size_t, std::vector<RangeMeasurement>> uwb_buffer_;
-  std::multimap<double, FrameBroadcast> leader_buffer_;
+  std::multimap<double, FrameBroadcast> parent_buffer_;
   std::optional<std::size_t> last_step_;
   std::optional<double> last_step_time_;
   std::optional<std::size_t> latest_world_step_;
   std::optional<AgentStatus> last_status_;
-  bool wait_for_leader_{true};
+  bool wait_for_parent_{true};
 
   DropCounters dropped_;
   std::map<std::string, std::uint64_t> drops_by_topic_;
   std::uint32_t world_matched_{0};
-  std::uint32_t leader_matched_{0};
-  bool leader_seen_{false};
+  std::uint32_t parent_matched_{0};
+  bool parent_seen_{false};
   bool world_gone_{false};
   bool silence_reported_{false};
   std::optional<Clock::time_point> world_lost_at_;

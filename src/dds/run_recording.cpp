@@ -20,7 +20,7 @@ void RunRecording::require_creatable(const std::filesystem::path& path) { Record
 
 void RunRecording::on_fix(std::size_t robot, const FixSample& fix) { parts_->recording.on_fix(robot, fix); }
 
-void RunRecording::on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) {
+void RunRecording::on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) {
   parts_->recording.on_step(k, t, robots);
 }
 

@@ -39,9 +39,9 @@ bool same(const VelocityCommand& a, const VelocityCommand& b) { return a.v == b.
 
 /// What the world knows about one robot's node.
 struct Link {
-  Link(Participant& participant, std::string robot, std::size_t leader_depth)
+  Link(Participant& participant, std::string robot, std::size_t tree_depth)
       : name(std::move(robot)),
-        depth(leader_depth),
+        depth(tree_depth),
         joints(participant, topic_name(name, RobotTopic::joint_states), QosProfile::ros_default),
         uwb(participant, topic_name(name, RobotTopic::uwb_ranges), QosProfile::ros_default),
         cmd(participant, topic_name(name, RobotTopic::cmd_vel), QosProfile::ros_default),
@@ -55,7 +55,7 @@ struct Link {
   Reader<TwistMsg> cmd;
   Reader<OdometryMsg> odom;
   Reader<RobotStatusMsg> status;
-  std::optional<Reader<LeaderStateMsg>> state;  ///< read only to record it
+  std::optional<Reader<FrameBroadcastMsg>> state;  ///< read only to record it
   JointStateBuffer joint_buffer;
   UwbRangesBuffer uwb_buffer;
 
@@ -102,9 +102,9 @@ class WorldNode {
     for (std::size_t i = 0; i < names_.size(); ++i) {
       Link link(participant_, names_[i], plan.depth_of(i));
       link.estimate = starts_[i];
-      link.last_status.status = i == 0 ? AgentStatus::tracking : AgentStatus::waiting_for_leader;
+      link.last_status.status = i == 0 ? AgentStatus::tracking : AgentStatus::waiting_for_parent;
       if (!options.record.empty()) {
-        link.state.emplace(participant_, topic_name(names_[i], RobotTopic::leader_state), QosProfile::ros_default);
+        link.state.emplace(participant_, topic_name(names_[i], RobotTopic::frame_broadcast), QosProfile::ros_default);
       }
       links_.push_back(std::move(link));
     }
@@ -135,7 +135,7 @@ class WorldNode {
       if (!collect_answers(k)) return finish_stopped();
       apply_commands(k);
       record(k, ranges, result);
-      if (k + 1 < times_.size()) world_.step(t);
+      if (k + 1 < times_.size()) world_.advance(t);
       if (k % progress_every == 0 || k + 1 == times_.size()) {
         const double elapsed = seconds_since(start);
         info("progress: t = " + fixed(t, 1) + " / " + fixed(times_.at(times_.size() - 1), 1) + " s (" +
@@ -242,7 +242,7 @@ class WorldNode {
     for (std::size_t i = 0; i < links_.size(); ++i) {
       Link& link = links_[i];
       if (link.state) {
-        link.state->take_each([&](const LeaderStateMsg& msg) { record_received(i, RecordedTopic::leader_state, step, &msg.header, msg); });
+        link.state->take_each([&](const FrameBroadcastMsg& msg) { record_received(i, RecordedTopic::frame_broadcast, step, &msg.header, msg); });
       }
       link.status.take_each([&](const RobotStatusMsg& msg) {
         if (msg.status != kStatusReady) record_received(i, RecordedTopic::status, step, &msg.header, msg);
@@ -359,9 +359,9 @@ class WorldNode {
         link.applied = *command;
         link.last_command_time = t;
         link.braking = false;
-      } else if (t - link.last_command_time > control.leader_timeout) {
+      } else if (t - link.last_command_time > control.parent_timeout) {
         if (!link.braking) {
-          event(t, link.name, "stopping", "no command for more than " + fixed(control.leader_timeout) +
+          event(t, link.name, "stopping", "no command for more than " + fixed(control.parent_timeout) +
                                               " s (t = " + fixed(t) + " s): braking to a stop");
         }
         link.braking = true;

@@ -135,7 +135,7 @@ DifferentialDrive::DifferentialDrive(const DriveParams& params, double dt) : par
   gamma_ = exponential.block<4, 2>(0, 4);
 }
 
-DriveState DifferentialDrive::step(const DriveState& state, const Eigen::Vector2d& voltages) const {
+DriveState DifferentialDrive::advance(const DriveState& state, const Eigen::Vector2d& voltages) const {
   const Eigen::Vector2d u(clamp_voltage(voltages.x(), params_.left.max_voltage),
                           clamp_voltage(voltages.y(), params_.right.max_voltage));
   return from_vector(phi_ * to_vector(state) + gamma_ * u);

@@ -147,7 +147,7 @@ StepResponse simulate_step_response(const DriveParams& simulated, const WheelDri
     response.angular_velocity.push_back(drive.angular_velocity(state));
     response.left_voltage.push_back(voltage.x());
     response.right_voltage.push_back(voltage.y());
-    if (k < steps) state = (last_step ? last_drive : drive).step(state, voltage);
+    if (k < steps) state = (last_step ? last_drive : drive).advance(state, voltage);
   }
 
   const bool linear = kind == StepKind::linear;

@@ -451,11 +451,11 @@ void print_run_summary(const RunSummary& summary, std::ostream& out) {
     }
     out << "\n";
   }
-  const auto& steps = summary.steps;
-  out << "  wheel steps, steady-state error with/without PID: linear " << steps.linear_pid.metrics.steady_state_error
-      << " / " << steps.linear_feedforward.metrics.steady_state_error << " m/s, angular "
-      << rad_to_deg(steps.angular_pid.metrics.steady_state_error) << " / "
-      << rad_to_deg(steps.angular_feedforward.metrics.steady_state_error) << " deg/s\n";
+  const StepResponseSet& responses = summary.step_responses;
+  out << "  wheel steps, steady-state error with/without PID: linear " << responses.linear_pid.metrics.steady_state_error
+      << " / " << responses.linear_feedforward.metrics.steady_state_error << " m/s, angular "
+      << rad_to_deg(responses.angular_pid.metrics.steady_state_error) << " / "
+      << rad_to_deg(responses.angular_feedforward.metrics.steady_state_error) << " deg/s\n";
   for (const auto& fault : summary.faults) {
     out << "  fault at " << fault.time_s << " s: " << fault.description << ": ";
     if (fault.recovery_time_s) {

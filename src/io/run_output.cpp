@@ -59,7 +59,7 @@ nlohmann::json summary_to_json(const RunSummary& summary) {
     }
     return nlohmann::json{{"limit_m", events.limit_m}, {"count", events.count}, {"events", list}};
   };
-  const auto step = [](const StepResponse& pid, const StepResponse& feedforward, const char* unit) {
+  const auto response = [](const StepResponse& pid, const StepResponse& feedforward, const char* unit) {
     return nlohmann::json{{"unit", unit},
                           {"target", pid.target},
                           {"with_pid", step_metrics_to_json(pid.metrics)},
@@ -73,8 +73,8 @@ nlohmann::json summary_to_json(const RunSummary& summary) {
           {"near_misses", proximity(summary.near_misses)},
           {"collisions", proximity(summary.collisions)},
           {"step_responses",
-           {{"linear", step(summary.steps.linear_pid, summary.steps.linear_feedforward, "m/s")},
-            {"angular", step(summary.steps.angular_pid, summary.steps.angular_feedforward, "rad/s")}}}};
+           {{"linear", response(summary.step_responses.linear_pid, summary.step_responses.linear_feedforward, "m/s")},
+            {"angular", response(summary.step_responses.angular_pid, summary.step_responses.angular_feedforward, "rad/s")}}}};
 }
 
 namespace {
@@ -83,7 +83,7 @@ constexpr std::array<const char*, 17> kRobotColumns{
     "x_ref", "y_ref", "heading_ref", "v_ref", "omega_ref", "x",     "y",           "heading",  "v",
     "omega", "v_left", "v_right",    "x_est", "y_est",     "heading_est", "v_cmd", "omega_cmd"};
 
-std::array<double, kRobotColumns.size()> robot_row(const RobotStep& step) {
+std::array<double, kRobotColumns.size()> robot_row(const RobotSample& step) {
   const ReferenceState& ref = step.reference;
   return {ref.x,          ref.y,           ref.heading,       ref.v,           ref.omega,       step.truth.x,
           step.truth.y,   step.truth.heading, step.v,          step.omega,      step.wheels.left, step.wheels.right,
@@ -99,7 +99,7 @@ RobotsCsvWriter::RobotsCsvWriter(std::ostream& out, std::vector<std::string> nam
   out_ << ",status\n";
 }
 
-void RobotsCsvWriter::on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) {
+void RobotsCsvWriter::on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) {
   if (!rows_.has_sample(k, steps_)) return;
   if (!std::isfinite(t)) throw OutputError("robots.csv: t at sample " + std::to_string(k) + " is " + csv_number(t));
   for (std::size_t r = 0; r < robots.size(); ++r) {

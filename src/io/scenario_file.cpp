@@ -591,7 +591,7 @@ const std::vector<Field>& fields() {
                                          kWheelControlModeNames,
                                          [](Scenario& s) -> WheelControlMode& { return s.wheels; }));
     f.push_back(real("control.odometry_noise", "m/s", "sigma of each wheel encoder's speed", kNoise, [](Scenario& s) -> double& { return s.sim.odometry_noise; }));
-    f.push_back(real("control.leader_timeout", "s", "without a leader state for this long, a follower brakes to a stop", positive(1e-5, 1e6), [](Scenario& s) -> double& { return s.control.leader_timeout; }));
+    f.push_back(real("control.leader_timeout", "s", "without a leader state for this long, a follower brakes to a stop", positive(1e-5, 1e6), [](Scenario& s) -> double& { return s.control.parent_timeout; }));
     f.push_back(real("control.max_decel", "m/s^2", "braking when the leader is lost", kAccel, [](Scenario& s) -> double& { return s.control.max_decel; }));
     f.push_back(real("control.open_loop_min_chord", "m", "open_loop: differentiate desired positions over chords at least this long", bounds(0.0, 1e4), [](Scenario& s) -> double& { return s.control.open_loop_min_chord; }));
 

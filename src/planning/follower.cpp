@@ -20,9 +20,9 @@ double cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() 
 constexpr double kRestSpeed = 1e-9;
 }  // namespace
 
-Eigen::Vector2d follower_position(const Eigen::Vector2d& leader_position, double leader_heading,
+Eigen::Vector2d follower_position(const Eigen::Vector2d& parent_position, double parent_heading,
                                   const Eigen::Vector2d& offset) {
-  return leader_position + rotation(leader_heading) * offset;
+  return parent_position + rotation(parent_heading) * offset;
 }
 
 Eigen::Vector2d heading_vector(double heading) { return {std::cos(heading), std::sin(heading)}; }
@@ -118,9 +118,9 @@ std::vector<PaperVelocity> paper_follower_velocities(const std::vector<Eigen::Ve
   return result;
 }
 
-ReferenceState follower_reference(double t, const FrameMotion& leader, const Eigen::Vector2d& offset,
+ReferenceState follower_reference(double t, const FrameMotion& parent, const Eigen::Vector2d& offset,
                                   double wheel_base) {
-  return reference_from_motion(t, attached_point_motion(leader, offset), leader.heading, leader.omega, wheel_base);
+  return reference_from_motion(t, attached_point_motion(parent, offset), parent.heading, parent.omega, wheel_base);
 }
 
 }  // namespace formation

@@ -70,10 +70,10 @@ void FormationParams::validate(const std::string& prefix) const {
       throw ParameterError(key, "offset (0, 0) puts " + followers[i].name + " on top of its leader");
     }
   }
-  static_cast<void>(order_by_leader(followers, join_key(prefix, "followers")));
+  static_cast<void>(order_parents_first(followers, join_key(prefix, "followers")));
 }
 
-std::vector<FollowerSpec> order_by_leader(const std::vector<FollowerSpec>& followers, const std::string& prefix) {
+std::vector<FollowerSpec> order_parents_first(const std::vector<FollowerSpec>& followers, const std::string& prefix) {
   std::map<std::string, std::size_t> index;
   for (std::size_t i = 0; i < followers.size(); ++i) {
     const std::string key = prefix + "[" + std::to_string(i) + "].name";
@@ -157,7 +157,7 @@ std::vector<FollowerSpec> formation_followers(const FormationParams& params) {
         add(numbered("f", k), -row * params.spacing, lateral);
       }
       break;
-    case FormationShape::custom: return order_by_leader(params.followers);
+    case FormationShape::custom: return order_parents_first(params.followers);
   }
   return followers;
 }

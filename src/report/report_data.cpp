@@ -189,7 +189,7 @@ DrawnRun::DrawnRun(const Plan& plan, std::size_t steps)
   swarm_poses_.reserve(swarm_indices_.size() * plan.robots.size());
 }
 
-void DrawnRun::on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) {
+void DrawnRun::on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) {
   if (swarm_next_ < swarm_indices_.size() && swarm_indices_[swarm_next_] == k) {
     ++swarm_next_;
     swarm_times_.push_back(t);
@@ -237,10 +237,10 @@ nlohmann::json run_report_data(const Scenario& scenario, const Plan& plan, const
     const RobotTrace& ta = result.robots[a];
     const RobotTrace& tb = result.robots[b];
     pair_errors[ta.name + "-" + tb.name] =
-        series(indices, [&](std::size_t k) { return pair_distance_error(ta.step(k), tb.step(k)); });
+        series(indices, [&](std::size_t k) { return pair_distance_error(ta.sample(k), tb.sample(k)); });
   }
   data["pair_errors"] = pair_errors;
-  const auto step = [](const StepResponse& pid, const StepResponse& feedforward, const char* unit) {
+  const auto response = [](const StepResponse& pid, const StepResponse& feedforward, const char* unit) {
     const bool linear = pid.kind == StepKind::linear;
     const auto& with = linear ? pid.linear_velocity : pid.angular_velocity;
     const auto& without = linear ? feedforward.linear_velocity : feedforward.angular_velocity;
@@ -253,8 +253,8 @@ nlohmann::json run_report_data(const Scenario& scenario, const Plan& plan, const
                            {{"with_pid", io::step_metrics_to_json(pid.metrics)},
                             {"without_pid", io::step_metrics_to_json(feedforward.metrics)}}}};
   };
-  data["step_responses"] = {{"linear", step(summary.steps.linear_pid, summary.steps.linear_feedforward, "m/s")},
-                            {"angular", step(summary.steps.angular_pid, summary.steps.angular_feedforward, "rad/s")}};
+  data["step_responses"] = {{"linear", response(summary.step_responses.linear_pid, summary.step_responses.linear_feedforward, "m/s")},
+                            {"angular", response(summary.step_responses.angular_pid, summary.step_responses.angular_feedforward, "rad/s")}};
   data["summary"] = io::summary_to_json(summary);
   if (!drawn.swarm_times().empty()) {
     data["swarm"] = swarm_json(drawn.swarm_times(), drawn.swarm_poses(), result.robots.size());

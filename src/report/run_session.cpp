@@ -51,7 +51,7 @@ void RunSession::on_fix(std::size_t robot, const FixSample& fix) {
   for (RunObserver* observer : extra_) observer->on_fix(robot, fix);
 }
 
-void RunSession::on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) {
+void RunSession::on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) {
   metrics_.on_step(k, t, robots);
   csv_.on_step(k, t, robots);
   drawn_.on_step(k, t, robots);

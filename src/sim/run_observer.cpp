@@ -9,31 +9,31 @@ TraceRecorder::TraceRecorder(const std::vector<std::string>& names) {
 
 void TraceRecorder::on_fix(std::size_t robot, const FixSample& fix) { result_.robots[robot].fixes.push_back(fix); }
 
-void RobotTrace::push(const RobotStep& step) {
-  reference.push_back(step.reference);
-  truth.push_back(step.truth);
-  v.push_back(step.v);
-  omega.push_back(step.omega);
-  wheels.push_back(step.wheels);
-  estimate.push_back(step.estimate);
-  command.push_back(step.command);
-  status.push_back(step.status);
+void RobotTrace::push(const RobotSample& sample) {
+  reference.push_back(sample.reference);
+  truth.push_back(sample.truth);
+  v.push_back(sample.v);
+  omega.push_back(sample.omega);
+  wheels.push_back(sample.wheels);
+  estimate.push_back(sample.estimate);
+  command.push_back(sample.command);
+  status.push_back(sample.status);
 }
 
-void TraceRecorder::on_step(std::size_t, double t, const std::vector<RobotStep>& robots) {
+void TraceRecorder::on_step(std::size_t, double t, const std::vector<RobotSample>& robots) {
   result_.times.push_back(t);
   for (std::size_t i = 0; i < robots.size(); ++i) result_.robots[i].push(robots[i]);
 }
 
 void replay(const SimResult& result, RunObserver& observer) {
   std::vector<std::size_t> next_fix(result.robots.size(), 0);
-  std::vector<RobotStep> steps(result.robots.size());
+  std::vector<RobotSample> steps(result.robots.size());
   for (std::size_t k = 0; k < result.times.size(); ++k) {
     const double t = result.times[k];
     for (std::size_t i = 0; i < result.robots.size(); ++i) {
       const std::vector<FixSample>& fixes = result.robots[i].fixes;
       for (; next_fix[i] < fixes.size() && fixes[next_fix[i]].t <= t; ++next_fix[i]) observer.on_fix(i, fixes[next_fix[i]]);
-      steps[i] = result.robots[i].step(k);
+      steps[i] = result.robots[i].sample(k);
     }
     observer.on_step(k, t, steps);
   }
@@ -43,7 +43,7 @@ void ObserverList::on_fix(std::size_t robot, const FixSample& fix) {
   for (RunObserver* observer : observers_) observer->on_fix(robot, fix);
 }
 
-void ObserverList::on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) {
+void ObserverList::on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) {
   for (RunObserver* observer : observers_) observer->on_step(k, t, robots);
 }
 

@@ -65,7 +65,7 @@ std::vector<std::pair<std::size_t, std::size_t>> formation_pairs(const Plan& pla
   return pairs;
 }
 
-double pair_distance_error(const RobotStep& a, const RobotStep& b) {
+double pair_distance_error(const RobotSample& a, const RobotSample& b) {
   return distance(a.truth, b.truth) - distance(a.reference, b.reference);
 }
 
@@ -176,7 +176,7 @@ void RunMetrics::on_fix(std::size_t robot, const FixSample& fix) {
   errors.uwb.add((fix.position - fix.truth).norm());
 }
 
-void RunMetrics::on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) {
+void RunMetrics::on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) {
   duration_ = t;
   for (std::size_t i = 0; i < robots.size(); ++i) positions_[i] = {robots[i].truth.x, robots[i].truth.y};
   neighbors_.within(positions_, std::max(near_misses_.events.limit_m, collisions_.events.limit_m), close_pairs_);
@@ -188,7 +188,7 @@ void RunMetrics::on_step(std::size_t k, double t, const std::vector<RobotStep>& 
   collisions_.close_unseen(k);
   double worst = 0.0;
   for (std::size_t i = 0; i < robots.size(); ++i) {
-    const RobotStep& step = robots[i];
+    const RobotSample& step = robots[i];
     RobotErrors& errors = robots_[i];
     const double tracking = distance(step.truth, step.reference);
     errors.position.add(tracking);
@@ -199,8 +199,8 @@ void RunMetrics::on_step(std::size_t k, double t, const std::vector<RobotStep>& 
     worst = std::max(worst, tracking);
   }
   for (PairErrors& pair : pairs_) {
-    const RobotStep& a = robots[pair.a];
-    const RobotStep& b = robots[pair.b];
+    const RobotSample& a = robots[pair.a];
+    const RobotSample& b = robots[pair.b];
     if (!pair.desired) pair.desired = distance(a.reference, b.reference);
     const double error = pair_distance_error(a, b);
     pair.error.add(error);
@@ -256,7 +256,7 @@ RunSummary RunMetrics::summary() const {
   }
   summary.near_misses = near_misses_.events;
   summary.collisions = collisions_.events;
-  summary.steps = step_responses_;
+  summary.step_responses = step_responses_;
   return summary;
 }
 

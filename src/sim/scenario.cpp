@@ -166,7 +166,7 @@ void Scenario::validate() const {
   }
 }
 
-Plan make_plan(const Scenario& scenario, const PlanProgress& progress, double max_samples) {
+Plan plan_scenario(const Scenario& scenario, const PlanProgress& progress, double max_samples) {
   scenario.validate();
   try {
     return make_plan(scenario.planning(max_samples), progress);

@@ -73,7 +73,7 @@ void simulate(const Scenario& scenario, const Plan& plan, RunObserver& observer,
 #else
   const int team = threads;
 #endif
-  std::vector<RobotStep> steps(agents.size());
+  std::vector<RobotSample> steps(agents.size());
   std::vector<FixSample> fixes(agents.size());
   PlanSampler sampler(plan);
   // Each robot's work depends only on its own state and its parent's broadcast, and every robot has its
@@ -98,7 +98,7 @@ void simulate(const Scenario& scenario, const Plan& plan, RunObserver& observer,
     for (const std::vector<std::size_t>& level : levels) {
       for_each_robot(level.size(), parallel && level.size() >= kParallelFrom, team, [&](std::size_t j) {
         const std::size_t i = level[j];
-        const AgentOutput output = agents[i].step(t);
+        const AgentOutput output = agents[i].act(t);
         world.set_command(i, output.command);
         if (ranging && !children[i].empty()) {
           const FrameBroadcast state = agents[i].broadcast(t);
@@ -110,7 +110,7 @@ void simulate(const Scenario& scenario, const Plan& plan, RunObserver& observer,
     }
     observer.on_step(k, t, steps);
     if (k + 1 < times.size()) {
-      for_each_robot(robots, parallel, team, [&](std::size_t i) { world.step_robot(i); });
+      for_each_robot(robots, parallel, team, [&](std::size_t i) { world.advance_robot(i); });
       world.apply_faults(t);
     }
     if (progress && k % progress_every == 0) progress(static_cast<double>(k) / static_cast<double>(times.size()));

@@ -26,12 +26,12 @@ World::World(const Scenario& scenario, const std::vector<std::string>& names, co
 
 void World::set_command(std::size_t robot, const VelocityCommand& command) { bodies_.at(robot).command = command; }
 
-void World::step(double t) {
-  for (std::size_t robot = 0; robot < bodies_.size(); ++robot) step_robot(robot);
+void World::advance(double t) {
+  for (std::size_t robot = 0; robot < bodies_.size(); ++robot) advance_robot(robot);
   apply_faults(t);
 }
 
-void World::step_robot(std::size_t robot) {
+void World::advance_robot(std::size_t robot) {
   const double dt = scenario_.sim.dt;
   RobotBody& body = bodies_[robot];
   const WheelSpeeds setpoint = wheel_speeds(body.command.v, body.command.omega, scenario_.robot.wheel_base);
@@ -39,7 +39,7 @@ void World::step_robot(std::size_t robot) {
       wheel_driver_step(driver_, body.driver, setpoint, drive_.wheel_linear_speeds(body.drive), dt);
   const double v0 = drive_.linear_velocity(body.drive);
   const double omega0 = drive_.angular_velocity(body.drive);
-  body.drive = drive_.step(body.drive, voltages);
+  body.drive = drive_.advance(body.drive, voltages);
   body.v = drive_.linear_velocity(body.drive);
   body.omega = drive_.angular_velocity(body.drive);
   const Eigen::Vector2d wheels = drive_.wheel_linear_speeds(body.drive);

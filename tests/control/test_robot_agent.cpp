@@ -172,7 +172,7 @@ TEST(Plausible, RejectsNonFiniteStaleAndImpossibleStates) {
 
 TEST(RobotAgent, DropsAndCountsImplausibleFrameBroadcastsAndIgnoresThem) {
   const Scenario s = short_scenario();
-  const Plan plan = make_plan(s);
+  const Plan plan = plan_scenario(s);
   const std::size_t left = index(plan, "left");
   const std::vector<Pose2> starts = initial_poses(plan);
   const PlanReference reference(plan, left);
@@ -205,8 +205,8 @@ TEST(RobotAgent, DropsAndCountsImplausibleFrameBroadcastsAndIgnoresThem) {
     // The refused messages changed nothing: both agents command the same.
     for (int j = 0; j < 10; ++j) {
       const double now = t + 0.01 * j;
-      const AgentOutput a = clean.step(now);
-      const AgentOutput b = noisy.step(now);
+      const AgentOutput a = clean.act(now);
+      const AgentOutput b = noisy.act(now);
       ASSERT_EQ(a.command.v, b.command.v) << "t = " << now;
       ASSERT_EQ(a.command.omega, b.command.omega) << "t = " << now;
       ASSERT_EQ(a.reference.x, b.reference.x);
@@ -219,13 +219,13 @@ TEST(RobotAgent, DropsAndCountsImplausibleFrameBroadcastsAndIgnoresThem) {
 
 TEST(RobotAgent, FollowerWaitsForItsLeaderWithoutMoving) {
   const Scenario s = short_scenario();
-  const Plan plan = make_plan(s);
+  const Plan plan = plan_scenario(s);
   const std::size_t right = index(plan, "right");
   const PlanReference reference(plan, right);
   RobotAgent agent = make_agent(s, plan, reference, right, initial_poses(plan)[right]);
   for (int k = 0; k < 20; ++k) {
-    const AgentOutput out = agent.step(0.01 * k);
-    EXPECT_EQ(out.status, AgentStatus::waiting_for_leader);
+    const AgentOutput out = agent.act(0.01 * k);
+    EXPECT_EQ(out.status, AgentStatus::waiting_for_parent);
     EXPECT_EQ(out.command.v, 0.0);
     EXPECT_EQ(out.command.omega, 0.0);
   }
@@ -252,7 +252,7 @@ std::vector<VelocityCommand> open_loop_commands(const Scenario& s, const Plan& p
       pose.heading += sigma_heading * unit(rng);
       EXPECT_TRUE(agent.on_parent_state({t, pose, 0.0, 0.0, 0.0, 0.0}));
     }
-    commands.push_back(agent.step(t).command);
+    commands.push_back(agent.act(t).command);
   }
   return commands;
 }
@@ -268,7 +268,7 @@ TEST(RobotAgent, OpenLoopFollowerDoesNotActOnJitterShorterThanItsChord) {
   // ~4 cm, below the 0.5 m chord, so the follower stays still. Differentiating every broadcast (chord 0)
   // turns the same jitter into turn-rate commands of several rad/s: the paper's eq 22 at low speed.
   Scenario s = open_loop_scenario();
-  const Plan plan = make_plan(s);
+  const Plan plan = plan_scenario(s);
   const std::size_t left = index(plan, "left");
   const Pose2 start = initial_poses(plan)[0];
   const auto at_rest = [&](double) { return start; };
@@ -288,7 +288,7 @@ TEST(RobotAgent, OpenLoopFollowerFollowsEachChordsHeadingAndDrivesAtItsSpeed) {
   // A leader driving a circle of radius 20 m at 1 m/s, broadcast without noise: the follower's commands
   // turn it with the chords' headings, and its speed is the chord's length over its time.
   const Scenario s = open_loop_scenario();
-  const Plan plan = make_plan(s);
+  const Plan plan = plan_scenario(s);
   const std::size_t left = index(plan, "left");
   const Pose2 start = initial_poses(plan)[0];
   constexpr double kRadius = 20.0;
@@ -329,7 +329,7 @@ TEST(RobotAgent, OpenLoopFollowerStopsWhereItsDesiredPointStops) {
   // after the last one. The follower's commands take it at most as far as its desired point went, and it
   // comes to rest: no command moves it after the leader's stop plus one chord's time.
   const Scenario s = open_loop_scenario();
-  const Plan plan = make_plan(s);
+  const Plan plan = plan_scenario(s);
   const std::size_t left = index(plan, "left");
   const Pose2 start = initial_poses(plan)[0];
   constexpr double kDistance = 5.0;
@@ -353,11 +353,11 @@ TEST(RobotAgent, OpenLoopFollowerStopsWhereItsDesiredPointStops) {
 
 TEST(RobotAgent, LeaderTracksThePlanThenHoldsAndBroadcastsItsEstimate) {
   const Scenario s = short_scenario();
-  const Plan plan = make_plan(s);
+  const Plan plan = plan_scenario(s);
   const Pose2 start = initial_poses(plan)[0];
   const PlanReference reference(plan, 0);
   RobotAgent leader = make_agent(s, plan, reference, 0, start);
-  const AgentOutput first = leader.step(0.0);
+  const AgentOutput first = leader.act(0.0);
   EXPECT_EQ(first.status, AgentStatus::tracking);
   EXPECT_EQ(first.reference.x, reference_at(plan, 0, 0.0).x);
   // Its broadcast carries its estimate, not its plan.
@@ -370,21 +370,21 @@ TEST(RobotAgent, LeaderTracksThePlanThenHoldsAndBroadcastsItsEstimate) {
   EXPECT_NEAR(said.pose.x, start.x + 0.5 * std::cos(start.heading), kRoundoff);
   EXPECT_EQ(said.v, first.reference.v);
   const double end = plan.leader.duration();
-  const AgentOutput after = leader.step(end + 1.0);
+  const AgentOutput after = leader.act(end + 1.0);
   EXPECT_EQ(after.status, AgentStatus::holding);
   EXPECT_NEAR(after.reference.v, 0.0, 1e-12);
 }
 
 TEST(RobotAgent, FollowerWhoseLeaderFallsSilentBrakesWithinMaxDecelAndResumesOnAFreshState) {
   const Scenario s = short_scenario();
-  const Plan plan = make_plan(s);
+  const Plan plan = plan_scenario(s);
   const std::size_t left = index(plan, "left");
   const PlanReference reference(plan, left);
   RobotAgent agent = make_agent(s, plan, reference, left, initial_poses(plan)[left]);
   const double dt = s.sim.dt;
   constexpr int kBroadcastEvery = 10;  // 10 Hz
   constexpr int kSilentFrom = 1000;    // the leader's last state is at 10 s, at cruise speed
-  const double timeout = s.control.leader_timeout;
+  const double timeout = s.control.parent_timeout;
   const double max_decel = s.control.max_decel;
   // The agent drives a perfect robot: its encoders read the wheel speeds it commanded.
   VelocityCommand previous;
@@ -395,7 +395,7 @@ TEST(RobotAgent, FollowerWhoseLeaderFallsSilentBrakesWithinMaxDecelAndResumesOnA
     if (k % kBroadcastEvery == 0 && k <= kSilentFrom) {
       ASSERT_TRUE(agent.on_parent_state(planned_leader_state(plan, t)));
     }
-    const AgentOutput out = agent.step(t);
+    const AgentOutput out = agent.act(t);
     outputs.push_back(out);
     previous = out.command;
     ASSERT_TRUE(std::isfinite(out.command.v) && std::isfinite(out.command.omega)) << "t = " << t;
@@ -410,7 +410,7 @@ TEST(RobotAgent, FollowerWhoseLeaderFallsSilentBrakesWithinMaxDecelAndResumesOnA
     if (t - last_state < timeout - 1e-6) {
       EXPECT_EQ(outputs[k].status, AgentStatus::tracking) << "t = " << t;
     } else if (t - last_state > timeout + 1e-6) {
-      EXPECT_EQ(outputs[k].status, AgentStatus::leader_lost) << "t = " << t;
+      EXPECT_EQ(outputs[k].status, AgentStatus::parent_lost) << "t = " << t;
       if (first_lost == 0) first_lost = k;
     }
   }
@@ -438,9 +438,9 @@ TEST(RobotAgent, FollowerWhoseLeaderFallsSilentBrakesWithinMaxDecelAndResumesOnA
 
   // A state older than the last one is refused; a fresh one resumes tracking toward the leader.
   EXPECT_FALSE(agent.on_parent_state(planned_leader_state(plan, last_state - 1.0)));
-  EXPECT_EQ(agent.step(15.01).status, AgentStatus::leader_lost);
+  EXPECT_EQ(agent.act(15.01).status, AgentStatus::parent_lost);
   ASSERT_TRUE(agent.on_parent_state(planned_leader_state(plan, 15.02)));
-  const AgentOutput resumed = agent.step(15.02);
+  const AgentOutput resumed = agent.act(15.02);
   EXPECT_EQ(resumed.status, AgentStatus::tracking);
   EXPECT_GT(resumed.command.v, 0.5);  // the reference is far ahead: drive after it
   const WheelSpeeds wheels = wheel_speeds(resumed.command.v, resumed.command.omega, s.robot.wheel_base);
@@ -455,7 +455,7 @@ TEST(RobotAgent, FollowerWhoseLeaderFallsSilentBrakesWithinMaxDecelAndResumesOnA
 
 TEST(RobotAgent, FollowerReferenceIsItsOffsetBehindTheLastBroadcastExtrapolated) {
   const Scenario s = short_scenario();
-  const Plan plan = make_plan(s);
+  const Plan plan = plan_scenario(s);
   const std::size_t right = index(plan, "right");
   const PlanReference reference(plan, right);
   RobotAgent agent = make_agent(s, plan, reference, right, initial_poses(plan)[right]);
@@ -463,7 +463,7 @@ TEST(RobotAgent, FollowerReferenceIsItsOffsetBehindTheLastBroadcastExtrapolated)
   const FrameBroadcast state{7.0, {3.0, -4.0, 0.9}, 0.8, 0.05, 0.0, 0.0};
   ASSERT_TRUE(agent.on_parent_state(state));
   for (const double t : {7.0, 7.05, 7.3}) {
-    const AgentOutput out = agent.step(t);
+    const AgentOutput out = agent.act(t);
     const FrameMotion frame = extrapolate(state, t);
     const Eigen::Vector2d offset = plan.robots[right].offset;
     const Eigen::Vector2d place = frame.position + Eigen::Rotation2Dd(frame.heading) * offset;

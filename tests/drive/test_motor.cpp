@@ -107,7 +107,7 @@ TEST(DifferentialDrive, ZeroOrderHoldMatchesFineRk4OfTheSamePhysics) {
     for (int k = 0; k < 3; ++k) {
       const Eigen::Vector2d u = random_voltages(rng, d);
       const Eigen::Vector4d expected = rk4(d, x, u, dt, static_cast<int>(std::ceil(dt / 1e-5)));
-      const Eigen::Vector4d actual = DifferentialDrive::to_vector(drive.step(DifferentialDrive::from_vector(x), u));
+      const Eigen::Vector4d actual = DifferentialDrive::to_vector(drive.advance(DifferentialDrive::from_vector(x), u));
       ASSERT_LE((actual - expected).norm(), kZohTolerance * (1.0 + expected.norm())) << "case " << c;
       x = expected;
     }
@@ -135,7 +135,7 @@ TEST(DifferentialDrive, ConstantVoltageReachesClosedFormSteadyState) {
     const DifferentialDrive drive(d, 1.0);
     const Eigen::Vector2d u = random_voltages(rng, d);
     DriveState state;
-    for (int k = 0; k < 2000; ++k) state = drive.step(state, u);
+    for (int k = 0; k < 2000; ++k) state = drive.advance(state, u);
     const MotorParams* motor[2] = {&d.left, &d.right};
     for (int j = 0; j < 2; ++j) {
       const MotorParams& m = *motor[j];
@@ -159,8 +159,8 @@ TEST(DifferentialDrive, SymmetricVoltagesOnTwinMotorsDriveStraightAndOppositeOne
     DriveState straight;
     DriveState spin;
     for (int k = 0; k < 200; ++k) {
-      straight = drive.step(straight, Eigen::Vector2d(voltage, voltage));
-      spin = drive.step(spin, Eigen::Vector2d(-voltage, voltage));
+      straight = drive.advance(straight, Eigen::Vector2d(voltage, voltage));
+      spin = drive.advance(spin, Eigen::Vector2d(-voltage, voltage));
       ASSERT_NEAR(drive.angular_velocity(straight), 0.0, 1e-12 * (1.0 + std::abs(drive.linear_velocity(straight))));
       ASSERT_NEAR(drive.linear_velocity(spin), 0.0, 1e-12 * (1.0 + std::abs(drive.angular_velocity(spin))));
     }
@@ -202,12 +202,12 @@ TEST(DifferentialDrive, VoltagesAreClampedToTheRailAndNonFiniteOnesAreZero) {
   const DifferentialDrive drive(d, 0.01);
   DriveState state;
   state.wheel_rate = Eigen::Vector2d(3.0, -2.0);
-  const DriveState clamped = drive.step(state, Eigen::Vector2d(1e6, -1e6));
-  const DriveState rail = drive.step(state, Eigen::Vector2d(d.left.max_voltage, -d.right.max_voltage));
+  const DriveState clamped = drive.advance(state, Eigen::Vector2d(1e6, -1e6));
+  const DriveState rail = drive.advance(state, Eigen::Vector2d(d.left.max_voltage, -d.right.max_voltage));
   EXPECT_EQ(DifferentialDrive::to_vector(clamped), DifferentialDrive::to_vector(rail));
-  const DriveState off = drive.step(state, Eigen::Vector2d(std::numeric_limits<double>::quiet_NaN(),
+  const DriveState off = drive.advance(state, Eigen::Vector2d(std::numeric_limits<double>::quiet_NaN(),
                                                            std::numeric_limits<double>::infinity()));
-  const DriveState zero = drive.step(state, Eigen::Vector2d::Zero());
+  const DriveState zero = drive.advance(state, Eigen::Vector2d::Zero());
   EXPECT_EQ(DifferentialDrive::to_vector(off), DifferentialDrive::to_vector(zero));
 }
 
@@ -221,7 +221,7 @@ TEST(Feedforward, SteadyStateVoltageHoldsTheWheelAtTheRequestedSpeed) {
     const Eigen::Vector2d target(speed(rng), speed(rng));
     const Eigen::Vector2d u(steady_state_voltage(d.left, target.x()), steady_state_voltage(d.right, target.y()));
     DriveState state;
-    for (int k = 0; k < 2000; ++k) state = drive.step(state, u);
+    for (int k = 0; k < 2000; ++k) state = drive.advance(state, u);
     EXPECT_NEAR(drive.wheel_linear_speeds(state).x(), target.x(), 1e-9) << "case " << c;
     EXPECT_NEAR(drive.wheel_linear_speeds(state).y(), target.y(), 1e-9) << "case " << c;
   }
@@ -242,8 +242,8 @@ TEST(Feedforward, AccelerationTermTracksAStraightRamp) {
     const double v_mid = acceleration * (k + 0.5) * dt;
     const double u_with = feedforward_voltage(motor, v_mid, acceleration, share);
     const double u_without = steady_state_voltage(motor, v_mid);
-    with_term = drive.step(with_term, Eigen::Vector2d(u_with, u_with));
-    without_term = drive.step(without_term, Eigen::Vector2d(u_without, u_without));
+    with_term = drive.advance(with_term, Eigen::Vector2d(u_with, u_with));
+    without_term = drive.advance(without_term, Eigen::Vector2d(u_without, u_without));
   }
   // After 1 s the speed should be 1 m/s; only the ~1 ms electrical lag is left with the term.
   EXPECT_NEAR(drive.linear_velocity(with_term), acceleration * 1.0, 0.01);

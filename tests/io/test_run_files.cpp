@@ -33,7 +33,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 Plan coarse_plan() {
   Scenario scenario;
   scenario.sim.dt = 0.1;
-  return make_plan(scenario);
+  return plan_scenario(scenario);
 }
 
 /// The message of the OutputError that `action` throws; empty (and a failure) when it throws none.
@@ -275,8 +275,8 @@ TEST(SummaryJson, AnUndefinedMetricIsLeftOutAndItsFlagKept) {
   summary.robots.back().name = "leader";
   summary.faults.push_back({"push", "left pushed", 12.0, std::nullopt, 0.5});
   summary.faults.push_back({"push", "right pushed", 14.0, 2.5, 0.4});
-  summary.steps.linear_pid.metrics = never_settled;
-  summary.steps.linear_feedforward.metrics = never_rose;
+  summary.step_responses.linear_pid.metrics = never_settled;
+  summary.step_responses.linear_feedforward.metrics = never_rose;
   const nlohmann::json json = summary_to_json(summary);
   EXPECT_EQ(json.dump().find("null"), std::string::npos) << json.dump(2);
   EXPECT_EQ(json.at("faults")[0].at("recovered"), false);
@@ -289,7 +289,7 @@ TEST(SummaryJson, AnUndefinedMetricIsLeftOutAndItsFlagKept) {
   EXPECT_EQ(output_error([&] { require_finite_json(summary_to_json(summary), "summary.json"); }),
             "summary.json: robots[leader].uwb_rmse_m is nan");
   summary.robots.back().uwb_rmse_m = 0.1;
-  summary.steps.linear_pid.metrics.rise_time_s = kInf;  // it rose, yet no finite rise time
+  summary.step_responses.linear_pid.metrics.rise_time_s = kInf;  // it rose, yet no finite rise time
   EXPECT_EQ(output_error([&] { require_finite_json(summary_to_json(summary), "summary.json"); }),
             "summary.json: step_responses.linear.with_pid.rise_time_s is inf");
 }

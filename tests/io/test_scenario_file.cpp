@@ -481,7 +481,7 @@ TEST(ScenarioFile, OutputKeysSelectRowsAndRefuseWhatCannotBeWritten) {
   Scenario scenario;
   scenario.output.rate = 10.0;
   scenario.output.robots = {"right", "leader"};
-  const Plan plan = make_plan(scenario);
+  const Plan plan = plan_scenario(scenario);
   const io::RowSelection rows = io::row_selection(scenario, plan);
   EXPECT_EQ(rows.stride, 10U);
   EXPECT_EQ(rows.robots, (std::vector<bool>{true, false, true}));
@@ -804,7 +804,7 @@ TEST_F(ScenarioPath, LocateErrorPointsAnErrorAfterLoadingAtItsLine) {
                          "formation:\n  followers:\n    - {name: a, x: -3}\n    - {name: b, x: -6}\n";
   const Scenario scenario = load_scenario(file);
   try {
-    static_cast<void>(make_plan(scenario));
+    static_cast<void>(plan_scenario(scenario));
     ADD_FAILURE() << "a plan of 3e9 samples was made";
   } catch (const ParameterError& error) {
     const ScenarioError located = locate_error(error, file);

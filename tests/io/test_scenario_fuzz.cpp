@@ -931,7 +931,7 @@ TEST_P(ScenarioFuzz, EveryInputIsRefusedByKeyOrPlannedFinite) {
       } else {
         const Stopwatch planner_watch(planner_s);
         try {
-          const Plan plan = make_plan(*scenario, {}, kPlanBudget);
+          const Plan plan = plan_scenario(*scenario, {}, kPlanBudget);
           require_runnable(*scenario, plan, kPlanBudget);
           ++counts.planned;
           if (show != UINT64_MAX) std::cout << "planned: " << plan.times.size() << " samples, " << plan.robots.size() << " robots\n";

@@ -286,7 +286,7 @@ TEST(FormationPlan, EveryShapeMovesAsARigidBody) {
   for (const Case& c : cases) {
     Scenario scenario = curvy_scenario();
     scenario.formation = shape_params(c.shape, c.count == 0 ? 2 : c.count);
-    const Plan plan = make_plan(scenario);
+    const Plan plan = plan_scenario(scenario);
     const std::string label = to_string(c.shape);
     ASSERT_EQ(plan.robots.size(), c.robots) << label;
     ASSERT_EQ(plan.followers.size(), c.robots - 1) << label;
@@ -322,7 +322,7 @@ TEST(FormationTree, DepthThreeComposesItsTransforms) {
   scenario.formation.followers = {{"charlie", {-2.5, 1.0}, "bravo"},
                                   {"alpha", {-4.0, 3.0}, "leader"},
                                   {"bravo", {-3.0, -2.0}, "alpha"}};
-  const Plan plan = make_plan(scenario);
+  const Plan plan = plan_scenario(scenario);
   const std::optional<std::size_t> alpha = plan.index_of("alpha");
   const std::optional<std::size_t> bravo = plan.index_of("bravo");
   const std::optional<std::size_t> charlie = plan.index_of("charlie");
@@ -385,7 +385,7 @@ TEST(FormationTree, ReferenceVelocitiesMatchTheMotionOfItsPositions) {
   scenario.formation.shape = FormationShape::custom;
   scenario.formation.followers = {{"alpha", {-4.0, 3.0}, "leader"}, {"bravo", {-3.0, -2.0}, "alpha"},
                                   {"charlie", {-2.5, 1.0}, "bravo"}};
-  const Plan plan = make_plan(scenario);
+  const Plan plan = plan_scenario(scenario);
   std::mt19937_64 rng(kSeed + 1);
   std::uniform_real_distribution<double> time(1.0, plan.leader.duration() - 1.0);
   constexpr double h = 1e-4;
@@ -415,7 +415,7 @@ TEST(FormationTree, DeepFollowersStartAndStopFacingTheWayTheyMove) {
                                   {"f2", {-4.0, -1.0}, "f1"},
                                   {"f3", {-4.0, 1.0}, "f2"},
                                   {"f4", {-4.0, 0.0}, "f3"}};
-  const Plan plan = make_plan(scenario);
+  const Plan plan = plan_scenario(scenario);
   const std::vector<SampledRobot> samples = sample_plan(plan);
   const double end = plan.leader.duration();
   constexpr double kChordTime = 1e-4;      // s: the chord's direction is the motion's within κ·|chord|
@@ -549,8 +549,8 @@ TEST(FormationTree, ATreeFromAFilePlansLikeTheSameTreeBuiltInCode) {
   in_code.formation.shape = FormationShape::custom;
   in_code.formation.followers = {{"charlie", {-2.5, 1.0}, "bravo"}, {"alpha", {-4.0, 3.0}, "leader"},
                                  {"bravo", {-3.0, -2.0}, "alpha"}};
-  const Plan a = make_plan(from_file);
-  const Plan b = make_plan(in_code);
+  const Plan a = plan_scenario(from_file);
+  const Plan b = plan_scenario(in_code);
   ASSERT_EQ(a.robots.size(), b.robots.size());
   ASSERT_EQ(a.times.size(), b.times.size());
   const std::vector<SampledRobot> a_samples = sample_plan(a);

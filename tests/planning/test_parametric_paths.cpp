@@ -202,7 +202,7 @@ TEST(Fig6Headings, LeaderTrajectoryStartsAt130AndEndsAt80Degrees) {
     scenario.leader.goal = kFig6Goal;
     scenario.leader.path = kind;
     scenario.sim.dt = 0.05;
-    const Plan plan = make_plan(scenario);
+    const Plan plan = plan_scenario(scenario);
     const std::vector<ReferenceState> leader = sample_plan(plan).at(0).states;
     ASSERT_GE(leader.size(), 3U);
     EXPECT_NEAR(rad_to_deg(leader.front().heading), 130.0, 1e-9) << to_string(kind);
@@ -300,7 +300,7 @@ TEST(ParametricLeg, UTurnTurnsLeftByHalfATurnWithoutALoop) {
     scenario.formation.count = 1;
     scenario.formation.spacing = 3.0;
     scenario.sim.dt = 0.05;
-    const Plan plan = make_plan(scenario);
+    const Plan plan = plan_scenario(scenario);
     const ReferenceState end = sample_plan(plan).at(0).states.back();
     EXPECT_NEAR(end.x, 0.0, 1e-9);
     EXPECT_NEAR(end.y, 20.0, 1e-9);
@@ -629,7 +629,7 @@ TEST(Route, ProfileRunsOverTheWholeRouteAndStopsOnlyAtItsEnd) {
       scenario.formation.count = 1;
       scenario.formation.spacing = 2.0;
       scenario.sim.dt = 0.05;
-      const Plan plan = make_plan(scenario);
+      const Plan plan = plan_scenario(scenario);
       const Path& path = plan.path();
       ASSERT_EQ(path.segment_count(), route.via.size() + 1) << label;
       // The profile's length is the length of the whole route: a polyline through 20000 points per leg.
@@ -678,7 +678,7 @@ TEST(Route, ClosedRouteReturnsToItsStartPoseAndIsOneMotion) {
     scenario.formation.count = 2;
     scenario.formation.spacing = 3.0;
     scenario.sim.dt = 0.05;
-    const Plan plan = make_plan(scenario);
+    const Plan plan = plan_scenario(scenario);
     for (const std::string& refusal : plan.refusals()) ADD_FAILURE() << to_string(kind) << ": " << refusal;
     const std::vector<ReferenceState> leader = sample_plan(plan).at(0).states;
     EXPECT_NEAR(leader.back().x, leader.front().x, 1e-9) << to_string(kind);
@@ -774,7 +774,7 @@ TEST(Route, CoincidentPointsAreRefusedNamingTheKey) {
       "    - {x: 20.0, y: 5.0}\n"
       "  goal: {x: 50.0, y: 0.0, heading_deg: 0.0}\n";
   try {
-    static_cast<void>(make_plan(io::parse_scenario(text, "route.yaml")));
+    static_cast<void>(plan_scenario(io::parse_scenario(text, "route.yaml")));
     FAIL() << "coincident waypoints were accepted";
   } catch (const io::ScenarioError& error) {
     EXPECT_EQ(error.key(), "leader.waypoints[1]") << error.what();

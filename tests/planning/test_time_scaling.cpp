@@ -281,7 +281,7 @@ Scenario slow_wheels_scenario(TimeScaling scaling) {
 }
 
 TEST(TimeScaling, InfeasiblePlanIsRefusedNamingRobotTimeAndLimit) {
-  const Plan plan = make_plan(slow_wheels_scenario(TimeScaling::none));
+  const Plan plan = plan_scenario(slow_wheels_scenario(TimeScaling::none));
   EXPECT_FALSE(every_robot_feasible(plan));
   EXPECT_FALSE(plan.time_scaling.applied);
   const std::vector<std::string> refusals = plan.refusals();
@@ -321,8 +321,8 @@ TEST(TimeScaling, InfeasiblePlanIsRefusedNamingRobotTimeAndLimit) {
 }
 
 TEST(TimeScaling, AutoBringsThePlanWithinEveryLimit) {
-  const Plan original = make_plan(slow_wheels_scenario(TimeScaling::none));
-  const Plan plan = make_plan(slow_wheels_scenario(TimeScaling::automatic));
+  const Plan original = plan_scenario(slow_wheels_scenario(TimeScaling::none));
+  const Plan plan = plan_scenario(slow_wheels_scenario(TimeScaling::automatic));
   expect_within_limits_after_scaling(plan, "default scenario, max_wheel_speed 1.2");
   EXPECT_TRUE(every_robot_feasible(plan)) << all_refusals(plan);
   EXPECT_TRUE(plan.refusals().empty()) << all_refusals(plan);
@@ -340,7 +340,7 @@ TEST(TimeScaling, AutoBringsThePlanWithinEveryLimit) {
   // A feasible plan is left alone by auto.
   Scenario feasible = slow_wheels_scenario(TimeScaling::automatic);
   feasible.robot.max_wheel_speed = 2.5;
-  const Plan untouched = make_plan(feasible);
+  const Plan untouched = plan_scenario(feasible);
   EXPECT_FALSE(untouched.time_scaling.applied);
   EXPECT_EQ(untouched.profile().kind(), ProfileKind::trapezoidal);
 }
@@ -374,14 +374,14 @@ Scenario fig6_scenario(TimeScaling scaling) {
 }
 
 TEST(TimeScaling, TightHermiteTurnIsRefusedThenScaled) {
-  const Plan refused = make_plan(tight_turn_scenario(TimeScaling::none));
+  const Plan refused = plan_scenario(tight_turn_scenario(TimeScaling::none));
   ASSERT_FALSE(refused.refusals().empty());
   for (const std::string& reason : refused.refusals()) {
     EXPECT_TRUE(contains(reason, "left: ") || contains(reason, "right: ") || contains(reason, "leader: ")) << reason;
     EXPECT_TRUE(contains(reason, "robot.max_wheel_speed 2.5 m/s")) << reason;
     EXPECT_TRUE(contains(reason, " t = ")) << reason;
   }
-  const Plan plan = make_plan(tight_turn_scenario(TimeScaling::automatic));
+  const Plan plan = plan_scenario(tight_turn_scenario(TimeScaling::automatic));
   expect_within_limits_after_scaling(plan, "hermite U-turn");
   EXPECT_TRUE(plan.refusals().empty()) << all_refusals(plan);
   std::cout << "hermite U-turn, side 6, 2 m/s: " << plan.time_scaling.original_duration_s << " s -> " << plan.leader.duration()
@@ -395,9 +395,9 @@ TEST(TimeScaling, WheelAccelerationLimitAloneIsFixedByScaling) {
   Scenario scenario = fig6_scenario(TimeScaling::none);
   scenario.robot.max_wheel_speed = 10.0;
   scenario.robot.max_wheel_accel = 100.0;
-  const double needed = wheel_extremes(make_plan(scenario)).accel;
+  const double needed = wheel_extremes(plan_scenario(scenario)).accel;
   scenario.robot.max_wheel_accel = 0.6 * needed;
-  const Plan refused = make_plan(scenario);
+  const Plan refused = plan_scenario(scenario);
   bool accel_refused = false;
   for (const RobotPlan& robot : refused.robots) {
     EXPECT_EQ(find_kind(robot, ViolationKind::wheel_speed), nullptr) << robot.name;
@@ -411,7 +411,7 @@ TEST(TimeScaling, WheelAccelerationLimitAloneIsFixedByScaling) {
   EXPECT_TRUE(contains(all_refusals(refused), "robot.max_wheel_accel " + format_value(scenario.robot.max_wheel_accel) + " m/s^2"))
       << all_refusals(refused);
   scenario.leader.time_scaling = TimeScaling::automatic;
-  const Plan plan = make_plan(scenario);
+  const Plan plan = plan_scenario(scenario);
   expect_within_limits_after_scaling(plan, "wheel acceleration limit 0.6 x needed");
   EXPECT_TRUE(plan.refusals().empty()) << all_refusals(plan);
 }
@@ -431,10 +431,10 @@ TEST(TimeScaling, BreachFromTheLeadersOwnAccelerationIsFixedByLoweringIt) {
   scenario.formation.count = 3;
   scenario.formation.spacing = 2.0;
   scenario.sim.dt = kPlanDt;
-  const Plan refused = make_plan(scenario);
+  const Plan refused = plan_scenario(scenario);
   EXPECT_TRUE(contains(all_refusals(refused), "robot.max_wheel_accel 0.4 m/s^2")) << all_refusals(refused);
   scenario.leader.time_scaling = TimeScaling::automatic;
-  const Plan plan = make_plan(scenario);
+  const Plan plan = plan_scenario(scenario);
   expect_within_limits_after_scaling(plan, "straight column, wheel accel 0.4 < leader accel 1");
   EXPECT_TRUE(plan.refusals().empty()) << all_refusals(plan);
   EXPECT_LE(leader_max_accel(plan), 0.4 + kAccelTolerance);
@@ -454,7 +454,7 @@ TEST(TimeScaling, ReversingFollowerCannotBeFixedAndStaysARefusal) {
     Scenario scenario = fig6_scenario(TimeScaling::none);
     scenario.formation.shape = FormationShape::custom;
     scenario.formation.followers = {{"wide", {0.0, lateral}, "leader"}};
-    const Plan plan = make_plan(scenario);
+    const Plan plan = plan_scenario(scenario);
     // Brute force from the leader's states alone.
     double first = -1.0;
     for (const ReferenceState& s : leader_states(plan)) {
@@ -473,7 +473,7 @@ TEST(TimeScaling, ReversingFollowerCannotBeFixedAndStaysARefusal) {
     ++reversing;
     EXPECT_NEAR(reverse->first_time_s, first, 1e-12) << "lateral " << lateral;
     scenario.leader.time_scaling = TimeScaling::automatic;
-    const Plan scaled = make_plan(scenario);
+    const Plan scaled = plan_scenario(scenario);
     EXPECT_FALSE(every_robot_feasible(scaled));
     const std::string reasons = all_refusals(scaled);
     EXPECT_TRUE(contains(reasons, "wide: would have to reverse")) << reasons;
@@ -642,7 +642,7 @@ TEST(ClosestApproach, OfAGridOfThirtyIsExactlyTheBruteForceOne) {
 }
 
 TEST(ClosestApproach, OfAPlanAgreesWithABruteForcePass) {
-  const Plan plan = make_plan(swinging_tree());
+  const Plan plan = plan_scenario(swinging_tree());
   const Separation brute = brute_force_closest(plan);
   ASSERT_TRUE(std::isfinite(plan.closest.distance_m));
   EXPECT_NEAR(plan.closest.distance_m, brute.distance_m, 1e-12);
@@ -661,7 +661,7 @@ TEST(ClosestApproach, OfAPlanAgreesWithABruteForcePass) {
 TEST(MinSeparation, CustomFormationTooCloseIsRefusedNamingThePairAndTheTime) {
   Scenario scenario = swinging_tree();
   scenario.formation.followers = {{"near", {-3.0, 0.4}, "leader"}, {"far", {-3.0, -0.4}, "leader"}};
-  const Plan plan = make_plan(scenario);
+  const Plan plan = plan_scenario(scenario);
   EXPECT_TRUE(every_robot_feasible(plan));  // every wheel is within its limits; the separation is what is refused
   const std::vector<std::string> refusals = plan.refusals();
   ASSERT_EQ(refusals.size(), 1U) << all_refusals(plan);
@@ -674,17 +674,17 @@ TEST(MinSeparation, CustomFormationTooCloseIsRefusedNamingThePairAndTheTime) {
   EXPECT_TRUE(contains(refusals[0], "within 0.8")) << refusals[0];
   // Allowed once the limit is below their distance.
   scenario.robot.min_separation = 0.75;
-  EXPECT_TRUE(make_plan(scenario).refusals().empty());
+  EXPECT_TRUE(plan_scenario(scenario).refusals().empty());
 }
 
 TEST(MinSeparation, ApproachDuringATurnIsRefusedAtItsTime) {
   Scenario scenario = swinging_tree();
-  const Plan free = make_plan(scenario);
+  const Plan free = plan_scenario(scenario);
   const Separation brute = brute_force_closest(free);
   // A limit between the closest approach and every distance at the start.
   scenario.robot.min_separation = brute.distance_m + 0.01;
   ASSERT_LT(scenario.robot.min_separation, 2.5);
-  const Plan plan = make_plan(scenario);
+  const Plan plan = plan_scenario(scenario);
   const std::vector<std::string> refusals = plan.refusals();
   ASSERT_FALSE(refusals.empty());
   const std::string& last = refusals.back();
@@ -723,7 +723,7 @@ TEST_P(Example, LoadsAndPlansWithoutRefusals) {
   const std::string name = GetParam();
   Scenario scenario;
   ASSERT_NO_THROW(scenario = io::load_scenario(kExamples / name)) << name;
-  const Plan plan = make_plan(scenario);
+  const Plan plan = plan_scenario(scenario);
   EXPECT_TRUE(plan.refusals().empty()) << name << ":\n" << all_refusals(plan);
   EXPECT_TRUE(every_robot_feasible(plan)) << name;
   EXPECT_GE(plan.closest.distance_m, scenario.robot.min_separation) << name;

@@ -160,7 +160,7 @@ struct RunData {
 };
 
 RunData run_of(const formation::Scenario& scenario) {
-  RunData run{formation::make_plan(scenario), {}, {}};
+  RunData run{formation::plan_scenario(scenario), {}, {}};
   run.result = formation::simulate(scenario, run.plan, {}, 1);
   report::DrawnRun drawn(run.plan, run.result.times.size());
   formation::replay(run.result, drawn);
@@ -239,7 +239,7 @@ TEST(ReportSwarm, AbsentUpToTheDrawnRobots) {
   EXPECT_EQ(run.data["series"].size(), report::kMaxDrawnRobots);
   EXPECT_FALSE(report::plan_report_data(scenario, run.plan, "t").contains("swarm"));
   const formation::Scenario few = grid(3, 2.0);
-  EXPECT_FALSE(report::plan_report_data(few, formation::make_plan(few), "t").contains("swarm"));
+  EXPECT_FALSE(report::plan_report_data(few, formation::plan_scenario(few), "t").contains("swarm"));
 }
 
 TEST(ReportSwarm, RunHoldsEveryRobotsTruePoseAtEachFrame) {
@@ -272,7 +272,7 @@ TEST(ReportSwarm, RunHoldsEveryRobotsTruePoseAtEachFrame) {
 
 TEST(ReportSwarm, PlanHoldsEveryRobotsReferenceAtEachFrame) {
   const formation::Scenario scenario = grid(60, 3.0);
-  const formation::Plan plan = formation::make_plan(scenario);
+  const formation::Plan plan = formation::plan_scenario(scenario);
   const std::size_t n = plan.robots.size();
   ASSERT_EQ(n, 60U);
   const json data = report::plan_report_data(scenario, plan, "t");
@@ -299,7 +299,7 @@ TEST(ReportSwarm, PlanHoldsEveryRobotsReferenceAtEachFrame) {
 TEST(ReportSwarm, DrawnRunKeepsOnlyTheFrames) {
   // Its memory is frames × robots, whatever the duration: the same frame count for a short and a long run.
   const formation::Scenario scenario = grid(60, 1.0);
-  const formation::Plan plan = formation::make_plan(scenario);
+  const formation::Plan plan = formation::plan_scenario(scenario);
   for (const std::size_t steps : {1'000UL, 1'000'000UL}) {
     report::DrawnRun drawn(plan, steps);
     EXPECT_EQ(drawn.swarm_indices(), report::swarm_frames(steps, plan.robots.size()));

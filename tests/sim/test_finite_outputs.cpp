@@ -191,7 +191,7 @@ void expect_finite_json(const std::string& name, const std::string& text) {
 
 /// Plans, runs and renders `scenario`, and reads every file back.
 void expect_finite_outputs(const Scenario& scenario) {
-  const Plan plan = make_plan(scenario);
+  const Plan plan = plan_scenario(scenario);
   require_runnable(scenario, plan);
   const SimResult result = simulate(scenario, plan);
   const RunSummary summary = summarize(scenario, plan, result);
@@ -397,7 +397,7 @@ TEST(FiniteOutputs, SeededRandomValidScenarios) {
     Scenario scenario;
     try {
       scenario = io::parse_scenario(yaml, "random");
-      const Plan plan = make_plan(scenario);
+      const Plan plan = plan_scenario(scenario);
       // A plan that breaks a limit or brings two robots too close is not what a user runs: drawn again.
       // A plan that breaks a limit or brings two robots too close is not what a user runs, and a plan
       // slowed by time scaling to more than a minute is too dear for this sample: drawn again.

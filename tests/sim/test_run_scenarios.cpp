@@ -196,7 +196,7 @@ faults:
   EXPECT_EQ(s.wheels, WheelControlMode::feedforward_only);
   EXPECT_EQ(s.control.gains.k_x, 1.0);
   EXPECT_EQ(s.sim.odometry_noise, 0.0);
-  EXPECT_EQ(s.control.leader_timeout, 0.3);
+  EXPECT_EQ(s.control.parent_timeout, 0.3);
   EXPECT_EQ(s.control.max_decel, 0.8);
   EXPECT_EQ(s.ekf.gate, 20.0);
   ASSERT_EQ(s.faults.pushes.size(), 2u);

@@ -103,7 +103,7 @@ bool all_finite(const RobotTrace& trace) {
 
 TEST(ClosedLoop, NoiselessWithMatchedMotorsEveryRobotTracksItsReferenceWithinOneCentimetre) {
   const Scenario s = noiseless(Scenario{});  // the paper's whole scenario
-  const Plan plan = make_plan(s);
+  const Plan plan = plan_scenario(s);
   const SimResult result = simulate(s, plan);
   const RunSummary summary = summarize(s, plan, result);
   ASSERT_EQ(result.robots.size(), 3u);
@@ -129,7 +129,7 @@ TEST(ClosedLoop, NoiselessTreeOfDepthThreeTracksItsReferenceWithinOneCentimetreT
                            {"third", {-4.0, 0.0}, "second"},
                            {"fourth", {-4.0, 0.0}, "third"}};
   s = noiseless(s);
-  const Plan plan = make_plan(s);
+  const Plan plan = plan_scenario(s);
   const SimResult result = simulate(s, plan);
   ASSERT_EQ(result.robots.size(), 4u);
   for (const RobotTrace& trace : result.robots) {
@@ -154,8 +154,8 @@ TEST(DefaultNoise, ClosedLoopKeepsTheFormationTighterThanOpenLoopAndUwbMeetsTheC
   const Scenario closed_scenario;  // the defaults: σ = 0.1 m, 4 anchors, mismatched motors
   Scenario open_scenario;
   open_scenario.control.mode = ControlMode::open_loop;
-  const Plan closed_plan = make_plan(closed_scenario);
-  const Plan open_plan = make_plan(open_scenario);
+  const Plan closed_plan = plan_scenario(closed_scenario);
+  const Plan open_plan = plan_scenario(open_scenario);
   const SimResult closed = simulate(closed_scenario, closed_plan);
   const SimResult open = simulate(open_scenario, open_plan);
   const RunSummary closed_summary = summarize(closed_scenario, closed_plan, closed);
@@ -213,7 +213,7 @@ Scenario pushed(ControlMode mode) {
 
 TEST(Faults, PushedFollowerReturnsWithinFiveCentimetresInClosedLoop) {
   const Scenario s = pushed(ControlMode::closed_loop);
-  const Plan plan = make_plan(s);
+  const Plan plan = plan_scenario(s);
   const SimResult result = simulate(s, plan);
   const RunSummary summary = summarize(s, plan, result);
   ASSERT_EQ(summary.faults.size(), 1u);
@@ -256,10 +256,10 @@ TEST(Faults, PushedFollowerReturnsWithinFiveCentimetresInClosedLoop) {
 
 TEST(Faults, PushedFollowerNeverReturnsInOpenLoop) {
   const Scenario s = pushed(ControlMode::open_loop);
-  const Plan plan = make_plan(s);
+  const Plan plan = plan_scenario(s);
   Scenario unpushed_scenario = pushed(ControlMode::open_loop);
   unpushed_scenario.faults.pushes.clear();
-  const Plan unpushed_plan = make_plan(unpushed_scenario);
+  const Plan unpushed_plan = plan_scenario(unpushed_scenario);
   const SimResult result = simulate(s, plan);
   const SimResult unpushed = simulate(unpushed_scenario, unpushed_plan);
   const RunSummary summary = summarize(s, plan, result);
@@ -282,8 +282,8 @@ TEST(Broadcast, FollowersSeeTheLeaderOnlyThroughItsEstimateAtTheUwbRate) {
   base.sim.duration = 30.0;
   Scenario push = base;
   push.faults.pushes = {{"leader", 20.045, {0.0, kPush}}};  // between two fixes: the truth jumps at 20.05 s
-  const Plan base_plan = make_plan(base);
-  const Plan push_plan = make_plan(push);
+  const Plan base_plan = plan_scenario(base);
+  const Plan push_plan = plan_scenario(push);
   const SimResult a = simulate(base, base_plan);
   const SimResult b = simulate(push, push_plan);
   const auto first_difference = [&](auto&& differs) {
@@ -352,7 +352,7 @@ TEST(Faults, OneOfFourAnchorsFailingLeavesThreeAndLocalizationKeepsWorking) {
   Scenario s = short_scenario();
   s.sim.duration = 40.0;
   s.faults.anchor_failures = {{0, 10.0}};
-  const Plan plan = make_plan(s);
+  const Plan plan = plan_scenario(s);
   const SimResult result = simulate(s, plan);
   const RunSummary summary = summarize(s, plan, result);
   std::vector<Eigen::Vector3d> remaining(s.uwb.anchors.begin() + 1, s.uwb.anchors.end());
@@ -385,7 +385,7 @@ TEST(Faults, OneOfThreeAnchorsFailingStopsTheFixesAndTheRobotsCarryOnWithOdometr
   s.sim.duration = 30.0;
   s.uwb.anchors.resize(3);
   s.faults.anchor_failures = {{1, 10.0}};
-  const Plan plan = make_plan(s);
+  const Plan plan = plan_scenario(s);
   const SimResult result = simulate(s, plan);
   const RunSummary summary = summarize(s, plan, result);
   for (std::size_t i = 0; i < result.robots.size(); ++i) {
@@ -417,7 +417,7 @@ TEST(World, ZeroCommandStaysPut) {
   const Scenario s;  // mismatched motors, PID on
   const std::vector<Pose2> poses{{1.0, 2.0, 0.3}, {-5.0, 7.0, -2.9}};
   World world(s, {"a", "b"}, poses);
-  for (int k = 0; k < 1000; ++k) world.step(k * s.sim.dt);
+  for (int k = 0; k < 1000; ++k) world.advance(k * s.sim.dt);
   for (std::size_t i = 0; i < poses.size(); ++i) {
     EXPECT_EQ(world.body(i).pose.x, poses[i].x);
     EXPECT_EQ(world.body(i).pose.y, poses[i].y);
@@ -434,7 +434,7 @@ TEST(World, PushDisplacesOnlyTheNamedRobotOnceAtItsTime) {
   World world(s, {"a", "b"}, poses);
   for (int k = 0; k < 100; ++k) {
     const double t = k * s.sim.dt;
-    world.step(t);
+    world.advance(t);
     const double now = t + s.sim.dt;
     const bool after = now >= 0.505;
     EXPECT_EQ(world.body(0).pose.x, poses[0].x);
@@ -473,7 +473,7 @@ TEST(Determinism, SameSeedSameRunAndAnotherSeedChangesTheRobots) {
   s.uwb.loss_probability = 0.05;
   s.uwb.outlier_probability = 0.05;
   s.faults.pushes = {{"right", 5.0, {0.2, 0.0}}};
-  const Plan plan = make_plan(s);
+  const Plan plan = plan_scenario(s);
   const SimResult first = simulate(s, plan);
   const SimResult second = simulate(s, plan);
   expect_identical(first, second);
@@ -481,7 +481,7 @@ TEST(Determinism, SameSeedSameRunAndAnotherSeedChangesTheRobots) {
   EXPECT_EQ(io::summary_to_json(summarize(s, plan, first)).dump(), io::summary_to_json(summarize(s, plan, second)).dump());
   Scenario other = s;
   other.sim.seed = s.sim.seed + 1;
-  const Plan other_plan = make_plan(other);
+  const Plan other_plan = plan_scenario(other);
   const SimResult third = simulate(other, other_plan);
   EXPECT_NE(robots_csv(first), robots_csv(third));
   // Every robot's noise changes, not just one's.
@@ -495,7 +495,7 @@ TEST(Summary, JsonHasEveryMetricTheIssueAsksForWithTheTracesValues) {
   Scenario s = short_scenario();
   s.sim.duration = 30.0;
   s.faults.pushes = {{"left", 10.0, {0.0, 0.5}}};
-  const Plan plan = make_plan(s);
+  const Plan plan = plan_scenario(s);
   const SimResult result = simulate(s, plan);
   const nlohmann::json json = io::summary_to_json(summarize(s, plan, result));
 
@@ -583,7 +583,7 @@ TEST(Summary, JsonHasEveryMetricTheIssueAsksForWithTheTracesValues) {
 TEST(Summary, RobotsCsvHasTheRequiredColumnsAndOneRowPerRobotPerSample) {
   Scenario s = short_scenario();
   s.sim.duration = 5.0;
-  const Plan plan = make_plan(s);
+  const Plan plan = plan_scenario(s);
   const SimResult result = simulate(s, plan);
   std::istringstream csv(robots_csv(result));
   std::string header;

@@ -48,7 +48,7 @@ std::string summary_of(const Scenario& scenario, const Plan& plan, const SimResu
 
 TEST(StreamingRun, TheSameBytesWithOneTwoAndThreeThreads) {
   const Scenario scenario = parallel_grid();
-  const Plan plan = make_plan(scenario);
+  const Plan plan = plan_scenario(scenario);
   ASSERT_GE(plan.robots.size(), 64U) << "too small to be stepped in parallel";
   const SimResult one = simulate(scenario, plan, {}, 1);
   const std::string csv = csv_of(one);
@@ -82,7 +82,7 @@ TEST(StreamingRun, MetricsAsTheRunGoesEqualABruteForcePassOverTheWholeRun) {
   scenario.formation.count = 24;  // above 20 robots: the formation's edges, not every pair
   scenario.formation.columns = 5;
   scenario.faults.pushes = {{"f3", 1.5, {0.4, -0.2}}};
-  const Plan plan = make_plan(scenario);
+  const Plan plan = plan_scenario(scenario);
   const SimResult result = simulate(scenario, plan);
   const RunSummary summary = summarize(scenario, plan, result);
   ASSERT_EQ(summary.robots.size(), result.robots.size());
@@ -195,7 +195,7 @@ TEST(StreamingRun, NearMissesAndCollisionsAreEveryPairCloserThanTheLimitsAtEvery
   scenario.sim.duration = 12.0;
   // Pushes that send a into b's lane and d onto c: a near miss and a collision, each beginning and ending.
   scenario.faults.pushes = {{"a", 3.0, {0.0, -1.9}}, {"d", 6.0, {3.5, -1.2}}};
-  const Plan plan = make_plan(scenario);
+  const Plan plan = plan_scenario(scenario);
   const SimResult result = simulate(scenario, plan);
   const RunSummary summary = summarize(scenario, plan, result);
   const std::vector<ProximityEvent> near = brute_force_events(result, scenario.robot.min_separation);
@@ -211,7 +211,7 @@ TEST(StreamingRun, NearMissesAndCollisionsAreEveryPairCloserThanTheLimitsAtEvery
 
 TEST(StreamingRun, ASafeRunHasNoNearMissNorCollision) {
   const Scenario scenario = parallel_grid();
-  const Plan plan = make_plan(scenario);
+  const Plan plan = plan_scenario(scenario);
   const RunSummary summary = summarize(scenario, plan, simulate(scenario, plan));
   EXPECT_EQ(summary.near_misses.count, 0U);
   EXPECT_EQ(summary.collisions.count, 0U);
@@ -220,7 +220,7 @@ TEST(StreamingRun, ASafeRunHasNoNearMissNorCollision) {
 TEST(StreamingRun, ReplayingARecordedRunGivesTheSameRowsAsWritingThemAsItRuns) {
   Scenario scenario = parallel_grid();
   scenario.formation.count = 5;
-  const Plan plan = make_plan(scenario);
+  const Plan plan = plan_scenario(scenario);
   const std::size_t steps = TimeGrid(run_duration(scenario, plan), scenario.sim.dt).size();
   std::vector<std::string> names;
   for (const RobotPlan& robot : plan.robots) names.push_back(robot.name);
@@ -252,7 +252,7 @@ TEST(StreamingRun, TheReportDrawsTheDecimatedStepsOfTheFirstRobots) {
   Scenario scenario = parallel_grid();
   scenario.formation.count = static_cast<int>(report::kMaxDrawnRobots) + 10;
   scenario.sim.duration = 30.0;  // more steps than a series draws
-  const Plan plan = make_plan(scenario);
+  const Plan plan = plan_scenario(scenario);
   const SimResult result = simulate(scenario, plan);
   report::DrawnRun drawn(plan, result.times.size());
   replay(result, drawn);
@@ -285,7 +285,7 @@ TEST(FormationPairs, AllPairsUpToTwentyRobotsThenTheEdges) {
     scenario.formation.count = count;
     scenario.formation.columns = 7;
     scenario.formation.spacing = 2.5;
-    const Plan plan = make_plan(scenario);
+    const Plan plan = plan_scenario(scenario);
     const std::size_t n = plan.robots.size();
     const auto pairs = formation_pairs(plan);
     std::set<std::pair<std::size_t, std::size_t>> expected;

@@ -26,7 +26,7 @@ void expect_world_matches_step(StepKind kind, double magnitude, WheelControlMode
   // last bit, so the last sample is left out.
   for (std::size_t k = 1; k + 1 < expected.time.size(); ++k) {
     world.set_command(0, command);
-    world.step(expected.time[k - 1]);
+    world.advance(expected.time[k - 1]);
     // Same driver, same motors, same step: the same numbers, not merely close ones.
     EXPECT_EQ(world.body(0).v, expected.linear_velocity[k]) << "t = " << expected.time[k];
     EXPECT_EQ(world.body(0).omega, expected.angular_velocity[k]) << "t = " << expected.time[k];

@@ -24,7 +24,7 @@ inline constexpr EnumName<ControlMode> kControlModeNames[]{{ControlMode::closed_
 struct ControlParams {
   ControlMode mode{ControlMode::closed_loop};
   TrackingGains gains;
-  double leader_timeout{0.5};   ///< s without a parent's state before a follower brakes to a stop
+  double parent_timeout{0.5};   ///< s without a parent's state before a follower brakes to a stop
   double max_decel{0.5};        ///< m/s², braking when the parent is lost
   /// m; open_loop followers differentiate their desired positions over chords at least this long
   double open_loop_min_chord{0.5};

@@ -11,15 +11,15 @@ namespace formation {
 enum class AgentStatus {
   tracking,            ///< following a fresh reference
   holding,             ///< the plan is over: at rest at the goal
-  leader_lost,         ///< no parent state for longer than the timeout: braking to a stop, then holding
-  waiting_for_leader,  ///< no parent state received yet
+  parent_lost,         ///< no parent state for longer than the timeout: braking to a stop, then holding
+  waiting_for_parent,  ///< no parent state received yet
 };
 
 [[nodiscard]] std::string to_string(AgentStatus status);
 
 inline constexpr EnumName<AgentStatus> kAgentStatusNames[]{{AgentStatus::tracking, "tracking"},
                                                            {AgentStatus::holding, "holding"},
-                                                           {AgentStatus::leader_lost, "leader_lost"},
-                                                           {AgentStatus::waiting_for_leader, "waiting_for_leader"}};
+                                                           {AgentStatus::parent_lost, "leader_lost"},
+                                                           {AgentStatus::waiting_for_parent, "waiting_for_leader"}};
 
 }  // namespace formation

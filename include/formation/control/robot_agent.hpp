@@ -44,8 +44,8 @@ class RobotAgent {
   /// A broadcast from this robot's parent. Returns false (and ignores it) when it is implausible.
   bool on_parent_state(const FrameBroadcast& state);
 
-  /// The command for the current time. Never throws.
-  [[nodiscard]] AgentOutput step(double t);
+  /// What the robot does at time t: its command, the reference it tracks and its status. Never throws.
+  [[nodiscard]] AgentOutput act(double t);
 
   /// This robot's broadcast for its own followers.
   [[nodiscard]] FrameBroadcast broadcast(double t) const;

@@ -36,7 +36,8 @@ using TwistMsg = geometry_msgs_msg_dds__Twist_;
 using OdometryMsg = nav_msgs_msg_dds__Odometry_;
 using JointStateMsg = sensor_msgs_msg_dds__JointState_;
 using ClockMsg = rosgraph_msgs_msg_dds__Clock_;
-using LeaderStateMsg = formation_msgs_msg_dds__LeaderState_;
+/// A FrameBroadcast on the wire: the DDS type formation_msgs/LeaderState, a name kept for ROS 2 tools and recordings.
+using FrameBroadcastMsg = formation_msgs_msg_dds__LeaderState_;
 using UwbRangesMsg = formation_msgs_msg_dds__UwbRanges_;
 using RobotStatusMsg = formation_msgs_msg_dds__RobotStatus_;
 
@@ -45,13 +46,14 @@ using RobotStatusMsg = formation_msgs_msg_dds__RobotStatus_;
 inline constexpr std::string_view kClockTopic = "rt/clock";
 
 /// The per-robot topics, under the robot's namespace: rt/<robot>/<suffix>.
-enum class RobotTopic { cmd_vel, odom, joint_states, uwb_ranges, leader_state, status };
+/// frame_broadcast: what a robot tells its children (FrameBroadcast), on the topic named leader_state.
+enum class RobotTopic { cmd_vel, odom, joint_states, uwb_ranges, frame_broadcast, status };
 
 /// Each topic's name under the robot's namespace.
 inline constexpr EnumName<RobotTopic> kRobotTopicNames[]{
     {RobotTopic::cmd_vel, "cmd_vel"},       {RobotTopic::odom, "odom"},
     {RobotTopic::joint_states, "joint_states"}, {RobotTopic::uwb_ranges, "uwb/ranges"},
-    {RobotTopic::leader_state, "leader_state"}, {RobotTopic::status, "status"}};
+    {RobotTopic::frame_broadcast, "leader_state"}, {RobotTopic::status, "status"}};
 
 [[nodiscard]] std::string topic_name(const std::string& robot, RobotTopic topic);
 
@@ -176,10 +178,10 @@ struct UwbRangesBuffer {
                                                                                std::size_t anchors,
                                                                                double max_range);
 
-[[nodiscard]] LeaderStateMsg make_leader_state(const FrameBroadcast& state) noexcept;
+[[nodiscard]] FrameBroadcastMsg make_frame_broadcast(const FrameBroadcast& state) noexcept;
 /// Finite fields and a stamp within a millisecond of plan_time. The speed limits and the time in the
 /// past are RobotAgent::on_parent_state's check (plausible()); a time ahead of the clock is the caller's.
-[[nodiscard]] Checked<FrameBroadcast> check_leader_state(const LeaderStateMsg& msg) noexcept;
+[[nodiscard]] Checked<FrameBroadcast> check_frame_broadcast(const FrameBroadcastMsg& msg) noexcept;
 
 /// The storage an Odometry points into.
 struct OdometryBuffer {
@@ -204,7 +206,7 @@ inline constexpr std::uint8_t kStatusReady = formation_msgs_msg_dds__RobotStatus
 /// A node's answer for one step.
 struct NodeStatus {
   std::uint8_t code{kStatusReady};
-  AgentStatus status{AgentStatus::waiting_for_leader};  ///< meaningless when code is kStatusReady
+  AgentStatus status{AgentStatus::waiting_for_parent};  ///< meaningless when code is kStatusReady
   VelocityCommand command;
   std::uint32_t dropped_messages{0};
 };
@@ -231,7 +233,7 @@ struct Descriptor<ClockMsg> {
   static const dds_topic_descriptor_t* get() noexcept { return &rosgraph_msgs_msg_dds__Clock__desc; }
 };
 template <>
-struct Descriptor<LeaderStateMsg> {
+struct Descriptor<FrameBroadcastMsg> {
   static const dds_topic_descriptor_t* get() noexcept { return &formation_msgs_msg_dds__LeaderState__desc; }
 };
 template <>

@@ -48,7 +48,7 @@ struct RecordEstimate {
 };
 
 /// Every recorded topic of one robot; the clock is apart.
-enum class RecordedTopic { joint_states, uwb_ranges, leader_state, cmd_vel, odom, status, reference, reference_pose };
+enum class RecordedTopic { joint_states, uwb_ranges, frame_broadcast, cmd_vel, odom, status, reference, reference_pose };
 
 /// Writes one recording. Channels are made for every topic at construction, and the references'
 /// paths are written then; the run then hands each message with the time it is for.
@@ -119,7 +119,7 @@ class RunRecorder final : public RunObserver {
  public:
   RunRecorder(Recorder& recorder, const Scenario& scenario, const Plan& plan);
   void on_fix(std::size_t robot, const FixSample& fix) override;
-  void on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) override;
+  void on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) override;
 
  private:
   Recorder& recorder_;

@@ -28,7 +28,7 @@ class RunRecording final : public RunObserver {
   static void require_creatable(const std::filesystem::path& path);
 
   void on_fix(std::size_t robot, const FixSample& fix) override;
-  void on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) override;
+  void on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) override;
 
   /// Writes the summary and closes the file. Throws record::McapError on an I/O error.
   void close();

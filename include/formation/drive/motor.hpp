@@ -79,7 +79,7 @@ class DifferentialDrive {
 
   /// Advances by dt with the voltages held constant. Voltages are clamped to each motor's rail, and a
   /// non-finite voltage is taken as 0 V (driver off), so that a control loop never sees a throw.
-  [[nodiscard]] DriveState step(const DriveState& state, const Eigen::Vector2d& voltages) const;
+  [[nodiscard]] DriveState advance(const DriveState& state, const Eigen::Vector2d& voltages) const;
 
   /// dx/dt = A·x + B·u of the continuous model, for a caller's own integrator; no clamping.
   [[nodiscard]] Eigen::Vector4d derivative(const Eigen::Vector4d& x, const Eigen::Vector2d& voltages) const;

@@ -30,7 +30,7 @@ class RobotsCsvWriter final : public RunObserver {
   /// `steps`: how many steps the run has (its last is always written).
   RobotsCsvWriter(std::ostream& out, std::vector<std::string> names, std::size_t steps, RowSelection rows = {});
   void on_fix(std::size_t, const FixSample&) override {}
-  void on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) override;
+  void on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) override;
 
  private:
   std::ostream& out_;

@@ -12,7 +12,7 @@
 namespace formation {
 
 /// Eq (15)/(19)/(21): P_global = O_leader + R(θ)·P_leader.
-[[nodiscard]] Eigen::Vector2d follower_position(const Eigen::Vector2d& leader_position, double leader_heading,
+[[nodiscard]] Eigen::Vector2d follower_position(const Eigen::Vector2d& parent_position, double parent_heading,
                                                 const Eigen::Vector2d& offset);
 
 /// The exact motion of the point at `offset` in a moving frame: ṗ = ṗ_L + ω·J·R(θ)·o and
@@ -54,9 +54,9 @@ namespace formation {
                                                                    const std::vector<double>& times,
                                                                    double wheel_base);
 
-/// The exact reference of the follower at `offset` from a leader frame: eq (15)–(21) for the position,
+/// The exact reference of the follower at `offset` in its parent's frame: eq (15)–(21) for the position,
 /// docs/design.md, defect 6 for the velocities.
-[[nodiscard]] ReferenceState follower_reference(double t, const FrameMotion& leader, const Eigen::Vector2d& offset,
+[[nodiscard]] ReferenceState follower_reference(double t, const FrameMotion& parent, const Eigen::Vector2d& offset,
                                                 double wheel_base);
 
 }  // namespace formation

@@ -63,7 +63,7 @@ struct FormationParams {
 
 /// The followers ordered so that each comes after its own leader. Throws ParameterError on an
 /// unknown leader, a duplicate name or a cycle.
-[[nodiscard]] std::vector<FollowerSpec> order_by_leader(const std::vector<FollowerSpec>& followers,
+[[nodiscard]] std::vector<FollowerSpec> order_parents_first(const std::vector<FollowerSpec>& followers,
                                                         const std::string& prefix = "formation.followers");
 
 }  // namespace formation

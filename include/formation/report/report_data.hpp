@@ -48,7 +48,7 @@ class DrawnRun final : public RunObserver {
   /// `steps`: how many steps the run has.
   DrawnRun(const Plan& plan, std::size_t steps);
   void on_fix(std::size_t, const FixSample&) override {}
-  void on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) override;
+  void on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) override;
   /// The drawn steps of the drawn robots (their fixes are not kept).
   [[nodiscard]] const SimResult& result() const noexcept { return result_; }
   /// The step number of each drawn step.

@@ -40,7 +40,7 @@ class RunSession final : public RunObserver {
   void observe(RunObserver& observer) { extra_.push_back(&observer); }
 
   void on_fix(std::size_t robot, const FixSample& fix) override;
-  void on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) override;
+  void on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) override;
 
   /// The run's steps (its TimeGrid's size).
   [[nodiscard]] std::size_t steps() const noexcept { return steps_; }

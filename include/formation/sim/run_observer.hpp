@@ -23,7 +23,7 @@ struct FixSample {
 };
 
 /// One robot at one simulation time.
-struct RobotStep {
+struct RobotSample {
   ReferenceState reference;  ///< the plan's exact reference
   Pose2 truth;
   double v{0.0};             ///< true body speed, m/s
@@ -41,7 +41,7 @@ class RunObserver {
   virtual ~RunObserver() = default;
   virtual void on_fix(std::size_t robot, const FixSample& fix) = 0;
   /// `robots` is indexed like Plan::robots; k counts the steps from 0.
-  virtual void on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) = 0;
+  virtual void on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) = 0;
 };
 
 /// Everything recorded about one robot, one entry per simulation time.
@@ -57,11 +57,11 @@ struct RobotTrace {
   std::vector<AgentStatus> status;
   std::vector<FixSample> fixes;  ///< at the UWB rate
 
-  [[nodiscard]] RobotStep step(std::size_t k) const {
+  [[nodiscard]] RobotSample sample(std::size_t k) const {
     return {reference[k], truth[k], v[k], omega[k], wheels[k], estimate[k], command[k], status[k]};
   }
-  /// Appends one step, the inverse of step().
-  void push(const RobotStep& step);
+  /// Appends one step's sample, the inverse of sample().
+  void push(const RobotSample& sample);
 };
 
 struct SimResult {
@@ -74,7 +74,7 @@ class TraceRecorder final : public RunObserver {
  public:
   explicit TraceRecorder(const std::vector<std::string>& names);
   void on_fix(std::size_t robot, const FixSample& fix) override;
-  void on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) override;
+  void on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) override;
   [[nodiscard]] SimResult& result() noexcept { return result_; }
 
  private:
@@ -89,7 +89,7 @@ class ObserverList final : public RunObserver {
  public:
   explicit ObserverList(std::vector<RunObserver*> observers) : observers_(std::move(observers)) {}
   void on_fix(std::size_t robot, const FixSample& fix) override;
-  void on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) override;
+  void on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) override;
 
  private:
   std::vector<RunObserver*> observers_;

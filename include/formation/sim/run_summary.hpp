@@ -79,7 +79,7 @@ struct RunSummary {
   std::vector<FaultRecovery> faults;
   ProximityEvents near_misses;  ///< true positions closer than robot.min_separation
   ProximityEvents collisions;   ///< true positions closer than 2·robot.radius
-  StepResponseSet steps;
+  StepResponseSet step_responses;  ///< of the wheel drivers (summary.json's step_responses)
 };
 
 /// The pairs whose distance is reported: every pair of a formation of up to 20 robots; in a larger one
@@ -89,7 +89,7 @@ struct RunSummary {
 
 /// How far two robots' true distance is from their planned distance at the same step (Fig. 8):
 /// |p_a − p_b| − |r_a − r_b|. The one definition of a pair's error, for the summary and the report.
-[[nodiscard]] double pair_distance_error(const RobotStep& a, const RobotStep& b);
+[[nodiscard]] double pair_distance_error(const RobotSample& a, const RobotSample& b);
 
 /// Linear and angular velocity steps of the scenario's simulated drive with and without PID (Fig. 12–15):
 /// a step to leader.max_speed and to the same speed over a 2 m radius as a turn rate.
@@ -106,7 +106,7 @@ class RunMetrics final : public RunObserver {
   RunMetrics(const Scenario&, Plan&&) = delete;
 
   void on_fix(std::size_t robot, const FixSample& fix) override;
-  void on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) override;
+  void on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) override;
 
   /// The metrics of the steps so far and the wheel step responses of the scenario's drive.
   [[nodiscard]] RunSummary summary() const;

@@ -101,8 +101,8 @@ struct Scenario {
 
 /// Validates the whole scenario, every key as a file's, then plans its planning(max_samples) part. A
 /// refusal names the file's key (sim.dt for the plan's step).
-[[nodiscard]] Plan make_plan(const Scenario& scenario, const PlanProgress& progress = {},
-                             double max_samples = kDefaultMaxSamples);
+[[nodiscard]] Plan plan_scenario(const Scenario& scenario, const PlanProgress& progress = {},
+                                 double max_samples = kDefaultMaxSamples);
 
 /// What a run of `plan` must satisfy before it starts: its steps for every robot within the work budget
 /// `max_samples` (robot-samples), and every fault inside the run. Throws ParameterError naming the key.

@@ -36,15 +36,15 @@ class World {
 
   /// Advances every robot by sim.dt from time t: wheel PIDs (or feedforward only) on the encoders,
   /// the exact motor model, the body's motion along an arc; then the faults due in (t, t + dt].
-  void step(double t);
+  void advance(double t);
 
-  /// step() in two parts, for robots stepped in parallel: each robot's body (calls for different robots
+  /// advance() in two parts, for robots advanced in parallel: each robot's body (calls for different robots
   /// may run at the same time), then, once all are done, the faults due in (t, t + dt].
-  void step_robot(std::size_t robot);
+  void advance_robot(std::size_t robot);
   void apply_faults(double t);
 
   /// Encoder speeds of each wheel (true speed plus Gaussian noise from the robot's own generator), m/s.
-  /// Calls for different robots may run at the same time, as may ranges() and step_robot().
+  /// Calls for different robots may run at the same time, as may ranges() and advance_robot().
   [[nodiscard]] WheelSpeeds odometry(std::size_t robot);
 
   /// UWB ranges from the robot's tag to the anchors alive at time t, with the outliers due at t.
