@@ -6,6 +6,7 @@ namespace formation {
 
 std::string to_string(ControlMode mode) { return enum_name<ControlMode>(kControlModeNames, mode); }
 
+// The key keeps its name, control.leader_timeout, for the scenario files (docs/design.md, "Names kept").
 void ControlParams::validate(const std::string& prefix) const {
   gains.validate(prefix);
   require_positive(join_key(prefix, "leader_timeout"), parent_timeout);

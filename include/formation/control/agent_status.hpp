@@ -17,6 +17,8 @@ enum class AgentStatus {
 
 [[nodiscard]] std::string to_string(AgentStatus status);
 
+/// robots.csv's status names: leader_lost and waiting_for_leader are kept for its readers
+/// (docs/design.md, "Names kept for compatibility").
 inline constexpr EnumName<AgentStatus> kAgentStatusNames[]{{AgentStatus::tracking, "tracking"},
                                                            {AgentStatus::holding, "holding"},
                                                            {AgentStatus::parent_lost, "leader_lost"},
