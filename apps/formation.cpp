@@ -152,6 +152,35 @@ int plan_command(const Options& options) {
   return 0;
 }
 
+// The run, shown on the terminal as it goes: the simulated time, robot-steps per second, memory.
+void simulate_showing_progress(const Scenario& scenario, const Plan& plan, formation::report::RunSession& session,
+                               const Options& options) {
+  ProgressLine line("simulating");
+  const double duration = formation::run_duration(scenario, plan);
+  const std::string robots = std::to_string(plan.robots.size()) + " robots · ";
+  const double robot_steps = static_cast<double>(session.steps() * plan.robots.size());
+  formation::simulate(
+      scenario, plan, session,
+      [&](double fraction) {
+        std::ostringstream detail;
+        detail.setf(std::ios::fixed);
+        detail.precision(1);
+        detail << robots << fraction * duration << " of " << duration << " s";
+        line.show(fraction, detail.str(), fraction * robot_steps);
+      },
+      options.threads, options.max_samples);
+}
+
+#ifdef FORMATION_HAVE_DDS
+// Closes `--record`'s file and says what it holds.
+void close_recording(formation::dds::RunRecording& recording, const std::filesystem::path& file) {
+  recording.close();
+  std::cout << "recorded " << recording.messages() << " messages into " << file.string();
+  if (recording.failed() > 0) std::cout << " (" << recording.failed() << " could not be written)";
+  std::cout << "\n";
+}
+#endif
+
 int run_command(const Options& options) {
   check_before_computing(options);
 #ifdef FORMATION_HAVE_DDS
@@ -164,33 +193,13 @@ int run_command(const Options& options) {
   formation::report::RunSession session(scenario, plan, stage);
 #ifdef FORMATION_HAVE_DDS
   // The topics `formation launch --record` writes, from this process's steps.
-  std::optional<formation::dds::RunRecording> recorder;
-  if (!options.record.empty()) session.observe(recorder.emplace(options.record, scenario, plan));
+  std::optional<formation::dds::RunRecording> recording;
+  if (!options.record.empty()) session.observe(recording.emplace(options.record, scenario, plan));
 #endif
-  {
-    ProgressLine line("simulating");
-    const double duration = formation::run_duration(scenario, plan);
-    const std::string robots = std::to_string(plan.robots.size()) + " robots · ";
-    const std::size_t steps = session.steps();
-    formation::simulate(
-        scenario, plan, session,
-        [&](double fraction) {
-          std::ostringstream detail;
-          detail.setf(std::ios::fixed);
-          detail.precision(1);
-          detail << robots << fraction * duration << " of " << duration << " s";
-          line.show(fraction, detail.str(), fraction * static_cast<double>(steps * plan.robots.size()));
-        },
-        options.threads, options.max_samples);
-  }
+  simulate_showing_progress(scenario, plan, session, options);
   const formation::RunSummary& summary = session.finish();
 #ifdef FORMATION_HAVE_DDS
-  if (recorder) {
-    recorder->close();
-    std::cout << "recorded " << recorder->messages() << " messages into " << options.record.string();
-    if (recorder->failed() > 0) std::cout << " (" << recorder->failed() << " could not be written)";
-    std::cout << "\n";
-  }
+  if (recording) close_recording(*recording, options.record);
 #endif
   formation::io::print_run_summary(summary, std::cout);
   const std::optional<std::string> report_title =

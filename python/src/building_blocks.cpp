@@ -7,6 +7,7 @@
 #include <limits>
 #include <numbers>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -167,28 +168,29 @@ void require_positive(double value, const std::string& name) {
   if (!(value > 0.0) || !std::isfinite(value)) throw std::invalid_argument(name + ": " + std::to_string(value) + " must be a finite number greater than 0");
 }
 
-py::dict uwb_fix(const py::object& anchors_values, const py::object& ranges_values, double tag_height,
-                 double range_noise_std, bool reject_outliers) {
-  const std::vector<Eigen::Vector3d> anchors = anchors_of(anchors_values);
-  if (!std::isfinite(tag_height)) throw std::invalid_argument("tag_height: " + std::to_string(tag_height) + " is not finite");
-  require_positive(range_noise_std, "range_noise_std");
+// Ranges as a C-contiguous (N,) or (M, N) array, N = the anchors; NaN marks a missing range.
+py::array_t<double, py::array::c_style | py::array::forcecast> ranges_of(const py::object& ranges_values, std::size_t anchors) {
   auto ranges = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(ranges_values);
-  if (!ranges || (ranges.ndim() != 1 && ranges.ndim() != 2) || ranges.shape(ranges.ndim() - 1) != static_cast<py::ssize_t>(anchors.size())) {
-    throw std::invalid_argument("ranges: expected an array of shape (N,) or (M, N), N = " + std::to_string(anchors.size()) + " anchors");
+  if (!ranges || (ranges.ndim() != 1 && ranges.ndim() != 2) || ranges.shape(ranges.ndim() - 1) != static_cast<py::ssize_t>(anchors)) {
+    throw std::invalid_argument("ranges: expected an array of shape (N,) or (M, N), N = " + std::to_string(anchors) + " anchors");
   }
-  const bool single = ranges.ndim() == 1;
-  const std::size_t rounds = single ? 1 : static_cast<std::size_t>(ranges.shape(0));
-  if (rounds * anchors.size() > kMaxArrayElements) throw std::invalid_argument("ranges: more than the limit of " + std::to_string(kMaxArrayElements) + " values");
-  py::array_t<double> x = new_vector(rounds);
-  py::array_t<double> y = new_vector(rounds);
-  py::array_t<double> covariance({static_cast<py::ssize_t>(rounds), py::ssize_t{2}, py::ssize_t{2}});
-  std::vector<UwbStatus> status(rounds);
-  py::array_t<std::int64_t> used(static_cast<py::ssize_t>(rounds));
-  py::array_t<std::int64_t> rejected(static_cast<py::ssize_t>(rounds));
-  UwbEstimatorOptions options;
-  options.reject_outliers = reject_outliers;
-  {
-    const double* in = ranges.data();
+  const std::size_t rounds = ranges.ndim() == 1 ? 1 : static_cast<std::size_t>(ranges.shape(0));
+  if (rounds * anchors > kMaxArrayElements) throw std::invalid_argument("ranges: more than the limit of " + std::to_string(kMaxArrayElements) + " values");
+  return ranges;
+}
+
+// One fix per round of ranges, in arrays allocated with the GIL held and filled without it.
+struct UwbFixes {
+  explicit UwbFixes(std::size_t rounds)
+      : x(new_vector(rounds)),
+        y(new_vector(rounds)),
+        covariance({static_cast<py::ssize_t>(rounds), py::ssize_t{2}, py::ssize_t{2}}),
+        status(rounds),
+        used(static_cast<py::ssize_t>(rounds)),
+        rejected(static_cast<py::ssize_t>(rounds)) {}
+
+  void compute(std::span<const Eigen::Vector3d> anchors, const double* ranges, double tag_height,
+               double range_noise_std, const UwbEstimatorOptions& options) {
     double* xs = x.mutable_data();
     double* ys = y.mutable_data();
     double* cov = covariance.mutable_data();
@@ -196,10 +198,10 @@ py::dict uwb_fix(const py::object& anchors_values, const py::object& ranges_valu
     std::int64_t* rejected_out = rejected.mutable_data();
     py::gil_scoped_release release;
     std::vector<RangeMeasurement> round;
-    for (std::size_t m = 0; m < rounds; ++m) {
+    for (std::size_t m = 0; m < status.size(); ++m) {
       round.clear();
       for (std::size_t a = 0; a < anchors.size(); ++a) {
-        const double range = in[m * anchors.size() + a];
+        const double range = ranges[m * anchors.size() + a];
         if (!std::isnan(range)) round.push_back({a, range});
       }
       const UwbFix fix = estimate_position(anchors, round, tag_height, range_noise_std, options);
@@ -211,25 +213,50 @@ py::dict uwb_fix(const py::object& anchors_values, const py::object& ranges_valu
       rejected_out[m] = static_cast<std::int64_t>(fix.rejected);
     }
   }
-  py::list names;
-  for (UwbStatus s : status) names.append(to_string(s));
-  py::dict result;
-  if (single) {
-    result["x"] = py::float_(x.at(0));
-    result["y"] = py::float_(y.at(0));
-    result["covariance"] = covariance[py::int_(0)];
-    result["status"] = names[0];
-    result["ranges_used"] = py::int_(used.at(0));
-    result["rejected"] = py::int_(rejected.at(0));
-  } else {
-    result["x"] = x;
-    result["y"] = y;
-    result["covariance"] = covariance;
-    result["status"] = names;
-    result["ranges_used"] = used;
-    result["rejected"] = rejected;
+
+  // Python's values: floats, a 2×2 array and str for a single round; arrays and a list of str otherwise.
+  [[nodiscard]] py::dict to_python(bool single) const {
+    py::list names;
+    for (UwbStatus s : status) names.append(to_string(s));
+    py::dict result;
+    if (single) {
+      result["x"] = py::float_(x.at(0));
+      result["y"] = py::float_(y.at(0));
+      result["covariance"] = covariance[py::int_(0)];
+      result["status"] = names[0];
+      result["ranges_used"] = py::int_(used.at(0));
+      result["rejected"] = py::int_(rejected.at(0));
+    } else {
+      result["x"] = x;
+      result["y"] = y;
+      result["covariance"] = covariance;
+      result["status"] = names;
+      result["ranges_used"] = used;
+      result["rejected"] = rejected;
+    }
+    return result;
   }
-  return result;
+
+  py::array_t<double> x;
+  py::array_t<double> y;
+  py::array_t<double> covariance;
+  std::vector<UwbStatus> status;
+  py::array_t<std::int64_t> used;
+  py::array_t<std::int64_t> rejected;
+};
+
+py::dict uwb_fix(const py::object& anchors_values, const py::object& ranges_values, double tag_height,
+                 double range_noise_std, bool reject_outliers) {
+  const std::vector<Eigen::Vector3d> anchors = anchors_of(anchors_values);
+  if (!std::isfinite(tag_height)) throw std::invalid_argument("tag_height: " + std::to_string(tag_height) + " is not finite");
+  require_positive(range_noise_std, "range_noise_std");
+  const auto ranges = ranges_of(ranges_values, anchors.size());
+  const bool single = ranges.ndim() == 1;
+  UwbFixes fixes(single ? 1 : static_cast<std::size_t>(ranges.shape(0)));
+  UwbEstimatorOptions options;
+  options.reject_outliers = reject_outliers;
+  fixes.compute(anchors, ranges.data(), tag_height, range_noise_std, options);
+  return fixes.to_python(single);
 }
 
 py::array_t<double> crb(const py::object& anchors_values, const py::object& xy_values, double tag_height, double range_noise_std) {

@@ -40,89 +40,126 @@ std::vector<std::vector<std::size_t>> levels_of(const Plan& plan) {
   return levels;
 }
 
+std::vector<std::string> robot_names(const Plan& plan) {
+  std::vector<std::string> names;
+  for (const RobotPlan& robot : plan.robots) names.push_back(robot.name);
+  return names;
+}
+
+// One run, set up before its first step: the world, one agent per robot on its plan reference, who
+// hears whom. Each robot's work depends only on its own state and its parent's broadcast, and every
+// robot has its own random generators: the bytes are the same whatever the number of threads.
+class ClosedLoop {
+ public:
+  ClosedLoop(const Scenario& scenario, const Plan& plan, int threads)
+      : names_(robot_names(plan)),
+        starts_(initial_poses(plan)),
+        world_(scenario, names_, starts_),
+        times_(run_duration(scenario, plan), scenario.sim.dt),
+        period_(ranging_period(scenario)),
+        levels_(levels_of(plan)),
+        children_(plan.robots.size()),
+        parallel_(plan.robots.size() >= kParallelFrom),
+#ifdef FORMATION_HAVE_OPENMP
+        team_(threads > 0 ? threads : omp_get_max_threads()),
+#else
+        team_(threads),
+#endif
+        samples_(plan.robots.size()),
+        fixes_(plan.robots.size()),
+        sampler_(plan) {
+    const AgentParams agent_params = scenario.agent();
+    references_.reserve(plan.robots.size());  // the agents hold references to them
+    agents_.reserve(plan.robots.size());
+    for (std::size_t i = 0; i < plan.robots.size(); ++i) {
+      references_.emplace_back(plan, i);
+      const std::optional<Eigen::Vector2d> offset = i == 0 ? std::nullopt : std::optional(plan.robots[i].offset);
+      agents_.emplace_back(agent_params, names_[i], references_[i], starts_[i], offset);
+      if (const std::optional<std::size_t> parent = plan.parent_of(i)) children_[*parent].push_back(i);
+    }
+  }
+
+  void run(RunObserver& observer, const std::function<void(double)>& progress) {
+    const std::size_t progress_every = std::max<std::size_t>(1, times_.size() / 100);
+    for (std::size_t k = 0; k < times_.size(); ++k) {
+      const double t = times_[k];
+      const bool ranging = k % period_ == 0;
+      sense(k, t, ranging, observer);
+      act(t, ranging);
+      observer.on_step(k, t, samples_);
+      if (k + 1 < times_.size()) {
+        for_each_robot(robots(), parallel_, team_, [&](std::size_t i) { world_.advance_robot(i); });
+        world_.apply_faults(t);
+      }
+      if (progress && k % progress_every == 0) progress(static_cast<double>(k) / static_cast<double>(times_.size()));
+    }
+    if (progress) progress(1.0);
+  }
+
+ private:
+  [[nodiscard]] std::size_t robots() const noexcept { return agents_.size(); }
+
+  // Step k's encoders (from the second step) and, on a ranging step, the UWB fixes, handed on.
+  void sense(std::size_t k, double t, bool ranging, RunObserver& observer) {
+    if (k > 0) {
+      const double dt = t - times_[k - 1];
+      for_each_robot(robots(), parallel_, team_, [&](std::size_t i) { agents_[i].on_odometry(world_.odometry(i), dt); });
+    }
+    if (!ranging) return;
+    for_each_robot(robots(), parallel_, team_, [&](std::size_t i) {
+      const UwbStatus status = agents_[i].on_ranges(world_.ranges(i, t));
+      const Pose2& truth = world_.body(i).pose;
+      fixes_[i] = {t, status, agents_[i].last_fix().position, {truth.x, truth.y}};
+    });
+    for (std::size_t i = 0; i < robots(); ++i) observer.on_fix(i, fixes_[i]);
+  }
+
+  // Every agent's command, parents before their children: a parent broadcasts what it just decided.
+  void act(double t, bool ranging) {
+    const std::vector<ReferenceState>& planned = sampler_.at(t);
+    for (const std::vector<std::size_t>& level : levels_) {
+      for_each_robot(level.size(), parallel_ && level.size() >= kParallelFrom, team_, [&](std::size_t j) {
+        const std::size_t i = level[j];
+        const AgentOutput output = agents_[i].act(t);
+        world_.set_command(i, output.command);
+        if (ranging && !children_[i].empty()) {
+          const FrameBroadcast state = agents_[i].broadcast(t);
+          for (const std::size_t child : children_[i]) static_cast<void>(agents_[child].on_parent_state(state));
+        }
+        const RobotBody& body = world_.body(i);
+        samples_[i] = {planned[i], body.pose, body.v, body.omega, body.wheels, agents_[i].estimate(), output.command, output.status};
+      });
+    }
+  }
+
+  std::vector<std::string> names_;
+  std::vector<Pose2> starts_;
+  World world_;
+  TimeGrid times_;
+  std::size_t period_;
+  std::vector<std::vector<std::size_t>> levels_;
+  std::vector<std::vector<std::size_t>> children_;
+  bool parallel_;
+  int team_;
+  std::vector<PlanReference> references_;
+  std::vector<RobotAgent> agents_;
+  std::vector<RobotSample> samples_;
+  std::vector<FixSample> fixes_;
+  PlanSampler sampler_;
+};
+
 }  // namespace
 
 void simulate(const Scenario& scenario, const Plan& plan, RunObserver& observer,
               const std::function<void(double)>& progress, int threads, double max_samples) {
   require_runnable(scenario, plan, max_samples);
-  const std::vector<Pose2> starts = initial_poses(plan);
-  std::vector<std::string> names;
-  for (const RobotPlan& robot : plan.robots) names.push_back(robot.name);
-  World world(scenario, names, starts);
-  const AgentParams agent_params = scenario.agent();
-  std::vector<PlanReference> references;
-  references.reserve(plan.robots.size());  // the agents hold references to them
-  std::vector<RobotAgent> agents;
-  agents.reserve(plan.robots.size());
-  std::vector<std::vector<std::size_t>> children(plan.robots.size());
-  for (std::size_t i = 0; i < plan.robots.size(); ++i) {
-    references.emplace_back(plan, i);
-    const std::optional<Eigen::Vector2d> offset = i == 0 ? std::nullopt : std::optional(plan.robots[i].offset);
-    agents.emplace_back(agent_params, names[i], references[i], starts[i], offset);
-    if (const std::optional<std::size_t> parent = plan.parent_of(i)) children[*parent].push_back(i);
-  }
-
-  const TimeGrid times(run_duration(scenario, plan), scenario.sim.dt);
-  const std::size_t period = ranging_period(scenario);
-  const std::size_t progress_every = std::max<std::size_t>(1, times.size() / 100);
-  const std::vector<std::vector<std::size_t>> levels = levels_of(plan);
-  const std::size_t robots = agents.size();
-  const bool parallel = robots >= kParallelFrom;
-#ifdef FORMATION_HAVE_OPENMP
-  const int team = threads > 0 ? threads : omp_get_max_threads();
-#else
-  const int team = threads;
-#endif
-  std::vector<RobotSample> steps(agents.size());
-  std::vector<FixSample> fixes(agents.size());
-  PlanSampler sampler(plan);
-  // Each robot's work depends only on its own state and its parent's broadcast, and every robot has its
-  // own random generators: the bytes are the same whatever the number of threads.
-  for (std::size_t k = 0; k < times.size(); ++k) {
-    const double t = times[k];
-    const bool ranging = k % period == 0;
-    if (k > 0) {
-      const double dt = t - times[k - 1];
-      for_each_robot(robots, parallel, team, [&](std::size_t i) { agents[i].on_odometry(world.odometry(i), dt); });
-    }
-    if (ranging) {
-      for_each_robot(robots, parallel, team, [&](std::size_t i) {
-        const UwbStatus status = agents[i].on_ranges(world.ranges(i, t));
-        const Pose2& truth = world.body(i).pose;
-        fixes[i] = {t, status, agents[i].last_fix().position, {truth.x, truth.y}};
-      });
-      for (std::size_t i = 0; i < robots; ++i) observer.on_fix(i, fixes[i]);
-    }
-    const std::vector<ReferenceState>& planned = sampler.at(t);
-    // Parents act before their children, and broadcast what they just decided.
-    for (const std::vector<std::size_t>& level : levels) {
-      for_each_robot(level.size(), parallel && level.size() >= kParallelFrom, team, [&](std::size_t j) {
-        const std::size_t i = level[j];
-        const AgentOutput output = agents[i].act(t);
-        world.set_command(i, output.command);
-        if (ranging && !children[i].empty()) {
-          const FrameBroadcast state = agents[i].broadcast(t);
-          for (const std::size_t child : children[i]) static_cast<void>(agents[child].on_parent_state(state));
-        }
-        const RobotBody& body = world.body(i);
-        steps[i] = {planned[i], body.pose, body.v, body.omega, body.wheels, agents[i].estimate(), output.command, output.status};
-      });
-    }
-    observer.on_step(k, t, steps);
-    if (k + 1 < times.size()) {
-      for_each_robot(robots, parallel, team, [&](std::size_t i) { world.advance_robot(i); });
-      world.apply_faults(t);
-    }
-    if (progress && k % progress_every == 0) progress(static_cast<double>(k) / static_cast<double>(times.size()));
-  }
-  if (progress) progress(1.0);
+  ClosedLoop loop(scenario, plan, threads);
+  loop.run(observer, progress);
 }
 
 SimResult simulate(const Scenario& scenario, const Plan& plan, const std::function<void(double)>& progress, int threads,
                    double max_samples) {
-  std::vector<std::string> names;
-  for (const RobotPlan& robot : plan.robots) names.push_back(robot.name);
-  TraceRecorder recorder(names);
+  TraceRecorder recorder(robot_names(plan));
   simulate(scenario, plan, recorder, progress, threads, max_samples);
   return std::move(recorder.result());
 }
