@@ -1,7 +1,8 @@
 // render_report and write_report: the page is complete, the data survive the trip into the page, and
 // nothing in the data can break out of the <script> element that holds it. report_data's `swarm`: absent
 // up to kMaxDrawnRobots robots, and above every robot's rounded true pose (run) or reference (plan) at
-// each frame.
+// each frame. RunSession: its files are those of the writers it gathers, in the order the commands list
+// them, whether it streams into a stage or keeps them in memory.
 
 #include "formation/report/report.hpp"
 
@@ -11,13 +12,20 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <limits>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include <unistd.h>
+
+#include "formation/io/run_files.hpp"
+#include "formation/io/run_output.hpp"
 #include "formation/report/report_data.hpp"
+#include "formation/report/run_session.hpp"
 #include "formation/sim/run_summary.hpp"
 #include "formation/sim/simulator.hpp"
 
@@ -308,3 +316,52 @@ TEST(ReportSwarm, DrawnRunKeepsOnlyTheFrames) {
 }
 
 }  // namespace
+
+namespace {
+
+std::string read_file(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+}  // namespace
+
+TEST(RunSession, ItsFilesAreTheWritersOwnInTheCommandsOrderStreamedOrInMemory) {
+  formation::Scenario scenario;
+  scenario.sim.duration = 3.0;
+  scenario.output.rate = 20.0;  // every fifth row, and the last
+  const formation::Plan plan = formation::plan_scenario(scenario);
+  // The writers on their own, on a recorded run.
+  const formation::SimResult result = formation::simulate(scenario, plan);
+  const formation::io::RowSelection rows = formation::io::row_selection(scenario, plan);
+  std::ostringstream csv;
+  formation::io::write_robots_csv(csv, result, rows);
+  formation::io::OutputFiles expected =
+      formation::io::run_files(plan, csv.str(), formation::summarize(scenario, plan, result), rows);
+
+  formation::report::RunSession memory(scenario, plan);
+  formation::simulate(scenario, plan, memory);
+  static_cast<void>(memory.finish());
+  const formation::io::OutputFiles files = memory.files(std::string("t"), {{"dds.json", "{}\n"}});
+  ASSERT_EQ(files.size(), 6U);
+  for (std::size_t i = 0; i < expected.size(); ++i) EXPECT_EQ(files[i], expected[i]) << files[i].first;
+  EXPECT_EQ(files[4].first, "dds.json");
+  EXPECT_EQ(files[5].first, "report.html");
+  EXPECT_EQ(memory.robots_csv(), csv.str());
+
+  const std::filesystem::path out =
+      std::filesystem::temp_directory_path() / ("formation-run-session-" + std::to_string(::getpid())) / "out";
+  {
+    formation::io::OutputStage stage(out);
+    formation::report::RunSession streamed(scenario, plan, stage);
+    formation::simulate(scenario, plan, streamed);
+    static_cast<void>(streamed.finish());
+    const std::vector<std::string> listed = stage.write(streamed.files(std::nullopt));
+    std::vector<std::string> wanted;
+    for (const auto& [name, text] : expected) wanted.push_back((out / name).string());
+    EXPECT_EQ(listed, wanted);
+    stage.commit();
+  }
+  for (const auto& [name, text] : expected) EXPECT_EQ(read_file(out / name), text) << name;
+  std::filesystem::remove_all(out.parent_path());
+}
