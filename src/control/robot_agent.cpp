@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "formation/core/angles.hpp"
+#include "formation/planning/follower.hpp"
 
 namespace formation {
 
@@ -13,16 +14,6 @@ namespace {
 // UWB: half a second at the default 10 Hz.
 constexpr int kRejectionsBeforeReset = 5;
 }  // namespace
-
-std::string to_string(AgentStatus status) {
-  switch (status) {
-    case AgentStatus::tracking: return "tracking";
-    case AgentStatus::holding: return "holding";
-    case AgentStatus::leader_lost: return "leader_lost";
-    case AgentStatus::waiting_for_leader: return "waiting_for_leader";
-  }
-  return "unknown";
-}
 
 RobotAgent::RobotAgent(const AgentParams& params, std::string name, const ReferenceSource& reference,
                        const Pose2& initial_pose, std::optional<Eigen::Vector2d> parent_offset)
@@ -44,8 +35,7 @@ void RobotAgent::on_odometry(const WheelSpeeds& measured, double dt) {
 }
 
 UwbStatus RobotAgent::on_ranges(std::span<const RangeMeasurement> ranges) {
-  const UwbParams& uwb = params_.uwb;
-  last_fix_ = estimate_position(uwb.anchors, ranges, uwb.tag_height, uwb.range_noise_std);
+  last_fix_ = uwb_fix(params_.uwb, ranges);
   if (last_fix_.status != UwbStatus::ok) return last_fix_.status;
   if (ekf_.update_position(last_fix_.position, last_fix_.covariance) == EkfUpdateStatus::rejected_by_gate &&
       ekf_.consecutive_rejections() >= kRejectionsBeforeReset) {
@@ -63,7 +53,7 @@ bool RobotAgent::on_parent_state(const FrameBroadcast& state) {
     return false;
   }
   if (open_loop_) {
-    open_loop_->on_parent_state(state, state.t - last_parent_time_ > params_.control.leader_timeout,
+    open_loop_->on_parent_state(state, state.t - last_parent_time_ > params_.control.parent_timeout,
                                 last_reference_.heading);
   }
   parent_state_ = state;
@@ -75,7 +65,7 @@ Pose2 RobotAgent::estimate() const { return {ekf_.pose().x(), ekf_.pose().y(), e
 
 AgentOutput RobotAgent::brake(double elapsed) {
   AgentOutput output;
-  output.status = AgentStatus::leader_lost;
+  output.status = AgentStatus::parent_lost;
   output.reference = last_reference_;
   const double speed = std::abs(last_command_.v);
   const double slower = std::max(0.0, speed - params_.control.max_decel * elapsed);
@@ -96,22 +86,22 @@ VelocityCommand RobotAgent::control_command(const ReferenceState& reference) con
   return kanayama_control(ahead, estimate(), params_.control.gains);
 }
 
-AgentOutput RobotAgent::step(double t) {
+AgentOutput RobotAgent::act(double t) {
   const double elapsed = std::max(0.0, t - last_step_time_);
   last_step_time_ = t;
-  if (is_follower() && parent_state_ && t - last_parent_time_ > params_.control.leader_timeout) return brake(elapsed);
+  if (is_follower() && parent_state_ && t - last_parent_time_ > params_.control.parent_timeout) return brake(elapsed);
   AgentOutput output;
   if (!is_follower()) {
     output.reference = reference_.reference(t);
     output.status = t > reference_.duration() ? AgentStatus::holding : AgentStatus::tracking;
   } else if (!parent_state_) {
     output.reference = last_reference_;
-    output.status = AgentStatus::waiting_for_leader;
+    output.status = AgentStatus::waiting_for_parent;
   } else {
     output.reference = follower_reference(t, extrapolate(*parent_state_, t), *parent_offset_, params_.wheel_base);
     output.status = AgentStatus::tracking;
   }
-  if (output.status != AgentStatus::waiting_for_leader) output.command = control_command(output.reference);
+  if (output.status != AgentStatus::waiting_for_parent) output.command = control_command(output.reference);
   output.command = limit_wheel_speeds(output.command, params_.wheel_base, params_.max_wheel_speed);
   if (open_loop_) open_loop_->advance(output.command, params_.dt);
   last_reference_ = output.reference;

@@ -65,6 +65,10 @@ std::vector<std::pair<std::size_t, std::size_t>> formation_pairs(const Plan& pla
   return pairs;
 }
 
+double pair_distance_error(const RobotSample& a, const RobotSample& b) {
+  return distance(a.truth, b.truth) - distance(a.reference, b.reference);
+}
+
 StepResponseSet wheel_step_responses(const Scenario& scenario) {
   const DriveParams simulated = scenario.motor.simulated_drive(scenario.robot.wheel_base);
   const double dt = scenario.sim.dt;
@@ -128,7 +132,7 @@ constexpr double kProximityMargin = 0.5;  // m
 
 RunMetrics::RunMetrics(const Scenario& scenario, const Plan& plan)
     : scenario_(scenario), plan_(plan), robots_(plan.robots.size()), neighbors_(kProximityMargin),
-      positions_(plan.robots.size()) {
+      positions_(plan.robots.size()), step_responses_(wheel_step_responses(scenario)) {
   for (const RobotPlan& robot : plan.robots) names_.push_back(robot.name);
   near_misses_.events.limit_m = scenario.robot.min_separation;
   collisions_.events.limit_m = 2.0 * scenario.robot.radius;
@@ -172,7 +176,7 @@ void RunMetrics::on_fix(std::size_t robot, const FixSample& fix) {
   errors.uwb.add((fix.position - fix.truth).norm());
 }
 
-void RunMetrics::on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) {
+void RunMetrics::on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) {
   duration_ = t;
   for (std::size_t i = 0; i < robots.size(); ++i) positions_[i] = {robots[i].truth.x, robots[i].truth.y};
   neighbors_.within(positions_, std::max(near_misses_.events.limit_m, collisions_.events.limit_m), close_pairs_);
@@ -184,7 +188,7 @@ void RunMetrics::on_step(std::size_t k, double t, const std::vector<RobotStep>& 
   collisions_.close_unseen(k);
   double worst = 0.0;
   for (std::size_t i = 0; i < robots.size(); ++i) {
-    const RobotStep& step = robots[i];
+    const RobotSample& step = robots[i];
     RobotErrors& errors = robots_[i];
     const double tracking = distance(step.truth, step.reference);
     errors.position.add(tracking);
@@ -195,10 +199,10 @@ void RunMetrics::on_step(std::size_t k, double t, const std::vector<RobotStep>& 
     worst = std::max(worst, tracking);
   }
   for (PairErrors& pair : pairs_) {
-    const RobotStep& a = robots[pair.a];
-    const RobotStep& b = robots[pair.b];
+    const RobotSample& a = robots[pair.a];
+    const RobotSample& b = robots[pair.b];
     if (!pair.desired) pair.desired = distance(a.reference, b.reference);
-    const double error = distance(a.truth, b.truth) - distance(a.reference, b.reference);
+    const double error = pair_distance_error(a, b);
     pair.error.add(error);
     all_pairs_.add(error);
   }
@@ -252,7 +256,7 @@ RunSummary RunMetrics::summary() const {
   }
   summary.near_misses = near_misses_.events;
   summary.collisions = collisions_.events;
-  summary.steps = wheel_step_responses(scenario_);
+  summary.step_responses = step_responses_;
   return summary;
 }
 

@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 
 #include "formation/control/agent_params.hpp"
+#include "formation/control/agent_status.hpp"
 #include "formation/control/frame_broadcast.hpp"
 #include "formation/control/open_loop_follower.hpp"
 #include "formation/control/reference_source.hpp"
@@ -18,15 +19,6 @@
 #include "formation/localization/uwb.hpp"
 
 namespace formation {
-
-enum class AgentStatus {
-  tracking,            ///< following a fresh reference
-  holding,             ///< the plan is over: at rest at the goal
-  leader_lost,         ///< no parent state for longer than the timeout: braking to a stop, then holding
-  waiting_for_leader,  ///< no parent state received yet
-};
-
-[[nodiscard]] std::string to_string(AgentStatus status);
 
 struct AgentOutput {
   VelocityCommand command;
@@ -52,8 +44,8 @@ class RobotAgent {
   /// A broadcast from this robot's parent. Returns false (and ignores it) when it is implausible.
   bool on_parent_state(const FrameBroadcast& state);
 
-  /// The command for the current time. Never throws.
-  [[nodiscard]] AgentOutput step(double t);
+  /// What the robot does at time t: its command, the reference it tracks and its status. Never throws.
+  [[nodiscard]] AgentOutput act(double t);
 
   /// This robot's broadcast for its own followers.
   [[nodiscard]] FrameBroadcast broadcast(double t) const;
