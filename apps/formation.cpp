@@ -26,11 +26,12 @@
 #include "formation/planning/plan.hpp"
 #include "formation/report/report.hpp"
 #include "formation/report/report_data.hpp"
+#include "formation/report/run_session.hpp"
 #include "formation/sim/run_summary.hpp"
 #include "formation/sim/simulator.hpp"
 #ifdef FORMATION_HAVE_DDS
 #include "formation/dds/cli.hpp"
-#include "formation/dds/recording.hpp"
+#include "formation/dds/run_recording.hpp"
 #endif
 
 namespace {
@@ -78,13 +79,13 @@ class ProgressLine {
   std::chrono::steady_clock::time_point start_{std::chrono::steady_clock::now()};
 };
 
-Plan checked_plan(const Scenario& scenario, bool allow_infeasible) {
+Plan checked_plan(const Scenario& scenario, bool allow_infeasible, double max_samples) {
   const std::size_t robots = formation::formation_followers(scenario.formation).size() + 1;
   Plan plan = [&] {
     ProgressLine line("planning");
-    return formation::make_plan(scenario, [&](double done, double samples) {
-      line.show(done, std::to_string(robots) + " robots", samples);
-    });
+    return formation::plan_scenario(
+        scenario, [&](double done, double samples) { line.show(done, std::to_string(robots) + " robots", samples); },
+        max_samples);
   }();
   formation::io::print_plan_summary(plan, std::cout);
   require_drivable(plan, allow_infeasible);
@@ -124,9 +125,7 @@ void add_plan_and_run_options(CLI::App& command, Options& options, const std::st
 }
 
 Scenario load_or_default(const Options& options) {
-  Scenario scenario = options.scenario_file.empty() ? Scenario{} : formation::io::load_scenario(options.scenario_file);
-  scenario.max_samples = options.max_samples;
-  return scenario;
+  return options.scenario_file.empty() ? Scenario{} : formation::io::load_scenario(options.scenario_file);
 }
 
 // What every command checks before it computes anything: that its output folder may be written.
@@ -134,112 +133,82 @@ void check_before_computing(const Options& options) {
   formation::io::check_output_dir(options.out_dir, options.scenario_file);
 }
 
-// The files in the order the commands list them.
-std::string written(const std::filesystem::path& out_dir, const std::vector<std::string>& names) {
-  std::string list;
-  for (const std::string& name : names) list += (list.empty() ? "" : ", ") + (out_dir / name).string();
-  return list;
-}
-
-// plan.json and, streamed into the stage as it is computed, plan.csv.
-formation::io::OutputFiles stream_plan(formation::io::OutputStage& stage, const Options& options, const Plan& plan,
-                                       const formation::io::RowSelection& rows) {
-  formation::io::StreamedFile csv(stage, "plan.csv", options.out_dir);
-  formation::io::write_plan_csv(csv.stream(), plan, rows);
-  csv.close();
-  const nlohmann::json json = formation::io::plan_to_json(plan);
-  formation::io::require_finite_json(json, "plan.json");
-  return {{"plan.json", json.dump(2) + "\n"}};
+// Replaces the output folder with the stage and lists what it holds.
+void commit(formation::io::OutputStage& stage) {
+  stage.commit();
+  std::cout << "wrote " << formation::io::path_list(stage.files()) << "\n";
 }
 
 int plan_command(const Options& options) {
   check_before_computing(options);
   const Scenario scenario = load_or_default(options);
-  const Plan plan = checked_plan(scenario, options.allow_infeasible);
+  const Plan plan = checked_plan(scenario, options.allow_infeasible, options.max_samples);
   const formation::io::RowSelection rows = formation::io::row_selection(scenario, plan);
   // The whole set replaces the output folder at once, or the folder is left as it was.
   formation::io::OutputStage stage(options.out_dir);
-  formation::io::OutputFiles files = stream_plan(stage, options, plan, rows);
-  std::vector<std::string> names{"plan.json", "plan.csv"};
+  formation::io::write_plan_files(stage, plan, rows);
   if (!options.no_report) {
-    files.emplace_back("report.html", formation::report::render_report(formation::report::plan_report_data(
-                                          scenario, plan, title("plan", options.scenario_file))));
-    names.emplace_back("report.html");
+    static_cast<void>(stage.write({{"report.html", formation::report::render_report(formation::report::plan_report_data(
+                                                       scenario, plan, title("plan", options.scenario_file)))}}));
   }
-  static_cast<void>(stage.write(files));
-  stage.commit();
-  std::cout << "wrote " << written(options.out_dir, names) << "\n";
+  commit(stage);
   return 0;
 }
+
+// The run, shown on the terminal as it goes: the simulated time, robot-steps per second, memory.
+void simulate_showing_progress(const Scenario& scenario, const Plan& plan, formation::report::RunSession& session,
+                               const Options& options) {
+  ProgressLine line("simulating");
+  const double duration = formation::run_duration(scenario, plan);
+  const std::string robots = std::to_string(plan.robots.size()) + " robots · ";
+  const double robot_steps = static_cast<double>(session.steps() * plan.robots.size());
+  formation::simulate(
+      scenario, plan, session,
+      [&](double fraction) {
+        std::ostringstream detail;
+        detail.setf(std::ios::fixed);
+        detail.precision(1);
+        detail << robots << fraction * duration << " of " << duration << " s";
+        line.show(fraction, detail.str(), fraction * robot_steps);
+      },
+      options.threads, options.max_samples);
+}
+
+#ifdef FORMATION_HAVE_DDS
+// Closes `--record`'s file and says what it holds.
+void close_recording(formation::dds::RunRecording& recording, const std::filesystem::path& file) {
+  recording.close();
+  std::cout << "recorded " << recording.messages() << " messages into " << file.string();
+  if (recording.failed() > 0) std::cout << " (" << recording.failed() << " could not be written)";
+  std::cout << "\n";
+}
+#endif
 
 int run_command(const Options& options) {
   check_before_computing(options);
 #ifdef FORMATION_HAVE_DDS
-  if (!options.record.empty()) formation::dds::Recorder::require_creatable(options.record);
+  if (!options.record.empty()) formation::dds::RunRecording::require_creatable(options.record);
 #endif
   const Scenario scenario = load_or_default(options);
-  const Plan plan = checked_plan(scenario, options.allow_infeasible);
-  const formation::io::RowSelection rows = formation::io::row_selection(scenario, plan);
-  const std::size_t steps = formation::TimeGrid(formation::run_duration(scenario, plan), scenario.sim.dt).size();
+  const Plan plan = checked_plan(scenario, options.allow_infeasible, options.max_samples);
   formation::io::OutputStage stage(options.out_dir);
-  formation::io::OutputFiles files = stream_plan(stage, options, plan, rows);
   // The run is observed as it happens: metrics, the rows of robots.csv (to disk) and what the report draws.
-  formation::RunMetrics metrics(scenario, plan);
-  formation::io::StreamedFile robots_csv(stage, "robots.csv", options.out_dir);
-  std::vector<std::string> names;
-  for (const formation::RobotPlan& robot : plan.robots) names.push_back(robot.name);
-  formation::io::RobotsCsvWriter csv(robots_csv.stream(), names, steps, rows);
-  formation::report::DrawnRun drawn(plan, steps);
-  std::vector<formation::RunObserver*> observed{&metrics, &csv, &drawn};
+  formation::report::RunSession session(scenario, plan, stage);
 #ifdef FORMATION_HAVE_DDS
   // The topics `formation launch --record` writes, from this process's steps.
-  std::optional<formation::dds::Recorder> recorder;
-  std::optional<formation::dds::RunRecorder> recording;
-  if (!options.record.empty()) {
-    recorder.emplace(options.record, scenario, plan);
-    recording.emplace(*recorder, scenario, plan);
-    observed.push_back(&*recording);
-  }
+  std::optional<formation::dds::RunRecording> recording;
+  if (!options.record.empty()) session.observe(recording.emplace(options.record, scenario, plan));
 #endif
-  formation::ObserverList observers(observed);
-  {
-    ProgressLine line("simulating");
-    const double duration = formation::run_duration(scenario, plan);
-    const std::string robots = std::to_string(plan.robots.size()) + " robots · ";
-    formation::simulate(
-        scenario, plan, observers,
-        [&](double fraction) {
-          std::ostringstream detail;
-          detail.setf(std::ios::fixed);
-          detail.precision(1);
-          detail << robots << fraction * duration << " of " << duration << " s";
-          line.show(fraction, detail.str(), fraction * static_cast<double>(steps * plan.robots.size()));
-        },
-        options.threads);
-  }
-  robots_csv.close();
+  simulate_showing_progress(scenario, plan, session, options);
+  const formation::RunSummary& summary = session.finish();
 #ifdef FORMATION_HAVE_DDS
-  if (recorder) {
-    recorder->close();
-    std::cout << "recorded " << recorder->messages() << " messages into " << options.record.string();
-    if (recorder->failed() > 0) std::cout << " (" << recorder->failed() << " could not be written)";
-    std::cout << "\n";
-  }
+  if (recording) close_recording(*recording, options.record);
 #endif
-  const formation::RunSummary summary = metrics.summary();
   formation::io::print_run_summary(summary, std::cout);
-  const nlohmann::json json = formation::io::summary_to_json(summary);
-  formation::io::require_finite_json(json, "summary.json");
-  files.emplace_back("summary.json", json.dump(2) + "\n");
-  std::vector<std::string> written_names{"plan.json", "plan.csv", "robots.csv", "summary.json"};
-  if (!options.no_report) {
-    files.emplace_back("report.html", formation::report::render_report(formation::report::run_report_data(
-                                          scenario, plan, drawn, summary, title("run", options.scenario_file))));
-    written_names.emplace_back("report.html");
-  }
-  static_cast<void>(stage.write(files));
-  stage.commit();
-  std::cout << "wrote " << written(options.out_dir, written_names) << "\n";
+  const std::optional<std::string> report_title =
+      options.no_report ? std::nullopt : std::optional(title("run", options.scenario_file));
+  static_cast<void>(stage.write(session.files(report_title)));
+  commit(stage);
   return 0;
 }
 

@@ -57,11 +57,10 @@ std::string number(double value) {
 
 }  // namespace
 
-std::string to_string(NetworkMode mode) { return mode == NetworkMode::host ? "host" : "loopback"; }
+std::string to_string(NetworkMode mode) { return enum_name<NetworkMode>(kNetworkModeNames, mode); }
 
 NetworkMode parse_network_mode(std::string_view text) {
-  if (text == "loopback") return NetworkMode::loopback;
-  if (text == "host") return NetworkMode::host;
+  if (const std::optional<NetworkMode> mode = enum_value<NetworkMode>(kNetworkModeNames, text)) return *mode;
   throw std::invalid_argument("--network " + std::string(text) + ": not a network mode (loopback or host)");
 }
 
@@ -478,7 +477,7 @@ int launch(const LaunchOptions& options, std::ostream& out) {
       options.scenario_file.empty() ? Scenario{} : io::load_scenario(options.scenario_file);
   // Before planning: the robots of the formation, and so the processes, are known from the scenario.
   require_processes_fit(formation_followers(scenario.formation).size() + 2, ports);
-  const Plan plan = make_plan(scenario);
+  const Plan plan = plan_scenario(scenario);
   require_ros_names(plan);
   require_drivable(plan, options.allow_infeasible);
   if (!options.record.empty()) Recorder::require_within_budget(scenario, plan);

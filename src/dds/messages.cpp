@@ -34,16 +34,7 @@ std_msgs_msg_dds__Header_ make_header(double t, const char* frame_id) noexcept {
 }  // namespace
 
 std::string topic_name(const std::string& robot, RobotTopic topic) {
-  const char* suffix = "";
-  switch (topic) {
-    case RobotTopic::cmd_vel: suffix = "cmd_vel"; break;
-    case RobotTopic::odom: suffix = "odom"; break;
-    case RobotTopic::joint_states: suffix = "joint_states"; break;
-    case RobotTopic::uwb_ranges: suffix = "uwb/ranges"; break;
-    case RobotTopic::leader_state: suffix = "leader_state"; break;
-    case RobotTopic::status: suffix = "status"; break;
-  }
-  return "rt/" + robot + "/" + suffix;
+  return "rt/" + robot + "/" + enum_name<RobotTopic>(kRobotTopicNames, topic);
 }
 
 void require_ros_name(const std::string& robot, const std::string& field) {
@@ -63,17 +54,7 @@ void require_ros_names(const Plan& plan) {
   }
 }
 
-std::string to_string(DropReason reason) {
-  switch (reason) {
-    case DropReason::none: return "none";
-    case DropReason::non_finite: return "non_finite";
-    case DropReason::out_of_range: return "out_of_range";
-    case DropReason::stale: return "stale";
-    case DropReason::future: return "future";
-    case DropReason::malformed: return "malformed";
-  }
-  return "unknown";
-}
+std::string to_string(DropReason reason) { return enum_name<DropReason>(kDropReasonNames, reason); }
 
 void DropCounters::record(DropReason reason) noexcept {
   if (reason != DropReason::none) ++counts_[static_cast<std::size_t>(reason)];
@@ -226,8 +207,8 @@ Checked<Stamped<std::vector<RangeMeasurement>>> check_uwb_ranges(const UwbRanges
   return {std::move(result), DropReason::none};
 }
 
-LeaderStateMsg make_leader_state(const FrameBroadcast& state) noexcept {
-  LeaderStateMsg msg{};
+FrameBroadcastMsg make_frame_broadcast(const FrameBroadcast& state) noexcept {
+  FrameBroadcastMsg msg{};
   msg.header = make_header(state.t, kMapFrame.data());
   msg.plan_time = state.t;
   msg.pose = {state.pose.x, state.pose.y, state.pose.heading};
@@ -238,7 +219,7 @@ LeaderStateMsg make_leader_state(const FrameBroadcast& state) noexcept {
   return msg;
 }
 
-Checked<FrameBroadcast> check_leader_state(const LeaderStateMsg& msg) noexcept {
+Checked<FrameBroadcast> check_frame_broadcast(const FrameBroadcastMsg& msg) noexcept {
   const std::optional<double> stamp = stamp_of(msg.header);
   if (!stamp) return {{}, DropReason::malformed};
   if (!finite({msg.plan_time, msg.pose.x, msg.pose.y, msg.pose.theta, msg.v, msg.omega, msg.accel, msg.alpha})) {
@@ -302,8 +283,8 @@ std::uint8_t to_status_code(AgentStatus status) noexcept {
   switch (status) {
     case AgentStatus::tracking: return formation_msgs_msg_dds__RobotStatus_Constants_TRACKING;
     case AgentStatus::holding: return formation_msgs_msg_dds__RobotStatus_Constants_HOLDING;
-    case AgentStatus::leader_lost: return formation_msgs_msg_dds__RobotStatus_Constants_LEADER_LOST;
-    case AgentStatus::waiting_for_leader: return formation_msgs_msg_dds__RobotStatus_Constants_WAITING_FOR_LEADER;
+    case AgentStatus::parent_lost: return formation_msgs_msg_dds__RobotStatus_Constants_LEADER_LOST;
+    case AgentStatus::waiting_for_parent: return formation_msgs_msg_dds__RobotStatus_Constants_WAITING_FOR_LEADER;
   }
   return formation_msgs_msg_dds__RobotStatus_Constants_WAITING_FOR_LEADER;
 }
@@ -326,9 +307,9 @@ Checked<Stamped<NodeStatus>> check_status(const RobotStatusMsg& msg) noexcept {
     case formation_msgs_msg_dds__RobotStatus_Constants_READY: break;
     case formation_msgs_msg_dds__RobotStatus_Constants_TRACKING: status.status = AgentStatus::tracking; break;
     case formation_msgs_msg_dds__RobotStatus_Constants_HOLDING: status.status = AgentStatus::holding; break;
-    case formation_msgs_msg_dds__RobotStatus_Constants_LEADER_LOST: status.status = AgentStatus::leader_lost; break;
+    case formation_msgs_msg_dds__RobotStatus_Constants_LEADER_LOST: status.status = AgentStatus::parent_lost; break;
     case formation_msgs_msg_dds__RobotStatus_Constants_WAITING_FOR_LEADER:
-      status.status = AgentStatus::waiting_for_leader;
+      status.status = AgentStatus::waiting_for_parent;
       break;
     default: return {{}, DropReason::malformed};
   }

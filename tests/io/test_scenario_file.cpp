@@ -368,7 +368,7 @@ TEST(ScenarioFile, KeyTableIsUniqueAndDocumented) {
 }
 
 // ---------------------------------------------------------------------------------------------------
-// Hardening (issue 12): YAML that would be misread, values outside their key's range, lists past their
+// Hardening: YAML that would be misread, values outside their key's range, lists past their
 // limit, names that would break the files they go into, paths that are not files.
 
 // A refusal that names no key (the whole file): "file:line: message".
@@ -481,7 +481,7 @@ TEST(ScenarioFile, OutputKeysSelectRowsAndRefuseWhatCannotBeWritten) {
   Scenario scenario;
   scenario.output.rate = 10.0;
   scenario.output.robots = {"right", "leader"};
-  const Plan plan = make_plan(scenario);
+  const Plan plan = plan_scenario(scenario);
   const io::RowSelection rows = io::row_selection(scenario, plan);
   EXPECT_EQ(rows.stride, 10U);
   EXPECT_EQ(rows.robots, (std::vector<bool>{true, false, true}));
@@ -804,7 +804,7 @@ TEST_F(ScenarioPath, LocateErrorPointsAnErrorAfterLoadingAtItsLine) {
                          "formation:\n  followers:\n    - {name: a, x: -3}\n    - {name: b, x: -6}\n";
   const Scenario scenario = load_scenario(file);
   try {
-    static_cast<void>(make_plan(scenario));
+    static_cast<void>(plan_scenario(scenario));
     ADD_FAILURE() << "a plan of 3e9 samples was made";
   } catch (const ParameterError& error) {
     const ScenarioError located = locate_error(error, file);
@@ -825,12 +825,12 @@ TEST_F(ScenarioPath, LocateErrorPointsAnErrorAfterLoadingAtItsLine) {
   EXPECT_EQ(locate_error(ParameterError("sim.dt", "too small"), "/dev/zero").line(), 0);
 }
 
-// README.md's key table is the output of `formation scenario --markdown` (scenario_keys_markdown()).
-TEST(ScenarioFile, TheReadmeKeyTableIsTheGeneratedOne) {
-  const std::filesystem::path readme =
-      std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() / "README.md";
-  std::ifstream in(readme);
-  ASSERT_TRUE(in) << readme;
+// docs/scenario-keys.md's table is the output of `formation scenario --markdown` (scenario_keys_markdown()).
+TEST(ScenarioFile, TheKeyTablePageIsTheGeneratedOne) {
+  const std::filesystem::path page =
+      std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() / "docs" / "scenario-keys.md";
+  std::ifstream in(page);
+  ASSERT_TRUE(in) << page;
   std::string table;
   bool inside = false;
   for (std::string line; std::getline(in, line);) {
@@ -839,7 +839,7 @@ TEST(ScenarioFile, TheReadmeKeyTableIsTheGeneratedOne) {
     if (line.empty()) break;
     table += line + "\n";
   }
-  EXPECT_EQ(table, scenario_keys_markdown()) << "regenerate README.md's key table from `formation scenario --markdown`";
+  EXPECT_EQ(table, scenario_keys_markdown()) << "regenerate it: scripts/update_scenario_keys.sh";
   EXPECT_NE(scenario_keys_markdown().find("| `leader.max_speed` | `1.0` | m/s | [0.001, 100] | "), std::string::npos);
 }
 

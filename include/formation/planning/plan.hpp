@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "formation/core/enum_names.hpp"
 #include "formation/planning/follower.hpp"
 #include "formation/planning/planning_params.hpp"
 #include "formation/planning/trajectory.hpp"
@@ -22,6 +23,9 @@ enum class ViolationKind {
   reverse,      ///< the robot would have to drive backwards (docs/design.md, defect 7)
   wheel_accel,  ///< a wheel would accelerate faster than robot.max_wheel_accel
 };
+
+inline constexpr EnumName<ViolationKind> kViolationKindNames[]{
+    {ViolationKind::wheel_speed, "wheel_speed"}, {ViolationKind::reverse, "reverse"}, {ViolationKind::wheel_accel, "wheel_accel"}};
 
 [[nodiscard]] std::string to_string(ViolationKind kind);
 
@@ -156,10 +160,5 @@ class ViolationTracker {
 /// distances are those at t = 0; pairs with any other robot are checked at every sample, the candidates
 /// found by a neighbour list over a uniform grid (core/proximity.hpp): O(robots) per sample, not O(robots²).
 [[nodiscard]] Separation closest_approach(const Plan& plan);
-
-/// The exact reference of the follower at `offset` from a leader frame: eq (15)–(21) for the position,
-/// docs/design.md, defect 6 for the velocities.
-[[nodiscard]] ReferenceState follower_reference(double t, const FrameMotion& leader, const Eigen::Vector2d& offset,
-                                                double wheel_base);
 
 }  // namespace formation

@@ -79,13 +79,17 @@ struct RunSummary {
   std::vector<FaultRecovery> faults;
   ProximityEvents near_misses;  ///< true positions closer than robot.min_separation
   ProximityEvents collisions;   ///< true positions closer than 2·robot.radius
-  StepResponseSet steps;
+  StepResponseSet step_responses;  ///< of the wheel drivers (summary.json's step_responses)
 };
 
 /// The pairs whose distance is reported: every pair of a formation of up to 20 robots; in a larger one
 /// the formation's edges, each follower with its parent and each robot with its nearest neighbours at
 /// the start (all those as near as the nearest), so that their number grows linearly.
 [[nodiscard]] std::vector<std::pair<std::size_t, std::size_t>> formation_pairs(const Plan& plan);
+
+/// How far two robots' true distance is from their planned distance at the same step (Fig. 8):
+/// |p_a − p_b| − |r_a − r_b|. The one definition of a pair's error, for the summary and the report.
+[[nodiscard]] double pair_distance_error(const RobotSample& a, const RobotSample& b);
 
 /// Linear and angular velocity steps of the scenario's simulated drive with and without PID (Fig. 12–15):
 /// a step to leader.max_speed and to the same speed over a 2 m radius as a turn rate.
@@ -96,13 +100,13 @@ struct RunSummary {
 /// memory that grows with the robots and the pairs, not with the duration.
 class RunMetrics final : public RunObserver {
  public:
-  /// Both must outlive it.
+  /// Both must outlive it. Simulates the wheel step responses of the scenario's drive once, here.
   RunMetrics(const Scenario& scenario, const Plan& plan);
   RunMetrics(Scenario&&, const Plan&) = delete;
   RunMetrics(const Scenario&, Plan&&) = delete;
 
   void on_fix(std::size_t robot, const FixSample& fix) override;
-  void on_step(std::size_t k, double t, const std::vector<RobotStep>& robots) override;
+  void on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) override;
 
   /// The metrics of the steps so far and the wheel step responses of the scenario's drive.
   [[nodiscard]] RunSummary summary() const;
@@ -166,6 +170,7 @@ class RunMetrics final : public RunObserver {
   std::vector<PointPair> close_pairs_;
   ProximityWatch near_misses_;
   ProximityWatch collisions_;
+  StepResponseSet step_responses_;  ///< they depend on the scenario's drive alone, not on the run
 };
 
 /// Everything above for a recorded run (replayed through RunMetrics).
