@@ -32,6 +32,12 @@ __version__ = "0.1.0"
 ScenarioLike = Union[Mapping[str, Any], str, "os.PathLike[str]", None]
 Progress = Optional[Callable[[float], Any]]
 
+# The building blocks' defaults are the core's (the parameter structs' member initialisers), read once here.
+_DEFAULTS = _core.default_scenario()
+_FORMATION = _DEFAULTS["formation"]
+_UWB = _DEFAULTS["uwb"]
+_CONTROL = _DEFAULTS["control"]
+
 
 def default_scenario() -> dict:
     """The default scenario (the paper's setting) as nested dicts, with the keys of a scenario file."""
@@ -106,29 +112,31 @@ def velocity_profile(length: float, max_speed: float, max_accel: float) -> Veloc
     return _core.velocity_profile(float(length), float(max_speed), float(max_accel))
 
 
-def formation_offsets(shape: str = "triangle", *, side: float = 10.0, spacing: float = 5.0, count: int = 2,
-                      columns: int = 3, followers: Sequence[Mapping[str, Any]] = ()) -> list:
+def formation_offsets(shape: str = _FORMATION["shape"], *, side: float = _FORMATION["side"],
+                      spacing: float = _FORMATION["spacing"], count: int = _FORMATION["count"],
+                      columns: int = _FORMATION["columns"], followers: Sequence[Mapping[str, Any]] = ()) -> list:
     """Each follower's offset (x ahead, y left, m) in its parent's frame for a formation shape, as
     dicts {name, parent, x, y}; `followers` ({name, x, y, parent}) for the custom shape."""
     return _core.formation_offsets(shape, float(side), float(spacing), int(count), int(columns),
                                    [dict(item) for item in followers])
 
 
-def uwb_fix(anchors: Any, ranges: Any, *, tag_height: float = 0.3, range_noise_std: float = 0.1,
-            reject_outliers: bool = True) -> dict:
+def uwb_fix(anchors: Any, ranges: Any, *, tag_height: float = _UWB["tag_height"],
+            range_noise_std: float = _UWB["range_noise_std"], reject_outliers: bool = True) -> dict:
     """The maximum-likelihood 2-D position from one ranging round (ranges of shape (N,)) or many ((M, N));
     NaN marks a missing range. anchors: (N, 3) positions, m. Returns x, y (m), covariance (m², 2x2 per
     round), status, ranges_used, rejected."""
     return _core.uwb_fix(anchors, ranges, float(tag_height), float(range_noise_std), bool(reject_outliers))
 
 
-def position_crb(anchors: Any, xy: Any, *, tag_height: float = 0.3, range_noise_std: float = 0.1) -> Any:
+def position_crb(anchors: Any, xy: Any, *, tag_height: float = _UWB["tag_height"],
+                 range_noise_std: float = _UWB["range_noise_std"]) -> Any:
     """The Cramér–Rao bound (m², 2x2) of the position at xy ((2,) or (M, 2), m), one range per anchor."""
     return _core.position_crb(anchors, xy, float(tag_height), float(range_noise_std))
 
 
-def kanayama(reference: Mapping[str, Any], x: Any, y: Any, heading: Any, *, k_x: float = 2.0,
-             k_y: float = 0.5, k_theta: float = 1.5) -> dict:
+def kanayama(reference: Mapping[str, Any], x: Any, y: Any, heading: Any, *, k_x: float = _CONTROL["k_x"],
+             k_y: float = _CONTROL["k_y"], k_theta: float = _CONTROL["k_theta"]) -> dict:
     """Kanayama's tracking law: v = v_r cos e_θ + k_x e_x, ω = ω_r + v_r (k_y e_y + k_θ sin e_θ), for a
     reference (x, y, heading, v, omega: as Plan.reference returns) and the estimated poses x, y, heading."""
     return _core.kanayama(dict(reference), x, y, heading, float(k_x), float(k_y), float(k_theta))

@@ -17,6 +17,7 @@
 #include "formation/planning/arc_length.hpp"
 #include "formation/planning/formation_shape.hpp"
 #include "formation/planning/path.hpp"
+#include "formation/planning/planning_params.hpp"
 #include "formation/planning/velocity_profile.hpp"
 
 namespace formation::python {
@@ -24,10 +25,9 @@ namespace {
 
 using namespace pybind11::literals;
 
-// The scenario file's limits: positions within 1e6 m, headings within two turns, at most 1000 waypoints.
-constexpr double kMaxCoordinate = 1e6;
+// The scenario file's limits (kCoordinate, kMaxWaypoints); headings within two turns.
+constexpr double kMaxCoordinate = kCoordinate.max;
 constexpr double kMaxHeading = 4.0 * std::numbers::pi;
-constexpr std::size_t kMaxWaypoints = 1000;
 
 void require_in(double value, double limit, const std::string& name) {
   if (!std::isfinite(value) || std::abs(value) > limit) {

@@ -6,16 +6,23 @@ namespace formation {
 
 std::string to_string(ControlMode mode) { return enum_name<ControlMode>(kControlModeNames, mode); }
 
-void ControlParams::validate(const std::string& prefix) const {
-  gains.validate(prefix);
-  require_positive(join_key(prefix, "leader_timeout"), leader_timeout);
-  require_positive(join_key(prefix, "max_decel"), max_decel);
-  require_non_negative(join_key(prefix, "open_loop_min_chord"), open_loop_min_chord);
-  // The ranges of the scenario file's key table (src/io/scenario_file.cpp).
-  require_in_range(join_key(prefix, "leader_timeout"), leader_timeout, 1e-5, 1e6);
-  require_in_range(join_key(prefix, "max_decel"), max_decel, 1e-3, 1000.0);
-  require_in_range(join_key(prefix, "open_loop_min_chord"), open_loop_min_chord, 0.0, 1e4);
+const std::vector<Key<ControlParams>>& ControlParams::keys() {
+  using P = ControlParams;
+  static const std::vector<Key<P>> keys = [] {
+    std::vector<Key<P>> k{choice_key<P, ControlMode>("mode", "closed_loop: feedback on the estimated pose; open_loop: the paper's",
+                                                     kControlModeNames, &P::mode)};
+    append_keys(k, "", TrackingGains::keys(), &P::gains);
+    k.push_back(real_key<P>("leader_timeout", "s", "without a leader state for this long, a follower brakes to a stop",
+                            positive(1e-5, 1e6), &P::leader_timeout));
+    k.push_back(real_key<P>("max_decel", "m/s^2", "braking when the leader is lost", kAccel, &P::max_decel));
+    k.push_back(real_key<P>("open_loop_min_chord", "m", "open_loop: differentiate desired positions over chords at least this long",
+                            bounds(0.0, 1e4), &P::open_loop_min_chord));
+    return k;
+  }();
+  return keys;
 }
+
+void ControlParams::validate(const std::string& prefix) const { validate_keys(*this, prefix, keys()); }
 
 void AgentParams::validate() const {
   control.validate();

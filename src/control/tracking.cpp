@@ -9,15 +9,17 @@
 
 namespace formation {
 
-void TrackingGains::validate(const std::string& prefix) const {
-  require_non_negative(join_key(prefix, "k_x"), k_x);
-  require_non_negative(join_key(prefix, "k_y"), k_y);
-  require_non_negative(join_key(prefix, "k_theta"), k_theta);
-  // The ranges of the scenario file's key table (src/io/scenario_file.cpp).
-  require_in_range(join_key(prefix, "k_x"), k_x, 0.0, 1e4);
-  require_in_range(join_key(prefix, "k_y"), k_y, 0.0, 1e4);
-  require_in_range(join_key(prefix, "k_theta"), k_theta, 0.0, 1e4);
+const std::vector<Key<TrackingGains>>& TrackingGains::keys() {
+  using P = TrackingGains;
+  static const std::vector<Key<P>> keys{
+      real_key<P>("k_x", "1/s", "Kanayama along-track gain", kGain, &P::k_x),
+      real_key<P>("k_y", "1/m^2", "Kanayama cross-track gain", kGain, &P::k_y),
+      real_key<P>("k_theta", "1/m", "Kanayama heading gain", kGain, &P::k_theta),
+  };
+  return keys;
 }
+
+void TrackingGains::validate(const std::string& prefix) const { validate_keys(*this, prefix, keys()); }
 
 TrackingError tracking_error(const Pose2& reference, const Pose2& estimate) {
   const double dx = reference.x - estimate.x;

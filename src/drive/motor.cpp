@@ -27,7 +27,7 @@ void require_all_positive(const Struct& value, const std::string& prefix, const 
   for (const auto& field : fields) require_in_range(join_key(prefix, field.name), value.*field.member, field.min, field.max);
 }
 
-// The ranges: the scenario file's key table (src/io/scenario_file.cpp) gives the nominal motor's, each
+// The ranges: MotorConfig::keys() declares the nominal motor's (the scenario's motor keys), each
 // constant within about three decades of the default. The same struct holds a simulated motor, the
 // nominal one times its mismatch factors (each within [0.01, 100]), so the mismatched constants may
 // be a hundred times beyond the nominal range either way.
@@ -40,15 +40,6 @@ constexpr std::array<PositiveField<MotorParams>, 8> kMotorFields{{
     {"viscous_friction", &MotorParams::viscous_friction, 1e-8, 1e4},
     {"wheel_radius", &MotorParams::wheel_radius, 1e-3, 10.0},
     {"max_voltage", &MotorParams::max_voltage, 0.1, 1000.0},
-}};
-
-constexpr std::array<PositiveField<MotorMismatch>, 6> kMismatchFields{{
-    {"resistance", &MotorMismatch::resistance, 0.01, 100.0},
-    {"inductance", &MotorMismatch::inductance, 0.01, 100.0},
-    {"torque_constant", &MotorMismatch::torque_constant, 0.01, 100.0},
-    {"backemf_constant", &MotorMismatch::backemf_constant, 0.01, 100.0},
-    {"rotor_inertia", &MotorMismatch::rotor_inertia, 0.01, 100.0},
-    {"viscous_friction", &MotorMismatch::viscous_friction, 0.01, 100.0},
 }};
 
 constexpr std::array<PositiveField<DriveParams>, 3> kBodyFields{{
@@ -66,9 +57,20 @@ double clamp_voltage(double voltage, double rail) {
 
 void MotorParams::validate(const std::string& prefix) const { require_all_positive(*this, prefix, kMotorFields); }
 
-void MotorMismatch::validate(const std::string& prefix) const {
-  require_all_positive(*this, prefix, kMismatchFields);
+const std::vector<Key<MotorMismatch>>& MotorMismatch::keys() {
+  using P = MotorMismatch;
+  static const std::vector<Key<P>> keys{
+      real_key<P>("resistance", "", "resistance", kMismatch, &P::resistance),
+      real_key<P>("inductance", "", "inductance", kMismatch, &P::inductance),
+      real_key<P>("torque_constant", "", "torque constant", kMismatch, &P::torque_constant),
+      real_key<P>("backemf_constant", "", "back-EMF constant", kMismatch, &P::backemf_constant),
+      real_key<P>("rotor_inertia", "", "rotor inertia", kMismatch, &P::rotor_inertia),
+      real_key<P>("viscous_friction", "", "friction", kMismatch, &P::viscous_friction),
+  };
+  return keys;
 }
+
+void MotorMismatch::validate(const std::string& prefix) const { validate_keys(*this, prefix, keys()); }
 
 MotorParams apply_mismatch(const MotorParams& nominal, const MotorMismatch& mismatch) {
   MotorParams out = nominal;

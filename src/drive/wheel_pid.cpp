@@ -1,22 +1,12 @@
 #include "formation/drive/wheel_pid.hpp"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
-#include <utility>
 
 #include "formation/core/validation.hpp"
 
 namespace formation {
 namespace {
-
-constexpr std::array<std::pair<const char*, double WheelPidGains::*>, 5> kGainFields{{
-    {"kp", &WheelPidGains::kp},
-    {"ki", &WheelPidGains::ki},
-    {"kd", &WheelPidGains::kd},
-    {"derivative_filter_time", &WheelPidGains::derivative_filter_time},
-    {"antiwindup_gain", &WheelPidGains::antiwindup_gain},
-}};
 
 bool inputs_valid(double setpoint, double measurement, double feedforward, double dt, double voltage_limit) {
   // voltage_limit may be +∞ (no clamp); NaN fails the comparison.
@@ -40,16 +30,20 @@ PidOutput invalid_output() {
 
 }  // namespace
 
-void WheelPidGains::validate(const std::string& prefix) const {
-  for (const auto& [name, member] : kGainFields) require_non_negative(join_key(prefix, name), this->*member);
-  require_in_range(join_key(prefix, "setpoint_weight"), setpoint_weight, 0.0, 1.0);
-  // The ranges of the scenario file's key table (src/io/scenario_file.cpp): every gain at most 1e4 in
-  // its unit, the derivative filter at most 100 s.
-  for (const auto& [name, member] : kGainFields) {
-    const double limit = std::string_view(name) == "derivative_filter_time" ? 100.0 : 1e4;
-    require_in_range(join_key(prefix, name), this->*member, 0.0, limit);
-  }
+const std::vector<Key<WheelPidGains>>& WheelPidGains::keys() {
+  using P = WheelPidGains;
+  static const std::vector<Key<P>> keys{
+      real_key<P>("kp", "V/(m/s)", "wheel PID proportional gain", kGain, &P::kp),
+      real_key<P>("ki", "V/m", "integral gain", kGain, &P::ki),
+      real_key<P>("kd", "V s^2/m", "derivative gain, on the measurement", kGain, &P::kd),
+      real_key<P>("derivative_filter_time", "s", "first-order filter of the derivative", bounds(0.0, 100.0), &P::derivative_filter_time),
+      real_key<P>("antiwindup_gain", "1/s", "back-calculation gain", kGain, &P::antiwindup_gain),
+      real_key<P>("setpoint_weight", "", "weight of the setpoint in the proportional term", kProbability, &P::setpoint_weight),
+  };
+  return keys;
 }
+
+void WheelPidGains::validate(const std::string& prefix) const { validate_keys(*this, prefix, keys()); }
 
 PidOutput pid_step(const WheelPidGains& gains, PidState& state, double setpoint, double measurement,
                    double feedforward, double dt, double voltage_limit) {

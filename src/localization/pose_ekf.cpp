@@ -22,20 +22,20 @@ Eigen::Matrix3d initial_covariance(const EkfParams& p) {
 
 }  // namespace
 
-void EkfParams::validate(const std::string& prefix) const {
-  require_non_negative(join_key(prefix, "speed_noise_std"), speed_noise_std);
-  require_non_negative(join_key(prefix, "yaw_rate_noise_std"), yaw_rate_noise_std);
-  require_positive(join_key(prefix, "initial_position_std"), initial_position_std);
-  require_positive(join_key(prefix, "initial_heading_std"), initial_heading_std);
-  require_positive(join_key(prefix, "gate"), gate);
-  // The ranges of the scenario file's key table (src/io/scenario_file.cpp); a gate of 1e10 lets every
-  // fix through.
-  require_in_range(join_key(prefix, "speed_noise_std"), speed_noise_std, 0.0, 1e3);
-  require_in_range(join_key(prefix, "yaw_rate_noise_std"), yaw_rate_noise_std, 0.0, 1e3);
-  require_in_range(join_key(prefix, "initial_position_std"), initial_position_std, 1e-9, 1e3);
-  require_in_range(join_key(prefix, "initial_heading_std"), initial_heading_std, 1e-9, 1e3);
-  require_in_range(join_key(prefix, "gate"), gate, 1e-3, 1e10);
+const std::vector<Key<EkfParams>>& EkfParams::keys() {
+  using P = EkfParams;
+  static const std::vector<Key<P>> keys{
+      real_key<P>("speed_noise_std", "m/s", "odometry speed noise the filter assumes", kNoise, &P::speed_noise_std),
+      real_key<P>("yaw_rate_noise_std", "rad/s", "odometry turn-rate noise the filter assumes", kNoise, &P::yaw_rate_noise_std),
+      real_key<P>("initial_position_std", "m", "how well each robot knows its start position", kStdDev, &P::initial_position_std),
+      real_key<P>("initial_heading_std", "rad", "how well each robot knows its start heading", kStdDev, &P::initial_heading_std),
+      // Up to 1e10, a gate that lets every fix through (the EKF's tests use 1e9 for that).
+      real_key<P>("gate", "", "chi-square gate on a UWB fix's innovation (2 dof)", positive(1e-3, 1e10), &P::gate),
+  };
+  return keys;
 }
+
+void EkfParams::validate(const std::string& prefix) const { validate_keys(*this, prefix, keys()); }
 
 PoseEkf::PoseEkf(const EkfParams& params) : params_(params) {
   params_.validate("ekf");

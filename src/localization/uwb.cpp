@@ -24,13 +24,6 @@ namespace {
 // configuration is refused.
 constexpr double kCollinearTolerance = 1e-3;
 
-void require_probability(const std::string& field, double value) {
-  require_finite(field, value);
-  if (!(value >= 0.0 && value < 1.0)) {
-    throw ParameterError(field, format_value(value) + " must be within [0, 1)");
-  }
-}
-
 void require_open_unit(const std::string& field, double value) {
   require_finite(field, value);
   if (!(value > 0.0 && value < 1.0)) {
@@ -272,28 +265,39 @@ Eigen::Vector2d anchor_centroid(std::span<const Eigen::Vector3d> anchors) {
 
 }  // namespace
 
+const std::vector<Key<UwbParams>>& UwbParams::keys() {
+  using P = UwbParams;
+  static const std::vector<Key<P>> keys{
+      list_key<P>("anchors", "m", "fixed anchors [x, y, z]; at least 3, not all on one line", kMaxAnchors,
+                  "x, y, z in " + kCoordinate.text() + " m", &P::anchors),
+      real_key<P>("tag_height", "m", "height of every robot's tag", bounds(-1e4, 1e4), &P::tag_height),
+      real_key<P>("range_noise_std", "m", "sigma of the Gaussian range noise", kStdDev, &P::range_noise_std),
+      // At most one fix per control step: checked with sim.dt by Scenario::validate.
+      real_key<P>("rate", "Hz", "ranging rate; leaders broadcast their state at this rate too",
+                  positive(0.1, 1000.0, "at most 1/sim.dt"), &P::rate),
+      real_key<P>("loss_probability", "", "chance that a range is lost", within(0.0, 1.0, true), &P::loss_probability),
+      real_key<P>("outlier_probability", "", "chance that a range carries an NLOS bias", within(0.0, 1.0, true),
+                  &P::outlier_probability),
+      real_key<P>("outlier_magnitude", "m", "an outlier adds a bias uniform in (0, this]", positive(1e-9, 1e4), &P::outlier_magnitude),
+      real_key<P>("max_range", "m", "anchors farther than this give no range", positive(1e-3, 1e7), &P::max_range),
+  };
+  return keys;
+}
+
 void UwbParams::validate(const std::string& prefix) const {
-  // The ranges of the scenario file's key table (src/io/scenario_file.cpp), checked here too for
-  // parameters built in code.
-  constexpr std::size_t kMaxAnchors = 64;
-  constexpr double kMaxCoordinate = 1e6;  // m
   const std::string key = join_key(prefix, "anchors");
   if (anchors.size() < 3) {
     throw ParameterError(key, std::to_string(anchors.size()) +
                                   " anchors given, at least 3 are needed to fix a position");
-  }
-  if (anchors.size() > kMaxAnchors) {
-    throw ParameterError(key, std::to_string(anchors.size()) + " items given, at most " + std::to_string(kMaxAnchors) +
-                                  " are allowed");
   }
   for (std::size_t i = 0; i < anchors.size(); ++i) {
     if (!anchors[i].allFinite()) {
       throw ParameterError(key + "[" + std::to_string(i) + "]",
                            format_point(anchors[i]) + " is not a finite point");
     }
-    if (anchors[i].cwiseAbs().maxCoeff() > kMaxCoordinate) {
+    if (anchors[i].minCoeff() < kCoordinate.min || anchors[i].maxCoeff() > kCoordinate.max) {
       throw ParameterError(key + "[" + std::to_string(i) + "]", format_point(anchors[i]) +
-                                                                    " has a coordinate beyond [-1e6, 1e6] m");
+                                                                    " has a coordinate beyond " + kCoordinate.text() + " m");
     }
   }
   Eigen::MatrixX2d xy(static_cast<Eigen::Index>(anchors.size()), 2);
@@ -309,18 +313,7 @@ void UwbParams::validate(const std::string& prefix) const {
                                   " m, the distance must exceed " + format_value(kCollinearTolerance) +
                                   " of the spread); the position would be ambiguous");
   }
-  require_finite(join_key(prefix, "tag_height"), tag_height);
-  require_positive(join_key(prefix, "range_noise_std"), range_noise_std);
-  require_positive(join_key(prefix, "rate"), rate);
-  require_probability(join_key(prefix, "loss_probability"), loss_probability);
-  require_probability(join_key(prefix, "outlier_probability"), outlier_probability);
-  require_positive(join_key(prefix, "outlier_magnitude"), outlier_magnitude);
-  require_positive(join_key(prefix, "max_range"), max_range);
-  require_in_range(join_key(prefix, "tag_height"), tag_height, -1e4, 1e4);
-  require_in_range(join_key(prefix, "range_noise_std"), range_noise_std, 1e-9, 1e3);
-  require_in_range(join_key(prefix, "rate"), rate, 0.1, 1000.0);
-  require_in_range(join_key(prefix, "outlier_magnitude"), outlier_magnitude, 1e-9, 1e4);
-  require_in_range(join_key(prefix, "max_range"), max_range, 1e-3, 1e7);
+  validate_keys(*this, prefix, keys());
 }
 
 void UwbEstimatorOptions::validate(const std::string& prefix) const {

@@ -9,14 +9,6 @@
 namespace formation {
 namespace {
 
-// The limits the scenario file's key table documents (src/io/scenario_file.cpp), checked here too for
-// parameters built in code.
-constexpr double kMaxSize = 1e4;         // m: side, spacing, and a custom follower's offset
-constexpr double kMinSize = 1e-3;        // m: the smallest side and spacing
-constexpr int kMaxColumns = 10000;
-constexpr int kMaxCount = 50000;  // followers of a generated shape: a swarm this size plans in seconds
-constexpr std::size_t kMaxFollowers = 10000;
-
 // The name is not repeated: it may hold anything, newlines included.
 void require_robot_name(const std::string& key, const std::string& name) {
   if (!is_robot_name(name)) {
@@ -38,34 +30,35 @@ bool is_robot_name(std::string_view name) {
 
 std::string to_string(FormationShape shape) { return enum_name<FormationShape>(kFormationShapeNames, shape); }
 
+const std::vector<Key<FormationParams>>& FormationParams::keys() {
+  using P = FormationParams;
+  static const std::vector<Key<P>> keys{
+      choice_key<P, FormationShape>("shape", "formation shape (custom: the followers list)", kFormationShapeNames, &P::shape),
+      real_key<P>("side", "m", "d, side of the triangle (eq 18, 20) and the diamond", positive(1e-3, 1e4), &P::side),
+      real_key<P>("spacing", "m", "distance between neighbours: line, column, wedge, grid", positive(1e-3, 1e4), &P::spacing),
+      integer_key<P>("count", "number of followers: line, column, wedge, grid", within(1.0, kMaxCount), &P::count),
+      integer_key<P>("columns", "robots per row: grid", bounds(1.0, 1e4), &P::columns),
+      list_key<P>("followers", "list", "custom shape: [{name, x, y, leader}] offsets in m in the leader's frame (x forward, y left)",
+                  kMaxFollowers,
+                  "x, y in " + kOffset.text() + " m; name, leader: a letter, then letters, digits or _, at most " +
+                      std::to_string(kMaxRobotNameLength) + " characters",
+                  &P::followers),
+  };
+  return keys;
+}
+
 void FormationParams::validate(const std::string& prefix) const {
   // Every size is checked, also those the shape does not use: a wrong value is never silently ignored.
-  require_positive(join_key(prefix, "side"), side);
-  require_positive(join_key(prefix, "spacing"), spacing);
-  require_in_range(join_key(prefix, "side"), side, kMinSize, kMaxSize);
-  require_in_range(join_key(prefix, "spacing"), spacing, kMinSize, kMaxSize);
-  if (count < 1 || count > kMaxCount) {
-    throw ParameterError(join_key(prefix, "count"), std::to_string(count) + " must be within [1, " + std::to_string(kMaxCount) + "]");
-  }
-  if (columns < 1) throw ParameterError(join_key(prefix, "columns"), std::to_string(columns) + " must be at least 1");
-  if (columns > kMaxColumns) {
-    throw ParameterError(join_key(prefix, "columns"), std::to_string(columns) + " must be at most " + std::to_string(kMaxColumns));
-  }
+  validate_keys(*this, prefix, keys());
   if (shape != FormationShape::custom) return;
   if (followers.empty()) throw ParameterError(join_key(prefix, "followers"), "a custom formation needs at least one follower");
-  if (followers.size() > kMaxFollowers) {
-    throw ParameterError(join_key(prefix, "followers"), std::to_string(followers.size()) + " items given, at most " +
-                                                            std::to_string(kMaxFollowers) + " are allowed");
-  }
   for (std::size_t i = 0; i < followers.size(); ++i) {
     const std::string key = join_key(prefix, "followers[" + std::to_string(i) + "]");
     if (followers[i].name.empty()) throw ParameterError(key + ".name", "must not be empty");
     require_robot_name(key + ".name", followers[i].name);
     if (followers[i].parent != kLeaderName) require_robot_name(key + ".leader", followers[i].parent);
-    require_finite(key + ".x", followers[i].offset.x());
-    require_finite(key + ".y", followers[i].offset.y());
-    require_in_range(key + ".x", followers[i].offset.x(), -kMaxSize, kMaxSize);
-    require_in_range(key + ".y", followers[i].offset.y(), -kMaxSize, kMaxSize);
+    require_within(key + ".x", followers[i].offset.x(), kOffset, "m");
+    require_within(key + ".y", followers[i].offset.y(), kOffset, "m");
     if (followers[i].offset.norm() == 0.0 && followers[i].parent == "leader") {
       throw ParameterError(key, "offset (0, 0) puts " + followers[i].name + " on top of its leader");
     }

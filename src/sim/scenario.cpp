@@ -8,80 +8,88 @@
 #include "formation/core/validation.hpp"
 
 namespace formation {
-namespace {
 
-// The ranges the scenario file's key table documents (src/io/scenario_file.cpp), checked here too for
-// scenarios built in code.
-constexpr double kMinDt = 1e-5;            // s: below it a run of any length is only round-off
-constexpr double kMaxTime = 1e6;           // s: sim.duration and every fault time (11.6 days)
-constexpr double kMaxSettle = 1e5;         // s: sim.settle_time and faults.recovery_hold
-constexpr double kMaxDisplacement = 1e4;   // m: a push
-constexpr double kMaxNoise = 1e3;          // m/s: control.odometry_noise
-constexpr std::size_t kMaxFaults = 1000;   // items of each fault list
+const std::vector<Key<SimParams>>& SimParams::keys() {
+  using P = SimParams;
+  static const std::vector<Key<P>> keys = [] {
+    std::vector<Key<P>> k{
+        // At most 0.1 s, the control step the tracking and the wheel PIDs were designed for; at least
+        // 10 µs, below which a run of any length is only round-off.
+        real_key<P>("dt", "s", "sampling and control step", positive(1e-5, 0.1), &P::dt),
+        optional_key<P>("duration", "s", "simulated time (null: the plan's duration plus sim.settle_time)",
+                        positive(1e-5, 1e6, "at least sim.dt"), &P::duration),
+        real_key<P>("settle_time", "s", "simulated after the plan ends", bounds(0.0, 1e5), &P::settle_time),
+        seed_key<P>("seed", "seeds every random generator: same seed, same outputs", &P::seed),
+        real_key<P>("odometry_noise", "m/s", "sigma of each wheel encoder's speed", kNoise, &P::odometry_noise),
+    };
+    k.back().section = "control";  // the file keeps it with the control keys
+    return k;
+  }();
+  return keys;
+}
 
-void require_list_length(const std::string& key, std::size_t size, std::size_t limit) {
-  if (size > limit) {
-    throw ParameterError(key, std::to_string(size) + " items given, at most " + std::to_string(limit) + " are allowed");
+void SimParams::validate(const std::string& prefix) const {
+  validate_keys(*this, prefix, keys());
+  // A run takes at least one step.
+  if (duration && *duration < dt) {
+    throw ParameterError(join_key(prefix, "duration"), format_value(*duration) + " s is shorter than one step (" +
+                                                           join_key(prefix, "dt") + " = " + format_value(dt) + " s)");
   }
 }
 
-
-}  // namespace
-
-void SimParams::validate(const std::string& prefix) const {
-  require_positive(join_key(prefix, "dt"), dt);
-  if (dt > 0.1) throw ParameterError(join_key(prefix, "dt"), format_value(dt) + " s must be at most 0.1 s");
-  if (dt < kMinDt) {
-    throw ParameterError(join_key(prefix, "dt"), format_value(dt) + " s must be at least " + format_value(kMinDt) + " s");
-  }
-  if (duration) {
-    require_positive(join_key(prefix, "duration"), *duration);
-    require_in_range(join_key(prefix, "duration"), *duration, kMinDt, kMaxTime);
-    // A run takes at least one step.
-    if (*duration < dt) {
-      throw ParameterError(join_key(prefix, "duration"), format_value(*duration) + " s is shorter than one step (" +
-                                                             join_key(prefix, "dt") + " = " + format_value(dt) + " s)");
-    }
-  }
-  require_non_negative(join_key(prefix, "settle_time"), settle_time);
-  require_in_range(join_key(prefix, "settle_time"), settle_time, 0.0, kMaxSettle);
-  require_non_negative("control.odometry_noise", odometry_noise);  // the file keeps it with the control keys
-  require_in_range("control.odometry_noise", odometry_noise, 0.0, kMaxNoise);
+const std::vector<Key<FaultParams>>& FaultParams::keys() {
+  using P = FaultParams;
+  static const std::vector<Key<P>> keys{
+      list_key<P>("pushes", "", "[{robot, time (s), dx, dy (m)}]: a robot displaced at a time", kMaxFaults,
+                  "robot: a robot's name; time in " + kFaultTime.text() + " s; dx, dy in " + kOffset.text() + " m", &P::pushes),
+      list_key<P>("anchor_failures", "", "[{anchor (index), time (s)}]: an anchor stops answering", kMaxFaults,
+                  "anchor: an index into uwb.anchors; time in " + kFaultTime.text() + " s", &P::anchor_failures),
+      list_key<P>("outliers", "", "[{start, end (s), probability}]: a burst of range outliers", kMaxFaults,
+                  "start < end in " + kFaultTime.text() + " s; probability in " + kProbability.text(), &P::outliers),
+      real_key<P>("recovery_tolerance", "m", "recovered once the error is back within this", positive(1e-6, 1e4), &P::recovery_tolerance),
+      real_key<P>("recovery_hold", "s", "... and stays there this long", bounds(0.0, 1e5), &P::recovery_hold),
+  };
+  return keys;
 }
 
 void FaultParams::validate(const std::string& prefix) const {
-  require_list_length(join_key(prefix, "pushes"), pushes.size(), kMaxFaults);
-  require_list_length(join_key(prefix, "anchor_failures"), anchor_failures.size(), kMaxFaults);
-  require_list_length(join_key(prefix, "outliers"), outliers.size(), kMaxFaults);
+  validate_keys(*this, prefix, keys());
   for (std::size_t i = 0; i < pushes.size(); ++i) {
     const std::string key = join_key(prefix, "pushes[" + std::to_string(i) + "]");
-    require_non_negative(key + ".time", pushes[i].time);
-    require_finite(key + ".dx", pushes[i].displacement.x());
-    require_finite(key + ".dy", pushes[i].displacement.y());
-    require_in_range(key + ".time", pushes[i].time, 0.0, kMaxTime);
-    require_in_range(key + ".dx", pushes[i].displacement.x(), -kMaxDisplacement, kMaxDisplacement);
-    require_in_range(key + ".dy", pushes[i].displacement.y(), -kMaxDisplacement, kMaxDisplacement);
+    require_within(key + ".time", pushes[i].time, kFaultTime, "s");
+    require_within(key + ".dx", pushes[i].displacement.x(), kOffset, "m");
+    require_within(key + ".dy", pushes[i].displacement.y(), kOffset, "m");
   }
   for (std::size_t i = 0; i < anchor_failures.size(); ++i) {
-    const std::string key = join_key(prefix, "anchor_failures[" + std::to_string(i) + "].time");
-    require_non_negative(key, anchor_failures[i].time);
-    require_in_range(key, anchor_failures[i].time, 0.0, kMaxTime);
+    require_within(join_key(prefix, "anchor_failures[" + std::to_string(i) + "].time"), anchor_failures[i].time, kFaultTime, "s");
   }
   for (std::size_t i = 0; i < outliers.size(); ++i) {
     const std::string key = join_key(prefix, "outliers[" + std::to_string(i) + "]");
-    require_non_negative(key + ".start", outliers[i].start);
+    require_within(key + ".start", outliers[i].start, kFaultTime, "s");
     require_less(key + ".start", outliers[i].start, key + ".end", outliers[i].end);
-    require_in_range(key + ".end", outliers[i].end, 0.0, kMaxTime);
-    require_in_range(key + ".probability", outliers[i].probability, 0.0, 1.0);
+    require_within(key + ".end", outliers[i].end, kFaultTime, "s");
+    require_within(key + ".probability", outliers[i].probability, kProbability, "");
   }
-  require_positive(join_key(prefix, "recovery_tolerance"), recovery_tolerance);
-  require_in_range(join_key(prefix, "recovery_tolerance"), recovery_tolerance, 1e-6, kMaxDisplacement);
-  require_non_negative(join_key(prefix, "recovery_hold"), recovery_hold);
-  require_in_range(join_key(prefix, "recovery_hold"), recovery_hold, 0.0, kMaxSettle);
+}
+
+const std::vector<Key<OutputParams>>& OutputParams::keys() {
+  using P = OutputParams;
+  static const std::vector<Key<P>> keys = [] {
+    std::vector<Key<P>> k{
+        real_key<P>("rate", "Hz", "rows per second of plan.csv and robots.csv (0: every sim.dt sample)",
+                    bounds(0.0, 1e5, "at most 1/sim.dt"), &P::rate),
+        // Every robot of the largest formation: its followers and the leader.
+        list_key<P>("robots", "", "robots whose rows plan.csv and robots.csv hold: all, or a list of names", kMaxFollowers + 1, "",
+                    &P::robots),
+    };
+    k.back().range_text = "all, or at most " + std::to_string(kMaxFollowers + 1) + " names";
+    return k;
+  }();
+  return keys;
 }
 
 void OutputParams::validate(const std::string& prefix) const {
-  require_non_negative(join_key(prefix, "rate"), rate);
+  validate_keys(*this, prefix, keys());
   for (std::size_t i = 0; i < robots.size(); ++i) {
     const std::string key = join_key(prefix, "robots") + "[" + std::to_string(i) + "]";
     if (std::find(robots.begin(), robots.begin() + static_cast<std::ptrdiff_t>(i), robots[i]) != robots.begin() + static_cast<std::ptrdiff_t>(i)) {
@@ -109,6 +117,30 @@ std::vector<bool> output_robots(const Scenario& scenario, const Plan& plan) {
     chosen[found->second] = true;
   }
   return chosen;
+}
+
+const std::vector<Key<Scenario>>& Scenario::keys() {
+  using S = Scenario;
+  static const std::vector<Key<S>> keys = [] {
+    std::vector<Key<S>> k;
+    append_keys(k, "leader", LeaderParams::keys(), &S::leader);
+    append_keys(k, "robot", RobotParams::keys(), &S::robot);
+    append_keys(k, "formation", FormationParams::keys(), &S::formation);
+    append_keys(k, "sim", SimParams::keys(), &S::sim, {"dt", "duration", "settle_time", "seed"});
+    append_keys(k, "output", OutputParams::keys(), &S::output);
+    append_keys(k, "uwb", UwbParams::keys(), &S::uwb);
+    append_keys(k, "motor", MotorConfig::keys(), &S::motor);
+    append_keys(k, "pid", WheelPidGains::keys(), &S::pid);
+    append_keys(k, "control", ControlParams::keys(), &S::control, {"mode", "k_x", "k_y", "k_theta"});
+    k.push_back(choice_key<S, WheelControlMode>("control.wheels", "pid, or feedforward_only (the paper's \"without PID\")",
+                                                kWheelControlModeNames, &S::wheels));
+    append_keys(k, "sim", SimParams::keys(), &S::sim, {"odometry_noise"});
+    append_keys(k, "control", ControlParams::keys(), &S::control, {"leader_timeout", "max_decel", "open_loop_min_chord"});
+    append_keys(k, "ekf", EkfParams::keys(), &S::ekf);
+    append_keys(k, "faults", FaultParams::keys(), &S::faults);
+    return k;
+  }();
+  return keys;
 }
 
 void Scenario::validate() const {

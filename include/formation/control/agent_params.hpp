@@ -3,9 +3,11 @@
 // wheels, its control step, its UWB anchors and its pose filter. Nothing of the scenario file or the plan.
 
 #include <string>
+#include <vector>
 
 #include "formation/control/tracking.hpp"
 #include "formation/core/enum_names.hpp"
+#include "formation/core/parameters.hpp"
 #include "formation/localization/pose_ekf.hpp"
 #include "formation/localization/uwb.hpp"
 
@@ -29,6 +31,8 @@ struct ControlParams {
   /// m; open_loop followers differentiate their desired positions over chords at least this long
   double open_loop_min_chord{0.5};
 
+  /// mode, the gains' keys (k_x, k_y, k_theta), leader_timeout, max_decel, open_loop_min_chord.
+  static const std::vector<Key<ControlParams>>& keys();
   void validate(const std::string& prefix = "control") const;
 };
 

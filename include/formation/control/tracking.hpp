@@ -4,6 +4,9 @@
 // an autonomous mobile robot", ICRA 1990).
 
 #include <string>
+#include <vector>
+
+#include "formation/core/parameters.hpp"
 
 #include "formation/planning/path.hpp"
 #include "formation/planning/trajectory.hpp"
@@ -18,6 +21,7 @@ struct TrackingGains {
   double k_y{0.5};      ///< 1/m², cross-track error to turn rate (scaled by v_ref)
   double k_theta{1.5};  ///< 1/m, heading error to turn rate (scaled by v_ref)
 
+  static const std::vector<Key<TrackingGains>>& keys();
   void validate(const std::string& prefix = "control") const;
 };
 

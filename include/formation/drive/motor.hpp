@@ -6,6 +6,9 @@
 
 #include <Eigen/Core>
 #include <string>
+#include <vector>
+
+#include "formation/core/parameters.hpp"
 
 namespace formation {
 
@@ -33,6 +36,8 @@ struct MotorMismatch {
   double rotor_inertia{1.0};
   double viscous_friction{1.0};
 
+  /// Each factor within kMismatch; `doc` names the constant it multiplies.
+  static const std::vector<Key<MotorMismatch>>& keys();
   void validate(const std::string& prefix) const;
 };
 

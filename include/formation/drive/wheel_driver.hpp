@@ -4,10 +4,12 @@
 // the wheel PID. The simulated world and the step responses (Fig. 12–15) run this one driver.
 
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
 #include "formation/core/kinematics.hpp"
+#include "formation/core/parameters.hpp"
 #include "formation/drive/motor.hpp"
 #include "formation/drive/wheel_pid.hpp"
 
@@ -26,6 +28,9 @@ struct MotorConfig {
   [[nodiscard]] DriveParams simulated_drive(double wheel_base) const;
   /// The drive the controllers believe in.
   [[nodiscard]] DriveParams nominal_drive(double wheel_base) const;
+  /// The nominal motor's constants (within about three decades of the default's either way, which spans
+  /// hobby gear motors to wheel-hub drives), the body, then each side's mismatch factors.
+  static const std::vector<Key<MotorConfig>>& keys();
   void validate(const std::string& prefix = "motor") const;
 };
 

@@ -4,8 +4,10 @@
 // state, so that the simulator, the runtime and the tests call the same law.
 
 #include <string>
+#include <vector>
 
 #include "formation/core/enum_names.hpp"
+#include "formation/core/parameters.hpp"
 
 namespace formation {
 
@@ -41,6 +43,8 @@ struct WheelPidGains {
   /// gain, so disturbance rejection and stability are those of b = 1.
   double setpoint_weight{0.95};
 
+  /// Every gain within [0, 1e4] in its unit, the derivative filter within [0, 100] s.
+  static const std::vector<Key<WheelPidGains>>& keys();
   /// Throws ParameterError naming `prefix.field`, the value and the limit: every gain ≥ 0, the
   /// setpoint weight within [0, 1].
   void validate(const std::string& prefix) const;

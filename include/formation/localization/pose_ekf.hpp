@@ -6,9 +6,11 @@
 #include <Eigen/Core>
 
 #include <string>
+#include <vector>
 
 #include "formation/core/angles.hpp"
 #include "formation/core/kinematics.hpp"
+#include "formation/core/parameters.hpp"
 
 namespace formation {
 
@@ -25,6 +27,7 @@ struct EkfParams {
   /// Mahalanobis gate on the squared innovation distance, χ²(2 dof) at 0.999 = −2·ln(0.001).
   double gate = 13.815510557964274;
 
+  static const std::vector<Key<EkfParams>>& keys();
   /// Throws ParameterError naming the dotted key ("ekf.gate"), the value and the limit.
   void validate(const std::string& prefix = "ekf") const;
 };

@@ -14,7 +14,12 @@
 #include <string>
 #include <vector>
 
+#include "formation/core/parameters.hpp"
+
 namespace formation {
+
+/// The most UWB anchors an installation may have.
+inline constexpr std::size_t kMaxAnchors = 64;
 
 /// The UWB installation and its error model (paper section 2.2). SI units; every field has a default.
 struct UwbParams {
@@ -30,6 +35,7 @@ struct UwbParams {
   double outlier_magnitude = 2.0;    ///< [m] an outlier adds a bias drawn uniformly in (0, magnitude]
   double max_range = 200.0;          ///< [m] anchors farther than this from the tag give no range
 
+  static const std::vector<Key<UwbParams>>& keys();
   /// Throws ParameterError naming the dotted key ("uwb.anchors[2]", "uwb.range_noise_std"), the value
   /// and the limit. The anchors must fix a position: at least 3, not all on one horizontal line.
   void validate(const std::string& prefix = "uwb") const;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "formation/core/enum_names.hpp"
+#include "formation/core/parameters.hpp"
 
 namespace formation {
 
@@ -39,6 +40,11 @@ enum class FormationShape {
 
 inline constexpr EnumName<FormationShape> kFormationShapeNames[]{{FormationShape::triangle, "triangle"}, {FormationShape::line, "line"}, {FormationShape::column, "column"}, {FormationShape::wedge, "wedge"}, {FormationShape::diamond, "diamond"}, {FormationShape::grid, "grid"}, {FormationShape::custom, "custom"}};
 
+/// The most followers a custom formation may list, and kMaxCount those a generated shape may have: a
+/// swarm this size plans in seconds.
+inline constexpr std::size_t kMaxFollowers = 10000;
+inline constexpr int kMaxCount = 50000;
+
 struct FollowerSpec {
   std::string name;
   Eigen::Vector2d offset{Eigen::Vector2d::Zero()};  ///< m, in the frame of `parent`
@@ -53,6 +59,7 @@ struct FormationParams {
   int columns{3};        ///< robots per row (grid)
   std::vector<FollowerSpec> followers;  ///< custom shape only
 
+  static const std::vector<Key<FormationParams>>& keys();
   /// Throws ParameterError naming the key, e.g. "formation.side".
   void validate(const std::string& prefix = "formation") const;
 };

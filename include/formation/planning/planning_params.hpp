@@ -8,6 +8,7 @@
 #include "formation/core/angles.hpp"
 #include "formation/core/enum_names.hpp"
 #include "formation/core/kinematics.hpp"
+#include "formation/core/parameters.hpp"
 #include "formation/planning/formation_shape.hpp"
 #include "formation/planning/path.hpp"
 
@@ -22,6 +23,9 @@ enum class TimeScaling {
 
 inline constexpr EnumName<TimeScaling> kTimeScalingNames[]{{TimeScaling::none, "none"}, {TimeScaling::automatic, "auto"}};
 
+/// The most waypoints a route may have: beyond, a list is a typo or generated nonsense.
+inline constexpr std::size_t kMaxWaypoints = 1000;
+
 struct LeaderParams {
   Pose2 start{0.0, 0.0, deg_to_rad(30.0)};    ///< m, m, rad (the paper's Fig. 5: θ1 = 30°)
   Pose2 goal{100.0, 40.0, deg_to_rad(80.0)};  ///< m, m, rad (θ2 = 80°)
@@ -31,6 +35,8 @@ struct LeaderParams {
   std::vector<Waypoint> waypoints;  ///< poses between start and goal (hermite and quintic paths)
   TimeScaling time_scaling{TimeScaling::none};
 
+  /// The keys under `leader`: start, goal, path, limits, waypoints (at most kMaxWaypoints), time scaling.
+  static const std::vector<Key<LeaderParams>>& keys();
   void validate(const std::string& prefix = "leader") const;
 };
 
@@ -42,6 +48,7 @@ struct RobotParams {
   double min_separation{1.0};   ///< m: a plan whose robots come closer is refused; closer in a run, a near miss
   double radius{0.3};           ///< m, each robot's footprint: two closer than 2·radius in a run collide
 
+  static const std::vector<Key<RobotParams>>& keys();
   void validate(const std::string& prefix = "robot") const;
 };
 

@@ -12,6 +12,7 @@
 #include <Eigen/Core>
 
 #include "formation/control/agent_params.hpp"
+#include "formation/core/parameters.hpp"
 #include "formation/drive/wheel_driver.hpp"
 #include "formation/drive/wheel_pid.hpp"
 #include "formation/localization/pose_ekf.hpp"
@@ -28,6 +29,8 @@ struct SimParams {
   std::uint64_t seed{1};            ///< seeds every random generator of a run
   double odometry_noise{0.01};      ///< m/s, standard deviation of each wheel encoder's speed (control.odometry_noise)
 
+  /// dt, duration, settle_time, seed; odometry_noise in the file's control section.
+  static const std::vector<Key<SimParams>>& keys();
   void validate(const std::string& prefix = "sim") const;
 };
 
@@ -51,6 +54,9 @@ struct OutlierBurst {
   double probability{0.0};
 };
 
+/// The most faults of each kind a scenario may list.
+inline constexpr std::size_t kMaxFaults = 1000;
+
 struct FaultParams {
   std::vector<PushFault> pushes;
   std::vector<AnchorFailure> anchor_failures;
@@ -58,6 +64,7 @@ struct FaultParams {
   double recovery_tolerance{0.05};  ///< m: recovered once the error is back within this for recovery_hold
   double recovery_hold{1.0};        ///< s
 
+  static const std::vector<Key<FaultParams>>& keys();
   void validate(const std::string& prefix = "faults") const;
 };
 
@@ -66,6 +73,7 @@ struct OutputParams {
   double rate{0.0};                 ///< Hz of the rows written; 0: every sim.dt sample
   std::vector<std::string> robots;  ///< the robots whose rows are written; empty: all
 
+  static const std::vector<Key<OutputParams>>& keys();
   void validate(const std::string& prefix = "output") const;
 };
 
@@ -84,6 +92,10 @@ struct Scenario {
   OutputParams output;
   /// Robot-samples a plan or a run may hold; not a file key: the command's --max-samples.
   double max_samples{kDefaultMaxSamples};
+
+  /// Every key of a scenario file, in the file's order: each part's keys under its section (docs/design.md,
+  /// "Scenario keys: declared once").
+  static const std::vector<Key<Scenario>>& keys();
 
   /// Validates every part; throws ParameterError naming the key.
   void validate() const;

@@ -1,0 +1,299 @@
+// The scenario file's key table: one Field per declared key (Scenario::keys()), read and shown by its
+// kind; the list keys' items are read here, their limits come from the declarations.
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "scenario_reader.hpp"
+
+namespace formation::io::detail {
+namespace {
+
+using ReadList = std::function<void(const YAML::Node&, const Key<Scenario>&, Scenario&, Reader&)>;
+using ShowList = std::function<std::string(const Scenario&)>;
+
+/// A list of small mappings: `item_keys` are the keys each item may have, `read_item` reads one checked
+/// item, `show_item` prints one in YAML flow style.
+template <class Element, class Access, class ReadItem, class ShowItem>
+std::pair<ReadList, ShowList> items(std::vector<std::string> item_keys, Access access, ReadItem read_item, ShowItem show_item) {
+  return {[=](const YAML::Node& node, const Key<Scenario>& declared, Scenario& s, Reader& r) {
+            const std::string& key = declared.name;
+            if (node.IsNull()) {
+              access(s).clear();
+              return;
+            }
+            if (!node.IsSequence()) r.fail(node, key, "expected a list");
+            r.require_length(node, key, declared.max_items);
+            std::vector<Element> read;
+            for (std::size_t i = 0; i < node.size(); ++i) {
+              const std::string item = key + "[" + std::to_string(i) + "]";
+              if (!item_keys.empty()) r.check_keys(node[i], item, item_keys);
+              read.push_back(read_item(node[i], item, r));
+            }
+            access(s) = std::move(read);
+          },
+          [=](const Scenario& s) {
+            Scenario& copy = const_cast<Scenario&>(s);  // access only reads here
+            std::string out = "[";
+            for (const Element& element : access(copy)) out += (out.size() > 1 ? ", " : "") + show_item(element);
+            return out + "]";
+          }};
+}
+
+// How each list key's items are read and shown, by key.
+const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
+  static const std::map<std::string, std::pair<ReadList, ShowList>> readers{
+      {"leader.waypoints",
+       items<Waypoint>(
+           {"x", "y", "heading_deg"}, [](Scenario& s) -> std::vector<Waypoint>& { return s.leader.waypoints; },
+           [](const YAML::Node& item, const std::string& key, Reader& r) {
+             Waypoint w;
+             if (!item["x"] || !item["y"]) r.fail(item, key, "every waypoint needs x and y");
+             w.x = r.number(item["x"], key + ".x", kCoordinate, "m");
+             w.y = r.number(item["y"], key + ".y", kCoordinate, "m");
+             if (item["heading_deg"]) w.heading = deg_to_rad(r.number(item["heading_deg"], key + ".heading_deg", kHeading, "deg"));
+             return w;
+           },
+           [](const Waypoint& w) {
+             return "{x: " + number_text(w.x) + ", y: " + number_text(w.y) +
+                    (w.heading ? ", heading_deg: " + degrees_text(*w.heading) : std::string()) + "}";
+           })},
+      {"formation.followers",
+       {[](const YAML::Node& node, const Key<Scenario>& declared, Scenario& s, Reader& r) {
+          const std::string& key = declared.name;
+          if (!node.IsSequence()) r.fail(node, key, "expected a list of {name, x, y, leader}");
+          r.require_length(node, key, declared.max_items);
+          s.formation.followers.clear();
+          for (std::size_t i = 0; i < node.size(); ++i) {
+            const std::string item = key + "[" + std::to_string(i) + "]";
+            r.check_keys(node[i], item, {"name", "x", "y", "leader"});
+            if (!node[i]["name"]) r.fail(node[i], item + ".name", "every follower needs a name");
+            FollowerSpec follower;
+            follower.name = r.robot_name(node[i]["name"], item + ".name");
+            if (node[i]["x"]) follower.offset.x() = r.number(node[i]["x"], item + ".x", kOffset, "m");
+            if (node[i]["y"]) follower.offset.y() = r.number(node[i]["y"], item + ".y", kOffset, "m");
+            if (node[i]["leader"]) follower.parent = r.robot_name(node[i]["leader"], item + ".leader");
+            s.formation.followers.push_back(follower);
+          }
+        },
+        [](const Scenario& s) {
+          std::string out = "[";
+          for (const FollowerSpec& f : s.formation.followers) {
+            out += (out.size() > 1 ? ", " : "") + std::string("{name: ") + f.name + ", x: " + number_text(f.offset.x()) +
+                   ", y: " + number_text(f.offset.y()) + (f.parent == kLeaderName ? "" : ", leader: " + f.parent) + "}";
+          }
+          return out + "]";
+        }}},
+      {"output.robots",
+       {[](const YAML::Node& node, const Key<Scenario>& declared, Scenario& s, Reader& r) {
+          const std::string& key = declared.name;
+          if (node.IsScalar() && node.Scalar() == "all") {
+            s.output.robots.clear();
+            return;
+          }
+          if (!node.IsSequence()) r.fail(node, key, "expected all or a list of robot names");
+          r.require_length(node, key, declared.max_items);
+          s.output.robots.clear();
+          for (std::size_t i = 0; i < node.size(); ++i) {
+            s.output.robots.push_back(r.robot_name(node[i], key + "[" + std::to_string(i) + "]"));
+          }
+        },
+        [](const Scenario& s) {
+          if (s.output.robots.empty()) return std::string("all");
+          std::string out = "[";
+          for (const std::string& name : s.output.robots) out += (out.size() > 1 ? ", " : "") + name;
+          return out + "]";
+        }}},
+      {"uwb.anchors",
+       items<Eigen::Vector3d>(
+           {}, [](Scenario& s) -> std::vector<Eigen::Vector3d>& { return s.uwb.anchors; },
+           [](const YAML::Node& item, const std::string& key, Reader& r) {
+             if (!item.IsSequence() || item.size() != 3) r.fail(item, key, "expected [x, y, z] in m");
+             const Eigen::Vector3d anchor(r.number(item[0], key + "[0]"), r.number(item[1], key + "[1]"), r.number(item[2], key + "[2]"));
+             // A point with a NaN or an infinity is refused whole by UwbParams::validate ("is not a finite point").
+             if (anchor.allFinite()) {
+               for (int i = 0; i < 3; ++i) static_cast<void>(r.number(item[i], key + "[" + std::to_string(i) + "]", kCoordinate, "m"));
+             }
+             return anchor;
+           },
+           [](const Eigen::Vector3d& a) { return "[" + number_text(a.x()) + ", " + number_text(a.y()) + ", " + number_text(a.z()) + "]"; })},
+      {"faults.pushes",
+       items<PushFault>(
+           {"robot", "time", "dx", "dy"}, [](Scenario& s) -> std::vector<PushFault>& { return s.faults.pushes; },
+           [](const YAML::Node& item, const std::string& key, Reader& r) {
+             PushFault push;
+             if (!item["robot"]) r.fail(item, key + ".robot", "every push names a robot");
+             push.robot = r.robot_name(item["robot"], key + ".robot");
+             if (item["time"]) push.time = r.number(item["time"], key + ".time", kFaultTime, "s");
+             if (item["dx"]) push.displacement.x() = r.number(item["dx"], key + ".dx", kOffset, "m");
+             if (item["dy"]) push.displacement.y() = r.number(item["dy"], key + ".dy", kOffset, "m");
+             return push;
+           },
+           [](const PushFault& p) {
+             return "{robot: " + p.robot + ", time: " + number_text(p.time) + ", dx: " + number_text(p.displacement.x()) +
+                    ", dy: " + number_text(p.displacement.y()) + "}";
+           })},
+      {"faults.anchor_failures",
+       items<AnchorFailure>(
+           {"anchor", "time"}, [](Scenario& s) -> std::vector<AnchorFailure>& { return s.faults.anchor_failures; },
+           [](const YAML::Node& item, const std::string& key, Reader& r) {
+             AnchorFailure failure;
+             if (!item["anchor"]) r.fail(item, key + ".anchor", "every anchor failure names an anchor index");
+             const int anchor = r.integer(item["anchor"], key + ".anchor");
+             if (anchor < 0) r.fail(item["anchor"], key + ".anchor", std::to_string(anchor) + " must be at least 0");
+             failure.anchor = static_cast<std::size_t>(anchor);
+             if (item["time"]) failure.time = r.number(item["time"], key + ".time", kFaultTime, "s");
+             return failure;
+           },
+           [](const AnchorFailure& a) { return "{anchor: " + std::to_string(a.anchor) + ", time: " + number_text(a.time) + "}"; })},
+      {"faults.outliers",
+       items<OutlierBurst>(
+           {"start", "end", "probability"}, [](Scenario& s) -> std::vector<OutlierBurst>& { return s.faults.outliers; },
+           [](const YAML::Node& item, const std::string& key, Reader& r) {
+             OutlierBurst burst;
+             if (item["start"]) burst.start = r.number(item["start"], key + ".start", kFaultTime, "s");
+             if (item["end"]) burst.end = r.number(item["end"], key + ".end", kFaultTime, "s");
+             if (item["probability"]) burst.probability = r.number(item["probability"], key + ".probability", kProbability, "");
+             return burst;
+           },
+           [](const OutlierBurst& b) {
+             return "{start: " + number_text(b.start) + ", end: " + number_text(b.end) + ", probability: " + number_text(b.probability) + "}";
+           })},
+  };
+  return readers;
+}
+
+Field choice_field(const Key<Scenario>& declared) {
+  return {declared,
+          [declared](const YAML::Node& node, Scenario& s, Reader& r) {
+            const std::string text = r.text(node, declared.name);
+            for (std::size_t i = 0; i < declared.choices.size(); ++i) {
+              if (declared.choices[i] == text) {
+                declared.set_choice(s, i);
+                return;
+              }
+            }
+            const std::string suggestion = nearest_key(text, declared.choices);
+            r.fail(node, declared.name, shown(text) + " is not one of " + Reader::join(declared.choices) +
+                                            (suggestion.empty() ? "" : "; did you mean \"" + suggestion + "\"?"));
+          },
+          [declared](const Scenario& s) {
+            const std::size_t i = declared.choice_index(s);
+            return i < declared.choices.size() ? declared.choices[i] : std::string("?");
+          }};
+}
+
+Field seed_field(const Key<Scenario>& declared) {
+  return {declared,
+          [declared](const YAML::Node& node, Scenario& s, Reader& r) {
+            const std::string& key = declared.name;
+            if (!node.IsScalar()) r.fail(node, key, "expected a non-negative integer");
+            r.require_unquoted(node, key, "a non-negative integer");
+            try {
+              if (node.Scalar().find('-') != std::string::npos) throw YAML::BadConversion(node.Mark());
+              declared.seed(s) = node.as<std::uint64_t>();
+            } catch (const YAML::Exception&) {
+              r.fail(node, key, "expected a non-negative integer, got " + shown(node.Scalar()));
+            }
+          },
+          [declared](const Scenario& s) { return std::to_string(declared.seed(const_cast<Scenario&>(s))); }};
+}
+
+// The Field of a declared key, by its kind; the accessors only read in `show`.
+Field field_of(const Key<Scenario>& declared) {
+  const std::string& key = declared.name;
+  switch (declared.kind) {
+    case KeyKind::real:
+      return {declared,
+              [declared](const YAML::Node& node, Scenario& s, Reader& r) {
+                declared.real(s) = r.number(node, declared.name, declared.range, declared.unit);
+              },
+              [declared](const Scenario& s) { return number_text(declared.real(const_cast<Scenario&>(s))); }};
+    case KeyKind::angle:
+      return {declared,
+              [declared](const YAML::Node& node, Scenario& s, Reader& r) {
+                declared.real(s) = deg_to_rad(r.number(node, declared.name, declared.range, "deg"));
+              },
+              [declared](const Scenario& s) { return degrees_text(declared.real(const_cast<Scenario&>(s))); }};
+    case KeyKind::integer:
+      return {declared,
+              [declared](const YAML::Node& node, Scenario& s, Reader& r) {
+                declared.integer(s) = r.integer(node, declared.name, declared.range);
+              },
+              [declared](const Scenario& s) { return std::to_string(declared.integer(const_cast<Scenario&>(s))); }};
+    case KeyKind::optional_real:
+      return {declared,
+              [declared](const YAML::Node& node, Scenario& s, Reader& r) {
+                if (node.IsNull()) {
+                  declared.optional(s).reset();
+                } else {
+                  declared.optional(s) = r.number(node, declared.name, declared.range, declared.unit);
+                }
+              },
+              [declared](const Scenario& s) {
+                const std::optional<double>& value = declared.optional(const_cast<Scenario&>(s));
+                return value ? number_text(*value) : std::string("null");
+              }};
+    case KeyKind::seed: return seed_field(declared);
+    case KeyKind::choice: return choice_field(declared);
+    case KeyKind::list: {
+      const auto found = list_readers().find(key);
+      if (found == list_readers().end()) throw std::logic_error(key + ": a list key without a reader in io");
+      const ReadList read = found->second.first;
+      return {declared, [declared, read](const YAML::Node& node, Scenario& s, Reader& r) { read(node, declared, s, r); },
+              found->second.second};
+    }
+  }
+  throw std::logic_error(key + ": a key of an unknown kind");
+}
+
+const Field* find_field(const std::string& key) {
+  for (const Field& field : fields()) {
+    if (field.key.name == key) return &field;
+  }
+  return nullptr;
+}
+
+// The names directly below `prefix` in the key table, in table order.
+std::vector<std::string> children_of(const std::string& prefix) {
+  std::vector<std::string> names;
+  const std::string head = prefix.empty() ? "" : prefix + ".";
+  for (const Field& field : fields()) {
+    if (field.key.name.rfind(head, 0) != 0) continue;
+    const std::string rest = field.key.name.substr(head.size());
+    const std::string name = rest.substr(0, rest.find('.'));
+    if (std::find(names.begin(), names.end(), name) == names.end()) names.push_back(name);
+  }
+  return names;
+}
+
+}  // namespace
+
+const std::vector<Field>& fields() {
+  static const std::vector<Field> table = [] {
+    std::vector<Field> f;
+    for (const Key<Scenario>& declared : Scenario::keys()) f.push_back(field_of(declared));
+    return f;
+  }();
+  return table;
+}
+
+void walk(const YAML::Node& node, const std::string& prefix, Scenario& scenario, Reader& reader) {
+  const std::vector<std::string> known = children_of(prefix);
+  reader.check_keys(node, prefix, known);
+  for (const auto& entry : node) {
+    const std::string key = join_key(prefix, entry.first.Scalar());
+    if (const Field* field = find_field(key)) {
+      field->read(entry.second, scenario, reader);
+    } else if (!entry.second.IsNull()) {
+      walk(entry.second, key, scenario, reader);
+    }
+  }
+}
+
+}  // namespace formation::io::detail
