@@ -9,16 +9,19 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <optional>
+#include <random>
 #include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "formation/core/angles.hpp"
+#include "formation/core/parameters.hpp"
 #include "formation/core/validation.hpp"
 #include "formation/sim/scenario.hpp"
 #include "formation/io/run_files.hpp"
@@ -823,6 +826,141 @@ TEST_F(ScenarioPath, LocateErrorPointsAnErrorAfterLoadingAtItsLine) {
   const ScenarioError gone = locate_error(ParameterError("sim.dt", "too small"), dir_ / "gone.yaml");
   EXPECT_EQ(std::string(gone.what()), (dir_ / "gone.yaml").string() + ": sim.dt: too small");
   EXPECT_EQ(locate_error(ParameterError("sim.dt", "too small"), "/dev/zero").line(), 0);
+}
+
+// --- Every declared key (Scenario::keys(), each part's keys() under its section) ---
+
+// The key's dotted name is on this line of nested(): one line per section above it.
+int nested_line(const std::string& key) { return 1 + static_cast<int>(std::count(key.begin(), key.end(), '.')); }
+
+std::string shortest(double value) {
+  char buffer[32];
+  const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
+  return {buffer, result.ptr};
+}
+
+// The refusal each wording promises, written from the words the key table documents.
+std::string promised_refusal(const Range& range, double value, const std::string& unit) {
+  const std::string v = format_value(value);
+  const std::string u = unit.empty() ? "" : " " + unit;
+  const bool below = value < range.min;
+  if (range.words == Range::Words::within) {
+    return v + " must be within [" + limit_text(range.min) + ", " + limit_text(range.max) + (range.max_open ? ")" : "]");
+  }
+  if (below && range.words == Range::Words::positive && value <= 0.0) return v + " must be greater than 0";
+  if (below) return range.min == 0.0 ? v + " must be at least 0" : v + u + " must be at least " + limit_text(range.min) + u;
+  return v + u + " must be at most " + limit_text(range.max) + u;
+}
+
+TEST(ScenarioKeys, EveryPartsKeyIsAScenarioKeyOnce) {
+  std::vector<std::string> expected;
+  const auto add = [&](const std::string& prefix, const auto& keys) {
+    for (const auto& key : keys) expected.push_back(key.key(prefix));
+  };
+  add("leader", LeaderParams::keys());
+  add("robot", RobotParams::keys());
+  add("formation", FormationParams::keys());
+  add("sim", SimParams::keys());
+  add("output", OutputParams::keys());
+  add("uwb", UwbParams::keys());
+  add("motor", MotorConfig::keys());
+  add("pid", WheelPidGains::keys());
+  add("control", ControlParams::keys());
+  add("ekf", EkfParams::keys());
+  add("faults", FaultParams::keys());
+  expected.push_back("control.wheels");  // the Scenario's own key
+  std::vector<std::string> declared;
+  for (const Key<Scenario>& key : Scenario::keys()) declared.push_back(key.name);
+  std::sort(expected.begin(), expected.end());
+  std::sort(declared.begin(), declared.end());
+  EXPECT_EQ(declared, expected);
+  EXPECT_EQ(std::adjacent_find(declared.begin(), declared.end()), declared.end());
+}
+
+TEST(ScenarioKeys, EveryDeclaredKeyIsInTheTableAndTheDefaultFileAndReadsBackAtItsDefault) {
+  const std::vector<KeyDoc> table = scenario_keys();
+  const std::string text = default_scenario_yaml();
+  const Scenario defaults;
+  ASSERT_EQ(table.size(), Scenario::keys().size());
+  for (std::size_t i = 0; i < table.size(); ++i) {
+    const Key<Scenario>& key = Scenario::keys()[i];
+    const KeyDoc& doc = table[i];
+    EXPECT_EQ(doc.key, key.name);
+    EXPECT_EQ(doc.unit, key.unit) << key.name;
+    EXPECT_EQ(doc.meaning, key.doc) << key.name;
+    EXPECT_EQ(doc.range, key.table_range()) << key.name;
+    const std::string leaf = key.name.substr(key.name.rfind('.') + 1);
+    const std::string line = std::string(2 * static_cast<std::size_t>(nested_line(key.name) - 1), ' ') + leaf + ": " + doc.default_value;
+    EXPECT_NE(text.find("\n" + line), std::string::npos) << key.name << " is not in the default file as `" << line << "`";
+    try {
+      EXPECT_EQ(scenario_to_json(parse_scenario(nested(key.name, doc.default_value), kSource)), scenario_to_json(defaults)) << key.name;
+    } catch (const std::exception& error) {
+      ADD_FAILURE() << key.name << " = " << doc.default_value << ": " << error.what();
+    }
+  }
+}
+
+// Just outside each finite bound of every numeric key (a seeded relative step of 1e-9 to 1e-3, one past
+// an integer's bound, the bound itself when it is open): the loader refuses it with the declared words,
+// and so does the scenario's validate() for a value set in code.
+TEST(ScenarioKeys, AValueJustOutsideEveryDeclaredRangeIsRefusedInTheDeclaredWords) {
+  std::mt19937_64 rng(20261222);
+  std::uniform_real_distribution<double> exponent(-9.0, -3.0);
+  std::size_t checked = 0;
+  for (const Key<Scenario>& key : Scenario::keys()) {
+    const bool numeric = key.kind == KeyKind::real || key.kind == KeyKind::angle || key.kind == KeyKind::integer ||
+                         key.kind == KeyKind::optional_real;
+    if (!numeric) continue;
+    const Range& range = key.range;
+    ASSERT_TRUE(std::isfinite(range.min) && std::isfinite(range.max)) << key.name;
+    std::vector<double> outside;
+    for (int draw = 0; draw < 3; ++draw) {
+      const double step = std::pow(10.0, exponent(rng));
+      if (key.kind == KeyKind::integer) {
+        outside = {range.min - 1.0, range.max + 1.0};
+        break;
+      }
+      outside.push_back(range.min == 0.0 ? -step : range.min - std::abs(range.min) * step);
+      outside.push_back(range.max == 0.0 ? step : range.max + std::abs(range.max) * step);
+    }
+    if (range.max_open) outside.push_back(range.max);
+    for (const double value : outside) {
+      const std::string text = key.kind == KeyKind::integer ? std::to_string(static_cast<long long>(value)) : shortest(value);
+      const std::string words = promised_refusal(range, value, key.unit);
+      const Refusal refusal = refuse(nested(key.name, text));
+      EXPECT_TRUE(refusal.refused) << key.name << " = " << text;
+      EXPECT_EQ(refusal.what, std::string(kSource) + ":" + std::to_string(nested_line(key.name)) + ": " + key.name + ": " + words);
+      Scenario scenario;
+      if (key.kind == KeyKind::real) key.real(scenario) = value;
+      if (key.kind == KeyKind::angle) key.real(scenario) = deg_to_rad(value);
+      if (key.kind == KeyKind::integer) key.integer(scenario) = static_cast<int>(value);
+      if (key.kind == KeyKind::optional_real) key.optional(scenario) = value;
+      try {
+        scenario.validate();
+        ADD_FAILURE() << key.name << " = " << text << " passes validate()";
+      } catch (const ParameterError& error) {
+        EXPECT_EQ(error.field(), key.name);
+        // An angle is checked in rad: its degrees come back from the conversion within a rounding.
+        if (key.kind != KeyKind::angle) {
+          EXPECT_EQ(std::string(error.what()), key.name + ": " + words);
+        }
+      }
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 300U);
+}
+
+TEST(ScenarioKeys, AListOneItemLongerThanItsDeclaredLimitIsRefused) {
+  for (const Key<Scenario>& key : Scenario::keys()) {
+    if (key.kind != KeyKind::list) continue;
+    std::string items = "[";
+    for (std::size_t i = 0; i <= key.max_items; ++i) items += i == 0 ? "0" : ", 0";
+    const Refusal refusal = refuse(nested(key.name, items + "]"));
+    EXPECT_EQ(refusal.what, std::string(kSource) + ":" + std::to_string(nested_line(key.name)) + ": " + key.name + ": " +
+                                std::to_string(key.max_items + 1) + " items given, at most " + std::to_string(key.max_items) +
+                                " are allowed");
+  }
 }
 
 // README.md's key table is the output of `formation scenario --markdown` (scenario_keys_markdown()).
