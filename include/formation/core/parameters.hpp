@@ -56,11 +56,11 @@ struct Range {
 
   /// Why `value` (in `unit`) is refused, or "" when it is accepted.
   [[nodiscard]] std::string refusal(double value, std::string_view unit) const {
-    const std::string v = format_value(value);
-    if (!std::isfinite(value)) return v + " is not a finite number";
     const bool below = value < min;
     const bool above = max_open ? value >= max : value > max;
-    if (!below && !above) return "";
+    if (std::isfinite(value) && !below && !above) return "";
+    const std::string v = format_value(value);
+    if (!std::isfinite(value)) return v + " is not a finite number";
     if (words == Words::within) {
       return v + " must be within [" + limit_text(min) + ", " + limit_text(max) + (max_open ? ")" : "]");
     }

@@ -1,7 +1,8 @@
 #pragma once
 // Scenario files: YAML in, a validated Scenario out, with every error pointing at the file, the line
-// and the key. Every key is optional; the table of keys is the single source of the defaults, the
-// commented default file and the README's key table.
+// and the key. Every key is optional; the keys are those the parameter structs declare (Scenario::keys()),
+// which are the single source of the loader, the defaults, the commented default file and the README's
+// key table.
 
 #include <cstddef>
 #include <cstdint>
