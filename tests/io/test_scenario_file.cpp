@@ -371,7 +371,7 @@ TEST(ScenarioFile, KeyTableIsUniqueAndDocumented) {
 }
 
 // ---------------------------------------------------------------------------------------------------
-// Hardening (issue 12): YAML that would be misread, values outside their key's range, lists past their
+// Hardening: YAML that would be misread, values outside their key's range, lists past their
 // limit, names that would break the files they go into, paths that are not files.
 
 // A refusal that names no key (the whole file): "file:line: message".
@@ -963,12 +963,12 @@ TEST(ScenarioKeys, AListOneItemLongerThanItsDeclaredLimitIsRefused) {
   }
 }
 
-// README.md's key table is the output of `formation scenario --markdown` (scenario_keys_markdown()).
-TEST(ScenarioFile, TheReadmeKeyTableIsTheGeneratedOne) {
-  const std::filesystem::path readme =
-      std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() / "README.md";
-  std::ifstream in(readme);
-  ASSERT_TRUE(in) << readme;
+// docs/scenario-keys.md's table is the output of `formation scenario --markdown` (scenario_keys_markdown()).
+TEST(ScenarioFile, TheKeyTablePageIsTheGeneratedOne) {
+  const std::filesystem::path page =
+      std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() / "docs" / "scenario-keys.md";
+  std::ifstream in(page);
+  ASSERT_TRUE(in) << page;
   std::string table;
   bool inside = false;
   for (std::string line; std::getline(in, line);) {
@@ -977,7 +977,7 @@ TEST(ScenarioFile, TheReadmeKeyTableIsTheGeneratedOne) {
     if (line.empty()) break;
     table += line + "\n";
   }
-  EXPECT_EQ(table, scenario_keys_markdown()) << "regenerate README.md's key table from `formation scenario --markdown`";
+  EXPECT_EQ(table, scenario_keys_markdown()) << "regenerate it: scripts/update_scenario_keys.sh";
   EXPECT_NE(scenario_keys_markdown().find("| `leader.max_speed` | `1.0` | m/s | [0.001, 100] | "), std::string::npos);
 }
 

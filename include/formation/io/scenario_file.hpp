@@ -1,8 +1,8 @@
 #pragma once
 // Scenario files: YAML in, a validated Scenario out, with every error pointing at the file, the line
 // and the key. Every key is optional; the keys are those the parameter structs declare (Scenario::keys()),
-// which are the single source of the loader, the defaults, the commented default file and the README's
-// key table.
+// the single source of the loader, the defaults, the commented default file and the key table of
+// docs/scenario-keys.md.
 
 #include <cstddef>
 #include <cstdint>
@@ -61,7 +61,7 @@ inline constexpr std::size_t kMaxScenarioNodes = 250000;
 /// The scenario's keys and values as nested JSON (angles in degrees under their `_deg` keys).
 [[nodiscard]] nlohmann::json scenario_to_json(const Scenario& scenario);
 
-/// One documented key, for the README's table.
+/// One documented key, for the table of docs/scenario-keys.md.
 struct KeyDoc {
   std::string key;
   std::string default_value;
@@ -71,7 +71,7 @@ struct KeyDoc {
 };
 [[nodiscard]] std::vector<KeyDoc> scenario_keys();
 
-/// The key table in Markdown, as `formation scenario --markdown` prints it and the README holds it:
+/// The key table in Markdown, as `formation scenario --markdown` prints it and docs/scenario-keys.md holds it:
 /// | key | default | unit | range | meaning |.
 [[nodiscard]] std::string scenario_keys_markdown();
 
