@@ -126,18 +126,23 @@ const std::vector<Key<Scenario>>& Scenario::keys() {
     append_keys(k, "leader", LeaderParams::keys(), &S::leader);
     append_keys(k, "robot", RobotParams::keys(), &S::robot);
     append_keys(k, "formation", FormationParams::keys(), &S::formation);
-    append_keys(k, "sim", SimParams::keys(), &S::sim, {"dt", "duration", "settle_time", "seed"});
+    append_keys(k, "sim", SimParams::keys(), &S::sim);
     append_keys(k, "output", OutputParams::keys(), &S::output);
     append_keys(k, "uwb", UwbParams::keys(), &S::uwb);
     append_keys(k, "motor", MotorConfig::keys(), &S::motor);
     append_keys(k, "pid", WheelPidGains::keys(), &S::pid);
-    append_keys(k, "control", ControlParams::keys(), &S::control, {"mode", "k_x", "k_y", "k_theta"});
-    k.push_back(choice_key<S, WheelControlMode>("control.wheels", "pid, or feedforward_only (the paper's \"without PID\")",
-                                                kWheelControlModeNames, &S::wheels));
-    append_keys(k, "sim", SimParams::keys(), &S::sim, {"odometry_noise"});
-    append_keys(k, "control", ControlParams::keys(), &S::control, {"leader_timeout", "max_decel", "open_loop_min_chord"});
+    append_keys(k, "control", ControlParams::keys(), &S::control);
     append_keys(k, "ekf", EkfParams::keys(), &S::ekf);
     append_keys(k, "faults", FaultParams::keys(), &S::faults);
+    // The file keeps the wheel mode (the Scenario's own) and the encoder noise (SimParams') with the
+    // control keys, after the gains.
+    std::vector<Key<S>> moved{choice_key<S, WheelControlMode>("control.wheels", "pid, or feedforward_only (the paper's \"without PID\")",
+                                                              kWheelControlModeNames, &S::wheels)};
+    const auto noise = std::find_if(k.begin(), k.end(), [](const Key<S>& key) { return key.name == "control.odometry_noise"; });
+    moved.push_back(*noise);
+    k.erase(noise);
+    const auto gains = std::find_if(k.begin(), k.end(), [](const Key<S>& key) { return key.name == "control.k_theta"; });
+    k.insert(gains + 1, moved.begin(), moved.end());
     return k;
   }();
   return keys;

@@ -8,7 +8,6 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
-#include <initializer_list>
 #include <limits>
 #include <optional>
 #include <span>
@@ -282,15 +281,10 @@ template <class Outer, class Inner>
   return out;
 }
 
-/// Appends `keys` of `Inner` (those named in `only`, or all) lifted under `prefix` through `member`.
+/// Appends every key of `Inner` lifted under `prefix` through `member`.
 template <class Outer, class Inner>
-void append_keys(std::vector<Key<Outer>>& out, std::string_view prefix, const std::vector<Key<Inner>>& keys, Inner Outer::*member,
-                 std::initializer_list<std::string_view> only = {}) {
-  for (const Key<Inner>& key : keys) {
-    bool wanted = only.size() == 0;
-    for (const std::string_view name : only) wanted = wanted || key.name == name;
-    if (wanted) out.push_back(lift<Outer, Inner>(key, prefix, [member](Outer& o) -> Inner& { return o.*member; }));
-  }
+void append_keys(std::vector<Key<Outer>>& out, std::string_view prefix, const std::vector<Key<Inner>>& keys, Inner Outer::*member) {
+  for (const Key<Inner>& key : keys) out.push_back(lift<Outer, Inner>(key, prefix, [member](Outer& o) -> Inner& { return o.*member; }));
 }
 
 /// Checks every declared key of `value` (ranges, list lengths) under `prefix`; throws ParameterError
