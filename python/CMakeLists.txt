@@ -70,6 +70,8 @@ if(FORMATION_BUILD_TESTS)
     list(APPEND FORMATION_PYTHON_TEST_ENV "LD_PRELOAD=${FORMATION_PYTHON_PRELOAD}"
          "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1:quarantine_size_mb=16")
   endif()
+  # The docs tests (tests/CMakeLists.txt) import the module too, under the same environment.
+  set(FORMATION_PYTHON_TEST_ENV "${FORMATION_PYTHON_TEST_ENV}" PARENT_SCOPE)
   set(pytest ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider)
   add_test(NAME Python.Module COMMAND ${pytest} -m "not slow" ${CMAKE_CURRENT_SOURCE_DIR}/tests)
   add_test(NAME Python.Slow COMMAND ${pytest} -m slow ${CMAKE_CURRENT_SOURCE_DIR}/tests)

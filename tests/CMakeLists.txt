@@ -110,14 +110,17 @@ if(TARGET formation_cli AND Python_Interpreter_FOUND)
 endif()
 if(TARGET formation_cli AND TARGET formation_dds AND TARGET formation_python AND Python_Interpreter_FOUND)
   file(GLOB FORMATION_DOC_PAGES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/docs/*.md)
+  # FORMATION_PYTHON_TEST_ENV (python/CMakeLists.txt): the module's path and, under the sanitizers, their
+  # runtimes preloaded into the uninstrumented interpreter.
   add_test(NAME docs_code_blocks
-           COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/docs/run_doc_blocks.py
+           COMMAND ${CMAKE_COMMAND} -E env ${FORMATION_PYTHON_TEST_ENV}
+                   ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/docs/run_doc_blocks.py
                    --formation $<TARGET_FILE:formation_cli> --source ${PROJECT_SOURCE_DIR}
                    --work ${CMAKE_CURRENT_BINARY_DIR}/doc-blocks --python ${Python_EXECUTABLE}
                    --python-path ${PROJECT_BINARY_DIR}/python ${PROJECT_SOURCE_DIR}/README.md ${FORMATION_DOC_PAGES})
   set_tests_properties(docs_code_blocks PROPERTIES TIMEOUT 1800)
   add_test(NAME docs_python_signatures
-           COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${PROJECT_BINARY_DIR}/python
+           COMMAND ${CMAKE_COMMAND} -E env ${FORMATION_PYTHON_TEST_ENV}
                    ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_python_signatures.py
                    ${PROJECT_SOURCE_DIR}/docs/python.md)
 endif()
