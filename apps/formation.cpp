@@ -187,7 +187,7 @@ void close_recording(formation::dds::RunRecording& recording, const std::filesys
 int run_command(const Options& options) {
   check_before_computing(options);
 #ifdef FORMATION_HAVE_DDS
-  if (!options.record.empty()) formation::dds::RunRecording::require_creatable(options.record);
+  if (!options.record.empty()) formation::io::check_record_file(options.record, options.out_dir, options.scenario_file);
 #endif
   const Scenario scenario = load_or_default(options);
   const Plan plan = checked_plan(scenario, options.allow_infeasible, options.max_samples);
@@ -196,8 +196,10 @@ int run_command(const Options& options) {
   formation::report::RunSession session(scenario, plan, stage);
 #ifdef FORMATION_HAVE_DDS
   // The topics `formation launch --record` writes, from this process's steps.
+  // It is written under a temporary name and put in place with the output folder: all or nothing.
+  std::optional<formation::io::StagedFile> record_file;
   std::optional<formation::dds::RunRecording> recording;
-  if (!options.record.empty()) session.observe(recording.emplace(options.record, scenario, plan));
+  if (!options.record.empty()) session.observe(recording.emplace(record_file.emplace(options.record).path(), scenario, plan));
 #endif
   simulate_showing_progress(scenario, plan, session, options);
   const formation::RunSummary& summary = session.finish();
@@ -209,6 +211,9 @@ int run_command(const Options& options) {
       options.no_report ? std::nullopt : std::optional(title("run", options.scenario_file));
   static_cast<void>(stage.write(session.files(report_title)));
   commit(stage);
+#ifdef FORMATION_HAVE_DDS
+  if (record_file) record_file->commit();
+#endif
   return 0;
 }
 

@@ -148,6 +148,7 @@ class DdsCommands final : public Commands {
     if (!uri.empty()) setenv("CYCLONEDDS_URI", uri.c_str(), 1);
     // Before any computing: the output folder and the domain's ports (with that configuration).
     if (!out_dir_.empty()) io::check_output_dir(out_dir_, scenario_file_);
+    if (!options_.record.empty()) io::check_record_file(options_.record, out_dir_, scenario_file_);
     options_.domain = domain_ >= 0 ? static_cast<std::uint32_t>(domain_) : default_domain();
     const char* ros_domain = std::getenv("ROS_DOMAIN_ID");
     require_domain_fits(options_.domain, port_mapping_in_use({}),

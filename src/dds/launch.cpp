@@ -335,7 +335,7 @@ std::vector<std::string> process_environment(NetworkMode mode, std::ostream& out
 // Starts the world, then one node per robot, each with its own log.
 std::vector<Member> start_processes(const LaunchOptions& options, const Plan& plan, std::uint32_t domain,
                                     const std::vector<std::string>& env, const std::filesystem::path& stage,
-                                    std::ostream& out) {
+                                    const io::StagedFile* record_file, std::ostream& out) {
   const std::string executable = options.executable.empty() ? current_executable() : options.executable;
   std::vector<std::string> common{"--domain", std::to_string(domain), "--reply-timeout", number(options.reply_timeout)};
   if (!options.scenario_file.empty()) common.insert(common.begin(), options.scenario_file);
@@ -354,9 +354,9 @@ std::vector<Member> start_processes(const LaunchOptions& options, const Plan& pl
   std::vector<std::string> world{"world", "--out", stage.string(), "--rate", number(options.rate)};
   if (!options.write_report) world.push_back("--no-report");
   if (options.allow_infeasible) world.push_back("--allow-infeasible");
-  if (!options.record.empty()) {
+  if (record_file != nullptr) {
     world.push_back("--record");
-    world.push_back(std::filesystem::absolute(options.record).string());
+    world.push_back(record_file->path().string());
   }
   start(std::string(kWorldProcessName), true, world);
   for (std::size_t i = 0; i < plan.robots.size(); ++i) {
@@ -465,7 +465,7 @@ int supervise(std::vector<Member>& members, std::ostream& out) {
 int launch(const LaunchOptions& options, std::ostream& out) {
   // Before any computing: the output folder and the domain's ports.
   io::check_output_dir(options.out_dir, options.scenario_file);
-  if (!options.record.empty()) Recorder::require_creatable(options.record);
+  if (!options.record.empty()) io::check_record_file(options.record, options.out_dir, options.scenario_file);
   const std::uint32_t domain = options.domain.value_or(default_domain());
   const char* ros_domain = std::getenv("ROS_DOMAIN_ID");
   const DdsPortMapping ports = port_mapping_in_use(shipped_dds_config(options.network));
@@ -490,7 +490,11 @@ int launch(const LaunchOptions& options, std::ostream& out) {
   install_stop_handlers();
   out << "launch: " << plan.robots.size() << " robots and the world on DDS domain " << domain << "; logs in "
       << (options.out_dir / "logs").string() << " when the run completes\n" << std::flush;
-  std::vector<Member> members = start_processes(options, plan, domain, env, stage.path(), out);
+  // The world records under a temporary name, put in place with the output folder.
+  std::optional<io::StagedFile> record_file;
+  if (!options.record.empty()) record_file.emplace(options.record);
+  std::vector<Member> members =
+      start_processes(options, plan, domain, env, stage.path(), record_file ? &*record_file : nullptr, out);
   const int result = supervise(members, out);
   members.clear();  // closes the logs
   if (result != kExitOk) {
@@ -498,6 +502,7 @@ int launch(const LaunchOptions& options, std::ostream& out) {
     return result;
   }
   stage.commit();
+  if (record_file) record_file->commit();
   out << "launch: wrote " << options.out_dir.string() << "\n" << std::flush;
   return result;
 }

@@ -154,15 +154,6 @@ void Recorder::require_within_budget(const Scenario& scenario, const Plan& plan)
   }
 }
 
-void Recorder::require_creatable(const std::filesystem::path& path) {
-  std::error_code ignored;
-  const bool existed = std::filesystem::exists(path, ignored);
-  std::FILE* file = std::fopen(path.c_str(), "ab");
-  if (file == nullptr) throw ParameterError("--record", "cannot create " + path.string() + ": " + std::strerror(errno));
-  std::fclose(file);
-  if (!existed) std::filesystem::remove(path, ignored);
-}
-
 Recorder::Recorder(const std::filesystem::path& path, const Scenario& scenario, const Plan& plan) : path_(path) {
   require_within_budget(scenario, plan);
   record::McapWriterOptions options;

@@ -108,7 +108,10 @@ class WorldNode {
       }
       links_.push_back(std::move(link));
     }
-    if (!options.record.empty()) recorder_.emplace(options.record, scenario, plan);
+    if (!options.record.empty()) {
+      record_file_.emplace(options.record);
+      recorder_.emplace(record_file_->path(), scenario, plan);
+    }
     for (const Link& link : links_) {
       waitset_.attach(link.cmd.condition());
       waitset_.attach(link.odom.condition());
@@ -418,7 +421,7 @@ class WorldNode {
     if (recorder_) {
       poll(times_.size() - 1);  // what the nodes sent with their last answers
       recorder_->close();
-      info("recorded " + std::to_string(recorder_->messages()) + " messages into " + recorder_->path().string() +
+      info("recorded " + std::to_string(recorder_->messages()) + " messages into " + options_.record.string() +
            (recorder_->failed() > 0 ? " (" + std::to_string(recorder_->failed()) + " could not be written)" : ""));
     }
     // With no files to write, the metrics alone: the rows the scenario selects matter only for files.
@@ -440,10 +443,13 @@ class WorldNode {
            std::to_string(link.missed) + "; the node dropped " + std::to_string(link.last_status.dropped_messages) +
            " messages, the world " + std::to_string(link.dropped.total()) + " of its messages");
     }
-    if (!session) return kExitOk;
-    const io::OutputFiles files = session->files(options_.write_report ? std::optional(options_.title) : std::nullopt,
-                                                 {{"dds.json", dds_report().dump(2) + "\n"}});
-    info("wrote " + io::path_list(io::write_output_files(options_.out_dir, files)));
+    if (session) {
+      const io::OutputFiles files = session->files(options_.write_report ? std::optional(options_.title) : std::nullopt,
+                                                   {{"dds.json", dds_report().dump(2) + "\n"}});
+      info("wrote " + io::path_list(io::write_output_files(options_.out_dir, files)));
+    }
+    // The recording is put in place last, when every file of the run is: all or nothing.
+    if (record_file_) record_file_->commit();
     return kExitOk;
   }
 
@@ -464,6 +470,7 @@ class WorldNode {
   Participant participant_;
   Writer<ClockMsg> clock_;
   WaitSet waitset_;
+  std::optional<io::StagedFile> record_file_;  ///< declared before the recorder, which writes into it
   std::optional<Recorder> recorder_;
   std::vector<Link> links_;
   nlohmann::json events_ = nlohmann::json::array();

@@ -237,6 +237,49 @@ void check_output_dir(const fs::path& out_dir, const fs::path& scenario_file) {
   }
 }
 
+void check_record_file(const fs::path& record, const fs::path& out_dir, const fs::path& scenario_file) {
+  const auto refuse_record = [&record](const std::string& reason) {
+    throw OutputError("--record " + record.string() + ": " + reason);
+  };
+  const fs::path file = resolve(record);
+  std::error_code error;
+  const fs::file_status status = fs::status(file, error);
+  if (fs::exists(status) && !fs::is_regular_file(status)) {
+    refuse_record(fs::is_directory(status) ? "is a folder; name a .mcap file" : "is not a regular file; name a .mcap file");
+  }
+  if (!scenario_file.empty() && fs::exists(status) && fs::equivalent(file, resolve(scenario_file), error)) {
+    refuse_record("is the scenario file");
+  }
+  if (!out_dir.empty()) {
+    const fs::path out = resolve(out_dir);
+    if (file == out) refuse_record("is the output folder --out " + out_dir.string());
+    if (within(file, out)) {
+      refuse_record("is inside the output folder --out " + out_dir.string() + ", which the run replaces whole; record beside it");
+    }
+  }
+  const fs::path folder = file.parent_path();
+  if (!fs::is_directory(folder, error)) refuse_record("cannot be created: " + folder.string() + " is not a folder");
+  if (::access(folder.c_str(), W_OK | X_OK) != 0) refuse_record("cannot be created: " + folder.string() + ": " + std::strerror(errno));
+  if (fs::exists(status) && ::access(file.c_str(), W_OK) != 0) refuse_record("cannot be written: " + std::string(std::strerror(errno)));
+}
+
+StagedFile::StagedFile(fs::path file)
+    : file_(std::move(file)),
+      path_(resolve(file_).parent_path() / ("." + file_.filename().string() + ".tmp-" + std::to_string(::getpid()))) {}
+
+StagedFile::~StagedFile() {
+  if (committed_) return;
+  std::error_code ignored;
+  fs::remove(path_, ignored);
+}
+
+void StagedFile::commit() {
+  std::error_code error;
+  fs::rename(path_, file_, error);
+  if (error) throw OutputError(file_.string() + ": cannot be put in place: " + error.message());
+  committed_ = true;
+}
+
 OutputStage::OutputStage(fs::path out_dir) : out_dir_(std::move(out_dir)), target_(resolve(out_dir_)) {
   try {
     const fs::path parent = target_.parent_path();

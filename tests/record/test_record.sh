@@ -2,7 +2,8 @@
 # `formation run --record` of the default scenario and `formation launch --record` of its first 30 s,
 # read back by the independent npm reader (check_mcap.mjs): every message of the run, at least 99.9 %
 # of the launch's, the same topics and types and stamps, values exact against robots.csv; and the
-# refusals of an unwritable file and of a recording over the budget.
+# refusals of an unwritable file, of a recording over the budget, of the scenario, a FIFO, a folder and a
+# file inside --out, before any work; no temporary file left behind.
 #   test_record.sh FORMATION NODE CHECK_MCAP_MJS WORKDIR
 set -euo pipefail
 formation=$1 node=$2 check=$3 work=$4
@@ -22,13 +23,39 @@ domain=$((230 + $$ % 2))
 
 # shellcheck source=expect_error.sh
 source "$here/expect_error.sh"
-expect_error "error: default scenario: --record: cannot create /nonexistent-dir/run.mcap" \
+expect_error "error: --record /nonexistent-dir/run.mcap: cannot be created: /nonexistent-dir is not a folder" \
   "$formation" run --record /nonexistent-dir/run.mcap -o "$work/refused" --no-report
-expect_error "error: default scenario: --record: cannot create /nonexistent-dir/run.mcap" \
+expect_error "error: --record /nonexistent-dir/run.mcap: cannot be created: /nonexistent-dir is not a folder" \
   "$formation" launch --record /nonexistent-dir/run.mcap -o "$work/refused" --no-report --domain "$domain"
 grep -q "started" "$work/out.txt" && { echo "launch started processes before refusing" >&2; exit 1; }
 printf 'sim:\n  dt: 0.001\n  duration: 2000.0\n' > "$work/long.yaml"
 expect_error "--record: the run would record 32120025 messages, more than the limit of 20000000" \
   "$formation" run "$work/long.yaml" --max-samples 1e12 --record "$work/long.mcap" -o "$work/refused" --no-report
 [[ ! -e $work/long.mcap && ! -e $work/refused ]]
+
+# A recording inside the all-or-nothing rule, checked before any work (each refusal must come before
+# planning: the commands print nothing on the standard output), and no temporary file left behind.
+cp "$here/first_30s.yaml" "$work/s.yaml"
+before=$(sha256sum "$work/s.yaml")
+mkfifo "$work/fifo.mcap"
+mkdir -p "$work/folder.mcap"
+for command in run launch; do
+  extra=()
+  [[ $command == launch ]] && extra=(--domain "$domain")
+  expect_error "error: --record $work/s.yaml: is the scenario file" \
+    "$formation" "$command" "$work/s.yaml" --record "$work/s.yaml" -o "$work/refused" --no-report "${extra[@]}"
+  expect_error "error: --record $work/run/inside.mcap: is inside the output folder --out $work/run, which the run replaces whole" \
+    "$formation" "$command" "$work/s.yaml" --record "$work/run/inside.mcap" -o "$work/run" --no-report "${extra[@]}"
+  expect_error "error: --record $work/same: is the output folder --out $work/same" \
+    "$formation" "$command" "$work/s.yaml" --record "$work/same" -o "$work/same" --no-report "${extra[@]}"
+  expect_error "error: --record $work/fifo.mcap: is not a regular file; name a .mcap file" \
+    timeout 20 "$formation" "$command" "$work/s.yaml" --record "$work/fifo.mcap" -o "$work/refused" --no-report "${extra[@]}"
+  expect_error "error: --record $work/folder.mcap: is a folder; name a .mcap file" \
+    "$formation" "$command" "$work/s.yaml" --record "$work/folder.mcap" -o "$work/refused" --no-report "${extra[@]}"
+  [[ ! -s $work/out.txt ]] || { echo "$command worked before refusing --record:" >&2; cat "$work/out.txt" >&2; exit 1; }
+done
+[[ "$(sha256sum "$work/s.yaml")" == "$before" && ! -e $work/refused && ! -e $work/same ]]
+[[ -f $work/run/robots.csv && ! -e $work/run/inside.mcap ]]
+leftovers=$(find "$work" -maxdepth 2 -name '.*.tmp-*')
+[[ -z $leftovers ]] || { echo "temporary files left behind: $leftovers" >&2; exit 1; }
 echo "test_record: run and launch recordings checked"

@@ -63,9 +63,6 @@ class Recorder {
   [[nodiscard]] static RecordEstimate estimate(const Scenario& scenario, const Plan& plan);
   /// Throws ParameterError("--record", …) naming the estimate and the limit when it is over the budget.
   static void require_within_budget(const Scenario& scenario, const Plan& plan);
-  /// Throws ParameterError("--record", …) when `path` cannot be created, before any work (a file that did
-  /// not exist is removed again).
-  static void require_creatable(const std::filesystem::path& path);
 
   /// One message of robot `robot` on `topic`, for simulation time `t`. False (and counted in failed())
   /// when it could not be written; never throws.

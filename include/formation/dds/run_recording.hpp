@@ -24,9 +24,6 @@ class RunRecording final : public RunObserver {
   RunRecording(const RunRecording&) = delete;
   RunRecording& operator=(const RunRecording&) = delete;
 
-  /// Throws ParameterError("--record", …) when `path` cannot be created, before any work.
-  static void require_creatable(const std::filesystem::path& path);
-
   void on_fix(std::size_t robot, const FixSample& fix) override;
   void on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) override;
 

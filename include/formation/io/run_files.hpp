@@ -119,6 +119,33 @@ class StreamedFile {
 /// fails; `out_dir` is then left as it was.
 std::vector<std::string> write_output_files(const std::filesystem::path& out_dir, const OutputFiles& files);
 
+/// Refuses, before any computing, a `--record` file that must not be written: one that is not a regular
+/// file or a new path (a folder, a FIFO, which would block, a device), the scenario file, a path inside
+/// `out_dir` (which the output swap would delete) or `out_dir` itself, and one whose folder is missing or
+/// not writable. Throws OutputError("--record PATH: …").
+void check_record_file(const std::filesystem::path& record, const std::filesystem::path& out_dir,
+                       const std::filesystem::path& scenario_file);
+
+/// A file written under a temporary name, `.NAME.tmp-<pid>` beside NAME, and renamed to NAME by
+/// commit(): NAME is a complete file or left as it was. Not committed, the temporary file is removed.
+class StagedFile {
+ public:
+  explicit StagedFile(std::filesystem::path file);
+  StagedFile(const StagedFile&) = delete;
+  StagedFile& operator=(const StagedFile&) = delete;
+  ~StagedFile();
+
+  /// Where to write.
+  [[nodiscard]] const std::filesystem::path& path() const noexcept { return path_; }
+  /// Renames path() to the file. Throws OutputError naming it when the rename fails.
+  void commit();
+
+ private:
+  std::filesystem::path file_;
+  std::filesystem::path path_;
+  bool committed_{false};
+};
+
 /// `paths` as the commands print them: comma-separated.
 [[nodiscard]] std::string path_list(const std::vector<std::string>& paths);
 
