@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cerrno>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -79,12 +80,42 @@ class ProgressLine {
   std::chrono::steady_clock::time_point start_{std::chrono::steady_clock::now()};
 };
 
+// The signals a terminal or a supervisor sends (Ctrl-C, kill, a closed terminal) end plan and run
+// between two steps of their work, through the stack, so that the output stage is removed and --out and
+// --record are left as they were.
+volatile std::sig_atomic_t g_signal = 0;
+
+extern "C" void on_command_signal(int signal) { g_signal = signal; }
+
+/// Thrown (not a std::exception, so that no refusal handler takes it) when a stop signal arrived.
+struct Interrupted {
+  int signal;
+};
+
+void stop_if_signalled() {
+  if (g_signal != 0) throw Interrupted{g_signal};
+}
+
+void install_signal_handlers() {
+  struct sigaction action {};
+  action.sa_handler = on_command_signal;
+  sigemptyset(&action.sa_mask);
+  for (const int signal : {SIGINT, SIGTERM, SIGHUP}) sigaction(signal, &action, nullptr);
+  // Past a file size limit (ulimit -f) a write then fails with EFBIG, which the writers report, instead
+  // of the process dying with its stage left behind.
+  std::signal(SIGXFSZ, SIG_IGN);
+}
+
 Plan checked_plan(const Scenario& scenario, bool allow_infeasible, double max_samples) {
   const std::size_t robots = formation::formation_followers(scenario.formation).size() + 1;
   Plan plan = [&] {
     ProgressLine line("planning");
     return formation::plan_scenario(
-        scenario, [&](double done, double samples) { line.show(done, std::to_string(robots) + " robots", samples); },
+        scenario,
+        [&](double done, double samples) {
+          stop_if_signalled();
+          line.show(done, std::to_string(robots) + " robots", samples);
+        },
         max_samples);
   }();
   formation::io::print_plan_summary(plan, std::cout);
@@ -119,7 +150,7 @@ void add_plan_and_run_options(CLI::App& command, Options& options, const std::st
                      "Refuse a plan or a run whose samples x robots exceed this (the work budget; raise it for long runs)")
       ->capture_default_str()
       ->check(formation::io::finite_number(1.0, 1e12));
-  command.add_option("--threads", options.threads, "Threads that step a run's robots (0: every core); the results do not depend on it")
+  command.add_option("--threads", options.threads, "Threads that step a run's robots (0: every core; at most the number of processors); the results do not depend on it")
       ->capture_default_str()
       ->check(CLI::Range(0, 1024));
 }
@@ -135,6 +166,7 @@ void check_before_computing(const Options& options) {
 
 // Replaces the output folder with the stage and lists what it holds.
 void commit(formation::io::OutputStage& stage) {
+  stop_if_signalled();
   stage.commit();
   std::cout << "wrote " << formation::io::path_list(stage.files()) << "\n";
 }
@@ -165,6 +197,7 @@ void simulate_showing_progress(const Scenario& scenario, const Plan& plan, forma
   formation::simulate(
       scenario, plan, session,
       [&](double fraction) {
+        stop_if_signalled();
         std::ostringstream detail;
         detail.setf(std::ios::fixed);
         detail.precision(1);
@@ -265,6 +298,7 @@ int main(int argc, char** argv) {
     // every other refusal does, not with CLI11's own codes (105, 109, ...).
     return app.exit(error) == 0 ? 0 : 1;
   }
+  install_signal_handlers();  // node and launch install their own for these signals
   try {
 #ifdef FORMATION_HAVE_DDS
     if (dds_commands->parsed()) return dds_commands->run();
@@ -288,6 +322,9 @@ int main(int argc, char** argv) {
     }
   } catch (const std::exception& error) {
     std::cerr << "error: " << error.what() << "\n";
+  } catch (const Interrupted& interrupted) {
+    std::cerr << "formation: stopped by SIG" << sigabbrev_np(interrupted.signal) << "; no files written\n";
+    return 128 + interrupted.signal;
   }
   return 1;
 }

@@ -71,6 +71,10 @@ if(TARGET formation_cli)
   add_test(NAME cli_outputs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_outputs_cli.sh $<TARGET_FILE:formation_cli>)
   add_test(NAME cli_run_deterministic COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_run_cli.sh $<TARGET_FILE:formation_cli>)
   add_test(NAME cli_options COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_options_cli.sh $<TARGET_FILE:formation_cli>)
+  # Signals mid-run and resource limits; the launch part on a domain of its own, one DDS test at a time.
+  add_test(NAME cli_signals COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_signals_cli.sh $<TARGET_FILE:formation_cli>)
+  set_tests_properties(cli_signals PROPERTIES ENVIRONMENT "FORMATION_TEST_DOMAIN=225" TIMEOUT 900
+                                              RESOURCE_LOCK formation_dds_runtime)
 endif()
 
 if(TARGET formation_cli AND FORMATION_NODE_EXECUTABLE)

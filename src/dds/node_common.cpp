@@ -29,6 +29,7 @@ void install_stop_handlers() {
   action.sa_flags = 0;
   sigaction(SIGINT, &action, nullptr);
   sigaction(SIGTERM, &action, nullptr);
+  sigaction(SIGHUP, &action, nullptr);  // a closed terminal stops a launch as Ctrl-C does
 }
 
 bool stop_requested() noexcept { return g_stop != 0; }

@@ -1,5 +1,6 @@
 #include "formation/sim/simulator.hpp"
 
+#include <algorithm>
 #include <optional>
 
 #include "formation/sim/plan_reference.hpp"
@@ -61,7 +62,8 @@ class ClosedLoop {
         children_(plan.robots.size()),
         parallel_(plan.robots.size() >= kParallelFrom),
 #ifdef FORMATION_HAVE_OPENMP
-        team_(threads > 0 ? threads : omp_get_max_threads()),
+        // More threads than processors only wait for each other: the team is capped there.
+        team_(threads > 0 ? std::min(threads, omp_get_num_procs()) : omp_get_max_threads()),
 #else
         team_(threads),
 #endif

@@ -56,7 +56,7 @@ struct NodeOptions {
   std::filesystem::path record;  ///< world: the run as rosbag2 MCAP (recording.hpp); empty records nothing
 };
 
-/// SIGINT and SIGTERM set the stop flag that every loop checks (and are not fatal any more).
+/// SIGINT, SIGTERM and SIGHUP set the stop flag that every loop checks (and are not fatal any more).
 void install_stop_handlers();
 [[nodiscard]] bool stop_requested() noexcept;
 void request_stop() noexcept;

@@ -18,7 +18,7 @@ namespace formation {
 /// Runs `scenario` along `plan` (its make_plan(scenario.planning())), handing every step to `observer` as
 /// it happens: memory grows with the robots, not with the duration. `progress` (optional) is called with
 /// the fraction done, about 100 times. From 64 robots on, the robots are stepped on `threads` threads
-/// (0: every core), with the same results whatever their number. Throws ParameterError, before any work,
+/// (0: every core; at most the number of processors), with the same results whatever their number. Throws ParameterError, before any work,
 /// for a run that is not require_runnable within the work budget `max_samples`.
 void simulate(const Scenario& scenario, const Plan& plan, RunObserver& observer,
               const std::function<void(double)>& progress = {}, int threads = 0,
