@@ -4,16 +4,8 @@
 # exits 0; a standard output that cannot be written is an error. Usage: test_options_cli.sh PATH/TO/formation
 set -uo pipefail
 
-formation=${1:?usage: test_options_cli.sh PATH/TO/formation}
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-cd "$work" || exit 1
-
-status=0
-fail() {
-  echo "FAIL: $*"
-  status=1
-}
+# shellcheck source=common.sh
+source "$(dirname "$0")/common.sh"
 
 # refused EXPECTED-MESSAGE ARGS...: exit 1, the message on stderr, no output folder made.
 refused() {

@@ -1,21 +1,14 @@
 #!/usr/bin/env bash
 # The signals a terminal or a supervisor sends stop a command mid-work without leftovers: SIGINT,
 # SIGTERM and SIGHUP to `formation run` (mid-simulation) and `formation launch` (mid-run) end it with
-# 128 + the signal, no output folder, no staging folder, no temporary recording and no process left; a
-# file size limit (SIGXFSZ) is a write error (exit 1), not a death; --threads beyond the processors runs.
+# 128 + the signal, no output folder, no staging folder and no process left (a recording's temporary
+# file is checked in tests/record/test_record.sh); a file size limit (SIGXFSZ) is a write error (exit 1),
+# not a death; --threads beyond the processors runs.
 # Usage: test_signals_cli.sh PATH/TO/formation
 set -uo pipefail
 
-formation=${1:?usage: test_signals_cli.sh PATH/TO/formation}
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-cd "$work" || exit 1
-
-status=0
-fail() {
-  echo "FAIL: $*"
-  status=1
-}
+# shellcheck source=common.sh
+source "$(dirname "$0")/common.sh"
 
 # A run long enough to be stopped mid-simulation on any machine: 10 robots for 20,000 simulated seconds.
 cat >long.yaml <<'YAML'
