@@ -88,9 +88,14 @@ if(FORMATION_BUILD_APPS)
   target_link_libraries(formation_record PRIVATE PkgConfig::FORMATION_ZSTD ZLIB::ZLIB $<BUILD_INTERFACE:formation_warnings>)
   set_target_properties(formation_record PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
+  # The command's command line and commands, as a library: the command links it, and the command-line
+  # fuzzer (tests/io/test_command_line_fuzz.cpp) parses with it without running anything.
+  add_library(formation_command STATIC apps/formation_app.cpp)
+  target_include_directories(formation_command PUBLIC ${PROJECT_SOURCE_DIR}/apps)
+  target_link_libraries(formation_command PUBLIC formation formation_io formation_report CLI11::CLI11
+                                          PRIVATE formation_warnings)
   add_executable(formation_cli apps/formation.cpp)
-  target_link_libraries(formation_cli PRIVATE formation formation_io formation_report CLI11::CLI11
-                                              formation_warnings)
+  target_link_libraries(formation_cli PRIVATE formation_command formation_warnings)
   set_target_properties(formation_cli PROPERTIES OUTPUT_NAME formation)
 
   # The distributed runtime over Cyclone DDS (docs/dds.md): built when Cyclone DDS is found.

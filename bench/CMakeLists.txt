@@ -7,6 +7,12 @@ endfunction()
 
 if(TARGET formation_io)
   formation_add_bench(bench_run formation_io)
+  # The cost model of docs/design.md: ns per work unit of each stage the budget bounds.
+  formation_add_bench(bench_cost_model formation_io)
 endif()
 formation_add_bench(bench_plan)
 formation_add_bench(bench_proximity)
+formation_add_bench(bench_laws)
+formation_add_bench(bench_obstacles)
+formation_add_bench(bench_safety)
+formation_add_bench(bench_localize)

@@ -23,14 +23,14 @@
 
 #include <CLI/CLI.hpp>
 
+#include "formation/control/reference_source.hpp"
+#include "formation/control/robot_agent.hpp"
 #include "formation/dds/entities.hpp"
 #include "formation/dds/launch.hpp"
 #include "formation/dds/messages.hpp"
 #include "formation/dds/process.hpp"
 #include "formation/io/scenario_file.hpp"
 #include "formation/planning/plan.hpp"
-#include "formation/control/reference_source.hpp"
-#include "formation/control/robot_agent.hpp"
 #include "formation/sim/plan_reference.hpp"
 #include "formation/sim/scenario.hpp"
 #include "formation/sim/simulator.hpp"
@@ -104,7 +104,8 @@ bool measure(int count, double rate, double seconds, const std::string& executab
   RobotAgent leader(scenario.agent(), names[0], leader_reference, starts[0]);
 
   Participant participant(domain);
-  Writer<FrameBroadcastMsg> state_out(participant, topic_name(names[0], RobotTopic::frame_broadcast), QosProfile::ros_default);
+  Writer<FrameBroadcastMsg> state_out(participant, topic_name(names[0], RobotTopic::frame_broadcast),
+                                      QosProfile::ros_default);
   std::vector<FollowerLink> links;
   links.reserve(names.size() - 1);
   for (std::size_t i = 1; i < names.size(); ++i) {
@@ -184,7 +185,8 @@ bool measure(int count, double rate, double seconds, const std::string& executab
         continue;
       }
       FollowerLink& link = links[i - 1];
-      static_cast<void>(link.joints.write(make_joint_state(t, wheels, scenario.motor.nominal.wheel_radius, link.joint_buffer)));
+      static_cast<void>(
+          link.joints.write(make_joint_state(t, wheels, scenario.motor.nominal.wheel_radius, link.joint_buffer)));
       static_cast<void>(link.uwb.write(make_uwb_ranges(t, link.name, ranges, link.uwb_buffer)));
     }
     const AgentOutput output = leader.act(t);
@@ -232,12 +234,14 @@ bool measure(int count, double rate, double seconds, const std::string& executab
 
   const Stats a = stats_of(each);
   const Stats b = stats_of(last);
-  std::printf("%2d followers at %.0f Hz, %zu steps: leader state -> follower cmd_vel  median %7.1f us  p90 %7.1f  p99 %7.1f"
-              "  max %8.1f  (n = %zu)\n",
-              count, rate, steps - warmup, a.median, a.p90, a.p99, a.max, a.count);
-  std::printf("%2d followers at %.0f Hz: leader state -> last follower's cmd_vel     median %7.1f us  p90 %7.1f  p99 %7.1f"
-              "  max %8.1f  (missed answers: %zu)\n",
-              count, rate, b.median, b.p90, b.p99, b.max, missing);
+  std::printf(
+      "%2d followers at %.0f Hz, %zu steps: leader state -> follower cmd_vel  median %7.1f us  p90 %7.1f  p99 %7.1f"
+      "  max %8.1f  (n = %zu)\n",
+      count, rate, steps - warmup, a.median, a.p90, a.p99, a.max, a.count);
+  std::printf(
+      "%2d followers at %.0f Hz: leader state -> last follower's cmd_vel     median %7.1f us  p90 %7.1f  p99 %7.1f"
+      "  max %8.1f  (missed answers: %zu)\n",
+      count, rate, b.median, b.p90, b.p99, b.max, missing);
   std::fflush(stdout);
   return true;
 }
@@ -258,7 +262,9 @@ int main(int argc, char** argv) {
   app.add_option("--seconds", seconds, "Wall seconds per count; the first is warm-up")
       ->check(CLI::Range(2.0, 3600.0))
       ->capture_default_str();
-  app.add_option("--formation", executable, "The formation executable")->check(CLI::ExistingFile)->capture_default_str();
+  app.add_option("--formation", executable, "The formation executable")
+      ->check(CLI::ExistingFile)
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   if (std::getenv("CYCLONEDDS_URI") == nullptr) {
     setenv("CYCLONEDDS_URI", ("file://" + shipped_dds_config().string()).c_str(), 1);

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "formation/io/run_files.hpp"
 #include "formation/io/run_output.hpp"
 #include "formation/planning/plan.hpp"
 #include "formation/sim/run_summary.hpp"
@@ -44,7 +45,7 @@ std::size_t simulate_streaming(const Scenario& scenario, const Plan& plan, int t
   std::ostream text(&discard);
   std::vector<std::string> names;
   for (const formation::RobotPlan& robot : plan.robots) names.push_back(robot.name);
-  formation::io::RobotsCsvWriter csv(text, names, steps, {formation::output_stride(scenario), {}});
+  formation::io::RobotsCsvWriter csv(text, names, steps, {formation::io::output_stride(scenario), {}});
   formation::ObserverList observers({&metrics, &csv});
   formation::simulate(scenario, plan, observers, {}, threads);
   benchmark::DoNotOptimize(metrics.summary());
@@ -65,7 +66,8 @@ BENCHMARK(BM_SimulateDefault)->Unit(benchmark::kMillisecond);
 // Swarms: a grid of state.range(0) robots on state.range(1) threads, 60 s of robot time, rows at 1 Hz
 // (grid_scenario.hpp).
 void BM_SimulateGrid(benchmark::State& state) {
-  const Scenario scenario = formation::bench::grid_scenario(static_cast<std::size_t>(state.range(0)));
+  Scenario scenario = formation::bench::grid_scenario(static_cast<std::size_t>(state.range(0)));
+  scenario.safety.enabled = state.range(2) != 0;
   const Plan plan = formation::plan_scenario(scenario);
   std::size_t steps = 0;
   for (auto _ : state) steps = simulate_streaming(scenario, plan, static_cast<int>(state.range(1)));
@@ -74,10 +76,10 @@ void BM_SimulateGrid(benchmark::State& state) {
                                                             benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
   state.counters["peak_MB"] = formation::bench::peak_memory_mb();
 }
-// Robots, threads.
+// Robots, threads, safety filter on.
 BENCHMARK(BM_SimulateGrid)
-    ->ArgsProduct({{100, 1000, 10000}, {1, 2}})
-    ->ArgNames({"robots", "threads"})
+    ->ArgsProduct({{100, 1000, 10000}, {1, 2}, {0, 1}})
+    ->ArgNames({"robots", "threads", "safety"})
     ->Unit(benchmark::kSecond)
     ->Iterations(1)
     ->UseRealTime();

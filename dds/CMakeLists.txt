@@ -94,8 +94,8 @@ install(FILES ${PROJECT_SOURCE_DIR}/config/cyclonedds-loopback.xml ${PROJECT_SOU
         DESTINATION ${CMAKE_INSTALL_DATADIR}/formation)
 
 # `formation node` and `formation launch`.
-target_link_libraries(formation_cli PRIVATE formation_dds)
-target_compile_definitions(formation_cli PRIVATE FORMATION_HAVE_DDS=1)
+target_link_libraries(formation_command PUBLIC formation_dds)
+target_compile_definitions(formation_command PRIVATE FORMATION_HAVE_DDS=1)
 
 if(FORMATION_BUILD_TESTS)
   enable_testing()  # this directory is added before the top level enables testing

@@ -9,11 +9,16 @@
 //                  max_wheel_speed_mps, feasible, violations: [{kind, first_time_s, value, limit}]}]}
 //   start, goal   the leader's poses {x, y, heading} (m, rad)
 //   anchors       [[x, y, z], ...] UWB anchors in m (may be empty)
+//   (obstacles)   scenario.obstacles: [{circle: {x, y, radius}, name} | {polygon: [[x, y], ...], name}] and
+//                 scenario.arena: {min: [x, y] | null, max: [x, y] | null}, drawn in the paths and the playback
 //   robots        robot names, leader first
 //   pairs         [{a, b, desired_m}]
 //   series        {robot: {t, x_ref, y_ref, heading_ref, v_ref, omega_ref, v_left_ref, v_right_ref,
 //                  v_paper, omega_paper, v_left_paper, v_right_paper,
-//                  run only: x, y, heading, v, omega, v_left, v_right, x_est, y_est, heading_est}}
+//                  run only: x, y, heading, v, omega, v_left, v_right, x_est, y_est, heading_est,
+//                  under a pursuit law x_look, y_look (the look-ahead point, null where none),
+//                  with obstacles or an arena: clearance_ref, run only: clearance (m, footprint to obstacle)}}
+//   law           (run) "kanayama" | "pure_pursuit" | "regulated_pure_pursuit" | "open_loop": what the robots ran
 //   pair_errors   {t, "<a>-<b>": distance - desired (m)}
 //   step_responses (run) {linear|angular: {unit, target, t, with_pid, without_pid,
 //                  metrics: {with_pid|without_pid: {rise_time_s, overshoot_percent, settling_time_s,
@@ -386,6 +391,53 @@
   const ROW_ROBOTS = 6;
   let rowRobots = limited ? robots.slice(0, ROW_ROBOTS) : robots;
   const anchors = (Array.isArray(DATA.anchors) ? DATA.anchors : []).filter((a) => Array.isArray(a) && a.length >= 2);
+  // The scenario's obstacles as closed outlines (circles as 72-gons) and its arena as a rectangle.
+  const scenario = isPlainObject(DATA.scenario) ? DATA.scenario : {};
+  const isPoint = (p) => Array.isArray(p) && p.length >= 2 && isNumber(p[0]) && isNumber(p[1]);
+  const obstacles = (Array.isArray(scenario.obstacles) ? scenario.obstacles : []).map((o, i) => {
+    if (!isPlainObject(o)) return null;
+    const name = typeof o.name === 'string' && o.name ? o.name : 'obstacles[' + i + ']';
+    const c = o.circle;
+    if (isPlainObject(c) && isNumber(c.x) && isNumber(c.y) && isNumber(c.radius)) {
+      const points = [];
+      for (let k = 0; k <= 72; ++k) {
+        const a = 2 * Math.PI * k / 72;
+        points.push([c.x + c.radius * Math.cos(a), c.y + c.radius * Math.sin(a)]);
+      }
+      return {name: name, points: points};
+    }
+    if (Array.isArray(o.polygon) && o.polygon.length >= 3 && o.polygon.every(isPoint)) {
+      return {name: name, points: o.polygon.concat([o.polygon[0]])};
+    }
+    return null;
+  }).filter((o) => o !== null);
+  const arenaKeys = isPlainObject(scenario.arena) ? scenario.arena : {};
+  const arena = isPoint(arenaKeys.min) && isPoint(arenaKeys.max) ? {min: arenaKeys.min, max: arenaKeys.max} : null;
+
+  /** The obstacles (one filled trace) and the arena's walls (one dashed rectangle): drawn under the robots. */
+  function obstacleTraces() {
+    const traces = [];
+    if (obstacles.length) {
+      const x = [];
+      const y = [];
+      const text = [];
+      for (const o of obstacles) {
+        if (x.length) { x.push(null); y.push(null); text.push(''); }
+        for (const p of o.points) { x.push(p[0]); y.push(p[1]); text.push(o.name); }
+      }
+      traces.push({type: 'scatter', mode: 'lines', name: 'obstacles (' + obstacles.length + ')', x: x, y: y, text: text,
+                   hoverinfo: 'text', fill: 'toself', fillcolor: 'rgba(120,85,60,0.35)',
+                   line: {color: 'rgb(110,75,50)', width: 1.2}});
+    }
+    if (arena) {
+      const [x0, y0] = arena.min;
+      const [x1, y1] = arena.max;
+      traces.push({type: 'scatter', mode: 'lines', name: 'arena', hoverinfo: 'name',
+                   x: [x0, x1, x1, x0, x0], y: [y0, y0, y1, y1, y0], line: {color: '#333', width: 2, dash: 'dashdot'}});
+    }
+    return traces;
+  }
+
   const plan = DATA.plan || {};
   const planRobots = Array.isArray(plan.robots) ? plan.robots : [];
   const t0 = arr(seriesOf(robots[0]), 't');
@@ -414,6 +466,8 @@
   }
   allX.push(anchors.map((a) => a[0]));
   allY.push(anchors.map((a) => a[1]));
+  for (const o of obstacles) { allX.push(o.points.map((p) => p[0])); allY.push(o.points.map((p) => p[1])); }
+  if (arena) { allX.push([arena.min[0], arena.max[0]]); allY.push([arena.min[1], arena.max[1]]); }
   if (swarm) { allX.push(...swarm.x); allY.push(...swarm.y); }
   const xRange = finiteRange(allX);
   const yRange = finiteRange(allY);
@@ -422,6 +476,13 @@
   // ---------------------------------------------------------------------------------------------
   // Header and overview.
 
+  const LAW_TEXT = {
+    kanayama: 'Kanayama: feedforward plus feedback on the pose error',
+    pure_pursuit: 'pure pursuit: the arc to a look-ahead point at a fixed distance, the speed kept on schedule',
+    regulated_pure_pursuit: 'regulated pure pursuit (Nav2): look-ahead from speed, speed regulated by curvature ' +
+                            'and near the goal, rotate to heading',
+    open_loop: 'open loop (the paper): reference speeds, no feedback',
+  };
   const subtitle = [isRun ? 'Simulation run' : 'Plan', allRobots.length + ' robots'];
   if (isNumber(duration)) subtitle.push(fmt(duration) + ' s');
   if (plan.path && plan.path.kind) subtitle.push(plan.path.kind + ' path');
@@ -443,6 +504,7 @@
       ['start (leader)', DATA.start ? poseText(DATA.start) : '—'],
       ['goal (leader)', DATA.goal ? poseText(DATA.goal) : '—'],
       ['UWB anchors', String(anchors.length)],
+      ...(isRun ? [['tracking law', LAW_TEXT[DATA.law] || String(DATA.law || '—')]] : []),
       ['feasible', planRobots.length ? (infeasible.length ? 'no: ' + infeasible.join(', ') : 'yes') : '—'],
     ];
     table(s, 'table-overview', null, rows, {rowHeaders: true});
@@ -556,14 +618,15 @@
                             : FORMATION_SNAPSHOTS;
     const s = section('paths', 'Paths and formation',
       'The robots\' paths (Fig. 5–6 of the paper), the formation drawn at ' + snapshots +
-      ' regular instants, the start and goal poses, and the UWB anchors. Both axes use the same scale.');
+      ' regular instants, the start and goal poses, the UWB anchors' +
+      (obstacles.length || arena ? ', the obstacles and the arena' : '') + '. Both axes use the same scale.');
     figure(s, 'fig-paths', 'Paths of all robots',
       (isRun ? 'Dashed: planned references; solid: simulated (true) paths. ' : 'Planned reference paths. ') +
       (swarm ? 'Grey strokes: every robot at regular instants, along its heading' +
                (limited ? '; coloured lines: the first ' + robots.length + ' robots.' : '.')
              : 'Grey polygons: the formation at regular instants.'),
       () => {
-        const traces = [];
+        const traces = obstacleTraces();
         robots.forEach((r, i) => {
           const ser = seriesOf(r);
           traces.push({type: 'scatter', mode: 'lines', name: r + (isRun ? ' planned' : ''),
@@ -669,6 +732,7 @@
     const robotTraceIndices = [];
     let formationTraceIndex = -1;
     let estimateTraceIndex = -1;
+    let lookaheadTraceIndex = -1;
     let swarmTraceIndex = -1;
     let cursorPlot = null;
     let graph = null;
@@ -701,9 +765,10 @@
     }
 
     figure(plotHolder, 'fig-playback', 'Formation playback',
-      'Slider or ▶ to move in time; faint lines are the full paths' + (isRun ? ', crosses the UWB estimates.' : '.'),
+      'Slider or ▶ to move in time; faint lines are the full paths' + (isRun ? ', crosses the UWB estimates' : '') +
+      (isRun && robots.some((r) => hasData(arr(seriesOf(r), 'x_look'))) ? ', circles the look-ahead points.' : '.'),
       () => {
-        const traces = [];
+        const traces = obstacleTraces();
         if (swarm) {
           // One trace per colour, its robots' paths apart: each frame redraws every trace of the figure,
           // and Plotly's cost per trace, not per point, is what makes a step slow.
@@ -760,6 +825,13 @@
                        x: robots.map((r) => arr(seriesOf(r), 'x_est')[si(0)]),
                        y: robots.map((r) => arr(seriesOf(r), 'y_est')[si(0)]),
                        marker: {symbol: 'x-thin', size: 11, line: {width: 2, color: robots.map((r, i) => robotColor(i))}}});
+        }
+        if (isRun && robots.some((r) => hasData(arr(seriesOf(r), 'x_look')))) {
+          lookaheadTraceIndex = traces.length;
+          traces.push({type: 'scatter', mode: 'markers', name: 'look-ahead points', hoverinfo: 'skip',
+                       x: robots.map((r) => arr(seriesOf(r), 'x_look')[si(0)]),
+                       y: robots.map((r) => arr(seriesOf(r), 'y_look')[si(0)]),
+                       marker: {symbol: 'circle-open', size: 10, line: {width: 2, color: robots.map((r, i) => robotColor(i))}}});
         }
         if (anchors.length) traces.push(anchorTrace());
         const pad = size * 1.5;
@@ -823,6 +895,12 @@
           update['marker.angle'].push(0);
           indices.push(estimateTraceIndex);
         }
+        if (lookaheadTraceIndex >= 0) {
+          update.x.push(robots.map((r) => arr(seriesOf(r), 'x_look')[j]));
+          update.y.push(robots.map((r) => arr(seriesOf(r), 'y_look')[j]));
+          update['marker.angle'].push(0);
+          indices.push(lookaheadTraceIndex);
+        }
         Plotly.restyle(graph, update, indices);
       } else if (graph) {
         const xs = [];
@@ -835,6 +913,11 @@
           xs.push(robots.map((r) => arr(seriesOf(r), 'x_est')[i]));
           ys.push(robots.map((r) => arr(seriesOf(r), 'y_est')[i]));
           indices.push(estimateTraceIndex);
+        }
+        if (lookaheadTraceIndex >= 0) {
+          xs.push(robots.map((r) => arr(seriesOf(r), 'x_look')[i]));
+          ys.push(robots.map((r) => arr(seriesOf(r), 'y_look')[i]));
+          indices.push(lookaheadTraceIndex);
         }
         Plotly.restyle(graph, {x: xs, y: ys}, indices);
       }
@@ -1013,6 +1096,44 @@
                                                                   range: errorRange(pairs.map((p) => pe[pairKey(p)] || []), 0.01)}),
                           hovermode: 'x unified'}),
     }));
+  }
+
+  // ---------------------------------------------------------------------------------------------
+  // With obstacles or an arena: each robot's clearance over time, against robot.clearance.
+
+  if (robots.some((r) => hasData(arr(seriesOf(r), 'clearance_ref')))) {
+    const required = isNumber((scenario.robot || {}).clearance) ? scenario.robot.clearance : 0;
+    const s = section('clearance', 'Clearance from the obstacles',
+      'The room each robot\'s footprint keeps from the nearest obstacle or the arena\'s wall: the distance from ' +
+      'its centre minus robot.radius, negative where it overlaps. The dashed line is robot.clearance, ' +
+      'below which a plan is refused.');
+    figure(s, 'fig-clearance', 'Clearance of every robot',
+      isRun ? 'Dashed: planned references; solid: simulated (true) positions.' : 'Planned references.', () => {
+        const traces = [];
+        const all = [];
+        robots.forEach((r, i) => {
+          const ser = seriesOf(r);
+          const t = arr(ser, 't');
+          traces.push({type: 'scatter', mode: 'lines', name: r + (isRun ? ' planned' : ''), x: t,
+                       y: arr(ser, 'clearance_ref'), legendgroup: r,
+                       line: {color: robotColor(i), width: isRun ? 1.4 : 2, dash: isRun ? 'dash' : 'solid'}});
+          all.push(arr(ser, 'clearance_ref'));
+          if (isRun && hasData(arr(ser, 'clearance'))) {
+            traces.push({type: 'scatter', mode: 'lines', name: r + ' simulated', x: t, y: arr(ser, 'clearance'),
+                         legendgroup: r, line: {color: robotColor(i), width: 2}});
+            all.push(arr(ser, 'clearance'));
+          }
+        });
+        const range = finiteRange(all.concat([[0, required]]));
+        const pad = 0.05 * (range[1] - range[0]) + 0.1;
+        return {traces: traces, layout: baseLayout({
+          xaxis: timeAxis(t0),
+          yaxis: axis('clearance (m)', {range: [range[0] - pad, range[1] + pad]}),
+          shapes: [{type: 'line', xref: 'paper', yref: 'y', x0: 0, x1: 1, y0: required, y1: required,
+                    line: {color: '#b71c1c', width: 1.5, dash: 'dash'}}],
+          hovermode: 'x unified',
+        })};
+      });
   }
 
   // ---------------------------------------------------------------------------------------------

@@ -45,11 +45,18 @@ formation_add_test(drive/test_step_response)
 formation_add_test(control/test_tracking)
 formation_add_test(control/test_robot_agent)
 formation_add_test(control/test_open_loop_follower)
+formation_add_test(control/test_pursuit)
+formation_add_test(control/test_safety_filter)
 formation_add_test(planning/test_plan_queries)
 formation_add_test(sim/test_world_drive)
+formation_add_test(localization/test_range_ekf)
+formation_add_test(localization/test_uwb_errors)
+formation_add_test(planning/test_plan_work)
+formation_add_test(sim/test_run_work)
 if(TARGET formation_cli)
   formation_add_test(sim/test_simulator formation_io)
   formation_add_test(sim/test_run_scenarios formation_io)
+  formation_add_test(sim/test_safety_runs formation_io)
   formation_add_test(io/test_scenario_file formation_io)
   formation_add_test(io/test_run_files formation_io)
   formation_add_test(sim/test_finite_outputs formation_io)
@@ -57,16 +64,27 @@ if(TARGET formation_cli)
   formation_add_test(planning/test_parametric_paths formation_io)
   formation_add_test(planning/test_formations formation_io)
   formation_add_test(planning/test_time_scaling formation_io)
+  formation_add_test(sim/test_tracking_laws formation_io formation_report)
+  formation_add_test(io/test_obstacles_file formation_io)
+  formation_add_test(io/test_limits_before_planning formation_io)
   # The MCAP writer of `--record` against a minimal reader of the specification.
   formation_add_test(record/test_mcap_writer formation_record PkgConfig::FORMATION_ZSTD ZLIB::ZLIB)
+  # `formation localize`'s files, and the committed excerpt of the real UWB data set (tests/data/).
+  formation_add_test(io/test_localize_files formation_io)
+  formation_add_test(sim/test_replay_run formation_io)
   # The seeded YAML mutator: 10^5 inputs to the loader, every 10th accepted one planned, in CI under the
   # sanitizers; FORMATION_FUZZ_INPUTS=10000000 build/tests/test_scenario_fuzz is the long run.
-  add_executable(test_scenario_fuzz io/test_scenario_fuzz.cpp)
-  target_link_libraries(test_scenario_fuzz PRIVATE formation formation_io GTest::gtest_main formation_warnings)
+  # It also fuzzes the command line (io/test_command_line_fuzz.cpp, the parser of formation_command):
+  # options_fuzz, 2·10^4 seeded command lines.
+  add_executable(test_scenario_fuzz io/test_scenario_fuzz.cpp io/test_command_line_fuzz.cpp)
+  target_link_libraries(test_scenario_fuzz PRIVATE formation formation_io formation_command GTest::gtest_main
+                                                   formation_warnings)
   target_include_directories(test_scenario_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  add_test(NAME scenario_fuzz COMMAND test_scenario_fuzz)
+  add_test(NAME scenario_fuzz COMMAND test_scenario_fuzz --gtest_filter=*ScenarioFuzz*)
   set_tests_properties(scenario_fuzz PROPERTIES ENVIRONMENT "FORMATION_FUZZ_INPUTS=100000;FORMATION_FUZZ_PLAN_EVERY=10"
                                                 TIMEOUT 1800)
+  add_test(NAME options_fuzz COMMAND test_scenario_fuzz --gtest_filter=OptionsFuzz.*)
+  set_tests_properties(options_fuzz PROPERTIES ENVIRONMENT "FORMATION_OPTIONS_FUZZ_INPUTS=20000" TIMEOUT 600)
   add_test(NAME cli_plan COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_plan_cli.sh $<TARGET_FILE:formation_cli>)
   add_test(NAME cli_outputs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_outputs_cli.sh $<TARGET_FILE:formation_cli>)
   add_test(NAME cli_run_deterministic COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_run_cli.sh $<TARGET_FILE:formation_cli>)
@@ -75,6 +93,10 @@ if(TARGET formation_cli)
   add_test(NAME cli_signals COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_signals_cli.sh $<TARGET_FILE:formation_cli>)
   set_tests_properties(cli_signals PROPERTIES ENVIRONMENT "FORMATION_TEST_DOMAIN=225" TIMEOUT 900
                                               RESOURCE_LOCK formation_dds_runtime)
+  add_test(NAME cli_localize COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_localize_cli.sh
+                                     $<TARGET_FILE:formation_cli> ${PROJECT_SOURCE_DIR})
+  # Work the budget bounds: refused from the inputs before the work, nothing left on disk.
+  add_test(NAME cli_budget COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_budget_cli.sh $<TARGET_FILE:formation_cli>)
 endif()
 
 if(TARGET formation_cli AND FORMATION_NODE_EXECUTABLE)
@@ -85,6 +107,7 @@ if(TARGET formation_cli AND FORMATION_NODE_EXECUTABLE)
   set_tests_properties(report_browser_real_run PROPERTIES TIMEOUT 600)
 endif()
 formation_add_test(planning/test_plan)
+formation_add_test(planning/test_obstacles)
 
 # The installed package: a separate CMake project (examples/consumer) finds it and plans with it, built
 # with the sanitizers when the library is.
@@ -111,6 +134,13 @@ if(TARGET formation_cli AND Python_Interpreter_FOUND)
   add_test(NAME docs_outputs
            COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_outputs_doc.py $<TARGET_FILE:formation_cli>
                    ${PROJECT_SOURCE_DIR}/docs/outputs.md ${CMAKE_CURRENT_BINARY_DIR}/docs-outputs)
+  # The tracking laws' comparison (scripts/compare_laws.py) on 30 s of the default scenario, one seed, run
+  # twice: the table is produced and all but its cost column is the same both times.
+  add_test(NAME compare_laws_small
+           COMMAND ${Python_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/compare_laws.py
+                   --formation $<TARGET_FILE:formation_cli> --scenarios ${CMAKE_CURRENT_SOURCE_DIR}/record/first_30s.yaml
+                   --seeds 1 --work ${CMAKE_CURRENT_BINARY_DIR}/compare-laws --check-deterministic)
+  set_tests_properties(compare_laws_small PROPERTIES PASS_REGULAR_EXPRESSION "\\| first_30s \\| regulated_pure_pursuit \\|")
 endif()
 if(TARGET formation_cli AND TARGET formation_dds AND TARGET formation_python AND Python_Interpreter_FOUND)
   file(GLOB FORMATION_DOC_PAGES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/docs/*.md)

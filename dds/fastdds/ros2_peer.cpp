@@ -15,6 +15,9 @@
 // "odom S N FRAME CHILD PX PY PZ QX QY QZ QW VX VY VZ WX WY WZ", "sent K"; "done" at the end, which
 // comes once /clock has been silent for --quiet seconds after it started, or after --seconds.
 
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
+#include <fastrtps/utils/IPLocator.h>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
@@ -26,9 +29,6 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
-#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
-#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
-#include <fastrtps/utils/IPLocator.h>
 
 #include <chrono>
 #include <cstdio>
@@ -95,7 +95,8 @@ Options parse(int argc, char** argv) {
       throw std::invalid_argument("unknown option " + arg);
     }
   }
-  if (options.transport != "default" && options.transport != "localhost-only" && options.transport != "localhost-range") {
+  if (options.transport != "default" && options.transport != "localhost-only" &&
+      options.transport != "localhost-range") {
     throw std::invalid_argument("--transport: default, localhost-only or localhost-range, not " + options.transport);
   }
   return options;
@@ -109,7 +110,8 @@ fdds::DomainParticipantQos participant_qos(const std::string& transport) {
     auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
     udp->interfaceWhiteList.emplace_back("127.0.0.1");
     qos.transport().user_transports.push_back(udp);
-    qos.transport().user_transports.push_back(std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>());
+    qos.transport().user_transports.push_back(
+        std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>());
   } else if (transport == "localhost-range") {
     qos.wire_protocol().builtin.metatrafficMulticastLocatorList.clear();
     qos.wire_protocol().builtin.metatrafficUnicastLocatorList.push_back(rtps::Locator_t());
@@ -152,7 +154,8 @@ void print_vector(const geometry_msgs::msg::dds_::Vector3_& v) { std::printf(" %
 
 int run(const Options& options) {
   fdds::DomainParticipantFactory* factory = fdds::DomainParticipantFactory::get_instance();
-  fdds::DomainParticipant* participant = factory->create_participant(options.domain, participant_qos(options.transport));
+  fdds::DomainParticipant* participant =
+      factory->create_participant(options.domain, participant_qos(options.transport));
   if (participant == nullptr) throw std::runtime_error("cannot create the participant");
   fdds::TypeSupport clock_type(new rosgraph_msgs::msg::dds_::Clock_PubSubType());
   fdds::TypeSupport twist_type(new geometry_msgs::msg::dds_::Twist_PubSubType());
@@ -162,8 +165,8 @@ int run(const Options& options) {
   fdds::Topic* clock_topic = participant->create_topic("rt/clock", clock_type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
   fdds::Topic* listen_cmd = participant->create_topic("rt/" + options.listen + "/cmd_vel", twist_type.get_type_name(),
                                                       fdds::TOPIC_QOS_DEFAULT);
-  fdds::Topic* listen_odom = participant->create_topic("rt/" + options.listen + "/odom", odom_type.get_type_name(),
-                                                       fdds::TOPIC_QOS_DEFAULT);
+  fdds::Topic* listen_odom =
+      participant->create_topic("rt/" + options.listen + "/odom", odom_type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
   fdds::Topic* command_topic = participant->create_topic("rt/" + options.command + "/cmd_vel",
                                                          twist_type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
   fdds::Topic* listen_status = participant->create_topic("rt/" + options.listen + "/status",

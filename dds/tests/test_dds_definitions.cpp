@@ -51,14 +51,17 @@ TEST(DdsTypeHash, EqualsTheHashesRosidlGeneratedForRos2) {
       {"geometry_msgs/msg/Pose", "RIHS01_d501954e9476cea2996984e812054b68026ae0bfae789d9a10b23daf35cc90fa"},
       {"geometry_msgs/msg/Pose2D", "RIHS01_d68efa5b46e70f7b16ca23085474fdac5a44b638783ec42f661da64da4724ccc"},
       {"geometry_msgs/msg/PoseStamped", "RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8"},
-      {"geometry_msgs/msg/PoseWithCovariance", "RIHS01_9a7c0fd234b7f45c6098745ecccd773ca1085670e64107135397aee31c02e1bb"},
-      {"geometry_msgs/msg/TwistWithCovariance", "RIHS01_49f574f033f095d8b6cd1beaca5ca7925e296e84af1716d16c89d38b059c8c18"},
+      {"geometry_msgs/msg/PoseWithCovariance",
+       "RIHS01_9a7c0fd234b7f45c6098745ecccd773ca1085670e64107135397aee31c02e1bb"},
+      {"geometry_msgs/msg/TwistWithCovariance",
+       "RIHS01_49f574f033f095d8b6cd1beaca5ca7925e296e84af1716d16c89d38b059c8c18"},
       {"nav_msgs/msg/Odometry", "RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0"},
       {"nav_msgs/msg/Path", "RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b"},
       {"sensor_msgs/msg/JointState", "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e"},
       {"rosgraph_msgs/msg/Clock", "RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564"},
       {"rmw_dds_common/msg/Gid", "RIHS01_ab6f21cfbb0a6dbb837161e1110c2051a2850ed9f9c53944d7115d9bcebedf71"},
-      {"rmw_dds_common/msg/NodeEntitiesInfo", "RIHS01_8ffef65ee2d088c63b1e8fcd31e800ba9fc8dbe0ee15ca60d1676de5218087a7"},
+      {"rmw_dds_common/msg/NodeEntitiesInfo",
+       "RIHS01_8ffef65ee2d088c63b1e8fcd31e800ba9fc8dbe0ee15ca60d1676de5218087a7"},
       {"rmw_dds_common/msg/ParticipantEntitiesInfo",
        "RIHS01_91a0593bacdcc50ea9bdcf849a938b128412cc1ea821245c663bcd26f83c295e"},
   };
@@ -73,9 +76,12 @@ TEST(DdsTypeHash, TheDescriptionIsRosidlsJson) {
             "{\"name\": \"angular\", \"type\": {\"type_id\": 1, \"capacity\": 0, \"string_capacity\": 0, "
             "\"nested_type_name\": \"geometry_msgs/msg/Vector3\"}}]}, "
             "\"referenced_type_descriptions\": [{\"type_name\": \"geometry_msgs/msg/Vector3\", \"fields\": ["
-            "{\"name\": \"x\", \"type\": {\"type_id\": 11, \"capacity\": 0, \"string_capacity\": 0, \"nested_type_name\": \"\"}}, "
-            "{\"name\": \"y\", \"type\": {\"type_id\": 11, \"capacity\": 0, \"string_capacity\": 0, \"nested_type_name\": \"\"}}, "
-            "{\"name\": \"z\", \"type\": {\"type_id\": 11, \"capacity\": 0, \"string_capacity\": 0, \"nested_type_name\": \"\"}}]}]}");
+            "{\"name\": \"x\", \"type\": {\"type_id\": 11, \"capacity\": 0, \"string_capacity\": 0, "
+            "\"nested_type_name\": \"\"}}, "
+            "{\"name\": \"y\", \"type\": {\"type_id\": 11, \"capacity\": 0, \"string_capacity\": 0, "
+            "\"nested_type_name\": \"\"}}, "
+            "{\"name\": \"z\", \"type\": {\"type_id\": 11, \"capacity\": 0, \"string_capacity\": 0, "
+            "\"nested_type_name\": \"\"}}]}]}");
 }
 
 // Every type, the project's own included, against dds/tests/type_hash_reference.py, which parses the
@@ -138,11 +144,11 @@ TEST(DdsRos2msgSchema, DependenciesInRosbag2sOrderEachOnce) {
     }
     return names;
   };
-  EXPECT_EQ(dependencies(ros2msg_schema("nav_msgs/msg/Odometry")),
-            (std::vector<std::string>{"geometry_msgs/PoseWithCovariance", "geometry_msgs/Pose", "geometry_msgs/Point",
-                                      "geometry_msgs/Quaternion", "geometry_msgs/TwistWithCovariance",
-                                      "geometry_msgs/Twist", "geometry_msgs/Vector3", "std_msgs/Header",
-                                      "builtin_interfaces/Time"}));
+  EXPECT_EQ(
+      dependencies(ros2msg_schema("nav_msgs/msg/Odometry")),
+      (std::vector<std::string>{"geometry_msgs/PoseWithCovariance", "geometry_msgs/Pose", "geometry_msgs/Point",
+                                "geometry_msgs/Quaternion", "geometry_msgs/TwistWithCovariance", "geometry_msgs/Twist",
+                                "geometry_msgs/Vector3", "std_msgs/Header", "builtin_interfaces/Time"}));
   EXPECT_EQ(dependencies(ros2msg_schema("nav_msgs/msg/Path")),
             (std::vector<std::string>{"geometry_msgs/PoseStamped", "geometry_msgs/Pose", "geometry_msgs/Point",
                                       "geometry_msgs/Quaternion", "std_msgs/Header", "builtin_interfaces/Time"}));
@@ -158,14 +164,15 @@ TEST(DdsRos2msgSchema, DependenciesInRosbag2sOrderEachOnce) {
 
 TEST(DdsMessageDefinitions, UnknownTypesAreRefusedByName) {
   for (const std::string name : {"geometry_msgs/msg/Wrench", "geometry_msgs/Twist", ""}) {
-    for (const auto& call : {+[](const std::string& n) { return type_hash(n); },
-                             +[](const std::string& n) { return ros2msg_schema(n); },
-                             +[](const std::string& n) { return type_description_json(n); }}) {
+    for (const auto& call :
+         {+[](const std::string& n) { return type_hash(n); }, +[](const std::string& n) { return ros2msg_schema(n); },
+          +[](const std::string& n) { return type_description_json(n); }}) {
       try {
         static_cast<void>(call(name));
         ADD_FAILURE() << "accepted '" << name << "'";
       } catch (const std::invalid_argument& error) {
-        EXPECT_NE(std::string(error.what()).find("unknown message type '" + name + "'"), std::string::npos) << error.what();
+        EXPECT_NE(std::string(error.what()).find("unknown message type '" + name + "'"), std::string::npos)
+            << error.what();
       }
     }
   }
@@ -205,8 +212,8 @@ TEST(DdsFoxgloveLayout, DrawsOnlyTopicsTheDefaultScenarioRecords) {
   std::set<std::string> robots;
   for (const RobotPlan& robot : plan_scenario(Scenario{}).robots) {
     robots.insert(robot.name);
-    for (const char* topic : {"cmd_vel", "odom", "joint_states", "uwb/ranges", "leader_state", "status", "reference",
-                              "reference_pose"}) {
+    for (const char* topic :
+         {"cmd_vel", "odom", "joint_states", "uwb/ranges", "leader_state", "status", "reference", "reference_pose"}) {
       recorded.insert("/" + robot.name + "/" + topic);
     }
   }

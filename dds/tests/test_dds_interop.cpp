@@ -104,7 +104,9 @@ Received parse_peer_output(const std::string& text) {
 
 using formation::dds::test::read_robots_csv;
 
-double num(const std::map<std::string, std::string>& row, const std::string& column) { return std::stod(row.at(column)); }
+double num(const std::map<std::string, std::string>& row, const std::string& column) {
+  return std::stod(row.at(column));
+}
 
 /// The formation's processes of one case, their outputs kept and shown when the case fails.
 class Formation {
@@ -174,8 +176,8 @@ class Formation {
  private:
   static std::filesystem::path make_dir() {
     const std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
-    const std::filesystem::path dir = std::filesystem::temp_directory_path() /
-                                      ("formation-interop-" + std::to_string(getpid()) + "-" + name);
+    const std::filesystem::path dir =
+        std::filesystem::temp_directory_path() / ("formation-interop-" + std::to_string(getpid()) + "-" + name);
     std::filesystem::remove_all(dir);
     return dir;
   }
@@ -268,8 +270,8 @@ void run_with_fastdds(const std::string& transport, const std::string& network) 
   // XML profile changes its defaults.
   run.start("peer",
             {kFastDdsPeer, "--domain", std::to_string(kDomain), "--transport", transport, "--listen", "left",
-             "--command", "right", "--v", std::to_string(kRightV), "--omega", std::to_string(kRightOmega),
-             "--seconds", "90", "--quiet", "2"},
+             "--command", "right", "--v", std::to_string(kRightV), "--omega", std::to_string(kRightOmega), "--seconds",
+             "90", "--quiet", "2"},
             {"FASTRTPS_DEFAULT_PROFILES_FILE="});
   run.node("leader", {"leader"});
   run.node("left", {"follower", "--robot", "left"});
@@ -324,12 +326,16 @@ TEST(DdsInterop, CycloneDefaultsMatchOnHost) {
       received.sent += command.write(twist) ? 1 : 0;
     });
     cmd.take_each([&](const TwistMsg& msg) {
-      received.cmd_vel.push_back({msg.linear.x, msg.linear.y, msg.linear.z, msg.angular.x, msg.angular.y, msg.angular.z});
+      received.cmd_vel.push_back(
+          {msg.linear.x, msg.linear.y, msg.linear.z, msg.angular.x, msg.angular.y, msg.angular.z});
     });
     odom.take_each([&](const OdometryMsg& msg) {
       const auto& p = msg.pose.pose.position;
       const auto& v = msg.twist.twist;
-      received.odom.push_back({msg.header.stamp, msg.header.frame_id, msg.child_frame_id, {p.x, p.y, p.z},
+      received.odom.push_back({msg.header.stamp,
+                               msg.header.frame_id,
+                               msg.child_frame_id,
+                               {p.x, p.y, p.z},
                                msg.pose.pose.orientation,
                                {v.linear.x, v.linear.y, v.linear.z, v.angular.x, v.angular.y, v.angular.z}});
     });

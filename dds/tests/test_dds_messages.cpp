@@ -15,6 +15,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <numbers>
 #include <optional>
 #include <sstream>
@@ -25,14 +26,14 @@
 
 #include <dds/ddsi/ddsi_serdata.h>
 
+#include "formation/control/frame_broadcast.hpp"
+#include "formation/core/validation.hpp"
 #include "formation/dds/entities.hpp"
 #include "formation/dds/launch.hpp"
 #include "formation/dds/messages.hpp"
 #include "formation/dds/nodes.hpp"
-#include "formation/control/frame_broadcast.hpp"
 #include "formation/planning/plan.hpp"
 #include "formation/sim/scenario.hpp"
-#include "formation/core/validation.hpp"
 
 namespace formation::dds {
 namespace {
@@ -195,11 +196,11 @@ TEST(DdsWire, OdometryLayout) {
   Eigen::Matrix3d pose_covariance;
   pose_covariance << 0.04, 0.01, 0.002, 0.01, 0.09, -0.003, 0.002, -0.003, 0.25;
   const double u = kUnestimatedVariance;
-  const std::array<double, 36> pose_expected{0.04,  0.01,  0.0, 0.0, 0.0, 0.002,   //
-                                             0.01,  0.09,  0.0, 0.0, 0.0, -0.003,  //
-                                             0.0,   0.0,   u,   0.0, 0.0, 0.0,     //
-                                             0.0,   0.0,   0.0, u,   0.0, 0.0,     //
-                                             0.0,   0.0,   0.0, 0.0, u,   0.0,     //
+  const std::array<double, 36> pose_expected{0.04,  0.01,   0.0, 0.0, 0.0, 0.002,   //
+                                             0.01,  0.09,   0.0, 0.0, 0.0, -0.003,  //
+                                             0.0,   0.0,    u,   0.0, 0.0, 0.0,     //
+                                             0.0,   0.0,    0.0, u,   0.0, 0.0,     //
+                                             0.0,   0.0,    0.0, 0.0, u,   0.0,     //
                                              0.002, -0.003, 0.0, 0.0, 0.0, 0.25};
   for (const double value : pose_expected) expected.f64(value);
   for (const double value : {0.9, 0.0, 0.0, 0.0, 0.0, 0.2}) expected.f64(value);
@@ -335,17 +336,22 @@ TEST(DdsChecks, UwbRangesNeedKnownUniqueAnchorsAndPlausibleRanges) {
   EXPECT_EQ(checked.value.value[1].anchor, 2U);
   EXPECT_EQ(checked.value.value[1].range_m, 30.5);
   EXPECT_TRUE(check_uwb_ranges(make_uwb_ranges(0.1, "left", {}, buffer), 4, 200.0).ok()) << "no anchor answered";
-  EXPECT_EQ(check_uwb_ranges(make_uwb_ranges(0.1, "left", std::vector<RangeMeasurement>{{4, 1.0}}, buffer), 4, 200.0).reason,
-            DropReason::malformed);
+  EXPECT_EQ(
+      check_uwb_ranges(make_uwb_ranges(0.1, "left", std::vector<RangeMeasurement>{{4, 1.0}}, buffer), 4, 200.0).reason,
+      DropReason::malformed);
   EXPECT_EQ(check_uwb_ranges(make_uwb_ranges(0.1, "left", std::vector<RangeMeasurement>{{1, 1.0}, {1, 2.0}}, buffer), 4,
-                             200.0).reason,
+                             200.0)
+                .reason,
             DropReason::malformed);
-  EXPECT_EQ(check_uwb_ranges(make_uwb_ranges(0.1, "left", std::vector<RangeMeasurement>{{1, -1.0}}, buffer), 4, 200.0).reason,
+  EXPECT_EQ(
+      check_uwb_ranges(make_uwb_ranges(0.1, "left", std::vector<RangeMeasurement>{{1, -1.0}}, buffer), 4, 200.0).reason,
+      DropReason::out_of_range);
+  EXPECT_EQ(check_uwb_ranges(make_uwb_ranges(0.1, "left", std::vector<RangeMeasurement>{{1, 401.0}}, buffer), 4, 200.0)
+                .reason,
             DropReason::out_of_range);
-  EXPECT_EQ(check_uwb_ranges(make_uwb_ranges(0.1, "left", std::vector<RangeMeasurement>{{1, 401.0}}, buffer), 4, 200.0).reason,
-            DropReason::out_of_range);
-  EXPECT_EQ(check_uwb_ranges(make_uwb_ranges(0.1, "left", std::vector<RangeMeasurement>{{1, kNaN}}, buffer), 4, 200.0).reason,
-            DropReason::non_finite);
+  EXPECT_EQ(
+      check_uwb_ranges(make_uwb_ranges(0.1, "left", std::vector<RangeMeasurement>{{1, kNaN}}, buffer), 4, 200.0).reason,
+      DropReason::non_finite);
 }
 
 TEST(DdsChecks, LeaderStateRoundTripAndItsFaults) {
@@ -372,8 +378,8 @@ TEST(DdsChecks, LeaderStateRoundTripAndItsFaults) {
 }
 
 TEST(DdsChecks, StatusCodesMapBothWays) {
-  for (const AgentStatus status : {AgentStatus::tracking, AgentStatus::holding, AgentStatus::parent_lost,
-                                   AgentStatus::waiting_for_parent}) {
+  for (const AgentStatus status :
+       {AgentStatus::tracking, AgentStatus::holding, AgentStatus::parent_lost, AgentStatus::waiting_for_parent}) {
     NodeStatus sent;
     sent.code = to_status_code(status);
     sent.status = status;
@@ -455,7 +461,8 @@ TEST(DdsConfig, NetworkModesChooseTheirConfiguration) {
     EXPECT_EQ(dds_config_uri(mode, false), file);
     const std::string with_interface = dds_config_uri(mode, true);
     EXPECT_EQ(with_interface.rfind(file + ",<CycloneDDS", 0), 0U) << with_interface;
-    EXPECT_EQ(with_interface.find(',', file.size() + 1), std::string::npos) << "Cyclone splits CYCLONEDDS_URI at commas";
+    EXPECT_EQ(with_interface.find(',', file.size() + 1), std::string::npos)
+        << "Cyclone splits CYCLONEDDS_URI at commas";
     EXPECT_NE(with_interface.find("autodetermine=\"true\""), std::string::npos);
     EXPECT_EQ(with_interface.find("multicast=\"false\"") != std::string::npos, mode == NetworkMode::loopback);
     EXPECT_EQ(port_mapping_of_uri(with_interface).largest_domain(), 231U);
@@ -525,7 +532,9 @@ TEST(DdsConfig, DomainsWhosePortsPass65535AreRefused) {
     ADD_FAILURE() << "112 processes accepted with 101 participant indices";
   } catch (const std::runtime_error& error) {
     const std::string what = error.what();
-    EXPECT_EQ(what.rfind("launch: 112 processes (the world and 111 robots) need as many DDS participant indices, and ", 0), 0U)
+    EXPECT_EQ(
+        what.rfind("launch: 112 processes (the world and 111 robots) need as many DDS participant indices, and ", 0),
+        0U)
         << what;
     EXPECT_NE(what.find("allows 101 (MaxAutoParticipantIndex 100); raise Discovery/MaxAutoParticipantIndex in a "
                         "configuration given by CYCLONEDDS_URI, or use `formation run`"),
@@ -539,8 +548,9 @@ TEST(DdsConfig, DomainsWhosePortsPass65535AreRefused) {
     require_processes_fit(50001, wide);
     ADD_FAILURE() << "50001 processes accepted";
   } catch (const std::runtime_error& error) {
-    EXPECT_STREQ(error.what(), "launch: 50001 processes (the world and 50000 robots), at most 256 run on one host; "
-                               "simulate a formation this large in one process with `formation run`");
+    EXPECT_STREQ(error.what(),
+                 "launch: 50001 processes (the world and 50000 robots), at most 256 run on one host; "
+                 "simulate a formation this large in one process with `formation run`");
   }
 
   // CYCLONEDDS_URI: a readable file (file:// or not), inline XML, or the defaults.
@@ -551,6 +561,93 @@ TEST(DdsConfig, DomainsWhosePortsPass65535AreRefused) {
                                 "</Discovery></Domain></CycloneDDS>")
                 .max_participant_index,
             50U);
+}
+
+/// A run id is what USER_DATA's key=value; pairs can carry: letters, digits, '_' and '-', at most 64.
+TEST(DdsRunId, OnlyUserDataSafeIdsAreAccepted) {
+  for (const std::string& run :
+       std::vector<std::string>{"", "a", "6d89293310e2c2a3", "lab_2-B", std::string(kMaxRunIdLength, 'x')}) {
+    EXPECT_NO_THROW(require_valid_run_id(run, "--run-id")) << run;
+  }
+  const auto message = [](const std::string& run) {
+    try {
+      require_valid_run_id(run, "--run-id");
+    } catch (const std::invalid_argument& error) {
+      return std::string(error.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(message("a;b"), "--run-id: \"a;b\" is not a run id (at most 64 letters, digits, '_' and '-')");
+  EXPECT_EQ(message("k=v"), "--run-id: \"k=v\" is not a run id (at most 64 letters, digits, '_' and '-')");
+  EXPECT_EQ(message("run 1"), "--run-id: \"run 1\" is not a run id (at most 64 letters, digits, '_' and '-')");
+  EXPECT_EQ(message(std::string(65, 'y')),
+            "--run-id: \"" + std::string(64, 'y') + "...\" is not a run id (at most 64 letters, digits, '_' and '-')");
+  EXPECT_NE(new_run_id(), new_run_id());
+  EXPECT_EQ(new_run_id().size(), 16U);
+  EXPECT_NO_THROW(require_valid_run_id(new_run_id(), "new_run_id"));
+}
+
+/// USER_DATA's pairs as rmw_dds_common's parse_key_value reads them: any order, the first of a key.
+TEST(DdsRunId, UserDataValuesAreFoundByKey) {
+  EXPECT_EQ(user_data_value("typehash=RIHS01_ab;formation_run=x1;", "formation_run"), "x1");
+  EXPECT_EQ(user_data_value("formation_run=;typehash=RIHS01_ab;", "formation_run"), "");
+  EXPECT_EQ(user_data_value("typehash=RIHS01_ab;", "formation_run"), std::nullopt);
+  EXPECT_EQ(user_data_value("formation_runner=2;formation_run=3", "formation_run"), "3");
+  EXPECT_EQ(user_data_value("", "formation_run"), std::nullopt);
+  EXPECT_EQ(user_data_value(";;=;formation_run", "formation_run"), std::nullopt);
+}
+
+/// Within one process: a writer of run a is heard by a reader of run a and by one of no run (a ROS 2
+/// tool), not by one of run b, which counts what it ignored; a writer of no run (a ROS 2 node) is
+/// heard by every reader. matched() counts the same way, readers' and writers' alike.
+TEST(DdsRunId, ReadersHearTheirRunAndWritersOfNoRun) {
+  const std::uint32_t domain = 1 + static_cast<std::uint32_t>((getpid() * 13 + 5) % 200);
+  Participant a(domain, "a");
+  Participant b(domain, "b");
+  Participant tool(domain);
+  const std::string topic = topic_name("r", RobotTopic::cmd_vel);
+  Writer<TwistMsg> from_a(a, topic, QosProfile::ros_default);
+  Writer<TwistMsg> from_tool(tool, topic, QosProfile::ros_default);
+  Reader<TwistMsg> in_a(a, topic, QosProfile::ros_default);
+  Reader<TwistMsg> in_b(b, topic, QosProfile::ros_default);
+  Reader<TwistMsg> in_tool(tool, topic, QosProfile::ros_default);
+  // Discovery: every reader matches the writers of the other participants (not its own: ignorelocal).
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (std::chrono::steady_clock::now() < deadline &&
+         (from_a.matched() < 1 || from_tool.matched() < 2 || in_a.matched() < 1 || in_b.matched() < 1 ||
+          in_tool.matched() < 1)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_EQ(from_a.matched(), 1U) << "the tool's reader; b's is not counted";
+  EXPECT_EQ(from_tool.matched(), 2U) << "a's and b's readers";
+  EXPECT_EQ(in_a.matched(), 1U) << "the tool's writer";
+  EXPECT_EQ(in_b.matched(), 1U) << "the tool's writer only";
+  EXPECT_EQ(in_tool.matched(), 1U) << "a's writer (b has none)";
+
+  constexpr int kEach = 5;
+  for (int i = 0; i < kEach; ++i) {
+    ASSERT_TRUE(from_a.write(make_twist({1.0, 0.0})));
+    ASSERT_TRUE(from_tool.write(make_twist({2.0, 0.0})));
+  }
+  std::map<std::string, std::map<double, int>> heard;
+  const auto take = [&] {
+    in_a.take_each([&](const TwistMsg& msg) { ++heard["a"][msg.linear.x]; });
+    in_b.take_each([&](const TwistMsg& msg) { ++heard["b"][msg.linear.x]; });
+    in_tool.take_each([&](const TwistMsg& msg) { ++heard["tool"][msg.linear.x]; });
+  };
+  while (std::chrono::steady_clock::now() < deadline &&
+         (heard["a"][2.0] < kEach || heard["b"][2.0] < kEach || heard["tool"][1.0] < kEach ||
+          in_b.other_run_samples() < kEach)) {
+    take();
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  take();
+  EXPECT_EQ(heard["a"], (std::map<double, int>{{2.0, kEach}}));
+  EXPECT_EQ(heard["b"], (std::map<double, int>{{2.0, kEach}}));
+  EXPECT_EQ(heard["tool"], (std::map<double, int>{{1.0, kEach}}));
+  EXPECT_EQ(in_b.other_run_samples(), static_cast<std::uint64_t>(kEach));
+  EXPECT_EQ(in_a.other_run_samples(), 0U);
+  EXPECT_EQ(in_tool.other_run_samples(), 0U);
 }
 
 }  // namespace

@@ -19,9 +19,9 @@
 #include <cmath>
 #include <csignal>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <iostream>
-#include <cstring>
 #include <map>
 #include <set>
 #include <sstream>
@@ -91,7 +91,9 @@ struct Trace {
   }
 };
 
-double num(const std::map<std::string, std::string>& row, const std::string& column) { return std::stod(row.at(column)); }
+double num(const std::map<std::string, std::string>& row, const std::string& column) {
+  return std::stod(row.at(column));
+}
 
 /// Processes of one test: started with output captured, ended (SIGTERM, then SIGKILL) at the end.
 class Processes {
@@ -158,7 +160,9 @@ class Processes {
 class SimClock {
  public:
   explicit SimClock(std::uint32_t domain)
-      : participant_(domain), reader_(participant_, std::string(kClockTopic), QosProfile::ros_clock), waitset_(participant_) {
+      : participant_(domain),
+        reader_(participant_, std::string(kClockTopic), QosProfile::ros_clock),
+        waitset_(participant_) {
     waitset_.attach(reader_.condition());
   }
   /// Waits until the simulation time reaches `t`, up to `seconds` of wall time; pumps `processes`.
@@ -220,8 +224,8 @@ TEST(DdsRuntime, DefaultScenarioAsFourProcessesMatchesTheSimulator) {
   const nlohmann::json distributed = read_json(dir / "launch" / "summary.json");
   const double single_rms = single.at("formation_rms_error_m").get<double>();
   const double distributed_rms = distributed.at("formation_rms_error_m").get<double>();
-  std::cout << "formation distance error RMS: formation run " << single_rms << " m, four processes "
-            << distributed_rms << " m\n";
+  std::cout << "formation distance error RMS: formation run " << single_rms << " m, four processes " << distributed_rms
+            << " m\n";
   EXPECT_LE(distributed_rms, 2.0 * single_rms);
   ASSERT_EQ(single.at("pairs").size(), distributed.at("pairs").size());
   for (std::size_t i = 0; i < single.at("pairs").size(); ++i) {
@@ -247,9 +251,39 @@ TEST(DdsRuntime, DefaultScenarioAsFourProcessesMatchesTheSimulator) {
   }
 }
 
+/// A pursuit law (control.law) runs in the robot nodes as in the simulator; the nodes do not send their
+/// look-ahead points, so launch's robots.csv has no look-ahead columns where run's has them.
+TEST(DdsRuntime, APursuitLawRunsInTheNodesAsInTheSimulator) {
+  const Scratch dir_scratch("pursuit");
+  const std::filesystem::path& dir = dir_scratch.path();
+  {
+    std::ifstream in(kShortScenario);
+    std::ofstream out(dir / "pursuit.yaml");
+    out << in.rdbuf() << "control:\n  law: regulated_pure_pursuit\n";
+  }
+  const std::string scenario = (dir / "pursuit.yaml").string();
+  Processes processes(test_domain(10));
+  processes.start("run", {kFormation, "run", scenario, "--out", (dir / "run").string(), "--no-report"});
+  processes.start("launch", {kFormation, "launch", scenario, "--out", (dir / "launch").string(), "--no-report",
+                             "--domain", std::to_string(processes.domain())});
+  const auto run = processes.wait("run", 600.0);
+  ASSERT_TRUE(run && run->success()) << processes.output("run");
+  const auto launched = processes.wait("launch", 900.0);
+  ASSERT_TRUE(launched.has_value()) << "launch did not finish";
+  ASSERT_TRUE(launched->success()) << launched->describe();
+  const double single = read_json(dir / "run" / "summary.json").at("formation_rms_error_m").get<double>();
+  const double distributed = read_json(dir / "launch" / "summary.json").at("formation_rms_error_m").get<double>();
+  std::cout << "regulated pure pursuit, formation distance error RMS: formation run " << single << " m, four processes "
+            << distributed << " m\n";
+  EXPECT_LE(distributed, 2.0 * single);
+  EXPECT_TRUE(Trace::read(dir / "run" / "robots.csv").of("left").front().contains("x_look"));
+  EXPECT_FALSE(Trace::read(dir / "launch" / "robots.csv").of("left").front().contains("x_look"));
+}
+
 /// The short scenario's world and three nodes, started one by one on the test's domain.
 void start_formation(Processes& processes, const std::filesystem::path& out, double rate) {
-  processes.node("world", {"world", kShortScenario, "--out", out.string(), "--rate", std::to_string(rate), "--no-report"});
+  processes.node("world",
+                 {"world", kShortScenario, "--out", out.string(), "--rate", std::to_string(rate), "--no-report"});
   processes.node("leader", {"leader", kShortScenario, "--robot", "leader"});
   processes.node("left", {"follower", kShortScenario, "--robot", "left"});
   processes.node("right", {"follower", kShortScenario, "--robot", "right"});
@@ -305,8 +339,10 @@ TEST(DdsRuntime, KilledLeaderStopsTheFollowersAndARestartedLeaderResumes) {
     const double x0 = num(at(t_last), "x");
     const double y0 = num(at(t_last), "y");
     double travelled = 0.0;
-    for (double t = t_last; t <= t_back - 1.0; t += dt) travelled = std::max(travelled, std::hypot(num(at(t), "x") - x0, num(at(t), "y") - y0));
-    EXPECT_LE(travelled, bound) << robot << " travelled " << travelled << " m after the leader fell silent (v = " << v0 << ")";
+    for (double t = t_last; t <= t_back - 1.0; t += dt)
+      travelled = std::max(travelled, std::hypot(num(at(t), "x") - x0, num(at(t), "y") - y0));
+    EXPECT_LE(travelled, bound) << robot << " travelled " << travelled << " m after the leader fell silent (v = " << v0
+                                << ")";
     const double xs = num(at(stop_by), "x");
     const double ys = num(at(stop_by), "y");
     for (double t = stop_by; t <= t_back - 1.0; t += dt) {
@@ -334,7 +370,8 @@ TEST(DdsRuntime, KilledLeaderStopsTheFollowersAndARestartedLeaderResumes) {
     const RobotPlan& robot = plan.robots[r];
     const auto& last = trace.of(robot.name).back();
     const ReferenceState goal = reference_at(plan, r, plan.leader.duration());
-    EXPECT_LT(std::hypot(num(last, "x") - goal.x, num(last, "y") - goal.y), 0.5) << robot.name << " did not reach its goal";
+    EXPECT_LT(std::hypot(num(last, "x") - goal.x, num(last, "y") - goal.y), 0.5)
+        << robot.name << " did not reach its goal";
   }
   const nlohmann::json summary = read_json(dir / "summary.json");
   for (const auto& pair : summary.at("pairs")) {
@@ -345,7 +382,8 @@ TEST(DdsRuntime, KilledLeaderStopsTheFollowersAndARestartedLeaderResumes) {
     EXPECT_NEAR(distance, pair.at("desired_m").get<double>(), 0.3) << pair.dump();
   }
   EXPECT_NE(processes.output("leader").find("joined the run"), std::string::npos);
-  EXPECT_NE(processes.output("left").find("braking to a stop"), std::string::npos) << "a follower says it lost its leader";
+  EXPECT_NE(processes.output("left").find("braking to a stop"), std::string::npos)
+      << "a follower says it lost its leader";
   EXPECT_NE(processes.output("left").find("rejoining the formation"), std::string::npos);
   EXPECT_NE(processes.output("world").find("leader: no answer"), std::string::npos) << "the world says it lost a peer";
 }
@@ -359,9 +397,11 @@ TEST(DdsRuntime, FloodOfMalformedMessagesIsDroppedAndCounted) {
   processes.start("run", {kFormation, "run", kShortScenario, "--out", clean_dir.string(), "--no-report"});
   SimClock clock(processes.domain());
   start_formation(processes, dir, 4.0);
-  Writer<FrameBroadcastMsg> states(clock.participant(), topic_name("leader", RobotTopic::frame_broadcast), QosProfile::ros_default);
+  Writer<FrameBroadcastMsg> states(clock.participant(), topic_name("leader", RobotTopic::frame_broadcast),
+                                   QosProfile::ros_default);
   Writer<TwistMsg> commands(clock.participant(), topic_name("left", RobotTopic::cmd_vel), QosProfile::ros_default);
-  Writer<JointStateMsg> joints(clock.participant(), topic_name("right", RobotTopic::joint_states), QosProfile::ros_default);
+  Writer<JointStateMsg> joints(clock.participant(), topic_name("right", RobotTopic::joint_states),
+                               QosProfile::ros_default);
   ASSERT_TRUE(clock.wait_until(10.0, 120.0, processes));
   ASSERT_EQ(states.matched(), 2U) << "both followers read the leader's state";
   ASSERT_GE(commands.matched(), 1U);
@@ -384,7 +424,8 @@ TEST(DdsRuntime, FloodOfMalformedMessagesIsDroppedAndCounted) {
     const FrameBroadcast past{1.0, {20.0, 10.0, 0.0}, 1.0, 0.0, 0.0, 0.0};
     const FrameBroadcast fast{now, {20.0, 10.0, 0.0}, 40.0, 0.0, 0.0, 0.0};
     const FrameBroadcast future{now + 30.0, {20.0, 10.0, 0.0}, 1.0, 0.0, 0.0, 0.0};
-    for (const FrameBroadcast& state : {nan, past, fast, future}) sent_states += states.write(make_frame_broadcast(state)) ? 1 : 0;
+    for (const FrameBroadcast& state : {nan, past, fast, future})
+      sent_states += states.write(make_frame_broadcast(state)) ? 1 : 0;
     sent_commands += commands.write(make_twist({std::numeric_limits<double>::quiet_NaN(), 0.0})) ? 1 : 0;
     sent_commands += commands.write(make_twist({9.0, 0.0})) ? 1 : 0;
     JointStateMsg msg = make_joint_state(now, {0.1, 0.1}, 0.1, joint_buffer);
@@ -401,7 +442,9 @@ TEST(DdsRuntime, FloodOfMalformedMessagesIsDroppedAndCounted) {
   }
 
   const nlohmann::json dds = read_json(dir / "dds.json");
-  const auto dropped_by = [&](const std::string& robot) { return robot_entry(dds, robot).at("node_dropped_messages").get<double>(); };
+  const auto dropped_by = [&](const std::string& robot) {
+    return robot_entry(dds, robot).at("node_dropped_messages").get<double>();
+  };
   std::cout << "sent " << sent_states << " leader states, " << sent_commands << " commands, " << sent_joints
             << " joint states; dropped by left " << dropped_by("left") << ", by right " << dropped_by("right")
             << ", by the world " << robot_entry(dds, "left").at("world_dropped_messages").dump() << "\n";
@@ -431,6 +474,76 @@ TEST(DdsRuntime, FloodOfMalformedMessagesIsDroppedAndCounted) {
     }
     EXPECT_LT(worst, 0.01) << robot << " deviates from formation run by " << worst << " m";
   }
+}
+
+/// Two launches of the short scenario at once on one domain (two users of one host on domain 0): each
+/// run carries its own id and hears only itself, so both complete and both compute what `formation
+/// run` computes, as the flood test bounds it; each ignored the other's messages, which shows they met.
+/// Nine processes share the machine: a reply timeout of 10 s keeps a descheduled process from missing
+/// a step, so that any difference would be the other run's doing.
+TEST(DdsRuntime, TwoLaunchesOnOneDomainDoNotHearEachOther) {
+  const Scratch dir_scratch("two-launches");
+  const std::filesystem::path& dir = dir_scratch.path();
+  Processes processes(test_domain(10));
+  processes.start("run", {kFormation, "run", kShortScenario, "--out", (dir / "run").string(), "--no-report"});
+  for (const char* name : {"a", "b"}) {
+    processes.start(name, {kFormation, "launch", kShortScenario, "--out", (dir / name).string(), "--domain",
+                           std::to_string(processes.domain()), "--no-report", "--reply-timeout", "10"});
+  }
+  for (const char* name : {"run", "a", "b"}) {
+    const auto status = processes.wait(name, 600.0);
+    ASSERT_TRUE(status.has_value()) << name << " did not finish";
+    ASSERT_TRUE(status->success()) << name << ": " << status->describe();
+  }
+  const nlohmann::json clean = read_json(dir / "run" / "summary.json");
+  const Trace reference = Trace::read(dir / "run" / "robots.csv");
+  std::set<std::string> run_ids;
+  for (const char* name : {"a", "b"}) {
+    SCOPED_TRACE(std::string("launch ") + name);
+    const nlohmann::json summary = read_json(dir / name / "summary.json");
+    EXPECT_NEAR(summary.at("formation_rms_error_m").get<double>(), clean.at("formation_rms_error_m").get<double>(),
+                0.01);
+    const Trace trace = Trace::read(dir / name / "robots.csv");
+    const nlohmann::json dds = read_json(dir / name / "dds.json");
+    run_ids.insert(dds.at("run_id").get<std::string>());
+    EXPECT_NE(processes.output(name).find("run " + dds.at("run_id").get<std::string>()), std::string::npos);
+    double other_run = 0.0;
+    for (const std::string robot : {"leader", "left", "right"}) {
+      ASSERT_EQ(trace.of(robot).size(), reference.of(robot).size()) << robot;
+      double worst = 0.0;
+      for (std::size_t k = 0; k < trace.of(robot).size(); ++k) {
+        const auto& p = trace.of(robot)[k];
+        const auto& q = reference.of(robot)[k];
+        worst = std::max(worst, std::hypot(num(p, "x") - num(q, "x"), num(p, "y") - num(q, "y")));
+      }
+      EXPECT_LT(worst, 0.01) << robot << " deviates from formation run by " << worst << " m";
+      const nlohmann::json entry = robot_entry(dds, robot);
+      EXPECT_EQ(entry.at("node_dropped_messages"), 0) << robot << ": nothing of the other run counts as malformed";
+      EXPECT_EQ(entry.at("world_dropped_messages").at("total"), 0) << robot;
+      EXPECT_EQ(entry.at("missed_steps"), 0) << robot;
+      other_run += entry.at("other_run_messages").get<double>();
+    }
+    EXPECT_GT(other_run, 0.0) << "the two runs did not overlap on the domain";
+  }
+  EXPECT_EQ(run_ids.size(), 2U) << "each launch chose a run id of its own";
+}
+
+/// A run id that USER_DATA cannot carry is refused before anything starts, by launch and by node.
+TEST(DdsRuntime, RunIdThatUserDataCannotCarryIsRefused) {
+  Processes processes(test_domain(11));
+  processes.start("launch", {kFormation, "launch", "--run-id", "a;b", "--out", "unused-run-id"});
+  processes.start("node", {kFormation, "node", "leader", "--run-id", "a=b"});
+  for (const auto& [name, id] : {std::pair{"launch", "a;b"}, std::pair{"node", "a=b"}}) {
+    const auto status = processes.wait(name, 30.0);
+    ASSERT_TRUE(status.has_value()) << name;
+    EXPECT_EQ(status->code, 1) << name;
+    EXPECT_NE(processes.output(name).find(std::string("error: --run-id: \"") + id +
+                                          "\" is not a run id (at most 64 letters, digits, '_' and '-')"),
+              std::string::npos)
+        << processes.output(name);
+  }
+  EXPECT_EQ(processes.output("launch").find("robots and the world on DDS domain"), std::string::npos);
+  EXPECT_FALSE(std::filesystem::exists("unused-run-id"));
 }
 
 /// The launch's own report of the pids it started.
@@ -552,7 +665,9 @@ TEST(DdsRuntime, EveryProcessIsARos2NodeWithItsEndpointsAndTypeHashes) {
   const Entity subscriptions(dds_create_reader(participant.get(), DDS_BUILTIN_TOPIC_DCPSSUBSCRIPTION, nullptr, nullptr),
                              "DCPSSubscription reader");
   processes.start("launch", {kFormation, "launch", kShortScenario, "--out", dir_scratch.path().string(), "--domain",
-                             std::to_string(processes.domain()), "--rate", "4", "--no-report"});
+                             std::to_string(processes.domain()), "--rate", "4", "--no-report", "--run-id", "graph-7"});
+  // After the type hash, the run's id, which ROS 2 does not read (rmw_dds_common's parse_key_value).
+  const std::string run_user_data = std::string(kRunUserDataKey) + "=graph-7;";
 
   struct Node {
     std::string node_namespace;
@@ -567,8 +682,10 @@ TEST(DdsRuntime, EveryProcessIsARos2NodeWithItsEndpointsAndTypeHashes) {
   const auto complete = [&] {
     if (nodes.size() != expected_nodes.size()) return false;
     for (const auto& [name, node] : nodes) {
-      for (const Gid& gid : node.writers) if (!writers.contains(gid)) return false;
-      for (const Gid& gid : node.readers) if (!readers.contains(gid)) return false;
+      for (const Gid& gid : node.writers)
+        if (!writers.contains(gid)) return false;
+      for (const Gid& gid : node.readers)
+        if (!readers.contains(gid)) return false;
     }
     return true;
   };
@@ -625,7 +742,8 @@ TEST(DdsRuntime, EveryProcessIsARos2NodeWithItsEndpointsAndTypeHashes) {
     std::set<std::string> writer_topics;
     for (const auto& [gid, endpoint] : writers) {
       if (endpoint.participant != node.participant) continue;
-      EXPECT_EQ(endpoint.user_data, "typehash=" + type_hash(ros_name_of(endpoint.type)) + ";") << endpoint.topic;
+      EXPECT_EQ(endpoint.user_data, "typehash=" + type_hash(ros_name_of(endpoint.type)) + ";" + run_user_data)
+          << endpoint.topic;
       if (endpoint.topic == kDiscoveryInfoTopic) {
         EXPECT_EQ(endpoint.type, "rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_");
         EXPECT_EQ(endpoint.durability, DDS_DURABILITY_TRANSIENT_LOCAL);
@@ -638,7 +756,8 @@ TEST(DdsRuntime, EveryProcessIsARos2NodeWithItsEndpointsAndTypeHashes) {
     std::set<std::string> reader_topics;
     for (const auto& [gid, endpoint] : readers) {
       if (endpoint.participant != node.participant) continue;
-      EXPECT_EQ(endpoint.user_data, "typehash=" + type_hash(ros_name_of(endpoint.type)) + ";") << endpoint.topic;
+      EXPECT_EQ(endpoint.user_data, "typehash=" + type_hash(ros_name_of(endpoint.type)) + ";" + run_user_data)
+          << endpoint.topic;
       own_readers.insert(gid);
       reader_topics.insert(endpoint.topic);
     }
@@ -687,7 +806,8 @@ TEST(DdsRuntime, LaunchBeyondTheParticipantIndicesIsRefused) {
   EXPECT_NE(output.find("error: launch: 112 processes (the world and 111 robots) need as many DDS participant indices"),
             std::string::npos)
       << output;
-  EXPECT_EQ(output.find("robots and the world on DDS domain"), std::string::npos) << "processes were started: " << output;
+  EXPECT_EQ(output.find("robots and the world on DDS domain"), std::string::npos)
+      << "processes were started: " << output;
   EXPECT_FALSE(std::filesystem::exists("unused-111"));
   std::filesystem::remove(scenario);
 }

@@ -61,25 +61,39 @@ py::object to_python(const nlohmann::json& value) {
       for (const nlohmann::json& item : value) list.append(to_python(item));
       return list;
     }
-    case nlohmann::json::value_t::string:
-      return py::str(value.get<std::string>());
-    case nlohmann::json::value_t::boolean:
-      return py::bool_(value.get<bool>());
-    case nlohmann::json::value_t::number_integer:
-      return py::int_(value.get<std::int64_t>());
-    case nlohmann::json::value_t::number_unsigned:
-      return py::int_(value.get<std::uint64_t>());
-    case nlohmann::json::value_t::number_float:
-      return py::float_(value.get<double>());
-    default:
-      return py::none();
+    case nlohmann::json::value_t::string: return py::str(value.get<std::string>());
+    case nlohmann::json::value_t::boolean: return py::bool_(value.get<bool>());
+    case nlohmann::json::value_t::number_integer: return py::int_(value.get<std::int64_t>());
+    case nlohmann::json::value_t::number_unsigned: return py::int_(value.get<std::uint64_t>());
+    case nlohmann::json::value_t::number_float: return py::float_(value.get<double>());
+    default: return py::none();
   }
 }
 
-py::array_t<double, py::array::c_style | py::array::forcecast> finite_vector(const py::object& values,
-                                                                           const std::string& name) {
-  auto array = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(values);
-  if (!array) throw std::invalid_argument(name + ": expected a number or an array of numbers");
+DoubleArray numeric_array(const py::object& values, const std::string& name) {
+  const std::string expected = name + ": expected a number or an array of numbers, not ";
+  if (py::isinstance<py::str>(values) || py::isinstance<py::bytes>(values) || PyBool_Check(values.ptr())) {
+    throw py::type_error(expected + py::str(values.get_type().attr("__name__")).cast<std::string>());
+  }
+  // The one conversion: NumPy calls __array__ (or reads the sequence) here and nowhere else.
+  const py::array read = py::module_::import("numpy").attr("asarray")(values);
+  const char kind = read.dtype().kind();
+  if (kind != 'f' && kind != 'i' && kind != 'u') {
+    const std::string of = kind == 'U'   ? "str"
+                           : kind == 'S' ? "bytes"
+                           : kind == 'b' ? "bool"
+                           : kind == 'c' ? "complex"
+                           : kind == 'O' ? "objects"
+                                         : py::str(read.dtype()).cast<std::string>();
+    throw py::type_error(expected + "an array of " + of);
+  }
+  auto array = DoubleArray::ensure(read);
+  if (!array) throw py::type_error(expected + py::str(read.dtype()).cast<std::string>());
+  return array;
+}
+
+DoubleArray finite_vector(const py::object& values, const std::string& name) {
+  auto array = numeric_array(values, name);
   if (array.ndim() > 1) {
     throw std::invalid_argument(name + ": expected a number or a 1-D array, got " + std::to_string(array.ndim()) +
                                 " dimensions");

@@ -44,14 +44,21 @@ void register_errors(py::module_& module);
 /// A JSON document as Python values: objects as dicts (in the document's key order), arrays as lists.
 [[nodiscard]] py::object to_python(const nlohmann::json& value);
 
+/// A C-contiguous float64 array, as the conversions below give them.
+using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
 /// The most elements one vectorised call takes or returns: 10⁷ (80 MB per float64 array).
 inline constexpr std::size_t kMaxArrayElements = 10'000'000;
 
-/// A 1-D float64 array of a Python float or array-like (copied only when it is not one already). Throws
-/// std::invalid_argument naming `name` for more than kMaxArrayElements, more than one dimension or a
-/// value that is not finite.
-[[nodiscard]] py::array_t<double, py::array::c_style | py::array::forcecast> finite_vector(const py::object& values,
-                                                                                         const std::string& name);
+/// A C-contiguous float64 array of a number or an array-like of numbers (ints or floats), converted
+/// once: an object whose __array__ gives another array each time is read once, and every check is made
+/// on what that read gave. Throws py::type_error naming `name` for anything else (str, bytes, bool,
+/// complex, objects), as NumPy would otherwise read "3" or True as numbers.
+[[nodiscard]] DoubleArray numeric_array(const py::object& values, const std::string& name);
+
+/// numeric_array of 0 or 1 dimensions (a 0-D array for a number). Throws std::invalid_argument naming
+/// `name` for more than kMaxArrayElements, more than one dimension or a value that is not finite.
+[[nodiscard]] DoubleArray finite_vector(const py::object& values, const std::string& name);
 
 /// A new 1-D float64 array of `size` elements.
 [[nodiscard]] py::array_t<double> new_vector(std::size_t size);

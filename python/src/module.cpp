@@ -9,8 +9,11 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
+#include <initializer_list>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <sstream>
@@ -20,6 +23,7 @@
 #include "building_blocks.hpp"
 #include "convert.hpp"
 #include "formation/core/validation.hpp"
+#include "formation/io/localize_files.hpp"
 #include "formation/io/plan_output.hpp"
 #include "formation/io/run_files.hpp"
 #include "formation/io/run_output.hpp"
@@ -75,12 +79,14 @@ ScenarioSource source_from_file(const std::filesystem::path& file) {
 
 ScenarioSource source_default() { return {Scenario{}, {}, "default scenario"}; }
 
-std::string title(const char* command, const std::string& name) { return std::string("formation ") + command + " — " + name; }
+std::string title(const char* command, const std::string& name) {
+  return std::string("formation ") + command + " — " + name;
+}
 
 // A Python callable called with fractions while the GIL is released; it takes the GIL for each call.
 std::function<void(double)> progress_callback(const py::object& progress) {
   if (progress.is_none()) return {};
-  if (!PyCallable_Check(progress.ptr())) throw std::invalid_argument("progress: expected a callable or None");
+  if (!PyCallable_Check(progress.ptr())) throw py::type_error("progress: expected a callable or None");
   return [progress](double fraction) {
     py::gil_scoped_acquire gil;
     progress(fraction);
@@ -119,7 +125,8 @@ void parse_csv(const std::string& csv, const IsText& is_text, std::vector<std::s
         double value = 0.0;
         const auto [next, error] = std::from_chars(field.data(), field.data() + field.size(), value);
         if (error != std::errc() || next != field.data() + field.size()) {
-          throw std::runtime_error("cannot read back the number '" + std::string(field) + "' of column " + names[column]);
+          throw std::runtime_error("cannot read back the number '" + std::string(field) + "' of column " +
+                                   names[column]);
         }
         numbers[column].push_back(value);
       }
@@ -154,6 +161,21 @@ py::dict csv_columns(const std::string& csv) {
   return columns;
 }
 
+/// Refuses, before a table's text is parsed, a table whose columns would hold more than kMaxArrayElements
+/// values each: the rows `rows` selects of `samples` samples of `robots` robots.
+void require_table_rows(const io::RowSelection& rows, std::size_t samples, std::size_t robots) {
+  std::size_t selected = 0;
+  for (std::size_t r = 0; r < robots; ++r) selected += rows.has_robot(r) ? 1 : 0;
+  const std::size_t kept = samples == 0 ? 0 : (samples - 1) / rows.stride + 1 + ((samples - 1) % rows.stride != 0);
+  const double values = static_cast<double>(kept) * static_cast<double>(selected);
+  if (values > static_cast<double>(kMaxArrayElements)) {
+    throw std::invalid_argument(
+        "output.rate: the table would hold " + format_value(values) +
+        " rows, more than formation._core.MAX_ARRAY_ELEMENTS = " + std::to_string(kMaxArrayElements) +
+        " per column; set a lower output.rate or list output.robots");
+  }
+}
+
 /// A plan and the scenario it was made from. Immutable once made; shared by the runs made from it.
 struct PlanState {
   ScenarioSource source;
@@ -181,12 +203,22 @@ class PyPlan {
     if (py::isinstance<py::str>(robot)) {
       const std::string name = robot.cast<std::string>();
       if (const auto index = plan().index_of(name)) return *index;
-      throw py::key_error("robot '" + name + "' is not in the plan (robots: " + py::str(py::cast(robots())).cast<std::string>() + ")");
+      throw py::key_error("robot '" + name +
+                          "' is not in the plan (robots: " + py::str(py::cast(robots())).cast<std::string>() + ")");
     }
-    if (PyIndex_Check(robot.ptr()) != 0 && !PyBool_Check(robot.ptr())) {  // int, numpy integers
-      const long long index = py::reinterpret_steal<py::object>(PyNumber_Index(robot.ptr())).cast<long long>();
-      if (index < 0 || static_cast<std::size_t>(index) >= plan().robots.size()) {
-        throw py::index_error("robot index " + std::to_string(index) + " is not in [0, " +
+    const bool flag = PyBool_Check(robot.ptr()) ||
+                      (py::hasattr(robot, "dtype") && robot.attr("dtype").attr("kind").cast<std::string>() == "b");
+    if (PyIndex_Check(robot.ptr()) != 0 && !flag) {  // int, numpy integers
+      // An array also has __index__ (one element only): anything that is not an integer is refused here.
+      const py::object number = py::reinterpret_steal<py::object>(PyNumber_Index(robot.ptr()));
+      if (!number) {
+        PyErr_Clear();
+        throw py::type_error("robot: expected a robot's name or index");
+      }
+      int overflow = 0;
+      const long long index = PyLong_AsLongLongAndOverflow(number.ptr(), &overflow);
+      if (overflow != 0 || index < 0 || static_cast<std::size_t>(index) >= plan().robots.size()) {
+        throw py::index_error("robot index " + py::str(number).cast<std::string>() + " is not in [0, " +
                               std::to_string(plan().robots.size()) + ")");
       }
       return static_cast<std::size_t>(index);
@@ -196,11 +228,13 @@ class PyPlan {
 
   [[nodiscard]] py::dict reference(const py::object& robot, const py::object& t) const {
     const std::size_t index = robot_index(robot);
-    // A float, an int or a NumPy scalar gives floats; anything with a dimension gives arrays.
-    const bool scalar = py::module_::import("numpy").attr("ndim")(t).cast<int>() == 0;
+    // A float, an int or a NumPy scalar gives floats; anything with a dimension gives arrays. Both
+    // are decided by the one conversion, so the output's size is the input's.
     const auto times = finite_vector(t, "t");
+    const bool scalar = times.ndim() == 0;
     const std::size_t size = static_cast<std::size_t>(times.size());
-    static constexpr const char* kFields[] = {"x", "y", "heading", "v", "omega", "curvature", "v_left", "v_right", "accel"};
+    static constexpr const char* kFields[] = {"x",         "y",      "heading", "v",    "omega",
+                                              "curvature", "v_left", "v_right", "accel"};
     std::vector<py::array_t<double>> arrays;
     std::vector<double*> out;
     for (std::size_t field = 0; field < std::size(kFields); ++field) {
@@ -234,6 +268,25 @@ class PyPlan {
     return result;
   }
 
+  // The room robot's footprint keeps from the nearest obstacle or arena wall at times t: the signed
+  // distance from its reference's centre minus robot.radius; +inf without obstacles or arena.
+  [[nodiscard]] py::object clearance(const py::object& robot, const py::object& t) const {
+    const std::size_t index = robot_index(robot);
+    const bool scalar = py::module_::import("numpy").attr("ndim")(t).cast<int>() == 0;
+    const auto times = finite_vector(t, "t");
+    const std::size_t size = static_cast<std::size_t>(times.size());
+    py::array_t<double> array = new_vector(size);
+    double* out = array.mutable_data();
+    const double* in = times.data();
+    {
+      py::gil_scoped_release release;
+      const double radius = plan().params.robot.radius;
+      for (std::size_t i = 0; i < size; ++i) out[i] = obstacle_distance_at(plan(), index, in[i]).distance - radius;
+    }
+    if (scalar) return py::float_(out[0]);
+    return array;
+  }
+
   [[nodiscard]] py::array_t<double> times() const {
     const TimeGrid& grid = plan().times;
     py::array_t<double> array = new_vector(grid.size());
@@ -251,7 +304,10 @@ class PyPlan {
     return csv.str();
   }
 
-  [[nodiscard]] py::dict table() const { return csv_columns(plan_csv()); }
+  [[nodiscard]] py::dict table() const {
+    require_table_rows(state_->rows, plan().times.size(), plan().robots.size());
+    return csv_columns(plan_csv());
+  }
 
   [[nodiscard]] std::vector<std::string> write(const std::filesystem::path& out_dir, bool report) const {
     io::check_output_dir(out_dir, state_->source.file);
@@ -276,8 +332,13 @@ PyPlan make_py_plan(ScenarioSource source, bool allow_infeasible, double max_sam
   std::shared_ptr<PlanState> state;
   try {
     py::gil_scoped_release release;
+    io::check_before_planning(source.scenario, max_samples, false);
     Plan plan = plan_scenario(
-        source.scenario, [&](double fraction, double) { if (report) report(fraction); }, max_samples);
+        source.scenario,
+        [&](double fraction, double) {
+          if (report) report(fraction);
+        },
+        max_samples);
     io::RowSelection rows = io::row_selection(source.scenario, plan);
     state = std::make_shared<PlanState>(PlanState{std::move(source), std::move(plan), std::move(rows), max_samples});
   } catch (const ParameterError& error) {
@@ -308,7 +369,11 @@ class PyRun {
 
   [[nodiscard]] PyPlan plan() const { return PyPlan(state_->plan); }
   [[nodiscard]] py::object summary() const { return to_python(io::summary_to_json(state_->session->summary())); }
-  [[nodiscard]] py::dict table() const { return csv_columns(state_->session->robots_csv()); }
+  [[nodiscard]] py::dict table() const {
+    const Plan& plan = state_->plan->plan;
+    require_table_rows(state_->plan->rows, state_->session->steps(), plan.robots.size());
+    return csv_columns(state_->session->robots_csv());
+  }
   [[nodiscard]] std::uint64_t seed() const noexcept { return state_->scenario.sim.seed; }
 
   [[nodiscard]] std::vector<std::string> write(const std::filesystem::path& out_dir, bool report) const {
@@ -324,7 +389,8 @@ class PyRun {
 };
 
 PyRun simulate_plan(const PyPlan& plan, std::optional<std::uint64_t> seed, const py::object& progress, int threads) {
-  if (threads < 0 || threads > 1024) throw std::invalid_argument("threads: " + std::to_string(threads) + " is not in [0, 1024]");
+  if (threads < 0 || threads > 1024)
+    throw std::invalid_argument("threads: " + std::to_string(threads) + " is not in [0, 1024]");
   const std::function<void(double)> report = progress_callback(progress);
   auto state = std::make_shared<RunState>();
   state->plan = plan.state();
@@ -344,6 +410,139 @@ PyRun simulate_plan(const PyPlan& plan, std::optional<std::uint64_t> seed, const
   return PyRun(std::move(state));
 }
 
+// A log given as an (N, k) array: its rows checked as the CSV readers check a file's, named "NAME[row]".
+using Rows = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+Rows log_rows(const py::object& values, const std::string& name, std::initializer_list<py::ssize_t> widths,
+              const std::string& columns) {
+  Rows rows = Rows::ensure(values);
+  if (!rows || rows.ndim() != 2 || std::find(widths.begin(), widths.end(), rows.shape(1)) == widths.end()) {
+    throw std::invalid_argument(name + ": expected a path or an (N, k) array with the columns " + columns);
+  }
+  if (static_cast<std::size_t>(rows.size()) > kMaxArrayElements) {
+    throw std::invalid_argument(name + ": more than " + std::to_string(kMaxArrayElements) + " values");
+  }
+  const auto* data = rows.data();
+  for (py::ssize_t i = 0; i < rows.shape(0); ++i) {
+    for (py::ssize_t j = 0; j < rows.shape(1); ++j) {
+      if (!std::isfinite(data[i * rows.shape(1) + j])) {
+        throw std::invalid_argument(name + "[" + std::to_string(i) + "]: column " + std::to_string(j) +
+                                    " is not finite");
+      }
+    }
+    if (i > 0 && data[i * rows.shape(1)] < data[(i - 1) * rows.shape(1)]) {
+      throw std::invalid_argument(name + "[" + std::to_string(i) +
+                                  "]: t is before the previous row's: times must not "
+                                  "decrease");
+    }
+  }
+  return rows;
+}
+
+std::size_t log_index(double value, const std::string& where, std::size_t count, const std::string& what) {
+  if (value != std::floor(value) || value < 0.0 || value >= static_cast<double>(count)) {
+    throw std::invalid_argument(where + ": " + format_value(value) + " is not " + what + " (" + std::to_string(count) +
+                                " of them)");
+  }
+  return static_cast<std::size_t>(value);
+}
+
+std::vector<TimedRange> ranges_from_python(const py::object& ranges, const Scenario& scenario) {
+  const std::size_t anchors = scenario.uwb.anchors.size();
+  const std::size_t tags = scenario.uwb.body_tags().size();
+  if (py::isinstance<py::str>(ranges)) {
+    const std::string path = ranges.cast<std::string>();
+    return io::parse_ranges_csv(io::read_log_file(path), path, anchors, tags);
+  }
+  const Rows rows = log_rows(ranges, "ranges", {3, 4}, "t, anchor, range[, tag]");
+  std::vector<TimedRange> out;
+  const py::ssize_t width = rows.shape(1);
+  for (py::ssize_t i = 0; i < rows.shape(0); ++i) {
+    const double* row = rows.data() + i * width;
+    const std::string where = "ranges[" + std::to_string(i) + "]";
+    if (row[2] < 0.0) throw std::invalid_argument(where + ": range " + format_value(row[2]) + " m is negative");
+    out.push_back({row[0], log_index(row[1], where + ": anchor", anchors, "an anchor index of uwb.anchors"),
+                   width == 4 ? log_index(row[3], where + ": tag", tags, "a tag index of uwb.tags") : 0, row[2]});
+  }
+  return out;
+}
+
+std::vector<OdometrySample> odometry_from_python(const py::object& odometry) {
+  if (odometry.is_none()) return {};
+  if (py::isinstance<py::str>(odometry)) {
+    const std::string path = odometry.cast<std::string>();
+    return io::parse_odometry_csv(io::read_log_file(path), path);
+  }
+  const Rows rows = log_rows(odometry, "odometry", {3}, "t, v_left, v_right");
+  std::vector<OdometrySample> out;
+  for (py::ssize_t i = 0; i < rows.shape(0); ++i) {
+    const double* row = rows.data() + i * 3;
+    out.push_back({row[0], row[1], row[2]});
+  }
+  return out;
+}
+
+std::optional<std::vector<TruthSample>> truth_from_python(const py::object& truth) {
+  if (truth.is_none()) return std::nullopt;
+  if (py::isinstance<py::str>(truth)) {
+    const std::string path = truth.cast<std::string>();
+    return io::parse_truth_csv(io::read_log_file(path), path);
+  }
+  const Rows rows = log_rows(truth, "truth", {3, 4}, "t, x, y[, heading]");
+  std::vector<TruthSample> out;
+  const py::ssize_t width = rows.shape(1);
+  for (py::ssize_t i = 0; i < rows.shape(0); ++i) {
+    const double* row = rows.data() + i * width;
+    out.push_back({row[0], row[1], row[2], width == 4 ? row[3] : std::numeric_limits<double>::quiet_NaN()});
+  }
+  return out;
+}
+
+// formation.localize: the replay of `formation localize`, its summary as a dict and estimate.csv's columns.
+py::dict localize(const py::object& scenario_text, const py::object& scenario_file, const py::object& ranges,
+                  const py::object& odometry, const py::object& truth, const py::object& out_dir, bool report) {
+  const ScenarioSource source = !scenario_text.is_none()   ? source_from_text(scenario_text.cast<std::string>())
+                                : !scenario_file.is_none() ? source_from_file(scenario_file.cast<std::string>())
+                                                           : source_default();
+  try {
+    const std::vector<TimedRange> range_rows = ranges_from_python(ranges, source.scenario);
+    const std::vector<OdometrySample> odometry_rows = odometry_from_python(odometry);
+    const std::optional<std::vector<TruthSample>> truth_rows = truth_from_python(truth);
+    io::LocalizeOutcome outcome;
+    {
+      py::gil_scoped_release release;
+      outcome = io::localize_log(source.scenario, range_rows, odometry_rows, truth_rows);
+    }
+    if (!out_dir.is_none()) {
+      static_cast<void>(io::write_output_files(
+          out_dir.cast<std::string>(),
+          io::localize_files(source.scenario, outcome,
+                             report ? std::optional(title("localize", source.title)) : std::nullopt)));
+    }
+    const std::vector<EstimateRow>& rows = outcome.replay.estimates;
+    py::dict estimate;
+    const auto column = [&](const char* name, double EstimateRow::*member) {
+      py::array_t<double> values = new_vector(rows.size());
+      auto view = values.mutable_unchecked<1>();
+      for (std::size_t i = 0; i < rows.size(); ++i) view(static_cast<py::ssize_t>(i)) = rows[i].*member;
+      estimate[name] = values;
+    };
+    column("t", &EstimateRow::t);
+    column("x", &EstimateRow::x);
+    column("y", &EstimateRow::y);
+    column("heading", &EstimateRow::heading);
+    column("xx", &EstimateRow::xx);
+    column("xy", &EstimateRow::xy);
+    column("yy", &EstimateRow::yy);
+    py::dict result;
+    result["summary"] = to_python(nlohmann::json::parse(io::localize_summary_json(source.scenario, outcome)));
+    result["estimate"] = estimate;
+    return result;
+  } catch (const io::LogFileError& error) {
+    throw std::invalid_argument(error.what());
+  }
+}
+
 }  // namespace
 }  // namespace formation::python
 
@@ -358,34 +557,50 @@ PYBIND11_MODULE(_core, module) {
   module.def("load_scenario", [](const std::filesystem::path& file) {
     return to_python(formation::io::scenario_to_json(source_from_file(file).scenario));
   });
-  module.def("plan_from_text", [](const std::string& text, bool allow_infeasible, double max_samples, const py::object& progress) {
-    return make_py_plan(source_from_text(text), allow_infeasible, max_samples, progress);
-  }, "text"_a, "allow_infeasible"_a, "max_samples"_a, "progress"_a);
-  module.def("plan_from_file", [](const std::filesystem::path& file, bool allow_infeasible, double max_samples, const py::object& progress) {
-    return make_py_plan(source_from_file(file), allow_infeasible, max_samples, progress);
-  }, "file"_a, "allow_infeasible"_a, "max_samples"_a, "progress"_a);
-  module.def("plan_default", [](bool allow_infeasible, double max_samples, const py::object& progress) {
-    return make_py_plan(source_default(), allow_infeasible, max_samples, progress);
-  }, "allow_infeasible"_a, "max_samples"_a, "progress"_a);
+  module.def(
+      "plan_from_text",
+      [](const std::string& text, bool allow_infeasible, double max_samples, const py::object& progress) {
+        return make_py_plan(source_from_text(text), allow_infeasible, max_samples, progress);
+      },
+      "text"_a, "allow_infeasible"_a, "max_samples"_a, "progress"_a);
+  module.def(
+      "plan_from_file",
+      [](const std::filesystem::path& file, bool allow_infeasible, double max_samples, const py::object& progress) {
+        return make_py_plan(source_from_file(file), allow_infeasible, max_samples, progress);
+      },
+      "file"_a, "allow_infeasible"_a, "max_samples"_a, "progress"_a);
+  module.def(
+      "plan_default",
+      [](bool allow_infeasible, double max_samples, const py::object& progress) {
+        return make_py_plan(source_default(), allow_infeasible, max_samples, progress);
+      },
+      "allow_infeasible"_a, "max_samples"_a, "progress"_a);
   module.def("simulate", &simulate_plan, "plan"_a, "seed"_a, "progress"_a, "threads"_a);
+  module.def("localize", &localize, "scenario_text"_a, "scenario_file"_a, "ranges"_a, "odometry"_a, "truth"_a,
+             "out_dir"_a, "report"_a);
   module.attr("DEFAULT_MAX_SAMPLES") = formation::kDefaultMaxSamples;
   module.attr("MAX_ARRAY_ELEMENTS") = kMaxArrayElements;
 
   py::class_<PyPlan>(module, "Plan", "Every robot's reference over time; made by formation.plan().")
       .def_property_readonly("info", &PyPlan::info, "What plan.json holds, as a dict.")
       .def_property_readonly("robots", &PyPlan::robots, "The robots' names, the leader first.")
-      .def_property_readonly("duration", [](const PyPlan& p) { return p.plan().leader.duration(); }, "s, the leader's motion.")
+      .def_property_readonly(
+          "duration", [](const PyPlan& p) { return p.plan().leader.duration(); }, "s, the leader's motion.")
       .def_property_readonly("times", &PyPlan::times, "s, the plan's samples (every sim.dt, the last at the duration).")
       .def("reference", &PyPlan::reference, "robot"_a, "t"_a, "The exact reference of one robot at times t (s).")
+      .def("clearance", &PyPlan::clearance, "robot"_a, "t"_a,
+           "m a robot's footprint keeps from the nearest obstacle or arena wall at times t (+inf without any).")
       .def("table", &PyPlan::table, "plan.csv's columns as NumPy arrays.")
-      .def("write", &PyPlan::write, "out_dir"_a, "report"_a = true, "Writes the files of `formation plan`.");
+      .def("write", &PyPlan::write, "out_dir"_a, py::arg("report").noconvert() = true,
+           "Writes the files of `formation plan`.");
 
   py::class_<PyRun>(module, "Run", "A simulated run of a plan; made by formation.simulate().")
       .def_property_readonly("plan", &PyRun::plan, "The plan it ran.")
       .def_property_readonly("summary", &PyRun::summary, "What summary.json holds, as a dict.")
       .def_property_readonly("seed", &PyRun::seed, "The seed of its random generators.")
       .def("table", &PyRun::table, "robots.csv's columns as NumPy arrays.")
-      .def("write", &PyRun::write, "out_dir"_a, "report"_a = true, "Writes the files of `formation run`.");
+      .def("write", &PyRun::write, "out_dir"_a, py::arg("report").noconvert() = true,
+           "Writes the files of `formation run`.");
 
   add_building_blocks(module);
 }

@@ -163,3 +163,37 @@ def test_kanayama_is_the_law():
     assert np.allclose(command["v"], reference["v"] * np.cos(e_theta) + k_x * e_x, rtol=0, atol=1e-12)
     assert np.allclose(command["omega"], reference["omega"] + reference["v"] * (k_y * e_y + k_theta * np.sin(e_theta)),
                        rtol=0, atol=1e-12)
+
+
+def test_pure_pursuit_curvature_is_two_sin_alpha_over_l():
+    length = RNG.uniform(0.1, 10.0, 1000)
+    alpha = RNG.uniform(-math.pi, math.pi, 1000)
+    kappa = formation.pure_pursuit_curvature(length * np.cos(alpha), length * np.sin(alpha))
+    assert np.allclose(kappa, 2 * np.sin(alpha) / length, rtol=1e-12, atol=1e-12)
+    assert formation.pure_pursuit_curvature(0.0, 0.0)[0] == 0.0
+
+
+def test_pursuit_keeps_schedule_and_turns_in_place():
+    path = np.column_stack([np.linspace(0.0, 6.0, 61), np.zeros(61)])
+    behind = formation.pursuit(path, 1.5, 0.0, 0.0, law="pure_pursuit", now=20, reference_speed=0.8, speed=0.8,
+                               params={"along_track_gain": 0.5})
+    assert behind["along_error"] == pytest.approx(0.5, abs=1e-12)
+    assert behind["v"] == pytest.approx(0.8 + 0.5 * 0.5, abs=1e-12)
+    assert behind["lookahead"] == pytest.approx((1.5 + 1.2, 0.0), abs=1e-12)
+    facing_back = formation.pursuit(path, 2.0, 0.01, math.pi, now=20, reference_speed=1.0, speed=1.0)
+    assert facing_back["rotating"] and facing_back["v"] == 0.0
+    assert abs(facing_back["omega"]) == pytest.approx(1.8)
+    off = formation.pursuit(path, 2.0, 0.01, math.pi, now=20, reference_speed=1.0, params={"use_rotate_to_heading": False})
+    assert not off["rotating"]
+
+
+def test_a_run_under_a_pursuit_law_writes_its_lookahead_points():
+    scenario = formation.default_scenario()
+    scenario["sim"]["duration"] = 5.0
+    scenario["control"]["law"] = "regulated_pure_pursuit"
+    table = formation.simulate(scenario).table()
+    leader = table["robot"] == "leader"
+    ahead = np.hypot(table["x_look"][leader] - table["x"][leader], table["y_look"][leader] - table["y"][leader])
+    assert np.all(ahead[1:] > 0.5) and np.all(ahead < 2.0)
+    scenario["control"]["law"] = "kanayama"
+    assert "x_look" not in formation.simulate(scenario).table()

@@ -69,7 +69,7 @@ def test_bad_arguments_to_plan_and_simulate():
         formation.simulate(plan, seed=-1)
     with pytest.raises(ValueError, match="threads"):
         formation.simulate(plan, threads=-1)
-    with pytest.raises(ValueError, match="progress: expected a callable"):
+    with pytest.raises(TypeError, match="progress: expected a callable or None"):
         formation.simulate(plan, progress=3)
 
 
@@ -88,7 +88,7 @@ def test_bad_reference_queries():
         plan.reference("left", np.zeros((2, 2)))
     with pytest.raises(ValueError, match="limit of 10000000"):
         plan.reference("left", np.zeros(formation._core.MAX_ARRAY_ELEMENTS + 1))
-    with pytest.raises(ValueError, match="expected a number"):
+    with pytest.raises(TypeError, match="t: expected a number or an array of numbers, not str"):
         plan.reference("left", "soon")
 
 
@@ -116,9 +116,9 @@ def test_bad_building_block_arguments():
         formation.route("hermite", (0, 0, 0), (10, 0, 0), via=[(i, 1.0) for i in range(1001)])
     with pytest.raises(ValueError, match=r"goal heading \(rad\): nan"):
         formation.cubic_path((0, 0, 0), (10, 0, float("nan")))
-    with pytest.raises(ValueError, match="length: -1.0+ must be a finite number greater than 0"):
+    with pytest.raises(ValueError, match="length: -1 must be greater than 0"):
         formation.velocity_profile(-1.0, 1.0, 1.0)
-    with pytest.raises(ValueError, match="max_accel: inf must be a finite number greater than 0"):
+    with pytest.raises(ValueError, match="max_accel: inf is not a finite number"):
         formation.velocity_profile(1.0, 1.0, float("inf"))
     with pytest.raises(formation.ScenarioError, match="formation.shape: unknown shape 'blob'"):
         formation.formation_offsets("blob")
@@ -140,3 +140,35 @@ def test_bad_building_block_arguments():
         formation.kanayama({k: v for k, v in reference.items() if k != "omega"}, [0.0], [0.0], [0.0])
     with pytest.raises(formation.ScenarioError, match="k_x"):
         formation.kanayama(reference, [0.0], [0.0], [0.0], k_x=-1.0)
+
+
+def test_bad_pursuit_arguments():
+    path = np.column_stack([np.linspace(0.0, 6.0, 61), np.zeros(61)])
+    with pytest.raises(ValueError, match="same length"):
+        formation.pure_pursuit_curvature([1.0, 2.0], [0.0])
+    with pytest.raises(formation.ScenarioError, match="control.law: unknown value 'stanley'"):
+        formation.pursuit(path, 0.0, 0.0, 0.0, law="stanley")
+    with pytest.raises(ValueError, match="law must be pure_pursuit or regulated_pure_pursuit"):
+        formation.pursuit(path, 0.0, 0.0, 0.0, law="kanayama")
+    with pytest.raises(ValueError, match=r"path: expected an \(N, 2\) array"):
+        formation.pursuit(path[:, :1], 0.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match="now: 61 is not an index of path"):
+        formation.pursuit(path, 0.0, 0.0, 0.0, now=61)
+    with pytest.raises(formation.ScenarioError, match="control.pursuit.lookahed_dist: unknown key"):
+        formation.pursuit(path, 0.0, 0.0, 0.0, params={"lookahed_dist": 1.0})
+    with pytest.raises(formation.ScenarioError,
+                       match=r"control.pursuit.max_lookahead_dist: 1.8 m must be at least min_lookahead_dist \(2 m\)"):
+        formation.pursuit(path, 0.0, 0.0, 0.0, params={"min_lookahead_dist": 2.0})
+
+
+def test_a_table_longer_than_max_array_elements_is_refused_before_it_is_built():
+    # 1101 robots for 104 s at sim.dt: 1.15e7 rows of plan.csv, within its limit, beyond an array's.
+    scenario = {
+        "leader": {"start": {"x": 0.0, "y": 0.0, "heading_deg": 0.0}, "goal": {"x": 100.0, "y": 0.0, "heading_deg": 0.0}},
+        "formation": {"shape": "grid", "count": 1100, "columns": 34},
+    }
+    plan = formation.plan(scenario)
+    with pytest.raises(ValueError, match=r"output\.rate: the table would hold 11451501 rows, more than "
+                                         r"formation\._core\.MAX_ARRAY_ELEMENTS = 10000000 per column"):
+        plan.table()
+    assert formation._core.MAX_ARRAY_ELEMENTS == 10_000_000

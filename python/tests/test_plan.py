@@ -111,3 +111,28 @@ def test_a_path_like_scenario(tmp_path):
     file = tmp_path / "s.yaml"
     file.write_text("leader:\n  max_speed: 0.8\n")
     assert formation.plan(file).info == formation.plan(os.fspath(file)).info == formation.plan({"leader": {"max_speed": 0.8}}).info
+
+
+def test_obstacles_in_a_dict_and_the_clearance_over_time():
+    rock = {"circle": {"x": 50.0, "y": 30.0, "radius": 2.0}, "name": "rock"}
+    wall = {"polygon": [[20.0, 20.0], [30.0, 20.0], [30.0, 30.0], [20.0, 30.0]]}
+    scenario = {"sim": {"dt": 0.05}, "obstacles": [rock, wall], "arena": {"min": [-30.0, -80.0], "max": [130.0, 70.0]}}
+    plan = formation.plan(scenario)
+    for index, name in enumerate(plan.robots):
+        least = plan.info["robots"][index]["clearance"]
+        clearance = plan.clearance(name, plan.times)
+        assert clearance.shape == plan.times.shape
+        # plan.json's least clearance is the least over the plan's samples, at its time.
+        assert clearance.min() == pytest.approx(least["clearance_m"], abs=1e-9)
+        assert plan.clearance(name, least["time_s"]) == pytest.approx(least["clearance_m"], abs=1e-9)
+        # Against every obstacle: the footprint's room to the rock, computed here.
+        ref = plan.reference(name, plan.times)
+        to_rock = np.hypot(ref["x"] - 50.0, ref["y"] - 30.0) - 2.0 - 0.3
+        assert np.all(clearance <= to_rock + 1e-12)
+    assert isinstance(plan.clearance(0, 1.0), float)
+    assert np.isinf(formation.plan({"sim": {"dt": 0.05}}).clearance("left", [0.0, 1.0])).all()
+    with pytest.raises(formation.ScenarioError, match=r"obstacles\[0\]\.circle\.radius: -1 must be greater than 0"):
+        formation.plan({"obstacles": [{"circle": {"x": 0.0, "y": 0.0, "radius": -1.0}}]})
+    with pytest.raises(formation.InfeasiblePlanError, match="comes within .* m of rock"):
+        formation.plan({"sim": {"dt": 0.05}, "obstacles": [{"circle": {"x": 41.7, "y": -34.2, "radius": 1.0},
+                                                            "name": "rock"}]})

@@ -14,7 +14,7 @@ def stub_tree():
 def test_the_stub_names_every_public_name_and_no_other():
     tree = stub_tree()
     names = {node.name for node in tree.body if isinstance(node, (ast.FunctionDef, ast.ClassDef))}
-    typing_only = {"Reference", "ScalarReference", "PathPoints", "ProfileSamples"}
+    typing_only = {"Reference", "ScalarReference", "PathPoints", "ProfileSamples", "Localization"}
     assert names - typing_only == set(formation.__all__)
 
 

@@ -1,6 +1,7 @@
 #include "formation/control/agent_params.hpp"
 
 #include "formation/core/validation.hpp"
+#include "formation/localization/localizer.hpp"
 
 namespace formation {
 
@@ -9,20 +10,28 @@ std::string to_string(ControlMode mode) { return enum_name<ControlMode>(kControl
 const std::vector<Key<ControlParams>>& ControlParams::keys() {
   using P = ControlParams;
   static const std::vector<Key<P>> keys = [] {
-    std::vector<Key<P>> k{choice_key<P, ControlMode>("mode", "closed_loop: feedback on the estimated pose; open_loop: the paper's",
-                                                     kControlModeNames, &P::mode)};
+    std::vector<Key<P>> k{choice_key<P, ControlMode>(
+        "mode", "closed_loop: feedback on the estimated pose; open_loop: the paper's", kControlModeNames, &P::mode)};
+    k.push_back(choice_key<P, TrackingLaw>(
+        "law", "closed_loop's tracking law: Kanayama's, pure pursuit, or Nav2's regulated pure pursuit",
+        kTrackingLawNames, &P::law));
     append_keys(k, "", TrackingGains::keys(), &P::gains);
     k.push_back(real_key<P>("leader_timeout", "s", "without a leader state for this long, a follower brakes to a stop",
                             positive(1e-5, 1e6), &P::parent_timeout));
     k.push_back(real_key<P>("max_decel", "m/s^2", "braking when the leader is lost", kAccel, &P::max_decel));
-    k.push_back(real_key<P>("open_loop_min_chord", "m", "open_loop: differentiate desired positions over chords at least this long",
+    k.push_back(real_key<P>("open_loop_min_chord", "m",
+                            "open_loop: differentiate desired positions over chords at least this long",
                             bounds(0.0, 1e4), &P::open_loop_min_chord));
+    append_keys(k, "pursuit", PursuitParams::keys(), &P::pursuit);
     return k;
   }();
   return keys;
 }
 
-void ControlParams::validate(const std::string& prefix) const { validate_keys(*this, prefix, keys()); }
+void ControlParams::validate(const std::string& prefix) const {
+  validate_keys(*this, prefix, keys());
+  pursuit.validate(join_key(prefix, "pursuit"));
+}
 
 void AgentParams::validate() const {
   control.validate();
@@ -31,6 +40,9 @@ void AgentParams::validate() const {
   require_positive("dt", dt);
   uwb.validate();
   ekf.validate();
+  safety.validate();
+  require_positive("radius", radius);
+  validate_localization(uwb, ekf);
 }
 
 }  // namespace formation

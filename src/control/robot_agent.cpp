@@ -10,9 +10,12 @@
 namespace formation {
 
 namespace {
-// Fixes rejected in a row before the filter is judged lost (a push, a long outage) and re-anchored on
-// UWB: half a second at the default 10 Hz.
-constexpr int kRejectionsBeforeReset = 5;
+// The pursuit laws' reference path: its points every kPathStep of plan time, from kPathBehind before now
+// (a robot that fell behind still finds itself on it) to kPathAhead after (4 m at the default 1 m/s,
+// beyond the longest default look-ahead, 1.8 m, with room for a robot that trails its reference point).
+constexpr double kPathStep = 0.1;
+constexpr double kPathBehind = 2.0;
+constexpr double kPathAhead = 4.0;
 }  // namespace
 
 RobotAgent::RobotAgent(const AgentParams& params, std::string name, const ReferenceSource& reference,
@@ -21,28 +24,19 @@ RobotAgent::RobotAgent(const AgentParams& params, std::string name, const Refere
       name_(std::move(name)),
       reference_(reference),
       parent_offset_(parent_offset),
-      ekf_(params.ekf),
+      localizer_(params.uwb, params.ekf, {initial_pose.x, initial_pose.y, initial_pose.heading}),
       last_reference_(reference.reference(0.0)) {
   if (parent_offset_ && params_.control.mode == ControlMode::open_loop) {
     open_loop_.emplace(*parent_offset_, params_.control.open_loop_min_chord, params_.uwb.rate);
   }
-  ekf_.initialize({initial_pose.x, initial_pose.y, initial_pose.heading});
 }
 
 void RobotAgent::on_odometry(const WheelSpeeds& measured, double dt) {
   const Eigen::Vector2d body = body_velocity(measured, params_.wheel_base);
-  static_cast<void>(ekf_.predict(body.x(), body.y(), dt));
+  localizer_.on_odometry(body.x(), body.y(), dt);
 }
 
-UwbStatus RobotAgent::on_ranges(std::span<const RangeMeasurement> ranges) {
-  last_fix_ = uwb_fix(params_.uwb, ranges);
-  if (last_fix_.status != UwbStatus::ok) return last_fix_.status;
-  if (ekf_.update_position(last_fix_.position, last_fix_.covariance) == EkfUpdateStatus::rejected_by_gate &&
-      ekf_.consecutive_rejections() >= kRejectionsBeforeReset) {
-    ekf_.reanchor(last_fix_.position, last_fix_.covariance);
-  }
-  return last_fix_.status;
-}
+UwbStatus RobotAgent::on_ranges(std::span<const RangeMeasurement> ranges) { return localizer_.on_ranges(ranges); }
 
 bool RobotAgent::on_parent_state(const FrameBroadcast& state) {
   // Twice the plan's speeds leaves room for a parent that catches up after a disturbance.
@@ -61,9 +55,12 @@ bool RobotAgent::on_parent_state(const FrameBroadcast& state) {
   return true;
 }
 
-Pose2 RobotAgent::estimate() const { return {ekf_.pose().x(), ekf_.pose().y(), ekf_.pose().z()}; }
+Pose2 RobotAgent::estimate() const {
+  const Eigen::Vector3d pose = localizer_.pose();
+  return {pose.x(), pose.y(), pose.z()};
+}
 
-AgentOutput RobotAgent::brake(double elapsed) {
+AgentOutput RobotAgent::brake(double t, double elapsed) {
   AgentOutput output;
   output.status = AgentStatus::parent_lost;
   output.reference = last_reference_;
@@ -71,6 +68,7 @@ AgentOutput RobotAgent::brake(double elapsed) {
   const double slower = std::max(0.0, speed - params_.control.max_decel * elapsed);
   const double scale = speed > 0.0 ? slower / speed : 0.0;
   output.command = {last_command_.v * scale, last_command_.omega * scale};
+  keep_clear(t, output);
   last_command_ = output.command;
   if (open_loop_) open_loop_->advance(output.command, params_.dt);
   return output;
@@ -86,10 +84,124 @@ VelocityCommand RobotAgent::control_command(const ReferenceState& reference) con
   return kanayama_control(ahead, estimate(), params_.control.gains);
 }
 
+PursuitOutput RobotAgent::pursue(double t, const ReferenceState& reference) {
+  const auto first = static_cast<long long>(std::floor((t - kPathBehind) / kPathStep));
+  const auto last = static_cast<long long>(std::ceil((t + kPathAhead) / kPathStep));
+  while (!planned_.empty() && first_planned_ < first) {
+    planned_.pop_front();
+    ++first_planned_;
+  }
+  if (planned_.empty() || first_planned_ > first) {
+    planned_.clear();
+    first_planned_ = first;
+  }
+  for (auto k = first_planned_ + static_cast<long long>(planned_.size()); k <= last; ++k) {
+    const ReferenceState point = reference_.reference(std::max(0.0, static_cast<double>(k) * kPathStep));
+    planned_.emplace_back(point.x, point.y);
+  }
+  // The planned path moved rigidly so that its point at t is the on-line reference: a follower's reference
+  // comes from its parent's broadcast, so its path goes where the parent actually is. The leader's moves
+  // by nothing.
+  const ReferenceState planned_now = is_follower() ? reference_.reference(t) : reference;
+  const Eigen::Vector2d online(reference.x, reference.y);
+  const Eigen::Vector2d anchor(planned_now.x, planned_now.y);
+  const double turn = reference.heading - planned_now.heading;
+  const double c = std::cos(turn);
+  const double s = std::sin(turn);
+  path_.clear();
+  std::size_t now = planned_.size();
+  for (std::size_t j = 0; j < planned_.size(); ++j) {
+    const double tj = static_cast<double>(first_planned_ + static_cast<long long>(j)) * kPathStep;
+    if (now == planned_.size() && tj >= t) {
+      now = path_.size();
+      path_.push_back(online);
+      if (tj == t) continue;
+    }
+    const Eigen::Vector2d d = planned_[j] - anchor;
+    path_.emplace_back(online.x() + c * d.x() - s * d.y(), online.y() + s * d.x() + c * d.y());
+  }
+  const double duration = reference_.duration();
+  PursuitInput input;
+  input.path = path_;
+  input.now = now;
+  input.reference_speed = reference.v + reference.accel * params_.dt;
+  input.speed = last_command_.v;
+  input.ends_at_goal = t + kPathAhead >= duration;
+  input.reference_ended = t >= duration;
+  return pursuit_control(params_.control.law, params_.control.pursuit, estimate(), input);
+}
+
+void RobotAgent::on_neighbor_state(std::size_t id, const NeighborState& state) {
+  // Both tables reach their full size at once, so that act() never allocates.
+  if (neighbors_.capacity() == 0) {
+    neighbors_.reserve(kMaxSafetyNeighbors);
+    neighbor_now_.reserve(kMaxSafetyNeighbors);
+  }
+  const Pose2 own = estimate();
+  const double distance = std::hypot(state.pose.x - own.x, state.pose.y - own.y);
+  for (HeardNeighbor& heard : neighbors_) {
+    if (heard.id == id) {
+      if (state.t >= heard.state.t) heard = {id, state, distance};
+      return;
+    }
+  }
+  if (neighbors_.size() < kMaxSafetyNeighbors) {
+    neighbors_.push_back({id, state, distance});
+    return;
+  }
+  auto stalest = std::min_element(neighbors_.begin(), neighbors_.end(),
+                                  [](const HeardNeighbor& a, const HeardNeighbor& b) { return a.state.t < b.state.t; });
+  if (stalest->state.t < state.t) *stalest = {id, state, distance};
+}
+
+NeighborState RobotAgent::neighbor_state(double t) const noexcept {
+  const Pose2 pose = estimate();
+  const Eigen::Matrix2d position = localizer_.covariance().topLeftCorner<2, 2>();
+  // The larger eigenvalue of a symmetric 2 × 2 matrix, in closed form.
+  const double mean = 0.5 * position.trace();
+  const double spread = std::hypot(0.5 * (position(0, 0) - position(1, 1)), position(0, 1));
+  return {t, pose, last_command_.v, last_command_.omega, std::sqrt(std::max(0.0, mean + spread))};
+}
+
+void RobotAgent::keep_clear(double t, AgentOutput& output) noexcept {
+  if (!params_.safety.enabled || (neighbors_.empty() && !params_.obstacles)) return;
+  // A neighbour not heard for two UWB periods either left the sensing radius (the two could have moved
+  // that far apart since it was heard: forgotten) or went silent: then it is held where it was last
+  // extrapolated to, stopped, for safety.silent_time more.
+  const double horizon = 2.0 / params_.uwb.rate;
+  const double own_speed = std::abs(last_command_.v);
+  neighbor_now_.clear();
+  std::erase_if(neighbors_, [&](const HeardNeighbor& heard) {
+    const double age = t - heard.state.t;
+    if (age <= horizon) return false;
+    return age > horizon + params_.safety.silent_time ||
+           heard.distance + (std::abs(heard.state.v) + own_speed) * age >= params_.safety.sensing_radius;
+  });
+  for (const HeardNeighbor& heard : neighbors_) neighbor_now_.push_back(extrapolate_neighbor(heard.state, t, horizon));
+  const NeighborState self = neighbor_state(t);
+  const SafetySelf me{self.pose, self.position_std, params_.radius, params_.wheel_base, params_.max_wheel_speed};
+  const bool deadlocked = hold_.since && t - *hold_.since >= params_.safety.deadlock_time;
+  const VelocityCommand nominal =
+      deadlocked ? yield_right(self.pose.heading, output.command, params_.safety.lookahead) : output.command;
+  // The obstacles' working memory reaches its size in the first steps; a bad_alloc there ends the process.
+  if (params_.obstacles) obstacle_constraints(*params_.obstacles, me, params_.safety, obstacle_scratch_, statics_);
+  const SafetyOutcome safe = safety_filter(me, nominal, neighbor_now_, params_.safety, statics_);
+  // Held: the filter acts and the robot, far from its reference, gets no nearer to it (it may be still or
+  // going to and fro). Long enough, and it yields to its right.
+  const double error = std::hypot(output.reference.x - self.pose.x, output.reference.y - self.pose.y);
+  hold_.update(t, safe.action != SafetyAction::none, error);
+  output.safety = deadlocked && safe.action == SafetyAction::none ? SafetyAction::adjusted : safe.action;
+  if (output.safety == SafetyAction::none) return;
+  const VelocityCommand limited = limit_wheel_speeds(safe.command, params_.wheel_base, params_.max_wheel_speed);
+  output.safety_change = {limited.v - output.command.v, limited.omega - output.command.omega};
+  output.command = limited;
+}
+
 AgentOutput RobotAgent::act(double t) {
   const double elapsed = std::max(0.0, t - last_step_time_);
   last_step_time_ = t;
-  if (is_follower() && parent_state_ && t - last_parent_time_ > params_.control.parent_timeout) return brake(elapsed);
+  if (is_follower() && parent_state_ && t - last_parent_time_ > params_.control.parent_timeout)
+    return brake(t, elapsed);
   AgentOutput output;
   if (!is_follower()) {
     output.reference = reference_.reference(t);
@@ -101,8 +213,18 @@ AgentOutput RobotAgent::act(double t) {
     output.reference = follower_reference(t, extrapolate(*parent_state_, t), *parent_offset_, params_.wheel_base);
     output.status = AgentStatus::tracking;
   }
-  if (output.status != AgentStatus::waiting_for_parent) output.command = control_command(output.reference);
+  const bool pursuing =
+      params_.control.mode == ControlMode::closed_loop && params_.control.law != TrackingLaw::kanayama;
+  if (output.status != AgentStatus::waiting_for_parent && pursuing) {
+    const PursuitOutput pursuit = pursue(t, output.reference);
+    output.command = pursuit.command;
+    output.lookahead = pursuit.lookahead;
+  } else if (output.status != AgentStatus::waiting_for_parent) {
+    output.command = control_command(output.reference);
+  }
   output.command = limit_wheel_speeds(output.command, params_.wheel_base, params_.max_wheel_speed);
+  // The filter sees the command the wheels can drive; what it changes is limited again.
+  keep_clear(t, output);
   if (open_loop_) open_loop_->advance(output.command, params_.dt);
   last_reference_ = output.reference;
   last_command_ = output.command;
@@ -112,8 +234,8 @@ AgentOutput RobotAgent::act(double t) {
 FrameBroadcast RobotAgent::broadcast(double t) const {
   // α is the planned one: a follower's reference carries no turn-rate rate, and without it its own
   // followers' ω = (ṗ × p̈)/|ṗ|² would miss a term that grows as 1/v when the formation slows to a stop.
-  return {t, estimate(), last_reference_.v, last_reference_.omega, last_reference_.accel,
-          reference_.frame_motion(t).alpha};
+  return {
+      t, estimate(), last_reference_.v, last_reference_.omega, last_reference_.accel, reference_.frame_motion(t).alpha};
 }
 
 }  // namespace formation

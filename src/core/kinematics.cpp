@@ -14,7 +14,6 @@ constexpr double kSeriesHalfAngle = 1e-4;
 
 }  // namespace
 
-
 WheelSpeeds wheel_speeds(double v, double omega, double wheel_base) {
   return {v - 0.5 * omega * wheel_base, v + 0.5 * omega * wheel_base};
 }
@@ -63,7 +62,7 @@ ArcStep unicycle_arc_step(const Eigen::Vector3d& pose, double v, double omega, d
   // ∂u/∂ω = dt/2 moves both the chord length (through sinc_u) and its direction (through θ + u).
   const double dchord_domega = v * dt * dsinc_du * 0.5 * dt;
   step.G << dt * sinc_u * c, dchord_domega * c - dy * 0.5 * dt,  //
-      dt * sinc_u * s, dchord_domega * s + dx * 0.5 * dt,         //
+      dt * sinc_u * s, dchord_domega * s + dx * 0.5 * dt,        //
       0.0, dt;
   return step;
 }

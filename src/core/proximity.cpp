@@ -95,6 +95,7 @@ struct PairGrid {
 
   void sort_into_cells(const Points& points, double radius);
   void find_pairs(const Points& points, double radius, std::vector<PointPair>& pairs) const;
+  [[nodiscard]] std::size_t count_pairs(const Points& points, double radius, std::size_t stop_at) const;
 };
 
 void PairGrid::sort_into_cells(const Points& points, double radius) {
@@ -165,7 +166,34 @@ void PairGrid::find_pairs(const Points& points, double radius, std::vector<Point
   }
 }
 
+std::size_t PairGrid::count_pairs(const Points& points, double radius, std::size_t stop_at) const {
+  // find_pairs' tests, without keeping the pairs.
+  const double reach = radius * (1.0 + kRoundingSlack);
+  std::size_t count = 0;
+  for (std::size_t a = 0; a < points.size() && count < stop_at; ++a) {
+    if (!is_finite(points[a])) continue;
+    for (const Span& row : cells[cell_of[a]].rows) {
+      for (std::size_t k = row.begin; k < row.end && count < stop_at; ++k) {
+        const std::size_t b = entries[k].index;
+        if (b <= a || std::abs(points[a].x() - points[b].x()) > reach ||
+            std::abs(points[a].y() - points[b].y()) > reach) {
+          continue;
+        }
+        if (pair_distance(points, a, b) <= radius) ++count;
+      }
+    }
+  }
+  return count;
+}
+
 }  // namespace detail
+
+std::size_t count_pairs_within(const Points& points, double radius, std::size_t stop_at) {
+  if (!(radius > 0.0) || !std::isfinite(radius)) return 0;
+  detail::PairGrid grid;
+  grid.sort_into_cells(points, radius);
+  return grid.count_pairs(points, radius, stop_at);
+}
 
 std::vector<PointPair> pairs_within(const Points& points, double radius) {
   std::vector<PointPair> pairs;

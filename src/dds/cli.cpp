@@ -4,8 +4,8 @@
 #include <unistd.h>
 
 #include <csignal>
-#include <cstdlib>
 #include <cstdint>
+#include <cstdlib>
 #include <iostream>
 #include <limits>
 
@@ -79,15 +79,17 @@ class DdsCommands final : public Commands {
         "and stops every process on completion, on Ctrl-C, or when any of them dies.");
     launch_->add_option("scenario", launch_options_.scenario_file,
                         "Scenario YAML file (default: the built-in default scenario)");
-    launch_->add_option("-o,--out", launch_options_.out_dir,
-                        "Output directory: a new or empty folder, or an earlier output, which is replaced whole")
+    launch_
+        ->add_option("-o,--out", launch_options_.out_dir,
+                     "Output directory: a new or empty folder, or an earlier output, which is replaced whole")
         ->capture_default_str();
     launch_->add_option("--domain", launch_domain_, kDomainHelp)->check(kDomainRange);
     launch_->add_option("--rate", launch_options_.rate, "Simulated seconds per wall second (0: as fast as possible)")
         ->check(io::finite_number(0.0, kMaxRate))
         ->capture_default_str();
-    launch_->add_option("--reply-timeout", launch_options_.reply_timeout,
-                        "s a process waits for a message of the current step, per level of the leader chain")
+    launch_
+        ->add_option("--reply-timeout", launch_options_.reply_timeout,
+                     "s a process waits for a message of the current step, per level of the leader chain")
         ->check(io::finite_positive(kMaxTimeout, "s"))
         ->capture_default_str();
     launch_->add_flag("--no-report", launch_no_report_, "Do not write DIR/report.html");
@@ -96,6 +98,9 @@ class DdsCommands final : public Commands {
                       "Run a plan that breaks a wheel limit or the minimum separation");
     launch_->add_option("--record", launch_options_.record,
                         "Record every topic as rosbag2 MCAP into FILE.mcap (ros2 bag play, Foxglove)");
+    launch_->add_option("--run-id", launch_run_id_,
+                        "The run's id, which every process carries and listens for (default: a new random one, so "
+                        "that two launches on one domain do not hear each other)");
   }
 
   [[nodiscard]] bool parsed() const override { return node_->parsed() || launch_->parsed(); }
@@ -104,6 +109,7 @@ class DdsCommands final : public Commands {
     try {
       if (launch_->parsed()) {
         if (launch_domain_ >= 0) launch_options_.domain = static_cast<std::uint32_t>(launch_domain_);
+        if (launch_->count("--run-id") > 0) launch_options_.run_id = launch_run_id_;
         launch_options_.write_report = !launch_no_report_;
         launch_options_.network = parse_network_mode(launch_network_);
         return launch(launch_options_, std::cout);
@@ -123,22 +129,28 @@ class DdsCommands final : public Commands {
  private:
   void add_common(CLI::App* command) {
     command->add_option("--domain", domain_, kDomainHelp)->check(kDomainRange);
-    command->add_option("--reply-timeout", options_.reply_timeout,
-                        "s to wait for a message of the current step, per level of the leader chain")
+    command
+        ->add_option("--reply-timeout", options_.reply_timeout,
+                     "s to wait for a message of the current step, per level of the leader chain")
         ->check(io::finite_positive(kMaxTimeout, "s"))
         ->capture_default_str();
+    command->add_option("--run-id", options_.run_id,
+                        "The run this process belongs to: it hears only processes of the same run (and ROS 2 nodes); "
+                        "launch passes its own (default: the empty id of processes started by hand)");
   }
 
   static void add_network(CLI::App* command, std::string& mode) {
-    command->add_option("--network", mode,
-                        "loopback: DDS discovery on this host only, nothing sent to another host; host: also\n"
-                        "multicast discovery on the default interface, for ROS 2 nodes here and on other hosts\n"
-                        "(docs/dds.md, \"Networks\"). Not applied when CYCLONEDDS_URI is set")
+    command
+        ->add_option("--network", mode,
+                     "loopback: DDS discovery on this host only, nothing sent to another host; host: also\n"
+                     "multicast discovery on the default interface, for ROS 2 nodes here and on other hosts\n"
+                     "(docs/dds.md, \"Networks\"). Not applied when CYCLONEDDS_URI is set")
         ->check(CLI::IsMember({"loopback", "host"}))
         ->capture_default_str();
   }
 
   int run_node() {
+    require_valid_run_id(options_.run_id, "--run-id");
     install_stop_handlers();
     follow_launcher();
     // The Cyclone DDS configuration, for this process's participant (Cyclone reads CYCLONEDDS_URI when
@@ -152,17 +164,18 @@ class DdsCommands final : public Commands {
     options_.domain = domain_ >= 0 ? static_cast<std::uint32_t>(domain_) : default_domain();
     const char* ros_domain = std::getenv("ROS_DOMAIN_ID");
     require_domain_fits(options_.domain, port_mapping_in_use({}),
-                        domain_ >= 0                                  ? "--domain " + std::to_string(domain_)
+                        domain_ >= 0                                   ? "--domain " + std::to_string(domain_)
                         : ros_domain != nullptr && *ros_domain != '\0' ? "ROS_DOMAIN_ID=" + std::string(ros_domain)
-                                                                        : std::string("the default domain 0"));
+                                                                       : std::string("the default domain 0"));
     const Scenario scenario = scenario_file_.empty() ? Scenario{} : io::load_scenario(scenario_file_);
     const Plan plan = plan_scenario(scenario);
     options_.rate = rate_;
     options_.start_timeout = start_timeout_;
     options_.out_dir = out_dir_;
     options_.write_report = !no_report_;
-    options_.title = "formation launch — " + (scenario_file_.empty() ? std::string("default scenario")
-                                                                     : std::filesystem::path(scenario_file_).filename().string());
+    options_.title =
+        "formation launch — " + (scenario_file_.empty() ? std::string("default scenario")
+                                                        : std::filesystem::path(scenario_file_).filename().string());
     const Role role = *parse_role(role_);
     if (role == Role::world) return run_world(scenario, plan, options_, std::cout);
     const std::string robot = robot_.empty() && role == Role::leader ? plan.robots.front().name : robot_;
@@ -182,6 +195,7 @@ class DdsCommands final : public Commands {
   NodeOptions options_;
   LaunchOptions launch_options_;
   std::int64_t launch_domain_{-1};
+  std::string launch_run_id_;
   std::string network_{"loopback"};
   std::string launch_network_{"loopback"};
   bool no_report_{false};

@@ -35,7 +35,8 @@ const std::string& type_hash_user_data(const dds_topic_descriptor_t* descriptor)
 /// The QoS of `profile`, as rmw_cyclonedds builds it (create_readwrite_qos in rmw_node.cpp), plus the
 /// XCDR1 representation that rmw_cyclonedds writes and reads and the type hash in USER_DATA.
 std::unique_ptr<dds_qos_t, void (*)(dds_qos_t*)> make_qos(QosProfile profile, bool reader,
-                                                         const dds_topic_descriptor_t* descriptor) {
+                                                          const dds_topic_descriptor_t* descriptor,
+                                                          const std::shared_ptr<RunVerdicts>& run) {
   std::unique_ptr<dds_qos_t, void (*)(dds_qos_t*)> qos(dds_create_qos(), dds_delete_qos);
   dds_qset_writer_data_lifecycle(qos.get(), false);  // rmw_cyclonedds: no autodispose
   dds_qset_durability(qos.get(), DDS_DURABILITY_VOLATILE);
@@ -64,7 +65,8 @@ std::unique_ptr<dds_qos_t, void (*)(dds_qos_t*)> make_qos(QosProfile profile, bo
   const dds_data_representation_id_t xcdr1 = DDS_DATA_REPRESENTATION_XCDR1;
   dds_qset_data_representation(qos.get(), 1, &xcdr1);
   if (reader) dds_qset_ignorelocal(qos.get(), DDS_IGNORELOCAL_PARTICIPANT);
-  const std::string& user_data = type_hash_user_data(descriptor);
+  std::string user_data = type_hash_user_data(descriptor);
+  if (run) user_data += std::string(kRunUserDataKey) + "=" + run->run() + ";";
   dds_qset_userdata(qos.get(), user_data.data(), user_data.size());
   return qos;
 }
@@ -80,7 +82,7 @@ dds_entity_t make_participant(std::uint32_t domain) {
 dds_entity_t make_endpoint(Participant& participant, const std::string& topic, const dds_topic_descriptor_t* descriptor,
                            QosProfile profile, bool reader) {
   const dds_entity_t handle = participant.topic(topic, descriptor);
-  const auto qos = make_qos(profile, reader, descriptor);
+  const auto qos = make_qos(profile, reader, descriptor, participant.verdicts());
   return reader ? dds_create_reader(participant.get(), handle, qos.get(), nullptr)
                 : dds_create_writer(participant.get(), handle, qos.get(), nullptr);
 }
@@ -121,8 +123,114 @@ Entity& Entity::operator=(Entity&& other) noexcept {
 
 std::string to_string(QosProfile profile) { return enum_name<QosProfile>(kQosProfileNames, profile); }
 
-Participant::Participant(std::uint32_t domain)
+void require_valid_run_id(std::string_view run, std::string_view source) {
+  const bool valid = run.size() <= kMaxRunIdLength && std::all_of(run.begin(), run.end(), [](char c) {
+                       return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-';
+                     });
+  if (!valid) {
+    throw std::invalid_argument(std::string(source) + ": \"" + std::string(run.substr(0, kMaxRunIdLength)) +
+                                (run.size() > kMaxRunIdLength ? "...\"" : "\"") + " is not a run id (at most " +
+                                std::to_string(kMaxRunIdLength) + " letters, digits, '_' and '-')");
+  }
+}
+
+std::optional<std::string> user_data_value(std::string_view user_data, std::string_view key) {
+  while (!user_data.empty()) {
+    const std::size_t end = std::min(user_data.find(';'), user_data.size());
+    const std::string_view pair = user_data.substr(0, end);
+    const std::size_t equals = pair.find('=');
+    if (equals != std::string_view::npos && pair.substr(0, equals) == key) return std::string(pair.substr(equals + 1));
+    user_data.remove_prefix(std::min(end + 1, user_data.size()));
+  }
+  return std::nullopt;
+}
+
+std::optional<bool> RunVerdicts::find(dds_instance_handle_t endpoint) const {
+  const std::lock_guard lock(mutex_);
+  const auto found = verdicts_.find(endpoint);
+  if (found == verdicts_.end()) return std::nullopt;
+  return found->second;
+}
+
+void RunVerdicts::set(dds_instance_handle_t endpoint, bool same_run) {
+  const std::lock_guard lock(mutex_);
+  verdicts_.emplace(endpoint, same_run);
+}
+
+namespace {
+
+// Called by Cyclone's receive threads (under the reader history's lock: it must not call into DDS)
+// before a sample enters a reader's history. A writer not decided on yet passes, and take_each decides.
+bool keep_sample_of_run(const dds_sample_info_t* info, void* arg) {
+  auto* filter = static_cast<RunTopicFilter*>(arg);
+  if (info == nullptr || info->publication_handle == 0) return true;  // a write through this topic
+  const std::optional<bool> same = filter->verdicts->find(info->publication_handle);
+  if (!same || *same) return true;
+  filter->other_run_samples.fetch_add(1, std::memory_order_relaxed);
+  return false;
+}
+
+}  // namespace
+
+bool RunFilter::same_run(dds_entity_t endpoint, bool is_reader, dds_instance_handle_t peer) const {
+  if (const std::optional<bool> known = verdicts_->find(peer)) return *known;
+  dds_builtintopic_endpoint_t* data =
+      is_reader ? dds_get_matched_publication_data(endpoint, peer) : dds_get_matched_subscription_data(endpoint, peer);
+  // No longer matched: nothing of it is to be used, and a later match is looked up again.
+  if (data == nullptr) return false;
+  void* value = nullptr;
+  std::size_t size = 0;
+  std::optional<std::string> peer_run;
+  if (data->qos != nullptr && dds_qget_userdata(data->qos, &value, &size) && value != nullptr) {
+    peer_run = user_data_value(std::string_view(static_cast<const char*>(value), size), kRunUserDataKey);
+  }
+  dds_free(value);
+  dds_builtintopic_free_endpoint(data);
+  const bool same = !peer_run || *peer_run == verdicts_->run();
+  verdicts_->set(peer, same);
+  return same;
+}
+
+void RunFilter::update(dds_entity_t reader) {
+  if (!verdicts_) return;
+  dds_subscription_matched_status_t status{};
+  if (dds_get_subscription_matched_status(reader, &status) < 0 || status.total_count == matched_total_) return;
+  matched_total_ = status.total_count;
+  static_cast<void>(matched(reader, true));
+}
+
+bool RunFilter::accepts_sample(dds_entity_t reader, dds_instance_handle_t writer) {
+  if (!verdicts_ || same_run(reader, true, writer)) return true;
+  topic_->other_run_samples.fetch_add(1, std::memory_order_relaxed);
+  return false;
+}
+
+std::uint32_t RunFilter::matched(dds_entity_t endpoint, bool is_reader) const {
+  if (!verdicts_) {
+    if (is_reader) {
+      dds_subscription_matched_status_t status{};
+      if (dds_get_subscription_matched_status(endpoint, &status) < 0) return 0;
+      return status.current_count;
+    }
+    dds_publication_matched_status_t status{};
+    if (dds_get_publication_matched_status(endpoint, &status) < 0) return 0;
+    return status.current_count;
+  }
+  constexpr std::size_t kMaxPeers = 1024;
+  std::vector<dds_instance_handle_t> peers(kMaxPeers);
+  const dds_return_t count = is_reader ? dds_get_matched_publications(endpoint, peers.data(), peers.size())
+                                       : dds_get_matched_subscriptions(endpoint, peers.data(), peers.size());
+  if (count <= 0) return 0;
+  std::uint32_t same = 0;
+  for (std::size_t i = 0; i < std::min(static_cast<std::size_t>(count), peers.size()); ++i) {
+    if (same_run(endpoint, is_reader, peers[i])) ++same;
+  }
+  return same;
+}
+
+Participant::Participant(std::uint32_t domain, std::optional<std::string> run)
     : domain_(domain),
+      verdicts_(run ? std::make_shared<RunVerdicts>(std::move(*run)) : nullptr),
       participant_(make_participant(domain), "dds_create_participant(domain " + std::to_string(domain) + ")") {}
 
 dds_entity_t Participant::topic(const std::string& name, const dds_topic_descriptor_t* descriptor) {
@@ -131,13 +239,31 @@ dds_entity_t Participant::topic(const std::string& name, const dds_topic_descrip
   Entity created(dds_create_topic(participant_.get(), descriptor, name.c_str(), nullptr, nullptr),
                  "dds_create_topic(" + name + ")");
   const dds_entity_t handle = created.get();
+  if (verdicts_) {
+    // Before any reader of the topic exists, as Cyclone requires.
+    auto filter = std::make_unique<RunTopicFilter>();
+    filter->verdicts = verdicts_.get();
+    dds_topic_filter spec{};
+    spec.mode = DDS_TOPIC_FILTER_SAMPLEINFO_ARG;
+    spec.f.sampleinfo_arg = keep_sample_of_run;
+    spec.arg = filter.get();
+    const dds_return_t result = dds_set_topic_filter_extended(handle, &spec);
+    if (result < 0) throw DdsError("dds_set_topic_filter_extended(" + name + ")", result);
+    filters_.emplace(name, std::move(filter));
+  }
   topics_.emplace(name, std::move(created));
   return handle;
 }
 
+RunTopicFilter* Participant::topic_filter(const std::string& name) const {
+  const auto found = filters_.find(name);
+  return found == filters_.end() ? nullptr : found->second.get();
+}
+
 void Participant::announce_node(const std::string& name) {
   const bool valid = !name.empty() && name.size() <= 256 && !std::isdigit(static_cast<unsigned char>(name.front())) &&
-                     std::all_of(name.begin(), name.end(), [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; });
+                     std::all_of(name.begin(), name.end(),
+                                 [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; });
   if (!valid) {
     throw std::invalid_argument("ROS 2 node name \"" + name +
                                 "\": must be 1 to 256 letters, digits and '_', not starting with a digit");
@@ -180,8 +306,7 @@ void Participant::publish_entities_info() {
   if (result < 0) throw DdsError(std::string("dds_write(") + kDiscoveryInfoTopic + ")", result);
 }
 
-WaitSet::WaitSet(Participant& participant)
-    : waitset_(dds_create_waitset(participant.get()), "dds_create_waitset") {}
+WaitSet::WaitSet(Participant& participant) : waitset_(dds_create_waitset(participant.get()), "dds_create_waitset") {}
 
 void WaitSet::attach(dds_entity_t condition) {
   const dds_return_t result = dds_waitset_attach(waitset_.get(), condition, condition);
@@ -207,18 +332,6 @@ dds_entity_t create_reader(Participant& participant, const std::string& topic, c
   const dds_entity_t reader = make_endpoint(participant, topic, descriptor, profile, true);
   if (reader > 0) participant.add_endpoint(reader, true);
   return reader;
-}
-
-std::uint32_t publication_matched(dds_entity_t writer) noexcept {
-  dds_publication_matched_status_t status{};
-  if (dds_get_publication_matched_status(writer, &status) < 0) return 0;
-  return status.current_count;
-}
-
-std::uint32_t subscription_matched(dds_entity_t reader) noexcept {
-  dds_subscription_matched_status_t status{};
-  if (dds_get_subscription_matched_status(reader, &status) < 0) return 0;
-  return status.current_count;
 }
 
 }  // namespace detail

@@ -11,13 +11,16 @@
 #include <cerrno>
 #include <chrono>
 #include <csignal>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <limits>
+#include <random>
 #include <sstream>
 #include <stdexcept>
 
 #include "formation/core/validation.hpp"
+#include "formation/dds/entities.hpp"
 #include "formation/dds/messages.hpp"
 #include "formation/dds/nodes.hpp"
 #include "formation/dds/process.hpp"
@@ -124,14 +127,16 @@ std::uint32_t default_domain() {
   char* end = nullptr;
   errno = 0;
   const unsigned long long value = std::strtoull(text, &end, 10);
-  if (*end != '\0' || *text == '-' || *text == '+' || errno == ERANGE || value > std::numeric_limits<std::uint32_t>::max()) {
+  if (*end != '\0' || *text == '-' || *text == '+' || errno == ERANGE ||
+      value > std::numeric_limits<std::uint32_t>::max()) {
     throw std::runtime_error(std::string("ROS_DOMAIN_ID=") + text + ": not a domain id (a non-negative integer)");
   }
   return static_cast<std::uint32_t>(value);
 }
 
 std::uint64_t DdsPortMapping::highest_port(std::uint64_t domain) const {
-  const std::uint64_t unicast = std::max(unicast_meta_offset, unicast_data_offset) + participant_gain * max_participant_index;
+  const std::uint64_t unicast =
+      std::max(unicast_meta_offset, unicast_data_offset) + participant_gain * max_participant_index;
   return base + domain_gain * domain + std::max({multicast_meta_offset, multicast_data_offset, unicast});
 }
 
@@ -139,7 +144,8 @@ std::optional<std::uint32_t> DdsPortMapping::largest_domain() const {
   constexpr std::uint64_t kLastPort = 65535;
   const std::uint64_t lowest = highest_port(0);
   if (lowest > kLastPort) return std::nullopt;
-  const std::uint64_t largest = domain_gain == 0 ? std::numeric_limits<std::uint32_t>::max() : (kLastPort - lowest) / domain_gain;
+  const std::uint64_t largest =
+      domain_gain == 0 ? std::numeric_limits<std::uint32_t>::max() : (kLastPort - lowest) / domain_gain;
   return static_cast<std::uint32_t>(std::min<std::uint64_t>(largest, std::numeric_limits<std::uint32_t>::max()));
 }
 
@@ -213,7 +219,8 @@ namespace {
 /// The text of a configuration file, or nothing when it is not a readable regular file of at most 1 MiB.
 std::optional<std::string> read_config(const std::filesystem::path& file) {
   std::error_code error;
-  if (!std::filesystem::is_regular_file(file, error) || std::filesystem::file_size(file, error) > (1U << 20U) || error) {
+  if (!std::filesystem::is_regular_file(file, error) || std::filesystem::file_size(file, error) > (1U << 20U) ||
+      error) {
     return std::nullopt;
   }
   std::ifstream in(file, std::ios::binary);
@@ -306,7 +313,8 @@ void require_processes_fit(std::size_t processes, const DdsPortMapping& ports) {
   const std::uint64_t indices = ports.max_participant_index + 1;
   if (processes > kMaxLaunchProcesses) {
     throw std::runtime_error("launch: " + std::to_string(processes) + " processes (the world and " +
-                             std::to_string(processes - 1) + " robots), at most " + std::to_string(kMaxLaunchProcesses) +
+                             std::to_string(processes - 1) + " robots), at most " +
+                             std::to_string(kMaxLaunchProcesses) +
                              " run on one host; simulate a formation this large in one process with `formation run`");
   }
   if (processes > indices) {
@@ -334,10 +342,12 @@ std::vector<std::string> process_environment(NetworkMode mode, std::ostream& out
 
 // Starts the world, then one node per robot, each with its own log.
 std::vector<Member> start_processes(const LaunchOptions& options, const Plan& plan, std::uint32_t domain,
-                                    const std::vector<std::string>& env, const std::filesystem::path& stage,
-                                    const io::StagedFile* record_file, std::ostream& out) {
+                                    const std::string& run_id, const std::vector<std::string>& env,
+                                    const std::filesystem::path& stage, const io::StagedFile* record_file,
+                                    std::ostream& out) {
   const std::string executable = options.executable.empty() ? current_executable() : options.executable;
-  std::vector<std::string> common{"--domain", std::to_string(domain), "--reply-timeout", number(options.reply_timeout)};
+  std::vector<std::string> common{
+      "--domain", std::to_string(domain), "--reply-timeout", number(options.reply_timeout), "--run-id", run_id};
   if (!options.scenario_file.empty()) common.insert(common.begin(), options.scenario_file);
   std::vector<Member> members;
   const auto start = [&](const std::string& name, bool is_world, std::vector<std::string> args) {
@@ -462,7 +472,16 @@ int supervise(std::vector<Member>& members, std::ostream& out) {
 
 }  // namespace
 
+std::string new_run_id() {
+  std::random_device source;
+  const std::uint64_t value = (static_cast<std::uint64_t>(source()) << 32) ^ source();
+  char text[17];
+  std::snprintf(text, sizeof text, "%016llx", static_cast<unsigned long long>(value));
+  return text;
+}
+
 int launch(const LaunchOptions& options, std::ostream& out) {
+  if (options.run_id) require_valid_run_id(*options.run_id, "--run-id");
   // Before any computing: the output folder and the domain's ports.
   io::check_output_dir(options.out_dir, options.scenario_file);
   if (!options.record.empty()) io::check_record_file(options.record, options.out_dir, options.scenario_file);
@@ -470,13 +489,14 @@ int launch(const LaunchOptions& options, std::ostream& out) {
   const char* ros_domain = std::getenv("ROS_DOMAIN_ID");
   const DdsPortMapping ports = port_mapping_in_use(shipped_dds_config(options.network));
   require_domain_fits(domain, ports,
-                      options.domain                                ? "--domain " + std::to_string(domain)
+                      options.domain                                 ? "--domain " + std::to_string(domain)
                       : ros_domain != nullptr && *ros_domain != '\0' ? "ROS_DOMAIN_ID=" + std::string(ros_domain)
-                                                                      : std::string("the default domain 0"));
-  const Scenario scenario =
-      options.scenario_file.empty() ? Scenario{} : io::load_scenario(options.scenario_file);
+                                                                     : std::string("the default domain 0"));
+  const Scenario scenario = options.scenario_file.empty() ? Scenario{} : io::load_scenario(options.scenario_file);
   // Before planning: the robots of the formation, and so the processes, are known from the scenario.
   require_processes_fit(formation_followers(scenario.formation).size() + 2, ports);
+  io::check_before_planning(scenario, kDefaultMaxSamples, true);
+  if (!options.record.empty()) Recorder::require_within_budget(scenario);
   const Plan plan = plan_scenario(scenario);
   require_ros_names(plan);
   require_drivable(plan, options.allow_infeasible);
@@ -488,13 +508,16 @@ int launch(const LaunchOptions& options, std::ostream& out) {
   io::OutputStage stage(options.out_dir);
   std::filesystem::create_directories(stage.path() / "logs");
   install_stop_handlers();
-  out << "launch: " << plan.robots.size() << " robots and the world on DDS domain " << domain << "; logs in "
-      << (options.out_dir / "logs").string() << " when the run completes\n" << std::flush;
+  const std::string run_id = options.run_id.value_or(new_run_id());
+  out << "launch: " << plan.robots.size() << " robots and the world on DDS domain " << domain << ", run "
+      << (run_id.empty() ? std::string("\"\" (the id of processes started by hand)") : run_id) << "; logs in "
+      << (options.out_dir / "logs").string() << " when the run completes\n"
+      << std::flush;
   // The world records under a temporary name, put in place with the output folder.
   std::optional<io::StagedFile> record_file;
   if (!options.record.empty()) record_file.emplace(options.record);
   std::vector<Member> members =
-      start_processes(options, plan, domain, env, stage.path(), record_file ? &*record_file : nullptr, out);
+      start_processes(options, plan, domain, run_id, env, stage.path(), record_file ? &*record_file : nullptr, out);
   const int result = supervise(members, out);
   members.clear();  // closes the logs
   if (result != kExitOk) {

@@ -23,8 +23,8 @@ namespace {
 
 const MessageType* find_type(std::string_view ros_name) {
   const auto types = message_types();
-  const auto found = std::find_if(types.begin(), types.end(),
-                                  [&](const MessageType& type) { return type.ros_name == ros_name; });
+  const auto found =
+      std::find_if(types.begin(), types.end(), [&](const MessageType& type) { return type.ros_name == ros_name; });
   return found == types.end() ? nullptr : &*found;
 }
 
@@ -53,8 +53,19 @@ constexpr std::uint8_t kFieldTypeUnboundedSequenceOffset = 144;
 /// `byte` is octet in ROS 2).
 std::optional<std::uint8_t> primitive_type_id(std::string_view name) {
   static constexpr std::array<std::pair<std::string_view, std::uint8_t>, 14> kIds{{
-      {"int8", 2}, {"uint8", 3}, {"char", 3}, {"int16", 4}, {"uint16", 5}, {"int32", 6}, {"uint32", 7},
-      {"int64", 8}, {"uint64", 9}, {"float32", 10}, {"float64", 11}, {"bool", 15}, {"byte", 16},
+      {"int8", 2},
+      {"uint8", 3},
+      {"char", 3},
+      {"int16", 4},
+      {"uint16", 5},
+      {"int32", 6},
+      {"uint32", 7},
+      {"int64", 8},
+      {"uint64", 9},
+      {"float32", 10},
+      {"float64", 11},
+      {"bool", 15},
+      {"byte", 16},
       {"string", kFieldTypeString},
   }};
   for (const auto& [msg_name, id] : kIds) {
@@ -76,7 +87,8 @@ struct FieldDescription {
 }
 
 unsigned long parse_count(std::string_view text, std::string_view type, std::size_t line) {
-  if (text.empty() || text.size() > 9 || !std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; })) {
+  if (text.empty() || text.size() > 9 ||
+      !std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; })) {
     bad_definition(type, line, "'" + std::string(text) + "' is not a size (1 to 9 digits)");
   }
   const unsigned long count = std::stoul(std::string(text));
@@ -86,7 +98,8 @@ unsigned long parse_count(std::string_view text, std::string_view type, std::siz
 
 bool is_field_name(std::string_view name) {
   if (name.empty() || !std::isalpha(static_cast<unsigned char>(name.front()))) return false;
-  return std::all_of(name.begin(), name.end(), [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; });
+  return std::all_of(name.begin(), name.end(),
+                     [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; });
 }
 
 /// The fields of a .msg text as rosidl's parser reads them: comments and constants dropped, default
@@ -114,7 +127,8 @@ std::vector<FieldDescription> parse_fields(const MessageType& type) {
     std::string_view rest = line.substr(line.find_first_not_of(" \t", type_end));
     if (rest.find('=') != std::string_view::npos) continue;  // a constant: not a field
     const std::string_view name = rest.substr(0, rest.find_first_of(" \t"));
-    if (!is_field_name(name)) bad_definition(type.ros_name, line_number, "'" + std::string(name) + "' is not a field name");
+    if (!is_field_name(name))
+      bad_definition(type.ros_name, line_number, "'" + std::string(name) + "' is not a field name");
 
     FieldDescription field;
     field.name = std::string(name);
@@ -141,10 +155,12 @@ std::vector<FieldDescription> parse_fields(const MessageType& type) {
       value_type = *id;
     } else {
       const std::size_t slash = type_token.find('/');
-      const std::string nested = slash == std::string_view::npos
-                                     ? std::string(package_of(type.ros_name)) + "/msg/" + std::string(type_token)
-                                     : std::string(type_token.substr(0, slash)) + "/msg/" + std::string(type_token.substr(slash + 1));
-      if (find_type(nested) == nullptr) bad_definition(type.ros_name, line_number, "unknown type '" + std::string(type_token) + "'");
+      const std::string nested =
+          slash == std::string_view::npos
+              ? std::string(package_of(type.ros_name)) + "/msg/" + std::string(type_token)
+              : std::string(type_token.substr(0, slash)) + "/msg/" + std::string(type_token.substr(slash + 1));
+      if (find_type(nested) == nullptr)
+        bad_definition(type.ros_name, line_number, "unknown type '" + std::string(type_token) + "'");
       value_type = kFieldTypeNestedType;
       field.nested_type_name = nested;
     }
@@ -163,8 +179,8 @@ std::string individual_json(std::string_view type_name, const std::vector<FieldD
     if (i > 0) json += ", ";
     json += "{\"name\": \"" + field.name + "\", \"type\": {\"type_id\": " + std::to_string(field.type_id) +
             ", \"capacity\": " + std::to_string(field.capacity) +
-            ", \"string_capacity\": " + std::to_string(field.string_capacity) +
-            ", \"nested_type_name\": \"" + field.nested_type_name + "\"}}";
+            ", \"string_capacity\": " + std::to_string(field.string_capacity) + ", \"nested_type_name\": \"" +
+            field.nested_type_name + "\"}}";
   }
   return json + "]}";
 }
@@ -176,8 +192,9 @@ std::string individual_json(std::string_view type_name, const std::vector<FieldD
 std::set<std::string> rosbag2_dependencies(std::string_view text, std::string_view package) {
   // rosbag2's pattern, (?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+, read line by line: std::regex trips
   // GCC 12's -Wmaybe-uninitialized in optimised sanitizer builds.
-  static const std::unordered_set<std::string> kPrimitives{"bool", "byte", "char", "float32", "float64", "int8", "uint8",
-                                                           "int16", "uint16", "int32", "uint32", "int64", "uint64", "string"};
+  static const std::unordered_set<std::string> kPrimitives{"bool",   "byte",  "char",   "float32", "float64",
+                                                           "int8",   "uint8", "int16",  "uint16",  "int32",
+                                                           "uint32", "int64", "uint64", "string"};
   const auto is_name_char = [](char c) {
     return std::isalnum(static_cast<unsigned char>(c)) != 0 || c == '_' || c == '/';
   };
@@ -234,7 +251,8 @@ std::string type_description_json(std::string_view ros_name) {
       if (!field.nested_type_name.empty()) pending.push_back(field.nested_type_name);
     }
   }
-  std::string json = "{\"type_description\": " + individual_json(top.ros_name, top_fields) + ", \"referenced_type_descriptions\": [";
+  std::string json =
+      "{\"type_description\": " + individual_json(top.ros_name, top_fields) + ", \"referenced_type_descriptions\": [";
   bool first = true;
   for (const std::string& name : referenced) {
     if (!first) json += ", ";

@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <array>
-#include <cmath>
 #include <cctype>
+#include <cmath>
 #include <cstring>
 #include <numbers>
 #include <set>
@@ -48,9 +48,11 @@ void require_ros_name(const std::string& robot, const std::string& field) {
 void require_ros_names(const Plan& plan) {
   const std::vector<FollowerSpec>& listed = plan.params.formation.followers;
   for (const RobotPlan& robot : plan.robots) {
-    const auto entry = std::find_if(listed.begin(), listed.end(), [&](const FollowerSpec& f) { return f.name == robot.name; });
-    require_ros_name(robot.name, entry == listed.end() ? "robot"
-                                                       : "formation.followers[" + std::to_string(entry - listed.begin()) + "].name");
+    const auto entry =
+        std::find_if(listed.begin(), listed.end(), [&](const FollowerSpec& f) { return f.name == robot.name; });
+    require_ros_name(robot.name, entry == listed.end()
+                                     ? "robot"
+                                     : "formation.followers[" + std::to_string(entry - listed.begin()) + "].name");
   }
 }
 
@@ -60,7 +62,9 @@ void DropCounters::record(DropReason reason) noexcept {
   if (reason != DropReason::none) ++counts_[static_cast<std::size_t>(reason)];
 }
 
-std::uint64_t DropCounters::count(DropReason reason) const noexcept { return counts_[static_cast<std::size_t>(reason)]; }
+std::uint64_t DropCounters::count(DropReason reason) const noexcept {
+  return counts_[static_cast<std::size_t>(reason)];
+}
 
 std::uint64_t DropCounters::total() const noexcept {
   std::uint64_t sum = 0;

@@ -48,8 +48,8 @@ std::string qos_yaml(QosProfile profile, bool latched) {
   const std::string infinite = "\n    sec: 9223372036\n    nsec: 854775807";
   return std::string("- history: 1\n  depth: ") + (clock || latched ? "1" : "10") +
          "\n  reliability: " + (clock ? "2" : "1") + "\n  durability: " + (latched ? "1" : "2") +
-         "\n  deadline:" + infinite + "\n  lifespan:" + infinite + "\n  liveliness: 1\n  liveliness_lease_duration:" +
-         infinite + "\n  avoid_ros_namespace_conventions: false";
+         "\n  deadline:" + infinite + "\n  lifespan:" + infinite +
+         "\n  liveliness: 1\n  liveliness_lease_duration:" + infinite + "\n  avoid_ros_namespace_conventions: false";
 }
 
 // MCAP times are unsigned nanoseconds: a time before 0 is recorded at 0.
@@ -72,8 +72,21 @@ PoseStampedMsg pose_stamped(const ReferenceState& reference) noexcept {
   return msg;
 }
 
-std::size_t step_count(const Scenario& scenario, const Plan& plan) {
-  return sample_times(run_duration(scenario, plan), scenario.sim.dt).size();
+std::size_t step_count(const Scenario& scenario, double run_end) { return TimeGrid(run_end, scenario.sim.dt).size(); }
+
+// Refuses an estimate over the budget.
+void require_within(const RecordEstimate& planned) {
+  if (planned.messages > kMaxRecordMessages) {
+    throw ParameterError("--record", "the run would record " + std::to_string(planned.messages) +
+                                         " messages, more than the limit of " + std::to_string(kMaxRecordMessages) +
+                                         " (fewer robots, a shorter run or a larger sim.dt)");
+  }
+  if (planned.bytes > kMaxRecordBytes) {
+    throw ParameterError("--record", "the run would record about " + std::to_string(planned.bytes >> 20U) +
+                                         " MiB of messages, more than the limit of " +
+                                         std::to_string(kMaxRecordBytes >> 20U) +
+                                         " MiB (fewer robots, a shorter run or a larger sim.dt)");
+  }
 }
 
 /// The steps of the reference path: every `stride`-th and the last, at most kMaxReferencePoses.
@@ -110,10 +123,14 @@ std::vector<unsigned char> serialize(const void* sample, const dds_topic_descrip
 }
 
 RecordEstimate Recorder::estimate(const Scenario& scenario, const Plan& plan) {
-  const std::uint64_t steps = step_count(scenario, plan);
+  return estimate(scenario, plan.robots.size(), run_duration(scenario, plan));
+}
+
+RecordEstimate Recorder::estimate(const Scenario& scenario, std::size_t robot_count, double run_end) {
+  const std::uint64_t steps = step_count(scenario, run_end);
   const std::uint64_t period = ranging_period(scenario);
   const std::uint64_t ranging = (steps + period - 1) / period;
-  const std::uint64_t robots = plan.robots.size();
+  const std::uint64_t robots = robot_count;
   const std::string name(kMaxRobotNameLength, 'r');
 
   JointStateBuffer joints;
@@ -123,7 +140,8 @@ RecordEstimate Recorder::estimate(const Scenario& scenario, const Plan& plan) {
   const std::uint64_t per_step_robot = size_of(make_joint_state(0.0, {}, 1.0, joints)) + size_of(make_twist({})) +
                                        size_of(make_odometry(0.0, name, {}, Eigen::Matrix3d::Zero(), {}, {}, odom)) +
                                        size_of(make_status(0.0, {})) + size_of(pose_stamped({}));
-  const std::uint64_t per_ranging_robot = size_of(make_uwb_ranges(0.0, name, ranges, uwb)) + size_of(make_frame_broadcast({}));
+  const std::uint64_t per_ranging_robot =
+      size_of(make_uwb_ranges(0.0, name, ranges, uwb)) + size_of(make_frame_broadcast({}));
   std::vector<PoseStampedMsg> poses(path_steps(steps).size(), pose_stamped({}));
   PathMsg reference{};
   reference.header = map_header(0.0);
@@ -140,18 +158,12 @@ RecordEstimate Recorder::estimate(const Scenario& scenario, const Plan& plan) {
 }
 
 void Recorder::require_within_budget(const Scenario& scenario, const Plan& plan) {
-  const RecordEstimate planned = estimate(scenario, plan);
-  if (planned.messages > kMaxRecordMessages) {
-    throw ParameterError("--record", "the run would record " + std::to_string(planned.messages) +
-                                         " messages, more than the limit of " + std::to_string(kMaxRecordMessages) +
-                                         " (fewer robots, a shorter run or a larger sim.dt)");
-  }
-  if (planned.bytes > kMaxRecordBytes) {
-    throw ParameterError("--record", "the run would record about " + std::to_string(planned.bytes >> 20U) +
-                                         " MiB of messages, more than the limit of " +
-                                         std::to_string(kMaxRecordBytes >> 20U) +
-                                         " MiB (fewer robots, a shorter run or a larger sim.dt)");
-  }
+  require_within(estimate(scenario, plan));
+}
+
+void Recorder::require_within_budget(const Scenario& scenario) {
+  require_within(
+      estimate(scenario, formation_followers(scenario.formation).size() + 1, run_duration_before_planning(scenario)));
 }
 
 Recorder::Recorder(const std::filesystem::path& path, const Scenario& scenario, const Plan& plan) : path_(path) {
@@ -169,13 +181,15 @@ Recorder::Recorder(const std::filesystem::path& path, const Scenario& scenario, 
     if (found == schemas.end()) {
       found = schemas.emplace(type, writer_->add_schema(type, "ros2msg", ros2msg_schema(type))).first;
     }
-    return writer_->add_channel(found->second, topic, "cdr",
-                                {{"offered_qos_profiles", qos_yaml(qos, latched)}, {"topic_type_hash", type_hash(type)}});
+    return writer_->add_channel(
+        found->second, topic, "cdr",
+        {{"offered_qos_profiles", qos_yaml(qos, latched)}, {"topic_type_hash", type_hash(type)}});
   };
   clock_ = channel(kClockType, "/clock", QosProfile::ros_clock, false);
   for (const RobotPlan& robot : plan.robots) {
     for (const TopicInfo& topic : kTopicInfo) {
-      channels_.push_back(channel(topic.type, "/" + robot.name + "/" + std::string(topic.suffix), topic.qos, topic.latched));
+      channels_.push_back(
+          channel(topic.type, "/" + robot.name + "/" + std::string(topic.suffix), topic.qos, topic.latched));
     }
   }
   write_paths(scenario, plan);
@@ -200,7 +214,8 @@ bool Recorder::put(std::uint16_t channel, const TimeMsg& stamp, const void* samp
   try {
     const std::vector<unsigned char> bytes = serialize(sample, descriptor);
     const std::uint64_t time = nanoseconds(stamp);
-    if (writer_->write(channel, time, time, {reinterpret_cast<const std::byte*>(bytes.data()), bytes.size()})) return true;
+    if (writer_->write(channel, time, time, {reinterpret_cast<const std::byte*>(bytes.data()), bytes.size()}))
+      return true;
   } catch (const std::bad_alloc&) {
     // counted below
   }
@@ -246,7 +261,8 @@ void RunRecorder::on_step(std::size_t k, double t, const std::vector<RobotSample
   const Eigen::Vector2d twist_variance = body_velocity_variance(scenario_.sim.odometry_noise, wheel_base);
   // The world's order: every robot's encoders, then the ranges, then the clock; then each node's answer.
   for (std::size_t i = 0; i < robots.size(); ++i) {
-    static_cast<void>(recorder_.write(i, RecordedTopic::joint_states, t, make_joint_state(t, robots[i].wheels, radius, joints_[i])));
+    static_cast<void>(
+        recorder_.write(i, RecordedTopic::joint_states, t, make_joint_state(t, robots[i].wheels, radius, joints_[i])));
   }
   if (ranging) {
     for (std::size_t i = 0; i < robots.size(); ++i) {
@@ -256,7 +272,8 @@ void RunRecorder::on_step(std::size_t k, double t, const std::vector<RobotSample
         const double range = (uwb.anchors[a] - tag).norm();
         if (range <= uwb.max_range) ranges.push_back({a, range});
       }
-      static_cast<void>(recorder_.write(i, RecordedTopic::uwb_ranges, t, make_uwb_ranges(t, names_[i], ranges, uwb_[i])));
+      static_cast<void>(
+          recorder_.write(i, RecordedTopic::uwb_ranges, t, make_uwb_ranges(t, names_[i], ranges, uwb_[i])));
     }
   }
   static_cast<void>(recorder_.write_clock(t));

@@ -58,7 +58,7 @@ class RobotNode {
         log_(log),
         times_(sample_times(run_duration(scenario, plan), scenario.sim.dt), scenario.sim.dt),
         period_(ranging_period(scenario)),
-        participant_(options.domain),
+        participant_(options.domain, options.run_id),
         joints_(participant_, topic_name(name_, RobotTopic::joint_states), QosProfile::ros_default),
         uwb_(participant_, topic_name(name_, RobotTopic::uwb_ranges), QosProfile::ros_default),
         cmd_(participant_, topic_name(name_, RobotTopic::cmd_vel), QosProfile::ros_default),
@@ -77,8 +77,8 @@ class RobotNode {
   }
 
   int run() {
-    info("started: robot " + name_ + (parent_.empty() ? " (formation leader)" : ", follows " + parent_) +
-         ", domain " + std::to_string(options_.domain) + ", " + std::to_string(times_.size()) + " steps");
+    info("started: robot " + name_ + (parent_.empty() ? " (formation leader)" : ", follows " + parent_) + ", domain " +
+         std::to_string(options_.domain) + ", " + std::to_string(times_.size()) + " steps");
     if (!wait_for_first_step()) return finish(kExitStopped);
     while (!stop_requested()) {
       poll();
@@ -211,7 +211,8 @@ class RobotNode {
   void wait_for_step_inputs(std::size_t step) {
     if (!ranging(step)) return;
     const double t = times_.at(step);
-    if (!uwb_buffer_.contains(step) && !wait_until([&] { return uwb_buffer_.contains(step); }, options_.reply_timeout)) {
+    if (!uwb_buffer_.contains(step) &&
+        !wait_until([&] { return uwb_buffer_.contains(step); }, options_.reply_timeout)) {
       info("no UWB ranges for t = " + format_time(t) + " s within " + format_time(options_.reply_timeout) + " s");
     }
     if (!parent_in_ || !wait_for_parent_ || have_parent_state(step)) return;
@@ -293,8 +294,8 @@ class RobotNode {
     if (last_status_ && *last_status_ == status) return;
     if (status == AgentStatus::parent_lost) {
       info("no state from " + parent_ + " for more than " + format_time(scenario_.control.parent_timeout) +
-           " s (t = " + format_time(t) + " s): braking to a stop within " +
-           format_time(scenario_.control.max_decel) + " m/s^2 and holding");
+           " s (t = " + format_time(t) + " s): braking to a stop within " + format_time(scenario_.control.max_decel) +
+           " m/s^2 and holding");
     } else if (last_status_ == AgentStatus::parent_lost && status == AgentStatus::tracking) {
       info(parent_ + " is back (t = " + format_time(t) + " s): rejoining the formation");
     } else if (status == AgentStatus::holding) {
@@ -317,14 +318,14 @@ class RobotNode {
     if (world_lost_at_ && seconds_since(*world_lost_at_) > 2.0) world_gone_ = true;
     if (parent_in_) {
       const std::uint32_t parent = parent_in_->matched();
-      if (parent == 0 && parent_matched_ > 0) info("lost " + parent_ + " (no publisher on " + parent_in_->topic() + ")");
+      if (parent == 0 && parent_matched_ > 0)
+        info("lost " + parent_ + " (no publisher on " + parent_in_->topic() + ")");
       if (parent > 0 && parent_matched_ == 0 && parent_seen_) info(parent_ + " is back on " + parent_in_->topic());
       if (parent > 0) parent_seen_ = true;
       parent_matched_ = parent;
     }
     if (last_world_message_ && seconds_since(*last_world_message_) > 3.0 && !silence_reported_) {
-      info("nothing from the world for 3 s (last step t = " +
-           format_time(last_step_time_.value_or(0.0)) + " s)");
+      info("nothing from the world for 3 s (last step t = " + format_time(last_step_time_.value_or(0.0)) + " s)");
       silence_reported_ = true;
     } else if (last_world_message_ && seconds_since(*last_world_message_) < 1.0) {
       silence_reported_ = false;
@@ -337,6 +338,12 @@ class RobotNode {
     info("dropped " + std::to_string(dropped_total()) + " messages" +
          (agent_ ? " (" + std::to_string(agent_->dropped_messages()) + " implausible leader states)" : std::string()) +
          detail);
+    const std::uint64_t other_run =
+        joints_.other_run_samples() + uwb_.other_run_samples() + (parent_in_ ? parent_in_->other_run_samples() : 0);
+    if (other_run > 0) {
+      info("ignored " + std::to_string(other_run) + " messages of another run on domain " +
+           std::to_string(options_.domain));
+    }
     return code;
   }
 
@@ -402,8 +409,8 @@ int run_robot(const Scenario& scenario, const Plan& plan, const std::string& rob
   require_ros_name(robot, "--robot");
   const std::size_t index = *found;
   if (role == Role::leader && index != 0) {
-    throw ParameterError("--robot", "\"" + robot + "\" is a follower; the formation's leader is \"" +
-                                      plan.robots.front().name + "\"");
+    throw ParameterError(
+        "--robot", "\"" + robot + "\" is a follower; the formation's leader is \"" + plan.robots.front().name + "\"");
   }
   if (role == Role::follower && index == 0) {
     throw ParameterError("--robot", "\"" + robot + "\" is the formation's leader: run it as `node leader`");

@@ -16,6 +16,8 @@ RunRecording::RunRecording(const std::filesystem::path& path, const Scenario& sc
 
 RunRecording::~RunRecording() = default;
 
+void RunRecording::require_within_budget(const Scenario& scenario) { Recorder::require_within_budget(scenario); }
+
 void RunRecording::on_fix(std::size_t robot, const FixSample& fix) { parts_->recording.on_fix(robot, fix); }
 
 void RunRecording::on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) {

@@ -14,10 +14,10 @@
 #include "formation/dds/recording.hpp"
 #include "formation/io/run_files.hpp"
 #include "formation/io/run_output.hpp"
+#include "formation/report/run_session.hpp"
 #include "formation/sim/run_summary.hpp"
 #include "formation/sim/simulator.hpp"
 #include "formation/sim/world.hpp"
-#include "formation/report/run_session.hpp"
 
 namespace formation::dds {
 
@@ -59,8 +59,14 @@ struct Link {
   JointStateBuffer joint_buffer;
   UwbRangesBuffer uwb_buffer;
 
-  bool ready{false};  ///< said READY before the run started
-  bool live{false};   ///< answered recently: the world waits for its answers
+  /// Messages on this robot's topics from the processes of another run on the domain, not used.
+  [[nodiscard]] std::uint64_t other_run_messages() const {
+    return cmd.other_run_samples() + odom.other_run_samples() + status.other_run_samples() +
+           (state ? state->other_run_samples() : 0);
+  }
+
+  bool ready{false};                       ///< said READY before the run started
+  bool live{false};                        ///< answered recently: the world waits for its answers
   std::optional<std::size_t> status_step;  ///< the last step it answered
   std::optional<std::size_t> odom_step;
   NodeStatus last_status;
@@ -95,7 +101,7 @@ class WorldNode {
         world_(scenario, names_, starts_),
         times_(sample_times(run_duration(scenario, plan), scenario.sim.dt), scenario.sim.dt),
         period_(ranging_period(scenario)),
-        participant_(options.domain),
+        participant_(options.domain, options.run_id),
         clock_(participant_, std::string(kClockTopic), QosProfile::ros_clock),
         waitset_(participant_) {
     links_.reserve(names_.size());
@@ -122,8 +128,9 @@ class WorldNode {
 
   int run() {
     info("started: " + std::to_string(links_.size()) + " robots, domain " + std::to_string(options_.domain) + ", " +
-         std::to_string(times_.size()) + " steps of " + fixed(times_.dt(), 3) + " s (" + fixed(times_.at(times_.size() - 1), 1) +
-         " s simulated)" + (options_.rate > 0.0 ? ", paced at " + fixed(options_.rate, 1) + "x real time" : ""));
+         std::to_string(times_.size()) + " steps of " + fixed(times_.dt(), 3) + " s (" +
+         fixed(times_.at(times_.size() - 1), 1) + " s simulated)" +
+         (options_.rate > 0.0 ? ", paced at " + fixed(options_.rate, 1) + "x real time" : ""));
     if (!wait_for_nodes()) return finish_stopped();
     SimResult result = start_result();
     const Clock::time_point start = Clock::now();
@@ -131,8 +138,8 @@ class WorldNode {
     for (std::size_t k = 0; k < times_.size(); ++k) {
       const double t = times_.at(k);
       if (options_.rate > 0.0) {
-        std::this_thread::sleep_until(start + std::chrono::duration_cast<Clock::duration>(
-                                                  std::chrono::duration<double>(t / options_.rate)));
+        std::this_thread::sleep_until(
+            start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(t / options_.rate)));
       }
       std::vector<std::vector<RangeMeasurement>> ranges = publish_measurements(k);
       if (!collect_answers(k)) return finish_stopped();
@@ -142,8 +149,8 @@ class WorldNode {
       if (k % progress_every == 0 || k + 1 == times_.size()) {
         const double elapsed = seconds_since(start);
         info("progress: t = " + fixed(t, 1) + " / " + fixed(times_.at(times_.size() - 1), 1) + " s (" +
-             std::to_string(static_cast<int>(std::lround(100.0 * static_cast<double>(k + 1) /
-                                                         static_cast<double>(times_.size())))) +
+             std::to_string(static_cast<int>(
+                 std::lround(100.0 * static_cast<double>(k + 1) / static_cast<double>(times_.size())))) +
              "%), " + fixed(elapsed > 0.0 ? t / elapsed : 0.0, 1) + "x real time");
       }
     }
@@ -245,7 +252,9 @@ class WorldNode {
     for (std::size_t i = 0; i < links_.size(); ++i) {
       Link& link = links_[i];
       if (link.state) {
-        link.state->take_each([&](const FrameBroadcastMsg& msg) { record_received(i, RecordedTopic::frame_broadcast, step, &msg.header, msg); });
+        link.state->take_each([&](const FrameBroadcastMsg& msg) {
+          record_received(i, RecordedTopic::frame_broadcast, step, &msg.header, msg);
+        });
       }
       link.status.take_each([&](const RobotStatusMsg& msg) {
         if (msg.status != kStatusReady) record_received(i, RecordedTopic::status, step, &msg.header, msg);
@@ -256,8 +265,10 @@ class WorldNode {
           return;
         }
         const std::optional<std::size_t> answered = times_.index_of(checked.value.t);
-        if (!answered || (step && *answered > *step)) return drop(link, link.status.topic(), answered ? DropReason::future : DropReason::malformed);
-        if (link.status_step && *answered <= *link.status_step) return drop(link, link.status.topic(), DropReason::stale);
+        if (!answered || (step && *answered > *step))
+          return drop(link, link.status.topic(), answered ? DropReason::future : DropReason::malformed);
+        if (link.status_step && *answered <= *link.status_step)
+          return drop(link, link.status.topic(), DropReason::stale);
         link.status_step = answered;
         link.last_status = checked.value.value;
       });
@@ -272,13 +283,15 @@ class WorldNode {
         const auto checked = check_odometry(msg);
         if (!checked.ok()) return drop(link, link.odom.topic(), checked.reason);
         const std::optional<std::size_t> answered = times_.index_of(checked.value.t);
-        if (!answered || (step && *answered > *step)) return drop(link, link.odom.topic(), answered ? DropReason::future : DropReason::malformed);
+        if (!answered || (step && *answered > *step))
+          return drop(link, link.odom.topic(), answered ? DropReason::future : DropReason::malformed);
         if (link.odom_step && *answered <= *link.odom_step) return drop(link, link.odom.topic(), DropReason::stale);
         link.odom_step = answered;
         link.estimate = checked.value.value;
       });
       const std::uint32_t matched = link.status.matched();
-      if (matched == 0 && link.status_matched > 0) info(link.name + ": its node is gone (no publisher on " + link.status.topic() + ")");
+      if (matched == 0 && link.status_matched > 0)
+        info(link.name + ": its node is gone (no publisher on " + link.status.topic() + ")");
       link.status_matched = matched;
     }
   }
@@ -328,8 +341,9 @@ class WorldNode {
       const bool recent = link.status_step && *link.status_step + 1 >= k && link.odom_step == link.status_step;
       if (link.live && !answered) {
         link.live = false;
-        event(t, link.name, "lost", "no answer for t = " + fixed(t) + " s within " + fixed(timeout) +
-                                        " s: going on without it (its robot gets no command)");
+        event(t, link.name, "lost",
+              "no answer for t = " + fixed(t) + " s within " + fixed(timeout) +
+                  " s: going on without it (its robot gets no command)");
       } else if (!link.live && (answered || recent)) {
         link.live = true;
         event(t, link.name, "rejoined", "its node answers again (t = " + fixed(t) + " s)");
@@ -364,8 +378,9 @@ class WorldNode {
         link.braking = false;
       } else if (t - link.last_command_time > control.parent_timeout) {
         if (!link.braking) {
-          event(t, link.name, "stopping", "no command for more than " + fixed(control.parent_timeout) +
-                                              " s (t = " + fixed(t) + " s): braking to a stop");
+          event(t, link.name, "stopping",
+                "no command for more than " + fixed(control.parent_timeout) + " s (t = " + fixed(t) +
+                    " s): braking to a stop");
         }
         link.braking = true;
         const double speed = std::abs(link.applied.v);
@@ -390,7 +405,9 @@ class WorldNode {
         trace.fixes.push_back({t, fix.status, fix.position, {body.pose.x, body.pose.y}});
       }
       trace.push({reference_at(plan_, i, t), body.pose, body.v, body.omega, body.wheels, link.estimate, link.applied,
-                  link.last_status.status});
+                  link.last_status.status, std::nullopt, SafetyAction::none, {}});  // the look-ahead point stays
+                                                                                     // on the robot; the nodes do
+                                                                                     // not hear each other yet
     }
     if (recorder_) {
       std::vector<ReferenceState> references;
@@ -406,9 +423,11 @@ class WorldNode {
                         {"answered_steps", link.answers},
                         {"missed_steps", link.missed},
                         {"node_dropped_messages", link.last_status.dropped_messages},
-                        {"world_dropped_messages", link.dropped.to_json()}});
+                        {"world_dropped_messages", link.dropped.to_json()},
+                        {"other_run_messages", link.other_run_messages()}});
     }
     return {{"domain", options_.domain},
+            {"run_id", options_.run_id},
             {"steps", times_.size()},
             {"wall_time_s", wall_time_},
             {"real_time_factor", wall_time_ > 0.0 ? times_.at(times_.size() - 1) / wall_time_ : 0.0},
@@ -427,7 +446,7 @@ class WorldNode {
     // With no files to write, the metrics alone: the rows the scenario selects matter only for files.
     std::optional<report::RunSession> session;
     if (!options_.out_dir.empty()) {
-      session.emplace(scenario_, plan_);
+      session.emplace(scenario_, plan_, false);
       replay(result, *session);
     }
     const RunSummary summary = session ? session->finish() : summarize(scenario_, plan_, result);
@@ -442,6 +461,10 @@ class WorldNode {
       info("  " + link.name + ": answered " + std::to_string(link.answers) + " steps, missed " +
            std::to_string(link.missed) + "; the node dropped " + std::to_string(link.last_status.dropped_messages) +
            " messages, the world " + std::to_string(link.dropped.total()) + " of its messages");
+      if (link.other_run_messages() > 0) {
+        info("  " + link.name + ": ignored " + std::to_string(link.other_run_messages()) +
+             " messages of another run on domain " + std::to_string(options_.domain));
+      }
     }
     if (session) {
       const io::OutputFiles files = session->files(options_.write_report ? std::optional(options_.title) : std::nullopt,

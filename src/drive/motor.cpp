@@ -22,9 +22,11 @@ struct PositiveField {
 };
 
 template <typename Struct, std::size_t N>
-void require_all_positive(const Struct& value, const std::string& prefix, const std::array<PositiveField<Struct>, N>& fields) {
+void require_all_positive(const Struct& value, const std::string& prefix,
+                          const std::array<PositiveField<Struct>, N>& fields) {
   for (const auto& field : fields) require_positive(join_key(prefix, field.name), value.*field.member);
-  for (const auto& field : fields) require_in_range(join_key(prefix, field.name), value.*field.member, field.min, field.max);
+  for (const auto& field : fields)
+    require_in_range(join_key(prefix, field.name), value.*field.member, field.min, field.max);
 }
 
 // The ranges: MotorConfig::keys() declares the nominal motor's (the scenario's motor keys), each

@@ -41,8 +41,7 @@ void validate_series(std::span<const double> t, std::span<const double> y, doubl
 }
 
 /// First time the normalised progress (y − y₀)/Δ reaches `level`, interpolated between samples.
-std::optional<double> first_crossing(std::span<const double> t, std::span<const double> y, double delta,
-                                     double level) {
+std::optional<double> first_crossing(std::span<const double> t, std::span<const double> y, double delta, double level) {
   double previous = 0.0;
   for (std::size_t k = 1; k < t.size(); ++k) {
     const double progress = (y[k] - y.front()) / delta;

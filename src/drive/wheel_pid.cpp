@@ -10,8 +10,8 @@ namespace {
 
 bool inputs_valid(double setpoint, double measurement, double feedforward, double dt, double voltage_limit) {
   // voltage_limit may be +∞ (no clamp); NaN fails the comparison.
-  return std::isfinite(setpoint) && std::isfinite(measurement) && std::isfinite(feedforward) &&
-         std::isfinite(dt) && dt > 0.0 && voltage_limit > 0.0;
+  return std::isfinite(setpoint) && std::isfinite(measurement) && std::isfinite(feedforward) && std::isfinite(dt) &&
+         dt > 0.0 && voltage_limit > 0.0;
 }
 
 PidOutput clamp_output(double unsaturated, double voltage_limit) {
@@ -36,17 +36,19 @@ const std::vector<Key<WheelPidGains>>& WheelPidGains::keys() {
       real_key<P>("kp", "V/(m/s)", "wheel PID proportional gain", kGain, &P::kp),
       real_key<P>("ki", "V/m", "integral gain", kGain, &P::ki),
       real_key<P>("kd", "V s^2/m", "derivative gain, on the measurement", kGain, &P::kd),
-      real_key<P>("derivative_filter_time", "s", "first-order filter of the derivative", bounds(0.0, 100.0), &P::derivative_filter_time),
+      real_key<P>("derivative_filter_time", "s", "first-order filter of the derivative", bounds(0.0, 100.0),
+                  &P::derivative_filter_time),
       real_key<P>("antiwindup_gain", "1/s", "back-calculation gain", kGain, &P::antiwindup_gain),
-      real_key<P>("setpoint_weight", "", "weight of the setpoint in the proportional term", kProbability, &P::setpoint_weight),
+      real_key<P>("setpoint_weight", "", "weight of the setpoint in the proportional term", kProbability,
+                  &P::setpoint_weight),
   };
   return keys;
 }
 
 void WheelPidGains::validate(const std::string& prefix) const { validate_keys(*this, prefix, keys()); }
 
-PidOutput pid_step(const WheelPidGains& gains, PidState& state, double setpoint, double measurement,
-                   double feedforward, double dt, double voltage_limit) {
+PidOutput pid_step(const WheelPidGains& gains, PidState& state, double setpoint, double measurement, double feedforward,
+                   double dt, double voltage_limit) {
   if (!inputs_valid(setpoint, measurement, feedforward, dt, voltage_limit)) return invalid_output();
 
   const double error = setpoint - measurement;

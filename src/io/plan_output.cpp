@@ -44,12 +44,13 @@ void find_non_finite(const nlohmann::json& node, const std::string& path, std::s
   }
 }
 
-constexpr std::array<const char*, 13> kPlanColumns{"x",     "y",       "heading", "v",           "omega",
-                                                   "curvature", "v_left", "v_right", "accel",  "v_paper",
-                                                   "omega_paper", "v_left_paper", "v_right_paper"};
+constexpr std::array<const char*, 13> kPlanColumns{
+    "x",       "y",     "heading", "v",           "omega",        "curvature",    "v_left",
+    "v_right", "accel", "v_paper", "omega_paper", "v_left_paper", "v_right_paper"};
 
 std::array<double, kPlanColumns.size()> plan_row(const ReferenceState& s, const PaperVelocity& p) {
-  return {s.x, s.y, s.heading, s.v, s.omega, s.curvature, s.v_left, s.v_right, s.accel, p.v, p.omega, p.v_left, p.v_right};
+  return {s.x,       s.y,     s.heading, s.v,     s.omega,  s.curvature, s.v_left,
+          s.v_right, s.accel, p.v,       p.omega, p.v_left, p.v_right};
 }
 
 }  // namespace
@@ -57,7 +58,8 @@ std::array<double, kPlanColumns.size()> plan_row(const ReferenceState& s, const 
 void require_finite_json(const nlohmann::json& document, std::string_view file) { find_non_finite(document, "", file); }
 
 nlohmann::json plan_to_json(const Plan& plan) {
-  nlohmann::json path{{"kind", to_string(plan.path().kind())}, {"length_m", plan.leader.arc().length()},
+  nlohmann::json path{{"kind", to_string(plan.path().kind())},
+                      {"length_m", plan.leader.arc().length()},
                       {"segments", plan.path().segment_count()}};
   if (const auto& a = plan.path().cubic_coefficients()) path["coefficients"] = {(*a)[0], (*a)[1], (*a)[2], (*a)[3]};
   const MotionProfile& profile = plan.profile();
@@ -78,9 +80,22 @@ nlohmann::json plan_to_json(const Plan& plan) {
                          {"max_speed_mps", robot.max_speed},
                          {"max_wheel_speed_mps", robot.max_wheel_speed},
                          {"wheel_speed_limit_mps", plan.params.robot.max_wheel_speed},
-                         {"feasible", robot.feasible()},
+                         {"feasible", robot.feasible() && !(robot.clearance && robot.clearance->breach)},
                          {"violations", violations}};
     if (!robot.parent.empty()) entry["leader"] = robot.parent;
+    if (robot.clearance) {
+      const auto point = [](const ClearancePoint& p) {
+        return nlohmann::json{{"time_s", p.time_s},
+                              {"position", {p.position.x(), p.position.y()}},
+                              {"distance_m", p.distance_m},
+                              {"clearance_m", p.clearance_m},
+                              {"to", p.to}};
+      };
+      nlohmann::json clearance = point(robot.clearance->least);
+      clearance["required_m"] = plan.params.robot.clearance;
+      if (robot.clearance->breach) clearance["first_breach"] = point(*robot.clearance->breach);
+      entry["clearance"] = clearance;
+    }
     robots.push_back(entry);
   }
   nlohmann::json document{
@@ -132,8 +147,8 @@ void write_plan_csv(std::ostream& out, const Plan& plan, const RowSelection& row
       const auto row = plan_row(references[r], paper_velocity_at(plan, r, k));
       for (std::size_t c = 0; c < row.size(); ++c) {
         if (!std::isfinite(row[c])) {
-          throw OutputError("plan.csv: " + std::string(kPlanColumns[c]) + " of " + robot.name + " at t = " +
-                            csv_number(t) + " s is " + csv_number(row[c]));
+          throw OutputError("plan.csv: " + std::string(kPlanColumns[c]) + " of " + robot.name +
+                            " at t = " + csv_number(t) + " s is " + csv_number(row[c]));
         }
       }
       out << csv_number(t) << ',' << csv_field(robot.name);

@@ -6,34 +6,95 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <algorithm>
-#include <cmath>
 #include <span>
 #include <sstream>
+#include <unordered_map>
 
 #include "formation/core/angles.hpp"
 #include "formation/core/validation.hpp"
 #include "formation/io/run_output.hpp"
+#include "formation/planning/plan_work.hpp"
 
 namespace formation::io {
 
 namespace fs = std::filesystem;
 
+std::size_t output_stride(const Scenario& scenario) {
+  if (scenario.output.rate <= 0.0) return 1;
+  return std::max<std::size_t>(1,
+                               static_cast<std::size_t>(std::lround(1.0 / (scenario.output.rate * scenario.sim.dt))));
+}
+
+std::vector<bool> output_robots(const Scenario& scenario, const Plan& plan) {
+  const std::vector<std::string>& names = scenario.output.robots;
+  if (names.empty()) return {};
+  std::vector<bool> chosen(plan.robots.size(), false);
+  std::unordered_map<std::string, std::size_t> index;
+  for (std::size_t r = 0; r < plan.robots.size(); ++r) index.emplace(plan.robots[r].name, r);
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    const auto found = index.find(names[i]);
+    if (found == index.end()) {
+      throw ParameterError("output.robots[" + std::to_string(i) + "]", names[i] + " is not a robot of the formation");
+    }
+    chosen[found->second] = true;
+  }
+  return chosen;
+}
+
+namespace {
+
+// Refuses a CSV of `samples` samples (plan samples or run steps) of `robots` robots at `stride` beyond
+// kMaxCsvRows; the last sample is always written.
+void require_rows(const std::string& file, double samples, std::size_t stride, double robots) {
+  const double written = (std::ceil(samples / static_cast<double>(stride)) + 1.0) * robots;
+  if (written > kMaxCsvRows) {
+    throw ParameterError("output.rate", file + " would hold " + format_value(written) + " rows (limit " +
+                                            format_value(kMaxCsvRows) +
+                                            "); set a lower output.rate or list output.robots");
+  }
+}
+
+void require_rows(const Scenario& scenario, double plan_duration, double run_end, std::size_t stride, double robots) {
+  require_rows("plan.csv", std::floor(plan_duration / scenario.sim.dt) + 2.0, stride, robots);
+  require_rows("robots.csv", std::ceil(run_end / scenario.sim.dt) + 1.0, stride, robots);
+}
+
+}  // namespace
+
 RowSelection row_selection(const Scenario& scenario, const Plan& plan) {
   RowSelection rows{output_stride(scenario), output_robots(scenario, plan)};
-  const double robots = rows.robots.empty() ? static_cast<double>(plan.robots.size())
-                                            : static_cast<double>(std::count(rows.robots.begin(), rows.robots.end(), true));
-  const double steps = std::ceil(run_duration(scenario, plan) / scenario.sim.dt) + 1.0;
-  const double written = (std::ceil(steps / static_cast<double>(rows.stride)) + 1.0) * robots;
-  if (written > kMaxCsvRows) {
-    throw ParameterError("output.rate", "robots.csv would hold " + format_value(written) + " rows (limit " +
-                                            format_value(kMaxCsvRows) + "); set a lower output.rate or list output.robots");
-  }
+  const double robots = rows.robots.empty()
+                            ? static_cast<double>(plan.robots.size())
+                            : static_cast<double>(std::count(rows.robots.begin(), rows.robots.end(), true));
+  require_rows(scenario, plan.leader.duration(), run_duration(scenario, plan), rows.stride, robots);
   return rows;
+}
+
+void check_before_planning(const Scenario& scenario, double max_samples, bool run) {
+  scenario.validate();
+  const std::vector<FollowerSpec> followers = formation_followers(scenario.formation);
+  const std::size_t robots = followers.size() + 1;
+  const double plan_duration = unscaled_duration(scenario.leader);
+  require_pass_budget(scenario.planning(max_samples), plan_duration, followers,
+                      scenario.leader.time_scaling == TimeScaling::automatic, 0.0, "sim.dt", "sampling the plan");
+  const double run_end = run_duration_before_planning(scenario);
+  const double selected =
+      scenario.output.robots.empty() ? static_cast<double>(robots) : static_cast<double>(scenario.output.robots.size());
+  require_rows(scenario, plan_duration, run_end, output_stride(scenario), selected);
+  if (!run) return;
+  const double robot_steps = (std::floor(run_end / scenario.sim.dt) + 2.0) * static_cast<double>(robots);
+  if (!(robot_steps <= max_samples)) {
+    throw ParameterError(scenario.sim.duration ? "sim.duration" : "sim.dt",
+                         "a run of " + format_value(run_end) + " s in steps of " + format_value(scenario.sim.dt) +
+                             " s for " + std::to_string(robots) + " robots would need " + format_value(robot_steps) +
+                             " samples (limit " + format_value(max_samples) + ", raise it with --max-samples)");
+  }
 }
 
 OutputFiles plan_files(const Plan& plan, const RowSelection& rows) {
@@ -102,7 +163,8 @@ bool exists_entry(const fs::path& path) {
 std::vector<fs::path> home_folders() {
   std::vector<fs::path> homes{"/root"};
   if (const char* home = std::getenv("HOME"); home != nullptr && *home != '\0') homes.emplace_back(home);
-  if (const passwd* entry = getpwuid(::geteuid()); entry != nullptr && entry->pw_dir != nullptr && *entry->pw_dir != '\0') {
+  if (const passwd* entry = getpwuid(::geteuid());
+      entry != nullptr && entry->pw_dir != nullptr && *entry->pw_dir != '\0') {
     homes.emplace_back(entry->pw_dir);
   }
   std::error_code error;
@@ -173,12 +235,14 @@ void remove_abandoned_stages(const fs::path& parent, const std::string& name) {
       continue;
     }
     const std::string_view pid_text = rest.substr(0, rest.find('-'));
-    if (pid_text.empty() || pid_text.size() > 9 || pid_text.find_first_not_of("0123456789") != std::string_view::npos) continue;
+    if (pid_text.empty() || pid_text.size() > 9 || pid_text.find_first_not_of("0123456789") != std::string_view::npos)
+      continue;
     const pid_t pid = static_cast<pid_t>(std::stol(std::string(pid_text)));
     if (pid <= 0 || pid == ::getpid() || ::kill(pid, 0) == 0 || errno != ESRCH) continue;
     std::error_code kind;
     if (!entry.is_directory(kind) || entry.is_symlink(kind)) continue;
-    if (!fs::is_regular_file(entry.path() / kOutputMarker, kind) && !fs::is_regular_file(entry.path() / kStageMarker, kind)) {
+    if (!fs::is_regular_file(entry.path() / kOutputMarker, kind) &&
+        !fs::is_regular_file(entry.path() / kStageMarker, kind)) {
       continue;
     }
     fs::remove_all(entry.path(), kind);
@@ -203,35 +267,41 @@ void check_output_dir(const fs::path& out_dir, const fs::path& scenario_file) {
     if (!exists_entry(home)) continue;
     const fs::path resolved_home = resolve(home);
     if (resolved_home == dir) refuse(out_dir, "is a home folder; choose an empty or new folder");
-    if (within(resolved_home, dir)) refuse(out_dir, "holds the home folder " + home.string() + "; choose an empty or new folder");
+    if (within(resolved_home, dir))
+      refuse(out_dir, "holds the home folder " + home.string() + "; choose an empty or new folder");
   }
   std::error_code error;
   const fs::path cwd = fs::current_path(error);
   if (!error) {
     const fs::path working = resolve(cwd);
     if (working == dir) refuse(out_dir, "is the working folder; choose an empty or new folder");
-    if (within(working, dir)) refuse(out_dir, "holds the working folder " + cwd.string() + "; choose an empty or new folder");
+    if (within(working, dir))
+      refuse(out_dir, "holds the working folder " + cwd.string() + "; choose an empty or new folder");
   }
   if (!scenario_file.empty()) {
     const fs::path scenario = resolve(scenario_file);
     if (scenario == dir) refuse(out_dir, "is the scenario file; choose an empty or new folder");
     if (scenario.parent_path() == dir) {
-      refuse(out_dir, "is the folder of the scenario file " + scenario_file.string() + "; choose an empty or new folder");
+      refuse(out_dir,
+             "is the folder of the scenario file " + scenario_file.string() + "; choose an empty or new folder");
     }
-    if (within(scenario, dir)) refuse(out_dir, "holds the scenario file " + scenario_file.string() + "; choose an empty or new folder");
+    if (within(scenario, dir))
+      refuse(out_dir, "holds the scenario file " + scenario_file.string() + "; choose an empty or new folder");
   }
   if (exists_entry(dir)) {
     if (const std::string why = why_not_replaceable(dir); !why.empty()) refuse(out_dir, why);
     // A folder is replaced by a rename, which a mount point does not allow.
     struct stat own {};
     struct stat parent {};
-    if (::stat(dir.c_str(), &own) == 0 && ::stat(dir.parent_path().c_str(), &parent) == 0 && own.st_dev != parent.st_dev) {
+    if (::stat(dir.c_str(), &own) == 0 && ::stat(dir.parent_path().c_str(), &parent) == 0 &&
+        own.st_dev != parent.st_dev) {
       refuse(out_dir, "is a mount point, which cannot be replaced whole; choose a folder inside it");
     }
   }
   fs::path ancestor = dir.parent_path();
   while (!exists_entry(ancestor) && ancestor != ancestor.parent_path()) ancestor = ancestor.parent_path();
-  if (!fs::is_directory(ancestor, error)) refuse(out_dir, "cannot be created: " + ancestor.string() + " is not a folder");
+  if (!fs::is_directory(ancestor, error))
+    refuse(out_dir, "cannot be created: " + ancestor.string() + " is not a folder");
   if (::access(ancestor.c_str(), W_OK | X_OK) != 0) {
     refuse(out_dir, "cannot be written: " + ancestor.string() + ": " + std::strerror(errno));
   }
@@ -245,7 +315,8 @@ void check_record_file(const fs::path& record, const fs::path& out_dir, const fs
   std::error_code error;
   const fs::file_status status = fs::status(file, error);
   if (fs::exists(status) && !fs::is_regular_file(status)) {
-    refuse_record(fs::is_directory(status) ? "is a folder; name a .mcap file" : "is not a regular file; name a .mcap file");
+    refuse_record(fs::is_directory(status) ? "is a folder; name a .mcap file"
+                                           : "is not a regular file; name a .mcap file");
   }
   if (!scenario_file.empty() && fs::exists(status) && fs::equivalent(file, resolve(scenario_file), error)) {
     refuse_record("is the scenario file");
@@ -254,13 +325,16 @@ void check_record_file(const fs::path& record, const fs::path& out_dir, const fs
     const fs::path out = resolve(out_dir);
     if (file == out) refuse_record("is the output folder --out " + out_dir.string());
     if (within(file, out)) {
-      refuse_record("is inside the output folder --out " + out_dir.string() + ", which the run replaces whole; record beside it");
+      refuse_record("is inside the output folder --out " + out_dir.string() +
+                    ", which the run replaces whole; record beside it");
     }
   }
   const fs::path folder = file.parent_path();
   if (!fs::is_directory(folder, error)) refuse_record("cannot be created: " + folder.string() + " is not a folder");
-  if (::access(folder.c_str(), W_OK | X_OK) != 0) refuse_record("cannot be created: " + folder.string() + ": " + std::strerror(errno));
-  if (fs::exists(status) && ::access(file.c_str(), W_OK) != 0) refuse_record("cannot be written: " + std::string(std::strerror(errno)));
+  if (::access(folder.c_str(), W_OK | X_OK) != 0)
+    refuse_record("cannot be created: " + folder.string() + ": " + std::strerror(errno));
+  if (fs::exists(status) && ::access(file.c_str(), W_OK) != 0)
+    refuse_record("cannot be written: " + std::string(std::strerror(errno)));
 }
 
 StagedFile::StagedFile(fs::path file)
@@ -422,8 +496,8 @@ void print_plan_summary(const Plan& plan, std::ostream& out) {
   out.precision(2);
   out << "path: " << to_string(plan.path().kind()) << ", " << plan.leader.arc().length() << " m\n"
       << "profile: " << to_string(profile.kind()) << ", accelerate to " << profile.peak_speed() << " m/s by "
-      << profile.accel_time() << " s, decelerate from " << profile.cruise_end() << " s, stop at "
-      << profile.duration() << " s\n";
+      << profile.accel_time() << " s, decelerate from " << profile.cruise_end() << " s, stop at " << profile.duration()
+      << " s\n";
   if (plan.time_scaling.applied) {
     out << "time scaling: the leader slows where a robot would break a limit; " << plan.time_scaling.original_duration_s
         << " s -> " << profile.duration() << " s (+" << profile.duration() - plan.time_scaling.original_duration_s
@@ -433,25 +507,42 @@ void print_plan_summary(const Plan& plan, std::ostream& out) {
     out << "closest approach: " << plan.closest.a << " and " << plan.closest.b << ", " << plan.closest.distance_m
         << " m at t = " << plan.closest.time_s << " s (minimum " << plan.params.robot.min_separation << " m)\n";
   }
+  // With obstacles: the robot whose footprint keeps the least room, and every robot that keeps too little.
+  const RobotPlan* tightest = nullptr;
+  for (const auto& robot : plan.robots) {
+    if (robot.clearance && (!tightest || robot.clearance->least.clearance_m < tightest->clearance->least.clearance_m))
+      tightest = &robot;
+  }
+  if (tightest) {
+    const ClearancePoint& least = tightest->clearance->least;
+    out << "least clearance: " << tightest->name << ", " << least.clearance_m << " m from " << least.to
+        << " at t = " << least.time_s << " s (minimum robot.clearance " << plan.params.robot.clearance << " m)\n";
+  }
   std::size_t shown = 0;
   for (const auto& robot : plan.robots) {
     // Every infeasible robot, and the first few others: a swarm's list is in plan.json.
-    if (robot.feasible() && ++shown > kPrintedRobots) continue;
-    out << "  " << robot.name << ": max speed " << robot.max_speed << " m/s, max wheel speed "
-        << robot.max_wheel_speed << " m/s (limit " << plan.params.robot.max_wheel_speed << ")"
-        << (robot.feasible() ? ", feasible\n" : ", INFEASIBLE\n");
+    const bool refused = !robot.feasible() || (robot.clearance && robot.clearance->breach);
+    if (!refused && ++shown > kPrintedRobots) continue;
+    out << "  " << robot.name << ": max speed " << robot.max_speed << " m/s, max wheel speed " << robot.max_wheel_speed
+        << " m/s (limit " << plan.params.robot.max_wheel_speed << ")" << (refused ? ", INFEASIBLE\n" : ", feasible\n");
     for (const auto& violation : robot.violations) out << "    " << violation.describe(robot.name) << "\n";
+    if (robot.clearance && robot.clearance->breach) {
+      out << "    " << robot.clearance->describe(robot.name, plan.params.robot.radius + plan.params.robot.clearance)
+          << "\n";
+    }
   }
-  if (shown > kPrintedRobots) out << "  ... and " << shown - kPrintedRobots << " more feasible robots (plan.json lists all)\n";
+  if (shown > kPrintedRobots)
+    out << "  ... and " << shown - kPrintedRobots << " more feasible robots (plan.json lists all)\n";
 }
 
 void print_run_summary(const RunSummary& summary, std::ostream& out) {
   out.setf(std::ios::fixed);
   out.precision(3);
-  out << "run: " << summary.duration_s << " s simulated; formation distance error RMS "
-      << summary.formation_rms_error_m << " m\n";
+  out << "run: " << summary.duration_s << " s simulated; formation distance error RMS " << summary.formation_rms_error_m
+      << " m\n";
   const auto more = [&out](std::size_t count, const char* what) {
-    if (count > kPrintedRobots) out << "  ... and " << count - kPrintedRobots << " more " << what << " (summary.json lists all)\n";
+    if (count > kPrintedRobots)
+      out << "  ... and " << count - kPrintedRobots << " more " << what << " (summary.json lists all)\n";
   };
   for (const auto& robot : std::span(summary.robots).first(std::min(summary.robots.size(), kPrintedRobots))) {
     out << "  " << robot.name << ": tracking RMSE " << robot.position_rmse_m << " m (max " << robot.position_max_m
@@ -470,13 +561,20 @@ void print_run_summary(const RunSummary& summary, std::ostream& out) {
         << " m)";
     if (!events->events.empty()) {
       const ProximityEvent& first = events->events.front();
-      out << ", the first " << first.a << "-" << first.b << " at t = " << first.time_s << " s, " << first.closest_m << " m";
+      out << ", the first " << first.a << "-" << first.b << " at t = " << first.time_s << " s, " << first.closest_m
+          << " m";
     }
     out << "\n";
   }
+  if (const auto& obstacles = summary.obstacles) {
+    out << "  obstacles: " << obstacles->collisions.count << " collisions (closer than robot.radius "
+        << obstacles->collisions.limit_m << " m); least clearance " << obstacles->robot << ", "
+        << obstacles->clearance_m << " m from " << obstacles->to << " at t = " << obstacles->time_s << " s\n";
+  }
   const StepResponseSet& responses = summary.step_responses;
-  out << "  wheel steps, steady-state error with/without PID: linear " << responses.linear_pid.metrics.steady_state_error
-      << " / " << responses.linear_feedforward.metrics.steady_state_error << " m/s, angular "
+  out << "  wheel steps, steady-state error with/without PID: linear "
+      << responses.linear_pid.metrics.steady_state_error << " / "
+      << responses.linear_feedforward.metrics.steady_state_error << " m/s, angular "
       << rad_to_deg(responses.angular_pid.metrics.steady_state_error) << " / "
       << rad_to_deg(responses.angular_feedforward.metrics.steady_state_error) << " deg/s\n";
   for (const auto& fault : summary.faults) {

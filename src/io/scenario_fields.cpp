@@ -20,7 +20,8 @@ using ShowList = std::function<std::string(const Scenario&)>;
 /// A list of small mappings: `item_keys` are the keys each item may have, `read_item` reads one checked
 /// item, `show_item` prints one in YAML flow style.
 template <class Element, class Access, class ReadItem, class ShowItem>
-std::pair<ReadList, ShowList> items(std::vector<std::string> item_keys, Access access, ReadItem read_item, ShowItem show_item) {
+std::pair<ReadList, ShowList> items(std::vector<std::string> item_keys, Access access, ReadItem read_item,
+                                    ShowItem show_item) {
   return {[=](const YAML::Node& node, const Key<Scenario>& declared, Scenario& s, Reader& r) {
             const std::string& key = declared.name;
             if (node.IsNull()) {
@@ -45,6 +46,85 @@ std::pair<ReadList, ShowList> items(std::vector<std::string> item_keys, Access a
           }};
 }
 
+// One obstacle: {circle: {x, y, radius}} or {polygon: [[x, y], ...]}, with an optional name.
+Obstacle read_obstacle(const YAML::Node& item, const std::string& key, Reader& r) {
+  Obstacle obstacle;
+  if (item["name"]) {
+    obstacle.name = r.text(item["name"], key + ".name");
+    if (!is_robot_name(obstacle.name)) {
+      r.fail(item["name"], key + ".name",
+             shown(obstacle.name) +
+                 " is not a name: an obstacle's name, like a robot's, is a letter, then letters, digits or '_', at "
+                 "most 64 characters");
+    }
+  }
+  const YAML::Node circle = item["circle"];
+  const YAML::Node polygon = item["polygon"];
+  if (circle && polygon) r.fail(item, key, "an obstacle is a circle or a polygon, not both");
+  if (circle) {
+    const std::string at = key + ".circle";
+    r.check_keys(circle, at, {"x", "y", "radius"});
+    if (!circle["x"] || !circle["y"] || !circle["radius"]) r.fail(circle, at, "a circle needs x, y and radius");
+    obstacle = Obstacle::circle(
+        {r.number(circle["x"], at + ".x", kCoordinate, "m"), r.number(circle["y"], at + ".y", kCoordinate, "m")},
+        r.number(circle["radius"], at + ".radius", kObstacleRadius, "m"), obstacle.name);
+    return obstacle;
+  }
+  if (!polygon) r.fail(item, key, "every obstacle needs a circle: {x, y, radius} or a polygon: [[x, y], ...]");
+  const std::string at = key + ".polygon";
+  if (!polygon.IsSequence()) r.fail(polygon, at, "expected a list of [x, y] vertices in m");
+  r.require_length(polygon, at, kMaxPolygonVertices);
+  std::vector<Eigen::Vector2d> vertices;
+  for (std::size_t j = 0; j < polygon.size(); ++j) {
+    const std::string vertex = at + "[" + std::to_string(j) + "]";
+    const YAML::Node v = polygon[j];
+    if (!v.IsSequence() || v.size() != 2) r.fail(v, vertex, "expected [x, y] in m");
+    vertices.emplace_back(r.number(v[0], vertex + "[0]", kCoordinate, "m"),
+                          r.number(v[1], vertex + "[1]", kCoordinate, "m"));
+  }
+  if (vertices.size() < 3) {
+    r.fail(polygon, at, std::to_string(vertices.size()) + " vertices given, a polygon needs at least 3");
+  }
+  return Obstacle::polygon(std::move(vertices), obstacle.name);
+}
+
+std::string show_obstacle(const Obstacle& o) {
+  std::string out = "{";
+  if (o.shape == ObstacleShape::circle) {
+    out += "circle: {x: " + number_text(o.center.x()) + ", y: " + number_text(o.center.y()) +
+           ", radius: " + number_text(o.radius) + "}";
+  } else {
+    out += "polygon: [";
+    for (std::size_t j = 0; j < o.vertices.size(); ++j) {
+      out += (j == 0 ? "[" : ", [") + number_text(o.vertices[j].x()) + ", " + number_text(o.vertices[j].y()) + "]";
+    }
+    out += "]";
+  }
+  return out + (o.name.empty() ? "" : ", name: " + o.name) + "}";
+}
+
+// A corner of the arena: null (no arena) or [x, y] in m.
+template <class Access>
+std::pair<ReadList, ShowList> corner_list(Access access) {
+  return {[=](const YAML::Node& node, const Key<Scenario>& declared, Scenario& s, Reader& r) {
+            const std::string& key = declared.name;
+            if (node.IsNull()) {
+              access(s).clear();
+              return;
+            }
+            if (!node.IsSequence()) r.fail(node, key, "expected [x, y] in m, or null");
+            r.require_length(node, key, declared.max_items);
+            if (node.size() != 2) r.fail(node, key, "expected [x, y] in m, or null");
+            access(s) = {r.number(node[0], key + "[0]", kCoordinate, "m"),
+                         r.number(node[1], key + "[1]", kCoordinate, "m")};
+          },
+          [=](const Scenario& s) {
+            const std::vector<double>& corner = access(const_cast<Scenario&>(s));  // access only reads here
+            if (corner.size() != 2) return std::string("null");
+            return "[" + number_text(corner[0]) + ", " + number_text(corner[1]) + "]";
+          }};
+}
+
 // How each list key's items are read and shown, by key.
 const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
   static const std::map<std::string, std::pair<ReadList, ShowList>> readers{
@@ -56,7 +136,8 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
              if (!item["x"] || !item["y"]) r.fail(item, key, "every waypoint needs x and y");
              w.x = r.number(item["x"], key + ".x", kCoordinate, "m");
              w.y = r.number(item["y"], key + ".y", kCoordinate, "m");
-             if (item["heading_deg"]) w.heading = deg_to_rad(r.number(item["heading_deg"], key + ".heading_deg", kHeading, "deg"));
+             if (item["heading_deg"])
+               w.heading = deg_to_rad(r.number(item["heading_deg"], key + ".heading_deg", kHeading, "deg"));
              return w;
            },
            [](const Waypoint& w) {
@@ -84,8 +165,9 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
         [](const Scenario& s) {
           std::string out = "[";
           for (const FollowerSpec& f : s.formation.followers) {
-            out += (out.size() > 1 ? ", " : "") + std::string("{name: ") + f.name + ", x: " + number_text(f.offset.x()) +
-                   ", y: " + number_text(f.offset.y()) + (f.parent == kLeaderName ? "" : ", leader: " + f.parent) + "}";
+            out += (out.size() > 1 ? ", " : "") + std::string("{name: ") + f.name +
+                   ", x: " + number_text(f.offset.x()) + ", y: " + number_text(f.offset.y()) +
+                   (f.parent == kLeaderName ? "" : ", leader: " + f.parent) + "}";
           }
           return out + "]";
         }}},
@@ -114,14 +196,34 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
            {}, [](Scenario& s) -> std::vector<Eigen::Vector3d>& { return s.uwb.anchors; },
            [](const YAML::Node& item, const std::string& key, Reader& r) {
              if (!item.IsSequence() || item.size() != 3) r.fail(item, key, "expected [x, y, z] in m");
-             const Eigen::Vector3d anchor(r.number(item[0], key + "[0]"), r.number(item[1], key + "[1]"), r.number(item[2], key + "[2]"));
+             const Eigen::Vector3d anchor(r.number(item[0], key + "[0]"), r.number(item[1], key + "[1]"),
+                                          r.number(item[2], key + "[2]"));
              // A point with a NaN or an infinity is refused whole by UwbParams::validate ("is not a finite point").
              if (anchor.allFinite()) {
-               for (int i = 0; i < 3; ++i) static_cast<void>(r.number(item[i], key + "[" + std::to_string(i) + "]", kCoordinate, "m"));
+               for (int i = 0; i < 3; ++i)
+                 static_cast<void>(r.number(item[i], key + "[" + std::to_string(i) + "]", kCoordinate, "m"));
              }
              return anchor;
            },
-           [](const Eigen::Vector3d& a) { return "[" + number_text(a.x()) + ", " + number_text(a.y()) + ", " + number_text(a.z()) + "]"; })},
+           [](const Eigen::Vector3d& a) {
+             return "[" + number_text(a.x()) + ", " + number_text(a.y()) + ", " + number_text(a.z()) + "]";
+           })},
+      {"uwb.anchor_bias",
+       items<double>(
+           {}, [](Scenario& s) -> std::vector<double>& { return s.uwb.anchor_bias; },
+           [](const YAML::Node& item, const std::string& key, Reader& r) { return r.number(item, key, kOffset, "m"); },
+           [](const double& b) { return number_text(b); })},
+      {"uwb.tags", items<Eigen::Vector3d>(
+                       {}, [](Scenario& s) -> std::vector<Eigen::Vector3d>& { return s.uwb.tags; },
+                       [](const YAML::Node& item, const std::string& key, Reader& r) {
+                         if (!item.IsSequence() || item.size() != 3) r.fail(item, key, "expected [x, y, z] in m");
+                         return Eigen::Vector3d(r.number(item[0], key + "[0]", kOffset, "m"),
+                                                r.number(item[1], key + "[1]", kOffset, "m"),
+                                                r.number(item[2], key + "[2]", kOffset, "m"));
+                       },
+                       [](const Eigen::Vector3d& a) {
+                         return "[" + number_text(a.x()) + ", " + number_text(a.y()) + ", " + number_text(a.z()) + "]";
+                       })},
       {"faults.pushes",
        items<PushFault>(
            {"robot", "time", "dx", "dy"}, [](Scenario& s) -> std::vector<PushFault>& { return s.faults.pushes; },
@@ -135,8 +237,8 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
              return push;
            },
            [](const PushFault& p) {
-             return "{robot: " + p.robot + ", time: " + number_text(p.time) + ", dx: " + number_text(p.displacement.x()) +
-                    ", dy: " + number_text(p.displacement.y()) + "}";
+             return "{robot: " + p.robot + ", time: " + number_text(p.time) +
+                    ", dx: " + number_text(p.displacement.x()) + ", dy: " + number_text(p.displacement.y()) + "}";
            })},
       {"faults.anchor_failures",
        items<AnchorFailure>(
@@ -150,7 +252,9 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
              if (item["time"]) failure.time = r.number(item["time"], key + ".time", kFaultTime, "s");
              return failure;
            },
-           [](const AnchorFailure& a) { return "{anchor: " + std::to_string(a.anchor) + ", time: " + number_text(a.time) + "}"; })},
+           [](const AnchorFailure& a) {
+             return "{anchor: " + std::to_string(a.anchor) + ", time: " + number_text(a.time) + "}";
+           })},
       {"faults.outliers",
        items<OutlierBurst>(
            {"start", "end", "probability"}, [](Scenario& s) -> std::vector<OutlierBurst>& { return s.faults.outliers; },
@@ -158,12 +262,20 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
              OutlierBurst burst;
              if (item["start"]) burst.start = r.number(item["start"], key + ".start", kFaultTime, "s");
              if (item["end"]) burst.end = r.number(item["end"], key + ".end", kFaultTime, "s");
-             if (item["probability"]) burst.probability = r.number(item["probability"], key + ".probability", kProbability, "");
+             if (item["probability"])
+               burst.probability = r.number(item["probability"], key + ".probability", kProbability, "");
              return burst;
            },
            [](const OutlierBurst& b) {
-             return "{start: " + number_text(b.start) + ", end: " + number_text(b.end) + ", probability: " + number_text(b.probability) + "}";
+             return "{start: " + number_text(b.start) + ", end: " + number_text(b.end) +
+                    ", probability: " + number_text(b.probability) + "}";
            })},
+      {"obstacles",
+       items<Obstacle>(
+           {"name", "circle", "polygon"}, [](Scenario& s) -> std::vector<Obstacle>& { return s.obstacles.obstacles; },
+           read_obstacle, show_obstacle)},
+      {"arena.min", corner_list([](Scenario& s) -> std::vector<double>& { return s.obstacles.arena_min; })},
+      {"arena.max", corner_list([](Scenario& s) -> std::vector<double>& { return s.obstacles.arena_max; })},
   };
   return readers;
 }
@@ -179,8 +291,9 @@ Field choice_field(const Key<Scenario>& declared) {
               }
             }
             const std::string suggestion = nearest_key(text, declared.choices);
-            r.fail(node, declared.name, shown(text) + " is not one of " + Reader::join(declared.choices) +
-                                            (suggestion.empty() ? "" : "; did you mean \"" + suggestion + "\"?"));
+            r.fail(node, declared.name,
+                   shown(text) + " is not one of " + Reader::join(declared.choices) +
+                       (suggestion.empty() ? "" : "; did you mean \"" + suggestion + "\"?"));
           },
           [declared](const Scenario& s) {
             const std::size_t i = declared.choice_index(s);
@@ -245,7 +358,8 @@ Field field_of(const Key<Scenario>& declared) {
       const auto found = list_readers().find(key);
       if (found == list_readers().end()) throw std::logic_error(key + ": a list key without a reader in io");
       const ReadList read = found->second.first;
-      return {declared, [declared, read](const YAML::Node& node, Scenario& s, Reader& r) { read(node, declared, s, r); },
+      return {declared,
+              [declared, read](const YAML::Node& node, Scenario& s, Reader& r) { read(node, declared, s, r); },
               found->second.second};
     }
   }

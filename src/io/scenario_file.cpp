@@ -18,8 +18,9 @@ Scenario parse_scenario(const std::string& text, const std::string& source) {
     if (!reader.lines.contains("formation.shape")) {
       scenario.formation.shape = FormationShape::custom;
     } else if (scenario.formation.shape != FormationShape::custom) {
-      throw ScenarioError(source, reader.lines["formation.followers"], "formation.followers",
-                          "a list of followers needs formation.shape: custom, not " + to_string(scenario.formation.shape));
+      throw ScenarioError(
+          source, reader.lines["formation.followers"], "formation.followers",
+          "a list of followers needs formation.shape: custom, not " + to_string(scenario.formation.shape));
     }
   }
   try {
@@ -30,6 +31,8 @@ Scenario parse_scenario(const std::string& text, const std::string& source) {
   return scenario;
 }
 
-Scenario load_scenario(const std::filesystem::path& file) { return parse_scenario(detail::read_scenario_file(file), file.string()); }
+Scenario load_scenario(const std::filesystem::path& file) {
+  return parse_scenario(detail::read_scenario_file(file), file.string());
+}
 
 }  // namespace formation::io

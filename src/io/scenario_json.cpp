@@ -33,11 +33,13 @@ nlohmann::json yaml_to_json(const YAML::Node& node) {
     return integer;
   }
   std::uint64_t unsigned_integer = 0;
-  if (const auto [end, error] = std::from_chars(text.data(), last, unsigned_integer); error == std::errc() && end == last) {
+  if (const auto [end, error] = std::from_chars(text.data(), last, unsigned_integer);
+      error == std::errc() && end == last) {
     return unsigned_integer;
   }
   double value = 0.0;
-  if (const auto [end, error] = std::from_chars(text.data(), last, value); error == std::errc() && end == last) return value;
+  if (const auto [end, error] = std::from_chars(text.data(), last, value); error == std::errc() && end == last)
+    return value;
   if (text == "true" || text == "false") return text == "true";
   return text;
 }

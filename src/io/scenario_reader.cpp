@@ -61,8 +61,8 @@ std::string shown(const std::string& text) {
 
 void Reader::require_unquoted(const YAML::Node& node, const std::string& key, const std::string& what) const {
   if (node.Tag() == "!" || node.Tag() == "tag:yaml.org,2002:str") {
-    fail(node, key, "expected " + what + ", got the quoted string " + shown(node.Scalar()) +
-                        " (write a number without quotes)");
+    fail(node, key,
+         "expected " + what + ", got the quoted string " + shown(node.Scalar()) + " (write a number without quotes)");
   }
 }
 
@@ -76,7 +76,8 @@ double Reader::number(const YAML::Node& node, const std::string& key) const {
   }
 }
 
-double Reader::number(const YAML::Node& node, const std::string& key, const Range& range, const std::string& unit) const {
+double Reader::number(const YAML::Node& node, const std::string& key, const Range& range,
+                      const std::string& unit) const {
   const double value = number(node, key);
   if (const std::string refusal = range.refusal(value, unit); !refusal.empty()) fail(node, key, refusal);
   return value;
@@ -116,16 +117,17 @@ void Reader::require_length(const YAML::Node& node, const std::string& key, std:
 
 void Reader::check_keys(const YAML::Node& node, const std::string& prefix, const std::vector<std::string>& known) {
   if (!node.IsMap()) {
-    fail(node, prefix, (prefix.empty() ? "the document must be a YAML mapping with keys " : "expected a mapping with keys ") +
-                           join(known));
+    fail(node, prefix,
+         (prefix.empty() ? "the document must be a YAML mapping with keys " : "expected a mapping with keys ") +
+             join(known));
   }
   for (const auto& entry : node) {
     const std::string name = entry.first.Scalar();
     // A key of control characters, quotes or other bytes, or a very long one, is shown escaped and cut:
     // it may hold anything.
-    const bool plain = !name.empty() && name.size() <= kMaxRobotNameLength && std::all_of(name.begin(), name.end(), [](char c) {
-      return c >= 0x20 && c < 0x7f && c != '"' && c != '\\';
-    });
+    const bool plain =
+        !name.empty() && name.size() <= kMaxRobotNameLength &&
+        std::all_of(name.begin(), name.end(), [](char c) { return c >= 0x20 && c < 0x7f && c != '"' && c != '\\'; });
     const std::string key = join_key(prefix, plain ? name : shown(name));
     // yaml-cpp accepts a repeated key without a word (a lookup finds the first, iteration sees both);
     // a value set twice is a mistake.

@@ -38,7 +38,8 @@ struct Reader {
   void require_unquoted(const YAML::Node& node, const std::string& key, const std::string& what) const;
   [[nodiscard]] double number(const YAML::Node& node, const std::string& key) const;
   /// A number within `range`, in `unit`.
-  [[nodiscard]] double number(const YAML::Node& node, const std::string& key, const Range& range, const std::string& unit) const;
+  [[nodiscard]] double number(const YAML::Node& node, const std::string& key, const Range& range,
+                              const std::string& unit) const;
   [[nodiscard]] int integer(const YAML::Node& node, const std::string& key) const;
   [[nodiscard]] int integer(const YAML::Node& node, const std::string& key, const Range& range) const;
   [[nodiscard]] std::string text(const YAML::Node& node, const std::string& key) const;
@@ -73,6 +74,7 @@ void walk(const YAML::Node& node, const std::string& prefix, Scenario& scenario,
 [[nodiscard]] YAML::Node load_document(const std::string& text, const std::string& source);
 
 /// A ParameterError from validate() as the file's error, at the line of its key.
-[[nodiscard]] ScenarioError located(const ParameterError& error, const std::string& source, const std::map<std::string, int>& lines);
+[[nodiscard]] ScenarioError located(const ParameterError& error, const std::string& source,
+                                    const std::map<std::string, int>& lines);
 
 }  // namespace formation::io::detail

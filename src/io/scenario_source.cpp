@@ -128,7 +128,8 @@ std::string read_scenario_file(const std::filesystem::path& file) {
     ~Closer() { ::close(fd); }
   } closer{fd};
   struct stat opened {};
-  if (::fstat(fd, &opened) != 0) throw ScenarioError(name, 0, "", std::string("cannot read the scenario file: ") + std::strerror(errno));
+  if (::fstat(fd, &opened) != 0)
+    throw ScenarioError(name, 0, "", std::string("cannot read the scenario file: ") + std::strerror(errno));
   if (!S_ISREG(opened.st_mode)) {
     throw ScenarioError(name, 0, "", "not a regular file (" + file_type_name(file_type_of(opened.st_mode)) + ")");
   }

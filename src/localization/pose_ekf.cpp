@@ -15,8 +15,7 @@ namespace {
 
 Eigen::Matrix3d initial_covariance(const EkfParams& p) {
   return Eigen::Vector3d(p.initial_position_std * p.initial_position_std,
-                         p.initial_position_std * p.initial_position_std,
-                         p.initial_heading_std * p.initial_heading_std)
+                         p.initial_position_std * p.initial_position_std, p.initial_heading_std * p.initial_heading_std)
       .asDiagonal();
 }
 
@@ -26,16 +25,37 @@ const std::vector<Key<EkfParams>>& EkfParams::keys() {
   using P = EkfParams;
   static const std::vector<Key<P>> keys{
       real_key<P>("speed_noise_std", "m/s", "odometry speed noise the filter assumes", kNoise, &P::speed_noise_std),
-      real_key<P>("yaw_rate_noise_std", "rad/s", "odometry turn-rate noise the filter assumes", kNoise, &P::yaw_rate_noise_std),
-      real_key<P>("initial_position_std", "m", "how well each robot knows its start position", kStdDev, &P::initial_position_std),
-      real_key<P>("initial_heading_std", "rad", "how well each robot knows its start heading", kStdDev, &P::initial_heading_std),
+      real_key<P>("yaw_rate_noise_std", "rad/s", "odometry turn-rate noise the filter assumes", kNoise,
+                  &P::yaw_rate_noise_std),
+      real_key<P>("initial_position_std", "m", "how well each robot knows its start position", kStdDev,
+                  &P::initial_position_std),
+      real_key<P>("initial_heading_std", "rad", "how well each robot knows its start heading", kStdDev,
+                  &P::initial_heading_std),
       // Up to 1e10, a gate that lets every fix through (the EKF's tests use 1e9 for that).
       real_key<P>("gate", "", "chi-square gate on a UWB fix's innovation (2 dof)", positive(1e-3, 1e10), &P::gate),
+      integer_key<P>("reinit_after", "fixes (or ranges) refused in a row before re-initialising from a robust fix",
+                     bounds(1.0, 1e4), &P::reinit_after),
+      choice_key<P, UwbUpdate>("update", "how UWB enters the filter: one fix per round, or range by range",
+                               std::span<const EnumName<UwbUpdate>>(kUwbUpdateNames), &P::update),
+      real_key<P>("range_gate", "", "ranges mode: chi-square gate on one range's innovation (1 dof)",
+                  positive(1e-3, 1e10), &P::range_gate),
+      real_key<P>("huber_k", "", "ranges mode: normalised innovation beyond which a range is down-weighted",
+                  positive(0.1, 1e3), &P::huber_k),
+      real_key<P>("position_walk_std", "m/s^0.5", "position random walk on top of odometry (none: a log without it)",
+                  kNoise, &P::position_walk_std),
+      real_key<P>("heading_walk_std", "rad/s^0.5", "heading random walk on top of odometry", kNoise,
+                  &P::heading_walk_std),
+      real_key<P>("fix_window", "s", "ranges mode: age of the ranges that make a robust fix", positive(1e-3, 1e3),
+                  &P::fix_window),
   };
   return keys;
 }
 
 void EkfParams::validate(const std::string& prefix) const { validate_keys(*this, prefix, keys()); }
+
+std::string to_string(UwbUpdate update) {
+  return enum_name(std::span<const EnumName<UwbUpdate>>(kUwbUpdateNames), update);
+}
 
 PoseEkf::PoseEkf(const EkfParams& params) : params_(params) {
   params_.validate("ekf");
@@ -59,8 +79,8 @@ EkfPredictStatus PoseEkf::predict(double v, double omega, double dt) {
   const ArcStep step = unicycle_arc_step(pose_, v, omega, dt);
   const Eigen::Vector2d odometry_variance(params_.speed_noise_std * params_.speed_noise_std,
                                           params_.yaw_rate_noise_std * params_.yaw_rate_noise_std);
-  const Eigen::Matrix3d propagated = step.F * covariance_ * step.F.transpose() +
-                                     step.G * odometry_variance.asDiagonal() * step.G.transpose();
+  const Eigen::Matrix3d propagated =
+      step.F * covariance_ * step.F.transpose() + step.G * odometry_variance.asDiagonal() * step.G.transpose();
   pose_ = step.pose;
   covariance_ = 0.5 * (propagated + propagated.transpose());
   return EkfPredictStatus::ok;

@@ -24,6 +24,8 @@ namespace {
 // configuration is refused.
 constexpr double kCollinearTolerance = 1e-3;
 
+constexpr EnumName<bool> kBoolNames[]{{false, "false"}, {true, "true"}};
+
 void require_open_unit(const std::string& field, double value) {
   require_finite(field, value);
   if (!(value > 0.0 && value < 1.0)) {
@@ -278,26 +280,63 @@ const std::vector<Key<UwbParams>>& UwbParams::keys() {
       real_key<P>("loss_probability", "", "chance that a range is lost", within(0.0, 1.0, true), &P::loss_probability),
       real_key<P>("outlier_probability", "", "chance that a range carries an NLOS bias", within(0.0, 1.0, true),
                   &P::outlier_probability),
-      real_key<P>("outlier_magnitude", "m", "an outlier adds a bias uniform in (0, this]", positive(1e-9, 1e4), &P::outlier_magnitude),
+      real_key<P>("outlier_magnitude", "m", "an outlier adds a bias uniform in (0, this], or exponential of this mean",
+                  positive(1e-9, 1e4), &P::outlier_magnitude),
       real_key<P>("max_range", "m", "anchors farther than this give no range", positive(1e-3, 1e7), &P::max_range),
+      choice_key<P, UwbSchedule>("schedule", "simulated ranging: every anchor per tick, or one anchor per tick",
+                                 std::span<const EnumName<UwbSchedule>>(kUwbScheduleNames), &P::schedule),
+      choice_key<P, OutlierDistribution>("outlier_distribution", "an outlier's extra length: uniform or exponential",
+                                         std::span<const EnumName<OutlierDistribution>>(kOutlierDistributionNames),
+                                         &P::outlier_distribution),
+      list_key<P>("anchor_bias", "m", "simulated constant range bias of each anchor, in anchor order", kMaxAnchors,
+                  "one number per anchor in " + kOffset.text() + " m", &P::anchor_bias),
+      list_key<P>("tags", "m", "tags [x, y, z] on the body (x forward, z above the floor); [] is one at the centre",
+                  kMaxTags, "x, y, z in " + kOffset.text() + " m", &P::tags),
+      choice_key<P, bool>("estimate_bias", "ekf.update ranges: estimate a range bias per tag and anchor",
+                          std::span<const EnumName<bool>>(kBoolNames), &P::estimate_bias),
+      real_key<P>("bias_prior_std", "m", "prior sigma of each range bias around 0", kStdDev, &P::bias_prior_std),
+      real_key<P>("bias_walk_std", "m/s^0.5", "random walk of each range bias", kNoise, &P::bias_walk_std),
   };
   return keys;
 }
 
+std::vector<Eigen::Vector3d> UwbParams::body_tags() const {
+  if (tags.empty()) return {Eigen::Vector3d(0.0, 0.0, tag_height)};
+  return tags;
+}
+
+std::string to_string(UwbSchedule schedule) {
+  return enum_name(std::span<const EnumName<UwbSchedule>>(kUwbScheduleNames), schedule);
+}
+
+std::string to_string(OutlierDistribution distribution) {
+  return enum_name(std::span<const EnumName<OutlierDistribution>>(kOutlierDistributionNames), distribution);
+}
+
 void UwbParams::validate(const std::string& prefix) const {
+  if (!anchor_bias.empty() && anchor_bias.size() != anchors.size()) {
+    throw ParameterError(join_key(prefix, "anchor_bias"), std::to_string(anchor_bias.size()) + " biases for " +
+                                                              std::to_string(anchors.size()) +
+                                                              " anchors: give one per anchor, or none");
+  }
+  for (std::size_t i = 0; i < tags.size(); ++i) {
+    if (!tags[i].allFinite() || tags[i].minCoeff() < kOffset.min || tags[i].maxCoeff() > kOffset.max) {
+      throw ParameterError(join_key(prefix, "tags") + "[" + std::to_string(i) + "]",
+                           format_point(tags[i]) + " is not a point within " + kOffset.text() + " m");
+    }
+  }
   const std::string key = join_key(prefix, "anchors");
   if (anchors.size() < 3) {
-    throw ParameterError(key, std::to_string(anchors.size()) +
-                                  " anchors given, at least 3 are needed to fix a position");
+    throw ParameterError(key,
+                         std::to_string(anchors.size()) + " anchors given, at least 3 are needed to fix a position");
   }
   for (std::size_t i = 0; i < anchors.size(); ++i) {
     if (!anchors[i].allFinite()) {
-      throw ParameterError(key + "[" + std::to_string(i) + "]",
-                           format_point(anchors[i]) + " is not a finite point");
+      throw ParameterError(key + "[" + std::to_string(i) + "]", format_point(anchors[i]) + " is not a finite point");
     }
     if (anchors[i].minCoeff() < kCoordinate.min || anchors[i].maxCoeff() > kCoordinate.max) {
-      throw ParameterError(key + "[" + std::to_string(i) + "]", format_point(anchors[i]) +
-                                                                    " has a coordinate beyond " + kCoordinate.text() + " m");
+      throw ParameterError(key + "[" + std::to_string(i) + "]",
+                           format_point(anchors[i]) + " has a coordinate beyond " + kCoordinate.text() + " m");
     }
   }
   Eigen::MatrixX2d xy(static_cast<Eigen::Index>(anchors.size()), 2);
@@ -330,14 +369,23 @@ UwbRanger::UwbRanger(UwbParams params, std::uint64_t seed) : params_(std::move(p
   params_.validate("uwb");
 }
 
-std::vector<RangeMeasurement> UwbRanger::measure(const Eigen::Vector2d& tag_xy,
-                                                 std::span<const bool> anchor_alive) {
+std::vector<RangeMeasurement> UwbRanger::measure(const Eigen::Vector2d& tag_xy, std::span<const bool> anchor_alive) {
+  return measure_tag({tag_xy.x(), tag_xy.y(), params_.tag_height}, 0, anchor_alive);
+}
+
+std::vector<RangeMeasurement> UwbRanger::measure_tag(const Eigen::Vector3d& tag, std::size_t tag_index,
+                                                     std::span<const bool> anchor_alive) {
   std::uniform_real_distribution<double> uniform(0.0, 1.0);
   std::normal_distribution<double> noise(0.0, params_.range_noise_std);
-  const Eigen::Vector3d tag(tag_xy.x(), tag_xy.y(), params_.tag_height);
   std::vector<RangeMeasurement> out;
   out.reserve(params_.anchors.size());
-  for (std::size_t i = 0; i < params_.anchors.size(); ++i) {
+  const std::size_t n = params_.anchors.size();
+  // Round robin: one anchor per call, the next one each call of the same tag.
+  const bool one = params_.schedule == UwbSchedule::round_robin;
+  if (one && next_anchor_.size() <= tag_index) next_anchor_.resize(tag_index + 1, 0);
+  const std::size_t first = one ? next_anchor_[tag_index] : 0;
+  if (one) next_anchor_[tag_index] = (first + 1) % n;
+  for (std::size_t i = first; i < (one ? first + 1 : n); ++i) {
     // All four draws happen for every anchor so that the stream does not depend on which ranges survive.
     const double loss_draw = uniform(rng_);
     const double noise_draw = noise(rng_);
@@ -347,9 +395,12 @@ std::vector<RangeMeasurement> UwbRanger::measure(const Eigen::Vector2d& tag_xy,
     const double distance = (tag - params_.anchors[i]).norm();
     if (!alive || loss_draw < params_.loss_probability || !(distance <= params_.max_range)) continue;
     // 1 − U[0, 1) lies in (0, 1], so the NLOS bias is strictly positive as specified.
-    const double bias =
-        outlier_draw < params_.outlier_probability ? params_.outlier_magnitude * (1.0 - magnitude_draw) : 0.0;
-    out.push_back({i, std::max(distance + noise_draw + bias, 0.0)});
+    const double outlier = params_.outlier_distribution == OutlierDistribution::uniform
+                               ? params_.outlier_magnitude * (1.0 - magnitude_draw)
+                               : -params_.outlier_magnitude * std::log(1.0 - magnitude_draw);
+    const double bias = outlier_draw < params_.outlier_probability ? outlier : 0.0;
+    const double constant = params_.anchor_bias.empty() ? 0.0 : params_.anchor_bias[i];
+    out.push_back({i, std::max(distance + noise_draw + bias + constant, 0.0), tag_index});
   }
   return out;
 }
@@ -401,8 +452,8 @@ double chi_square_quantile(double probability, int dof) {
 }
 
 std::optional<Eigen::Vector2d> linear_position_guess(std::span<const Eigen::Vector3d> anchors,
-                                                     std::span<const RangeMeasurement> ranges,
-                                                     double tag_height, const UwbEstimatorOptions& options) {
+                                                     std::span<const RangeMeasurement> ranges, double tag_height,
+                                                     const UwbEstimatorOptions& options) {
   const RangeSet set = usable_ranges(anchors, ranges, tag_height);
   const std::optional<Eigen::Vector2d> p = linear_guess(set.ranges, options.min_reciprocal_condition);
   if (!p) return std::nullopt;
@@ -462,8 +513,8 @@ UwbFix estimate_position(std::span<const Eigen::Vector3d> anchors, std::span<con
   return fix;
 }
 
-Eigen::Matrix2d position_crb(std::span<const Eigen::Vector3d> anchors, const Eigen::Vector2d& xy,
-                             double tag_height, double range_noise_std) {
+Eigen::Matrix2d position_crb(std::span<const Eigen::Vector3d> anchors, const Eigen::Vector2d& xy, double tag_height,
+                             double range_noise_std) {
   Eigen::Matrix2d information = Eigen::Matrix2d::Zero();
   for (const Eigen::Vector3d& a : anchors) {
     const Eigen::Vector3d diff(xy.x() - a.x(), xy.y() - a.y(), tag_height - a.z());

@@ -9,9 +9,8 @@ namespace formation {
 
 namespace {
 // 16-point Gauss–Legendre nodes and weights on [−1, 1] (positive half; the rule is symmetric).
-constexpr std::array<double, 8> kNodes{0.0950125098376374, 0.2816035507792589, 0.4580167776572274,
-                                       0.6178762444026438, 0.7554044083550030, 0.8656312023878318,
-                                       0.9445750230732326, 0.9894009349916499};
+constexpr std::array<double, 8> kNodes{0.0950125098376374, 0.2816035507792589, 0.4580167776572274, 0.6178762444026438,
+                                       0.7554044083550030, 0.8656312023878318, 0.9445750230732326, 0.9894009349916499};
 constexpr std::array<double, 8> kWeights{0.1894506104550685, 0.1826034150449236, 0.1691565193950025,
                                          0.1495959888165767, 0.1246289712555339, 0.0951585116824928,
                                          0.0622535239386479, 0.0271524594117541};
@@ -79,7 +78,10 @@ double ArcLengthTable::parameter_at(double s) const {
   for (int iteration = 0; iteration < 60; ++iteration) {
     const double f = s_low + integrate(knots_[cell], u) - s;
     if (std::abs(f) < 1e-12) break;
-    if (f > 0.0) high = u; else low = u;
+    if (f > 0.0)
+      high = u;
+    else
+      low = u;
     const double slope = path_.tangent(u).norm();
     double next = slope > 0.0 ? u - f / slope : 0.5 * (low + high);
     if (!(next > low && next < high)) next = 0.5 * (low + high);

@@ -31,7 +31,8 @@ FrameMotion attached_point_motion(const FrameMotion& frame, const Eigen::Vector2
   return attached_point_motion(frame, offset, heading_vector(frame.heading));
 }
 
-FrameMotion attached_point_motion(const FrameMotion& frame, const Eigen::Vector2d& offset, const Eigen::Vector2d& heading) {
+FrameMotion attached_point_motion(const FrameMotion& frame, const Eigen::Vector2d& offset,
+                                  const Eigen::Vector2d& heading) {
   const Eigen::Vector2d arm = rotation(heading) * offset;
   FrameMotion point = frame;
   point.position = frame.position + arm;
@@ -63,9 +64,10 @@ ReferenceState reference_from_motion(double t, const FrameMotion& point, double 
   return state;
 }
 
-ReferenceState reference_from_geometry(double t, const FrameMotion& point, double forward_heading,
-                                       double rest_turn, double v, double a, double wheel_base) {
-  return reference_from_geometry(t, point, forward_heading, heading_vector(forward_heading), rest_turn, v, a, wheel_base);
+ReferenceState reference_from_geometry(double t, const FrameMotion& point, double forward_heading, double rest_turn,
+                                       double v, double a, double wheel_base) {
+  return reference_from_geometry(t, point, forward_heading, heading_vector(forward_heading), rest_turn, v, a,
+                                 wheel_base);
 }
 
 ReferenceState reference_from_geometry(double t, const FrameMotion& point, double forward_heading,
@@ -111,8 +113,10 @@ std::vector<PaperVelocity> paper_follower_velocities(const std::vector<Eigen::Ve
   std::vector<PaperVelocity> result(positions.size());
   double last_curvature = 0.0;
   for (std::size_t k = 1; k < positions.size(); ++k) {
-    const double v = (positions[k] - positions[k - 1]).norm() / (times[k] - times[k - 1]);  // eq (22) on successive samples
-    if (k + 1 < positions.size()) last_curvature = circumcircle_curvature(positions[k - 1], positions[k], positions[k + 1]);
+    const double v =
+        (positions[k] - positions[k - 1]).norm() / (times[k] - times[k - 1]);  // eq (22) on successive samples
+    if (k + 1 < positions.size())
+      last_curvature = circumcircle_curvature(positions[k - 1], positions[k], positions[k + 1]);
     result[k] = paper_wheel_speeds(v, last_curvature, wheel_base);  // eq (23)–(25)
   }
   return result;

@@ -2,7 +2,6 @@
 
 #include <cmath>
 #include <map>
-#include <set>
 
 #include "formation/core/validation.hpp"
 
@@ -33,12 +32,15 @@ std::string to_string(FormationShape shape) { return enum_name<FormationShape>(k
 const std::vector<Key<FormationParams>>& FormationParams::keys() {
   using P = FormationParams;
   static const std::vector<Key<P>> keys{
-      choice_key<P, FormationShape>("shape", "formation shape (custom: the followers list)", kFormationShapeNames, &P::shape),
+      choice_key<P, FormationShape>("shape", "formation shape (custom: the followers list)", kFormationShapeNames,
+                                    &P::shape),
       real_key<P>("side", "m", "d, side of the triangle (eq 18, 20) and the diamond", positive(1e-3, 1e4), &P::side),
-      real_key<P>("spacing", "m", "distance between neighbours: line, column, wedge, grid", positive(1e-3, 1e4), &P::spacing),
+      real_key<P>("spacing", "m", "distance between neighbours: line, column, wedge, grid", positive(1e-3, 1e4),
+                  &P::spacing),
       integer_key<P>("count", "number of followers: line, column, wedge, grid", within(1.0, kMaxCount), &P::count),
       integer_key<P>("columns", "robots per row: grid", bounds(1.0, 1e4), &P::columns),
-      list_key<P>("followers", "list", "custom shape: [{name, x, y, leader}] offsets in m in the leader's frame (x forward, y left)",
+      list_key<P>("followers", "list",
+                  "custom shape: [{name, x, y, leader}] offsets in m in the leader's frame (x forward, y left)",
                   kMaxFollowers,
                   "x, y in " + kOffset.text() + " m; name, leader: a letter, then letters, digits or _, at most " +
                       std::to_string(kMaxRobotNameLength) + " characters",
@@ -51,7 +53,8 @@ void FormationParams::validate(const std::string& prefix) const {
   // Every size is checked, also those the shape does not use: a wrong value is never silently ignored.
   validate_keys(*this, prefix, keys());
   if (shape != FormationShape::custom) return;
-  if (followers.empty()) throw ParameterError(join_key(prefix, "followers"), "a custom formation needs at least one follower");
+  if (followers.empty())
+    throw ParameterError(join_key(prefix, "followers"), "a custom formation needs at least one follower");
   for (std::size_t i = 0; i < followers.size(); ++i) {
     const std::string key = join_key(prefix, "followers[" + std::to_string(i) + "]");
     if (followers[i].name.empty()) throw ParameterError(key + ".name", "must not be empty");
@@ -85,22 +88,33 @@ std::vector<FollowerSpec> order_parents_first(const std::vector<FollowerSpec>& f
     }
   }
   std::vector<FollowerSpec> ordered;
-  std::set<std::string> placed{std::string(kLeaderName)};
-  // Repeatedly place every follower whose leader is placed; a pass that places nothing means a cycle.
+  std::map<std::string, std::size_t> placed{{std::string(kLeaderName), 0}};  // name, level below the leader
+  // Repeatedly place every follower whose leader is placed; a pass that places nothing means a cycle. A
+  // pass places at least the next level, so the depth limit also bounds the passes.
   while (ordered.size() < followers.size()) {
     const std::size_t before = ordered.size();
-    for (const FollowerSpec& follower : followers) {
-      if (!placed.contains(follower.name) && placed.contains(follower.parent)) {
-        ordered.push_back(follower);
-        placed.insert(follower.name);
+    for (std::size_t i = 0; i < followers.size(); ++i) {
+      const FollowerSpec& follower = followers[i];
+      const auto parent = placed.find(follower.parent);
+      if (placed.contains(follower.name) || parent == placed.end()) continue;
+      const std::size_t level = parent->second + 1;
+      if (level > kMaxFollowerDepth) {
+        throw ParameterError(prefix + "[" + std::to_string(i) + "].leader",
+                             "\"" + follower.name + "\" would be " + std::to_string(level) +
+                                 " levels of followers below \"leader\"; at most " + std::to_string(kMaxFollowerDepth) +
+                                 " (each level differentiates its leader's turn rate again, and deeper references "
+                                 "are rounding noise)");
       }
+      ordered.push_back(follower);
+      placed.emplace(follower.name, level);
     }
     if (ordered.size() == before) {
       std::string cycle;
       for (const FollowerSpec& follower : followers) {
         if (!placed.contains(follower.name)) cycle += (cycle.empty() ? "" : ", ") + follower.name;
       }
-      throw ParameterError(prefix, "the leaders of " + cycle + " form a cycle: every chain of leaders must end at \"leader\"");
+      throw ParameterError(prefix,
+                           "the leaders of " + cycle + " form a cycle: every chain of leaders must end at \"leader\"");
     }
   }
   return ordered;
@@ -110,7 +124,9 @@ std::vector<FollowerSpec> formation_followers(const FormationParams& params) {
   params.validate();
   const double half_sqrt3 = std::sqrt(3.0) / 2.0;
   std::vector<FollowerSpec> followers;
-  const auto add = [&](std::string name, double x, double y) { followers.push_back({std::move(name), {x, y}, "leader"}); };
+  const auto add = [&](std::string name, double x, double y) {
+    followers.push_back({std::move(name), {x, y}, "leader"});
+  };
   const auto numbered = [](const char* stem, int k) { return std::string(stem) + std::to_string(k); };
   switch (params.shape) {
     case FormationShape::triangle:

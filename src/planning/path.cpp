@@ -239,7 +239,8 @@ TangentLengths best_tangent_lengths(PathKind kind, const Pose2& start, const Pos
   // ... then a compass search from the best grid point, halving the step until it is 1e-9 in log ratio.
   for (double delta = step; delta > 1e-9;) {
     bool moved = false;
-    for (const auto& [di, dj] : std::array<std::pair<int, int>, 8>{{{1, 0}, {-1, 0}, {0, 1}, {0, -1}, {1, 1}, {-1, -1}, {1, -1}, {-1, 1}}}) {
+    for (const auto& [di, dj] :
+         std::array<std::pair<int, int>, 8>{{{1, 0}, {-1, 0}, {0, 1}, {0, -1}, {1, 1}, {-1, -1}, {1, -1}, {-1, 1}}}) {
       const double ls = std::clamp(best_start + di * delta, low, high);
       const double le = std::clamp(best_end + dj * delta, low, high);
       if (ls == best_start && le == best_end) continue;  // clamped back onto the best point
@@ -258,12 +259,15 @@ TangentLengths best_tangent_lengths(PathKind kind, const Pose2& start, const Pos
 
 std::vector<Pose2> route_poses(PathKind kind, const Pose2& start, const std::vector<Waypoint>& via, const Pose2& goal) {
   if (kind == PathKind::cubic) {
-    throw ParameterError("leader.path", "cubic describes a single y(x) between two poses; a route needs hermite or quintic");
+    throw ParameterError("leader.path",
+                         "cubic describes a single y(x) between two poses; a route needs hermite or quintic");
   }
   const auto key_of = [&](std::size_t point) {
     return point == via.size() + 1 ? std::string("leader.goal") : "leader.waypoints[" + std::to_string(point - 1) + "]";
   };
-  const auto describe = [](const Eigen::Vector2d& p) { return "(" + format_value(p.x()) + ", " + format_value(p.y()) + ")"; };
+  const auto describe = [](const Eigen::Vector2d& p) {
+    return "(" + format_value(p.x()) + ", " + format_value(p.y()) + ")";
+  };
   std::vector<Eigen::Vector2d> points{{start.x, start.y}};
   for (const Waypoint& w : via) points.emplace_back(w.x, w.y);
   points.emplace_back(goal.x, goal.y);
@@ -291,12 +295,14 @@ std::vector<Pose2> route_poses(PathKind kind, const Pose2& start, const std::vec
     const Eigen::Vector2d chord = (points[i] - points[i - 1]).normalized();
     const Eigen::Vector2d t0(std::cos(poses[i - 1].heading), std::sin(poses[i - 1].heading));
     const Eigen::Vector2d t1(std::cos(poses[i].heading), std::sin(poses[i].heading));
-    if (std::abs(cross(chord, t0)) < 1e-9 && std::abs(cross(chord, t1)) < 1e-9 && !(chord.dot(t0) > 0.0 && chord.dot(t1) > 0.0)) {
-      throw ParameterError(key_of(i), "a leg from " + describe(points[i - 1]) + " to " + describe(points[i]) + " with headings " +
-                                          format_value(rad_to_deg(poses[i - 1].heading)) + " and " +
-                                          format_value(rad_to_deg(poses[i].heading)) +
-                                          " deg, both along the line between them, not both pointing from the first to the "
-                                          "second, would have to stop and reverse on that line (a cusp); add a waypoint off the line");
+    if (std::abs(cross(chord, t0)) < 1e-9 && std::abs(cross(chord, t1)) < 1e-9 &&
+        !(chord.dot(t0) > 0.0 && chord.dot(t1) > 0.0)) {
+      throw ParameterError(
+          key_of(i), "a leg from " + describe(points[i - 1]) + " to " + describe(points[i]) + " with headings " +
+                         format_value(rad_to_deg(poses[i - 1].heading)) + " and " +
+                         format_value(rad_to_deg(poses[i].heading)) +
+                         " deg, both along the line between them, not both pointing from the first to the "
+                         "second, would have to stop and reverse on that line (a cusp); add a waypoint off the line");
     }
   }
   return poses;

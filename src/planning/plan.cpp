@@ -6,12 +6,13 @@
 #include <limits>
 #include <map>
 #include <optional>
-#include <unordered_map>
 #include <stdexcept>
+#include <unordered_map>
 #include <utility>
 
 #include "formation/core/proximity.hpp"
 #include "formation/core/validation.hpp"
+#include "formation/planning/plan_work.hpp"
 
 namespace formation {
 
@@ -21,8 +22,9 @@ std::string Violation::describe(const std::string& robot) const {
   const std::string from = " from t = " + format_value(first_time_s) + " s (worst " + format_value(worst_value);
   switch (kind) {
     case ViolationKind::reverse:
-      return robot + ": would have to reverse (v = " + format_value(first_value) + " m/s)" + from + " m/s at t = " +
-             format_value(worst_time_s) + " s); a follower beyond the leader's turning centre cannot keep its place";
+      return robot + ": would have to reverse (v = " + format_value(first_value) + " m/s)" + from +
+             " m/s at t = " + format_value(worst_time_s) +
+             " s); a follower beyond the leader's turning centre cannot keep its place";
     case ViolationKind::wheel_accel:
       return robot + ": wheel acceleration " + format_value(first_value) + " m/s^2 exceeds robot.max_wheel_accel " +
              format_value(limit) + " m/s^2" + from + " m/s^2 at t = " + format_value(worst_time_s) + " s)";
@@ -32,15 +34,43 @@ std::string Violation::describe(const std::string& robot) const {
          format_value(limit) + " m/s" + from + " m/s at t = " + format_value(worst_time_s) + " s)";
 }
 
+namespace {
+
+// "comes within 0.4 m of rock", "enters rock by 0.2 m", "leaves the arena by 0.1 m".
+std::string how_near(const ClearancePoint& point) {
+  if (point.distance_m >= 0.0) return "comes within " + format_value(point.distance_m) + " m of " + point.to;
+  if (point.to == "the arena's wall") return "leaves the arena by " + format_value(-point.distance_m) + " m";
+  return "enters " + point.to + " by " + format_value(-point.distance_m) + " m";
+}
+
+std::string at_point(const ClearancePoint& point) {
+  return " at t = " + format_value(point.time_s) + " s ([" + format_value(point.position.x()) + ", " +
+         format_value(point.position.y()) + "])";
+}
+
+}  // namespace
+
+std::string RobotClearance::describe(const std::string& robot, double required_m) const {
+  const ClearancePoint& first = breach.value_or(least);
+  return robot + ": " + how_near(first) + at_point(first) +
+         ", closer than robot.radius + robot.clearance = " + format_value(required_m) +
+         " m (nearest: " + how_near(least) + at_point(least) + ")";
+}
+
 std::vector<std::string> Plan::refusals() const {
   std::vector<std::string> reasons;
   for (const RobotPlan& robot : robots) {
     for (const Violation& violation : robot.violations) reasons.push_back(violation.describe(robot.name));
   }
+  for (const RobotPlan& robot : robots) {
+    if (robot.clearance && robot.clearance->breach) {
+      reasons.push_back(robot.clearance->describe(robot.name, params.robot.radius + params.robot.clearance));
+    }
+  }
   if (robots.size() > 1 && closest.distance_m < params.robot.min_separation) {
     reasons.push_back(closest.a + " and " + closest.b + " come within " + format_value(closest.distance_m) +
-                      " m of each other at t = " + format_value(closest.time_s) + " s, closer than robot.min_separation " +
-                      format_value(params.robot.min_separation) + " m");
+                      " m of each other at t = " + format_value(closest.time_s) +
+                      " s, closer than robot.min_separation " + format_value(params.robot.min_separation) + " m");
   }
   return reasons;
 }
@@ -124,7 +154,8 @@ std::vector<WheelSpeeds> wheel_accelerations(const std::vector<ReferenceState>& 
   for (std::size_t k = 1; k < states.size(); ++k) {
     const double dt = states[k].t - states[k - 1].t;
     if (dt <= 0.0) continue;
-    accelerations[k] = {(states[k].v_left - states[k - 1].v_left) / dt, (states[k].v_right - states[k - 1].v_right) / dt};
+    accelerations[k] = {(states[k].v_left - states[k - 1].v_left) / dt,
+                        (states[k].v_right - states[k - 1].v_right) / dt};
   }
   return accelerations;
 }
@@ -154,6 +185,9 @@ class FrameEvaluator {
 
   /// Drops the frames computed so far.
   void forget() { frames_.clear(); }
+
+  /// How many frames it has computed (each once per arc length): the work tree_frames_per_sample counts.
+  [[nodiscard]] std::size_t frames() const noexcept { return frames_.size(); }
 
  private:
   // The leader's s, v and a at time t; after the plan's end it holds still at the goal.
@@ -209,11 +243,17 @@ class FrameEvaluator {
 
 }  // namespace
 
+ObstacleDistance obstacle_distance_at(const Plan& plan, std::size_t robot, double t) {
+  if (!plan.obstacles) return {std::numeric_limits<double>::infinity(), ObstacleDistance::kNone};
+  const ReferenceState state = reference_at(plan, robot, t);
+  return plan.obstacles->nearest({state.x, state.y});
+}
+
 ReferenceState reference_at(const Plan& plan, std::size_t robot, double t) {
   const double clamped = std::clamp(t, 0.0, plan.leader.duration());
-  ReferenceState state = robot == 0 ? plan.leader.state_at(clamped)
-                                    : FrameEvaluator(plan.leader, plan.robots, plan.params.robot.wheel_base)
-                                          .reference(robot - 1, clamped);
+  ReferenceState state =
+      robot == 0 ? plan.leader.state_at(clamped)
+                 : FrameEvaluator(plan.leader, plan.robots, plan.params.robot.wheel_base).reference(robot - 1, clamped);
   state.t = t;
   if (t > plan.leader.duration()) state.accel = 0.0;  // holding at the goal
   return state;
@@ -239,14 +279,15 @@ const std::vector<ReferenceState>& PlanSampler::at(double t) {
     for (std::size_t r = 1; r < references_.size(); ++r) {
       const RobotPlan& robot = plan_.robots[r];
       if (robot.parent_index.value_or(0) == 0) {
-        references_[r] = reference_from_geometry(clamped, attached_point_motion(leader, robot.offset, heading),
-                                                 leader.heading, heading, leader.omega, sample.profile.v,
-                                                 sample.profile.a, wheel_base);
+        references_[r] =
+            reference_from_geometry(clamped, attached_point_motion(leader, robot.offset, heading), leader.heading,
+                                    heading, leader.omega, sample.profile.v, sample.profile.a, wheel_base);
       } else {
         if (!tree) tree.emplace(plan_.leader, plan_.robots, wheel_base);
         references_[r] = tree->reference(r - 1, clamped);
       }
     }
+    if (tree) frames_ += tree->frames();
   }
   for (ReferenceState& reference : references_) {
     reference.t = t;
@@ -367,17 +408,7 @@ WheelLoad wheel_load(const RobotParams& limits, const std::vector<ReferenceState
   return load;
 }
 
-// Refuses, before any sampling, a plan whose samples of every robot would exceed params.max_samples; `key`
-// is what the user would change.
-void require_budget(const PlanningParams& params, double duration, std::size_t robots, const std::string& key,
-                    const std::string& why) {
-  const double samples = (std::floor(duration / params.dt) + 2.0) * static_cast<double>(robots);
-  if (!(samples <= params.max_samples)) {
-    throw ParameterError(key, why + " would need " + format_value(samples) + " samples (" + std::to_string(robots) +
-                                  " robots × " + format_value(duration) + " s / " + format_value(params.dt) +
-                                  " s; limit " + format_value(params.max_samples) + ", raise it with --max-samples)");
-  }
-}
+constexpr double kMaxClosestPairs = 1e6;  // candidates of the closest approach: 24 MB
 
 constexpr double kScalingMargin = 0.97;  // aim a little below each limit so that the re-plan lands inside it
 
@@ -425,11 +456,15 @@ bool lower_limits_at(const Plan& plan, const WheelLoad& load, double leader_v, d
 // One pass over every sample of the plan, in O(robots) memory: each robot's speeds and violations, the
 // closest approach and, when `limits` is given, the limits that time scaling would lower (lower_limits_at);
 // returns whether any sample overloads a wheel.
-bool evaluate(Plan& plan, LeaderLimits* limits, const PlanProgress& progress, double& robot_samples) {
+bool evaluate(Plan& plan, LeaderLimits* limits, const PlanProgress& progress, double& work) {
   const std::size_t robots = plan.robots.size();
   std::vector<ViolationTracker> trackers(robots, ViolationTracker(plan.params.robot));
   for (RobotPlan& robot : plan.robots) robot.max_speed = robot.max_wheel_speed = 0.0;
   ClosestTracker closest(plan.robots);
+  std::vector<ClearanceWatch> clearances;
+  if (plan.obstacles) {
+    clearances.assign(robots, ClearanceWatch(plan.params.robot.radius + plan.params.robot.clearance));
+  }
   PlanSampler sampler(plan);
   // The limits this plan was made with: a breach despite them needs more than them.
   const LeaderLimits planned = limits ? *limits : LeaderLimits{};
@@ -439,16 +474,22 @@ bool evaluate(Plan& plan, LeaderLimits* limits, const PlanProgress& progress, do
   const std::size_t progress_every = std::max<std::size_t>(1, plan.times.size() / 100);
   for (std::size_t k = 0; k < plan.times.size(); ++k) {
     if (progress && k % progress_every == 0) {
-      progress(static_cast<double>(k) / static_cast<double>(plan.times.size()), robot_samples);
+      progress(static_cast<double>(k) / static_cast<double>(plan.times.size()), work);
     }
-    robot_samples += static_cast<double>(robots);
+    // The work done, counted as plan_pass_units counts it beforehand: the frames as the evaluator made them.
+    const std::size_t frames_before = sampler.frames();
     const std::vector<ReferenceState>& now = sampler.at(plan.times[k]);
+    work += static_cast<double>(robots) * (limits ? kScalingPassUnits : 1.0) +
+            static_cast<double>(sampler.frames() - frames_before) * kTreeFrameUnits;
     for (std::size_t r = 0; r < robots; ++r) {
       const ReferenceState& state = now[r];
       RobotPlan& robot = plan.robots[r];
       robot.max_speed = std::max(robot.max_speed, std::abs(state.v));
       robot.max_wheel_speed = std::max({robot.max_wheel_speed, std::abs(state.v_left), std::abs(state.v_right)});
       trackers[r].add(state);
+    }
+    if (plan.obstacles) {
+      for (std::size_t r = 0; r < robots; ++r) clearances[r].add(*plan.obstacles, now[r].t, {now[r].x, now[r].y});
     }
     closest.add(now);
     if (limits && k > 0) {
@@ -462,8 +503,47 @@ bool evaluate(Plan& plan, LeaderLimits* limits, const PlanProgress& progress, do
     before = now;
   }
   for (std::size_t r = 0; r < robots; ++r) plan.robots[r].violations = trackers[r].violations();
+  for (std::size_t r = 0; r < clearances.size(); ++r) {
+    const auto point = [&](const ClearanceWatch::Record& record) {
+      return ClearancePoint{record.time_s, record.position, record.nearest.distance,
+                            record.nearest.distance - plan.params.robot.radius,
+                            plan.obstacles->label(record.nearest.obstacle)};
+    };
+    const std::optional<ClearanceWatch::Record>& least = clearances[r].least();
+    if (!least) continue;
+    RobotClearance clearance{point(*least), std::nullopt};
+    if (const auto& breach = clearances[r].first_breach()) clearance.breach = point(*breach);
+    plan.robots[r].clearance = std::move(clearance);
+  }
   plan.closest = closest.result(plan.robots);
   return any_over;
+}
+
+// Refuses, before the pass, a plan whose closest approach would check more pairs than it can afford: those
+// within 1.5 times the first sample's closest distance (ClosestTracker's list), which robots on top of each
+// other make every pair of them; in a tree, at every sample, counted at kClosestPairUnits each.
+void require_closest_pairs(const Plan& plan) {
+  constexpr double kClosestPairUnits = 0.5;  // a candidate's distance against a robot-sample (bench_cost_model)
+  PlanSampler sampler(plan);
+  std::vector<Eigen::Vector2d> start;
+  for (const ReferenceState& state : sampler.at(0.0)) start.emplace_back(state.x, state.y);
+  const double closest = min_pair_distance(start);
+  const double radius = std::isfinite(closest) && closest > 0.0 ? 1.5 * closest : 1e-3;
+  const bool rigid = std::all_of(plan.robots.begin(), plan.robots.end(),
+                                 [](const RobotPlan& robot) { return robot.parent_index.value_or(0) == 0; });
+  const double samples = rigid ? 1.0 : static_cast<double>(plan.times.size());
+  const double room = std::min(plan.params.max_samples / (samples * kClosestPairUnits), kMaxClosestPairs);
+  const std::size_t pairs = count_pairs_within(start, radius, static_cast<std::size_t>(room) + 1);
+  if (static_cast<double>(pairs) > room) {
+    throw ParameterError(
+        plan.params.formation.shape == FormationShape::custom ? "formation.followers" : "formation.spacing",
+        "the closest approach would check more than " + std::to_string(static_cast<std::size_t>(room)) +
+            " pairs of robots within " + format_value(radius) + " m of each other at " + format_value(samples) +
+            " samples each (robots on top of each other pair with all of them; "
+            "limit " +
+            format_value(plan.params.max_samples) + ", raise it with --max-samples; at most " +
+            format_value(kMaxClosestPairs) + " pairs in any case)");
+  }
 }
 
 // The limits time scaling starts from: the leader's own, at knots every 5 cm of its path.
@@ -475,14 +555,15 @@ LeaderLimits leader_limits(const Plan& plan) {
   const auto knots = static_cast<std::size_t>(std::min(kMaxKnots, std::max(200.0, std::ceil(length / kGridStep)))) + 1;
   LeaderLimits limits{std::vector<double>(knots), std::vector<double>(knots, params.leader.max_speed),
                       std::vector<double>(knots - 1, params.leader.max_accel)};
-  for (std::size_t j = 0; j < knots; ++j) limits.grid[j] = length * static_cast<double>(j) / static_cast<double>(knots - 1);
+  for (std::size_t j = 0; j < knots; ++j)
+    limits.grid[j] = length * static_cast<double>(j) / static_cast<double>(knots - 1);
   return limits;
 }
 
 // Lowers the leader's speed and acceleration limits over s where the robots need them (lower_limits_at)
 // and re-plans, until every wheel is within its limits or the iterations run out (a reversing follower
 // cannot be fixed by speed). `limits` and `over` come from the pass over the plan as it is.
-void scale_time(Plan& plan, LeaderLimits& limits, bool over, const PlanProgress& progress, double& robot_samples) {
+void scale_time(Plan& plan, LeaderLimits& limits, bool over, const PlanProgress& progress, double& work) {
   const PlanningParams& params = plan.params;
   constexpr int kMaxIterations = 12;
   plan.time_scaling.original_duration_s = plan.leader.duration();
@@ -490,11 +571,12 @@ void scale_time(Plan& plan, LeaderLimits& limits, bool over, const PlanProgress&
     plan.time_scaling.applied = true;
     plan.time_scaling.iterations = iteration;
     MotionProfile scaled = MotionProfile::time_scaled(limits.grid, limits.speed, params.leader.max_accel, limits.accel);
-    require_budget(params, scaled.duration(), plan.robots.size(), "leader.time_scaling",
-                   "slowing the leader to " + format_value(scaled.duration()) + " s so that every wheel fits its limits");
+    require_pass_budget(
+        params, scaled.duration(), plan.followers, true, work, "leader.time_scaling",
+        "slowing the leader to " + format_value(scaled.duration()) + " s so that every wheel fits its limits");
     plan.leader = LeaderTrajectory(plan.leader.arc(), std::move(scaled), params.robot.wheel_base);
     plan.times = TimeGrid(plan.leader.duration(), params.dt);
-    over = evaluate(plan, &limits, progress, robot_samples);
+    over = evaluate(plan, &limits, progress, work);
   }
 }
 
@@ -502,11 +584,11 @@ void scale_time(Plan& plan, LeaderLimits& limits, bool over, const PlanProgress&
 std::vector<RobotPlan> robot_plans(const std::vector<FollowerSpec>& followers) {
   std::vector<RobotPlan> robots;
   robots.reserve(followers.size() + 1);
-  robots.push_back({std::string(kLeaderName), Eigen::Vector2d::Zero(), "", std::nullopt, 0.0, 0.0, {}});
+  robots.push_back({std::string(kLeaderName), Eigen::Vector2d::Zero(), "", std::nullopt, 0.0, 0.0, {}, {}});
   std::unordered_map<std::string, std::size_t> index_of{{std::string(kLeaderName), 0}};
   for (const FollowerSpec& spec : followers) {
     // formation_followers orders each follower after its parent.
-    robots.push_back({spec.name, spec.offset, spec.parent, index_of.at(spec.parent), 0.0, 0.0, {}});
+    robots.push_back({spec.name, spec.offset, spec.parent, index_of.at(spec.parent), 0.0, 0.0, {}, {}});
     index_of.emplace(spec.name, robots.size() - 1);
   }
   return robots;
@@ -533,23 +615,28 @@ Plan make_plan(const PlanningParams& params, const PlanProgress& progress) {
   constexpr double kMinPathLength = 1e-3;  // m
   if (!(arc.length() >= kMinPathLength)) {
     throw ParameterError("leader.goal.x", "the path from the start to the goal is " + format_value(arc.length()) +
-                                            " m long; it must be at least " + format_value(kMinPathLength) + " m");
+                                              " m long; it must be at least " + format_value(kMinPathLength) + " m");
   }
   MotionProfile profile = MotionProfile::trapezoidal(arc.length(), params.leader.max_speed, params.leader.max_accel);
   std::vector<FollowerSpec> followers = formation_followers(params.formation);
-  require_budget(params, profile.duration(), followers.size() + 1, "dt", "sampling the plan");
-  Plan plan{params, LeaderTrajectory(std::move(arc), std::move(profile), params.robot.wheel_base), {}, {}, {}, {}, {}};
+  const bool scaling = params.leader.time_scaling == TimeScaling::automatic;
+  require_pass_budget(params, profile.duration(), followers, scaling, 0.0, "dt", "sampling the plan");
+  Plan plan{params, LeaderTrajectory(std::move(arc), std::move(profile), params.robot.wheel_base), {}, {}, {}, {}, {},
+            {}};
+  if (!params.obstacles.empty()) {
+    plan.obstacles = std::make_shared<const ObstacleField>(params.obstacles.obstacles, params.obstacles.arena());
+  }
   plan.times = TimeGrid(plan.leader.duration(), params.dt);
   plan.robots = robot_plans(followers);
   plan.followers = std::move(followers);
-  const bool scaling = params.leader.time_scaling == TimeScaling::automatic;
+  require_closest_pairs(plan);
   LeaderLimits limits = scaling ? leader_limits(plan) : LeaderLimits{};
-  double robot_samples = 0.0;
-  const bool over = evaluate(plan, scaling ? &limits : nullptr, progress, robot_samples);
-  const bool violated = std::any_of(plan.robots.begin(), plan.robots.end(),
-                                    [](const RobotPlan& robot) { return !robot.feasible(); });
-  if (scaling && violated) scale_time(plan, limits, over, progress, robot_samples);
-  if (progress) progress(1.0, robot_samples);
+  double work = 0.0;
+  const bool over = evaluate(plan, scaling ? &limits : nullptr, progress, work);
+  const bool violated =
+      std::any_of(plan.robots.begin(), plan.robots.end(), [](const RobotPlan& robot) { return !robot.feasible(); });
+  if (scaling && violated) scale_time(plan, limits, over, progress, work);
+  if (progress) progress(1.0, work);
   return plan;
 }
 
@@ -559,7 +646,16 @@ void require_drivable(const Plan& plan, bool allow_infeasible) {
   if (reasons.empty()) return;
   std::string message = "the plan is refused:";
   for (const std::string& reason : reasons) message += "\n  " + reason;
-  message += "\n(set leader.time_scaling: auto to slow the leader where needed, or pass --allow-infeasible)";
+  // Slowing down helps a wheel, not a robot on its way into an obstacle.
+  const bool wheels =
+      std::any_of(plan.robots.begin(), plan.robots.end(), [](const RobotPlan& r) { return !r.feasible(); });
+  const bool only_obstacles =
+      !wheels && reasons.size() == static_cast<std::size_t>(std::count_if(
+                                       plan.robots.begin(), plan.robots.end(),
+                                       [](const RobotPlan& r) { return r.clearance && r.clearance->breach; }));
+  message += only_obstacles
+                 ? "\n(move the path's waypoints or the obstacles, or pass --allow-infeasible)"
+                 : "\n(set leader.time_scaling: auto to slow the leader where needed, or pass --allow-infeasible)";
   throw std::runtime_error(message);
 }
 

@@ -12,15 +12,18 @@ const std::vector<Key<LeaderParams>>& LeaderParams::keys() {
   static const std::vector<Key<P>> keys{
       real_key<P>("start.x", "m", "leader's start position", kCoordinate, [](P& p) -> double& { return p.start.x; }),
       real_key<P>("start.y", "m", "", kCoordinate, [](P& p) -> double& { return p.start.y; }),
-      angle_key<P>("start.heading_deg", "θ1, counter-clockwise from +x", [](P& p) -> double& { return p.start.heading; }),
+      angle_key<P>("start.heading_deg", "θ1, counter-clockwise from +x",
+                   [](P& p) -> double& { return p.start.heading; }),
       real_key<P>("goal.x", "m", "leader's goal position", kCoordinate, [](P& p) -> double& { return p.goal.x; }),
       real_key<P>("goal.y", "m", "", kCoordinate, [](P& p) -> double& { return p.goal.y; }),
       angle_key<P>("goal.heading_deg", "θ2", [](P& p) -> double& { return p.goal.heading; }),
-      choice_key<P, PathKind>("path", "path between the poses (cubic: the paper's y(x), eq 1-2)", kPathKindNames, &P::path),
+      choice_key<P, PathKind>("path", "path between the poses (cubic: the paper's y(x), eq 1-2)", kPathKindNames,
+                              &P::path),
       real_key<P>("max_speed", "m/s", "V_max of the trapezoidal profile", kSpeed, &P::max_speed),
       real_key<P>("max_accel", "m/s^2", "a_max of the trapezoidal profile", kAccel, &P::max_accel),
-      list_key<P>("waypoints", "", "[{x, y, heading_deg (optional)}] between start and goal (hermite, quintic)", kMaxWaypoints,
-                  "x, y in " + kCoordinate.text() + " m; heading_deg in " + kHeading.text(), &P::waypoints),
+      list_key<P>("waypoints", "", "[{x, y, heading_deg (optional)}] between start and goal (hermite, quintic)",
+                  kMaxWaypoints, "x, y in " + kCoordinate.text() + " m; heading_deg in " + kHeading.text(),
+                  &P::waypoints),
       choice_key<P, TimeScaling>("time_scaling", "auto: slow the leader where a robot would break a wheel limit",
                                  kTimeScalingNames, &P::time_scaling),
   };
@@ -67,6 +70,10 @@ const std::vector<Key<RobotParams>>& RobotParams::keys() {
                   bounds(0.0, 1e4), &P::min_separation),
       real_key<P>("radius", "m", "each robot's footprint: closer than twice it in a run, two robots collide",
                   bounds(1e-3, 100.0), &P::radius),
+      real_key<P>("clearance", "m",
+                  "room each robot's footprint keeps from every obstacle and the arena's walls; a plan with less is "
+                  "refused",
+                  bounds(0.0, 1e4), &P::clearance),
   };
   return keys;
 }
@@ -77,6 +84,7 @@ void PlanningParams::validate() const {
   leader.validate();
   robot.validate();
   formation.validate();
+  obstacles.validate();
   require_positive("dt", dt);
   require_positive("max_samples", max_samples);
 }

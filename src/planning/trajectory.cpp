@@ -87,8 +87,8 @@ ReferenceState LeaderTrajectory::state_at(double t) const { return state_of(t, k
 ReferenceState LeaderTrajectory::state_of(double t, const Kinematics& k) const {
   const double omega = k.sample.v * k.curvature;
   const WheelSpeeds wheels = wheel_speeds(k.sample.v, omega, wheel_base_);
-  return {t, k.point.position.x(), k.point.position.y(), k.point.heading(), k.sample.v, omega, k.curvature,
-          wheels.left, wheels.right, k.sample.a};
+  return {t,     k.point.position.x(), k.point.position.y(), k.point.heading(), k.sample.v,
+          omega, k.curvature,          wheels.left,          wheels.right,      k.sample.a};
 }
 
 LeaderSample LeaderTrajectory::sample_at(double t) const {

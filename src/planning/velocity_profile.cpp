@@ -23,7 +23,7 @@ MotionProfile MotionProfile::trapezoidal(double length, double max_speed, double
   if (length >= 2.0 * accel_distance) {
     profile.kind_ = ProfileKind::trapezoidal;
     profile.peak_speed_ = max_speed;
-    profile.accel_time_ = max_speed / max_accel;                            // eq (3)
+    profile.accel_time_ = max_speed / max_accel;                             // eq (3)
     const double cruise_time = (length - 2.0 * accel_distance) / max_speed;  // t' of eq (6), corrected
     profile.cruise_end_ = profile.accel_time_ + cruise_time;
   } else {
@@ -58,8 +58,9 @@ MotionProfile MotionProfile::time_scaled(const std::vector<double>& s_grid, cons
   }
   std::vector<double> accel(n - 1, max_accel);
   for (std::size_t i = 0; i < cell_accel_limit.size(); ++i) {
-    require_positive("acceleration limit between s=" + format_value(s_grid[i]) + " and s=" + format_value(s_grid[i + 1]),
-                     cell_accel_limit[i]);
+    require_positive(
+        "acceleration limit between s=" + format_value(s_grid[i]) + " and s=" + format_value(s_grid[i + 1]),
+        cell_accel_limit[i]);
     accel[i] = std::min(max_accel, cell_accel_limit[i]);
   }
   std::vector<double> v(speed_limit);
@@ -98,8 +99,9 @@ ProfileSample MotionProfile::at(double t) const {
   const double time = std::clamp(t, 0.0, duration_);
   if (kind_ == ProfileKind::time_scaled) {
     const auto upper = std::upper_bound(t_knots_.begin(), t_knots_.end(), time);
-    const auto i = std::min(static_cast<std::size_t>(std::max<std::ptrdiff_t>(1, upper - t_knots_.begin())),
-                            t_knots_.size() - 1) - 1;
+    const auto i =
+        std::min(static_cast<std::size_t>(std::max<std::ptrdiff_t>(1, upper - t_knots_.begin())), t_knots_.size() - 1) -
+        1;
     const double dt_cell = t_knots_[i + 1] - t_knots_[i];
     const double accel = dt_cell > 0.0 ? (v_knots_[i + 1] - v_knots_[i]) / dt_cell : 0.0;
     const double tau = time - t_knots_[i];
@@ -119,13 +121,14 @@ double MotionProfile::time_at(double s) const {
   const double distance = std::clamp(s, 0.0, length_);
   if (kind_ == ProfileKind::time_scaled) {
     const auto upper = std::upper_bound(s_knots_.begin(), s_knots_.end(), distance);
-    const auto i = std::min(static_cast<std::size_t>(std::max<std::ptrdiff_t>(1, upper - s_knots_.begin())),
-                            s_knots_.size() - 1) - 1;
+    const auto i =
+        std::min(static_cast<std::size_t>(std::max<std::ptrdiff_t>(1, upper - s_knots_.begin())), s_knots_.size() - 1) -
+        1;
     const double ds = distance - s_knots_[i];
     const double cell = s_knots_[i + 1] - s_knots_[i];
     // v² is linear in s within a cell of constant acceleration.
-    const double v_here = std::sqrt(std::max(0.0, v_knots_[i] * v_knots_[i] +
-                                                      (v_knots_[i + 1] * v_knots_[i + 1] - v_knots_[i] * v_knots_[i]) * ds / cell));
+    const double v_here = std::sqrt(std::max(
+        0.0, v_knots_[i] * v_knots_[i] + (v_knots_[i + 1] * v_knots_[i + 1] - v_knots_[i] * v_knots_[i]) * ds / cell));
     const double sum = v_knots_[i] + v_here;
     return t_knots_[i] + (sum > 0.0 ? 2.0 * ds / sum : 0.0);
   }

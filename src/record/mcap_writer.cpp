@@ -209,8 +209,8 @@ bool McapWriter::write(std::uint16_t channel, std::uint64_t log_time, std::uint6
 bool McapWriter::flush_chunk() {
   if (chunk_.empty()) return error_.empty();
   std::string compressed(ZSTD_compressBound(chunk_.size()), '\0');
-  const std::size_t size = ZSTD_compress(compressed.data(), compressed.size(), chunk_.data(), chunk_.size(),
-                                         options_.zstd_level);
+  const std::size_t size =
+      ZSTD_compress(compressed.data(), compressed.size(), chunk_.data(), chunk_.size(), options_.zstd_level);
   if (ZSTD_isError(size) != 0U) {
     fail(std::string("zstd: ") + ZSTD_getErrorName(size) + " (" + path_.string() + ")");
     return false;
@@ -232,8 +232,7 @@ bool McapWriter::flush_chunk() {
   const std::uint64_t indexes_start = offset_;
   for (auto& [channel, entries] : chunk_index_) {
     // Readers binary-search the index by time: sorted by log time, ties in file order.
-    std::stable_sort(entries.begin(), entries.end(),
-                     [](const auto& a, const auto& b) { return a.first < b.first; });
+    std::stable_sort(entries.begin(), entries.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
     std::string body;
     u16(body, channel);
     std::string pairs;

@@ -43,7 +43,8 @@ nlohmann::json common(const Scenario& scenario, const Plan& plan, const std::str
   for (const auto& [a, b] : formation_pairs(plan)) {
     const ReferenceState& sa = start[a];
     const ReferenceState& sb = start[b];
-    pairs.push_back({{"a", plan.robots[a].name}, {"b", plan.robots[b].name}, {"desired_m", std::hypot(sa.x - sb.x, sa.y - sb.y)}});
+    pairs.push_back(
+        {{"a", plan.robots[a].name}, {"b", plan.robots[b].name}, {"desired_m", std::hypot(sa.x - sb.x, sa.y - sb.y)}});
   }
   return {{"kind", kind},
           {"title", title},
@@ -119,7 +120,8 @@ std::vector<std::pair<std::size_t, std::size_t>> drawn_pairs(const Plan& plan) {
 std::vector<PaperVelocity> drawn_paper(const Plan& plan, std::size_t r, const std::vector<std::size_t>& indices) {
   std::vector<PaperVelocity> paper;
   paper.reserve(indices.size());
-  for (const std::size_t k : indices) paper.push_back(k < plan.times.size() ? paper_velocity_at(plan, r, k) : PaperVelocity{});
+  for (const std::size_t k : indices)
+    paper.push_back(k < plan.times.size() ? paper_velocity_at(plan, r, k) : PaperVelocity{});
   return paper;
 }
 
@@ -141,6 +143,19 @@ Pose2 swarm_pose(const Pose2& pose) {
           rounded(pose.heading, kSwarmHeadingStep)};
 }
 
+namespace {
+
+// The room each drawn reference's footprint keeps from the nearest obstacle or arena wall (Plan.clearance).
+nlohmann::json clearance_series(const Plan& plan, const std::vector<ReferenceState>& states) {
+  nlohmann::json values = nlohmann::json::array();
+  for (const ReferenceState& s : states) {
+    values.push_back(plan.obstacles->nearest({s.x, s.y}).distance - plan.params.robot.radius);
+  }
+  return values;
+}
+
+}  // namespace
+
 nlohmann::json plan_report_data(const Scenario& scenario, const Plan& plan, const std::string& title) {
   nlohmann::json data = common(scenario, plan, "plan", title);
   const std::vector<std::size_t> indices = decimated(plan.times.size());
@@ -152,6 +167,7 @@ nlohmann::json plan_report_data(const Scenario& scenario, const Plan& plan, cons
     for (const std::size_t k : indices) states.push_back(reference_at(plan, r, plan.times[k]));
     nlohmann::json columns = reference_series(states, drawn_paper(plan, r, indices));
     columns["t"] = t;
+    if (plan.obstacles) columns["clearance_ref"] = clearance_series(plan, states);
     data["series"][plan.robots[r].name] = columns;
   }
   nlohmann::json pair_errors{{"t", t}};
@@ -204,9 +220,11 @@ void DrawnRun::on_step(std::size_t k, double t, const std::vector<RobotSample>& 
   for (std::size_t r = 0; r < std::min(robots.size(), kMaxDrawnRobots); ++r) result_.robots[r].push(robots[r]);
 }
 
-nlohmann::json run_report_data(const Scenario& scenario, const Plan& plan, const DrawnRun& drawn, const RunSummary& summary,
-                               const std::string& title) {
+nlohmann::json run_report_data(const Scenario& scenario, const Plan& plan, const DrawnRun& drawn,
+                               const RunSummary& summary, const std::string& title) {
   nlohmann::json data = common(scenario, plan, "run", title);
+  data["law"] =
+      scenario.control.mode == ControlMode::open_loop ? std::string("open_loop") : to_string(scenario.control.law);
   const SimResult& result = drawn.result();
   // The drawn steps, by their place in `result`; their step numbers are drawn.indices().
   std::vector<std::size_t> indices(result.times.size());
@@ -230,6 +248,21 @@ nlohmann::json run_report_data(const Scenario& scenario, const Plan& plan, const
     columns["x_est"] = series(indices, [&](std::size_t k) { return trace.estimate[k].x; });
     columns["y_est"] = series(indices, [&](std::size_t k) { return trace.estimate[k].y; });
     columns["heading_est"] = series(indices, [&](std::size_t k) { return trace.estimate[k].heading; });
+    if (std::any_of(trace.lookahead.begin(), trace.lookahead.end(), [](const auto& p) { return p.has_value(); })) {
+      const auto look = [&](int c) {
+        return series(indices, [&, c](std::size_t k) {
+          return trace.lookahead[k] ? nlohmann::json((*trace.lookahead[k])[c]) : nlohmann::json();
+        });
+      };
+      columns["x_look"] = look(0);
+      columns["y_look"] = look(1);
+    }
+    if (plan.obstacles) {
+      columns["clearance_ref"] = clearance_series(plan, states);
+      columns["clearance"] = series(indices, [&](std::size_t k) {
+        return plan.obstacles->nearest({trace.truth[k].x, trace.truth[k].y}).distance - plan.params.robot.radius;
+      });
+    }
     data["series"][trace.name] = columns;
   }
   nlohmann::json pair_errors{{"t", t}};
@@ -253,8 +286,9 @@ nlohmann::json run_report_data(const Scenario& scenario, const Plan& plan, const
                            {{"with_pid", io::step_metrics_to_json(pid.metrics)},
                             {"without_pid", io::step_metrics_to_json(feedforward.metrics)}}}};
   };
-  data["step_responses"] = {{"linear", response(summary.step_responses.linear_pid, summary.step_responses.linear_feedforward, "m/s")},
-                            {"angular", response(summary.step_responses.angular_pid, summary.step_responses.angular_feedforward, "rad/s")}};
+  data["step_responses"] = {
+      {"linear", response(summary.step_responses.linear_pid, summary.step_responses.linear_feedforward, "m/s")},
+      {"angular", response(summary.step_responses.angular_pid, summary.step_responses.angular_feedforward, "rad/s")}};
   data["summary"] = io::summary_to_json(summary);
   if (!drawn.swarm_times().empty()) {
     data["swarm"] = swarm_json(drawn.swarm_times(), drawn.swarm_poses(), result.robots.size());

@@ -25,13 +25,13 @@ io::RowSelection staged_rows(const Scenario& scenario, const Plan& plan, io::Out
 
 }  // namespace
 
-RunSession::RunSession(const Scenario& scenario, const Plan& plan)
+RunSession::RunSession(const Scenario& scenario, const Plan& plan, bool lookahead_columns)
     : scenario_(scenario),
       plan_(plan),
       rows_(io::row_selection(scenario, plan)),
       steps_(run_steps(scenario, plan)),
       metrics_(scenario, plan),
-      csv_(memory_csv_, robot_names(plan), steps_, rows_),
+      csv_(memory_csv_, robot_names(plan), steps_, rows_, lookahead_columns && io::pursues(scenario)),
       drawn_(plan, steps_) {}
 
 RunSession::RunSession(const Scenario& scenario, const Plan& plan, io::OutputStage& stage)
@@ -41,8 +41,13 @@ RunSession::RunSession(const Scenario& scenario, const Plan& plan, io::OutputSta
       steps_(run_steps(scenario, plan)),
       streamed_csv_(std::in_place, stage, "robots.csv", stage.shown_dir()),
       metrics_(scenario, plan),
-      csv_(streamed_csv_->stream(), robot_names(plan), steps_, rows_),
+      csv_(streamed_csv_->stream(), robot_names(plan), steps_, rows_, io::pursues(scenario)),
       drawn_(plan, steps_) {}
+
+void RunSession::on_measurements(std::size_t robot, double t, const std::optional<WheelSpeeds>& odometry,
+                                 std::span<const RangeMeasurement> ranges) {
+  for (RunObserver* observer : extra_) observer->on_measurements(robot, t, odometry, ranges);
+}
 
 void RunSession::on_fix(std::size_t robot, const FixSample& fix) {
   metrics_.on_fix(robot, fix);
@@ -75,7 +80,8 @@ io::OutputFiles RunSession::files(const std::optional<std::string>& report_title
   }
   files.insert(files.end(), extra.begin(), extra.end());
   if (report_title) {
-    files.emplace_back("report.html", render_report(run_report_data(scenario_, plan_, drawn_, summary(), *report_title)));
+    files.emplace_back("report.html",
+                       render_report(run_report_data(scenario_, plan_, drawn_, summary(), *report_title)));
   }
   return files;
 }

@@ -18,6 +18,9 @@ void RobotTrace::push(const RobotSample& sample) {
   estimate.push_back(sample.estimate);
   command.push_back(sample.command);
   status.push_back(sample.status);
+  lookahead.push_back(sample.lookahead);
+  safety.push_back(sample.safety);
+  safety_change.push_back(sample.safety_change);
 }
 
 void TraceRecorder::on_step(std::size_t, double t, const std::vector<RobotSample>& robots) {
@@ -32,7 +35,8 @@ void replay(const SimResult& result, RunObserver& observer) {
     const double t = result.times[k];
     for (std::size_t i = 0; i < result.robots.size(); ++i) {
       const std::vector<FixSample>& fixes = result.robots[i].fixes;
-      for (; next_fix[i] < fixes.size() && fixes[next_fix[i]].t <= t; ++next_fix[i]) observer.on_fix(i, fixes[next_fix[i]]);
+      for (; next_fix[i] < fixes.size() && fixes[next_fix[i]].t <= t; ++next_fix[i])
+        observer.on_fix(i, fixes[next_fix[i]]);
       steps[i] = result.robots[i].sample(k);
     }
     observer.on_step(k, t, steps);
@@ -41,6 +45,11 @@ void replay(const SimResult& result, RunObserver& observer) {
 
 void ObserverList::on_fix(std::size_t robot, const FixSample& fix) {
   for (RunObserver* observer : observers_) observer->on_fix(robot, fix);
+}
+
+void ObserverList::on_measurements(std::size_t robot, double t, const std::optional<WheelSpeeds>& odometry,
+                                   std::span<const RangeMeasurement> ranges) {
+  for (RunObserver* observer : observers_) observer->on_measurements(robot, t, odometry, ranges);
 }
 
 void ObserverList::on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) {

@@ -55,13 +55,32 @@ std::vector<std::pair<std::size_t, std::size_t>> formation_pairs(const Plan& pla
     }
   }
   for (const PointPair& pair : near) {
-    if (pair.distance <= nearest[pair.a] * kTies || pair.distance <= nearest[pair.b] * kTies) pairs.emplace_back(pair.a, pair.b);
+    if (pair.distance <= nearest[pair.a] * kTies || pair.distance <= nearest[pair.b] * kTies)
+      pairs.emplace_back(pair.a, pair.b);
   }
   for (auto& [a, b] : pairs) {
     if (a > b) std::swap(a, b);
   }
   std::sort(pairs.begin(), pairs.end());
   pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+  return pairs;
+}
+
+RunPairs run_pairs(const Scenario& scenario, const Plan& plan, std::size_t stop_at) {
+  std::vector<Eigen::Vector2d> start;
+  for (const Pose2& pose : initial_poses(plan)) start.emplace_back(pose.x, pose.y);
+  const std::size_t n = start.size();
+  RunPairs pairs;
+  const double limit = std::max(scenario.robot.min_separation, 2.0 * scenario.robot.radius);
+  pairs.proximity = count_pairs_within(start, limit + kProximityMargin, stop_at);
+  if (n <= kAllPairsUpTo) {
+    pairs.formation = n * (n - 1) / 2;
+  } else {
+    // formation_pairs' edges and its pairs as near as twice the nearest, which robots on top of each other
+    // make every pair of them.
+    const double closest = min_pair_distance(start);
+    pairs.formation = (n - 1) + count_pairs_within(start, std::max(2.0 * closest, 1e-9), stop_at);
+  }
   return pairs;
 }
 
@@ -72,8 +91,8 @@ double pair_distance_error(const RobotSample& a, const RobotSample& b) {
 StepResponseSet wheel_step_responses(const Scenario& scenario) {
   const DriveParams simulated = scenario.motor.simulated_drive(scenario.robot.wheel_base);
   const double dt = scenario.sim.dt;
-  constexpr double kDuration = 3.0;   // s: several closed-loop time constants
-  constexpr double kTurnRate = 0.5;   // rad/s
+  constexpr double kDuration = 3.0;  // s: several closed-loop time constants
+  constexpr double kTurnRate = 0.5;  // rad/s
   const auto run = [&](WheelControlMode mode, StepKind kind, double magnitude) {
     WheelDriverParams driver = scenario.wheel_driver();
     driver.mode = mode;
@@ -91,7 +110,9 @@ void RunMetrics::Accumulator::add(double error) {
   ++count;
 }
 
-double RunMetrics::Accumulator::rms() const { return count ? std::sqrt(sum_squares / static_cast<double>(count)) : 0.0; }
+double RunMetrics::Accumulator::rms() const {
+  return count ? std::sqrt(sum_squares / static_cast<double>(count)) : 0.0;
+}
 
 void RunMetrics::RecoveryWatch::add(double t, double error, double hold) {
   if (recovered || t < from) return;
@@ -103,7 +124,8 @@ void RunMetrics::RecoveryWatch::add(double t, double error, double hold) {
   if (candidate && t - *candidate >= hold) recovered = candidate;
 }
 
-void RunMetrics::ProximityWatch::add(std::size_t k, double t, const PointPair& pair, const std::vector<std::string>& names) {
+void RunMetrics::ProximityWatch::add(std::size_t k, double t, const PointPair& pair,
+                                     const std::vector<std::string>& names) {
   if (!(pair.distance < events.limit_m)) return;
   const auto [found, began] = open.try_emplace({pair.a, pair.b}, Open{kMaxProximityEvents, k});
   found->second.seen = k;
@@ -127,21 +149,30 @@ void RunMetrics::ProximityWatch::close_unseen(std::size_t k) {
   std::erase_if(open, [k](const auto& entry) { return entry.second.seen != k; });
 }
 
-// The neighbour list's slack: robots move a few centimetres per step, so it is rebuilt every few seconds.
-constexpr double kProximityMargin = 0.5;  // m
-
 RunMetrics::RunMetrics(const Scenario& scenario, const Plan& plan)
-    : scenario_(scenario), plan_(plan), robots_(plan.robots.size()), neighbors_(kProximityMargin),
-      positions_(plan.robots.size()), step_responses_(wheel_step_responses(scenario)) {
+    : scenario_(scenario),
+      plan_(plan),
+      robots_(plan.robots.size()),
+      neighbors_(kProximityMargin),
+      positions_(plan.robots.size()),
+      step_responses_(wheel_step_responses(scenario)),
+      holds_(plan.robots.size()),
+      open_deadlock_(plan.robots.size()) {
   for (const RobotPlan& robot : plan.robots) names_.push_back(robot.name);
   near_misses_.events.limit_m = scenario.robot.min_separation;
   collisions_.events.limit_m = 2.0 * scenario.robot.radius;
+  if (plan.obstacles) {
+    clearances_.assign(plan.robots.size(), ClearanceWatch(scenario.robot.radius));
+    obstacle_contact_.assign(plan.robots.size(), 0);
+    obstacle_collisions_.limit_m = scenario.robot.radius;
+  }
   for (const auto& [a, b] : formation_pairs(plan)) pairs_.push_back({a, b, std::nullopt, {}});
   const FaultParams& faults = scenario.faults;
   for (const PushFault& push : faults.pushes) {
     FaultWatch fault;
-    fault.recovery = {"push", push.robot + " pushed by (" + std::to_string(push.displacement.x()) + ", " +
-                                  std::to_string(push.displacement.y()) + ") m",
+    fault.recovery = {"push",
+                      push.robot + " pushed by (" + std::to_string(push.displacement.x()) + ", " +
+                          std::to_string(push.displacement.y()) + ") m",
                       push.time, std::nullopt, 0.0};
     fault.robot = plan.index_of(push.robot).value();  // scenario validation names only robots of the formation
     fault.watch = {push.time + scenario.sim.dt, faults.recovery_tolerance, std::nullopt, std::nullopt};
@@ -160,8 +191,9 @@ RunMetrics::RunMetrics(const Scenario& scenario, const Plan& plan)
     localization_fault("anchor_failure", "anchor " + std::to_string(failure.anchor) + " fails", failure.time);
   }
   for (const OutlierBurst& burst : faults.outliers) {
-    localization_fault("outliers", "range outliers with probability " + std::to_string(burst.probability) + " until t = " +
-                                       std::to_string(burst.end) + " s",
+    localization_fault("outliers",
+                       "range outliers with probability " + std::to_string(burst.probability) +
+                           " until t = " + std::to_string(burst.end) + " s",
                        burst.start);
   }
 }
@@ -176,6 +208,47 @@ void RunMetrics::on_fix(std::size_t robot, const FixSample& fix) {
   errors.uwb.add((fix.position - fix.truth).norm());
 }
 
+void RunMetrics::watch_safety(double t, const std::vector<RobotSample>& robots) {
+  for (const PointPair& pair : close_pairs_) {
+    if (pair.distance <= near_misses_.events.limit_m) {
+      safety_.min_distance_m = std::min(safety_.min_distance_m.value_or(pair.distance), pair.distance);
+    }
+  }
+  robot_steps_ += robots.size();
+  for (std::size_t i = 0; i < robots.size(); ++i) {
+    const RobotSample& s = robots[i];
+    if (s.safety != SafetyAction::none) {
+      ++safety_.interventions;
+      safety_.blocked += s.safety == SafetyAction::blocked;
+      safety_.max_dv_mps = std::max(safety_.max_dv_mps, std::abs(s.safety_change.v));
+      safety_.max_domega_radps = std::max(safety_.max_domega_radps, std::abs(s.safety_change.omega));
+    }
+    // Held as the agents judge it (RobotAgent), on the true pose: filtered, far from its reference and no
+    // nearer to it than kProgress of the distance when the hold began.
+    const double error = std::hypot(s.truth.x - s.reference.x, s.truth.y - s.reference.y);
+    HoldClock& hold = holds_[i];
+    const std::optional<double> before = hold.since;
+    hold.update(t, s.safety != SafetyAction::none, error);
+    if (hold.since != before) {
+      // Not held any more (the deadlock ends now), or held afresh after progress (it ended before).
+      if (open_deadlock_[i] && !hold.since && *open_deadlock_[i] < safety_.deadlocks.size()) {
+        safety_.deadlocks[*open_deadlock_[i]].end_s = t;
+      }
+      open_deadlock_[i].reset();
+      continue;
+    }
+    if (!hold.since) continue;
+    if (open_deadlock_[i]) {
+      if (*open_deadlock_[i] < safety_.deadlocks.size()) safety_.deadlocks[*open_deadlock_[i]].end_s = t;
+    } else if (t - *hold.since >= scenario_.safety.deadlock_time) {
+      ++safety_.deadlock_count;
+      open_deadlock_[i] =
+          safety_.deadlocks.size() < kMaxProximityEvents ? safety_.deadlocks.size() : kMaxProximityEvents;
+      if (safety_.deadlocks.size() < kMaxProximityEvents) safety_.deadlocks.push_back({names_[i], *hold.since, t});
+    }
+  }
+}
+
 void RunMetrics::on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) {
   duration_ = t;
   for (std::size_t i = 0; i < robots.size(); ++i) positions_[i] = {robots[i].truth.x, robots[i].truth.y};
@@ -186,6 +259,32 @@ void RunMetrics::on_step(std::size_t k, double t, const std::vector<RobotSample>
   }
   near_misses_.close_unseen(k);
   collisions_.close_unseen(k);
+  for (std::size_t i = 0; i < clearances_.size(); ++i) {
+    const std::optional<ObstacleDistance> d = clearances_[i].add(*plan_.obstacles, t, positions_[i]);
+    const bool touching = d && d->distance < obstacle_collisions_.limit_m;
+    std::size_t& open = obstacle_contact_[i];
+    if (!touching) {
+      open = 0;
+      continue;
+    }
+    // One event from when a footprint first touches an obstacle until it is clear of every one again.
+    if (open == 0) {
+      ++obstacle_collisions_.count;
+      if (obstacle_collisions_.events.size() < kMaxProximityEvents) {
+        obstacle_collisions_.events.push_back({names_[i], plan_.obstacles->label(d->obstacle), t, d->distance, t});
+      }
+      open = obstacle_collisions_.count;
+    }
+    if (open <= obstacle_collisions_.events.size()) {
+      ProximityEvent& event = obstacle_collisions_.events[open - 1];
+      if (d->distance < event.closest_m) {
+        event.b = plan_.obstacles->label(d->obstacle);
+        event.closest_m = d->distance;
+        event.closest_time_s = t;
+      }
+    }
+  }
+  watch_safety(t, robots);
   double worst = 0.0;
   for (std::size_t i = 0; i < robots.size(); ++i) {
     const RobotSample& step = robots[i];
@@ -249,6 +348,10 @@ RunSummary RunMetrics::summary() const {
                              pair.error.rms(), pair.error.max});
   }
   summary.formation_rms_error_m = all_pairs_.rms();
+  summary.safety = safety_;
+  summary.safety.enabled = scenario_.safety.enabled;
+  summary.safety.time_share =
+      robot_steps_ > 0 ? static_cast<double>(safety_.interventions) / static_cast<double>(robot_steps_) : 0.0;
   for (const FaultWatch& fault : faults_) {
     FaultRecovery recovery = fault.recovery;
     if (fault.watch.recovered) recovery.recovery_time_s = *fault.watch.recovered - recovery.time_s;
@@ -257,6 +360,22 @@ RunSummary RunMetrics::summary() const {
   summary.near_misses = near_misses_.events;
   summary.collisions = collisions_.events;
   summary.step_responses = step_responses_;
+  if (plan_.obstacles) {
+    ObstacleSummary obstacles;
+    obstacles.collisions = obstacle_collisions_;
+    obstacles.distance_m = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < clearances_.size(); ++i) {
+      const std::optional<ClearanceWatch::Record>& least = clearances_[i].least();
+      if (!least || !(least->nearest.distance < obstacles.distance_m)) continue;
+      obstacles.robot = names_[i];
+      obstacles.to = plan_.obstacles->label(least->nearest.obstacle);
+      obstacles.time_s = least->time_s;
+      obstacles.position = least->position;
+      obstacles.distance_m = least->nearest.distance;
+      obstacles.clearance_m = least->nearest.distance - scenario_.robot.radius;
+    }
+    summary.obstacles = obstacles;
+  }
   return summary;
 }
 

@@ -2,10 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <unordered_map>
 #include <unordered_set>
 
 #include "formation/core/validation.hpp"
+#include "formation/localization/localizer.hpp"
+#include "formation/planning/plan_work.hpp"
+#include "formation/sim/run_summary.hpp"
 
 namespace formation {
 
@@ -41,12 +43,14 @@ const std::vector<Key<FaultParams>>& FaultParams::keys() {
   using P = FaultParams;
   static const std::vector<Key<P>> keys{
       list_key<P>("pushes", "", "[{robot, time (s), dx, dy (m)}]: a robot displaced at a time", kMaxFaults,
-                  "robot: a robot's name; time in " + kFaultTime.text() + " s; dx, dy in " + kOffset.text() + " m", &P::pushes),
+                  "robot: a robot's name; time in " + kFaultTime.text() + " s; dx, dy in " + kOffset.text() + " m",
+                  &P::pushes),
       list_key<P>("anchor_failures", "", "[{anchor (index), time (s)}]: an anchor stops answering", kMaxFaults,
                   "anchor: an index into uwb.anchors; time in " + kFaultTime.text() + " s", &P::anchor_failures),
       list_key<P>("outliers", "", "[{start, end (s), probability}]: a burst of range outliers", kMaxFaults,
                   "start < end in " + kFaultTime.text() + " s; probability in " + kProbability.text(), &P::outliers),
-      real_key<P>("recovery_tolerance", "m", "recovered once the error is back within this", positive(1e-6, 1e4), &P::recovery_tolerance),
+      real_key<P>("recovery_tolerance", "m", "recovered once the error is back within this", positive(1e-6, 1e4),
+                  &P::recovery_tolerance),
       real_key<P>("recovery_hold", "s", "... and stays there this long", bounds(0.0, 1e5), &P::recovery_hold),
   };
   return keys;
@@ -61,7 +65,8 @@ void FaultParams::validate(const std::string& prefix) const {
     require_within(key + ".dy", pushes[i].displacement.y(), kOffset, "m");
   }
   for (std::size_t i = 0; i < anchor_failures.size(); ++i) {
-    require_within(join_key(prefix, "anchor_failures[" + std::to_string(i) + "].time"), anchor_failures[i].time, kFaultTime, "s");
+    require_within(join_key(prefix, "anchor_failures[" + std::to_string(i) + "].time"), anchor_failures[i].time,
+                   kFaultTime, "s");
   }
   for (std::size_t i = 0; i < outliers.size(); ++i) {
     const std::string key = join_key(prefix, "outliers[" + std::to_string(i) + "]");
@@ -79,8 +84,8 @@ const std::vector<Key<OutputParams>>& OutputParams::keys() {
         real_key<P>("rate", "Hz", "rows per second of plan.csv and robots.csv (0: every sim.dt sample)",
                     bounds(0.0, 1e5, "at most 1/sim.dt"), &P::rate),
         // Every robot of the largest formation: its followers and the leader.
-        list_key<P>("robots", "", "robots whose rows plan.csv and robots.csv hold: all, or a list of names", kMaxFollowers + 1, "",
-                    &P::robots),
+        list_key<P>("robots", "", "robots whose rows plan.csv and robots.csv hold: all, or a list of names",
+                    kMaxFollowers + 1, "", &P::robots),
     };
     k.back().range_text = "all, or at most " + std::to_string(kMaxFollowers + 1) + " names";
     return k;
@@ -92,31 +97,11 @@ void OutputParams::validate(const std::string& prefix) const {
   validate_keys(*this, prefix, keys());
   for (std::size_t i = 0; i < robots.size(); ++i) {
     const std::string key = join_key(prefix, "robots") + "[" + std::to_string(i) + "]";
-    if (std::find(robots.begin(), robots.begin() + static_cast<std::ptrdiff_t>(i), robots[i]) != robots.begin() + static_cast<std::ptrdiff_t>(i)) {
+    if (std::find(robots.begin(), robots.begin() + static_cast<std::ptrdiff_t>(i), robots[i]) !=
+        robots.begin() + static_cast<std::ptrdiff_t>(i)) {
       throw ParameterError(key, robots[i] + " is listed twice");
     }
   }
-}
-
-std::size_t output_stride(const Scenario& scenario) {
-  if (scenario.output.rate <= 0.0) return 1;
-  return std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(1.0 / (scenario.output.rate * scenario.sim.dt))));
-}
-
-std::vector<bool> output_robots(const Scenario& scenario, const Plan& plan) {
-  const std::vector<std::string>& names = scenario.output.robots;
-  if (names.empty()) return {};
-  std::vector<bool> chosen(plan.robots.size(), false);
-  std::unordered_map<std::string, std::size_t> index;
-  for (std::size_t r = 0; r < plan.robots.size(); ++r) index.emplace(plan.robots[r].name, r);
-  for (std::size_t i = 0; i < names.size(); ++i) {
-    const auto found = index.find(names[i]);
-    if (found == index.end()) {
-      throw ParameterError("output.robots[" + std::to_string(i) + "]", names[i] + " is not a robot of the formation");
-    }
-    chosen[found->second] = true;
-  }
-  return chosen;
 }
 
 const std::vector<Key<Scenario>>& Scenario::keys() {
@@ -134,14 +119,19 @@ const std::vector<Key<Scenario>>& Scenario::keys() {
     append_keys(k, "control", ControlParams::keys(), &S::control);
     append_keys(k, "ekf", EkfParams::keys(), &S::ekf);
     append_keys(k, "faults", FaultParams::keys(), &S::faults);
+    append_keys(k, "", ObstacleParams::keys(), &S::obstacles);
+    append_keys(k, "safety", SafetyParams::keys(), &S::safety);
     // The file keeps the wheel mode (the Scenario's own) and the encoder noise (SimParams') with the
     // control keys, after the gains.
-    std::vector<Key<S>> moved{choice_key<S, WheelControlMode>("control.wheels", "pid, or feedforward_only (the paper's \"without PID\")",
+    std::vector<Key<S>> moved{choice_key<S, WheelControlMode>("control.wheels",
+                                                              "pid, or feedforward_only (the paper's \"without PID\")",
                                                               kWheelControlModeNames, &S::wheels)};
-    const auto noise = std::find_if(k.begin(), k.end(), [](const Key<S>& key) { return key.name == "control.odometry_noise"; });
+    const auto noise =
+        std::find_if(k.begin(), k.end(), [](const Key<S>& key) { return key.name == "control.odometry_noise"; });
     moved.push_back(*noise);
     k.erase(noise);
-    const auto gains = std::find_if(k.begin(), k.end(), [](const Key<S>& key) { return key.name == "control.k_theta"; });
+    const auto gains =
+        std::find_if(k.begin(), k.end(), [](const Key<S>& key) { return key.name == "control.k_theta"; });
     k.insert(gains + 1, moved.begin(), moved.end());
     return k;
   }();
@@ -158,33 +148,39 @@ void Scenario::validate() const {
   pid.validate("pid");
   control.validate("control");
   ekf.validate("ekf");
+  validate_localization(uwb, ekf);
   faults.validate("faults");
   output.validate("output");
+  obstacles.validate();
+  safety.validate("safety");
   if (!output.robots.empty()) {
     // Refused before any work: the formation's names are known without planning.
     std::unordered_set<std::string> names{std::string(kLeaderName)};
     for (const FollowerSpec& follower : formation_followers(formation)) names.insert(follower.name);
     for (std::size_t i = 0; i < output.robots.size(); ++i) {
       if (!names.contains(output.robots[i])) {
-        throw ParameterError("output.robots[" + std::to_string(i) + "]", output.robots[i] + " is not a robot of the formation");
+        throw ParameterError("output.robots[" + std::to_string(i) + "]",
+                             output.robots[i] + " is not a robot of the formation");
       }
     }
   }
   // Cross-checks that need more than one section.
   if (output.rate * sim.dt > 1.0 + 1e-9) {
-    throw ParameterError("output.rate", format_value(output.rate) + " Hz is more than one row per sim.dt step: at most " +
+    throw ParameterError("output.rate", format_value(output.rate) +
+                                            " Hz is more than one row per sim.dt step: at most " +
                                             format_value(1.0 / sim.dt) + " Hz");
   }
   // At most one UWB fix per control step: the ranging period is a whole number of steps.
   if (uwb.rate * sim.dt > 1.0 + 1e-9) {
-    throw ParameterError("uwb.rate", format_value(uwb.rate) + " Hz is more than one fix per control step: at most 1/sim.dt = " +
+    throw ParameterError("uwb.rate", format_value(uwb.rate) +
+                                         " Hz is more than one fix per control step: at most 1/sim.dt = " +
                                          format_value(1.0 / sim.dt) + " Hz");
   }
   for (std::size_t i = 0; i < faults.anchor_failures.size(); ++i) {
     if (faults.anchor_failures[i].anchor >= uwb.anchors.size()) {
       throw ParameterError("faults.anchor_failures[" + std::to_string(i) + "].anchor",
-                           std::to_string(faults.anchor_failures[i].anchor) + " is not an anchor index (uwb.anchors has " +
-                               std::to_string(uwb.anchors.size()) + ")");
+                           std::to_string(faults.anchor_failures[i].anchor) +
+                               " is not an anchor index (uwb.anchors has " + std::to_string(uwb.anchors.size()) + ")");
     }
   }
   const std::vector<FollowerSpec> followers = formation_followers(formation);
@@ -196,9 +192,10 @@ void Scenario::validate() const {
                            "is not a robot name: " + std::string(kRobotNameRule));
     }
     const bool known = name == "leader" || std::any_of(followers.begin(), followers.end(),
-                                                        [&](const FollowerSpec& f) { return f.name == name; });
+                                                       [&](const FollowerSpec& f) { return f.name == name; });
     if (!known) {
-      throw ParameterError("faults.pushes[" + std::to_string(i) + "].robot", "\"" + name + "\" is not a robot of this formation");
+      throw ParameterError("faults.pushes[" + std::to_string(i) + "].robot",
+                           "\"" + name + "\" is not a robot of this formation");
     }
   }
 }
@@ -217,13 +214,35 @@ Plan plan_scenario(const Scenario& scenario, const PlanProgress& progress, doubl
 
 void require_runnable(const Scenario& scenario, const Plan& plan, double max_samples) {
   const double end = run_duration(scenario, plan);
-  const double samples = (std::floor(end / scenario.sim.dt) + 2.0) * static_cast<double>(plan.robots.size());
-  if (!(samples <= max_samples)) {
+  const double steps = std::floor(end / scenario.sim.dt) + 2.0;
+  const double robot_steps = steps * static_cast<double>(plan.robots.size());
+  const std::string run = "a run of " + format_value(end) + " s in steps of " + format_value(scenario.sim.dt) +
+                          " s for " + std::to_string(plan.robots.size()) + " robots";
+  const std::string limit = "limit " + format_value(max_samples) + ", raise it with --max-samples";
+  if (!(robot_steps <= max_samples)) {
     const std::string key = scenario.sim.duration ? "sim.duration" : "sim.dt";
-    throw ParameterError(key, "a run of " + format_value(end) + " s in steps of " + format_value(scenario.sim.dt) +
-                                  " s for " + std::to_string(plan.robots.size()) + " robots would need " +
-                                  format_value(samples) + " samples (limit " + format_value(max_samples) +
-                                  ", raise it with --max-samples)");
+    throw ParameterError(key, run + " would need " + format_value(robot_steps) + " samples (" + limit + ")");
+  }
+  // The pairs RunMetrics checks each step, counted no further than the budget's room for them.
+  const double room = (max_samples - robot_steps) / (steps * kPairCheckUnits);
+  const RunPairs pairs =
+      run_pairs(scenario, plan, static_cast<std::size_t>(std::min(room, static_cast<double>(kMaxRunPairs))) + 1);
+  const std::size_t checked = pairs.proximity + pairs.formation;
+  const double units = robot_steps + steps * kPairCheckUnits * static_cast<double>(checked);
+  if (!(units <= max_samples) || checked > kMaxRunPairs) {
+    const bool radius = 2.0 * scenario.robot.radius >= scenario.robot.min_separation;
+    const std::string key =
+        pairs.proximity >= pairs.formation
+            ? (radius ? "robot.radius" : "robot.min_separation")
+            : (scenario.formation.shape == FormationShape::custom ? "formation.followers" : "formation.count");
+    const std::string within = radius ? "2 × robot.radius = " + format_value(2.0 * scenario.robot.radius)
+                                      : "robot.min_separation = " + format_value(scenario.robot.min_separation);
+    throw ParameterError(
+        key, run + " would need at least " + format_value(units) + " samples: " + format_value(robot_steps) +
+                 " robot-steps and, each step, " + std::to_string(pairs.proximity) + " pairs within " + within +
+                 " m (+ " + format_value(kProximityMargin) + " m) and " + std::to_string(pairs.formation) +
+                 " formation pairs (summary.json's pairs) at " + format_value(kPairCheckUnits) + " each (" + limit +
+                 "; at most " + std::to_string(kMaxRunPairs) + " pairs in any case)");
   }
   // A fault outside the run would be reported as never recovered.
   const auto inside = [&](const std::string& key, double time) {
@@ -233,11 +252,13 @@ void require_runnable(const Scenario& scenario, const Plan& plan, double max_sam
     }
   };
   const FaultParams& faults = scenario.faults;
-  for (std::size_t i = 0; i < faults.pushes.size(); ++i) inside("faults.pushes[" + std::to_string(i) + "].time", faults.pushes[i].time);
+  for (std::size_t i = 0; i < faults.pushes.size(); ++i)
+    inside("faults.pushes[" + std::to_string(i) + "].time", faults.pushes[i].time);
   for (std::size_t i = 0; i < faults.anchor_failures.size(); ++i) {
     inside("faults.anchor_failures[" + std::to_string(i) + "].time", faults.anchor_failures[i].time);
   }
-  for (std::size_t i = 0; i < faults.outliers.size(); ++i) inside("faults.outliers[" + std::to_string(i) + "].start", faults.outliers[i].start);
+  for (std::size_t i = 0; i < faults.outliers.size(); ++i)
+    inside("faults.outliers[" + std::to_string(i) + "].start", faults.outliers[i].start);
 }
 
 std::vector<Pose2> initial_poses(const Plan& plan) {
@@ -247,11 +268,23 @@ std::vector<Pose2> initial_poses(const Plan& plan) {
   return poses;
 }
 
-double run_duration(const Scenario& scenario, const Plan& plan) {
-  // A whole number of steps: the world always advances by sim.dt.
+namespace {
+
+// A whole number of steps: the world always advances by sim.dt.
+double whole_steps(const Scenario& scenario, double plan_duration) {
   const double dt = scenario.sim.dt;
-  const double wanted = scenario.sim.duration.value_or(plan.leader.duration() + scenario.sim.settle_time);
+  const double wanted = scenario.sim.duration.value_or(plan_duration + scenario.sim.settle_time);
   return std::ceil(wanted / dt - 1e-9) * dt;
+}
+
+}  // namespace
+
+double run_duration(const Scenario& scenario, const Plan& plan) {
+  return whole_steps(scenario, plan.leader.duration());
+}
+
+double run_duration_before_planning(const Scenario& scenario) {
+  return whole_steps(scenario, scenario.sim.duration ? 0.0 : unscaled_duration(scenario.leader));
 }
 
 std::size_t ranging_period(const Scenario& scenario) {

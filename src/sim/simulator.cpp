@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <optional>
 
+#include "formation/core/proximity.hpp"
 #include "formation/sim/plan_reference.hpp"
 
 #ifdef FORMATION_HAVE_OPENMP
@@ -69,7 +70,16 @@ class ClosedLoop {
 #endif
         samples_(plan.robots.size()),
         fixes_(plan.robots.size()),
-        sampler_(plan) {
+        odometry_(plan.robots.size()),
+        ranges_(plan.robots.size()),
+        sampler_(plan),
+        safety_(scenario.safety.enabled && plan.robots.size() > 1),
+        sensing_radius_(scenario.safety.sensing_radius) {
+    if (safety_) {
+      heard_.resize(plan.robots.size());
+      where_.resize(plan.robots.size());
+      nearby_.resize(plan.robots.size());
+    }
     const AgentParams agent_params = scenario.agent();
     references_.reserve(plan.robots.size());  // the agents hold references to them
     agents_.reserve(plan.robots.size());
@@ -88,6 +98,7 @@ class ClosedLoop {
       const bool ranging = k % period_ == 0;
       sense(k, t, ranging, observer);
       act(t, ranging);
+      if (ranging && safety_) hear_neighbors(t);
       observer.on_step(k, t, samples_);
       if (k + 1 < times_.size()) {
         for_each_robot(robots(), parallel_, team_, [&](std::size_t i) { world_.advance_robot(i); });
@@ -105,14 +116,25 @@ class ClosedLoop {
   void sense(std::size_t k, double t, bool ranging, RunObserver& observer) {
     if (k > 0) {
       const double dt = t - times_[k - 1];
-      for_each_robot(robots(), parallel_, team_, [&](std::size_t i) { agents_[i].on_odometry(world_.odometry(i), dt); });
+      for_each_robot(robots(), parallel_, team_, [&](std::size_t i) {
+        odometry_[i] = world_.odometry(i);
+        agents_[i].on_odometry(odometry_[i], dt);
+      });
+    }
+    if (ranging) {
+      for_each_robot(robots(), parallel_, team_, [&](std::size_t i) {
+        ranges_[i] = world_.ranges(i, t);
+        const UwbStatus status = agents_[i].on_ranges(ranges_[i]);
+        const Pose2& truth = world_.body(i).pose;
+        fixes_[i] = {t, status, agents_[i].last_fix().position, {truth.x, truth.y}};
+      });
+    }
+    const std::span<const RangeMeasurement> none;
+    for (std::size_t i = 0; i < robots(); ++i) {
+      observer.on_measurements(i, t, k > 0 ? std::optional(odometry_[i]) : std::nullopt,
+                               ranging ? std::span<const RangeMeasurement>(ranges_[i]) : none);
     }
     if (!ranging) return;
-    for_each_robot(robots(), parallel_, team_, [&](std::size_t i) {
-      const UwbStatus status = agents_[i].on_ranges(world_.ranges(i, t));
-      const Pose2& truth = world_.body(i).pose;
-      fixes_[i] = {t, status, agents_[i].last_fix().position, {truth.x, truth.y}};
-    });
     for (std::size_t i = 0; i < robots(); ++i) observer.on_fix(i, fixes_[i]);
   }
 
@@ -129,9 +151,48 @@ class ClosedLoop {
           for (const std::size_t child : children_[i]) static_cast<void>(agents_[child].on_parent_state(state));
         }
         const RobotBody& body = world_.body(i);
-        samples_[i] = {planned[i], body.pose, body.v, body.omega, body.wheels, agents_[i].estimate(), output.command, output.status};
+        samples_[i] = {planned[i],
+                       body.pose,
+                       body.v,
+                       body.omega,
+                       body.wheels,
+                       agents_[i].estimate(),
+                       output.command,
+                       output.status,
+                       output.lookahead,
+                       output.safety,
+                       output.safety_change};
       });
     }
+  }
+
+  // Every robot's broadcast for the safety filters, heard by the robots within safety.sensing_radius of
+  // it (the nearest kMaxSafetyNeighbors), as the parents' states are: at the UWB rate.
+  void hear_neighbors(double t) {
+    for_each_robot(robots(), parallel_, team_, [&](std::size_t i) {
+      heard_[i] = agents_[i].neighbor_state(t);
+      where_[i] = {heard_[i].pose.x, heard_[i].pose.y};
+    });
+    hearing_.within(where_, sensing_radius_, pairs_);
+    for (std::vector<PointPair>& near : nearby_) near.clear();
+    for (const PointPair& pair : pairs_) {
+      nearby_[pair.a].push_back(pair);
+      nearby_[pair.b].push_back(pair);
+    }
+    for_each_robot(robots(), parallel_, team_, [&](std::size_t i) {
+      std::vector<PointPair>& near = nearby_[i];
+      if (near.size() > kMaxSafetyNeighbors) {
+        std::nth_element(near.begin(), near.begin() + kMaxSafetyNeighbors, near.end(),
+                         [](const PointPair& a, const PointPair& b) {
+                           return a.distance < b.distance || (a.distance == b.distance && a.a + a.b < b.a + b.b);
+                         });
+        near.resize(kMaxSafetyNeighbors);
+      }
+      for (const PointPair& pair : near) {
+        const std::size_t other = pair.a == i ? pair.b : pair.a;
+        agents_[i].on_neighbor_state(other, heard_[other]);
+      }
+    });
   }
 
   std::vector<std::string> names_;
@@ -147,7 +208,16 @@ class ClosedLoop {
   std::vector<RobotAgent> agents_;
   std::vector<RobotSample> samples_;
   std::vector<FixSample> fixes_;
+  std::vector<WheelSpeeds> odometry_;                  // each robot's encoders at this step
+  std::vector<std::vector<RangeMeasurement>> ranges_;  // and its ranges at a ranging step
   PlanSampler sampler_;
+  bool safety_;
+  double sensing_radius_;
+  std::vector<NeighborState> heard_;
+  std::vector<Eigen::Vector2d> where_;
+  NeighborPairs hearing_{0.5};  // m of slack: the Verlet list is rebuilt when a robot has moved 0.25 m
+  std::vector<PointPair> pairs_;
+  std::vector<std::vector<PointPair>> nearby_;
 };
 
 }  // namespace

@@ -1,9 +1,9 @@
 #include "formation/sim/world.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <memory>
 #include <stdexcept>
-
 
 namespace formation {
 
@@ -91,7 +91,19 @@ std::vector<RangeMeasurement> World::ranges(std::size_t robot, double t) {
   UwbRanger& ranger = rangers_.at(robot);
   static_cast<void>(ranger.set_outlier_probability(outliers));  // validated with the scenario
   const RobotBody& body = bodies_.at(robot);
-  return ranger.measure({body.pose.x, body.pose.y}, std::span<const bool>(alive.get(), anchors));
+  const std::span<const bool> alive_flags(alive.get(), anchors);
+  if (scenario_.uwb.tags.empty()) return ranger.measure({body.pose.x, body.pose.y}, alive_flags);
+  // Several tags (uwb.tags): each ranges from where the body's true pose puts it.
+  std::vector<RangeMeasurement> out;
+  const double c = std::cos(body.pose.heading);
+  const double s = std::sin(body.pose.heading);
+  for (std::size_t i = 0; i < scenario_.uwb.tags.size(); ++i) {
+    const Eigen::Vector3d& t = scenario_.uwb.tags[i];
+    const Eigen::Vector3d tag(body.pose.x + c * t.x() - s * t.y(), body.pose.y + s * t.x() + c * t.y(), t.z());
+    const std::vector<RangeMeasurement> ranges = ranger.measure_tag(tag, i, alive_flags);
+    out.insert(out.end(), ranges.begin(), ranges.end());
+  }
+  return out;
 }
 
 }  // namespace formation

@@ -7,16 +7,9 @@
 # Usage: test_outputs_cli.sh PATH/TO/formation
 set -uo pipefail
 
-formation=${1:?usage: test_outputs_cli.sh PATH/TO/formation}
-[[ "$formation" == /* ]] || formation=$PWD/$formation  # the test runs it from other folders too
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-
-status=0
-fail() {
-  echo "FAIL: $*"
-  status=1
-}
+# shellcheck source=common.sh
+source "$(dirname "$0")/common.sh"
+cd - >/dev/null || exit 1  # back out of $work: refusing --out at the working folder is tested on its own
 
 # The files of a folder, hidden ones too, one per line.
 listing() { (cd "$1" && find . -mindepth 1 | sed 's|^\./||' | sort); }

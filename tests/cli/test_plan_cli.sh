@@ -4,15 +4,8 @@
 # trip and the help texts. Usage: test_plan_cli.sh PATH/TO/formation
 set -uo pipefail
 
-formation=${1:?usage: test_plan_cli.sh PATH/TO/formation}
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-
-status=0
-fail() {
-  echo "FAIL: $*"
-  status=1
-}
+# shellcheck source=common.sh
+source "$(dirname "$0")/common.sh"
 
 # A scenario is kept short with sim.dt = 0.1 s (the largest step allowed) so that the test is fast
 # under sanitizers; the path, the profile and the formation are the defaults.

@@ -1,12 +1,17 @@
 #!/usr/bin/env bash
 # The real report of `formation run` and `formation plan`, opened in headless Chromium; and the report of a
-# 1,000-robot run (series of the first 50 robots, the playback drawing all of them from `swarm`).
+# 1,000-robot run (series of the first 50 robots, the playback drawing all of them from `swarm`); a run
+# under regulated pure pursuit (its law in the overview, its look-ahead points in the playback); and the run
+# of examples/obstacle_field.yaml, whose paths and playback draw the obstacles and the arena.
 set -euo pipefail
 formation=$1 node=$2 checker=$3 out=$4
 rm -rf "$out"
 mkdir -p "$out"
 "$formation" run --out "$out/run" >/dev/null
+printf 'sim: {duration: 40}\ncontrol: {law: regulated_pure_pursuit}\n' >"$out/pursuit.yaml"
+"$formation" run "$out/pursuit.yaml" --out "$out/pursuit" >/dev/null
 "$formation" plan "$(dirname "$0")/../../examples/route_wedge.yaml" --out "$out/plan" >/dev/null
+"$formation" run "$(dirname "$0")/../../examples/obstacle_field.yaml" --out "$out/obstacles" >/dev/null
 cat >"$out/swarm.yaml" <<'YAML'
 # 1,000 robots: the leader and a grid of 999 followers.
 formation: {shape: grid, count: 999, columns: 32, spacing: 3.0}
@@ -16,4 +21,4 @@ output: {rate: 1}
 YAML
 "$formation" run "$out/swarm.yaml" --out "$out/swarm" >/dev/null
 "$node" "$checker" --out "$out/screenshots" --kind run "$out/run/report.html" --kind plan "$out/plan/report.html" \
-  --kind run "$out/swarm/report.html"
+  --kind run "$out/swarm/report.html" --kind run "$out/pursuit/report.html" "$out/obstacles/report.html"

@@ -15,7 +15,7 @@
 namespace formation {
 namespace {
 
-constexpr double kDt = 0.01;   // s, control step
+constexpr double kDt = 0.01;    // s, control step
 constexpr double kRate = 10.0;  // Hz, broadcasts
 constexpr double kMinChord = 0.5;
 

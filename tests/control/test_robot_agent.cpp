@@ -21,8 +21,8 @@
 #include "formation/control/frame_broadcast.hpp"
 #include "formation/control/reference_source.hpp"
 #include "formation/core/angles.hpp"
-#include "formation/planning/follower.hpp"
 #include "formation/core/kinematics.hpp"
+#include "formation/planning/follower.hpp"
 #include "formation/planning/plan.hpp"
 #include "formation/sim/plan_reference.hpp"
 #include "formation/sim/scenario.hpp"
@@ -73,9 +73,10 @@ Eigen::Vector3d exact_arc(const Pose2& start, double v, double omega, double tau
             static_cast<double>(heading)};
   }
   const long double radius = static_cast<long double>(v) / omega;
-  return {static_cast<double>(start.x + radius * (std::sin(heading) - std::sin(static_cast<long double>(start.heading)))),
-          static_cast<double>(start.y - radius * (std::cos(heading) - std::cos(static_cast<long double>(start.heading)))),
-          static_cast<double>(heading)};
+  return {
+      static_cast<double>(start.x + radius * (std::sin(heading) - std::sin(static_cast<long double>(start.heading)))),
+      static_cast<double>(start.y - radius * (std::cos(heading) - std::cos(static_cast<long double>(start.heading)))),
+      static_cast<double>(heading)};
 }
 
 TEST(Extrapolate, MatchesTheExactConstantSpeedAndTurnRateArc) {
@@ -129,7 +130,7 @@ TEST(Extrapolate, ConstantAccelerationOnAStraightLineIsExact) {
 TEST(Extrapolate, OverOneBroadcastPeriodAgreesWithABruteForceIntegrator) {
   // With α ≠ 0 there is no closed form; over the 0.1 s between broadcasts the extrapolation must agree
   // with a fine integration of ẋ = v(t)·cos θ(t), ẏ = v(t)·sin θ(t) to a few micrometres.
-  constexpr double kPeriod = 0.1;           // [s] the default UWB rate
+  constexpr double kPeriod = 0.1;            // [s] the default UWB rate
   constexpr double kPeriodTolerance = 1e-5;  // [m]
   const FrameBroadcast state{0.0, {10.0, 20.0, 1.0}, 0.9, 0.15, -0.2, 0.05};
   const auto speed = [&](double t) { return state.v + state.accel * t; };
@@ -153,7 +154,7 @@ TEST(Extrapolate, OverOneBroadcastPeriodAgreesWithABruteForceIntegrator) {
 TEST(Plausible, RejectsNonFiniteStaleAndImpossibleStates) {
   const FrameBroadcast good{2.0, {1.0, 2.0, 0.3}, 1.0, 0.2, 0.1, 0.0};
   EXPECT_TRUE(plausible(good, 1.0, 5.0, 20.0));
-  EXPECT_TRUE(plausible(good, 2.0, 5.0, 20.0));  // a repeat of the latest time is not in the past
+  EXPECT_TRUE(plausible(good, 2.0, 5.0, 20.0));   // a repeat of the latest time is not in the past
   EXPECT_FALSE(plausible(good, 2.5, 5.0, 20.0));  // older than the latest
   EXPECT_FALSE(plausible(good, 1.0, 0.5, 20.0));  // faster than max_speed
   EXPECT_FALSE(plausible(good, 1.0, 5.0, 0.1));   // turning faster than max_omega
@@ -318,7 +319,8 @@ TEST(RobotAgent, OpenLoopFollowerFollowsEachChordsHeadingAndDrivesAtItsSpeed) {
     if (t > 5.0) {
       const Eigen::Vector2d motion = desired(t + 1e-4) - desired(t - 1e-4);
       const double expected = std::atan2(motion.y(), motion.x());
-      EXPECT_LT(std::abs(wrap_angle(heading - expected)), kSpeed / kRadius * (2.0 * chord_time + 2.0 / s.uwb.rate)) << "t = " << t;
+      EXPECT_LT(std::abs(wrap_angle(heading - expected)), kSpeed / kRadius * (2.0 * chord_time + 2.0 / s.uwb.rate))
+          << "t = " << t;
       EXPECT_NEAR(commands[k].v, follower_speed, 1e-3 * follower_speed) << "t = " << t;
     }
   }
@@ -335,7 +337,8 @@ TEST(RobotAgent, OpenLoopFollowerStopsWhereItsDesiredPointStops) {
   constexpr double kDistance = 5.0;
   const auto drive_and_stop = [&](double t) {
     const double travelled = std::min(t, kDistance);
-    return Pose2{start.x + travelled * std::cos(start.heading), start.y + travelled * std::sin(start.heading), start.heading};
+    return Pose2{start.x + travelled * std::cos(start.heading), start.y + travelled * std::sin(start.heading),
+                 start.heading};
   };
   const std::vector<VelocityCommand> commands = open_loop_commands(s, plan, left, 12.0, 0.0, 0.0, drive_and_stop);
   double driven = 0.0;
@@ -446,9 +449,8 @@ TEST(RobotAgent, FollowerWhoseLeaderFallsSilentBrakesWithinMaxDecelAndResumesOnA
   const WheelSpeeds wheels = wheel_speeds(resumed.command.v, resumed.command.omega, s.robot.wheel_base);
   EXPECT_LE(std::max(std::abs(wheels.left), std::abs(wheels.right)), s.robot.max_wheel_speed + 1e-12);
   // Its reference is the formation's place behind the fresh state, not the stale one.
-  const ReferenceState expected =
-      follower_reference(15.02, extrapolate(planned_leader_state(plan, 15.02), 15.02), plan.robots[left].offset,
-                         s.robot.wheel_base);
+  const ReferenceState expected = follower_reference(15.02, extrapolate(planned_leader_state(plan, 15.02), 15.02),
+                                                     plan.robots[left].offset, s.robot.wheel_base);
   EXPECT_NEAR(resumed.reference.x, expected.x, kRoundoff);
   EXPECT_NEAR(resumed.reference.y, expected.y, kRoundoff);
 }

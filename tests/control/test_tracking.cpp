@@ -52,8 +52,8 @@ TEST(TrackingError, IsTheWorldErrorRotatedIntoTheRobotFrame) {
     // relative rotation.
     const Eigen::Vector2d expected = Eigen::Rotation2Dd(estimate.heading).inverse() *
                                      Eigen::Vector2d(reference.x - estimate.x, reference.y - estimate.y);
-    const double expected_heading = std::atan2(std::sin(reference.heading - estimate.heading),
-                                               std::cos(reference.heading - estimate.heading));
+    const double expected_heading =
+        std::atan2(std::sin(reference.heading - estimate.heading), std::cos(reference.heading - estimate.heading));
     const TrackingError e = tracking_error(reference, estimate);
     EXPECT_NEAR(e.along, expected.x(), kRoundoff);
     EXPECT_NEAR(e.cross, expected.y(), kRoundoff);
@@ -128,7 +128,6 @@ Eigen::Vector3d unicycle_derivative(const Eigen::Vector3d& pose, const ArcRefere
   return {u.v * std::cos(pose.z()), u.v * std::sin(pose.z()), u.omega};
 }
 
-
 Eigen::Vector3d error_vector(const Eigen::Vector3d& pose, const ReferenceState& reference) {
   const TrackingError e = tracking_error({reference.x, reference.y, reference.heading}, {pose.x(), pose.y(), pose.z()});
   return {e.along, e.cross, e.heading};
@@ -183,7 +182,8 @@ TEST(KanayamaControl, SmallRandomErrorsDecayExponentiallyAsTheLinearizedLoopPred
   std::uniform_real_distribution<double> position(-50.0, 50.0);
   std::uniform_real_distribution<double> heading(-std::numbers::pi, std::numbers::pi);
   std::uniform_int_distribution<int> gain_choice(0, 2);
-  const std::array<TrackingGains, 3> gain_sets{TrackingGains{}, TrackingGains{1.0, 1.0, 2.0}, TrackingGains{3.0, 2.0, 3.0}};
+  const std::array<TrackingGains, 3> gain_sets{TrackingGains{}, TrackingGains{1.0, 1.0, 2.0},
+                                               TrackingGains{3.0, 2.0, 3.0}};
 
   for (int c = 0; c < kCases; ++c) {
     const TrackingGains gains = gain_sets[static_cast<std::size_t>(gain_choice(rng))];
@@ -195,7 +195,7 @@ TEST(KanayamaControl, SmallRandomErrorsDecayExponentiallyAsTheLinearizedLoopPred
     double rate = -1e300;
     for (int i = 0; i < 3; ++i) rate = std::max(rate, eigenvalues(i).real());
     ASSERT_LT(rate, 0.0) << "case " << c;  // the linearized loop is exponentially stable
-    const double duration = 10.0 / -rate;    // e^-10 ≈ 4.5e-5 of the slowest mode
+    const double duration = 10.0 / -rate;  // e^-10 ≈ 4.5e-5 of the slowest mode
     const Eigen::Vector3d e0(error(rng), error(rng), error(rng));
 
     const Comparison full = run_against_linearization(reference, gains, e0, a, duration);
@@ -221,7 +221,8 @@ TEST(LimitWheelSpeeds, KeepsTheCurvatureAndTheWheelLimit) {
     const VelocityCommand in{speed(rng), turn(rng)};
     const VelocityCommand out = limit_wheel_speeds(in, kWheelBase, kLimit);
     // Independent wheel speeds: v ∓ ω·l/2.
-    const double in_fastest = std::max(std::abs(in.v - in.omega * kWheelBase / 2), std::abs(in.v + in.omega * kWheelBase / 2));
+    const double in_fastest =
+        std::max(std::abs(in.v - in.omega * kWheelBase / 2), std::abs(in.v + in.omega * kWheelBase / 2));
     const double out_fastest =
         std::max(std::abs(out.v - out.omega * kWheelBase / 2), std::abs(out.v + out.omega * kWheelBase / 2));
     if (in_fastest <= kLimit) {

@@ -174,8 +174,8 @@ TEST(PairsWithin, MatchesBruteForceOnALatticeAtExactlyTheRadius) {
   std::uniform_real_distribution<double> angle(0.0, std::numbers::pi / 2.0);
   std::uniform_real_distribution<double> shift(-1e6, 1e6);
   for (int trial = 0; trial < 20; ++trial) {
-    const Eigen::Vector2d offset = trial < 10 ? Eigen::Vector2d(shift(rng) * 1e-6, shift(rng) * 1e-6)
-                                              : Eigen::Vector2d(shift(rng), shift(rng));
+    const Eigen::Vector2d offset =
+        trial < 10 ? Eigen::Vector2d(shift(rng) * 1e-6, shift(rng) * 1e-6) : Eigen::Vector2d(shift(rng), shift(rng));
     for (const double spacing : {3.0, 0.1, 0.7}) {
       const Points lattice = rotated_lattice(15, 15, spacing, trial == 0 ? 0.0 : angle(rng), offset);
       expect_same_pairs(pairs_within(lattice, spacing), brute_pairs(lattice, spacing),
@@ -234,9 +234,9 @@ TEST(PairsWithin, AnInvalidRadiusGivesNoPairs) {
 
 TEST(PairsWithin, NonFiniteAndExtremePointsNeitherCrashNorPair) {
   const double big = std::numeric_limits<double>::max();
-  const Points points = {{0.0, 0.0},      {kNaN, 0.0},        {1e-300, 0.0}, {kInf, kInf}, {1e300, 1e300},
-                         {1e300, 1e300},  {-big, big},         {big, big},    {0.0, kNaN},  {2e-300, 1e-300},
-                         {-1e300, -1e300}, {std::nextafter(1e300, 2e300), 1e300}};
+  const Points points = {{0.0, 0.0},     {kNaN, 0.0},      {1e-300, 0.0},    {kInf, kInf},
+                         {1e300, 1e300}, {1e300, 1e300},   {-big, big},      {big, big},
+                         {0.0, kNaN},    {2e-300, 1e-300}, {-1e300, -1e300}, {std::nextafter(1e300, 2e300), 1e300}};
   for (const double radius : {1e-300, 1e-10, 1.0, 1e300, big}) {
     const std::vector<PointPair> pairs = pairs_within(points, radius);
     expect_same_pairs(pairs, brute_pairs(points, radius), "radius " + std::to_string(radius));
@@ -371,7 +371,7 @@ TEST(NeighborPairs, ANaNRadiusOrPointGivesNoPairWithIt) {
     if (step == 4) points[5] = {kInf, kNaN};
     if (step == 6) points[7] = {-kInf, 0.0};
     if (step == 8) points[5] = kept + Eigen::Vector2d(0.05, 0.0);  // back near its last finite anchor
-    if (step == 10) points[5] = points[9];                          // and somewhere else entirely
+    if (step == 10) points[5] = points[9];                         // and somewhere else entirely
     neighbours.within(points, 1.0, out);
     expect_same_pairs(out, brute_pairs(points, 1.0), "step " + std::to_string(step));
     const auto has = [](const PointPair& pair, std::size_t i) { return pair.a == i || pair.b == i; };

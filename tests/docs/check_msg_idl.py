@@ -10,6 +10,8 @@ import pathlib
 import re
 import sys
 
+from doc_check import verdict
+
 # ROS 2's .msg primitive types and the IDL type rosidl maps each one to.
 MSG_PRIMITIVES = {
     "bool": "boolean", "byte": "octet", "char": "uint8", "float32": "float", "float64": "double",
@@ -145,12 +147,7 @@ def main():
             failures.append(f"{name}: the fields differ\n  IDL:  {idl[name]['fields']}\n  .msg: {from_msg['fields']}")
         if idl[name]["constants"] != from_msg["constants"]:
             failures.append(f"{name}: the constants differ\n  IDL:  {idl[name]['constants']}\n  .msg: {from_msg['constants']}")
-    for failure in failures:
-        print("FAIL:", failure)
-    if failures:
-        return 1
-    print(f"{len(idl)} message types agree field by field between dds/idl and their .msg files")
-    return 0
+    return verdict(failures, f"{len(idl)} message types agree field by field between dds/idl and their .msg files")
 
 
 if __name__ == "__main__":

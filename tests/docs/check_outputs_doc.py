@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """docs/outputs.md names every key the command writes: each key of plan.json and summary.json (at any
-depth) and each column of plan.csv and robots.csv, from a run of the default scenario with a push (so
-that the faults' keys are there), must appear in code spans of the page.
+depth) and each column of plan.csv and robots.csv, from a run of the default scenario with a push, an
+obstacle and an arena (so that the faults' and the obstacles' keys are there), must appear in code spans
+of the page.
 
 Usage: check_outputs_doc.py FORMATION_EXE docs/outputs.md WORK_DIR"""
 import csv
@@ -12,7 +13,11 @@ import shutil
 import subprocess
 import sys
 
-SCENARIO = "faults:\n  pushes:\n    - {robot: left, time: 60.0, dx: 0.0, dy: 1.0}\n"
+from doc_check import verdict
+
+SCENARIO = ("faults:\n  pushes:\n    - {robot: left, time: 60.0, dx: 0.0, dy: 1.0}\n"
+            "obstacles:\n  - {circle: {x: 50.0, y: 30.0, radius: 2.0}, name: rock}\n"
+            "arena: {min: [-30.0, -80.0], max: [130.0, 70.0]}\n")
 
 
 def keys(value):
@@ -45,12 +50,8 @@ def main():
             for column in next(csv.reader(file)):
                 written.setdefault(column, name)
     missing = sorted(f"{key} ({name})" for key, name in written.items() if key not in named)
-    for key in missing:
-        print(f"FAIL: {page} does not name {key}")
-    if missing:
-        return 1
-    print(f"{page} names all {len(written)} keys and columns of plan.json, summary.json, plan.csv, robots.csv")
-    return 0
+    return verdict([f"{page} does not name {key}" for key in missing],
+                   f"{page} names all {len(written)} keys and columns of plan.json, summary.json, plan.csv, robots.csv")
 
 
 if __name__ == "__main__":

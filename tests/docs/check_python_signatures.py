@@ -9,6 +9,8 @@ import inspect
 import re
 import sys
 
+from doc_check import verdict
+
 import formation
 
 REQUIRED = object()  # a parameter without a default
@@ -53,12 +55,7 @@ def main():
             written = parameters_of_text(name, arguments)
             if written != actual:
                 failures.append(f"{name}({arguments}) in the page; the module's: {name}{inspect.signature(getattr(formation, name))}")
-    for failure in failures:
-        print("FAIL:", failure)
-    if failures:
-        return 1
-    print(f"{len(found)} functions documented with the module's signatures")
-    return 0
+    return verdict(failures, f"{len(found)} functions documented with the module's signatures")
 
 
 if __name__ == "__main__":

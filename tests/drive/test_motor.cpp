@@ -11,8 +11,8 @@
 #include <random>
 #include <string>
 
-#include "formation/drive/motor.hpp"
 #include "formation/core/validation.hpp"
+#include "formation/drive/motor.hpp"
 #include "support/expect_parameter_error.hpp"
 
 namespace formation {
@@ -67,9 +67,9 @@ Eigen::Vector4d physics(const DriveParams& d, const Eigen::Vector4d& x, const Ei
   const double rr = d.right.wheel_radius;
   const double l = d.wheel_base;
   Eigen::Matrix4d system;
-  system << d.left.rotor_inertia, 0.0, rl, 0.0,                                 //
-      0.0, d.right.rotor_inertia, 0.0, rr,                                      //
-      d.body_mass * rl / 2.0, d.body_mass * rr / 2.0, -1.0, -1.0,               //
+  system << d.left.rotor_inertia, 0.0, rl, 0.0,                    //
+      0.0, d.right.rotor_inertia, 0.0, rr,                         //
+      d.body_mass * rl / 2.0, d.body_mass * rr / 2.0, -1.0, -1.0,  //
       -d.yaw_inertia * rl / l, d.yaw_inertia * rr / l, l / 2.0, -l / 2.0;
   const Eigen::Vector4d rhs(d.left.torque_constant * x(0) - d.left.viscous_friction * x(2),
                             d.right.torque_constant * x(1) - d.right.viscous_friction * x(3), 0.0, 0.0);
@@ -205,8 +205,8 @@ TEST(DifferentialDrive, VoltagesAreClampedToTheRailAndNonFiniteOnesAreZero) {
   const DriveState clamped = drive.advance(state, Eigen::Vector2d(1e6, -1e6));
   const DriveState rail = drive.advance(state, Eigen::Vector2d(d.left.max_voltage, -d.right.max_voltage));
   EXPECT_EQ(DifferentialDrive::to_vector(clamped), DifferentialDrive::to_vector(rail));
-  const DriveState off = drive.advance(state, Eigen::Vector2d(std::numeric_limits<double>::quiet_NaN(),
-                                                           std::numeric_limits<double>::infinity()));
+  const DriveState off = drive.advance(
+      state, Eigen::Vector2d(std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()));
   const DriveState zero = drive.advance(state, Eigen::Vector2d::Zero());
   EXPECT_EQ(DifferentialDrive::to_vector(off), DifferentialDrive::to_vector(zero));
 }
@@ -274,10 +274,10 @@ TEST(MotorMismatch, MultipliesEachFieldAndTheDefaultDriveUsesTheDocumentedFactor
 
 TEST(MotorValidation, EveryMotorFieldMustBePositiveAndFinite) {
   const std::pair<const char*, double MotorParams::*> fields[] = {
-      {"resistance", &MotorParams::resistance},       {"inductance", &MotorParams::inductance},
+      {"resistance", &MotorParams::resistance},           {"inductance", &MotorParams::inductance},
       {"torque_constant", &MotorParams::torque_constant}, {"backemf_constant", &MotorParams::backemf_constant},
-      {"rotor_inertia", &MotorParams::rotor_inertia}, {"viscous_friction", &MotorParams::viscous_friction},
-      {"wheel_radius", &MotorParams::wheel_radius},   {"max_voltage", &MotorParams::max_voltage},
+      {"rotor_inertia", &MotorParams::rotor_inertia},     {"viscous_friction", &MotorParams::viscous_friction},
+      {"wheel_radius", &MotorParams::wheel_radius},       {"max_voltage", &MotorParams::max_voltage},
   };
   for (const auto& [name, member] : fields) {
     MotorParams m;
@@ -293,9 +293,9 @@ TEST(MotorValidation, EveryMotorFieldMustBePositiveAndFinite) {
 
 TEST(MotorValidation, EveryMismatchFactorMustBePositive) {
   const std::pair<const char*, double MotorMismatch::*> fields[] = {
-      {"resistance", &MotorMismatch::resistance},         {"inductance", &MotorMismatch::inductance},
+      {"resistance", &MotorMismatch::resistance},           {"inductance", &MotorMismatch::inductance},
       {"torque_constant", &MotorMismatch::torque_constant}, {"backemf_constant", &MotorMismatch::backemf_constant},
-      {"rotor_inertia", &MotorMismatch::rotor_inertia},   {"viscous_friction", &MotorMismatch::viscous_friction},
+      {"rotor_inertia", &MotorMismatch::rotor_inertia},     {"viscous_friction", &MotorMismatch::viscous_friction},
   };
   for (const auto& [name, member] : fields) {
     MotorMismatch m;

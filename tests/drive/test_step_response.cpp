@@ -15,8 +15,8 @@
 #include <vector>
 
 #include "formation/core/angles.hpp"
-#include "formation/drive/step_response.hpp"
 #include "formation/core/validation.hpp"
+#include "formation/drive/step_response.hpp"
 #include "support/expect_parameter_error.hpp"
 
 namespace formation {
@@ -27,8 +27,8 @@ using test_support::expect_parameter_error;
 constexpr std::uint64_t kSeed = 119376;
 constexpr int kRandomCases = 20;
 constexpr int kSamples = 20001;
-constexpr double kMetricTolerance = 1e-3;  // relative; worst seen 2.5e-4 (sample mean vs. integral)
-constexpr double kPaperLinearError = 0.03;  // m/s, paper section 3.4
+constexpr double kMetricTolerance = 1e-3;            // relative; worst seen 2.5e-4 (sample mean vs. integral)
+constexpr double kPaperLinearError = 0.03;           // m/s, paper section 3.4
 const double kPaperAngularError = deg_to_rad(0.01);  // rad/s, paper section 3.4
 
 struct Series {
@@ -199,7 +199,7 @@ TEST(StepResponse, DefaultGainsBeatThePapersSteadyStateErrorsOnTheMismatchedMoto
 TEST(StepResponse, WithoutPidTheMismatchLeavesAVisibleError) {
   const DefaultRuns& runs = default_runs();
   EXPECT_GT(runs.open_linear.metrics.steady_state_error, 100.0 * runs.pid_linear.metrics.steady_state_error);
-  EXPECT_GT(runs.open_linear.metrics.steady_state_error, 0.01);  // m/s
+  EXPECT_GT(runs.open_linear.metrics.steady_state_error, 0.01);    // m/s
   EXPECT_GT(runs.open_linear.cross_axis_steady_state_error, 0.1);  // rad/s: the robot turns instead
   EXPECT_GT(runs.open_angular.metrics.steady_state_error, 100.0 * runs.pid_angular.metrics.steady_state_error);
   EXPECT_GT(runs.open_angular.metrics.steady_state_error, kPaperAngularError);
@@ -211,9 +211,9 @@ TEST(StepResponse, FeedforwardOnlyEndsAtTheMismatchedMotorsClosedFormSteadyState
   const MotorParams nominal;
   for (const StepKind kind : {StepKind::linear, StepKind::angular}) {
     const double magnitude = kind == StepKind::linear ? 0.8 : -0.6;
-    const StepResponse r = simulate_step_response(
-        drive, {nominal, drive.body_mass, WheelPidGains{}, WheelControlMode::feedforward_only}, kind, magnitude, 0.01,
-        8.0);
+    const StepResponse r =
+        simulate_step_response(drive, {nominal, drive.body_mass, WheelPidGains{}, WheelControlMode::feedforward_only},
+                               kind, magnitude, 0.01, 8.0);
     const double v = kind == StepKind::linear ? magnitude : 0.0;
     const double w = kind == StepKind::angular ? magnitude : 0.0;
     const double setpoint[2] = {v - w * drive.wheel_base / 2.0, v + w * drive.wheel_base / 2.0};
@@ -242,8 +242,8 @@ TEST(StepResponse, SamplesEndAtTheDurationExactly) {
   ASSERT_EQ(ragged.time.size(), 27U);
   EXPECT_EQ(ragged.time.back(), 0.255);
   EXPECT_NEAR(ragged.time[25], 0.25, 1e-12);
-  for (const auto* series : {&ragged.linear_velocity, &ragged.angular_velocity, &ragged.left_voltage,
-                             &ragged.right_voltage}) {
+  for (const auto* series :
+       {&ragged.linear_velocity, &ragged.angular_velocity, &ragged.left_voltage, &ragged.right_voltage}) {
     EXPECT_EQ(series->size(), ragged.time.size());
   }
   // The shortened last step lies between its neighbours on the rising response.

@@ -184,7 +184,7 @@ TEST(PidStep, InvalidInputsGiveZeroVoltsAndLeaveTheStateAlone) {
   PidState state;
   (void)pid_step(gains, state, 1.0, 0.2, 3.0, 0.01, 24.0);
   const PidState before = state;
-  const double bad[][5] = {{nan, 0.0, 0.0, 0.01, 24.0}, {0.0, nan, 0.0, 0.01, 24.0}, {0.0, 0.0, kNoLimit, 0.01, 24.0},
+  const double bad[][5] = {{nan, 0.0, 0.0, 0.01, 24.0}, {0.0, nan, 0.0, 0.01, 24.0},  {0.0, 0.0, kNoLimit, 0.01, 24.0},
                            {0.0, 0.0, 0.0, 0.0, 24.0},  {0.0, 0.0, 0.0, -0.01, 24.0}, {0.0, 0.0, 0.0, nan, 24.0},
                            {0.0, 0.0, 0.0, 0.01, 0.0},  {0.0, 0.0, 0.0, 0.01, nan}};
   for (const auto& in : bad) {

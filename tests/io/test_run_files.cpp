@@ -180,6 +180,8 @@ TEST(RobotsCsv, ANameWithACommaAQuoteAndANewlineReadsBackAsOneField) {
   trace.estimate.resize(2);
   trace.command.resize(2);
   trace.status.resize(2);
+  trace.safety.resize(2);
+  trace.safety_change.resize(2);
   result.robots.push_back(trace);
   std::ostringstream out;
   write_robots_csv(out, result);
@@ -218,21 +220,24 @@ TEST(PlanFiles, ANonFiniteValueIsRefusedWithItsFileColumnRobotAndTime) {
     // The stream holds the header and the rows written before the refused one (t = 0 of the robots before it),
     // exactly as a plan without the fault writes them.
     EXPECT_EQ(csv.str(), first_lines(clean_csv.str(), 1 + robot)) << "robot " << robot;
-    EXPECT_NE(output_error([&] { static_cast<void>(plan_files(plan)); })
-                  .find("plan.csv: x of " + plan.robots[robot].name + " at t = 0 s is nan"),
+    EXPECT_NE(output_error([&] {
+                static_cast<void>(plan_files(plan));
+              }).find("plan.csv: x of " + plan.robots[robot].name + " at t = 0 s is nan"),
               std::string::npos);
   }
   Plan plan = coarse_plan();
   plan.robots[1].offset.y() = kInf;
   std::ostringstream csv;
-  EXPECT_EQ(output_error([&] { write_plan_csv(csv, plan); }), "plan.csv: x of left at t = 0 s is -inf");  // heading 30°: x − sin·inf
+  EXPECT_EQ(output_error([&] { write_plan_csv(csv, plan); }),
+            "plan.csv: x of left at t = 0 s is -inf");  // heading 30°: x − sin·inf
   EXPECT_EQ(csv.str(), first_lines(clean_csv.str(), 2));
 }
 
 TEST(PlanFiles, ANonFiniteJsonValueIsRefusedWithItsKeyAndRobot) {
   Plan plan = coarse_plan();
   plan.robots[2].max_wheel_speed = kNaN;
-  EXPECT_EQ(output_error([&] { static_cast<void>(plan_files(plan)); }), "plan.json: robots[right].max_wheel_speed_mps is nan");
+  EXPECT_EQ(output_error([&] { static_cast<void>(plan_files(plan)); }),
+            "plan.json: robots[right].max_wheel_speed_mps is nan");
   nlohmann::json document{{"a", {{"b", {1.0, -kInf}}}}};
   EXPECT_EQ(output_error([&] { require_finite_json(document, "x.json"); }), "x.json: a.b[1] is -inf");
 }
@@ -297,7 +302,8 @@ TEST(SummaryJson, AnUndefinedMetricIsLeftOutAndItsFlagKept) {
 // --- the output folder ------------------------------------------------------------------------------
 
 const OutputFiles kPlanSet{{"plan.json", "{}\n"}, {"plan.csv", "t\n0\n"}};
-const OutputFiles kRunSet{{"plan.json", "{}\n"}, {"plan.csv", "t\n0\n"}, {"robots.csv", "t\n"}, {"summary.json", "{}\n"}};
+const OutputFiles kRunSet{
+    {"plan.json", "{}\n"}, {"plan.csv", "t\n0\n"}, {"robots.csv", "t\n"}, {"summary.json", "{}\n"}};
 
 std::set<std::string> hidden_leftovers(const fs::path& parent) {
   std::set<std::string> names;
@@ -312,7 +318,8 @@ TEST(OutputFolder, APlanIntoAnEarlierRunLeavesOnlyThePlansFiles) {
   const Scratch scratch("replace");
   const fs::path out = scratch.path() / "out";
   write_output_files(out, kRunSet);
-  EXPECT_EQ(listing(out), (std::set<std::string>{".formation-output", "plan.csv", "plan.json", "robots.csv", "summary.json"}));
+  EXPECT_EQ(listing(out),
+            (std::set<std::string>{".formation-output", "plan.csv", "plan.json", "robots.csv", "summary.json"}));
   const std::vector<std::string> names = write_output_files(out, kPlanSet);
   EXPECT_EQ(names, (std::vector<std::string>{(out / "plan.json").string(), (out / "plan.csv").string()}));
   EXPECT_EQ(listing(out), (std::set<std::string>{".formation-output", "plan.csv", "plan.json"}));
@@ -337,7 +344,8 @@ TEST(OutputFolder, AFailedWriteLeavesTheOldFolderAndNoTemporaryFolder) {
   const OutputFiles broken{{"plan.json", "{\"new\": 1}\n"}, {"plan.json/inside", "x"}};
   const std::string message = output_error([&] { write_output_files(out, broken); });
   EXPECT_NE(message.find((out / "plan.json/inside").string()), std::string::npos) << message;
-  EXPECT_EQ(listing(out), (std::set<std::string>{".formation-output", "plan.csv", "plan.json", "robots.csv", "summary.json"}));
+  EXPECT_EQ(listing(out),
+            (std::set<std::string>{".formation-output", "plan.csv", "plan.json", "robots.csv", "summary.json"}));
   EXPECT_EQ(read(out / "plan.json"), "{}\n");
   EXPECT_EQ(read(out / "robots.csv"), before);
   EXPECT_TRUE(hidden_leftovers(scratch.path()).empty());
@@ -371,7 +379,8 @@ TEST(OutputFolder, AStageThatIsNotCommittedIsRemoved) {
   write_output_files(stage.path(), kRunSet);
   stage.commit();
   EXPECT_FALSE(is_output_stage(out));
-  EXPECT_EQ(listing(out), (std::set<std::string>{".formation-output", "plan.csv", "plan.json", "robots.csv", "summary.json"}));
+  EXPECT_EQ(listing(out),
+            (std::set<std::string>{".formation-output", "plan.csv", "plan.json", "robots.csv", "summary.json"}));
   EXPECT_TRUE(hidden_leftovers(scratch.path()).empty());
 }
 
@@ -386,8 +395,9 @@ TEST(OutputFolder, AStreamedFileLandsWithTheStageOrNotAtAll) {
     csv.stream() << rows;
     csv.close();
     // The stage lists what it holds, streamed or written, in the order each was added.
-    EXPECT_EQ(stage.write(kPlanSet), (std::vector<std::string>{(out / "robots.csv").string(), (out / "plan.json").string(),
-                                                               (out / "plan.csv").string()}));
+    EXPECT_EQ(stage.write(kPlanSet),
+              (std::vector<std::string>{(out / "robots.csv").string(), (out / "plan.json").string(),
+                                        (out / "plan.csv").string()}));
     stage.commit();
   }
   std::ifstream in(out / "robots.csv", std::ios::binary);
@@ -404,7 +414,10 @@ TEST(OutputFolder, AStreamedFileLandsWithTheStageOrNotAtAll) {
   // A file that cannot be created is refused with its name.
   OutputStage stage(out);
   fs::create_directory(stage.path() / "taken");
-  EXPECT_EQ(output_error([&] { StreamedFile blocked(stage, "taken", out); }).rfind((out / "taken").string() + ": cannot be written", 0), 0U);
+  EXPECT_EQ(output_error([&] {
+              StreamedFile blocked(stage, "taken", out);
+            }).rfind((out / "taken").string() + ": cannot be written", 0),
+            0U);
 }
 
 TEST(OutputFolder, StagesOfAProcessThatDiedAreRemovedByTheNextWrite) {
@@ -477,8 +490,8 @@ TEST(OutputFolder, DangerousOrForeignTargetsAreRefusedAndLeftAlone) {
 
   write(dir / "file", "a file");
   EXPECT_EQ(refused(dir / "file"), "--out " + (dir / "file").string() + ": exists and is not a folder");
-  EXPECT_EQ(refused(dir / "file" / "out"),
-            "--out " + (dir / "file" / "out").string() + ": cannot be created: " + (dir / "file").string() + " is not a folder");
+  EXPECT_EQ(refused(dir / "file" / "out"), "--out " + (dir / "file" / "out").string() +
+                                               ": cannot be created: " + (dir / "file").string() + " is not a folder");
   EXPECT_EQ(read(dir / "file"), "a file");
   EXPECT_TRUE(hidden_leftovers(dir).empty());
 }

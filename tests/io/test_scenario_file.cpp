@@ -23,8 +23,8 @@
 #include "formation/core/angles.hpp"
 #include "formation/core/parameters.hpp"
 #include "formation/core/validation.hpp"
-#include "formation/sim/scenario.hpp"
 #include "formation/io/run_files.hpp"
+#include "formation/sim/scenario.hpp"
 #include "support/expect_parameter_error.hpp"
 #include "support/expect_scenario_error.hpp"
 
@@ -96,7 +96,8 @@ Refusal refuse(const std::string& text, const std::string& source = kSource) {
 }
 
 void expect_refusal(const std::string& text, int line, const std::string& key, const std::string& also = "") {
-  test_support::expect_scenario_error(text, kSource, line, key, also.empty() ? std::vector<std::string>{} : std::vector{also});
+  test_support::expect_scenario_error(text, kSource, line, key,
+                                      also.empty() ? std::vector<std::string>{} : std::vector{also});
 }
 
 TEST(ScenarioFile, EmptyFileIsTheDefaultScenario) {
@@ -317,16 +318,18 @@ TEST(ScenarioFile, CubicOutsideItsDomainIsRefused) {
 }
 
 TEST(ScenarioFile, FollowerTreeErrorsNameTheFollower) {
-  expect_refusal("formation:\n  followers:\n    - {name: a, x: -1, y: 0}\n    - {name: b, x: -1, y: 0, leader: ghost}\n", 4,
-                 "formation.followers[1].leader", "ghost");
+  expect_refusal(
+      "formation:\n  followers:\n    - {name: a, x: -1, y: 0}\n    - {name: b, x: -1, y: 0, leader: ghost}\n", 4,
+      "formation.followers[1].leader", "ghost");
   expect_refusal("formation:\n  followers:\n    - {name: a, x: -1, y: 0}\n    - {name: a, x: -2, y: 0}\n", 4,
                  "formation.followers[1].name", "\"a\"");
-  expect_refusal("formation:\n  shape: line\n  followers: [{name: a, x: -1, y: 0}]\n", 3, "formation.followers", "custom");
+  expect_refusal("formation:\n  shape: line\n  followers: [{name: a, x: -1, y: 0}]\n", 3, "formation.followers",
+                 "custom");
 }
 
 TEST(ScenarioFile, LoadScenarioNamesThePath) {
-  const std::filesystem::path dir = std::filesystem::path(::testing::TempDir()) /
-                                    ("formation_test_scenario_" + std::to_string(::getpid()));
+  const std::filesystem::path dir =
+      std::filesystem::path(::testing::TempDir()) / ("formation_test_scenario_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   const std::filesystem::path good = dir / "good.yaml";
   const std::filesystem::path bad = dir / "bad.yaml";
@@ -396,7 +399,9 @@ TEST(ScenarioFile, ASecondYamlDocumentIsRefused) {
   expect_file_refusal("leader:\n  max_speed: 1.5\n---\n# nothing more\n", 3, "a second YAML document");
   // One document, with its optional markers, is read as before.
   EXPECT_EQ(parse_scenario("---\nleader:\n  max_speed: 1.5\n", kSource).leader.max_speed, 1.5);
-  EXPECT_EQ(parse_scenario("# a comment first\n--- # the start\nleader:\n  max_speed: 1.5\n...\n", kSource).leader.max_speed, 1.5);
+  EXPECT_EQ(
+      parse_scenario("# a comment first\n--- # the start\nleader:\n  max_speed: 1.5\n...\n", kSource).leader.max_speed,
+      1.5);
   EXPECT_EQ(parse_scenario("---\n", kSource).leader.max_speed, Scenario{}.leader.max_speed);
 }
 
@@ -406,13 +411,17 @@ TEST(ScenarioFile, ADocumentThatIsNotAMappingIsRefused) {
 }
 
 TEST(ScenarioFile, AQuotedStringWhereANumberIsRequiredIsRefused) {
-  expect_refusal("leader:\n  max_speed: \"1.0\"\n", 2, "leader.max_speed", "expected a number, got the quoted string \"1.0\"");
-  expect_refusal("formation:\n  shape: line\n  count: '3'\n", 3, "formation.count", "expected an integer, got the quoted string \"3\"");
-  expect_refusal("sim:\n  seed: \"7\"\n", 2, "sim.seed", "expected a non-negative integer, got the quoted string \"7\"");
+  expect_refusal("leader:\n  max_speed: \"1.0\"\n", 2, "leader.max_speed",
+                 "expected a number, got the quoted string \"1.0\"");
+  expect_refusal("formation:\n  shape: line\n  count: '3'\n", 3, "formation.count",
+                 "expected an integer, got the quoted string \"3\"");
+  expect_refusal("sim:\n  seed: \"7\"\n", 2, "sim.seed",
+                 "expected a non-negative integer, got the quoted string \"7\"");
   expect_refusal("leader:\n  start: {x: !!str 1, y: 0}\n", 2, "leader.start.x", "quoted string \"1\"");
   expect_refusal("leader:\n  path: hermite\n  waypoints: [{x: '40', y: 10}]\n", 3, "leader.waypoints[0].x", "quoted");
   expect_refusal("uwb:\n  anchors: [[0, 0, 2], [50, \"0\", 2], [0, 50, 2]]\n", 2, "uwb.anchors[1][1]", "quoted");
-  expect_refusal("faults:\n  anchor_failures: [{anchor: \"1\", time: 5}]\n", 2, "faults.anchor_failures[0].anchor", "quoted");
+  expect_refusal("faults:\n  anchor_failures: [{anchor: \"1\", time: 5}]\n", 2, "faults.anchor_failures[0].anchor",
+                 "quoted");
   expect_refusal("formation:\n  followers: [{name: a, x: \"-3\"}]\n", 2, "formation.followers[0].x", "quoted");
   // Plain numbers stay accepted, and a quoted name or choice is a string as it should be.
   const Scenario s = parse_scenario(
@@ -437,11 +446,15 @@ TEST(ScenarioFile, AValueOutsideItsRangeIsRefusedWithTheLimit) {
                  "-100000 m must be at least -10000 m");
   expect_refusal("faults:\n  pushes:\n    - {robot: left, time: 5, dy: 1e308}\n", 3, "faults.pushes[0].dy",
                  "1e+308 m must be at most 10000 m");
-  expect_refusal("faults:\n  pushes:\n    - {robot: left, time: 2e6}\n", 3, "faults.pushes[0].time", "2000000 s must be at most 1e6 s");
-  expect_refusal("leader:\n  start:\n    heading_deg: 720\n", 3, "leader.start.heading_deg", "720 deg must be at most 360 deg");
+  expect_refusal("faults:\n  pushes:\n    - {robot: left, time: 2e6}\n", 3, "faults.pushes[0].time",
+                 "2000000 s must be at most 1e6 s");
+  expect_refusal("leader:\n  start:\n    heading_deg: 720\n", 3, "leader.start.heading_deg",
+                 "720 deg must be at most 360 deg");
   expect_refusal("leader:\n  goal: {x: 2e6, y: 0}\n", 2, "leader.goal.x", "2000000 m must be at most 1e6 m");
-  expect_refusal("uwb:\n  anchors: [[0, 0, 2], [5e6, 0, 2], [0, 50, 2]]\n", 2, "uwb.anchors[1][0]", "must be at most 1e6 m");
-  expect_refusal("formation:\n  shape: grid\n  columns: 20000\n", 3, "formation.columns", "20000 must be at most 10000");
+  expect_refusal("uwb:\n  anchors: [[0, 0, 2], [5e6, 0, 2], [0, 50, 2]]\n", 2, "uwb.anchors[1][0]",
+                 "must be at most 1e6 m");
+  expect_refusal("formation:\n  shape: grid\n  columns: 20000\n", 3, "formation.columns",
+                 "20000 must be at most 10000");
   // A denormal step, and durations of 1e300 and 1e-300 s.
   expect_refusal("sim:\n  dt: 4.9e-324\n", 2, "sim.dt", "s must be at least 1e-5 s");
   expect_refusal("sim:\n  duration: 1e300\n", 2, "sim.duration", "1e+300 s must be at most 1e6 s");
@@ -453,16 +466,19 @@ TEST(ScenarioFile, AValueOutsideItsRangeIsRefusedWithTheLimit) {
   expect_refusal("pid:\n  kp: -1\n", 2, "pid.kp", "-1 must be at least 0");
   expect_refusal("pid:\n  setpoint_weight: 2\n", 2, "pid.setpoint_weight", "2 must be within [0, 1]");
   expect_refusal("uwb:\n  loss_probability: 1\n", 2, "uwb.loss_probability", "1 must be within [0, 1)");
-  expect_refusal("formation:\n  shape: line\n  count: 50001\n", 3, "formation.count", "50001 must be within [1, 50000]");
+  expect_refusal("formation:\n  shape: line\n  count: 50001\n", 3, "formation.count",
+                 "50001 must be within [1, 50000]");
   expect_refusal("formation:\n  shape: grid\n  columns: 0\n", 3, "formation.columns", "0 must be at least 1");
 }
 
 TEST(ScenarioFile, RangesThatDependOnAnotherKey) {
   // At least one step.
-  expect_refusal("sim:\n  dt: 0.05\n  duration: 0.01\n", 3, "sim.duration", "0.01 s is shorter than one step (sim.dt = 0.05 s)");
+  expect_refusal("sim:\n  dt: 0.05\n  duration: 0.01\n", 3, "sim.duration",
+                 "0.01 s is shorter than one step (sim.dt = 0.05 s)");
   EXPECT_EQ(parse_scenario("sim:\n  dt: 0.05\n  duration: 0.05\n", kSource).sim.duration, 0.05);
   // At most one UWB fix per control step.
-  expect_refusal("sim:\n  dt: 0.01\nuwb:\n  rate: 200\n", 4, "uwb.rate", "200 Hz is more than one fix per control step: at most 1/sim.dt = 100 Hz");
+  expect_refusal("sim:\n  dt: 0.01\nuwb:\n  rate: 200\n", 4, "uwb.rate",
+                 "200 Hz is more than one fix per control step: at most 1/sim.dt = 100 Hz");
   EXPECT_EQ(parse_scenario("uwb:\n  rate: 100\n", kSource).uwb.rate, 100.0);
   EXPECT_EQ(parse_scenario("sim:\n  dt: 0.001\nuwb:\n  rate: 1000\n", kSource).uwb.rate, 1000.0);
 }
@@ -491,12 +507,13 @@ TEST(ScenarioFile, OutputKeysSelectRowsAndRefuseWhatCannotBeWritten) {
   EXPECT_EQ(io::row_selection(Scenario{}, plan).stride, 1U);
   EXPECT_TRUE(io::row_selection(Scenario{}, plan).robots.empty());
   scenario.output.robots = {"leader", "nobody"};
-  test_support::expect_parameter_message([&] { static_cast<void>(io::row_selection(scenario, plan)); }, "output.robots[1]",
-                                         "nobody is not a robot of the formation");
+  test_support::expect_parameter_message([&] { static_cast<void>(io::row_selection(scenario, plan)); },
+                                         "output.robots[1]", "nobody is not a robot of the formation");
   Scenario endless;
   endless.sim.duration = 1e6;  // 10^8 steps of three robots
   test_support::expect_parameter_error([&] { static_cast<void>(io::row_selection(endless, plan)); }, "output.rate",
-                                       "300000006 rows", "(limit 20000000); set a lower output.rate or list output.robots");
+                                       "300000006 rows",
+                                       "(limit 20000000); set a lower output.rate or list output.robots");
   endless.output.rate = 0.01;
   EXPECT_EQ(io::row_selection(endless, plan).stride, 10000U);
 }
@@ -515,7 +532,8 @@ std::optional<TableRange> table_range(const std::string& text) {
   const std::size_t close = text.find_first_of("])", comma);
   if (open == std::string::npos || comma == std::string::npos || close == std::string::npos) return std::nullopt;
   if (open > 0 && text.substr(0, open) != "null or ") return std::nullopt;  // a list: "at most N items; x in [...]"
-  return TableRange{text.substr(open + 1, comma - open - 1), text.substr(comma + 2, close - comma - 2), text[close] == ')'};
+  return TableRange{text.substr(open + 1, comma - open - 1), text.substr(comma + 2, close - comma - 2),
+                    text[close] == ')'};
 }
 
 std::string yaml_number(double value) {
@@ -547,13 +565,20 @@ TEST(ScenarioFile, EveryNumericKeyEnforcesTheRangeOfTheKeyTable) {
                    within ? "must be within " + interval : "must be at most " + range->high + unit);
     const double below = integer ? low - 1.0 : (low > 0.0 ? low / 10.0 : (low == 0.0 ? -1.0 : low * 10.0));
     expect_refusal(nested(doc.key, yaml_number(below)), line, doc.key,
-                   within        ? "must be within " + interval
+                   within       ? "must be within " + interval
                    : low == 0.0 ? std::string("must be at least 0")
                                 : "must be at least " + range->low + unit);
 
     // The limits themselves are accepted, where no other key's default refuses them (a cubic from
-    // x = 1e6 back to the default goal, a duration shorter than the default step, a rate above 1/dt).
-    const std::vector<std::string> coupled{"leader.start.x", "leader.goal.x", "sim.duration", "uwb.rate", "output.rate"};
+    // x = 1e6 back to the default goal, a duration shorter than the default step, a rate above 1/dt, a
+    // shortest look-ahead beyond the longest).
+    const std::vector<std::string> coupled{"leader.start.x",
+                                           "leader.goal.x",
+                                           "sim.duration",
+                                           "uwb.rate",
+                                           "output.rate",
+                                           "control.pursuit.min_lookahead_dist",
+                                           "control.pursuit.max_lookahead_dist"};
     if (std::find(coupled.begin(), coupled.end(), doc.key) != coupled.end()) continue;
     for (const double limit : {low, high}) {
       if (limit == high && range->high_open) continue;
@@ -578,10 +603,11 @@ TEST(ScenarioFile, ListsLongerThanTheirLimitAreRefused) {
                  "1001 items given, at most 1000 are allowed");
   expect_refusal("formation:\n  followers: " + items(10001, "{name: a}") + "\n", 2, "formation.followers",
                  "10001 items given, at most 10000 are allowed");
-  expect_refusal("uwb:\n  anchors: " + items(65, "[0, 0, 0]") + "\n", 2, "uwb.anchors", "65 items given, at most 64 are allowed");
+  expect_refusal("uwb:\n  anchors: " + items(65, "[0, 0, 0]") + "\n", 2, "uwb.anchors",
+                 "65 items given, at most 64 are allowed");
   for (const char* list : {"pushes", "anchor_failures", "outliers"}) {
-    expect_refusal(std::string("faults:\n  ") + list + ": " + items(1001, "{}") + "\n", 2, std::string("faults.") + list,
-                   "1001 items given, at most 1000 are allowed");
+    expect_refusal(std::string("faults:\n  ") + list + ": " + items(1001, "{}") + "\n", 2,
+                   std::string("faults.") + list, "1001 items given, at most 1000 are allowed");
   }
 }
 
@@ -589,7 +615,8 @@ TEST(ScenarioFile, ListsLongerThanTheirLimitAreRefused) {
 // refused by the streaming count before any node is built.
 TEST(ScenarioFile, TheLargestScenarioLoadsAndMoreNodesAreRefused) {
   std::ostringstream text;
-  text << "leader:\n  path: hermite\n  goal: {x: 20000, y: 0, heading_deg: 0}\n  start: {heading_deg: 0}\n  waypoints:\n";
+  text << "leader:\n  path: hermite\n  goal: {x: 20000, y: 0, heading_deg: 0}\n  start: {heading_deg: 0}\n  "
+          "waypoints:\n";
   for (int i = 1; i <= 1000; ++i) text << "    - {x: " << 10 * i << ", y: " << (i % 2) << ", heading_deg: 0}\n";
   text << "formation:\n  followers:\n";
   for (int i = 1; i <= 10000; ++i) {
@@ -621,7 +648,8 @@ TEST(ScenarioFile, RobotNamesMustBeRos2Tokens) {
   const auto follower = [](const std::string& name) {
     return "formation:\n  followers:\n    - {name: " + name + ", x: -3, y: 0}\n";
   };
-  const std::string rule = "is not a robot name: a robot name is a letter, then letters, digits or '_', at most 64 characters";
+  const std::string rule =
+      "is not a robot name: a robot name is a letter, then letters, digits or '_', at most 64 characters";
   expect_refusal(follower("\"a,b\""), 3, "formation.followers[0].name", "\"a,b\" " + rule);
   expect_refusal(follower("'two words'"), 3, "formation.followers[0].name", "\"two words\" " + rule);
   expect_refusal(follower("'say \"hi\"'"), 3, "formation.followers[0].name", "\"say \\\"hi\\\"\" is not a robot name");
@@ -629,7 +657,8 @@ TEST(ScenarioFile, RobotNamesMustBeRos2Tokens) {
   expect_refusal(follower("1st"), 3, "formation.followers[0].name", "\"1st\" is not a robot name");
   expect_refusal(follower("_hidden"), 3, "formation.followers[0].name", "\"_hidden\" is not a robot name");
   expect_refusal(follower("robot-1"), 3, "formation.followers[0].name", "\"robot-1\" is not a robot name");
-  expect_refusal(follower("\"\\u00e9t\\u00e9\""), 3, "formation.followers[0].name", "\"\\xc3\\xa9t\\xc3\\xa9\" is not a robot name");
+  expect_refusal(follower("\"\\u00e9t\\u00e9\""), 3, "formation.followers[0].name",
+                 "\"\\xc3\\xa9t\\xc3\\xa9\" is not a robot name");
   expect_refusal(follower("''"), 3, "formation.followers[0].name", "must not be empty");
   expect_refusal(follower(std::string(65, 'a')), 3, "formation.followers[0].name",
                  "\"" + std::string(40, 'a') + "\"\u2026 (65 bytes) is not a robot name");
@@ -646,7 +675,8 @@ TEST(ScenarioFile, RobotNamesMustBeRos2Tokens) {
   // A name of thousands of characters is cut to 40 in the message.
   const Refusal long_name = refuse(follower(std::string(5000, 'x') + "!"));
   ASSERT_TRUE(long_name.refused);
-  EXPECT_NE(long_name.what.find("\"" + std::string(40, 'x') + "\"\u2026 (5001 bytes)"), std::string::npos) << long_name.what;
+  EXPECT_NE(long_name.what.find("\"" + std::string(40, 'x') + "\"\u2026 (5001 bytes)"), std::string::npos)
+      << long_name.what;
   EXPECT_LT(long_name.what.size(), 300U) << long_name.what;
   // The other places a name appears: a follower's leader, a push's robot.
   expect_refusal("formation:\n  followers:\n    - {name: a, x: -3}\n    - {name: b, x: -6, leader: \"a b\"}\n", 4,
@@ -655,7 +685,8 @@ TEST(ScenarioFile, RobotNamesMustBeRos2Tokens) {
                  "\"left\\n\" is not a robot name");
   // The longest name and every kind of character allowed.
   const std::string longest = "R2_d2" + std::string(59, 'z');
-  const Scenario s = parse_scenario(follower(longest) + "faults:\n  pushes: [{robot: " + longest + ", time: 1}]\n", kSource);
+  const Scenario s =
+      parse_scenario(follower(longest) + "faults:\n  pushes: [{robot: " + longest + ", time: 1}]\n", kSource);
   EXPECT_EQ(s.formation.followers.at(0).name, longest);
 }
 
@@ -664,12 +695,14 @@ TEST(ScenarioFile, AnUnknownKeyOfAnyBytesIsShownEscaped) {
   ASSERT_TRUE(control.refused);
   EXPECT_EQ(control.key, "leader.\"max\\nspeed\\x01\"") << control.what;
   EXPECT_EQ(control.line, 2) << control.what;
-  EXPECT_TRUE(std::none_of(control.what.begin(), control.what.end(), [](char c) { return static_cast<unsigned char>(c) < 0x20; }))
-      << control.what;
+  EXPECT_TRUE(std::none_of(control.what.begin(), control.what.end(), [](char c) {
+    return static_cast<unsigned char>(c) < 0x20;
+  })) << control.what;
   // (YAML allows implicit keys of up to 1024 characters; an explicit "? key" has no limit.)
   const Refusal long_key = refuse("sim:\n  ? " + std::string(100000, 'k') + "\n  : 1\n");
   ASSERT_TRUE(long_key.refused);
-  EXPECT_NE(long_key.what.find("\u2026 (100000 bytes): unknown key"), std::string::npos) << long_key.what.substr(0, 200);
+  EXPECT_NE(long_key.what.find("\u2026 (100000 bytes): unknown key"), std::string::npos)
+      << long_key.what.substr(0, 200);
   EXPECT_LT(long_key.what.size(), 300U);
   // A plain typo still gets its suggestion.
   expect_refusal("leader:\n  max-speed: 1\n", 2, "leader.max-speed", "did you mean \"leader.max_speed\"");
@@ -744,9 +777,9 @@ TEST(ScenarioFile, ValidateRefusesWhatTheFileWouldRefuse) {
 class ScenarioPath : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = std::filesystem::path(::testing::TempDir()) /
-           ("formation_scenario_path_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ =
+        std::filesystem::path(::testing::TempDir()) / ("formation_scenario_path_" + std::to_string(::getpid()) + "_" +
+                                                       ::testing::UnitTest::GetInstance()->current_test_info()->name());
     std::filesystem::remove_all(dir_);
     std::filesystem::create_directories(dir_);
   }
@@ -782,7 +815,9 @@ TEST_F(ScenarioPath, OnlyRegularFilesAreRead) {
   std::filesystem::create_symlink(target, dir_ / "link.yaml");
   EXPECT_EQ(load_scenario(dir_ / "link.yaml").leader.max_speed, 0.5);
   std::filesystem::create_symlink(dir_ / "nowhere.yaml", dir_ / "dangling.yaml");
-  EXPECT_EQ(refusal(dir_ / "dangling.yaml").rfind((dir_ / "dangling.yaml").string() + ": cannot open the scenario file", 0), 0U);
+  EXPECT_EQ(
+      refusal(dir_ / "dangling.yaml").rfind((dir_ / "dangling.yaml").string() + ": cannot open the scenario file", 0),
+      0U);
 }
 
 TEST_F(ScenarioPath, FilesBeyondTheSizeLimitAreRefusedBeforeReading) {
@@ -803,8 +838,9 @@ TEST_F(ScenarioPath, FilesBeyondTheSizeLimitAreRefusedBeforeReading) {
 
 TEST_F(ScenarioPath, LocateErrorPointsAnErrorAfterLoadingAtItsLine) {
   const std::filesystem::path file = dir_ / "late.yaml";
-  std::ofstream(file) << "# refused by the planner, not by the loader\nleader:\n  max_speed: 0.01\nsim:\n  dt: 0.00001\n"
-                         "formation:\n  followers:\n    - {name: a, x: -3}\n    - {name: b, x: -6}\n";
+  std::ofstream(file)
+      << "# refused by the planner, not by the loader\nleader:\n  max_speed: 0.01\nsim:\n  dt: 0.00001\n"
+         "formation:\n  followers:\n    - {name: a, x: -3}\n    - {name: b, x: -6}\n";
   const Scenario scenario = load_scenario(file);
   try {
     static_cast<void>(plan_scenario(scenario));
@@ -818,7 +854,8 @@ TEST_F(ScenarioPath, LocateErrorPointsAnErrorAfterLoadingAtItsLine) {
   }
   // A list item's key, a key the file does not set (its section's line, else none), a file gone.
   const ParameterError item("formation.followers[1].x", "-6 m is too far");
-  EXPECT_EQ(std::string(locate_error(item, file).what()), file.string() + ":9: formation.followers[1].x: -6 m is too far");
+  EXPECT_EQ(std::string(locate_error(item, file).what()),
+            file.string() + ":9: formation.followers[1].x: -6 m is too far");
   EXPECT_EQ(locate_error(ParameterError("sim.duration", "too long"), file).line(), 4);
   const ScenarioError nowhere = locate_error(ParameterError("uwb.rate", "too fast"), file);
   EXPECT_EQ(nowhere.line(), 0);
@@ -845,10 +882,12 @@ std::string promised_refusal(const Range& range, double value, const std::string
   const std::string u = unit.empty() ? "" : " " + unit;
   const bool below = value < range.min;
   if (range.words == Range::Words::within) {
-    return v + " must be within [" + limit_text(range.min) + ", " + limit_text(range.max) + (range.max_open ? ")" : "]");
+    return v + " must be within [" + limit_text(range.min) + ", " + limit_text(range.max) +
+           (range.max_open ? ")" : "]");
   }
   if (below && range.words == Range::Words::positive && value <= 0.0) return v + " must be greater than 0";
-  if (below) return range.min == 0.0 ? v + " must be at least 0" : v + u + " must be at least " + limit_text(range.min) + u;
+  if (below)
+    return range.min == 0.0 ? v + " must be at least 0" : v + u + " must be at least " + limit_text(range.min) + u;
   return v + u + " must be at most " + limit_text(range.max) + u;
 }
 
@@ -868,6 +907,8 @@ TEST(ScenarioKeys, EveryPartsKeyIsAScenarioKeyOnce) {
   add("control", ControlParams::keys());
   add("ekf", EkfParams::keys());
   add("faults", FaultParams::keys());
+  add("", ObstacleParams::keys());
+  add("safety", SafetyParams::keys());
   expected.push_back("control.wheels");  // the Scenario's own key
   std::vector<std::string> declared;
   for (const Key<Scenario>& key : Scenario::keys()) declared.push_back(key.name);
@@ -890,10 +931,14 @@ TEST(ScenarioKeys, EveryDeclaredKeyIsInTheTableAndTheDefaultFileAndReadsBackAtIt
     EXPECT_EQ(doc.meaning, key.doc) << key.name;
     EXPECT_EQ(doc.range, key.table_range()) << key.name;
     const std::string leaf = key.name.substr(key.name.rfind('.') + 1);
-    const std::string line = std::string(2 * static_cast<std::size_t>(nested_line(key.name) - 1), ' ') + leaf + ": " + doc.default_value;
-    EXPECT_NE(text.find("\n" + line), std::string::npos) << key.name << " is not in the default file as `" << line << "`";
+    const std::string line =
+        std::string(2 * static_cast<std::size_t>(nested_line(key.name) - 1), ' ') + leaf + ": " + doc.default_value;
+    EXPECT_NE(text.find("\n" + line), std::string::npos)
+        << key.name << " is not in the default file as `" << line << "`";
     try {
-      EXPECT_EQ(scenario_to_json(parse_scenario(nested(key.name, doc.default_value), kSource)), scenario_to_json(defaults)) << key.name;
+      EXPECT_EQ(scenario_to_json(parse_scenario(nested(key.name, doc.default_value), kSource)),
+                scenario_to_json(defaults))
+          << key.name;
     } catch (const std::exception& error) {
       ADD_FAILURE() << key.name << " = " << doc.default_value << ": " << error.what();
     }
@@ -925,11 +970,13 @@ TEST(ScenarioKeys, AValueJustOutsideEveryDeclaredRangeIsRefusedInTheDeclaredWord
     }
     if (range.max_open) outside.push_back(range.max);
     for (const double value : outside) {
-      const std::string text = key.kind == KeyKind::integer ? std::to_string(static_cast<long long>(value)) : shortest(value);
+      const std::string text =
+          key.kind == KeyKind::integer ? std::to_string(static_cast<long long>(value)) : shortest(value);
       const std::string words = promised_refusal(range, value, key.unit);
       const Refusal refusal = refuse(nested(key.name, text));
       EXPECT_TRUE(refusal.refused) << key.name << " = " << text;
-      EXPECT_EQ(refusal.what, std::string(kSource) + ":" + std::to_string(nested_line(key.name)) + ": " + key.name + ": " + words);
+      EXPECT_EQ(refusal.what,
+                std::string(kSource) + ":" + std::to_string(nested_line(key.name)) + ": " + key.name + ": " + words);
       Scenario scenario;
       if (key.kind == KeyKind::real) key.real(scenario) = value;
       if (key.kind == KeyKind::angle) key.real(scenario) = deg_to_rad(value);
@@ -957,9 +1004,9 @@ TEST(ScenarioKeys, AListOneItemLongerThanItsDeclaredLimitIsRefused) {
     std::string items = "[";
     for (std::size_t i = 0; i <= key.max_items; ++i) items += i == 0 ? "0" : ", 0";
     const Refusal refusal = refuse(nested(key.name, items + "]"));
-    EXPECT_EQ(refusal.what, std::string(kSource) + ":" + std::to_string(nested_line(key.name)) + ": " + key.name + ": " +
-                                std::to_string(key.max_items + 1) + " items given, at most " + std::to_string(key.max_items) +
-                                " are allowed");
+    EXPECT_EQ(refusal.what, std::string(kSource) + ":" + std::to_string(nested_line(key.name)) + ": " + key.name +
+                                ": " + std::to_string(key.max_items + 1) + " items given, at most " +
+                                std::to_string(key.max_items) + " are allowed");
   }
 }
 

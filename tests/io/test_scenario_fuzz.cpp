@@ -95,7 +95,8 @@ std::uint64_t env_number(const char* name, std::uint64_t fallback) {
 /// splitmix64: tiny, fast, and one input's stream depends on (seed, index) only.
 class Rng {
  public:
-  Rng(std::uint64_t seed, std::uint64_t index) : state_(seed * 0x9E3779B97F4A7C15ULL ^ (index + 0x632BE59BD9B4E019ULL)) {
+  Rng(std::uint64_t seed, std::uint64_t index)
+      : state_(seed * 0x9E3779B97F4A7C15ULL ^ (index + 0x632BE59BD9B4E019ULL)) {
     static_cast<void>(next());
   }
   std::uint64_t next() {
@@ -107,12 +108,12 @@ class Rng {
   /// Uniform in [0, n).
   std::size_t below(std::size_t n) { return n == 0 ? 0 : static_cast<std::size_t>(next() % n); }
   /// Uniform in [low, high).
-  double uniform(double low, double high) {
-    return low + (high - low) * static_cast<double>(next() >> 11) * 0x1.0p-53;
-  }
+  double uniform(double low, double high) { return low + (high - low) * static_cast<double>(next() >> 11) * 0x1.0p-53; }
   bool chance(double p) { return uniform(0.0, 1.0) < p; }
   template <class T>
-  const T& pick(const std::vector<T>& items) { return items[below(items.size())]; }
+  const T& pick(const std::vector<T>& items) {
+    return items[below(items.size())];
+  }
 
  private:
   std::uint64_t state_;
@@ -210,25 +211,99 @@ Template make_template() {
 // ---------------------------------------------------------------------------------------------------
 // Values.
 
-const std::vector<std::string> kExtremeNumbers{
-    "1e308", "-1e308", "1.7976931348623157e308", "1e-308", "-1e-308", "4.9e-324", "-4.9e-324",
-    "2.2250738585072014e-308", "0", "-0", "0.0", "-0.0", "-1", "1", "2", "-1e-9", "1e-9", "1e9", "-1e9", "1e15",
-    "1e300", "-1e300", "1e-300", "9223372036854775807", "9223372036854775808", "-9223372036854775809",
-    "18446744073709551615", "18446744073709551616", "2147483647", "2147483648", "-2147483648", "-2147483649",
-    "123456789012345678901234567890", "1e309", "-1e309", ".nan", ".NaN", ".NAN", "nan", ".inf", ".Inf", "+.inf",
-    "-.inf", "-.Inf", "inf", "-inf", "0x7fffffff", "0o17", "1_000", "1e", "e5", "--1", "+1", "1.", "0.5e-3", "1,5",
-    "3.14.15"};
-const std::vector<std::string> kQuotedNumbers{"\"1.0\"", "'2.5'", "\"0\"", "\"-1\"", "\"1e308\"", "\".nan\"",
-                                              "\"10\"", "'0.01'", "!!str 3"};
-const std::vector<std::string> kStrings{"abc", "hermite", "quintic", "cubic", "custom", "auto", "none", "\"\"", "''",
-                                        "yes", "true", "false", "on", "\"with space\"", "\"comma, and \\\" quote\"",
-                                        "left", "leader", "world", "\"\\x01\\t\\u00e9\"", "é", "!!binary aGVsbG8=",
-                                        "!!float 1", "!!int 7", "!custom 3", "&anchor 5", "*anchor", "*undefined"};
+const std::vector<std::string> kExtremeNumbers{"1e308",
+                                               "-1e308",
+                                               "1.7976931348623157e308",
+                                               "1e-308",
+                                               "-1e-308",
+                                               "4.9e-324",
+                                               "-4.9e-324",
+                                               "2.2250738585072014e-308",
+                                               "0",
+                                               "-0",
+                                               "0.0",
+                                               "-0.0",
+                                               "-1",
+                                               "1",
+                                               "2",
+                                               "-1e-9",
+                                               "1e-9",
+                                               "1e9",
+                                               "-1e9",
+                                               "1e15",
+                                               "1e300",
+                                               "-1e300",
+                                               "1e-300",
+                                               "9223372036854775807",
+                                               "9223372036854775808",
+                                               "-9223372036854775809",
+                                               "18446744073709551615",
+                                               "18446744073709551616",
+                                               "2147483647",
+                                               "2147483648",
+                                               "-2147483648",
+                                               "-2147483649",
+                                               "123456789012345678901234567890",
+                                               "1e309",
+                                               "-1e309",
+                                               ".nan",
+                                               ".NaN",
+                                               ".NAN",
+                                               "nan",
+                                               ".inf",
+                                               ".Inf",
+                                               "+.inf",
+                                               "-.inf",
+                                               "-.Inf",
+                                               "inf",
+                                               "-inf",
+                                               "0x7fffffff",
+                                               "0o17",
+                                               "1_000",
+                                               "1e",
+                                               "e5",
+                                               "--1",
+                                               "+1",
+                                               "1.",
+                                               "0.5e-3",
+                                               "1,5",
+                                               "3.14.15"};
+const std::vector<std::string> kQuotedNumbers{"\"1.0\"",  "'2.5'",  "\"0\"",  "\"-1\"", "\"1e308\"",
+                                              "\".nan\"", "\"10\"", "'0.01'", "!!str 3"};
+const std::vector<std::string> kStrings{"abc",
+                                        "hermite",
+                                        "quintic",
+                                        "cubic",
+                                        "custom",
+                                        "auto",
+                                        "none",
+                                        "\"\"",
+                                        "''",
+                                        "yes",
+                                        "true",
+                                        "false",
+                                        "on",
+                                        "\"with space\"",
+                                        "\"comma, and \\\" quote\"",
+                                        "left",
+                                        "leader",
+                                        "world",
+                                        "\"\\x01\\t\\u00e9\"",
+                                        "é",
+                                        "!!binary aGVsbG8=",
+                                        "!!float 1",
+                                        "!!int 7",
+                                        "!custom 3",
+                                        "&anchor 5",
+                                        "*anchor",
+                                        "*undefined"};
 const std::vector<std::string> kNulls{"~", "null", "", "Null", "NULL"};
-const std::vector<std::string> kLists{"[]", "[1]", "[1, 2, 3]", "[[0, 0, 3]]", "[{}]", "[{x: 1}]", "[null]", "[[]]",
-                                      "[1, [2, [3]]]", "[a, b]", "[.nan, .inf, -.inf]"};
-const std::vector<std::string> kMaps{"{}", "{a: 1}", "{x: 1, y: 2}", "{name: a}", "{x: 1, y: 2, heading_deg: 3}",
-                                     "{? [1, 2] : 3}", "{<<: {a: 1}}", "{{a: 1}: 2}"};
+const std::vector<std::string> kLists{
+    "[]",   "[1]",           "[1, 2, 3]", "[[0, 0, 3]]",        "[{}]", "[{x: 1}]", "[null]",
+    "[[]]", "[1, [2, [3]]]", "[a, b]",    "[.nan, .inf, -.inf]"};
+const std::vector<std::string> kMaps{
+    "{}",           "{a: 1}",     "{x: 1, y: 2}", "{name: a}", "{x: 1, y: 2, heading_deg: 3}", "{? [1, 2] : 3}",
+    "{<<: {a: 1}}", "{{a: 1}: 2}"};
 
 /// A number near the default: scaled by 10^[-2, 2], sometimes negated.
 std::string plausible(Rng& rng, const KeyLine& k) {
@@ -252,8 +327,12 @@ std::string deep_nesting(Rng& rng) {
 
 std::string random_value(Rng& rng, const KeyLine& k) {
   switch (rng.below(12)) {
-    case 0: case 1: case 2: return rng.pick(kExtremeNumbers);
-    case 3: case 4: case 5: return k.numeric ? plausible(rng, k) : rng.pick(kStrings);
+    case 0:
+    case 1:
+    case 2: return rng.pick(kExtremeNumbers);
+    case 3:
+    case 4:
+    case 5: return k.numeric ? plausible(rng, k) : rng.pick(kStrings);
     case 6: return rng.pick(kQuotedNumbers);
     case 7: return rng.pick(kStrings);
     case 8: return rng.pick(kLists);
@@ -271,9 +350,9 @@ std::string long_name(Rng& rng) {
   return name;
 }
 // Not a ROS 2 name token (a letter, then letters, digits and underscores), or a reserved name: refused.
-const std::vector<std::string> kIllegalNames{"\"a,b\"", "\"a\\\"b\"", "\"a\\nb\"", "a/b", "\"a b\"", "\"\\x01a\"",
-                                             "\"\"", "1abc", "_a", "é", "\"a\\tb\"", "leader", "world", "'x;rm -rf'",
-                                             "\"a\\u0000b\"", "a-b", "a.b"};
+const std::vector<std::string> kIllegalNames{
+    "\"a,b\"", "\"a\\\"b\"", "\"a\\nb\"", "a/b",   "\"a b\"",    "\"\\x01a\"",    "\"\"", "1abc", "_a",
+    "é",       "\"a\\tb\"",  "leader",    "world", "'x;rm -rf'", "\"a\\u0000b\"", "a-b",  "a.b"};
 // Legal names that look like numbers or keys: accepted.
 const std::vector<std::string> kOddNames{"\"left\"", "nan", "\"inf\"", "Infinity", "info", "e5", "NaN_1"};
 
@@ -316,7 +395,9 @@ struct Input {
   /// A key that the planner reads was set to one of kExtremeNumbers: if accepted, the planner always sees it.
   bool extreme{false};
 
-  [[nodiscard]] const std::string& line(std::size_t row) const { return slots[row].edited ? slots[row].text : t->lines[row]; }
+  [[nodiscard]] const std::string& line(std::size_t row) const {
+    return slots[row].edited ? slots[row].text : t->lines[row];
+  }
   /// The line to change in place (copied from the template the first time).
   std::string& edit(std::size_t row) {
     Slot& slot = slots[row];
@@ -405,7 +486,8 @@ void mutate_list(Rng& rng, Input& input, const Template& t) {
       const bool headings = rng.chance(0.5);
       set_value(input, key_named(t, "leader.waypoints"), many(n, [&](std::size_t i) {
                   const double f = static_cast<double>(i + 1) / static_cast<double>(n + 1);
-                  return "{x: " + number(100.0 * f + rng.uniform(-2.0, 2.0)) + ", y: " + number(40.0 * f + rng.uniform(-5.0, 5.0)) +
+                  return "{x: " + number(100.0 * f + rng.uniform(-2.0, 2.0)) +
+                         ", y: " + number(40.0 * f + rng.uniform(-5.0, 5.0)) +
                          (headings ? ", heading_deg: " + number(rng.uniform(-180.0, 180.0)) : "") + "}";
                 }));
       input.done.push_back(std::to_string(n) + " waypoints");
@@ -440,7 +522,8 @@ void mutate_list(Rng& rng, Input& input, const Template& t) {
     }
     case 4:  // anchor failures
       set_value(input, key_named(t, "faults.anchor_failures"), many(n, [&](std::size_t) {
-                  return "{anchor: " + std::to_string(rng.below(6)) + ", time: " + number(rng.uniform(-1.0, 200.0)) + "}";
+                  return "{anchor: " + std::to_string(rng.below(6)) + ", time: " + number(rng.uniform(-1.0, 200.0)) +
+                         "}";
                 }));
       input.done.push_back(std::to_string(n) + " anchor failures");
       break;
@@ -467,17 +550,69 @@ void mutate_names(Rng& rng, Input& input, const Template& t) {
             ", x: " + number(-5.0 * static_cast<double>(i + 1)) + ", y: 0}";
   }
   set_value(input, key_named(t, "formation.followers"), list + "]");
-  if (rng.chance(0.3)) set_value(input, key_named(t, "faults.pushes"), "[{robot: " + name + ", time: 5, dx: 1, dy: 0}]");
+  if (rng.chance(0.3))
+    set_value(input, key_named(t, "faults.pushes"), "[{robot: " + name + ", time: 5, dx: 1, dy: 0}]");
   input.done.push_back("follower named " + (is_long ? std::to_string(name.size()) + " letters" : name));
   if (kind == 0) input.must_refuse = input.done.back() + " (a name longer than 64 characters)";
   if (kind == 1) input.must_refuse = input.done.back() + " (not a ROS 2 name token, or reserved)";
 }
 
-const std::vector<std::string> kInserted{
-    "\t", " ", "\r", "\n", "\x01", "\x07", "\x08", "\x0b", "\x0c", "\x1b", "\x1f", "\x7f", std::string(1, '\0'), "\x80",
-    "\xff", "\xfe", "\xc3", "\xe2\x82", "\xef\xbb\xbf", "é", "你", "🙂", "\u200b", "\u00a0", "\u2028", "\u0085", ":",
-    ": ", "-", "- ", "[", "]", "{", "}", ",", "#", " #", "&", "*", "!", "|", ">", "'", "\"", "%", "@", "`", "?", "\\",
-    "---", "...", "0", "9", "e", ".", "~"};
+const std::vector<std::string> kInserted{"\t",
+                                         " ",
+                                         "\r",
+                                         "\n",
+                                         "\x01",
+                                         "\x07",
+                                         "\x08",
+                                         "\x0b",
+                                         "\x0c",
+                                         "\x1b",
+                                         "\x1f",
+                                         "\x7f",
+                                         std::string(1, '\0'),
+                                         "\x80",
+                                         "\xff",
+                                         "\xfe",
+                                         "\xc3",
+                                         "\xe2\x82",
+                                         "\xef\xbb\xbf",
+                                         "é",
+                                         "你",
+                                         "🙂",
+                                         "\u200b",
+                                         "\u00a0",
+                                         "\u2028",
+                                         "\u0085",
+                                         ":",
+                                         ": ",
+                                         "-",
+                                         "- ",
+                                         "[",
+                                         "]",
+                                         "{",
+                                         "}",
+                                         ",",
+                                         "#",
+                                         " #",
+                                         "&",
+                                         "*",
+                                         "!",
+                                         "|",
+                                         ">",
+                                         "'",
+                                         "\"",
+                                         "%",
+                                         "@",
+                                         "`",
+                                         "?",
+                                         "\\",
+                                         "---",
+                                         "...",
+                                         "0",
+                                         "9",
+                                         "e",
+                                         ".",
+                                         "~"};
 
 std::string hex_bytes(const std::string& bytes) {
   std::string out;
@@ -492,14 +627,22 @@ std::string hex_bytes(const std::string& bytes) {
 void mutate_once(Rng& rng, Input& input, const Template& t) {
   ++input.mutations;
   switch (rng.below(20)) {
-    case 0: case 1: case 2: case 3: case 4: case 5: {  // a key's value replaced
+    case 0:
+    case 1:
+    case 2:
+    case 3:
+    case 4:
+    case 5: {  // a key's value replaced
       const KeyLine& k = rng.pick(t.keys);
       const std::string value = random_value(rng, k);
       set_value(input, k, value);
-      input.done.push_back(k.key + ": " + (value.size() > 60 ? value.substr(0, 60) + "... (" + std::to_string(value.size()) + " chars)" : value));
+      input.done.push_back(
+          k.key + ": " +
+          (value.size() > 60 ? value.substr(0, 60) + "... (" + std::to_string(value.size()) + " chars)" : value));
       const bool quoted = value.front() == '"' || value.front() == '\'' || value.rfind("!!str", 0) == 0;
-      input.extreme = input.extreme || (reaches_planner(k.key) && std::find(kExtremeNumbers.begin(), kExtremeNumbers.end(),
-                                                                              value) != kExtremeNumbers.end());
+      input.extreme =
+          input.extreme || (reaches_planner(k.key) &&
+                            std::find(kExtremeNumbers.begin(), kExtremeNumbers.end(), value) != kExtremeNumbers.end());
       if (k.numeric && quoted) input.must_refuse = input.done.back() + " (a quoted string where a number is required)";
       break;
     }
@@ -541,21 +684,38 @@ void mutate_once(Rng& rng, Input& input, const Template& t) {
     case 10: {  // an unknown key, beside a known one
       const KeyLine& k = rng.pick(t.keys);
       enable(input, k);
-      static const std::vector<std::string> kUnknown{"bogus", "max_speeed", "x", "info", "leader", "nan", "<<", "\"\"", "? [a]"};
+      static const std::vector<std::string> kUnknown{"bogus", "max_speeed", "x",    "info", "leader",
+                                                     "nan",   "<<",         "\"\"", "? [a]"};
       const std::string& name = rng.pick(kUnknown);
       input.slots[k.row].after.push_back(k.indent + name + ": 1");
       input.done.push_back("unknown key " + name + " beside " + k.key);
       break;
     }
     case 11: {  // a second document
-      static const std::vector<std::string> kSecond{
-          "---\nleader:\n  max_speed: 2.0\n", "---\n", "...\n---\nfoo: 1\n", "--- {}\n", "---\n# nothing\n",
-          "---\n" + default_scenario_yaml(), "--- !!str x\n", "...\n"};
+      static const std::vector<std::string> kSecond{"---\nleader:\n  max_speed: 2.0\n",
+                                                    "---\n",
+                                                    "...\n---\nfoo: 1\n",
+                                                    "--- {}\n",
+                                                    "---\n# nothing\n",
+                                                    "---\n" + default_scenario_yaml(),
+                                                    "--- !!str x\n",
+                                                    "...\n"};
       const std::string& second = rng.pick(kSecond);
       if (rng.chance(0.8)) {
         input.suffix += second;
         input.done.push_back("appended \"" + printable(second.substr(0, 30)) + "\"");
-        if (second != "...\n") input.must_refuse = input.done.back() + " (a second YAML document)";
+        // Only after a first document: a base of comments alone (a one-line section such as obstacles,
+        // its key dropped) makes the appended one the file's only document.
+        bool first_document = !input.suffix.empty() && input.suffix != second;
+        for (std::size_t row = 0; row < input.slots.size() && !first_document; ++row) {
+          const Slot& slot = input.slots[row];
+          const std::string line = slot.edited ? slot.text : t.lines[row];
+          const std::size_t start = line.find_first_not_of(' ');
+          first_document = !slot.after.empty() || (slot.present && start != std::string::npos && line[start] != '#');
+        }
+        if (second != "...\n" && first_document) {
+          input.must_refuse = input.done.back() + " (a second YAML document)";
+        }
       } else {
         const std::size_t row = present_row(rng, input, t);
         input.slots[row].after.push_back(rng.chance(0.5) ? "---" : "...");
@@ -563,7 +723,8 @@ void mutate_once(Rng& rng, Input& input, const Template& t) {
       }
       break;
     }
-    case 12: case 13: {  // random characters inserted
+    case 12:
+    case 13: {  // random characters inserted
       const std::size_t row = present_row(rng, input, t);
       std::string& line = input.edit(row);
       const std::size_t at = rng.below(line.size() + 1);
@@ -594,7 +755,8 @@ void mutate_once(Rng& rng, Input& input, const Template& t) {
           const std::size_t to = present_row(rng, input, t);
           input.slots[to].after.push_back(input.line(row));
           input.slots[row].present = false;
-          input.done.push_back("moved \"" + input.line(row).substr(0, 60) + "\" after \"" + input.line(to).substr(0, 60) + "\"");
+          input.done.push_back("moved \"" + input.line(row).substr(0, 60) + "\" after \"" +
+                               input.line(to).substr(0, 60) + "\"");
           break;
         }
         default: {
@@ -610,7 +772,8 @@ void mutate_once(Rng& rng, Input& input, const Template& t) {
       }
       break;
     }
-    case 16: case 17: mutate_list(rng, input, t); break;
+    case 16:
+    case 17: mutate_list(rng, input, t); break;
     case 18: mutate_names(rng, input, t); break;
     default: {  // a whole section of the default file added, or one removed
       const std::size_t section = rng.below(t.sections);
@@ -819,7 +982,8 @@ bool is_scenario_key(const Template& t, const std::string& field) {
 /// The refusal's message names the source and either a key or, for YAML that cannot be read, a line.
 std::string check_refusal(const ScenarioError& error) {
   const std::string what = error.what();
-  const std::string head = std::string(kSource) + ":" + (error.line() > 0 ? std::to_string(error.line()) + ":" : "") + " ";
+  const std::string head =
+      std::string(kSource) + ":" + (error.line() > 0 ? std::to_string(error.line()) + ":" : "") + " ";
   if (what.rfind(head, 0) != 0) return "the message does not start with \"" + head + "\"";
   if (!error.key().empty()) {
     if (what.compare(head.size(), error.key().size() + 2, error.key() + ": ") != 0) {
@@ -849,13 +1013,15 @@ class PrintTotals : public ::testing::Environment {
   void TearDown() override {
     const Totals& all = totals();
     if (all.shards < 2) return;
-    std::cout << "scenario fuzz, all " << all.shards << " shards: " << all.counts.inputs << " inputs in " << all.elapsed_s
-              << " s: " << all.counts.accepted << " accepted, " << all.counts.refused_by_loader
+    std::cout << "scenario fuzz, all " << all.shards << " shards: " << all.counts.inputs << " inputs in "
+              << all.elapsed_s << " s: " << all.counts.accepted << " accepted, " << all.counts.refused_by_loader
               << " refused by the loader, " << all.counts.refused_by_planner << " refused by the planner, "
-              << all.counts.planned << " planned, " << all.counts.not_planned << " accepted but not planned" << std::endl;
+              << all.counts.planned << " planned, " << all.counts.not_planned << " accepted but not planned"
+              << std::endl;
   }
 };
-[[maybe_unused]] const ::testing::Environment* const kPrintTotals = ::testing::AddGlobalTestEnvironment(new PrintTotals);
+[[maybe_unused]] const ::testing::Environment* const kPrintTotals =
+    ::testing::AddGlobalTestEnvironment(new PrintTotals);
 
 /// The inputs are split into kShards consecutive ranges, each its own test, so that CTest can run them
 /// on several cores; run in one process (the binary alone), they cover the same inputs one after the other.
@@ -866,7 +1032,8 @@ class ScenarioFuzz : public ::testing::TestWithParam<std::uint64_t> {};
 TEST_P(ScenarioFuzz, EveryInputIsRefusedByKeyOrPlannedFinite) {
   const std::uint64_t inputs = env_number("FORMATION_FUZZ_INPUTS", 100000);
   const std::uint64_t seed = env_number("FORMATION_FUZZ_SEED", 1);
-  const std::uint64_t plan_every = std::max<std::uint64_t>(1, env_number("FORMATION_FUZZ_PLAN_EVERY", kDefaultPlanEvery));
+  const std::uint64_t plan_every =
+      std::max<std::uint64_t>(1, env_number("FORMATION_FUZZ_PLAN_EVERY", kDefaultPlanEvery));
   const std::uint64_t show = env_number("FORMATION_FUZZ_SHOW", UINT64_MAX);
   const std::uint64_t shard = GetParam();
   std::uint64_t first = inputs / kShards * shard + std::min(shard, inputs % kShards);
@@ -934,8 +1101,10 @@ TEST_P(ScenarioFuzz, EveryInputIsRefusedByKeyOrPlannedFinite) {
           const Plan plan = plan_scenario(*scenario, {}, kPlanBudget);
           require_runnable(*scenario, plan, kPlanBudget);
           ++counts.planned;
-          if (show != UINT64_MAX) std::cout << "planned: " << plan.times.size() << " samples, " << plan.robots.size() << " robots\n";
-          if (const std::string bad = first_non_finite(plan); !bad.empty()) failures.add("accepted plan not finite", with(bad));
+          if (show != UINT64_MAX)
+            std::cout << "planned: " << plan.times.size() << " samples, " << plan.robots.size() << " robots\n";
+          if (const std::string bad = first_non_finite(plan); !bad.empty())
+            failures.add("accepted plan not finite", with(bad));
         } catch (const ParameterError& error) {
           ++counts.refused_by_planner;
           ++planner_fields[error.field().substr(0, error.field().find('['))];
@@ -976,12 +1145,13 @@ TEST_P(ScenarioFuzz, EveryInputIsRefusedByKeyOrPlannedFinite) {
   all.counts.not_planned += counts.not_planned;
   all.elapsed_s += elapsed;
   ++all.shards;
-  std::cout << "scenario fuzz, seed " << seed << ", shard " << shard << " of " << kShards << " (inputs " << first << " to "
-            << last << "): " << counts.inputs << " inputs in " << elapsed << " s: "
-            << counts.accepted << " accepted, " << counts.refused_by_loader << " refused by the loader, "
-            << counts.refused_by_planner << " refused by the planner, " << counts.planned << " planned (loader "
-            << loader_s << " s, planner " << planner_s << " s)";
-  if (plan_every > 1) std::cout << " (every " << plan_every << "th accepted input; " << counts.not_planned << " not planned)";
+  std::cout << "scenario fuzz, seed " << seed << ", shard " << shard << " of " << kShards << " (inputs " << first
+            << " to " << last << "): " << counts.inputs << " inputs in " << elapsed << " s: " << counts.accepted
+            << " accepted, " << counts.refused_by_loader << " refused by the loader, " << counts.refused_by_planner
+            << " refused by the planner, " << counts.planned << " planned (loader " << loader_s << " s, planner "
+            << planner_s << " s)";
+  if (plan_every > 1)
+    std::cout << " (every " << plan_every << "th accepted input; " << counts.not_planned << " not planned)";
   std::cout << "\nplanner refusals by key:";
   for (const auto& [field, n] : planner_fields) std::cout << " " << field << " " << n;
   if (counts.inputs > 0) {

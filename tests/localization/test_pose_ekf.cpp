@@ -16,8 +16,8 @@
 #include <vector>
 
 #include "formation/core/angles.hpp"
-#include "formation/localization/uwb.hpp"
 #include "formation/core/validation.hpp"
+#include "formation/localization/uwb.hpp"
 #include "support/expect_parameter_error.hpp"
 
 namespace formation {
@@ -103,14 +103,17 @@ TEST(UnicycleArc, JacobiansMatchCentralDifferences) {
       Eigen::Matrix3d f_numeric;
       for (int k = 0; k < 3; ++k) {
         const Eigen::Vector3d d = h * Eigen::Vector3d::Unit(k);
-        f_numeric.col(k) = pose_error(unicycle_arc_step(p + d, v, omega, dt).pose,
-                                      unicycle_arc_step(p - d, v, omega, dt).pose) / (2.0 * h);
+        f_numeric.col(k) =
+            pose_error(unicycle_arc_step(p + d, v, omega, dt).pose, unicycle_arc_step(p - d, v, omega, dt).pose) /
+            (2.0 * h);
       }
       Eigen::Matrix<double, 3, 2> g_numeric;
-      g_numeric.col(0) = pose_error(unicycle_arc_step(p, v + h, omega, dt).pose,
-                                    unicycle_arc_step(p, v - h, omega, dt).pose) / (2.0 * h);
-      g_numeric.col(1) = pose_error(unicycle_arc_step(p, v, omega + h, dt).pose,
-                                    unicycle_arc_step(p, v, omega - h, dt).pose) / (2.0 * h);
+      g_numeric.col(0) =
+          pose_error(unicycle_arc_step(p, v + h, omega, dt).pose, unicycle_arc_step(p, v - h, omega, dt).pose) /
+          (2.0 * h);
+      g_numeric.col(1) =
+          pose_error(unicycle_arc_step(p, v, omega + h, dt).pose, unicycle_arc_step(p, v, omega - h, dt).pose) /
+          (2.0 * h);
       EXPECT_LT((step.F - f_numeric).norm(), 1e-8) << "omega " << omega;
       EXPECT_LT((step.G - g_numeric).norm(), 1e-8) << "omega " << omega;
     }
@@ -396,13 +399,13 @@ TEST(EkfValidate, DefaultsAreValidAndEveryErrorIsNamed) {
     };
   };
   expect_parameter_message(with([](EkfParams& p) { p.speed_noise_std = -0.1; }), "ekf.speed_noise_std",
-                         "-0.1 must be at least 0");
+                           "-0.1 must be at least 0");
   expect_parameter_message(with([](EkfParams& p) { p.yaw_rate_noise_std = std::nan(""); }), "ekf.yaw_rate_noise_std",
-                         "nan is not a finite number");
+                           "nan is not a finite number");
   expect_parameter_message(with([](EkfParams& p) { p.initial_position_std = 0.0; }), "ekf.initial_position_std",
-                         "0 must be greater than 0");
+                           "0 must be greater than 0");
   expect_parameter_message(with([](EkfParams& p) { p.initial_heading_std = -1.0; }), "ekf.initial_heading_std",
-                         "-1 must be greater than 0");
+                           "-1 must be greater than 0");
   expect_parameter_message(with([](EkfParams& p) { p.gate = 0.0; }), "ekf.gate", "0 must be greater than 0");
   expect_parameter_message([] { PoseEkf ekf(EkfParams{.gate = -2.0}); }, "ekf.gate", "-2 must be greater than 0");
 }

@@ -21,8 +21,8 @@ namespace {
 
 using test_support::expect_parameter_message;
 
-constexpr double kNoiselessTolerance = 1e-9;  // [m] position error for exact ranges, coordinates ~100 m
-constexpr double kCrbTolerance = 0.10;        // Monte-Carlo RMSE within 10 % of √trace(CRB)
+constexpr double kNoiselessTolerance = 1e-9;   // [m] position error for exact ranges, coordinates ~100 m
+constexpr double kCrbTolerance = 0.10;         // Monte-Carlo RMSE within 10 % of √trace(CRB)
 constexpr double kCovarianceTolerance = 0.15;  // whitened sample covariance eigenvalues within 1 ± this
 constexpr int kMonteCarloTrials = 2000;
 constexpr double kSigma = 0.1;  // [m]
@@ -170,9 +170,9 @@ TEST(UwbEstimate, MonteCarloRmseMeetsTheCramerRaoBound) {
     const Eigen::Matrix2d whitened = l_inv * sample_cov * l_inv.transpose();
     const Eigen::Vector2d eig = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(whitened).eigenvalues();
 
-    std::cout << "geometry " << g << ": " << anchor_counts[g] << " anchors, sqrt(trace CRB) = "
-              << std::sqrt(crb.trace()) << " m, RMSE/CRB = " << ratio << ", whitened covariance eigenvalues "
-              << eig.transpose() << "\n";
+    std::cout << "geometry " << g << ": " << anchor_counts[g]
+              << " anchors, sqrt(trace CRB) = " << std::sqrt(crb.trace()) << " m, RMSE/CRB = " << ratio
+              << ", whitened covariance eigenvalues " << eig.transpose() << "\n";
     EXPECT_NEAR(ratio, 1.0, kCrbTolerance) << "geometry " << g;
     EXPECT_NEAR(eig(0), 1.0, kCovarianceTolerance) << "geometry " << g;
     EXPECT_NEAR(eig(1), 1.0, kCovarianceTolerance) << "geometry " << g;
@@ -499,33 +499,36 @@ TEST(UwbValidate, EveryErrorNamesTheKeyTheValueAndTheLimit) {
     };
   };
   expect_parameter_message(with([](UwbParams& p) { p.anchors.resize(2); }), "uwb.anchors",
-                         "2 anchors given, at least 3 are needed to fix a position");
+                           "2 anchors given, at least 3 are needed to fix a position");
   expect_parameter_message(with([](UwbParams& p) {
                              p.anchors = hall_anchors();
                              p.anchors[2].y() = std::numeric_limits<double>::quiet_NaN();
                            }),
                            "uwb.anchors[2]", "(110, nan, 2.5) is not a finite point");
   expect_parameter_message(
-      with([](UwbParams& p) { p.anchors = {{0.0, 0.0, 2.0}, {10.0, 0.0, 1.0}, {20.0, 0.0, 3.0}}; }), "uwb.anchors",
+      with([](UwbParams& p) {
+        p.anchors = {{0.0, 0.0, 2.0}, {10.0, 0.0, 1.0}, {20.0, 0.0, 3.0}};
+      }),
+      "uwb.anchors",
       "all 3 anchors lie on one line in the horizontal plane (RMS distance from it 0 m, spread along it "
       "8.16496580928 m, the distance must exceed 0.001 of the spread); the position would be ambiguous");
   expect_parameter_message(with([](UwbParams& p) { p.tag_height = std::numeric_limits<double>::infinity(); }),
-                         "uwb.tag_height", "inf is not a finite number");
+                           "uwb.tag_height", "inf is not a finite number");
   expect_parameter_message(with([](UwbParams& p) { p.range_noise_std = 0.0; }), "uwb.range_noise_std",
-                         "0 must be greater than 0");
+                           "0 must be greater than 0");
   expect_parameter_message(with([](UwbParams& p) { p.rate = -10.0; }), "uwb.rate", "-10 must be greater than 0");
   expect_parameter_message(with([](UwbParams& p) { p.loss_probability = 1.0; }), "uwb.loss_probability",
-                         "1 must be within [0, 1)");
+                           "1 must be within [0, 1)");
   expect_parameter_message(with([](UwbParams& p) { p.outlier_probability = -0.1; }), "uwb.outlier_probability",
-                         "-0.1 must be within [0, 1)");
+                           "-0.1 must be within [0, 1)");
   expect_parameter_message(with([](UwbParams& p) { p.outlier_magnitude = 0.0; }), "uwb.outlier_magnitude",
-                         "0 must be greater than 0");
+                           "0 must be greater than 0");
   expect_parameter_message(with([](UwbParams& p) { p.max_range = -1.0; }), "uwb.max_range",
-                         "-1 must be greater than 0");
+                           "-1 must be greater than 0");
   expect_parameter_message([] { UwbRanger(UwbParams{.range_noise_std = -0.1}, 1); }, "uwb.range_noise_std",
-                         "-0.1 must be greater than 0");
+                           "-0.1 must be greater than 0");
   expect_parameter_message([] { UwbParams{.anchors = {}}.validate("robots[1].uwb"); }, "robots[1].uwb.anchors",
-                         "0 anchors given, at least 3 are needed to fix a position");
+                           "0 anchors given, at least 3 are needed to fix a position");
 
   const auto options = [](const std::function<void(UwbEstimatorOptions&)>& edit) {
     return [edit] {
@@ -535,18 +538,17 @@ TEST(UwbValidate, EveryErrorNamesTheKeyTheValueAndTheLimit) {
     };
   };
   expect_parameter_message(options([](UwbEstimatorOptions& o) { o.max_iterations = 0; }),
-                         "uwb.estimator.max_iterations",
-                         "0 must be at least 1");
+                           "uwb.estimator.max_iterations", "0 must be at least 1");
   expect_parameter_message(options([](UwbEstimatorOptions& o) { o.step_tolerance = 0.0; }),
-                         "uwb.estimator.step_tolerance", "0 must be greater than 0");
+                           "uwb.estimator.step_tolerance", "0 must be greater than 0");
   expect_parameter_message(options([](UwbEstimatorOptions& o) { o.min_reciprocal_condition = 0.0; }),
-                         "uwb.estimator.min_reciprocal_condition", "0 must be within (0, 1)");
+                           "uwb.estimator.min_reciprocal_condition", "0 must be within (0, 1)");
   expect_parameter_message(options([](UwbEstimatorOptions& o) { o.min_reciprocal_condition = 1.0; }),
-                         "uwb.estimator.min_reciprocal_condition", "1 must be within (0, 1)");
+                           "uwb.estimator.min_reciprocal_condition", "1 must be within (0, 1)");
   expect_parameter_message(options([](UwbEstimatorOptions& o) { o.outlier_confidence = 1.5; }),
-                         "uwb.estimator.outlier_confidence", "1.5 must be within (0, 1)");
+                           "uwb.estimator.outlier_confidence", "1.5 must be within (0, 1)");
   expect_parameter_message(options([](UwbEstimatorOptions& o) { o.outlier_confidence = std::nan(""); }),
-                         "uwb.estimator.outlier_confidence", "nan is not a finite number");
+                           "uwb.estimator.outlier_confidence", "nan is not a finite number");
 }
 
 }  // namespace

@@ -17,11 +17,11 @@ namespace {
 
 constexpr std::uint64_t kSeed = 4242;
 constexpr int kRandomPaths = 20;
-constexpr double kClosedFormTolerance = 1e-12;  // relative, against exact lengths
-constexpr double kPolylineTolerance = 1e-9;     // relative, against the extrapolated polyline
+constexpr double kClosedFormTolerance = 1e-12;        // relative, against exact lengths
+constexpr double kPolylineTolerance = 1e-9;           // relative, against the extrapolated polyline
 constexpr double kInverseParameterTolerance = 1e-10;  // |u(s(u)) − u|
 constexpr double kInverseLengthTolerance = 1e-9;      // |s(u(s)) − s| in m (lengths up to ~1000 m)
-constexpr int kPolylineChords = 4096;  // and twice that, for the extrapolation
+constexpr int kPolylineChords = 4096;                 // and twice that, for the extrapolation
 
 // Length of y = x² from 0 to a.
 double parabola_length(double a) { return 0.5 * a * std::sqrt(1.0 + 4.0 * a * a) + 0.25 * std::asinh(2.0 * a); }

@@ -17,10 +17,10 @@
 #include <vector>
 
 #include "formation/core/angles.hpp"
-#include "formation/planning/formation_shape.hpp"
-#include "formation/io/scenario_file.hpp"
-#include "formation/planning/plan.hpp"
 #include "formation/core/validation.hpp"
+#include "formation/io/scenario_file.hpp"
+#include "formation/planning/formation_shape.hpp"
+#include "formation/planning/plan.hpp"
 #include "support/expect_scenario_error.hpp"
 #include "support/sampled_plan.hpp"
 
@@ -28,10 +28,10 @@ namespace formation {
 namespace {
 
 constexpr std::uint64_t kSeed = 5005;
-constexpr double kOffsetTolerance = 1e-12;    // m, offsets computed from spacing by a few operations
-constexpr double kRigidTolerance = 1e-9;      // relative to the distance (at least 1 m)
+constexpr double kOffsetTolerance = 1e-12;      // m, offsets computed from spacing by a few operations
+constexpr double kRigidTolerance = 1e-9;        // relative to the distance (at least 1 m)
 constexpr double kCompositionTolerance = 1e-9;  // m
-constexpr double kPlanDt = 0.05;              // s: coarser than the default, the invariants do not depend on it
+constexpr double kPlanDt = 0.05;                // s: coarser than the default, the invariants do not depend on it
 
 Eigen::Matrix2d rotation(double angle) {
   return (Eigen::Matrix2d() << std::cos(angle), -std::sin(angle), std::sin(angle), std::cos(angle)).finished();
@@ -130,7 +130,8 @@ TEST(FormationShapes, LineColumnWedgeAndGridForManySizes) {
       }
       std::sort(lateral.begin(), lateral.end());
       // Abreast, neighbours `spacing` apart, the leader in the middle (one more on the left for odd counts).
-      for (std::size_t i = 1; i < lateral.size(); ++i) EXPECT_NEAR(lateral[i] - lateral[i - 1], spacing, kOffsetTolerance);
+      for (std::size_t i = 1; i < lateral.size(); ++i)
+        EXPECT_NEAR(lateral[i] - lateral[i - 1], spacing, kOffsetTolerance);
       EXPECT_NEAR(lateral.back() + lateral.front(), (count % 2 == 1) ? spacing : 0.0, kOffsetTolerance);
     }
     {
@@ -195,7 +196,8 @@ TEST(FormationShapes, LineColumnWedgeAndGridForManySizes) {
 }
 
 TEST(FormationShapes, CountOutsideItsRangeIsRefusedNamingTheKey) {
-  for (const FormationShape shape : {FormationShape::line, FormationShape::column, FormationShape::wedge, FormationShape::grid}) {
+  for (const FormationShape shape :
+       {FormationShape::line, FormationShape::column, FormationShape::wedge, FormationShape::grid}) {
     for (const int count : {0, -3, 50001}) {  // formation.count is within [1, 50000]
       try {
         static_cast<void>(formation_followers(shape_params(shape, count)));
@@ -280,9 +282,9 @@ TEST(FormationPlan, EveryShapeMovesAsARigidBody) {
     int count;
     std::size_t robots;
   };
-  const std::vector<Case> cases{{FormationShape::line, 20, 21},   {FormationShape::column, 20, 21},
-                                {FormationShape::wedge, 20, 21},  {FormationShape::grid, 20, 21},
-                                {FormationShape::diamond, 0, 4},  {FormationShape::triangle, 0, 3}};
+  const std::vector<Case> cases{{FormationShape::line, 20, 21},  {FormationShape::column, 20, 21},
+                                {FormationShape::wedge, 20, 21}, {FormationShape::grid, 20, 21},
+                                {FormationShape::diamond, 0, 4}, {FormationShape::triangle, 0, 3}};
   for (const Case& c : cases) {
     Scenario scenario = curvy_scenario();
     scenario.formation = shape_params(c.shape, c.count == 0 ? 2 : c.count);
@@ -292,7 +294,8 @@ TEST(FormationPlan, EveryShapeMovesAsARigidBody) {
     ASSERT_EQ(plan.followers.size(), c.robots - 1) << label;
     EXPECT_EQ(plan.robots[0].name, "leader");
     std::set<std::string> names;
-    for (const RobotPlan& robot : plan.robots) EXPECT_TRUE(names.insert(robot.name).second) << label << " " << robot.name;
+    for (const RobotPlan& robot : plan.robots)
+      EXPECT_TRUE(names.insert(robot.name).second) << label << " " << robot.name;
     for (std::size_t i = 1; i < plan.robots.size(); ++i) {
       EXPECT_EQ(plan.robots[i].parent, "leader") << label;
       EXPECT_EQ(plan.index_of(plan.robots[i].name), std::optional<std::size_t>(i)) << label;
@@ -319,9 +322,8 @@ TEST(FormationTree, DepthThreeComposesItsTransforms) {
   Scenario scenario = curvy_scenario();
   scenario.formation.shape = FormationShape::custom;
   // Listed out of order on purpose: the plan must place each after its own leader.
-  scenario.formation.followers = {{"charlie", {-2.5, 1.0}, "bravo"},
-                                  {"alpha", {-4.0, 3.0}, "leader"},
-                                  {"bravo", {-3.0, -2.0}, "alpha"}};
+  scenario.formation.followers = {
+      {"charlie", {-2.5, 1.0}, "bravo"}, {"alpha", {-4.0, 3.0}, "leader"}, {"bravo", {-3.0, -2.0}, "alpha"}};
   const Plan plan = plan_scenario(scenario);
   const std::optional<std::size_t> alpha = plan.index_of("alpha");
   const std::optional<std::size_t> bravo = plan.index_of("bravo");
@@ -340,8 +342,8 @@ TEST(FormationTree, DepthThreeComposesItsTransforms) {
   // (Feasibility is not the point here: at the waypoint a Hermite route's curvature jumps, and so do the
   // followers' wheel speeds.)
 
-  const auto expect_composed = [&](const ReferenceState& parent, const ReferenceState& child, const Eigen::Vector2d& offset,
-                                   const std::string& label) {
+  const auto expect_composed = [&](const ReferenceState& parent, const ReferenceState& child,
+                                   const Eigen::Vector2d& offset, const std::string& label) {
     const Eigen::Vector2d expected = position(parent) + rotation(parent.heading) * offset;
     EXPECT_LT((position(child) - expected).norm(), kCompositionTolerance) << label << " at t = " << child.t;
   };
@@ -369,8 +371,8 @@ TEST(FormationTree, DepthThreeComposesItsTransforms) {
   const Eigen::Vector2d summed(-9.5, 2.0);
   for (std::size_t k = 0; k < plan.times.size(); ++k) {
     const ReferenceState& leader = samples[0].states[k];
-    largest_swing = std::max(largest_swing, (position(samples[c].states[k]) - position(leader) -
-                                             rotation(leader.heading) * summed).norm());
+    largest_swing = std::max(
+        largest_swing, (position(samples[c].states[k]) - position(leader) - rotation(leader.heading) * summed).norm());
     largest_heading_gap =
         std::max(largest_heading_gap, std::abs(wrap_angle(samples[b].states[k].heading - leader.heading)));
   }
@@ -383,8 +385,8 @@ TEST(FormationTree, ReferenceVelocitiesMatchTheMotionOfItsPositions) {
   // differences of reference_at's positions and headings.
   Scenario scenario = curvy_scenario();
   scenario.formation.shape = FormationShape::custom;
-  scenario.formation.followers = {{"alpha", {-4.0, 3.0}, "leader"}, {"bravo", {-3.0, -2.0}, "alpha"},
-                                  {"charlie", {-2.5, 1.0}, "bravo"}};
+  scenario.formation.followers = {
+      {"alpha", {-4.0, 3.0}, "leader"}, {"bravo", {-3.0, -2.0}, "alpha"}, {"charlie", {-2.5, 1.0}, "bravo"}};
   const Plan plan = plan_scenario(scenario);
   std::mt19937_64 rng(kSeed + 1);
   std::uniform_real_distribution<double> time(1.0, plan.leader.duration() - 1.0);
@@ -411,14 +413,12 @@ TEST(FormationTree, DeepFollowersStartAndStopFacingTheWayTheyMove) {
   // direction of the positions' own chords.
   Scenario scenario = curvy_scenario();
   scenario.formation.shape = FormationShape::custom;
-  scenario.formation.followers = {{"f1", {-4.0, 1.0}, "leader"},
-                                  {"f2", {-4.0, -1.0}, "f1"},
-                                  {"f3", {-4.0, 1.0}, "f2"},
-                                  {"f4", {-4.0, 0.0}, "f3"}};
+  scenario.formation.followers = {
+      {"f1", {-4.0, 1.0}, "leader"}, {"f2", {-4.0, -1.0}, "f1"}, {"f3", {-4.0, 1.0}, "f2"}, {"f4", {-4.0, 0.0}, "f3"}};
   const Plan plan = plan_scenario(scenario);
   const std::vector<SampledRobot> samples = sample_plan(plan);
   const double end = plan.leader.duration();
-  constexpr double kChordTime = 1e-4;      // s: the chord's direction is the motion's within κ·|chord|
+  constexpr double kChordTime = 1e-4;         // s: the chord's direction is the motion's within κ·|chord|
   constexpr double kHeadingTolerance = 1e-2;  // rad: the positions near rest are known to ~1e-12 m
   // dκ/ds is below 1e-2 /m² here and a sample moves the robot less than 5 cm: a sample-to-sample change
   // in κ above this is no curvature of the path.
@@ -429,7 +429,8 @@ TEST(FormationTree, DeepFollowersStartAndStopFacingTheWayTheyMove) {
       for (const bool starting : {true, false}) {
         const double t = starting ? 0.01 * k : end - 0.01 * k;
         const double t0 = starting ? t : t - kChordTime;
-        const Eigen::Vector2d chord = position(reference_at(plan, r, t0 + kChordTime)) - position(reference_at(plan, r, t0));
+        const Eigen::Vector2d chord =
+            position(reference_at(plan, r, t0 + kChordTime)) - position(reference_at(plan, r, t0));
         const double moving = std::atan2(chord.y(), chord.x());
         EXPECT_LT(std::abs(wrap_angle(reference_at(plan, r, t).heading - moving)), kHeadingTolerance)
             << name << " at t = " << t;
@@ -438,7 +439,8 @@ TEST(FormationTree, DeepFollowersStartAndStopFacingTheWayTheyMove) {
     const std::vector<ReferenceState>& states = samples[r].states;
     for (std::size_t k = 1; k < states.size(); ++k) {
       if (states[k].t > 1.0 && states[k].t < end - 1.0) continue;
-      EXPECT_LT(std::abs(states[k].curvature - states[k - 1].curvature), kCurvatureStep) << name << " at t = " << states[k].t;
+      EXPECT_LT(std::abs(states[k].curvature - states[k - 1].curvature), kCurvatureStep)
+          << name << " at t = " << states[k].t;
       EXPECT_LT(std::abs(wrap_angle(states[k].heading - states[k - 1].heading)), kHeadingTolerance)
           << name << " at t = " << states[k].t;
     }
@@ -473,8 +475,8 @@ TEST(FormationTree, MalformedTreesAreRefusedNamingTheRobots) {
   }
   {
     // A cycle below a valid branch names only the robots in (or hanging off) the cycle.
-    const ParameterError error = refusal_of({{"alpha", {-3.0, 0.0}, "leader"}, {"bravo", {-3.0, 0.0}, "charlie"},
-                                             {"charlie", {-3.0, 0.0}, "bravo"}});
+    const ParameterError error = refusal_of(
+        {{"alpha", {-3.0, 0.0}, "leader"}, {"bravo", {-3.0, 0.0}, "charlie"}, {"charlie", {-3.0, 0.0}, "bravo"}});
     EXPECT_TRUE(contains(error.what(), "bravo")) << error.what();
     EXPECT_TRUE(contains(error.what(), "charlie")) << error.what();
     EXPECT_FALSE(contains(error.what(), "alpha")) << error.what();
@@ -511,18 +513,24 @@ TEST(FormationTree, MalformedTreesInAFileAreRefusedWithFileAndLine) {
   const std::vector<Case> cases{
       {"    - {name: alpha, x: -3.0, y: 0.0, leader: bravo}\n"
        "    - {name: bravo, x: -3.0, y: 0.0, leader: alpha}\n",
-       3, "formation.followers", {"alpha", "bravo", "cycle"}},
+       3,
+       "formation.followers",
+       {"alpha", "bravo", "cycle"}},
       {"    - {name: alpha, x: -3.0, y: 0.0}\n"
        "    - {name: bravo, x: -3.0, y: 0.0, leader: ghost}\n",
-       5, "formation.followers[1].leader", {"ghost"}},
+       5,
+       "formation.followers[1].leader",
+       {"ghost"}},
       {"    - {name: alpha, x: -3.0, y: 0.0}\n"
        "    - {name: alpha, x: -6.0, y: 0.0}\n",
-       5, "formation.followers[1].name", {"alpha"}},
+       5,
+       "formation.followers[1].name",
+       {"alpha"}},
       {"    - {name: leader, x: -3.0, y: 0.0}\n", 4, "formation.followers[0].name", {"leader"}},
   };
   for (const Case& c : cases) {
-    test_support::expect_scenario_error("formation:\n  shape: custom\n  followers:\n" + c.followers, "tree.yaml", c.line,
-                                        c.key, c.names);
+    test_support::expect_scenario_error("formation:\n  shape: custom\n  followers:\n" + c.followers, "tree.yaml",
+                                        c.line, c.key, c.names);
   }
 }
 
@@ -547,8 +555,8 @@ TEST(FormationTree, ATreeFromAFilePlansLikeTheSameTreeBuiltInCode) {
   EXPECT_EQ(from_file.formation.shape, FormationShape::custom);
   Scenario in_code = curvy_scenario();
   in_code.formation.shape = FormationShape::custom;
-  in_code.formation.followers = {{"charlie", {-2.5, 1.0}, "bravo"}, {"alpha", {-4.0, 3.0}, "leader"},
-                                 {"bravo", {-3.0, -2.0}, "alpha"}};
+  in_code.formation.followers = {
+      {"charlie", {-2.5, 1.0}, "bravo"}, {"alpha", {-4.0, 3.0}, "leader"}, {"bravo", {-3.0, -2.0}, "alpha"}};
   const Plan a = plan_scenario(from_file);
   const Plan b = plan_scenario(in_code);
   ASSERT_EQ(a.robots.size(), b.robots.size());

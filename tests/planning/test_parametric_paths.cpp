@@ -16,11 +16,11 @@
 #include <vector>
 
 #include "formation/core/angles.hpp"
-#include "formation/planning/arc_length.hpp"
+#include "formation/core/validation.hpp"
 #include "formation/io/scenario_file.hpp"
+#include "formation/planning/arc_length.hpp"
 #include "formation/planning/path.hpp"
 #include "formation/planning/plan.hpp"
-#include "formation/core/validation.hpp"
 #include "support/expect_scenario_error.hpp"
 #include "support/sampled_plan.hpp"
 
@@ -28,9 +28,9 @@ namespace formation {
 namespace {
 
 constexpr std::uint64_t kSeed = 20240505;
-constexpr int kTrialsPerQuadrantPair = 4;  // 16 quadrant pairs × 4 = 64 random pose pairs per kind
-constexpr double kPositionTolerance = 1e-9;  // m: end positions of polynomials with coefficients ≤ ~1e4
-constexpr double kHeadingTolerance = 1e-9;   // rad
+constexpr int kTrialsPerQuadrantPair = 4;      // 16 quadrant pairs × 4 = 64 random pose pairs per kind
+constexpr double kPositionTolerance = 1e-9;    // m: end positions of polynomials with coefficients ≤ ~1e4
+constexpr double kHeadingTolerance = 1e-9;     // rad
 constexpr double kCurvatureTolerance = 1e-12;  // 1/m: exactly zero curvature, up to rounding
 // Relative: κ·chord and distance/chord on a straight leg. The polynomial's terms reach ~1e2 × the chord
 // and cancel to a straight line, so rounding leaves ~1e-13; 1e-9 leaves room without hiding a bend.
@@ -213,8 +213,8 @@ TEST(Fig6Headings, LeaderTrajectoryStartsAt130AndEndsAt80Degrees) {
     EXPECT_NEAR(leader.back().y, 40.0, 1e-9);
     // Just after the start and just before the end, the direction of motion (from positions) agrees.
     const double first_motion = std::atan2(leader[1].y - leader[0].y, leader[1].x - leader[0].x);
-    const double last_motion = std::atan2(leader.back().y - leader[leader.size() - 2].y,
-                                          leader.back().x - leader[leader.size() - 2].x);
+    const double last_motion =
+        std::atan2(leader.back().y - leader[leader.size() - 2].y, leader.back().x - leader[leader.size() - 2].x);
     EXPECT_LT(rad_to_deg(angle_difference(first_motion, kFig6Start.heading)), 1.0) << to_string(kind);
     EXPECT_LT(rad_to_deg(angle_difference(last_motion, kFig6Goal.heading)), 1.0) << to_string(kind);
   }
@@ -359,7 +359,8 @@ BruteForceMinimum brute_force_tangents(PathKind kind, const Pose2& start, const 
     }
   }
   const auto range = [&](int index) {
-    return std::pair{low * std::exp(step * std::max(0, index - 1)), low * std::exp(step * std::min(kCoarse, index + 1))};
+    return std::pair{low * std::exp(step * std::max(0, index - 1)),
+                     low * std::exp(step * std::min(kCoarse, index + 1))};
   };
   const auto [a0, b0] = range(best_i);
   const auto [a1, b1] = range(best_j);
@@ -440,8 +441,10 @@ TEST(BestTangentLengths, HermiteNeverBendsMoreThanThePapersCubicInsideItsDomain)
       length += weight * ds;
     }
     const double cubic_cost = energy * length;
-    const double hermite_cost = bending_cost(make_leg(PathKind::hermite, start, goal, best_tangent_lengths(PathKind::hermite, start, goal)));
-    EXPECT_LE(hermite_cost, cubic_cost * (1.0 + 1e-6) + kCostAbsoluteTolerance) << describe(PathKind::hermite, start, goal);
+    const double hermite_cost =
+        bending_cost(make_leg(PathKind::hermite, start, goal, best_tangent_lengths(PathKind::hermite, start, goal)));
+    EXPECT_LE(hermite_cost, cubic_cost * (1.0 + 1e-6) + kCostAbsoluteTolerance)
+        << describe(PathKind::hermite, start, goal);
     worst_ratio = std::max(worst_ratio, hermite_cost / cubic_cost);
     ++compared;
   }
@@ -456,8 +459,9 @@ TEST(BendingCost, IsUnchangedByScalingAndBoundedBelowByTheTurningSquared) {
   std::uniform_real_distribution<double> scale(0.01, 100.0);
   for (const auto& [kind, start, goal, lengths, leg] : random_legs(kSeed + 6, 3, 0.1, 3.0)) {
     const double k = scale(rng);
-    const PolynomialSegment scaled = make_leg(kind, {k * start.x, k * start.y, start.heading},
-                                              {k * goal.x, k * goal.y, goal.heading}, {k * lengths.start, k * lengths.end});
+    const PolynomialSegment scaled =
+        make_leg(kind, {k * start.x, k * start.y, start.heading}, {k * goal.x, k * goal.y, goal.heading},
+                 {k * lengths.start, k * lengths.end});
     const double cost = bending_cost(leg);
     EXPECT_NEAR(bending_cost(scaled), cost, 1e-6 * cost) << describe(kind, start, goal) << " scaled by " << k;
     // Cauchy–Schwarz: L·∫κ² ds ≥ (∫|κ| ds)², the absolute turning measured on a fine grid.
@@ -508,7 +512,10 @@ struct Route {
 
 Route example_route() {
   return {{0.0, 0.0, 0.0},
-          {{30.0, 10.0, std::nullopt}, {60.0, -5.0, deg_to_rad(45.0)}, {80.0, 30.0, std::nullopt}, {40.0, 50.0, std::nullopt}},
+          {{30.0, 10.0, std::nullopt},
+           {60.0, -5.0, deg_to_rad(45.0)},
+           {80.0, 30.0, std::nullopt},
+           {40.0, 50.0, std::nullopt}},
           {10.0, 40.0, deg_to_rad(-150.0)}};
 }
 
@@ -565,7 +572,8 @@ void expect_route_properties(PathKind kind, const Route& route, const std::strin
     const double heading_right = std::atan2(right.y(), right.x());
     EXPECT_LT(angle_difference(heading_left, heading_right), kHeadingTolerance) << at;
     // Also seen from positions on either side of the joint.
-    EXPECT_LT(angle_difference(difference_heading(before, 1.0), difference_heading(after, 0.0)), 2.0 * kDifferenceHeadingTolerance)
+    EXPECT_LT(angle_difference(difference_heading(before, 1.0), difference_heading(after, 0.0)),
+              2.0 * kDifferenceHeadingTolerance)
         << at;
     // The waypoint's heading, or the Catmull–Rom one along the chord from the previous to the next point.
     const Eigen::Vector2d chord = points[i + 2] - points[i];
@@ -604,8 +612,8 @@ TEST(Route, WaypointWithoutHeadingGetsTheCatmullRomHeading) {
   // A symmetric case with a known answer: (0,0) → (10,10) → (20,0); the chord from the previous to the
   // next point runs along +x, so the heading at the apex is 0 whatever the other headings.
   for (const PathKind kind : kParametricKinds) {
-    const Path path = make_route(kind, {0.0, 0.0, deg_to_rad(60.0)}, {{10.0, 10.0, std::nullopt}},
-                                 {20.0, 0.0, deg_to_rad(-60.0)});
+    const Path path =
+        make_route(kind, {0.0, 0.0, deg_to_rad(60.0)}, {{10.0, 10.0, std::nullopt}}, {20.0, 0.0, deg_to_rad(-60.0)});
     EXPECT_NEAR(path.evaluate(1.0).heading(), 0.0, kHeadingTolerance) << to_string(kind);
     // A given heading is kept instead.
     const Path given = make_route(kind, {0.0, 0.0, deg_to_rad(60.0)}, {{10.0, 10.0, deg_to_rad(20.0)}},
@@ -635,7 +643,8 @@ TEST(Route, ProfileRunsOverTheWholeRouteAndStopsOnlyAtItsEnd) {
       // The profile's length is the length of the whole route: a polyline through 20000 points per leg.
       double polyline = 0.0;
       for (const PolynomialSegment& leg : path.segments()) {
-        for (int i = 1; i <= 20000; ++i) polyline += (leg.derivative(i / 20000.0, 0) - leg.derivative((i - 1) / 20000.0, 0)).norm();
+        for (int i = 1; i <= 20000; ++i)
+          polyline += (leg.derivative(i / 20000.0, 0) - leg.derivative((i - 1) / 20000.0, 0)).norm();
       }
       EXPECT_NEAR(plan.profile().length(), polyline, 1e-6 * polyline) << label;
       // The leader moves at every joint's time and at every sample but the first and the last.
@@ -647,7 +656,9 @@ TEST(Route, ProfileRunsOverTheWholeRouteAndStopsOnlyAtItsEnd) {
         EXPECT_LT(t, plan.profile().duration()) << label;
         EXPECT_GT(plan.profile().at(t).v, 0.05) << label << " joint " << joint;
         const ReferenceState state = plan.leader.state_at(t);
-        EXPECT_LT((Eigen::Vector2d(state.x, state.y) - Eigen::Vector2d(route.via[joint - 1].x, route.via[joint - 1].y)).norm(), 1e-6)
+        EXPECT_LT((Eigen::Vector2d(state.x, state.y) - Eigen::Vector2d(route.via[joint - 1].x, route.via[joint - 1].y))
+                      .norm(),
+                  1e-6)
             << label << " joint " << joint;
       }
       const std::vector<ReferenceState> states = sample_plan(plan).at(0).states;
@@ -688,7 +699,8 @@ TEST(Route, ClosedRouteReturnsToItsStartPoseAndIsOneMotion) {
     double turned = 0.0;
     for (std::size_t k = 1; k < leader.size(); ++k) turned += wrap_angle(leader[k].heading - leader[k - 1].heading);
     EXPECT_NEAR(turned, 2.0 * std::numbers::pi, 1e-6) << to_string(kind);
-    for (std::size_t k = 1; k + 1 < leader.size(); ++k) EXPECT_GT(leader[k].v, 0.0) << to_string(kind) << " t " << leader[k].t;
+    for (std::size_t k = 1; k + 1 < leader.size(); ++k)
+      EXPECT_GT(leader[k].v, 0.0) << to_string(kind) << " t " << leader[k].t;
   }
   // Out and back through one waypoint without a heading: nothing to choose its heading from.
   try {
@@ -699,7 +711,9 @@ TEST(Route, ClosedRouteReturnsToItsStartPoseAndIsOneMotion) {
     EXPECT_NE(std::string(error.what()).find("no heading can be chosen"), std::string::npos) << error.what();
   }
   // With one, it plans.
-  EXPECT_EQ(make_route(PathKind::hermite, {0.0, 0.0, 0.0}, {{30.0, 10.0, std::numbers::pi / 2.0}}, {0.0, 0.0, 0.0}).segment_count(), 2U);
+  EXPECT_EQ(make_route(PathKind::hermite, {0.0, 0.0, 0.0}, {{30.0, 10.0, std::numbers::pi / 2.0}}, {0.0, 0.0, 0.0})
+                .segment_count(),
+            2U);
   // Without waypoints the same start and goal leave the leader nowhere to go.
   Scenario nowhere;
   nowhere.leader.path = PathKind::hermite;
@@ -709,7 +723,8 @@ TEST(Route, ClosedRouteReturnsToItsStartPoseAndIsOneMotion) {
     ADD_FAILURE() << "start == goal without waypoints was accepted";
   } catch (const ParameterError& error) {
     EXPECT_EQ(error.field(), "leader.goal");
-    EXPECT_NE(std::string(error.what()).find("a closed route needs leader.waypoints"), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find("a closed route needs leader.waypoints"), std::string::npos)
+        << error.what();
   }
 }
 
@@ -728,8 +743,9 @@ TEST(Route, LegThatWouldReverseOnItsLineIsRefused) {
       }
     }
     // The same on a diagonal line, and for a waypoint's leg (the first leg ends at waypoint 0).
-    EXPECT_THROW(static_cast<void>(make_route(kind, {1.0, 1.0, deg_to_rad(45.0)}, {}, {11.0, 11.0, deg_to_rad(-135.0)})),
-                 ParameterError);
+    EXPECT_THROW(
+        static_cast<void>(make_route(kind, {1.0, 1.0, deg_to_rad(45.0)}, {}, {11.0, 11.0, deg_to_rad(-135.0)})),
+        ParameterError);
     try {
       static_cast<void>(make_route(kind, {0.0, 0.0, std::numbers::pi}, {{10.0, 0.0, 0.0}}, {20.0, 10.0, 0.0}));
       ADD_FAILURE() << "a reversing first leg was accepted";

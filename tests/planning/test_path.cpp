@@ -22,10 +22,10 @@ namespace {
 constexpr int kRandomTrials = 200;
 constexpr std::uint64_t kSeed = 20210601;
 // Relative tolerances; the values involved are at most ~1e6 (x³ with |x| ≤ 100).
-constexpr double kBoundaryTolerance = 1e-9;     // y and y' at the ends, relative to the scale of the terms
-constexpr double kEliminationTolerance = 1e-9;  // coefficients, relative to their contribution max|a_k·x^k|
-constexpr double kGeometryTolerance = 1e-12;    // positions and headings from the same polynomial
-constexpr double kCurvatureTolerance = 1e-10;   // κ relative to max(|κ|, 1e-3)
+constexpr double kBoundaryTolerance = 1e-9;          // y and y' at the ends, relative to the scale of the terms
+constexpr double kEliminationTolerance = 1e-9;       // coefficients, relative to their contribution max|a_k·x^k|
+constexpr double kGeometryTolerance = 1e-12;         // positions and headings from the same polynomial
+constexpr double kCurvatureTolerance = 1e-10;        // κ relative to max(|κ|, 1e-3)
 constexpr double kFiniteDifferenceTolerance = 1e-5;  // central difference, relative
 
 // A pose pair in the cubic's domain: x moves by ±[5, 150] m and both headings are within ±75° of the

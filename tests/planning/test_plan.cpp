@@ -11,9 +11,9 @@
 #include <algorithm>
 #include <array>
 #include <bit>
-#include <cstdint>
-#include <cstddef>
 #include <cmath>
+#include <cstddef>
+#include <cstdint>
 #include <limits>
 #include <map>
 #include <numbers>
@@ -25,11 +25,11 @@
 #include <vector>
 
 #include "formation/core/angles.hpp"
+#include "formation/core/kinematics.hpp"
+#include "formation/core/validation.hpp"
 #include "formation/planning/follower.hpp"
 #include "formation/planning/formation_shape.hpp"
-#include "formation/core/kinematics.hpp"
 #include "formation/planning/trajectory.hpp"
-#include "formation/core/validation.hpp"
 #include "support/sampled_plan.hpp"
 
 namespace formation {
@@ -37,11 +37,11 @@ namespace {
 
 constexpr std::uint64_t kSeed = 9;
 constexpr int kScenariosPerDirection = 3;
-constexpr double kRandomDt = 0.1;             // s, sampling of the random scenarios (the largest sim.dt)
-constexpr double kGeometryTolerance = 1e-9;   // m: offsets and sides, exact up to rounding at ~100 m
-constexpr double kArcTolerance = 1e-7;        // m: S(t) against Simpson's arc length of the sample's x
+constexpr double kRandomDt = 0.1;              // s, sampling of the random scenarios (the largest sim.dt)
+constexpr double kGeometryTolerance = 1e-9;    // m: offsets and sides, exact up to rounding at ~100 m
+constexpr double kArcTolerance = 1e-7;         // m: S(t) against Simpson's arc length of the sample's x
 constexpr double kDerivativeTolerance = 2e-5;  // m/s and rad/s: Richardson-extrapolated central differences
-constexpr double kWheelTolerance = 1e-12;     // m/s: v ∓ ω·l/2 is exact arithmetic
+constexpr double kWheelTolerance = 1e-12;      // m/s: v ∓ ω·l/2 is exact arithmetic
 
 Eigen::Matrix2d rotation(double angle) {
   return (Eigen::Matrix2d() << std::cos(angle), -std::sin(angle), std::sin(angle), std::cos(angle)).finished();
@@ -154,8 +154,8 @@ bool near_phase_change(const MotionProfile& profile, double t, double margin) {
 
 TEST(SampleTimes, StartAtZeroStepDtEndExactlyAtTheDuration) {
   const std::vector<std::pair<double, double>> cases{
-      {1.0, 0.1}, {0.3, 0.1}, {0.95, 0.1}, {123.456, 0.01}, {10.0, 0.01}, {2.0, 0.3}, {0.05, 0.1},
-      {1.0 + 1e-9, 0.1},  // a remainder far below dt: no extra sample of width 1e-9
+      {1.0, 0.1}, {0.3, 0.1},  {0.95, 0.1},       {123.456, 0.01}, {10.0, 0.01},
+      {2.0, 0.3}, {0.05, 0.1}, {1.0 + 1e-9, 0.1},  // a remainder far below dt: no extra sample of width 1e-9
       {7.0, 7.0}, {0.0, 0.1}};
   for (const auto& [duration, dt] : cases) {
     const std::vector<double> t = sample_times(duration, dt);
@@ -651,8 +651,8 @@ TEST(Feasibility, FollowerBeyondTheTurningCentreMustReverse) {
     const double mid = 0.5 * (lo + hi);
     (kappa(mid) * lateral > 1.0 ? hi : lo) = mid;
   }
-  const double t_star = time_of_distance(cubic.arc(x1, hi), cubic.arc(x1, x2, 20000), params.leader.max_speed,
-                                         params.leader.max_accel);
+  const double t_star =
+      time_of_distance(cubic.arc(x1, hi), cubic.arc(x1, x2, 20000), params.leader.max_speed, params.leader.max_accel);
   EXPECT_GT(t_star, params.dt);
   EXPECT_GE(reverse->first_time_s, t_star - 1e-6);
   EXPECT_LE(reverse->first_time_s, t_star + params.dt + 1e-6);
@@ -792,8 +792,8 @@ void expect_distinct(const std::vector<FollowerSpec>& followers, const std::stri
 }
 
 TEST(FormationShapes, EveryShapeGivesTheRequestedCountAtDistinctSlots) {
-  for (const FormationShape shape : {FormationShape::line, FormationShape::column, FormationShape::wedge,
-                                     FormationShape::grid}) {
+  for (const FormationShape shape :
+       {FormationShape::line, FormationShape::column, FormationShape::wedge, FormationShape::grid}) {
     for (const int count : {1, 2, 3, 4, 5, 8, 13}) {
       for (const int columns : {1, 2, 3, 4}) {
         if (shape != FormationShape::grid && columns != 1) continue;
@@ -803,14 +803,14 @@ TEST(FormationShapes, EveryShapeGivesTheRequestedCountAtDistinctSlots) {
         params.columns = columns;
         params.spacing = 2.5;
         const std::vector<FollowerSpec> followers = formation_followers(params);
-        const std::string label = to_string(shape) + " count " + std::to_string(count) + " columns " +
-                                  std::to_string(columns);
+        const std::string label =
+            to_string(shape) + " count " + std::to_string(count) + " columns " + std::to_string(columns);
         ASSERT_EQ(followers.size(), static_cast<std::size_t>(count)) << label;
         expect_distinct(followers, label);
         for (const FollowerSpec& f : followers) {
           EXPECT_EQ(f.parent, "leader") << label;
           switch (shape) {
-            case FormationShape::line: EXPECT_EQ(f.offset.x(), 0.0) << label; break;  // abreast
+            case FormationShape::line: EXPECT_EQ(f.offset.x(), 0.0) << label; break;    // abreast
             case FormationShape::column: EXPECT_EQ(f.offset.y(), 0.0) << label; break;  // single file
             case FormationShape::wedge:  // arms at 30° from the leader's axis, backwards
               EXPECT_NEAR(std::atan2(std::abs(f.offset.y()), -f.offset.x()), deg_to_rad(30.0), 1e-12) << label;
@@ -937,7 +937,8 @@ TEST(FollowerTree, FollowersOfFollowersComposeTheTransforms) {
     const std::vector<ReferenceState>& parent_states = samples[plan.index_of(child.parent).value()].states;
     for (std::size_t k = 0; k < plan.times.size(); ++k) {
       // Eq (15) applied to the parent's own pose: p_child = p_parent + R(θ_parent)·offset.
-      const Eigen::Vector2d expected = position_of(parent_states[k]) + rotation(parent_states[k].heading) * child.offset;
+      const Eigen::Vector2d expected =
+          position_of(parent_states[k]) + rotation(parent_states[k].heading) * child.offset;
       ASSERT_LT((position_of(child_states[k]) - expected).norm(), kGeometryTolerance) << name << " t " << plan.times[k];
     }
     // The composed velocities are still the derivatives of the composed positions.
@@ -1097,7 +1098,10 @@ std::string state_difference(const ReferenceState& a, const ReferenceState& b) {
 
 std::string paper_difference(const PaperVelocity& a, const PaperVelocity& b) {
   const std::array<std::pair<const char*, std::pair<double, double>>, 4> fields{{
-      {"v", {a.v, b.v}}, {"omega", {a.omega, b.omega}}, {"v_left", {a.v_left, b.v_left}}, {"v_right", {a.v_right, b.v_right}},
+      {"v", {a.v, b.v}},
+      {"omega", {a.omega, b.omega}},
+      {"v_left", {a.v_left, b.v_left}},
+      {"v_right", {a.v_right, b.v_right}},
   }};
   for (const auto& [name, values] : fields) {
     if (!same_bits(values.first, values.second)) {
@@ -1110,7 +1114,8 @@ std::string paper_difference(const PaperVelocity& a, const PaperVelocity& b) {
 std::string violations_difference(const std::vector<Violation>& a, const std::vector<Violation>& b) {
   if (a.size() != b.size()) return std::to_string(a.size()) + " violations vs " + std::to_string(b.size());
   for (std::size_t i = 0; i < a.size(); ++i) {
-    if (a[i].kind != b[i].kind) return "violation " + std::to_string(i) + ": " + to_string(a[i].kind) + " vs " + to_string(b[i].kind);
+    if (a[i].kind != b[i].kind)
+      return "violation " + std::to_string(i) + ": " + to_string(a[i].kind) + " vs " + to_string(b[i].kind);
     const std::array<std::pair<const char*, std::pair<double, double>>, 5> fields{{
         {"first_time_s", {a[i].first_time_s, b[i].first_time_s}},
         {"first_value", {a[i].first_value, b[i].first_value}},
@@ -1120,7 +1125,8 @@ std::string violations_difference(const std::vector<Violation>& a, const std::ve
     }};
     for (const auto& [name, values] : fields) {
       if (!same_bits(values.first, values.second)) {
-        return to_string(a[i].kind) + " " + name + ": " + format_value(values.first) + " vs " + format_value(values.second);
+        return to_string(a[i].kind) + " " + name + ": " + format_value(values.first) + " vs " +
+               format_value(values.second);
       }
     }
   }
@@ -1150,10 +1156,8 @@ std::vector<NamedParams> function_formations() {
   tree.leader.path = PathKind::hermite;
   tree.leader.goal = {40.0, 10.0, deg_to_rad(40.0)};
   tree.formation.shape = FormationShape::custom;
-  tree.formation.followers = {{"d", {-5.0, 0.0}, "c"},
-                              {"a", {-5.0, 0.0}, "leader"},
-                              {"b", {-5.0, 3.0}, "a"},
-                              {"c", {-5.0, -3.0}, "a"}};
+  tree.formation.followers = {
+      {"d", {-5.0, 0.0}, "c"}, {"a", {-5.0, 0.0}, "leader"}, {"b", {-5.0, 3.0}, "a"}, {"c", {-5.0, -3.0}, "a"}};
   formations.push_back({"tree", tree});
   return formations;
 }
@@ -1265,16 +1269,19 @@ std::vector<Violation> brute_force_violations(const std::vector<ReferenceState>&
       }
     }
   };
-  scan(ViolationKind::wheel_speed, limits.max_wheel_speed,
-       [&](std::size_t k) { return std::max(std::abs(states[k].v_left), std::abs(states[k].v_right)); },
-       [&](double value) { return value > limits.max_wheel_speed + kTolerance; },
-       [](double value, double worst) { return value > worst; });
-  scan(ViolationKind::reverse, 0.0, [&](std::size_t k) { return states[k].v; },
-       [&](double value) { return value < -kTolerance; }, [](double value, double worst) { return value < worst; });
-  scan(ViolationKind::wheel_accel, limits.max_wheel_accel,
-       [&](std::size_t k) { return std::max(std::abs(accelerations[k].left), std::abs(accelerations[k].right)); },
-       [&](double value) { return value > limits.max_wheel_accel + kTolerance; },
-       [](double value, double worst) { return value > worst; });
+  scan(
+      ViolationKind::wheel_speed, limits.max_wheel_speed,
+      [&](std::size_t k) { return std::max(std::abs(states[k].v_left), std::abs(states[k].v_right)); },
+      [&](double value) { return value > limits.max_wheel_speed + kTolerance; },
+      [](double value, double worst) { return value > worst; });
+  scan(
+      ViolationKind::reverse, 0.0, [&](std::size_t k) { return states[k].v; },
+      [&](double value) { return value < -kTolerance; }, [](double value, double worst) { return value < worst; });
+  scan(
+      ViolationKind::wheel_accel, limits.max_wheel_accel,
+      [&](std::size_t k) { return std::max(std::abs(accelerations[k].left), std::abs(accelerations[k].right)); },
+      [&](double value) { return value > limits.max_wheel_accel + kTolerance; },
+      [](double value, double worst) { return value > worst; });
   std::vector<Violation> violations;
   for (const std::optional<Violation>& v : found) {
     if (v) violations.push_back(*v);
@@ -1351,7 +1358,8 @@ TEST(PlanSummary, SpeedsAndViolationsAreABruteForceScanOfTheSampledReferences) {
             max_wheel = std::max({max_wheel, std::abs(s.v_left), std::abs(s.v_right)});
           }
           EXPECT_TRUE(same_bits(robot.max_speed, max_speed))
-              << name << ", " << robot.name << ": " << format_value(robot.max_speed) << " vs " << format_value(max_speed);
+              << name << ", " << robot.name << ": " << format_value(robot.max_speed) << " vs "
+              << format_value(max_speed);
           EXPECT_TRUE(same_bits(robot.max_wheel_speed, max_wheel))
               << name << ", " << robot.name << ": " << format_value(robot.max_wheel_speed) << " vs "
               << format_value(max_wheel);

@@ -11,6 +11,7 @@
 
 #include "formation/core/enum_names.hpp"
 #include "formation/planning/plan.hpp"
+#include "formation/planning/plan_work.hpp"
 #include "support/expect_parameter_error.hpp"
 
 namespace formation {
@@ -21,10 +22,8 @@ PlanningParams tree() {
   PlanningParams params;
   params.leader.path = PathKind::hermite;
   params.formation.shape = FormationShape::custom;
-  params.formation.followers = {{"a", {-5.0, 0.0}, "leader"},
-                                {"b", {-5.0, 3.0}, "a"},
-                                {"c", {-5.0, -3.0}, "a"},
-                                {"d", {-5.0, 0.0}, "c"}};
+  params.formation.followers = {
+      {"a", {-5.0, 0.0}, "leader"}, {"b", {-5.0, 3.0}, "a"}, {"c", {-5.0, -3.0}, "a"}, {"d", {-5.0, 0.0}, "c"}};
   return params;
 }
 
@@ -108,28 +107,33 @@ TEST(TimeGrid, EqualsTheListOfSampleTimes) {
   test_support::expect_parameter_error([] { static_cast<void>(TimeGrid(-1.0, 0.1)); }, "duration", "-1", "at least 0");
 }
 
-TEST(PlanQueries, ProgressCountsEverySampleOfEveryPass) {
+TEST(PlanQueries, ProgressCountsTheWorkUnitsOfEveryPass) {
   for (const TimeScaling scaling : {TimeScaling::none, TimeScaling::automatic}) {
     PlanningParams params = tree();
     params.leader.time_scaling = scaling;
     params.robot.max_wheel_speed = 1.05;  // the tree's outer followers break it: time scaling has work to do
     std::vector<double> fractions;
     double counted = 0.0;
-    const Plan plan = make_plan(params, [&](double fraction, double samples) {
+    const Plan plan = make_plan(params, [&](double fraction, double units) {
       fractions.push_back(fraction);
-      counted = samples;
+      counted = units;
     });
     ASSERT_FALSE(fractions.empty());
     EXPECT_EQ(fractions.back(), 1.0);
     for (const double fraction : fractions) {
       EXPECT_TRUE(fraction >= 0.0 && fraction <= 1.0) << fraction;
     }
-    // One pass, and one more per time scaling iteration, each over every sample of every robot; each
-    // re-plan is slower than the one before, so the last has the most samples.
+    // One pass, and one more per time scaling iteration, each over every sample of every robot and the
+    // tree's frames (at most the model's); each re-plan is slower than the one before, so the last has
+    // the most samples.
+    const bool scaled = scaling == TimeScaling::automatic;
+    const double last = plan_pass_units(static_cast<double>(plan.times.size()), plan.robots.size(),
+                                        tree_frames_per_sample(plan.followers), scaled);
     const double passes = 1.0 + plan.time_scaling.iterations;
-    EXPECT_GE(counted, static_cast<double>(plan.times.size() * plan.robots.size())) << to_string(scaling);
-    EXPECT_LE(counted, passes * static_cast<double>(plan.times.size() * plan.robots.size())) << to_string(scaling);
-    EXPECT_EQ(plan.time_scaling.applied, scaling == TimeScaling::automatic);
+    const double robot_samples = static_cast<double>(plan.times.size() * plan.robots.size());
+    EXPECT_GE(counted, robot_samples * (scaled ? kScalingPassUnits : 1.0));
+    EXPECT_LE(counted, passes * last);
+    EXPECT_EQ(plan.time_scaling.applied, scaled);
   }
 }
 

@@ -8,8 +8,8 @@
 
 #include <algorithm>
 #include <bit>
-#include <cstdint>
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -21,9 +21,9 @@
 #include <vector>
 
 #include "formation/core/angles.hpp"
+#include "formation/core/validation.hpp"
 #include "formation/io/scenario_file.hpp"
 #include "formation/planning/plan.hpp"
-#include "formation/core/validation.hpp"
 #include "formation/planning/velocity_profile.hpp"
 #include "support/sampled_plan.hpp"
 
@@ -310,9 +310,8 @@ TEST(TimeScaling, InfeasiblePlanIsRefusedNamingRobotTimeAndLimit) {
     EXPECT_EQ(violation->worst_time_s, worst_time) << robot.name;
     EXPECT_EQ(violation->limit, 1.2);
     const std::string expected_start = robot.name + ": wheel speed ";
-    const auto named = std::find_if(refusals.begin(), refusals.end(), [&](const std::string& r) {
-      return r.rfind(expected_start, 0) == 0;
-    });
+    const auto named = std::find_if(refusals.begin(), refusals.end(),
+                                    [&](const std::string& r) { return r.rfind(expected_start, 0) == 0; });
     ASSERT_NE(named, refusals.end()) << all_refusals(plan);
     EXPECT_TRUE(contains(*named, "robot.max_wheel_speed 1.2 m/s")) << *named;
     EXPECT_TRUE(contains(*named, "t = " + format_value(first) + " s")) << *named;
@@ -384,9 +383,10 @@ TEST(TimeScaling, TightHermiteTurnIsRefusedThenScaled) {
   const Plan plan = plan_scenario(tight_turn_scenario(TimeScaling::automatic));
   expect_within_limits_after_scaling(plan, "hermite U-turn");
   EXPECT_TRUE(plan.refusals().empty()) << all_refusals(plan);
-  std::cout << "hermite U-turn, side 6, 2 m/s: " << plan.time_scaling.original_duration_s << " s -> " << plan.leader.duration()
-            << " s; max wheel speed " << wheel_extremes(refused).speed << " -> " << wheel_extremes(plan).speed
-            << ", max wheel accel " << wheel_extremes(refused).accel << " -> " << wheel_extremes(plan).accel << "\n";
+  std::cout << "hermite U-turn, side 6, 2 m/s: " << plan.time_scaling.original_duration_s << " s -> "
+            << plan.leader.duration() << " s; max wheel speed " << wheel_extremes(refused).speed << " -> "
+            << wheel_extremes(plan).speed << ", max wheel accel " << wheel_extremes(refused).accel << " -> "
+            << wheel_extremes(plan).accel << "\n";
 }
 
 TEST(TimeScaling, WheelAccelerationLimitAloneIsFixedByScaling) {
@@ -408,7 +408,8 @@ TEST(TimeScaling, WheelAccelerationLimitAloneIsFixedByScaling) {
     }
   }
   ASSERT_TRUE(accel_refused) << "expected a wheel acceleration violation";
-  EXPECT_TRUE(contains(all_refusals(refused), "robot.max_wheel_accel " + format_value(scenario.robot.max_wheel_accel) + " m/s^2"))
+  EXPECT_TRUE(contains(all_refusals(refused),
+                       "robot.max_wheel_accel " + format_value(scenario.robot.max_wheel_accel) + " m/s^2"))
       << all_refusals(refused);
   scenario.leader.time_scaling = TimeScaling::automatic;
   const Plan plan = plan_scenario(scenario);
@@ -495,9 +496,8 @@ Scenario swinging_tree() {
   scenario.leader.goal = {60.0, 0.0, deg_to_rad(-30.0)};
   scenario.sim.dt = kPlanDt;
   scenario.formation.shape = FormationShape::custom;
-  scenario.formation.followers = {{"side", {-6.0, 2.5}, "leader"},
-                                  {"second", {-3.0, 0.0}, "leader"},
-                                  {"third", {-3.0, 0.0}, "second"}};
+  scenario.formation.followers = {
+      {"side", {-6.0, 2.5}, "leader"}, {"second", {-3.0, 0.0}, "leader"}, {"third", {-3.0, 0.0}, "second"}};
   return scenario;
 }
 
@@ -539,8 +539,9 @@ bool same_bits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == s
 void expect_closest_is_the_brute_force_one(const Plan& plan, const std::string& label) {
   std::size_t ties = 0;
   const Separation brute = brute_force_closest(plan, &ties);
-  std::cout << label << ": closest " << brute.a << "-" << brute.b << " " << format_value(brute.distance_m) << " m at t = "
-            << format_value(brute.time_s) << " s, " << ties << " (pair, sample)s at exactly that distance\n";
+  std::cout << label << ": closest " << brute.a << "-" << brute.b << " " << format_value(brute.distance_m)
+            << " m at t = " << format_value(brute.time_s) << " s, " << ties
+            << " (pair, sample)s at exactly that distance\n";
   const Separation fast = closest_approach(plan);
   ASSERT_TRUE(std::isfinite(brute.distance_m)) << label;
   EXPECT_EQ(fast.a, brute.a) << label;
@@ -712,7 +713,8 @@ std::vector<std::string> example_files() {
 TEST(Examples, AllFiveAreFound) {
   const std::vector<std::string> names = example_files();
   EXPECT_GE(names.size(), 5U) << kExamples;
-  for (const char* expected : {"fig6_hermite.yaml", "loop_grid.yaml", "route_wedge.yaml", "tree_column.yaml", "u_turn_quintic.yaml"}) {
+  for (const char* expected :
+       {"fig6_hermite.yaml", "loop_grid.yaml", "route_wedge.yaml", "tree_column.yaml", "u_turn_quintic.yaml"}) {
     EXPECT_NE(std::find(names.begin(), names.end(), expected), names.end()) << expected;
   }
 }
@@ -736,7 +738,9 @@ TEST_P(Example, LoadsAndPlansWithoutRefusals) {
   EXPECT_NEAR(end.y, scenario.leader.goal.y, 1e-9) << name;
   EXPECT_LT(std::abs(wrap_angle(end.heading - scenario.leader.goal.heading)), 1e-9) << name;
   std::cout << name << ": " << plan.robots.size() << " robots, " << plan.leader.duration() << " s"
-            << (plan.time_scaling.applied ? " (scaled from " + format_value(plan.time_scaling.original_duration_s) + " s)" : "")
+            << (plan.time_scaling.applied
+                    ? " (scaled from " + format_value(plan.time_scaling.original_duration_s) + " s)"
+                    : "")
             << ", max wheel " << worst.speed << " m/s, max wheel accel " << worst.accel << " m/s^2, closest "
             << plan.closest.distance_m << " m\n";
 }

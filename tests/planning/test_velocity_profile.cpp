@@ -130,7 +130,7 @@ TEST(TrapezoidalProfile, PhaseTimesFollowCorrectedEq6) {
     if (l.length < 2.0 * accel_distance) continue;
     ++checked;
     const MotionProfile profile = MotionProfile::trapezoidal(l.length, l.max_speed, l.max_accel);
-    const double t1 = l.max_speed / l.max_accel;                           // eq (3)
+    const double t1 = l.max_speed / l.max_accel;                             // eq (3)
     const double t2 = t1 + (l.length - 2.0 * accel_distance) / l.max_speed;  // docs/design.md, defect 4
     ASSERT_EQ(profile.kind(), ProfileKind::trapezoidal);
     EXPECT_NEAR(profile.accel_time(), t1, kPhaseTolerance * t2);
@@ -256,7 +256,8 @@ TEST(TimeScaledProfile, RespectsSpeedLimitAndAcceleration) {
     for (int k = 0; k <= kIntegrationSteps; k += 7) {
       const ProfileSample sample = profile.at(k * h);
       const auto upper = std::upper_bound(table.s.begin(), table.s.end(), sample.s);
-      const std::size_t i = std::min<std::size_t>(static_cast<std::size_t>(upper - table.s.begin()), table.s.size() - 1);
+      const std::size_t i =
+          std::min<std::size_t>(static_cast<std::size_t>(upper - table.s.begin()), table.s.size() - 1);
       const double limit = std::max(table.v[i], table.v[i == 0 ? 0 : i - 1]);
       EXPECT_LE(sample.v, limit * (1.0 + kLimitTolerance)) << "trial " << trial << " t " << k * h;
     }
@@ -282,7 +283,9 @@ TEST(TimeScaledProfile, RespectsPerCellAccelerationLimitsAndIsTheFastest) {
     // At the end v = √(2·a·(t_max − t)): a rounding of t in the round trip shows as ~1e-8 m/s.
     EXPECT_NEAR(v.front(), 0.0, 1e-12);
     EXPECT_NEAR(v.back(), 0.0, 1e-6);
-    const auto cell_accel = [&](std::size_t i) { return (v[i + 1] * v[i + 1] - v[i] * v[i]) / (2.0 * (table.s[i + 1] - table.s[i])); };
+    const auto cell_accel = [&](std::size_t i) {
+      return (v[i + 1] * v[i + 1] - v[i] * v[i]) / (2.0 * (table.s[i + 1] - table.s[i]));
+    };
     for (std::size_t i = 0; i + 1 < n; ++i) {
       const double allowed = std::min(table.max_accel, cell_limit[i]);
       EXPECT_LE(std::abs(cell_accel(i)), allowed * (1.0 + 1e-6) + 1e-9) << "trial " << trial << " cell " << i;
@@ -308,13 +311,15 @@ TEST(TimeScaledProfile, RefusesBadCellAccelerationLimits) {
     static_cast<void>(MotionProfile::time_scaled(s, v, 1.0, {1.0}));
     ADD_FAILURE() << "one limit for two cells was accepted";
   } catch (const std::invalid_argument& error) {
-    EXPECT_NE(std::string(error.what()).find("one acceleration limit per cell (2), got 1"), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find("one acceleration limit per cell (2), got 1"), std::string::npos)
+        << error.what();
   }
   try {
     static_cast<void>(MotionProfile::time_scaled(s, v, 1.0, {1.0, 0.0}));
     ADD_FAILURE() << "a zero acceleration limit was accepted";
   } catch (const ParameterError& error) {
-    EXPECT_NE(std::string(error.what()).find("acceleration limit between s=1 and s=2"), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find("acceleration limit between s=1 and s=2"), std::string::npos)
+        << error.what();
   }
 }
 

@@ -194,7 +194,8 @@ Parsed parse(const std::string& file) {
     const auto start = static_cast<std::size_t>(c.get<std::uint64_t>());
     groups[opcode] = {start, start + static_cast<std::size_t>(c.get<std::uint64_t>())};
   }
-  EXPECT_TRUE(groups.contains(0x03) && groups.contains(0x04) && groups.contains(0x0B)) << "schemas, channels, statistics";
+  EXPECT_TRUE(groups.contains(0x03) && groups.contains(0x04) && groups.contains(0x0B))
+      << "schemas, channels, statistics";
   EXPECT_EQ(groups.contains(0x08), parsed.chunks > 0) << "chunk indexes";
   for (const auto& [opcode, span] : groups) {
     for (const Record& r : records(file, span.first, span.second)) EXPECT_EQ(r.opcode, opcode);
@@ -293,7 +294,8 @@ TEST(McapWriter, RefusesAnUnwritableFile) {
     McapWriter writer("/nonexistent-dir/run.mcap", {});
     FAIL() << "no exception";
   } catch (const McapError& error) {
-    EXPECT_NE(std::string(error.what()).find("cannot create /nonexistent-dir/run.mcap"), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find("cannot create /nonexistent-dir/run.mcap"), std::string::npos)
+        << error.what();
   }
 }
 

@@ -137,6 +137,13 @@ function rowRobotCount(data) {
   return n < (data.robots || []).length ? Math.min(6, n) : n;
 }
 
+// The scenario's obstacles are one trace, its arena another, in the paths and the playback.
+function obstacleTraceCount(data) {
+  const scenario = data.scenario || {};
+  const arena = scenario.arena || {};
+  return ((scenario.obstacles || []).length > 0 ? 1 : 0) + (Array.isArray(arena.min) && Array.isArray(arena.max) ? 1 : 0);
+}
+
 function expectedFigures(data, kind, rows) {
   const n = drawnRobots(data).length;
   if (rows === undefined) rows = rowRobotCount(data);
@@ -144,11 +151,15 @@ function expectedFigures(data, kind, rows) {
   const anchors = (data.anchors || []).length > 0 ? 1 : 0;
   const run = kind === 'run';
   const estimates = run && drawnRobots(data).some((r) => ((data.series || {})[r] || {}).x_est) ? 1 : 0;
+  // A pursuit law's look-ahead points: one marker trace.
+  const lookahead = run && drawnRobots(data).some((r) => ((data.series || {})[r] || {}).x_look) ? 1 : 0;
   const figures = {
-    'fig-paths': n * (run ? 2 : 1) + 1 + 2 + anchors,
+    'fig-paths': n * (run ? 2 : 1) + 1 + 2 + anchors + obstacleTraceCount(data),
     // With the swarm: the drawn paths (one trace per colour of the page's 8), the leader's planned path and
     // one trace of every robot.
-    'fig-playback': data.swarm ? Math.min(n, 8) + 1 + 1 + estimates + anchors : n + 1 + n + estimates + anchors,
+    'fig-playback': obstacleTraceCount(data) +
+        (data.swarm ? Math.min(n, 8) + 1 + 1 + estimates + lookahead + anchors
+                    : n + 1 + n + estimates + lookahead + anchors),
     'fig-playback-errors': pairs,
     'fig-pair-errors': pairs,
     'fig-velocities': rows * (run ? 6 : 3),
@@ -156,6 +167,7 @@ function expectedFigures(data, kind, rows) {
     'fig-velocity-compare': rows * 2 * (run ? 3 : 2),
     'fig-velocity-errors': rows * 2 * (run ? 2 : 1),
   };
+  if (obstacleTraceCount(data) > 0) figures['fig-clearance'] = n * (run ? 2 : 1);
   if (run) {
     Object.assign(figures, {
       'fig-estimates': 2 * n,
@@ -257,6 +269,14 @@ async function checkReport(context, job, index) {
   const reportErrors = await page.evaluate(() => window.formationReport.errors.slice());
   check(data.kind === job.kind, label + ': the data say kind "' + job.kind + '"', 'found ' + JSON.stringify(data.kind));
   check(reportErrors.length === 0, label + ': every figure drawn without error', reportErrors.join(' | '));
+  if (job.kind === 'run') {
+    const overview = await page.evaluate(readTable, 'table-overview');
+    const law = (overview || []).find((row) => row[0] === 'tracking law');
+    const words = {kanayama: 'Kanayama', pure_pursuit: 'pure pursuit', regulated_pure_pursuit: 'regulated pure pursuit',
+                   open_loop: 'open loop'}[data.law];
+    check(law !== undefined && words !== undefined && law[1].startsWith(words),
+          label + ': the overview names the tracking law (' + data.law + ')', JSON.stringify(law));
+  }
 
   // Figures: presence, series counts, data, axes, aspect, legends.
   const rowRobots = await page.evaluate(() => window.formationReport.rowRobots);
@@ -290,6 +310,11 @@ async function checkReport(context, job, index) {
     if (count > 1) {
       check(f.showlegend !== false && f.legendItems > 0, label + ': ' + id + ' shows a legend',
             'showlegend ' + f.showlegend + ', ' + f.legendItems + ' items');
+    }
+    if ((id === 'fig-paths' || id === 'fig-playback') && ((data.scenario || {}).obstacles || []).length > 0) {
+      const name = 'obstacles (' + data.scenario.obstacles.length + ')';
+      check(f.traces.some((t) => t.name === name), label + ': ' + id + ' draws the ' + name,
+            f.traces.map((t) => t.name).join(', '));
     }
     if (EQUAL_ASPECT.includes(id)) {
       const x = f.axes.xaxis;

@@ -31,11 +31,11 @@ using nlohmann::json;
 using Series = std::vector<double>;
 
 constexpr double kPi = std::numbers::pi;
-constexpr double kSide = 10.0;        // formation side, m
-constexpr double kWheelBase = 0.5;    // m
-constexpr double kMaxSpeed = 1.0;     // m/s
-constexpr double kMaxAccel = 0.25;    // m/s²
-constexpr double kMaxWheel = 1.25;    // m/s: low enough that the outer follower breaks it in the turn
+constexpr double kSide = 10.0;      // formation side, m
+constexpr double kWheelBase = 0.5;  // m
+constexpr double kMaxSpeed = 1.0;   // m/s
+constexpr double kMaxAccel = 0.25;  // m/s²
+constexpr double kMaxWheel = 1.25;  // m/s: low enough that the outer follower breaks it in the turn
 constexpr std::size_t kSamples = 1500;
 
 struct Cubic {
@@ -189,9 +189,9 @@ json make_data(bool run) {
       vrp[i] = vp[i] + wp[i] * kWheelBase / 2;
     }
 
-    json s = {{"t", t},         {"x_ref", x},     {"y_ref", y},      {"heading_ref", th},
-              {"v_ref", v},     {"omega_ref", w}, {"v_left_ref", vl}, {"v_right_ref", vr},
-              {"v_paper", vp},  {"omega_paper", wp}, {"v_left_paper", vlp}, {"v_right_paper", vrp}};
+    json s = {{"t", t},        {"x_ref", x},        {"y_ref", y},          {"heading_ref", th},
+              {"v_ref", v},    {"omega_ref", w},    {"v_left_ref", vl},    {"v_right_ref", vr},
+              {"v_paper", vp}, {"omega_paper", wp}, {"v_left_paper", vlp}, {"v_right_paper", vrp}};
 
     if (run) {
       // Tracking: a slow lateral wander and a small lag; UWB estimates with 5 cm noise.
@@ -248,7 +248,8 @@ json make_data(bool run) {
     json violations = json::array();
     const json& s = series[robot.name];
     for (std::size_t i = 0; i < kSamples; ++i) {
-      const double wheel = std::max(std::abs(s["v_left_ref"][i].get<double>()), std::abs(s["v_right_ref"][i].get<double>()));
+      const double wheel =
+          std::max(std::abs(s["v_left_ref"][i].get<double>()), std::abs(s["v_right_ref"][i].get<double>()));
       if (wheel > kMaxWheel) {
         violations.push_back({{"kind", "wheel_speed"}, {"first_time_s", t[i]}, {"value", wheel}, {"limit", kMaxWheel}});
         break;
@@ -268,10 +269,11 @@ json make_data(bool run) {
       {"title", run ? "formation run — fixture scenario" : "formation plan — fixture scenario"},
       {"scenario",
        {{"name", "fixture </script><!-- <script> & \"quotes\""},
-        {"leader", {{"start", {{"x", 0}, {"y", 0}, {"heading_deg", 30}}},
-                    {"goal", {{"x", 100}, {"y", 40}, {"heading_deg", 80}}},
-                    {"max_speed_mps", kMaxSpeed},
-                    {"max_accel_mps2", kMaxAccel}}},
+        {"leader",
+         {{"start", {{"x", 0}, {"y", 0}, {"heading_deg", 30}}},
+          {"goal", {{"x", 100}, {"y", 40}, {"heading_deg", 80}}},
+          {"max_speed_mps", kMaxSpeed},
+          {"max_accel_mps2", kMaxAccel}}},
         {"formation", {{"shape", "triangle"}, {"side_m", kSide}}},
         {"path", {{"kind", "cubic"}}},
         {"robot", {{"wheel_base_m", kWheelBase}, {"max_wheel_speed_mps", kMaxWheel}}},
@@ -280,8 +282,11 @@ json make_data(bool run) {
       {"plan",
        {{"path", {{"kind", "cubic"}, {"coefficients", {path.a0, path.a1, path.a2, path.a3}}, {"length_m", length}}},
         {"profile",
-         {{"kind", "trapezoidal"}, {"accel_time_s", accel_time}, {"cruise_end_s", cruise_end},
-          {"duration_s", duration}, {"peak_speed_mps", kMaxSpeed}}},
+         {{"kind", "trapezoidal"},
+          {"accel_time_s", accel_time},
+          {"cruise_end_s", cruise_end},
+          {"duration_s", duration},
+          {"peak_speed_mps", kMaxSpeed}}},
         {"robots", plan_robots}}},
       {"start", {{"x", 0.0}, {"y", 0.0}, {"heading", heading1}}},
       {"goal", {{"x", 100.0}, {"y", 40.0}, {"heading", heading2}}},
@@ -297,7 +302,8 @@ json make_data(bool run) {
     // undershooting first order without (the paper's Fig. 12-15).
     constexpr std::size_t kSteps = 600;
     json step_responses = json::object();
-    for (const auto& [name, unit_name, target] : {std::tuple{"linear", "m/s", 1.0}, std::tuple{"angular", "rad/s", 0.5}}) {
+    for (const auto& [name, unit_name, target] :
+         {std::tuple{"linear", "m/s", 1.0}, std::tuple{"angular", "rad/s", 0.5}}) {
       Series st(kSteps), with(kSteps), without(kSteps);
       for (std::size_t i = 0; i < kSteps; ++i) {
         st[i] = 6.0 * static_cast<double>(i) / (kSteps - 1);
@@ -308,28 +314,41 @@ json make_data(bool run) {
                                     (std::cos(wd * st[i]) + zeta / std::sqrt(1 - zeta * zeta) * std::sin(wd * st[i])));
         without[i] = target * 0.9 * (1 - std::exp(-4 * st[i])) * (1 + 0.05 * std::sin(9 * st[i]));
       }
-      step_responses[name] = {
-          {"unit", unit_name}, {"target", target}, {"t", st}, {"with_pid", with}, {"without_pid", without},
-          {"metrics",
-           {{"with_pid", {{"rise_time_s", 0.3}, {"overshoot_percent", 9.5}, {"settling_time_s", 1.1},
-                          {"steady_state_error", 0.0004}}},
-            {"without_pid", {{"rise_time_s", 0.55}, {"overshoot_percent", 0.0},
-                             {"settling_time_s", std::numeric_limits<double>::quiet_NaN()},
-                             {"steady_state_error", 0.1 * target}}}}}};
+      step_responses[name] = {{"unit", unit_name},
+                              {"target", target},
+                              {"t", st},
+                              {"with_pid", with},
+                              {"without_pid", without},
+                              {"metrics",
+                               {{"with_pid",
+                                 {{"rise_time_s", 0.3},
+                                  {"overshoot_percent", 9.5},
+                                  {"settling_time_s", 1.1},
+                                  {"steady_state_error", 0.0004}}},
+                                {"without_pid",
+                                 {{"rise_time_s", 0.55},
+                                  {"overshoot_percent", 0.0},
+                                  {"settling_time_s", std::numeric_limits<double>::quiet_NaN()},
+                                  {"steady_state_error", 0.1 * target}}}}}};
     }
     data["step_responses"] = step_responses;
+    data["law"] = "kanayama";
     data["summary"] = {
         {"status", "completed"},
         {"duration_s", duration},
         {"steps", kSamples},
-        {"tracking", {{"leader", {{"rms_m", 0.08}, {"max_m", 0.12}}},
-                      {"left", {{"rms_m", 0.09}, {"max_m", 0.13}}},
-                      {"right", {{"rms_m", 0.085}, {"max_m", 0.125}}}}},
-        {"formation", {{"leader-left", {{"rms_m", 0.1}, {"max_m", 0.21}}},
-                       {"leader-right", {{"rms_m", 0.11}, {"max_m", 0.24}}},
-                       {"left-right", {{"rms_m", 0.05}, {"max_m", 0.09}}}}},
-        {"localization", {{"rms_error_m", 0.071}, {"max_error_m", 0.19},
-                          {"heading_rms_error_rad", std::numeric_limits<double>::quiet_NaN()}}},
+        {"tracking",
+         {{"leader", {{"rms_m", 0.08}, {"max_m", 0.12}}},
+          {"left", {{"rms_m", 0.09}, {"max_m", 0.13}}},
+          {"right", {{"rms_m", 0.085}, {"max_m", 0.125}}}}},
+        {"formation",
+         {{"leader-left", {{"rms_m", 0.1}, {"max_m", 0.21}}},
+          {"leader-right", {{"rms_m", 0.11}, {"max_m", 0.24}}},
+          {"left-right", {{"rms_m", 0.05}, {"max_m", 0.09}}}}},
+        {"localization",
+         {{"rms_error_m", 0.071},
+          {"max_error_m", 0.19},
+          {"heading_rms_error_rad", std::numeric_limits<double>::quiet_NaN()}}},
     };
   }
   return data;

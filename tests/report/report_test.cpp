@@ -172,7 +172,8 @@ RunData run_of(const formation::Scenario& scenario) {
   run.result = formation::simulate(scenario, run.plan, {}, 1);
   report::DrawnRun drawn(run.plan, run.result.times.size());
   formation::replay(run.result, drawn);
-  run.data = report::run_report_data(scenario, run.plan, drawn, formation::summarize(scenario, run.plan, run.result), "t");
+  run.data =
+      report::run_report_data(scenario, run.plan, drawn, formation::summarize(scenario, run.plan, run.result), "t");
   return run;
 }
 
@@ -193,8 +194,9 @@ void expect_shape(const json& swarm, std::size_t frames, std::size_t robots) {
 
 /// Each value is a whole number of rounding steps (1 mm, 1 mrad).
 void expect_rounded(const json& swarm) {
-  for (const auto& [key, step] : {std::pair{"x", report::kSwarmPositionStep}, std::pair{"y", report::kSwarmPositionStep},
-                                  std::pair{"heading", report::kSwarmHeadingStep}}) {
+  for (const auto& [key, step] :
+       {std::pair{"x", report::kSwarmPositionStep}, std::pair{"y", report::kSwarmPositionStep},
+        std::pair{"heading", report::kSwarmHeadingStep}}) {
     for (const json& row : swarm[key]) {
       for (const json& value : row) {
         const double v = value.get<double>();
@@ -219,8 +221,8 @@ TEST(ReportSwarm, FramesAreEvenlySpacedFromFirstToLast) {
   for (const std::size_t robots : {51UL, 1000UL, 10'000UL, 100'000UL, 2'000'000UL}) {
     for (const std::size_t steps : {2UL, 199UL, 1001UL, 30'001UL}) {
       const std::vector<std::size_t> frames = report::swarm_frames(steps, robots);
-      const std::size_t want = std::min({report::kMaxSwarmFrames,
-                                         std::max<std::size_t>(2, report::kMaxSwarmNumbers / (3 * robots)), steps});
+      const std::size_t want =
+          std::min({report::kMaxSwarmFrames, std::max<std::size_t>(2, report::kMaxSwarmNumbers / (3 * robots)), steps});
       ASSERT_EQ(frames.size(), want) << robots << " robots, " << steps << " steps";
       EXPECT_EQ(frames.front(), 0U);
       EXPECT_EQ(frames.back(), steps - 1);
@@ -269,7 +271,8 @@ TEST(ReportSwarm, RunHoldsEveryRobotsTruePoseAtEachFrame) {
       const formation::Pose2& truth = run.result.robots[r].truth[k];
       ASSERT_NEAR(swarm["x"][f][r].get<double>(), truth.x, kPositionTolerance) << "frame " << f << " robot " << r;
       ASSERT_NEAR(swarm["y"][f][r].get<double>(), truth.y, kPositionTolerance) << "frame " << f << " robot " << r;
-      ASSERT_NEAR(swarm["heading"][f][r].get<double>(), truth.heading, kHeadingTolerance) << "frame " << f << " robot " << r;
+      ASSERT_NEAR(swarm["heading"][f][r].get<double>(), truth.heading, kHeadingTolerance)
+          << "frame " << f << " robot " << r;
     }
   }
   // The robots move: the last frame differs from the first.
@@ -298,7 +301,8 @@ TEST(ReportSwarm, PlanHoldsEveryRobotsReferenceAtEachFrame) {
       const formation::ReferenceState ref = formation::reference_at(plan, r, t);
       ASSERT_NEAR(swarm["x"][f][r].get<double>(), ref.x, kPositionTolerance) << "frame " << f << " robot " << r;
       ASSERT_NEAR(swarm["y"][f][r].get<double>(), ref.y, kPositionTolerance) << "frame " << f << " robot " << r;
-      ASSERT_NEAR(swarm["heading"][f][r].get<double>(), ref.heading, kHeadingTolerance) << "frame " << f << " robot " << r;
+      ASSERT_NEAR(swarm["heading"][f][r].get<double>(), ref.heading, kHeadingTolerance)
+          << "frame " << f << " robot " << r;
     }
   }
   expect_kept_by_the_page(data);

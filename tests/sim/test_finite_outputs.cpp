@@ -84,7 +84,8 @@ std::string for_each_csv_record(std::string_view text, Record&& record) {
         fields.emplace_back(unescaped.back());
       } else {
         std::size_t end = i;
-        while (end < text.size() && text[end] != ',' && text[end] != '\n' && text[end] != '\r' && text[end] != '"') ++end;
+        while (end < text.size() && text[end] != ',' && text[end] != '\n' && text[end] != '\r' && text[end] != '"')
+          ++end;
         if (end < text.size() && text[end] == '"') return "a quote inside an unquoted field" + where;
         fields.push_back(text.substr(i, end - i));
         i = end;
@@ -111,9 +112,8 @@ std::string for_each_csv_record(std::string_view text, Record&& record) {
 /// All records of a small CSV text.
 std::vector<std::vector<std::string>> parse_csv(const std::string& text, std::string& error) {
   std::vector<std::vector<std::string>> rows;
-  error = for_each_csv_record(text, [&rows](const std::vector<std::string_view>& fields) {
-    rows.emplace_back(fields.begin(), fields.end());
-  });
+  error = for_each_csv_record(
+      text, [&rows](const std::vector<std::string_view>& fields) { rows.emplace_back(fields.begin(), fields.end()); });
   return rows;
 }
 
@@ -293,7 +293,9 @@ std::string num(double value) {
 }
 
 std::string random_scenario(std::mt19937_64& rng, const std::string& shape) {
-  const auto uniform = [&rng](double low, double high) { return std::uniform_real_distribution<double>(low, high)(rng); };
+  const auto uniform = [&rng](double low, double high) {
+    return std::uniform_real_distribution<double>(low, high)(rng);
+  };
   const auto below = [&rng](int n) { return std::uniform_int_distribution<int>(0, n - 1)(rng); };
   const char* paths[] = {"cubic", "hermite", "quintic"};
   const std::string path = paths[below(3)];
@@ -331,8 +333,8 @@ std::string random_scenario(std::mt19937_64& rng, const std::string& shape) {
       << "  time_scaling: " << (below(3) == 0 ? "auto" : "none") << "\n";
   if (path != "cubic" && below(2) == 0) {
     const double f = uniform(0.3, 0.7);
-    out << "  waypoints: [{x: " << num(x1 + f * (x2 - x1) + uniform(-8.0, 8.0)) << ", y: "
-        << num(y1 + f * (y2 - y1) + uniform(-8.0, 8.0)) << "}]\n";
+    out << "  waypoints: [{x: " << num(x1 + f * (x2 - x1) + uniform(-8.0, 8.0))
+        << ", y: " << num(y1 + f * (y2 - y1) + uniform(-8.0, 8.0)) << "}]\n";
   }
   const int count = 1 + below(6);
   out << "formation:\n  shape: " << shape << "\n";
@@ -374,8 +376,8 @@ std::string random_scenario(std::mt19937_64& rng, const std::string& shape) {
     const std::string robot = below(2) == 0 ? "leader" : (names.size() > 1 ? names[1] : "");
     out << "faults:\n";
     if (!robot.empty()) {
-      out << "  pushes: [{robot: " << robot << ", time: " << num(uniform(0.5, duration - 1.0)) << ", dx: "
-          << num(uniform(-0.5, 0.5)) << ", dy: " << num(uniform(-0.5, 0.5)) << "}]\n";
+      out << "  pushes: [{robot: " << robot << ", time: " << num(uniform(0.5, duration - 1.0))
+          << ", dx: " << num(uniform(-0.5, 0.5)) << ", dy: " << num(uniform(-0.5, 0.5)) << "}]\n";
     }
     out << "  anchor_failures: [{anchor: " << below(4) << ", time: " << num(uniform(0.5, duration - 1.0)) << "}]\n";
     const double start = uniform(0.0, duration - 2.0);
@@ -411,8 +413,10 @@ TEST(FiniteOutputs, SeededRandomValidScenarios) {
     std::cout << "random scenario " << i << ": " << to_string(scenario.leader.path) << " path, "
               << to_string(scenario.formation.shape) << " of " << formation_followers(scenario.formation).size()
               << " followers, " << *scenario.sim.duration << " s, " << to_string(scenario.control.mode) << ", "
-              << to_string(scenario.wheels) << ", " << scenario.faults.pushes.size() + scenario.faults.anchor_failures.size() +
-                 scenario.faults.outliers.size() << " faults\n";
+              << to_string(scenario.wheels) << ", "
+              << scenario.faults.pushes.size() + scenario.faults.anchor_failures.size() +
+                     scenario.faults.outliers.size()
+              << " faults\n";
     expect_finite_outputs(scenario);
   }
   EXPECT_EQ(run, samples) << "too few drivable scenarios drawn";

@@ -52,7 +52,8 @@ const std::vector<BadFile> kBadFiles = {
     {"ZeroOutlierMagnitude", "uwb:\n  outlier_magnitude: 0\n", 2, "uwb.outlier_magnitude", "must be greater than 0"},
     {"ZeroMaxRange", "uwb:\n  max_range: 0\n", 2, "uwb.max_range", "must be greater than 0"},
     {"InfiniteTagHeight", "uwb:\n  tag_height: .inf\n", 2, "uwb.tag_height", "is not a finite number"},
-    {"UnknownUwbKey", "uwb:\n  range_noise_sd: 0.1\n", 2, "uwb.range_noise_sd", "did you mean \"uwb.range_noise_std\"?"},
+    {"UnknownUwbKey", "uwb:\n  range_noise_sd: 0.1\n", 2, "uwb.range_noise_sd",
+     "did you mean \"uwb.range_noise_std\"?"},
 
     // motor: the nominal motor, each simulated motor's mismatch and the body.
     {"ZeroResistance", "motor:\n  resistance: 0\n", 2, "motor.resistance", "must be greater than 0"},
@@ -90,9 +91,18 @@ const std::vector<BadFile> kBadFiles = {
     {"NegativeKy", "control:\n  k_y: -0.5\n", 2, "control.k_y", "must be at least 0"},
     {"NegativeKtheta", "control:\n  k_theta: -1.5\n", 2, "control.k_theta", "must be at least 0"},
     {"NegativeOdometryNoise", "control:\n  odometry_noise: -0.01\n", 2, "control.odometry_noise", "must be at least 0"},
-    {"NegativeOpenLoopChord", "control:\n  open_loop_min_chord: -0.5\n", 2, "control.open_loop_min_chord", "must be at least 0"},
+    {"NegativeOpenLoopChord", "control:\n  open_loop_min_chord: -0.5\n", 2, "control.open_loop_min_chord",
+     "must be at least 0"},
     {"ZeroLeaderTimeout", "control:\n  leader_timeout: 0\n", 2, "control.leader_timeout", "must be greater than 0"},
     {"ZeroMaxDecel", "control:\n  max_decel: 0\n", 2, "control.max_decel", "must be greater than 0"},
+    {"UnknownLaw", "control:\n  law: stanley\n", 2, "control.law",
+     "\"stanley\" is not one of kanayama, pure_pursuit, regulated_pure_pursuit"},
+    {"RotateToHeadingNotAFlag", "control:\n  pursuit:\n    use_rotate_to_heading: yes\n", 3,
+     "control.pursuit.use_rotate_to_heading", "\"yes\" is not one of false, true"},
+    {"LookaheadLimitsOutOfOrder", "control:\n  pursuit:\n    min_lookahead_dist: 2.0\n    max_lookahead_dist: 1.0\n", 4,
+     "control.pursuit.max_lookahead_dist", "1 m must be at least min_lookahead_dist (2 m)"},
+    {"ZeroLookaheadTime", "control:\n  pursuit:\n    lookahead_time: 0\n", 3, "control.pursuit.lookahead_time",
+     "must be greater than 0"},
 
     // ekf.
     {"NegativeSpeedNoise", "ekf:\n  speed_noise_std: -0.05\n", 2, "ekf.speed_noise_std", "must be at least 0"},

@@ -17,10 +17,10 @@
 
 #include "formation/core/angles.hpp"
 #include "formation/io/run_output.hpp"
+#include "formation/localization/uwb.hpp"
 #include "formation/planning/plan.hpp"
 #include "formation/sim/run_summary.hpp"
 #include "formation/sim/simulator.hpp"
-#include "formation/localization/uwb.hpp"
 #include "formation/sim/world.hpp"
 
 namespace formation {
@@ -92,9 +92,10 @@ std::size_t index_at(const SimResult& result, double t) {
 
 bool all_finite(const RobotTrace& trace) {
   for (std::size_t k = 0; k < trace.truth.size(); ++k) {
-    for (const double value : {trace.truth[k].x, trace.truth[k].y, trace.truth[k].heading, trace.estimate[k].x,
-                               trace.estimate[k].y, trace.estimate[k].heading, trace.v[k], trace.omega[k],
-                               trace.command[k].v, trace.command[k].omega, trace.wheels[k].left, trace.wheels[k].right}) {
+    for (const double value :
+         {trace.truth[k].x, trace.truth[k].y, trace.truth[k].heading, trace.estimate[k].x, trace.estimate[k].y,
+          trace.estimate[k].heading, trace.v[k], trace.omega[k], trace.command[k].v, trace.command[k].omega,
+          trace.wheels[k].left, trace.wheels[k].right}) {
       if (!std::isfinite(value)) return false;
     }
   }
@@ -125,9 +126,8 @@ TEST(ClosedLoop, NoiselessTreeOfDepthThreeTracksItsReferenceWithinOneCentimetreT
   Scenario s = short_scenario();
   s.leader.path = PathKind::hermite;
   s.formation.shape = FormationShape::custom;
-  s.formation.followers = {{"second", {-4.0, 0.0}, "leader"},
-                           {"third", {-4.0, 0.0}, "second"},
-                           {"fourth", {-4.0, 0.0}, "third"}};
+  s.formation.followers = {
+      {"second", {-4.0, 0.0}, "leader"}, {"third", {-4.0, 0.0}, "second"}, {"fourth", {-4.0, 0.0}, "third"}};
   s = noiseless(s);
   const Plan plan = plan_scenario(s);
   const SimResult result = simulate(s, plan);
@@ -146,7 +146,8 @@ TEST(ClosedLoop, NoiselessTreeOfDepthThreeTracksItsReferenceWithinOneCentimetreT
 double crb_rmse(const std::vector<Eigen::Vector3d>& anchors, const std::vector<Eigen::Vector2d>& positions,
                 const UwbParams& uwb) {
   double sum = 0.0;
-  for (const Eigen::Vector2d& p : positions) sum += position_crb(anchors, p, uwb.tag_height, uwb.range_noise_std).trace();
+  for (const Eigen::Vector2d& p : positions)
+    sum += position_crb(anchors, p, uwb.tag_height, uwb.range_noise_std).trace();
   return std::sqrt(sum / static_cast<double>(positions.size()));
 }
 
@@ -186,8 +187,8 @@ TEST(DefaultNoise, ClosedLoopKeepsTheFormationTighterThanOpenLoopAndUwbMeetsTheC
   const double rmse = std::sqrt(squared / n);
   bias /= n;
   const double bound = crb_rmse(closed_scenario.uwb.anchors, positions, closed_scenario.uwb);
-  std::cout << "[measured] leader UWB RMSE " << rmse << " m over " << leader.fixes.size() << " fixes; CRB "
-            << bound << " m; mean error (" << bias.x() << ", " << bias.y() << ") m\n";
+  std::cout << "[measured] leader UWB RMSE " << rmse << " m over " << leader.fixes.size() << " fixes; CRB " << bound
+            << " m; mean error (" << bias.x() << ", " << bias.y() << ") m\n";
   EXPECT_NEAR(closed_summary.robots[0].uwb_rmse_m, rmse, 1e-12);
   // ~1400 fixes: the RMSE of an efficient estimator is within a few percent of the bound; 10 % allows
   // for the small-sample spread and the estimator's second-order bias at σ/range ≈ 1e-3.
@@ -295,7 +296,8 @@ TEST(Broadcast, FollowersSeeTheLeaderOnlyThroughItsEstimateAtTheUwbRate) {
   const RobotTrace& la = a.robots[0];
   const RobotTrace& lb = b.robots[0];
   const std::size_t pushed_at = first_difference([&](std::size_t k) { return la.truth[k].y != lb.truth[k].y; });
-  const std::size_t estimate_moved = first_difference([&](std::size_t k) { return la.estimate[k].x != lb.estimate[k].x; });
+  const std::size_t estimate_moved =
+      first_difference([&](std::size_t k) { return la.estimate[k].x != lb.estimate[k].x; });
   const std::size_t followers_moved = first_difference([&](std::size_t k) {
     for (std::size_t i = 1; i < a.robots.size(); ++i) {
       if (a.robots[i].command[k].v != b.robots[i].command[k].v ||
@@ -478,7 +480,8 @@ TEST(Determinism, SameSeedSameRunAndAnotherSeedChangesTheRobots) {
   const SimResult second = simulate(s, plan);
   expect_identical(first, second);
   EXPECT_EQ(robots_csv(first), robots_csv(second));
-  EXPECT_EQ(io::summary_to_json(summarize(s, plan, first)).dump(), io::summary_to_json(summarize(s, plan, second)).dump());
+  EXPECT_EQ(io::summary_to_json(summarize(s, plan, first)).dump(),
+            io::summary_to_json(summarize(s, plan, second)).dump());
   Scenario other = s;
   other.sim.seed = s.sim.seed + 1;
   const Plan other_plan = plan_scenario(other);
@@ -507,9 +510,9 @@ TEST(Summary, JsonHasEveryDocumentedMetricWithTheTracesValues) {
   for (std::size_t i = 0; i < result.robots.size(); ++i) {
     const nlohmann::json& r = json["robots"][i];
     const RobotTrace& trace = result.robots[i];
-    for (const char* key : {"name", "position_rmse_m", "position_max_m", "uwb_rmse_m", "uwb_max_m", "v_rmse_mps",
-                            "omega_rmse_radps", "heading_rmse_rad", "estimate_rmse_m", "uwb_fixes",
-                            "uwb_failed_fixes"}) {
+    for (const char* key :
+         {"name", "position_rmse_m", "position_max_m", "uwb_rmse_m", "uwb_max_m", "v_rmse_mps", "omega_rmse_radps",
+          "heading_rmse_rad", "estimate_rmse_m", "uwb_fixes", "uwb_failed_fixes"}) {
       EXPECT_TRUE(r.contains(key)) << key;
     }
     EXPECT_EQ(r["name"], trace.name);
@@ -563,7 +566,8 @@ TEST(Summary, JsonHasEveryDocumentedMetricWithTheTracesValues) {
       EXPECT_EQ(step[mode].contains("rise_time_s"), step[mode]["rose"].get<bool>()) << axis << " " << mode;
       EXPECT_EQ(step[mode].contains("settling_time_s"), step[mode]["settled"].get<bool>()) << axis << " " << mode;
     }
-    EXPECT_LT(step["with_pid"]["steady_state_error"].get<double>(), step["without_pid"]["steady_state_error"].get<double>())
+    EXPECT_LT(step["with_pid"]["steady_state_error"].get<double>(),
+              step["without_pid"]["steady_state_error"].get<double>())
         << axis;
   }
   EXPECT_LE(json["step_responses"]["linear"]["with_pid"]["steady_state_error"].get<double>(), 0.03);
@@ -603,12 +607,14 @@ TEST(Summary, RobotsCsvHasTheRequiredColumnsAndOneRowPerRobotPerSample) {
   ASSERT_GE(cells.size(), 17u);
   const RobotTrace& trace = result.robots[robot];
   EXPECT_EQ(cells[1], trace.name);
-  const std::vector<double> expected{result.times[k],        trace.reference[k].x,       trace.reference[k].y,
-                                     trace.reference[k].heading, trace.reference[k].v,   trace.reference[k].omega,
-                                     trace.truth[k].x,       trace.truth[k].y,           trace.truth[k].heading,
-                                     trace.v[k],             trace.omega[k],             trace.wheels[k].left,
-                                     trace.wheels[k].right,  trace.estimate[k].x,        trace.estimate[k].y,
-                                     trace.estimate[k].heading};
+  const std::vector<double> expected{result.times[k],        trace.reference[k].x,
+                                     trace.reference[k].y,   trace.reference[k].heading,
+                                     trace.reference[k].v,   trace.reference[k].omega,
+                                     trace.truth[k].x,       trace.truth[k].y,
+                                     trace.truth[k].heading, trace.v[k],
+                                     trace.omega[k],         trace.wheels[k].left,
+                                     trace.wheels[k].right,  trace.estimate[k].x,
+                                     trace.estimate[k].y,    trace.estimate[k].heading};
   for (std::size_t c = 0; c < expected.size(); ++c) {
     const std::size_t column = c == 0 ? 0 : c + 1;
     EXPECT_EQ(std::stod(cells[column]), expected[c]) << "column " << column;

@@ -129,14 +129,16 @@ TEST(StreamingRun, MetricsAsTheRunGoesEqualABruteForcePassOverTheWholeRun) {
     EXPECT_EQ(summary.pairs[p].b, b.name);
     EXPECT_EQ(summary.pairs[p].rms_error_m, rms(error));
   }
-  EXPECT_NEAR(summary.formation_rms_error_m, std::sqrt(sum / static_cast<double>(count)), 1e-12 * summary.formation_rms_error_m);
+  EXPECT_NEAR(summary.formation_rms_error_m, std::sqrt(sum / static_cast<double>(count)),
+              1e-12 * summary.formation_rms_error_m);
   // The push: its peak is the pushed robot's largest tracking error after the push.
   ASSERT_EQ(summary.faults.size(), 1U);
   const RobotTrace& pushed = result.robots[plan.index_of("f3").value()];
   double peak = 0.0;
   for (std::size_t k = 0; k < result.times.size(); ++k) {
     if (result.times[k] > 1.5) {
-      peak = std::max(peak, std::hypot(pushed.truth[k].x - pushed.reference[k].x, pushed.truth[k].y - pushed.reference[k].y));
+      peak = std::max(peak,
+                      std::hypot(pushed.truth[k].x - pushed.reference[k].x, pushed.truth[k].y - pushed.reference[k].y));
     }
   }
   EXPECT_EQ(summary.faults[0].peak_error_m, peak);
@@ -189,7 +191,9 @@ TEST(StreamingRun, NearMissesAndCollisionsAreEveryPairCloserThanTheLimitsAtEvery
   scenario.leader.start = {0.0, 0.0, 0.0};
   scenario.leader.goal = {20.0, 2.0, 0.0};
   scenario.formation.shape = FormationShape::custom;
-  scenario.formation.followers = {{"a", {-2.0, 1.2}, "leader"}, {"b", {-2.0, -1.2}, "leader"}, {"c", {-4.0, 0.0}, "leader"},
+  scenario.formation.followers = {{"a", {-2.0, 1.2}, "leader"},
+                                  {"b", {-2.0, -1.2}, "leader"},
+                                  {"c", {-4.0, 0.0}, "leader"},
                                   {"d", {-4.0, 1.5}, "c"}};
   scenario.robot.min_separation = 1.0;
   scenario.sim.duration = 12.0;
@@ -296,7 +300,9 @@ TEST(FormationPairs, AllPairsUpToTwentyRobotsThenTheEdges) {
     } else {
       std::vector<ReferenceState> start;
       for (std::size_t r = 0; r < n; ++r) start.push_back(reference_at(plan, r, 0.0));
-      const auto distance = [&](std::size_t a, std::size_t b) { return std::hypot(start[a].x - start[b].x, start[a].y - start[b].y); };
+      const auto distance = [&](std::size_t a, std::size_t b) {
+        return std::hypot(start[a].x - start[b].x, start[a].y - start[b].y);
+      };
       for (std::size_t i = 1; i < n; ++i) expected.insert({*plan.parent_of(i), i});
       for (std::size_t i = 0; i < n; ++i) {
         double nearest = INFINITY;

@@ -18,10 +18,12 @@ void expect_world_matches_step(StepKind kind, double magnitude, WheelControlMode
   scenario.wheels = mode;
   scenario.sim.odometry_noise = 0.0;
   constexpr double kDuration = 2.0;  // s, a whole number of steps
-  const StepResponse expected = simulate_step_response(scenario.motor.simulated_drive(scenario.robot.wheel_base),
-                                                       scenario.wheel_driver(), kind, magnitude, scenario.sim.dt, kDuration);
+  const StepResponse expected =
+      simulate_step_response(scenario.motor.simulated_drive(scenario.robot.wheel_base), scenario.wheel_driver(), kind,
+                             magnitude, scenario.sim.dt, kDuration);
   World world(scenario, {"leader"}, {Pose2{}});
-  const VelocityCommand command = kind == StepKind::linear ? VelocityCommand{magnitude, 0.0} : VelocityCommand{0.0, magnitude};
+  const VelocityCommand command =
+      kind == StepKind::linear ? VelocityCommand{magnitude, 0.0} : VelocityCommand{0.0, magnitude};
   // The step response shortens its last step to land on `duration`; 2 − 199·0.01 differs from 0.01 in its
   // last bit, so the last sample is left out.
   for (std::size_t k = 1; k + 1 < expected.time.size(); ++k) {

@@ -11,8 +11,8 @@
 namespace formation::test_support {
 
 /// Expects `action` to throw ParameterError on `field` whose message names the field, `value` and `limit`.
-inline void expect_parameter_error(const std::function<void()>& action, const std::string& field, const std::string& value,
-                                   const std::string& limit) {
+inline void expect_parameter_error(const std::function<void()>& action, const std::string& field,
+                                   const std::string& value, const std::string& limit) {
   try {
     action();
     ADD_FAILURE() << "no ParameterError for " << field;

@@ -2,9 +2,12 @@
 // What the software on one robot is configured with: its control law and gains, the limits of its
 // wheels, its control step, its UWB anchors and its pose filter. Nothing of the scenario file or the plan.
 
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "formation/control/pursuit.hpp"
+#include "formation/control/safety_filter.hpp"
 #include "formation/control/tracking.hpp"
 #include "formation/core/enum_names.hpp"
 #include "formation/core/parameters.hpp"
@@ -20,18 +23,22 @@ enum class ControlMode {
 
 [[nodiscard]] std::string to_string(ControlMode mode);
 
-inline constexpr EnumName<ControlMode> kControlModeNames[]{{ControlMode::closed_loop, "closed_loop"}, {ControlMode::open_loop, "open_loop"}};
+inline constexpr EnumName<ControlMode> kControlModeNames[]{{ControlMode::closed_loop, "closed_loop"},
+                                                           {ControlMode::open_loop, "open_loop"}};
 
 /// The control law of every robot: the scenario file's `control` keys that the robots run.
 struct ControlParams {
   ControlMode mode{ControlMode::closed_loop};
+  TrackingLaw law{TrackingLaw::kanayama};  ///< closed_loop's law; open_loop has none
   TrackingGains gains;
-  double parent_timeout{0.5};   ///< s without a parent's state before a follower brakes to a stop
-  double max_decel{0.5};        ///< m/s², braking when the parent is lost
+  double parent_timeout{0.5};  ///< s without a parent's state before a follower brakes to a stop
+  double max_decel{0.5};       ///< m/s², braking when the parent is lost
   /// m; open_loop followers differentiate their desired positions over chords at least this long
   double open_loop_min_chord{0.5};
+  PursuitParams pursuit;  ///< the pursuit laws' parameters (control.pursuit.*)
 
-  /// mode, the gains' keys (k_x, k_y, k_theta), leader_timeout, max_decel, open_loop_min_chord.
+  /// mode, law, the gains' keys (k_x, k_y, k_theta), leader_timeout, max_decel, open_loop_min_chord,
+  /// pursuit.*.
   static const std::vector<Key<ControlParams>>& keys();
   void validate(const std::string& prefix = "control") const;
 };
@@ -43,6 +50,10 @@ struct AgentParams {
   double dt{0.01};              ///< s, the control step
   UwbParams uwb;                ///< the anchors, the tag and the ranges' noise the fixes assume
   EkfParams ekf;
+  SafetyParams safety;  ///< the filter against the neighbours it hears
+  double radius{0.3};   ///< m, the robot's footprint (robot.radius)
+  /// What the filter also keeps clear of: the scenario's obstacles and arena (null: none).
+  std::shared_ptr<const ObstacleField> obstacles;
 
   /// Throws ParameterError naming the key ("control.k_x", "uwb.rate", "ekf.gate", "wheel_base").
   void validate() const;

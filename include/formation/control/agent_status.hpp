@@ -17,6 +17,15 @@ enum class AgentStatus {
 
 [[nodiscard]] std::string to_string(AgentStatus status);
 
+enum class SafetyAction {
+  none,      ///< the nominal command was already safe: returned unchanged, bit for bit
+  adjusted,  ///< changed as little as possible to keep every constraint
+  blocked,   ///< no command keeps every constraint: brake to a stop
+};
+
+inline constexpr EnumName<SafetyAction> kSafetyActionNames[]{
+    {SafetyAction::none, "none"}, {SafetyAction::adjusted, "adjusted"}, {SafetyAction::blocked, "blocked"}};
+
 /// robots.csv's status names: leader_lost and waiting_for_leader are kept for its readers
 /// (docs/design.md, "Names kept for compatibility").
 inline constexpr EnumName<AgentStatus> kAgentStatusNames[]{{AgentStatus::tracking, "tracking"},

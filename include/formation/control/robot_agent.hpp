@@ -4,9 +4,11 @@
 // the state its parent broadcasts. The single-process simulator and the DDS nodes both run it.
 
 #include <cstddef>
+#include <deque>
 #include <optional>
 #include <span>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -15,7 +17,7 @@
 #include "formation/control/frame_broadcast.hpp"
 #include "formation/control/open_loop_follower.hpp"
 #include "formation/control/reference_source.hpp"
-#include "formation/localization/pose_ekf.hpp"
+#include "formation/localization/localizer.hpp"
 #include "formation/localization/uwb.hpp"
 
 namespace formation {
@@ -24,6 +26,9 @@ struct AgentOutput {
   VelocityCommand command;
   ReferenceState reference;  ///< what the robot tracks now (its on-line reference)
   AgentStatus status{AgentStatus::tracking};
+  std::optional<Eigen::Vector2d> lookahead;  ///< m, the pursuit laws' look-ahead point when one was pursued
+  SafetyAction safety{SafetyAction::none};   ///< what the safety filter did to the tracking law's command
+  VelocityCommand safety_change;             ///< the filtered command minus the tracking law's
 };
 
 class RobotAgent {
@@ -32,17 +37,24 @@ class RobotAgent {
   /// reference from its parent's broadcasts and its place `parent_offset` (m) in the parent's frame, and
   /// reads `reference` for its start and for the turn-rate rate it broadcasts. `reference` must outlive
   /// the agent. `initial_pose` is where the robot is placed (and knows it is).
-  RobotAgent(const AgentParams& params, std::string name, const ReferenceSource& reference,
-             const Pose2& initial_pose, std::optional<Eigen::Vector2d> parent_offset = std::nullopt);
+  RobotAgent(const AgentParams& params, std::string name, const ReferenceSource& reference, const Pose2& initial_pose,
+             std::optional<Eigen::Vector2d> parent_offset = std::nullopt);
   RobotAgent(const AgentParams&, std::string, ReferenceSource&&, const Pose2&,
              std::optional<Eigen::Vector2d> = std::nullopt) = delete;  // the reference would dangle
 
-  /// Wheel encoders: predicts the pose estimate over dt.
+  /// Wheel encoders: predicts the pose estimate over dt (Localizer::on_odometry).
   void on_odometry(const WheelSpeeds& measured, double dt);
-  /// UWB ranges: a fix, fused into the estimate when it is usable. Returns the fix's status.
+  /// UWB ranges, fused as ekf.update says (Localizer::on_ranges). Returns the status of their fix.
   UwbStatus on_ranges(std::span<const RangeMeasurement> ranges);
   /// A broadcast from this robot's parent. Returns false (and ignores it) when it is implausible.
   bool on_parent_state(const FrameBroadcast& state);
+
+  /// A neighbour's broadcast (`id`: who sent it, any number unique among the robots). The newest per sender
+  /// is kept, for at most kMaxSafetyNeighbors senders (a full table forgets the stalest); what it hears is
+  /// what its safety filter keeps clear of. Allocates its table once, at the first call.
+  void on_neighbor_state(std::size_t id, const NeighborState& state);
+  /// This robot's broadcast for its neighbours' safety filters: its estimate, last command and σ.
+  [[nodiscard]] NeighborState neighbor_state(double t) const noexcept;
 
   /// What the robot does at time t: its command, the reference it tracks and its status. Never throws.
   [[nodiscard]] AgentOutput act(double t);
@@ -52,31 +64,50 @@ class RobotAgent {
 
   [[nodiscard]] Pose2 estimate() const;
   /// The estimate's covariance over (x, y, θ): m², m·rad, rad².
-  [[nodiscard]] const Eigen::Matrix3d& estimate_covariance() const noexcept { return ekf_.covariance(); }
-  [[nodiscard]] const UwbFix& last_fix() const noexcept { return last_fix_; }
+  [[nodiscard]] Eigen::Matrix3d estimate_covariance() const { return localizer_.covariance(); }
+  [[nodiscard]] const UwbFix& last_fix() const noexcept { return localizer_.last_fix(); }
   [[nodiscard]] const std::string& name() const noexcept { return name_; }
   [[nodiscard]] std::size_t dropped_messages() const noexcept { return dropped_messages_; }
 
  private:
   [[nodiscard]] bool is_follower() const noexcept { return parent_offset_.has_value(); }
   /// The failsafe of a follower whose parent went silent: brake along the current curvature, then hold.
-  [[nodiscard]] AgentOutput brake(double elapsed);
+  [[nodiscard]] AgentOutput brake(double t, double elapsed);
+  /// The safety filter on output.command against the neighbours heard, extrapolated to t.
+  void keep_clear(double t, AgentOutput& output) noexcept;
   /// The control law's command for `reference`: open loop (the paper) or Kanayama's feedback.
   [[nodiscard]] VelocityCommand control_command(const ReferenceState& reference) const;
+  /// A pursuit law's step at time t on the reference path around `reference`, the on-line reference.
+  [[nodiscard]] PursuitOutput pursue(double t, const ReferenceState& reference);
 
   AgentParams params_;
   std::string name_;
   const ReferenceSource& reference_;
   std::optional<Eigen::Vector2d> parent_offset_;
   std::optional<OpenLoopFollower> open_loop_;  ///< a follower in open_loop mode
-  PoseEkf ekf_;
-  UwbFix last_fix_;
+  Localizer localizer_;
   std::optional<FrameBroadcast> parent_state_;
   double last_parent_time_{0.0};
   ReferenceState last_reference_;
   VelocityCommand last_command_;
   double last_step_time_{0.0};
   std::size_t dropped_messages_{0};
+  // The pursuit laws' reference path: the planned positions at the grid times k·kPathStep around now
+  // (planned_ holds k = first_planned_, first_planned_ + 1, ...) and the window moved onto the on-line
+  // reference, kept between steps so that each step evaluates only the grid times it newly needs.
+  std::deque<Eigen::Vector2d> planned_;
+  long long first_planned_{0};
+  std::vector<Eigen::Vector2d> path_;
+  struct HeardNeighbor {
+    std::size_t id;
+    NeighborState state;
+    double distance;  ///< m between the two estimates when it was heard
+  };
+  std::vector<HeardNeighbor> neighbors_;       ///< at most kMaxSafetyNeighbors
+  std::vector<NeighborState> neighbor_now_;    ///< act()'s working memory: the neighbours extrapolated to now
+  std::vector<std::size_t> obstacle_scratch_;  ///< keep_clear's working memory: the obstacles near
+  std::vector<LinearConstraint> statics_;      ///< and their constraints
+  HoldClock hold_;                             ///< how long the filter has held it from its reference
 };
 
 }  // namespace formation

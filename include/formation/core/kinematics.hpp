@@ -52,8 +52,8 @@ struct PaperVelocity {
 /// One step of the unicycle moving with constant v and ω for dt, integrated exactly along the arc,
 /// and its Jacobians with respect to the pose (F) and to (v, ω) (G).
 struct ArcStep {
-  Eigen::Vector3d pose;          ///< (x, y, θ) after the step, θ wrapped to (−π, π]
-  Eigen::Matrix3d F;             ///< ∂pose'/∂pose
+  Eigen::Vector3d pose;           ///< (x, y, θ) after the step, θ wrapped to (−π, π]
+  Eigen::Matrix3d F;              ///< ∂pose'/∂pose
   Eigen::Matrix<double, 3, 2> G;  ///< ∂pose'/∂(v, ω)
 };
 

@@ -130,22 +130,24 @@ struct Key {
   KeyKind kind{KeyKind::real};
   std::string unit;
   std::string doc;
-  Range range{};             ///< real, angle (in degrees), integer, optional_real
-  std::string section;       ///< the file's section when it is not the struct's prefix ("control" for sim's odometry_noise)
+  Range range{};        ///< real, angle (in degrees), integer, optional_real
+  std::string section;  ///< the file's section when it is not the struct's prefix ("control" for sim's odometry_noise)
   std::size_t max_items{0};  ///< list: the longest list accepted
   std::string range_text;    ///< the key table's range when it is not derived from `range` (lists, seeds)
 
-  std::function<double&(T&)> real;                 ///< real, angle
-  std::function<int&(T&)> integer;                 ///< integer
+  std::function<double&(T&)> real;                     ///< real, angle
+  std::function<int&(T&)> integer;                     ///< integer
   std::function<std::optional<double>&(T&)> optional;  ///< optional_real
-  std::function<std::uint64_t&(T&)> seed;          ///< seed
-  std::vector<std::string> choices;                ///< choice: the names, in declaration order
-  std::function<std::size_t(const T&)> choice_index;    ///< choice: which of `choices` the value is
-  std::function<void(T&, std::size_t)> set_choice;      ///< choice
-  std::function<std::size_t(const T&)> size;       ///< list: its length
+  std::function<std::uint64_t&(T&)> seed;              ///< seed
+  std::vector<std::string> choices;                    ///< choice: the names, in declaration order
+  std::function<std::size_t(const T&)> choice_index;   ///< choice: which of `choices` the value is
+  std::function<void(T&, std::size_t)> set_choice;     ///< choice
+  std::function<std::size_t(const T&)> size;           ///< list: its length
 
   /// The dotted key under `prefix` ("leader.start.x"), or under `section` when the key has one.
-  [[nodiscard]] std::string key(std::string_view prefix) const { return join_key(section.empty() ? prefix : section, name); }
+  [[nodiscard]] std::string key(std::string_view prefix) const {
+    return join_key(section.empty() ? prefix : section, name);
+  }
 
   /// The accepted values as the key table prints them.
   [[nodiscard]] std::string table_range() const {
@@ -186,7 +188,8 @@ template <class T>
 }
 
 template <class T>
-[[nodiscard]] Key<T> real_key(std::string name, std::string unit, std::string doc, Range range, std::function<double&(T&)> member) {
+[[nodiscard]] Key<T> real_key(std::string name, std::string unit, std::string doc, Range range,
+                              std::function<double&(T&)> member) {
   Key<T> k = make_key<T>(std::move(name), KeyKind::real, std::move(unit), std::move(doc), range);
   k.real = std::move(member);
   return k;
@@ -194,7 +197,8 @@ template <class T>
 
 template <class T>
 [[nodiscard]] Key<T> real_key(std::string name, std::string unit, std::string doc, Range range, double T::*member) {
-  return real_key<T>(std::move(name), std::move(unit), std::move(doc), range, [member](T& t) -> double& { return t.*member; });
+  return real_key<T>(std::move(name), std::move(unit), std::move(doc), range,
+                     [member](T& t) -> double& { return t.*member; });
 }
 
 /// An angle held in rad and given in degrees, within kHeading.
@@ -230,7 +234,8 @@ template <class T>
 
 /// An enum by name: `names` (kPathKindNames, ...) gives the names; the unit column lists them.
 template <class T, class Enum>
-[[nodiscard]] Key<T> choice_key(std::string name, std::string doc, std::span<const EnumName<Enum>> names, Enum T::*member) {
+[[nodiscard]] Key<T> choice_key(std::string name, std::string doc, std::span<const EnumName<Enum>> names,
+                                Enum T::*member) {
   Key<T> k = make_key<T>(std::move(name), KeyKind::choice, "", std::move(doc));
   std::vector<Enum> values;
   for (const EnumName<Enum>& entry : names) {
@@ -251,8 +256,8 @@ template <class T, class Enum>
 /// A list of at most `max_items`; `items` says what each item holds, for the key table. The loader reads
 /// the items; validate() checks the length from here and each item in code.
 template <class T, class Item>
-[[nodiscard]] Key<T> list_key(std::string name, std::string unit, std::string doc, std::size_t max_items, std::string items,
-                              std::vector<Item> T::*member) {
+[[nodiscard]] Key<T> list_key(std::string name, std::string unit, std::string doc, std::size_t max_items,
+                              std::string items, std::vector<Item> T::*member) {
   Key<T> k = make_key<T>(std::move(name), KeyKind::list, std::move(unit), std::move(doc));
   k.max_items = max_items;
   k.range_text = "at most " + std::to_string(max_items) + " items" + (items.empty() ? "" : "; " + items);
@@ -270,7 +275,8 @@ template <class Outer, class Inner>
   out.range_text = key.range_text;
   if (key.real) out.real = [f = key.real, member](Outer& o) -> double& { return f(member(o)); };
   if (key.integer) out.integer = [f = key.integer, member](Outer& o) -> int& { return f(member(o)); };
-  if (key.optional) out.optional = [f = key.optional, member](Outer& o) -> std::optional<double>& { return f(member(o)); };
+  if (key.optional)
+    out.optional = [f = key.optional, member](Outer& o) -> std::optional<double>& { return f(member(o)); };
   if (key.seed) out.seed = [f = key.seed, member](Outer& o) -> std::uint64_t& { return f(member(o)); };
   out.choices = key.choices;
   if (key.choice_index) {
@@ -283,8 +289,10 @@ template <class Outer, class Inner>
 
 /// Appends every key of `Inner` lifted under `prefix` through `member`.
 template <class Outer, class Inner>
-void append_keys(std::vector<Key<Outer>>& out, std::string_view prefix, const std::vector<Key<Inner>>& keys, Inner Outer::*member) {
-  for (const Key<Inner>& key : keys) out.push_back(lift<Outer, Inner>(key, prefix, [member](Outer& o) -> Inner& { return o.*member; }));
+void append_keys(std::vector<Key<Outer>>& out, std::string_view prefix, const std::vector<Key<Inner>>& keys,
+                 Inner Outer::*member) {
+  for (const Key<Inner>& key : keys)
+    out.push_back(lift<Outer, Inner>(key, prefix, [member](Outer& o) -> Inner& { return o.*member; }));
 }
 
 /// Checks every declared key of `value` (ranges, list lengths) under `prefix`; throws ParameterError

@@ -31,6 +31,12 @@ struct PointPair {
 /// per pair, k the most pairs of one point. radius must be finite and > 0 (else returns empty).
 [[nodiscard]] std::vector<PointPair> pairs_within(const std::vector<Eigen::Vector2d>& points, double radius);
 
+/// How many pairs of `points` are within `radius` (the pairs pairs_within finds), counting no further than
+/// `stop_at`: O(N log N) plus O(1) per pair counted, so that a budget can be checked without listing
+/// pairs that would not fit in it.
+[[nodiscard]] std::size_t count_pairs_within(const std::vector<Eigen::Vector2d>& points, double radius,
+                                             std::size_t stop_at = static_cast<std::size_t>(-1));
+
 /// Pairs closer than a radius over a sequence of positions that move a little at a time: a list of candidate
 /// pairs within radius + margin (a Verlet list) is rebuilt with pairs_within only when some point has moved more
 /// than margin / 2 since the last rebuild, when the number of points changes, or when the radius asked for exceeds

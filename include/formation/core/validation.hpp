@@ -52,17 +52,16 @@ inline void require_non_negative(const std::string& field, double value) {
 inline void require_in_range(const std::string& field, double value, double low, double high) {
   require_finite(field, value);
   if (value < low || value > high) {
-    throw ParameterError(field, format_value(value) + " must be within [" + format_value(low) + ", " +
-                                    format_value(high) + "]");
+    throw ParameterError(
+        field, format_value(value) + " must be within [" + format_value(low) + ", " + format_value(high) + "]");
   }
 }
 
-inline void require_less(const std::string& field, double value, const std::string& limit_name,
-                         double limit) {
+inline void require_less(const std::string& field, double value, const std::string& limit_name, double limit) {
   require_finite(field, value);
   if (!(value < limit)) {
-    throw ParameterError(field, format_value(value) + " must be less than " + limit_name + " (" +
-                                    format_value(limit) + ")");
+    throw ParameterError(field,
+                         format_value(value) + " must be less than " + limit_name + " (" + format_value(limit) + ")");
   }
 }
 

@@ -8,10 +8,16 @@
 #include <dds/dds.h>
 
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
 #include <stdexcept>
 #include <string>
+#include <string_view>
+#include <unordered_map>
 #include <utility>
 #include <vector>
 
@@ -70,14 +76,60 @@ inline constexpr EnumName<QosProfile> kQosProfileNames[]{
     {QosProfile::ros_clock, "best effort, volatile, keep last 1 (ROS 2 ClockQoS)"},
     {QosProfile::ros_discovery_info, "reliable, transient local, keep last 1 (ROS 2 ros_discovery_info)"}};
 
+/// The USER_DATA key that names the run of a formation process's reader or writer, after its type hash:
+/// "typehash=RIHS01_...;formation_run=<run>;". ROS 2 reads only its own keys there (rmw_dds_common's
+/// parse_key_value), so topics, types and hashes stay what ROS 2 tools see.
+inline constexpr std::string_view kRunUserDataKey = "formation_run";
+
+/// The most characters of a run id; a run id is letters, digits, '_' and '-' (no ';' or '=', which
+/// USER_DATA's key=value; pairs would split).
+inline constexpr std::size_t kMaxRunIdLength = 64;
+
+/// Throws std::invalid_argument naming `source` (the option) when `run` is not a valid run id.
+void require_valid_run_id(std::string_view run, std::string_view source);
+
+/// The value of `key` in USER_DATA of the form "key=value;key=value;...", or none when it is not there.
+[[nodiscard]] std::optional<std::string> user_data_value(std::string_view user_data, std::string_view key);
+
+/// A run's verdicts on the endpoints its participant has matched (true: of the run or of none), shared
+/// with Cyclone's receive threads, which consult them before a sample enters a reader's history.
+class RunVerdicts {
+ public:
+  explicit RunVerdicts(std::string run) : run_(std::move(run)) {}
+  [[nodiscard]] const std::string& run() const noexcept { return run_; }
+  [[nodiscard]] std::optional<bool> find(dds_instance_handle_t endpoint) const;
+  void set(dds_instance_handle_t endpoint, bool same_run);
+
+ private:
+  std::string run_;
+  mutable std::mutex mutex_;
+  std::unordered_map<dds_instance_handle_t, bool> verdicts_;
+};
+
+/// What the topic filter of a run's topic reads (RunVerdicts) and counts (the samples it kept out).
+struct RunTopicFilter {
+  const RunVerdicts* verdicts{nullptr};
+  std::atomic<std::uint64_t> other_run_samples{0};
+};
+
 /// One participant in a domain (USER_DATA "enclave=/;" as rmw_cyclonedds sets it), the topics its
 /// readers and writers use (created once per name), and the GIDs of those readers and writers.
+///
+/// A participant of a run (`run` given) marks each of its readers and writers with the run, and its
+/// readers hear only writers of the same run or of no run (ROS 2 nodes, tools): two runs on one domain
+/// do not hear each other, whatever their topics. A participant of no run hears every writer. The
+/// samples of another run's writer are kept out of the readers' histories (a topic filter), so that they
+/// cannot push the run's own samples out of a keep-last history either.
 class Participant {
  public:
-  explicit Participant(std::uint32_t domain);
+  explicit Participant(std::uint32_t domain, std::optional<std::string> run = std::nullopt);
 
   [[nodiscard]] dds_entity_t get() const noexcept { return participant_.get(); }
   [[nodiscard]] std::uint32_t domain() const noexcept { return domain_; }
+  /// The run's verdicts; null for a participant of no run.
+  [[nodiscard]] const std::shared_ptr<RunVerdicts>& verdicts() const noexcept { return verdicts_; }
+  /// The filter of the topic `name` (created by topic()); null for a participant of no run.
+  [[nodiscard]] RunTopicFilter* topic_filter(const std::string& name) const;
   /// The topic `name` of type `descriptor`, created on first use.
   [[nodiscard]] dds_entity_t topic(const std::string& name, const dds_topic_descriptor_t* descriptor);
 
@@ -94,6 +146,8 @@ class Participant {
   void publish_entities_info();
 
   std::uint32_t domain_;
+  std::shared_ptr<RunVerdicts> verdicts_;
+  std::map<std::string, std::unique_ptr<RunTopicFilter>> filters_;  ///< stable addresses, held by Cyclone
   Entity participant_;
   std::map<std::string, Entity> topics_;
   std::vector<Gid> readers_;
@@ -108,6 +162,35 @@ struct Descriptor;
 template <>
 struct Descriptor<ParticipantEntitiesInfoMsg> {
   static const dds_topic_descriptor_t* get() noexcept { return &rmw_dds_common_msg_dds__ParticipantEntitiesInfo__desc; }
+};
+
+/// Which matched endpoints of a reader or writer belong to its participant's run (Participant): the
+/// others' samples are not passed on and they are not counted as matched. Decided once per endpoint,
+/// from its USER_DATA as discovery reported it, into the participant's RunVerdicts.
+class RunFilter {
+ public:
+  RunFilter() = default;
+  RunFilter(const Participant& participant, const std::string& topic)
+      : verdicts_(participant.verdicts()), topic_(participant.topic_filter(topic)) {}
+
+  /// Decides on the writers `reader` has matched since the last call, so that the topic filter keeps
+  /// their samples out from then on.
+  void update(dds_entity_t reader);
+  /// True when a sample from the matched writer `writer` of `reader` is to be passed on; counts the others.
+  bool accepts_sample(dds_entity_t reader, dds_instance_handle_t writer);
+  /// The matched endpoints of `endpoint` (a reader's writers, a writer's readers) of this run or of none.
+  [[nodiscard]] std::uint32_t matched(dds_entity_t endpoint, bool is_reader) const;
+  /// Samples of writers of another run, kept out of the history or not passed on.
+  [[nodiscard]] std::uint64_t other_run_samples() const noexcept {
+    return topic_ != nullptr ? topic_->other_run_samples.load() : 0;
+  }
+
+ private:
+  [[nodiscard]] bool same_run(dds_entity_t endpoint, bool is_reader, dds_instance_handle_t peer) const;
+
+  std::shared_ptr<RunVerdicts> verdicts_;
+  RunTopicFilter* topic_{nullptr};
+  std::uint32_t matched_total_{0};  ///< the reader's total matches when update() last looked
 };
 
 /// A writer of T, on `topic` with `profile`.
@@ -127,22 +210,26 @@ class Writer {
  private:
   Entity writer_;
   std::string topic_;
+  RunFilter filter_;
   std::uint64_t errors_{0};
 };
 
-/// A reader of T, on `topic` with `profile`, ignoring the participant's own writers (as ROS 2 does).
+/// A reader of T, on `topic` with `profile`, ignoring the participant's own writers (as ROS 2 does) and
+/// the writers of another run (Participant).
 template <typename T>
 class Reader {
  public:
   Reader() = default;
   Reader(Participant& participant, const std::string& topic, QosProfile profile);
 
-  /// Takes every sample available and calls `on_sample(const T&)` for each one that carries data.
-  /// Returns how many it passed on.
+  /// Takes every sample available and calls `on_sample(const T&)` for each one that carries data from
+  /// a writer of this run (or of none). Returns how many it passed on.
   template <typename F>
   std::size_t take_each(F&& on_sample);
-  /// Writers matched right now.
+  /// Writers of this run (or of none) matched right now.
   [[nodiscard]] std::uint32_t matched() const noexcept;
+  /// Samples taken from writers of another run and not passed on.
+  [[nodiscard]] std::uint64_t other_run_samples() const noexcept { return filter_.other_run_samples(); }
   /// A read condition that triggers while samples are available, for a WaitSet.
   [[nodiscard]] dds_entity_t condition() const noexcept { return condition_.get(); }
   [[nodiscard]] dds_entity_t get() const noexcept { return reader_.get(); }
@@ -152,6 +239,7 @@ class Reader {
   Entity reader_;
   Entity condition_;
   std::string topic_;
+  RunFilter filter_;
 };
 
 /// Blocks until one of the attached conditions triggers or a timeout passes.
@@ -173,14 +261,14 @@ namespace detail {
                                          const dds_topic_descriptor_t* descriptor, QosProfile profile);
 [[nodiscard]] dds_entity_t create_reader(Participant& participant, const std::string& topic,
                                          const dds_topic_descriptor_t* descriptor, QosProfile profile);
-[[nodiscard]] std::uint32_t publication_matched(dds_entity_t writer) noexcept;
-[[nodiscard]] std::uint32_t subscription_matched(dds_entity_t reader) noexcept;
 }  // namespace detail
 
 template <typename T>
 Writer<T>::Writer(Participant& participant, const std::string& topic, QosProfile profile)
-    : writer_(detail::create_writer(participant, topic, Descriptor<T>::get(), profile), "dds_create_writer(" + topic + ")"),
-      topic_(topic) {}
+    : writer_(detail::create_writer(participant, topic, Descriptor<T>::get(), profile),
+              "dds_create_writer(" + topic + ")"),
+      topic_(topic),
+      filter_(participant, topic) {}
 
 template <typename T>
 bool Writer<T>::write(const T& sample) noexcept {
@@ -193,27 +281,30 @@ bool Writer<T>::write(const T& sample) noexcept {
 
 template <typename T>
 std::uint32_t Writer<T>::matched() const noexcept {
-  return detail::publication_matched(writer_.get());
+  return filter_.matched(writer_.get(), false);
 }
 
 template <typename T>
 Reader<T>::Reader(Participant& participant, const std::string& topic, QosProfile profile)
-    : reader_(detail::create_reader(participant, topic, Descriptor<T>::get(), profile), "dds_create_reader(" + topic + ")"),
+    : reader_(detail::create_reader(participant, topic, Descriptor<T>::get(), profile),
+              "dds_create_reader(" + topic + ")"),
       condition_(dds_create_readcondition(reader_.get(), DDS_ANY_STATE), "dds_create_readcondition(" + topic + ")"),
-      topic_(topic) {}
+      topic_(topic),
+      filter_(participant, topic) {}
 
 template <typename T>
 template <typename F>
 std::size_t Reader<T>::take_each(F&& on_sample) {
   constexpr std::size_t kBatch = 16;
   std::size_t passed = 0;
+  filter_.update(reader_.get());
   for (;;) {
     void* samples[kBatch] = {nullptr};  // a null first pointer asks Cyclone for a loan
     dds_sample_info_t infos[kBatch];
     const dds_return_t taken = dds_take(reader_.get(), samples, infos, kBatch, kBatch);
     if (taken <= 0) break;
     for (dds_return_t i = 0; i < taken; ++i) {
-      if (!infos[i].valid_data) continue;
+      if (!infos[i].valid_data || !filter_.accepts_sample(reader_.get(), infos[i].publication_handle)) continue;
       on_sample(*static_cast<const T*>(samples[i]));
       ++passed;
     }
@@ -225,7 +316,7 @@ std::size_t Reader<T>::take_each(F&& on_sample) {
 
 template <typename T>
 std::uint32_t Reader<T>::matched() const noexcept {
-  return detail::subscription_matched(reader_.get());
+  return filter_.matched(reader_.get(), true);
 }
 
 }  // namespace formation::dds

@@ -23,22 +23,28 @@ enum class NetworkMode {
 
 [[nodiscard]] std::string to_string(NetworkMode mode);
 
-inline constexpr EnumName<NetworkMode> kNetworkModeNames[]{{NetworkMode::loopback, "loopback"}, {NetworkMode::host, "host"}};
+inline constexpr EnumName<NetworkMode> kNetworkModeNames[]{{NetworkMode::loopback, "loopback"},
+                                                           {NetworkMode::host, "host"}};
 /// "loopback" or "host"; throws std::invalid_argument naming the value otherwise.
 [[nodiscard]] NetworkMode parse_network_mode(std::string_view text);
 
 struct LaunchOptions {
   std::string scenario_file;  ///< empty: the built-in default scenario
   std::filesystem::path out_dir{"formation-out"};
-  std::optional<std::uint32_t> domain;  ///< default: ROS_DOMAIN_ID, else 0
-  double rate{0.0};                     ///< simulated s per wall s; 0: as fast as the nodes answer
-  double reply_timeout{0.5};            ///< see NodeOptions::reply_timeout
-  std::string executable;               ///< the `formation` binary to start; default: this one
-  bool write_report{true};              ///< DIR/report.html, as `formation run`
-  bool allow_infeasible{false};         ///< run a plan that `formation run` would refuse
+  std::optional<std::uint32_t> domain;         ///< default: ROS_DOMAIN_ID, else 0
+  double rate{0.0};                            ///< simulated s per wall s; 0: as fast as the nodes answer
+  double reply_timeout{0.5};                   ///< see NodeOptions::reply_timeout
+  std::string executable;                      ///< the `formation` binary to start; default: this one
+  bool write_report{true};                     ///< DIR/report.html, as `formation run`
+  bool allow_infeasible{false};                ///< run a plan that `formation run` would refuse
   NetworkMode network{NetworkMode::loopback};  ///< unless CYCLONEDDS_URI is set
-  std::filesystem::path record;  ///< the run as rosbag2 MCAP, written by the world; empty: none
+  std::filesystem::path record;                ///< the run as rosbag2 MCAP, written by the world; empty: none
+  std::optional<std::string> run_id;           ///< NodeOptions::run_id of every process; default: new_run_id()
 };
+
+/// A new run id: 16 hexadecimal digits from the system's random source, so that two launches on one
+/// domain, by one user or two, do not share one.
+[[nodiscard]] std::string new_run_id();
 
 /// The Cyclone DDS configuration of `mode` that ships with the project (config/cyclonedds-<mode>.xml):
 /// the installed copy, else the source tree's. Empty when neither exists.
@@ -68,11 +74,11 @@ struct DdsPortMapping {
   std::uint64_t base{7400};
   std::uint64_t domain_gain{250};
   std::uint64_t participant_gain{2};
-  std::uint64_t multicast_meta_offset{0};  ///< d0
-  std::uint64_t unicast_meta_offset{10};   ///< d1
-  std::uint64_t multicast_data_offset{1};  ///< d2
-  std::uint64_t unicast_data_offset{11};   ///< d3
-  std::uint64_t max_participant_index{9};  ///< the highest index a participant of the domain may take
+  std::uint64_t multicast_meta_offset{0};          ///< d0
+  std::uint64_t unicast_meta_offset{10};           ///< d1
+  std::uint64_t multicast_data_offset{1};          ///< d2
+  std::uint64_t unicast_data_offset{11};           ///< d3
+  std::uint64_t max_participant_index{9};          ///< the highest index a participant of the domain may take
   std::string source{"the Cyclone DDS defaults"};  ///< where the values come from, for messages
 
   /// The highest port a participant of `domain` may bind or send to.

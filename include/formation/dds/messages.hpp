@@ -50,10 +50,12 @@ inline constexpr std::string_view kClockTopic = "rt/clock";
 enum class RobotTopic { cmd_vel, odom, joint_states, uwb_ranges, frame_broadcast, status };
 
 /// Each topic's name under the robot's namespace.
-inline constexpr EnumName<RobotTopic> kRobotTopicNames[]{
-    {RobotTopic::cmd_vel, "cmd_vel"},       {RobotTopic::odom, "odom"},
-    {RobotTopic::joint_states, "joint_states"}, {RobotTopic::uwb_ranges, "uwb/ranges"},
-    {RobotTopic::frame_broadcast, "leader_state"}, {RobotTopic::status, "status"}};
+inline constexpr EnumName<RobotTopic> kRobotTopicNames[]{{RobotTopic::cmd_vel, "cmd_vel"},
+                                                         {RobotTopic::odom, "odom"},
+                                                         {RobotTopic::joint_states, "joint_states"},
+                                                         {RobotTopic::uwb_ranges, "uwb/ranges"},
+                                                         {RobotTopic::frame_broadcast, "leader_state"},
+                                                         {RobotTopic::status, "status"}};
 
 [[nodiscard]] std::string topic_name(const std::string& robot, RobotTopic topic);
 
@@ -70,12 +72,12 @@ inline constexpr std::array<std::string_view, 2> kWheelJoints{"left_wheel_joint"
 // --- why a message was dropped ---
 
 enum class DropReason : std::uint8_t {
-  none,           ///< accepted
-  non_finite,     ///< a NaN or infinite field
-  out_of_range,   ///< an impossible value: a speed beyond the robot's limits, an unknown anchor, a negative range
-  stale,          ///< a time in the past: older than what was already used
-  future,         ///< a time ahead of the clock
-  malformed,      ///< wrong sizes, names or enum values, or a time that is no step of the run
+  none,          ///< accepted
+  non_finite,    ///< a NaN or infinite field
+  out_of_range,  ///< an impossible value: a speed beyond the robot's limits, an unknown anchor, a negative range
+  stale,         ///< a time in the past: older than what was already used
+  future,        ///< a time ahead of the clock
+  malformed,     ///< wrong sizes, names or enum values, or a time that is no step of the run
 };
 inline constexpr std::size_t kDropReasons = 6;
 
@@ -171,12 +173,11 @@ struct UwbRangesBuffer {
   std::vector<formation_msgs_msg_dds__UwbRange_> ranges;
   std::string frame_id;
 };
-[[nodiscard]] UwbRangesMsg make_uwb_ranges(double t, const std::string& robot,
-                                           std::span<const RangeMeasurement> ranges, UwbRangesBuffer& buffer);
+[[nodiscard]] UwbRangesMsg make_uwb_ranges(double t, const std::string& robot, std::span<const RangeMeasurement> ranges,
+                                           UwbRangesBuffer& buffer);
 /// Every anchor index below `anchors` and unique, every range finite, ≥ 0 and within 2·max_range.
 [[nodiscard]] Checked<Stamped<std::vector<RangeMeasurement>>> check_uwb_ranges(const UwbRangesMsg& msg,
-                                                                               std::size_t anchors,
-                                                                               double max_range);
+                                                                               std::size_t anchors, double max_range);
 
 [[nodiscard]] FrameBroadcastMsg make_frame_broadcast(const FrameBroadcast& state) noexcept;
 /// Finite fields and a stamp within a millisecond of plan_time. The speed limits and the time in the

@@ -39,21 +39,26 @@ enum class Role { world, leader, follower };
 
 [[nodiscard]] std::string to_string(Role role);
 
-inline constexpr EnumName<Role> kRoleNames[]{{Role::world, "world"}, {Role::leader, "leader"}, {Role::follower, "follower"}};
+inline constexpr EnumName<Role> kRoleNames[]{
+    {Role::world, "world"}, {Role::leader, "leader"}, {Role::follower, "follower"}};
 [[nodiscard]] std::optional<Role> parse_role(std::string_view text);
 
 struct NodeOptions {
-  std::uint32_t domain{0};     ///< DDS domain id (ROS_DOMAIN_ID)
+  std::uint32_t domain{0};  ///< DDS domain id (ROS_DOMAIN_ID)
+  /// The run this process belongs to (Participant): it hears only the processes of the same run (and
+  /// ROS 2 nodes), so that two runs on one domain do not corrupt each other. `launch` gives each of its
+  /// runs a new one; processes started by hand share the empty one unless given --run-id.
+  std::string run_id;
   /// s of wall time a node waits for a message of the current step, per level of its leader chain;
   /// the world waits (depth + 1) times this for every live node's answer.
   double reply_timeout{0.5};
-  double rate{0.0};            ///< world: simulated s per wall s; 0 runs as fast as the nodes answer
-  double start_timeout{60.0};  ///< world: wall s to wait for every node before starting with those ready
-  std::filesystem::path out_dir;  ///< world: the run's files; empty writes none
-  bool write_report{true};        ///< world: also DIR/report.html, as `formation run`
-  bool allow_infeasible{false};   ///< world: run a plan that `formation run` would refuse
+  double rate{0.0};                       ///< world: simulated s per wall s; 0 runs as fast as the nodes answer
+  double start_timeout{60.0};             ///< world: wall s to wait for every node before starting with those ready
+  std::filesystem::path out_dir;          ///< world: the run's files; empty writes none
+  bool write_report{true};                ///< world: also DIR/report.html, as `formation run`
+  bool allow_infeasible{false};           ///< world: run a plan that `formation run` would refuse
   std::string title{"formation launch"};  ///< world: the report's title
-  std::filesystem::path record;  ///< world: the run as rosbag2 MCAP (recording.hpp); empty records nothing
+  std::filesystem::path record;           ///< world: the run as rosbag2 MCAP (recording.hpp); empty records nothing
 };
 
 /// SIGINT, SIGTERM and SIGHUP set the stop flag that every loop checks (and are not fatal any more).
@@ -63,8 +68,8 @@ void request_stop() noexcept;
 
 /// Exit codes of the node processes.
 inline constexpr int kExitOk = 0;
-inline constexpr int kExitFailed = 1;       ///< the run could not complete (peers gone, DDS failure)
-inline constexpr int kExitStopped = 130;    ///< stopped by SIGINT or SIGTERM
+inline constexpr int kExitFailed = 1;     ///< the run could not complete (peers gone, DDS failure)
+inline constexpr int kExitStopped = 130;  ///< stopped by SIGINT or SIGTERM
 
 /// Runs the world until the run's end; writes the run's files to options.out_dir. Logs to `log`.
 int run_world(const Scenario& scenario, const Plan& plan, const NodeOptions& options, std::ostream& log);

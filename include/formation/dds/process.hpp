@@ -28,8 +28,8 @@ struct ExitStatus {
 class ChildProcess {
  public:
   struct Options {
-    std::vector<std::string> env;  ///< "NAME=value" set in addition to (or over) the parent's environment
-    bool capture_output{false};    ///< stdout and stderr into a pipe read with read_output()
+    std::vector<std::string> env;   ///< "NAME=value" set in addition to (or over) the parent's environment
+    bool capture_output{false};     ///< stdout and stderr into a pipe read with read_output()
     bool new_process_group{false};  ///< its own process group, so a terminal's Ctrl-C does not reach it
   };
 

@@ -48,7 +48,16 @@ struct RecordEstimate {
 };
 
 /// Every recorded topic of one robot; the clock is apart.
-enum class RecordedTopic { joint_states, uwb_ranges, frame_broadcast, cmd_vel, odom, status, reference, reference_pose };
+enum class RecordedTopic {
+  joint_states,
+  uwb_ranges,
+  frame_broadcast,
+  cmd_vel,
+  odom,
+  status,
+  reference,
+  reference_pose
+};
 
 /// Writes one recording. Channels are made for every topic at construction, and the references'
 /// paths are written then; the run then hands each message with the time it is for.
@@ -61,8 +70,13 @@ class Recorder {
   /// The estimate for a scenario: the messages of every step (the clock, five topics per robot, two
   /// more on ranging steps) and the references, their sizes measured on samples.
   [[nodiscard]] static RecordEstimate estimate(const Scenario& scenario, const Plan& plan);
+  /// The estimate of a run of `robots` robots that ends at `run_end` (run_duration).
+  [[nodiscard]] static RecordEstimate estimate(const Scenario& scenario, std::size_t robots, double run_end);
   /// Throws ParameterError("--record", …) naming the estimate and the limit when it is over the budget.
   static void require_within_budget(const Scenario& scenario, const Plan& plan);
+  /// The same before planning, from the scenario alone (run_duration_before_planning, which time scaling
+  /// only lengthens: the planned run is checked again).
+  static void require_within_budget(const Scenario& scenario);
 
   /// One message of robot `robot` on `topic`, for simulation time `t`. False (and counted in failed())
   /// when it could not be written; never throws.

@@ -21,6 +21,10 @@ class RunRecording final : public RunObserver {
   /// Throws ParameterError("--record", …) as Recorder's constructor. Both must outlive it.
   RunRecording(const std::filesystem::path& path, const Scenario& scenario, const Plan& plan);
   ~RunRecording() override;
+
+  /// Before planning: throws ParameterError("--record", …) when a recording of the scenario's run would be
+  /// over Recorder's budget (Recorder::require_within_budget(scenario)).
+  static void require_within_budget(const Scenario& scenario);
   RunRecording(const RunRecording&) = delete;
   RunRecording& operator=(const RunRecording&) = delete;
 

@@ -27,8 +27,7 @@ struct StepMetrics {
 
 /// Computes StepMetrics of a sampled response. Offline analysis: throws ParameterError when t and y
 /// differ in length, hold fewer than 2 samples, are not finite, or t is not strictly increasing.
-[[nodiscard]] StepMetrics compute_step_metrics(std::span<const double> t, std::span<const double> y,
-                                               double target);
+[[nodiscard]] StepMetrics compute_step_metrics(std::span<const double> t, std::span<const double> y, double target);
 
 /// Which body velocity is stepped; the other one is commanded to 0.
 enum class StepKind { linear, angular };
@@ -36,13 +35,13 @@ enum class StepKind { linear, angular };
 /// Time series of a simulated step (samples at t = 0, dt, 2·dt, …, duration) and its metrics.
 struct StepResponse {
   StepKind kind{StepKind::linear};
-  double target{0.0};                   ///< Stepped velocity [m/s or rad/s].
-  std::vector<double> time;             ///< [s]
-  std::vector<double> linear_velocity;  ///< v [m/s]
+  double target{0.0};                    ///< Stepped velocity [m/s or rad/s].
+  std::vector<double> time;              ///< [s]
+  std::vector<double> linear_velocity;   ///< v [m/s]
   std::vector<double> angular_velocity;  ///< ω [rad/s]
-  std::vector<double> left_voltage;     ///< Voltage applied over the step starting at this sample [V].
-  std::vector<double> right_voltage;    ///< [V]
-  StepMetrics metrics;                  ///< Of the stepped velocity against `target`.
+  std::vector<double> left_voltage;      ///< Voltage applied over the step starting at this sample [V].
+  std::vector<double> right_voltage;     ///< [V]
+  StepMetrics metrics;                   ///< Of the stepped velocity against `target`.
   /// Mean |other velocity| over the last 10 % of the window (the robot turning in a linear step, or
   /// drifting in an angular step).
   double cross_axis_steady_state_error{0.0};

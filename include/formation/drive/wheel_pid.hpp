@@ -86,7 +86,8 @@ enum class WheelControlMode { pid, feedforward_only };
 
 [[nodiscard]] std::string to_string(WheelControlMode mode);
 
-inline constexpr EnumName<WheelControlMode> kWheelControlModeNames[]{{WheelControlMode::pid, "pid"}, {WheelControlMode::feedforward_only, "feedforward_only"}};
+inline constexpr EnumName<WheelControlMode> kWheelControlModeNames[]{
+    {WheelControlMode::pid, "pid"}, {WheelControlMode::feedforward_only, "feedforward_only"}};
 
 /// One control step in either mode: pid_step() for `pid`; for `feedforward_only` the feedforward
 /// clamped to ±voltage_limit, with `state` untouched. Never throws.

@@ -25,12 +25,26 @@ namespace formation::io {
 /// failed computation leaves nothing behind.
 using OutputFiles = std::vector<std::pair<std::string, std::string>>;
 
-/// The most rows robots.csv (and so plan.csv, which is shorter) may hold: about 3 GB of text in memory.
+/// The most rows plan.csv or robots.csv may hold: about 3 GB of text.
 inline constexpr double kMaxCsvRows = 2e7;
 
+/// Every how many samples a row of plan.csv and robots.csv is written (output.rate; 1 for every one).
+[[nodiscard]] std::size_t output_stride(const Scenario& scenario);
+
+/// Which of the plan's robots output.robots names, by index in Plan::robots; empty for all of them.
+/// Throws ParameterError ("output.robots[2]: zed is not a robot of the formation").
+[[nodiscard]] std::vector<bool> output_robots(const Scenario& scenario, const Plan& plan);
+
 /// The rows the scenario's output keys select of `plan` (output.rate, output.robots). Throws ParameterError
-/// for a name that is not a robot of the plan, and at output.rate for more than kMaxCsvRows rows.
+/// for a name that is not a robot of the plan, and at output.rate when plan.csv (every sample of the plan)
+/// or robots.csv (every step of the run) would hold more than kMaxCsvRows rows.
 [[nodiscard]] RowSelection row_selection(const Scenario& scenario, const Plan& plan);
+
+/// What is refused from the scenario alone, before planning: plan.csv's and robots.csv's rows as
+/// row_selection counts them, and, for a `run`, its robot-steps over `max_samples` (require_runnable), with
+/// the plan's duration before time scaling (which only lengthens it; row_selection and require_runnable
+/// check the planned one). Throws ParameterError naming the key.
+void check_before_planning(const Scenario& scenario, double max_samples, bool run);
 
 /// plan.json and plan.csv (the rows `rows` selects). Throws OutputError naming the file, the column or
 /// key, the robot and the time when a number is not finite.
@@ -87,7 +101,7 @@ class OutputStage {
   std::filesystem::path target_;   ///< out_dir_ resolved
   std::filesystem::path path_;
   std::vector<std::filesystem::path> created_parents_;  ///< outermost first
-  std::vector<std::string> files_;                       ///< as shown after commit(), in the order added
+  std::vector<std::string> files_;                      ///< as shown after commit(), in the order added
   bool committed_{false};
 
   friend class StreamedFile;

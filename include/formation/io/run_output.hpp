@@ -23,12 +23,14 @@ namespace formation::io {
 
 /// robots.csv written as the run happens, the rows `rows` selects. Columns: t,robot,x_ref,y_ref,
 /// heading_ref,v_ref,omega_ref,x,y,heading,v,omega,v_left,v_right,x_est,y_est,heading_est,v_cmd,
-/// omega_cmd,status. on_step throws OutputError ("robots.csv: x of left at t = 12.3 s is nan") when a
-/// value is not finite, the rows before it written.
+/// omega_cmd,status, and with `lookahead_columns` (a pursuit law's run) x_look,y_look. on_step throws
+/// OutputError ("robots.csv: x of left at t = 12.3 s is nan") when a value is not finite, the rows before
+/// it written.
 class RobotsCsvWriter final : public RunObserver {
  public:
   /// `steps`: how many steps the run has (its last is always written).
-  RobotsCsvWriter(std::ostream& out, std::vector<std::string> names, std::size_t steps, RowSelection rows = {});
+  RobotsCsvWriter(std::ostream& out, std::vector<std::string> names, std::size_t steps, RowSelection rows = {},
+                  bool lookahead_columns = false);
   void on_fix(std::size_t, const FixSample&) override {}
   void on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) override;
 
@@ -37,9 +39,14 @@ class RobotsCsvWriter final : public RunObserver {
   std::vector<std::string> names_;
   std::size_t steps_;
   RowSelection rows_;
+  bool lookahead_columns_;
 };
 
+/// Whether a run of `scenario` has a look-ahead point to write: a pursuit law in closed loop.
+[[nodiscard]] bool pursues(const Scenario& scenario);
+
 /// Every row of a recorded run, as RobotsCsvWriter writes them.
-void write_robots_csv(std::ostream& out, const SimResult& result, const RowSelection& rows = {});
+void write_robots_csv(std::ostream& out, const SimResult& result, const RowSelection& rows = {},
+                      bool lookahead_columns = false);
 
 }  // namespace formation::io

@@ -9,10 +9,21 @@
 #include <vector>
 
 #include "formation/core/angles.hpp"
+#include "formation/core/enum_names.hpp"
 #include "formation/core/kinematics.hpp"
 #include "formation/core/parameters.hpp"
 
 namespace formation {
+
+/// How UWB ranges enter the pose filter.
+enum class UwbUpdate {
+  fix,     ///< one least-squares fix per round of ranges, fused as a position (loosely coupled)
+  ranges,  ///< each range fused on its own as it arrives (tightly coupled), with Huber weights and biases
+};
+
+[[nodiscard]] std::string to_string(UwbUpdate update);
+
+inline constexpr EnumName<UwbUpdate> kUwbUpdateNames[]{{UwbUpdate::fix, "fix"}, {UwbUpdate::ranges, "ranges"}};
 
 /// Noise model and initial uncertainty of PoseEkf. SI units; every field has a default.
 struct EkfParams {
@@ -26,6 +37,23 @@ struct EkfParams {
   double initial_heading_std = deg_to_rad(1.0);  ///< [rad] and its heading to about a degree
   /// Mahalanobis gate on the squared innovation distance, χ²(2 dof) at 0.999 = −2·ln(0.001).
   double gate = 13.815510557964274;
+  /// Fixes (fix mode) or ranges (ranges mode) refused by the gate in a row before the filter is judged
+  /// lost and re-initialised from a robust fix: half a second of fixes at 10 Hz.
+  int reinit_after = 5;
+  UwbUpdate update = UwbUpdate::fix;
+  /// ranges mode: gate on one range's squared normalised innovation, χ²(1 dof) at 0.999.
+  double range_gate = 10.827566170662733;
+  /// ranges mode: a range whose normalised innovation |e| exceeds k is weighted k/|e| (Huber), its
+  /// variance inflated by |e|/k, so that the heavy tail of NLOS ranges pulls the estimate linearly, not
+  /// quadratically. 1.345 is Huber's 95 % efficiency at the Gaussian.
+  double huber_k = 1.345;
+  /// [m/√s] random walk of the position on top of odometry: the motion model of a log without odometry.
+  double position_walk_std = 0.0;
+  /// [rad/√s] random walk of the heading on top of odometry.
+  double heading_walk_std = 0.0;
+  /// [s] ranges mode: the latest range per anchor at most this old makes the robust fix the filter
+  /// starts from and re-initialises from.
+  double fix_window = 0.5;
 
   static const std::vector<Key<EkfParams>>& keys();
   /// Throws ParameterError naming the dotted key ("ekf.gate"), the value and the limit.

@@ -21,6 +21,28 @@ namespace formation {
 
 /// The most UWB anchors an installation may have.
 inline constexpr std::size_t kMaxAnchors = 64;
+/// The most UWB tags one body may carry.
+inline constexpr std::size_t kMaxTags = 8;
+
+/// When the simulated tags range.
+enum class UwbSchedule {
+  rounds,       ///< every anchor at each tick of uwb.rate
+  round_robin,  ///< one anchor per tick, in turn (two-way ranging to one anchor at a time)
+};
+
+/// The distribution of an NLOS outlier's extra length.
+enum class OutlierDistribution {
+  uniform,      ///< uniform in (0, outlier_magnitude]
+  exponential,  ///< exponential with mean outlier_magnitude: the heavy positive tail of real ranges
+};
+
+[[nodiscard]] std::string to_string(UwbSchedule schedule);
+[[nodiscard]] std::string to_string(OutlierDistribution distribution);
+
+inline constexpr EnumName<UwbSchedule> kUwbScheduleNames[]{{UwbSchedule::rounds, "rounds"},
+                                                           {UwbSchedule::round_robin, "round_robin"}};
+inline constexpr EnumName<OutlierDistribution> kOutlierDistributionNames[]{
+    {OutlierDistribution::uniform, "uniform"}, {OutlierDistribution::exponential, "exponential"}};
 
 /// The UWB installation and its error model (paper section 2.2). SI units; every field has a default.
 struct UwbParams {
@@ -33,8 +55,26 @@ struct UwbParams {
   double rate = 10.0;                ///< [Hz] ranging rate; the simulator schedules measure() at this rate
   double loss_probability = 0.0;     ///< [0, 1) chance that one anchor's range is lost
   double outlier_probability = 0.0;  ///< [0, 1) chance that one range carries an NLOS bias
-  double outlier_magnitude = 2.0;    ///< [m] an outlier adds a bias drawn uniformly in (0, magnitude]
-  double max_range = 200.0;          ///< [m] anchors farther than this from the tag give no range
+  double outlier_magnitude =
+      2.0;                   ///< [m] an outlier adds a bias uniform in (0, magnitude], or exponential of this mean
+  double max_range = 200.0;  ///< [m] anchors farther than this from the tag give no range
+  UwbSchedule schedule = UwbSchedule::rounds;
+  OutlierDistribution outlier_distribution = OutlierDistribution::uniform;
+  /// [m] a constant added to every simulated range of each anchor (antenna delay); empty: none.
+  std::vector<double> anchor_bias{};
+  /// Tags on the body, (x, y) in the body frame [m] (x forward) and z their height above the floor [m].
+  /// Empty: one tag at the centre at tag_height. Several need ekf.update: ranges to be fused.
+  std::vector<Eigen::Vector3d> tags{};
+  /// ekf.update ranges: estimate one range bias per tag and anchor (antenna delay, systematic NLOS
+  /// offset) as states of the filter.
+  bool estimate_bias = false;
+  /// [m] prior standard deviation of each bias around 0: real two-way ranges run 0.1–0.3 m long.
+  double bias_prior_std = 0.3;
+  /// [m/√s] random walk of each bias: NLOS offsets change as the robot moves.
+  double bias_walk_std = 0.0;
+
+  /// The tags, the default one when `tags` is empty.
+  [[nodiscard]] std::vector<Eigen::Vector3d> body_tags() const;
 
   static const std::vector<Key<UwbParams>>& keys();
   /// Throws ParameterError naming the dotted key ("uwb.anchors[2]", "uwb.range_noise_std"), the value
@@ -46,6 +86,7 @@ struct UwbParams {
 struct RangeMeasurement {
   std::size_t anchor = 0;
   double range_m = 0.0;  ///< [m] measured 3-D distance
+  std::size_t tag = 0;   ///< index into UwbParams::body_tags()
 };
 
 /// Simulated UWB ranging (paper section 2.2). Deterministic for a seed: every anchor consumes the same
@@ -62,6 +103,10 @@ class UwbRanger {
   /// the end of `anchor_alive` count as alive. A non-finite tag position gives no ranges. Never throws.
   [[nodiscard]] std::vector<RangeMeasurement> measure(const Eigen::Vector2d& tag_xy,
                                                       std::span<const bool> anchor_alive);
+  /// As above from the tag with index `tag_index` at `tag` (world frame, its own height); measure() is
+  /// this with tag 0 at (tag_xy, tag_height).
+  [[nodiscard]] std::vector<RangeMeasurement> measure_tag(const Eigen::Vector3d& tag, std::size_t tag_index,
+                                                          std::span<const bool> anchor_alive);
   /// As above with every anchor alive.
   [[nodiscard]] std::vector<RangeMeasurement> measure(const Eigen::Vector2d& tag_xy);
 
@@ -74,6 +119,7 @@ class UwbRanger {
  private:
   UwbParams params_;
   std::mt19937_64 rng_;
+  std::vector<std::size_t> next_anchor_;  // round robin: each tag's next anchor
 };
 
 enum class UwbStatus {
@@ -98,7 +144,7 @@ inline constexpr double kUnknownPositionVariance = 1e12;
 /// (the origin if none) and the covariance is kUnknownPositionVariance·I.
 struct UwbFix {
   UwbStatus status = UwbStatus::too_few_ranges;
-  Eigen::Vector2d position = Eigen::Vector2d::Zero();  ///< [m] world frame
+  Eigen::Vector2d position = Eigen::Vector2d::Zero();                                   ///< [m] world frame
   Eigen::Matrix2d covariance = kUnknownPositionVariance * Eigen::Matrix2d::Identity();  ///< [m²]
   std::size_t ranges_used = 0;  ///< usable ranges kept in the final solution
   std::size_t rejected = 0;     ///< usable ranges dropped as outliers
@@ -125,9 +171,10 @@ struct UwbEstimatorOptions {
 /// horizontal range h_i, and differencing |p − a_i|² = h_i² against their mean gives a linear system in
 /// p solved by least squares. Exact for noiseless ranges. Empty with fewer than 3 usable ranges or
 /// when the anchors used lie on one horizontal line. Never throws.
-[[nodiscard]] std::optional<Eigen::Vector2d> linear_position_guess(
-    std::span<const Eigen::Vector3d> anchors, std::span<const RangeMeasurement> ranges,
-    double tag_height, const UwbEstimatorOptions& options = {});
+[[nodiscard]] std::optional<Eigen::Vector2d> linear_position_guess(std::span<const Eigen::Vector3d> anchors,
+                                                                   std::span<const RangeMeasurement> ranges,
+                                                                   double tag_height,
+                                                                   const UwbEstimatorOptions& options = {});
 
 /// Maximum-likelihood 2-D position from ranges with the tag height known (paper section 2.2): the
 /// linear guess, then Gauss–Newton on the 3-D range residuals, covariance σ²(JᵀJ)⁻¹.
@@ -149,8 +196,7 @@ struct UwbEstimatorOptions {
 /// Cramér–Rao bound of the 2-D position at `xy` with the tag height known, one range per anchor with
 /// noise σ: (Σ u_i u_iᵀ / σ²)⁻¹ with u_i the horizontal part of the unit vector from anchor to tag.
 /// Infinite on the diagonal when the information matrix is singular.
-[[nodiscard]] Eigen::Matrix2d position_crb(std::span<const Eigen::Vector3d> anchors,
-                                           const Eigen::Vector2d& xy, double tag_height,
-                                           double range_noise_std);
+[[nodiscard]] Eigen::Matrix2d position_crb(std::span<const Eigen::Vector3d> anchors, const Eigen::Vector2d& xy,
+                                           double tag_height, double range_noise_std);
 
 }  // namespace formation

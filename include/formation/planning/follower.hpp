@@ -21,7 +21,7 @@ namespace formation {
 [[nodiscard]] FrameMotion attached_point_motion(const FrameMotion& frame, const Eigen::Vector2d& offset);
 /// The same with (cos, sin) of the frame's heading given: what every follower of one frame shares.
 [[nodiscard]] FrameMotion attached_point_motion(const FrameMotion& frame, const Eigen::Vector2d& offset,
-                                              const Eigen::Vector2d& heading);
+                                                const Eigen::Vector2d& heading);
 
 /// (cos θ, sin θ).
 [[nodiscard]] Eigen::Vector2d heading_vector(double heading);
@@ -51,8 +51,7 @@ namespace formation {
 /// reuses the previous radius. Throws std::invalid_argument unless there is one time per position and
 /// the times increase.
 [[nodiscard]] std::vector<PaperVelocity> paper_follower_velocities(const std::vector<Eigen::Vector2d>& positions,
-                                                                   const std::vector<double>& times,
-                                                                   double wheel_base);
+                                                                   const std::vector<double>& times, double wheel_base);
 
 /// The exact reference of the follower at `offset` in its parent's frame: eq (15)–(21) for the position,
 /// docs/design.md, defect 6 for the velocities.

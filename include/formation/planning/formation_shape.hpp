@@ -38,25 +38,34 @@ enum class FormationShape {
 
 [[nodiscard]] std::string to_string(FormationShape shape);
 
-inline constexpr EnumName<FormationShape> kFormationShapeNames[]{{FormationShape::triangle, "triangle"}, {FormationShape::line, "line"}, {FormationShape::column, "column"}, {FormationShape::wedge, "wedge"}, {FormationShape::diamond, "diamond"}, {FormationShape::grid, "grid"}, {FormationShape::custom, "custom"}};
+inline constexpr EnumName<FormationShape> kFormationShapeNames[]{
+    {FormationShape::triangle, "triangle"}, {FormationShape::line, "line"},       {FormationShape::column, "column"},
+    {FormationShape::wedge, "wedge"},       {FormationShape::diamond, "diamond"}, {FormationShape::grid, "grid"},
+    {FormationShape::custom, "custom"}};
 
 /// The most followers a custom formation may list, and kMaxCount those a generated shape may have: a
 /// swarm this size plans in seconds.
 inline constexpr std::size_t kMaxFollowers = 10000;
 inline constexpr int kMaxCount = 50000;
 
+/// The most levels of followers below the leader (its own followers are level 1). Each level differentiates
+/// its parent's turn rate once more, numerically: rounding grows about offset / 1 mm per level, so that from
+/// level 5 (10 m offsets) or 6 (2 m) the references are noise, and a level costs its ancestors two more
+/// frames per sample (docs/design.md, "The cost model").
+inline constexpr std::size_t kMaxFollowerDepth = 4;
+
 struct FollowerSpec {
   std::string name;
   Eigen::Vector2d offset{Eigen::Vector2d::Zero()};  ///< m, in the frame of `parent`
-  std::string parent{kLeaderName};                   ///< the robot whose pose this one follows
+  std::string parent{kLeaderName};                  ///< the robot whose pose this one follows
 };
 
 struct FormationParams {
   FormationShape shape{FormationShape::triangle};
-  double side{10.0};     ///< d of eq (18)/(20), m (triangle, diamond)
-  double spacing{5.0};   ///< m between neighbours (line, column, wedge, grid)
-  int count{2};          ///< followers (line, column, wedge, grid)
-  int columns{3};        ///< robots per row (grid)
+  double side{10.0};                    ///< d of eq (18)/(20), m (triangle, diamond)
+  double spacing{5.0};                  ///< m between neighbours (line, column, wedge, grid)
+  int count{2};                         ///< followers (line, column, wedge, grid)
+  int columns{3};                       ///< robots per row (grid)
   std::vector<FollowerSpec> followers;  ///< custom shape only
 
   static const std::vector<Key<FormationParams>>& keys();
@@ -69,8 +78,8 @@ struct FormationParams {
 [[nodiscard]] std::vector<FollowerSpec> formation_followers(const FormationParams& params);
 
 /// The followers ordered so that each comes after its own leader. Throws ParameterError on an
-/// unknown leader, a duplicate name or a cycle.
+/// unknown leader, a duplicate name, a cycle or a follower more than kMaxFollowerDepth levels below the leader.
 [[nodiscard]] std::vector<FollowerSpec> order_parents_first(const std::vector<FollowerSpec>& followers,
-                                                        const std::string& prefix = "formation.followers");
+                                                            const std::string& prefix = "formation.followers");
 
 }  // namespace formation

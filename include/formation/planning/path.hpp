@@ -19,13 +19,14 @@ enum class PathKind { cubic, hermite, quintic };
 
 [[nodiscard]] std::string to_string(PathKind kind);
 
-inline constexpr EnumName<PathKind> kPathKindNames[]{{PathKind::cubic, "cubic"}, {PathKind::hermite, "hermite"}, {PathKind::quintic, "quintic"}};
+inline constexpr EnumName<PathKind> kPathKindNames[]{
+    {PathKind::cubic, "cubic"}, {PathKind::hermite, "hermite"}, {PathKind::quintic, "quintic"}};
 
 /// One polynomial piece of degree ≤ 5, parameter u ∈ [0, 1].
 struct PolynomialSegment {
   std::array<Eigen::Vector2d, 6> coefficients{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(),
-                                               Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(),
-                                               Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
+                                              Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(),
+                                              Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
 
   /// The derivative of order `order` (0…3) with respect to u.
   [[nodiscard]] Eigen::Vector2d derivative(double u, int order) const;

@@ -7,12 +7,14 @@
 #include <array>
 #include <cstddef>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "formation/core/enum_names.hpp"
 #include "formation/planning/follower.hpp"
+#include "formation/planning/obstacles.hpp"
 #include "formation/planning/planning_params.hpp"
 #include "formation/planning/trajectory.hpp"
 
@@ -24,8 +26,9 @@ enum class ViolationKind {
   wheel_accel,  ///< a wheel would accelerate faster than robot.max_wheel_accel
 };
 
-inline constexpr EnumName<ViolationKind> kViolationKindNames[]{
-    {ViolationKind::wheel_speed, "wheel_speed"}, {ViolationKind::reverse, "reverse"}, {ViolationKind::wheel_accel, "wheel_accel"}};
+inline constexpr EnumName<ViolationKind> kViolationKindNames[]{{ViolationKind::wheel_speed, "wheel_speed"},
+                                                               {ViolationKind::reverse, "reverse"},
+                                                               {ViolationKind::wheel_accel, "wheel_accel"}};
 
 [[nodiscard]] std::string to_string(ViolationKind kind);
 
@@ -41,6 +44,24 @@ struct Violation {
   [[nodiscard]] std::string describe(const std::string& robot) const;
 };
 
+/// Where a robot's reference came nearest an obstacle or the arena's wall, or first broke its clearance.
+struct ClearancePoint {
+  double time_s{0.0};
+  Eigen::Vector2d position{Eigen::Vector2d::Zero()};  ///< the robot's centre, m
+  double distance_m{0.0};   ///< signed distance from the centre to the obstacle's edge (negative inside)
+  double clearance_m{0.0};  ///< distance_m − robot.radius: the room its footprint keeps
+  std::string to;           ///< the obstacle's name, obstacles[i], or "the arena's wall"
+};
+
+/// A robot's clearance over the plan, when the scenario has obstacles or an arena.
+struct RobotClearance {
+  ClearancePoint least;                  ///< the smallest clearance (the first of equal ones)
+  std::optional<ClearancePoint> breach;  ///< the first sample below robot.clearance; none when it keeps it
+
+  /// "f1: comes within 0.4 m of rock at t = 12 s ..., closer than robot.radius + robot.clearance = 0.8 m; ...".
+  [[nodiscard]] std::string describe(const std::string& robot, double required_m) const;
+};
+
 struct RobotPlan {
   std::string name;
   Eigen::Vector2d offset{Eigen::Vector2d::Zero()};  ///< in the frame of `parent`; zero for the leader
@@ -49,7 +70,9 @@ struct RobotPlan {
   double max_speed{0.0};                            ///< max |v| over the plan, m/s
   double max_wheel_speed{0.0};                      ///< max |wheel speed| over the plan, m/s
   std::vector<Violation> violations;
+  std::optional<RobotClearance> clearance;  ///< with obstacles or an arena only
 
+  /// Within its wheel limits (what time scaling can fix); the obstacles are the plan's refusals too.
   [[nodiscard]] bool feasible() const noexcept { return violations.empty(); }
 };
 
@@ -63,7 +86,7 @@ struct Separation {
 
 /// What automatic time scaling did (leader.time_scaling: auto).
 struct TimeScalingResult {
-  bool applied{false};           ///< the trapezoidal plan broke a limit and the speed was lowered
+  bool applied{false};  ///< the trapezoidal plan broke a limit and the speed was lowered
   double original_duration_s{0.0};
   int iterations{0};
 };
@@ -71,16 +94,18 @@ struct TimeScalingResult {
 struct Plan {
   PlanningParams params;
   LeaderTrajectory leader;
-  TimeGrid times;                ///< s, every params.dt from 0, the last exactly at the duration
-  std::vector<RobotPlan> robots;  ///< the leader first, then each follower after its own parent
+  TimeGrid times;                       ///< s, every params.dt from 0, the last exactly at the duration
+  std::vector<RobotPlan> robots;        ///< the leader first, then each follower after its own parent
   std::vector<FollowerSpec> followers;  ///< in the order of robots[1…]
   Separation closest;                   ///< of any two robots' references
   TimeScalingResult time_scaling;
+  std::shared_ptr<const ObstacleField> obstacles;  ///< params.obstacles indexed; null without obstacles or arena
 
   [[nodiscard]] const Path& path() const noexcept { return leader.arc().path(); }
   [[nodiscard]] const MotionProfile& profile() const noexcept { return leader.profile(); }
-  /// Why the plan cannot be driven: every violation and a closest approach below robot.min_separation,
-  /// each naming the robots, the time and the limit. Empty for a plan that can be driven.
+  /// Why the plan cannot be driven: every violation, a closest approach below robot.min_separation and
+  /// every robot that comes closer to an obstacle than its clearance, each naming the robots, the time and
+  /// the limit. Empty for a plan that can be driven.
   [[nodiscard]] std::vector<std::string> refusals() const;
   /// No refusals: what every command that drives a plan requires (unless told to allow it).
   [[nodiscard]] bool is_drivable() const { return refusals().empty(); }
@@ -94,7 +119,8 @@ struct Plan {
   [[nodiscard]] std::size_t depth_of(std::size_t robot) const;
 };
 
-/// How far a long computation is: the fraction done of its current pass, and its robot-samples so far.
+/// How far a long computation is: the fraction done of its current pass, and its work units so far
+/// (robot-samples, weighted as plan_work.hpp's cost model weighs them).
 using PlanProgress = std::function<void(double fraction, double robot_samples)>;
 
 /// Plans the formation's motion. Throws ParameterError for invalid parameters or a path outside its domain.
@@ -105,6 +131,10 @@ using PlanProgress = std::function<void(double fraction, double robot_samples)>;
 /// The boundary check of every command that drives a plan: throws std::runtime_error listing
 /// plan.refusals() (and how to get past them) unless the plan is drivable or `allow_infeasible` is set.
 void require_drivable(const Plan& plan, bool allow_infeasible);
+
+/// The signed distance from robots[robot]'s reference at time t to the nearest obstacle or arena wall, and
+/// which; {+infinity, kNone} for a plan without obstacles or arena.
+[[nodiscard]] ObstacleDistance obstacle_distance_at(const Plan& plan, std::size_t robot, double t);
 
 /// The exact reference of robots[robot] at any time; after the plan's end, its final pose at rest.
 [[nodiscard]] ReferenceState reference_at(const Plan& plan, std::size_t robot, double t);
@@ -123,9 +153,13 @@ class PlanSampler {
   /// reference_at(plan, r, t) of every robot r, indexed like Plan::robots; valid until the next call.
   [[nodiscard]] const std::vector<ReferenceState>& at(double t);
 
+  /// The frames of followers' trees computed by every call so far (tree_frames_per_sample per call).
+  [[nodiscard]] std::size_t frames() const noexcept { return frames_; }
+
  private:
   const Plan& plan_;
   std::vector<ReferenceState> references_;
+  std::size_t frames_{0};
 };
 
 /// The paper's velocities of robots[robot] at plan sample k: eq 10–14 for the leader; eq 22–25 for a

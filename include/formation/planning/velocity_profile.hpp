@@ -14,8 +14,9 @@ enum class ProfileKind {
   time_scaled,  ///< speed lowered where the path needs it, from a tabulated speed limit over s
 };
 
-inline constexpr EnumName<ProfileKind> kProfileKindNames[]{
-    {ProfileKind::trapezoidal, "trapezoidal"}, {ProfileKind::triangular, "triangular"}, {ProfileKind::time_scaled, "time_scaled"}};
+inline constexpr EnumName<ProfileKind> kProfileKindNames[]{{ProfileKind::trapezoidal, "trapezoidal"},
+                                                           {ProfileKind::triangular, "triangular"},
+                                                           {ProfileKind::time_scaled, "time_scaled"}};
 
 [[nodiscard]] std::string to_string(ProfileKind kind);
 

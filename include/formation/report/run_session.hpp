@@ -26,8 +26,9 @@ namespace formation::report {
 class RunSession final : public RunObserver {
  public:
   /// Keeps robots.csv in memory, for files(). Throws ParameterError as io::row_selection. Both must
-  /// outlive it.
-  RunSession(const Scenario& scenario, const Plan& plan);
+  /// outlive it. `lookahead_columns`: robots.csv holds the look-ahead points when the law pursues (the DDS
+  /// world, whose robots do not send them, says false).
+  RunSession(const Scenario& scenario, const Plan& plan, bool lookahead_columns = true);
   /// Streams into `stage` from the start: plan.json and plan.csv now, robots.csv row by row as the run
   /// happens. Throws as io::row_selection and io::write_plan_files.
   RunSession(const Scenario& scenario, const Plan& plan, io::OutputStage& stage);
@@ -40,6 +41,9 @@ class RunSession final : public RunObserver {
   void observe(RunObserver& observer) { extra_.push_back(&observer); }
 
   void on_fix(std::size_t robot, const FixSample& fix) override;
+  /// Handed to the observe()d observers only.
+  void on_measurements(std::size_t robot, double t, const std::optional<WheelSpeeds>& odometry,
+                       std::span<const RangeMeasurement> ranges) override;
   void on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) override;
 
   /// The run's steps (its TimeGrid's size).
@@ -58,7 +62,8 @@ class RunSession final : public RunObserver {
   /// The files after finish() that are not in a stage yet: in memory, plan.json, plan.csv and robots.csv
   /// first; then summary.json, `extra` (the DDS world's dds.json) and, with a `report_title`,
   /// report.html. Throws io::OutputError as io::run_files.
-  [[nodiscard]] io::OutputFiles files(const std::optional<std::string>& report_title, const io::OutputFiles& extra = {}) const;
+  [[nodiscard]] io::OutputFiles files(const std::optional<std::string>& report_title,
+                                      const io::OutputFiles& extra = {}) const;
 
  private:
   const Scenario& scenario_;

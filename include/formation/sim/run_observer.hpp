@@ -4,6 +4,8 @@
 // with its duration. TraceRecorder keeps everything, for tests and for callers that want the traces.
 
 #include <cstddef>
+#include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -26,12 +28,15 @@ struct FixSample {
 struct RobotSample {
   ReferenceState reference;  ///< the plan's exact reference
   Pose2 truth;
-  double v{0.0};             ///< true body speed, m/s
-  double omega{0.0};         ///< true yaw rate, rad/s
-  WheelSpeeds wheels;        ///< true wheel ground speeds, m/s
+  double v{0.0};       ///< true body speed, m/s
+  double omega{0.0};   ///< true yaw rate, rad/s
+  WheelSpeeds wheels;  ///< true wheel ground speeds, m/s
   Pose2 estimate;
   VelocityCommand command;
   AgentStatus status{AgentStatus::tracking};
+  std::optional<Eigen::Vector2d> lookahead;  ///< the pursuit laws' look-ahead point, when one was pursued
+  SafetyAction safety{SafetyAction::none};  ///< what the robot's safety filter did to its command
+  VelocityCommand safety_change;            ///< the filtered command minus the tracking law's
 };
 
 /// Receives a run step by step. Calls come from one thread, in time order: at each time the fixes taken
@@ -42,6 +47,16 @@ class RunObserver {
   virtual void on_fix(std::size_t robot, const FixSample& fix) = 0;
   /// `robots` is indexed like Plan::robots; k counts the steps from 0.
   virtual void on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) = 0;
+  /// What a robot measured at t, before its fix: its encoders' wheel speeds over the step that ends at t
+  /// (none at the first step) and its UWB ranges (empty off the ranging steps): what `formation localize`
+  /// replays. Ignored unless overridden.
+  virtual void on_measurements(std::size_t robot, double t, const std::optional<WheelSpeeds>& odometry,
+                               std::span<const RangeMeasurement> ranges) {
+    static_cast<void>(robot);
+    static_cast<void>(t);
+    static_cast<void>(odometry);
+    static_cast<void>(ranges);
+  }
 };
 
 /// Everything recorded about one robot, one entry per simulation time.
@@ -55,10 +70,15 @@ struct RobotTrace {
   std::vector<Pose2> estimate;
   std::vector<VelocityCommand> command;
   std::vector<AgentStatus> status;
-  std::vector<FixSample> fixes;  ///< at the UWB rate
+  std::vector<SafetyAction> safety;
+  std::vector<VelocityCommand> safety_change;
+  std::vector<std::optional<Eigen::Vector2d>> lookahead;  ///< empty in a trace recorded without it
+  std::vector<FixSample> fixes;                           ///< at the UWB rate
 
   [[nodiscard]] RobotSample sample(std::size_t k) const {
-    return {reference[k], truth[k], v[k], omega[k], wheels[k], estimate[k], command[k], status[k]};
+    return {reference[k], truth[k],   v[k],      omega[k],  wheels[k],
+            estimate[k],  command[k], status[k], k < lookahead.size() ? lookahead[k] : std::nullopt,
+            safety[k],    safety_change[k]};
   }
   /// Appends one step's sample, the inverse of sample().
   void push(const RobotSample& sample);
@@ -89,6 +109,8 @@ class ObserverList final : public RunObserver {
  public:
   explicit ObserverList(std::vector<RunObserver*> observers) : observers_(std::move(observers)) {}
   void on_fix(std::size_t robot, const FixSample& fix) override;
+  void on_measurements(std::size_t robot, double t, const std::optional<WheelSpeeds>& odometry,
+                       std::span<const RangeMeasurement> ranges) override;
   void on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) override;
 
  private:

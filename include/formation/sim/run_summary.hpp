@@ -19,11 +19,11 @@ struct RobotMetrics {
   double position_rmse_m{0.0};  ///< true position against the plan's reference
   double position_max_m{0.0};
   double heading_rmse_rad{0.0};
-  double uwb_rmse_m{0.0};       ///< UWB fixes against the true position (Fig. 7)
+  double uwb_rmse_m{0.0};  ///< UWB fixes against the true position (Fig. 7)
   double uwb_max_m{0.0};
   double estimate_rmse_m{0.0};  ///< fused estimate against the true position
   double estimate_max_m{0.0};
-  double v_rmse_mps{0.0};       ///< true v against the reference (Fig. 10–11)
+  double v_rmse_mps{0.0};  ///< true v against the reference (Fig. 10–11)
   double omega_rmse_radps{0.0};
   std::size_t fixes{0};
   std::size_t failed_fixes{0};  ///< fixes whose status was not ok
@@ -32,13 +32,13 @@ struct RobotMetrics {
 struct PairMetrics {
   std::string a;
   std::string b;
-  double desired_m{0.0};       ///< the planned distance at t = 0 (constant in a rigid formation)
-  double rms_error_m{0.0};     ///< of |p_a − p_b| against the planned distance at each time (Fig. 8)
+  double desired_m{0.0};    ///< the planned distance at t = 0 (constant in a rigid formation)
+  double rms_error_m{0.0};  ///< of |p_a − p_b| against the planned distance at each time (Fig. 8)
   double max_error_m{0.0};
 };
 
 struct FaultRecovery {
-  std::string kind;          ///< push, anchor_failure, outliers
+  std::string kind;  ///< push, anchor_failure, outliers
   std::string description;
   double time_s{0.0};
   std::optional<double> recovery_time_s;  ///< empty when the run ended before it recovered
@@ -49,8 +49,8 @@ struct FaultRecovery {
 struct ProximityEvent {
   std::string a;
   std::string b;
-  double time_s{0.0};          ///< when they came closer than the limit
-  double closest_m{0.0};       ///< their least distance until they parted (or the run ended)
+  double time_s{0.0};     ///< when they came closer than the limit
+  double closest_m{0.0};  ///< their least distance until they parted (or the run ended)
   double closest_time_s{0.0};
 };
 
@@ -71,21 +71,75 @@ struct StepResponseSet {
   StepResponse angular_feedforward;
 };
 
+/// The robots' true positions against the obstacles and the arena, in a scenario that has them.
+struct ObstacleSummary {
+  ProximityEvents collisions;  ///< a robot (a) closer than robot.radius to an obstacle (b): its footprint touches it
+  std::string robot;           ///< the robot that came nearest an obstacle or the arena's wall
+  std::string to;
+  double time_s{0.0};
+  Eigen::Vector2d position{Eigen::Vector2d::Zero()};
+  double distance_m{0.0};   ///< signed, from its centre (negative inside)
+  double clearance_m{0.0};  ///< distance_m − robot.radius
+};
+
+/// A robot held still by its safety filter while far from its reference, for safety.deadlock_time or longer.
+struct Deadlock {
+  std::string robot;
+  double start_s{0.0};
+  double end_s{0.0};  ///< when it moved on again (or the run ended)
+};
+
+/// What the safety filters did over the run, and how close the robots came (true positions).
+struct SafetySummary {
+  bool enabled{false};
+  std::size_t interventions{0};          ///< robot-steps whose command the filter changed
+  std::size_t blocked{0};                ///< of them, braked to a stop: no command kept every constraint
+  double time_share{0.0};                ///< interventions over all robot-steps
+  double max_dv_mps{0.0};                ///< the largest change of v
+  double max_domega_radps{0.0};          ///< the largest change of ω
+  std::optional<double> min_distance_m;  ///< the least distance of two robots, when within robot.min_separation
+  std::size_t deadlock_count{0};
+  std::vector<Deadlock> deadlocks;  ///< the first kMaxProximityEvents
+};
+
 struct RunSummary {
   double duration_s{0.0};
   std::vector<RobotMetrics> robots;
   std::vector<PairMetrics> pairs;
   double formation_rms_error_m{0.0};  ///< RMS over all pairs and times
   std::vector<FaultRecovery> faults;
-  ProximityEvents near_misses;  ///< true positions closer than robot.min_separation
-  ProximityEvents collisions;   ///< true positions closer than 2·robot.radius
-  StepResponseSet step_responses;  ///< of the wheel drivers (summary.json's step_responses)
+  ProximityEvents near_misses;               ///< true positions closer than robot.min_separation
+  ProximityEvents collisions;                ///< true positions closer than 2·robot.radius
+  StepResponseSet step_responses;            ///< of the wheel drivers (summary.json's step_responses)
+  std::optional<ObstacleSummary> obstacles;  ///< with obstacles or an arena only
+  SafetySummary safety;
 };
 
 /// The pairs whose distance is reported: every pair of a formation of up to 20 robots; in a larger one
 /// the formation's edges, each follower with its parent and each robot with its nearest neighbours at
 /// the start (all those as near as the nearest), so that their number grows linearly.
 [[nodiscard]] std::vector<std::pair<std::size_t, std::size_t>> formation_pairs(const Plan& plan);
+
+/// The margin of RunMetrics' neighbour list: robots move a few centimetres per step, so it is rebuilt every
+/// few seconds.
+inline constexpr double kProximityMargin = 0.5;  // m
+
+/// Run work units (robot-steps) per pair RunMetrics checks in a step (docs/design.md, "The cost model").
+inline constexpr double kPairCheckUnits = 0.1;
+
+/// The most pairs RunMetrics may check in a step: each close one is an open event in memory (about 100 B),
+/// and a million pairs of overlapping robots is a mistake, not a formation.
+inline constexpr std::size_t kMaxRunPairs = 1000000;
+
+/// The pairs RunMetrics checks every step, counted from the plan's start before the run: the candidates of
+/// its near-miss and collision list (within max(robot.min_separation, 2·robot.radius) + kProximityMargin)
+/// and the formation_pairs. Each count stops at `stop_at`, so that pairs beyond any budget are not listed.
+struct RunPairs {
+  std::size_t proximity{0};
+  std::size_t formation{0};
+};
+[[nodiscard]] RunPairs run_pairs(const Scenario& scenario, const Plan& plan,
+                                 std::size_t stop_at = static_cast<std::size_t>(-1));
 
 /// How far two robots' true distance is from their planned distance at the same step (Fig. 8):
 /// |p_a − p_b| − |r_a − r_b|. The one definition of a pair's error, for the summary and the report.
@@ -157,6 +211,8 @@ class RunMetrics final : public RunObserver {
     bool started{false};
   };
 
+  void watch_safety(double t, const std::vector<RobotSample>& robots);
+
   const Scenario& scenario_;
   const Plan& plan_;
   double duration_{0.0};
@@ -170,7 +226,15 @@ class RunMetrics final : public RunObserver {
   std::vector<PointPair> close_pairs_;
   ProximityWatch near_misses_;
   ProximityWatch collisions_;
+  std::vector<ClearanceWatch> clearances_;     ///< per robot, when the plan has obstacles or an arena
+  std::vector<std::size_t> obstacle_contact_;  ///< per robot: the open collision's event + 1, or 0
+  ProximityEvents obstacle_collisions_;
   StepResponseSet step_responses_;  ///< they depend on the scenario's drive alone, not on the run
+  SafetySummary safety_;
+  std::size_t robot_steps_{0};
+  std::vector<HoldClock> holds_;  ///< per robot: how long its filter has held it (the agents' rule, on the truth)
+  std::vector<std::optional<std::size_t>>
+      open_deadlock_;  ///< per robot: its deadlock in safety_.deadlocks, while it lasts
 };
 
 /// Everything above for a recorded run (replayed through RunMetrics).

@@ -5,6 +5,7 @@
 // (docs/design.md, defect 8).
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -23,11 +24,11 @@
 namespace formation {
 
 struct SimParams {
-  double dt{0.01};                  ///< s, the sampling and control step
-  std::optional<double> duration;   ///< s; default: the plan's duration plus settle_time
-  double settle_time{15.0};         ///< s simulated after the plan ends, when duration is not set
-  std::uint64_t seed{1};            ///< seeds every random generator of a run
-  double odometry_noise{0.01};      ///< m/s, standard deviation of each wheel encoder's speed (control.odometry_noise)
+  double dt{0.01};                 ///< s, the sampling and control step
+  std::optional<double> duration;  ///< s; default: the plan's duration plus settle_time
+  double settle_time{15.0};        ///< s simulated after the plan ends, when duration is not set
+  std::uint64_t seed{1};           ///< seeds every random generator of a run
+  double odometry_noise{0.01};     ///< m/s, standard deviation of each wheel encoder's speed (control.odometry_noise)
 
   /// dt, duration, settle_time, seed; odometry_noise in the file's control section.
   static const std::vector<Key<SimParams>>& keys();
@@ -90,6 +91,8 @@ struct Scenario {
   EkfParams ekf;
   FaultParams faults;
   OutputParams output;
+  ObstacleParams obstacles;  ///< the file's top-level obstacles and arena
+  SafetyParams safety;
 
   /// Every key of a scenario file, in the file's order: each part's keys under its section (docs/design.md,
   /// "Scenario keys: declared once").
@@ -101,11 +104,20 @@ struct Scenario {
   /// What the planner takes: the leader, the robots' limits, the formation, sampled every sim.dt, within
   /// the work budget `max_samples` (not scenario data: the command's --max-samples).
   [[nodiscard]] PlanningParams planning(double max_samples = kDefaultMaxSamples) const {
-    return {leader, robot, formation, sim.dt, max_samples};
+    return {leader, robot, formation, sim.dt, max_samples, obstacles};
   }
   /// What each robot's agent takes.
   [[nodiscard]] AgentParams agent() const {
-    return {control, robot.wheel_base, robot.max_wheel_speed, sim.dt, uwb, ekf};
+    return {
+        control,
+        robot.wheel_base,
+        robot.max_wheel_speed,
+        sim.dt,
+        uwb,
+        ekf,
+        safety,
+        robot.radius,
+        obstacles.empty() ? nullptr : std::make_shared<const ObstacleField>(obstacles.obstacles, obstacles.arena())};
   }
   /// What each robot's wheel drivers take.
   [[nodiscard]] WheelDriverParams wheel_driver() const { return {motor.nominal, motor.body_mass, pid, wheels}; }
@@ -120,18 +132,15 @@ struct Scenario {
 /// `max_samples` (robot-samples), and every fault inside the run. Throws ParameterError naming the key.
 void require_runnable(const Scenario& scenario, const Plan& plan, double max_samples = kDefaultMaxSamples);
 
-/// Every how many samples a row of plan.csv and robots.csv is written (output.rate; 1 for every one).
-[[nodiscard]] std::size_t output_stride(const Scenario& scenario);
-
-/// Which of the plan's robots output.robots names, by index in Plan::robots; empty for all of them.
-/// Throws ParameterError ("output.robots[2]: zed is not a robot of the formation").
-[[nodiscard]] std::vector<bool> output_robots(const Scenario& scenario, const Plan& plan);
-
 /// Where each robot starts: at its plan reference at t = 0.
 [[nodiscard]] std::vector<Pose2> initial_poses(const Plan& plan);
 
 /// The run's end time: sim.duration, or the plan's duration plus sim.settle_time, a whole number of steps.
 [[nodiscard]] double run_duration(const Scenario& scenario, const Plan& plan);
+
+/// run_duration before planning: with the plan's duration before time scaling (unscaled_duration), which
+/// time scaling only lengthens; for the limits checked before any work.
+[[nodiscard]] double run_duration_before_planning(const Scenario& scenario);
 
 /// The UWB rate as a whole number of control steps, so that ranging times do not drift.
 [[nodiscard]] std::size_t ranging_period(const Scenario& scenario);

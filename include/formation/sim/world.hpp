@@ -15,13 +15,13 @@
 namespace formation {
 
 struct RobotBody {
-  Pose2 pose;                ///< true pose
-  DriveState drive;          ///< motor currents and wheel rates
-  WheelDriverState driver;   ///< the wheel PIDs and the setpoint held over the last step
-  VelocityCommand command;   ///< the last (v, ω) received
-  WheelSpeeds wheels;        ///< true wheel ground speeds, m/s
-  double v{0.0};             ///< true body speed, m/s
-  double omega{0.0};         ///< true yaw rate, rad/s
+  Pose2 pose;               ///< true pose
+  DriveState drive;         ///< motor currents and wheel rates
+  WheelDriverState driver;  ///< the wheel PIDs and the setpoint held over the last step
+  VelocityCommand command;  ///< the last (v, ω) received
+  WheelSpeeds wheels;       ///< true wheel ground speeds, m/s
+  double v{0.0};            ///< true body speed, m/s
+  double omega{0.0};        ///< true yaw rate, rad/s
 };
 
 class World {

@@ -1,0 +1,116 @@
+#pragma once
+// The safety filter every robot runs after its tracking law and before its wheel limits: the command
+// (v, ω) changed as little as possible so that the robot keeps its distance from every neighbour it
+// hears. A control barrier function on a point ahead of the wheel axle (docs/design.md, "Safety at run
+// time"), solved exactly: the decision is two numbers, so the quadratic program is a 2-D one.
+
+#include <cstddef>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "formation/control/agent_status.hpp"
+#include "formation/core/kinematics.hpp"
+#include "formation/core/parameters.hpp"
+#include "formation/planning/obstacles.hpp"
+
+namespace formation {
+
+struct SafetyParams {
+  bool enabled{true};
+  double margin{0.05};             ///< m kept beyond 2·robot.radius between two robots
+  double sensing_radius{3.0};      ///< m: the neighbours a robot filters against are those it hears within this
+  double gain{2.0};                ///< 1/s: how fast the barrier h = d² − D² may shrink (γ of ḣ ≥ −γ·h)
+  double lookahead{0.15};          ///< m: the controlled point ahead of the wheel axle
+  double uncertainty_sigmas{2.0};  ///< each robot's footprint grows by this many σ of its position estimate
+  double silent_time{2.0};         ///< s a neighbour that went silent is kept, as a stopped obstacle
+  double deadlock_time{3.0};       ///< s held still far from the reference before a deadlock is declared
+
+  static const std::vector<Key<SafetyParams>>& keys();
+  void validate(const std::string& prefix = "safety") const;
+};
+
+/// The most neighbours one robot filters against (the nearest ones): what bounds a step's cost.
+inline constexpr std::size_t kMaxSafetyNeighbors = 32;
+
+/// What a robot broadcasts for its neighbours' filters: its estimate, its command, and how sure it is.
+struct NeighborState {
+  double t{0.0};             ///< s, when it was sent
+  Pose2 pose;                ///< the sender's estimate
+  double v{0.0};             ///< m/s, its command
+  double omega{0.0};         ///< rad/s
+  double position_std{0.0};  ///< m: the square root of the largest eigenvalue of its (x, y) covariance
+};
+
+/// `state` moved along its arc to time t (at most `horizon` s ahead); stopped (v = ω = 0) once it is older
+/// than `horizon`, where it is held.
+[[nodiscard]] NeighborState extrapolate_neighbor(const NeighborState& state, double t, double horizon) noexcept;
+
+/// a·u ≤ b on a 2-D decision u.
+struct LinearConstraint {
+  Eigen::Vector2d a{Eigen::Vector2d::Zero()};
+  double b{0.0};
+};
+
+/// The u closest to `target` (Euclidean) that keeps every constraint, or nothing when none does. Exact:
+/// the incremental algorithm of Seidel's linear programming, for a strictly convex objective (each violated
+/// constraint moves the optimum onto its line), O(m) per constraint. Never throws; nothing for non-finite input.
+[[nodiscard]] std::optional<Eigen::Vector2d> closest_feasible(const Eigen::Vector2d& target,
+                                                              std::span<const LinearConstraint> constraints) noexcept;
+
+/// The filter's own robot: where it thinks it is, how sure, its size and speed limit.
+struct SafetySelf {
+  Pose2 pose;
+  double position_std{0.0};     ///< m
+  double radius{0.3};           ///< m, robot.radius
+  double wheel_base{0.5};       ///< m
+  double max_wheel_speed{2.5};  ///< m/s: the filtered command keeps both wheels within it
+};
+
+struct SafetyOutcome {
+  VelocityCommand command;
+  SafetyAction action{SafetyAction::none};
+};
+
+/// The command closest to `nominal` (in the controlled point's velocity) that keeps, for every neighbour j
+/// (extrapolated to now), h = |p − p_j|² − D² with ḣ ≥ −gain·h, p the point `lookahead` ahead of each axle
+/// and D = 2·radius + margin + 2·lookahead + uncertainty_sigmas·(σ + σ_j). Each robot takes the whole
+/// constraint against its neighbour's broadcast velocity, so it does not rely on the neighbour to yield.
+/// Never throws, never returns a non-finite command.
+/// `statics`: the constraints of the obstacles and the arena (obstacle_constraints), at most
+/// kMaxSafetyObstacles + 1 of them, kept as the neighbours' are.
+[[nodiscard]] SafetyOutcome safety_filter(const SafetySelf& self, const VelocityCommand& nominal,
+                                          std::span<const NeighborState> neighbors, const SafetyParams& params,
+                                          std::span<const LinearConstraint> statics = {}) noexcept;
+
+/// The most obstacles one robot filters against (the nearest ones), besides the arena's walls.
+inline constexpr std::size_t kMaxSafetyObstacles = 8;
+
+/// The barrier of each obstacle within safety.sensing_radius of the controlled point (the nearest
+/// kMaxSafetyObstacles) and of the arena: h = d(p) − (radius + margin + lookahead + uncertainty_sigmas·σ),
+/// d the signed distance, with ḣ = ∇dᵀṗ ≥ −gain·h, as a·ṗ ≤ b, into `out` (cleared first); `scratch` is
+/// working memory. Allocates only when they outgrow earlier calls.
+void obstacle_constraints(const ObstacleField& field, const SafetySelf& self, const SafetyParams& params,
+                          std::vector<std::size_t>& scratch, std::vector<LinearConstraint>& out);
+
+/// When a robot is held by its filter: the filter acts, the robot is farther than kFar from its reference,
+/// and it gets no nearer (its distance does not shrink to kProgress of what it was when the hold began).
+/// The one rule of the agent's deadlock resolution and of the run's deadlock report.
+struct HoldClock {
+  static constexpr double kFar = 0.5;       ///< m from its reference
+  static constexpr double kProgress = 0.9;  ///< a hold restarts when the distance shrinks to this share
+  std::optional<double> since;              ///< s: when the current hold began; empty when not held
+  double distance{0.0};                     ///< m from its reference then
+
+  /// The step at t: whether the filter acted and how far the robot is from its reference.
+  void update(double t, bool filtered, double distance_to_reference) noexcept;
+};
+
+/// The deadlock rule: `nominal` with its controlled point's velocity turned 45° to the right, so that two
+/// robots that hold each other still both pass on their right, as people in a corridor do.
+[[nodiscard]] VelocityCommand yield_right(double heading, const VelocityCommand& nominal, double lookahead) noexcept;
+
+}  // namespace formation

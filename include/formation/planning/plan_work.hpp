@@ -1,0 +1,41 @@
+#pragma once
+// The planner's work, counted from its inputs before it is done (docs/design.md, "The cost model"). The
+// budget (PlanningParams::max_samples) is in work units: one unit is one robot-sample of a plan pass,
+// and the other parts of a pass are weighted by what they cost measured against it (bench_cost_model).
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "formation/planning/formation_shape.hpp"
+#include "formation/planning/planning_params.hpp"
+
+namespace formation {
+
+/// Units per robot-sample of a time-scaling pass: a plan pass plus the wheel loads and the limits they lower.
+inline constexpr double kScalingPassUnits = 1.5;
+
+/// Units per frame a tree of followers computes (a follower's frame and its turn rate's difference).
+inline constexpr double kTreeFrameUnits = 9.0;
+
+/// The most frames PlanSampler computes per sample for the followers that follow a follower (`followers`
+/// in the order of formation_followers, each after its parent): a robot with followers below it to height
+/// H is evaluated at up to 2^H − 1 arc lengths (the leader only when H ≥ 2), for its descendants' nested
+/// numerical turn rates; kMaxFollowerDepth keeps H ≤ 4. O(followers).
+[[nodiscard]] std::size_t tree_frames_per_sample(const std::vector<FollowerSpec>& followers);
+
+/// The work units of one pass over `samples` plan samples of `robots` robots with `tree_frames` frames per
+/// sample (tree_frames_per_sample), a time-scaling pass when `scaling`.
+[[nodiscard]] double plan_pass_units(double samples, std::size_t robots, std::size_t tree_frames, bool scaling);
+
+/// Refuses, before a pass over the samples of a plan of `duration` seconds, a pass whose work units
+/// (plan_pass_units) and those of the passes before it (`spent`) would exceed params.max_samples: throws
+/// ParameterError(key, why + " would need N samples (…; limit M, raise it with --max-samples)").
+void require_pass_budget(const PlanningParams& params, double duration, const std::vector<FollowerSpec>& followers,
+                         bool scaling, double spent, const std::string& key, const std::string& why);
+
+/// The plan's duration before any time scaling, s: the leader's trapezoidal (or triangular) profile along its
+/// path, as make_plan computes it first. Throws ParameterError as make_plan for a path outside its domain.
+[[nodiscard]] double unscaled_duration(const LeaderParams& leader);
+
+}  // namespace formation

@@ -1,0 +1,150 @@
+#include "formation/localization/localizer.hpp"
+
+#include <cmath>
+
+#include "formation/core/validation.hpp"
+
+namespace formation {
+
+void validate_localization(const UwbParams& uwb, const EkfParams& ekf) {
+  if (ekf.update == UwbUpdate::ranges) return;
+  if (uwb.tags.size() > 1 || (uwb.tags.size() == 1 && !uwb.tags[0].head<2>().isZero())) {
+    throw ParameterError("uwb.tags", std::to_string(uwb.tags.size()) +
+                                         " tags, or one off the centre, need ekf.update: ranges (a fix is of one "
+                                         "point)");
+  }
+  if (uwb.estimate_bias) throw ParameterError("uwb.estimate_bias", "true needs ekf.update: ranges");
+  if (uwb.schedule == UwbSchedule::round_robin) {
+    throw ParameterError("uwb.schedule", "round_robin needs ekf.update: ranges (a fix needs three ranges at once)");
+  }
+}
+
+Localizer::Localizer(const UwbParams& uwb, const EkfParams& ekf, const Eigen::Vector3d& start)
+    : uwb_(uwb),
+      ekf_params_(ekf),
+      tags_(uwb.body_tags()),
+      pose_ekf_(ekf),
+      range_ekf_(ekf, ekf.update == UwbUpdate::ranges && uwb.estimate_bias ? tags_.size() * uwb.anchors.size() : 0,
+                 uwb.bias_prior_std, uwb.bias_walk_std),
+      latest_(tags_.size() * uwb.anchors.size()),
+      initialized_(ekf.update == UwbUpdate::fix) {
+  uwb_.validate("uwb");
+  validate_localization(uwb_, ekf_params_);
+  pose_ekf_.initialize(start);
+  range_ekf_.initialize(start, pose_ekf_.covariance());
+}
+
+void Localizer::on_odometry(double v, double omega, double dt) {
+  if (ekf_params_.update == UwbUpdate::fix) {
+    static_cast<void>(pose_ekf_.predict(v, omega, dt));
+  } else if (range_ekf_.predict(v, omega, dt) == EkfPredictStatus::ok) {
+    clock_ += dt;
+  }
+}
+
+UwbStatus Localizer::on_ranges(std::span<const RangeMeasurement> ranges) {
+  if (ekf_params_.update == UwbUpdate::fix) {
+    last_fix_ = uwb_fix(uwb_, ranges);
+    if (last_fix_.status != UwbStatus::ok) return last_fix_.status;
+    if (pose_ekf_.update_position(last_fix_.position, last_fix_.covariance) == EkfUpdateStatus::rejected_by_gate &&
+        pose_ekf_.consecutive_rejections() >= ekf_params_.reinit_after) {
+      pose_ekf_.reanchor(last_fix_.position, last_fix_.covariance);
+      ++reinitializations_;
+    }
+    return last_fix_.status;
+  }
+  outcomes_.clear();
+  std::vector<RangeMeasurement> first_tag;
+  for (const RangeMeasurement& m : ranges) {
+    if (m.tag >= tags_.size() || m.anchor >= uwb_.anchors.size()) continue;
+    latest_[m.tag * uwb_.anchors.size() + m.anchor] = {m.range_m, clock_};
+    if (m.tag == 0) first_tag.push_back(m);
+  }
+  last_fix_ = estimate_position(uwb_.anchors, first_tag, tags_[0].z(), uwb_.range_noise_std);
+  if (last_fix_.status == UwbStatus::ok) last_fix_.position -= lever_arm(tags_[0]);
+  if (!initialized_) {
+    if (const std::optional<UwbFix> fix = robust_fix()) {
+      if (range_ekf_.position_distance(fix->position, fix->covariance) <= ekf_params_.gate) {
+        static_cast<void>(range_ekf_.update_position(fix->position, fix->covariance));
+      } else {
+        range_ekf_.reanchor(fix->position, fix->covariance);
+      }
+      initialized_ = true;
+    }
+    return last_fix_.status;
+  }
+  fuse_ranges(ranges);
+  return last_fix_.status;
+}
+
+void Localizer::fuse_ranges(std::span<const RangeMeasurement> ranges) {
+  for (const RangeMeasurement& m : ranges) {
+    RangeOutcome outcome{m.tag, m.anchor, RangeUpdateStatus::invalid_input, 0.0};
+    if (m.tag < tags_.size() && m.anchor < uwb_.anchors.size()) {
+      const RangeUpdateResult result = range_ekf_.update_range(
+          {tags_[m.tag], uwb_.anchors[m.anchor], bias_index(m.tag, m.anchor), m.range_m, uwb_.range_noise_std});
+      outcome.status = result.status;
+      outcome.residual = result.residual;
+      if (result.status == RangeUpdateStatus::rejected_by_gate &&
+          range_ekf_.consecutive_rejections() >= ekf_params_.reinit_after) {
+        if (const std::optional<UwbFix> fix = robust_fix()) {
+          range_ekf_.reanchor(fix->position, fix->covariance);
+          ++reinitializations_;
+        }
+      }
+    }
+    outcomes_.push_back(outcome);
+  }
+}
+
+std::optional<UwbFix> Localizer::robust_fix() const {
+  const std::size_t anchors = uwb_.anchors.size();
+  std::vector<RangeMeasurement> best;
+  std::size_t best_tag = 0;
+  for (std::size_t tag = 0; tag < tags_.size(); ++tag) {
+    std::vector<RangeMeasurement> fresh;
+    for (std::size_t a = 0; a < anchors; ++a) {
+      const Latest& l = latest_[tag * anchors + a];
+      if (clock_ - l.time <= ekf_params_.fix_window) fresh.push_back({a, l.range - bias(tag, a), tag});
+    }
+    if (fresh.size() > best.size()) {
+      best = std::move(fresh);
+      best_tag = tag;
+    }
+  }
+  UwbFix fix = estimate_position(uwb_.anchors, best, tags_[best_tag].z(), uwb_.range_noise_std);
+  if (fix.status != UwbStatus::ok) return std::nullopt;
+  fix.position -= lever_arm(tags_[best_tag]);
+  return fix;
+}
+
+Eigen::Vector2d Localizer::lever_arm(const Eigen::Vector3d& tag) const {
+  const double heading = range_ekf_.pose().z();
+  return {std::cos(heading) * tag.x() - std::sin(heading) * tag.y(),
+          std::sin(heading) * tag.x() + std::cos(heading) * tag.y()};
+}
+
+int Localizer::bias_index(std::size_t tag, std::size_t anchor) const {
+  if (range_ekf_.biases() == 0) return -1;
+  return static_cast<int>(tag * uwb_.anchors.size() + anchor);
+}
+
+double Localizer::bias(std::size_t tag, std::size_t anchor) const {
+  const int i = tag < tags_.size() && anchor < uwb_.anchors.size() ? bias_index(tag, anchor) : -1;
+  return i < 0 ? 0.0 : range_ekf_.bias(static_cast<std::size_t>(i));
+}
+
+double Localizer::bias_std(std::size_t tag, std::size_t anchor) const {
+  const int i = tag < tags_.size() && anchor < uwb_.anchors.size() ? bias_index(tag, anchor) : -1;
+  return i < 0 ? 0.0 : range_ekf_.bias_std(static_cast<std::size_t>(i));
+}
+
+Eigen::Vector3d Localizer::pose() const {
+  return ekf_params_.update == UwbUpdate::fix ? pose_ekf_.pose() : range_ekf_.pose();
+}
+
+Eigen::Matrix3d Localizer::covariance() const {
+  return ekf_params_.update == UwbUpdate::fix ? pose_ekf_.covariance() : range_ekf_.covariance();
+}
+
+}  // namespace formation

@@ -1,0 +1,205 @@
+#include "formation/control/safety_filter.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/LU>
+
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <random>
+#include <vector>
+
+namespace formation {
+namespace {
+
+bool keeps_all(const Eigen::Vector2d& u, const std::vector<LinearConstraint>& cs, double tol) {
+  for (const LinearConstraint& c : cs) {
+    if (c.a.dot(u) > c.b + tol * std::max(1.0, c.a.norm())) return false;
+  }
+  return true;
+}
+
+// The optimum of a 2-D projection onto a polygon is the target itself, its projection onto one
+// constraint's line, or a vertex of two lines: check them all.
+std::optional<Eigen::Vector2d> brute_force(const Eigen::Vector2d& target, const std::vector<LinearConstraint>& cs) {
+  std::vector<Eigen::Vector2d> candidates{target};
+  for (const LinearConstraint& c : cs)
+    candidates.push_back(target - c.a * ((c.a.dot(target) - c.b) / c.a.squaredNorm()));
+  for (std::size_t i = 0; i < cs.size(); ++i) {
+    for (std::size_t j = i + 1; j < cs.size(); ++j) {
+      Eigen::Matrix2d m;
+      m << cs[i].a.transpose(), cs[j].a.transpose();
+      if (std::abs(m.determinant()) < 1e-12) continue;
+      candidates.push_back(m.inverse() * Eigen::Vector2d(cs[i].b, cs[j].b));
+    }
+  }
+  std::optional<Eigen::Vector2d> best;
+  for (const Eigen::Vector2d& u : candidates) {
+    if (keeps_all(u, cs, 1e-7) && (!best || (u - target).norm() < (*best - target).norm())) best = u;
+  }
+  return best;
+}
+
+TEST(SafetyFilter, ClosestFeasibleEqualsTheBruteForceOptimum) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> coordinate(-3.0, 3.0);
+  std::uniform_int_distribution<int> how_many(0, 12);
+  int infeasible = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    std::vector<LinearConstraint> cs;
+    const int m = how_many(rng);
+    for (int k = 0; k < m; ++k) {
+      const Eigen::Vector2d a(coordinate(rng), coordinate(rng));
+      if (a.norm() < 1e-3) continue;
+      cs.push_back({a, coordinate(rng)});
+    }
+    const Eigen::Vector2d target(coordinate(rng), coordinate(rng));
+    const std::optional<Eigen::Vector2d> solved = closest_feasible(target, cs);
+    const std::optional<Eigen::Vector2d> expected = brute_force(target, cs);
+    ASSERT_EQ(solved.has_value(), expected.has_value()) << "trial " << trial;
+    if (!solved) {
+      ++infeasible;
+      continue;
+    }
+    EXPECT_TRUE(keeps_all(*solved, cs, 1e-7)) << "trial " << trial;
+    EXPECT_NEAR((*solved - target).norm(), (*expected - target).norm(), 1e-7) << "trial " << trial;
+  }
+  EXPECT_GT(infeasible, 100) << "the random sets include infeasible ones";
+}
+
+TEST(SafetyFilter, ClosestFeasibleRefusesNonFiniteInput) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(closest_feasible({nan, 0.0}, {}));
+  const std::vector<LinearConstraint> cs{{{1.0, nan}, 0.0}};
+  EXPECT_FALSE(closest_feasible({1.0, 0.0}, cs));
+}
+
+NeighborState neighbor_at(double x, double y, double heading = 0.0, double v = 0.0) {
+  return {0.0, {x, y, heading}, v, 0.0, 0.0};
+}
+
+TEST(SafetyFilter, ASafeCommandIsReturnedBitForBit) {
+  SafetyParams params;
+  const SafetySelf self{{0.0, 0.0, 0.0}, 0.0, 0.3, 0.5, 2.5};
+  const VelocityCommand nominal{0.7, 0.123456789};
+  // A neighbour beside it, moving alongside: the barrier does not shrink.
+  const std::vector<NeighborState> neighbors{neighbor_at(0.0, 2.0, 0.0, 0.7)};
+  const SafetyOutcome out = safety_filter(self, nominal, neighbors, params);
+  EXPECT_EQ(out.action, SafetyAction::none);
+  EXPECT_EQ(out.command.v, nominal.v);
+  EXPECT_EQ(out.command.omega, nominal.omega);
+}
+
+TEST(SafetyFilter, DrivingIntoAStoppedNeighbourIsSlowedToTheBarrier) {
+  SafetyParams params;
+  const SafetySelf self{{0.0, 0.0, 0.0}, 0.0, 0.3, 0.5, 2.5};
+  const std::vector<NeighborState> neighbors{neighbor_at(1.0, 0.0)};
+  const SafetyOutcome out = safety_filter(self, {2.0, 0.0}, neighbors, params);
+  ASSERT_EQ(out.action, SafetyAction::adjusted);
+  // Head-on, the point's velocity is along x: ḣ = 2·d·ṗ ≥ −γh gives v ≤ γh / (2|d|).
+  const double reach = 2 * 0.3 + params.margin + 2 * params.lookahead;
+  const double d = 1.0;
+  EXPECT_NEAR(out.command.v, params.gain * (d * d - reach * reach) / (2 * d), 1e-12);
+  EXPECT_NEAR(out.command.omega, 0.0, 1e-12);
+}
+
+// Integrating the filtered unicycle among random stopped neighbours never brings the robot within
+// its safety distance of any of them (the barrier's forward invariance, checked by brute force).
+TEST(SafetyFilter, RandomNeighbourhoodsAreNeverEntered) {
+  SafetyParams params;
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> place(-4.0, 4.0);
+  std::uniform_real_distribution<double> angle(-std::numbers::pi, std::numbers::pi);
+  const double reach = 2 * 0.3 + params.margin;  // between the axles: the filter keeps the points 2·l further
+  int adjusted = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    std::vector<NeighborState> neighbors;
+    Pose2 pose{0.0, 0.0, angle(rng)};
+    for (int k = 0; k < 8; ++k) {
+      const NeighborState n = neighbor_at(place(rng), place(rng), angle(rng));
+      if (std::hypot(n.pose.x, n.pose.y) > reach + 2 * params.lookahead + 0.05) neighbors.push_back(n);
+    }
+    const Eigen::Vector2d goal(place(rng) * 2, place(rng) * 2);
+    const double dt = 0.01;
+    for (int step = 0; step < 800; ++step) {
+      const double bearing = std::atan2(goal.y() - pose.y, goal.x() - pose.x);
+      const double error = std::remainder(bearing - pose.heading, 2 * std::numbers::pi);
+      const VelocityCommand nominal{1.5 * std::cos(error), 3.0 * error};
+      const SafetyOutcome out = safety_filter({pose, 0.0, 0.3, 0.5, 2.5}, nominal, neighbors, params);
+      ASSERT_TRUE(std::isfinite(out.command.v) && std::isfinite(out.command.omega));
+      adjusted += out.action == SafetyAction::adjusted;
+      const ArcStep next =
+          unicycle_arc_step(Eigen::Vector3d(pose.x, pose.y, pose.heading), out.command.v, out.command.omega, dt);
+      pose = {next.pose.x(), next.pose.y(), next.pose.z()};
+      for (const NeighborState& n : neighbors) {
+        ASSERT_GE(std::hypot(pose.x - n.pose.x, pose.y - n.pose.y), reach - 1e-3)
+            << "trial " << trial << " step " << step;
+      }
+    }
+  }
+  EXPECT_GT(adjusted, 1000) << "the filter had work to do";
+}
+
+TEST(SafetyFilter, ANeighbourOlderThanTheHorizonIsAStoppedObstacle) {
+  const NeighborState moving{1.0, {0.0, 0.0, 0.0}, 1.0, 0.0, 0.05};
+  const NeighborState soon = extrapolate_neighbor(moving, 1.2, 0.5);
+  EXPECT_NEAR(soon.pose.x, 0.2, 1e-12);
+  EXPECT_EQ(soon.v, 1.0);
+  const NeighborState late = extrapolate_neighbor(moving, 3.0, 0.5);
+  EXPECT_NEAR(late.pose.x, 0.5, 1e-12);
+  EXPECT_EQ(late.v, 0.0);
+  EXPECT_EQ(late.omega, 0.0);
+}
+
+TEST(SafetyFilter, BoxedInBrakes) {
+  SafetyParams params;
+  std::vector<NeighborState> ring;
+  // Already inside the safety distance of neighbours all around: no command makes every barrier grow.
+  for (int k = 0; k < 6; ++k) {
+    const double a = k * std::numbers::pi / 3;
+    ring.push_back(neighbor_at(0.5 * std::cos(a), 0.5 * std::sin(a), a + std::numbers::pi, 0.5));
+  }
+  const SafetyOutcome out = safety_filter({{0.0, 0.0, 0.0}, 0.0, 0.3, 0.5, 2.5}, {1.0, 0.0}, ring, params);
+  EXPECT_EQ(out.action, SafetyAction::blocked);
+  EXPECT_EQ(out.command.v, 0.0);
+  EXPECT_EQ(out.command.omega, 0.0);
+}
+
+TEST(SafetyFilter, AnObstacleAheadSlowsTheRobotToItsBarrier) {
+  SafetyParams params;
+  params.gain = 1.0;  // 1.35 m/s at this distance, below the 2 m/s asked for
+  const ObstacleField field({Obstacle::circle({3.0, 0.0}, 1.0, "rock")}, std::nullopt);
+  const SafetySelf self{{0.0, 0.0, 0.0}, 0.0, 0.3, 0.5, 2.5};
+  std::vector<std::size_t> scratch;
+  std::vector<LinearConstraint> statics;
+  obstacle_constraints(field, self, params, scratch, statics);
+  ASSERT_EQ(statics.size(), 1U);
+  const SafetyOutcome out = safety_filter(self, {2.0, 0.0}, {}, params, statics);
+  ASSERT_EQ(out.action, SafetyAction::adjusted);
+  // Head-on: the point ahead is 2 − lookahead from the rock's edge, and ḣ = −v ≥ −γ·h.
+  const double h = (2.0 - params.lookahead) - (0.3 + params.margin + params.lookahead);
+  EXPECT_NEAR(out.command.v, params.gain * h, 1e-6);
+  EXPECT_NEAR(out.command.omega, 0.0, 1e-6);
+  // Driving away is left alone.
+  const SafetyOutcome away = safety_filter(self, {-1.0, 0.0}, {}, params, statics);
+  EXPECT_EQ(away.action, SafetyAction::none);
+}
+
+TEST(SafetyFilter, ParametersAreRefusedWithTheKey) {
+  SafetyParams params;
+  params.gain = 0.0;
+  try {
+    params.validate();
+    FAIL() << "gain 0 was accepted";
+  } catch (const ParameterError& error) {
+    EXPECT_EQ(error.field(), "safety.gain");
+    EXPECT_NE(std::string(error.what()).find("must be greater than 0"), std::string::npos) << error.what();
+  }
+  params = {};
+  params.sensing_radius = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(params.validate(), ParameterError);
+}
+
+}  // namespace
+}  // namespace formation

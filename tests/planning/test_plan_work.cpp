@@ -1,0 +1,168 @@
+// The planner's cost model (plan_work.hpp) against the work the planner does, counted by its own
+// instruments (PlanSampler::frames, the progress callback's work units), never by a clock.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "formation/planning/plan.hpp"
+#include "formation/planning/plan_work.hpp"
+#include "support/expect_parameter_error.hpp"
+
+namespace formation {
+namespace {
+
+// A random tree of `count` followers at most kMaxFollowerDepth levels deep, each listed after its parent.
+std::vector<FollowerSpec> random_tree(std::mt19937& random, std::size_t count) {
+  std::vector<FollowerSpec> followers;
+  std::vector<std::size_t> level{0};  // by robot: the leader, then each follower
+  std::uniform_real_distribution<double> offset(-6.0, 6.0);
+  for (std::size_t i = 0; i < count; ++i) {
+    std::size_t parent = 0;
+    do {
+      parent = std::uniform_int_distribution<std::size_t>(0, followers.size())(random);
+    } while (level[parent] >= kMaxFollowerDepth);
+    followers.push_back({"f" + std::to_string(i),
+                         {-3.0 - std::abs(offset(random)), offset(random)},
+                         parent == 0 ? std::string(kLeaderName) : followers[parent - 1].name});
+    level.push_back(level[parent] + 1);
+  }
+  return followers;
+}
+
+// The arc lengths at which each robot's frame is needed if every sum of ±h rounded alike: 2·H − 1 for a
+// robot with descendants to height H, walked up from each follower independently of the model's pass.
+std::size_t stencil_frames(const std::vector<FollowerSpec>& followers) {
+  std::vector<std::size_t> height(followers.size() + 1, 0);
+  const auto index_of = [&](const std::string& name) -> std::size_t {
+    if (name == kLeaderName) return 0;
+    for (std::size_t i = 0; i < followers.size(); ++i) {
+      if (followers[i].name == name) return i + 1;
+    }
+    return 0;
+  };
+  for (std::size_t i = 0; i < followers.size(); ++i) {
+    std::size_t below = 1;
+    for (std::size_t at = index_of(followers[i].parent);; at = index_of(followers[at - 1].parent), ++below) {
+      height[at] = std::max(height[at], below);
+      if (at == 0) break;
+    }
+  }
+  std::size_t frames = height[0] >= 2 ? 2 * height[0] - 1 : 0;
+  for (std::size_t r = 1; r < height.size(); ++r) frames += height[r] >= 1 ? 2 * height[r] - 1 : 0;
+  return frames;
+}
+
+PlanningParams coarse(std::vector<FollowerSpec> followers) {
+  PlanningParams params;
+  params.leader.path = PathKind::hermite;
+  params.formation.shape = FormationShape::custom;
+  params.formation.followers = std::move(followers);
+  params.dt = 0.1;
+  return params;
+}
+
+TEST(PlanWork, TreeFramesTheSamplerComputesAreWithinTheModel) {
+  std::mt19937 random(20261224);
+  for (int trial = 0; trial < 12; ++trial) {
+    const Plan plan = make_plan(coarse(random_tree(random, 1 + static_cast<std::size_t>(trial) * 3)));
+    PlanSampler sampler(plan);
+    for (std::size_t k = 0; k < plan.times.size(); ++k) static_cast<void>(sampler.at(plan.times[k]));
+    const std::size_t samples = plan.times.size();
+    EXPECT_LE(sampler.frames(), tree_frames_per_sample(plan.followers) * samples) << trial;
+    EXPECT_GE(sampler.frames(), stencil_frames(plan.followers) * samples) << trial;
+  }
+}
+
+TEST(PlanWork, FollowersMoreThanFourLevelsBelowTheLeaderAreRefused) {
+  // Listed children first: the order of the list does not hide the depth.
+  FormationParams formation;
+  formation.shape = FormationShape::custom;
+  for (int i = 4; i >= 0; --i) {
+    formation.followers.push_back(
+        {"c" + std::to_string(i), {-2.0, 0.0}, i == 0 ? std::string(kLeaderName) : "c" + std::to_string(i - 1)});
+  }
+  test_support::expect_parameter_message(
+      [&] { static_cast<void>(formation_followers(formation)); }, "formation.followers[0].leader",
+      "\"c4\" would be 5 levels of followers below \"leader\"; at most 4 (each level differentiates its leader's "
+      "turn rate again, and deeper references are rounding noise)");
+  formation.followers.erase(formation.followers.begin());
+  EXPECT_EQ(formation_followers(formation).size(), 4u);
+}
+
+TEST(PlanWork, TheWorstAcceptedPlanDoesItsWorkWithinTheBudget) {
+  std::mt19937 random(7);
+  for (int trial = 0; trial < 6; ++trial) {
+    PlanningParams params = coarse(random_tree(random, 4 + static_cast<std::size_t>(trial) * 5));
+    const double duration = unscaled_duration(params.leader);
+    const std::vector<FollowerSpec> followers = formation_followers(params.formation);
+    const double estimate = plan_pass_units(std::floor(duration / params.dt) + 2.0, followers.size() + 1,
+                                            tree_frames_per_sample(followers), false);
+    params.max_samples = estimate;
+    double counted = 0.0;
+    static_cast<void>(make_plan(params, [&](double, double units) { counted = units; }));
+    EXPECT_GT(counted, 0.0);
+    EXPECT_LE(counted, params.max_samples) << trial;
+    params.max_samples = estimate - 1.0;
+    EXPECT_THROW(static_cast<void>(make_plan(params)), ParameterError) << trial;
+  }
+}
+
+TEST(PlanWork, TimeScalingPassesTogetherDoTheirWorkWithinTheBudget) {
+  PlanningParams params = coarse({{"a", {-5.0, 0.0}, "leader"}, {"b", {-5.0, 3.0}, "a"}, {"c", {-5.0, -3.0}, "a"}});
+  params.leader.time_scaling = TimeScaling::automatic;
+  params.robot.max_wheel_speed = 1.05;  // the outer followers break it: time scaling re-plans
+  double full = 0.0;
+  const Plan scaled = make_plan(params, [&](double, double units) { full = units; });
+  ASSERT_GE(scaled.time_scaling.iterations, 1);
+  int accepted = 0;
+  int refused = 0;
+  // Budgets from an eighth of the full plan's work up to exactly it: the last is accepted.
+  std::vector<double> budgets;
+  for (double budget = full / 8.0; budget < full; budget *= 1.1) budgets.push_back(budget);
+  budgets.push_back(full);
+  for (const double budget : budgets) {
+    params.max_samples = budget;
+    double counted = 0.0;
+    try {
+      static_cast<void>(make_plan(params, [&](double, double units) { counted = units; }));
+      EXPECT_LE(counted, budget);
+      ++accepted;
+    } catch (const ParameterError& error) {
+      // Refused before the first pass, or before the re-plan that would pass the budget.
+      EXPECT_TRUE(error.field() == "dt" || error.field() == "leader.time_scaling") << error.what();
+      EXPECT_NE(std::string(error.what()).find("limit " + format_value(budget)), std::string::npos) << error.what();
+      EXPECT_LE(counted, budget);
+      ++refused;
+    }
+  }
+  EXPECT_GT(accepted, 0);
+  EXPECT_GT(refused, 0);
+}
+
+TEST(PlanWork, RobotsOnTopOfEachOtherAreRefusedForTheirPairsBeforeThePass) {
+  // 1500 followers of one follower, all at one offset: about 1.1e6 pairs at every sample of a tree.
+  std::vector<FollowerSpec> followers{{"a", {-1.0, 0.0}, "leader"}};
+  for (int i = 0; i < 1500; ++i) followers.push_back({"f" + std::to_string(i), {-1.0, 0.0}, "a"});
+  PlanningParams params = coarse(followers);
+  double counted = 0.0;
+  try {
+    static_cast<void>(make_plan(params, [&](double, double units) { counted = units; }));
+    ADD_FAILURE() << "accepted";
+  } catch (const ParameterError& error) {
+    EXPECT_EQ(error.field(), "formation.followers");
+    const std::string message = error.what();
+    EXPECT_NE(message.find("pairs of robots within 0.001 m of each other at "), std::string::npos) << message;
+    EXPECT_NE(message.find("at most 1000000 pairs in any case"), std::string::npos) << message;
+  }
+  EXPECT_EQ(counted, 0.0);  // no pass began
+  followers.resize(100);    // 4950 pairs, within the budget: planned
+  params = coarse(followers);
+  EXPECT_EQ(make_plan(params).closest.distance_m, 0.0);
+}
+
+}  // namespace
+}  // namespace formation

@@ -1,0 +1,154 @@
+// Runs that try hard to make robots collide, with UWB noise and the motors' mismatch on: the safety
+// filter must keep every pair apart (true positions), and without it the same runs do collide, so that
+// each test is one the filter could fail.
+
+#include <gtest/gtest.h>
+
+#include <random>
+#include <string>
+
+#include "formation/io/scenario_file.hpp"
+#include "formation/planning/plan.hpp"
+#include "formation/sim/run_summary.hpp"
+#include "formation/sim/scenario.hpp"
+#include "formation/sim/simulator.hpp"
+
+namespace formation {
+namespace {
+
+RunSummary run(Scenario scenario, bool safety) {
+  scenario.safety.enabled = safety;
+  const Plan plan = plan_scenario(scenario);
+  RunMetrics metrics(scenario, plan);
+  simulate(scenario, plan, metrics);
+  return metrics.summary();
+}
+
+// A tight triangle (side 1.2 m, robots 0.6 m wide) on a short straight path.
+Scenario tight_triangle() {
+  return io::parse_scenario(R"(
+leader:
+  goal: {x: 12.0, y: 0.0, heading_deg: 0.0}
+formation:
+  side: 1.2
+robot:
+  min_separation: 1.0
+sim:
+  settle_time: 15.0
+)",
+                            "tight.yaml");
+}
+
+// A push lands a robot where nothing touches it (a push is a displacement: one into contact could not be
+// prevented), but on the far side of a neighbour, so that its way back to its place goes through it.
+TEST(SafetyRuns, AFollowerPushedPastItsNeighbourDoesNotHitItOnItsWayBack) {
+  // left and right are 1.2 m apart across the leader's track; right lands 1.0 to 1.4 m beyond left.
+  for (const double dx : {-0.3, 0.0, 0.3}) {
+    for (const double dy : {2.2, 2.4, 2.6}) {
+      Scenario s = tight_triangle();
+      s.faults.pushes.push_back({"right", 4.0, {dx, dy}});
+      const RunSummary with = run(s, true);
+      EXPECT_EQ(with.collisions.count, 0U) << "push (" << dx << ", " << dy << ")";
+      EXPECT_GT(with.safety.interventions, 0U);
+      // Reported only when two came within robot.min_separation.
+      EXPECT_GE(with.safety.min_distance_m.value_or(s.robot.min_separation), 2.0 * s.robot.radius);
+      // Its place is beyond left, which holds its own: the two may hold each other, and then it is said.
+      for (const Deadlock& d : with.safety.deadlocks) {
+        EXPECT_TRUE(d.robot == "left" || d.robot == "right") << d.robot;
+        EXPECT_GE(d.end_s - d.start_s, s.safety.deadlock_time);
+      }
+    }
+  }
+  Scenario s = tight_triangle();
+  s.faults.pushes.push_back({"right", 4.0, {0.0, 2.4}});
+  EXPECT_GT(run(s, false).collisions.count, 0U) << "without the filter the way back goes through left";
+}
+
+TEST(SafetyRuns, AFollowerPushedAheadInAColumnDoesNotHitTheOneItPassed) {
+  const Scenario base = io::parse_scenario(R"(
+leader:
+  goal: {x: 20.0, y: 0.0, heading_deg: 0.0}
+formation:
+  shape: column
+  count: 4
+  spacing: 1.6
+sim:
+  settle_time: 4.0
+)",
+                                           "column.yaml");
+  // f2 lands halfway between the leader and f1, 0.8 m from each.
+  Scenario s = base;
+  s.faults.pushes.push_back({"f2", 5.0, {2.4, 0.0}});
+  const RunSummary with = run(s, true);
+  EXPECT_EQ(with.collisions.count, 0U);
+  EXPECT_GT(with.safety.interventions, 0U);
+  EXPECT_GT(run(s, false).collisions.count, 0U) << "without the filter f2 backs into f1";
+}
+
+TEST(SafetyRuns, SeededRandomPushesInAGridCauseNoContact) {
+  Scenario s = io::parse_scenario(R"(
+leader:
+  goal: {x: 15.0, y: 0.0, heading_deg: 0.0}
+formation:
+  shape: grid
+  count: 35
+  columns: 6
+  spacing: 1.6
+sim:
+  settle_time: 3.0
+)",
+                                  "grid.yaml");
+  const Plan plan = plan_scenario(s);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> push(-2.0, 2.0);
+  std::uniform_real_distribution<double> when(2.0, 8.0);
+  // Pushes that land at least 0.9 m from every robot's planned place at that time.
+  for (int k = 1; k <= 35 && s.faults.pushes.size() < 12; ++k) {
+    const double t = when(rng);
+    const std::size_t robot = *plan.index_of("f" + std::to_string(k));
+    const ReferenceState from = reference_at(plan, robot, t);
+    const Eigen::Vector2d d(push(rng), push(rng));
+    bool clear = true;
+    for (std::size_t j = 0; j < plan.robots.size(); ++j) {
+      const ReferenceState other = reference_at(plan, j, t);
+      clear = clear && (j == robot || std::hypot(from.x + d.x() - other.x, from.y + d.y() - other.y) >= 0.9);
+    }
+    if (clear) s.faults.pushes.push_back({plan.robots[robot].name, t, d});
+  }
+  ASSERT_GE(s.faults.pushes.size(), 8U);
+  const RunSummary with = run(s, true);
+  EXPECT_EQ(with.collisions.count, 0U);
+  EXPECT_GT(with.safety.interventions, 0U);
+}
+
+// A plan that clips a rock (planned anyway, as --allow-infeasible does): the filter keeps every robot off it.
+TEST(SafetyRuns, ARockOnThePlannedPathIsNotHit) {
+  const Scenario s = io::parse_scenario(R"(
+leader:
+  goal: {x: 20.0, y: 0.0, heading_deg: 0.0}
+formation:
+  side: 3.0
+obstacles:
+  - {circle: {x: 10.0, y: 0.0, radius: 0.5}, name: rock}
+sim:
+  settle_time: 5.0
+)",
+                                        "rock.yaml");
+  const RunSummary with = run(s, true);
+  ASSERT_TRUE(with.obstacles.has_value());
+  EXPECT_EQ(with.obstacles->collisions.count, 0U);
+  EXPECT_GT(with.safety.interventions, 0U);
+  const RunSummary without = run(s, false);
+  ASSERT_TRUE(without.obstacles.has_value());
+  EXPECT_GT(without.obstacles->collisions.count, 0U) << "without the filter the leader drives over the rock";
+}
+
+TEST(SafetyRuns, TheShippedScenariosAreNotTouched) {
+  const RunSummary summary = run(Scenario{}, true);
+  EXPECT_EQ(summary.safety.interventions, 0U);
+  EXPECT_TRUE(summary.safety.enabled);
+  EXPECT_FALSE(summary.safety.min_distance_m.has_value());
+}
+
+}  // namespace
+}  // namespace formation
