@@ -33,24 +33,29 @@ std::vector<Pose2> poses() {
   return out;
 }
 
-void BM_Kanayama(benchmark::State& state) {
+// Times `law(pose)` over the poses in turn.
+template <class Law>
+void time_over_poses(benchmark::State& state, const Law& law) {
   const std::vector<Pose2> at = poses();
+  std::size_t k = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(law(at[k]));
+    k = (k + 1) % at.size();
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+
+void BM_Kanayama(benchmark::State& state) {
   ReferenceState reference;
   reference.x = 5.0;
   reference.v = 1.0;
   reference.omega = 0.05;
   const TrackingGains gains;
-  std::size_t k = 0;
-  for (auto _ : state) {
-    benchmark::DoNotOptimize(kanayama_control(reference, at[k], gains));
-    k = (k + 1) % at.size();
-  }
-  state.SetItemsProcessed(state.iterations());
+  time_over_poses(state, [&](const Pose2& pose) { return kanayama_control(reference, pose, gains); });
 }
 BENCHMARK(BM_Kanayama);
 
 void BM_Pursuit(benchmark::State& state, TrackingLaw law) {
-  const std::vector<Pose2> at = poses();
   // The agent's window: 2 s behind and 4 s ahead every 0.1 s, at 1 m/s on an arc of radius 20 m.
   std::vector<Eigen::Vector2d> path;
   for (int j = -20; j <= 40; ++j) {
@@ -63,12 +68,7 @@ void BM_Pursuit(benchmark::State& state, TrackingLaw law) {
   input.reference_speed = 1.0;
   input.speed = 1.0;
   const PursuitParams params;
-  std::size_t k = 0;
-  for (auto _ : state) {
-    benchmark::DoNotOptimize(pursuit_control(law, params, at[k], input));
-    k = (k + 1) % at.size();
-  }
-  state.SetItemsProcessed(state.iterations());
+  time_over_poses(state, [&](const Pose2& pose) { return pursuit_control(law, params, pose, input); });
 }
 BENCHMARK_CAPTURE(BM_Pursuit, pure_pursuit, TrackingLaw::pure_pursuit);
 BENCHMARK_CAPTURE(BM_Pursuit, regulated_pure_pursuit, TrackingLaw::regulated_pure_pursuit);

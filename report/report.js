@@ -1257,57 +1257,43 @@
       'The exact reference velocities (rigid-body motion of the formation) against the velocities calculated ' +
       'by the paper\'s method (numerical differentiation, eq. 10–14 and 22–25; Fig. 10 of the paper)' +
       (isRun ? ' and against the simulated velocities' : '') + ', and their errors (Fig. 11).');
-    figure(s, 'fig-velocity-compare', 'Desired and calculated velocities', null, () => {
+    // Two columns (v, ω), a row a robot: `cell` draws one cell with `line` and gives the series whose y range
+    // is kept whole (`keep`) and those fitted robustly (`fit`).
+    const velocityGrid = (titles, cell) => () => {
       const traces = [];
-      const layout = twoColumnLayout(rowRobots.length, ['v (m/s)', 'ω (rad/s)']);
+      const layout = twoColumnLayout(rowRobots.length, titles);
       let clipped = false;
       rowRobots.forEach((r, k) => {
         const ser = seriesOf(r);
         const t = arr(ser, 't');
         [['v', 0], ['omega', 1]].forEach(([q, c]) => {
           const refs = cellRefs(k, c);
-          const first = k === 0 && c === 0;
-          traces.push(Object.assign({type: 'scatter', mode: 'lines', name: 'calculated (paper)', legendgroup: 'paper',
-                                     showlegend: first, x: t, y: arr(ser, q + '_paper'), line: METHOD.paper}, refs));
-          if (isRun) {
-            traces.push(Object.assign({type: 'scatter', mode: 'lines', name: 'simulated', legendgroup: 'actual',
-                                       showlegend: first, x: t, y: arr(ser, q), line: METHOD.actual}, refs));
-          }
-          traces.push(Object.assign({type: 'scatter', mode: 'lines', name: 'desired (exact)', legendgroup: 'exact',
-                                     showlegend: first, x: t, y: arr(ser, q + '_ref'), line: METHOD.exact}, refs));
-          const range = robustRange([arr(ser, q + '_ref')], [arr(ser, q + '_paper')].concat(isRun ? [arr(ser, q)] : []));
+          const line = (name, group, y, style) => traces.push(Object.assign({type: 'scatter', mode: 'lines',
+            name: name, legendgroup: group, showlegend: k === 0 && c === 0, x: t, y: y, line: style}, refs));
+          const {keep, fit} = cell(ser, q, line);
+          const range = robustRange(keep, fit);
           if (range) { layout[refs.yaxis.replace('y', 'yaxis')].range = range; clipped = true; }
         });
       });
       clipNote(layout, clipped);
       return {traces: traces, layout: layout};
-    }, {tall: true});
+    };
+    figure(s, 'fig-velocity-compare', 'Desired and calculated velocities', null,
+      velocityGrid(['v (m/s)', 'ω (rad/s)'], (ser, q, line) => {
+        line('calculated (paper)', 'paper', arr(ser, q + '_paper'), METHOD.paper);
+        if (isRun) line('simulated', 'actual', arr(ser, q), METHOD.actual);
+        line('desired (exact)', 'exact', arr(ser, q + '_ref'), METHOD.exact);
+        return {keep: [arr(ser, q + '_ref')], fit: [arr(ser, q + '_paper')].concat(isRun ? [arr(ser, q)] : [])};
+      }), {tall: true});
     figure(s, 'fig-velocity-errors', 'Velocity errors',
-      'Calculated minus desired' + (isRun ? ', and simulated minus desired.' : '.'), () => {
-        const traces = [];
-        const layout = twoColumnLayout(rowRobots.length, ['v error (m/s)', 'ω error (rad/s)']);
-        let clipped = false;
-        rowRobots.forEach((r, k) => {
-          const ser = seriesOf(r);
-          const t = arr(ser, 't');
-          [['v', 0], ['omega', 1]].forEach(([q, c]) => {
-            const refs = cellRefs(k, c);
-            const first = k === 0 && c === 0;
-            const paper = diff(arr(ser, q + '_paper'), arr(ser, q + '_ref'));
-            traces.push(Object.assign({type: 'scatter', mode: 'lines', name: 'paper − exact', legendgroup: 'paper',
-                                       showlegend: first, x: t, y: paper, line: METHOD.paper}, refs));
-            const actual = isRun ? diff(arr(ser, q), arr(ser, q + '_ref')) : [];
-            if (isRun) {
-              traces.push(Object.assign({type: 'scatter', mode: 'lines', name: 'simulated − exact', legendgroup: 'actual',
-                                         showlegend: first, x: t, y: actual, line: METHOD.actual}, refs));
-            }
-            const range = robustRange([], [paper, actual]);
-            if (range) { layout[refs.yaxis.replace('y', 'yaxis')].range = range; clipped = true; }
-          });
-        });
-        clipNote(layout, clipped);
-        return {traces: traces, layout: layout};
-      }, {tall: true});
+      'Calculated minus desired' + (isRun ? ', and simulated minus desired.' : '.'),
+      velocityGrid(['v error (m/s)', 'ω error (rad/s)'], (ser, q, line) => {
+        const paper = diff(arr(ser, q + '_paper'), arr(ser, q + '_ref'));
+        line('paper − exact', 'paper', paper, METHOD.paper);
+        const actual = isRun ? diff(arr(ser, q), arr(ser, q + '_ref')) : [];
+        if (isRun) line('simulated − exact', 'actual', actual, METHOD.actual);
+        return {keep: [], fit: [paper, actual]};
+      }), {tall: true});
   }
 
   // ---------------------------------------------------------------------------------------------

@@ -28,6 +28,8 @@ function(formation_add_test_executables)
     add_executable(test_${layer} ${sources})
     target_link_libraries(test_${layer} PRIVATE formation GTest::gtest_main formation_warnings ${libraries})
     target_include_directories(test_${layer} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    # The repository's files (examples, docs, data) by an absolute path: __FILE__ is relative under ccache's base_dir.
+    target_compile_definitions(test_${layer} PRIVATE FORMATION_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
     gtest_discover_tests(test_${layer} DISCOVERY_TIMEOUT 60)
   endforeach()
 endfunction()

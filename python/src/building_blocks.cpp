@@ -123,14 +123,8 @@ class PyPath {
 
  private:
   [[nodiscard]] py::dict points(const DoubleArray& in, bool by_arc_length) const {
-    static constexpr const char* kFields[] = {"u", "x", "y", "dx", "dy", "heading", "curvature", "curvature_rate"};
     const std::size_t size = static_cast<std::size_t>(in.size());
-    std::vector<py::array_t<double>> arrays;
-    std::vector<double*> out;
-    for (std::size_t field = 0; field < std::size(kFields); ++field) {
-      arrays.push_back(new_vector(size));
-      out.push_back(arrays.back().mutable_data());
-    }
+    const NamedColumns out({"u", "x", "y", "dx", "dy", "heading", "curvature", "curvature_rate"}, size);
     const double* values = in.data();
     {
       py::gil_scoped_release release;
@@ -138,19 +132,18 @@ class PyPath {
         const double u =
             by_arc_length ? arc_.parameter_at(values[i]) : std::clamp(values[i], 0.0, arc_.path().parameter_end());
         const PathPoint point = arc_.path().evaluate(u);
-        out[0][i] = u;
-        out[1][i] = point.position.x();
-        out[2][i] = point.position.y();
-        out[3][i] = point.d1.x();
-        out[4][i] = point.d1.y();
-        out[5][i] = point.heading();
-        out[6][i] = point.curvature();
-        out[7][i] = point.curvature_rate();
+        const double row[] = {u,
+                              point.position.x(),
+                              point.position.y(),
+                              point.d1.x(),
+                              point.d1.y(),
+                              point.heading(),
+                              point.curvature(),
+                              point.curvature_rate()};
+        for (std::size_t k = 0; k < std::size(row); ++k) out.column(k)[i] = row[k];
       }
     }
-    py::dict result;
-    for (std::size_t field = 0; field < std::size(kFields); ++field) result[kFields[field]] = arrays[field];
-    return result;
+    return out.dict();
   }
 
   ArcLengthTable arc_;

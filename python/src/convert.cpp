@@ -114,4 +114,23 @@ DoubleArray finite_vector(const py::object& values, const std::string& name) {
 
 py::array_t<double> new_vector(std::size_t size) { return py::array_t<double>(static_cast<py::ssize_t>(size)); }
 
+NamedColumns::NamedColumns(std::initializer_list<const char*> names, std::size_t size) : names_(names) {
+  for (std::size_t k = 0; k < names_.size(); ++k) {
+    arrays_.push_back(new_vector(size));
+    data_.push_back(arrays_.back().mutable_data());
+  }
+}
+
+py::dict NamedColumns::dict(bool scalar) const {
+  py::dict result;
+  for (std::size_t k = 0; k < names_.size(); ++k) {
+    if (scalar) {
+      result[names_[k]] = py::float_(data_[k][0]);
+    } else {
+      result[names_[k]] = arrays_[k];
+    }
+  }
+  return result;
+}
+
 }  // namespace formation::python

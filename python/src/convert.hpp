@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cstddef>
+#include <initializer_list>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -62,5 +63,19 @@ inline constexpr std::size_t kMaxArrayElements = 10'000'000;
 
 /// A new 1-D float64 array of `size` elements.
 [[nodiscard]] py::array_t<double> new_vector(std::size_t size);
+
+/// Named float64 columns of one size: filled through column(k) (also with the GIL released), then handed to
+/// Python as a dict of arrays, or of floats for a query that was a scalar.
+class NamedColumns {
+ public:
+  NamedColumns(std::initializer_list<const char*> names, std::size_t size);
+  [[nodiscard]] double* column(std::size_t k) const { return data_[k]; }
+  [[nodiscard]] py::dict dict(bool scalar = false) const;
+
+ private:
+  std::vector<const char*> names_;
+  std::vector<py::array_t<double>> arrays_;
+  std::vector<double*> data_;
+};
 
 }  // namespace formation::python

@@ -233,39 +233,17 @@ class PyPlan {
     const auto times = finite_vector(t, "t");
     const bool scalar = times.ndim() == 0;
     const std::size_t size = static_cast<std::size_t>(times.size());
-    static constexpr const char* kFields[] = {"x",         "y",      "heading", "v",    "omega",
-                                              "curvature", "v_left", "v_right", "accel"};
-    std::vector<py::array_t<double>> arrays;
-    std::vector<double*> out;
-    for (std::size_t field = 0; field < std::size(kFields); ++field) {
-      arrays.push_back(new_vector(size));
-      out.push_back(arrays.back().mutable_data());
-    }
+    const NamedColumns out({"x", "y", "heading", "v", "omega", "curvature", "v_left", "v_right", "accel"}, size);
     const double* in = times.data();
     {
       py::gil_scoped_release release;
       for (std::size_t i = 0; i < size; ++i) {
         const ReferenceState s = reference_at(plan(), index, in[i]);
-        out[0][i] = s.x;
-        out[1][i] = s.y;
-        out[2][i] = s.heading;
-        out[3][i] = s.v;
-        out[4][i] = s.omega;
-        out[5][i] = s.curvature;
-        out[6][i] = s.v_left;
-        out[7][i] = s.v_right;
-        out[8][i] = s.accel;
+        const double row[] = {s.x, s.y, s.heading, s.v, s.omega, s.curvature, s.v_left, s.v_right, s.accel};
+        for (std::size_t k = 0; k < std::size(row); ++k) out.column(k)[i] = row[k];
       }
     }
-    py::dict result;
-    for (std::size_t field = 0; field < std::size(kFields); ++field) {
-      if (scalar) {
-        result[kFields[field]] = py::float_(out[field][0]);
-      } else {
-        result[kFields[field]] = arrays[field];
-      }
-    }
-    return result;
+    return out.dict(scalar);
   }
 
   // The room robot's footprint keeps from the nearest obstacle or arena wall at times t: the signed

@@ -19,7 +19,7 @@
 namespace formation::io {
 namespace {
 
-const std::filesystem::path kSource = std::filesystem::path(__FILE__).parent_path().parent_path().parent_path();
+const std::filesystem::path kSource = std::filesystem::path(FORMATION_SOURCE_DIR);
 
 void expect_log_error(const std::function<void()>& action, const std::string& message) {
   try {

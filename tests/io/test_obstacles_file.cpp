@@ -140,8 +140,8 @@ TEST(ObstacleFile, PlanAndSummaryReportClearancesOnlyWithObstacles) {
 
 // The example of a refusal: the left follower's way crosses the rock "stray"; the refusal names it.
 TEST(ObstacleFile, TheRefusedExampleIsRefusedNamingTheRobotAndTheRock) {
-  const std::filesystem::path file = std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() /
-                                     "examples" / "refused" / "obstacle_field.yaml";
+  const std::filesystem::path file =
+      std::filesystem::path(FORMATION_SOURCE_DIR) / "examples" / "refused" / "obstacle_field.yaml";
   const Plan plan = plan_scenario(io::load_scenario(file));
   const std::vector<std::string> refusals = plan.refusals();
   ASSERT_EQ(refusals.size(), 1U);

@@ -33,36 +33,22 @@ namespace {
 
 constexpr const char* kSource = "test.yaml";
 
-// Every planner field compared exactly (the YAML → double conversion must be lossless); the rest of
-// the scenario through its JSON.
+// Every numeric field compared exactly through its key's declaration (the YAML → double conversion must be
+// lossless); the rest (choices, lists) through the scenario's JSON.
 void expect_same_scenario(const Scenario& a, const Scenario& b) {
-  EXPECT_EQ(a.leader.start.x, b.leader.start.x);
-  EXPECT_EQ(a.leader.start.y, b.leader.start.y);
-  EXPECT_EQ(a.leader.start.heading, b.leader.start.heading);
-  EXPECT_EQ(a.leader.goal.x, b.leader.goal.x);
-  EXPECT_EQ(a.leader.goal.y, b.leader.goal.y);
-  EXPECT_EQ(a.leader.goal.heading, b.leader.goal.heading);
-  EXPECT_EQ(a.leader.path, b.leader.path);
-  EXPECT_EQ(a.leader.max_speed, b.leader.max_speed);
-  EXPECT_EQ(a.leader.max_accel, b.leader.max_accel);
-  EXPECT_EQ(a.leader.waypoints.size(), b.leader.waypoints.size());
-  EXPECT_EQ(a.leader.time_scaling, b.leader.time_scaling);
-  EXPECT_EQ(a.robot.wheel_base, b.robot.wheel_base);
-  EXPECT_EQ(a.robot.max_wheel_speed, b.robot.max_wheel_speed);
-  EXPECT_EQ(a.robot.max_wheel_accel, b.robot.max_wheel_accel);
-  EXPECT_EQ(a.robot.min_separation, b.robot.min_separation);
-  EXPECT_EQ(a.formation.shape, b.formation.shape);
-  EXPECT_EQ(a.formation.side, b.formation.side);
-  EXPECT_EQ(a.formation.spacing, b.formation.spacing);
-  EXPECT_EQ(a.formation.count, b.formation.count);
-  EXPECT_EQ(a.formation.columns, b.formation.columns);
-  EXPECT_EQ(a.formation.followers.size(), b.formation.followers.size());
-  EXPECT_EQ(a.sim.dt, b.sim.dt);
-  EXPECT_EQ(a.sim.duration, b.sim.duration);
-  EXPECT_EQ(a.sim.settle_time, b.sim.settle_time);
-  EXPECT_EQ(a.sim.seed, b.sim.seed);
-  EXPECT_EQ(a.uwb.anchors, b.uwb.anchors);
-  EXPECT_EQ(a.ekf.initial_heading_std, b.ekf.initial_heading_std);
+  Scenario x = a;
+  Scenario y = b;
+  for (const Key<Scenario>& key : Scenario::keys()) {
+    switch (key.kind) {
+      case KeyKind::real:
+      case KeyKind::angle: EXPECT_EQ(key.real(x), key.real(y)) << key.name; break;
+      case KeyKind::integer: EXPECT_EQ(key.integer(x), key.integer(y)) << key.name; break;
+      case KeyKind::optional_real: EXPECT_EQ(key.optional(x), key.optional(y)) << key.name; break;
+      case KeyKind::seed: EXPECT_EQ(key.seed(x), key.seed(y)) << key.name; break;
+      case KeyKind::choice:
+      case KeyKind::list: break;
+    }
+  }
   EXPECT_EQ(scenario_to_json(a), scenario_to_json(b));
 }
 
@@ -593,6 +579,29 @@ TEST(ScenarioFile, EveryNumericKeyEnforcesTheRangeOfTheKeyTable) {
   EXPECT_GT(checked, 60);
 }
 
+// Every real and integer key refuses NaN, infinity, zero and -1 wherever its declared range does, in the
+// range's own words, and names the file's line and the key.
+TEST(ScenarioFile, EveryNumericKeyRefusesWhatItsDeclaredRangeRefuses) {
+  int checked = 0;
+  for (const Key<Scenario>& key : Scenario::keys()) {
+    if (key.kind != KeyKind::real && key.kind != KeyKind::integer) continue;
+    const int line = static_cast<int>(std::count(key.name.begin(), key.name.end(), '.')) + 1;
+    const std::vector<std::pair<std::string, double>> values =
+        key.kind == KeyKind::real ? std::vector<std::pair<std::string, double>>{{".nan", std::nan("")},
+                                                                                {".inf", HUGE_VAL},
+                                                                                {"0", 0.0},
+                                                                                {"-1", -1.0}}
+                                  : std::vector<std::pair<std::string, double>>{{"0", 0.0}, {"-1", -1.0}};
+    for (const auto& [text, value] : values) {
+      const std::string refusal = key.range.refusal(value, key.unit);
+      if (refusal.empty()) continue;
+      ++checked;
+      expect_refusal(nested(key.name, text), line, key.name, refusal);
+    }
+  }
+  EXPECT_GT(checked, 150);
+}
+
 TEST(ScenarioFile, ListsLongerThanTheirLimitAreRefused) {
   const auto items = [](std::size_t count, const std::string& item) {
     std::string out = "[";
@@ -1012,8 +1021,7 @@ TEST(ScenarioKeys, AListOneItemLongerThanItsDeclaredLimitIsRefused) {
 
 // docs/scenario-keys.md's table is the output of `formation scenario --markdown` (scenario_keys_markdown()).
 TEST(ScenarioFile, TheKeyTablePageIsTheGeneratedOne) {
-  const std::filesystem::path page =
-      std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() / "docs" / "scenario-keys.md";
+  const std::filesystem::path page = std::filesystem::path(FORMATION_SOURCE_DIR) / "docs" / "scenario-keys.md";
   std::ifstream in(page);
   ASSERT_TRUE(in) << page;
   std::string table;

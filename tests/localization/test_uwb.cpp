@@ -375,24 +375,29 @@ TEST(UwbRanger, DeterministicForASeed) {
   EXPECT_TRUE(differs);
 }
 
+// The errors of `calls` rounds of `ranger` at `xy`, against the exact ranges.
+std::vector<double> range_errors(UwbRanger& ranger, const UwbParams& params, const Eigen::Vector2d& xy, int calls) {
+  const std::vector<RangeMeasurement> truth = exact_ranges(params.anchors, xy, params.tag_height);
+  std::vector<double> errors;
+  for (int i = 0; i < calls; ++i) {
+    for (const RangeMeasurement& r : ranger.measure(xy)) errors.push_back(r.range_m - truth[r.anchor].range_m);
+  }
+  return errors;
+}
+
 TEST(UwbRanger, NoiseHasTheConfiguredMeanAndStandardDeviation) {
   UwbParams params;
   UwbRanger ranger(params, 7);
-  const Eigen::Vector2d xy(30.0, 10.0);
-  const std::vector<RangeMeasurement> truth = exact_ranges(params.anchors, xy, params.tag_height);
   constexpr int kCalls = 5000;
+  const std::vector<double> errors = range_errors(ranger, params, Eigen::Vector2d(30.0, 10.0), kCalls);
+  ASSERT_EQ(errors.size(), kCalls * 4U);
   double sum = 0.0;
   double sum2 = 0.0;
-  int n = 0;
-  for (int i = 0; i < kCalls; ++i) {
-    for (const RangeMeasurement& r : ranger.measure(xy)) {
-      const double e = r.range_m - truth[r.anchor].range_m;
-      sum += e;
-      sum2 += e * e;
-      ++n;
-    }
+  for (const double e : errors) {
+    sum += e;
+    sum2 += e * e;
   }
-  ASSERT_EQ(n, kCalls * 4);
+  const double n = static_cast<double>(errors.size());
   const double mean = sum / n;
   const double std_dev = std::sqrt((sum2 - n * mean * mean) / (n - 1));
   // 5σ bounds of the sample mean (σ/√n) and of the sample standard deviation (σ/√(2n)).
@@ -424,15 +429,12 @@ TEST(UwbRanger, OutliersArePositiveBoundedAndAsFrequentAsConfigured) {
   constexpr int kCalls = 5000;
   int outliers = 0;
   double bias_sum = 0.0;
-  for (int i = 0; i < kCalls; ++i) {
-    for (const RangeMeasurement& r : ranger.measure(xy)) {
-      const double e = r.range_m - truth[r.anchor].range_m;
-      EXPECT_LE(e, params.outlier_magnitude + 1e-4);
-      EXPECT_GE(e, -1e-4);
-      if (e > 1e-4) {
-        ++outliers;
-        bias_sum += e;
-      }
+  for (const double e : range_errors(ranger, params, xy, kCalls)) {
+    EXPECT_LE(e, params.outlier_magnitude + 1e-4);
+    EXPECT_GE(e, -1e-4);
+    if (e > 1e-4) {
+      ++outliers;
+      bias_sum += e;
     }
   }
   const double trials = kCalls * 4.0;

@@ -23,6 +23,7 @@
 #include "formation/planning/plan.hpp"
 #include "support/expect_scenario_error.hpp"
 #include "support/sampled_plan.hpp"
+#include "support/scenarios.hpp"
 
 namespace formation {
 namespace {
@@ -41,12 +42,7 @@ Eigen::Vector2d position(const ReferenceState& state) { return {state.x, state.y
 
 // A curvy leader path, turning both ways, short enough to plan quickly under sanitizers.
 Scenario curvy_scenario() {
-  Scenario scenario;
-  scenario.leader.path = PathKind::hermite;
-  scenario.leader.start = {0.0, 0.0, 0.0};
-  scenario.leader.waypoints = {{30.0, 15.0, std::nullopt}};
-  scenario.leader.goal = {60.0, 0.0, deg_to_rad(-30.0)};
-  scenario.sim.dt = kPlanDt;
+  Scenario scenario = test_support::curvy(kPlanDt);
   scenario.robot.min_separation = 0.0;
   return scenario;
 }

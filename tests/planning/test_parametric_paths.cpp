@@ -23,6 +23,7 @@
 #include "formation/planning/plan.hpp"
 #include "support/expect_scenario_error.hpp"
 #include "support/sampled_plan.hpp"
+#include "support/scenarios.hpp"
 
 namespace formation {
 namespace {
@@ -292,13 +293,8 @@ TEST(ParametricLeg, UTurnTurnsLeftByHalfATurnWithoutALoop) {
       EXPECT_NEAR(p.y(), 20.0 - q.y(), 1e-7) << to_string(kind) << " u=" << u;
     }
     // The whole plan works: the leader arrives at the goal heading the other way.
-    Scenario scenario;
-    scenario.leader.start = start;
-    scenario.leader.goal = goal;
+    Scenario scenario = test_support::leg(start, goal, FormationShape::column, 1, 3.0);
     scenario.leader.path = kind;
-    scenario.formation.shape = FormationShape::column;
-    scenario.formation.count = 1;
-    scenario.formation.spacing = 3.0;
     scenario.sim.dt = 0.05;
     const Plan plan = plan_scenario(scenario);
     const ReferenceState end = sample_plan(plan).at(0).states.back();
@@ -627,15 +623,10 @@ TEST(Route, ProfileRunsOverTheWholeRouteAndStopsOnlyAtItsEnd) {
   for (const PathKind kind : kParametricKinds) {
     for (const TimeScaling scaling : {TimeScaling::none, TimeScaling::automatic}) {
       const std::string label = to_string(kind) + " time_scaling " + to_string(scaling);
-      Scenario scenario;
-      scenario.leader.start = route.start;
+      Scenario scenario = test_support::leg(route.start, route.goal, FormationShape::column, 1, 2.0);
       scenario.leader.waypoints = route.via;
-      scenario.leader.goal = route.goal;
       scenario.leader.path = kind;
       scenario.leader.time_scaling = scaling;
-      scenario.formation.shape = FormationShape::column;
-      scenario.formation.count = 1;
-      scenario.formation.spacing = 2.0;
       scenario.sim.dt = 0.05;
       const Plan plan = plan_scenario(scenario);
       const Path& path = plan.path();

@@ -675,28 +675,17 @@ TEST(Feasibility, LowWheelLimitIsReportedAsABruteForceScanFindsIt) {
   const std::vector<SampledRobot> samples = sample_plan(plan);
   for (std::size_t r = 0; r < plan.robots.size(); ++r) {
     const RobotPlan& robot = plan.robots[r];
-    // Brute force: the first sample with a wheel over the limit, and the worst one.
-    double first_time = -1.0;
-    double first_value = 0.0;
-    double worst = 0.0;
-    for (const ReferenceState& s : samples[r].states) {
-      const double wheel = std::max(std::abs(s.v_left), std::abs(s.v_right));
-      if (wheel > params.robot.max_wheel_speed && first_time < 0.0) {
-        first_time = s.t;
-        first_value = wheel;
-      }
-      worst = std::max(worst, wheel);
-    }
-    ASSERT_GE(first_time, 0.0) << robot.name;  // every robot exceeds 0.8 m/s at cruise
+    const WheelSpeedScan scan = scan_wheel_speeds(samples[r].states, params.robot.max_wheel_speed);
+    ASSERT_GE(scan.first_time, 0.0) << robot.name;  // every robot exceeds 0.8 m/s at cruise
     const auto found = std::find_if(robot.violations.begin(), robot.violations.end(),
                                     [](const Violation& v) { return v.kind == ViolationKind::wheel_speed; });
     ASSERT_NE(found, robot.violations.end()) << robot.name;
     EXPECT_GE(found->first_time_s, 0.0);
-    EXPECT_EQ(found->first_time_s, first_time) << robot.name;
-    EXPECT_EQ(found->first_value, first_value) << robot.name;
+    EXPECT_EQ(found->first_time_s, scan.first_time) << robot.name;
+    EXPECT_EQ(found->first_value, scan.first_value) << robot.name;
     EXPECT_GT(found->first_value, found->limit);
     EXPECT_EQ(found->limit, 0.8);
-    EXPECT_EQ(found->worst_value, worst) << robot.name;
+    EXPECT_EQ(found->worst_value, scan.worst) << robot.name;
     const std::string message = found->describe(robot.name);
     EXPECT_NE(message.find(robot.name), std::string::npos) << message;
     EXPECT_NE(message.find("robot.max_wheel_speed"), std::string::npos) << message;

@@ -18,6 +18,7 @@
 #include <optional>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "formation/core/angles.hpp"
@@ -26,6 +27,7 @@
 #include "formation/planning/plan.hpp"
 #include "formation/planning/velocity_profile.hpp"
 #include "support/sampled_plan.hpp"
+#include "support/scenarios.hpp"
 
 namespace formation {
 namespace {
@@ -35,12 +37,9 @@ constexpr double kAccelTolerance = 1e-9;  // m/s²: the leader's |Δv/Δt| again
 constexpr double kPlanDt = 0.05;          // s
 
 // This file is tests/planning/test_time_scaling.cpp; the examples are at the project's root.
-const std::filesystem::path kExamples =
-    std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() / "examples";
+const std::filesystem::path kExamples = std::filesystem::path(FORMATION_SOURCE_DIR) / "examples";
 
 bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
-
-double wheel_of(const ReferenceState& s) { return std::max(std::abs(s.v_left), std::abs(s.v_right)); }
 
 std::string all_refusals(const Plan& plan) {
   std::string text;
@@ -71,7 +70,7 @@ WheelExtremes wheel_extremes(const Plan& plan) {
   for (const SampledRobot& robot : sample_plan(plan)) {
     const std::vector<ReferenceState>& states = robot.states;
     for (std::size_t k = 0; k < states.size(); ++k) {
-      worst.speed = std::max(worst.speed, wheel_of(states[k]));
+      worst.speed = std::max(worst.speed, largest_wheel_speed(states[k]));
       if (k == 0) continue;
       const double dt = states[k].t - states[k - 1].t;
       worst.accel = std::max({worst.accel, std::abs(states[k].v_left - states[k - 1].v_left) / dt,
@@ -139,6 +138,15 @@ ReferenceState state_at(double t, double v, double omega, double wheel_base = 0.
   return s;
 }
 
+// A violation's first and worst samples, each as (time s, value); times exact to 1e-12, values to `tolerance`.
+void expect_first_and_worst(const Violation& violation, std::pair<double, double> first,
+                            std::pair<double, double> worst, double tolerance) {
+  EXPECT_NEAR(violation.first_time_s, first.first, 1e-12);
+  EXPECT_NEAR(violation.first_value, first.second, tolerance);
+  EXPECT_NEAR(violation.worst_time_s, worst.first, 1e-12);
+  EXPECT_NEAR(violation.worst_value, worst.second, tolerance);
+}
+
 TEST(FindViolations, ReportsFirstAndWorstOfEachKind) {
   // Wheel speeds rise as a tent in v, a reverse dip later, and one abrupt jump in the wheel speeds.
   std::vector<ReferenceState> states;
@@ -163,26 +171,17 @@ TEST(FindViolations, ReportsFirstAndWorstOfEachKind) {
   // Wheel speed: above 1.5 first at k = 8 (1.6), worst at k = 10 (2.0).
   const Violation* speed = get(ViolationKind::wheel_speed);
   ASSERT_NE(speed, nullptr);
-  EXPECT_NEAR(speed->first_time_s, 0.8, 1e-12);
-  EXPECT_NEAR(speed->first_value, 1.6, 1e-12);
-  EXPECT_NEAR(speed->worst_time_s, 1.0, 1e-12);
-  EXPECT_NEAR(speed->worst_value, 2.0, 1e-12);
+  expect_first_and_worst(*speed, {0.8, 1.6}, {1.0, 2.0}, 1e-12);
   EXPECT_EQ(speed->limit, 1.5);
   // Reverse: first at k = 30, worst at k = 31.
   const Violation* reverse = get(ViolationKind::reverse);
   ASSERT_NE(reverse, nullptr);
-  EXPECT_NEAR(reverse->first_time_s, 3.0, 1e-12);
-  EXPECT_NEAR(reverse->first_value, -0.3, 1e-12);
-  EXPECT_NEAR(reverse->worst_time_s, 3.1, 1e-12);
-  EXPECT_NEAR(reverse->worst_value, -0.5, 1e-12);
+  expect_first_and_worst(*reverse, {3.0, -0.3}, {3.1, -0.5}, 1e-12);
   // Wheel acceleration: the ramp is 2 m/s², under the limit; the dip jumps by 0.3/0.1 = 3 m/s² at k = 30
   // (from 0 at k = 29... v(29) = 4 − 5.8 < 0 → 0), then 2 at k = 31, then 4 at k = 32, then 1 at k = 33.
   const Violation* accel = get(ViolationKind::wheel_accel);
   ASSERT_NE(accel, nullptr);
-  EXPECT_NEAR(accel->first_time_s, 3.0, 1e-12);
-  EXPECT_NEAR(accel->first_value, 3.0, 1e-9);
-  EXPECT_NEAR(accel->worst_time_s, 3.2, 1e-12);
-  EXPECT_NEAR(accel->worst_value, 4.0, 1e-9);
+  expect_first_and_worst(*accel, {3.0, 3.0}, {3.2, 4.0}, 1e-9);
   EXPECT_EQ(accel->limit, 2.5);
   EXPECT_TRUE(contains(accel->describe("bravo"), "bravo"));
   EXPECT_TRUE(contains(accel->describe("bravo"), "robot.max_wheel_accel 2.5"));
@@ -291,30 +290,24 @@ TEST(TimeScaling, InfeasiblePlanIsRefusedNamingRobotTimeAndLimit) {
   const std::vector<SampledRobot> samples = sample_plan(plan);
   for (std::size_t r = 0; r < plan.robots.size(); ++r) {
     const RobotPlan& robot = plan.robots[r];
-    double first = -1.0;
-    double worst = 0.0;
-    double worst_time = 0.0;
-    for (const ReferenceState& s : samples[r].states) {
-      if (wheel_of(s) > 1.2 + kLimitTolerance && first < 0.0) first = s.t;
-      if (wheel_of(s) > worst) worst = wheel_of(s), worst_time = s.t;
-    }
+    const WheelSpeedScan scan = scan_wheel_speeds(samples[r].states, 1.2 + kLimitTolerance);
     const Violation* violation = find_kind(robot, ViolationKind::wheel_speed);
-    if (first < 0.0) {
+    if (scan.first_time < 0.0) {
       EXPECT_EQ(violation, nullptr) << robot.name;
       continue;
     }
     any = true;
     ASSERT_NE(violation, nullptr) << robot.name;
-    EXPECT_EQ(violation->first_time_s, first) << robot.name;
-    EXPECT_EQ(violation->worst_value, worst) << robot.name;
-    EXPECT_EQ(violation->worst_time_s, worst_time) << robot.name;
+    EXPECT_EQ(violation->first_time_s, scan.first_time) << robot.name;
+    EXPECT_EQ(violation->worst_value, scan.worst) << robot.name;
+    EXPECT_EQ(violation->worst_time_s, scan.worst_time) << robot.name;
     EXPECT_EQ(violation->limit, 1.2);
     const std::string expected_start = robot.name + ": wheel speed ";
     const auto named = std::find_if(refusals.begin(), refusals.end(),
                                     [&](const std::string& r) { return r.rfind(expected_start, 0) == 0; });
     ASSERT_NE(named, refusals.end()) << all_refusals(plan);
     EXPECT_TRUE(contains(*named, "robot.max_wheel_speed 1.2 m/s")) << *named;
-    EXPECT_TRUE(contains(*named, "t = " + format_value(first) + " s")) << *named;
+    EXPECT_TRUE(contains(*named, "t = " + format_value(scan.first_time) + " s")) << *named;
   }
   EXPECT_TRUE(any) << "the default scenario should need more than 1.2 m/s on some wheel";
 }
@@ -421,16 +414,11 @@ TEST(TimeScaling, BreachFromTheLeadersOwnAccelerationIsFixedByLoweringIt) {
   // A straight column: every wheel accelerates exactly as the leader does, at any speed, so only a
   // lower acceleration can bring it within the limit. The fastest such plan is the trapezoid at the
   // wheel limit; scaling aims 3 % below each limit, so it may be a few per cent slower, never faster.
-  Scenario scenario;
-  scenario.leader.start = {0.0, 0.0, 0.0};
-  scenario.leader.goal = {60.0, 0.0, 0.0};
+  Scenario scenario = test_support::leg_to({60.0, 0.0, 0.0}, FormationShape::column, 3, 2.0);
   scenario.leader.path = PathKind::hermite;
   scenario.leader.max_speed = 1.5;
   scenario.leader.max_accel = 1.0;
   scenario.robot.max_wheel_accel = 0.4;
-  scenario.formation.shape = FormationShape::column;
-  scenario.formation.count = 3;
-  scenario.formation.spacing = 2.0;
   scenario.sim.dt = kPlanDt;
   const Plan refused = plan_scenario(scenario);
   EXPECT_TRUE(contains(all_refusals(refused), "robot.max_wheel_accel 0.4 m/s^2")) << all_refusals(refused);
@@ -489,12 +477,7 @@ TEST(TimeScaling, ReversingFollowerCannotBeFixedAndStaysARefusal) {
 
 // A tree whose distances change in the turns: a column of two behind the leader and a robot to its side.
 Scenario swinging_tree() {
-  Scenario scenario;
-  scenario.leader.path = PathKind::hermite;
-  scenario.leader.start = {0.0, 0.0, 0.0};
-  scenario.leader.waypoints = {{30.0, 15.0, std::nullopt}};
-  scenario.leader.goal = {60.0, 0.0, deg_to_rad(-30.0)};
-  scenario.sim.dt = kPlanDt;
+  Scenario scenario = test_support::curvy(kPlanDt);
   scenario.formation.shape = FormationShape::custom;
   scenario.formation.followers = {
       {"side", {-6.0, 2.5}, "leader"}, {"second", {-3.0, 0.0}, "leader"}, {"third", {-3.0, 0.0}, "second"}};

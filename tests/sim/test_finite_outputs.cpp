@@ -44,7 +44,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-const fs::path kExamples = (fs::path(__FILE__).parent_path() / ".." / ".." / "examples").lexically_normal();
+const fs::path kExamples = fs::path(FORMATION_SOURCE_DIR) / "examples";
 
 /// Columns that hold text; every other column of every CSV file is numeric.
 const std::set<std::string> kTextColumns{"robot", "status"};

@@ -11,6 +11,7 @@
 #include "formation/core/proximity.hpp"
 #include "formation/sim/run_summary.hpp"
 #include "formation/sim/scenario.hpp"
+#include "support/scenarios.hpp"
 
 namespace formation {
 namespace {
@@ -41,15 +42,8 @@ TEST(RunWork, CountPairsWithinCountsWhatAPairByPairScanCountsAndStops) {
 }
 
 Scenario overlapping_grid(double radius) {
-  Scenario scenario;
-  scenario.leader.start = {0.0, 0.0, 0.0};
-  scenario.leader.goal = {0.01, 0.0, 0.0};
-  scenario.formation.shape = FormationShape::grid;
-  scenario.formation.count = 120;
-  scenario.formation.columns = 11;
-  scenario.formation.spacing = 3.0;
+  Scenario scenario = test_support::grid_to({0.01, 0.0, 0.0}, 120, 11, 1.0);
   scenario.robot.radius = radius;
-  scenario.sim.duration = 1.0;
   return scenario;
 }
 

@@ -19,22 +19,13 @@
 #include "formation/report/report_data.hpp"
 #include "formation/sim/run_summary.hpp"
 #include "formation/sim/simulator.hpp"
+#include "support/scenarios.hpp"
 
 namespace formation {
 namespace {
 
 // A grid large enough that the simulator shares its robots between threads (64 and more), run briefly.
-Scenario parallel_grid() {
-  Scenario s;
-  s.leader.start = {0.0, 0.0, 0.0};
-  s.leader.goal = {30.0, 4.0, 0.0};
-  s.formation.shape = FormationShape::grid;
-  s.formation.count = 71;
-  s.formation.columns = 8;
-  s.formation.spacing = 3.0;
-  s.sim.duration = 4.0;
-  return s;
-}
+Scenario parallel_grid() { return test_support::grid_to({30.0, 4.0, 0.0}, 71, 8, 4.0); }
 
 std::string csv_of(const SimResult& result) {
   std::ostringstream out;

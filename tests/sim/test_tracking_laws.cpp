@@ -35,6 +35,14 @@ Scenario short_run(TrackingLaw law) {
   return s;
 }
 
+// The first 3 s of short_run, without its push: enough to see which columns and series a law adds.
+Scenario first_seconds(TrackingLaw law) {
+  Scenario s = short_run(law);
+  s.sim.duration = 3.0;
+  s.faults.pushes.clear();
+  return s;
+}
+
 // Bounds of a few times Kanayama's figures: the pursuit laws cut the corners of the short path's turns
 // (their known cross-track error on a curve, largest for the inner follower).
 TEST(TrackingLaws, EveryLawTracksAndKeepsTheFormation) {
@@ -98,9 +106,7 @@ TEST(TrackingLaws, TheLookaheadPointIsOnTheReferencePathAheadOfTheRobot) {
 
 TEST(TrackingLaws, KanayamaHasNoLookaheadAndRobotsCsvGainsItsColumnsOnlyUnderPursuit) {
   for (const TrackingLaw law : kLaws) {
-    Scenario scenario = short_run(law);
-    scenario.sim.duration = 3.0;
-    scenario.faults.pushes.clear();
+    const Scenario scenario = first_seconds(law);
     const Plan plan = plan_scenario(scenario);
     report::RunSession session(scenario, plan);
     simulate(scenario, plan, session);
@@ -123,9 +129,7 @@ TEST(TrackingLaws, KanayamaHasNoLookaheadAndRobotsCsvGainsItsColumnsOnlyUnderPur
 
 TEST(TrackingLaws, TheReportNamesTheLawAndCarriesTheLookaheadPoints) {
   for (const TrackingLaw law : kLaws) {
-    Scenario scenario = short_run(law);
-    scenario.sim.duration = 3.0;
-    scenario.faults.pushes.clear();
+    const Scenario scenario = first_seconds(law);
     const Plan plan = plan_scenario(scenario);
     report::DrawnRun drawn(plan, TimeGrid(3.0, scenario.sim.dt).size());
     simulate(scenario, plan, drawn);

@@ -3,6 +3,8 @@
 // library itself never holds them (a plan is evaluated on demand); a test's plans are small enough to.
 
 #include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
 #include <vector>
 
 #include "formation/planning/follower.hpp"
@@ -35,6 +37,35 @@ struct SampledRobot {
     }
   }
   return robots;
+}
+
+/// The larger of a state's two wheel speeds, in magnitude (m/s).
+[[nodiscard]] inline double largest_wheel_speed(const ReferenceState& s) {
+  return std::max(std::abs(s.v_left), std::abs(s.v_right));
+}
+
+/// A brute-force scan of a robot's wheel speeds: the first sample above a threshold, and the largest.
+struct WheelSpeedScan {
+  double first_time = -1.0;  ///< s; negative when no sample is above the threshold
+  double first_value = 0.0;  ///< m/s at first_time
+  double worst = 0.0;        ///< m/s: the largest of all samples
+  double worst_time = 0.0;   ///< s: the first sample at `worst`
+};
+
+[[nodiscard]] inline WheelSpeedScan scan_wheel_speeds(const std::vector<ReferenceState>& states, double threshold) {
+  WheelSpeedScan scan;
+  for (const ReferenceState& s : states) {
+    const double wheel = largest_wheel_speed(s);
+    if (wheel > threshold && scan.first_time < 0.0) {
+      scan.first_time = s.t;
+      scan.first_value = wheel;
+    }
+    if (wheel > scan.worst) {
+      scan.worst = wheel;
+      scan.worst_time = s.t;
+    }
+  }
+  return scan;
 }
 
 }  // namespace formation
