@@ -107,6 +107,24 @@ def test_progress_reports_fractions_of_each_pass():
     assert max(fractions) >= 0.9
 
 
+def test_auto_finds_a_route_round_the_obstacles():
+    # A rock on the straight way: the route goes round it, every robot clear, through the corners it found.
+    rock = {"circle": {"x": 50.0, "y": 0.0, "radius": 6.0}, "name": "rock"}
+    scenario = {"sim": {"dt": 0.05}, "leader": {"path": "auto", "goal": {"x": 100.0, "y": 0.0, "heading_deg": 0.0},
+                                                "start": {"heading_deg": 0.0}, "time_scaling": "auto"},
+                "obstacles": [rock]}
+    plan = formation.plan(scenario)
+    assert plan.info["path"]["kind"] == "quintic" and plan.info["path"]["segments"] > 1
+    assert plan.info["feasible"]
+    for name in plan.robots:
+        assert plan.clearance(name, plan.times).min() >= 0.0
+        ref = plan.reference(name, plan.times)
+        assert np.all(np.hypot(ref["x"] - 50.0, ref["y"]) >= 6.0 + 0.3)
+    with pytest.raises(formation.ScenarioError, match=r"leader\.path: auto: no route from \[0, 0\] to \[100, 0\]"):
+        wall = {"polygon": [[40.0, -200.0], [45.0, -200.0], [45.0, 200.0], [40.0, 200.0]], "name": "wall"}
+        formation.plan({**scenario, "obstacles": [wall], "arena": {"min": [-30.0, -150.0], "max": [130.0, 150.0]}})
+
+
 def test_a_path_like_scenario(tmp_path):
     file = tmp_path / "s.yaml"
     file.write_text("leader:\n  max_speed: 0.8\n")

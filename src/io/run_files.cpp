@@ -80,7 +80,7 @@ void check_before_planning(const Scenario& scenario, double max_samples, bool ru
   scenario.validate();
   const std::vector<FollowerSpec> followers = formation_followers(scenario.formation);
   const std::size_t robots = followers.size() + 1;
-  const double plan_duration = unscaled_duration(scenario.leader);
+  const double plan_duration = unscaled_duration(scenario.planning(max_samples));
   require_pass_budget(scenario.planning(max_samples), plan_duration, followers,
                       scenario.leader.time_scaling == TimeScaling::automatic, 0.0, "sim.dt", "sampling the plan");
   const double run_end = run_duration_before_planning(scenario);

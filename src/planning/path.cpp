@@ -262,6 +262,10 @@ std::vector<Pose2> route_poses(PathKind kind, const Pose2& start, const std::vec
     throw ParameterError("leader.path",
                          "cubic describes a single y(x) between two poses; a route needs hermite or quintic");
   }
+  if (kind == PathKind::automatic) {
+    throw ParameterError("leader.path", "auto finds its waypoints among the obstacles when planning (find_route); a "
+                                        "route through given poses needs hermite or quintic");
+  }
   const auto key_of = [&](std::size_t point) {
     return point == via.size() + 1 ? std::string("leader.goal") : "leader.waypoints[" + std::to_string(point - 1) + "]";
   };

@@ -13,6 +13,7 @@
 #include "formation/core/proximity.hpp"
 #include "formation/core/validation.hpp"
 #include "formation/planning/plan_work.hpp"
+#include "formation/planning/route.hpp"
 
 namespace formation {
 
@@ -594,11 +595,6 @@ std::vector<RobotPlan> robot_plans(const std::vector<FollowerSpec>& followers) {
   return robots;
 }
 
-Path make_path(const LeaderParams& leader) {
-  if (leader.path == PathKind::cubic) return make_cubic_path(leader.start, leader.goal);
-  return make_route(leader.path, leader.start, leader.waypoints, leader.goal);
-}
-
 }  // namespace
 
 Separation closest_approach(const Plan& plan) {
@@ -610,7 +606,7 @@ Separation closest_approach(const Plan& plan) {
 
 Plan make_plan(const PlanningParams& params, const PlanProgress& progress) {
   params.validate();
-  ArcLengthTable arc(make_path(params.leader));
+  ArcLengthTable arc(leader_path(params));
   // A goal a denormal away along x still passes the cubic's domain check, with a path of no length.
   constexpr double kMinPathLength = 1e-3;  // m
   if (!(arc.length() >= kMinPathLength)) {

@@ -8,6 +8,7 @@
 #include "formation/core/validation.hpp"
 #include "formation/planning/arc_length.hpp"
 #include "formation/planning/path.hpp"
+#include "formation/planning/route.hpp"
 #include "formation/planning/velocity_profile.hpp"
 
 namespace formation {
@@ -55,11 +56,9 @@ void require_pass_budget(const PlanningParams& params, double duration, const st
   }
 }
 
-double unscaled_duration(const LeaderParams& leader) {
-  const Path path = leader.path == PathKind::cubic
-                        ? make_cubic_path(leader.start, leader.goal)
-                        : make_route(leader.path, leader.start, leader.waypoints, leader.goal);
-  const ArcLengthTable arc(path);
+double unscaled_duration(const PlanningParams& params) {
+  const ArcLengthTable arc(leader_path(params));
+  const LeaderParams& leader = params.leader;
   // make_plan refuses a path this short; it takes no time.
   constexpr double kMinPathLength = 1e-3;  // m
   if (!(arc.length() >= kMinPathLength)) return 0.0;

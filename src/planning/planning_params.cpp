@@ -17,11 +17,13 @@ const std::vector<Key<LeaderParams>>& LeaderParams::keys() {
       real_key<P>("goal.x", "m", "leader's goal position", kCoordinate, [](P& p) -> double& { return p.goal.x; }),
       real_key<P>("goal.y", "m", "", kCoordinate, [](P& p) -> double& { return p.goal.y; }),
       angle_key<P>("goal.heading_deg", "θ2", [](P& p) -> double& { return p.goal.heading; }),
-      choice_key<P, PathKind>("path", "path between the poses (cubic: the paper's y(x), eq 1-2)", kPathKindNames,
-                              &P::path),
+      choice_key<P, PathKind>("path",
+                              "path between the poses (cubic: the paper's y(x), eq 1-2; auto: a route the whole "
+                              "formation can drive round the obstacles, through any waypoints)",
+                              kPathKindNames, &P::path),
       real_key<P>("max_speed", "m/s", "V_max of the trapezoidal profile", kSpeed, &P::max_speed),
       real_key<P>("max_accel", "m/s^2", "a_max of the trapezoidal profile", kAccel, &P::max_accel),
-      list_key<P>("waypoints", "", "[{x, y, heading_deg (optional)}] between start and goal (hermite, quintic)",
+      list_key<P>("waypoints", "", "[{x, y, heading_deg (optional)}] between start and goal (hermite, quintic, auto)",
                   kMaxWaypoints, "x, y in " + kCoordinate.text() + " m; heading_deg in " + kHeading.text(),
                   &P::waypoints),
       choice_key<P, TimeScaling>("time_scaling", "auto: slow the leader where a robot would break a wheel limit",
@@ -52,10 +54,11 @@ void LeaderParams::validate(const std::string& prefix) const {
     throw ParameterError(join_key(prefix, "waypoints"), "a route needs leader.path: hermite or quintic, not cubic");
   }
   // The path's geometry is part of the scenario's validity: refuse before any work (docs/design.md, defect 1 for the
-  // cubic; coincident points and legs that would reverse for a route).
+  // cubic; coincident points and legs that would reverse for a route). auto's route depends on the obstacles and the
+  // formation: planning finds it, or refuses.
   if (path == PathKind::cubic) {
     static_cast<void>(solve_cubic_coefficients(start, goal));
-  } else {
+  } else if (path != PathKind::automatic) {
     static_cast<void>(route_poses(path, start, waypoints, goal));
   }
 }

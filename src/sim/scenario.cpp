@@ -284,7 +284,7 @@ double run_duration(const Scenario& scenario, const Plan& plan) {
 }
 
 double run_duration_before_planning(const Scenario& scenario) {
-  return whole_steps(scenario, scenario.sim.duration ? 0.0 : unscaled_duration(scenario.leader));
+  return whole_steps(scenario, scenario.sim.duration ? 0.0 : unscaled_duration(scenario.planning()));
 }
 
 std::size_t ranging_period(const Scenario& scenario) {

@@ -110,6 +110,16 @@ grep -q "robot.max_wheel_speed" "$work/slow.log" || fail "the refusal does not n
 python3 -c 'import json,sys; p=json.load(open(sys.argv[1])); sys.exit(0 if p["feasible"] is False else 1)' \
   "$work/slow-out/plan.json" || fail "the infeasible plan's plan.json does not say feasible: false"
 
+# leader.path: auto without a route (examples/refused/no_route.yaml): exit 1, the reason, nothing written.
+no_route="$(dirname "$0")/../../examples/refused/no_route.yaml"
+"$formation" plan "$no_route" --out "$work/no-route" --no-report >"$work/no_route.log" 2>&1
+[[ $? -eq 1 ]] || fail "a scenario without a route did not exit with 1"
+grep -q "no_route.yaml:[0-9]*: leader.path: auto: no route from \[0, 0\] to \[120, 0\]" "$work/no_route.log" ||
+  { fail "no 'leader.path: auto: no route' in the refusal"; cat "$work/no_route.log"; }
+grep -q "the narrowest passage of the widest way is 12 m, between wall_south and wall_north" "$work/no_route.log" ||
+  { fail "the refusal does not name the 12 m passage"; cat "$work/no_route.log"; }
+[[ -e "$work/no-route" ]] && fail "a scenario without a route created its output directory"
+
 # --- formation scenario round-trips through formation plan ------------------------------------------
 "$formation" scenario >"$work/default.yaml" || fail "formation scenario exited with $?"
 grep -q "^  dt: 0.01 " "$work/default.yaml" || fail "the default scenario does not print sim.dt as '  dt: 0.01'"

@@ -15,12 +15,20 @@
 
 namespace formation {
 
-enum class PathKind { cubic, hermite, quintic };
+enum class PathKind {
+  cubic,      ///< the paper's y(x) between the two poses
+  hermite,    ///< cubic legs through the waypoints
+  quintic,    ///< quintic legs through the waypoints, zero curvature at each
+  automatic,  ///< quintic legs along a route the planner finds round the obstacles (route.hpp)
+};
 
 [[nodiscard]] std::string to_string(PathKind kind);
 
 inline constexpr EnumName<PathKind> kPathKindNames[]{
-    {PathKind::cubic, "cubic"}, {PathKind::hermite, "hermite"}, {PathKind::quintic, "quintic"}};
+    {PathKind::cubic, "cubic"},
+    {PathKind::hermite, "hermite"},
+    {PathKind::quintic, "quintic"},
+    {PathKind::automatic, "auto"}};
 
 /// One polynomial piece of degree ≤ 5, parameter u ∈ [0, 1].
 struct PolynomialSegment {
@@ -139,7 +147,7 @@ struct Waypoint {
 
 /// A parametric path through the poses `start`, `via`…, `goal` (kind hermite or quintic): one leg
 /// between each pair, with continuous tangent direction (hermite) or also continuous, zero,
-/// curvature at the joints (quintic). Throws ParameterError for a cubic kind, coincident points, or a
+/// curvature at the joints (quintic). Throws ParameterError for a cubic or auto kind, coincident points, or a
 /// waypoint without a heading whose neighbours coincide.
 [[nodiscard]] Path make_route(PathKind kind, const Pose2& start, const std::vector<Waypoint>& via, const Pose2& goal);
 

@@ -35,7 +35,8 @@ void require_pass_budget(const PlanningParams& params, double duration, const st
                          bool scaling, double spent, const std::string& key, const std::string& why);
 
 /// The plan's duration before any time scaling, s: the leader's trapezoidal (or triangular) profile along its
-/// path, as make_plan computes it first. Throws ParameterError as make_plan for a path outside its domain.
-[[nodiscard]] double unscaled_duration(const LeaderParams& leader);
+/// path, as make_plan computes it first (for leader.path: auto, along the route it finds). Throws
+/// ParameterError as make_plan for a path outside its domain or a route that does not exist.
+[[nodiscard]] double unscaled_duration(const PlanningParams& params);
 
 }  // namespace formation
