@@ -97,7 +97,7 @@ TEST(PlanWork, TheWorstAcceptedPlanDoesItsWorkWithinTheBudget) {
   std::mt19937 random(7);
   for (int trial = 0; trial < 6; ++trial) {
     PlanningParams params = coarse(random_tree(random, 4 + static_cast<std::size_t>(trial) * 5));
-    const double duration = unscaled_duration(params.leader);
+    const double duration = unscaled_duration(params);
     const std::vector<FollowerSpec> followers = formation_followers(params.formation);
     const double estimate = plan_pass_units(std::floor(duration / params.dt) + 2.0, followers.size() + 1,
                                             tree_frames_per_sample(followers), false);
