@@ -160,5 +160,28 @@ TEST(ObstacleFile, TheRefusedExampleIsRefusedNamingTheRobotAndTheRock) {
   EXPECT_EQ(json["robots"][1]["clearance"]["first_breach"]["to"], "stray");
 }
 
+// The examples of leader.path: auto: the default triangle finds its way across the field, every robot clear
+// and within its wheel limits; the wall whose only gap is too narrow is refused with the gap's width.
+TEST(ObstacleFile, TheAutoExamplesPlanOrAreRefusedWithTheirReason) {
+  const std::filesystem::path examples =
+      std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() / "examples";
+  Scenario field = io::load_scenario(examples / "obstacle_field_auto.yaml");
+  field.sim.dt = 0.05;
+  const Plan plan = plan_scenario(field);
+  EXPECT_TRUE(plan.is_drivable()) << (plan.refusals().empty() ? "" : plan.refusals()[0]);
+  EXPECT_GT(plan.path().segment_count(), 3U);
+  for (const RobotPlan& robot : plan.robots) EXPECT_GE(robot.clearance->least.clearance_m, field.robot.clearance);
+  try {
+    static_cast<void>(plan_scenario(io::load_scenario(examples / "refused" / "no_route.yaml")));
+    ADD_FAILURE() << "no_route.yaml was planned";
+  } catch (const ParameterError& error) {
+    EXPECT_EQ(error.field(), "leader.path");
+    EXPECT_NE(std::string(error.what()).find("it needs passages 22.68 m wide; the narrowest passage of the widest way "
+                                             "is 12 m, between wall_south and wall_north"),
+              std::string::npos)
+        << error.what();
+  }
+}
+
 }  // namespace
 }  // namespace formation
