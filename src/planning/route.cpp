@@ -309,10 +309,6 @@ std::vector<Eigen::Vector2d> shortest_clear_polyline(const ObstacleField& field,
   return polyline;
 }
 
-bool segment_clear(const ObstacleField& field, const Eigen::Vector2d& a, const Eigen::Vector2d& b, double radius) {
-  return SegmentIndex(field.obstacles(), radius).clear(a, b);
-}
-
 namespace {
 
 std::string point_text(const Eigen::Vector2d& p) {

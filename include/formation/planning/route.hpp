@@ -21,7 +21,7 @@
 namespace formation {
 
 /// The most obstacles, and the most polygon vertices over all of them, that `auto` searches among: the
-/// graph has a few nodes per vertex and the search is quadratic in them at worst (about 1 s at the limits).
+/// graph has a few nodes per vertex and the search is quadratic in them at worst.
 inline constexpr std::size_t kMaxRouteObstacles = 2000;
 inline constexpr std::size_t kMaxRouteVertices = 20000;
 /// The margin the search keeps beyond the footprint, as a fraction of the footprint radius: room for the
@@ -30,7 +30,7 @@ inline constexpr double kRouteMargin = 0.05;
 /// Rounds of repair: each halves the legs that come closer than the footprint.
 inline constexpr int kMaxRouteRepairs = 12;
 /// The largest angle a node of the graph's offset rings turns around an obstacle's vertex (rad): the rings
-/// circumscribe the inflated obstacles, at most 1/cos(7.5°) − 1 ≈ 0.9% beyond them.
+/// circumscribe the grown obstacles, at most 1/cos(7.5°) − 1 ≈ 0.9% beyond them (circles: 24 corners).
 inline constexpr double kRouteRingStep = 0.2617993877991494;  // π/12
 
 /// How far a robot of the formation can be from the leader, m: the longest chain of follower offsets from
@@ -46,11 +46,6 @@ inline constexpr double kRouteRingStep = 0.2617993877991494;  // π/12
                                                                    const Eigen::Vector2d& from,
                                                                    const Eigen::Vector2d& to, double radius);
 
-/// Whether the segment from `a` to `b` keeps at least `radius` from every obstacle (exact), without
-/// looking at the arena.
-[[nodiscard]] bool segment_clear(const ObstacleField& field, const Eigen::Vector2d& a, const Eigen::Vector2d& b,
-                                 double radius);
-
 enum class RouteStatus {
   found,    ///< `waypoints` lead the formation clear of every obstacle
   blocked,  ///< no route: `reason` names the obstacles that close the way and the narrowest passage
@@ -59,8 +54,8 @@ enum class RouteStatus {
   unsmoothed,   ///< a polyline exists, but its legs still came too close after kMaxRouteRepairs rounds
 };
 
-/// The passage that limits the best way: `width_m` wide (twice the largest footprint radius that still finds
-/// a route), at `at`, between the obstacles `a` and `b` (labels).
+/// The passage that limits the widest way: near `at`, between the obstacles `a` and `b` (labels, or the
+/// arena's wall), `width_m` the exact distance between them.
 struct RoutePassage {
   double width_m{0.0};
   Eigen::Vector2d at{Eigen::Vector2d::Zero()};
