@@ -1,5 +1,7 @@
 #include "formation/planning/planning_params.hpp"
 
+#include <cmath>
+
 #include "formation/core/angles.hpp"
 #include "formation/core/validation.hpp"
 
@@ -60,6 +62,20 @@ void LeaderParams::validate(const std::string& prefix) const {
     static_cast<void>(solve_cubic_coefficients(start, goal));
   } else if (path != PathKind::automatic) {
     static_cast<void>(route_poses(path, start, waypoints, goal));
+  } else {
+    // auto joins the points with legs of its own; neighbours that coincide would leave a leg of no length.
+    for (std::size_t i = 0; i <= waypoints.size(); ++i) {
+      const double x = i < waypoints.size() ? waypoints[i].x : goal.x;
+      const double y = i < waypoints.size() ? waypoints[i].y : goal.y;
+      const double px = i == 0 ? start.x : waypoints[i - 1].x;
+      const double py = i == 0 ? start.y : waypoints[i - 1].y;
+      if (std::hypot(x - px, y - py) < 1e-9) {
+        throw ParameterError(i < waypoints.size() ? join_key(prefix, "waypoints[" + std::to_string(i) + "]")
+                                                  : join_key(prefix, "goal"),
+                             "(" + format_value(x) + ", " + format_value(y) +
+                                 ") coincides with the previous point of the route");
+      }
+    }
   }
 }
 

@@ -357,6 +357,17 @@ TEST(AutoRoute, WithoutObstaclesTheRouteIsTheDirectLeg) {
   EXPECT_EQ(route.polyline, (std::vector<V>{{0.0, 0.0}, {20.0, 5.0}}));
   EXPECT_THROW(static_cast<void>(make_route(PathKind::automatic, {0.0, 0.0, 0.0}, {}, {20.0, 5.0, 0.5})),
                ParameterError);
+  // A waypoint on the point before it leaves a leg of no length: refused before any search.
+  PlanningParams params;
+  params.leader.path = PathKind::automatic;
+  params.leader.waypoints = {{40.0, 10.0, std::nullopt}, {40.0, 10.0, std::nullopt}};
+  try {
+    params.validate();
+    ADD_FAILURE() << "no refusal";
+  } catch (const ParameterError& error) {
+    EXPECT_EQ(std::string(error.what()),
+              "leader.waypoints[1]: (40, 10) coincides with the previous point of the route");
+  }
 }
 
 }  // namespace
