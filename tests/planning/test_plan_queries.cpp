@@ -151,7 +151,7 @@ TEST(EnumNames, EveryTableNamesEachValueOnce) {
   check(kTimeScalingNames);
   check(kFormationShapeNames);
   EXPECT_EQ(std::size(kFormationShapeNames), static_cast<std::size_t>(FormationShape::custom) + 1);
-  EXPECT_EQ(std::size(kPathKindNames), static_cast<std::size_t>(PathKind::quintic) + 1);
+  EXPECT_EQ(std::size(kPathKindNames), static_cast<std::size_t>(PathKind::automatic) + 1);
 }
 
 }  // namespace
