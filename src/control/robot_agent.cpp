@@ -19,7 +19,7 @@ constexpr double kPathAhead = 4.0;
 }  // namespace
 
 RobotAgent::RobotAgent(const AgentParams& params, std::string name, const ReferenceSource& reference,
-                       const Pose2& initial_pose, std::optional<Eigen::Vector2d> parent_offset)
+                       const Pose2& initial_pose, std::optional<OffsetSchedule> parent_offset)
     : params_(params),
       name_(std::move(name)),
       reference_(reference),
@@ -27,7 +27,7 @@ RobotAgent::RobotAgent(const AgentParams& params, std::string name, const Refere
       localizer_(params.uwb, params.ekf, {initial_pose.x, initial_pose.y, initial_pose.heading}),
       last_reference_(reference.reference(0.0)) {
   if (parent_offset_ && params_.control.mode == ControlMode::open_loop) {
-    open_loop_.emplace(*parent_offset_, params_.control.open_loop_min_chord, params_.uwb.rate);
+    open_loop_.emplace(parent_offset_->initial(), params_.control.open_loop_min_chord, params_.uwb.rate);
   }
 }
 
@@ -210,7 +210,10 @@ AgentOutput RobotAgent::act(double t) {
     output.reference = last_reference_;
     output.status = AgentStatus::waiting_for_parent;
   } else {
-    output.reference = follower_reference(t, extrapolate(*parent_state_, t), *parent_offset_, params_.wheel_base);
+    const FrameMotion parent = extrapolate(*parent_state_, t);
+    output.reference = parent_offset_->constant()
+                           ? follower_reference(t, parent, parent_offset_->initial(), params_.wheel_base)
+                           : follower_reference(t, parent, parent_offset_->at(t), params_.wheel_base);
     output.status = AgentStatus::tracking;
   }
   const bool pursuing =

@@ -108,8 +108,8 @@ class RobotNode {
   }
 
  private:
-  [[nodiscard]] std::optional<Eigen::Vector2d> parent_offset() const {
-    return index_ == 0 ? std::nullopt : std::optional(plan_.robots[index_].offset);
+  [[nodiscard]] std::optional<OffsetSchedule> parent_offset() const {
+    return index_ == 0 ? std::nullopt : std::optional(plan_.robots[index_].offsets());
   }
 
   void info(const std::string& text) { log_line(log_, name_ + ": " + text); }

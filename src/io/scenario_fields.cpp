@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "formation/planning/reshape.hpp"
 #include "scenario_reader.hpp"
 
 namespace formation::io::detail {
@@ -103,6 +104,39 @@ std::string show_obstacle(const Obstacle& o) {
   return out + (o.name.empty() ? "" : ", name: " + o.name) + "}";
 }
 
+// A shape of formation.transitions or formation.narrow: formation, column, line, or [[x, y], ...] in m.
+ShapeSpec read_shape(const YAML::Node& node, const std::string& key, Reader& r, bool allow_formation) {
+  ShapeSpec shape;
+  const std::string named = allow_formation ? "formation, column, line" : "column, line";
+  if (node.IsScalar()) {
+    const std::string text = r.text(node, key);
+    if (text == "column") return {ShapeSpec::Kind::column, {}};
+    if (text == "line") return {ShapeSpec::Kind::line, {}};
+    if (text == "formation" && allow_formation) return {ShapeSpec::Kind::formation, {}};
+    r.fail(node, key, shown(text) + " is not a shape: " + named + " or a list of [x, y] places in m");
+  }
+  if (!node.IsSequence()) r.fail(node, key, "expected " + named + " or a list of [x, y] places in m");
+  r.require_length(node, key, kMaxReshapeFollowers);
+  shape.kind = ShapeSpec::Kind::listed;
+  for (std::size_t j = 0; j < node.size(); ++j) {
+    const std::string place = key + "[" + std::to_string(j) + "]";
+    const YAML::Node v = node[j];
+    if (!v.IsSequence() || v.size() != 2) r.fail(v, place, "expected [x, y] in m");
+    shape.places.emplace_back(r.number(v[0], place + "[0]", kOffset, "m"), r.number(v[1], place + "[1]", kOffset, "m"));
+  }
+  if (shape.places.empty()) r.fail(node, key, "a listed shape needs at least one place");
+  return shape;
+}
+
+std::string show_shape(const ShapeSpec& shape) {
+  if (shape.kind != ShapeSpec::Kind::listed) return shape_name(shape);
+  std::string out = "[";
+  for (std::size_t j = 0; j < shape.places.size(); ++j) {
+    out += (j == 0 ? "[" : ", [") + number_text(shape.places[j].x()) + ", " + number_text(shape.places[j].y()) + "]";
+  }
+  return out + "]";
+}
+
 // A corner of the arena: null (no arena) or [x, y] in m.
 template <class Access>
 std::pair<ReadList, ShowList> corner_list(Access access) {
@@ -171,6 +205,34 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
           }
           return out + "]";
         }}},
+      {"formation.transitions",
+       items<TransitionSpec>(
+           {"at_s", "at_waypoint", "shape"},
+           [](Scenario& s) -> std::vector<TransitionSpec>& { return s.formation.transitions; },
+           [](const YAML::Node& item, const std::string& key, Reader& r) {
+             TransitionSpec transition;
+             if (item["at_s"] && item["at_waypoint"]) r.fail(item, key, "give at_s or at_waypoint, not both");
+             if (item["at_s"]) transition.at_s = r.number(item["at_s"], key + ".at_s", bounds(0.0, kCoordinate.max), "m");
+             if (item["at_waypoint"]) {
+               const int waypoint = r.integer(item["at_waypoint"], key + ".at_waypoint", bounds(0.0, 1e6));
+               transition.at_waypoint = static_cast<std::size_t>(waypoint);
+             }
+             if (!transition.at_s && !transition.at_waypoint) {
+               r.fail(item, key, "every transition needs at_s (m along the leader's path) or at_waypoint");
+             }
+             if (!item["shape"]) r.fail(item, key + ".shape", "every transition needs a shape");
+             transition.shape = read_shape(item["shape"], key + ".shape", r, true);
+             return transition;
+           },
+           [](const TransitionSpec& t) {
+             return "{" + (t.at_s ? "at_s: " + number_text(*t.at_s) : "at_waypoint: " + std::to_string(*t.at_waypoint)) +
+                    ", shape: " + show_shape(t.shape) + "}";
+           })},
+      {"formation.narrow",
+       {[](const YAML::Node& node, const Key<Scenario>& declared, Scenario& s, Reader& r) {
+          s.formation.narrow = read_shape(node, declared.name, r, false);
+        },
+        [](const Scenario& s) { return show_shape(s.formation.narrow); }}},
       {"output.robots",
        {[](const YAML::Node& node, const Key<Scenario>& declared, Scenario& s, Reader& r) {
           const std::string& key = declared.name;

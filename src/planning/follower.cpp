@@ -41,6 +41,19 @@ FrameMotion attached_point_motion(const FrameMotion& frame, const Eigen::Vector2
   return point;
 }
 
+FrameMotion attached_point_motion(const FrameMotion& frame, const OffsetMotion& offset,
+                                  const Eigen::Vector2d& heading) {
+  const Eigen::Matrix2d turn = rotation(heading);
+  const Eigen::Vector2d arm = turn * offset.offset;
+  const Eigen::Vector2d drift = turn * offset.rate;  // R·ȯ: the offset's own motion, seen in the world
+  FrameMotion point = frame;
+  point.position = frame.position + arm;
+  point.velocity = frame.velocity + frame.omega * perpendicular(arm) + drift;
+  point.acceleration = frame.acceleration + frame.alpha * perpendicular(arm) - frame.omega * frame.omega * arm +
+                       2.0 * frame.omega * perpendicular(drift) + turn * offset.accel;
+  return point;
+}
+
 ReferenceState reference_from_motion(double t, const FrameMotion& point, double forward_heading, double rest_omega,
                                      double wheel_base) {
   // A moving point's time derivatives are its geometry at unit speed; only the standstill differs.
@@ -125,6 +138,12 @@ std::vector<PaperVelocity> paper_follower_velocities(const std::vector<Eigen::Ve
 ReferenceState follower_reference(double t, const FrameMotion& parent, const Eigen::Vector2d& offset,
                                   double wheel_base) {
   return reference_from_motion(t, attached_point_motion(parent, offset), parent.heading, parent.omega, wheel_base);
+}
+
+ReferenceState follower_reference(double t, const FrameMotion& parent, const OffsetMotion& offset,
+                                  double wheel_base) {
+  return reference_from_motion(t, attached_point_motion(parent, offset, heading_vector(parent.heading)),
+                               parent.heading, parent.omega, wheel_base);
 }
 
 }  // namespace formation

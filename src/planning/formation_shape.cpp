@@ -15,6 +15,27 @@ void require_robot_name(const std::string& key, const std::string& name) {
   }
 }
 
+// formation.narrow: a named shape or a list of places, declared as a list key of the places.
+Key<FormationParams> narrow_key() {
+  Key<FormationParams> k = make_key<FormationParams>(
+      "narrow", KeyKind::list, "column | line | list",
+      "the shape reshape: auto changes to: column, line or [[x, y], ...] one place per follower of the leader");
+  k.max_items = kMaxReshapeFollowers;
+  k.range_text = "at most " + std::to_string(kMaxReshapeFollowers) + " places in " + kOffset.text() + " m";
+  k.size = [](const FormationParams& p) { return p.narrow.places.size(); };
+  return k;
+}
+
+void validate_shape(const ShapeSpec& shape, const std::string& key) {
+  if (shape.kind != ShapeSpec::Kind::listed) return;
+  if (shape.places.empty()) throw ParameterError(key, "a listed shape needs at least one place");
+  for (std::size_t j = 0; j < shape.places.size(); ++j) {
+    const std::string place = key + "[" + std::to_string(j) + "]";
+    require_within(place + "[0]", shape.places[j].x(), kOffset, "m");
+    require_within(place + "[1]", shape.places[j].y(), kOffset, "m");
+  }
+}
+
 }  // namespace
 
 bool is_robot_name(std::string_view name) {
@@ -28,6 +49,8 @@ bool is_robot_name(std::string_view name) {
 }
 
 std::string to_string(FormationShape shape) { return enum_name<FormationShape>(kFormationShapeNames, shape); }
+
+std::string to_string(ReshapeMode mode) { return enum_name<ReshapeMode>(kReshapeModeNames, mode); }
 
 const std::vector<Key<FormationParams>>& FormationParams::keys() {
   using P = FormationParams;
@@ -45,6 +68,18 @@ const std::vector<Key<FormationParams>>& FormationParams::keys() {
                   "x, y in " + kOffset.text() + " m; name, leader: a letter, then letters, digits or _, at most " +
                       std::to_string(kMaxRobotNameLength) + " characters",
                   &P::followers),
+      list_key<P>("transitions", "list",
+                  "changes of shape along the leader's path: [{at_s | at_waypoint, shape}], each starting when the "
+                  "leader reaches arc length at_s (m) or leader.waypoints[at_waypoint]; shape: formation (back to "
+                  "formation.shape), column, line, or [[x, y], ...] one place per follower of the leader",
+                  kMaxTransitions, "at_s in [0, 1e6] m; places in " + kOffset.text() + " m", &P::transitions),
+      real_key<P>("transition_time", "s", "how long a transition takes (a quintic in time, at rest at both ends)",
+                  positive(0.1, 1e4), &P::transition_time),
+      choice_key<P, ReshapeMode>("reshape",
+                                 "auto: change to formation.narrow where the shape would clip an obstacle and the "
+                                 "narrow one would not, and back after it",
+                                 kReshapeModeNames, &P::reshape),
+      narrow_key(),
   };
   return keys;
 }
@@ -52,6 +87,23 @@ const std::vector<Key<FormationParams>>& FormationParams::keys() {
 void FormationParams::validate(const std::string& prefix) const {
   // Every size is checked, also those the shape does not use: a wrong value is never silently ignored.
   validate_keys(*this, prefix, keys());
+  for (std::size_t i = 0; i < transitions.size(); ++i) {
+    const TransitionSpec& transition = transitions[i];
+    const std::string key = join_key(prefix, "transitions[" + std::to_string(i) + "]");
+    if (transition.at_s.has_value() == transition.at_waypoint.has_value()) {
+      throw ParameterError(key, "give at_s (m along the leader's path) or at_waypoint, one of them");
+    }
+    if (transition.at_s) require_within(key + ".at_s", *transition.at_s, bounds(0.0, kCoordinate.max), "m");
+    validate_shape(transition.shape, key + ".shape");
+  }
+  if (narrow.kind == ShapeSpec::Kind::formation) {
+    throw ParameterError(join_key(prefix, "narrow"), "must be column, line or a list of places");
+  }
+  validate_shape(narrow, join_key(prefix, "narrow"));
+  if (reshape == ReshapeMode::automatic && !transitions.empty()) {
+    throw ParameterError(join_key(prefix, "reshape"),
+                         "auto plans the transitions itself; give formation.transitions or reshape: auto, not both");
+  }
   if (shape != FormationShape::custom) return;
   if (followers.empty())
     throw ParameterError(join_key(prefix, "followers"), "a custom formation needs at least one follower");

@@ -162,6 +162,13 @@ std::vector<WheelSpeeds> wheel_accelerations(const std::vector<ReferenceState>& 
 
 namespace {
 
+// A schedule's offset when the leader is at arc length s, its rates per metre of s (offset_along_path).
+OffsetMotion offset_at_arc(const MotionProfile& profile, const OffsetSchedule& schedule, double s) {
+  const double t = profile.time_at(s);
+  const ProfileSample leader = profile.at(t);
+  return offset_along_path(schedule.at(t), leader.v, leader.a);
+}
+
 // Each robot's frame along the leader's arc length s (rates per metre of s, see at_speed), for followers
 // that follow another follower (a tree): their frame turns with their own heading, whose second
 // derivative is a central difference of the exact first. Along s rather than in time, nothing divides by
@@ -198,8 +205,15 @@ class FrameEvaluator {
 
   [[nodiscard]] ReferenceState reference_along(std::size_t i, double s, double v, double a, double t) const {
     const FrameMotion parent = frame(parent_index(i), s);
-    return reference_from_geometry(t, attached_point_motion(parent, robots_[i + 1].offset), parent.heading,
-                                   parent.omega, v, a, wheel_base_);
+    return reference_from_geometry(t, attach(parent, i, s), parent.heading, parent.omega, v, a, wheel_base_);
+  }
+
+  // Follower i's point in its parent's frame at arc length s, its offset moving when the formation reshapes.
+  [[nodiscard]] FrameMotion attach(const FrameMotion& parent, std::size_t i, double s) const {
+    const RobotPlan& robot = robots_[i + 1];
+    if (robot.schedule.constant()) return attached_point_motion(parent, robot.offset);
+    return attached_point_motion(parent, offset_at_arc(leader_.profile(), robot.schedule, s),
+                                 heading_vector(parent.heading));
   }
 
   // Every follower of a robot asks for its frame at the same s, and a tree's numerical θ'' asks again at
@@ -213,7 +227,7 @@ class FrameEvaluator {
   }
 
   [[nodiscard]] FrameMotion follower_frame(std::size_t i, double s) const {
-    FrameMotion geometry = attached_point_motion(frame(parent_index(i), s), robots_[i + 1].offset);
+    FrameMotion geometry = attach(frame(parent_index(i), s), i, s);
     // At unit speed along s, the reference's heading and ω are the frame's heading and θ'.
     const ReferenceState unit = reference_along(i, s, 1.0, 0.0, 0.0);
     geometry.heading = unit.heading;
@@ -279,9 +293,13 @@ const std::vector<ReferenceState>& PlanSampler::at(double t) {
     for (std::size_t r = 1; r < references_.size(); ++r) {
       const RobotPlan& robot = plan_.robots[r];
       if (robot.parent_index.value_or(0) == 0) {
-        references_[r] =
-            reference_from_geometry(clamped, attached_point_motion(leader, robot.offset, heading), leader.heading,
-                                    heading, leader.omega, sample.profile.v, sample.profile.a, wheel_base);
+        const FrameMotion point =
+            robot.schedule.constant()
+                ? attached_point_motion(leader, robot.offset, heading)
+                : attached_point_motion(leader, offset_at_arc(plan_.profile(), robot.schedule, sample.profile.s),
+                                        heading);
+        references_[r] = reference_from_geometry(clamped, point, leader.heading, heading, leader.omega,
+                                                 sample.profile.v, sample.profile.a, wheel_base);
       } else {
         if (!tree) tree.emplace(plan_.leader, plan_.robots, wheel_base);
         references_[r] = tree->reference(r - 1, clamped);
@@ -318,6 +336,11 @@ PaperVelocity paper_velocity_at(const Plan& plan, std::size_t robot, std::size_t
 
 namespace {
 
+// Whether a robot sits still in the leader's frame: one of its own followers, at a constant offset.
+bool rides_leader_frame(const RobotPlan& robot) {
+  return robot.parent_index.value_or(0) == 0 && robot.schedule.constant();
+}
+
 // The closest approach so far of any two robots, sample by sample; of equal distances the pair first in
 // plan order wins, and of its equal distances the first time. The leader and its own followers ride one
 // rigid frame, so their distances never change: after the first sample only pairs with another robot
@@ -325,7 +348,7 @@ namespace {
 class ClosestTracker {
  public:
   explicit ClosestTracker(const std::vector<RobotPlan>& robots) : positions_(robots.size()), rigid_(robots.size()) {
-    for (std::size_t r = 0; r < robots.size(); ++r) rigid_[r] = robots[r].parent_index.value_or(0) == 0;
+    for (std::size_t r = 0; r < robots.size(); ++r) rigid_[r] = rides_leader_frame(robots[r]);
     all_rigid_ = std::all_of(rigid_.begin(), rigid_.end(), [](bool rigid) { return rigid; });
   }
 
@@ -529,8 +552,7 @@ void require_closest_pairs(const Plan& plan) {
   for (const ReferenceState& state : sampler.at(0.0)) start.emplace_back(state.x, state.y);
   const double closest = min_pair_distance(start);
   const double radius = std::isfinite(closest) && closest > 0.0 ? 1.5 * closest : 1e-3;
-  const bool rigid = std::all_of(plan.robots.begin(), plan.robots.end(),
-                                 [](const RobotPlan& robot) { return robot.parent_index.value_or(0) == 0; });
+  const bool rigid = std::all_of(plan.robots.begin(), plan.robots.end(), rides_leader_frame);
   const double samples = rigid ? 1.0 : static_cast<double>(plan.times.size());
   const double room = std::min(plan.params.max_samples / (samples * kClosestPairUnits), kMaxClosestPairs);
   const std::size_t pairs = count_pairs_within(start, radius, static_cast<std::size_t>(room) + 1);
@@ -560,6 +582,133 @@ LeaderLimits leader_limits(const Plan& plan) {
   return limits;
 }
 
+// Leader times at which reshape: auto wants the narrow shape in place are padded by this much (s) on each side.
+constexpr double kReshapeMargin = 1.0;
+
+// Whether any follower of the leader at `places` in its frame would come closer to an obstacle than `required`.
+bool clips(const ObstacleField& field, const FrameMotion& leader, const std::vector<Eigen::Vector2d>& places,
+           double required) {
+  return std::any_of(places.begin(), places.end(), [&](const Eigen::Vector2d& place) {
+    return field.nearest(follower_position(leader.position, leader.heading, place)).distance < required;
+  });
+}
+
+// reshape: auto's transitions: over every stretch of the leader's motion where the formation's own shape would
+// clip an obstacle and formation.narrow would not, the narrow shape is in place (its transition ends
+// kReshapeMargin before the stretch) and the formation changes back kReshapeMargin after it, unless the
+// leader arrives first. Stretches closer than a return and a new transition merge.
+std::vector<TransitionSpec> auto_transitions(const Plan& plan, const std::vector<Eigen::Vector2d>& own) {
+  const FormationParams& formation = plan.params.formation;
+  if (!plan.obstacles || own.empty()) return {};
+  const std::vector<Eigen::Vector2d> narrow = shape_places(formation.narrow, own, formation.spacing, "formation.narrow");
+  const double required = plan.params.robot.radius + plan.params.robot.clearance;
+  const double period = formation.transition_time;
+  std::vector<std::pair<double, double>> stretches;  // leader times [first, last] that need the narrow shape
+  for (std::size_t k = 0; k < plan.times.size(); ++k) {
+    const double t = plan.times[k];
+    const FrameMotion leader = plan.leader.motion_at(t);
+    if (!clips(*plan.obstacles, leader, own, required) || clips(*plan.obstacles, leader, narrow, required)) continue;
+    if (!stretches.empty() && t - stretches.back().second <= 2.0 * (period + kReshapeMargin)) {
+      stretches.back().second = t;
+    } else {
+      stretches.emplace_back(t, t);
+    }
+  }
+  std::vector<TransitionSpec> transitions;
+  const MotionProfile& profile = plan.profile();
+  for (const auto& [first, last] : stretches) {
+    const double start = std::max(0.0, first - period - kReshapeMargin);
+    transitions.push_back({profile.at(start).s, std::nullopt, formation.narrow});
+    const double back = last + kReshapeMargin;
+    if (back + period <= plan.leader.duration()) {
+      transitions.push_back({profile.at(back).s, std::nullopt, ShapeSpec{ShapeSpec::Kind::formation, {}}});
+    }
+  }
+  return transitions;
+}
+
+// Each robot's offset schedule and the plan's transitions, from formation.transitions or reshape: auto: at
+// each transition the leader's own followers move to the new shape's places (assign_places), checked
+// against robot.min_separation exactly (closest_during_transition, the leader included). Followers of
+// followers keep their offsets in their parents' frames. Throws ParameterError naming the transition.
+void schedule_transitions(Plan& plan) {
+  const FormationParams& formation = plan.params.formation;
+  for (RobotPlan& robot : plan.robots) robot.schedule = OffsetSchedule(robot.offset);
+  plan.transitions.clear();
+  if (formation.transitions.empty() && formation.reshape == ReshapeMode::off) return;
+  const std::vector<std::size_t> children = plan.children_of(0);
+  const bool automatic = formation.reshape == ReshapeMode::automatic;
+  const std::string list_key = automatic ? "formation.reshape" : "formation.transitions";
+  if (children.size() > kMaxReshapeFollowers) {
+    throw ParameterError(list_key, "a formation that changes shape may have at most " +
+                                       std::to_string(kMaxReshapeFollowers) + " followers of the leader; it has " +
+                                       std::to_string(children.size()));
+  }
+  std::vector<Eigen::Vector2d> own;
+  for (const std::size_t c : children) own.push_back(plan.robots[c].offset);
+  const std::vector<TransitionSpec> specs = automatic ? auto_transitions(plan, own) : formation.transitions;
+  const MotionProfile& profile = plan.profile();
+  const double length = plan.leader.arc().length();
+  const double period = formation.transition_time;
+  std::vector<Eigen::Vector2d> current = own;
+  std::vector<std::vector<OffsetMove>> moves(children.size());
+  double previous_end = -std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < specs.size(); ++i) {
+    const TransitionSpec& spec = specs[i];
+    const std::string key = automatic ? list_key : list_key + "[" + std::to_string(i) + "]";
+    const std::string what = automatic ? "the change to " + shape_name(spec.shape) : "the transition";
+    double at_s = spec.at_s.value_or(0.0);
+    if (spec.at_waypoint) {
+      const std::size_t waypoints = plan.params.leader.waypoints.size();
+      if (*spec.at_waypoint >= waypoints) {
+        throw ParameterError(key + ".at_waypoint", std::to_string(*spec.at_waypoint) + " is not a waypoint: " +
+                                                       "leader.waypoints has " + std::to_string(waypoints));
+      }
+      at_s = plan.leader.arc().arc_length_at(static_cast<double>(*spec.at_waypoint + 1));
+    }
+    if (at_s > length) {
+      throw ParameterError(key + ".at_s", format_value(at_s) + " m is beyond the end of the leader's path, " +
+                                              format_value(length) + " m long");
+    }
+    const double start = profile.time_at(at_s);
+    const std::string when = " at t = " + format_value(start) + " s (s = " + format_value(at_s) + " m)";
+    if (start < previous_end) {
+      throw ParameterError(key, what + " starts" + when + ", before the one before it ends at t = " +
+                                    format_value(previous_end) + " s; each takes formation.transition_time = " +
+                                    format_value(period) + " s");
+    }
+    if (start + period > plan.leader.duration()) {
+      throw ParameterError(key, what + " starts" + when + " and would end at t = " + format_value(start + period) +
+                                    " s, after the leader arrives at t = " + format_value(plan.leader.duration()) +
+                                    " s; a follower's place changes only while the leader moves");
+    }
+    const std::vector<Eigen::Vector2d> places = shape_places(spec.shape, own, formation.spacing, key + ".shape");
+    const std::vector<std::size_t> assignment = assign_places(current, places);
+    std::vector<Eigen::Vector2d> from{Eigen::Vector2d::Zero()}, to{Eigen::Vector2d::Zero()};  // the leader first
+    for (std::size_t k = 0; k < children.size(); ++k) {
+      from.push_back(current[k]);
+      to.push_back(places[assignment[k]]);
+    }
+    const TransitionApproach approach = closest_during_transition(from, to);
+    if (approach.distance_m < plan.params.robot.min_separation) {
+      const auto name = [&](std::size_t j) { return j == 0 ? std::string(kLeaderName) : plan.robots[children[j - 1]].name; };
+      throw ParameterError(key, name(approach.i) + " and " + name(approach.j) + " would come within " +
+                                    format_value(approach.distance_m) + " m of each other during " + what + when +
+                                    ", closer than robot.min_separation " +
+                                    format_value(plan.params.robot.min_separation) + " m");
+    }
+    for (std::size_t k = 0; k < children.size(); ++k) {
+      if (to[k + 1] != current[k]) moves[k].push_back({start, period, current[k], to[k + 1]});
+      current[k] = to[k + 1];
+    }
+    plan.transitions.push_back({start, start + period, at_s, shape_name(spec.shape)});
+    previous_end = start + period;
+  }
+  for (std::size_t k = 0; k < children.size(); ++k) {
+    plan.robots[children[k]].schedule = OffsetSchedule(own[k], std::move(moves[k]));
+  }
+}
+
 // Lowers the leader's speed and acceleration limits over s where the robots need them (lower_limits_at)
 // and re-plans, until every wheel is within its limits or the iterations run out (a reversing follower
 // cannot be fixed by speed). `limits` and `over` come from the pass over the plan as it is.
@@ -576,6 +725,7 @@ void scale_time(Plan& plan, LeaderLimits& limits, bool over, const PlanProgress&
         "slowing the leader to " + format_value(scaled.duration()) + " s so that every wheel fits its limits");
     plan.leader = LeaderTrajectory(plan.leader.arc(), std::move(scaled), params.robot.wheel_base);
     plan.times = TimeGrid(plan.leader.duration(), params.dt);
+    schedule_transitions(plan);  // a transition starts at its arc length, now reached at another time
     over = evaluate(plan, &limits, progress, work);
   }
 }
@@ -584,11 +734,11 @@ void scale_time(Plan& plan, LeaderLimits& limits, bool over, const PlanProgress&
 std::vector<RobotPlan> robot_plans(const std::vector<FollowerSpec>& followers) {
   std::vector<RobotPlan> robots;
   robots.reserve(followers.size() + 1);
-  robots.push_back({std::string(kLeaderName), Eigen::Vector2d::Zero(), "", std::nullopt, 0.0, 0.0, {}, {}});
+  robots.push_back({std::string(kLeaderName), Eigen::Vector2d::Zero(), "", std::nullopt, 0.0, 0.0, {}, {}, {}});
   std::unordered_map<std::string, std::size_t> index_of{{std::string(kLeaderName), 0}};
   for (const FollowerSpec& spec : followers) {
     // formation_followers orders each follower after its parent.
-    robots.push_back({spec.name, spec.offset, spec.parent, index_of.at(spec.parent), 0.0, 0.0, {}, {}});
+    robots.push_back({spec.name, spec.offset, spec.parent, index_of.at(spec.parent), 0.0, 0.0, {}, {}, spec.offset});
     index_of.emplace(spec.name, robots.size() - 1);
   }
   return robots;
@@ -622,13 +772,14 @@ Plan make_plan(const PlanningParams& params, const PlanProgress& progress) {
   const bool scaling = params.leader.time_scaling == TimeScaling::automatic;
   require_pass_budget(params, profile.duration(), followers, scaling, 0.0, "dt", "sampling the plan");
   Plan plan{params, LeaderTrajectory(std::move(arc), std::move(profile), params.robot.wheel_base), {}, {}, {}, {}, {},
-            {}};
+            {}, {}};
   if (!params.obstacles.empty()) {
     plan.obstacles = std::make_shared<const ObstacleField>(params.obstacles.obstacles, params.obstacles.arena());
   }
   plan.times = TimeGrid(plan.leader.duration(), params.dt);
   plan.robots = robot_plans(followers);
   plan.followers = std::move(followers);
+  schedule_transitions(plan);
   require_closest_pairs(plan);
   LeaderLimits limits = scaling ? leader_limits(plan) : LeaderLimits{};
   double work = 0.0;

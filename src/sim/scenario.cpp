@@ -165,6 +165,11 @@ void Scenario::validate() const {
     }
   }
   // Cross-checks that need more than one section.
+  if (control.mode == ControlMode::open_loop &&
+      (!formation.transitions.empty() || formation.reshape == ReshapeMode::automatic)) {
+    throw ParameterError("control.mode", "open_loop (the paper's followers, eq 22-25) keeps every offset fixed; "
+                                         "a formation that changes shape needs closed_loop");
+  }
   if (output.rate * sim.dt > 1.0 + 1e-9) {
     throw ParameterError("output.rate", format_value(output.rate) +
                                             " Hz is more than one row per sim.dt step: at most " +

@@ -85,7 +85,7 @@ class ClosedLoop {
     agents_.reserve(plan.robots.size());
     for (std::size_t i = 0; i < plan.robots.size(); ++i) {
       references_.emplace_back(plan, i);
-      const std::optional<Eigen::Vector2d> offset = i == 0 ? std::nullopt : std::optional(plan.robots[i].offset);
+      const std::optional<OffsetSchedule> offset = i == 0 ? std::nullopt : std::optional(plan.robots[i].offsets());
       agents_.emplace_back(agent_params, names_[i], references_[i], starts_[i], offset);
       if (const std::optional<std::size_t> parent = plan.parent_of(i)) children_[*parent].push_back(i);
     }

@@ -19,6 +19,7 @@
 #include "formation/control/reference_source.hpp"
 #include "formation/localization/localizer.hpp"
 #include "formation/localization/uwb.hpp"
+#include "formation/planning/reshape.hpp"
 
 namespace formation {
 
@@ -34,13 +35,14 @@ struct AgentOutput {
 class RobotAgent {
  public:
   /// The formation's leader when `parent_offset` is empty: it tracks `reference`. A follower builds its
-  /// reference from its parent's broadcasts and its place `parent_offset` (m) in the parent's frame, and
+  /// reference from its parent's broadcasts and its place `parent_offset` (m) in the parent's frame (over
+  /// time, when the formation changes shape), and
   /// reads `reference` for its start and for the turn-rate rate it broadcasts. `reference` must outlive
   /// the agent. `initial_pose` is where the robot is placed (and knows it is).
   RobotAgent(const AgentParams& params, std::string name, const ReferenceSource& reference, const Pose2& initial_pose,
-             std::optional<Eigen::Vector2d> parent_offset = std::nullopt);
+             std::optional<OffsetSchedule> parent_offset = std::nullopt);
   RobotAgent(const AgentParams&, std::string, ReferenceSource&&, const Pose2&,
-             std::optional<Eigen::Vector2d> = std::nullopt) = delete;  // the reference would dangle
+             std::optional<OffsetSchedule> = std::nullopt) = delete;  // the reference would dangle
 
   /// Wheel encoders: predicts the pose estimate over dt (Localizer::on_odometry).
   void on_odometry(const WheelSpeeds& measured, double dt);
@@ -83,7 +85,7 @@ class RobotAgent {
   AgentParams params_;
   std::string name_;
   const ReferenceSource& reference_;
-  std::optional<Eigen::Vector2d> parent_offset_;
+  std::optional<OffsetSchedule> parent_offset_;
   std::optional<OpenLoopFollower> open_loop_;  ///< a follower in open_loop mode
   Localizer localizer_;
   std::optional<FrameBroadcast> parent_state_;

@@ -11,6 +11,14 @@
 
 namespace formation {
 
+/// A follower's offset in its parent's frame and its first two derivatives: in time (m/s, m/s²) or, for
+/// the geometry along the leader's arc length, per metre of s. Zero rates for a rigid formation.
+struct OffsetMotion {
+  Eigen::Vector2d offset{Eigen::Vector2d::Zero()};  ///< m
+  Eigen::Vector2d rate{Eigen::Vector2d::Zero()};    ///< ȯ
+  Eigen::Vector2d accel{Eigen::Vector2d::Zero()};   ///< ö
+};
+
 /// Eq (15)/(19)/(21): P_global = O_leader + R(θ)·P_leader.
 [[nodiscard]] Eigen::Vector2d follower_position(const Eigen::Vector2d& parent_position, double parent_heading,
                                                 const Eigen::Vector2d& offset);
@@ -21,6 +29,12 @@ namespace formation {
 [[nodiscard]] FrameMotion attached_point_motion(const FrameMotion& frame, const Eigen::Vector2d& offset);
 /// The same with (cos, sin) of the frame's heading given: what every follower of one frame shares.
 [[nodiscard]] FrameMotion attached_point_motion(const FrameMotion& frame, const Eigen::Vector2d& offset,
+                                                const Eigen::Vector2d& heading);
+
+/// The same for an offset that moves in the frame (a formation changing shape): ṗ = ṗ_L + ω·J·R·o + R·ȯ and
+/// p̈ = p̈_L + α·J·R·o − ω²·R·o + 2·ω·J·R·ȯ + R·ö (the last two: Coriolis and the offset's own acceleration).
+/// With the frame and the offset both given along s, the result is the point's geometry along s.
+[[nodiscard]] FrameMotion attached_point_motion(const FrameMotion& frame, const OffsetMotion& offset,
                                                 const Eigen::Vector2d& heading);
 
 /// (cos θ, sin θ).
@@ -56,6 +70,9 @@ namespace formation {
 /// The exact reference of the follower at `offset` in its parent's frame: eq (15)–(21) for the position,
 /// docs/design.md, defect 6 for the velocities.
 [[nodiscard]] ReferenceState follower_reference(double t, const FrameMotion& parent, const Eigen::Vector2d& offset,
+                                                double wheel_base);
+/// The same at a moving offset: its rate and acceleration enter the follower's velocity and acceleration.
+[[nodiscard]] ReferenceState follower_reference(double t, const FrameMotion& parent, const OffsetMotion& offset,
                                                 double wheel_base);
 
 }  // namespace formation

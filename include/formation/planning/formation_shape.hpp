@@ -3,6 +3,7 @@
 // frame of docs/design.md, defect 5: x forward, y left).
 
 #include <Eigen/Core>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -60,6 +61,43 @@ struct FollowerSpec {
   std::string parent{kLeaderName};                  ///< the robot whose pose this one follows
 };
 
+/// Whether the planner changes the formation's shape by itself where it does not fit (docs/design.md,
+/// "Reshaping").
+enum class ReshapeMode {
+  off,        ///< only the listed formation.transitions
+  automatic,  ///< also to formation.narrow where the shape would clip an obstacle and the narrow one does not
+};
+
+[[nodiscard]] std::string to_string(ReshapeMode mode);
+
+inline constexpr EnumName<ReshapeMode> kReshapeModeNames[]{{ReshapeMode::off, "off"},
+                                                           {ReshapeMode::automatic, "auto"}};
+
+/// A shape the formation changes to: the places of the leader's own followers in the leader's frame. A
+/// follower of a follower keeps its offset in its parent's frame and moves with its parent.
+struct ShapeSpec {
+  enum class Kind {
+    formation,  ///< the formation's own offsets (formation.shape): back to the start
+    column,     ///< single file behind the leader, formation.spacing apart
+    line,       ///< abreast, formation.spacing apart
+    listed,     ///< `places`
+  };
+  Kind kind{Kind::column};
+  std::vector<Eigen::Vector2d> places;  ///< listed: one [x, y] per follower of the leader, m (x forward, y left)
+};
+
+/// One change of shape: it starts when the leader reaches arc length `at_s`, or waypoint `at_waypoint`.
+struct TransitionSpec {
+  std::optional<double> at_s;              ///< m along the leader's path
+  std::optional<std::size_t> at_waypoint;  ///< index in leader.waypoints
+  ShapeSpec shape;
+};
+
+/// At most this many transitions, and followers of the leader in a formation that changes shape: the
+/// assignment of followers to places is O(n³) (Hungarian), 2·10⁷ steps at this size.
+inline constexpr std::size_t kMaxTransitions = 100;
+inline constexpr std::size_t kMaxReshapeFollowers = 256;
+
 struct FormationParams {
   FormationShape shape{FormationShape::triangle};
   double side{10.0};                    ///< d of eq (18)/(20), m (triangle, diamond)
@@ -67,6 +105,12 @@ struct FormationParams {
   int count{2};                         ///< followers (line, column, wedge, grid)
   int columns{3};                       ///< robots per row (grid)
   std::vector<FollowerSpec> followers;  ///< custom shape only
+  std::vector<TransitionSpec> transitions;  ///< changes of shape along the leader's path, in order
+  /// s over which a transition moves each follower to its new place; a quintic in time, at rest at both ends.
+  /// 10 s takes the default triangle into a column at 1 m/s within the default wheel limits.
+  double transition_time{10.0};
+  ReshapeMode reshape{ReshapeMode::off};
+  ShapeSpec narrow;  ///< the shape reshape: auto switches to (a column by default)
 
   static const std::vector<Key<FormationParams>>& keys();
   /// Throws ParameterError naming the key, e.g. "formation.side".

@@ -16,6 +16,7 @@
 #include "formation/planning/follower.hpp"
 #include "formation/planning/obstacles.hpp"
 #include "formation/planning/planning_params.hpp"
+#include "formation/planning/reshape.hpp"
 #include "formation/planning/trajectory.hpp"
 
 namespace formation {
@@ -71,9 +72,24 @@ struct RobotPlan {
   double max_wheel_speed{0.0};                      ///< max |wheel speed| over the plan, m/s
   std::vector<Violation> violations;
   std::optional<RobotClearance> clearance;  ///< with obstacles or an arena only
+  /// Its offset over time when the formation changes shape (formation.transitions, reshape: auto); a
+  /// constant schedule means `offset` throughout.
+  OffsetSchedule schedule;
+
+  /// `schedule`, or the constant `offset` where it does not move: what the robot's agent follows.
+  [[nodiscard]] OffsetSchedule offsets() const { return schedule.constant() ? OffsetSchedule(offset) : schedule; }
 
   /// Within its wheel limits (what time scaling can fix); the obstacles are the plan's refusals too.
   [[nodiscard]] bool feasible() const noexcept { return violations.empty(); }
+};
+
+/// A change of the formation's shape as planned: every follower of the leader moves to its place in `shape`
+/// over [start_s, end_s].
+struct PlannedTransition {
+  double start_s{0.0};
+  double end_s{0.0};
+  double at_s_m{0.0};  ///< the leader's arc length at start_s
+  std::string shape;   ///< formation, column, line or listed
 };
 
 /// The closest approach of two robots over the plan.
@@ -100,6 +116,7 @@ struct Plan {
   Separation closest;                   ///< of any two robots' references
   TimeScalingResult time_scaling;
   std::shared_ptr<const ObstacleField> obstacles;  ///< params.obstacles indexed; null without obstacles or arena
+  std::vector<PlannedTransition> transitions;      ///< in time order; empty for a rigid formation
 
   [[nodiscard]] const Path& path() const noexcept { return leader.arc().path(); }
   [[nodiscard]] const MotionProfile& profile() const noexcept { return leader.profile(); }
@@ -123,7 +140,9 @@ struct Plan {
 /// (robot-samples, weighted as plan_work.hpp's cost model weighs them).
 using PlanProgress = std::function<void(double fraction, double robot_samples)>;
 
-/// Plans the formation's motion. Throws ParameterError for invalid parameters or a path outside its domain.
+/// Plans the formation's motion. Throws ParameterError for invalid parameters, a path outside its domain or a
+/// transition that cannot be driven (beyond the path, overlapping another, ending after the leader arrives, or
+/// bringing two robots closer than robot.min_separation).
 /// `progress` (optional) is called about 100 times per pass over the samples (one, or one per time
 /// scaling iteration).
 [[nodiscard]] Plan make_plan(const PlanningParams& params, const PlanProgress& progress = {});
