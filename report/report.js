@@ -92,6 +92,10 @@
   }
 
   function baseLayout(extra) {
+    if (extra && TIME_AXES.has(extra.xaxis)) {
+      const bands = transitionBands();
+      if (bands.length) extra = Object.assign({}, extra, {shapes: bands.concat(extra.shapes || [])});
+    }
     return Object.assign({
       font: FONT,
       paper_bgcolor: '#ffffff', plot_bgcolor: '#ffffff',
@@ -179,10 +183,24 @@
     return Number.isFinite(lo) ? [lo, hi] : [0, 1];
   }
 
+  // The time axes made by timeAxis: baseLayout shades the formation's transitions behind their plots.
+  const TIME_AXES = new WeakSet();
+
   /** The t axis of a time plot, spanning exactly the samples (annotations and shapes must not widen it). */
   function timeAxis(t, extra) {
     const r = finiteRange([t]);
-    return axis('t (s)', Object.assign({range: r[1] > r[0] ? r : undefined}, extra || {}));
+    const made = axis('t (s)', Object.assign({range: r[1] > r[0] ? r : undefined}, extra || {}));
+    TIME_AXES.add(made);
+    return made;
+  }
+
+  /** A shaded band over each of the plan's transitions (formation.transitions, reshape: auto), behind the data. */
+  function transitionBands() {
+    const transitions = Array.isArray((DATA.plan || {}).transitions) ? DATA.plan.transitions : [];
+    return transitions.filter((tr) => isNumber(tr.start_s) && isNumber(tr.end_s)).map((tr) => ({
+      type: 'rect', xref: 'x', yref: 'paper', x0: tr.start_s, x1: tr.end_s, y0: 0, y1: 1, layer: 'below',
+      fillcolor: 'rgba(255, 193, 7, 0.18)', line: {width: 0},
+    }));
   }
 
   function quantile(sorted, q) {

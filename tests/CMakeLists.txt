@@ -66,6 +66,7 @@ if(TARGET formation_cli)
   formation_add_test(planning/test_time_scaling formation_io)
   formation_add_test(sim/test_tracking_laws formation_io formation_report)
   formation_add_test(io/test_obstacles_file formation_io)
+  formation_add_test(io/test_reshape_file formation_io)
   formation_add_test(io/test_limits_before_planning formation_io)
   # The MCAP writer of `--record` against a minimal reader of the specification.
   formation_add_test(record/test_mcap_writer formation_record PkgConfig::FORMATION_ZSTD ZLIB::ZLIB)
@@ -108,6 +109,7 @@ if(TARGET formation_cli AND FORMATION_NODE_EXECUTABLE)
 endif()
 formation_add_test(planning/test_plan)
 formation_add_test(planning/test_obstacles)
+formation_add_test(planning/test_reshape)
 
 # The installed package: a separate CMake project (examples/consumer) finds it and plans with it, built
 # with the sanitizers when the library is.

@@ -136,3 +136,24 @@ def test_obstacles_in_a_dict_and_the_clearance_over_time():
     with pytest.raises(formation.InfeasiblePlanError, match="comes within .* m of rock"):
         formation.plan({"sim": {"dt": 0.05}, "obstacles": [{"circle": {"x": 41.7, "y": -34.2, "radius": 1.0},
                                                             "name": "rock"}]})
+
+
+def test_transitions_in_a_dict_narrow_the_formation_and_come_back():
+    scenario = {"sim": {"dt": 0.05},
+                "formation": {"transitions": [{"at_s": 30.0, "shape": "column"}, {"at_s": 70.0, "shape": "formation"}]}}
+    plan = formation.plan(scenario)
+    transitions = plan.info["transitions"]
+    assert [t["shape"] for t in transitions] == ["column", "formation"]
+    assert transitions[0]["at_s_m"] == pytest.approx(30.0)
+    middle = 0.5 * (transitions[0]["end_s"] + transitions[1]["start_s"])
+    ref = {name: plan.reference(name, [middle]) for name in plan.robots}
+    heading = ref["leader"]["heading"][0]
+    for name in ("left", "right"):
+        # In the column every follower is on the leader's axis, behind it.
+        dx, dy = ref[name]["x"][0] - ref["leader"]["x"][0], ref[name]["y"][0] - ref["leader"]["y"][0]
+        assert abs(-np.sin(heading) * dx + np.cos(heading) * dy) < 1e-6
+        assert np.cos(heading) * dx + np.sin(heading) * dy < -1.0
+    with pytest.raises(formation.ScenarioError, match=r"formation\.transitions\[0\]\.shape: \"zigzag\" is not a shape"):
+        formation.plan({"formation": {"transitions": [{"at_s": 30.0, "shape": "zigzag"}]}})
+    with pytest.raises(formation.ScenarioError, match=r"formation\.transitions\[1\]: the transition starts"):
+        formation.plan({"formation": {"transitions": [{"at_s": 30.0, "shape": "column"}, {"at_s": 31.0, "shape": "line"}]}})

@@ -118,6 +118,13 @@ nlohmann::json plan_to_json(const Plan& plan) {
       {"dt_s", plan.params.dt},
       {"feasible", plan.is_drivable()},
       {"robots", robots}};
+  if (!plan.transitions.empty()) {
+    nlohmann::json transitions = nlohmann::json::array();
+    for (const PlannedTransition& t : plan.transitions) {
+      transitions.push_back({{"start_s", t.start_s}, {"end_s", t.end_s}, {"at_s_m", t.at_s_m}, {"shape", t.shape}});
+    }
+    document["transitions"] = transitions;
+  }
   // A single robot has no pair, so no closest approach: the key is left out rather than null.
   if (plan.robots.size() > 1) {
     document["closest_approach"] = {{"a", plan.closest.a},
