@@ -94,7 +94,8 @@
   function baseLayout(extra) {
     if (extra && TIME_AXES.has(extra.xaxis)) {
       const bands = transitionBands();
-      if (bands.length) extra = Object.assign({}, extra, {shapes: bands.concat(extra.shapes || [])});
+      // After the figure's own shapes, which the playback addresses by index (its cursor is shapes[0]).
+      if (bands.length) extra = Object.assign({}, extra, {shapes: (extra.shapes || []).concat(bands)});
     }
     return Object.assign({
       font: FONT,
