@@ -289,8 +289,8 @@ TEST(Reshape, AutoNarrowsTheFormationThroughACorridor) {
   PlanningParams params;
   params.leader.path = PathKind::hermite;
   params.leader.start = {0.0, 0.0, 0.0};
-  params.leader.waypoints = {{30.0, 0.0, 0.0}, {80.0, 0.0, 0.0}};
-  params.leader.goal = {120.0, 10.0, 0.0};
+  params.leader.waypoints = {{57.5, 0.0, 0.0}};
+  params.leader.goal = {125.0, 0.0, 0.0};
   params.robot.clearance = 0.3;
   params.formation.reshape = ReshapeMode::automatic;
   params.obstacles.obstacles = {Obstacle::polygon({V(40.0, 3.0), V(75.0, 3.0), V(75.0, 12.0), V(40.0, 12.0)}),
