@@ -77,16 +77,19 @@ if(FORMATION_BUILD_APPS)
 
   add_subdirectory(report)
 
-  # rosbag2 MCAP files (`--record`, docs/dds.md "Recording"): the MCAP writer, on Debian's libzstd for the
-  # chunks and zlib's CRC-32. Knows nothing of DDS.
+  # rosbag2 MCAP files (`--record`, docs/dds.md "Recording"; `localize --recording`): the MCAP writer and
+  # reader, on Debian's libzstd for the chunks and zlib's CRC-32. Knows nothing of DDS.
   find_package(PkgConfig REQUIRED)
   pkg_check_modules(FORMATION_ZSTD REQUIRED IMPORTED_TARGET libzstd)
   find_package(ZLIB REQUIRED)
-  add_library(formation_record ${PROJECT_SOURCE_DIR}/src/record/mcap_writer.cpp)
+  add_library(formation_record ${PROJECT_SOURCE_DIR}/src/record/mcap_writer.cpp
+                               ${PROJECT_SOURCE_DIR}/src/record/mcap_reader.cpp)
   add_library(formation::record ALIAS formation_record)
   target_include_directories(formation_record PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>)
   target_link_libraries(formation_record PRIVATE PkgConfig::FORMATION_ZSTD ZLIB::ZLIB $<BUILD_INTERFACE:formation_warnings>)
   set_target_properties(formation_record PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  # `formation localize --recording` and formation.localize(recording=...) read recordings through io.
+  target_link_libraries(formation_io PRIVATE formation_record)
 
   # The command's command line and commands, as a library: the command links it, and the command-line
   # fuzzer (tests/io/test_command_line_fuzz.cpp) parses with it without running anything.

@@ -25,6 +25,7 @@
 #include "formation/core/validation.hpp"
 #include "formation/io/command_line.hpp"
 #include "formation/io/localize_files.hpp"
+#include "formation/io/recording_log.hpp"
 #include "formation/io/run_files.hpp"
 #include "formation/io/run_output.hpp"
 #include "formation/io/scenario_file.hpp"
@@ -271,29 +272,36 @@ struct LocalizeOptions {
   std::string ranges;
   std::string odometry;
   std::string truth;
+  std::string recording;
+  std::string robot;
 };
 
 // Replays recorded ranges (and odometry) through the robots' localization and compares with the truth.
 int localize_command(const Options& options, const LocalizeOptions& logs) {
   check_before_computing(options);
   const Scenario scenario = load_or_default(options);
-  const std::size_t tags = scenario.uwb.body_tags().size();
-  const std::vector<formation::TimedRange> ranges = formation::io::parse_ranges_csv(
-      formation::io::read_log_file(logs.ranges), logs.ranges, scenario.uwb.anchors.size(), tags);
-  const std::vector<formation::OdometrySample> odometry =
-      logs.odometry.empty()
-          ? std::vector<formation::OdometrySample>{}
-          : formation::io::parse_odometry_csv(formation::io::read_log_file(logs.odometry), logs.odometry);
   std::optional<std::vector<formation::TruthSample>> truth;
   if (!logs.truth.empty()) {
     truth = formation::io::parse_truth_csv(formation::io::read_log_file(logs.truth), logs.truth);
   }
+  formation::io::LocalizeOutcome outcome;
+  if (!logs.recording.empty()) {
+    outcome = formation::io::localize_recording(scenario, logs.recording, logs.robot, truth);
+  } else {
+    const std::size_t tags = scenario.uwb.body_tags().size();
+    const std::vector<formation::TimedRange> ranges = formation::io::parse_ranges_csv(
+        formation::io::read_log_file(logs.ranges), logs.ranges, scenario.uwb.anchors.size(), tags);
+    const std::vector<formation::OdometrySample> odometry =
+        logs.odometry.empty()
+            ? std::vector<formation::OdometrySample>{}
+            : formation::io::parse_odometry_csv(formation::io::read_log_file(logs.odometry), logs.odometry);
+    stop_if_signalled();
+    outcome = formation::io::localize_log(scenario, ranges, odometry, truth);
+  }
   stop_if_signalled();
-  const formation::io::LocalizeOutcome outcome = formation::io::localize_log(scenario, ranges, odometry, truth);
-  stop_if_signalled();
-  std::cout << "localized " << ranges.size() << " ranges" << (odometry.empty() ? "" : " with odometry") << ": "
-            << outcome.replay.estimates.size() << " estimates, " << outcome.replay.reinitializations
-            << " re-initialisations\n";
+  std::cout << "localized " << outcome.ranges << " ranges" << (outcome.robot.empty() ? "" : " of " + outcome.robot)
+            << (outcome.with_odometry ? " with odometry" : "") << ": " << outcome.replay.estimates.size()
+            << " estimates, " << outcome.replay.reinitializations << " re-initialisations\n";
   if (outcome.truth && outcome.truth->compared > 0) {
     std::cout << "against the truth: position RMSE " << outcome.truth->rmse << " m, median " << outcome.truth->median
               << " m, p95 " << outcome.truth->p95 << " m, max " << outcome.truth->max << " m\n";
@@ -367,9 +375,19 @@ CommandLine::CommandLine() : state_(std::make_unique<State>()) {
       "DIR/summary.json and DIR/report.html, against the truth when given.");
   localize->add_option("scenario", options.scenario_file,
                        "Scenario YAML file (default: the built-in default scenario)");
-  localize->add_option("--ranges", logs.ranges, "RANGES.csv: t, anchor, range and optionally tag, one range a row")
-      ->required();
-  localize->add_option("--odometry", logs.odometry, "ODOM.csv: t, v_left, v_right (wheel ground speeds, m/s)");
+  // The measurements: CSV logs or a recording, one of the two.
+  CLI::Option_group* log = localize->add_option_group("log", "The measurements (one of)");
+  log->add_option("--ranges", logs.ranges, "RANGES.csv: t, anchor, range and optionally tag, one range a row");
+  auto* recording = log->add_option(
+      "--recording", logs.recording,
+      "RUN.mcap of `run --record` or `launch --record`: a robot's measured ranges and wheel speeds, the robot\n"
+      "starting where the scenario's plan starts it");
+  log->require_option(1);
+  localize->add_option("--odometry", logs.odometry, "ODOM.csv: t, v_left, v_right (wheel ground speeds, m/s)")
+      ->excludes(recording);
+  localize
+      ->add_option("--robot", logs.robot, "With --recording: the robot whose measurements to replay (default: the first)")
+      ->needs(recording);
   localize->add_option("--truth", logs.truth, "TRUTH.csv: t, x, y and optionally heading (rad)");
   localize
       ->add_option("-o,--out", options.out_dir,

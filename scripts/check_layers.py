@@ -45,7 +45,7 @@ LAYERS: dict[str, tuple[str, ...]] = {
     "localization": ("core",),
     "control": ("core", "planning", "localization"),
     "sim": ("core", "planning", "drive", "localization", "control"),
-    "io": _BELOW_IO,
+    "io": _BELOW_IO + ("record",),  # `formation localize --recording` reads MCAP
     "report": _BELOW_IO + ("io",),
     "record": (),
     "dds": _BELOW_IO + ("io", "report", "record"),

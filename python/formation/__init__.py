@@ -137,7 +137,8 @@ def _log(value: Any) -> Any:
     return value
 
 
-def localize(scenario: ScenarioLike = None, *, ranges: Any, odometry: Any = None, truth: Any = None,
+def localize(scenario: ScenarioLike = None, *, ranges: Any = None, odometry: Any = None, truth: Any = None,
+             recording: Union[str, "os.PathLike[str]", None] = None, robot: Optional[str] = None,
              out_dir: Union[str, "os.PathLike[str]", None] = None, report: bool = True) -> dict:
     """Replays recorded ranges (and odometry) through the robots' localization, as ``formation localize``.
 
@@ -145,18 +146,28 @@ def localize(scenario: ScenarioLike = None, *, ranges: Any, odometry: Any = None
     ranges: RANGES.csv's path, or an (N, 3) or (N, 4) array of rows t s, anchor, range m[, tag].
     odometry: ODOM.csv's path, or an (M, 3) array of t s, v_left, v_right m/s; None: no odometry.
     truth: TRUTH.csv's path, or a (K, 3) or (K, 4) array of t s, x m, y m[, heading rad].
+    recording: instead of ranges and odometry, a ``run --record`` / ``launch --record`` file: the measured
+    ranges and wheel speeds of robot (None: the first), starting where the scenario's plan starts it.
     out_dir: also write estimate.csv, summary.json and (with report) report.html there.
 
     Returns {"summary": summary.json as a dict, "estimate": estimate.csv's columns as arrays}. Raises
-    ScenarioError for the scenario and ValueError (``file:line: column: what``) for a log. Releases the GIL
-    while it replays."""
+    ScenarioError for the scenario, ValueError (``file:line: column: what``, or ``file: offset N: what``
+    for a recording) for a log, and TypeError for both or neither of ranges and recording. Releases the
+    GIL while it replays."""
+    if (ranges is None) == (recording is None):
+        raise TypeError("localize() takes ranges or recording, one of the two")
+    if recording is not None and odometry is not None:
+        raise TypeError("localize() takes odometry with ranges, not with a recording (it holds the wheel speeds)")
+    if robot is not None and recording is None:
+        raise TypeError("localize() takes robot with a recording only")
     text = file = None
     if isinstance(scenario, Mapping):
         text = json.dumps(scenario, allow_nan=True, default=_json_value)
     elif scenario is not None:
         file = os.fspath(scenario)
-    return _core.localize(text, file, _log(ranges), None if odometry is None else _log(odometry),
-                          None if truth is None else _log(truth),
+    return _core.localize(text, file, None if ranges is None else _log(ranges),
+                          None if odometry is None else _log(odometry), None if truth is None else _log(truth),
+                          None if recording is None else os.fspath(recording), "" if robot is None else str(robot),
                           None if out_dir is None else os.fspath(out_dir), _flag(report, "report"))
 
 

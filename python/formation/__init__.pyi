@@ -145,9 +145,10 @@ class Localization(TypedDict):
     summary: dict[str, Any]         # summary.json of formation localize
     estimate: dict[str, FloatArray]  # estimate.csv's columns: t, x, y, heading, xx, xy, yy
 
-def localize(scenario: ScenarioLike = None, *, ranges: Union[str, os.PathLike[str], npt.ArrayLike],
+def localize(scenario: ScenarioLike = None, *, ranges: Union[str, os.PathLike[str], npt.ArrayLike, None] = None,
              odometry: Union[str, os.PathLike[str], npt.ArrayLike, None] = None,
              truth: Union[str, os.PathLike[str], npt.ArrayLike, None] = None,
+             recording: Union[str, os.PathLike[str], None] = None, robot: Optional[str] = None,
              out_dir: Union[str, os.PathLike[str], None] = None, report: bool = True) -> Localization: ...
 def cubic_path(start: Sequence[float], goal: Sequence[float]) -> Path: ...
 def route(kind: str, start: Sequence[float], goal: Sequence[float], via: Sequence[Sequence[float]] = ()) -> Path: ...

@@ -24,6 +24,7 @@
 #include "convert.hpp"
 #include "formation/core/validation.hpp"
 #include "formation/io/localize_files.hpp"
+#include "formation/io/recording_log.hpp"
 #include "formation/io/plan_output.hpp"
 #include "formation/io/run_files.hpp"
 #include "formation/io/run_output.hpp"
@@ -500,16 +501,21 @@ std::optional<std::vector<TruthSample>> truth_from_python(const py::object& trut
 
 // formation.localize: the replay of `formation localize`, its summary as a dict and estimate.csv's columns.
 py::dict localize(const py::object& scenario_text, const py::object& scenario_file, const py::object& ranges,
-                  const py::object& odometry, const py::object& truth, const py::object& out_dir, bool report) {
+                  const py::object& odometry, const py::object& truth, const py::object& recording,
+                  const std::string& robot, const py::object& out_dir, bool report) {
   const ScenarioSource source = !scenario_text.is_none()   ? source_from_text(scenario_text.cast<std::string>())
                                 : !scenario_file.is_none() ? source_from_file(scenario_file.cast<std::string>())
                                                            : source_default();
   try {
-    const std::vector<TimedRange> range_rows = ranges_from_python(ranges, source.scenario);
-    const std::vector<OdometrySample> odometry_rows = odometry_from_python(odometry);
     const std::optional<std::vector<TruthSample>> truth_rows = truth_from_python(truth);
     io::LocalizeOutcome outcome;
-    {
+    if (!recording.is_none()) {
+      const std::string path = recording.cast<std::string>();
+      py::gil_scoped_release release;
+      outcome = io::localize_recording(source.scenario, path, robot, truth_rows);
+    } else {
+      const std::vector<TimedRange> range_rows = ranges_from_python(ranges, source.scenario);
+      const std::vector<OdometrySample> odometry_rows = odometry_from_python(odometry);
       py::gil_scoped_release release;
       outcome = io::localize_log(source.scenario, range_rows, odometry_rows, truth_rows);
     }
@@ -540,6 +546,8 @@ py::dict localize(const py::object& scenario_text, const py::object& scenario_fi
     return result;
   } catch (const io::LogFileError& error) {
     throw std::invalid_argument(error.what());
+  } catch (const ParameterError& error) {
+    throw refusal(error, source);  // planning the scenario of a recording
   }
 }
 
@@ -577,7 +585,7 @@ PYBIND11_MODULE(_core, module) {
       "allow_infeasible"_a, "max_samples"_a, "progress"_a);
   module.def("simulate", &simulate_plan, "plan"_a, "seed"_a, "progress"_a, "threads"_a);
   module.def("localize", &localize, "scenario_text"_a, "scenario_file"_a, "ranges"_a, "odometry"_a, "truth"_a,
-             "out_dir"_a, "report"_a);
+             "recording"_a, "robot"_a, "out_dir"_a, "report"_a);
   module.attr("DEFAULT_MAX_SAMPLES") = formation::kDefaultMaxSamples;
   module.attr("MAX_ARRAY_ELEMENTS") = kMaxArrayElements;
 

@@ -179,9 +179,13 @@ Checked<Stamped<WheelSpeeds>> check_joint_state(const JointStateMsg& msg, double
   return {{*t, {left, right}}, DropReason::none};
 }
 
+std::string uwb_tag_frame(const std::string& robot, std::size_t tag) {
+  return robot + "/uwb_tag" + (tag == 0 ? std::string() : "_" + std::to_string(tag));
+}
+
 UwbRangesMsg make_uwb_ranges(double t, const std::string& robot, std::span<const RangeMeasurement> ranges,
-                             UwbRangesBuffer& buffer) {
-  buffer.frame_id = robot + "/uwb_tag";
+                             UwbRangesBuffer& buffer, std::size_t tag) {
+  buffer.frame_id = uwb_tag_frame(robot, tag);
   buffer.ranges.clear();
   for (const RangeMeasurement& range : ranges) {
     buffer.ranges.push_back({static_cast<std::uint32_t>(range.anchor), range.range_m});

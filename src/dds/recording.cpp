@@ -131,6 +131,7 @@ RecordEstimate Recorder::estimate(const Scenario& scenario, std::size_t robot_co
   const std::uint64_t period = ranging_period(scenario);
   const std::uint64_t ranging = (steps + period - 1) / period;
   const std::uint64_t robots = robot_count;
+  const std::uint64_t tags = scenario.uwb.body_tags().size();
   const std::string name(kMaxRobotNameLength, 'r');
 
   JointStateBuffer joints;
@@ -141,7 +142,7 @@ RecordEstimate Recorder::estimate(const Scenario& scenario, std::size_t robot_co
                                        size_of(make_odometry(0.0, name, {}, Eigen::Matrix3d::Zero(), {}, {}, odom)) +
                                        size_of(make_status(0.0, {})) + size_of(pose_stamped({}));
   const std::uint64_t per_ranging_robot =
-      size_of(make_uwb_ranges(0.0, name, ranges, uwb)) + size_of(make_frame_broadcast({}));
+      tags * size_of(make_uwb_ranges(0.0, name, ranges, uwb, tags - 1)) + size_of(make_frame_broadcast({}));
   std::vector<PoseStampedMsg> poses(path_steps(steps).size(), pose_stamped({}));
   PathMsg reference{};
   reference.header = map_header(0.0);
@@ -151,7 +152,7 @@ RecordEstimate Recorder::estimate(const Scenario& scenario, std::size_t robot_co
 
   constexpr std::uint64_t kRecord = 9 + 22;  // a message record's opcode, length and fields
   RecordEstimate estimate;
-  estimate.messages = steps * (1 + robots * 5) + ranging * robots * 2 + robots;
+  estimate.messages = steps * (1 + robots * 5) + ranging * robots * (1 + tags) + robots;
   estimate.bytes = estimate.messages * kRecord + steps * size_of(make_clock(0.0)) + steps * robots * per_step_robot +
                    ranging * robots * per_ranging_robot + robots * path;
   return estimate;
@@ -246,8 +247,17 @@ RunRecorder::RunRecorder(Recorder& recorder, const Scenario& scenario, const Pla
       period_(ranging_period(scenario)),
       joints_(plan.robots.size()),
       uwb_(plan.robots.size()),
-      odom_(plan.robots.size()) {
+      odom_(plan.robots.size()),
+      tags_(scenario.uwb.body_tags().size()),
+      encoders_(plan.robots.size()),
+      ranges_(plan.robots.size()) {
   for (const RobotPlan& robot : plan.robots) names_.push_back(robot.name);
+}
+
+void RunRecorder::on_measurements(std::size_t robot, double /*t*/, const std::optional<WheelSpeeds>& odometry,
+                                  std::span<const RangeMeasurement> ranges) {
+  encoders_.at(robot) = odometry;
+  ranges_.at(robot).assign(ranges.begin(), ranges.end());
 }
 
 // A fix is computed inside each robot's node and never published: nothing to record.
@@ -255,25 +265,26 @@ void RunRecorder::on_fix(std::size_t /*robot*/, const FixSample& /*fix*/) {}
 
 void RunRecorder::on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) {
   const bool ranging = k % period_ == 0;
-  const UwbParams& uwb = scenario_.uwb;
   const double radius = scenario_.motor.nominal.wheel_radius;
   const double wheel_base = scenario_.robot.wheel_base;
   const Eigen::Vector2d twist_variance = body_velocity_variance(scenario_.sim.odometry_noise, wheel_base);
-  // The world's order: every robot's encoders, then the ranges, then the clock; then each node's answer.
+  // The world's order: every robot's encoders (at the first step, before any reading, the true wheel
+  // speeds, as the world publishes them), then the ranges tag by tag, then the clock; then each node's answer.
   for (std::size_t i = 0; i < robots.size(); ++i) {
+    const WheelSpeeds wheels = encoders_[i].value_or(robots[i].wheels);
     static_cast<void>(
-        recorder_.write(i, RecordedTopic::joint_states, t, make_joint_state(t, robots[i].wheels, radius, joints_[i])));
+        recorder_.write(i, RecordedTopic::joint_states, t, make_joint_state(t, wheels, radius, joints_[i])));
   }
   if (ranging) {
     for (std::size_t i = 0; i < robots.size(); ++i) {
-      std::vector<RangeMeasurement> ranges;
-      for (std::size_t a = 0; a < uwb.anchors.size(); ++a) {
-        const Eigen::Vector3d tag(robots[i].truth.x, robots[i].truth.y, uwb.tag_height);
-        const double range = (uwb.anchors[a] - tag).norm();
-        if (range <= uwb.max_range) ranges.push_back({a, range});
+      for (std::size_t tag = 0; tag < tags_; ++tag) {
+        tag_ranges_.clear();
+        for (const RangeMeasurement& range : ranges_[i]) {
+          if (range.tag == tag) tag_ranges_.push_back(range);
+        }
+        static_cast<void>(recorder_.write(i, RecordedTopic::uwb_ranges, t,
+                                          make_uwb_ranges(t, names_[i], tag_ranges_, uwb_[i], tag)));
       }
-      static_cast<void>(
-          recorder_.write(i, RecordedTopic::uwb_ranges, t, make_uwb_ranges(t, names_[i], ranges, uwb_[i])));
     }
   }
   static_cast<void>(recorder_.write_clock(t));

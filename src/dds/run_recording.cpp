@@ -20,6 +20,11 @@ void RunRecording::require_within_budget(const Scenario& scenario) { Recorder::r
 
 void RunRecording::on_fix(std::size_t robot, const FixSample& fix) { parts_->recording.on_fix(robot, fix); }
 
+void RunRecording::on_measurements(std::size_t robot, double t, const std::optional<WheelSpeeds>& odometry,
+                                   std::span<const RangeMeasurement> ranges) {
+  parts_->recording.on_measurements(robot, t, odometry, ranges);
+}
+
 void RunRecording::on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) {
   parts_->recording.on_step(k, t, robots);
 }

@@ -154,6 +154,7 @@ nlohmann::json channel_json(const ChannelSummary& c) {
 nlohmann::json summary_json(const Scenario& scenario, const LocalizeOutcome& o) {
   nlohmann::json j;
   j["update"] = to_string(scenario.ekf.update);
+  if (!o.robot.empty()) j["robot"] = o.robot;
   j["ranges"] = o.ranges;
   j["odometry"] = o.with_odometry;
   j["estimates"] = o.replay.estimates.size();
@@ -253,10 +254,15 @@ std::string read_log_file(const std::string& path) {
 LocalizeOutcome localize_log(const Scenario& scenario, std::span<const TimedRange> ranges,
                              std::span<const OdometrySample> odometry,
                              const std::optional<std::vector<TruthSample>>& truth) {
-  LocalizeOutcome outcome;
   const Pose2& start = scenario.leader.start;
-  outcome.replay = replay_log(scenario.uwb, scenario.ekf, scenario.robot.wheel_base, {start.x, start.y, start.heading},
-                              ranges, odometry);
+  return localize_log(scenario, Eigen::Vector3d(start.x, start.y, start.heading), ranges, odometry, truth);
+}
+
+LocalizeOutcome localize_log(const Scenario& scenario, const Eigen::Vector3d& start, std::span<const TimedRange> ranges,
+                             std::span<const OdometrySample> odometry,
+                             const std::optional<std::vector<TruthSample>>& truth) {
+  LocalizeOutcome outcome;
+  outcome.replay = replay_log(scenario.uwb, scenario.ekf, scenario.robot.wheel_base, start, ranges, odometry);
   outcome.with_odometry = !odometry.empty();
   outcome.ranges = ranges.size();
   if (truth) {

@@ -73,6 +73,9 @@ void McapWriterOptions::validate() const {
   if (zstd_level < 1 || zstd_level > 19) {
     throw McapError("mcap zstd_level = " + std::to_string(zstd_level) + " must be in [1, 19]");
   }
+  if (!compression.empty() && compression != "zstd") {
+    throw McapError("mcap compression = \"" + compression + "\" must be \"zstd\" or \"\" (none)");
+  }
 }
 
 McapWriter::McapWriter(const std::filesystem::path& path, McapWriterOptions options)
@@ -208,20 +211,25 @@ bool McapWriter::write(std::uint16_t channel, std::uint64_t log_time, std::uint6
 
 bool McapWriter::flush_chunk() {
   if (chunk_.empty()) return error_.empty();
-  std::string compressed(ZSTD_compressBound(chunk_.size()), '\0');
-  const std::size_t size =
-      ZSTD_compress(compressed.data(), compressed.size(), chunk_.data(), chunk_.size(), options_.zstd_level);
-  if (ZSTD_isError(size) != 0U) {
-    fail(std::string("zstd: ") + ZSTD_getErrorName(size) + " (" + path_.string() + ")");
-    return false;
+  std::string compressed;
+  if (options_.compression.empty()) {
+    compressed = chunk_;
+  } else {
+    compressed.resize(ZSTD_compressBound(chunk_.size()));
+    const std::size_t size =
+        ZSTD_compress(compressed.data(), compressed.size(), chunk_.data(), chunk_.size(), options_.zstd_level);
+    if (ZSTD_isError(size) != 0U) {
+      fail(std::string("zstd: ") + ZSTD_getErrorName(size) + " (" + path_.string() + ")");
+      return false;
+    }
+    compressed.resize(size);
   }
-  compressed.resize(size);
   std::string content;
   u64(content, chunk_start_);
   u64(content, chunk_end_);
   u64(content, chunk_.size());
   u32(content, crc32_of(0, chunk_.data(), chunk_.size()));
-  str(content, "zstd");
+  str(content, options_.compression);
   u64(content, compressed.size());
   content += compressed;
 
@@ -308,7 +316,7 @@ void McapWriter::close() {
     }
     str(content, offsets);
     u64(content, chunk.message_index_length);
-    str(content, "zstd");
+    str(content, options_.compression);
     u64(content, chunk.compressed_size);
     u64(content, chunk.uncompressed_size);
     records += record(kChunkIndex, content);

@@ -173,8 +173,11 @@ struct UwbRangesBuffer {
   std::vector<formation_msgs_msg_dds__UwbRange_> ranges;
   std::string frame_id;
 };
+/// One tag's ranges: the header's frame_id is the tag's frame, uwb_tag_frame(robot, tag).
 [[nodiscard]] UwbRangesMsg make_uwb_ranges(double t, const std::string& robot, std::span<const RangeMeasurement> ranges,
-                                           UwbRangesBuffer& buffer);
+                                           UwbRangesBuffer& buffer, std::size_t tag = 0);
+/// `<robot>/uwb_tag` for tag 0 (the only one without uwb.tags), `<robot>/uwb_tag_<k>` for tag k.
+[[nodiscard]] std::string uwb_tag_frame(const std::string& robot, std::size_t tag);
 /// Every anchor index below `anchors` and unique, every range finite, ≥ 0 and within 2·max_range.
 [[nodiscard]] Checked<Stamped<std::vector<RangeMeasurement>>> check_uwb_ranges(const UwbRangesMsg& msg,
                                                                                std::size_t anchors, double max_range);

@@ -123,13 +123,16 @@ class Recorder {
 [[nodiscard]] std::vector<unsigned char> serialize(const void* sample, const dds_topic_descriptor_t* descriptor);
 
 /// `formation run --record`: the messages the distributed runtime would publish, from the single
-/// process's steps. What the simulator does not hand to observers is documented in docs/dds.md: the
-/// encoders give the true wheel speeds, the ranges are the true distances, the odometry carries no
-/// covariance, the leader state is the plan's reference at the estimate.
+/// process's steps. The encoders and the ranges are what each robot measured (on_measurements: the
+/// encoders' noisy wheel speeds, the ranges with their noise, bias, outliers and losses, one UwbRanges
+/// per tag); what the simulator does not hand to observers is documented in docs/dds.md: the odometry
+/// carries no covariance, the leader state is the plan's reference at the estimate.
 class RunRecorder final : public RunObserver {
  public:
   RunRecorder(Recorder& recorder, const Scenario& scenario, const Plan& plan);
   void on_fix(std::size_t robot, const FixSample& fix) override;
+  void on_measurements(std::size_t robot, double t, const std::optional<WheelSpeeds>& odometry,
+                       std::span<const RangeMeasurement> ranges) override;
   void on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) override;
 
  private:
@@ -140,6 +143,10 @@ class RunRecorder final : public RunObserver {
   std::vector<JointStateBuffer> joints_;
   std::vector<UwbRangesBuffer> uwb_;
   std::vector<OdometryBuffer> odom_;
+  std::size_t tags_;
+  std::vector<std::optional<WheelSpeeds>> encoders_;     ///< each robot's, at this step (none at the first)
+  std::vector<std::vector<RangeMeasurement>> ranges_;  ///< and its ranges
+  std::vector<RangeMeasurement> tag_ranges_;           ///< one tag's of them
 };
 
 }  // namespace formation::dds

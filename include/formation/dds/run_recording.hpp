@@ -29,6 +29,8 @@ class RunRecording final : public RunObserver {
   RunRecording& operator=(const RunRecording&) = delete;
 
   void on_fix(std::size_t robot, const FixSample& fix) override;
+  void on_measurements(std::size_t robot, double t, const std::optional<WheelSpeeds>& odometry,
+                       std::span<const RangeMeasurement> ranges) override;
   void on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) override;
 
   /// Writes the summary and closes the file. Throws record::McapError on an I/O error.

@@ -42,11 +42,17 @@ struct LocalizeOutcome {
   std::vector<TruthSample> truth_track;  ///< the truth file's rows, for the report's map
   bool with_odometry = false;
   std::size_t ranges = 0;
+  std::string robot;  ///< the robot of a recording (localize_recording), empty for CSV logs
 };
 
 /// Replays the log through the scenario's localization (uwb, ekf, robot.wheel_base), the robot believing it
 /// starts at leader.start, and compares with `truth` when given. Never throws for a parsed log.
 [[nodiscard]] LocalizeOutcome localize_log(const Scenario& scenario, std::span<const TimedRange> ranges,
+                                           std::span<const OdometrySample> odometry,
+                                           const std::optional<std::vector<TruthSample>>& truth);
+/// The same with the robot believing it starts at `start` (x [m], y [m], heading [rad]).
+[[nodiscard]] LocalizeOutcome localize_log(const Scenario& scenario, const Eigen::Vector3d& start,
+                                           std::span<const TimedRange> ranges,
                                            std::span<const OdometrySample> odometry,
                                            const std::optional<std::vector<TruthSample>>& truth);
 

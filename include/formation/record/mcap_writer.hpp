@@ -32,8 +32,10 @@ struct McapWriterOptions {
   /// Uncompressed bytes of messages after which a chunk is closed (rosbag2's default: 1 MiB).
   std::size_t chunk_size{1U << 20U};
   int zstd_level{3};  ///< libzstd's default level
+  std::string compression{"zstd"};  ///< of the chunks: "zstd", or "" for none
 
-  /// Throws McapError naming the field: chunk_size in [1 KiB, 64 MiB], zstd_level in [1, 19].
+  /// Throws McapError naming the field: chunk_size in [1 KiB, 64 MiB], zstd_level in [1, 19], compression
+  /// "zstd" or "".
   void validate() const;
 };
 
