@@ -1,6 +1,7 @@
 // The recording's bytes are the wire's: serialize() of every recorded type equals what a Cyclone DDS
-// reader receives from a writer of the same sample (dds_takecdr), header and padding included. And the
-// recording's budget refuses a run before any work.
+// reader receives from a writer of the same sample (dds_takecdr), header and padding included. The
+// recording's budget refuses a run before any work. And a recording holds what the robots measured: its
+// replay (`formation localize --recording`) gives the run's own estimates.
 
 #include <gtest/gtest.h>
 
@@ -8,11 +9,19 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <sstream>
 #include <thread>
 
 #include "formation/core/validation.hpp"
+#include "formation/core/angles.hpp"
 #include "formation/dds/recording.hpp"
+#include "formation/dds/run_recording.hpp"
+#include "formation/io/recording_log.hpp"
 #include "formation/planning/plan.hpp"
+#include "formation/sim/simulator.hpp"
 
 namespace formation::dds {
 namespace {
@@ -99,6 +108,96 @@ TEST(Recording, TheBudgetRefusesALongRunBeforeAnyWork) {
     EXPECT_EQ(error.field(), "--record");
     EXPECT_NE(std::string(error.what()).find("more than the limit of 20000000"), std::string::npos) << error.what();
   }
+}
+
+// Every robot's estimate at every step of a run.
+class Estimates final : public RunObserver {
+ public:
+  void on_fix(std::size_t, const FixSample&) override {}
+  void on_step(std::size_t, double t, const std::vector<RobotSample>& robots) override {
+    estimates_.resize(robots.size());
+    for (std::size_t i = 0; i < robots.size(); ++i) estimates_[i][t] = robots[i].estimate;
+  }
+  std::vector<std::map<double, Pose2>> estimates_;
+};
+
+// Records a run of `s`, replays robot `robot`'s measurements from the file and compares with the run's
+// estimates of that robot: to the bit when `tolerance` is 0. Returns the largest position difference.
+double replay_recording(const Scenario& s, std::size_t robot, double tolerance) {
+  const Plan plan = plan_scenario(s);
+  const std::filesystem::path path =
+      std::filesystem::temp_directory_path() / ("formation_replay_" + std::to_string(getpid()) + ".mcap");
+  Estimates run;
+  {
+    RunRecording recording(path, s, plan);
+    ObserverList observers({&recording, &run});
+    simulate(s, plan, observers);
+    recording.close();
+    EXPECT_EQ(recording.failed(), 0U);
+  }
+  const io::LocalizeOutcome replay = io::localize_recording(s, path.string(), plan.robots.at(robot).name, std::nullopt);
+  std::filesystem::remove(path);
+  EXPECT_EQ(replay.robot, plan.robots.at(robot).name);
+  const std::map<double, Pose2>& estimates = run.estimates_.at(robot);
+  EXPECT_GT(replay.replay.estimates.size(), estimates.size() / 2);
+  double largest = 0.0;
+  for (const EstimateRow& row : replay.replay.estimates) {
+    const auto found = estimates.find(row.t);
+    if (found == estimates.end()) {
+      ADD_FAILURE() << "t = " << row.t << " is no step of the run";
+      break;
+    }
+    const Pose2& estimate = found->second;
+    largest = std::max(largest, std::hypot(row.x - estimate.x, row.y - estimate.y));
+    if (tolerance == 0.0) {
+      EXPECT_EQ(row.x, estimate.x) << "t = " << row.t;
+      EXPECT_EQ(row.y, estimate.y) << "t = " << row.t;
+      EXPECT_EQ(row.heading, estimate.heading) << "t = " << row.t;
+      if (row.x != estimate.x || row.y != estimate.y || row.heading != estimate.heading) break;
+    }
+  }
+  EXPECT_LE(largest, tolerance);
+  return largest;
+}
+
+Scenario replayed_run() {
+  Scenario s;
+  s.leader.goal = {30.0, 8.0, deg_to_rad(30.0)};
+  s.sim.odometry_noise = 0.02;
+  s.uwb.outlier_probability = 0.05;
+  // JointState carries rad/s: (v / r) · r is v to the bit for a wheel radius that is a power of two.
+  s.motor.nominal.wheel_radius = 0.125;
+  return s;
+}
+
+TEST(Recording, ItsReplayGivesTheRunsEstimatesToTheBit) {
+  const Scenario s = replayed_run();
+  static_cast<void>(replay_recording(s, 0, 0.0));
+  static_cast<void>(replay_recording(s, 2, 0.0));  // a follower, from its own start
+}
+
+TEST(Recording, ItsReplayGivesTheRunsEstimatesToTheBitRangeByRangeWithTags) {
+  Scenario s = replayed_run();
+  s.ekf.update = UwbUpdate::ranges;
+  s.uwb.schedule = UwbSchedule::round_robin;
+  s.uwb.rate = 50.0;
+  s.uwb.tags = {{0.2, 0.1, 0.3}, {-0.2, -0.1, 0.3}};
+  s.uwb.estimate_bias = true;
+  s.uwb.anchor_bias = {0.1, 0.2, 0.15, 0.05};
+  s.uwb.outlier_distribution = OutlierDistribution::exponential;
+  s.uwb.outlier_magnitude = 0.3;
+  s.uwb.loss_probability = 0.1;
+  static_cast<void>(replay_recording(s, 0, 0.0));
+}
+
+TEST(Recording, ItsReplayAtAnyWheelRadiusDiffersByRoundingOnly) {
+  Scenario s = replayed_run();
+  s.motor.nominal.wheel_radius = 0.1;
+  // The wheel speeds' one rounding each way through rad/s: 2e-15 m at most here.
+  const double largest = replay_recording(s, 0, 1e-12);
+  std::ostringstream text;
+  text << largest;
+  RecordProperty("largest_difference_m", text.str());
 }
 
 }  // namespace
