@@ -69,6 +69,8 @@ if(TARGET formation_cli)
   formation_add_test(io/test_limits_before_planning formation_io)
   # The MCAP writer of `--record` against a minimal reader of the specification.
   formation_add_test(record/test_mcap_writer formation_record PkgConfig::FORMATION_ZSTD ZLIB::ZLIB)
+  # The MCAP reader of `localize --recording` against the writer, and its refusals.
+  formation_add_test(record/test_mcap_reader formation_record)
   # `formation localize`'s files, and the committed excerpt of the real UWB data set (tests/data/).
   formation_add_test(io/test_localize_files formation_io)
   formation_add_test(sim/test_replay_run formation_io)
