@@ -73,6 +73,8 @@ if(TARGET formation_cli)
   formation_add_test(record/test_mcap_reader formation_record)
   # `formation localize`'s files, and the committed excerpt of the real UWB data set (tests/data/).
   formation_add_test(io/test_localize_files formation_io)
+  # A robot's measurements read from a recording (`localize --recording`), its CDR decoded by hand.
+  formation_add_test(io/test_recording_log formation_io formation_record)
   formation_add_test(sim/test_replay_run formation_io)
   # The seeded YAML mutator: 10^5 inputs to the loader, every 10th accepted one planned, in CI under the
   # sanitizers; FORMATION_FUZZ_INPUTS=10000000 build/tests/test_scenario_fuzz is the long run.
