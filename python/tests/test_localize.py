@@ -51,3 +51,30 @@ def test_refuses_a_bad_log(data, t1):
         formation.localize(t1, ranges=data / "missing.csv")
     with pytest.raises(formation.ScenarioError, match="ekf.update"):
         formation.localize({"uwb": {"estimate_bias": True}}, ranges=[[0.0, 1, 2.0]])
+
+
+def test_a_recording_replays_the_run_s_estimates(executable, tmp_path):
+    """recording=: the measurements of `run --record` (a build with the DDS runtime) give the run's estimates."""
+    yaml = tmp_path / "s.yaml"
+    yaml.write_text("leader:\n  goal: {x: 20.0, y: 5.0, heading_deg: 20.0}\n")
+    done = subprocess.run([executable, "run", str(yaml), "--record", str(tmp_path / "run.mcap"), "--out",
+                           str(tmp_path / "run"), "--no-report"], capture_output=True, text=True)
+    if done.returncode != 0 and "--record" in done.stderr:
+        pytest.skip("formation was built without the DDS runtime: no --record")
+    assert done.returncode == 0, done.stderr
+    replay = formation.localize(yaml, recording=tmp_path / "run.mcap", robot="left")
+    assert replay["summary"]["robot"] == "left"
+    run = np.genfromtxt(tmp_path / "run" / "robots.csv", delimiter=",", names=True, dtype=None, encoding="utf-8")
+    left = run[run["robot"] == "left"]
+    at = np.searchsorted(left["t"], replay["estimate"]["t"])
+    np.testing.assert_array_equal(left["t"][at], replay["estimate"]["t"])
+    # JointState carries rad/s: at the default wheel radius (0.1 m) the wheel speeds come back within a
+    # rounding, and the estimates within 1e-15 m (bit for bit at a radius that is a power of two).
+    np.testing.assert_allclose(left["x_est"][at], replay["estimate"]["x"], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(left["y_est"][at], replay["estimate"]["y"], rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match=r"run.mcap: no robot nobody in the recording \(it holds leader, left, right\)$"):
+        formation.localize(yaml, recording=tmp_path / "run.mcap", robot="nobody")
+    with pytest.raises(ValueError, match=r"s.yaml: offset 0: the file ends inside the magic|s.yaml: offset 0: not an MCAP"):
+        formation.localize(yaml, recording=yaml)
+    with pytest.raises(TypeError, match="ranges or recording"):
+        formation.localize(yaml, ranges=[[0.0, 1, 2.0]], recording=tmp_path / "run.mcap")

@@ -58,4 +58,29 @@ done
 [[ -f $work/run/robots.csv && ! -e $work/run/inside.mcap ]]
 leftovers=$(find "$work" -maxdepth 2 -name '.*.tmp-*')
 [[ -z $leftovers ]] || { echo "temporary files left behind: $leftovers" >&2; exit 1; }
+# The recordings hold what the robots measured: `localize --recording` of each robot gives the run's
+# estimates (estimate.csv's 10 digits against robots.csv's; dds/tests/test_recording.cpp checks the bits).
+for robot in leader right; do
+  "$formation" localize --recording "$work/run.mcap" --robot "$robot" -o "$work/replay-$robot" --no-report \
+    > "$work/replay.log"
+  grep -q "^localized [0-9]* ranges of $robot with odometry" "$work/replay.log"
+  awk -F, -v robot="$robot" '
+    NR == FNR { if (FNR > 1) estimate[sprintf("%.10g", $1)] = $2 "," $3 "," $4; next }
+    FNR == 1 { for (i = 1; i <= NF; ++i) column[$i] = i; next }
+    $column["robot"] == robot {
+      t = sprintf("%.10g", $column["t"])
+      if (!(t in estimate)) next
+      ++compared
+      run = sprintf("%.10g,%.10g,%.10g", $column["x_est"], $column["y_est"], $column["heading_est"])
+      if (estimate[t] != run) { print robot " at t = " t ": replay " estimate[t] ", run " run > "/dev/stderr"; bad = 1 }
+    }
+    END { if (compared < 1000) print robot ": only " compared " estimates compared" > "/dev/stderr"; exit (bad || compared < 1000) }
+  ' "$work/replay-$robot/estimate.csv" "$work/run/robots.csv"
+done
+expect_error "error: $work/run.mcap: no robot nobody in the recording (it holds leader, left, right)" \
+  "$formation" localize --recording "$work/run.mcap" --robot nobody -o "$work/refused"
+head -c 1000 "$work/run.mcap" > "$work/cut.mcap"
+expect_error "error: $work/cut.mcap: offset " "$formation" localize --recording "$work/cut.mcap" -o "$work/refused"
+[[ ! -e $work/refused ]]
+
 echo "test_record: run and launch recordings checked"
