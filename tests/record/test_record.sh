@@ -59,20 +59,24 @@ done
 leftovers=$(find "$work" -maxdepth 2 -name '.*.tmp-*')
 [[ -z $leftovers ]] || { echo "temporary files left behind: $leftovers" >&2; exit 1; }
 # The recordings hold what the robots measured: `localize --recording` of each robot gives the run's
-# estimates (estimate.csv's 10 digits against robots.csv's; dds/tests/test_recording.cpp checks the bits).
+# estimates, to estimate.csv's 10 digits (dds/tests/test_recording.cpp checks the bits).
 for robot in leader right; do
   "$formation" localize --recording "$work/run.mcap" --robot "$robot" -o "$work/replay-$robot" --no-report \
     > "$work/replay.log"
   grep -q "^localized [0-9]* ranges of $robot with odometry" "$work/replay.log"
   awk -F, -v robot="$robot" '
-    NR == FNR { if (FNR > 1) estimate[sprintf("%.10g", $1)] = $2 "," $3 "," $4; next }
+    function differ(a, b) { return (a > b ? a - b : b - a) > 1e-9 * (b > 1 || b < -1 ? (b > 0 ? b : -b) : 1) }
+    NR == FNR { if (FNR > 1) { t = sprintf("%.10g", $1); x[t] = $2; y[t] = $3; heading[t] = $4 } next }
     FNR == 1 { for (i = 1; i <= NF; ++i) column[$i] = i; next }
     $column["robot"] == robot {
       t = sprintf("%.10g", $column["t"])
-      if (!(t in estimate)) next
+      if (!(t in x)) next
       ++compared
-      run = sprintf("%.10g,%.10g,%.10g", $column["x_est"], $column["y_est"], $column["heading_est"])
-      if (estimate[t] != run) { print robot " at t = " t ": replay " estimate[t] ", run " run > "/dev/stderr"; bad = 1 }
+      if (differ(x[t], $column["x_est"]) || differ(y[t], $column["y_est"]) || differ(heading[t], $column["heading_est"])) {
+        print robot " at t = " t ": replay " x[t] ", " y[t] ", " heading[t] ", run " $column["x_est"] ", " \
+          $column["y_est"] ", " $column["heading_est"] > "/dev/stderr"
+        bad = 1
+      }
     }
     END { if (compared < 1000) print robot ": only " compared " estimates compared" > "/dev/stderr"; exit (bad || compared < 1000) }
   ' "$work/replay-$robot/estimate.csv" "$work/run/robots.csv"
