@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # `formation localize` on the committed excerpt of the real UWB data set: its three files, its figures
-# against the truth, and a bad log refused at its line and column with exit 1 and nothing written.
+# against the truth, and a bad log refused at its line and column (a bad recording at its offset) with exit 1
+# and nothing written.
 # Usage: test_localize_cli.sh PATH/TO/formation SOURCE_DIR
 source "$(dirname "$0")/common.sh"
 source_dir=${2:?usage: $(basename "$0") PATH/TO/formation SOURCE_DIR}
@@ -34,6 +35,18 @@ grep -qxF "error: bad.csv:3: tag: 2 is not a tag index of uwb.tags (1 of them: 0
 [[ ! -e bad ]] || fail "a refused log left bad/"
 "$formation" localize --ranges missing.csv --out missing >/dev/null 2>err.txt && fail "a missing file was accepted"
 grep -qF "error: missing.csv: cannot be read" err.txt || fail "message: $(cat err.txt)"
+
+# A recording that is not MCAP: refused at its offset, exit 1, nothing written; the measurements are
+# either CSV logs or a recording, and --robot needs a recording.
+if "$formation" localize --recording bad.csv --out bad >out.txt 2>err.txt; then fail "a CSV file was read as MCAP"; fi
+grep -qxF "error: bad.csv: offset 0: not an MCAP file (it does not start with MCAP's magic)" err.txt ||
+  fail "message: $(cat err.txt)"
+[[ ! -e bad ]] || fail "a refused recording left bad/"
+"$formation" localize --ranges bad.csv --recording bad.csv --out bad >/dev/null 2>err.txt && fail "both logs accepted"
+grep -qF "Exactly 1 option from [--ranges,--recording] is required and 2 were given" err.txt ||
+  fail "message: $(cat err.txt)"
+"$formation" localize --ranges bad.csv --robot left --out bad >/dev/null 2>err.txt && fail "--robot without a recording"
+grep -qF -- "--robot requires --recording" err.txt || fail "message: $(cat err.txt)"
 
 # The robots run the same localization: a run with three tags fused range by range, biases estimated.
 cat >tags.yaml <<'YAML'
