@@ -596,6 +596,20 @@
   }
 
   /** Height of an equal-aspect plot `width` px wide, so that the data fill it rather than float in it. */
+  // Where the safety filters acted (data.safety.marks): one cross per stretch of steps in which a drawn robot's
+  // command was changed, where the robot was when it began.
+  const safety = isRun && isPlainObject(DATA.safety) ? DATA.safety : null;
+  const safetyMarks = (safety && Array.isArray(safety.marks) ? safety.marks : [])
+    .filter((m) => isPlainObject(m) && isNumber(m.x) && isNumber(m.y) && isNumber(m.start_s) && isNumber(m.end_s));
+  function markText(m) {
+    return m.robot + ': filter acted ' + fmt(m.start_s) + '–' + fmt(m.end_s) + ' s' + (m.blocked ? ', braked' : '');
+  }
+  function safetyMarkTrace() {
+    return {type: 'scatter', mode: 'markers', name: 'safety filter acted', x: safetyMarks.map((m) => m.x),
+            y: safetyMarks.map((m) => m.y), text: safetyMarks.map(markText), hoverinfo: 'text',
+            marker: {symbol: 'x-thin-open', size: 11, color: '#d50000', line: {width: 2, color: '#d50000'}}};
+  }
+
   function aspectHeight(width, legendRows) {
     const plotWidth = Math.max(width - 110, 200);
     const ratio = (yRange[1] - yRange[0] + 0.08 * sceneExtent) / (xRange[1] - xRange[0] + 0.08 * sceneExtent);
@@ -681,6 +695,7 @@
         traces.push(poseArrows(robots.map((r) => robotPose(r, last, ['x_ref', 'y_ref', 'heading_ref'])),
                                'goal poses', '#b71c1c', arrowLength));
         if (anchors.length) traces.push(anchorTrace());
+        if (safetyMarks.length) traces.push(safetyMarkTrace());
         return {traces: traces, layout: equalAspectLayout({height: aspectHeight(plotWidth('fig-paths'), isRun ? 2 : 1)})};
       }, {tall: true});
   }
@@ -1134,6 +1149,44 @@
           hovermode: 'x unified',
         })};
       });
+  }
+
+  // ---------------------------------------------------------------------------------------------
+  // The safety filters: the least distance between any two robots over time, and when the filters acted.
+
+  if (safety && hasData(safety.min_distance_m)) {
+    const s = section('safety', 'Safety filter',
+      'The least true distance between any two robots at each drawn instant (all robots, not only the drawn ' +
+      'ones), against contact (2·robot.radius, red) and the distance the filters keep (2·robot.radius + ' +
+      'safety.margin, orange). Red bars along the time axis: when a drawn robot\'s filter changed its ' +
+      'command' + (safety.mark_count > safetyMarks.length ? ' (the first ' + safetyMarks.length + ' of ' +
+      safety.mark_count + ' stretches)' : '') + '; the crosses on the paths show where.');
+    figure(s, 'fig-safety', 'Least distance between robots and the filters\' interventions', null, () => {
+      const t = Array.isArray(safety.t) ? safety.t : [];
+      const traces = [{type: 'scatter', mode: 'lines', name: 'least distance', x: t, y: safety.min_distance_m,
+                       line: {color: '#1565c0', width: 2}}];
+      const level = (name, y, color) => ({type: 'scatter', mode: 'lines', name: name, x: [t[0], t[t.length - 1]],
+                                          y: [y, y], hoverinfo: 'name+y', line: {color: color, width: 1.5, dash: 'dash'}});
+      traces.push(level('contact (2·radius)', safety.contact_m, '#b71c1c'));
+      traces.push(level('kept by the filters', safety.safety_distance_m, '#ef6c00'));
+      const range = finiteRange([safety.min_distance_m, [0, safety.safety_distance_m]]);
+      const top = Math.min(range[1], 4 * safety.safety_distance_m) * 1.05;
+      if (safetyMarks.length) {
+        // Each stretch as a bar at the bottom of the plot, from its first to its last step.
+        const x = [];
+        const y = [];
+        const text = [];
+        for (const m of safetyMarks) {
+          x.push(m.start_s, Math.max(m.end_s, m.start_s + 0.01), null);
+          y.push(0, 0, null);
+          text.push(markText(m), markText(m), '');
+        }
+        traces.push({type: 'scatter', mode: 'lines', name: 'filter acted', x: x, y: y, text: text, hoverinfo: 'text',
+                     line: {color: '#d50000', width: 10}});
+      }
+      return {traces: traces, layout: baseLayout({xaxis: timeAxis(t), yaxis: axis('distance (m)', {range: [0, top]}),
+                                                  hovermode: 'closest'})};
+    });
   }
 
   // ---------------------------------------------------------------------------------------------

@@ -7,7 +7,7 @@ find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
-  msg/LeaderState.msg msg/UwbRange.msg msg/UwbRanges.msg msg/RobotStatus.msg
+  msg/LeaderState.msg msg/NeighborState.msg msg/UwbRange.msg msg/UwbRanges.msg msg/RobotStatus.msg
   DEPENDENCIES std_msgs geometry_msgs)
 ament_export_dependencies(rosidl_default_runtime)
 ament_package()

@@ -116,7 +116,7 @@ TEST(DdsMessageDefinitions, EveryRuntimeTypeIsDefinedUnderItsDdsName) {
   for (const dds_topic_descriptor_t* descriptor :
        {Descriptor<TwistMsg>::get(), Descriptor<OdometryMsg>::get(), Descriptor<JointStateMsg>::get(),
         Descriptor<ClockMsg>::get(), Descriptor<FrameBroadcastMsg>::get(), Descriptor<UwbRangesMsg>::get(),
-        Descriptor<RobotStatusMsg>::get()}) {
+        Descriptor<RobotStatusMsg>::get(), Descriptor<NeighborStateMsg>::get()}) {
     EXPECT_TRUE(dds_names.contains(descriptor->m_typename)) << descriptor->m_typename;
   }
   for (const char* recorded : {"geometry_msgs::msg::dds_::PoseStamped_", "nav_msgs::msg::dds_::Path_",

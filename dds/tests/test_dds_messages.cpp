@@ -232,6 +232,7 @@ TEST(DdsTopics, RosNamesUnderTheRobotsNamespace) {
   EXPECT_EQ(topic_name("right", RobotTopic::uwb_ranges), "rt/right/uwb/ranges");
   EXPECT_EQ(topic_name("leader", RobotTopic::frame_broadcast), "rt/leader/leader_state");
   EXPECT_EQ(topic_name("f_12", RobotTopic::status), "rt/f_12/status");
+  EXPECT_EQ(topic_name("left", RobotTopic::neighbor_state), "rt/left/neighbor_state");
   EXPECT_EQ(kClockTopic, "rt/clock");
   EXPECT_NO_THROW(require_ros_name("f_12", "--robot"));
   EXPECT_THROW(require_ros_name("12f", "--robot"), ParameterError);
@@ -375,6 +376,51 @@ TEST(DdsChecks, LeaderStateRoundTripAndItsFaults) {
   fast.v = 50.0;
   EXPECT_FALSE(plausible(fast, 0.0, 5.0, 20.0));
   EXPECT_FALSE(plausible(state, 4.0, 5.0, 20.0)) << "older than the last state used";
+}
+
+TEST(DdsChecks, NeighborStateRoundTripAndItsFaults) {
+  const NeighborState state{2.5, {-3.0, 7.0, -1.0}, 0.8, 0.2, 0.04};
+  const auto checked = check_neighbor_state(make_neighbor_state(state));
+  ASSERT_TRUE(checked.ok());
+  EXPECT_EQ(checked.value.t, 2.5);
+  EXPECT_EQ(checked.value.pose.y, 7.0);
+  EXPECT_EQ(checked.value.pose.heading, -1.0);
+  EXPECT_EQ(checked.value.v, 0.8);
+  EXPECT_EQ(checked.value.omega, 0.2);
+  EXPECT_EQ(checked.value.position_std, 0.04);
+  NeighborStateMsg nan = make_neighbor_state(state);
+  nan.position_std = kNaN;
+  EXPECT_EQ(check_neighbor_state(nan).reason, DropReason::non_finite);
+  NeighborStateMsg inconsistent = make_neighbor_state(state);
+  inconsistent.plan_time = 3.0;  // the stamp says 2.5
+  EXPECT_EQ(check_neighbor_state(inconsistent).reason, DropReason::malformed);
+  NeighborStateMsg unwrapped = make_neighbor_state(state);
+  unwrapped.pose.theta = -4.0;
+  EXPECT_EQ(check_neighbor_state(unwrapped).reason, DropReason::out_of_range);
+  NeighborStateMsg negative = make_neighbor_state(state);
+  negative.position_std = -0.01;
+  EXPECT_EQ(check_neighbor_state(negative).reason, DropReason::out_of_range);
+}
+
+TEST(DdsChecks, StatusCarriesWhatTheSafetyFilterDid) {
+  for (const SafetyAction action : {SafetyAction::none, SafetyAction::adjusted, SafetyAction::blocked}) {
+    NodeStatus sent;
+    sent.code = to_status_code(AgentStatus::tracking);
+    sent.status = AgentStatus::tracking;
+    sent.safety = action;
+    sent.safety_change = {-0.25, 0.5};
+    const auto received = check_status(make_status(1.0, sent));
+    ASSERT_TRUE(received.ok());
+    EXPECT_EQ(received.value.value.safety, action);
+    EXPECT_EQ(received.value.value.safety_change.v, -0.25);
+    EXPECT_EQ(received.value.value.safety_change.omega, 0.5);
+  }
+  RobotStatusMsg unknown = make_status(1.0, NodeStatus{});
+  unknown.safety = 3;
+  EXPECT_EQ(check_status(unknown).reason, DropReason::malformed);
+  RobotStatusMsg nan = make_status(1.0, NodeStatus{});
+  nan.safety_change.angular.z = kNaN;
+  EXPECT_EQ(check_status(nan).reason, DropReason::non_finite);
 }
 
 TEST(DdsChecks, StatusCodesMapBothWays) {

@@ -3,6 +3,8 @@
 //     those of `formation run`;
 //   - killing the leader's process mid-run makes both followers stop within the failsafe bound and
 //     nothing moves afterwards; a restarted leader resumes and the followers rejoin;
+//   - a push that would collide does not: the nodes' safety filters hear each other, with the same
+//     safety figures as `formation run`;
 //   - a flood of malformed messages is dropped and counted;
 //   - `formation launch` stops every process when one dies, and on SIGINT;
 //   - every process announces its ROS 2 node on ros_discovery_info with the GIDs of its endpoints,
@@ -278,6 +280,47 @@ TEST(DdsRuntime, APursuitLawRunsInTheNodesAsInTheSimulator) {
   EXPECT_LE(distributed, 2.0 * single);
   EXPECT_TRUE(Trace::read(dir / "run" / "robots.csv").of("left").front().contains("x_look"));
   EXPECT_FALSE(Trace::read(dir / "launch" / "robots.csv").of("left").front().contains("x_look"));
+}
+
+/// A follower pushed past its neighbour in a tight triangle, whose way back goes through it (the case of
+/// tests/sim/test_safety_runs): the nodes hear each other on /<robot>/neighbor_state, so their filters keep
+/// the robots apart as the single process's do, with the same safety figures.
+TEST(DdsRuntime, APushThatWouldCollideIsKeptApartAsInTheSimulator) {
+  const Scratch dir_scratch("safety");
+  const std::filesystem::path& dir = dir_scratch.path();
+  {
+    std::ofstream out(dir / "push.yaml");
+    out << "leader:\n  goal: {x: 12.0, y: 0.0, heading_deg: 0.0}\nformation:\n  side: 1.2\n"
+           "robot:\n  min_separation: 1.0\nsim:\n  settle_time: 15.0\n"
+           "faults:\n  pushes: [{robot: right, time: 4.0, dx: 0.0, dy: 2.4}]\n";
+  }
+  const std::string scenario = (dir / "push.yaml").string();
+  Processes processes(test_domain(11));
+  processes.start("run", {kFormation, "run", scenario, "--out", (dir / "run").string(), "--no-report"});
+  processes.start("launch", {kFormation, "launch", scenario, "--out", (dir / "launch").string(), "--no-report",
+                             "--domain", std::to_string(processes.domain())});
+  const auto run = processes.wait("run", 600.0);
+  ASSERT_TRUE(run && run->success()) << processes.output("run");
+  const auto launched = processes.wait("launch", 900.0);
+  ASSERT_TRUE(launched.has_value()) << "launch did not finish";
+  ASSERT_TRUE(launched->success()) << launched->describe();
+  const nlohmann::json single = read_json(dir / "run" / "summary.json");
+  const nlohmann::json distributed = read_json(dir / "launch" / "summary.json");
+  const nlohmann::json& a = single.at("safety");
+  const nlohmann::json& b = distributed.at("safety");
+  std::cout << "safety: formation run " << a.dump() << "\nthree nodes " << b.dump() << "\n";
+  EXPECT_EQ(single.at("collisions").at("count"), 0);
+  EXPECT_EQ(distributed.at("collisions").at("count"), 0);
+  ASSERT_GT(a.at("interventions").get<int>(), 0);
+  // The nodes run the same agents on the same measurements; what differs is the order of a few roundings.
+  const double interventions = a.at("interventions").get<double>();
+  EXPECT_NEAR(b.at("interventions").get<double>(), interventions, 0.05 * interventions);
+  EXPECT_EQ(b.at("deadlock_count"), a.at("deadlock_count"));
+  ASSERT_TRUE(a.contains("min_distance_m") && b.contains("min_distance_m"));
+  EXPECT_NEAR(b.at("min_distance_m").get<double>(), a.at("min_distance_m").get<double>(), 0.02);
+  EXPECT_NEAR(b.at("max_dv_mps").get<double>(), a.at("max_dv_mps").get<double>(), 0.05);
+  const nlohmann::json dds = read_json(dir / "launch" / "dds.json");
+  for (const char* robot : {"leader", "left", "right"}) EXPECT_EQ(robot_entry(dds, robot).at("missed_steps"), 0);
 }
 
 /// The short scenario's world and three nodes, started one by one on the test's domain.

@@ -26,7 +26,8 @@ from ._core import InfeasiblePlanError, Path, Plan, Run, ScenarioError, Velocity
 __all__ = [
     "InfeasiblePlanError", "Path", "Plan", "Run", "ScenarioError", "VelocityProfile",
     "cubic_path", "default_scenario", "formation_offsets", "kanayama", "load_scenario", "localize", "plan",
-    "position_crb", "pure_pursuit_curvature", "pursuit", "route", "simulate", "uwb_fix", "velocity_profile",
+    "position_crb", "pure_pursuit_curvature", "pursuit", "route", "safety_filter", "simulate", "uwb_fix",
+    "velocity_profile",
 ]
 
 __version__ = "0.1.0"
@@ -39,6 +40,7 @@ _DEFAULTS = _core.default_scenario()
 _FORMATION = _DEFAULTS["formation"]
 _UWB = _DEFAULTS["uwb"]
 _CONTROL = _DEFAULTS["control"]
+_ROBOT = _DEFAULTS["robot"]
 
 
 # The arguments' types, checked as the C++ parameters' are: a flag is a bool, a count an int, a quantity a
@@ -229,3 +231,18 @@ def pursuit(path: Any, x: float, y: float, heading: float, *, law: str = "regula
                          _real(reference_speed, "reference_speed"), _real(speed, "speed"),
                          _flag(ends_at_goal, "ends_at_goal"), _flag(reference_ended, "reference_ended"),
                          dict(params or {}))
+
+
+def safety_filter(x: Any, y: Any, heading: Any, v: Any, omega: Any, *, position_std: Any = None,
+                  radius: float = _ROBOT["radius"], wheel_base: float = _ROBOT["wheel_base"],
+                  max_wheel_speed: float = _ROBOT["max_wheel_speed"],
+                  params: Optional[Mapping[str, Any]] = None) -> dict:
+    """The robots' safety filters at one instant, as every robot runs it (docs/design.md, "Safety at run
+    time"): robot i's nominal command (v[i], omega[i]) changed as little as possible so that it keeps clear
+    of every other robot of the arrays within safety.sensing_radius (the nearest 32), each at its pose
+    (x, y, heading), its own nominal command and its position's σ (position_std, m; None: 0). `params`:
+    safety keys over their defaults. Returns v, omega (arrays), status (per robot: "none", "adjusted",
+    "blocked") and neighbors (how many each filtered against)."""
+    return _core.safety_filter(x, y, heading, v, omega, position_std, _real(radius, "radius"),
+                               _real(wheel_base, "wheel_base"), _real(max_wheel_speed, "max_wheel_speed"),
+                               dict(params or {}))

@@ -14,8 +14,10 @@
 
 #include "convert.hpp"
 #include "formation/control/pursuit.hpp"
+#include "formation/control/safety_filter.hpp"
 #include "formation/control/tracking.hpp"
 #include "formation/core/parameters.hpp"
+#include "formation/core/proximity.hpp"
 #include "formation/core/validation.hpp"
 #include "formation/localization/uwb.hpp"
 #include "formation/planning/arc_length.hpp"
@@ -39,6 +41,7 @@ constexpr Range kTagHeight = bounds(-1e4, 1e4);        // m: uwb.tag_height
 constexpr Range kTrackedHeading = bounds(-1e6, 1e6);   // rad: an unwrapped heading
 constexpr Range kTrackedSpeed = bounds(-1e3, 1e3);     // m/s: a reference's v
 constexpr Range kTrackedTurnRate = bounds(-1e4, 1e4);  // rad/s: a reference's omega
+constexpr Range kRobotSize = positive(1e-3, 100.0);    // m: robot.radius, robot.wheel_base
 
 /// Throws std::invalid_argument (ValueError) "name: why" when `value` is outside `range`.
 void require_range(double value, const Range& range, const std::string& name, std::string_view unit) {
@@ -399,10 +402,12 @@ py::array_t<double> pure_pursuit_curvature(const py::object& x_values, const py:
 }
 
 // The control.pursuit keys given in `params` over their defaults, validated as a scenario's.
-PursuitParams pursuit_params(const py::dict& params) {
-  PursuitParams p;
+/// A parameter struct's keys given as a dict over their defaults; an unknown key is refused with its name.
+template <typename P>
+P params_of(const py::dict& params, const std::string& prefix) {
+  P p;
   std::size_t used = 0;
-  for (const Key<PursuitParams>& key : PursuitParams::keys()) {
+  for (const Key<P>& key : P::keys()) {
     if (!params.contains(key.name)) continue;
     ++used;
     const py::handle value = params[py::str(key.name)];
@@ -415,13 +420,91 @@ PursuitParams pursuit_params(const py::dict& params) {
   if (used != params.size()) {
     for (const auto& item : params) {
       const std::string name = item.first.cast<std::string>();
-      const auto& keys = PursuitParams::keys();
+      const auto& keys = P::keys();
       if (std::none_of(keys.begin(), keys.end(), [&](const auto& k) { return k.name == name; }))
-        throw ScenarioRefusal("control.pursuit." + name + ": unknown key", "control.pursuit." + name);
+        throw ScenarioRefusal(prefix + "." + name + ": unknown key", prefix + "." + name);
     }
   }
-  p.validate();
+  p.validate(prefix);
   return p;
+}
+
+PursuitParams pursuit_params(const py::dict& params) { return params_of<PursuitParams>(params, "control.pursuit"); }
+
+/// The robots' safety filters at one instant: robot i's nominal command (v[i], omega[i]) filtered against
+/// every other robot within safety.sensing_radius (the nearest kMaxSafetyNeighbors, keep_nearest), each
+/// taken at its pose, its own nominal command and its σ, as a robot hears them on the UWB rate.
+py::dict safety_filter(const py::object& x_values, const py::object& y_values, const py::object& heading_values,
+                       const py::object& v_values, const py::object& omega_values, const py::object& std_values,
+                       double radius, double wheel_base, double max_wheel_speed, const py::dict& params) {
+  const SafetyParams safety = params_of<SafetyParams>(params, "safety");
+  require_range(radius, kRobotSize, "radius", "m");
+  require_range(wheel_base, kRobotSize, "wheel_base", "m");
+  require_range(max_wheel_speed, kSpeed, "max_wheel_speed", "m/s");
+  const auto checked = [](const py::object& values, const Range& range, const std::string& name,
+                          std::string_view unit) {
+    DoubleArray array = finite_vector(values, name);
+    require_all(array, range, name, unit);
+    return array;
+  };
+  const auto x = checked(x_values, kCoordinate, "x", "m");
+  const auto y = checked(y_values, kCoordinate, "y", "m");
+  const auto heading = checked(heading_values, kTrackedHeading, "heading", "rad");
+  const auto v = checked(v_values, kTrackedSpeed, "v", "m/s");
+  const auto omega = checked(omega_values, kTrackedTurnRate, "omega", "rad/s");
+  const py::ssize_t size = x.size();
+  const auto sigma = std_values.is_none() ? DoubleArray(size) : checked(std_values, kNoise, "position_std", "m");
+  if (std_values.is_none()) std::fill_n(sigma.mutable_data(), size, 0.0);
+  for (const auto* array : {&y, &heading, &v, &omega, &sigma}) {
+    if (array->size() != size)
+      throw std::invalid_argument("safety_filter: x, y, heading, v, omega and position_std must have the same length");
+  }
+  const auto n = static_cast<std::size_t>(size);
+  py::array_t<double> v_out = new_vector(n);
+  py::array_t<double> omega_out = new_vector(n);
+  py::array_t<std::int64_t> action_out(static_cast<py::ssize_t>(n));
+  py::array_t<std::int64_t> heard_out(static_cast<py::ssize_t>(n));
+  {
+    const double *xi = x.data(), *yi = y.data(), *hi = heading.data(), *vi = v.data(), *wi = omega.data();
+    const double* si = sigma.data();
+    double* v_res = v_out.mutable_data();
+    double* w_res = omega_out.mutable_data();
+    std::int64_t* a_res = action_out.mutable_data();
+    std::int64_t* h_res = heard_out.mutable_data();
+    py::gil_scoped_release release;
+    std::vector<NeighborState> states(n);
+    std::vector<Eigen::Vector2d> where(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      states[i] = {0.0, {xi[i], yi[i], hi[i]}, vi[i], wi[i], si[i]};
+      where[i] = {xi[i], yi[i]};
+    }
+    std::vector<std::vector<HeardFrom>> near(n);
+    for (const PointPair& pair : pairs_within(where, safety.sensing_radius)) {
+      near[pair.a].push_back({pair.b, pair.distance});
+      near[pair.b].push_back({pair.a, pair.distance});
+    }
+    std::vector<NeighborState> neighbors;
+    for (std::size_t i = 0; i < n; ++i) {
+      keep_nearest(near[i], safety.sensing_radius);
+      neighbors.clear();
+      for (const HeardFrom& heard : near[i]) neighbors.push_back(states[heard.id]);
+      const SafetySelf self{states[i].pose, si[i], radius, wheel_base, max_wheel_speed};
+      const SafetyOutcome out = safety_filter(self, {vi[i], wi[i]}, neighbors, safety);
+      v_res[i] = out.command.v;
+      w_res[i] = out.command.omega;
+      a_res[i] = static_cast<std::int64_t>(out.action);
+      h_res[i] = static_cast<std::int64_t>(neighbors.size());
+    }
+  }
+  py::list actions;
+  for (py::ssize_t i = 0; i < size; ++i)
+    actions.append(enum_name<SafetyAction>(kSafetyActionNames, static_cast<SafetyAction>(action_out.at(i))));
+  py::dict result;
+  result["v"] = v_out;
+  result["omega"] = omega_out;
+  result["status"] = actions;
+  result["neighbors"] = heard_out;
+  return result;
 }
 
 py::dict pursuit(const std::string& law_name, const py::object& path_values, double x, double y, double heading,
@@ -609,6 +692,8 @@ void add_building_blocks(py::module_& module) {
   module.def("position_crb", &crb, "anchors"_a, "xy"_a, "tag_height"_a, "range_noise_std"_a);
   module.def("kanayama", &kanayama, "reference"_a, "x"_a, "y"_a, "heading"_a, "k_x"_a, "k_y"_a, "k_theta"_a);
   module.def("pure_pursuit_curvature", &pure_pursuit_curvature, "x"_a, "y"_a);
+  module.def("safety_filter", &safety_filter, "x"_a, "y"_a, "heading"_a, "v"_a, "omega"_a, "position_std"_a,
+             "radius"_a, "wheel_base"_a, "max_wheel_speed"_a, "params"_a);
   module.def("pursuit", &pursuit, "law"_a, "path"_a, "x"_a, "y"_a, "heading"_a, "now"_a, "reference_speed"_a, "speed"_a,
              "ends_at_goal"_a, "reference_ended"_a, "params"_a);
 }

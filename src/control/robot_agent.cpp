@@ -180,16 +180,22 @@ void RobotAgent::keep_clear(double t, AgentOutput& output) noexcept {
   for (const HeardNeighbor& heard : neighbors_) neighbor_now_.push_back(extrapolate_neighbor(heard.state, t, horizon));
   const NeighborState self = neighbor_state(t);
   const SafetySelf me{self.pose, self.position_std, params_.radius, params_.wheel_base, params_.max_wheel_speed};
-  const bool deadlocked = hold_.since && t - *hold_.since >= params_.safety.deadlock_time;
+  // A follower braking for its lost parent does not drive to a reference it no longer has.
+  const bool deadlocked =
+      hold_.deadlocked(t, params_.safety.deadlock_time) && output.status != AgentStatus::parent_lost;
+  // The deadlock rule drives at up to half the wheels' limit, at the tracking law's along-track gain.
   const VelocityCommand nominal =
-      deadlocked ? yield_right(self.pose.heading, output.command, params_.safety.lookahead) : output.command;
+      deadlocked ? limit_wheel_speeds(yield_right(self.pose, output.reference, params_.control.gains.k_x,
+                                                  0.5 * params_.max_wheel_speed, params_.safety.lookahead),
+                                      params_.wheel_base, params_.max_wheel_speed)
+                 : output.command;
   // The obstacles' working memory reaches its size in the first steps; a bad_alloc there ends the process.
   if (params_.obstacles) obstacle_constraints(*params_.obstacles, me, params_.safety, obstacle_scratch_, statics_);
   const SafetyOutcome safe = safety_filter(me, nominal, neighbor_now_, params_.safety, statics_);
   // Held: the filter acts and the robot, far from its reference, gets no nearer to it (it may be still or
-  // going to and fro). Long enough, and it yields to its right.
+  // going to and fro). Long enough, and it yields to its right until it is near its place.
   const double error = std::hypot(output.reference.x - self.pose.x, output.reference.y - self.pose.y);
-  hold_.update(t, safe.action != SafetyAction::none, error);
+  hold_.update(t, safe.action != SafetyAction::none, error, params_.safety.deadlock_time);
   output.safety = deadlocked && safe.action == SafetyAction::none ? SafetyAction::adjusted : safe.action;
   if (output.safety == SafetyAction::none) return;
   const VelocityCommand limited = limit_wheel_speeds(safe.command, params_.wheel_base, params_.max_wheel_speed);

@@ -61,6 +61,19 @@ const std::vector<Key<SafetyParams>>& SafetyParams::keys() {
 
 void SafetyParams::validate(const std::string& prefix) const { validate_keys(*this, prefix, keys()); }
 
+void keep_nearest(std::vector<HeardFrom>& heard, double sensing_radius) noexcept {
+  std::erase_if(heard, [&](const HeardFrom& h) { return !(h.distance <= sensing_radius); });
+  const auto by_id = [](const HeardFrom& a, const HeardFrom& b) { return a.id < b.id; };
+  if (heard.size() > kMaxSafetyNeighbors) {
+    std::nth_element(heard.begin(), heard.begin() + kMaxSafetyNeighbors, heard.end(),
+                     [](const HeardFrom& a, const HeardFrom& b) {
+                       return a.distance < b.distance || (a.distance == b.distance && a.id < b.id);
+                     });
+    heard.resize(kMaxSafetyNeighbors);
+  }
+  std::sort(heard.begin(), heard.end(), by_id);
+}
+
 NeighborState extrapolate_neighbor(const NeighborState& state, double t, double horizon) noexcept {
   NeighborState out = state;
   const double age = std::clamp(t - state.t, 0.0, horizon);
@@ -112,20 +125,37 @@ std::optional<Eigen::Vector2d> closest_feasible(const Eigen::Vector2d& target,
   return u;
 }
 
-void HoldClock::update(double t, bool filtered, double distance_to_reference) noexcept {
-  if (!filtered || distance_to_reference < kFar) {
+void HoldClock::update(double t, bool filtered, double distance_to_reference, double deadlock_time) noexcept {
+  if (distance_to_reference < kFar) {
     since.reset();
-  } else if (!since || distance_to_reference < kProgress * distance) {
-    since = t;
-    distance = distance_to_reference;
+  } else if (!since) {
+    if (filtered) {
+      since = t;
+      distance = distance_to_reference;
+    }
+  } else if (!deadlocked(t, deadlock_time) && distance_to_reference < kProgress * distance) {
+    if (filtered) {
+      since = t;
+      distance = distance_to_reference;
+    } else {
+      since.reset();
+    }
   }
 }
 
-VelocityCommand yield_right(double heading, const VelocityCommand& nominal, double lookahead) noexcept {
-  const Eigen::Vector2d u = point_velocity(heading, nominal.v, nominal.omega, lookahead);
+VelocityCommand yield_right(const Pose2& pose, const ReferenceState& reference, double gain, double max_speed,
+                            double lookahead) noexcept {
+  const Eigen::Vector2d p = point_ahead(pose, lookahead);
+  const Eigen::Vector2d goal = point_ahead({reference.x, reference.y, reference.heading}, lookahead);
+  Eigen::Vector2d approach = gain * (goal - p);
+  const double speed = approach.norm();
+  if (speed > max_speed) approach *= max_speed / speed;
   const double c = std::cos(-std::numbers::pi / 4);
   const double s = std::sin(-std::numbers::pi / 4);
-  return command_of(heading, {c * u.x() - s * u.y(), s * u.x() + c * u.y()}, lookahead);
+  const Eigen::Vector2d turned(c * approach.x() - s * approach.y(), s * approach.x() + c * approach.y());
+  const Eigen::Vector2d u = turned + point_velocity(reference.heading, reference.v, reference.omega, lookahead);
+  if (!finite2(u)) return {0.0, 0.0};
+  return command_of(pose.heading, u, lookahead);
 }
 
 void obstacle_constraints(const ObstacleField& field, const SafetySelf& self, const SafetyParams& params,

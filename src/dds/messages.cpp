@@ -241,6 +241,31 @@ Checked<FrameBroadcast> check_frame_broadcast(const FrameBroadcastMsg& msg) noex
   return {state, DropReason::none};
 }
 
+NeighborStateMsg make_neighbor_state(const NeighborState& state) noexcept {
+  NeighborStateMsg msg{};
+  msg.header = make_header(state.t, kMapFrame.data());
+  msg.plan_time = state.t;
+  msg.pose = {state.pose.x, state.pose.y, state.pose.heading};
+  msg.v = state.v;
+  msg.omega = state.omega;
+  msg.position_std = state.position_std;
+  return msg;
+}
+
+Checked<NeighborState> check_neighbor_state(const NeighborStateMsg& msg) noexcept {
+  const std::optional<double> stamp = stamp_of(msg.header);
+  if (!stamp) return {{}, DropReason::malformed};
+  if (!finite({msg.plan_time, msg.pose.x, msg.pose.y, msg.pose.theta, msg.v, msg.omega, msg.position_std})) {
+    return {{}, DropReason::non_finite};
+  }
+  if (std::abs(*stamp - msg.plan_time) > 1e-3) return {{}, DropReason::malformed};
+  if (std::abs(msg.pose.theta) > std::numbers::pi + 1e-9 || msg.position_std < 0.0) {
+    return {{}, DropReason::out_of_range};
+  }
+  return {{msg.plan_time, {msg.pose.x, msg.pose.y, msg.pose.theta}, msg.v, msg.omega, msg.position_std},
+          DropReason::none};
+}
+
 namespace {
 // A row-major 6 × 6 covariance over (x, y, z, roll, pitch, yaw) from the planar one over (x, y, yaw); what a
 // planar robot does not estimate gets kUnestimatedVariance.
@@ -299,6 +324,12 @@ RobotStatusMsg make_status(double t, const NodeStatus& status) noexcept {
   msg.status = status.code;
   msg.command = make_twist(status.command);
   msg.dropped_messages = status.dropped_messages;
+  switch (status.safety) {
+    case SafetyAction::none: msg.safety = formation_msgs_msg_dds__RobotStatus_Constants_SAFETY_NONE; break;
+    case SafetyAction::adjusted: msg.safety = formation_msgs_msg_dds__RobotStatus_Constants_SAFETY_ADJUSTED; break;
+    case SafetyAction::blocked: msg.safety = formation_msgs_msg_dds__RobotStatus_Constants_SAFETY_BLOCKED; break;
+  }
+  msg.safety_change = make_twist(status.safety_change);
   return msg;
 }
 
@@ -320,6 +351,14 @@ Checked<Stamped<NodeStatus>> check_status(const RobotStatusMsg& msg) noexcept {
   if (!finite({msg.command.linear.x, msg.command.angular.z})) return {{}, DropReason::non_finite};
   status.command = {msg.command.linear.x, msg.command.angular.z};
   status.dropped_messages = msg.dropped_messages;
+  switch (msg.safety) {
+    case formation_msgs_msg_dds__RobotStatus_Constants_SAFETY_NONE: status.safety = SafetyAction::none; break;
+    case formation_msgs_msg_dds__RobotStatus_Constants_SAFETY_ADJUSTED: status.safety = SafetyAction::adjusted; break;
+    case formation_msgs_msg_dds__RobotStatus_Constants_SAFETY_BLOCKED: status.safety = SafetyAction::blocked; break;
+    default: return {{}, DropReason::malformed};
+  }
+  if (!finite({msg.safety_change.linear.x, msg.safety_change.angular.z})) return {{}, DropReason::non_finite};
+  status.safety_change = {msg.safety_change.linear.x, msg.safety_change.angular.z};
   return {{*t, status}, DropReason::none};
 }
 

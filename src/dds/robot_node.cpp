@@ -2,6 +2,7 @@
 // the state its parent broadcasts, answering every step of the world's clock.
 
 #include <chrono>
+#include <cmath>
 #include <map>
 #include <memory>
 #include <sstream>
@@ -66,12 +67,27 @@ class RobotNode {
         status_(participant_, topic_name(name_, RobotTopic::status), QosProfile::ros_default),
         state_out_(participant_, topic_name(name_, RobotTopic::frame_broadcast), QosProfile::ros_default),
         waitset_(participant_),
+        safety_(scenario.safety.enabled && plan.robots.size() > 1),
         twist_variance_(body_velocity_variance(scenario.sim.odometry_noise, scenario.robot.wheel_base)) {
     waitset_.attach(joints_.condition());
     waitset_.attach(uwb_.condition());
     if (!parent_.empty()) {
       parent_in_.emplace(participant_, topic_name(parent_, RobotTopic::frame_broadcast), QosProfile::ros_default);
       waitset_.attach(parent_in_->condition());
+    }
+    if (safety_) {
+      // Every robot's state, on a topic of its own: a reader keeps the newest of each (keep last 1), which
+      // is all a safety filter uses; the nodes decide who is near, as the simulator does.
+      neighbor_out_.emplace(participant_, topic_name(name_, RobotTopic::neighbor_state), QosProfile::ros_clock);
+      neighbor_in_.reserve(plan.robots.size() - 1);
+      for (std::size_t j = 0; j < plan.robots.size(); ++j) {
+        if (j == index_) continue;
+        neighbor_in_.push_back({j, Reader<NeighborStateMsg>(participant_,
+                                                              topic_name(plan.robots[j].name, RobotTopic::neighbor_state),
+                                                              QosProfile::ros_clock)});
+        waitset_.attach(neighbor_in_.back().reader.condition());
+      }
+      neighbor_waited_.assign(plan.robots.size(), true);
     }
     participant_.announce_node(name_);  // `ros2 node list` shows /<robot>
   }
@@ -190,6 +206,22 @@ class RobotNode {
         }
       });
     }
+    for (NeighborIn& in : neighbor_in_) {
+      in.reader.take_each([&](const NeighborStateMsg& msg) {
+        const auto checked = check_neighbor_state(msg);
+        if (!checked.ok()) return drop(in.reader.topic(), checked.reason);
+        const std::optional<std::size_t> step = times_.index_of(checked.value.t);
+        if (!step || !ranging(*step)) return drop(in.reader.topic(), DropReason::malformed);
+        const double now = latest_world_step_ ? times_.at(*latest_world_step_) : 0.0;
+        if (checked.value.t > now + 1.5 * times_.dt()) return drop(in.reader.topic(), DropReason::future);
+        if (last_step_ && *step < *last_step_) return drop(in.reader.topic(), DropReason::stale);
+        neighbor_buffer_[*step][in.sender] = checked.value;
+        if (!neighbor_waited_[in.sender]) {
+          info("state from " + plan_.robots[in.sender].name + " again (t = " + format_time(checked.value.t) + " s)");
+          neighbor_waited_[in.sender] = true;
+        }
+      });
+    }
   }
 
   void drop(const std::string& topic, DropReason reason) {
@@ -207,8 +239,30 @@ class RobotNode {
     return found != parent_buffer_.end() && found->first <= t + 0.25 * times_.dt();
   }
 
-  /// Waits (bounded) for the ranges and the parent's state of a ranging step.
+  /// The robots whose state of ranging step `step` is not buffered yet, of those still waited for.
+  [[nodiscard]] std::vector<std::size_t> unheard(std::size_t step) const {
+    std::vector<std::size_t> missing;
+    const auto heard = neighbor_buffer_.find(step);
+    for (const NeighborIn& in : neighbor_in_) {
+      if (neighbor_waited_[in.sender] && (heard == neighbor_buffer_.end() || !heard->second.contains(in.sender)))
+        missing.push_back(in.sender);
+    }
+    return missing;
+  }
+
+  /// Waits (bounded) for the ranges and the parent's state of a ranging step, and on the step after one
+  /// for every robot's state of it: the simulator's robots hear each other between those two steps.
   void wait_for_step_inputs(std::size_t step) {
+    if (safety_ && step > 0 && ranging(step - 1) && !unheard(step - 1).empty() &&
+        !wait_until([&] { return unheard(step - 1).empty(); }, options_.reply_timeout)) {
+      std::string names;
+      for (const std::size_t j : unheard(step - 1)) {
+        names += (names.empty() ? "" : ", ") + plan_.robots[j].name;
+        neighbor_waited_[j] = false;
+      }
+      info("no state from " + names + " for t = " + format_time(times_.at(step - 1)) + " s within " +
+           format_time(options_.reply_timeout) + " s: going on without waiting for it until it is heard again");
+    }
     if (!ranging(step)) return;
     const double t = times_.at(step);
     if (!uwb_buffer_.contains(step) &&
@@ -251,6 +305,7 @@ class RobotNode {
         const UwbFix fix = have_ranges ? uwb_fix(scenario_.uwb, ranges->second) : UwbFix{};
         if (fix.status != UwbStatus::ok) {
           parent_buffer_.erase(parent_buffer_.begin(), until);
+          neighbor_buffer_.erase(neighbor_buffer_.begin(), neighbor_buffer_.lower_bound(step));
           return;
         }
         const double heading = reference_.reference(t).heading;
@@ -259,8 +314,10 @@ class RobotNode {
         info("joined the run at t = " + format_time(t) + " s: position (" + format_time(fix.position.x()) + ", " +
              format_time(fix.position.y()) + ") from UWB, heading from the plan");
       }
-    } else if (last_step_time_ && *last_step_time_ < t) {
-      agent_->on_odometry(joint_buffer_.at(step), t - *last_step_time_);
+    } else {
+      // The neighbours' states of the last ranging step, heard before this step's encoders as in the simulator.
+      hear_neighbors(step);
+      if (last_step_time_ && *last_step_time_ < t) agent_->on_odometry(joint_buffer_.at(step), t - *last_step_time_);
     }
     const WheelSpeeds wheels = joint_buffer_.at(step);
     if (have_ranges) static_cast<void>(agent_->on_ranges(ranges->second));
@@ -273,6 +330,10 @@ class RobotNode {
     last_step_time_ = t;
     report_status_change(output.status, t);
     if (ranging(step)) static_cast<void>(state_out_.write(make_frame_broadcast(agent_->broadcast(t))));
+    if (ranging(step) && neighbor_out_) {
+      own_state_ = {step, agent_->neighbor_state(t)};
+      static_cast<void>(neighbor_out_->write(make_neighbor_state(own_state_->second)));
+    }
     if (!answer) return;
     static_cast<void>(cmd_.write(make_twist(output.command)));
     const Eigen::Vector2d body = body_velocity(wheels, scenario_.robot.wheel_base);
@@ -283,7 +344,26 @@ class RobotNode {
     status.status = output.status;
     status.command = output.command;
     status.dropped_messages = static_cast<std::uint32_t>(dropped_total());
+    status.safety = output.safety;
+    status.safety_change = output.safety_change;
     static_cast<void>(status_.write(make_status(t, status)));
+  }
+
+  /// The states heard of ranging steps before `step`, handed to the agent: of the robots within
+  /// safety.sensing_radius of this robot's own broadcast of that step, the nearest kMaxSafetyNeighbors
+  /// (keep_nearest, the simulator's rule). The buffered states of older steps are dropped.
+  void hear_neighbors(std::size_t step) {
+    const auto until = neighbor_buffer_.lower_bound(step);
+    for (auto it = neighbor_buffer_.begin(); it != until; ++it) {
+      if (!own_state_ || own_state_->first != it->first) continue;
+      const NeighborState& own = own_state_->second;
+      heard_.clear();
+      for (const auto& [sender, state] : it->second)
+        heard_.push_back({sender, std::hypot(state.pose.x - own.pose.x, state.pose.y - own.pose.y)});
+      keep_nearest(heard_, scenario_.safety.sensing_radius);
+      for (const HeardFrom& heard : heard_) agent_->on_neighbor_state(heard.id, it->second.at(heard.id));
+    }
+    neighbor_buffer_.erase(neighbor_buffer_.begin(), until);
   }
 
   [[nodiscard]] std::uint64_t dropped_total() const {
@@ -338,8 +418,9 @@ class RobotNode {
     info("dropped " + std::to_string(dropped_total()) + " messages" +
          (agent_ ? " (" + std::to_string(agent_->dropped_messages()) + " implausible leader states)" : std::string()) +
          detail);
-    const std::uint64_t other_run =
+    std::uint64_t other_run =
         joints_.other_run_samples() + uwb_.other_run_samples() + (parent_in_ ? parent_in_->other_run_samples() : 0);
+    for (const NeighborIn& in : neighbor_in_) other_run += in.reader.other_run_samples();
     if (other_run > 0) {
       info("ignored " + std::to_string(other_run) + " messages of another run on domain " +
            std::to_string(options_.domain));
@@ -371,6 +452,17 @@ class RobotNode {
   Writer<RobotStatusMsg> status_;
   Writer<FrameBroadcastMsg> state_out_;
   WaitSet waitset_;
+  bool safety_;  ///< the safety filter on, with neighbours to hear
+  struct NeighborIn {
+    std::size_t sender;  ///< the robot's index in the plan
+    Reader<NeighborStateMsg> reader;
+  };
+  std::optional<Writer<NeighborStateMsg>> neighbor_out_;
+  std::vector<NeighborIn> neighbor_in_;
+  std::vector<bool> neighbor_waited_;  ///< per robot: waited for on the step after a ranging step
+  std::map<std::size_t, std::map<std::size_t, NeighborState>> neighbor_buffer_;  ///< by ranging step, by sender
+  std::optional<std::pair<std::size_t, NeighborState>> own_state_;  ///< this robot's last broadcast, by step
+  std::vector<HeardFrom> heard_;
   OdometryBuffer odom_buffer_;
   Eigen::Vector2d twist_variance_;  // what the encoders' noise makes of (v, ω): the same every step
 

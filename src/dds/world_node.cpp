@@ -336,7 +336,7 @@ class WorldNode {
     }
     const double t = times_.at(k);
     for (Link& link : links_) {
-      const bool answered = link.answered(k);
+      const bool answered = link.status_step == k;
       // A node that answers this step or the one before is back in step: wait for it from now on.
       const bool recent = link.status_step && *link.status_step + 1 >= k && link.odom_step == link.status_step;
       if (link.live && !answered) {
@@ -404,10 +404,12 @@ class WorldNode {
         const UwbFix fix = uwb_fix(scenario_.uwb, ranges[i]);
         trace.fixes.push_back({t, fix.status, fix.position, {body.pose.x, body.pose.y}});
       }
+      // The look-ahead point stays on the robot; what its safety filter did is what its node answered.
+      const bool answered = link.status_step == k;
       trace.push({reference_at(plan_, i, t), body.pose, body.v, body.omega, body.wheels, link.estimate, link.applied,
-                  link.last_status.status, std::nullopt, SafetyAction::none, {}});  // the look-ahead point stays
-                                                                                     // on the robot; the nodes do
-                                                                                     // not hear each other yet
+                  link.last_status.status, std::nullopt,
+                  answered ? link.last_status.safety : SafetyAction::none,
+                  answered ? link.last_status.safety_change : VelocityCommand{}});
     }
     if (recorder_) {
       std::vector<ReferenceState> references;

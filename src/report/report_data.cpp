@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "formation/core/proximity.hpp"
 #include "formation/io/plan_output.hpp"
 #include "formation/io/run_output.hpp"
 #include "formation/io/scenario_file.hpp"
@@ -203,6 +204,8 @@ DrawnRun::DrawnRun(const Plan& plan, std::size_t steps)
   for (std::size_t r = 0; r < plan.robots.size(); ++r) result_.robots[r].name = plan.robots[r].name;
   swarm_times_.reserve(swarm_indices_.size());
   swarm_poses_.reserve(swarm_indices_.size() * plan.robots.size());
+  open_marks_.resize(std::min(plan.robots.size(), kMaxDrawnRobots));
+  acting_.resize(open_marks_.size(), false);
 }
 
 void DrawnRun::on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) {
@@ -214,10 +217,33 @@ void DrawnRun::on_step(std::size_t k, double t, const std::vector<RobotSample>& 
       swarm_poses_.push_back(r < robots.size() ? swarm_pose(robots[r].truth) : Pose2{kNaN, kNaN, kNaN});
     }
   }
+  // Every step counts for the marks, not only the drawn ones: a stretch of a few steps is still marked.
+  for (std::size_t r = 0; r < std::min(robots.size(), open_marks_.size()); ++r) {
+    const bool acting = robots[r].safety != SafetyAction::none;
+    if (acting && !acting_[r]) {
+      ++mark_count_;
+      if (marks_.size() < kMaxSafetyMarks) {
+        open_marks_[r] = marks_.size();
+        marks_.push_back({r, t, t, robots[r].truth, false});
+      }
+    }
+    if (!acting) open_marks_[r].reset();
+    if (acting && open_marks_[r]) {
+      SafetyMark& mark = marks_[*open_marks_[r]];
+      mark.end_s = t;
+      mark.blocked = mark.blocked || robots[r].safety == SafetyAction::blocked;
+    }
+    acting_[r] = acting;
+  }
   if (next_ >= indices_.size() || indices_[next_] != k) return;
   ++next_;
   result_.times.push_back(t);
   for (std::size_t r = 0; r < std::min(robots.size(), kMaxDrawnRobots); ++r) result_.robots[r].push(robots[r]);
+  if (robots.size() >= 2) {
+    positions_.clear();
+    for (const RobotSample& robot : robots) positions_.emplace_back(robot.truth.x, robot.truth.y);
+    min_distances_.push_back(min_pair_distance(positions_));
+  }
 }
 
 nlohmann::json run_report_data(const Scenario& scenario, const Plan& plan, const DrawnRun& drawn,
@@ -292,6 +318,24 @@ nlohmann::json run_report_data(const Scenario& scenario, const Plan& plan, const
   data["summary"] = io::summary_to_json(summary);
   if (!drawn.swarm_times().empty()) {
     data["swarm"] = swarm_json(drawn.swarm_times(), drawn.swarm_poses(), result.robots.size());
+  }
+  if (!drawn.min_distances().empty()) {
+    nlohmann::json marks = nlohmann::json::array();
+    for (const SafetyMark& mark : drawn.safety_marks()) {
+      marks.push_back({{"robot", result.robots[mark.robot].name},
+                       {"start_s", mark.start_s},
+                       {"end_s", mark.end_s},
+                       {"x", mark.where.x},
+                       {"y", mark.where.y},
+                       {"blocked", mark.blocked}});
+    }
+    const double contact = 2.0 * plan.params.robot.radius;
+    data["safety"] = {{"t", t},
+                      {"min_distance_m", series(indices, [&](std::size_t k) { return drawn.min_distances()[k]; })},
+                      {"contact_m", contact},
+                      {"safety_distance_m", contact + scenario.safety.margin},
+                      {"marks", marks},
+                      {"mark_count", drawn.safety_mark_count()}};
   }
   return data;
 }

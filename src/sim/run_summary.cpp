@@ -223,12 +223,11 @@ void RunMetrics::watch_safety(double t, const std::vector<RobotSample>& robots) 
       safety_.max_dv_mps = std::max(safety_.max_dv_mps, std::abs(s.safety_change.v));
       safety_.max_domega_radps = std::max(safety_.max_domega_radps, std::abs(s.safety_change.omega));
     }
-    // Held as the agents judge it (RobotAgent), on the true pose: filtered, far from its reference and no
-    // nearer to it than kProgress of the distance when the hold began.
+    // Held as the agents judge it (RobotAgent, HoldClock), on the true pose.
     const double error = std::hypot(s.truth.x - s.reference.x, s.truth.y - s.reference.y);
     HoldClock& hold = holds_[i];
     const std::optional<double> before = hold.since;
-    hold.update(t, s.safety != SafetyAction::none, error);
+    hold.update(t, s.safety != SafetyAction::none, error, scenario_.safety.deadlock_time);
     if (hold.since != before) {
       // Not held any more (the deadlock ends now), or held afresh after progress (it ended before).
       if (open_deadlock_[i] && !hold.since && *open_deadlock_[i] < safety_.deadlocks.size()) {

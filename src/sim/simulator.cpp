@@ -174,24 +174,15 @@ class ClosedLoop {
       where_[i] = {heard_[i].pose.x, heard_[i].pose.y};
     });
     hearing_.within(where_, sensing_radius_, pairs_);
-    for (std::vector<PointPair>& near : nearby_) near.clear();
+    for (std::vector<HeardFrom>& near : nearby_) near.clear();
     for (const PointPair& pair : pairs_) {
-      nearby_[pair.a].push_back(pair);
-      nearby_[pair.b].push_back(pair);
+      nearby_[pair.a].push_back({pair.b, pair.distance});
+      nearby_[pair.b].push_back({pair.a, pair.distance});
     }
     for_each_robot(robots(), parallel_, team_, [&](std::size_t i) {
-      std::vector<PointPair>& near = nearby_[i];
-      if (near.size() > kMaxSafetyNeighbors) {
-        std::nth_element(near.begin(), near.begin() + kMaxSafetyNeighbors, near.end(),
-                         [](const PointPair& a, const PointPair& b) {
-                           return a.distance < b.distance || (a.distance == b.distance && a.a + a.b < b.a + b.b);
-                         });
-        near.resize(kMaxSafetyNeighbors);
-      }
-      for (const PointPair& pair : near) {
-        const std::size_t other = pair.a == i ? pair.b : pair.a;
-        agents_[i].on_neighbor_state(other, heard_[other]);
-      }
+      std::vector<HeardFrom>& near = nearby_[i];
+      keep_nearest(near, sensing_radius_);
+      for (const HeardFrom& heard : near) agents_[i].on_neighbor_state(heard.id, heard_[heard.id]);
     });
   }
 
@@ -217,7 +208,7 @@ class ClosedLoop {
   std::vector<Eigen::Vector2d> where_;
   NeighborPairs hearing_{0.5};  // m of slack: the Verlet list is rebuilt when a robot has moved 0.25 m
   std::vector<PointPair> pairs_;
-  std::vector<std::vector<PointPair>> nearby_;
+  std::vector<std::vector<HeardFrom>> nearby_;
 };
 
 }  // namespace

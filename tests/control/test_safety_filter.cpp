@@ -4,6 +4,7 @@
 
 #include <Eigen/LU>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -139,6 +140,39 @@ TEST(SafetyFilter, RandomNeighbourhoodsAreNeverEntered) {
     }
   }
   EXPECT_GT(adjusted, 1000) << "the filter had work to do";
+}
+
+// keep_nearest against sorting every candidate by (distance, id): the simulator and the DDS nodes hand a
+// robot the same neighbours in the same order.
+TEST(SafetyFilter, KeepNearestIsTheNearestWithinTheRadiusInIdOrder) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> distance(0.0, 4.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    std::vector<HeardFrom> heard;
+    const auto count = static_cast<std::size_t>(rng() % 80);
+    for (std::size_t id = 0; id < count; ++id) {
+      // Some ties, at a radius and between two ids.
+      const double d = trial % 3 == 0 ? std::round(distance(rng) * 4.0) / 4.0 : distance(rng);
+      heard.push_back({static_cast<std::size_t>(rng() % 1000) * 100 + id, d});
+    }
+    std::vector<HeardFrom> expected = heard;
+    std::erase_if(expected, [](const HeardFrom& h) { return h.distance > 3.0; });
+    std::sort(expected.begin(), expected.end(), [](const HeardFrom& a, const HeardFrom& b) {
+      return a.distance < b.distance || (a.distance == b.distance && a.id < b.id);
+    });
+    if (expected.size() > kMaxSafetyNeighbors) expected.resize(kMaxSafetyNeighbors);
+    std::sort(expected.begin(), expected.end(), [](const HeardFrom& a, const HeardFrom& b) { return a.id < b.id; });
+    keep_nearest(heard, 3.0);
+    ASSERT_EQ(heard.size(), expected.size());
+    for (std::size_t i = 0; i < heard.size(); ++i) {
+      EXPECT_EQ(heard[i].id, expected[i].id);
+      EXPECT_EQ(heard[i].distance, expected[i].distance);
+    }
+  }
+  std::vector<HeardFrom> nan{{1, std::numeric_limits<double>::quiet_NaN()}, {2, 1.0}};
+  keep_nearest(nan, 3.0);
+  ASSERT_EQ(nan.size(), 1U) << "a distance that is not a number is not within the radius";
+  EXPECT_EQ(nan[0].id, 2U);
 }
 
 TEST(SafetyFilter, ANeighbourOlderThanTheHorizonIsAStoppedObstacle) {

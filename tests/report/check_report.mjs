@@ -153,8 +153,10 @@ function expectedFigures(data, kind, rows) {
   const estimates = run && drawnRobots(data).some((r) => ((data.series || {})[r] || {}).x_est) ? 1 : 0;
   // A pursuit law's look-ahead points: one marker trace.
   const lookahead = run && drawnRobots(data).some((r) => ((data.series || {})[r] || {}).x_look) ? 1 : 0;
+  // Where the safety filters acted: one marker trace on the paths, one bar trace on the safety figure's time axis.
+  const marks = run && data.safety && (data.safety.marks || []).length > 0 ? 1 : 0;
   const figures = {
-    'fig-paths': n * (run ? 2 : 1) + 1 + 2 + anchors + obstacleTraceCount(data),
+    'fig-paths': n * (run ? 2 : 1) + 1 + 2 + anchors + obstacleTraceCount(data) + marks,
     // With the swarm: the drawn paths (one trace per colour of the page's 8), the leader's planned path and
     // one trace of every robot.
     'fig-playback': obstacleTraceCount(data) +
@@ -168,6 +170,8 @@ function expectedFigures(data, kind, rows) {
     'fig-velocity-errors': rows * 2 * (run ? 2 : 1),
   };
   if (obstacleTraceCount(data) > 0) figures['fig-clearance'] = n * (run ? 2 : 1);
+  // The least distance, contact, the filters' distance, and the interventions.
+  if (run && data.safety && (data.safety.min_distance_m || []).some(Number.isFinite)) figures['fig-safety'] = 3 + marks;
   if (run) {
     Object.assign(figures, {
       'fig-estimates': 2 * n,

@@ -4,11 +4,15 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <random>
 #include <string>
+#include <utility>
 
 #include "formation/io/scenario_file.hpp"
 #include "formation/planning/plan.hpp"
+#include "formation/sim/run_observer.hpp"
 #include "formation/sim/run_summary.hpp"
 #include "formation/sim/scenario.hpp"
 #include "formation/sim/simulator.hpp"
@@ -16,13 +20,35 @@
 namespace formation {
 namespace {
 
-RunSummary run(Scenario scenario, bool safety) {
+// The run's summary and, at its last step, the largest distance of a robot from its planned place.
+struct Outcome {
+  RunSummary summary;
+  double final_error_m{0.0};
+};
+
+class Watch : public RunObserver {
+ public:
+  Watch(const Scenario& scenario, const Plan& plan) : metrics(scenario, plan) {}
+  void on_fix(std::size_t robot, const FixSample& fix) override { metrics.on_fix(robot, fix); }
+  void on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) override {
+    metrics.on_step(k, t, robots);
+    final_error = 0.0;
+    for (const RobotSample& r : robots)
+      final_error = std::max(final_error, std::hypot(r.truth.x - r.reference.x, r.truth.y - r.reference.y));
+  }
+  RunMetrics metrics;
+  double final_error{0.0};
+};
+
+Outcome run_watched(Scenario scenario, bool safety) {
   scenario.safety.enabled = safety;
   const Plan plan = plan_scenario(scenario);
-  RunMetrics metrics(scenario, plan);
-  simulate(scenario, plan, metrics);
-  return metrics.summary();
+  Watch watch(scenario, plan);
+  simulate(scenario, plan, watch);
+  return {watch.metrics.summary(), watch.final_error};
 }
+
+RunSummary run(Scenario scenario, bool safety) { return run_watched(std::move(scenario), safety).summary; }
 
 // A tight triangle (side 1.2 m, robots 0.6 m wide) on a short straight path.
 Scenario tight_triangle() {
@@ -119,6 +145,96 @@ sim:
   const RunSummary with = run(s, true);
   EXPECT_EQ(with.collisions.count, 0U);
   EXPECT_GT(with.safety.interventions, 0U);
+}
+
+// The leader stops from 1.5 m/s at 3 m/s² (twice the tracking law's catch-up) with its column 0.9 m apart,
+// 0.25 m beyond the robots' footprints and margin: the followers, which lag their references, must not
+// run into the robot ahead.
+TEST(SafetyRuns, ALeaderThatBrakesHardInATightColumnIsNotRunInto) {
+  Scenario s = io::parse_scenario(R"(
+leader:
+  goal: {x: 12.0, y: 0.0, heading_deg: 0.0}
+  max_speed: 1.5
+  max_accel: 3.0
+formation:
+  shape: column
+  count: 5
+  spacing: 0.9
+robot:
+  min_separation: 0.85
+sim:
+  settle_time: 8.0
+)",
+                                  "brake.yaml");
+  const Outcome with = run_watched(s, true);
+  EXPECT_EQ(with.summary.collisions.count, 0U);
+  EXPECT_GE(with.summary.safety.min_distance_m.value_or(s.robot.min_separation), 2.0 * s.robot.radius);
+  EXPECT_LT(with.final_error_m, 0.3) << "every robot back at its place once the column has stopped";
+}
+
+// A wedge whose neighbours are 0.8 m apart, 0.15 m beyond the footprints and margin, through a turn: the
+// filter may act on every step the UWB noise brings two estimates close, and must leave the formation in
+// place.
+TEST(SafetyRuns, AWedgeJustAboveTheSafetyDistanceKeepsItsShape) {
+  const Scenario s = io::parse_scenario(R"(
+leader:
+  start: {x: 0.0, y: 0.0, heading_deg: 0.0}
+  goal: {x: 16.0, y: 6.0, heading_deg: 40.0}
+formation:
+  shape: wedge
+  count: 6
+  spacing: 0.8
+robot:
+  min_separation: 0.75
+sim:
+  settle_time: 6.0
+)",
+                                        "wedge.yaml");
+  const Outcome with = run_watched(s, true);
+  EXPECT_EQ(with.summary.collisions.count, 0U);
+  EXPECT_GE(with.summary.safety.min_distance_m.value_or(s.robot.min_separation), 2.0 * s.robot.radius);
+  EXPECT_LT(with.final_error_m, 0.3);
+  EXPECT_LT(with.summary.formation_rms_error_m, 0.2);
+}
+
+// 1,000 robots in a grid 1.6 m apart, 60 of them pushed at random (landing at least 0.9 m from every
+// planned place), over a short run: no contact anywhere, and the grid back in place.
+TEST(SafetyRuns, SeededRandomPushesInAThousandRobotGridCauseNoContact) {
+  Scenario s = io::parse_scenario(R"(
+leader:
+  goal: {x: 6.0, y: 0.0, heading_deg: 0.0}
+  max_accel: 0.5
+formation:
+  shape: grid
+  count: 999
+  columns: 40
+  spacing: 1.6
+sim:
+  settle_time: 4.0
+)",
+                                  "grid1000.yaml");
+  const Plan plan = plan_scenario(s);
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> push(-1.5, 1.5);
+  std::uniform_real_distribution<double> when(1.0, 5.0);
+  std::uniform_int_distribution<std::size_t> pick(1, plan.robots.size() - 1);
+  for (int tries = 0; tries < 400 && s.faults.pushes.size() < 60; ++tries) {
+    const double t = when(rng);
+    const std::size_t robot = pick(rng);
+    const Eigen::Vector2d d(push(rng), push(rng));
+    const ReferenceState from = reference_at(plan, robot, t);
+    bool clear = true;
+    for (std::size_t j = 0; j < plan.robots.size() && clear; ++j) {
+      const ReferenceState other = reference_at(plan, j, t);
+      clear = j == robot || std::hypot(from.x + d.x() - other.x, from.y + d.y() - other.y) >= 0.9;
+    }
+    if (clear) s.faults.pushes.push_back({plan.robots[robot].name, t, d});
+  }
+  ASSERT_GE(s.faults.pushes.size(), 30U);
+  const Outcome with = run_watched(s, true);
+  EXPECT_EQ(with.summary.collisions.count, 0U);
+  EXPECT_GT(with.summary.safety.interventions, 0U);
+  EXPECT_LT(with.final_error_m, 0.5);
 }
 
 // A plan that clips a rock (planned anyway, as --allow-infeasible does): the filter keeps every robot off it.

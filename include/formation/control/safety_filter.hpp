@@ -16,6 +16,7 @@
 #include "formation/core/kinematics.hpp"
 #include "formation/core/parameters.hpp"
 #include "formation/planning/obstacles.hpp"
+#include "formation/planning/trajectory.hpp"
 
 namespace formation {
 
@@ -48,6 +49,18 @@ struct NeighborState {
 /// `state` moved along its arc to time t (at most `horizon` s ahead); stopped (v = ω = 0) once it is older
 /// than `horizon`, where it is held.
 [[nodiscard]] NeighborState extrapolate_neighbor(const NeighborState& state, double t, double horizon) noexcept;
+
+/// A broadcast a robot heard: who sent it and how far it was from the listener's own broadcast of the
+/// same time (std::hypot of the coordinates' differences, as PointPair::distance).
+struct HeardFrom {
+  std::size_t id{0};
+  double distance{0.0};
+};
+
+/// Which broadcasts a robot takes, the one rule of the simulator and the DDS nodes: those within
+/// `sensing_radius`, the nearest kMaxSafetyNeighbors of them (a tie to the lower id), in the order of
+/// their ids. `heard` is filtered and reordered in place; never throws.
+void keep_nearest(std::vector<HeardFrom>& heard, double sensing_radius) noexcept;
 
 /// a·u ≤ b on a 2-D decision u.
 struct LinearConstraint {
@@ -96,8 +109,11 @@ inline constexpr std::size_t kMaxSafetyObstacles = 8;
 void obstacle_constraints(const ObstacleField& field, const SafetySelf& self, const SafetyParams& params,
                           std::vector<std::size_t>& scratch, std::vector<LinearConstraint>& out);
 
-/// When a robot is held by its filter: the filter acts, the robot is farther than kFar from its reference,
-/// and it gets no nearer (its distance does not shrink to kProgress of what it was when the hold began).
+/// When a robot is held by its filter, and when that is a deadlock. A hold begins when the filter acts while
+/// the robot is farther than kFar from its reference; it begins afresh when the robot gets nearer (its
+/// distance shrinks to kProgress of what it was when the hold began) while the filter still acts, and ends
+/// when it gets nearer without it or comes within kFar. Held for `deadlock_time`, the robot is deadlocked,
+/// and stays so until it is within kFar of its reference: the deadlock rule (yield_right) brings it there.
 /// The one rule of the agent's deadlock resolution and of the run's deadlock report.
 struct HoldClock {
   static constexpr double kFar = 0.5;       ///< m from its reference
@@ -106,11 +122,19 @@ struct HoldClock {
   double distance{0.0};                     ///< m from its reference then
 
   /// The step at t: whether the filter acted and how far the robot is from its reference.
-  void update(double t, bool filtered, double distance_to_reference) noexcept;
+  void update(double t, bool filtered, double distance_to_reference, double deadlock_time) noexcept;
+  /// Held for deadlock_time or longer at t.
+  [[nodiscard]] bool deadlocked(double t, double deadlock_time) const noexcept {
+    return since && t - *since >= deadlock_time;
+  }
 };
 
-/// The deadlock rule: `nominal` with its controlled point's velocity turned 45° to the right, so that two
-/// robots that hold each other still both pass on their right, as people in a corridor do.
-[[nodiscard]] VelocityCommand yield_right(double heading, const VelocityCommand& nominal, double lookahead) noexcept;
+/// The deadlock rule's command: the controlled point (`lookahead` ahead of the axle) driven toward the
+/// reference's at `gain`·distance (at most `max_speed`), that approach turned 45° to the right, plus the
+/// reference's own velocity. Two robots that block each other both pass on their right, as people in a
+/// corridor do, and the turned approach spirals in onto the robot's place, which a tracking law whose
+/// lateral correction scales with the reference's speed does not do once the formation has stopped.
+[[nodiscard]] VelocityCommand yield_right(const Pose2& pose, const ReferenceState& reference, double gain,
+                                          double max_speed, double lookahead) noexcept;
 
 }  // namespace formation

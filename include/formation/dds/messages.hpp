@@ -40,14 +40,16 @@ using ClockMsg = rosgraph_msgs_msg_dds__Clock_;
 using FrameBroadcastMsg = formation_msgs_msg_dds__LeaderState_;
 using UwbRangesMsg = formation_msgs_msg_dds__UwbRanges_;
 using RobotStatusMsg = formation_msgs_msg_dds__RobotStatus_;
+using NeighborStateMsg = formation_msgs_msg_dds__NeighborState_;
 
 // --- topics: ROS 2 names with rmw's "rt/" prefix for topics ---
 
 inline constexpr std::string_view kClockTopic = "rt/clock";
 
 /// The per-robot topics, under the robot's namespace: rt/<robot>/<suffix>.
-/// frame_broadcast: what a robot tells its children (FrameBroadcast), on the topic named leader_state.
-enum class RobotTopic { cmd_vel, odom, joint_states, uwb_ranges, frame_broadcast, status };
+/// frame_broadcast: what a robot tells its children (FrameBroadcast), on the topic named leader_state;
+/// neighbor_state: what it tells the safety filters of the robots near it (NeighborState).
+enum class RobotTopic { cmd_vel, odom, joint_states, uwb_ranges, frame_broadcast, status, neighbor_state };
 
 /// Each topic's name under the robot's namespace.
 inline constexpr EnumName<RobotTopic> kRobotTopicNames[]{{RobotTopic::cmd_vel, "cmd_vel"},
@@ -55,7 +57,8 @@ inline constexpr EnumName<RobotTopic> kRobotTopicNames[]{{RobotTopic::cmd_vel, "
                                                          {RobotTopic::joint_states, "joint_states"},
                                                          {RobotTopic::uwb_ranges, "uwb/ranges"},
                                                          {RobotTopic::frame_broadcast, "leader_state"},
-                                                         {RobotTopic::status, "status"}};
+                                                         {RobotTopic::status, "status"},
+                                                         {RobotTopic::neighbor_state, "neighbor_state"}};
 
 [[nodiscard]] std::string topic_name(const std::string& robot, RobotTopic topic);
 
@@ -179,6 +182,11 @@ struct UwbRangesBuffer {
 [[nodiscard]] Checked<Stamped<std::vector<RangeMeasurement>>> check_uwb_ranges(const UwbRangesMsg& msg,
                                                                                std::size_t anchors, double max_range);
 
+[[nodiscard]] NeighborStateMsg make_neighbor_state(const NeighborState& state) noexcept;
+/// Finite fields, a stamp within a millisecond of plan_time, a heading in [−π, π] and a σ ≥ 0, else dropped;
+/// the sender's speed is not bounded here: its own limits are not the receiver's to know.
+[[nodiscard]] Checked<NeighborState> check_neighbor_state(const NeighborStateMsg& msg) noexcept;
+
 [[nodiscard]] FrameBroadcastMsg make_frame_broadcast(const FrameBroadcast& state) noexcept;
 /// Finite fields and a stamp within a millisecond of plan_time. The speed limits and the time in the
 /// past are RobotAgent::on_parent_state's check (plausible()); a time ahead of the clock is the caller's.
@@ -210,9 +218,11 @@ struct NodeStatus {
   AgentStatus status{AgentStatus::waiting_for_parent};  ///< meaningless when code is kStatusReady
   VelocityCommand command;
   std::uint32_t dropped_messages{0};
+  SafetyAction safety{SafetyAction::none};  ///< what the robot's safety filter did to its command
+  VelocityCommand safety_change;            ///< the command minus the tracking law's
 };
 [[nodiscard]] RobotStatusMsg make_status(double t, const NodeStatus& status) noexcept;
-/// A known status code and a finite command.
+/// A known status code and safety action, a finite command and change.
 [[nodiscard]] Checked<Stamped<NodeStatus>> check_status(const RobotStatusMsg& msg) noexcept;
 
 // --- the descriptor of every message type, for Reader<T> and Writer<T> ---
@@ -240,6 +250,10 @@ struct Descriptor<FrameBroadcastMsg> {
 template <>
 struct Descriptor<UwbRangesMsg> {
   static const dds_topic_descriptor_t* get() noexcept { return &formation_msgs_msg_dds__UwbRanges__desc; }
+};
+template <>
+struct Descriptor<NeighborStateMsg> {
+  static const dds_topic_descriptor_t* get() noexcept { return &formation_msgs_msg_dds__NeighborState__desc; }
 };
 template <>
 struct Descriptor<RobotStatusMsg> {

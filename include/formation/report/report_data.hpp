@@ -3,6 +3,7 @@
 // simulation and summary. Long series are decimated for display; the CSV files keep every sample.
 
 #include <cstddef>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -37,6 +38,20 @@ inline constexpr double kSwarmHeadingStep = 1e-3;
 /// `pose` rounded as the swarm keeps it (kSwarmPositionStep, kSwarmHeadingStep); non-finite values stay so.
 [[nodiscard]] Pose2 swarm_pose(const Pose2& pose);
 
+/// The most marks of where the safety filters acted that a report keeps (the first ones; the count is
+/// kept whole): each is one stretch of consecutive steps in which a drawn robot's filter changed its command.
+inline constexpr std::size_t kMaxSafetyMarks = 1000;
+
+/// One stretch of steps in which a drawn robot's safety filter changed its command: from `start_s` to
+/// `end_s` (its last such step), at `where` (its true pose when it began), braked to a stop at some step.
+struct SafetyMark {
+  std::size_t robot{0};
+  double start_s{0.0};
+  double end_s{0.0};
+  Pose2 where;
+  bool blocked{false};
+};
+
 [[nodiscard]] nlohmann::json plan_report_data(const Scenario& scenario, const Plan& plan, const std::string& title);
 
 /// What the run report draws, kept as the run happens: the drawn robots' steps at the drawn times only (at
@@ -60,6 +75,12 @@ class DrawnRun final : public RunObserver {
   /// Every robot's rounded true pose at each swarm frame recorded so far: frame f, robot r at
   /// [f * robots + r].
   [[nodiscard]] const std::vector<Pose2>& swarm_poses() const noexcept { return swarm_poses_; }
+  /// Where and when the drawn robots' safety filters acted: the first kMaxSafetyMarks stretches.
+  [[nodiscard]] const std::vector<SafetyMark>& safety_marks() const noexcept { return marks_; }
+  /// How many stretches there were, kept or not.
+  [[nodiscard]] std::size_t safety_mark_count() const noexcept { return mark_count_; }
+  /// The least true distance between any two robots (all of them) at each drawn step; empty for one robot.
+  [[nodiscard]] const std::vector<double>& min_distances() const noexcept { return min_distances_; }
 
  private:
   std::vector<std::size_t> indices_;
@@ -69,6 +90,12 @@ class DrawnRun final : public RunObserver {
   std::size_t swarm_next_{0};
   std::vector<double> swarm_times_;
   std::vector<Pose2> swarm_poses_;
+  std::vector<SafetyMark> marks_;
+  std::size_t mark_count_{0};
+  std::vector<std::optional<std::size_t>> open_marks_;  ///< per drawn robot: its mark while the filter acts
+  std::vector<bool> acting_;                            ///< per drawn robot: the filter acted at the last step
+  std::vector<double> min_distances_;
+  std::vector<Eigen::Vector2d> positions_;  ///< on_step's working memory
 };
 
 [[nodiscard]] nlohmann::json run_report_data(const Scenario& scenario, const Plan& plan, const DrawnRun& drawn,
