@@ -134,12 +134,8 @@ void HoldClock::update(double t, bool filtered, double distance_to_reference, do
       distance = distance_to_reference;
     }
   } else if (!deadlocked(t, deadlock_time) && distance_to_reference < kProgress * distance) {
-    if (filtered) {
-      since = t;
-      distance = distance_to_reference;
-    } else {
-      since.reset();
-    }
+    since = t;
+    distance = distance_to_reference;
   }
 }
 

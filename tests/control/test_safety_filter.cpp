@@ -220,6 +220,50 @@ TEST(SafetyFilter, AnObstacleAheadSlowsTheRobotToItsBarrier) {
   EXPECT_EQ(away.action, SafetyAction::none);
 }
 
+// The deadlock rule alone: yield_right turns the approach to the place 45° to the right, adds the
+// reference's own velocity, and caps the approach's speed.
+TEST(SafetyFilter, TheDeadlockRuleTurnsTheApproachToTheRight) {
+  const double l = 0.15;
+  ReferenceState place;
+  place.x = -l;
+  place.y = -2.0;
+  place.heading = 0.0;
+  // At rest 2 m left of a stopped place (controlled points at (0, 0) and (0, −2)), facing +x: the approach (0, −1) turned right is (−1, −1)/√2, slow.
+  const VelocityCommand c = yield_right({0.0 - l, 0.0, 0.0}, place, 2.0, 0.5, l);
+  const Eigen::Vector2d u(c.v, c.omega * l);  // the controlled point's velocity at heading 0
+  EXPECT_NEAR(u.norm(), 0.5, 1e-12);
+  EXPECT_NEAR(u.x(), -0.5 / std::sqrt(2.0), 1e-12);
+  EXPECT_NEAR(u.y(), -0.5 / std::sqrt(2.0), 1e-12);
+  // A moving place adds its velocity; at the place, only that remains.
+  place.v = 1.0;
+  const VelocityCommand there = yield_right({place.x, place.y, 0.0}, place, 2.0, 0.5, l);
+  EXPECT_NEAR(there.v, 1.0, 1e-12);
+  EXPECT_NEAR(there.omega, 0.0, 1e-12);
+}
+
+// A hold begins only when the filter acts far from the reference, begins afresh on progress, and once a
+// deadlock, lasts until the robot is within kFar of its reference.
+TEST(SafetyFilter, HoldClockDeclaresAndEndsDeadlocks) {
+  HoldClock hold;
+  hold.update(0.0, false, 2.0, 3.0);
+  EXPECT_FALSE(hold.since) << "far but never filtered: not held";
+  hold.update(1.0, true, 0.4, 3.0);
+  EXPECT_FALSE(hold.since) << "filtered near its place: not held";
+  hold.update(2.0, true, 2.0, 3.0);
+  ASSERT_TRUE(hold.since);
+  hold.update(3.0, false, 1.9, 3.0);
+  EXPECT_EQ(*hold.since, 2.0) << "a little nearer is no progress";
+  hold.update(4.0, false, 1.7, 3.0);
+  EXPECT_EQ(*hold.since, 4.0) << "progress restarts the hold, filtered or not";
+  EXPECT_FALSE(hold.deadlocked(6.9, 3.0));
+  hold.update(7.0, false, 1.7, 3.0);
+  EXPECT_TRUE(hold.deadlocked(7.0, 3.0));
+  hold.update(8.0, false, 1.0, 3.0);
+  EXPECT_TRUE(hold.deadlocked(8.0, 3.0)) << "deadlocked until within kFar, progress or not";
+  hold.update(9.0, false, 0.49, 3.0);
+  EXPECT_FALSE(hold.since);
+}
+
 TEST(SafetyFilter, ParametersAreRefusedWithTheKey) {
   SafetyParams params;
   params.gain = 0.0;

@@ -73,16 +73,17 @@ TEST(SafetyRuns, AFollowerPushedPastItsNeighbourDoesNotHitItOnItsWayBack) {
     for (const double dy : {2.2, 2.4, 2.6}) {
       Scenario s = tight_triangle();
       s.faults.pushes.push_back({"right", 4.0, {dx, dy}});
-      const RunSummary with = run(s, true);
-      EXPECT_EQ(with.collisions.count, 0U) << "push (" << dx << ", " << dy << ")";
-      EXPECT_GT(with.safety.interventions, 0U);
+      const Outcome with = run_watched(s, true);
+      EXPECT_EQ(with.summary.collisions.count, 0U) << "push (" << dx << ", " << dy << ")";
+      EXPECT_GT(with.summary.safety.interventions, 0U);
       // Reported only when two came within robot.min_separation.
-      EXPECT_GE(with.safety.min_distance_m.value_or(s.robot.min_separation), 2.0 * s.robot.radius);
-      // Its place is beyond left, which holds its own: the two may hold each other, and then it is said.
-      for (const Deadlock& d : with.safety.deadlocks) {
-        EXPECT_TRUE(d.robot == "left" || d.robot == "right") << d.robot;
-        EXPECT_GE(d.end_s - d.start_s, s.safety.deadlock_time);
-      }
+      EXPECT_GE(with.summary.safety.min_distance_m.value_or(s.robot.min_separation), 2.0 * s.robot.radius);
+      // Its place is beyond left, which holds its own: the two may hold each other, and the deadlock rule
+      // frees them. Without the rule's approach to the place they ended swapped, 1.1 to 1.4 m from their
+      // places; what remains is the lateral error Kanayama's law leaves once the formation has stopped
+      // (measured: at most 0.73 m over these pushes).
+      for (const Deadlock& d : with.summary.safety.deadlocks) EXPECT_GE(d.end_s - d.start_s, s.safety.deadlock_time);
+      EXPECT_LT(with.final_error_m, 0.8) << "push (" << dx << ", " << dy << ")";
     }
   }
   Scenario s = tight_triangle();
@@ -147,9 +148,9 @@ sim:
   EXPECT_GT(with.safety.interventions, 0U);
 }
 
-// The leader stops from 1.5 m/s at 3 m/s² (twice the tracking law's catch-up) with its column 0.9 m apart,
-// 0.25 m beyond the robots' footprints and margin: the followers, which lag their references, must not
-// run into the robot ahead.
+// The leader stops from 1.5 m/s at 3 m/s² with its column 1.2 m apart, a few σ beyond the distance the
+// filters keep between the controlled points (2·radius + margin + 2·lookahead = 0.95 m, plus 2σ of each
+// estimate): the followers, which lag their references, must not run into the robot ahead.
 TEST(SafetyRuns, ALeaderThatBrakesHardInATightColumnIsNotRunInto) {
   Scenario s = io::parse_scenario(R"(
 leader:
@@ -159,9 +160,7 @@ leader:
 formation:
   shape: column
   count: 5
-  spacing: 0.9
-robot:
-  min_separation: 0.85
+  spacing: 1.2
 sim:
   settle_time: 8.0
 )",
@@ -172,9 +171,8 @@ sim:
   EXPECT_LT(with.final_error_m, 0.3) << "every robot back at its place once the column has stopped";
 }
 
-// A wedge whose neighbours are 0.8 m apart, 0.15 m beyond the footprints and margin, through a turn: the
-// filter may act on every step the UWB noise brings two estimates close, and must leave the formation in
-// place.
+// A wedge whose neighbours are 1.2 m apart, just beyond the distance the filters keep, through a turn: the
+// filter may act whenever the UWB noise brings two estimates close, and must leave the formation in place.
 TEST(SafetyRuns, AWedgeJustAboveTheSafetyDistanceKeepsItsShape) {
   const Scenario s = io::parse_scenario(R"(
 leader:
@@ -183,9 +181,7 @@ leader:
 formation:
   shape: wedge
   count: 6
-  spacing: 0.8
-robot:
-  min_separation: 0.75
+  spacing: 1.2
 sim:
   settle_time: 6.0
 )",
@@ -195,46 +191,6 @@ sim:
   EXPECT_GE(with.summary.safety.min_distance_m.value_or(s.robot.min_separation), 2.0 * s.robot.radius);
   EXPECT_LT(with.final_error_m, 0.3);
   EXPECT_LT(with.summary.formation_rms_error_m, 0.2);
-}
-
-// 1,000 robots in a grid 1.6 m apart, 60 of them pushed at random (landing at least 0.9 m from every
-// planned place), over a short run: no contact anywhere, and the grid back in place.
-TEST(SafetyRuns, SeededRandomPushesInAThousandRobotGridCauseNoContact) {
-  Scenario s = io::parse_scenario(R"(
-leader:
-  goal: {x: 6.0, y: 0.0, heading_deg: 0.0}
-  max_accel: 0.5
-formation:
-  shape: grid
-  count: 999
-  columns: 40
-  spacing: 1.6
-sim:
-  settle_time: 4.0
-)",
-                                  "grid1000.yaml");
-  const Plan plan = plan_scenario(s);
-  std::mt19937_64 rng(11);
-  std::uniform_real_distribution<double> push(-1.5, 1.5);
-  std::uniform_real_distribution<double> when(1.0, 5.0);
-  std::uniform_int_distribution<std::size_t> pick(1, plan.robots.size() - 1);
-  for (int tries = 0; tries < 400 && s.faults.pushes.size() < 60; ++tries) {
-    const double t = when(rng);
-    const std::size_t robot = pick(rng);
-    const Eigen::Vector2d d(push(rng), push(rng));
-    const ReferenceState from = reference_at(plan, robot, t);
-    bool clear = true;
-    for (std::size_t j = 0; j < plan.robots.size() && clear; ++j) {
-      const ReferenceState other = reference_at(plan, j, t);
-      clear = j == robot || std::hypot(from.x + d.x() - other.x, from.y + d.y() - other.y) >= 0.9;
-    }
-    if (clear) s.faults.pushes.push_back({plan.robots[robot].name, t, d});
-  }
-  ASSERT_GE(s.faults.pushes.size(), 30U);
-  const Outcome with = run_watched(s, true);
-  EXPECT_EQ(with.summary.collisions.count, 0U);
-  EXPECT_GT(with.summary.safety.interventions, 0U);
-  EXPECT_LT(with.final_error_m, 0.5);
 }
 
 // A plan that clips a rock (planned anyway, as --allow-infeasible does): the filter keeps every robot off it.

@@ -110,10 +110,11 @@ void obstacle_constraints(const ObstacleField& field, const SafetySelf& self, co
                           std::vector<std::size_t>& scratch, std::vector<LinearConstraint>& out);
 
 /// When a robot is held by its filter, and when that is a deadlock. A hold begins when the filter acts while
-/// the robot is farther than kFar from its reference; it begins afresh when the robot gets nearer (its
-/// distance shrinks to kProgress of what it was when the hold began) while the filter still acts, and ends
-/// when it gets nearer without it or comes within kFar. Held for `deadlock_time`, the robot is deadlocked,
-/// and stays so until it is within kFar of its reference: the deadlock rule (yield_right) brings it there.
+/// the robot is farther than kFar from its reference; it begins afresh whenever the robot gets nearer (its
+/// distance shrinks to kProgress of what it was when the hold began), and ends when it comes within kFar.
+/// A robot that makes no such progress for `deadlock_time` is deadlocked (whether the filter still acts or,
+/// the formation stopped, its tracking law has nothing left to say), and stays so until it is within kFar
+/// of its reference: the deadlock rule (yield_right) brings it there.
 /// The one rule of the agent's deadlock resolution and of the run's deadlock report.
 struct HoldClock {
   static constexpr double kFar = 0.5;       ///< m from its reference
