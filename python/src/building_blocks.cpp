@@ -453,9 +453,10 @@ py::dict safety_filter(const py::object& x_values, const py::object& y_values, c
   const auto v = checked(v_values, kTrackedSpeed, "v", "m/s");
   const auto omega = checked(omega_values, kTrackedTurnRate, "omega", "rad/s");
   const py::ssize_t size = x.size();
-  const auto sigma = std_values.is_none() ? DoubleArray(size) : checked(std_values, kNoise, "position_std", "m");
-  if (std_values.is_none()) std::fill_n(sigma.mutable_data(), size, 0.0);
-  for (const auto* array : {&y, &heading, &v, &omega, &sigma}) {
+  DoubleArray given_sigma = std_values.is_none() ? DoubleArray(size) : checked(std_values, kNoise, "position_std", "m");
+  if (std_values.is_none()) std::fill_n(given_sigma.mutable_data(), size, 0.0);
+  const DoubleArray& sigma = given_sigma;
+  for (const DoubleArray* array : {&y, &heading, &v, &omega, &sigma}) {
     if (array->size() != size)
       throw std::invalid_argument("safety_filter: x, y, heading, v, omega and position_std must have the same length");
   }

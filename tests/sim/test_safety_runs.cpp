@@ -148,7 +148,7 @@ sim:
   EXPECT_GT(with.safety.interventions, 0U);
 }
 
-// The leader stops from 1.5 m/s at 3 m/s² with its column 1.2 m apart, a few σ beyond the distance the
+// The leader stops from 1.5 m/s at 3 m/s² (wheels that can brake so) with its column 1.2 m apart, a few σ beyond the distance the
 // filters keep between the controlled points (2·radius + margin + 2·lookahead = 0.95 m, plus 2σ of each
 // estimate): the followers, which lag their references, must not run into the robot ahead.
 TEST(SafetyRuns, ALeaderThatBrakesHardInATightColumnIsNotRunInto) {
@@ -161,18 +161,21 @@ formation:
   shape: column
   count: 5
   spacing: 1.2
+robot:
+  max_wheel_accel: 4.0
 sim:
   settle_time: 8.0
 )",
                                   "brake.yaml");
   const Outcome with = run_watched(s, true);
   EXPECT_EQ(with.summary.collisions.count, 0U);
+  EXPECT_GT(with.summary.safety.interventions, 0U) << "the filter held a follower back";
   EXPECT_GE(with.summary.safety.min_distance_m.value_or(s.robot.min_separation), 2.0 * s.robot.radius);
   EXPECT_LT(with.final_error_m, 0.3) << "every robot back at its place once the column has stopped";
 }
 
-// A wedge whose neighbours are 1.2 m apart, just beyond the distance the filters keep, through a turn: the
-// filter may act whenever the UWB noise brings two estimates close, and must leave the formation in place.
+// A wedge whose neighbours are 1.1 m apart, just beyond the distance the filters keep, through a turn: the
+// filter acts whenever the UWB noise brings two estimates close, and must leave the formation in place.
 TEST(SafetyRuns, AWedgeJustAboveTheSafetyDistanceKeepsItsShape) {
   const Scenario s = io::parse_scenario(R"(
 leader:
@@ -181,7 +184,7 @@ leader:
 formation:
   shape: wedge
   count: 6
-  spacing: 1.2
+  spacing: 1.1
 sim:
   settle_time: 6.0
 )",
@@ -189,8 +192,9 @@ sim:
   const Outcome with = run_watched(s, true);
   EXPECT_EQ(with.summary.collisions.count, 0U);
   EXPECT_GE(with.summary.safety.min_distance_m.value_or(s.robot.min_separation), 2.0 * s.robot.radius);
+  EXPECT_GT(with.summary.safety.interventions, 0U);
   EXPECT_LT(with.final_error_m, 0.3);
-  EXPECT_LT(with.summary.formation_rms_error_m, 0.2);
+  EXPECT_LT(with.summary.formation_rms_error_m, 0.1);
 }
 
 // A plan that clips a rock (planned anyway, as --allow-infeasible does): the filter keeps every robot off it.
