@@ -312,13 +312,14 @@ TEST(DdsRuntime, APushThatWouldCollideIsKeptApartAsInTheSimulator) {
   EXPECT_EQ(single.at("collisions").at("count"), 0);
   EXPECT_EQ(distributed.at("collisions").at("count"), 0);
   ASSERT_GT(a.at("interventions").get<int>(), 0);
-  // The nodes run the same agents on the same measurements; what differs is the order of a few roundings.
-  const double interventions = a.at("interventions").get<double>();
-  EXPECT_NEAR(b.at("interventions").get<double>(), interventions, 0.05 * interventions);
-  EXPECT_EQ(b.at("deadlock_count"), a.at("deadlock_count"));
+  // The nodes run the same agents on the same measurements in the simulator's order: the same steps and
+  // deadlocks; the distances differ in the last digits of the messages' conversions (measured: 1e-9 m).
+  EXPECT_EQ(b.at("interventions"), a.at("interventions"));
+  EXPECT_EQ(b.at("blocked"), a.at("blocked"));
+  EXPECT_EQ(b.at("deadlocks"), a.at("deadlocks"));
   ASSERT_TRUE(a.contains("min_distance_m") && b.contains("min_distance_m"));
-  EXPECT_NEAR(b.at("min_distance_m").get<double>(), a.at("min_distance_m").get<double>(), 0.02);
-  EXPECT_NEAR(b.at("max_dv_mps").get<double>(), a.at("max_dv_mps").get<double>(), 0.05);
+  EXPECT_NEAR(b.at("min_distance_m").get<double>(), a.at("min_distance_m").get<double>(), 1e-6);
+  EXPECT_NEAR(b.at("max_dv_mps").get<double>(), a.at("max_dv_mps").get<double>(), 1e-6);
   const nlohmann::json dds = read_json(dir / "launch" / "dds.json");
   for (const char* robot : {"leader", "left", "right"}) EXPECT_EQ(robot_entry(dds, robot).at("missed_steps"), 0);
 }
