@@ -815,8 +815,10 @@ TEST(DdsRuntime, EveryProcessIsARos2NodeWithItsEndpointsAndTypeHashes) {
     } else {
       EXPECT_TRUE(writer_topics.contains("rt/" + name + "/cmd_vel"));
       EXPECT_TRUE(reader_topics.contains("rt/" + name + "/joint_states"));
-      EXPECT_EQ(own_writers.size(), 4U) << "cmd_vel, odom, status, leader_state";
-      EXPECT_EQ(own_readers.size(), name == "leader" ? 2U : 3U) << "joint_states, uwb/ranges (and the leader's state)";
+      EXPECT_TRUE(writer_topics.contains("rt/" + name + "/neighbor_state"));
+      EXPECT_EQ(own_writers.size(), 5U) << "cmd_vel, odom, status, leader_state, neighbor_state";
+      EXPECT_EQ(own_readers.size(), name == "leader" ? 4U : 5U)
+          << "joint_states, uwb/ranges, the two other robots' neighbor_state (and the leader's state)";
     }
   }
 }
