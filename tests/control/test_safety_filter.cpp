@@ -4,6 +4,7 @@
 
 #include <Eigen/LU>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -141,6 +142,39 @@ TEST(SafetyFilter, RandomNeighbourhoodsAreNeverEntered) {
   EXPECT_GT(adjusted, 1000) << "the filter had work to do";
 }
 
+// keep_nearest against sorting every candidate by (distance, id): the simulator and the DDS nodes hand a
+// robot the same neighbours in the same order.
+TEST(SafetyFilter, KeepNearestIsTheNearestWithinTheRadiusInIdOrder) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> distance(0.0, 4.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    std::vector<HeardFrom> heard;
+    const auto count = static_cast<std::size_t>(rng() % 80);
+    for (std::size_t id = 0; id < count; ++id) {
+      // Some ties, at a radius and between two ids.
+      const double d = trial % 3 == 0 ? std::round(distance(rng) * 4.0) / 4.0 : distance(rng);
+      heard.push_back({static_cast<std::size_t>(rng() % 1000) * 100 + id, d});
+    }
+    std::vector<HeardFrom> expected = heard;
+    std::erase_if(expected, [](const HeardFrom& h) { return h.distance > 3.0; });
+    std::sort(expected.begin(), expected.end(), [](const HeardFrom& a, const HeardFrom& b) {
+      return a.distance < b.distance || (a.distance == b.distance && a.id < b.id);
+    });
+    if (expected.size() > kMaxSafetyNeighbors) expected.resize(kMaxSafetyNeighbors);
+    std::sort(expected.begin(), expected.end(), [](const HeardFrom& a, const HeardFrom& b) { return a.id < b.id; });
+    keep_nearest(heard, 3.0);
+    ASSERT_EQ(heard.size(), expected.size());
+    for (std::size_t i = 0; i < heard.size(); ++i) {
+      EXPECT_EQ(heard[i].id, expected[i].id);
+      EXPECT_EQ(heard[i].distance, expected[i].distance);
+    }
+  }
+  std::vector<HeardFrom> nan{{1, std::numeric_limits<double>::quiet_NaN()}, {2, 1.0}};
+  keep_nearest(nan, 3.0);
+  ASSERT_EQ(nan.size(), 1U) << "a distance that is not a number is not within the radius";
+  EXPECT_EQ(nan[0].id, 2U);
+}
+
 TEST(SafetyFilter, ANeighbourOlderThanTheHorizonIsAStoppedObstacle) {
   const NeighborState moving{1.0, {0.0, 0.0, 0.0}, 1.0, 0.0, 0.05};
   const NeighborState soon = extrapolate_neighbor(moving, 1.2, 0.5);
@@ -184,6 +218,50 @@ TEST(SafetyFilter, AnObstacleAheadSlowsTheRobotToItsBarrier) {
   // Driving away is left alone.
   const SafetyOutcome away = safety_filter(self, {-1.0, 0.0}, {}, params, statics);
   EXPECT_EQ(away.action, SafetyAction::none);
+}
+
+// The deadlock rule alone: yield_right turns the approach to the place 45° to the right, adds the
+// reference's own velocity, and caps the approach's speed.
+TEST(SafetyFilter, TheDeadlockRuleTurnsTheApproachToTheRight) {
+  const double l = 0.15;
+  ReferenceState place;
+  place.x = -l;
+  place.y = -2.0;
+  place.heading = 0.0;
+  // At rest 2 m left of a stopped place (controlled points at (0, 0) and (0, −2)), facing +x: the approach (0, −1) turned right is (−1, −1)/√2, slow.
+  const VelocityCommand c = yield_right({0.0 - l, 0.0, 0.0}, place, 2.0, 0.5, l);
+  const Eigen::Vector2d u(c.v, c.omega * l);  // the controlled point's velocity at heading 0
+  EXPECT_NEAR(u.norm(), 0.5, 1e-12);
+  EXPECT_NEAR(u.x(), -0.5 / std::sqrt(2.0), 1e-12);
+  EXPECT_NEAR(u.y(), -0.5 / std::sqrt(2.0), 1e-12);
+  // A moving place adds its velocity; at the place, only that remains.
+  place.v = 1.0;
+  const VelocityCommand there = yield_right({place.x, place.y, 0.0}, place, 2.0, 0.5, l);
+  EXPECT_NEAR(there.v, 1.0, 1e-12);
+  EXPECT_NEAR(there.omega, 0.0, 1e-12);
+}
+
+// A hold begins only when the filter acts far from the reference, begins afresh on progress, and once a
+// deadlock, lasts until the robot is within kFar of its reference.
+TEST(SafetyFilter, HoldClockDeclaresAndEndsDeadlocks) {
+  HoldClock hold;
+  hold.update(0.0, false, 2.0, 3.0);
+  EXPECT_FALSE(hold.since) << "far but never filtered: not held";
+  hold.update(1.0, true, 0.4, 3.0);
+  EXPECT_FALSE(hold.since) << "filtered near its place: not held";
+  hold.update(2.0, true, 2.0, 3.0);
+  ASSERT_TRUE(hold.since);
+  hold.update(3.0, false, 1.9, 3.0);
+  EXPECT_EQ(*hold.since, 2.0) << "a little nearer is no progress";
+  hold.update(4.0, false, 1.7, 3.0);
+  EXPECT_EQ(*hold.since, 4.0) << "progress restarts the hold, filtered or not";
+  EXPECT_FALSE(hold.deadlocked(6.9, 3.0));
+  hold.update(7.0, false, 1.7, 3.0);
+  EXPECT_TRUE(hold.deadlocked(7.0, 3.0));
+  hold.update(8.0, false, 1.0, 3.0);
+  EXPECT_TRUE(hold.deadlocked(8.0, 3.0)) << "deadlocked until within kFar, progress or not";
+  hold.update(9.0, false, 0.49, 3.0);
+  EXPECT_FALSE(hold.since);
 }
 
 TEST(SafetyFilter, ParametersAreRefusedWithTheKey) {

@@ -4,11 +4,15 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <random>
 #include <string>
+#include <utility>
 
 #include "formation/io/scenario_file.hpp"
 #include "formation/planning/plan.hpp"
+#include "formation/sim/run_observer.hpp"
 #include "formation/sim/run_summary.hpp"
 #include "formation/sim/scenario.hpp"
 #include "formation/sim/simulator.hpp"
@@ -16,13 +20,35 @@
 namespace formation {
 namespace {
 
-RunSummary run(Scenario scenario, bool safety) {
+// The run's summary and, at its last step, the largest distance of a robot from its planned place.
+struct Outcome {
+  RunSummary summary;
+  double final_error_m{0.0};
+};
+
+class Watch : public RunObserver {
+ public:
+  Watch(const Scenario& scenario, const Plan& plan) : metrics(scenario, plan) {}
+  void on_fix(std::size_t robot, const FixSample& fix) override { metrics.on_fix(robot, fix); }
+  void on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) override {
+    metrics.on_step(k, t, robots);
+    final_error = 0.0;
+    for (const RobotSample& r : robots)
+      final_error = std::max(final_error, std::hypot(r.truth.x - r.reference.x, r.truth.y - r.reference.y));
+  }
+  RunMetrics metrics;
+  double final_error{0.0};
+};
+
+Outcome run_watched(Scenario scenario, bool safety) {
   scenario.safety.enabled = safety;
   const Plan plan = plan_scenario(scenario);
-  RunMetrics metrics(scenario, plan);
-  simulate(scenario, plan, metrics);
-  return metrics.summary();
+  Watch watch(scenario, plan);
+  simulate(scenario, plan, watch);
+  return {watch.metrics.summary(), watch.final_error};
 }
+
+RunSummary run(Scenario scenario, bool safety) { return run_watched(std::move(scenario), safety).summary; }
 
 // A tight triangle (side 1.2 m, robots 0.6 m wide) on a short straight path.
 Scenario tight_triangle() {
@@ -47,16 +73,17 @@ TEST(SafetyRuns, AFollowerPushedPastItsNeighbourDoesNotHitItOnItsWayBack) {
     for (const double dy : {2.2, 2.4, 2.6}) {
       Scenario s = tight_triangle();
       s.faults.pushes.push_back({"right", 4.0, {dx, dy}});
-      const RunSummary with = run(s, true);
-      EXPECT_EQ(with.collisions.count, 0U) << "push (" << dx << ", " << dy << ")";
-      EXPECT_GT(with.safety.interventions, 0U);
+      const Outcome with = run_watched(s, true);
+      EXPECT_EQ(with.summary.collisions.count, 0U) << "push (" << dx << ", " << dy << ")";
+      EXPECT_GT(with.summary.safety.interventions, 0U);
       // Reported only when two came within robot.min_separation.
-      EXPECT_GE(with.safety.min_distance_m.value_or(s.robot.min_separation), 2.0 * s.robot.radius);
-      // Its place is beyond left, which holds its own: the two may hold each other, and then it is said.
-      for (const Deadlock& d : with.safety.deadlocks) {
-        EXPECT_TRUE(d.robot == "left" || d.robot == "right") << d.robot;
-        EXPECT_GE(d.end_s - d.start_s, s.safety.deadlock_time);
-      }
+      EXPECT_GE(with.summary.safety.min_distance_m.value_or(s.robot.min_separation), 2.0 * s.robot.radius);
+      // Its place is beyond left, which holds its own: the two may hold each other, and the deadlock rule
+      // frees them. Without the rule's approach to the place they ended swapped, 1.1 to 1.4 m from their
+      // places; what remains is the lateral error Kanayama's law leaves once the formation has stopped
+      // (measured: at most 0.73 m over these pushes).
+      for (const Deadlock& d : with.summary.safety.deadlocks) EXPECT_GE(d.end_s - d.start_s, s.safety.deadlock_time);
+      EXPECT_LT(with.final_error_m, 0.8) << "push (" << dx << ", " << dy << ")";
     }
   }
   Scenario s = tight_triangle();
@@ -119,6 +146,55 @@ sim:
   const RunSummary with = run(s, true);
   EXPECT_EQ(with.collisions.count, 0U);
   EXPECT_GT(with.safety.interventions, 0U);
+}
+
+// The leader stops from 1.5 m/s at 3 m/s² (wheels that can brake so) with its column 1.2 m apart, a few σ beyond the distance the
+// filters keep between the controlled points (2·radius + margin + 2·lookahead = 0.95 m, plus 2σ of each
+// estimate): the followers, which lag their references, must not run into the robot ahead.
+TEST(SafetyRuns, ALeaderThatBrakesHardInATightColumnIsNotRunInto) {
+  Scenario s = io::parse_scenario(R"(
+leader:
+  goal: {x: 12.0, y: 0.0, heading_deg: 0.0}
+  max_speed: 1.5
+  max_accel: 3.0
+formation:
+  shape: column
+  count: 5
+  spacing: 1.2
+robot:
+  max_wheel_accel: 4.0
+sim:
+  settle_time: 8.0
+)",
+                                  "brake.yaml");
+  const Outcome with = run_watched(s, true);
+  EXPECT_EQ(with.summary.collisions.count, 0U);
+  EXPECT_GT(with.summary.safety.interventions, 0U) << "the filter held a follower back";
+  EXPECT_GE(with.summary.safety.min_distance_m.value_or(s.robot.min_separation), 2.0 * s.robot.radius);
+  EXPECT_LT(with.final_error_m, 0.3) << "every robot back at its place once the column has stopped";
+}
+
+// A wedge whose neighbours are 1.1 m apart, just beyond the distance the filters keep, through a turn: the
+// filter acts whenever the UWB noise brings two estimates close, and must leave the formation in place.
+TEST(SafetyRuns, AWedgeJustAboveTheSafetyDistanceKeepsItsShape) {
+  const Scenario s = io::parse_scenario(R"(
+leader:
+  start: {x: 0.0, y: 0.0, heading_deg: 0.0}
+  goal: {x: 16.0, y: 6.0, heading_deg: 40.0}
+formation:
+  shape: wedge
+  count: 6
+  spacing: 1.1
+sim:
+  settle_time: 6.0
+)",
+                                        "wedge.yaml");
+  const Outcome with = run_watched(s, true);
+  EXPECT_EQ(with.summary.collisions.count, 0U);
+  EXPECT_GE(with.summary.safety.min_distance_m.value_or(s.robot.min_separation), 2.0 * s.robot.radius);
+  EXPECT_GT(with.summary.safety.interventions, 0U);
+  EXPECT_LT(with.final_error_m, 0.3);
+  EXPECT_LT(with.summary.formation_rms_error_m, 0.1);
 }
 
 // A plan that clips a rock (planned anyway, as --allow-infeasible does): the filter keeps every robot off it.
