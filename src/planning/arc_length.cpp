@@ -74,10 +74,13 @@ double ArcLengthTable::parameter_at(double s) const {
   const double s_low = cumulative_[cell];
   const double cell_length = cumulative_[cell + 1] - s_low;
   double u = cell_length > 0.0 ? low + (high - low) * (s - s_low) / cell_length : low;
-  // Newton on f(u) = s(u) − s, falling back to bisection whenever a step leaves the bracket.
+  // Newton on f(u) = s(u) − s, falling back to bisection whenever a step leaves the bracket. 1e-12 m, or
+  // a few units in the last place of s on a path so long that 1e-12 m is below them (beyond about 1 km):
+  // otherwise f would never get there, and every inversion would run all its iterations.
+  const double tolerance = std::max(1e-12, 4.0 * (std::nextafter(s, 2.0 * s) - s));
   for (int iteration = 0; iteration < 60; ++iteration) {
     const double f = s_low + integrate(knots_[cell], u) - s;
-    if (std::abs(f) < 1e-12) break;
+    if (std::abs(f) < tolerance) break;
     if (f > 0.0)
       high = u;
     else
@@ -88,6 +91,103 @@ double ArcLengthTable::parameter_at(double s) const {
     if (high - low < 1e-15) break;
     u = next;
   }
+  return u;
+}
+
+namespace {
+// 4-point Gauss–Legendre nodes and weights on [−1, 1] (positive half).
+constexpr std::array<double, 2> kShortNodes{0.3399810435848563, 0.8611363115940526};
+constexpr std::array<double, 2> kShortWeights{0.6521451548625461, 0.3478548451374538};
+// A warm step may span this fraction of its table cell's length.
+constexpr double kMaxStepPerCell = 1.0 / 64.0;
+}  // namespace
+
+double ArcLengthCursor::restart(double s) {
+  const double u = arc_.parameter_at(s);
+  const auto upper = std::upper_bound(arc_.knots_.begin(), arc_.knots_.end(), u);
+  cell_ = std::min(static_cast<std::size_t>(std::max<std::ptrdiff_t>(1, upper - arc_.knots_.begin()) - 1),
+                   arc_.knots_.size() - 2);
+  u_ = u;
+  s_high_ = arc_.cumulative_[cell_];
+  s_low_ = arc_.integrate(arc_.knots_[cell_], u);
+  anchored_ = true;
+  return u;
+}
+
+double ArcLengthCursor::parameter_at(double s) {
+  if (s <= 0.0) return 0.0;
+  if (s >= arc_.length()) return arc_.knots_.back();
+  if (!anchored_) return restart(s);
+  const std::vector<double>& cumulative = arc_.cumulative_;
+  const std::vector<double>& knots = arc_.knots_;
+  // (s_high_ − s) is exact while s is near s(u_): the residual keeps the digits of the short step.
+  double behind = (s - s_high_) - s_low_;
+  if (behind < 0.0 || behind > kMaxStepPerCell * (cumulative[cell_ + 1] - cumulative[cell_])) return restart(s);
+  if (s >= cumulative[cell_ + 1]) {
+    while (cell_ + 2 < knots.size() && s >= cumulative[cell_ + 1]) ++cell_;
+    u_ = knots[cell_];
+    s_high_ = cumulative[cell_];
+    s_low_ = 0.0;
+    behind = s - s_high_;
+    if (behind > kMaxStepPerCell * (cumulative[cell_ + 1] - cumulative[cell_])) return restart(s);
+  }
+  // The cell lies on one segment: its polynomial directly, without locating u again at every node.
+  const auto segment_index = static_cast<std::size_t>(knots[cell_]);
+  const PolynomialSegment& segment = arc_.path_.segments()[std::min(segment_index, arc_.path_.segment_count() - 1)];
+  const double origin = static_cast<double>(segment_index);
+  const auto speed_at = [&](double u) { return segment.derivative(u - origin, 1).norm(); };
+  const auto short_length = [&](double u) {
+    const double half = 0.5 * (u - u_);
+    const double mid = 0.5 * (u + u_);
+    double sum = 0.0;
+    for (std::size_t i = 0; i < kShortNodes.size(); ++i) {
+      sum += kShortWeights[i] * (speed_at(mid - half * kShortNodes[i]) + speed_at(mid + half * kShortNodes[i]));
+    }
+    return sum * half;
+  };
+  double low = u_;
+  double high = knots[cell_ + 1];
+  // A third-order start from the series of u(s) at u_ (σ = |p'|, σ_u and σ_uu its rates in u),
+  // u ≈ u_ + Δ/σ − σ_u·Δ²/(2σ³) + (3σ_u² − σ·σ_uu)·Δ³/(6σ⁵), leaves an error of order Δ⁴: a step of a
+  // plan's sample then mostly meets the tolerance at its first evaluation.
+  const Eigen::Vector2d d1 = segment.derivative(u_ - origin, 1);
+  const double speed = d1.norm();
+  double u = 0.5 * (low + high);
+  if (speed > 0.0) {
+    const Eigen::Vector2d d2 = segment.derivative(u_ - origin, 2);
+    const double rate = d1.dot(d2) / speed;
+    const double curve = (d2.squaredNorm() + d1.dot(segment.derivative(u_ - origin, 3)) - rate * rate) / speed;
+    const double first = behind / speed;
+    u = std::clamp(u_ + first - 0.5 * rate * first * first / speed +
+                       (3.0 * rate * rate - speed * curve) * first * first * first / (6.0 * speed * speed),
+                   low, high);
+  }
+  double step = 0.0;  // s(u) − s(u_)
+  double evaluated = u_;
+  // Newton on f(u) = s(u) − s, kept inside the bracket by bisection as the table's inversion is.
+  for (int iteration = 0; iteration < 60; ++iteration) {
+    step = short_length(u);
+    evaluated = u;
+    const double f = (s_high_ - s) + (s_low_ + step);
+    if (std::abs(f) < 1e-12) break;
+    if (f > 0.0)
+      high = u;
+    else
+      low = u;
+    const double slope = speed_at(u);
+    double next = slope > 0.0 ? u - f / slope : 0.5 * (low + high);
+    if (!(next > low && next < high)) next = 0.5 * (low + high);
+    if (high - low < 1e-15) break;
+    u = next;
+  }
+  if (evaluated != u) step = short_length(u);
+  // s(u) = s_high_ + (s_low_ + step), summed without losing the low part (Knuth's two-sum).
+  const double low_part = s_low_ + step;
+  const double sum = s_high_ + low_part;
+  const double virtual_low = sum - s_high_;
+  s_low_ = (s_high_ - (sum - virtual_low)) + (low_part - virtual_low);
+  s_high_ = sum;
+  u_ = u;
   return u;
 }
 

@@ -15,17 +15,6 @@ namespace formation {
 
 std::string to_string(PathKind kind) { return enum_name<PathKind>(kPathKindNames, kind); }
 
-Eigen::Vector2d PolynomialSegment::derivative(double u, int order) const {
-  // Horner's rule on the differentiated coefficients k!/(k−order)!·c_k.
-  Eigen::Vector2d result = Eigen::Vector2d::Zero();
-  for (int k = 5; k >= order; --k) {
-    double factor = 1.0;
-    for (int j = 0; j < order; ++j) factor *= static_cast<double>(k - j);
-    result = result * u + factor * coefficients[static_cast<std::size_t>(k)];
-  }
-  return result;
-}
-
 namespace {
 double cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 }  // namespace

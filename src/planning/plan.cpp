@@ -263,17 +263,17 @@ FrameMotion frame_motion_at(const Plan& plan, std::size_t robot, double t) {
   return FrameEvaluator(plan.leader, plan.robots, plan.params.robot.wheel_base).motion(robot, std::max(0.0, t));
 }
 
-PlanSampler::PlanSampler(const Plan& plan) : plan_(plan), references_(plan.robots.size()) {}
+PlanSampler::PlanSampler(const Plan& plan) : plan_(plan), cursor_(plan.leader.arc()), references_(plan.robots.size()) {}
 
 const std::vector<ReferenceState>& PlanSampler::at(double t) {
   const double duration = plan_.leader.duration();
   const double clamped = std::clamp(t, 0.0, duration);
-  const LeaderSample sample = plan_.leader.sample_at(clamped);
+  const LeaderSample sample = plan_.leader.sample_at(clamped, cursor_);
   references_[0] = sample.state;
   if (references_.size() > 1) {
     // The leader's frame once for all its followers; a tree's deeper robots share theirs in the evaluator.
     const FrameMotion& leader = sample.geometry;
-    const Eigen::Vector2d heading = heading_vector(leader.heading);
+    const Eigen::Vector2d& heading = leader.velocity;  // (cos, sin) of its heading: the unit tangent
     const double wheel_base = plan_.params.robot.wheel_base;
     std::optional<FrameEvaluator> tree;
     for (std::size_t r = 1; r < references_.size(); ++r) {
@@ -479,8 +479,7 @@ bool evaluate(Plan& plan, LeaderLimits* limits, const PlanProgress& progress, do
     // The work done, counted as plan_pass_units counts it beforehand: the frames as the evaluator made them.
     const std::size_t frames_before = sampler.frames();
     const std::vector<ReferenceState>& now = sampler.at(plan.times[k]);
-    work += static_cast<double>(robots) * (limits ? kScalingPassUnits : 1.0) +
-            static_cast<double>(sampler.frames() - frames_before) * kTreeFrameUnits;
+    work += plan_pass_units(1.0, robots, sampler.frames() - frames_before, limits != nullptr);
     for (std::size_t r = 0; r < robots; ++r) {
       const ReferenceState& state = now[r];
       RobotPlan& robot = plan.robots[r];

@@ -32,8 +32,14 @@ std::size_t tree_frames_per_sample(const std::vector<FollowerSpec>& followers) {
   return frames;
 }
 
+namespace {
+// Units per sample for the leader's own sample (the profile, the arc-length inversion, the path's point and
+// frame), whatever the formation: a small formation's pass is mostly this (bench_cost_model).
+constexpr double kLeaderSampleUnits = 10.0;
+}  // namespace
+
 double plan_pass_units(double samples, std::size_t robots, std::size_t tree_frames, bool scaling) {
-  const double per_sample = static_cast<double>(robots) * (scaling ? kScalingPassUnits : 1.0) +
+  const double per_sample = kLeaderSampleUnits + static_cast<double>(robots) * (scaling ? kScalingPassUnits : 1.0) +
                             static_cast<double>(tree_frames) * kTreeFrameUnits;
   return samples * per_sample;
 }
@@ -46,7 +52,8 @@ void require_pass_budget(const PlanningParams& params, double duration, const st
   const double units = spent + plan_pass_units(samples, robots, frames, scaling);
   if (!(units <= params.max_samples)) {
     std::string detail =
-        std::to_string(robots) + " robots × " + format_value(duration) + " s / " + format_value(params.dt) + " s";
+        std::to_string(robots) + " robots and " + format_value(kLeaderSampleUnits) + " units of the leader's path per sample × " +
+        format_value(duration) + " s / " + format_value(params.dt) + " s";
     if (scaling) detail += ", " + format_value(kScalingPassUnits) + " units each while time scaling";
     if (frames > 0) detail += ", " + std::to_string(frames) + " frames of the followers' tree per sample";
     if (spent > 0.0) detail += ", " + format_value(spent) + " spent by the passes before";

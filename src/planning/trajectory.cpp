@@ -28,7 +28,11 @@ LeaderTrajectory::LeaderTrajectory(ArcLengthTable arc, MotionProfile profile, do
 
 LeaderTrajectory::Kinematics LeaderTrajectory::kinematics_at(double t) const {
   const ProfileSample sample = profile_.at(t);
-  const PathPoint point = arc_.path().evaluate(arc_.parameter_at(sample.s));
+  return kinematics_of(sample, arc_.parameter_at(sample.s));
+}
+
+LeaderTrajectory::Kinematics LeaderTrajectory::kinematics_of(const ProfileSample& sample, double u) const {
+  const PathPoint point = arc_.path().evaluate(u);
   return {sample, point, point.curvature()};
 }
 
@@ -91,8 +95,14 @@ ReferenceState LeaderTrajectory::state_of(double t, const Kinematics& k) const {
           omega, k.curvature,          wheels.left,          wheels.right,      k.sample.a};
 }
 
-LeaderSample LeaderTrajectory::sample_at(double t) const {
-  const Kinematics k = kinematics_at(t);
+LeaderSample LeaderTrajectory::sample_at(double t) const { return sample_of(t, kinematics_at(t)); }
+
+LeaderSample LeaderTrajectory::sample_at(double t, ArcLengthCursor& cursor) const {
+  const ProfileSample sample = profile_.at(t);
+  return sample_of(t, kinematics_of(sample, cursor.parameter_at(sample.s)));
+}
+
+LeaderSample LeaderTrajectory::sample_of(double t, const Kinematics& k) const {
   // Within the path both are the same point; beyond its ends (a rounding past them) geometry_at continues it.
   const bool inside = k.sample.s >= 0.0 && k.sample.s <= arc_.length();
   return {k.sample, state_of(t, k), inside ? geometry_of(k.point) : geometry_at(k.sample.s)};

@@ -188,6 +188,57 @@ TEST(ArcLength, IsMonotoneAndItsRateIsTheSpeed) {
   }
 }
 
+// The warm-started inversion against the exact one, at the arc lengths of a trapezoidal profile sampled in
+// time order (slow near the ends, repeated at standstill), with seeded jumps back and far ahead between.
+TEST(ArcLengthCursor, StaysWithinANanometreOfTheExactInversionOnRandomPaths) {
+  constexpr double kPositionTolerance = 1e-9;  // m, the accuracy the cursor promises
+  std::mt19937_64 rng(kSeed + 4);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::uniform_real_distribution<double> speed(0.05, 3.0);
+  for (int trial = 0; trial < kRandomPaths; ++trial) {
+    const Path path = random_cubic(rng);
+    const ArcLengthTable table(path, trial % 2 == 0 ? 64 : 3);  // coarse cells too: steps across them
+    ArcLengthCursor cursor(table);
+    const double top = speed(rng);
+    const double ramp = std::min(0.5 * table.length(), 0.5 * top * top);  // at 1 m/s²
+    const auto distance = [&](double t) {  // s(t) of a trapezoid at 1 m/s², rest until t = 0 and after the end
+      const double accel_time = std::sqrt(2.0 * ramp);
+      const double peak = accel_time;
+      const double cruise = (table.length() - 2.0 * ramp) / peak;
+      if (t <= 0.0) return 0.0;
+      if (t <= accel_time) return 0.5 * t * t;
+      if (t <= accel_time + cruise) return ramp + peak * (t - accel_time);
+      const double left = std::max(0.0, 2.0 * accel_time + cruise - t);
+      return table.length() - 0.5 * left * left;
+    };
+    const double end = 2.0 * std::sqrt(2.0 * ramp) + (table.length() - 2.0 * ramp) / std::sqrt(2.0 * ramp);
+    for (double t = -0.05; t <= end + 0.05; t += 0.01) {
+      double s = distance(t);
+      if (unit(rng) < 0.002) s = unit(rng) * table.length();  // a jump, then back to the profile
+      const double u = cursor.parameter_at(s);
+      const double exact = table.parameter_at(s);
+      const double error = (path.evaluate(u).position - path.evaluate(exact).position).norm();
+      ASSERT_LE(error, kPositionTolerance) << "trial " << trial << " t " << t << " s " << s;
+    }
+  }
+}
+
+// Nothing accumulates along a long path: 2·10⁵ short steps along 20 km, the last still within a nanometre.
+TEST(ArcLengthCursor, KeepsItsAccuracyOverManyStepsOnALongPath) {
+  const Path path = make_cubic_path({0.0, 0.0, 0.3}, {20000.0, 500.0, -0.2});
+  const ArcLengthTable table(path);
+  ArcLengthCursor cursor(table);
+  const double step = table.length() / 200000.0;
+  for (int i = 0; i <= 200000; ++i) {
+    const double s = step * i;
+    const double u = cursor.parameter_at(s);
+    if (i % 1000 == 0 || i == 200000) {
+      ASSERT_LE((path.evaluate(u).position - path.evaluate(table.parameter_at(s)).position).norm(), 1e-9)
+          << "step " << i;
+    }
+  }
+}
+
 TEST(ArcLength, RefusesAnEmptyGrid) {
   const Path path(PathKind::hermite, {line_segment({0.0, 0.0}, {1.0, 0.0})});
   EXPECT_THROW(ArcLengthTable(path, 0), std::invalid_argument);

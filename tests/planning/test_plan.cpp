@@ -1074,8 +1074,14 @@ TEST(MakePlan, RefusesInvalidScenarios) {
 
 bool same_bits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
 
+// The same bits, or with `tolerance` > 0 within it relative to the larger magnitude (or 1).
+bool agree(double a, double b, double tolerance) {
+  if (tolerance == 0.0) return same_bits(a, b);
+  return std::abs(a - b) <= tolerance * std::max({1.0, std::abs(a), std::abs(b)});
+}
+
 // The first field in which two states differ bit for bit, with both values; empty when none does.
-std::string state_difference(const ReferenceState& a, const ReferenceState& b) {
+std::string state_difference(const ReferenceState& a, const ReferenceState& b, double tolerance = 0.0) {
   const std::array<std::pair<const char*, std::pair<double, double>>, 10> fields{{
       {"t", {a.t, b.t}},
       {"x", {a.x, b.x}},
@@ -1089,14 +1095,14 @@ std::string state_difference(const ReferenceState& a, const ReferenceState& b) {
       {"accel", {a.accel, b.accel}},
   }};
   for (const auto& [name, values] : fields) {
-    if (!same_bits(values.first, values.second)) {
+    if (!agree(values.first, values.second, tolerance)) {
       return std::string(name) + ": " + format_value(values.first) + " vs " + format_value(values.second);
     }
   }
   return "";
 }
 
-std::string paper_difference(const PaperVelocity& a, const PaperVelocity& b) {
+std::string paper_difference(const PaperVelocity& a, const PaperVelocity& b, double tolerance = 0.0) {
   const std::array<std::pair<const char*, std::pair<double, double>>, 4> fields{{
       {"v", {a.v, b.v}},
       {"omega", {a.omega, b.omega}},
@@ -1104,7 +1110,7 @@ std::string paper_difference(const PaperVelocity& a, const PaperVelocity& b) {
       {"v_right", {a.v_right, b.v_right}},
   }};
   for (const auto& [name, values] : fields) {
-    if (!same_bits(values.first, values.second)) {
+    if (!agree(values.first, values.second, tolerance)) {
       return std::string(name) + ": " + format_value(values.first) + " vs " + format_value(values.second);
     }
   }
@@ -1162,7 +1168,13 @@ std::vector<NamedParams> function_formations() {
   return formations;
 }
 
-TEST(PlanSampler, EqualsReferenceAtBitForBitAtEveryTimeAndBeyondTheEnds) {
+// The sampler's inversion is warm-started (ArcLengthCursor), reference_at's exact: the same arc length to
+// 1e-12 m, so every field agrees to a relative 1e-9.
+constexpr double kSamplerTolerance = 1e-9;
+// The paper's follower velocities difference those positions over 1 cm: their rounding is 1e-12 m / (1 cm)².
+constexpr double kPaperTolerance = 1e-6;
+
+TEST(PlanSampler, EqualsReferenceAtAtEveryTimeAndBeyondTheEnds) {
   for (const auto& [label, params] : function_formations()) {
     const Plan plan = make_plan(params);
     ASSERT_GE(plan.robots.size(), 3U) << label;
@@ -1177,7 +1189,7 @@ TEST(PlanSampler, EqualsReferenceAtBitForBitAtEveryTimeAndBeyondTheEnds) {
     std::vector<double> times;
     for (std::size_t k = 0; k < plan.times.size(); ++k) times.push_back(plan.times[k]);
     // Past the end (holding at the goal) and before 0 (at rest at the start), and seeded random times in
-    // between, out of order: the sampler keeps nothing from one call to the next that changes a value.
+    // between, out of order: what the sampler keeps from one call to the next changes no value beyond rounding.
     for (const double t : {end + 1e-9, end + 0.5 * params.dt, end + 1.0, end + 100.0, -1e-9, -0.05, -3.0}) {
       times.push_back(t);
     }
@@ -1191,14 +1203,14 @@ TEST(PlanSampler, EqualsReferenceAtBitForBitAtEveryTimeAndBeyondTheEnds) {
       ASSERT_EQ(all.size(), plan.robots.size()) << label;
       for (std::size_t r = 0; r < plan.robots.size(); ++r) {
         const ReferenceState expected = reference_at(plan, r, t);
-        ASSERT_EQ(state_difference(all[r], expected), "")
+        ASSERT_EQ(state_difference(all[r], expected, kSamplerTolerance), "")
             << label << ", " << plan.robots[r].name << " at t = " << format_value(t);
       }
     }
   }
 }
 
-TEST(PaperVelocityAt, EqualsTheTableOfEverySampleBitForBit) {
+TEST(PaperVelocityAt, EqualsTheTableOfEverySample) {
   for (const auto& [label, params] : function_formations()) {
     const Plan plan = make_plan(params);
     const std::vector<SampledRobot> samples = sample_plan(plan);
@@ -1206,7 +1218,7 @@ TEST(PaperVelocityAt, EqualsTheTableOfEverySampleBitForBit) {
     for (std::size_t r = 0; r < plan.robots.size(); ++r) {
       ASSERT_EQ(samples[r].paper.size(), plan.times.size()) << label;
       for (std::size_t k = 0; k < plan.times.size(); ++k) {  // k = 0 and the last (a reused radius) included
-        ASSERT_EQ(paper_difference(paper_velocity_at(plan, r, k), samples[r].paper[k]), "")
+        ASSERT_EQ(paper_difference(paper_velocity_at(plan, r, k), samples[r].paper[k], kPaperTolerance), "")
             << label << ", " << plan.robots[r].name << " at sample " << k << " of " << plan.times.size();
       }
       if (r > 0) {  // the followers' first sample has no speed yet; the table is not all zeros

@@ -144,13 +144,16 @@ void require_drivable(const Plan& plan, bool allow_infeasible);
 [[nodiscard]] FrameMotion frame_motion_at(const Plan& plan, std::size_t robot, double t);
 
 /// Every robot's reference at one time after another, in O(robots) memory: the leader's frame is computed
-/// once per time and shared by its followers, as the frames of a tree's inner robots are by theirs.
+/// once per time and shared by its followers, as the frames of a tree's inner robots are by theirs. Its
+/// arc-length inversion starts from the previous time's (ArcLengthCursor): times in order cost a short
+/// step each, and any time gives reference_at's values to within 1e-9 m.
 class PlanSampler {
  public:
   explicit PlanSampler(const Plan& plan);
   PlanSampler(Plan&&) = delete;  // it keeps a reference
 
-  /// reference_at(plan, r, t) of every robot r, indexed like Plan::robots; valid until the next call.
+  /// reference_at(plan, r, t) of every robot r (to the cursor's rounding), indexed like Plan::robots; valid
+  /// until the next call.
   [[nodiscard]] const std::vector<ReferenceState>& at(double t);
 
   /// The frames of followers' trees computed by every call so far (tree_frames_per_sample per call).
@@ -158,6 +161,7 @@ class PlanSampler {
 
  private:
   const Plan& plan_;
+  ArcLengthCursor cursor_;  // the leader's inversion, warm-started from the previous time
   std::vector<ReferenceState> references_;
   std::size_t frames_{0};
 };

@@ -86,6 +86,9 @@ class LeaderTrajectory {
   [[nodiscard]] ReferenceState state_at(double t) const;
   /// state_at(t) and geometry_at(profile().at(t).s) at once, the path evaluated once for both.
   [[nodiscard]] LeaderSample sample_at(double t) const;
+  /// The same with the arc-length inversion warm-started by `cursor` (times mostly in order): within
+  /// 1e-12 m of sample_at's arc length (ArcLengthCursor).
+  [[nodiscard]] LeaderSample sample_at(double t, ArcLengthCursor& cursor) const;
   /// The paper's eq (10)–(14) at time t.
   [[nodiscard]] PaperVelocity paper_at(double t) const;
 
@@ -96,6 +99,8 @@ class LeaderTrajectory {
     double curvature;
   };
   [[nodiscard]] Kinematics kinematics_at(double t) const;
+  [[nodiscard]] Kinematics kinematics_of(const ProfileSample& sample, double u) const;
+  [[nodiscard]] LeaderSample sample_of(double t, const Kinematics& k) const;
   [[nodiscard]] ReferenceState state_of(double t, const Kinematics& k) const;
   [[nodiscard]] static FrameMotion geometry_of(const PathPoint& point);
 
