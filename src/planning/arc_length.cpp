@@ -162,6 +162,10 @@ double ArcLengthCursor::parameter_at(double s) {
                        (3.0 * rate * rate - speed * curve) * first * first * first / (6.0 * speed * speed),
                    low, high);
   }
+  // 1e-12 m, or what one unit in the last place of u moves along a long segment (1e-11 m on 10⁵ m):
+  // nothing finer can be reached.
+  const double resolution = std::nextafter(high, 2.0 * high + 1.0) - high;
+  const double tolerance = std::max(1e-12, 4.0 * speed * resolution);
   double step = 0.0;  // s(u) − s(u_)
   double evaluated = u_;
   // Newton on f(u) = s(u) − s, kept inside the bracket by bisection as the table's inversion is.
@@ -169,7 +173,7 @@ double ArcLengthCursor::parameter_at(double s) {
     step = short_length(u);
     evaluated = u;
     const double f = (s_high_ - s) + (s_low_ + step);
-    if (std::abs(f) < 1e-12) break;
+    if (std::abs(f) < tolerance) break;
     if (f > 0.0)
       high = u;
     else
@@ -177,7 +181,7 @@ double ArcLengthCursor::parameter_at(double s) {
     const double slope = speed_at(u);
     double next = slope > 0.0 ? u - f / slope : 0.5 * (low + high);
     if (!(next > low && next < high)) next = 0.5 * (low + high);
-    if (high - low < 1e-15) break;
+    if (high - low <= 2.0 * resolution) break;
     u = next;
   }
   if (evaluated != u) step = short_length(u);
