@@ -45,14 +45,16 @@ def test_table_equals_plan_csv_to_the_last_bit(tmp_path, command):
         assert np.array_equal(table[name], column), name
 
 
-def test_reference_equals_the_sampled_table_bit_for_bit():
+def test_reference_equals_the_sampled_table():
+    # The table's sampler warm-starts its arc-length inversion, reference() inverts exactly: the same to
+    # 1e-12 m of arc length, so to a relative 1e-9 in every field.
     plan = formation.plan()
     table = plan.table()
     for robot in plan.robots:
         rows = table["robot"] == robot
         reference = plan.reference(robot, table["t"][rows])
         for field in REFERENCE_FIELDS:
-            assert np.array_equal(reference[field], table[field][rows]), (robot, field)
+            assert np.allclose(reference[field], table[field][rows], rtol=1e-9, atol=1e-9), (robot, field)
     assert np.array_equal(plan.times, table["t"][table["robot"] == "leader"])
 
 
