@@ -51,9 +51,9 @@ void require_pass_budget(const PlanningParams& params, double duration, const st
   const std::size_t frames = tree_frames_per_sample(followers);
   const double units = spent + plan_pass_units(samples, robots, frames, scaling);
   if (!(units <= params.max_samples)) {
-    std::string detail =
-        std::to_string(robots) + " robots and " + format_value(kLeaderSampleUnits) + " units of the leader's path per sample × " +
-        format_value(duration) + " s / " + format_value(params.dt) + " s";
+    std::string detail = std::to_string(robots) + " robots and " + format_value(kLeaderSampleUnits) +
+                         " units of the leader's path per sample × " + format_value(duration) + " s / " +
+                         format_value(params.dt) + " s";
     if (scaling) detail += ", " + format_value(kScalingPassUnits) + " units each while time scaling";
     if (frames > 0) detail += ", " + std::to_string(frames) + " frames of the followers' tree per sample";
     if (spent > 0.0) detail += ", " + format_value(spent) + " spent by the passes before";

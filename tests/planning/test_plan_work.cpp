@@ -118,13 +118,13 @@ TEST(PlanWork, AFarGoalIsRefusedByTheDefaultBudgetForItsLeadersSamples) {
   params.leader.start = {0.0, 0.0, 0.0};
   params.leader.goal = {1e6, 0.0, 0.0};
   test_support::expect_parameter_error(
-      [&] { static_cast<void>(make_plan(params)); }, "dt",
-      "sampling the plan would need 13000052",
+      [&] { static_cast<void>(make_plan(params)); }, "dt", "sampling the plan would need 13000052",
       " samples (3 robots and 10 units of the leader's path per sample × 1000004 s / 0.01 s; limit 1000000000, "
       "raise it with --max-samples)");
   params.leader.goal = {1e5, 0.0, 0.0};
   const std::vector<FollowerSpec> followers = formation_followers(params.formation);
-  EXPECT_NO_THROW(require_pass_budget(params, unscaled_duration(params.leader), followers, false, 0.0, "dt", "sampling"));
+  EXPECT_NO_THROW(
+      require_pass_budget(params, unscaled_duration(params.leader), followers, false, 0.0, "dt", "sampling"));
 }
 
 TEST(PlanWork, TimeScalingPassesTogetherDoTheirWorkWithinTheBudget) {

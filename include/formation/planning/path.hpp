@@ -32,8 +32,7 @@ struct PolynomialSegment {
   [[nodiscard]] Eigen::Vector2d derivative(double u, int order) const {
     // Horner's rule on the differentiated coefficients k!/(k−order)!·c_k; inline, so that a constant order
     // unrolls (it is the innermost call of the arc-length inversion).
-    constexpr double kFactors[4][6]{
-        {1, 1, 1, 1, 1, 1}, {0, 1, 2, 3, 4, 5}, {0, 0, 2, 6, 12, 20}, {0, 0, 0, 6, 24, 60}};
+    constexpr double kFactors[4][6]{{1, 1, 1, 1, 1, 1}, {0, 1, 2, 3, 4, 5}, {0, 0, 2, 6, 12, 20}, {0, 0, 0, 6, 24, 60}};
     Eigen::Vector2d result = Eigen::Vector2d::Zero();
     for (int k = 5; k >= order; --k) {
       result = result * u + kFactors[order][k] * coefficients[static_cast<std::size_t>(k)];
