@@ -122,7 +122,7 @@ double ArcLengthCursor::parameter_at(double s) {
   const std::vector<double>& knots = arc_.knots_;
   // (s_high_ − s) is exact while s is near s(u_): the residual keeps the digits of the short step.
   double behind = (s - s_high_) - s_low_;
-  if (behind < 0.0 || behind > kMaxStepPerCell * (cumulative[cell_ + 1] - cumulative[cell_])) return restart(s);
+  if (!(behind >= 0.0 && behind <= kMaxStepPerCell * (cumulative[cell_ + 1] - cumulative[cell_]))) return restart(s);
   if (s >= cumulative[cell_ + 1]) {
     while (cell_ + 2 < knots.size() && s >= cumulative[cell_ + 1]) ++cell_;
     u_ = knots[cell_];

@@ -35,10 +35,11 @@ TEST(LimitsBeforePlanning, ARunsRobotStepsAreRefusedBeforePlanning) {
   scenario.sim.duration = 1000.0;
   scenario.output.rate = 1.0;
   test_support::expect_parameter_message(
-      [&] { check_before_planning(scenario, 1e5, true); }, "sim.duration",
-      "a run of 1000 s in steps of 0.01 s for 3 robots would need 300006 samples (limit 100000, raise it with "
+      [&] { check_before_planning(scenario, 2.8e5, true); }, "sim.duration",
+      "a run of 1000 s in steps of 0.01 s for 3 robots would need 300006 samples (limit 280000, raise it with "
       "--max-samples)");
-  EXPECT_NO_THROW(check_before_planning(scenario, 1e5, false));  // a plan does not run
+  // A plan does not run: its own 249 457 units (the leader's samples among them) fit.
+  EXPECT_NO_THROW(check_before_planning(scenario, 2.8e5, false));
 }
 
 TEST(LimitsBeforePlanning, ThePlansOwnBudgetComesFirst) {
