@@ -375,14 +375,18 @@ CommandLine::CommandLine() : state_(std::make_unique<State>()) {
       "DIR/summary.json and DIR/report.html, against the truth when given.");
   localize->add_option("scenario", options.scenario_file,
                        "Scenario YAML file (default: the built-in default scenario)");
-  // The measurements: CSV logs or a recording, one of the two.
-  CLI::Option_group* log = localize->add_option_group("log", "The measurements (one of)");
-  log->add_option("--ranges", logs.ranges, "RANGES.csv: t, anchor, range and optionally tag, one range a row");
-  auto* recording = log->add_option(
+  // The measurements: CSV logs or a recording, one of the two. Checked after parsing rather than by an
+  // option group with require_option, on which CLI11 2.3 loops forever for some stray arguments.
+  auto* ranges =
+      localize->add_option("--ranges", logs.ranges, "RANGES.csv: t, anchor, range and optionally tag, one range a row");
+  auto* recording = localize->add_option(
       "--recording", logs.recording,
       "RUN.mcap of `run --record` or `launch --record`: a robot's measured ranges and wheel speeds, the robot\n"
       "starting where the scenario's plan starts it");
-  log->require_option(1);
+  recording->excludes(ranges);
+  localize->parse_complete_callback([ranges, recording] {
+    if (ranges->count() == 0 && recording->count() == 0) throw CLI::RequiredError("--ranges or --recording");
+  });
   localize->add_option("--odometry", logs.odometry, "ODOM.csv: t, v_left, v_right (wheel ground speeds, m/s)")
       ->excludes(recording);
   localize

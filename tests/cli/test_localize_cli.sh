@@ -43,8 +43,10 @@ grep -qxF "error: bad.csv: offset 0: not an MCAP file (it does not start with MC
   fail "message: $(cat err.txt)"
 [[ ! -e bad ]] || fail "a refused recording left bad/"
 "$formation" localize --ranges bad.csv --recording bad.csv --out bad >/dev/null 2>err.txt && fail "both logs accepted"
-grep -qF "Exactly 1 option from [--ranges,--recording] is required and 2 were given" err.txt ||
+grep -qF -- "--ranges excludes --recording" err.txt ||
   fail "message: $(cat err.txt)"
+"$formation" localize --out bad >/dev/null 2>err.txt && fail "no log accepted"
+grep -qF -- "--ranges or --recording is required" err.txt || fail "message: $(cat err.txt)"
 "$formation" localize --ranges bad.csv --robot left --out bad >/dev/null 2>err.txt && fail "--robot without a recording"
 grep -qF -- "--robot requires --recording" err.txt || fail "message: $(cat err.txt)"
 
