@@ -15,6 +15,7 @@ gtest_discover_tests(test_dds_messages DISCOVERY_TIMEOUT 60)
 # tests/record/check_mcap.mjs (installed by scripts/install-deps.sh).
 add_executable(test_recording test_recording.cpp)
 target_link_libraries(test_recording PRIVATE formation_dds_with_messages GTest::gtest_main formation_warnings)
+target_include_directories(test_recording PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 gtest_discover_tests(test_recording DISCOVERY_TIMEOUT 60 PROPERTIES RESOURCE_LOCK formation_record_domain)
 if(FORMATION_DDS_RUNTIME_TESTS AND FORMATION_NODE_EXECUTABLE)
   add_test(NAME record_run_and_launch

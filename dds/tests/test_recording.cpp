@@ -15,13 +15,14 @@
 #include <sstream>
 #include <thread>
 
-#include "formation/core/validation.hpp"
 #include "formation/core/angles.hpp"
+#include "formation/core/validation.hpp"
 #include "formation/dds/recording.hpp"
 #include "formation/dds/run_recording.hpp"
 #include "formation/io/recording_log.hpp"
 #include "formation/planning/plan.hpp"
 #include "formation/sim/simulator.hpp"
+#include "support/scenarios.hpp"
 
 namespace formation::dds {
 namespace {
@@ -177,15 +178,7 @@ TEST(Recording, ItsReplayGivesTheRunsEstimatesToTheBit) {
 }
 
 TEST(Recording, ItsReplayGivesTheRunsEstimatesToTheBitRangeByRangeWithTags) {
-  Scenario s = replayed_run();
-  s.ekf.update = UwbUpdate::ranges;
-  s.uwb.schedule = UwbSchedule::round_robin;
-  s.uwb.rate = 50.0;
-  s.uwb.tags = {{0.2, 0.1, 0.3}, {-0.2, -0.1, 0.3}};
-  s.uwb.estimate_bias = true;
-  s.uwb.anchor_bias = {0.1, 0.2, 0.15, 0.05};
-  s.uwb.outlier_distribution = OutlierDistribution::exponential;
-  s.uwb.outlier_magnitude = 0.3;
+  Scenario s = test_support::with_real_ranging(replayed_run());
   s.uwb.loss_probability = 0.1;
   static_cast<void>(replay_recording(s, 0, 0.0));
 }

@@ -12,6 +12,7 @@
 #include "formation/planning/plan.hpp"
 #include "formation/sim/scenario.hpp"
 #include "formation/sim/simulator.hpp"
+#include "support/scenarios.hpp"
 
 namespace formation {
 namespace {
@@ -64,16 +65,7 @@ Scenario short_run() {
 TEST(ReplayRun, ReproducesTheRobotsFixModeEstimatesExactly) { expect_replay_reproduces_the_run(short_run()); }
 
 TEST(ReplayRun, ReproducesTheRobotsRangesModeEstimatesExactly) {
-  Scenario s = short_run();
-  s.ekf.update = UwbUpdate::ranges;
-  s.uwb.schedule = UwbSchedule::round_robin;
-  s.uwb.rate = 50.0;
-  s.uwb.tags = {{0.2, 0.1, 0.3}, {-0.2, -0.1, 0.3}};
-  s.uwb.estimate_bias = true;
-  s.uwb.anchor_bias = {0.1, 0.2, 0.15, 0.05};
-  s.uwb.outlier_distribution = OutlierDistribution::exponential;
-  s.uwb.outlier_magnitude = 0.3;
-  expect_replay_reproduces_the_run(s);
+  expect_replay_reproduces_the_run(test_support::with_real_ranging(short_run()));
 }
 
 }  // namespace

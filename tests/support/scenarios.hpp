@@ -44,4 +44,18 @@ inline Scenario curvy(double dt) {
   return scenario;
 }
 
+/// `scenario` ranging as real hardware does: range by range, round robin at 50 Hz from two tags, every
+/// anchor biased and the biases estimated on line, exponential NLOS outliers of 0.3 m.
+inline Scenario with_real_ranging(Scenario s) {
+  s.ekf.update = UwbUpdate::ranges;
+  s.uwb.schedule = UwbSchedule::round_robin;
+  s.uwb.rate = 50.0;
+  s.uwb.tags = {{0.2, 0.1, 0.3}, {-0.2, -0.1, 0.3}};
+  s.uwb.estimate_bias = true;
+  s.uwb.anchor_bias = {0.1, 0.2, 0.15, 0.05};
+  s.uwb.outlier_distribution = OutlierDistribution::exponential;
+  s.uwb.outlier_magnitude = 0.3;
+  return s;
+}
+
 }  // namespace formation::test_support
