@@ -21,7 +21,7 @@ namespace {
 namespace fs = std::filesystem;
 using test_support::expect_scenario_error;
 
-const fs::path kExamples = (fs::path(__FILE__).parent_path() / ".." / ".." / "examples").lexically_normal();
+const fs::path kExamples = fs::path(FORMATION_SOURCE_DIR) / "examples";
 
 TEST(ReshapeFile, TransitionsAreReadAndPrintedBack) {
   const Scenario s = io::parse_scenario(
