@@ -132,6 +132,21 @@ function ticksEvery(lo, hi, step) {
 }
 const tickLabel = (value, step) => value.toFixed(Math.max(0, -Math.floor(Math.log10(step) + 1e-9)));
 
+// A panel's grid lines at the ticks, their labels and the axes' titles. The zero line is drawn as an axis,
+// except across time (`timeAxis`), whose zero is only where the recording began.
+function gridAndLabels(parts, { x, left, right, top, bottom, sx, sy }, xt, yt, xTitle, yTitle, { timeAxis = false } = {}) {
+  for (const v of xt.values) {
+    parts.push(`<line x1="${num(sx(v))}" y1="${top}" x2="${num(sx(v))}" y2="${bottom}" stroke="${!timeAxis && v === 0 ? kAxis : kGrid}"/>`);
+    parts.push(`<text x="${num(sx(v))}" y="${bottom + 17}" font-size="12" fill="${kMuted}" text-anchor="middle" ${kFont}>${tickLabel(v, xt.step)}</text>`);
+  }
+  for (const v of yt.values) {
+    parts.push(`<line x1="${left}" y1="${num(sy(v))}" x2="${right}" y2="${num(sy(v))}" stroke="${v === 0 ? kAxis : kGrid}"/>`);
+    parts.push(`<text x="${left - 6}" y="${num(sy(v) + 4)}" font-size="12" fill="${kMuted}" text-anchor="end" ${kFont}>${tickLabel(v, yt.step)}</text>`);
+  }
+  parts.push(`<text x="${(left + right) / 2}" y="${bottom + (timeAxis ? 34 : 36)}" font-size="12.5" fill="${kMuted}" text-anchor="middle" ${kFont}>${xTitle}</text>`);
+  parts.push(`<text transform="translate(${x + 16},${(top + bottom) / 2}) rotate(-90)" font-size="12.5" fill="${kMuted}" text-anchor="middle" ${kFont}>${yTitle}</text>`);
+}
+
 function extent(values, pad) {
   let lo = Math.min(...values), hi = Math.max(...values);
   if (!(hi > lo)) { lo -= 0.5; hi += 0.5; }
@@ -201,17 +216,7 @@ function timePlot({ x, y, w, h, title, unit, series, t0, t1 }) {
   const sx = (t) => left + ((t - t0) / (t1 - t0)) * (right - left);
   const sy = (v) => bottom - ((v - v0) / (v1 - v0)) * (bottom - top);
   const parts = [panelFrame(x, y, w, h, title)];
-  const tt = ticks(t0, t1, 8), vt = ticks(v0, v1, 5);
-  for (const t of tt.values) {
-    parts.push(`<line x1="${num(sx(t))}" y1="${top}" x2="${num(sx(t))}" y2="${bottom}" stroke="${kGrid}"/>`);
-    parts.push(`<text x="${num(sx(t))}" y="${bottom + 17}" font-size="12" fill="${kMuted}" text-anchor="middle" ${kFont}>${tickLabel(t, tt.step)}</text>`);
-  }
-  for (const v of vt.values) {
-    parts.push(`<line x1="${left}" y1="${num(sy(v))}" x2="${right}" y2="${num(sy(v))}" stroke="${v === 0 ? kAxis : kGrid}"/>`);
-    parts.push(`<text x="${left - 6}" y="${num(sy(v) + 4)}" font-size="12" fill="${kMuted}" text-anchor="end" ${kFont}>${tickLabel(v, vt.step)}</text>`);
-  }
-  parts.push(`<text x="${(left + right) / 2}" y="${bottom + 34}" font-size="12.5" fill="${kMuted}" text-anchor="middle" ${kFont}>time (s, message stamps)</text>`);
-  parts.push(`<text transform="translate(${x + 16},${(top + bottom) / 2}) rotate(-90)" font-size="12.5" fill="${kMuted}" text-anchor="middle" ${kFont}>${esc(unit)}</text>`);
+  gridAndLabels(parts, { x, left, right, top, bottom, sx, sy }, ticks(t0, t1, 8), ticks(v0, v1, 5), "time (s, message stamps)", esc(unit), { timeAxis: true });
   parts.push(`<clipPath id="clip${x}_${y}"><rect x="${left}" y="${top}" width="${right - left}" height="${bottom - top}"/></clipPath>`);
   const drawn = [];
   for (const s of series) {
@@ -247,17 +252,8 @@ function topDown({ x, y, w, h, title }) {
   const sx = (v) => left + (v - x0) * scale, sy = (v) => bottom - (v - y0) * scale;
   const parts = [panelFrame(x, y, w, h, title)];
   const xt = ticks(x0, x1, 10);
-  const yt = ticksEvery(y0, y1, xt.step);  // the same spacing on both axes: the grid's squares
-  for (const v of xt.values) {
-    parts.push(`<line x1="${num(sx(v))}" y1="${top}" x2="${num(sx(v))}" y2="${bottom}" stroke="${v === 0 ? kAxis : kGrid}"/>`);
-    parts.push(`<text x="${num(sx(v))}" y="${bottom + 17}" font-size="12" fill="${kMuted}" text-anchor="middle" ${kFont}>${tickLabel(v, xt.step)}</text>`);
-  }
-  for (const v of yt.values) {
-    parts.push(`<line x1="${left}" y1="${num(sy(v))}" x2="${right}" y2="${num(sy(v))}" stroke="${v === 0 ? kAxis : kGrid}"/>`);
-    parts.push(`<text x="${left - 6}" y="${num(sy(v) + 4)}" font-size="12" fill="${kMuted}" text-anchor="end" ${kFont}>${tickLabel(v, xt.step)}</text>`);
-  }
-  parts.push(`<text x="${(left + right) / 2}" y="${bottom + 36}" font-size="12.5" fill="${kMuted}" text-anchor="middle" ${kFont}>map x (m)</text>`);
-  parts.push(`<text transform="translate(${x + 16},${(top + bottom) / 2}) rotate(-90)" font-size="12.5" fill="${kMuted}" text-anchor="middle" ${kFont}>map y (m)</text>`);
+  // The same spacing on both axes: the grid's squares.
+  gridAndLabels(parts, { x, left, right, top, bottom, sx, sy }, xt, ticksEvery(y0, y1, xt.step), "map x (m)", "map y (m)");
   const items = [];
   for (const robot of robots) {
     const robotData = data.get(robot);

@@ -31,7 +31,9 @@
 #include "formation/dds/messages.hpp"
 #include "formation/dds/process.hpp"
 #include "formation/io/scenario_file.hpp"
+#include "process_group.hpp"
 #include "robots_csv.hpp"
+#include "scratch.hpp"
 
 namespace formation::dds {
 namespace {
@@ -103,28 +105,21 @@ Received parse_peer_output(const std::string& text) {
 }
 
 using formation::dds::test::read_robots_csv;
+using formation::dds::test::ProcessGroup;
+using formation::dds::test::Scratch;
 
 double num(const std::map<std::string, std::string>& row, const std::string& column) {
   return std::stod(row.at(column));
 }
 
 /// The formation's processes of one case, their outputs kept and shown when the case fails.
-class Formation {
+class Formation : public ProcessGroup {
  public:
-  explicit Formation(std::string network) : network_(std::move(network)), dir_(make_dir()) {}
-  ~Formation() {
-    for (auto& [name, process] : processes_) {
-      if (process.running()) static_cast<void>(process.stop(5.0));
-    }
-    pump();
-    if (::testing::Test::HasFailure()) {
-      for (const auto& [name, text] : output_) std::cerr << "----- " << name << " -----\n" << text;
-      std::cerr << "outputs kept in " << dir_ << "\n";
-    } else {
-      std::error_code ignored;
-      std::filesystem::remove_all(dir_, ignored);
-    }
-  }
+  explicit Formation(std::string network)
+      : network_(std::move(network)),
+        dir_(::testing::UnitTest::GetInstance()->current_test_info()->name(), "formation-interop") {}
+  // The processes end before their output folder is removed.
+  ~Formation() { stop_all(); }
   Formation(const Formation&) = delete;
   Formation& operator=(const Formation&) = delete;
 
@@ -134,33 +129,14 @@ class Formation {
     args.insert(args.end(), {kScenario, "--domain", std::to_string(kDomain), "--network", network_});
     start(name, args, {"CYCLONEDDS_URI="});
   }
-  void start(const std::string& name, const std::vector<std::string>& argv, const std::vector<std::string>& env) {
-    processes_.emplace(name, ChildProcess(argv, {env, true, true}));
-  }
-  void pump() {
-    for (auto& [name, process] : processes_) {
-      for (const std::string& line : process.read_output()) output_[name] += line + "\n";
-    }
-  }
-  std::optional<ExitStatus> poll(const std::string& name) { return processes_.at(name).poll(); }
-  std::optional<ExitStatus> wait(const std::string& name, double seconds) {
-    const Clock::time_point start = Clock::now();
-    while (seconds_since(start) < seconds) {
-      pump();
-      if (auto status = processes_.at(name).poll()) return status;
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    return std::nullopt;
-  }
-  [[nodiscard]] const std::string& output(const std::string& name) { return output_[name]; }
-  [[nodiscard]] const std::filesystem::path& dir() const { return dir_; }
+  [[nodiscard]] const std::filesystem::path& dir() const { return dir_.path(); }
 
   /// The world, after the peer has matched left's writers. While it waits for the node-less robot
   /// (--start-timeout) the formation's side matches the peer's readers: measured up to 5.5 s after
   /// the peer matched, with Fast DDS on the Humble localhost-only settings. Paced (--rate 2) so that
   /// a later match on a loaded machine misses only the first steps.
   void start_world() {
-    node("world", {"world", "--out", dir_.string(), "--no-report", "--start-timeout", "8", "--rate", "2"});
+    node("world", {"world", "--out", dir_.path().string(), "--no-report", "--start-timeout", "8", "--rate", "2"});
   }
 
   /// Waits for the world and the two nodes to complete the run.
@@ -174,18 +150,8 @@ class Formation {
   }
 
  private:
-  static std::filesystem::path make_dir() {
-    const std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
-    const std::filesystem::path dir =
-        std::filesystem::temp_directory_path() / ("formation-interop-" + std::to_string(getpid()) + "-" + name);
-    std::filesystem::remove_all(dir);
-    return dir;
-  }
-
   std::string network_;
-  std::filesystem::path dir_;
-  std::map<std::string, ChildProcess> processes_;
-  std::map<std::string, std::string> output_;
+  Scratch dir_;  ///< the world's output folder
 };
 
 /// Every received sample against robots.csv, and the node-less robot against the Twist sent to it.

@@ -24,8 +24,6 @@
 #include <thread>
 #include <vector>
 
-#include <dds/ddsi/ddsi_serdata.h>
-
 #include "formation/control/frame_broadcast.hpp"
 #include "formation/core/validation.hpp"
 #include "formation/dds/entities.hpp"
@@ -34,6 +32,7 @@
 #include "formation/dds/nodes.hpp"
 #include "formation/planning/plan.hpp"
 #include "formation/sim/scenario.hpp"
+#include "wire_bytes.hpp"
 
 namespace formation::dds {
 namespace {
@@ -81,7 +80,8 @@ template <typename T>
 class WireCapture {
  public:
   explicit WireCapture(const std::string& topic)
-      : domain_(200 + static_cast<std::uint32_t>(getpid() % 30)),
+      : topic_(topic),
+        domain_(200 + static_cast<std::uint32_t>(getpid() % 30)),
         writer_participant_(domain_),
         reader_participant_(domain_),
         writer_(writer_participant_, topic, QosProfile::ros_default),
@@ -89,23 +89,7 @@ class WireCapture {
 
   /// The bytes of `sample` as the reader receives them.
   std::vector<std::uint8_t> bytes_of(const T& sample) {
-    for (int i = 0; i < 200 && (writer_.matched() == 0 || reader_.matched() == 0); ++i) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    EXPECT_TRUE(writer_.write(sample));
-    for (int i = 0; i < 200; ++i) {
-      ddsi_serdata* data = nullptr;
-      dds_sample_info_t info;
-      if (dds_takecdr(reader_.get(), &data, 1, &info, DDS_ANY_STATE) == 1) {
-        std::vector<std::uint8_t> bytes(ddsi_serdata_size(data));
-        ddsi_serdata_to_ser(data, 0, bytes.size(), bytes.data());
-        ddsi_serdata_unref(data);
-        return bytes;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    ADD_FAILURE() << "no sample received";
-    return {};
+    return test::received_bytes(writer_, reader_, sample, topic_);
   }
 
   [[nodiscard]] std::string type_name() const {
@@ -116,6 +100,7 @@ class WireCapture {
   }
 
  private:
+  std::string topic_;
   std::uint32_t domain_;
   Participant writer_participant_;
   Participant reader_participant_;
@@ -355,6 +340,22 @@ TEST(DdsChecks, UwbRangesNeedKnownUniqueAnchorsAndPlausibleRanges) {
       DropReason::non_finite);
 }
 
+// The faults both planar state messages refuse alike: a NaN field, a stamp that disagrees with the plan time
+// (`later` is not the state's time) and an unwrapped heading.
+template <typename Msg, typename State>
+void expect_planar_state_faults(const State& state, Msg (*make)(const State&) noexcept,
+                                Checked<State> (*check)(const Msg&) noexcept, double later) {
+  Msg nan = make(state);
+  nan.omega = kNaN;
+  EXPECT_EQ(check(nan).reason, DropReason::non_finite);
+  Msg inconsistent = make(state);
+  inconsistent.plan_time = later;
+  EXPECT_EQ(check(inconsistent).reason, DropReason::malformed);
+  Msg unwrapped = make(state);
+  unwrapped.pose.theta = -4.0;
+  EXPECT_EQ(check(unwrapped).reason, DropReason::out_of_range);
+}
+
 TEST(DdsChecks, LeaderStateRoundTripAndItsFaults) {
   const FrameBroadcast state{3.5, {10.0, -4.0, 2.0}, 0.9, -0.05, 0.25, 0.01};
   const auto checked = check_frame_broadcast(make_frame_broadcast(state));
@@ -362,15 +363,10 @@ TEST(DdsChecks, LeaderStateRoundTripAndItsFaults) {
   EXPECT_EQ(checked.value.t, 3.5);
   EXPECT_EQ(checked.value.pose.heading, 2.0);
   EXPECT_EQ(checked.value.alpha, 0.01);
-  FrameBroadcastMsg nan = make_frame_broadcast(state);
-  nan.omega = kNaN;
-  EXPECT_EQ(check_frame_broadcast(nan).reason, DropReason::non_finite);
-  FrameBroadcastMsg inconsistent = make_frame_broadcast(state);
-  inconsistent.plan_time = 4.0;  // the stamp says 3.5
-  EXPECT_EQ(check_frame_broadcast(inconsistent).reason, DropReason::malformed);
-  FrameBroadcastMsg unwrapped = make_frame_broadcast(state);
-  unwrapped.pose.theta = 4.0;
-  EXPECT_EQ(check_frame_broadcast(unwrapped).reason, DropReason::out_of_range);
+  expect_planar_state_faults(state, make_frame_broadcast, check_frame_broadcast, 4.0);
+  FrameBroadcastMsg nan_alpha = make_frame_broadcast(state);
+  nan_alpha.alpha = kNaN;
+  EXPECT_EQ(check_frame_broadcast(nan_alpha).reason, DropReason::non_finite);
   // Speeds and times in the past are RobotAgent's plausibility check, which every follower applies.
   FrameBroadcast fast = state;
   fast.v = 50.0;
@@ -388,15 +384,10 @@ TEST(DdsChecks, NeighborStateRoundTripAndItsFaults) {
   EXPECT_EQ(checked.value.v, 0.8);
   EXPECT_EQ(checked.value.omega, 0.2);
   EXPECT_EQ(checked.value.position_std, 0.04);
-  NeighborStateMsg nan = make_neighbor_state(state);
-  nan.position_std = kNaN;
-  EXPECT_EQ(check_neighbor_state(nan).reason, DropReason::non_finite);
-  NeighborStateMsg inconsistent = make_neighbor_state(state);
-  inconsistent.plan_time = 3.0;  // the stamp says 2.5
-  EXPECT_EQ(check_neighbor_state(inconsistent).reason, DropReason::malformed);
-  NeighborStateMsg unwrapped = make_neighbor_state(state);
-  unwrapped.pose.theta = -4.0;
-  EXPECT_EQ(check_neighbor_state(unwrapped).reason, DropReason::out_of_range);
+  expect_planar_state_faults(state, make_neighbor_state, check_neighbor_state, 3.0);
+  NeighborStateMsg nan_std = make_neighbor_state(state);
+  nan_std.position_std = kNaN;
+  EXPECT_EQ(check_neighbor_state(nan_std).reason, DropReason::non_finite);
   NeighborStateMsg negative = make_neighbor_state(state);
   negative.position_std = -0.01;
   EXPECT_EQ(check_neighbor_state(negative).reason, DropReason::out_of_range);

@@ -40,7 +40,9 @@
 #include "formation/io/scenario_file.hpp"
 #include "formation/planning/plan.hpp"
 #include "formation/sim/scenario.hpp"
+#include "process_group.hpp"
 #include "robots_csv.hpp"
+#include "scratch.hpp"
 
 namespace formation::dds {
 namespace {
@@ -53,29 +55,8 @@ const std::string kShortScenario = std::string(FORMATION_DDS_TEST_DIR) + "/scena
 /// A domain per test case and process, so that concurrent runs do not hear each other.
 std::uint32_t test_domain(int salt) { return 1 + static_cast<std::uint32_t>((getpid() * 7 + salt) % 200); }
 
-/// A fresh directory for a test's outputs: removed when the test passes, kept (and named) when it fails.
-class Scratch {
- public:
-  explicit Scratch(const std::string& name)
-      : path_(std::filesystem::temp_directory_path() / ("formation-dds-" + std::to_string(getpid()) + "-" + name)) {
-    std::filesystem::remove_all(path_);
-    std::filesystem::create_directories(path_);
-  }
-  ~Scratch() {
-    if (::testing::Test::HasFailure()) {
-      std::cerr << "outputs kept in " << path_ << "\n";
-    } else {
-      std::error_code ignored;
-      std::filesystem::remove_all(path_, ignored);
-    }
-  }
-  Scratch(const Scratch&) = delete;
-  Scratch& operator=(const Scratch&) = delete;
-  [[nodiscard]] const std::filesystem::path& path() const { return path_; }
-
- private:
-  std::filesystem::path path_;
-};
+using formation::dds::test::ProcessGroup;
+using formation::dds::test::Scratch;
 
 nlohmann::json read_json(const std::filesystem::path& file) {
   std::ifstream in(file);
@@ -97,24 +78,22 @@ double num(const std::map<std::string, std::string>& row, const std::string& col
   return std::stod(row.at(column));
 }
 
+/// The largest distance between `robot`'s positions in two traces, row by row (`trace` no longer than `reference`).
+double worst_deviation(const Trace& trace, const Trace& reference, const std::string& robot) {
+  double worst = 0.0;
+  for (std::size_t k = 0; k < trace.of(robot).size(); ++k) {
+    const auto& a = trace.of(robot)[k];
+    const auto& b = reference.of(robot)[k];
+    worst = std::max(worst, std::hypot(num(a, "x") - num(b, "x"), num(a, "y") - num(b, "y")));
+  }
+  return worst;
+}
+
 /// Processes of one test: started with output captured, ended (SIGTERM, then SIGKILL) at the end.
-class Processes {
+class Processes : public ProcessGroup {
  public:
-  explicit Processes(std::uint32_t domain) : domain_(domain) {
-    env_.push_back("CYCLONEDDS_URI=file://" + shipped_dds_config().string());
-  }
-  ~Processes() {
-    for (auto& [name, process] : processes_) {
-      pump();
-      if (process.running()) static_cast<void>(process.stop(5.0));
-    }
-    pump();
-    if (::testing::Test::HasFailure()) {
-      for (const auto& [name, text] : output_) std::cerr << "----- " << name << " -----\n" << text;
-    }
-  }
-  Processes(const Processes&) = delete;
-  Processes& operator=(const Processes&) = delete;
+  explicit Processes(std::uint32_t domain)
+      : domain_(domain), env_{"CYCLONEDDS_URI=file://" + shipped_dds_config().string()} {}
 
   /// `formation node <role> ...` on this test's domain.
   ChildProcess& node(const std::string& name, std::vector<std::string> args) {
@@ -123,30 +102,7 @@ class Processes {
     return start(name, args);
   }
   ChildProcess& start(const std::string& name, const std::vector<std::string>& argv) {
-    processes_.erase(name);
-    auto [it, inserted] = processes_.emplace(name, ChildProcess(argv, {env_, true, true}));
-    output_[name] += "$ started pid " + std::to_string(it->second.pid()) + "\n";
-    return it->second;
-  }
-  ChildProcess& operator[](const std::string& name) { return processes_.at(name); }
-
-  /// Collects every process's output so far (their pipes must not fill up).
-  void pump() {
-    for (auto& [name, process] : processes_) {
-      for (const std::string& line : process.read_output()) output_[name] += line + "\n";
-    }
-  }
-  [[nodiscard]] const std::string& output(const std::string& name) const { return output_.at(name); }
-
-  /// Waits up to `seconds` for `name` to end, collecting output.
-  std::optional<ExitStatus> wait(const std::string& name, double seconds) {
-    const Clock::time_point start = Clock::now();
-    while (std::chrono::duration<double>(Clock::now() - start).count() < seconds) {
-      pump();
-      if (auto status = processes_.at(name).poll()) return status;
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    return std::nullopt;
+    return ProcessGroup::start(name, argv, env_);
   }
 
   [[nodiscard]] std::uint32_t domain() const { return domain_; }
@@ -154,8 +110,6 @@ class Processes {
  private:
   std::uint32_t domain_;
   std::vector<std::string> env_;
-  std::map<std::string, ChildProcess> processes_;
-  std::map<std::string, std::string> output_;
 };
 
 /// Listens to rt/clock like a ROS 2 node with use_sim_time.
@@ -205,19 +159,34 @@ nlohmann::json robot_entry(const nlohmann::json& dds, const std::string& robot) 
   return {};
 }
 
+/// `formation run` and `formation launch` of `scenario` (the default one when empty) side by side, into dir/run
+/// and dir/launch; both must succeed. Launch writes its report when `launch_report`.
+void run_and_launch(Processes& processes, const std::filesystem::path& dir, const std::string& scenario,
+                    bool launch_report = false) {
+  std::vector<std::string> run{kFormation, "run"};
+  std::vector<std::string> launch{kFormation, "launch"};
+  if (!scenario.empty()) {
+    run.push_back(scenario);
+    launch.push_back(scenario);
+  }
+  run.insert(run.end(), {"--out", (dir / "run").string(), "--no-report"});
+  launch.insert(launch.end(), {"--out", (dir / "launch").string(), "--domain", std::to_string(processes.domain())});
+  if (!launch_report) launch.push_back("--no-report");
+  processes.start("run", run);
+  processes.start("launch", launch);
+  const auto ran = processes.wait("run", 600.0);
+  ASSERT_TRUE(ran && ran->success()) << processes.output("run");
+  const auto launched = processes.wait("launch", 900.0);
+  ASSERT_TRUE(launched.has_value()) << "launch did not finish";
+  ASSERT_TRUE(launched->success()) << launched->describe();
+}
+
 /// The default scenario as four processes (`formation launch`) against `formation run`.
 TEST(DdsRuntime, DefaultScenarioAsFourProcessesMatchesTheSimulator) {
   const Scratch dir_scratch("default");
   const std::filesystem::path& dir = dir_scratch.path();
   Processes processes(test_domain(1));
-  processes.start("run", {kFormation, "run", "--out", (dir / "run").string(), "--no-report"});
-  processes.start("launch", {kFormation, "launch", "--out", (dir / "launch").string(), "--domain",
-                             std::to_string(processes.domain())});
-  const auto run = processes.wait("run", 600.0);
-  ASSERT_TRUE(run && run->success()) << processes.output("run");
-  const auto launched = processes.wait("launch", 900.0);
-  ASSERT_TRUE(launched.has_value()) << "launch did not finish";
-  ASSERT_TRUE(launched->success()) << launched->describe();
+  ASSERT_NO_FATAL_FAILURE(run_and_launch(processes, dir, "", true));
   for (const char* file : {"plan.json", "plan.csv", "robots.csv", "summary.json", "report.html", "dds.json"}) {
     EXPECT_TRUE(std::filesystem::exists(dir / "launch" / file)) << file;
   }
@@ -265,14 +234,7 @@ TEST(DdsRuntime, APursuitLawRunsInTheNodesAsInTheSimulator) {
   }
   const std::string scenario = (dir / "pursuit.yaml").string();
   Processes processes(test_domain(10));
-  processes.start("run", {kFormation, "run", scenario, "--out", (dir / "run").string(), "--no-report"});
-  processes.start("launch", {kFormation, "launch", scenario, "--out", (dir / "launch").string(), "--no-report",
-                             "--domain", std::to_string(processes.domain())});
-  const auto run = processes.wait("run", 600.0);
-  ASSERT_TRUE(run && run->success()) << processes.output("run");
-  const auto launched = processes.wait("launch", 900.0);
-  ASSERT_TRUE(launched.has_value()) << "launch did not finish";
-  ASSERT_TRUE(launched->success()) << launched->describe();
+  ASSERT_NO_FATAL_FAILURE(run_and_launch(processes, dir, scenario));
   const double single = read_json(dir / "run" / "summary.json").at("formation_rms_error_m").get<double>();
   const double distributed = read_json(dir / "launch" / "summary.json").at("formation_rms_error_m").get<double>();
   std::cout << "regulated pure pursuit, formation distance error RMS: formation run " << single << " m, four processes "
@@ -296,14 +258,7 @@ TEST(DdsRuntime, APushThatWouldCollideIsKeptApartAsInTheSimulator) {
   }
   const std::string scenario = (dir / "push.yaml").string();
   Processes processes(test_domain(11));
-  processes.start("run", {kFormation, "run", scenario, "--out", (dir / "run").string(), "--no-report"});
-  processes.start("launch", {kFormation, "launch", scenario, "--out", (dir / "launch").string(), "--no-report",
-                             "--domain", std::to_string(processes.domain())});
-  const auto run = processes.wait("run", 600.0);
-  ASSERT_TRUE(run && run->success()) << processes.output("run");
-  const auto launched = processes.wait("launch", 900.0);
-  ASSERT_TRUE(launched.has_value()) << "launch did not finish";
-  ASSERT_TRUE(launched->success()) << launched->describe();
+  ASSERT_NO_FATAL_FAILURE(run_and_launch(processes, dir, scenario));
   const nlohmann::json single = read_json(dir / "run" / "summary.json");
   const nlohmann::json distributed = read_json(dir / "launch" / "summary.json");
   const nlohmann::json& a = single.at("safety");
@@ -510,12 +465,7 @@ TEST(DdsRuntime, FloodOfMalformedMessagesIsDroppedAndCounted) {
   const Trace trace = Trace::read(dir / "robots.csv");
   const Trace reference = Trace::read(clean_dir / "robots.csv");
   for (const std::string robot : {"leader", "left", "right"}) {
-    double worst = 0.0;
-    for (std::size_t k = 0; k < trace.of(robot).size(); ++k) {
-      const auto& a = trace.of(robot)[k];
-      const auto& b = reference.of(robot)[k];
-      worst = std::max(worst, std::hypot(num(a, "x") - num(b, "x"), num(a, "y") - num(b, "y")));
-    }
+    const double worst = worst_deviation(trace, reference, robot);
     EXPECT_LT(worst, 0.01) << robot << " deviates from formation run by " << worst << " m";
   }
 }
@@ -554,12 +504,7 @@ TEST(DdsRuntime, TwoLaunchesOnOneDomainDoNotHearEachOther) {
     double other_run = 0.0;
     for (const std::string robot : {"leader", "left", "right"}) {
       ASSERT_EQ(trace.of(robot).size(), reference.of(robot).size()) << robot;
-      double worst = 0.0;
-      for (std::size_t k = 0; k < trace.of(robot).size(); ++k) {
-        const auto& p = trace.of(robot)[k];
-        const auto& q = reference.of(robot)[k];
-        worst = std::max(worst, std::hypot(num(p, "x") - num(q, "x"), num(p, "y") - num(q, "y")));
-      }
+      const double worst = worst_deviation(trace, reference, robot);
       EXPECT_LT(worst, 0.01) << robot << " deviates from formation run by " << worst << " m";
       const nlohmann::json entry = robot_entry(dds, robot);
       EXPECT_EQ(entry.at("node_dropped_messages"), 0) << robot << ": nothing of the other run counts as malformed";
@@ -607,41 +552,42 @@ std::map<std::string, pid_t> started_pids(const std::string& output) {
 
 bool gone(pid_t pid) { return kill(pid, 0) != 0 && errno == ESRCH; }
 
-TEST(DdsRuntime, LaunchStopsEveryProcessWhenOneDies) {
-  const Scratch dir_scratch("launch-death");
-  const std::filesystem::path& dir = dir_scratch.path();
-  Processes processes(test_domain(4));
+/// The short scenario launched at --rate 4 into `dir` and, once its clock has passed 5 s, stopped by
+/// stop(pids of the processes it started, by name): launch's exit status, once every process it started
+/// is checked to be gone (none if launch did not stop).
+template <typename Stop>
+std::optional<ExitStatus> stop_a_launch(Processes& processes, const std::filesystem::path& dir, Stop stop) {
   SimClock clock(processes.domain());
   processes.start("launch", {kFormation, "launch", kShortScenario, "--out", dir.string(), "--domain",
                              std::to_string(processes.domain()), "--rate", "4", "--no-report"});
-  ASSERT_TRUE(clock.wait_until(5.0, 120.0, processes));
+  EXPECT_TRUE(clock.wait_until(5.0, 120.0, processes)) << "the launch's clock did not reach 5 s";
   processes.pump();
   const auto pids = started_pids(processes.output("launch"));
-  ASSERT_EQ(pids.size(), 4U) << processes.output("launch");
-  kill(pids.at("right"), SIGKILL);
+  EXPECT_EQ(pids.size(), 4U) << processes.output("launch");
+  if (pids.size() != 4U) return std::nullopt;
+  stop(pids);
   const auto status = processes.wait("launch", 60.0);
-  ASSERT_TRUE(status.has_value()) << "launch did not stop";
+  EXPECT_TRUE(status.has_value()) << "launch did not stop";
+  for (const auto& [name, pid] : pids) EXPECT_TRUE(gone(pid)) << name << " (pid " << pid << ") still exists";
+  return status;
+}
+
+TEST(DdsRuntime, LaunchStopsEveryProcessWhenOneDies) {
+  const Scratch dir("launch-death");
+  Processes processes(test_domain(4));
+  const auto status = stop_a_launch(processes, dir.path(), [](const auto& pids) { kill(pids.at("right"), SIGKILL); });
+  ASSERT_TRUE(status.has_value());
   EXPECT_FALSE(status->success());
   EXPECT_NE(processes.output("launch").find("right"), std::string::npos);
-  for (const auto& [name, pid] : pids) EXPECT_TRUE(gone(pid)) << name << " (pid " << pid << ") still exists";
 }
 
 TEST(DdsRuntime, LaunchStopsEveryProcessOnSigint) {
-  const Scratch dir_scratch("launch-sigint");
-  const std::filesystem::path& dir = dir_scratch.path();
+  const Scratch dir("launch-sigint");
   Processes processes(test_domain(5));
-  SimClock clock(processes.domain());
-  processes.start("launch", {kFormation, "launch", kShortScenario, "--out", dir.string(), "--domain",
-                             std::to_string(processes.domain()), "--rate", "4", "--no-report"});
-  ASSERT_TRUE(clock.wait_until(5.0, 120.0, processes));
-  const auto pids = started_pids(processes.output("launch"));
-  ASSERT_EQ(pids.size(), 4U);
-  processes["launch"].send(SIGINT);
-  const auto status = processes.wait("launch", 60.0);
-  ASSERT_TRUE(status.has_value()) << "launch did not stop";
+  const auto status = stop_a_launch(processes, dir.path(), [&](const auto&) { processes["launch"].send(SIGINT); });
+  ASSERT_TRUE(status.has_value());
   EXPECT_EQ(status->code, 130) << status->describe();
-  for (const auto& [name, pid] : pids) EXPECT_TRUE(gone(pid)) << name << " (pid " << pid << ") still exists";
-  EXPECT_FALSE(std::filesystem::exists(dir / "summary.json")) << "an interrupted run writes no results";
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "summary.json")) << "an interrupted run writes no results";
 }
 
 /// One entry of a DCPS builtin topic as a ROS 2 graph cache sees it.

@@ -5,15 +5,12 @@
 
 #include <gtest/gtest.h>
 
-#include <dds/ddsi/ddsi_serdata.h>
 #include <unistd.h>
 
-#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <map>
 #include <sstream>
-#include <thread>
 
 #include "formation/core/angles.hpp"
 #include "formation/core/validation.hpp"
@@ -23,13 +20,14 @@
 #include "formation/planning/plan.hpp"
 #include "formation/sim/simulator.hpp"
 #include "support/scenarios.hpp"
+#include "wire_bytes.hpp"
 
 namespace formation::dds {
 namespace {
 
 /// What a reader in another participant of this process receives for `sample` on `topic`.
 template <typename T>
-std::vector<unsigned char> wire_bytes(const std::string& topic, const T& sample) {
+std::vector<std::uint8_t> wire_bytes(const std::string& topic, const T& sample) {
   // Domains 230-231: above the other DDS tests' (test_dds_runtime: 1-200, test_dds_messages: 200-229) and
   // the highest that the shipped configuration (MaxAutoParticipantIndex 100) allows.
   const std::uint32_t domain = 230 + static_cast<std::uint32_t>(getpid() % 2);
@@ -37,23 +35,7 @@ std::vector<unsigned char> wire_bytes(const std::string& topic, const T& sample)
   Participant reader_participant(domain);
   Writer<T> writer(writer_participant, topic, QosProfile::ros_default);
   Reader<T> reader(reader_participant, topic, QosProfile::ros_default);
-  for (int i = 0; i < 500 && (writer.matched() == 0 || reader.matched() == 0); ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  EXPECT_TRUE(writer.write(sample));
-  for (int i = 0; i < 500; ++i) {
-    ddsi_serdata* data = nullptr;
-    dds_sample_info_t info;
-    if (dds_takecdr(reader.get(), &data, 1, &info, DDS_ANY_STATE) == 1) {
-      std::vector<unsigned char> bytes(ddsi_serdata_size(data));
-      ddsi_serdata_to_ser(data, 0, bytes.size(), bytes.data());
-      ddsi_serdata_unref(data);
-      return bytes;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  ADD_FAILURE() << "no sample received on " << topic;
-  return {};
+  return test::received_bytes(writer, reader, sample, topic);
 }
 
 template <typename T>

@@ -215,26 +215,45 @@ Checked<Stamped<std::vector<RangeMeasurement>>> check_uwb_ranges(const UwbRanges
   return {std::move(result), DropReason::none};
 }
 
-FrameBroadcastMsg make_frame_broadcast(const FrameBroadcast& state) noexcept {
-  FrameBroadcastMsg msg{};
+namespace {
+// The fields the two planar state messages share: a map-frame stamp equal to the plan time, the pose, v, ω.
+template <typename Msg, typename State>
+Msg make_planar_state(const State& state) noexcept {
+  Msg msg{};
   msg.header = make_header(state.t, kMapFrame.data());
   msg.plan_time = state.t;
   msg.pose = {state.pose.x, state.pose.y, state.pose.heading};
   msg.v = state.v;
   msg.omega = state.omega;
+  return msg;
+}
+
+// The checks of those shared fields and of `extra`, in the order that decides a faulty message's reason:
+// a readable stamp, finite values, a stamp that agrees with the plan time, a wrapped heading.
+template <typename Msg>
+DropReason check_planar_state(const Msg& msg, std::initializer_list<double> extra) noexcept {
+  const std::optional<double> stamp = stamp_of(msg.header);
+  if (!stamp) return DropReason::malformed;
+  if (!finite({msg.plan_time, msg.pose.x, msg.pose.y, msg.pose.theta, msg.v, msg.omega}) || !finite(extra)) {
+    return DropReason::non_finite;
+  }
+  if (std::abs(*stamp - msg.plan_time) > 1e-3) return DropReason::malformed;
+  if (std::abs(msg.pose.theta) > std::numbers::pi + 1e-9) return DropReason::out_of_range;
+  return DropReason::none;
+}
+}  // namespace
+
+FrameBroadcastMsg make_frame_broadcast(const FrameBroadcast& state) noexcept {
+  auto msg = make_planar_state<FrameBroadcastMsg>(state);
   msg.accel = state.accel;
   msg.alpha = state.alpha;
   return msg;
 }
 
 Checked<FrameBroadcast> check_frame_broadcast(const FrameBroadcastMsg& msg) noexcept {
-  const std::optional<double> stamp = stamp_of(msg.header);
-  if (!stamp) return {{}, DropReason::malformed};
-  if (!finite({msg.plan_time, msg.pose.x, msg.pose.y, msg.pose.theta, msg.v, msg.omega, msg.accel, msg.alpha})) {
-    return {{}, DropReason::non_finite};
+  if (const DropReason reason = check_planar_state(msg, {msg.accel, msg.alpha}); reason != DropReason::none) {
+    return {{}, reason};
   }
-  if (std::abs(*stamp - msg.plan_time) > 1e-3) return {{}, DropReason::malformed};
-  if (std::abs(msg.pose.theta) > std::numbers::pi + 1e-9) return {{}, DropReason::out_of_range};
   FrameBroadcast state;
   state.t = msg.plan_time;
   state.pose = {msg.pose.x, msg.pose.y, msg.pose.theta};
@@ -246,26 +265,16 @@ Checked<FrameBroadcast> check_frame_broadcast(const FrameBroadcastMsg& msg) noex
 }
 
 NeighborStateMsg make_neighbor_state(const NeighborState& state) noexcept {
-  NeighborStateMsg msg{};
-  msg.header = make_header(state.t, kMapFrame.data());
-  msg.plan_time = state.t;
-  msg.pose = {state.pose.x, state.pose.y, state.pose.heading};
-  msg.v = state.v;
-  msg.omega = state.omega;
+  auto msg = make_planar_state<NeighborStateMsg>(state);
   msg.position_std = state.position_std;
   return msg;
 }
 
 Checked<NeighborState> check_neighbor_state(const NeighborStateMsg& msg) noexcept {
-  const std::optional<double> stamp = stamp_of(msg.header);
-  if (!stamp) return {{}, DropReason::malformed};
-  if (!finite({msg.plan_time, msg.pose.x, msg.pose.y, msg.pose.theta, msg.v, msg.omega, msg.position_std})) {
-    return {{}, DropReason::non_finite};
+  if (const DropReason reason = check_planar_state(msg, {msg.position_std}); reason != DropReason::none) {
+    return {{}, reason};
   }
-  if (std::abs(*stamp - msg.plan_time) > 1e-3) return {{}, DropReason::malformed};
-  if (std::abs(msg.pose.theta) > std::numbers::pi + 1e-9 || msg.position_std < 0.0) {
-    return {{}, DropReason::out_of_range};
-  }
+  if (msg.position_std < 0.0) return {{}, DropReason::out_of_range};
   return {{msg.plan_time, {msg.pose.x, msg.pose.y, msg.pose.theta}, msg.v, msg.omega, msg.position_std},
           DropReason::none};
 }

@@ -14,6 +14,7 @@
 #include "formation/core/validation.hpp"
 #include "formation/drive/motor.hpp"
 #include "support/expect_parameter_error.hpp"
+#include "support/seeded_trials.hpp"
 
 namespace formation {
 namespace {
@@ -115,8 +116,7 @@ TEST(DifferentialDrive, ZeroOrderHoldMatchesFineRk4OfTheSamePhysics) {
 }
 
 TEST(DifferentialDrive, ModelMatrixMatchesFirstPrinciples) {
-  std::mt19937_64 rng(kSeed + 1);
-  for (int c = 0; c < kRandomCases; ++c) {
+  test_support::for_seeded_trials(kSeed + 1, kRandomCases, [&](std::mt19937_64& rng, int /*c*/) {
     const DriveParams d = random_drive(rng);
     const DifferentialDrive drive(d, 0.01);
     std::normal_distribution<double> normal(0.0, 5.0);
@@ -124,7 +124,7 @@ TEST(DifferentialDrive, ModelMatrixMatchesFirstPrinciples) {
     const Eigen::Vector2d u = random_voltages(rng, d);
     const Eigen::Vector4d expected = physics(d, x, u);
     EXPECT_LE((drive.derivative(x, u) - expected).norm(), 1e-10 * (1.0 + expected.norm()));
-  }
+  });
 }
 
 TEST(DifferentialDrive, ConstantVoltageReachesClosedFormSteadyState) {
@@ -170,8 +170,7 @@ TEST(DifferentialDrive, SymmetricVoltagesOnTwinMotorsDriveStraightAndOppositeOne
 }
 
 TEST(DifferentialDrive, WheelAndBodyKinematicsAgree) {
-  std::mt19937_64 rng(kSeed + 4);
-  for (int c = 0; c < kRandomCases; ++c) {
+  test_support::for_seeded_trials(kSeed + 4, kRandomCases, [&](std::mt19937_64& rng, int /*c*/) {
     const DriveParams d = random_drive(rng);
     const DifferentialDrive drive(d, 0.01);
     std::normal_distribution<double> normal(0.0, 10.0);
@@ -187,7 +186,7 @@ TEST(DifferentialDrive, WheelAndBodyKinematicsAgree) {
     // docs/design.md, "Conventions": v_left = v − ω·l/2, v_right = v + ω·l/2.
     EXPECT_NEAR(v - w * d.wheel_base / 2.0, left, 1e-12 * (1.0 + std::abs(left)));
     EXPECT_NEAR(v + w * d.wheel_base / 2.0, right, 1e-12 * (1.0 + std::abs(right)));
-  }
+  });
 }
 
 TEST(DifferentialDrive, ExplicitEulerAtTenMillisecondsWouldDivergeButTheExactStepIsStable) {
@@ -272,35 +271,43 @@ TEST(MotorMismatch, MultipliesEachFieldAndTheDefaultDriveUsesTheDocumentedFactor
   EXPECT_NO_THROW(kRightMotorMismatch.validate("right_mismatch"));
 }
 
+// A motor's constants, with the factor of each that a mismatch scales (none for the wheel and the supply).
+struct MotorField {
+  const char* name;
+  double MotorParams::*nominal;
+  double MotorMismatch::*factor;
+};
+constexpr MotorField kMotorFields[] = {
+    {"resistance", &MotorParams::resistance, &MotorMismatch::resistance},
+    {"inductance", &MotorParams::inductance, &MotorMismatch::inductance},
+    {"torque_constant", &MotorParams::torque_constant, &MotorMismatch::torque_constant},
+    {"backemf_constant", &MotorParams::backemf_constant, &MotorMismatch::backemf_constant},
+    {"rotor_inertia", &MotorParams::rotor_inertia, &MotorMismatch::rotor_inertia},
+    {"viscous_friction", &MotorParams::viscous_friction, &MotorMismatch::viscous_friction},
+    {"wheel_radius", &MotorParams::wheel_radius, nullptr},
+    {"max_voltage", &MotorParams::max_voltage, nullptr},
+};
+
 TEST(MotorValidation, EveryMotorFieldMustBePositiveAndFinite) {
-  const std::pair<const char*, double MotorParams::*> fields[] = {
-      {"resistance", &MotorParams::resistance},           {"inductance", &MotorParams::inductance},
-      {"torque_constant", &MotorParams::torque_constant}, {"backemf_constant", &MotorParams::backemf_constant},
-      {"rotor_inertia", &MotorParams::rotor_inertia},     {"viscous_friction", &MotorParams::viscous_friction},
-      {"wheel_radius", &MotorParams::wheel_radius},       {"max_voltage", &MotorParams::max_voltage},
-  };
-  for (const auto& [name, member] : fields) {
+  for (const MotorField& field : kMotorFields) {
+    const std::string key = std::string("motor.") + field.name;
     MotorParams m;
-    m.*member = -0.25;
-    expect_parameter_error([&] { m.validate("motor"); }, std::string("motor.") + name, "-0.25", "greater than 0");
-    m.*member = 0.0;
-    expect_parameter_error([&] { m.validate("motor"); }, std::string("motor.") + name, "0", "greater than 0");
-    m.*member = std::numeric_limits<double>::quiet_NaN();
-    expect_parameter_error([&] { m.validate("motor"); }, std::string("motor.") + name, "nan", "not a finite number");
+    m.*field.nominal = -0.25;
+    expect_parameter_error([&] { m.validate("motor"); }, key, "-0.25", "greater than 0");
+    m.*field.nominal = 0.0;
+    expect_parameter_error([&] { m.validate("motor"); }, key, "0", "greater than 0");
+    m.*field.nominal = std::numeric_limits<double>::quiet_NaN();
+    expect_parameter_error([&] { m.validate("motor"); }, key, "nan", "not a finite number");
   }
   EXPECT_NO_THROW(MotorParams{}.validate("motor"));
 }
 
 TEST(MotorValidation, EveryMismatchFactorMustBePositive) {
-  const std::pair<const char*, double MotorMismatch::*> fields[] = {
-      {"resistance", &MotorMismatch::resistance},           {"inductance", &MotorMismatch::inductance},
-      {"torque_constant", &MotorMismatch::torque_constant}, {"backemf_constant", &MotorMismatch::backemf_constant},
-      {"rotor_inertia", &MotorMismatch::rotor_inertia},     {"viscous_friction", &MotorMismatch::viscous_friction},
-  };
-  for (const auto& [name, member] : fields) {
+  for (const MotorField& field : kMotorFields) {
+    if (field.factor == nullptr) continue;
     MotorMismatch m;
-    m.*member = -1.5;
-    expect_parameter_error([&] { m.validate("mismatch.left"); }, std::string("mismatch.left.") + name, "-1.5",
+    m.*field.factor = -1.5;
+    expect_parameter_error([&] { m.validate("mismatch.left"); }, std::string("mismatch.left.") + field.name, "-1.5",
                            "greater than 0");
   }
 }

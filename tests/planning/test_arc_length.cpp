@@ -11,6 +11,7 @@
 
 #include "formation/core/angles.hpp"
 #include "formation/planning/path.hpp"
+#include "support/seeded_trials.hpp"
 
 namespace formation {
 namespace {
@@ -108,9 +109,8 @@ TEST(ArcLength, ParabolaMatchesClosedForm) {
 }
 
 TEST(ArcLength, CubicPathsMatchBruteForcePolyline) {
-  std::mt19937_64 rng(kSeed + 1);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
-  for (int trial = 0; trial < kRandomPaths; ++trial) {
+  test_support::for_seeded_trials(kSeed + 1, kRandomPaths, [&](std::mt19937_64& rng, int trial) {
     const Path path = random_cubic(rng);
     const ArcLengthTable table(path);
     const double reference = extrapolated_polyline_length(path, 0.0, 1.0);
@@ -121,7 +121,7 @@ TEST(ArcLength, CubicPathsMatchBruteForcePolyline) {
     // Never shorter than the straight line between the poses.
     const double chord = (path.evaluate(1.0).position - path.evaluate(0.0).position).norm();
     EXPECT_GE(table.length(), chord * (1.0 - 1e-15));
-  }
+  });
 }
 
 TEST(ArcLength, MultiSegmentPathAddsSegments) {
@@ -138,9 +138,8 @@ TEST(ArcLength, MultiSegmentPathAddsSegments) {
 }
 
 TEST(ArcLength, InverseMapRoundTrips) {
-  std::mt19937_64 rng(kSeed + 2);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
-  for (int trial = 0; trial < kRandomPaths; ++trial) {
+  test_support::for_seeded_trials(kSeed + 2, kRandomPaths, [&](std::mt19937_64& rng, int trial) {
     const Path path = random_cubic(rng);
     const ArcLengthTable table(path);
     for (int i = 0; i < 25; ++i) {
@@ -156,7 +155,7 @@ TEST(ArcLength, InverseMapRoundTrips) {
     EXPECT_EQ(table.arc_length_at(0.0), 0.0);
     EXPECT_EQ(table.parameter_at(0.0), 0.0);
     EXPECT_EQ(table.parameter_at(table.length()), 1.0);
-  }
+  });
 }
 
 TEST(ArcLength, ClampsOutsideThePath) {

@@ -15,6 +15,7 @@
 
 #include "formation/core/angles.hpp"
 #include "formation/core/validation.hpp"
+#include "support/seeded_trials.hpp"
 
 namespace formation {
 namespace {
@@ -120,9 +121,8 @@ TEST_P(CubicDirection, CoefficientsAgreeWithIndependentElimination) {
 }
 
 TEST_P(CubicDirection, PathEvaluatesToYOfXWithTheExactHeading) {
-  std::mt19937_64 rng(kSeed + 2);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
-  for (int trial = 0; trial < kRandomTrials; ++trial) {
+  test_support::for_seeded_trials(kSeed + 2, kRandomTrials, [&](std::mt19937_64& rng, int trial) {
     const PosePair p = random_pose_pair(rng, GetParam());
     const Path path = make_cubic_path(p.start, p.goal);
     ASSERT_EQ(path.kind(), PathKind::cubic);
@@ -165,13 +165,12 @@ TEST_P(CubicDirection, PathEvaluatesToYOfXWithTheExactHeading) {
     EXPECT_NEAR(path.evaluate(1.0).position.y(), p.goal.y, kBoundaryTolerance * size_of(0));
     EXPECT_LT(angle_difference(path.evaluate(0.0).heading(), p.start.heading), 1e-9) << "trial " << trial;
     EXPECT_LT(angle_difference(path.evaluate(1.0).heading(), p.goal.heading), 1e-9) << "trial " << trial;
-  }
+  });
 }
 
 TEST_P(CubicDirection, SignedCurvatureMatchesDesignItem3) {
-  std::mt19937_64 rng(kSeed + 3);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
-  for (int trial = 0; trial < kRandomTrials; ++trial) {
+  test_support::for_seeded_trials(kSeed + 3, kRandomTrials, [&](std::mt19937_64& rng, int trial) {
     const PosePair p = random_pose_pair(rng, GetParam());
     const Path path = make_cubic_path(p.start, p.goal);
     const std::array<double, 4> a = eliminate(p.start, p.goal);
@@ -183,7 +182,7 @@ TEST_P(CubicDirection, SignedCurvatureMatchesDesignItem3) {
       EXPECT_NEAR(path.evaluate(u).curvature(), expected, kCurvatureTolerance * std::max(std::abs(expected), 1e-3))
           << "trial " << trial << " u = " << u;
     }
-  }
+  });
 }
 
 TEST_P(CubicDirection, CurvatureRateIsTheArcLengthDerivativeOfCurvature) {

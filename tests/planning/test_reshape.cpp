@@ -18,6 +18,7 @@
 #include "formation/planning/plan.hpp"
 #include "formation/planning/reshape.hpp"
 #include "support/expect_parameter_error.hpp"
+#include "support/seeded_trials.hpp"
 
 namespace formation {
 namespace {
@@ -69,13 +70,32 @@ TEST(Reshape, SmoothStepStartsAndEndsAtRestAndItsDerivativesAreExact) {
   }
 }
 
+// Two random shapes of n points and the assignment of the first's robots to the second's places.
+struct RandomAssignment {
+  std::vector<V> from;
+  std::vector<V> places;
+  std::vector<std::size_t> place;  ///< robot i goes to places[place[i]]
+
+  RandomAssignment(std::mt19937_64& rng, std::size_t n, double size, double separation)
+      : from(spread_points(rng, n, size, separation)),
+        places(spread_points(rng, n, size, separation)),
+        place(assign_places(from, places)) {}
+
+  // The places in the robots' order.
+  [[nodiscard]] std::vector<V> targets() const {
+    std::vector<V> to(from.size());
+    for (std::size_t i = 0; i < from.size(); ++i) to[i] = places[place[i]];
+    return to;
+  }
+};
+
 TEST(Reshape, AssignmentIsTheBruteForceOptimumOnSeededRandomShapes) {
-  std::mt19937_64 rng(21);
-  for (int trial = 0; trial < 200; ++trial) {
+  test_support::for_seeded_trials(21, 200, [&](std::mt19937_64& rng, int trial) {
     const std::size_t n = 1 + static_cast<std::size_t>(trial % 7);
-    const std::vector<V> from = spread_points(rng, n, 20.0, 0.5);
-    const std::vector<V> to = spread_points(rng, n, 20.0, 0.5);
-    const std::vector<std::size_t> place = assign_places(from, to);
+    const RandomAssignment shapes(rng, n, 20.0, 0.5);
+    const std::vector<V>& from = shapes.from;
+    const std::vector<V>& to = shapes.places;
+    const std::vector<std::size_t>& place = shapes.place;
     std::vector<std::size_t> sorted = place;
     std::sort(sorted.begin(), sorted.end());
     std::vector<std::size_t> permutation(n);
@@ -86,14 +106,15 @@ TEST(Reshape, AssignmentIsTheBruteForceOptimumOnSeededRandomShapes) {
       best = std::min(best, total_cost(from, to, permutation));
     } while (std::next_permutation(permutation.begin(), permutation.end()));
     EXPECT_NEAR(total_cost(from, to, place), best, 1e-9 * (1.0 + best)) << "trial " << trial;
-  }
+  });
 }
 
 TEST(Reshape, LargeAssignmentsCannotBeImprovedBySwappingAnyPair) {
   std::mt19937_64 rng(5);
-  const std::vector<V> from = spread_points(rng, 60, 60.0, 1.0);
-  const std::vector<V> to = spread_points(rng, 60, 60.0, 1.0);
-  const std::vector<std::size_t> place = assign_places(from, to);
+  const RandomAssignment shapes(rng, 60, 60.0, 1.0);
+  const std::vector<V>& from = shapes.from;
+  const std::vector<V>& to = shapes.places;
+  const std::vector<std::size_t>& place = shapes.place;
   for (std::size_t i = 0; i < from.size(); ++i) {
     for (std::size_t j = i + 1; j < from.size(); ++j) {
       const double kept = (from[i] - to[place[i]]).squaredNorm() + (from[j] - to[place[j]]).squaredNorm();
@@ -108,14 +129,11 @@ TEST(Reshape, LargeAssignmentsCannotBeImprovedBySwappingAnyPair) {
 // pair is the closed form's, never below half the smaller separation times √2 (no two robots meet), and
 // every pair keeps (a_i − a_j)·(b_i − b_j) ≥ 0.
 TEST(Reshape, TransitionsKeepTheirClosedFormSeparationAndNeverCross) {
-  std::mt19937_64 rng(2021);
-  for (int trial = 0; trial < 150; ++trial) {
+  test_support::for_seeded_trials(2021, 150, [&](std::mt19937_64& rng, int trial) {
     const std::size_t n = 2 + static_cast<std::size_t>(trial % 8);
-    const std::vector<V> from = spread_points(rng, n, 15.0, 1.0);
-    const std::vector<V> places = spread_points(rng, n, 15.0, 1.0);
-    const std::vector<std::size_t> place = assign_places(from, places);
-    std::vector<V> to(n);
-    for (std::size_t i = 0; i < n; ++i) to[i] = places[place[i]];
+    const RandomAssignment shapes(rng, n, 15.0, 1.0);
+    const std::vector<V>& from = shapes.from;
+    const std::vector<V> to = shapes.targets();
     const TransitionApproach closed = closest_during_transition(from, to);
     double sampled = INFINITY;
     constexpr int kSamples = 4000;
@@ -131,7 +149,7 @@ TEST(Reshape, TransitionsKeepTheirClosedFormSeparationAndNeverCross) {
     for (std::size_t i = 0; i < n; ++i) {
       for (std::size_t j = i + 1; j < n; ++j) EXPECT_GE((from[i] - from[j]).dot(to[i] - to[j]), -1e-9);
     }
-  }
+  });
 }
 
 TEST(Reshape, ScheduleFollowsTheSmoothStepBetweenItsMoves) {

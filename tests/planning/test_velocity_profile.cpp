@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "formation/core/validation.hpp"
+#include "support/seeded_trials.hpp"
 
 namespace formation {
 namespace {
@@ -101,9 +102,8 @@ TEST(TrapezoidalProfile, IntegratesBackToTheLengthWithinItsLimits) {
 }
 
 TEST(TrapezoidalProfile, TimeOfDistanceInvertsDistanceOfTime) {
-  std::mt19937_64 rng(kSeed + 1);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
-  for (int trial = 0; trial < kRandomProfiles; ++trial) {
+  test_support::for_seeded_trials(kSeed + 1, kRandomProfiles, [&](std::mt19937_64& rng, int trial) {
     const Limits l = random_limits(rng);
     const MotionProfile profile = MotionProfile::trapezoidal(l.length, l.max_speed, l.max_accel);
     for (int i = 0; i < 50; ++i) {
@@ -118,7 +118,7 @@ TEST(TrapezoidalProfile, TimeOfDistanceInvertsDistanceOfTime) {
     }
     EXPECT_EQ(profile.time_at(0.0), 0.0);
     EXPECT_NEAR(profile.time_at(l.length), profile.duration(), kPhaseTolerance * profile.duration());
-  }
+  });
 }
 
 TEST(TrapezoidalProfile, PhaseTimesFollowCorrectedEq6) {
@@ -324,9 +324,8 @@ TEST(TimeScaledProfile, RefusesBadCellAccelerationLimits) {
 }
 
 TEST(TimeScaledProfile, TimeOfDistanceInvertsDistanceOfTime) {
-  std::mt19937_64 rng(kSeed + 5);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
-  for (int trial = 0; trial < kRandomProfiles; ++trial) {
+  test_support::for_seeded_trials(kSeed + 5, kRandomProfiles, [&](std::mt19937_64& rng, int trial) {
     const LimitTable table = random_limit_table(rng);
     const MotionProfile profile = MotionProfile::time_scaled(table.s, table.v, table.max_accel);
     const double length = table.s.back();
@@ -336,7 +335,7 @@ TEST(TimeScaledProfile, TimeOfDistanceInvertsDistanceOfTime) {
       const double t = unit(rng) * profile.duration();
       EXPECT_NEAR(profile.time_at(profile.at(t).s), t, 1e-6 * profile.duration()) << "trial " << trial << " t " << t;
     }
-  }
+  });
 }
 
 TEST(TimeScaledProfile, ConstantLimitApproachesTheTrapezoid) {
