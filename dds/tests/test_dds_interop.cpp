@@ -104,8 +104,8 @@ Received parse_peer_output(const std::string& text) {
   return received;
 }
 
-using formation::dds::test::read_robots_csv;
 using formation::dds::test::ProcessGroup;
+using formation::dds::test::read_robots_csv;
 using formation::dds::test::Scratch;
 
 double num(const std::map<std::string, std::string>& row, const std::string& column) {

@@ -88,9 +88,7 @@ class WireCapture {
         reader_(reader_participant_, topic, QosProfile::ros_default) {}
 
   /// The bytes of `sample` as the reader receives them.
-  std::vector<std::uint8_t> bytes_of(const T& sample) {
-    return test::received_bytes(writer_, reader_, sample, topic_);
-  }
+  std::vector<std::uint8_t> bytes_of(const T& sample) { return test::received_bytes(writer_, reader_, sample, topic_); }
 
   [[nodiscard]] std::string type_name() const {
     char name[256] = {0};

@@ -1,8 +1,8 @@
 #pragma once
 // A sample's serialized form as a Cyclone DDS reader receives it (dds_takecdr): what the DDS tests compare
 // the project's own serialization and the ROS 2 wire format with.
-#include <gtest/gtest.h>
 #include <dds/ddsi/ddsi_serdata.h>
+#include <gtest/gtest.h>
 
 #include <chrono>
 #include <cstdint>

@@ -11,8 +11,12 @@
 #include <random>
 #include <vector>
 
+#include "support/expect_parameter_error.hpp"
+
 namespace formation {
 namespace {
+
+using test_support::expect_parameter_refusal;
 
 bool keeps_all(const Eigen::Vector2d& u, const std::vector<LinearConstraint>& cs, double tol) {
   for (const LinearConstraint& c : cs) {
@@ -267,13 +271,7 @@ TEST(SafetyFilter, HoldClockDeclaresAndEndsDeadlocks) {
 TEST(SafetyFilter, ParametersAreRefusedWithTheKey) {
   SafetyParams params;
   params.gain = 0.0;
-  try {
-    params.validate();
-    FAIL() << "gain 0 was accepted";
-  } catch (const ParameterError& error) {
-    EXPECT_EQ(error.field(), "safety.gain");
-    EXPECT_NE(std::string(error.what()).find("must be greater than 0"), std::string::npos) << error.what();
-  }
+  expect_parameter_refusal([&] { params.validate(); }, "safety.gain", "must be greater than 0");
   params = {};
   params.sensing_radius = std::numeric_limits<double>::infinity();
   EXPECT_THROW(params.validate(), ParameterError);

@@ -163,8 +163,7 @@ TEST(ObstacleFile, TheRefusedExampleIsRefusedNamingTheRobotAndTheRock) {
 // The examples of leader.path: auto: the default triangle finds its way across the field, every robot clear
 // and within its wheel limits; the wall whose only gap is too narrow is refused with the gap's width.
 TEST(ObstacleFile, TheAutoExamplesPlanOrAreRefusedWithTheirReason) {
-  const std::filesystem::path examples =
-      std::filesystem::path(FORMATION_SOURCE_DIR) / "examples";
+  const std::filesystem::path examples = std::filesystem::path(FORMATION_SOURCE_DIR) / "examples";
   Scenario field = io::load_scenario(examples / "obstacle_field_auto.yaml");
   field.sim.dt = 0.05;
   const Plan plan = plan_scenario(field);

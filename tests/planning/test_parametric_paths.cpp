@@ -21,12 +21,15 @@
 #include "formation/planning/arc_length.hpp"
 #include "formation/planning/path.hpp"
 #include "formation/planning/plan.hpp"
+#include "support/expect_parameter_error.hpp"
 #include "support/expect_scenario_error.hpp"
 #include "support/sampled_plan.hpp"
 #include "support/scenarios.hpp"
 
 namespace formation {
 namespace {
+
+using test_support::expect_parameter_refusal;
 
 constexpr std::uint64_t kSeed = 20240505;
 constexpr int kTrialsPerQuadrantPair = 4;      // 16 quadrant pairs × 4 = 64 random pose pairs per kind
@@ -171,13 +174,8 @@ const Pose2 kFig6Start{0.0, 0.0, deg_to_rad(130.0)};
 const Pose2 kFig6Goal{100.0, 40.0, deg_to_rad(80.0)};
 
 TEST(Fig6Headings, CubicIsRefusedNamingTheHeading) {
-  try {
-    static_cast<void>(make_cubic_path(kFig6Start, kFig6Goal));
-    FAIL() << "the cubic y(x) cannot describe a start heading of 130 deg toward +x";
-  } catch (const ParameterError& error) {
-    EXPECT_EQ(error.field(), "leader.start.heading_deg");
-    EXPECT_NE(std::string(error.what()).find("130"), std::string::npos) << error.what();
-  }
+  expect_parameter_refusal([&] { static_cast<void>(make_cubic_path(kFig6Start, kFig6Goal)); },
+                           "leader.start.heading_deg", "130");
 }
 
 TEST(Fig6Headings, ParametricPathStartsAt130AndEndsAt80Degrees) {
@@ -694,13 +692,12 @@ TEST(Route, ClosedRouteReturnsToItsStartPoseAndIsOneMotion) {
       EXPECT_GT(leader[k].v, 0.0) << to_string(kind) << " t " << leader[k].t;
   }
   // Out and back through one waypoint without a heading: nothing to choose its heading from.
-  try {
-    static_cast<void>(make_route(PathKind::hermite, {0.0, 0.0, 0.0}, {{30.0, 10.0, std::nullopt}}, {0.0, 0.0, 0.0}));
-    ADD_FAILURE() << "a closed route through one waypoint without a heading was accepted";
-  } catch (const ParameterError& error) {
-    EXPECT_EQ(error.field(), "leader.waypoints[0].heading_deg");
-    EXPECT_NE(std::string(error.what()).find("no heading can be chosen"), std::string::npos) << error.what();
-  }
+  expect_parameter_refusal(
+      [&] {
+        static_cast<void>(
+            make_route(PathKind::hermite, {0.0, 0.0, 0.0}, {{30.0, 10.0, std::nullopt}}, {0.0, 0.0, 0.0}));
+      },
+      "leader.waypoints[0].heading_deg", "no heading can be chosen");
   // With one, it plans.
   EXPECT_EQ(make_route(PathKind::hermite, {0.0, 0.0, 0.0}, {{30.0, 10.0, std::numbers::pi / 2.0}}, {0.0, 0.0, 0.0})
                 .segment_count(),
@@ -794,22 +791,14 @@ TEST(Route, CoincidentPointsAreRefusedNamingTheKey) {
 }
 
 TEST(Route, CubicWithWaypointsIsRefusedNamingTheKey) {
-  try {
-    static_cast<void>(make_route(PathKind::cubic, {0.0, 0.0, 0.0}, {{10.0, 1.0, std::nullopt}}, {20.0, 0.0, 0.0}));
-    FAIL() << "make_route accepted a cubic";
-  } catch (const ParameterError& error) {
-    EXPECT_EQ(error.field(), "leader.path");
-    EXPECT_NE(std::string(error.what()).find("cubic"), std::string::npos) << error.what();
-  }
+  expect_parameter_refusal(
+      [&] {
+        static_cast<void>(make_route(PathKind::cubic, {0.0, 0.0, 0.0}, {{10.0, 1.0, std::nullopt}}, {20.0, 0.0, 0.0}));
+      },
+      "leader.path", "cubic");
   LeaderParams leader;
   leader.waypoints = {{50.0, 10.0, std::nullopt}};
-  try {
-    leader.validate();
-    FAIL() << "a cubic leader with waypoints was accepted";
-  } catch (const ParameterError& error) {
-    EXPECT_EQ(error.field(), "leader.waypoints");
-    EXPECT_NE(std::string(error.what()).find("cubic"), std::string::npos) << error.what();
-  }
+  expect_parameter_refusal([&] { leader.validate(); }, "leader.waypoints", "cubic");
   test_support::expect_scenario_error(
       "leader:\n"
       "  path: cubic\n"

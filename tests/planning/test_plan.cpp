@@ -1069,20 +1069,10 @@ bool agree(double a, double b, double tolerance) {
   return std::abs(a - b) <= tolerance * std::max({1.0, std::abs(a), std::abs(b)});
 }
 
-// The first field in which two states differ bit for bit, with both values; empty when none does.
-std::string state_difference(const ReferenceState& a, const ReferenceState& b, double tolerance = 0.0) {
-  const std::array<std::pair<const char*, std::pair<double, double>>, 10> fields{{
-      {"t", {a.t, b.t}},
-      {"x", {a.x, b.x}},
-      {"y", {a.y, b.y}},
-      {"heading", {a.heading, b.heading}},
-      {"v", {a.v, b.v}},
-      {"omega", {a.omega, b.omega}},
-      {"curvature", {a.curvature, b.curvature}},
-      {"v_left", {a.v_left, b.v_left}},
-      {"v_right", {a.v_right, b.v_right}},
-      {"accel", {a.accel, b.accel}},
-  }};
+using NamedPair = std::pair<const char*, std::pair<double, double>>;
+
+// The first of `fields` whose two values disagree, named with both values; empty when none does.
+std::string first_disagreement(std::initializer_list<NamedPair> fields, double tolerance) {
   for (const auto& [name, values] : fields) {
     if (!agree(values.first, values.second, tolerance)) {
       return std::string(name) + ": " + format_value(values.first) + " vs " + format_value(values.second);
@@ -1091,19 +1081,27 @@ std::string state_difference(const ReferenceState& a, const ReferenceState& b, d
   return "";
 }
 
+// The first field in which two states differ bit for bit, with both values; empty when none does.
+std::string state_difference(const ReferenceState& a, const ReferenceState& b, double tolerance = 0.0) {
+  return first_disagreement({{"t", {a.t, b.t}},
+                             {"x", {a.x, b.x}},
+                             {"y", {a.y, b.y}},
+                             {"heading", {a.heading, b.heading}},
+                             {"v", {a.v, b.v}},
+                             {"omega", {a.omega, b.omega}},
+                             {"curvature", {a.curvature, b.curvature}},
+                             {"v_left", {a.v_left, b.v_left}},
+                             {"v_right", {a.v_right, b.v_right}},
+                             {"accel", {a.accel, b.accel}}},
+                            tolerance);
+}
+
 std::string paper_difference(const PaperVelocity& a, const PaperVelocity& b, double tolerance = 0.0) {
-  const std::array<std::pair<const char*, std::pair<double, double>>, 4> fields{{
-      {"v", {a.v, b.v}},
-      {"omega", {a.omega, b.omega}},
-      {"v_left", {a.v_left, b.v_left}},
-      {"v_right", {a.v_right, b.v_right}},
-  }};
-  for (const auto& [name, values] : fields) {
-    if (!agree(values.first, values.second, tolerance)) {
-      return std::string(name) + ": " + format_value(values.first) + " vs " + format_value(values.second);
-    }
-  }
-  return "";
+  return first_disagreement({{"v", {a.v, b.v}},
+                             {"omega", {a.omega, b.omega}},
+                             {"v_left", {a.v_left, b.v_left}},
+                             {"v_right", {a.v_right, b.v_right}}},
+                            tolerance);
 }
 
 std::string violations_difference(const std::vector<Violation>& a, const std::vector<Violation>& b) {

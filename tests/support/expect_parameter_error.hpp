@@ -25,6 +25,12 @@ inline void expect_parameter_error(const std::function<void()>& action, const st
   }
 }
 
+/// Expects `action` to throw ParameterError on `field` whose message says `what`.
+inline void expect_parameter_refusal(const std::function<void()>& action, const std::string& field,
+                                     const std::string& what) {
+  expect_parameter_error(action, field, what, what);
+}
+
 /// Expects `action` to throw ParameterError on `field` with exactly the message "field: message".
 inline void expect_parameter_message(const std::function<void()>& action, const std::string& field,
                                      const std::string& message) {
