@@ -4,6 +4,7 @@
 #include <iomanip>
 #include <sstream>
 
+#include "formation/io/html_text.hpp"
 #include "formation/io/localize_files.hpp"
 
 namespace formation::io {
@@ -15,19 +16,6 @@ constexpr double kHeight = 400.0;
 constexpr double kMargin = 40.0;
 constexpr std::size_t kMaxPoints = 3000;  // per polyline: enough for the eye, small enough for a browser
 
-std::string escape(const std::string& text) {
-  std::string out;
-  for (const char c : text) {
-    switch (c) {
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '&': out += "&amp;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
-    }
-  }
-  return out;
-}
 
 std::string fixed(double v, int digits = 3) {
   std::ostringstream s;
@@ -149,10 +137,10 @@ std::string histogram(const ChannelSummary& c) {
 }  // namespace
 
 std::string localize_report_html(const Scenario& scenario, const LocalizeOutcome& o, const std::string& title) {
-  std::string html = "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>" + escape(title) +
+  std::string html = "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>" + escape_html(title) +
                      "</title>\n<style>body{font-family:sans-serif;margin:1em 2em}svg{margin:4px}"
                      "text{font-size:12px}</style></head><body>\n<h1>" +
-                     escape(title) + "</h1>\n<p>" + std::to_string(o.ranges) + " ranges" +
+                     escape_html(title) + "</h1>\n<p>" + std::to_string(o.ranges) + " ranges" +
                      (o.with_odometry ? " with odometry" : " without odometry") + ", ekf.update " +
                      to_string(scenario.ekf.update) + ", " + std::to_string(o.replay.reinitializations) +
                      " re-initialisations.";

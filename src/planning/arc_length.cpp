@@ -17,25 +17,26 @@ constexpr std::array<double, 8> kWeights{0.1894506104550685, 0.1826034150449236,
 }  // namespace
 
 namespace {
-// ∫ speed(u) du over [u0, u1] with the 16-point rule.
-template <typename Speed>
-double gauss_legendre(const Speed& speed, double u0, double u1) {
+// ∫ speed(u) du over [u0, u1] with the symmetric 2N-point rule whose positive half is `nodes` and `weights`.
+template <std::size_t N, typename Speed>
+double gauss_legendre(const std::array<double, N>& nodes, const std::array<double, N>& weights, const Speed& speed,
+                      double u0, double u1) {
   const double half = 0.5 * (u1 - u0);
   const double mid = 0.5 * (u1 + u0);
   double sum = 0.0;
-  for (std::size_t i = 0; i < kNodes.size(); ++i) {
-    sum += kWeights[i] * (speed(mid - half * kNodes[i]) + speed(mid + half * kNodes[i]));
+  for (std::size_t i = 0; i < N; ++i) {
+    sum += weights[i] * (speed(mid - half * nodes[i]) + speed(mid + half * nodes[i]));
   }
   return sum * half;
 }
 }  // namespace
 
 double gauss_legendre_length(const Path& path, double u0, double u1) {
-  return gauss_legendre([&](double u) { return path.tangent(u).norm(); }, u0, u1);
+  return gauss_legendre(kNodes, kWeights, [&](double u) { return path.tangent(u).norm(); }, u0, u1);
 }
 
 double gauss_legendre_length(const PolynomialSegment& segment, double u0, double u1) {
-  return gauss_legendre([&](double u) { return segment.derivative(u, 1).norm(); }, u0, u1);
+  return gauss_legendre(kNodes, kWeights, [&](double u) { return segment.derivative(u, 1).norm(); }, u0, u1);
 }
 
 ArcLengthTable::ArcLengthTable(const Path& path, int cells_per_segment) : path_(path) {
@@ -136,15 +137,7 @@ double ArcLengthCursor::parameter_at(double s) {
   const PolynomialSegment& segment = arc_.path_.segments()[std::min(segment_index, arc_.path_.segment_count() - 1)];
   const double origin = static_cast<double>(segment_index);
   const auto speed_at = [&](double u) { return segment.derivative(u - origin, 1).norm(); };
-  const auto short_length = [&](double u) {
-    const double half = 0.5 * (u - u_);
-    const double mid = 0.5 * (u + u_);
-    double sum = 0.0;
-    for (std::size_t i = 0; i < kShortNodes.size(); ++i) {
-      sum += kShortWeights[i] * (speed_at(mid - half * kShortNodes[i]) + speed_at(mid + half * kShortNodes[i]));
-    }
-    return sum * half;
-  };
+  const auto short_length = [&](double u) { return gauss_legendre(kShortNodes, kShortWeights, speed_at, u_, u); };
   double low = u_;
   double high = knots[cell_ + 1];
   // A third-order start from the series of u(s) at u_ (σ = |p'|, σ_u and σ_uu its rates in u),

@@ -11,6 +11,8 @@
 #include <string>
 #include <string_view>
 
+#include "formation/io/html_text.hpp"
+
 namespace formation::report {
 
 namespace detail {
@@ -64,21 +66,6 @@ std::string embeddable_json(const nlohmann::json& data) {
   return out;
 }
 
-std::string escape_html(std::string_view text) {
-  std::string out;
-  out.reserve(text.size());
-  for (const char c : text) {
-    switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&#39;"; break;
-      default: out += c;
-    }
-  }
-  return out;
-}
 
 /// True if `text` contains "</script" in any letter case: inlined code must not, or it would end its element.
 bool contains_script_end(std::string_view text) {
@@ -104,7 +91,10 @@ std::string_view checked_script(std::string_view code, std::string_view name) {
 std::string render_report(const nlohmann::json& data) {
   if (!data.is_object()) throw std::invalid_argument("report data: expected a JSON object");
   const auto kind = data.find("kind");
-  if (kind == data.end() || !kind->is_string() || (*kind != "plan" && *kind != "run")) {
+  // Compared as a string, not as a json built from each literal (which GCC 12's -Warray-bounds misreads).
+  const std::string* kind_name =
+      kind != data.end() && kind->is_string() ? &kind->get_ref<const std::string&>() : nullptr;
+  if (kind_name == nullptr || (*kind_name != "plan" && *kind_name != "run")) {
     throw std::invalid_argument("report data: \"kind\" must be \"plan\" or \"run\"");
   }
   std::string title = "formation report";
@@ -131,7 +121,7 @@ std::string render_report(const nlohmann::json& data) {
     std::string_view replacement;
     std::string escaped;
     if (name == "TITLE") {
-      escaped = escape_html(title);
+      escaped = io::escape_html(title);
       replacement = escaped;
     } else if (name == "CSS") {
       replacement = css;

@@ -427,12 +427,14 @@ async function checkReport(context, job, index) {
   // Play, then pause.
   await page.locator('#playback-play').click();
   await page.waitForTimeout(800);
-  const playing = await page.evaluate(() => window.formationReport.playback.playing);
   const afterPlay = await page.evaluate(robotPositions);
-  check(playing && JSON.stringify(afterPlay) !== JSON.stringify(middle), label + ': play moves the robots',
-        'playing ' + playing);
-  await page.locator('#playback-play').click();
-  const paused = await page.evaluate(() => !window.formationReport.playback.playing);
+  check(JSON.stringify(afterPlay) !== JSON.stringify(middle), label + ': play moves the robots');
+  // Pressed in the same task as the look at the state: on a slow machine the playback may have reached the
+  // end, which pauses it, and a press then would play it again.
+  const paused = await page.evaluate(() => {
+    if (window.formationReport.playback.playing) document.getElementById('playback-play').click();
+    return !window.formationReport.playback.playing;
+  });
   const atPause = await page.evaluate(robotPositions);
   await page.waitForTimeout(300);
   const afterPause = await page.evaluate(robotPositions);
