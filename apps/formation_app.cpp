@@ -165,8 +165,9 @@ void add_plan_and_run_options(CLI::App& command, Options& options, const std::st
       ->check(CLI::Range(0, 1024));
 }
 
-Scenario load_or_default(const Options& options) {
-  return options.scenario_file.empty() ? Scenario{} : formation::io::load_scenario(options.scenario_file);
+formation::io::ScenarioFile load_or_default(const Options& options) {
+  return options.scenario_file.empty() ? formation::io::ScenarioFile{}
+                                       : formation::io::load_scenario_file(options.scenario_file);
 }
 
 // What every command checks before it computes anything: that its output folder may be written.
@@ -183,16 +184,16 @@ void commit(formation::io::OutputStage& stage) {
 
 int plan_command(const Options& options) {
   check_before_computing(options);
-  const Scenario scenario = load_or_default(options);
-  formation::io::check_before_planning(scenario, options.max_samples, false);
-  const Plan plan = checked_plan(scenario, options.allow_infeasible, options.max_samples);
-  const formation::io::RowSelection rows = formation::io::row_selection(scenario, plan);
+  const formation::io::ScenarioFile file = load_or_default(options);
+  formation::io::check_before_planning(file, options.max_samples, false);
+  const Plan plan = checked_plan(file.scenario, options.allow_infeasible, options.max_samples);
+  const formation::io::RowSelection rows = formation::io::row_selection(file.output, file.scenario, plan);
   // The whole set replaces the output folder at once, or the folder is left as it was.
   formation::io::OutputStage stage(options.out_dir);
   formation::io::write_plan_files(stage, plan, rows);
   if (!options.no_report) {
     static_cast<void>(stage.write({{"report.html", formation::report::render_report(formation::report::plan_report_data(
-                                                       scenario, plan, title("plan", options.scenario_file)))}}));
+                                                       file, plan, title("plan", options.scenario_file)))}}));
   }
   commit(stage);
   return 0;
@@ -233,8 +234,9 @@ int run_command(const Options& options) {
 #ifdef FORMATION_HAVE_DDS
   if (!options.record.empty()) formation::io::check_record_file(options.record, options.out_dir, options.scenario_file);
 #endif
-  const Scenario scenario = load_or_default(options);
-  formation::io::check_before_planning(scenario, options.max_samples, true);
+  const formation::io::ScenarioFile file = load_or_default(options);
+  const Scenario& scenario = file.scenario;
+  formation::io::check_before_planning(file, options.max_samples, true);
 #ifdef FORMATION_HAVE_DDS
   if (!options.record.empty()) formation::dds::RunRecording::require_within_budget(scenario);
 #endif
@@ -243,7 +245,7 @@ int run_command(const Options& options) {
   formation::require_runnable(scenario, plan, options.max_samples);
   formation::io::OutputStage stage(options.out_dir);
   // The run is observed as it happens: metrics, the rows of robots.csv (to disk) and what the report draws.
-  formation::report::RunSession session(scenario, plan, stage);
+  formation::report::RunSession session(file, plan, stage);
 #ifdef FORMATION_HAVE_DDS
   // The topics `formation launch --record` writes, from this process's steps.
   // It is written under a temporary name and put in place with the output folder: all or nothing.
@@ -279,7 +281,7 @@ struct LocalizeOptions {
 // Replays recorded ranges (and odometry) through the robots' localization and compares with the truth.
 int localize_command(const Options& options, const LocalizeOptions& logs) {
   check_before_computing(options);
-  const Scenario scenario = load_or_default(options);
+  const Scenario scenario = load_or_default(options).scenario;
   std::optional<std::vector<formation::TruthSample>> truth;
   if (!logs.truth.empty()) {
     truth = formation::io::parse_truth_csv(formation::io::read_log_file(logs.truth), logs.truth);

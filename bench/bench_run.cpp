@@ -38,14 +38,15 @@ class DiscardingBuffer final : public std::streambuf {
 
 // What `formation run` simulates, its observers included: the metrics, robots.csv's rows at output.rate
 // (formatted, then discarded) and nothing kept of the traces.
-std::size_t simulate_streaming(const Scenario& scenario, const Plan& plan, int threads = 0) {
+std::size_t simulate_streaming(const Scenario& scenario, const Plan& plan, const formation::io::OutputParams& output,
+                               int threads = 0) {
   const std::size_t steps = formation::TimeGrid(formation::run_duration(scenario, plan), scenario.sim.dt).size();
   formation::RunMetrics metrics(scenario, plan);
   DiscardingBuffer discard;
   std::ostream text(&discard);
   std::vector<std::string> names;
   for (const formation::RobotPlan& robot : plan.robots) names.push_back(robot.name);
-  formation::io::RobotsCsvWriter csv(text, names, steps, {formation::io::output_stride(scenario), {}});
+  formation::io::RobotsCsvWriter csv(text, names, steps, {formation::io::output_stride(output, scenario.sim.dt), {}});
   formation::ObserverList observers({&metrics, &csv});
   formation::simulate(scenario, plan, observers, {}, threads);
   benchmark::DoNotOptimize(metrics.summary());
@@ -56,21 +57,23 @@ void BM_SimulateDefault(benchmark::State& state) {
   const Scenario scenario{};
   const Plan plan = formation::plan_scenario(scenario);
   std::size_t samples = 0;
-  for (auto _ : state) samples = simulate_streaming(scenario, plan);
+  for (auto _ : state) samples = simulate_streaming(scenario, plan, {});
   // Simulated robot-steps per second of wall time.
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(samples * plan.robots.size()));
   state.counters["simulated_s"] = formation::run_duration(scenario, plan);
 }
 BENCHMARK(BM_SimulateDefault)->Unit(benchmark::kMillisecond);
 
-// Swarms: a grid of state.range(0) robots on state.range(1) threads, 60 s of robot time, rows at 1 Hz
-// (grid_scenario.hpp).
+// Swarms: a grid of state.range(0) robots on state.range(1) threads, 60 s of robot time (grid_scenario.hpp),
+// rows at 1 Hz.
 void BM_SimulateGrid(benchmark::State& state) {
   Scenario scenario = formation::bench::grid_scenario(static_cast<std::size_t>(state.range(0)));
   scenario.safety.enabled = state.range(2) != 0;
   const Plan plan = formation::plan_scenario(scenario);
+  formation::io::OutputParams output;
+  output.rate = 1.0;
   std::size_t steps = 0;
-  for (auto _ : state) steps = simulate_streaming(scenario, plan, static_cast<int>(state.range(1)));
+  for (auto _ : state) steps = simulate_streaming(scenario, plan, output, static_cast<int>(state.range(1)));
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(steps * plan.robots.size()));
   state.counters["real_time_fraction"] = benchmark::Counter(60.0 * static_cast<double>(state.iterations()),
                                                             benchmark::Counter::kIsRate | benchmark::Counter::kInvert);

@@ -1,8 +1,8 @@
 #pragma once
 // The swarm benchmarks' scenario: a grid formation of `robots` (the leader and robots − 1 followers, as
-// square as it fits, 3 m apart) behind a leader that drives 56 m straight in 60 s, with every robot's rows
-// at 1 Hz. Straight so that the plan is drivable at any width; 60 s of robot time, as the figures quoted
-// for ARGoS and Stage.
+// square as it fits, 3 m apart) behind a leader that drives 56 m straight in 60 s. Straight so that the
+// plan is drivable at any width; 60 s of robot time, as the figures quoted for ARGoS and Stage. The rows
+// a benchmark writes are its own (bench_run: every robot's at 1 Hz).
 
 #include <sys/resource.h>
 
@@ -22,7 +22,6 @@ inline Scenario grid_scenario(std::size_t robots) {
   scenario.formation.columns = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(robots - 1))));
   scenario.formation.spacing = 3.0;
   scenario.sim.duration = 60.0;
-  scenario.output.rate = 1.0;
   return scenario;
 }
 

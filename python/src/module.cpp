@@ -45,9 +45,9 @@ using namespace pybind11::literals;
 // The name a dict's errors carry before they are stripped: a dict has keys, not lines.
 constexpr const char* kDictSource = "scenario";
 
-/// A scenario and where it came from: its file, or none for a dict or the default.
+/// A scenario file's contents and where they came from: its file, or none for a dict or the default.
 struct ScenarioSource {
-  Scenario scenario;
+  io::ScenarioFile contents;
   std::filesystem::path file;
   std::string title;  ///< as the command's titles name it
 };
@@ -61,7 +61,7 @@ ScenarioRefusal refusal(const ParameterError& error, const ScenarioSource& sourc
 
 ScenarioSource source_from_text(const std::string& text) {
   try {
-    return {io::parse_scenario(text, kDictSource), {}, "scenario from Python"};
+    return {io::parse_scenario_file(text, kDictSource), {}, "scenario from Python"};
   } catch (const io::ScenarioError& error) {
     std::string prefix = std::string(kDictSource) + (error.line() > 0 ? ":" + std::to_string(error.line()) : "") + ": ";
     std::string message = error.what();
@@ -72,13 +72,13 @@ ScenarioSource source_from_text(const std::string& text) {
 
 ScenarioSource source_from_file(const std::filesystem::path& file) {
   try {
-    return {io::load_scenario(file), file, file.filename().string()};
+    return {io::load_scenario_file(file), file, file.filename().string()};
   } catch (const io::ScenarioError& error) {
     throw ScenarioRefusal(error.what(), error.key());
   }
 }
 
-ScenarioSource source_default() { return {Scenario{}, {}, "default scenario"}; }
+ScenarioSource source_default() { return {io::ScenarioFile{}, {}, "default scenario"}; }
 
 std::string title(const char* command, const std::string& name) {
   return std::string("formation ") + command + " — " + name;
@@ -294,7 +294,7 @@ class PyPlan {
     io::OutputFiles files = io::plan_files(plan(), state_->rows);
     if (report) {
       files.emplace_back("report.html", report::render_report(report::plan_report_data(
-                                            state_->source.scenario, plan(), title("plan", state_->source.title))));
+                                            state_->source.contents, plan(), title("plan", state_->source.title))));
     }
     return io::write_output_files(out_dir, files);
   }
@@ -311,14 +311,14 @@ PyPlan make_py_plan(ScenarioSource source, bool allow_infeasible, double max_sam
   std::shared_ptr<PlanState> state;
   try {
     py::gil_scoped_release release;
-    io::check_before_planning(source.scenario, max_samples, false);
+    io::check_before_planning(source.contents, max_samples, false);
     Plan plan = plan_scenario(
-        source.scenario,
+        source.contents.scenario,
         [&](double fraction, double) {
           if (report) report(fraction);
         },
         max_samples);
-    io::RowSelection rows = io::row_selection(source.scenario, plan);
+    io::RowSelection rows = io::row_selection(source.contents.output, source.contents.scenario, plan);
     state = std::make_shared<PlanState>(PlanState{std::move(source), std::move(plan), std::move(rows), max_samples});
   } catch (const ParameterError& error) {
     throw refusal(error, source);
@@ -338,7 +338,7 @@ PyPlan make_py_plan(ScenarioSource source, bool allow_infeasible, double max_sam
 /// A finished run: its outputs (summary, rows, what the report draws) in its session.
 struct RunState {
   std::shared_ptr<const PlanState> plan;
-  Scenario scenario;  ///< the plan's, with the run's seed
+  io::ScenarioFile file;  ///< the plan's, with the run's seed
   std::unique_ptr<report::RunSession> session;
 };
 
@@ -353,7 +353,7 @@ class PyRun {
     require_table_rows(state_->plan->rows, state_->session->steps(), plan.robots.size());
     return csv_columns(state_->session->robots_csv());
   }
-  [[nodiscard]] std::uint64_t seed() const noexcept { return state_->scenario.sim.seed; }
+  [[nodiscard]] std::uint64_t seed() const noexcept { return state_->file.scenario.sim.seed; }
 
   [[nodiscard]] std::vector<std::string> write(const std::filesystem::path& out_dir, bool report) const {
     const PlanState& plan = *state_->plan;
@@ -373,15 +373,15 @@ PyRun simulate_plan(const PyPlan& plan, std::optional<std::uint64_t> seed, const
   const std::function<void(double)> report = progress_callback(progress);
   auto state = std::make_shared<RunState>();
   state->plan = plan.state();
-  state->scenario = plan.state()->source.scenario;
-  if (seed) state->scenario.sim.seed = *seed;
+  state->file = plan.state()->source.contents;
+  if (seed) state->file.scenario.sim.seed = *seed;
   const Plan& p = plan.plan();
   try {
     py::gil_scoped_release release;
     const double max_samples = plan.state()->max_samples;
-    require_runnable(state->scenario, p, max_samples);
-    state->session = std::make_unique<report::RunSession>(state->scenario, p);
-    simulate(state->scenario, p, *state->session, report, threads, max_samples);
+    require_runnable(state->file.scenario, p, max_samples);
+    state->session = std::make_unique<report::RunSession>(state->file, p);
+    simulate(state->file.scenario, p, *state->session, report, threads, max_samples);
     static_cast<void>(state->session->finish());
   } catch (const ParameterError& error) {
     throw refusal(error, plan.state()->source);
@@ -490,17 +490,17 @@ py::dict localize(const py::object& scenario_text, const py::object& scenario_fi
     if (!recording.is_none()) {
       const std::string path = recording.cast<std::string>();
       py::gil_scoped_release release;
-      outcome = io::localize_recording(source.scenario, path, robot, truth_rows);
+      outcome = io::localize_recording(source.contents.scenario, path, robot, truth_rows);
     } else {
-      const std::vector<TimedRange> range_rows = ranges_from_python(ranges, source.scenario);
+      const std::vector<TimedRange> range_rows = ranges_from_python(ranges, source.contents.scenario);
       const std::vector<OdometrySample> odometry_rows = odometry_from_python(odometry);
       py::gil_scoped_release release;
-      outcome = io::localize_log(source.scenario, range_rows, odometry_rows, truth_rows);
+      outcome = io::localize_log(source.contents.scenario, range_rows, odometry_rows, truth_rows);
     }
     if (!out_dir.is_none()) {
       static_cast<void>(io::write_output_files(
           out_dir.cast<std::string>(),
-          io::localize_files(source.scenario, outcome,
+          io::localize_files(source.contents.scenario, outcome,
                              report ? std::optional(title("localize", source.title)) : std::nullopt)));
     }
     const std::vector<EstimateRow>& rows = outcome.replay.estimates;
@@ -519,7 +519,7 @@ py::dict localize(const py::object& scenario_text, const py::object& scenario_fi
     column("xy", &EstimateRow::xy);
     column("yy", &EstimateRow::yy);
     py::dict result;
-    result["summary"] = to_python(nlohmann::json::parse(io::localize_summary_json(source.scenario, outcome)));
+    result["summary"] = to_python(nlohmann::json::parse(io::localize_summary_json(source.contents.scenario, outcome)));
     result["estimate"] = estimate;
     return result;
   } catch (const io::LogFileError& error) {
@@ -539,9 +539,10 @@ PYBIND11_MODULE(_core, module) {
   module.doc() = "The compiled part of the formation module; use `import formation`.";
   register_errors(module);
 
-  module.def("default_scenario", [] { return to_python(formation::io::scenario_to_json(formation::Scenario{})); });
+  module.def("default_scenario",
+             [] { return to_python(formation::io::scenario_to_json(formation::io::ScenarioFile{})); });
   module.def("load_scenario", [](const std::filesystem::path& file) {
-    return to_python(formation::io::scenario_to_json(source_from_file(file).scenario));
+    return to_python(formation::io::scenario_to_json(source_from_file(file).contents));
   });
   module.def(
       "plan_from_text",

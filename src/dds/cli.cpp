@@ -167,7 +167,8 @@ class DdsCommands final : public Commands {
                         domain_ >= 0                                   ? "--domain " + std::to_string(domain_)
                         : ros_domain != nullptr && *ros_domain != '\0' ? "ROS_DOMAIN_ID=" + std::string(ros_domain)
                                                                        : std::string("the default domain 0"));
-    const Scenario scenario = scenario_file_.empty() ? Scenario{} : io::load_scenario(scenario_file_);
+    const io::ScenarioFile file = scenario_file_.empty() ? io::ScenarioFile{} : io::load_scenario_file(scenario_file_);
+    const Scenario& scenario = file.scenario;
     const Plan plan = plan_scenario(scenario);
     options_.rate = rate_;
     options_.start_timeout = start_timeout_;
@@ -177,7 +178,7 @@ class DdsCommands final : public Commands {
         "formation launch — " + (scenario_file_.empty() ? std::string("default scenario")
                                                         : std::filesystem::path(scenario_file_).filename().string());
     const Role role = *parse_role(role_);
-    if (role == Role::world) return run_world(scenario, plan, options_, std::cout);
+    if (role == Role::world) return run_world(file, plan, options_, std::cout);
     const std::string robot = robot_.empty() && role == Role::leader ? plan.robots.front().name : robot_;
     if (robot.empty()) throw ParameterError("--robot", "a follower node needs the name of its robot");
     return run_robot(scenario, plan, robot, role, options_, std::cout);

@@ -492,10 +492,12 @@ int launch(const LaunchOptions& options, std::ostream& out) {
                       options.domain                                 ? "--domain " + std::to_string(domain)
                       : ros_domain != nullptr && *ros_domain != '\0' ? "ROS_DOMAIN_ID=" + std::string(ros_domain)
                                                                      : std::string("the default domain 0"));
-  const Scenario scenario = options.scenario_file.empty() ? Scenario{} : io::load_scenario(options.scenario_file);
+  const io::ScenarioFile file =
+      options.scenario_file.empty() ? io::ScenarioFile{} : io::load_scenario_file(options.scenario_file);
+  const Scenario& scenario = file.scenario;
   // Before planning: the robots of the formation, and so the processes, are known from the scenario.
   require_processes_fit(formation_followers(scenario.formation).size() + 2, ports);
-  io::check_before_planning(scenario, kDefaultMaxSamples, true);
+  io::check_before_planning(file, kDefaultMaxSamples, true);
   if (!options.record.empty()) Recorder::require_within_budget(scenario);
   const Plan plan = plan_scenario(scenario);
   require_ros_names(plan);

@@ -91,16 +91,17 @@ struct Link {
 
 class WorldNode {
  public:
-  WorldNode(const Scenario& scenario, const Plan& plan, const NodeOptions& options, std::ostream& log)
-      : scenario_(scenario),
+  WorldNode(const io::ScenarioFile& file, const Plan& plan, const NodeOptions& options, std::ostream& log)
+      : file_(file),
+        scenario_(file.scenario),
         plan_(plan),
         options_(options),
         log_(log),
         starts_(initial_poses(plan)),
         names_(robot_names(plan)),
-        world_(scenario, names_, starts_),
-        times_(sample_times(run_duration(scenario, plan), scenario.sim.dt), scenario.sim.dt),
-        period_(ranging_period(scenario)),
+        world_(scenario_, names_, starts_),
+        times_(sample_times(run_duration(scenario_, plan), scenario_.sim.dt), scenario_.sim.dt),
+        period_(ranging_period(scenario_)),
         participant_(options.domain, options.run_id),
         clock_(participant_, std::string(kClockTopic), QosProfile::ros_clock),
         waitset_(participant_) {
@@ -116,7 +117,7 @@ class WorldNode {
     }
     if (!options.record.empty()) {
       record_file_.emplace(options.record);
-      recorder_.emplace(record_file_->path(), scenario, plan);
+      recorder_.emplace(record_file_->path(), scenario_, plan);
     }
     for (const Link& link : links_) {
       waitset_.attach(link.cmd.condition());
@@ -448,7 +449,7 @@ class WorldNode {
     // With no files to write, the metrics alone: the rows the scenario selects matter only for files.
     std::optional<report::RunSession> session;
     if (!options_.out_dir.empty()) {
-      session.emplace(scenario_, plan_, false);
+      session.emplace(file_, plan_, false);
       replay(result, *session);
     }
     const RunSummary summary = session ? session->finish() : summarize(scenario_, plan_, result);
@@ -483,6 +484,7 @@ class WorldNode {
     return kExitStopped;
   }
 
+  const io::ScenarioFile& file_;  ///< the scenario and its output keys, for the run's files
   const Scenario& scenario_;
   const Plan& plan_;
   NodeOptions options_;
@@ -504,11 +506,11 @@ class WorldNode {
 
 }  // namespace
 
-int run_world(const Scenario& scenario, const Plan& plan, const NodeOptions& options, std::ostream& log) {
+int run_world(const io::ScenarioFile& file, const Plan& plan, const NodeOptions& options, std::ostream& log) {
   // The same refusal as `formation run`: a plan that breaks a limit is not run unless asked for.
   require_drivable(plan, options.allow_infeasible);
-  require_runnable(scenario, plan);
-  WorldNode node(scenario, plan, options, log);
+  require_runnable(file.scenario, plan);
+  WorldNode node(file, plan, options, log);
   return node.run();
 }
 

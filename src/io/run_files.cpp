@@ -25,14 +25,13 @@ namespace formation::io {
 
 namespace fs = std::filesystem;
 
-std::size_t output_stride(const Scenario& scenario) {
-  if (scenario.output.rate <= 0.0) return 1;
-  return std::max<std::size_t>(1,
-                               static_cast<std::size_t>(std::lround(1.0 / (scenario.output.rate * scenario.sim.dt))));
+std::size_t output_stride(const OutputParams& output, double dt) {
+  if (output.rate <= 0.0) return 1;
+  return std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(1.0 / (output.rate * dt))));
 }
 
-std::vector<bool> output_robots(const Scenario& scenario, const Plan& plan) {
-  const std::vector<std::string>& names = scenario.output.robots;
+std::vector<bool> output_robots(const OutputParams& output, const Plan& plan) {
+  const std::vector<std::string>& names = output.robots;
   if (names.empty()) return {};
   std::vector<bool> chosen(plan.robots.size(), false);
   std::unordered_map<std::string, std::size_t> index;
@@ -60,24 +59,25 @@ void require_rows(const std::string& file, double samples, std::size_t stride, d
   }
 }
 
-void require_rows(const Scenario& scenario, double plan_duration, double run_end, std::size_t stride, double robots) {
-  require_rows("plan.csv", std::floor(plan_duration / scenario.sim.dt) + 2.0, stride, robots);
-  require_rows("robots.csv", std::ceil(run_end / scenario.sim.dt) + 1.0, stride, robots);
+void require_rows(double dt, double plan_duration, double run_end, std::size_t stride, double robots) {
+  require_rows("plan.csv", std::floor(plan_duration / dt) + 2.0, stride, robots);
+  require_rows("robots.csv", std::ceil(run_end / dt) + 1.0, stride, robots);
 }
 
 }  // namespace
 
-RowSelection row_selection(const Scenario& scenario, const Plan& plan) {
-  RowSelection rows{output_stride(scenario), output_robots(scenario, plan)};
+RowSelection row_selection(const OutputParams& output, const Scenario& scenario, const Plan& plan) {
+  RowSelection rows{output_stride(output, scenario.sim.dt), output_robots(output, plan)};
   const double robots = rows.robots.empty()
                             ? static_cast<double>(plan.robots.size())
                             : static_cast<double>(std::count(rows.robots.begin(), rows.robots.end(), true));
-  require_rows(scenario, plan.leader.duration(), run_duration(scenario, plan), rows.stride, robots);
+  require_rows(scenario.sim.dt, plan.leader.duration(), run_duration(scenario, plan), rows.stride, robots);
   return rows;
 }
 
-void check_before_planning(const Scenario& scenario, double max_samples, bool run) {
-  scenario.validate();
+void check_before_planning(const ScenarioFile& file, double max_samples, bool run) {
+  file.validate();
+  const Scenario& scenario = file.scenario;
   const std::vector<FollowerSpec> followers = formation_followers(scenario.formation);
   const std::size_t robots = followers.size() + 1;
   const double plan_duration = unscaled_duration(scenario.planning(max_samples));
@@ -85,8 +85,8 @@ void check_before_planning(const Scenario& scenario, double max_samples, bool ru
                       scenario.leader.time_scaling == TimeScaling::automatic, 0.0, "sim.dt", "sampling the plan");
   const double run_end = run_duration_before_planning(scenario);
   const double selected =
-      scenario.output.robots.empty() ? static_cast<double>(robots) : static_cast<double>(scenario.output.robots.size());
-  require_rows(scenario, plan_duration, run_end, output_stride(scenario), selected);
+      file.output.robots.empty() ? static_cast<double>(robots) : static_cast<double>(file.output.robots.size());
+  require_rows(scenario.sim.dt, plan_duration, run_end, output_stride(file.output, scenario.sim.dt), selected);
   if (!run) return;
   const double robot_steps = (std::floor(run_end / scenario.sim.dt) + 2.0) * static_cast<double>(robots);
   if (!(robot_steps <= max_samples)) {

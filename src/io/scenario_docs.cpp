@@ -9,7 +9,7 @@
 namespace formation::io {
 
 std::string default_scenario_yaml() {
-  const Scenario defaults;
+  const ScenarioFile defaults;
   std::ostringstream out;
   out << "# formation scenario: every key is optional; the values below are the defaults.\n"
          "# Units are SI; angles are in degrees in keys ending in _deg. Frames follow REP 103.\n";
@@ -35,7 +35,7 @@ std::string default_scenario_yaml() {
 }
 
 std::vector<KeyDoc> scenario_keys() {
-  const Scenario defaults;
+  const ScenarioFile defaults;
   std::vector<KeyDoc> docs;
   for (const detail::Field& field : detail::fields()) {
     docs.push_back({field.key.name, field.show(defaults), field.key.unit, field.key.doc, field.key.table_range()});

@@ -79,7 +79,7 @@ ScenarioError locate_error(const ParameterError& error, const std::filesystem::p
   detail::Reader reader{file.string(), {}};
   try {
     const YAML::Node root = detail::load_document(detail::read_scenario_file(file), file.string());
-    Scenario ignored;
+    ScenarioFile ignored;
     if (!root.IsNull()) detail::walk(root, "", ignored, reader);
   } catch (const std::exception&) {
     // A file that no longer reads or parses: the lines recorded so far, possibly none.

@@ -1,4 +1,4 @@
-// The scenario file's key table: one Field per declared key (Scenario::keys()), read and shown by its
+// The scenario file's key table: one Field per declared key (ScenarioFile::keys()), read and shown by its
 // kind; the list keys' items are read here, their limits come from the declarations.
 #include <yaml-cpp/yaml.h>
 
@@ -15,15 +15,15 @@
 namespace formation::io::detail {
 namespace {
 
-using ReadList = std::function<void(const YAML::Node&, const Key<Scenario>&, Scenario&, Reader&)>;
-using ShowList = std::function<std::string(const Scenario&)>;
+using ReadList = std::function<void(const YAML::Node&, const Key<ScenarioFile>&, ScenarioFile&, Reader&)>;
+using ShowList = std::function<std::string(const ScenarioFile&)>;
 
 /// A list of small mappings: `item_keys` are the keys each item may have, `read_item` reads one checked
 /// item, `show_item` prints one in YAML flow style.
 template <class Element, class Access, class ReadItem, class ShowItem>
 std::pair<ReadList, ShowList> items(std::vector<std::string> item_keys, Access access, ReadItem read_item,
                                     ShowItem show_item) {
-  return {[=](const YAML::Node& node, const Key<Scenario>& declared, Scenario& s, Reader& r) {
+  return {[=](const YAML::Node& node, const Key<ScenarioFile>& declared, ScenarioFile& s, Reader& r) {
             const std::string& key = declared.name;
             if (node.IsNull()) {
               access(s).clear();
@@ -39,8 +39,8 @@ std::pair<ReadList, ShowList> items(std::vector<std::string> item_keys, Access a
             }
             access(s) = std::move(read);
           },
-          [=](const Scenario& s) {
-            Scenario& copy = const_cast<Scenario&>(s);  // access only reads here
+          [=](const ScenarioFile& s) {
+            ScenarioFile& copy = const_cast<ScenarioFile&>(s);  // access only reads here
             std::string out = "[";
             for (const Element& element : access(copy)) out += (out.size() > 1 ? ", " : "") + show_item(element);
             return out + "]";
@@ -140,7 +140,7 @@ std::string show_shape(const ShapeSpec& shape) {
 // A corner of the arena: null (no arena) or [x, y] in m.
 template <class Access>
 std::pair<ReadList, ShowList> corner_list(Access access) {
-  return {[=](const YAML::Node& node, const Key<Scenario>& declared, Scenario& s, Reader& r) {
+  return {[=](const YAML::Node& node, const Key<ScenarioFile>& declared, ScenarioFile& s, Reader& r) {
             const std::string& key = declared.name;
             if (node.IsNull()) {
               access(s).clear();
@@ -152,8 +152,8 @@ std::pair<ReadList, ShowList> corner_list(Access access) {
             access(s) = {r.number(node[0], key + "[0]", kCoordinate, "m"),
                          r.number(node[1], key + "[1]", kCoordinate, "m")};
           },
-          [=](const Scenario& s) {
-            const std::vector<double>& corner = access(const_cast<Scenario&>(s));  // access only reads here
+          [=](const ScenarioFile& s) {
+            const std::vector<double>& corner = access(const_cast<ScenarioFile&>(s));  // access only reads here
             if (corner.size() != 2) return std::string("null");
             return "[" + number_text(corner[0]) + ", " + number_text(corner[1]) + "]";
           }};
@@ -164,7 +164,7 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
   static const std::map<std::string, std::pair<ReadList, ShowList>> readers{
       {"leader.waypoints",
        items<Waypoint>(
-           {"x", "y", "heading_deg"}, [](Scenario& s) -> std::vector<Waypoint>& { return s.leader.waypoints; },
+           {"x", "y", "heading_deg"}, [](ScenarioFile& s) -> std::vector<Waypoint>& { return s.scenario.leader.waypoints; },
            [](const YAML::Node& item, const std::string& key, Reader& r) {
              Waypoint w;
              if (!item["x"] || !item["y"]) r.fail(item, key, "every waypoint needs x and y");
@@ -179,11 +179,11 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
                     (w.heading ? ", heading_deg: " + degrees_text(*w.heading) : std::string()) + "}";
            })},
       {"formation.followers",
-       {[](const YAML::Node& node, const Key<Scenario>& declared, Scenario& s, Reader& r) {
+       {[](const YAML::Node& node, const Key<ScenarioFile>& declared, ScenarioFile& s, Reader& r) {
           const std::string& key = declared.name;
           if (!node.IsSequence()) r.fail(node, key, "expected a list of {name, x, y, leader}");
           r.require_length(node, key, declared.max_items);
-          s.formation.followers.clear();
+          s.scenario.formation.followers.clear();
           for (std::size_t i = 0; i < node.size(); ++i) {
             const std::string item = key + "[" + std::to_string(i) + "]";
             r.check_keys(node[i], item, {"name", "x", "y", "leader"});
@@ -193,12 +193,12 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
             if (node[i]["x"]) follower.offset.x() = r.number(node[i]["x"], item + ".x", kOffset, "m");
             if (node[i]["y"]) follower.offset.y() = r.number(node[i]["y"], item + ".y", kOffset, "m");
             if (node[i]["leader"]) follower.parent = r.robot_name(node[i]["leader"], item + ".leader");
-            s.formation.followers.push_back(follower);
+            s.scenario.formation.followers.push_back(follower);
           }
         },
-        [](const Scenario& s) {
+        [](const ScenarioFile& s) {
           std::string out = "[";
-          for (const FollowerSpec& f : s.formation.followers) {
+          for (const FollowerSpec& f : s.scenario.formation.followers) {
             out += (out.size() > 1 ? ", " : "") + std::string("{name: ") + f.name +
                    ", x: " + number_text(f.offset.x()) + ", y: " + number_text(f.offset.y()) +
                    (f.parent == kLeaderName ? "" : ", leader: " + f.parent) + "}";
@@ -208,7 +208,7 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
       {"formation.transitions",
        items<TransitionSpec>(
            {"at_s", "at_waypoint", "shape"},
-           [](Scenario& s) -> std::vector<TransitionSpec>& { return s.formation.transitions; },
+           [](ScenarioFile& s) -> std::vector<TransitionSpec>& { return s.scenario.formation.transitions; },
            [](const YAML::Node& item, const std::string& key, Reader& r) {
              TransitionSpec transition;
              if (item["at_s"] && item["at_waypoint"]) r.fail(item, key, "give at_s or at_waypoint, not both");
@@ -229,12 +229,12 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
                     ", shape: " + show_shape(t.shape) + "}";
            })},
       {"formation.narrow",
-       {[](const YAML::Node& node, const Key<Scenario>& declared, Scenario& s, Reader& r) {
-          s.formation.narrow = read_shape(node, declared.name, r, false);
+       {[](const YAML::Node& node, const Key<ScenarioFile>& declared, ScenarioFile& s, Reader& r) {
+          s.scenario.formation.narrow = read_shape(node, declared.name, r, false);
         },
-        [](const Scenario& s) { return show_shape(s.formation.narrow); }}},
+        [](const ScenarioFile& s) { return show_shape(s.scenario.formation.narrow); }}},
       {"output.robots",
-       {[](const YAML::Node& node, const Key<Scenario>& declared, Scenario& s, Reader& r) {
+       {[](const YAML::Node& node, const Key<ScenarioFile>& declared, ScenarioFile& s, Reader& r) {
           const std::string& key = declared.name;
           if (node.IsScalar() && node.Scalar() == "all") {
             s.output.robots.clear();
@@ -247,7 +247,7 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
             s.output.robots.push_back(r.robot_name(node[i], key + "[" + std::to_string(i) + "]"));
           }
         },
-        [](const Scenario& s) {
+        [](const ScenarioFile& s) {
           if (s.output.robots.empty()) return std::string("all");
           std::string out = "[";
           for (const std::string& name : s.output.robots) out += (out.size() > 1 ? ", " : "") + name;
@@ -255,7 +255,7 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
         }}},
       {"uwb.anchors",
        items<Eigen::Vector3d>(
-           {}, [](Scenario& s) -> std::vector<Eigen::Vector3d>& { return s.uwb.anchors; },
+           {}, [](ScenarioFile& s) -> std::vector<Eigen::Vector3d>& { return s.scenario.uwb.anchors; },
            [](const YAML::Node& item, const std::string& key, Reader& r) {
              if (!item.IsSequence() || item.size() != 3) r.fail(item, key, "expected [x, y, z] in m");
              const Eigen::Vector3d anchor(r.number(item[0], key + "[0]"), r.number(item[1], key + "[1]"),
@@ -272,11 +272,11 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
            })},
       {"uwb.anchor_bias",
        items<double>(
-           {}, [](Scenario& s) -> std::vector<double>& { return s.uwb.anchor_bias; },
+           {}, [](ScenarioFile& s) -> std::vector<double>& { return s.scenario.uwb.anchor_bias; },
            [](const YAML::Node& item, const std::string& key, Reader& r) { return r.number(item, key, kOffset, "m"); },
            [](const double& b) { return number_text(b); })},
       {"uwb.tags", items<Eigen::Vector3d>(
-                       {}, [](Scenario& s) -> std::vector<Eigen::Vector3d>& { return s.uwb.tags; },
+                       {}, [](ScenarioFile& s) -> std::vector<Eigen::Vector3d>& { return s.scenario.uwb.tags; },
                        [](const YAML::Node& item, const std::string& key, Reader& r) {
                          if (!item.IsSequence() || item.size() != 3) r.fail(item, key, "expected [x, y, z] in m");
                          return Eigen::Vector3d(r.number(item[0], key + "[0]", kOffset, "m"),
@@ -288,7 +288,7 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
                        })},
       {"faults.pushes",
        items<PushFault>(
-           {"robot", "time", "dx", "dy"}, [](Scenario& s) -> std::vector<PushFault>& { return s.faults.pushes; },
+           {"robot", "time", "dx", "dy"}, [](ScenarioFile& s) -> std::vector<PushFault>& { return s.scenario.faults.pushes; },
            [](const YAML::Node& item, const std::string& key, Reader& r) {
              PushFault push;
              if (!item["robot"]) r.fail(item, key + ".robot", "every push names a robot");
@@ -304,7 +304,7 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
            })},
       {"faults.anchor_failures",
        items<AnchorFailure>(
-           {"anchor", "time"}, [](Scenario& s) -> std::vector<AnchorFailure>& { return s.faults.anchor_failures; },
+           {"anchor", "time"}, [](ScenarioFile& s) -> std::vector<AnchorFailure>& { return s.scenario.faults.anchor_failures; },
            [](const YAML::Node& item, const std::string& key, Reader& r) {
              AnchorFailure failure;
              if (!item["anchor"]) r.fail(item, key + ".anchor", "every anchor failure names an anchor index");
@@ -319,7 +319,7 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
            })},
       {"faults.outliers",
        items<OutlierBurst>(
-           {"start", "end", "probability"}, [](Scenario& s) -> std::vector<OutlierBurst>& { return s.faults.outliers; },
+           {"start", "end", "probability"}, [](ScenarioFile& s) -> std::vector<OutlierBurst>& { return s.scenario.faults.outliers; },
            [](const YAML::Node& item, const std::string& key, Reader& r) {
              OutlierBurst burst;
              if (item["start"]) burst.start = r.number(item["start"], key + ".start", kFaultTime, "s");
@@ -334,17 +334,17 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
            })},
       {"obstacles",
        items<Obstacle>(
-           {"name", "circle", "polygon"}, [](Scenario& s) -> std::vector<Obstacle>& { return s.obstacles.obstacles; },
+           {"name", "circle", "polygon"}, [](ScenarioFile& s) -> std::vector<Obstacle>& { return s.scenario.obstacles.obstacles; },
            read_obstacle, show_obstacle)},
-      {"arena.min", corner_list([](Scenario& s) -> std::vector<double>& { return s.obstacles.arena_min; })},
-      {"arena.max", corner_list([](Scenario& s) -> std::vector<double>& { return s.obstacles.arena_max; })},
+      {"arena.min", corner_list([](ScenarioFile& s) -> std::vector<double>& { return s.scenario.obstacles.arena_min; })},
+      {"arena.max", corner_list([](ScenarioFile& s) -> std::vector<double>& { return s.scenario.obstacles.arena_max; })},
   };
   return readers;
 }
 
-Field choice_field(const Key<Scenario>& declared) {
+Field choice_field(const Key<ScenarioFile>& declared) {
   return {declared,
-          [declared](const YAML::Node& node, Scenario& s, Reader& r) {
+          [declared](const YAML::Node& node, ScenarioFile& s, Reader& r) {
             const std::string text = r.text(node, declared.name);
             for (std::size_t i = 0; i < declared.choices.size(); ++i) {
               if (declared.choices[i] == text) {
@@ -357,15 +357,15 @@ Field choice_field(const Key<Scenario>& declared) {
                    shown(text) + " is not one of " + Reader::join(declared.choices) +
                        (suggestion.empty() ? "" : "; did you mean \"" + suggestion + "\"?"));
           },
-          [declared](const Scenario& s) {
+          [declared](const ScenarioFile& s) {
             const std::size_t i = declared.choice_index(s);
             return i < declared.choices.size() ? declared.choices[i] : std::string("?");
           }};
 }
 
-Field seed_field(const Key<Scenario>& declared) {
+Field seed_field(const Key<ScenarioFile>& declared) {
   return {declared,
-          [declared](const YAML::Node& node, Scenario& s, Reader& r) {
+          [declared](const YAML::Node& node, ScenarioFile& s, Reader& r) {
             const std::string& key = declared.name;
             if (!node.IsScalar()) r.fail(node, key, "expected a non-negative integer");
             r.require_unquoted(node, key, "a non-negative integer");
@@ -376,42 +376,42 @@ Field seed_field(const Key<Scenario>& declared) {
               r.fail(node, key, "expected a non-negative integer, got " + shown(node.Scalar()));
             }
           },
-          [declared](const Scenario& s) { return std::to_string(declared.seed(const_cast<Scenario&>(s))); }};
+          [declared](const ScenarioFile& s) { return std::to_string(declared.seed(const_cast<ScenarioFile&>(s))); }};
 }
 
 // The Field of a declared key, by its kind; the accessors only read in `show`.
-Field field_of(const Key<Scenario>& declared) {
+Field field_of(const Key<ScenarioFile>& declared) {
   const std::string& key = declared.name;
   switch (declared.kind) {
     case KeyKind::real:
       return {declared,
-              [declared](const YAML::Node& node, Scenario& s, Reader& r) {
+              [declared](const YAML::Node& node, ScenarioFile& s, Reader& r) {
                 declared.real(s) = r.number(node, declared.name, declared.range, declared.unit);
               },
-              [declared](const Scenario& s) { return number_text(declared.real(const_cast<Scenario&>(s))); }};
+              [declared](const ScenarioFile& s) { return number_text(declared.real(const_cast<ScenarioFile&>(s))); }};
     case KeyKind::angle:
       return {declared,
-              [declared](const YAML::Node& node, Scenario& s, Reader& r) {
+              [declared](const YAML::Node& node, ScenarioFile& s, Reader& r) {
                 declared.real(s) = deg_to_rad(r.number(node, declared.name, declared.range, "deg"));
               },
-              [declared](const Scenario& s) { return degrees_text(declared.real(const_cast<Scenario&>(s))); }};
+              [declared](const ScenarioFile& s) { return degrees_text(declared.real(const_cast<ScenarioFile&>(s))); }};
     case KeyKind::integer:
       return {declared,
-              [declared](const YAML::Node& node, Scenario& s, Reader& r) {
+              [declared](const YAML::Node& node, ScenarioFile& s, Reader& r) {
                 declared.integer(s) = r.integer(node, declared.name, declared.range);
               },
-              [declared](const Scenario& s) { return std::to_string(declared.integer(const_cast<Scenario&>(s))); }};
+              [declared](const ScenarioFile& s) { return std::to_string(declared.integer(const_cast<ScenarioFile&>(s))); }};
     case KeyKind::optional_real:
       return {declared,
-              [declared](const YAML::Node& node, Scenario& s, Reader& r) {
+              [declared](const YAML::Node& node, ScenarioFile& s, Reader& r) {
                 if (node.IsNull()) {
                   declared.optional(s).reset();
                 } else {
                   declared.optional(s) = r.number(node, declared.name, declared.range, declared.unit);
                 }
               },
-              [declared](const Scenario& s) {
-                const std::optional<double>& value = declared.optional(const_cast<Scenario&>(s));
+              [declared](const ScenarioFile& s) {
+                const std::optional<double>& value = declared.optional(const_cast<ScenarioFile&>(s));
                 return value ? number_text(*value) : std::string("null");
               }};
     case KeyKind::seed: return seed_field(declared);
@@ -421,7 +421,7 @@ Field field_of(const Key<Scenario>& declared) {
       if (found == list_readers().end()) throw std::logic_error(key + ": a list key without a reader in io");
       const ReadList read = found->second.first;
       return {declared,
-              [declared, read](const YAML::Node& node, Scenario& s, Reader& r) { read(node, declared, s, r); },
+              [declared, read](const YAML::Node& node, ScenarioFile& s, Reader& r) { read(node, declared, s, r); },
               found->second.second};
     }
   }
@@ -453,21 +453,21 @@ std::vector<std::string> children_of(const std::string& prefix) {
 const std::vector<Field>& fields() {
   static const std::vector<Field> table = [] {
     std::vector<Field> f;
-    for (const Key<Scenario>& declared : Scenario::keys()) f.push_back(field_of(declared));
+    for (const Key<ScenarioFile>& declared : ScenarioFile::keys()) f.push_back(field_of(declared));
     return f;
   }();
   return table;
 }
 
-void walk(const YAML::Node& node, const std::string& prefix, Scenario& scenario, Reader& reader) {
+void walk(const YAML::Node& node, const std::string& prefix, ScenarioFile& file, Reader& reader) {
   const std::vector<std::string> known = children_of(prefix);
   reader.check_keys(node, prefix, known);
   for (const auto& entry : node) {
     const std::string key = join_key(prefix, entry.first.Scalar());
     if (const Field* field = find_field(key)) {
-      field->read(entry.second, scenario, reader);
+      field->read(entry.second, file, reader);
     } else if (!entry.second.IsNull()) {
-      walk(entry.second, key, scenario, reader);
+      walk(entry.second, key, file, reader);
     }
   }
 }

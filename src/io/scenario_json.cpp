@@ -45,12 +45,12 @@ nlohmann::json yaml_to_json(const YAML::Node& node) {
 }
 }  // namespace
 
-nlohmann::json scenario_to_json(const Scenario& scenario) {
+nlohmann::json scenario_to_json(const ScenarioFile& file) {
   nlohmann::json root = nlohmann::json::object();
   for (const detail::Field& field : detail::fields()) {
     std::string pointer = "/" + field.key.name;
     std::replace(pointer.begin(), pointer.end(), '.', '/');
-    root[nlohmann::json::json_pointer(pointer)] = yaml_to_json(YAML::Load(field.show(scenario)));
+    root[nlohmann::json::json_pointer(pointer)] = yaml_to_json(YAML::Load(field.show(file)));
   }
   return root;
 }

@@ -1,6 +1,6 @@
 #pragma once
 // The scenario loader's parts, private to io: the Reader of YAML values, the key table built from the
-// declarations (Scenario::keys()), the file-safety read and the error location.
+// declarations (ScenarioFile::keys()), the file-safety read and the error location.
 
 #include <yaml-cpp/yaml.h>
 
@@ -56,16 +56,16 @@ struct Reader {
 /// One scenario key as the file sees it: how to read it, show it in the default file and put it in JSON,
 /// from its declaration.
 struct Field {
-  Key<Scenario> key;
-  std::function<void(const YAML::Node&, Scenario&, Reader&)> read;
-  std::function<std::string(const Scenario&)> show;  ///< YAML text of the value (flow style for lists)
+  Key<ScenarioFile> key;
+  std::function<void(const YAML::Node&, ScenarioFile&, Reader&)> read;
+  std::function<std::string(const ScenarioFile&)> show;  ///< YAML text of the value (flow style for lists)
 };
 
-/// Every key of a scenario file, in Scenario::keys() order.
+/// Every key of a scenario file, in ScenarioFile::keys() order.
 [[nodiscard]] const std::vector<Field>& fields();
 
-/// Reads `node`, the mapping under `prefix`, into `scenario` (every key checked, every line recorded).
-void walk(const YAML::Node& node, const std::string& prefix, Scenario& scenario, Reader& reader);
+/// Reads `node`, the mapping under `prefix`, into `file` (every key checked, every line recorded).
+void walk(const YAML::Node& node, const std::string& prefix, ScenarioFile& file, Reader& reader);
 
 /// The text of a scenario file: a regular file of at most kMaxScenarioFileBytes, never blocking.
 [[nodiscard]] std::string read_scenario_file(const std::filesystem::path& file);

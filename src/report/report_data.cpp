@@ -33,7 +33,9 @@ nlohmann::json series(const std::vector<std::size_t>& indices, Get get) {
 
 nlohmann::json pose_json(const Pose2& pose) { return {{"x", pose.x}, {"y", pose.y}, {"heading", pose.heading}}; }
 
-nlohmann::json common(const Scenario& scenario, const Plan& plan, const std::string& kind, const std::string& title) {
+nlohmann::json common(const io::ScenarioFile& file, const Plan& plan, const std::string& kind,
+                      const std::string& title) {
+  const Scenario& scenario = file.scenario;
   nlohmann::json anchors = nlohmann::json::array();
   for (const Eigen::Vector3d& a : scenario.uwb.anchors) anchors.push_back({a.x(), a.y(), a.z()});
   nlohmann::json robots = nlohmann::json::array();
@@ -49,7 +51,7 @@ nlohmann::json common(const Scenario& scenario, const Plan& plan, const std::str
   }
   return {{"kind", kind},
           {"title", title},
-          {"scenario", io::scenario_to_json(scenario)},
+          {"scenario", io::scenario_to_json(file)},
           {"plan", io::plan_to_json(plan)},
           {"start", pose_json(scenario.leader.start)},
           {"goal", pose_json(scenario.leader.goal)},
@@ -157,8 +159,8 @@ nlohmann::json clearance_series(const Plan& plan, const std::vector<ReferenceSta
 
 }  // namespace
 
-nlohmann::json plan_report_data(const Scenario& scenario, const Plan& plan, const std::string& title) {
-  nlohmann::json data = common(scenario, plan, "plan", title);
+nlohmann::json plan_report_data(const io::ScenarioFile& file, const Plan& plan, const std::string& title) {
+  nlohmann::json data = common(file, plan, "plan", title);
   const std::vector<std::size_t> indices = decimated(plan.times.size());
   const nlohmann::json t = series(indices, [&](std::size_t k) { return plan.times[k]; });
   data["series"] = nlohmann::json::object();
@@ -246,9 +248,10 @@ void DrawnRun::on_step(std::size_t k, double t, const std::vector<RobotSample>& 
   }
 }
 
-nlohmann::json run_report_data(const Scenario& scenario, const Plan& plan, const DrawnRun& drawn,
+nlohmann::json run_report_data(const io::ScenarioFile& file, const Plan& plan, const DrawnRun& drawn,
                                const RunSummary& summary, const std::string& title) {
-  nlohmann::json data = common(scenario, plan, "run", title);
+  const Scenario& scenario = file.scenario;
+  nlohmann::json data = common(file, plan, "run", title);
   data["law"] =
       scenario.control.mode == ControlMode::open_loop ? std::string("open_loop") : to_string(scenario.control.law);
   const SimResult& result = drawn.result();

@@ -17,31 +17,31 @@ std::size_t run_steps(const Scenario& scenario, const Plan& plan) {
 }
 
 // The plan's files go into the stage before robots.csv, so that the stage lists them first.
-io::RowSelection staged_rows(const Scenario& scenario, const Plan& plan, io::OutputStage& stage) {
-  io::RowSelection rows = io::row_selection(scenario, plan);
+io::RowSelection staged_rows(const io::ScenarioFile& file, const Plan& plan, io::OutputStage& stage) {
+  io::RowSelection rows = io::row_selection(file.output, file.scenario, plan);
   io::write_plan_files(stage, plan, rows);
   return rows;
 }
 
 }  // namespace
 
-RunSession::RunSession(const Scenario& scenario, const Plan& plan, bool lookahead_columns)
-    : scenario_(scenario),
+RunSession::RunSession(const io::ScenarioFile& file, const Plan& plan, bool lookahead_columns)
+    : file_(file),
       plan_(plan),
-      rows_(io::row_selection(scenario, plan)),
-      steps_(run_steps(scenario, plan)),
-      metrics_(scenario, plan),
-      csv_(memory_csv_, robot_names(plan), steps_, rows_, lookahead_columns && io::pursues(scenario)),
+      rows_(io::row_selection(file.output, file.scenario, plan)),
+      steps_(run_steps(file.scenario, plan)),
+      metrics_(file.scenario, plan),
+      csv_(memory_csv_, robot_names(plan), steps_, rows_, lookahead_columns && io::pursues(file.scenario)),
       drawn_(plan, steps_) {}
 
-RunSession::RunSession(const Scenario& scenario, const Plan& plan, io::OutputStage& stage)
-    : scenario_(scenario),
+RunSession::RunSession(const io::ScenarioFile& file, const Plan& plan, io::OutputStage& stage)
+    : file_(file),
       plan_(plan),
-      rows_(staged_rows(scenario, plan, stage)),
-      steps_(run_steps(scenario, plan)),
+      rows_(staged_rows(file, plan, stage)),
+      steps_(run_steps(file.scenario, plan)),
       streamed_csv_(std::in_place, stage, "robots.csv", stage.shown_dir()),
-      metrics_(scenario, plan),
-      csv_(streamed_csv_->stream(), robot_names(plan), steps_, rows_, io::pursues(scenario)),
+      metrics_(file.scenario, plan),
+      csv_(streamed_csv_->stream(), robot_names(plan), steps_, rows_, io::pursues(file.scenario)),
       drawn_(plan, steps_) {}
 
 void RunSession::on_measurements(std::size_t robot, double t, const std::optional<WheelSpeeds>& odometry,
@@ -81,7 +81,7 @@ io::OutputFiles RunSession::files(const std::optional<std::string>& report_title
   files.insert(files.end(), extra.begin(), extra.end());
   if (report_title) {
     files.emplace_back("report.html",
-                       render_report(run_report_data(scenario_, plan_, drawn_, summary(), *report_title)));
+                       render_report(run_report_data(file_, plan_, drawn_, summary(), *report_title)));
   }
   return files;
 }

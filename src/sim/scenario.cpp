@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <unordered_set>
 
 #include "formation/core/validation.hpp"
 #include "formation/localization/localizer.hpp"
@@ -77,33 +76,6 @@ void FaultParams::validate(const std::string& prefix) const {
   }
 }
 
-const std::vector<Key<OutputParams>>& OutputParams::keys() {
-  using P = OutputParams;
-  static const std::vector<Key<P>> keys = [] {
-    std::vector<Key<P>> k{
-        real_key<P>("rate", "Hz", "rows per second of plan.csv and robots.csv (0: every sim.dt sample)",
-                    bounds(0.0, 1e5, "at most 1/sim.dt"), &P::rate),
-        // Every robot of the largest formation: its followers and the leader.
-        list_key<P>("robots", "", "robots whose rows plan.csv and robots.csv hold: all, or a list of names",
-                    kMaxFollowers + 1, "", &P::robots),
-    };
-    k.back().range_text = "all, or at most " + std::to_string(kMaxFollowers + 1) + " names";
-    return k;
-  }();
-  return keys;
-}
-
-void OutputParams::validate(const std::string& prefix) const {
-  validate_keys(*this, prefix, keys());
-  for (std::size_t i = 0; i < robots.size(); ++i) {
-    const std::string key = join_key(prefix, "robots") + "[" + std::to_string(i) + "]";
-    if (std::find(robots.begin(), robots.begin() + static_cast<std::ptrdiff_t>(i), robots[i]) !=
-        robots.begin() + static_cast<std::ptrdiff_t>(i)) {
-      throw ParameterError(key, robots[i] + " is listed twice");
-    }
-  }
-}
-
 const std::vector<Key<Scenario>>& Scenario::keys() {
   using S = Scenario;
   static const std::vector<Key<S>> keys = [] {
@@ -112,7 +84,6 @@ const std::vector<Key<Scenario>>& Scenario::keys() {
     append_keys(k, "robot", RobotParams::keys(), &S::robot);
     append_keys(k, "formation", FormationParams::keys(), &S::formation);
     append_keys(k, "sim", SimParams::keys(), &S::sim);
-    append_keys(k, "output", OutputParams::keys(), &S::output);
     append_keys(k, "uwb", UwbParams::keys(), &S::uwb);
     append_keys(k, "motor", MotorConfig::keys(), &S::motor);
     append_keys(k, "pid", WheelPidGains::keys(), &S::pid);
@@ -150,30 +121,13 @@ void Scenario::validate() const {
   ekf.validate("ekf");
   validate_localization(uwb, ekf);
   faults.validate("faults");
-  output.validate("output");
   obstacles.validate();
   safety.validate("safety");
-  if (!output.robots.empty()) {
-    // Refused before any work: the formation's names are known without planning.
-    std::unordered_set<std::string> names{std::string(kLeaderName)};
-    for (const FollowerSpec& follower : formation_followers(formation)) names.insert(follower.name);
-    for (std::size_t i = 0; i < output.robots.size(); ++i) {
-      if (!names.contains(output.robots[i])) {
-        throw ParameterError("output.robots[" + std::to_string(i) + "]",
-                             output.robots[i] + " is not a robot of the formation");
-      }
-    }
-  }
   // Cross-checks that need more than one section.
   if (control.mode == ControlMode::open_loop &&
       (!formation.transitions.empty() || formation.reshape == ReshapeMode::automatic)) {
     throw ParameterError("control.mode", "open_loop (the paper's followers, eq 22-25) keeps every offset fixed; "
                                          "a formation that changes shape needs closed_loop");
-  }
-  if (output.rate * sim.dt > 1.0 + 1e-9) {
-    throw ParameterError("output.rate", format_value(output.rate) +
-                                            " Hz is more than one row per sim.dt step: at most " +
-                                            format_value(1.0 / sim.dt) + " Hz");
   }
   // At most one UWB fix per control step: the ranging period is a whole number of steps.
   if (uwb.rate * sim.dt > 1.0 + 1e-9) {

@@ -39,18 +39,18 @@ TEST(ObstacleFile, ObstaclesAndTheArenaAreReadAndPrintedBack) {
   EXPECT_EQ(s.obstacles.obstacles[1].vertices[3], Eigen::Vector2d(25.0, 24.0));
   ASSERT_TRUE(s.obstacles.arena().has_value());
   EXPECT_EQ(s.obstacles.arena()->min, Eigen::Vector2d(-20.0, -70.0));
-  const nlohmann::json json = io::scenario_to_json(s);
+  const nlohmann::json json = io::scenario_to_json({s, {}});
   EXPECT_EQ(json["obstacles"][0]["circle"]["radius"], 2.0);
   EXPECT_EQ(json["obstacles"][0]["name"], "rock");
   EXPECT_EQ(json["obstacles"][1]["polygon"][4][1], 30.0);
   EXPECT_EQ(json["arena"]["max"][1], 60.0);
   // The default: the open plane, printed as an empty list and null corners.
-  const nlohmann::json open = io::scenario_to_json(Scenario{});
+  const nlohmann::json open = io::scenario_to_json(io::ScenarioFile{});
   EXPECT_EQ(open["obstacles"], nlohmann::json::array());
   EXPECT_TRUE(open["arena"]["min"].is_null());
   EXPECT_TRUE(Scenario{}.obstacles.empty());
   // The dict a Python user passes is the JSON of the same scenario: it reads back to the same obstacles.
-  const Scenario again = io::parse_scenario(json.dump(), "again.json");
+  const io::ScenarioFile again = io::parse_scenario_file(json.dump(), "again.json");
   EXPECT_EQ(io::scenario_to_json(again), json);
 }
 

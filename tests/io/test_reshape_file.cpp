@@ -42,11 +42,11 @@ TEST(ReshapeFile, TransitionsAreReadAndPrintedBack) {
   EXPECT_EQ(s.formation.transitions[2].shape.kind, ShapeSpec::Kind::formation);
   EXPECT_EQ(s.formation.transition_time, 8.0);
   EXPECT_EQ(s.formation.narrow.kind, ShapeSpec::Kind::line);
-  const nlohmann::json json = io::scenario_to_json(s);
+  const nlohmann::json json = io::scenario_to_json({s, {}});
   EXPECT_EQ(json["formation"]["transitions"][0]["shape"], "column");
   EXPECT_EQ(json["formation"]["transitions"][1]["shape"][0][1], 2.0);
-  EXPECT_EQ(io::scenario_to_json(io::parse_scenario(json.dump(), "again.json")), json);
-  const nlohmann::json defaults = io::scenario_to_json(Scenario{});
+  EXPECT_EQ(io::scenario_to_json(io::parse_scenario_file(json.dump(), "again.json")), json);
+  const nlohmann::json defaults = io::scenario_to_json(io::ScenarioFile{});
   EXPECT_EQ(defaults["formation"]["transitions"], nlohmann::json::array());
   EXPECT_EQ(defaults["formation"]["narrow"], "column");
   EXPECT_EQ(defaults["formation"]["reshape"], "off");

@@ -35,10 +35,10 @@ constexpr const char* kSource = "test.yaml";
 
 // Every numeric field compared exactly through its key's declaration (the YAML → double conversion must be
 // lossless); the rest (choices, lists) through the scenario's JSON.
-void expect_same_scenario(const Scenario& a, const Scenario& b) {
-  Scenario x = a;
-  Scenario y = b;
-  for (const Key<Scenario>& key : Scenario::keys()) {
+void expect_same_scenario(const ScenarioFile& a, const ScenarioFile& b) {
+  ScenarioFile x = a;
+  ScenarioFile y = b;
+  for (const Key<ScenarioFile>& key : ScenarioFile::keys()) {
     switch (key.kind) {
       case KeyKind::real:
       case KeyKind::angle: EXPECT_EQ(key.real(x), key.real(y)) << key.name; break;
@@ -87,13 +87,13 @@ void expect_refusal(const std::string& text, int line, const std::string& key, c
 }
 
 TEST(ScenarioFile, EmptyFileIsTheDefaultScenario) {
-  expect_same_scenario(parse_scenario("", kSource), Scenario{});
-  expect_same_scenario(parse_scenario("# only a comment\n", kSource), Scenario{});
+  expect_same_scenario(parse_scenario_file("", kSource), ScenarioFile{});
+  expect_same_scenario(parse_scenario_file("# only a comment\n", kSource), ScenarioFile{});
 }
 
 TEST(ScenarioFile, DefaultFileParsesBackToExactlyTheDefaults) {
   const std::string text = default_scenario_yaml();
-  expect_same_scenario(parse_scenario(text, "default.yaml"), Scenario{});
+  expect_same_scenario(parse_scenario_file(text, "default.yaml"), ScenarioFile{});
   // Every documented key is in the default file, at its place in the tree.
   const YAML::Node root = YAML::Load(text);
   for (const KeyDoc& doc : scenario_keys()) {
@@ -115,7 +115,7 @@ TEST(ScenarioFile, EveryKeyParsesAtItsDefault) {
   for (const KeyDoc& doc : keys) {
     const std::string text = nested(doc.key, doc.default_value);
     try {
-      expect_same_scenario(parse_scenario(text, kSource), Scenario{});
+      expect_same_scenario(parse_scenario_file(text, kSource), ScenarioFile{});
     } catch (const std::exception& error) {
       ADD_FAILURE() << doc.key << " = " << doc.default_value << ": " << error.what();
     }
@@ -470,38 +470,86 @@ TEST(ScenarioFile, RangesThatDependOnAnotherKey) {
 }
 
 TEST(ScenarioFile, OutputKeysSelectRowsAndRefuseWhatCannotBeWritten) {
-  const Scenario chosen = parse_scenario("output:\n  rate: 2\n  robots: [leader, left]\n", kSource);
+  const ScenarioFile chosen = parse_scenario_file("output:\n  rate: 2\n  robots: [leader, left]\n", kSource);
   EXPECT_EQ(chosen.output.rate, 2.0);
   EXPECT_EQ(chosen.output.robots, (std::vector<std::string>{"leader", "left"}));
-  EXPECT_TRUE(parse_scenario("output:\n  robots: all\n", kSource).output.robots.empty());
+  EXPECT_TRUE(parse_scenario_file("output:\n  robots: all\n", kSource).output.robots.empty());
   expect_refusal("output:\n  robots: everyone\n", 2, "output.robots", "expected all or a list of robot names");
   expect_refusal("output:\n  robots: [leader, 1abc]\n", 2, "output.robots[1]", "is not a robot name");
   expect_refusal("output:\n  robots: [left, left]\n", 2, "output.robots[1]", "left is listed twice");
+  expect_refusal("output:\n  robots: [leader, zed]\n", 2, "output.robots[1]", "zed is not a robot of the formation");
   expect_refusal("output:\n  rate: -1\n", 2, "output.rate");
   expect_refusal("sim:\n  dt: 0.01\noutput:\n  rate: 200\n", 4, "output.rate",
                  "200 Hz is more than one row per sim.dt step: at most 100 Hz");
   expect_refusal("robot:\n  radius: 0\n", 2, "robot.radius");
 
   // Against a plan: the stride of the rate, the robots by name, and no more rows than robots.csv may hold.
-  Scenario scenario;
-  scenario.output.rate = 10.0;
-  scenario.output.robots = {"right", "leader"};
+  const Scenario scenario;
+  OutputParams output;
+  output.rate = 10.0;
+  output.robots = {"right", "leader"};
   const Plan plan = plan_scenario(scenario);
-  const io::RowSelection rows = io::row_selection(scenario, plan);
+  const io::RowSelection rows = io::row_selection(output, scenario, plan);
   EXPECT_EQ(rows.stride, 10U);
   EXPECT_EQ(rows.robots, (std::vector<bool>{true, false, true}));
-  EXPECT_EQ(io::row_selection(Scenario{}, plan).stride, 1U);
-  EXPECT_TRUE(io::row_selection(Scenario{}, plan).robots.empty());
-  scenario.output.robots = {"leader", "nobody"};
-  test_support::expect_parameter_message([&] { static_cast<void>(io::row_selection(scenario, plan)); },
+  EXPECT_EQ(io::row_selection({}, scenario, plan).stride, 1U);
+  EXPECT_TRUE(io::row_selection({}, scenario, plan).robots.empty());
+  output.robots = {"leader", "nobody"};
+  test_support::expect_parameter_message([&] { static_cast<void>(io::row_selection(output, scenario, plan)); },
                                          "output.robots[1]", "nobody is not a robot of the formation");
   Scenario endless;
   endless.sim.duration = 1e6;  // 10^8 steps of three robots
-  test_support::expect_parameter_error([&] { static_cast<void>(io::row_selection(endless, plan)); }, "output.rate",
-                                       "300000006 rows",
+  test_support::expect_parameter_error([&] { static_cast<void>(io::row_selection({}, endless, plan)); },
+                                       "output.rate", "300000006 rows",
                                        "(limit 20000000); set a lower output.rate or list output.robots");
-  endless.output.rate = 0.01;
-  EXPECT_EQ(io::row_selection(endless, plan).stride, 10000U);
+  output.robots.clear();
+  output.rate = 0.01;
+  EXPECT_EQ(io::row_selection(output, endless, plan).stride, 10000U);
+}
+
+// The output keys are io's, checked with the file (ScenarioFile::validate) and not with the Scenario: the
+// same refusals for a file set in code as for one read.
+TEST(ScenarioFile, TheOutputKeysAreCheckedWithTheFileAgainstItsScenario) {
+  ScenarioFile file;
+  file.output.robots = {"leader", "zed"};
+  EXPECT_NO_THROW(file.scenario.validate());
+  test_support::expect_parameter_message([&] { file.validate(); }, "output.robots[1]",
+                                         "zed is not a robot of the formation");
+  file.output.robots = {"right", "right"};
+  test_support::expect_parameter_message([&] { file.validate(); }, "output.robots[1]", "right is listed twice");
+  file.output.robots = {"right", "leader", "left"};
+  file.scenario.sim.dt = 0.1;
+  file.output.rate = 20.0;
+  test_support::expect_parameter_message([&] { file.validate(); }, "output.rate",
+                                         "20 Hz is more than one row per sim.dt step: at most 10 Hz");
+  file.output.rate = 10.0;
+  EXPECT_NO_THROW(file.validate());
+  file.output.rate = 2e5;
+  test_support::expect_parameter_message([&] { file.validate(); }, "output.rate", "200000 Hz must be at most 1e5 Hz");
+  // What only the simulation needs reads the same file, and refuses it all the same.
+  const std::string text = "sim:\n  dt: 0.1\noutput:\n  rate: 20\n";
+  EXPECT_THROW(static_cast<void>(parse_scenario(text, kSource)), ScenarioError);
+  EXPECT_THROW(static_cast<void>(parse_scenario_file(text, kSource)), ScenarioError);
+  const std::string good = "sim:\n  dt: 0.1\noutput:\n  rate: 5\n  robots: [left]\n";
+  const ScenarioFile read = parse_scenario_file(good, kSource);
+  EXPECT_EQ(read.output.robots, std::vector<std::string>{"left"});
+  expect_same_scenario({parse_scenario(good, kSource), read.output}, read);
+}
+
+// The file's keys are the Scenario's, in its order, with the output keys after the sim keys (where
+// `formation scenario` prints them).
+TEST(ScenarioFile, ItsKeysAreTheScenariosWithTheOutputKeysAfterTheSimKeys) {
+  std::vector<std::string> names;
+  for (const Key<ScenarioFile>& key : ScenarioFile::keys()) names.push_back(key.name);
+  std::vector<std::string> scenario;
+  for (const Key<Scenario>& key : Scenario::keys()) scenario.push_back(key.name);
+  const auto output = std::find(names.begin(), names.end(), "output.rate");
+  ASSERT_NE(output, names.end());
+  ASSERT_EQ(*(output + 1), "output.robots");
+  EXPECT_EQ(*(output - 1), "sim.seed");
+  EXPECT_EQ(*(output + 2), "uwb.anchors");
+  names.erase(output, output + 2);
+  EXPECT_EQ(names, scenario);
 }
 
 // The key table's range ("[0.001, 100]", "null or [1e-5, 1e6]; at least sim.dt") as [low, high]:
@@ -583,7 +631,7 @@ TEST(ScenarioFile, EveryNumericKeyEnforcesTheRangeOfTheKeyTable) {
 // range's own words, and names the file's line and the key.
 TEST(ScenarioFile, EveryNumericKeyRefusesWhatItsDeclaredRangeRefuses) {
   int checked = 0;
-  for (const Key<Scenario>& key : Scenario::keys()) {
+  for (const Key<ScenarioFile>& key : ScenarioFile::keys()) {
     if (key.kind != KeyKind::real && key.kind != KeyKind::integer) continue;
     const int line = static_cast<int>(std::count(key.name.begin(), key.name.end(), '.')) + 1;
     const std::vector<std::pair<std::string, double>> values =
@@ -874,7 +922,7 @@ TEST_F(ScenarioPath, LocateErrorPointsAnErrorAfterLoadingAtItsLine) {
   EXPECT_EQ(locate_error(ParameterError("sim.dt", "too small"), "/dev/zero").line(), 0);
 }
 
-// --- Every declared key (Scenario::keys(), each part's keys() under its section) ---
+// --- Every declared key (ScenarioFile::keys(), each part's keys() under its section) ---
 
 // The key's dotted name is on this line of nested(): one line per section above it.
 int nested_line(const std::string& key) { return 1 + static_cast<int>(std::count(key.begin(), key.end(), '.')); }
@@ -920,7 +968,7 @@ TEST(ScenarioKeys, EveryPartsKeyIsAScenarioKeyOnce) {
   add("safety", SafetyParams::keys());
   expected.push_back("control.wheels");  // the Scenario's own key
   std::vector<std::string> declared;
-  for (const Key<Scenario>& key : Scenario::keys()) declared.push_back(key.name);
+  for (const Key<ScenarioFile>& key : ScenarioFile::keys()) declared.push_back(key.name);
   std::sort(expected.begin(), expected.end());
   std::sort(declared.begin(), declared.end());
   EXPECT_EQ(declared, expected);
@@ -930,10 +978,10 @@ TEST(ScenarioKeys, EveryPartsKeyIsAScenarioKeyOnce) {
 TEST(ScenarioKeys, EveryDeclaredKeyIsInTheTableAndTheDefaultFileAndReadsBackAtItsDefault) {
   const std::vector<KeyDoc> table = scenario_keys();
   const std::string text = default_scenario_yaml();
-  const Scenario defaults;
-  ASSERT_EQ(table.size(), Scenario::keys().size());
+  const ScenarioFile defaults;
+  ASSERT_EQ(table.size(), ScenarioFile::keys().size());
   for (std::size_t i = 0; i < table.size(); ++i) {
-    const Key<Scenario>& key = Scenario::keys()[i];
+    const Key<ScenarioFile>& key = ScenarioFile::keys()[i];
     const KeyDoc& doc = table[i];
     EXPECT_EQ(doc.key, key.name);
     EXPECT_EQ(doc.unit, key.unit) << key.name;
@@ -945,7 +993,7 @@ TEST(ScenarioKeys, EveryDeclaredKeyIsInTheTableAndTheDefaultFileAndReadsBackAtIt
     EXPECT_NE(text.find("\n" + line), std::string::npos)
         << key.name << " is not in the default file as `" << line << "`";
     try {
-      EXPECT_EQ(scenario_to_json(parse_scenario(nested(key.name, doc.default_value), kSource)),
+      EXPECT_EQ(scenario_to_json(parse_scenario_file(nested(key.name, doc.default_value), kSource)),
                 scenario_to_json(defaults))
           << key.name;
     } catch (const std::exception& error) {
@@ -961,7 +1009,7 @@ TEST(ScenarioKeys, AValueJustOutsideEveryDeclaredRangeIsRefusedInTheDeclaredWord
   std::mt19937_64 rng(20261222);
   std::uniform_real_distribution<double> exponent(-9.0, -3.0);
   std::size_t checked = 0;
-  for (const Key<Scenario>& key : Scenario::keys()) {
+  for (const Key<ScenarioFile>& key : ScenarioFile::keys()) {
     const bool numeric = key.kind == KeyKind::real || key.kind == KeyKind::angle || key.kind == KeyKind::integer ||
                          key.kind == KeyKind::optional_real;
     if (!numeric) continue;
@@ -986,7 +1034,7 @@ TEST(ScenarioKeys, AValueJustOutsideEveryDeclaredRangeIsRefusedInTheDeclaredWord
       EXPECT_TRUE(refusal.refused) << key.name << " = " << text;
       EXPECT_EQ(refusal.what,
                 std::string(kSource) + ":" + std::to_string(nested_line(key.name)) + ": " + key.name + ": " + words);
-      Scenario scenario;
+      ScenarioFile scenario;
       if (key.kind == KeyKind::real) key.real(scenario) = value;
       if (key.kind == KeyKind::angle) key.real(scenario) = deg_to_rad(value);
       if (key.kind == KeyKind::integer) key.integer(scenario) = static_cast<int>(value);
@@ -1008,7 +1056,7 @@ TEST(ScenarioKeys, AValueJustOutsideEveryDeclaredRangeIsRefusedInTheDeclaredWord
 }
 
 TEST(ScenarioKeys, AListOneItemLongerThanItsDeclaredLimitIsRefused) {
-  for (const Key<Scenario>& key : Scenario::keys()) {
+  for (const Key<ScenarioFile>& key : ScenarioFile::keys()) {
     if (key.kind != KeyKind::list) continue;
     std::string items = "[";
     for (std::size_t i = 0; i <= key.max_items; ++i) items += i == 0 ? "0" : ", 0";

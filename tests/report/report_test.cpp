@@ -173,7 +173,7 @@ RunData run_of(const formation::Scenario& scenario) {
   report::DrawnRun drawn(run.plan, run.result.times.size());
   formation::replay(run.result, drawn);
   run.data =
-      report::run_report_data(scenario, run.plan, drawn, formation::summarize(scenario, run.plan, run.result), "t");
+      report::run_report_data({scenario, {}}, run.plan, drawn, formation::summarize(scenario, run.plan, run.result), "t");
   return run;
 }
 
@@ -247,9 +247,9 @@ TEST(ReportSwarm, AbsentUpToTheDrawnRobots) {
   ASSERT_EQ(run.plan.robots.size(), report::kMaxDrawnRobots);
   EXPECT_FALSE(run.data.contains("swarm"));
   EXPECT_EQ(run.data["series"].size(), report::kMaxDrawnRobots);
-  EXPECT_FALSE(report::plan_report_data(scenario, run.plan, "t").contains("swarm"));
+  EXPECT_FALSE(report::plan_report_data({scenario, {}}, run.plan, "t").contains("swarm"));
   const formation::Scenario few = grid(3, 2.0);
-  EXPECT_FALSE(report::plan_report_data(few, formation::plan_scenario(few), "t").contains("swarm"));
+  EXPECT_FALSE(report::plan_report_data({few, {}}, formation::plan_scenario(few), "t").contains("swarm"));
 }
 
 TEST(ReportSwarm, RunHoldsEveryRobotsTruePoseAtEachFrame) {
@@ -286,7 +286,7 @@ TEST(ReportSwarm, PlanHoldsEveryRobotsReferenceAtEachFrame) {
   const formation::Plan plan = formation::plan_scenario(scenario);
   const std::size_t n = plan.robots.size();
   ASSERT_EQ(n, 60U);
-  const json data = report::plan_report_data(scenario, plan, "t");
+  const json data = report::plan_report_data({scenario, {}}, plan, "t");
   EXPECT_EQ(data["series"].size(), report::kMaxDrawnRobots);
   const std::vector<std::size_t> frames = report::swarm_frames(plan.times.size(), n);
   ASSERT_GE(frames.size(), 2U);
@@ -331,19 +331,20 @@ std::string read_file(const std::filesystem::path& path) {
 }  // namespace
 
 TEST(RunSession, ItsFilesAreTheWritersOwnInTheCommandsOrderStreamedOrInMemory) {
-  formation::Scenario scenario;
-  scenario.sim.duration = 3.0;
-  scenario.output.rate = 20.0;  // every fifth row, and the last
+  formation::io::ScenarioFile file;
+  file.scenario.sim.duration = 3.0;
+  file.output.rate = 20.0;  // every fifth row, and the last
+  const formation::Scenario& scenario = file.scenario;
   const formation::Plan plan = formation::plan_scenario(scenario);
   // The writers on their own, on a recorded run.
   const formation::SimResult result = formation::simulate(scenario, plan);
-  const formation::io::RowSelection rows = formation::io::row_selection(scenario, plan);
+  const formation::io::RowSelection rows = formation::io::row_selection(file.output, scenario, plan);
   std::ostringstream csv;
   formation::io::write_robots_csv(csv, result, rows);
   formation::io::OutputFiles expected =
       formation::io::run_files(plan, csv.str(), formation::summarize(scenario, plan, result), rows);
 
-  formation::report::RunSession memory(scenario, plan);
+  formation::report::RunSession memory(file, plan);
   formation::simulate(scenario, plan, memory);
   static_cast<void>(memory.finish());
   const formation::io::OutputFiles files = memory.files(std::string("t"), {{"dds.json", "{}\n"}});
@@ -357,7 +358,7 @@ TEST(RunSession, ItsFilesAreTheWritersOwnInTheCommandsOrderStreamedOrInMemory) {
       std::filesystem::temp_directory_path() / ("formation-run-session-" + std::to_string(::getpid())) / "out";
   {
     formation::io::OutputStage stage(out);
-    formation::report::RunSession streamed(scenario, plan, stage);
+    formation::report::RunSession streamed(file, plan, stage);
     formation::simulate(scenario, plan, streamed);
     static_cast<void>(streamed.finish());
     const std::vector<std::string> listed = stage.write(streamed.files(std::nullopt));

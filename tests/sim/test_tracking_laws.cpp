@@ -108,7 +108,8 @@ TEST(TrackingLaws, KanayamaHasNoLookaheadAndRobotsCsvGainsItsColumnsOnlyUnderPur
   for (const TrackingLaw law : kLaws) {
     const Scenario scenario = first_seconds(law);
     const Plan plan = plan_scenario(scenario);
-    report::RunSession session(scenario, plan);
+    const io::ScenarioFile file{scenario, {}};
+    report::RunSession session(file, plan);
     simulate(scenario, plan, session);
     session.finish();
     const std::string csv = session.robots_csv();
@@ -117,7 +118,7 @@ TEST(TrackingLaws, KanayamaHasNoLookaheadAndRobotsCsvGainsItsColumnsOnlyUnderPur
     EXPECT_EQ(header.ends_with(",status,x_look,y_look"), pursuit) << header;
     EXPECT_EQ(header.ends_with(",status"), !pursuit) << header;
     // The DDS world's session: no look-ahead columns whatever the law.
-    report::RunSession world(scenario, plan, false);
+    report::RunSession world(file, plan, false);
     simulate(scenario, plan, world);
     world.finish();
     EXPECT_TRUE(world.robots_csv().substr(0, world.robots_csv().find('\n')).ends_with(",status"));
@@ -134,7 +135,7 @@ TEST(TrackingLaws, TheReportNamesTheLawAndCarriesTheLookaheadPoints) {
     report::DrawnRun drawn(plan, TimeGrid(3.0, scenario.sim.dt).size());
     simulate(scenario, plan, drawn);
     const RunSummary summary = summarize(scenario, plan, simulate(scenario, plan));
-    const nlohmann::json data = report::run_report_data(scenario, plan, drawn, summary, "laws");
+    const nlohmann::json data = report::run_report_data({scenario, {}}, plan, drawn, summary, "laws");
     EXPECT_EQ(data.at("law"), to_string(law));
     EXPECT_EQ(data.at("series").at("left").contains("x_look"), law != TrackingLaw::kanayama);
   }

@@ -30,6 +30,7 @@
 #include <vector>
 
 #include "formation/core/enum_names.hpp"
+#include "formation/io/scenario_file.hpp"
 #include "formation/planning/plan.hpp"
 #include "formation/sim/scenario.hpp"
 
@@ -71,8 +72,9 @@ inline constexpr int kExitOk = 0;
 inline constexpr int kExitFailed = 1;     ///< the run could not complete (peers gone, DDS failure)
 inline constexpr int kExitStopped = 130;  ///< stopped by SIGINT or SIGTERM
 
-/// Runs the world until the run's end; writes the run's files to options.out_dir. Logs to `log`.
-int run_world(const Scenario& scenario, const Plan& plan, const NodeOptions& options, std::ostream& log);
+/// Runs the world until the run's end; writes the run's files (the rows `file`'s output keys select) to
+/// options.out_dir. Logs to `log`.
+int run_world(const io::ScenarioFile& file, const Plan& plan, const NodeOptions& options, std::ostream& log);
 
 /// Runs robot `robot` of the plan in `role` (leader: the plan's first robot; follower: any other)
 /// until the world's last step.

@@ -14,7 +14,9 @@
 #include <utility>
 #include <vector>
 
+#include "formation/io/output_params.hpp"
 #include "formation/io/plan_output.hpp"
+#include "formation/io/scenario_file.hpp"
 #include "formation/planning/plan.hpp"
 #include "formation/sim/run_summary.hpp"
 #include "formation/sim/simulator.hpp"
@@ -28,23 +30,24 @@ using OutputFiles = std::vector<std::pair<std::string, std::string>>;
 /// The most rows plan.csv or robots.csv may hold: about 3 GB of text.
 inline constexpr double kMaxCsvRows = 2e7;
 
-/// Every how many samples a row of plan.csv and robots.csv is written (output.rate; 1 for every one).
-[[nodiscard]] std::size_t output_stride(const Scenario& scenario);
+/// Every how many samples of step `dt` (sim.dt) a row of plan.csv and robots.csv is written (output.rate;
+/// 1 for every one).
+[[nodiscard]] std::size_t output_stride(const OutputParams& output, double dt);
 
 /// Which of the plan's robots output.robots names, by index in Plan::robots; empty for all of them.
 /// Throws ParameterError ("output.robots[2]: zed is not a robot of the formation").
-[[nodiscard]] std::vector<bool> output_robots(const Scenario& scenario, const Plan& plan);
+[[nodiscard]] std::vector<bool> output_robots(const OutputParams& output, const Plan& plan);
 
-/// The rows the scenario's output keys select of `plan` (output.rate, output.robots). Throws ParameterError
-/// for a name that is not a robot of the plan, and at output.rate when plan.csv (every sample of the plan)
-/// or robots.csv (every step of the run) would hold more than kMaxCsvRows rows.
-[[nodiscard]] RowSelection row_selection(const Scenario& scenario, const Plan& plan);
+/// The rows `output` selects of `plan`, planned and run from `scenario` (output.rate, output.robots).
+/// Throws ParameterError for a name that is not a robot of the plan, and at output.rate when plan.csv
+/// (every sample of the plan) or robots.csv (every step of the run) would hold more than kMaxCsvRows rows.
+[[nodiscard]] RowSelection row_selection(const OutputParams& output, const Scenario& scenario, const Plan& plan);
 
-/// What is refused from the scenario alone, before planning: plan.csv's and robots.csv's rows as
-/// row_selection counts them, and, for a `run`, its robot-steps over `max_samples` (require_runnable), with
-/// the plan's duration before time scaling (which only lengthens it; row_selection and require_runnable
-/// check the planned one). Throws ParameterError naming the key.
-void check_before_planning(const Scenario& scenario, double max_samples, bool run);
+/// What is refused from the file alone, before planning: whatever its validate() refuses, plan.csv's and
+/// robots.csv's rows as row_selection counts them, and, for a `run`, its robot-steps over `max_samples`
+/// (require_runnable), with the plan's duration before time scaling (which only lengthens it;
+/// row_selection and require_runnable check the planned one). Throws ParameterError naming the key.
+void check_before_planning(const ScenarioFile& file, double max_samples, bool run);
 
 /// plan.json and plan.csv (the rows `rows` selects). Throws OutputError naming the file, the column or
 /// key, the robot and the time when a number is not finite.

@@ -1,8 +1,8 @@
 #pragma once
-// Scenario files: YAML in, a validated Scenario out, with every error pointing at the file, the line
-// and the key. Every key is optional; the keys are those the parameter structs declare (Scenario::keys()),
-// the single source of the loader, the defaults, the commented default file and the key table of
-// docs/scenario-keys.md.
+// Scenario files: YAML in, a validated ScenarioFile (the Scenario and what a run writes) out, with every
+// error pointing at the file, the line and the key. Every key is optional; the keys are those the
+// parameter structs declare (ScenarioFile::keys()), the single source of the loader, the defaults, the
+// commented default file and the key table of docs/scenario-keys.md.
 
 #include <cstddef>
 #include <cstdint>
@@ -12,10 +12,26 @@
 #include <string>
 #include <vector>
 
+#include "formation/core/parameters.hpp"
 #include "formation/core/validation.hpp"
+#include "formation/io/output_params.hpp"
 #include "formation/sim/scenario.hpp"
 
 namespace formation::io {
+
+/// A whole scenario file: the Scenario the planner and the simulator take, and the output keys, which
+/// only the commands that write a run's files read.
+struct ScenarioFile {
+  Scenario scenario;
+  OutputParams output;
+
+  /// Every key of the file in its order: the Scenario's, with the output keys after the sim keys.
+  static const std::vector<Key<ScenarioFile>>& keys();
+
+  /// Validates the scenario, then the output keys, alone and against the scenario; throws
+  /// ParameterError naming the key.
+  void validate() const;
+};
 
 /// A scenario that cannot be used: "file:line: key: what is wrong".
 class ScenarioError : public std::runtime_error {
@@ -40,14 +56,21 @@ inline constexpr std::uintmax_t kMaxScenarioFileBytes = 16U * 1024U * 1024U;
 /// allows holds about 120 000 nodes.
 inline constexpr std::size_t kMaxScenarioNodes = 250000;
 
-/// Parses and validates a scenario; `source` names it in messages. Refused: malformed YAML, a second
-/// YAML document, more than kMaxScenarioNodes nodes, an unknown key, a wrong type (a quoted string
-/// where a number is required), a value outside its key's range, a list longer than its limit, a
-/// robot name that is not a ROS 2 name token, and whatever the scenario's validate() refuses.
-[[nodiscard]] Scenario parse_scenario(const std::string& text, const std::string& source);
+/// Parses and validates a scenario file's text; `source` names it in messages. Refused: malformed YAML,
+/// a second YAML document, more than kMaxScenarioNodes nodes, an unknown key, a wrong type (a quoted
+/// string where a number is required), a value outside its key's range, a list longer than its limit, a
+/// robot name that is not a ROS 2 name token, and whatever ScenarioFile::validate() refuses.
+[[nodiscard]] ScenarioFile parse_scenario_file(const std::string& text, const std::string& source);
 
 /// Reads, parses and validates a scenario file. Only a regular file of at most kMaxScenarioFileBytes
 /// is read: a device, a FIFO (never opened, so never blocks), a directory or a socket is refused.
+[[nodiscard]] ScenarioFile load_scenario_file(const std::filesystem::path& file);
+
+/// parse_scenario_file's Scenario, for what needs only the simulation (the output keys are read and
+/// checked all the same: a file is refused or accepted whole).
+[[nodiscard]] Scenario parse_scenario(const std::string& text, const std::string& source);
+
+/// load_scenario_file's Scenario.
 [[nodiscard]] Scenario load_scenario(const std::filesystem::path& file);
 
 /// A ParameterError raised after loading (by planning, or a run's checks) as "file:line: key: message":
@@ -55,11 +78,11 @@ inline constexpr std::size_t kMaxScenarioNodes = 250000;
 /// sets error.field() or its nearest enclosing key; line 0 (no line in the message) when none is found.
 [[nodiscard]] ScenarioError locate_error(const ParameterError& error, const std::filesystem::path& file);
 
-/// The default scenario as a commented YAML file that parses back to Scenario{}.
+/// The default scenario as a commented YAML file that parses back to ScenarioFile{}.
 [[nodiscard]] std::string default_scenario_yaml();
 
-/// The scenario's keys and values as nested JSON (angles in degrees under their `_deg` keys).
-[[nodiscard]] nlohmann::json scenario_to_json(const Scenario& scenario);
+/// The file's keys and values as nested JSON (angles in degrees under their `_deg` keys).
+[[nodiscard]] nlohmann::json scenario_to_json(const ScenarioFile& file);
 
 /// One documented key, for the table of docs/scenario-keys.md.
 struct KeyDoc {

@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "formation/io/scenario_file.hpp"
 #include "formation/planning/plan.hpp"
 #include "formation/sim/run_observer.hpp"
 #include "formation/sim/run_summary.hpp"
@@ -52,7 +53,8 @@ struct SafetyMark {
   bool blocked{false};
 };
 
-[[nodiscard]] nlohmann::json plan_report_data(const Scenario& scenario, const Plan& plan, const std::string& title);
+/// `file`: the scenario the plan was made from, shown whole (its output keys too).
+[[nodiscard]] nlohmann::json plan_report_data(const io::ScenarioFile& file, const Plan& plan, const std::string& title);
 
 /// What the run report draws, kept as the run happens: the drawn robots' steps at the drawn times only (at
 /// most kMaxPointsPerSeries of them, evenly spaced, and the last; at most kMaxDrawnRobots robots), and for
@@ -98,7 +100,7 @@ class DrawnRun final : public RunObserver {
   std::vector<Eigen::Vector2d> positions_;  ///< on_step's working memory
 };
 
-[[nodiscard]] nlohmann::json run_report_data(const Scenario& scenario, const Plan& plan, const DrawnRun& drawn,
+[[nodiscard]] nlohmann::json run_report_data(const io::ScenarioFile& file, const Plan& plan, const DrawnRun& drawn,
                                              const RunSummary& summary, const std::string& title);
 
 }  // namespace formation::report

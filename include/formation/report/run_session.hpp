@@ -14,6 +14,7 @@
 
 #include "formation/io/run_files.hpp"
 #include "formation/io/run_output.hpp"
+#include "formation/io/scenario_file.hpp"
 #include "formation/planning/plan.hpp"
 #include "formation/report/report_data.hpp"
 #include "formation/sim/run_observer.hpp"
@@ -25,15 +26,16 @@ namespace formation::report {
 /// Hand it to simulate (or replay a recorded run into it); it hands each call on to its observers.
 class RunSession final : public RunObserver {
  public:
-  /// Keeps robots.csv in memory, for files(). Throws ParameterError as io::row_selection. Both must
-  /// outlive it. `lookahead_columns`: robots.csv holds the look-ahead points when the law pursues (the DDS
-  /// world, whose robots do not send them, says false).
-  RunSession(const Scenario& scenario, const Plan& plan, bool lookahead_columns = true);
+  /// Keeps robots.csv in memory, for files(). `file`: the scenario file the plan was made from and the
+  /// run is run from, and its output keys. Throws ParameterError as io::row_selection. Both must outlive
+  /// it. `lookahead_columns`: robots.csv holds the look-ahead points when the law pursues (the DDS world,
+  /// whose robots do not send them, says false).
+  RunSession(const io::ScenarioFile& file, const Plan& plan, bool lookahead_columns = true);
   /// Streams into `stage` from the start: plan.json and plan.csv now, robots.csv row by row as the run
   /// happens. Throws as io::row_selection and io::write_plan_files.
-  RunSession(const Scenario& scenario, const Plan& plan, io::OutputStage& stage);
-  RunSession(Scenario&&, const Plan&) = delete;
-  RunSession(const Scenario&, Plan&&) = delete;
+  RunSession(const io::ScenarioFile& file, const Plan& plan, io::OutputStage& stage);
+  RunSession(io::ScenarioFile&&, const Plan&) = delete;
+  RunSession(const io::ScenarioFile&, Plan&&) = delete;
   RunSession(const RunSession&) = delete;
   RunSession& operator=(const RunSession&) = delete;
 
@@ -66,7 +68,7 @@ class RunSession final : public RunObserver {
                                       const io::OutputFiles& extra = {}) const;
 
  private:
-  const Scenario& scenario_;
+  const io::ScenarioFile& file_;
   const Plan& plan_;
   io::RowSelection rows_;
   std::size_t steps_;

@@ -1,8 +1,8 @@
 #pragma once
 // A scenario is a value: every parameter of a plan and a run, each with its default and unit; the
-// scenario file's aggregate. Each layer takes only its own part (planning(), agent(), wheel_driver()),
-// so that nothing below the simulator knows the file. The defaults reproduce the paper's setting
-// (docs/design.md, defect 8).
+// scenario file's simulation part (what a run writes, the file's output keys, is io's: io::ScenarioFile).
+// Each layer takes only its own part (planning(), agent(), wheel_driver()), so that nothing below the
+// simulator knows the file. The defaults reproduce the paper's setting (docs/design.md, defect 8).
 
 #include <cstdint>
 #include <memory>
@@ -69,15 +69,6 @@ struct FaultParams {
   void validate(const std::string& prefix = "faults") const;
 };
 
-/// Which rows plan.csv and robots.csv hold; the summary and plan.json are always complete.
-struct OutputParams {
-  double rate{0.0};                 ///< Hz of the rows written; 0: every sim.dt sample
-  std::vector<std::string> robots;  ///< the robots whose rows are written; empty: all
-
-  static const std::vector<Key<OutputParams>>& keys();
-  void validate(const std::string& prefix = "output") const;
-};
-
 struct Scenario {
   LeaderParams leader;
   RobotParams robot;
@@ -90,12 +81,11 @@ struct Scenario {
   ControlParams control;
   EkfParams ekf;
   FaultParams faults;
-  OutputParams output;
   ObstacleParams obstacles;  ///< the file's top-level obstacles and arena
   SafetyParams safety;
 
-  /// Every key of a scenario file, in the file's order: each part's keys under its section (docs/design.md,
-  /// "Scenario keys: declared once").
+  /// Every key of a scenario file but the output keys (io::ScenarioFile::keys() adds them), in the file's
+  /// order: each part's keys under its section (docs/design.md, "Scenario keys: declared once").
   static const std::vector<Key<Scenario>>& keys();
 
   /// Validates every part; throws ParameterError naming the key.
