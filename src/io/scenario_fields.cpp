@@ -164,7 +164,8 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
   static const std::map<std::string, std::pair<ReadList, ShowList>> readers{
       {"leader.waypoints",
        items<Waypoint>(
-           {"x", "y", "heading_deg"}, [](ScenarioFile& s) -> std::vector<Waypoint>& { return s.scenario.leader.waypoints; },
+           {"x", "y", "heading_deg"},
+           [](ScenarioFile& s) -> std::vector<Waypoint>& { return s.scenario.leader.waypoints; },
            [](const YAML::Node& item, const std::string& key, Reader& r) {
              Waypoint w;
              if (!item["x"] || !item["y"]) r.fail(item, key, "every waypoint needs x and y");
@@ -212,7 +213,8 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
            [](const YAML::Node& item, const std::string& key, Reader& r) {
              TransitionSpec transition;
              if (item["at_s"] && item["at_waypoint"]) r.fail(item, key, "give at_s or at_waypoint, not both");
-             if (item["at_s"]) transition.at_s = r.number(item["at_s"], key + ".at_s", bounds(0.0, kCoordinate.max), "m");
+             if (item["at_s"])
+               transition.at_s = r.number(item["at_s"], key + ".at_s", bounds(0.0, kCoordinate.max), "m");
              if (item["at_waypoint"]) {
                const int waypoint = r.integer(item["at_waypoint"], key + ".at_waypoint", bounds(0.0, 1e6));
                transition.at_waypoint = static_cast<std::size_t>(waypoint);
@@ -288,7 +290,8 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
                        })},
       {"faults.pushes",
        items<PushFault>(
-           {"robot", "time", "dx", "dy"}, [](ScenarioFile& s) -> std::vector<PushFault>& { return s.scenario.faults.pushes; },
+           {"robot", "time", "dx", "dy"},
+           [](ScenarioFile& s) -> std::vector<PushFault>& { return s.scenario.faults.pushes; },
            [](const YAML::Node& item, const std::string& key, Reader& r) {
              PushFault push;
              if (!item["robot"]) r.fail(item, key + ".robot", "every push names a robot");
@@ -304,7 +307,8 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
            })},
       {"faults.anchor_failures",
        items<AnchorFailure>(
-           {"anchor", "time"}, [](ScenarioFile& s) -> std::vector<AnchorFailure>& { return s.scenario.faults.anchor_failures; },
+           {"anchor", "time"},
+           [](ScenarioFile& s) -> std::vector<AnchorFailure>& { return s.scenario.faults.anchor_failures; },
            [](const YAML::Node& item, const std::string& key, Reader& r) {
              AnchorFailure failure;
              if (!item["anchor"]) r.fail(item, key + ".anchor", "every anchor failure names an anchor index");
@@ -319,7 +323,8 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
            })},
       {"faults.outliers",
        items<OutlierBurst>(
-           {"start", "end", "probability"}, [](ScenarioFile& s) -> std::vector<OutlierBurst>& { return s.scenario.faults.outliers; },
+           {"start", "end", "probability"},
+           [](ScenarioFile& s) -> std::vector<OutlierBurst>& { return s.scenario.faults.outliers; },
            [](const YAML::Node& item, const std::string& key, Reader& r) {
              OutlierBurst burst;
              if (item["start"]) burst.start = r.number(item["start"], key + ".start", kFaultTime, "s");
@@ -332,12 +337,14 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
              return "{start: " + number_text(b.start) + ", end: " + number_text(b.end) +
                     ", probability: " + number_text(b.probability) + "}";
            })},
-      {"obstacles",
-       items<Obstacle>(
-           {"name", "circle", "polygon"}, [](ScenarioFile& s) -> std::vector<Obstacle>& { return s.scenario.obstacles.obstacles; },
-           read_obstacle, show_obstacle)},
-      {"arena.min", corner_list([](ScenarioFile& s) -> std::vector<double>& { return s.scenario.obstacles.arena_min; })},
-      {"arena.max", corner_list([](ScenarioFile& s) -> std::vector<double>& { return s.scenario.obstacles.arena_max; })},
+      {"obstacles", items<Obstacle>(
+                        {"name", "circle", "polygon"},
+                        [](ScenarioFile& s) -> std::vector<Obstacle>& { return s.scenario.obstacles.obstacles; },
+                        read_obstacle, show_obstacle)},
+      {"arena.min",
+       corner_list([](ScenarioFile& s) -> std::vector<double>& { return s.scenario.obstacles.arena_min; })},
+      {"arena.max",
+       corner_list([](ScenarioFile& s) -> std::vector<double>& { return s.scenario.obstacles.arena_max; })},
   };
   return readers;
 }
@@ -396,11 +403,12 @@ Field field_of(const Key<ScenarioFile>& declared) {
               },
               [declared](const ScenarioFile& s) { return degrees_text(declared.real(const_cast<ScenarioFile&>(s))); }};
     case KeyKind::integer:
-      return {declared,
-              [declared](const YAML::Node& node, ScenarioFile& s, Reader& r) {
-                declared.integer(s) = r.integer(node, declared.name, declared.range);
-              },
-              [declared](const ScenarioFile& s) { return std::to_string(declared.integer(const_cast<ScenarioFile&>(s))); }};
+      return {
+          declared,
+          [declared](const YAML::Node& node, ScenarioFile& s, Reader& r) {
+            declared.integer(s) = r.integer(node, declared.name, declared.range);
+          },
+          [declared](const ScenarioFile& s) { return std::to_string(declared.integer(const_cast<ScenarioFile&>(s))); }};
     case KeyKind::optional_real:
       return {declared,
               [declared](const YAML::Node& node, ScenarioFile& s, Reader& r) {

@@ -16,9 +16,8 @@ const std::vector<Key<ScenarioFile>>& ScenarioFile::keys() {
     std::vector<Key<F>> k;
     append_keys(k, "", Scenario::keys(), &F::scenario);
     // The file keeps the output keys after the sim keys.
-    const auto last_sim = std::find_if(k.rbegin(), k.rend(), [](const Key<F>& key) {
-      return key.name.rfind("sim.", 0) == 0;
-    });
+    const auto last_sim =
+        std::find_if(k.rbegin(), k.rend(), [](const Key<F>& key) { return key.name.rfind("sim.", 0) == 0; });
     std::vector<Key<F>> output;
     append_keys(output, "output", OutputParams::keys(), &F::output);
     k.insert(last_sim.base(), output.begin(), output.end());

@@ -80,8 +80,7 @@ io::OutputFiles RunSession::files(const std::optional<std::string>& report_title
   }
   files.insert(files.end(), extra.begin(), extra.end());
   if (report_title) {
-    files.emplace_back("report.html",
-                       render_report(run_report_data(file_, plan_, drawn_, summary(), *report_title)));
+    files.emplace_back("report.html", render_report(run_report_data(file_, plan_, drawn_, summary(), *report_title)));
   }
   return files;
 }

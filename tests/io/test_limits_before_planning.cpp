@@ -26,8 +26,8 @@ TEST(LimitsBeforePlanning, AGeneratedSwarmIsRefusedForItsRowsWithoutPlanning) {
   file.scenario.formation.shape = FormationShape::grid;
   file.scenario.formation.count = kMaxCount;
   file.scenario.formation.columns = 200;
-  test_support::expect_parameter_error([&] { check_before_planning(file, kDefaultMaxSamples, false); },
-                                       "output.rate", "plan.csv would hold 959", "(limit 20000000)");
+  test_support::expect_parameter_error([&] { check_before_planning(file, kDefaultMaxSamples, false); }, "output.rate",
+                                       "plan.csv would hold 959", "(limit 20000000)");
 }
 
 TEST(LimitsBeforePlanning, ARunsRobotStepsAreRefusedBeforePlanning) {

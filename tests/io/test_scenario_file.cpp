@@ -499,8 +499,8 @@ TEST(ScenarioFile, OutputKeysSelectRowsAndRefuseWhatCannotBeWritten) {
                                          "output.robots[1]", "nobody is not a robot of the formation");
   Scenario endless;
   endless.sim.duration = 1e6;  // 10^8 steps of three robots
-  test_support::expect_parameter_error([&] { static_cast<void>(io::row_selection({}, endless, plan)); },
-                                       "output.rate", "300000006 rows",
+  test_support::expect_parameter_error([&] { static_cast<void>(io::row_selection({}, endless, plan)); }, "output.rate",
+                                       "300000006 rows",
                                        "(limit 20000000); set a lower output.rate or list output.robots");
   output.robots.clear();
   output.rate = 0.01;

@@ -172,8 +172,8 @@ RunData run_of(const formation::Scenario& scenario) {
   run.result = formation::simulate(scenario, run.plan, {}, 1);
   report::DrawnRun drawn(run.plan, run.result.times.size());
   formation::replay(run.result, drawn);
-  run.data =
-      report::run_report_data({scenario, {}}, run.plan, drawn, formation::summarize(scenario, run.plan, run.result), "t");
+  run.data = report::run_report_data({scenario, {}}, run.plan, drawn,
+                                     formation::summarize(scenario, run.plan, run.result), "t");
   return run;
 }
 
