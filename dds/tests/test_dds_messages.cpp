@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 
 #include <unistd.h>
@@ -330,29 +331,71 @@ TEST(DdsChecks, JointStateRoundTripAndItsFaults) {
 
 TEST(DdsChecks, UwbRangesNeedKnownUniqueAnchorsAndPlausibleRanges) {
   UwbRangesBuffer buffer;
+  const auto check = [&](const std::vector<RangeMeasurement>& ranges) {
+    return check_uwb_ranges(make_uwb_ranges(0.1, "left", ranges, buffer), "left", 1, 4, 200.0);
+  };
   const std::vector<RangeMeasurement> good{{0, 12.0}, {2, 30.5}};
-  const auto checked = check_uwb_ranges(make_uwb_ranges(0.1, "left", good, buffer), 4, 200.0);
+  const auto checked = check(good);
   ASSERT_TRUE(checked.ok());
-  ASSERT_EQ(checked.value.value.size(), 2U);
-  EXPECT_EQ(checked.value.value[1].anchor, 2U);
-  EXPECT_EQ(checked.value.value[1].range_m, 30.5);
-  EXPECT_TRUE(check_uwb_ranges(make_uwb_ranges(0.1, "left", {}, buffer), 4, 200.0).ok()) << "no anchor answered";
-  EXPECT_EQ(
-      check_uwb_ranges(make_uwb_ranges(0.1, "left", std::vector<RangeMeasurement>{{4, 1.0}}, buffer), 4, 200.0).reason,
-      DropReason::malformed);
-  EXPECT_EQ(check_uwb_ranges(make_uwb_ranges(0.1, "left", std::vector<RangeMeasurement>{{1, 1.0}, {1, 2.0}}, buffer), 4,
-                             200.0)
-                .reason,
-            DropReason::malformed);
-  EXPECT_EQ(
-      check_uwb_ranges(make_uwb_ranges(0.1, "left", std::vector<RangeMeasurement>{{1, -1.0}}, buffer), 4, 200.0).reason,
-      DropReason::out_of_range);
-  EXPECT_EQ(check_uwb_ranges(make_uwb_ranges(0.1, "left", std::vector<RangeMeasurement>{{1, 401.0}}, buffer), 4, 200.0)
-                .reason,
-            DropReason::out_of_range);
-  EXPECT_EQ(
-      check_uwb_ranges(make_uwb_ranges(0.1, "left", std::vector<RangeMeasurement>{{1, kNaN}}, buffer), 4, 200.0).reason,
-      DropReason::non_finite);
+  EXPECT_EQ(checked.value.value.tag, 0U);
+  ASSERT_EQ(checked.value.value.ranges.size(), 2U);
+  EXPECT_EQ(checked.value.value.ranges[1].anchor, 2U);
+  EXPECT_EQ(checked.value.value.ranges[1].range_m, 30.5);
+  EXPECT_TRUE(check({}).ok()) << "no anchor answered";
+  EXPECT_EQ(check({{4, 1.0}}).reason, DropReason::malformed);
+  EXPECT_EQ(check({{1, 1.0}, {1, 2.0}}).reason, DropReason::malformed);
+  EXPECT_EQ(check({{1, -1.0}}).reason, DropReason::out_of_range);
+  EXPECT_EQ(check({{1, 401.0}}).reason, DropReason::out_of_range);
+  EXPECT_EQ(check({{1, kNaN}}).reason, DropReason::non_finite);
+}
+
+// With several uwb.tags the world sends one UwbRanges per tag, the tag in the frame_id; the same anchor
+// may then answer every tag.
+TEST(DdsChecks, UwbRangesNameOneOfTheRobotsTagsInTheirFrame) {
+  UwbRangesBuffer buffer;
+  const std::vector<RangeMeasurement> ranges{{1, 5.0}, {3, 7.0}};
+  const auto tag2 = check_uwb_ranges(make_uwb_ranges(0.1, "left", ranges, buffer, 2), "left", 3, 4, 200.0);
+  ASSERT_TRUE(tag2.ok());
+  EXPECT_EQ(buffer.frame_id, "left/uwb_tag_2");
+  EXPECT_EQ(tag2.value.value.tag, 2U);
+  for (const RangeMeasurement& range : tag2.value.value.ranges) EXPECT_EQ(range.tag, 2U);
+  EXPECT_EQ(check_uwb_ranges(make_uwb_ranges(0.1, "left", ranges, buffer, 3), "left", 3, 4, 200.0).reason,
+            DropReason::malformed)
+      << "a tag the scenario does not have";
+  EXPECT_EQ(check_uwb_ranges(make_uwb_ranges(0.1, "right", ranges, buffer, 1), "left", 3, 4, 200.0).reason,
+            DropReason::malformed)
+      << "another robot's tag";
+  UwbRangesMsg no_frame = make_uwb_ranges(0.1, "left", ranges, buffer);
+  no_frame.header.frame_id = nullptr;
+  EXPECT_EQ(check_uwb_ranges(no_frame, "left", 3, 4, 200.0).reason, DropReason::malformed);
+}
+
+// The tags' messages of a step arrive in any order; the step's ranges are in tag order, the order of the
+// simulator's World::ranges, whatever the order of arrival, and complete once every tag is heard.
+TEST(DdsChecks, StepRangesKeepTagOrderWhateverTheArrival) {
+  const std::vector<TagRanges> tags{{0, {{0, 1.0, 0}, {2, 2.0, 0}}}, {1, {}}, {2, {{1, 3.0, 2}, {3, 4.0, 2}}}};
+  std::vector<RangeMeasurement> expected;
+  for (const TagRanges& tag : tags) expected.insert(expected.end(), tag.ranges.begin(), tag.ranges.end());
+  std::vector<std::size_t> order{0, 1, 2};
+  do {
+    StepRanges step(3);
+    for (std::size_t n = 0; n < order.size(); ++n) {
+      EXPECT_FALSE(step.complete());
+      step.add(tags[order[n]]);
+    }
+    EXPECT_TRUE(step.complete());
+    ASSERT_EQ(step.ranges().size(), expected.size());
+    for (std::size_t j = 0; j < expected.size(); ++j) {
+      EXPECT_EQ(step.ranges()[j].tag, expected[j].tag);
+      EXPECT_EQ(step.ranges()[j].anchor, expected[j].anchor);
+      EXPECT_EQ(step.ranges()[j].range_m, expected[j].range_m);
+    }
+  } while (std::next_permutation(order.begin(), order.end()));
+  StepRanges again(3);
+  again.add(tags[2]);
+  again.add({2, {{0, 9.0, 2}}});
+  ASSERT_EQ(again.ranges().size(), 1U) << "a second message of a tag replaces the first";
+  EXPECT_EQ(again.ranges()[0].range_m, 9.0);
 }
 
 TEST(DdsChecks, LeaderStateRoundTripAndItsFaults) {

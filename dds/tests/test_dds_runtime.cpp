@@ -282,6 +282,64 @@ TEST(DdsRuntime, APursuitLawRunsInTheNodesAsInTheSimulator) {
   EXPECT_FALSE(Trace::read(dir / "launch" / "robots.csv").of("left").front().contains("x_look"));
 }
 
+/// Three UWB tags per robot (uwb.tags), fused range by range, with lost ranges: the world sends one
+/// UwbRanges per tag (the tag in the frame_id) and each node fuses them in the simulator's order, so the
+/// launch computes what `formation run` computes, to the last digits of the messages' conversions.
+TEST(DdsRuntime, SeveralTagsPerRobotAreFusedAsInTheSimulator) {
+  const Scratch dir_scratch("tags");
+  const std::filesystem::path& dir = dir_scratch.path();
+  {
+    std::ifstream in(kShortScenario);
+    std::ofstream out(dir / "tags.yaml");
+    out << in.rdbuf()
+        << "uwb:\n  tags: [[0.2, 0.1, 0.3], [-0.2, 0.1, 0.3], [0.0, -0.15, 0.25]]\n  loss_probability: 0.2\n"
+           "ekf:\n  update: ranges\n";
+  }
+  const std::string scenario = (dir / "tags.yaml").string();
+  Processes processes(test_domain(12));
+  processes.start("run", {kFormation, "run", scenario, "--out", (dir / "run").string(), "--no-report"});
+  processes.start("launch", {kFormation, "launch", scenario, "--out", (dir / "launch").string(), "--no-report",
+                             "--domain", std::to_string(processes.domain())});
+  const auto run = processes.wait("run", 600.0);
+  ASSERT_TRUE(run && run->success()) << processes.output("run");
+  const auto launched = processes.wait("launch", 900.0);
+  ASSERT_TRUE(launched.has_value()) << "launch did not finish";
+  ASSERT_TRUE(launched->success()) << launched->describe();
+
+  const nlohmann::json single = read_json(dir / "run" / "summary.json");
+  const nlohmann::json distributed = read_json(dir / "launch" / "summary.json");
+  std::cout << "three tags, formation distance error RMS: formation run " << single.at("formation_rms_error_m")
+            << " m, four processes " << distributed.at("formation_rms_error_m") << " m\n";
+  EXPECT_NEAR(distributed.at("formation_rms_error_m").get<double>(), single.at("formation_rms_error_m").get<double>(),
+              1e-6);
+  ASSERT_EQ(single.at("robots").size(), distributed.at("robots").size());
+  for (std::size_t r = 0; r < single.at("robots").size(); ++r) {
+    const nlohmann::json& a = single.at("robots")[r];
+    const nlohmann::json& b = distributed.at("robots")[r];
+    for (const char* figure : {"estimate_rmse_m", "uwb_rmse_m", "position_rmse_m"}) {
+      EXPECT_NEAR(b.at(figure).get<double>(), a.at(figure).get<double>(), 1e-6) << a.at("name") << " " << figure;
+    }
+  }
+  // Every step's estimate as the run's (the messages' conversions differ in the last digits: measured 1e-9 m).
+  const Trace a = Trace::read(dir / "run" / "robots.csv");
+  const Trace b = Trace::read(dir / "launch" / "robots.csv");
+  for (const char* robot : {"leader", "left", "right"}) {
+    ASSERT_EQ(a.of(robot).size(), b.of(robot).size()) << robot;
+    double worst = 0.0;
+    for (std::size_t k = 0; k < a.of(robot).size(); ++k) {
+      for (const char* column : {"x_est", "y_est", "x", "y"}) {
+        worst = std::max(worst, std::abs(num(a.of(robot)[k], column) - num(b.of(robot)[k], column)));
+      }
+    }
+    EXPECT_LT(worst, 1e-6) << robot;
+  }
+  const nlohmann::json dds = read_json(dir / "launch" / "dds.json");
+  for (const char* robot : {"leader", "left", "right"}) {
+    EXPECT_EQ(robot_entry(dds, robot).at("missed_steps"), 0) << robot;
+    EXPECT_EQ(robot_entry(dds, robot).at("node_dropped_messages"), 0) << robot << ": no UwbRanges refused";
+  }
+}
+
 /// A follower pushed past its neighbour in a tight triangle, whose way back goes through it (the case of
 /// tests/sim/test_safety_runs): the nodes hear each other on /<robot>/neighbor_state, so their filters keep
 /// the robots apart as the single process's do, with the same safety figures.

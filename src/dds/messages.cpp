@@ -10,6 +10,7 @@
 
 #include "formation/core/angles.hpp"
 #include "formation/core/validation.hpp"
+#include "formation/io/recording_log.hpp"
 
 namespace formation::dds {
 
@@ -21,7 +22,7 @@ bool finite(std::initializer_list<double> values) {
   return std::all_of(values.begin(), values.end(), [](double value) { return std::isfinite(value); });
 }
 
-// A header whose stamp is a valid ROS time; its frame is not checked (informative only).
+// A header whose stamp is a valid ROS time; its frame is checked only where it names something (a UWB tag).
 std::optional<double> stamp_of(const std_msgs_msg_dds__Header_& header) { return from_ros_time(header.stamp); }
 
 std_msgs_msg_dds__Header_ make_header(double t, const char* frame_id) noexcept {
@@ -179,13 +180,9 @@ Checked<Stamped<WheelSpeeds>> check_joint_state(const JointStateMsg& msg, double
   return {{*t, {left, right}}, DropReason::none};
 }
 
-std::string uwb_tag_frame(const std::string& robot, std::size_t tag) {
-  return robot + "/uwb_tag" + (tag == 0 ? std::string() : "_" + std::to_string(tag));
-}
-
 UwbRangesMsg make_uwb_ranges(double t, const std::string& robot, std::span<const RangeMeasurement> ranges,
                              UwbRangesBuffer& buffer, std::size_t tag) {
-  buffer.frame_id = uwb_tag_frame(robot, tag);
+  buffer.frame_id = io::uwb_tag_frame(robot, tag);
   buffer.ranges.clear();
   for (const RangeMeasurement& range : ranges) {
     buffer.ranges.push_back({static_cast<std::uint32_t>(range.anchor), range.range_m});
@@ -197,22 +194,38 @@ UwbRangesMsg make_uwb_ranges(double t, const std::string& robot, std::span<const
   return msg;
 }
 
-Checked<Stamped<std::vector<RangeMeasurement>>> check_uwb_ranges(const UwbRangesMsg& msg, std::size_t anchors,
-                                                                 double max_range) {
+Checked<Stamped<TagRanges>> check_uwb_ranges(const UwbRangesMsg& msg, const std::string& robot, std::size_t tags,
+                                             std::size_t anchors, double max_range) {
   const std::optional<double> t = stamp_of(msg.header);
-  if (!t || (msg.ranges._length > 0 && msg.ranges._buffer == nullptr) || msg.ranges._length > anchors) {
+  if (!t || (msg.ranges._length > 0 && msg.ranges._buffer == nullptr) || msg.ranges._length > anchors ||
+      msg.header.frame_id == nullptr) {
     return {{}, DropReason::malformed};
   }
-  Stamped<std::vector<RangeMeasurement>> result{*t, {}};
+  const std::optional<std::size_t> tag = io::uwb_tag_of(msg.header.frame_id, robot);
+  if (!tag || *tag >= tags) return {{}, DropReason::malformed};
+  Stamped<TagRanges> result{*t, {*tag, {}}};
   std::set<std::uint32_t> seen;
   for (std::uint32_t i = 0; i < msg.ranges._length; ++i) {
     const formation_msgs_msg_dds__UwbRange_& range = msg.ranges._buffer[i];
     if (!std::isfinite(range.range)) return {{}, DropReason::non_finite};
     if (range.anchor >= anchors || !seen.insert(range.anchor).second) return {{}, DropReason::malformed};
     if (range.range < 0.0 || range.range > 2.0 * max_range) return {{}, DropReason::out_of_range};
-    result.value.push_back({range.anchor, range.range});
+    result.value.ranges.push_back({range.anchor, range.range, *tag});
   }
   return {std::move(result), DropReason::none};
+}
+
+void StepRanges::add(const TagRanges& tag) {
+  if (tag.tag >= heard_.size()) return;  // check_uwb_ranges drops a message of another tag
+  std::erase_if(ranges_, [&](const RangeMeasurement& range) { return range.tag == tag.tag; });
+  const auto after =
+      std::find_if(ranges_.begin(), ranges_.end(), [&](const RangeMeasurement& range) { return range.tag > tag.tag; });
+  ranges_.insert(after, tag.ranges.begin(), tag.ranges.end());
+  heard_.at(tag.tag) = true;
+}
+
+bool StepRanges::complete() const noexcept {
+  return std::all_of(heard_.begin(), heard_.end(), [](bool heard) { return heard; });
 }
 
 FrameBroadcastMsg make_frame_broadcast(const FrameBroadcast& state) noexcept {

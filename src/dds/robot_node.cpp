@@ -14,6 +14,7 @@
 #include "formation/dds/messages.hpp"
 #include "formation/dds/nodes.hpp"
 #include "formation/io/plan_output.hpp"
+#include "formation/localization/localizer.hpp"
 #include "formation/sim/plan_reference.hpp"
 #include "formation/sim/simulator.hpp"
 
@@ -59,6 +60,7 @@ class RobotNode {
         log_(log),
         times_(sample_times(run_duration(scenario, plan), scenario.sim.dt), scenario.sim.dt),
         period_(ranging_period(scenario)),
+        tags_(scenario.uwb.body_tags().size()),
         participant_(options.domain, options.run_id),
         joints_(participant_, topic_name(name_, RobotTopic::joint_states), QosProfile::ros_default),
         uwb_(participant_, topic_name(name_, RobotTopic::uwb_ranges), QosProfile::ros_default),
@@ -185,12 +187,12 @@ class RobotNode {
       latest_world_step_ = std::max(latest_world_step_.value_or(0), *step);
     });
     uwb_.take_each([&](const UwbRangesMsg& msg) {
-      const auto checked = check_uwb_ranges(msg, scenario_.uwb.anchors.size(), scenario_.uwb.max_range);
+      const auto checked = check_uwb_ranges(msg, name_, tags_, scenario_.uwb.anchors.size(), scenario_.uwb.max_range);
       if (!checked.ok()) return drop(uwb_.topic(), checked.reason);
       const std::optional<std::size_t> step = times_.index_of(checked.value.t);
       if (!step) return drop(uwb_.topic(), DropReason::malformed);
       if (last_step_ && *step <= *last_step_) return drop(uwb_.topic(), DropReason::stale);
-      uwb_buffer_[*step] = checked.value.value;
+      uwb_buffer_.try_emplace(*step, tags_).first->second.add(checked.value.value);
     });
     if (parent_in_) {
       parent_in_->take_each([&](const FrameBroadcastMsg& msg) {
@@ -232,6 +234,12 @@ class RobotNode {
 
   [[nodiscard]] bool ranging(std::size_t step) const noexcept { return step % period_ == 0; }
 
+  /// Every tag's ranges of the step are buffered.
+  [[nodiscard]] bool have_all_ranges(std::size_t step) const {
+    const auto found = uwb_buffer_.find(step);
+    return found != uwb_buffer_.end() && found->second.complete();
+  }
+
   /// A broadcast of the parent for the step's time is buffered.
   [[nodiscard]] bool have_parent_state(std::size_t step) const {
     const double t = times_.at(step);
@@ -265,9 +273,9 @@ class RobotNode {
     }
     if (!ranging(step)) return;
     const double t = times_.at(step);
-    if (!uwb_buffer_.contains(step) &&
-        !wait_until([&] { return uwb_buffer_.contains(step); }, options_.reply_timeout)) {
-      info("no UWB ranges for t = " + format_time(t) + " s within " + format_time(options_.reply_timeout) + " s");
+    if (!have_all_ranges(step) && !wait_until([&] { return have_all_ranges(step); }, options_.reply_timeout)) {
+      info("no UWB ranges" + std::string(uwb_buffer_.contains(step) ? " of every tag" : "") +
+           " for t = " + format_time(t) + " s within " + format_time(options_.reply_timeout) + " s");
     }
     if (!parent_in_ || !wait_for_parent_ || have_parent_state(step)) return;
     const double timeout = options_.reply_timeout * static_cast<double>(std::max<std::size_t>(1, depth_));
@@ -302,13 +310,14 @@ class RobotNode {
         agent_.emplace(agent_params_, name_, reference_, initial_poses(plan_).at(index_), parent_offset());
       } else {
         // Joining a run under way (a restart): wait for a UWB fix to know where the robot is.
-        const UwbFix fix = have_ranges ? uwb_fix(scenario_.uwb, ranges->second) : UwbFix{};
+        const double heading = reference_.reference(t).heading;
+        const UwbFix fix =
+            have_ranges ? round_fix(scenario_.uwb, scenario_.ekf.update, ranges->second.ranges(), heading) : UwbFix{};
         if (fix.status != UwbStatus::ok) {
           parent_buffer_.erase(parent_buffer_.begin(), until);
           neighbor_buffer_.erase(neighbor_buffer_.begin(), neighbor_buffer_.lower_bound(step));
           return;
         }
-        const double heading = reference_.reference(t).heading;
         agent_.emplace(rejoin_params_, name_, reference_, Pose2{fix.position.x(), fix.position.y(), heading},
                        parent_offset());
         info("joined the run at t = " + format_time(t) + " s: position (" + format_time(fix.position.x()) + ", " +
@@ -320,7 +329,7 @@ class RobotNode {
       if (last_step_time_ && *last_step_time_ < t) agent_->on_odometry(joint_buffer_.at(step), t - *last_step_time_);
     }
     const WheelSpeeds wheels = joint_buffer_.at(step);
-    if (have_ranges) static_cast<void>(agent_->on_ranges(ranges->second));
+    if (have_ranges) static_cast<void>(agent_->on_ranges(ranges->second.ranges()));
     // The parent's broadcasts up to this step, in time order; RobotAgent drops the implausible ones.
     for (auto it = parent_buffer_.begin(); it != until; ++it) static_cast<void>(agent_->on_parent_state(it->second));
     parent_buffer_.erase(parent_buffer_.begin(), until);
@@ -442,6 +451,7 @@ class RobotNode {
   std::ostream& log_;
   StepTimes times_;
   std::size_t period_;
+  std::size_t tags_;  ///< UWB tags on the body (uwb.tags): one UwbRanges each per ranging step
 
   Participant participant_;
   Reader<JointStateMsg> joints_;
@@ -468,7 +478,7 @@ class RobotNode {
 
   std::optional<RobotAgent> agent_;
   std::map<std::size_t, WheelSpeeds> joint_buffer_;
-  std::map<std::size_t, std::vector<RangeMeasurement>> uwb_buffer_;
+  std::map<std::size_t, StepRanges> uwb_buffer_;  ///< by ranging step: one message per tag
   std::multimap<double, FrameBroadcast> parent_buffer_;
   std::optional<std::size_t> last_step_;
   std::optional<double> last_step_time_;

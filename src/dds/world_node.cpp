@@ -3,17 +3,20 @@
 // simulator, so the same files and metrics), and with --record the recorder of every topic (it
 // publishes the measurements and the clock, and reads every robot's answers and leader state).
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <sstream>
 #include <thread>
 
+#include "formation/core/kinematics.hpp"
 #include "formation/dds/entities.hpp"
 #include "formation/dds/messages.hpp"
 #include "formation/dds/nodes.hpp"
 #include "formation/dds/recording.hpp"
 #include "formation/io/run_files.hpp"
 #include "formation/io/run_output.hpp"
+#include "formation/localization/localizer.hpp"
 #include "formation/report/run_session.hpp"
 #include "formation/sim/run_summary.hpp"
 #include "formation/sim/simulator.hpp"
@@ -75,6 +78,8 @@ struct Link {
   double last_command_time{0.0};
   bool braking{false};  ///< no command for the timeout: the driver brakes to a stop
   Pose2 estimate;
+  WheelSpeeds encoders;  ///< what the world published on joint_states this step
+  FixSample fix;         ///< the fix its node takes from this ranging step's ranges
   DropCounters dropped;  ///< messages from this robot's topics that the world dropped
   std::uint64_t answers{0};
   std::uint64_t missed{0};
@@ -101,6 +106,7 @@ class WorldNode {
         world_(scenario, names_, starts_),
         times_(sample_times(run_duration(scenario, plan), scenario.sim.dt), scenario.sim.dt),
         period_(ranging_period(scenario)),
+        tags_(scenario.uwb.body_tags().size()),
         participant_(options.domain, options.run_id),
         clock_(participant_, std::string(kClockTopic), QosProfile::ros_clock),
         waitset_(participant_) {
@@ -141,10 +147,10 @@ class WorldNode {
         std::this_thread::sleep_until(
             start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(t / options_.rate)));
       }
-      std::vector<std::vector<RangeMeasurement>> ranges = publish_measurements(k);
+      publish_measurements(k);
       if (!collect_answers(k)) return finish_stopped();
       apply_commands(k);
-      record(k, ranges, result);
+      record(k, result);
       if (k + 1 < times_.size()) world_.advance(t);
       if (k % progress_every == 0 || k + 1 == times_.size()) {
         const double elapsed = seconds_since(start);
@@ -220,28 +226,48 @@ class WorldNode {
 
   /// Step k's encoders (from step 1: the simulator integrates odometry from the second step), the
   /// ranges on a ranging step, then the clock.
-  std::vector<std::vector<RangeMeasurement>> publish_measurements(std::size_t k) {
+  void publish_measurements(std::size_t k) {
     const double t = times_.at(k);
     const double radius = scenario_.motor.nominal.wheel_radius;
-    std::vector<std::vector<RangeMeasurement>> ranges(links_.size());
     for (std::size_t i = 0; i < links_.size(); ++i) {
       Link& link = links_[i];
-      const WheelSpeeds wheels = k > 0 ? world_.odometry(i) : world_.body(i).wheels;
-      const JointStateMsg msg = make_joint_state(t, wheels, radius, link.joint_buffer);
+      link.encoders = k > 0 ? world_.odometry(i) : world_.body(i).wheels;
+      const JointStateMsg msg = make_joint_state(t, link.encoders, radius, link.joint_buffer);
       static_cast<void>(link.joints.write(msg));
       if (recorder_) static_cast<void>(recorder_->write(i, RecordedTopic::joint_states, t, msg));
     }
     if (k % period_ == 0) {
       for (std::size_t i = 0; i < links_.size(); ++i) {
-        ranges[i] = world_.ranges(i, t);
-        const UwbRangesMsg msg = make_uwb_ranges(t, names_[i], ranges[i], links_[i].uwb_buffer);
-        static_cast<void>(links_[i].uwb.write(msg));
-        if (recorder_) static_cast<void>(recorder_->write(i, RecordedTopic::uwb_ranges, t, msg));
+        const std::vector<RangeMeasurement> ranges = world_.ranges(i, t);
+        links_[i].fix = fix_sample(i, k, ranges);
+        // One message per tag, in tag order (World::ranges measures them tag by tag), as `run --record` writes them.
+        auto first = ranges.cbegin();
+        for (std::size_t tag = 0; tag < tags_; ++tag) {
+          const auto end = std::find_if(first, ranges.cend(), [&](const RangeMeasurement& r) { return r.tag > tag; });
+          const UwbRangesMsg msg = make_uwb_ranges(t, names_[i], std::span(first, end), links_[i].uwb_buffer, tag);
+          static_cast<void>(links_[i].uwb.write(msg));
+          if (recorder_) static_cast<void>(recorder_->write(i, RecordedTopic::uwb_ranges, t, msg));
+          first = end;
+        }
       }
     }
     static_cast<void>(clock_.write(make_clock(t)));
     if (recorder_) static_cast<void>(recorder_->write_clock(t));
-    return ranges;
+  }
+
+  /// The fix robot i's node takes from step k's ranges (RobotAgent::on_ranges), for the UWB metrics: its
+  /// lever arms turn with the heading the node's filter has then, its last estimate (the answer to the
+  /// step before) moved by this step's encoders.
+  FixSample fix_sample(std::size_t i, std::size_t k, std::span<const RangeMeasurement> ranges) const {
+    const Link& link = links_[i];
+    Eigen::Vector3d pose(link.estimate.x, link.estimate.y, link.estimate.heading);
+    if (k > 0) {
+      const Eigen::Vector2d body = body_velocity(link.encoders, scenario_.robot.wheel_base);
+      pose = unicycle_arc_step(pose, body.x(), body.y(), times_.at(k) - times_.at(k - 1)).pose;
+    }
+    const UwbFix fix = round_fix(scenario_.uwb, scenario_.ekf.update, ranges, pose.z());
+    const Pose2& truth = world_.body(i).pose;
+    return {times_.at(k), fix.status, fix.position, {truth.x, truth.y}};
   }
 
   /// Takes every message from the robots' topics; `step` is the step being collected (none before
@@ -393,17 +419,13 @@ class WorldNode {
   }
 
   /// The simulator's trace of step k: the true state before the world steps, what the nodes report.
-  void record(std::size_t k, const std::vector<std::vector<RangeMeasurement>>& ranges, SimResult& result) {
+  void record(std::size_t k, SimResult& result) {
     const double t = times_.at(k);
     for (std::size_t i = 0; i < links_.size(); ++i) {
       RobotTrace& trace = result.robots[i];
       const RobotBody& body = world_.body(i);
       const Link& link = links_[i];
-      if (k % period_ == 0) {
-        // The fix each node computes from these ranges (RobotAgent::on_ranges), for the UWB metrics.
-        const UwbFix fix = uwb_fix(scenario_.uwb, ranges[i]);
-        trace.fixes.push_back({t, fix.status, fix.position, {body.pose.x, body.pose.y}});
-      }
+      if (k % period_ == 0) trace.fixes.push_back(link.fix);
       // The look-ahead point stays on the robot; what its safety filter did is what its node answered.
       const bool answered = link.status_step == k;
       trace.push({reference_at(plan_, i, t), body.pose, body.v, body.omega, body.wheels, link.estimate, link.applied,
@@ -492,6 +514,7 @@ class WorldNode {
   World world_;
   StepTimes times_;
   std::size_t period_;
+  std::size_t tags_;  ///< UWB tags on each body (uwb.tags)
   Participant participant_;
   Writer<ClockMsg> clock_;
   WaitSet waitset_;

@@ -129,8 +129,13 @@ double time_of(const Stamp& stamp, std::span<const double> steps) {
   return t;
 }
 
-// The tag of a frame_id: `<robot>/uwb_tag` 0, `<robot>/uwb_tag_<k>` k; another frame is tag 0.
-std::optional<std::size_t> tag_of(const std::string& frame, const std::string& robot) {
+}  // namespace
+
+std::string uwb_tag_frame(const std::string& robot, std::size_t tag) {
+  return robot + std::string(kTagFrame) + (tag == 0 ? std::string() : "_" + std::to_string(tag));
+}
+
+std::optional<std::size_t> uwb_tag_of(const std::string& frame, const std::string& robot) {
   const std::string base = robot + std::string(kTagFrame);
   if (frame.rfind(base + "_", 0) != 0) return frame == base ? std::optional<std::size_t>(0) : std::nullopt;
   const std::string_view digits = std::string_view(frame).substr(base.size() + 1);
@@ -139,6 +144,8 @@ std::optional<std::size_t> tag_of(const std::string& frame, const std::string& r
   if (error != std::errc() || end != digits.data() + digits.size() || digits.empty()) return std::nullopt;
   return tag;
 }
+
+namespace {
 
 bool ends_with(const std::string& text, std::string_view suffix) {
   return text.size() > suffix.size() && text.compare(text.size() - suffix.size(), suffix.size(), suffix) == 0;
@@ -232,7 +239,7 @@ class Decoder {
   }
 
   void ranges(Cdr& cdr, double t, const std::string& frame) {
-    const std::optional<std::size_t> tag = tag_of(frame, log_.robot);
+    const std::optional<std::size_t> tag = uwb_tag_of(frame, log_.robot);
     if (!tag || *tag >= tags_) {
       throw DecodeError{"frame_id \"" + frame + "\" is not a tag of uwb.tags (" + std::to_string(tags_) +
                         " of them: " + log_.robot + std::string(kTagFrame) + " or " + log_.robot +

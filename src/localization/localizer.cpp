@@ -6,6 +6,29 @@
 
 namespace formation {
 
+namespace {
+
+// A tag's offset from the body centre in the world frame at `heading`: a fix is of the tag, the estimate
+// of the body.
+Eigen::Vector2d lever_arm(const Eigen::Vector3d& tag, double heading) {
+  return {std::cos(heading) * tag.x() - std::sin(heading) * tag.y(),
+          std::sin(heading) * tag.x() + std::cos(heading) * tag.y()};
+}
+
+}  // namespace
+
+UwbFix round_fix(const UwbParams& uwb, UwbUpdate update, std::span<const RangeMeasurement> ranges, double heading) {
+  if (update == UwbUpdate::fix) return uwb_fix(uwb, ranges);
+  const Eigen::Vector3d tag = uwb.tags.empty() ? Eigen::Vector3d(0.0, 0.0, uwb.tag_height) : uwb.tags[0];
+  std::vector<RangeMeasurement> first_tag;
+  for (const RangeMeasurement& m : ranges) {
+    if (m.tag == 0 && m.anchor < uwb.anchors.size()) first_tag.push_back(m);
+  }
+  UwbFix fix = estimate_position(uwb.anchors, first_tag, tag.z(), uwb.range_noise_std);
+  if (fix.status == UwbStatus::ok) fix.position -= lever_arm(tag, heading);
+  return fix;
+}
+
 void validate_localization(const UwbParams& uwb, const EkfParams& ekf) {
   if (ekf.update == UwbUpdate::ranges) return;
   if (uwb.tags.size() > 1 || (uwb.tags.size() == 1 && !uwb.tags[0].head<2>().isZero())) {
@@ -43,8 +66,8 @@ void Localizer::on_odometry(double v, double omega, double dt) {
 }
 
 UwbStatus Localizer::on_ranges(std::span<const RangeMeasurement> ranges) {
+  last_fix_ = round_fix(uwb_, ekf_params_.update, ranges, range_ekf_.pose().z());
   if (ekf_params_.update == UwbUpdate::fix) {
-    last_fix_ = uwb_fix(uwb_, ranges);
     if (last_fix_.status != UwbStatus::ok) return last_fix_.status;
     if (pose_ekf_.update_position(last_fix_.position, last_fix_.covariance) == EkfUpdateStatus::rejected_by_gate &&
         pose_ekf_.consecutive_rejections() >= ekf_params_.reinit_after) {
@@ -54,14 +77,10 @@ UwbStatus Localizer::on_ranges(std::span<const RangeMeasurement> ranges) {
     return last_fix_.status;
   }
   outcomes_.clear();
-  std::vector<RangeMeasurement> first_tag;
   for (const RangeMeasurement& m : ranges) {
     if (m.tag >= tags_.size() || m.anchor >= uwb_.anchors.size()) continue;
     latest_[m.tag * uwb_.anchors.size() + m.anchor] = {m.range_m, clock_};
-    if (m.tag == 0) first_tag.push_back(m);
   }
-  last_fix_ = estimate_position(uwb_.anchors, first_tag, tags_[0].z(), uwb_.range_noise_std);
-  if (last_fix_.status == UwbStatus::ok) last_fix_.position -= lever_arm(tags_[0]);
   if (!initialized_) {
     if (const std::optional<UwbFix> fix = robust_fix()) {
       if (range_ekf_.position_distance(fix->position, fix->covariance) <= ekf_params_.gate) {
@@ -114,14 +133,8 @@ std::optional<UwbFix> Localizer::robust_fix() const {
   }
   UwbFix fix = estimate_position(uwb_.anchors, best, tags_[best_tag].z(), uwb_.range_noise_std);
   if (fix.status != UwbStatus::ok) return std::nullopt;
-  fix.position -= lever_arm(tags_[best_tag]);
+  fix.position -= lever_arm(tags_[best_tag], range_ekf_.pose().z());
   return fix;
-}
-
-Eigen::Vector2d Localizer::lever_arm(const Eigen::Vector3d& tag) const {
-  const double heading = range_ekf_.pose().z();
-  return {std::cos(heading) * tag.x() - std::sin(heading) * tag.y(),
-          std::sin(heading) * tag.x() + std::cos(heading) * tag.y()};
 }
 
 int Localizer::bias_index(std::size_t tag, std::size_t anchor) const {

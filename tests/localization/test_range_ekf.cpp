@@ -268,6 +268,41 @@ TEST(Localizer, FixModeIsThePoseEkfWithItsFixes) {
   EXPECT_EQ(localizer.reinitializations(), 1U);
 }
 
+// The fix of a round alone (the UWB metrics' fix): in ranges mode tag 0's, moved to the body centre along
+// its lever arm. On exact ranges from two tags of a body at a random pose it is the body centre; it is
+// what the Localizer keeps as its last fix, at the heading its filter holds; in fix mode it is uwb_fix.
+TEST(RoundFix, IsTheFirstTagsFixMovedToTheBodyCentre) {
+  UwbParams uwb = test_uwb(false);
+  uwb.tags = {{0.3, 0.2, 0.4}, {-0.25, -0.1, 0.35}};
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> place(-4.0, 4.0);
+  std::uniform_real_distribution<double> turn(-3.1, 3.1);
+  for (int trial = 0; trial < 50; ++trial) {
+    const Eigen::Vector3d body(place(rng), place(rng), turn(rng));
+    std::vector<RangeMeasurement> ranges;
+    for (std::size_t tag = 0; tag < uwb.tags.size(); ++tag) {
+      const Eigen::Vector3d& t = uwb.tags[tag];
+      const Eigen::Vector3d at(body.x() + std::cos(body.z()) * t.x() - std::sin(body.z()) * t.y(),
+                               body.y() + std::sin(body.z()) * t.x() + std::cos(body.z()) * t.y(), t.z());
+      for (std::size_t a = 0; a < kAnchors.size(); ++a) ranges.push_back({a, (at - kAnchors[a]).norm(), tag});
+    }
+    const UwbFix fix = round_fix(uwb, UwbUpdate::ranges, ranges, body.z());
+    ASSERT_EQ(fix.status, UwbStatus::ok);
+    EXPECT_NEAR(fix.position.x(), body.x(), 1e-6) << trial;
+    EXPECT_NEAR(fix.position.y(), body.y(), 1e-6) << trial;
+
+    Localizer localizer(uwb, ranges_ekf(), body);
+    const double heading = localizer.pose().z();
+    static_cast<void>(localizer.on_ranges(ranges));
+    const UwbFix kept = round_fix(uwb, UwbUpdate::ranges, ranges, heading);
+    EXPECT_EQ(localizer.last_fix().position, kept.position) << trial;
+    EXPECT_EQ(localizer.last_fix().status, kept.status) << trial;
+  }
+  const UwbParams centre = test_uwb(false);
+  const std::vector<RangeMeasurement> round{{0, 5.0}, {1, 6.0}, {2, 7.5}, {3, 4.0}};
+  EXPECT_EQ(round_fix(centre, UwbUpdate::fix, round, 1.0).position, uwb_fix(centre, round).position);
+}
+
 TEST(CompareWithTruth, InterpolatesTheTruthAndSummarisesTheErrors) {
   std::vector<TruthSample> truth{{0.0, 0.0, 0.0, 0.0}, {10.0, 10.0, 0.0, 1.0}};
   std::vector<EstimateRow> estimates;

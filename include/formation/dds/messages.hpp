@@ -176,14 +176,35 @@ struct UwbRangesBuffer {
   std::vector<formation_msgs_msg_dds__UwbRange_> ranges;
   std::string frame_id;
 };
-/// One tag's ranges: the header's frame_id is the tag's frame, uwb_tag_frame(robot, tag).
+/// One tag's ranges: the header's frame_id is the tag's frame, io::uwb_tag_frame(robot, tag).
 [[nodiscard]] UwbRangesMsg make_uwb_ranges(double t, const std::string& robot, std::span<const RangeMeasurement> ranges,
                                            UwbRangesBuffer& buffer, std::size_t tag = 0);
-/// `<robot>/uwb_tag` for tag 0 (the only one without uwb.tags), `<robot>/uwb_tag_<k>` for tag k.
-[[nodiscard]] std::string uwb_tag_frame(const std::string& robot, std::size_t tag);
-/// Every anchor index below `anchors` and unique, every range finite, ≥ 0 and within 2·max_range.
-[[nodiscard]] Checked<Stamped<std::vector<RangeMeasurement>>> check_uwb_ranges(const UwbRangesMsg& msg,
-                                                                               std::size_t anchors, double max_range);
+
+/// One tag's ranges of a ranging step, as one UwbRanges carries them.
+struct TagRanges {
+  std::size_t tag{0};                    ///< index into UwbParams::body_tags()
+  std::vector<RangeMeasurement> ranges;  ///< each with this tag
+};
+/// The tag named by the frame_id (io::uwb_tag_of) one of `robot`'s `tags`, every anchor index below
+/// `anchors` and unique, every range finite, ≥ 0 and within 2·max_range.
+[[nodiscard]] Checked<Stamped<TagRanges>> check_uwb_ranges(const UwbRangesMsg& msg, const std::string& robot,
+                                                           std::size_t tags, std::size_t anchors, double max_range);
+
+/// A ranging step's ranges as they arrive, one UwbRanges per tag, kept in tag order: the order in which
+/// the simulator measures them (World::ranges) and its robots fuse them.
+class StepRanges {
+ public:
+  explicit StepRanges(std::size_t tags) : heard_(tags, false) {}
+  /// A tag's ranges (tag below the count given); a second message of the same tag replaces the first.
+  void add(const TagRanges& tag);
+  /// Every tag's message has arrived.
+  [[nodiscard]] bool complete() const noexcept;
+  [[nodiscard]] const std::vector<RangeMeasurement>& ranges() const noexcept { return ranges_; }
+
+ private:
+  std::vector<RangeMeasurement> ranges_;
+  std::vector<bool> heard_;
+};
 
 [[nodiscard]] NeighborStateMsg make_neighbor_state(const NeighborState& state) noexcept;
 /// Finite fields, a stamp within a millisecond of plan_time, a heading in [−π, π] and a σ ≥ 0, else dropped;

@@ -5,6 +5,7 @@
 // speeds (/<robot>/joint_states, sensor_msgs/msg/JointState in rad/s), decoded from their CDR bytes here.
 // A recording holds no truth: compare with a truth file.
 
+#include <cstddef>
 #include <optional>
 #include <span>
 #include <string>
@@ -23,6 +24,12 @@ struct RecordingLog {
   std::vector<TimedRange> ranges;
   std::vector<OdometrySample> odometry;  ///< every JointState: the first only starts the clock
 };
+
+/// The frame_id of robot `robot`'s UWB tag `tag` (an index into UwbParams::body_tags()) in its UwbRanges:
+/// `<robot>/uwb_tag` for tag 0 (the only one without uwb.tags), `<robot>/uwb_tag_<k>` for tag k.
+[[nodiscard]] std::string uwb_tag_frame(const std::string& robot, std::size_t tag);
+/// The tag a frame_id names (the inverse of uwb_tag_frame); none for a frame that is not one of `robot`'s tags.
+[[nodiscard]] std::optional<std::size_t> uwb_tag_of(const std::string& frame, const std::string& robot);
 
 /// Reads the measurements of `robot` (empty: the first robot of the file). Ranges: anchor indices into
 /// uwb.anchors, the tag from the header's frame_id (`<robot>/uwb_tag` tag 0, `<robot>/uwb_tag_<k>` tag k).

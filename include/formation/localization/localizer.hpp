@@ -21,6 +21,13 @@ namespace formation {
 /// ranges. Throws ParameterError naming the key.
 void validate_localization(const UwbParams& uwb, const EkfParams& ekf);
 
+/// The fix of one round of ranges alone, as Localizer::last_fix() has it: with ekf.update fix, uwb_fix of
+/// them all; with ranges, tag 0's (estimate_position at its height), moved to the body centre along the
+/// tag's lever arm at `heading` (rad, the filter's). The one definition for the robots, the DDS world's
+/// UWB metrics and a rejoining node. Never throws.
+[[nodiscard]] UwbFix round_fix(const UwbParams& uwb, UwbUpdate update, std::span<const RangeMeasurement> ranges,
+                               double heading);
+
 /// What happened to one range in ranges mode.
 struct RangeOutcome {
   std::size_t tag = 0;
@@ -72,9 +79,6 @@ class Localizer {
   /// The robust fix of the body from the freshest tag's latest ranges, the biases taken off.
   [[nodiscard]] std::optional<UwbFix> robust_fix() const;
   [[nodiscard]] int bias_index(std::size_t tag, std::size_t anchor) const;
-  /// A tag's offset from the body centre in the world frame, along the heading the filter holds: a fix
-  /// is of the tag, the estimate of the body.
-  [[nodiscard]] Eigen::Vector2d lever_arm(const Eigen::Vector3d& tag) const;
 
   UwbParams uwb_;
   EkfParams ekf_params_;
