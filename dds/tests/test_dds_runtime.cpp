@@ -24,6 +24,7 @@
 #include <cstring>
 #include <fstream>
 #include <iostream>
+#include <iterator>
 #include <map>
 #include <set>
 #include <sstream>
@@ -389,6 +390,62 @@ void start_formation(Processes& processes, const std::filesystem::path& out, dou
   processes.node("leader", {"leader", kShortScenario, "--robot", "leader"});
   processes.node("left", {"follower", kShortScenario, "--robot", "left"});
   processes.node("right", {"follower", kShortScenario, "--robot", "right"});
+}
+
+/// A process's resident memory (VmRSS of /proc/<pid>/status), kB; 0 when it cannot be read.
+long resident_kb(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
+  }
+  return 0;
+}
+
+/// The time of the last complete row (ended by a newline) of a robots.csv being written; −1 for none.
+double last_row_time(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::size_t end = text.rfind('\n');
+  if (end == std::string::npos || end == 0) return -1.0;
+  const std::size_t start = text.rfind('\n', end - 1);
+  if (start == std::string::npos) return -1.0;                                      // the header alone
+  return std::stod(text.substr(start + 1, text.find(',', start + 1) - start - 1));  // t is the first column
+}
+
+/// The world hands each step to the run session as it happens, as `formation run` does: a third of the
+/// way through the run its stage (next to --out, until the run completes) already holds plan.json,
+/// plan.csv and robots.csv up to the step being run, and no summary yet; from then to the end its
+/// resident memory stays within a bound that the run's records would exceed several times over.
+TEST(DdsRuntime, TheWorldStreamsItsFilesAsTheRunGoes) {
+  const Scratch dir_scratch("stream");
+  const std::filesystem::path out = dir_scratch.path() / "out";
+  Processes processes(test_domain(13));
+  SimClock clock(processes.domain());
+  start_formation(processes, out, 0.0);
+  ASSERT_TRUE(clock.wait_until(25.0, 120.0, processes)) << "the run did not reach t = 25 s";
+  const long early_kb = resident_kb(processes["world"].pid());
+  const std::filesystem::path stage = dir_scratch.path() / (".out.tmp-" + std::to_string(processes["world"].pid()));
+  EXPECT_TRUE(std::filesystem::is_regular_file(stage / "plan.json")) << stage;
+  EXPECT_TRUE(std::filesystem::is_regular_file(stage / "plan.csv"));
+  EXPECT_FALSE(std::filesystem::exists(stage / "summary.json"));
+  EXPECT_FALSE(std::filesystem::exists(out)) << "the output folder appears only when the run completes";
+  // Written row by row: the rows reach the last second or so (the stream's buffer holds the rest).
+  EXPECT_GT(last_row_time(stage / "robots.csv"), 20.0) << "robots.csv at t = " << clock.now() << " s";
+  ASSERT_TRUE(clock.wait_until(72.0, 120.0, processes)) << "the run did not reach t = 72 s";
+  const long late_kb = resident_kb(processes["world"].pid());
+  const auto world = processes.wait("world", 120.0);
+  ASSERT_TRUE(world && world->success()) << processes.output("world");
+  for (const char* node : {"leader", "left", "right"}) ASSERT_TRUE(processes.wait(node, 30.0)) << node;
+  // Between the two readings the world takes 4 700 steps: kept in memory until the end, the run would
+  // grow it by about 12 MB (2.7 kB a step, measured); streamed, what grows is only the report's points
+  // up to their bound (measured: +0.8 MB).
+  std::cout << "world resident memory: " << early_kb << " kB at t = 25 s, " << late_kb << " kB at t = 72 s\n";
+  ASSERT_GT(early_kb, 0);
+  EXPECT_LT(late_kb - early_kb, 4096) << "kB";
+  for (const char* file : {"plan.json", "plan.csv", "robots.csv", "summary.json", "dds.json"}) {
+    EXPECT_TRUE(std::filesystem::is_regular_file(out / file)) << file;
+  }
+  EXPECT_FALSE(std::filesystem::exists(stage));
 }
 
 TEST(DdsRuntime, KilledLeaderStopsTheFollowersAndARestartedLeaderResumes) {

@@ -1,11 +1,15 @@
-// The world's process: every robot's body, motors, encoders and UWB tag (World), driven in lock-step
-// with the robot nodes, and the recorder of the run (the same SimResult as the single-process
-// simulator, so the same files and metrics), and with --record the recorder of every topic (it
-// publishes the measurements and the clock, and reads every robot's answers and leader state).
+// The world's process: every robot's body, motors, encoders and UWB tags (World), driven in lock-step
+// with the robot nodes. Each step goes, as it happens, to the run session of the single-process
+// simulator (the same observers: the same files and metrics, streamed, so that the world's memory does
+// not grow with the run's duration), and with --record to the recorder of every topic (it publishes
+// the measurements and the clock, and reads every robot's answers and leader state).
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <memory>
+#include <optional>
+#include <span>
 #include <sstream>
 #include <thread>
 
@@ -78,9 +82,10 @@ struct Link {
   double last_command_time{0.0};
   bool braking{false};  ///< no command for the timeout: the driver brakes to a stop
   Pose2 estimate;
-  WheelSpeeds encoders;  ///< what the world published on joint_states this step
-  FixSample fix;         ///< the fix its node takes from this ranging step's ranges
-  DropCounters dropped;  ///< messages from this robot's topics that the world dropped
+  WheelSpeeds encoders;                  ///< what the world published on joint_states this step
+  std::vector<RangeMeasurement> ranges;  ///< its tags' ranges of the last ranging step
+  FixSample fix;                         ///< the fix its node takes from them
+  DropCounters dropped;                  ///< messages from this robot's topics that the world dropped
   std::uint64_t answers{0};
   std::uint64_t missed{0};
   std::uint32_t status_matched{0};
@@ -124,6 +129,17 @@ class WorldNode {
       record_file_.emplace(options.record);
       recorder_.emplace(record_file_->path(), scenario, plan);
     }
+    // The outputs as `formation run` streams them: plan.json and plan.csv now, robots.csv row by row.
+    // With no files to write, the metrics alone.
+    if (!options.out_dir.empty()) {
+      stage_ = io::open_output_stage(options.out_dir);
+      session_.emplace(scenario, plan, *stage_, false);
+      observer_ = &*session_;
+    } else {
+      metrics_.emplace(scenario, plan);
+      observer_ = &*metrics_;
+    }
+    samples_.resize(links_.size());
     for (const Link& link : links_) {
       waitset_.attach(link.cmd.condition());
       waitset_.attach(link.odom.condition());
@@ -138,7 +154,6 @@ class WorldNode {
          fixed(times_.at(times_.size() - 1), 1) + " s simulated)" +
          (options_.rate > 0.0 ? ", paced at " + fixed(options_.rate, 1) + "x real time" : ""));
     if (!wait_for_nodes()) return finish_stopped();
-    SimResult result = start_result();
     const Clock::time_point start = Clock::now();
     const std::size_t progress_every = std::max<std::size_t>(1, times_.size() / 20);
     for (std::size_t k = 0; k < times_.size(); ++k) {
@@ -150,7 +165,7 @@ class WorldNode {
       publish_measurements(k);
       if (!collect_answers(k)) return finish_stopped();
       apply_commands(k);
-      record(k, result);
+      observe(k);
       if (k + 1 < times_.size()) world_.advance(t);
       if (k % progress_every == 0 || k + 1 == times_.size()) {
         const double elapsed = seconds_since(start);
@@ -161,7 +176,7 @@ class WorldNode {
       }
     }
     wall_time_ = seconds_since(start);
-    return finish(result);
+    return finish();
   }
 
  private:
@@ -215,15 +230,6 @@ class WorldNode {
     return false;
   }
 
-  SimResult start_result() const {
-    SimResult result;
-    result.times.reserve(times_.size());
-    for (std::size_t k = 0; k < times_.size(); ++k) result.times.push_back(times_.at(k));
-    result.robots.resize(links_.size());
-    for (std::size_t i = 0; i < links_.size(); ++i) result.robots[i].name = names_[i];
-    return result;
-  }
-
   /// Step k's encoders (from step 1: the simulator integrates odometry from the second step), the
   /// ranges on a ranging step, then the clock.
   void publish_measurements(std::size_t k) {
@@ -238,7 +244,7 @@ class WorldNode {
     }
     if (k % period_ == 0) {
       for (std::size_t i = 0; i < links_.size(); ++i) {
-        const std::vector<RangeMeasurement> ranges = world_.ranges(i, t);
+        const std::vector<RangeMeasurement>& ranges = links_[i].ranges = world_.ranges(i, t);
         links_[i].fix = fix_sample(i, k, ranges);
         // One message per tag, in tag order (World::ranges measures them tag by tag), as `run --record` writes them.
         auto first = ranges.cbegin();
@@ -418,25 +424,40 @@ class WorldNode {
     }
   }
 
-  /// The simulator's trace of step k: the true state before the world steps, what the nodes report.
-  void record(std::size_t k, SimResult& result) {
+  /// Step k as the simulator hands it to its observers: what each robot measured and, on a ranging step,
+  /// the fix its node takes, robot by robot; then every robot's true state before the world steps and
+  /// what its node reports.
+  void observe(std::size_t k) {
     const double t = times_.at(k);
+    const bool ranging = k % period_ == 0;
     for (std::size_t i = 0; i < links_.size(); ++i) {
-      RobotTrace& trace = result.robots[i];
-      const RobotBody& body = world_.body(i);
+      observer_->on_measurements(
+          i, t, k > 0 ? std::optional(links_[i].encoders) : std::nullopt,
+          ranging ? std::span<const RangeMeasurement>(links_[i].ranges) : std::span<const RangeMeasurement>());
+    }
+    for (std::size_t i = 0; i < links_.size(); ++i) {
       const Link& link = links_[i];
-      if (k % period_ == 0) trace.fixes.push_back(link.fix);
+      const RobotBody& body = world_.body(i);
+      if (ranging) observer_->on_fix(i, link.fix);
       // The look-ahead point stays on the robot; what its safety filter did is what its node answered.
       const bool answered = link.status_step == k;
-      trace.push({reference_at(plan_, i, t), body.pose, body.v, body.omega, body.wheels, link.estimate, link.applied,
-                  link.last_status.status, std::nullopt,
-                  answered ? link.last_status.safety : SafetyAction::none,
-                  answered ? link.last_status.safety_change : VelocityCommand{}});
+      samples_[i] = {reference_at(plan_, i, t),
+                     body.pose,
+                     body.v,
+                     body.omega,
+                     body.wheels,
+                     link.estimate,
+                     link.applied,
+                     link.last_status.status,
+                     std::nullopt,
+                     answered ? link.last_status.safety : SafetyAction::none,
+                     answered ? link.last_status.safety_change : VelocityCommand{}};
     }
+    observer_->on_step(k, t, samples_);
     if (recorder_) {
-      std::vector<ReferenceState> references;
-      for (const RobotTrace& trace : result.robots) references.push_back(trace.reference.back());
-      static_cast<void>(recorder_->write_references(t, references));
+      references_.clear();
+      for (const RobotSample& sample : samples_) references_.push_back(sample.reference);
+      static_cast<void>(recorder_->write_references(t, references_));
     }
   }
 
@@ -460,20 +481,14 @@ class WorldNode {
             {"events", events_}};
   }
 
-  int finish(const SimResult& result) {
+  int finish() {
     if (recorder_) {
       poll(times_.size() - 1);  // what the nodes sent with their last answers
       recorder_->close();
       info("recorded " + std::to_string(recorder_->messages()) + " messages into " + options_.record.string() +
            (recorder_->failed() > 0 ? " (" + std::to_string(recorder_->failed()) + " could not be written)" : ""));
     }
-    // With no files to write, the metrics alone: the rows the scenario selects matter only for files.
-    std::optional<report::RunSession> session;
-    if (!options_.out_dir.empty()) {
-      session.emplace(scenario_, plan_, false);
-      replay(result, *session);
-    }
-    const RunSummary summary = session ? session->finish() : summarize(scenario_, plan_, result);
+    const RunSummary summary = session_ ? session_->finish() : metrics_->summary();
     info("run: " + fixed(summary.duration_s, 3) + " s simulated in " + fixed(wall_time_, 1) + " s");
     std::istringstream printed([&] {
       std::ostringstream text;
@@ -490,10 +505,12 @@ class WorldNode {
              " messages of another run on domain " + std::to_string(options_.domain));
       }
     }
-    if (session) {
-      const io::OutputFiles files = session->files(options_.write_report ? std::optional(options_.title) : std::nullopt,
-                                                   {{"dds.json", dds_report().dump(2) + "\n"}});
-      info("wrote " + io::path_list(io::write_output_files(options_.out_dir, files)));
+    if (session_) {
+      static_cast<void>(
+          stage_->write(session_->files(options_.write_report ? std::optional(options_.title) : std::nullopt,
+                                        {{"dds.json", dds_report().dump(2) + "\n"}})));
+      stage_->commit();
+      info("wrote " + io::path_list(stage_->files()));
     }
     // The recording is put in place last, when every file of the run is: all or nothing.
     if (record_file_) record_file_->commit();
@@ -520,6 +537,12 @@ class WorldNode {
   WaitSet waitset_;
   std::optional<io::StagedFile> record_file_;  ///< declared before the recorder, which writes into it
   std::optional<Recorder> recorder_;
+  std::unique_ptr<io::OutputStage> stage_;     ///< --out, declared before the session, which streams into it
+  std::optional<report::RunSession> session_;  ///< with --out: the run's files
+  std::optional<RunMetrics> metrics_;          ///< without: the summary alone
+  RunObserver* observer_{nullptr};             ///< the one of them there is
+  std::vector<RobotSample> samples_;           ///< the step's, robot by robot
+  std::vector<ReferenceState> references_;     ///< the step's, for the recording
   std::vector<Link> links_;
   nlohmann::json events_ = nlohmann::json::array();
   double wall_time_{0.0};

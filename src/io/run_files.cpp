@@ -389,8 +389,11 @@ OutputStage::OutputStage(fs::path out_dir) : out_dir_(std::move(out_dir)), targe
   }
 }
 
+OutputStage::OutputStage(fs::path stage_dir, Joined)
+    : out_dir_(stage_dir), target_(resolve(stage_dir)), path_(std::move(stage_dir)), owned_(false) {}
+
 OutputStage::~OutputStage() {
-  if (committed_) return;
+  if (committed_ || !owned_) return;
   std::error_code error;
   fs::remove_all(path_, error);
   for (auto p = created_parents_.rbegin(); p != created_parents_.rend(); ++p) fs::remove(*p, error);
@@ -422,7 +425,7 @@ void StreamedFile::close() {
 }
 
 void OutputStage::commit() {
-  if (committed_) return;
+  if (committed_ || !owned_) return;
   std::error_code error;
   fs::remove(path_ / kStageMarker, error);
   sync_folder(path_);
@@ -462,12 +465,16 @@ bool is_output_stage(const fs::path& dir) {
   return fs::is_regular_file(dir / kStageMarker, error);
 }
 
-std::vector<std::string> write_output_files(const fs::path& out_dir, const OutputFiles& files) {
-  if (is_output_stage(out_dir)) return write_into(out_dir, out_dir, files);
+std::unique_ptr<OutputStage> open_output_stage(const fs::path& out_dir) {
+  if (is_output_stage(out_dir)) return std::make_unique<OutputStage>(out_dir, OutputStage::Joined{});
   check_output_dir(out_dir);
-  OutputStage stage(out_dir);
-  std::vector<std::string> names = stage.write(files);
-  stage.commit();
+  return std::make_unique<OutputStage>(out_dir);
+}
+
+std::vector<std::string> write_output_files(const fs::path& out_dir, const OutputFiles& files) {
+  const std::unique_ptr<OutputStage> stage = open_output_stage(out_dir);
+  std::vector<std::string> names = stage->write(files);
+  stage->commit();
   return names;
 }
 

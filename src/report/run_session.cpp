@@ -34,14 +34,14 @@ RunSession::RunSession(const Scenario& scenario, const Plan& plan, bool lookahea
       csv_(memory_csv_, robot_names(plan), steps_, rows_, lookahead_columns && io::pursues(scenario)),
       drawn_(plan, steps_) {}
 
-RunSession::RunSession(const Scenario& scenario, const Plan& plan, io::OutputStage& stage)
+RunSession::RunSession(const Scenario& scenario, const Plan& plan, io::OutputStage& stage, bool lookahead_columns)
     : scenario_(scenario),
       plan_(plan),
       rows_(staged_rows(scenario, plan, stage)),
       steps_(run_steps(scenario, plan)),
       streamed_csv_(std::in_place, stage, "robots.csv", stage.shown_dir()),
       metrics_(scenario, plan),
-      csv_(streamed_csv_->stream(), robot_names(plan), steps_, rows_, io::pursues(scenario)),
+      csv_(streamed_csv_->stream(), robot_names(plan), steps_, rows_, lookahead_columns && io::pursues(scenario)),
       drawn_(plan, steps_) {}
 
 void RunSession::on_measurements(std::size_t robot, double t, const std::optional<WheelSpeeds>& odometry,

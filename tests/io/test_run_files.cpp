@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <memory>
 #include <set>
 #include <sstream>
 #include <string>
@@ -374,6 +375,25 @@ TEST(OutputFolder, AStageThatIsNotCommittedIsRemoved) {
   }
   EXPECT_FALSE(fs::exists(staged));
   EXPECT_EQ(listing(out), (std::set<std::string>{".formation-output", "plan.csv", "plan.json"}));
+
+  {
+    // The world streams robots.csv into the launch's stage it joins: its commit and its end leave the
+    // stage to its owner.
+    OutputStage owner(out);
+    {
+      const std::unique_ptr<OutputStage> joined = open_output_stage(owner.path());
+      EXPECT_EQ(joined->path(), owner.path());
+      StreamedFile rows(*joined, "robots.csv", joined->shown_dir());
+      rows.stream() << "t\n0\n";
+      rows.close();
+      joined->commit();
+      EXPECT_EQ(joined->files(), std::vector<std::string>{(owner.path() / "robots.csv").string()});
+    }
+    EXPECT_TRUE(is_output_stage(owner.path()));
+    EXPECT_TRUE(fs::is_regular_file(owner.path() / "robots.csv"));
+    EXPECT_EQ(listing(out), (std::set<std::string>{".formation-output", "plan.csv", "plan.json"}));
+  }
+  EXPECT_TRUE(hidden_leftovers(scratch.path()).empty()) << "the owner's stage is removed";
 
   OutputStage stage(out);
   write_output_files(stage.path(), kRunSet);

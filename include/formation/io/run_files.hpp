@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <ostream>
 #include <string>
 #include <string_view>
@@ -75,6 +76,11 @@ class OutputStage {
  public:
   /// Throws OutputError naming `out_dir` when the folder cannot be created.
   explicit OutputStage(std::filesystem::path out_dir);
+  /// The tag of the constructor that joins a stage another process owns.
+  struct Joined {};
+  /// Writes into `stage_dir`, a stage that another process owns and commits (is_output_stage), shown as
+  /// `stage_dir`: commit() and the destructor leave it to its owner.
+  OutputStage(std::filesystem::path stage_dir, Joined);
   OutputStage(const OutputStage&) = delete;
   OutputStage& operator=(const OutputStage&) = delete;
   ~OutputStage();
@@ -103,6 +109,7 @@ class OutputStage {
   std::vector<std::filesystem::path> created_parents_;  ///< outermost first
   std::vector<std::string> files_;                      ///< as shown after commit(), in the order added
   bool committed_{false};
+  bool owned_{true};  ///< false for a joined stage: its owner commits or removes it
 
   friend class StreamedFile;
 };
@@ -126,6 +133,12 @@ class StreamedFile {
 /// True when `dir` is a stage that another process owns and commits (`formation launch` hands its stage
 /// to the world process as its --out): write_output_files writes into it without replacing it.
 [[nodiscard]] bool is_output_stage(const std::filesystem::path& dir);
+
+/// The stage a command's files go into: a new one that replaces `out_dir` when committed (after
+/// check_output_dir), or, when `out_dir` is a stage that another process owns (is_output_stage:
+/// `formation launch` hands its stage to the world process as its --out), that stage joined. Throws
+/// OutputError naming `out_dir`.
+[[nodiscard]] std::unique_ptr<OutputStage> open_output_stage(const std::filesystem::path& out_dir);
 
 /// Replaces `out_dir` whole with a folder holding exactly `files` (and the marker), through an
 /// OutputStage; into a stage (is_output_stage) it only adds the files. Checks `out_dir` first

@@ -30,8 +30,8 @@ class RunSession final : public RunObserver {
   /// world, whose robots do not send them, says false).
   RunSession(const Scenario& scenario, const Plan& plan, bool lookahead_columns = true);
   /// Streams into `stage` from the start: plan.json and plan.csv now, robots.csv row by row as the run
-  /// happens. Throws as io::row_selection and io::write_plan_files.
-  RunSession(const Scenario& scenario, const Plan& plan, io::OutputStage& stage);
+  /// happens (`lookahead_columns` as above). Throws as io::row_selection and io::write_plan_files.
+  RunSession(const Scenario& scenario, const Plan& plan, io::OutputStage& stage, bool lookahead_columns = true);
   RunSession(Scenario&&, const Plan&) = delete;
   RunSession(const Scenario&, Plan&&) = delete;
   RunSession(const RunSession&) = delete;
