@@ -24,6 +24,7 @@
 #include <cstring>
 #include <fstream>
 #include <iostream>
+#include <iterator>
 #include <map>
 #include <set>
 #include <sstream>
@@ -244,6 +245,64 @@ TEST(DdsRuntime, APursuitLawRunsInTheNodesAsInTheSimulator) {
   EXPECT_FALSE(Trace::read(dir / "launch" / "robots.csv").of("left").front().contains("x_look"));
 }
 
+/// Three UWB tags per robot (uwb.tags), fused range by range, with lost ranges: the world sends one
+/// UwbRanges per tag (the tag in the frame_id) and each node fuses them in the simulator's order, so the
+/// launch computes what `formation run` computes, to the last digits of the messages' conversions.
+TEST(DdsRuntime, SeveralTagsPerRobotAreFusedAsInTheSimulator) {
+  const Scratch dir_scratch("tags");
+  const std::filesystem::path& dir = dir_scratch.path();
+  {
+    std::ifstream in(kShortScenario);
+    std::ofstream out(dir / "tags.yaml");
+    out << in.rdbuf()
+        << "uwb:\n  tags: [[0.2, 0.1, 0.3], [-0.2, 0.1, 0.3], [0.0, -0.15, 0.25]]\n  loss_probability: 0.2\n"
+           "ekf:\n  update: ranges\n";
+  }
+  const std::string scenario = (dir / "tags.yaml").string();
+  Processes processes(test_domain(12));
+  processes.start("run", {kFormation, "run", scenario, "--out", (dir / "run").string(), "--no-report"});
+  processes.start("launch", {kFormation, "launch", scenario, "--out", (dir / "launch").string(), "--no-report",
+                             "--domain", std::to_string(processes.domain())});
+  const auto run = processes.wait("run", 600.0);
+  ASSERT_TRUE(run && run->success()) << processes.output("run");
+  const auto launched = processes.wait("launch", 900.0);
+  ASSERT_TRUE(launched.has_value()) << "launch did not finish";
+  ASSERT_TRUE(launched->success()) << launched->describe();
+
+  const nlohmann::json single = read_json(dir / "run" / "summary.json");
+  const nlohmann::json distributed = read_json(dir / "launch" / "summary.json");
+  std::cout << "three tags, formation distance error RMS: formation run " << single.at("formation_rms_error_m")
+            << " m, four processes " << distributed.at("formation_rms_error_m") << " m\n";
+  EXPECT_NEAR(distributed.at("formation_rms_error_m").get<double>(), single.at("formation_rms_error_m").get<double>(),
+              1e-6);
+  ASSERT_EQ(single.at("robots").size(), distributed.at("robots").size());
+  for (std::size_t r = 0; r < single.at("robots").size(); ++r) {
+    const nlohmann::json& a = single.at("robots")[r];
+    const nlohmann::json& b = distributed.at("robots")[r];
+    for (const char* figure : {"estimate_rmse_m", "uwb_rmse_m", "position_rmse_m"}) {
+      EXPECT_NEAR(b.at(figure).get<double>(), a.at(figure).get<double>(), 1e-6) << a.at("name") << " " << figure;
+    }
+  }
+  // Every step's estimate as the run's (the messages' conversions differ in the last digits: measured 1e-9 m).
+  const Trace a = Trace::read(dir / "run" / "robots.csv");
+  const Trace b = Trace::read(dir / "launch" / "robots.csv");
+  for (const char* robot : {"leader", "left", "right"}) {
+    ASSERT_EQ(a.of(robot).size(), b.of(robot).size()) << robot;
+    double worst = 0.0;
+    for (std::size_t k = 0; k < a.of(robot).size(); ++k) {
+      for (const char* column : {"x_est", "y_est", "x", "y"}) {
+        worst = std::max(worst, std::abs(num(a.of(robot)[k], column) - num(b.of(robot)[k], column)));
+      }
+    }
+    EXPECT_LT(worst, 1e-6) << robot;
+  }
+  const nlohmann::json dds = read_json(dir / "launch" / "dds.json");
+  for (const char* robot : {"leader", "left", "right"}) {
+    EXPECT_EQ(robot_entry(dds, robot).at("missed_steps"), 0) << robot;
+    EXPECT_EQ(robot_entry(dds, robot).at("node_dropped_messages"), 0) << robot << ": no UwbRanges refused";
+  }
+}
+
 /// A follower pushed past its neighbour in a tight triangle, whose way back goes through it (the case of
 /// tests/sim/test_safety_runs): the nodes hear each other on /<robot>/neighbor_state, so their filters keep
 /// the robots apart as the single process's do, with the same safety figures.
@@ -286,6 +345,62 @@ void start_formation(Processes& processes, const std::filesystem::path& out, dou
   processes.node("leader", {"leader", kShortScenario, "--robot", "leader"});
   processes.node("left", {"follower", kShortScenario, "--robot", "left"});
   processes.node("right", {"follower", kShortScenario, "--robot", "right"});
+}
+
+/// A process's resident memory (VmRSS of /proc/<pid>/status), kB; 0 when it cannot be read.
+long resident_kb(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
+  }
+  return 0;
+}
+
+/// The time of the last complete row (ended by a newline) of a robots.csv being written; −1 for none.
+double last_row_time(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::size_t end = text.rfind('\n');
+  if (end == std::string::npos || end == 0) return -1.0;
+  const std::size_t start = text.rfind('\n', end - 1);
+  if (start == std::string::npos) return -1.0;                                      // the header alone
+  return std::stod(text.substr(start + 1, text.find(',', start + 1) - start - 1));  // t is the first column
+}
+
+/// The world hands each step to the run session as it happens, as `formation run` does: a third of the
+/// way through the run its stage (next to --out, until the run completes) already holds plan.json,
+/// plan.csv and robots.csv up to the step being run, and no summary yet; from then to the end its
+/// resident memory stays within a bound that the run's records would exceed several times over.
+TEST(DdsRuntime, TheWorldStreamsItsFilesAsTheRunGoes) {
+  const Scratch dir_scratch("stream");
+  const std::filesystem::path out = dir_scratch.path() / "out";
+  Processes processes(test_domain(13));
+  SimClock clock(processes.domain());
+  start_formation(processes, out, 0.0);
+  ASSERT_TRUE(clock.wait_until(25.0, 120.0, processes)) << "the run did not reach t = 25 s";
+  const long early_kb = resident_kb(processes["world"].pid());
+  const std::filesystem::path stage = dir_scratch.path() / (".out.tmp-" + std::to_string(processes["world"].pid()));
+  EXPECT_TRUE(std::filesystem::is_regular_file(stage / "plan.json")) << stage;
+  EXPECT_TRUE(std::filesystem::is_regular_file(stage / "plan.csv"));
+  EXPECT_FALSE(std::filesystem::exists(stage / "summary.json"));
+  EXPECT_FALSE(std::filesystem::exists(out)) << "the output folder appears only when the run completes";
+  // Written row by row: the rows reach the last second or so (the stream's buffer holds the rest).
+  EXPECT_GT(last_row_time(stage / "robots.csv"), 20.0) << "robots.csv at t = " << clock.now() << " s";
+  ASSERT_TRUE(clock.wait_until(72.0, 120.0, processes)) << "the run did not reach t = 72 s";
+  const long late_kb = resident_kb(processes["world"].pid());
+  const auto world = processes.wait("world", 120.0);
+  ASSERT_TRUE(world && world->success()) << processes.output("world");
+  for (const char* node : {"leader", "left", "right"}) ASSERT_TRUE(processes.wait(node, 30.0)) << node;
+  // Between the two readings the world takes 4 700 steps: kept in memory until the end, the run would
+  // grow it by about 12 MB (2.7 kB a step, measured); streamed, what grows is only the report's points
+  // up to their bound (measured: +0.8 MB).
+  std::cout << "world resident memory: " << early_kb << " kB at t = 25 s, " << late_kb << " kB at t = 72 s\n";
+  ASSERT_GT(early_kb, 0);
+  EXPECT_LT(late_kb - early_kb, 4096) << "kB";
+  for (const char* file : {"plan.json", "plan.csv", "robots.csv", "summary.json", "dds.json"}) {
+    EXPECT_TRUE(std::filesystem::is_regular_file(out / file)) << file;
+  }
+  EXPECT_FALSE(std::filesystem::exists(stage));
 }
 
 TEST(DdsRuntime, KilledLeaderStopsTheFollowersAndARestartedLeaderResumes) {

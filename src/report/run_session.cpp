@@ -34,14 +34,14 @@ RunSession::RunSession(const io::ScenarioFile& file, const Plan& plan, bool look
       csv_(memory_csv_, robot_names(plan), steps_, rows_, lookahead_columns && io::pursues(file.scenario)),
       drawn_(plan, steps_) {}
 
-RunSession::RunSession(const io::ScenarioFile& file, const Plan& plan, io::OutputStage& stage)
+RunSession::RunSession(const io::ScenarioFile& file, const Plan& plan, io::OutputStage& stage, bool lookahead_columns)
     : file_(file),
       plan_(plan),
       rows_(staged_rows(file, plan, stage)),
       steps_(run_steps(file.scenario, plan)),
       streamed_csv_(std::in_place, stage, "robots.csv", stage.shown_dir()),
       metrics_(file.scenario, plan),
-      csv_(streamed_csv_->stream(), robot_names(plan), steps_, rows_, io::pursues(file.scenario)),
+      csv_(streamed_csv_->stream(), robot_names(plan), steps_, rows_, lookahead_columns && io::pursues(file.scenario)),
       drawn_(plan, steps_) {}
 
 void RunSession::on_measurements(std::size_t robot, double t, const std::optional<WheelSpeeds>& odometry,

@@ -32,8 +32,8 @@ class RunSession final : public RunObserver {
   /// whose robots do not send them, says false).
   RunSession(const io::ScenarioFile& file, const Plan& plan, bool lookahead_columns = true);
   /// Streams into `stage` from the start: plan.json and plan.csv now, robots.csv row by row as the run
-  /// happens. Throws as io::row_selection and io::write_plan_files.
-  RunSession(const io::ScenarioFile& file, const Plan& plan, io::OutputStage& stage);
+  /// happens (`lookahead_columns` as above). Throws as io::row_selection and io::write_plan_files.
+  RunSession(const io::ScenarioFile& file, const Plan& plan, io::OutputStage& stage, bool lookahead_columns = true);
   RunSession(io::ScenarioFile&&, const Plan&) = delete;
   RunSession(const io::ScenarioFile&, Plan&&) = delete;
   RunSession(const RunSession&) = delete;
