@@ -1,6 +1,8 @@
 #include "formation/planning/formation_shape.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 
 #include "formation/core/validation.hpp"
@@ -139,36 +141,55 @@ std::vector<FollowerSpec> order_parents_first(const std::vector<FollowerSpec>& f
                            "\"" + followers[i].parent + "\" is not a robot of this formation");
     }
   }
-  std::vector<FollowerSpec> ordered;
-  std::map<std::string, std::size_t> placed{{std::string(kLeaderName), 0}};  // name, level below the leader
-  // Repeatedly place every follower whose leader is placed; a pass that places nothing means a cycle. A
-  // pass places at least the next level, so the depth limit also bounds the passes.
-  while (ordered.size() < followers.size()) {
-    const std::size_t before = ordered.size();
-    for (std::size_t i = 0; i < followers.size(); ++i) {
-      const FollowerSpec& follower = followers[i];
-      const auto parent = placed.find(follower.parent);
-      if (placed.contains(follower.name) || parent == placed.end()) continue;
-      const std::size_t level = parent->second + 1;
-      if (level > kMaxFollowerDepth) {
-        throw ParameterError(prefix + "[" + std::to_string(i) + "].leader",
-                             "\"" + follower.name + "\" would be " + std::to_string(level) +
-                                 " levels of followers below \"leader\"; at most " + std::to_string(kMaxFollowerDepth) +
-                                 " (each level differentiates its leader's turn rate again, and deeper references "
-                                 "are rounding noise)");
+  // The order of passes over the list that each place every follower whose leader is placed: follower i
+  // comes in its leader's pass if its leader is listed before it, in the next one otherwise. Each follower's
+  // pass is found once, by walking up to a known one, in O(followers) however deep the tree.
+  constexpr std::size_t kUnknown = 0;
+  constexpr std::size_t kOnWalk = std::numeric_limits<std::size_t>::max();
+  constexpr std::size_t kInCycle = kOnWalk - 1;  // a cycle, or below one
+  std::vector<std::size_t> pass(followers.size(), kUnknown);
+  std::vector<std::size_t> walk;
+  const std::size_t leader = followers.size();  // where a walk ends at the leader
+  for (std::size_t i = 0; i < followers.size(); ++i) {
+    std::size_t at = i;
+    while (pass[at] == kUnknown) {
+      walk.push_back(at);
+      pass[at] = kOnWalk;
+      if (followers[at].parent == kLeaderName) {
+        at = leader;
+        break;
       }
-      ordered.push_back(follower);
-      placed.emplace(follower.name, level);
+      at = index.at(followers[at].parent);
     }
-    if (ordered.size() == before) {
-      std::string cycle;
-      for (const FollowerSpec& follower : followers) {
-        if (!placed.contains(follower.name)) cycle += (cycle.empty() ? "" : ", ") + follower.name;
+    // The leader is placed before the first pass, and listed before every follower.
+    std::size_t above = at == leader ? 1 : pass[at];
+    const bool cycle = at != leader && (above == kOnWalk || above == kInCycle);
+    while (!walk.empty()) {
+      const std::size_t j = walk.back();
+      walk.pop_back();
+      if (cycle) {
+        pass[j] = kInCycle;
+        continue;
       }
-      throw ParameterError(prefix,
-                           "the leaders of " + cycle + " form a cycle: every chain of leaders must end at \"leader\"");
+      const bool leader_first = followers[j].parent == kLeaderName || index.at(followers[j].parent) < j;
+      pass[j] = leader_first ? above : above + 1;
+      above = pass[j];
     }
   }
+  std::string cycle;
+  for (const FollowerSpec& follower : followers) {
+    if (pass[index.at(follower.name)] == kInCycle) cycle += (cycle.empty() ? "" : ", ") + follower.name;
+  }
+  if (!cycle.empty()) {
+    throw ParameterError(prefix,
+                         "the leaders of " + cycle + " form a cycle: every chain of leaders must end at \"leader\"");
+  }
+  std::vector<std::size_t> order(followers.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return pass[a] < pass[b]; });
+  std::vector<FollowerSpec> ordered;
+  ordered.reserve(followers.size());
+  for (const std::size_t i : order) ordered.push_back(followers[i]);
   return ordered;
 }
 

@@ -4,7 +4,10 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <array>
+#include <cstdint>
 #include <map>
+#include <memory>
 #include <optional>
 #include <stdexcept>
 #include <unordered_map>
@@ -170,90 +173,149 @@ OffsetMotion offset_at_arc(const MotionProfile& profile, const OffsetSchedule& s
   return offset_along_path(schedule.at(t), leader.v, leader.a);
 }
 
-// Each robot's frame along the leader's arc length s (rates per metre of s, see at_speed), for followers
-// that follow another follower (a tree): their frame turns with their own heading, whose second
-// derivative is a central difference of the exact first. Along s rather than in time, nothing divides by
-// a speed that vanishes when the formation stands still.
-class FrameEvaluator {
+// Every robot's frame along the leader's arc length s (rates per metre of s, see at_speed) in a tree of
+// followers: a follower's frame turns with its own heading, whose rate θ'' is a difference of its exact θ'
+// at s ± h. A robot's frames at one sample are made once, from its parent's at the same arc lengths (the
+// stencil s − h, s, s + h), so that a robot costs the same at any depth: θ'' is central at s and, at the
+// stencil's ends, one-sided for a follower of a follower and central for a follower of the leader, whose
+// path gives its frame exactly at any s (docs/design.md, "The cost model"). Along s rather than in time,
+// nothing divides by a speed that vanishes when the formation stands still.
+class TreeFrames {
  public:
-  FrameEvaluator(const LeaderTrajectory& leader, const std::vector<RobotPlan>& robots, double wheel_base)
-      : leader_(leader), robots_(robots), wheel_base_(wheel_base) {}
-
-  /// Follower i's reference at time t (after the plan's end, at rest at its final pose).
-  [[nodiscard]] ReferenceState reference(std::size_t i, double t) const {
-    const ProfileSample leader = leader_at(t);
-    return reference_along(i, leader.s, leader.v, leader.a, t);
+  /// For every robot of the tree (a pass over the plan's samples), or for `robot` and its ancestors only:
+  /// its reference, and its own frame too when `own_frame`.
+  TreeFrames(const LeaderTrajectory& leader, const std::vector<RobotPlan>& robots, double wheel_base,
+             std::optional<std::size_t> robot = std::nullopt, bool own_frame = false)
+      : leader_(leader), robots_(robots), wheel_base_(wheel_base), need_(robots.size(), 0), frames_(robots.size()) {
+    if (robot) {
+      // A robot's frame at s needs its parent's at s ± h too, and so on up to the leader.
+      need_[*robot] = own_frame ? 1 : 0;
+      for (std::size_t at = *robot; at != 0;) {
+        const std::size_t parent = parent_index(at);
+        need_[parent] = std::max<std::uint8_t>(need_[parent], need_[at] >= 1 ? 2 : 1);
+        at = parent;
+      }
+    } else {
+      // Heights from the leaves up: each follower comes after its parent.
+      for (std::size_t r = robots.size(); r-- > 1;) {
+        std::uint8_t& parent = need_[parent_index(r)];
+        parent = std::max<std::uint8_t>(parent, need_[r] >= 1 ? 2 : 1);
+      }
+    }
+    for (std::size_t r = 1; r < robots.size(); ++r) {
+      if (parent_index(r) == 0) leader_need_ = std::max(leader_need_, need_[r]);
+    }
   }
 
-  /// The motion in time of robot `robot`'s frame (0 the leader, i + 1 follower i) at time t.
-  [[nodiscard]] FrameMotion motion(std::size_t robot, double t) const {
-    const ProfileSample leader = leader_at(t);
-    return at_speed(frame(robot, leader.s), leader.v, leader.a);
+  /// Makes the frames the robots need at time t (after the plan's end, at rest at the goal).
+  void update(double t) {
+    const ProfileSample sample = leader_.profile().at(t);
+    leader_sample_ = t <= leader_.duration() ? sample : ProfileSample{sample.s, 0.0, 0.0};
+    const double s = leader_sample_.s;
+    leader_at_s_ = geometry(s);
+    if (leader_need_ >= 1) {
+      leader_side_ = {geometry(s - h), geometry(s + h)};
+    }
+    if (leader_need_ >= 2) {
+      leader_ends_ = {geometry((s - h) - h), geometry((s - h) + h), geometry((s + h) - h), geometry((s + h) + h)};
+    }
+    for (std::size_t r = 1; r < robots_.size(); ++r) {
+      if (need_[r] >= 1) follower_frames(r, s);
+    }
   }
 
-  /// Drops the frames computed so far.
-  void forget() { frames_.clear(); }
+  /// Robot r's (a follower's) reference at time t, from its parent's frame made by update(t).
+  [[nodiscard]] ReferenceState reference(std::size_t r, double t) {
+    const std::size_t parent = parent_index(r);
+    const FrameMotion& frame = parent == 0 ? leader_at_s_ : frames_[parent][1];
+    return reference_from_geometry(t, attach(frame, r, leader_sample_.s), frame.heading, frame.omega,
+                                   leader_sample_.v, leader_sample_.a, wheel_base_);
+  }
 
-  /// How many frames it has computed (each once per arc length): the work tree_frames_per_sample counts.
-  [[nodiscard]] std::size_t frames() const noexcept { return frames_.size(); }
+  /// The motion in time of robot r's frame at the time of update (0 the leader).
+  [[nodiscard]] FrameMotion motion(std::size_t r) const {
+    return at_speed(r == 0 ? leader_at_s_ : frames_[r][1], leader_sample_.v, leader_sample_.a);
+  }
+
+  /// The frames made so far, each a robot's point at one arc length (the leader's counting
+  /// kLeaderFrameWeight): the work tree_frames_per_sample counts.
+  [[nodiscard]] std::size_t frames() const noexcept { return frames_made_; }
 
  private:
-  // The leader's s, v and a at time t; after the plan's end it holds still at the goal.
-  [[nodiscard]] ProfileSample leader_at(double t) const {
-    const ProfileSample sample = leader_.profile().at(t);
-    return t <= leader_.duration() ? sample : ProfileSample{sample.s, 0.0, 0.0};
+  static constexpr double h = 1e-3;  // m: balances the difference's truncation (h²) against rounding (ε/h)
+
+  // The leader's path at s; beyond its ends its end segments continue, so that a stencil reaching past
+  // them sees no jump that each robot further down the tree would differentiate again.
+  [[nodiscard]] FrameMotion geometry(double s) {
+    frames_made_ += kLeaderFrameWeight;
+    return leader_.geometry_at(s);
   }
 
-  [[nodiscard]] ReferenceState reference_along(std::size_t i, double s, double v, double a, double t) const {
-    const FrameMotion parent = frame(parent_index(i), s);
-    return reference_from_geometry(t, attach(parent, i, s), parent.heading, parent.omega, v, a, wheel_base_);
+  // Follower r's point in the frame `parent` at arc length s, its heading and θ' those of the robot that
+  // drives through it (its reference at unit speed along s); θ'' is set by the caller.
+  [[nodiscard]] FrameMotion unit_frame(std::size_t r, const FrameMotion& parent, double s) {
+    ++frames_made_;
+    FrameMotion point = attach(parent, r, s);
+    const ReferenceState unit = reference_from_geometry(0.0, point, parent.heading, parent.omega, 1.0, 0.0, wheel_base_);
+    point.heading = unit.heading;
+    point.omega = unit.omega;
+    return point;
   }
 
-  // Follower i's point in its parent's frame at arc length s, its offset moving when the formation reshapes.
-  [[nodiscard]] FrameMotion attach(const FrameMotion& parent, std::size_t i, double s) const {
-    const RobotPlan& robot = robots_[i + 1];
+  void follower_frames(std::size_t r, double s) {
+    std::array<FrameMotion, 3>& own = frames_[r];
+    const std::size_t parent = parent_index(r);
+    if (parent == 0) {
+      own[1] = unit_frame(r, leader_at_s_, s);
+      own[0] = unit_frame(r, leader_side_[0], s - h);
+      own[2] = unit_frame(r, leader_side_[1], s + h);
+      own[1].alpha = central(own[0].omega, own[2].omega);
+      if (need_[r] >= 2) {
+        own[0].alpha = central(unit_frame(r, leader_ends_[0], (s - h) - h).omega,
+                               unit_frame(r, leader_ends_[1], (s - h) + h).omega);
+        own[2].alpha = central(unit_frame(r, leader_ends_[2], (s + h) - h).omega,
+                               unit_frame(r, leader_ends_[3], (s + h) + h).omega);
+      }
+      return;
+    }
+    const std::array<FrameMotion, 3>& above = frames_[parent];
+    own[1] = unit_frame(r, above[1], s);
+    own[0] = unit_frame(r, above[0], s - h);
+    own[2] = unit_frame(r, above[2], s + h);
+    own[1].alpha = central(own[0].omega, own[2].omega);
+    if (need_[r] >= 2) {
+      // The derivative of the parabola through the three turn rates at its ends: second order, as the centre's.
+      own[0].alpha = (-3.0 * own[0].omega + 4.0 * own[1].omega - own[2].omega) / (2.0 * h);
+      own[2].alpha = (3.0 * own[2].omega - 4.0 * own[1].omega + own[0].omega) / (2.0 * h);
+    }
+  }
+
+  [[nodiscard]] static double central(double before, double after) { return (after - before) / (2.0 * h); }
+
+  // Follower r's point in its parent's frame at arc length s, its offset moving when the formation reshapes.
+  [[nodiscard]] FrameMotion attach(const FrameMotion& parent, std::size_t r, double s) const {
+    const RobotPlan& robot = robots_[r];
     if (robot.schedule.constant()) return attached_point_motion(parent, robot.offset);
     return attached_point_motion(parent, offset_at_arc(leader_.profile(), robot.schedule, s),
                                  heading_vector(parent.heading));
   }
 
-  // Every follower of a robot asks for its frame at the same s, and a tree's numerical θ'' asks again at
-  // s ± h: each frame is computed once per arc length.
-  [[nodiscard]] FrameMotion frame(std::size_t robot, double s) const {
-    const auto key = std::pair{robot, s};
-    if (const auto found = frames_.find(key); found != frames_.end()) return found->second;
-    const FrameMotion geometry = robot == 0 ? leader_.geometry_at(s) : follower_frame(robot - 1, s);
-    frames_.emplace(key, geometry);
-    return geometry;
-  }
-
-  [[nodiscard]] FrameMotion follower_frame(std::size_t i, double s) const {
-    FrameMotion geometry = attach(frame(parent_index(i), s), i, s);
-    // At unit speed along s, the reference's heading and ω are the frame's heading and θ'.
-    const ReferenceState unit = reference_along(i, s, 1.0, 0.0, 0.0);
-    geometry.heading = unit.heading;
-    geometry.omega = unit.omega;
-    geometry.alpha = turn_rate(i, s);
-    return geometry;
-  }
-
-  // θ'' by a central difference of the exact θ'. Near the path's ends the stencil reaches past them,
-  // where the leader's geometry continues its end segments: a one-sided stencil would leave a jump where
-  // the stencils meet, and each robot further down the tree would differentiate that jump again.
-  [[nodiscard]] double turn_rate(std::size_t i, double s) const {
-    const double h = 1e-3;  // m: balances the difference's truncation (h²) against rounding (ε/h)
-    return (turn(i, s + h) - turn(i, s - h)) / (2.0 * h);
-  }
-
-  [[nodiscard]] double turn(std::size_t i, double s) const { return reference_along(i, s, 1.0, 0.0, 0.0).omega; }
-
-  // The robot follower i follows; a plan's followers all have one.
-  [[nodiscard]] std::size_t parent_index(std::size_t i) const { return robots_[i + 1].parent_index.value_or(0); }
+  // The robot r follows; a plan's followers all have one.
+  [[nodiscard]] std::size_t parent_index(std::size_t r) const { return robots_[r].parent_index.value_or(0); }
 
   const LeaderTrajectory& leader_;
   const std::vector<RobotPlan>& robots_;
   double wheel_base_;
-  mutable std::map<std::pair<std::size_t, double>, FrameMotion> frames_;
+  // What each robot's frames are needed for: 0 none (a leaf), 1 its frame at s (its children's
+  // references), 2 also at s ± h (its children's θ'').
+  std::vector<std::uint8_t> need_;
+  std::uint8_t leader_need_{0};
+  std::vector<std::array<FrameMotion, 3>> frames_;  // at s − h, s, s + h
+  ProfileSample leader_sample_;
+  FrameMotion leader_at_s_;
+  std::array<FrameMotion, 2> leader_side_;  // at s − h, s + h
+  std::array<FrameMotion, 4> leader_ends_;  // at (s − h) ∓ h, (s + h) ∓ h
+  std::size_t frames_made_{0};
 };
 
 }  // namespace
@@ -266,19 +328,49 @@ ObstacleDistance obstacle_distance_at(const Plan& plan, std::size_t robot, doubl
 
 ReferenceState reference_at(const Plan& plan, std::size_t robot, double t) {
   const double clamped = std::clamp(t, 0.0, plan.leader.duration());
-  ReferenceState state =
-      robot == 0 ? plan.leader.state_at(clamped)
-                 : FrameEvaluator(plan.leader, plan.robots, plan.params.robot.wheel_base).reference(robot - 1, clamped);
+  ReferenceState state;
+  if (robot == 0) {
+    state = plan.leader.state_at(clamped);
+  } else {
+    TreeFrames tree(plan.leader, plan.robots, plan.params.robot.wheel_base, robot);
+    tree.update(clamped);
+    state = tree.reference(robot, clamped);
+  }
   state.t = t;
   if (t > plan.leader.duration()) state.accel = 0.0;  // holding at the goal
   return state;
 }
 
 FrameMotion frame_motion_at(const Plan& plan, std::size_t robot, double t) {
-  return FrameEvaluator(plan.leader, plan.robots, plan.params.robot.wheel_base).motion(robot, std::max(0.0, t));
+  TreeFrames tree(plan.leader, plan.robots, plan.params.robot.wheel_base, robot, true);
+  tree.update(std::max(0.0, t));
+  return tree.motion(robot);
 }
 
-PlanSampler::PlanSampler(const Plan& plan) : plan_(plan), cursor_(plan.leader.arc()), references_(plan.robots.size()) {}
+std::vector<FrameMotion> parent_frames_at(const Plan& plan, double t) {
+  std::vector<FrameMotion> frames(plan.robots.size());
+  TreeFrames tree(plan.leader, plan.robots, plan.params.robot.wheel_base);
+  tree.update(std::max(0.0, t));
+  for (std::size_t r = 1; r < plan.robots.size(); ++r) {
+    const std::size_t parent = plan.robots[r].parent_index.value_or(0);
+    frames[parent] = tree.motion(parent);
+  }
+  return frames;
+}
+
+class PlanSampler::Tree : public TreeFrames {
+  using TreeFrames::TreeFrames;
+};
+
+PlanSampler::~PlanSampler() = default;
+
+std::size_t PlanSampler::frames() const noexcept { return tree_ ? tree_->frames() : 0; }
+
+PlanSampler::PlanSampler(const Plan& plan) : plan_(plan), cursor_(plan.leader.arc()), references_(plan.robots.size()) {
+  const bool tree = std::any_of(plan.robots.begin(), plan.robots.end(),
+                                [](const RobotPlan& robot) { return robot.parent_index.value_or(0) != 0; });
+  if (tree) tree_ = std::make_unique<Tree>(plan.leader, plan.robots, plan.params.robot.wheel_base);
+}
 
 const std::vector<ReferenceState>& PlanSampler::at(double t) {
   const double duration = plan_.leader.duration();
@@ -286,11 +378,11 @@ const std::vector<ReferenceState>& PlanSampler::at(double t) {
   const LeaderSample sample = plan_.leader.sample_at(clamped, cursor_);
   references_[0] = sample.state;
   if (references_.size() > 1) {
-    // The leader's frame once for all its followers; a tree's deeper robots share theirs in the evaluator.
+    // The leader's frame once for all its followers; a tree's robots each make theirs once, from their parent's.
     const FrameMotion& leader = sample.geometry;
     const Eigen::Vector2d& heading = leader.velocity;  // (cos, sin) of its heading: the unit tangent
     const double wheel_base = plan_.params.robot.wheel_base;
-    std::optional<FrameEvaluator> tree;
+    if (tree_) tree_->update(clamped);
     for (std::size_t r = 1; r < references_.size(); ++r) {
       const RobotPlan& robot = plan_.robots[r];
       if (robot.parent_index.value_or(0) == 0) {
@@ -302,11 +394,9 @@ const std::vector<ReferenceState>& PlanSampler::at(double t) {
         references_[r] = reference_from_geometry(clamped, point, leader.heading, heading, leader.omega,
                                                  sample.profile.v, sample.profile.a, wheel_base);
       } else {
-        if (!tree) tree.emplace(plan_.leader, plan_.robots, wheel_base);
-        references_[r] = tree->reference(r - 1, clamped);
+        references_[r] = tree_->reference(r, clamped);
       }
     }
-    if (tree) frames_ += tree->frames();
   }
   for (ReferenceState& reference : references_) {
     reference.t = t;
@@ -477,6 +567,24 @@ bool lower_limits_at(const Plan& plan, const WheelLoad& load, double leader_v, d
   return over;
 }
 
+bool finite_reference(const ReferenceState& state) {
+  return std::isfinite(state.x) && std::isfinite(state.y) && std::isfinite(state.heading) && std::isfinite(state.v) &&
+         std::isfinite(state.omega) && std::isfinite(state.curvature) && std::isfinite(state.v_left) &&
+         std::isfinite(state.v_right) && std::isfinite(state.accel);
+}
+
+// A reference past any number a double holds. Only a tree makes one: each level below the leader turns
+// with the turn rate's rate of the level above, so that a deep chain on a curved path grows like the
+// path's curvature differentiated once per level.
+[[noreturn]] void refuse_unbounded_tree(const Plan& plan, std::size_t robot, double t) {
+  throw ParameterError("formation.followers",
+                       plan.robots[robot].name + "'s reference is not finite at t = " + format_value(t) + " s: it is " +
+                           std::to_string(plan.depth_of(robot)) +
+                           " levels below the leader, each turning with the rate of its leader's turn rate, and on "
+                           "this path the chain's turn rates grow past any number (shorten the chain or "
+                           "straighten the path)");
+}
+
 // One pass over every sample of the plan, in O(robots) memory: each robot's speeds and violations, the
 // closest approach and, when `limits` is given, the limits that time scaling would lower (lower_limits_at);
 // returns whether any sample overloads a wheel.
@@ -507,6 +615,7 @@ bool evaluate(Plan& plan, LeaderLimits* limits, const PlanProgress& progress, do
     for (std::size_t r = 0; r < robots; ++r) {
       const ReferenceState& state = now[r];
       RobotPlan& robot = plan.robots[r];
+      if (!finite_reference(state)) refuse_unbounded_tree(plan, r, state.t);
       robot.max_speed = std::max(robot.max_speed, std::abs(state.v));
       robot.max_wheel_speed = std::max({robot.max_wheel_speed, std::abs(state.v_left), std::abs(state.v_right)});
       trackers[r].add(state);

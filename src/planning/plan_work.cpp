@@ -14,22 +14,24 @@
 namespace formation {
 
 std::size_t tree_frames_per_sample(const std::vector<FollowerSpec>& followers) {
-  // Heights from the leaves up: each follower comes after its parent, so a backward walk sees every
-  // child before its parent.
   std::unordered_map<std::string, std::size_t> index{{std::string(kLeaderName), 0}};
   for (std::size_t i = 0; i < followers.size(); ++i) index.emplace(followers[i].name, i + 1);
+  std::vector<std::size_t> parent(followers.size() + 1, 0);
+  for (std::size_t i = 0; i < followers.size(); ++i) parent[i + 1] = index.at(followers[i].parent);
+  // Heights (capped at 2, all the frames tell apart) from the leaves up: each follower comes after its parent.
   std::vector<std::size_t> height(followers.size() + 1, 0);
-  for (std::size_t i = followers.size(); i-- > 0;) {
-    std::size_t& parent = height[index.at(followers[i].parent)];
-    parent = std::max(parent, height[i + 1] + 1);
+  for (std::size_t r = followers.size(); r >= 1; --r) height[parent[r]] = std::max(height[parent[r]], std::min<std::size_t>(height[r] + 1, 2));
+  std::size_t frames = 0;
+  std::size_t leader_need = 0;  // the most a follower of the leader needs of its path: 1 at s ± h, 2 also (s ± h) ± h
+  for (std::size_t r = 1; r < height.size(); ++r) {
+    if (height[r] == 0) continue;
+    frames += 3;
+    if (parent[r] == 0) {
+      leader_need = std::max(leader_need, height[r]);
+      if (height[r] >= 2) frames += 4;
+    }
   }
-  // A follower of height H is asked for at arc lengths s plus each sequence of at most H − 1 steps of
-  // ±h (its descendants' nested differences, each a sum rounded in its own order), the leader at those
-  // of at most H − 1 steps once it has followers of followers: 2^H − 1 at most, the same as 2·H − 1
-  // different multiples of h when the sums round alike, as they mostly do.
-  const auto sequences = [](std::size_t h) { return (std::size_t{1} << h) - 1; };
-  std::size_t frames = height[0] >= 2 ? sequences(height[0]) : 0;
-  for (std::size_t r = 1; r < height.size(); ++r) frames += sequences(height[r]);
+  if (leader_need >= 1) frames += kLeaderFrameWeight * (leader_need >= 2 ? 7 : 3);
   return frames;
 }
 

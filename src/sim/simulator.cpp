@@ -4,7 +4,7 @@
 #include <optional>
 
 #include "formation/core/proximity.hpp"
-#include "formation/sim/plan_reference.hpp"
+#include "formation/control/reference_source.hpp"
 
 #ifdef FORMATION_HAVE_OPENMP
 #include <omp.h>
@@ -34,8 +34,12 @@ void for_each_robot(std::size_t count, bool parallel, [[maybe_unused]] int team,
 // same time, after their parents.
 std::vector<std::vector<std::size_t>> levels_of(const Plan& plan) {
   std::vector<std::vector<std::size_t>> levels;
+  std::vector<std::size_t> depths(plan.robots.size(), 0);
   for (std::size_t i = 0; i < plan.robots.size(); ++i) {
-    const std::size_t depth = plan.depth_of(i);
+    // Each robot comes after its parent.
+    const std::optional<std::size_t> parent = plan.parent_of(i);
+    const std::size_t depth = parent ? depths[*parent] + 1 : 0;
+    depths[i] = depth;
     if (levels.size() <= depth) levels.resize(depth + 1);
     levels[depth].push_back(i);
   }
@@ -47,6 +51,40 @@ std::vector<std::string> robot_names(const Plan& plan) {
   for (const RobotPlan& robot : plan.robots) names.push_back(robot.name);
   return names;
 }
+
+// One robot of the plan as its agent reads it, with the frames of every robot that has followers made
+// once per ranging step for all of them (parent_frames_at): asked robot by robot, a deep chain's frames
+// would each be made again from the leader down.
+class SharedFrames {
+ public:
+  explicit SharedFrames(const Plan& plan) : plan_(plan) {}
+  void update(double t) {
+    frames_ = parent_frames_at(plan_, t);
+    time_ = t;
+  }
+  [[nodiscard]] FrameMotion at(std::size_t robot, double t) const {
+    return t == time_ ? frames_[robot] : frame_motion_at(plan_, robot, t);
+  }
+
+ private:
+  const Plan& plan_;
+  std::vector<FrameMotion> frames_;
+  double time_{-1.0};
+};
+
+class SharedReference final : public ReferenceSource {
+ public:
+  SharedReference(const Plan& plan, std::size_t robot, const SharedFrames& frames)
+      : plan_(plan), robot_(robot), frames_(frames) {}
+  [[nodiscard]] ReferenceState reference(double t) const override { return reference_at(plan_, robot_, t); }
+  [[nodiscard]] FrameMotion frame_motion(double t) const override { return frames_.at(robot_, t); }
+  [[nodiscard]] double duration() const override { return plan_.leader.duration(); }
+
+ private:
+  const Plan& plan_;
+  std::size_t robot_;
+  const SharedFrames& frames_;
+};
 
 // One run, set up before its first step: the world, one agent per robot on its plan reference, who
 // hears whom. Each robot's work depends only on its own state and its parent's broadcast, and every
@@ -68,6 +106,7 @@ class ClosedLoop {
 #else
         team_(threads),
 #endif
+        frames_(plan),
         samples_(plan.robots.size()),
         fixes_(plan.robots.size()),
         odometry_(plan.robots.size()),
@@ -84,7 +123,7 @@ class ClosedLoop {
     references_.reserve(plan.robots.size());  // the agents hold references to them
     agents_.reserve(plan.robots.size());
     for (std::size_t i = 0; i < plan.robots.size(); ++i) {
-      references_.emplace_back(plan, i);
+      references_.emplace_back(plan, i, frames_);
       const std::optional<OffsetSchedule> offset = i == 0 ? std::nullopt : std::optional(plan.robots[i].offsets());
       agents_.emplace_back(agent_params, names_[i], references_[i], starts_[i], offset);
       if (const std::optional<std::size_t> parent = plan.parent_of(i)) children_[*parent].push_back(i);
@@ -141,6 +180,7 @@ class ClosedLoop {
   // Every agent's command, parents before their children: a parent broadcasts what it just decided.
   void act(double t, bool ranging) {
     const std::vector<ReferenceState>& planned = sampler_.at(t);
+    if (ranging) frames_.update(t);
     for (const std::vector<std::size_t>& level : levels_) {
       for_each_robot(level.size(), parallel_ && level.size() >= kParallelFrom, team_, [&](std::size_t j) {
         const std::size_t i = level[j];
@@ -195,7 +235,8 @@ class ClosedLoop {
   std::vector<std::vector<std::size_t>> children_;
   bool parallel_;
   int team_;
-  std::vector<PlanReference> references_;
+  SharedFrames frames_;
+  std::vector<SharedReference> references_;
   std::vector<RobotAgent> agents_;
   std::vector<RobotSample> samples_;
   std::vector<FixSample> fixes_;

@@ -49,12 +49,6 @@ inline constexpr EnumName<FormationShape> kFormationShapeNames[]{
 inline constexpr std::size_t kMaxFollowers = 10000;
 inline constexpr int kMaxCount = 50000;
 
-/// The most levels of followers below the leader (its own followers are level 1). Each level differentiates
-/// its parent's turn rate once more, numerically: rounding grows about offset / 1 mm per level, so that from
-/// level 5 (10 m offsets) or 6 (2 m) the references are noise, and a level costs its ancestors two more
-/// frames per sample (docs/design.md, "The cost model").
-inline constexpr std::size_t kMaxFollowerDepth = 4;
-
 struct FollowerSpec {
   std::string name;
   Eigen::Vector2d offset{Eigen::Vector2d::Zero()};  ///< m, in the frame of `parent`
@@ -122,7 +116,7 @@ struct FormationParams {
 [[nodiscard]] std::vector<FollowerSpec> formation_followers(const FormationParams& params);
 
 /// The followers ordered so that each comes after its own leader. Throws ParameterError on an
-/// unknown leader, a duplicate name, a cycle or a follower more than kMaxFollowerDepth levels below the leader.
+/// unknown leader, a duplicate name or a cycle. O(followers log followers) at any depth.
 [[nodiscard]] std::vector<FollowerSpec> order_parents_first(const std::vector<FollowerSpec>& followers,
                                                             const std::string& prefix = "formation.followers");
 

@@ -162,6 +162,10 @@ void require_drivable(const Plan& plan, bool allow_infeasible);
 /// rate α; what a robot tells its own followers. After the plan's end, at rest at its final pose.
 [[nodiscard]] FrameMotion frame_motion_at(const Plan& plan, std::size_t robot, double t);
 
+/// frame_motion_at(plan, r, t) of every robot r that has followers, all at once: each robot's frame made
+/// once, from its parent's, O(robots) however deep the tree. The other entries are zero motion.
+[[nodiscard]] std::vector<FrameMotion> parent_frames_at(const Plan& plan, double t);
+
 /// Every robot's reference at one time after another, in O(robots) memory: the leader's frame is computed
 /// once per time and shared by its followers, as the frames of a tree's inner robots are by theirs. Its
 /// arc-length inversion starts from the previous time's (ArcLengthCursor): times in order cost a short
@@ -170,19 +174,21 @@ class PlanSampler {
  public:
   explicit PlanSampler(const Plan& plan);
   PlanSampler(Plan&&) = delete;  // it keeps a reference
+  ~PlanSampler();
 
   /// reference_at(plan, r, t) of every robot r (to the cursor's rounding), indexed like Plan::robots; valid
   /// until the next call.
   [[nodiscard]] const std::vector<ReferenceState>& at(double t);
 
   /// The frames of followers' trees computed by every call so far (tree_frames_per_sample per call).
-  [[nodiscard]] std::size_t frames() const noexcept { return frames_; }
+  [[nodiscard]] std::size_t frames() const noexcept;
 
  private:
+  class Tree;  // the frames of a tree's robots at one time, made once each
   const Plan& plan_;
   ArcLengthCursor cursor_;  // the leader's inversion, warm-started from the previous time
   std::vector<ReferenceState> references_;
-  std::size_t frames_{0};
+  std::unique_ptr<Tree> tree_;  // none for a formation whose followers all follow the leader
 };
 
 /// The paper's velocities of robots[robot] at plan sample k: eq 10–14 for the leader; eq 22–25 for a

@@ -15,13 +15,17 @@ namespace formation {
 /// Units per robot-sample of a time-scaling pass: a plan pass plus the wheel loads and the limits they lower.
 inline constexpr double kScalingPassUnits = 1.5;
 
-/// Units per frame a tree of followers computes (a follower's frame and its turn rate's difference).
-inline constexpr double kTreeFrameUnits = 9.0;
+/// Units per frame a tree of followers computes: a follower's point at one arc length, its heading and θ'.
+inline constexpr double kTreeFrameUnits = 3.0;
 
-/// The most frames PlanSampler computes per sample for the followers that follow a follower (`followers`
-/// in the order of formation_followers, each after its parent): a robot with followers below it to height
-/// H is evaluated at up to 2^H − 1 arc lengths (the leader only when H ≥ 2), for its descendants' nested
-/// numerical turn rates; kMaxFollowerDepth keeps H ≤ 4. O(followers).
+/// The frames one point of the leader's path counts as (its arc-length inversion costs as much).
+inline constexpr std::size_t kLeaderFrameWeight = 3;
+
+/// The frames PlanSampler computes per sample for a tree of followers (`followers` in the order of
+/// formation_followers, each after its parent), the same at any depth: a follower with followers is made at
+/// s and s ± h (three frames), a follower of the leader whose followers have followers also at (s ± h) ± h
+/// (seven); the leader's path, once there is a follower of a follower, at s and s ± h, and also at
+/// (s ± h) ± h once there is one two levels down (each kLeaderFrameWeight). O(followers).
 [[nodiscard]] std::size_t tree_frames_per_sample(const std::vector<FollowerSpec>& followers);
 
 /// The work units of one pass over `samples` plan samples of `robots` robots with `tree_frames` frames per
