@@ -141,9 +141,11 @@ void write_plan_csv(std::ostream& out, const Plan& plan, const RowSelection& row
   for (const char* column : kPlanColumns) out << ',' << column;
   out << '\n';
   PlanSampler sampler(plan);
+  PaperSampler paper(plan);
   for (std::size_t k = 0; k < plan.times.size(); ++k) {
     if (!rows.has_sample(k, plan.times.size())) continue;
     const std::vector<ReferenceState>& references = sampler.at(plan.times[k]);
+    const std::vector<PaperVelocity>& papers = paper.at(k);
     for (std::size_t r = 0; r < plan.robots.size(); ++r) {
       if (!rows.has_robot(r)) continue;
       const RobotPlan& robot = plan.robots[r];
@@ -151,7 +153,7 @@ void write_plan_csv(std::ostream& out, const Plan& plan, const RowSelection& row
       if (!std::isfinite(t)) {
         throw OutputError("plan.csv: t of " + robot.name + " at sample " + std::to_string(k) + " is " + csv_number(t));
       }
-      const auto row = plan_row(references[r], paper_velocity_at(plan, r, k));
+      const auto row = plan_row(references[r], papers[r]);
       for (std::size_t c = 0; c < row.size(); ++c) {
         if (!std::isfinite(row[c])) {
           throw OutputError("plan.csv: " + std::string(kPlanColumns[c]) + " of " + robot.name +

@@ -183,28 +183,36 @@ OffsetMotion offset_at_arc(const MotionProfile& profile, const OffsetSchedule& s
 class TreeFrames {
  public:
   /// For every robot of the tree (a pass over the plan's samples), or for `robot` and its ancestors only:
-  /// its reference, and its own frame too when `own_frame`.
+  /// its reference, and its own frame too when `own_frame` (O(depth), whatever the formation's size).
   TreeFrames(const LeaderTrajectory& leader, const std::vector<RobotPlan>& robots, double wheel_base,
              std::optional<std::size_t> robot = std::nullopt, bool own_frame = false)
-      : leader_(leader), robots_(robots), wheel_base_(wheel_base), need_(robots.size(), 0), frames_(robots.size()) {
+      : leader_(leader), robots_(robots), wheel_base_(wheel_base), all_(!robot) {
     if (robot) {
       // A robot's frame at s needs its parent's at s ± h too, and so on up to the leader.
-      need_[*robot] = own_frame ? 1 : 0;
-      for (std::size_t at = *robot; at != 0;) {
-        const std::size_t parent = parent_index(at);
-        need_[parent] = std::max<std::uint8_t>(need_[parent], need_[at] >= 1 ? 2 : 1);
-        at = parent;
+      std::uint8_t below = own_frame ? 1 : 0;
+      if (own_frame && *robot != 0) members_.push_back(*robot);
+      for (std::size_t at = parent_index(*robot); at != 0; at = parent_index(at)) members_.push_back(at);
+      std::reverse(members_.begin(), members_.end());
+      need_.assign(members_.size(), 0);
+      for (std::size_t m = members_.size(); m-- > 0;) {
+        need_[m] = below >= 1 ? 2 : 1;
+        if (own_frame && m + 1 == members_.size()) need_[m] = 1;
+        below = need_[m];
       }
     } else {
+      members_.resize(robots.size() > 0 ? robots.size() - 1 : 0);
+      for (std::size_t m = 0; m < members_.size(); ++m) members_[m] = m + 1;
+      need_.assign(members_.size(), 0);
       // Heights from the leaves up: each follower comes after its parent.
       for (std::size_t r = robots.size(); r-- > 1;) {
-        std::uint8_t& parent = need_[parent_index(r)];
-        parent = std::max<std::uint8_t>(parent, need_[r] >= 1 ? 2 : 1);
+        const std::size_t parent = parent_index(r);
+        if (parent != 0) need_[parent - 1] = std::max<std::uint8_t>(need_[parent - 1], need_[r - 1] >= 1 ? 2 : 1);
       }
     }
-    for (std::size_t r = 1; r < robots.size(); ++r) {
-      if (parent_index(r) == 0) leader_need_ = std::max(leader_need_, need_[r]);
+    for (std::size_t m = 0; m < members_.size(); ++m) {
+      if (parent_index(members_[m]) == 0) leader_need_ = std::max(leader_need_, need_[m]);
     }
+    frames_.resize(members_.size());
   }
 
   /// Makes the frames the robots need at time t (after the plan's end, at rest at the goal).
@@ -219,22 +227,22 @@ class TreeFrames {
     if (leader_need_ >= 2) {
       leader_ends_ = {geometry((s - h) - h), geometry((s - h) + h), geometry((s + h) - h), geometry((s + h) + h)};
     }
-    for (std::size_t r = 1; r < robots_.size(); ++r) {
-      if (need_[r] >= 1) follower_frames(r, s);
+    for (std::size_t m = 0; m < members_.size(); ++m) {
+      if (need_[m] >= 1) follower_frames(m, s);
     }
   }
 
   /// Robot r's (a follower's) reference at time t, from its parent's frame made by update(t).
   [[nodiscard]] ReferenceState reference(std::size_t r, double t) {
     const std::size_t parent = parent_index(r);
-    const FrameMotion& frame = parent == 0 ? leader_at_s_ : frames_[parent][1];
+    const FrameMotion& frame = parent == 0 ? leader_at_s_ : frames_[slot(parent)][1];
     return reference_from_geometry(t, attach(frame, r, leader_sample_.s), frame.heading, frame.omega,
                                    leader_sample_.v, leader_sample_.a, wheel_base_);
   }
 
   /// The motion in time of robot r's frame at the time of update (0 the leader).
   [[nodiscard]] FrameMotion motion(std::size_t r) const {
-    return at_speed(r == 0 ? leader_at_s_ : frames_[r][1], leader_sample_.v, leader_sample_.a);
+    return at_speed(r == 0 ? leader_at_s_ : frames_[slot(r)][1], leader_sample_.v, leader_sample_.a);
   }
 
   /// The frames made so far, each a robot's point at one arc length (the leader's counting
@@ -262,15 +270,17 @@ class TreeFrames {
     return point;
   }
 
-  void follower_frames(std::size_t r, double s) {
-    std::array<FrameMotion, 3>& own = frames_[r];
+  // Member m's frames at s (and s ± h when its followers' θ'' needs them), from its parent's.
+  void follower_frames(std::size_t m, double s) {
+    const std::size_t r = members_[m];
+    std::array<FrameMotion, 3>& own = frames_[m];
     const std::size_t parent = parent_index(r);
     if (parent == 0) {
       own[1] = unit_frame(r, leader_at_s_, s);
       own[0] = unit_frame(r, leader_side_[0], s - h);
       own[2] = unit_frame(r, leader_side_[1], s + h);
       own[1].alpha = central(own[0].omega, own[2].omega);
-      if (need_[r] >= 2) {
+      if (need_[m] >= 2) {
         own[0].alpha = central(unit_frame(r, leader_ends_[0], (s - h) - h).omega,
                                unit_frame(r, leader_ends_[1], (s - h) + h).omega);
         own[2].alpha = central(unit_frame(r, leader_ends_[2], (s + h) - h).omega,
@@ -278,12 +288,13 @@ class TreeFrames {
       }
       return;
     }
-    const std::array<FrameMotion, 3>& above = frames_[parent];
+    // A member's parent is a member before it (the one before it, for a single robot's ancestors).
+    const std::array<FrameMotion, 3>& above = frames_[all_ ? parent - 1 : m - 1];
     own[1] = unit_frame(r, above[1], s);
     own[0] = unit_frame(r, above[0], s - h);
     own[2] = unit_frame(r, above[2], s + h);
     own[1].alpha = central(own[0].omega, own[2].omega);
-    if (need_[r] >= 2) {
+    if (need_[m] >= 2) {
       // The derivative of the parabola through the three turn rates at its ends: second order, as the centre's.
       own[0].alpha = (-3.0 * own[0].omega + 4.0 * own[1].omega - own[2].omega) / (2.0 * h);
       own[2].alpha = (3.0 * own[2].omega - 4.0 * own[1].omega + own[0].omega) / (2.0 * h);
@@ -303,14 +314,22 @@ class TreeFrames {
   // The robot r follows; a plan's followers all have one.
   [[nodiscard]] std::size_t parent_index(std::size_t r) const { return robots_[r].parent_index.value_or(0); }
 
+  // Where follower r's frames are: by its index among all followers, or among a single robot's ancestors.
+  [[nodiscard]] std::size_t slot(std::size_t r) const {
+    if (all_) return r - 1;
+    return static_cast<std::size_t>(std::find(members_.begin(), members_.end(), r) - members_.begin());
+  }
+
   const LeaderTrajectory& leader_;
   const std::vector<RobotPlan>& robots_;
   double wheel_base_;
-  // What each robot's frames are needed for: 0 none (a leaf), 1 its frame at s (its children's
-  // references), 2 also at s ± h (its children's θ'').
+  bool all_;
+  std::vector<std::size_t> members_;  // the followers whose frames are made, each after its parent
+  // What each member's frames are needed for: 0 none (a leaf), 1 its frame at s (its followers'
+  // references), 2 also at s ± h (its followers' θ'').
   std::vector<std::uint8_t> need_;
   std::uint8_t leader_need_{0};
-  std::vector<std::array<FrameMotion, 3>> frames_;  // at s − h, s, s + h
+  std::vector<std::array<FrameMotion, 3>> frames_;  // by member: at s − h, s, s + h
   ProfileSample leader_sample_;
   FrameMotion leader_at_s_;
   std::array<FrameMotion, 2> leader_side_;  // at s − h, s + h
@@ -345,6 +364,56 @@ FrameMotion frame_motion_at(const Plan& plan, std::size_t robot, double t) {
   TreeFrames tree(plan.leader, plan.robots, plan.params.robot.wheel_base, robot, true);
   tree.update(std::max(0.0, t));
   return tree.motion(robot);
+}
+
+std::vector<ReferenceState> references_at(const Plan& plan, double t) {
+  const double clamped = std::clamp(t, 0.0, plan.leader.duration());
+  std::vector<ReferenceState> states(plan.robots.size());
+  TreeFrames tree(plan.leader, plan.robots, plan.params.robot.wheel_base);
+  tree.update(clamped);
+  for (std::size_t r = 0; r < states.size(); ++r) {
+    states[r] = r == 0 ? plan.leader.state_at(clamped) : tree.reference(r, clamped);
+    states[r].t = t;
+    if (t > plan.leader.duration()) states[r].accel = 0.0;  // holding at the goal
+  }
+  return states;
+}
+
+PaperSampler::PaperSampler(const Plan& plan) : plan_(plan), velocities_(plan.robots.size()) {}
+
+const std::vector<Eigen::Vector2d>& PaperSampler::positions(std::size_t j) {
+  Window& window = windows_[j % windows_.size()];
+  if (window.sample != j) {
+    window.positions.clear();
+    for (const ReferenceState& state : references_at(plan_, plan_.times[j])) window.positions.emplace_back(state.x, state.y);
+    window.sample = j;
+  }
+  return window.positions;
+}
+
+const std::vector<PaperVelocity>& PaperSampler::at(std::size_t k) {
+  const std::size_t samples = plan_.times.size();
+  velocities_.assign(plan_.robots.size(), PaperVelocity{});
+  if (k >= samples) return velocities_;
+  velocities_[0] = plan_.leader.paper_at(plan_.times[k]);
+  if (k == 0 || velocities_.size() < 2) return velocities_;
+  const std::vector<Eigen::Vector2d>& here = positions(k);
+  const std::vector<Eigen::Vector2d>& before = positions(k - 1);
+  const std::vector<Eigen::Vector2d>* next = k + 1 < samples ? &positions(k + 1) : nullptr;
+  const std::vector<Eigen::Vector2d>* earlier = !next && k >= 2 ? &positions(k - 2) : nullptr;
+  const double wheel_base = plan_.params.robot.wheel_base;
+  for (std::size_t r = 1; r < velocities_.size(); ++r) {
+    // As paper_velocity_at: eq (22) on successive samples, the circle through three, eq (23)–(25).
+    const double v = (here[r] - before[r]).norm() / (plan_.times[k] - plan_.times[k - 1]);
+    double curvature = 0.0;
+    if (next) {
+      curvature = circumcircle_curvature(before[r], here[r], (*next)[r]);
+    } else if (earlier) {
+      curvature = circumcircle_curvature((*earlier)[r], before[r], here[r]);
+    }
+    velocities_[r] = paper_wheel_speeds(v, curvature, wheel_base);
+  }
+  return velocities_;
 }
 
 std::vector<FrameMotion> parent_frames_at(const Plan& plan, double t) {

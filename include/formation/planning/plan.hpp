@@ -191,6 +191,30 @@ class PlanSampler {
   std::unique_ptr<Tree> tree_;  // none for a formation whose followers all follow the leader
 };
 
+/// reference_at(plan, r, t) of every robot r at once: each robot's frame made once, O(robots) at any depth.
+[[nodiscard]] std::vector<ReferenceState> references_at(const Plan& plan, double t);
+
+/// paper_velocity_at(plan, r, k) of every robot r at sample after sample (k in order costs one
+/// references_at per sample): what plan.csv's `*_paper` columns need, O(robots) per sample at any depth.
+class PaperSampler {
+ public:
+  explicit PaperSampler(const Plan& plan);
+  PaperSampler(Plan&&) = delete;  // it keeps a reference
+
+  /// Indexed like Plan::robots; valid until the next call.
+  [[nodiscard]] const std::vector<PaperVelocity>& at(std::size_t k);
+
+ private:
+  struct Window {
+    std::size_t sample{static_cast<std::size_t>(-1)};
+    std::vector<Eigen::Vector2d> positions;
+  };
+  [[nodiscard]] const std::vector<Eigen::Vector2d>& positions(std::size_t j);
+  const Plan& plan_;
+  std::array<Window, 4> windows_;  // samples k − 2 … k + 1
+  std::vector<PaperVelocity> velocities_;
+};
+
 /// The paper's velocities of robots[robot] at plan sample k: eq 10–14 for the leader; eq 22–25 for a
 /// follower, from its reference positions at samples k − 1, k and k + 1 (the last sample reuses the
 /// previous radius, the first has none: zero).
