@@ -15,7 +15,10 @@
 namespace formation {
 namespace {
 
-// A random tree of `count` followers at most kMaxFollowerDepth levels deep, each listed after its parent.
+// Deeper than any test of the frames' values needs: the work does not depend on them.
+constexpr std::size_t kTreeDepth = 6;
+
+// A random tree of `count` followers at most kTreeDepth levels deep, each listed after its parent.
 std::vector<FollowerSpec> random_tree(std::mt19937& random, std::size_t count) {
   std::vector<FollowerSpec> followers;
   std::vector<std::size_t> level{0};  // by robot: the leader, then each follower
@@ -24,7 +27,7 @@ std::vector<FollowerSpec> random_tree(std::mt19937& random, std::size_t count) {
     std::size_t parent = 0;
     do {
       parent = std::uniform_int_distribution<std::size_t>(0, followers.size())(random);
-    } while (level[parent] >= kMaxFollowerDepth);
+    } while (level[parent] >= kTreeDepth);
     followers.push_back({"f" + std::to_string(i),
                          {-3.0 - std::abs(offset(random)), offset(random)},
                          parent == 0 ? std::string(kLeaderName) : followers[parent - 1].name});
@@ -33,10 +36,13 @@ std::vector<FollowerSpec> random_tree(std::mt19937& random, std::size_t count) {
   return followers;
 }
 
-// The arc lengths at which each robot's frame is needed if every sum of ±h rounded alike: 2·H − 1 for a
-// robot with descendants to height H, walked up from each follower independently of the model's pass.
+// The frames each robot's stencil needs, walked up from each follower independently of the model's pass:
+// three (s, s ± h) for a follower with followers, four more ((s ± h) ± h) for a follower of the leader with
+// followers two levels down; the leader's path at 3 or 7 arc lengths once a follower of the leader needs its
+// frame at s ± h, or also at (s ± h) ± h, each kLeaderFrameWeight.
 std::size_t stencil_frames(const std::vector<FollowerSpec>& followers) {
   std::vector<std::size_t> height(followers.size() + 1, 0);
+  std::vector<std::size_t> depth(followers.size() + 1, 0);
   const auto index_of = [&](const std::string& name) -> std::size_t {
     if (name == kLeaderName) return 0;
     for (std::size_t i = 0; i < followers.size(); ++i) {
@@ -48,11 +54,15 @@ std::size_t stencil_frames(const std::vector<FollowerSpec>& followers) {
     std::size_t below = 1;
     for (std::size_t at = index_of(followers[i].parent);; at = index_of(followers[at - 1].parent), ++below) {
       height[at] = std::max(height[at], below);
+      ++depth[i + 1];
       if (at == 0) break;
     }
   }
-  std::size_t frames = height[0] >= 2 ? 2 * height[0] - 1 : 0;
-  for (std::size_t r = 1; r < height.size(); ++r) frames += height[r] >= 1 ? 2 * height[r] - 1 : 0;
+  std::size_t frames = height[0] >= 3 ? 7 * kLeaderFrameWeight : height[0] == 2 ? 3 * kLeaderFrameWeight : 0;
+  for (std::size_t r = 1; r < height.size(); ++r) {
+    if (height[r] >= 1) frames += 3;
+    if (height[r] >= 2 && depth[r] == 1) frames += 4;
+  }
   return frames;
 }
 
@@ -72,31 +82,37 @@ TEST(PlanWork, TreeFramesTheSamplerComputesAreWithinTheModel) {
     PlanSampler sampler(plan);
     for (std::size_t k = 0; k < plan.times.size(); ++k) static_cast<void>(sampler.at(plan.times[k]));
     const std::size_t samples = plan.times.size();
-    EXPECT_LE(sampler.frames(), tree_frames_per_sample(plan.followers) * samples) << trial;
-    EXPECT_GE(sampler.frames(), stencil_frames(plan.followers) * samples) << trial;
+    EXPECT_EQ(tree_frames_per_sample(plan.followers), stencil_frames(plan.followers)) << trial;
+    EXPECT_EQ(sampler.frames(), tree_frames_per_sample(plan.followers) * samples) << trial;
   }
 }
 
-TEST(PlanWork, FollowersMoreThanFourLevelsBelowTheLeaderAreRefused) {
-  // Listed children first: the order of the list does not hide the depth.
-  FormationParams formation;
-  formation.shape = FormationShape::custom;
-  for (int i = 4; i >= 0; --i) {
-    formation.followers.push_back(
-        {"c" + std::to_string(i), {-2.0, 0.0}, i == 0 ? std::string(kLeaderName) : "c" + std::to_string(i - 1)});
+// A chain costs each robot the same frames at any depth: three each but the last, whatever its length.
+TEST(PlanWork, AChainsFramesPerSampleGrowWithItsLengthOnly) {
+  for (const std::size_t length : {3u, 10u, 300u}) {
+    std::vector<FollowerSpec> followers;
+    for (std::size_t i = 0; i < length; ++i) {
+      followers.push_back({"c" + std::to_string(i), {-2.0, 0.0}, i == 0 ? std::string(kLeaderName) : "c" + std::to_string(i - 1)});
+    }
+    EXPECT_EQ(tree_frames_per_sample(followers), 3 * (length - 1) + 4 + 7 * kLeaderFrameWeight) << length;
+    EXPECT_EQ(tree_frames_per_sample(followers), stencil_frames(followers)) << length;
   }
-  test_support::expect_parameter_message(
-      [&] { static_cast<void>(formation_followers(formation)); }, "formation.followers[0].leader",
-      "\"c4\" would be 5 levels of followers below \"leader\"; at most 4 (each level differentiates its leader's "
-      "turn rate again, and deeper references are rounding noise)");
-  formation.followers.erase(formation.followers.begin());
-  EXPECT_EQ(formation_followers(formation).size(), 4u);
 }
 
 TEST(PlanWork, TheWorstAcceptedPlanDoesItsWorkWithinTheBudget) {
   std::mt19937 random(7);
-  for (int trial = 0; trial < 6; ++trial) {
+  for (int trial = 0; trial < 7; ++trial) {
     PlanningParams params = coarse(random_tree(random, 4 + static_cast<std::size_t>(trial) * 5));
+    if (trial == 6) {
+      // A chain 300 deep, behind a leader on a straight line (on a curve its turn rates would overflow).
+      params.formation.followers.clear();
+      for (int i = 0; i < 300; ++i) {
+        params.formation.followers.push_back(
+            {"c" + std::to_string(i), {-2.0, 0.5}, i == 0 ? std::string(kLeaderName) : "c" + std::to_string(i - 1)});
+      }
+      params.leader.path = PathKind::cubic;
+      params.leader.goal = {60.0, 0.0, 0.0};
+    }
     const double duration = unscaled_duration(params);
     const std::vector<FollowerSpec> followers = formation_followers(params.formation);
     const double estimate = plan_pass_units(std::floor(duration / params.dt) + 2.0, followers.size() + 1,
