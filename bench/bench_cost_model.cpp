@@ -56,21 +56,10 @@ void BM_TimeScalingPassPerRobotSample(benchmark::State& state) {
 }
 BENCHMARK(BM_TimeScalingPassPerRobotSample)->Unit(benchmark::kMillisecond)->Iterations(3);
 
-// A tree's frames: 250 chains of four followers, each at the deepest level allowed; per frame the
-// evaluator computes (formation::tree_frames_per_sample).
+// A tree's frames: a chain of 999 followers (bench/grid_scenario.hpp), per frame the sampler makes
+// (formation::tree_frames_per_sample); the robots' references ride along, so this is an upper bound.
 void BM_TreeFrame(benchmark::State& state) {
-  Scenario scenario = formation::bench::grid_scenario(2);
-  scenario.formation.shape = formation::FormationShape::custom;
-  for (int chain = 0; chain < 250; ++chain) {
-    std::string parent = "leader";
-    for (int level = 0; level < static_cast<int>(formation::kMaxFollowerDepth); ++level) {
-      const std::string name = "c" + std::to_string(chain) + "_" + std::to_string(level);
-      scenario.formation.followers.push_back(
-          {name, {level == 0 ? -3.0 : -2.0, level == 0 ? 3.0 * chain : 0.0}, parent});
-      parent = name;
-    }
-  }
-  const Plan plan = formation::plan_scenario(scenario);
+  const Plan plan = formation::plan_scenario(formation::bench::chain_scenario(1000));
   const double frames = static_cast<double>(formation::tree_frames_per_sample(plan.followers));
   constexpr std::size_t kSamples = 200;
   for (auto _ : state) {
@@ -80,6 +69,21 @@ void BM_TreeFrame(benchmark::State& state) {
   report_units(state, frames * kSamples);
 }
 BENCHMARK(BM_TreeFrame)->Unit(benchmark::kMillisecond);
+
+// A point of the leader's path at an arc length (the arc-length inversion, the polynomial, the frame): in
+// units of a tree frame it is formation::kLeaderFrameWeight.
+void BM_LeaderPathPoint(benchmark::State& state) {
+  const Plan plan = formation::plan_scenario(Scenario{});
+  constexpr std::size_t kPoints = 10000;
+  const double length = plan.leader.arc().length();
+  for (auto _ : state) {
+    for (std::size_t k = 0; k < kPoints; ++k) {
+      benchmark::DoNotOptimize(plan.leader.geometry_at(length * static_cast<double>(k) / kPoints));
+    }
+  }
+  report_units(state, static_cast<double>(kPoints));
+}
+BENCHMARK(BM_LeaderPathPoint)->Unit(benchmark::kMillisecond);
 
 // A run step of one robot, with RunMetrics, on one thread.
 void BM_RunStepPerRobot(benchmark::State& state) {

@@ -84,6 +84,25 @@ BENCHMARK(BM_SimulateGrid)
     ->Iterations(1)
     ->UseRealTime();
 
+// A tree of followers costs what a flat formation does: 1000 robots as a grid (state.range(0) = 0, every
+// follower following the leader) or as one chain 999 levels deep on the same places (1), planned
+// (plan_scenario) or simulated for 60 s on one thread (bench/grid_scenario.hpp).
+void BM_PlanGridOrChain(benchmark::State& state) {
+  const Scenario scenario = state.range(0) == 0 ? formation::bench::grid_scenario(1000) : formation::bench::chain_scenario(1000);
+  for (auto _ : state) {
+    Plan plan = formation::plan_scenario(scenario);
+    benchmark::DoNotOptimize(plan);
+  }
+}
+BENCHMARK(BM_PlanGridOrChain)->Arg(0)->Arg(1)->ArgName("chain")->Unit(benchmark::kMillisecond)->Iterations(3);
+
+void BM_SimulateGridOrChain(benchmark::State& state) {
+  const Scenario scenario = state.range(0) == 0 ? formation::bench::grid_scenario(1000) : formation::bench::chain_scenario(1000);
+  const Plan plan = formation::plan_scenario(scenario);
+  for (auto _ : state) benchmark::DoNotOptimize(simulate_streaming(scenario, plan, 1));
+}
+BENCHMARK(BM_SimulateGridOrChain)->Arg(0)->Arg(1)->ArgName("chain")->Unit(benchmark::kMillisecond)->Iterations(1);
+
 void BM_SummarizeDefault(benchmark::State& state) {
   const Scenario scenario{};
   const Plan plan = formation::plan_scenario(scenario);

@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <string>
 
 #include "formation/sim/scenario.hpp"
 
@@ -23,6 +24,27 @@ inline Scenario grid_scenario(std::size_t robots) {
   scenario.formation.spacing = 3.0;
   scenario.sim.duration = 60.0;
   scenario.output.rate = 1.0;
+  return scenario;
+}
+
+/// The same robots on the same places, but as one chain: each follows the one before it, the chain
+/// snaking through grid_scenario's rows (each robot `spacing` beside or behind its leader), so that the
+/// two differ only in the depth of their tree (robots − 1 levels here, one there).
+inline Scenario chain_scenario(std::size_t robots) {
+  Scenario scenario = grid_scenario(robots);
+  scenario.formation.shape = FormationShape::custom;
+  const auto columns = static_cast<std::size_t>(scenario.formation.columns);
+  const double spacing = scenario.formation.spacing;
+  const auto place = [&](std::size_t k) {
+    const std::size_t row = k / columns;
+    const std::size_t column = row % 2 == 0 ? k % columns : columns - 1 - k % columns;
+    return Eigen::Vector2d(-spacing * static_cast<double>(row), -spacing * static_cast<double>(column));
+  };
+  for (std::size_t k = 1; k < robots; ++k) {
+    // Straight ahead, every frame keeps the leader's heading: the offset in the leader's frame is the world's.
+    scenario.formation.followers.push_back({"c" + std::to_string(k), place(k) - place(k - 1),
+                                            k == 1 ? std::string(kLeaderName) : "c" + std::to_string(k - 1)});
+  }
   return scenario;
 }
 

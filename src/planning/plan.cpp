@@ -636,24 +636,6 @@ bool lower_limits_at(const Plan& plan, const WheelLoad& load, double leader_v, d
   return over;
 }
 
-bool finite_reference(const ReferenceState& state) {
-  return std::isfinite(state.x) && std::isfinite(state.y) && std::isfinite(state.heading) && std::isfinite(state.v) &&
-         std::isfinite(state.omega) && std::isfinite(state.curvature) && std::isfinite(state.v_left) &&
-         std::isfinite(state.v_right) && std::isfinite(state.accel);
-}
-
-// A reference past any number a double holds. Only a tree makes one: each level below the leader turns
-// with the turn rate's rate of the level above, so that a deep chain on a curved path grows like the
-// path's curvature differentiated once per level.
-[[noreturn]] void refuse_unbounded_tree(const Plan& plan, std::size_t robot, double t) {
-  throw ParameterError("formation.followers",
-                       plan.robots[robot].name + "'s reference is not finite at t = " + format_value(t) + " s: it is " +
-                           std::to_string(plan.depth_of(robot)) +
-                           " levels below the leader, each turning with the rate of its leader's turn rate, and on "
-                           "this path the chain's turn rates grow past any number (shorten the chain or "
-                           "straighten the path)");
-}
-
 // One pass over every sample of the plan, in O(robots) memory: each robot's speeds and violations, the
 // closest approach and, when `limits` is given, the limits that time scaling would lower (lower_limits_at);
 // returns whether any sample overloads a wheel.
@@ -684,7 +666,6 @@ bool evaluate(Plan& plan, LeaderLimits* limits, const PlanProgress& progress, do
     for (std::size_t r = 0; r < robots; ++r) {
       const ReferenceState& state = now[r];
       RobotPlan& robot = plan.robots[r];
-      if (!finite_reference(state)) refuse_unbounded_tree(plan, r, state.t);
       robot.max_speed = std::max(robot.max_speed, std::abs(state.v));
       robot.max_wheel_speed = std::max({robot.max_wheel_speed, std::abs(state.v_left), std::abs(state.v_right)});
       trackers[r].add(state);
