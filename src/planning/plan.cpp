@@ -181,6 +181,12 @@ OffsetMotion offset_at_arc(const MotionProfile& profile, const OffsetSchedule& s
 // path gives its frame exactly at any s (docs/design.md, "The cost model"). Along s rather than in time,
 // nothing divides by a speed that vanishes when the formation stands still.
 class TreeFrames {
+  // A frame and (cos, sin) of its heading, made once for all its followers.
+  struct Frame {
+    FrameMotion motion;
+    Eigen::Vector2d heading{1.0, 0.0};
+  };
+
  public:
   /// For every robot of the tree (a pass over the plan's samples), or for `robot` and its ancestors only:
   /// its reference, and its own frame too when `own_frame` (O(depth), whatever the formation's size).
@@ -235,14 +241,15 @@ class TreeFrames {
   /// Robot r's (a follower's) reference at time t, from its parent's frame made by update(t).
   [[nodiscard]] ReferenceState reference(std::size_t r, double t) {
     const std::size_t parent = parent_index(r);
-    const FrameMotion& frame = parent == 0 ? leader_at_s_ : frames_[slot(parent)][1];
-    return reference_from_geometry(t, attach(frame, r, leader_sample_.s), frame.heading, frame.omega,
+    const Frame& frame = parent == 0 ? leader_at_s_ : frames_[slot(parent)][1];
+    return reference_from_geometry(t, attach(frame, r, leader_sample_.s), frame.motion.heading, frame.heading,
+                                   frame.motion.omega,
                                    leader_sample_.v, leader_sample_.a, wheel_base_);
   }
 
   /// The motion in time of robot r's frame at the time of update (0 the leader).
   [[nodiscard]] FrameMotion motion(std::size_t r) const {
-    return at_speed(r == 0 ? leader_at_s_ : frames_[slot(r)][1], leader_sample_.v, leader_sample_.a);
+    return at_speed(r == 0 ? leader_at_s_.motion : frames_[slot(r)][1].motion, leader_sample_.v, leader_sample_.a);
   }
 
   /// The frames made so far, each a robot's point at one arc length (the leader's counting
@@ -254,61 +261,65 @@ class TreeFrames {
 
   // The leader's path at s; beyond its ends its end segments continue, so that a stencil reaching past
   // them sees no jump that each robot further down the tree would differentiate again.
-  [[nodiscard]] FrameMotion geometry(double s) {
+  [[nodiscard]] Frame geometry(double s) {
     frames_made_ += kLeaderFrameWeight;
-    return leader_.geometry_at(s);
+    const FrameMotion motion = leader_.geometry_at(s);
+    return {motion, heading_vector(motion.heading)};
   }
 
   // Follower r's point in the frame `parent` at arc length s, its heading and θ' those of the robot that
   // drives through it (its reference at unit speed along s); θ'' is set by the caller.
-  [[nodiscard]] FrameMotion unit_frame(std::size_t r, const FrameMotion& parent, double s) {
+  [[nodiscard]] Frame unit_frame(std::size_t r, const Frame& parent, double s) {
     ++frames_made_;
     FrameMotion point = attach(parent, r, s);
-    const ReferenceState unit = reference_from_geometry(0.0, point, parent.heading, parent.omega, 1.0, 0.0, wheel_base_);
+    const ReferenceState unit = reference_from_geometry(0.0, point, parent.motion.heading, parent.heading,
+                                                        parent.motion.omega, 1.0, 0.0, wheel_base_);
     point.heading = unit.heading;
     point.omega = unit.omega;
-    return point;
+    return {point, heading_vector(point.heading)};
   }
 
   // Member m's frames at s (and s ± h when its followers' θ'' needs them), from its parent's.
   void follower_frames(std::size_t m, double s) {
     const std::size_t r = members_[m];
-    std::array<FrameMotion, 3>& own = frames_[m];
+    std::array<Frame, 3>& own = frames_[m];
     const std::size_t parent = parent_index(r);
     if (parent == 0) {
       own[1] = unit_frame(r, leader_at_s_, s);
       own[0] = unit_frame(r, leader_side_[0], s - h);
       own[2] = unit_frame(r, leader_side_[1], s + h);
-      own[1].alpha = central(own[0].omega, own[2].omega);
+      own[1].motion.alpha = central(own[0].motion.omega, own[2].motion.omega);
       if (need_[m] >= 2) {
-        own[0].alpha = central(unit_frame(r, leader_ends_[0], (s - h) - h).omega,
-                               unit_frame(r, leader_ends_[1], (s - h) + h).omega);
-        own[2].alpha = central(unit_frame(r, leader_ends_[2], (s + h) - h).omega,
-                               unit_frame(r, leader_ends_[3], (s + h) + h).omega);
+        own[0].motion.alpha = central(unit_frame(r, leader_ends_[0], (s - h) - h).motion.omega,
+                                      unit_frame(r, leader_ends_[1], (s - h) + h).motion.omega);
+        own[2].motion.alpha = central(unit_frame(r, leader_ends_[2], (s + h) - h).motion.omega,
+                                      unit_frame(r, leader_ends_[3], (s + h) + h).motion.omega);
       }
       return;
     }
     // A member's parent is a member before it (the one before it, for a single robot's ancestors).
-    const std::array<FrameMotion, 3>& above = frames_[all_ ? parent - 1 : m - 1];
+    const std::array<Frame, 3>& above = frames_[all_ ? parent - 1 : m - 1];
     own[1] = unit_frame(r, above[1], s);
     own[0] = unit_frame(r, above[0], s - h);
     own[2] = unit_frame(r, above[2], s + h);
-    own[1].alpha = central(own[0].omega, own[2].omega);
+    own[1].motion.alpha = central(own[0].motion.omega, own[2].motion.omega);
     if (need_[m] >= 2) {
       // The derivative of the parabola through the three turn rates at its ends: second order, as the centre's.
-      own[0].alpha = (-3.0 * own[0].omega + 4.0 * own[1].omega - own[2].omega) / (2.0 * h);
-      own[2].alpha = (3.0 * own[2].omega - 4.0 * own[1].omega + own[0].omega) / (2.0 * h);
+      const double before = own[0].motion.omega;
+      const double at = own[1].motion.omega;
+      const double after = own[2].motion.omega;
+      own[0].motion.alpha = (-3.0 * before + 4.0 * at - after) / (2.0 * h);
+      own[2].motion.alpha = (3.0 * after - 4.0 * at + before) / (2.0 * h);
     }
   }
 
   [[nodiscard]] static double central(double before, double after) { return (after - before) / (2.0 * h); }
 
   // Follower r's point in its parent's frame at arc length s, its offset moving when the formation reshapes.
-  [[nodiscard]] FrameMotion attach(const FrameMotion& parent, std::size_t r, double s) const {
+  [[nodiscard]] FrameMotion attach(const Frame& parent, std::size_t r, double s) const {
     const RobotPlan& robot = robots_[r];
-    if (robot.schedule.constant()) return attached_point_motion(parent, robot.offset);
-    return attached_point_motion(parent, offset_at_arc(leader_.profile(), robot.schedule, s),
-                                 heading_vector(parent.heading));
+    if (robot.schedule.constant()) return attached_point_motion(parent.motion, robot.offset, parent.heading);
+    return attached_point_motion(parent.motion, offset_at_arc(leader_.profile(), robot.schedule, s), parent.heading);
   }
 
   // The robot r follows; a plan's followers all have one.
@@ -329,11 +340,11 @@ class TreeFrames {
   // references), 2 also at s ± h (its followers' θ'').
   std::vector<std::uint8_t> need_;
   std::uint8_t leader_need_{0};
-  std::vector<std::array<FrameMotion, 3>> frames_;  // by member: at s − h, s, s + h
+  std::vector<std::array<Frame, 3>> frames_;  // by member: at s − h, s, s + h
   ProfileSample leader_sample_;
-  FrameMotion leader_at_s_;
-  std::array<FrameMotion, 2> leader_side_;  // at s − h, s + h
-  std::array<FrameMotion, 4> leader_ends_;  // at (s − h) ∓ h, (s + h) ∓ h
+  Frame leader_at_s_;
+  std::array<Frame, 2> leader_side_;  // at s − h, s + h
+  std::array<Frame, 4> leader_ends_;  // at (s − h) ∓ h, (s + h) ∓ h
   std::size_t frames_made_{0};
 };
 
