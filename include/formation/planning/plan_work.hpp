@@ -16,10 +16,10 @@ namespace formation {
 inline constexpr double kScalingPassUnits = 1.5;
 
 /// Units per frame a tree of followers computes: a follower's point at one arc length, its heading and θ'.
-inline constexpr double kTreeFrameUnits = 3.0;
+inline constexpr double kTreeFrameUnits = 2.0;
 
 /// The frames one point of the leader's path counts as (its arc-length inversion costs as much).
-inline constexpr std::size_t kLeaderFrameWeight = 3;
+inline constexpr std::size_t kLeaderFrameWeight = 10;
 
 /// The frames PlanSampler computes per sample for a tree of followers (`followers` in the order of
 /// formation_followers, each after its parent), the same at any depth: a follower with followers is made at
