@@ -88,7 +88,8 @@ BENCHMARK(BM_SimulateGrid)
 // follower following the leader) or as one chain 999 levels deep on the same places (1), planned
 // (plan_scenario) or simulated for 60 s on one thread (bench/grid_scenario.hpp).
 void BM_PlanGridOrChain(benchmark::State& state) {
-  const Scenario scenario = state.range(0) == 0 ? formation::bench::grid_scenario(1000) : formation::bench::chain_scenario(1000);
+  const Scenario scenario =
+      state.range(0) == 0 ? formation::bench::grid_scenario(1000) : formation::bench::chain_scenario(1000);
   for (auto _ : state) {
     Plan plan = formation::plan_scenario(scenario);
     benchmark::DoNotOptimize(plan);
@@ -97,7 +98,8 @@ void BM_PlanGridOrChain(benchmark::State& state) {
 BENCHMARK(BM_PlanGridOrChain)->Arg(0)->Arg(1)->ArgName("chain")->Unit(benchmark::kMillisecond)->Iterations(3);
 
 void BM_SimulateGridOrChain(benchmark::State& state) {
-  const Scenario scenario = state.range(0) == 0 ? formation::bench::grid_scenario(1000) : formation::bench::chain_scenario(1000);
+  const Scenario scenario =
+      state.range(0) == 0 ? formation::bench::grid_scenario(1000) : formation::bench::chain_scenario(1000);
   const Plan plan = formation::plan_scenario(scenario);
   for (auto _ : state) benchmark::DoNotOptimize(simulate_streaming(scenario, plan, 1));
 }

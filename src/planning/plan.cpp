@@ -396,7 +396,9 @@ const std::vector<Eigen::Vector2d>& PaperSampler::positions(std::size_t j) {
   Window& window = windows_[j % windows_.size()];
   if (window.sample != j) {
     window.positions.clear();
-    for (const ReferenceState& state : references_at(plan_, plan_.times[j])) window.positions.emplace_back(state.x, state.y);
+    for (const ReferenceState& state : references_at(plan_, plan_.times[j])) {
+      window.positions.emplace_back(state.x, state.y);
+    }
     window.sample = j;
   }
   return window.positions;

@@ -20,7 +20,8 @@ std::size_t tree_frames_per_sample(const std::vector<FollowerSpec>& followers) {
   for (std::size_t i = 0; i < followers.size(); ++i) parent[i + 1] = index.at(followers[i].parent);
   // Heights (capped at 2, all the frames tell apart) from the leaves up: each follower comes after its parent.
   std::vector<std::size_t> height(followers.size() + 1, 0);
-  for (std::size_t r = followers.size(); r >= 1; --r) height[parent[r]] = std::max(height[parent[r]], std::min<std::size_t>(height[r] + 1, 2));
+  for (std::size_t r = followers.size(); r >= 1; --r)
+    height[parent[r]] = std::max(height[parent[r]], std::min<std::size_t>(height[r] + 1, 2));
   std::size_t frames = 0;
   std::size_t leader_need = 0;  // the most a follower of the leader needs of its path: 1 at s ± h, 2 also (s ± h) ± h
   for (std::size_t r = 1; r < height.size(); ++r) {

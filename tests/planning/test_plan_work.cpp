@@ -92,7 +92,8 @@ TEST(PlanWork, AChainsFramesPerSampleGrowWithItsLengthOnly) {
   for (const std::size_t length : {3u, 10u, 300u}) {
     std::vector<FollowerSpec> followers;
     for (std::size_t i = 0; i < length; ++i) {
-      followers.push_back({"c" + std::to_string(i), {-2.0, 0.0}, i == 0 ? std::string(kLeaderName) : "c" + std::to_string(i - 1)});
+      const std::string parent = i == 0 ? std::string(kLeaderName) : "c" + std::to_string(i - 1);
+      followers.push_back({"c" + std::to_string(i), {-2.0, 0.0}, parent});
     }
     EXPECT_EQ(tree_frames_per_sample(followers), 3 * (length - 1) + 4 + 7 * kLeaderFrameWeight) << length;
     EXPECT_EQ(tree_frames_per_sample(followers), stencil_frames(followers)) << length;

@@ -99,7 +99,8 @@ PlanningParams tree_params(std::vector<FollowerSpec> followers) {
 std::vector<FollowerSpec> chain(std::size_t count, const Eigen::Vector2d& offset) {
   std::vector<FollowerSpec> followers;
   for (std::size_t i = 0; i < count; ++i) {
-    followers.push_back({"c" + std::to_string(i), offset, i == 0 ? std::string(kLeaderName) : "c" + std::to_string(i - 1)});
+    followers.push_back(
+        {"c" + std::to_string(i), offset, i == 0 ? std::string(kLeaderName) : "c" + std::to_string(i - 1)});
   }
   return followers;
 }
@@ -111,7 +112,6 @@ double relative(double a, double b) { return std::abs(a - b) / std::max(1.0, std
 // one), and the two differ by less than the rounding the nested differences themselves carry there: it
 // grows about offset / h per level, ε·(6 m / 1 mm)³ ≈ 2e-5 at level four for these 2–6 m offsets.
 TEST(TreeFrames, EqualTheNestedDifferencesToThreeLevelsAndWithinTheirRoundingAtFour) {
-
   std::mt19937 random(20261224);
   double worst_fourth = 0.0;
   for (int trial = 0; trial < 8; ++trial) {
