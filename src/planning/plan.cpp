@@ -6,7 +6,6 @@
 #include <limits>
 #include <array>
 #include <cstdint>
-#include <map>
 #include <memory>
 #include <optional>
 #include <stdexcept>

@@ -150,6 +150,36 @@ TEST(TreeFrames, EqualTheNestedDifferencesToThreeLevelsAndWithinTheirRoundingAtF
   EXPECT_LT(worst_fourth, 1e-5);
 }
 
+// The all-robot evaluations give each robot's own query to the last bit: references_at is reference_at,
+// parent_frames_at is frame_motion_at of every robot with followers, PaperSampler is paper_velocity_at.
+TEST(TreeFrames, AllRobotsAtOnceEqualEachRobotAlone) {
+  std::mt19937 random(5);
+  const Plan plan = make_plan(tree_params(random_tree(random, 12, 5)));
+  PaperSampler paper(plan);
+  for (std::size_t k = 0; k < plan.times.size(); ++k) {
+    const double t = plan.times[k];
+    const std::vector<PaperVelocity>& papers = paper.at(k);
+    const bool checked = k % 5 == 0 || k + 1 == plan.times.size();
+    const std::vector<ReferenceState> states = checked ? references_at(plan, t) : std::vector<ReferenceState>{};
+    const std::vector<FrameMotion> frames = checked ? parent_frames_at(plan, t) : std::vector<FrameMotion>{};
+    for (std::size_t r = 0; r < plan.robots.size(); ++r) {
+      const PaperVelocity alone = paper_velocity_at(plan, r, k);
+      EXPECT_EQ(papers[r].v, alone.v) << r << " " << k;
+      EXPECT_EQ(papers[r].omega, alone.omega) << r << " " << k;
+      EXPECT_EQ(papers[r].v_left, alone.v_left) << r << " " << k;
+      if (!checked) continue;
+      const ReferenceState state = reference_at(plan, r, t);
+      EXPECT_EQ(states[r].x, state.x) << r << " " << k;
+      EXPECT_EQ(states[r].omega, state.omega) << r << " " << k;
+      EXPECT_EQ(states[r].accel, state.accel) << r << " " << k;
+      if (plan.children_of(r).empty()) continue;
+      const FrameMotion motion = frame_motion_at(plan, r, t);
+      EXPECT_EQ(frames[r].position, motion.position) << r << " " << k;
+      EXPECT_EQ(frames[r].alpha, motion.alpha) << r << " " << k;
+    }
+  }
+}
+
 // A chain whose followers sit on their leaders (offset 0) drives the first one's path: every level's
 // reference is the first's, to the last bit, at any depth.
 TEST(TreeFrames, AChainOnItsHeadIsItsHeadAtAnyDepth) {
