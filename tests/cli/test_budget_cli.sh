@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Work the budget bounds, refused from the inputs before the work (docs/design.md, "The cost model"): a
-# chain of followers too deep, plan.csv's rows from the plan's samples, a formation whose rows are over
+# chain of followers 200 deep, plan.csv's rows from the plan's samples, a formation whose rows are over
 # before any planning, a run whose pair checks are over, robots on top of each other, a --record over its
 # budget before planning. Each
 # refusal: exit 1, the key, the value and the limit, and nothing on disk. Usage: test_budget_cli.sh PATH/TO/formation
@@ -19,17 +19,20 @@ refused() {
   [[ -z $(ls -A . | grep -v '\.\(log\|yaml\)$') ]] || { fail "$name: left behind:"; ls -A .; }
 }
 
+# A chain 200 deep costs each robot three frames of the tree per sample, at any depth: counted, and refused
+# before the pass when over the budget.
 {
   echo "formation:"
   echo "  followers:"
   parent=leader
-  for i in 0 1 2 3 4; do
+  for i in $(seq 0 199); do
     echo "    - {name: f$i, x: -2.0, y: 0.0, leader: $parent}"
     parent=f$i
   done
 } >chain.yaml
-refused chain 'chain.yaml:7: formation.followers[4].leader: "f4" would be 5 levels of followers below "leader"; at most 4' \
-  plan chain.yaml
+refused chain "chain.yaml: sim.dt: sampling the plan would need 29800517 samples (201 robots and 10 units of the \
+leader's path per sample × 191.87948039 s / 0.01 s, 671 frames of the followers' tree per sample; limit 1000000" \
+  plan chain.yaml --max-samples 1000000
 
 # A 0.01 s run at sim.dt = 1e-5: robots.csv is short, plan.csv would hold every sample of the whole path.
 printf 'sim: {dt: 1.0e-5, duration: 0.01}\n' >rows.yaml
