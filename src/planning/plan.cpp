@@ -4,7 +4,9 @@
 #include <cmath>
 #include <functional>
 #include <limits>
-#include <map>
+#include <array>
+#include <cstdint>
+#include <memory>
 #include <optional>
 #include <stdexcept>
 #include <unordered_map>
@@ -170,90 +172,179 @@ OffsetMotion offset_at_arc(const MotionProfile& profile, const OffsetSchedule& s
   return offset_along_path(schedule.at(t), leader.v, leader.a);
 }
 
-// Each robot's frame along the leader's arc length s (rates per metre of s, see at_speed), for followers
-// that follow another follower (a tree): their frame turns with their own heading, whose second
-// derivative is a central difference of the exact first. Along s rather than in time, nothing divides by
-// a speed that vanishes when the formation stands still.
-class FrameEvaluator {
+// Every robot's frame along the leader's arc length s (rates per metre of s, see at_speed) in a tree of
+// followers: a follower's frame turns with its own heading, whose rate θ'' is a difference of its exact θ'
+// at s ± h. A robot's frames at one sample are made once, from its parent's at the same arc lengths (the
+// stencil s − h, s, s + h), so that a robot costs the same at any depth: θ'' is central at s and, at the
+// stencil's ends, one-sided for a follower of a follower and central for a follower of the leader, whose
+// path gives its frame exactly at any s (docs/design.md, "The cost model"). Along s rather than in time,
+// nothing divides by a speed that vanishes when the formation stands still.
+class TreeFrames {
+  // A frame and (cos, sin) of its heading, made once for all its followers.
+  struct Frame {
+    FrameMotion motion;
+    Eigen::Vector2d heading{1.0, 0.0};
+  };
+
  public:
-  FrameEvaluator(const LeaderTrajectory& leader, const std::vector<RobotPlan>& robots, double wheel_base)
-      : leader_(leader), robots_(robots), wheel_base_(wheel_base) {}
-
-  /// Follower i's reference at time t (after the plan's end, at rest at its final pose).
-  [[nodiscard]] ReferenceState reference(std::size_t i, double t) const {
-    const ProfileSample leader = leader_at(t);
-    return reference_along(i, leader.s, leader.v, leader.a, t);
+  /// For every robot of the tree (a pass over the plan's samples), or for `robot` and its ancestors only:
+  /// its reference, and its own frame too when `own_frame` (O(depth), whatever the formation's size).
+  TreeFrames(const LeaderTrajectory& leader, const std::vector<RobotPlan>& robots, double wheel_base,
+             std::optional<std::size_t> robot = std::nullopt, bool own_frame = false)
+      : leader_(leader), robots_(robots), wheel_base_(wheel_base), all_(!robot) {
+    if (robot) {
+      // A robot's frame at s needs its parent's at s ± h too, and so on up to the leader.
+      std::uint8_t below = own_frame ? 1 : 0;
+      if (own_frame && *robot != 0) members_.push_back(*robot);
+      for (std::size_t at = parent_index(*robot); at != 0; at = parent_index(at)) members_.push_back(at);
+      std::reverse(members_.begin(), members_.end());
+      need_.assign(members_.size(), 0);
+      for (std::size_t m = members_.size(); m-- > 0;) {
+        need_[m] = below >= 1 ? 2 : 1;
+        if (own_frame && m + 1 == members_.size()) need_[m] = 1;
+        below = need_[m];
+      }
+    } else {
+      members_.resize(robots.size() > 0 ? robots.size() - 1 : 0);
+      for (std::size_t m = 0; m < members_.size(); ++m) members_[m] = m + 1;
+      need_.assign(members_.size(), 0);
+      // Heights from the leaves up: each follower comes after its parent.
+      for (std::size_t r = robots.size(); r-- > 1;) {
+        const std::size_t parent = parent_index(r);
+        if (parent != 0) need_[parent - 1] = std::max<std::uint8_t>(need_[parent - 1], need_[r - 1] >= 1 ? 2 : 1);
+      }
+    }
+    for (std::size_t m = 0; m < members_.size(); ++m) {
+      if (parent_index(members_[m]) == 0) leader_need_ = std::max(leader_need_, need_[m]);
+    }
+    frames_.resize(members_.size());
   }
 
-  /// The motion in time of robot `robot`'s frame (0 the leader, i + 1 follower i) at time t.
-  [[nodiscard]] FrameMotion motion(std::size_t robot, double t) const {
-    const ProfileSample leader = leader_at(t);
-    return at_speed(frame(robot, leader.s), leader.v, leader.a);
+  /// Makes the frames the robots need at time t (after the plan's end, at rest at the goal).
+  void update(double t) {
+    const ProfileSample sample = leader_.profile().at(t);
+    leader_sample_ = t <= leader_.duration() ? sample : ProfileSample{sample.s, 0.0, 0.0};
+    const double s = leader_sample_.s;
+    leader_at_s_ = geometry(s);
+    if (leader_need_ >= 1) {
+      leader_side_ = {geometry(s - h), geometry(s + h)};
+    }
+    if (leader_need_ >= 2) {
+      leader_ends_ = {geometry((s - h) - h), geometry((s - h) + h), geometry((s + h) - h), geometry((s + h) + h)};
+    }
+    for (std::size_t m = 0; m < members_.size(); ++m) {
+      if (need_[m] >= 1) follower_frames(m, s);
+    }
   }
 
-  /// Drops the frames computed so far.
-  void forget() { frames_.clear(); }
+  /// Robot r's (a follower's) reference at time t, from its parent's frame made by update(t).
+  [[nodiscard]] ReferenceState reference(std::size_t r, double t) {
+    const std::size_t parent = parent_index(r);
+    const Frame& frame = parent == 0 ? leader_at_s_ : frames_[slot(parent)][1];
+    return reference_from_geometry(t, attach(frame, r, leader_sample_.s), frame.motion.heading, frame.heading,
+                                   frame.motion.omega,
+                                   leader_sample_.v, leader_sample_.a, wheel_base_);
+  }
 
-  /// How many frames it has computed (each once per arc length): the work tree_frames_per_sample counts.
-  [[nodiscard]] std::size_t frames() const noexcept { return frames_.size(); }
+  /// The motion in time of robot r's frame at the time of update (0 the leader).
+  [[nodiscard]] FrameMotion motion(std::size_t r) const {
+    return at_speed(r == 0 ? leader_at_s_.motion : frames_[slot(r)][1].motion, leader_sample_.v, leader_sample_.a);
+  }
+
+  /// The frames made so far, each a robot's point at one arc length (the leader's counting
+  /// kLeaderFrameWeight): the work tree_frames_per_sample counts.
+  [[nodiscard]] std::size_t frames() const noexcept { return frames_made_; }
 
  private:
-  // The leader's s, v and a at time t; after the plan's end it holds still at the goal.
-  [[nodiscard]] ProfileSample leader_at(double t) const {
-    const ProfileSample sample = leader_.profile().at(t);
-    return t <= leader_.duration() ? sample : ProfileSample{sample.s, 0.0, 0.0};
+  static constexpr double h = 1e-3;  // m: balances the difference's truncation (h²) against rounding (ε/h)
+
+  // The leader's path at s; beyond its ends its end segments continue, so that a stencil reaching past
+  // them sees no jump that each robot further down the tree would differentiate again.
+  [[nodiscard]] Frame geometry(double s) {
+    frames_made_ += kLeaderFrameWeight;
+    const FrameMotion motion = leader_.geometry_at(s);
+    return {motion, heading_vector(motion.heading)};
   }
 
-  [[nodiscard]] ReferenceState reference_along(std::size_t i, double s, double v, double a, double t) const {
-    const FrameMotion parent = frame(parent_index(i), s);
-    return reference_from_geometry(t, attach(parent, i, s), parent.heading, parent.omega, v, a, wheel_base_);
+  // Follower r's point in the frame `parent` at arc length s, its heading and θ' those of the robot that
+  // drives through it (its reference at unit speed along s); θ'' is set by the caller.
+  [[nodiscard]] Frame unit_frame(std::size_t r, const Frame& parent, double s) {
+    ++frames_made_;
+    FrameMotion point = attach(parent, r, s);
+    const ReferenceState unit = reference_from_geometry(0.0, point, parent.motion.heading, parent.heading,
+                                                        parent.motion.omega, 1.0, 0.0, wheel_base_);
+    point.heading = unit.heading;
+    point.omega = unit.omega;
+    return {point, heading_vector(point.heading)};
   }
 
-  // Follower i's point in its parent's frame at arc length s, its offset moving when the formation reshapes.
-  [[nodiscard]] FrameMotion attach(const FrameMotion& parent, std::size_t i, double s) const {
-    const RobotPlan& robot = robots_[i + 1];
-    if (robot.schedule.constant()) return attached_point_motion(parent, robot.offset);
-    return attached_point_motion(parent, offset_at_arc(leader_.profile(), robot.schedule, s),
-                                 heading_vector(parent.heading));
+  // Member m's frames at s (and s ± h when its followers' θ'' needs them), from its parent's.
+  void follower_frames(std::size_t m, double s) {
+    const std::size_t r = members_[m];
+    std::array<Frame, 3>& own = frames_[m];
+    const std::size_t parent = parent_index(r);
+    if (parent == 0) {
+      own[1] = unit_frame(r, leader_at_s_, s);
+      own[0] = unit_frame(r, leader_side_[0], s - h);
+      own[2] = unit_frame(r, leader_side_[1], s + h);
+      own[1].motion.alpha = central(own[0].motion.omega, own[2].motion.omega);
+      if (need_[m] >= 2) {
+        own[0].motion.alpha = central(unit_frame(r, leader_ends_[0], (s - h) - h).motion.omega,
+                                      unit_frame(r, leader_ends_[1], (s - h) + h).motion.omega);
+        own[2].motion.alpha = central(unit_frame(r, leader_ends_[2], (s + h) - h).motion.omega,
+                                      unit_frame(r, leader_ends_[3], (s + h) + h).motion.omega);
+      }
+      return;
+    }
+    // A member's parent is a member before it (the one before it, for a single robot's ancestors).
+    const std::array<Frame, 3>& above = frames_[all_ ? parent - 1 : m - 1];
+    own[1] = unit_frame(r, above[1], s);
+    own[0] = unit_frame(r, above[0], s - h);
+    own[2] = unit_frame(r, above[2], s + h);
+    own[1].motion.alpha = central(own[0].motion.omega, own[2].motion.omega);
+    if (need_[m] >= 2) {
+      // The derivative of the parabola through the three turn rates at its ends: second order, as the centre's.
+      const double before = own[0].motion.omega;
+      const double at = own[1].motion.omega;
+      const double after = own[2].motion.omega;
+      own[0].motion.alpha = (-3.0 * before + 4.0 * at - after) / (2.0 * h);
+      own[2].motion.alpha = (3.0 * after - 4.0 * at + before) / (2.0 * h);
+    }
   }
 
-  // Every follower of a robot asks for its frame at the same s, and a tree's numerical θ'' asks again at
-  // s ± h: each frame is computed once per arc length.
-  [[nodiscard]] FrameMotion frame(std::size_t robot, double s) const {
-    const auto key = std::pair{robot, s};
-    if (const auto found = frames_.find(key); found != frames_.end()) return found->second;
-    const FrameMotion geometry = robot == 0 ? leader_.geometry_at(s) : follower_frame(robot - 1, s);
-    frames_.emplace(key, geometry);
-    return geometry;
+  [[nodiscard]] static double central(double before, double after) { return (after - before) / (2.0 * h); }
+
+  // Follower r's point in its parent's frame at arc length s, its offset moving when the formation reshapes.
+  [[nodiscard]] FrameMotion attach(const Frame& parent, std::size_t r, double s) const {
+    const RobotPlan& robot = robots_[r];
+    if (robot.schedule.constant()) return attached_point_motion(parent.motion, robot.offset, parent.heading);
+    return attached_point_motion(parent.motion, offset_at_arc(leader_.profile(), robot.schedule, s), parent.heading);
   }
 
-  [[nodiscard]] FrameMotion follower_frame(std::size_t i, double s) const {
-    FrameMotion geometry = attach(frame(parent_index(i), s), i, s);
-    // At unit speed along s, the reference's heading and ω are the frame's heading and θ'.
-    const ReferenceState unit = reference_along(i, s, 1.0, 0.0, 0.0);
-    geometry.heading = unit.heading;
-    geometry.omega = unit.omega;
-    geometry.alpha = turn_rate(i, s);
-    return geometry;
+  // The robot r follows; a plan's followers all have one.
+  [[nodiscard]] std::size_t parent_index(std::size_t r) const { return robots_[r].parent_index.value_or(0); }
+
+  // Where follower r's frames are: by its index among all followers, or among a single robot's ancestors.
+  [[nodiscard]] std::size_t slot(std::size_t r) const {
+    if (all_) return r - 1;
+    return static_cast<std::size_t>(std::find(members_.begin(), members_.end(), r) - members_.begin());
   }
-
-  // θ'' by a central difference of the exact θ'. Near the path's ends the stencil reaches past them,
-  // where the leader's geometry continues its end segments: a one-sided stencil would leave a jump where
-  // the stencils meet, and each robot further down the tree would differentiate that jump again.
-  [[nodiscard]] double turn_rate(std::size_t i, double s) const {
-    const double h = 1e-3;  // m: balances the difference's truncation (h²) against rounding (ε/h)
-    return (turn(i, s + h) - turn(i, s - h)) / (2.0 * h);
-  }
-
-  [[nodiscard]] double turn(std::size_t i, double s) const { return reference_along(i, s, 1.0, 0.0, 0.0).omega; }
-
-  // The robot follower i follows; a plan's followers all have one.
-  [[nodiscard]] std::size_t parent_index(std::size_t i) const { return robots_[i + 1].parent_index.value_or(0); }
 
   const LeaderTrajectory& leader_;
   const std::vector<RobotPlan>& robots_;
   double wheel_base_;
-  mutable std::map<std::pair<std::size_t, double>, FrameMotion> frames_;
+  bool all_;
+  std::vector<std::size_t> members_;  // the followers whose frames are made, each after its parent
+  // What each member's frames are needed for: 0 none (a leaf), 1 its frame at s (its followers'
+  // references), 2 also at s ± h (its followers' θ'').
+  std::vector<std::uint8_t> need_;
+  std::uint8_t leader_need_{0};
+  std::vector<std::array<Frame, 3>> frames_;  // by member: at s − h, s, s + h
+  ProfileSample leader_sample_;
+  Frame leader_at_s_;
+  std::array<Frame, 2> leader_side_;  // at s − h, s + h
+  std::array<Frame, 4> leader_ends_;  // at (s − h) ∓ h, (s + h) ∓ h
+  std::size_t frames_made_{0};
 };
 
 }  // namespace
@@ -266,19 +357,101 @@ ObstacleDistance obstacle_distance_at(const Plan& plan, std::size_t robot, doubl
 
 ReferenceState reference_at(const Plan& plan, std::size_t robot, double t) {
   const double clamped = std::clamp(t, 0.0, plan.leader.duration());
-  ReferenceState state =
-      robot == 0 ? plan.leader.state_at(clamped)
-                 : FrameEvaluator(plan.leader, plan.robots, plan.params.robot.wheel_base).reference(robot - 1, clamped);
+  ReferenceState state;
+  if (robot == 0) {
+    state = plan.leader.state_at(clamped);
+  } else {
+    TreeFrames tree(plan.leader, plan.robots, plan.params.robot.wheel_base, robot);
+    tree.update(clamped);
+    state = tree.reference(robot, clamped);
+  }
   state.t = t;
   if (t > plan.leader.duration()) state.accel = 0.0;  // holding at the goal
   return state;
 }
 
 FrameMotion frame_motion_at(const Plan& plan, std::size_t robot, double t) {
-  return FrameEvaluator(plan.leader, plan.robots, plan.params.robot.wheel_base).motion(robot, std::max(0.0, t));
+  TreeFrames tree(plan.leader, plan.robots, plan.params.robot.wheel_base, robot, true);
+  tree.update(std::max(0.0, t));
+  return tree.motion(robot);
 }
 
-PlanSampler::PlanSampler(const Plan& plan) : plan_(plan), cursor_(plan.leader.arc()), references_(plan.robots.size()) {}
+std::vector<ReferenceState> references_at(const Plan& plan, double t) {
+  const double clamped = std::clamp(t, 0.0, plan.leader.duration());
+  std::vector<ReferenceState> states(plan.robots.size());
+  TreeFrames tree(plan.leader, plan.robots, plan.params.robot.wheel_base);
+  tree.update(clamped);
+  for (std::size_t r = 0; r < states.size(); ++r) {
+    states[r] = r == 0 ? plan.leader.state_at(clamped) : tree.reference(r, clamped);
+    states[r].t = t;
+    if (t > plan.leader.duration()) states[r].accel = 0.0;  // holding at the goal
+  }
+  return states;
+}
+
+PaperSampler::PaperSampler(const Plan& plan) : plan_(plan), velocities_(plan.robots.size()) {}
+
+const std::vector<Eigen::Vector2d>& PaperSampler::positions(std::size_t j) {
+  Window& window = windows_[j % windows_.size()];
+  if (window.sample != j) {
+    window.positions.clear();
+    for (const ReferenceState& state : references_at(plan_, plan_.times[j])) {
+      window.positions.emplace_back(state.x, state.y);
+    }
+    window.sample = j;
+  }
+  return window.positions;
+}
+
+const std::vector<PaperVelocity>& PaperSampler::at(std::size_t k) {
+  const std::size_t samples = plan_.times.size();
+  velocities_.assign(plan_.robots.size(), PaperVelocity{});
+  if (k >= samples) return velocities_;
+  velocities_[0] = plan_.leader.paper_at(plan_.times[k]);
+  if (k == 0 || velocities_.size() < 2) return velocities_;
+  const std::vector<Eigen::Vector2d>& here = positions(k);
+  const std::vector<Eigen::Vector2d>& before = positions(k - 1);
+  const std::vector<Eigen::Vector2d>* next = k + 1 < samples ? &positions(k + 1) : nullptr;
+  const std::vector<Eigen::Vector2d>* earlier = !next && k >= 2 ? &positions(k - 2) : nullptr;
+  const double wheel_base = plan_.params.robot.wheel_base;
+  for (std::size_t r = 1; r < velocities_.size(); ++r) {
+    // As paper_velocity_at: eq (22) on successive samples, the circle through three, eq (23)–(25).
+    const double v = (here[r] - before[r]).norm() / (plan_.times[k] - plan_.times[k - 1]);
+    double curvature = 0.0;
+    if (next) {
+      curvature = circumcircle_curvature(before[r], here[r], (*next)[r]);
+    } else if (earlier) {
+      curvature = circumcircle_curvature((*earlier)[r], before[r], here[r]);
+    }
+    velocities_[r] = paper_wheel_speeds(v, curvature, wheel_base);
+  }
+  return velocities_;
+}
+
+std::vector<FrameMotion> parent_frames_at(const Plan& plan, double t) {
+  std::vector<FrameMotion> frames(plan.robots.size());
+  TreeFrames tree(plan.leader, plan.robots, plan.params.robot.wheel_base);
+  tree.update(std::max(0.0, t));
+  for (std::size_t r = 1; r < plan.robots.size(); ++r) {
+    const std::size_t parent = plan.robots[r].parent_index.value_or(0);
+    frames[parent] = tree.motion(parent);
+  }
+  return frames;
+}
+
+class PlanSampler::Tree : public TreeFrames {
+  using TreeFrames::TreeFrames;
+};
+
+PlanSampler::~PlanSampler() = default;
+
+std::size_t PlanSampler::frames() const noexcept { return tree_ ? tree_->frames() : 0; }
+
+PlanSampler::PlanSampler(const Plan& plan) : plan_(plan), cursor_(plan.leader.arc()), references_(plan.robots.size()) {
+  const bool tree = std::any_of(plan.robots.begin(), plan.robots.end(),
+                                [](const RobotPlan& robot) { return robot.parent_index.value_or(0) != 0; });
+  if (tree) tree_ = std::make_unique<Tree>(plan.leader, plan.robots, plan.params.robot.wheel_base);
+}
 
 const std::vector<ReferenceState>& PlanSampler::at(double t) {
   const double duration = plan_.leader.duration();
@@ -286,11 +459,11 @@ const std::vector<ReferenceState>& PlanSampler::at(double t) {
   const LeaderSample sample = plan_.leader.sample_at(clamped, cursor_);
   references_[0] = sample.state;
   if (references_.size() > 1) {
-    // The leader's frame once for all its followers; a tree's deeper robots share theirs in the evaluator.
+    // The leader's frame once for all its followers; a tree's robots each make theirs once, from their parent's.
     const FrameMotion& leader = sample.geometry;
     const Eigen::Vector2d& heading = leader.velocity;  // (cos, sin) of its heading: the unit tangent
     const double wheel_base = plan_.params.robot.wheel_base;
-    std::optional<FrameEvaluator> tree;
+    if (tree_) tree_->update(clamped);
     for (std::size_t r = 1; r < references_.size(); ++r) {
       const RobotPlan& robot = plan_.robots[r];
       if (robot.parent_index.value_or(0) == 0) {
@@ -302,11 +475,9 @@ const std::vector<ReferenceState>& PlanSampler::at(double t) {
         references_[r] = reference_from_geometry(clamped, point, leader.heading, heading, leader.omega,
                                                  sample.profile.v, sample.profile.a, wheel_base);
       } else {
-        if (!tree) tree.emplace(plan_.leader, plan_.robots, wheel_base);
-        references_[r] = tree->reference(r - 1, clamped);
+        references_[r] = tree_->reference(r, clamped);
       }
     }
-    if (tree) frames_ += tree->frames();
   }
   for (ReferenceState& reference : references_) {
     reference.t = t;
