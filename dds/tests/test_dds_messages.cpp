@@ -252,6 +252,19 @@ TEST(DdsTopics, RosNamesUnderTheRobotsNamespace) {
   }
 }
 
+TEST(DdsNodes, ASilencedRobotIsRefused) {
+  Scenario scenario;
+  EXPECT_NO_THROW(require_node_faults(scenario));
+  scenario.faults.silences.push_back({"left", 5.0});
+  try {
+    require_node_faults(scenario);
+    ADD_FAILURE() << "a silence was accepted";
+  } catch (const ParameterError& error) {
+    EXPECT_EQ(error.field(), "faults.silences");
+    EXPECT_NE(std::string(error.what()).find("simulated by formation run only"), std::string::npos) << error.what();
+  }
+}
+
 TEST(DdsTime, RosTimeRoundTripsToTheNanosecond) {
   for (const double t : {0.0, 0.01, 0.1, 1.0, 12.345678901, 207.0, 206.99999999999}) {
     const TimeMsg time = to_ros_time(t);

@@ -33,6 +33,7 @@ RobotAgent::RobotAgent(const AgentParams& params, std::string name, const Refere
 
 void RobotAgent::on_odometry(const WheelSpeeds& measured, double dt) {
   const Eigen::Vector2d body = body_velocity(measured, params_.wheel_base);
+  measured_ = {body.x(), body.y()};
   localizer_.on_odometry(body.x(), body.y(), dt);
 }
 
@@ -160,7 +161,9 @@ NeighborState RobotAgent::neighbor_state(double t) const noexcept {
   // The larger eigenvalue of a symmetric 2 × 2 matrix, in closed form.
   const double mean = 0.5 * position.trace();
   const double spread = std::hypot(0.5 * (position(0, 0) - position(1, 1)), position(0, 1));
-  return {t, pose, last_command_.v, last_command_.omega, std::sqrt(std::max(0.0, mean + spread))};
+  // The body's speeds, not the command: the wheels follow a command with a lag (0.12 s for a 1 m/s step on
+  // the default drive), and a robot the filter has just told to stop still moves on for that long.
+  return {t, pose, measured_.v, measured_.omega, std::sqrt(std::max(0.0, mean + spread))};
 }
 
 void RobotAgent::keep_clear(double t, AgentOutput& output) noexcept {

@@ -168,6 +168,7 @@ class DdsCommands final : public Commands {
                         : ros_domain != nullptr && *ros_domain != '\0' ? "ROS_DOMAIN_ID=" + std::string(ros_domain)
                                                                        : std::string("the default domain 0"));
     const Scenario scenario = scenario_file_.empty() ? Scenario{} : io::load_scenario(scenario_file_);
+    require_node_faults(scenario);
     const Plan plan = plan_scenario(scenario);
     options_.rate = rate_;
     options_.start_timeout = start_timeout_;

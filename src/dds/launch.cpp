@@ -493,6 +493,7 @@ int launch(const LaunchOptions& options, std::ostream& out) {
                       : ros_domain != nullptr && *ros_domain != '\0' ? "ROS_DOMAIN_ID=" + std::string(ros_domain)
                                                                      : std::string("the default domain 0"));
   const Scenario scenario = options.scenario_file.empty() ? Scenario{} : io::load_scenario(options.scenario_file);
+  require_node_faults(scenario);
   // Before planning: the robots of the formation, and so the processes, are known from the scenario.
   require_processes_fit(formation_followers(scenario.formation).size() + 2, ports);
   io::check_before_planning(scenario, kDefaultMaxSamples, true);

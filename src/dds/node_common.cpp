@@ -48,4 +48,12 @@ void log_line(std::ostream& log, const std::string& text) {
   log << stamp << " " << text << std::endl;
 }
 
+void require_node_faults(const Scenario& scenario) {
+  if (!scenario.faults.silences.empty()) {
+    throw ParameterError("faults.silences",
+                         "a silenced robot is simulated by formation run only: a node that stopped sending would "
+                         "hold its neighbours' every step for --reply-timeout");
+  }
+}
+
 }  // namespace formation::dds

@@ -302,6 +302,17 @@ const std::map<std::string, std::pair<ReadList, ShowList>>& list_readers() {
              return "{robot: " + p.robot + ", time: " + number_text(p.time) +
                     ", dx: " + number_text(p.displacement.x()) + ", dy: " + number_text(p.displacement.y()) + "}";
            })},
+      {"faults.silences",
+       items<SilenceFault>(
+           {"robot", "time"}, [](Scenario& s) -> std::vector<SilenceFault>& { return s.faults.silences; },
+           [](const YAML::Node& item, const std::string& key, Reader& r) {
+             SilenceFault silence;
+             if (!item["robot"]) r.fail(item, key + ".robot", "every silence names a robot");
+             silence.robot = r.robot_name(item["robot"], key + ".robot");
+             if (item["time"]) silence.time = r.number(item["time"], key + ".time", kFaultTime, "s");
+             return silence;
+           },
+           [](const SilenceFault& f) { return "{robot: " + f.robot + ", time: " + number_text(f.time) + "}"; })},
       {"faults.anchor_failures",
        items<AnchorFailure>(
            {"anchor", "time"}, [](Scenario& s) -> std::vector<AnchorFailure>& { return s.faults.anchor_failures; },

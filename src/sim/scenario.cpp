@@ -49,6 +49,9 @@ const std::vector<Key<FaultParams>>& FaultParams::keys() {
                   "anchor: an index into uwb.anchors; time in " + kFaultTime.text() + " s", &P::anchor_failures),
       list_key<P>("outliers", "", "[{start, end (s), probability}]: a burst of range outliers", kMaxFaults,
                   "start < end in " + kFaultTime.text() + " s; probability in " + kProbability.text(), &P::outliers),
+      list_key<P>("silences", "",
+                  "[{robot, time (s)}]: a robot's radio stops sending: its followers and neighbours hear it no more",
+                  kMaxFaults, "robot: a robot's name; time in " + kFaultTime.text() + " s", &P::silences),
       real_key<P>("recovery_tolerance", "m", "recovered once the error is back within this", positive(1e-6, 1e4),
                   &P::recovery_tolerance),
       real_key<P>("recovery_hold", "s", "... and stays there this long", bounds(0.0, 1e5), &P::recovery_hold),
@@ -63,6 +66,9 @@ void FaultParams::validate(const std::string& prefix) const {
     require_within(key + ".time", pushes[i].time, kFaultTime, "s");
     require_within(key + ".dx", pushes[i].displacement.x(), kOffset, "m");
     require_within(key + ".dy", pushes[i].displacement.y(), kOffset, "m");
+  }
+  for (std::size_t i = 0; i < silences.size(); ++i) {
+    require_within(join_key(prefix, "silences[" + std::to_string(i) + "].time"), silences[i].time, kFaultTime, "s");
   }
   for (std::size_t i = 0; i < anchor_failures.size(); ++i) {
     require_within(join_key(prefix, "anchor_failures[" + std::to_string(i) + "].time"), anchor_failures[i].time,
@@ -189,20 +195,17 @@ void Scenario::validate() const {
     }
   }
   const std::vector<FollowerSpec> followers = formation_followers(formation);
-  for (std::size_t i = 0; i < faults.pushes.size(); ++i) {
-    const std::string& name = faults.pushes[i].robot;
+  const auto require_robot = [&](const std::string& key, const std::string& name) {
     // The name is not repeated unless it is a robot name: it may hold anything, newlines included.
-    if (!is_robot_name(name)) {
-      throw ParameterError("faults.pushes[" + std::to_string(i) + "].robot",
-                           "is not a robot name: " + std::string(kRobotNameRule));
-    }
+    if (!is_robot_name(name)) throw ParameterError(key, "is not a robot name: " + std::string(kRobotNameRule));
     const bool known = name == "leader" || std::any_of(followers.begin(), followers.end(),
                                                        [&](const FollowerSpec& f) { return f.name == name; });
-    if (!known) {
-      throw ParameterError("faults.pushes[" + std::to_string(i) + "].robot",
-                           "\"" + name + "\" is not a robot of this formation");
-    }
-  }
+    if (!known) throw ParameterError(key, "\"" + name + "\" is not a robot of this formation");
+  };
+  for (std::size_t i = 0; i < faults.pushes.size(); ++i)
+    require_robot("faults.pushes[" + std::to_string(i) + "].robot", faults.pushes[i].robot);
+  for (std::size_t i = 0; i < faults.silences.size(); ++i)
+    require_robot("faults.silences[" + std::to_string(i) + "].robot", faults.silences[i].robot);
 }
 
 Plan plan_scenario(const Scenario& scenario, const PlanProgress& progress, double max_samples) {
@@ -259,6 +262,8 @@ void require_runnable(const Scenario& scenario, const Plan& plan, double max_sam
   const FaultParams& faults = scenario.faults;
   for (std::size_t i = 0; i < faults.pushes.size(); ++i)
     inside("faults.pushes[" + std::to_string(i) + "].time", faults.pushes[i].time);
+  for (std::size_t i = 0; i < faults.silences.size(); ++i)
+    inside("faults.silences[" + std::to_string(i) + "].time", faults.silences[i].time);
   for (std::size_t i = 0; i < faults.anchor_failures.size(); ++i) {
     inside("faults.anchor_failures[" + std::to_string(i) + "].time", faults.anchor_failures[i].time);
   }

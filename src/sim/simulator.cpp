@@ -1,6 +1,7 @@
 #include "formation/sim/simulator.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <optional>
 
 #include "formation/core/proximity.hpp"
@@ -42,6 +43,16 @@ std::vector<std::vector<std::size_t>> levels_of(const Plan& plan) {
   return levels;
 }
 
+// When each robot's radio stops sending (faults.silences): never, unless silenced.
+std::vector<double> silent_from(const Scenario& scenario, const Plan& plan) {
+  std::vector<double> from(plan.robots.size(), std::numeric_limits<double>::infinity());
+  for (const SilenceFault& silence : scenario.faults.silences) {
+    double& when = from[plan.index_of(silence.robot).value()];  // scenario validation names only its robots
+    when = std::min(when, silence.time);
+  }
+  return from;
+}
+
 std::vector<std::string> robot_names(const Plan& plan) {
   std::vector<std::string> names;
   for (const RobotPlan& robot : plan.robots) names.push_back(robot.name);
@@ -61,6 +72,7 @@ class ClosedLoop {
         period_(ranging_period(scenario)),
         levels_(levels_of(plan)),
         children_(plan.robots.size()),
+        silent_from_(silent_from(scenario, plan)),
         parallel_(plan.robots.size() >= kParallelFrom),
 #ifdef FORMATION_HAVE_OPENMP
         // More threads than processors only wait for each other: the team is capped there.
@@ -146,7 +158,7 @@ class ClosedLoop {
         const std::size_t i = level[j];
         const AgentOutput output = agents_[i].act(t);
         world_.set_command(i, output.command);
-        if (ranging && !children_[i].empty()) {
+        if (ranging && !children_[i].empty() && t < silent_from_[i]) {
           const FrameBroadcast state = agents_[i].broadcast(t);
           for (const std::size_t child : children_[i]) static_cast<void>(agents_[child].on_parent_state(state));
         }
@@ -175,9 +187,10 @@ class ClosedLoop {
     });
     hearing_.within(where_, sensing_radius_, pairs_);
     for (std::vector<HeardFrom>& near : nearby_) near.clear();
+    // A silenced robot still hears the others; nobody hears it.
     for (const PointPair& pair : pairs_) {
-      nearby_[pair.a].push_back({pair.b, pair.distance});
-      nearby_[pair.b].push_back({pair.a, pair.distance});
+      if (t < silent_from_[pair.b]) nearby_[pair.a].push_back({pair.b, pair.distance});
+      if (t < silent_from_[pair.a]) nearby_[pair.b].push_back({pair.a, pair.distance});
     }
     for_each_robot(robots(), parallel_, team_, [&](std::size_t i) {
       std::vector<HeardFrom>& near = nearby_[i];
@@ -193,6 +206,7 @@ class ClosedLoop {
   std::size_t period_;
   std::vector<std::vector<std::size_t>> levels_;
   std::vector<std::vector<std::size_t>> children_;
+  std::vector<double> silent_from_;  // s: when each robot's radio stops sending
   bool parallel_;
   int team_;
   std::vector<PlanReference> references_;

@@ -83,6 +83,17 @@ const std::vector<BadFile> kBadFiles = {
      "did you mean \"faults.pushes[0].time\"?"},
     {"PushesNotAList", "faults:\n  pushes: {robot: left}\n", 2, "faults.pushes", "expected a list"},
 
+    // faults: silences.
+    {"SilenceOfAnUnknownRobot", "faults:\n  silences:\n    - {robot: middle, time: 60}\n", 3,
+     "faults.silences[0].robot", "\"middle\" is not a robot of this formation"},
+    {"SilenceWithoutRobot", "faults:\n  silences:\n    - {time: 60}\n", 3, "faults.silences[0].robot",
+     "every silence names a robot"},
+    {"SilenceAtNegativeTime", "faults:\n  silences:\n    - {robot: leader, time: -1}\n", 3,
+     "faults.silences[0].time", "must be at least 0"},
+    {"SilenceWithUnknownKey", "faults:\n  silences:\n    - {robot: left, at: 5}\n", 3, "faults.silences[0].at",
+     "faults.silences[0]"},
+    {"SilencesNotAList", "faults:\n  silences: {robot: left}\n", 2, "faults.silences", "expected a list"},
+
     // faults: anchor failures.
     {"AnchorFailureIndexBeyondTheAnchors", "faults:\n  anchor_failures:\n    - {anchor: 4, time: 10}\n", 3,
      "faults.anchor_failures[0].anchor", "4 is not an anchor index (uwb.anchors has 4)"},

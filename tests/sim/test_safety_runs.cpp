@@ -11,6 +11,7 @@
 #include <utility>
 
 #include "formation/io/scenario_file.hpp"
+#include "formation/core/parameters.hpp"
 #include "formation/planning/plan.hpp"
 #include "formation/sim/run_observer.hpp"
 #include "formation/sim/run_summary.hpp"
@@ -40,11 +41,13 @@ class Watch : public RunObserver {
   double final_error{0.0};
 };
 
+// One thread: the large runs below cost a core's time, not a busy machine's spinning threads (the outputs are
+// the same whatever the number of threads).
 Outcome run_watched(Scenario scenario, bool safety) {
   scenario.safety.enabled = safety;
   const Plan plan = plan_scenario(scenario);
   Watch watch(scenario, plan);
-  simulate(scenario, plan, watch);
+  simulate(scenario, plan, watch, {}, 1);
   return {watch.metrics.summary(), watch.final_error};
 }
 
@@ -148,6 +151,63 @@ sim:
   EXPECT_GT(with.safety.interventions, 0U);
 }
 
+// A grid of 1,000 robots, 32 abreast and 1.6 m apart, on `path` for 5 s.
+Scenario thousand_robot_grid(const std::string& leader) {
+  return io::parse_scenario("leader:\n" + leader + R"(
+formation:
+  shape: grid
+  count: 999
+  columns: 32
+  spacing: 1.6
+sim:
+  duration: 5.0
+)",
+                            "grid.yaml");
+}
+
+// 40 seeded random pushes of up to 2 m per axis, each landing at least 0.9 m from every planned place: on a
+// straight path every robot is within centimetres of its place, so none lands in contact.
+TEST(SafetyRuns, SeededRandomPushesInAThousandRobotGridCauseNoContact) {
+  Scenario s = thousand_robot_grid("  start: {x: 0, y: 0, heading_deg: 0}\n  goal: {x: 15, y: 0, heading_deg: 0}\n");
+  const Plan plan = plan_scenario(s);
+  ASSERT_EQ(plan.robots.size(), 1000U);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> push(-2.0, 2.0);
+  std::uniform_real_distribution<double> when(0.5, 3.0);
+  for (int k = 1; k <= 999 && s.faults.pushes.size() < 40; ++k) {
+    const double t = when(rng);
+    const std::size_t robot = *plan.index_of("f" + std::to_string(k * 7 % 999 + 1));
+    const ReferenceState from = reference_at(plan, robot, t);
+    const Eigen::Vector2d d(push(rng), push(rng));
+    bool clear = true;
+    for (std::size_t j = 0; j < plan.robots.size() && clear; ++j) {
+      const ReferenceState other = reference_at(plan, j, t);
+      clear = j == robot || std::hypot(from.x + d.x() - other.x, from.y + d.y() - other.y) >= 0.9;
+    }
+    if (clear) s.faults.pushes.push_back({plan.robots[robot].name, t, d});
+  }
+  ASSERT_EQ(s.faults.pushes.size(), 40U);
+  const Outcome with = run_watched(s, true);
+  EXPECT_EQ(with.summary.collisions.count, 0U);
+  EXPECT_GT(with.summary.safety.interventions, 0U);
+  EXPECT_GE(with.summary.safety.min_distance_m.value_or(s.robot.min_separation), 2.0 * s.robot.radius);
+  // Measured: the last push (at 2.9 s) leaves its robot 1.0 m from its place at 5 s; formation RMS 0.10 m.
+  EXPECT_LT(with.final_error_m, 1.5);
+  EXPECT_LT(with.summary.formation_rms_error_m, 0.15);
+}
+
+// The same grid on an S-bend that its outer robots cannot drive (the planner refuses it: they would need
+// wheels of up to 5.9 m/s and to reverse): they saturate, metres off their places, and the filters act on
+// commands that flip at the wheel limits. Broadcasting each robot's command instead of its encoders' speeds,
+// a neighbour told to stop was taken as stopped while its wheels still carried it on at up to 1.8 m/s:
+// f31 and f63 came within 0.50 m.
+TEST(SafetyRuns, AThousandRobotGridAtItsWheelLimitsKeepsApart) {
+  const Scenario s = thousand_robot_grid("  goal: {x: 15, y: 0, heading_deg: 0}\n");
+  const Outcome with = run_watched(s, true);
+  EXPECT_EQ(with.summary.collisions.count, 0U);
+  EXPECT_GT(with.summary.safety.blocked, 0U) << "boxed-in robots braked";
+}
+
 // The leader stops from 1.5 m/s at 3 m/s² (wheels that can brake so) with its column 1.2 m apart, a few σ beyond the distance the
 // filters keep between the controlled points (2·radius + margin + 2·lookahead = 0.95 m, plus 2σ of each
 // estimate): the followers, which lag their references, must not run into the robot ahead.
@@ -172,6 +232,68 @@ sim:
   EXPECT_GT(with.summary.safety.interventions, 0U) << "the filter held a follower back";
   EXPECT_GE(with.summary.safety.min_distance_m.value_or(s.robot.min_separation), 2.0 * s.robot.radius);
   EXPECT_LT(with.final_error_m, 0.3) << "every robot back at its place once the column has stopped";
+}
+
+// The braking column's leader falls silent as it begins to brake: f1 hears no leader state, waits
+// control.leader_timeout and brakes at control.max_decel (0.5 m/s², 4.5 m from 1.5 m/s), far more than the
+// 1.2 m to the stopped leader, which its filter holds, stopped, for safety.silent_time; f2 and f3 follow f1.
+TEST(SafetyRuns, FollowersWhoseLeaderFallsSilentKeepClearOfItAndOfEachOther) {
+  Scenario s = io::parse_scenario(R"(
+leader:
+  goal: {x: 12.0, y: 0.0, heading_deg: 0.0}
+  max_speed: 1.5
+  max_accel: 3.0
+formation:
+  shape: column
+  count: 3
+  spacing: 1.2
+robot:
+  max_wheel_accel: 4.0
+sim:
+  settle_time: 6.0
+)",
+                                  "silent.yaml");
+  const Plan plan = plan_scenario(s);
+  double braking = 0.0;
+  while (reference_at(plan, 0, braking).accel >= 0.0) braking += s.sim.dt;
+  s.faults.silences.push_back({"leader", braking});
+  TraceRecorder trace({"leader", "f1", "f2", "f3"});
+  RunMetrics metrics(s, plan);
+  ObserverList both({&trace, &metrics});
+  simulate(s, plan, both, {}, 1);
+  const RunSummary with = metrics.summary();
+  EXPECT_EQ(with.collisions.count, 0U);
+  EXPECT_GT(with.safety.interventions, 0U);
+  EXPECT_GE(with.safety.min_distance_m.value_or(s.robot.min_separation), 2.0 * s.robot.radius);
+  const SimResult& result = trace.result();
+  const RobotTrace& f1 = result.robots[1];
+  const auto lost = std::find(f1.status.begin(), f1.status.end(), AgentStatus::parent_lost);
+  ASSERT_NE(lost, f1.status.end()) << "f1 brakes for its lost leader";
+  const double lost_at = result.times[static_cast<std::size_t>(lost - f1.status.begin())];
+  // Its leader's last state was sent at the last ranging step before the silence.
+  EXPECT_GT(lost_at, braking - 1.0 / s.uwb.rate + s.control.parent_timeout);
+  EXPECT_LE(lost_at, braking + s.control.parent_timeout + s.sim.dt);
+  // The leader holds its goal, f1 stops short of it and stays stopped, the others behind f1.
+  EXPECT_EQ(f1.status.back(), AgentStatus::parent_lost);
+  EXPECT_LT(std::abs(f1.v.back()), 0.01);
+  for (std::size_t i = 1; i < result.robots.size(); ++i)
+    EXPECT_LT(result.robots[i].truth.back().x, result.robots[i - 1].truth.back().x);
+  EXPECT_GT(run(s, false).collisions.count, 0U) << "without the filter f1 brakes into the stopped leader";
+}
+
+// A silence is a fault of the run: at a time before its end.
+TEST(SafetyRuns, ASilenceAfterTheRunIsRefused) {
+  Scenario s;
+  s.faults.silences.push_back({"left", 1e5});
+  const Plan plan = plan_scenario(s);
+  TraceRecorder trace({"leader", "left", "right"});
+  try {
+    simulate(s, plan, trace);
+    FAIL() << "expected a refusal";
+  } catch (const ParameterError& error) {
+    EXPECT_EQ(error.field(), "faults.silences[0].time");
+    EXPECT_NE(std::string(error.what()).find("is not before the run's end"), std::string::npos) << error.what();
+  }
 }
 
 // A wedge whose neighbours are 1.1 m apart, just beyond the distance the filters keep, through a turn: the

@@ -55,7 +55,8 @@ class RobotAgent {
   /// is kept, for at most kMaxSafetyNeighbors senders (a full table forgets the stalest); what it hears is
   /// what its safety filter keeps clear of. Allocates its table once, at the first call.
   void on_neighbor_state(std::size_t id, const NeighborState& state);
-  /// This robot's broadcast for its neighbours' safety filters: its estimate, last command and σ.
+  /// This robot's broadcast for its neighbours' safety filters: its estimate, its speeds from its last
+  /// encoder reading and σ.
   [[nodiscard]] NeighborState neighbor_state(double t) const noexcept;
 
   /// What the robot does at time t: its command, the reference it tracks and its status. Never throws.
@@ -92,6 +93,7 @@ class RobotAgent {
   double last_parent_time_{0.0};
   ReferenceState last_reference_;
   VelocityCommand last_command_;
+  VelocityCommand measured_;  ///< the body's speeds (v, ω) from the last encoder reading
   double last_step_time_{0.0};
   std::size_t dropped_messages_{0};
   // The pursuit laws' reference path: the planned positions at the grid times k·kPathStep around now

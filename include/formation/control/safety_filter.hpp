@@ -37,11 +37,11 @@ struct SafetyParams {
 /// The most neighbours one robot filters against (the nearest ones): what bounds a step's cost.
 inline constexpr std::size_t kMaxSafetyNeighbors = 32;
 
-/// What a robot broadcasts for its neighbours' filters: its estimate, its command, and how sure it is.
+/// What a robot broadcasts for its neighbours' filters: its estimate, its speeds, and how sure it is.
 struct NeighborState {
   double t{0.0};             ///< s, when it was sent
   Pose2 pose;                ///< the sender's estimate
-  double v{0.0};             ///< m/s, its command
+  double v{0.0};             ///< m/s, its body's speed from its encoders (its command leads it by the wheels' lag)
   double omega{0.0};         ///< rad/s
   double position_std{0.0};  ///< m: the square root of the largest eigenvalue of its (x, y) covariance
 };

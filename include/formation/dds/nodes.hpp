@@ -71,6 +71,10 @@ inline constexpr int kExitOk = 0;
 inline constexpr int kExitFailed = 1;     ///< the run could not complete (peers gone, DDS failure)
 inline constexpr int kExitStopped = 130;  ///< stopped by SIGINT or SIGTERM
 
+/// What the nodes cannot run: faults.silences (a node that stopped sending would hold its neighbours' every
+/// step for --reply-timeout; formation run simulates them). Throws ParameterError naming the key.
+void require_node_faults(const Scenario& scenario);
+
 /// Runs the world until the run's end; writes the run's files to options.out_dir. Logs to `log`.
 int run_world(const Scenario& scenario, const Plan& plan, const NodeOptions& options, std::ostream& log);
 

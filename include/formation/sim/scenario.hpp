@@ -42,6 +42,13 @@ struct PushFault {
   Eigen::Vector2d displacement{Eigen::Vector2d::Zero()};
 };
 
+/// Robot `robot`'s radio stops sending at `time`: from then on its followers hear no state from it and its
+/// neighbours' safety filters no broadcast; it still drives, measures and hears.
+struct SilenceFault {
+  std::string robot;
+  double time{0.0};
+};
+
 /// Anchor `anchor` (index into uwb.anchors) stops answering at `time`.
 struct AnchorFailure {
   std::size_t anchor{0};
@@ -62,6 +69,7 @@ struct FaultParams {
   std::vector<PushFault> pushes;
   std::vector<AnchorFailure> anchor_failures;
   std::vector<OutlierBurst> outliers;
+  std::vector<SilenceFault> silences;
   double recovery_tolerance{0.05};  ///< m: recovered once the error is back within this for recovery_hold
   double recovery_hold{1.0};        ///< s
 
