@@ -191,7 +191,7 @@ TEST(SafetyRuns, SeededRandomPushesInAThousandRobotGridCauseNoContact) {
   EXPECT_EQ(with.summary.collisions.count, 0U);
   EXPECT_GT(with.summary.safety.interventions, 0U);
   EXPECT_GE(with.summary.safety.min_distance_m.value_or(s.robot.min_separation), 2.0 * s.robot.radius);
-  // Measured: the last push (at 2.9 s) leaves its robot 1.0 m from its place at 5 s; formation RMS 0.10 m.
+  // The last pushed robots are still on their way back at 5 s.
   EXPECT_LT(with.final_error_m, 1.5);
   EXPECT_LT(with.summary.formation_rms_error_m, 0.15);
 }
