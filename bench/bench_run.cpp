@@ -104,7 +104,9 @@ void BM_SimulateGridOrChain(benchmark::State& state) {
   const Scenario scenario =
       state.range(0) == 0 ? formation::bench::grid_scenario(1000) : formation::bench::chain_scenario(1000);
   const Plan plan = formation::plan_scenario(scenario);
-  for (auto _ : state) benchmark::DoNotOptimize(simulate_streaming(scenario, plan, 1));
+  formation::io::OutputParams output;
+  output.rate = 1.0;
+  for (auto _ : state) benchmark::DoNotOptimize(simulate_streaming(scenario, plan, output, 1));
 }
 BENCHMARK(BM_SimulateGridOrChain)->Arg(0)->Arg(1)->ArgName("chain")->Unit(benchmark::kMillisecond)->Iterations(1);
 

@@ -169,6 +169,7 @@ class DdsCommands final : public Commands {
                                                                        : std::string("the default domain 0"));
     const io::ScenarioFile file = scenario_file_.empty() ? io::ScenarioFile{} : io::load_scenario_file(scenario_file_);
     const Scenario& scenario = file.scenario;
+    require_node_faults(scenario);
     const Plan plan = plan_scenario(scenario);
     options_.rate = rate_;
     options_.start_timeout = start_timeout_;

@@ -495,6 +495,7 @@ int launch(const LaunchOptions& options, std::ostream& out) {
   const io::ScenarioFile file =
       options.scenario_file.empty() ? io::ScenarioFile{} : io::load_scenario_file(options.scenario_file);
   const Scenario& scenario = file.scenario;
+  require_node_faults(scenario);
   // Before planning: the robots of the formation, and so the processes, are known from the scenario.
   require_processes_fit(formation_followers(scenario.formation).size() + 2, ports);
   io::check_before_planning(file, kDefaultMaxSamples, true);
