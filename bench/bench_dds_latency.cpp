@@ -113,9 +113,10 @@ bool measure(int count, double rate, double seconds, const std::string& executab
     links.push_back({name,
                      {participant, topic_name(name, RobotTopic::joint_states), QosProfile::ros_default},
                      {participant, topic_name(name, RobotTopic::uwb_ranges), QosProfile::ros_default},
-                     {participant, topic_name(name, RobotTopic::cmd_vel), QosProfile::ros_default},
-                     {participant, topic_name(name, RobotTopic::odom), QosProfile::ros_default},
-                     {participant, topic_name(name, RobotTopic::status), QosProfile::ros_default},
+                     // The world's readers' QoS (docs/dds.md, "QoS per topic").
+                     {participant, topic_name(name, RobotTopic::cmd_vel), QosProfile::latest_state},
+                     {participant, topic_name(name, RobotTopic::odom), QosProfile::latest_state},
+                     {participant, topic_name(name, RobotTopic::status), QosProfile::latest_state},
                      {},
                      {},
                      {},

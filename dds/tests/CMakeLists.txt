@@ -2,7 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # Messages, conversions and validation: no DDS traffic between processes.
-add_executable(test_dds_messages test_dds_messages.cpp test_dds_definitions.cpp)
+add_executable(test_dds_messages test_dds_messages.cpp test_dds_definitions.cpp test_dds_link.cpp)
 target_link_libraries(test_dds_messages PRIVATE formation_dds_with_messages GTest::gtest formation_warnings)
 # The type hashes are also checked against tests/type_hash_reference.py, run by python3.
 find_package(Python3 REQUIRED COMPONENTS Interpreter)

@@ -388,6 +388,111 @@ TEST(DdsRuntime, KilledLeaderStopsTheFollowersAndARestartedLeaderResumes) {
   EXPECT_NE(processes.output("world").find("leader: no answer"), std::string::npos) << "the world says it lost a peer";
 }
 
+/// short.yaml cut to its first `seconds` of simulated time, in `dir`.
+std::string short_scenario_of(const std::filesystem::path& dir, double seconds) {
+  std::ifstream in(kShortScenario);
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string yaml = text.str();
+  const std::string key = "duration: 75.0";
+  const std::size_t at = yaml.find(key);
+  EXPECT_NE(at, std::string::npos) << "short.yaml has no " << key;
+  yaml.replace(at, key.size(), "duration: " + std::to_string(seconds));
+  const std::filesystem::path file = dir / "cut.yaml";
+  std::ofstream(file) << yaml;
+  return file.string();
+}
+
+/// Lock step under emulated loss on every reader of every process: each lost message costs its step at
+/// most the bounded wait, and the run completes with every step accounted for.
+TEST(DdsRuntime, LockStepCompletesUnderInjectedLoss) {
+  const Scratch dir_scratch("lossy-lockstep");
+  const std::filesystem::path& dir = dir_scratch.path();
+  const std::string scenario = short_scenario_of(dir, 5.0);
+  Processes processes(test_domain(11));
+  processes.start("launch", {kFormation, "launch", scenario, "--out", (dir / "launch").string(), "--no-report",
+                             "--domain", std::to_string(processes.domain()), "--reply-timeout", "0.02", "--link",
+                             "loss=0.1,seed=26"});
+  const auto launched = processes.wait("launch", 600.0);
+  ASSERT_TRUE(launched.has_value()) << "launch did not finish";
+  ASSERT_TRUE(launched->success()) << launched->describe();
+  const nlohmann::json dds = read_json(dir / "launch" / "dds.json");
+  const std::size_t steps = dds.at("steps").get<std::size_t>();
+  EXPECT_EQ(steps, 501U);
+  EXPECT_NE(dds.at("link").get<std::string>().find("loss=0.1,"), std::string::npos) << dds.at("link");
+  std::uint64_t missed = 0;
+  const Trace trace = Trace::read(dir / "launch" / "robots.csv");
+  for (const char* robot : {"leader", "left", "right"}) {
+    const nlohmann::json entry = robot_entry(dds, robot);
+    EXPECT_EQ(entry.at("answered_steps").get<std::uint64_t>() + entry.at("missed_steps").get<std::uint64_t>(), steps);
+    missed += entry.at("missed_steps").get<std::uint64_t>();
+    EXPECT_EQ(trace.of(robot).size(), steps) << robot;
+    for (const auto& row : trace.of(robot)) ASSERT_TRUE(std::isfinite(num(row, "x")) && std::isfinite(num(row, "y")));
+    std::ifstream log(dir / "launch" / "logs" / (std::string(robot) + ".log"));
+    std::stringstream text;
+    text << log.rdbuf();
+    EXPECT_NE(text.str().find("emulated link: samples lost"), std::string::npos) << robot << ":\n" << text.str();
+  }
+  std::cout << "lock step at 10 % loss: " << missed << " of " << 3 * steps << " answers missed\n";
+  EXPECT_GT(missed, 0U) << "the loss never cost a step";
+}
+
+/// A follower that hears its leader's states in bursts of loss (a Gilbert–Elliott link on that topic only)
+/// brakes within max_decel whenever it hears nothing for leader_timeout, and rejoins when states come back.
+TEST(DdsRuntime, FollowerWithoutItsLeadersStatesBrakesAndRejoins) {
+  const Scratch dir_scratch("lossy-bursts");
+  const std::filesystem::path& dir = dir_scratch.path();
+  Processes processes(test_domain(12));
+  const std::vector<std::string> fast{"--reply-timeout", "0.1"};
+  const auto with = [&](std::vector<std::string> args) {
+    args.insert(args.end(), fast.begin(), fast.end());
+    return args;
+  };
+  processes.node("world", with({"world", kShortScenario, "--out", dir.string(), "--no-report"}));
+  processes.node("leader", with({"leader", kShortScenario, "--robot", "leader"}));
+  processes.node("left", with({"follower", kShortScenario, "--robot", "left", "--link",
+                               "topic=leader/leader_state,p_good_bad=0.05,p_bad_good=0.05,loss_bad=1,seed=3"}));
+  processes.node("right", with({"follower", kShortScenario, "--robot", "right"}));
+  const auto world = processes.wait("world", 600.0);
+  ASSERT_TRUE(world && world->success()) << "world: " << (world ? world->describe() : "still running");
+  for (const char* name : {"leader", "left", "right"}) {
+    const auto status = processes.wait(name, 30.0);
+    EXPECT_TRUE(status && status->success()) << name << ": " << (status ? status->describe() : "still running");
+  }
+  const Scenario scenario = io::load_scenario(kShortScenario);
+  const double decel = scenario.control.max_decel;
+  const double dt = scenario.sim.dt;
+  const Trace trace = Trace::read(dir / "robots.csv");
+  for (const auto& row : trace.of("right")) ASSERT_NE(row.at("status"), "leader_lost") << "right hears its leader";
+  // Every stretch of leader_lost: the command's speed never grows, falls by at most max_decel·dt a step,
+  // and reaches 0 once the stretch is long enough to brake from where it began.
+  const auto& rows = trace.of("left");
+  std::size_t stretches = 0;
+  std::size_t stopped = 0;
+  for (std::size_t k = 1; k < rows.size(); ++k) {
+    if (rows[k].at("status") != "leader_lost" || rows[k - 1].at("status") == "leader_lost") continue;
+    ++stretches;
+    const double from = std::abs(num(rows[k - 1], "v_cmd"));
+    std::size_t end = k;
+    for (; end < rows.size() && rows[end].at("status") == "leader_lost"; ++end) {
+      const double before = std::abs(num(rows[end - 1], "v_cmd"));
+      const double now = std::abs(num(rows[end], "v_cmd"));
+      ASSERT_LE(now, before + 1e-12) << "t = " << num(rows[end], "t");
+      ASSERT_LE(before - now, decel * dt * (1.0 + 1e-9) + 1e-12) << "t = " << num(rows[end], "t");
+    }
+    if (static_cast<double>(end - k) * dt > from / decel + dt) {
+      EXPECT_EQ(num(rows[end - 1], "v_cmd"), 0.0) << "still moving at t = " << num(rows[end - 1], "t");
+      ++stopped;
+    }
+  }
+  std::cout << "left lost its leader " << stretches << " times, braked to a stop " << stopped << " times\n";
+  EXPECT_GE(stretches, 3U);
+  EXPECT_NE(processes.output("left").find("braking to a stop"), std::string::npos);
+  EXPECT_NE(processes.output("left").find("rejoining the formation"), std::string::npos);
+  EXPECT_NE(processes.output("left").find("rode out"), std::string::npos);
+  EXPECT_EQ(processes.output("right").find("braking to a stop"), std::string::npos);
+}
+
 TEST(DdsRuntime, FloodOfMalformedMessagesIsDroppedAndCounted) {
   const Scratch dir_scratch("flood");
   const std::filesystem::path& dir = dir_scratch.path();

@@ -28,6 +28,24 @@ FrameMotion extrapolate(const FrameBroadcast& state, double t) {
   return frame;
 }
 
+GapExtrapolation extrapolate_over_gap(const FrameBroadcast& state, double t, double horizon, double max_accel) {
+  GapExtrapolation result;
+  if (t - state.t <= horizon) {
+    result.frame = extrapolate(state, t);
+    return result;
+  }
+  const FrameMotion edge = extrapolate(state, state.t + horizon);
+  FrameBroadcast held;
+  held.t = state.t + horizon;
+  held.pose = {edge.position.x(), edge.position.y(), edge.heading};
+  held.v = state.v + state.accel * horizon;
+  held.omega = edge.omega;
+  result.frame = extrapolate(held, t);
+  result.gap = t - held.t;
+  result.uncertainty = 0.5 * max_accel * result.gap * result.gap;
+  return result;
+}
+
 bool plausible(const FrameBroadcast& state, double latest_t, double max_speed, double max_omega) {
   const bool finite = std::isfinite(state.t) && std::isfinite(state.pose.x) && std::isfinite(state.pose.y) &&
                       std::isfinite(state.pose.heading) && std::isfinite(state.v) && std::isfinite(state.omega) &&

@@ -197,11 +197,25 @@ void RobotAgent::keep_clear(double t, AgentOutput& output) noexcept {
   output.command = limited;
 }
 
+void RobotAgent::track_gap(const GapExtrapolation& carried, double elapsed) noexcept {
+  if (carried.gap <= 0.0) {
+    in_gap_ = false;
+    return;
+  }
+  if (!in_gap_) ++gaps_.count;
+  in_gap_ = true;
+  gaps_.total_s += elapsed;
+  gaps_.longest_s = std::max(gaps_.longest_s, carried.gap);
+  gaps_.max_uncertainty_m = std::max(gaps_.max_uncertainty_m, carried.uncertainty);
+}
+
 AgentOutput RobotAgent::act(double t) {
   const double elapsed = std::max(0.0, t - last_step_time_);
   last_step_time_ = t;
-  if (is_follower() && parent_state_ && t - last_parent_time_ > params_.control.parent_timeout)
+  if (is_follower() && parent_state_ && t - last_parent_time_ > params_.control.parent_timeout) {
+    in_gap_ = false;  // the failsafe, not the extrapolation, has it now
     return brake(t, elapsed);
+  }
   AgentOutput output;
   if (!is_follower()) {
     output.reference = reference_.reference(t);
@@ -210,7 +224,10 @@ AgentOutput RobotAgent::act(double t) {
     output.reference = last_reference_;
     output.status = AgentStatus::waiting_for_parent;
   } else {
-    output.reference = follower_reference(t, extrapolate(*parent_state_, t), *parent_offset_, params_.wheel_base);
+    const GapExtrapolation carried =
+        extrapolate_over_gap(*parent_state_, t, 1.5 / params_.uwb.rate, params_.control.max_decel);
+    track_gap(carried, elapsed);
+    output.reference = follower_reference(t, carried.frame, *parent_offset_, params_.wheel_base);
     output.status = AgentStatus::tracking;
   }
   const bool pursuing =

@@ -12,6 +12,7 @@
 #include "formation/core/validation.hpp"
 #include "formation/dds/entities.hpp"
 #include "formation/dds/launch.hpp"
+#include "formation/dds/link.hpp"
 #include "formation/dds/nodes.hpp"
 #include "formation/io/command_line.hpp"
 #include "formation/io/run_files.hpp"
@@ -30,6 +31,10 @@ constexpr const char* kDomainHelp =
 // and a million simulated seconds per wall second is past any run's own speed.
 constexpr double kMaxTimeout = 3600.0;  // s
 constexpr double kMaxRate = 1e6;
+constexpr const char* kLinkHelp =
+    "Emulated loss and latency on every process's readers, for tests (docs/dds.md, \"Lossy links\"):\n"
+    "key=value,... of loss, p_good_bad, p_bad_good, loss_good, loss_bad (Gilbert-Elliott bursts),\n"
+    "latency, jitter (s) and seed; e.g. loss=0.3 or latency=0.1,jitter=0.02 (default: off)";
 const CLI::Range kDomainRange(std::int64_t{0}, std::int64_t{std::numeric_limits<std::uint32_t>::max()});
 
 /// Under `formation launch`, a node ends with its launcher (SIGTERM when the launcher dies).
@@ -59,7 +64,9 @@ class DdsCommands final : public Commands {
     node_->add_option("-r,--robot", robot_, "The robot this node runs (leader: default the formation's leader)");
     add_common(node_);
     node_->add_option("-o,--out", out_dir_, "world: output directory for the run's files (default: none)");
-    node_->add_option("--rate", rate_, "world: simulated seconds per wall second (0: as fast as the nodes answer)")
+    node_->add_option("--rate", rate_,
+                      "Simulated seconds per wall second (0: lock step, as fast as the nodes answer; above 0 the\n"
+                      "processes follow the clock and never wait for a late message)")
         ->check(io::finite_number(0.0, kMaxRate))
         ->capture_default_str();
     node_->add_option("--start-timeout", start_timeout_, "world: s to wait for every node before starting")
@@ -84,7 +91,9 @@ class DdsCommands final : public Commands {
                      "Output directory: a new or empty folder, or an earlier output, which is replaced whole")
         ->capture_default_str();
     launch_->add_option("--domain", launch_domain_, kDomainHelp)->check(kDomainRange);
-    launch_->add_option("--rate", launch_options_.rate, "Simulated seconds per wall second (0: as fast as possible)")
+    launch_->add_option("--rate", launch_options_.rate,
+                        "Simulated seconds per wall second (0: lock step, as fast as possible; above 0 real time:\n"
+                        "nothing waits for a late message)")
         ->check(io::finite_number(0.0, kMaxRate))
         ->capture_default_str();
     launch_
@@ -98,6 +107,7 @@ class DdsCommands final : public Commands {
                       "Run a plan that breaks a wheel limit or the minimum separation");
     launch_->add_option("--record", launch_options_.record,
                         "Record every topic as rosbag2 MCAP into FILE.mcap (ros2 bag play, Foxglove)");
+    launch_->add_option("--link", launch_options_.link, kLinkHelp);
     launch_->add_option("--run-id", launch_run_id_,
                         "The run's id, which every process carries and listens for (default: a new random one, so "
                         "that two launches on one domain do not hear each other)");
@@ -112,6 +122,7 @@ class DdsCommands final : public Commands {
         if (launch_->count("--run-id") > 0) launch_options_.run_id = launch_run_id_;
         launch_options_.write_report = !launch_no_report_;
         launch_options_.network = parse_network_mode(launch_network_);
+        static_cast<void>(parse_link(launch_options_.link));  // refused before anything starts
         return launch(launch_options_, std::cout);
       }
       return run_node();
@@ -134,6 +145,7 @@ class DdsCommands final : public Commands {
                      "s to wait for a message of the current step, per level of the leader chain")
         ->check(io::finite_positive(kMaxTimeout, "s"))
         ->capture_default_str();
+    command->add_option("--link", link_, kLinkHelp);
     command->add_option("--run-id", options_.run_id,
                         "The run this process belongs to: it hears only processes of the same run (and ROS 2 nodes); "
                         "launch passes its own (default: the empty id of processes started by hand)");
@@ -151,6 +163,7 @@ class DdsCommands final : public Commands {
 
   int run_node() {
     require_valid_run_id(options_.run_id, "--run-id");
+    options_.link = parse_link(link_);
     install_stop_handlers();
     follow_launcher();
     // The Cyclone DDS configuration, for this process's participant (Cyclone reads CYCLONEDDS_URI when
@@ -196,6 +209,7 @@ class DdsCommands final : public Commands {
   LaunchOptions launch_options_;
   std::int64_t launch_domain_{-1};
   std::string launch_run_id_;
+  std::string link_;
   std::string network_{"loopback"};
   std::string launch_network_{"loopback"};
   bool no_report_{false};

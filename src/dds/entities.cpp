@@ -46,6 +46,7 @@ std::unique_ptr<dds_qos_t, void (*)(dds_qos_t*)> make_qos(QosProfile profile, bo
       dds_qset_reliability(qos.get(), DDS_RELIABILITY_RELIABLE, DDS_INFINITY);
       break;
     case QosProfile::ros_clock:
+    case QosProfile::latest_state:
       dds_qset_history(qos.get(), DDS_HISTORY_KEEP_LAST, 1);
       dds_qset_reliability(qos.get(), DDS_RELIABILITY_BEST_EFFORT, 0);
       break;
@@ -228,9 +229,21 @@ std::uint32_t RunFilter::matched(dds_entity_t endpoint, bool is_reader) const {
   return same;
 }
 
-Participant::Participant(std::uint32_t domain, std::optional<std::string> run)
+std::optional<double> LinkSchedule::wait_left(std::int64_t now) {
+  if (due_.empty()) return std::nullopt;
+  const std::int64_t next = due_.top();
+  if (next <= now) {
+    due_.pop();
+    return 0.0;
+  }
+  return static_cast<double>(next - now) * 1e-9;
+}
+
+Participant::Participant(std::uint32_t domain, std::optional<std::string> run, const LinkParams& link)
     : domain_(domain),
       verdicts_(run ? std::make_shared<RunVerdicts>(std::move(*run)) : nullptr),
+      link_(link.enabled() ? std::optional(link) : std::nullopt),
+      link_schedule_(link.enabled() ? std::make_shared<LinkSchedule>() : nullptr),
       participant_(make_participant(domain), "dds_create_participant(domain " + std::to_string(domain) + ")") {}
 
 dds_entity_t Participant::topic(const std::string& name, const dds_topic_descriptor_t* descriptor) {
@@ -306,7 +319,8 @@ void Participant::publish_entities_info() {
   if (result < 0) throw DdsError(std::string("dds_write(") + kDiscoveryInfoTopic + ")", result);
 }
 
-WaitSet::WaitSet(Participant& participant) : waitset_(dds_create_waitset(participant.get()), "dds_create_waitset") {}
+WaitSet::WaitSet(Participant& participant)
+    : waitset_(dds_create_waitset(participant.get()), "dds_create_waitset"), schedule_(participant.link_schedule()) {}
 
 void WaitSet::attach(dds_entity_t condition) {
   const dds_return_t result = dds_waitset_attach(waitset_.get(), condition, condition);
@@ -314,6 +328,9 @@ void WaitSet::attach(dds_entity_t condition) {
 }
 
 bool WaitSet::wait(double seconds) {
+  if (schedule_) {
+    if (const std::optional<double> left = schedule_->wait_left(dds_time())) seconds = std::min(seconds, *left);
+  }
   const auto timeout = static_cast<dds_duration_t>(std::llround(std::max(0.0, seconds) * 1e9));
   return dds_waitset_wait(waitset_.get(), nullptr, 0, timeout) > 0;
 }

@@ -20,6 +20,7 @@
 #include <stdexcept>
 
 #include "formation/core/validation.hpp"
+#include "formation/dds/link.hpp"
 #include "formation/dds/entities.hpp"
 #include "formation/dds/messages.hpp"
 #include "formation/dds/nodes.hpp"
@@ -347,7 +348,12 @@ std::vector<Member> start_processes(const LaunchOptions& options, const Plan& pl
                                     std::ostream& out) {
   const std::string executable = options.executable.empty() ? current_executable() : options.executable;
   std::vector<std::string> common{
-      "--domain", std::to_string(domain), "--reply-timeout", number(options.reply_timeout), "--run-id", run_id};
+      "--domain", std::to_string(domain), "--reply-timeout", number(options.reply_timeout), "--run-id", run_id,
+      "--rate",   number(options.rate)};
+  if (const LinkParams link = parse_link(options.link); link.enabled()) {
+    common.push_back("--link");
+    common.push_back(to_string(link));
+  }
   if (!options.scenario_file.empty()) common.insert(common.begin(), options.scenario_file);
   std::vector<Member> members;
   const auto start = [&](const std::string& name, bool is_world, std::vector<std::string> args) {
@@ -361,7 +367,7 @@ std::vector<Member> start_processes(const LaunchOptions& options, const Plan& pl
   };
   // The world writes its files into the launch's stage, which the launch puts in place once every
   // process has completed.
-  std::vector<std::string> world{"world", "--out", stage.string(), "--rate", number(options.rate)};
+  std::vector<std::string> world{"world", "--out", stage.string()};
   if (!options.write_report) world.push_back("--no-report");
   if (options.allow_infeasible) world.push_back("--allow-infeasible");
   if (record_file != nullptr) {

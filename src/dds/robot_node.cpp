@@ -58,9 +58,9 @@ class RobotNode {
         log_(log),
         times_(sample_times(run_duration(scenario, plan), scenario.sim.dt), scenario.sim.dt),
         period_(ranging_period(scenario)),
-        participant_(options.domain, options.run_id),
-        joints_(participant_, topic_name(name_, RobotTopic::joint_states), QosProfile::ros_default),
-        uwb_(participant_, topic_name(name_, RobotTopic::uwb_ranges), QosProfile::ros_default),
+        participant_(options.domain, options.run_id, options.link),
+        joints_(participant_, topic_name(name_, RobotTopic::joint_states), QosProfile::latest_state),
+        uwb_(participant_, topic_name(name_, RobotTopic::uwb_ranges), QosProfile::latest_state),
         cmd_(participant_, topic_name(name_, RobotTopic::cmd_vel), QosProfile::ros_default),
         odom_(participant_, topic_name(name_, RobotTopic::odom), QosProfile::ros_default),
         status_(participant_, topic_name(name_, RobotTopic::status), QosProfile::ros_default),
@@ -70,7 +70,7 @@ class RobotNode {
     waitset_.attach(joints_.condition());
     waitset_.attach(uwb_.condition());
     if (!parent_.empty()) {
-      parent_in_.emplace(participant_, topic_name(parent_, RobotTopic::frame_broadcast), QosProfile::ros_default);
+      parent_in_.emplace(participant_, topic_name(parent_, RobotTopic::frame_broadcast), QosProfile::latest_state);
       waitset_.attach(parent_in_->condition());
     }
     participant_.announce_node(name_);  // `ros2 node list` shows /<robot>
@@ -78,7 +78,9 @@ class RobotNode {
 
   int run() {
     info("started: robot " + name_ + (parent_.empty() ? " (formation leader)" : ", follows " + parent_) + ", domain " +
-         std::to_string(options_.domain) + ", " + std::to_string(times_.size()) + " steps");
+         std::to_string(options_.domain) + ", " + std::to_string(times_.size()) + " steps" +
+         (real_time() ? ", real time (acting on the newest messages, never waiting for one)" : ", lock step"));
+    if (participant_.link()) info("emulated link (test only): " + to_string(*participant_.link()));
     if (!wait_for_first_step()) return finish(kExitStopped);
     while (!stop_requested()) {
       poll();
@@ -98,7 +100,8 @@ class RobotNode {
         process_step(it->first, it->first == latest);
       }
       joint_buffer_.erase(joint_buffer_.begin(), joint_buffer_.upper_bound(latest));
-      uwb_buffer_.erase(uwb_buffer_.begin(), uwb_buffer_.upper_bound(latest));
+      // In real time, ranges that arrive after their step's encoders are fused at the next step.
+      if (!real_time()) uwb_buffer_.erase(uwb_buffer_.begin(), uwb_buffer_.upper_bound(latest));
       if (latest + 1 == times_.size()) {
         info("answered the run's last step (t = " + format_time(times_.at(latest)) + " s)");
         return finish(kExitOk);
@@ -113,6 +116,10 @@ class RobotNode {
   }
 
   void info(const std::string& text) { log_line(log_, name_ + ": " + text); }
+
+  /// --rate > 0: the world follows the clock, and so does the node: it acts on each step's encoders as
+  /// they arrive, with the newest ranges and parent state it has, and waits for nothing.
+  [[nodiscard]] bool real_time() const noexcept { return options_.rate > 0.0; }
 
   /// Connected in both directions to the world (and to the parent and the children): then READY.
   [[nodiscard]] std::string missing_connections() const {
@@ -137,6 +144,7 @@ class RobotNode {
       poll();
       if (!joint_buffer_.empty()) return true;
       const std::string missing = missing_connections();
+      ready_at_start_ = missing.empty();
       if (missing.empty()) {
         if (!announced) info("connected; ready");
         announced = true;
@@ -173,16 +181,19 @@ class RobotNode {
       if (!checked.ok()) return drop(uwb_.topic(), checked.reason);
       const std::optional<std::size_t> step = times_.index_of(checked.value.t);
       if (!step) return drop(uwb_.topic(), DropReason::malformed);
-      if (last_step_ && *step <= *last_step_) return drop(uwb_.topic(), DropReason::stale);
+      const std::optional<std::size_t> used = real_time() ? last_ranges_step_ : last_step_;
+      if (used && *step <= *used) return drop(uwb_.topic(), DropReason::stale);
       uwb_buffer_[*step] = checked.value.value;
     });
     if (parent_in_) {
       parent_in_->take_each([&](const FrameBroadcastMsg& msg) {
         const auto checked = check_frame_broadcast(msg);
         if (!checked.ok()) return drop(parent_in_->topic(), checked.reason);
-        // Not ahead of the world's clock by more than a step (the world may be one step on).
+        // Not ahead of the world's clock by more than a step (the world may be one step on), plus, on an
+        // emulated link, what its jitter lets a state overtake the world's encoders by.
         const double now = latest_world_step_ ? times_.at(*latest_world_step_) : 0.0;
-        if (checked.value.t > now + 1.5 * times_.dt()) return drop(parent_in_->topic(), DropReason::future);
+        const double jitter = participant_.link() ? 2.0 * participant_.link()->jitter * options_.rate : 0.0;
+        if (checked.value.t > now + 1.5 * times_.dt() + jitter) return drop(parent_in_->topic(), DropReason::future);
         parent_buffer_.emplace(checked.value.t, checked.value);
         if (!wait_for_parent_) {
           info("state from " + parent_ + " again (t = " + format_time(checked.value.t) + " s)");
@@ -200,6 +211,12 @@ class RobotNode {
 
   [[nodiscard]] bool ranging(std::size_t step) const noexcept { return step % period_ == 0; }
 
+  /// The newest ranges buffered for a step up to `step`.
+  [[nodiscard]] std::map<std::size_t, std::vector<RangeMeasurement>>::iterator newest_ranges(std::size_t step) {
+    auto after = uwb_buffer_.upper_bound(step);
+    return after == uwb_buffer_.begin() ? uwb_buffer_.end() : std::prev(after);
+  }
+
   /// A broadcast of the parent for the step's time is buffered.
   [[nodiscard]] bool have_parent_state(std::size_t step) const {
     const double t = times_.at(step);
@@ -209,7 +226,7 @@ class RobotNode {
 
   /// Waits (bounded) for the ranges and the parent's state of a ranging step.
   void wait_for_step_inputs(std::size_t step) {
-    if (!ranging(step)) return;
+    if (!ranging(step) || real_time()) return;
     const double t = times_.at(step);
     if (!uwb_buffer_.contains(step) &&
         !wait_until([&] { return uwb_buffer_.contains(step); }, options_.reply_timeout)) {
@@ -240,15 +257,24 @@ class RobotNode {
   /// One step of the agent; `answer` publishes its outputs (the latest step only, when catching up).
   void process_step(std::size_t step, bool answer) {
     const double t = times_.at(step);
-    const auto ranges = uwb_buffer_.find(step);
-    const bool have_ranges = ranging(step) && ranges != uwb_buffer_.end();
+    // Lock step: this ranging step's ranges. Real time: the newest not fused yet, fused once.
+    std::vector<RangeMeasurement> step_ranges;
+    const auto ranges = real_time() ? newest_ranges(step) : uwb_buffer_.find(step);
+    const bool have_ranges = (real_time() || ranging(step)) && ranges != uwb_buffer_.end();
+    if (have_ranges) step_ranges = ranges->second;
+    if (have_ranges && real_time()) {
+      last_ranges_step_ = ranges->first;
+      uwb_buffer_.erase(uwb_buffer_.begin(), std::next(ranges));
+    }
     const auto until = parent_buffer_.upper_bound(t + 0.25 * times_.dt());
     if (!agent_) {
-      if (step == 0) {
+      // In real time the first steps' encoders may be lost: a node that was ready at the start still
+      // starts where the plan puts its robot, which has not moved yet.
+      if (step == 0 || (real_time() && ready_at_start_ && t <= scenario_.control.parent_timeout)) {
         agent_.emplace(agent_params_, name_, reference_, initial_poses(plan_).at(index_), parent_offset());
       } else {
         // Joining a run under way (a restart): wait for a UWB fix to know where the robot is.
-        const UwbFix fix = have_ranges ? uwb_fix(scenario_.uwb, ranges->second) : UwbFix{};
+        const UwbFix fix = have_ranges ? uwb_fix(scenario_.uwb, step_ranges) : UwbFix{};
         if (fix.status != UwbStatus::ok) {
           parent_buffer_.erase(parent_buffer_.begin(), until);
           return;
@@ -263,7 +289,7 @@ class RobotNode {
       agent_->on_odometry(joint_buffer_.at(step), t - *last_step_time_);
     }
     const WheelSpeeds wheels = joint_buffer_.at(step);
-    if (have_ranges) static_cast<void>(agent_->on_ranges(ranges->second));
+    if (have_ranges) static_cast<void>(agent_->on_ranges(step_ranges));
     // The parent's broadcasts up to this step, in time order; RobotAgent drops the implausible ones.
     for (auto it = parent_buffer_.begin(); it != until; ++it) static_cast<void>(agent_->on_parent_state(it->second));
     parent_buffer_.erase(parent_buffer_.begin(), until);
@@ -338,6 +364,25 @@ class RobotNode {
     info("dropped " + std::to_string(dropped_total()) + " messages" +
          (agent_ ? " (" + std::to_string(agent_->dropped_messages()) + " implausible leader states)" : std::string()) +
          detail);
+    if (agent_ && parent_in_) {
+      const GapReport& gaps = agent_->gaps();
+      info("rode out " + std::to_string(gaps.count) + " gaps in " + parent_ + "'s state (" + format_time(gaps.total_s) +
+           " s in all, the longest carried " + format_time(gaps.longest_s) + " s beyond " +
+           format_time(1.5 / scenario_.uwb.rate) + " s, uncertainty up to " + format_time(gaps.max_uncertainty_m) +
+           " m)");
+    }
+    if (participant_.link()) {
+      std::string counts;
+      const auto add = [&](const auto& reader) {
+        if (!reader.link()) return;
+        counts += (counts.empty() ? "" : ", ") + reader.topic() + " " + std::to_string(reader.link()->lost()) + " of " +
+                  std::to_string(reader.link()->samples());
+      };
+      add(joints_);
+      add(uwb_);
+      if (parent_in_) add(*parent_in_);
+      info("emulated link: samples lost " + counts);
+    }
     const std::uint64_t other_run =
         joints_.other_run_samples() + uwb_.other_run_samples() + (parent_in_ ? parent_in_->other_run_samples() : 0);
     if (other_run > 0) {
@@ -379,6 +424,8 @@ class RobotNode {
   std::map<std::size_t, std::vector<RangeMeasurement>> uwb_buffer_;
   std::multimap<double, FrameBroadcast> parent_buffer_;
   std::optional<std::size_t> last_step_;
+  std::optional<std::size_t> last_ranges_step_;  ///< real time: the step of the last ranges fused
+  bool ready_at_start_{false};                   ///< said READY before the run's first step arrived
   std::optional<double> last_step_time_;
   std::optional<std::size_t> latest_world_step_;
   std::optional<AgentStatus> last_status_;

@@ -44,9 +44,9 @@ struct Link {
         depth(tree_depth),
         joints(participant, topic_name(name, RobotTopic::joint_states), QosProfile::ros_default),
         uwb(participant, topic_name(name, RobotTopic::uwb_ranges), QosProfile::ros_default),
-        cmd(participant, topic_name(name, RobotTopic::cmd_vel), QosProfile::ros_default),
-        odom(participant, topic_name(name, RobotTopic::odom), QosProfile::ros_default),
-        status(participant, topic_name(name, RobotTopic::status), QosProfile::ros_default) {}
+        cmd(participant, topic_name(name, RobotTopic::cmd_vel), QosProfile::latest_state),
+        odom(participant, topic_name(name, RobotTopic::odom), QosProfile::latest_state),
+        status(participant, topic_name(name, RobotTopic::status), QosProfile::latest_state) {}
 
   std::string name;
   std::size_t depth{0};
@@ -101,7 +101,7 @@ class WorldNode {
         world_(scenario, names_, starts_),
         times_(sample_times(run_duration(scenario, plan), scenario.sim.dt), scenario.sim.dt),
         period_(ranging_period(scenario)),
-        participant_(options.domain, options.run_id),
+        participant_(options.domain, options.run_id, options.link),
         clock_(participant_, std::string(kClockTopic), QosProfile::ros_clock),
         waitset_(participant_) {
     links_.reserve(names_.size());
@@ -131,16 +131,15 @@ class WorldNode {
          std::to_string(times_.size()) + " steps of " + fixed(times_.dt(), 3) + " s (" +
          fixed(times_.at(times_.size() - 1), 1) + " s simulated)" +
          (options_.rate > 0.0 ? ", paced at " + fixed(options_.rate, 1) + "x real time" : ""));
+    if (participant_.link()) info("emulated link (test only): " + to_string(*participant_.link()));
     if (!wait_for_nodes()) return finish_stopped();
     SimResult result = start_result();
     const Clock::time_point start = Clock::now();
+    start_ = start;
     const std::size_t progress_every = std::max<std::size_t>(1, times_.size() / 20);
     for (std::size_t k = 0; k < times_.size(); ++k) {
       const double t = times_.at(k);
-      if (options_.rate > 0.0) {
-        std::this_thread::sleep_until(
-            start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(t / options_.rate)));
-      }
+      if (options_.rate > 0.0) std::this_thread::sleep_until(wall_time_of(t));
       std::vector<std::vector<RangeMeasurement>> ranges = publish_measurements(k);
       if (!collect_answers(k)) return finish_stopped();
       apply_commands(k);
@@ -167,6 +166,11 @@ class WorldNode {
   }
 
   void info(const std::string& text) { log_line(log_, "world: " + text); }
+
+  /// --rate > 0: when the step at simulated time t is due on the wall clock.
+  [[nodiscard]] Clock::time_point wall_time_of(double t) const {
+    return start_ + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(t / options_.rate));
+  }
 
   void event(double t, const std::string& robot, const std::string& what, const std::string& text) {
     events_.push_back({{"t", t}, {"robot", robot}, {"event", what}});
@@ -316,21 +320,28 @@ class WorldNode {
     link.dropped.record(reason);
   }
 
-  /// Waits until every live node has answered step k, or until the reply timeout. False when stopped.
+  /// Waits until every live node has answered step k, or until the reply timeout (lock step) or the
+  /// next step's time (real time). False when stopped.
   bool collect_answers(std::size_t k) {
     std::size_t depth = 0;
     for (const Link& link : links_) {
       if (link.live) depth = std::max(depth, link.depth);
     }
-    const double timeout = options_.reply_timeout * static_cast<double>(depth + 1) + 0.25;
+    // A margin for a loaded machine, no more than one reply timeout: a short timeout bounds each step's
+    // wait, which is what a lock-step run under loss pays for every message lost.
+    const double timeout =
+        options_.reply_timeout * static_cast<double>(depth + 1) + std::min(0.25, options_.reply_timeout);
+    const bool real_time = options_.rate > 0.0;
     const Clock::time_point start = Clock::now();
+    const Clock::time_point next_step = real_time && k + 1 < times_.size() ? wall_time_of(times_.at(k + 1)) : start;
     for (;;) {
       if (stop_requested()) return false;
       poll(k);
       bool all = true;
       for (const Link& link : links_) all = all && (!link.live || link.answered(k));
       if (all) break;
-      const double left = timeout - seconds_since(start);
+      const double left = real_time ? std::chrono::duration<double>(next_step - Clock::now()).count()
+                                    : timeout - seconds_since(start);
       if (left <= 0.0) break;
       static_cast<void>(waitset_.wait(std::min(left, 0.05)));
     }
@@ -339,6 +350,21 @@ class WorldNode {
       const bool answered = link.answered(k);
       // A node that answers this step or the one before is back in step: wait for it from now on.
       const bool recent = link.status_step && *link.status_step + 1 >= k && link.odom_step == link.status_step;
+      if (real_time) {
+        // In real time an answer may come late or not at all: a node is lost only when nothing of it has
+        // come for the failsafe's timeout, and back with its next answer.
+        const double silent = link.status_step ? t - times_.at(*link.status_step) : t;
+        if (link.live && silent > scenario_.control.parent_timeout) {
+          link.live = false;
+          event(t, link.name, "lost",
+                "no answer for more than " + fixed(scenario_.control.parent_timeout) + " s (t = " + fixed(t) + " s)");
+        } else if (!link.live && silent <= scenario_.control.parent_timeout) {
+          link.live = true;
+          event(t, link.name, "rejoined", "its node answers again (t = " + fixed(t) + " s)");
+        }
+        ++(answered ? link.answers : link.missed);
+        continue;
+      }
       if (link.live && !answered) {
         link.live = false;
         event(t, link.name, "lost",
@@ -432,6 +458,8 @@ class WorldNode {
             {"wall_time_s", wall_time_},
             {"real_time_factor", wall_time_ > 0.0 ? times_.at(times_.size() - 1) / wall_time_ : 0.0},
             {"reply_timeout_s", options_.reply_timeout},
+            {"rate", options_.rate},
+            {"link", options_.link.enabled() ? nlohmann::json(to_string(options_.link)) : nlohmann::json()},
             {"robots", robots},
             {"events", events_}};
   }
@@ -498,6 +526,7 @@ class WorldNode {
   std::vector<Link> links_;
   nlohmann::json events_ = nlohmann::json::array();
   double wall_time_{0.0};
+  Clock::time_point start_;  ///< the wall time of the run's first step
 };
 
 }  // namespace

@@ -151,6 +151,112 @@ TEST(Extrapolate, OverOneBroadcastPeriodAgreesWithABruteForceIntegrator) {
   EXPECT_NEAR(frame.velocity.norm(), speed(kPeriod), kRoundoff);
 }
 
+TEST(ExtrapolateOverGap, OnACircleIsTheClosedFormArcBeforeDuringAndLongAfterTheGap) {
+  // Seeded states on circles (accel = α = 0): the state carried over any gap stays on its circle, and
+  // the uncertainty is ½·a·(τ − horizon)² beyond the horizon.
+  constexpr double kHorizon = 0.15;
+  constexpr double kMaxAccel = 0.5;
+  std::mt19937_64 random(26);
+  std::uniform_real_distribution<double> coordinate(-50.0, 50.0);
+  std::uniform_real_distribution<double> angle(-std::numbers::pi, std::numbers::pi);
+  std::uniform_real_distribution<double> speed(-1.5, 1.5);
+  std::uniform_real_distribution<double> turn(-1.0, 1.0);
+  std::uniform_real_distribution<double> age(0.0, 2.0);
+  for (int i = 0; i < 200; ++i) {
+    const Pose2 start{coordinate(random), coordinate(random), angle(random)};
+    const FrameBroadcast state{10.0, start, speed(random), turn(random), 0.0, 0.0};
+    const double tau = age(random);
+    const GapExtrapolation carried = extrapolate_over_gap(state, state.t + tau, kHorizon, kMaxAccel);
+    const Eigen::Vector3d expected = exact_arc(start, state.v, state.omega, tau);
+    const auto where = ::testing::Message() << "v " << state.v << " ω " << state.omega << " τ " << tau;
+    EXPECT_NEAR(carried.frame.position.x(), expected.x(), kRoundoff) << where;
+    EXPECT_NEAR(carried.frame.position.y(), expected.y(), kRoundoff) << where;
+    EXPECT_NEAR(wrap_angle(carried.frame.heading - expected.z()), 0.0, kRoundoff) << where;
+    // On its circle: at the radius |v/ω| from the centre the state's pose and turn define.
+    if (std::abs(state.omega) > 1e-3) {
+      const double radius = state.v / state.omega;
+      const Eigen::Vector2d centre(start.x - radius * std::sin(start.heading), start.y + radius * std::cos(start.heading));
+      EXPECT_NEAR((carried.frame.position - centre).norm(), std::abs(radius), 1e-7) << where;
+    }
+    EXPECT_NEAR(carried.frame.velocity.norm(), std::abs(state.v), kRoundoff) << where;
+    const double gap = std::max(0.0, tau - kHorizon);
+    EXPECT_NEAR(carried.gap, gap, kRoundoff) << where;
+    EXPECT_NEAR(carried.uncertainty, 0.5 * kMaxAccel * gap * gap, kRoundoff) << where;
+  }
+}
+
+TEST(ExtrapolateOverGap, HoldsTheSpeedAndTurnRateReachedAtTheHorizon) {
+  constexpr double kHorizon = 0.15;
+  const FrameBroadcast state{3.0, {1.0, -2.0, 0.4}, 0.8, 0.2, 0.3, -0.1};
+  // Before the horizon: extrapolate() itself, bit for bit (what a run without gaps computes).
+  for (const double tau : {0.0, 0.05, 0.1, kHorizon}) {
+    const GapExtrapolation carried = extrapolate_over_gap(state, state.t + tau, kHorizon, 0.5);
+    const FrameMotion plain = extrapolate(state, state.t + tau);
+    EXPECT_TRUE(carried.frame.position == plain.position) << tau;
+    EXPECT_EQ(carried.frame.heading, plain.heading);
+    EXPECT_EQ(carried.gap, 0.0);
+    EXPECT_EQ(carried.uncertainty, 0.0);
+  }
+  // Beyond it: the arc of the speed and turn rate at the horizon, from the pose there.
+  const FrameMotion edge = extrapolate(state, state.t + kHorizon);
+  const double v = state.v + state.accel * kHorizon;
+  const double omega = state.omega + state.alpha * kHorizon;
+  for (const double tau : {kHorizon + 1e-9, 0.3, 0.5, 2.0}) {
+    const GapExtrapolation carried = extrapolate_over_gap(state, state.t + tau, kHorizon, 0.5);
+    const Eigen::Vector3d expected =
+        exact_arc({edge.position.x(), edge.position.y(), edge.heading}, v, omega, tau - kHorizon);
+    EXPECT_NEAR(carried.frame.position.x(), expected.x(), kRoundoff) << tau;
+    EXPECT_NEAR(carried.frame.position.y(), expected.y(), kRoundoff) << tau;
+    EXPECT_NEAR(wrap_angle(carried.frame.heading - expected.z()), 0.0, kRoundoff) << tau;
+    EXPECT_NEAR(carried.frame.velocity.norm(), v, kRoundoff) << tau;
+    EXPECT_NEAR(carried.frame.omega, omega, kRoundoff) << tau;
+    EXPECT_EQ(carried.frame.alpha, 0.0);
+  }
+}
+
+TEST(RobotAgent, FollowerRidesOutAGapInItsLeadersStatesAndCountsIt) {
+  const Scenario s = short_scenario();
+  const Plan plan = plan_scenario(s);
+  const std::size_t left = index(plan, "left");
+  const PlanReference reference(plan, left);
+  RobotAgent agent = make_agent(s, plan, reference, left, initial_poses(plan)[left]);
+  const double dt = s.sim.dt;
+  // States every 0.1 s, but none in (5 s, 5.4 s) and (8 s, 8.3 s): two gaps, shorter than the timeout.
+  const auto heard = [](int k) { return k % 10 == 0 && !(k > 500 && k < 540) && !(k > 800 && k < 830); };
+  const double horizon = 1.5 / s.uwb.rate;
+  // The tally the agent must keep, counted here step by step from the ages of the states.
+  GapReport expected;
+  bool in_gap = false;
+  double last_heard = 0.0;
+  VelocityCommand previous;
+  for (int k = 0; k <= 1000; ++k) {
+    const double t = k * dt;
+    if (k > 0) agent.on_odometry(wheel_speeds(previous.v, previous.omega, s.robot.wheel_base), dt);
+    if (heard(k)) {
+      ASSERT_TRUE(agent.on_parent_state(planned_leader_state(plan, t)));
+      last_heard = t;
+    }
+    const AgentOutput out = agent.act(t);
+    previous = out.command;
+    EXPECT_EQ(out.status, AgentStatus::tracking) << "t = " << t;
+    const double beyond = t - last_heard - horizon;
+    if (t - last_heard > horizon) {
+      expected.count += in_gap ? 0 : 1;
+      expected.total_s += dt;
+      expected.longest_s = std::max(expected.longest_s, beyond);
+    }
+    in_gap = t - last_heard > horizon;
+  }
+  const GapReport& gaps = agent.gaps();
+  EXPECT_EQ(gaps.count, 2u);
+  EXPECT_EQ(gaps.count, expected.count);
+  EXPECT_NEAR(gaps.total_s, expected.total_s, 1e-9);
+  // The longest: the state of 5 s carried to 5.39 s, 0.24 s beyond the 0.15 s horizon.
+  EXPECT_NEAR(gaps.longest_s, 0.24, 1e-9);
+  EXPECT_NEAR(gaps.longest_s, expected.longest_s, 1e-12);
+  EXPECT_NEAR(gaps.max_uncertainty_m, 0.5 * s.control.max_decel * 0.24 * 0.24, 1e-9);
+}
+
 TEST(Plausible, RejectsNonFiniteStaleAndImpossibleStates) {
   const FrameBroadcast good{2.0, {1.0, 2.0, 0.3}, 1.0, 0.2, 0.1, 0.0};
   EXPECT_TRUE(plausible(good, 1.0, 5.0, 20.0));

@@ -22,6 +22,22 @@ struct FrameBroadcast {
 /// angular acceleration (the message arrives at the UWB rate; the controllers run at every step).
 [[nodiscard]] FrameMotion extrapolate(const FrameBroadcast& state, double t);
 
+/// A parent's state carried forward to time t, over a gap in its broadcasts when t is more than
+/// `horizon` after it.
+struct GapExtrapolation {
+  FrameMotion frame;
+  double gap{0.0};          ///< s by which t is beyond the horizon (0: no gap)
+  double uncertainty{0.0};  ///< m: ½·max_accel·gap², how far a parent that changed its speed by up to
+                            ///< max_accel at the horizon would be from frame.position
+};
+
+/// Up to `horizon` after the state (its broadcasts' period, with room for one late), extrapolate();
+/// beyond it, the motion at the horizon held: its speed and turn rate constant, along their arc (closed
+/// form), so that a gap does not run the state's accelerations on without bound. Continuous at the
+/// horizon; equal to extrapolate() before it.
+[[nodiscard]] GapExtrapolation extrapolate_over_gap(const FrameBroadcast& state, double t, double horizon,
+                                                    double max_accel);
+
 /// A broadcast's fields are finite, its speeds within `max_speed`/`max_omega`, and it is not older than
 /// `latest_t` (a time in the past is stale): the check every receiver makes before acting on it.
 [[nodiscard]] bool plausible(const FrameBroadcast& state, double latest_t, double max_speed, double max_omega);

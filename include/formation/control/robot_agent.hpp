@@ -31,6 +31,16 @@ struct AgentOutput {
   VelocityCommand safety_change;             ///< the filtered command minus the tracking law's
 };
 
+/// How a follower rode out gaps in its parent's broadcasts (extrapolate_over_gap): a gap begins when the
+/// newest state is older than the gap horizon (1.5 broadcast periods) and ends with the next state or
+/// with the failsafe (control.leader_timeout).
+struct GapReport {
+  std::size_t count{0};           ///< gaps begun
+  double total_s{0.0};            ///< s of control steps within a gap
+  double longest_s{0.0};          ///< s: the longest a state was carried beyond the horizon
+  double max_uncertainty_m{0.0};  ///< m: the largest GapExtrapolation::uncertainty
+};
+
 class RobotAgent {
  public:
   /// The formation's leader when `parent_offset` is empty: it tracks `reference`. A follower builds its
@@ -68,11 +78,14 @@ class RobotAgent {
   [[nodiscard]] const UwbFix& last_fix() const noexcept { return localizer_.last_fix(); }
   [[nodiscard]] const std::string& name() const noexcept { return name_; }
   [[nodiscard]] std::size_t dropped_messages() const noexcept { return dropped_messages_; }
+  [[nodiscard]] const GapReport& gaps() const noexcept { return gaps_; }
 
  private:
   [[nodiscard]] bool is_follower() const noexcept { return parent_offset_.has_value(); }
   /// The failsafe of a follower whose parent went silent: brake along the current curvature, then hold.
   [[nodiscard]] AgentOutput brake(double t, double elapsed);
+  /// Counts the control steps that carried the parent's state over a gap (GapReport).
+  void track_gap(const GapExtrapolation& carried, double elapsed) noexcept;
   /// The safety filter on output.command against the neighbours heard, extrapolated to t.
   void keep_clear(double t, AgentOutput& output) noexcept;
   /// The control law's command for `reference`: open loop (the paper) or Kanayama's feedback.
@@ -92,6 +105,8 @@ class RobotAgent {
   VelocityCommand last_command_;
   double last_step_time_{0.0};
   std::size_t dropped_messages_{0};
+  GapReport gaps_;
+  bool in_gap_{false};
   // The pursuit laws' reference path: the planned positions at the grid times k·kPathStep around now
   // (planned_ holds k = first_planned_, first_planned_ + 1, ...) and the window moved onto the on-line
   // reference, kept between steps so that each step evaluates only the grid times it newly needs.

@@ -6,6 +6,7 @@
 // the role loops in nodes.hpp use it.
 
 #include <dds/dds.h>
+#include <dds/ddsi/ddsi_serdata.h>
 
 #include <array>
 #include <atomic>
@@ -14,6 +15,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <queue>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -22,6 +24,7 @@
 #include <vector>
 
 #include "formation/core/enum_names.hpp"
+#include "formation/dds/link.hpp"
 
 #include "rmw_dds_common.h"  // generated from dds/idl/rmw_dds_common.idl
 
@@ -56,6 +59,8 @@ class Entity {
 enum class QosProfile {
   ros_default,         ///< rmw_qos_profile_default: reliable, volatile, keep last 10
   ros_clock,           ///< rclcpp::ClockQoS: best effort, volatile, keep last 1
+  latest_state,        ///< the formation's readers of high-rate state: best effort, volatile, keep last 1 (the
+                       ///< newest sample wins; nothing is retransmitted or queued)
   ros_discovery_info,  ///< rmw_dds_common's ros_discovery_info: reliable, transient local, writers keep
                        ///< last 1, readers keep all
 };
@@ -74,6 +79,7 @@ using ParticipantEntitiesInfoMsg = rmw_dds_common_msg_dds__ParticipantEntitiesIn
 inline constexpr EnumName<QosProfile> kQosProfileNames[]{
     {QosProfile::ros_default, "reliable, volatile, keep last 10 (ROS 2 default)"},
     {QosProfile::ros_clock, "best effort, volatile, keep last 1 (ROS 2 ClockQoS)"},
+    {QosProfile::latest_state, "best effort, volatile, keep last 1 (latest state)"},
     {QosProfile::ros_discovery_info, "reliable, transient local, keep last 1 (ROS 2 ros_discovery_info)"}};
 
 /// The USER_DATA key that names the run of a formation process's reader or writer, after its type hash:
@@ -112,6 +118,19 @@ struct RunTopicFilter {
   std::atomic<std::uint64_t> other_run_samples{0};
 };
 
+/// The times at which a participant's emulated links (link.hpp) next pass a held sample on: its wait sets
+/// wake then. Used from the participant's own thread only.
+class LinkSchedule {
+ public:
+  void add(std::int64_t due) { due_.push(due); }
+  /// s until the earliest time still to come (0 when one has come: it is forgotten, the caller takes it);
+  /// none when nothing is held.
+  [[nodiscard]] std::optional<double> wait_left(std::int64_t now);
+
+ private:
+  std::priority_queue<std::int64_t, std::vector<std::int64_t>, std::greater<>> due_;
+};
+
 /// One participant in a domain (USER_DATA "enclave=/;" as rmw_cyclonedds sets it), the topics its
 /// readers and writers use (created once per name), and the GIDs of those readers and writers.
 ///
@@ -122,12 +141,18 @@ struct RunTopicFilter {
 /// cannot push the run's own samples out of a keep-last history either.
 class Participant {
  public:
-  explicit Participant(std::uint32_t domain, std::optional<std::string> run = std::nullopt);
+  /// `link`, when it emulates anything, applies to every reader created on the participant.
+  explicit Participant(std::uint32_t domain, std::optional<std::string> run = std::nullopt,
+                       const LinkParams& link = {});
 
   [[nodiscard]] dds_entity_t get() const noexcept { return participant_.get(); }
   [[nodiscard]] std::uint32_t domain() const noexcept { return domain_; }
   /// The run's verdicts; null for a participant of no run.
   [[nodiscard]] const std::shared_ptr<RunVerdicts>& verdicts() const noexcept { return verdicts_; }
+  /// The emulated link of its readers; none when off.
+  [[nodiscard]] const std::optional<LinkParams>& link() const noexcept { return link_; }
+  /// When its readers' held samples are due (null when the link is off).
+  [[nodiscard]] const std::shared_ptr<LinkSchedule>& link_schedule() const noexcept { return link_schedule_; }
   /// The filter of the topic `name` (created by topic()); null for a participant of no run.
   [[nodiscard]] RunTopicFilter* topic_filter(const std::string& name) const;
   /// The topic `name` of type `descriptor`, created on first use.
@@ -147,6 +172,8 @@ class Participant {
 
   std::uint32_t domain_;
   std::shared_ptr<RunVerdicts> verdicts_;
+  std::optional<LinkParams> link_;
+  std::shared_ptr<LinkSchedule> link_schedule_;
   std::map<std::string, std::unique_ptr<RunTopicFilter>> filters_;  ///< stable addresses, held by Cyclone
   Entity participant_;
   std::map<std::string, Entity> topics_;
@@ -223,9 +250,12 @@ class Reader {
   Reader(Participant& participant, const std::string& topic, QosProfile profile);
 
   /// Takes every sample available and calls `on_sample(const T&)` for each one that carries data from
-  /// a writer of this run (or of none). Returns how many it passed on.
+  /// a writer of this run (or of none). Returns how many it passed on. On an emulated link (link.hpp),
+  /// what it passes on are the samples whose delivery time has come; the lost ones never.
   template <typename F>
   std::size_t take_each(F&& on_sample);
+  /// The reader's emulated link; none when off.
+  [[nodiscard]] const std::optional<LinkEmulator>& link() const noexcept { return link_; }
   /// Writers of this run (or of none) matched right now.
   [[nodiscard]] std::uint32_t matched() const noexcept;
   /// Samples taken from writers of another run and not passed on.
@@ -236,10 +266,20 @@ class Reader {
   [[nodiscard]] const std::string& topic() const noexcept { return topic_; }
 
  private:
+  struct Unref {
+    void operator()(ddsi_serdata* data) const noexcept { ddsi_serdata_unref(data); }
+  };
+  using Held = std::unique_ptr<ddsi_serdata, Unref>;
+  template <typename F>
+  std::size_t take_through_link(F&& on_sample);
+
   Entity reader_;
   Entity condition_;
   std::string topic_;
   RunFilter filter_;
+  std::optional<LinkEmulator> link_;
+  std::shared_ptr<LinkSchedule> schedule_;
+  std::multimap<std::int64_t, Held> held_;  ///< by delivery time (ns, the writers' clock)
 };
 
 /// Blocks until one of the attached conditions triggers or a timeout passes.
@@ -247,11 +287,13 @@ class WaitSet {
  public:
   explicit WaitSet(Participant& participant);
   void attach(dds_entity_t condition);
-  /// Waits up to `seconds` (≥ 0). True when a condition triggered.
+  /// Waits up to `seconds` (≥ 0), and no longer than until the participant's emulated links have a
+  /// held sample due. True when a condition triggered.
   bool wait(double seconds);
 
  private:
   Entity waitset_;
+  std::shared_ptr<LinkSchedule> schedule_;
 };
 
 // --- template definitions ---
@@ -290,11 +332,15 @@ Reader<T>::Reader(Participant& participant, const std::string& topic, QosProfile
               "dds_create_reader(" + topic + ")"),
       condition_(dds_create_readcondition(reader_.get(), DDS_ANY_STATE), "dds_create_readcondition(" + topic + ")"),
       topic_(topic),
-      filter_(participant, topic) {}
+      filter_(participant, topic),
+      schedule_(participant.link_schedule()) {
+  if (participant.link() && participant.link()->applies_to(topic)) link_.emplace(*participant.link(), topic);
+}
 
 template <typename T>
 template <typename F>
 std::size_t Reader<T>::take_each(F&& on_sample) {
+  if (link_) return take_through_link(on_sample);
   constexpr std::size_t kBatch = 16;
   std::size_t passed = 0;
   filter_.update(reader_.get());
@@ -310,6 +356,43 @@ std::size_t Reader<T>::take_each(F&& on_sample) {
     }
     static_cast<void>(dds_return_loan(reader_.get(), samples, taken));
     if (static_cast<std::size_t>(taken) < kBatch) break;
+  }
+  return passed;
+}
+
+template <typename T>
+template <typename F>
+std::size_t Reader<T>::take_through_link(F&& on_sample) {
+  // The serialized samples are held (reference counted, no copy) and deserialized when delivered.
+  constexpr std::size_t kBatch = 16;
+  filter_.update(reader_.get());
+  for (;;) {
+    ddsi_serdata* data[kBatch] = {nullptr};
+    dds_sample_info_t infos[kBatch];
+    const dds_return_t taken = dds_takecdr(reader_.get(), data, kBatch, infos, DDS_ANY_STATE);
+    if (taken <= 0) break;
+    for (dds_return_t i = 0; i < taken; ++i) {
+      Held held(data[i]);
+      if (!infos[i].valid_data || !filter_.accepts_sample(reader_.get(), infos[i].publication_handle)) continue;
+      if (const std::optional<std::int64_t> at = link_->deliver_at(infos[i].source_timestamp)) {
+        schedule_->add(*at);
+        held_.emplace(*at, std::move(held));
+      }
+    }
+    if (static_cast<std::size_t>(taken) < kBatch) break;
+  }
+  struct Sample {
+    T value{};
+    ~Sample() { dds_sample_free(&value, Descriptor<T>::get(), DDS_FREE_CONTENTS); }
+  };
+  const dds_time_t now = dds_time();
+  std::size_t passed = 0;
+  while (!held_.empty() && held_.begin()->first <= now) {
+    const Held held = std::move(held_.extract(held_.begin()).mapped());
+    Sample sample;
+    if (!ddsi_serdata_to_sample(held.get(), &sample.value, nullptr, nullptr)) continue;
+    on_sample(static_cast<const T&>(sample.value));
+    ++passed;
   }
   return passed;
 }

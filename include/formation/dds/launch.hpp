@@ -40,6 +40,7 @@ struct LaunchOptions {
   NetworkMode network{NetworkMode::loopback};  ///< unless CYCLONEDDS_URI is set
   std::filesystem::path record;                ///< the run as rosbag2 MCAP, written by the world; empty: none
   std::optional<std::string> run_id;           ///< NodeOptions::run_id of every process; default: new_run_id()
+  std::string link;                            ///< NodeOptions::link of every process, as parse_link reads it
 };
 
 /// A new run id: 16 hexadecimal digits from the system's random source, so that two launches on one

@@ -16,7 +16,8 @@
 //      ranges and (followers) its leader's state of the same step: it publishes rt/<robot>/leader_state
 //      (ranging steps), rt/<robot>/cmd_vel, rt/<robot>/odom and last rt/<robot>/status.
 //   3. The world advances when every live node has answered, or when the reply timeout passes; a node
-//      that did not answer is not waited for again until it answers. A robot without a command for
+//      that did not answer is not waited for again until it answers. With --rate > 0 nothing waits:
+//      the world steps on the wall clock and each node answers each step's encoders with what it has. A robot without a command for
 //      control.leader_timeout brakes to a stop within control.max_decel.
 // The order of the computations within a step is the single-process simulator's, so a distributed
 // run computes what `formation run` computes, whatever the wall-clock timing.
@@ -30,6 +31,7 @@
 #include <vector>
 
 #include "formation/core/enum_names.hpp"
+#include "formation/dds/link.hpp"
 #include "formation/planning/plan.hpp"
 #include "formation/sim/scenario.hpp"
 
@@ -52,7 +54,11 @@ struct NodeOptions {
   /// s of wall time a node waits for a message of the current step, per level of its leader chain;
   /// the world waits (depth + 1) times this for every live node's answer.
   double reply_timeout{0.5};
-  double rate{0.0};                       ///< world: simulated s per wall s; 0 runs as fast as the nodes answer
+  /// Simulated s per wall s; 0 runs in lock step, as fast as the nodes answer. Above 0 every process
+  /// follows the clock: the world steps on time and a node acts on the newest messages it has, neither
+  /// waiting for a late one.
+  double rate{0.0};
+  LinkParams link;  ///< emulated loss and latency on every reader of the process (link.hpp); off by default
   double start_timeout{60.0};             ///< world: wall s to wait for every node before starting with those ready
   std::filesystem::path out_dir;          ///< world: the run's files; empty writes none
   bool write_report{true};                ///< world: also DIR/report.html, as `formation run`
