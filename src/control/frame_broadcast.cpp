@@ -41,7 +41,7 @@ GapExtrapolation extrapolate_over_gap(const FrameBroadcast& state, double t, dou
   held.v = state.v + state.accel * horizon;
   held.omega = edge.omega;
   result.frame = extrapolate(held, t);
-  result.gap = t - held.t;
+  result.gap = (t - state.t) - horizon;  // > 0 whenever this branch is taken, unlike t − held.t
   result.uncertainty = 0.5 * max_accel * result.gap * result.gap;
   return result;
 }

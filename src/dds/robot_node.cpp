@@ -86,6 +86,13 @@ class RobotNode {
       poll();
       watch_peers();
       if (world_gone_) {
+        // In real time the run's last steps may not have reached this node: the world ended it.
+        if (real_time() && latest_world_step_ &&
+            times_.at(*latest_world_step_) + scenario_.control.parent_timeout >= times_.at(times_.size() - 1)) {
+          info("the world has ended the run; its last steps (from t = " + format_time(times_.at(*latest_world_step_)) +
+               " s) did not reach this node");
+          return finish(kExitOk);
+        }
         info("the world's publishers are gone before the end of the run: exiting");
         return finish(kExitFailed);
       }
@@ -189,11 +196,11 @@ class RobotNode {
       parent_in_->take_each([&](const FrameBroadcastMsg& msg) {
         const auto checked = check_frame_broadcast(msg);
         if (!checked.ok()) return drop(parent_in_->topic(), checked.reason);
-        // Not ahead of the world's clock by more than a step (the world may be one step on), plus, on an
-        // emulated link, what its jitter lets a state overtake the world's encoders by.
+        // Not ahead of the world's clock by more than a step (the world may be one step on); in real time,
+        // where the world's latest encoders may be lost or late, by no more than the failsafe's timeout.
         const double now = latest_world_step_ ? times_.at(*latest_world_step_) : 0.0;
-        const double jitter = participant_.link() ? 2.0 * participant_.link()->jitter * options_.rate : 0.0;
-        if (checked.value.t > now + 1.5 * times_.dt() + jitter) return drop(parent_in_->topic(), DropReason::future);
+        const double ahead = real_time() ? scenario_.control.parent_timeout : 1.5 * times_.dt();
+        if (checked.value.t > now + ahead) return drop(parent_in_->topic(), DropReason::future);
         parent_buffer_.emplace(checked.value.t, checked.value);
         if (!wait_for_parent_) {
           info("state from " + parent_ + " again (t = " + format_time(checked.value.t) + " s)");
