@@ -501,7 +501,7 @@ TEST(DdsRuntime, FloodOfMalformedMessagesIsDroppedAndCounted) {
   Processes processes(test_domain(3));
   processes.start("run", {kFormation, "run", kShortScenario, "--out", clean_dir.string(), "--no-report"});
   SimClock clock(processes.domain());
-  start_formation(processes, dir, 4.0);
+  start_formation(processes, dir, 0.0);  // lock step, exact: what `formation run` computes
   Writer<FrameBroadcastMsg> states(clock.participant(), topic_name("leader", RobotTopic::frame_broadcast),
                                    QosProfile::ros_default);
   Writer<TwistMsg> commands(clock.participant(), topic_name("left", RobotTopic::cmd_vel), QosProfile::ros_default);

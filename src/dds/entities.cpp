@@ -46,8 +46,13 @@ std::unique_ptr<dds_qos_t, void (*)(dds_qos_t*)> make_qos(QosProfile profile, bo
       dds_qset_reliability(qos.get(), DDS_RELIABILITY_RELIABLE, DDS_INFINITY);
       break;
     case QosProfile::ros_clock:
-    case QosProfile::latest_state:
       dds_qset_history(qos.get(), DDS_HISTORY_KEEP_LAST, 1);
+      dds_qset_reliability(qos.get(), DDS_RELIABILITY_BEST_EFFORT, 0);
+      break;
+    case QosProfile::latest_state:
+      // Depth 10, not 1: another publisher on the topic (a flood, a ROS 2 tool) must not push the run's
+      // own newest sample out before it is read; the nodes act on the newest of what they take.
+      dds_qset_history(qos.get(), DDS_HISTORY_KEEP_LAST, 10);
       dds_qset_reliability(qos.get(), DDS_RELIABILITY_BEST_EFFORT, 0);
       break;
     case QosProfile::ros_discovery_info:

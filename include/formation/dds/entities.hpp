@@ -59,8 +59,8 @@ class Entity {
 enum class QosProfile {
   ros_default,         ///< rmw_qos_profile_default: reliable, volatile, keep last 10
   ros_clock,           ///< rclcpp::ClockQoS: best effort, volatile, keep last 1
-  latest_state,        ///< the formation's readers of high-rate state: best effort, volatile, keep last 1 (the
-                       ///< newest sample wins; nothing is retransmitted or queued)
+  latest_state,        ///< the formation's readers of high-rate state: best effort, volatile, keep last 10
+                       ///< (a lost sample is not repaired and holds back nothing; the newest one read wins)
   ros_discovery_info,  ///< rmw_dds_common's ros_discovery_info: reliable, transient local, writers keep
                        ///< last 1, readers keep all
 };
@@ -79,7 +79,7 @@ using ParticipantEntitiesInfoMsg = rmw_dds_common_msg_dds__ParticipantEntitiesIn
 inline constexpr EnumName<QosProfile> kQosProfileNames[]{
     {QosProfile::ros_default, "reliable, volatile, keep last 10 (ROS 2 default)"},
     {QosProfile::ros_clock, "best effort, volatile, keep last 1 (ROS 2 ClockQoS)"},
-    {QosProfile::latest_state, "best effort, volatile, keep last 1 (latest state)"},
+    {QosProfile::latest_state, "best effort, volatile, keep last 10 (latest state)"},
     {QosProfile::ros_discovery_info, "reliable, transient local, keep last 1 (ROS 2 ros_discovery_info)"}};
 
 /// The USER_DATA key that names the run of a formation process's reader or writer, after its type hash:
