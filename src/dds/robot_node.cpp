@@ -111,6 +111,9 @@ class RobotNode {
       if (!real_time()) uwb_buffer_.erase(uwb_buffer_.begin(), uwb_buffer_.upper_bound(latest));
       if (latest + 1 == times_.size()) {
         info("answered the run's last step (t = " + format_time(times_.at(latest)) + " s)");
+        // The answer went out best effort: deleting the writers at once could let the world learn of
+        // their end before their last samples. So the node stays until the world has gone (at most 2 s).
+        static_cast<void>(wait_until([&] { return joints_.matched() == 0; }, 2.0));
         return finish(kExitOk);
       }
     }
