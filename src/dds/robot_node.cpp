@@ -308,7 +308,13 @@ class RobotNode {
     last_step_ = step;
     last_step_time_ = t;
     report_status_change(output.status, t);
-    if (ranging(step)) static_cast<void>(state_out_.write(make_frame_broadcast(agent_->broadcast(t))));
+    // Once per ranging period, at its first step this node acts on: in lock step the ranging step itself;
+    // in real time the next one when that step's encoders were lost, so that a lost message does not also
+    // silence this robot's broadcast for a period.
+    if (!last_broadcast_period_ || step / period_ != *last_broadcast_period_) {
+      static_cast<void>(state_out_.write(make_frame_broadcast(agent_->broadcast(t))));
+      last_broadcast_period_ = step / period_;
+    }
     if (!answer) return;
     static_cast<void>(cmd_.write(make_twist(output.command)));
     const Eigen::Vector2d body = body_velocity(wheels, scenario_.robot.wheel_base);
@@ -435,6 +441,7 @@ class RobotNode {
   std::multimap<double, FrameBroadcast> parent_buffer_;
   std::optional<std::size_t> last_step_;
   std::optional<std::size_t> last_ranges_step_;  ///< real time: the step of the last ranges fused
+  std::optional<std::size_t> last_broadcast_period_;  ///< the ranging period (step / period) last broadcast in
   bool ready_at_start_{false};                   ///< said READY before the run's first step arrived
   std::optional<double> last_step_time_;
   std::optional<std::size_t> latest_world_step_;
