@@ -122,7 +122,7 @@ class DdsCommands final : public Commands {
         if (launch_->count("--run-id") > 0) launch_options_.run_id = launch_run_id_;
         launch_options_.write_report = !launch_no_report_;
         launch_options_.network = parse_network_mode(launch_network_);
-        static_cast<void>(parse_link(launch_options_.link));  // refused before anything starts
+        static_cast<void>(checked_link(launch_options_.link));  // refused before anything starts
         return launch(launch_options_, std::cout);
       }
       return run_node();
@@ -151,6 +151,15 @@ class DdsCommands final : public Commands {
                         "launch passes its own (default: the empty id of processes started by hand)");
   }
 
+  /// The option's refusal names the option, not the scenario file (ParameterError would be given its name).
+  static LinkParams checked_link(const std::string& spec) {
+    try {
+      return parse_link(spec);
+    } catch (const ParameterError& error) {
+      throw std::invalid_argument(error.what());
+    }
+  }
+
   static void add_network(CLI::App* command, std::string& mode) {
     command
         ->add_option("--network", mode,
@@ -163,7 +172,7 @@ class DdsCommands final : public Commands {
 
   int run_node() {
     require_valid_run_id(options_.run_id, "--run-id");
-    options_.link = parse_link(link_);
+    options_.link = checked_link(link_);
     install_stop_handlers();
     follow_launcher();
     // The Cyclone DDS configuration, for this process's participant (Cyclone reads CYCLONEDDS_URI when

@@ -397,7 +397,7 @@ class RobotNode {
       add(joints_);
       add(uwb_);
       if (parent_in_) add(*parent_in_);
-      info("emulated link: samples lost " + counts);
+      info("emulated link: samples lost " + (counts.empty() ? "on none of this node's readers (--link topic)" : counts));
     }
     const std::uint64_t other_run =
         joints_.other_run_samples() + uwb_.other_run_samples() + (parent_in_ ? parent_in_->other_run_samples() : 0);

@@ -333,7 +333,7 @@ class WorldNode {
         options_.reply_timeout * static_cast<double>(depth + 1) + std::min(0.25, options_.reply_timeout);
     const bool real_time = options_.rate > 0.0;
     const Clock::time_point start = Clock::now();
-    const Clock::time_point next_step = real_time && k + 1 < times_.size() ? wall_time_of(times_.at(k + 1)) : start;
+    const Clock::time_point next_step = real_time ? wall_time_of(times_.at(k) + times_.dt()) : start;
     for (;;) {
       if (stop_requested()) return false;
       poll(k);

@@ -46,6 +46,12 @@ if "$formation" launch --help >/dev/null 2>&1; then
     refused "--reply-timeout: 0 must be greater than 0" $command --reply-timeout 0
     # shellcheck disable=SC2086
     refused "--reply-timeout: 3601 must be at most 3600 s" $command --reply-timeout 3601
+    # shellcheck disable=SC2086
+    refused "error: --link loss: 1.5 must be within [0, 1]" $command --link loss=1.5
+    # shellcheck disable=SC2086
+    refused "error: --link: unknown key \"los\"" $command --link los=0.1
+    # shellcheck disable=SC2086
+    refused "error: --link latency + jitter: 12 s must be at most 10 s" $command --link latency=9,jitter=3
   done
   refused "--start-timeout: nan is not a finite number" node world --start-timeout nan
   refused "--start-timeout: 1e400 is not a" node world --start-timeout 1e400
