@@ -82,9 +82,9 @@ class RobotNode {
       neighbor_in_.reserve(plan.robots.size() - 1);
       for (std::size_t j = 0; j < plan.robots.size(); ++j) {
         if (j == index_) continue;
-        neighbor_in_.push_back({j, Reader<NeighborStateMsg>(participant_,
-                                                              topic_name(plan.robots[j].name, RobotTopic::neighbor_state),
-                                                              QosProfile::ros_clock)});
+        neighbor_in_.push_back(
+            {j, Reader<NeighborStateMsg>(participant_, topic_name(plan.robots[j].name, RobotTopic::neighbor_state),
+                                         QosProfile::ros_clock)});
         waitset_.attach(neighbor_in_.back().reader.condition());
       }
       neighbor_waited_.assign(plan.robots.size(), true);
@@ -477,7 +477,8 @@ class RobotNode {
       add(joints_);
       add(uwb_);
       if (parent_in_) add(*parent_in_);
-      info("emulated link: samples lost " + (counts.empty() ? "on none of this node's readers (--link topic)" : counts));
+      info("emulated link: samples lost " +
+           (counts.empty() ? "on none of this node's readers (--link topic)" : counts));
     }
     std::uint64_t other_run =
         joints_.other_run_samples() + uwb_.other_run_samples() + (parent_in_ ? parent_in_->other_run_samples() : 0);
@@ -532,9 +533,9 @@ class RobotNode {
   std::map<std::size_t, std::vector<RangeMeasurement>> uwb_buffer_;
   std::multimap<double, FrameBroadcast> parent_buffer_;
   std::optional<std::size_t> last_step_;
-  std::optional<std::size_t> last_ranges_step_;  ///< real time: the step of the last ranges fused
+  std::optional<std::size_t> last_ranges_step_;       ///< real time: the step of the last ranges fused
   std::optional<std::size_t> last_broadcast_period_;  ///< the ranging period (step / period) last broadcast in
-  bool ready_at_start_{false};                   ///< said READY before the run's first step arrived
+  bool ready_at_start_{false};                        ///< said READY before the run's first step arrived
   std::optional<double> last_step_time_;
   std::optional<std::size_t> latest_world_step_;
   std::optional<AgentStatus> last_status_;

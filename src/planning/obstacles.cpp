@@ -194,16 +194,21 @@ bool on_segment(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen:
 // Whether segments [a, b] and [c, d] share any point (crossing, touching or overlapping).
 bool segments_meet(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c,
                    const Eigen::Vector2d& d) {
+  if (segments_cross(a, b, c, d)) return true;
+  return (orientation(a, b, c) == 0 && on_segment(a, b, c)) || (orientation(a, b, d) == 0 && on_segment(a, b, d)) ||
+         (orientation(c, d, a) == 0 && on_segment(c, d, a)) || (orientation(c, d, b) == 0 && on_segment(c, d, b));
+}
+
+}  // namespace
+
+bool segments_cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c,
+                    const Eigen::Vector2d& d) {
   const double o1 = orientation(a, b, c);
   const double o2 = orientation(a, b, d);
   const double o3 = orientation(c, d, a);
   const double o4 = orientation(c, d, b);
-  if (((o1 > 0 && o2 < 0) || (o1 < 0 && o2 > 0)) && ((o3 > 0 && o4 < 0) || (o3 < 0 && o4 > 0))) return true;
-  return (o1 == 0 && on_segment(a, b, c)) || (o2 == 0 && on_segment(a, b, d)) || (o3 == 0 && on_segment(c, d, a)) ||
-         (o4 == 0 && on_segment(c, d, b));
+  return ((o1 > 0 && o2 < 0) || (o1 < 0 && o2 > 0)) && ((o3 > 0 && o4 < 0) || (o3 < 0 && o4 > 0));
 }
-
-}  // namespace
 
 std::optional<EdgeCrossing> polygon_self_intersection(const std::vector<Eigen::Vector2d>& vertices) {
   const std::size_t n = vertices.size();

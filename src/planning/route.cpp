@@ -32,25 +32,12 @@ namespace {
 
 double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 
-double turn(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c) {
-  return cross2(b - a, c - a);
-}
-
-bool segments_cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c,
-                    const Eigen::Vector2d& d) {
-  const double o1 = turn(a, b, c);
-  const double o2 = turn(a, b, d);
-  const double o3 = turn(c, d, a);
-  const double o4 = turn(c, d, b);
-  return ((o1 > 0.0 && o2 < 0.0) || (o1 < 0.0 && o2 > 0.0)) && ((o3 > 0.0 && o4 < 0.0) || (o3 < 0.0 && o4 > 0.0));
-}
-
 // Distance between segments [a, b] and [c, d]: zero where they cross, else the nearest endpoint's.
 double segments_distance(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c,
                          const Eigen::Vector2d& d) {
   if (segments_cross(a, b, c, d)) return 0.0;
-  return std::min({segment_distance(a, c, d), segment_distance(b, c, d), segment_distance(c, a, b),
-                   segment_distance(d, a, b)});
+  return std::min(
+      {segment_distance(a, c, d), segment_distance(b, c, d), segment_distance(c, a, b), segment_distance(d, a, b)});
 }
 
 // The obstacles as circles and polygon edges in a uniform grid, each registered in every cell its box
@@ -144,7 +131,7 @@ class SegmentIndex {
           stamp_[i] = epoch_;
           const Item& item = items_[i];
           const double d = item.radius >= 0.0 ? segment_distance(item.a, a, b) - item.radius
-                                               : segments_distance(a, b, item.a, item.b);
+                                              : segments_distance(a, b, item.a, item.b);
           if (d < radius_) return false;
         }
       }
@@ -413,8 +400,8 @@ std::string list_text(const std::vector<std::string>& labels) {
 
 // Why no route joins `from` and `to` at `radius`: the widest radius that still finds one (bisection), the
 // passage that limits it, and the obstacles that close the way at `radius`.
-void explain_blocked(const ObstacleField& field, const Eigen::Vector2d& from, const Eigen::Vector2d& to,
-                     double radius, Route& route) {
+void explain_blocked(const ObstacleField& field, const Eigen::Vector2d& from, const Eigen::Vector2d& to, double radius,
+                     Route& route) {
   double low = 0.0;
   double high = radius;
   std::vector<Eigen::Vector2d> best;

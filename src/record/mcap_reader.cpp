@@ -1,6 +1,5 @@
 #include "formation/record/mcap_reader.hpp"
 
-#include <zlib.h>
 #include <zstd.h>
 
 #include <algorithm>
@@ -11,33 +10,15 @@
 #include <memory>
 #include <string_view>
 
+#include "mcap_format.hpp"
+
 namespace formation::record {
 
 namespace {
 
-// The spec's opcodes (https://mcap.dev/spec#records) that the reader acts on.
-enum Opcode : std::uint8_t {
-  kHeader = 0x01,
-  kFooter = 0x02,
-  kSchema = 0x03,
-  kChannel = 0x04,
-  kMessage = 0x05,
-  kChunk = 0x06,
-  kDataEnd = 0x0F,
-};
+using namespace mcap;
 
-constexpr std::string_view kMagic{"\x89MCAP0\r\n", 8};
 constexpr std::uint64_t kRecordPrefix = 9;  // opcode and content length
-
-std::uint32_t crc32_of(std::uint32_t crc, const char* data, std::size_t size) {
-  while (size > 0) {
-    const auto piece = static_cast<uInt>(std::min<std::size_t>(size, std::numeric_limits<uInt>::max()));
-    crc = static_cast<std::uint32_t>(::crc32(crc, reinterpret_cast<const Bytef*>(data), piece));
-    data += piece;
-    size -= piece;
-  }
-  return crc;
-}
 
 struct Schema {
   std::string name;
@@ -267,7 +248,8 @@ void read_mcap(const std::filesystem::path& path, const McapVisitor& visitor) {
       summary_crc = crc32_of(crc32_of(summary_crc, prefix.data(), prefix.size()), bytes.data(), 16);
       const auto crc = f.get<std::uint32_t>("summary_crc");
       if (crc != 0 && after_data_end && crc != summary_crc) {
-        c.fail(at, "the summary's CRC-32 is " + std::to_string(summary_crc) + ", the footer says " + std::to_string(crc));
+        c.fail(at,
+               "the summary's CRC-32 is " + std::to_string(summary_crc) + ", the footer says " + std::to_string(crc));
       }
       read(kMagic.size(), "the closing magic");
       if (bytes != kMagic) c.fail(offset, "the footer is not followed by MCAP's magic");

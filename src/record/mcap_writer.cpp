@@ -1,6 +1,5 @@
 #include "formation/record/mcap_writer.hpp"
 
-#include <zlib.h>
 #include <zstd.h>
 
 #include <algorithm>
@@ -8,26 +7,13 @@
 #include <cstring>
 #include <limits>
 
+#include "mcap_format.hpp"
+
 namespace formation::record {
 
 namespace {
 
-// The spec's opcodes (https://mcap.dev/spec#records).
-enum Opcode : std::uint8_t {
-  kHeader = 0x01,
-  kFooter = 0x02,
-  kSchema = 0x03,
-  kChannel = 0x04,
-  kMessage = 0x05,
-  kChunk = 0x06,
-  kMessageIndex = 0x07,
-  kChunkIndex = 0x08,
-  kStatistics = 0x0B,
-  kSummaryOffset = 0x0E,
-  kDataEnd = 0x0F,
-};
-
-constexpr std::string_view kMagic{"\x89MCAP0\r\n", 8};
+using namespace mcap;
 
 // Little-endian fields, as the spec lays them out.
 void u8(std::string& out, std::uint8_t value) { out.push_back(static_cast<char>(value)); }
@@ -51,17 +37,6 @@ std::string record(Opcode opcode, const std::string& content) {
   u64(out, content.size());
   out += content;
   return out;
-}
-
-std::uint32_t crc32_of(std::uint32_t crc, const char* data, std::size_t size) {
-  // zlib takes a uInt length: feed large buffers in pieces.
-  while (size > 0) {
-    const auto piece = static_cast<uInt>(std::min<std::size_t>(size, std::numeric_limits<uInt>::max()));
-    crc = static_cast<std::uint32_t>(::crc32(crc, reinterpret_cast<const Bytef*>(data), piece));
-    data += piece;
-    size -= piece;
-  }
-  return crc;
 }
 
 }  // namespace

@@ -124,7 +124,7 @@ TEST(PlanWork, AFarGoalIsRefusedByTheDefaultBudgetForItsLeadersSamples) {
   params.leader.goal = {1e5, 0.0, 0.0};
   const std::vector<FollowerSpec> followers = formation_followers(params.formation);
   EXPECT_NO_THROW(
-      require_pass_budget(params, unscaled_duration(params.leader), followers, false, 0.0, "dt", "sampling"));
+      require_pass_budget(params, unscaled_duration(params), followers, false, 0.0, "dt", "sampling"));
 }
 
 TEST(PlanWork, TimeScalingPassesTogetherDoTheirWorkWithinTheBudget) {

@@ -71,6 +71,10 @@ struct ObstacleParams {
 /// Signed distance from `p` to a disc: |p − center| − radius.
 [[nodiscard]] double circle_signed_distance(const Eigen::Vector2d& p, const Eigen::Vector2d& center, double radius);
 
+/// Whether segments [a, b] and [c, d] cross at a point inside both (touching and overlapping do not count).
+[[nodiscard]] bool segments_cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c,
+                                  const Eigen::Vector2d& d);
+
 /// Whether `p` is inside the polygon (even-odd rule, which is the interior of a simple polygon).
 [[nodiscard]] bool polygon_contains(const std::vector<Eigen::Vector2d>& vertices, const Eigen::Vector2d& p);
 
