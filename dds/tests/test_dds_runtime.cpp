@@ -324,13 +324,14 @@ TEST(DdsRuntime, APushThatWouldCollideIsKeptApartAsInTheSimulator) {
   for (const char* robot : {"leader", "left", "right"}) EXPECT_EQ(robot_entry(dds, robot).at("missed_steps"), 0);
 }
 
-/// The short scenario's world and three nodes, started one by one on the test's domain.
+/// The short scenario's world and three nodes, started one by one on the test's domain, every process at
+/// `rate` as `formation launch` starts them (0: lock step).
 void start_formation(Processes& processes, const std::filesystem::path& out, double rate) {
-  processes.node("world",
-                 {"world", kShortScenario, "--out", out.string(), "--rate", std::to_string(rate), "--no-report"});
-  processes.node("leader", {"leader", kShortScenario, "--robot", "leader"});
-  processes.node("left", {"follower", kShortScenario, "--robot", "left"});
-  processes.node("right", {"follower", kShortScenario, "--robot", "right"});
+  const std::string paced = std::to_string(rate);
+  processes.node("world", {"world", kShortScenario, "--out", out.string(), "--rate", paced, "--no-report"});
+  processes.node("leader", {"leader", kShortScenario, "--robot", "leader", "--rate", paced});
+  processes.node("left", {"follower", kShortScenario, "--robot", "left", "--rate", paced});
+  processes.node("right", {"follower", kShortScenario, "--robot", "right", "--rate", paced});
 }
 
 TEST(DdsRuntime, KilledLeaderStopsTheFollowersAndARestartedLeaderResumes) {
@@ -346,7 +347,7 @@ TEST(DdsRuntime, KilledLeaderStopsTheFollowersAndARestartedLeaderResumes) {
   const auto killed = processes.wait("leader", 10.0);
   ASSERT_TRUE(killed && killed->signaled);
   ASSERT_TRUE(clock.wait_until(restart_at, 120.0, processes));
-  processes.node("leader", {"leader", kShortScenario, "--robot", "leader"});
+  processes.node("leader", {"leader", kShortScenario, "--robot", "leader", "--rate", "3"});
   const auto world = processes.wait("world", 300.0);
   ASSERT_TRUE(world && world->success()) << "world: " << (world ? world->describe() : "still running");
   for (const char* name : {"leader", "left", "right"}) {
@@ -376,7 +377,9 @@ TEST(DdsRuntime, KilledLeaderStopsTheFollowersAndARestartedLeaderResumes) {
     const auto at = [&](double t) -> const std::map<std::string, std::string>& {
       return rows.at(static_cast<std::size_t>(std::lround(t / dt)));
     };
-    const double t_last = t_lost - dt;  // the leader's last answer (and broadcast)
+    // The leader's last answer (its broadcasts stop there or before): in real time the world declares a
+    // node lost once it has been silent for leader_timeout.
+    const double t_last = t_lost - timeout - dt;
     const double v0 = std::abs(num(at(t_last), "v"));
     const double stop_by = t_last + timeout + v0 / decel + 0.3;  // + the motors' lag
     const double bound = v0 * timeout + v0 * v0 / (2.0 * decel) + 0.1;
