@@ -1,8 +1,9 @@
 // Latency from a leader's state to its followers' commands over Cyclone DDS (docs/dds.md, point 6).
 // Not a test. This program plays the world and the leader in one process and starts N follower
-// processes (`formation node follower`) on loopback. At every step (50 Hz by default) it publishes
+// processes (`formation node follower`, in lock step, the safety filter off) on loopback. At every step (50 Hz by default) it publishes
 // each follower's encoders and UWB ranges, lets the followers block on their leader's state, then
-// publishes the leader's state and times the arrival of each follower's cmd_vel. Prints the median,
+// publishes the leader's state and times the arrival of each follower's cmd_vel (on Cyclone's receive
+// thread, a listener, as ddsperf times its round trips). Prints the median,
 // p90, p99 and max over all (step, follower) pairs, and the same for the last follower of each step.
 //
 //   bench_dds_latency [--followers 2,20] [--rate 50] [--seconds 20] [--formation PATH]
@@ -11,6 +12,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -44,6 +46,13 @@ using Clock = std::chrono::steady_clock;
 
 double microseconds(Clock::duration d) { return std::chrono::duration<double, std::micro>(d).count(); }
 
+/// A cmd_vel reader's listener: the first arrival since the arrival was reset, in Clock ticks.
+void note_arrival(dds_entity_t /*reader*/, void* arg) {
+  auto* arrived = static_cast<std::atomic<Clock::rep>*>(arg);
+  Clock::rep none = 0;
+  arrived->compare_exchange_strong(none, Clock::now().time_since_epoch().count());
+}
+
 struct Stats {
   double median{0.0}, p90{0.0}, p99{0.0}, max{0.0};
   std::size_t count{0};
@@ -66,11 +75,15 @@ Stats stats_of(std::vector<double> samples) {
 
 std::string scenario_yaml(int followers, double rate) {
   std::ostringstream out;
-  out << "# bench_dds_latency: a straight run, `followers` abreast, every step a ranging step.\n"
+  out << "# bench_dds_latency: a straight run, `followers` abreast, every step a ranging step, no safety filter.\n"
       << "leader:\n  start: {x: 0.0, y: 20.0, heading_deg: 0.0}\n  goal: {x: 100.0, y: 20.0, heading_deg: 0.0}\n"
       << "formation:\n  shape: line\n  count: " << followers << "\n  spacing: 2.0\n"
       << "sim:\n  dt: " << 1.0 / rate << "\n"
-      << "uwb:\n  rate: " << rate << "\n";
+      << "uwb:\n  rate: " << rate << "\n"
+      // In lock step a follower's safety filter waits for every other robot's state of the step before,
+      // which this world, paced whatever the answers, does not wait for: the followers would wait on
+      // each other, not on their leader's state.
+      << "safety:\n  enabled: false\n";
   return out.str();
 }
 
@@ -106,6 +119,7 @@ bool measure(int count, double rate, double seconds, const std::string& executab
   Participant participant(domain);
   Writer<FrameBroadcastMsg> state_out(participant, topic_name(names[0], RobotTopic::frame_broadcast),
                                       QosProfile::ros_default);
+  std::vector<std::atomic<Clock::rep>> arrivals(names.size() - 1);  // outlives the readers that write them
   std::vector<FollowerLink> links;
   links.reserve(names.size() - 1);
   for (std::size_t i = 1; i < names.size(); ++i) {
@@ -122,6 +136,7 @@ bool measure(int count, double rate, double seconds, const std::string& executab
                      {},
                      false});
   }
+  for (std::size_t j = 0; j < links.size(); ++j) links[j].cmd.on_data_available(&note_arrival, &arrivals[j]);
   WaitSet waitset(participant);
   for (const FollowerLink& link : links) {
     waitset.attach(link.cmd.condition());
@@ -194,6 +209,7 @@ bool measure(int count, double rate, double seconds, const std::string& executab
     const FrameBroadcastMsg state = make_frame_broadcast(leader.broadcast(t));
     // The followers now wait for the leader's state; time it from its publication to their commands.
     std::this_thread::sleep_until(begin + k * period + settle);
+    for (std::atomic<Clock::rep>& arrived : arrivals) arrived = 0;
     const Clock::time_point sent = Clock::now();
     static_cast<void>(state_out.write(state));
     std::fill(answered.begin(), answered.end(), false);
@@ -204,7 +220,9 @@ bool measure(int count, double rate, double seconds, const std::string& executab
       for (std::size_t j = 0; j < links.size(); ++j) {
         FollowerLink& link = links[j];
         link.cmd.take_each([&](const TwistMsg& msg) {
-          const double latency = microseconds(Clock::now() - sent);
+          const Clock::rep arrived = arrivals[j].load();
+          const double latency =
+              microseconds((arrived != 0 ? Clock::time_point(Clock::duration(arrived)) : Clock::now()) - sent);
           link.command = {msg.linear.x, msg.angular.z};
           if (answered[j]) return;
           answered[j] = true;

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <sstream>
 
 #include "formation/control/robot_agent.hpp"
@@ -93,17 +94,60 @@ class RobotNode {
   }
 
   int run() {
+    held_.lock();
+    // Without an emulated link, the inputs are acted on where they arrive (Cyclone's receive thread) when
+    // they complete a step; an emulated link holds samples until due, which only this thread's waits keep.
+    if (!participant_.link()) {
+      const auto listen = [this](auto& reader) { reader.on_data_available(&RobotNode::on_data, this); };
+      listen(joints_);
+      listen(uwb_);
+      if (parent_in_) listen(*parent_in_);
+      for (NeighborIn& in : neighbor_in_) listen(in.reader);
+    }
+    const int code = run_steps();
+    closed_ = true;
+    held_.unlock();
+    return code;
+  }
+
+ private:
+  /// The receive thread's turn: when the main thread is blocked in a wait, acts on the newest step if
+  /// its inputs are all there (what the main thread would do on waking, without the wake-up). When the
+  /// main thread is busy, the samples stay for its next poll.
+  static void on_data(dds_entity_t /*reader*/, void* arg) { static_cast<RobotNode*>(arg)->act_on_arrival(); }
+
+  void act_on_arrival() {
+    const std::unique_lock lock(mutex_, std::try_to_lock);
+    if (!lock.owns_lock() || closed_ || !started_) return;
+    poll();
+    if (joint_buffer_.empty()) return;
+    const std::size_t latest = joint_buffer_.rbegin()->first;
+    if (answered(latest) || !inputs_complete(latest)) return;
+    answer_up_to(latest);
+  }
+
+  /// Blocks in the wait set with the node's state released to the receive thread (act_on_arrival).
+  void wait_released(double seconds) {
+    held_.unlock();
+    static_cast<void>(waitset_.wait(seconds));
+    held_.lock();
+  }
+
+  [[nodiscard]] bool answered(std::size_t step) const { return last_step_ && *last_step_ >= step; }
+
+  int run_steps() {
     info("started: robot " + name_ + (parent_.empty() ? " (formation leader)" : ", follows " + parent_) + ", domain " +
          std::to_string(options_.domain) + ", " + std::to_string(times_.size()) + " steps" +
          (real_time() ? ", real time (acting on the newest messages, never waiting for one)" : ", lock step"));
     if (participant_.link()) info("emulated link (test only): " + to_string(*participant_.link()));
     if (!wait_for_first_step()) return finish(kExitStopped);
+    started_ = true;
     while (!stop_requested()) {
       poll();
       watch_peers();
       if (world_gone_) {
-        // In real time the run's last steps may not have reached this node: the world ended it.
-        if (real_time() && latest_world_step_ &&
+        // The run's last steps may not have reached this node (lost, or late in real time): the world ended it.
+        if (latest_world_step_ &&
             times_.at(*latest_world_step_) + scenario_.control.parent_timeout >= times_.at(times_.size() - 1)) {
           info("the world has ended the run; its last steps (from t = " + format_time(times_.at(*latest_world_step_)) +
                " s) did not reach this node");
@@ -112,21 +156,18 @@ class RobotNode {
         info("the world's publishers are gone before the end of the run: exiting");
         return finish(kExitFailed);
       }
-      if (joint_buffer_.empty() || (last_step_ && joint_buffer_.rbegin()->first <= *last_step_)) {
-        static_cast<void>(waitset_.wait(0.1));
+      if (!answered(times_.size() - 1) &&
+          (joint_buffer_.empty() || (last_step_ && joint_buffer_.rbegin()->first <= *last_step_))) {
+        wait_released(0.1);
         continue;
       }
-      const std::size_t latest = joint_buffer_.rbegin()->first;
-      wait_for_step_inputs(latest);
-      for (auto it = joint_buffer_.begin(); it != joint_buffer_.end() && it->first <= latest; ++it) {
-        if (last_step_ && it->first <= *last_step_) continue;
-        process_step(it->first, it->first == latest);
+      if (!answered(times_.size() - 1)) {
+        const std::size_t latest = joint_buffer_.rbegin()->first;
+        wait_for_step_inputs(latest);
+        answer_up_to(latest);
       }
-      joint_buffer_.erase(joint_buffer_.begin(), joint_buffer_.upper_bound(latest));
-      // In real time, ranges that arrive after their step's encoders are fused at the next step.
-      if (!real_time()) uwb_buffer_.erase(uwb_buffer_.begin(), uwb_buffer_.upper_bound(latest));
-      if (latest + 1 == times_.size()) {
-        info("answered the run's last step (t = " + format_time(times_.at(latest)) + " s)");
+      if (answered(times_.size() - 1)) {
+        info("answered the run's last step (t = " + format_time(times_.at(times_.size() - 1)) + " s)");
         // The answer went out best effort: deleting the writers at once could let the world learn of
         // their end before their last samples. So the node stays until the world has gone (at most 2 s).
         static_cast<void>(wait_until([&] { return joints_.matched() == 0; }, 2.0));
@@ -137,6 +178,17 @@ class RobotNode {
   }
 
  private:
+  /// Acts on every step buffered up to `latest`, answering `latest` only (catching up).
+  void answer_up_to(std::size_t latest) {
+    for (auto it = joint_buffer_.begin(); it != joint_buffer_.end() && it->first <= latest; ++it) {
+      if (last_step_ && it->first <= *last_step_) continue;
+      process_step(it->first, it->first == latest);
+    }
+    joint_buffer_.erase(joint_buffer_.begin(), joint_buffer_.upper_bound(latest));
+    // In real time, ranges that arrive after their step's encoders are fused at the next step.
+    if (!real_time()) uwb_buffer_.erase(uwb_buffer_.begin(), uwb_buffer_.upper_bound(latest));
+  }
+
   [[nodiscard]] std::optional<OffsetSchedule> parent_offset() const {
     return index_ == 0 ? std::nullopt : std::optional(plan_.robots[index_].offsets());
   }
@@ -183,7 +235,7 @@ class RobotNode {
         info("waiting for " + missing);
         next_report += 5.0;
       }
-      static_cast<void>(waitset_.wait(0.05));
+      wait_released(0.05);
     }
     return false;
   }
@@ -277,11 +329,20 @@ class RobotNode {
     return missing;
   }
 
-  /// Waits (bounded) for the ranges and the parent's state of a ranging step, and on the step after one
-  /// for every robot's state of it: the simulator's robots hear each other between those two steps.
+  /// Lock step: a ranging step needs its ranges and the parent's state, the step after one every robot's
+  /// state of it (the simulator's robots hear each other between those two steps). Real time needs none.
+  [[nodiscard]] bool inputs_complete(std::size_t step) const {
+    if (real_time()) return true;
+    if (safety_ && step > 0 && ranging(step - 1) && !unheard(step - 1).empty()) return false;
+    if (!ranging(step)) return true;
+    return uwb_buffer_.contains(step) && (!parent_in_ || !wait_for_parent_ || have_parent_state(step));
+  }
+
+  /// Waits (bounded) for what inputs_complete asks, each input for its own timeout; returns early when the
+  /// receive thread has answered the step meanwhile.
   void wait_for_step_inputs(std::size_t step) {
     if (safety_ && !real_time() && step > 0 && ranging(step - 1) && !unheard(step - 1).empty() &&
-        !wait_until([&] { return unheard(step - 1).empty(); }, options_.reply_timeout)) {
+        !wait_until([&] { return answered(step) || unheard(step - 1).empty(); }, options_.reply_timeout)) {
       std::string names;
       for (const std::size_t j : unheard(step - 1)) {
         names += (names.empty() ? "" : ", ") + plan_.robots[j].name;
@@ -290,15 +351,15 @@ class RobotNode {
       info("no state from " + names + " for t = " + format_time(times_.at(step - 1)) + " s within " +
            format_time(options_.reply_timeout) + " s: going on without waiting for it until it is heard again");
     }
-    if (!ranging(step) || real_time()) return;
+    if (!ranging(step) || real_time() || answered(step)) return;
     const double t = times_.at(step);
     if (!uwb_buffer_.contains(step) &&
-        !wait_until([&] { return uwb_buffer_.contains(step); }, options_.reply_timeout)) {
+        !wait_until([&] { return answered(step) || uwb_buffer_.contains(step); }, options_.reply_timeout)) {
       info("no UWB ranges for t = " + format_time(t) + " s within " + format_time(options_.reply_timeout) + " s");
     }
-    if (!parent_in_ || !wait_for_parent_ || have_parent_state(step)) return;
+    if (!parent_in_ || !wait_for_parent_ || answered(step) || have_parent_state(step)) return;
     const double timeout = options_.reply_timeout * static_cast<double>(std::max<std::size_t>(1, depth_));
-    if (!wait_until([&] { return have_parent_state(step); }, timeout)) {
+    if (!wait_until([&] { return answered(step) || have_parent_state(step); }, timeout)) {
       info("no state from " + parent_ + " for t = " + format_time(t) + " s within " + format_time(timeout) +
            " s: going on without waiting for it until it is heard again");
       wait_for_parent_ = false;
@@ -313,7 +374,7 @@ class RobotNode {
       if (done()) return true;
       const double left = timeout - seconds_since(start);
       if (left <= 0.0) return false;
-      static_cast<void>(waitset_.wait(std::min(left, 0.05)));
+      wait_released(std::min(left, 0.05));
     }
     return false;
   }
@@ -504,6 +565,12 @@ class RobotNode {
   std::ostream& log_;
   StepTimes times_;
   std::size_t period_;
+
+  // Held by the main thread except while it waits; the receive thread's listeners act only when they get it.
+  std::mutex mutex_;
+  std::unique_lock<std::mutex> held_{mutex_, std::defer_lock};
+  bool closed_{false};   ///< run() is over: the listeners do nothing more
+  bool started_{false};  ///< the run's first step has come
 
   Participant participant_;
   Reader<JointStateMsg> joints_;

@@ -262,6 +262,9 @@ class Reader {
   [[nodiscard]] std::uint64_t other_run_samples() const noexcept { return filter_.other_run_samples(); }
   /// A read condition that triggers while samples are available, for a WaitSet.
   [[nodiscard]] dds_entity_t condition() const noexcept { return condition_.get(); }
+  /// Calls `callback(reader, arg)` on Cyclone's receive thread whenever samples arrive, so that a process
+  /// can act on them without a hop to a thread blocked on a WaitSet. The read condition still triggers.
+  void on_data_available(dds_on_data_available_fn callback, void* arg);
   [[nodiscard]] dds_entity_t get() const noexcept { return reader_.get(); }
   [[nodiscard]] const std::string& topic() const noexcept { return topic_; }
 
@@ -400,6 +403,15 @@ std::size_t Reader<T>::take_through_link(F&& on_sample) {
 template <typename T>
 std::uint32_t Reader<T>::matched() const noexcept {
   return filter_.matched(reader_.get(), true);
+}
+
+template <typename T>
+void Reader<T>::on_data_available(dds_on_data_available_fn callback, void* arg) {
+  dds_listener_t* listener = dds_create_listener(arg);
+  dds_lset_data_available(listener, callback);
+  const dds_return_t result = dds_set_listener(reader_.get(), listener);
+  dds_delete_listener(listener);
+  if (result < 0) throw DdsError("dds_set_listener(" + topic_ + ")", result);
 }
 
 }  // namespace formation::dds
