@@ -73,6 +73,9 @@ Stats stats_of(std::vector<double> samples) {
   return stats;
 }
 
+// No safety filter: in lock step a follower's filter waits for every other robot's state of the step
+// before, which this world, paced whatever the answers, does not wait for; the followers would wait on
+// each other, not on their leader's state.
 std::string scenario_yaml(int followers, double rate) {
   std::ostringstream out;
   out << "# bench_dds_latency: a straight run, `followers` abreast, every step a ranging step, no safety filter.\n"
@@ -80,9 +83,6 @@ std::string scenario_yaml(int followers, double rate) {
       << "formation:\n  shape: line\n  count: " << followers << "\n  spacing: 2.0\n"
       << "sim:\n  dt: " << 1.0 / rate << "\n"
       << "uwb:\n  rate: " << rate << "\n"
-      // In lock step a follower's safety filter waits for every other robot's state of the step before,
-      // which this world, paced whatever the answers, does not wait for: the followers would wait on
-      // each other, not on their leader's state.
       << "safety:\n  enabled: false\n";
   return out.str();
 }

@@ -160,9 +160,7 @@ class Formation {
   /// The world, after the peer has matched left's writers. While it waits for the node-less robot
   /// (--start-timeout) the formation's side matches the peer's readers: measured up to 5.5 s after
   /// the peer matched, with Fast DDS on the Humble localhost-only settings.
-  void start_world() {
-    node("world", {"world", "--out", dir_.string(), "--no-report", "--start-timeout", "8"});
-  }
+  void start_world() { node("world", {"world", "--out", dir_.string(), "--no-report", "--start-timeout", "8"}); }
 
   /// Waits for the world and the two nodes to complete the run.
   void finish() {
