@@ -5,6 +5,7 @@
 #include <cmath>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <sstream>
 
 #include "formation/control/robot_agent.hpp"
@@ -61,9 +62,9 @@ class RobotNode {
         times_(sample_times(run_duration(scenario, plan), scenario.sim.dt), scenario.sim.dt),
         period_(ranging_period(scenario)),
         tags_(scenario.uwb.body_tags().size()),
-        participant_(options.domain, options.run_id),
-        joints_(participant_, topic_name(name_, RobotTopic::joint_states), QosProfile::ros_default),
-        uwb_(participant_, topic_name(name_, RobotTopic::uwb_ranges), QosProfile::ros_default),
+        participant_(options.domain, options.run_id, options.link),
+        joints_(participant_, topic_name(name_, RobotTopic::joint_states), QosProfile::latest_state),
+        uwb_(participant_, topic_name(name_, RobotTopic::uwb_ranges), QosProfile::latest_state),
         cmd_(participant_, topic_name(name_, RobotTopic::cmd_vel), QosProfile::ros_default),
         odom_(participant_, topic_name(name_, RobotTopic::odom), QosProfile::ros_default),
         status_(participant_, topic_name(name_, RobotTopic::status), QosProfile::ros_default),
@@ -74,7 +75,7 @@ class RobotNode {
     waitset_.attach(joints_.condition());
     waitset_.attach(uwb_.condition());
     if (!parent_.empty()) {
-      parent_in_.emplace(participant_, topic_name(parent_, RobotTopic::frame_broadcast), QosProfile::ros_default);
+      parent_in_.emplace(participant_, topic_name(parent_, RobotTopic::frame_broadcast), QosProfile::latest_state);
       waitset_.attach(parent_in_->condition());
     }
     if (safety_) {
@@ -84,9 +85,9 @@ class RobotNode {
       neighbor_in_.reserve(plan.robots.size() - 1);
       for (std::size_t j = 0; j < plan.robots.size(); ++j) {
         if (j == index_) continue;
-        neighbor_in_.push_back({j, Reader<NeighborStateMsg>(participant_,
-                                                              topic_name(plan.robots[j].name, RobotTopic::neighbor_state),
-                                                              QosProfile::ros_clock)});
+        neighbor_in_.push_back(
+            {j, Reader<NeighborStateMsg>(participant_, topic_name(plan.robots[j].name, RobotTopic::neighbor_state),
+                                         QosProfile::ros_clock)});
         waitset_.attach(neighbor_in_.back().reader.condition());
       }
       neighbor_waited_.assign(plan.robots.size(), true);
@@ -95,30 +96,83 @@ class RobotNode {
   }
 
   int run() {
+    held_.lock();
+    // Without an emulated link, the inputs are acted on where they arrive (Cyclone's receive thread) when
+    // they complete a step; an emulated link holds samples until due, which only this thread's waits keep.
+    if (!participant_.link()) {
+      const auto listen = [this](auto& reader) { reader.on_data_available(&RobotNode::on_data, this); };
+      listen(joints_);
+      listen(uwb_);
+      if (parent_in_) listen(*parent_in_);
+      for (NeighborIn& in : neighbor_in_) listen(in.reader);
+    }
+    const int code = run_steps();
+    closed_ = true;
+    held_.unlock();
+    return code;
+  }
+
+ private:
+  /// The receive thread's turn: when the main thread is blocked in a wait, acts on the newest step if
+  /// its inputs are all there (what the main thread would do on waking, without the wake-up). When the
+  /// main thread is busy, the samples stay for its next poll.
+  static void on_data(dds_entity_t /*reader*/, void* arg) { static_cast<RobotNode*>(arg)->act_on_arrival(); }
+
+  void act_on_arrival() {
+    const std::unique_lock lock(mutex_, std::try_to_lock);
+    if (!lock.owns_lock() || closed_ || !started_) return;
+    poll();
+    if (joint_buffer_.empty()) return;
+    const std::size_t latest = joint_buffer_.rbegin()->first;
+    if (answered(latest) || !inputs_complete(latest)) return;
+    answer_up_to(latest);
+  }
+
+  /// Blocks in the wait set with the node's state released to the receive thread (act_on_arrival).
+  void wait_released(double seconds) {
+    held_.unlock();
+    static_cast<void>(waitset_.wait(seconds));
+    held_.lock();
+  }
+
+  [[nodiscard]] bool answered(std::size_t step) const { return last_step_ && *last_step_ >= step; }
+
+  int run_steps() {
     info("started: robot " + name_ + (parent_.empty() ? " (formation leader)" : ", follows " + parent_) + ", domain " +
-         std::to_string(options_.domain) + ", " + std::to_string(times_.size()) + " steps");
+         std::to_string(options_.domain) + ", " + std::to_string(times_.size()) + " steps" +
+         (real_time() ? ", real time (acting on the newest messages, never waiting for one)" : ", lock step"));
+    if (participant_.link()) info("emulated link (test only): " + to_string(*participant_.link()));
     if (!wait_for_first_step()) return finish(kExitStopped);
+    started_ = true;
     while (!stop_requested()) {
       poll();
       watch_peers();
       if (world_gone_) {
+        // The run's last steps may not have reached this node (lost, or late in real time): the world ended it.
+        if (latest_world_step_ &&
+            times_.at(*latest_world_step_) + scenario_.control.parent_timeout >= times_.at(times_.size() - 1)) {
+          info("the world has ended the run; its last steps (from t = " + format_time(times_.at(*latest_world_step_)) +
+               " s) did not reach this node");
+          return finish(kExitOk);
+        }
         info("the world's publishers are gone before the end of the run: exiting");
         return finish(kExitFailed);
       }
-      if (joint_buffer_.empty() || (last_step_ && joint_buffer_.rbegin()->first <= *last_step_)) {
-        static_cast<void>(waitset_.wait(0.1));
+      if (!answered(times_.size() - 1) &&
+          (joint_buffer_.empty() || (last_step_ && joint_buffer_.rbegin()->first <= *last_step_))) {
+        wait_released(0.1);
         continue;
       }
-      const std::size_t latest = joint_buffer_.rbegin()->first;
-      wait_for_step_inputs(latest);
-      for (auto it = joint_buffer_.begin(); it != joint_buffer_.end() && it->first <= latest; ++it) {
-        if (last_step_ && it->first <= *last_step_) continue;
-        process_step(it->first, it->first == latest);
+      if (!answered(times_.size() - 1)) {
+        const std::size_t latest = joint_buffer_.rbegin()->first;
+        wait_for_step_inputs(latest);
+        answer_up_to(latest);
       }
-      joint_buffer_.erase(joint_buffer_.begin(), joint_buffer_.upper_bound(latest));
-      uwb_buffer_.erase(uwb_buffer_.begin(), uwb_buffer_.upper_bound(latest));
-      if (latest + 1 == times_.size()) {
-        info("answered the run's last step (t = " + format_time(times_.at(latest)) + " s)");
+      if (answered(times_.size() - 1)) {
+        info("answered the run's last step (t = " + format_time(times_.at(times_.size() - 1)) + " s)");
+        // The answer went out best effort: deleting the writers at once could let the world learn of
+        // their end before their last samples. So the node stays until the world has gone (at most 2 s).
+        static_cast<void>(wait_until([&] { return joints_.matched() == 0; }, 2.0));
         return finish(kExitOk);
       }
     }
@@ -126,11 +180,26 @@ class RobotNode {
   }
 
  private:
+  /// Acts on every step buffered up to `latest`, answering `latest` only (catching up).
+  void answer_up_to(std::size_t latest) {
+    for (auto it = joint_buffer_.begin(); it != joint_buffer_.end() && it->first <= latest; ++it) {
+      if (last_step_ && it->first <= *last_step_) continue;
+      process_step(it->first, it->first == latest);
+    }
+    joint_buffer_.erase(joint_buffer_.begin(), joint_buffer_.upper_bound(latest));
+    // In real time, ranges that arrive after their step's encoders are fused at the next step.
+    if (!real_time()) uwb_buffer_.erase(uwb_buffer_.begin(), uwb_buffer_.upper_bound(latest));
+  }
+
   [[nodiscard]] std::optional<OffsetSchedule> parent_offset() const {
     return index_ == 0 ? std::nullopt : std::optional(plan_.robots[index_].offsets());
   }
 
   void info(const std::string& text) { log_line(log_, name_ + ": " + text); }
+
+  /// --rate > 0: the world follows the clock, and so does the node: it acts on each step's encoders as
+  /// they arrive, with the newest ranges and parent state it has, and waits for nothing.
+  [[nodiscard]] bool real_time() const noexcept { return options_.rate > 0.0; }
 
   /// Connected in both directions to the world (and to the parent and the children): then READY.
   [[nodiscard]] std::string missing_connections() const {
@@ -155,6 +224,7 @@ class RobotNode {
       poll();
       if (!joint_buffer_.empty()) return true;
       const std::string missing = missing_connections();
+      ready_at_start_ = missing.empty();
       if (missing.empty()) {
         if (!announced) info("connected; ready");
         announced = true;
@@ -167,7 +237,7 @@ class RobotNode {
         info("waiting for " + missing);
         next_report += 5.0;
       }
-      static_cast<void>(waitset_.wait(0.05));
+      wait_released(0.05);
     }
     return false;
   }
@@ -191,16 +261,19 @@ class RobotNode {
       if (!checked.ok()) return drop(uwb_.topic(), checked.reason);
       const std::optional<std::size_t> step = times_.index_of(checked.value.t);
       if (!step) return drop(uwb_.topic(), DropReason::malformed);
-      if (last_step_ && *step <= *last_step_) return drop(uwb_.topic(), DropReason::stale);
+      const std::optional<std::size_t> used = real_time() ? last_ranges_step_ : last_step_;
+      if (used && *step <= *used) return drop(uwb_.topic(), DropReason::stale);
       uwb_buffer_.try_emplace(*step, tags_).first->second.add(checked.value.value);
     });
     if (parent_in_) {
       parent_in_->take_each([&](const FrameBroadcastMsg& msg) {
         const auto checked = check_frame_broadcast(msg);
         if (!checked.ok()) return drop(parent_in_->topic(), checked.reason);
-        // Not ahead of the world's clock by more than a step (the world may be one step on).
+        // Not ahead of the world's clock by more than a step (the world may be one step on); in real time,
+        // where the world's latest encoders may be lost or late, by no more than the failsafe's timeout.
         const double now = latest_world_step_ ? times_.at(*latest_world_step_) : 0.0;
-        if (checked.value.t > now + 1.5 * times_.dt()) return drop(parent_in_->topic(), DropReason::future);
+        const double ahead = real_time() ? scenario_.control.parent_timeout : 1.5 * times_.dt();
+        if (checked.value.t > now + ahead) return drop(parent_in_->topic(), DropReason::future);
         parent_buffer_.emplace(checked.value.t, checked.value);
         if (!wait_for_parent_) {
           info("state from " + parent_ + " again (t = " + format_time(checked.value.t) + " s)");
@@ -240,6 +313,12 @@ class RobotNode {
     return found != uwb_buffer_.end() && found->second.complete();
   }
 
+  /// The newest ranges buffered for a step up to `step`.
+  [[nodiscard]] std::map<std::size_t, StepRanges>::iterator newest_ranges(std::size_t step) {
+    auto after = uwb_buffer_.upper_bound(step);
+    return after == uwb_buffer_.begin() ? uwb_buffer_.end() : std::prev(after);
+  }
+
   /// A broadcast of the parent for the step's time is buffered.
   [[nodiscard]] bool have_parent_state(std::size_t step) const {
     const double t = times_.at(step);
@@ -258,11 +337,20 @@ class RobotNode {
     return missing;
   }
 
-  /// Waits (bounded) for the ranges and the parent's state of a ranging step, and on the step after one
-  /// for every robot's state of it: the simulator's robots hear each other between those two steps.
+  /// Lock step: a ranging step needs its ranges and the parent's state, the step after one every robot's
+  /// state of it (the simulator's robots hear each other between those two steps). Real time needs none.
+  [[nodiscard]] bool inputs_complete(std::size_t step) const {
+    if (real_time()) return true;
+    if (safety_ && step > 0 && ranging(step - 1) && !unheard(step - 1).empty()) return false;
+    if (!ranging(step)) return true;
+    return have_all_ranges(step) && (!parent_in_ || !wait_for_parent_ || have_parent_state(step));
+  }
+
+  /// Waits (bounded) for what inputs_complete asks, each input for its own timeout; returns early when the
+  /// receive thread has answered the step meanwhile.
   void wait_for_step_inputs(std::size_t step) {
-    if (safety_ && step > 0 && ranging(step - 1) && !unheard(step - 1).empty() &&
-        !wait_until([&] { return unheard(step - 1).empty(); }, options_.reply_timeout)) {
+    if (safety_ && !real_time() && step > 0 && ranging(step - 1) && !unheard(step - 1).empty() &&
+        !wait_until([&] { return answered(step) || unheard(step - 1).empty(); }, options_.reply_timeout)) {
       std::string names;
       for (const std::size_t j : unheard(step - 1)) {
         names += (names.empty() ? "" : ", ") + plan_.robots[j].name;
@@ -271,15 +359,16 @@ class RobotNode {
       info("no state from " + names + " for t = " + format_time(times_.at(step - 1)) + " s within " +
            format_time(options_.reply_timeout) + " s: going on without waiting for it until it is heard again");
     }
-    if (!ranging(step)) return;
+    if (!ranging(step) || real_time() || answered(step)) return;
     const double t = times_.at(step);
-    if (!have_all_ranges(step) && !wait_until([&] { return have_all_ranges(step); }, options_.reply_timeout)) {
+    if (!have_all_ranges(step) &&
+        !wait_until([&] { return answered(step) || have_all_ranges(step); }, options_.reply_timeout)) {
       info("no UWB ranges" + std::string(uwb_buffer_.contains(step) ? " of every tag" : "") +
            " for t = " + format_time(t) + " s within " + format_time(options_.reply_timeout) + " s");
     }
-    if (!parent_in_ || !wait_for_parent_ || have_parent_state(step)) return;
+    if (!parent_in_ || !wait_for_parent_ || answered(step) || have_parent_state(step)) return;
     const double timeout = options_.reply_timeout * static_cast<double>(std::max<std::size_t>(1, depth_));
-    if (!wait_until([&] { return have_parent_state(step); }, timeout)) {
+    if (!wait_until([&] { return answered(step) || have_parent_state(step); }, timeout)) {
       info("no state from " + parent_ + " for t = " + format_time(t) + " s within " + format_time(timeout) +
            " s: going on without waiting for it until it is heard again");
       wait_for_parent_ = false;
@@ -294,7 +383,7 @@ class RobotNode {
       if (done()) return true;
       const double left = timeout - seconds_since(start);
       if (left <= 0.0) return false;
-      static_cast<void>(waitset_.wait(std::min(left, 0.05)));
+      wait_released(std::min(left, 0.05));
     }
     return false;
   }
@@ -302,17 +391,25 @@ class RobotNode {
   /// One step of the agent; `answer` publishes its outputs (the latest step only, when catching up).
   void process_step(std::size_t step, bool answer) {
     const double t = times_.at(step);
-    const auto ranges = uwb_buffer_.find(step);
-    const bool have_ranges = ranging(step) && ranges != uwb_buffer_.end();
+    // Lock step: this ranging step's ranges. Real time: the newest not fused yet, fused once.
+    std::vector<RangeMeasurement> step_ranges;
+    const auto ranges = real_time() ? newest_ranges(step) : uwb_buffer_.find(step);
+    const bool have_ranges = (real_time() || ranging(step)) && ranges != uwb_buffer_.end();
+    if (have_ranges) step_ranges = ranges->second.ranges();
+    if (have_ranges && real_time()) {
+      last_ranges_step_ = ranges->first;
+      uwb_buffer_.erase(uwb_buffer_.begin(), std::next(ranges));
+    }
     const auto until = parent_buffer_.upper_bound(t + 0.25 * times_.dt());
     if (!agent_) {
-      if (step == 0) {
+      // In real time the first steps' encoders may be lost: a node that was ready at the start still
+      // starts where the plan puts its robot, which has not moved yet.
+      if (step == 0 || (real_time() && ready_at_start_ && t <= scenario_.control.parent_timeout)) {
         agent_.emplace(agent_params_, name_, reference_, initial_poses(plan_).at(index_), parent_offset());
       } else {
         // Joining a run under way (a restart): wait for a UWB fix to know where the robot is.
         const double heading = reference_.reference(t).heading;
-        const UwbFix fix =
-            have_ranges ? round_fix(scenario_.uwb, scenario_.ekf.update, ranges->second.ranges(), heading) : UwbFix{};
+        const UwbFix fix = have_ranges ? round_fix(scenario_.uwb, scenario_.ekf.update, step_ranges, heading) : UwbFix{};
         if (fix.status != UwbStatus::ok) {
           parent_buffer_.erase(parent_buffer_.begin(), until);
           neighbor_buffer_.erase(neighbor_buffer_.begin(), neighbor_buffer_.lower_bound(step));
@@ -329,7 +426,7 @@ class RobotNode {
       if (last_step_time_ && *last_step_time_ < t) agent_->on_odometry(joint_buffer_.at(step), t - *last_step_time_);
     }
     const WheelSpeeds wheels = joint_buffer_.at(step);
-    if (have_ranges) static_cast<void>(agent_->on_ranges(ranges->second.ranges()));
+    if (have_ranges) static_cast<void>(agent_->on_ranges(step_ranges));
     // The parent's broadcasts up to this step, in time order; RobotAgent drops the implausible ones.
     for (auto it = parent_buffer_.begin(); it != until; ++it) static_cast<void>(agent_->on_parent_state(it->second));
     parent_buffer_.erase(parent_buffer_.begin(), until);
@@ -338,7 +435,13 @@ class RobotNode {
     last_step_ = step;
     last_step_time_ = t;
     report_status_change(output.status, t);
-    if (ranging(step)) static_cast<void>(state_out_.write(make_frame_broadcast(agent_->broadcast(t))));
+    // Once per ranging period, at its first step this node acts on: in lock step the ranging step itself;
+    // in real time the next one when that step's encoders were lost, so that a lost message does not also
+    // silence this robot's broadcast for a period.
+    if (!last_broadcast_period_ || step / period_ != *last_broadcast_period_) {
+      static_cast<void>(state_out_.write(make_frame_broadcast(agent_->broadcast(t))));
+      last_broadcast_period_ = step / period_;
+    }
     if (ranging(step) && neighbor_out_) {
       own_state_ = {step, agent_->neighbor_state(t)};
       static_cast<void>(neighbor_out_->write(make_neighbor_state(own_state_->second)));
@@ -427,6 +530,26 @@ class RobotNode {
     info("dropped " + std::to_string(dropped_total()) + " messages" +
          (agent_ ? " (" + std::to_string(agent_->dropped_messages()) + " implausible leader states)" : std::string()) +
          detail);
+    if (agent_ && parent_in_) {
+      const GapReport& gaps = agent_->gaps();
+      info("rode out " + std::to_string(gaps.count) + " gaps in " + parent_ + "'s state (" + format_time(gaps.total_s) +
+           " s in all, the longest carried " + format_time(gaps.longest_s) + " s beyond " +
+           format_time(1.5 / scenario_.uwb.rate) + " s, uncertainty up to " + format_time(gaps.max_uncertainty_m) +
+           " m)");
+    }
+    if (participant_.link()) {
+      std::string counts;
+      const auto add = [&](const auto& reader) {
+        if (!reader.link()) return;
+        counts += (counts.empty() ? "" : ", ") + reader.topic() + " " + std::to_string(reader.link()->lost()) + " of " +
+                  std::to_string(reader.link()->samples());
+      };
+      add(joints_);
+      add(uwb_);
+      if (parent_in_) add(*parent_in_);
+      info("emulated link: samples lost " +
+           (counts.empty() ? "on none of this node's readers (--link topic)" : counts));
+    }
     std::uint64_t other_run =
         joints_.other_run_samples() + uwb_.other_run_samples() + (parent_in_ ? parent_in_->other_run_samples() : 0);
     for (const NeighborIn& in : neighbor_in_) other_run += in.reader.other_run_samples();
@@ -452,6 +575,12 @@ class RobotNode {
   StepTimes times_;
   std::size_t period_;
   std::size_t tags_;  ///< UWB tags on the body (uwb.tags): one UwbRanges each per ranging step
+
+  // Held by the main thread except while it waits; the receive thread's listeners act only when they get it.
+  std::mutex mutex_;
+  std::unique_lock<std::mutex> held_{mutex_, std::defer_lock};
+  bool closed_{false};   ///< run() is over: the listeners do nothing more
+  bool started_{false};  ///< the run's first step has come
 
   Participant participant_;
   Reader<JointStateMsg> joints_;
@@ -481,6 +610,9 @@ class RobotNode {
   std::map<std::size_t, StepRanges> uwb_buffer_;  ///< by ranging step: one message per tag
   std::multimap<double, FrameBroadcast> parent_buffer_;
   std::optional<std::size_t> last_step_;
+  std::optional<std::size_t> last_ranges_step_;       ///< real time: the step of the last ranges fused
+  std::optional<std::size_t> last_broadcast_period_;  ///< the ranging period (step / period) last broadcast in
+  bool ready_at_start_{false};                        ///< said READY before the run's first step arrived
   std::optional<double> last_step_time_;
   std::optional<std::size_t> latest_world_step_;
   std::optional<AgentStatus> last_status_;
