@@ -56,15 +56,19 @@ TEST(DdsLink, SpecRoundTripsAndOffIsNothing) {
 
 TEST(DdsLink, RefusesUnknownKeysBadNumbersAndValuesPastTheirLimits) {
   EXPECT_NE(refusal("los=0.1").find("--link: unknown key \"los\""), std::string::npos) << refusal("los=0.1");
-  EXPECT_EQ(refusal("loss=abc"), "--link loss: \"abc\" is not a number");
-  EXPECT_EQ(refusal("loss="), "--link loss: \"\" is not a number");
-  EXPECT_EQ(refusal("loss=1.5"), "--link loss: 1.5 must be within [0, 1]");
-  EXPECT_EQ(refusal("loss=nan"), "--link loss: nan is not a finite number");
-  EXPECT_EQ(refusal("p_bad_good=0"), "--link p_bad_good: 0 must be greater than 0");
-  EXPECT_EQ(refusal("latency=-0.1"), "--link latency: -0.1 must be within [0, 10]");
-  EXPECT_EQ(refusal("latency=8,jitter=3"), "--link latency + jitter: 11 s must be at most 10 s");
-  EXPECT_EQ(refusal("topic=a;b"), "--link topic: \"a;b\" is not a topic name (letters, digits, '_' and '/')");
-  EXPECT_EQ(refusal("seed=-1"), "--link seed: \"-1\" is not a non-negative integer below 2^64");
+  // Each specification and its whole message.
+  const std::pair<const char*, const char*> refused[] = {
+      {"loss=abc", "--link loss: \"abc\" is not a number"},
+      {"loss=", "--link loss: \"\" is not a number"},
+      {"loss=1.5", "--link loss: 1.5 must be within [0, 1]"},
+      {"loss=nan", "--link loss: nan is not a finite number"},
+      {"p_bad_good=0", "--link p_bad_good: 0 must be greater than 0"},
+      {"latency=-0.1", "--link latency: -0.1 must be within [0, 10]"},
+      {"latency=8,jitter=3", "--link latency + jitter: 11 s must be at most 10 s"},
+      {"topic=a;b", "--link topic: \"a;b\" is not a topic name (letters, digits, '_' and '/')"},
+      {"seed=-1", "--link seed: \"-1\" is not a non-negative integer below 2^64"},
+  };
+  for (const auto& [spec, message] : refused) EXPECT_EQ(refusal(spec), message) << spec;
 }
 
 TEST(DdsLink, IndependentLossMatchesItsProbability) {

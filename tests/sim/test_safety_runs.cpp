@@ -196,6 +196,21 @@ TEST(SafetyRuns, SeededRandomPushesInAThousandRobotGridCauseNoContact) {
   EXPECT_LT(with.summary.formation_rms_error_m, 0.15);
 }
 
+// A formation that reshapes to pass a corridor narrower than itself (examples/corridor.yaml: the triangle
+// becomes a column before the walls and the triangle again after them): the robots keep apart from each
+// other and from the walls while their places move, and end on their places.
+TEST(SafetyRuns, AFormationThatReshapesThroughACorridorKeepsApartAndOffTheWalls) {
+  Scenario s = io::load_scenario(std::string(FORMATION_SOURCE_DIR) + "/examples/corridor.yaml");
+  s.sim.settle_time = 5.0;
+  const Outcome with = run_watched(s, true);
+  EXPECT_EQ(with.summary.collisions.count, 0U);
+  ASSERT_TRUE(with.summary.obstacles.has_value());
+  EXPECT_EQ(with.summary.obstacles->collisions.count, 0U) << "no robot touched a wall";
+  EXPECT_GT(with.summary.obstacles->clearance_m, 0.0) << with.summary.obstacles->robot << " nearest " << with.summary.obstacles->to;
+  EXPECT_LT(with.final_error_m, 0.5) << "every robot back at its place in the triangle";
+  EXPECT_LT(with.summary.formation_rms_error_m, 0.3);
+}
+
 // The same grid on an S-bend that its outer robots cannot drive (the planner refuses it: they would need
 // wheels of up to 5.9 m/s and to reverse): they saturate, metres off their places, and the filters act on
 // commands that flip at the wheel limits. Broadcasting each robot's command instead of its encoders' speeds,
@@ -208,25 +223,27 @@ TEST(SafetyRuns, AThousandRobotGridAtItsWheelLimitsKeepsApart) {
   EXPECT_GT(with.summary.safety.blocked, 0U) << "boxed-in robots braked";
 }
 
+// A column of `count` robots 1.2 m apart behind a leader that drives 12 m at up to 1.5 m/s and stops at
+// 3 m/s² (wheels that can brake so), then `settle_time` s more.
+Scenario braking_column(int count, double settle_time) {
+  Scenario s;
+  s.leader.goal = {12.0, 0.0, 0.0};
+  s.leader.max_speed = 1.5;
+  s.leader.max_accel = 3.0;
+  s.formation.shape = FormationShape::column;
+  s.formation.count = count;
+  s.formation.spacing = 1.2;
+  s.robot.max_wheel_accel = 4.0;
+  s.sim.settle_time = settle_time;
+  s.validate();
+  return s;
+}
+
 // The leader stops from 1.5 m/s at 3 m/s² (wheels that can brake so) with its column 1.2 m apart, a few σ beyond the distance the
 // filters keep between the controlled points (2·radius + margin + 2·lookahead = 0.95 m, plus 2σ of each
 // estimate): the followers, which lag their references, must not run into the robot ahead.
 TEST(SafetyRuns, ALeaderThatBrakesHardInATightColumnIsNotRunInto) {
-  Scenario s = io::parse_scenario(R"(
-leader:
-  goal: {x: 12.0, y: 0.0, heading_deg: 0.0}
-  max_speed: 1.5
-  max_accel: 3.0
-formation:
-  shape: column
-  count: 5
-  spacing: 1.2
-robot:
-  max_wheel_accel: 4.0
-sim:
-  settle_time: 8.0
-)",
-                                  "brake.yaml");
+  const Scenario s = braking_column(5, 8.0);
   const Outcome with = run_watched(s, true);
   EXPECT_EQ(with.summary.collisions.count, 0U);
   EXPECT_GT(with.summary.safety.interventions, 0U) << "the filter held a follower back";
@@ -238,21 +255,7 @@ sim:
 // control.leader_timeout and brakes at control.max_decel (0.5 m/s², 4.5 m from 1.5 m/s), far more than the
 // 1.2 m to the stopped leader, which its filter holds, stopped, for safety.silent_time; f2 and f3 follow f1.
 TEST(SafetyRuns, FollowersWhoseLeaderFallsSilentKeepClearOfItAndOfEachOther) {
-  Scenario s = io::parse_scenario(R"(
-leader:
-  goal: {x: 12.0, y: 0.0, heading_deg: 0.0}
-  max_speed: 1.5
-  max_accel: 3.0
-formation:
-  shape: column
-  count: 3
-  spacing: 1.2
-robot:
-  max_wheel_accel: 4.0
-sim:
-  settle_time: 6.0
-)",
-                                  "silent.yaml");
+  Scenario s = braking_column(3, 6.0);
   const Plan plan = plan_scenario(s);
   double braking = 0.0;
   while (reference_at(plan, 0, braking).accel >= 0.0) braking += s.sim.dt;
