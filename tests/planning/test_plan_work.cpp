@@ -11,30 +11,15 @@
 #include "formation/planning/plan.hpp"
 #include "formation/planning/plan_work.hpp"
 #include "support/expect_parameter_error.hpp"
+#include "support/random_trees.hpp"
 
 namespace formation {
 namespace {
 
+using test_support::random_tree;
+
 // Deeper than any test of the frames' values needs: the work does not depend on them.
 constexpr std::size_t kTreeDepth = 6;
-
-// A random tree of `count` followers at most kTreeDepth levels deep, each listed after its parent.
-std::vector<FollowerSpec> random_tree(std::mt19937& random, std::size_t count) {
-  std::vector<FollowerSpec> followers;
-  std::vector<std::size_t> level{0};  // by robot: the leader, then each follower
-  std::uniform_real_distribution<double> offset(-6.0, 6.0);
-  for (std::size_t i = 0; i < count; ++i) {
-    std::size_t parent = 0;
-    do {
-      parent = std::uniform_int_distribution<std::size_t>(0, followers.size())(random);
-    } while (level[parent] >= kTreeDepth);
-    followers.push_back({"f" + std::to_string(i),
-                         {-3.0 - std::abs(offset(random)), offset(random)},
-                         parent == 0 ? std::string(kLeaderName) : followers[parent - 1].name});
-    level.push_back(level[parent] + 1);
-  }
-  return followers;
-}
 
 // The frames each robot's stencil needs, walked up from each follower independently of the model's pass:
 // three (s, s ± h) for a follower with followers, four more ((s ± h) ± h) for a follower of the leader with
@@ -78,7 +63,7 @@ PlanningParams coarse(std::vector<FollowerSpec> followers) {
 TEST(PlanWork, TreeFramesTheSamplerComputesAreWithinTheModel) {
   std::mt19937 random(20261224);
   for (int trial = 0; trial < 12; ++trial) {
-    const Plan plan = make_plan(coarse(random_tree(random, 1 + static_cast<std::size_t>(trial) * 3)));
+    const Plan plan = make_plan(coarse(random_tree(random, 1 + static_cast<std::size_t>(trial) * 3, kTreeDepth, 6.0)));
     PlanSampler sampler(plan);
     for (std::size_t k = 0; k < plan.times.size(); ++k) static_cast<void>(sampler.at(plan.times[k]));
     const std::size_t samples = plan.times.size();
@@ -103,7 +88,7 @@ TEST(PlanWork, AChainsFramesPerSampleGrowWithItsLengthOnly) {
 TEST(PlanWork, TheWorstAcceptedPlanDoesItsWorkWithinTheBudget) {
   std::mt19937 random(7);
   for (int trial = 0; trial < 7; ++trial) {
-    PlanningParams params = coarse(random_tree(random, 4 + static_cast<std::size_t>(trial) * 5));
+    PlanningParams params = coarse(random_tree(random, 4 + static_cast<std::size_t>(trial) * 5, kTreeDepth, 6.0));
     if (trial == 6) {
       // A chain 300 deep, behind a leader on a straight line (on a curve its turn rates would overflow).
       params.formation.followers.clear();

@@ -18,9 +18,12 @@
 #include "formation/planning/plan.hpp"
 #include "formation/planning/plan_work.hpp"
 #include "support/expect_parameter_error.hpp"
+#include "support/random_trees.hpp"
 
 namespace formation {
 namespace {
+
+using test_support::random_tree;
 
 // The nested central differences: follower i's θ'' at s is (θ'(s + h) − θ'(s − h)) / 2h, each θ' from its
 // parent's frame at that arc length, made the same way, up to the leader's path; frames cached by (robot, s).
@@ -68,24 +71,6 @@ class NestedFrames {
   mutable std::map<std::pair<std::size_t, double>, FrameMotion> cache_;
 };
 
-// A random tree of `count` followers at most `depth` levels below the leader, each listed after its parent.
-std::vector<FollowerSpec> random_tree(std::mt19937& random, std::size_t count, std::size_t depth) {
-  std::vector<FollowerSpec> followers;
-  std::vector<std::size_t> level{0};
-  std::uniform_real_distribution<double> offset(-4.0, 4.0);
-  for (std::size_t i = 0; i < count; ++i) {
-    std::size_t parent = 0;
-    do {
-      parent = std::uniform_int_distribution<std::size_t>(0, followers.size())(random);
-    } while (level[parent] >= depth);
-    followers.push_back({"f" + std::to_string(i),
-                         {-2.0 - std::abs(offset(random)), offset(random)},
-                         parent == 0 ? std::string(kLeaderName) : followers[parent - 1].name});
-    level.push_back(level[parent] + 1);
-  }
-  return followers;
-}
-
 PlanningParams tree_params(std::vector<FollowerSpec> followers) {
   PlanningParams params;
   params.leader.path = PathKind::hermite;
@@ -115,7 +100,7 @@ TEST(TreeFrames, EqualTheNestedDifferencesToThreeLevelsAndWithinTheirRoundingAtF
   std::mt19937 random(20261224);
   double worst_fourth = 0.0;
   for (int trial = 0; trial < 8; ++trial) {
-    const Plan plan = make_plan(tree_params(random_tree(random, 4 + static_cast<std::size_t>(trial) * 2, 4)));
+    const Plan plan = make_plan(tree_params(random_tree(random, 4 + static_cast<std::size_t>(trial) * 2, 4, 4.0)));
     const NestedFrames nested(plan);
     PlanSampler sampler(plan);
     for (std::size_t k = 0; k < plan.times.size(); k += 3) {
@@ -154,7 +139,7 @@ TEST(TreeFrames, EqualTheNestedDifferencesToThreeLevelsAndWithinTheirRoundingAtF
 // parent_frames_at is frame_motion_at of every robot with followers, PaperSampler is paper_velocity_at.
 TEST(TreeFrames, AllRobotsAtOnceEqualEachRobotAlone) {
   std::mt19937 random(5);
-  const Plan plan = make_plan(tree_params(random_tree(random, 12, 5)));
+  const Plan plan = make_plan(tree_params(random_tree(random, 12, 5, 4.0)));
   PaperSampler paper(plan);
   for (std::size_t k = 0; k < plan.times.size(); ++k) {
     const double t = plan.times[k];
@@ -243,7 +228,7 @@ std::vector<std::string> passes_order(const std::vector<FollowerSpec>& followers
 TEST(TreeFrames, ParentsComeFirstInTheOrderOfRepeatedPassesAtAnyDepth) {
   std::mt19937 random(99);
   for (int trial = 0; trial < 20; ++trial) {
-    std::vector<FollowerSpec> followers = random_tree(random, 5 + static_cast<std::size_t>(trial) * 7, 2 + trial);
+    std::vector<FollowerSpec> followers = random_tree(random, 5 + static_cast<std::size_t>(trial) * 7, 2 + trial, 4.0);
     std::shuffle(followers.begin(), followers.end(), random);
     FormationParams formation;
     formation.shape = FormationShape::custom;
