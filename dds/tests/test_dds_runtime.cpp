@@ -373,6 +373,11 @@ double last_row_time(const std::filesystem::path& file) {
 /// plan.csv and robots.csv up to the step being run, and no summary yet; from then to the end its
 /// resident memory stays within a bound that the run's records would exceed several times over.
 TEST(DdsRuntime, TheWorldStreamsItsFilesAsTheRunGoes) {
+  // Under AddressSanitizer freed memory waits in a quarantine (256 MB by default) before it is reused, which
+  // the resident memory would measure instead of the world: the processes of this test run without it.
+  const char* asan = std::getenv("ASAN_OPTIONS");
+  setenv("ASAN_OPTIONS", ((asan != nullptr ? std::string(asan) + ":" : std::string()) + "quarantine_size_mb=0").c_str(),
+         1);
   const Scratch dir_scratch("stream");
   const std::filesystem::path out = dir_scratch.path() / "out";
   Processes processes(test_domain(13));
@@ -394,7 +399,7 @@ TEST(DdsRuntime, TheWorldStreamsItsFilesAsTheRunGoes) {
   for (const char* node : {"leader", "left", "right"}) ASSERT_TRUE(processes.wait(node, 30.0)) << node;
   // Between the two readings the world takes 4 700 steps: kept in memory until the end, the run would
   // grow it by about 12 MB (2.7 kB a step, measured); streamed, what grows is only the report's points
-  // up to their bound (measured: +0.8 MB).
+  // up to their bound (measured: +0.8 MB in Release, +1.8 MB under the sanitizers without the quarantine).
   std::cout << "world resident memory: " << early_kb << " kB at t = 25 s, " << late_kb << " kB at t = 72 s\n";
   ASSERT_GT(early_kb, 0);
   EXPECT_LT(late_kb - early_kb, 4096) << "kB";
