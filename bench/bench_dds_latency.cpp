@@ -46,11 +46,26 @@ using Clock = std::chrono::steady_clock;
 
 double microseconds(Clock::duration d) { return std::chrono::duration<double, std::micro>(d).count(); }
 
-/// A cmd_vel reader's listener: the first arrival since the arrival was reset, in Clock ticks.
+/// The step's answers still to come; the last one to arrive wakes the main thread.
+struct Pending {
+  std::atomic<std::size_t> count{0};
+  GuardCondition* all_arrived{nullptr};
+};
+
+/// A follower's cmd_vel as its reader's listener sees it.
+struct Arrival {
+  std::atomic<Clock::rep> at{0};  ///< the first arrival since reset, in Clock ticks; 0: none yet
+  Pending* pending{nullptr};
+};
+
+/// A cmd_vel reader's listener: notes the first arrival of the step, and wakes the main thread only
+/// when it is the step's last answer, so that the main thread's wake-ups take no CPU from the followers
+/// still to answer (on two cores, 20 wake-ups of it per step were a share of the latency measured).
 void note_arrival(dds_entity_t /*reader*/, void* arg) {
-  auto* arrived = static_cast<std::atomic<Clock::rep>*>(arg);
+  auto* arrival = static_cast<Arrival*>(arg);
   Clock::rep none = 0;
-  arrived->compare_exchange_strong(none, Clock::now().time_since_epoch().count());
+  if (!arrival->at.compare_exchange_strong(none, Clock::now().time_since_epoch().count())) return;
+  if (arrival->pending->count.fetch_sub(1) == 1) arrival->pending->all_arrived->trigger();
 }
 
 struct Stats {
@@ -119,7 +134,12 @@ bool measure(int count, double rate, double seconds, const std::string& executab
   Participant participant(domain);
   Writer<FrameBroadcastMsg> state_out(participant, topic_name(names[0], RobotTopic::frame_broadcast),
                                       QosProfile::ros_default);
-  std::vector<std::atomic<Clock::rep>> arrivals(names.size() - 1);  // outlives the readers that write them
+  // Both outlive the readers whose listeners write them.
+  GuardCondition all_arrived(participant);
+  Pending pending;
+  pending.all_arrived = &all_arrived;
+  std::vector<Arrival> arrivals(names.size() - 1);
+  for (Arrival& arrival : arrivals) arrival.pending = &pending;
   std::vector<FollowerLink> links;
   links.reserve(names.size() - 1);
   for (std::size_t i = 1; i < names.size(); ++i) {
@@ -137,11 +157,13 @@ bool measure(int count, double rate, double seconds, const std::string& executab
                      false});
   }
   for (std::size_t j = 0; j < links.size(); ++j) links[j].cmd.on_data_available(&note_arrival, &arrivals[j]);
-  WaitSet waitset(participant);
+  WaitSet waitset(participant);  // until every follower is ready
   for (const FollowerLink& link : links) {
     waitset.attach(link.cmd.condition());
     waitset.attach(link.status.condition());
   }
+  WaitSet answers(participant);  // a step's answers: only the last one's arrival wakes this thread
+  answers.attach(all_arrived.get());
 
   std::vector<std::string> env;
   if (std::getenv("CYCLONEDDS_URI") == nullptr) env.push_back("CYCLONEDDS_URI=file://" + shipped_dds_config().string());
@@ -209,39 +231,42 @@ bool measure(int count, double rate, double seconds, const std::string& executab
     const FrameBroadcastMsg state = make_frame_broadcast(leader.broadcast(t));
     // The followers now wait for the leader's state; time it from its publication to their commands.
     std::this_thread::sleep_until(begin + k * period + settle);
-    for (std::atomic<Clock::rep>& arrived : arrivals) arrived = 0;
+    for (FollowerLink& link : links)
+      link.cmd.take_each([&](const TwistMsg& msg) { link.command = {msg.linear.x, msg.angular.z}; });
+    all_arrived.reset();
+    pending.count = links.size();
+    for (Arrival& arrival : arrivals) arrival.at = 0;
     const Clock::time_point sent = Clock::now();
     static_cast<void>(state_out.write(state));
-    std::fill(answered.begin(), answered.end(), false);
-    std::size_t answers = 0;
-    double slowest = 0.0;
     const Clock::time_point deadline = begin + (k + 1) * period - settle / 4;
-    while (answers < links.size() && Clock::now() < deadline) {
-      for (std::size_t j = 0; j < links.size(); ++j) {
-        FollowerLink& link = links[j];
-        link.cmd.take_each([&](const TwistMsg& msg) {
-          const Clock::rep arrived = arrivals[j].load();
-          const double latency =
-              microseconds((arrived != 0 ? Clock::time_point(Clock::duration(arrived)) : Clock::now()) - sent);
-          link.command = {msg.linear.x, msg.angular.z};
-          if (answered[j]) return;
-          answered[j] = true;
-          ++answers;
-          slowest = std::max(slowest, latency);
-          if (k >= warmup) each.push_back(latency);
-        });
-        link.status.take_each([](const RobotStatusMsg&) {});
-        link.odom.take_each([](const OdometryMsg&) {});
-      }
-      if (answers < links.size()) {
-        static_cast<void>(waitset.wait(std::chrono::duration<double>(deadline - Clock::now()).count()));
-      }
+    while (pending.count.load() > 0 && Clock::now() < deadline) {
+      static_cast<void>(answers.wait(std::chrono::duration<double>(deadline - Clock::now()).count()));
+    }
+    // The answers, taken once they are all in (or the step is over).
+    std::fill(answered.begin(), answered.end(), false);
+    std::size_t answers_in = 0;
+    double slowest = 0.0;
+    for (std::size_t j = 0; j < links.size(); ++j) {
+      FollowerLink& link = links[j];
+      link.cmd.take_each([&](const TwistMsg& msg) {
+        const Clock::rep arrived = arrivals[j].at.load();
+        const double latency =
+            microseconds((arrived != 0 ? Clock::time_point(Clock::duration(arrived)) : Clock::now()) - sent);
+        link.command = {msg.linear.x, msg.angular.z};
+        if (answered[j]) return;
+        answered[j] = true;
+        ++answers_in;
+        slowest = std::max(slowest, latency);
+        if (k >= warmup) each.push_back(latency);
+      });
+      link.status.take_each([](const RobotStatusMsg&) {});
+      link.odom.take_each([](const OdometryMsg&) {});
     }
     if (k >= warmup) {
-      if (answers == links.size()) {
+      if (answers_in == links.size()) {
         last.push_back(slowest);
       } else {
-        missing += links.size() - answers;
+        missing += links.size() - answers_in;
       }
     }
     world.set_command(0, output.command);

@@ -324,6 +324,13 @@ void Participant::publish_entities_info() {
   if (result < 0) throw DdsError(std::string("dds_write(") + kDiscoveryInfoTopic + ")", result);
 }
 
+GuardCondition::GuardCondition(Participant& participant)
+    : guard_(dds_create_guardcondition(participant.get()), "dds_create_guardcondition") {}
+
+void GuardCondition::trigger() noexcept { static_cast<void>(dds_set_guardcondition(guard_.get(), true)); }
+
+void GuardCondition::reset() noexcept { static_cast<void>(dds_set_guardcondition(guard_.get(), false)); }
+
 WaitSet::WaitSet(Participant& participant)
     : waitset_(dds_create_waitset(participant.get()), "dds_create_waitset"), schedule_(participant.link_schedule()) {}
 

@@ -70,13 +70,19 @@ class RobotNode {
         status_(participant_, topic_name(name_, RobotTopic::status), QosProfile::ros_default),
         state_out_(participant_, topic_name(name_, RobotTopic::frame_broadcast), QosProfile::ros_default),
         waitset_(participant_),
+        woken_(participant_),
         safety_(scenario.safety.enabled && plan.robots.size() > 1),
         twist_variance_(body_velocity_variance(scenario.sim.odometry_noise, scenario.robot.wheel_base)) {
-    waitset_.attach(joints_.condition());
-    waitset_.attach(uwb_.condition());
+    // Listening, the main thread waits for what the listeners leave to it (woken_), not for every sample.
+    const auto watch = [this](const auto& reader) {
+      if (!listening()) waitset_.attach(reader.condition());
+    };
+    if (listening()) waitset_.attach(woken_.get());
+    watch(joints_);
+    watch(uwb_);
     if (!parent_.empty()) {
       parent_in_.emplace(participant_, topic_name(parent_, RobotTopic::frame_broadcast), QosProfile::latest_state);
-      waitset_.attach(parent_in_->condition());
+      watch(*parent_in_);
     }
     if (safety_) {
       // Every robot's state, on a topic of its own: a reader keeps the newest of each (keep last 1), which
@@ -88,7 +94,7 @@ class RobotNode {
         neighbor_in_.push_back(
             {j, Reader<NeighborStateMsg>(participant_, topic_name(plan.robots[j].name, RobotTopic::neighbor_state),
                                          QosProfile::ros_clock)});
-        waitset_.attach(neighbor_in_.back().reader.condition());
+        watch(neighbor_in_.back().reader);
       }
       neighbor_waited_.assign(plan.robots.size(), true);
     }
@@ -99,7 +105,7 @@ class RobotNode {
     held_.lock();
     // Without an emulated link, the inputs are acted on where they arrive (Cyclone's receive thread) when
     // they complete a step; an emulated link holds samples until due, which only this thread's waits keep.
-    if (!participant_.link()) {
+    if (listening()) {
       const auto listen = [this](auto& reader) { reader.on_data_available(&RobotNode::on_data, this); };
       listen(joints_);
       listen(uwb_);
@@ -113,25 +119,39 @@ class RobotNode {
   }
 
  private:
+  /// Without an emulated link, the inputs are acted on where they arrive (Cyclone's receive thread).
+  [[nodiscard]] bool listening() const noexcept { return !participant_.link(); }
+
   /// The receive thread's turn: when the main thread is blocked in a wait, acts on the newest step if
-  /// its inputs are all there (what the main thread would do on waking, without the wake-up). When the
-  /// main thread is busy, the samples stay for its next poll.
+  /// its inputs are all there (what the main thread would do on waking, without the wake-up). What it
+  /// leaves (the main thread busy, a step's inputs incomplete, the run's last step) wakes the main
+  /// thread; a step it answered does not, which saves the wake-up of a thread with nothing to do.
   static void on_data(dds_entity_t /*reader*/, void* arg) { static_cast<RobotNode*>(arg)->act_on_arrival(); }
 
   void act_on_arrival() {
     const std::unique_lock lock(mutex_, std::try_to_lock);
-    if (!lock.owns_lock() || closed_ || !started_) return;
-    poll();
-    if (joint_buffer_.empty()) return;
-    const std::size_t latest = joint_buffer_.rbegin()->first;
-    if (answered(latest) || !inputs_complete(latest)) return;
-    answer_up_to(latest);
+    if (lock.owns_lock() && closed_) return;
+    if (lock.owns_lock() && started_) {
+      poll();
+      if (!joint_buffer_.empty()) {
+        const std::size_t latest = joint_buffer_.rbegin()->first;
+        if (!answered(latest) && inputs_complete(latest)) {
+          answer_up_to(latest);
+          if (!answered(times_.size() - 1)) return;
+        } else if (!answered(latest) && worth_preparing(latest)) {
+          static_cast<void>(prepare_step(latest));
+        }
+      }
+    }
+    woken_.trigger();
   }
 
   /// Blocks in the wait set with the node's state released to the receive thread (act_on_arrival).
+  /// Every caller polls after it, so a trigger the reset clears is not lost.
   void wait_released(double seconds) {
     held_.unlock();
     static_cast<void>(waitset_.wait(seconds));
+    woken_.reset();
     held_.lock();
   }
 
@@ -390,44 +410,12 @@ class RobotNode {
 
   /// One step of the agent; `answer` publishes its outputs (the latest step only, when catching up).
   void process_step(std::size_t step, bool answer) {
+    if (prepared_ != step && !prepare_step(step)) return;
+    prepared_.reset();
     const double t = times_.at(step);
-    // Lock step: this ranging step's ranges. Real time: the newest not fused yet, fused once.
-    std::vector<RangeMeasurement> step_ranges;
-    const auto ranges = real_time() ? newest_ranges(step) : uwb_buffer_.find(step);
-    const bool have_ranges = (real_time() || ranging(step)) && ranges != uwb_buffer_.end();
-    if (have_ranges) step_ranges = ranges->second.ranges();
-    if (have_ranges && real_time()) {
-      last_ranges_step_ = ranges->first;
-      uwb_buffer_.erase(uwb_buffer_.begin(), std::next(ranges));
-    }
-    const auto until = parent_buffer_.upper_bound(t + 0.25 * times_.dt());
-    if (!agent_) {
-      // In real time the first steps' encoders may be lost: a node that was ready at the start still
-      // starts where the plan puts its robot, which has not moved yet.
-      if (step == 0 || (real_time() && ready_at_start_ && t <= scenario_.control.parent_timeout)) {
-        agent_.emplace(agent_params_, name_, reference_, initial_poses(plan_).at(index_), parent_offset());
-      } else {
-        // Joining a run under way (a restart): wait for a UWB fix to know where the robot is.
-        const double heading = reference_.reference(t).heading;
-        const UwbFix fix = have_ranges ? round_fix(scenario_.uwb, scenario_.ekf.update, step_ranges, heading) : UwbFix{};
-        if (fix.status != UwbStatus::ok) {
-          parent_buffer_.erase(parent_buffer_.begin(), until);
-          neighbor_buffer_.erase(neighbor_buffer_.begin(), neighbor_buffer_.lower_bound(step));
-          return;
-        }
-        agent_.emplace(rejoin_params_, name_, reference_, Pose2{fix.position.x(), fix.position.y(), heading},
-                       parent_offset());
-        info("joined the run at t = " + format_time(t) + " s: position (" + format_time(fix.position.x()) + ", " +
-             format_time(fix.position.y()) + ") from UWB, heading from the plan");
-      }
-    } else {
-      // The neighbours' states of the last ranging step, heard before this step's encoders as in the simulator.
-      hear_neighbors(step);
-      if (last_step_time_ && *last_step_time_ < t) agent_->on_odometry(joint_buffer_.at(step), t - *last_step_time_);
-    }
     const WheelSpeeds wheels = joint_buffer_.at(step);
-    if (have_ranges) static_cast<void>(agent_->on_ranges(step_ranges));
     // The parent's broadcasts up to this step, in time order; RobotAgent drops the implausible ones.
+    const auto until = parent_buffer_.upper_bound(t + 0.25 * times_.dt());
     for (auto it = parent_buffer_.begin(); it != until; ++it) static_cast<void>(agent_->on_parent_state(it->second));
     parent_buffer_.erase(parent_buffer_.begin(), until);
 
@@ -435,6 +423,8 @@ class RobotNode {
     last_step_ = step;
     last_step_time_ = t;
     report_status_change(output.status, t);
+    // The command first: the robot's drivers wait for it, and every write before it is a send it waits for.
+    if (answer) static_cast<void>(cmd_.write(make_twist(output.command)));
     // Once per ranging period, at its first step this node acts on: in lock step the ranging step itself;
     // in real time the next one when that step's encoders were lost, so that a lost message does not also
     // silence this robot's broadcast for a period.
@@ -447,7 +437,6 @@ class RobotNode {
       static_cast<void>(neighbor_out_->write(make_neighbor_state(own_state_->second)));
     }
     if (!answer) return;
-    static_cast<void>(cmd_.write(make_twist(output.command)));
     const Eigen::Vector2d body = body_velocity(wheels, scenario_.robot.wheel_base);
     static_cast<void>(odom_.write(make_odometry(t, name_, agent_->estimate(), agent_->estimate_covariance(), body,
                                                 twist_variance_, odom_buffer_)));
@@ -459,6 +448,59 @@ class RobotNode {
     status.safety = output.safety;
     status.safety_change = output.safety_change;
     static_cast<void>(status_.write(make_status(t, status)));
+  }
+
+  /// The part of a step that needs no parent state: the agent's start, the neighbours' states, the
+  /// encoders and the ranges, in the simulator's order. False when the robot cannot start yet (a rejoin
+  /// without a UWB fix): the step is skipped.
+  bool prepare_step(std::size_t step) {
+    const double t = times_.at(step);
+    // Lock step: this ranging step's ranges. Real time: the newest not fused yet, fused once.
+    std::vector<RangeMeasurement> step_ranges;
+    const auto ranges = real_time() ? newest_ranges(step) : uwb_buffer_.find(step);
+    const bool have_ranges = (real_time() || ranging(step)) && ranges != uwb_buffer_.end();
+    if (have_ranges) step_ranges = ranges->second.ranges();
+    if (have_ranges && real_time()) {
+      last_ranges_step_ = ranges->first;
+      uwb_buffer_.erase(uwb_buffer_.begin(), std::next(ranges));
+    }
+    if (!agent_) {
+      // In real time the first steps' encoders may be lost: a node that was ready at the start still
+      // starts where the plan puts its robot, which has not moved yet.
+      if (step == 0 || (real_time() && ready_at_start_ && t <= scenario_.control.parent_timeout)) {
+        agent_.emplace(agent_params_, name_, reference_, initial_poses(plan_).at(index_), parent_offset());
+      } else {
+        // Joining a run under way (a restart): wait for a UWB fix to know where the robot is.
+        const double heading = reference_.reference(t).heading;
+        const UwbFix fix =
+            have_ranges ? round_fix(scenario_.uwb, scenario_.ekf.update, step_ranges, heading) : UwbFix{};
+        if (fix.status != UwbStatus::ok) {
+          parent_buffer_.erase(parent_buffer_.begin(), parent_buffer_.upper_bound(t + 0.25 * times_.dt()));
+          neighbor_buffer_.erase(neighbor_buffer_.begin(), neighbor_buffer_.lower_bound(step));
+          return false;
+        }
+        agent_.emplace(rejoin_params_, name_, reference_, Pose2{fix.position.x(), fix.position.y(), heading},
+                       parent_offset());
+        info("joined the run at t = " + format_time(t) + " s: position (" + format_time(fix.position.x()) + ", " +
+             format_time(fix.position.y()) + ") from UWB, heading from the plan");
+      }
+    } else {
+      // The neighbours' states of the last ranging step, heard before this step's encoders as in the simulator.
+      hear_neighbors(step);
+      if (last_step_time_ && *last_step_time_ < t) agent_->on_odometry(joint_buffer_.at(step), t - *last_step_time_);
+    }
+    if (have_ranges) static_cast<void>(agent_->on_ranges(step_ranges));
+    prepared_ = step;
+    return true;
+  }
+
+  /// Lock step, on the receive thread: the step's inputs are all in but the parent's state, the last to
+  /// come (the parent acts on the same measurements first), and nothing older waits. Preparing the step
+  /// then leaves only the control step for the parent's state to wait for.
+  [[nodiscard]] bool worth_preparing(std::size_t step) const {
+    if (real_time() || !agent_ || prepared_ == step || joint_buffer_.size() != 1) return false;
+    if (safety_ && step > 0 && ranging(step - 1) && !unheard(step - 1).empty()) return false;
+    return !ranging(step) || have_all_ranges(step);
   }
 
   /// The states heard of ranging steps before `step`, handed to the agent: of the robots within
@@ -591,7 +633,8 @@ class RobotNode {
   Writer<RobotStatusMsg> status_;
   Writer<FrameBroadcastMsg> state_out_;
   WaitSet waitset_;
-  bool safety_;  ///< the safety filter on, with neighbours to hear
+  GuardCondition woken_;  ///< listening: triggered by the listeners for what they leave to the main thread
+  bool safety_;           ///< the safety filter on, with neighbours to hear
   struct NeighborIn {
     std::size_t sender;  ///< the robot's index in the plan
     Reader<NeighborStateMsg> reader;
@@ -610,7 +653,8 @@ class RobotNode {
   std::map<std::size_t, StepRanges> uwb_buffer_;  ///< by ranging step: one message per tag
   std::multimap<double, FrameBroadcast> parent_buffer_;
   std::optional<std::size_t> last_step_;
-  std::optional<std::size_t> last_ranges_step_;       ///< real time: the step of the last ranges fused
+  std::optional<std::size_t> prepared_;          ///< the step prepare_step has done, waiting for its parent's state
+  std::optional<std::size_t> last_ranges_step_;  ///< real time: the step of the last ranges fused
   std::optional<std::size_t> last_broadcast_period_;  ///< the ranging period (step / period) last broadcast in
   bool ready_at_start_{false};                        ///< said READY before the run's first step arrived
   std::optional<double> last_step_time_;

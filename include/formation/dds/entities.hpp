@@ -285,6 +285,21 @@ class Reader {
   std::multimap<std::int64_t, Held> held_;  ///< by delivery time (ns, the writers' clock)
 };
 
+/// A condition the process triggers itself, for a WaitSet: how one thread ends another's wait when only
+/// some arrivals need that thread (a listener that handled the others itself).
+class GuardCondition {
+ public:
+  explicit GuardCondition(Participant& participant);
+  /// Wakes a wait on a WaitSet this condition is attached to, now or at its next wait. Never throws.
+  void trigger() noexcept;
+  /// Lets the next wait block again.
+  void reset() noexcept;
+  [[nodiscard]] dds_entity_t get() const noexcept { return guard_.get(); }
+
+ private:
+  Entity guard_;
+};
+
 /// Blocks until one of the attached conditions triggers or a timeout passes.
 class WaitSet {
  public:
