@@ -16,6 +16,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -202,6 +203,25 @@ TEST(DdsGraph, NodeNamesMustBeRos2NamesAndAParticipantIsOneNode) {
 // The layout is what Foxglove imports: JSON with a panel tree over configById. Every topic it draws is
 // one a recording of the default scenario holds (the robots' topics, /clock and the references), and
 // it draws every robot's pose and reference path and every robot's cmd_vel.
+// What a node's listeners rely on (robot_node.cpp): a trigger from another thread ends the main thread's
+// wait, one that comes before the wait ends it at once, and only a reset lets the next wait block.
+TEST(DdsWaitSet, AGuardConditionEndsEveryWaitUntilItIsReset) {
+  Participant participant(160 + static_cast<std::uint32_t>(getpid() % 20));  // no traffic: any domain
+  GuardCondition guard(participant);
+  WaitSet waitset(participant);
+  waitset.attach(guard.get());
+  EXPECT_FALSE(waitset.wait(0.0));
+  std::thread listener([&guard] { guard.trigger(); });
+  EXPECT_TRUE(waitset.wait(600.0));
+  listener.join();
+  EXPECT_TRUE(waitset.wait(0.0));
+  EXPECT_TRUE(waitset.wait(0.0));
+  guard.reset();
+  EXPECT_FALSE(waitset.wait(0.0));
+  guard.trigger();
+  EXPECT_TRUE(waitset.wait(600.0));
+}
+
 TEST(DdsFoxgloveLayout, DrawsOnlyTopicsTheDefaultScenarioRecords) {
   std::ifstream in(std::string(FORMATION_DDS_SOURCE_DIR) + "/../docs/foxglove-layout.json");
   ASSERT_TRUE(in.good());
