@@ -59,8 +59,8 @@ struct Arrival {
 };
 
 /// A cmd_vel reader's listener: notes the first arrival of the step, and wakes the main thread only
-/// when it is the step's last answer, so that the main thread's wake-ups take no CPU from the followers
-/// still to answer (on two cores, 20 wake-ups of it per step were a share of the latency measured).
+/// when it is the step's last answer: on two cores, a wake-up of it per answer would take processor
+/// time from the followers still to answer.
 void note_arrival(dds_entity_t /*reader*/, void* arg) {
   auto* arrival = static_cast<Arrival*>(arg);
   Clock::rep none = 0;
