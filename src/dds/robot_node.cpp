@@ -119,7 +119,7 @@ class RobotNode {
   }
 
  private:
-  /// Without an emulated link, the inputs are acted on where they arrive (Cyclone's receive thread).
+  /// The listeners act on arrivals (run()); with an emulated link the main thread does all.
   [[nodiscard]] bool listening() const noexcept { return !participant_.link(); }
 
   /// The receive thread's turn: when the main thread is blocked in a wait, acts on the newest step if
