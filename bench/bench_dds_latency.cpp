@@ -204,8 +204,10 @@ bool measure(int count, double rate, double seconds, const std::string& executab
   // Allocated before the timed loop, so that no reallocation lands between a state and its answers.
   std::vector<double> each;
   std::vector<double> last;
+  std::vector<double> writes;  // the leader's state write: Cyclone's sends to every reader (or one multicast)
   each.reserve(steps * links.size());
   last.reserve(steps);
+  writes.reserve(steps);
   std::vector<bool> answered(links.size());
   std::size_t missing = 0;
   const Clock::time_point begin = Clock::now();
@@ -238,6 +240,7 @@ bool measure(int count, double rate, double seconds, const std::string& executab
     for (Arrival& arrival : arrivals) arrival.at = 0;
     const Clock::time_point sent = Clock::now();
     static_cast<void>(state_out.write(state));
+    if (k >= warmup) writes.push_back(microseconds(Clock::now() - sent));
     const Clock::time_point deadline = begin + (k + 1) * period - settle / 4;
     while (pending.count.load() > 0 && Clock::now() < deadline) {
       static_cast<void>(answers.wait(std::chrono::duration<double>(deadline - Clock::now()).count()));
@@ -278,6 +281,7 @@ bool measure(int count, double rate, double seconds, const std::string& executab
 
   const Stats a = stats_of(each);
   const Stats b = stats_of(last);
+  const Stats w = stats_of(writes);
   std::printf(
       "%2d followers at %.0f Hz, %zu steps: leader state -> follower cmd_vel  median %7.1f us  p90 %7.1f  p99 %7.1f"
       "  max %8.1f  (n = %zu)\n",
@@ -286,6 +290,9 @@ bool measure(int count, double rate, double seconds, const std::string& executab
       "%2d followers at %.0f Hz: leader state -> last follower's cmd_vel     median %7.1f us  p90 %7.1f  p99 %7.1f"
       "  max %8.1f  (missed answers: %zu)\n",
       count, rate, b.median, b.p90, b.p99, b.max, missing);
+  std::printf("%2d followers at %.0f Hz: leader state's write (the sender's sends)   median %7.1f us  p90 %7.1f  p99 %7.1f"
+              "  max %8.1f\n",
+              count, rate, w.median, w.p90, w.p99, w.max);
   std::fflush(stdout);
   return true;
 }

@@ -2,9 +2,21 @@
 # The DDS latency benchmark (docs/dds.md): leader state -> followers' commands with 2 and 20 follower
 # processes at 50 Hz (bench_dds_latency), beside ddsperf's round trip on the same machine, both over
 # Cyclone DDS on loopback with config/cyclonedds-loopback.xml. Not a test: numbers depend on the machine.
-#   bench/dds_latency.sh [BUILD_DIR]     (default build-bench, configured Release, no sanitizers)
+#   bench/dds_latency.sh [--multicast] [BUILD_DIR]   (default build-bench, configured Release, no sanitizers)
+# --multicast runs both in a network namespace of their own (root) whose lo has multicast on, with
+# Cyclone allowed to multicast, so a state read by several processes is one send; the host's own
+# network settings are not touched.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+multicast=
+if [[ ${1:-} == --multicast ]]; then
+  multicast=1
+  shift
+  if [[ -z ${FORMATION_BENCH_NETNS:-} ]]; then
+    exec unshare --net env FORMATION_BENCH_NETNS=1 bench/dds_latency.sh --multicast "$@"
+  fi
+  ip link set lo up multicast on
+fi
 build=${1:-build-bench}
 if [[ ! -x $build/bench_dds_latency && ! -x $build/dds/bench_dds_latency ]]; then
   cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DFORMATION_BUILD_TESTS=OFF >/dev/null
@@ -13,6 +25,7 @@ fi
 bench=$build/dds/bench_dds_latency
 [[ -x $bench ]] || bench=$build/bench_dds_latency
 export CYCLONEDDS_URI=${CYCLONEDDS_URI:-file://$PWD/config/cyclonedds-loopback.xml}
+[[ -z $multicast ]] || CYCLONEDDS_URI+=",<General><AllowMulticast>true</AllowMulticast></General>"
 seconds=${SECONDS_PER_RUN:-20}
 
 echo "== formation: leader state -> follower cmd_vel (one way plus the follower's control step)"
