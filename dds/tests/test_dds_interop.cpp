@@ -10,10 +10,14 @@
 // every sample received is compared with robots.csv exactly, and right must have driven at that
 // command. Every case runs in a network namespace of its own (in_netns.sh: lo and a LAN-like eth0
 // leading nowhere), so multicast discovery is tried for real without reaching any network, and
-// domain 0 is nobody else's.
+// domain 0 is nobody else's. One case, with no peer, launches the formation over multicast on lo
+// there and compares it with `formation run`.
 
 #include <gtest/gtest.h>
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
 #include <array>
@@ -329,6 +333,70 @@ TEST(DdsInterop, CycloneDefaultsMatchOnHost) {
   ASSERT_TRUE(world && world->success()) << "world: " << (world ? world->describe() : "still running");
   run.finish();
   check_against_run(received, run.dir());
+}
+
+/// Multicast on loopback (docs/dds.md, "Multicast on loopback"): with lo's multicast flag on in this
+/// namespace and Cyclone allowed to multicast, the states several processes read go to 239.255.0.1 once
+/// (seen here as packets at the domain's multicast data port), and a lock-step `formation launch`
+/// still reproduces `formation run`.
+TEST(DdsInterop, LockStepOverMulticastLoopbackMatchesTheSimulator) {
+  ASSERT_EQ(std::system("ip link set lo multicast on"), 0);
+  struct LoMulticastOff {
+    ~LoMulticastOff() { static_cast<void>(std::system("ip link set lo multicast off")); }
+  } restore;
+  // A listener at the data port of domain 0's default multicast address (7400 + 1), as Cyclone binds it.
+  const int socket_fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+  ASSERT_GE(socket_fd, 0);
+  const int one = 1;
+  ASSERT_EQ(::setsockopt(socket_fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one), 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_port = htons(7401);
+  address.sin_addr.s_addr = htonl(INADDR_ANY);
+  ASSERT_EQ(::bind(socket_fd, reinterpret_cast<const sockaddr*>(&address), sizeof address), 0);
+  ip_mreq group{};
+  ASSERT_EQ(::inet_pton(AF_INET, "239.255.0.1", &group.imr_multiaddr), 1);
+  group.imr_interface.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(::setsockopt(socket_fd, IPPROTO_IP, IP_ADD_MEMBERSHIP, &group, sizeof group), 0);
+  const timeval receive_timeout{0, 20000};
+  ASSERT_EQ(::setsockopt(socket_fd, SOL_SOCKET, SO_RCVTIMEO, &receive_timeout, sizeof receive_timeout), 0);
+
+  Formation run("loopback");
+  const std::filesystem::path launched = run.dir() / "launch";
+  const std::filesystem::path simulated = run.dir() / "run";
+  run.start("launch",
+            {kFormation, "launch", kScenario, "--out", launched.string(), "--no-report", "--domain",
+             std::to_string(kDomain)},
+            {"CYCLONEDDS_URI=file://" + shipped_dds_config().string() +
+             ",<General><AllowMulticast>true</AllowMulticast></General>"});
+  std::size_t packets = 0;
+  std::array<char, 65536> buffer{};
+  std::optional<ExitStatus> launch;
+  const Clock::time_point begin = Clock::now();
+  while (!launch && seconds_since(begin) < 120.0) {
+    packets += ::recv(socket_fd, buffer.data(), buffer.size(), 0) > 0 ? 1 : 0;
+    run.pump();
+    launch = run.poll("launch");
+  }
+  ::close(socket_fd);
+  ASSERT_TRUE(launch && launch->success()) << "launch: " << (launch ? launch->describe() : "still running");
+  std::cout << packets << " packets at 239.255.0.1:7401 during the launch\n";
+  EXPECT_GT(packets, 0U) << "the states read by several processes went out by multicast";
+
+  run.start("run", {kFormation, "run", kScenario, "--out", simulated.string(), "--no-report"}, {});
+  const auto simulator = run.wait("run", 60.0);
+  ASSERT_TRUE(simulator && simulator->success()) << "run: " << (simulator ? simulator->describe() : "still running");
+  const auto a = read_robots_csv(launched / "robots.csv");
+  const auto b = read_robots_csv(simulated / "robots.csv");
+  ASSERT_EQ(a.size(), b.size());
+  for (const auto& [robot, rows] : b) {
+    ASSERT_EQ(a.at(robot).size(), rows.size()) << robot;
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+      // The last digits of the rad/s <-> m/s and yaw <-> quaternion conversions ("Lock-step simulation time").
+      ASSERT_NEAR(num(a.at(robot)[k], "x"), num(rows[k], "x"), 1e-8) << robot << " row " << k;
+      ASSERT_NEAR(num(a.at(robot)[k], "y"), num(rows[k], "y"), 1e-8) << robot << " row " << k;
+    }
+  }
 }
 
 }  // namespace
