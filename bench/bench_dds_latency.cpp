@@ -290,9 +290,10 @@ bool measure(int count, double rate, double seconds, const std::string& executab
       "%2d followers at %.0f Hz: leader state -> last follower's cmd_vel     median %7.1f us  p90 %7.1f  p99 %7.1f"
       "  max %8.1f  (missed answers: %zu)\n",
       count, rate, b.median, b.p90, b.p99, b.max, missing);
-  std::printf("%2d followers at %.0f Hz: leader state's write (the sender's sends)   median %7.1f us  p90 %7.1f  p99 %7.1f"
-              "  max %8.1f\n",
-              count, rate, w.median, w.p90, w.p99, w.max);
+  std::printf(
+      "%2d followers at %.0f Hz: leader state's write (the sender's sends)   median %7.1f us  p90 %7.1f  p99 %7.1f"
+      "  max %8.1f\n",
+      count, rate, w.median, w.p90, w.p99, w.max);
   std::fflush(stdout);
   return true;
 }

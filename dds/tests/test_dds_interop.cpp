@@ -364,11 +364,11 @@ TEST(DdsInterop, LockStepOverMulticastLoopbackMatchesTheSimulator) {
   Formation run("loopback");
   const std::filesystem::path launched = run.dir() / "launch";
   const std::filesystem::path simulated = run.dir() / "run";
-  run.start("launch",
-            {kFormation, "launch", kScenario, "--out", launched.string(), "--no-report", "--domain",
-             std::to_string(kDomain)},
-            {"CYCLONEDDS_URI=file://" + shipped_dds_config().string() +
-             ",<General><AllowMulticast>true</AllowMulticast></General>"});
+  run.start(
+      "launch",
+      {kFormation, "launch", kScenario, "--out", launched.string(), "--no-report", "--domain", std::to_string(kDomain)},
+      {"CYCLONEDDS_URI=file://" + shipped_dds_config().string() +
+       ",<General><AllowMulticast>true</AllowMulticast></General>"});
   std::size_t packets = 0;
   std::array<char, 65536> buffer{};
   std::optional<ExitStatus> launch;
