@@ -58,6 +58,16 @@ if(OpenMP_CXX_FOUND)
 else()
   target_compile_options(formation_sim PRIVATE -Wno-unknown-pragmas)
 endif()
+# The World's data-parallel kernels (docs/design.md, "The data-parallel core"): Highway's SIMD with run-time
+# dispatch and Random123's Philox, private to the sim layer. No target may fuse a*b + c in them, so that
+# every instruction set gives the same bits.
+find_package(hwy 1.0 REQUIRED)
+find_path(FORMATION_RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
+target_link_libraries(formation_sim PRIVATE hwy::hwy)
+# HWY_TARGET_INCLUDE names the kernels' file from its own folder.
+target_include_directories(formation_sim PRIVATE ${PROJECT_SOURCE_DIR}/src/sim)
+target_include_directories(formation_sim SYSTEM PRIVATE ${FORMATION_RANDOM123_INCLUDE_DIR})
+set_source_files_properties(${PROJECT_SOURCE_DIR}/src/sim/world_kernels.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 set(FORMATION_LIBRARY_LAYERS core planning drive localization control sim)
 
 # The whole library for users: every layer up to the simulator. Depends on Eigen, and on OpenMP when found.

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <limits>
 #include <optional>
+#include <span>
 
 #include "formation/core/proximity.hpp"
 #include "formation/control/reference_source.hpp"
@@ -29,6 +30,19 @@ void for_each_robot(std::size_t count, bool parallel, [[maybe_unused]] int team,
   const auto size = static_cast<std::ptrdiff_t>(count);
 #pragma omp parallel for schedule(static) num_threads(team)
   for (std::ptrdiff_t i = 0; i < size; ++i) work(static_cast<std::size_t>(i));
+}
+
+// The World's kernels step robots in ranges of this many: long enough for full vectors, short enough to
+// share between threads and to stay in cache; as many as kParallelFrom, so that a formation shared
+// between threads is also split into ranges.
+constexpr std::size_t kChunk = kParallelFrom;
+
+// Calls work(begin, end) for consecutive ranges of at most kChunk robots covering [0, count).
+template <class Work>
+void for_each_chunk(std::size_t count, bool parallel, int team, Work work) {
+  const std::size_t chunks = (count + kChunk - 1) / kChunk;
+  for_each_robot(chunks, parallel && chunks > 1, team,
+                 [&](std::size_t c) { work(c * kChunk, std::min(count, (c + 1) * kChunk)); });
 }
 
 // The robots by depth in the tree of parents, each level in plan order: a level's robots act at the
@@ -152,7 +166,8 @@ class ClosedLoop {
       if (ranging && safety_) hear_neighbors(t);
       observer.on_step(k, t, samples_);
       if (k + 1 < times_.size()) {
-        for_each_robot(robots(), parallel_, team_, [&](std::size_t i) { world_.advance_robot(i); });
+        for_each_chunk(robots(), parallel_, team_,
+                       [&](std::size_t begin, std::size_t end) { world_.advance_robots(begin, end); });
         world_.apply_faults(t);
       }
       if (progress && k % progress_every == 0) progress(static_cast<double>(k) / static_cast<double>(times_.size()));
@@ -167,9 +182,9 @@ class ClosedLoop {
   void sense(std::size_t k, double t, bool ranging, RunObserver& observer) {
     if (k > 0) {
       const double dt = t - times_[k - 1];
-      for_each_robot(robots(), parallel_, team_, [&](std::size_t i) {
-        odometry_[i] = world_.odometry(i);
-        agents_[i].on_odometry(odometry_[i], dt);
+      for_each_chunk(robots(), parallel_, team_, [&](std::size_t begin, std::size_t end) {
+        world_.odometry(begin, end, std::span(odometry_).subspan(begin, end - begin));
+        for (std::size_t i = begin; i < end; ++i) agents_[i].on_odometry(odometry_[i], dt);
       });
     }
     if (ranging) {

@@ -10,44 +10,51 @@ namespace formation {
 World::World(const Scenario& scenario, const std::vector<std::string>& names, const std::vector<Pose2>& initial_poses)
     : scenario_(scenario),
       names_(names),
-      drive_(scenario.motor.simulated_drive(scenario.robot.wheel_base), scenario.sim.dt),
-      driver_(scenario.wheel_driver()),
+      drive_(DifferentialDrive(scenario.motor.simulated_drive(scenario.robot.wheel_base), scenario.sim.dt),
+             scenario.wheel_driver()),
+      bodies_(initial_poses.size()),
       pushed_(scenario.faults.pushes.size(), false) {
   if (names.size() != initial_poses.size()) throw std::invalid_argument("World: one name per initial pose");
+  robots_.resize(initial_poses.size());
   for (std::size_t i = 0; i < initial_poses.size(); ++i) {
-    RobotBody body;
-    body.pose = initial_poses[i];
-    bodies_.push_back(body);
+    robots_.x[i] = initial_poses[i].x;
+    robots_.y[i] = initial_poses[i].y;
+    robots_.heading[i] = initial_poses[i].heading;
     // One generator per robot, so that adding a robot leaves the others' ranges unchanged.
     rangers_.emplace_back(scenario.uwb, scenario.sim.seed * 1000003ULL + i);
-    encoder_rngs_.emplace_back((scenario.sim.seed ^ 0x5eed'0dd0'e7c0'de00ULL) + 0x9e37'79b9'7f4a'7c15ULL * i);
   }
 }
 
-void World::set_command(std::size_t robot, const VelocityCommand& command) { bodies_.at(robot).command = command; }
+void World::set_command(std::size_t robot, const VelocityCommand& command) {
+  robots_.command_v.at(robot) = command.v;
+  robots_.command_omega[robot] = command.omega;
+}
 
 void World::advance(double t) {
-  for (std::size_t robot = 0; robot < bodies_.size(); ++robot) advance_robot(robot);
+  advance_robots(0, robots_.size());
   apply_faults(t);
 }
 
-void World::advance_robot(std::size_t robot) {
-  const double dt = scenario_.sim.dt;
-  RobotBody& body = bodies_[robot];
-  const WheelSpeeds setpoint = wheel_speeds(body.command.v, body.command.omega, scenario_.robot.wheel_base);
-  const Eigen::Vector2d voltages =
-      wheel_driver_step(driver_, body.driver, setpoint, drive_.wheel_linear_speeds(body.drive), dt);
-  const double v0 = drive_.linear_velocity(body.drive);
-  const double omega0 = drive_.angular_velocity(body.drive);
-  body.drive = drive_.advance(body.drive, voltages);
-  body.v = drive_.linear_velocity(body.drive);
-  body.omega = drive_.angular_velocity(body.drive);
-  const Eigen::Vector2d wheels = drive_.wheel_linear_speeds(body.drive);
-  body.wheels = {wheels.x(), wheels.y()};
-  // The speeds change smoothly within a step (the motors' lag); their mean moves the body along an arc.
-  const ArcStep arc = unicycle_arc_step({body.pose.x, body.pose.y, body.pose.heading}, 0.5 * (v0 + body.v),
-                                        0.5 * (omega0 + body.omega), dt);
-  body.pose = {arc.pose.x(), arc.pose.y(), arc.pose.z()};
+void World::advance_robot(std::size_t robot) { advance_robots(robot, robot + 1); }
+
+void World::advance_robots(std::size_t begin, std::size_t end) { kernels::advance_robots(drive_, robots_, begin, end); }
+
+const RobotBody& World::body(std::size_t robot) const {
+  const kernels::RobotArrays& r = robots_;
+  RobotBody& body = bodies_.at(robot);
+  body.pose = {r.x[robot], r.y[robot], r.heading[robot]};
+  body.drive.current = {r.current_left[robot], r.current_right[robot]};
+  body.drive.wheel_rate = {r.rate_left[robot], r.rate_right[robot]};
+  body.driver.left = {r.integral_left[robot], r.previous_left[robot], r.derivative_left[robot],
+                      r.primed_left[robot] != 0.0};
+  body.driver.right = {r.integral_right[robot], r.previous_right[robot], r.derivative_right[robot],
+                       r.primed_right[robot] != 0.0};
+  body.driver.setpoint = {r.held_left[robot], r.held_right[robot]};
+  body.command = {r.command_v[robot], r.command_omega[robot]};
+  body.wheels = {r.wheels_left[robot], r.wheels_right[robot]};
+  body.v = r.v[robot];
+  body.omega = r.omega[robot];
+  return body;
 }
 
 void World::apply_faults(double t) {
@@ -57,23 +64,25 @@ void World::apply_faults(double t) {
     if (!pushed_[i] && pushes[i].time <= t + dt) {
       for (std::size_t r = 0; r < names_.size(); ++r) {
         if (names_[r] == pushes[i].robot) {
-          bodies_[r].pose.x += pushes[i].displacement.x();
-          bodies_[r].pose.y += pushes[i].displacement.y();
+          robots_.x[r] += pushes[i].displacement.x();
+          robots_.y[r] += pushes[i].displacement.y();
         }
       }
       pushed_[i] = true;
     }
   }
+  ++steps_;
 }
 
-WheelSpeeds World::odometry(std::size_t robot) {
-  const RobotBody& body = bodies_.at(robot);
-  const double sigma = scenario_.sim.odometry_noise;
-  if (sigma <= 0.0) return body.wheels;
-  std::normal_distribution<double> noise(0.0, sigma);
-  std::mt19937_64& rng = encoder_rngs_[robot];
-  const double left = body.wheels.left + noise(rng);
-  return {left, body.wheels.right + noise(rng)};
+WheelSpeeds World::odometry(std::size_t robot) const {
+  if (robot >= robots_.size()) throw std::out_of_range("World::odometry: no such robot");
+  WheelSpeeds out;
+  odometry(robot, robot + 1, std::span(&out, 1));
+  return out;
+}
+
+void World::odometry(std::size_t begin, std::size_t end, std::span<WheelSpeeds> out) const {
+  kernels::encoder_speeds(robots_, scenario_.sim.seed, scenario_.sim.odometry_noise, steps_, begin, end, out);
 }
 
 std::vector<RangeMeasurement> World::ranges(std::size_t robot, double t) {
@@ -90,16 +99,17 @@ std::vector<RangeMeasurement> World::ranges(std::size_t robot, double t) {
   }
   UwbRanger& ranger = rangers_.at(robot);
   static_cast<void>(ranger.set_outlier_probability(outliers));  // validated with the scenario
-  const RobotBody& body = bodies_.at(robot);
+  const double x = robots_.x.at(robot);
+  const double y = robots_.y[robot];
   const std::span<const bool> alive_flags(alive.get(), anchors);
-  if (scenario_.uwb.tags.empty()) return ranger.measure({body.pose.x, body.pose.y}, alive_flags);
+  if (scenario_.uwb.tags.empty()) return ranger.measure({x, y}, alive_flags);
   // Several tags (uwb.tags): each ranges from where the body's true pose puts it.
   std::vector<RangeMeasurement> out;
-  const double c = std::cos(body.pose.heading);
-  const double s = std::sin(body.pose.heading);
+  const double c = std::cos(robots_.heading[robot]);
+  const double s = std::sin(robots_.heading[robot]);
   for (std::size_t i = 0; i < scenario_.uwb.tags.size(); ++i) {
     const Eigen::Vector3d& t = scenario_.uwb.tags[i];
-    const Eigen::Vector3d tag(body.pose.x + c * t.x() - s * t.y(), body.pose.y + s * t.x() + c * t.y(), t.z());
+    const Eigen::Vector3d tag(x + c * t.x() - s * t.y(), y + s * t.x() + c * t.y(), t.z());
     const std::vector<RangeMeasurement> ranges = ranger.measure_tag(tag, i, alive_flags);
     out.insert(out.end(), ranges.begin(), ranges.end());
   }

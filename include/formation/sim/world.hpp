@@ -3,7 +3,8 @@
 // its wheel encoders and its UWB tag, and the faults that the scenario injects. On real robots this
 // is the robots' own hardware and drivers.
 
-#include <random>
+#include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -11,9 +12,11 @@
 #include "formation/drive/wheel_driver.hpp"
 #include "formation/localization/uwb.hpp"
 #include "formation/sim/scenario.hpp"
+#include "formation/sim/world_kernels.hpp"
 
 namespace formation {
 
+/// One robot's physical state, as World::body() reads it from the World's arrays.
 struct RobotBody {
   Pose2 pose;               ///< true pose
   DriveState drive;         ///< motor currents and wheel rates
@@ -38,31 +41,40 @@ class World {
   /// the exact motor model, the body's motion along an arc; then the faults due in (t, t + dt].
   void advance(double t);
 
-  /// advance() in two parts, for robots advanced in parallel: each robot's body (calls for different robots
-  /// may run at the same time), then, once all are done, the faults due in (t, t + dt].
+  /// advance() in two parts, for robots advanced in parallel: the bodies of robots [begin, end) (one
+  /// robot, or a range stepped by the data-parallel kernels: the same bits either way; calls for disjoint
+  /// ranges may run at the same time), then, once all are done, the faults due in (t, t + dt], which
+  /// also ends the step.
   void advance_robot(std::size_t robot);
+  void advance_robots(std::size_t begin, std::size_t end);
   void apply_faults(double t);
 
-  /// Encoder speeds of each wheel (true speed plus Gaussian noise from the robot's own generator), m/s.
-  /// Calls for different robots may run at the same time, as may ranges() and advance_robot().
-  [[nodiscard]] WheelSpeeds odometry(std::size_t robot);
+  /// Encoder speeds of each wheel (true speed plus Gaussian noise, counter-based: the robot, the step,
+  /// the seed), m/s; the same for one robot or for robots [begin, end) into out[0 .. end − begin).
+  /// Calls may run at the same time, as may ranges() and advance_robots() for other robots.
+  [[nodiscard]] WheelSpeeds odometry(std::size_t robot) const;
+  void odometry(std::size_t begin, std::size_t end, std::span<WheelSpeeds> out) const;
 
   /// UWB ranges from the robot's tag to the anchors alive at time t, with the outliers due at t.
   [[nodiscard]] std::vector<RangeMeasurement> ranges(std::size_t robot, double t);
 
-  [[nodiscard]] const RobotBody& body(std::size_t robot) const { return bodies_.at(robot); }
-  [[nodiscard]] std::size_t size() const noexcept { return bodies_.size(); }
+  /// The robot's state, read from the arrays; valid until the next call for this robot or the next step.
+  /// Calls for different robots may run at the same time.
+  [[nodiscard]] const RobotBody& body(std::size_t robot) const;
+  [[nodiscard]] std::size_t size() const noexcept { return robots_.size(); }
+  /// Steps ended by apply_faults() since construction: the encoders' noise counter.
+  [[nodiscard]] std::uint64_t steps() const noexcept { return steps_; }
   [[nodiscard]] const std::vector<std::string>& names() const noexcept { return names_; }
 
  private:
   const Scenario& scenario_;
   std::vector<std::string> names_;
-  DifferentialDrive drive_;
-  WheelDriverParams driver_;
-  std::vector<RobotBody> bodies_;
+  kernels::DriveConstants drive_;
+  kernels::RobotArrays robots_;
+  mutable std::vector<RobotBody> bodies_;  ///< what body() last read, one slot per robot
   std::vector<UwbRanger> rangers_;
-  std::vector<std::mt19937_64> encoder_rngs_;  ///< one per robot, so that robots can be stepped in parallel
   std::vector<bool> pushed_;
+  std::uint64_t steps_{0};
 };
 
 }  // namespace formation
