@@ -373,34 +373,54 @@ std::vector<RangeMeasurement> UwbRanger::measure(const Eigen::Vector2d& tag_xy, 
   return measure_tag({tag_xy.x(), tag_xy.y(), params_.tag_height}, 0, anchor_alive);
 }
 
+std::pair<std::size_t, std::size_t> UwbRanger::scheduled(std::size_t tag_index) const {
+  const std::size_t n = params_.anchors.size();
+  if (params_.schedule != UwbSchedule::round_robin) return {0, n};
+  const std::size_t first = tag_index < next_anchor_.size() ? next_anchor_[tag_index] : 0;
+  return {first, std::min(first + 1, n)};
+}
+
 std::vector<RangeMeasurement> UwbRanger::measure_tag(const Eigen::Vector3d& tag, std::size_t tag_index,
                                                      std::span<const bool> anchor_alive) {
   std::uniform_real_distribution<double> uniform(0.0, 1.0);
-  std::normal_distribution<double> noise(0.0, params_.range_noise_std);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  const std::size_t n = params_.anchors.size();
+  std::vector<double> distances(n, 0.0);
+  std::vector<UwbDraws> draws(n);
+  const auto [first, end] = scheduled(tag_index);
+  for (std::size_t i = first; i < end; ++i) {
+    // All four draws happen for every anchor so that the stream does not depend on which ranges survive
+    // (a braced list is evaluated in order).
+    draws[i] = UwbDraws{uniform(rng_), normal(rng_), uniform(rng_), uniform(rng_)};
+    distances[i] = (tag - params_.anchors[i]).norm();
+  }
+  return measure_tag(tag_index, anchor_alive, distances, draws);
+}
+
+std::vector<RangeMeasurement> UwbRanger::measure_tag(std::size_t tag_index, std::span<const bool> anchor_alive,
+                                                     std::span<const double> distances,
+                                                     std::span<const UwbDraws> draws) {
   std::vector<RangeMeasurement> out;
   out.reserve(params_.anchors.size());
-  const std::size_t n = params_.anchors.size();
+  const auto [first, end] = scheduled(tag_index);
   // Round robin: one anchor per call, the next one each call of the same tag.
-  const bool one = params_.schedule == UwbSchedule::round_robin;
-  if (one && next_anchor_.size() <= tag_index) next_anchor_.resize(tag_index + 1, 0);
-  const std::size_t first = one ? next_anchor_[tag_index] : 0;
-  if (one) next_anchor_[tag_index] = (first + 1) % n;
-  for (std::size_t i = first; i < (one ? first + 1 : n); ++i) {
-    // All four draws happen for every anchor so that the stream does not depend on which ranges survive.
-    const double loss_draw = uniform(rng_);
-    const double noise_draw = noise(rng_);
-    const double outlier_draw = uniform(rng_);
-    const double magnitude_draw = uniform(rng_);
+  if (params_.schedule == UwbSchedule::round_robin && end > first) {
+    if (next_anchor_.size() <= tag_index) next_anchor_.resize(tag_index + 1, 0);
+    next_anchor_[tag_index] = end % params_.anchors.size();
+  }
+  for (std::size_t i = first; i < std::min({end, distances.size(), draws.size()}); ++i) {
+    const UwbDraws& draw = draws[i];
     const bool alive = i >= anchor_alive.size() || anchor_alive[i];
-    const double distance = (tag - params_.anchors[i]).norm();
-    if (!alive || loss_draw < params_.loss_probability || !(distance <= params_.max_range)) continue;
+    const double distance = distances[i];
+    if (!alive || draw.loss < params_.loss_probability || !(distance <= params_.max_range)) continue;
     // 1 − U[0, 1) lies in (0, 1], so the NLOS bias is strictly positive as specified.
     const double outlier = params_.outlier_distribution == OutlierDistribution::uniform
-                               ? params_.outlier_magnitude * (1.0 - magnitude_draw)
-                               : -params_.outlier_magnitude * std::log(1.0 - magnitude_draw);
-    const double bias = outlier_draw < params_.outlier_probability ? outlier : 0.0;
+                               ? params_.outlier_magnitude * (1.0 - draw.magnitude)
+                               : -params_.outlier_magnitude * std::log(1.0 - draw.magnitude);
+    const double bias = draw.outlier < params_.outlier_probability ? outlier : 0.0;
     const double constant = params_.anchor_bias.empty() ? 0.0 : params_.anchor_bias[i];
-    out.push_back({i, std::max(distance + noise_draw + bias + constant, 0.0), tag_index});
+    const double noise = params_.range_noise_std * draw.noise;
+    out.push_back({i, std::max(distance + noise + bias + constant, 0.0), tag_index});
   }
   return out;
 }

@@ -188,11 +188,13 @@ class ClosedLoop {
       });
     }
     if (ranging) {
-      for_each_robot(robots(), parallel_, team_, [&](std::size_t i) {
-        ranges_[i] = world_.ranges(i, t);
-        const UwbStatus status = agents_[i].on_ranges(ranges_[i]);
-        const Pose2& truth = world_.body(i).pose;
-        fixes_[i] = {t, status, agents_[i].last_fix().position, {truth.x, truth.y}};
+      for_each_chunk(robots(), parallel_, team_, [&](std::size_t begin, std::size_t end) {
+        world_.ranges(begin, end, t, std::span(ranges_).subspan(begin, end - begin));
+        for (std::size_t i = begin; i < end; ++i) {
+          const UwbStatus status = agents_[i].on_ranges(ranges_[i]);
+          const Pose2& truth = world_.body(i).pose;
+          fixes_[i] = {t, status, agents_[i].last_fix().position, {truth.x, truth.y}};
+        }
       });
     }
     const std::span<const RangeMeasurement> none;

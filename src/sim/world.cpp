@@ -86,34 +86,87 @@ void World::odometry(std::size_t begin, std::size_t end, std::span<WheelSpeeds> 
 }
 
 std::vector<RangeMeasurement> World::ranges(std::size_t robot, double t) {
+  if (robot >= robots_.size()) throw std::out_of_range("World::ranges: no such robot");
+  std::vector<RangeMeasurement> out;
+  ranges(robot, robot + 1, t, std::span(&out, 1));
+  return out;
+}
+
+void World::ranges(std::size_t begin, std::size_t end, double t, std::span<std::vector<RangeMeasurement>> out) {
+  end = std::min({end, robots_.size(), begin + out.size()});
+  if (begin >= end) return;
+  const std::size_t count = end - begin;
+  const UwbParams& uwb = scenario_.uwb;
+  const std::size_t anchors = uwb.anchors.size();
   // std::vector<bool> is not contiguous, so the flags live in a plain array.
-  const std::size_t anchors = scenario_.uwb.anchors.size();
   const auto alive = std::make_unique<bool[]>(anchors);
   std::fill_n(alive.get(), anchors, true);
   for (const AnchorFailure& failure : scenario_.faults.anchor_failures) {
     if (failure.time <= t) alive[failure.anchor] = false;
   }
-  double outliers = scenario_.uwb.outlier_probability;
+  const std::span<const bool> alive_flags(alive.get(), anchors);
+  double outliers = uwb.outlier_probability;
   for (const OutlierBurst& burst : scenario_.faults.outliers) {
     if (t >= burst.start && t < burst.end) outliers = burst.probability;
   }
-  UwbRanger& ranger = rangers_.at(robot);
-  static_cast<void>(ranger.set_outlier_probability(outliers));  // validated with the scenario
-  const double x = robots_.x.at(robot);
-  const double y = robots_.y[robot];
-  const std::span<const bool> alive_flags(alive.get(), anchors);
-  if (scenario_.uwb.tags.empty()) return ranger.measure({x, y}, alive_flags);
-  // Several tags (uwb.tags): each ranges from where the body's true pose puts it.
-  std::vector<RangeMeasurement> out;
-  const double c = std::cos(robots_.heading[robot]);
-  const double s = std::sin(robots_.heading[robot]);
-  for (std::size_t i = 0; i < scenario_.uwb.tags.size(); ++i) {
-    const Eigen::Vector3d& t = scenario_.uwb.tags[i];
-    const Eigen::Vector3d tag(x + c * t.x() - s * t.y(), y + s * t.x() + c * t.y(), t.z());
-    const std::vector<RangeMeasurement> ranges = ranger.measure_tag(tag, i, alive_flags);
-    out.insert(out.end(), ranges.begin(), ranges.end());
+  for (std::size_t r = 0; r < count; ++r) {
+    out[r].clear();
+    static_cast<void>(rangers_[begin + r].set_outlier_probability(outliers));  // validated with the scenario
   }
-  return out;
+  const std::span<const double> x(&robots_.x[begin], count);
+  const std::span<const double> y(&robots_.y[begin], count);
+  // Several tags (uwb.tags): each ranges from where the body's true pose puts it.
+  std::vector<double> sin, cos;
+  if (!uwb.tags.empty()) {
+    sin.resize(count);
+    cos.resize(count);
+    kernels::sin_cos(std::span<const double>(&robots_.heading[begin], count), sin, cos);
+  }
+  // One array per anchor, each over the robots: distances, then the draws. The normals come in pairs, an
+  // anchor of even index and the next one.
+  const std::size_t pairs = (anchors + 1) / 2;
+  std::vector<double> tag_x(count), tag_y(count), distances(anchors * count), noise(2 * pairs * count);
+  std::vector<double> loss(anchors * count), outlier(anchors * count), magnitude(anchors * count);
+  const auto slice = [count](std::vector<double>& array, std::size_t i) {
+    return std::span(array).subspan(i * count, count);
+  };
+  std::vector<double> robot_distances(anchors);
+  std::vector<UwbDraws> draws(anchors);
+  const std::uint64_t seed = scenario_.sim.seed;
+  const std::size_t tags = std::max<std::size_t>(1, uwb.tags.size());
+  for (std::size_t tag = 0; tag < tags; ++tag) {
+    double z = uwb.tag_height;
+    if (uwb.tags.empty()) {
+      std::copy(x.begin(), x.end(), tag_x.begin());
+      std::copy(y.begin(), y.end(), tag_y.begin());
+    } else {
+      const Eigen::Vector3d& offset = uwb.tags[tag];
+      for (std::size_t r = 0; r < count; ++r) {
+        tag_x[r] = x[r] + cos[r] * offset.x() - sin[r] * offset.y();
+        tag_y[r] = y[r] + sin[r] * offset.x() + cos[r] * offset.y();
+      }
+      z = offset.z();
+    }
+    for (std::size_t a = 0; a < anchors; ++a) kernels::anchor_distances(tag_x, tag_y, z, uwb.anchors[a], slice(distances, a));
+    for (std::size_t p = 0; p < pairs; ++p) {
+      kernels::normal_pairs(seed, kernels::NoiseStream::uwb_noise, steps_, tag * pairs + p, begin,
+                            slice(noise, 2 * p), slice(noise, 2 * p + 1));
+    }
+    for (std::size_t a = 0; a < anchors; ++a) {
+      kernels::uniforms(seed, kernels::NoiseStream::uwb_events, steps_, tag * anchors + a, begin, slice(loss, a),
+                        slice(outlier, a), slice(magnitude, a));
+    }
+    for (std::size_t r = 0; r < count; ++r) {
+      for (std::size_t a = 0; a < anchors; ++a) {
+        const std::size_t i = a * count + r;
+        robot_distances[a] = distances[i];
+        draws[a] = {loss[i], noise[i], outlier[i], magnitude[i]};
+      }
+      const std::vector<RangeMeasurement> measured =
+          rangers_[begin + r].measure_tag(tag, alive_flags, robot_distances, draws);
+      out[r].insert(out[r].end(), measured.begin(), measured.end());
+    }
+  }
 }
 
 }  // namespace formation

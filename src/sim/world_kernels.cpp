@@ -277,6 +277,28 @@ void NormalPairs(std::uint64_t seed, NoiseStream stream, std::uint64_t step, std
   });
 }
 
+void UniformTriples(std::uint64_t seed, NoiseStream stream, std::uint64_t step, std::uint64_t word,
+                    std::uint64_t first_robot, double* a, double* b, double* c, std::size_t count) {
+  using Philox = r123::Philox4x64;
+  const Philox::key_type key{{seed, 0}};
+  for (std::size_t i = 0; i < count; ++i) {
+    const Philox::ctr_type block = Philox()({{first_robot + i, step, static_cast<std::uint64_t>(stream), word}}, key);
+    a[i] = static_cast<double>(block[0] >> 11) * 0x1p-53;
+    b[i] = static_cast<double>(block[1] >> 11) * 0x1p-53;
+    c[i] = static_cast<double>(block[2] >> 11) * 0x1p-53;
+  }
+}
+
+void AnchorDistances(const double* x, const double* y, double z, double ax, double ay, double az, double* out,
+                     std::size_t count) {
+  ForLanes(0, count, [&](auto d, std::size_t i) {
+    const auto dx = hn::Sub(hn::LoadU(d, x + i), hn::Set(d, ax));
+    const auto dy = hn::Sub(hn::LoadU(d, y + i), hn::Set(d, ay));
+    const auto dz = hn::Set(d, z - az);
+    hn::StoreU(hn::Sqrt(hn::Add(hn::Add(hn::Mul(dx, dx), hn::Mul(dy, dy)), hn::Mul(dz, dz))), d, out + i);
+  });
+}
+
 void SinCosArrays(const double* x, double* sin, double* cos, std::size_t count) {
   ForLanes(0, count, [&](auto d, std::size_t i) {
     decltype(hn::Zero(d)) s, c;
@@ -303,6 +325,8 @@ namespace formation::kernels {
 
 HWY_EXPORT(AdvanceRobots);
 HWY_EXPORT(NormalPairs);
+HWY_EXPORT(UniformTriples);
+HWY_EXPORT(AnchorDistances);
 HWY_EXPORT(SinCosArrays);
 HWY_EXPORT(LogArray);
 HWY_EXPORT(TargetName);
@@ -341,6 +365,18 @@ void normal_pairs(std::uint64_t seed, NoiseStream stream, std::uint64_t step, st
                   std::uint64_t first_robot, std::span<double> first, std::span<double> second) {
   if (first.size() != second.size()) throw std::invalid_argument("normal_pairs: two arrays of the same size");
   HWY_DYNAMIC_DISPATCH(NormalPairs)(seed, stream, step, word, first_robot, first.data(), second.data(), first.size());
+}
+
+void uniforms(std::uint64_t seed, NoiseStream stream, std::uint64_t step, std::uint64_t word,
+              std::uint64_t first_robot, std::span<double> a, std::span<double> b, std::span<double> c) {
+  if (b.size() != a.size() || c.size() != a.size()) throw std::invalid_argument("uniforms: arrays of one size");
+  HWY_DYNAMIC_DISPATCH(UniformTriples)(seed, stream, step, word, first_robot, a.data(), b.data(), c.data(), a.size());
+}
+
+void anchor_distances(std::span<const double> x, std::span<const double> y, double z, const Eigen::Vector3d& anchor,
+                      std::span<double> out) {
+  if (y.size() != x.size() || out.size() != x.size()) throw std::invalid_argument("anchor_distances: arrays of one size");
+  HWY_DYNAMIC_DISPATCH(AnchorDistances)(x.data(), y.data(), z, anchor.x(), anchor.y(), anchor.z(), out.data(), x.size());
 }
 
 void encoder_speeds(const RobotArrays& robots, std::uint64_t seed, double sigma, std::uint64_t step, std::size_t begin,

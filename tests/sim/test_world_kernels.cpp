@@ -81,6 +81,24 @@ std::vector<std::uint64_t> run_world(const Scenario& scenario, std::uint64_t see
       append_bits(bits, e.left);
       append_bits(bits, e.right);
     }
+    std::vector<std::vector<RangeMeasurement>> ranges(kRobots);
+    for (std::size_t first = 0; first < kRobots;) {
+      const std::size_t end = by_robot ? first + 1 : std::min(kRobots, first + 1 + splits() % 20);
+      if (by_robot) {
+        ranges[first] = world.ranges(first, k * scenario.sim.dt);
+      } else {
+        world.ranges(first, end, k * scenario.sim.dt, std::span(ranges).subspan(first, end - first));
+      }
+      first = end;
+    }
+    for (const std::vector<RangeMeasurement>& robot : ranges) {
+      bits.push_back(robot.size());
+      for (const RangeMeasurement& range : robot) {
+        bits.push_back(range.anchor);
+        bits.push_back(range.tag);
+        append_bits(bits, range.range_m);
+      }
+    }
     if (by_robot) {
       for (std::size_t i = 0; i < kRobots; ++i) world.advance_robot(i);
     } else {
@@ -96,18 +114,25 @@ std::vector<std::uint64_t> run_world(const Scenario& scenario, std::uint64_t see
   return bits;
 }
 
-Scenario noisy_scenario(WheelControlMode mode) {
+// Noisy encoders, lost ranges and outliers; with `tags`, two tags on each robot.
+Scenario noisy_scenario(WheelControlMode mode, bool tags = false) {
   Scenario scenario;
   scenario.wheels = mode;
   scenario.sim.odometry_noise = 0.05;
+  scenario.uwb.loss_probability = 0.1;
+  scenario.uwb.outlier_probability = 0.2;
+  if (tags) scenario.uwb.tags = {{0.2, 0.1, 0.3}, {-0.2, -0.1, 0.4}};
   return scenario;
 }
 
 TEST(WorldKernels, RobotByRobotAndInRangesGiveTheSameBits) {
   for (const WheelControlMode mode : {WheelControlMode::pid, WheelControlMode::feedforward_only}) {
-    const Scenario scenario = noisy_scenario(mode);
-    for (const std::uint64_t seed : {1U, 2U, 3U}) {
-      EXPECT_EQ(run_world(scenario, seed, true), run_world(scenario, seed, false)) << to_string(mode) << " " << seed;
+    for (const bool tags : {false, true}) {
+      const Scenario scenario = noisy_scenario(mode, tags);
+      for (const std::uint64_t seed : {1U, 2U}) {
+        EXPECT_EQ(run_world(scenario, seed, true), run_world(scenario, seed, false))
+            << to_string(mode) << (tags ? " two tags " : " ") << seed;
+      }
     }
   }
 }
@@ -227,10 +252,39 @@ TEST(WorldKernels, NormalPairsAreStandardAndIndependentOfTheSplit) {
   EXPECT_EQ(a[0], first[1000]);
   EXPECT_EQ(b[0], second[1000]);
   // Another step, stream or seed is another draw.
-  kernels::normal_pairs(7, kernels::NoiseStream::uwb, 3, 0, 1000, a, b);
+  kernels::normal_pairs(7, kernels::NoiseStream::uwb_noise, 3, 0, 1000, a, b);
   EXPECT_NE(a[0], first[1000]);
   kernels::normal_pairs(8, kernels::NoiseStream::encoders, 3, 0, 1000, a, b);
   EXPECT_NE(a[0], first[1000]);
+}
+
+// The counter-based ranges have the configured noise and loss: a robot at rest, ranged at every step.
+TEST(WorldKernels, RangesHaveTheConfiguredNoiseAndLoss) {
+  Scenario scenario;
+  scenario.uwb.loss_probability = 0.3;
+  scenario.uwb.outlier_probability = 0.0;
+  const Pose2 at{1.0, 2.0, 0.5};
+  World world(scenario, {"r"}, {at});
+  const Eigen::Vector3d tag(at.x, at.y, scenario.uwb.tag_height);
+  double sum = 0.0, squares = 0.0;
+  std::size_t ranges = 0;
+  constexpr int kSteps = 4000;
+  for (int k = 0; k < kSteps; ++k) {
+    for (const RangeMeasurement& range : world.ranges(0, k * scenario.sim.dt)) {
+      const double error = range.range_m - (tag - scenario.uwb.anchors[range.anchor]).norm();
+      sum += error;
+      squares += error * error;
+      ++ranges;
+    }
+    world.apply_faults(k * scenario.sim.dt);
+  }
+  const double n = static_cast<double>(ranges);
+  const double sigma = scenario.uwb.range_noise_std;
+  const double draws = static_cast<double>(kSteps * scenario.uwb.anchors.size());
+  // Five standard errors each.
+  EXPECT_NEAR(n / draws, 0.7, 5.0 * std::sqrt(0.21 / draws));
+  EXPECT_NEAR(sum / n, 0.0, 5.0 * sigma / std::sqrt(n));
+  EXPECT_NEAR(std::sqrt(squares / n), sigma, 5.0 * sigma / std::sqrt(2.0 * n));
 }
 
 template <class Call>

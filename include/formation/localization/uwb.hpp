@@ -12,6 +12,7 @@
 #include <random>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "formation/core/enum_names.hpp"
@@ -89,6 +90,15 @@ struct RangeMeasurement {
   std::size_t tag = 0;   ///< index into UwbParams::body_tags()
 };
 
+/// The random draws behind one anchor's range: uniforms in [0, 1) deciding its loss, whether it is an
+/// outlier and the outlier's magnitude, and a standard normal scaled by range_noise_std.
+struct UwbDraws {
+  double loss{1.0};
+  double noise{0.0};
+  double outlier{1.0};
+  double magnitude{0.0};
+};
+
 /// Simulated UWB ranging (paper section 2.2). Deterministic for a seed: every anchor consumes the same
 /// random draws whether or not its range is delivered, so losing one anchor leaves the others' noise
 /// unchanged.
@@ -109,6 +119,12 @@ class UwbRanger {
                                                           std::span<const bool> anchor_alive);
   /// As above with every anchor alive.
   [[nodiscard]] std::vector<RangeMeasurement> measure(const Eigen::Vector2d& tag_xy);
+  /// As measure_tag() with the caller's true distances and draws, one of each per anchor (the simulated
+  /// World draws them from counters and computes every robot's distances at once); the seeded generator
+  /// is not used. Anchors beyond the end of `distances` or `draws` give no range. Never throws.
+  [[nodiscard]] std::vector<RangeMeasurement> measure_tag(std::size_t tag_index, std::span<const bool> anchor_alive,
+                                                          std::span<const double> distances,
+                                                          std::span<const UwbDraws> draws);
 
   /// Changes the outlier probability from now on (an NLOS burst in a fault scenario). A value outside
   /// [0, 1] is ignored and false returned. Never throws.
@@ -120,6 +136,9 @@ class UwbRanger {
   UwbParams params_;
   std::mt19937_64 rng_;
   std::vector<std::size_t> next_anchor_;  // round robin: each tag's next anchor
+
+  // The anchors [first, end) this call of the tag ranges to (all, or the round robin's next one).
+  [[nodiscard]] std::pair<std::size_t, std::size_t> scheduled(std::size_t tag_index) const;
 };
 
 enum class UwbStatus {

@@ -55,8 +55,12 @@ class World {
   [[nodiscard]] WheelSpeeds odometry(std::size_t robot) const;
   void odometry(std::size_t begin, std::size_t end, std::span<WheelSpeeds> out) const;
 
-  /// UWB ranges from the robot's tag to the anchors alive at time t, with the outliers due at t.
+  /// UWB ranges from the robot's tags to the anchors alive at time t, with the outliers due at t: the
+  /// distances of robots [begin, end) computed at once, the draws counter-based (the robot, the step,
+  /// the anchor's place in the step), so that one robot or a range of them gives the same ranges, into
+  /// out[0 .. end − begin) (cleared first).
   [[nodiscard]] std::vector<RangeMeasurement> ranges(std::size_t robot, double t);
+  void ranges(std::size_t begin, std::size_t end, double t, std::span<std::vector<RangeMeasurement>> out);
 
   /// The robot's state, read from the arrays; valid until the next call for this robot or the next step.
   /// Calls for different robots may run at the same time.

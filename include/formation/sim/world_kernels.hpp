@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "formation/core/kinematics.hpp"
 #include "formation/drive/motor.hpp"
 #include "formation/drive/wheel_driver.hpp"
@@ -59,13 +61,22 @@ struct RobotArrays {
 void advance_robots(const DriveConstants& constants, RobotArrays& robots, std::size_t begin, std::size_t end);
 
 /// The stream of Philox counters each random quantity draws from (counter = (robot, step, stream)).
-enum class NoiseStream : std::uint64_t { encoders = 0, uwb = 1 };
+enum class NoiseStream : std::uint64_t { encoders = 0, uwb_noise = 1, uwb_events = 2 };
 
 /// Counter-based standard normal pairs: pair i is Box–Muller of the Philox4x64-10 block with key
 /// (seed, 0) and counter (first_robot + i, step, stream, word), the same for any vector width and any
 /// split of the robots between calls. `first` and `second` have the same size.
 void normal_pairs(std::uint64_t seed, NoiseStream stream, std::uint64_t step, std::uint64_t word,
                   std::uint64_t first_robot, std::span<double> first, std::span<double> second);
+
+/// Philox4x64-10 uniforms in [0, 1): element i of `a`, `b`, `c` from the first three words of the block of
+/// counter (first_robot + i, step, stream, word), key (seed, 0). The spans have the same size.
+void uniforms(std::uint64_t seed, NoiseStream stream, std::uint64_t step, std::uint64_t word,
+              std::uint64_t first_robot, std::span<double> a, std::span<double> b, std::span<double> c);
+
+/// Distances from tags at (x[i], y[i], z) to `anchor`, √((dx² + dy²) + dz²), into out[i]; spans of one size.
+void anchor_distances(std::span<const double> x, std::span<const double> y, double z, const Eigen::Vector3d& anchor,
+                      std::span<double> out);
 
 /// Encoder speeds of robots [begin, end) at `step`: the true wheel speeds plus σ·(one normal pair per
 /// robot, stream `encoders`), written to out[0 .. end − begin). σ ≤ 0 gives the true speeds.
