@@ -113,7 +113,7 @@ class SharedReference final : public ReferenceSource {
 
 // One run, set up before its first step: the world, one agent per robot on its plan reference, who
 // hears whom. Each robot's work depends only on its own state and its parent's broadcast, and every
-// robot has its own random generators: the bytes are the same whatever the number of threads.
+// robot's random draws are counter-based (the World's): the bytes are the same whatever the number of threads.
 class ClosedLoop {
  public:
   ClosedLoop(const Scenario& scenario, const Plan& plan, int threads)

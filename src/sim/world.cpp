@@ -20,8 +20,9 @@ World::World(const Scenario& scenario, const std::vector<std::string>& names, co
     robots_.x[i] = initial_poses[i].x;
     robots_.y[i] = initial_poses[i].y;
     robots_.heading[i] = initial_poses[i].heading;
-    // One generator per robot, so that adding a robot leaves the others' ranges unchanged.
-    rangers_.emplace_back(scenario.uwb, scenario.sim.seed * 1000003ULL + i);
+    // A ranger per robot keeps its round robin and outlier probability; its draws are the World's
+    // counter-based ones (ranges()), so its own generator's seed is never used.
+    rangers_.emplace_back(scenario.uwb, 0);
   }
 }
 
