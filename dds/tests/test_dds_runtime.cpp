@@ -207,15 +207,26 @@ TEST(DdsRuntime, DefaultScenarioAsFourProcessesMatchesTheSimulator) {
     EXPECT_LE(b.at("max_error_m").get<double>(), 2.0 * a.at("max_error_m").get<double>()) << b.dump();
   }
 
-  // Every robot ends at its plan's final pose (the leader at the scenario's goal).
+  // Every robot ends at its plan's final pose (the leader at the scenario's goal), at rest: a follower there
+  // keeps correcting its noisy estimate, so its speed over the last 10 s is 0.01-0.02 m/s RMS (seeds 1-6),
+  // and one sample of it may be beyond 0.02 m/s; the RMS is held to 0.03 m/s.
   const Plan plan = plan_scenario(Scenario{});
   const Trace trace = Trace::read(dir / "launch" / "robots.csv");
   for (std::size_t r = 0; r < plan.robots.size(); ++r) {
     const RobotPlan& robot = plan.robots[r];
-    const auto& last = trace.of(robot.name).back();
+    const auto& rows = trace.of(robot.name);
+    const auto& last = rows.back();
     const ReferenceState goal = reference_at(plan, r, plan.leader.duration());
     EXPECT_LT(std::hypot(num(last, "x") - goal.x, num(last, "y") - goal.y), 0.3) << robot.name;
-    EXPECT_LT(std::abs(num(last, "v")), 0.02) << robot.name;
+    double squares = 0.0;
+    int samples = 0;
+    for (const auto& row : rows) {
+      if (num(row, "t") < num(last, "t") - 10.0) continue;
+      squares += num(row, "v") * num(row, "v");
+      ++samples;
+    }
+    ASSERT_GT(samples, 0) << robot.name;
+    EXPECT_LT(std::sqrt(squares / samples), 0.03) << robot.name;
   }
   const nlohmann::json dds = read_json(dir / "launch" / "dds.json");
   for (const RobotPlan& robot : plan.robots) {

@@ -148,10 +148,11 @@ void World::ranges(std::size_t begin, std::size_t end, double t, std::span<std::
       }
       z = offset.z();
     }
-    for (std::size_t a = 0; a < anchors; ++a) kernels::anchor_distances(tag_x, tag_y, z, uwb.anchors[a], slice(distances, a));
+    for (std::size_t a = 0; a < anchors; ++a)
+      kernels::anchor_distances(tag_x, tag_y, z, uwb.anchors[a], slice(distances, a));
     for (std::size_t p = 0; p < pairs; ++p) {
-      kernels::normal_pairs(seed, kernels::NoiseStream::uwb_noise, steps_, tag * pairs + p, begin,
-                            slice(noise, 2 * p), slice(noise, 2 * p + 1));
+      kernels::normal_pairs(seed, kernels::NoiseStream::uwb_noise, steps_, tag * pairs + p, begin, slice(noise, 2 * p),
+                            slice(noise, 2 * p + 1));
     }
     for (std::size_t a = 0; a < anchors; ++a) {
       kernels::uniforms(seed, kernels::NoiseStream::uwb_events, steps_, tag * anchors + a, begin, slice(loss, a),

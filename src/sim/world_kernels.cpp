@@ -33,20 +33,19 @@ HWY_INLINE void SinCos(D d, V<D> x, V<D>& sin, V<D>& cos) {
   r = hn::Sub(r, hn::Mul(k, hn::Set(d, 6.07710050630396597660e-11)));
   r = hn::Sub(r, hn::Mul(k, hn::Set(d, 2.02226624871116645580e-21)));
   const V<D> z = hn::Mul(r, r);
-  V<D> ps = hn::Add(hn::Set(d, 2.75573137070700676789e-06),
-                    hn::Mul(z, hn::Add(hn::Set(d, -2.50507602534068634195e-08),
-                                       hn::Mul(z, hn::Set(d, 1.58969099521155010221e-10)))));
+  V<D> ps = hn::Add(
+      hn::Set(d, 2.75573137070700676789e-06),
+      hn::Mul(z, hn::Add(hn::Set(d, -2.50507602534068634195e-08), hn::Mul(z, hn::Set(d, 1.58969099521155010221e-10)))));
   ps = hn::Add(hn::Set(d, 8.33333333332248946124e-03),
                hn::Mul(z, hn::Add(hn::Set(d, -1.98412698298579493134e-04), hn::Mul(z, ps))));
   const V<D> s = hn::Add(r, hn::Mul(hn::Mul(r, z), hn::Add(hn::Set(d, -1.66666666666666324348e-01), hn::Mul(z, ps))));
-  V<D> pc = hn::Add(hn::Set(d, -2.75573143513906633035e-07),
-                    hn::Mul(z, hn::Add(hn::Set(d, 2.08757232129817482790e-09),
-                                       hn::Mul(z, hn::Set(d, -1.13596475577881948265e-11)))));
+  V<D> pc = hn::Add(
+      hn::Set(d, -2.75573143513906633035e-07),
+      hn::Mul(z, hn::Add(hn::Set(d, 2.08757232129817482790e-09), hn::Mul(z, hn::Set(d, -1.13596475577881948265e-11)))));
   pc = hn::Add(hn::Set(d, 4.16666666666666019037e-02),
                hn::Mul(z, hn::Add(hn::Set(d, -1.38888888888741095749e-03),
                                   hn::Mul(z, hn::Add(hn::Set(d, 2.48015872894767294178e-05), hn::Mul(z, pc))))));
-  const V<D> c =
-      hn::Sub(hn::Set(d, 1.0), hn::Sub(hn::Mul(hn::Set(d, 0.5), z), hn::Mul(z, hn::Mul(z, pc))));
+  const V<D> c = hn::Sub(hn::Set(d, 1.0), hn::Sub(hn::Mul(hn::Set(d, 0.5), z), hn::Mul(z, hn::Mul(z, pc))));
   // k − 4·⌊k/4⌋ is exact for the integers k is.
   const V<D> quadrant = hn::Sub(k, hn::Mul(hn::Set(d, 4.0), hn::Floor(hn::Mul(k, hn::Set(d, 0.25)))));
   const auto q1 = hn::Eq(quadrant, hn::Set(d, 1.0));
@@ -65,9 +64,10 @@ HWY_INLINE V<D> Log(D d, V<D> x) {
   const hn::RebindToUnsigned<D> du;
   const auto bits = hn::BitCast(du, x);
   // The exponent field as a double: OR into the mantissa of 2⁵², subtract 2⁵².
-  const V<D> field = hn::Sub(hn::BitCast(d, hn::Or(hn::ShiftRight<52>(bits), hn::Set(du, 0x4330000000000000ULL))),
-                             hn::Set(d, 0x1p52));
-  V<D> m = hn::BitCast(d, hn::Or(hn::And(bits, hn::Set(du, 0x000FFFFFFFFFFFFFULL)), hn::Set(du, 0x3FF0000000000000ULL)));
+  const V<D> field =
+      hn::Sub(hn::BitCast(d, hn::Or(hn::ShiftRight<52>(bits), hn::Set(du, 0x4330000000000000ULL))), hn::Set(d, 0x1p52));
+  V<D> m =
+      hn::BitCast(d, hn::Or(hn::And(bits, hn::Set(du, 0x000FFFFFFFFFFFFFULL)), hn::Set(du, 0x3FF0000000000000ULL)));
   const auto big = hn::Gt(m, hn::Set(d, std::numbers::sqrt2));
   m = hn::IfThenElse(big, hn::Mul(m, hn::Set(d, 0.5)), m);
   const V<D> e = hn::Add(hn::Sub(field, hn::Set(d, 1023.0)), hn::IfThenElseZero(big, hn::Set(d, 1.0)));
@@ -75,14 +75,14 @@ HWY_INLINE V<D> Log(D d, V<D> x) {
   const V<D> s = hn::Div(f, hn::Add(hn::Set(d, 2.0), f));
   const V<D> z = hn::Mul(s, s);
   const V<D> w = hn::Mul(z, z);
-  const V<D> t1 = hn::Mul(
-      w, hn::Add(hn::Set(d, 3.999999999940941908e-01),
-                 hn::Mul(w, hn::Add(hn::Set(d, 2.222219843214978396e-01), hn::Mul(w, hn::Set(d, 1.531383769920937332e-01))))));
-  const V<D> t2 = hn::Mul(
-      z, hn::Add(hn::Set(d, 6.666666666666735130e-01),
-                 hn::Mul(w, hn::Add(hn::Set(d, 2.857142874366239149e-01),
-                                    hn::Mul(w, hn::Add(hn::Set(d, 1.818357216161805012e-01),
-                                                       hn::Mul(w, hn::Set(d, 1.479819860511658591e-01))))))));
+  const V<D> t1 = hn::Mul(w, hn::Add(hn::Set(d, 3.999999999940941908e-01),
+                                     hn::Mul(w, hn::Add(hn::Set(d, 2.222219843214978396e-01),
+                                                        hn::Mul(w, hn::Set(d, 1.531383769920937332e-01))))));
+  const V<D> t2 =
+      hn::Mul(z, hn::Add(hn::Set(d, 6.666666666666735130e-01),
+                         hn::Mul(w, hn::Add(hn::Set(d, 2.857142874366239149e-01),
+                                            hn::Mul(w, hn::Add(hn::Set(d, 1.818357216161805012e-01),
+                                                               hn::Mul(w, hn::Set(d, 1.479819860511658591e-01))))))));
   const V<D> big_r = hn::Add(t2, t1);
   const V<D> hfsq = hn::Mul(hn::Mul(hn::Set(d, 0.5), f), f);
   const V<D> low = hn::Add(hn::Mul(s, hn::Add(hfsq, big_r)), hn::Mul(e, hn::Set(d, 1.90821492927058770002e-10)));
@@ -122,9 +122,9 @@ HWY_INLINE V<D> DriveWheel(D d, const DriveConstants& k, V<D> target, V<D> held,
   const V<D> dt = hn::Set(d, k.dt);
   const V<D> tf = hn::Set(d, g.derivative_filter_time);
   const V<D> error = hn::Sub(target, speed);
-  const V<D> derivative = hn::IfThenElseZero(
-      hn::Ne(pid.primed, hn::Zero(d)),
-      hn::Div(hn::Add(hn::Mul(tf, pid.derivative), hn::Sub(speed, pid.previous)), hn::Add(tf, dt)));
+  const V<D> derivative =
+      hn::IfThenElseZero(hn::Ne(pid.primed, hn::Zero(d)),
+                         hn::Div(hn::Add(hn::Mul(tf, pid.derivative), hn::Sub(speed, pid.previous)), hn::Add(tf, dt)));
   const V<D> integral = hn::Add(pid.integral, hn::Mul(hn::Mul(hn::Set(d, g.ki), error), dt));
   const V<D> proportional = hn::Mul(hn::Set(d, g.kp), hn::Sub(hn::Mul(hn::Set(d, g.setpoint_weight), target), speed));
   const V<D> unsaturated =
@@ -176,8 +176,8 @@ HWY_INLINE void AdvanceLanes(D d, const DriveConstants& k, RobotArrays& r, std::
   const V<D> speed_left = hn::Mul(radius_left, x[2]);
   const V<D> speed_right = hn::Mul(radius_right, x[3]);
 
-  Pid<D> left{hn::LoadU(d, &r.integral_left[i]), hn::LoadU(d, &r.previous_left[i]),
-              hn::LoadU(d, &r.derivative_left[i]), hn::LoadU(d, &r.primed_left[i])};
+  Pid<D> left{hn::LoadU(d, &r.integral_left[i]), hn::LoadU(d, &r.previous_left[i]), hn::LoadU(d, &r.derivative_left[i]),
+              hn::LoadU(d, &r.primed_left[i])};
   Pid<D> right{hn::LoadU(d, &r.integral_right[i]), hn::LoadU(d, &r.previous_right[i]),
                hn::LoadU(d, &r.derivative_right[i]), hn::LoadU(d, &r.primed_right[i])};
   const V<D> u[2] = {
@@ -202,8 +202,7 @@ HWY_INLINE void AdvanceLanes(D d, const DriveConstants& k, RobotArrays& r, std::
   for (int row = 0; row < 4; ++row) {
     V<D> sum = hn::Mul(hn::Set(d, k.phi[row][0]), x[0]);
     for (int col = 1; col < 4; ++col) sum = hn::Add(sum, hn::Mul(hn::Set(d, k.phi[row][col]), x[col]));
-    const V<D> input =
-        hn::Add(hn::Mul(hn::Set(d, k.gamma[row][0]), u[0]), hn::Mul(hn::Set(d, k.gamma[row][1]), u[1]));
+    const V<D> input = hn::Add(hn::Mul(hn::Set(d, k.gamma[row][0]), u[0]), hn::Mul(hn::Set(d, k.gamma[row][1]), u[1]));
     next[row] = hn::Add(sum, input);
   }
   hn::StoreU(next[0], d, &r.current_left[i]);
@@ -349,10 +348,29 @@ DriveConstants::DriveConstants(const DifferentialDrive& drive, const WheelDriver
 }
 
 void RobotArrays::resize(std::size_t robots) {
-  for (std::vector<double>* array :
-       {&x, &y, &heading, &current_left, &current_right, &rate_left, &rate_right, &integral_left, &integral_right,
-        &previous_left, &previous_right, &derivative_left, &derivative_right, &primed_left, &primed_right, &held_left,
-        &held_right, &command_v, &command_omega, &wheels_left, &wheels_right, &v, &omega}) {
+  for (std::vector<double>* array : {&x,
+                                     &y,
+                                     &heading,
+                                     &current_left,
+                                     &current_right,
+                                     &rate_left,
+                                     &rate_right,
+                                     &integral_left,
+                                     &integral_right,
+                                     &previous_left,
+                                     &previous_right,
+                                     &derivative_left,
+                                     &derivative_right,
+                                     &primed_left,
+                                     &primed_right,
+                                     &held_left,
+                                     &held_right,
+                                     &command_v,
+                                     &command_omega,
+                                     &wheels_left,
+                                     &wheels_right,
+                                     &v,
+                                     &omega}) {
     array->resize(robots, 0.0);
   }
 }
@@ -367,16 +385,18 @@ void normal_pairs(std::uint64_t seed, NoiseStream stream, std::uint64_t step, st
   HWY_DYNAMIC_DISPATCH(NormalPairs)(seed, stream, step, word, first_robot, first.data(), second.data(), first.size());
 }
 
-void uniforms(std::uint64_t seed, NoiseStream stream, std::uint64_t step, std::uint64_t word,
-              std::uint64_t first_robot, std::span<double> a, std::span<double> b, std::span<double> c) {
+void uniforms(std::uint64_t seed, NoiseStream stream, std::uint64_t step, std::uint64_t word, std::uint64_t first_robot,
+              std::span<double> a, std::span<double> b, std::span<double> c) {
   if (b.size() != a.size() || c.size() != a.size()) throw std::invalid_argument("uniforms: arrays of one size");
   HWY_DYNAMIC_DISPATCH(UniformTriples)(seed, stream, step, word, first_robot, a.data(), b.data(), c.data(), a.size());
 }
 
 void anchor_distances(std::span<const double> x, std::span<const double> y, double z, const Eigen::Vector3d& anchor,
                       std::span<double> out) {
-  if (y.size() != x.size() || out.size() != x.size()) throw std::invalid_argument("anchor_distances: arrays of one size");
-  HWY_DYNAMIC_DISPATCH(AnchorDistances)(x.data(), y.data(), z, anchor.x(), anchor.y(), anchor.z(), out.data(), x.size());
+  if (y.size() != x.size() || out.size() != x.size())
+    throw std::invalid_argument("anchor_distances: arrays of one size");
+  HWY_DYNAMIC_DISPATCH(AnchorDistances)
+  (x.data(), y.data(), z, anchor.x(), anchor.y(), anchor.z(), out.data(), x.size());
 }
 
 void encoder_speeds(const RobotArrays& robots, std::uint64_t seed, double sigma, std::uint64_t step, std::size_t begin,

@@ -168,16 +168,16 @@ TEST(WorldKernels, TheScalarDriveAndArcGiveTheSameMotion) {
       world.set_command(0, command);
       world.advance(k * scenario.sim.dt);
       const double dt = scenario.sim.dt;
-      const Eigen::Vector2d voltages = wheel_driver_step(
-          driver, body.driver, wheel_speeds(command.v, command.omega, scenario.robot.wheel_base),
-          drive.wheel_linear_speeds(body.drive), dt);
+      const Eigen::Vector2d voltages =
+          wheel_driver_step(driver, body.driver, wheel_speeds(command.v, command.omega, scenario.robot.wheel_base),
+                            drive.wheel_linear_speeds(body.drive), dt);
       const double v0 = drive.linear_velocity(body.drive);
       const double omega0 = drive.angular_velocity(body.drive);
       body.drive = drive.advance(body.drive, voltages);
       const double v = drive.linear_velocity(body.drive);
       const double omega = drive.angular_velocity(body.drive);
-      const ArcStep arc = unicycle_arc_step({body.pose.x, body.pose.y, body.pose.heading}, 0.5 * (v0 + v),
-                                            0.5 * (omega0 + omega), dt);
+      const ArcStep arc =
+          unicycle_arc_step({body.pose.x, body.pose.y, body.pose.heading}, 0.5 * (v0 + v), 0.5 * (omega0 + omega), dt);
       body.pose = {arc.pose.x(), arc.pose.y(), arc.pose.z()};
       const RobotBody& actual = world.body(0);
       ASSERT_EQ(actual.v, v) << "step " << k;
@@ -228,7 +228,8 @@ TEST(WorldKernels, SineCosineAndLogarithmAgreeWithTheLibrary) {
   for (const double special : {1.0, 0x1p-53, std::numbers::sqrt2, 0.5}) u.push_back(special);
   std::vector<double> log(u.size());
   kernels::natural_log(u, log);
-  for (std::size_t i = 0; i < u.size(); ++i) EXPECT_NEAR(log[i], std::log(u[i]), 4.5e-16 * std::abs(std::log(u[i]))) << u[i];
+  for (std::size_t i = 0; i < u.size(); ++i)
+    EXPECT_NEAR(log[i], std::log(u[i]), 4.5e-16 * std::abs(std::log(u[i]))) << u[i];
 }
 
 TEST(WorldKernels, NormalPairsAreStandardAndIndependentOfTheSplit) {

@@ -29,7 +29,7 @@ struct DriveConstants {
   MotorParams nominal;                         ///< the drivers' feedforward model
   double inertia_share{0.0};                   ///< body_inertia_share() of the nominal wheel, kg·m²
   WheelPidGains gains;
-  bool pid{true};  ///< WheelControlMode::pid, else feedforward only
+  bool pid{true};   ///< WheelControlMode::pid, else feedforward only
   double dt{0.01};  ///< s
 
   DriveConstants() = default;
@@ -38,16 +38,16 @@ struct DriveConstants {
 
 /// Every robot's state, one array per quantity (structure of arrays); index = robot.
 struct RobotArrays {
-  std::vector<double> x, y, heading;                          ///< true pose, m and rad
-  std::vector<double> current_left, current_right;            ///< armature currents, A
-  std::vector<double> rate_left, rate_right;                  ///< wheel rates, rad/s
-  std::vector<double> integral_left, integral_right;          ///< PID integrals, V
-  std::vector<double> previous_left, previous_right;          ///< PIDs' last measurements, m/s
-  std::vector<double> derivative_left, derivative_right;      ///< PIDs' filtered derivatives, m/s²
-  std::vector<double> primed_left, primed_right;              ///< 1 once a PID has stored a measurement, else 0
-  std::vector<double> held_left, held_right;                  ///< wheel setpoints held over the last step, m/s
-  std::vector<double> command_v, command_omega;               ///< last (v, ω) received
-  std::vector<double> wheels_left, wheels_right, v, omega;    ///< true wheel ground speeds and body velocity
+  std::vector<double> x, y, heading;                        ///< true pose, m and rad
+  std::vector<double> current_left, current_right;          ///< armature currents, A
+  std::vector<double> rate_left, rate_right;                ///< wheel rates, rad/s
+  std::vector<double> integral_left, integral_right;        ///< PID integrals, V
+  std::vector<double> previous_left, previous_right;        ///< PIDs' last measurements, m/s
+  std::vector<double> derivative_left, derivative_right;    ///< PIDs' filtered derivatives, m/s²
+  std::vector<double> primed_left, primed_right;            ///< 1 once a PID has stored a measurement, else 0
+  std::vector<double> held_left, held_right;                ///< wheel setpoints held over the last step, m/s
+  std::vector<double> command_v, command_omega;             ///< last (v, ω) received
+  std::vector<double> wheels_left, wheels_right, v, omega;  ///< true wheel ground speeds and body velocity
 
   void resize(std::size_t robots);
   [[nodiscard]] std::size_t size() const noexcept { return x.size(); }
@@ -71,8 +71,8 @@ void normal_pairs(std::uint64_t seed, NoiseStream stream, std::uint64_t step, st
 
 /// Philox4x64-10 uniforms in [0, 1): element i of `a`, `b`, `c` from the first three words of the block of
 /// counter (first_robot + i, step, stream, word), key (seed, 0). The spans have the same size.
-void uniforms(std::uint64_t seed, NoiseStream stream, std::uint64_t step, std::uint64_t word,
-              std::uint64_t first_robot, std::span<double> a, std::span<double> b, std::span<double> c);
+void uniforms(std::uint64_t seed, NoiseStream stream, std::uint64_t step, std::uint64_t word, std::uint64_t first_robot,
+              std::span<double> a, std::span<double> b, std::span<double> c);
 
 /// Distances from tags at (x[i], y[i], z) to `anchor`, √((dx² + dy²) + dz²), into out[i]; spans of one size.
 void anchor_distances(std::span<const double> x, std::span<const double> y, double z, const Eigen::Vector3d& anchor,
