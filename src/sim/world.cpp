@@ -10,44 +10,52 @@ namespace formation {
 World::World(const Scenario& scenario, const std::vector<std::string>& names, const std::vector<Pose2>& initial_poses)
     : scenario_(scenario),
       names_(names),
-      drive_(scenario.motor.simulated_drive(scenario.robot.wheel_base), scenario.sim.dt),
-      driver_(scenario.wheel_driver()),
+      drive_(DifferentialDrive(scenario.motor.simulated_drive(scenario.robot.wheel_base), scenario.sim.dt),
+             scenario.wheel_driver()),
+      bodies_(initial_poses.size()),
       pushed_(scenario.faults.pushes.size(), false) {
   if (names.size() != initial_poses.size()) throw std::invalid_argument("World: one name per initial pose");
+  robots_.resize(initial_poses.size());
   for (std::size_t i = 0; i < initial_poses.size(); ++i) {
-    RobotBody body;
-    body.pose = initial_poses[i];
-    bodies_.push_back(body);
-    // One generator per robot, so that adding a robot leaves the others' ranges unchanged.
-    rangers_.emplace_back(scenario.uwb, scenario.sim.seed * 1000003ULL + i);
-    encoder_rngs_.emplace_back((scenario.sim.seed ^ 0x5eed'0dd0'e7c0'de00ULL) + 0x9e37'79b9'7f4a'7c15ULL * i);
+    robots_.x[i] = initial_poses[i].x;
+    robots_.y[i] = initial_poses[i].y;
+    robots_.heading[i] = initial_poses[i].heading;
+    // A ranger per robot keeps its round robin and outlier probability; its draws are the World's
+    // counter-based ones (ranges()), so its own generator's seed is never used.
+    rangers_.emplace_back(scenario.uwb, 0);
   }
 }
 
-void World::set_command(std::size_t robot, const VelocityCommand& command) { bodies_.at(robot).command = command; }
+void World::set_command(std::size_t robot, const VelocityCommand& command) {
+  robots_.command_v.at(robot) = command.v;
+  robots_.command_omega[robot] = command.omega;
+}
 
 void World::advance(double t) {
-  for (std::size_t robot = 0; robot < bodies_.size(); ++robot) advance_robot(robot);
+  advance_robots(0, robots_.size());
   apply_faults(t);
 }
 
-void World::advance_robot(std::size_t robot) {
-  const double dt = scenario_.sim.dt;
-  RobotBody& body = bodies_[robot];
-  const WheelSpeeds setpoint = wheel_speeds(body.command.v, body.command.omega, scenario_.robot.wheel_base);
-  const Eigen::Vector2d voltages =
-      wheel_driver_step(driver_, body.driver, setpoint, drive_.wheel_linear_speeds(body.drive), dt);
-  const double v0 = drive_.linear_velocity(body.drive);
-  const double omega0 = drive_.angular_velocity(body.drive);
-  body.drive = drive_.advance(body.drive, voltages);
-  body.v = drive_.linear_velocity(body.drive);
-  body.omega = drive_.angular_velocity(body.drive);
-  const Eigen::Vector2d wheels = drive_.wheel_linear_speeds(body.drive);
-  body.wheels = {wheels.x(), wheels.y()};
-  // The speeds change smoothly within a step (the motors' lag); their mean moves the body along an arc.
-  const ArcStep arc = unicycle_arc_step({body.pose.x, body.pose.y, body.pose.heading}, 0.5 * (v0 + body.v),
-                                        0.5 * (omega0 + body.omega), dt);
-  body.pose = {arc.pose.x(), arc.pose.y(), arc.pose.z()};
+void World::advance_robot(std::size_t robot) { advance_robots(robot, robot + 1); }
+
+void World::advance_robots(std::size_t begin, std::size_t end) { kernels::advance_robots(drive_, robots_, begin, end); }
+
+const RobotBody& World::body(std::size_t robot) const {
+  const kernels::RobotArrays& r = robots_;
+  RobotBody& body = bodies_.at(robot);
+  body.pose = {r.x[robot], r.y[robot], r.heading[robot]};
+  body.drive.current = {r.current_left[robot], r.current_right[robot]};
+  body.drive.wheel_rate = {r.rate_left[robot], r.rate_right[robot]};
+  body.driver.left = {r.integral_left[robot], r.previous_left[robot], r.derivative_left[robot],
+                      r.primed_left[robot] != 0.0};
+  body.driver.right = {r.integral_right[robot], r.previous_right[robot], r.derivative_right[robot],
+                       r.primed_right[robot] != 0.0};
+  body.driver.setpoint = {r.held_left[robot], r.held_right[robot]};
+  body.command = {r.command_v[robot], r.command_omega[robot]};
+  body.wheels = {r.wheels_left[robot], r.wheels_right[robot]};
+  body.v = r.v[robot];
+  body.omega = r.omega[robot];
+  return body;
 }
 
 void World::apply_faults(double t) {
@@ -57,53 +65,110 @@ void World::apply_faults(double t) {
     if (!pushed_[i] && pushes[i].time <= t + dt) {
       for (std::size_t r = 0; r < names_.size(); ++r) {
         if (names_[r] == pushes[i].robot) {
-          bodies_[r].pose.x += pushes[i].displacement.x();
-          bodies_[r].pose.y += pushes[i].displacement.y();
+          robots_.x[r] += pushes[i].displacement.x();
+          robots_.y[r] += pushes[i].displacement.y();
         }
       }
       pushed_[i] = true;
     }
   }
+  ++steps_;
 }
 
-WheelSpeeds World::odometry(std::size_t robot) {
-  const RobotBody& body = bodies_.at(robot);
-  const double sigma = scenario_.sim.odometry_noise;
-  if (sigma <= 0.0) return body.wheels;
-  std::normal_distribution<double> noise(0.0, sigma);
-  std::mt19937_64& rng = encoder_rngs_[robot];
-  const double left = body.wheels.left + noise(rng);
-  return {left, body.wheels.right + noise(rng)};
+WheelSpeeds World::odometry(std::size_t robot) const {
+  if (robot >= robots_.size()) throw std::out_of_range("World::odometry: no such robot");
+  WheelSpeeds out;
+  odometry(robot, robot + 1, std::span(&out, 1));
+  return out;
+}
+
+void World::odometry(std::size_t begin, std::size_t end, std::span<WheelSpeeds> out) const {
+  kernels::encoder_speeds(robots_, scenario_.sim.seed, scenario_.sim.odometry_noise, steps_, begin, end, out);
 }
 
 std::vector<RangeMeasurement> World::ranges(std::size_t robot, double t) {
+  if (robot >= robots_.size()) throw std::out_of_range("World::ranges: no such robot");
+  std::vector<RangeMeasurement> out;
+  ranges(robot, robot + 1, t, std::span(&out, 1));
+  return out;
+}
+
+void World::ranges(std::size_t begin, std::size_t end, double t, std::span<std::vector<RangeMeasurement>> out) {
+  end = std::min({end, robots_.size(), begin + out.size()});
+  if (begin >= end) return;
+  const std::size_t count = end - begin;
+  const UwbParams& uwb = scenario_.uwb;
+  const std::size_t anchors = uwb.anchors.size();
   // std::vector<bool> is not contiguous, so the flags live in a plain array.
-  const std::size_t anchors = scenario_.uwb.anchors.size();
   const auto alive = std::make_unique<bool[]>(anchors);
   std::fill_n(alive.get(), anchors, true);
   for (const AnchorFailure& failure : scenario_.faults.anchor_failures) {
     if (failure.time <= t) alive[failure.anchor] = false;
   }
-  double outliers = scenario_.uwb.outlier_probability;
+  const std::span<const bool> alive_flags(alive.get(), anchors);
+  double outliers = uwb.outlier_probability;
   for (const OutlierBurst& burst : scenario_.faults.outliers) {
     if (t >= burst.start && t < burst.end) outliers = burst.probability;
   }
-  UwbRanger& ranger = rangers_.at(robot);
-  static_cast<void>(ranger.set_outlier_probability(outliers));  // validated with the scenario
-  const RobotBody& body = bodies_.at(robot);
-  const std::span<const bool> alive_flags(alive.get(), anchors);
-  if (scenario_.uwb.tags.empty()) return ranger.measure({body.pose.x, body.pose.y}, alive_flags);
-  // Several tags (uwb.tags): each ranges from where the body's true pose puts it.
-  std::vector<RangeMeasurement> out;
-  const double c = std::cos(body.pose.heading);
-  const double s = std::sin(body.pose.heading);
-  for (std::size_t i = 0; i < scenario_.uwb.tags.size(); ++i) {
-    const Eigen::Vector3d& t = scenario_.uwb.tags[i];
-    const Eigen::Vector3d tag(body.pose.x + c * t.x() - s * t.y(), body.pose.y + s * t.x() + c * t.y(), t.z());
-    const std::vector<RangeMeasurement> ranges = ranger.measure_tag(tag, i, alive_flags);
-    out.insert(out.end(), ranges.begin(), ranges.end());
+  for (std::size_t r = 0; r < count; ++r) {
+    out[r].clear();
+    static_cast<void>(rangers_[begin + r].set_outlier_probability(outliers));  // validated with the scenario
   }
-  return out;
+  const std::span<const double> x(&robots_.x[begin], count);
+  const std::span<const double> y(&robots_.y[begin], count);
+  // Several tags (uwb.tags): each ranges from where the body's true pose puts it.
+  std::vector<double> sin, cos;
+  if (!uwb.tags.empty()) {
+    sin.resize(count);
+    cos.resize(count);
+    kernels::sin_cos(std::span<const double>(&robots_.heading[begin], count), sin, cos);
+  }
+  // One array per anchor, each over the robots: distances, then the draws. The normals come in pairs, an
+  // anchor of even index and the next one.
+  const std::size_t pairs = (anchors + 1) / 2;
+  std::vector<double> tag_x(count), tag_y(count), distances(anchors * count), noise(2 * pairs * count);
+  std::vector<double> loss(anchors * count), outlier(anchors * count), magnitude(anchors * count);
+  const auto slice = [count](std::vector<double>& array, std::size_t i) {
+    return std::span(array).subspan(i * count, count);
+  };
+  std::vector<double> robot_distances(anchors);
+  std::vector<UwbDraws> draws(anchors);
+  const std::uint64_t seed = scenario_.sim.seed;
+  const std::size_t tags = std::max<std::size_t>(1, uwb.tags.size());
+  for (std::size_t tag = 0; tag < tags; ++tag) {
+    double z = uwb.tag_height;
+    if (uwb.tags.empty()) {
+      std::copy(x.begin(), x.end(), tag_x.begin());
+      std::copy(y.begin(), y.end(), tag_y.begin());
+    } else {
+      const Eigen::Vector3d& offset = uwb.tags[tag];
+      for (std::size_t r = 0; r < count; ++r) {
+        tag_x[r] = x[r] + cos[r] * offset.x() - sin[r] * offset.y();
+        tag_y[r] = y[r] + sin[r] * offset.x() + cos[r] * offset.y();
+      }
+      z = offset.z();
+    }
+    for (std::size_t a = 0; a < anchors; ++a)
+      kernels::anchor_distances(tag_x, tag_y, z, uwb.anchors[a], slice(distances, a));
+    for (std::size_t p = 0; p < pairs; ++p) {
+      kernels::normal_pairs(seed, kernels::NoiseStream::uwb_noise, steps_, tag * pairs + p, begin, slice(noise, 2 * p),
+                            slice(noise, 2 * p + 1));
+    }
+    for (std::size_t a = 0; a < anchors; ++a) {
+      kernels::uniforms(seed, kernels::NoiseStream::uwb_events, steps_, tag * anchors + a, begin, slice(loss, a),
+                        slice(outlier, a), slice(magnitude, a));
+    }
+    for (std::size_t r = 0; r < count; ++r) {
+      for (std::size_t a = 0; a < anchors; ++a) {
+        const std::size_t i = a * count + r;
+        robot_distances[a] = distances[i];
+        draws[a] = {loss[i], noise[i], outlier[i], magnitude[i]};
+      }
+      const std::vector<RangeMeasurement> measured =
+          rangers_[begin + r].measure_tag(tag, alive_flags, robot_distances, draws);
+      out[r].insert(out[r].end(), measured.begin(), measured.end());
+    }
+  }
 }
 
 }  // namespace formation
