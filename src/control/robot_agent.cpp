@@ -139,20 +139,23 @@ void RobotAgent::on_neighbor_state(std::size_t id, const NeighborState& state) {
     neighbor_now_.reserve(kMaxSafetyNeighbors);
   }
   const Pose2 own = estimate();
-  const double distance = std::hypot(state.pose.x - own.x, state.pose.y - own.y);
+  const auto heard_now = [&] {
+    return HeardNeighbor{id, state, controlled_point(state.pose, state.v, state.omega, params_.safety.lookahead),
+                         std::hypot(state.pose.x - own.x, state.pose.y - own.y)};
+  };
   for (HeardNeighbor& heard : neighbors_) {
     if (heard.id == id) {
-      if (state.t >= heard.state.t) heard = {id, state, distance};
+      if (state.t >= heard.state.t) heard = heard_now();
       return;
     }
   }
   if (neighbors_.size() < kMaxSafetyNeighbors) {
-    neighbors_.push_back({id, state, distance});
+    neighbors_.push_back(heard_now());
     return;
   }
   auto stalest = std::min_element(neighbors_.begin(), neighbors_.end(),
                                   [](const HeardNeighbor& a, const HeardNeighbor& b) { return a.state.t < b.state.t; });
-  if (stalest->state.t < state.t) *stalest = {id, state, distance};
+  if (stalest->state.t < state.t) *stalest = heard_now();
 }
 
 NeighborState RobotAgent::neighbor_state(double t) const noexcept {
@@ -180,7 +183,6 @@ void RobotAgent::keep_clear(double t, AgentOutput& output) noexcept {
     return age > horizon + params_.safety.silent_time ||
            heard.distance + (std::abs(heard.state.v) + own_speed) * age >= params_.safety.sensing_radius;
   });
-  for (const HeardNeighbor& heard : neighbors_) neighbor_now_.push_back(extrapolate_neighbor(heard.state, t, horizon));
   const NeighborState self = neighbor_state(t);
   const SafetySelf me{self.pose, self.position_std, params_.radius, params_.wheel_base, params_.max_wheel_speed};
   // A follower braking for its lost parent does not drive to a reference it no longer has.
@@ -194,7 +196,17 @@ void RobotAgent::keep_clear(double t, AgentOutput& output) noexcept {
                  : output.command;
   // The obstacles' working memory reaches its size in the first steps; a bad_alloc there ends the process.
   if (params_.obstacles) obstacle_constraints(*params_.obstacles, me, params_.safety, obstacle_scratch_, statics_);
-  const SafetyOutcome safe = safety_filter(me, nominal, neighbor_now_, params_.safety, statics_);
+  // A command that provably keeps every neighbour's constraint is the filter's answer, to the bit: most steps
+  // need neither the extrapolations nor the constraints (keeps_clear_of).
+  const ControlledPoint own = controlled_point(self.pose, nominal.v, nominal.omega, params_.safety.lookahead);
+  const bool clear = statics_.empty() && std::all_of(neighbors_.begin(), neighbors_.end(), [&](const HeardNeighbor& n) {
+    return keeps_clear_of(me, own, n.state, n.point, t, horizon, params_.safety);
+  });
+  if (!clear) {
+    for (const HeardNeighbor& heard : neighbors_) neighbor_now_.push_back(extrapolate_neighbor(heard.state, t, horizon));
+  }
+  const SafetyOutcome safe =
+      clear ? SafetyOutcome{nominal, SafetyAction::none} : safety_filter(me, nominal, neighbor_now_, params_.safety, statics_);
   // Held: the filter acts and the robot, far from its reference, gets no nearer to it (it may be still or
   // going to and fro). Long enough, and it yields to its right until it is near its place.
   const double error = std::hypot(output.reference.x - self.pose.x, output.reference.y - self.pose.y);

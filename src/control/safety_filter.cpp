@@ -154,6 +154,34 @@ VelocityCommand yield_right(const Pose2& pose, const ReferenceState& reference, 
   return command_of(pose.heading, u, lookahead);
 }
 
+ControlledPoint controlled_point(const Pose2& pose, double v, double omega, double lookahead) noexcept {
+  return {point_ahead(pose, lookahead), point_velocity(pose.heading, v, omega, lookahead)};
+}
+
+bool keeps_clear_of(const SafetySelf& self, const ControlledPoint& own, const NeighborState& heard,
+                    const ControlledPoint& theirs, double t, double horizon, const SafetyParams& params) noexcept {
+  // The relative slack on the bound: far above the filter's roundings (1e-16 of the coordinates and of the
+  // constraint's terms), so that the filter, which computes the constraint in floating point, finds it kept.
+  constexpr double kSlack = 1e-9;
+  // As extrapolate_neighbor: along its arc for `age`, and stopped beyond the horizon. On an arc the point moves
+  // at the constant speed |q̇| (no farther than that times age) and q̇ turns by ω·age (changing by at most that
+  // times |q̇|).
+  const double age = std::clamp(t - heard.t, 0.0, horizon);
+  const bool stopped = t - heard.t > horizon;
+  const double speed = theirs.velocity.norm();
+  const double moved = speed * age;
+  const double closing = stopped ? own.velocity.norm()
+                                 : (own.velocity - theirs.velocity).norm() + std::abs(heard.omega) * age * speed;
+  const double reach = 2.0 * self.radius + params.margin + 2.0 * params.lookahead +
+                       params.uncertainty_sigmas * (self.position_std + heard.position_std);
+  // With |p − q| = d ≥ r ≥ c/γ: γ(d² − D²) + 2(p − q)ᵀ(ṗ − q̇) ≥ γ(d² − D²) − 2d·c ≥ 0, r the larger root.
+  const double gain = params.gain;
+  const double r = (closing + std::sqrt(closing * closing + gain * gain * reach * reach)) / gain;
+  const double apart = (own.position - theirs.position).norm() - moved;
+  const double scale = 1.0 + own.position.lpNorm<1>() + theirs.position.lpNorm<1>() + moved + r;
+  return finite2(own.velocity) && std::isfinite(apart) && std::isfinite(r) && apart >= r + kSlack * scale;
+}
+
 void obstacle_constraints(const ObstacleField& field, const SafetySelf& self, const SafetyParams& params,
                           std::vector<std::size_t>& scratch, std::vector<LinearConstraint>& out) {
   out.clear();

@@ -120,7 +120,8 @@ class RobotAgent {
   struct HeardNeighbor {
     std::size_t id;
     NeighborState state;
-    double distance;  ///< m between the two estimates when it was heard
+    ControlledPoint point;  ///< its controlled point then, for keep_clear's bound (keeps_clear_of)
+    double distance;        ///< m between the two estimates when it was heard
   };
   std::vector<HeardNeighbor> neighbors_;       ///< at most kMaxSafetyNeighbors
   std::vector<NeighborState> neighbor_now_;    ///< act()'s working memory: the neighbours extrapolated to now

@@ -99,6 +99,25 @@ struct SafetyOutcome {
                                           std::span<const NeighborState> neighbors, const SafetyParams& params,
                                           std::span<const LinearConstraint> statics = {}) noexcept;
 
+/// A robot's controlled point (`lookahead` ahead of its axle) and that point's velocity, ṗ = M(θ)·(v, ω), for
+/// a state: what keeps_clear_of compares, computed once per heard broadcast rather than once per step.
+struct ControlledPoint {
+  Eigen::Vector2d position{Eigen::Vector2d::Zero()};  ///< m
+  Eigen::Vector2d velocity{Eigen::Vector2d::Zero()};  ///< m/s
+};
+[[nodiscard]] ControlledPoint controlled_point(const Pose2& pose, double v, double omega, double lookahead) noexcept;
+
+/// Whether the neighbour heard as `heard` (its controlled point `theirs`, controlled_point of the broadcast) keeps
+/// its constraint of safety_filter at the command whose controlled point is `own` (controlled_point of
+/// self.pose and the nominal command) once extrapolated to t (extrapolate_neighbor(heard, t, horizon)), shown
+/// without extrapolating it: true when the two points, less what the neighbour's may move until t, are at least
+/// r apart, r solving gain·(r² − D²) = 2r·c with c a bound on the points' closing speed (docs/design.md,
+/// "Safety at run time"). When it holds for every neighbour, safety_filter returns the nominal command
+/// unchanged: the filter need not be run. False for non-finite input. Never throws.
+[[nodiscard]] bool keeps_clear_of(const SafetySelf& self, const ControlledPoint& own, const NeighborState& heard,
+                                  const ControlledPoint& theirs, double t, double horizon,
+                                  const SafetyParams& params) noexcept;
+
 /// The most obstacles one robot filters against (the nearest ones), besides the arena's walls.
 inline constexpr std::size_t kMaxSafetyObstacles = 8;
 
