@@ -11,6 +11,7 @@
 #include <random>
 #include <vector>
 
+#include "formation/control/tracking.hpp"
 #include "support/expect_parameter_error.hpp"
 
 namespace formation {
@@ -188,6 +189,96 @@ TEST(SafetyFilter, ANeighbourOlderThanTheHorizonIsAStoppedObstacle) {
   EXPECT_NEAR(late.pose.x, 0.5, 1e-12);
   EXPECT_EQ(late.v, 0.0);
   EXPECT_EQ(late.omega, 0.0);
+}
+
+// keeps_clear_of against the filter itself on one neighbour at a time: whenever it holds, the filter on the
+// extrapolated neighbour returns the nominal command to the bit. Each random neighbour is also moved along its
+// bearing to just where the bound starts to hold (bisection), where the filter's constraint is nearest to
+// binding, and to where it just fails, which must still be a distance the filter could need.
+TEST(SafetyFilter, KeepsClearOfHoldsOnlyWhereTheFilterLeavesTheCommand) {
+  SafetyParams params;
+  std::mt19937_64 rng(23);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::uniform_real_distribution<double> angle(-std::numbers::pi, std::numbers::pi);
+  const auto between = [&](double lo, double hi) { return lo + (hi - lo) * unit(rng); };
+  const double horizon = 0.2;
+  int clear = 0;
+  int boundary = 0;
+  for (int trial = 0; trial < 10000; ++trial) {
+    const Pose2 pose{between(-50.0, 50.0), between(-50.0, 50.0), angle(rng)};
+    const SafetySelf self{pose, between(0.0, 0.2), 0.3, 0.5, 2.5};
+    const VelocityCommand nominal =
+        limit_wheel_speeds({between(-2.5, 2.5), between(-10.0, 10.0)}, self.wheel_base, self.max_wheel_speed);
+    const double t = between(0.0, 10.0);
+    const double bearing = angle(rng);
+    const auto neighbor = [&](double distance) {
+      return NeighborState{t - between(-0.05, 2.0 * horizon),
+                           {pose.x + distance * std::cos(bearing), pose.y + distance * std::sin(bearing), angle(rng)},
+                           between(-2.5, 2.5),
+                           between(-10.0, 10.0),
+                           between(0.0, 0.2)};
+    };
+    NeighborState heard = neighbor(between(0.0, 8.0));
+    const ControlledPoint own = controlled_point(pose, nominal.v, nominal.omega, params.lookahead);
+    const auto holds = [&](const NeighborState& n) {
+      return keeps_clear_of(self, own, n, controlled_point(n.pose, n.v, n.omega, params.lookahead), t, horizon,
+                            params);
+    };
+    const auto expect_unchanged = [&](const NeighborState& n) {
+      const std::vector<NeighborState> now{extrapolate_neighbor(n, t, horizon)};
+      const SafetyOutcome out = safety_filter(self, nominal, now, params);
+      ASSERT_EQ(out.action, SafetyAction::none) << "trial " << trial;
+      ASSERT_EQ(out.command.v, nominal.v) << "trial " << trial;
+      ASSERT_EQ(out.command.omega, nominal.omega) << "trial " << trial;
+    };
+    if (holds(heard)) {
+      ++clear;
+      expect_unchanged(heard);
+    }
+    // Bisect the distance along the bearing at which the bound starts to hold, this neighbour's state kept.
+    const auto at = [&](double distance) {
+      NeighborState n = heard;
+      n.pose.x = pose.x + distance * std::cos(bearing);
+      n.pose.y = pose.y + distance * std::sin(bearing);
+      return n;
+    };
+    double near = 0.0;
+    double far = 100.0;
+    if (holds(at(near)) || !holds(at(far))) continue;
+    for (int k = 0; k < 60; ++k) (holds(at(0.5 * (near + far))) ? far : near) = 0.5 * (near + far);
+    ++boundary;
+    expect_unchanged(at(far));
+    // Where it fails, the axles are within D + 2·lookahead + how far the neighbour's point may move + twice
+    // what the two points can close in 1/gain: the bound costs no more than that.
+    const double reach = 2.0 * self.radius + params.margin + 2.0 * params.lookahead +
+                         params.uncertainty_sigmas * (self.position_std + heard.position_std);
+    const double speed = std::hypot(heard.v, params.lookahead * heard.omega);
+    const double closing = own.velocity.norm() + speed * (1.0 + std::abs(heard.omega) * horizon);
+    EXPECT_LT(near, reach + 2.0 * params.lookahead + speed * horizon + 2.0 * closing / params.gain + 1e-6)
+        << "trial " << trial;
+  }
+  EXPECT_GT(clear, 2500);
+  EXPECT_GT(boundary, 7500);
+}
+
+// Robots abreast at the swarm benchmark's 3 m, moving alike, keep clear; one stopped 1.5 m ahead does not.
+TEST(SafetyFilter, KeepsClearOfPassesNeighboursMovingAlikeAndNotOneInTheWay) {
+  const SafetyParams params;
+  const SafetySelf self{{0.0, 0.0, 0.0}, 0.02, 0.3, 0.5, 2.5};
+  const VelocityCommand nominal{0.93, 0.05};
+  const ControlledPoint own = controlled_point(self.pose, nominal.v, nominal.omega, params.lookahead);
+  const auto clear = [&](const NeighborState& n) {
+    return keeps_clear_of(self, own, n, controlled_point(n.pose, n.v, n.omega, params.lookahead), 0.1, 0.2, params);
+  };
+  EXPECT_TRUE(clear({0.0, {0.0, 3.0, 0.0}, 0.93, 0.0, 0.02}));
+  EXPECT_TRUE(clear({0.0, {-3.0, 0.0, 0.0}, 0.93, 0.0, 0.02}));
+  EXPECT_FALSE(clear({0.0, {1.5, 0.0, 0.0}, 0.0, 0.0, 0.02}));
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(clear({0.0, {0.0, 3.0, 0.0}, 0.93, nan, 0.02}));
+  const SafetySelf lost{{0.0, 0.0, nan}, 0.02, 0.3, 0.5, 2.5};
+  const NeighborState far{0.0, {0.0, 30.0, 0.0}, 0.0, 0.0, 0.02};
+  EXPECT_FALSE(keeps_clear_of(lost, controlled_point(lost.pose, 0.93, 0.0, params.lookahead), far,
+                              controlled_point(far.pose, 0.0, 0.0, params.lookahead), 0.1, 0.2, params));
 }
 
 TEST(SafetyFilter, BoxedInBrakes) {
