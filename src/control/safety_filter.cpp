@@ -6,6 +6,8 @@
 #include <limits>
 #include <numbers>
 
+#include "formation/core/angles.hpp"
+
 namespace formation {
 
 namespace {
@@ -78,9 +80,12 @@ NeighborState extrapolate_neighbor(const NeighborState& state, double t, double 
   NeighborState out = state;
   const double age = std::clamp(t - state.t, 0.0, horizon);
   if (age > 0.0) {
-    const ArcStep moved =
-        unicycle_arc_step(Eigen::Vector3d(state.pose.x, state.pose.y, state.pose.heading), state.v, state.omega, age);
-    out.pose = {moved.pose.x(), moved.pose.y(), moved.pose.z()};
+    // unicycle_arc_step's pose, in its operations and so to its bits, without the Jacobians it also computes.
+    const double u = 0.5 * state.omega * age;
+    const double chord = state.v * age * sinc(u);
+    const double mid_heading = state.pose.heading + u;
+    out.pose = {state.pose.x + chord * std::cos(mid_heading), state.pose.y + chord * std::sin(mid_heading),
+                wrap_angle(state.pose.heading + state.omega * age)};
   }
   out.t = t;
   if (t - state.t > horizon) out.v = out.omega = 0.0;
@@ -177,9 +182,10 @@ bool keeps_clear_of(const SafetySelf& self, const ControlledPoint& own, const Ne
   // With |p − q| = d ≥ r ≥ c/γ: γ(d² − D²) + 2(p − q)ᵀ(ṗ − q̇) ≥ γ(d² − D²) − 2d·c ≥ 0, r the larger root.
   const double gain = params.gain;
   const double r = (closing + std::sqrt(closing * closing + gain * gain * reach * reach)) / gain;
-  const double apart = (own.position - theirs.position).norm() - moved;
-  const double scale = 1.0 + own.position.lpNorm<1>() + theirs.position.lpNorm<1>() + moved + r;
-  return finite2(own.velocity) && std::isfinite(apart) && std::isfinite(r) && apart >= r + kSlack * scale;
+  // |p − q| ≥ |p − q_heard| − moved ≥ r, compared squared.
+  const double apart2 = (own.position - theirs.position).squaredNorm();
+  const double needed = r + moved + kSlack * (1.0 + own.position.lpNorm<1>() + theirs.position.lpNorm<1>() + moved + r);
+  return finite2(own.velocity) && std::isfinite(apart2) && std::isfinite(needed) && apart2 >= needed * needed;
 }
 
 void obstacle_constraints(const ObstacleField& field, const SafetySelf& self, const SafetyParams& params,

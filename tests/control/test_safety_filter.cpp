@@ -191,6 +191,25 @@ TEST(SafetyFilter, ANeighbourOlderThanTheHorizonIsAStoppedObstacle) {
   EXPECT_EQ(late.omega, 0.0);
 }
 
+// The extrapolation is unicycle_arc_step's pose to the bit, at turn rates on both sides of sinc's series.
+TEST(SafetyFilter, AnExtrapolatedNeighbourIsTheArcStepsPoseToTheBit) {
+  std::mt19937_64 rng(29);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int trial = 0; trial < 2000; ++trial) {
+    const double omega = (trial % 2 == 0 ? 1e-3 : 20.0) * (2.0 * unit(rng) - 1.0);
+    const NeighborState heard{unit(rng), {200.0 * unit(rng) - 100.0, 200.0 * unit(rng) - 100.0, 7.0 * unit(rng) - 3.5},
+                              5.0 * unit(rng) - 2.5, omega, 0.1};
+    const double t = heard.t + 0.4 * unit(rng);
+    const NeighborState out = extrapolate_neighbor(heard, t, 0.3);
+    const double age = std::min(t - heard.t, 0.3);
+    const ArcStep step =
+        unicycle_arc_step(Eigen::Vector3d(heard.pose.x, heard.pose.y, heard.pose.heading), heard.v, heard.omega, age);
+    ASSERT_EQ(out.pose.x, step.pose.x()) << "trial " << trial;
+    ASSERT_EQ(out.pose.y, step.pose.y()) << "trial " << trial;
+    ASSERT_EQ(out.pose.heading, step.pose.z()) << "trial " << trial;
+  }
+}
+
 // keeps_clear_of against the filter itself on one neighbour at a time: whenever it holds, the filter on the
 // extrapolated neighbour returns the nominal command to the bit. Each random neighbour is also moved along its
 // bearing to just where the bound starts to hold (bisection), where the filter's constraint is nearest to
