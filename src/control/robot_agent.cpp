@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <utility>
 
 #include "formation/core/angles.hpp"
@@ -138,6 +139,7 @@ void RobotAgent::on_neighbor_state(std::size_t id, const NeighborState& state) {
     neighbors_.reserve(kMaxSafetyNeighbors);
     neighbor_now_.reserve(kMaxSafetyNeighbors);
   }
+  heard_since_ = true;
   const Pose2 own = estimate();
   const auto heard_now = [&] {
     return HeardNeighbor{id, state, controlled_point(state.pose, state.v, state.omega, params_.safety.lookahead),
@@ -175,14 +177,21 @@ void RobotAgent::keep_clear(double t, AgentOutput& output) noexcept {
   // that far apart since it was heard: forgotten) or went silent: then it is held where it was last
   // extrapolated to, stopped, for safety.silent_time more.
   const double horizon = 2.0 / params_.uwb.rate;
-  const double own_speed = std::abs(last_command_.v);
-  neighbor_now_.clear();
-  std::erase_if(neighbors_, [&](const HeardNeighbor& heard) {
-    const double age = t - heard.state.t;
-    if (age <= horizon) return false;
-    return age > horizon + params_.safety.silent_time ||
-           heard.distance + (std::abs(heard.state.v) + own_speed) * age >= params_.safety.sensing_radius;
-  });
+  // While the oldest broadcast is within the horizon (the erasure's own test: rounding is monotone, so it holds
+  // for every other), and none came since, there is nothing to forget.
+  if (heard_since_ || t - oldest_ > horizon) {
+    const double own_speed = std::abs(last_command_.v);
+    std::erase_if(neighbors_, [&](const HeardNeighbor& heard) {
+      const double age = t - heard.state.t;
+      if (age <= horizon) return false;
+      return age > horizon + params_.safety.silent_time ||
+             heard.distance + (std::abs(heard.state.v) + own_speed) * age >= params_.safety.sensing_radius;
+    });
+    oldest_ = std::numeric_limits<double>::infinity();
+    for (const HeardNeighbor& heard : neighbors_) oldest_ = std::min(oldest_, heard.state.t);
+    heard_since_ = false;
+    clear_window_.reset();
+  }
   const NeighborState self = neighbor_state(t);
   const SafetySelf me{self.pose, self.position_std, params_.radius, params_.wheel_base, params_.max_wheel_speed};
   // A follower braking for its lost parent does not drive to a reference it no longer has.
@@ -197,11 +206,31 @@ void RobotAgent::keep_clear(double t, AgentOutput& output) noexcept {
   // The obstacles' working memory reaches its size in the first steps; a bad_alloc there ends the process.
   if (params_.obstacles) obstacle_constraints(*params_.obstacles, me, params_.safety, obstacle_scratch_, statics_);
   // A command that provably keeps every neighbour's constraint is the filter's answer, to the bit: most steps
-  // need neither the extrapolations nor the constraints (keeps_clear_of).
+  // need neither the extrapolations nor the constraints (keeps_clear_of). A proof with room to spare (the
+  // window, until the next broadcast) serves the next steps too, as long as the robot stays within it, so
+  // that they read no neighbour at all.
   const ControlledPoint own = controlled_point(self.pose, nominal.v, nominal.omega, params_.safety.lookahead);
-  const bool clear = statics_.empty() && std::all_of(neighbors_.begin(), neighbors_.end(), [&](const HeardNeighbor& n) {
-    return keeps_clear_of(me, own, n.state, n.point, t, horizon, params_.safety);
-  });
+  const ClearanceSlack room{1.0 / params_.uwb.rate, kClearPosition, kClearVelocity, kClearPositionStd};
+  bool clear = false;
+  if (statics_.empty()) {
+    clear = clear_window_ && t <= clear_window_->until &&
+            (own.position - clear_window_->own.position).norm() <= room.position &&
+            (own.velocity - clear_window_->own.velocity).norm() <= room.velocity &&
+            self.position_std <= clear_window_->position_std + room.position_std;
+    const auto keeps_clear = [&](const ClearanceSlack& slack) {
+      return std::all_of(neighbors_.begin(), neighbors_.end(), [&](const HeardNeighbor& n) {
+        return keeps_clear_of(me, own, n.state, n.point, t, horizon, params_.safety, slack);
+      });
+    };
+    if (!clear && keeps_clear(room)) {
+      clear_window_ = ClearWindow{t + room.duration, own, self.position_std};
+      clear = true;
+    } else if (!clear) {
+      clear_window_.reset();
+      clear = keeps_clear({});
+    }
+  }
+  neighbor_now_.clear();
   if (!clear) {
     for (const HeardNeighbor& heard : neighbors_) neighbor_now_.push_back(extrapolate_neighbor(heard.state, t, horizon));
   }

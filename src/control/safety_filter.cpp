@@ -164,27 +164,32 @@ ControlledPoint controlled_point(const Pose2& pose, double v, double omega, doub
 }
 
 bool keeps_clear_of(const SafetySelf& self, const ControlledPoint& own, const NeighborState& heard,
-                    const ControlledPoint& theirs, double t, double horizon, const SafetyParams& params) noexcept {
+                    const ControlledPoint& theirs, double t, double horizon, const SafetyParams& params,
+                    const ClearanceSlack& slack) noexcept {
   // The relative slack on the bound: far above the filter's roundings (1e-16 of the coordinates and of the
   // constraint's terms), so that the filter, which computes the constraint in floating point, finds it kept.
   constexpr double kSlack = 1e-9;
-  // As extrapolate_neighbor: along its arc for `age`, and stopped beyond the horizon. On an arc the point moves
-  // at the constant speed |q̇| (no farther than that times age) and q̇ turns by ω·age (changing by at most that
-  // times |q̇|).
-  const double age = std::clamp(t - heard.t, 0.0, horizon);
-  const bool stopped = t - heard.t > horizon;
+  // As extrapolate_neighbor, at any time from t to t + duration: along its arc for its age (at most `age`), and
+  // stopped beyond the horizon. On an arc the point moves at the constant speed |q̇| (no farther than that times
+  // its age) and q̇ turns by ω·age (changing by at most that times |q̇|).
+  const double end = t + std::max(0.0, slack.duration);
+  const double age = std::clamp(end - heard.t, 0.0, horizon);
   const double speed = theirs.velocity.norm();
   const double moved = speed * age;
-  const double closing = stopped ? own.velocity.norm()
-                                 : (own.velocity - theirs.velocity).norm() + std::abs(heard.omega) * age * speed;
-  const double reach = 2.0 * self.radius + params.margin + 2.0 * params.lookahead +
-                       params.uncertainty_sigmas * (self.position_std + heard.position_std);
+  double closing = 0.0;
+  if (t - heard.t <= horizon) closing = (own.velocity - theirs.velocity).norm() + std::abs(heard.omega) * age * speed;
+  if (end - heard.t > horizon) closing = std::max(closing, own.velocity.norm());
+  closing += std::max(0.0, slack.velocity);
+  const double reach =
+      2.0 * self.radius + params.margin + 2.0 * params.lookahead +
+      params.uncertainty_sigmas * (self.position_std + std::max(0.0, slack.position_std) + heard.position_std);
   // With |p − q| = d ≥ r ≥ c/γ: γ(d² − D²) + 2(p − q)ᵀ(ṗ − q̇) ≥ γ(d² − D²) − 2d·c ≥ 0, r the larger root.
   const double gain = params.gain;
   const double r = (closing + std::sqrt(closing * closing + gain * gain * reach * reach)) / gain;
-  // |p − q| ≥ |p − q_heard| − moved ≥ r, compared squared.
+  // |p − q| ≥ |p₀ − q_heard| − |p − p₀| − moved ≥ r, compared squared.
   const double apart2 = (own.position - theirs.position).squaredNorm();
-  const double needed = r + moved + kSlack * (1.0 + own.position.lpNorm<1>() + theirs.position.lpNorm<1>() + moved + r);
+  const double far = std::max(0.0, slack.position) + moved;
+  const double needed = r + far + kSlack * (1.0 + own.position.lpNorm<1>() + theirs.position.lpNorm<1>() + far + r);
   return finite2(own.velocity) && std::isfinite(apart2) && std::isfinite(needed) && apart2 >= needed * needed;
 }
 

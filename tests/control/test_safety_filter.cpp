@@ -280,6 +280,51 @@ TEST(SafetyFilter, KeepsClearOfHoldsOnlyWhereTheFilterLeavesTheCommand) {
   EXPECT_GT(boundary, 7500);
 }
 
+// With a slack, the answer holds for every state within it: the robot moved, turned, commanded otherwise and
+// less sure, at a later time, the filter on the neighbour extrapolated then still returns its command.
+TEST(SafetyFilter, KeepsClearOfWithASlackHoldsWithinIt) {
+  SafetyParams params;
+  std::mt19937_64 rng(31);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::uniform_real_distribution<double> angle(-std::numbers::pi, std::numbers::pi);
+  const auto between = [&](double lo, double hi) { return lo + (hi - lo) * unit(rng); };
+  const double horizon = 0.2;
+  const ClearanceSlack slack{0.1, 0.2, 0.2, 0.02};
+  int checked = 0;
+  for (int trial = 0; trial < 4000; ++trial) {
+    const Pose2 pose{between(-20.0, 20.0), between(-20.0, 20.0), angle(rng)};
+    const SafetySelf self{pose, between(0.0, 0.2), 0.3, 0.5, 2.5};
+    const VelocityCommand nominal{between(-2.0, 2.0), between(-4.0, 4.0)};
+    const double t = between(0.0, 10.0);
+    const double bearing = angle(rng);
+    const double distance = between(1.0, 5.0);
+    const NeighborState heard{t - between(-0.05, 2.0 * horizon),
+                              {pose.x + distance * std::cos(bearing), pose.y + distance * std::sin(bearing), angle(rng)},
+                              between(-2.5, 2.5),
+                              between(-6.0, 6.0),
+                              between(0.0, 0.2)};
+    const ControlledPoint theirs = controlled_point(heard.pose, heard.v, heard.omega, params.lookahead);
+    const ControlledPoint own = controlled_point(pose, nominal.v, nominal.omega, params.lookahead);
+    if (!keeps_clear_of(self, own, heard, theirs, t, horizon, params, slack)) continue;
+    for (int k = 0; k < 10; ++k) {
+      const Pose2 moved{pose.x + between(-0.1, 0.1), pose.y + between(-0.1, 0.1), pose.heading + between(-0.3, 0.3)};
+      const VelocityCommand command{nominal.v + between(-0.2, 0.2), nominal.omega + between(-1.0, 1.0)};
+      const ControlledPoint now = controlled_point(moved, command.v, command.omega, params.lookahead);
+      if ((now.position - own.position).norm() > slack.position || (now.velocity - own.velocity).norm() > slack.velocity) {
+        continue;
+      }
+      ++checked;
+      const SafetySelf later{moved, self.position_std + between(0.0, slack.position_std), 0.3, 0.5, 2.5};
+      const double when = t + between(0.0, slack.duration);
+      const std::vector<NeighborState> extrapolated{extrapolate_neighbor(heard, when, horizon)};
+      const SafetyOutcome out = safety_filter(later, command, extrapolated, params);
+      ASSERT_EQ(out.action, SafetyAction::none) << "trial " << trial;
+      ASSERT_EQ(out.command.v, command.v) << "trial " << trial;
+    }
+  }
+  EXPECT_GT(checked, 3000);
+}
+
 // Robots abreast at the swarm benchmark's 3 m, moving alike, keep clear; one stopped 1.5 m ahead does not.
 TEST(SafetyFilter, KeepsClearOfPassesNeighboursMovingAlikeAndNotOneInTheWay) {
   const SafetyParams params;

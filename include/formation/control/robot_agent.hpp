@@ -128,6 +128,21 @@ class RobotAgent {
   std::vector<std::size_t> obstacle_scratch_;  ///< keep_clear's working memory: the obstacles near
   std::vector<LinearConstraint> statics_;      ///< and their constraints
   HoldClock hold_;                             ///< how long the filter has held it from its reference
+  // keep_clear's bookkeeping between steps: the oldest neighbour's broadcast time (s), none heard since it was
+  // found unless heard_since_; and while the robot's controlled point, its velocity
+  // and its σ stay this close to own and position_std, until `until`, its command needs no filter
+  // (keeps_clear_of with a ClearanceSlack).
+  static constexpr double kClearPosition = 0.2;      ///< m
+  static constexpr double kClearVelocity = 0.2;      ///< m/s
+  static constexpr double kClearPositionStd = 0.02;  ///< m
+  struct ClearWindow {
+    double until;
+    ControlledPoint own;
+    double position_std;
+  };
+  double oldest_{0.0};
+  bool heard_since_{true};
+  std::optional<ClearWindow> clear_window_;
 };
 
 }  // namespace formation

@@ -107,16 +107,27 @@ struct ControlledPoint {
 };
 [[nodiscard]] ControlledPoint controlled_point(const Pose2& pose, double v, double omega, double lookahead) noexcept;
 
+/// How far the robot may stray from the state keeps_clear_of was asked about while its answer stays true: for
+/// `duration` s after t, with its controlled point within `position` of the one given, that point's velocity
+/// within `velocity`, and its σ at most `position_std` above the one given.
+struct ClearanceSlack {
+  double duration{0.0};      ///< s
+  double position{0.0};      ///< m
+  double velocity{0.0};      ///< m/s
+  double position_std{0.0};  ///< m
+};
+
 /// Whether the neighbour heard as `heard` (its controlled point `theirs`, controlled_point of the broadcast) keeps
 /// its constraint of safety_filter at the command whose controlled point is `own` (controlled_point of
 /// self.pose and the nominal command) once extrapolated to t (extrapolate_neighbor(heard, t, horizon)), shown
 /// without extrapolating it: true when the two points, less what the neighbour's may move until t, are at least
 /// r apart, r solving gain·(r² − D²) = 2r·c with c a bound on the points' closing speed (docs/design.md,
-/// "Safety at run time"). When it holds for every neighbour, safety_filter returns the nominal command
-/// unchanged: the filter need not be run. False for non-finite input. Never throws.
+/// "Safety at run time"). With a `slack`, true only when that holds for every state the slack allows. When it
+/// holds for every neighbour, safety_filter returns the nominal command unchanged: the filter need not be run.
+/// False for non-finite input. Never throws.
 [[nodiscard]] bool keeps_clear_of(const SafetySelf& self, const ControlledPoint& own, const NeighborState& heard,
-                                  const ControlledPoint& theirs, double t, double horizon,
-                                  const SafetyParams& params) noexcept;
+                                  const ControlledPoint& theirs, double t, double horizon, const SafetyParams& params,
+                                  const ClearanceSlack& slack = {}) noexcept;
 
 /// The most obstacles one robot filters against (the nearest ones), besides the arena's walls.
 inline constexpr std::size_t kMaxSafetyObstacles = 8;
