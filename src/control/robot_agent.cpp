@@ -232,10 +232,11 @@ void RobotAgent::keep_clear(double t, AgentOutput& output) noexcept {
   }
   neighbor_now_.clear();
   if (!clear) {
-    for (const HeardNeighbor& heard : neighbors_) neighbor_now_.push_back(extrapolate_neighbor(heard.state, t, horizon));
+    for (const HeardNeighbor& heard : neighbors_)
+      neighbor_now_.push_back(extrapolate_neighbor(heard.state, t, horizon));
   }
-  const SafetyOutcome safe =
-      clear ? SafetyOutcome{nominal, SafetyAction::none} : safety_filter(me, nominal, neighbor_now_, params_.safety, statics_);
+  const SafetyOutcome safe = clear ? SafetyOutcome{nominal, SafetyAction::none}
+                                   : safety_filter(me, nominal, neighbor_now_, params_.safety, statics_);
   // Held: the filter acts and the robot, far from its reference, gets no nearer to it (it may be still or
   // going to and fro). Long enough, and it yields to its right until it is near its place.
   const double error = std::hypot(output.reference.x - self.pose.x, output.reference.y - self.pose.y);

@@ -197,8 +197,11 @@ TEST(SafetyFilter, AnExtrapolatedNeighbourIsTheArcStepsPoseToTheBit) {
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   for (int trial = 0; trial < 2000; ++trial) {
     const double omega = (trial % 2 == 0 ? 1e-3 : 20.0) * (2.0 * unit(rng) - 1.0);
-    const NeighborState heard{unit(rng), {200.0 * unit(rng) - 100.0, 200.0 * unit(rng) - 100.0, 7.0 * unit(rng) - 3.5},
-                              5.0 * unit(rng) - 2.5, omega, 0.1};
+    const NeighborState heard{unit(rng),
+                              {200.0 * unit(rng) - 100.0, 200.0 * unit(rng) - 100.0, 7.0 * unit(rng) - 3.5},
+                              5.0 * unit(rng) - 2.5,
+                              omega,
+                              0.1};
     const double t = heard.t + 0.4 * unit(rng);
     const NeighborState out = extrapolate_neighbor(heard, t, 0.3);
     const double age = std::min(t - heard.t, 0.3);
@@ -240,8 +243,7 @@ TEST(SafetyFilter, KeepsClearOfHoldsOnlyWhereTheFilterLeavesTheCommand) {
     NeighborState heard = neighbor(between(0.0, 8.0));
     const ControlledPoint own = controlled_point(pose, nominal.v, nominal.omega, params.lookahead);
     const auto holds = [&](const NeighborState& n) {
-      return keeps_clear_of(self, own, n, controlled_point(n.pose, n.v, n.omega, params.lookahead), t, horizon,
-                            params);
+      return keeps_clear_of(self, own, n, controlled_point(n.pose, n.v, n.omega, params.lookahead), t, horizon, params);
     };
     const auto expect_unchanged = [&](const NeighborState& n) {
       const std::vector<NeighborState> now{extrapolate_neighbor(n, t, horizon)};
@@ -298,11 +300,12 @@ TEST(SafetyFilter, KeepsClearOfWithASlackHoldsWithinIt) {
     const double t = between(0.0, 10.0);
     const double bearing = angle(rng);
     const double distance = between(1.0, 5.0);
-    const NeighborState heard{t - between(-0.05, 2.0 * horizon),
-                              {pose.x + distance * std::cos(bearing), pose.y + distance * std::sin(bearing), angle(rng)},
-                              between(-2.5, 2.5),
-                              between(-6.0, 6.0),
-                              between(0.0, 0.2)};
+    const NeighborState heard{
+        t - between(-0.05, 2.0 * horizon),
+        {pose.x + distance * std::cos(bearing), pose.y + distance * std::sin(bearing), angle(rng)},
+        between(-2.5, 2.5),
+        between(-6.0, 6.0),
+        between(0.0, 0.2)};
     const ControlledPoint theirs = controlled_point(heard.pose, heard.v, heard.omega, params.lookahead);
     const ControlledPoint own = controlled_point(pose, nominal.v, nominal.omega, params.lookahead);
     if (!keeps_clear_of(self, own, heard, theirs, t, horizon, params, slack)) continue;
@@ -310,7 +313,8 @@ TEST(SafetyFilter, KeepsClearOfWithASlackHoldsWithinIt) {
       const Pose2 moved{pose.x + between(-0.1, 0.1), pose.y + between(-0.1, 0.1), pose.heading + between(-0.3, 0.3)};
       const VelocityCommand command{nominal.v + between(-0.2, 0.2), nominal.omega + between(-1.0, 1.0)};
       const ControlledPoint now = controlled_point(moved, command.v, command.omega, params.lookahead);
-      if ((now.position - own.position).norm() > slack.position || (now.velocity - own.velocity).norm() > slack.velocity) {
+      if ((now.position - own.position).norm() > slack.position ||
+          (now.velocity - own.velocity).norm() > slack.velocity) {
         continue;
       }
       ++checked;
