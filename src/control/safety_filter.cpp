@@ -6,6 +6,8 @@
 #include <limits>
 #include <numbers>
 
+#include "formation/core/angles.hpp"
+
 namespace formation {
 
 namespace {
@@ -78,9 +80,12 @@ NeighborState extrapolate_neighbor(const NeighborState& state, double t, double 
   NeighborState out = state;
   const double age = std::clamp(t - state.t, 0.0, horizon);
   if (age > 0.0) {
-    const ArcStep moved =
-        unicycle_arc_step(Eigen::Vector3d(state.pose.x, state.pose.y, state.pose.heading), state.v, state.omega, age);
-    out.pose = {moved.pose.x(), moved.pose.y(), moved.pose.z()};
+    // unicycle_arc_step's pose, in its operations and so to its bits, without the Jacobians it also computes.
+    const double u = 0.5 * state.omega * age;
+    const double chord = state.v * age * sinc(u);
+    const double mid_heading = state.pose.heading + u;
+    out.pose = {state.pose.x + chord * std::cos(mid_heading), state.pose.y + chord * std::sin(mid_heading),
+                wrap_angle(state.pose.heading + state.omega * age)};
   }
   out.t = t;
   if (t - state.t > horizon) out.v = out.omega = 0.0;
@@ -152,6 +157,40 @@ VelocityCommand yield_right(const Pose2& pose, const ReferenceState& reference, 
   const Eigen::Vector2d u = turned + point_velocity(reference.heading, reference.v, reference.omega, lookahead);
   if (!finite2(u)) return {0.0, 0.0};
   return command_of(pose.heading, u, lookahead);
+}
+
+ControlledPoint controlled_point(const Pose2& pose, double v, double omega, double lookahead) noexcept {
+  return {point_ahead(pose, lookahead), point_velocity(pose.heading, v, omega, lookahead)};
+}
+
+bool keeps_clear_of(const SafetySelf& self, const ControlledPoint& own, const NeighborState& heard,
+                    const ControlledPoint& theirs, double t, double horizon, const SafetyParams& params,
+                    const ClearanceSlack& slack) noexcept {
+  // The relative slack on the bound: far above the filter's roundings (1e-16 of the coordinates and of the
+  // constraint's terms), so that the filter, which computes the constraint in floating point, finds it kept.
+  constexpr double kSlack = 1e-9;
+  // As extrapolate_neighbor, at any time from t to t + duration: along its arc for its age (at most `age`), and
+  // stopped beyond the horizon. On an arc the point moves at the constant speed |q̇| (no farther than that times
+  // its age) and q̇ turns by ω·age (changing by at most that times |q̇|).
+  const double end = t + std::max(0.0, slack.duration);
+  const double age = std::clamp(end - heard.t, 0.0, horizon);
+  const double speed = theirs.velocity.norm();
+  const double moved = speed * age;
+  double closing = 0.0;
+  if (t - heard.t <= horizon) closing = (own.velocity - theirs.velocity).norm() + std::abs(heard.omega) * age * speed;
+  if (end - heard.t > horizon) closing = std::max(closing, own.velocity.norm());
+  closing += std::max(0.0, slack.velocity);
+  const double reach =
+      2.0 * self.radius + params.margin + 2.0 * params.lookahead +
+      params.uncertainty_sigmas * (self.position_std + std::max(0.0, slack.position_std) + heard.position_std);
+  // With |p − q| = d ≥ r ≥ c/γ: γ(d² − D²) + 2(p − q)ᵀ(ṗ − q̇) ≥ γ(d² − D²) − 2d·c ≥ 0, r the larger root.
+  const double gain = params.gain;
+  const double r = (closing + std::sqrt(closing * closing + gain * gain * reach * reach)) / gain;
+  // |p − q| ≥ |p₀ − q_heard| − |p − p₀| − moved ≥ r, compared squared.
+  const double apart2 = (own.position - theirs.position).squaredNorm();
+  const double far = std::max(0.0, slack.position) + moved;
+  const double needed = r + far + kSlack * (1.0 + own.position.lpNorm<1>() + theirs.position.lpNorm<1>() + far + r);
+  return finite2(own.velocity) && std::isfinite(apart2) && std::isfinite(needed) && apart2 >= needed * needed;
 }
 
 void obstacle_constraints(const ObstacleField& field, const SafetySelf& self, const SafetyParams& params,
