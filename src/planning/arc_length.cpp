@@ -188,4 +188,96 @@ double ArcLengthCursor::parameter_at(double s) {
   return u;
 }
 
+ArcLengthSpline::ArcLengthSpline(const ArcLengthTable& arc) : arc_(arc) {
+  // Beyond about 16 km, 1e-11 m is below a few units in the last place of s itself.
+  const double length = arc.length();
+  tolerance_ = std::max(kTolerance, 4.0 * (std::nextafter(length, 2.0 * length + 1.0) - length));
+  const std::size_t cells = arc.knots_.size() - 1;
+  pieces_.reserve(cells);
+  starts_.reserve(cells + 1);
+  for (std::size_t cell = 0; cell < cells; ++cell) {
+    fit(cell, arc.knots_[cell], arc.cumulative_[cell], arc.knots_[cell + 1], arc.cumulative_[cell + 1], kMaxHalvings);
+  }
+  starts_.push_back(length);
+}
+
+void ArcLengthSpline::fit(std::size_t cell, double u0, double s0, double u1, double s1, int halvings) {
+  // The cell lies on one segment: its own polynomial at both ends, also where the next segment's speed differs.
+  const Path& path = arc_.path_;
+  const auto segment_index = std::min(static_cast<std::size_t>(arc_.knots_[cell]), path.segment_count() - 1);
+  const PolynomialSegment& segment = path.segments()[segment_index];
+  const double origin = static_cast<double>(segment_index);
+  const double span = s1 - s0;
+  // u and its first three derivatives in τ = (s − s0)/span at a knot, from du/ds = 1/σ, d²u/ds² = −σ_u/σ³ and
+  // d³u/ds³ = (3σ_u² − σ·σ_uu)/σ⁵ (σ = |p'|, σ_u and σ_uu its rates in u).
+  const auto jet = [&](double u) {
+    const Eigen::Vector2d d1 = segment.derivative(u - origin, 1);
+    const Eigen::Vector2d d2 = segment.derivative(u - origin, 2);
+    const Eigen::Vector2d d3 = segment.derivative(u - origin, 3);
+    const double speed = d1.norm();
+    const double rate = d1.dot(d2) / speed;
+    const double curve = (d2.squaredNorm() + d1.dot(d3) - rate * rate) / speed;
+    const double speed3 = speed * speed * speed;
+    return std::array<double, 4>{u, span / speed, -span * span * rate / speed3,
+                                 span * span * span * (3.0 * rate * rate - speed * curve) / (speed3 * speed * speed)};
+  };
+  const std::array<double, 4> a = jet(u0);
+  const std::array<double, 4> b = jet(u1);
+  Piece piece;
+  piece.scale = 1.0 / span;
+  // The septic through both ends' jets: c0…c3 from the start's, c4…c7 from what they leave of the end's.
+  auto& c = piece.coefficients;
+  c[0] = a[0];
+  c[1] = a[1];
+  c[2] = 0.5 * a[2];
+  c[3] = a[3] / 6.0;
+  const double r0 = (b[0] - a[0]) - c[1] - c[2] - c[3];
+  const double r1 = b[1] - c[1] - 2.0 * c[2] - 3.0 * c[3];
+  const double r2 = b[2] - 2.0 * c[2] - 6.0 * c[3];
+  const double r3 = b[3] - 6.0 * c[3];
+  c[4] = 35.0 * r0 - 15.0 * r1 + 2.5 * r2 - r3 / 6.0;
+  c[5] = -84.0 * r0 + 39.0 * r1 - 7.0 * r2 + 0.5 * r3;
+  c[6] = 70.0 * r0 - 34.0 * r1 + 6.5 * r2 - 0.5 * r3;
+  c[7] = -20.0 * r0 + 10.0 * r1 - 2.0 * r2 + r3 / 6.0;
+  const bool finite = span > 0.0 && std::isfinite(a[1] + a[2] + a[3] + b[1] + b[2] + b[3]);
+  // Checked at the middle, where the interpolant's error τ⁴(1 − τ)⁴·u⁽⁸⁾/8! peaks, against the exact arc
+  // length there as the table's inversion sees it.
+  const double u_mid = 0.5 * (u0 + u1);
+  const double s_mid = arc_.cumulative_[cell] + arc_.integrate(arc_.knots_[cell], u_mid);
+  const double error = std::abs(evaluate(piece, (s_mid - s0) * piece.scale) - u_mid);
+  const bool close = finite && error * segment.derivative(u_mid - origin, 1).norm() <= tolerance_;
+  if (!close && finite && halvings > 0) {
+    fit(cell, u0, s0, u_mid, s_mid, halvings - 1);
+    fit(cell, u_mid, s_mid, u1, s1, halvings - 1);
+    return;
+  }
+  piece.exact = !close;
+  pieces_.push_back(piece);
+  starts_.push_back(s0);
+}
+
+double ArcLengthSpline::parameter_at(double s, std::size_t& hint) const {
+  if (s <= 0.0) return 0.0;
+  if (s >= arc_.length()) return arc_.knots_.back();
+  const std::size_t count = pieces_.size();
+  std::size_t i = hint < count ? hint : 0;
+  if (!(s >= starts_[i] && s < starts_[i + 1])) {
+    if (i + 1 < count && s >= starts_[i + 1] && s < starts_[i + 2]) {
+      ++i;
+    } else {
+      const auto upper = std::upper_bound(starts_.begin(), starts_.end(), s);
+      i = std::min(static_cast<std::size_t>(std::max<std::ptrdiff_t>(1, upper - starts_.begin()) - 1), count - 1);
+    }
+  }
+  hint = i;
+  const Piece& piece = pieces_[i];
+  if (piece.exact) return arc_.parameter_at(s);
+  return evaluate(piece, (s - starts_[i]) * piece.scale);
+}
+
+double ArcLengthSpline::evaluate(const Piece& piece, double tau) {
+  const auto& c = piece.coefficients;
+  return c[0] + tau * (c[1] + tau * (c[2] + tau * (c[3] + tau * (c[4] + tau * (c[5] + tau * (c[6] + tau * c[7]))))));
+}
+
 }  // namespace formation

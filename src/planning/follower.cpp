@@ -18,6 +18,10 @@ Eigen::Vector2d perpendicular(const Eigen::Vector2d& v) { return {-v.y(), v.x()}
 double cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
 // Below this speed a reference is treated as at rest; far below any speed a robot drives.
 constexpr double kRestSpeed = 1e-9;
+// Along its heading or against it (reversing), for a point moving with d1 = dp/ds.
+double moving_sign(const Eigen::Vector2d& d1, const Eigen::Vector2d& forward) { return d1.dot(forward) >= 0.0 ? 1.0 : -1.0; }
+// dθ/ds of a point moving with d1, d2, |d1| = gain.
+double turn_rate(const Eigen::Vector2d& d1, const Eigen::Vector2d& d2, double gain) { return cross(d1, d2) / (gain * gain); }
 }  // namespace
 
 Eigen::Vector2d follower_position(const Eigen::Vector2d& parent_position, double parent_heading,
@@ -94,8 +98,8 @@ ReferenceState reference_from_geometry(double t, const FrameMotion& point, doubl
   state.x = point.position.x();
   state.y = point.position.y();
   if (gain > kRestSpeed) {
-    const double sign = d1.dot(forward) >= 0.0 ? 1.0 : -1.0;
-    const double turn = cross(d1, d2) / (gain * gain);
+    const double sign = moving_sign(d1, forward);
+    const double turn = turn_rate(d1, d2, gain);
     state.heading = wrap_angle(std::atan2(sign * d1.y(), sign * d1.x()));
     state.v = sign * gain * v;
     state.omega = v * turn;
@@ -109,6 +113,14 @@ ReferenceState reference_from_geometry(double t, const FrameMotion& point, doubl
   state.v_left = wheels.left;
   state.v_right = wheels.right;
   return state;
+}
+
+GeometryTurn turn_from_geometry(const FrameMotion& point, const Eigen::Vector2d& forward, double rest_turn) {
+  const Eigen::Vector2d& d1 = point.velocity;
+  const double gain = d1.norm();
+  if (!(gain > kRestSpeed)) return {forward, 0.0, rest_turn};
+  const double sign = moving_sign(d1, forward);
+  return {(sign / gain) * d1, sign * gain, turn_rate(d1, point.acceleration, gain)};
 }
 
 std::vector<PaperVelocity> paper_follower_velocities(const std::vector<Eigen::Vector2d>& positions,

@@ -9,6 +9,7 @@
 #include <memory>
 #include <optional>
 #include <stdexcept>
+#include <type_traits>
 #include <unordered_map>
 #include <utility>
 
@@ -172,18 +173,58 @@ OffsetMotion offset_at_arc(const MotionProfile& profile, const OffsetSchedule& s
   return offset_along_path(schedule.at(t), leader.v, leader.a);
 }
 
+double cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
+
+// turn_from_geometry's threshold: below it a point is at the frame's centre of rotation.
+constexpr double kPassRestGain = 1e-9;
+
+// The path's frame at u with its unit tangent p'/|p'| and no angle (heading 0): what a plan pass turns its
+// followers with, in place of LeaderTrajectory::geometry_at's (cos, sin) of atan2. κ and dκ/ds are
+// PathPoint::curvature's and curvature_rate's formulas on one square root.
+FrameMotion path_frame(const PathPoint& point) {
+  const double speed = point.d1.norm();
+  FrameMotion geometry;
+  geometry.position = point.position;
+  if (!(speed > 0.0)) {
+    geometry.velocity = {1.0, 0.0};
+    return geometry;
+  }
+  const double inverse = 1.0 / speed;
+  const double inverse3 = inverse * inverse * inverse;
+  const Eigen::Vector2d tangent = inverse * point.d1;
+  const double bend = cross(point.d1, point.d2);
+  const double curvature = bend * inverse3;
+  geometry.velocity = tangent;
+  geometry.acceleration = curvature * Eigen::Vector2d(-tangent.y(), tangent.x());
+  geometry.omega = curvature;
+  geometry.alpha = (cross(point.d1, point.d3) - 3.0 * bend * point.d1.dot(point.d2) * inverse * inverse) * inverse3 *
+                   inverse;
+  return geometry;
+}
+
+// The leader's frame at arc length s for a plan pass: the spline's u inside the path, geometry_at's
+// continuation beyond its ends.
+FrameMotion pass_geometry(const LeaderTrajectory& leader, const ArcLengthSpline& spline, double s, std::size_t& hint) {
+  if (!(s >= 0.0 && s <= leader.arc().length())) return leader.geometry_at(s);
+  return path_frame(leader.arc().path().evaluate(spline.parameter_at(s, hint)));
+}
+
 // Every robot's frame along the leader's arc length s (rates per metre of s, see at_speed) in a tree of
 // followers: a follower's frame turns with its own heading, whose rate θ'' is a difference of its exact θ'
 // at s ± h. A robot's frames at one sample are made once, from its parent's at the same arc lengths (the
 // stencil s − h, s, s + h), so that a robot costs the same at any depth: θ'' is central at s and, at the
 // stencil's ends, one-sided for a follower of a follower and central for a follower of the leader, whose
 // path gives its frame exactly at any s (docs/design.md, "The cost model"). Along s rather than in time,
-// nothing divides by a speed that vanishes when the formation stands still.
+// nothing divides by a speed that vanishes when the formation stands still. `kPass`: the frames of a plan
+// pass (PassSampler), the leader's u from its ArcLengthSpline, each heading's (cos, sin) the unit vector of
+// its p' (turn_from_geometry) rather than of an angle, and references with no heading.
+template <bool kPass = false>
 class TreeFrames {
-  // A frame and (cos, sin) of its heading, made once for all its followers.
+  // A frame and (cos, sin) of its heading, made once for all its followers; for a pass, also its gain (v_f/v).
   struct Frame {
     FrameMotion motion;
     Eigen::Vector2d heading{1.0, 0.0};
+    double gain{0.0};
   };
 
  public:
@@ -220,6 +261,13 @@ class TreeFrames {
     frames_.resize(members_.size());
   }
 
+  /// A plan pass's frames of every robot, the leader's u from `spline`.
+  TreeFrames(const LeaderTrajectory& leader, const std::vector<RobotPlan>& robots, double wheel_base,
+             const ArcLengthSpline& spline)
+      : TreeFrames(leader, robots, wheel_base) {
+    spline_ = &spline;
+  }
+
   /// Makes the frames the robots need at time t (after the plan's end, at rest at the goal).
   void update(double t) {
     const ProfileSample sample = leader_.profile().at(t);
@@ -237,10 +285,34 @@ class TreeFrames {
     }
   }
 
-  /// Robot r's (a follower's) reference at time t, from its parent's frame made by update(t).
+  /// Robot r's (a follower's) reference at time t, from its parent's frame made by update(t); for a pass,
+  /// its position, speeds and wheel speeds alone (from its own frame when it has one).
   [[nodiscard]] ReferenceState reference(std::size_t r, double t) {
     const std::size_t parent = parent_index(r);
     const Frame& frame = parent == 0 ? leader_at_s_ : frames_[slot(parent)][1];
+    if constexpr (kPass) {
+      const double v = leader_sample_.v;
+      const bool framed = all_ && need_[r - 1] >= 1;
+      FrameMotion point;
+      GeometryTurn unit;
+      if (framed) {
+        point = frames_[r - 1][1].motion;
+        unit = {frames_[r - 1][1].heading, frames_[r - 1][1].gain, point.omega};
+      } else {
+        point = attach(frame, r, leader_sample_.s);
+        unit = turn_from_geometry(point, frame.heading, frame.motion.omega);
+      }
+      ReferenceState state;
+      state.t = t;
+      state.x = point.position.x();
+      state.y = point.position.y();
+      state.v = unit.gain * v;
+      state.omega = v * unit.turn;
+      const WheelSpeeds wheels = wheel_speeds(state.v, state.omega, wheel_base_);
+      state.v_left = wheels.left;
+      state.v_right = wheels.right;
+      return state;
+    }
     return reference_from_geometry(t, attach(frame, r, leader_sample_.s), frame.motion.heading, frame.heading,
                                    frame.motion.omega,
                                    leader_sample_.v, leader_sample_.a, wheel_base_);
@@ -262,8 +334,12 @@ class TreeFrames {
   // them sees no jump that each robot further down the tree would differentiate again.
   [[nodiscard]] Frame geometry(double s) {
     frames_made_ += kLeaderFrameWeight;
+    if constexpr (kPass) {
+      const FrameMotion motion = pass_geometry(leader_, *spline_, s, hint_);
+      return {motion, motion.velocity, 0.0};
+    }
     const FrameMotion motion = leader_.geometry_at(s);
-    return {motion, heading_vector(motion.heading)};
+    return {motion, heading_vector(motion.heading), 0.0};
   }
 
   // Follower r's point in the frame `parent` at arc length s, its heading and θ' those of the robot that
@@ -271,11 +347,16 @@ class TreeFrames {
   [[nodiscard]] Frame unit_frame(std::size_t r, const Frame& parent, double s) {
     ++frames_made_;
     FrameMotion point = attach(parent, r, s);
+    if constexpr (kPass) {
+      const GeometryTurn unit = turn_from_geometry(point, parent.heading, parent.motion.omega);
+      point.omega = unit.turn;
+      return {point, unit.heading, unit.gain};
+    }
     const ReferenceState unit = reference_from_geometry(0.0, point, parent.motion.heading, parent.heading,
                                                         parent.motion.omega, 1.0, 0.0, wheel_base_);
     point.heading = unit.heading;
     point.omega = unit.omega;
-    return {point, heading_vector(point.heading)};
+    return {point, heading_vector(point.heading), 0.0};
   }
 
   // Member m's frames at s (and s ± h when its followers' θ'' needs them), from its parent's.
@@ -345,6 +426,8 @@ class TreeFrames {
   std::array<Frame, 2> leader_side_;  // at s − h, s + h
   std::array<Frame, 4> leader_ends_;  // at (s − h) ∓ h, (s + h) ∓ h
   std::size_t frames_made_{0};
+  const ArcLengthSpline* spline_{nullptr};  // a pass's
+  std::size_t hint_{0};                     // its piece of the previous query
 };
 
 }  // namespace
@@ -361,7 +444,7 @@ ReferenceState reference_at(const Plan& plan, std::size_t robot, double t) {
   if (robot == 0) {
     state = plan.leader.state_at(clamped);
   } else {
-    TreeFrames tree(plan.leader, plan.robots, plan.params.robot.wheel_base, robot);
+    TreeFrames<> tree(plan.leader, plan.robots, plan.params.robot.wheel_base, robot);
     tree.update(clamped);
     state = tree.reference(robot, clamped);
   }
@@ -371,7 +454,7 @@ ReferenceState reference_at(const Plan& plan, std::size_t robot, double t) {
 }
 
 FrameMotion frame_motion_at(const Plan& plan, std::size_t robot, double t) {
-  TreeFrames tree(plan.leader, plan.robots, plan.params.robot.wheel_base, robot, true);
+  TreeFrames<> tree(plan.leader, plan.robots, plan.params.robot.wheel_base, robot, true);
   tree.update(std::max(0.0, t));
   return tree.motion(robot);
 }
@@ -379,7 +462,7 @@ FrameMotion frame_motion_at(const Plan& plan, std::size_t robot, double t) {
 std::vector<ReferenceState> references_at(const Plan& plan, double t) {
   const double clamped = std::clamp(t, 0.0, plan.leader.duration());
   std::vector<ReferenceState> states(plan.robots.size());
-  TreeFrames tree(plan.leader, plan.robots, plan.params.robot.wheel_base);
+  TreeFrames<> tree(plan.leader, plan.robots, plan.params.robot.wheel_base);
   tree.update(clamped);
   for (std::size_t r = 0; r < states.size(); ++r) {
     states[r] = r == 0 ? plan.leader.state_at(clamped) : tree.reference(r, clamped);
@@ -430,7 +513,7 @@ const std::vector<PaperVelocity>& PaperSampler::at(std::size_t k) {
 
 std::vector<FrameMotion> parent_frames_at(const Plan& plan, double t) {
   std::vector<FrameMotion> frames(plan.robots.size());
-  TreeFrames tree(plan.leader, plan.robots, plan.params.robot.wheel_base);
+  TreeFrames<> tree(plan.leader, plan.robots, plan.params.robot.wheel_base);
   tree.update(std::max(0.0, t));
   for (std::size_t r = 1; r < plan.robots.size(); ++r) {
     const std::size_t parent = plan.robots[r].parent_index.value_or(0);
@@ -439,7 +522,7 @@ std::vector<FrameMotion> parent_frames_at(const Plan& plan, double t) {
   return frames;
 }
 
-class PlanSampler::Tree : public TreeFrames {
+class PlanSampler::Tree : public TreeFrames<> {
   using TreeFrames::TreeFrames;
 };
 
@@ -484,6 +567,180 @@ const std::vector<ReferenceState>& PlanSampler::at(double t) {
     if (t > duration) reference.accel = 0.0;  // holding at the goal
   }
   return references_;
+}
+
+class PassSampler::Tree : public TreeFrames<true> {
+  using TreeFrames::TreeFrames;
+};
+
+PassSampler::~PassSampler() = default;
+
+std::size_t PassSampler::frames() const noexcept { return tree_ ? tree_->frames() : 0; }
+
+PassSampler::PassSampler(const Plan& plan)
+    : plan_(plan), spline_(plan.leader.arc()), states_(plan.robots.size()), kinds_(plan.robots.size(), Kind::rigid) {
+  for (std::size_t r = 1; r < plan.robots.size(); ++r) {
+    const RobotPlan& robot = plan.robots[r];
+    if (robot.parent_index.value_or(0) != 0) {
+      kinds_[r] = Kind::tree;
+    } else if (!robot.schedule.constant()) {
+      kinds_[r] = Kind::moving;
+    } else {
+      rigid_.push_back(r);
+    }
+  }
+  rigid_states_.resize(rigid_.size() * kBlock);
+  if (std::find(kinds_.begin(), kinds_.end(), Kind::tree) != kinds_.end()) {
+    tree_ = std::make_unique<Tree>(plan.leader, plan.robots, plan.params.robot.wheel_base, spline_);
+  }
+}
+
+void PassSampler::fill(std::size_t count, const std::function<double(std::size_t)>& time_of) {
+  Block& b = block_;
+  count_ = count;
+  const double duration = plan_.leader.duration();
+  const double length = plan_.leader.arc().length();
+  const Path& path = plan_.leader.arc().path();
+  // Sample by sample what calls out (the profile, the spline, the path's polynomial); then each formula over
+  // the whole block, so that the samples' chains of dependent operations (a square root, a division) overlap.
+  for (std::size_t j = 0; j < count; ++j) {
+    b.t[j] = time_of(j);
+    b.clamped[j] = std::clamp(b.t[j], 0.0, duration);
+    const ProfileSample sample = plan_.profile().at(b.clamped[j]);
+    b.s[j] = sample.s;
+    b.v[j] = sample.v;
+    b.a[j] = sample.a;
+    const PathPoint point = path.evaluate(spline_.parameter_at(sample.s, hint_));
+    b.x[j] = point.position.x();
+    b.y[j] = point.position.y();
+    b.d1x[j] = point.d1.x();
+    b.d1y[j] = point.d1.y();
+    b.d2x[j] = point.d2.x();
+    b.d2y[j] = point.d2.y();
+    b.d3x[j] = point.d3.x();
+    b.d3y[j] = point.d3.y();
+  }
+  // path_frame's formulas.
+  for (std::size_t j = 0; j < count; ++j) {
+    const double speed = std::sqrt(b.d1x[j] * b.d1x[j] + b.d1y[j] * b.d1y[j]);
+    const bool moving = speed > 0.0;
+    const double inverse = 1.0 / speed;
+    const double inverse3 = inverse * inverse * inverse;
+    const double bend = b.d1x[j] * b.d2y[j] - b.d1y[j] * b.d2x[j];
+    const double twist = b.d1x[j] * b.d3y[j] - b.d1y[j] * b.d3x[j];
+    const double along = b.d1x[j] * b.d2x[j] + b.d1y[j] * b.d2y[j];
+    b.fx[j] = b.x[j];
+    b.fy[j] = b.y[j];
+    b.tx[j] = moving ? inverse * b.d1x[j] : 1.0;
+    b.ty[j] = moving ? inverse * b.d1y[j] : 0.0;
+    b.kappa[j] = moving ? bend * inverse3 : 0.0;
+    b.kappa_rate[j] = moving ? (twist - 3.0 * bend * along * inverse * inverse) * inverse3 * inverse : 0.0;
+    b.curvature[j] = b.kappa[j];
+  }
+  for (std::size_t j = 0; j < count; ++j) {
+    if (b.s[j] >= 0.0 && b.s[j] <= length) continue;
+    // As LeaderTrajectory::sample_at: the reference at the clamped u, the frame continued beyond the path's ends.
+    const FrameMotion beyond = plan_.leader.geometry_at(b.s[j]);
+    b.fx[j] = beyond.position.x();
+    b.fy[j] = beyond.position.y();
+    b.tx[j] = beyond.velocity.x();
+    b.ty[j] = beyond.velocity.y();
+    b.kappa[j] = beyond.omega;
+    b.kappa_rate[j] = beyond.alpha;
+  }
+  const double wheel_base = plan_.params.robot.wheel_base;
+  for (std::size_t i = 0; i < rigid_.size(); ++i) {
+    // attached_point_motion and turn_from_geometry in the leader's frame (x along the tangent, y along the
+    // normal), where the arm is the offset itself: p' = (1 − κ·o_y, κ·o_x) and
+    // p'' = (−κ'·o_y − κ²·o_x, κ + κ'·o_x − κ²·o_y); |p'| and p' × p'' do not depend on the frame.
+    const Eigen::Vector2d& offset = plan_.robots[rigid_[i]].offset;
+    const double ox = offset.x();
+    const double oy = offset.y();
+    RigidState* out = &rigid_states_[i * kBlock];
+    for (std::size_t j = 0; j < count; ++j) {
+      const double kappa = b.kappa[j];
+      const double d1x = 1.0 - kappa * oy;
+      const double d1y = kappa * ox;
+      const double d2x = -b.kappa_rate[j] * oy - kappa * kappa * ox;
+      const double d2y = kappa + b.kappa_rate[j] * ox - kappa * kappa * oy;
+      const double gain2 = d1x * d1x + d1y * d1y;
+      const double gain = std::sqrt(gain2);
+      // At the frame's centre of rotation, as turn_from_geometry's rest: no speed, the frame's turn.
+      const bool moving = gain > kPassRestGain;
+      const double speed = moving ? (d1x >= 0.0 ? gain : -gain) * b.v[j] : 0.0;
+      const double omega = b.v[j] * (moving ? (d1x * d2y - d1y * d2x) / gain2 : kappa);
+      out[j].x = b.fx[j] + ox * b.tx[j] - oy * b.ty[j];
+      out[j].y = b.fy[j] + ox * b.ty[j] + oy * b.tx[j];
+      out[j].v = speed;
+      out[j].omega = omega;
+      // wheel_speeds' formula.
+      out[j].v_left = speed - 0.5 * omega * wheel_base;
+      out[j].v_right = speed + 0.5 * omega * wheel_base;
+    }
+  }
+}
+
+const std::vector<ReferenceState>& PassSampler::at(double t) {
+  first_ = std::numeric_limits<std::size_t>::max();
+  fill(1, [t](std::size_t) { return t; });
+  return emit(0);
+}
+
+const std::vector<ReferenceState>& PassSampler::sample(std::size_t k) {
+  if (!(k >= first_ && k - first_ < count_)) {
+    first_ = k;
+    fill(std::min(kBlock, plan_.times.size() - k), [&](std::size_t j) { return plan_.times[k + j]; });
+  }
+  return emit(k - first_);
+}
+
+const std::vector<ReferenceState>& PassSampler::emit(std::size_t j) {
+  const Block& b = block_;
+  const double t = b.t[j];
+  const double v = b.v[j];
+  const double wheel_base = plan_.params.robot.wheel_base;
+  const auto put = [&](ReferenceState& state, double x, double y, double speed, double omega) {
+    state.t = t;
+    state.x = x;
+    state.y = y;
+    state.v = speed;
+    state.omega = omega;
+    const WheelSpeeds wheels = wheel_speeds(speed, omega, wheel_base);
+    state.v_left = wheels.left;
+    state.v_right = wheels.right;
+  };
+  put(states_[0], b.x[j], b.y[j], v, v * b.curvature[j]);
+  for (std::size_t i = 0; i < rigid_.size(); ++i) {
+    const RigidState& rigid = rigid_states_[i * kBlock + j];
+    ReferenceState& state = states_[rigid_[i]];
+    state.t = t;
+    state.x = rigid.x;
+    state.y = rigid.y;
+    state.v = rigid.v;
+    state.omega = rigid.omega;
+    state.v_left = rigid.v_left;
+    state.v_right = rigid.v_right;
+  }
+  if (rigid_.size() + 1 == states_.size()) return states_;
+  FrameMotion leader;
+  leader.position = {b.fx[j], b.fy[j]};
+  leader.velocity = {b.tx[j], b.ty[j]};
+  leader.acceleration = b.kappa[j] * Eigen::Vector2d(-b.ty[j], b.tx[j]);
+  leader.omega = b.kappa[j];
+  leader.alpha = b.kappa_rate[j];
+  if (tree_) tree_->update(b.clamped[j]);
+  for (std::size_t r = 1; r < states_.size(); ++r) {
+    if (kinds_[r] == Kind::moving) {
+      const FrameMotion at = attached_point_motion(
+          leader, offset_at_arc(plan_.profile(), plan_.robots[r].schedule, b.s[j]), leader.velocity);
+      const GeometryTurn unit = turn_from_geometry(at, leader.velocity, leader.omega);
+      put(states_[r], at.position.x(), at.position.y(), unit.gain * v, v * unit.turn);
+    } else if (kinds_[r] == Kind::tree) {
+      states_[r] = tree_->reference(r, b.clamped[j]);
+      states_[r].t = t;
+    }
+  }
+  return states_;
 }
 
 PaperVelocity paper_velocity_at(const Plan& plan, std::size_t robot, std::size_t k) {
@@ -651,7 +908,15 @@ bool lower_limits_at(const Plan& plan, const WheelLoad& load, double leader_v, d
 // One pass over every sample of the plan, in O(robots) memory: each robot's speeds and violations, the
 // closest approach and, when `limits` is given, the limits that time scaling would lower (lower_limits_at);
 // returns whether any sample overloads a wheel.
-bool evaluate(Plan& plan, LeaderLimits* limits, const PlanProgress& progress, double& work) {
+const std::vector<ReferenceState>& sample_of(PlanSampler& sampler, const Plan& plan, std::size_t k) {
+  return sampler.at(plan.times[k]);
+}
+const std::vector<ReferenceState>& sample_of(PassSampler& sampler, const Plan&, std::size_t k) {
+  return sampler.sample(k);
+}
+
+template <typename Sampler>
+bool evaluate_with(Plan& plan, LeaderLimits* limits, const PlanProgress& progress, double& work) {
   const std::size_t robots = plan.robots.size();
   std::vector<ViolationTracker> trackers(robots, ViolationTracker(plan.params.robot));
   for (RobotPlan& robot : plan.robots) robot.max_speed = robot.max_wheel_speed = 0.0;
@@ -660,7 +925,8 @@ bool evaluate(Plan& plan, LeaderLimits* limits, const PlanProgress& progress, do
   if (plan.obstacles) {
     clearances.assign(robots, ClearanceWatch(plan.params.robot.radius + plan.params.robot.clearance));
   }
-  PlanSampler sampler(plan);
+  Sampler sampler(plan);
+  std::optional<PlanSampler> first;
   // The limits this plan was made with: a breach despite them needs more than them.
   const LeaderLimits planned = limits ? *limits : LeaderLimits{};
   std::vector<ReferenceState> before;
@@ -673,7 +939,13 @@ bool evaluate(Plan& plan, LeaderLimits* limits, const PlanProgress& progress, do
     }
     // The work done, counted as plan_pass_units counts it beforehand: the frames as the evaluator made them.
     const std::size_t frames_before = sampler.frames();
-    const std::vector<ReferenceState>& now = sampler.at(plan.times[k]);
+    const std::vector<ReferenceState>* sampled = &sample_of(sampler, plan, k);
+    if constexpr (std::is_same_v<Sampler, PassSampler>) {
+      // The first sample exactly: a rigid formation's closest approach is read there alone, so that of its
+      // pairs at equal distances the one named is the exact references' first.
+      if (k == 0) sampled = &first.emplace(plan).at(plan.times[0]);
+    }
+    const std::vector<ReferenceState>& now = *sampled;
     work += plan_pass_units(1.0, robots, sampler.frames() - frames_before, limits != nullptr);
     for (std::size_t r = 0; r < robots; ++r) {
       const ReferenceState& state = now[r];
@@ -694,7 +966,7 @@ bool evaluate(Plan& plan, LeaderLimits* limits, const PlanProgress& progress, do
         any_over = lower_limits_at(plan, load, now[0].v, previous_s, cell_start, planned, *limits) || any_over;
       }
     }
-    before = now;
+    if (limits) before = now;
   }
   for (std::size_t r = 0; r < robots; ++r) plan.robots[r].violations = trackers[r].violations();
   for (std::size_t r = 0; r < clearances.size(); ++r) {
@@ -711,6 +983,13 @@ bool evaluate(Plan& plan, LeaderLimits* limits, const PlanProgress& progress, do
   }
   plan.closest = closest.result(plan.robots);
   return any_over;
+}
+
+// A pass that lowers time-scaling limits samples as the plan will be driven (PlanSampler), since the limits
+// become the plan; any other samples what it checks (PassSampler).
+bool evaluate(Plan& plan, LeaderLimits* limits, const PlanProgress& progress, double& work) {
+  return limits ? evaluate_with<PlanSampler>(plan, limits, progress, work)
+                : evaluate_with<PassSampler>(plan, limits, progress, work);
 }
 
 // Refuses, before the pass, a plan whose closest approach would check more pairs than it can afford: those

@@ -21,6 +21,7 @@
 #include <random>
 #include <set>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -42,6 +43,7 @@ constexpr double kGeometryTolerance = 1e-9;    // m: offsets and sides, exact up
 constexpr double kArcTolerance = 1e-7;         // m: S(t) against Simpson's arc length of the sample's x
 constexpr double kDerivativeTolerance = 2e-5;  // m/s and rad/s: Richardson-extrapolated central differences
 constexpr double kWheelTolerance = 1e-12;      // m/s: v ∓ ω·l/2 is exact arithmetic
+constexpr double kPassTolerance = 1e-9;       // m, m/s: the plan's pass (PassSampler) against exact references
 
 Eigen::Matrix2d rotation(double angle) {
   return (Eigen::Matrix2d() << std::cos(angle), -std::sin(angle), std::sin(angle), std::cos(angle)).finished();
@@ -551,8 +553,8 @@ TEST(DefaultScenario, IsFeasibleByABruteForceScan) {
       max_speed = std::max(max_speed, std::abs(s.v));
     }
     EXPECT_LE(max_wheel, plan.params.robot.max_wheel_speed) << robot.name;
-    EXPECT_EQ(robot.max_wheel_speed, max_wheel) << robot.name;
-    EXPECT_EQ(robot.max_speed, max_speed) << robot.name;
+    EXPECT_NEAR(robot.max_wheel_speed, max_wheel, kPassTolerance) << robot.name;
+    EXPECT_NEAR(robot.max_speed, max_speed, kPassTolerance) << robot.name;
   }
   // The outer follower drives faster than the leader somewhere in the turns (docs/design.md, defect 7).
   EXPECT_GT(std::max(plan.robots[1].max_speed, plan.robots[2].max_speed), plan.robots[0].max_speed);
@@ -682,10 +684,10 @@ TEST(Feasibility, LowWheelLimitIsReportedAsABruteForceScanFindsIt) {
     ASSERT_NE(found, robot.violations.end()) << robot.name;
     EXPECT_GE(found->first_time_s, 0.0);
     EXPECT_EQ(found->first_time_s, scan.first_time) << robot.name;
-    EXPECT_EQ(found->first_value, scan.first_value) << robot.name;
+    EXPECT_NEAR(found->first_value, scan.first_value, kPassTolerance) << robot.name;
     EXPECT_GT(found->first_value, found->limit);
     EXPECT_EQ(found->limit, 0.8);
-    EXPECT_EQ(found->worst_value, scan.worst) << robot.name;
+    EXPECT_NEAR(found->worst_value, scan.worst, kPassTolerance) << robot.name;
     const std::string message = found->describe(robot.name);
     EXPECT_NE(message.find(robot.name), std::string::npos) << message;
     EXPECT_NE(message.find("robot.max_wheel_speed"), std::string::npos) << message;
@@ -1104,7 +1106,9 @@ std::string paper_difference(const PaperVelocity& a, const PaperVelocity& b, dou
                             tolerance);
 }
 
-std::string violations_difference(const std::vector<Violation>& a, const std::vector<Violation>& b) {
+// Values within `tolerance` (relative, at least 1 absolute): the plan's pass against references' exact values.
+std::string violations_difference(const std::vector<Violation>& a, const std::vector<Violation>& b,
+                                  double tolerance = 0.0) {
   if (a.size() != b.size()) return std::to_string(a.size()) + " violations vs " + std::to_string(b.size());
   for (std::size_t i = 0; i < a.size(); ++i) {
     if (a[i].kind != b[i].kind)
@@ -1117,7 +1121,9 @@ std::string violations_difference(const std::vector<Violation>& a, const std::ve
         {"limit", {a[i].limit, b[i].limit}},
     }};
     for (const auto& [name, values] : fields) {
-      if (!same_bits(values.first, values.second)) {
+      const bool time = std::string_view(name).ends_with("_s");
+      const double allowed = time ? 0.0 : tolerance * std::max(1.0, std::abs(values.second));
+      if (!(same_bits(values.first, values.second) || std::abs(values.first - values.second) <= allowed)) {
         return to_string(a[i].kind) + " " + name + ": " + format_value(values.first) + " vs " +
                format_value(values.second);
       }
@@ -1356,13 +1362,11 @@ TEST(PlanSummary, SpeedsAndViolationsAreABruteForceScanOfTheSampledReferences) {
             max_speed = std::max(max_speed, std::abs(s.v));
             max_wheel = std::max({max_wheel, std::abs(s.v_left), std::abs(s.v_right)});
           }
-          EXPECT_TRUE(same_bits(robot.max_speed, max_speed))
-              << name << ", " << robot.name << ": " << format_value(robot.max_speed) << " vs "
-              << format_value(max_speed);
-          EXPECT_TRUE(same_bits(robot.max_wheel_speed, max_wheel))
-              << name << ", " << robot.name << ": " << format_value(robot.max_wheel_speed) << " vs "
-              << format_value(max_wheel);
-          EXPECT_EQ(violations_difference(robot.violations, find_violations(samples[r].states, params.robot)), "")
+          EXPECT_NEAR(robot.max_speed, max_speed, kPassTolerance) << name << ", " << robot.name;
+          EXPECT_NEAR(robot.max_wheel_speed, max_wheel, kPassTolerance) << name << ", " << robot.name;
+          EXPECT_EQ(violations_difference(robot.violations, find_violations(samples[r].states, params.robot),
+                                          kPassTolerance),
+                    "")
               << name << ", " << robot.name;
           any_violation = any_violation || !robot.violations.empty();
         }

@@ -35,6 +35,7 @@ namespace {
 constexpr double kLimitTolerance = 1e-9;  // m/s or m/s²: find_violations' own hair of tolerance
 constexpr double kAccelTolerance = 1e-9;  // m/s²: the leader's |Δv/Δt| against leader.max_accel
 constexpr double kPlanDt = 0.05;          // s
+constexpr double kPassTolerance = 1e-9;   // m, m/s: the plan's pass (PassSampler) against exact references
 
 // This file is tests/planning/test_time_scaling.cpp; the examples are at the project's root.
 const std::filesystem::path kExamples = std::filesystem::path(FORMATION_SOURCE_DIR) / "examples";
@@ -299,7 +300,7 @@ TEST(TimeScaling, InfeasiblePlanIsRefusedNamingRobotTimeAndLimit) {
     any = true;
     ASSERT_NE(violation, nullptr) << robot.name;
     EXPECT_EQ(violation->first_time_s, scan.first_time) << robot.name;
-    EXPECT_EQ(violation->worst_value, scan.worst) << robot.name;
+    EXPECT_NEAR(violation->worst_value, scan.worst, kPassTolerance) << robot.name;
     EXPECT_EQ(violation->worst_time_s, scan.worst_time) << robot.name;
     EXPECT_EQ(violation->limit, 1.2);
     const std::string expected_start = robot.name + ": wheel speed ";
@@ -533,11 +534,13 @@ void expect_closest_is_the_brute_force_one(const Plan& plan, const std::string& 
       << label << ": t = " << std::setprecision(17) << fast.time_s << " vs " << brute.time_s;
   EXPECT_TRUE(same_bits(fast.distance_m, brute.distance_m))
       << label << ": " << std::setprecision(17) << fast.distance_m << " m vs " << brute.distance_m << " m";
-  // The plan's own closest approach is the same one.
-  EXPECT_EQ(plan.closest.a, fast.a) << label;
-  EXPECT_EQ(plan.closest.b, fast.b) << label;
-  EXPECT_TRUE(same_bits(plan.closest.time_s, fast.time_s)) << label;
-  EXPECT_TRUE(same_bits(plan.closest.distance_m, fast.distance_m)) << label;
+  // The plan's own closest approach, from its pass (PassSampler), is as close to within its rounding; of pairs
+  // and times at distances that close it may name another, at which the exact references are that close too.
+  EXPECT_NEAR(plan.closest.distance_m, brute.distance_m, kPassTolerance) << label;
+  const auto index = [&](const std::string& name) { return *plan.index_of(name); };
+  const ReferenceState a = reference_at(plan, index(plan.closest.a), plan.closest.time_s);
+  const ReferenceState b = reference_at(plan, index(plan.closest.b), plan.closest.time_s);
+  EXPECT_NEAR(std::hypot(a.x - b.x, a.y - b.y), brute.distance_m, kPassTolerance) << label;
 }
 
 // A random custom formation of 2 to 12 followers, some following other followers (at most three deep, so

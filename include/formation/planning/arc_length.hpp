@@ -1,6 +1,8 @@
 #pragma once
 // Arc length of a path (paper eq 4) and its inverse, so that the pose at any distance s is known.
 
+#include <array>
+#include <cstddef>
 #include <vector>
 
 #include "formation/planning/path.hpp"
@@ -28,6 +30,7 @@ class ArcLengthTable {
 
  private:
   friend class ArcLengthCursor;
+  friend class ArcLengthSpline;
   [[nodiscard]] double integrate(double u0, double u1) const;
 
   Path path_;
@@ -59,6 +62,50 @@ class ArcLengthCursor {
   double u_{0.0};        // the previous root
   double s_high_{0.0};   // s(u_) = s_high_ + s_low_
   double s_low_{0.0};
+};
+
+/// u(s) as a piecewise quintic Hermite interpolant in s, for a pass over many arc lengths that needs no
+/// root finding per query (the polynomial fit of u(s) of Wang, Kearney and Atkinson, "Arc-length parameterized
+/// spline curves for real-time simulation", Curves and Surfaces 2002). Its knots are placed in u, so that each
+/// costs a quadrature rather than an inversion: the arc length at a knot is the table's (its cell's cumulative
+/// length plus the 16-point rule over the rest), du/ds = 1/|p'| and d²u/ds² = −(p'·p'')/|p'|⁴ come from the
+/// polynomial. Each table cell is halved until, at a piece's quarter points, the interpolant's u moves the point
+/// by at most kTolerance (or 4 units in the last place of the path's length, beyond about 16 km) from the
+/// exact u; a piece that does not get there in kMaxHalvings (a path whose speed |p'| vanishes) answers with the
+/// table's exact inversion. Within 1e-9 m of ArcLengthTable::parameter_at's point (tests/planning/test_arc_length).
+class ArcLengthSpline {
+ public:
+  static constexpr double kTolerance = 1e-11;  // m at the checked points; 1e-9 m is what is promised anywhere
+  static constexpr int kMaxHalvings = 8;       // per table cell: at most 256 pieces in it
+
+  explicit ArcLengthSpline(const ArcLengthTable& arc);
+  ArcLengthSpline(ArcLengthTable&&) = delete;  // it keeps a reference
+
+  /// u(s), clamped to [0, length()] as ArcLengthTable::parameter_at; `hint` is the piece the previous query
+  /// found (start it at 0), so that queries in order cost no search.
+  [[nodiscard]] double parameter_at(double s, std::size_t& hint) const;
+  [[nodiscard]] double parameter_at(double s) const {
+    std::size_t hint = 0;
+    return parameter_at(s, hint);
+  }
+
+  [[nodiscard]] std::size_t pieces() const noexcept { return pieces_.size(); }
+  [[nodiscard]] const ArcLengthTable& table() const noexcept { return arc_; }
+
+ private:
+  struct Piece {
+    double scale{0.0};                   // 1 / its length in s
+    std::array<double, 8> coefficients{};  // u(τ) = Σ c_k·τ^k, τ = (s − start)·scale ∈ [0, 1]
+    bool exact{false};                   // the table's inversion instead
+  };
+  [[nodiscard]] static double evaluate(const Piece& piece, double tau);
+  // Appends the pieces of [u0, u1] (arc lengths s0, s1), halving it `halvings` more times at most.
+  void fit(std::size_t cell, double u0, double s0, double u1, double s1, int halvings);
+
+  const ArcLengthTable& arc_;
+  std::vector<double> starts_;  // s at each piece's start, then the path's length
+  std::vector<Piece> pieces_;
+  double tolerance_{kTolerance};
 };
 
 /// ∫ |p'(u)| du over [u0, u1] by Gauss–Legendre quadrature with 16 nodes (exact for degree 31).

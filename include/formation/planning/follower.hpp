@@ -60,6 +60,16 @@ struct OffsetMotion {
                                                      const Eigen::Vector2d& forward, double rest_turn, double v,
                                                      double a, double wheel_base);
 
+/// What reference_from_geometry makes of a point's geometry along s without its angle: the unit vector of its
+/// heading, ±p'/|p'| (`forward` where p' vanishes), its signed metres per metre of the leader's arc ±|p'| and its
+/// turn per metre (p' × p'')/|p'|² (`rest_turn` where p' vanishes). The same formulas, to the bit.
+struct GeometryTurn {
+  Eigen::Vector2d heading{1.0, 0.0};
+  double gain{0.0};  ///< v_f / v, negative when the robot would have to reverse
+  double turn{0.0};  ///< rad per metre of s
+};
+[[nodiscard]] GeometryTurn turn_from_geometry(const FrameMotion& point, const Eigen::Vector2d& forward, double rest_turn);
+
 /// Eq (22)–(25) on desired positions sampled at `times`: V = |p_k − p_(k−1)|/Δt, R from the circle
 /// through p_(k−1), p_k, p_(k+1), ω = V/R, wheels ω(R ∓ l/2). The first sample has V = 0; the last
 /// reuses the previous radius. Throws std::invalid_argument unless there is one time per position and

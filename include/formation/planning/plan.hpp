@@ -191,6 +191,60 @@ class PlanSampler {
   std::unique_ptr<Tree> tree_;  // none for a formation whose followers all follow the leader
 };
 
+/// What a plan pass (feasibility, closest approach, clearance) reads of every robot at one time after another:
+/// PlanSampler's t, x, y, v, omega, v_left and v_right, the rest of each ReferenceState zero. It differs from
+/// PlanSampler in how, not in what: the leader's u from an ArcLengthSpline instead of the warm Newton
+/// inversion, each frame turned by the unit vector of its p' instead of (cos, sin) of an atan2, and no
+/// heading, curvature or acceleration made; positions agree to 1e-9 m and speeds to 1e-9 m/s
+/// (tests/planning/test_plan_queries). Made by make_plan's passes that lower no time-scaling limits.
+class PassSampler {
+ public:
+  explicit PassSampler(const Plan& plan);
+  PassSampler(Plan&&) = delete;  // it keeps a reference
+  ~PassSampler();
+
+  /// Indexed like Plan::robots; valid until the next call.
+  [[nodiscard]] const std::vector<ReferenceState>& at(double t);
+
+  /// at(plan.times[k]) for k in order (any order works; in order costs least).
+  [[nodiscard]] const std::vector<ReferenceState>& sample(std::size_t k);
+
+  /// The frames of followers' trees computed by every call so far, as PlanSampler::frames counts them.
+  [[nodiscard]] std::size_t frames() const noexcept;
+
+ private:
+  class Tree;
+  static constexpr std::size_t kBlock = 16;  // samples computed at once
+  // The leader at each sample of a block: its profile, its point and curvature (its reference), its frame
+  // along s (position, unit tangent, κ, dκ/ds).
+  struct Block {
+    std::array<double, kBlock> t, clamped, s, v, a, x, y, d1x, d1y, d2x, d2y, d3x, d3y, curvature;
+    std::array<double, kBlock> fx, fy, tx, ty, kappa, kappa_rate;
+  };
+  // A follower at a fixed place in the leader's frame at one sample of the block.
+  struct RigidState {
+    double x, y, v, omega, v_left, v_right;
+  };
+  // Computes the block of `count` samples at times time_of(0 … count − 1).
+  void fill(std::size_t count, const std::function<double(std::size_t)>& time_of);
+  // Every robot's state at sample j of the block.
+  [[nodiscard]] const std::vector<ReferenceState>& emit(std::size_t j);
+
+  const Plan& plan_;
+  ArcLengthSpline spline_;
+  std::size_t hint_{0};  // the spline's piece of the previous time
+  std::vector<ReferenceState> states_;
+  // How each follower is sampled: at a fixed place in the leader's frame, at a moving one, or in a tree.
+  enum class Kind : unsigned char { rigid, moving, tree };
+  std::vector<Kind> kinds_;
+  std::vector<std::size_t> rigid_;        // the followers at fixed places in the leader's frame
+  std::vector<RigidState> rigid_states_;  // by rigid follower, then sample of the block
+  Block block_{};
+  std::size_t first_{0};  // the plan sample the block starts at
+  std::size_t count_{0};
+  std::unique_ptr<Tree> tree_;  // none for a formation whose followers all follow the leader
+};
+
 /// reference_at(plan, r, t) of every robot r at once: each robot's frame made once, O(robots) at any depth.
 [[nodiscard]] std::vector<ReferenceState> references_at(const Plan& plan, double t);
 
