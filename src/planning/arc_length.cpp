@@ -240,12 +240,20 @@ void ArcLengthSpline::fit(std::size_t cell, double u0, double s0, double u1, dou
   c[6] = 70.0 * r0 - 34.0 * r1 + 6.5 * r2 - 0.5 * r3;
   c[7] = -20.0 * r0 + 10.0 * r1 - 2.0 * r2 + r3 / 6.0;
   const bool finite = span > 0.0 && std::isfinite(a[1] + a[2] + a[3] + b[1] + b[2] + b[3]);
-  // Checked at the middle, where the interpolant's error τ⁴(1 − τ)⁴·u⁽⁸⁾/8! peaks, against the exact arc
-  // length there as the table's inversion sees it.
+  // Checked at the middle, where the interpolant's error τ⁴(1 − τ)⁴·u⁽⁸⁾/8! peaks, and at the quarters (where
+  // u⁽⁸⁾ is far from constant, as near a point where |p'| vanishes), against the exact arc length there as
+  // the table's inversion sees it.
+  const auto arc_length = [&](double u) { return arc_.cumulative_[cell] + arc_.integrate(arc_.knots_[cell], u); };
   const double u_mid = 0.5 * (u0 + u1);
-  const double s_mid = arc_.cumulative_[cell] + arc_.integrate(arc_.knots_[cell], u_mid);
-  const double error = std::abs(evaluate(piece, (s_mid - s0) * piece.scale) - u_mid);
-  const bool close = finite && error * segment.derivative(u_mid - origin, 1).norm() <= tolerance_;
+  const double s_mid = arc_length(u_mid);
+  bool close = finite;
+  for (const double at : {0.5, 0.25, 0.75}) {
+    if (!close) break;
+    const double u = u0 + at * (u1 - u0);
+    const double s = at == 0.5 ? s_mid : arc_length(u);
+    const double error = std::abs(evaluate(piece, (s - s0) * piece.scale) - u);
+    close = error * segment.derivative(u - origin, 1).norm() <= tolerance_;
+  }
   if (!close && finite && halvings > 0) {
     fit(cell, u0, s0, u_mid, s_mid, halvings - 1);
     fit(cell, u_mid, s_mid, u1, s1, halvings - 1);
@@ -275,9 +283,5 @@ double ArcLengthSpline::parameter_at(double s, std::size_t& hint) const {
   return evaluate(piece, (s - starts_[i]) * piece.scale);
 }
 
-double ArcLengthSpline::evaluate(const Piece& piece, double tau) {
-  const auto& c = piece.coefficients;
-  return c[0] + tau * (c[1] + tau * (c[2] + tau * (c[3] + tau * (c[4] + tau * (c[5] + tau * (c[6] + tau * c[7]))))));
-}
 
 }  // namespace formation

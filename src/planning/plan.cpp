@@ -120,13 +120,16 @@ void ViolationTracker::add(const ReferenceState& state) {
       found->worst_value = value;
     }
   };
-  WheelSpeeds acceleration;
-  if (previous_ && state.t - previous_->t > 0.0) {
-    const double dt = state.t - previous_->t;
-    acceleration = {(state.v_left - previous_->v_left) / dt, (state.v_right - previous_->v_right) / dt};
+  const double accel_limit = limits_.max_wheel_accel + kTolerance;
+  double accel = 0.0;
+  const double dt = state.t - previous_t_;
+  if (started_ && dt > 0.0) {
+    // The larger wheel's |Δv|/dt: the bits of the larger quotient (rounding is monotone), divided out only
+    // where it may exceed the limit (a margin far above rounding), a division per sample saved.
+    const double change = std::max(std::abs(state.v_left - previous_left_), std::abs(state.v_right - previous_right_));
+    if (change > accel_limit * dt * (1.0 - 1e-12)) accel = change / dt;
   }
-  const double accel = std::max(std::abs(acceleration.left), std::abs(acceleration.right));
-  if (accel > limits_.max_wheel_accel + kTolerance) {
+  if (accel > accel_limit) {
     record(ViolationKind::wheel_accel, accel, limits_.max_wheel_accel, [&](double worst) { return accel > worst; });
   }
   const double wheel = std::max(std::abs(state.v_left), std::abs(state.v_right));
@@ -136,7 +139,10 @@ void ViolationTracker::add(const ReferenceState& state) {
   if (state.v < -kTolerance) {
     record(ViolationKind::reverse, state.v, 0.0, [&](double worst) { return state.v < worst; });
   }
-  previous_ = state;
+  started_ = true;
+  previous_t_ = state.t;
+  previous_left_ = state.v_left;
+  previous_right_ = state.v_right;
 }
 
 std::vector<Violation> ViolationTracker::violations() const {
@@ -590,12 +596,57 @@ PassSampler::PassSampler(const Plan& plan)
     }
   }
   rigid_states_.resize(rigid_.size() * kBlock);
+  for (const PolynomialSegment& segment : plan.leader.arc().path().segments()) {
+    // k!/(k − order)!·c_k, as PolynomialSegment::derivative weighs them.
+    constexpr double kFactors[4][6]{{1, 1, 1, 1, 1, 1}, {0, 1, 2, 3, 4, 5}, {0, 0, 2, 6, 12, 20}, {0, 0, 0, 6, 24, 60}};
+    Derivatives d;
+    for (auto& order : d) order.fill(Eigen::Vector2d::Zero());
+    for (std::size_t order = 0; order < 4; ++order) {
+      for (std::size_t k = order; k < 6; ++k) d[order][k] = kFactors[order][k] * segment.coefficients[k];
+    }
+    derivatives_.push_back(d);
+    for (int k = 5; k > degree_; --k) {
+      if (segment.coefficients[static_cast<std::size_t>(k)] != Eigen::Vector2d::Zero()) degree_ = k;
+    }
+  }
   if (std::find(kinds_.begin(), kinds_.end(), Kind::tree) != kinds_.end()) {
     tree_ = std::make_unique<Tree>(plan.leader, plan.robots, plan.params.robot.wheel_base, spline_);
   }
 }
 
-void PassSampler::fill(std::size_t count, const std::function<double(std::size_t)>& time_of) {
+template <int kDegree>
+void PassSampler::points(const std::array<double, kBlock>& u, std::size_t count) {
+  Block& b = block_;
+  for (std::size_t j = 0; j < count; ++j) {
+    // Path::evaluate's Horner sums on the differentiated coefficients, made once, from the path's highest
+    // power (its higher coefficients are zero): the same bits.
+    const std::size_t index = std::min(static_cast<std::size_t>(u[j]), derivatives_.size() - 1);
+    const double local = u[j] - static_cast<double>(index);
+    const Derivatives& d = derivatives_[index];
+    constexpr auto top = static_cast<std::size_t>(kDegree);
+    Eigen::Vector2d p = d[0][top];
+    Eigen::Vector2d d1 = d[1][top];
+    Eigen::Vector2d d2 = d[2][top];
+    Eigen::Vector2d d3 = d[3][top];
+    for (std::size_t k = top; k-- > 0;) {
+      p = p * local + d[0][k];
+      if (k >= 1) d1 = d1 * local + d[1][k];
+      if (k >= 2) d2 = d2 * local + d[2][k];
+      if (k >= 3) d3 = d3 * local + d[3][k];
+    }
+    b.x[j] = p.x();
+    b.y[j] = p.y();
+    b.d1x[j] = d1.x();
+    b.d1y[j] = d1.y();
+    b.d2x[j] = d2.x();
+    b.d2y[j] = d2.y();
+    b.d3x[j] = d3.x();
+    b.d3y[j] = d3.y();
+  }
+}
+
+template <typename TimeOf>
+void PassSampler::fill(std::size_t count, const TimeOf& time_of) {
   Block& b = block_;
   count_ = count;
   const double duration = plan_.leader.duration();
@@ -610,15 +661,13 @@ void PassSampler::fill(std::size_t count, const std::function<double(std::size_t
     b.s[j] = sample.s;
     b.v[j] = sample.v;
     b.a[j] = sample.a;
-    const PathPoint point = path.evaluate(spline_.parameter_at(sample.s, hint_));
-    b.x[j] = point.position.x();
-    b.y[j] = point.position.y();
-    b.d1x[j] = point.d1.x();
-    b.d1y[j] = point.d1.y();
-    b.d2x[j] = point.d2.x();
-    b.d2y[j] = point.d2.y();
-    b.d3x[j] = point.d3.x();
-    b.d3y[j] = point.d3.y();
+  }
+  std::array<double, kBlock> u{};
+  for (std::size_t j = 0; j < count; ++j) u[j] = std::clamp(spline_.parameter_at(b.s[j], hint_), 0.0, path.parameter_end());
+  if (degree_ <= 3) {
+    points<3>(u, count);
+  } else {
+    points<5>(u, count);
   }
   // path_frame's formulas.
   for (std::size_t j = 0; j < count; ++j) {

@@ -238,6 +238,49 @@ TEST(ArcLengthCursor, KeepsItsAccuracyOverManyStepsOnALongPath) {
   }
 }
 
+// The spline's u against the exact inversion at random arc lengths, in order and at random: random cubics,
+// hermite and quintic routes through random waypoints (cells of 64 and of 3 per segment), a 20 km cubic, and a
+// leg whose speed vanishes (a cusp: its pieces fall back to the exact inversion).
+TEST(ArcLengthSpline, StaysWithinANanometreOfTheExactInversionOnRandomPaths) {
+  constexpr double kPositionTolerance = 1e-9;  // m, the accuracy the spline promises
+  std::mt19937_64 rng(kSeed + 5);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::uniform_real_distribution<double> coordinate(-60.0, 60.0);
+  std::vector<Path> paths;
+  for (int trial = 0; trial < kRandomPaths; ++trial) paths.push_back(random_cubic(rng));
+  for (const PathKind kind : {PathKind::hermite, PathKind::quintic}) {
+    for (int trial = 0; trial < 5; ++trial) {
+      std::vector<Waypoint> via;
+      for (int w = 0; w < 3; ++w) via.push_back({coordinate(rng), coordinate(rng), std::nullopt});
+      paths.push_back(make_route(kind, {0.0, 0.0, 0.0}, via, {coordinate(rng), coordinate(rng), 1.0}));
+    }
+  }
+  paths.push_back(make_cubic_path({0.0, 0.0, 0.3}, {20000.0, 500.0, -0.2}));
+  PolynomialSegment cusp;  // p(u) = (u − 1/2)³ along x: |p'| = 0 at u = 1/2
+  cusp.coefficients[0] = {-0.125, 0.0};
+  cusp.coefficients[1] = {0.75, 0.0};
+  cusp.coefficients[2] = {-1.5, 0.0};
+  cusp.coefficients[3] = {1.0, 0.0};
+  paths.emplace_back(PathKind::hermite, std::vector<PolynomialSegment>{cusp});
+  for (std::size_t i = 0; i < paths.size(); ++i) {
+    const Path& path = paths[i];
+    const ArcLengthTable table(path, i % 2 == 0 ? 64 : 3);
+    const ArcLengthSpline spline(table);
+    ASSERT_GE(spline.pieces(), path.segment_count() * (i % 2 == 0 ? 64U : 3U)) << i;
+    std::size_t hint = 0;
+    for (int k = -2; k <= 4002; ++k) {
+      const double s = k % 7 == 0 ? unit(rng) * table.length() : table.length() * k / 4000.0;
+      const double u = spline.parameter_at(s, hint);
+      const double exact = table.parameter_at(s);
+      const double error = (path.evaluate(u).position - path.evaluate(exact).position).norm();
+      ASSERT_LE(error, kPositionTolerance) << "path " << i << " s " << s << " of " << table.length();
+      ASSERT_EQ(u, spline.parameter_at(s)) << "path " << i << ": the hint only saves the search";
+    }
+    EXPECT_EQ(spline.parameter_at(-1.0), 0.0);
+    EXPECT_EQ(spline.parameter_at(table.length() + 1.0), path.parameter_end());
+  }
+}
+
 TEST(ArcLength, RefusesAnEmptyGrid) {
   const Path path(PathKind::hermite, {line_segment({0.0, 0.0}, {1.0, 0.0})});
   EXPECT_THROW(ArcLengthTable(path, 0), std::invalid_argument);

@@ -31,6 +31,7 @@
 #include "formation/planning/follower.hpp"
 #include "formation/planning/formation_shape.hpp"
 #include "formation/planning/trajectory.hpp"
+#include "support/random_trees.hpp"
 #include "support/sampled_plan.hpp"
 
 namespace formation {
@@ -1200,6 +1201,64 @@ TEST(PlanSampler, EqualsReferenceAtAtEveryTimeAndBeyondTheEnds) {
             << label << ", " << plan.robots[r].name << " at t = " << format_value(t);
       }
     }
+  }
+}
+
+// The pass's states (PassSampler) against PlanSampler's exact ones at every sample: random trees of followers
+// up to four deep on random cubic, hermite and quintic paths, the formations above and a tree that reshapes.
+// Positions within kPassTolerance m, speeds within kPassTolerance of max(1, |v|) m/s down to two levels (and
+// the trees' rounding below them); at(t) is sample(k) to the bit, and both count the same frames.
+TEST(PassSampler, AgreesWithPlanSamplerOnRandomTreesAndPaths) {
+  std::mt19937 random(20261225);
+  std::vector<NamedParams> cases = function_formations();
+  PlanningParams reshaping = default_params();
+  reshaping.formation.shape = FormationShape::custom;
+  reshaping.formation.followers = {{"left", {-8.0, 5.0}, "leader"}, {"right", {-8.0, -5.0}, "leader"},
+                                   {"tail", {0.0, 2.5}, "left"}};
+  reshaping.formation.transitions = {{30.0, std::nullopt, {ShapeSpec::Kind::column, {}}},
+                                     {70.0, std::nullopt, {ShapeSpec::Kind::formation, {}}}};
+  cases.push_back({"reshaping tree", reshaping});
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int trial = 0; trial < 12; ++trial) {
+    PlanningParams params = default_params();
+    params.leader.path = std::array{PathKind::cubic, PathKind::hermite, PathKind::quintic}[trial % 3];
+    params.leader.goal = {40.0 + 40.0 * unit(random), -20.0 + 40.0 * unit(random), deg_to_rad(-50.0 + 100.0 * unit(random))};
+    if (params.leader.path != PathKind::cubic) {
+      params.leader.waypoints = {{0.5 * params.leader.goal.x, params.leader.goal.y + 10.0 * (unit(random) - 0.5),
+                                  std::nullopt}};
+    }
+    params.formation.shape = FormationShape::custom;
+    params.formation.followers =
+        test_support::random_tree(random, 2 + static_cast<std::size_t>(trial % 8), 1 + trial % 4, 4.0);
+    cases.push_back({"trial " + std::to_string(trial), params});
+  }
+  for (const auto& [label, params] : cases) {
+    const Plan plan = make_plan(params);
+    PlanSampler exact(plan);
+    PassSampler pass(plan);
+    PassSampler single(plan);
+    for (std::size_t k = 0; k < plan.times.size(); ++k) {
+      const std::vector<ReferenceState> want = exact.at(plan.times[k]);
+      const std::vector<ReferenceState> got = pass.sample(k);
+      const std::vector<ReferenceState>& alone = single.at(plan.times[k]);
+      for (std::size_t r = 0; r < plan.robots.size(); ++r) {
+        const auto where = [&] { return label + ", " + plan.robots[r].name + " at t = " + format_value(want[r].t); };
+        ASSERT_EQ(got[r].t, want[r].t) << where();
+        ASSERT_NEAR(got[r].x, want[r].x, kPassTolerance) << where();
+        ASSERT_NEAR(got[r].y, want[r].y, kPassTolerance) << where();
+        // A robot d levels down turns with θ'' differenced over 1 mm of s at each level above it, which makes
+        // the rounding of either sampler up to 300 times larger per level beyond the second (measured: 1e-11,
+        // 6e-9 and 2e-6 m/s at depths 2, 3 and 4); the exact references carry as much of it as the pass.
+        const double depth = static_cast<double>(plan.depth_of(r));
+        const double speed_tolerance = kPassTolerance * std::pow(300.0, std::max(0.0, depth - 2.0));
+        const double scale = speed_tolerance * std::max(1.0, std::abs(want[r].v));
+        ASSERT_NEAR(got[r].v, want[r].v, scale) << where();
+        ASSERT_NEAR(got[r].v_left, want[r].v_left, scale) << where();
+        ASSERT_NEAR(got[r].v_right, want[r].v_right, scale) << where();
+        ASSERT_TRUE(same_bits(alone[r].x, got[r].x) && same_bits(alone[r].v_left, got[r].v_left)) << where();
+      }
+    }
+    EXPECT_EQ(pass.frames(), exact.frames()) << label;
   }
 }
 

@@ -98,7 +98,10 @@ class ArcLengthSpline {
     std::array<double, 8> coefficients{};  // u(τ) = Σ c_k·τ^k, τ = (s − start)·scale ∈ [0, 1]
     bool exact{false};                   // the table's inversion instead
   };
-  [[nodiscard]] static double evaluate(const Piece& piece, double tau);
+  [[nodiscard]] static double evaluate(const Piece& piece, double tau) {
+    const auto& c = piece.coefficients;
+    return c[0] + tau * (c[1] + tau * (c[2] + tau * (c[3] + tau * (c[4] + tau * (c[5] + tau * (c[6] + tau * c[7]))))));
+  }
   // Appends the pieces of [u0, u1] (arc lengths s0, s1), halving it `halvings` more times at most.
   void fit(std::size_t cell, double u0, double s0, double u1, double s1, int halvings);
 

@@ -195,8 +195,10 @@ class PlanSampler {
 /// PlanSampler's t, x, y, v, omega, v_left and v_right, the rest of each ReferenceState zero. It differs from
 /// PlanSampler in how, not in what: the leader's u from an ArcLengthSpline instead of the warm Newton
 /// inversion, each frame turned by the unit vector of its p' instead of (cos, sin) of an atan2, and no
-/// heading, curvature or acceleration made; positions agree to 1e-9 m and speeds to 1e-9 m/s
-/// (tests/planning/test_plan_queries). Made by make_plan's passes that lower no time-scaling limits.
+/// heading, curvature or acceleration made. Positions agree to 1e-9 m, and speeds to 1e-9 m/s (relative above
+/// 1 m/s) for the leader, its followers and theirs; further down a tree both samplers' speeds carry the
+/// rounding of θ'' differenced at each level, up to 300 times more per level (tests/planning/test_plan). Made
+/// by make_plan's passes that lower no time-scaling limits, whose limits become the plan.
 class PassSampler {
  public:
   explicit PassSampler(const Plan& plan);
@@ -226,7 +228,8 @@ class PassSampler {
     double x, y, v, omega, v_left, v_right;
   };
   // Computes the block of `count` samples at times time_of(0 … count − 1).
-  void fill(std::size_t count, const std::function<double(std::size_t)>& time_of);
+  template <typename TimeOf>
+  void fill(std::size_t count, const TimeOf& time_of);
   // Every robot's state at sample j of the block.
   [[nodiscard]] const std::vector<ReferenceState>& emit(std::size_t j);
 
@@ -239,6 +242,13 @@ class PassSampler {
   std::vector<Kind> kinds_;
   std::vector<std::size_t> rigid_;        // the followers at fixed places in the leader's frame
   std::vector<RigidState> rigid_states_;  // by rigid follower, then sample of the block
+  // Each path segment's coefficients of its derivatives of order 0 … 3, by order and power of u.
+  using Derivatives = std::array<std::array<Eigen::Vector2d, 6>, 4>;
+  std::vector<Derivatives> derivatives_;
+  int degree_{3};  // the path's highest power of u, at least 3
+  // The path's point and derivatives at each u of the block.
+  template <int kDegree>
+  void points(const std::array<double, kBlock>& u, std::size_t count);
   Block block_{};
   std::size_t first_{0};  // the plan sample the block starts at
   std::size_t count_{0};
@@ -285,7 +295,10 @@ class ViolationTracker {
 
  private:
   RobotParams limits_;
-  std::optional<ReferenceState> previous_;
+  bool started_{false};  // the previous sample's time and wheel speeds, once there is one
+  double previous_t_{0.0};
+  double previous_left_{0.0};
+  double previous_right_{0.0};
   std::array<std::optional<Violation>, 3> found_;  // by ViolationKind
 };
 
