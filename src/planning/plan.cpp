@@ -687,6 +687,12 @@ void PassSampler::fill(std::size_t count, const TimeOf& time_of) {
     b.curvature[j] = b.kappa[j];
   }
   for (std::size_t j = 0; j < count; ++j) {
+    // The leader's reference: ω = v·κ and wheel_speeds' formula.
+    b.omega[j] = b.v[j] * b.curvature[j];
+    b.v_left[j] = b.v[j] - 0.5 * b.omega[j] * plan_.params.robot.wheel_base;
+    b.v_right[j] = b.v[j] + 0.5 * b.omega[j] * plan_.params.robot.wheel_base;
+  }
+  for (std::size_t j = 0; j < count; ++j) {
     if (b.s[j] >= 0.0 && b.s[j] <= length) continue;
     // As LeaderTrajectory::sample_at: the reference at the clamped u, the frame continued beyond the path's ends.
     const FrameMotion beyond = plan_.leader.geometry_at(b.s[j]);
@@ -758,7 +764,14 @@ const std::vector<ReferenceState>& PassSampler::emit(std::size_t j) {
     state.v_left = wheels.left;
     state.v_right = wheels.right;
   };
-  put(states_[0], b.x[j], b.y[j], v, v * b.curvature[j]);
+  ReferenceState& leader_state = states_[0];
+  leader_state.t = t;
+  leader_state.x = b.x[j];
+  leader_state.y = b.y[j];
+  leader_state.v = v;
+  leader_state.omega = b.omega[j];
+  leader_state.v_left = b.v_left[j];
+  leader_state.v_right = b.v_right[j];
   for (std::size_t i = 0; i < rigid_.size(); ++i) {
     const RigidState& rigid = rigid_states_[i * kBlock + j];
     ReferenceState& state = states_[rigid_[i]];

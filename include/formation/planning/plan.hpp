@@ -221,7 +221,7 @@ class PassSampler {
   // along s (position, unit tangent, κ, dκ/ds).
   struct Block {
     std::array<double, kBlock> t, clamped, s, v, a, x, y, d1x, d1y, d2x, d2y, d3x, d3y, curvature;
-    std::array<double, kBlock> fx, fy, tx, ty, kappa, kappa_rate;
+    std::array<double, kBlock> fx, fy, tx, ty, kappa, kappa_rate, omega, v_left, v_right;
   };
   // A follower at a fixed place in the leader's frame at one sample of the block.
   struct RigidState {
