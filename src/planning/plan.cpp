@@ -835,32 +835,52 @@ bool rides_leader_frame(const RobotPlan& robot) {
 // The closest approach so far of any two robots, sample by sample; of equal distances the pair first in
 // plan order wins, and of its equal distances the first time. The leader and its own followers ride one
 // rigid frame, so their distances never change: after the first sample only pairs with another robot
-// (a tree's inner followers and theirs) are looked at.
+// (a tree's inner followers and theirs) are looked at. `frames_rigid` (a plan pass) also takes every robot
+// with its followers at constant offsets for one rigid frame: a robot and its parent, or two followers of one
+// parent, are then looked at on the first sample alone.
+// After the first sample the pairs looked at are a list of those within the closest distance so far plus a
+// margin (a Verlet list, as NeighborPairs keeps), made again once some robot has moved more than half the
+// margin relative to the leader since (distances do not change when the formation moves as one); a pair is
+// measured (std::hypot, as PointPair) only where its squared distance can be within the closest so far.
 class ClosestTracker {
  public:
-  explicit ClosestTracker(const std::vector<RobotPlan>& robots) : positions_(robots.size()), rigid_(robots.size()) {
-    for (std::size_t r = 0; r < robots.size(); ++r) rigid_[r] = rides_leader_frame(robots[r]);
+  explicit ClosestTracker(const std::vector<RobotPlan>& robots, bool frames_rigid = false)
+      : positions_(robots.size()), rigid_(robots.size()), parent_(robots.size(), 0), constant_(robots.size()) {
+    for (std::size_t r = 0; r < robots.size(); ++r) {
+      rigid_[r] = rides_leader_frame(robots[r]);
+      parent_[r] = robots[r].parent_index.value_or(0);
+      constant_[r] = r != 0 && robots[r].schedule.constant();
+    }
     all_rigid_ = std::all_of(rigid_.begin(), rigid_.end(), [](bool rigid) { return rigid; });
+    frames_rigid_ = frames_rigid;
   }
 
   void add(const std::vector<ReferenceState>& references) {
     if (references.size() < 2) return;
-    const bool first = !neighbors_;
+    const bool first = !started_;
     if (!first && all_rigid_) return;
     for (std::size_t r = 0; r < references.size(); ++r) positions_[r] = {references[r].x, references[r].y};
     if (first) {
-      // The first sample's closest distance sizes the neighbour list: later ones can only be closer to count.
+      // The first sample's closest distance sizes the margin: later ones can only be closer to count.
       radius_ = min_pair_distance(positions_);
-      neighbors_.emplace(std::isfinite(radius_) && radius_ > 0.0 ? 0.5 * radius_ : kMinMargin);
+      margin_ = std::isfinite(radius_) && radius_ > 0.0 ? 0.5 * radius_ : kMinMargin;
+      started_ = true;
+      std::vector<PointPair> pairs;  // NeighborPairs, which also gives the coincident pairs of a radius 0
+      NeighborPairs(margin_).within(positions_, radius_, pairs);
+      for (const PointPair& pair : pairs) consider(pair, references[0].t);
+      rebuild();
+      return;
     }
-    neighbors_->within(positions_, best_ ? best_->distance : radius_, pairs_);
-    for (const PointPair& pair : pairs_) {
-      if (!first && rigid_[pair.a] && rigid_[pair.b]) continue;
-      if (!best_ || pair.distance < best_->distance ||
-          (pair.distance == best_->distance && std::pair{pair.a, pair.b} < std::pair{best_->a, best_->b})) {
-        best_ = pair;
-        time_ = references[0].t;
-      }
+    if (moved_too_far()) rebuild();
+    const double bound = best_ ? best_->distance : radius_;
+    // hypot and the square root of the squared sum differ by an ulp or two: a hair of slack keeps every pair
+    // hypot would keep.
+    const double bound_squared = bound * bound * (1.0 + 1e-12);
+    for (const auto& [a, b] : candidates_) {
+      const double dx = positions_[a].x() - positions_[b].x();
+      const double dy = positions_[a].y() - positions_[b].y();
+      if (dx * dx + dy * dy > bound_squared) continue;
+      consider({a, b, std::hypot(dx, dy)}, references[0].t);
     }
   }
 
@@ -871,12 +891,58 @@ class ClosestTracker {
 
  private:
   static constexpr double kMinMargin = 1e-3;  // m, for robots that start on top of each other
+
+  void consider(const PointPair& pair, double t) {
+    if (!best_ || pair.distance < best_->distance ||
+        (pair.distance == best_->distance && std::pair{pair.a, pair.b} < std::pair{best_->a, best_->b})) {
+      best_ = pair;
+      time_ = t;
+    }
+  }
+
+  // Pairs whose distance can change: not both in the leader's frame (nor, for a pass, a robot and its parent
+  // or two followers of one parent, at constant offsets).
+  [[nodiscard]] bool changes(std::size_t a, std::size_t b) const {
+    if (rigid_[a] && rigid_[b]) return false;
+    if (!frames_rigid_) return true;
+    const bool parent_child = (parent_[b] == a && constant_[b]) || (parent_[a] == b && constant_[a]);
+    const bool siblings = a != 0 && b != 0 && parent_[a] == parent_[b] && constant_[a] && constant_[b];
+    return !(parent_child || siblings);
+  }
+
+  void rebuild() {
+    const double bound = best_ ? best_->distance : radius_;
+    candidates_.clear();
+    for (const PointPair& pair : pairs_within(positions_, bound + margin_)) {
+      if (changes(pair.a, pair.b)) candidates_.emplace_back(pair.a, pair.b);
+    }
+    anchors_.resize(positions_.size());
+    for (std::size_t r = 0; r < positions_.size(); ++r) anchors_[r] = positions_[r] - positions_[0];
+  }
+
+  // Whether a robot has moved more than half the margin relative to the leader since the last rebuild (less a
+  // hair, for rounding): a pair off the list may then be within the closest distance.
+  [[nodiscard]] bool moved_too_far() const {
+    const double limit = 0.5 * margin_ * (1.0 - 1e-9);
+    const double limit_squared = limit * limit;
+    for (std::size_t r = 1; r < positions_.size(); ++r) {
+      const Eigen::Vector2d shift = positions_[r] - positions_[0] - anchors_[r];
+      if (!(shift.squaredNorm() <= limit_squared)) return true;
+    }
+    return false;
+  }
+
   std::vector<Eigen::Vector2d> positions_;
   std::vector<bool> rigid_;
+  std::vector<std::size_t> parent_;
+  std::vector<bool> constant_;  // a follower at a constant offset in its parent's frame
   bool all_rigid_{false};
-  std::optional<NeighborPairs> neighbors_;
-  std::vector<PointPair> pairs_;
+  bool frames_rigid_{false};
+  bool started_{false};
   double radius_{0.0};
+  double margin_{kMinMargin};
+  std::vector<std::pair<std::size_t, std::size_t>> candidates_;
+  std::vector<Eigen::Vector2d> anchors_;  // positions relative to the leader at the last rebuild
   std::optional<PointPair> best_;
   double time_{0.0};
 };
@@ -982,7 +1048,7 @@ bool evaluate_with(Plan& plan, LeaderLimits* limits, const PlanProgress& progres
   const std::size_t robots = plan.robots.size();
   std::vector<ViolationTracker> trackers(robots, ViolationTracker(plan.params.robot));
   for (RobotPlan& robot : plan.robots) robot.max_speed = robot.max_wheel_speed = 0.0;
-  ClosestTracker closest(plan.robots);
+  ClosestTracker closest(plan.robots, std::is_same_v<Sampler, PassSampler>);
   std::vector<ClearanceWatch> clearances;
   if (plan.obstacles) {
     clearances.assign(robots, ClearanceWatch(plan.params.robot.radius + plan.params.robot.clearance));
