@@ -304,6 +304,10 @@ class TreeFrames {
       if (framed) {
         point = frames_[r - 1][1].motion;
         unit = {frames_[r - 1][1].heading, frames_[r - 1][1].gain, point.omega};
+      } else if (robots_[r].schedule.constant()) {
+        const Frame own = rigid_unit_frame(frame, robots_[r].offset);
+        point = own.motion;
+        unit = {own.heading, own.gain, own.motion.omega};
       } else {
         point = attach(frame, r, leader_sample_.s);
         unit = turn_from_geometry(point, frame.heading, frame.motion.omega);
@@ -352,6 +356,9 @@ class TreeFrames {
   // drives through it (its reference at unit speed along s); θ'' is set by the caller.
   [[nodiscard]] Frame unit_frame(std::size_t r, const Frame& parent, double s) {
     ++frames_made_;
+    if constexpr (kPass) {
+      if (robots_[r].schedule.constant()) return rigid_unit_frame(parent, robots_[r].offset);
+    }
     FrameMotion point = attach(parent, r, s);
     if constexpr (kPass) {
       const GeometryTurn unit = turn_from_geometry(point, parent.heading, parent.motion.omega);
@@ -363,6 +370,38 @@ class TreeFrames {
     point.heading = unit.heading;
     point.omega = unit.omega;
     return {point, heading_vector(point.heading), 0.0};
+  }
+
+  // unit_frame of a point at a constant offset, for a pass: attached_point_motion and turn_from_geometry
+  // written out, with one square root and one division.
+  [[nodiscard]] static Frame rigid_unit_frame(const Frame& parent, const Eigen::Vector2d& offset) {
+    const FrameMotion& frame = parent.motion;
+    const double c = parent.heading.x();
+    const double sn = parent.heading.y();
+    const double ax = c * offset.x() - sn * offset.y();
+    const double ay = sn * offset.x() + c * offset.y();
+    const double w = frame.omega;
+    const double w2 = w * w;
+    Frame out;
+    out.motion.position = {frame.position.x() + ax, frame.position.y() + ay};
+    const double d1x = frame.velocity.x() - w * ay;
+    const double d1y = frame.velocity.y() + w * ax;
+    const double d2x = frame.acceleration.x() - frame.alpha * ay - w2 * ax;
+    const double d2y = frame.acceleration.y() + frame.alpha * ax - w2 * ay;
+    out.motion.velocity = {d1x, d1y};
+    out.motion.acceleration = {d2x, d2y};
+    const double gain = std::sqrt(d1x * d1x + d1y * d1y);
+    if (!(gain > kPassRestGain)) {
+      out.motion.omega = w;
+      out.heading = parent.heading;
+      return out;
+    }
+    const double sign = d1x * c + d1y * sn >= 0.0 ? 1.0 : -1.0;
+    const double inverse = 1.0 / gain;
+    out.motion.omega = (d1x * d2y - d1y * d2x) * inverse * inverse;
+    out.heading = {sign * inverse * d1x, sign * inverse * d1y};
+    out.gain = sign * gain;
+    return out;
   }
 
   // Member m's frames at s (and s ± h when its followers' θ'' needs them), from its parent's.
@@ -863,7 +902,7 @@ class ClosestTracker {
     if (first) {
       // The first sample's closest distance sizes the margin: later ones can only be closer to count.
       radius_ = min_pair_distance(positions_);
-      margin_ = std::isfinite(radius_) && radius_ > 0.0 ? 0.5 * radius_ : kMinMargin;
+      margin_ = std::isfinite(radius_) && radius_ > 0.0 ? 0.25 * radius_ : kMinMargin;
       started_ = true;
       std::vector<PointPair> pairs;  // NeighborPairs, which also gives the coincident pairs of a radius 0
       NeighborPairs(margin_).within(positions_, radius_, pairs);
