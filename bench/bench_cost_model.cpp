@@ -70,6 +70,19 @@ void BM_TreeFrame(benchmark::State& state) {
 }
 BENCHMARK(BM_TreeFrame)->Unit(benchmark::kMillisecond);
 
+// The same frames as a plan pass makes them (formation::PassSampler), which is what the budget counts.
+void BM_TreeFramePass(benchmark::State& state) {
+  const Plan plan = formation::plan_scenario(formation::bench::chain_scenario(1000));
+  const double frames = static_cast<double>(formation::tree_frames_per_sample(plan.followers));
+  constexpr std::size_t kSamples = 200;
+  for (auto _ : state) {
+    formation::PassSampler sampler(plan);
+    for (std::size_t k = 0; k < kSamples; ++k) benchmark::DoNotOptimize(sampler.sample(k));
+  }
+  report_units(state, frames * kSamples);
+}
+BENCHMARK(BM_TreeFramePass)->Unit(benchmark::kMillisecond);
+
 // A point of the leader's path at an arc length (the arc-length inversion, the polynomial, the frame): in
 // units of a tree frame it is formation::kLeaderFrameWeight.
 void BM_LeaderPathPoint(benchmark::State& state) {
