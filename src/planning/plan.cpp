@@ -9,6 +9,7 @@
 #include <memory>
 #include <optional>
 #include <stdexcept>
+#include <type_traits>
 #include <unordered_map>
 #include <utility>
 
@@ -119,13 +120,16 @@ void ViolationTracker::add(const ReferenceState& state) {
       found->worst_value = value;
     }
   };
-  WheelSpeeds acceleration;
-  if (previous_ && state.t - previous_->t > 0.0) {
-    const double dt = state.t - previous_->t;
-    acceleration = {(state.v_left - previous_->v_left) / dt, (state.v_right - previous_->v_right) / dt};
+  const double accel_limit = limits_.max_wheel_accel + kTolerance;
+  double accel = 0.0;
+  const double dt = state.t - previous_t_;
+  if (started_ && dt > 0.0) {
+    // The larger wheel's |Δv|/dt: the bits of the larger quotient (rounding is monotone), divided out only
+    // where it may exceed the limit (a margin far above rounding), a division per sample saved.
+    const double change = std::max(std::abs(state.v_left - previous_left_), std::abs(state.v_right - previous_right_));
+    if (change > accel_limit * dt * (1.0 - 1e-12)) accel = change / dt;
   }
-  const double accel = std::max(std::abs(acceleration.left), std::abs(acceleration.right));
-  if (accel > limits_.max_wheel_accel + kTolerance) {
+  if (accel > accel_limit) {
     record(ViolationKind::wheel_accel, accel, limits_.max_wheel_accel, [&](double worst) { return accel > worst; });
   }
   const double wheel = std::max(std::abs(state.v_left), std::abs(state.v_right));
@@ -135,7 +139,10 @@ void ViolationTracker::add(const ReferenceState& state) {
   if (state.v < -kTolerance) {
     record(ViolationKind::reverse, state.v, 0.0, [&](double worst) { return state.v < worst; });
   }
-  previous_ = state;
+  started_ = true;
+  previous_t_ = state.t;
+  previous_left_ = state.v_left;
+  previous_right_ = state.v_right;
 }
 
 std::vector<Violation> ViolationTracker::violations() const {
@@ -172,18 +179,58 @@ OffsetMotion offset_at_arc(const MotionProfile& profile, const OffsetSchedule& s
   return offset_along_path(schedule.at(t), leader.v, leader.a);
 }
 
+double cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
+
+// turn_from_geometry's threshold: below it a point is at the frame's centre of rotation.
+constexpr double kPassRestGain = 1e-9;
+
+// The path's frame at u with its unit tangent p'/|p'| and no angle (heading 0): what a plan pass turns its
+// followers with, in place of LeaderTrajectory::geometry_at's (cos, sin) of atan2. κ and dκ/ds are
+// PathPoint::curvature's and curvature_rate's formulas on one square root.
+FrameMotion path_frame(const PathPoint& point) {
+  const double speed = point.d1.norm();
+  FrameMotion geometry;
+  geometry.position = point.position;
+  if (!(speed > 0.0)) {
+    geometry.velocity = {1.0, 0.0};
+    return geometry;
+  }
+  const double inverse = 1.0 / speed;
+  const double inverse3 = inverse * inverse * inverse;
+  const Eigen::Vector2d tangent = inverse * point.d1;
+  const double bend = cross(point.d1, point.d2);
+  const double curvature = bend * inverse3;
+  geometry.velocity = tangent;
+  geometry.acceleration = curvature * Eigen::Vector2d(-tangent.y(), tangent.x());
+  geometry.omega = curvature;
+  geometry.alpha = (cross(point.d1, point.d3) - 3.0 * bend * point.d1.dot(point.d2) * inverse * inverse) * inverse3 *
+                   inverse;
+  return geometry;
+}
+
+// The leader's frame at arc length s for a plan pass: the spline's u inside the path, geometry_at's
+// continuation beyond its ends.
+FrameMotion pass_geometry(const LeaderTrajectory& leader, const ArcLengthSpline& spline, double s, std::size_t& hint) {
+  if (!(s >= 0.0 && s <= leader.arc().length())) return leader.geometry_at(s);
+  return path_frame(leader.arc().path().evaluate(spline.parameter_at(s, hint)));
+}
+
 // Every robot's frame along the leader's arc length s (rates per metre of s, see at_speed) in a tree of
 // followers: a follower's frame turns with its own heading, whose rate θ'' is a difference of its exact θ'
 // at s ± h. A robot's frames at one sample are made once, from its parent's at the same arc lengths (the
 // stencil s − h, s, s + h), so that a robot costs the same at any depth: θ'' is central at s and, at the
 // stencil's ends, one-sided for a follower of a follower and central for a follower of the leader, whose
 // path gives its frame exactly at any s (docs/design.md, "The cost model"). Along s rather than in time,
-// nothing divides by a speed that vanishes when the formation stands still.
+// nothing divides by a speed that vanishes when the formation stands still. `kPass`: the frames of a plan
+// pass (PassSampler), the leader's u from its ArcLengthSpline, each heading's (cos, sin) the unit vector of
+// its p' (turn_from_geometry) rather than of an angle, and references with no heading.
+template <bool kPass = false>
 class TreeFrames {
-  // A frame and (cos, sin) of its heading, made once for all its followers.
+  // A frame and (cos, sin) of its heading, made once for all its followers; for a pass, also its gain (v_f/v).
   struct Frame {
     FrameMotion motion;
     Eigen::Vector2d heading{1.0, 0.0};
+    double gain{0.0};
   };
 
  public:
@@ -220,6 +267,13 @@ class TreeFrames {
     frames_.resize(members_.size());
   }
 
+  /// A plan pass's frames of every robot, the leader's u from `spline`.
+  TreeFrames(const LeaderTrajectory& leader, const std::vector<RobotPlan>& robots, double wheel_base,
+             const ArcLengthSpline& spline)
+      : TreeFrames(leader, robots, wheel_base) {
+    spline_ = &spline;
+  }
+
   /// Makes the frames the robots need at time t (after the plan's end, at rest at the goal).
   void update(double t) {
     const ProfileSample sample = leader_.profile().at(t);
@@ -237,10 +291,38 @@ class TreeFrames {
     }
   }
 
-  /// Robot r's (a follower's) reference at time t, from its parent's frame made by update(t).
+  /// Robot r's (a follower's) reference at time t, from its parent's frame made by update(t); for a pass,
+  /// its position, speeds and wheel speeds alone (from its own frame when it has one).
   [[nodiscard]] ReferenceState reference(std::size_t r, double t) {
     const std::size_t parent = parent_index(r);
     const Frame& frame = parent == 0 ? leader_at_s_ : frames_[slot(parent)][1];
+    if constexpr (kPass) {
+      const double v = leader_sample_.v;
+      const bool framed = all_ && need_[r - 1] >= 1;
+      FrameMotion point;
+      GeometryTurn unit;
+      if (framed) {
+        point = frames_[r - 1][1].motion;
+        unit = {frames_[r - 1][1].heading, frames_[r - 1][1].gain, point.omega};
+      } else if (robots_[r].schedule.constant()) {
+        const Frame own = rigid_unit_frame(frame, robots_[r].offset);
+        point = own.motion;
+        unit = {own.heading, own.gain, own.motion.omega};
+      } else {
+        point = attach(frame, r, leader_sample_.s);
+        unit = turn_from_geometry(point, frame.heading, frame.motion.omega);
+      }
+      ReferenceState state;
+      state.t = t;
+      state.x = point.position.x();
+      state.y = point.position.y();
+      state.v = unit.gain * v;
+      state.omega = v * unit.turn;
+      const WheelSpeeds wheels = wheel_speeds(state.v, state.omega, wheel_base_);
+      state.v_left = wheels.left;
+      state.v_right = wheels.right;
+      return state;
+    }
     return reference_from_geometry(t, attach(frame, r, leader_sample_.s), frame.motion.heading, frame.heading,
                                    frame.motion.omega,
                                    leader_sample_.v, leader_sample_.a, wheel_base_);
@@ -262,20 +344,64 @@ class TreeFrames {
   // them sees no jump that each robot further down the tree would differentiate again.
   [[nodiscard]] Frame geometry(double s) {
     frames_made_ += kLeaderFrameWeight;
+    if constexpr (kPass) {
+      const FrameMotion motion = pass_geometry(leader_, *spline_, s, hint_);
+      return {motion, motion.velocity, 0.0};
+    }
     const FrameMotion motion = leader_.geometry_at(s);
-    return {motion, heading_vector(motion.heading)};
+    return {motion, heading_vector(motion.heading), 0.0};
   }
 
   // Follower r's point in the frame `parent` at arc length s, its heading and θ' those of the robot that
   // drives through it (its reference at unit speed along s); θ'' is set by the caller.
   [[nodiscard]] Frame unit_frame(std::size_t r, const Frame& parent, double s) {
     ++frames_made_;
+    if constexpr (kPass) {
+      if (robots_[r].schedule.constant()) return rigid_unit_frame(parent, robots_[r].offset);
+    }
     FrameMotion point = attach(parent, r, s);
+    if constexpr (kPass) {
+      const GeometryTurn unit = turn_from_geometry(point, parent.heading, parent.motion.omega);
+      point.omega = unit.turn;
+      return {point, unit.heading, unit.gain};
+    }
     const ReferenceState unit = reference_from_geometry(0.0, point, parent.motion.heading, parent.heading,
                                                         parent.motion.omega, 1.0, 0.0, wheel_base_);
     point.heading = unit.heading;
     point.omega = unit.omega;
-    return {point, heading_vector(point.heading)};
+    return {point, heading_vector(point.heading), 0.0};
+  }
+
+  // unit_frame of a point at a constant offset, for a pass: attached_point_motion and turn_from_geometry
+  // written out, with one square root and one division.
+  [[nodiscard]] static Frame rigid_unit_frame(const Frame& parent, const Eigen::Vector2d& offset) {
+    const FrameMotion& frame = parent.motion;
+    const double c = parent.heading.x();
+    const double sn = parent.heading.y();
+    const double ax = c * offset.x() - sn * offset.y();
+    const double ay = sn * offset.x() + c * offset.y();
+    const double w = frame.omega;
+    const double w2 = w * w;
+    Frame out;
+    out.motion.position = {frame.position.x() + ax, frame.position.y() + ay};
+    const double d1x = frame.velocity.x() - w * ay;
+    const double d1y = frame.velocity.y() + w * ax;
+    const double d2x = frame.acceleration.x() - frame.alpha * ay - w2 * ax;
+    const double d2y = frame.acceleration.y() + frame.alpha * ax - w2 * ay;
+    out.motion.velocity = {d1x, d1y};
+    out.motion.acceleration = {d2x, d2y};
+    const double gain = std::sqrt(d1x * d1x + d1y * d1y);
+    if (!(gain > kPassRestGain)) {
+      out.motion.omega = w;
+      out.heading = parent.heading;
+      return out;
+    }
+    const double sign = d1x * c + d1y * sn >= 0.0 ? 1.0 : -1.0;
+    const double inverse = 1.0 / gain;
+    out.motion.omega = (d1x * d2y - d1y * d2x) * inverse * inverse;
+    out.heading = {sign * inverse * d1x, sign * inverse * d1y};
+    out.gain = sign * gain;
+    return out;
   }
 
   // Member m's frames at s (and s ± h when its followers' θ'' needs them), from its parent's.
@@ -345,6 +471,8 @@ class TreeFrames {
   std::array<Frame, 2> leader_side_;  // at s − h, s + h
   std::array<Frame, 4> leader_ends_;  // at (s − h) ∓ h, (s + h) ∓ h
   std::size_t frames_made_{0};
+  const ArcLengthSpline* spline_{nullptr};  // a pass's
+  std::size_t hint_{0};                     // its piece of the previous query
 };
 
 }  // namespace
@@ -361,7 +489,7 @@ ReferenceState reference_at(const Plan& plan, std::size_t robot, double t) {
   if (robot == 0) {
     state = plan.leader.state_at(clamped);
   } else {
-    TreeFrames tree(plan.leader, plan.robots, plan.params.robot.wheel_base, robot);
+    TreeFrames<> tree(plan.leader, plan.robots, plan.params.robot.wheel_base, robot);
     tree.update(clamped);
     state = tree.reference(robot, clamped);
   }
@@ -371,7 +499,7 @@ ReferenceState reference_at(const Plan& plan, std::size_t robot, double t) {
 }
 
 FrameMotion frame_motion_at(const Plan& plan, std::size_t robot, double t) {
-  TreeFrames tree(plan.leader, plan.robots, plan.params.robot.wheel_base, robot, true);
+  TreeFrames<> tree(plan.leader, plan.robots, plan.params.robot.wheel_base, robot, true);
   tree.update(std::max(0.0, t));
   return tree.motion(robot);
 }
@@ -379,7 +507,7 @@ FrameMotion frame_motion_at(const Plan& plan, std::size_t robot, double t) {
 std::vector<ReferenceState> references_at(const Plan& plan, double t) {
   const double clamped = std::clamp(t, 0.0, plan.leader.duration());
   std::vector<ReferenceState> states(plan.robots.size());
-  TreeFrames tree(plan.leader, plan.robots, plan.params.robot.wheel_base);
+  TreeFrames<> tree(plan.leader, plan.robots, plan.params.robot.wheel_base);
   tree.update(clamped);
   for (std::size_t r = 0; r < states.size(); ++r) {
     states[r] = r == 0 ? plan.leader.state_at(clamped) : tree.reference(r, clamped);
@@ -430,7 +558,7 @@ const std::vector<PaperVelocity>& PaperSampler::at(std::size_t k) {
 
 std::vector<FrameMotion> parent_frames_at(const Plan& plan, double t) {
   std::vector<FrameMotion> frames(plan.robots.size());
-  TreeFrames tree(plan.leader, plan.robots, plan.params.robot.wheel_base);
+  TreeFrames<> tree(plan.leader, plan.robots, plan.params.robot.wheel_base);
   tree.update(std::max(0.0, t));
   for (std::size_t r = 1; r < plan.robots.size(); ++r) {
     const std::size_t parent = plan.robots[r].parent_index.value_or(0);
@@ -439,7 +567,7 @@ std::vector<FrameMotion> parent_frames_at(const Plan& plan, double t) {
   return frames;
 }
 
-class PlanSampler::Tree : public TreeFrames {
+class PlanSampler::Tree : public TreeFrames<> {
   using TreeFrames::TreeFrames;
 };
 
@@ -486,6 +614,236 @@ const std::vector<ReferenceState>& PlanSampler::at(double t) {
   return references_;
 }
 
+class PassSampler::Tree : public TreeFrames<true> {
+  using TreeFrames::TreeFrames;
+};
+
+PassSampler::~PassSampler() = default;
+
+std::size_t PassSampler::frames() const noexcept { return tree_ ? tree_->frames() : 0; }
+
+PassSampler::PassSampler(const Plan& plan)
+    : plan_(plan), spline_(plan.leader.arc()), states_(plan.robots.size()), kinds_(plan.robots.size(), Kind::rigid) {
+  for (std::size_t r = 1; r < plan.robots.size(); ++r) {
+    const RobotPlan& robot = plan.robots[r];
+    if (robot.parent_index.value_or(0) != 0) {
+      kinds_[r] = Kind::tree;
+    } else if (!robot.schedule.constant()) {
+      kinds_[r] = Kind::moving;
+    } else {
+      rigid_.push_back(r);
+    }
+  }
+  rigid_states_.resize(rigid_.size() * kBlock);
+  for (const PolynomialSegment& segment : plan.leader.arc().path().segments()) {
+    // k!/(k − order)!·c_k, as PolynomialSegment::derivative weighs them.
+    constexpr double kFactors[4][6]{{1, 1, 1, 1, 1, 1}, {0, 1, 2, 3, 4, 5}, {0, 0, 2, 6, 12, 20}, {0, 0, 0, 6, 24, 60}};
+    Derivatives d;
+    for (auto& order : d) order.fill(Eigen::Vector2d::Zero());
+    for (std::size_t order = 0; order < 4; ++order) {
+      for (std::size_t k = order; k < 6; ++k) d[order][k] = kFactors[order][k] * segment.coefficients[k];
+    }
+    derivatives_.push_back(d);
+    for (int k = 5; k > degree_; --k) {
+      if (segment.coefficients[static_cast<std::size_t>(k)] != Eigen::Vector2d::Zero()) degree_ = k;
+    }
+  }
+  if (std::find(kinds_.begin(), kinds_.end(), Kind::tree) != kinds_.end()) {
+    tree_ = std::make_unique<Tree>(plan.leader, plan.robots, plan.params.robot.wheel_base, spline_);
+  }
+}
+
+template <int kDegree>
+void PassSampler::points(const std::array<double, kBlock>& u, std::size_t count) {
+  Block& b = block_;
+  for (std::size_t j = 0; j < count; ++j) {
+    // Path::evaluate's Horner sums on the differentiated coefficients, made once, from the path's highest
+    // power (its higher coefficients are zero): the same bits.
+    const std::size_t index = std::min(static_cast<std::size_t>(u[j]), derivatives_.size() - 1);
+    const double local = u[j] - static_cast<double>(index);
+    const Derivatives& d = derivatives_[index];
+    constexpr auto top = static_cast<std::size_t>(kDegree);
+    Eigen::Vector2d p = d[0][top];
+    Eigen::Vector2d d1 = d[1][top];
+    Eigen::Vector2d d2 = d[2][top];
+    Eigen::Vector2d d3 = d[3][top];
+    for (std::size_t k = top; k-- > 0;) {
+      p = p * local + d[0][k];
+      if (k >= 1) d1 = d1 * local + d[1][k];
+      if (k >= 2) d2 = d2 * local + d[2][k];
+      if (k >= 3) d3 = d3 * local + d[3][k];
+    }
+    b.x[j] = p.x();
+    b.y[j] = p.y();
+    b.d1x[j] = d1.x();
+    b.d1y[j] = d1.y();
+    b.d2x[j] = d2.x();
+    b.d2y[j] = d2.y();
+    b.d3x[j] = d3.x();
+    b.d3y[j] = d3.y();
+  }
+}
+
+template <typename TimeOf>
+void PassSampler::fill(std::size_t count, const TimeOf& time_of) {
+  Block& b = block_;
+  count_ = count;
+  const double duration = plan_.leader.duration();
+  const double length = plan_.leader.arc().length();
+  const Path& path = plan_.leader.arc().path();
+  // Sample by sample what calls out (the profile, the spline, the path's polynomial); then each formula over
+  // the whole block, so that the samples' chains of dependent operations (a square root, a division) overlap.
+  for (std::size_t j = 0; j < count; ++j) {
+    b.t[j] = time_of(j);
+    b.clamped[j] = std::clamp(b.t[j], 0.0, duration);
+    const ProfileSample sample = plan_.profile().at(b.clamped[j]);
+    b.s[j] = sample.s;
+    b.v[j] = sample.v;
+    b.a[j] = sample.a;
+  }
+  std::array<double, kBlock> u{};
+  for (std::size_t j = 0; j < count; ++j) u[j] = std::clamp(spline_.parameter_at(b.s[j], hint_), 0.0, path.parameter_end());
+  if (degree_ <= 3) {
+    points<3>(u, count);
+  } else {
+    points<5>(u, count);
+  }
+  // path_frame's formulas.
+  for (std::size_t j = 0; j < count; ++j) {
+    const double speed = std::sqrt(b.d1x[j] * b.d1x[j] + b.d1y[j] * b.d1y[j]);
+    const bool moving = speed > 0.0;
+    const double inverse = 1.0 / speed;
+    const double inverse3 = inverse * inverse * inverse;
+    const double bend = b.d1x[j] * b.d2y[j] - b.d1y[j] * b.d2x[j];
+    const double twist = b.d1x[j] * b.d3y[j] - b.d1y[j] * b.d3x[j];
+    const double along = b.d1x[j] * b.d2x[j] + b.d1y[j] * b.d2y[j];
+    b.fx[j] = b.x[j];
+    b.fy[j] = b.y[j];
+    b.tx[j] = moving ? inverse * b.d1x[j] : 1.0;
+    b.ty[j] = moving ? inverse * b.d1y[j] : 0.0;
+    b.kappa[j] = moving ? bend * inverse3 : 0.0;
+    b.kappa_rate[j] = moving ? (twist - 3.0 * bend * along * inverse * inverse) * inverse3 * inverse : 0.0;
+    b.curvature[j] = b.kappa[j];
+  }
+  for (std::size_t j = 0; j < count; ++j) {
+    // The leader's reference: ω = v·κ and wheel_speeds' formula.
+    b.omega[j] = b.v[j] * b.curvature[j];
+    b.v_left[j] = b.v[j] - 0.5 * b.omega[j] * plan_.params.robot.wheel_base;
+    b.v_right[j] = b.v[j] + 0.5 * b.omega[j] * plan_.params.robot.wheel_base;
+  }
+  for (std::size_t j = 0; j < count; ++j) {
+    if (b.s[j] >= 0.0 && b.s[j] <= length) continue;
+    // As LeaderTrajectory::sample_at: the reference at the clamped u, the frame continued beyond the path's ends.
+    const FrameMotion beyond = plan_.leader.geometry_at(b.s[j]);
+    b.fx[j] = beyond.position.x();
+    b.fy[j] = beyond.position.y();
+    b.tx[j] = beyond.velocity.x();
+    b.ty[j] = beyond.velocity.y();
+    b.kappa[j] = beyond.omega;
+    b.kappa_rate[j] = beyond.alpha;
+  }
+  const double wheel_base = plan_.params.robot.wheel_base;
+  for (std::size_t i = 0; i < rigid_.size(); ++i) {
+    // attached_point_motion and turn_from_geometry in the leader's frame (x along the tangent, y along the
+    // normal), where the arm is the offset itself: p' = (1 − κ·o_y, κ·o_x) and
+    // p'' = (−κ'·o_y − κ²·o_x, κ + κ'·o_x − κ²·o_y); |p'| and p' × p'' do not depend on the frame.
+    const Eigen::Vector2d& offset = plan_.robots[rigid_[i]].offset;
+    const double ox = offset.x();
+    const double oy = offset.y();
+    RigidState* out = &rigid_states_[i * kBlock];
+    for (std::size_t j = 0; j < count; ++j) {
+      const double kappa = b.kappa[j];
+      const double d1x = 1.0 - kappa * oy;
+      const double d1y = kappa * ox;
+      const double d2x = -b.kappa_rate[j] * oy - kappa * kappa * ox;
+      const double d2y = kappa + b.kappa_rate[j] * ox - kappa * kappa * oy;
+      const double gain2 = d1x * d1x + d1y * d1y;
+      const double gain = std::sqrt(gain2);
+      // At the frame's centre of rotation, as turn_from_geometry's rest: no speed, the frame's turn.
+      const bool moving = gain > kPassRestGain;
+      const double speed = moving ? (d1x >= 0.0 ? gain : -gain) * b.v[j] : 0.0;
+      const double omega = b.v[j] * (moving ? (d1x * d2y - d1y * d2x) / gain2 : kappa);
+      out[j].x = b.fx[j] + ox * b.tx[j] - oy * b.ty[j];
+      out[j].y = b.fy[j] + ox * b.ty[j] + oy * b.tx[j];
+      out[j].v = speed;
+      out[j].omega = omega;
+      // wheel_speeds' formula.
+      out[j].v_left = speed - 0.5 * omega * wheel_base;
+      out[j].v_right = speed + 0.5 * omega * wheel_base;
+    }
+  }
+}
+
+const std::vector<ReferenceState>& PassSampler::at(double t) {
+  first_ = std::numeric_limits<std::size_t>::max();
+  fill(1, [t](std::size_t) { return t; });
+  return emit(0);
+}
+
+const std::vector<ReferenceState>& PassSampler::sample(std::size_t k) {
+  if (!(k >= first_ && k - first_ < count_)) {
+    first_ = k;
+    fill(std::min(kBlock, plan_.times.size() - k), [&](std::size_t j) { return plan_.times[k + j]; });
+  }
+  return emit(k - first_);
+}
+
+const std::vector<ReferenceState>& PassSampler::emit(std::size_t j) {
+  const Block& b = block_;
+  const double t = b.t[j];
+  const double v = b.v[j];
+  const double wheel_base = plan_.params.robot.wheel_base;
+  const auto put = [&](ReferenceState& state, double x, double y, double speed, double omega) {
+    state.t = t;
+    state.x = x;
+    state.y = y;
+    state.v = speed;
+    state.omega = omega;
+    const WheelSpeeds wheels = wheel_speeds(speed, omega, wheel_base);
+    state.v_left = wheels.left;
+    state.v_right = wheels.right;
+  };
+  ReferenceState& leader_state = states_[0];
+  leader_state.t = t;
+  leader_state.x = b.x[j];
+  leader_state.y = b.y[j];
+  leader_state.v = v;
+  leader_state.omega = b.omega[j];
+  leader_state.v_left = b.v_left[j];
+  leader_state.v_right = b.v_right[j];
+  for (std::size_t i = 0; i < rigid_.size(); ++i) {
+    const RigidState& rigid = rigid_states_[i * kBlock + j];
+    ReferenceState& state = states_[rigid_[i]];
+    state.t = t;
+    state.x = rigid.x;
+    state.y = rigid.y;
+    state.v = rigid.v;
+    state.omega = rigid.omega;
+    state.v_left = rigid.v_left;
+    state.v_right = rigid.v_right;
+  }
+  if (rigid_.size() + 1 == states_.size()) return states_;
+  FrameMotion leader;
+  leader.position = {b.fx[j], b.fy[j]};
+  leader.velocity = {b.tx[j], b.ty[j]};
+  leader.acceleration = b.kappa[j] * Eigen::Vector2d(-b.ty[j], b.tx[j]);
+  leader.omega = b.kappa[j];
+  leader.alpha = b.kappa_rate[j];
+  if (tree_) tree_->update(b.clamped[j]);
+  for (std::size_t r = 1; r < states_.size(); ++r) {
+    if (kinds_[r] == Kind::moving) {
+      const FrameMotion at = attached_point_motion(
+          leader, offset_at_arc(plan_.profile(), plan_.robots[r].schedule, b.s[j]), leader.velocity);
+      const GeometryTurn unit = turn_from_geometry(at, leader.velocity, leader.omega);
+      put(states_[r], at.position.x(), at.position.y(), unit.gain * v, v * unit.turn);
+    } else if (kinds_[r] == Kind::tree) {
+      states_[r] = tree_->reference(r, b.clamped[j]);
+      states_[r].t = t;
+    }
+  }
+  return states_;
+}
+
 PaperVelocity paper_velocity_at(const Plan& plan, std::size_t robot, std::size_t k) {
   if (robot == 0) return plan.leader.paper_at(plan.times[k]);
   const std::size_t samples = plan.times.size();
@@ -516,32 +874,52 @@ bool rides_leader_frame(const RobotPlan& robot) {
 // The closest approach so far of any two robots, sample by sample; of equal distances the pair first in
 // plan order wins, and of its equal distances the first time. The leader and its own followers ride one
 // rigid frame, so their distances never change: after the first sample only pairs with another robot
-// (a tree's inner followers and theirs) are looked at.
+// (a tree's inner followers and theirs) are looked at. `frames_rigid` (a plan pass) also takes every robot
+// with its followers at constant offsets for one rigid frame: a robot and its parent, or two followers of one
+// parent, are then looked at on the first sample alone.
+// After the first sample the pairs looked at are a list of those within the closest distance so far plus a
+// margin (a Verlet list, as NeighborPairs keeps), made again once some robot has moved more than half the
+// margin relative to the leader since (distances do not change when the formation moves as one); a pair is
+// measured (std::hypot, as PointPair) only where its squared distance can be within the closest so far.
 class ClosestTracker {
  public:
-  explicit ClosestTracker(const std::vector<RobotPlan>& robots) : positions_(robots.size()), rigid_(robots.size()) {
-    for (std::size_t r = 0; r < robots.size(); ++r) rigid_[r] = rides_leader_frame(robots[r]);
+  explicit ClosestTracker(const std::vector<RobotPlan>& robots, bool frames_rigid = false)
+      : positions_(robots.size()), rigid_(robots.size()), parent_(robots.size(), 0), constant_(robots.size()) {
+    for (std::size_t r = 0; r < robots.size(); ++r) {
+      rigid_[r] = rides_leader_frame(robots[r]);
+      parent_[r] = robots[r].parent_index.value_or(0);
+      constant_[r] = r != 0 && robots[r].schedule.constant();
+    }
     all_rigid_ = std::all_of(rigid_.begin(), rigid_.end(), [](bool rigid) { return rigid; });
+    frames_rigid_ = frames_rigid;
   }
 
   void add(const std::vector<ReferenceState>& references) {
     if (references.size() < 2) return;
-    const bool first = !neighbors_;
+    const bool first = !started_;
     if (!first && all_rigid_) return;
     for (std::size_t r = 0; r < references.size(); ++r) positions_[r] = {references[r].x, references[r].y};
     if (first) {
-      // The first sample's closest distance sizes the neighbour list: later ones can only be closer to count.
+      // The first sample's closest distance sizes the margin: later ones can only be closer to count.
       radius_ = min_pair_distance(positions_);
-      neighbors_.emplace(std::isfinite(radius_) && radius_ > 0.0 ? 0.5 * radius_ : kMinMargin);
+      margin_ = std::isfinite(radius_) && radius_ > 0.0 ? 0.25 * radius_ : kMinMargin;
+      started_ = true;
+      std::vector<PointPair> pairs;  // NeighborPairs, which also gives the coincident pairs of a radius 0
+      NeighborPairs(margin_).within(positions_, radius_, pairs);
+      for (const PointPair& pair : pairs) consider(pair, references[0].t);
+      rebuild();
+      return;
     }
-    neighbors_->within(positions_, best_ ? best_->distance : radius_, pairs_);
-    for (const PointPair& pair : pairs_) {
-      if (!first && rigid_[pair.a] && rigid_[pair.b]) continue;
-      if (!best_ || pair.distance < best_->distance ||
-          (pair.distance == best_->distance && std::pair{pair.a, pair.b} < std::pair{best_->a, best_->b})) {
-        best_ = pair;
-        time_ = references[0].t;
-      }
+    if (moved_too_far()) rebuild();
+    const double bound = best_ ? best_->distance : radius_;
+    // hypot and the square root of the squared sum differ by an ulp or two: a hair of slack keeps every pair
+    // hypot would keep.
+    const double bound_squared = bound * bound * (1.0 + 1e-12);
+    for (const auto& [a, b] : candidates_) {
+      const double dx = positions_[a].x() - positions_[b].x();
+      const double dy = positions_[a].y() - positions_[b].y();
+      if (dx * dx + dy * dy > bound_squared) continue;
+      consider({a, b, std::hypot(dx, dy)}, references[0].t);
     }
   }
 
@@ -552,12 +930,58 @@ class ClosestTracker {
 
  private:
   static constexpr double kMinMargin = 1e-3;  // m, for robots that start on top of each other
+
+  void consider(const PointPair& pair, double t) {
+    if (!best_ || pair.distance < best_->distance ||
+        (pair.distance == best_->distance && std::pair{pair.a, pair.b} < std::pair{best_->a, best_->b})) {
+      best_ = pair;
+      time_ = t;
+    }
+  }
+
+  // Pairs whose distance can change: not both in the leader's frame (nor, for a pass, a robot and its parent
+  // or two followers of one parent, at constant offsets).
+  [[nodiscard]] bool changes(std::size_t a, std::size_t b) const {
+    if (rigid_[a] && rigid_[b]) return false;
+    if (!frames_rigid_) return true;
+    const bool parent_child = (parent_[b] == a && constant_[b]) || (parent_[a] == b && constant_[a]);
+    const bool siblings = a != 0 && b != 0 && parent_[a] == parent_[b] && constant_[a] && constant_[b];
+    return !(parent_child || siblings);
+  }
+
+  void rebuild() {
+    const double bound = best_ ? best_->distance : radius_;
+    candidates_.clear();
+    for (const PointPair& pair : pairs_within(positions_, bound + margin_)) {
+      if (changes(pair.a, pair.b)) candidates_.emplace_back(pair.a, pair.b);
+    }
+    anchors_.resize(positions_.size());
+    for (std::size_t r = 0; r < positions_.size(); ++r) anchors_[r] = positions_[r] - positions_[0];
+  }
+
+  // Whether a robot has moved more than half the margin relative to the leader since the last rebuild (less a
+  // hair, for rounding): a pair off the list may then be within the closest distance.
+  [[nodiscard]] bool moved_too_far() const {
+    const double limit = 0.5 * margin_ * (1.0 - 1e-9);
+    const double limit_squared = limit * limit;
+    for (std::size_t r = 1; r < positions_.size(); ++r) {
+      const Eigen::Vector2d shift = positions_[r] - positions_[0] - anchors_[r];
+      if (!(shift.squaredNorm() <= limit_squared)) return true;
+    }
+    return false;
+  }
+
   std::vector<Eigen::Vector2d> positions_;
   std::vector<bool> rigid_;
+  std::vector<std::size_t> parent_;
+  std::vector<bool> constant_;  // a follower at a constant offset in its parent's frame
   bool all_rigid_{false};
-  std::optional<NeighborPairs> neighbors_;
-  std::vector<PointPair> pairs_;
+  bool frames_rigid_{false};
+  bool started_{false};
   double radius_{0.0};
+  double margin_{kMinMargin};
+  std::vector<std::pair<std::size_t, std::size_t>> candidates_;
+  std::vector<Eigen::Vector2d> anchors_;  // positions relative to the leader at the last rebuild
   std::optional<PointPair> best_;
   double time_{0.0};
 };
@@ -651,16 +1075,25 @@ bool lower_limits_at(const Plan& plan, const WheelLoad& load, double leader_v, d
 // One pass over every sample of the plan, in O(robots) memory: each robot's speeds and violations, the
 // closest approach and, when `limits` is given, the limits that time scaling would lower (lower_limits_at);
 // returns whether any sample overloads a wheel.
-bool evaluate(Plan& plan, LeaderLimits* limits, const PlanProgress& progress, double& work) {
+const std::vector<ReferenceState>& sample_of(PlanSampler& sampler, const Plan& plan, std::size_t k) {
+  return sampler.at(plan.times[k]);
+}
+const std::vector<ReferenceState>& sample_of(PassSampler& sampler, const Plan&, std::size_t k) {
+  return sampler.sample(k);
+}
+
+template <typename Sampler>
+bool evaluate_with(Plan& plan, LeaderLimits* limits, const PlanProgress& progress, double& work) {
   const std::size_t robots = plan.robots.size();
   std::vector<ViolationTracker> trackers(robots, ViolationTracker(plan.params.robot));
   for (RobotPlan& robot : plan.robots) robot.max_speed = robot.max_wheel_speed = 0.0;
-  ClosestTracker closest(plan.robots);
+  ClosestTracker closest(plan.robots, std::is_same_v<Sampler, PassSampler>);
   std::vector<ClearanceWatch> clearances;
   if (plan.obstacles) {
     clearances.assign(robots, ClearanceWatch(plan.params.robot.radius + plan.params.robot.clearance));
   }
-  PlanSampler sampler(plan);
+  Sampler sampler(plan);
+  std::optional<PlanSampler> first;
   // The limits this plan was made with: a breach despite them needs more than them.
   const LeaderLimits planned = limits ? *limits : LeaderLimits{};
   std::vector<ReferenceState> before;
@@ -673,7 +1106,13 @@ bool evaluate(Plan& plan, LeaderLimits* limits, const PlanProgress& progress, do
     }
     // The work done, counted as plan_pass_units counts it beforehand: the frames as the evaluator made them.
     const std::size_t frames_before = sampler.frames();
-    const std::vector<ReferenceState>& now = sampler.at(plan.times[k]);
+    const std::vector<ReferenceState>* sampled = &sample_of(sampler, plan, k);
+    if constexpr (std::is_same_v<Sampler, PassSampler>) {
+      // The first sample exactly: a rigid formation's closest approach is read there alone, so that of its
+      // pairs at equal distances the one named is the exact references' first.
+      if (k == 0) sampled = &first.emplace(plan).at(plan.times[0]);
+    }
+    const std::vector<ReferenceState>& now = *sampled;
     work += plan_pass_units(1.0, robots, sampler.frames() - frames_before, limits != nullptr);
     for (std::size_t r = 0; r < robots; ++r) {
       const ReferenceState& state = now[r];
@@ -694,7 +1133,7 @@ bool evaluate(Plan& plan, LeaderLimits* limits, const PlanProgress& progress, do
         any_over = lower_limits_at(plan, load, now[0].v, previous_s, cell_start, planned, *limits) || any_over;
       }
     }
-    before = now;
+    if (limits) before = now;
   }
   for (std::size_t r = 0; r < robots; ++r) plan.robots[r].violations = trackers[r].violations();
   for (std::size_t r = 0; r < clearances.size(); ++r) {
@@ -711,6 +1150,13 @@ bool evaluate(Plan& plan, LeaderLimits* limits, const PlanProgress& progress, do
   }
   plan.closest = closest.result(plan.robots);
   return any_over;
+}
+
+// A pass that lowers time-scaling limits samples as the plan will be driven (PlanSampler), since the limits
+// become the plan; any other samples what it checks (PassSampler).
+bool evaluate(Plan& plan, LeaderLimits* limits, const PlanProgress& progress, double& work) {
+  return limits ? evaluate_with<PlanSampler>(plan, limits, progress, work)
+                : evaluate_with<PassSampler>(plan, limits, progress, work);
 }
 
 // Refuses, before the pass, a plan whose closest approach would check more pairs than it can afford: those

@@ -21,6 +21,7 @@
 #include <random>
 #include <set>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -30,6 +31,7 @@
 #include "formation/planning/follower.hpp"
 #include "formation/planning/formation_shape.hpp"
 #include "formation/planning/trajectory.hpp"
+#include "support/random_trees.hpp"
 #include "support/sampled_plan.hpp"
 
 namespace formation {
@@ -42,6 +44,7 @@ constexpr double kGeometryTolerance = 1e-9;    // m: offsets and sides, exact up
 constexpr double kArcTolerance = 1e-7;         // m: S(t) against Simpson's arc length of the sample's x
 constexpr double kDerivativeTolerance = 2e-5;  // m/s and rad/s: Richardson-extrapolated central differences
 constexpr double kWheelTolerance = 1e-12;      // m/s: v ∓ ω·l/2 is exact arithmetic
+constexpr double kPassTolerance = 1e-9;       // m, m/s: the plan's pass (PassSampler) against exact references
 
 Eigen::Matrix2d rotation(double angle) {
   return (Eigen::Matrix2d() << std::cos(angle), -std::sin(angle), std::sin(angle), std::cos(angle)).finished();
@@ -551,8 +554,8 @@ TEST(DefaultScenario, IsFeasibleByABruteForceScan) {
       max_speed = std::max(max_speed, std::abs(s.v));
     }
     EXPECT_LE(max_wheel, plan.params.robot.max_wheel_speed) << robot.name;
-    EXPECT_EQ(robot.max_wheel_speed, max_wheel) << robot.name;
-    EXPECT_EQ(robot.max_speed, max_speed) << robot.name;
+    EXPECT_NEAR(robot.max_wheel_speed, max_wheel, kPassTolerance) << robot.name;
+    EXPECT_NEAR(robot.max_speed, max_speed, kPassTolerance) << robot.name;
   }
   // The outer follower drives faster than the leader somewhere in the turns (docs/design.md, defect 7).
   EXPECT_GT(std::max(plan.robots[1].max_speed, plan.robots[2].max_speed), plan.robots[0].max_speed);
@@ -682,10 +685,10 @@ TEST(Feasibility, LowWheelLimitIsReportedAsABruteForceScanFindsIt) {
     ASSERT_NE(found, robot.violations.end()) << robot.name;
     EXPECT_GE(found->first_time_s, 0.0);
     EXPECT_EQ(found->first_time_s, scan.first_time) << robot.name;
-    EXPECT_EQ(found->first_value, scan.first_value) << robot.name;
+    EXPECT_NEAR(found->first_value, scan.first_value, kPassTolerance) << robot.name;
     EXPECT_GT(found->first_value, found->limit);
     EXPECT_EQ(found->limit, 0.8);
-    EXPECT_EQ(found->worst_value, scan.worst) << robot.name;
+    EXPECT_NEAR(found->worst_value, scan.worst, kPassTolerance) << robot.name;
     const std::string message = found->describe(robot.name);
     EXPECT_NE(message.find(robot.name), std::string::npos) << message;
     EXPECT_NE(message.find("robot.max_wheel_speed"), std::string::npos) << message;
@@ -1104,7 +1107,9 @@ std::string paper_difference(const PaperVelocity& a, const PaperVelocity& b, dou
                             tolerance);
 }
 
-std::string violations_difference(const std::vector<Violation>& a, const std::vector<Violation>& b) {
+// Values within `tolerance` (relative, at least 1 absolute): the plan's pass against references' exact values.
+std::string violations_difference(const std::vector<Violation>& a, const std::vector<Violation>& b,
+                                  double tolerance = 0.0) {
   if (a.size() != b.size()) return std::to_string(a.size()) + " violations vs " + std::to_string(b.size());
   for (std::size_t i = 0; i < a.size(); ++i) {
     if (a[i].kind != b[i].kind)
@@ -1117,7 +1122,9 @@ std::string violations_difference(const std::vector<Violation>& a, const std::ve
         {"limit", {a[i].limit, b[i].limit}},
     }};
     for (const auto& [name, values] : fields) {
-      if (!same_bits(values.first, values.second)) {
+      const bool time = std::string_view(name).ends_with("_s");
+      const double allowed = time ? 0.0 : tolerance * std::max(1.0, std::abs(values.second));
+      if (!(same_bits(values.first, values.second) || std::abs(values.first - values.second) <= allowed)) {
         return to_string(a[i].kind) + " " + name + ": " + format_value(values.first) + " vs " +
                format_value(values.second);
       }
@@ -1194,6 +1201,64 @@ TEST(PlanSampler, EqualsReferenceAtAtEveryTimeAndBeyondTheEnds) {
             << label << ", " << plan.robots[r].name << " at t = " << format_value(t);
       }
     }
+  }
+}
+
+// The pass's states (PassSampler) against PlanSampler's exact ones at every sample: random trees of followers
+// up to four deep on random cubic, hermite and quintic paths, the formations above and a tree that reshapes.
+// Positions within kPassTolerance m, speeds within kPassTolerance of max(1, |v|) m/s down to two levels (and
+// the trees' rounding below them); at(t) is sample(k) to the bit, and both count the same frames.
+TEST(PassSampler, AgreesWithPlanSamplerOnRandomTreesAndPaths) {
+  std::mt19937 random(20261225);
+  std::vector<NamedParams> cases = function_formations();
+  PlanningParams reshaping = default_params();
+  reshaping.formation.shape = FormationShape::custom;
+  reshaping.formation.followers = {{"left", {-8.0, 5.0}, "leader"}, {"right", {-8.0, -5.0}, "leader"},
+                                   {"tail", {0.0, 2.5}, "left"}};
+  reshaping.formation.transitions = {{30.0, std::nullopt, {ShapeSpec::Kind::column, {}}},
+                                     {70.0, std::nullopt, {ShapeSpec::Kind::formation, {}}}};
+  cases.push_back({"reshaping tree", reshaping});
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int trial = 0; trial < 12; ++trial) {
+    PlanningParams params = default_params();
+    params.leader.path = std::array{PathKind::cubic, PathKind::hermite, PathKind::quintic}[trial % 3];
+    params.leader.goal = {40.0 + 40.0 * unit(random), -20.0 + 40.0 * unit(random), deg_to_rad(-50.0 + 100.0 * unit(random))};
+    if (params.leader.path != PathKind::cubic) {
+      params.leader.waypoints = {{0.5 * params.leader.goal.x, params.leader.goal.y + 10.0 * (unit(random) - 0.5),
+                                  std::nullopt}};
+    }
+    params.formation.shape = FormationShape::custom;
+    params.formation.followers =
+        test_support::random_tree(random, 2 + static_cast<std::size_t>(trial % 8), 1 + trial % 4, 4.0);
+    cases.push_back({"trial " + std::to_string(trial), params});
+  }
+  for (const auto& [label, params] : cases) {
+    const Plan plan = make_plan(params);
+    PlanSampler exact(plan);
+    PassSampler pass(plan);
+    PassSampler single(plan);
+    for (std::size_t k = 0; k < plan.times.size(); ++k) {
+      const std::vector<ReferenceState> want = exact.at(plan.times[k]);
+      const std::vector<ReferenceState> got = pass.sample(k);
+      const std::vector<ReferenceState>& alone = single.at(plan.times[k]);
+      for (std::size_t r = 0; r < plan.robots.size(); ++r) {
+        const auto where = [&] { return label + ", " + plan.robots[r].name + " at t = " + format_value(want[r].t); };
+        ASSERT_EQ(got[r].t, want[r].t) << where();
+        ASSERT_NEAR(got[r].x, want[r].x, kPassTolerance) << where();
+        ASSERT_NEAR(got[r].y, want[r].y, kPassTolerance) << where();
+        // A robot d levels down turns with θ'' differenced over 1 mm of s at each level above it, which makes
+        // the rounding of either sampler up to 300 times larger per level beyond the second (measured: 1e-11,
+        // 6e-9 and 2e-6 m/s at depths 2, 3 and 4); the exact references carry as much of it as the pass.
+        const double depth = static_cast<double>(plan.depth_of(r));
+        const double speed_tolerance = kPassTolerance * std::pow(300.0, std::max(0.0, depth - 2.0));
+        const double scale = speed_tolerance * std::max(1.0, std::abs(want[r].v));
+        ASSERT_NEAR(got[r].v, want[r].v, scale) << where();
+        ASSERT_NEAR(got[r].v_left, want[r].v_left, scale) << where();
+        ASSERT_NEAR(got[r].v_right, want[r].v_right, scale) << where();
+        ASSERT_TRUE(same_bits(alone[r].x, got[r].x) && same_bits(alone[r].v_left, got[r].v_left)) << where();
+      }
+    }
+    EXPECT_EQ(pass.frames(), exact.frames()) << label;
   }
 }
 
@@ -1356,13 +1421,11 @@ TEST(PlanSummary, SpeedsAndViolationsAreABruteForceScanOfTheSampledReferences) {
             max_speed = std::max(max_speed, std::abs(s.v));
             max_wheel = std::max({max_wheel, std::abs(s.v_left), std::abs(s.v_right)});
           }
-          EXPECT_TRUE(same_bits(robot.max_speed, max_speed))
-              << name << ", " << robot.name << ": " << format_value(robot.max_speed) << " vs "
-              << format_value(max_speed);
-          EXPECT_TRUE(same_bits(robot.max_wheel_speed, max_wheel))
-              << name << ", " << robot.name << ": " << format_value(robot.max_wheel_speed) << " vs "
-              << format_value(max_wheel);
-          EXPECT_EQ(violations_difference(robot.violations, find_violations(samples[r].states, params.robot)), "")
+          EXPECT_NEAR(robot.max_speed, max_speed, kPassTolerance) << name << ", " << robot.name;
+          EXPECT_NEAR(robot.max_wheel_speed, max_wheel, kPassTolerance) << name << ", " << robot.name;
+          EXPECT_EQ(violations_difference(robot.violations, find_violations(samples[r].states, params.robot),
+                                          kPassTolerance),
+                    "")
               << name << ", " << robot.name;
           any_violation = any_violation || !robot.violations.empty();
         }

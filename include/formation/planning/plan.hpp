@@ -191,6 +191,70 @@ class PlanSampler {
   std::unique_ptr<Tree> tree_;  // none for a formation whose followers all follow the leader
 };
 
+/// What a plan pass (feasibility, closest approach, clearance) reads of every robot at one time after another:
+/// PlanSampler's t, x, y, v, omega, v_left and v_right, the rest of each ReferenceState zero. It differs from
+/// PlanSampler in how, not in what: the leader's u from an ArcLengthSpline instead of the warm Newton
+/// inversion, each frame turned by the unit vector of its p' instead of (cos, sin) of an atan2, and no
+/// heading, curvature or acceleration made. Positions agree to 1e-9 m, and speeds to 1e-9 m/s (relative above
+/// 1 m/s) for the leader, its followers and theirs; further down a tree both samplers' speeds carry the
+/// rounding of θ'' differenced at each level, up to 300 times more per level (tests/planning/test_plan). Made
+/// by make_plan's passes that lower no time-scaling limits, whose limits become the plan.
+class PassSampler {
+ public:
+  explicit PassSampler(const Plan& plan);
+  PassSampler(Plan&&) = delete;  // it keeps a reference
+  ~PassSampler();
+
+  /// Indexed like Plan::robots; valid until the next call.
+  [[nodiscard]] const std::vector<ReferenceState>& at(double t);
+
+  /// at(plan.times[k]) for k in order (any order works; in order costs least).
+  [[nodiscard]] const std::vector<ReferenceState>& sample(std::size_t k);
+
+  /// The frames of followers' trees computed by every call so far, as PlanSampler::frames counts them.
+  [[nodiscard]] std::size_t frames() const noexcept;
+
+ private:
+  class Tree;
+  static constexpr std::size_t kBlock = 16;  // samples computed at once
+  // The leader at each sample of a block: its profile, its point and curvature (its reference), its frame
+  // along s (position, unit tangent, κ, dκ/ds).
+  struct Block {
+    std::array<double, kBlock> t, clamped, s, v, a, x, y, d1x, d1y, d2x, d2y, d3x, d3y, curvature;
+    std::array<double, kBlock> fx, fy, tx, ty, kappa, kappa_rate, omega, v_left, v_right;
+  };
+  // A follower at a fixed place in the leader's frame at one sample of the block.
+  struct RigidState {
+    double x, y, v, omega, v_left, v_right;
+  };
+  // Computes the block of `count` samples at times time_of(0 … count − 1).
+  template <typename TimeOf>
+  void fill(std::size_t count, const TimeOf& time_of);
+  // Every robot's state at sample j of the block.
+  [[nodiscard]] const std::vector<ReferenceState>& emit(std::size_t j);
+
+  const Plan& plan_;
+  ArcLengthSpline spline_;
+  std::size_t hint_{0};  // the spline's piece of the previous time
+  std::vector<ReferenceState> states_;
+  // How each follower is sampled: at a fixed place in the leader's frame, at a moving one, or in a tree.
+  enum class Kind : unsigned char { rigid, moving, tree };
+  std::vector<Kind> kinds_;
+  std::vector<std::size_t> rigid_;        // the followers at fixed places in the leader's frame
+  std::vector<RigidState> rigid_states_;  // by rigid follower, then sample of the block
+  // Each path segment's coefficients of its derivatives of order 0 … 3, by order and power of u.
+  using Derivatives = std::array<std::array<Eigen::Vector2d, 6>, 4>;
+  std::vector<Derivatives> derivatives_;
+  int degree_{3};  // the path's highest power of u, at least 3
+  // The path's point and derivatives at each u of the block.
+  template <int kDegree>
+  void points(const std::array<double, kBlock>& u, std::size_t count);
+  Block block_{};
+  std::size_t first_{0};  // the plan sample the block starts at
+  std::size_t count_{0};
+  std::unique_ptr<Tree> tree_;  // none for a formation whose followers all follow the leader
+};
+
 /// reference_at(plan, r, t) of every robot r at once: each robot's frame made once, O(robots) at any depth.
 [[nodiscard]] std::vector<ReferenceState> references_at(const Plan& plan, double t);
 
@@ -231,7 +295,10 @@ class ViolationTracker {
 
  private:
   RobotParams limits_;
-  std::optional<ReferenceState> previous_;
+  bool started_{false};  // the previous sample's time and wheel speeds, once there is one
+  double previous_t_{0.0};
+  double previous_left_{0.0};
+  double previous_right_{0.0};
   std::array<std::optional<Violation>, 3> found_;  // by ViolationKind
 };
 
