@@ -23,6 +23,8 @@ inline Scenario grid_scenario(std::size_t robots) {
   scenario.formation.columns = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(robots - 1))));
   scenario.formation.spacing = 3.0;
   scenario.sim.duration = 60.0;
+  // The 10 000-robot grid's far rows are 300 m from the room's anchors: every robot gets a fix.
+  scenario.uwb.max_range = 1000.0;
   return scenario;
 }
 
