@@ -56,7 +56,7 @@ struct RobotParams {
 };
 
 /// The most work units a plan, or a run, may compute unless the user raises it: robot-samples of a plan and
-/// robot-steps of a run, with what else they cost weighted in (docs/design.md, "The cost model": about 20 s
+/// robot-steps of a run, with what else they cost weighted in (docs/design.md, "The cost model": about 25 s
 /// of planning, 8 minutes of a run on one thread).
 inline constexpr double kDefaultMaxSamples = 1e9;
 
