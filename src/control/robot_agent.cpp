@@ -139,7 +139,9 @@ void RobotAgent::on_neighbor_state(std::size_t id, const NeighborState& state) {
     neighbors_.reserve(kMaxSafetyNeighbors);
     neighbor_now_.reserve(kMaxSafetyNeighbors);
   }
-  heard_since_ = true;
+  // A state heard ends the clearance window's proof, and may be older than every other one held.
+  clear_window_.reset();
+  oldest_ = std::min(oldest_, state.t);
   const Pose2 own = estimate();
   const auto heard_now = [&] {
     return HeardNeighbor{id, state, controlled_point(state.pose, state.v, state.omega, params_.safety.lookahead),
@@ -178,8 +180,9 @@ void RobotAgent::keep_clear(double t, AgentOutput& output) noexcept {
   // extrapolated to, stopped, for safety.silent_time more.
   const double horizon = 2.0 / params_.uwb.rate;
   // While the oldest broadcast is within the horizon (the erasure's own test: rounding is monotone, so it holds
-  // for every other), and none came since, there is nothing to forget.
-  if (heard_since_ || t - oldest_ > horizon) {
+  // for every other), there is nothing to forget. Forgetting leaves the clearance window's proof standing: it
+  // held for every neighbour still held.
+  if (t - oldest_ > horizon) {
     const double own_speed = std::abs(last_command_.v);
     std::erase_if(neighbors_, [&](const HeardNeighbor& heard) {
       const double age = t - heard.state.t;
@@ -189,8 +192,6 @@ void RobotAgent::keep_clear(double t, AgentOutput& output) noexcept {
     });
     oldest_ = std::numeric_limits<double>::infinity();
     for (const HeardNeighbor& heard : neighbors_) oldest_ = std::min(oldest_, heard.state.t);
-    heard_since_ = false;
-    clear_window_.reset();
   }
   const NeighborState self = neighbor_state(t);
   const SafetySelf me{self.pose, self.position_std, params_.radius, params_.wheel_base, params_.max_wheel_speed};

@@ -5,6 +5,7 @@
 
 #include <cstddef>
 #include <deque>
+#include <limits>
 #include <optional>
 #include <span>
 #include <string>
@@ -128,10 +129,10 @@ class RobotAgent {
   std::vector<std::size_t> obstacle_scratch_;  ///< keep_clear's working memory: the obstacles near
   std::vector<LinearConstraint> statics_;      ///< and their constraints
   HoldClock hold_;                             ///< how long the filter has held it from its reference
-  // keep_clear's bookkeeping between steps: the oldest neighbour's broadcast time (s), none heard since it was
-  // found unless heard_since_; and while the robot's controlled point, its velocity
-  // and its σ stay this close to own and position_std, until `until`, its command needs no filter
-  // (keeps_clear_of with a ClearanceSlack).
+  // keep_clear's bookkeeping between steps: at most the oldest neighbour's broadcast time (s), exact after each
+  // forgetting; and while the robot's controlled point, its velocity and its σ stay this close to own and
+  // position_std, until `until` and no neighbour is heard, its command needs no filter (keeps_clear_of with a
+  // ClearanceSlack).
   static constexpr double kClearPosition = 0.2;      ///< m
   static constexpr double kClearVelocity = 0.2;      ///< m/s
   static constexpr double kClearPositionStd = 0.02;  ///< m
@@ -140,8 +141,7 @@ class RobotAgent {
     ControlledPoint own;
     double position_std;
   };
-  double oldest_{0.0};
-  bool heard_since_{true};
+  double oldest_{std::numeric_limits<double>::infinity()};
   std::optional<ClearWindow> clear_window_;
 };
 
