@@ -13,6 +13,7 @@
 
 #include "formation/control/tracking.hpp"
 #include "support/expect_parameter_error.hpp"
+#include "support/seeded_trials.hpp"
 
 namespace formation {
 namespace {
@@ -193,9 +194,8 @@ TEST(SafetyFilter, ANeighbourOlderThanTheHorizonIsAStoppedObstacle) {
 
 // The extrapolation is unicycle_arc_step's pose to the bit, at turn rates on both sides of sinc's series.
 TEST(SafetyFilter, AnExtrapolatedNeighbourIsTheArcStepsPoseToTheBit) {
-  std::mt19937_64 rng(29);
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
-  for (int trial = 0; trial < 2000; ++trial) {
+  test_support::for_seeded_trials(29, 2000, [](std::mt19937_64& rng, int trial) {
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
     const double omega = (trial % 2 == 0 ? 1e-3 : 20.0) * (2.0 * unit(rng) - 1.0);
     const NeighborState heard{unit(rng),
                               {200.0 * unit(rng) - 100.0, 200.0 * unit(rng) - 100.0, 7.0 * unit(rng) - 3.5},
@@ -207,50 +207,58 @@ TEST(SafetyFilter, AnExtrapolatedNeighbourIsTheArcStepsPoseToTheBit) {
     const double age = std::min(t - heard.t, 0.3);
     const ArcStep step =
         unicycle_arc_step(Eigen::Vector3d(heard.pose.x, heard.pose.y, heard.pose.heading), heard.v, heard.omega, age);
-    ASSERT_EQ(out.pose.x, step.pose.x()) << "trial " << trial;
-    ASSERT_EQ(out.pose.y, step.pose.y()) << "trial " << trial;
-    ASSERT_EQ(out.pose.heading, step.pose.z()) << "trial " << trial;
-  }
+    ASSERT_EQ(out.pose.x, step.pose.x());
+    ASSERT_EQ(out.pose.y, step.pose.y());
+    ASSERT_EQ(out.pose.heading, step.pose.z());
+  });
 }
+
+/// A trial's draws in the keeps_clear_of properties: uniform in [lo, hi), and headings.
+struct Draws {
+  std::mt19937_64& rng;
+  double between(double lo, double hi) {
+    return lo + (hi - lo) * std::uniform_real_distribution<double>(0.0, 1.0)(rng);
+  }
+  double angle() { return std::uniform_real_distribution<double>(-std::numbers::pi, std::numbers::pi)(rng); }
+};
+/// The extrapolation horizon of the keeps_clear_of properties (s): two periods of 10 Hz ranging.
+constexpr double kHorizon = 0.2;
 
 // keeps_clear_of against the filter itself on one neighbour at a time: whenever it holds, the filter on the
 // extrapolated neighbour returns the nominal command to the bit. Each random neighbour is also moved along its
 // bearing to just where the bound starts to hold (bisection), where the filter's constraint is nearest to
 // binding, and to where it just fails, which must still be a distance the filter could need.
 TEST(SafetyFilter, KeepsClearOfHoldsOnlyWhereTheFilterLeavesTheCommand) {
-  SafetyParams params;
-  std::mt19937_64 rng(23);
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
-  std::uniform_real_distribution<double> angle(-std::numbers::pi, std::numbers::pi);
-  const auto between = [&](double lo, double hi) { return lo + (hi - lo) * unit(rng); };
-  const double horizon = 0.2;
+  const SafetyParams params;
   int clear = 0;
   int boundary = 0;
-  for (int trial = 0; trial < 10000; ++trial) {
-    const Pose2 pose{between(-50.0, 50.0), between(-50.0, 50.0), angle(rng)};
-    const SafetySelf self{pose, between(0.0, 0.2), 0.3, 0.5, 2.5};
+  test_support::for_seeded_trials(23, 10000, [&](std::mt19937_64& rng, int /*trial*/) {
+    Draws draw{rng};
+    const Pose2 pose{draw.between(-50.0, 50.0), draw.between(-50.0, 50.0), draw.angle()};
+    const SafetySelf self{pose, draw.between(0.0, 0.2), 0.3, 0.5, 2.5};
     const VelocityCommand nominal =
-        limit_wheel_speeds({between(-2.5, 2.5), between(-10.0, 10.0)}, self.wheel_base, self.max_wheel_speed);
-    const double t = between(0.0, 10.0);
-    const double bearing = angle(rng);
+        limit_wheel_speeds({draw.between(-2.5, 2.5), draw.between(-10.0, 10.0)}, self.wheel_base, self.max_wheel_speed);
+    const double t = draw.between(0.0, 10.0);
+    const double bearing = draw.angle();
     const auto neighbor = [&](double distance) {
-      return NeighborState{t - between(-0.05, 2.0 * horizon),
-                           {pose.x + distance * std::cos(bearing), pose.y + distance * std::sin(bearing), angle(rng)},
-                           between(-2.5, 2.5),
-                           between(-10.0, 10.0),
-                           between(0.0, 0.2)};
+      return NeighborState{t - draw.between(-0.05, 2.0 * kHorizon),
+                           {pose.x + distance * std::cos(bearing), pose.y + distance * std::sin(bearing), draw.angle()},
+                           draw.between(-2.5, 2.5),
+                           draw.between(-10.0, 10.0),
+                           draw.between(0.0, 0.2)};
     };
-    NeighborState heard = neighbor(between(0.0, 8.0));
+    NeighborState heard = neighbor(draw.between(0.0, 8.0));
     const ControlledPoint own = controlled_point(pose, nominal.v, nominal.omega, params.lookahead);
     const auto holds = [&](const NeighborState& n) {
-      return keeps_clear_of(self, own, n, controlled_point(n.pose, n.v, n.omega, params.lookahead), t, horizon, params);
+      return keeps_clear_of(self, own, n, controlled_point(n.pose, n.v, n.omega, params.lookahead), t, kHorizon,
+                            params);
     };
     const auto expect_unchanged = [&](const NeighborState& n) {
-      const std::vector<NeighborState> now{extrapolate_neighbor(n, t, horizon)};
+      const std::vector<NeighborState> now{extrapolate_neighbor(n, t, kHorizon)};
       const SafetyOutcome out = safety_filter(self, nominal, now, params);
-      ASSERT_EQ(out.action, SafetyAction::none) << "trial " << trial;
-      ASSERT_EQ(out.command.v, nominal.v) << "trial " << trial;
-      ASSERT_EQ(out.command.omega, nominal.omega) << "trial " << trial;
+      ASSERT_EQ(out.action, SafetyAction::none);
+      ASSERT_EQ(out.command.v, nominal.v);
+      ASSERT_EQ(out.command.omega, nominal.omega);
     };
     if (holds(heard)) {
       ++clear;
@@ -265,7 +273,7 @@ TEST(SafetyFilter, KeepsClearOfHoldsOnlyWhereTheFilterLeavesTheCommand) {
     };
     double near = 0.0;
     double far = 100.0;
-    if (holds(at(near)) || !holds(at(far))) continue;
+    if (holds(at(near)) || !holds(at(far))) return;
     for (int k = 0; k < 60; ++k) (holds(at(0.5 * (near + far))) ? far : near) = 0.5 * (near + far);
     ++boundary;
     expect_unchanged(at(far));
@@ -274,10 +282,9 @@ TEST(SafetyFilter, KeepsClearOfHoldsOnlyWhereTheFilterLeavesTheCommand) {
     const double reach = 2.0 * self.radius + params.margin + 2.0 * params.lookahead +
                          params.uncertainty_sigmas * (self.position_std + heard.position_std);
     const double speed = std::hypot(heard.v, params.lookahead * heard.omega);
-    const double closing = own.velocity.norm() + speed * (1.0 + std::abs(heard.omega) * horizon);
-    EXPECT_LT(near, reach + 2.0 * params.lookahead + speed * horizon + 2.0 * closing / params.gain + 1e-6)
-        << "trial " << trial;
-  }
+    const double closing = own.velocity.norm() + speed * (1.0 + std::abs(heard.omega) * kHorizon);
+    EXPECT_LT(near, reach + 2.0 * params.lookahead + speed * kHorizon + 2.0 * closing / params.gain + 1e-6);
+  });
   EXPECT_GT(clear, 2500);
   EXPECT_GT(boundary, 7500);
 }
@@ -285,47 +292,44 @@ TEST(SafetyFilter, KeepsClearOfHoldsOnlyWhereTheFilterLeavesTheCommand) {
 // With a slack, the answer holds for every state within it: the robot moved, turned, commanded otherwise and
 // less sure, at a later time, the filter on the neighbour extrapolated then still returns its command.
 TEST(SafetyFilter, KeepsClearOfWithASlackHoldsWithinIt) {
-  SafetyParams params;
-  std::mt19937_64 rng(31);
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
-  std::uniform_real_distribution<double> angle(-std::numbers::pi, std::numbers::pi);
-  const auto between = [&](double lo, double hi) { return lo + (hi - lo) * unit(rng); };
-  const double horizon = 0.2;
+  const SafetyParams params;
   const ClearanceSlack slack{0.1, 0.2, 0.2, 0.02};
   int checked = 0;
-  for (int trial = 0; trial < 4000; ++trial) {
-    const Pose2 pose{between(-20.0, 20.0), between(-20.0, 20.0), angle(rng)};
-    const SafetySelf self{pose, between(0.0, 0.2), 0.3, 0.5, 2.5};
-    const VelocityCommand nominal{between(-2.0, 2.0), between(-4.0, 4.0)};
-    const double t = between(0.0, 10.0);
-    const double bearing = angle(rng);
-    const double distance = between(1.0, 5.0);
+  test_support::for_seeded_trials(31, 4000, [&](std::mt19937_64& rng, int /*trial*/) {
+    Draws draw{rng};
+    const Pose2 pose{draw.between(-20.0, 20.0), draw.between(-20.0, 20.0), draw.angle()};
+    const SafetySelf self{pose, draw.between(0.0, 0.2), 0.3, 0.5, 2.5};
+    const VelocityCommand nominal{draw.between(-2.0, 2.0), draw.between(-4.0, 4.0)};
+    const double t = draw.between(0.0, 10.0);
+    const double bearing = draw.angle();
+    const double distance = draw.between(1.0, 5.0);
     const NeighborState heard{
-        t - between(-0.05, 2.0 * horizon),
-        {pose.x + distance * std::cos(bearing), pose.y + distance * std::sin(bearing), angle(rng)},
-        between(-2.5, 2.5),
-        between(-6.0, 6.0),
-        between(0.0, 0.2)};
+        t - draw.between(-0.05, 2.0 * kHorizon),
+        {pose.x + distance * std::cos(bearing), pose.y + distance * std::sin(bearing), draw.angle()},
+        draw.between(-2.5, 2.5),
+        draw.between(-6.0, 6.0),
+        draw.between(0.0, 0.2)};
     const ControlledPoint theirs = controlled_point(heard.pose, heard.v, heard.omega, params.lookahead);
     const ControlledPoint own = controlled_point(pose, nominal.v, nominal.omega, params.lookahead);
-    if (!keeps_clear_of(self, own, heard, theirs, t, horizon, params, slack)) continue;
+    if (!keeps_clear_of(self, own, heard, theirs, t, kHorizon, params, slack)) return;
     for (int k = 0; k < 10; ++k) {
-      const Pose2 moved{pose.x + between(-0.1, 0.1), pose.y + between(-0.1, 0.1), pose.heading + between(-0.3, 0.3)};
-      const VelocityCommand command{nominal.v + between(-0.2, 0.2), nominal.omega + between(-1.0, 1.0)};
+      const Pose2 moved{pose.x + draw.between(-0.1, 0.1), pose.y + draw.between(-0.1, 0.1),
+                        pose.heading + draw.between(-0.3, 0.3)};
+      const VelocityCommand command{nominal.v + draw.between(-0.2, 0.2), nominal.omega + draw.between(-1.0, 1.0)};
       const ControlledPoint now = controlled_point(moved, command.v, command.omega, params.lookahead);
       if ((now.position - own.position).norm() > slack.position ||
           (now.velocity - own.velocity).norm() > slack.velocity) {
         continue;
       }
       ++checked;
-      const SafetySelf later{moved, self.position_std + between(0.0, slack.position_std), 0.3, 0.5, 2.5};
-      const double when = t + between(0.0, slack.duration);
-      const std::vector<NeighborState> extrapolated{extrapolate_neighbor(heard, when, horizon)};
+      const SafetySelf later{moved, self.position_std + draw.between(0.0, slack.position_std), 0.3, 0.5, 2.5};
+      const double when = t + draw.between(0.0, slack.duration);
+      const std::vector<NeighborState> extrapolated{extrapolate_neighbor(heard, when, kHorizon)};
       const SafetyOutcome out = safety_filter(later, command, extrapolated, params);
-      ASSERT_EQ(out.action, SafetyAction::none) << "trial " << trial;
-      ASSERT_EQ(out.command.v, command.v) << "trial " << trial;
+      ASSERT_EQ(out.action, SafetyAction::none);
+      ASSERT_EQ(out.command.v, command.v);
     }
-  }
+  });
   EXPECT_GT(checked, 3000);
 }
 
