@@ -131,19 +131,23 @@ class RobotNode {
   void act_on_arrival() {
     const std::unique_lock lock(mutex_, std::try_to_lock);
     if (lock.owns_lock() && closed_) return;
-    if (lock.owns_lock() && started_) {
-      poll();
-      if (!joint_buffer_.empty()) {
-        const std::size_t latest = joint_buffer_.rbegin()->first;
-        if (!answered(latest) && inputs_complete(latest)) {
-          answer_up_to(latest);
-          if (!answered(times_.size() - 1)) return;
-        } else if (!answered(latest) && worth_preparing(latest)) {
-          static_cast<void>(prepare_step(latest));
-        }
-      }
+    if (!lock.owns_lock() || !started_ || !answer_latest()) woken_.trigger();
+  }
+
+  /// act_on_arrival with the node's state held: answers the newest step when its inputs are all in, or
+  /// prepares it when only the parent's state is missing. True when it answered a step that is not the
+  /// run's last, which leaves the main thread nothing to do.
+  bool answer_latest() {
+    poll();
+    if (joint_buffer_.empty()) return false;
+    const std::size_t latest = joint_buffer_.rbegin()->first;
+    if (answered(latest)) return false;
+    if (inputs_complete(latest)) {
+      answer_up_to(latest);
+      return !answered(times_.size() - 1);
     }
-    woken_.trigger();
+    if (worth_preparing(latest)) static_cast<void>(prepare_step(latest));
+    return false;
   }
 
   /// Blocks in the wait set with the node's state released to the receive thread (act_on_arrival).
@@ -361,9 +365,14 @@ class RobotNode {
   /// state of it (the simulator's robots hear each other between those two steps). Real time needs none.
   [[nodiscard]] bool inputs_complete(std::size_t step) const {
     if (real_time()) return true;
+    return inputs_but_parent_complete(step) &&
+           (!ranging(step) || !parent_in_ || !wait_for_parent_ || have_parent_state(step));
+  }
+
+  /// Lock step: inputs_complete but for the parent's state.
+  [[nodiscard]] bool inputs_but_parent_complete(std::size_t step) const {
     if (safety_ && step > 0 && ranging(step - 1) && !unheard(step - 1).empty()) return false;
-    if (!ranging(step)) return true;
-    return have_all_ranges(step) && (!parent_in_ || !wait_for_parent_ || have_parent_state(step));
+    return !ranging(step) || have_all_ranges(step);
   }
 
   /// Waits (bounded) for what inputs_complete asks, each input for its own timeout; returns early when the
@@ -498,9 +507,7 @@ class RobotNode {
   /// come (the parent acts on the same measurements first), and nothing older waits. Preparing the step
   /// then leaves only the control step for the parent's state to wait for.
   [[nodiscard]] bool worth_preparing(std::size_t step) const {
-    if (real_time() || !agent_ || prepared_ == step || joint_buffer_.size() != 1) return false;
-    if (safety_ && step > 0 && ranging(step - 1) && !unheard(step - 1).empty()) return false;
-    return !ranging(step) || have_all_ranges(step);
+    return !real_time() && agent_ && prepared_ != step && joint_buffer_.size() == 1 && inputs_but_parent_complete(step);
   }
 
   /// The states heard of ranging steps before `step`, handed to the agent: of the robots within
