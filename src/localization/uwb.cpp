@@ -394,14 +394,15 @@ std::vector<RangeMeasurement> UwbRanger::measure_tag(const Eigen::Vector3d& tag,
     draws[i] = UwbDraws{uniform(rng_), normal(rng_), uniform(rng_), uniform(rng_)};
     distances[i] = (tag - params_.anchors[i]).norm();
   }
-  return measure_tag(tag_index, anchor_alive, distances, draws);
+  std::vector<RangeMeasurement> out;
+  out.reserve(n);
+  measure_tag(tag_index, anchor_alive, distances, draws, out);
+  return out;
 }
 
-std::vector<RangeMeasurement> UwbRanger::measure_tag(std::size_t tag_index, std::span<const bool> anchor_alive,
-                                                     std::span<const double> distances,
-                                                     std::span<const UwbDraws> draws) {
-  std::vector<RangeMeasurement> out;
-  out.reserve(params_.anchors.size());
+void UwbRanger::measure_tag(std::size_t tag_index, std::span<const bool> anchor_alive,
+                            std::span<const double> distances, std::span<const UwbDraws> draws,
+                            std::vector<RangeMeasurement>& out) {
   const auto [first, end] = scheduled(tag_index);
   // Round robin: one anchor per call, the next one each call of the same tag.
   if (params_.schedule == UwbSchedule::round_robin && end > first) {
@@ -422,7 +423,6 @@ std::vector<RangeMeasurement> UwbRanger::measure_tag(std::size_t tag_index, std:
     const double noise = params_.range_noise_std * draw.noise;
     out.push_back({i, std::max(distance + noise + bias + constant, 0.0), tag_index});
   }
-  return out;
 }
 
 bool UwbRanger::set_outlier_probability(double probability) noexcept {

@@ -192,7 +192,7 @@ class ClosedLoop {
         world_.ranges(begin, end, t, std::span(ranges_).subspan(begin, end - begin));
         for (std::size_t i = begin; i < end; ++i) {
           const UwbStatus status = agents_[i].on_ranges(ranges_[i]);
-          const Pose2& truth = world_.body(i).pose;
+          const Pose2 truth = world_.body(i).pose;
           fixes_[i] = {t, status, agents_[i].last_fix().position, {truth.x, truth.y}};
         }
       });
@@ -219,7 +219,7 @@ class ClosedLoop {
           const FrameBroadcast state = agents_[i].broadcast(t);
           for (const std::size_t child : children_[i]) static_cast<void>(agents_[child].on_parent_state(state));
         }
-        const RobotBody& body = world_.body(i);
+        const RobotBody body = world_.body(i);
         samples_[i] = {planned[i],
                        body.pose,
                        body.v,

@@ -7,12 +7,24 @@
 
 namespace formation {
 
+namespace {
+
+// World::ranges' working arrays, kept from call to call: it runs at every ranging step for every range
+// of robots. One set per thread, since calls for disjoint ranges run at the same time.
+struct RangeScratch {
+  std::unique_ptr<bool[]> alive;  // std::vector<bool> is not contiguous
+  std::size_t alive_size = 0;
+  std::vector<double> sin, cos, tag_x, tag_y, distances, noise, loss, outlier, magnitude, robot_distances;
+  std::vector<UwbDraws> draws;
+};
+
+}  // namespace
+
 World::World(const Scenario& scenario, const std::vector<std::string>& names, const std::vector<Pose2>& initial_poses)
     : scenario_(scenario),
       names_(names),
       drive_(DifferentialDrive(scenario.motor.simulated_drive(scenario.robot.wheel_base), scenario.sim.dt),
              scenario.wheel_driver()),
-      bodies_(initial_poses.size()),
       pushed_(scenario.faults.pushes.size(), false) {
   if (names.size() != initial_poses.size()) throw std::invalid_argument("World: one name per initial pose");
   robots_.resize(initial_poses.size());
@@ -40,9 +52,10 @@ void World::advance_robot(std::size_t robot) { advance_robots(robot, robot + 1);
 
 void World::advance_robots(std::size_t begin, std::size_t end) { kernels::advance_robots(drive_, robots_, begin, end); }
 
-const RobotBody& World::body(std::size_t robot) const {
+RobotBody World::body(std::size_t robot) const {
+  if (robot >= robots_.size()) throw std::out_of_range("World::body: no such robot");
   const kernels::RobotArrays& r = robots_;
-  RobotBody& body = bodies_.at(robot);
+  RobotBody body;
   body.pose = {r.x[robot], r.y[robot], r.heading[robot]};
   body.drive.current = {r.current_left[robot], r.current_right[robot]};
   body.drive.wheel_rate = {r.rate_left[robot], r.rate_right[robot]};
@@ -99,13 +112,17 @@ void World::ranges(std::size_t begin, std::size_t end, double t, std::span<std::
   const std::size_t count = end - begin;
   const UwbParams& uwb = scenario_.uwb;
   const std::size_t anchors = uwb.anchors.size();
-  // std::vector<bool> is not contiguous, so the flags live in a plain array.
-  const auto alive = std::make_unique<bool[]>(anchors);
-  std::fill_n(alive.get(), anchors, true);
+  thread_local RangeScratch scratch;
+  if (scratch.alive_size < anchors) {
+    scratch.alive = std::make_unique<bool[]>(anchors);
+    scratch.alive_size = anchors;
+  }
+  bool* const alive = scratch.alive.get();
+  std::fill_n(alive, anchors, true);
   for (const AnchorFailure& failure : scenario_.faults.anchor_failures) {
     if (failure.time <= t) alive[failure.anchor] = false;
   }
-  const std::span<const bool> alive_flags(alive.get(), anchors);
+  const std::span<const bool> alive_flags(alive, anchors);
   double outliers = uwb.outlier_probability;
   for (const OutlierBurst& burst : scenario_.faults.outliers) {
     if (t >= burst.start && t < burst.end) outliers = burst.probability;
@@ -117,7 +134,8 @@ void World::ranges(std::size_t begin, std::size_t end, double t, std::span<std::
   const std::span<const double> x(&robots_.x[begin], count);
   const std::span<const double> y(&robots_.y[begin], count);
   // Several tags (uwb.tags): each ranges from where the body's true pose puts it.
-  std::vector<double> sin, cos;
+  std::vector<double>& sin = scratch.sin;
+  std::vector<double>& cos = scratch.cos;
   if (!uwb.tags.empty()) {
     sin.resize(count);
     cos.resize(count);
@@ -126,13 +144,16 @@ void World::ranges(std::size_t begin, std::size_t end, double t, std::span<std::
   // One array per anchor, each over the robots: distances, then the draws. The normals come in pairs, an
   // anchor of even index and the next one.
   const std::size_t pairs = (anchors + 1) / 2;
-  std::vector<double> tag_x(count), tag_y(count), distances(anchors * count), noise(2 * pairs * count);
-  std::vector<double> loss(anchors * count), outlier(anchors * count), magnitude(anchors * count);
   const auto slice = [count](std::vector<double>& array, std::size_t i) {
     return std::span(array).subspan(i * count, count);
   };
-  std::vector<double> robot_distances(anchors);
-  std::vector<UwbDraws> draws(anchors);
+  for (std::vector<double>* array : {&scratch.tag_x, &scratch.tag_y}) array->resize(count);
+  for (std::vector<double>* array : {&scratch.distances, &scratch.loss, &scratch.outlier, &scratch.magnitude})
+    array->resize(anchors * count);
+  const std::span<double> tag_x(scratch.tag_x), tag_y(scratch.tag_y);
+  scratch.noise.resize(2 * pairs * count);
+  scratch.robot_distances.resize(anchors);
+  scratch.draws.resize(anchors);
   const std::uint64_t seed = scenario_.sim.seed;
   const std::size_t tags = std::max<std::size_t>(1, uwb.tags.size());
   for (std::size_t tag = 0; tag < tags; ++tag) {
@@ -149,24 +170,22 @@ void World::ranges(std::size_t begin, std::size_t end, double t, std::span<std::
       z = offset.z();
     }
     for (std::size_t a = 0; a < anchors; ++a)
-      kernels::anchor_distances(tag_x, tag_y, z, uwb.anchors[a], slice(distances, a));
+      kernels::anchor_distances(tag_x, tag_y, z, uwb.anchors[a], slice(scratch.distances, a));
     for (std::size_t p = 0; p < pairs; ++p) {
-      kernels::normal_pairs(seed, kernels::NoiseStream::uwb_noise, steps_, tag * pairs + p, begin, slice(noise, 2 * p),
-                            slice(noise, 2 * p + 1));
+      kernels::normal_pairs(seed, kernels::NoiseStream::uwb_noise, steps_, tag * pairs + p, begin,
+                            slice(scratch.noise, 2 * p), slice(scratch.noise, 2 * p + 1));
     }
     for (std::size_t a = 0; a < anchors; ++a) {
-      kernels::uniforms(seed, kernels::NoiseStream::uwb_events, steps_, tag * anchors + a, begin, slice(loss, a),
-                        slice(outlier, a), slice(magnitude, a));
+      kernels::uniforms(seed, kernels::NoiseStream::uwb_events, steps_, tag * anchors + a, begin,
+                        slice(scratch.loss, a), slice(scratch.outlier, a), slice(scratch.magnitude, a));
     }
     for (std::size_t r = 0; r < count; ++r) {
       for (std::size_t a = 0; a < anchors; ++a) {
         const std::size_t i = a * count + r;
-        robot_distances[a] = distances[i];
-        draws[a] = {loss[i], noise[i], outlier[i], magnitude[i]};
+        scratch.robot_distances[a] = scratch.distances[i];
+        scratch.draws[a] = {scratch.loss[i], scratch.noise[i], scratch.outlier[i], scratch.magnitude[i]};
       }
-      const std::vector<RangeMeasurement> measured =
-          rangers_[begin + r].measure_tag(tag, alive_flags, robot_distances, draws);
-      out[r].insert(out[r].end(), measured.begin(), measured.end());
+      rangers_[begin + r].measure_tag(tag, alive_flags, scratch.robot_distances, scratch.draws, out[r]);
     }
   }
 }

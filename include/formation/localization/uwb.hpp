@@ -120,11 +120,11 @@ class UwbRanger {
   /// As above with every anchor alive.
   [[nodiscard]] std::vector<RangeMeasurement> measure(const Eigen::Vector2d& tag_xy);
   /// As measure_tag() with the caller's true distances and draws, one of each per anchor (the simulated
-  /// World draws them from counters and computes every robot's distances at once); the seeded generator
-  /// is not used. Anchors beyond the end of `distances` or `draws` give no range. Never throws.
-  [[nodiscard]] std::vector<RangeMeasurement> measure_tag(std::size_t tag_index, std::span<const bool> anchor_alive,
-                                                          std::span<const double> distances,
-                                                          std::span<const UwbDraws> draws);
+  /// World draws them from counters and computes every robot's distances at once), the ranges appended
+  /// to `out` (so that a caller's buffers are reused from step to step); the seeded generator is not
+  /// used. Anchors beyond the end of `distances` or `draws` give no range. Never throws.
+  void measure_tag(std::size_t tag_index, std::span<const bool> anchor_alive, std::span<const double> distances,
+                   std::span<const UwbDraws> draws, std::vector<RangeMeasurement>& out);
 
   /// Changes the outlier probability from now on (an NLOS burst in a fault scenario). A value outside
   /// [0, 1] is ignored and false returned. Never throws.

@@ -62,9 +62,9 @@ class World {
   [[nodiscard]] std::vector<RangeMeasurement> ranges(std::size_t robot, double t);
   void ranges(std::size_t begin, std::size_t end, double t, std::span<std::vector<RangeMeasurement>> out);
 
-  /// The robot's state, read from the arrays; valid until the next call for this robot or the next step.
-  /// Calls for different robots may run at the same time.
-  [[nodiscard]] const RobotBody& body(std::size_t robot) const;
+  /// The robot's state, gathered from the arrays. Calls may run at the same time, as may the calls above
+  /// for other robots.
+  [[nodiscard]] RobotBody body(std::size_t robot) const;
   [[nodiscard]] std::size_t size() const noexcept { return robots_.size(); }
   /// Steps ended by apply_faults() since construction: the encoders' noise counter.
   [[nodiscard]] std::uint64_t steps() const noexcept { return steps_; }
@@ -75,7 +75,6 @@ class World {
   std::vector<std::string> names_;
   kernels::DriveConstants drive_;
   kernels::RobotArrays robots_;
-  mutable std::vector<RobotBody> bodies_;  ///< what body() last read, one slot per robot
   std::vector<UwbRanger> rangers_;
   std::vector<bool> pushed_;
   std::uint64_t steps_{0};
