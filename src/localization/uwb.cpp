@@ -3,7 +3,6 @@
 #include <array>
 
 #include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <Eigen/SVD>
 
@@ -37,14 +36,16 @@ std::string format_point(const Eigen::Vector3d& p) {
   return "(" + format_value(p.x()) + ", " + format_value(p.y()) + ", " + format_value(p.z()) + ")";
 }
 
-// λmin/λmax of a symmetric 2×2 matrix, 0 when it is not positive definite or not finite.
-double reciprocal_condition(const Eigen::Matrix2d& m) {
-  if (!m.allFinite()) return 0.0;
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig;
-  eig.computeDirect(m, Eigen::EigenvaluesOnly);
-  const Eigen::Vector2d lambda = eig.eigenvalues();  // ascending
-  if (!(lambda(1) > 0.0) || !(lambda(0) > 0.0)) return 0.0;
-  return lambda(0) / lambda(1);
+// Whether λmin/λmax ≥ r > 0 for a symmetric 2×2 matrix, in closed form: with q = λmin/λmax,
+// det/tr² = q/(1 + q)², increasing on (0, 1], so no eigenvalue is needed. The entries are divided by the
+// trace first so that no product overflows. False when not positive definite or not finite.
+bool conditioned_at_least(const Eigen::Matrix2d& m, double r) {
+  const double trace = m(0, 0) + m(1, 1);
+  if (!(trace > 0.0) || !std::isfinite(trace)) return false;
+  const double a = m(0, 0) / trace;
+  const double b = m(1, 0) / trace;
+  const double c = m(1, 1) / trace;
+  return a * c - b * b >= r / ((1.0 + r) * (1.0 + r));
 }
 
 // A range that the estimator can use, with its anchor in coordinates centred on the anchors' centroid
@@ -65,6 +66,7 @@ RangeSet usable_ranges(std::span<const Eigen::Vector3d> anchors, std::span<const
                        double tag_height) {
   RangeSet set;
   if (!std::isfinite(tag_height)) return set;
+  set.ranges.reserve(ranges.size());
   for (const RangeMeasurement& m : ranges) {
     if (m.anchor >= anchors.size() || !std::isfinite(m.range_m) || m.range_m < 0.0) continue;
     const Eigen::Vector3d& a = anchors[m.anchor];
@@ -101,7 +103,7 @@ std::optional<Eigen::Vector2d> linear_guess(const std::vector<UsableRange>& set,
     normal += row * row.transpose();
     rhs += row * b;
   }
-  if (!(reciprocal_condition(normal) >= min_rcond)) return std::nullopt;
+  if (!conditioned_at_least(normal, min_rcond)) return std::nullopt;
   const Eigen::Vector2d p = normal.ldlt().solve(rhs);
   if (!p.allFinite()) return std::nullopt;
   return p;
@@ -113,8 +115,8 @@ struct Residuals {
   double cost = 0.0;                                  // Σ e²
 };
 
-Residuals evaluate(const std::vector<UsableRange>& set, const Eigen::Vector2d& p) {
-  Residuals r;
+// Into `r`, whose storage is reused when the size is unchanged: a solve allocates once, not per trial.
+void evaluate(const std::vector<UsableRange>& set, const Eigen::Vector2d& p, Residuals& r) {
   r.e.resize(static_cast<Eigen::Index>(set.size()));
   r.jacobian.resize(static_cast<Eigen::Index>(set.size()), 2);
   for (std::size_t i = 0; i < set.size(); ++i) {
@@ -126,7 +128,6 @@ Residuals evaluate(const std::vector<UsableRange>& set, const Eigen::Vector2d& p
     r.jacobian.row(row) = d > 0.0 ? Eigen::RowVector2d(diff.transpose() / d) : Eigen::RowVector2d::Zero();
   }
   r.cost = r.e.squaredNorm();
-  return r;
 }
 
 struct Solution {
@@ -144,11 +145,12 @@ Solution gauss_newton(const std::vector<UsableRange>& set, const Eigen::Vector2d
   constexpr int kMaxHalvings = 30;
   Solution s;
   s.p = start;
-  s.residuals = evaluate(set, s.p);
+  evaluate(set, s.p, s.residuals);
+  Residuals trial;
   s.status = UwbStatus::not_converged;
   for (int it = 0; it < options.max_iterations; ++it) {
     s.normal = s.residuals.jacobian.transpose() * s.residuals.jacobian;
-    if (!(reciprocal_condition(s.normal) >= options.min_reciprocal_condition)) {
+    if (!conditioned_at_least(s.normal, options.min_reciprocal_condition)) {
       s.status = UwbStatus::degenerate_geometry;
       return s;
     }
@@ -157,10 +159,10 @@ Solution gauss_newton(const std::vector<UsableRange>& set, const Eigen::Vector2d
     double scale = 1.0;
     bool improved = false;
     for (int h = 0; h <= kMaxHalvings; ++h, scale *= 0.5) {
-      Residuals trial = evaluate(set, s.p + scale * step);
+      evaluate(set, s.p + scale * step, trial);
       if (trial.cost <= s.residuals.cost) {
         s.p += scale * step;
-        s.residuals = std::move(trial);
+        std::swap(s.residuals, trial);
         improved = true;
         break;
       }
@@ -171,7 +173,7 @@ Solution gauss_newton(const std::vector<UsableRange>& set, const Eigen::Vector2d
     }
   }
   s.normal = s.residuals.jacobian.transpose() * s.residuals.jacobian;
-  if (!(reciprocal_condition(s.normal) >= options.min_reciprocal_condition)) {
+  if (!conditioned_at_least(s.normal, options.min_reciprocal_condition)) {
     s.status = UwbStatus::degenerate_geometry;
   }
   return s;
@@ -544,7 +546,7 @@ Eigen::Matrix2d position_crb(std::span<const Eigen::Vector3d> anchors, const Eig
     information += u * u.transpose();
   }
   information /= range_noise_std * range_noise_std;
-  if (!(reciprocal_condition(information) > std::numeric_limits<double>::epsilon())) {
+  if (!conditioned_at_least(information, std::numeric_limits<double>::epsilon())) {
     return Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity()).asDiagonal();
   }
   return information.inverse();
