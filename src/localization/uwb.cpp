@@ -2,7 +2,6 @@
 
 #include <array>
 
-#include <Eigen/Cholesky>
 #include <Eigen/LU>
 #include <Eigen/SVD>
 
@@ -46,6 +45,12 @@ bool conditioned_at_least(const Eigen::Matrix2d& m, double r) {
   const double b = m(1, 0) / trace;
   const double c = m(1, 1) / trace;
   return a * c - b * b >= r / ((1.0 + r) * (1.0 + r));
+}
+
+// m⁻¹b for a symmetric positive definite 2×2 m (the caller has checked its conditioning), by Cramer's rule.
+Eigen::Vector2d solve_2x2(const Eigen::Matrix2d& m, const Eigen::Vector2d& b) {
+  const double det = m(0, 0) * m(1, 1) - m(1, 0) * m(1, 0);
+  return Eigen::Vector2d(m(1, 1) * b.x() - m(1, 0) * b.y(), m(0, 0) * b.y() - m(1, 0) * b.x()) / det;
 }
 
 // A range that the estimator can use, with its anchor in coordinates centred on the anchors' centroid
@@ -104,76 +109,89 @@ std::optional<Eigen::Vector2d> linear_guess(const std::vector<UsableRange>& set,
     rhs += row * b;
   }
   if (!conditioned_at_least(normal, min_rcond)) return std::nullopt;
-  const Eigen::Vector2d p = normal.ldlt().solve(rhs);
+  const Eigen::Vector2d p = solve_2x2(normal, rhs);
   if (!p.allFinite()) return std::nullopt;
   return p;
 }
 
+// The normal equations of the range residuals at a point, summed in one pass without storing the
+// residuals (no allocation per trial).
 struct Residuals {
-  Eigen::VectorXd e;                                  // measured − predicted range
-  Eigen::Matrix<double, Eigen::Dynamic, 2> jacobian;  // ∂(predicted range)/∂p
-  double cost = 0.0;                                  // Σ e²
+  double cost = 0.0;                                     // Σ e², e = measured − predicted range
+  Eigen::Matrix2d normal = Eigen::Matrix2d::Zero();      // JᵀJ, J = ∂(predicted range)/∂p
+  Eigen::Vector2d gradient = Eigen::Vector2d::Zero();    // Jᵀe
 };
 
-// Into `r`, whose storage is reused when the size is unchanged: a solve allocates once, not per trial.
-void evaluate(const std::vector<UsableRange>& set, const Eigen::Vector2d& p, Residuals& r) {
-  r.e.resize(static_cast<Eigen::Index>(set.size()));
-  r.jacobian.resize(static_cast<Eigen::Index>(set.size()), 2);
-  for (std::size_t i = 0; i < set.size(); ++i) {
-    const auto row = static_cast<Eigen::Index>(i);
-    const Eigen::Vector2d diff = p - set[i].anchor_xy;
-    const double d = std::sqrt(diff.squaredNorm() + set[i].dz * set[i].dz);
-    r.e(row) = set[i].range - d;
+Residuals evaluate(const std::vector<UsableRange>& set, const Eigen::Vector2d& p) {
+  Residuals r;
+  double jxx = 0.0;
+  double jxy = 0.0;
+  double jyy = 0.0;
+  for (const UsableRange& range : set) {
+    const double dx = p.x() - range.anchor_xy.x();
+    const double dy = p.y() - range.anchor_xy.y();
+    // Coordinates within 1e6 m (kCoordinate) and heights within 1e4 m keep the squares far from overflow:
+    // the square root of the sum is std::hypot's value to an ulp, without its scaling.
+    const double d = std::sqrt(dx * dx + dy * dy + range.dz * range.dz);
+    const double e = range.range - d;
+    r.cost += e * e;
     // At the anchor itself the range has no gradient; the conditioning check then catches the rank loss.
-    r.jacobian.row(row) = d > 0.0 ? Eigen::RowVector2d(diff.transpose() / d) : Eigen::RowVector2d::Zero();
+    if (!(d > 0.0)) continue;
+    const double ux = dx / d;
+    const double uy = dy / d;
+    jxx += ux * ux;
+    jxy += ux * uy;
+    jyy += uy * uy;
+    r.gradient += Eigen::Vector2d(ux * e, uy * e);
   }
-  r.cost = r.e.squaredNorm();
+  r.normal << jxx, jxy, jxy, jyy;
+  return r;
 }
 
 struct Solution {
   UwbStatus status = UwbStatus::ok;
   Eigen::Vector2d p = Eigen::Vector2d::Zero();
-  Residuals residuals;
-  Eigen::Matrix2d normal = Eigen::Matrix2d::Zero();  // JᵀJ at p
+  Residuals residuals;  // at p, with JᵀJ there
   int iterations = 0;
 };
 
 // Gauss–Newton with step halving: the GN step is a descent direction whenever JᵀJ is positive definite,
-// so a step that does not lower the cost after halving means the minimum is reached to rounding.
+// so a step that does not lower the cost means the minimum is reached to rounding. Converged when a
+// step is shorter than the tolerance: the halving stops there too, since any shorter step that lowered the
+// cost would end the iteration anyway, at most that far from where it stands.
 Solution gauss_newton(const std::vector<UsableRange>& set, const Eigen::Vector2d& start,
                       const UwbEstimatorOptions& options) {
   constexpr int kMaxHalvings = 30;
   Solution s;
   s.p = start;
-  evaluate(set, s.p, s.residuals);
-  Residuals trial;
+  s.residuals = evaluate(set, s.p);
   s.status = UwbStatus::not_converged;
   for (int it = 0; it < options.max_iterations; ++it) {
-    s.normal = s.residuals.jacobian.transpose() * s.residuals.jacobian;
-    if (!conditioned_at_least(s.normal, options.min_reciprocal_condition)) {
+    if (!conditioned_at_least(s.residuals.normal, options.min_reciprocal_condition)) {
       s.status = UwbStatus::degenerate_geometry;
       return s;
     }
     ++s.iterations;
-    const Eigen::Vector2d step = s.normal.ldlt().solve(s.residuals.jacobian.transpose() * s.residuals.e);
+    const Eigen::Vector2d step = solve_2x2(s.residuals.normal, s.residuals.gradient);
+    const double length = step.norm();
     double scale = 1.0;
     bool improved = false;
     for (int h = 0; h <= kMaxHalvings; ++h, scale *= 0.5) {
-      evaluate(set, s.p + scale * step, trial);
+      const Residuals trial = evaluate(set, s.p + scale * step);
       if (trial.cost <= s.residuals.cost) {
         s.p += scale * step;
-        std::swap(s.residuals, trial);
+        s.residuals = trial;
         improved = true;
         break;
       }
+      if (scale * length < options.step_tolerance) break;
     }
-    if (!improved || scale * step.norm() < options.step_tolerance) {
+    if (!improved || scale * length < options.step_tolerance) {
       s.status = UwbStatus::ok;
       break;
     }
   }
-  s.normal = s.residuals.jacobian.transpose() * s.residuals.jacobian;
-  if (!conditioned_at_least(s.normal, options.min_reciprocal_condition)) {
+  if (!conditioned_at_least(s.residuals.normal, options.min_reciprocal_condition)) {
     s.status = UwbStatus::degenerate_geometry;
   }
   return s;
@@ -521,7 +539,7 @@ UwbFix estimate_position(std::span<const Eigen::Vector3d> anchors, std::span<con
     fix.ranges_used = set.ranges.size();
   }
 
-  Eigen::Matrix2d covariance = variance * s.normal.inverse();
+  Eigen::Matrix2d covariance = variance * s.residuals.normal.inverse();
   // A residual still inconsistent with σ means σ understates the error: widen by the variance factor.
   if (chi2 > threshold) covariance *= chi2 / static_cast<double>(set.ranges.size() - 2);
   const Eigen::Vector2d position = s.p + set.origin;
