@@ -1,7 +1,6 @@
 #include "formation/localization/pose_ekf.hpp"
 
 #include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <cmath>
@@ -17,6 +16,28 @@ Eigen::Matrix3d initial_covariance(const EkfParams& p) {
   return Eigen::Vector3d(p.initial_position_std * p.initial_position_std,
                          p.initial_position_std * p.initial_position_std, p.initial_heading_std * p.initial_heading_std)
       .asDiagonal();
+}
+
+// F·P·Fᵀ + G·diag(qv, qω)·Gᵀ written out for the arc step's structure (F = I but for its heading column
+// (−dy, dx), G's last row (0, dt)): each entry once, the upper triangle mirrored, so P stays symmetric.
+Eigen::Matrix3d propagate_covariance(const Eigen::Matrix3d& p, const ArcStep& step, double qv, double qw) {
+  const double f0 = step.F(0, 2);
+  const double f1 = step.F(1, 2);
+  const Eigen::Matrix<double, 3, 2>& g = step.G;
+  const double p02 = p(0, 2) + f0 * p(2, 2);
+  const double p12 = p(1, 2) + f1 * p(2, 2);
+  Eigen::Matrix3d out;
+  out(0, 0) = p(0, 0) + 2.0 * f0 * p(0, 2) + f0 * f0 * p(2, 2) + qv * g(0, 0) * g(0, 0) + qw * g(0, 1) * g(0, 1);
+  out(1, 1) = p(1, 1) + 2.0 * f1 * p(1, 2) + f1 * f1 * p(2, 2) + qv * g(1, 0) * g(1, 0) + qw * g(1, 1) * g(1, 1);
+  out(0, 1) =
+      p(0, 1) + f0 * p(1, 2) + f1 * p(0, 2) + f0 * f1 * p(2, 2) + qv * g(0, 0) * g(1, 0) + qw * g(0, 1) * g(1, 1);
+  out(0, 2) = p02 + qw * g(0, 1) * g(2, 1);
+  out(1, 2) = p12 + qw * g(1, 1) * g(2, 1);
+  out(2, 2) = p(2, 2) + qw * g(2, 1) * g(2, 1);
+  out(1, 0) = out(0, 1);
+  out(2, 0) = out(0, 2);
+  out(2, 1) = out(1, 2);
+  return out;
 }
 
 }  // namespace
@@ -77,12 +98,9 @@ EkfPredictStatus PoseEkf::predict(double v, double omega, double dt) {
     return EkfPredictStatus::invalid_input;
   }
   const ArcStep step = unicycle_arc_step(pose_, v, omega, dt);
-  const Eigen::Vector2d odometry_variance(params_.speed_noise_std * params_.speed_noise_std,
-                                          params_.yaw_rate_noise_std * params_.yaw_rate_noise_std);
-  const Eigen::Matrix3d propagated =
-      step.F * covariance_ * step.F.transpose() + step.G * odometry_variance.asDiagonal() * step.G.transpose();
   pose_ = step.pose;
-  covariance_ = 0.5 * (propagated + propagated.transpose());
+  covariance_ = propagate_covariance(covariance_, step, params_.speed_noise_std * params_.speed_noise_std,
+                                     params_.yaw_rate_noise_std * params_.yaw_rate_noise_std);
   return EkfPredictStatus::ok;
 }
 
@@ -96,9 +114,8 @@ void PoseEkf::reanchor(const Eigen::Vector2d& z, const Eigen::Matrix2d& R) {
 EkfUpdateStatus PoseEkf::update_position(const Eigen::Vector2d& z, const Eigen::Matrix2d& R) {
   if (!z.allFinite() || !R.allFinite()) return EkfUpdateStatus::invalid_input;
   const Eigen::Matrix2d r = 0.5 * (R + R.transpose());
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> r_eig;
-  r_eig.computeDirect(r, Eigen::EigenvaluesOnly);
-  if (r_eig.eigenvalues()(0) < 0.0) return EkfUpdateStatus::invalid_input;
+  // A symmetric 2×2 matrix is positive semi-definite when its diagonal and its determinant are.
+  if (r(0, 0) < 0.0 || r(1, 1) < 0.0 || r(0, 0) * r(1, 1) < r(0, 1) * r(0, 1)) return EkfUpdateStatus::invalid_input;
   const Eigen::Matrix2d innovation_cov = covariance_.topLeftCorner<2, 2>() + r;
   const Eigen::LLT<Eigen::Matrix2d> llt(innovation_cov);
   if (llt.info() != Eigen::Success) return EkfUpdateStatus::invalid_input;

@@ -117,9 +117,9 @@ std::optional<Eigen::Vector2d> linear_guess(const std::vector<UsableRange>& set,
 // The normal equations of the range residuals at a point, summed in one pass without storing the
 // residuals (no allocation per trial).
 struct Residuals {
-  double cost = 0.0;                                     // Σ e², e = measured − predicted range
-  Eigen::Matrix2d normal = Eigen::Matrix2d::Zero();      // JᵀJ, J = ∂(predicted range)/∂p
-  Eigen::Vector2d gradient = Eigen::Vector2d::Zero();    // Jᵀe
+  double cost = 0.0;                                   // Σ e², e = measured − predicted range
+  Eigen::Matrix2d normal = Eigen::Matrix2d::Zero();    // JᵀJ, J = ∂(predicted range)/∂p
+  Eigen::Vector2d gradient = Eigen::Vector2d::Zero();  // Jᵀe
 };
 
 Residuals evaluate(const std::vector<UsableRange>& set, const Eigen::Vector2d& p) {

@@ -140,6 +140,31 @@ TEST(PoseEkf, NoiselessPredictFollowsTheArcAndTransportsTheCovariance) {
   EXPECT_LT((ekf.covariance() - f_total * p0 * f_total.transpose()).norm(), 1e-9);
 }
 
+// predict() writes F·P·Fᵀ + G·Q·Gᵀ out entry by entry for the arc step's sparse F and G: it agrees with the
+// dense products to rounding for random covariances, speeds and steps.
+TEST(PoseEkf, PredictedCovarianceMatchesTheDenseProducts) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  EkfParams params;
+  const Eigen::Vector2d q(params.speed_noise_std * params.speed_noise_std,
+                          params.yaw_rate_noise_std * params.yaw_rate_noise_std);
+  for (int trial = 0; trial < 200; ++trial) {
+    const Eigen::Matrix3d a = Eigen::Matrix3d::NullaryExpr([&] { return u(rng); });
+    const Eigen::Matrix3d p0 = a * a.transpose() + 1e-3 * Eigen::Matrix3d::Identity();
+    const Eigen::Vector3d start(50.0 * u(rng), 50.0 * u(rng), kPi * u(rng));
+    const double v = 2.0 * u(rng);
+    const double omega = 3.0 * u(rng);
+    const double dt = 0.05 * (1.0 + u(rng));
+    PoseEkf ekf(params);
+    ekf.initialize(start, p0);
+    ASSERT_EQ(ekf.predict(v, omega, dt), EkfPredictStatus::ok);
+    const ArcStep step = unicycle_arc_step(start, v, omega, dt);
+    const Eigen::Matrix3d expected = step.F * p0 * step.F.transpose() + step.G * q.asDiagonal() * step.G.transpose();
+    EXPECT_LT((ekf.covariance() - expected).norm(), 1e-13 * expected.norm()) << "trial " << trial;
+    EXPECT_EQ(ekf.covariance(), ekf.covariance().transpose());
+  }
+}
+
 TEST(PoseEkf, UpdateMatchesTheInformationForm) {
   std::mt19937_64 rng(3);
   std::normal_distribution<double> n(0.0, 1.0);

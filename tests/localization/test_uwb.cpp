@@ -105,6 +105,85 @@ TEST(UwbEstimate, NoiselessRangesRecoverThePositionAndTheLinearGuessIsExact) {
   }
 }
 
+// A reference maximum-likelihood fix for the comparison below, written independently of the estimator's
+// one-pass sums: dense residuals and Jacobian, LDLT steps, the cost compared at every halving down to
+// 2⁻³⁰ (the estimator stops halving below its step tolerance), from the same linear guess.
+Eigen::Vector2d reference_fix(const std::vector<Eigen::Vector3d>& anchors, const std::vector<RangeMeasurement>& ranges,
+                              double h, const Eigen::Vector2d& start) {
+  const auto n = static_cast<Eigen::Index>(ranges.size());
+  const auto residuals = [&](const Eigen::Vector2d& p, Eigen::MatrixX2d* jacobian) {
+    Eigen::VectorXd e(n);
+    if (jacobian != nullptr) jacobian->resize(n, 2);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const Eigen::Vector3d diff =
+          Eigen::Vector3d(p.x(), p.y(), h) - anchors[ranges[static_cast<std::size_t>(i)].anchor];
+      e(i) = ranges[static_cast<std::size_t>(i)].range_m - diff.norm();
+      if (jacobian != nullptr) jacobian->row(i) = diff.head<2>().transpose() / diff.norm();
+    }
+    return e;
+  };
+  Eigen::Vector2d p = start;
+  for (int it = 0; it < 50; ++it) {
+    Eigen::MatrixX2d j;
+    const Eigen::VectorXd e = residuals(p, &j);
+    const Eigen::Vector2d step = (j.transpose() * j).ldlt().solve(j.transpose() * e);
+    double scale = 1.0;
+    bool improved = false;
+    for (int halving = 0; halving <= 30 && !improved; ++halving, scale *= 0.5) {
+      improved = residuals(p + scale * step, nullptr).squaredNorm() <= e.squaredNorm();
+      if (improved) p += scale * step;
+    }
+    if (!improved || (scale * step).norm() < 1e-12) break;
+  }
+  return p;
+}
+
+// The estimator against the reference on noisy ranges without outliers, anchors 3–8 in a 100 m hall, far
+// from the origin too: the same minimum to 1e-5 of its standard deviation (σ²(JᵀJ)⁻¹; comparing
+// costs of ~nσ² resolves the flat minimum to ~1e-8 m, more along a weak direction), and the covariance
+// from JᵀJ there.
+TEST(UwbEstimate, AgreesWithADenseGaussNewtonReference) {
+  constexpr double kReferenceTolerance = 1e-5;  // whitened distance between the two fixes (8e-7 seen in 30 000)
+  double worst = 0.0;
+  std::mt19937_64 rng(23);
+  std::uniform_int_distribution<int> count(3, 8);
+  std::normal_distribution<double> noise(0.0, kSigma);
+  for (int trial = 0; trial < 300; ++trial) {
+    std::vector<Eigen::Vector3d> anchors = random_anchors(rng, count(rng));
+    const Eigen::Vector3d shift = trial % 2 == 0 ? Eigen::Vector3d::Zero() : Eigen::Vector3d(3000.0, -2000.0, 0.0);
+    for (Eigen::Vector3d& a : anchors) a += shift;
+    const Eigen::Vector2d xy = random_point_near(anchors, rng);
+    const double h = 0.3;
+    std::vector<RangeMeasurement> ranges = exact_ranges(anchors, xy, h);
+    for (RangeMeasurement& m : ranges) m.range_m += noise(rng);
+    UwbEstimatorOptions options;
+    options.reject_outliers = false;
+    const UwbFix fix = estimate_position(anchors, ranges, h, kSigma, options);
+    // Where the geometry is poor Gauss–Newton converges slowly and may stop at max_iterations.
+    ASSERT_TRUE(fix.status == UwbStatus::ok || fix.status == UwbStatus::not_converged) << "trial " << trial;
+    if (fix.status != UwbStatus::ok) continue;
+    const std::optional<Eigen::Vector2d> guess = linear_position_guess(anchors, ranges, h);
+    ASSERT_TRUE(guess.has_value());
+    const Eigen::Vector2d reference = reference_fix(anchors, ranges, h, *guess);
+    Eigen::Matrix2d information = Eigen::Matrix2d::Zero();
+    for (const RangeMeasurement& m : ranges) {
+      const Eigen::Vector3d diff = Eigen::Vector3d(reference.x(), reference.y(), h) - anchors[m.anchor];
+      const Eigen::Vector2d u = diff.head<2>() / diff.norm();
+      information += u * u.transpose();
+    }
+    const Eigen::Matrix2d covariance = kSigma * kSigma * information.inverse();
+    const Eigen::Vector2d difference = fix.position - reference;
+    const double whitened = std::sqrt(difference.dot(covariance.ldlt().solve(difference)));
+    EXPECT_LT(whitened, kReferenceTolerance) << "trial " << trial << ": " << difference.norm() << " m";
+    worst = std::max(worst, whitened);
+    // σ²(JᵀJ)⁻¹, or that widened by a χ² factor above 1 when the residuals fail the test.
+    const double widening = fix.covariance.trace() / covariance.trace();
+    EXPECT_GT(widening, 1.0 - 1e-6) << "trial " << trial;
+    EXPECT_LT((fix.covariance - widening * covariance).norm(), 1e-6 * fix.covariance.norm()) << "trial " << trial;
+  }
+  std::cout << "worst whitened distance from the reference: " << worst << "\n";
+}
+
 TEST(UwbEstimate, CramerRaoBoundByIndependentFisherInformation) {
   // Fisher information from numerical derivatives of the range model, not from the unit vectors.
   std::mt19937_64 rng(5);
