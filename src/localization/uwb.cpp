@@ -41,16 +41,17 @@ std::string format_point(const Eigen::Vector3d& p) {
 bool conditioned_at_least(const Eigen::Matrix2d& m, double r) {
   const double trace = m(0, 0) + m(1, 1);
   if (!(trace > 0.0) || !std::isfinite(trace)) return false;
-  const double a = m(0, 0) / trace;
-  const double b = m(1, 0) / trace;
-  const double c = m(1, 1) / trace;
+  const double scale = 1.0 / trace;
+  const double a = m(0, 0) * scale;
+  const double b = m(1, 0) * scale;
+  const double c = m(1, 1) * scale;
   return a * c - b * b >= r / ((1.0 + r) * (1.0 + r));
 }
 
 // m⁻¹b for a symmetric positive definite 2×2 m (the caller has checked its conditioning), by Cramer's rule.
 Eigen::Vector2d solve_2x2(const Eigen::Matrix2d& m, const Eigen::Vector2d& b) {
-  const double det = m(0, 0) * m(1, 1) - m(1, 0) * m(1, 0);
-  return Eigen::Vector2d(m(1, 1) * b.x() - m(1, 0) * b.y(), m(0, 0) * b.y() - m(1, 0) * b.x()) / det;
+  const double inverse_det = 1.0 / (m(0, 0) * m(1, 1) - m(1, 0) * m(1, 0));
+  return inverse_det * Eigen::Vector2d(m(1, 1) * b.x() - m(1, 0) * b.y(), m(0, 0) * b.y() - m(1, 0) * b.x());
 }
 
 // A range that the estimator can use, with its anchor in coordinates centred on the anchors' centroid
@@ -137,8 +138,9 @@ Residuals evaluate(const std::vector<UsableRange>& set, const Eigen::Vector2d& p
     r.cost += e * e;
     // At the anchor itself the range has no gradient; the conditioning check then catches the rank loss.
     if (!(d > 0.0)) continue;
-    const double ux = dx / d;
-    const double uy = dy / d;
+    const double inverse_d = 1.0 / d;
+    const double ux = dx * inverse_d;
+    const double uy = dy * inverse_d;
     jxx += ux * ux;
     jxy += ux * uy;
     jyy += uy * uy;
@@ -157,8 +159,8 @@ struct Solution {
 
 // Gauss–Newton with step halving: the GN step is a descent direction whenever JᵀJ is positive definite,
 // so a step that does not lower the cost means the minimum is reached to rounding. Converged when a
-// step is shorter than the tolerance: the halving stops there too, since any shorter step that lowered the
-// cost would end the iteration anyway, at most that far from where it stands.
+// step is shorter than the tolerance, before it is taken: the halving stops there too, since any shorter
+// step would end the iteration anyway, at most that far from where it stands.
 Solution gauss_newton(const std::vector<UsableRange>& set, const Eigen::Vector2d& start,
                       const UwbEstimatorOptions& options) {
   constexpr int kMaxHalvings = 30;
@@ -174,6 +176,11 @@ Solution gauss_newton(const std::vector<UsableRange>& set, const Eigen::Vector2d
     ++s.iterations;
     const Eigen::Vector2d step = solve_2x2(s.residuals.normal, s.residuals.gradient);
     const double length = step.norm();
+    // A step below the tolerance ends the iteration whether or not it lowers the cost: it is not taken.
+    if (length < options.step_tolerance) {
+      s.status = UwbStatus::ok;
+      break;
+    }
     double scale = 1.0;
     bool improved = false;
     for (int h = 0; h <= kMaxHalvings; ++h, scale *= 0.5) {
