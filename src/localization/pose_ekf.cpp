@@ -1,7 +1,5 @@
 #include "formation/localization/pose_ekf.hpp"
 
-#include <Eigen/Cholesky>
-
 #include <algorithm>
 #include <cmath>
 
@@ -117,11 +115,15 @@ EkfUpdateStatus PoseEkf::update_position(const Eigen::Vector2d& z, const Eigen::
   // A symmetric 2×2 matrix is positive semi-definite when its diagonal and its determinant are.
   if (r(0, 0) < 0.0 || r(1, 1) < 0.0 || r(0, 0) * r(1, 1) < r(0, 1) * r(0, 1)) return EkfUpdateStatus::invalid_input;
   const Eigen::Matrix2d innovation_cov = covariance_.topLeftCorner<2, 2>() + r;
-  const Eigen::LLT<Eigen::Matrix2d> llt(innovation_cov);
-  if (llt.info() != Eigen::Success) return EkfUpdateStatus::invalid_input;
+  // S is positive definite when its first pivot and its determinant are; then S⁻¹ in closed form.
+  const double det = innovation_cov(0, 0) * innovation_cov(1, 1) - innovation_cov(0, 1) * innovation_cov(0, 1);
+  if (!(innovation_cov(0, 0) > 0.0) || !(det > 0.0)) return EkfUpdateStatus::invalid_input;
+  Eigen::Matrix2d s_inverse;
+  s_inverse << innovation_cov(1, 1), -innovation_cov(0, 1), -innovation_cov(0, 1), innovation_cov(0, 0);
+  s_inverse /= det;
 
   const Eigen::Vector2d innovation = z - pose_.head<2>();
-  const double distance = innovation.dot(llt.solve(innovation));
+  const double distance = innovation.dot(s_inverse * innovation);
   if (!std::isfinite(distance)) return EkfUpdateStatus::invalid_input;
   last_nis_ = distance;
   if (distance > params_.gate) {
@@ -131,7 +133,7 @@ EkfUpdateStatus PoseEkf::update_position(const Eigen::Vector2d& z, const Eigen::
   consecutive_rejections_ = 0;
 
   // K = P Hᵀ S⁻¹ with H = [I₂ 0], so P Hᵀ is the first two columns of P.
-  const Eigen::Matrix<double, 3, 2> gain = llt.solve(covariance_.leftCols<2>().transpose()).transpose();
+  const Eigen::Matrix<double, 3, 2> gain = covariance_.leftCols<2>() * s_inverse;
   pose_ += gain * innovation;
   pose_.z() = wrap_angle(pose_.z());
   Eigen::Matrix3d i_kh = Eigen::Matrix3d::Identity();
