@@ -388,6 +388,10 @@ TEST(PoseEkf, InvalidInputLeavesTheStateUntouched) {
   bad_r(0, 1) = nan;
   EXPECT_EQ(ekf.update_position(Eigen::Vector2d(1.0, 2.0), bad_r), EkfUpdateStatus::invalid_input);
   EXPECT_EQ(ekf.update_position(Eigen::Vector2d(1.0, 2.0), -r), EkfUpdateStatus::invalid_input);
+  // A positive diagonal is not enough: this R has the eigenvalues 0.03 and −0.01.
+  Eigen::Matrix2d indefinite_r;
+  indefinite_r << 0.01, 0.02, 0.02, 0.01;
+  EXPECT_EQ(ekf.update_position(Eigen::Vector2d(1.0, 2.0), indefinite_r), EkfUpdateStatus::invalid_input);
   EXPECT_EQ(ekf.predict(nan, 0.0, kDt), EkfPredictStatus::invalid_input);
   EXPECT_EQ(ekf.predict(1.0, inf, kDt), EkfPredictStatus::invalid_input);
   EXPECT_EQ(ekf.predict(1.0, 0.0, nan), EkfPredictStatus::invalid_input);
