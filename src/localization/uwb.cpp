@@ -2,8 +2,6 @@
 
 #include <array>
 
-#include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <Eigen/SVD>
 
@@ -37,14 +35,23 @@ std::string format_point(const Eigen::Vector3d& p) {
   return "(" + format_value(p.x()) + ", " + format_value(p.y()) + ", " + format_value(p.z()) + ")";
 }
 
-// λmin/λmax of a symmetric 2×2 matrix, 0 when it is not positive definite or not finite.
-double reciprocal_condition(const Eigen::Matrix2d& m) {
-  if (!m.allFinite()) return 0.0;
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig;
-  eig.computeDirect(m, Eigen::EigenvaluesOnly);
-  const Eigen::Vector2d lambda = eig.eigenvalues();  // ascending
-  if (!(lambda(1) > 0.0) || !(lambda(0) > 0.0)) return 0.0;
-  return lambda(0) / lambda(1);
+// Whether λmin/λmax ≥ r > 0 for a symmetric 2×2 matrix, in closed form: with q = λmin/λmax,
+// det/tr² = q/(1 + q)², increasing on (0, 1], so no eigenvalue is needed. The entries are divided by the
+// trace first so that no product overflows. False when not positive definite or not finite.
+bool conditioned_at_least(const Eigen::Matrix2d& m, double r) {
+  const double trace = m(0, 0) + m(1, 1);
+  if (!(trace > 0.0) || !std::isfinite(trace)) return false;
+  const double scale = 1.0 / trace;
+  const double a = m(0, 0) * scale;
+  const double b = m(1, 0) * scale;
+  const double c = m(1, 1) * scale;
+  return a * c - b * b >= r / ((1.0 + r) * (1.0 + r));
+}
+
+// m⁻¹b for a symmetric positive definite 2×2 m (the caller has checked its conditioning), by Cramer's rule.
+Eigen::Vector2d solve_2x2(const Eigen::Matrix2d& m, const Eigen::Vector2d& b) {
+  const double inverse_det = 1.0 / (m(0, 0) * m(1, 1) - m(1, 0) * m(1, 0));
+  return inverse_det * Eigen::Vector2d(m(1, 1) * b.x() - m(1, 0) * b.y(), m(0, 0) * b.y() - m(1, 0) * b.x());
 }
 
 // A range that the estimator can use, with its anchor in coordinates centred on the anchors' centroid
@@ -65,6 +72,7 @@ RangeSet usable_ranges(std::span<const Eigen::Vector3d> anchors, std::span<const
                        double tag_height) {
   RangeSet set;
   if (!std::isfinite(tag_height)) return set;
+  set.ranges.reserve(ranges.size());
   for (const RangeMeasurement& m : ranges) {
     if (m.anchor >= anchors.size() || !std::isfinite(m.range_m) || m.range_m < 0.0) continue;
     const Eigen::Vector3d& a = anchors[m.anchor];
@@ -101,44 +109,58 @@ std::optional<Eigen::Vector2d> linear_guess(const std::vector<UsableRange>& set,
     normal += row * row.transpose();
     rhs += row * b;
   }
-  if (!(reciprocal_condition(normal) >= min_rcond)) return std::nullopt;
-  const Eigen::Vector2d p = normal.ldlt().solve(rhs);
+  if (!conditioned_at_least(normal, min_rcond)) return std::nullopt;
+  const Eigen::Vector2d p = solve_2x2(normal, rhs);
   if (!p.allFinite()) return std::nullopt;
   return p;
 }
 
+// The normal equations of the range residuals at a point, summed in one pass without storing the
+// residuals (no allocation per trial).
 struct Residuals {
-  Eigen::VectorXd e;                                  // measured − predicted range
-  Eigen::Matrix<double, Eigen::Dynamic, 2> jacobian;  // ∂(predicted range)/∂p
-  double cost = 0.0;                                  // Σ e²
+  double cost = 0.0;                                   // Σ e², e = measured − predicted range
+  Eigen::Matrix2d normal = Eigen::Matrix2d::Zero();    // JᵀJ, J = ∂(predicted range)/∂p
+  Eigen::Vector2d gradient = Eigen::Vector2d::Zero();  // Jᵀe
 };
 
 Residuals evaluate(const std::vector<UsableRange>& set, const Eigen::Vector2d& p) {
   Residuals r;
-  r.e.resize(static_cast<Eigen::Index>(set.size()));
-  r.jacobian.resize(static_cast<Eigen::Index>(set.size()), 2);
-  for (std::size_t i = 0; i < set.size(); ++i) {
-    const auto row = static_cast<Eigen::Index>(i);
-    const Eigen::Vector2d diff = p - set[i].anchor_xy;
-    const double d = std::sqrt(diff.squaredNorm() + set[i].dz * set[i].dz);
-    r.e(row) = set[i].range - d;
+  double jxx = 0.0;
+  double jxy = 0.0;
+  double jyy = 0.0;
+  for (const UsableRange& range : set) {
+    const double dx = p.x() - range.anchor_xy.x();
+    const double dy = p.y() - range.anchor_xy.y();
+    // Coordinates within 1e6 m (kCoordinate) and heights within 1e4 m keep the squares far from overflow:
+    // the square root of the sum is std::hypot's value to an ulp, without its scaling.
+    const double d = std::sqrt(dx * dx + dy * dy + range.dz * range.dz);
+    const double e = range.range - d;
+    r.cost += e * e;
     // At the anchor itself the range has no gradient; the conditioning check then catches the rank loss.
-    r.jacobian.row(row) = d > 0.0 ? Eigen::RowVector2d(diff.transpose() / d) : Eigen::RowVector2d::Zero();
+    if (!(d > 0.0)) continue;
+    const double inverse_d = 1.0 / d;
+    const double ux = dx * inverse_d;
+    const double uy = dy * inverse_d;
+    jxx += ux * ux;
+    jxy += ux * uy;
+    jyy += uy * uy;
+    r.gradient += Eigen::Vector2d(ux * e, uy * e);
   }
-  r.cost = r.e.squaredNorm();
+  r.normal << jxx, jxy, jxy, jyy;
   return r;
 }
 
 struct Solution {
   UwbStatus status = UwbStatus::ok;
   Eigen::Vector2d p = Eigen::Vector2d::Zero();
-  Residuals residuals;
-  Eigen::Matrix2d normal = Eigen::Matrix2d::Zero();  // JᵀJ at p
+  Residuals residuals;  // at p, with JᵀJ there
   int iterations = 0;
 };
 
 // Gauss–Newton with step halving: the GN step is a descent direction whenever JᵀJ is positive definite,
-// so a step that does not lower the cost after halving means the minimum is reached to rounding.
+// so a step that does not lower the cost means the minimum is reached to rounding. Converged when a
+// step is shorter than the tolerance, before it is taken: the halving stops there too, since any shorter
+// step would end the iteration anyway, at most that far from where it stands.
 Solution gauss_newton(const std::vector<UsableRange>& set, const Eigen::Vector2d& start,
                       const UwbEstimatorOptions& options) {
   constexpr int kMaxHalvings = 30;
@@ -147,31 +169,36 @@ Solution gauss_newton(const std::vector<UsableRange>& set, const Eigen::Vector2d
   s.residuals = evaluate(set, s.p);
   s.status = UwbStatus::not_converged;
   for (int it = 0; it < options.max_iterations; ++it) {
-    s.normal = s.residuals.jacobian.transpose() * s.residuals.jacobian;
-    if (!(reciprocal_condition(s.normal) >= options.min_reciprocal_condition)) {
+    if (!conditioned_at_least(s.residuals.normal, options.min_reciprocal_condition)) {
       s.status = UwbStatus::degenerate_geometry;
       return s;
     }
     ++s.iterations;
-    const Eigen::Vector2d step = s.normal.ldlt().solve(s.residuals.jacobian.transpose() * s.residuals.e);
+    const Eigen::Vector2d step = solve_2x2(s.residuals.normal, s.residuals.gradient);
+    const double length = step.norm();
+    // A step below the tolerance ends the iteration whether or not it lowers the cost: it is not taken.
+    if (length < options.step_tolerance) {
+      s.status = UwbStatus::ok;
+      break;
+    }
     double scale = 1.0;
     bool improved = false;
     for (int h = 0; h <= kMaxHalvings; ++h, scale *= 0.5) {
-      Residuals trial = evaluate(set, s.p + scale * step);
+      const Residuals trial = evaluate(set, s.p + scale * step);
       if (trial.cost <= s.residuals.cost) {
         s.p += scale * step;
-        s.residuals = std::move(trial);
+        s.residuals = trial;
         improved = true;
         break;
       }
+      if (scale * length < options.step_tolerance) break;
     }
-    if (!improved || scale * step.norm() < options.step_tolerance) {
+    if (!improved || scale * length < options.step_tolerance) {
       s.status = UwbStatus::ok;
       break;
     }
   }
-  s.normal = s.residuals.jacobian.transpose() * s.residuals.jacobian;
-  if (!(reciprocal_condition(s.normal) >= options.min_reciprocal_condition)) {
+  if (!conditioned_at_least(s.residuals.normal, options.min_reciprocal_condition)) {
     s.status = UwbStatus::degenerate_geometry;
   }
   return s;
@@ -519,7 +546,7 @@ UwbFix estimate_position(std::span<const Eigen::Vector3d> anchors, std::span<con
     fix.ranges_used = set.ranges.size();
   }
 
-  Eigen::Matrix2d covariance = variance * s.normal.inverse();
+  Eigen::Matrix2d covariance = variance * s.residuals.normal.inverse();
   // A residual still inconsistent with σ means σ understates the error: widen by the variance factor.
   if (chi2 > threshold) covariance *= chi2 / static_cast<double>(set.ranges.size() - 2);
   const Eigen::Vector2d position = s.p + set.origin;
@@ -544,7 +571,7 @@ Eigen::Matrix2d position_crb(std::span<const Eigen::Vector3d> anchors, const Eig
     information += u * u.transpose();
   }
   information /= range_noise_std * range_noise_std;
-  if (!(reciprocal_condition(information) > std::numeric_limits<double>::epsilon())) {
+  if (!conditioned_at_least(information, std::numeric_limits<double>::epsilon())) {
     return Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity()).asDiagonal();
   }
   return information.inverse();
