@@ -89,8 +89,9 @@ target_compile_definitions(formation_dds PRIVATE
   FORMATION_DDS_CONFIG_INSTALLED_DIR="${CMAKE_INSTALL_FULL_DATADIR}/formation")
 # The world writes its files, report.html included, through the run session as `formation run` does.
 target_link_libraries(formation_dds PRIVATE formation_report)
-# The configurations of `--network loopback` and `--network host`.
+# The configurations of `--network loopback` and `--network host`, and shared memory on one host.
 install(FILES ${PROJECT_SOURCE_DIR}/config/cyclonedds-loopback.xml ${PROJECT_SOURCE_DIR}/config/cyclonedds-host.xml
+              ${PROJECT_SOURCE_DIR}/config/cyclonedds-shm.xml ${PROJECT_SOURCE_DIR}/config/iceoryx-roudi.toml
         DESTINATION ${CMAKE_INSTALL_DATADIR}/formation)
 
 # `formation node` and `formation launch`.

@@ -80,4 +80,11 @@ if(FORMATION_DDS_RUNTIME_TESTS)
     set_tests_properties(DdsInterop.${case} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300
                          RESOURCE_LOCK formation_dds_runtime LABELS dds)
   endforeach()
+  # Over Cyclone's shared memory, beside an iceoryx RouDi of its own (with_roudi.sh; skipped without iox-roudi).
+  add_test(NAME DdsInterop.LockStepOverSharedMemoryMatchesTheSimulator
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/in_netns.sh ${CMAKE_CURRENT_SOURCE_DIR}/with_roudi.sh
+                   ${PROJECT_SOURCE_DIR}/config/iceoryx-roudi.toml $<TARGET_FILE:test_dds_interop>
+                   --gtest_filter=DdsInterop.LockStepOverSharedMemoryMatchesTheSimulator)
+  set_tests_properties(DdsInterop.LockStepOverSharedMemoryMatchesTheSimulator PROPERTIES SKIP_RETURN_CODE 77
+                       TIMEOUT 300 RESOURCE_LOCK formation_dds_runtime LABELS dds)
 endif()

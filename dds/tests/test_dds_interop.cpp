@@ -10,8 +10,9 @@
 // every sample received is compared with robots.csv exactly, and right must have driven at that
 // command. Every case runs in a network namespace of its own (in_netns.sh: lo and a LAN-like eth0
 // leading nowhere), so multicast discovery is tried for real without reaching any network, and
-// domain 0 is nobody else's. One case, with no peer, launches the formation over multicast on lo
-// there and compares it with `formation run`.
+// domain 0 is nobody else's. Two cases, with no peer, launch the formation there over multicast on lo
+// and over Cyclone's shared memory (beside a RouDi of their own, with_roudi.sh) and compare it with
+// `formation run`.
 
 #include <gtest/gtest.h>
 
@@ -382,6 +383,63 @@ TEST(DdsInterop, LockStepOverMulticastLoopbackMatchesTheSimulator) {
   ASSERT_TRUE(launch && launch->success()) << "launch: " << (launch ? launch->describe() : "still running");
   std::cout << packets << " packets at 239.255.0.1:7401 during the launch\n";
   EXPECT_GT(packets, 0U) << "the states read by several processes went out by multicast";
+
+  run.start("run", {kFormation, "run", kScenario, "--out", simulated.string(), "--no-report"}, {});
+  const auto simulator = run.wait("run", 60.0);
+  ASSERT_TRUE(simulator && simulator->success()) << "run: " << (simulator ? simulator->describe() : "still running");
+  const auto a = read_robots_csv(launched / "robots.csv");
+  const auto b = read_robots_csv(simulated / "robots.csv");
+  ASSERT_EQ(a.size(), b.size());
+  for (const auto& [robot, rows] : b) {
+    ASSERT_EQ(a.at(robot).size(), rows.size()) << robot;
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+      // The last digits of the rad/s <-> m/s and yaw <-> quaternion conversions ("Lock-step simulation time").
+      ASSERT_NEAR(num(a.at(robot)[k], "x"), num(rows[k], "x"), 1e-8) << robot << " row " << k;
+      ASSERT_NEAR(num(a.at(robot)[k], "y"), num(rows[k], "y"), 1e-8) << robot << " row " << k;
+    }
+  }
+}
+
+/// The processes' Cyclone traces of category shm: the iceoryx publishers and subscribers they made.
+std::size_t count_in_traces(const std::filesystem::path& dir, const std::string& needle, std::size_t& files) {
+  std::size_t count = 0;
+  files = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    if (entry.path().filename().string().rfind("cyclone-", 0) != 0) continue;
+    ++files;
+    std::ifstream in(entry.path());
+    for (std::string line; std::getline(in, line);) count += line.find(needle) != std::string::npos ? 1 : 0;
+  }
+  return count;
+}
+
+TEST(DdsInterop, LockStepOverSharedMemoryMatchesTheSimulator) {
+  Formation run("loopback");
+  const std::filesystem::path launched = run.dir() / "launch";
+  const std::filesystem::path simulated = run.dir() / "run";
+  const std::filesystem::path traces = run.dir() / "traces";
+  std::filesystem::create_directories(traces);
+  const std::filesystem::path shm_config = shipped_dds_config().parent_path() / "cyclonedds-shm.xml";
+  run.start("launch",
+            {kFormation, "launch", kScenario, "--out", launched.string(), "--no-report", "--domain",
+             std::to_string(kDomain)},
+            {"FORMATION_DDS_SHARED_MEMORY=1",
+             "CYCLONEDDS_URI=file://" + shipped_dds_config().string() + ",file://" + shm_config.string() +
+                 ",<Tracing><Category>shm</Category><OutputFile>" + traces.string() +
+                 "/cyclone-${CYCLONEDDS_PID}.log</OutputFile></Tracing>"});
+  const auto launch = run.wait("launch", 120.0);
+  ASSERT_TRUE(launch && launch->success()) << "launch: " << (launch ? launch->describe() : "still running");
+  std::size_t files = 0;
+  // Cyclone logs these when a reader or writer gets an iceoryx subscriber or publisher.
+  const std::size_t readers = count_in_traces(traces, "Reader's topic name will be DDS:Cyclone:rt/", files);
+  const std::size_t writers = count_in_traces(traces, "Writer's topic name will be DDS:Cyclone:rt/", files);
+  const std::size_t commands = count_in_traces(traces, "Reader's topic name will be DDS:Cyclone:rt/left/cmd_vel", files);
+  std::cout << files << " processes' traces: " << readers << " readers and " << writers
+            << " writers over shared memory\n";
+  EXPECT_EQ(files, 4U) << "the world and the three nodes";
+  EXPECT_EQ(commands, 1U) << "the world's reader of left's commands";
+  EXPECT_GE(readers, 9U) << "at least each node's encoders, ranges and the world's commands, odometry, status";
+  EXPECT_GE(writers, 9U);
 
   run.start("run", {kFormation, "run", kScenario, "--out", simulated.string(), "--no-report"}, {});
   const auto simulator = run.wait("run", 60.0);

@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <memory>
 
@@ -12,6 +13,18 @@
 namespace formation::dds {
 
 namespace {
+
+/// FORMATION_DDS_SHARED_MEMORY=1 (docs/dds.md, "Shared memory on one host"): readers then take their own
+/// participant's samples too, as Cyclone 0.10 gives an iceoryx subscriber only to a reader with
+/// ignorelocal none; no formation process reads a topic it writes, so only tests' shared participants see
+/// a difference.
+bool shared_memory_requested() {
+  static const bool requested = [] {
+    const char* value = std::getenv("FORMATION_DDS_SHARED_MEMORY");
+    return value != nullptr && std::string_view(value) == "1";
+  }();
+  return requested;
+}
 
 /// "typehash=RIHS01_...;": the USER_DATA rmw_cyclonedds (Iron and later) gives every reader and
 /// writer of a topic (rmw_dds_common::encode_type_hash_for_user_data_qos), for the ROS 2 type whose
@@ -70,7 +83,7 @@ std::unique_ptr<dds_qos_t, void (*)(dds_qos_t*)> make_qos(QosProfile profile, bo
   dds_qset_liveliness(qos.get(), DDS_LIVELINESS_AUTOMATIC, DDS_INFINITY);
   const dds_data_representation_id_t xcdr1 = DDS_DATA_REPRESENTATION_XCDR1;
   dds_qset_data_representation(qos.get(), 1, &xcdr1);
-  if (reader) dds_qset_ignorelocal(qos.get(), DDS_IGNORELOCAL_PARTICIPANT);
+  if (reader && !shared_memory_requested()) dds_qset_ignorelocal(qos.get(), DDS_IGNORELOCAL_PARTICIPANT);
   std::string user_data = type_hash_user_data(descriptor);
   if (run) user_data += std::string(kRunUserDataKey) + "=" + run->run() + ";";
   dds_qset_userdata(qos.get(), user_data.data(), user_data.size());
