@@ -70,9 +70,11 @@ sleep 1
 # the lines after the first: the median of the per-second medians and p90s, the median and worst p99.
 # With -L the ping process also answers its own pings: only the lines of the pong process's answers
 # (host:pid of the other process) count.
-lines=$(ddsperf "${local_flag[@]}" -D "$seconds" -i "$domain" ping 50Hz "${trigger[@]}" 2>&1 | grep -E " size [0-9]+ mean ")
-self=$(sed -nE 's/^\[([0-9]+)\].*/\1/p' <<<"$lines" | head -n 1)
-lines=$(grep -v -E " [^ ]+:$self " <<<"$lines" | tail -n +2)
+# (Over shared memory ddsperf ends by SIGTERM, exit 143, after its last line; its lines are what counts.)
+lines=$({ ddsperf "${local_flag[@]}" -D "$seconds" -i "$domain" ping 50Hz "${trigger[@]}" 2>&1 || true; } |
+        grep -E " size [0-9]+ mean " || true)
+self=$(sed -nE '1s/^\[([0-9]+)\].*/\1/p' <<<"$lines")
+lines=$({ grep -v -E " [^ ]+:$self " <<<"$lines" || true; } | tail -n +2)
 column() { sed -E "s/.* $1 ([0-9.]+)us.*/\1/" <<<"$lines" | sort -g; }
 middle() { local values; values=$(column "$1"); sed -n "$(( ($(wc -l <<<"$values") + 1) / 2 ))p" <<<"$values"; }
 [[ -n $lines ]] || { echo "ddsperf: no samples"; exit 1; }
