@@ -71,7 +71,7 @@ sleep 1
 # With -L the ping process also answers its own pings: only the lines of the pong process's answers
 # (host:pid of the other process) count.
 # (Over shared memory ddsperf ends by SIGTERM, exit 143, after its last line; its lines are what counts.)
-lines=$({ ddsperf "${local_flag[@]}" -D "$seconds" -i "$domain" ping 50Hz "${trigger[@]}" 2>&1 || true; } |
+lines=$({ ddsperf "${local_flag[@]}" -D "$seconds" -i "$domain" ping 50Hz "${trigger[@]}" 2>&1 || true; } 2>/dev/null |
         grep -E " size [0-9]+ mean " || true)
 self=$(sed -nE '1s/^\[([0-9]+)\].*/\1/p' <<<"$lines")
 lines=$({ grep -v -E " [^ ]+:$self " <<<"$lines" || true; } | tail -n +2)
