@@ -644,6 +644,25 @@ TEST(DdsConfig, DomainsWhosePortsPass65535AreRefused) {
                  "simulate a formation this large in one process with `formation run`");
   }
 
+  // Over shared memory iceoryx ends a process past its publishers, subscribers or listener events; launch
+  // refuses first: 63 robots fit (506 publishers, 253 events in the world's listener), 29 with the filter.
+  EXPECT_NO_THROW(require_shared_memory_fits(63, false));
+  EXPECT_NO_THROW(require_shared_memory_fits(29, true));
+  const auto refusal = [](std::size_t robots, bool safety) {
+    try {
+      require_shared_memory_fits(robots, safety);
+    } catch (const std::runtime_error& error) {
+      return std::string(error.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(refusal(64, false),
+            "launch: 64 robots over shared memory (FORMATION_DDS_SHARED_MEMORY=1) need 514 iceoryx publishers, and "
+            "iceoryx allows 512; unset FORMATION_DDS_SHARED_MEMORY to launch them over UDP");
+  EXPECT_EQ(refusal(30, true),
+            "launch: 30 robots with the safety filter over shared memory (FORMATION_DDS_SHARED_MEMORY=1) need 1080 "
+            "iceoryx subscribers, and iceoryx allows 1024; unset FORMATION_DDS_SHARED_MEMORY to launch them over UDP");
+
   // CYCLONEDDS_URI: a readable file (file:// or not), inline XML, or the defaults.
   EXPECT_EQ(port_mapping_of_uri("file://" + shipped_dds_config().string()).max_participant_index, 100U);
   EXPECT_EQ(port_mapping_of_uri(shipped_dds_config().string()).largest_domain(), 231U);

@@ -14,18 +14,6 @@ namespace formation::dds {
 
 namespace {
 
-/// FORMATION_DDS_SHARED_MEMORY=1 (docs/dds.md, "Shared memory on one host"): readers then take their own
-/// participant's samples too, as Cyclone 0.10 gives an iceoryx subscriber only to a reader with
-/// ignorelocal none; no formation process reads a topic it writes, so only tests' shared participants see
-/// a difference.
-bool shared_memory_requested() {
-  static const bool requested = [] {
-    const char* value = std::getenv("FORMATION_DDS_SHARED_MEMORY");
-    return value != nullptr && std::string_view(value) == "1";
-  }();
-  return requested;
-}
-
 /// "typehash=RIHS01_...;": the USER_DATA rmw_cyclonedds (Iron and later) gives every reader and
 /// writer of a topic (rmw_dds_common::encode_type_hash_for_user_data_qos), for the ROS 2 type whose
 /// DDS name the idlc descriptor carries. Computed once per type.
@@ -107,6 +95,16 @@ dds_entity_t make_endpoint(Participant& participant, const std::string& topic, c
 }
 
 }  // namespace
+
+// Cyclone 0.10 gives an iceoryx subscriber only to a reader with ignorelocal none; no formation process reads
+// a topic it writes, so only tests' shared participants see a difference.
+bool shared_memory_requested() {
+  static const bool requested = [] {
+    const char* value = std::getenv("FORMATION_DDS_SHARED_MEMORY");
+    return value != nullptr && std::string_view(value) == "1";
+  }();
+  return requested;
+}
 
 Gid gid_of(dds_entity_t entity) {
   dds_guid_t guid{};

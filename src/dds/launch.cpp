@@ -328,6 +328,22 @@ void require_processes_fit(std::size_t processes, const DdsPortMapping& ports) {
   }
 }
 
+void require_shared_memory_fits(std::size_t robots, bool safety) {
+  // The world's /clock and announcement publish once for all robots; its listener also wakes itself.
+  const std::size_t publishers = 8 * robots + 2;
+  const std::size_t subscribers = 7 * robots + (safety ? robots * (robots - 1) : 0);
+  const std::size_t world_events = 4 * robots + 1;
+  const auto refuse = [&](std::size_t needed, std::size_t limit, const std::string& what) {
+    throw std::runtime_error("launch: " + std::to_string(robots) + " robots" + (safety ? " with the safety filter" : "") +
+                             " over shared memory (FORMATION_DDS_SHARED_MEMORY=1) need " + std::to_string(needed) +
+                             " iceoryx " + what + ", and iceoryx allows " + std::to_string(limit) +
+                             "; unset FORMATION_DDS_SHARED_MEMORY to launch them over UDP");
+  };
+  if (publishers > kIceoryxPublishers) refuse(publishers, kIceoryxPublishers, "publishers");
+  if (subscribers > kIceoryxSubscribers) refuse(subscribers, kIceoryxSubscribers, "subscribers");
+  if (world_events > kIceoryxListenerEvents) refuse(world_events, kIceoryxListenerEvents, "events in the world's listener");
+}
+
 namespace {
 
 // The environment of every process: the Cyclone DDS configuration of the network mode, unless the
@@ -504,6 +520,9 @@ int launch(const LaunchOptions& options, std::ostream& out) {
   require_node_faults(scenario);
   // Before planning: the robots of the formation, and so the processes, are known from the scenario.
   require_processes_fit(formation_followers(scenario.formation).size() + 2, ports);
+  if (shared_memory_requested()) {
+    require_shared_memory_fits(formation_followers(scenario.formation).size() + 1, scenario.safety.enabled);
+  }
   io::check_before_planning(file, kDefaultMaxSamples, true);
   if (!options.record.empty()) Recorder::require_within_budget(scenario);
   const Plan plan = plan_scenario(scenario);

@@ -76,6 +76,10 @@ using ParticipantEntitiesInfoMsg = rmw_dds_common_msg_dds__ParticipantEntitiesIn
 /// The profile described as ROS 2 names it.
 [[nodiscard]] std::string to_string(QosProfile profile);
 
+/// FORMATION_DDS_SHARED_MEMORY=1 (docs/dds.md, "Shared memory on one host"): the processes exchange samples
+/// through iceoryx, so readers take their own participant's samples too. Read once.
+[[nodiscard]] bool shared_memory_requested();
+
 inline constexpr EnumName<QosProfile> kQosProfileNames[]{
     {QosProfile::ros_default, "reliable, volatile, keep last 10 (ROS 2 default)"},
     {QosProfile::ros_clock, "best effort, volatile, keep last 1 (ROS 2 ClockQoS)"},

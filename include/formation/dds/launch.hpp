@@ -114,6 +114,19 @@ inline constexpr std::size_t kMaxLaunchProcesses = 256;
 /// raise the limit or what to run instead.
 void require_processes_fit(std::size_t processes, const DdsPortMapping& ports);
 
+/// The largest formations that fit Debian's iceoryx 2.0.3 (one RouDi per host: 512 publishers, 1024
+/// subscribers, 256 events per process's listener) over shared memory. A robot publishes 8 topics (the
+/// world's joint_states and uwb/ranges for it, its node's five and ros_discovery_info) and subscribes 7 (4
+/// of them the world's readers, which share one listener); with the safety filter each node also reads
+/// every other robot's neighbor_state.
+inline constexpr std::size_t kIceoryxPublishers = 512;
+inline constexpr std::size_t kIceoryxSubscribers = 1024;
+inline constexpr std::size_t kIceoryxListenerEvents = 256;
+
+/// Throws std::runtime_error when `robots` robots (with the safety filter on or off) would need more
+/// iceoryx publishers, subscribers or listener events than kIceoryx*: iceoryx ends a process past them.
+void require_shared_memory_fits(std::size_t robots, bool safety);
+
 /// Runs the formation; returns the exit code (0 when every process completed the run).
 int launch(const LaunchOptions& options, std::ostream& out);
 
