@@ -215,6 +215,47 @@ FrameMotion pass_geometry(const LeaderTrajectory& leader, const ArcLengthSpline&
   return path_frame(leader.arc().path().evaluate(spline.parameter_at(s, hint)));
 }
 
+// m: the step of a tree's differenced θ'', balancing its truncation (h²) against rounding (ε/h).
+constexpr double kTreeStep = 1e-3;
+
+// A frame along s as a plan pass turns its followers with: position, p', p'', θ', θ'' and (cos, sin) of its
+// heading; and what rigid_turn makes of it, θ'' left to the caller, with the point's gain v_f/v.
+struct RigidFrame {
+  double px, py, vx, vy, ax, ay, omega, alpha, c, s;
+};
+struct RigidTurn {
+  double px, py, vx, vy, ax, ay, omega, c, s, gain;
+};
+
+// The frame of a point at a constant offset (ox, oy) in `frame`, for a plan pass: attached_point_motion and
+// turn_from_geometry written out, with one square root and one division, and no branch, so that a loop over
+// independent frames (PassSampler::Tree) overlaps them. At the frame's centre of rotation (no gain), the
+// frame's own turn and heading, as turn_from_geometry's rest.
+inline RigidTurn rigid_turn(const RigidFrame& frame, double ox, double oy) {
+  const double ax = frame.c * ox - frame.s * oy;
+  const double ay = frame.s * ox + frame.c * oy;
+  const double w = frame.omega;
+  const double w2 = w * w;
+  const double d1x = frame.vx - w * ay;
+  const double d1y = frame.vy + w * ax;
+  const double d2x = frame.ax - frame.alpha * ay - w2 * ax;
+  const double d2y = frame.ay + frame.alpha * ax - w2 * ay;
+  const double gain = std::sqrt(d1x * d1x + d1y * d1y);
+  const bool moving = gain > kPassRestGain;
+  const double sign = d1x * frame.c + d1y * frame.s >= 0.0 ? 1.0 : -1.0;
+  const double inverse = 1.0 / (moving ? gain : 1.0);
+  return {frame.px + ax,
+          frame.py + ay,
+          d1x,
+          d1y,
+          d2x,
+          d2y,
+          moving ? (d1x * d2y - d1y * d2x) * inverse * inverse : w,
+          moving ? sign * inverse * d1x : frame.c,
+          moving ? sign * inverse * d1y : frame.s,
+          moving ? sign * gain : 0.0};
+}
+
 // Every robot's frame along the leader's arc length s (rates per metre of s, see at_speed) in a tree of
 // followers: a follower's frame turns with its own heading, whose rate θ'' is a difference of its exact θ'
 // at s ± h. A robot's frames at one sample are made once, from its parent's at the same arc lengths (the
@@ -338,7 +379,7 @@ class TreeFrames {
   [[nodiscard]] std::size_t frames() const noexcept { return frames_made_; }
 
  private:
-  static constexpr double h = 1e-3;  // m: balances the difference's truncation (h²) against rounding (ε/h)
+  static constexpr double h = kTreeStep;
 
   // The leader's path at s; beyond its ends its end segments continue, so that a stencil reaching past
   // them sees no jump that each robot further down the tree would differentiate again.
@@ -372,35 +413,20 @@ class TreeFrames {
     return {point, heading_vector(point.heading), 0.0};
   }
 
-  // unit_frame of a point at a constant offset, for a pass: attached_point_motion and turn_from_geometry
-  // written out, with one square root and one division.
+  // unit_frame of a point at a constant offset, for a pass (rigid_turn).
   [[nodiscard]] static Frame rigid_unit_frame(const Frame& parent, const Eigen::Vector2d& offset) {
     const FrameMotion& frame = parent.motion;
-    const double c = parent.heading.x();
-    const double sn = parent.heading.y();
-    const double ax = c * offset.x() - sn * offset.y();
-    const double ay = sn * offset.x() + c * offset.y();
-    const double w = frame.omega;
-    const double w2 = w * w;
+    const RigidTurn turn = rigid_turn({frame.position.x(), frame.position.y(), frame.velocity.x(), frame.velocity.y(),
+                                       frame.acceleration.x(), frame.acceleration.y(), frame.omega, frame.alpha,
+                                       parent.heading.x(), parent.heading.y()},
+                                      offset.x(), offset.y());
     Frame out;
-    out.motion.position = {frame.position.x() + ax, frame.position.y() + ay};
-    const double d1x = frame.velocity.x() - w * ay;
-    const double d1y = frame.velocity.y() + w * ax;
-    const double d2x = frame.acceleration.x() - frame.alpha * ay - w2 * ax;
-    const double d2y = frame.acceleration.y() + frame.alpha * ax - w2 * ay;
-    out.motion.velocity = {d1x, d1y};
-    out.motion.acceleration = {d2x, d2y};
-    const double gain = std::sqrt(d1x * d1x + d1y * d1y);
-    if (!(gain > kPassRestGain)) {
-      out.motion.omega = w;
-      out.heading = parent.heading;
-      return out;
-    }
-    const double sign = d1x * c + d1y * sn >= 0.0 ? 1.0 : -1.0;
-    const double inverse = 1.0 / gain;
-    out.motion.omega = (d1x * d2y - d1y * d2x) * inverse * inverse;
-    out.heading = {sign * inverse * d1x, sign * inverse * d1y};
-    out.gain = sign * gain;
+    out.motion.position = {turn.px, turn.py};
+    out.motion.velocity = {turn.vx, turn.vy};
+    out.motion.acceleration = {turn.ax, turn.ay};
+    out.motion.omega = turn.omega;
+    out.heading = {turn.c, turn.s};
+    out.gain = turn.gain;
     return out;
   }
 
@@ -614,8 +640,207 @@ const std::vector<ReferenceState>& PlanSampler::at(double t) {
   return references_;
 }
 
-class PassSampler::Tree : public TreeFrames<true> {
-  using TreeFrames::TreeFrames;
+// A plan pass's frames of a tree of followers: TreeFrames<true>'s, made for a whole block of samples at once
+// when every robot with followers, and every follower of one, keeps a constant offset. Level by level, a
+// robot's frames at the block's samples and stencil points (s − h, s, s + h) are independent of each other, so
+// that their square roots and divisions overlap, where sample by sample each waits on its parent's; each
+// lane is TreeFrames<true>'s formula (rigid_turn, the same differences of θ'), so the bits are its own.
+// A robot's frames are kept until its last follower has read them, in a slot its descendants reuse: a chain
+// needs two, whatever its depth. Other trees are sampled by TreeFrames<true>, one sample at a time.
+class PassSampler::Tree {
+ public:
+  Tree(const Plan& plan, const ArcLengthSpline& spline)
+      : wheel_base_(plan.params.robot.wheel_base), scalar_(plan.leader, plan.robots, wheel_base_, spline) {
+    const std::vector<RobotPlan>& robots = plan.robots;
+    const std::size_t count = robots.size();
+    const auto parent_of = [&](std::size_t r) { return robots[r].parent_index.value_or(0); };
+    // As TreeFrames: 1 when a robot's frame at s is read by its followers, 2 when at s ± h too.
+    std::vector<std::uint8_t> need(count, 0);
+    for (std::size_t r = count; r-- > 1;) {
+      const std::size_t parent = parent_of(r);
+      if (parent != 0) need[parent] = std::max<std::uint8_t>(need[parent], need[r] >= 1 ? 2 : 1);
+    }
+    std::vector<std::size_t> last_child(count, 0);
+    for (std::size_t r = 1; r < count; ++r) last_child[parent_of(r)] = r;
+    batched_ = true;
+    std::uint8_t leader_need = 0;
+    frames_per_sample_ = 0;
+    for (std::size_t r = 1; r < count; ++r) {
+      const bool framed = need[r] >= 1;
+      if ((framed || parent_of(r) != 0) && !robots[r].schedule.constant()) batched_ = false;
+      if (framed && parent_of(r) == 0) leader_need = std::max(leader_need, need[r]);
+      if (framed) frames_per_sample_ += parent_of(r) == 0 && need[r] >= 2 ? 7 : 3;
+    }
+    leader_need_ = leader_need;
+    frames_per_sample_ += kLeaderFrameWeight * (leader_need >= 2 ? 7 : leader_need >= 1 ? 3 : 1);
+    if (!batched_) return;
+    output_of_.assign(count, kNone);
+    std::vector<std::size_t> slot_of(count, kNone);
+    std::vector<std::size_t> free;
+    std::size_t slots = 0;
+    for (std::size_t r = 1; r < count; ++r) {
+      const std::size_t parent = parent_of(r);
+      if (need[r] == 0 && parent == 0) continue;  // the pass's closed form in the leader's frame
+      Step step{r, parent == 0 ? kNone : slot_of[parent], kNone, kNone, need[r], robots[r].offset.x(),
+                robots[r].offset.y()};
+      if (need[r] >= 1) {
+        if (free.empty()) free.push_back(slots++);
+        step.slot = slot_of[r] = free.back();
+        free.pop_back();
+      }
+      if (parent != 0) step.output = output_of_[r] = outputs_++;
+      steps_.push_back(step);
+      if (parent != 0 && last_child[parent] == r) free.push_back(slot_of[parent]);
+    }
+    slots_.resize(slots);
+    states_.resize(outputs_ * kBlock);
+  }
+
+  [[nodiscard]] bool batched() const noexcept { return batched_; }
+
+  /// Every tree robot's state at the block's samples: its leader's arc lengths s and speeds v.
+  void fill(const LeaderTrajectory& leader, const ArcLengthSpline& spline, const Block& block, std::size_t count) {
+    constexpr double h = kTreeStep;
+    // The leader's frames at s − h, s, s + h, (s − h) ∓ h and (s + h) ∓ h, as TreeFrames<true>::update makes them.
+    for (std::size_t j = 0; j < count; ++j) {
+      const double s = block.s[j];
+      const std::array<double, 7> at{s - h, s, s + h, (s - h) - h, (s - h) + h, (s + h) - h, (s + h) + h};
+      const std::size_t points = leader_need_ >= 2 ? 7 : 3;
+      for (std::size_t p = 0; p < points; ++p) {
+        leader_.put(p * kBlock + j, pass_geometry(leader, spline, at[p], hint_));
+      }
+    }
+    for (const Step& step : steps_) {
+      const auto turn = [&](const auto& in, std::size_t from, auto& out, std::size_t to) {
+        for (std::size_t j = 0; j < count; ++j) out.put(to * kBlock + j, rigid_turn(in.get(from * kBlock + j), step.ox, step.oy));
+      };
+      if (step.slot == kNone) {
+        // A leaf: its state from its parent's frame at s.
+        const Lanes<3>& parent = slots_[step.parent_slot];
+        emit_states(step, [&](std::size_t j) { return rigid_turn(parent.get(kBlock + j), step.ox, step.oy); }, block,
+                    count);
+        continue;
+      }
+      Lanes<3>& own = slots_[step.slot];
+      if (step.parent_slot == kNone) {
+        for (std::size_t p = 0; p < 3; ++p) turn(leader_, p, own, p);
+        set_central(own, count);
+        if (step.need >= 2) {
+          for (std::size_t p = 0; p < 4; ++p) turn(leader_, 3 + p, ends_, p);
+          for (std::size_t j = 0; j < count; ++j) {
+            own.alpha[j] = central(ends_.omega[j], ends_.omega[kBlock + j]);
+            own.alpha[2 * kBlock + j] = central(ends_.omega[2 * kBlock + j], ends_.omega[3 * kBlock + j]);
+          }
+        }
+      } else {
+        const Lanes<3>& parent = slots_[step.parent_slot];
+        for (std::size_t p = 0; p < 3; ++p) turn(parent, p, own, p);
+        set_central(own, count);
+        if (step.need >= 2) {
+          // The derivative of the parabola through the three turn rates at its ends: second order, as the centre's.
+          for (std::size_t j = 0; j < count; ++j) {
+            const double before = own.omega[j];
+            const double at = own.omega[kBlock + j];
+            const double after = own.omega[2 * kBlock + j];
+            own.alpha[j] = (-3.0 * before + 4.0 * at - after) / (2.0 * h);
+            own.alpha[2 * kBlock + j] = (3.0 * after - 4.0 * at + before) / (2.0 * h);
+          }
+        }
+      }
+      if (step.output != kNone) emit_states(step, [&](std::size_t j) { return own.turn_at(kBlock + j); }, block, count);
+    }
+  }
+
+  /// A tree robot's state at sample j of the block made by fill.
+  [[nodiscard]] const RigidState& state(std::size_t r, std::size_t j) const { return states_[output_of_[r] * kBlock + j]; }
+
+  /// TreeFrames<true>, for the trees fill does not batch.
+  [[nodiscard]] TreeFrames<true>& scalar() noexcept { return scalar_; }
+
+  /// The frames one sample makes, as TreeFrames<true>::update counts them.
+  [[nodiscard]] std::size_t frames_per_sample() const noexcept { return frames_per_sample_; }
+
+  /// The frames counted so far.
+  [[nodiscard]] std::size_t frames() const noexcept { return batched_ ? frames_made_ : scalar_.frames(); }
+  void count_sample() noexcept { frames_made_ += frames_per_sample_; }
+
+ private:
+  static constexpr std::size_t kNone = static_cast<std::size_t>(-1);
+
+  // Frames at kPoints stencil points by the block's samples (point·kBlock + sample), field by field.
+  template <std::size_t kPoints>
+  struct Lanes {
+    std::array<double, kPoints * kBlock> px{}, py{}, vx{}, vy{}, ax{}, ay{}, omega{}, alpha{}, c{}, s{}, gain{};
+    [[nodiscard]] RigidFrame get(std::size_t i) const {
+      return {px[i], py[i], vx[i], vy[i], ax[i], ay[i], omega[i], alpha[i], c[i], s[i]};
+    }
+    [[nodiscard]] RigidTurn turn_at(std::size_t i) const {
+      return {px[i], py[i], vx[i], vy[i], ax[i], ay[i], omega[i], c[i], s[i], gain[i]};
+    }
+    void put(std::size_t i, const RigidTurn& turn) {
+      px[i] = turn.px;
+      py[i] = turn.py;
+      vx[i] = turn.vx;
+      vy[i] = turn.vy;
+      ax[i] = turn.ax;
+      ay[i] = turn.ay;
+      omega[i] = turn.omega;
+      c[i] = turn.c;
+      s[i] = turn.s;
+      gain[i] = turn.gain;
+    }
+    // The leader's frame: its heading's (cos, sin) the unit tangent, as TreeFrames<true>::geometry's.
+    void put(std::size_t i, const FrameMotion& motion) {
+      put(i, RigidTurn{motion.position.x(), motion.position.y(), motion.velocity.x(), motion.velocity.y(),
+                       motion.acceleration.x(), motion.acceleration.y(), motion.omega, motion.velocity.x(),
+                       motion.velocity.y(), 0.0});
+      alpha[i] = motion.alpha;
+    }
+  };
+
+  // One robot of the tree, in plan order: where its parent's frames are (none: the leader's), where its own go
+  // (none: a leaf), where its states go (none: a follower of the leader, whose state the pass makes).
+  struct Step {
+    std::size_t robot, parent_slot, slot, output;
+    std::uint8_t need;
+    double ox, oy;
+  };
+
+  [[nodiscard]] static double central(double before, double after) { return (after - before) / (2.0 * kTreeStep); }
+
+  // θ'' at s: the central difference of θ' at s ± h.
+  static void set_central(Lanes<3>& own, std::size_t count) {
+    for (std::size_t j = 0; j < count; ++j) own.alpha[kBlock + j] = central(own.omega[j], own.omega[2 * kBlock + j]);
+  }
+
+  // TreeFrames<true>::reference's state from the robot's frame at s (`frame_at(j)`): v = gain·v_leader, ω = v_leader·θ'.
+  template <typename FrameAt>
+  void emit_states(const Step& step, const FrameAt& frame_at, const Block& block, std::size_t count) {
+    RigidState* out = &states_[step.output * kBlock];
+    for (std::size_t j = 0; j < count; ++j) {
+      const RigidTurn frame = frame_at(j);
+      const double v = block.v[j];
+      const double speed = frame.gain * v;
+      const double omega = v * frame.omega;
+      // wheel_speeds' formula.
+      out[j] = {frame.px, frame.py, speed, omega, speed - 0.5 * omega * wheel_base_, speed + 0.5 * omega * wheel_base_};
+    }
+  }
+
+  double wheel_base_;
+  TreeFrames<true> scalar_;
+  bool batched_{false};
+  std::uint8_t leader_need_{0};
+  std::size_t frames_per_sample_{0};
+  std::size_t frames_made_{0};
+  std::vector<Step> steps_;
+  std::vector<std::size_t> output_of_;  // by robot: its states' index, kNone for the leader and its followers
+  std::size_t outputs_{0};
+  std::vector<Lanes<3>> slots_;
+  std::vector<RigidState> states_;  // by output, then sample of the block
+  Lanes<7> leader_;
+  Lanes<4> ends_;  // a follower of the leader at (s − h) ∓ h and (s + h) ∓ h, for θ'' at s ± h
+  std::size_t hint_{0};
 };
 
 PassSampler::~PassSampler() = default;
@@ -649,7 +874,7 @@ PassSampler::PassSampler(const Plan& plan)
     }
   }
   if (std::find(kinds_.begin(), kinds_.end(), Kind::tree) != kinds_.end()) {
-    tree_ = std::make_unique<Tree>(plan.leader, plan.robots, plan.params.robot.wheel_base, spline_);
+    tree_ = std::make_unique<Tree>(plan, spline_);
   }
 }
 
@@ -772,6 +997,7 @@ void PassSampler::fill(std::size_t count, const TimeOf& time_of) {
       out[j].v_right = speed + 0.5 * omega * wheel_base;
     }
   }
+  if (tree_ && tree_->batched()) tree_->fill(plan_.leader, spline_, b, count);
 }
 
 const std::vector<ReferenceState>& PassSampler::at(double t) {
@@ -829,15 +1055,27 @@ const std::vector<ReferenceState>& PassSampler::emit(std::size_t j) {
   leader.acceleration = b.kappa[j] * Eigen::Vector2d(-b.ty[j], b.tx[j]);
   leader.omega = b.kappa[j];
   leader.alpha = b.kappa_rate[j];
-  if (tree_) tree_->update(b.clamped[j]);
+  const bool batched = tree_ && tree_->batched();
+  if (tree_ && batched) tree_->count_sample();
+  if (tree_ && !batched) tree_->scalar().update(b.clamped[j]);
   for (std::size_t r = 1; r < states_.size(); ++r) {
     if (kinds_[r] == Kind::moving) {
       const FrameMotion at = attached_point_motion(
           leader, offset_at_arc(plan_.profile(), plan_.robots[r].schedule, b.s[j]), leader.velocity);
       const GeometryTurn unit = turn_from_geometry(at, leader.velocity, leader.omega);
       put(states_[r], at.position.x(), at.position.y(), unit.gain * v, v * unit.turn);
+    } else if (kinds_[r] == Kind::tree && batched) {
+      const RigidState& tree = tree_->state(r, j);
+      ReferenceState& state = states_[r];
+      state.t = t;
+      state.x = tree.x;
+      state.y = tree.y;
+      state.v = tree.v;
+      state.omega = tree.omega;
+      state.v_left = tree.v_left;
+      state.v_right = tree.v_right;
     } else if (kinds_[r] == Kind::tree) {
-      states_[r] = tree_->reference(r, b.clamped[j]);
+      states_[r] = tree_->scalar().reference(r, b.clamped[j]);
       states_[r].t = t;
     }
   }
