@@ -68,6 +68,11 @@ target_link_libraries(formation_sim PRIVATE hwy::hwy)
 target_include_directories(formation_sim PRIVATE ${PROJECT_SOURCE_DIR}/src/sim)
 target_include_directories(formation_sim SYSTEM PRIVATE ${FORMATION_RANDOM123_INCLUDE_DIR})
 set_source_files_properties(${PROJECT_SOURCE_DIR}/src/sim/world_kernels.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+# A plan pass's tree frames are loops of square roots and selects that only vectorise when std::sqrt need not
+# set errno and a select may evaluate both its sides (nothing reads errno or traps floating-point exceptions);
+# the values are the same; and no a·b + c fused, so that they are on every instruction set its loops are cloned for.
+set_source_files_properties(${PROJECT_SOURCE_DIR}/src/planning/plan.cpp PROPERTIES COMPILE_OPTIONS
+                            "-fno-math-errno;-fno-trapping-math;-ffp-contract=off")
 set(FORMATION_LIBRARY_LAYERS core planning drive localization control sim)
 
 # The whole library for users: every layer up to the simulator. Depends on Eigen, and on OpenMP when found.

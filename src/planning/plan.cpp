@@ -243,17 +243,22 @@ inline RigidTurn rigid_turn(const RigidFrame& frame, double ox, double oy) {
   const double gain = std::sqrt(d1x * d1x + d1y * d1y);
   const bool moving = gain > kPassRestGain;
   const double sign = d1x * frame.c + d1y * frame.s >= 0.0 ? 1.0 : -1.0;
+  // Every value made, then the rest's chosen: selects the compiler turns into blends.
   const double inverse = 1.0 / (moving ? gain : 1.0);
+  const double turn = (d1x * d2y - d1y * d2x) * inverse * inverse;
+  const double c = sign * inverse * d1x;
+  const double s = sign * inverse * d1y;
+  const double signed_gain = sign * gain;
   return {frame.px + ax,
           frame.py + ay,
           d1x,
           d1y,
           d2x,
           d2y,
-          moving ? (d1x * d2y - d1y * d2x) * inverse * inverse : w,
-          moving ? sign * inverse * d1x : frame.c,
-          moving ? sign * inverse * d1y : frame.s,
-          moving ? sign * gain : 0.0};
+          moving ? turn : w,
+          moving ? c : frame.c,
+          moving ? s : frame.s,
+          moving ? signed_gain : 0.0};
 }
 
 // Every robot's frame along the leader's arc length s (rates per metre of s, see at_speed) in a tree of
@@ -712,7 +717,7 @@ class PassSampler::Tree {
     }
     for (const Step& step : steps_) {
       const auto turn = [&](const auto& in, std::size_t from, auto& out, std::size_t to) {
-        for (std::size_t j = 0; j < count; ++j) out.put(to * kBlock + j, rigid_turn(in.get(from * kBlock + j), step.ox, step.oy));
+        turn_lanes(&in, from, &out, to, count, step.ox, step.oy);
       };
       if (step.slot == kNone) {
         // A leaf: its state from its parent's frame at s.
@@ -807,6 +812,14 @@ class PassSampler::Tree {
   };
 
   [[nodiscard]] static double central(double before, double after) { return (after - before) / (2.0 * kTreeStep); }
+
+  // rigid_turn at each sample of one stencil point; the lanes do not overlap, so that the loop is vectorised,
+  // as wide as the processor found at run time allows (plan.cpp fuses no a·b + c: the same bits on each).
+  template <std::size_t kIn, std::size_t kOut>
+  [[gnu::target_clones("avx512f", "avx2", "default")]] static void turn_lanes(const Lanes<kIn>* __restrict in, std::size_t from, Lanes<kOut>* __restrict out, std::size_t to,
+                         std::size_t count, double ox, double oy) {
+    for (std::size_t j = 0; j < count; ++j) out->put(to * kBlock + j, rigid_turn(in->get(from * kBlock + j), ox, oy));
+  }
 
   // θ'' at s: the central difference of θ' at s ± h.
   static void set_central(Lanes<3>& own, std::size_t count) {
