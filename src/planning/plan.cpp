@@ -654,7 +654,7 @@ const std::vector<ReferenceState>& PlanSampler::at(double t) {
 // needs two, whatever its depth. Other trees are sampled by TreeFrames<true>, one sample at a time.
 class PassSampler::Tree {
  public:
-  Tree(const Plan& plan, const ArcLengthSpline& spline)
+  Tree(const Plan& plan, const ArcLengthSpline& spline, bool blocks)
       : wheel_base_(plan.params.robot.wheel_base), scalar_(plan.leader, plan.robots, wheel_base_, spline) {
     const std::vector<RobotPlan>& robots = plan.robots;
     const std::size_t count = robots.size();
@@ -667,7 +667,7 @@ class PassSampler::Tree {
     }
     std::vector<std::size_t> last_child(count, 0);
     for (std::size_t r = 1; r < count; ++r) last_child[parent_of(r)] = r;
-    batched_ = true;
+    batched_ = blocks;
     std::uint8_t leader_need = 0;
     frames_per_sample_ = 0;
     for (std::size_t r = 1; r < count; ++r) {
@@ -860,7 +860,7 @@ PassSampler::~PassSampler() = default;
 
 std::size_t PassSampler::frames() const noexcept { return tree_ ? tree_->frames() : 0; }
 
-PassSampler::PassSampler(const Plan& plan)
+PassSampler::PassSampler(const Plan& plan, bool block_trees)
     : plan_(plan), spline_(plan.leader.arc()), states_(plan.robots.size()), kinds_(plan.robots.size(), Kind::rigid) {
   for (std::size_t r = 1; r < plan.robots.size(); ++r) {
     const RobotPlan& robot = plan.robots[r];
@@ -887,7 +887,7 @@ PassSampler::PassSampler(const Plan& plan)
     }
   }
   if (std::find(kinds_.begin(), kinds_.end(), Kind::tree) != kinds_.end()) {
-    tree_ = std::make_unique<Tree>(plan, spline_);
+    tree_ = std::make_unique<Tree>(plan, spline_, block_trees);
   }
 }
 

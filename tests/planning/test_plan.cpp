@@ -1262,6 +1262,44 @@ TEST(PassSampler, AgreesWithPlanSamplerOnRandomTreesAndPaths) {
   }
 }
 
+// A tree's frames made for blocks of 16 samples (PassSampler's lanes, vectorised) against one sample at a time
+// (TreeFrames): the same formulas, so the same bits, on random trees up to 12 deep on random paths, whose
+// robots' frames are kept while other branches reuse slots. The frames counted are the same.
+TEST(PassSampler, TreeBlocksEqualOneSampleAtATimeToTheBit) {
+  std::mt19937 random(20261226);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int trial = 0; trial < 10; ++trial) {
+    PlanningParams params = default_params();
+    params.leader.path = std::array{PathKind::cubic, PathKind::hermite, PathKind::quintic}[trial % 3];
+    params.leader.goal = {40.0 + 40.0 * unit(random), -20.0 + 40.0 * unit(random), deg_to_rad(-50.0 + 100.0 * unit(random))};
+    if (params.leader.path != PathKind::cubic) {
+      params.leader.waypoints = {{0.5 * params.leader.goal.x, params.leader.goal.y + 10.0 * (unit(random) - 0.5),
+                                  std::nullopt}};
+    }
+    params.formation.shape = FormationShape::custom;
+    const std::size_t depth = trial % 2 == 0 ? 12 : 1 + static_cast<std::size_t>(trial % 4);
+    params.formation.followers = test_support::random_tree(random, 3 + static_cast<std::size_t>(trial % 9), depth, 4.0);
+    const Plan plan = make_plan(params);
+    PassSampler blocks(plan);
+    PassSampler single(plan, false);
+    for (std::size_t k = 0; k < plan.times.size(); ++k) {
+      const std::vector<ReferenceState>& got = blocks.sample(k);
+      const std::vector<ReferenceState>& want = single.sample(k);
+      for (std::size_t r = 0; r < plan.robots.size(); ++r) {
+        const auto where = [&] {
+          return "trial " + std::to_string(trial) + ", " + plan.robots[r].name + " at t = " + format_value(want[r].t);
+        };
+        ASSERT_TRUE(same_bits(got[r].t, want[r].t) && same_bits(got[r].x, want[r].x) &&
+                    same_bits(got[r].y, want[r].y) && same_bits(got[r].v, want[r].v) &&
+                    same_bits(got[r].omega, want[r].omega) && same_bits(got[r].v_left, want[r].v_left) &&
+                    same_bits(got[r].v_right, want[r].v_right))
+            << where();
+      }
+    }
+    EXPECT_EQ(blocks.frames(), single.frames()) << trial;
+  }
+}
+
 TEST(PaperVelocityAt, EqualsTheTableOfEverySample) {
   for (const auto& [label, params] : function_formations()) {
     const Plan plan = make_plan(params);

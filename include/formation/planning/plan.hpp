@@ -201,7 +201,9 @@ class PlanSampler {
 /// by make_plan's passes that lower no time-scaling limits, whose limits become the plan.
 class PassSampler {
  public:
-  explicit PassSampler(const Plan& plan);
+  /// `block_trees`: a tree of followers whose robots keep constant offsets is made for a block of samples at
+  /// once (the same bits); false makes it one sample at a time, what the blocks are tested against.
+  explicit PassSampler(const Plan& plan, bool block_trees = true);
   PassSampler(Plan&&) = delete;  // it keeps a reference
   ~PassSampler();
 
