@@ -612,7 +612,19 @@ PlanSampler::PlanSampler(const Plan& plan) : plan_(plan), cursor_(plan.leader.ar
   if (tree) tree_ = std::make_unique<Tree>(plan.leader, plan.robots, plan.params.robot.wheel_base);
 }
 
+bool PlanSampler::parent_frames(std::vector<FrameMotion>& frames) const {
+  // Beyond the duration at(t) makes the frames at the plan's end, where parent_frames_at's are at rest.
+  if (!tree_ || !(last_t_ >= 0.0 && last_t_ <= plan_.leader.duration())) return false;
+  frames.assign(plan_.robots.size(), FrameMotion{});
+  for (std::size_t r = 1; r < plan_.robots.size(); ++r) {
+    const std::size_t parent = plan_.robots[r].parent_index.value_or(0);
+    frames[parent] = tree_->motion(parent);
+  }
+  return true;
+}
+
 const std::vector<ReferenceState>& PlanSampler::at(double t) {
+  last_t_ = t;
   const double duration = plan_.leader.duration();
   const double clamped = std::clamp(t, 0.0, duration);
   const LeaderSample sample = plan_.leader.sample_at(clamped, cursor_);

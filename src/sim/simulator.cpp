@@ -78,13 +78,14 @@ std::vector<std::string> robot_names(const Plan& plan) {
 }
 
 // One robot of the plan as its agent reads it, with the frames of every robot that has followers made
-// once per ranging step for all of them (parent_frames_at): asked robot by robot, a deep chain's frames
-// would each be made again from the leader down.
+// once per ranging step for all of them: asked robot by robot, a deep chain's frames would each be made
+// again from the leader down. A tree's are those the step's planned references were made from (`sampler`
+// at t), read into one array, rather than made a second time (parent_frames_at).
 class SharedFrames {
  public:
   explicit SharedFrames(const Plan& plan) : plan_(plan) {}
-  void update(double t) {
-    frames_ = parent_frames_at(plan_, t);
+  void update(double t, const PlanSampler& sampler) {
+    if (!sampler.parent_frames(frames_)) frames_ = parent_frames_at(plan_, t);
     time_ = t;
   }
   [[nodiscard]] FrameMotion at(std::size_t robot, double t) const {
@@ -209,7 +210,7 @@ class ClosedLoop {
   // Every agent's command, parents before their children: a parent broadcasts what it just decided.
   void act(double t, bool ranging) {
     const std::vector<ReferenceState>& planned = sampler_.at(t);
-    if (ranging) frames_.update(t);
+    if (ranging) frames_.update(t, sampler_);
     for (const std::vector<std::size_t>& level : levels_) {
       for_each_robot(level.size(), parallel_ && level.size() >= kParallelFrom, team_, [&](std::size_t j) {
         const std::size_t i = level[j];

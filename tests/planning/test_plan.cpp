@@ -1300,6 +1300,43 @@ TEST(PassSampler, TreeBlocksEqualOneSampleAtATimeToTheBit) {
   }
 }
 
+// The frames a PlanSampler made its references from are parent_frames_at's, to the bit, within the plan's
+// duration; outside it (and for a formation with no follower of a follower) it has none to give.
+TEST(PlanSampler, ParentFramesAreParentFramesAtToTheBit) {
+  std::mt19937 random(20261227);
+  for (int trial = 0; trial < 6; ++trial) {
+    PlanningParams params = default_params();
+    params.formation.shape = FormationShape::custom;
+    params.formation.followers = test_support::random_tree(random, 3 + static_cast<std::size_t>(trial), 1 + trial % 4, 4.0);
+    const Plan plan = make_plan(params);
+    const bool tree = std::any_of(plan.robots.begin(), plan.robots.end(),
+                                  [](const RobotPlan& robot) { return robot.parent_index.value_or(0) != 0; });
+    PlanSampler sampler(plan);
+    std::vector<FrameMotion> frames;
+    EXPECT_FALSE(sampler.parent_frames(frames)) << "before any time, trial " << trial;
+    const double duration = plan.leader.duration();
+    for (const double t : {0.0, 0.37 * duration, duration, duration + 1.0}) {
+      static_cast<void>(sampler.at(t));
+      const bool made = sampler.parent_frames(frames);
+      ASSERT_EQ(made, tree && t <= duration) << "trial " << trial << " at t = " << t;
+      if (!made) continue;
+      const std::vector<FrameMotion> want = parent_frames_at(plan, t);
+      ASSERT_EQ(frames.size(), want.size());
+      for (std::size_t r = 0; r < want.size(); ++r) {
+        const auto bits = [](const FrameMotion& m) {
+          return std::array{m.position.x(), m.position.y(), m.velocity.x(), m.velocity.y(), m.acceleration.x(),
+                            m.acceleration.y(), m.heading, m.omega, m.alpha};
+        };
+        const auto got_bits = bits(frames[r]);
+        const auto want_bits = bits(want[r]);
+        for (std::size_t i = 0; i < got_bits.size(); ++i) {
+          ASSERT_TRUE(same_bits(got_bits[i], want_bits[i])) << "trial " << trial << ", robot " << r << ", field " << i;
+        }
+      }
+    }
+  }
+}
+
 TEST(PaperVelocityAt, EqualsTheTableOfEverySample) {
   for (const auto& [label, params] : function_formations()) {
     const Plan plan = make_plan(params);

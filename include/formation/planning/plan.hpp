@@ -183,12 +183,17 @@ class PlanSampler {
   /// The frames of followers' trees computed by every call so far (tree_frames_per_sample per call).
   [[nodiscard]] std::size_t frames() const noexcept;
 
+  /// parent_frames_at(plan, t) at the t of the last at(t), read off the frames that call made, when
+  /// 0 ≤ t ≤ the plan's duration and some follower follows a follower; false (and `frames` untouched) otherwise.
+  [[nodiscard]] bool parent_frames(std::vector<FrameMotion>& frames) const;
+
  private:
   class Tree;  // the frames of a tree's robots at one time, made once each
   const Plan& plan_;
   ArcLengthCursor cursor_;  // the leader's inversion, warm-started from the previous time
   std::vector<ReferenceState> references_;
   std::unique_ptr<Tree> tree_;  // none for a formation whose followers all follow the leader
+  double last_t_{-1.0};         // of the last at(t); none yet
 };
 
 /// What a plan pass (feasibility, closest approach, clearance) reads of every robot at one time after another:
