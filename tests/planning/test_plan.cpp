@@ -1262,6 +1262,81 @@ TEST(PassSampler, AgreesWithPlanSamplerOnRandomTreesAndPaths) {
   }
 }
 
+// A tree's frames made for blocks of 16 samples (PassSampler's lanes, vectorised) against one sample at a time
+// (TreeFrames): the same formulas, so the same bits, on random trees up to 12 deep on random paths, whose
+// robots' frames are kept while other branches reuse slots. The frames counted are the same.
+TEST(PassSampler, TreeBlocksEqualOneSampleAtATimeToTheBit) {
+  std::mt19937 random(20261226);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int trial = 0; trial < 10; ++trial) {
+    PlanningParams params = default_params();
+    params.leader.path = std::array{PathKind::cubic, PathKind::hermite, PathKind::quintic}[trial % 3];
+    params.leader.goal = {40.0 + 40.0 * unit(random), -20.0 + 40.0 * unit(random), deg_to_rad(-50.0 + 100.0 * unit(random))};
+    if (params.leader.path != PathKind::cubic) {
+      params.leader.waypoints = {{0.5 * params.leader.goal.x, params.leader.goal.y + 10.0 * (unit(random) - 0.5),
+                                  std::nullopt}};
+    }
+    params.formation.shape = FormationShape::custom;
+    const std::size_t depth = trial % 2 == 0 ? 12 : 1 + static_cast<std::size_t>(trial % 4);
+    params.formation.followers = test_support::random_tree(random, 3 + static_cast<std::size_t>(trial % 9), depth, 4.0);
+    const Plan plan = make_plan(params);
+    PassSampler blocks(plan);
+    PassSampler single(plan, false);
+    for (std::size_t k = 0; k < plan.times.size(); ++k) {
+      const std::vector<ReferenceState>& got = blocks.sample(k);
+      const std::vector<ReferenceState>& want = single.sample(k);
+      for (std::size_t r = 0; r < plan.robots.size(); ++r) {
+        const auto where = [&] {
+          return "trial " + std::to_string(trial) + ", " + plan.robots[r].name + " at t = " + format_value(want[r].t);
+        };
+        ASSERT_TRUE(same_bits(got[r].t, want[r].t) && same_bits(got[r].x, want[r].x) &&
+                    same_bits(got[r].y, want[r].y) && same_bits(got[r].v, want[r].v) &&
+                    same_bits(got[r].omega, want[r].omega) && same_bits(got[r].v_left, want[r].v_left) &&
+                    same_bits(got[r].v_right, want[r].v_right))
+            << where();
+      }
+    }
+    EXPECT_EQ(blocks.frames(), single.frames()) << trial;
+  }
+}
+
+// The frames a PlanSampler made its references from are parent_frames_at's, to the bit, within the plan's
+// duration; outside it (and for a formation with no follower of a follower) it has none to give.
+TEST(PlanSampler, ParentFramesAreParentFramesAtToTheBit) {
+  std::mt19937 random(20261227);
+  for (int trial = 0; trial < 6; ++trial) {
+    PlanningParams params = default_params();
+    params.formation.shape = FormationShape::custom;
+    params.formation.followers = test_support::random_tree(random, 3 + static_cast<std::size_t>(trial), 1 + trial % 4, 4.0);
+    const Plan plan = make_plan(params);
+    const bool tree = std::any_of(plan.robots.begin(), plan.robots.end(),
+                                  [](const RobotPlan& robot) { return robot.parent_index.value_or(0) != 0; });
+    PlanSampler sampler(plan);
+    std::vector<FrameMotion> frames;
+    EXPECT_FALSE(sampler.parent_frames(frames)) << "before any time, trial " << trial;
+    const double duration = plan.leader.duration();
+    for (const double t : {0.0, 0.37 * duration, duration, duration + 1.0}) {
+      static_cast<void>(sampler.at(t));
+      const bool made = sampler.parent_frames(frames);
+      ASSERT_EQ(made, tree && t <= duration) << "trial " << trial << " at t = " << t;
+      if (!made) continue;
+      const std::vector<FrameMotion> want = parent_frames_at(plan, t);
+      ASSERT_EQ(frames.size(), want.size());
+      for (std::size_t r = 0; r < want.size(); ++r) {
+        const auto bits = [](const FrameMotion& m) {
+          return std::array{m.position.x(), m.position.y(), m.velocity.x(), m.velocity.y(), m.acceleration.x(),
+                            m.acceleration.y(), m.heading, m.omega, m.alpha};
+        };
+        const auto got_bits = bits(frames[r]);
+        const auto want_bits = bits(want[r]);
+        for (std::size_t i = 0; i < got_bits.size(); ++i) {
+          ASSERT_TRUE(same_bits(got_bits[i], want_bits[i])) << "trial " << trial << ", robot " << r << ", field " << i;
+        }
+      }
+    }
+  }
+}
+
 TEST(PaperVelocityAt, EqualsTheTableOfEverySample) {
   for (const auto& [label, params] : function_formations()) {
     const Plan plan = make_plan(params);
