@@ -1,13 +1,18 @@
 #include "formation/control/frame_broadcast.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 
 #include "formation/core/angles.hpp"
 
 namespace formation {
 
-FrameMotion extrapolate(const FrameBroadcast& state, double t) {
+namespace {
+// extrapolate() and the unit tangent of its heading. A straight frame's mean heading is its heading, to the
+// bit: then one (cos, sin) serves both.
+FrameMotion extrapolate(const FrameBroadcast& state, double t, Eigen::Vector2d& tangent) {
   const double tau = std::max(0.0, t - state.t);
   FrameMotion frame;
   const double v = state.v + state.accel * tau;
@@ -20,18 +25,26 @@ FrameMotion extrapolate(const FrameBroadcast& state, double t) {
   const double chord = sinc(half_turn);
   const double mean_heading = state.pose.heading + half_turn;
   const double distance = (state.v * tau + 0.5 * state.accel * tau * tau) * chord;
-  frame.position = Eigen::Vector2d(state.pose.x, state.pose.y) +
-                   distance * Eigen::Vector2d(std::cos(mean_heading), std::sin(mean_heading));
-  const Eigen::Vector2d tangent(std::cos(frame.heading), std::sin(frame.heading));
+  tangent = {std::cos(frame.heading), std::sin(frame.heading)};
+  const Eigen::Vector2d along = std::bit_cast<std::uint64_t>(mean_heading) == std::bit_cast<std::uint64_t>(frame.heading)
+                                    ? tangent
+                                    : Eigen::Vector2d(std::cos(mean_heading), std::sin(mean_heading));
+  frame.position = Eigen::Vector2d(state.pose.x, state.pose.y) + distance * along;
   frame.velocity = v * tangent;
   frame.acceleration = state.accel * tangent + v * frame.omega * Eigen::Vector2d(-tangent.y(), tangent.x());
   return frame;
+}
+}  // namespace
+
+FrameMotion extrapolate(const FrameBroadcast& state, double t) {
+  Eigen::Vector2d tangent;
+  return extrapolate(state, t, tangent);
 }
 
 GapExtrapolation extrapolate_over_gap(const FrameBroadcast& state, double t, double horizon, double max_accel) {
   GapExtrapolation result;
   if (t - state.t <= horizon) {
-    result.frame = extrapolate(state, t);
+    result.frame = extrapolate(state, t, result.tangent);
     return result;
   }
   const FrameMotion edge = extrapolate(state, state.t + horizon);
@@ -40,7 +53,7 @@ GapExtrapolation extrapolate_over_gap(const FrameBroadcast& state, double t, dou
   held.pose = {edge.position.x(), edge.position.y(), edge.heading};
   held.v = state.v + state.accel * horizon;
   held.omega = edge.omega;
-  result.frame = extrapolate(held, t);
+  result.frame = extrapolate(held, t, result.tangent);
   result.gap = (t - state.t) - horizon;  // > 0 whenever this branch is taken, unlike t − held.t
   result.uncertainty = 0.5 * max_accel * result.gap * result.gap;
   return result;

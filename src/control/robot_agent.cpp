@@ -1,7 +1,9 @@
 #include "formation/control/robot_agent.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <utility>
 
@@ -261,7 +263,24 @@ void RobotAgent::track_gap(const GapExtrapolation& carried, double elapsed) noex
   gaps_.max_uncertainty_m = std::max(gaps_.max_uncertainty_m, carried.uncertainty);
 }
 
-AgentOutput RobotAgent::act(double t) {
+std::optional<RobotAgent::ParentMotion> RobotAgent::parent_motion(double t) const {
+  if (!is_follower() || !parent_state_) return std::nullopt;
+  ParentMotion motion{*parent_state_, t, 1.5 / params_.uwb.rate, params_.control.max_decel, {}};
+  motion.carried = extrapolate_over_gap(motion.state, t, motion.horizon, motion.max_accel);
+  return motion;
+}
+
+namespace {
+// Doubles compared by their bits: a sibling's motion stands in only for the very same inputs.
+bool same_bits(double a, double b) noexcept { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
+bool same_bits(const FrameBroadcast& a, const FrameBroadcast& b) noexcept {
+  return same_bits(a.t, b.t) && same_bits(a.pose.x, b.pose.x) && same_bits(a.pose.y, b.pose.y) &&
+         same_bits(a.pose.heading, b.pose.heading) && same_bits(a.v, b.v) && same_bits(a.omega, b.omega) &&
+         same_bits(a.accel, b.accel) && same_bits(a.alpha, b.alpha);
+}
+}  // namespace
+
+AgentOutput RobotAgent::act(double t, const std::optional<ParentMotion>& sibling) {
   const double elapsed = std::max(0.0, t - last_step_time_);
   last_step_time_ = t;
   if (is_follower() && parent_state_ && t - last_parent_time_ > params_.control.parent_timeout) {
@@ -276,12 +295,17 @@ AgentOutput RobotAgent::act(double t) {
     output.reference = last_reference_;
     output.status = AgentStatus::waiting_for_parent;
   } else {
+    const double horizon = 1.5 / params_.uwb.rate;
+    const bool shared = sibling && same_bits(sibling->t, t) && same_bits(sibling->horizon, horizon) &&
+                        same_bits(sibling->max_accel, params_.control.max_decel) &&
+                        same_bits(sibling->state, *parent_state_);
     const GapExtrapolation carried =
-        extrapolate_over_gap(*parent_state_, t, 1.5 / params_.uwb.rate, params_.control.max_decel);
+        shared ? sibling->carried : extrapolate_over_gap(*parent_state_, t, horizon, params_.control.max_decel);
     track_gap(carried, elapsed);
-    output.reference = parent_offset_->constant()
-                           ? follower_reference(t, carried.frame, parent_offset_->initial(), params_.wheel_base)
-                           : follower_reference(t, carried.frame, parent_offset_->at(t), params_.wheel_base);
+    output.reference =
+        parent_offset_->constant()
+            ? follower_reference(t, carried.frame, parent_offset_->initial(), carried.tangent, params_.wheel_base)
+            : follower_reference(t, carried.frame, parent_offset_->at(t), carried.tangent, params_.wheel_base);
     output.status = AgentStatus::tracking;
   }
   const bool pursuing =

@@ -60,11 +60,15 @@ FrameMotion attached_point_motion(const FrameMotion& frame, const OffsetMotion& 
 
 ReferenceState reference_from_motion(double t, const FrameMotion& point, double forward_heading, double rest_omega,
                                      double wheel_base) {
+  return reference_from_motion(t, point, forward_heading, heading_vector(forward_heading), rest_omega, wheel_base);
+}
+
+ReferenceState reference_from_motion(double t, const FrameMotion& point, double forward_heading,
+                                     const Eigen::Vector2d& forward, double rest_omega, double wheel_base) {
   // A moving point's time derivatives are its geometry at unit speed; only the standstill differs.
   if (point.velocity.norm() > kRestSpeed) {
-    return reference_from_geometry(t, point, forward_heading, rest_omega, 1.0, 0.0, wheel_base);
+    return reference_from_geometry(t, point, forward_heading, forward, rest_omega, 1.0, 0.0, wheel_base);
   }
-  const Eigen::Vector2d forward(std::cos(forward_heading), std::sin(forward_heading));
   const Eigen::Vector2d& a = point.acceleration;
   const bool starting = a.norm() > kRestSpeed;
   const double sign = (!starting || a.dot(forward) >= 0.0) ? 1.0 : -1.0;
@@ -149,13 +153,24 @@ std::vector<PaperVelocity> paper_follower_velocities(const std::vector<Eigen::Ve
 
 ReferenceState follower_reference(double t, const FrameMotion& parent, const Eigen::Vector2d& offset,
                                   double wheel_base) {
-  return reference_from_motion(t, attached_point_motion(parent, offset), parent.heading, parent.omega, wheel_base);
+  return follower_reference(t, parent, offset, heading_vector(parent.heading), wheel_base);
 }
 
 ReferenceState follower_reference(double t, const FrameMotion& parent, const OffsetMotion& offset,
                                   double wheel_base) {
-  return reference_from_motion(t, attached_point_motion(parent, offset, heading_vector(parent.heading)),
-                               parent.heading, parent.omega, wheel_base);
+  return follower_reference(t, parent, offset, heading_vector(parent.heading), wheel_base);
+}
+
+ReferenceState follower_reference(double t, const FrameMotion& parent, const Eigen::Vector2d& offset,
+                                  const Eigen::Vector2d& heading, double wheel_base) {
+  return reference_from_motion(t, attached_point_motion(parent, offset, heading), parent.heading, heading,
+                               parent.omega, wheel_base);
+}
+
+ReferenceState follower_reference(double t, const FrameMotion& parent, const OffsetMotion& offset,
+                                  const Eigen::Vector2d& heading, double wheel_base) {
+  return reference_from_motion(t, attached_point_motion(parent, offset, heading), parent.heading, heading,
+                               parent.omega, wheel_base);
 }
 
 }  // namespace formation

@@ -124,6 +124,8 @@ class ClosedLoop {
         period_(ranging_period(scenario)),
         levels_(levels_of(plan)),
         children_(plan.robots.size()),
+        parents_(plan.robots.size()),
+        parent_motion_(plan.robots.size()),
         silent_from_(silent_from(scenario, plan)),
         parallel_(plan.robots.size() >= kParallelFrom),
 #ifdef FORMATION_HAVE_OPENMP
@@ -152,7 +154,8 @@ class ClosedLoop {
       references_.emplace_back(plan, i, frames_);
       const std::optional<OffsetSchedule> offset = i == 0 ? std::nullopt : std::optional(plan.robots[i].offsets());
       agents_.emplace_back(agent_params, names_[i], references_[i], starts_[i], offset);
-      if (const std::optional<std::size_t> parent = plan.parent_of(i)) children_[*parent].push_back(i);
+      parents_[i] = plan.parent_of(i);
+      if (parents_[i]) children_[*parents_[i]].push_back(i);
     }
   }
 
@@ -213,11 +216,15 @@ class ClosedLoop {
     for (const std::vector<std::size_t>& level : levels_) {
       for_each_robot(level.size(), parallel_ && level.size() >= kParallelFrom, team_, [&](std::size_t j) {
         const std::size_t i = level[j];
-        const AgentOutput output = agents_[i].act(t);
+        const AgentOutput output = agents_[i].act(t, parents_[i] ? parent_motion_[*parents_[i]] : std::nullopt);
         world_.set_command(i, output.command);
-        if (ranging && !children_[i].empty() && t < silent_from_[i]) {
-          const FrameBroadcast state = agents_[i].broadcast(t);
-          for (const std::size_t child : children_[i]) static_cast<void>(agents_[child].on_parent_state(state));
+        if (!children_[i].empty()) {
+          if (ranging && t < silent_from_[i]) {
+            const FrameBroadcast state = agents_[i].broadcast(t);
+            for (const std::size_t child : children_[i]) static_cast<void>(agents_[child].on_parent_state(state));
+          }
+          // Its followers' extrapolation of its state, made once for all of them (each checks it is theirs).
+          parent_motion_[i] = agents_[children_[i].front()].parent_motion(t);
         }
         const RobotBody body = world_.body(i);
         samples_[i] = {planned[i],
@@ -263,6 +270,8 @@ class ClosedLoop {
   std::size_t period_;
   std::vector<std::vector<std::size_t>> levels_;
   std::vector<std::vector<std::size_t>> children_;
+  std::vector<std::optional<std::size_t>> parents_;
+  std::vector<std::optional<RobotAgent::ParentMotion>> parent_motion_;  // by parent, for its followers' act
   std::vector<double> silent_from_;  // s: when each robot's radio stops sending
   bool parallel_;
   int team_;

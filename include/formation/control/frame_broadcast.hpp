@@ -26,6 +26,7 @@ struct FrameBroadcast {
 /// `horizon` after it.
 struct GapExtrapolation {
   FrameMotion frame;
+  Eigen::Vector2d tangent{1.0, 0.0};  ///< (cos, sin) of frame.heading, made once for every follower of the frame
   double gap{0.0};          ///< s by which t is beyond the horizon (0: no gap)
   double uncertainty{0.0};  ///< m: ½·max_accel·gap², how far a parent that changed its speed by up to
                             ///< max_accel at the horizon would be from frame.position

@@ -70,8 +70,23 @@ class RobotAgent {
   /// encoder reading and σ.
   [[nodiscard]] NeighborState neighbor_state(double t) const noexcept;
 
+  /// A follower's parent carried forward to time t, as act(t) reads it: its newest broadcast, extrapolated
+  /// over `horizon` (1.5 broadcast periods) with `max_accel` (control.max_decel) beyond it.
+  struct ParentMotion {
+    FrameBroadcast state;
+    double t{0.0};
+    double horizon{0.0};
+    double max_accel{0.0};
+    GapExtrapolation carried;  ///< extrapolate_over_gap(state, t, horizon, max_accel)
+  };
+  /// What act(t) would carry its parent's state to t with; nothing before the first broadcast or for the leader.
+  [[nodiscard]] std::optional<ParentMotion> parent_motion(double t) const;
+
   /// What the robot does at time t: its command, the reference it tracks and its status. Never throws.
-  [[nodiscard]] AgentOutput act(double t);
+  /// `sibling`, another follower's parent_motion(t), is used when it was made from the same broadcast (to the
+  /// bit) with the same horizon and acceleration, so that a parent's followers extrapolate it once; otherwise
+  /// the agent makes its own. Either way the output is the same.
+  [[nodiscard]] AgentOutput act(double t, const std::optional<ParentMotion>& sibling = std::nullopt);
 
   /// This robot's broadcast for its own followers.
   [[nodiscard]] FrameBroadcast broadcast(double t) const;

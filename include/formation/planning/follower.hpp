@@ -46,6 +46,10 @@ struct OffsetMotion {
 /// direction the point is about to move in, and ω falls back to `rest_omega`.
 [[nodiscard]] ReferenceState reference_from_motion(double t, const FrameMotion& point, double forward_heading,
                                                    double rest_omega, double wheel_base);
+/// The same with `forward` = heading_vector(forward_heading) given.
+[[nodiscard]] ReferenceState reference_from_motion(double t, const FrameMotion& point, double forward_heading,
+                                                   const Eigen::Vector2d& forward, double rest_omega,
+                                                   double wheel_base);
 
 /// The same reference from the point's geometry along the leader's arc length s (`point.velocity` =
 /// dp/ds, `point.acceleration` = d²p/ds²) while the leader moves at v ≥ 0 with acceleration a: v_f = ±v·|p'|,
@@ -84,5 +88,11 @@ struct GeometryTurn {
 /// The same at a moving offset: its rate and acceleration enter the follower's velocity and acceleration.
 [[nodiscard]] ReferenceState follower_reference(double t, const FrameMotion& parent, const OffsetMotion& offset,
                                                 double wheel_base);
+/// Both with `heading` = heading_vector(parent.heading) given, the one (cos, sin) that all the parent's
+/// followers share: the same values, to the bit.
+[[nodiscard]] ReferenceState follower_reference(double t, const FrameMotion& parent, const Eigen::Vector2d& offset,
+                                                const Eigen::Vector2d& heading, double wheel_base);
+[[nodiscard]] ReferenceState follower_reference(double t, const FrameMotion& parent, const OffsetMotion& offset,
+                                                const Eigen::Vector2d& heading, double wheel_base);
 
 }  // namespace formation
