@@ -104,12 +104,6 @@ StepResponseSet wheel_step_responses(const Scenario& scenario) {
           run(WheelControlMode::feedforward_only, StepKind::angular, kTurnRate)};
 }
 
-void RunMetrics::Accumulator::add(double error) {
-  sum_squares += error * error;
-  max = std::max(max, std::abs(error));
-  ++count;
-}
-
 double RunMetrics::Accumulator::rms() const {
   return count ? std::sqrt(sum_squares / static_cast<double>(count)) : 0.0;
 }
@@ -223,7 +217,9 @@ void RunMetrics::watch_safety(double t, const std::vector<RobotSample>& robots) 
       safety_.max_dv_mps = std::max(safety_.max_dv_mps, std::abs(s.safety_change.v));
       safety_.max_domega_radps = std::max(safety_.max_domega_radps, std::abs(s.safety_change.omega));
     }
-    // Held as the agents judge it (RobotAgent, HoldClock), on the true pose.
+    // Held as the agents judge it (RobotAgent, HoldClock), on the true pose. A clock that is not running
+    // starts only on a filtered step: the others leave it as it is, whatever the distance.
+    if (s.safety == SafetyAction::none && !holds_[i].since) continue;
     const double error = std::hypot(s.truth.x - s.reference.x, s.truth.y - s.reference.y);
     HoldClock& hold = holds_[i];
     const std::optional<double> before = hold.since;

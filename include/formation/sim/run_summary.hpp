@@ -2,6 +2,8 @@
 // The measured quality of a run (the paper's Fig. 7, 8, 10–15): tracking, localization, formation
 // distances, velocity errors, wheel step responses and fault recovery.
 
+#include <algorithm>
+#include <cmath>
 #include <map>
 #include <optional>
 #include <string>
@@ -178,7 +180,12 @@ class RunMetrics final : public RunObserver {
     double sum_squares{0.0};
     double max{0.0};
     std::size_t count{0};
-    void add(double error);
+    // Inline: a run adds six per robot and one or two per pair at every step.
+    void add(double error) {
+      sum_squares += error * error;
+      max = std::max(max, std::abs(error));
+      ++count;
+    }
     [[nodiscard]] double rms() const;
   };
   struct RobotErrors {
