@@ -280,7 +280,7 @@ bool same_bits(const FrameBroadcast& a, const FrameBroadcast& b) noexcept {
 }
 }  // namespace
 
-AgentOutput RobotAgent::act(double t, const std::optional<ParentMotion>& sibling) {
+AgentOutput RobotAgent::act(double t, const ParentMotion* sibling) {
   const double elapsed = std::max(0.0, t - last_step_time_);
   last_step_time_ = t;
   if (is_follower() && parent_state_ && t - last_parent_time_ > params_.control.parent_timeout) {
@@ -296,7 +296,7 @@ AgentOutput RobotAgent::act(double t, const std::optional<ParentMotion>& sibling
     output.status = AgentStatus::waiting_for_parent;
   } else {
     const double horizon = 1.5 / params_.uwb.rate;
-    const bool shared = sibling && same_bits(sibling->t, t) && same_bits(sibling->horizon, horizon) &&
+    const bool shared = sibling != nullptr && same_bits(sibling->t, t) && same_bits(sibling->horizon, horizon) &&
                         same_bits(sibling->max_accel, params_.control.max_decel) &&
                         same_bits(sibling->state, *parent_state_);
     const GapExtrapolation carried =

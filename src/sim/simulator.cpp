@@ -195,7 +195,7 @@ class ClosedLoop {
         world_.ranges(begin, end, t, std::span(ranges_).subspan(begin, end - begin));
         for (std::size_t i = begin; i < end; ++i) {
           const UwbStatus status = agents_[i].on_ranges(ranges_[i]);
-          const Pose2 truth = world_.body(i).pose;
+          const Pose2 truth = world_.motion(i).pose;
           fixes_[i] = {t, status, agents_[i].last_fix().position, {truth.x, truth.y}};
         }
       });
@@ -216,7 +216,8 @@ class ClosedLoop {
     for (const std::vector<std::size_t>& level : levels_) {
       for_each_robot(level.size(), parallel_ && level.size() >= kParallelFrom, team_, [&](std::size_t j) {
         const std::size_t i = level[j];
-        const AgentOutput output = agents_[i].act(t, parents_[i] ? parent_motion_[*parents_[i]] : std::nullopt);
+        const std::optional<RobotAgent::ParentMotion>* shared = parents_[i] ? &parent_motion_[*parents_[i]] : nullptr;
+        const AgentOutput output = agents_[i].act(t, shared && *shared ? &**shared : nullptr);
         world_.set_command(i, output.command);
         if (!children_[i].empty()) {
           if (ranging && t < silent_from_[i]) {
@@ -226,7 +227,7 @@ class ClosedLoop {
           // Its followers' extrapolation of its state, made once for all of them (each checks it is theirs).
           parent_motion_[i] = agents_[children_[i].front()].parent_motion(t);
         }
-        const RobotBody body = world_.body(i);
+        const World::Motion body = world_.motion(i);
         samples_[i] = {planned[i],
                        body.pose,
                        body.v,

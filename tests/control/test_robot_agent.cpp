@@ -214,6 +214,114 @@ TEST(ExtrapolateOverGap, HoldsTheSpeedAndTurnRateReachedAtTheHorizon) {
   }
 }
 
+TEST(ExtrapolateOverGap, ItsTangentIsTheCosAndSinOfItsHeadingToTheBit) {
+  // Seeded states, a third of them straight (ω = α = 0, where the mean heading's (cos, sin) is reused),
+  // before and beyond the horizon: the frame is extrapolate()'s or the held arc's, the tangent (cos, sin).
+  constexpr double kHorizon = 0.15;
+  std::mt19937_64 random(2501);
+  std::uniform_real_distribution<double> coordinate(-50.0, 50.0);
+  std::uniform_real_distribution<double> angle(-std::numbers::pi, std::numbers::pi);
+  std::uniform_real_distribution<double> rate(-1.0, 1.0);
+  std::uniform_real_distribution<double> age(0.0, 0.5);
+  for (int i = 0; i < 300; ++i) {
+    const bool straight = i % 3 == 0;
+    const FrameBroadcast state{2.0,
+                               {coordinate(random), coordinate(random), i == 3 ? 0.0 : angle(random)},
+                               rate(random),
+                               straight ? 0.0 : rate(random),
+                               rate(random),
+                               straight ? 0.0 : rate(random)};
+    const double t = state.t + age(random);
+    const GapExtrapolation carried = extrapolate_over_gap(state, t, kHorizon, 0.5);
+    EXPECT_EQ(carried.tangent.x(), std::cos(carried.frame.heading)) << i;
+    EXPECT_EQ(carried.tangent.y(), std::sin(carried.frame.heading)) << i;
+    if (t - state.t > kHorizon) continue;
+    const FrameMotion plain = extrapolate(state, t);
+    EXPECT_TRUE(carried.frame.position == plain.position && carried.frame.velocity == plain.velocity &&
+                carried.frame.acceleration == plain.acceleration && carried.frame.heading == plain.heading)
+        << i;
+  }
+}
+
+TEST(FollowerReference, WithItsParentsHeadingVectorGivenIsTheSameToTheBit) {
+  std::mt19937_64 random(2502);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  std::uniform_real_distribution<double> angle(-std::numbers::pi, std::numbers::pi);
+  const auto vector = [&] { return Eigen::Vector2d(unit(random), unit(random)); };
+  const auto same = [](const ReferenceState& a, const ReferenceState& b) {
+    return a.x == b.x && a.y == b.y && a.heading == b.heading && a.v == b.v && a.omega == b.omega &&
+           a.curvature == b.curvature && a.accel == b.accel && a.v_left == b.v_left && a.v_right == b.v_right;
+  };
+  for (int i = 0; i < 300; ++i) {
+    FrameMotion parent;
+    parent.position = 20.0 * vector();
+    parent.heading = angle(random);
+    // Every fourth parent at rest, where the reference's heading comes from the acceleration or `forward`.
+    parent.velocity = i % 4 == 0 ? Eigen::Vector2d::Zero() : vector();
+    parent.acceleration = i % 8 == 0 ? Eigen::Vector2d::Zero() : vector();
+    parent.omega = unit(random);
+    parent.alpha = unit(random);
+    const Eigen::Vector2d heading = heading_vector(parent.heading);
+    const Eigen::Vector2d offset = 3.0 * vector();
+    EXPECT_TRUE(same(follower_reference(1.0, parent, offset, heading, 0.3), follower_reference(1.0, parent, offset, 0.3)))
+        << i;
+    const OffsetMotion moving{offset, vector(), vector()};
+    EXPECT_TRUE(same(follower_reference(1.0, parent, moving, heading, 0.3), follower_reference(1.0, parent, moving, 0.3)))
+        << i;
+  }
+}
+
+TEST(RobotAgent, FollowersOfOneParentShareItsMotionAndActAsOnTheirOwn) {
+  const Scenario s = short_scenario();
+  const Plan plan = plan_scenario(s);
+  const std::size_t left = index(plan, "left");
+  const std::size_t right = index(plan, "right");
+  const PlanReference left_reference(plan, left);
+  const PlanReference right_reference(plan, right);
+  RobotAgent alone = make_agent(s, plan, left_reference, left, initial_poses(plan)[left]);
+  RobotAgent sharing = make_agent(s, plan, left_reference, left, initial_poses(plan)[left]);
+  RobotAgent sibling = make_agent(s, plan, right_reference, right, initial_poses(plan)[right]);
+  EXPECT_FALSE(sibling.parent_motion(0.0).has_value());  // no broadcast yet
+  const PlanReference leader_reference(plan, 0);
+  EXPECT_FALSE(make_agent(s, plan, leader_reference, 0, initial_poses(plan)[0]).parent_motion(0.0).has_value());
+  const double dt = s.sim.dt;
+  VelocityCommand previous;
+  for (int k = 0; k <= 300; ++k) {
+    const double t = k * dt;
+    if (k > 0) {
+      const WheelSpeeds wheels = wheel_speeds(previous.v, previous.omega, s.robot.wheel_base);
+      alone.on_odometry(wheels, dt);
+      sharing.on_odometry(wheels, dt);
+    }
+    // The sibling hears every state; the two others miss those of (1 s, 1.4 s): then the sibling's motion
+    // is of another broadcast and must be ignored.
+    const bool heard = k % 10 == 0 && !(k > 100 && k < 140);
+    if (k % 10 == 0) {
+      ASSERT_TRUE(sibling.on_parent_state(planned_leader_state(plan, t)));
+    }
+    if (heard) {
+      ASSERT_TRUE(alone.on_parent_state(planned_leader_state(plan, t)));
+      ASSERT_TRUE(sharing.on_parent_state(planned_leader_state(plan, t)));
+    }
+    // Every fifth step the motion is of another time, also to be ignored.
+    const std::optional<RobotAgent::ParentMotion> motion = sibling.parent_motion(k % 5 == 4 ? t - dt : t);
+    ASSERT_TRUE(motion.has_value());
+    const AgentOutput own = alone.act(t);
+    const AgentOutput shared = sharing.act(t, &*motion);
+    ASSERT_EQ(own.command.v, shared.command.v) << "t = " << t;
+    ASSERT_EQ(own.command.omega, shared.command.omega) << "t = " << t;
+    ASSERT_EQ(own.reference.x, shared.reference.x) << "t = " << t;
+    ASSERT_EQ(own.reference.y, shared.reference.y) << "t = " << t;
+    ASSERT_EQ(own.reference.heading, shared.reference.heading) << "t = " << t;
+    ASSERT_EQ(own.reference.v, shared.reference.v) << "t = " << t;
+    ASSERT_EQ(own.reference.omega, shared.reference.omega) << "t = " << t;
+    previous = own.command;
+  }
+  EXPECT_EQ(alone.gaps().count, 1u);
+  EXPECT_EQ(sharing.gaps().count, alone.gaps().count);
+  EXPECT_EQ(sharing.gaps().total_s, alone.gaps().total_s);
+}
+
 TEST(RobotAgent, FollowerRidesOutAGapInItsLeadersStatesAndCountsIt) {
   const Scenario s = short_scenario();
   const Plan plan = plan_scenario(s);

@@ -83,10 +83,10 @@ class RobotAgent {
   [[nodiscard]] std::optional<ParentMotion> parent_motion(double t) const;
 
   /// What the robot does at time t: its command, the reference it tracks and its status. Never throws.
-  /// `sibling`, another follower's parent_motion(t), is used when it was made from the same broadcast (to the
+  /// `sibling`, another follower's parent_motion(t) if not null, is used when it was made from the same broadcast (to the
   /// bit) with the same horizon and acceleration, so that a parent's followers extrapolate it once; otherwise
   /// the agent makes its own. Either way the output is the same.
-  [[nodiscard]] AgentOutput act(double t, const std::optional<ParentMotion>& sibling = std::nullopt);
+  [[nodiscard]] AgentOutput act(double t, const ParentMotion* sibling = nullptr);
 
   /// This robot's broadcast for its own followers.
   [[nodiscard]] FrameBroadcast broadcast(double t) const;

@@ -65,6 +65,21 @@ class World {
   /// The robot's state, gathered from the arrays. Calls may run at the same time, as may the calls above
   /// for other robots.
   [[nodiscard]] RobotBody body(std::size_t robot) const;
+  /// What a run samples of body() at every step: the true pose, speeds and wheel ground speeds, read
+  /// without the rest of the state.
+  struct Motion {
+    Pose2 pose;
+    double v{0.0};
+    double omega{0.0};
+    WheelSpeeds wheels;
+  };
+  [[nodiscard]] Motion motion(std::size_t robot) const noexcept {
+    const kernels::RobotArrays& r = robots_;
+    return {{r.x[robot], r.y[robot], r.heading[robot]},
+            r.v[robot],
+            r.omega[robot],
+            {r.wheels_left[robot], r.wheels_right[robot]}};
+  }
   [[nodiscard]] std::size_t size() const noexcept { return robots_.size(); }
   /// Steps ended by apply_faults() since construction: the encoders' noise counter.
   [[nodiscard]] std::uint64_t steps() const noexcept { return steps_; }
