@@ -101,14 +101,19 @@ void BM_PlanGridOrChain(benchmark::State& state) {
 BENCHMARK(BM_PlanGridOrChain)->Arg(0)->Arg(1)->ArgName("chain")->Unit(benchmark::kMillisecond)->Iterations(3);
 
 void BM_SimulateGridOrChain(benchmark::State& state) {
-  const Scenario scenario =
+  Scenario scenario =
       state.range(0) == 0 ? formation::bench::grid_scenario(1000) : formation::bench::chain_scenario(1000);
+  scenario.safety.enabled = state.range(1) != 0;
   const Plan plan = formation::plan_scenario(scenario);
   formation::io::OutputParams output;
   output.rate = 1.0;
   for (auto _ : state) benchmark::DoNotOptimize(simulate_streaming(scenario, plan, output, 1));
 }
-BENCHMARK(BM_SimulateGridOrChain)->Arg(0)->Arg(1)->ArgName("chain")->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK(BM_SimulateGridOrChain)
+    ->ArgsProduct({{0, 1}, {0, 1}})
+    ->ArgNames({"chain", "safety"})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
 
 void BM_SummarizeDefault(benchmark::State& state) {
   const Scenario scenario{};
