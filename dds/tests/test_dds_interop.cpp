@@ -336,6 +336,26 @@ TEST(DdsInterop, CycloneDefaultsMatchOnHost) {
   check_against_run(received, run.dir());
 }
 
+// Runs `formation run` of the scenario into `simulated` and checks every row's position in the launch's
+// robots.csv (in `launched`) against it. Called last: its ASSERTs end only this function.
+void expect_run_matches_launch(Formation& run, const std::filesystem::path& launched,
+                               const std::filesystem::path& simulated) {
+  run.start("run", {kFormation, "run", kScenario, "--out", simulated.string(), "--no-report"}, {});
+  const auto simulator = run.wait("run", 60.0);
+  ASSERT_TRUE(simulator && simulator->success()) << "run: " << (simulator ? simulator->describe() : "still running");
+  const auto a = read_robots_csv(launched / "robots.csv");
+  const auto b = read_robots_csv(simulated / "robots.csv");
+  ASSERT_EQ(a.size(), b.size());
+  for (const auto& [robot, rows] : b) {
+    ASSERT_EQ(a.at(robot).size(), rows.size()) << robot;
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+      // The last digits of the rad/s <-> m/s and yaw <-> quaternion conversions ("Lock-step simulation time").
+      ASSERT_NEAR(num(a.at(robot)[k], "x"), num(rows[k], "x"), 1e-8) << robot << " row " << k;
+      ASSERT_NEAR(num(a.at(robot)[k], "y"), num(rows[k], "y"), 1e-8) << robot << " row " << k;
+    }
+  }
+}
+
 /// Multicast on loopback (docs/dds.md, "Multicast on loopback"): with lo's multicast flag on in this
 /// namespace and Cyclone allowed to multicast, the states several processes read go to 239.255.0.1 once
 /// (seen here as packets at the domain's multicast data port), and a lock-step `formation launch`
@@ -384,20 +404,7 @@ TEST(DdsInterop, LockStepOverMulticastLoopbackMatchesTheSimulator) {
   std::cout << packets << " packets at 239.255.0.1:7401 during the launch\n";
   EXPECT_GT(packets, 0U) << "the states read by several processes went out by multicast";
 
-  run.start("run", {kFormation, "run", kScenario, "--out", simulated.string(), "--no-report"}, {});
-  const auto simulator = run.wait("run", 60.0);
-  ASSERT_TRUE(simulator && simulator->success()) << "run: " << (simulator ? simulator->describe() : "still running");
-  const auto a = read_robots_csv(launched / "robots.csv");
-  const auto b = read_robots_csv(simulated / "robots.csv");
-  ASSERT_EQ(a.size(), b.size());
-  for (const auto& [robot, rows] : b) {
-    ASSERT_EQ(a.at(robot).size(), rows.size()) << robot;
-    for (std::size_t k = 0; k < rows.size(); ++k) {
-      // The last digits of the rad/s <-> m/s and yaw <-> quaternion conversions ("Lock-step simulation time").
-      ASSERT_NEAR(num(a.at(robot)[k], "x"), num(rows[k], "x"), 1e-8) << robot << " row " << k;
-      ASSERT_NEAR(num(a.at(robot)[k], "y"), num(rows[k], "y"), 1e-8) << robot << " row " << k;
-    }
-  }
+  expect_run_matches_launch(run, launched, simulated);
 }
 
 /// The processes' Cyclone traces of category shm: the iceoryx publishers and subscribers they made.
@@ -441,20 +448,7 @@ TEST(DdsInterop, LockStepOverSharedMemoryMatchesTheSimulator) {
   EXPECT_GE(readers, 9U) << "at least each node's encoders, ranges and the world's commands, odometry, status";
   EXPECT_GE(writers, 9U);
 
-  run.start("run", {kFormation, "run", kScenario, "--out", simulated.string(), "--no-report"}, {});
-  const auto simulator = run.wait("run", 60.0);
-  ASSERT_TRUE(simulator && simulator->success()) << "run: " << (simulator ? simulator->describe() : "still running");
-  const auto a = read_robots_csv(launched / "robots.csv");
-  const auto b = read_robots_csv(simulated / "robots.csv");
-  ASSERT_EQ(a.size(), b.size());
-  for (const auto& [robot, rows] : b) {
-    ASSERT_EQ(a.at(robot).size(), rows.size()) << robot;
-    for (std::size_t k = 0; k < rows.size(); ++k) {
-      // The last digits of the rad/s <-> m/s and yaw <-> quaternion conversions ("Lock-step simulation time").
-      ASSERT_NEAR(num(a.at(robot)[k], "x"), num(rows[k], "x"), 1e-8) << robot << " row " << k;
-      ASSERT_NEAR(num(a.at(robot)[k], "y"), num(rows[k], "y"), 1e-8) << robot << " row " << k;
-    }
-  }
+  expect_run_matches_launch(run, launched, simulated);
 }
 
 }  // namespace

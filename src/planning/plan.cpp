@@ -1054,6 +1054,16 @@ const std::vector<ReferenceState>& PassSampler::emit(std::size_t j) {
     state.v_left = wheels.left;
     state.v_right = wheels.right;
   };
+  // A rigid follower's or a batched tree's state, its wheel speeds made where the block was.
+  const auto put_rigid = [t](ReferenceState& state, const RigidState& rigid) {
+    state.t = t;
+    state.x = rigid.x;
+    state.y = rigid.y;
+    state.v = rigid.v;
+    state.omega = rigid.omega;
+    state.v_left = rigid.v_left;
+    state.v_right = rigid.v_right;
+  };
   ReferenceState& leader_state = states_[0];
   leader_state.t = t;
   leader_state.x = b.x[j];
@@ -1062,17 +1072,7 @@ const std::vector<ReferenceState>& PassSampler::emit(std::size_t j) {
   leader_state.omega = b.omega[j];
   leader_state.v_left = b.v_left[j];
   leader_state.v_right = b.v_right[j];
-  for (std::size_t i = 0; i < rigid_.size(); ++i) {
-    const RigidState& rigid = rigid_states_[i * kBlock + j];
-    ReferenceState& state = states_[rigid_[i]];
-    state.t = t;
-    state.x = rigid.x;
-    state.y = rigid.y;
-    state.v = rigid.v;
-    state.omega = rigid.omega;
-    state.v_left = rigid.v_left;
-    state.v_right = rigid.v_right;
-  }
+  for (std::size_t i = 0; i < rigid_.size(); ++i) put_rigid(states_[rigid_[i]], rigid_states_[i * kBlock + j]);
   if (rigid_.size() + 1 == states_.size()) return states_;
   FrameMotion leader;
   leader.position = {b.fx[j], b.fy[j]};
@@ -1090,15 +1090,7 @@ const std::vector<ReferenceState>& PassSampler::emit(std::size_t j) {
       const GeometryTurn unit = turn_from_geometry(at, leader.velocity, leader.omega);
       put(states_[r], at.position.x(), at.position.y(), unit.gain * v, v * unit.turn);
     } else if (kinds_[r] == Kind::tree && batched) {
-      const RigidState& tree = tree_->state(r, j);
-      ReferenceState& state = states_[r];
-      state.t = t;
-      state.x = tree.x;
-      state.y = tree.y;
-      state.v = tree.v;
-      state.omega = tree.omega;
-      state.v_left = tree.v_left;
-      state.v_right = tree.v_right;
+      put_rigid(states_[r], tree_->state(r, j));
     } else if (kinds_[r] == Kind::tree) {
       states_[r] = tree_->scalar().reference(r, b.clamped[j]);
       states_[r].t = t;

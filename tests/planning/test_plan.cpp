@@ -1204,6 +1204,17 @@ TEST(PlanSampler, EqualsReferenceAtAtEveryTimeAndBeyondTheEnds) {
   }
 }
 
+// A cubic, Hermite or quintic leader path (by trial) to a random goal, the last two through a random waypoint.
+void random_leader_path(std::mt19937& random, int trial, PlanningParams& params) {
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  params.leader.path = std::array{PathKind::cubic, PathKind::hermite, PathKind::quintic}[trial % 3];
+  params.leader.goal = {40.0 + 40.0 * unit(random), -20.0 + 40.0 * unit(random), deg_to_rad(-50.0 + 100.0 * unit(random))};
+  if (params.leader.path != PathKind::cubic) {
+    params.leader.waypoints = {{0.5 * params.leader.goal.x, params.leader.goal.y + 10.0 * (unit(random) - 0.5),
+                                std::nullopt}};
+  }
+}
+
 // The pass's states (PassSampler) against PlanSampler's exact ones at every sample: random trees of followers
 // up to four deep on random cubic, hermite and quintic paths, the formations above and a tree that reshapes.
 // Positions within kPassTolerance m, speeds within kPassTolerance of max(1, |v|) m/s down to two levels (and
@@ -1218,15 +1229,9 @@ TEST(PassSampler, AgreesWithPlanSamplerOnRandomTreesAndPaths) {
   reshaping.formation.transitions = {{30.0, std::nullopt, {ShapeSpec::Kind::column, {}}},
                                      {70.0, std::nullopt, {ShapeSpec::Kind::formation, {}}}};
   cases.push_back({"reshaping tree", reshaping});
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
   for (int trial = 0; trial < 12; ++trial) {
     PlanningParams params = default_params();
-    params.leader.path = std::array{PathKind::cubic, PathKind::hermite, PathKind::quintic}[trial % 3];
-    params.leader.goal = {40.0 + 40.0 * unit(random), -20.0 + 40.0 * unit(random), deg_to_rad(-50.0 + 100.0 * unit(random))};
-    if (params.leader.path != PathKind::cubic) {
-      params.leader.waypoints = {{0.5 * params.leader.goal.x, params.leader.goal.y + 10.0 * (unit(random) - 0.5),
-                                  std::nullopt}};
-    }
+    random_leader_path(random, trial, params);
     params.formation.shape = FormationShape::custom;
     params.formation.followers =
         test_support::random_tree(random, 2 + static_cast<std::size_t>(trial % 8), 1 + trial % 4, 4.0);
@@ -1267,15 +1272,9 @@ TEST(PassSampler, AgreesWithPlanSamplerOnRandomTreesAndPaths) {
 // robots' frames are kept while other branches reuse slots. The frames counted are the same.
 TEST(PassSampler, TreeBlocksEqualOneSampleAtATimeToTheBit) {
   std::mt19937 random(20261226);
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
   for (int trial = 0; trial < 10; ++trial) {
     PlanningParams params = default_params();
-    params.leader.path = std::array{PathKind::cubic, PathKind::hermite, PathKind::quintic}[trial % 3];
-    params.leader.goal = {40.0 + 40.0 * unit(random), -20.0 + 40.0 * unit(random), deg_to_rad(-50.0 + 100.0 * unit(random))};
-    if (params.leader.path != PathKind::cubic) {
-      params.leader.waypoints = {{0.5 * params.leader.goal.x, params.leader.goal.y + 10.0 * (unit(random) - 0.5),
-                                  std::nullopt}};
-    }
+    random_leader_path(random, trial, params);
     params.formation.shape = FormationShape::custom;
     const std::size_t depth = trial % 2 == 0 ? 12 : 1 + static_cast<std::size_t>(trial % 4);
     params.formation.followers = test_support::random_tree(random, 3 + static_cast<std::size_t>(trial % 9), depth, 4.0);
