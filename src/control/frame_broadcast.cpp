@@ -1,11 +1,10 @@
 #include "formation/control/frame_broadcast.hpp"
 
 #include <algorithm>
-#include <bit>
 #include <cmath>
-#include <cstdint>
 
 #include "formation/core/angles.hpp"
+#include "formation/core/same_bits.hpp"
 
 namespace formation {
 
@@ -26,9 +25,8 @@ FrameMotion extrapolate(const FrameBroadcast& state, double t, Eigen::Vector2d& 
   const double mean_heading = state.pose.heading + half_turn;
   const double distance = (state.v * tau + 0.5 * state.accel * tau * tau) * chord;
   tangent = {std::cos(frame.heading), std::sin(frame.heading)};
-  const Eigen::Vector2d along = std::bit_cast<std::uint64_t>(mean_heading) == std::bit_cast<std::uint64_t>(frame.heading)
-                                    ? tangent
-                                    : Eigen::Vector2d(std::cos(mean_heading), std::sin(mean_heading));
+  const Eigen::Vector2d along =
+      same_bits(mean_heading, frame.heading) ? tangent : Eigen::Vector2d(std::cos(mean_heading), std::sin(mean_heading));
   frame.position = Eigen::Vector2d(state.pose.x, state.pose.y) + distance * along;
   frame.velocity = v * tangent;
   frame.acceleration = state.accel * tangent + v * frame.omega * Eigen::Vector2d(-tangent.y(), tangent.x());

@@ -1,13 +1,12 @@
 #include "formation/control/robot_agent.hpp"
 
 #include <algorithm>
-#include <bit>
 #include <cmath>
-#include <cstdint>
 #include <limits>
 #include <utility>
 
 #include "formation/core/angles.hpp"
+#include "formation/core/same_bits.hpp"
 #include "formation/planning/follower.hpp"
 
 namespace formation {
@@ -265,15 +264,14 @@ void RobotAgent::track_gap(const GapExtrapolation& carried, double elapsed) noex
 
 std::optional<RobotAgent::ParentMotion> RobotAgent::parent_motion(double t) const {
   if (!is_follower() || !parent_state_) return std::nullopt;
-  ParentMotion motion{*parent_state_, t, 1.5 / params_.uwb.rate, params_.control.max_decel, {}};
+  ParentMotion motion{*parent_state_, t, parent_horizon(), params_.control.max_decel, {}};
   motion.carried = extrapolate_over_gap(motion.state, t, motion.horizon, motion.max_accel);
   return motion;
 }
 
 namespace {
-// Doubles compared by their bits: a sibling's motion stands in only for the very same inputs.
-bool same_bits(double a, double b) noexcept { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
-bool same_bits(const FrameBroadcast& a, const FrameBroadcast& b) noexcept {
+// A sibling's motion stands in only for the very same broadcast.
+bool same_broadcast(const FrameBroadcast& a, const FrameBroadcast& b) noexcept {
   return same_bits(a.t, b.t) && same_bits(a.pose.x, b.pose.x) && same_bits(a.pose.y, b.pose.y) &&
          same_bits(a.pose.heading, b.pose.heading) && same_bits(a.v, b.v) && same_bits(a.omega, b.omega) &&
          same_bits(a.accel, b.accel) && same_bits(a.alpha, b.alpha);
@@ -295,10 +293,10 @@ AgentOutput RobotAgent::act(double t, const ParentMotion* sibling) {
     output.reference = last_reference_;
     output.status = AgentStatus::waiting_for_parent;
   } else {
-    const double horizon = 1.5 / params_.uwb.rate;
+    const double horizon = parent_horizon();
     const bool shared = sibling != nullptr && same_bits(sibling->t, t) && same_bits(sibling->horizon, horizon) &&
                         same_bits(sibling->max_accel, params_.control.max_decel) &&
-                        same_bits(sibling->state, *parent_state_);
+                        same_broadcast(sibling->state, *parent_state_);
     const GapExtrapolation carried =
         shared ? sibling->carried : extrapolate_over_gap(*parent_state_, t, horizon, params_.control.max_decel);
     track_gap(carried, elapsed);

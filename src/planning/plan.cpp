@@ -686,10 +686,10 @@ class PassSampler::Tree {
       const bool framed = need[r] >= 1;
       if ((framed || parent_of(r) != 0) && !robots[r].schedule.constant()) batched_ = false;
       if (framed && parent_of(r) == 0) leader_need = std::max(leader_need, need[r]);
-      if (framed) frames_per_sample_ += parent_of(r) == 0 && need[r] >= 2 ? 7 : 3;
+      if (framed) frames_per_sample_ += parent_of(r) == 0 ? stencil_points(need[r]) : 3;
     }
     leader_need_ = leader_need;
-    frames_per_sample_ += kLeaderFrameWeight * (leader_need >= 2 ? 7 : leader_need >= 1 ? 3 : 1);
+    frames_per_sample_ += kLeaderFrameWeight * (leader_need == 0 ? 1 : stencil_points(leader_need));
     if (!batched_) return;
     output_of_.assign(count, kNone);
     std::vector<std::size_t> slot_of(count, kNone);
@@ -719,10 +719,10 @@ class PassSampler::Tree {
   void fill(const LeaderTrajectory& leader, const ArcLengthSpline& spline, const Block& block, std::size_t count) {
     constexpr double h = kTreeStep;
     // The leader's frames at s − h, s, s + h, (s − h) ∓ h and (s + h) ∓ h, as TreeFrames<true>::update makes them.
+    const std::size_t points = stencil_points(leader_need_);
     for (std::size_t j = 0; j < count; ++j) {
       const double s = block.s[j];
       const std::array<double, 7> at{s - h, s, s + h, (s - h) - h, (s - h) + h, (s + h) - h, (s + h) + h};
-      const std::size_t points = leader_need_ >= 2 ? 7 : 3;
       for (std::size_t p = 0; p < points; ++p) {
         leader_.put(p * kBlock + j, pass_geometry(leader, spline, at[p], hint_));
       }
@@ -783,6 +783,10 @@ class PassSampler::Tree {
 
  private:
   static constexpr std::size_t kNone = static_cast<std::size_t>(-1);
+
+  // The arc lengths a robot's frame is made at: s and s ± h when its followers read it at s (need 1), and
+  // (s ± h) ± h too when they read it at s ± h (need 2), for its θ'' there.
+  [[nodiscard]] static constexpr std::size_t stencil_points(std::uint8_t need) noexcept { return need >= 2 ? 7 : 3; }
 
   // Frames at kPoints stencil points by the block's samples (point·kBlock + sample), field by field.
   template <std::size_t kPoints>

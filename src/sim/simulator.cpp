@@ -211,14 +211,20 @@ class ClosedLoop {
   }
 
   // Every agent's command, parents before their children: a parent broadcasts what it just decided.
+  // The extrapolation of robot i's parent made once this step for all its followers, if any.
+  [[nodiscard]] const RobotAgent::ParentMotion* sibling_motion(std::size_t i) const {
+    if (!parents_[i]) return nullptr;
+    const std::optional<RobotAgent::ParentMotion>& motion = parent_motion_[*parents_[i]];
+    return motion ? &*motion : nullptr;
+  }
+
   void act(double t, bool ranging) {
     const std::vector<ReferenceState>& planned = sampler_.at(t);
     if (ranging) frames_.update(t, sampler_);
     for (const std::vector<std::size_t>& level : levels_) {
       for_each_robot(level.size(), parallel_ && level.size() >= kParallelFrom, team_, [&](std::size_t j) {
         const std::size_t i = level[j];
-        const std::optional<RobotAgent::ParentMotion>* shared = parents_[i] ? &parent_motion_[*parents_[i]] : nullptr;
-        const AgentOutput output = agents_[i].act(t, shared && *shared ? &**shared : nullptr);
+        const AgentOutput output = agents_[i].act(t, sibling_motion(i));
         world_.set_command(i, output.command);
         if (!children_[i].empty()) {
           if (ranging && t < silent_from_[i]) {

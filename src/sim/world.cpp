@@ -4,10 +4,19 @@
 #include <cmath>
 #include <memory>
 #include <stdexcept>
+#include <string>
 
 namespace formation {
 
 namespace {
+
+// Refuses a robot index the world does not have, naming the call, the index and how many robots there are.
+void require_robot(std::size_t robot, std::size_t robots, const char* call) {
+  if (robot >= robots) {
+    throw std::out_of_range(std::string(call) + ": robot " + std::to_string(robot) + " of a world of " +
+                            std::to_string(robots) + " robots (indices below " + std::to_string(robots) + ")");
+  }
+}
 
 // World::ranges' working arrays, kept from call to call: it runs at every ranging step for every range
 // of robots. One set per thread, since calls for disjoint ranges run at the same time.
@@ -53,10 +62,14 @@ void World::advance_robot(std::size_t robot) { advance_robots(robot, robot + 1);
 void World::advance_robots(std::size_t begin, std::size_t end) { kernels::advance_robots(drive_, robots_, begin, end); }
 
 RobotBody World::body(std::size_t robot) const {
-  if (robot >= robots_.size()) throw std::out_of_range("World::body: no such robot");
+  require_robot(robot, robots_.size(), "World::body");
   const kernels::RobotArrays& r = robots_;
+  const Motion motion = this->motion(robot);
   RobotBody body;
-  body.pose = {r.x[robot], r.y[robot], r.heading[robot]};
+  body.pose = motion.pose;
+  body.v = motion.v;
+  body.omega = motion.omega;
+  body.wheels = motion.wheels;
   body.drive.current = {r.current_left[robot], r.current_right[robot]};
   body.drive.wheel_rate = {r.rate_left[robot], r.rate_right[robot]};
   body.driver.left = {r.integral_left[robot], r.previous_left[robot], r.derivative_left[robot],
@@ -65,9 +78,6 @@ RobotBody World::body(std::size_t robot) const {
                        r.primed_right[robot] != 0.0};
   body.driver.setpoint = {r.held_left[robot], r.held_right[robot]};
   body.command = {r.command_v[robot], r.command_omega[robot]};
-  body.wheels = {r.wheels_left[robot], r.wheels_right[robot]};
-  body.v = r.v[robot];
-  body.omega = r.omega[robot];
   return body;
 }
 
@@ -89,7 +99,7 @@ void World::apply_faults(double t) {
 }
 
 WheelSpeeds World::odometry(std::size_t robot) const {
-  if (robot >= robots_.size()) throw std::out_of_range("World::odometry: no such robot");
+  require_robot(robot, robots_.size(), "World::odometry");
   WheelSpeeds out;
   odometry(robot, robot + 1, std::span(&out, 1));
   return out;
@@ -100,7 +110,7 @@ void World::odometry(std::size_t begin, std::size_t end, std::span<WheelSpeeds> 
 }
 
 std::vector<RangeMeasurement> World::ranges(std::size_t robot, double t) {
-  if (robot >= robots_.size()) throw std::out_of_range("World::ranges: no such robot");
+  require_robot(robot, robots_.size(), "World::ranges");
   std::vector<RangeMeasurement> out;
   ranges(robot, robot + 1, t, std::span(&out, 1));
   return out;

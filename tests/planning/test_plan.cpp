@@ -10,7 +10,6 @@
 
 #include <algorithm>
 #include <array>
-#include <bit>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -27,6 +26,7 @@
 
 #include "formation/core/angles.hpp"
 #include "formation/core/kinematics.hpp"
+#include "formation/core/same_bits.hpp"
 #include "formation/core/validation.hpp"
 #include "formation/planning/follower.hpp"
 #include "formation/planning/formation_shape.hpp"
@@ -1063,8 +1063,6 @@ TEST(MakePlan, RefusesInvalidScenarios) {
 // ---------------------------------------------------------------------------------------------
 // A plan as a function: the sampler, the paper's velocities at a sample, the sample-by-sample
 // violations and the plan's own summary, each against an independent evaluation (support/sampled_plan.hpp)
-
-bool same_bits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
 
 // The same bits, or with `tolerance` > 0 within it relative to the larger magnitude (or 1).
 bool agree(double a, double b, double tolerance) {

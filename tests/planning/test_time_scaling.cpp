@@ -7,9 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <bit>
 #include <cmath>
-#include <cstdint>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -22,6 +20,7 @@
 #include <vector>
 
 #include "formation/core/angles.hpp"
+#include "formation/core/same_bits.hpp"
 #include "formation/core/validation.hpp"
 #include "formation/io/scenario_file.hpp"
 #include "formation/planning/plan.hpp"
@@ -517,8 +516,6 @@ Separation brute_force_closest(const Plan& plan, std::size_t* ties = nullptr) {
   if (ties) *ties = equal;
   return best;
 }
-
-bool same_bits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
 
 void expect_closest_is_the_brute_force_one(const Plan& plan, const std::string& label) {
   std::size_t ties = 0;

@@ -137,6 +137,25 @@ TEST(WorldKernels, RobotByRobotAndInRangesGiveTheSameBits) {
   }
 }
 
+// A robot the world does not have is refused by each per-robot call, naming the call, the index and the count.
+TEST(WorldKernels, ARobotBeyondTheWorldIsRefusedByName) {
+  const Scenario scenario;
+  World world(scenario, {"a", "b"}, {Pose2{}, Pose2{1.0, 0.0, 0.0}});
+  const auto message = [](const auto& call) {
+    try {
+      call();
+    } catch (const std::out_of_range& error) {
+      return std::string(error.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(message([&] { static_cast<void>(world.body(2)); }), "World::body: robot 2 of a world of 2 robots (indices below 2)");
+  EXPECT_EQ(message([&] { static_cast<void>(world.odometry(5)); }),
+            "World::odometry: robot 5 of a world of 2 robots (indices below 2)");
+  EXPECT_EQ(message([&] { static_cast<void>(world.ranges(2, 0.0)); }),
+            "World::ranges: robot 2 of a world of 2 robots (indices below 2)");
+}
+
 TEST(WorldKernels, EveryInstructionSetGivesTheSameBits) {
   const Scenario scenario = noisy_scenario(WheelControlMode::pid);
   const std::vector<std::uint64_t> expected = run_world(scenario, 4, false);
