@@ -197,10 +197,11 @@ bool keeps_clear_of(const SafetySelf& self, const ControlledPoint& own, const Ne
     const double terms = gain * (far * far + reach * reach) + 2.0 * far * (own.velocity.norm() + speed + spread);
     return std::isfinite(worst) && std::isfinite(terms) && worst >= kSlack * (1.0 + terms);
   };
-  // Still on its arc at some time of the window; stopped (q̇ = 0) at some time of it.
+  // Still on its arc at some time of the window; stopped (q̇ = 0) at some time of it. Neither: a time not a number.
   const bool moving = t - heard.t <= horizon;
   const bool stopped = end - heard.t > horizon;
-  return finite2(own.velocity) && (!moving || keeps(own.velocity - theirs.velocity, std::abs(heard.omega) * age * speed)) &&
+  if (!finite2(own.velocity) || !(moving || stopped)) return false;
+  return (!moving || keeps(own.velocity - theirs.velocity, std::abs(heard.omega) * age * speed)) &&
          (!stopped || keeps(own.velocity, 0.0));
 }
 

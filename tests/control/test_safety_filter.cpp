@@ -333,7 +333,101 @@ TEST(SafetyFilter, KeepsClearOfWithASlackHoldsWithinIt) {
   EXPECT_GT(checked, 3000);
 }
 
-// Robots abreast at the swarm benchmark's 3 m, moving alike, keep clear; one stopped 1.5 m ahead does not.
+// The same at the edge of the bound: each random neighbour bisected along its bearing to where the bound with a
+// slack starts to hold, where the filter's constraint is nearest to binding for some state the slack allows; there
+// the filter still returns every such state's command.
+TEST(SafetyFilter, KeepsClearOfWithASlackHoldsWithinItAtItsEdge) {
+  const SafetyParams params;
+  const ClearanceSlack slack{0.1, 0.2, 0.2, 0.02};
+  int checked = 0;
+  test_support::for_seeded_trials(37, 2000, [&](std::mt19937_64& rng, int /*trial*/) {
+    Draws draw{rng};
+    const Pose2 pose{draw.between(-20.0, 20.0), draw.between(-20.0, 20.0), draw.angle()};
+    const SafetySelf self{pose, draw.between(0.0, 0.2), 0.3, 0.5, 2.5};
+    const VelocityCommand nominal{draw.between(-2.0, 2.0), draw.between(-4.0, 4.0)};
+    const double t = draw.between(0.0, 10.0);
+    const double bearing = draw.angle();
+    NeighborState heard{t - draw.between(-0.05, 2.0 * kHorizon),
+                        {0.0, 0.0, draw.angle()},
+                        draw.between(-2.5, 2.5),
+                        draw.between(-6.0, 6.0),
+                        draw.between(0.0, 0.2)};
+    const ControlledPoint own = controlled_point(pose, nominal.v, nominal.omega, params.lookahead);
+    const auto at = [&](double distance) {
+      NeighborState n = heard;
+      n.pose.x = pose.x + distance * std::cos(bearing);
+      n.pose.y = pose.y + distance * std::sin(bearing);
+      return n;
+    };
+    const auto holds = [&](const NeighborState& n) {
+      return keeps_clear_of(self, own, n, controlled_point(n.pose, n.v, n.omega, params.lookahead), t, kHorizon, params,
+                            slack);
+    };
+    double near = 0.0;
+    double far = 100.0;
+    if (holds(at(near)) || !holds(at(far))) return;
+    for (int k = 0; k < 60; ++k) (holds(at(0.5 * (near + far))) ? far : near) = 0.5 * (near + far);
+    heard = at(far);
+    for (int k = 0; k < 10; ++k) {
+      const Pose2 moved{pose.x + draw.between(-0.1, 0.1), pose.y + draw.between(-0.1, 0.1),
+                        pose.heading + draw.between(-0.3, 0.3)};
+      const VelocityCommand command{nominal.v + draw.between(-0.2, 0.2), nominal.omega + draw.between(-1.0, 1.0)};
+      const ControlledPoint now = controlled_point(moved, command.v, command.omega, params.lookahead);
+      if ((now.position - own.position).norm() > slack.position ||
+          (now.velocity - own.velocity).norm() > slack.velocity) {
+        continue;
+      }
+      ++checked;
+      const SafetySelf later{moved, self.position_std + draw.between(0.0, slack.position_std), 0.3, 0.5, 2.5};
+      const double when = t + draw.between(0.0, slack.duration);
+      const std::vector<NeighborState> extrapolated{extrapolate_neighbor(heard, when, kHorizon)};
+      const SafetyOutcome out = safety_filter(later, command, extrapolated, params);
+      ASSERT_EQ(out.action, SafetyAction::none);
+      ASSERT_EQ(out.command.v, command.v);
+      ASSERT_EQ(out.command.omega, command.omega);
+    }
+  });
+  EXPECT_GT(checked, 1500);
+}
+
+// The bound gives up nothing that it need not: for a broadcast of this very time, without a slack, it is the
+// filter's own constraint, so it holds wherever that constraint keeps a room of 1e-6 of its terms (and never
+// where the constraint is broken: KeepsClearOfHoldsOnlyWhereTheFilterLeavesTheCommand).
+TEST(SafetyFilter, KeepsClearOfIsTheConstraintItselfForABroadcastOfNow) {
+  const SafetyParams params;
+  int held = 0;
+  test_support::for_seeded_trials(41, 10000, [&](std::mt19937_64& rng, int /*trial*/) {
+    Draws draw{rng};
+    const Pose2 pose{draw.between(-50.0, 50.0), draw.between(-50.0, 50.0), draw.angle()};
+    const SafetySelf self{pose, draw.between(0.0, 0.2), 0.3, 0.5, 2.5};
+    const VelocityCommand nominal{draw.between(-2.5, 2.5), draw.between(-10.0, 10.0)};
+    const double t = draw.between(0.0, 10.0);
+    const double distance = draw.between(0.5, 4.0);
+    const double bearing = draw.angle();
+    const NeighborState heard{
+        t,
+        {pose.x + distance * std::cos(bearing), pose.y + distance * std::sin(bearing), draw.angle()},
+        draw.between(-2.5, 2.5),
+        draw.between(-10.0, 10.0),
+        draw.between(0.0, 0.2)};
+    const ControlledPoint own = controlled_point(pose, nominal.v, nominal.omega, params.lookahead);
+    const ControlledPoint theirs = controlled_point(heard.pose, heard.v, heard.omega, params.lookahead);
+    const double reach = 2.0 * self.radius + params.margin + 2.0 * params.lookahead +
+                         params.uncertainty_sigmas * (self.position_std + heard.position_std);
+    const Eigen::Vector2d d = own.position - theirs.position;
+    const Eigen::Vector2d w = own.velocity - theirs.velocity;
+    const double room = params.gain * (d.squaredNorm() - reach * reach) + 2.0 * d.dot(w);
+    const double terms = params.gain * (d.squaredNorm() + reach * reach) +
+                         2.0 * d.norm() * (own.velocity.norm() + theirs.velocity.norm());
+    if (room < 1e-6 * terms) return;
+    ++held;
+    EXPECT_TRUE(keeps_clear_of(self, own, heard, theirs, t, kHorizon, params));
+  });
+  EXPECT_GT(held, 5000);
+}
+
+// Robots abreast at the swarm benchmark's 3 m, moving alike, keep clear, and so does one overtaking 2 m abreast;
+// one stopped 1.5 m ahead does not.
 TEST(SafetyFilter, KeepsClearOfPassesNeighboursMovingAlikeAndNotOneInTheWay) {
   const SafetyParams params;
   const SafetySelf self{{0.0, 0.0, 0.0}, 0.02, 0.3, 0.5, 2.5};
@@ -344,9 +438,12 @@ TEST(SafetyFilter, KeepsClearOfPassesNeighboursMovingAlikeAndNotOneInTheWay) {
   };
   EXPECT_TRUE(clear({0.0, {0.0, 3.0, 0.0}, 0.93, 0.0, 0.02}));
   EXPECT_TRUE(clear({0.0, {-3.0, 0.0, 0.0}, 0.93, 0.0, 0.02}));
+  // Overtaken 2 m abreast at 2.5 m/s: the points' relative velocity, 1.6 m/s, is across the line between them.
+  EXPECT_TRUE(clear({0.0, {0.0, 2.0, 0.0}, 2.5, 0.0, 0.02}));
   EXPECT_FALSE(clear({0.0, {1.5, 0.0, 0.0}, 0.0, 0.0, 0.02}));
   const double nan = std::numeric_limits<double>::quiet_NaN();
   EXPECT_FALSE(clear({0.0, {0.0, 3.0, 0.0}, 0.93, nan, 0.02}));
+  EXPECT_FALSE(clear({nan, {0.0, 3.0, 0.0}, 0.93, 0.0, 0.02}));
   const SafetySelf lost{{0.0, 0.0, nan}, 0.02, 0.3, 0.5, 2.5};
   const NeighborState far{0.0, {0.0, 30.0, 0.0}, 0.0, 0.0, 0.02};
   EXPECT_FALSE(keeps_clear_of(lost, controlled_point(lost.pose, 0.93, 0.0, params.lookahead), far,

@@ -120,10 +120,11 @@ struct ClearanceSlack {
 /// Whether the neighbour heard as `heard` (its controlled point `theirs`, controlled_point of the broadcast) keeps
 /// its constraint of safety_filter at the command whose controlled point is `own` (controlled_point of
 /// self.pose and the nominal command) once extrapolated to t (extrapolate_neighbor(heard, t, horizon)), shown
-/// without extrapolating it: true when the two points, less what the neighbour's may move until t, are at least
-/// r apart, r solving gain·(r² − D²) = 2r·c with c a bound on the points' closing speed (docs/design.md,
-/// "Safety at run time"). With a `slack`, true only when that holds for every state the slack allows. When it
-/// holds for every neighbour, safety_filter returns the nominal command unchanged: the filter need not be run.
+/// without extrapolating it: true when a lower bound of the constraint's slack is positive over every place and
+/// velocity the neighbour's point may have at t (moved and turned along its arc, or stopped); the bound keeps the
+/// relative velocity's direction, and is the constraint itself for a broadcast of time t (docs/design.md, "Safety
+/// at run time"). With a `slack`, true only when that holds for every state the slack allows. When it holds for
+/// every neighbour, safety_filter returns the nominal command unchanged: the filter need not be run.
 /// False for non-finite input. Never throws.
 [[nodiscard]] bool keeps_clear_of(const SafetySelf& self, const ControlledPoint& own, const NeighborState& heard,
                                   const ControlledPoint& theirs, double t, double horizon, const SafetyParams& params,
