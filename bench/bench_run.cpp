@@ -6,6 +6,7 @@
 
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "formation/io/run_files.hpp"
@@ -37,9 +38,9 @@ class DiscardingBuffer final : public std::streambuf {
 };
 
 // What `formation run` simulates, its observers included: the metrics, robots.csv's rows at output.rate
-// (formatted, then discarded) and nothing kept of the traces.
+// (formatted, then discarded) and nothing kept of the traces. The metrics' summary into `summary` if given.
 std::size_t simulate_streaming(const Scenario& scenario, const Plan& plan, const formation::io::OutputParams& output,
-                               int threads = 0) {
+                               int threads = 0, formation::RunSummary* summary = nullptr) {
   const std::size_t steps = formation::TimeGrid(formation::run_duration(scenario, plan), scenario.sim.dt).size();
   formation::RunMetrics metrics(scenario, plan);
   DiscardingBuffer discard;
@@ -49,7 +50,9 @@ std::size_t simulate_streaming(const Scenario& scenario, const Plan& plan, const
   formation::io::RobotsCsvWriter csv(text, names, steps, {formation::io::output_stride(output, scenario.sim.dt), {}});
   formation::ObserverList observers({&metrics, &csv});
   formation::simulate(scenario, plan, observers, {}, threads);
-  benchmark::DoNotOptimize(metrics.summary());
+  formation::RunSummary summarized = metrics.summary();
+  benchmark::DoNotOptimize(summarized);
+  if (summary != nullptr) *summary = std::move(summarized);
   return steps;
 }
 
@@ -107,7 +110,12 @@ void BM_SimulateGridOrChain(benchmark::State& state) {
   const Plan plan = formation::plan_scenario(scenario);
   formation::io::OutputParams output;
   output.rate = 1.0;
-  for (auto _ : state) benchmark::DoNotOptimize(simulate_streaming(scenario, plan, output, 1));
+  formation::RunSummary summary;
+  for (auto _ : state) benchmark::DoNotOptimize(simulate_streaming(scenario, plan, output, 1, &summary));
+  // What the robots did, which is what the filter has to do: how far the pairs were from their planned
+  // distances, and the share of robot-steps whose command the filter changed.
+  state.counters["formation_rms_m"] = summary.formation_rms_error_m;
+  state.counters["filtered_share"] = summary.safety.time_share;
 }
 BENCHMARK(BM_SimulateGridOrChain)
     ->ArgsProduct({{0, 1}, {0, 1}})
