@@ -175,32 +175,33 @@ bool keeps_clear_of(const SafetySelf& self, const ControlledPoint& own, const Ne
   const double end = t + std::max(0.0, slack.duration);
   const double age = std::clamp(end - heard.t, 0.0, horizon);
   const double speed = theirs.velocity.norm();
+  const double own_speed = own.velocity.norm();
   const double reach =
       2.0 * self.radius + params.margin + 2.0 * params.lookahead +
       params.uncertainty_sigmas * (self.position_std + std::max(0.0, slack.position_std) + heard.position_std);
-  const double gain = params.gain;
+  const double inverse_gain = 1.0 / params.gain;
   const Eigen::Vector2d apart = own.position - theirs.position;
   const double distance = apart.norm();
   // How far p − q may be from `apart`: the neighbour's travel, the robot's slack and the coordinates' rounding.
   const double shift = speed * age + std::max(0.0, slack.position) +
                        kSlack * (1.0 + own.position.lpNorm<1>() + theirs.position.lpNorm<1>() + distance);
-  // The constraint's slack γ(|d|² − D²) + 2dᵀw, d = p − q within `shift` of `apart` and w = ṗ − q̇ within
-  // `spread` of `relative`: 2dᵀw ≥ 2dᵀ·relative − 2|d|·spread and γ|d|² + 2dᵀ·relative = γ|d + relative/γ|² −
-  // |relative|²/γ, so it is at least γ·(|apart + relative/γ| − shift)₊² − |relative|²/γ − 2·spread·(|apart| +
-  // shift) − γD² (docs/design.md, "Safety at run time"), which must exceed the filter's roundings of its terms.
+  // The constraint's slack over γ, |d|² − D² + 2dᵀw/γ, d = p − q within `shift` of `apart` and w = ṗ − q̇ within
+  // `spread` of `relative`: 2dᵀw ≥ 2dᵀ·relative − 2|d|·spread and |d|² + 2dᵀ·relative/γ = |d + relative/γ|² −
+  // |relative/γ|², so it is at least (|apart + relative/γ| − shift)₊² − |relative/γ|² − 2·spread·(|apart| +
+  // shift)/γ − D² (docs/design.md, "Safety at run time"), which must exceed the filter's roundings of its terms.
   const auto keeps = [&](const Eigen::Vector2d& relative, double spread) {
-    spread += std::max(0.0, slack.velocity) + kSlack * (1.0 + own.velocity.norm() + speed);
+    spread += std::max(0.0, slack.velocity) + kSlack * (1.0 + own_speed + speed);
     const double far = distance + shift;
-    const double towards = std::max(0.0, (apart + relative / gain).norm() - shift);
-    const double worst =
-        gain * towards * towards - relative.squaredNorm() / gain - 2.0 * spread * far - gain * reach * reach;
-    const double terms = gain * (far * far + reach * reach) + 2.0 * far * (own.velocity.norm() + speed + spread);
+    const Eigen::Vector2d ahead = relative * inverse_gain;
+    const double towards = std::max(0.0, (apart + ahead).norm() - shift);
+    const double worst = towards * towards - ahead.squaredNorm() - 2.0 * spread * far * inverse_gain - reach * reach;
+    const double terms = far * far + reach * reach + 2.0 * far * (own_speed + speed + spread) * inverse_gain;
     return std::isfinite(worst) && std::isfinite(terms) && worst >= kSlack * (1.0 + terms);
   };
   // Still on its arc at some time of the window; stopped (q̇ = 0) at some time of it. Neither: a time not a number.
   const bool moving = t - heard.t <= horizon;
   const bool stopped = end - heard.t > horizon;
-  if (!finite2(own.velocity) || !(moving || stopped)) return false;
+  if (!std::isfinite(own_speed) || !(moving || stopped)) return false;
   return (!moving || keeps(own.velocity - theirs.velocity, std::abs(heard.omega) * age * speed)) &&
          (!stopped || keeps(own.velocity, 0.0));
 }
