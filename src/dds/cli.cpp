@@ -8,6 +8,8 @@
 #include <cstdlib>
 #include <iostream>
 #include <limits>
+#include <string>
+#include <vector>
 
 #include "formation/core/validation.hpp"
 #include "formation/dds/entities.hpp"
@@ -61,7 +63,12 @@ class DdsCommands final : public Commands {
         ->required()
         ->check(CLI::IsMember({"world", "leader", "follower"}));
     node_->add_option("scenario", scenario_file_, "Scenario YAML file (default: the built-in default scenario)");
-    node_->add_option("-r,--robot", robot_, "The robot this node runs (leader: default the formation's leader)");
+    node_
+        ->add_option("-r,--robot", robots_,
+                     "The robot this node runs (leader: default the formation's leader); a follower process may\n"
+                     "run several, one participant for all (--robot a --robot b or --robot a,b)")
+        ->delimiter(',')
+        ->allow_extra_args(false);
     add_common(node_);
     node_->add_option("-o,--out", out_dir_, "world: output directory for the run's files (default: none)");
     node_->add_option("--rate", rate_,
@@ -202,16 +209,16 @@ class DdsCommands final : public Commands {
                                                         : std::filesystem::path(scenario_file_).filename().string());
     const Role role = *parse_role(role_);
     if (role == Role::world) return run_world(file, plan, options_, std::cout);
-    const std::string robot = robot_.empty() && role == Role::leader ? plan.robots.front().name : robot_;
-    if (robot.empty()) throw ParameterError("--robot", "a follower node needs the name of its robot");
-    return run_robot(scenario, plan, robot, role, options_, std::cout);
+    const std::vector<std::string> robots =
+        robots_.empty() && role == Role::leader ? std::vector<std::string>{plan.robots.front().name} : robots_;
+    return run_robots(scenario, plan, robots, role, options_, std::cout);
   }
 
   CLI::App* node_{nullptr};
   CLI::App* launch_{nullptr};
   std::string role_;
   std::string scenario_file_;
-  std::string robot_;
+  std::vector<std::string> robots_;
   std::filesystem::path out_dir_;
   std::int64_t domain_{-1};
   double rate_{0.0};

@@ -37,7 +37,8 @@ const std::string& type_hash_user_data(const dds_topic_descriptor_t* descriptor)
 /// XCDR1 representation that rmw_cyclonedds writes and reads and the type hash in USER_DATA.
 std::unique_ptr<dds_qos_t, void (*)(dds_qos_t*)> make_qos(QosProfile profile, bool reader,
                                                           const dds_topic_descriptor_t* descriptor,
-                                                          const std::shared_ptr<RunVerdicts>& run) {
+                                                          const std::shared_ptr<RunVerdicts>& run,
+                                                          bool ignore_local) {
   std::unique_ptr<dds_qos_t, void (*)(dds_qos_t*)> qos(dds_create_qos(), dds_delete_qos);
   dds_qset_writer_data_lifecycle(qos.get(), false);  // rmw_cyclonedds: no autodispose
   dds_qset_durability(qos.get(), DDS_DURABILITY_VOLATILE);
@@ -71,7 +72,7 @@ std::unique_ptr<dds_qos_t, void (*)(dds_qos_t*)> make_qos(QosProfile profile, bo
   dds_qset_liveliness(qos.get(), DDS_LIVELINESS_AUTOMATIC, DDS_INFINITY);
   const dds_data_representation_id_t xcdr1 = DDS_DATA_REPRESENTATION_XCDR1;
   dds_qset_data_representation(qos.get(), 1, &xcdr1);
-  if (reader && !shared_memory_requested()) dds_qset_ignorelocal(qos.get(), DDS_IGNORELOCAL_PARTICIPANT);
+  if (reader && ignore_local) dds_qset_ignorelocal(qos.get(), DDS_IGNORELOCAL_PARTICIPANT);
   std::string user_data = type_hash_user_data(descriptor);
   if (run) user_data += std::string(kRunUserDataKey) + "=" + run->run() + ";";
   dds_qset_userdata(qos.get(), user_data.data(), user_data.size());
@@ -89,7 +90,8 @@ dds_entity_t make_participant(std::uint32_t domain) {
 dds_entity_t make_endpoint(Participant& participant, const std::string& topic, const dds_topic_descriptor_t* descriptor,
                            QosProfile profile, bool reader) {
   const dds_entity_t handle = participant.topic(topic, descriptor);
-  const auto qos = make_qos(profile, reader, descriptor, participant.verdicts());
+  const auto qos = make_qos(profile, reader, descriptor, participant.verdicts(),
+                            !participant.hears_itself() && !shared_memory_requested());
   return reader ? dds_create_reader(participant.get(), handle, qos.get(), nullptr)
                 : dds_create_writer(participant.get(), handle, qos.get(), nullptr);
 }
@@ -297,40 +299,49 @@ void Participant::announce_node(const std::string& name) {
     throw std::invalid_argument("ROS 2 node name \"" + name +
                                 "\": must be 1 to 256 letters, digits and '_', not starting with a digit");
   }
-  if (!node_name_.empty()) throw std::logic_error("participant already announced as node " + node_name_);
-  node_name_ = name;
-  discovery_writer_ = Entity(make_endpoint(*this, kDiscoveryInfoTopic, Descriptor<ParticipantEntitiesInfoMsg>::get(),
-                                           QosProfile::ros_discovery_info, false),
-                             std::string("dds_create_writer(") + kDiscoveryInfoTopic + ")");
+  for (const HostedNode& node : nodes_) {
+    if (node.name == name) throw std::logic_error("participant already hosts node " + name);
+  }
+  nodes_.push_back({name, std::exchange(unclaimed_readers_, {}), std::exchange(unclaimed_writers_, {})});
+  if (discovery_writer_.get() == 0) {
+    discovery_writer_ = Entity(make_endpoint(*this, kDiscoveryInfoTopic, Descriptor<ParticipantEntitiesInfoMsg>::get(),
+                                             QosProfile::ros_discovery_info, false),
+                               std::string("dds_create_writer(") + kDiscoveryInfoTopic + ")");
+  }
   publish_entities_info();
 }
 
 void Participant::add_endpoint(dds_entity_t endpoint, bool is_reader) {
-  (is_reader ? readers_ : writers_).push_back(gid_of(endpoint));
-  if (!node_name_.empty()) publish_entities_info();
+  (is_reader ? unclaimed_readers_ : unclaimed_writers_).push_back(gid_of(endpoint));
 }
 
 void Participant::publish_entities_info() {
-  // What rmw_dds_common::Context publishes for a participant with one node: the participant's GID and
-  // the node's name, namespace and endpoint GIDs.
+  // What rmw_dds_common::Context publishes for a participant: its GID and, for each node it hosts (one,
+  // or several in a component container), the node's name, namespace and endpoint GIDs.
   const auto to_msg = [](const std::vector<Gid>& gids) {
     std::vector<rmw_dds_common_msg_dds__Gid_> msgs(gids.size());
     for (std::size_t i = 0; i < gids.size(); ++i) std::memcpy(msgs[i].data, gids[i].data(), gids[i].size());
     return msgs;
   };
-  std::vector<rmw_dds_common_msg_dds__Gid_> readers = to_msg(readers_);
-  std::vector<rmw_dds_common_msg_dds__Gid_> writers = to_msg(writers_);
-  rmw_dds_common_msg_dds__NodeEntitiesInfo_ node{};
-  std::snprintf(node.node_namespace, sizeof node.node_namespace, "%s", "/");
-  std::snprintf(node.node_name, sizeof node.node_name, "%s", node_name_.c_str());
-  node.reader_gid_seq = {static_cast<std::uint32_t>(readers.size()), static_cast<std::uint32_t>(readers.size()),
-                         readers.data(), false};
-  node.writer_gid_seq = {static_cast<std::uint32_t>(writers.size()), static_cast<std::uint32_t>(writers.size()),
-                         writers.data(), false};
+  std::vector<std::vector<rmw_dds_common_msg_dds__Gid_>> readers;
+  std::vector<std::vector<rmw_dds_common_msg_dds__Gid_>> writers;
+  std::vector<rmw_dds_common_msg_dds__NodeEntitiesInfo_> nodes(nodes_.size());
+  readers.reserve(nodes_.size());
+  writers.reserve(nodes_.size());
+  for (std::size_t i = 0; i < nodes_.size(); ++i) {
+    auto& node = nodes[i];
+    std::vector<rmw_dds_common_msg_dds__Gid_>& r = readers.emplace_back(to_msg(nodes_[i].readers));
+    std::vector<rmw_dds_common_msg_dds__Gid_>& w = writers.emplace_back(to_msg(nodes_[i].writers));
+    std::snprintf(node.node_namespace, sizeof node.node_namespace, "%s", "/");
+    std::snprintf(node.node_name, sizeof node.node_name, "%s", nodes_[i].name.c_str());
+    node.reader_gid_seq = {static_cast<std::uint32_t>(r.size()), static_cast<std::uint32_t>(r.size()), r.data(), false};
+    node.writer_gid_seq = {static_cast<std::uint32_t>(w.size()), static_cast<std::uint32_t>(w.size()), w.data(), false};
+  }
   ParticipantEntitiesInfoMsg info{};
   const Gid participant = gid_of(participant_.get());
   std::memcpy(info.gid.data, participant.data(), participant.size());
-  info.node_entities_info_seq = {1, 1, &node, false};
+  info.node_entities_info_seq = {static_cast<std::uint32_t>(nodes.size()), static_cast<std::uint32_t>(nodes.size()),
+                                 nodes.data(), false};
   const dds_return_t result = dds_write(discovery_writer_.get(), &info);
   if (result < 0) throw DdsError(std::string("dds_write(") + kDiscoveryInfoTopic + ")", result);
 }

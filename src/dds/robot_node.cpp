@@ -1,12 +1,17 @@
 // A robot's process (leader or follower): the RobotAgent on the measurements the world publishes and
 // the state its parent broadcasts, answering every step of the world's clock.
 
+#include <algorithm>
 #include <chrono>
+#include <exception>
 #include <cmath>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <sstream>
+#include <thread>
+#include <utility>
+#include <vector>
 
 #include "formation/control/robot_agent.hpp"
 #include "formation/core/kinematics.hpp"
@@ -43,10 +48,28 @@ AgentParams rejoin_params(AgentParams params) {
   return params;
 }
 
+class RobotNode;
+
+/// The robots one process runs (`node follower --robot a --robot b`, docs/dds.md, "Several robots in one
+/// process"): one participant, one lock over every robot's state, held by a robot's main thread except
+/// while it waits, and taken by the receive thread's listeners when free.
+struct Host {
+  std::mutex mutex;
+  std::vector<RobotNode*> robots;
+  /// Robots that wrote their step's command and hold back their other writes (broadcast, odometry,
+  /// status) until every robot of the process waiting for the same parent state has written its own.
+  std::vector<RobotNode*> deferred;
+  bool closed{false};  ///< every robot's run is over: the listeners do nothing more
+};
+
+/// The host whose lock this thread holds, if any: a write of one of its robots delivers to another one's
+/// reader on the writer's thread (a participant that hears itself), whose listener then only marks it.
+thread_local const Host* holding = nullptr;
+
 class RobotNode {
  public:
   RobotNode(const Scenario& scenario, const Plan& plan, std::size_t index, const NodeOptions& options,
-            std::ostream& log)
+            Participant& participant, Host& host, std::ostream& log)
       : scenario_(scenario),
         plan_(plan),
         agent_params_(scenario.agent()),
@@ -62,7 +85,8 @@ class RobotNode {
         times_(sample_times(run_duration(scenario, plan), scenario.sim.dt), scenario.sim.dt),
         period_(ranging_period(scenario)),
         tags_(scenario.uwb.body_tags().size()),
-        participant_(options.domain, options.run_id, options.link),
+        host_(host),
+        participant_(participant),
         joints_(participant_, topic_name(name_, RobotTopic::joint_states), QosProfile::latest_state),
         uwb_(participant_, topic_name(name_, RobotTopic::uwb_ranges), QosProfile::latest_state),
         cmd_(participant_, topic_name(name_, RobotTopic::cmd_vel), QosProfile::ros_default),
@@ -102,7 +126,7 @@ class RobotNode {
   }
 
   int run() {
-    held_.lock();
+    hold();
     // Without an emulated link, the inputs are acted on where they arrive (Cyclone's receive thread) when
     // they complete a step; an emulated link holds samples until due, which only this thread's waits keep.
     if (listening()) {
@@ -114,8 +138,27 @@ class RobotNode {
     }
     const int code = run_steps();
     closed_ = true;
-    held_.unlock();
+    release();
     return code;
+  }
+
+  /// With the host's lock held, before this thread lets it go: answers the robots that writes of this
+  /// process made ready (their listeners only marked them), and sends the held-back writes once no robot
+  /// still waits for the state they wait for.
+  static void settle(Host& host) {
+    for (bool again = true; again;) {
+      again = false;
+      for (RobotNode* robot : host.robots) {
+        if (!robot->dirty_) continue;
+        robot->dirty_ = false;
+        robot->act_held();
+        again = true;
+      }
+      if (!host.deferred.empty() && !awaited(host, nullptr)) {
+        flush(host);
+        again = true;
+      }
+    }
   }
 
  private:
@@ -129,9 +172,62 @@ class RobotNode {
   static void on_data(dds_entity_t /*reader*/, void* arg) { static_cast<RobotNode*>(arg)->act_on_arrival(); }
 
   void act_on_arrival() {
-    const std::unique_lock lock(mutex_, std::try_to_lock);
-    if (lock.owns_lock() && closed_) return;
-    if (!lock.owns_lock() || !started_ || !answer_latest()) woken_.trigger();
+    if (holding == &host_) {
+      dirty_ = true;  // this thread holds the lock and settles before it lets it go
+      return;
+    }
+    const std::unique_lock lock(host_.mutex, std::try_to_lock);
+    if (!lock.owns_lock()) {
+      woken_.trigger();
+      return;
+    }
+    if (host_.closed) return;
+    holding = &host_;
+    act_held();
+    settle(host_);
+    holding = nullptr;
+  }
+
+  /// act_on_arrival with the lock held.
+  void act_held() {
+    if (closed_) return;
+    if (!started_ || !answer_latest()) woken_.trigger();
+  }
+
+  /// The lock, for this robot's main thread. Held-back writes go out now: a robot they waited for may not
+  /// answer from the receive thread (its sample lost, or taken here), and none waits longer than a wait.
+  void hold() {
+    held_.lock();
+    holding = &host_;
+    if (!host_.deferred.empty()) flush(host_);
+  }
+
+  void release() {
+    settle(host_);
+    holding = nullptr;
+    held_.unlock();
+  }
+
+  /// True when a robot of `host` other than `except` waits, in lock step, only for its parent's state of
+  /// a step it has not answered: that state reaches it on this delivery, right after the others'.
+  static bool awaited(const Host& host, const RobotNode* except) {
+    for (const RobotNode* robot : host.robots) {
+      if (robot != except && robot->awaits_parent_state()) return true;
+    }
+    return false;
+  }
+
+  [[nodiscard]] bool awaits_parent_state() const {
+    if (!listening() || real_time() || !started_ || closed_ || !parent_in_ || !wait_for_parent_ ||
+        joint_buffer_.empty())
+      return false;
+    const std::size_t step = joint_buffer_.rbegin()->first;
+    return !answered(step) && ranging(step) && inputs_but_parent_complete(step) && !have_parent_state(step);
+  }
+
+  /// Sends every held-back write, in the order the robots answered.
+  static void flush(Host& host) {
+    for (RobotNode* robot : std::exchange(host.deferred, {})) robot->write_deferred();
   }
 
   /// act_on_arrival with the node's state held: answers the newest step when its inputs are all in, or
@@ -153,10 +249,10 @@ class RobotNode {
   /// Blocks in the wait set with the node's state released to the receive thread (act_on_arrival).
   /// Every caller polls after it, so a trigger the reset clears is not lost.
   void wait_released(double seconds) {
-    held_.unlock();
+    release();
     static_cast<void>(waitset_.wait(seconds));
     woken_.reset();
-    held_.lock();
+    hold();
   }
 
   [[nodiscard]] bool answered(std::size_t step) const { return last_step_ && *last_step_ >= step; }
@@ -419,6 +515,7 @@ class RobotNode {
 
   /// One step of the agent; `answer` publishes its outputs (the latest step only, when catching up).
   void process_step(std::size_t step, bool answer) {
+    if (deferred_) flush(host_);
     if (prepared_ != step && !prepare_step(step)) return;
     prepared_.reset();
     const double t = times_.at(step);
@@ -433,7 +530,23 @@ class RobotNode {
     last_step_time_ = t;
     report_status_change(output.status, t);
     // The command first: the robot's drivers wait for it, and every write before it is a send it waits for.
-    if (answer) static_cast<void>(cmd_.write(make_twist(output.command)));
+    // So are the other robots' of this process: the writes after the command wait for theirs.
+    if (answer) {
+      static_cast<void>(cmd_.write(make_twist(output.command)));
+      if (awaited(host_, this)) {
+        deferred_ = Deferred{step, t, output, wheels};
+        host_.deferred.push_back(this);
+        return;
+      }
+      if (!host_.deferred.empty()) flush(host_);
+    }
+    write_after_command(step, t, output, wheels, answer);
+  }
+
+  /// The step's writes after the command (the parent's state for the children, the neighbours' state,
+  /// odometry, status), in that order; the status last, as the world waits for it.
+  void write_after_command(std::size_t step, double t, const AgentOutput& output, const WheelSpeeds& wheels,
+                           bool answer) {
     // Once per ranging period, at its first step this node acts on: in lock step the ranging step itself;
     // in real time the next one when that step's encoders were lost, so that a lost message does not also
     // silence this robot's broadcast for a period.
@@ -459,10 +572,16 @@ class RobotNode {
     static_cast<void>(status_.write(make_status(t, status)));
   }
 
+  void write_deferred() {
+    const Deferred held = *std::exchange(deferred_, std::nullopt);
+    write_after_command(held.step, held.t, held.output, held.wheels, true);
+  }
+
   /// The part of a step that needs no parent state: the agent's start, the neighbours' states, the
   /// encoders and the ranges, in the simulator's order. False when the robot cannot start yet (a rejoin
   /// without a UWB fix): the step is skipped.
   bool prepare_step(std::size_t step) {
+    if (deferred_) flush(host_);
     const double t = times_.at(step);
     // Lock step: this ranging step's ranges. Real time: the newest not fused yet, fused once.
     std::vector<RangeMeasurement> step_ranges;
@@ -625,13 +744,21 @@ class RobotNode {
   std::size_t period_;
   std::size_t tags_;  ///< UWB tags on the body (uwb.tags): one UwbRanges each per ranging step
 
-  // Held by the main thread except while it waits; the receive thread's listeners act only when they get it.
-  std::mutex mutex_;
-  std::unique_lock<std::mutex> held_{mutex_, std::defer_lock};
+  Host& host_;
+  // The host's lock, held by this robot's main thread except while it waits (Host).
+  std::unique_lock<std::mutex> held_{host_.mutex, std::defer_lock};
   bool closed_{false};   ///< run() is over: the listeners do nothing more
   bool started_{false};  ///< the run's first step has come
+  bool dirty_{false};    ///< a write of this process delivered to one of its readers: settle acts on it
+  struct Deferred {
+    std::size_t step;
+    double t;
+    AgentOutput output;
+    WheelSpeeds wheels;
+  };
+  std::optional<Deferred> deferred_;  ///< the writes after this step's command, held back (Host::deferred)
 
-  Participant participant_;
+  Participant& participant_;
   Reader<JointStateMsg> joints_;
   Reader<UwbRangesMsg> uwb_;
   std::optional<Reader<FrameBroadcastMsg>> parent_in_;
@@ -682,26 +809,64 @@ class RobotNode {
 
 }  // namespace
 
-int run_robot(const Scenario& scenario, const Plan& plan, const std::string& robot, Role role,
-              const NodeOptions& options, std::ostream& log) {
+int run_robots(const Scenario& scenario, const Plan& plan, const std::vector<std::string>& robots, Role role,
+               const NodeOptions& options, std::ostream& log) {
   if (role == Role::world) throw ParameterError("role", "the world is not a robot");
-  const std::optional<std::size_t> found = plan.index_of(robot);
-  if (!found) {
-    std::string names;
-    for (const RobotPlan& r : plan.robots) names += (names.empty() ? "" : ", ") + r.name;
-    throw ParameterError("--robot", "\"" + robot + "\" is not a robot of this scenario (robots: " + names + ")");
+  if (robots.empty()) throw ParameterError("--robot", "a follower node needs the name of its robot");
+  std::vector<std::size_t> indices;
+  for (const std::string& robot : robots) {
+    const std::optional<std::size_t> found = plan.index_of(robot);
+    if (!found) {
+      std::string names;
+      for (const RobotPlan& r : plan.robots) names += (names.empty() ? "" : ", ") + r.name;
+      throw ParameterError("--robot", "\"" + robot + "\" is not a robot of this scenario (robots: " + names + ")");
+    }
+    require_ros_name(robot, "--robot");
+    if (std::find(indices.begin(), indices.end(), *found) != indices.end())
+      throw ParameterError("--robot", "\"" + robot + "\" is named twice");
+    if (role == Role::leader && *found != 0) {
+      throw ParameterError("--robot", "\"" + robot + "\" is a follower; the formation's leader is \"" +
+                                          plan.robots.front().name + "\" (`node leader` runs it alone)");
+    }
+    if (role == Role::follower && *found == 0) {
+      throw ParameterError("--robot", "\"" + robot + "\" is the formation's leader: run it as `node leader`");
+    }
+    indices.push_back(*found);
   }
-  require_ros_name(robot, "--robot");
-  const std::size_t index = *found;
-  if (role == Role::leader && index != 0) {
-    throw ParameterError(
-        "--robot", "\"" + robot + "\" is a follower; the formation's leader is \"" + plan.robots.front().name + "\"");
+  Participant participant(options.domain, options.run_id, options.link);
+  // The robots read each other's topics (a child its parent's state, the neighbours' states).
+  if (indices.size() > 1) participant.hear_itself();
+  Host host;
+  std::vector<std::unique_ptr<RobotNode>> nodes;
+  for (const std::size_t index : indices) {
+    nodes.push_back(std::make_unique<RobotNode>(scenario, plan, index, options, participant, host, log));
+    host.robots.push_back(nodes.back().get());
   }
-  if (role == Role::follower && index == 0) {
-    throw ParameterError("--robot", "\"" + robot + "\" is the formation's leader: run it as `node leader`");
+  std::vector<int> codes(nodes.size(), kExitFailed);
+  std::vector<std::exception_ptr> errors(nodes.size());
+  const auto run_one = [&](std::size_t i) {
+    try {
+      codes[i] = nodes[i]->run();
+    } catch (...) {
+      errors[i] = std::current_exception();
+      request_stop();  // the others end too, as they would with the process
+    }
+  };
+  std::vector<std::thread> threads;
+  for (std::size_t i = 1; i < nodes.size(); ++i) threads.emplace_back(run_one, i);
+  run_one(0);
+  for (std::thread& thread : threads) thread.join();
+  {
+    const std::lock_guard lock(host.mutex);
+    host.closed = true;  // before the robots go: a listener still running finds them all
   }
-  RobotNode node(scenario, plan, index, options, log);
-  return node.run();
+  for (const std::exception_ptr& error : errors) {
+    if (error) std::rethrow_exception(error);
+  }
+  // One robot failing fails the process; else one stopped stops it.
+  if (std::find(codes.begin(), codes.end(), kExitFailed) != codes.end()) return kExitFailed;
+  if (std::find(codes.begin(), codes.end(), kExitStopped) != codes.end()) return kExitStopped;
+  return kExitOk;
 }
 
 }  // namespace formation::dds

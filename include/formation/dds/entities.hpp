@@ -163,12 +163,20 @@ class Participant {
   [[nodiscard]] dds_entity_t topic(const std::string& name, const dds_topic_descriptor_t* descriptor);
 
   /// Announces the participant on ros_discovery_info as rmw_dds_common does, as the host of the
-  /// ROS 2 node /`name` with the GIDs of the readers and writers created on it, and again whenever
-  /// one is added, so that `ros2 node list` and `ros2 node info` show it. `name` must be a ROS 2 node
-  /// name (letters, digits, '_', not starting with a digit, at most 256 characters); once per
-  /// participant.
+  /// ROS 2 node /`name` with the GIDs of the readers and writers created on it since the previous
+  /// announcement, so that `ros2 node list` and `ros2 node info` show it. A participant may host several
+  /// nodes, each announced after its readers and writers are created (what a ROS 2 component container
+  /// announces: one participant, a list of nodes); every announcement publishes them all. `name` must be
+  /// a ROS 2 node name (letters, digits, '_', not starting with a digit, at most 256 characters), once
+  /// per participant.
   void announce_node(const std::string& name);
-  /// Records a reader or writer created on this participant (Reader and Writer do).
+  /// Readers created from now on also take the samples of this participant's own writers: the nodes
+  /// one participant hosts read each other's topics. Off by default, as ROS 2 readers ignore their own
+  /// participant's writers.
+  void hear_itself() noexcept { hears_itself_ = true; }
+  [[nodiscard]] bool hears_itself() const noexcept { return hears_itself_; }
+  /// Records a reader or writer created on this participant (Reader and Writer do), for the next
+  /// announce_node.
   void add_endpoint(dds_entity_t endpoint, bool is_reader);
 
  private:
@@ -181,9 +189,15 @@ class Participant {
   std::map<std::string, std::unique_ptr<RunTopicFilter>> filters_;  ///< stable addresses, held by Cyclone
   Entity participant_;
   std::map<std::string, Entity> topics_;
-  std::vector<Gid> readers_;
-  std::vector<Gid> writers_;
-  std::string node_name_;  ///< empty until announce_node
+  struct HostedNode {
+    std::string name;
+    std::vector<Gid> readers;
+    std::vector<Gid> writers;
+  };
+  std::vector<HostedNode> nodes_;  ///< in the order announced
+  std::vector<Gid> unclaimed_readers_;  ///< created since the last announce_node
+  std::vector<Gid> unclaimed_writers_;
+  bool hears_itself_{false};
   Entity discovery_writer_;
 };
 

@@ -7,7 +7,8 @@
 //   leader    the formation leader's software (RobotAgent): pose estimate, tracking of the plan,
 //             its state broadcast for its followers.
 //   follower  a follower's software (RobotAgent): its reference from its leader's state, tracking,
-//             the failsafe when the leader falls silent, and its own broadcast.
+//             the failsafe when the leader falls silent, and its own broadcast; one process may run
+//             several followers (a component container of ROS 2 nodes on one participant).
 //
 // Lock-step protocol (one step every sim.dt of simulated time):
 //   1. world → rt/<robot>/joint_states (every step), rt/<robot>/uwb/ranges (every ranging step),
@@ -86,10 +87,13 @@ void require_node_faults(const Scenario& scenario);
 /// options.out_dir. Logs to `log`.
 int run_world(const io::ScenarioFile& file, const Plan& plan, const NodeOptions& options, std::ostream& log);
 
-/// Runs robot `robot` of the plan in `role` (leader: the plan's first robot; follower: any other)
-/// until the world's last step.
-int run_robot(const Scenario& scenario, const Plan& plan, const std::string& robot, Role role,
-              const NodeOptions& options, std::ostream& log);
+/// Runs the robots `robots` of the plan in `role` (leader: the plan's first robot, alone; follower: any
+/// others, one or several) until the world's last step, all in this process on one DDS participant, each
+/// its own ROS 2 node with its own topics (docs/dds.md, "Several robots in one process"). Throws
+/// ParameterError naming --robot for a name that is not a robot of the plan, is named twice or does not
+/// fit the role. Returns kExitFailed when any robot failed, else kExitStopped when any was stopped.
+int run_robots(const Scenario& scenario, const Plan& plan, const std::vector<std::string>& robots, Role role,
+               const NodeOptions& options, std::ostream& log);
 
 /// One line of a node's log: "<wall time> <text>", flushed.
 void log_line(std::ostream& log, const std::string& text);
