@@ -65,7 +65,8 @@ if(FORMATION_DDS_RUNTIME_TESTS)
   target_compile_definitions(test_dds_interop PRIVATE
     FORMATION_EXECUTABLE="$<TARGET_FILE:formation_cli>"
     FORMATION_DDS_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
-  set(interop_cases CycloneDefaultsMatchOnHost LockStepOverMulticastLoopbackMatchesTheSimulator)
+  set(interop_cases CycloneDefaultsMatchOnHost LockStepOverMulticastLoopbackMatchesTheSimulator
+                   FollowersSharingAProcessMatchTheSimulator)
   if(TARGET formation_fastdds_peer)
     add_dependencies(test_dds_interop formation_fastdds_peer)
     target_compile_definitions(test_dds_interop PRIVATE FORMATION_FASTDDS_PEER="$<TARGET_FILE:formation_fastdds_peer>")

@@ -179,7 +179,7 @@ TEST(DdsMessageDefinitions, UnknownTypesAreRefusedByName) {
   }
 }
 
-TEST(DdsGraph, NodeNamesMustBeRos2NamesAndAParticipantIsOneNode) {
+TEST(DdsGraph, NodeNamesMustBeRos2NamesAndANodeIsAnnouncedOnce) {
   Participant participant(160 + static_cast<std::uint32_t>(getpid() % 20));  // no traffic: any domain
   for (const std::string& name : {std::string(), std::string("3d"), std::string("a-b"), std::string(257, 'a')}) {
     try {
@@ -192,11 +192,12 @@ TEST(DdsGraph, NodeNamesMustBeRos2NamesAndAParticipantIsOneNode) {
     }
   }
   participant.announce_node(std::string(256, 'a'));
+  participant.announce_node("left");  // a second node on the participant, as a component container hosts
   try {
     participant.announce_node("left");
-    ADD_FAILURE() << "announced twice";
+    ADD_FAILURE() << "announced left twice";
   } catch (const std::logic_error& error) {
-    EXPECT_EQ(std::string(error.what()), "participant already announced as node " + std::string(256, 'a'));
+    EXPECT_EQ(std::string(error.what()), "participant already hosts node left");
   }
 }
 

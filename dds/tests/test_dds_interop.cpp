@@ -27,7 +27,9 @@
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
+#include <cstring>
 #include <map>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -403,6 +405,63 @@ TEST(DdsInterop, LockStepOverMulticastLoopbackMatchesTheSimulator) {
   ASSERT_TRUE(launch && launch->success()) << "launch: " << (launch ? launch->describe() : "still running");
   std::cout << packets << " packets at 239.255.0.1:7401 during the launch\n";
   EXPECT_GT(packets, 0U) << "the states read by several processes went out by multicast";
+
+  expect_run_matches_launch(run, launched, simulated);
+}
+
+/// Several followers in one process (docs/dds.md, "Several robots in one process"): `launch
+/// --robots-per-process 2` runs left and right in one process on one participant, which announces both
+/// as ROS 2 nodes on ros_discovery_info, each with readers and writers of its own, as a component
+/// container does; the lock-step run still reproduces `formation run`.
+TEST(DdsInterop, FollowersSharingAProcessMatchTheSimulator) {
+  Formation run("loopback");
+  const std::filesystem::path launched = run.dir() / "launch";
+  const std::filesystem::path simulated = run.dir() / "run";
+  // Of no run, so that it hears the launch's announcements; on the launch's configuration, so that they meet.
+  ASSERT_EQ(setenv("CYCLONEDDS_URI", ("file://" + shipped_dds_config().string()).c_str(), 1), 0);
+  Participant participant(kDomain);
+  Reader<ParticipantEntitiesInfoMsg> discovery(participant, kDiscoveryInfoTopic, QosProfile::ros_discovery_info);
+  run.start("launch",
+            {kFormation, "launch", kScenario, "--out", launched.string(), "--no-report", "--domain",
+             std::to_string(kDomain), "--robots-per-process", "2"},
+            {});
+  struct Node {
+    Gid participant{};
+    std::set<Gid> endpoints;
+  };
+  std::map<std::string, Node> nodes;
+  std::optional<ExitStatus> launch;
+  const Clock::time_point begin = Clock::now();
+  while (!launch && seconds_since(begin) < 120.0) {
+    discovery.take_each([&](const ParticipantEntitiesInfoMsg& msg) {
+      for (std::uint32_t i = 0; i < msg.node_entities_info_seq._length; ++i) {
+        const auto& info = msg.node_entities_info_seq._buffer[i];
+        Node node;
+        std::memcpy(node.participant.data(), msg.gid.data, node.participant.size());
+        for (const auto* seq : {&info.reader_gid_seq, &info.writer_gid_seq}) {
+          for (std::uint32_t j = 0; j < seq->_length; ++j) {
+            Gid gid{};
+            std::memcpy(gid.data(), seq->_buffer[j].data, gid.size());
+            node.endpoints.insert(gid);
+          }
+        }
+        nodes[info.node_name] = std::move(node);
+      }
+    });
+    run.pump();
+    launch = run.poll("launch");
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_TRUE(launch && launch->success()) << "launch: " << (launch ? launch->describe() : "still running");
+  ASSERT_EQ(nodes.size(), 4U) << "ros2 node list: leader, left, right, world";
+  for (const char* name : {"leader", "left", "right", "world"}) ASSERT_TRUE(nodes.contains(name)) << name;
+  EXPECT_EQ(nodes["left"].participant, nodes["right"].participant) << "one process, one participant";
+  EXPECT_NE(nodes["left"].participant, nodes["leader"].participant);
+  EXPECT_NE(nodes["left"].participant, nodes["world"].participant);
+  // Each its encoders, ranges, parent state and the other robots' states; its five writers.
+  EXPECT_GE(nodes["left"].endpoints.size(), 9U);
+  EXPECT_EQ(nodes["left"].endpoints.size(), nodes["right"].endpoints.size());
+  for (const Gid& gid : nodes["left"].endpoints) EXPECT_FALSE(nodes["right"].endpoints.contains(gid));
 
   expect_run_matches_launch(run, launched, simulated);
 }

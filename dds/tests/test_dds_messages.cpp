@@ -624,11 +624,13 @@ TEST(DdsConfig, DomainsWhosePortsPass65535AreRefused) {
   } catch (const std::runtime_error& error) {
     const std::string what = error.what();
     EXPECT_EQ(
-        what.rfind("launch: 112 processes (the world and 111 robots) need as many DDS participant indices, and ", 0),
+        what.rfind("launch: 112 processes (the world and 111 for the robots) need as many DDS participant indices, and ",
+                   0),
         0U)
         << what;
     EXPECT_NE(what.find("allows 101 (MaxAutoParticipantIndex 100); raise Discovery/MaxAutoParticipantIndex in a "
-                        "configuration given by CYCLONEDDS_URI, or use `formation run`"),
+                        "configuration given by CYCLONEDDS_URI, run several followers per process "
+                        "(--robots-per-process), or use `formation run`"),
               std::string::npos)
         << what;
   }
@@ -640,17 +642,18 @@ TEST(DdsConfig, DomainsWhosePortsPass65535AreRefused) {
     ADD_FAILURE() << "50001 processes accepted";
   } catch (const std::runtime_error& error) {
     EXPECT_STREQ(error.what(),
-                 "launch: 50001 processes (the world and 50000 robots), at most 256 run on one host; "
-                 "simulate a formation this large in one process with `formation run`");
+                 "launch: 50001 processes (the world and 50000 for the robots), at most 256 run on one host; run "
+                 "several followers per process (--robots-per-process) or simulate a formation this large in one "
+                 "process with `formation run`");
   }
 
   // Over shared memory iceoryx ends a process past its publishers, subscribers or listener events; launch
   // refuses first: 63 robots fit (506 publishers, 253 events in the world's listener), 29 with the filter.
   EXPECT_NO_THROW(require_shared_memory_fits(63, false));
   EXPECT_NO_THROW(require_shared_memory_fits(29, true));
-  const auto refusal = [](std::size_t robots, bool safety) {
+  const auto refusal = [](std::size_t robots, bool safety, std::size_t per_process = 1) {
     try {
-      require_shared_memory_fits(robots, safety);
+      require_shared_memory_fits(robots, safety, per_process);
     } catch (const std::runtime_error& error) {
       return std::string(error.what());
     }
@@ -662,6 +665,14 @@ TEST(DdsConfig, DomainsWhosePortsPass65535AreRefused) {
   EXPECT_EQ(refusal(30, true),
             "launch: 30 robots with the safety filter over shared memory (FORMATION_DDS_SHARED_MEMORY=1) need 1080 "
             "iceoryx subscribers, and iceoryx allows 1024; unset FORMATION_DDS_SHARED_MEMORY to launch them over UDP");
+  // A process of several followers has one listener for all their readers: 8 of 29 robots with the filter
+  // (8 x 31 + 1 = 249 events), 28 without it (85).
+  EXPECT_EQ(refusal(29, true, 8), "accepted");
+  EXPECT_EQ(refusal(63, false, 62), "accepted");
+  EXPECT_EQ(refusal(29, true, 9),
+            "launch: 29 robots with the safety filter over shared memory (FORMATION_DDS_SHARED_MEMORY=1) need 280 "
+            "iceoryx events in the listener of a process of 9 followers, and iceoryx allows 256; unset "
+            "FORMATION_DDS_SHARED_MEMORY to launch them over UDP");
 
   // CYCLONEDDS_URI: a readable file (file:// or not), inline XML, or the defaults.
   EXPECT_EQ(port_mapping_of_uri("file://" + shipped_dds_config().string()).max_participant_index, 100U);
@@ -671,6 +682,65 @@ TEST(DdsConfig, DomainsWhosePortsPass65535AreRefused) {
                                 "</Discovery></Domain></CycloneDDS>")
                 .max_participant_index,
             50U);
+}
+
+/// `launch --robots-per-process N`: the leader alone, then every follower once, in plan order, N to a process.
+TEST(DdsLaunch, ProcessGroupsHoldEveryFollowerOnceInPlanOrder) {
+  const Plan base = plan_scenario(Scenario{});
+  for (std::size_t robots = 1; robots <= 9; ++robots) {
+    Plan plan = base;  // only the robots' names and order matter
+    plan.robots.resize(robots, base.robots.back());
+    for (std::size_t i = 0; i < robots; ++i) plan.robots[i].name = "r" + std::to_string(i);
+    for (std::size_t per = 1; per <= 10; ++per) {
+      SCOPED_TRACE(std::to_string(robots) + " robots, " + std::to_string(per) + " per process");
+      const std::vector<ProcessGroup> groups = process_groups(plan, per);
+      ASSERT_FALSE(groups.empty());
+      EXPECT_EQ(groups.front().name, "r0");
+      EXPECT_EQ(groups.front().robots, std::vector<std::size_t>{0});
+      std::vector<std::size_t> order;
+      for (std::size_t g = 1; g < groups.size(); ++g) {
+        EXPECT_GE(groups[g].robots.size(), 1U);
+        EXPECT_LE(groups[g].robots.size(), per);
+        if (g + 1 < groups.size()) {
+          EXPECT_EQ(groups[g].robots.size(), per) << "only the last may have fewer";
+        }
+        EXPECT_EQ(groups[g].name, per == 1 ? plan.robots[groups[g].robots.front()].name
+                                           : "followers-" + std::to_string(g));
+        order.insert(order.end(), groups[g].robots.begin(), groups[g].robots.end());
+      }
+      std::vector<std::size_t> expected(robots - 1);
+      for (std::size_t i = 0; i < expected.size(); ++i) expected[i] = i + 1;
+      EXPECT_EQ(order, expected);
+      EXPECT_EQ(groups.size(), 1 + (robots - 1 + per - 1) / per);
+    }
+  }
+}
+
+/// `node leader|follower --robot ...`: every name a robot of the plan, once, of the role's kind; refused
+/// before any DDS entity exists, naming the robot.
+TEST(DdsLaunch, NodeRefusesRobotsItCannotRun) {
+  const Scenario scenario;
+  const Plan plan = plan_scenario(scenario);  // leader, left, right
+  const NodeOptions options;
+  std::ostringstream log;
+  const auto refusal = [&](const std::vector<std::string>& robots, Role role) {
+    try {
+      static_cast<void>(run_robots(scenario, plan, robots, role, options, log));
+    } catch (const ParameterError& error) {
+      return std::string(error.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(refusal({}, Role::follower), "--robot: a follower node needs the name of its robot");
+  EXPECT_EQ(refusal({"left", "bob"}, Role::follower),
+            "--robot: \"bob\" is not a robot of this scenario (robots: leader, left, right)");
+  EXPECT_EQ(refusal({"left", "right", "left"}, Role::follower), "--robot: \"left\" is named twice");
+  EXPECT_EQ(refusal({"left", "leader"}, Role::follower),
+            "--robot: \"leader\" is the formation's leader: run it as `node leader`");
+  EXPECT_EQ(refusal({"leader", "left"}, Role::leader),
+            "--robot: \"left\" is a follower; the formation's leader is \"leader\" (`node leader` runs it alone)");
+  EXPECT_EQ(refusal({"left"}, Role::world), "role: the world is not a robot");
+  EXPECT_TRUE(log.str().empty());
 }
 
 /// A run id is what USER_DATA's key=value; pairs can carry: letters, digits, '_' and '-', at most 64.

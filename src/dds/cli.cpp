@@ -115,6 +115,12 @@ class DdsCommands final : public Commands {
     launch_->add_option("--record", launch_options_.record,
                         "Record every topic as rosbag2 MCAP into FILE.mcap (ros2 bag play, Foxglove)");
     launch_->add_option("--link", launch_options_.link, kLinkHelp);
+    launch_
+        ->add_option("--robots-per-process", launch_options_.robots_per_process,
+                     "Followers per process, on one DDS participant (1: a process per robot, as on robots of\n"
+                     "their own; more spares a simulation on one host a process wake-up per robot)")
+        ->check(CLI::Range(std::size_t{1}, kMaxRobotsPerProcess))
+        ->capture_default_str();
     launch_->add_option("--run-id", launch_run_id_,
                         "The run's id, which every process carries and listens for (default: a new random one, so "
                         "that two launches on one domain do not hear each other)");

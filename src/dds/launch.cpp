@@ -314,25 +314,29 @@ void require_processes_fit(std::size_t processes, const DdsPortMapping& ports) {
   const std::uint64_t indices = ports.max_participant_index + 1;
   if (processes > kMaxLaunchProcesses) {
     throw std::runtime_error("launch: " + std::to_string(processes) + " processes (the world and " +
-                             std::to_string(processes - 1) + " robots), at most " +
+                             std::to_string(processes - 1) + " for the robots), at most " +
                              std::to_string(kMaxLaunchProcesses) +
-                             " run on one host; simulate a formation this large in one process with `formation run`");
+                             " run on one host; run several followers per process (--robots-per-process) or simulate "
+                             "a formation this large in one process with `formation run`");
   }
   if (processes > indices) {
     throw std::runtime_error("launch: " + std::to_string(processes) + " processes (the world and " +
-                             std::to_string(processes - 1) + " robots) need as many DDS participant indices, and " +
+                             std::to_string(processes - 1) + " for the robots) need as many DDS participant indices, and " +
                              ports.source + " allows " + std::to_string(indices) + " (MaxAutoParticipantIndex " +
                              std::to_string(ports.max_participant_index) +
                              "); raise Discovery/MaxAutoParticipantIndex in a configuration given by CYCLONEDDS_URI, "
-                             "or use `formation run`");
+                             "run several followers per process (--robots-per-process), or use `formation run`");
   }
 }
 
-void require_shared_memory_fits(std::size_t robots, bool safety) {
-  // The world's /clock and announcement publish once for all robots; its listener also wakes itself.
+void require_shared_memory_fits(std::size_t robots, bool safety, std::size_t robots_per_process) {
+  // The world's /clock and announcement publish once for all robots; its listener also wakes itself. A
+  // node process's listener holds each of its robots' encoders, ranges, parent state and neighbours' states.
   const std::size_t publishers = 8 * robots + 2;
   const std::size_t subscribers = 7 * robots + (safety ? robots * (robots - 1) : 0);
   const std::size_t world_events = 4 * robots + 1;
+  const std::size_t node_events =
+      std::min(robots_per_process, robots > 0 ? robots - 1 : 0) * (3 + (safety ? robots - 1 : 0)) + 1;
   const auto refuse = [&](std::size_t needed, std::size_t limit, const std::string& what) {
     throw std::runtime_error("launch: " + std::to_string(robots) + " robots" + (safety ? " with the safety filter" : "") +
                              " over shared memory (FORMATION_DDS_SHARED_MEMORY=1) need " + std::to_string(needed) +
@@ -342,6 +346,10 @@ void require_shared_memory_fits(std::size_t robots, bool safety) {
   if (publishers > kIceoryxPublishers) refuse(publishers, kIceoryxPublishers, "publishers");
   if (subscribers > kIceoryxSubscribers) refuse(subscribers, kIceoryxSubscribers, "subscribers");
   if (world_events > kIceoryxListenerEvents) refuse(world_events, kIceoryxListenerEvents, "events in the world's listener");
+  if (node_events > kIceoryxListenerEvents) {
+    refuse(node_events, kIceoryxListenerEvents,
+           "events in the listener of a process of " + std::to_string(robots_per_process) + " followers");
+  }
 }
 
 namespace {
@@ -357,7 +365,7 @@ std::vector<std::string> process_environment(NetworkMode mode, std::ostream& out
   return env;
 }
 
-// Starts the world, then one node per robot, each with its own log.
+// Starts the world, then the robots' processes (process_groups), each with its own log.
 std::vector<Member> start_processes(const LaunchOptions& options, const Plan& plan, std::uint32_t domain,
                                     const std::string& run_id, const std::vector<std::string>& env,
                                     const std::filesystem::path& stage, const io::StagedFile* record_file,
@@ -391,8 +399,10 @@ std::vector<Member> start_processes(const LaunchOptions& options, const Plan& pl
     world.push_back(record_file->path().string());
   }
   start(std::string(kWorldProcessName), true, world);
-  for (std::size_t i = 0; i < plan.robots.size(); ++i) {
-    start(plan.robots[i].name, false, {i == 0 ? "leader" : "follower", "--robot", plan.robots[i].name});
+  for (const ProcessGroup& group : process_groups(plan, options.robots_per_process)) {
+    std::string robots;
+    for (const std::size_t i : group.robots) robots += (robots.empty() ? "" : ",") + plan.robots[i].name;
+    start(group.name, false, {group.robots.front() == 0 ? "leader" : "follower", "--robot", robots});
   }
   return members;
 }
@@ -502,6 +512,20 @@ std::string new_run_id() {
   return text;
 }
 
+std::vector<ProcessGroup> process_groups(const Plan& plan, std::size_t robots_per_process) {
+  std::vector<ProcessGroup> groups;
+  if (plan.robots.empty()) return groups;
+  groups.push_back({plan.robots.front().name, {0}});
+  const std::size_t per = std::max<std::size_t>(1, robots_per_process);
+  for (std::size_t i = 1; i < plan.robots.size(); i += per) {
+    ProcessGroup group;
+    for (std::size_t j = i; j < std::min(i + per, plan.robots.size()); ++j) group.robots.push_back(j);
+    group.name = per == 1 ? plan.robots[i].name : "followers-" + std::to_string(groups.size());
+    groups.push_back(std::move(group));
+  }
+  return groups;
+}
+
 int launch(const LaunchOptions& options, std::ostream& out) {
   if (options.run_id) require_valid_run_id(*options.run_id, "--run-id");
   // Before any computing: the output folder and the domain's ports.
@@ -519,9 +543,14 @@ int launch(const LaunchOptions& options, std::ostream& out) {
   const Scenario& scenario = file.scenario;
   require_node_faults(scenario);
   // Before planning: the robots of the formation, and so the processes, are known from the scenario.
-  require_processes_fit(formation_followers(scenario.formation).size() + 2, ports);
+  if (options.robots_per_process < 1 || options.robots_per_process > kMaxRobotsPerProcess) {
+    throw std::invalid_argument("--robots-per-process " + std::to_string(options.robots_per_process) +
+                                ": must be 1 to " + std::to_string(kMaxRobotsPerProcess));
+  }
+  const std::size_t followers = formation_followers(scenario.formation).size();
+  require_processes_fit(2 + (followers + options.robots_per_process - 1) / options.robots_per_process, ports);
   if (shared_memory_requested()) {
-    require_shared_memory_fits(formation_followers(scenario.formation).size() + 1, scenario.safety.enabled);
+    require_shared_memory_fits(followers + 1, scenario.safety.enabled, options.robots_per_process);
   }
   io::check_before_planning(file, kDefaultMaxSamples, true);
   if (!options.record.empty()) Recorder::require_within_budget(scenario);

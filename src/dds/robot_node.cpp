@@ -154,7 +154,8 @@ class RobotNode {
         robot->act_held();
         again = true;
       }
-      if (!host.deferred.empty() && !awaited(host, nullptr)) {
+      if (!host.deferred.empty() && std::none_of(host.deferred.begin(), host.deferred.end(),
+                                                 [&](const RobotNode* robot) { return awaited(host, robot); })) {
         flush(host);
         again = true;
       }
@@ -208,11 +209,13 @@ class RobotNode {
     held_.unlock();
   }
 
-  /// True when a robot of `host` other than `except` waits, in lock step, only for its parent's state of
-  /// a step it has not answered: that state reaches it on this delivery, right after the others'.
-  static bool awaited(const Host& host, const RobotNode* except) {
-    for (const RobotNode* robot : host.robots) {
-      if (robot != except && robot->awaits_parent_state()) return true;
+  /// True when a sibling of `robot` in `host` (another robot of the same parent) waits, in lock step,
+  /// only for the parent's state of a step it has not answered: that state reaches it on this delivery,
+  /// right after `robot`'s. (A child of `robot` waits for `robot`'s own writes, which are not held back
+  /// for it.)
+  static bool awaited(const Host& host, const RobotNode* robot) {
+    for (const RobotNode* other : host.robots) {
+      if (other != robot && other->parent_ == robot->parent_ && other->awaits_parent_state()) return true;
     }
     return false;
   }

@@ -10,8 +10,10 @@
 #include <ostream>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "formation/core/enum_names.hpp"
+#include "formation/planning/plan.hpp"
 
 namespace formation::dds {
 
@@ -41,7 +43,26 @@ struct LaunchOptions {
   std::filesystem::path record;                ///< the run as rosbag2 MCAP, written by the world; empty: none
   std::optional<std::string> run_id;           ///< NodeOptions::run_id of every process; default: new_run_id()
   std::string link;                            ///< NodeOptions::link of every process, as parse_link reads it
+  /// Followers per process (1 to kMaxRobotsPerProcess): 1 runs every robot in a process of its own, as
+  /// robots on their own computers run; more run them N to a process on one participant, which on one
+  /// host spares a process wake-up per robot (docs/dds.md, "Several robots in one process"). The
+  /// leader has a process of its own either way.
+  std::size_t robots_per_process{1};
 };
+
+/// The most followers one process runs: each is a thread and a ROS 2 node of the process's participant.
+inline constexpr std::size_t kMaxRobotsPerProcess = 256;
+
+/// The robots of one process `formation launch` starts, by index in the plan, and the process's name
+/// (its log is logs/<name>.log): the robot's name when it runs one, else "followers-K", K from 1.
+struct ProcessGroup {
+  std::string name;
+  std::vector<std::size_t> robots;
+};
+
+/// The leader alone, then the followers in plan order, `robots_per_process` to a process (the last
+/// may have fewer).
+[[nodiscard]] std::vector<ProcessGroup> process_groups(const Plan& plan, std::size_t robots_per_process);
 
 /// A new run id: 16 hexadecimal digits from the system's random source, so that two launches on one
 /// domain, by one user or two, do not share one.
@@ -124,8 +145,9 @@ inline constexpr std::size_t kIceoryxSubscribers = 1024;
 inline constexpr std::size_t kIceoryxListenerEvents = 256;
 
 /// Throws std::runtime_error when `robots` robots (with the safety filter on or off) would need more
-/// iceoryx publishers, subscribers or listener events than kIceoryx*: iceoryx ends a process past them.
-void require_shared_memory_fits(std::size_t robots, bool safety);
+/// iceoryx publishers, subscribers or listener events than kIceoryx* (the world's listener, and that of a
+/// process of `robots_per_process` followers): iceoryx ends a process past them.
+void require_shared_memory_fits(std::size_t robots, bool safety, std::size_t robots_per_process = 1);
 
 /// Runs the formation; returns the exit code (0 when every process completed the run).
 int launch(const LaunchOptions& options, std::ostream& out);
