@@ -1,12 +1,13 @@
 // Latency from a leader's state to its followers' commands over Cyclone DDS (docs/dds.md, point 6).
-// Not a test. This program plays the world and the leader in one process and starts N follower
-// processes (`formation node follower`, in lock step, the safety filter off) on loopback. At every step (50 Hz by default) it publishes
+// Not a test. This program plays the world and the leader in one process and starts N followers
+// (`formation node follower`, in lock step, the safety filter off) on loopback, one process each or, with
+// --processes K, K processes of several followers each (docs/dds.md, "Several robots in one process"). At every step (50 Hz by default) it publishes
 // each follower's encoders and UWB ranges, lets the followers block on their leader's state, then
 // publishes the leader's state and times the arrival of each follower's cmd_vel (on Cyclone's receive
 // thread, a listener, as ddsperf times its round trips). Prints the median,
 // p90, p99 and max over all (step, follower) pairs, and the same for the last follower of each step.
 //
-//   bench_dds_latency [--followers 2,20] [--rate 50] [--seconds 20] [--formation PATH]
+//   bench_dds_latency [--followers 2,20] [--processes K] [--rate 50] [--seconds 20] [--formation PATH]
 // bench/dds_latency.sh runs it beside ddsperf's ping-pong on the same machine.
 
 #include <unistd.h>
@@ -115,8 +116,21 @@ struct FollowerLink {
   bool ready{false};
 };
 
-/// One measurement with `count` followers; returns false when the followers did not come up.
-bool measure(int count, double rate, double seconds, const std::string& executable, std::uint32_t domain) {
+/// The followers' names split into `processes` runs of consecutive ones, as even as they go (0: one each).
+std::vector<std::string> follower_groups(const std::vector<std::string>& followers, std::size_t processes) {
+  const std::size_t k = processes == 0 ? followers.size() : std::min(processes, followers.size());
+  std::vector<std::string> groups(k);
+  for (std::size_t i = 0; i < followers.size(); ++i) {
+    std::string& group = groups[i * k / followers.size()];
+    group += (group.empty() ? "" : ",") + followers[i];
+  }
+  return groups;
+}
+
+/// One measurement with `count` followers in `processes` processes (0: one each); returns false when the
+/// followers did not come up.
+bool measure(int count, std::size_t processes, double rate, double seconds, const std::string& executable,
+             std::uint32_t domain) {
   const std::filesystem::path dir = std::filesystem::temp_directory_path() /
                                     ("formation-bench-" + std::to_string(getpid()) + "-" + std::to_string(count));
   std::filesystem::create_directories(dir);
@@ -167,14 +181,14 @@ bool measure(int count, double rate, double seconds, const std::string& executab
 
   std::vector<std::string> env;
   if (std::getenv("CYCLONEDDS_URI") == nullptr) env.push_back("CYCLONEDDS_URI=file://" + shipped_dds_config().string());
-  std::vector<ChildProcess> processes;
-  for (const FollowerLink& link : links) {
-    processes.emplace_back(std::vector<std::string>{executable, "node", "follower", file.string(), "--robot", link.name,
-                                                    "--domain", std::to_string(domain)},
-                           ChildProcess::Options{env, true, true});
+  std::vector<ChildProcess> children;
+  for (const std::string& robots : follower_groups({names.begin() + 1, names.end()}, processes)) {
+    children.emplace_back(std::vector<std::string>{executable, "node", "follower", file.string(), "--robot", robots,
+                                                   "--domain", std::to_string(domain)},
+                          ChildProcess::Options{env, true, true});
   }
   const auto drain_output = [&] {
-    for (ChildProcess& process : processes) static_cast<void>(process.read_output());
+    for (ChildProcess& child : children) static_cast<void>(child.read_output());
   };
 
   // Every follower READY.
@@ -276,12 +290,13 @@ bool measure(int count, double rate, double seconds, const std::string& executab
     for (std::size_t j = 0; j < links.size(); ++j) world.set_command(j + 1, links[j].command);
     world.advance(t);
   }
-  for (ChildProcess& process : processes) static_cast<void>(process.stop(5.0));
+  for (ChildProcess& child : children) static_cast<void>(child.stop(5.0));
   std::filesystem::remove_all(dir);
 
   const Stats a = stats_of(each);
   const Stats b = stats_of(last);
   const Stats w = stats_of(writes);
+  std::printf("%2d followers in %zu processes\n", count, children.size());
   std::printf(
       "%2d followers at %.0f Hz, %zu steps: leader state -> follower cmd_vel  median %7.1f us  p90 %7.1f  p99 %7.1f"
       "  max %8.1f  (n = %zu)\n",
@@ -302,6 +317,7 @@ bool measure(int count, double rate, double seconds, const std::string& executab
 
 int main(int argc, char** argv) {
   std::vector<int> counts{2, 20};
+  std::size_t processes = 0;
   double rate = 50.0;
   double seconds = 20.0;
   std::string executable = FORMATION_EXECUTABLE;
@@ -309,6 +325,10 @@ int main(int argc, char** argv) {
   app.add_option("--followers", counts, "Follower counts to measure, comma separated")
       ->delimiter(',')
       ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
+  app.add_option("--processes", processes,
+                 "Follower processes, the followers split evenly among them (0: a process per follower)")
+      ->check(CLI::Range(0, 1000))
       ->capture_default_str();
   app.add_option("--rate", rate, "Leader state rate, Hz")->check(CLI::Range(1.0, 1000.0))->capture_default_str();
   app.add_option("--seconds", seconds, "Wall seconds per count; the first is warm-up")
@@ -326,7 +346,7 @@ int main(int argc, char** argv) {
               std::thread::hardware_concurrency());
   try {
     for (const int count : counts) {
-      if (!measure(count, rate, seconds, executable, domain)) return 1;
+      if (!measure(count, processes, rate, seconds, executable, domain)) return 1;
     }
   } catch (const std::exception& error) {
     std::cerr << "bench_dds_latency: " << error.what() << "\n";

@@ -2,7 +2,9 @@
 # The DDS latency benchmark (docs/dds.md): leader state -> followers' commands with 2 and 20 follower
 # processes at 50 Hz (bench_dds_latency), beside ddsperf's round trip on the same machine, both over
 # Cyclone DDS on loopback with config/cyclonedds-loopback.xml. Not a test: numbers depend on the machine.
-#   bench/dds_latency.sh [--multicast | --shm] [BUILD_DIR]   (default build-bench, configured Release, no sanitizers)
+#   bench/dds_latency.sh [--processes K] [--multicast | --shm] [BUILD_DIR]   (default build-bench, Release, no sanitizers)
+# --processes K starts the followers as K processes of several each (bench_dds_latency --processes;
+# docs/dds.md, "Several robots in one process"); default a process per follower.
 # --multicast runs both in a network namespace of their own (root) whose lo has multicast on, with
 # Cyclone allowed to multicast, so a state read by several processes is one send; the host's own
 # network settings are not touched.
@@ -14,6 +16,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 multicast=
 shm=
+processes=0
+if [[ ${1:-} == --processes ]]; then
+  processes=${2:?--processes needs a count}
+  shift 2
+fi
 if [[ ${1:-} == --shm ]]; then
   shm=1
   shift
@@ -21,7 +28,7 @@ elif [[ ${1:-} == --multicast ]]; then
   multicast=1
   shift
   if [[ -z ${FORMATION_BENCH_NETNS:-} ]]; then
-    exec unshare --net env FORMATION_BENCH_NETNS=1 bench/dds_latency.sh --multicast "$@"
+    exec unshare --net env FORMATION_BENCH_NETNS=1 bench/dds_latency.sh --processes "$processes" --multicast "$@"
   fi
   ip link set lo up multicast on
 fi
@@ -59,7 +66,7 @@ if [[ -n $shm ]]; then
 fi
 
 echo "== formation: leader state -> follower cmd_vel (one way plus the follower's control step)"
-"$bench" --followers 2,20 --rate 50 --seconds "$seconds"
+"$bench" --followers 2,20 --processes "$processes" --rate 50 --seconds "$seconds"
 
 echo "== ddsperf: ping-pong round trip at 50 Hz, 12-byte samples, same configuration (one way ~ half)"
 domain=$((100 + $$ % 100))

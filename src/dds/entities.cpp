@@ -98,8 +98,9 @@ dds_entity_t make_endpoint(Participant& participant, const std::string& topic, c
 
 }  // namespace
 
-// Cyclone 0.10 gives an iceoryx subscriber only to a reader with ignorelocal none; no formation process reads
-// a topic it writes, so only tests' shared participants see a difference.
+// Cyclone 0.10 gives an iceoryx subscriber only to a reader with ignorelocal none; a formation process reads
+// its own topics only when it runs several robots (Participant::hear_itself), so otherwise only tests'
+// shared participants see a difference.
 bool shared_memory_requested() {
   static const bool requested = [] {
     const char* value = std::getenv("FORMATION_DDS_SHARED_MEMORY");

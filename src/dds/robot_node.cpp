@@ -170,9 +170,9 @@ class RobotNode {
   /// its inputs are all there (what the main thread would do on waking, without the wake-up). What it
   /// leaves (the main thread busy, a step's inputs incomplete, the run's last step) wakes the main
   /// thread; a step it answered does not, which saves the wake-up of a thread with nothing to do.
-  static void on_data(dds_entity_t /*reader*/, void* arg) { static_cast<RobotNode*>(arg)->act_on_arrival(); }
+  static void on_data(dds_entity_t reader, void* arg) { static_cast<RobotNode*>(arg)->act_on_arrival(reader); }
 
-  void act_on_arrival() {
+  void act_on_arrival(dds_entity_t reader) {
     if (holding == &host_) {
       dirty_ = true;  // this thread holds the lock and settles before it lets it go
       return;
@@ -184,15 +184,15 @@ class RobotNode {
     }
     if (host_.closed) return;
     holding = &host_;
-    act_held();
+    act_held(reader);
     settle(host_);
     holding = nullptr;
   }
 
-  /// act_on_arrival with the lock held.
-  void act_held() {
+  /// act_on_arrival with the lock held, for samples of `reader` (0: of any reader).
+  void act_held(dds_entity_t reader = 0) {
     if (closed_) return;
-    if (!started_ || !answer_latest()) woken_.trigger();
+    if (!started_ || !answer_latest(reader)) woken_.trigger();
   }
 
   /// The lock, for this robot's main thread. Held-back writes go out now: a robot they waited for may not
@@ -234,19 +234,33 @@ class RobotNode {
   }
 
   /// act_on_arrival with the node's state held: answers the newest step when its inputs are all in, or
-  /// prepares it when only the parent's state is missing. True when it answered a step that is not the
-  /// run's last, which leaves the main thread nothing to do.
-  bool answer_latest() {
-    poll();
-    if (joint_buffer_.empty()) return false;
+  /// prepares it when only the parent's state is missing. True when that leaves the main thread nothing
+  /// to do: it answered a step that is not the run's last, or, in lock step, the step waits for more
+  /// inputs, whose timeouts the main thread keeps from the step's arrival, waking on its own at least
+  /// every idle_wait() (a wake-up per partial arrival would cost two context switches a message).
+  bool answer_latest(dds_entity_t reader) {
+    poll(reader);
+    if (joint_buffer_.empty()) return !real_time() && !answered(times_.size() - 1);
     const std::size_t latest = joint_buffer_.rbegin()->first;
-    if (answered(latest)) return false;
+    if (answered(latest)) return !real_time() && !answered(times_.size() - 1);
     if (inputs_complete(latest)) {
       answer_up_to(latest);
       return !answered(times_.size() - 1);
     }
     if (worth_preparing(latest)) static_cast<void>(prepare_step(latest));
-    return false;
+    return true;
+  }
+
+  /// s the main thread waits when it has no step to wait for: listening in lock step, nothing wakes it
+  /// for a step's first inputs (answer_latest), so within half a reply timeout it sees a step the
+  /// listeners could not answer and keeps its timeouts (wait_for_step_inputs, from the step's arrival).
+  [[nodiscard]] double idle_wait() const {
+    return listening() && !real_time() ? std::clamp(options_.reply_timeout / 2.0, 0.001, 0.1) : 0.1;
+  }
+
+  /// When the encoders of `step` were taken, if it is the newest step heard; else now.
+  [[nodiscard]] Clock::time_point arrival_of(std::size_t step) const {
+    return newest_arrival_ && newest_arrival_->first == step ? newest_arrival_->second : Clock::now();
   }
 
   /// Blocks in the wait set with the node's state released to the receive thread (act_on_arrival).
@@ -283,7 +297,7 @@ class RobotNode {
       }
       if (!answered(times_.size() - 1) &&
           (joint_buffer_.empty() || (last_step_ && joint_buffer_.rbegin()->first <= *last_step_))) {
-        wait_released(0.1);
+        wait_released(idle_wait());
         continue;
       }
       if (!answered(times_.size() - 1)) {
@@ -365,8 +379,11 @@ class RobotNode {
     return false;
   }
 
-  /// Takes every message received and files the valid ones by step; drops and counts the others.
-  void poll() {
+  /// Takes every message received and files the valid ones by step; drops and counts the others. With
+  /// `only` (a reader's handle: the listener's), the encoders, whose step the other checks go by, and that
+  /// reader only: what the others hold their own listeners take (each dds_take costs a lock round trip).
+  void poll(dds_entity_t only = 0) {
+    const auto wanted = [only](const auto& reader) { return only == 0 || only == reader.get(); };
     const double wheel_radius = scenario_.motor.nominal.wheel_radius;
     const double max_wheel = scenario_.robot.max_wheel_speed;
     joints_.take_each([&](const JointStateMsg& msg) {
@@ -377,9 +394,10 @@ class RobotNode {
       if (last_step_ && *step <= *last_step_) return drop(joints_.topic(), DropReason::stale);
       joint_buffer_[*step] = checked.value.value;
       last_world_message_ = Clock::now();
+      if (!newest_arrival_ || newest_arrival_->first < *step) newest_arrival_ = {*step, *last_world_message_};
       latest_world_step_ = std::max(latest_world_step_.value_or(0), *step);
     });
-    uwb_.take_each([&](const UwbRangesMsg& msg) {
+    if (wanted(uwb_)) uwb_.take_each([&](const UwbRangesMsg& msg) {
       const auto checked = check_uwb_ranges(msg, name_, tags_, scenario_.uwb.anchors.size(), scenario_.uwb.max_range);
       if (!checked.ok()) return drop(uwb_.topic(), checked.reason);
       const std::optional<std::size_t> step = times_.index_of(checked.value.t);
@@ -388,7 +406,7 @@ class RobotNode {
       if (used && *step <= *used) return drop(uwb_.topic(), DropReason::stale);
       uwb_buffer_.try_emplace(*step, tags_).first->second.add(checked.value.value);
     });
-    if (parent_in_) {
+    if (parent_in_ && wanted(*parent_in_)) {
       parent_in_->take_each([&](const FrameBroadcastMsg& msg) {
         const auto checked = check_frame_broadcast(msg);
         if (!checked.ok()) return drop(parent_in_->topic(), checked.reason);
@@ -405,6 +423,7 @@ class RobotNode {
       });
     }
     for (NeighborIn& in : neighbor_in_) {
+      if (!wanted(in.reader)) continue;
       in.reader.take_each([&](const NeighborStateMsg& msg) {
         const auto checked = check_neighbor_state(msg);
         if (!checked.ok()) return drop(in.reader.topic(), checked.reason);
@@ -474,11 +493,19 @@ class RobotNode {
     return !ranging(step) || have_all_ranges(step);
   }
 
-  /// Waits (bounded) for what inputs_complete asks, each input for its own timeout; returns early when the
-  /// receive thread has answered the step meanwhile.
+  /// Waits (bounded) for what inputs_complete asks, each input for its own timeout in turn, the first
+  /// from the step's arrival (the main thread may see the step later: answer_latest); returns early when
+  /// the receive thread has answered the step meanwhile.
   void wait_for_step_inputs(std::size_t step) {
+    const Clock::time_point arrived = arrival_of(step);
+    bool waited = false;
+    const auto wait_for = [&](auto&& done, double timeout) {
+      const Clock::time_point from = waited ? Clock::now() : arrived;
+      waited = true;
+      return wait_until(done, timeout, from);
+    };
     if (safety_ && !real_time() && step > 0 && ranging(step - 1) && !unheard(step - 1).empty() &&
-        !wait_until([&] { return answered(step) || unheard(step - 1).empty(); }, options_.reply_timeout)) {
+        !wait_for([&] { return answered(step) || unheard(step - 1).empty(); }, options_.reply_timeout)) {
       std::string names;
       for (const std::size_t j : unheard(step - 1)) {
         names += (names.empty() ? "" : ", ") + plan_.robots[j].name;
@@ -490,13 +517,13 @@ class RobotNode {
     if (!ranging(step) || real_time() || answered(step)) return;
     const double t = times_.at(step);
     if (!have_all_ranges(step) &&
-        !wait_until([&] { return answered(step) || have_all_ranges(step); }, options_.reply_timeout)) {
+        !wait_for([&] { return answered(step) || have_all_ranges(step); }, options_.reply_timeout)) {
       info("no UWB ranges" + std::string(uwb_buffer_.contains(step) ? " of every tag" : "") +
            " for t = " + format_time(t) + " s within " + format_time(options_.reply_timeout) + " s");
     }
     if (!parent_in_ || !wait_for_parent_ || answered(step) || have_parent_state(step)) return;
     const double timeout = options_.reply_timeout * static_cast<double>(std::max<std::size_t>(1, depth_));
-    if (!wait_until([&] { return answered(step) || have_parent_state(step); }, timeout)) {
+    if (!wait_for([&] { return answered(step) || have_parent_state(step); }, timeout)) {
       info("no state from " + parent_ + " for t = " + format_time(t) + " s within " + format_time(timeout) +
            " s: going on without waiting for it until it is heard again");
       wait_for_parent_ = false;
@@ -504,8 +531,7 @@ class RobotNode {
   }
 
   template <typename Predicate>
-  bool wait_until(Predicate&& done, double timeout) {
-    const Clock::time_point start = Clock::now();
+  bool wait_until(Predicate&& done, double timeout, Clock::time_point start = Clock::now()) {
     while (!stop_requested()) {
       poll();
       if (done()) return true;
@@ -795,6 +821,7 @@ class RobotNode {
   std::optional<std::size_t> last_broadcast_period_;  ///< the ranging period (step / period) last broadcast in
   bool ready_at_start_{false};                        ///< said READY before the run's first step arrived
   std::optional<double> last_step_time_;
+  std::optional<std::pair<std::size_t, Clock::time_point>> newest_arrival_;  ///< the newest step's encoders, taken at
   std::optional<std::size_t> latest_world_step_;
   std::optional<AgentStatus> last_status_;
   bool wait_for_parent_{true};
