@@ -3,8 +3,8 @@
 
 #include <algorithm>
 #include <chrono>
-#include <exception>
 #include <cmath>
+#include <exception>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -168,8 +168,8 @@ class RobotNode {
 
   /// The receive thread's turn: when the main thread is blocked in a wait, acts on the newest step if
   /// its inputs are all there (what the main thread would do on waking, without the wake-up). What it
-  /// leaves (the main thread busy, a step's inputs incomplete, the run's last step) wakes the main
-  /// thread; a step it answered does not, which saves the wake-up of a thread with nothing to do.
+  /// leaves (the main thread busy, the run's last step; in real time a step it could not act on) wakes
+  /// the main thread; a step it answered, or in lock step one still incomplete, does not (answer_latest).
   static void on_data(dds_entity_t reader, void* arg) { static_cast<RobotNode*>(arg)->act_on_arrival(reader); }
 
   void act_on_arrival(dds_entity_t reader) {
