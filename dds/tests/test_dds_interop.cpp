@@ -25,9 +25,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <iostream>
-#include <cstring>
 #include <map>
 #include <set>
 #include <sstream>

@@ -624,8 +624,8 @@ TEST(DdsConfig, DomainsWhosePortsPass65535AreRefused) {
   } catch (const std::runtime_error& error) {
     const std::string what = error.what();
     EXPECT_EQ(
-        what.rfind("launch: 112 processes (the world and 111 for the robots) need as many DDS participant indices, and ",
-                   0),
+        what.rfind(
+            "launch: 112 processes (the world and 111 for the robots) need as many DDS participant indices, and ", 0),
         0U)
         << what;
     EXPECT_NE(what.find("allows 101 (MaxAutoParticipantIndex 100); raise Discovery/MaxAutoParticipantIndex in a "
@@ -704,8 +704,8 @@ TEST(DdsLaunch, ProcessGroupsHoldEveryFollowerOnceInPlanOrder) {
         if (g + 1 < groups.size()) {
           EXPECT_EQ(groups[g].robots.size(), per) << "only the last may have fewer";
         }
-        EXPECT_EQ(groups[g].name, per == 1 ? plan.robots[groups[g].robots.front()].name
-                                           : "followers-" + std::to_string(g));
+        EXPECT_EQ(groups[g].name,
+                  per == 1 ? plan.robots[groups[g].robots.front()].name : "followers-" + std::to_string(g));
         order.insert(order.end(), groups[g].robots.begin(), groups[g].robots.end());
       }
       std::vector<std::size_t> expected(robots - 1);

@@ -1034,7 +1034,8 @@ TEST(DdsRuntime, LaunchBeyondTheParticipantIndicesIsRefused) {
   ASSERT_TRUE(status.has_value());
   EXPECT_FALSE(status->success());
   const std::string output = processes.output("launch");
-  EXPECT_NE(output.find("error: launch: 112 processes (the world and 111 for the robots) need as many DDS participant indices"),
+  EXPECT_NE(output.find(
+                "error: launch: 112 processes (the world and 111 for the robots) need as many DDS participant indices"),
             std::string::npos)
       << output;
   EXPECT_EQ(output.find("robots and the world on DDS domain"), std::string::npos)

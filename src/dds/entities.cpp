@@ -37,8 +37,7 @@ const std::string& type_hash_user_data(const dds_topic_descriptor_t* descriptor)
 /// XCDR1 representation that rmw_cyclonedds writes and reads and the type hash in USER_DATA.
 std::unique_ptr<dds_qos_t, void (*)(dds_qos_t*)> make_qos(QosProfile profile, bool reader,
                                                           const dds_topic_descriptor_t* descriptor,
-                                                          const std::shared_ptr<RunVerdicts>& run,
-                                                          bool ignore_local) {
+                                                          const std::shared_ptr<RunVerdicts>& run, bool ignore_local) {
   std::unique_ptr<dds_qos_t, void (*)(dds_qos_t*)> qos(dds_create_qos(), dds_delete_qos);
   dds_qset_writer_data_lifecycle(qos.get(), false);  // rmw_cyclonedds: no autodispose
   dds_qset_durability(qos.get(), DDS_DURABILITY_VOLATILE);

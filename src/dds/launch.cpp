@@ -320,12 +320,12 @@ void require_processes_fit(std::size_t processes, const DdsPortMapping& ports) {
                              "a formation this large in one process with `formation run`");
   }
   if (processes > indices) {
-    throw std::runtime_error("launch: " + std::to_string(processes) + " processes (the world and " +
-                             std::to_string(processes - 1) + " for the robots) need as many DDS participant indices, and " +
-                             ports.source + " allows " + std::to_string(indices) + " (MaxAutoParticipantIndex " +
-                             std::to_string(ports.max_participant_index) +
-                             "); raise Discovery/MaxAutoParticipantIndex in a configuration given by CYCLONEDDS_URI, "
-                             "run several followers per process (--robots-per-process), or use `formation run`");
+    throw std::runtime_error(
+        "launch: " + std::to_string(processes) + " processes (the world and " + std::to_string(processes - 1) +
+        " for the robots) need as many DDS participant indices, and " + ports.source + " allows " +
+        std::to_string(indices) + " (MaxAutoParticipantIndex " + std::to_string(ports.max_participant_index) +
+        "); raise Discovery/MaxAutoParticipantIndex in a configuration given by CYCLONEDDS_URI, "
+        "run several followers per process (--robots-per-process), or use `formation run`");
   }
 }
 

@@ -397,15 +397,17 @@ class RobotNode {
       if (!newest_arrival_ || newest_arrival_->first < *step) newest_arrival_ = {*step, *last_world_message_};
       latest_world_step_ = std::max(latest_world_step_.value_or(0), *step);
     });
-    if (wanted(uwb_)) uwb_.take_each([&](const UwbRangesMsg& msg) {
-      const auto checked = check_uwb_ranges(msg, name_, tags_, scenario_.uwb.anchors.size(), scenario_.uwb.max_range);
-      if (!checked.ok()) return drop(uwb_.topic(), checked.reason);
-      const std::optional<std::size_t> step = times_.index_of(checked.value.t);
-      if (!step) return drop(uwb_.topic(), DropReason::malformed);
-      const std::optional<std::size_t> used = real_time() ? last_ranges_step_ : last_step_;
-      if (used && *step <= *used) return drop(uwb_.topic(), DropReason::stale);
-      uwb_buffer_.try_emplace(*step, tags_).first->second.add(checked.value.value);
-    });
+    if (wanted(uwb_)) {
+      uwb_.take_each([&](const UwbRangesMsg& msg) {
+        const auto checked = check_uwb_ranges(msg, name_, tags_, scenario_.uwb.anchors.size(), scenario_.uwb.max_range);
+        if (!checked.ok()) return drop(uwb_.topic(), checked.reason);
+        const std::optional<std::size_t> step = times_.index_of(checked.value.t);
+        if (!step) return drop(uwb_.topic(), DropReason::malformed);
+        const std::optional<std::size_t> used = real_time() ? last_ranges_step_ : last_step_;
+        if (used && *step <= *used) return drop(uwb_.topic(), DropReason::stale);
+        uwb_buffer_.try_emplace(*step, tags_).first->second.add(checked.value.value);
+      });
+    }
     if (parent_in_ && wanted(*parent_in_)) {
       parent_in_->take_each([&](const FrameBroadcastMsg& msg) {
         const auto checked = check_frame_broadcast(msg);

@@ -194,7 +194,7 @@ class Participant {
     std::vector<Gid> readers;
     std::vector<Gid> writers;
   };
-  std::vector<HostedNode> nodes_;  ///< in the order announced
+  std::vector<HostedNode> nodes_;       ///< in the order announced
   std::vector<Gid> unclaimed_readers_;  ///< created since the last announce_node
   std::vector<Gid> unclaimed_writers_;
   bool hears_itself_{false};
