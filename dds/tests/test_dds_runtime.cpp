@@ -1023,6 +1023,31 @@ TEST(DdsRuntime, UnknownNetworkModeIsRefused) {
   EXPECT_FALSE(std::filesystem::exists("unused"));
 }
 
+/// `node follower` takes several robots as repeated --robot options or as one comma-separated list (both
+/// seen here by the refusal of a robot named twice, which comes before any DDS entity exists), and
+/// `launch` refuses --robots-per-process 0.
+TEST(DdsRuntime, NodeTakesSeveralRobotsEitherWay) {
+  Processes processes(test_domain(14));
+  processes.start("repeated", {kFormation, "node", "follower", "--robot", "left", "--robot", "left"});
+  processes.start("listed", {kFormation, "node", "follower", "--robot", "right,left,right"});
+  processes.start("launch", {kFormation, "launch", "--robots-per-process", "0", "--out", "unused-per-process"});
+  for (const auto& [name, robot] : {std::pair{"repeated", "left"}, std::pair{"listed", "right"}}) {
+    const auto status = processes.wait(name, 30.0);
+    ASSERT_TRUE(status.has_value()) << name;
+    EXPECT_EQ(status->code, 1) << name;
+    EXPECT_NE(
+        processes.output(name).find(std::string("error: default scenario: --robot: \"") + robot + "\" is named twice"),
+        std::string::npos)
+        << processes.output(name);
+  }
+  const auto launch = processes.wait("launch", 30.0);
+  ASSERT_TRUE(launch.has_value());
+  EXPECT_FALSE(launch->success());
+  EXPECT_NE(processes.output("launch").find("--robots-per-process: Value 0 not in range 1 to 256"), std::string::npos)
+      << processes.output("launch");
+  EXPECT_FALSE(std::filesystem::exists("unused-per-process"));
+}
+
 /// A formation with more robots than the configuration has participant indices is refused before
 /// planning or starting a process: 111 robots and the world against the shipped 101 indices.
 TEST(DdsRuntime, LaunchBeyondTheParticipantIndicesIsRefused) {
