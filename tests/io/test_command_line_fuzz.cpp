@@ -53,6 +53,7 @@ const std::map<std::string, NumericRange> kNumericRanges{
     {"--reply-timeout", {0.0, 3600.0, true}},
     {"--start-timeout", {0.0, 3600.0, true}},
     {"--domain", {0.0, 4294967295.0}},
+    {"--robots-per-process", {1.0, 256.0}},
 };
 
 // Values from the edges of what a number option may be given, and text.
