@@ -64,9 +64,10 @@ if(FORMATION_DDS_RUNTIME_TESTS)
   add_dependencies(test_dds_interop formation_cli)
   target_compile_definitions(test_dds_interop PRIVATE
     FORMATION_EXECUTABLE="$<TARGET_FILE:formation_cli>"
-    FORMATION_DDS_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+    FORMATION_DDS_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+    FORMATION_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
   set(interop_cases CycloneDefaultsMatchOnHost LockStepOverMulticastLoopbackMatchesTheSimulator
-                   FollowersSharingAProcessMatchTheSimulator)
+                   FollowersSharingAProcessMatchTheSimulator AChainInOneProcessMatchesTheSimulator)
   if(TARGET formation_fastdds_peer)
     add_dependencies(test_dds_interop formation_fastdds_peer)
     target_compile_definitions(test_dds_interop PRIVATE FORMATION_FASTDDS_PEER="$<TARGET_FILE:formation_fastdds_peer>")

@@ -338,11 +338,11 @@ TEST(DdsInterop, CycloneDefaultsMatchOnHost) {
   check_against_run(received, run.dir());
 }
 
-// Runs `formation run` of the scenario into `simulated` and checks every row's position in the launch's
+// Runs `formation run` of `scenario` into `simulated` and checks every row's position in the launch's
 // robots.csv (in `launched`) against it. Called last: its ASSERTs end only this function.
 void expect_run_matches_launch(Formation& run, const std::filesystem::path& launched,
-                               const std::filesystem::path& simulated) {
-  run.start("run", {kFormation, "run", kScenario, "--out", simulated.string(), "--no-report"}, {});
+                               const std::filesystem::path& simulated, const std::string& scenario = kScenario) {
+  run.start("run", {kFormation, "run", scenario, "--out", simulated.string(), "--no-report"}, {});
   const auto simulator = run.wait("run", 60.0);
   ASSERT_TRUE(simulator && simulator->success()) << "run: " << (simulator ? simulator->describe() : "still running");
   const auto a = read_robots_csv(launched / "robots.csv");
@@ -464,6 +464,29 @@ TEST(DdsInterop, FollowersSharingAProcessMatchTheSimulator) {
   for (const Gid& gid : nodes["left"].endpoints) EXPECT_FALSE(nodes["right"].endpoints.contains(gid));
 
   expect_run_matches_launch(run, launched, simulated);
+}
+
+/// A chain in one process (examples/tree_column.yaml's second, third and fourth, each following the one
+/// before, its first 4 s): each child hears its parent's state on their shared participant, delivered on
+/// the parent's thread, and the lock-step run still reproduces `formation run`.
+TEST(DdsInterop, AChainInOneProcessMatchesTheSimulator) {
+  Formation run("loopback");
+  const std::filesystem::path scenario = run.dir() / "chain.yaml";
+  {
+    std::ifstream example(std::string(FORMATION_EXAMPLES_DIR) + "/tree_column.yaml");
+    std::ofstream out(scenario);
+    out << example.rdbuf() << "\nsim:\n  duration: 4.0\n";
+  }
+  const std::filesystem::path launched = run.dir() / "launch";
+  run.start("launch",
+            {kFormation, "launch", scenario.string(), "--out", launched.string(), "--no-report", "--domain",
+             std::to_string(kDomain), "--robots-per-process", "3"},
+            {});
+  const auto launch = run.wait("launch", 120.0);
+  ASSERT_TRUE(launch && launch->success()) << "launch: " << (launch ? launch->describe() : "still running");
+  EXPECT_NE(run.output("launch").find("launch: started followers-1"), std::string::npos);
+  EXPECT_EQ(run.output("launch").find("launch: started followers-2"), std::string::npos) << "all three in one";
+  expect_run_matches_launch(run, launched, run.dir() / "run", scenario.string());
 }
 
 /// The processes' Cyclone traces of category shm: the iceoryx publishers and subscribers they made.
