@@ -25,9 +25,11 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -336,11 +338,11 @@ TEST(DdsInterop, CycloneDefaultsMatchOnHost) {
   check_against_run(received, run.dir());
 }
 
-// Runs `formation run` of the scenario into `simulated` and checks every row's position in the launch's
+// Runs `formation run` of `scenario` into `simulated` and checks every row's position in the launch's
 // robots.csv (in `launched`) against it. Called last: its ASSERTs end only this function.
 void expect_run_matches_launch(Formation& run, const std::filesystem::path& launched,
-                               const std::filesystem::path& simulated) {
-  run.start("run", {kFormation, "run", kScenario, "--out", simulated.string(), "--no-report"}, {});
+                               const std::filesystem::path& simulated, const std::string& scenario = kScenario) {
+  run.start("run", {kFormation, "run", scenario, "--out", simulated.string(), "--no-report"}, {});
   const auto simulator = run.wait("run", 60.0);
   ASSERT_TRUE(simulator && simulator->success()) << "run: " << (simulator ? simulator->describe() : "still running");
   const auto a = read_robots_csv(launched / "robots.csv");
@@ -405,6 +407,86 @@ TEST(DdsInterop, LockStepOverMulticastLoopbackMatchesTheSimulator) {
   EXPECT_GT(packets, 0U) << "the states read by several processes went out by multicast";
 
   expect_run_matches_launch(run, launched, simulated);
+}
+
+/// Several followers in one process (docs/dds.md, "Several robots in one process"): `launch
+/// --robots-per-process 2` runs left and right in one process on one participant, which announces both
+/// as ROS 2 nodes on ros_discovery_info, each with readers and writers of its own, as a component
+/// container does; the lock-step run still reproduces `formation run`.
+TEST(DdsInterop, FollowersSharingAProcessMatchTheSimulator) {
+  Formation run("loopback");
+  const std::filesystem::path launched = run.dir() / "launch";
+  const std::filesystem::path simulated = run.dir() / "run";
+  // Of no run, so that it hears the launch's announcements; on the launch's configuration, so that they meet.
+  ASSERT_EQ(setenv("CYCLONEDDS_URI", ("file://" + shipped_dds_config().string()).c_str(), 1), 0);
+  Participant participant(kDomain);
+  Reader<ParticipantEntitiesInfoMsg> discovery(participant, kDiscoveryInfoTopic, QosProfile::ros_discovery_info);
+  run.start("launch",
+            {kFormation, "launch", kScenario, "--out", launched.string(), "--no-report", "--domain",
+             std::to_string(kDomain), "--robots-per-process", "2"},
+            {});
+  struct Node {
+    Gid participant{};
+    std::set<Gid> endpoints;
+  };
+  std::map<std::string, Node> nodes;
+  std::optional<ExitStatus> launch;
+  const Clock::time_point begin = Clock::now();
+  while (!launch && seconds_since(begin) < 120.0) {
+    discovery.take_each([&](const ParticipantEntitiesInfoMsg& msg) {
+      for (std::uint32_t i = 0; i < msg.node_entities_info_seq._length; ++i) {
+        const auto& info = msg.node_entities_info_seq._buffer[i];
+        Node node;
+        std::memcpy(node.participant.data(), msg.gid.data, node.participant.size());
+        for (const auto* seq : {&info.reader_gid_seq, &info.writer_gid_seq}) {
+          for (std::uint32_t j = 0; j < seq->_length; ++j) {
+            Gid gid{};
+            std::memcpy(gid.data(), seq->_buffer[j].data, gid.size());
+            node.endpoints.insert(gid);
+          }
+        }
+        nodes[info.node_name] = std::move(node);
+      }
+    });
+    run.pump();
+    launch = run.poll("launch");
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_TRUE(launch && launch->success()) << "launch: " << (launch ? launch->describe() : "still running");
+  ASSERT_EQ(nodes.size(), 4U) << "ros2 node list: leader, left, right, world";
+  for (const char* name : {"leader", "left", "right", "world"}) ASSERT_TRUE(nodes.contains(name)) << name;
+  EXPECT_EQ(nodes["left"].participant, nodes["right"].participant) << "one process, one participant";
+  EXPECT_NE(nodes["left"].participant, nodes["leader"].participant);
+  EXPECT_NE(nodes["left"].participant, nodes["world"].participant);
+  // Each its encoders, ranges, parent state and the other robots' states; its five writers.
+  EXPECT_GE(nodes["left"].endpoints.size(), 9U);
+  EXPECT_EQ(nodes["left"].endpoints.size(), nodes["right"].endpoints.size());
+  for (const Gid& gid : nodes["left"].endpoints) EXPECT_FALSE(nodes["right"].endpoints.contains(gid));
+
+  expect_run_matches_launch(run, launched, simulated);
+}
+
+/// A chain in one process (examples/tree_column.yaml's second, third and fourth, each following the one
+/// before, its first 4 s): each child hears its parent's state on their shared participant, delivered on
+/// the parent's thread, and the lock-step run still reproduces `formation run`.
+TEST(DdsInterop, AChainInOneProcessMatchesTheSimulator) {
+  Formation run("loopback");
+  const std::filesystem::path scenario = run.dir() / "chain.yaml";
+  {
+    std::ifstream example(std::string(FORMATION_EXAMPLES_DIR) + "/tree_column.yaml");
+    std::ofstream out(scenario);
+    out << example.rdbuf() << "\nsim:\n  duration: 4.0\n";
+  }
+  const std::filesystem::path launched = run.dir() / "launch";
+  run.start("launch",
+            {kFormation, "launch", scenario.string(), "--out", launched.string(), "--no-report", "--domain",
+             std::to_string(kDomain), "--robots-per-process", "3"},
+            {});
+  const auto launch = run.wait("launch", 120.0);
+  ASSERT_TRUE(launch && launch->success()) << "launch: " << (launch ? launch->describe() : "still running");
+  EXPECT_NE(run.output("launch").find("launch: started followers-1"), std::string::npos);
+  EXPECT_EQ(run.output("launch").find("launch: started followers-2"), std::string::npos) << "all three in one";
+  expect_run_matches_launch(run, launched, run.dir() / "run", scenario.string());
 }
 
 /// The processes' Cyclone traces of category shm: the iceoryx publishers and subscribers they made.

@@ -8,6 +8,8 @@
 #include <cstdlib>
 #include <iostream>
 #include <limits>
+#include <string>
+#include <vector>
 
 #include "formation/core/validation.hpp"
 #include "formation/dds/entities.hpp"
@@ -61,7 +63,12 @@ class DdsCommands final : public Commands {
         ->required()
         ->check(CLI::IsMember({"world", "leader", "follower"}));
     node_->add_option("scenario", scenario_file_, "Scenario YAML file (default: the built-in default scenario)");
-    node_->add_option("-r,--robot", robot_, "The robot this node runs (leader: default the formation's leader)");
+    node_
+        ->add_option("-r,--robot", robots_,
+                     "The robot this node runs (leader: default the formation's leader); a follower process may\n"
+                     "run several, one participant for all (--robot a --robot b or --robot a,b)")
+        ->delimiter(',')
+        ->allow_extra_args(false);
     add_common(node_);
     node_->add_option("-o,--out", out_dir_, "world: output directory for the run's files (default: none)");
     node_->add_option("--rate", rate_,
@@ -108,6 +115,12 @@ class DdsCommands final : public Commands {
     launch_->add_option("--record", launch_options_.record,
                         "Record every topic as rosbag2 MCAP into FILE.mcap (ros2 bag play, Foxglove)");
     launch_->add_option("--link", launch_options_.link, kLinkHelp);
+    launch_
+        ->add_option("--robots-per-process", launch_options_.robots_per_process,
+                     "Followers per process, on one DDS participant (1: a process per robot, as on robots of\n"
+                     "their own; more spares a simulation on one host a process wake-up per robot)")
+        ->check(CLI::Range(std::size_t{1}, kMaxRobotsPerProcess))
+        ->capture_default_str();
     launch_->add_option("--run-id", launch_run_id_,
                         "The run's id, which every process carries and listens for (default: a new random one, so "
                         "that two launches on one domain do not hear each other)");
@@ -202,16 +215,16 @@ class DdsCommands final : public Commands {
                                                         : std::filesystem::path(scenario_file_).filename().string());
     const Role role = *parse_role(role_);
     if (role == Role::world) return run_world(file, plan, options_, std::cout);
-    const std::string robot = robot_.empty() && role == Role::leader ? plan.robots.front().name : robot_;
-    if (robot.empty()) throw ParameterError("--robot", "a follower node needs the name of its robot");
-    return run_robot(scenario, plan, robot, role, options_, std::cout);
+    const std::vector<std::string> robots =
+        robots_.empty() && role == Role::leader ? std::vector<std::string>{plan.robots.front().name} : robots_;
+    return run_robots(scenario, plan, robots, role, options_, std::cout);
   }
 
   CLI::App* node_{nullptr};
   CLI::App* launch_{nullptr};
   std::string role_;
   std::string scenario_file_;
-  std::string robot_;
+  std::vector<std::string> robots_;
   std::filesystem::path out_dir_;
   std::int64_t domain_{-1};
   double rate_{0.0};
