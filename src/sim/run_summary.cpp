@@ -11,9 +11,13 @@ namespace formation {
 
 namespace {
 
-double distance(const Pose2& a, const Pose2& b) { return std::hypot(a.x - b.x, a.y - b.y); }
-double distance(const ReferenceState& a, const ReferenceState& b) { return std::hypot(a.x - b.x, a.y - b.y); }
-double distance(const Pose2& a, const ReferenceState& b) { return std::hypot(a.x - b.x, a.y - b.y); }
+// The metrics' distances are between positions a run can reach: within kCoordinate (±10⁶ m) plus what the
+// speed limits let it travel, so the squares stay far from overflow, and an underflow loses only distances
+// below 1e-154 m. The square root of the sum is then std::hypot's value to an ulp, without its scaling.
+double length(double dx, double dy) { return std::sqrt(dx * dx + dy * dy); }
+double distance(const Pose2& a, const Pose2& b) { return length(a.x - b.x, a.y - b.y); }
+double distance(const ReferenceState& a, const ReferenceState& b) { return length(a.x - b.x, a.y - b.y); }
+double distance(const Pose2& a, const ReferenceState& b) { return length(a.x - b.x, a.y - b.y); }
 
 constexpr std::size_t kAllPairsUpTo = 20;  // robots: beyond, only the formation's edges
 
