@@ -77,15 +77,6 @@ AgentOutput RobotAgent::brake(double t, double elapsed) {
   return output;
 }
 
-VelocityCommand RobotAgent::control_command(const ReferenceState& reference) const {
-  if (params_.control.mode == ControlMode::open_loop) {
-    return open_loop_ ? open_loop_->command(params_.dt) : VelocityCommand{reference.v, reference.omega};
-  }
-  // The command acts over the coming step, so feed forward the speed the reference will have at its end.
-  ReferenceState ahead = reference;
-  ahead.v += ahead.accel * params_.dt;
-  return kanayama_control(ahead, estimate(), params_.control.gains);
-}
 
 PursuitOutput RobotAgent::pursue(double t, const ReferenceState& reference) {
   const auto first = static_cast<long long>(std::floor((t - kPathBehind) / kPathStep));
@@ -278,14 +269,17 @@ bool same_broadcast(const FrameBroadcast& a, const FrameBroadcast& b) noexcept {
 }
 }  // namespace
 
-AgentOutput RobotAgent::act(double t, const ParentMotion* sibling) {
+RobotAgent::Step RobotAgent::begin_act(double t, const ParentMotion* sibling) {
   const double elapsed = std::max(0.0, t - last_step_time_);
   last_step_time_ = t;
+  Step step;
+  AgentOutput& output = step.output;
   if (is_follower() && parent_state_ && t - last_parent_time_ > params_.control.parent_timeout) {
     in_gap_ = false;  // the failsafe, not the extrapolation, has it now
-    return brake(t, elapsed);
+    output = brake(t, elapsed);
+    step.finished = true;
+    return step;
   }
-  AgentOutput output;
   if (!is_follower()) {
     output.reference = reference_.reference(t);
     output.status = t > reference_.duration() ? AgentStatus::holding : AgentStatus::tracking;
@@ -306,15 +300,26 @@ AgentOutput RobotAgent::act(double t, const ParentMotion* sibling) {
             : follower_reference(t, carried.frame, parent_offset_->at(t), carried.tangent, params_.wheel_base);
     output.status = AgentStatus::tracking;
   }
-  const bool pursuing =
-      params_.control.mode == ControlMode::closed_loop && params_.control.law != TrackingLaw::kanayama;
-  if (output.status != AgentStatus::waiting_for_parent && pursuing) {
+  if (output.status == AgentStatus::waiting_for_parent) return step;
+  if (params_.control.mode == ControlMode::open_loop) {
+    output.command = open_loop_ ? open_loop_->command(params_.dt)
+                                : VelocityCommand{output.reference.v, output.reference.omega};
+  } else if (params_.control.law != TrackingLaw::kanayama) {
     const PursuitOutput pursuit = pursue(t, output.reference);
     output.command = pursuit.command;
     output.lookahead = pursuit.lookahead;
-  } else if (output.status != AgentStatus::waiting_for_parent) {
-    output.command = control_command(output.reference);
+  } else {
+    // The command acts over the coming step, so feed forward the speed the reference will have at its end.
+    ReferenceState ahead = output.reference;
+    ahead.v += ahead.accel * params_.dt;
+    step.tracking = Tracking{ahead, estimate()};
   }
+  return step;
+}
+
+AgentOutput RobotAgent::finish_act(double t, Step step) {
+  AgentOutput& output = step.output;
+  if (step.finished) return output;
   output.command = limit_wheel_speeds(output.command, params_.wheel_base, params_.max_wheel_speed);
   // The filter sees the command the wheels can drive; what it changes is limited again.
   keep_clear(t, output);
@@ -322,6 +327,14 @@ AgentOutput RobotAgent::act(double t, const ParentMotion* sibling) {
   last_reference_ = output.reference;
   last_command_ = output.command;
   return output;
+}
+
+AgentOutput RobotAgent::act(double t, const ParentMotion* sibling) {
+  Step step = begin_act(t, sibling);
+  if (step.tracking) {
+    step.output.command = kanayama_control(step.tracking->reference, step.tracking->estimate, params_.control.gains);
+  }
+  return finish_act(t, std::move(step));
 }
 
 FrameBroadcast RobotAgent::broadcast(double t) const {

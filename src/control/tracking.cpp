@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 
-#include "formation/core/angles.hpp"
 #include "formation/core/kinematics.hpp"
 #include "formation/core/validation.hpp"
 
@@ -21,19 +20,7 @@ const std::vector<Key<TrackingGains>>& TrackingGains::keys() {
 
 void TrackingGains::validate(const std::string& prefix) const { validate_keys(*this, prefix, keys()); }
 
-TrackingError tracking_error(const Pose2& reference, const Pose2& estimate) {
-  const double dx = reference.x - estimate.x;
-  const double dy = reference.y - estimate.y;
-  const double c = std::cos(estimate.heading);
-  const double s = std::sin(estimate.heading);
-  return {c * dx + s * dy, -s * dx + c * dy, wrap_angle(reference.heading - estimate.heading)};
-}
-
-VelocityCommand kanayama_control(const ReferenceState& reference, const Pose2& estimate, const TrackingGains& gains) {
-  const TrackingError e = tracking_error({reference.x, reference.y, reference.heading}, estimate);
-  return {reference.v * std::cos(e.heading) + gains.k_x * e.along,
-          reference.omega + reference.v * (gains.k_y * e.cross + gains.k_theta * std::sin(e.heading))};
-}
+// tracking_error and kanayama_control are the data-parallel kernels on one robot (tracking_kernel.cpp).
 
 VelocityCommand limit_wheel_speeds(const VelocityCommand& command, double wheel_base, double max_wheel_speed) {
   const WheelSpeeds wheels = wheel_speeds(command.v, command.omega, wheel_base);

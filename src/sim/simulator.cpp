@@ -1,12 +1,14 @@
 #include "formation/sim/simulator.hpp"
 
 #include <algorithm>
+#include <array>
 #include <limits>
 #include <optional>
 #include <span>
 
 #include "formation/core/proximity.hpp"
 #include "formation/control/reference_source.hpp"
+#include "formation/control/tracking.hpp"
 
 #ifdef FORMATION_HAVE_OPENMP
 #include <omp.h>
@@ -141,6 +143,7 @@ class ClosedLoop {
         odometry_(plan.robots.size()),
         ranges_(plan.robots.size()),
         sampler_(plan),
+        gains_(scenario.agent().control.gains),
         safety_(scenario.safety.enabled && plan.robots.size() > 1),
         sensing_radius_(scenario.safety.sensing_radius) {
     if (safety_) {
@@ -222,31 +225,56 @@ class ClosedLoop {
     const std::vector<ReferenceState>& planned = sampler_.at(t);
     if (ranging) frames_.update(t, sampler_);
     for (const std::vector<std::size_t>& level : levels_) {
-      for_each_robot(level.size(), parallel_ && level.size() >= kParallelFrom, team_, [&](std::size_t j) {
-        const std::size_t i = level[j];
-        const AgentOutput output = agents_[i].act(t, sibling_motion(i));
-        world_.set_command(i, output.command);
-        if (!children_[i].empty()) {
-          if (ranging && t < silent_from_[i]) {
-            const FrameBroadcast state = agents_[i].broadcast(t);
-            for (const std::size_t child : children_[i]) static_cast<void>(agents_[child].on_parent_state(state));
-          }
-          // Its followers' extrapolation of its state, made once for all of them (each checks it is theirs).
-          parent_motion_[i] = agents_[children_[i].front()].parent_motion(t);
+      for_each_chunk(level.size(), parallel_ && level.size() >= kParallelFrom, team_,
+                     [&](std::size_t begin, std::size_t end) { act_chunk(t, ranging, planned, level, begin, end); });
+    }
+  }
+
+  // Robots level[begin, end) act: each its reference, then the Kanayama law for all of them at once (one
+  // SIMD kernel, the same bits as robot by robot), then each the rest of its step.
+  void act_chunk(double t, bool ranging, const std::vector<ReferenceState>& planned,
+                 const std::vector<std::size_t>& level, std::size_t begin, std::size_t end) {
+    std::array<RobotAgent::Step, kChunk> steps;
+    std::array<ReferenceState, kChunk> references;
+    std::array<Pose2, kChunk> estimates;
+    std::array<VelocityCommand, kChunk> commands;
+    std::array<std::size_t, kChunk> tracked;
+    std::size_t count = 0;
+    for (std::size_t j = begin; j < end; ++j) {
+      RobotAgent::Step& step = steps[j - begin];
+      step = agents_[level[j]].begin_act(t, sibling_motion(level[j]));
+      if (!step.tracking) continue;
+      references[count] = step.tracking->reference;
+      estimates[count] = step.tracking->estimate;
+      tracked[count++] = j - begin;
+    }
+    kanayama_controls(std::span(references).first(count), std::span(estimates).first(count), gains_,
+                      std::span(commands).first(count));
+    for (std::size_t c = 0; c < count; ++c) steps[tracked[c]].output.command = commands[c];
+    for (std::size_t j = begin; j < end; ++j) {
+      const std::size_t i = level[j];
+      const AgentOutput output = agents_[i].finish_act(t, std::move(steps[j - begin]));
+      world_.set_command(i, output.command);
+      if (!children_[i].empty()) {
+        if (ranging && t < silent_from_[i]) {
+          const FrameBroadcast state = agents_[i].broadcast(t);
+          for (const std::size_t child : children_[i]) static_cast<void>(agents_[child].on_parent_state(state));
         }
-        const World::Motion body = world_.motion(i);
-        samples_[i] = {planned[i],
-                       body.pose,
-                       body.v,
-                       body.omega,
-                       body.wheels,
-                       agents_[i].estimate(),
-                       output.command,
-                       output.status,
-                       output.lookahead,
-                       output.safety,
-                       output.safety_change};
-      });
+        // Its followers' extrapolation of its state, made once for all of them (each checks it is theirs).
+        parent_motion_[i] = agents_[children_[i].front()].parent_motion(t);
+      }
+      const World::Motion body = world_.motion(i);
+      samples_[i] = {planned[i],
+                     body.pose,
+                     body.v,
+                     body.omega,
+                     body.wheels,
+                     agents_[i].estimate(),
+                     output.command,
+                     output.status,
+                     output.lookahead,
+                     output.safety,
+                     output.safety_change};
     }
   }
 
@@ -291,6 +319,7 @@ class ClosedLoop {
   std::vector<WheelSpeeds> odometry_;                  // each robot's encoders at this step
   std::vector<std::vector<RangeMeasurement>> ranges_;  // and its ranges at a ranging step
   PlanSampler sampler_;
+  TrackingGains gains_;  // every agent's Kanayama gains, for the law over many robots at once
   bool safety_;
   double sensing_radius_;
   std::vector<NeighborState> heard_;

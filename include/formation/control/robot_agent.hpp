@@ -88,6 +88,22 @@ class RobotAgent {
   /// the agent makes its own. Either way the output is the same.
   [[nodiscard]] AgentOutput act(double t, const ParentMotion* sibling = nullptr);
 
+  /// act in two halves, for a caller that runs the Kanayama law over many robots at once (kanayama_controls):
+  /// begin_act's output has the reference and the status, and its command unless `tracking` is set; then the
+  /// caller sets output.command to kanayama_control(tracking->reference, tracking->estimate, control.gains)
+  /// and finish_act(t, step) gives what act(t, sibling) gives, to the bit. Never throw.
+  struct Tracking {
+    ReferenceState reference;  ///< the on-line reference fed forward over the step (v + a·dt)
+    Pose2 estimate;
+  };
+  struct Step {
+    AgentOutput output;
+    std::optional<Tracking> tracking;  ///< the law's input when the command is Kanayama's, still to be set
+    bool finished{false};              ///< output is act's already (the failsafe's braking)
+  };
+  [[nodiscard]] Step begin_act(double t, const ParentMotion* sibling = nullptr);
+  [[nodiscard]] AgentOutput finish_act(double t, Step step);
+
   /// This robot's broadcast for its own followers.
   [[nodiscard]] FrameBroadcast broadcast(double t) const;
 
@@ -107,8 +123,6 @@ class RobotAgent {
   void track_gap(const GapExtrapolation& carried, double elapsed) noexcept;
   /// The safety filter on output.command against the neighbours heard, extrapolated to t.
   void keep_clear(double t, AgentOutput& output) noexcept;
-  /// The control law's command for `reference`: open loop (the paper) or Kanayama's feedback.
-  [[nodiscard]] VelocityCommand control_command(const ReferenceState& reference) const;
   /// A pursuit law's step at time t on the reference path around `reference`, the on-line reference.
   [[nodiscard]] PursuitOutput pursue(double t, const ReferenceState& reference);
 

@@ -3,6 +3,7 @@
 // feedback on the error of the estimated pose (Kanayama et al., "A stable tracking control method for
 // an autonomous mobile robot", ICRA 1990).
 
+#include <span>
 #include <string>
 #include <vector>
 
@@ -32,12 +33,20 @@ struct TrackingError {
   double heading{0.0};
 };
 
+/// The sines and cosines are the data-parallel kernels' (docs/design.md, "The data-parallel core"): within
+/// 3e-16 of std::sin and std::cos for |angle| ≤ 20 rad, the same bits on every instruction set.
 [[nodiscard]] TrackingError tracking_error(const Pose2& reference, const Pose2& estimate);
 
 /// Kanayama's law: v = v_r·cos e_θ + k_x·e_x, ω = ω_r + v_r·(k_y·e_y + k_θ·sin e_θ). Locally
-/// exponentially stable for v_r > 0; a pure function of its arguments.
+/// exponentially stable for v_r > 0; a pure function of its arguments: kanayama_controls on one robot.
 [[nodiscard]] VelocityCommand kanayama_control(const ReferenceState& reference, const Pose2& estimate,
                                                const TrackingGains& gains);
+
+/// kanayama_control over arrays of robots, out[i] from (references[i], estimates[i]): a SIMD kernel whose
+/// lanes give the same bits on every instruction set, for any vector width and any split of the arrays.
+/// The spans have one size (else std::invalid_argument).
+void kanayama_controls(std::span<const ReferenceState> references, std::span<const Pose2> estimates,
+                       const TrackingGains& gains, std::span<VelocityCommand> out);
 
 /// Scales (v, ω) down uniformly, keeping the curvature, so that no wheel exceeds `max_wheel_speed`.
 [[nodiscard]] VelocityCommand limit_wheel_speeds(const VelocityCommand& command, double wheel_base,
