@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <functional>
@@ -20,6 +21,7 @@
 
 #include "formation/control/frame_broadcast.hpp"
 #include "formation/control/reference_source.hpp"
+#include "formation/control/tracking.hpp"
 #include "formation/core/angles.hpp"
 #include "formation/core/kinematics.hpp"
 #include "formation/planning/follower.hpp"
@@ -320,6 +322,67 @@ TEST(RobotAgent, FollowersOfOneParentShareItsMotionAndActAsOnTheirOwn) {
   EXPECT_EQ(alone.gaps().count, 1u);
   EXPECT_EQ(sharing.gaps().count, alone.gaps().count);
   EXPECT_EQ(sharing.gaps().total_s, alone.gaps().total_s);
+}
+
+// The simulator's way, act in two halves with the Kanayama law over several robots at once between them,
+// gives act's output to the bit: a leader and a follower, with a gap in the broadcasts that brakes the
+// follower (begin_act finishes the step) and a stretch before its first broadcast (no command to make).
+TEST(RobotAgent, ActInTwoHalvesWithTheLawOverManyRobotsIsActToTheBit) {
+  const Scenario s = short_scenario();
+  const Plan plan = plan_scenario(s);
+  const std::size_t left = index(plan, "left");
+  const PlanReference leader_reference(plan, 0);
+  const PlanReference left_reference(plan, left);
+  std::vector<RobotAgent> whole, halves;
+  for (std::vector<RobotAgent>* agents : {&whole, &halves}) {
+    agents->push_back(make_agent(s, plan, leader_reference, 0, initial_poses(plan)[0]));
+    agents->push_back(make_agent(s, plan, left_reference, left, initial_poses(plan)[left]));
+  }
+  const double dt = s.sim.dt;
+  std::vector<VelocityCommand> previous(2);
+  std::size_t braked = 0;
+  for (int k = 0; k <= 400; ++k) {
+    const double t = k * dt;
+    for (std::size_t r = 0; r < 2; ++r) {
+      if (k == 0) continue;
+      const WheelSpeeds wheels = wheel_speeds(previous[r].v, previous[r].omega, s.robot.wheel_base);
+      whole[r].on_odometry(wheels, dt);
+      halves[r].on_odometry(wheels, dt);
+    }
+    if (k % 10 == 0 && k >= 50 && !(k > 150 && k < 300)) {
+      ASSERT_TRUE(whole[1].on_parent_state(planned_leader_state(plan, t)));
+      ASSERT_TRUE(halves[1].on_parent_state(planned_leader_state(plan, t)));
+    }
+    std::vector<RobotAgent::Step> steps;
+    std::vector<ReferenceState> references;
+    std::vector<Pose2> estimates;
+    for (RobotAgent& agent : halves) {
+      steps.push_back(agent.begin_act(t));
+      if (!steps.back().tracking) continue;
+      references.push_back(steps.back().tracking->reference);
+      estimates.push_back(steps.back().tracking->estimate);
+    }
+    std::vector<VelocityCommand> commands(references.size());
+    kanayama_controls(references, estimates, s.agent().control.gains, commands);
+    std::size_t next = 0;
+    for (RobotAgent::Step& step : steps) {
+      if (step.tracking) step.output.command = commands[next++];
+    }
+    for (std::size_t r = 0; r < 2; ++r) {
+      const AgentOutput expected = whole[r].act(t);
+      const AgentOutput actual = halves[r].finish_act(t, steps[r]);
+      ASSERT_EQ(actual.status, expected.status) << "t = " << t << ", robot " << r;
+      ASSERT_EQ(std::bit_cast<std::uint64_t>(actual.command.v), std::bit_cast<std::uint64_t>(expected.command.v))
+          << "t = " << t << ", robot " << r;
+      ASSERT_EQ(std::bit_cast<std::uint64_t>(actual.command.omega),
+                std::bit_cast<std::uint64_t>(expected.command.omega))
+          << "t = " << t << ", robot " << r;
+      ASSERT_EQ(actual.reference.x, expected.reference.x) << "t = " << t << ", robot " << r;
+      braked += actual.status == AgentStatus::parent_lost;
+      previous[r] = expected.command;
+    }
+  }
+  EXPECT_GT(braked, 0U);  // the failsafe's steps were among those compared
 }
 
 TEST(RobotAgent, FollowerRidesOutAGapInItsLeadersStatesAndCountsIt) {

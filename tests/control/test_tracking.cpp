@@ -5,15 +5,19 @@
 #include "formation/control/tracking.hpp"
 
 #include <gtest/gtest.h>
+#include <hwy/targets.h>
 
 #include <Eigen/Dense>
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <numbers>
 #include <random>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "formation/core/angles.hpp"
@@ -248,6 +252,96 @@ TEST(LimitWheelSpeeds, KeepsTheCurvatureAndTheWheelLimit) {
   const VelocityCommand zero = limit_wheel_speeds({0.0, 0.0}, kWheelBase, kLimit);
   EXPECT_EQ(zero.v, 0.0);
   EXPECT_EQ(zero.omega, 0.0);
+}
+
+// Random robots for the law over arrays: estimates around their references, headings anywhere in (−π, π],
+// with the extremes of the heading error (a robot facing away, headings on both sides of ±π).
+void random_robots(std::mt19937_64& rng, std::size_t count, std::vector<ReferenceState>& references,
+                   std::vector<Pose2>& estimates) {
+  std::uniform_real_distribution<double> offset(-2.0, 2.0);
+  std::uniform_real_distribution<double> heading(-std::numbers::pi, std::numbers::pi);
+  for (std::size_t i = 0; i < count; ++i) {
+    const ReferenceState r = random_reference(rng);
+    references.push_back(r);
+    estimates.push_back({r.x + offset(rng), r.y + offset(rng), heading(rng)});
+  }
+  references[0].heading = std::numbers::pi;
+  estimates[0].heading = -std::nextafter(std::numbers::pi, 0.0);
+  estimates[1].heading = wrap_angle(references[1].heading + std::numbers::pi);
+}
+
+std::uint64_t bits(double value) { return std::bit_cast<std::uint64_t>(value); }
+
+// The simulator's way (kanayama_controls over the robots of a chunk) is kanayama_control robot by robot to
+// the bit, on every instruction set the kernel is compiled for (whatever its vector width), for a count that
+// is no multiple of any width and for any split of the arrays.
+TEST(KanayamaControls, ArraysGiveTheBitsOfEachRobotOnEveryInstructionSet) {
+  constexpr std::size_t kCount = 137;
+  std::mt19937_64 rng(kSeed);
+  std::vector<ReferenceState> references;
+  std::vector<Pose2> estimates;
+  random_robots(rng, kCount, references, estimates);
+  const TrackingGains gains{3.0, 2.0, 2.5};
+  std::vector<VelocityCommand> expected;
+  for (std::size_t i = 0; i < kCount; ++i) expected.push_back(kanayama_control(references[i], estimates[i], gains));
+  const std::vector<int64_t> targets = hwy::SupportedAndGeneratedTargets();
+  ASSERT_GE(targets.size(), 2U) << "one instruction set only: nothing to compare";
+  for (const int64_t target : targets) {
+    hwy::SetSupportedTargetsForTest(target);
+    std::vector<VelocityCommand> all(kCount), split(kCount);
+    kanayama_controls(references, estimates, gains, all);
+    constexpr std::size_t kSplit = 50;
+    kanayama_controls(std::span(references).first(kSplit), std::span(estimates).first(kSplit), gains,
+                      std::span(split).first(kSplit));
+    kanayama_controls(std::span(references).subspan(kSplit), std::span(estimates).subspan(kSplit), gains,
+                      std::span(split).subspan(kSplit));
+    for (std::size_t i = 0; i < kCount; ++i) {
+      const VelocityCommand one = kanayama_control(references[i], estimates[i], gains);
+      for (const VelocityCommand& command : {all[i], split[i], one}) {
+        ASSERT_EQ(bits(command.v), bits(expected[i].v)) << hwy::TargetName(target) << ", robot " << i;
+        ASSERT_EQ(bits(command.omega), bits(expected[i].omega)) << hwy::TargetName(target) << ", robot " << i;
+      }
+    }
+  }
+  hwy::SetSupportedTargetsForTest(0);
+}
+
+// Against the law written with libm's sine and cosine: the kernels' are within an ulp of them, so the
+// commands agree to rounding (errors up to a few metres, speeds of order 1).
+TEST(KanayamaControls, AgreeWithTheLawInLibmsSineAndCosine) {
+  constexpr std::size_t kCount = 2000;
+  std::mt19937_64 rng(kSeed + 1);
+  std::vector<ReferenceState> references;
+  std::vector<Pose2> estimates;
+  random_robots(rng, kCount, references, estimates);
+  const TrackingGains gains;
+  std::vector<VelocityCommand> commands(kCount);
+  kanayama_controls(references, estimates, gains, commands);
+  for (std::size_t i = 0; i < kCount; ++i) {
+    const ReferenceState& r = references[i];
+    const Pose2& p = estimates[i];
+    const double c = std::cos(p.heading);
+    const double s = std::sin(p.heading);
+    const double along = c * (r.x - p.x) + s * (r.y - p.y);
+    const double cross = -s * (r.x - p.x) + c * (r.y - p.y);
+    const double heading = std::remainder(r.heading - p.heading, 2.0 * std::numbers::pi);
+    EXPECT_NEAR(commands[i].v, r.v * std::cos(heading) + gains.k_x * along, 1e-13) << i;
+    EXPECT_NEAR(commands[i].omega, r.omega + r.v * (gains.k_y * cross + gains.k_theta * std::sin(heading)), 1e-13)
+        << i;
+  }
+}
+
+TEST(KanayamaControls, RefusesArraysOfDifferentSizes) {
+  std::vector<ReferenceState> references(3);
+  std::vector<Pose2> estimates(2);
+  std::vector<VelocityCommand> out(3);
+  std::string message;
+  try {
+    kanayama_controls(references, estimates, TrackingGains{}, out);
+  } catch (const std::invalid_argument& e) {
+    message = e.what();
+  }
+  EXPECT_EQ(message, "kanayama_controls: arrays of one size");
 }
 
 }  // namespace

@@ -62,6 +62,9 @@ struct Expected {
   std::size_t fixes{0};
 };
 
+// The metrics' distance: the square root of the sum of squares (run_summary.cpp; no overflow within kCoordinate).
+double length(double dx, double dy) { return std::sqrt(dx * dx + dy * dy); }
+
 double rms(const std::vector<double>& values) {
   double sum = 0.0;
   for (const double v : values) sum += v * v;
@@ -82,9 +85,9 @@ TEST(StreamingRun, MetricsAsTheRunGoesEqualABruteForcePassOverTheWholeRun) {
     const RobotTrace& trace = result.robots[r];
     std::vector<double> position, heading, estimate, v, uwb;
     for (std::size_t k = 0; k < trace.truth.size(); ++k) {
-      position.push_back(std::hypot(trace.truth[k].x - trace.reference[k].x, trace.truth[k].y - trace.reference[k].y));
+      position.push_back(length(trace.truth[k].x - trace.reference[k].x, trace.truth[k].y - trace.reference[k].y));
       heading.push_back(wrap_angle(trace.truth[k].heading - trace.reference[k].heading));
-      estimate.push_back(std::hypot(trace.estimate[k].x - trace.truth[k].x, trace.estimate[k].y - trace.truth[k].y));
+      estimate.push_back(length(trace.estimate[k].x - trace.truth[k].x, trace.estimate[k].y - trace.truth[k].y));
       v.push_back(trace.v[k] - trace.reference[k].v);
     }
     for (const FixSample& fix : trace.fixes) {
@@ -111,8 +114,8 @@ TEST(StreamingRun, MetricsAsTheRunGoesEqualABruteForcePassOverTheWholeRun) {
     const RobotTrace& b = result.robots[pairs[p].second];
     std::vector<double> error;
     for (std::size_t k = 0; k < result.times.size(); ++k) {
-      error.push_back(std::hypot(a.truth[k].x - b.truth[k].x, a.truth[k].y - b.truth[k].y) -
-                      std::hypot(a.reference[k].x - b.reference[k].x, a.reference[k].y - b.reference[k].y));
+      error.push_back(length(a.truth[k].x - b.truth[k].x, a.truth[k].y - b.truth[k].y) -
+                      length(a.reference[k].x - b.reference[k].x, a.reference[k].y - b.reference[k].y));
       sum += error.back() * error.back();
       ++count;
     }
@@ -129,7 +132,7 @@ TEST(StreamingRun, MetricsAsTheRunGoesEqualABruteForcePassOverTheWholeRun) {
   for (std::size_t k = 0; k < result.times.size(); ++k) {
     if (result.times[k] > 1.5) {
       peak = std::max(peak,
-                      std::hypot(pushed.truth[k].x - pushed.reference[k].x, pushed.truth[k].y - pushed.reference[k].y));
+                      length(pushed.truth[k].x - pushed.reference[k].x, pushed.truth[k].y - pushed.reference[k].y));
     }
   }
   EXPECT_EQ(summary.faults[0].peak_error_m, peak);

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <hwy/targets.h>
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstdint>
@@ -249,6 +250,28 @@ TEST(WorldKernels, SineCosineAndLogarithmAgreeWithTheLibrary) {
   kernels::natural_log(u, log);
   for (std::size_t i = 0; i < u.size(); ++i)
     EXPECT_NEAR(log[i], std::log(u[i]), 4.5e-16 * std::abs(std::log(u[i]))) << u[i];
+}
+
+// The accuracy the tracking law states: within one ulp of libm's (correctly rounded but for rare cases) on
+// |x| ≤ 20 rad, and within 2e-30 absolute next to the zeros (the multiples of π/2 and their neighbours):
+// the reduction's three parts of π/2 fall 8.5e-32 short of it, k·8.5e-32 ≤ 1.2e-30 there, many ulps of a tiny value.
+TEST(WorldKernels, SineAndCosineAreWithinAnUlpOfTheLibraryOnTwentyRadians) {
+  std::mt19937_64 rng(8);
+  std::vector<double> x;
+  std::uniform_real_distribution<double> angle(-20.0, 20.0);
+  for (int i = 0; i < 50000; ++i) x.push_back(angle(rng));
+  for (int k = -12; k <= 12; ++k) {
+    const double multiple = k * std::numbers::pi / 2;
+    for (const double near : {multiple, std::nextafter(multiple, 30.0), std::nextafter(multiple, -30.0)})
+      x.push_back(near);
+  }
+  std::vector<double> sin(x.size()), cos(x.size());
+  kernels::sin_cos(x, sin, cos);
+  const auto ulp = [](double y) { return std::max(std::nextafter(std::abs(y), 2.0) - std::abs(y), 2e-30); };
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    EXPECT_LE(std::abs(sin[i] - std::sin(x[i])), ulp(std::sin(x[i]))) << x[i];
+    EXPECT_LE(std::abs(cos[i] - std::cos(x[i])), ulp(std::cos(x[i]))) << x[i];
+  }
 }
 
 TEST(WorldKernels, NormalPairsAreStandardAndIndependentOfTheSplit) {
