@@ -317,8 +317,8 @@ RobotAgent::Step RobotAgent::begin_act(double t, const ParentMotion* sibling) {
   return step;
 }
 
-AgentOutput RobotAgent::finish_act(double t, Step step) {
-  AgentOutput& output = step.output;
+AgentOutput RobotAgent::finish_act(double t, const Step& step) {
+  AgentOutput output = step.output;
   if (step.finished) return output;
   output.command = limit_wheel_speeds(output.command, params_.wheel_base, params_.max_wheel_speed);
   // The filter sees the command the wheels can drive; what it changes is limited again.
@@ -334,7 +334,7 @@ AgentOutput RobotAgent::act(double t, const ParentMotion* sibling) {
   if (step.tracking) {
     step.output.command = kanayama_control(step.tracking->reference, step.tracking->estimate, params_.control.gains);
   }
-  return finish_act(t, std::move(step));
+  return finish_act(t, step);
 }
 
 FrameBroadcast RobotAgent::broadcast(double t) const {

@@ -1,7 +1,6 @@
 #include "formation/sim/simulator.hpp"
 
 #include <algorithm>
-#include <array>
 #include <limits>
 #include <optional>
 #include <span>
@@ -144,6 +143,11 @@ class ClosedLoop {
         ranges_(plan.robots.size()),
         sampler_(plan),
         gains_(scenario.agent().control.gains),
+        steps_(plan.robots.size()),
+        tracked_references_(plan.robots.size()),
+        tracked_estimates_(plan.robots.size()),
+        tracked_commands_(plan.robots.size()),
+        tracked_(plan.robots.size()),
         safety_(scenario.safety.enabled && plan.robots.size() > 1),
         sensing_radius_(scenario.safety.sensing_radius) {
     if (safety_) {
@@ -234,26 +238,26 @@ class ClosedLoop {
   // SIMD kernel, the same bits as robot by robot), then each the rest of its step.
   void act_chunk(double t, bool ranging, const std::vector<ReferenceState>& planned,
                  const std::vector<std::size_t>& level, std::size_t begin, std::size_t end) {
-    std::array<RobotAgent::Step, kChunk> steps;
-    std::array<ReferenceState, kChunk> references;
-    std::array<Pose2, kChunk> estimates;
-    std::array<VelocityCommand, kChunk> commands;
-    std::array<std::size_t, kChunk> tracked;
+    // The chunk's slice of the working arrays (a robot's entries are its own: chunks may run at once).
+    const std::span<RobotAgent::Step> steps = std::span(steps_).subspan(begin, end - begin);
+    const std::span<ReferenceState> references = std::span(tracked_references_).subspan(begin, end - begin);
+    const std::span<Pose2> estimates = std::span(tracked_estimates_).subspan(begin, end - begin);
+    const std::span<VelocityCommand> commands = std::span(tracked_commands_).subspan(begin, end - begin);
+    const std::span<std::size_t> tracked = std::span(tracked_).subspan(begin, end - begin);
     std::size_t count = 0;
-    for (std::size_t j = begin; j < end; ++j) {
-      RobotAgent::Step& step = steps[j - begin];
-      step = agents_[level[j]].begin_act(t, sibling_motion(level[j]));
+    for (std::size_t j = 0; j < steps.size(); ++j) {
+      RobotAgent::Step& step = steps[j];
+      step = agents_[level[begin + j]].begin_act(t, sibling_motion(level[begin + j]));
       if (!step.tracking) continue;
       references[count] = step.tracking->reference;
       estimates[count] = step.tracking->estimate;
-      tracked[count++] = j - begin;
+      tracked[count++] = j;
     }
-    kanayama_controls(std::span(references).first(count), std::span(estimates).first(count), gains_,
-                      std::span(commands).first(count));
+    kanayama_controls(references.first(count), estimates.first(count), gains_, commands.first(count));
     for (std::size_t c = 0; c < count; ++c) steps[tracked[c]].output.command = commands[c];
     for (std::size_t j = begin; j < end; ++j) {
       const std::size_t i = level[j];
-      const AgentOutput output = agents_[i].finish_act(t, std::move(steps[j - begin]));
+      const AgentOutput output = agents_[i].finish_act(t, steps[j - begin]);
       world_.set_command(i, output.command);
       if (!children_[i].empty()) {
         if (ranging && t < silent_from_[i]) {
@@ -320,6 +324,12 @@ class ClosedLoop {
   std::vector<std::vector<RangeMeasurement>> ranges_;  // and its ranges at a ranging step
   PlanSampler sampler_;
   TrackingGains gains_;  // every agent's Kanayama gains, for the law over many robots at once
+  // act_chunk's working arrays, one entry per robot of a level (by its place in the level).
+  std::vector<RobotAgent::Step> steps_;
+  std::vector<ReferenceState> tracked_references_;
+  std::vector<Pose2> tracked_estimates_;
+  std::vector<VelocityCommand> tracked_commands_;
+  std::vector<std::size_t> tracked_;
   bool safety_;
   double sensing_radius_;
   std::vector<NeighborState> heard_;

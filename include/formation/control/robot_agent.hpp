@@ -102,7 +102,7 @@ class RobotAgent {
     bool finished{false};              ///< output is act's already (the failsafe's braking)
   };
   [[nodiscard]] Step begin_act(double t, const ParentMotion* sibling = nullptr);
-  [[nodiscard]] AgentOutput finish_act(double t, Step step);
+  [[nodiscard]] AgentOutput finish_act(double t, const Step& step);
 
   /// This robot's broadcast for its own followers.
   [[nodiscard]] FrameBroadcast broadcast(double t) const;
