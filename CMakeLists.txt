@@ -76,6 +76,10 @@ set_source_files_properties(${PROJECT_SOURCE_DIR}/src/sim/world_kernels.cpp
 # the values are the same; and no a·b + c fused, so that they are on every instruction set its loops are cloned for.
 set_source_files_properties(${PROJECT_SOURCE_DIR}/src/planning/plan.cpp PROPERTIES COMPILE_OPTIONS
                             "-fno-math-errno;-fno-trapping-math;-ffp-contract=off")
+# The UWB fix's residuals: their distances' loop vectorises only when std::sqrt need not set errno (nothing
+# reads it); no a·b + c fused, so the bits are those of the scalar loop.
+set_source_files_properties(${PROJECT_SOURCE_DIR}/src/localization/uwb.cpp PROPERTIES COMPILE_OPTIONS
+                            "-fno-math-errno;-ffp-contract=off")
 set(FORMATION_LIBRARY_LAYERS core planning drive localization control sim)
 
 # The whole library for users: every layer up to the simulator. Depends on Eigen, and on OpenMP when found.

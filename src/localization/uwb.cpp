@@ -124,27 +124,41 @@ struct Residuals {
 };
 
 Residuals evaluate(const std::vector<UsableRange>& set, const Eigen::Vector2d& p) {
+  // In blocks of ranges: the distances first, in a loop of their own that the compiler runs on vectors
+  // (square roots and quotients are correctly rounded, so lane for lane the same bits), then the sums in
+  // the ranges' order.
+  constexpr std::size_t kBlock = 16;
+  double dx[kBlock];
+  double dy[kBlock];
+  double d[kBlock];
+  double inverse_d[kBlock];
   Residuals r;
   double jxx = 0.0;
   double jxy = 0.0;
   double jyy = 0.0;
-  for (const UsableRange& range : set) {
-    const double dx = p.x() - range.anchor_xy.x();
-    const double dy = p.y() - range.anchor_xy.y();
-    // Coordinates within 1e6 m (kCoordinate) and heights within 1e4 m keep the squares far from overflow:
-    // the square root of the sum is std::hypot's value to an ulp, without its scaling.
-    const double d = std::sqrt(dx * dx + dy * dy + range.dz * range.dz);
-    const double e = range.range - d;
-    r.cost += e * e;
-    // At the anchor itself the range has no gradient; the conditioning check then catches the rank loss.
-    if (!(d > 0.0)) continue;
-    const double inverse_d = 1.0 / d;
-    const double ux = dx * inverse_d;
-    const double uy = dy * inverse_d;
-    jxx += ux * ux;
-    jxy += ux * uy;
-    jyy += uy * uy;
-    r.gradient += Eigen::Vector2d(ux * e, uy * e);
+  for (std::size_t first = 0; first < set.size(); first += kBlock) {
+    const UsableRange* block = set.data() + first;
+    const std::size_t n = std::min(kBlock, set.size() - first);
+    for (std::size_t j = 0; j < n; ++j) {
+      dx[j] = p.x() - block[j].anchor_xy.x();
+      dy[j] = p.y() - block[j].anchor_xy.y();
+      // Coordinates within 1e6 m (kCoordinate) and heights within 1e4 m keep the squares far from overflow:
+      // the square root of the sum is std::hypot's value to an ulp, without its scaling.
+      d[j] = std::sqrt(dx[j] * dx[j] + dy[j] * dy[j] + block[j].dz * block[j].dz);
+      inverse_d[j] = 1.0 / d[j];
+    }
+    for (std::size_t j = 0; j < n; ++j) {
+      const double e = block[j].range - d[j];
+      r.cost += e * e;
+      // At the anchor itself the range has no gradient; the conditioning check then catches the rank loss.
+      if (!(d[j] > 0.0)) continue;
+      const double ux = dx[j] * inverse_d[j];
+      const double uy = dy[j] * inverse_d[j];
+      jxx += ux * ux;
+      jxy += ux * uy;
+      jyy += uy * uy;
+      r.gradient += Eigen::Vector2d(ux * e, uy * e);
+    }
   }
   r.normal << jxx, jxy, jxy, jyy;
   return r;
