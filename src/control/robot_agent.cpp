@@ -6,7 +6,6 @@
 #include <utility>
 
 #include "formation/core/angles.hpp"
-#include "formation/control/tracking.hpp"
 #include "formation/core/same_bits.hpp"
 #include "formation/planning/follower.hpp"
 
@@ -295,42 +294,27 @@ RobotAgent::Step RobotAgent::begin_act(double t, const ParentMotion* sibling) {
     const GapExtrapolation carried =
         shared ? sibling->carried : extrapolate_over_gap(*parent_state_, t, horizon, params_.control.max_decel);
     track_gap(carried, elapsed);
-    const ReferenceToHead reference =
-        parent_offset_->constant() ? follower_reference_to_head(t, carried.frame, parent_offset_->initial(),
-                                                                carried.tangent, params_.wheel_base)
-                                   : follower_reference_to_head(t, carried.frame, parent_offset_->at(t),
-                                                                carried.tangent, params_.wheel_base);
-    output.reference = reference.state;
+    output.reference =
+        parent_offset_->constant()
+            ? follower_reference(t, carried.frame, parent_offset_->initial(), carried.tangent, params_.wheel_base)
+            : follower_reference(t, carried.frame, parent_offset_->at(t), carried.tangent, params_.wheel_base);
     output.status = AgentStatus::tracking;
-    step.heading_direction = reference.direction;
   }
   if (output.status == AgentStatus::waiting_for_parent) return step;
-  const bool kanayama =
-      params_.control.mode == ControlMode::closed_loop && params_.control.law == TrackingLaw::kanayama;
-  if (kanayama) {
+  if (params_.control.mode == ControlMode::open_loop) {
+    output.command = open_loop_ ? open_loop_->command(params_.dt)
+                                : VelocityCommand{output.reference.v, output.reference.omega};
+  } else if (params_.control.law != TrackingLaw::kanayama) {
+    const PursuitOutput pursuit = pursue(t, output.reference);
+    output.command = pursuit.command;
+    output.lookahead = pursuit.lookahead;
+  } else {
     // The command acts over the coming step, so feed forward the speed the reference will have at its end.
     ReferenceState ahead = output.reference;
     ahead.v += ahead.accel * params_.dt;
     step.tracking = Tracking{ahead, estimate()};
-    return step;
-  }
-  // The other laws read the heading now.
-  if (step.heading_direction) step.set_heading(heading_of(step.heading_direction->y(), step.heading_direction->x()));
-  if (params_.control.mode == ControlMode::open_loop) {
-    output.command = open_loop_ ? open_loop_->command(params_.dt)
-                                : VelocityCommand{output.reference.v, output.reference.omega};
-  } else {
-    const PursuitOutput pursuit = pursue(t, output.reference);
-    output.command = pursuit.command;
-    output.lookahead = pursuit.lookahead;
   }
   return step;
-}
-
-void RobotAgent::Step::set_heading(double heading) {
-  output.reference.heading = heading;
-  if (tracking) tracking->reference.heading = heading;
-  heading_direction.reset();
 }
 
 AgentOutput RobotAgent::finish_act(double t, const Step& step) {
@@ -347,7 +331,6 @@ AgentOutput RobotAgent::finish_act(double t, const Step& step) {
 
 AgentOutput RobotAgent::act(double t, const ParentMotion* sibling) {
   Step step = begin_act(t, sibling);
-  if (step.heading_direction) step.set_heading(heading_of(step.heading_direction->y(), step.heading_direction->x()));
   if (step.tracking) {
     step.output.command = kanayama_control(step.tracking->reference, step.tracking->estimate, params_.control.gains);
   }

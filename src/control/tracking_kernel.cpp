@@ -1,8 +1,8 @@
-// The tracking law and the headings of directions as data-parallel kernels (docs/design.md, "The data-parallel core"): Highway compiles this
+// The tracking law as a data-parallel kernel (docs/design.md, "The data-parallel core"): Highway compiles this
 // file once per instruction set and dispatches at run time; its lanes use the World's sine, cosine and wrap
-// (src/core/lanes-inl.h) and IEEE products, sums and quotients only (-ffp-contract=off), so that the bits are the same on
-// every target, for any number of lanes and any split of the robots. tracking_error, kanayama_control and
-// heading_of are these kernels on one robot.
+// (src/core/lanes-inl.h) and IEEE products and sums only (-ffp-contract=off), so that the bits are the same on
+// every target, for any number of lanes and any split of the robots. tracking_error and kanayama_control are
+// these kernels on one robot.
 
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "tracking_kernel.cpp"
@@ -19,7 +19,6 @@ HWY_BEFORE_NAMESPACE();
 namespace formation {
 namespace HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
-using simd::HWY_NAMESPACE::Atan2;
 using simd::HWY_NAMESPACE::ForLanes;
 using simd::HWY_NAMESPACE::SinCos;
 using simd::HWY_NAMESPACE::V;
@@ -97,13 +96,6 @@ void KanayamaControls(const ReferenceState* references, const Pose2* estimates, 
   }
 }
 
-// wrap_angle(atan2(y, x)): atan2's −π is the wrap's π.
-void Headings(const double* y, const double* x, double* out, std::size_t count) {
-  ForLanes(0, count, [&](auto d, std::size_t i) {
-    hn::StoreU(WrapAngle(d, Atan2(d, hn::LoadU(d, y + i), hn::LoadU(d, x + i))), d, out + i);
-  });
-}
-
 }  // namespace HWY_NAMESPACE
 }  // namespace formation
 HWY_AFTER_NAMESPACE();
@@ -115,18 +107,6 @@ namespace formation {
 
 HWY_EXPORT(TrackingErrors);
 HWY_EXPORT(KanayamaControls);
-HWY_EXPORT(Headings);
-
-double heading_of(double y, double x) {
-  double heading = 0.0;
-  HWY_DYNAMIC_DISPATCH(Headings)(&y, &x, &heading, 1);
-  return heading;
-}
-
-void headings(std::span<const double> y, std::span<const double> x, std::span<double> out) {
-  if (x.size() != y.size() || out.size() != y.size()) throw std::invalid_argument("headings: arrays of one size");
-  HWY_DYNAMIC_DISPATCH(Headings)(y.data(), x.data(), out.data(), y.size());
-}
 
 TrackingError tracking_error(const Pose2& reference, const Pose2& estimate) {
   const ReferenceState r{.x = reference.x, .y = reference.y, .heading = reference.heading};

@@ -57,66 +57,6 @@ HWY_INLINE void SinCos(D d, V<D> x, V<D>& sin, V<D>& cos) {
   cos = hn::IfThenElse(hn::Or(q1, q2), hn::Neg(swap_cos), swap_cos);
 }
 
-// atan2(y, x) for finite y and x (fdlibm's __ieee754_atan2 and atan): the quotient t = |y|/|x| reduced into
-// |t'| < 7/16 by one of atan's four breakpoints (7/16, 11/16, 19/16, 39/16), its odd polynomial of degree 23,
-// then the quadrant. Every branch is computed and the lanes select theirs. Where fdlibm tests the exponents
-// (|y/x| beyond 2⁶⁰ or, with x < 0, below 2⁻⁶⁰) the quotient's own value serves: atan(t) is then π/2 or 0 to
-// rounding. y = x = 0 gives ±0 or ±π as libm does; a non-finite input gives NaN or a value without a promise.
-template <class D>
-HWY_INLINE V<D> Atan2(D d, V<D> y, V<D> x) {
-  const V<D> one = hn::Set(d, 1.0);
-  const V<D> ax = hn::Abs(x);
-  const V<D> ay = hn::Abs(y);
-  // |y|/|x|, with 0/0 taken as 0 (libm's atan2(±0, ±0) is ±0 or ±π, the quadrant's).
-  const auto both_zero = hn::And(hn::Eq(ax, hn::Zero(d)), hn::Eq(ay, hn::Zero(d)));
-  const V<D> t = hn::IfThenZeroElse(both_zero, hn::Div(ay, hn::IfThenElse(both_zero, one, ax)));
-  const auto r0 = hn::Lt(t, hn::Set(d, 0.4375));
-  const auto r1 = hn::Lt(t, hn::Set(d, 0.6875));
-  const auto r2 = hn::Lt(t, hn::Set(d, 1.1875));
-  const auto r3 = hn::Lt(t, hn::Set(d, 2.4375));
-  const V<D> two = hn::Set(d, 2.0);
-  const V<D> half3 = hn::Set(d, 1.5);
-  // The reduced argument: t, (2t − 1)/(2 + t), (t − 1)/(t + 1), (t − 1.5)/(1 + 1.5t) or −1/t.
-  V<D> num = hn::Neg(one);
-  V<D> den = t;
-  num = hn::IfThenElse(r3, hn::Sub(t, half3), num);
-  den = hn::IfThenElse(r3, hn::Add(one, hn::Mul(half3, t)), den);
-  num = hn::IfThenElse(r2, hn::Sub(t, one), num);
-  den = hn::IfThenElse(r2, hn::Add(t, one), den);
-  num = hn::IfThenElse(r1, hn::Sub(hn::Mul(two, t), one), num);
-  den = hn::IfThenElse(r1, hn::Add(two, t), den);
-  // An infinite t (x = 0) reduces to −1/∞ = −0, atan π/2; a zero one keeps its denominator finite.
-  const V<D> reduced = hn::IfThenElse(r0, t, hn::Div(num, hn::IfThenElse(r0, one, den)));
-  const V<D> z = hn::Mul(reduced, reduced);
-  const V<D> w = hn::Mul(z, z);
-  V<D> s1 = hn::Add(hn::Set(d, 4.97687799461593236017e-02), hn::Mul(w, hn::Set(d, 1.62858201153657823623e-02)));
-  s1 = hn::Add(hn::Set(d, 6.66107313738753120669e-02), hn::Mul(w, s1));
-  s1 = hn::Add(hn::Set(d, 9.09088713343650656196e-02), hn::Mul(w, s1));
-  s1 = hn::Add(hn::Set(d, 1.42857142725034663711e-01), hn::Mul(w, s1));
-  s1 = hn::Mul(z, hn::Add(hn::Set(d, 3.33333333333329318027e-01), hn::Mul(w, s1)));
-  V<D> s2 = hn::Add(hn::Set(d, -5.83357013379057348645e-02), hn::Mul(w, hn::Set(d, -3.65315727442169155270e-02)));
-  s2 = hn::Add(hn::Set(d, -7.69187620504482999495e-02), hn::Mul(w, s2));
-  s2 = hn::Add(hn::Set(d, -1.11111104054623557880e-01), hn::Mul(w, s2));
-  s2 = hn::Mul(w, hn::Add(hn::Set(d, -1.99999999998764832476e-01), hn::Mul(w, s2)));
-  const V<D> poly = hn::Mul(reduced, hn::Add(s1, s2));
-  // atan at the breakpoint's centre (0.5, 1, 1.5, ∞), in a high and a low part.
-  V<D> hi = hn::Set(d, 1.57079632679489655800e+00);
-  V<D> lo = hn::Set(d, 6.12323399573676603587e-17);
-  hi = hn::IfThenElse(r3, hn::Set(d, 9.82793723247329054082e-01), hi);
-  lo = hn::IfThenElse(r3, hn::Set(d, 1.39033110312309984516e-17), lo);
-  hi = hn::IfThenElse(r2, hn::Set(d, 7.85398163397448278999e-01), hi);
-  lo = hn::IfThenElse(r2, hn::Set(d, 3.06161699786838301793e-17), lo);
-  hi = hn::IfThenElse(r1, hn::Set(d, 4.63647609000806093515e-01), hi);
-  lo = hn::IfThenElse(r1, hn::Set(d, 2.26987774529616870924e-17), lo);
-  const V<D> angle = hn::IfThenElse(r0, hn::Sub(reduced, poly), hn::Sub(hi, hn::Sub(hn::Sub(poly, lo), reduced)));
-  // The quadrant: x < 0 (its sign bit, so −0 too) gives π − angle; y's sign bit the result's.
-  const V<D> pi_lo = hn::Set(d, 1.2246467991473531772e-16);
-  const V<D> behind = hn::Sub(hn::Set(d, std::numbers::pi), hn::Sub(angle, pi_lo));
-  const auto x_negative = hn::Lt(hn::BitCast(hn::RebindToSigned<D>(), x), hn::Zero(hn::RebindToSigned<D>()));
-  const V<D> magnitude = hn::IfThenElse(hn::RebindMask(d, x_negative), behind, angle);
-  return hn::CopySign(magnitude, y);
-}
-
 // wrap_angle for |a| ≤ 3π after a step: a − 2π·round(a/2π), exact there (Sterbenz), then into (−π, π].
 template <class D>
 HWY_INLINE V<D> WrapAngle(D d, V<D> a) {

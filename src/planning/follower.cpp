@@ -63,78 +63,26 @@ ReferenceState reference_from_motion(double t, const FrameMotion& point, double 
   return reference_from_motion(t, point, forward_heading, heading_vector(forward_heading), rest_omega, wheel_base);
 }
 
-namespace {
-
-// reference_from_geometry but its arctangent, which `direction` is then set for. Inlined into its callers,
-// which return the reference they make in place.
-[[gnu::always_inline]] inline ReferenceToHead geometry_to_head(double t, const FrameMotion& point, double forward_heading,
-                                 const Eigen::Vector2d& forward, double rest_turn, double v, double a,
-                                 double wheel_base) {
-  const Eigen::Vector2d& d1 = point.velocity;
-  const Eigen::Vector2d& d2 = point.acceleration;
-  const double gain = d1.norm();  // metres the point moves per metre of the leader's arc
-  ReferenceToHead out;
-  ReferenceState& state = out.state;
-  state.t = t;
-  state.x = point.position.x();
-  state.y = point.position.y();
-  if (gain > kRestSpeed) {
-    const double sign = moving_sign(d1, forward);
-    const double turn = turn_rate(d1, d2, gain);
-    out.direction = Eigen::Vector2d(sign * d1.x(), sign * d1.y());
-    state.v = sign * gain * v;
-    state.omega = v * turn;
-    state.curvature = sign * turn / gain;
-    state.accel = sign * (a * gain + v * v * d1.dot(d2) / gain);
-  } else {
-    state.heading = wrap_angle(forward_heading);
-    state.omega = v * rest_turn;
-  }
-  const WheelSpeeds wheels = wheel_speeds(state.v, state.omega, wheel_base);
-  state.v_left = wheels.left;
-  state.v_right = wheels.right;
-  return out;
-}
-
-// reference_from_motion but its arctangent.
-[[gnu::always_inline]] inline ReferenceToHead motion_to_head(double t, const FrameMotion& point, double forward_heading,
-                               const Eigen::Vector2d& forward, double rest_omega, double wheel_base) {
+ReferenceState reference_from_motion(double t, const FrameMotion& point, double forward_heading,
+                                     const Eigen::Vector2d& forward, double rest_omega, double wheel_base) {
   // A moving point's time derivatives are its geometry at unit speed; only the standstill differs.
   if (point.velocity.norm() > kRestSpeed) {
-    return geometry_to_head(t, point, forward_heading, forward, rest_omega, 1.0, 0.0, wheel_base);
+    return reference_from_geometry(t, point, forward_heading, forward, rest_omega, 1.0, 0.0, wheel_base);
   }
   const Eigen::Vector2d& a = point.acceleration;
   const bool starting = a.norm() > kRestSpeed;
   const double sign = (!starting || a.dot(forward) >= 0.0) ? 1.0 : -1.0;
-  ReferenceToHead out;
-  ReferenceState& state = out.state;
+  ReferenceState state;
   state.t = t;
   state.x = point.position.x();
   state.y = point.position.y();
-  if (starting) {
-    out.direction = Eigen::Vector2d(sign * a.x(), sign * a.y());
-  } else {
-    state.heading = wrap_angle(forward_heading);
-  }
+  state.heading = starting ? wrap_angle(std::atan2(sign * a.y(), sign * a.x())) : wrap_angle(forward_heading);
   state.omega = rest_omega;
   state.accel = sign * a.norm();
   const WheelSpeeds wheels = wheel_speeds(state.v, state.omega, wheel_base);
   state.v_left = wheels.left;
   state.v_right = wheels.right;
-  return out;
-}
-
-ReferenceState headed(const ReferenceToHead& reference) {
-  ReferenceState state = reference.state;
-  if (reference.direction) state.heading = wrap_angle(std::atan2(reference.direction->y(), reference.direction->x()));
   return state;
-}
-
-}  // namespace
-
-ReferenceState reference_from_motion(double t, const FrameMotion& point, double forward_heading,
-                                     const Eigen::Vector2d& forward, double rest_omega, double wheel_base) {
-  return headed(motion_to_head(t, point, forward_heading, forward, rest_omega, wheel_base));
 }
 
 ReferenceState reference_from_geometry(double t, const FrameMotion& point, double forward_heading, double rest_turn,
@@ -146,7 +94,29 @@ ReferenceState reference_from_geometry(double t, const FrameMotion& point, doubl
 ReferenceState reference_from_geometry(double t, const FrameMotion& point, double forward_heading,
                                        const Eigen::Vector2d& forward, double rest_turn, double v, double a,
                                        double wheel_base) {
-  return headed(geometry_to_head(t, point, forward_heading, forward, rest_turn, v, a, wheel_base));
+  const Eigen::Vector2d& d1 = point.velocity;
+  const Eigen::Vector2d& d2 = point.acceleration;
+  const double gain = d1.norm();  // metres the point moves per metre of the leader's arc
+  ReferenceState state;
+  state.t = t;
+  state.x = point.position.x();
+  state.y = point.position.y();
+  if (gain > kRestSpeed) {
+    const double sign = moving_sign(d1, forward);
+    const double turn = turn_rate(d1, d2, gain);
+    state.heading = wrap_angle(std::atan2(sign * d1.y(), sign * d1.x()));
+    state.v = sign * gain * v;
+    state.omega = v * turn;
+    state.curvature = sign * turn / gain;
+    state.accel = sign * (a * gain + v * v * d1.dot(d2) / gain);
+  } else {
+    state.heading = wrap_angle(forward_heading);
+    state.omega = v * rest_turn;
+  }
+  const WheelSpeeds wheels = wheel_speeds(state.v, state.omega, wheel_base);
+  state.v_left = wheels.left;
+  state.v_right = wheels.right;
+  return state;
 }
 
 GeometryTurn turn_from_geometry(const FrameMotion& point, const Eigen::Vector2d& forward, double rest_turn) {
@@ -193,24 +163,14 @@ ReferenceState follower_reference(double t, const FrameMotion& parent, const Off
 
 ReferenceState follower_reference(double t, const FrameMotion& parent, const Eigen::Vector2d& offset,
                                   const Eigen::Vector2d& heading, double wheel_base) {
-  return headed(follower_reference_to_head(t, parent, offset, heading, wheel_base));
+  return reference_from_motion(t, attached_point_motion(parent, offset, heading), parent.heading, heading,
+                               parent.omega, wheel_base);
 }
 
 ReferenceState follower_reference(double t, const FrameMotion& parent, const OffsetMotion& offset,
                                   const Eigen::Vector2d& heading, double wheel_base) {
-  return headed(follower_reference_to_head(t, parent, offset, heading, wheel_base));
-}
-
-ReferenceToHead follower_reference_to_head(double t, const FrameMotion& parent, const Eigen::Vector2d& offset,
-                                           const Eigen::Vector2d& heading, double wheel_base) {
-  return motion_to_head(t, attached_point_motion(parent, offset, heading), parent.heading, heading, parent.omega,
-                        wheel_base);
-}
-
-ReferenceToHead follower_reference_to_head(double t, const FrameMotion& parent, const OffsetMotion& offset,
-                                           const Eigen::Vector2d& heading, double wheel_base) {
-  return motion_to_head(t, attached_point_motion(parent, offset, heading), parent.heading, heading, parent.omega,
-                        wheel_base);
+  return reference_from_motion(t, attached_point_motion(parent, offset, heading), parent.heading, heading,
+                               parent.omega, wheel_base);
 }
 
 }  // namespace formation

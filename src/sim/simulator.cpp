@@ -148,8 +148,6 @@ class ClosedLoop {
         tracked_estimates_(plan.robots.size()),
         tracked_commands_(plan.robots.size()),
         tracked_(plan.robots.size()),
-        heading_y_(plan.robots.size()),
-        heading_x_(plan.robots.size()),
         safety_(scenario.safety.enabled && plan.robots.size() > 1),
         sensing_radius_(scenario.safety.sensing_radius) {
     if (safety_) {
@@ -236,8 +234,8 @@ class ClosedLoop {
     }
   }
 
-  // Robots level[begin, end) act: each its reference, then the references' headings and the Kanayama law
-  // for all of them at once (SIMD kernels, the same bits as robot by robot), then each the rest of its step.
+  // Robots level[begin, end) act: each its reference, then the Kanayama law for all of them at once (one
+  // SIMD kernel, the same bits as robot by robot), then each the rest of its step.
   void act_chunk(double t, bool ranging, const std::vector<ReferenceState>& planned,
                  const std::vector<std::size_t>& level, std::size_t begin, std::size_t end) {
     // The chunk's slice of the working arrays (a robot's entries are its own: chunks may run at once).
@@ -246,22 +244,10 @@ class ClosedLoop {
     const std::span<Pose2> estimates = std::span(tracked_estimates_).subspan(begin, end - begin);
     const std::span<VelocityCommand> commands = std::span(tracked_commands_).subspan(begin, end - begin);
     const std::span<std::size_t> tracked = std::span(tracked_).subspan(begin, end - begin);
-    const std::span<double> ys = std::span(heading_y_).subspan(begin, end - begin);
-    const std::span<double> xs = std::span(heading_x_).subspan(begin, end - begin);
     std::size_t count = 0;
     for (std::size_t j = 0; j < steps.size(); ++j) {
       RobotAgent::Step& step = steps[j];
       step = agents_[level[begin + j]].begin_act(t, sibling_motion(level[begin + j]));
-      if (!step.heading_direction) continue;
-      ys[count] = step.heading_direction->y();
-      xs[count] = step.heading_direction->x();
-      tracked[count++] = j;
-    }
-    headings(ys.first(count), xs.first(count), xs.first(count));
-    for (std::size_t c = 0; c < count; ++c) steps[tracked[c]].set_heading(xs[c]);
-    count = 0;
-    for (std::size_t j = 0; j < steps.size(); ++j) {
-      const RobotAgent::Step& step = steps[j];
       if (!step.tracking) continue;
       references[count] = step.tracking->reference;
       estimates[count] = step.tracking->estimate;
@@ -344,7 +330,6 @@ class ClosedLoop {
   std::vector<Pose2> tracked_estimates_;
   std::vector<VelocityCommand> tracked_commands_;
   std::vector<std::size_t> tracked_;
-  std::vector<double> heading_y_, heading_x_;  // the directions whose headings are still to take
   bool safety_;
   double sensing_radius_;
   std::vector<NeighborState> heard_;

@@ -270,22 +270,6 @@ TEST(FollowerReference, WithItsParentsHeadingVectorGivenIsTheSameToTheBit) {
     const OffsetMotion moving{offset, vector(), vector()};
     EXPECT_TRUE(same(follower_reference(1.0, parent, moving, heading, 0.3), follower_reference(1.0, parent, moving, 0.3)))
         << i;
-    // Without its arctangent: the rest of the reference to the bit, and the heading std::atan2's of the direction.
-    const auto headed = [](const ReferenceToHead& r) {
-      ReferenceState state = r.state;
-      if (r.direction) state.heading = wrap_angle(std::atan2(r.direction->y(), r.direction->x()));
-      return state;
-    };
-    EXPECT_TRUE(same(headed(follower_reference_to_head(1.0, parent, offset, heading, 0.3)),
-                     follower_reference(1.0, parent, offset, heading, 0.3)))
-        << i;
-    EXPECT_TRUE(same(headed(follower_reference_to_head(1.0, parent, moving, heading, 0.3)),
-                     follower_reference(1.0, parent, moving, heading, 0.3)))
-        << i;
-    // A parent at rest and not starting leaves no arctangent: the heading is its own.
-    if (i % 8 == 0) {
-      EXPECT_FALSE(follower_reference_to_head(1.0, parent, Eigen::Vector2d::Zero(), heading, 0.3).direction) << i;
-    }
   }
 }
 
@@ -340,8 +324,8 @@ TEST(RobotAgent, FollowersOfOneParentShareItsMotionAndActAsOnTheirOwn) {
   EXPECT_EQ(sharing.gaps().total_s, alone.gaps().total_s);
 }
 
-// The simulator's way, act in two halves with the headings and the Kanayama law over several robots at once
-// between them, gives act's output to the bit: a leader and a follower, with a gap in the broadcasts that brakes the
+// The simulator's way, act in two halves with the Kanayama law over several robots at once between them,
+// gives act's output to the bit: a leader and a follower, with a gap in the broadcasts that brakes the
 // follower (begin_act finishes the step) and a stretch before its first broadcast (no command to make).
 TEST(RobotAgent, ActInTwoHalvesWithTheLawOverManyRobotsIsActToTheBit) {
   const Scenario s = short_scenario();
@@ -372,21 +356,11 @@ TEST(RobotAgent, ActInTwoHalvesWithTheLawOverManyRobotsIsActToTheBit) {
     std::vector<RobotAgent::Step> steps;
     std::vector<ReferenceState> references;
     std::vector<Pose2> estimates;
-    std::vector<double> ys, xs;
     for (RobotAgent& agent : halves) {
       steps.push_back(agent.begin_act(t));
-      if (!steps.back().heading_direction) continue;
-      ys.push_back(steps.back().heading_direction->y());
-      xs.push_back(steps.back().heading_direction->x());
-    }
-    std::vector<double> heading(ys.size());
-    headings(ys, xs, heading);
-    std::size_t next_heading = 0;
-    for (RobotAgent::Step& step : steps) {
-      if (step.heading_direction) step.set_heading(heading[next_heading++]);
-      if (!step.tracking) continue;
-      references.push_back(step.tracking->reference);
-      estimates.push_back(step.tracking->estimate);
+      if (!steps.back().tracking) continue;
+      references.push_back(steps.back().tracking->reference);
+      estimates.push_back(steps.back().tracking->estimate);
     }
     std::vector<VelocityCommand> commands(references.size());
     kanayama_controls(references, estimates, s.agent().control.gains, commands);
@@ -404,9 +378,6 @@ TEST(RobotAgent, ActInTwoHalvesWithTheLawOverManyRobotsIsActToTheBit) {
                 std::bit_cast<std::uint64_t>(expected.command.omega))
           << "t = " << t << ", robot " << r;
       ASSERT_EQ(actual.reference.x, expected.reference.x) << "t = " << t << ", robot " << r;
-      ASSERT_EQ(std::bit_cast<std::uint64_t>(actual.reference.heading),
-                std::bit_cast<std::uint64_t>(expected.reference.heading))
-          << "t = " << t << ", robot " << r;
       braked += actual.status == AgentStatus::parent_lost;
       previous[r] = expected.command;
     }

@@ -344,53 +344,5 @@ TEST(KanayamaControls, RefusesArraysOfDifferentSizes) {
   EXPECT_EQ(message, "kanayama_controls: arrays of one size");
 }
 
-// The heading of a direction within an ulp of libm's (std::atan2, wrapped) over directions of every size
-// and ratio, with the axes and signed zeros; the same bits on every instruction set, in arrays or one by one.
-TEST(Headings, AreWithinAnUlpOfLibmsAndTheSameOnEveryInstructionSet) {
-  std::mt19937_64 rng(kSeed + 2);
-  std::uniform_real_distribution<double> unit(-1.0, 1.0);
-  std::uniform_int_distribution<int> exponent(-40, 40);
-  std::vector<double> y, x;
-  for (int i = 0; i < 20000; ++i) {
-    y.push_back(std::ldexp(unit(rng), exponent(rng)));
-    x.push_back(std::ldexp(unit(rng), exponent(rng)));
-  }
-  for (const double a : {0.0, -0.0, 1.0, -1.0, 1e-300, 3.0}) {
-    for (const double b : {0.0, -0.0, 1.0, -1.0, 1e-300, 3.0}) {
-      y.push_back(a);
-      x.push_back(b);
-    }
-  }
-  std::vector<double> expected(y.size());
-  headings(y, x, expected);
-  for (std::size_t i = 0; i < y.size(); ++i) {
-    const double libm = wrap_angle(std::atan2(y[i], x[i]));
-    EXPECT_LE(std::abs(expected[i] - libm), std::nextafter(std::abs(libm), 4.0) - std::abs(libm))
-        << y[i] << ", " << x[i];
-    EXPECT_GT(expected[i], -std::numbers::pi);
-    EXPECT_LE(expected[i], std::numbers::pi);
-  }
-  const std::vector<int64_t> targets = hwy::SupportedAndGeneratedTargets();
-  ASSERT_GE(targets.size(), 2U) << "one instruction set only: nothing to compare";
-  for (const int64_t target : targets) {
-    hwy::SetSupportedTargetsForTest(target);
-    std::vector<double> out(y.size());
-    headings(y, x, out);
-    for (std::size_t i = 0; i < y.size(); ++i) {
-      ASSERT_EQ(bits(out[i]), bits(expected[i])) << hwy::TargetName(target) << ", " << y[i] << ", " << x[i];
-      ASSERT_EQ(bits(heading_of(y[i], x[i])), bits(expected[i])) << hwy::TargetName(target);
-    }
-  }
-  hwy::SetSupportedTargetsForTest(0);
-  std::vector<double> short_out(1);
-  std::string message;
-  try {
-    headings(y, x, short_out);
-  } catch (const std::invalid_argument& e) {
-    message = e.what();
-  }
-  EXPECT_EQ(message, "headings: arrays of one size");
-}
-
 }  // namespace
 }  // namespace formation

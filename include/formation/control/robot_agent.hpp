@@ -88,12 +88,10 @@ class RobotAgent {
   /// the agent makes its own. Either way the output is the same.
   [[nodiscard]] AgentOutput act(double t, const ParentMotion* sibling = nullptr);
 
-  /// act in two halves, for a caller that runs the headings and the Kanayama law over many robots at once
-  /// (headings, kanayama_controls): begin_act's output has the reference and the status, and its command
-  /// unless `tracking` is set. The caller then, in this order, calls set_heading(heading_of(direction))
-  /// when `heading_direction` is set, and sets output.command to kanayama_control(tracking->reference,
-  /// tracking->estimate, control.gains) when `tracking` is; finish_act(t, step) then gives what
-  /// act(t, sibling) gives, to the bit. Never throw.
+  /// act in two halves, for a caller that runs the Kanayama law over many robots at once (kanayama_controls):
+  /// begin_act's output has the reference and the status, and its command unless `tracking` is set; then the
+  /// caller sets output.command to kanayama_control(tracking->reference, tracking->estimate, control.gains)
+  /// and finish_act(t, step) gives what act(t, sibling) gives, to the bit. Never throw.
   struct Tracking {
     ReferenceState reference;  ///< the on-line reference fed forward over the step (v + a·dt)
     Pose2 estimate;
@@ -101,12 +99,7 @@ class RobotAgent {
   struct Step {
     AgentOutput output;
     std::optional<Tracking> tracking;  ///< the law's input when the command is Kanayama's, still to be set
-    /// A follower reference's heading still to take, wrap_angle(atan2) of this (ReferenceToHead), when the
-    /// command is Kanayama's (the other laws need it at once).
-    std::optional<Eigen::Vector2d> heading_direction;
-    bool finished{false};  ///< output is act's already (the failsafe's braking)
-    /// The reference's heading, in the output and the law's input.
-    void set_heading(double heading);
+    bool finished{false};              ///< output is act's already (the failsafe's braking)
   };
   [[nodiscard]] Step begin_act(double t, const ParentMotion* sibling = nullptr);
   [[nodiscard]] AgentOutput finish_act(double t, const Step& step);

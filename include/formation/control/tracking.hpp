@@ -48,13 +48,6 @@ struct TrackingError {
 void kanayama_controls(std::span<const ReferenceState> references, std::span<const Pose2> estimates,
                        const TrackingGains& gains, std::span<VelocityCommand> out);
 
-/// The heading of the direction (x, y), wrap_angle(atan2(y, x)) in (−π, π], as the follower references take
-/// it (RobotAgent: ReferenceToHead): fdlibm's atan2 as a SIMD kernel, within 2 ulp of std::atan2 for finite
-/// inputs, the same bits on every instruction set; (0, 0) gives 0 or π as atan2's ±0 and ±π do.
-/// `headings` is it over arrays of one size (else std::invalid_argument), heading_of on one direction.
-[[nodiscard]] double heading_of(double y, double x);
-void headings(std::span<const double> y, std::span<const double> x, std::span<double> out);
-
 /// Scales (v, ω) down uniformly, keeping the curvature, so that no wheel exceeds `max_wheel_speed`.
 [[nodiscard]] VelocityCommand limit_wheel_speeds(const VelocityCommand& command, double wheel_base,
                                                  double max_wheel_speed);

@@ -4,7 +4,6 @@
 // velocities (eq 22–25).
 
 #include <Eigen/Core>
-#include <optional>
 #include <vector>
 
 #include "formation/core/kinematics.hpp"
@@ -95,20 +94,5 @@ struct GeometryTurn {
                                                 const Eigen::Vector2d& heading, double wheel_base);
 [[nodiscard]] ReferenceState follower_reference(double t, const FrameMotion& parent, const OffsetMotion& offset,
                                                 const Eigen::Vector2d& heading, double wheel_base);
-
-/// A reference whose heading may be an arctangent still to take: with `direction` set, the heading is the
-/// direction's, wrap_angle(atan2(direction.y, direction.x)), and `state.heading` is left 0 for the caller,
-/// who may take many at once; without, `state` is the whole reference.
-struct ReferenceToHead {
-  ReferenceState state;
-  std::optional<Eigen::Vector2d> direction;
-};
-/// follower_reference (with `heading` given) but its arctangent: with std::atan2 of `direction`, its value.
-[[nodiscard]] ReferenceToHead follower_reference_to_head(double t, const FrameMotion& parent,
-                                                         const Eigen::Vector2d& offset, const Eigen::Vector2d& heading,
-                                                         double wheel_base);
-[[nodiscard]] ReferenceToHead follower_reference_to_head(double t, const FrameMotion& parent,
-                                                         const OffsetMotion& offset, const Eigen::Vector2d& heading,
-                                                         double wheel_base);
 
 }  // namespace formation
