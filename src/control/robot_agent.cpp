@@ -27,7 +27,8 @@ RobotAgent::RobotAgent(const AgentParams& params, std::string name, const Refere
       reference_(reference),
       parent_offset_(parent_offset),
       localizer_(params.uwb, params.ekf, {initial_pose.x, initial_pose.y, initial_pose.heading}),
-      last_reference_(reference.reference(0.0)) {
+      last_reference_(reference.reference(0.0)),
+      steered_(initial_pose) {
   if (parent_offset_ && params_.control.mode == ControlMode::open_loop) {
     open_loop_.emplace(parent_offset_->initial(), params_.control.open_loop_min_chord, params_.uwb.rate);
   }
@@ -103,8 +104,8 @@ PursuitOutput RobotAgent::pursue(double t, const ReferenceState& reference) {
     planned_.emplace_back(point.x, point.y);
   }
   // The planned path moved rigidly so that its point at t is the on-line reference: a follower's reference
-  // comes from its parent's broadcast, so its path goes where the parent actually is. The leader's moves
-  // by nothing.
+  // comes from its parent's broadcast (its parent's own reference, or the leader's estimate), so its path
+  // goes where that frame is. The leader's moves by nothing.
   const ReferenceState planned_now = is_follower() ? reference_.reference(t) : reference;
   const Eigen::Vector2d online(reference.x, reference.y);
   const Eigen::Vector2d anchor(planned_now.x, planned_now.y);
@@ -320,15 +321,27 @@ AgentOutput RobotAgent::act(double t, const ParentMotion* sibling) {
   keep_clear(t, output);
   if (open_loop_) open_loop_->advance(output.command, params_.dt);
   last_reference_ = output.reference;
+  if (output.status == AgentStatus::tracking) steer(t, output.reference);
   last_command_ = output.command;
   return output;
 }
 
+void RobotAgent::steer(double t, const ReferenceState& reference) noexcept {
+  // At rest a reference's heading is its parent's by convention (reference_from_motion), not a direction of
+  // motion: the frame keeps the heading it last moved with, the plan's heading at rest.
+  const bool moving = reference.v != 0.0 || reference.accel != 0.0;
+  steered_ = {reference.x, reference.y, moving ? reference.heading : steered_.heading};
+  steered_at_ = t;
+}
+
 FrameBroadcast RobotAgent::broadcast(double t) const {
+  // A follower that tracked at t hands on the frame it steers to, not where it is: its children's references
+  // then compose its ancestors' references, and its own tracking error does not add to theirs down a chain
+  // (string stability, docs/design.md "Trees of followers at run time").
+  const Pose2 pose = is_follower() && same_bits(steered_at_, t) ? steered_ : estimate();
   // α is the planned one: a follower's reference carries no turn-rate rate, and without it its own
   // followers' ω = (ṗ × p̈)/|ṗ|² would miss a term that grows as 1/v when the formation slows to a stop.
-  return {
-      t, estimate(), last_reference_.v, last_reference_.omega, last_reference_.accel, reference_.frame_motion(t).alpha};
+  return {t, pose, last_reference_.v, last_reference_.omega, last_reference_.accel, reference_.frame_motion(t).alpha};
 }
 
 }  // namespace formation

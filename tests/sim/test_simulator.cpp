@@ -141,6 +141,63 @@ TEST(ClosedLoop, NoiselessTreeOfDepthThreeTracksItsReferenceWithinOneCentimetreT
   }
 }
 
+// `depth` followers behind a leader driving 20 m straight, snaking through rows of 7 robots 3 m apart (within the
+// default anchors) under the default noise: as a chain (each robot following the one before it) or flat (every
+// robot following the leader, at the same places).
+Scenario snake(std::size_t depth, bool chained, std::uint64_t seed) {
+  Scenario s;
+  s.sim.seed = seed;
+  s.leader.start = {0.0, 0.0, 0.0};
+  s.leader.goal = {20.0, 0.0, 0.0};
+  s.formation.shape = FormationShape::custom;
+  constexpr std::size_t kColumns = 7;
+  const auto place = [](std::size_t k) {
+    const std::size_t row = k / kColumns;
+    const std::size_t column = row % 2 == 0 ? k % kColumns : kColumns - 1 - k % kColumns;
+    return Eigen::Vector2d(-3.0 * static_cast<double>(row), -3.0 * static_cast<double>(column));
+  };
+  for (std::size_t k = 1; k <= depth; ++k) {
+    const std::string parent = chained && k > 1 ? "c" + std::to_string(k - 1) : "leader";
+    s.formation.followers.push_back({"c" + std::to_string(k), place(k) - (chained ? place(k - 1) : place(0)), parent});
+  }
+  return s;
+}
+
+double mean_of(const std::vector<double>& values) {
+  double sum = 0.0;
+  for (const double value : values) sum += value;
+  return sum / static_cast<double>(values.size());
+}
+
+TEST(Chain, AFollowersTrackingErrorDoesNotGrowWithItsDepth) {
+  // Each follower hands its children the frame it steers to (its reference), so that its own tracking error
+  // and its heading error times the offset do not add up level after level (string stability): every robot of
+  // a 40-deep chain tracks its plan about as well as at the same place in a flat formation, where what is left
+  // is the leader's estimate (its heading error turns the whole formation) and the robot's own noise.
+  constexpr std::size_t kDepth = 40;
+  constexpr double kFactor = 1.25;  // measured: at most 1.09 (handing on the estimate: 8.5, 0.36 m at depth 40)
+  for (const std::uint64_t seed : {1U, 2U}) {
+    const Scenario chained = snake(kDepth, true, seed);
+    const Scenario flat = snake(kDepth, false, seed);
+    const Plan chained_plan = plan_scenario(chained);
+    const Plan flat_plan = plan_scenario(flat);
+    const SimResult chain = simulate(chained, chained_plan);
+    const SimResult grid = simulate(flat, flat_plan);
+    ASSERT_EQ(chain.robots.size(), kDepth + 1);
+    double worst = 0.0;
+    for (std::size_t k = 1; k <= kDepth; ++k) {
+      const std::string name = "c" + std::to_string(k);
+      const double in_chain = mean_of(tracking_errors(trace_of(chain, name)));
+      const double in_grid = mean_of(tracking_errors(trace_of(grid, name)));
+      EXPECT_LT(in_chain, kFactor * in_grid) << "seed " << seed << ", depth " << k;
+      worst = std::max(worst, in_chain / in_grid);
+    }
+    std::cout << "[measured] seed " << seed << ": depth 1 " << mean_of(tracking_errors(trace_of(chain, "c1")))
+              << " m, depth " << kDepth << " " << mean_of(tracking_errors(trace_of(chain, "c40")))
+              << " m chained; the largest ratio to the flat formation's error " << worst << "\n";
+  }
+}
+
 // The RMS over a run's fixes of √trace(CRB) at the true positions: what an efficient estimator's error
 // must be. From the geometry alone.
 double crb_rmse(const std::vector<Eigen::Vector3d>& anchors, const std::vector<Eigen::Vector2d>& positions,

@@ -88,7 +88,12 @@ class RobotAgent {
   /// the agent makes its own. Either way the output is the same.
   [[nodiscard]] AgentOutput act(double t, const ParentMotion* sibling = nullptr);
 
-  /// This robot's broadcast for its own followers.
+  /// This robot's broadcast for its own followers, made after act(t) (the simulator and the DDS node both
+  /// broadcast the step they just acted on): the motion of its reference (v, ω, accel) and the plan's α,
+  /// at a pose that is, for a follower whose act(t) tracked (AgentStatus::tracking), its reference's, the
+  /// frame it steers to (at rest, with the heading its reference last moved with); for the leader, and for a follower without a reference of its own at t (waiting for
+  /// its parent's first state, braking for its lost parent, or not acted at t), its estimate. A switch
+  /// between the two moves the pose by the follower's distance from its reference, never the speeds.
   [[nodiscard]] FrameBroadcast broadcast(double t) const;
 
   [[nodiscard]] Pose2 estimate() const;
@@ -103,6 +108,8 @@ class RobotAgent {
   [[nodiscard]] bool is_follower() const noexcept { return parent_offset_.has_value(); }
   /// The failsafe of a follower whose parent went silent: brake along the current curvature, then hold.
   [[nodiscard]] AgentOutput brake(double t, double elapsed);
+  /// Keeps the frame a follower steers to at t, its reference tracked, for broadcast(t).
+  void steer(double t, const ReferenceState& reference) noexcept;
   /// Counts the control steps that carried the parent's state over a gap (GapReport).
   void track_gap(const GapExtrapolation& carried, double elapsed) noexcept;
   /// The safety filter on output.command against the neighbours heard, extrapolated to t.
@@ -121,6 +128,8 @@ class RobotAgent {
   std::optional<FrameBroadcast> parent_state_;
   double last_parent_time_{0.0};
   ReferenceState last_reference_;
+  Pose2 steered_;  ///< the pose of the last reference tracked, at rest with the heading it last moved with
+  double steered_at_{std::numeric_limits<double>::quiet_NaN()};  ///< s: when (act() tracking a reference)
   VelocityCommand last_command_;
   VelocityCommand measured_;  ///< the body's speeds (v, ω) from the last encoder reading
   double last_step_time_{0.0};
