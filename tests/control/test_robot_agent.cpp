@@ -577,19 +577,102 @@ TEST(RobotAgent, LeaderTracksThePlanThenHoldsAndBroadcastsItsEstimate) {
   const AgentOutput first = leader.act(0.0);
   EXPECT_EQ(first.status, AgentStatus::tracking);
   EXPECT_EQ(first.reference.x, reference_at(plan, 0, 0.0).x);
-  // Its broadcast carries its estimate, not its plan.
+  // Its broadcast after acting carries its estimate, not its plan nor its reference.
   leader.on_odometry({0.5, 0.5}, 1.0);  // 0.5 m straight ahead, as far as the robot can tell
+  const AgentOutput acted = leader.act(1.0);
+  EXPECT_GT(std::hypot(acted.reference.x - leader.estimate().x, acted.reference.y - leader.estimate().y), 0.1);
   const FrameBroadcast said = leader.broadcast(1.0);
   EXPECT_EQ(said.t, 1.0);
   EXPECT_EQ(said.pose.x, leader.estimate().x);
   EXPECT_EQ(said.pose.y, leader.estimate().y);
   EXPECT_EQ(said.pose.heading, leader.estimate().heading);
   EXPECT_NEAR(said.pose.x, start.x + 0.5 * std::cos(start.heading), kRoundoff);
-  EXPECT_EQ(said.v, first.reference.v);
+  EXPECT_EQ(said.v, acted.reference.v);
   const double end = plan.leader.duration();
   const AgentOutput after = leader.act(end + 1.0);
   EXPECT_EQ(after.status, AgentStatus::holding);
   EXPECT_NEAR(after.reference.v, 0.0, 1e-12);
+}
+
+// Whether a robot's safety filter could be handed a state of this type as a neighbour's.
+template <typename State>
+constexpr bool heard_as_neighbor = requires(RobotAgent& agent, const State& state) {
+  agent.on_neighbor_state(std::size_t{0}, state);
+};
+// The safety filter keeps clear of where neighbours are (their estimates, NeighborState), never of the frames
+// followers hand their children (FrameBroadcast).
+static_assert(heard_as_neighbor<NeighborState> && !heard_as_neighbor<FrameBroadcast>);
+
+TEST(RobotAgent, FollowerBroadcastsTheFrameItSteersToWhileTrackingAndItsEstimateWithoutAReference) {
+  const Scenario s = short_scenario();
+  const Plan plan = plan_scenario(s);
+  const std::size_t left = index(plan, "left");
+  const PlanReference reference(plan, left);
+  // Placed off its plan, so that its estimate and its reference differ.
+  const Pose2 start = initial_poses(plan)[left];
+  RobotAgent agent = make_agent(s, plan, reference, left, {start.x + 0.3, start.y - 0.2, start.heading + 0.05});
+  // Its own follower, 2 m behind it, hears every broadcast.
+  const PlanReference child_reference(plan, left);
+  RobotAgent child(s.agent(), "child", child_reference, {start.x - 2.0, start.y, start.heading}, Eigen::Vector2d(-2.0, 0.0));
+  const double dt = s.sim.dt;
+  constexpr int kBroadcastEvery = 10;                   // 10 Hz
+  constexpr int kFirstState = 50;                       // waiting for its parent until 0.5 s
+  constexpr int kSilentFrom = 800, kBackFrom = 1000;    // its parent silent from 8 s to 10 s: braking from 8.5 s
+  VelocityCommand previous;
+  std::optional<FrameBroadcast> last_said;
+  std::vector<AgentStatus> statuses;
+  int apart_while_tracking = 0;  // broadcasts of a reference more than 5 cm from the estimate
+  for (int k = 0; k <= 1300; ++k) {
+    const double t = k * dt;
+    if (k > 0) agent.on_odometry(wheel_speeds(previous.v, previous.omega, s.robot.wheel_base), dt);
+    const bool parent_speaks = k >= kFirstState && (k <= kSilentFrom || k >= kBackFrom);
+    if (k % kBroadcastEvery == 0 && parent_speaks) {
+      ASSERT_TRUE(agent.on_parent_state(planned_leader_state(plan, t)));
+    }
+    // Not acted at t yet: no reference of its own at t, its estimate.
+    const FrameBroadcast early = agent.broadcast(t);
+    EXPECT_EQ(early.pose.x, agent.estimate().x) << "t = " << t;
+    EXPECT_EQ(early.pose.y, agent.estimate().y) << "t = " << t;
+    const AgentOutput out = agent.act(t);
+    previous = out.command;
+    if (statuses.empty() || statuses.back() != out.status) statuses.push_back(out.status);
+    if (k % kBroadcastEvery != 0) continue;
+    const FrameBroadcast said = agent.broadcast(t);
+    const Pose2 own = agent.estimate();
+    if (out.status == AgentStatus::tracking) {
+      if (std::hypot(out.reference.x - own.x, out.reference.y - own.y) > 0.05) ++apart_while_tracking;
+      EXPECT_EQ(said.pose.x, out.reference.x) << "t = " << t;
+      EXPECT_EQ(said.pose.y, out.reference.y) << "t = " << t;
+      EXPECT_EQ(said.pose.heading, out.reference.heading) << "t = " << t;  // moving all along
+    } else {
+      EXPECT_EQ(said.pose.x, own.x) << "t = " << t;
+      EXPECT_EQ(said.pose.y, own.y) << "t = " << t;
+      EXPECT_EQ(said.pose.heading, own.heading) << "t = " << t;
+    }
+    // The speeds are its reference's whatever the pose: a switch moves the pose by the robot's distance from its
+    // reference, and the child accepts every state.
+    EXPECT_EQ(said.v, out.reference.v) << "t = " << t;
+    EXPECT_EQ(said.omega, out.reference.omega) << "t = " << t;
+    EXPECT_EQ(said.accel, out.reference.accel) << "t = " << t;
+    EXPECT_TRUE(child.on_parent_state(said)) << "t = " << t;
+    if (last_said) {
+      const FrameMotion carried = extrapolate(*last_said, t);
+      const double jump = std::hypot(said.pose.x - carried.position.x(), said.pose.y - carried.position.y());
+      const double apart = std::hypot(out.reference.x - own.x, out.reference.y - own.y);
+      const double carried_error = std::hypot(carried.position.x() - own.x, carried.position.y() - own.y);
+      EXPECT_LE(jump, apart + carried_error + kRoundoff) << "t = " << t;
+    }
+    last_said = said;
+    // What its neighbours' safety filters hear is where it is, never the frame it hands its child.
+    const NeighborState heard = agent.neighbor_state(t);
+    EXPECT_EQ(heard.pose.x, own.x);
+    EXPECT_EQ(heard.pose.y, own.y);
+    static_cast<void>(child.act(t));
+  }
+  EXPECT_EQ(child.dropped_messages(), 0u);
+  EXPECT_GT(apart_while_tracking, 0);
+  EXPECT_EQ(statuses, (std::vector<AgentStatus>{AgentStatus::waiting_for_parent, AgentStatus::tracking,
+                                                AgentStatus::parent_lost, AgentStatus::tracking}));
 }
 
 TEST(RobotAgent, FollowerWhoseLeaderFallsSilentBrakesWithinMaxDecelAndResumesOnAFreshState) {

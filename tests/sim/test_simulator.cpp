@@ -122,7 +122,8 @@ TEST(ClosedLoop, NoiselessWithMatchedMotorsEveryRobotTracksItsReferenceWithinOne
 TEST(ClosedLoop, NoiselessTreeOfDepthThreeTracksItsReferenceWithinOneCentimetreToTheEnd) {
   // Each robot follows the one in front: a follower's reference comes from its own leader's broadcast,
   // three deep, and must stay exact as the formation slows to a stop and holds (a follower's broadcast
-  // without its turn-rate rate left the last follower 4.7 m off here).
+  // without its turn-rate rate left the last follower 4.7 m off here, and one with its reference's heading at
+  // rest, which is its parent's by convention, not the one it stopped with, 0.49 m).
   Scenario s = short_scenario();
   s.leader.path = PathKind::hermite;
   s.formation.shape = FormationShape::custom;
