@@ -7,11 +7,12 @@
 
 namespace formation {
 
-/// A robot's estimated pose and the motion it is commanded to make (its reference's v, ω and their
-/// rates). On DDS this is the formation_msgs/LeaderState message of /<robot>/leader_state.
+/// The frame a robot's children follow (the leader's estimated pose, a tracking follower's reference pose:
+/// RobotAgent::broadcast) and the motion it is commanded to make (its reference's v, ω and their rates).
+/// On DDS this is the formation_msgs/LeaderState message of /<robot>/leader_state.
 struct FrameBroadcast {
-  double t{0.0};  ///< s, plan time of the estimate
-  Pose2 pose;     ///< estimated pose
+  double t{0.0};  ///< s, plan time of the pose
+  Pose2 pose;     ///< the frame's pose
   double v{0.0};
   double omega{0.0};
   double accel{0.0};
