@@ -228,6 +228,7 @@ class ClosedLoop {
         world_.set_command(i, output.command);
         if (!children_[i].empty()) {
           if (ranging && t < silent_from_[i]) {
+            // After act(t), as RobotAgent::broadcast requires: a follower hands on the reference it just tracked.
             const FrameBroadcast state = agents_[i].broadcast(t);
             for (const std::size_t child : children_[i]) static_cast<void>(agents_[child].on_parent_state(state));
           }
