@@ -314,6 +314,41 @@ TEST(DdsRuntime, SeveralTagsPerRobotAreFusedAsInTheSimulator) {
   }
 }
 
+/// A tree (a column: each robot follows the one in front): a follower node hands its child the frame it steers to
+/// on its leader_state, as the simulator's agents do, so the launch computes what `formation run` computes.
+TEST(DdsRuntime, ATreeOfFollowersRunsInTheNodesAsInTheSimulator) {
+  const Scratch dir_scratch("tree");
+  const std::filesystem::path& dir = dir_scratch.path();
+  {
+    std::ifstream in(kShortScenario);
+    std::ofstream out(dir / "tree.yaml");
+    out << in.rdbuf()
+        << "formation:\n  followers:\n    - {name: second, x: -3.0, y: 0.0}\n"
+           "    - {name: third, x: -3.0, y: 0.0, leader: second}\n";
+  }
+  Processes processes(test_domain(14));
+  ASSERT_NO_FATAL_FAILURE(run_and_launch(processes, dir, (dir / "tree.yaml").string()));
+  const nlohmann::json single = read_json(dir / "run" / "summary.json");
+  const nlohmann::json distributed = read_json(dir / "launch" / "summary.json");
+  std::cout << "a column of three, formation distance error RMS: formation run " << single.at("formation_rms_error_m")
+            << " m, three processes and the world " << distributed.at("formation_rms_error_m") << " m\n";
+  EXPECT_NEAR(distributed.at("formation_rms_error_m").get<double>(), single.at("formation_rms_error_m").get<double>(),
+              1e-6);
+  // Every step's pose as the run's (the messages' conversions differ in the last digits).
+  const Trace a = Trace::read(dir / "run" / "robots.csv");
+  const Trace b = Trace::read(dir / "launch" / "robots.csv");
+  for (const char* robot : {"leader", "second", "third"}) {
+    ASSERT_EQ(a.of(robot).size(), b.of(robot).size()) << robot;
+    double worst = 0.0;
+    for (std::size_t k = 0; k < a.of(robot).size(); ++k) {
+      for (const char* column : {"x_est", "y_est", "x", "y"}) {
+        worst = std::max(worst, std::abs(num(a.of(robot)[k], column) - num(b.of(robot)[k], column)));
+      }
+    }
+    EXPECT_LT(worst, 1e-6) << robot;
+  }
+}
+
 /// A follower pushed past its neighbour in a tight triangle, whose way back goes through it (the case of
 /// tests/sim/test_safety_runs): the nodes hear each other on /<robot>/neighbor_state, so their filters keep
 /// the robots apart as the single process's do, with the same safety figures.
