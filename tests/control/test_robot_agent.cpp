@@ -613,11 +613,12 @@ TEST(RobotAgent, FollowerBroadcastsTheFrameItSteersToWhileTrackingAndItsEstimate
   RobotAgent agent = make_agent(s, plan, reference, left, {start.x + 0.3, start.y - 0.2, start.heading + 0.05});
   // Its own follower, 2 m behind it, hears every broadcast.
   const PlanReference child_reference(plan, left);
-  RobotAgent child(s.agent(), "child", child_reference, {start.x - 2.0, start.y, start.heading}, Eigen::Vector2d(-2.0, 0.0));
+  RobotAgent child(s.agent(), "child", child_reference, {start.x - 2.0, start.y, start.heading},
+                   Eigen::Vector2d(-2.0, 0.0));
   const double dt = s.sim.dt;
-  constexpr int kBroadcastEvery = 10;                   // 10 Hz
-  constexpr int kFirstState = 50;                       // waiting for its parent until 0.5 s
-  constexpr int kSilentFrom = 800, kBackFrom = 1000;    // its parent silent from 8 s to 10 s: braking from 8.5 s
+  constexpr int kBroadcastEvery = 10;                 // 10 Hz
+  constexpr int kFirstState = 50;                     // waiting for its parent until 0.5 s
+  constexpr int kSilentFrom = 800, kBackFrom = 1000;  // its parent silent from 8 s to 10 s: braking from 8.5 s
   VelocityCommand previous;
   std::optional<FrameBroadcast> last_said;
   std::vector<AgentStatus> statuses;

@@ -91,9 +91,10 @@ class RobotAgent {
   /// This robot's broadcast for its own followers, made after act(t) (the simulator and the DDS node both
   /// broadcast the step they just acted on): the motion of its reference (v, ω, accel) and the plan's α,
   /// at a pose that is, for a follower whose act(t) tracked (AgentStatus::tracking), its reference's, the
-  /// frame it steers to (at rest, with the heading its reference last moved with); for the leader, and for a follower without a reference of its own at t (waiting for
-  /// its parent's first state, braking for its lost parent, or not acted at t), its estimate. A switch
-  /// between the two moves the pose by the follower's distance from its reference, never the speeds.
+  /// frame it steers to (at rest, with the heading its reference last moved with); for the leader, and for
+  /// a follower without a reference of its own at t (waiting for its parent's first state, braking for its
+  /// lost parent, or not acted at t), its estimate. A switch between the two moves the pose by the
+  /// follower's distance from its reference, never the speeds.
   [[nodiscard]] FrameBroadcast broadcast(double t) const;
 
   [[nodiscard]] Pose2 estimate() const;
