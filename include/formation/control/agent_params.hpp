@@ -17,7 +17,7 @@
 namespace formation {
 
 enum class ControlMode {
-  closed_loop,  ///< feedforward plus feedback on the estimated pose; followers from their parent's estimate
+  closed_loop,  ///< feedforward plus feedback on the estimated pose; followers from their parent's broadcast frame
   open_loop,    ///< the paper: reference speeds only; followers' speeds by eq 22–25 from the parent's UWB poses
 };
 
