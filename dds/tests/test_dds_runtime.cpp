@@ -22,7 +22,9 @@
 #include <csignal>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <iostream>
 #include <iterator>
 #include <map>
@@ -88,6 +90,23 @@ double worst_deviation(const Trace& trace, const Trace& reference, const std::st
     worst = std::max(worst, std::hypot(num(a, "x") - num(b, "x"), num(a, "y") - num(b, "y")));
   }
   return worst;
+}
+
+/// Every step's estimate and pose of `robots` in DIR/launch's robots.csv as in DIR/run's, within 1e-6 m (the
+/// messages' conversions differ in the last digits: measured 1e-9 m).
+void expect_every_step_as_the_run(const std::filesystem::path& dir, std::initializer_list<const char*> robots) {
+  const Trace a = Trace::read(dir / "run" / "robots.csv");
+  const Trace b = Trace::read(dir / "launch" / "robots.csv");
+  for (const char* robot : robots) {
+    ASSERT_EQ(a.of(robot).size(), b.of(robot).size()) << robot;
+    double worst = 0.0;
+    for (std::size_t k = 0; k < a.of(robot).size(); ++k) {
+      for (const char* column : {"x_est", "y_est", "x", "y"}) {
+        worst = std::max(worst, std::abs(num(a.of(robot)[k], column) - num(b.of(robot)[k], column)));
+      }
+    }
+    EXPECT_LT(worst, 1e-6) << robot;
+  }
 }
 
 /// Processes of one test: started with output captured, ended (SIGTERM, then SIGKILL) at the end.
@@ -294,19 +313,7 @@ TEST(DdsRuntime, SeveralTagsPerRobotAreFusedAsInTheSimulator) {
       EXPECT_NEAR(b.at(figure).get<double>(), a.at(figure).get<double>(), 1e-6) << a.at("name") << " " << figure;
     }
   }
-  // Every step's estimate as the run's (the messages' conversions differ in the last digits: measured 1e-9 m).
-  const Trace a = Trace::read(dir / "run" / "robots.csv");
-  const Trace b = Trace::read(dir / "launch" / "robots.csv");
-  for (const char* robot : {"leader", "left", "right"}) {
-    ASSERT_EQ(a.of(robot).size(), b.of(robot).size()) << robot;
-    double worst = 0.0;
-    for (std::size_t k = 0; k < a.of(robot).size(); ++k) {
-      for (const char* column : {"x_est", "y_est", "x", "y"}) {
-        worst = std::max(worst, std::abs(num(a.of(robot)[k], column) - num(b.of(robot)[k], column)));
-      }
-    }
-    EXPECT_LT(worst, 1e-6) << robot;
-  }
+  expect_every_step_as_the_run(dir, {"leader", "left", "right"});
   const nlohmann::json dds = read_json(dir / "launch" / "dds.json");
   for (const char* robot : {"leader", "left", "right"}) {
     EXPECT_EQ(robot_entry(dds, robot).at("missed_steps"), 0) << robot;
@@ -334,19 +341,7 @@ TEST(DdsRuntime, ATreeOfFollowersRunsInTheNodesAsInTheSimulator) {
             << " m, three processes and the world " << distributed.at("formation_rms_error_m") << " m\n";
   EXPECT_NEAR(distributed.at("formation_rms_error_m").get<double>(), single.at("formation_rms_error_m").get<double>(),
               1e-6);
-  // Every step's pose as the run's (the messages' conversions differ in the last digits).
-  const Trace a = Trace::read(dir / "run" / "robots.csv");
-  const Trace b = Trace::read(dir / "launch" / "robots.csv");
-  for (const char* robot : {"leader", "second", "third"}) {
-    ASSERT_EQ(a.of(robot).size(), b.of(robot).size()) << robot;
-    double worst = 0.0;
-    for (std::size_t k = 0; k < a.of(robot).size(); ++k) {
-      for (const char* column : {"x_est", "y_est", "x", "y"}) {
-        worst = std::max(worst, std::abs(num(a.of(robot)[k], column) - num(b.of(robot)[k], column)));
-      }
-    }
-    EXPECT_LT(worst, 1e-6) << robot;
-  }
+  expect_every_step_as_the_run(dir, {"leader", "second", "third"});
 }
 
 /// A follower pushed past its neighbour in a tight triangle, whose way back goes through it (the case of

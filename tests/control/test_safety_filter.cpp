@@ -224,6 +224,32 @@ struct Draws {
 /// The extrapolation horizon of the keeps_clear_of properties (s): two periods of 10 Hz ranging.
 constexpr double kHorizon = 0.2;
 
+// Ten random states of the robot within `slack` of (self, nominal) at t, each checked: the filter on `heard`
+// extrapolated to a time within the slack's duration returns the state's command unchanged.
+void expect_filter_leaves_states_within(Draws& draw, const SafetySelf& self, const VelocityCommand& nominal,
+                                        const ControlledPoint& own, const NeighborState& heard, double t,
+                                        const SafetyParams& params, const ClearanceSlack& slack, int& checked) {
+  const Pose2& pose = self.pose;
+  for (int k = 0; k < 10; ++k) {
+    const Pose2 moved{pose.x + draw.between(-0.1, 0.1), pose.y + draw.between(-0.1, 0.1),
+                      pose.heading + draw.between(-0.3, 0.3)};
+    const VelocityCommand command{nominal.v + draw.between(-0.2, 0.2), nominal.omega + draw.between(-1.0, 1.0)};
+    const ControlledPoint now = controlled_point(moved, command.v, command.omega, params.lookahead);
+    if ((now.position - own.position).norm() > slack.position ||
+        (now.velocity - own.velocity).norm() > slack.velocity) {
+      continue;
+    }
+    ++checked;
+    const SafetySelf later{moved, self.position_std + draw.between(0.0, slack.position_std), 0.3, 0.5, 2.5};
+    const double when = t + draw.between(0.0, slack.duration);
+    const std::vector<NeighborState> extrapolated{extrapolate_neighbor(heard, when, kHorizon)};
+    const SafetyOutcome out = safety_filter(later, command, extrapolated, params);
+    ASSERT_EQ(out.action, SafetyAction::none);
+    ASSERT_EQ(out.command.v, command.v);
+    ASSERT_EQ(out.command.omega, command.omega);
+  }
+}
+
 // keeps_clear_of against the filter itself on one neighbour at a time: whenever it holds, the filter on the
 // extrapolated neighbour returns the nominal command to the bit. Each random neighbour is also moved along its
 // bearing to just where the bound starts to hold (bisection), where the filter's constraint is nearest to
@@ -312,23 +338,7 @@ TEST(SafetyFilter, KeepsClearOfWithASlackHoldsWithinIt) {
     const ControlledPoint theirs = controlled_point(heard.pose, heard.v, heard.omega, params.lookahead);
     const ControlledPoint own = controlled_point(pose, nominal.v, nominal.omega, params.lookahead);
     if (!keeps_clear_of(self, own, heard, theirs, t, kHorizon, params, slack)) return;
-    for (int k = 0; k < 10; ++k) {
-      const Pose2 moved{pose.x + draw.between(-0.1, 0.1), pose.y + draw.between(-0.1, 0.1),
-                        pose.heading + draw.between(-0.3, 0.3)};
-      const VelocityCommand command{nominal.v + draw.between(-0.2, 0.2), nominal.omega + draw.between(-1.0, 1.0)};
-      const ControlledPoint now = controlled_point(moved, command.v, command.omega, params.lookahead);
-      if ((now.position - own.position).norm() > slack.position ||
-          (now.velocity - own.velocity).norm() > slack.velocity) {
-        continue;
-      }
-      ++checked;
-      const SafetySelf later{moved, self.position_std + draw.between(0.0, slack.position_std), 0.3, 0.5, 2.5};
-      const double when = t + draw.between(0.0, slack.duration);
-      const std::vector<NeighborState> extrapolated{extrapolate_neighbor(heard, when, kHorizon)};
-      const SafetyOutcome out = safety_filter(later, command, extrapolated, params);
-      ASSERT_EQ(out.action, SafetyAction::none);
-      ASSERT_EQ(out.command.v, command.v);
-    }
+    expect_filter_leaves_states_within(draw, self, nominal, own, heard, t, params, slack, checked);
   });
   EXPECT_GT(checked, 3000);
 }
@@ -368,24 +378,7 @@ TEST(SafetyFilter, KeepsClearOfWithASlackHoldsWithinItAtItsEdge) {
     if (holds(at(near)) || !holds(at(far))) return;
     for (int k = 0; k < 60; ++k) (holds(at(0.5 * (near + far))) ? far : near) = 0.5 * (near + far);
     heard = at(far);
-    for (int k = 0; k < 10; ++k) {
-      const Pose2 moved{pose.x + draw.between(-0.1, 0.1), pose.y + draw.between(-0.1, 0.1),
-                        pose.heading + draw.between(-0.3, 0.3)};
-      const VelocityCommand command{nominal.v + draw.between(-0.2, 0.2), nominal.omega + draw.between(-1.0, 1.0)};
-      const ControlledPoint now = controlled_point(moved, command.v, command.omega, params.lookahead);
-      if ((now.position - own.position).norm() > slack.position ||
-          (now.velocity - own.velocity).norm() > slack.velocity) {
-        continue;
-      }
-      ++checked;
-      const SafetySelf later{moved, self.position_std + draw.between(0.0, slack.position_std), 0.3, 0.5, 2.5};
-      const double when = t + draw.between(0.0, slack.duration);
-      const std::vector<NeighborState> extrapolated{extrapolate_neighbor(heard, when, kHorizon)};
-      const SafetyOutcome out = safety_filter(later, command, extrapolated, params);
-      ASSERT_EQ(out.action, SafetyAction::none);
-      ASSERT_EQ(out.command.v, command.v);
-      ASSERT_EQ(out.command.omega, command.omega);
-    }
+    expect_filter_leaves_states_within(draw, self, nominal, own, heard, t, params, slack, checked);
   });
   EXPECT_GT(checked, 1500);
 }
