@@ -224,6 +224,21 @@ struct Draws {
 /// The extrapolation horizon of the keeps_clear_of properties (s): two periods of 10 Hz ranging.
 constexpr double kHorizon = 0.2;
 
+// A robot of the slack properties, its nominal command, the time and the bearing of its neighbour.
+struct SlackTrial {
+  SafetySelf self;
+  VelocityCommand nominal;
+  double t;
+  double bearing;
+};
+SlackTrial draw_slack_trial(Draws& draw) {
+  const Pose2 pose{draw.between(-20.0, 20.0), draw.between(-20.0, 20.0), draw.angle()};
+  const SafetySelf self{pose, draw.between(0.0, 0.2), 0.3, 0.5, 2.5};
+  const VelocityCommand nominal{draw.between(-2.0, 2.0), draw.between(-4.0, 4.0)};
+  const double t = draw.between(0.0, 10.0);
+  return {self, nominal, t, draw.angle()};
+}
+
 // Ten random states of the robot within `slack` of (self, nominal) at t, each checked: the filter on `heard`
 // extrapolated to a time within the slack's duration returns the state's command unchanged.
 void expect_filter_leaves_states_within(Draws& draw, const SafetySelf& self, const VelocityCommand& nominal,
@@ -323,11 +338,8 @@ TEST(SafetyFilter, KeepsClearOfWithASlackHoldsWithinIt) {
   int checked = 0;
   test_support::for_seeded_trials(31, 4000, [&](std::mt19937_64& rng, int /*trial*/) {
     Draws draw{rng};
-    const Pose2 pose{draw.between(-20.0, 20.0), draw.between(-20.0, 20.0), draw.angle()};
-    const SafetySelf self{pose, draw.between(0.0, 0.2), 0.3, 0.5, 2.5};
-    const VelocityCommand nominal{draw.between(-2.0, 2.0), draw.between(-4.0, 4.0)};
-    const double t = draw.between(0.0, 10.0);
-    const double bearing = draw.angle();
+    const auto [self, nominal, t, bearing] = draw_slack_trial(draw);
+    const Pose2& pose = self.pose;
     const double distance = draw.between(1.0, 5.0);
     const NeighborState heard{
         t - draw.between(-0.05, 2.0 * kHorizon),
@@ -352,11 +364,8 @@ TEST(SafetyFilter, KeepsClearOfWithASlackHoldsWithinItAtItsEdge) {
   int checked = 0;
   test_support::for_seeded_trials(37, 2000, [&](std::mt19937_64& rng, int /*trial*/) {
     Draws draw{rng};
-    const Pose2 pose{draw.between(-20.0, 20.0), draw.between(-20.0, 20.0), draw.angle()};
-    const SafetySelf self{pose, draw.between(0.0, 0.2), 0.3, 0.5, 2.5};
-    const VelocityCommand nominal{draw.between(-2.0, 2.0), draw.between(-4.0, 4.0)};
-    const double t = draw.between(0.0, 10.0);
-    const double bearing = draw.angle();
+    const auto [self, nominal, t, bearing] = draw_slack_trial(draw);
+    const Pose2& pose = self.pose;
     NeighborState heard{t - draw.between(-0.05, 2.0 * kHorizon),
                         {0.0, 0.0, draw.angle()},
                         draw.between(-2.5, 2.5),
