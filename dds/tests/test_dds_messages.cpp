@@ -741,6 +741,15 @@ TEST(DdsLaunch, NodeRefusesRobotsItCannotRun) {
             "--robot: \"left\" is a follower; the formation's leader is \"leader\" (`node leader` runs it alone)");
   EXPECT_EQ(refusal({"left"}, Role::world), "role: the world is not a robot");
   EXPECT_TRUE(log.str().empty());
+  // An emulated link is one robot's: its schedule of held samples is kept by that robot's waits.
+  NodeOptions linked;
+  linked.link = parse_link("loss=0.1");
+  try {
+    static_cast<void>(run_robots(scenario, plan, {"left", "right"}, Role::follower, linked, log));
+    ADD_FAILURE() << "two robots behind an emulated link accepted";
+  } catch (const ParameterError& error) {
+    EXPECT_STREQ(error.what(), "--link: emulates the link of a process of one robot; give --robot one robot (2 given)");
+  }
 }
 
 /// A run id is what USER_DATA's key=value; pairs can carry: letters, digits, '_' and '-', at most 64.

@@ -1055,12 +1055,14 @@ TEST(DdsRuntime, UnknownNetworkModeIsRefused) {
 
 /// `node follower` takes several robots as repeated --robot options or as one comma-separated list (both
 /// seen here by the refusal of a robot named twice, which comes before any DDS entity exists), and
-/// `launch` refuses --robots-per-process 0.
+/// `launch` refuses --robots-per-process 0, and more than one robot to a process behind an emulated link.
 TEST(DdsRuntime, NodeTakesSeveralRobotsEitherWay) {
   Processes processes(test_domain(14));
   processes.start("repeated", {kFormation, "node", "follower", "--robot", "left", "--robot", "left"});
   processes.start("listed", {kFormation, "node", "follower", "--robot", "right,left,right"});
   processes.start("launch", {kFormation, "launch", "--robots-per-process", "0", "--out", "unused-per-process"});
+  processes.start("linked",
+                  {kFormation, "launch", "--robots-per-process", "2", "--link", "loss=0.1", "--out", "unused-linked"});
   for (const auto& [name, robot] : {std::pair{"repeated", "left"}, std::pair{"listed", "right"}}) {
     const auto status = processes.wait(name, 30.0);
     ASSERT_TRUE(status.has_value()) << name;
@@ -1076,6 +1078,14 @@ TEST(DdsRuntime, NodeTakesSeveralRobotsEitherWay) {
   EXPECT_NE(processes.output("launch").find("--robots-per-process: Value 0 not in range 1 to 256"), std::string::npos)
       << processes.output("launch");
   EXPECT_FALSE(std::filesystem::exists("unused-per-process"));
+  const auto linked = processes.wait("linked", 30.0);
+  ASSERT_TRUE(linked.has_value());
+  EXPECT_FALSE(linked->success());
+  EXPECT_NE(processes.output("linked").find("--link emulates the link of a process of one robot: it needs "
+                                            "--robots-per-process 1, not 2"),
+            std::string::npos)
+      << processes.output("linked");
+  EXPECT_FALSE(std::filesystem::exists("unused-linked"));
 }
 
 /// A formation with more robots than the configuration has participant indices is refused before

@@ -547,6 +547,11 @@ int launch(const LaunchOptions& options, std::ostream& out) {
     throw std::invalid_argument("--robots-per-process " + std::to_string(options.robots_per_process) +
                                 ": must be 1 to " + std::to_string(kMaxRobotsPerProcess));
   }
+  if (options.robots_per_process > 1 && parse_link(options.link).enabled()) {
+    throw std::invalid_argument(
+        "--link emulates the link of a process of one robot: it needs --robots-per-process 1, not " +
+        std::to_string(options.robots_per_process));
+  }
   const std::size_t followers = formation_followers(scenario.formation).size();
   require_processes_fit(2 + (followers + options.robots_per_process - 1) / options.robots_per_process, ports);
   if (shared_memory_requested()) {

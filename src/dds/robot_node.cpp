@@ -127,19 +127,26 @@ class RobotNode {
 
   int run() {
     hold();
-    // Without an emulated link, the inputs are acted on where they arrive (Cyclone's receive thread) when
-    // they complete a step; an emulated link holds samples until due, which only this thread's waits keep.
-    if (listening()) {
-      const auto listen = [this](auto& reader) { reader.on_data_available(&RobotNode::on_data, this); };
-      listen(joints_);
-      listen(uwb_);
-      if (parent_in_) listen(*parent_in_);
-      for (NeighborIn& in : neighbor_in_) listen(in.reader);
+    try {
+      // Without an emulated link, the inputs are acted on where they arrive (Cyclone's receive thread) when
+      // they complete a step; an emulated link holds samples until due, which only this thread's waits keep.
+      if (listening()) {
+        const auto listen = [this](auto& reader) { reader.on_data_available(&RobotNode::on_data, this); };
+        listen(joints_);
+        listen(uwb_);
+        if (parent_in_) listen(*parent_in_);
+        for (NeighborIn& in : neighbor_in_) listen(in.reader);
+      }
+      const int code = run_steps();
+      closed_ = true;
+      release();
+      return code;
+    } catch (...) {
+      // A robot that fails lets the host's lock go: the process's other robots end, rather than wait on it.
+      closed_ = true;
+      if (held_.owns_lock()) release();
+      throw;
     }
-    const int code = run_steps();
-    closed_ = true;
-    release();
-    return code;
   }
 
   /// With the host's lock held, before this thread lets it go: answers the robots that writes of this
@@ -864,6 +871,11 @@ int run_robots(const Scenario& scenario, const Plan& plan, const std::vector<std
       throw ParameterError("--robot", "\"" + robot + "\" is the formation's leader: run it as `node leader`");
     }
     indices.push_back(*found);
+  }
+  // The emulated link's schedule of held samples is its participant's, kept by one robot's waits.
+  if (indices.size() > 1 && options.link.enabled()) {
+    throw ParameterError("--link", "emulates the link of a process of one robot; give --robot one robot (" +
+                                       std::to_string(indices.size()) + " given)");
   }
   Participant participant(options.domain, options.run_id, options.link);
   // The robots read each other's topics (a child its parent's state, the neighbours' states).
