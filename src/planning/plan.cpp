@@ -624,37 +624,45 @@ bool PlanSampler::parent_frames(std::vector<FrameMotion>& frames) const {
 }
 
 const std::vector<ReferenceState>& PlanSampler::at(double t) {
+  prepare(t);
+  fill(0, references_.size());
+  return references_;
+}
+
+void PlanSampler::prepare(double t) {
   last_t_ = t;
+  const double clamped = std::clamp(t, 0.0, plan_.leader.duration());
+  leader_ = plan_.leader.sample_at(clamped, cursor_);
+  // A tree's robots each make their frame once, from their parent's.
+  if (tree_ && references_.size() > 1) tree_->update(clamped);
+}
+
+void PlanSampler::fill(std::size_t begin, std::size_t end) {
+  const double t = last_t_;
   const double duration = plan_.leader.duration();
   const double clamped = std::clamp(t, 0.0, duration);
-  const LeaderSample sample = plan_.leader.sample_at(clamped, cursor_);
-  references_[0] = sample.state;
-  if (references_.size() > 1) {
-    // The leader's frame once for all its followers; a tree's robots each make theirs once, from their parent's.
-    const FrameMotion& leader = sample.geometry;
-    const Eigen::Vector2d& heading = leader.velocity;  // (cos, sin) of its heading: the unit tangent
-    const double wheel_base = plan_.params.robot.wheel_base;
-    if (tree_) tree_->update(clamped);
-    for (std::size_t r = 1; r < references_.size(); ++r) {
-      const RobotPlan& robot = plan_.robots[r];
-      if (robot.parent_index.value_or(0) == 0) {
-        const FrameMotion point =
-            robot.schedule.constant()
-                ? attached_point_motion(leader, robot.offset, heading)
-                : attached_point_motion(leader, offset_at_arc(plan_.profile(), robot.schedule, sample.profile.s),
-                                        heading);
-        references_[r] = reference_from_geometry(clamped, point, leader.heading, heading, leader.omega,
-                                                 sample.profile.v, sample.profile.a, wheel_base);
-      } else {
-        references_[r] = tree_->reference(r, clamped);
-      }
+  // The leader's frame once for all its followers.
+  const FrameMotion& leader = leader_.geometry;
+  const Eigen::Vector2d& heading = leader.velocity;  // (cos, sin) of its heading: the unit tangent
+  const double wheel_base = plan_.params.robot.wheel_base;
+  for (std::size_t r = begin; r < std::min(end, references_.size()); ++r) {
+    ReferenceState& reference = references_[r];
+    if (r == 0) {
+      reference = leader_.state;
+    } else if (const RobotPlan& robot = plan_.robots[r]; robot.parent_index.value_or(0) == 0) {
+      const FrameMotion point =
+          robot.schedule.constant()
+              ? attached_point_motion(leader, robot.offset, heading)
+              : attached_point_motion(leader, offset_at_arc(plan_.profile(), robot.schedule, leader_.profile.s),
+                                      heading);
+      reference = reference_from_geometry(clamped, point, leader.heading, heading, leader.omega, leader_.profile.v,
+                                          leader_.profile.a, wheel_base);
+    } else {
+      reference = tree_->reference(r, clamped);
     }
-  }
-  for (ReferenceState& reference : references_) {
     reference.t = t;
     if (t > duration) reference.accel = 0.0;  // holding at the goal
   }
-  return references_;
 }
 
 // A plan pass's frames of a tree of followers: TreeFrames<true>'s, made for a whole block of samples at once

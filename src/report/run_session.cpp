@@ -63,6 +63,12 @@ void RunSession::on_step(std::size_t k, double t, const std::vector<RobotSample>
   for (RunObserver* observer : extra_) observer->on_step(k, t, robots);
 }
 
+std::size_t RunSession::step_parts(std::size_t k, double t, const std::vector<RobotSample>& robots) {
+  std::vector<RunObserver*> observers{&metrics_, &csv_, &drawn_};
+  observers.insert(observers.end(), extra_.begin(), extra_.end());
+  return parts_.ask(observers, k, t, robots);
+}
+
 const RunSummary& RunSession::finish() {
   if (!summary_) {
     if (streamed_csv_) streamed_csv_->close();

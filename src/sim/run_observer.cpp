@@ -1,5 +1,7 @@
 #include "formation/sim/run_observer.hpp"
 
+#include <algorithm>
+
 namespace formation {
 
 TraceRecorder::TraceRecorder(const std::vector<std::string>& names) {
@@ -54,6 +56,31 @@ void ObserverList::on_measurements(std::size_t robot, double t, const std::optio
 
 void ObserverList::on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) {
   for (RunObserver* observer : observers_) observer->on_step(k, t, robots);
+}
+
+std::size_t ObserverList::step_parts(std::size_t k, double t, const std::vector<RobotSample>& robots) {
+  return parts_.ask(observers_, k, t, robots);
+}
+
+std::size_t StepParts::ask(const std::vector<RunObserver*>& observers, std::size_t k, double t,
+                           const std::vector<RobotSample>& robots) {
+  ends_.clear();
+  std::size_t end = 0;
+  for (RunObserver* observer : observers) {
+    const std::size_t parts = observer->step_parts(k, t, robots);
+    if (parts == 0) continue;
+    end += parts;
+    ends_.emplace_back(end, observer);
+  }
+  return end;
+}
+
+void StepParts::run(std::size_t part) const {
+  const auto owner = std::upper_bound(ends_.begin(), ends_.end(), part,
+                                      [](std::size_t p, const auto& entry) { return p < entry.first; });
+  if (owner == ends_.end()) return;  // beyond the last ask's parts: nobody's
+  const std::size_t begin = owner == ends_.begin() ? 0 : std::prev(owner)->first;
+  owner->second->on_step_part(part - begin);
 }
 
 }  // namespace formation

@@ -155,7 +155,9 @@ RunMetrics::RunMetrics(const Scenario& scenario, const Plan& plan)
       positions_(plan.robots.size()),
       step_responses_(wheel_step_responses(scenario)),
       holds_(plan.robots.size()),
-      open_deadlock_(plan.robots.size()) {
+      open_deadlock_(plan.robots.size()),
+      tracking_(plan.robots.size()),
+      held_(plan.robots.size()) {
   for (const RobotPlan& robot : plan.robots) names_.push_back(robot.name);
   near_misses_.events.limit_m = scenario.robot.min_separation;
   collisions_.events.limit_m = 2.0 * scenario.robot.radius;
@@ -165,6 +167,9 @@ RunMetrics::RunMetrics(const Scenario& scenario, const Plan& plan)
     obstacle_collisions_.limit_m = scenario.robot.radius;
   }
   for (const auto& [a, b] : formation_pairs(plan)) pairs_.push_back({a, b, std::nullopt, {}});
+  pair_errors_.resize(pairs_.size());
+  if (plan.obstacles) clear_.resize(plan.robots.size());
+  safety_parts_.resize(robot_parts());
   const FaultParams& faults = scenario.faults;
   for (const PushFault& push : faults.pushes) {
     FaultWatch fault;
@@ -206,6 +211,68 @@ void RunMetrics::on_fix(std::size_t robot, const FixSample& fix) {
   errors.uwb.add((fix.position - fix.truth).norm());
 }
 
+std::size_t RunMetrics::robot_parts() const noexcept {
+  return (robots_.size() + kRobotsPerPart - 1) / kRobotsPerPart;
+}
+
+std::size_t RunMetrics::step_parts(std::size_t k, double t, const std::vector<RobotSample>& robots) {
+  parted_ = k;
+  parted_t_ = t;
+  step_ = &robots;
+  return robot_parts() + (pairs_.size() + kPairsPerPart - 1) / kPairsPerPart;
+}
+
+void RunMetrics::on_step_part(std::size_t part) {
+  const std::size_t robot_parts = this->robot_parts();
+  if (part < robot_parts) {
+    robots_part(part * kRobotsPerPart, std::min(robots_.size(), (part + 1) * kRobotsPerPart));
+  } else {
+    const std::size_t begin = (part - robot_parts) * kPairsPerPart;
+    pairs_part(begin, std::min(pairs_.size(), begin + kPairsPerPart));
+  }
+}
+
+// Robots [begin, end) of the step: their own errors, and what the serial rest of on_step reads of them.
+void RunMetrics::robots_part(std::size_t begin, std::size_t end) {
+  const std::vector<RobotSample>& robots = *step_;
+  SafetyCounts& safety = safety_parts_[begin / kRobotsPerPart];
+  safety = {};
+  for (std::size_t i = begin; i < end; ++i) {
+    const RobotSample& step = robots[i];
+    positions_[i] = {step.truth.x, step.truth.y};
+    RobotErrors& errors = robots_[i];
+    const double tracking = distance(step.truth, step.reference);
+    errors.position.add(tracking);
+    errors.heading.add(wrap_angle(step.truth.heading - step.reference.heading));
+    errors.estimate.add(distance(step.estimate, step.truth));
+    errors.v.add(step.v - step.reference.v);
+    errors.omega.add(step.omega - step.reference.omega);
+    tracking_[i] = tracking;
+    if (!clear_.empty()) clear_[i] = clearances_[i].add(*plan_.obstacles, parted_t_, positions_[i]);
+    if (step.safety != SafetyAction::none) {
+      ++safety.interventions;
+      safety.blocked += step.safety == SafetyAction::blocked;
+      safety.max_dv = std::max(safety.max_dv, std::abs(step.safety_change.v));
+      safety.max_domega = std::max(safety.max_domega, std::abs(step.safety_change.omega));
+    }
+    // A hold clock that is not running starts only on a filtered step: the others leave it as it is.
+    held_[i] = step.safety != SafetyAction::none || holds_[i].since.has_value();
+  }
+}
+
+void RunMetrics::pairs_part(std::size_t begin, std::size_t end) {
+  const std::vector<RobotSample>& robots = *step_;
+  for (std::size_t p = begin; p < end; ++p) {
+    PairErrors& pair = pairs_[p];
+    const RobotSample& a = robots[pair.a];
+    const RobotSample& b = robots[pair.b];
+    if (!pair.desired) pair.desired = distance(a.reference, b.reference);
+    const double error = pair_distance_error(a, b);
+    pair.error.add(error);
+    pair_errors_[p] = error;
+  }
+}
+
 void RunMetrics::watch_safety(double t, const std::vector<RobotSample>& robots) {
   for (const PointPair& pair : close_pairs_) {
     if (pair.distance <= near_misses_.events.limit_m) {
@@ -213,17 +280,16 @@ void RunMetrics::watch_safety(double t, const std::vector<RobotSample>& robots) 
     }
   }
   robot_steps_ += robots.size();
+  for (const SafetyCounts& part : safety_parts_) {
+    safety_.interventions += part.interventions;
+    safety_.blocked += part.blocked;
+    safety_.max_dv_mps = std::max(safety_.max_dv_mps, part.max_dv);
+    safety_.max_domega_radps = std::max(safety_.max_domega_radps, part.max_domega);
+  }
   for (std::size_t i = 0; i < robots.size(); ++i) {
+    if (!held_[i]) continue;
+    // Held as the agents judge it (RobotAgent, HoldClock), on the true pose.
     const RobotSample& s = robots[i];
-    if (s.safety != SafetyAction::none) {
-      ++safety_.interventions;
-      safety_.blocked += s.safety == SafetyAction::blocked;
-      safety_.max_dv_mps = std::max(safety_.max_dv_mps, std::abs(s.safety_change.v));
-      safety_.max_domega_radps = std::max(safety_.max_domega_radps, std::abs(s.safety_change.omega));
-    }
-    // Held as the agents judge it (RobotAgent, HoldClock), on the true pose. A clock that is not running
-    // starts only on a filtered step: the others leave it as it is, whatever the distance.
-    if (s.safety == SafetyAction::none && !holds_[i].since) continue;
     const double error = std::hypot(s.truth.x - s.reference.x, s.truth.y - s.reference.y);
     HoldClock& hold = holds_[i];
     const std::optional<double> before = hold.since;
@@ -249,8 +315,13 @@ void RunMetrics::watch_safety(double t, const std::vector<RobotSample>& robots) 
 }
 
 void RunMetrics::on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) {
+  // Unparted (a replay, or a caller that shares no work): the parts here, in order.
+  if (parted_ != k || step_ != &robots) {
+    const std::size_t parts = step_parts(k, t, robots);
+    for (std::size_t part = 0; part < parts; ++part) on_step_part(part);
+  }
+  parted_.reset();
   duration_ = t;
-  for (std::size_t i = 0; i < robots.size(); ++i) positions_[i] = {robots[i].truth.x, robots[i].truth.y};
   neighbors_.within(positions_, std::max(near_misses_.events.limit_m, collisions_.events.limit_m), close_pairs_);
   for (const PointPair& pair : close_pairs_) {
     near_misses_.add(k, t, pair, names_);
@@ -258,8 +329,8 @@ void RunMetrics::on_step(std::size_t k, double t, const std::vector<RobotSample>
   }
   near_misses_.close_unseen(k);
   collisions_.close_unseen(k);
-  for (std::size_t i = 0; i < clearances_.size(); ++i) {
-    const std::optional<ObstacleDistance> d = clearances_[i].add(*plan_.obstacles, t, positions_[i]);
+  for (std::size_t i = 0; i < clear_.size(); ++i) {
+    const std::optional<ObstacleDistance>& d = clear_[i];
     const bool touching = d && d->distance < obstacle_collisions_.limit_m;
     std::size_t& open = obstacle_contact_[i];
     if (!touching) {
@@ -284,26 +355,9 @@ void RunMetrics::on_step(std::size_t k, double t, const std::vector<RobotSample>
     }
   }
   watch_safety(t, robots);
-  double worst = 0.0;
-  for (std::size_t i = 0; i < robots.size(); ++i) {
-    const RobotSample& step = robots[i];
-    RobotErrors& errors = robots_[i];
-    const double tracking = distance(step.truth, step.reference);
-    errors.position.add(tracking);
-    errors.heading.add(wrap_angle(step.truth.heading - step.reference.heading));
-    errors.estimate.add(distance(step.estimate, step.truth));
-    errors.v.add(step.v - step.reference.v);
-    errors.omega.add(step.omega - step.reference.omega);
-    worst = std::max(worst, tracking);
-  }
-  for (PairErrors& pair : pairs_) {
-    const RobotSample& a = robots[pair.a];
-    const RobotSample& b = robots[pair.b];
-    if (!pair.desired) pair.desired = distance(a.reference, b.reference);
-    const double error = pair_distance_error(a, b);
-    pair.error.add(error);
-    all_pairs_.add(error);
-  }
+  const double worst = robots.empty() ? 0.0 : std::max(0.0, *std::max_element(tracking_.begin(), tracking_.end()));
+  // In pair order, as the pairs were listed: the sum's bits do not depend on how the parts ran.
+  for (const double error : pair_errors_) all_pairs_.add(error);
   const FaultParams& faults = scenario_.faults;
   for (FaultWatch& fault : faults_) {
     const double start = fault.recovery.time_s;

@@ -149,7 +149,10 @@ class ClosedLoop {
         tracked_commands_(plan.robots.size()),
         tracked_(plan.robots.size()),
         safety_(scenario.safety.enabled && plan.robots.size() > 1),
-        sensing_radius_(scenario.safety.sensing_radius) {
+        sensing_radius_(scenario.safety.sensing_radius),
+        dt_(scenario.sim.dt) {
+    for (const PushFault& push : scenario.faults.pushes) push_times_.push_back(push.time);
+    std::sort(push_times_.begin(), push_times_.end());
     if (safety_) {
       heard_.resize(plan.robots.size());
       where_.resize(plan.robots.size());
@@ -167,20 +170,26 @@ class ClosedLoop {
     }
   }
 
+  // A step is two parallel regions, whatever the team: the world advanced to it, its sensing and its
+  // planned references (one task per range of robots) with the observers' parts of the step before, and
+  // then the agents' acts, one region per level of the tree. What is left between them is serial: the
+  // observers' calls, the leader's act, the step's faults and the plan's leader sample.
   void run(RunObserver& observer, const std::function<void(double)>& progress) {
     const std::size_t progress_every = std::max<std::size_t>(1, times_.size() / 100);
+    if (!times_.empty()) advance_and_sense(0, 0, observer);
     for (std::size_t k = 0; k < times_.size(); ++k) {
       const double t = times_[k];
-      const bool ranging = k % period_ == 0;
-      sense(k, t, ranging, observer);
+      const bool ranging = ranging_at(k);
+      hand_measurements(k, t, ranging, observer);
       act(t, ranging);
       if (ranging && safety_) hear_neighbors(t);
-      observer.on_step(k, t, samples_);
+      const std::size_t parts = observer.step_parts(k, t, samples_);
       if (k + 1 < times_.size()) {
-        for_each_chunk(robots(), parallel_, team_,
-                       [&](std::size_t begin, std::size_t end) { world_.advance_robots(begin, end); });
-        world_.apply_faults(t);
+        advance_and_sense(k + 1, parts, observer);
+      } else {
+        for (std::size_t part = 0; part < parts; ++part) observer.on_step_part(part);
       }
+      observer.on_step(k, t, samples_);
       if (progress && k % progress_every == 0) progress(static_cast<double>(k) / static_cast<double>(times_.size()));
     }
     if (progress) progress(1.0);
@@ -188,26 +197,79 @@ class ClosedLoop {
 
  private:
   [[nodiscard]] std::size_t robots() const noexcept { return agents_.size(); }
+  [[nodiscard]] bool ranging_at(std::size_t k) const noexcept { return k % period_ == 0; }
 
-  // Step k's encoders (from the second step) and, on a ranging step, the UWB fixes, handed on.
-  void sense(std::size_t k, double t, bool ranging, RunObserver& observer) {
-    if (k > 0) {
-      const double dt = t - times_[k - 1];
-      for_each_chunk(robots(), parallel_, team_, [&](std::size_t begin, std::size_t end) {
+  // World::apply_faults(t)'s rule: a push not made yet is made at the first step whose t + sim.dt reaches it.
+  [[nodiscard]] bool push_due(double t) {
+    bool due = false;
+    while (next_push_ < push_times_.size() && push_times_[next_push_] <= t + dt_) {
+      due = true;
+      ++next_push_;
+    }
+    return due;
+  }
+
+  // Calls task(i) for i in [0, count): on the team when `parallel_`, each task taken by whichever thread is
+  // free (tasks of unequal cost; each writes only its own robots' or parts' state, so any order gives the
+  // same bits), a serial loop otherwise.
+  template <class Task>
+  void for_each_task(std::size_t count, Task task) {
+    if (!parallel_) {
+      for (std::size_t i = 0; i < count; ++i) task(i);
+      return;
+    }
+    const auto size = static_cast<std::ptrdiff_t>(count);
+#pragma omp parallel for schedule(dynamic, 1) num_threads(team_)
+    for (std::ptrdiff_t i = 0; i < size; ++i) task(static_cast<std::size_t>(i));
+  }
+
+  // The world advanced from step k − 1 to step k (from the second step), and step k's encoders, UWB fixes
+  // (on a ranging step) and planned references; with them the observers' `parts` of step k − 1. A step
+  // whose World::apply_faults pushes a robot advances every robot first, then pushes, then senses; the other
+  // steps' apply_faults only counts the step, which advancing does not read, so it comes first.
+  void advance_and_sense(std::size_t k, std::size_t parts, RunObserver& observer) {
+    const double t = times_[k];
+    const bool ranging = ranging_at(k);
+    bool advance = k > 0;
+    const std::size_t chunks = (robots() + kChunk - 1) / kChunk;
+    const auto range = [&](std::size_t c) { return std::pair(c * kChunk, std::min(robots(), (c + 1) * kChunk)); };
+    if (advance) {
+      const double before = times_[k - 1];
+      if (push_due(before)) {
+        for_each_task(chunks + parts, [&](std::size_t task) {
+          if (task >= chunks) return observer.on_step_part(task - chunks);
+          const auto [begin, end] = range(task);
+          world_.advance_robots(begin, end);
+        });
+        parts = 0;
+        advance = false;
+      }
+      world_.apply_faults(before);
+    }
+    sampler_.prepare(t);
+    const double dt = k > 0 ? t - times_[k - 1] : 0.0;
+    for_each_task(chunks + parts, [&](std::size_t task) {
+      if (task >= chunks) return observer.on_step_part(task - chunks);
+      const auto [begin, end] = range(task);
+      if (advance) world_.advance_robots(begin, end);
+      if (k > 0) {
         world_.odometry(begin, end, std::span(odometry_).subspan(begin, end - begin));
         for (std::size_t i = begin; i < end; ++i) agents_[i].on_odometry(odometry_[i], dt);
-      });
-    }
-    if (ranging) {
-      for_each_chunk(robots(), parallel_, team_, [&](std::size_t begin, std::size_t end) {
+      }
+      if (ranging) {
         world_.ranges(begin, end, t, std::span(ranges_).subspan(begin, end - begin));
         for (std::size_t i = begin; i < end; ++i) {
           const UwbStatus status = agents_[i].on_ranges(ranges_[i]);
           const Pose2 truth = world_.motion(i).pose;
           fixes_[i] = {t, status, agents_[i].last_fix().position, {truth.x, truth.y}};
         }
-      });
-    }
+      }
+      sampler_.fill(begin, end);
+    });
+  }
+
+  // Step k's encoders (from the second step) and, on a ranging step, the UWB fixes, handed on.
+  void hand_measurements(std::size_t k, double t, bool ranging, RunObserver& observer) {
     const std::span<const RangeMeasurement> none;
     for (std::size_t i = 0; i < robots(); ++i) {
       observer.on_measurements(i, t, k > 0 ? std::optional(odometry_[i]) : std::nullopt,
@@ -226,7 +288,7 @@ class ClosedLoop {
   }
 
   void act(double t, bool ranging) {
-    const std::vector<ReferenceState>& planned = sampler_.at(t);
+    const std::vector<ReferenceState>& planned = sampler_.references();  // advance_and_sense's, at t
     if (ranging) frames_.update(t, sampler_);
     for (const std::vector<std::size_t>& level : levels_) {
       for_each_chunk(level.size(), parallel_ && level.size() >= kParallelFrom, team_,
@@ -338,6 +400,9 @@ class ClosedLoop {
   NeighborPairs hearing_{0.5};  // m of slack: the Verlet list is rebuilt when a robot has moved 0.25 m
   std::vector<PointPair> pairs_;
   std::vector<std::vector<HeardFrom>> nearby_;
+  double dt_;                       // s: sim.dt, as World::apply_faults reads it
+  std::vector<double> push_times_;  // s: faults.pushes' times, in order
+  std::size_t next_push_{0};        // the first not made yet
 };
 
 }  // namespace

@@ -180,6 +180,13 @@ class PlanSampler {
   /// until the next call.
   [[nodiscard]] const std::vector<ReferenceState>& at(double t);
 
+  /// at(t) in parts, for several threads: prepare(t) samples the leader and makes a tree's frames; then
+  /// fill(begin, end) makes the references of robots [begin, end), at once from several threads for
+  /// disjoint ranges, and those covering every robot give references() at(t)'s bits.
+  void prepare(double t);
+  void fill(std::size_t begin, std::size_t end);
+  [[nodiscard]] const std::vector<ReferenceState>& references() const noexcept { return references_; }
+
   /// The frames of followers' trees computed by every call so far (tree_frames_per_sample per call).
   [[nodiscard]] std::size_t frames() const noexcept;
 
@@ -193,7 +200,8 @@ class PlanSampler {
   ArcLengthCursor cursor_;  // the leader's inversion, warm-started from the previous time
   std::vector<ReferenceState> references_;
   std::unique_ptr<Tree> tree_;  // none for a formation whose followers all follow the leader
-  double last_t_{-1.0};         // of the last at(t); none yet
+  double last_t_{-1.0};         // of the last at(t) or prepare(t); none yet
+  LeaderSample leader_;         // at last_t_, clamped to the plan
 };
 
 /// What a plan pass (feasibility, closest approach, clearance) reads of every robot at one time after another:

@@ -47,6 +47,9 @@ class RunSession final : public RunObserver {
   void on_measurements(std::size_t robot, double t, const std::optional<WheelSpeeds>& odometry,
                        std::span<const RangeMeasurement> ranges) override;
   void on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) override;
+  /// Its observers' parts, in the order above.
+  std::size_t step_parts(std::size_t k, double t, const std::vector<RobotSample>& robots) override;
+  void on_step_part(std::size_t part) override { parts_.run(part); }
 
   /// The run's steps (its TimeGrid's size).
   [[nodiscard]] std::size_t steps() const noexcept { return steps_; }
@@ -78,6 +81,7 @@ class RunSession final : public RunObserver {
   io::RobotsCsvWriter csv_;
   DrawnRun drawn_;
   std::vector<RunObserver*> extra_;
+  StepParts parts_;
   std::optional<RunSummary> summary_;
 };
 

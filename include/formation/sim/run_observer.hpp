@@ -7,6 +7,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "formation/control/agent_status.hpp"
@@ -40,13 +41,25 @@ struct RobotSample {
 };
 
 /// Receives a run step by step. Calls come from one thread, in time order: at each time the fixes taken
-/// then (robot by robot), then the step of every robot.
+/// then (robot by robot), then the step of every robot; on_step_part alone may come from other threads.
 class RunObserver {
  public:
   virtual ~RunObserver() = default;
   virtual void on_fix(std::size_t robot, const FixSample& fix) = 0;
   /// `robots` is indexed like Plan::robots; k counts the steps from 0.
   virtual void on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) = 0;
+  /// The share of on_step(k, t, robots) that may run on several threads, as a number of parts (none unless
+  /// overridden). A simulator may ask, from the calling thread, just before on_step; it then calls
+  /// on_step_part(p) once for each p in [0, parts), from any thread and at once with each other, and then
+  /// on_step(k, t, robots) with the same `robots`, unchanged meanwhile. An observer must give on_step the
+  /// same result whether or not its parts ran (replay asks for none).
+  virtual std::size_t step_parts(std::size_t k, double t, const std::vector<RobotSample>& robots) {
+    static_cast<void>(k);
+    static_cast<void>(t);
+    static_cast<void>(robots);
+    return 0;
+  }
+  virtual void on_step_part(std::size_t part) { static_cast<void>(part); }
   /// What a robot measured at t, before its fix: its encoders' wheel speeds over the step that ends at t
   /// (none at the first step) and its UWB ranges (empty off the ranging steps): what `formation localize`
   /// replays. Ignored unless overridden.
@@ -104,6 +117,19 @@ class TraceRecorder final : public RunObserver {
 /// Hands a recorded run to `observer` as the simulator would have, step by step.
 void replay(const SimResult& result, RunObserver& observer);
 
+/// The step parts of several observers as one numbering: each observer's after the previous one's.
+class StepParts {
+ public:
+  /// Asks each observer for its parts of step k; returns their sum.
+  std::size_t ask(const std::vector<RunObserver*>& observers, std::size_t k, double t,
+                  const std::vector<RobotSample>& robots);
+  /// Part `part` of the numbering made by the last ask, handed to its observer.
+  void run(std::size_t part) const;
+
+ private:
+  std::vector<std::pair<std::size_t, RunObserver*>> ends_;  // each observer's parts end, and the observer
+};
+
 /// Hands every call on to each of several observers, in order.
 class ObserverList final : public RunObserver {
  public:
@@ -112,9 +138,12 @@ class ObserverList final : public RunObserver {
   void on_measurements(std::size_t robot, double t, const std::optional<WheelSpeeds>& odometry,
                        std::span<const RangeMeasurement> ranges) override;
   void on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) override;
+  std::size_t step_parts(std::size_t k, double t, const std::vector<RobotSample>& robots) override;
+  void on_step_part(std::size_t part) override { parts_.run(part); }
 
  private:
   std::vector<RunObserver*> observers_;
+  StepParts parts_;
 };
 
 }  // namespace formation

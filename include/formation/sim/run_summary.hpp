@@ -163,6 +163,13 @@ class RunMetrics final : public RunObserver {
 
   void on_fix(std::size_t robot, const FixSample& fix) override;
   void on_step(std::size_t k, double t, const std::vector<RobotSample>& robots) override;
+  /// Each robot's errors, kRobotsPerPart robots a part, and the formation pairs' distances, kPairsPerPart
+  /// pairs a part: what on_step adds up in robot and pair order, the same bits however many threads ran them.
+  std::size_t step_parts(std::size_t k, double t, const std::vector<RobotSample>& robots) override;
+  void on_step_part(std::size_t part) override;
+
+  static constexpr std::size_t kRobotsPerPart = 256;
+  static constexpr std::size_t kPairsPerPart = 512;
 
   /// The metrics of the steps so far and the wheel step responses of the scenario's drive.
   [[nodiscard]] RunSummary summary() const;
@@ -218,6 +225,17 @@ class RunMetrics final : public RunObserver {
     bool started{false};
   };
 
+  // What a part of robots found of the safety filters (counts and maxima: the same in any order of parts).
+  struct SafetyCounts {
+    std::size_t interventions{0};
+    std::size_t blocked{0};
+    double max_dv{0.0};
+    double max_domega{0.0};
+  };
+
+  void robots_part(std::size_t begin, std::size_t end);
+  void pairs_part(std::size_t begin, std::size_t end);
+  [[nodiscard]] std::size_t robot_parts() const noexcept;
   void watch_safety(double t, const std::vector<RobotSample>& robots);
 
   const Scenario& scenario_;
@@ -242,6 +260,15 @@ class RunMetrics final : public RunObserver {
   std::vector<HoldClock> holds_;  ///< per robot: how long its filter has held it (the agents' rule, on the truth)
   std::vector<std::optional<std::size_t>>
       open_deadlock_;  ///< per robot: its deadlock in safety_.deadlocks, while it lasts
+  // The step being parted (step_parts) and what its parts found, for on_step.
+  std::optional<std::size_t> parted_;
+  double parted_t_{0.0};
+  const std::vector<RobotSample>* step_{nullptr};
+  std::vector<double> tracking_;                        ///< per robot: its distance from its reference
+  std::vector<std::optional<ObstacleDistance>> clear_;  ///< per robot: ClearanceWatch::add's, with obstacles
+  std::vector<unsigned char> held_;                     ///< per robot: its hold clock is to be updated
+  std::vector<SafetyCounts> safety_parts_;              ///< per part of robots
+  std::vector<double> pair_errors_;                     ///< per formation pair: its distance error
 };
 
 /// Everything above for a recorded run (replayed through RunMetrics).
