@@ -1,9 +1,13 @@
 #include "formation/sim/simulator.hpp"
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <span>
+#include <thread>
 
 #include "formation/core/proximity.hpp"
 #include "formation/control/reference_source.hpp"
@@ -20,31 +24,94 @@ namespace {
 // Below this many robots a step is too short to share between threads.
 constexpr std::size_t kParallelFrom = 64;
 
-// Calls work(i) for i in [0, count), on `team` threads when `parallel` (a serial loop otherwise: even a
-// one-thread parallel region costs a microsecond, as much as a small formation's step).
-template <class Work>
-void for_each_robot(std::size_t count, bool parallel, [[maybe_unused]] int team, Work work) {
-  if (!parallel) {
-    for (std::size_t i = 0; i < count; ++i) work(i);
-    return;
-  }
-  const auto size = static_cast<std::ptrdiff_t>(count);
-#pragma omp parallel for schedule(static) num_threads(team)
-  for (std::ptrdiff_t i = 0; i < size; ++i) work(static_cast<std::size_t>(i));
-}
-
 // The World's kernels step robots in ranges of this many: long enough for full vectors, short enough to
 // share between threads and to stay in cache; as many as kParallelFrom, so that a formation shared
 // between threads is also split into ranges.
 constexpr std::size_t kChunk = kParallelFrom;
 
-// Calls work(begin, end) for consecutive ranges of at most kChunk robots covering [0, count).
-template <class Work>
-void for_each_chunk(std::size_t count, bool parallel, int team, Work work) {
-  const std::size_t chunks = (count + kChunk - 1) / kChunk;
-  for_each_robot(chunks, parallel && chunks > 1, team,
-                 [&](std::size_t c) { work(c * kChunk, std::min(count, (c + 1) * kChunk)); });
+// How long a thread of a Team waiting for work, or for the others to finish theirs, checks before it
+// sleeps: longer than the serial stretches of a large formation's step, so that the team does not sleep
+// and wake twice a step, and short beside the scheduler's time slice, so that on a busy machine a waiting
+// thread gives its core to the one it waits for (or to another process) rather than spinning it away.
+constexpr std::chrono::microseconds kSpinFor{100};
+
+// Waits until `word` holds another value than `seen` and returns it: checking it for kSpinFor, then asleep.
+int await_change(const std::atomic<int>& word, int seen) {
+  int now = word.load(std::memory_order_acquire);
+  if (now != seen) return now;
+  const auto until = std::chrono::steady_clock::now() + kSpinFor;
+  for (unsigned spin = 1; (now = word.load(std::memory_order_acquire)) == seen; ++spin) {
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#endif
+    if (spin % 64 == 0 && std::chrono::steady_clock::now() > until) {
+      word.wait(seen, std::memory_order_acquire);
+    }
+  }
+  return now;
 }
+
+// A fork-join team of threads for one run's steps: run(count, task) calls task(i) for every i in [0, count),
+// each once, on the team's threads and the caller's, each thread taking the next task when it is free, and
+// returns when every task has. Its threads wait between runs as await_change does, rather than as long as
+// OpenMP's runtime spins by default (libgomp: about 300 000 rounds), which on a machine shared with other
+// work made a two-thread step many times slower than one thread.
+class Team {
+ public:
+  explicit Team(int size) {
+    for (int i = 1; i < size; ++i) workers_.emplace_back([this] { work(); });
+  }
+  Team(const Team&) = delete;
+  Team& operator=(const Team&) = delete;
+  ~Team() {
+    stop_ = true;
+    generation_.fetch_add(1, std::memory_order_release);
+    generation_.notify_all();
+    for (std::thread& worker : workers_) worker.join();
+  }
+
+  template <class Task>
+  void run(std::size_t count, Task& task) {
+    if (workers_.empty() || count <= 1) {
+      for (std::size_t i = 0; i < count; ++i) task(i);
+      return;
+    }
+    call_ = [](void* context, std::size_t i) { (*static_cast<Task*>(context))(i); };
+    context_ = &task;
+    count_ = count;
+    next_.store(0, std::memory_order_relaxed);
+    busy_.store(static_cast<int>(workers_.size()), std::memory_order_relaxed);
+    generation_.fetch_add(1, std::memory_order_release);
+    generation_.notify_all();
+    take_tasks();
+    for (int busy = busy_.load(std::memory_order_acquire); busy != 0;) busy = await_change(busy_, busy);
+  }
+
+ private:
+  void take_tasks() {
+    for (std::size_t i; (i = next_.fetch_add(1, std::memory_order_relaxed)) < count_;) call_(context_, i);
+  }
+
+  void work() {
+    int seen = 0;
+    for (;;) {
+      seen = await_change(generation_, seen);
+      if (stop_) return;
+      take_tasks();
+      if (busy_.fetch_sub(1, std::memory_order_acq_rel) == 1) busy_.notify_one();
+    }
+  }
+
+  // A run's tasks, written before generation_ moves on and read after.
+  void (*call_)(void*, std::size_t){nullptr};
+  void* context_{nullptr};
+  std::size_t count_{0};
+  bool stop_{false};
+  std::atomic<std::size_t> next_{0};  // the next task not taken
+  std::atomic<int> generation_{0};    // one more per run, the workers' signal to start
+  std::atomic<int> busy_{0};          // the workers still taking tasks of this run
+  std::vector<std::thread> workers_;
+};
 
 // The robots by depth in the tree of parents, each level in plan order: a level's robots act at the
 // same time, after their parents.
@@ -76,6 +143,20 @@ std::vector<std::string> robot_names(const Plan& plan) {
   std::vector<std::string> names;
   for (const RobotPlan& robot : plan.robots) names.push_back(robot.name);
   return names;
+}
+
+// The team that steps `robots` robots on `threads` threads (0: as many as OpenMP's runtime would use, every
+// core unless OMP_NUM_THREADS says otherwise; without OpenMP every core); none for one thread or a formation too small to share. More
+// threads than processors only wait for each other: the team is capped there.
+std::unique_ptr<Team> team_for(std::size_t robots, int threads) {
+#ifdef FORMATION_HAVE_OPENMP
+  const int size = threads > 0 ? std::min(threads, omp_get_num_procs()) : omp_get_max_threads();
+#else
+  const int processors = static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
+  const int size = threads > 0 ? std::min(threads, processors) : processors;
+#endif
+  if (robots < kParallelFrom || size <= 1) return nullptr;
+  return std::make_unique<Team>(size);
 }
 
 // One robot of the plan as its agent reads it, with the frames of every robot that has followers made
@@ -129,13 +210,7 @@ class ClosedLoop {
         parents_(plan.robots.size()),
         parent_motion_(plan.robots.size()),
         silent_from_(silent_from(scenario, plan)),
-        parallel_(plan.robots.size() >= kParallelFrom),
-#ifdef FORMATION_HAVE_OPENMP
-        // More threads than processors only wait for each other: the team is capped there.
-        team_(threads > 0 ? std::min(threads, omp_get_num_procs()) : omp_get_max_threads()),
-#else
-        team_(threads),
-#endif
+        team_(team_for(plan.robots.size(), threads)),
         frames_(plan),
         samples_(plan.robots.size()),
         fixes_(plan.robots.size()),
@@ -209,18 +284,23 @@ class ClosedLoop {
     return due;
   }
 
-  // Calls task(i) for i in [0, count): on the team when `parallel_`, each task taken by whichever thread is
-  // free (tasks of unequal cost; each writes only its own robots' or parts' state, so any order gives the
-  // same bits), a serial loop otherwise.
+  // Calls task(i) for i in [0, count): on the team, if any, each task taken by whichever thread is free
+  // (tasks of unequal cost; each writes only its own robots' or parts' state, so any order gives the same
+  // bits), a serial loop otherwise.
   template <class Task>
   void for_each_task(std::size_t count, Task task) {
-    if (!parallel_) {
+    if (!team_) {
       for (std::size_t i = 0; i < count; ++i) task(i);
       return;
     }
-    const auto size = static_cast<std::ptrdiff_t>(count);
-#pragma omp parallel for schedule(dynamic, 1) num_threads(team_)
-    for (std::ptrdiff_t i = 0; i < size; ++i) task(static_cast<std::size_t>(i));
+    team_->run(count, task);
+  }
+
+  // Calls work(begin, end) for consecutive ranges of at most kChunk robots covering [0, count), as tasks.
+  template <class Work>
+  void for_each_chunk(std::size_t count, Work work) {
+    for_each_task((count + kChunk - 1) / kChunk,
+                  [&](std::size_t c) { work(c * kChunk, std::min(count, (c + 1) * kChunk)); });
   }
 
   // The world advanced from step k − 1 to step k (from the second step), and step k's encoders, UWB fixes
@@ -291,8 +371,12 @@ class ClosedLoop {
     const std::vector<ReferenceState>& planned = sampler_.references();  // advance_and_sense's, at t
     if (ranging) frames_.update(t, sampler_);
     for (const std::vector<std::size_t>& level : levels_) {
-      for_each_chunk(level.size(), parallel_ && level.size() >= kParallelFrom, team_,
-                     [&](std::size_t begin, std::size_t end) { act_chunk(t, ranging, planned, level, begin, end); });
+      const auto work = [&](std::size_t begin, std::size_t end) { act_chunk(t, ranging, planned, level, begin, end); };
+      if (level.size() >= kParallelFrom) {
+        for_each_chunk(level.size(), work);
+      } else {
+        work(0, level.size());
+      }
     }
   }
 
@@ -348,9 +432,11 @@ class ClosedLoop {
   // Every robot's broadcast for the safety filters, heard by the robots within safety.sensing_radius of
   // it (the nearest kMaxSafetyNeighbors), as the parents' states are: at the UWB rate.
   void hear_neighbors(double t) {
-    for_each_robot(robots(), parallel_, team_, [&](std::size_t i) {
-      heard_[i] = agents_[i].neighbor_state(t);
-      where_[i] = {heard_[i].pose.x, heard_[i].pose.y};
+    for_each_chunk(robots(), [&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) {
+        heard_[i] = agents_[i].neighbor_state(t);
+        where_[i] = {heard_[i].pose.x, heard_[i].pose.y};
+      }
     });
     hearing_.within(where_, sensing_radius_, pairs_);
     for (std::vector<HeardFrom>& near : nearby_) near.clear();
@@ -359,10 +445,12 @@ class ClosedLoop {
       if (t < silent_from_[pair.b]) nearby_[pair.a].push_back({pair.b, pair.distance});
       if (t < silent_from_[pair.a]) nearby_[pair.b].push_back({pair.a, pair.distance});
     }
-    for_each_robot(robots(), parallel_, team_, [&](std::size_t i) {
-      std::vector<HeardFrom>& near = nearby_[i];
-      keep_nearest(near, sensing_radius_);
-      for (const HeardFrom& heard : near) agents_[i].on_neighbor_state(heard.id, heard_[heard.id]);
+    for_each_chunk(robots(), [&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) {
+        std::vector<HeardFrom>& near = nearby_[i];
+        keep_nearest(near, sensing_radius_);
+        for (const HeardFrom& heard : near) agents_[i].on_neighbor_state(heard.id, heard_[heard.id]);
+      }
     });
   }
 
@@ -376,8 +464,7 @@ class ClosedLoop {
   std::vector<std::optional<std::size_t>> parents_;
   std::vector<std::optional<RobotAgent::ParentMotion>> parent_motion_;  // by parent, for its followers' act
   std::vector<double> silent_from_;  // s: when each robot's radio stops sending
-  bool parallel_;
-  int team_;
+  std::unique_ptr<Team> team_;  // none: one thread
   SharedFrames frames_;
   std::vector<SharedReference> references_;
   std::vector<RobotAgent> agents_;

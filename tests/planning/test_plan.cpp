@@ -1202,6 +1202,46 @@ TEST(PlanSampler, EqualsReferenceAtAtEveryTimeAndBeyondTheEnds) {
   }
 }
 
+// What the simulator's threads do with the sampler: prepare(t), then fill() over ranges of robots in any
+// order (here from the last range to the first, and ranges of seeded random lengths) gives at(t)'s bits.
+TEST(PlanSampler, PreparedAndFilledInRangesInAnyOrderEqualsAtToTheBit) {
+  for (const auto& [label, params] : function_formations()) {
+    const Plan plan = make_plan(params);
+    const std::size_t robots = plan.robots.size();
+    PlanSampler whole(plan);
+    PlanSampler parted(plan);
+    std::mt19937_64 rng(kSeed + 21);
+    std::uniform_real_distribution<double> anywhere(-1.0, plan.leader.duration() + 1.0);
+    std::uniform_int_distribution<std::size_t> length(1, robots);
+    for (int i = 0; i < 40; ++i) {
+      const double t = i == 0 ? 0.0 : anywhere(rng);
+      const std::vector<ReferenceState> expected = whole.at(t);
+      parted.prepare(t);
+      std::vector<std::pair<std::size_t, std::size_t>> ranges;
+      for (std::size_t begin = 0; begin < robots;) {
+        const std::size_t end = std::min(robots, begin + length(rng));
+        ranges.emplace_back(begin, end);
+        begin = end;
+      }
+      for (auto range = ranges.rbegin(); range != ranges.rend(); ++range) parted.fill(range->first, range->second);
+      const std::vector<ReferenceState>& got = parted.references();
+      ASSERT_EQ(got.size(), robots) << label;
+      for (std::size_t r = 0; r < robots; ++r) {
+        ASSERT_EQ(state_difference(got[r], expected[r], 0.0), "")
+            << label << ", " << plan.robots[r].name << " at t = " << format_value(t);
+      }
+      std::vector<FrameMotion> whole_frames, parted_frames;
+      ASSERT_EQ(whole.parent_frames(whole_frames), parted.parent_frames(parted_frames)) << label;
+      ASSERT_EQ(whole_frames.size(), parted_frames.size()) << label;
+      for (std::size_t r = 0; r < whole_frames.size(); ++r) {
+        EXPECT_EQ(whole_frames[r].position, parted_frames[r].position) << label << ", " << r;
+        EXPECT_EQ(whole_frames[r].velocity, parted_frames[r].velocity) << label << ", " << r;
+        EXPECT_EQ(whole_frames[r].heading, parted_frames[r].heading) << label << ", " << r;
+      }
+    }
+  }
+}
+
 // A cubic, Hermite or quintic leader path (by trial) to a random goal, the last two through a random waypoint.
 void random_leader_path(std::mt19937& random, int trial, PlanningParams& params) {
   std::uniform_real_distribution<double> unit(0.0, 1.0);

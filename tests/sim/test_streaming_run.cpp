@@ -51,6 +51,58 @@ TEST(StreamingRun, TheSameBytesWithOneTwoAndThreeThreads) {
   }
 }
 
+// The metrics accumulated as the run goes, their per-robot and per-pair parts on the simulator's threads
+// (RunObserver::step_parts), against the same run recorded on one thread and replayed (no parts): the same
+// summary to the byte, with a push (a step that advances, pushes and senses apart), the safety filter on
+// (its hold clocks) and an obstacle the grid passes (the clearances).
+TEST(StreamingRun, MetricsStreamedOnAnyNumberOfThreadsEqualTheRecordedRunReplayed) {
+  Scenario scenario = parallel_grid();
+  scenario.faults.pushes = {{"f40", 1.0, {0.5, 0.3}}, {"f3", 2.0, {-0.2, 0.4}}};
+  scenario.safety.enabled = true;
+  scenario.obstacles.obstacles = {Obstacle::circle({15.0, 20.0}, 1.0, "post")};
+  const Plan plan = plan_scenario(scenario);
+  ASSERT_GE(plan.robots.size(), 64U) << "too small to be stepped in parallel";
+  RunMetrics probe(scenario, plan);
+  ASSERT_GT(probe.step_parts(0, 0.0, std::vector<RobotSample>(plan.robots.size())), 2U) << "robots' and pairs' parts";
+  std::vector<std::string> names;
+  for (const RobotPlan& robot : plan.robots) names.push_back(robot.name);
+  const SimResult one = simulate(scenario, plan, {}, 1);
+  const std::string replayed = summary_of(scenario, plan, one);
+  for (const int threads : {1, 2, 3}) {
+    RunMetrics metrics(scenario, plan);
+    TraceRecorder recorder(names);
+    ObserverList observers({&recorder, &metrics});
+    simulate(scenario, plan, observers, {}, threads);
+    EXPECT_EQ(io::summary_to_json(metrics.summary()).dump(), replayed) << threads << " threads";
+    EXPECT_EQ(csv_of(recorder.result()), csv_of(one)) << threads << " threads";
+  }
+}
+
+// Counts the parts it is handed, each with the step it was asked for.
+class PartCounter final : public RunObserver {
+ public:
+  explicit PartCounter(std::size_t parts) : parts_(parts) {}
+  void on_fix(std::size_t, const FixSample&) override {}
+  void on_step(std::size_t, double, const std::vector<RobotSample>&) override {}
+  std::size_t step_parts(std::size_t, double, const std::vector<RobotSample>&) override { return parts_; }
+  void on_step_part(std::size_t part) override { handed.push_back(part); }
+  std::vector<std::size_t> handed;
+
+ private:
+  std::size_t parts_;
+};
+
+TEST(StreamingRun, AListNumbersItsObserversPartsOneAfterAnother) {
+  PartCounter none(0), three(3), two(2);
+  ObserverList list({&none, &three, &two});
+  const std::vector<RobotSample> robots(2);
+  ASSERT_EQ(list.step_parts(0, 0.0, robots), 5U);
+  for (const std::size_t part : {4U, 0U, 3U, 2U, 1U, 5U, 99U}) list.on_step_part(part);
+  EXPECT_TRUE(none.handed.empty());
+  EXPECT_EQ(three.handed, (std::vector<std::size_t>{0, 2, 1}));
+  EXPECT_EQ(two.handed, (std::vector<std::size_t>{1, 0})) << "parts beyond the last are nobody's";
+}
+
 // Robot metrics, pair metrics and the formation's RMS by brute force over the recorded run.
 struct Expected {
   double position_rmse{0.0};

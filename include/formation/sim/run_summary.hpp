@@ -168,8 +168,8 @@ class RunMetrics final : public RunObserver {
   std::size_t step_parts(std::size_t k, double t, const std::vector<RobotSample>& robots) override;
   void on_step_part(std::size_t part) override;
 
-  static constexpr std::size_t kRobotsPerPart = 256;
-  static constexpr std::size_t kPairsPerPart = 512;
+  static constexpr std::size_t kRobotsPerPart = 64;
+  static constexpr std::size_t kPairsPerPart = 128;
 
   /// The metrics of the steps so far and the wheel step responses of the scenario's drive.
   [[nodiscard]] RunSummary summary() const;
