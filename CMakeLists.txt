@@ -49,14 +49,14 @@ formation_add_layer(drive formation_core)
 formation_add_layer(localization formation_core)
 formation_add_layer(control formation_planning formation_localization)
 formation_add_layer(sim formation_control formation_drive)
-# The simulator steps large formations on every core with OpenMP, the compiler's own runtime; without it
-# the same code runs on one thread.
+# The simulator steps large formations on a team of threads of its own, as many as OpenMP's runtime would
+# use (OMP_NUM_THREADS; every core by default); without OpenMP, on every core.
+find_package(Threads REQUIRED)
+target_link_libraries(formation_sim PUBLIC Threads::Threads)
 find_package(OpenMP COMPONENTS CXX)
 if(OpenMP_CXX_FOUND)
   target_link_libraries(formation_sim PUBLIC OpenMP::OpenMP_CXX)
   target_compile_definitions(formation_sim PRIVATE FORMATION_HAVE_OPENMP)
-else()
-  target_compile_options(formation_sim PRIVATE -Wno-unknown-pragmas)
 endif()
 # The data-parallel kernels (docs/design.md, "The data-parallel core"): Highway's SIMD with run-time dispatch,
 # private to the layers that run them (the World's, with Random123's Philox; the tracking law's), sharing
