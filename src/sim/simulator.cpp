@@ -29,25 +29,30 @@ constexpr std::size_t kParallelFrom = 64;
 // between threads is also split into ranges.
 constexpr std::size_t kChunk = kParallelFrom;
 
-// How long a thread of a Team waiting for work, or for the others to finish theirs, checks before it
-// sleeps: longer than the serial stretches of a large formation's step, so that the team does not sleep
-// and wake twice a step, and short beside the scheduler's time slice, so that on a busy machine a waiting
-// thread gives its core to the one it waits for (or to another process) rather than spinning it away.
-constexpr std::chrono::microseconds kSpinFor{100};
+// How long a thread of a Team waiting for work, or for the others to finish theirs, checks at most before
+// it sleeps: longer than the serial stretches of a 1 000-robot step, short beside the scheduler's time slice.
+constexpr std::chrono::nanoseconds kSpinFor = std::chrono::microseconds(100);
 
-// Waits until `word` holds another value than `seen` and returns it: checking it for kSpinFor, then asleep.
-int await_change(const std::atomic<int>& word, int seen) {
+// Waits until `word` holds another value than `seen` and returns it: checking it for `spin`, then asleep.
+// `spin` adapts to the waits: doubled (up to kSpinFor) after one that ended while checking, halved after one
+// that had to sleep. On a quiet machine the team's waits within a step end while checking, without the
+// system calls of sleeping and waking; on a machine busy with other work, where the thread waited for is
+// often descheduled, a waiting thread soon sleeps at once, giving its core away rather than spinning.
+int await_change(const std::atomic<int>& word, int seen, std::chrono::nanoseconds& spin) {
   int now = word.load(std::memory_order_acquire);
   if (now != seen) return now;
-  const auto until = std::chrono::steady_clock::now() + kSpinFor;
-  for (unsigned spin = 1; (now = word.load(std::memory_order_acquire)) == seen; ++spin) {
+  const auto start = std::chrono::steady_clock::now();
+  for (unsigned round = 1; (now = word.load(std::memory_order_acquire)) == seen; ++round) {
 #if defined(__x86_64__) || defined(__i386__)
     __builtin_ia32_pause();
 #endif
-    if (spin % 64 == 0 && std::chrono::steady_clock::now() > until) {
-      word.wait(seen, std::memory_order_acquire);
+    if (round % 64 == 0 && std::chrono::steady_clock::now() - start > spin) {
+      spin /= 2;
+      while ((now = word.load(std::memory_order_acquire)) == seen) word.wait(seen, std::memory_order_acquire);
+      return now;
     }
   }
+  spin = std::min(kSpinFor, 2 * spin + std::chrono::microseconds(1));
   return now;
 }
 
@@ -55,7 +60,7 @@ int await_change(const std::atomic<int>& word, int seen) {
 // each once, on the team's threads and the caller's, each thread taking the next task when it is free, and
 // returns when every task has. Its threads wait between runs as await_change does, rather than as long as
 // OpenMP's runtime spins by default (libgomp: about 300 000 rounds), which on a machine shared with other
-// work made a two-thread step many times slower than one thread.
+// work made a two-thread step several times slower than one thread.
 class Team {
  public:
   explicit Team(int size) {
@@ -84,7 +89,7 @@ class Team {
     generation_.fetch_add(1, std::memory_order_release);
     generation_.notify_all();
     take_tasks();
-    for (int busy = busy_.load(std::memory_order_acquire); busy != 0;) busy = await_change(busy_, busy);
+    for (int busy = busy_.load(std::memory_order_acquire); busy != 0;) busy = await_change(busy_, busy, spin_);
   }
 
  private:
@@ -94,8 +99,9 @@ class Team {
 
   void work() {
     int seen = 0;
+    std::chrono::nanoseconds spin = kSpinFor;
     for (;;) {
-      seen = await_change(generation_, seen);
+      seen = await_change(generation_, seen, spin);
       if (stop_) return;
       take_tasks();
       if (busy_.fetch_sub(1, std::memory_order_acq_rel) == 1) busy_.notify_one();
@@ -110,6 +116,7 @@ class Team {
   std::atomic<std::size_t> next_{0};  // the next task not taken
   std::atomic<int> generation_{0};    // one more per run, the workers' signal to start
   std::atomic<int> busy_{0};          // the workers still taking tasks of this run
+  std::chrono::nanoseconds spin_{kSpinFor};  // the calling thread's, for await_change
   std::vector<std::thread> workers_;
 };
 
