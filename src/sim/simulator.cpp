@@ -57,14 +57,14 @@ int await_change(const std::atomic<int>& word, int seen, std::chrono::nanosecond
 }
 
 // A fork-join team of threads for one run's steps: run(count, task) calls task(i) for every i in [0, count),
-// each once, on the team's threads and the caller's, each thread taking the next task when it is free, and
-// returns when every task has. Its threads wait between runs as await_change does, rather than as long as
-// OpenMP's runtime spins by default (libgomp: about 300 000 rounds), which on a machine shared with other
-// work made a two-thread step several times slower than one thread.
+// each once, on the team's threads and the caller's, thread m of n taking the m-th of n blocks of them first
+// (as OpenMP's static schedule), and returns when every task has. Its threads wait between runs as
+// await_change does, rather than as long as OpenMP's runtime spins by default (libgomp: about 300 000
+// rounds), which on a machine shared with other work made a two-thread step several times slower than one.
 class Team {
  public:
-  explicit Team(int size) {
-    for (int i = 1; i < size; ++i) workers_.emplace_back([this] { work(); });
+  explicit Team(int size) : blocks_(std::make_unique<Block[]>(static_cast<std::size_t>(std::max(1, size)))) {
+    for (int i = 1; i < size; ++i) workers_.emplace_back([this, i] { work(static_cast<std::size_t>(i)); });
   }
   Team(const Team&) = delete;
   Team& operator=(const Team&) = delete;
@@ -83,27 +83,38 @@ class Team {
     }
     call_ = [](void* context, std::size_t i) { (*static_cast<Task*>(context))(i); };
     context_ = &task;
-    count_ = count;
-    next_.store(0, std::memory_order_relaxed);
+    const std::size_t size = workers_.size() + 1;
+    for (std::size_t m = 0; m < size; ++m) {
+      blocks_[m].next.store(m * count / size, std::memory_order_relaxed);
+      blocks_[m].end = (m + 1) * count / size;
+    }
     busy_.store(static_cast<int>(workers_.size()), std::memory_order_relaxed);
     generation_.fetch_add(1, std::memory_order_release);
     generation_.notify_all();
-    take_tasks();
+    take_tasks(0);
     for (int busy = busy_.load(std::memory_order_acquire); busy != 0;) busy = await_change(busy_, busy, spin_);
   }
 
  private:
-  void take_tasks() {
-    for (std::size_t i; (i = next_.fetch_add(1, std::memory_order_relaxed)) < count_;) call_(context_, i);
+  // Thread `member` (0 the caller) takes the tasks of its own block first, then what is left of the
+  // others' (a thread descheduled on a busy machine holds nobody up). A robot's range is then the same
+  // thread's task in every run of every step, so that its state stays in that core's caches: on the
+  // 10 000-robot grid, tasks taken by whichever thread was free took 1.4 times as long.
+  void take_tasks(std::size_t member) {
+    const std::size_t size = workers_.size() + 1;
+    for (std::size_t k = 0; k < size; ++k) {
+      Block& block = blocks_[(member + k) % size];
+      for (std::size_t i; (i = block.next.fetch_add(1, std::memory_order_relaxed)) < block.end;) call_(context_, i);
+    }
   }
 
-  void work() {
+  void work(std::size_t member) {
     int seen = 0;
     std::chrono::nanoseconds spin = kSpinFor;
     for (;;) {
       seen = await_change(generation_, seen, spin);
       if (stop_) return;
-      take_tasks();
+      take_tasks(member);
       if (busy_.fetch_sub(1, std::memory_order_acq_rel) == 1) busy_.notify_one();
     }
   }
@@ -111,9 +122,13 @@ class Team {
   // A run's tasks, written before generation_ moves on and read after.
   void (*call_)(void*, std::size_t){nullptr};
   void* context_{nullptr};
-  std::size_t count_{0};
+  // Each thread's share of a run's tasks, [its first, end), each on a cache line of its own.
+  struct alignas(64) Block {
+    std::atomic<std::size_t> next{0};  // its next task not taken
+    std::size_t end{0};
+  };
+  std::unique_ptr<Block[]> blocks_;
   bool stop_{false};
-  std::atomic<std::size_t> next_{0};  // the next task not taken
   std::atomic<int> generation_{0};    // one more per run, the workers' signal to start
   std::atomic<int> busy_{0};          // the workers still taking tasks of this run
   std::chrono::nanoseconds spin_{kSpinFor};  // the calling thread's, for await_change
@@ -291,9 +306,8 @@ class ClosedLoop {
     return due;
   }
 
-  // Calls task(i) for i in [0, count): on the team, if any, each task taken by whichever thread is free
-  // (tasks of unequal cost; each writes only its own robots' or parts' state, so any order gives the same
-  // bits), a serial loop otherwise.
+  // Calls task(i) for i in [0, count): on the team, if any (each task writes only its own robots' or parts'
+  // state, so any order gives the same bits), a serial loop otherwise.
   template <class Task>
   void for_each_task(std::size_t count, Task task) {
     if (!team_) {
