@@ -9,6 +9,12 @@
 #include <span>
 #include <thread>
 
+#ifdef __linux__
+#include <linux/futex.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+#endif
+
 #include "formation/core/proximity.hpp"
 #include "formation/control/reference_source.hpp"
 #include "formation/control/tracking.hpp"
@@ -33,23 +39,62 @@ constexpr std::size_t kChunk = kParallelFrom;
 // it sleeps: longer than the serial stretches of a 1 000-robot step, short beside the scheduler's time slice.
 constexpr std::chrono::nanoseconds kSpinFor = std::chrono::microseconds(100);
 
+// A word threads sleep on until it changes: a futex on Linux, called directly, because std::atomic::wait
+// first yields the processor several times (libstdc++), and on a machine busy with other work each yield
+// can hand a whole time slice to another process. The wake's system call is made only when some thread
+// sleeps (both sides sequentially consistent: a waker sees the sleeper, or the sleeper the new value).
+class WaitWord {
+ public:
+  [[nodiscard]] int load() const noexcept { return word_.load(std::memory_order_acquire); }
+  void store(int value) noexcept { word_.store(value, std::memory_order_relaxed); }
+  // Changes the word (the writes before it visible to whoever reads the new value) and wakes its sleepers.
+  void add(int delta) noexcept {
+    word_.fetch_add(delta, std::memory_order_seq_cst);
+    if (sleepers_.load(std::memory_order_seq_cst) > 0) wake();
+  }
+  void sleep_while(int seen) noexcept {
+    sleepers_.fetch_add(1, std::memory_order_seq_cst);
+    while (word_.load(std::memory_order_seq_cst) == seen) {
+#ifdef __linux__
+      static_assert(sizeof(std::atomic<int>) == sizeof(int));
+      syscall(SYS_futex, reinterpret_cast<int*>(&word_), FUTEX_WAIT_PRIVATE, seen, nullptr, nullptr, 0);
+#else
+      word_.wait(seen, std::memory_order_seq_cst);
+#endif
+    }
+    sleepers_.fetch_sub(1, std::memory_order_relaxed);
+  }
+
+ private:
+  void wake() noexcept {
+#ifdef __linux__
+    syscall(SYS_futex, reinterpret_cast<int*>(&word_), FUTEX_WAKE_PRIVATE, std::numeric_limits<int>::max(), nullptr,
+            nullptr, 0);
+#else
+    word_.notify_all();
+#endif
+  }
+  std::atomic<int> word_{0};
+  std::atomic<int> sleepers_{0};
+};
+
 // Waits until `word` holds another value than `seen` and returns it: checking it for `spin`, then asleep.
 // `spin` adapts to the waits: doubled (up to kSpinFor) after one that ended while checking, halved after one
 // that had to sleep. On a quiet machine the team's waits within a step end while checking, without the
 // system calls of sleeping and waking; on a machine busy with other work, where the thread waited for is
 // often descheduled, a waiting thread soon sleeps at once, giving its core away rather than spinning.
-int await_change(const std::atomic<int>& word, int seen, std::chrono::nanoseconds& spin) {
-  int now = word.load(std::memory_order_acquire);
+int await_change(WaitWord& word, int seen, std::chrono::nanoseconds& spin) {
+  int now = word.load();
   if (now != seen) return now;
   const auto start = std::chrono::steady_clock::now();
-  for (unsigned round = 1; (now = word.load(std::memory_order_acquire)) == seen; ++round) {
+  for (unsigned round = 1; (now = word.load()) == seen; ++round) {
 #if defined(__x86_64__) || defined(__i386__)
     __builtin_ia32_pause();
 #endif
     if (round % 64 == 0 && std::chrono::steady_clock::now() - start > spin) {
       spin /= 2;
-      while ((now = word.load(std::memory_order_acquire)) == seen) word.wait(seen, std::memory_order_acquire);
-      return now;
+      word.sleep_while(seen);
+      return word.load();
     }
   }
   spin = std::min(kSpinFor, 2 * spin + std::chrono::microseconds(1));
@@ -70,8 +115,7 @@ class Team {
   Team& operator=(const Team&) = delete;
   ~Team() {
     stop_ = true;
-    generation_.fetch_add(1, std::memory_order_release);
-    generation_.notify_all();
+    generation_.add(1);
     for (std::thread& worker : workers_) worker.join();
   }
 
@@ -88,11 +132,10 @@ class Team {
       blocks_[m].next.store(m * count / size, std::memory_order_relaxed);
       blocks_[m].end = (m + 1) * count / size;
     }
-    busy_.store(static_cast<int>(workers_.size()), std::memory_order_relaxed);
-    generation_.fetch_add(1, std::memory_order_release);
-    generation_.notify_all();
+    busy_.store(static_cast<int>(workers_.size()));
+    generation_.add(1);
     take_tasks(0);
-    for (int busy = busy_.load(std::memory_order_acquire); busy != 0;) busy = await_change(busy_, busy, spin_);
+    for (int busy = busy_.load(); busy != 0;) busy = await_change(busy_, busy, spin_);
   }
 
  private:
@@ -115,7 +158,7 @@ class Team {
       seen = await_change(generation_, seen, spin);
       if (stop_) return;
       take_tasks(member);
-      if (busy_.fetch_sub(1, std::memory_order_acq_rel) == 1) busy_.notify_one();
+      busy_.add(-1);
     }
   }
 
@@ -129,8 +172,8 @@ class Team {
   };
   std::unique_ptr<Block[]> blocks_;
   bool stop_{false};
-  std::atomic<int> generation_{0};    // one more per run, the workers' signal to start
-  std::atomic<int> busy_{0};          // the workers still taking tasks of this run
+  WaitWord generation_;  // one more per run, the workers' signal to start
+  WaitWord busy_;        // the workers still taking tasks of this run
   std::chrono::nanoseconds spin_{kSpinFor};  // the calling thread's, for await_change
   std::vector<std::thread> workers_;
 };
