@@ -59,18 +59,23 @@ else()
   target_compile_options(formation_sim PRIVATE -Wno-unknown-pragmas)
 endif()
 # The data-parallel kernels (docs/design.md, "The data-parallel core"): Highway's SIMD with run-time dispatch,
-# private to the layers that run them (the World's, with Random123's Philox; the tracking law's), sharing
-# src/core/lanes-inl.h. No target may fuse a*b + c in them, so that every instruction set gives the same bits.
+# private to the layers that run them (the World's, with Random123's Philox; the tracking law's; the arc step's
+# and the pose filter's prediction), sharing src/core/lanes-inl.h. No target may fuse a*b + c in them, so that
+# every instruction set gives the same bits.
 find_package(hwy 1.0 REQUIRED)
 find_path(FORMATION_RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
-target_link_libraries(formation_sim PRIVATE hwy::hwy)
-target_link_libraries(formation_control PRIVATE hwy::hwy)
-# HWY_TARGET_INCLUDE names a kernels' file from its own folder; the shared lanes are core/lanes-inl.h.
-target_include_directories(formation_sim PRIVATE ${PROJECT_SOURCE_DIR}/src/sim ${PROJECT_SOURCE_DIR}/src)
-target_include_directories(formation_control PRIVATE ${PROJECT_SOURCE_DIR}/src/control ${PROJECT_SOURCE_DIR}/src)
+# HWY_TARGET_INCLUDE names a kernels' file from its own folder; the shared lanes are core/lanes-inl.h and
+# core/arc_step-inl.h.
+foreach(layer core localization control sim)
+  target_link_libraries(formation_${layer} PRIVATE hwy::hwy)
+  target_include_directories(formation_${layer} PRIVATE ${PROJECT_SOURCE_DIR}/src/${layer} ${PROJECT_SOURCE_DIR}/src)
+endforeach()
 target_include_directories(formation_sim SYSTEM PRIVATE ${FORMATION_RANDOM123_INCLUDE_DIR})
 set_source_files_properties(${PROJECT_SOURCE_DIR}/src/sim/world_kernels.cpp
-                            ${PROJECT_SOURCE_DIR}/src/control/tracking_kernel.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+                            ${PROJECT_SOURCE_DIR}/src/control/tracking_kernel.cpp
+                            ${PROJECT_SOURCE_DIR}/src/core/arc_step.cpp
+                            ${PROJECT_SOURCE_DIR}/src/localization/pose_ekf_kernel.cpp
+                            PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 # A plan pass's tree frames are loops of square roots and selects that only vectorise when std::sqrt need not
 # set errno and a select may evaluate both its sides (nothing reads errno or traps floating-point exceptions);
 # the values are the same; and no a·b + c fused, so that they are on every instruction set its loops are cloned for.

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 #include <utility>
 
 #include "formation/core/angles.hpp"
@@ -38,6 +39,23 @@ void RobotAgent::on_odometry(const WheelSpeeds& measured, double dt) {
   const Eigen::Vector2d body = body_velocity(measured, params_.wheel_base);
   measured_ = {body.x(), body.y()};
   localizer_.on_odometry(body.x(), body.y(), dt);
+}
+
+void RobotAgent::on_odometry(std::span<RobotAgent> agents, std::span<const WheelSpeeds> measured, double dt) {
+  if (measured.size() != agents.size()) throw std::invalid_argument("RobotAgent::on_odometry: arrays of one size");
+  constexpr std::size_t kBlock = 64;
+  Localizer* localizers[kBlock];
+  Eigen::Vector2d speeds[kBlock];
+  for (std::size_t first = 0; first < agents.size(); first += kBlock) {
+    const std::size_t n = std::min(kBlock, agents.size() - first);
+    for (std::size_t i = 0; i < n; ++i) {
+      RobotAgent& agent = agents[first + i];
+      speeds[i] = body_velocity(measured[first + i], agent.params_.wheel_base);
+      agent.measured_ = {speeds[i].x(), speeds[i].y()};
+      localizers[i] = &agent.localizer_;
+    }
+    Localizer::on_odometry(std::span(localizers, n), std::span(speeds, n), dt);
+  }
 }
 
 UwbStatus RobotAgent::on_ranges(std::span<const RangeMeasurement> ranges) { return localizer_.on_ranges(ranges); }

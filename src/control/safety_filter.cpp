@@ -80,12 +80,9 @@ NeighborState extrapolate_neighbor(const NeighborState& state, double t, double 
   NeighborState out = state;
   const double age = std::clamp(t - state.t, 0.0, horizon);
   if (age > 0.0) {
-    // unicycle_arc_step's pose, in its operations and so to its bits, without the Jacobians it also computes.
-    const double u = 0.5 * state.omega * age;
-    const double chord = state.v * age * sinc(u);
-    const double mid_heading = state.pose.heading + u;
-    out.pose = {state.pose.x + chord * std::cos(mid_heading), state.pose.y + chord * std::sin(mid_heading),
-                wrap_angle(state.pose.heading + state.omega * age)};
+    const ArcStep step =
+        unicycle_arc_step(Eigen::Vector3d(state.pose.x, state.pose.y, state.pose.heading), state.v, state.omega, age);
+    out.pose = {step.pose.x(), step.pose.y(), step.pose.z()};
   }
   out.t = t;
   if (t - state.t > horizon) out.v = out.omega = 0.0;

@@ -1,6 +1,7 @@
 #include "formation/localization/localizer.hpp"
 
 #include <cmath>
+#include <stdexcept>
 
 #include "formation/core/validation.hpp"
 
@@ -63,6 +64,30 @@ void Localizer::on_odometry(double v, double omega, double dt) {
   } else if (range_ekf_.predict(v, omega, dt) == EkfPredictStatus::ok) {
     clock_ += dt;
   }
+}
+
+void Localizer::on_odometry(std::span<Localizer* const> localizers, std::span<const Eigen::Vector2d> speeds,
+                            double dt) {
+  if (speeds.size() != localizers.size()) throw std::invalid_argument("Localizer::on_odometry: arrays of one size");
+  // The fix-mode filters in blocks, on the stack; a ranges-mode one steps on its own.
+  constexpr std::size_t kBlock = 64;
+  PoseEkf* filters[kBlock];
+  Eigen::Vector2d filter_speeds[kBlock];
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < localizers.size(); ++i) {
+    Localizer& l = *localizers[i];
+    if (l.ekf_params_.update != UwbUpdate::fix) {
+      l.on_odometry(speeds[i].x(), speeds[i].y(), dt);
+      continue;
+    }
+    filters[n] = &l.pose_ekf_;
+    filter_speeds[n++] = speeds[i];
+    if (n == kBlock) {
+      PoseEkf::predict(std::span(filters, n), std::span(filter_speeds, n), dt);
+      n = 0;
+    }
+  }
+  PoseEkf::predict(std::span(filters, n), std::span(filter_speeds, n), dt);
 }
 
 UwbStatus Localizer::on_ranges(std::span<const RangeMeasurement> ranges) {

@@ -16,28 +16,6 @@ Eigen::Matrix3d initial_covariance(const EkfParams& p) {
       .asDiagonal();
 }
 
-// F·P·Fᵀ + G·diag(qv, qω)·Gᵀ written out for the arc step's structure (F = I but for its heading column
-// (−dy, dx), G's last row (0, dt)): each entry once, the upper triangle mirrored, so P stays symmetric.
-Eigen::Matrix3d propagate_covariance(const Eigen::Matrix3d& p, const ArcStep& step, double qv, double qw) {
-  const double f0 = step.F(0, 2);
-  const double f1 = step.F(1, 2);
-  const Eigen::Matrix<double, 3, 2>& g = step.G;
-  const double p02 = p(0, 2) + f0 * p(2, 2);
-  const double p12 = p(1, 2) + f1 * p(2, 2);
-  Eigen::Matrix3d out;
-  out(0, 0) = p(0, 0) + 2.0 * f0 * p(0, 2) + f0 * f0 * p(2, 2) + qv * g(0, 0) * g(0, 0) + qw * g(0, 1) * g(0, 1);
-  out(1, 1) = p(1, 1) + 2.0 * f1 * p(1, 2) + f1 * f1 * p(2, 2) + qv * g(1, 0) * g(1, 0) + qw * g(1, 1) * g(1, 1);
-  out(0, 1) =
-      p(0, 1) + f0 * p(1, 2) + f1 * p(0, 2) + f0 * f1 * p(2, 2) + qv * g(0, 0) * g(1, 0) + qw * g(0, 1) * g(1, 1);
-  out(0, 2) = p02 + qw * g(0, 1) * g(2, 1);
-  out(1, 2) = p12 + qw * g(1, 1) * g(2, 1);
-  out(2, 2) = p(2, 2) + qw * g(2, 1) * g(2, 1);
-  out(1, 0) = out(0, 1);
-  out(2, 0) = out(0, 2);
-  out(2, 1) = out(1, 2);
-  return out;
-}
-
 }  // namespace
 
 const std::vector<Key<EkfParams>>& EkfParams::keys() {
@@ -90,17 +68,6 @@ void PoseEkf::initialize(const Eigen::Vector3d& pose, const Eigen::Matrix3d& cov
 }
 
 void PoseEkf::initialize(const Eigen::Vector3d& pose) { initialize(pose, initial_covariance(params_)); }
-
-EkfPredictStatus PoseEkf::predict(double v, double omega, double dt) {
-  if (!std::isfinite(v) || !std::isfinite(omega) || !std::isfinite(dt) || dt < 0.0) {
-    return EkfPredictStatus::invalid_input;
-  }
-  const ArcStep step = unicycle_arc_step(pose_, v, omega, dt);
-  pose_ = step.pose;
-  covariance_ = propagate_covariance(covariance_, step, params_.speed_noise_std * params_.speed_noise_std,
-                                     params_.yaw_rate_noise_std * params_.yaw_rate_noise_std);
-  return EkfPredictStatus::ok;
-}
 
 void PoseEkf::reanchor(const Eigen::Vector2d& z, const Eigen::Matrix2d& R) {
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();

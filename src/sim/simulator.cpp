@@ -195,7 +195,8 @@ class ClosedLoop {
       const double dt = t - times_[k - 1];
       for_each_chunk(robots(), parallel_, team_, [&](std::size_t begin, std::size_t end) {
         world_.odometry(begin, end, std::span(odometry_).subspan(begin, end - begin));
-        for (std::size_t i = begin; i < end; ++i) agents_[i].on_odometry(odometry_[i], dt);
+        RobotAgent::on_odometry(std::span(agents_).subspan(begin, end - begin),
+                                std::span(odometry_).subspan(begin, end - begin), dt);
       });
     }
     if (ranging) {

@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <numbers>
 
+#include "core/arc_step-inl.h"
 #include "core/lanes-inl.h"
 #include "formation/sim/world_kernels.hpp"
 
@@ -20,6 +21,8 @@ HWY_BEFORE_NAMESPACE();
 namespace formation::kernels {
 namespace HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
+using simd::HWY_NAMESPACE::ArcChord;
+using simd::HWY_NAMESPACE::ArcChordLanes;
 using simd::HWY_NAMESPACE::ForLanes;
 using simd::HWY_NAMESPACE::SinCos;
 using simd::HWY_NAMESPACE::V;
@@ -175,21 +178,14 @@ HWY_INLINE void AdvanceLanes(D d, const DriveConstants& k, RobotArrays& r, std::
   hn::StoreU(v, d, &r.v[i]);
   hn::StoreU(omega, d, &r.omega[i]);
 
-  // The speeds change smoothly within a step (the motors' lag); their mean moves the body along an arc
-  // (unicycle_arc_step): the chord v·dt·sinc(u) at the mid heading θ + u, u = ω·dt/2.
+  // The speeds change smoothly within a step (the motors' lag); their mean moves the body along an arc:
+  // unicycle_arc_step's chord (src/core/arc_step-inl.h).
   const V<D> mean_v = hn::Mul(half, hn::Add(v0, v));
   const V<D> mean_omega = hn::Mul(half, hn::Add(omega0, omega));
-  const V<D> half_turn = hn::Mul(hn::Mul(half, mean_omega), dt);
-  V<D> sin_u, cos_u;
-  SinCos(d, half_turn, sin_u, cos_u);
-  const V<D> series = hn::Sub(hn::Set(d, 1.0), hn::Div(hn::Mul(half_turn, half_turn), hn::Set(d, 6.0)));
-  const V<D> sinc = hn::IfThenElse(hn::Lt(hn::Abs(half_turn), hn::Set(d, 1e-4)), series, hn::Div(sin_u, half_turn));
   const V<D> heading = hn::LoadU(d, &r.heading[i]);
-  V<D> sin_mid, cos_mid;
-  SinCos(d, hn::Add(heading, half_turn), sin_mid, cos_mid);
-  const V<D> chord = hn::Mul(hn::Mul(mean_v, dt), sinc);
-  hn::StoreU(hn::Add(hn::LoadU(d, &r.x[i]), hn::Mul(chord, cos_mid)), d, &r.x[i]);
-  hn::StoreU(hn::Add(hn::LoadU(d, &r.y[i]), hn::Mul(chord, sin_mid)), d, &r.y[i]);
+  const ArcChord<D> arc = ArcChordLanes(d, heading, mean_v, mean_omega, dt);
+  hn::StoreU(hn::Add(hn::LoadU(d, &r.x[i]), arc.dx), d, &r.x[i]);
+  hn::StoreU(hn::Add(hn::LoadU(d, &r.y[i]), arc.dy), d, &r.y[i]);
   hn::StoreU(WrapAngle(d, hn::Add(heading, hn::Mul(mean_omega, dt))), d, &r.heading[i]);
 }
 

@@ -57,6 +57,10 @@ class RobotAgent {
 
   /// Wheel encoders: predicts the pose estimate over dt (Localizer::on_odometry).
   void on_odometry(const WheelSpeeds& measured, double dt);
+  /// on_odometry for many agents at once, agents[i] with measured[i]: their filters' predictions in one SIMD
+  /// kernel (Localizer's array on_odometry), each agent ending as its own on_odometry leaves it, to the bit.
+  /// The spans have one size (else std::invalid_argument).
+  static void on_odometry(std::span<RobotAgent> agents, std::span<const WheelSpeeds> measured, double dt);
   /// UWB ranges, fused as ekf.update says (Localizer::on_ranges). Returns the status of their fix.
   UwbStatus on_ranges(std::span<const RangeMeasurement> ranges);
   /// A broadcast from this robot's parent. Returns false (and ignores it) when it is implausible.

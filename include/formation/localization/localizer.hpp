@@ -44,6 +44,10 @@ class Localizer {
 
   /// Wheel odometry: the body speeds (v [m/s], ω [rad/s]) held over dt [s]. Advances the clock by dt.
   void on_odometry(double v, double omega, double dt);
+  /// on_odometry for many localizers at once, localizers[i] with speeds[i] = (v, ω): the fix-mode filters'
+  /// predictions in one SIMD kernel (PoseEkf's array predict), each with the bits of its own on_odometry.
+  /// The localizers are distinct; the spans have one size (else std::invalid_argument).
+  static void on_odometry(std::span<Localizer* const> localizers, std::span<const Eigen::Vector2d> speeds, double dt);
 
   /// Ranges measured now. Fix mode: one fix, fused as a position. Ranges mode: until the first robust
   /// fix (the latest range of each anchor within ekf.fix_window) the ranges only gather; that fix is

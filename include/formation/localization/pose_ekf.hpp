@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 
+#include <span>
 #include <string>
 #include <vector>
 
@@ -86,7 +87,14 @@ class PoseEkf {
 
   /// Propagates with the odometry speeds (v [m/s], ω [rad/s]) over dt [s]: unicycle_arc_step for the
   /// mean, P ← F·P·Fᵀ + G·diag(σv², σω²)·Gᵀ for the covariance.
+  /// The mean's and the covariance's arithmetic is a SIMD kernel's (the array overload's) on one filter.
   EkfPredictStatus predict(double v, double omega, double dt);
+
+  /// predict() for many filters at once, filters[i] with speeds[i] = (v, ω) over dt: the same kernel over
+  /// lanes of filters, so each ends with the bits predict(v, ω, dt) gives it alone, on every instruction set
+  /// and for any split of the arrays. A filter whose input predict() would refuse is left unchanged. The
+  /// filters are distinct; the spans have one size (else std::invalid_argument).
+  static void predict(std::span<PoseEkf* const> filters, std::span<const Eigen::Vector2d> speeds, double dt);
 
   /// Fuses a position fix z [m] with covariance R [m²] (e.g. UwbFix::position and covariance), unless
   /// its squared Mahalanobis distance exceeds the gate. Joseph-form covariance update.
