@@ -36,7 +36,7 @@ endfunction()
 cmake_language(DEFER CALL formation_add_test_executables)
 
 formation_add_test(localization/test_uwb)
-formation_add_test(localization/test_pose_ekf)
+formation_add_test(localization/test_pose_ekf hwy::hwy)
 formation_add_test(core/test_proximity)
 formation_add_test(drive/test_motor)
 formation_add_test(planning/test_path)

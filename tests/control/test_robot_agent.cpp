@@ -16,6 +16,7 @@
 #include <numbers>
 #include <optional>
 #include <random>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -327,6 +328,49 @@ TEST(RobotAgent, FollowersOfOneParentShareItsMotionAndActAsOnTheirOwn) {
 // The simulator's way, act in two halves with the Kanayama law over several robots at once between them,
 // gives act's output to the bit: a leader and a follower, with a gap in the broadcasts that brakes the
 // follower (begin_act finishes the step) and a stretch before its first broadcast (no command to make).
+// The simulator's odometry over a chunk of agents (one EKF kernel for the fix-mode filters, a ranges-mode
+// filter on its own) leaves each agent as its own on_odometry does, to the bit, over more than one block.
+TEST(RobotAgent, OdometryOverManyAgentsIsEachAgentsOwnToTheBit) {
+  const Scenario s = short_scenario();
+  const Plan plan = plan_scenario(s);
+  const PlanReference reference(plan, 0);
+  AgentParams ranges = s.agent();
+  ranges.ekf.update = UwbUpdate::ranges;
+  constexpr std::size_t kAgents = 70;
+  std::mt19937_64 rng(41);
+  std::uniform_real_distribution<double> place(-20.0, 20.0), wheel(-1.2, 1.2);
+  std::vector<RobotAgent> alone, together;
+  for (std::size_t i = 0; i < kAgents; ++i) {
+    const Pose2 start{place(rng), place(rng), 0.1 * place(rng)};
+    for (std::vector<RobotAgent>* agents : {&alone, &together}) {
+      agents->emplace_back(i % 7 == 3 ? ranges : s.agent(), "r" + std::to_string(i), reference, start);
+    }
+  }
+  const auto bits = [](double value) { return std::bit_cast<std::uint64_t>(value); };
+  for (int k = 0; k < 30; ++k) {
+    std::vector<WheelSpeeds> measured;
+    for (std::size_t i = 0; i < kAgents; ++i) measured.push_back({wheel(rng), wheel(rng)});
+    for (std::size_t i = 0; i < kAgents; ++i) alone[i].on_odometry(measured[i], s.sim.dt);
+    RobotAgent::on_odometry(together, measured, s.sim.dt);
+    for (std::size_t i = 0; i < kAgents; ++i) {
+      const Pose2 a = alone[i].estimate(), b = together[i].estimate();
+      ASSERT_EQ(bits(a.x), bits(b.x)) << "agent " << i << ", step " << k;
+      ASSERT_EQ(bits(a.y), bits(b.y)) << "agent " << i << ", step " << k;
+      ASSERT_EQ(bits(a.heading), bits(b.heading)) << "agent " << i << ", step " << k;
+      ASSERT_TRUE(alone[i].estimate_covariance() == together[i].estimate_covariance()) << "agent " << i;
+      const NeighborState na = alone[i].neighbor_state(0.0), nb = together[i].neighbor_state(0.0);
+      ASSERT_EQ(bits(na.v), bits(nb.v)) << "agent " << i;
+      ASSERT_EQ(bits(na.omega), bits(nb.omega)) << "agent " << i;
+    }
+  }
+  try {
+    RobotAgent::on_odometry(together, std::vector<WheelSpeeds>(3), s.sim.dt);
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "RobotAgent::on_odometry: arrays of one size");
+  }
+}
+
 TEST(RobotAgent, ActInTwoHalvesWithTheLawOverManyRobotsIsActToTheBit) {
   const Scenario s = short_scenario();
   const Plan plan = plan_scenario(s);

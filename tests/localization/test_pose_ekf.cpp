@@ -1,10 +1,12 @@
 #include "formation/localization/pose_ekf.hpp"
 
 #include <gtest/gtest.h>
+#include <hwy/targets.h>
 
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <functional>
@@ -12,6 +14,8 @@
 #include <limits>
 #include <numbers>
 #include <random>
+#include <span>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -437,6 +441,114 @@ TEST(EkfValidate, DefaultsAreValidAndEveryErrorIsNamed) {
                            "-1 must be greater than 0");
   expect_parameter_message(with([](EkfParams& p) { p.gate = 0.0; }), "ekf.gate", "0 must be greater than 0");
   expect_parameter_message([] { PoseEkf ekf(EkfParams{.gate = -2.0}); }, "ekf.gate", "-2 must be greater than 0");
+}
+
+std::uint64_t bits(double value) { return std::bit_cast<std::uint64_t>(value); }
+
+// A filter anywhere, with a random covariance (A·Aᵀ plus a floor) and random noise, and its odometry: turn
+// rates on both sides of the arc's series switch, some speeds not finite (predict()'s invalid input).
+struct PredictCase {
+  PoseEkf filter;
+  Eigen::Vector2d speed;
+};
+
+std::vector<PredictCase> random_predict_cases(std::mt19937_64& rng, std::size_t count) {
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::vector<PredictCase> cases;
+  for (std::size_t i = 0; i < count; ++i) {
+    EkfParams params;
+    params.speed_noise_std = 0.2 * unit(rng);
+    params.yaw_rate_noise_std = 0.1 * unit(rng);
+    PoseEkf filter(params);
+    const Eigen::Matrix3d a = Eigen::Matrix3d::NullaryExpr([&] { return unit(rng) - 0.5; });
+    filter.initialize({200.0 * unit(rng) - 100.0, 200.0 * unit(rng) - 100.0, 2.0 * kPi * unit(rng) - kPi},
+                      a * a.transpose() + 1e-6 * Eigen::Matrix3d::Identity());
+    const double omega = (i % 3 == 0 ? 1e-3 : 10.0) * (2.0 * unit(rng) - 1.0);
+    Eigen::Vector2d speed(4.0 * unit(rng) - 2.0, omega);
+    if (i % 17 == 5) speed.x() = std::numeric_limits<double>::quiet_NaN();
+    if (i % 19 == 7) speed.y() = std::numeric_limits<double>::infinity();
+    cases.push_back({filter, speed});
+  }
+  return cases;
+}
+
+void expect_same_filter(const PoseEkf& actual, const PoseEkf& expected, const std::string& where) {
+  for (int r = 0; r < 3; ++r) {
+    ASSERT_EQ(bits(actual.pose()(r)), bits(expected.pose()(r))) << where << ", pose " << r;
+    for (int c = 0; c < 3; ++c) {
+      ASSERT_EQ(bits(actual.covariance()(r, c)), bits(expected.covariance()(r, c))) << where << ", P " << r << c;
+    }
+  }
+}
+
+// The simulator's way (PoseEkf::predict over a chunk's filters) is predict() filter by filter to the bit, on
+// every instruction set the kernel is compiled for (whatever its vector width), for a count that is no
+// multiple of any width and for any split of the arrays; refused inputs leave their filter as it was.
+TEST(PoseEkf, PredictionOverArraysGivesEachFiltersBitsOnEveryInstructionSet) {
+  constexpr std::size_t kCount = 151;  // more than one block of 64
+  constexpr double kStep = 0.05;
+  std::mt19937_64 rng(31);
+  const std::vector<PredictCase> cases = random_predict_cases(rng, kCount);
+  std::vector<PoseEkf> expected;
+  std::vector<Eigen::Vector2d> speeds;
+  for (const PredictCase& c : cases) {
+    expected.push_back(c.filter);
+    const EkfPredictStatus status = expected.back().predict(c.speed.x(), c.speed.y(), kStep);
+    EXPECT_EQ(status == EkfPredictStatus::ok, c.speed.allFinite());
+    speeds.push_back(c.speed);
+  }
+  const std::vector<int64_t> targets = hwy::SupportedAndGeneratedTargets();
+  ASSERT_GE(targets.size(), 2U) << "one instruction set only: nothing to compare";
+  for (const int64_t target : targets) {
+    hwy::SetSupportedTargetsForTest(target);
+    std::vector<PoseEkf> all, split, one;
+    for (const PredictCase& c : cases) {
+      all.push_back(c.filter);
+      split.push_back(c.filter);
+      one.push_back(c.filter);
+    }
+    std::vector<PoseEkf*> all_ptr, split_ptr;
+    for (std::size_t i = 0; i < kCount; ++i) {
+      all_ptr.push_back(&all[i]);
+      split_ptr.push_back(&split[i]);
+      static_cast<void>(one[i].predict(speeds[i].x(), speeds[i].y(), kStep));
+    }
+    PoseEkf::predict(all_ptr, speeds, kStep);
+    constexpr std::size_t kSplit = 70;
+    PoseEkf::predict(std::span(split_ptr).first(kSplit), std::span(speeds).first(kSplit), kStep);
+    PoseEkf::predict(std::span(split_ptr).subspan(kSplit), std::span(speeds).subspan(kSplit), kStep);
+    for (std::size_t i = 0; i < kCount; ++i) {
+      const std::string where = std::string(hwy::TargetName(target)) + ", filter " + std::to_string(i);
+      expect_same_filter(all[i], expected[i], where + " (all)");
+      expect_same_filter(split[i], expected[i], where + " (split)");
+      expect_same_filter(one[i], expected[i], where + " (one)");
+    }
+    // The arc step on its own is the same kernel: the same bits on every target.
+    for (std::size_t i = 0; i < kCount; ++i) {
+      if (!cases[i].speed.allFinite()) continue;
+      const ArcStep step = unicycle_arc_step(cases[i].filter.pose(), speeds[i].x(), speeds[i].y(), kStep);
+      for (int r = 0; r < 3; ++r) ASSERT_EQ(bits(step.pose(r)), bits(expected[i].pose()(r))) << hwy::TargetName(target);
+    }
+  }
+  hwy::SetSupportedTargetsForTest(0);
+}
+
+TEST(PoseEkf, PredictionOverArraysRefusesMismatchedArraysAndABadStep) {
+  PoseEkf filter;
+  filter.initialize({1.0, 2.0, 0.3});
+  PoseEkf* const filters[]{&filter};
+  const Eigen::Vector2d speeds[]{{1.0, 0.5}, {1.0, 0.5}};
+  try {
+    PoseEkf::predict(filters, speeds, 0.1);
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "PoseEkf::predict: arrays of one size");
+  }
+  const PoseEkf before = filter;
+  for (const double dt : {-0.1, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
+    PoseEkf::predict(filters, std::span(speeds).first(1), dt);
+    expect_same_filter(filter, before, "dt " + std::to_string(dt));
+  }
 }
 
 }  // namespace

@@ -171,8 +171,8 @@ TEST(WorldKernels, EveryInstructionSetGivesTheSameBits) {
   hwy::SetSupportedTargetsForTest(0);
 }
 
-// The same physics as the drive layer's scalar functions and core's unicycle_arc_step (libm's sin and cos):
-// the drive to the last bit, the pose within the kernels' sine and cosine's ulp over the run.
+// The same physics as the drive layer's scalar functions and core's unicycle_arc_step (the same arc lanes):
+// the drive and the pose to the last bit over the run.
 TEST(WorldKernels, TheScalarDriveAndArcGiveTheSameMotion) {
   test_support::for_seeded_trials(5, 5, [](std::mt19937_64& rng, int) {
     Scenario scenario;
@@ -203,9 +203,9 @@ TEST(WorldKernels, TheScalarDriveAndArcGiveTheSameMotion) {
       ASSERT_EQ(actual.v, v) << "step " << k;
       ASSERT_EQ(actual.omega, omega) << "step " << k;
       ASSERT_EQ(actual.driver.left.integral, body.driver.left.integral) << "step " << k;
-      ASSERT_NEAR(actual.pose.x, body.pose.x, 1e-11) << "step " << k;
-      ASSERT_NEAR(actual.pose.y, body.pose.y, 1e-11) << "step " << k;
-      ASSERT_NEAR(wrap_angle(actual.pose.heading - body.pose.heading), 0.0, 1e-12) << "step " << k;
+      ASSERT_EQ(actual.pose.x, body.pose.x) << "step " << k;
+      ASSERT_EQ(actual.pose.y, body.pose.y) << "step " << k;
+      ASSERT_EQ(actual.pose.heading, body.pose.heading) << "step " << k;
     }
   });
 }
