@@ -58,7 +58,9 @@ struct ArcStep {
 };
 
 /// Exact arc integration: the chord of length v·dt·sin(φ/2)/(φ/2), φ = ω·dt, points along θ + φ/2;
-/// the straight line is its φ → 0 limit, evaluated without cancellation.
+/// the straight line is its φ → 0 limit, evaluated without cancellation. The data-parallel kernels' arc step
+/// (docs/design.md, "The data-parallel core") on one robot, with their sine and cosine (within an ulp of libm's
+/// for |angle| ≤ 20 rad): the same bits on every instruction set as the World's bodies and PoseEkf's arrays.
 [[nodiscard]] ArcStep unicycle_arc_step(const Eigen::Vector3d& pose, double v, double omega, double dt);
 
 }  // namespace formation
