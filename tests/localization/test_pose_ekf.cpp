@@ -21,6 +21,7 @@
 
 #include "formation/core/angles.hpp"
 #include "formation/core/validation.hpp"
+#include "formation/localization/localizer.hpp"
 #include "formation/localization/uwb.hpp"
 #include "support/expect_parameter_error.hpp"
 
@@ -543,6 +544,14 @@ TEST(PoseEkf, PredictionOverArraysRefusesMismatchedArraysAndABadStep) {
     FAIL() << "expected std::invalid_argument";
   } catch (const std::invalid_argument& e) {
     EXPECT_STREQ(e.what(), "PoseEkf::predict: arrays of one size");
+  }
+  Localizer localizer(UwbParams{}, EkfParams{}, {1.0, 2.0, 0.3});
+  Localizer* const localizers[]{&localizer};
+  try {
+    Localizer::on_odometry(localizers, speeds, 0.1);
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "Localizer::on_odometry: arrays of one size");
   }
   const PoseEkf before = filter;
   for (const double dt : {-0.1, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
