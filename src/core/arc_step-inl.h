@@ -34,8 +34,8 @@ HWY_INLINE ArcChord<D> ArcChordLanes(D d, V<D> heading, V<D> v, V<D> omega, V<D>
   a.half_turn = hn::Mul(hn::Mul(hn::Set(d, 0.5), omega), dt);
   SinCos(d, a.half_turn, a.sin_u, a.cos_u);
   const V<D> series = hn::Sub(hn::Set(d, 1.0), hn::Div(hn::Mul(a.half_turn, a.half_turn), hn::Set(d, 6.0)));
-  a.sinc = hn::IfThenElse(hn::Lt(hn::Abs(a.half_turn), hn::Set(d, kSeriesHalfAngle)), series,
-                          hn::Div(a.sin_u, a.half_turn));
+  a.sinc =
+      hn::IfThenElse(hn::Lt(hn::Abs(a.half_turn), hn::Set(d, kSeriesHalfAngle)), series, hn::Div(a.sin_u, a.half_turn));
   SinCos(d, hn::Add(heading, a.half_turn), a.sin_mid, a.cos_mid);
   const V<D> chord = hn::Mul(hn::Mul(v, dt), a.sinc);
   a.dx = hn::Mul(chord, a.cos_mid);
