@@ -398,7 +398,8 @@ class ClosedLoop {
       if (advance) world_.advance_robots(begin, end);
       if (k > 0) {
         world_.odometry(begin, end, std::span(odometry_).subspan(begin, end - begin));
-        for (std::size_t i = begin; i < end; ++i) agents_[i].on_odometry(odometry_[i], dt);
+        RobotAgent::on_odometry(std::span(agents_).subspan(begin, end - begin),
+                                std::span(odometry_).subspan(begin, end - begin), dt);
       }
       if (ranging) {
         world_.ranges(begin, end, t, std::span(ranges_).subspan(begin, end - begin));
