@@ -1,9 +1,19 @@
 #include "formation/sim/simulator.hpp"
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <span>
+#include <thread>
+
+#ifdef __linux__
+#include <linux/futex.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+#endif
 
 #include "formation/core/proximity.hpp"
 #include "formation/control/reference_source.hpp"
@@ -20,31 +30,153 @@ namespace {
 // Below this many robots a step is too short to share between threads.
 constexpr std::size_t kParallelFrom = 64;
 
-// Calls work(i) for i in [0, count), on `team` threads when `parallel` (a serial loop otherwise: even a
-// one-thread parallel region costs a microsecond, as much as a small formation's step).
-template <class Work>
-void for_each_robot(std::size_t count, bool parallel, [[maybe_unused]] int team, Work work) {
-  if (!parallel) {
-    for (std::size_t i = 0; i < count; ++i) work(i);
-    return;
-  }
-  const auto size = static_cast<std::ptrdiff_t>(count);
-#pragma omp parallel for schedule(static) num_threads(team)
-  for (std::ptrdiff_t i = 0; i < size; ++i) work(static_cast<std::size_t>(i));
-}
-
 // The World's kernels step robots in ranges of this many: long enough for full vectors, short enough to
 // share between threads and to stay in cache; as many as kParallelFrom, so that a formation shared
 // between threads is also split into ranges.
 constexpr std::size_t kChunk = kParallelFrom;
 
-// Calls work(begin, end) for consecutive ranges of at most kChunk robots covering [0, count).
-template <class Work>
-void for_each_chunk(std::size_t count, bool parallel, int team, Work work) {
-  const std::size_t chunks = (count + kChunk - 1) / kChunk;
-  for_each_robot(chunks, parallel && chunks > 1, team,
-                 [&](std::size_t c) { work(c * kChunk, std::min(count, (c + 1) * kChunk)); });
+// How long a thread of a Team waiting for work, or for the others to finish theirs, checks at most before
+// it sleeps: longer than the serial stretches of a 1 000-robot step, short beside the scheduler's time slice.
+constexpr std::chrono::nanoseconds kSpinFor = std::chrono::microseconds(100);
+
+// A word threads sleep on until it changes: a futex on Linux, called directly, because std::atomic::wait
+// first yields the processor several times (libstdc++), and on a machine busy with other work each yield
+// can hand a whole time slice to another process. The wake's system call is made only when some thread
+// sleeps (both sides sequentially consistent: a waker sees the sleeper, or the sleeper the new value).
+class WaitWord {
+ public:
+  [[nodiscard]] int load() const noexcept { return word_.load(std::memory_order_acquire); }
+  void store(int value) noexcept { word_.store(value, std::memory_order_relaxed); }
+  // Changes the word (the writes before it visible to whoever reads the new value) and wakes its sleepers.
+  void add(int delta) noexcept {
+    word_.fetch_add(delta, std::memory_order_seq_cst);
+    if (sleepers_.load(std::memory_order_seq_cst) > 0) wake();
+  }
+  void sleep_while(int seen) noexcept {
+    sleepers_.fetch_add(1, std::memory_order_seq_cst);
+    while (word_.load(std::memory_order_seq_cst) == seen) {
+#ifdef __linux__
+      static_assert(sizeof(std::atomic<int>) == sizeof(int));
+      syscall(SYS_futex, reinterpret_cast<int*>(&word_), FUTEX_WAIT_PRIVATE, seen, nullptr, nullptr, 0);
+#else
+      word_.wait(seen, std::memory_order_seq_cst);
+#endif
+    }
+    sleepers_.fetch_sub(1, std::memory_order_relaxed);
+  }
+
+ private:
+  void wake() noexcept {
+#ifdef __linux__
+    syscall(SYS_futex, reinterpret_cast<int*>(&word_), FUTEX_WAKE_PRIVATE, std::numeric_limits<int>::max(), nullptr,
+            nullptr, 0);
+#else
+    word_.notify_all();
+#endif
+  }
+  std::atomic<int> word_{0};
+  std::atomic<int> sleepers_{0};
+};
+
+// Waits until `word` holds another value than `seen` and returns it: checking it for `spin`, then asleep.
+// `spin` adapts to the waits: doubled (up to kSpinFor) after one that ended while checking, halved after one
+// that had to sleep. On a quiet machine the team's waits within a step end while checking, without the
+// system calls of sleeping and waking; on a machine busy with other work, where the thread waited for is
+// often descheduled, a waiting thread soon sleeps at once, giving its core away rather than spinning.
+int await_change(WaitWord& word, int seen, std::chrono::nanoseconds& spin) {
+  int now = word.load();
+  if (now != seen) return now;
+  const auto start = std::chrono::steady_clock::now();
+  for (unsigned round = 1; (now = word.load()) == seen; ++round) {
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#endif
+    if (round % 64 == 0 && std::chrono::steady_clock::now() - start > spin) {
+      spin /= 2;
+      word.sleep_while(seen);
+      return word.load();
+    }
+  }
+  spin = std::min(kSpinFor, 2 * spin + std::chrono::microseconds(1));
+  return now;
 }
+
+// A fork-join team of threads for one run's steps: run(count, task) calls task(i) for every i in [0, count),
+// each once, on the team's threads and the caller's, thread m of n taking the m-th of n blocks of them first
+// (as OpenMP's static schedule), and returns when every task has. Its threads wait between runs as
+// await_change does, rather than as long as OpenMP's runtime spins by default (libgomp: about 300 000
+// rounds), which on a machine shared with other work made a two-thread step several times slower than one.
+class Team {
+ public:
+  explicit Team(int size) : blocks_(std::make_unique<Block[]>(static_cast<std::size_t>(std::max(1, size)))) {
+    for (int i = 1; i < size; ++i) workers_.emplace_back([this, i] { work(static_cast<std::size_t>(i)); });
+  }
+  Team(const Team&) = delete;
+  Team& operator=(const Team&) = delete;
+  ~Team() {
+    stop_ = true;
+    generation_.add(1);
+    for (std::thread& worker : workers_) worker.join();
+  }
+
+  template <class Task>
+  void run(std::size_t count, Task& task) {
+    if (workers_.empty() || count <= 1) {
+      for (std::size_t i = 0; i < count; ++i) task(i);
+      return;
+    }
+    call_ = [](void* context, std::size_t i) { (*static_cast<Task*>(context))(i); };
+    context_ = &task;
+    const std::size_t size = workers_.size() + 1;
+    for (std::size_t m = 0; m < size; ++m) {
+      blocks_[m].next.store(m * count / size, std::memory_order_relaxed);
+      blocks_[m].end = (m + 1) * count / size;
+    }
+    busy_.store(static_cast<int>(workers_.size()));
+    generation_.add(1);
+    take_tasks(0);
+    for (int busy = busy_.load(); busy != 0;) busy = await_change(busy_, busy, spin_);
+  }
+
+ private:
+  // Thread `member` (0 the caller) takes the tasks of its own block first, then what is left of the
+  // others' (a thread descheduled on a busy machine holds nobody up). A robot's range is then the same
+  // thread's task in every run of every step, so that its state stays in that core's caches: on the
+  // 10 000-robot grid, tasks taken by whichever thread was free took 1.4 times as long.
+  void take_tasks(std::size_t member) {
+    const std::size_t size = workers_.size() + 1;
+    for (std::size_t k = 0; k < size; ++k) {
+      Block& block = blocks_[(member + k) % size];
+      for (std::size_t i; (i = block.next.fetch_add(1, std::memory_order_relaxed)) < block.end;) call_(context_, i);
+    }
+  }
+
+  void work(std::size_t member) {
+    int seen = 0;
+    std::chrono::nanoseconds spin = kSpinFor;
+    for (;;) {
+      seen = await_change(generation_, seen, spin);
+      if (stop_) return;
+      take_tasks(member);
+      busy_.add(-1);
+    }
+  }
+
+  // A run's tasks, written before generation_ moves on and read after.
+  void (*call_)(void*, std::size_t){nullptr};
+  void* context_{nullptr};
+  // Each thread's share of a run's tasks, [its first, end), each on a cache line of its own.
+  struct alignas(64) Block {
+    std::atomic<std::size_t> next{0};  // its next task not taken
+    std::size_t end{0};
+  };
+  std::unique_ptr<Block[]> blocks_;
+  bool stop_{false};
+  WaitWord generation_;  // one more per run, the workers' signal to start
+  WaitWord busy_;        // the workers still taking tasks of this run
+  std::chrono::nanoseconds spin_{kSpinFor};  // the calling thread's, for await_change
+  std::vector<std::thread> workers_;
+};
 
 // The robots by depth in the tree of parents, each level in plan order: a level's robots act at the
 // same time, after their parents.
@@ -76,6 +208,20 @@ std::vector<std::string> robot_names(const Plan& plan) {
   std::vector<std::string> names;
   for (const RobotPlan& robot : plan.robots) names.push_back(robot.name);
   return names;
+}
+
+// The team that steps `robots` robots on `threads` threads (0: as many as OpenMP's runtime would use, every
+// core unless OMP_NUM_THREADS says otherwise; without OpenMP every core); none for one thread or a formation too small to share. More
+// threads than processors only wait for each other: the team is capped there.
+std::unique_ptr<Team> team_for(std::size_t robots, int threads) {
+#ifdef FORMATION_HAVE_OPENMP
+  const int size = threads > 0 ? std::min(threads, omp_get_num_procs()) : omp_get_max_threads();
+#else
+  const int processors = static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
+  const int size = threads > 0 ? std::min(threads, processors) : processors;
+#endif
+  if (robots < kParallelFrom || size <= 1) return nullptr;
+  return std::make_unique<Team>(size);
 }
 
 // One robot of the plan as its agent reads it, with the frames of every robot that has followers made
@@ -129,13 +275,7 @@ class ClosedLoop {
         parents_(plan.robots.size()),
         parent_motion_(plan.robots.size()),
         silent_from_(silent_from(scenario, plan)),
-        parallel_(plan.robots.size() >= kParallelFrom),
-#ifdef FORMATION_HAVE_OPENMP
-        // More threads than processors only wait for each other: the team is capped there.
-        team_(threads > 0 ? std::min(threads, omp_get_num_procs()) : omp_get_max_threads()),
-#else
-        team_(threads),
-#endif
+        team_(team_for(plan.robots.size(), threads)),
         frames_(plan),
         samples_(plan.robots.size()),
         fixes_(plan.robots.size()),
@@ -149,7 +289,10 @@ class ClosedLoop {
         tracked_commands_(plan.robots.size()),
         tracked_(plan.robots.size()),
         safety_(scenario.safety.enabled && plan.robots.size() > 1),
-        sensing_radius_(scenario.safety.sensing_radius) {
+        sensing_radius_(scenario.safety.sensing_radius),
+        dt_(scenario.sim.dt) {
+    for (const PushFault& push : scenario.faults.pushes) push_times_.push_back(push.time);
+    std::sort(push_times_.begin(), push_times_.end());
     if (safety_) {
       heard_.resize(plan.robots.size());
       where_.resize(plan.robots.size());
@@ -167,20 +310,26 @@ class ClosedLoop {
     }
   }
 
+  // A step is two parallel regions, whatever the team: the world advanced to it, its sensing and its
+  // planned references (one task per range of robots) with the observers' parts of the step before, and
+  // then the agents' acts, one region per level of the tree. What is left between them is serial: the
+  // observers' calls, the leader's act, the step's faults and the plan's leader sample.
   void run(RunObserver& observer, const std::function<void(double)>& progress) {
     const std::size_t progress_every = std::max<std::size_t>(1, times_.size() / 100);
+    if (!times_.empty()) advance_and_sense(0, 0, observer);
     for (std::size_t k = 0; k < times_.size(); ++k) {
       const double t = times_[k];
-      const bool ranging = k % period_ == 0;
-      sense(k, t, ranging, observer);
+      const bool ranging = ranging_at(k);
+      hand_measurements(k, t, ranging, observer);
       act(t, ranging);
       if (ranging && safety_) hear_neighbors(t);
-      observer.on_step(k, t, samples_);
+      const std::size_t parts = observer.step_parts(k, t, samples_);
       if (k + 1 < times_.size()) {
-        for_each_chunk(robots(), parallel_, team_,
-                       [&](std::size_t begin, std::size_t end) { world_.advance_robots(begin, end); });
-        world_.apply_faults(t);
+        advance_and_sense(k + 1, parts, observer);
+      } else {
+        for (std::size_t part = 0; part < parts; ++part) observer.on_step_part(part);
       }
+      observer.on_step(k, t, samples_);
       if (progress && k % progress_every == 0) progress(static_cast<double>(k) / static_cast<double>(times_.size()));
     }
     if (progress) progress(1.0);
@@ -188,27 +337,84 @@ class ClosedLoop {
 
  private:
   [[nodiscard]] std::size_t robots() const noexcept { return agents_.size(); }
+  [[nodiscard]] bool ranging_at(std::size_t k) const noexcept { return k % period_ == 0; }
 
-  // Step k's encoders (from the second step) and, on a ranging step, the UWB fixes, handed on.
-  void sense(std::size_t k, double t, bool ranging, RunObserver& observer) {
-    if (k > 0) {
-      const double dt = t - times_[k - 1];
-      for_each_chunk(robots(), parallel_, team_, [&](std::size_t begin, std::size_t end) {
+  // World::apply_faults(t)'s rule: a push not made yet is made at the first step whose t + sim.dt reaches it.
+  [[nodiscard]] bool push_due(double t) {
+    bool due = false;
+    while (next_push_ < push_times_.size() && push_times_[next_push_] <= t + dt_) {
+      due = true;
+      ++next_push_;
+    }
+    return due;
+  }
+
+  // Calls task(i) for i in [0, count): on the team, if any (each task writes only its own robots' or parts'
+  // state, so any order gives the same bits), a serial loop otherwise.
+  template <class Task>
+  void for_each_task(std::size_t count, Task task) {
+    if (!team_) {
+      for (std::size_t i = 0; i < count; ++i) task(i);
+      return;
+    }
+    team_->run(count, task);
+  }
+
+  // Calls work(begin, end) for consecutive ranges of at most kChunk robots covering [0, count), as tasks.
+  template <class Work>
+  void for_each_chunk(std::size_t count, Work work) {
+    for_each_task((count + kChunk - 1) / kChunk,
+                  [&](std::size_t c) { work(c * kChunk, std::min(count, (c + 1) * kChunk)); });
+  }
+
+  // The world advanced from step k − 1 to step k (from the second step), and step k's encoders, UWB fixes
+  // (on a ranging step) and planned references; with them the observers' `parts` of step k − 1. A step
+  // whose World::apply_faults pushes a robot advances every robot first, then pushes, then senses; the other
+  // steps' apply_faults only counts the step, which advancing does not read, so it comes first.
+  void advance_and_sense(std::size_t k, std::size_t parts, RunObserver& observer) {
+    const double t = times_[k];
+    const bool ranging = ranging_at(k);
+    bool advance = k > 0;
+    const std::size_t chunks = (robots() + kChunk - 1) / kChunk;
+    const auto range = [&](std::size_t c) { return std::pair(c * kChunk, std::min(robots(), (c + 1) * kChunk)); };
+    if (advance) {
+      const double before = times_[k - 1];
+      if (push_due(before)) {
+        for_each_task(chunks + parts, [&](std::size_t task) {
+          if (task >= chunks) return observer.on_step_part(task - chunks);
+          const auto [begin, end] = range(task);
+          world_.advance_robots(begin, end);
+        });
+        parts = 0;
+        advance = false;
+      }
+      world_.apply_faults(before);
+    }
+    sampler_.prepare(t);
+    const double dt = k > 0 ? t - times_[k - 1] : 0.0;
+    for_each_task(chunks + parts, [&](std::size_t task) {
+      if (task >= chunks) return observer.on_step_part(task - chunks);
+      const auto [begin, end] = range(task);
+      if (advance) world_.advance_robots(begin, end);
+      if (k > 0) {
         world_.odometry(begin, end, std::span(odometry_).subspan(begin, end - begin));
         RobotAgent::on_odometry(std::span(agents_).subspan(begin, end - begin),
                                 std::span(odometry_).subspan(begin, end - begin), dt);
-      });
-    }
-    if (ranging) {
-      for_each_chunk(robots(), parallel_, team_, [&](std::size_t begin, std::size_t end) {
+      }
+      if (ranging) {
         world_.ranges(begin, end, t, std::span(ranges_).subspan(begin, end - begin));
         for (std::size_t i = begin; i < end; ++i) {
           const UwbStatus status = agents_[i].on_ranges(ranges_[i]);
           const Pose2 truth = world_.motion(i).pose;
           fixes_[i] = {t, status, agents_[i].last_fix().position, {truth.x, truth.y}};
         }
-      });
-    }
+      }
+      sampler_.fill(begin, end);
+    });
+  }
+
+  // Step k's encoders (from the second step) and, on a ranging step, the UWB fixes, handed on.
+  void hand_measurements(std::size_t k, double t, bool ranging, RunObserver& observer) {
     const std::span<const RangeMeasurement> none;
     for (std::size_t i = 0; i < robots(); ++i) {
       observer.on_measurements(i, t, k > 0 ? std::optional(odometry_[i]) : std::nullopt,
@@ -227,11 +433,15 @@ class ClosedLoop {
   }
 
   void act(double t, bool ranging) {
-    const std::vector<ReferenceState>& planned = sampler_.at(t);
+    const std::vector<ReferenceState>& planned = sampler_.references();  // advance_and_sense's, at t
     if (ranging) frames_.update(t, sampler_);
     for (const std::vector<std::size_t>& level : levels_) {
-      for_each_chunk(level.size(), parallel_ && level.size() >= kParallelFrom, team_,
-                     [&](std::size_t begin, std::size_t end) { act_chunk(t, ranging, planned, level, begin, end); });
+      const auto work = [&](std::size_t begin, std::size_t end) { act_chunk(t, ranging, planned, level, begin, end); };
+      if (level.size() >= kParallelFrom) {
+        for_each_chunk(level.size(), work);
+      } else {
+        work(0, level.size());
+      }
     }
   }
 
@@ -287,9 +497,11 @@ class ClosedLoop {
   // Every robot's broadcast for the safety filters, heard by the robots within safety.sensing_radius of
   // it (the nearest kMaxSafetyNeighbors), as the parents' states are: at the UWB rate.
   void hear_neighbors(double t) {
-    for_each_robot(robots(), parallel_, team_, [&](std::size_t i) {
-      heard_[i] = agents_[i].neighbor_state(t);
-      where_[i] = {heard_[i].pose.x, heard_[i].pose.y};
+    for_each_chunk(robots(), [&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) {
+        heard_[i] = agents_[i].neighbor_state(t);
+        where_[i] = {heard_[i].pose.x, heard_[i].pose.y};
+      }
     });
     hearing_.within(where_, sensing_radius_, pairs_);
     for (std::vector<HeardFrom>& near : nearby_) near.clear();
@@ -298,10 +510,12 @@ class ClosedLoop {
       if (t < silent_from_[pair.b]) nearby_[pair.a].push_back({pair.b, pair.distance});
       if (t < silent_from_[pair.a]) nearby_[pair.b].push_back({pair.a, pair.distance});
     }
-    for_each_robot(robots(), parallel_, team_, [&](std::size_t i) {
-      std::vector<HeardFrom>& near = nearby_[i];
-      keep_nearest(near, sensing_radius_);
-      for (const HeardFrom& heard : near) agents_[i].on_neighbor_state(heard.id, heard_[heard.id]);
+    for_each_chunk(robots(), [&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) {
+        std::vector<HeardFrom>& near = nearby_[i];
+        keep_nearest(near, sensing_radius_);
+        for (const HeardFrom& heard : near) agents_[i].on_neighbor_state(heard.id, heard_[heard.id]);
+      }
     });
   }
 
@@ -315,8 +529,7 @@ class ClosedLoop {
   std::vector<std::optional<std::size_t>> parents_;
   std::vector<std::optional<RobotAgent::ParentMotion>> parent_motion_;  // by parent, for its followers' act
   std::vector<double> silent_from_;  // s: when each robot's radio stops sending
-  bool parallel_;
-  int team_;
+  std::unique_ptr<Team> team_;  // none: one thread
   SharedFrames frames_;
   std::vector<SharedReference> references_;
   std::vector<RobotAgent> agents_;
@@ -339,6 +552,9 @@ class ClosedLoop {
   NeighborPairs hearing_{0.5};  // m of slack: the Verlet list is rebuilt when a robot has moved 0.25 m
   std::vector<PointPair> pairs_;
   std::vector<std::vector<HeardFrom>> nearby_;
+  double dt_;                       // s: sim.dt, as World::apply_faults reads it
+  std::vector<double> push_times_;  // s: faults.pushes' times, in order
+  std::size_t next_push_{0};        // the first not made yet
 };
 
 }  // namespace
