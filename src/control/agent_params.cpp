@@ -1,5 +1,7 @@
 #include "formation/control/agent_params.hpp"
 
+#include <cmath>
+
 #include "formation/core/validation.hpp"
 #include "formation/localization/localizer.hpp"
 
@@ -18,6 +20,9 @@ const std::vector<Key<ControlParams>>& ControlParams::keys() {
     append_keys(k, "", TrackingGains::keys(), &P::gains);
     k.push_back(real_key<P>("leader_timeout", "s", "without a leader state for this long, a follower brakes to a stop",
                             positive(1e-5, 1e6), &P::parent_timeout));
+    k.push_back(optional_key<P>("broadcast_rate", "Hz",
+                                "a leader's state to its followers (null: every control step, 1/sim.dt)",
+                                positive(1e-3, 1e6, "a whole number of sim.dt per broadcast"), &P::broadcast_rate));
     k.push_back(real_key<P>("max_decel", "m/s^2", "braking when the leader is lost", kAccel, &P::max_decel));
     k.push_back(real_key<P>("open_loop_min_chord", "m",
                             "open_loop: differentiate desired positions over chords at least this long",
@@ -43,6 +48,16 @@ void AgentParams::validate() const {
   safety.validate();
   require_positive("radius", radius);
   validate_localization(uwb, ekf);
+}
+
+std::size_t broadcast_period(std::optional<double> rate, double dt) noexcept {
+  if (!rate) return 1;
+  const double steps = std::round(1.0 / (*rate * dt));
+  return steps >= 1.0 ? static_cast<std::size_t>(steps) : 1;
+}
+
+double AgentParams::broadcast_interval() const noexcept {
+  return static_cast<double>(broadcast_period(control.broadcast_rate, dt)) * dt;
 }
 
 }  // namespace formation

@@ -30,7 +30,8 @@ RobotAgent::RobotAgent(const AgentParams& params, std::string name, const Refere
       last_reference_(reference.reference(0.0)),
       steered_(initial_pose) {
   if (parent_offset_ && params_.control.mode == ControlMode::open_loop) {
-    open_loop_.emplace(parent_offset_->initial(), params_.control.open_loop_min_chord, params_.uwb.rate);
+    open_loop_.emplace(parent_offset_->initial(), params_.control.open_loop_min_chord,
+                       1.0 / params_.broadcast_interval());
   }
 }
 

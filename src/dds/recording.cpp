@@ -130,6 +130,8 @@ RecordEstimate Recorder::estimate(const Scenario& scenario, std::size_t robot_co
   const std::uint64_t steps = step_count(scenario, run_end);
   const std::uint64_t period = ranging_period(scenario);
   const std::uint64_t ranging = (steps + period - 1) / period;
+  const std::uint64_t every = broadcast_period(scenario);
+  const std::uint64_t broadcasts = (steps + every - 1) / every;
   const std::uint64_t robots = robot_count;
   const std::uint64_t tags = scenario.uwb.body_tags().size();
   const std::string name(kMaxRobotNameLength, 'r');
@@ -141,8 +143,8 @@ RecordEstimate Recorder::estimate(const Scenario& scenario, std::size_t robot_co
   const std::uint64_t per_step_robot = size_of(make_joint_state(0.0, {}, 1.0, joints)) + size_of(make_twist({})) +
                                        size_of(make_odometry(0.0, name, {}, Eigen::Matrix3d::Zero(), {}, {}, odom)) +
                                        size_of(make_status(0.0, {})) + size_of(pose_stamped({}));
-  const std::uint64_t per_ranging_robot =
-      tags * size_of(make_uwb_ranges(0.0, name, ranges, uwb, tags - 1)) + size_of(make_frame_broadcast({}));
+  const std::uint64_t per_ranging_robot = tags * size_of(make_uwb_ranges(0.0, name, ranges, uwb, tags - 1));
+  const std::uint64_t per_broadcast_robot = size_of(make_frame_broadcast({}));
   std::vector<PoseStampedMsg> poses(path_steps(steps).size(), pose_stamped({}));
   PathMsg reference{};
   reference.header = map_header(0.0);
@@ -152,9 +154,9 @@ RecordEstimate Recorder::estimate(const Scenario& scenario, std::size_t robot_co
 
   constexpr std::uint64_t kRecord = 9 + 22;  // a message record's opcode, length and fields
   RecordEstimate estimate;
-  estimate.messages = steps * (1 + robots * 5) + ranging * robots * (1 + tags) + robots;
+  estimate.messages = steps * (1 + robots * 5) + ranging * robots * tags + broadcasts * robots + robots;
   estimate.bytes = estimate.messages * kRecord + steps * size_of(make_clock(0.0)) + steps * robots * per_step_robot +
-                   ranging * robots * per_ranging_robot + robots * path;
+                   ranging * robots * per_ranging_robot + broadcasts * robots * per_broadcast_robot + robots * path;
   return estimate;
 }
 
@@ -245,6 +247,7 @@ RunRecorder::RunRecorder(Recorder& recorder, const Scenario& scenario, const Pla
     : recorder_(recorder),
       scenario_(scenario),
       period_(ranging_period(scenario)),
+      broadcast_period_(broadcast_period(scenario)),
       joints_(plan.robots.size()),
       uwb_(plan.robots.size()),
       odom_(plan.robots.size()),
@@ -290,7 +293,7 @@ void RunRecorder::on_step(std::size_t k, double t, const std::vector<RobotSample
   static_cast<void>(recorder_.write_clock(t));
   for (std::size_t i = 0; i < robots.size(); ++i) {
     const RobotSample& step = robots[i];
-    if (ranging) {
+    if (broadcasts_at(k, broadcast_period_)) {
       const FrameBroadcast state{t, step.estimate, step.reference.v, step.reference.omega, step.reference.accel, 0.0};
       static_cast<void>(recorder_.write(i, RecordedTopic::frame_broadcast, t, make_frame_broadcast(state)));
     }

@@ -84,6 +84,7 @@ class RobotNode {
         log_(log),
         times_(sample_times(run_duration(scenario, plan), scenario.sim.dt), scenario.sim.dt),
         period_(ranging_period(scenario)),
+        broadcast_period_(broadcast_period(scenario)),
         tags_(scenario.uwb.body_tags().size()),
         host_(host),
         participant_(participant),
@@ -232,7 +233,7 @@ class RobotNode {
         joint_buffer_.empty())
       return false;
     const std::size_t step = joint_buffer_.rbegin()->first;
-    return !answered(step) && ranging(step) && inputs_but_parent_complete(step) && !have_parent_state(step);
+    return !answered(step) && broadcasting(step) && inputs_but_parent_complete(step) && !have_parent_state(step);
   }
 
   /// Sends every held-back write, in the order the robots answered.
@@ -457,6 +458,8 @@ class RobotNode {
   }
 
   [[nodiscard]] bool ranging(std::size_t step) const noexcept { return step % period_ == 0; }
+  /// A step at which the parent broadcasts (broadcasts_at, as in the simulator).
+  [[nodiscard]] bool broadcasting(std::size_t step) const noexcept { return broadcasts_at(step, broadcast_period_); }
 
   /// Every tag's ranges of the step are buffered.
   [[nodiscard]] bool have_all_ranges(std::size_t step) const {
@@ -488,12 +491,13 @@ class RobotNode {
     return missing;
   }
 
-  /// Lock step: a ranging step needs its ranges and the parent's state, the step after one every robot's
-  /// state of it (the simulator's robots hear each other between those two steps). Real time needs none.
+  /// Lock step: a ranging step needs its ranges, a broadcast step the parent's state, the step after a
+  /// ranging step every robot's state of it (the simulator's robots hear each other between those two
+  /// steps). Real time needs none.
   [[nodiscard]] bool inputs_complete(std::size_t step) const {
     if (real_time()) return true;
     return inputs_but_parent_complete(step) &&
-           (!ranging(step) || !parent_in_ || !wait_for_parent_ || have_parent_state(step));
+           (!broadcasting(step) || !parent_in_ || !wait_for_parent_ || have_parent_state(step));
   }
 
   /// Lock step: inputs_complete but for the parent's state.
@@ -523,14 +527,14 @@ class RobotNode {
       info("no state from " + names + " for t = " + format_time(times_.at(step - 1)) + " s within " +
            format_time(options_.reply_timeout) + " s: going on without waiting for it until it is heard again");
     }
-    if (!ranging(step) || real_time() || answered(step)) return;
+    if (real_time() || answered(step)) return;
     const double t = times_.at(step);
-    if (!have_all_ranges(step) &&
+    if (ranging(step) && !have_all_ranges(step) &&
         !wait_for([&] { return answered(step) || have_all_ranges(step); }, options_.reply_timeout)) {
       info("no UWB ranges" + std::string(uwb_buffer_.contains(step) ? " of every tag" : "") +
            " for t = " + format_time(t) + " s within " + format_time(options_.reply_timeout) + " s");
     }
-    if (!parent_in_ || !wait_for_parent_ || answered(step) || have_parent_state(step)) return;
+    if (!broadcasting(step) || !parent_in_ || !wait_for_parent_ || answered(step) || have_parent_state(step)) return;
     const double timeout = options_.reply_timeout * static_cast<double>(std::max<std::size_t>(1, depth_));
     if (!wait_for([&] { return answered(step) || have_parent_state(step); }, timeout)) {
       info("no state from " + parent_ + " for t = " + format_time(t) + " s within " + format_time(timeout) +
@@ -585,12 +589,12 @@ class RobotNode {
   /// odometry, status), in that order; the status last, as the world waits for it.
   void write_after_command(std::size_t step, double t, const AgentOutput& output, const WheelSpeeds& wheels,
                            bool answer) {
-    // Once per ranging period, at its first step this node acts on: in lock step the ranging step itself;
-    // in real time the next one when that step's encoders were lost, so that a lost message does not also
-    // silence this robot's broadcast for a period.
-    if (!last_broadcast_period_ || step / period_ != *last_broadcast_period_) {
+    // Once per broadcast period, at its first step this node acts on: in lock step the broadcast step
+    // itself; in real time the next one when that step's encoders were lost, so that a lost message does
+    // not also silence this robot's broadcast for a period.
+    if (!last_broadcast_period_ || step / broadcast_period_ != *last_broadcast_period_) {
       static_cast<void>(state_out_.write(make_frame_broadcast(agent_->broadcast(t))));
-      last_broadcast_period_ = step / period_;
+      last_broadcast_period_ = step / broadcast_period_;
     }
     if (ranging(step) && neighbor_out_) {
       own_state_ = {step, agent_->neighbor_state(t)};
@@ -780,6 +784,7 @@ class RobotNode {
   std::ostream& log_;
   StepTimes times_;
   std::size_t period_;
+  std::size_t broadcast_period_;  ///< control steps from one of the parent's broadcasts to the next
   std::size_t tags_;  ///< UWB tags on the body (uwb.tags): one UwbRanges each per ranging step
 
   Host& host_;
@@ -827,7 +832,7 @@ class RobotNode {
   std::optional<std::size_t> last_step_;
   std::optional<std::size_t> prepared_;          ///< the step prepare_step has done, waiting for its parent's state
   std::optional<std::size_t> last_ranges_step_;  ///< real time: the step of the last ranges fused
-  std::optional<std::size_t> last_broadcast_period_;  ///< the ranging period (step / period) last broadcast in
+  std::optional<std::size_t> last_broadcast_period_;  ///< the broadcast period (step / broadcast_period_) last broadcast in
   bool ready_at_start_{false};                        ///< said READY before the run's first step arrived
   std::optional<double> last_step_time_;
   std::optional<std::pair<std::size_t, Clock::time_point>> newest_arrival_;  ///< the newest step's encoders, taken at

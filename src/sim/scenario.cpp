@@ -141,6 +141,23 @@ void Scenario::validate() const {
                                          " Hz is more than one fix per control step: at most 1/sim.dt = " +
                                          format_value(1.0 / sim.dt) + " Hz");
   }
+  // A parent's broadcasts fall on control steps, a whole number of them apart, so that they do not drift.
+  if (control.broadcast_rate) {
+    const double rate = *control.broadcast_rate;
+    const double steps = 1.0 / (rate * sim.dt);
+    if (steps < 1.0 - 1e-9) {
+      throw ParameterError("control.broadcast_rate", format_value(rate) +
+                                                         " Hz is more than one broadcast per control step: at most "
+                                                         "1/sim.dt = " + format_value(1.0 / sim.dt) + " Hz");
+    }
+    if (std::abs(steps - std::round(steps)) > 1e-6 * steps) {
+      throw ParameterError("control.broadcast_rate",
+                           format_value(rate) + " Hz is not a whole number of control steps per broadcast (1/(rate " +
+                               "x sim.dt) = " + format_value(steps) + "): 1/sim.dt divided by a whole number, e.g. " +
+                               format_value(1.0 / sim.dt) + ", " + format_value(0.5 / sim.dt) + " or " +
+                               format_value(0.1 / sim.dt) + " Hz");
+    }
+  }
   for (std::size_t i = 0; i < faults.anchor_failures.size(); ++i) {
     if (faults.anchor_failures[i].anchor >= uwb.anchors.size()) {
       throw ParameterError("faults.anchor_failures[" + std::to_string(i) + "].anchor",
@@ -249,6 +266,10 @@ double run_duration(const Scenario& scenario, const Plan& plan) {
 
 double run_duration_before_planning(const Scenario& scenario) {
   return whole_steps(scenario, scenario.sim.duration ? 0.0 : unscaled_duration(scenario.planning()));
+}
+
+std::size_t broadcast_period(const Scenario& scenario) {
+  return broadcast_period(scenario.control.broadcast_rate, scenario.sim.dt);
 }
 
 std::size_t ranging_period(const Scenario& scenario) {

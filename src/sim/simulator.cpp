@@ -79,7 +79,7 @@ std::vector<std::string> robot_names(const Plan& plan) {
 }
 
 // One robot of the plan as its agent reads it, with the frames of every robot that has followers made
-// once per ranging step for all of them: asked robot by robot, a deep chain's frames would each be made
+// once per broadcast step for all of them: asked robot by robot, a deep chain's frames would each be made
 // again from the leader down. A tree's are those the step's planned references were made from (`sampler`
 // at t), read into one array, rather than made a second time (parent_frames_at).
 class SharedFrames {
@@ -124,6 +124,7 @@ class ClosedLoop {
         world_(scenario, names_, starts_),
         times_(run_duration(scenario, plan), scenario.sim.dt),
         period_(ranging_period(scenario)),
+        broadcast_period_(broadcast_period(scenario)),
         levels_(levels_of(plan)),
         children_(plan.robots.size()),
         parents_(plan.robots.size()),
@@ -173,7 +174,7 @@ class ClosedLoop {
       const double t = times_[k];
       const bool ranging = k % period_ == 0;
       sense(k, t, ranging, observer);
-      act(t, ranging);
+      act(t, broadcasts_at(k, broadcast_period_));
       if (ranging && safety_) hear_neighbors(t);
       observer.on_step(k, t, samples_);
       if (k + 1 < times_.size()) {
@@ -225,18 +226,18 @@ class ClosedLoop {
     return motion ? &*motion : nullptr;
   }
 
-  void act(double t, bool ranging) {
+  void act(double t, bool broadcasting) {
     const std::vector<ReferenceState>& planned = sampler_.at(t);
-    if (ranging) frames_.update(t, sampler_);
+    if (broadcasting) frames_.update(t, sampler_);
     for (const std::vector<std::size_t>& level : levels_) {
       for_each_chunk(level.size(), parallel_ && level.size() >= kParallelFrom, team_,
-                     [&](std::size_t begin, std::size_t end) { act_chunk(t, ranging, planned, level, begin, end); });
+                     [&](std::size_t begin, std::size_t end) { act_chunk(t, broadcasting, planned, level, begin, end); });
     }
   }
 
   // Robots level[begin, end) act: each its reference, then the Kanayama law for all of them at once (one
   // SIMD kernel, the same bits as robot by robot), then each the rest of its step.
-  void act_chunk(double t, bool ranging, const std::vector<ReferenceState>& planned,
+  void act_chunk(double t, bool broadcasting, const std::vector<ReferenceState>& planned,
                  const std::vector<std::size_t>& level, std::size_t begin, std::size_t end) {
     // The chunk's slice of the working arrays (a robot's entries are its own: chunks may run at once).
     const std::span<RobotAgent::Step> steps = std::span(steps_).subspan(begin, end - begin);
@@ -260,7 +261,7 @@ class ClosedLoop {
       const AgentOutput output = agents_[i].finish_act(t, steps[j - begin]);
       world_.set_command(i, output.command);
       if (!children_[i].empty()) {
-        if (ranging && t < silent_from_[i]) {
+        if (broadcasting && t < silent_from_[i]) {
           // After finish_act(t), as RobotAgent::broadcast requires: a follower hands on the reference it tracked.
           const FrameBroadcast state = agents_[i].broadcast(t);
           for (const std::size_t child : children_[i]) static_cast<void>(agents_[child].on_parent_state(state));
@@ -284,7 +285,7 @@ class ClosedLoop {
   }
 
   // Every robot's broadcast for the safety filters, heard by the robots within safety.sensing_radius of
-  // it (the nearest kMaxSafetyNeighbors), as the parents' states are: at the UWB rate.
+  // it (the nearest kMaxSafetyNeighbors), at the UWB rate.
   void hear_neighbors(double t) {
     for_each_robot(robots(), parallel_, team_, [&](std::size_t i) {
       heard_[i] = agents_[i].neighbor_state(t);
@@ -309,6 +310,7 @@ class ClosedLoop {
   World world_;
   TimeGrid times_;
   std::size_t period_;
+  std::size_t broadcast_period_;  // control steps from one of a parent's broadcasts to the next
   std::vector<std::vector<std::size_t>> levels_;
   std::vector<std::vector<std::size_t>> children_;
   std::vector<std::optional<std::size_t>> parents_;

@@ -2,7 +2,9 @@
 // What the software on one robot is configured with: its control law and gains, the limits of its
 // wheels, its control step, its UWB anchors and its pose filter. Nothing of the scenario file or the plan.
 
+#include <cstddef>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -32,12 +34,15 @@ struct ControlParams {
   TrackingLaw law{TrackingLaw::kanayama};  ///< closed_loop's law; open_loop has none
   TrackingGains gains;
   double parent_timeout{0.5};  ///< s without a parent's state before a follower brakes to a stop
+  /// Hz at which a parent broadcasts its state to its followers; none: every control step (1/dt). A
+  /// whole number of control steps per broadcast (Scenario::validate).
+  std::optional<double> broadcast_rate;
   double max_decel{0.5};       ///< m/s², braking when the parent is lost
   /// m; open_loop followers differentiate their desired positions over chords at least this long
   double open_loop_min_chord{0.5};
   PursuitParams pursuit;  ///< the pursuit laws' parameters (control.pursuit.*)
 
-  /// mode, law, the gains' keys (k_x, k_y, k_theta), leader_timeout, max_decel, open_loop_min_chord,
+  /// mode, law, the gains' keys (k_x, k_y, k_theta), leader_timeout, broadcast_rate, max_decel, open_loop_min_chord,
   /// pursuit.*.
   static const std::vector<Key<ControlParams>>& keys();
   void validate(const std::string& prefix = "control") const;
@@ -57,6 +62,16 @@ struct AgentParams {
 
   /// Throws ParameterError naming the key ("control.k_x", "uwb.rate", "ekf.gate", "wheel_base").
   void validate() const;
+  /// s between a parent's broadcasts: a whole number of control steps (broadcast_period).
+  [[nodiscard]] double broadcast_interval() const noexcept;
 };
+
+/// Control steps of `dt` s from one of a parent's broadcasts to the next at `rate` Hz (none: 1, every
+/// step), rounded to a whole number (Scenario::validate refuses a rate that is not one) and at least 1.
+[[nodiscard]] std::size_t broadcast_period(std::optional<double> rate, double dt) noexcept;
+
+/// Whether a parent broadcasts at step `step` (0, 1, ...) of a run: every `period`-th step from the first,
+/// in the simulator and in the DDS nodes alike.
+[[nodiscard]] constexpr bool broadcasts_at(std::size_t step, std::size_t period) noexcept { return step % period == 0; }
 
 }  // namespace formation

@@ -169,7 +169,7 @@ class RobotAgent {
   std::vector<LinearConstraint> statics_;      ///< and their constraints
   HoldClock hold_;                             ///< how long the filter has held it from its reference
   /// s: how long a parent's broadcast is extrapolated with its own motion (1.5 broadcast periods).
-  [[nodiscard]] double parent_horizon() const noexcept { return 1.5 / params_.uwb.rate; }
+  [[nodiscard]] double parent_horizon() const noexcept { return 1.5 * params_.broadcast_interval(); }
   // keep_clear's bookkeeping between steps: at most the oldest neighbour's broadcast time (s), exact after each
   // forgetting; and while the robot's controlled point, its velocity and its σ stay this close to own and
   // position_std, until `until` and no neighbour is heard, its command needs no filter (keeps_clear_of with a

@@ -139,6 +139,7 @@ class RunRecorder final : public RunObserver {
   Recorder& recorder_;
   const Scenario& scenario_;
   std::size_t period_;
+  std::size_t broadcast_period_;  ///< steps between the robots' leader_state messages (broadcast_period)
   std::vector<std::string> names_;
   std::vector<JointStateBuffer> joints_;
   std::vector<UwbRangesBuffer> uwb_;

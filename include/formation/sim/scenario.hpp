@@ -143,4 +143,7 @@ void require_runnable(const Scenario& scenario, const Plan& plan, double max_sam
 /// The UWB rate as a whole number of control steps, so that ranging times do not drift.
 [[nodiscard]] std::size_t ranging_period(const Scenario& scenario);
 
+/// control.broadcast_rate as a whole number of control steps (broadcast_period of the rate and sim.dt).
+[[nodiscard]] std::size_t broadcast_period(const Scenario& scenario);
+
 }  // namespace formation
