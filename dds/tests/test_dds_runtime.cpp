@@ -344,6 +344,28 @@ TEST(DdsRuntime, ATreeOfFollowersRunsInTheNodesAsInTheSimulator) {
   expect_every_step_as_the_run(dir, {"leader", "second", "third"});
 }
 
+/// A parent's broadcasts at a rate of their own (control.broadcast_rate 25 Hz: every 4th step, while the
+/// UWB fixes come every 10th): the nodes broadcast and wait on the simulator's steps (broadcasts_at), so
+/// the launch computes what `formation run` computes.
+TEST(DdsRuntime, ABroadcastRateOfItsOwnRunsInTheNodesAsInTheSimulator) {
+  const Scratch dir_scratch("broadcast-rate");
+  const std::filesystem::path& dir = dir_scratch.path();
+  {
+    std::ifstream in(kShortScenario);
+    std::ofstream out(dir / "rate.yaml");
+    out << in.rdbuf() << "control:\n  broadcast_rate: 25\n";
+  }
+  Processes processes(test_domain(21));
+  ASSERT_NO_FATAL_FAILURE(run_and_launch(processes, dir, (dir / "rate.yaml").string()));
+  const nlohmann::json single = read_json(dir / "run" / "summary.json");
+  const nlohmann::json distributed = read_json(dir / "launch" / "summary.json");
+  std::cout << "broadcasts at 25 Hz, formation distance error RMS: formation run " << single.at("formation_rms_error_m")
+            << " m, four processes " << distributed.at("formation_rms_error_m") << " m\n";
+  EXPECT_NEAR(distributed.at("formation_rms_error_m").get<double>(), single.at("formation_rms_error_m").get<double>(),
+              1e-6);
+  expect_every_step_as_the_run(dir, {"leader", "left", "right"});
+}
+
 /// A follower pushed past its neighbour in a tight triangle, whose way back goes through it (the case of
 /// tests/sim/test_safety_runs): the nodes hear each other on /<robot>/neighbor_state, so their filters keep
 /// the robots apart as the single process's do, with the same safety figures.
@@ -654,6 +676,56 @@ TEST(DdsRuntime, FollowerWithoutItsLeadersStatesBrakesAndRejoins) {
   EXPECT_NE(processes.output("left").find("rejoining the formation"), std::string::npos);
   EXPECT_NE(processes.output("left").find("rode out"), std::string::npos);
   EXPECT_EQ(processes.output("right").find("braking to a stop"), std::string::npos);
+}
+
+/// Gilbert–Elliott bursts of 30 % on the leader's states only (spells of 4 samples on average): sent every
+/// control step (the default control.broadcast_rate), a spell is a gap of 0.04 s on average, which the
+/// followers ride out on their extrapolation without braking; the same link at 10 Hz makes spells of
+/// 0.4 s, and those longer than leader_timeout brake them. Lock step, so that the samples lost are the
+/// same in every run.
+TEST(DdsRuntime, FollowersAtTheControlRateRideOutBurstsOfTheirLeadersStates) {
+  const Scratch dir_scratch("bursts-rate");
+  const std::filesystem::path& dir = dir_scratch.path();
+  const std::string every_step = short_scenario_of(dir, 20.0);
+  const std::filesystem::path ten_hz = dir / "ten_hz.yaml";
+  {
+    std::ifstream in(every_step);
+    std::ofstream out(ten_hz);
+    out << in.rdbuf() << "control:\n  broadcast_rate: 10\n";
+  }
+  Processes processes(test_domain(22));
+  const std::string link = "topic=leader/leader_state,p_good_bad=0.107143,p_bad_good=0.25,loss_bad=1,seed=26";
+  const auto launch = [&](const std::string& name, const std::string& scenario) {
+    processes.start(name, {kFormation, "launch", scenario, "--out", (dir / name).string(), "--no-report", "--domain",
+                           std::to_string(processes.domain()), "--reply-timeout", "0.02", "--link", link});
+    const auto launched = processes.wait(name, 600.0);
+    ASSERT_TRUE(launched.has_value()) << name << " did not finish";
+    ASSERT_TRUE(launched->success()) << launched->describe();
+  };
+  const auto braked = [&](const std::string& name, const char* robot) {
+    std::size_t steps = 0;
+    for (const auto& row : Trace::read(dir / name / "robots.csv").of(robot)) steps += row.at("status") == "leader_lost";
+    return steps;
+  };
+  const auto log_of = [&](const std::string& name, const char* robot) {
+    std::ifstream log(dir / name / "logs" / (std::string(robot) + ".log"));
+    std::stringstream text;
+    text << log.rdbuf();
+    return text.str();
+  };
+  ASSERT_NO_FATAL_FAILURE(launch("every-step", every_step));
+  for (const char* robot : {"left", "right"}) {
+    EXPECT_EQ(braked("every-step", robot), 0U) << robot;
+    const std::string log = log_of("every-step", robot);
+    EXPECT_NE(log.find("emulated link: samples lost rt/leader/leader_state"), std::string::npos) << robot << log;
+    EXPECT_NE(log.find("rode out"), std::string::npos) << robot << log;
+    EXPECT_EQ(log.find("braking to a stop"), std::string::npos) << robot << log;
+  }
+  ASSERT_NO_FATAL_FAILURE(launch("ten-hz", ten_hz.string()));
+  const std::size_t at_ten_hz = braked("ten-hz", "left") + braked("ten-hz", "right");
+  std::cout << "30 % bursts of the leader's states: braking steps 0 at the control rate, " << at_ten_hz
+            << " at 10 Hz\n";
+  EXPECT_GT(at_ten_hz, 0U);
 }
 
 TEST(DdsRuntime, FloodOfMalformedMessagesIsDroppedAndCounted) {

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <iostream>
 #include <limits>
 #include <numbers>
 #include <optional>
@@ -274,7 +275,8 @@ TEST(FollowerReference, WithItsParentsHeadingVectorGivenIsTheSameToTheBit) {
 }
 
 TEST(RobotAgent, FollowersOfOneParentShareItsMotionAndActAsOnTheirOwn) {
-  const Scenario s = short_scenario();
+  Scenario s = short_scenario();
+  s.control.broadcast_rate = 10.0;  // the states below come every 10th step
   const Plan plan = plan_scenario(s);
   const std::size_t left = index(plan, "left");
   const std::size_t right = index(plan, "right");
@@ -386,7 +388,8 @@ TEST(RobotAgent, ActInTwoHalvesWithTheLawOverManyRobotsIsActToTheBit) {
 }
 
 TEST(RobotAgent, FollowerRidesOutAGapInItsLeadersStatesAndCountsIt) {
-  const Scenario s = short_scenario();
+  Scenario s = short_scenario();
+  s.control.broadcast_rate = 10.0;  // the states below come every 10th step
   const Plan plan = plan_scenario(s);
   const std::size_t left = index(plan, "left");
   const PlanReference reference(plan, left);
@@ -394,7 +397,7 @@ TEST(RobotAgent, FollowerRidesOutAGapInItsLeadersStatesAndCountsIt) {
   const double dt = s.sim.dt;
   // States every 0.1 s, but none in (5 s, 5.4 s) and (8 s, 8.3 s): two gaps, shorter than the timeout.
   const auto heard = [](int k) { return k % 10 == 0 && !(k > 500 && k < 540) && !(k > 800 && k < 830); };
-  const double horizon = 1.5 / s.uwb.rate;
+  const double horizon = 1.5 / *s.control.broadcast_rate;
   // The tally the agent must keep, counted here step by step from the ages of the states.
   GapReport expected;
   bool in_gap = false;
@@ -737,6 +740,83 @@ TEST(RobotAgent, FollowerBroadcastsTheFrameItSteersToWhileTrackingAndItsEstimate
   EXPECT_GT(apart_while_tracking, 0);
   EXPECT_EQ(statuses, (std::vector<AgentStatus>{AgentStatus::waiting_for_parent, AgentStatus::tracking,
                                                 AgentStatus::parent_lost, AgentStatus::tracking}));
+}
+
+// The rule of control.broadcast_rate: a broadcast every broadcast_period steps from the first, a whole
+// number of steps apart, against the rate itself; none given is every step.
+TEST(BroadcastRate, ABroadcastEveryWholeNumberOfControlStepsFromTheFirst) {
+  std::mt19937_64 random(26);
+  const double steps_of[] = {0.001, 0.002, 0.005, 0.01, 0.02, 0.05};
+  for (int trial = 0; trial < 200; ++trial) {
+    const double dt = steps_of[std::uniform_int_distribution<std::size_t>(0, std::size(steps_of) - 1)(random)];
+    const std::size_t every = std::uniform_int_distribution<std::size_t>(1, 60)(random);
+    const double rate = 1.0 / (static_cast<double>(every) * dt);
+    ASSERT_EQ(broadcast_period(rate, dt), every) << rate << " Hz at dt = " << dt;
+    Scenario s;
+    s.sim.dt = dt;
+    s.control.broadcast_rate = rate;
+    ASSERT_NO_THROW(s.validate()) << rate << " Hz at dt = " << dt;
+    EXPECT_EQ(broadcast_period(s), every);
+    EXPECT_NEAR(s.agent().broadcast_interval(), 1.0 / rate, 1e-12);
+    // Brute force: the steps whose time is a whole number of broadcast intervals.
+    const std::size_t steps = std::uniform_int_distribution<std::size_t>(1, 500)(random);
+    std::size_t count = 0;
+    for (std::size_t k = 0; k < steps; ++k) {
+      const double periods = static_cast<double>(k) * dt * rate;
+      const bool whole = std::abs(periods - std::round(periods)) < 1e-6;
+      ASSERT_EQ(broadcasts_at(k, every), whole) << "step " << k << " of " << every;
+      count += whole ? 1 : 0;
+    }
+    EXPECT_EQ(count, (steps + every - 1) / every);
+  }
+  EXPECT_EQ(broadcast_period(std::nullopt, 0.01), 1u);
+  EXPECT_EQ(broadcast_period(Scenario{}), 1u) << "by default a parent broadcasts every control step";
+  EXPECT_EQ(Scenario{}.agent().broadcast_interval(), Scenario{}.sim.dt);
+}
+
+// Gilbert–Elliott bursts (the lossy-link emulation's model, per sample) on a leader's states sent every
+// control step: a spell of lost states is a gap of its length in time, which the follower rides out on
+// its extrapolation while it is shorter than leader_timeout; it brakes exactly when its newest state is
+// older than that. Bursts of 30 % loss, spells of 4 states on average.
+TEST(RobotAgent, FollowerAtTheControlRateRidesOutBurstsShorterThanItsTimeoutWithoutBraking) {
+  const Scenario s = short_scenario();
+  ASSERT_FALSE(s.control.broadcast_rate.has_value()) << "the default: every control step";
+  const Plan plan = plan_scenario(s);
+  const std::size_t left = index(plan, "left");
+  const PlanReference reference(plan, left);
+  RobotAgent agent = make_agent(s, plan, reference, left, initial_poses(plan)[left]);
+  const double dt = s.sim.dt;
+  const double timeout = s.control.parent_timeout;
+  std::mt19937_64 random(3);
+  std::bernoulli_distribution good_to_bad(0.107143);
+  std::bernoulli_distribution bad_to_good(0.25);
+  bool bad = false;
+  double last_heard = 0.0;
+  double longest = 0.0;
+  std::size_t gaps = 0;
+  bool in_gap = false;
+  VelocityCommand previous;
+  for (int k = 0; k <= 3000; ++k) {
+    const double t = k * dt;
+    if (k > 0) agent.on_odometry(wheel_speeds(previous.v, previous.omega, s.robot.wheel_base), dt);
+    bad = bad ? !bad_to_good(random) : good_to_bad(random);
+    if (k == 0 || !bad) {
+      ASSERT_TRUE(agent.on_parent_state(planned_leader_state(plan, t)));
+      last_heard = t;
+    }
+    const AgentOutput out = agent.act(t);
+    previous = out.command;
+    const double age = t - last_heard;
+    longest = std::max(longest, age);
+    EXPECT_EQ(out.status, age > timeout ? AgentStatus::parent_lost : AgentStatus::tracking) << "t = " << t;
+    // A gap begins when the newest state is older than 1.5 broadcast periods: two states lost in a row.
+    gaps += !in_gap && age > 1.5 * dt ? 1 : 0;
+    in_gap = age > 1.5 * dt;
+  }
+  std::cout << "[measured] 30 % bursts at 100 Hz: " << gaps << " gaps ridden out, the longest " << longest << " s\n";
+  ASSERT_LT(longest, timeout) << "this draw's spells are all shorter than the timeout";
+  EXPECT_GT(gaps, 10u);
+  EXPECT_EQ(agent.gaps().count, gaps);
 }
 
 TEST(RobotAgent, FollowerWhoseLeaderFallsSilentBrakesWithinMaxDecelAndResumesOnAFreshState) {

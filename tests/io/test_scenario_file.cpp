@@ -467,6 +467,16 @@ TEST(ScenarioFile, RangesThatDependOnAnotherKey) {
                  "200 Hz is more than one fix per control step: at most 1/sim.dt = 100 Hz");
   EXPECT_EQ(parse_scenario("uwb:\n  rate: 100\n", kSource).uwb.rate, 100.0);
   EXPECT_EQ(parse_scenario("sim:\n  dt: 0.001\nuwb:\n  rate: 1000\n", kSource).uwb.rate, 1000.0);
+  // A parent's broadcasts: at most one per control step, a whole number of steps apart.
+  expect_refusal("sim:\n  dt: 0.01\ncontrol:\n  broadcast_rate: 200\n", 4, "control.broadcast_rate",
+                 "200 Hz is more than one broadcast per control step: at most 1/sim.dt = 100 Hz");
+  expect_refusal("control:\n  broadcast_rate: 40\n", 2, "control.broadcast_rate",
+                 "40 Hz is not a whole number of control steps per broadcast (1/(rate x sim.dt) = 2.5): 1/sim.dt "
+                 "divided by a whole number, e.g. 100, 50 or 10 Hz");
+  expect_refusal("control:\n  broadcast_rate: 0\n", 2, "control.broadcast_rate");
+  EXPECT_EQ(parse_scenario("control:\n  broadcast_rate: 100\n", kSource).control.broadcast_rate, 100.0);
+  EXPECT_EQ(parse_scenario("control:\n  broadcast_rate: 12.5\n", kSource).control.broadcast_rate, 12.5);
+  EXPECT_EQ(parse_scenario("control:\n  broadcast_rate: null\n", kSource).control.broadcast_rate, std::nullopt);
 }
 
 TEST(ScenarioFile, OutputKeysSelectRowsAndRefuseWhatCannotBeWritten) {
