@@ -20,9 +20,10 @@ const std::vector<Key<ControlParams>>& ControlParams::keys() {
     append_keys(k, "", TrackingGains::keys(), &P::gains);
     k.push_back(real_key<P>("leader_timeout", "s", "without a leader state for this long, a follower brakes to a stop",
                             positive(1e-5, 1e6), &P::parent_timeout));
-    k.push_back(optional_key<P>("broadcast_rate", "Hz",
-                                "how often a robot sends its state to those that follow it (null: every control step, 1/sim.dt)",
-                                positive(1e-3, 1e6, "a whole number of sim.dt per broadcast"), &P::broadcast_rate));
+    k.push_back(optional_key<P>(
+        "broadcast_rate", "Hz",
+        "how often a robot sends its state to those that follow it (null: every control step, 1/sim.dt)",
+        positive(1e-3, 1e5, "1/sim.dt over a whole number"), &P::broadcast_rate));
     k.push_back(real_key<P>("max_decel", "m/s^2", "braking when the leader is lost", kAccel, &P::max_decel));
     k.push_back(real_key<P>("open_loop_min_chord", "m",
                             "open_loop: differentiate desired positions over chords at least this long",

@@ -832,7 +832,7 @@ class RobotNode {
   std::optional<std::size_t> last_step_;
   std::optional<std::size_t> prepared_;          ///< the step prepare_step has done, waiting for its parent's state
   std::optional<std::size_t> last_ranges_step_;  ///< real time: the step of the last ranges fused
-  std::optional<std::size_t> last_broadcast_period_;  ///< the broadcast period (step / broadcast_period_) last broadcast in
+  std::optional<std::size_t> last_broadcast_period_;  ///< step / broadcast_period_ of the last broadcast
   bool ready_at_start_{false};                        ///< said READY before the run's first step arrived
   std::optional<double> last_step_time_;
   std::optional<std::pair<std::size_t, Clock::time_point>> newest_arrival_;  ///< the newest step's encoders, taken at

@@ -148,7 +148,8 @@ void Scenario::validate() const {
     if (steps < 1.0 - 1e-9) {
       throw ParameterError("control.broadcast_rate", format_value(rate) +
                                                          " Hz is more than one broadcast per control step: at most "
-                                                         "1/sim.dt = " + format_value(1.0 / sim.dt) + " Hz");
+                                                         "1/sim.dt = " +
+                                                         format_value(1.0 / sim.dt) + " Hz");
     }
     if (std::abs(steps - std::round(steps)) > 1e-6 * steps) {
       throw ParameterError("control.broadcast_rate",

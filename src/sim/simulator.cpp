@@ -226,18 +226,18 @@ class ClosedLoop {
     return motion ? &*motion : nullptr;
   }
 
-  void act(double t, bool broadcasting) {
+  void act(double t, bool sending) {
     const std::vector<ReferenceState>& planned = sampler_.at(t);
-    if (broadcasting) frames_.update(t, sampler_);
+    if (sending) frames_.update(t, sampler_);
     for (const std::vector<std::size_t>& level : levels_) {
       for_each_chunk(level.size(), parallel_ && level.size() >= kParallelFrom, team_,
-                     [&](std::size_t begin, std::size_t end) { act_chunk(t, broadcasting, planned, level, begin, end); });
+                     [&](std::size_t begin, std::size_t end) { act_chunk(t, sending, planned, level, begin, end); });
     }
   }
 
   // Robots level[begin, end) act: each its reference, then the Kanayama law for all of them at once (one
   // SIMD kernel, the same bits as robot by robot), then each the rest of its step.
-  void act_chunk(double t, bool broadcasting, const std::vector<ReferenceState>& planned,
+  void act_chunk(double t, bool sending, const std::vector<ReferenceState>& planned,
                  const std::vector<std::size_t>& level, std::size_t begin, std::size_t end) {
     // The chunk's slice of the working arrays (a robot's entries are its own: chunks may run at once).
     const std::span<RobotAgent::Step> steps = std::span(steps_).subspan(begin, end - begin);
@@ -261,7 +261,7 @@ class ClosedLoop {
       const AgentOutput output = agents_[i].finish_act(t, steps[j - begin]);
       world_.set_command(i, output.command);
       if (!children_[i].empty()) {
-        if (broadcasting && t < silent_from_[i]) {
+        if (sending && t < silent_from_[i]) {
           // After finish_act(t), as RobotAgent::broadcast requires: a follower hands on the reference it tracked.
           const FrameBroadcast state = agents_[i].broadcast(t);
           for (const std::size_t child : children_[i]) static_cast<void>(agents_[child].on_parent_state(state));

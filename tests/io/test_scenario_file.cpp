@@ -621,6 +621,7 @@ TEST(ScenarioFile, EveryNumericKeyEnforcesTheRangeOfTheKeyTable) {
                                            "sim.duration",
                                            "uwb.rate",
                                            "output.rate",
+                                           "control.broadcast_rate",
                                            "control.pursuit.min_lookahead_dist",
                                            "control.pursuit.max_lookahead_dist"};
     if (std::find(coupled.begin(), coupled.end(), doc.key) != coupled.end()) continue;
