@@ -703,8 +703,9 @@ TEST(DdsRuntime, FollowersAtTheControlRateRideOutBurstsOfTheirLeadersStates) {
     ASSERT_TRUE(launched->success()) << launched->describe();
   };
   const auto braked = [&](const std::string& name, const char* robot) {
+    const Trace trace = Trace::read(dir / name / "robots.csv");
     std::size_t steps = 0;
-    for (const auto& row : Trace::read(dir / name / "robots.csv").of(robot)) steps += row.at("status") == "leader_lost";
+    for (const auto& row : trace.of(robot)) steps += row.at("status") == "leader_lost";
     return steps;
   };
   const auto log_of = [&](const std::string& name, const char* robot) {
