@@ -1,5 +1,6 @@
 #include "formation/control/agent_params.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "formation/core/validation.hpp"
@@ -60,5 +61,7 @@ std::size_t broadcast_period(std::optional<double> rate, double dt) noexcept {
 double AgentParams::broadcast_interval() const noexcept {
   return static_cast<double>(broadcast_period(control.broadcast_rate, dt)) * dt;
 }
+
+double AgentParams::parent_horizon() const noexcept { return 1.5 * std::max(broadcast_interval(), 1.0 / uwb.rate); }
 
 }  // namespace formation

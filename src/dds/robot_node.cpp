@@ -744,7 +744,7 @@ class RobotNode {
       const GapReport& gaps = agent_->gaps();
       info("rode out " + std::to_string(gaps.count) + " gaps in " + parent_ + "'s state (" + format_time(gaps.total_s) +
            " s in all, the longest carried " + format_time(gaps.longest_s) + " s beyond " +
-           format_time(1.5 * agent_params_.broadcast_interval()) + " s, uncertainty up to " +
+           format_time(agent_params_.parent_horizon()) + " s, uncertainty up to " +
            format_time(gaps.max_uncertainty_m) + " m)");
     }
     if (participant_.link()) {

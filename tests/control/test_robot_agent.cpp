@@ -772,6 +772,11 @@ TEST(BroadcastRate, ABroadcastEveryWholeNumberOfControlStepsFromTheFirst) {
   EXPECT_EQ(broadcast_period(std::nullopt, 0.01), 1u);
   EXPECT_EQ(broadcast_period(Scenario{}), 1u) << "by default a parent broadcasts every control step";
   EXPECT_EQ(Scenario{}.agent().broadcast_interval(), Scenario{}.sim.dt);
+  // The horizon of a parent's accelerations: 1.5 broadcast periods, at least 1.5 UWB periods.
+  Scenario slow;
+  EXPECT_DOUBLE_EQ(slow.agent().parent_horizon(), 1.5 / slow.uwb.rate);
+  slow.control.broadcast_rate = 4.0;
+  EXPECT_DOUBLE_EQ(slow.agent().parent_horizon(), 1.5 / 4.0);
 }
 
 // Gilbert–Elliott bursts (the lossy-link emulation's model, per sample) on a leader's states sent every
@@ -787,19 +792,23 @@ TEST(RobotAgent, FollowerAtTheControlRateRidesOutBurstsShorterThanItsTimeoutWith
   RobotAgent agent = make_agent(s, plan, reference, left, initial_poses(plan)[left]);
   const double dt = s.sim.dt;
   const double timeout = s.control.parent_timeout;
+  const double horizon = s.agent().parent_horizon();
   std::mt19937_64 random(3);
   std::bernoulli_distribution good_to_bad(0.107143);
   std::bernoulli_distribution bad_to_good(0.25);
   bool bad = false;
   double last_heard = 0.0;
   double longest = 0.0;
+  std::size_t spells = 0;
   std::size_t gaps = 0;
   bool in_gap = false;
   VelocityCommand previous;
   for (int k = 0; k <= 3000; ++k) {
     const double t = k * dt;
     if (k > 0) agent.on_odometry(wheel_speeds(previous.v, previous.omega, s.robot.wheel_base), dt);
+    const bool was_bad = bad;
     bad = bad ? !bad_to_good(random) : good_to_bad(random);
+    spells += bad && !was_bad && k > 0 ? 1 : 0;
     if (k == 0 || !bad) {
       ASSERT_TRUE(agent.on_parent_state(planned_leader_state(plan, t)));
       last_heard = t;
@@ -809,13 +818,15 @@ TEST(RobotAgent, FollowerAtTheControlRateRidesOutBurstsShorterThanItsTimeoutWith
     const double age = t - last_heard;
     longest = std::max(longest, age);
     EXPECT_EQ(out.status, age > timeout ? AgentStatus::parent_lost : AgentStatus::tracking) << "t = " << t;
-    // A gap begins when the newest state is older than 1.5 broadcast periods: two states lost in a row.
-    gaps += !in_gap && age > 1.5 * dt ? 1 : 0;
-    in_gap = age > 1.5 * dt;
+    // A gap begins when the newest state is older than the horizon (0.15 s: 15 states lost in a row).
+    gaps += !in_gap && age > horizon ? 1 : 0;
+    in_gap = age > horizon;
   }
-  std::cout << "[measured] 30 % bursts at 100 Hz: " << gaps << " gaps ridden out, the longest " << longest << " s\n";
+  std::cout << "[measured] 30 % bursts at 100 Hz: " << spells << " spells of lost states, " << gaps
+            << " beyond the horizon, the longest without a state " << longest << " s\n";
   ASSERT_LT(longest, timeout) << "this draw's spells are all shorter than the timeout";
-  EXPECT_GT(gaps, 10u);
+  EXPECT_GT(spells, 100u);
+  EXPECT_GT(gaps, 0u);
   EXPECT_EQ(agent.gaps().count, gaps);
 }
 

@@ -64,6 +64,11 @@ struct AgentParams {
   void validate() const;
   /// s between a parent's broadcasts: a whole number of control steps (broadcast_period).
   [[nodiscard]] double broadcast_interval() const noexcept;
+  /// s for which a follower carries its parent's newest state with the state's own accelerations, a gap
+  /// beyond (extrapolate_over_gap): 1.5 broadcast periods, and at least 1.5 UWB periods (0.15 s at 10 Hz).
+  /// The accelerations are the parent's reference's, smooth over far longer, and a link's latency makes
+  /// every state that late: dropped sooner, the followers' feedforward would lose them.
+  [[nodiscard]] double parent_horizon() const noexcept;
 };
 
 /// Control steps of `dt` s from one of a parent's broadcasts to the next at `rate` Hz (none: 1, every

@@ -34,7 +34,7 @@ struct AgentOutput {
 };
 
 /// How a follower rode out gaps in its parent's broadcasts (extrapolate_over_gap): a gap begins when the
-/// newest state is older than the gap horizon (1.5 broadcast periods) and ends with the next state or
+/// newest state is older than the gap horizon (parent_horizon) and ends with the next state or
 /// with the failsafe (control.leader_timeout).
 struct GapReport {
   std::size_t count{0};           ///< gaps begun
@@ -71,7 +71,7 @@ class RobotAgent {
   [[nodiscard]] NeighborState neighbor_state(double t) const noexcept;
 
   /// A follower's parent carried forward to time t, as act(t) reads it: its newest broadcast, extrapolated
-  /// over `horizon` (1.5 broadcast periods) with `max_accel` (control.max_decel) beyond it.
+  /// over `horizon` (parent_horizon) with `max_accel` (control.max_decel) beyond it.
   struct ParentMotion {
     FrameBroadcast state;
     double t{0.0};
@@ -168,8 +168,8 @@ class RobotAgent {
   std::vector<std::size_t> obstacle_scratch_;  ///< keep_clear's working memory: the obstacles near
   std::vector<LinearConstraint> statics_;      ///< and their constraints
   HoldClock hold_;                             ///< how long the filter has held it from its reference
-  /// s: how long a parent's broadcast is extrapolated with its own motion (1.5 broadcast periods).
-  [[nodiscard]] double parent_horizon() const noexcept { return 1.5 * params_.broadcast_interval(); }
+  /// s: how long a parent's broadcast is extrapolated with its own accelerations (AgentParams::parent_horizon).
+  [[nodiscard]] double parent_horizon() const noexcept { return params_.parent_horizon(); }
   // keep_clear's bookkeeping between steps: at most the oldest neighbour's broadcast time (s), exact after each
   // forgetting; and while the robot's controlled point, its velocity and its σ stay this close to own and
   // position_std, until `until` and no neighbour is heard, its command needs no filter (keeps_clear_of with a
