@@ -679,19 +679,19 @@ TEST(DdsRuntime, FollowerWithoutItsLeadersStatesBrakesAndRejoins) {
 }
 
 /// Gilbert–Elliott bursts of 30 % on the leader's states only (spells of 4 samples on average): sent every
-/// control step (the default control.broadcast_rate), a spell is a gap of 0.04 s on average, which the
-/// followers ride out on their extrapolation without braking; the same link at 10 Hz makes spells of
+/// control step (control.broadcast_rate: 100), a spell is a gap of 0.04 s on average, which the
+/// followers ride out on their extrapolation without braking; the same link at 10 Hz (the default) makes spells of
 /// 0.4 s, and those longer than leader_timeout brake them. Lock step, so that the samples lost are the
 /// same in every run.
 TEST(DdsRuntime, FollowersAtTheControlRateRideOutBurstsOfTheirLeadersStates) {
   const Scratch dir_scratch("bursts-rate");
   const std::filesystem::path& dir = dir_scratch.path();
-  const std::string every_step = short_scenario_of(dir, 20.0);
-  const std::filesystem::path ten_hz = dir / "ten_hz.yaml";
+  const std::string ten_hz = short_scenario_of(dir, 20.0);  // the default: with the UWB fixes, 10 Hz
+  const std::filesystem::path every_step = dir / "every_step.yaml";
   {
-    std::ifstream in(every_step);
-    std::ofstream out(ten_hz);
-    out << in.rdbuf() << "control:\n  broadcast_rate: 10\n";
+    std::ifstream in(ten_hz);
+    std::ofstream out(every_step);
+    out << in.rdbuf() << "control:\n  broadcast_rate: 100\n";
   }
   Processes processes(test_domain(22));
   const std::string link = "topic=leader/leader_state,p_good_bad=0.107143,p_bad_good=0.25,loss_bad=1,seed=26";
@@ -714,7 +714,7 @@ TEST(DdsRuntime, FollowersAtTheControlRateRideOutBurstsOfTheirLeadersStates) {
     text << log.rdbuf();
     return text.str();
   };
-  ASSERT_NO_FATAL_FAILURE(launch("every-step", every_step));
+  ASSERT_NO_FATAL_FAILURE(launch("every-step", every_step.string()));
   for (const char* robot : {"left", "right"}) {
     EXPECT_EQ(braked("every-step", robot), 0U) << robot;
     const std::string log = log_of("every-step", robot);
@@ -722,7 +722,7 @@ TEST(DdsRuntime, FollowersAtTheControlRateRideOutBurstsOfTheirLeadersStates) {
     EXPECT_NE(log.find("rode out"), std::string::npos) << robot << log;
     EXPECT_EQ(log.find("braking to a stop"), std::string::npos) << robot << log;
   }
-  ASSERT_NO_FATAL_FAILURE(launch("ten-hz", ten_hz.string()));
+  ASSERT_NO_FATAL_FAILURE(launch("ten-hz", ten_hz));
   const std::size_t at_ten_hz = braked("ten-hz", "left") + braked("ten-hz", "right");
   std::cout << "30 % bursts of the leader's states: braking steps 0 at the control rate, " << at_ten_hz
             << " at 10 Hz\n";

@@ -23,7 +23,7 @@ const std::vector<Key<ControlParams>>& ControlParams::keys() {
                             positive(1e-5, 1e6), &P::parent_timeout));
     k.push_back(optional_key<P>(
         "broadcast_rate", "Hz",
-        "how often a robot sends its state to those that follow it (null: every control step, 1/sim.dt)",
+        "how often a robot sends its state to those that follow it (null: uwb.rate, with its fixes)",
         positive(1e-3, 1e5, "1/sim.dt over a whole number"), &P::broadcast_rate));
     k.push_back(real_key<P>("max_decel", "m/s^2", "braking when the leader is lost", kAccel, &P::max_decel));
     k.push_back(real_key<P>("open_loop_min_chord", "m",
@@ -52,14 +52,13 @@ void AgentParams::validate() const {
   validate_localization(uwb, ekf);
 }
 
-std::size_t broadcast_period(std::optional<double> rate, double dt) noexcept {
-  if (!rate) return 1;
-  const double steps = std::round(1.0 / (*rate * dt));
+std::size_t broadcast_period(std::optional<double> rate, double uwb_rate, double dt) noexcept {
+  const double steps = std::round(1.0 / (rate.value_or(uwb_rate) * dt));
   return steps >= 1.0 ? static_cast<std::size_t>(steps) : 1;
 }
 
 double AgentParams::broadcast_interval() const noexcept {
-  return static_cast<double>(broadcast_period(control.broadcast_rate, dt)) * dt;
+  return static_cast<double>(broadcast_period(control.broadcast_rate, uwb.rate, dt)) * dt;
 }
 
 double AgentParams::parent_horizon() const noexcept { return 1.5 * std::max(broadcast_interval(), 1.0 / uwb.rate); }

@@ -743,7 +743,7 @@ TEST(RobotAgent, FollowerBroadcastsTheFrameItSteersToWhileTrackingAndItsEstimate
 }
 
 // The rule of control.broadcast_rate: a broadcast every broadcast_period steps from the first, a whole
-// number of steps apart, against the rate itself; none given is every step.
+// number of steps apart, against the rate itself; none given is the UWB rate's.
 TEST(BroadcastRate, ABroadcastEveryWholeNumberOfControlStepsFromTheFirst) {
   std::mt19937_64 random(26);
   const double steps_of[] = {0.001, 0.002, 0.005, 0.01, 0.02, 0.05};
@@ -751,7 +751,7 @@ TEST(BroadcastRate, ABroadcastEveryWholeNumberOfControlStepsFromTheFirst) {
     const double dt = steps_of[std::uniform_int_distribution<std::size_t>(0, std::size(steps_of) - 1)(random)];
     const std::size_t every = std::uniform_int_distribution<std::size_t>(1, 60)(random);
     const double rate = 1.0 / (static_cast<double>(every) * dt);
-    ASSERT_EQ(broadcast_period(rate, dt), every) << rate << " Hz at dt = " << dt;
+    ASSERT_EQ(broadcast_period(rate, 10.0, dt), every) << rate << " Hz at dt = " << dt;
     Scenario s;
     s.sim.dt = dt;
     s.control.broadcast_rate = rate;
@@ -769,11 +769,14 @@ TEST(BroadcastRate, ABroadcastEveryWholeNumberOfControlStepsFromTheFirst) {
     }
     EXPECT_EQ(count, (steps + every - 1) / every);
   }
-  EXPECT_EQ(broadcast_period(std::nullopt, 0.01), 1u);
-  EXPECT_EQ(broadcast_period(Scenario{}), 1u) << "by default a parent broadcasts every control step";
-  EXPECT_EQ(Scenario{}.agent().broadcast_interval(), Scenario{}.sim.dt);
+  EXPECT_EQ(broadcast_period(std::nullopt, 10.0, 0.01), 10u);
+  EXPECT_EQ(broadcast_period(std::nullopt, 100.0, 0.01), 1u);
+  EXPECT_EQ(broadcast_period(Scenario{}), ranging_period(Scenario{})) << "by default with the UWB fixes";
+  EXPECT_NEAR(Scenario{}.agent().broadcast_interval(), 1.0 / Scenario{}.uwb.rate, 1e-15);
   // The horizon of a parent's accelerations: 1.5 broadcast periods, at least 1.5 UWB periods.
   Scenario slow;
+  EXPECT_DOUBLE_EQ(slow.agent().parent_horizon(), 1.5 / slow.uwb.rate);
+  slow.control.broadcast_rate = 100.0;
   EXPECT_DOUBLE_EQ(slow.agent().parent_horizon(), 1.5 / slow.uwb.rate);
   slow.control.broadcast_rate = 4.0;
   EXPECT_DOUBLE_EQ(slow.agent().parent_horizon(), 1.5 / 4.0);
@@ -784,8 +787,8 @@ TEST(BroadcastRate, ABroadcastEveryWholeNumberOfControlStepsFromTheFirst) {
 // its extrapolation while it is shorter than leader_timeout; it brakes exactly when its newest state is
 // older than that. Bursts of 30 % loss, spells of 4 states on average.
 TEST(RobotAgent, FollowerAtTheControlRateRidesOutBurstsShorterThanItsTimeoutWithoutBraking) {
-  const Scenario s = short_scenario();
-  ASSERT_FALSE(s.control.broadcast_rate.has_value()) << "the default: every control step";
+  Scenario s = short_scenario();
+  s.control.broadcast_rate = 1.0 / s.sim.dt;  // every control step
   const Plan plan = plan_scenario(s);
   const std::size_t left = index(plan, "left");
   const PlanReference reference(plan, left);
