@@ -1,5 +1,8 @@
 #include "formation/control/agent_params.hpp"
 
+#include <algorithm>
+#include <cmath>
+
 #include "formation/core/validation.hpp"
 #include "formation/localization/localizer.hpp"
 
@@ -18,6 +21,10 @@ const std::vector<Key<ControlParams>>& ControlParams::keys() {
     append_keys(k, "", TrackingGains::keys(), &P::gains);
     k.push_back(real_key<P>("leader_timeout", "s", "without a leader state for this long, a follower brakes to a stop",
                             positive(1e-5, 1e6), &P::parent_timeout));
+    k.push_back(optional_key<P>(
+        "broadcast_rate", "Hz",
+        "how often a robot sends its state to those that follow it (null: uwb.rate, with its fixes)",
+        positive(1e-3, 1e5, "1/sim.dt over a whole number"), &P::broadcast_rate));
     k.push_back(real_key<P>("max_decel", "m/s^2", "braking when the leader is lost", kAccel, &P::max_decel));
     k.push_back(real_key<P>("open_loop_min_chord", "m",
                             "open_loop: differentiate desired positions over chords at least this long",
@@ -44,5 +51,16 @@ void AgentParams::validate() const {
   require_positive("radius", radius);
   validate_localization(uwb, ekf);
 }
+
+std::size_t broadcast_period(std::optional<double> rate, double uwb_rate, double dt) noexcept {
+  const double steps = std::round(1.0 / (rate.value_or(uwb_rate) * dt));
+  return steps >= 1.0 ? static_cast<std::size_t>(steps) : 1;
+}
+
+double AgentParams::broadcast_interval() const noexcept {
+  return static_cast<double>(broadcast_period(control.broadcast_rate, uwb.rate, dt)) * dt;
+}
+
+double AgentParams::parent_horizon() const noexcept { return 1.5 * std::max(broadcast_interval(), 1.0 / uwb.rate); }
 
 }  // namespace formation
