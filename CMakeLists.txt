@@ -49,15 +49,9 @@ formation_add_layer(drive formation_core)
 formation_add_layer(localization formation_core)
 formation_add_layer(control formation_planning formation_localization)
 formation_add_layer(sim formation_control formation_drive)
-# The simulator steps large formations on a team of threads of its own, as many as OpenMP's runtime would
-# use (OMP_NUM_THREADS; every core by default); without OpenMP, on every core.
-find_package(Threads REQUIRED)
-target_link_libraries(formation_sim PUBLIC Threads::Threads)
-find_package(OpenMP COMPONENTS CXX)
-if(OpenMP_CXX_FOUND)
-  target_link_libraries(formation_sim PUBLIC OpenMP::OpenMP_CXX)
-  target_compile_definitions(formation_sim PRIVATE FORMATION_HAVE_OPENMP)
-endif()
+# The simulator steps large formations on a oneTBB task arena (every processor by default; --threads caps it).
+find_package(TBB REQUIRED)
+target_link_libraries(formation_sim PRIVATE TBB::tbb)
 # The data-parallel kernels (docs/design.md, "The data-parallel core"): Highway's SIMD with run-time dispatch,
 # private to the layers that run them (the World's, with Random123's Philox; the tracking law's; the arc step's
 # and the pose filter's prediction), sharing src/core/lanes-inl.h. No target may fuse a*b + c in them, so that
@@ -87,7 +81,7 @@ set_source_files_properties(${PROJECT_SOURCE_DIR}/src/localization/uwb.cpp PROPE
                             "-fno-math-errno;-ffp-contract=off")
 set(FORMATION_LIBRARY_LAYERS core planning drive localization control sim)
 
-# The whole library for users: every layer up to the simulator. Depends on Eigen, and on OpenMP when found.
+# The whole library for users: every layer up to the simulator. Depends on Eigen, Highway and oneTBB.
 add_library(formation INTERFACE)
 add_library(formation::formation ALIAS formation)
 target_link_libraries(formation INTERFACE formation_sim)

@@ -59,8 +59,7 @@ if(FORMATION_BUILD_TESTS)
       PYTHONPATH=${PROJECT_BINARY_DIR}/python
       FORMATION_EXECUTABLE=$<TARGET_FILE:formation_cli>
       FORMATION_SOURCE_DIR=${PROJECT_SOURCE_DIR}
-      MPLBACKEND=Agg
-      OMP_WAIT_POLICY=PASSIVE)
+      MPLBACKEND=Agg)
   if(FORMATION_SANITIZE)
     # The interpreter is not instrumented: the sanitizers' runtimes must be loaded before it. Python's own
     # allocations live until exit, so leak detection is left to the C++ tests.

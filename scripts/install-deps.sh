@@ -7,12 +7,13 @@ cd "$(dirname "$0")/.."
 packages=(build-essential cmake pkg-config libeigen3-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
           libgtest-dev libgmock-dev libbenchmark-dev cyclonedds-dev cyclonedds-tools libssl-dev chromium
           libfastrtps-dev libfastcdr-dev fastddsgen default-jre-headless iproute2 libzstd-dev zlib1g-dev
-          libhwy-dev librandom123-dev iceoryx)
+          libhwy-dev librandom123-dev libtbb-dev iceoryx)
 # Fast DDS and fastddsgen: the cross-vendor tests' stand-in for a ROS 2 node on rmw_fastrtps. fastddsgen
 # is a Java program whose dependencies bring a JRE only through alternatives, so one is named here;
 # iproute2 (ip) sets up the tests' network namespaces (dds/tests/in_netns.sh). libzstd and zlib: the
 # MCAP recordings' chunks and CRCs. Highway and Random123: the simulator's SIMD kernels and their
-# counter-based random numbers (docs/design.md, "The data-parallel core"). iceoryx: its RouDi daemon
+# counter-based random numbers (docs/design.md, "The data-parallel core"); oneTBB the team of threads that
+# steps them. iceoryx: its RouDi daemon
 # (iox-roudi) for Cyclone's shared memory on one host (docs/dds.md, "Shared memory on one host").
 command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
 # The Python module and its tests and examples (python/, examples/python/).

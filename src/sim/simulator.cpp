@@ -1,27 +1,20 @@
 #include "formation/sim/simulator.hpp"
 
 #include <algorithm>
-#include <atomic>
-#include <chrono>
 #include <limits>
 #include <memory>
 #include <optional>
 #include <span>
-#include <thread>
 
-#ifdef __linux__
-#include <linux/futex.h>
-#include <sys/syscall.h>
-#include <unistd.h>
-#endif
+#include <tbb/blocked_range.h>
+#include <tbb/info.h>
+#include <tbb/parallel_for.h>
+#include <tbb/partitioner.h>
+#include <tbb/task_arena.h>
 
 #include "formation/core/proximity.hpp"
 #include "formation/control/reference_source.hpp"
 #include "formation/control/tracking.hpp"
-
-#ifdef FORMATION_HAVE_OPENMP
-#include <omp.h>
-#endif
 
 namespace formation {
 
@@ -35,147 +28,28 @@ constexpr std::size_t kParallelFrom = 64;
 // between threads is also split into ranges.
 constexpr std::size_t kChunk = kParallelFrom;
 
-// How long a thread of a Team waiting for work, or for the others to finish theirs, checks at most before
-// it sleeps: longer than the serial stretches of a 1 000-robot step, short beside the scheduler's time slice.
-constexpr std::chrono::nanoseconds kSpinFor = std::chrono::microseconds(100);
-
-// A word threads sleep on until it changes: a futex on Linux, called directly, because std::atomic::wait
-// first yields the processor several times (libstdc++), and on a machine busy with other work each yield
-// can hand a whole time slice to another process. The wake's system call is made only when some thread
-// sleeps (both sides sequentially consistent: a waker sees the sleeper, or the sleeper the new value).
-class WaitWord {
- public:
-  [[nodiscard]] int load() const noexcept { return word_.load(std::memory_order_acquire); }
-  void store(int value) noexcept { word_.store(value, std::memory_order_relaxed); }
-  // Changes the word (the writes before it visible to whoever reads the new value) and wakes its sleepers.
-  void add(int delta) noexcept {
-    word_.fetch_add(delta, std::memory_order_seq_cst);
-    if (sleepers_.load(std::memory_order_seq_cst) > 0) wake();
-  }
-  void sleep_while(int seen) noexcept {
-    sleepers_.fetch_add(1, std::memory_order_seq_cst);
-    while (word_.load(std::memory_order_seq_cst) == seen) {
-#ifdef __linux__
-      static_assert(sizeof(std::atomic<int>) == sizeof(int));
-      syscall(SYS_futex, reinterpret_cast<int*>(&word_), FUTEX_WAIT_PRIVATE, seen, nullptr, nullptr, 0);
-#else
-      word_.wait(seen, std::memory_order_seq_cst);
-#endif
-    }
-    sleepers_.fetch_sub(1, std::memory_order_relaxed);
-  }
-
- private:
-  void wake() noexcept {
-#ifdef __linux__
-    syscall(SYS_futex, reinterpret_cast<int*>(&word_), FUTEX_WAKE_PRIVATE, std::numeric_limits<int>::max(), nullptr,
-            nullptr, 0);
-#else
-    word_.notify_all();
-#endif
-  }
-  std::atomic<int> word_{0};
-  std::atomic<int> sleepers_{0};
-};
-
-// Waits until `word` holds another value than `seen` and returns it: checking it for `spin`, then asleep.
-// `spin` adapts to the waits: doubled (up to kSpinFor) after one that ended while checking, halved after one
-// that had to sleep. On a quiet machine the team's waits within a step end while checking, without the
-// system calls of sleeping and waking; on a machine busy with other work, where the thread waited for is
-// often descheduled, a waiting thread soon sleeps at once, giving its core away rather than spinning.
-int await_change(WaitWord& word, int seen, std::chrono::nanoseconds& spin) {
-  int now = word.load();
-  if (now != seen) return now;
-  const auto start = std::chrono::steady_clock::now();
-  for (unsigned round = 1; (now = word.load()) == seen; ++round) {
-#if defined(__x86_64__) || defined(__i386__)
-    __builtin_ia32_pause();
-#endif
-    if (round % 64 == 0 && std::chrono::steady_clock::now() - start > spin) {
-      spin /= 2;
-      word.sleep_while(seen);
-      return word.load();
-    }
-  }
-  spin = std::min(kSpinFor, 2 * spin + std::chrono::microseconds(1));
-  return now;
-}
-
 // A fork-join team of threads for one run's steps: run(count, task) calls task(i) for every i in [0, count),
-// each once, on the team's threads and the caller's, thread m of n taking the m-th of n blocks of them first
-// (as OpenMP's static schedule), and returns when every task has. Its threads wait between runs as
-// await_change does, rather than as long as OpenMP's runtime spins by default (libgomp: about 300 000
-// rounds), which on a machine shared with other work made a two-thread step several times slower than one.
+// each once, on a oneTBB task arena of the team's size (the caller's thread one of them), and returns when
+// every task has. The static partitioner gives thread m of n the m-th of n blocks of tasks in every run, so
+// that a robot's range is stepped on the same core every step and its state stays in that core's caches.
 class Team {
  public:
-  explicit Team(int size) : blocks_(std::make_unique<Block[]>(static_cast<std::size_t>(std::max(1, size)))) {
-    for (int i = 1; i < size; ++i) workers_.emplace_back([this, i] { work(static_cast<std::size_t>(i)); });
-  }
-  Team(const Team&) = delete;
-  Team& operator=(const Team&) = delete;
-  ~Team() {
-    stop_ = true;
-    generation_.add(1);
-    for (std::thread& worker : workers_) worker.join();
-  }
+  explicit Team(int size) : arena_(size) {}
 
   template <class Task>
   void run(std::size_t count, Task& task) {
-    if (workers_.empty() || count <= 1) {
-      for (std::size_t i = 0; i < count; ++i) task(i);
-      return;
-    }
-    call_ = [](void* context, std::size_t i) { (*static_cast<Task*>(context))(i); };
-    context_ = &task;
-    const std::size_t size = workers_.size() + 1;
-    for (std::size_t m = 0; m < size; ++m) {
-      blocks_[m].next.store(m * count / size, std::memory_order_relaxed);
-      blocks_[m].end = (m + 1) * count / size;
-    }
-    busy_.store(static_cast<int>(workers_.size()));
-    generation_.add(1);
-    take_tasks(0);
-    for (int busy = busy_.load(); busy != 0;) busy = await_change(busy_, busy, spin_);
+    arena_.execute([&] {
+      tbb::parallel_for(
+          tbb::blocked_range<std::size_t>(0, count),
+          [&](const tbb::blocked_range<std::size_t>& range) {
+            for (std::size_t i = range.begin(); i != range.end(); ++i) task(i);
+          },
+          tbb::static_partitioner());
+    });
   }
 
  private:
-  // Thread `member` (0 the caller) takes the tasks of its own block first, then what is left of the
-  // others' (a thread descheduled on a busy machine holds nobody up). A robot's range is then the same
-  // thread's task in every run of every step, so that its state stays in that core's caches: on the
-  // 10 000-robot grid, tasks taken by whichever thread was free took 1.4 times as long.
-  void take_tasks(std::size_t member) {
-    const std::size_t size = workers_.size() + 1;
-    for (std::size_t k = 0; k < size; ++k) {
-      Block& block = blocks_[(member + k) % size];
-      for (std::size_t i; (i = block.next.fetch_add(1, std::memory_order_relaxed)) < block.end;) call_(context_, i);
-    }
-  }
-
-  void work(std::size_t member) {
-    int seen = 0;
-    std::chrono::nanoseconds spin = kSpinFor;
-    for (;;) {
-      seen = await_change(generation_, seen, spin);
-      if (stop_) return;
-      take_tasks(member);
-      busy_.add(-1);
-    }
-  }
-
-  // A run's tasks, written before generation_ moves on and read after.
-  void (*call_)(void*, std::size_t){nullptr};
-  void* context_{nullptr};
-  // Each thread's share of a run's tasks, [its first, end), each on a cache line of its own.
-  struct alignas(64) Block {
-    std::atomic<std::size_t> next{0};  // its next task not taken
-    std::size_t end{0};
-  };
-  std::unique_ptr<Block[]> blocks_;
-  bool stop_{false};
-  WaitWord generation_;  // one more per run, the workers' signal to start
-  WaitWord busy_;        // the workers still taking tasks of this run
-  std::chrono::nanoseconds spin_{kSpinFor};  // the calling thread's, for await_change
-  std::vector<std::thread> workers_;
+  tbb::task_arena arena_;
 };
 
 // The robots by depth in the tree of parents, each level in plan order: a level's robots act at the
@@ -210,16 +84,12 @@ std::vector<std::string> robot_names(const Plan& plan) {
   return names;
 }
 
-// The team that steps `robots` robots on `threads` threads (0: as many as OpenMP's runtime would use, every
-// core unless OMP_NUM_THREADS says otherwise; without OpenMP every core); none for one thread or a formation too small to share. More
-// threads than processors only wait for each other: the team is capped there.
+// The team that steps `robots` robots on `threads` threads (0: every processor this process may run on,
+// oneTBB's default concurrency); none for one thread or a formation too small to share. More threads than
+// processors only wait for each other: the team is capped there.
 std::unique_ptr<Team> team_for(std::size_t robots, int threads) {
-#ifdef FORMATION_HAVE_OPENMP
-  const int size = threads > 0 ? std::min(threads, omp_get_num_procs()) : omp_get_max_threads();
-#else
-  const int processors = static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
+  const int processors = std::max(1, tbb::info::default_concurrency());
   const int size = threads > 0 ? std::min(threads, processors) : processors;
-#endif
   if (robots < kParallelFrom || size <= 1) return nullptr;
   return std::make_unique<Team>(size);
 }

@@ -77,7 +77,6 @@ def main():
     env = dict(os.environ)
     env["PATH"] = f"{bin_dir}{os.pathsep}{env.get('PATH', '')}"
     env["MPLBACKEND"] = "Agg"
-    env["OMP_WAIT_POLICY"] = "PASSIVE"
     if args.python_path:
         env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(pathlib.Path(args.python_path).resolve()),
                                                           env.get("PYTHONPATH")]))
