@@ -366,6 +366,33 @@ TEST(DdsRuntime, ABroadcastRateOfItsOwnRunsInTheNodesAsInTheSimulator) {
   expect_every_step_as_the_run(dir, {"leader", "left", "right"});
 }
 
+/// A parent's state every control step (control.broadcast_rate 100) with the safety filter on: a
+/// follower's step after a ranging step then needs its parent's state as well as the neighbours' states
+/// of the ranging step. The receive thread prepares that step (the neighbours' states handed to the
+/// agent) when only the parent's state is missing; the step stays complete once prepared, so no node
+/// waits out a timeout for states it has already used, and every step is answered as `formation run`'s.
+TEST(DdsRuntime, ABroadcastEveryStepWithTheSafetyFilterWaitsOutNoTimeout) {
+  const Scratch dir_scratch("broadcast-every-step");
+  const std::filesystem::path& dir = dir_scratch.path();
+  {
+    std::ifstream in(kShortScenario);
+    std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+    const std::string duration = "duration: 75.0";
+    const std::size_t at = text.find(duration);
+    ASSERT_NE(at, std::string::npos);
+    text.replace(at, duration.size(), "duration: 3.0");
+    std::ofstream out(dir / "every-step.yaml");
+    out << text << "control:\n  broadcast_rate: 100\nsafety:\n  enabled: true\n";
+  }
+  Processes processes(test_domain(22));
+  ASSERT_NO_FATAL_FAILURE(run_and_launch(processes, dir, (dir / "every-step.yaml").string()));
+  const std::string log = processes.output("launch");
+  EXPECT_EQ(log.find("going on without waiting"), std::string::npos) << log;
+  const nlohmann::json dds = read_json(dir / "launch" / "dds.json");
+  for (const char* robot : {"leader", "left", "right"}) EXPECT_EQ(robot_entry(dds, robot).at("missed_steps"), 0);
+  expect_every_step_as_the_run(dir, {"leader", "left", "right"});
+}
+
 /// A follower pushed past its neighbour in a tight triangle, whose way back goes through it (the case of
 /// tests/sim/test_safety_runs): the nodes hear each other on /<robot>/neighbor_state, so their filters keep
 /// the robots apart as the single process's do, with the same safety figures.

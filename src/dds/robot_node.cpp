@@ -500,10 +500,17 @@ class RobotNode {
            (!broadcasting(step) || !parent_in_ || !wait_for_parent_ || have_parent_state(step));
   }
 
-  /// Lock step: inputs_complete but for the parent's state.
+  /// Lock step: inputs_complete but for the parent's state. A prepared step had them (worth_preparing),
+  /// and its neighbours' states are handed to the agent and gone from the buffer (hear_neighbors).
   [[nodiscard]] bool inputs_but_parent_complete(std::size_t step) const {
-    if (safety_ && step > 0 && ranging(step - 1) && !unheard(step - 1).empty()) return false;
+    if (prepared_ == step) return true;
+    if (!neighbors_heard(step)) return false;
     return !ranging(step) || have_all_ranges(step);
+  }
+
+  /// Lock step: on the step after a ranging step, every robot still waited for was heard of that step.
+  [[nodiscard]] bool neighbors_heard(std::size_t step) const {
+    return !safety_ || step == 0 || !ranging(step - 1) || prepared_ == step || unheard(step - 1).empty();
   }
 
   /// Waits (bounded) for what inputs_complete asks, each input for its own timeout in turn, the first
@@ -517,8 +524,8 @@ class RobotNode {
       waited = true;
       return wait_until(done, timeout, from);
     };
-    if (safety_ && !real_time() && step > 0 && ranging(step - 1) && !unheard(step - 1).empty() &&
-        !wait_for([&] { return answered(step) || unheard(step - 1).empty(); }, options_.reply_timeout)) {
+    if (!real_time() && !neighbors_heard(step) &&
+        !wait_for([&] { return answered(step) || neighbors_heard(step); }, options_.reply_timeout)) {
       std::string names;
       for (const std::size_t j : unheard(step - 1)) {
         names += (names.empty() ? "" : ", ") + plan_.robots[j].name;
