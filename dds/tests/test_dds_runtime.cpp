@@ -386,8 +386,14 @@ TEST(DdsRuntime, ABroadcastEveryStepWithTheSafetyFilterWaitsOutNoTimeout) {
   }
   Processes processes(test_domain(22));
   ASSERT_NO_FATAL_FAILURE(run_and_launch(processes, dir, (dir / "every-step.yaml").string()));
-  const std::string log = processes.output("launch");
-  EXPECT_EQ(log.find("going on without waiting"), std::string::npos) << log;
+  // The first ranging step's states may go out before every neighbour's reader has matched (best effort,
+  // READY does not wait for them): a wait for those is start-up, not the lock step's.
+  std::istringstream log(processes.output("launch"));
+  for (std::string line; std::getline(log, line);) {
+    if (line.find("for t = 0.00 s") == std::string::npos) {
+      EXPECT_EQ(line.find("going on without waiting"), std::string::npos) << line;
+    }
+  }
   const nlohmann::json dds = read_json(dir / "launch" / "dds.json");
   for (const char* robot : {"leader", "left", "right"}) EXPECT_EQ(robot_entry(dds, robot).at("missed_steps"), 0);
   expect_every_step_as_the_run(dir, {"leader", "left", "right"});

@@ -500,15 +500,15 @@ class RobotNode {
            (!broadcasting(step) || !parent_in_ || !wait_for_parent_ || have_parent_state(step));
   }
 
-  /// Lock step: inputs_complete but for the parent's state. A prepared step had them (worth_preparing),
-  /// and its neighbours' states are handed to the agent and gone from the buffer (hear_neighbors).
+  /// Lock step: inputs_complete but for the parent's state.
   [[nodiscard]] bool inputs_but_parent_complete(std::size_t step) const {
-    if (prepared_ == step) return true;
     if (!neighbors_heard(step)) return false;
     return !ranging(step) || have_all_ranges(step);
   }
 
-  /// Lock step: on the step after a ranging step, every robot still waited for was heard of that step.
+  /// Lock step: on the step after a ranging step, every robot still waited for was heard of that step. A
+  /// prepared step was (worth_preparing), and its states are handed to the agent and gone from the buffer
+  /// (hear_neighbors): at a broadcast every step, the parent's state then finds the step complete.
   [[nodiscard]] bool neighbors_heard(std::size_t step) const {
     return !safety_ || step == 0 || !ranging(step - 1) || prepared_ == step || unheard(step - 1).empty();
   }
