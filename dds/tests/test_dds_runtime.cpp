@@ -28,6 +28,7 @@
 #include <iostream>
 #include <iterator>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -201,6 +202,34 @@ void run_and_launch(Processes& processes, const std::filesystem::path& dir, cons
   ASSERT_TRUE(launched->success()) << launched->describe();
 }
 
+/// dds/tests/scenarios/short.yaml cut to its first `seconds` of simulated time (its own 75 s if none), with
+/// `extra` (YAML keys) after it, written to dir/name; returns its path.
+std::string short_scenario_with(const std::filesystem::path& dir, const std::string& name, const std::string& extra,
+                                std::optional<double> seconds = std::nullopt) {
+  std::ifstream in(kShortScenario);
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string yaml = text.str();
+  if (seconds) {
+    const std::string key = "duration: 75.0";
+    const std::size_t at = yaml.find(key);
+    EXPECT_NE(at, std::string::npos) << "short.yaml has no " << key;
+    if (at != std::string::npos) yaml.replace(at, key.size(), "duration: " + std::to_string(*seconds));
+  }
+  const std::filesystem::path file = dir / name;
+  std::ofstream(file) << yaml << extra;
+  return file.string();
+}
+
+/// The launch's formation RMS is the run's (printed, with `what` the case), to the messages' conversions.
+void expect_formation_rms_as_run(const std::filesystem::path& dir, const std::string& what) {
+  const double single = read_json(dir / "run" / "summary.json").at("formation_rms_error_m").get<double>();
+  const double distributed = read_json(dir / "launch" / "summary.json").at("formation_rms_error_m").get<double>();
+  std::cout << what << ", formation distance error RMS: formation run " << single << " m, the processes "
+            << distributed << " m\n";
+  EXPECT_NEAR(distributed, single, 1e-6);
+}
+
 /// The default scenario as four processes (`formation launch`) against `formation run`.
 TEST(DdsRuntime, DefaultScenarioAsFourProcessesMatchesTheSimulator) {
   const Scratch dir_scratch("default");
@@ -258,12 +287,7 @@ TEST(DdsRuntime, DefaultScenarioAsFourProcessesMatchesTheSimulator) {
 TEST(DdsRuntime, APursuitLawRunsInTheNodesAsInTheSimulator) {
   const Scratch dir_scratch("pursuit");
   const std::filesystem::path& dir = dir_scratch.path();
-  {
-    std::ifstream in(kShortScenario);
-    std::ofstream out(dir / "pursuit.yaml");
-    out << in.rdbuf() << "control:\n  law: regulated_pure_pursuit\n";
-  }
-  const std::string scenario = (dir / "pursuit.yaml").string();
+  const std::string scenario = short_scenario_with(dir, "pursuit.yaml", "control:\n  law: regulated_pure_pursuit\n");
   Processes processes(test_domain(10));
   ASSERT_NO_FATAL_FAILURE(run_and_launch(processes, dir, scenario));
   const double single = read_json(dir / "run" / "summary.json").at("formation_rms_error_m").get<double>();
@@ -281,14 +305,10 @@ TEST(DdsRuntime, APursuitLawRunsInTheNodesAsInTheSimulator) {
 TEST(DdsRuntime, SeveralTagsPerRobotAreFusedAsInTheSimulator) {
   const Scratch dir_scratch("tags");
   const std::filesystem::path& dir = dir_scratch.path();
-  {
-    std::ifstream in(kShortScenario);
-    std::ofstream out(dir / "tags.yaml");
-    out << in.rdbuf()
-        << "uwb:\n  tags: [[0.2, 0.1, 0.3], [-0.2, 0.1, 0.3], [0.0, -0.15, 0.25]]\n  loss_probability: 0.2\n"
-           "ekf:\n  update: ranges\n";
-  }
-  const std::string scenario = (dir / "tags.yaml").string();
+  const std::string scenario = short_scenario_with(
+      dir, "tags.yaml",
+      "uwb:\n  tags: [[0.2, 0.1, 0.3], [-0.2, 0.1, 0.3], [0.0, -0.15, 0.25]]\n  loss_probability: 0.2\n"
+      "ekf:\n  update: ranges\n");
   Processes processes(test_domain(12));
   processes.start("run", {kFormation, "run", scenario, "--out", (dir / "run").string(), "--no-report"});
   processes.start("launch", {kFormation, "launch", scenario, "--out", (dir / "launch").string(), "--no-report",
@@ -326,21 +346,12 @@ TEST(DdsRuntime, SeveralTagsPerRobotAreFusedAsInTheSimulator) {
 TEST(DdsRuntime, ATreeOfFollowersRunsInTheNodesAsInTheSimulator) {
   const Scratch dir_scratch("tree");
   const std::filesystem::path& dir = dir_scratch.path();
-  {
-    std::ifstream in(kShortScenario);
-    std::ofstream out(dir / "tree.yaml");
-    out << in.rdbuf()
-        << "formation:\n  followers:\n    - {name: second, x: -3.0, y: 0.0}\n"
-           "    - {name: third, x: -3.0, y: 0.0, leader: second}\n";
-  }
+  const std::string scenario = short_scenario_with(dir, "tree.yaml",
+                                                   "formation:\n  followers:\n    - {name: second, x: -3.0, y: 0.0}\n"
+                                                   "    - {name: third, x: -3.0, y: 0.0, leader: second}\n");
   Processes processes(test_domain(14));
-  ASSERT_NO_FATAL_FAILURE(run_and_launch(processes, dir, (dir / "tree.yaml").string()));
-  const nlohmann::json single = read_json(dir / "run" / "summary.json");
-  const nlohmann::json distributed = read_json(dir / "launch" / "summary.json");
-  std::cout << "a column of three, formation distance error RMS: formation run " << single.at("formation_rms_error_m")
-            << " m, three processes and the world " << distributed.at("formation_rms_error_m") << " m\n";
-  EXPECT_NEAR(distributed.at("formation_rms_error_m").get<double>(), single.at("formation_rms_error_m").get<double>(),
-              1e-6);
+  ASSERT_NO_FATAL_FAILURE(run_and_launch(processes, dir, scenario));
+  expect_formation_rms_as_run(dir, "a column of three");
   expect_every_step_as_the_run(dir, {"leader", "second", "third"});
 }
 
@@ -350,19 +361,10 @@ TEST(DdsRuntime, ATreeOfFollowersRunsInTheNodesAsInTheSimulator) {
 TEST(DdsRuntime, ABroadcastRateOfItsOwnRunsInTheNodesAsInTheSimulator) {
   const Scratch dir_scratch("broadcast-rate");
   const std::filesystem::path& dir = dir_scratch.path();
-  {
-    std::ifstream in(kShortScenario);
-    std::ofstream out(dir / "rate.yaml");
-    out << in.rdbuf() << "control:\n  broadcast_rate: 25\n";
-  }
+  const std::string scenario = short_scenario_with(dir, "rate.yaml", "control:\n  broadcast_rate: 25\n");
   Processes processes(test_domain(21));
-  ASSERT_NO_FATAL_FAILURE(run_and_launch(processes, dir, (dir / "rate.yaml").string()));
-  const nlohmann::json single = read_json(dir / "run" / "summary.json");
-  const nlohmann::json distributed = read_json(dir / "launch" / "summary.json");
-  std::cout << "broadcasts at 25 Hz, formation distance error RMS: formation run " << single.at("formation_rms_error_m")
-            << " m, four processes " << distributed.at("formation_rms_error_m") << " m\n";
-  EXPECT_NEAR(distributed.at("formation_rms_error_m").get<double>(), single.at("formation_rms_error_m").get<double>(),
-              1e-6);
+  ASSERT_NO_FATAL_FAILURE(run_and_launch(processes, dir, scenario));
+  expect_formation_rms_as_run(dir, "broadcasts at 25 Hz");
   expect_every_step_as_the_run(dir, {"leader", "left", "right"});
 }
 
@@ -374,18 +376,10 @@ TEST(DdsRuntime, ABroadcastRateOfItsOwnRunsInTheNodesAsInTheSimulator) {
 TEST(DdsRuntime, ABroadcastEveryStepWithTheSafetyFilterWaitsOutNoTimeout) {
   const Scratch dir_scratch("broadcast-every-step");
   const std::filesystem::path& dir = dir_scratch.path();
-  {
-    std::ifstream in(kShortScenario);
-    std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-    const std::string duration = "duration: 75.0";
-    const std::size_t at = text.find(duration);
-    ASSERT_NE(at, std::string::npos);
-    text.replace(at, duration.size(), "duration: 3.0");
-    std::ofstream out(dir / "every-step.yaml");
-    out << text << "control:\n  broadcast_rate: 100\nsafety:\n  enabled: true\n";
-  }
+  const std::string scenario =
+      short_scenario_with(dir, "every-step.yaml", "control:\n  broadcast_rate: 100\nsafety:\n  enabled: true\n", 3.0);
   Processes processes(test_domain(22));
-  ASSERT_NO_FATAL_FAILURE(run_and_launch(processes, dir, (dir / "every-step.yaml").string()));
+  ASSERT_NO_FATAL_FAILURE(run_and_launch(processes, dir, scenario));
   // The first ranging step's states may go out before every neighbour's reader has matched (best effort,
   // READY does not wait for them): a wait for those is start-up, not the lock step's.
   std::istringstream log(processes.output("launch"));
@@ -608,17 +602,7 @@ TEST(DdsRuntime, KilledLeaderStopsTheFollowersAndARestartedLeaderResumes) {
 
 /// short.yaml cut to its first `seconds` of simulated time, in `dir`.
 std::string short_scenario_of(const std::filesystem::path& dir, double seconds) {
-  std::ifstream in(kShortScenario);
-  std::stringstream text;
-  text << in.rdbuf();
-  std::string yaml = text.str();
-  const std::string key = "duration: 75.0";
-  const std::size_t at = yaml.find(key);
-  EXPECT_NE(at, std::string::npos) << "short.yaml has no " << key;
-  yaml.replace(at, key.size(), "duration: " + std::to_string(seconds));
-  const std::filesystem::path file = dir / "cut.yaml";
-  std::ofstream(file) << yaml;
-  return file.string();
+  return short_scenario_with(dir, "cut.yaml", "", seconds);
 }
 
 /// Lock step under emulated loss on every reader of every process: each lost message costs its step at
@@ -720,12 +704,7 @@ TEST(DdsRuntime, FollowersAtTheControlRateRideOutBurstsOfTheirLeadersStates) {
   const Scratch dir_scratch("bursts-rate");
   const std::filesystem::path& dir = dir_scratch.path();
   const std::string ten_hz = short_scenario_of(dir, 20.0);  // the default: with the UWB fixes, 10 Hz
-  const std::filesystem::path every_step = dir / "every_step.yaml";
-  {
-    std::ifstream in(ten_hz);
-    std::ofstream out(every_step);
-    out << in.rdbuf() << "control:\n  broadcast_rate: 100\n";
-  }
+  const std::string every_step = short_scenario_with(dir, "every_step.yaml", "control:\n  broadcast_rate: 100\n", 20.0);
   Processes processes(test_domain(22));
   const std::string link = "topic=leader/leader_state,p_good_bad=0.107143,p_bad_good=0.25,loss_bad=1,seed=26";
   const auto launch = [&](const std::string& name, const std::string& scenario) {
@@ -747,7 +726,7 @@ TEST(DdsRuntime, FollowersAtTheControlRateRideOutBurstsOfTheirLeadersStates) {
     text << log.rdbuf();
     return text.str();
   };
-  ASSERT_NO_FATAL_FAILURE(launch("every-step", every_step.string()));
+  ASSERT_NO_FATAL_FAILURE(launch("every-step", every_step));
   for (const char* robot : {"left", "right"}) {
     EXPECT_EQ(braked("every-step", robot), 0U) << robot;
     const std::string log = log_of("every-step", robot);
