@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <string>
 #include <utility>
 
 #include "formation/core/angles.hpp"
@@ -43,7 +44,8 @@ void RobotAgent::on_odometry(const WheelSpeeds& measured, double dt) {
 }
 
 void RobotAgent::on_odometry(std::span<RobotAgent> agents, std::span<const WheelSpeeds> measured, double dt) {
-  if (measured.size() != agents.size()) throw std::invalid_argument("RobotAgent::on_odometry: arrays of one size");
+  if (measured.size() != agents.size()) throw std::invalid_argument("RobotAgent::on_odometry: arrays of one size (" + std::to_string(agents.size()) +
+                                " agents, " + std::to_string(measured.size()) + " encoder readings)");
   constexpr std::size_t kBlock = 64;
   Localizer* localizers[kBlock];
   Eigen::Vector2d speeds[kBlock];

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 #include "formation/core/validation.hpp"
 
@@ -68,7 +69,8 @@ void Localizer::on_odometry(double v, double omega, double dt) {
 
 void Localizer::on_odometry(std::span<Localizer* const> localizers, std::span<const Eigen::Vector2d> speeds,
                             double dt) {
-  if (speeds.size() != localizers.size()) throw std::invalid_argument("Localizer::on_odometry: arrays of one size");
+  if (speeds.size() != localizers.size()) throw std::invalid_argument("Localizer::on_odometry: arrays of one size (" + std::to_string(localizers.size()) +
+                                " localizers, " + std::to_string(speeds.size()) + " speeds)");
   // The fix-mode filters in blocks, on the stack; a ranges-mode one steps on its own.
   constexpr std::size_t kBlock = 64;
   PoseEkf* filters[kBlock];

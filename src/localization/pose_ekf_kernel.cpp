@@ -94,6 +94,7 @@ HWY_AFTER_NAMESPACE();
 #if HWY_ONCE
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 namespace formation {
 
@@ -102,7 +103,8 @@ HWY_EXPORT(Predict);
 }  // namespace ekf_kernel
 
 void PoseEkf::predict(std::span<PoseEkf* const> filters, std::span<const Eigen::Vector2d> speeds, double dt) {
-  if (speeds.size() != filters.size()) throw std::invalid_argument("PoseEkf::predict: arrays of one size");
+  if (speeds.size() != filters.size()) throw std::invalid_argument("PoseEkf::predict: arrays of one size (" + std::to_string(filters.size()) +
+                                " filters, " + std::to_string(speeds.size()) + " speeds)");
   if (!std::isfinite(dt) || dt < 0.0) return;
   ekf_kernel::Block b;
   PoseEkf* gathered[ekf_kernel::kBlock];

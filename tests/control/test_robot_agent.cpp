@@ -369,7 +369,7 @@ TEST(RobotAgent, OdometryOverManyAgentsIsEachAgentsOwnToTheBit) {
     RobotAgent::on_odometry(together, std::vector<WheelSpeeds>(3), s.sim.dt);
     FAIL() << "expected std::invalid_argument";
   } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(), "RobotAgent::on_odometry: arrays of one size");
+    EXPECT_STREQ(e.what(), "RobotAgent::on_odometry: arrays of one size (70 agents, 3 encoder readings)");
   }
 }
 

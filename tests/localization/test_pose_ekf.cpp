@@ -543,7 +543,7 @@ TEST(PoseEkf, PredictionOverArraysRefusesMismatchedArraysAndABadStep) {
     PoseEkf::predict(filters, speeds, 0.1);
     FAIL() << "expected std::invalid_argument";
   } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(), "PoseEkf::predict: arrays of one size");
+    EXPECT_STREQ(e.what(), "PoseEkf::predict: arrays of one size (1 filters, 2 speeds)");
   }
   Localizer localizer(UwbParams{}, EkfParams{}, {1.0, 2.0, 0.3});
   Localizer* const localizers[]{&localizer};
@@ -551,7 +551,7 @@ TEST(PoseEkf, PredictionOverArraysRefusesMismatchedArraysAndABadStep) {
     Localizer::on_odometry(localizers, speeds, 0.1);
     FAIL() << "expected std::invalid_argument";
   } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(), "Localizer::on_odometry: arrays of one size");
+    EXPECT_STREQ(e.what(), "Localizer::on_odometry: arrays of one size (1 localizers, 2 speeds)");
   }
   const PoseEkf before = filter;
   for (const double dt : {-0.1, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
