@@ -160,10 +160,7 @@ class ClosedLoop {
         tracked_commands_(plan.robots.size()),
         tracked_(plan.robots.size()),
         safety_(scenario.safety.enabled && plan.robots.size() > 1),
-        sensing_radius_(scenario.safety.sensing_radius),
-        dt_(scenario.sim.dt) {
-    for (const PushFault& push : scenario.faults.pushes) push_times_.push_back(push.time);
-    std::sort(push_times_.begin(), push_times_.end());
+        sensing_radius_(scenario.safety.sensing_radius) {
     if (safety_) {
       heard_.resize(plan.robots.size());
       where_.resize(plan.robots.size());
@@ -210,16 +207,6 @@ class ClosedLoop {
   [[nodiscard]] std::size_t robots() const noexcept { return agents_.size(); }
   [[nodiscard]] bool ranging_at(std::size_t k) const noexcept { return k % period_ == 0; }
 
-  // World::apply_faults(t)'s rule: a push not made yet is made at the first step whose t + sim.dt reaches it.
-  [[nodiscard]] bool push_due(double t) {
-    bool due = false;
-    while (next_push_ < push_times_.size() && push_times_[next_push_] <= t + dt_) {
-      due = true;
-      ++next_push_;
-    }
-    return due;
-  }
-
   // Calls task(i) for i in [0, count): on the team, if any (each task writes only its own robots' or parts'
   // state, so any order gives the same bits), a serial loop otherwise.
   template <class Task>
@@ -250,7 +237,7 @@ class ClosedLoop {
     const auto range = [&](std::size_t c) { return std::pair(c * kChunk, std::min(robots(), (c + 1) * kChunk)); };
     if (advance) {
       const double before = times_[k - 1];
-      if (push_due(before)) {
+      if (world_.push_due(before)) {
         for_each_task(chunks + parts, [&](std::size_t task) {
           if (task >= chunks) return observer.on_step_part(task - chunks);
           const auto [begin, end] = range(task);
@@ -424,9 +411,6 @@ class ClosedLoop {
   NeighborPairs hearing_{0.5};  // m of slack: the Verlet list is rebuilt when a robot has moved 0.25 m
   std::vector<PointPair> pairs_;
   std::vector<std::vector<HeardFrom>> nearby_;
-  double dt_;                       // s: sim.dt, as World::apply_faults reads it
-  std::vector<double> push_times_;  // s: faults.pushes' times, in order
-  std::size_t next_push_{0};        // the first not made yet
 };
 
 }  // namespace

@@ -81,6 +81,14 @@ RobotBody World::body(std::size_t robot) const {
   return body;
 }
 
+bool World::push_due(double t) const noexcept {
+  const auto& pushes = scenario_.faults.pushes;
+  for (std::size_t i = 0; i < pushes.size(); ++i) {
+    if (!pushed_[i] && pushes[i].time <= t + scenario_.sim.dt) return true;
+  }
+  return false;
+}
+
 void World::apply_faults(double t) {
   const double dt = scenario_.sim.dt;
   const auto& pushes = scenario_.faults.pushes;

@@ -48,6 +48,8 @@ class World {
   void advance_robot(std::size_t robot);
   void advance_robots(std::size_t begin, std::size_t end);
   void apply_faults(double t);
+  /// Whether apply_faults(t) would push a robot: a push not made yet whose time is at most t + dt.
+  [[nodiscard]] bool push_due(double t) const noexcept;
 
   /// Encoder speeds of each wheel (true speed plus Gaussian noise, counter-based: the robot, the step,
   /// the seed), m/s; the same for one robot or for robots [begin, end) into out[0 .. end − begin).
