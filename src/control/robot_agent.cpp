@@ -25,6 +25,7 @@ constexpr double kPathAhead = 4.0;
 RobotAgent::RobotAgent(const AgentParams& params, std::string name, const ReferenceSource& reference,
                        const Pose2& initial_pose, std::optional<OffsetSchedule> parent_offset)
     : params_(params),
+      parent_horizon_(params_.parent_horizon()),
       name_(std::move(name)),
       reference_(reference),
       parent_offset_(parent_offset),

@@ -139,6 +139,7 @@ class RobotAgent {
   [[nodiscard]] PursuitOutput pursue(double t, const ReferenceState& reference);
 
   AgentParams params_;
+  double parent_horizon_;  ///< params_.parent_horizon(), asked at every step: made once
   std::string name_;
   const ReferenceSource& reference_;
   std::optional<OffsetSchedule> parent_offset_;
@@ -173,7 +174,7 @@ class RobotAgent {
   std::vector<LinearConstraint> statics_;      ///< and their constraints
   HoldClock hold_;                             ///< how long the filter has held it from its reference
   /// s: how long a parent's broadcast is extrapolated with its own accelerations (AgentParams::parent_horizon).
-  [[nodiscard]] double parent_horizon() const noexcept { return params_.parent_horizon(); }
+  [[nodiscard]] double parent_horizon() const noexcept { return parent_horizon_; }
   // keep_clear's bookkeeping between steps: at most the oldest neighbour's broadcast time (s), exact after each
   // forgetting; and while the robot's controlled point, its velocity and its σ stay this close to own and
   // position_std, until `until` and no neighbour is heard, its command needs no filter (keeps_clear_of with a
