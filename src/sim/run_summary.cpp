@@ -88,10 +88,6 @@ RunPairs run_pairs(const Scenario& scenario, const Plan& plan, std::size_t stop_
   return pairs;
 }
 
-double pair_distance_error(const RobotSample& a, const RobotSample& b) {
-  return distance(a.truth, b.truth) - distance(a.reference, b.reference);
-}
-
 StepResponseSet wheel_step_responses(const Scenario& scenario) {
   const DriveParams simulated = scenario.motor.simulated_drive(scenario.robot.wheel_base);
   const double dt = scenario.sim.dt;

@@ -145,7 +145,15 @@ struct RunPairs {
 
 /// How far two robots' true distance is from their planned distance at the same step (Fig. 8):
 /// |p_a − p_b| − |r_a − r_b|. The one definition of a pair's error, for the summary and the report.
-[[nodiscard]] double pair_distance_error(const RobotSample& a, const RobotSample& b);
+/// Inline: a run takes one per formation pair at every step. Each distance is the square root of the summed
+/// squares (positions a run reaches keep them far from overflow), std::hypot's value to an ulp.
+[[nodiscard]] inline double pair_distance_error(const RobotSample& a, const RobotSample& b) {
+  const double tx = a.truth.x - b.truth.x;
+  const double ty = a.truth.y - b.truth.y;
+  const double rx = a.reference.x - b.reference.x;
+  const double ry = a.reference.y - b.reference.y;
+  return std::sqrt(tx * tx + ty * ty) - std::sqrt(rx * rx + ry * ry);
+}
 
 /// Linear and angular velocity steps of the scenario's simulated drive with and without PID (Fig. 12–15):
 /// a step to leader.max_speed and to the same speed over a 2 m radius as a turn rate.
