@@ -69,6 +69,7 @@ set_source_files_properties(${PROJECT_SOURCE_DIR}/src/sim/world_kernels.cpp
                             ${PROJECT_SOURCE_DIR}/src/control/tracking_kernel.cpp
                             ${PROJECT_SOURCE_DIR}/src/core/arc_step.cpp
                             ${PROJECT_SOURCE_DIR}/src/localization/pose_ekf_kernel.cpp
+                            ${PROJECT_SOURCE_DIR}/src/localization/uwb_kernel.cpp
                             PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 # A plan pass's tree frames are loops of square roots and selects that only vectorise when std::sqrt need not
 # set errno and a select may evaluate both its sides (nothing reads errno or traps floating-point exceptions);

@@ -64,6 +64,18 @@ void RobotAgent::on_odometry(std::span<RobotAgent> agents, std::span<const Wheel
 
 UwbStatus RobotAgent::on_ranges(std::span<const RangeMeasurement> ranges) { return localizer_.on_ranges(ranges); }
 
+void RobotAgent::on_ranges(std::span<RobotAgent> agents, std::span<const std::vector<RangeMeasurement>> ranges,
+                           std::span<UwbStatus> statuses) {
+  if (ranges.size() != agents.size() || statuses.size() != agents.size()) {
+    throw std::invalid_argument("RobotAgent::on_ranges: arrays of one size (" + std::to_string(agents.size()) +
+                                " agents, " + std::to_string(ranges.size()) + " range sets, " +
+                                std::to_string(statuses.size()) + " statuses)");
+  }
+  std::vector<Localizer*> localizers(agents.size());
+  for (std::size_t i = 0; i < agents.size(); ++i) localizers[i] = &agents[i].localizer_;
+  Localizer::on_ranges(localizers, ranges, statuses);
+}
+
 bool RobotAgent::on_parent_state(const FrameBroadcast& state) {
   // Twice the plan's speeds leaves room for a parent that catches up after a disturbance.
   const double max_speed = 2.0 * params_.max_wheel_speed;

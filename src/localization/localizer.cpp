@@ -4,6 +4,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "formation/core/same_bits.hpp"
 #include "formation/core/validation.hpp"
 
 namespace formation {
@@ -92,17 +93,53 @@ void Localizer::on_odometry(std::span<Localizer* const> localizers, std::span<co
   PoseEkf::predict(std::span(filters, n), std::span(filter_speeds, n), dt);
 }
 
+UwbStatus Localizer::fuse_fix() {
+  if (last_fix_.status != UwbStatus::ok) return last_fix_.status;
+  if (pose_ekf_.update_position(last_fix_.position, last_fix_.covariance) == EkfUpdateStatus::rejected_by_gate &&
+      pose_ekf_.consecutive_rejections() >= ekf_params_.reinit_after) {
+    pose_ekf_.reanchor(last_fix_.position, last_fix_.covariance);
+    ++reinitializations_;
+  }
+  return last_fix_.status;
+}
+
+void Localizer::on_ranges(std::span<Localizer* const> localizers,
+                          std::span<const std::vector<RangeMeasurement>> ranges, std::span<UwbStatus> statuses) {
+  if (ranges.size() != localizers.size() || statuses.size() != localizers.size()) {
+    throw std::invalid_argument("Localizer::on_ranges: arrays of one size (" + std::to_string(localizers.size()) +
+                                " localizers, " + std::to_string(ranges.size()) + " range sets, " +
+                                std::to_string(statuses.size()) + " statuses)");
+  }
+  // The fix-mode localizers with the first one's installation in one batch; any other on its own.
+  const Localizer* first = nullptr;
+  std::vector<std::size_t> batched;
+  for (std::size_t i = 0; i < localizers.size(); ++i) {
+    const Localizer& l = *localizers[i];
+    if (l.ekf_params_.update == UwbUpdate::fix && !first) first = &l;
+    const bool shared = first && l.ekf_params_.update == UwbUpdate::fix && l.uwb_.anchors == first->uwb_.anchors &&
+                        same_bits(l.uwb_.tag_height, first->uwb_.tag_height) &&
+                        same_bits(l.uwb_.range_noise_std, first->uwb_.range_noise_std);
+    if (shared) {
+      batched.push_back(i);
+    } else {
+      statuses[i] = localizers[i]->on_ranges(ranges[i]);
+    }
+  }
+  if (batched.empty()) return;
+  std::vector<std::span<const RangeMeasurement>> rounds(batched.size());
+  for (std::size_t k = 0; k < batched.size(); ++k) rounds[k] = ranges[batched[k]];
+  std::vector<UwbFix> fixes(batched.size());
+  uwb_fixes(first->uwb_, rounds, fixes);
+  for (std::size_t k = 0; k < batched.size(); ++k) {
+    Localizer& l = *localizers[batched[k]];
+    l.last_fix_ = fixes[k];
+    statuses[batched[k]] = l.fuse_fix();
+  }
+}
+
 UwbStatus Localizer::on_ranges(std::span<const RangeMeasurement> ranges) {
   last_fix_ = round_fix(uwb_, ekf_params_.update, ranges, range_ekf_.pose().z());
-  if (ekf_params_.update == UwbUpdate::fix) {
-    if (last_fix_.status != UwbStatus::ok) return last_fix_.status;
-    if (pose_ekf_.update_position(last_fix_.position, last_fix_.covariance) == EkfUpdateStatus::rejected_by_gate &&
-        pose_ekf_.consecutive_rejections() >= ekf_params_.reinit_after) {
-      pose_ekf_.reanchor(last_fix_.position, last_fix_.covariance);
-      ++reinitializations_;
-    }
-    return last_fix_.status;
-  }
+  if (ekf_params_.update == UwbUpdate::fix) return fuse_fix();
   outcomes_.clear();
   for (const RangeMeasurement& m : ranges) {
     if (m.tag >= tags_.size() || m.anchor >= uwb_.anchors.size()) continue;

@@ -9,9 +9,12 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <stdexcept>
+#include <string>
 #include <utility>
 
 #include "formation/core/validation.hpp"
+#include "localization/uwb_kernel.hpp"
 
 namespace formation {
 
@@ -115,54 +118,12 @@ std::optional<Eigen::Vector2d> linear_guess(const std::vector<UsableRange>& set,
   return p;
 }
 
-// The normal equations of the range residuals at a point, summed in one pass without storing the
-// residuals (no allocation per trial).
+// The normal equations of the range residuals at a point.
 struct Residuals {
   double cost = 0.0;                                   // Σ e², e = measured − predicted range
   Eigen::Matrix2d normal = Eigen::Matrix2d::Zero();    // JᵀJ, J = ∂(predicted range)/∂p
   Eigen::Vector2d gradient = Eigen::Vector2d::Zero();  // Jᵀe
 };
-
-Residuals evaluate(const std::vector<UsableRange>& set, const Eigen::Vector2d& p) {
-  // In blocks of ranges: the distances first, in a loop of their own that the compiler runs on vectors
-  // (square roots and quotients are correctly rounded, so lane for lane the same bits), then the sums in
-  // the ranges' order.
-  constexpr std::size_t kBlock = 16;
-  double dx[kBlock];
-  double dy[kBlock];
-  double d[kBlock];
-  double inverse_d[kBlock];
-  Residuals r;
-  double jxx = 0.0;
-  double jxy = 0.0;
-  double jyy = 0.0;
-  for (std::size_t first = 0; first < set.size(); first += kBlock) {
-    const UsableRange* block = set.data() + first;
-    const std::size_t n = std::min(kBlock, set.size() - first);
-    for (std::size_t j = 0; j < n; ++j) {
-      dx[j] = p.x() - block[j].anchor_xy.x();
-      dy[j] = p.y() - block[j].anchor_xy.y();
-      // Coordinates within 1e6 m (kCoordinate) and heights within 1e4 m keep the squares far from overflow:
-      // the square root of the sum is std::hypot's value to an ulp, without its scaling.
-      d[j] = std::sqrt(dx[j] * dx[j] + dy[j] * dy[j] + block[j].dz * block[j].dz);
-      inverse_d[j] = 1.0 / d[j];
-    }
-    for (std::size_t j = 0; j < n; ++j) {
-      const double e = block[j].range - d[j];
-      r.cost += e * e;
-      // At the anchor itself the range has no gradient; the conditioning check then catches the rank loss.
-      if (!(d[j] > 0.0)) continue;
-      const double ux = dx[j] * inverse_d[j];
-      const double uy = dy[j] * inverse_d[j];
-      jxx += ux * ux;
-      jxy += ux * uy;
-      jyy += uy * uy;
-      r.gradient += Eigen::Vector2d(ux * e, uy * e);
-    }
-  }
-  r.normal << jxx, jxy, jxy, jyy;
-  return r;
-}
 
 struct Solution {
   UwbStatus status = UwbStatus::ok;
@@ -174,62 +135,85 @@ struct Solution {
 // Gauss–Newton with step halving: the GN step is a descent direction whenever JᵀJ is positive definite,
 // so a step that does not lower the cost means the minimum is reached to rounding. Converged when a
 // step is shorter than the tolerance, before it is taken: the halving stops there too, since any shorter
-// step would end the iteration anyway, at most that far from where it stands.
+// step would end the iteration anyway, at most that far from where it stands. sets[k] (all of one size) from
+// starts[k], in the lanes of uwb_kernel.cpp, which has the rules; one set is a batch of one.
+void gauss_newton(std::span<const std::vector<UsableRange>* const> sets, std::span<const Eigen::Vector2d> starts,
+                  const UwbEstimatorOptions& options, std::span<Solution> out) {
+  const std::size_t count = sets.size();
+  if (count == 0) return;
+  const std::size_t ranges = sets[0]->size();
+  // Inputs range-major ([j·count + k]), then the outputs, one array each.
+  std::vector<double> buffer((4 * ranges + 12) * count);
+  double* next = buffer.data();
+  const auto take = [&](std::size_t n) { return std::exchange(next, next + n); };
+  uwb_kernel::Batch b;
+  b.count = count;
+  b.ranges = ranges;
+  b.stride = count;
+  double* ax = take(ranges * count);
+  double* ay = take(ranges * count);
+  double* dz = take(ranges * count);
+  double* range = take(ranges * count);
+  b.ax = ax;
+  b.ay = ay;
+  b.dz = dz;
+  b.range = range;
+  for (double** array : {&b.px, &b.py, &b.cost, &b.jxx, &b.jxy, &b.jyy, &b.gx, &b.gy, &b.status, &b.iterations}) {
+    *array = take(count);
+  }
+  for (std::size_t k = 0; k < count; ++k) {
+    for (std::size_t j = 0; j < ranges; ++j) {
+      const UsableRange& r = (*sets[k])[j];
+      ax[j * count + k] = r.anchor_xy.x();
+      ay[j * count + k] = r.anchor_xy.y();
+      dz[j * count + k] = r.dz;
+      range[j * count + k] = r.range;
+    }
+    b.px[k] = starts[k].x();
+    b.py[k] = starts[k].y();
+  }
+  const double r = options.min_reciprocal_condition;
+  uwb_kernel::gauss_newton(b, {options.max_iterations, options.step_tolerance, r / ((1.0 + r) * (1.0 + r))});
+  for (std::size_t k = 0; k < count; ++k) {
+    Solution& s = out[k];
+    s.status = b.status[k] == uwb_kernel::kOk           ? UwbStatus::ok
+               : b.status[k] == uwb_kernel::kDegenerate ? UwbStatus::degenerate_geometry
+                                                        : UwbStatus::not_converged;
+    s.p = {b.px[k], b.py[k]};
+    s.residuals.cost = b.cost[k];
+    s.residuals.normal << b.jxx[k], b.jxy[k], b.jxy[k], b.jyy[k];
+    s.residuals.gradient = {b.gx[k], b.gy[k]};
+    s.iterations = static_cast<int>(b.iterations[k]);
+  }
+}
+
 Solution gauss_newton(const std::vector<UsableRange>& set, const Eigen::Vector2d& start,
                       const UwbEstimatorOptions& options) {
-  constexpr int kMaxHalvings = 30;
+  const std::vector<UsableRange>* const sets[] = {&set};
   Solution s;
-  s.p = start;
-  s.residuals = evaluate(set, s.p);
-  s.status = UwbStatus::not_converged;
-  for (int it = 0; it < options.max_iterations; ++it) {
-    if (!conditioned_at_least(s.residuals.normal, options.min_reciprocal_condition)) {
-      s.status = UwbStatus::degenerate_geometry;
-      return s;
-    }
-    ++s.iterations;
-    const Eigen::Vector2d step = solve_2x2(s.residuals.normal, s.residuals.gradient);
-    const double length = step.norm();
-    // A step below the tolerance ends the iteration whether or not it lowers the cost: it is not taken.
-    if (length < options.step_tolerance) {
-      s.status = UwbStatus::ok;
-      break;
-    }
-    double scale = 1.0;
-    bool improved = false;
-    for (int h = 0; h <= kMaxHalvings; ++h, scale *= 0.5) {
-      const Residuals trial = evaluate(set, s.p + scale * step);
-      if (trial.cost <= s.residuals.cost) {
-        s.p += scale * step;
-        s.residuals = trial;
-        improved = true;
-        break;
-      }
-      if (scale * length < options.step_tolerance) break;
-    }
-    if (!improved || scale * length < options.step_tolerance) {
-      s.status = UwbStatus::ok;
-      break;
-    }
-  }
-  if (!conditioned_at_least(s.residuals.normal, options.min_reciprocal_condition)) {
-    s.status = UwbStatus::degenerate_geometry;
-  }
+  gauss_newton(sets, std::span(&start, 1), options, std::span(&s, 1));
   return s;
 }
 
-// The linear guess refined by Gauss–Newton; without a guess the geometry is degenerate and p is NaN.
+// A solve without a linear guess: the geometry is degenerate and p is NaN.
+Solution unguessed() {
+  Solution none;
+  none.status = UwbStatus::degenerate_geometry;
+  none.p.setConstant(std::numeric_limits<double>::quiet_NaN());
+  return none;
+}
+
+// The iterate of a degenerate solve can be anywhere along the weak direction; the guess is bounded.
+void settle(Solution& s, const Eigen::Vector2d& guess) {
+  if (s.status == UwbStatus::degenerate_geometry) s.p = guess;
+}
+
+// The linear guess refined by Gauss–Newton.
 Solution solve(const std::vector<UsableRange>& set, const UwbEstimatorOptions& options) {
   const std::optional<Eigen::Vector2d> guess = linear_guess(set, options.min_reciprocal_condition);
-  if (!guess) {
-    Solution none;
-    none.status = UwbStatus::degenerate_geometry;
-    none.p.setConstant(std::numeric_limits<double>::quiet_NaN());
-    return none;
-  }
+  if (!guess) return unguessed();
   Solution s = gauss_newton(set, *guess, options);
-  // The iterate of a degenerate solve can be anywhere along the weak direction; the guess is bounded.
-  if (s.status == UwbStatus::degenerate_geometry) s.p = *guess;
+  settle(s, *guess);
   return s;
 }
 
@@ -529,23 +513,28 @@ UwbFix uwb_fix(const UwbParams& uwb, std::span<const RangeMeasurement> ranges) {
   return estimate_position(uwb.anchors, ranges, uwb.tag_height, uwb.range_noise_std);
 }
 
-UwbFix estimate_position(std::span<const Eigen::Vector3d> anchors, std::span<const RangeMeasurement> ranges,
-                         double tag_height, double range_noise_std, const UwbEstimatorOptions& options) {
-  UwbFix fix;
-  fix.position = anchor_centroid(anchors);
-  if (!(range_noise_std > 0.0) || !std::isfinite(range_noise_std)) return fix;
-  RangeSet set = usable_ranges(anchors, ranges, tag_height);
-  fix.ranges_used = set.ranges.size();
-  if (set.ranges.size() < 3) return fix;
+namespace {
 
+// estimate_position before its solve: the placeholder fix, the usable ranges and whether there are enough.
+bool prepare(std::span<const Eigen::Vector3d> anchors, std::span<const RangeMeasurement> ranges, double tag_height,
+             double range_noise_std, UwbFix& fix, RangeSet& set) {
+  fix = UwbFix{};
+  fix.position = anchor_centroid(anchors);
+  if (!(range_noise_std > 0.0) || !std::isfinite(range_noise_std)) return false;
+  set = usable_ranges(anchors, ranges, tag_height);
+  fix.ranges_used = set.ranges.size();
+  return set.ranges.size() >= 3;
+}
+
+// estimate_position after its first solve `s`: the outlier search and the covariance.
+void finish(UwbFix& fix, RangeSet& set, Solution s, double range_noise_std, const UwbEstimatorOptions& options) {
   const double variance = range_noise_std * range_noise_std;
-  Solution s = solve(set.ranges, options);
   fix.iterations = s.iterations;
   if (s.status == UwbStatus::degenerate_geometry) {
     fix.status = s.status;
     // Collinear anchors leave no guess at all; the centroid placeholder then stays.
     if (s.p.allFinite()) fix.position = s.p + set.origin;
-    return fix;
+    return;
   }
   double chi2 = 0.0;
   double threshold = 0.0;
@@ -568,12 +557,72 @@ UwbFix estimate_position(std::span<const Eigen::Vector3d> anchors, std::span<con
   const Eigen::Vector2d position = s.p + set.origin;
   if (!position.allFinite() || !covariance.allFinite()) {
     fix.status = UwbStatus::not_converged;
-    return fix;
+    return;
   }
   fix.status = s.status;
   fix.position = position;
   fix.covariance = 0.5 * (covariance + covariance.transpose());
+}
+
+}  // namespace
+
+UwbFix estimate_position(std::span<const Eigen::Vector3d> anchors, std::span<const RangeMeasurement> ranges,
+                         double tag_height, double range_noise_std, const UwbEstimatorOptions& options) {
+  UwbFix fix;
+  RangeSet set;
+  if (!prepare(anchors, ranges, tag_height, range_noise_std, fix, set)) return fix;
+  finish(fix, set, solve(set.ranges, options), range_noise_std, options);
   return fix;
+}
+
+void estimate_positions(std::span<const Eigen::Vector3d> anchors,
+                        std::span<const std::span<const RangeMeasurement>> ranges, double tag_height,
+                        double range_noise_std, std::span<UwbFix> fixes, const UwbEstimatorOptions& options) {
+  if (fixes.size() != ranges.size()) {
+    throw std::invalid_argument("estimate_positions: arrays of one size (" + std::to_string(ranges.size()) +
+                                " range sets, " + std::to_string(fixes.size()) + " fixes)");
+  }
+  std::vector<RangeSet> sets(ranges.size());
+  std::vector<Eigen::Vector2d> guesses(ranges.size());
+  std::vector<std::size_t> pending;
+  for (std::size_t i = 0; i < ranges.size(); ++i) {
+    if (!prepare(anchors, ranges[i], tag_height, range_noise_std, fixes[i], sets[i])) continue;
+    const std::optional<Eigen::Vector2d> guess = linear_guess(sets[i].ranges, options.min_reciprocal_condition);
+    if (!guess) {
+      finish(fixes[i], sets[i], unguessed(), range_noise_std, options);
+      continue;
+    }
+    guesses[i] = *guess;
+    pending.push_back(i);
+  }
+  // The lanes of one kernel call share their number of ranges.
+  std::stable_sort(pending.begin(), pending.end(),
+                   [&](std::size_t a, std::size_t b) { return sets[a].ranges.size() < sets[b].ranges.size(); });
+  std::vector<const std::vector<UsableRange>*> group;
+  std::vector<Eigen::Vector2d> starts;
+  std::vector<Solution> solutions;
+  for (std::size_t first = 0; first < pending.size();) {
+    std::size_t end = first;
+    const std::size_t size = sets[pending[first]].ranges.size();
+    group.clear();
+    starts.clear();
+    for (; end < pending.size() && sets[pending[end]].ranges.size() == size; ++end) {
+      group.push_back(&sets[pending[end]].ranges);
+      starts.push_back(guesses[pending[end]]);
+    }
+    solutions.assign(group.size(), Solution{});
+    gauss_newton(group, starts, options, solutions);
+    for (std::size_t k = 0; k < group.size(); ++k) {
+      const std::size_t i = pending[first + k];
+      settle(solutions[k], guesses[i]);
+      finish(fixes[i], sets[i], std::move(solutions[k]), range_noise_std, options);
+    }
+    first = end;
+  }
+}
+
+void uwb_fixes(const UwbParams& uwb, std::span<const std::span<const RangeMeasurement>> ranges, std::span<UwbFix> fixes) {
+  estimate_positions(uwb.anchors, ranges, uwb.tag_height, uwb.range_noise_std, fixes);
 }
 
 Eigen::Matrix2d position_crb(std::span<const Eigen::Vector3d> anchors, const Eigen::Vector2d& xy, double tag_height,

@@ -150,6 +150,7 @@ class ClosedLoop {
         frames_(plan),
         samples_(plan.robots.size()),
         fixes_(plan.robots.size()),
+        statuses_(plan.robots.size()),
         odometry_(plan.robots.size()),
         ranges_(plan.robots.size()),
         sampler_(plan),
@@ -261,10 +262,12 @@ class ClosedLoop {
       }
       if (ranging) {
         world_.ranges(begin, end, t, std::span(ranges_).subspan(begin, end - begin));
+        RobotAgent::on_ranges(std::span(agents_).subspan(begin, end - begin),
+                              std::span(ranges_).subspan(begin, end - begin),
+                              std::span(statuses_).subspan(begin, end - begin));
         for (std::size_t i = begin; i < end; ++i) {
-          const UwbStatus status = agents_[i].on_ranges(ranges_[i]);
           const Pose2 truth = world_.motion(i).pose;
-          fixes_[i] = {t, status, agents_[i].last_fix().position, {truth.x, truth.y}};
+          fixes_[i] = {t, statuses_[i], agents_[i].last_fix().position, {truth.x, truth.y}};
         }
       }
       sampler_.fill(begin, end);
@@ -394,6 +397,7 @@ class ClosedLoop {
   std::vector<RobotAgent> agents_;
   std::vector<RobotSample> samples_;
   std::vector<FixSample> fixes_;
+  std::vector<UwbStatus> statuses_;  // each robot's fix status at a ranging step
   std::vector<WheelSpeeds> odometry_;                  // each robot's encoders at this step
   std::vector<std::vector<RangeMeasurement>> ranges_;  // and its ranges at a ranging step
   PlanSampler sampler_;

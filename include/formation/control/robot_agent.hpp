@@ -63,6 +63,11 @@ class RobotAgent {
   static void on_odometry(std::span<RobotAgent> agents, std::span<const WheelSpeeds> measured, double dt);
   /// UWB ranges, fused as ekf.update says (Localizer::on_ranges). Returns the status of their fix.
   UwbStatus on_ranges(std::span<const RangeMeasurement> ranges);
+  /// on_ranges for many agents at once, agents[i] with ranges[i], statuses[i] its status: their fixes in one SIMD
+  /// batch (Localizer's array on_ranges), each agent ending as its own on_ranges leaves it, to the bit. The spans
+  /// have one size (else std::invalid_argument).
+  static void on_ranges(std::span<RobotAgent> agents, std::span<const std::vector<RangeMeasurement>> ranges,
+                        std::span<UwbStatus> statuses);
   /// A broadcast from this robot's parent. Returns false (and ignores it) when it is implausible.
   bool on_parent_state(const FrameBroadcast& state);
 

@@ -55,6 +55,12 @@ class Localizer {
   /// range is fused on its own. Either mode re-initialises from a fix after ekf.reinit_after refusals
   /// in a row. Returns the status of the fix of these ranges alone. Never throws.
   UwbStatus on_ranges(std::span<const RangeMeasurement> ranges);
+  /// on_ranges for many localizers at once, localizers[i] with ranges[i], statuses[i] what its on_ranges returns:
+  /// the fixes of the fix-mode ones whose UWB installation is the first one's in one batch (uwb_fixes), each
+  /// localizer ending as its own on_ranges leaves it, to the bit. The localizers are distinct; the spans have
+  /// one size (else std::invalid_argument).
+  static void on_ranges(std::span<Localizer* const> localizers, std::span<const std::vector<RangeMeasurement>> ranges,
+                        std::span<UwbStatus> statuses);
 
   [[nodiscard]] Eigen::Vector3d pose() const;
   /// Over (x, y, θ): m², m·rad, rad².
@@ -80,6 +86,8 @@ class Localizer {
     double time = -1e300;
   };
   void fuse_ranges(std::span<const RangeMeasurement> ranges);
+  /// Fix mode: last_fix_ fused as a position; its status.
+  UwbStatus fuse_fix();
   /// The robust fix of the body from the freshest tag's latest ranges, the biases taken off.
   [[nodiscard]] std::optional<UwbFix> robust_fix() const;
   [[nodiscard]] int bias_index(std::size_t tag, std::size_t anchor) const;
