@@ -103,8 +103,8 @@ UwbStatus Localizer::fuse_fix() {
   return last_fix_.status;
 }
 
-void Localizer::on_ranges(std::span<Localizer* const> localizers,
-                          std::span<const std::vector<RangeMeasurement>> ranges, std::span<UwbStatus> statuses) {
+void Localizer::on_ranges(std::span<Localizer* const> localizers, std::span<const std::vector<RangeMeasurement>> ranges,
+                          std::span<UwbStatus> statuses) {
   if (ranges.size() != localizers.size() || statuses.size() != localizers.size()) {
     throw std::invalid_argument("Localizer::on_ranges: arrays of one size (" + std::to_string(localizers.size()) +
                                 " localizers, " + std::to_string(ranges.size()) + " range sets, " +

@@ -621,7 +621,8 @@ void estimate_positions(std::span<const Eigen::Vector3d> anchors,
   }
 }
 
-void uwb_fixes(const UwbParams& uwb, std::span<const std::span<const RangeMeasurement>> ranges, std::span<UwbFix> fixes) {
+void uwb_fixes(const UwbParams& uwb, std::span<const std::span<const RangeMeasurement>> ranges,
+               std::span<UwbFix> fixes) {
   estimate_positions(uwb.anchors, ranges, uwb.tag_height, uwb.range_noise_std, fixes);
 }
 

@@ -57,16 +57,16 @@ HWY_INLINE Sums<D> EvaluateLanes(D d, const Batch& b, std::size_t i, V<D> px, V<
 
 template <class D>
 HWY_INLINE Sums<D> Select(hn::Mask<D> m, const Sums<D>& yes, const Sums<D>& no) {
-  return {hn::IfThenElse(m, yes.cost, no.cost), hn::IfThenElse(m, yes.jxx, no.jxx),
-          hn::IfThenElse(m, yes.jxy, no.jxy),   hn::IfThenElse(m, yes.jyy, no.jyy),
-          hn::IfThenElse(m, yes.gx, no.gx),     hn::IfThenElse(m, yes.gy, no.gy)};
+  return {hn::IfThenElse(m, yes.cost, no.cost), hn::IfThenElse(m, yes.jxx, no.jxx), hn::IfThenElse(m, yes.jxy, no.jxy),
+          hn::IfThenElse(m, yes.jyy, no.jyy),   hn::IfThenElse(m, yes.gx, no.gx),   hn::IfThenElse(m, yes.gy, no.gy)};
 }
 
 // uwb.cpp's conditioned_at_least on JᵀJ, `bound` its r/(1 + r)².
 template <class D>
 HWY_INLINE hn::Mask<D> Conditioned(D d, const Sums<D>& s, V<D> bound) {
   const V<D> trace = hn::Add(s.jxx, s.jyy);
-  const auto finite = hn::And(hn::Gt(trace, hn::Zero(d)), hn::Lt(trace, hn::Set(d, std::numeric_limits<double>::infinity())));
+  const auto finite =
+      hn::And(hn::Gt(trace, hn::Zero(d)), hn::Lt(trace, hn::Set(d, std::numeric_limits<double>::infinity())));
   const V<D> scale = hn::Div(hn::Set(d, 1.0), trace);
   const V<D> a = hn::Mul(s.jxx, scale);
   const V<D> c = hn::Mul(s.jyy, scale);
@@ -121,8 +121,7 @@ HWY_INLINE void GaussNewtonLanes(D d, const Batch& b, const Options& o, std::siz
       searching = hn::AndNot(give_up, searching);
     }
     ended = hn::IfThenElse(searching, hn::Set(d, kExhaustedScale), ended);
-    const auto done =
-        hn::And(active, hn::Or(hn::Not(improved), hn::Lt(hn::Mul(ended, length), tolerance)));
+    const auto done = hn::And(active, hn::Or(hn::Not(improved), hn::Lt(hn::Mul(ended, length), tolerance)));
     status = hn::IfThenElse(done, hn::Set(d, kOk), status);
     active = hn::AndNot(done, active);
   }
@@ -151,8 +150,6 @@ HWY_AFTER_NAMESPACE();
 namespace formation::uwb_kernel {
 HWY_EXPORT(GaussNewton);
 
-void gauss_newton(const Batch& batch, const Options& options) {
-  HWY_DYNAMIC_DISPATCH(GaussNewton)(batch, options);
-}
+void gauss_newton(const Batch& batch, const Options& options) { HWY_DYNAMIC_DISPATCH(GaussNewton)(batch, options); }
 }  // namespace formation::uwb_kernel
 #endif  // HWY_ONCE

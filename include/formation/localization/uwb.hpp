@@ -211,16 +211,17 @@ struct UwbEstimatorOptions {
 /// lanes, one round a lane, each lane iterating, halving its steps and stopping by estimate_position's rules, so
 /// that every fix has estimate_position's bits, whatever the batch and the vector width. Throws
 /// std::invalid_argument unless the spans have one size; otherwise as estimate_position.
-void estimate_positions(std::span<const Eigen::Vector3d> anchors, std::span<const std::span<const RangeMeasurement>> ranges,
-                        double tag_height, double range_noise_std, std::span<UwbFix> fixes,
-                        const UwbEstimatorOptions& options = {});
+void estimate_positions(std::span<const Eigen::Vector3d> anchors,
+                        std::span<const std::span<const RangeMeasurement>> ranges, double tag_height,
+                        double range_noise_std, std::span<UwbFix> fixes, const UwbEstimatorOptions& options = {});
 
 /// The fix a robot takes from one round of its ranges: estimate_position with the anchors, the tag
 /// height and the range noise of `uwb`. The one fix of a robot, whether its agent, the DDS world (for the
 /// UWB metrics) or a rejoining node takes it. Never throws.
 [[nodiscard]] UwbFix uwb_fix(const UwbParams& uwb, std::span<const RangeMeasurement> ranges);
 /// uwb_fix of many rounds at once (estimate_positions), fixes[i] from ranges[i], each with uwb_fix's bits.
-void uwb_fixes(const UwbParams& uwb, std::span<const std::span<const RangeMeasurement>> ranges, std::span<UwbFix> fixes);
+void uwb_fixes(const UwbParams& uwb, std::span<const std::span<const RangeMeasurement>> ranges,
+               std::span<UwbFix> fixes);
 
 /// Cramér–Rao bound of the 2-D position at `xy` with the tag height known, one range per anchor with
 /// noise σ: (Σ u_i u_iᵀ / σ²)⁻¹ with u_i the horizontal part of the unit vector from anchor to tag.
