@@ -373,6 +373,60 @@ TEST(RobotAgent, OdometryOverManyAgentsIsEachAgentsOwnToTheBit) {
   }
 }
 
+// The simulator's ranging over a chunk of agents (one batch of fixes for the fix-mode ones, a ranges-mode agent
+// on its own) leaves each agent as its own on_ranges does, to the bit, with the same statuses.
+TEST(RobotAgent, RangesOverManyAgentsAreEachAgentsOwnToTheBit) {
+  const Scenario s = short_scenario();
+  const Plan plan = plan_scenario(s);
+  const PlanReference reference(plan, 0);
+  AgentParams ranges_mode = s.agent();
+  ranges_mode.ekf.update = UwbUpdate::ranges;
+  constexpr std::size_t kAgents = 70;
+  std::mt19937_64 rng(43);
+  std::uniform_real_distribution<double> place(-20.0, 20.0);
+  std::normal_distribution<double> noise(0.0, s.uwb.range_noise_std);
+  std::vector<RobotAgent> alone, together;
+  std::vector<Eigen::Vector3d> tags;
+  for (std::size_t i = 0; i < kAgents; ++i) {
+    const Pose2 start{place(rng), place(rng), 0.1 * place(rng)};
+    tags.emplace_back(start.x + 0.3 * place(rng), start.y, s.uwb.tag_height);
+    for (std::vector<RobotAgent>* agents : {&alone, &together}) {
+      agents->emplace_back(i % 7 == 3 ? ranges_mode : s.agent(), "r" + std::to_string(i), reference, start);
+    }
+  }
+  const auto bits = [](double value) { return std::bit_cast<std::uint64_t>(value); };
+  for (int k = 0; k < 5; ++k) {
+    std::vector<std::vector<RangeMeasurement>> ranges(kAgents);
+    for (std::size_t i = 0; i < kAgents; ++i) {
+      for (std::size_t a = 0; a < s.uwb.anchors.size(); ++a) {
+        // Now and then a gross outlier, so that some fixes search for it.
+        const double outlier = (i + a + static_cast<std::size_t>(k)) % 11 == 0 ? 4.0 : 0.0;
+        ranges[i].push_back({a, (tags[i] - s.uwb.anchors[a]).norm() + noise(rng) + outlier, 0});
+      }
+    }
+    std::vector<UwbStatus> statuses(kAgents);
+    RobotAgent::on_ranges(together, ranges, statuses);
+    for (std::size_t i = 0; i < kAgents; ++i) {
+      ASSERT_EQ(statuses[i], alone[i].on_ranges(ranges[i])) << "agent " << i << ", round " << k;
+      const Pose2 a = alone[i].estimate(), b = together[i].estimate();
+      ASSERT_EQ(bits(a.x), bits(b.x)) << "agent " << i << ", round " << k;
+      ASSERT_EQ(bits(a.y), bits(b.y)) << "agent " << i << ", round " << k;
+      ASSERT_EQ(bits(a.heading), bits(b.heading)) << "agent " << i << ", round " << k;
+      ASSERT_TRUE(alone[i].estimate_covariance() == together[i].estimate_covariance()) << "agent " << i;
+      ASSERT_EQ(bits(alone[i].last_fix().position.x()), bits(together[i].last_fix().position.x())) << "agent " << i;
+      ASSERT_EQ(bits(alone[i].last_fix().position.y()), bits(together[i].last_fix().position.y())) << "agent " << i;
+      ASSERT_TRUE(alone[i].last_fix().covariance == together[i].last_fix().covariance) << "agent " << i;
+    }
+  }
+  std::vector<UwbStatus> statuses(kAgents);
+  try {
+    RobotAgent::on_ranges(together, std::vector<std::vector<RangeMeasurement>>(3), statuses);
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "RobotAgent::on_ranges: arrays of one size (70 agents, 3 range sets, 70 statuses)");
+  }
+}
+
 TEST(RobotAgent, ActInTwoHalvesWithTheLawOverManyRobotsIsActToTheBit) {
   const Scenario s = short_scenario();
   const Plan plan = plan_scenario(s);
