@@ -1,10 +1,14 @@
 #include "formation/sim/simulator.hpp"
 
 #include <algorithm>
+#include <array>
+#include <cstddef>
 #include <limits>
 #include <memory>
+#include <new>
 #include <optional>
 #include <span>
+#include <type_traits>
 
 #include <tbb/blocked_range.h>
 #include <tbb/info.h>
@@ -154,11 +158,6 @@ class ClosedLoop {
         ranges_(plan.robots.size()),
         sampler_(plan),
         gains_(scenario.agent().control.gains),
-        steps_(plan.robots.size()),
-        tracked_references_(plan.robots.size()),
-        tracked_estimates_(plan.robots.size()),
-        tracked_commands_(plan.robots.size()),
-        tracked_(plan.robots.size()),
         safety_(scenario.safety.enabled && plan.robots.size() > 1),
         sensing_radius_(scenario.safety.sensing_radius) {
     if (safety_) {
@@ -304,29 +303,35 @@ class ClosedLoop {
   }
 
   // Robots level[begin, end) act: each its reference, then the Kanayama law for all of them at once (one
-  // SIMD kernel, the same bits as robot by robot), then each the rest of its step.
+  // SIMD kernel, the same bits as robot by robot), then each the rest of its step. At most kChunk robots (a
+  // chunk, or a level smaller than one): their working arrays are the task's own, on its stack, where they
+  // stay in cache; a robot's Step is made in place by begin_act, without being zeroed or copied first.
   void act_chunk(double t, bool sending, const std::vector<ReferenceState>& planned,
                  const std::vector<std::size_t>& level, std::size_t begin, std::size_t end) {
-    // The chunk's slice of the working arrays (a robot's entries are its own: chunks may run at once).
-    const std::span<RobotAgent::Step> steps = std::span(steps_).subspan(begin, end - begin);
-    const std::span<ReferenceState> references = std::span(tracked_references_).subspan(begin, end - begin);
-    const std::span<Pose2> estimates = std::span(tracked_estimates_).subspan(begin, end - begin);
-    const std::span<VelocityCommand> commands = std::span(tracked_commands_).subspan(begin, end - begin);
-    const std::span<std::size_t> tracked = std::span(tracked_).subspan(begin, end - begin);
+    static_assert(std::is_trivially_destructible_v<RobotAgent::Step>);
+    alignas(RobotAgent::Step) std::byte storage[kChunk * sizeof(RobotAgent::Step)];
+    RobotAgent::Step* steps[kChunk];
+    std::array<ReferenceState, kChunk> references;
+    std::array<Pose2, kChunk> estimates;
+    std::array<VelocityCommand, kChunk> commands;
+    std::array<std::size_t, kChunk> tracked;
+    const std::size_t size = end - begin;
     std::size_t count = 0;
-    for (std::size_t j = 0; j < steps.size(); ++j) {
-      RobotAgent::Step& step = steps[j];
-      step = agents_[level[begin + j]].begin_act(t, sibling_motion(level[begin + j]));
+    for (std::size_t j = 0; j < size; ++j) {
+      const std::size_t i = level[begin + j];
+      RobotAgent::Step& step =
+          *(steps[j] = new (storage + j * sizeof(RobotAgent::Step)) RobotAgent::Step(agents_[i].begin_act(t, sibling_motion(i))));
       if (!step.tracking) continue;
       references[count] = step.tracking->reference;
       estimates[count] = step.tracking->estimate;
       tracked[count++] = j;
     }
-    kanayama_controls(references.first(count), estimates.first(count), gains_, commands.first(count));
-    for (std::size_t c = 0; c < count; ++c) steps[tracked[c]].output.command = commands[c];
+    kanayama_controls(std::span(references).first(count), std::span(estimates).first(count), gains_,
+                      std::span(commands).first(count));
+    for (std::size_t c = 0; c < count; ++c) steps[tracked[c]]->output.command = commands[c];
     for (std::size_t j = begin; j < end; ++j) {
       const std::size_t i = level[j];
-      const AgentOutput output = agents_[i].finish_act(t, steps[j - begin]);
+      const AgentOutput output = agents_[i].finish_act(t, *steps[j - begin]);
       world_.set_command(i, output.command);
       if (!children_[i].empty()) {
         if (sending && t < silent_from_[i]) {
@@ -398,12 +403,6 @@ class ClosedLoop {
   std::vector<std::vector<RangeMeasurement>> ranges_;  // and its ranges at a ranging step
   PlanSampler sampler_;
   TrackingGains gains_;  // every agent's Kanayama gains, for the law over many robots at once
-  // act_chunk's working arrays, one entry per robot of a level (by its place in the level).
-  std::vector<RobotAgent::Step> steps_;
-  std::vector<ReferenceState> tracked_references_;
-  std::vector<Pose2> tracked_estimates_;
-  std::vector<VelocityCommand> tracked_commands_;
-  std::vector<std::size_t> tracked_;
   bool safety_;
   double sensing_radius_;
   std::vector<NeighborState> heard_;
