@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -24,11 +25,24 @@ constexpr double kPathAhead = 4.0;
 
 RobotAgent::RobotAgent(const AgentParams& params, std::string name, const ReferenceSource& reference,
                        const Pose2& initial_pose, std::optional<OffsetSchedule> parent_offset)
-    : params_(params),
+    : RobotAgent(std::make_shared<const AgentParams>(params), std::move(name), reference, initial_pose,
+                 std::move(parent_offset)) {}
+
+namespace {
+const AgentParams& shared_params(const std::shared_ptr<const AgentParams>& params) {
+  if (!params) throw std::invalid_argument("RobotAgent: no parameters (a null std::shared_ptr<const AgentParams>)");
+  return *params;
+}
+}  // namespace
+
+RobotAgent::RobotAgent(std::shared_ptr<const AgentParams> params, std::string name, const ReferenceSource& reference,
+                       const Pose2& initial_pose, std::optional<OffsetSchedule> parent_offset)
+    : params_(shared_params(params)),
+      shared_params_(std::move(params)),
       name_(std::move(name)),
       reference_(reference),
       parent_offset_(parent_offset),
-      localizer_(params.uwb, params.ekf, {initial_pose.x, initial_pose.y, initial_pose.heading}),
+      localizer_(params_.uwb, params_.ekf, {initial_pose.x, initial_pose.y, initial_pose.heading}),
       last_reference_(reference.reference(0.0)),
       steered_(initial_pose) {
   if (parent_offset_ && params_.control.mode == ControlMode::open_loop) {

@@ -146,6 +146,7 @@ class ClosedLoop {
         period_(ranging_period(scenario)),
         broadcast_period_(broadcast_period(scenario)),
         levels_(levels_of(plan)),
+        flat_(levels_.size() == 2 && levels_[1].size() + 1 == plan.robots.size()),
         children_(plan.robots.size()),
         parents_(plan.robots.size()),
         parent_motion_(plan.robots.size()),
@@ -165,7 +166,7 @@ class ClosedLoop {
       where_.resize(plan.robots.size());
       nearby_.resize(plan.robots.size());
     }
-    const AgentParams agent_params = scenario.agent();
+    const auto agent_params = std::make_shared<const AgentParams>(scenario.agent());
     references_.reserve(plan.robots.size());  // the agents hold references to them
     agents_.reserve(plan.robots.size());
     for (std::size_t i = 0; i < plan.robots.size(); ++i) {
@@ -188,13 +189,22 @@ class ClosedLoop {
       const double t = times_[k];
       const bool ranging = ranging_at(k);
       hand_measurements(k, t, ranging, observer);
-      act(t, broadcasts_at(k, broadcast_period_));
-      if (ranging && safety_) hear_neighbors(t);
-      const std::size_t parts = observer.step_parts(k, t, samples_);
-      if (k + 1 < times_.size()) {
-        advance_and_sense(k + 1, parts, observer);
+      const bool sending = broadcasts_at(k, broadcast_period_);
+      // Fused unless the advance needs every robot's act first: the safety filters hear each other after
+      // a ranging step's acts, a push moves a robot after every robot's advance, and the last step has none.
+      if (flat_ && k + 1 < times_.size() && !(ranging && safety_) && !world_.push_due(t)) {
+        act_and_advance(k, sending);
+        const std::size_t parts = observer.step_parts(k, t, samples_);
+        for_each_task(parts, [&](std::size_t part) { observer.on_step_part(part); });
       } else {
-        for (std::size_t part = 0; part < parts; ++part) observer.on_step_part(part);
+        act(t, sending);
+        if (ranging && safety_) hear_neighbors(t);
+        const std::size_t parts = observer.step_parts(k, t, samples_);
+        if (k + 1 < times_.size()) {
+          advance_and_sense(k + 1, parts, observer);
+        } else {
+          for (std::size_t part = 0; part < parts; ++part) observer.on_step_part(part);
+        }
       }
       observer.on_step(k, t, samples_);
       if (progress && k % progress_every == 0) progress(static_cast<double>(k) / static_cast<double>(times_.size()));
@@ -230,7 +240,6 @@ class ClosedLoop {
   // steps' apply_faults only counts the step, which advancing does not read, so it comes first.
   void advance_and_sense(std::size_t k, std::size_t parts, RunObserver& observer) {
     const double t = times_[k];
-    const bool ranging = ranging_at(k);
     bool advance = k > 0;
     const std::size_t chunks = (robots() + kChunk - 1) / kChunk;
     const auto range = [&](std::size_t c) { return std::pair(c * kChunk, std::min(robots(), (c + 1) * kChunk)); };
@@ -248,25 +257,51 @@ class ClosedLoop {
       world_.apply_faults(before);
     }
     sampler_.prepare(t);
-    const double dt = k > 0 ? t - times_[k - 1] : 0.0;
     for_each_task(chunks + parts, [&](std::size_t task) {
       if (task >= chunks) return observer.on_step_part(task - chunks);
       const auto [begin, end] = range(task);
-      if (advance) world_.advance_robots(begin, end);
-      if (k > 0) {
-        world_.odometry(begin, end, std::span(odometry_).subspan(begin, end - begin));
-        RobotAgent::on_odometry(std::span(agents_).subspan(begin, end - begin),
-                                std::span(odometry_).subspan(begin, end - begin), dt);
+      sense_chunk(k, advance, begin, end);
+    });
+  }
+
+  // Robots [begin, end) advanced to step k (if `advance`), then their encoders (from the second step), UWB
+  // fixes (on a ranging step) and planned references at step k (PlanSampler::prepare made for it).
+  void sense_chunk(std::size_t k, bool advance, std::size_t begin, std::size_t end) {
+    const double t = times_[k];
+    if (advance) world_.advance_robots(begin, end);
+    if (k > 0) {
+      world_.odometry(begin, end, std::span(odometry_).subspan(begin, end - begin));
+      RobotAgent::on_odometry(std::span(agents_).subspan(begin, end - begin),
+                              std::span(odometry_).subspan(begin, end - begin), t - times_[k - 1]);
+    }
+    if (ranging_at(k)) {
+      world_.ranges(begin, end, t, std::span(ranges_).subspan(begin, end - begin));
+      for (std::size_t i = begin; i < end; ++i) {
+        const UwbStatus status = agents_[i].on_ranges(ranges_[i]);
+        const Pose2 truth = world_.motion(i).pose;
+        fixes_[i] = {t, status, agents_[i].last_fix().position, {truth.x, truth.y}};
       }
-      if (ranging) {
-        world_.ranges(begin, end, t, std::span(ranges_).subspan(begin, end - begin));
-        for (std::size_t i = begin; i < end; ++i) {
-          const UwbStatus status = agents_[i].on_ranges(ranges_[i]);
-          const Pose2 truth = world_.motion(i).pose;
-          fixes_[i] = {t, status, agents_[i].last_fix().position, {truth.x, truth.y}};
-        }
-      }
-      sampler_.fill(begin, end);
+    }
+    sampler_.fill(begin, end);
+  }
+
+  // Step k's acts and the advance to step k + 1 in one region, for a formation whose followers all follow
+  // the leader (flat_): the leader acts first, alone; then each task acts on the followers of its range of
+  // robots and at once advances and senses the same robots, whose agents and World arrays are still in its
+  // core's caches, where two regions would stream every robot's state from memory twice. The results are
+  // advance_and_sense's after act's: a robot's advance reads only its own act, and apply_faults (no push
+  // due: run() checks) only counts the step, which the acts do not read.
+  void act_and_advance(std::size_t k, bool sending) {
+    const double t = times_[k];
+    const std::vector<ReferenceState>& planned = sampler_.references();  // at t until a range's fill
+    if (sending) frames_.update(t, sampler_);
+    act_chunk(t, sending, planned, levels_[0], 0, 1);
+    world_.apply_faults(t);
+    sampler_.prepare(times_[k + 1]);
+    const std::vector<std::size_t>& followers = levels_[1];  // robot i at place i − 1
+    for_each_chunk(robots(), [&](std::size_t begin, std::size_t end) {
+      act_chunk(t, sending, planned, followers, std::max<std::size_t>(begin, 1) - 1, end - 1);
+      sense_chunk(k + 1, true, begin, end);
     });
   }
 
@@ -389,6 +424,7 @@ class ClosedLoop {
   std::size_t period_;
   std::size_t broadcast_period_;  // control steps from one of a parent's broadcasts to the next
   std::vector<std::vector<std::size_t>> levels_;
+  bool flat_;  // levels_ is {0}, {1, …, n − 1}: every follower follows the leader (act_and_advance)
   std::vector<std::vector<std::size_t>> children_;
   std::vector<std::optional<std::size_t>> parents_;
   std::vector<std::optional<RobotAgent::ParentMotion>> parent_motion_;  // by parent, for its followers' act

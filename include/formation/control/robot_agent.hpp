@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <deque>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
@@ -53,6 +54,13 @@ class RobotAgent {
   RobotAgent(const AgentParams& params, std::string name, const ReferenceSource& reference, const Pose2& initial_pose,
              std::optional<OffsetSchedule> parent_offset = std::nullopt);
   RobotAgent(const AgentParams&, std::string, ReferenceSource&&, const Pose2&,
+             std::optional<OffsetSchedule> = std::nullopt) = delete;  // the reference would dangle
+  /// The same with parameters shared by many agents (the simulator's: one copy read by every robot's step,
+  /// which stays in cache, rather than one per robot streamed from memory). Throws std::invalid_argument
+  /// when `params` is null.
+  RobotAgent(std::shared_ptr<const AgentParams> params, std::string name, const ReferenceSource& reference,
+             const Pose2& initial_pose, std::optional<OffsetSchedule> parent_offset = std::nullopt);
+  RobotAgent(std::shared_ptr<const AgentParams>, std::string, ReferenceSource&&, const Pose2&,
              std::optional<OffsetSchedule> = std::nullopt) = delete;  // the reference would dangle
 
   /// Wheel encoders: predicts the pose estimate over dt (Localizer::on_odometry).
@@ -138,7 +146,8 @@ class RobotAgent {
   /// A pursuit law's step at time t on the reference path around `reference`, the on-line reference.
   [[nodiscard]] PursuitOutput pursue(double t, const ReferenceState& reference);
 
-  AgentParams params_;
+  const AgentParams& params_;  ///< *shared_params_
+  std::shared_ptr<const AgentParams> shared_params_;
   std::string name_;
   const ReferenceSource& reference_;
   std::optional<OffsetSchedule> parent_offset_;
