@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <memory>
+
 #include <Eigen/Geometry>
 
 #include <algorithm>
@@ -14,6 +16,7 @@
 #include <functional>
 #include <iostream>
 #include <limits>
+#include <memory>
 #include <numbers>
 #include <optional>
 #include <random>
@@ -553,6 +556,31 @@ TEST(RobotAgent, FollowerWaitsForItsLeaderWithoutMoving) {
     EXPECT_EQ(out.status, AgentStatus::waiting_for_parent);
     EXPECT_EQ(out.command.v, 0.0);
     EXPECT_EQ(out.command.omega, 0.0);
+  }
+}
+
+// Agents on one shared copy of the parameters act as agents on copies of their own; none is refused.
+TEST(RobotAgent, OnSharedParametersActsAsOnItsOwnCopyAndRefusesNone) {
+  const Scenario s = short_scenario();
+  const Plan plan = plan_scenario(s);
+  const PlanReference reference(plan, 0);
+  const auto shared = std::make_shared<const AgentParams>(s.agent());
+  RobotAgent own(s.agent(), "leader", reference, initial_poses(plan)[0]);
+  RobotAgent on_shared(shared, "leader", reference, initial_poses(plan)[0]);
+  for (int k = 0; k < 50; ++k) {
+    const double t = 0.01 * k;
+    own.on_odometry({0.4, 0.5}, 0.01);
+    on_shared.on_odometry({0.4, 0.5}, 0.01);
+    const AgentOutput a = own.act(t);
+    const AgentOutput b = on_shared.act(t);
+    EXPECT_EQ(a.command.v, b.command.v) << t;
+    EXPECT_EQ(a.command.omega, b.command.omega) << t;
+  }
+  try {
+    RobotAgent none(std::shared_ptr<const AgentParams>(), "leader", reference, initial_poses(plan)[0]);
+    ADD_FAILURE() << "a null std::shared_ptr<const AgentParams> was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "RobotAgent: no parameters (a null std::shared_ptr<const AgentParams>)");
   }
 }
 

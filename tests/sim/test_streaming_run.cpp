@@ -51,6 +51,42 @@ TEST(StreamingRun, TheSameBytesWithOneTwoAndThreeThreads) {
   }
 }
 
+// A formation whose followers all follow the leader runs each step's acts and the advance to the next step
+// in one pass over each range of robots; a tree runs them level by level, then advances. Each robot's work
+// depends only on its own state and its parent's broadcasts (the safety filter off) and its draws only on its
+// index, so the flat grid's robots must do, to the bit, what the same robots do with one more robot behind
+// the last, which makes the formation a tree of three levels. Pushes and the last step take the level by
+// level path in both.
+TEST(StreamingRun, AFlatFormationRunsAsTheSameRobotsInATree) {
+  Scenario flat = parallel_grid();
+  flat.sim.duration = 1.5;
+  flat.formation.followers = formation_followers(flat.formation);
+  flat.formation.shape = FormationShape::custom;
+  flat.faults.pushes.push_back({flat.formation.followers[40].name, 0.705, {0.1, -0.05}});
+  Scenario tree = flat;
+  const FollowerSpec& last = flat.formation.followers.back();
+  tree.formation.followers.push_back({"behind", {-3.0, 0.0}, last.name});
+  const Plan flat_plan = plan_scenario(flat);
+  const Plan tree_plan = plan_scenario(tree);
+  ASSERT_GE(flat_plan.robots.size(), 64U) << "too small to be stepped in parallel";
+  ASSERT_EQ(tree_plan.robots.size(), flat_plan.robots.size() + 1);
+  for (const int threads : {1, 2}) {
+    SimResult in_flat = simulate(flat, flat_plan, {}, threads);
+    SimResult in_tree = simulate(tree, tree_plan, {}, threads);
+    in_tree.robots.pop_back();
+    EXPECT_EQ(csv_of(in_flat), csv_of(in_tree)) << threads << " threads";
+    for (std::size_t r = 0; r < in_flat.robots.size(); ++r) {
+      const std::vector<FixSample>& a = in_flat.robots[r].fixes;
+      const std::vector<FixSample>& b = in_tree.robots[r].fixes;
+      ASSERT_EQ(a.size(), b.size()) << r;
+      for (std::size_t i = 0; i < a.size(); ++i) {
+        EXPECT_EQ(a[i].status, b[i].status) << r << " " << i;
+        EXPECT_EQ(a[i].position, b[i].position) << r << " " << i;
+      }
+    }
+  }
+}
+
 // The metrics accumulated as the run goes, their per-robot and per-pair parts on the simulator's threads
 // (RunObserver::step_parts), against the same run recorded on one thread and replayed (no parts): the same
 // summary to the byte, with a push (a step that advances, pushes and senses apart), the safety filter on
