@@ -5,8 +5,6 @@
 
 #include <gtest/gtest.h>
 
-#include <memory>
-
 #include <Eigen/Geometry>
 
 #include <algorithm>
