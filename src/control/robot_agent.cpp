@@ -38,13 +38,13 @@ const AgentParams& shared_params(const std::shared_ptr<const AgentParams>& param
 RobotAgent::RobotAgent(std::shared_ptr<const AgentParams> params, std::string name, const ReferenceSource& reference,
                        const Pose2& initial_pose, std::optional<OffsetSchedule> parent_offset)
     : params_(shared_params(params)),
-      shared_params_(std::move(params)),
-      name_(std::move(name)),
       reference_(reference),
       parent_offset_(parent_offset),
-      localizer_(params_.uwb, params_.ekf, {initial_pose.x, initial_pose.y, initial_pose.heading}),
       last_reference_(reference.reference(0.0)),
-      steered_(initial_pose) {
+      steered_(initial_pose),
+      localizer_(params_.uwb, params_.ekf, {initial_pose.x, initial_pose.y, initial_pose.heading}),
+      shared_params_(std::move(params)),
+      name_(std::move(name)) {
   if (parent_offset_ && params_.control.mode == ControlMode::open_loop) {
     open_loop_.emplace(parent_offset_->initial(), params_.control.open_loop_min_chord,
                        1.0 / params_.broadcast_interval());
@@ -359,7 +359,8 @@ AgentOutput RobotAgent::finish_act(double t, const Step& step) {
   output.command = limit_wheel_speeds(output.command, params_.wheel_base, params_.max_wheel_speed);
   // The filter sees the command the wheels can drive; what it changes is limited again.
   keep_clear(t, output);
-  if (open_loop_) open_loop_->advance(output.command, params_.dt);
+  // The mode first: a closed-loop step never loads open_loop_'s cache line.
+  if (params_.control.mode == ControlMode::open_loop && open_loop_) open_loop_->advance(output.command, params_.dt);
   last_reference_ = output.reference;
   if (output.status == AgentStatus::tracking) steer(t, output.reference);
   last_command_ = output.command;

@@ -37,6 +37,8 @@ World::World(const Scenario& scenario, const std::vector<std::string>& names, co
       pushed_(scenario.faults.pushes.size(), false) {
   if (names.size() != initial_poses.size()) throw std::invalid_argument("World: one name per initial pose");
   robots_.resize(initial_poses.size());
+  // Reserved: growing would copy every ranger (2.7 kB each) and hold two arrays of them at once.
+  rangers_.reserve(initial_poses.size());
   for (std::size_t i = 0; i < initial_poses.size(); ++i) {
     robots_.x[i] = initial_poses[i].x;
     robots_.y[i] = initial_poses[i].y;

@@ -146,24 +146,27 @@ class RobotAgent {
   /// A pursuit law's step at time t on the reference path around `reference`, the on-line reference.
   [[nodiscard]] PursuitOutput pursue(double t, const ReferenceState& reference);
 
+  // What every step reads and writes (begin_act, finish_act, on_odometry) first and together, then the
+  // localizer, then what some steps or modes read: a step of a swarm too large for the caches then loads
+  // the fewest cache lines of each robot.
   const AgentParams& params_;  ///< *shared_params_
-  std::shared_ptr<const AgentParams> shared_params_;
-  std::string name_;
   const ReferenceSource& reference_;
   std::optional<OffsetSchedule> parent_offset_;
-  std::optional<OpenLoopFollower> open_loop_;  ///< a follower in open_loop mode
-  Localizer localizer_;
   std::optional<FrameBroadcast> parent_state_;
   double last_parent_time_{0.0};
+  double last_step_time_{0.0};
   ReferenceState last_reference_;
   Pose2 steered_;  ///< the pose of the last reference tracked, at rest with the heading it last moved with
   double steered_at_{std::numeric_limits<double>::quiet_NaN()};  ///< s: when (act() tracking a reference)
   VelocityCommand last_command_;
   VelocityCommand measured_;  ///< the body's speeds (v, ω) from the last encoder reading
-  double last_step_time_{0.0};
-  std::size_t dropped_messages_{0};
   GapReport gaps_;
   bool in_gap_{false};
+  Localizer localizer_;
+  std::shared_ptr<const AgentParams> shared_params_;
+  std::string name_;
+  std::optional<OpenLoopFollower> open_loop_;  ///< a follower in open_loop mode
+  std::size_t dropped_messages_{0};
   // The pursuit laws' reference path: the planned positions at the grid times k·kPathStep around now
   // (planned_ holds k = first_planned_, first_planned_ + 1, ...) and the window moved onto the on-line
   // reference, kept between steps so that each step evaluates only the grid times it newly needs.
