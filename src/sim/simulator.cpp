@@ -343,7 +343,7 @@ class ClosedLoop {
   // stay in cache; a robot's Step is made in place by begin_act, without being zeroed or copied first.
   void act_chunk(double t, bool sending, const std::vector<ReferenceState>& planned,
                  const std::vector<std::size_t>& level, std::size_t begin, std::size_t end) {
-    static_assert(std::is_trivially_destructible_v<RobotAgent::Step>);
+    static_assert(std::is_trivially_destructible_v<RobotAgent::Step> && kParallelFrom <= kChunk);
     alignas(RobotAgent::Step) std::byte storage[kChunk * sizeof(RobotAgent::Step)];
     RobotAgent::Step* steps[kChunk];
     std::array<ReferenceState, kChunk> references;
@@ -354,8 +354,9 @@ class ClosedLoop {
     std::size_t count = 0;
     for (std::size_t j = 0; j < size; ++j) {
       const std::size_t i = level[begin + j];
-      RobotAgent::Step& step =
-          *(steps[j] = new (storage + j * sizeof(RobotAgent::Step)) RobotAgent::Step(agents_[i].begin_act(t, sibling_motion(i))));
+      void* const place = storage + j * sizeof(RobotAgent::Step);
+      steps[j] = new (place) RobotAgent::Step(agents_[i].begin_act(t, sibling_motion(i)));
+      const RobotAgent::Step& step = *steps[j];
       if (!step.tracking) continue;
       references[count] = step.tracking->reference;
       estimates[count] = step.tracking->estimate;
