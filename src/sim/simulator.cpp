@@ -150,6 +150,7 @@ class ClosedLoop {
         children_(plan.robots.size()),
         parents_(plan.robots.size()),
         parent_motion_(plan.robots.size()),
+        sent_(plan.robots.size()),
         silent_from_(silent_from(scenario, plan)),
         team_(team_for(plan.robots.size(), threads)),
         frames_(plan),
@@ -354,6 +355,12 @@ class ClosedLoop {
     std::size_t count = 0;
     for (std::size_t j = 0; j < size; ++j) {
       const std::size_t i = level[begin + j];
+      // The parent's broadcast of this step, heard here rather than by the parent's act for all its followers
+      // in turn, a pass over them on one thread; its first follower heard it there (parent_motion_).
+      if (const std::optional<std::size_t> parent = parents_[i];
+          parent && sent_[*parent] && i != children_[*parent].front()) {
+        static_cast<void>(agents_[i].on_parent_state(*sent_[*parent]));
+      }
       void* const place = storage + j * sizeof(RobotAgent::Step);
       steps[j] = new (place) RobotAgent::Step(agents_[i].begin_act(t, sibling_motion(i)));
       const RobotAgent::Step& step = *steps[j];
@@ -370,10 +377,11 @@ class ClosedLoop {
       const AgentOutput output = agents_[i].finish_act(t, *steps[j - begin]);
       world_.set_command(i, output.command);
       if (!children_[i].empty()) {
+        sent_[i].reset();
         if (sending && t < silent_from_[i]) {
           // After finish_act(t), as RobotAgent::broadcast requires: a follower hands on the reference it tracked.
-          const FrameBroadcast state = agents_[i].broadcast(t);
-          for (const std::size_t child : children_[i]) static_cast<void>(agents_[child].on_parent_state(state));
+          sent_[i] = agents_[i].broadcast(t);
+          static_cast<void>(agents_[children_[i].front()].on_parent_state(*sent_[i]));
         }
         // Its followers' extrapolation of its state, made once for all of them (each checks it is theirs).
         parent_motion_[i] = agents_[children_[i].front()].parent_motion(t);
@@ -429,6 +437,7 @@ class ClosedLoop {
   std::vector<std::vector<std::size_t>> children_;
   std::vector<std::optional<std::size_t>> parents_;
   std::vector<std::optional<RobotAgent::ParentMotion>> parent_motion_;  // by parent, for its followers' act
+  std::vector<std::optional<FrameBroadcast>> sent_;  // by parent: its broadcast of this step, if it sent one
   std::vector<double> silent_from_;  // s: when each robot's radio stops sending
   std::unique_ptr<Team> team_;  // none: one thread
   SharedFrames frames_;
