@@ -1,10 +1,14 @@
 #include "formation/sim/simulator.hpp"
 
 #include <algorithm>
+#include <array>
+#include <cstddef>
 #include <limits>
 #include <memory>
+#include <new>
 #include <optional>
 #include <span>
+#include <type_traits>
 
 #include <tbb/blocked_range.h>
 #include <tbb/info.h>
@@ -142,9 +146,11 @@ class ClosedLoop {
         period_(ranging_period(scenario)),
         broadcast_period_(broadcast_period(scenario)),
         levels_(levels_of(plan)),
+        flat_(levels_.size() == 2 && levels_[1].size() + 1 == plan.robots.size()),
         children_(plan.robots.size()),
         parents_(plan.robots.size()),
         parent_motion_(plan.robots.size()),
+        sent_(plan.robots.size()),
         silent_from_(silent_from(scenario, plan)),
         team_(team_for(plan.robots.size(), threads)),
         frames_(plan),
@@ -155,11 +161,6 @@ class ClosedLoop {
         ranges_(plan.robots.size()),
         sampler_(plan),
         gains_(scenario.agent().control.gains),
-        steps_(plan.robots.size()),
-        tracked_references_(plan.robots.size()),
-        tracked_estimates_(plan.robots.size()),
-        tracked_commands_(plan.robots.size()),
-        tracked_(plan.robots.size()),
         safety_(scenario.safety.enabled && plan.robots.size() > 1),
         sensing_radius_(scenario.safety.sensing_radius) {
     if (safety_) {
@@ -167,7 +168,7 @@ class ClosedLoop {
       where_.resize(plan.robots.size());
       nearby_.resize(plan.robots.size());
     }
-    const AgentParams agent_params = scenario.agent();
+    const auto agent_params = std::make_shared<const AgentParams>(scenario.agent());
     references_.reserve(plan.robots.size());  // the agents hold references to them
     agents_.reserve(plan.robots.size());
     for (std::size_t i = 0; i < plan.robots.size(); ++i) {
@@ -190,13 +191,22 @@ class ClosedLoop {
       const double t = times_[k];
       const bool ranging = ranging_at(k);
       hand_measurements(k, t, ranging, observer);
-      act(t, broadcasts_at(k, broadcast_period_));
-      if (ranging && safety_) hear_neighbors(t);
-      const std::size_t parts = observer.step_parts(k, t, samples_);
-      if (k + 1 < times_.size()) {
-        advance_and_sense(k + 1, parts, observer);
+      const bool sending = broadcasts_at(k, broadcast_period_);
+      // Fused unless the advance needs every robot's act first: the safety filters hear each other after
+      // a ranging step's acts, a push moves a robot after every robot's advance, and the last step has none.
+      if (flat_ && k + 1 < times_.size() && !(ranging && safety_) && !world_.push_due(t)) {
+        act_and_advance(k, sending);
+        const std::size_t parts = observer.step_parts(k, t, samples_);
+        for_each_task(parts, [&](std::size_t part) { observer.on_step_part(part); });
       } else {
-        for (std::size_t part = 0; part < parts; ++part) observer.on_step_part(part);
+        act(t, sending);
+        if (ranging && safety_) hear_neighbors(t);
+        const std::size_t parts = observer.step_parts(k, t, samples_);
+        if (k + 1 < times_.size()) {
+          advance_and_sense(k + 1, parts, observer);
+        } else {
+          for (std::size_t part = 0; part < parts; ++part) observer.on_step_part(part);
+        }
       }
       observer.on_step(k, t, samples_);
       if (progress && k % progress_every == 0) progress(static_cast<double>(k) / static_cast<double>(times_.size()));
@@ -232,7 +242,6 @@ class ClosedLoop {
   // steps' apply_faults only counts the step, which advancing does not read, so it comes first.
   void advance_and_sense(std::size_t k, std::size_t parts, RunObserver& observer) {
     const double t = times_[k];
-    const bool ranging = ranging_at(k);
     bool advance = k > 0;
     const std::size_t chunks = (robots() + kChunk - 1) / kChunk;
     const auto range = [&](std::size_t c) { return std::pair(c * kChunk, std::min(robots(), (c + 1) * kChunk)); };
@@ -250,27 +259,53 @@ class ClosedLoop {
       world_.apply_faults(before);
     }
     sampler_.prepare(t);
-    const double dt = k > 0 ? t - times_[k - 1] : 0.0;
     for_each_task(chunks + parts, [&](std::size_t task) {
       if (task >= chunks) return observer.on_step_part(task - chunks);
       const auto [begin, end] = range(task);
-      if (advance) world_.advance_robots(begin, end);
-      if (k > 0) {
-        world_.odometry(begin, end, std::span(odometry_).subspan(begin, end - begin));
-        RobotAgent::on_odometry(std::span(agents_).subspan(begin, end - begin),
-                                std::span(odometry_).subspan(begin, end - begin), dt);
+      sense_chunk(k, advance, begin, end);
+    });
+  }
+
+  // Robots [begin, end) advanced to step k (if `advance`), then their encoders (from the second step), UWB
+  // fixes (on a ranging step) and planned references at step k (PlanSampler::prepare made for it).
+  void sense_chunk(std::size_t k, bool advance, std::size_t begin, std::size_t end) {
+    const double t = times_[k];
+    if (advance) world_.advance_robots(begin, end);
+    if (k > 0) {
+      world_.odometry(begin, end, std::span(odometry_).subspan(begin, end - begin));
+      RobotAgent::on_odometry(std::span(agents_).subspan(begin, end - begin),
+                              std::span(odometry_).subspan(begin, end - begin), t - times_[k - 1]);
+    }
+    if (ranging_at(k)) {
+      world_.ranges(begin, end, t, std::span(ranges_).subspan(begin, end - begin));
+      RobotAgent::on_ranges(std::span(agents_).subspan(begin, end - begin),
+                            std::span(ranges_).subspan(begin, end - begin),
+                            std::span(statuses_).subspan(begin, end - begin));
+      for (std::size_t i = begin; i < end; ++i) {
+        const Pose2 truth = world_.motion(i).pose;
+        fixes_[i] = {t, statuses_[i], agents_[i].last_fix().position, {truth.x, truth.y}};
       }
-      if (ranging) {
-        world_.ranges(begin, end, t, std::span(ranges_).subspan(begin, end - begin));
-        RobotAgent::on_ranges(std::span(agents_).subspan(begin, end - begin),
-                              std::span(ranges_).subspan(begin, end - begin),
-                              std::span(statuses_).subspan(begin, end - begin));
-        for (std::size_t i = begin; i < end; ++i) {
-          const Pose2 truth = world_.motion(i).pose;
-          fixes_[i] = {t, statuses_[i], agents_[i].last_fix().position, {truth.x, truth.y}};
-        }
-      }
-      sampler_.fill(begin, end);
+    }
+    sampler_.fill(begin, end);
+  }
+
+  // Step k's acts and the advance to step k + 1 in one region, for a formation whose followers all follow
+  // the leader (flat_): the leader acts first, alone; then each task acts on the followers of its range of
+  // robots and at once advances and senses the same robots, whose agents and World arrays are still in its
+  // core's caches, where two regions would stream every robot's state from memory twice. The results are
+  // advance_and_sense's after act's: a robot's advance reads only its own act, and apply_faults (no push
+  // due: run() checks) only counts the step, which the acts do not read.
+  void act_and_advance(std::size_t k, bool sending) {
+    const double t = times_[k];
+    const std::vector<ReferenceState>& planned = sampler_.references();  // at t until a range's fill
+    if (sending) frames_.update(t, sampler_);
+    act_chunk(t, sending, planned, levels_[0], 0, 1);
+    world_.apply_faults(t);
+    sampler_.prepare(times_[k + 1]);
+    const std::vector<std::size_t>& followers = levels_[1];  // robot i at place i − 1
+    for_each_chunk(robots(), [&](std::size_t begin, std::size_t end) {
+      act_chunk(t, sending, planned, followers, std::max<std::size_t>(begin, 1) - 1, end - 1);
+      sense_chunk(k + 1, true, begin, end);
     });
   }
 
@@ -307,35 +342,49 @@ class ClosedLoop {
   }
 
   // Robots level[begin, end) act: each its reference, then the Kanayama law for all of them at once (one
-  // SIMD kernel, the same bits as robot by robot), then each the rest of its step.
+  // SIMD kernel, the same bits as robot by robot), then each the rest of its step. At most kChunk robots (a
+  // chunk, or a level smaller than one): their working arrays are the task's own, on its stack, where they
+  // stay in cache; a robot's Step is made in place by begin_act, without being zeroed or copied first.
   void act_chunk(double t, bool sending, const std::vector<ReferenceState>& planned,
                  const std::vector<std::size_t>& level, std::size_t begin, std::size_t end) {
-    // The chunk's slice of the working arrays (a robot's entries are its own: chunks may run at once).
-    const std::span<RobotAgent::Step> steps = std::span(steps_).subspan(begin, end - begin);
-    const std::span<ReferenceState> references = std::span(tracked_references_).subspan(begin, end - begin);
-    const std::span<Pose2> estimates = std::span(tracked_estimates_).subspan(begin, end - begin);
-    const std::span<VelocityCommand> commands = std::span(tracked_commands_).subspan(begin, end - begin);
-    const std::span<std::size_t> tracked = std::span(tracked_).subspan(begin, end - begin);
+    static_assert(std::is_trivially_destructible_v<RobotAgent::Step> && kParallelFrom <= kChunk);
+    alignas(RobotAgent::Step) std::byte storage[kChunk * sizeof(RobotAgent::Step)];
+    RobotAgent::Step* steps[kChunk];
+    std::array<ReferenceState, kChunk> references;
+    std::array<Pose2, kChunk> estimates;
+    std::array<VelocityCommand, kChunk> commands;
+    std::array<std::size_t, kChunk> tracked;
+    const std::size_t size = end - begin;
     std::size_t count = 0;
-    for (std::size_t j = 0; j < steps.size(); ++j) {
-      RobotAgent::Step& step = steps[j];
-      step = agents_[level[begin + j]].begin_act(t, sibling_motion(level[begin + j]));
+    for (std::size_t j = 0; j < size; ++j) {
+      const std::size_t i = level[begin + j];
+      // The parent's broadcast of this step, heard here rather than by the parent's act for all its followers
+      // in turn, a pass over them on one thread; its first follower heard it there (parent_motion_).
+      if (const std::optional<std::size_t> parent = parents_[i];
+          parent && sent_[*parent] && i != children_[*parent].front()) {
+        static_cast<void>(agents_[i].on_parent_state(*sent_[*parent]));
+      }
+      void* const place = storage + j * sizeof(RobotAgent::Step);
+      steps[j] = new (place) RobotAgent::Step(agents_[i].begin_act(t, sibling_motion(i)));
+      const RobotAgent::Step& step = *steps[j];
       if (!step.tracking) continue;
       references[count] = step.tracking->reference;
       estimates[count] = step.tracking->estimate;
       tracked[count++] = j;
     }
-    kanayama_controls(references.first(count), estimates.first(count), gains_, commands.first(count));
-    for (std::size_t c = 0; c < count; ++c) steps[tracked[c]].output.command = commands[c];
+    kanayama_controls(std::span(references).first(count), std::span(estimates).first(count), gains_,
+                      std::span(commands).first(count));
+    for (std::size_t c = 0; c < count; ++c) steps[tracked[c]]->output.command = commands[c];
     for (std::size_t j = begin; j < end; ++j) {
       const std::size_t i = level[j];
-      const AgentOutput output = agents_[i].finish_act(t, steps[j - begin]);
+      const AgentOutput output = agents_[i].finish_act(t, *steps[j - begin]);
       world_.set_command(i, output.command);
       if (!children_[i].empty()) {
+        sent_[i].reset();
         if (sending && t < silent_from_[i]) {
           // After finish_act(t), as RobotAgent::broadcast requires: a follower hands on the reference it tracked.
-          const FrameBroadcast state = agents_[i].broadcast(t);
-          for (const std::size_t child : children_[i]) static_cast<void>(agents_[child].on_parent_state(state));
+          sent_[i] = agents_[i].broadcast(t);
+          static_cast<void>(agents_[children_[i].front()].on_parent_state(*sent_[i]));
         }
         // Its followers' extrapolation of its state, made once for all of them (each checks it is theirs).
         parent_motion_[i] = agents_[children_[i].front()].parent_motion(t);
@@ -387,9 +436,11 @@ class ClosedLoop {
   std::size_t period_;
   std::size_t broadcast_period_;  // control steps from one of a parent's broadcasts to the next
   std::vector<std::vector<std::size_t>> levels_;
+  bool flat_;  // levels_ is {0}, {1, …, n − 1}: every follower follows the leader (act_and_advance)
   std::vector<std::vector<std::size_t>> children_;
   std::vector<std::optional<std::size_t>> parents_;
   std::vector<std::optional<RobotAgent::ParentMotion>> parent_motion_;  // by parent, for its followers' act
+  std::vector<std::optional<FrameBroadcast>> sent_;  // by parent: its broadcast of this step, if it sent one
   std::vector<double> silent_from_;  // s: when each robot's radio stops sending
   std::unique_ptr<Team> team_;  // none: one thread
   SharedFrames frames_;
@@ -402,12 +453,6 @@ class ClosedLoop {
   std::vector<std::vector<RangeMeasurement>> ranges_;  // and its ranges at a ranging step
   PlanSampler sampler_;
   TrackingGains gains_;  // every agent's Kanayama gains, for the law over many robots at once
-  // act_chunk's working arrays, one entry per robot of a level (by its place in the level).
-  std::vector<RobotAgent::Step> steps_;
-  std::vector<ReferenceState> tracked_references_;
-  std::vector<Pose2> tracked_estimates_;
-  std::vector<VelocityCommand> tracked_commands_;
-  std::vector<std::size_t> tracked_;
   bool safety_;
   double sensing_radius_;
   std::vector<NeighborState> heard_;
