@@ -74,7 +74,7 @@ BENCHMARK_CAPTURE(BM_Pursuit, pure_pursuit, TrackingLaw::pure_pursuit);
 BENCHMARK_CAPTURE(BM_Pursuit, regulated_pure_pursuit, TrackingLaw::regulated_pure_pursuit);
 
 // One act() per iteration at successive control steps, wrapping round at the plan's end. A follower acts
-// on a broadcast of its planned parent, as it would hear it at the UWB rate.
+// on a broadcast of its planned parent every 10th step (as at control.broadcast_rate: 10).
 void BM_AgentAct(benchmark::State& state, TrackingLaw law, bool follower) {
   Scenario scenario;
   scenario.control.law = law;

@@ -380,14 +380,8 @@ TEST(DdsRuntime, ABroadcastEveryStepWithTheSafetyFilterWaitsOutNoTimeout) {
       short_scenario_with(dir, "every-step.yaml", "control:\n  broadcast_rate: 100\nsafety:\n  enabled: true\n", 3.0);
   Processes processes(test_domain(22));
   ASSERT_NO_FATAL_FAILURE(run_and_launch(processes, dir, scenario));
-  // The first ranging step's states may go out before every neighbour's reader has matched (best effort,
-  // READY does not wait for them): a wait for those is start-up, not the lock step's.
-  std::istringstream log(processes.output("launch"));
-  for (std::string line; std::getline(log, line);) {
-    if (line.find("for t = 0.00 s") == std::string::npos) {
-      EXPECT_EQ(line.find("going on without waiting"), std::string::npos) << line;
-    }
-  }
+  // READY waits for every neighbour's reader to match, so not even the first step's states are lost.
+  EXPECT_EQ(processes.output("launch").find("going on without waiting"), std::string::npos) << processes.output("launch");
   const nlohmann::json dds = read_json(dir / "launch" / "dds.json");
   for (const char* robot : {"leader", "left", "right"}) EXPECT_EQ(robot_entry(dds, robot).at("missed_steps"), 0);
   expect_every_step_as_the_run(dir, {"leader", "left", "right"});
@@ -696,15 +690,15 @@ TEST(DdsRuntime, FollowerWithoutItsLeadersStatesBrakesAndRejoins) {
 }
 
 /// Gilbert–Elliott bursts of 30 % on the leader's states only (spells of 4 samples on average): sent every
-/// control step (control.broadcast_rate: 100), a spell is a gap of 0.04 s on average, which the
-/// followers ride out on their extrapolation without braking; the same link at 10 Hz (the default) makes spells of
+/// control step (the default), a spell is a gap of 0.04 s on average, which the followers ride out on
+/// their extrapolation without braking; the same link at control.broadcast_rate: 10 makes spells of
 /// 0.4 s, and those longer than leader_timeout brake them. Lock step, so that the samples lost are the
 /// same in every run.
 TEST(DdsRuntime, FollowersAtTheControlRateRideOutBurstsOfTheirLeadersStates) {
   const Scratch dir_scratch("bursts-rate");
   const std::filesystem::path& dir = dir_scratch.path();
-  const std::string ten_hz = short_scenario_of(dir, 20.0);  // the default: with the UWB fixes, 10 Hz
-  const std::string every_step = short_scenario_with(dir, "every_step.yaml", "control:\n  broadcast_rate: 100\n", 20.0);
+  const std::string ten_hz = short_scenario_with(dir, "ten_hz.yaml", "control:\n  broadcast_rate: 10\n", 20.0);
+  const std::string every_step = short_scenario_of(dir, 20.0);  // the default: every control step
   Processes processes(test_domain(22));
   const std::string link = "topic=leader/leader_state,p_good_bad=0.107143,p_bad_good=0.25,loss_bad=1,seed=26";
   const auto launch = [&](const std::string& name, const std::string& scenario) {

@@ -82,8 +82,9 @@ TEST(Recording, TheBudgetRefusesALongRunBeforeAnyWork) {
   scenario.sim.dt = 0.001;
   scenario.sim.duration = 2000.0;
   const RecordEstimate large = Recorder::estimate(scenario, plan);
-  // Three robots: the clock and five topics each every step, two more each on a ranging step (10 Hz).
-  EXPECT_EQ(large.messages, 2'000'001U * 16U + 20'001U * 6U + 3U);
+  // Three robots: the clock and six topics each every step (leader_state too, by default), one more each on
+  // a ranging step (10 Hz).
+  EXPECT_EQ(large.messages, 2'000'001U * 19U + 20'001U * 3U + 3U);
   try {
     Recorder::require_within_budget(scenario, plan);
     FAIL() << "no exception";

@@ -23,7 +23,8 @@ const std::vector<Key<ControlParams>>& ControlParams::keys() {
                             positive(1e-5, 1e6), &P::parent_timeout));
     k.push_back(optional_key<P>(
         "broadcast_rate", "Hz",
-        "how often a robot sends its state to those that follow it (null: uwb.rate, with its fixes)",
+        "how often a robot sends its state to those that follow it (null: every control step, 1/sim.dt; in open_loop "
+        "mode uwb.rate, with its fixes)",
         positive(1e-3, 1e5, "1/sim.dt over a whole number"), &P::broadcast_rate));
     k.push_back(real_key<P>("max_decel", "m/s^2", "braking when the leader is lost", kAccel, &P::max_decel));
     k.push_back(real_key<P>("open_loop_min_chord", "m",
@@ -52,13 +53,14 @@ void AgentParams::validate() const {
   validate_localization(uwb, ekf);
 }
 
-std::size_t broadcast_period(std::optional<double> rate, double uwb_rate, double dt) noexcept {
+std::size_t broadcast_period(std::optional<double> rate, ControlMode mode, double uwb_rate, double dt) noexcept {
+  if (!rate && mode == ControlMode::closed_loop) return 1;
   const double steps = std::round(1.0 / (rate.value_or(uwb_rate) * dt));
   return steps >= 1.0 ? static_cast<std::size_t>(steps) : 1;
 }
 
 double AgentParams::broadcast_interval() const noexcept {
-  return static_cast<double>(broadcast_period(control.broadcast_rate, uwb.rate, dt)) * dt;
+  return static_cast<double>(broadcast_period(control.broadcast_rate, control.mode, uwb.rate, dt)) * dt;
 }
 
 double AgentParams::parent_horizon() const noexcept { return 1.5 * std::max(broadcast_interval(), 1.0 / uwb.rate); }

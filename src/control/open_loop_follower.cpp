@@ -8,8 +8,8 @@
 
 namespace formation {
 
-OpenLoopFollower::OpenLoopFollower(const Eigen::Vector2d& offset, double min_chord, double broadcast_rate)
-    : offset_(offset), min_chord_(min_chord), broadcast_rate_(broadcast_rate) {}
+OpenLoopFollower::OpenLoopFollower(const Eigen::Vector2d& offset, double min_chord, double turn_rate)
+    : offset_(offset), min_chord_(min_chord), turn_rate_(turn_rate) {}
 
 void OpenLoopFollower::on_parent_state(const FrameBroadcast& state, bool after_gap, double start_heading) {
   // Eq 22: speed from successive desired positions, over a chord of at least min_chord, since at low speed
@@ -32,8 +32,8 @@ void OpenLoopFollower::on_parent_state(const FrameBroadcast& state, bool after_g
   const double length = chord.norm();
   if (length >= min_chord_ && length > 1e-9) {
     target_heading_ = std::atan2(chord.y(), chord.x());
-    // Turned toward at the rate that reaches it by the next broadcast.
-    chord_command_ = {length / (state.t - chord_start_t_), wrap_angle(target_heading_ - heading_) * broadcast_rate_};
+    // Turned toward at the rate that reaches it within 1/turn_rate.
+    chord_command_ = {length / (state.t - chord_start_t_), wrap_angle(target_heading_ - heading_) * turn_rate_};
     chords_ += length;
     partial_chord_ = 0.0;
     chord_start_ = desired;

@@ -32,8 +32,10 @@ RobotAgent::RobotAgent(const AgentParams& params, std::string name, const Refere
       last_reference_(reference.reference(0.0)),
       steered_(initial_pose) {
   if (parent_offset_ && params_.control.mode == ControlMode::open_loop) {
+    // A chord's heading is turned to over a broadcast period, and no faster than over a UWB period: the
+    // chords come from estimates that each fix moves, and a turn within one control step saturates the wheels.
     open_loop_.emplace(parent_offset_->initial(), params_.control.open_loop_min_chord,
-                       1.0 / params_.broadcast_interval());
+                       1.0 / std::max(params_.broadcast_interval(), 1.0 / params_.uwb.rate));
   }
 }
 

@@ -30,6 +30,10 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+/// Wall s a node waits for its peers' endpoints to match before it says READY without them: half the
+/// world's default --start-timeout (60 s), so that the world still starts with it.
+constexpr double kConnectTimeout = 30.0;
+
 double seconds_since(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
 std::string format_time(double t) {
@@ -346,7 +350,9 @@ class RobotNode {
   /// they arrive, with the newest ranges and parent state it has, and waits for nothing.
   [[nodiscard]] bool real_time() const noexcept { return options_.rate > 0.0; }
 
-  /// Connected in both directions to the world (and to the parent and the children): then READY.
+  /// Connected in both directions to the world, the parent, the children and (with the safety filter) every
+  /// other robot: each writer has matched the readers it knows of, and each reader its writer. Then READY,
+  /// so that the first step's states reach every reader (best effort: a sample before the match is lost).
   [[nodiscard]] std::string missing_connections() const {
     std::string missing;
     const auto need = [&missing](bool ok, const std::string& what) {
@@ -357,6 +363,13 @@ class RobotNode {
     need(cmd_.matched() > 0 && odom_.matched() > 0 && status_.matched() > 0, "world reading this robot's topics");
     if (parent_in_) need(parent_in_->matched() > 0, parent_ + " on " + parent_in_->topic());
     need(state_out_.matched() >= followers_, std::to_string(followers_) + " followers on " + state_out_.topic());
+    if (neighbor_out_) {
+      need(neighbor_out_->matched() >= neighbor_in_.size(),
+           std::to_string(neighbor_in_.size()) + " other robots on " + neighbor_out_->topic());
+      for (const NeighborIn& in : neighbor_in_) {
+        need(in.reader.matched() > 0, plan_.robots[in.sender].name + " on " + in.reader.topic());
+      }
+    }
     return missing;
   }
 
@@ -370,8 +383,14 @@ class RobotNode {
       if (!joint_buffer_.empty()) return true;
       const std::string missing = missing_connections();
       ready_at_start_ = missing.empty();
-      if (missing.empty()) {
-        if (!announced) info("connected; ready");
+      // Bounded: past kConnectTimeout the node says READY with what it has, and names what it lacks.
+      const bool timed_out = !missing.empty() && seconds_since(start) > kConnectTimeout;
+      if (missing.empty() || timed_out) {
+        if (!announced) {
+          info(missing.empty() ? "connected; ready"
+                               : "ready without " + missing + " (not matched after " + format_time(kConnectTimeout) +
+                                     " s): the first messages to or from them may be lost");
+        }
         announced = true;
         if (Clock::now() - last_ready > std::chrono::milliseconds(100)) {
           NodeStatus ready;

@@ -317,8 +317,7 @@ const std::vector<Key<UwbParams>>& UwbParams::keys() {
       real_key<P>("range_noise_std", "m", "sigma of the Gaussian range noise", kStdDev, &P::range_noise_std),
       // At most one fix per control step: checked with sim.dt by Scenario::validate.
       real_key<P>("rate", "Hz",
-                  "ranging rate; robots broadcast their state at this rate too (to their followers: "
-                  "control.broadcast_rate)",
+                  "ranging rate (robots broadcast their state to their followers at control.broadcast_rate)",
                   positive(0.1, 1000.0, "at most 1/sim.dt"), &P::rate),
       real_key<P>("loss_probability", "", "chance that a range is lost", within(0.0, 1.0, true), &P::loss_probability),
       real_key<P>("outlier_probability", "", "chance that a range carries an NLOS bias", within(0.0, 1.0, true),

@@ -270,7 +270,7 @@ double run_duration_before_planning(const Scenario& scenario) {
 }
 
 std::size_t broadcast_period(const Scenario& scenario) {
-  return broadcast_period(scenario.control.broadcast_rate, scenario.uwb.rate, scenario.sim.dt);
+  return broadcast_period(scenario.control.broadcast_rate, scenario.control.mode, scenario.uwb.rate, scenario.sim.dt);
 }
 
 std::size_t ranging_period(const Scenario& scenario) {

@@ -16,7 +16,7 @@ namespace formation {
 namespace {
 
 constexpr double kDt = 0.01;    // s, control step
-constexpr double kRate = 10.0;  // Hz, broadcasts
+constexpr double kRate = 10.0;  // Hz, the turn rate (as at 10 Hz broadcasts)
 constexpr double kMinChord = 0.5;
 
 FrameBroadcast straight(double t, double speed, double heading) {

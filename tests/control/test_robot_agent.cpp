@@ -787,7 +787,7 @@ TEST(RobotAgent, FollowerBroadcastsTheFrameItSteersToWhileTrackingAndItsEstimate
 }
 
 // The rule of control.broadcast_rate: a broadcast every broadcast_period steps from the first, a whole
-// number of steps apart, against the rate itself; none given is the UWB rate's.
+// number of steps apart, against the rate itself; none given is every control step (open_loop: the UWB rate's).
 TEST(BroadcastRate, ABroadcastEveryWholeNumberOfControlStepsFromTheFirst) {
   std::mt19937_64 random(26);
   const double steps_of[] = {0.001, 0.002, 0.005, 0.01, 0.02, 0.05};
@@ -795,7 +795,7 @@ TEST(BroadcastRate, ABroadcastEveryWholeNumberOfControlStepsFromTheFirst) {
     const double dt = steps_of[std::uniform_int_distribution<std::size_t>(0, std::size(steps_of) - 1)(random)];
     const std::size_t every = std::uniform_int_distribution<std::size_t>(1, 60)(random);
     const double rate = 1.0 / (static_cast<double>(every) * dt);
-    ASSERT_EQ(broadcast_period(rate, 10.0, dt), every) << rate << " Hz at dt = " << dt;
+    ASSERT_EQ(broadcast_period(rate, ControlMode::closed_loop, 10.0, dt), every) << rate << " Hz at dt = " << dt;
     Scenario s;
     s.sim.dt = dt;
     s.control.broadcast_rate = rate;
@@ -813,15 +813,23 @@ TEST(BroadcastRate, ABroadcastEveryWholeNumberOfControlStepsFromTheFirst) {
     }
     EXPECT_EQ(count, (steps + every - 1) / every);
   }
-  EXPECT_EQ(broadcast_period(std::nullopt, 10.0, 0.01), 10u);
-  EXPECT_EQ(broadcast_period(std::nullopt, 100.0, 0.01), 1u);
-  EXPECT_EQ(broadcast_period(Scenario{}), ranging_period(Scenario{})) << "by default with the UWB fixes";
-  EXPECT_NEAR(Scenario{}.agent().broadcast_interval(), 1.0 / Scenario{}.uwb.rate, 1e-15);
+  EXPECT_EQ(broadcast_period(100.0, ControlMode::open_loop, 10.0, 0.01), 1u) << "a rate given holds in open_loop too";
+  EXPECT_EQ(broadcast_period(std::nullopt, ControlMode::closed_loop, 10.0, 0.01), 1u);
+  EXPECT_EQ(broadcast_period(std::nullopt, ControlMode::closed_loop, 10.0, 0.05), 1u);
+  EXPECT_EQ(broadcast_period(std::nullopt, ControlMode::open_loop, 10.0, 0.01), 10u);
+  EXPECT_EQ(broadcast_period(std::nullopt, ControlMode::open_loop, 100.0, 0.01), 1u);
+  EXPECT_EQ(broadcast_period(Scenario{}), 1u) << "by default every control step";
+  Scenario open_loop;
+  open_loop.control.mode = ControlMode::open_loop;
+  EXPECT_EQ(broadcast_period(open_loop), ranging_period(open_loop)) << "open_loop: with the UWB fixes";
+  EXPECT_NEAR(Scenario{}.agent().broadcast_interval(), Scenario{}.sim.dt, 1e-15);
   // The horizon of a parent's accelerations: 1.5 broadcast periods, at least 1.5 UWB periods.
   Scenario slow;
   EXPECT_DOUBLE_EQ(slow.agent().parent_horizon(), 1.5 / slow.uwb.rate);
   slow.control.broadcast_rate = 100.0;
   EXPECT_DOUBLE_EQ(slow.agent().parent_horizon(), 1.5 / slow.uwb.rate);
+  slow.control.broadcast_rate = 10.0;
+  EXPECT_DOUBLE_EQ(slow.agent().parent_horizon(), 1.5 / 10.0);
   slow.control.broadcast_rate = 4.0;
   EXPECT_DOUBLE_EQ(slow.agent().parent_horizon(), 1.5 / 4.0);
 }

@@ -334,7 +334,7 @@ TEST(Faults, PushedFollowerNeverReturnsInOpenLoop) {
   }
 }
 
-// The leader's broadcast is its estimate, sent at the UWB rate: push the LEADER and compare with the
+// The leader's broadcast is its estimate, which its UWB fixes move: push the LEADER and compare with the
 // same run unpushed (same seed, so every other random draw is the same).
 TEST(Broadcast, FollowersSeeTheLeaderOnlyThroughItsEstimateAtTheUwbRate) {
   Scenario base = short_scenario();

@@ -34,8 +34,10 @@ struct ControlParams {
   TrackingLaw law{TrackingLaw::kanayama};  ///< closed_loop's law; open_loop has none
   TrackingGains gains;
   double parent_timeout{0.5};  ///< s without a parent's state before a follower brakes to a stop
-  /// Hz at which a parent broadcasts its state to its followers; none: the UWB rate (uwb.rate), on the
-  /// ranging steps. A whole number of control steps per broadcast (Scenario::validate).
+  /// Hz at which a parent broadcasts its state to its followers; none: every control step (1/dt), so that
+  /// a lost state costs one step, and in open_loop mode the UWB rate, on the ranging steps (the paper's
+  /// followers differentiate their leader's fixes). A whole number of control steps per broadcast
+  /// (Scenario::validate).
   std::optional<double> broadcast_rate;
   double max_decel{0.5};       ///< m/s², braking when the parent is lost
   /// m; open_loop followers differentiate their desired positions over chords at least this long
@@ -71,10 +73,11 @@ struct AgentParams {
   [[nodiscard]] double parent_horizon() const noexcept;
 };
 
-/// Control steps of `dt` s from one of a parent's broadcasts to the next at `rate` Hz (none: at the UWB
-/// rate `uwb_rate`, the ranging period), rounded to a whole number (Scenario::validate refuses a rate that
-/// is not one) and at least 1.
-[[nodiscard]] std::size_t broadcast_period(std::optional<double> rate, double uwb_rate, double dt) noexcept;
+/// Control steps of `dt` s from one of a parent's broadcasts to the next at `rate` Hz (none: 1, every
+/// control step, in `mode` closed_loop; the ranging period of `uwb_rate` Hz in open_loop), rounded to a whole
+/// number (Scenario::validate refuses a rate that is not one) and at least 1.
+[[nodiscard]] std::size_t broadcast_period(std::optional<double> rate, ControlMode mode, double uwb_rate,
+                                           double dt) noexcept;
 
 /// Whether a parent broadcasts at step `step` (0, 1, ...) of a run: every `period`-th step from the first,
 /// in the simulator and in the DDS nodes alike.

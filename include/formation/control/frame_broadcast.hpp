@@ -1,6 +1,6 @@
 #pragma once
-// What every robot broadcasts for the robots that follow it (its children in the formation's tree), at the
-// UWB rate, and how a receiver checks it and carries it forward to the control step's time.
+// What every robot broadcasts for the robots that follow it (its children in the formation's tree), at
+// control.broadcast_rate, and how a receiver checks it and carries it forward to the control step's time.
 
 #include "formation/core/kinematics.hpp"
 #include "formation/planning/trajectory.hpp"
@@ -20,7 +20,8 @@ struct FrameBroadcast {
 };
 
 /// The broadcasting robot's frame at time t ≥ state.t, extrapolated with constant acceleration and
-/// angular acceleration (the message arrives at the UWB rate; the controllers run at every step).
+/// angular acceleration (the message may arrive less often than every step, or late; the controllers run
+/// at every step).
 [[nodiscard]] FrameMotion extrapolate(const FrameBroadcast& state, double t);
 
 /// A parent's state carried forward to time t, over a gap in its broadcasts when t is more than

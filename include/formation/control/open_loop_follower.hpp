@@ -15,8 +15,8 @@ namespace formation {
 class OpenLoopFollower {
  public:
   /// `offset` is the follower's place in its parent's frame (m); chords shorter than `min_chord` (m) are
-  /// not differentiated; a chord's heading is turned to by the next broadcast, `broadcast_rate` (Hz) later.
-  OpenLoopFollower(const Eigen::Vector2d& offset, double min_chord, double broadcast_rate);
+  /// not differentiated; a chord's heading is turned to within 1/`turn_rate` s (`turn_rate` in Hz).
+  OpenLoopFollower(const Eigen::Vector2d& offset, double min_chord, double turn_rate);
 
   /// A plausible broadcast of the parent. `after_gap` says the parent was silent for longer than the
   /// failsafe's timeout (the robot stopped); `start_heading` is the robot's heading before its first one.
@@ -32,7 +32,7 @@ class OpenLoopFollower {
  private:
   Eigen::Vector2d offset_;
   double min_chord_;
-  double broadcast_rate_;
+  double turn_rate_;
   // Where the next chord starts (the end of the last one) and when; the last chord's heading and the
   // command from it; the length of the chords completed and of the one under way (together, how far the
   // desired point has been seen to move); and the heading and distance the commands have turned and driven.

@@ -1,6 +1,6 @@
 #pragma once
 // The single-process closed loop (paper sections 2.2, 2.4, 3.2–3.4): the world's bodies, motors and
-// UWB, and one RobotAgent per robot, each broadcasting its state to its children at the UWB rate.
+// UWB, and one RobotAgent per robot, each broadcasting its state to its children (control.broadcast_rate).
 
 #include <functional>
 #include <optional>
