@@ -2,7 +2,7 @@
 // indexed reader (summary, chunk indexes, CRCs), fzstd for the chunks, @foxglove/rosmsg and
 // @foxglove/rosmsg2-serialization for the ros2msg schemas and the CDR messages. Checks the recording
 // against the run's robots.csv:
-//   node check_mcap.mjs FILE.mcap ROBOTS.csv [--launch] [--same-as OTHER.mcap] [--uwb-rate HZ]
+//   node check_mcap.mjs FILE.mcap ROBOTS.csv [--launch] [--same-as OTHER.mcap] [--uwb-rate HZ] [--broadcast-rate HZ]
 // A run's recording must hold every message exactly; a launch's at least 99.9 % of them (--launch), with
 // every value that arrived exact. --same-as: both files have the same topics and types, and every stamp
 // of FILE's topics is one of OTHER's. Prints what it counted as JSON; exits 1 on the first failed check.
@@ -21,6 +21,8 @@ const [file, robotsCsv] = args;
 const launch = args.includes("--launch");
 const sameAs = option("--same-as");
 const uwbRate = Number(option("--uwb-rate") ?? 10);
+// control.broadcast_rate; none: a leader_state every step (the default).
+const broadcastRate = option("--broadcast-rate") === undefined ? undefined : Number(option("--broadcast-rate"));
 const kCompleteness = 0.999;
 
 function fail(message) {
@@ -105,10 +107,12 @@ const steps = times.length;
 const dt = Number(times[1] - times[0]) * 1e-9;
 const period = Math.max(1, Math.round(1 / uwbRate / dt));
 const rangingSteps = Math.ceil(steps / period);
+const broadcastSteps = broadcastRate === undefined ? steps : Math.ceil(steps / Math.max(1, Math.round(1 / broadcastRate / dt)));
 const expected = { "/clock": steps };
 for (const robot of robots) {
   for (const suffix of ["joint_states", "cmd_vel", "odom", "status", "reference_pose"]) expected[`/${robot}/${suffix}`] = steps;
-  for (const suffix of ["uwb/ranges", "leader_state"]) expected[`/${robot}/${suffix}`] = rangingSteps;
+  expected[`/${robot}/uwb/ranges`] = rangingSteps;
+  expected[`/${robot}/leader_state`] = broadcastSteps;
   expected[`/${robot}/reference`] = 1;
 }
 check(

@@ -28,8 +28,9 @@ expect_error "error: --record /nonexistent-dir/run.mcap: cannot be created: /non
 expect_error "error: --record /nonexistent-dir/run.mcap: cannot be created: /nonexistent-dir is not a folder" \
   "$formation" launch --record /nonexistent-dir/run.mcap -o "$work/refused" --no-report --domain "$domain"
 grep -q "started" "$work/out.txt" && { echo "launch started processes before refusing" >&2; exit 1; }
+# Three robots: 19 messages a step (a leader_state every step, the default) and 3 more a ranging step.
 printf 'sim:\n  dt: 0.001\n  duration: 2000.0\n' > "$work/long.yaml"
-expect_error "--record: the run would record 32120025 messages, more than the limit of 20000000" \
+expect_error "--record: the run would record 38060025 messages, more than the limit of 20000000" \
   "$formation" run "$work/long.yaml" --max-samples 1e12 --record "$work/long.mcap" -o "$work/refused" --no-report
 [[ ! -e $work/long.mcap && ! -e $work/refused ]]
 
