@@ -47,8 +47,10 @@ RobotAgent::RobotAgent(std::shared_ptr<const AgentParams> params, std::string na
       shared_params_(std::move(params)),
       name_(std::move(name)) {
   if (parent_offset_ && params_.control.mode == ControlMode::open_loop) {
+    // A chord's heading is turned to over a broadcast period, and no faster than over a UWB period: the
+    // chords come from estimates that each fix moves, and a turn within one control step saturates the wheels.
     open_loop_.emplace(parent_offset_->initial(), params_.control.open_loop_min_chord,
-                       1.0 / params_.broadcast_interval());
+                       1.0 / std::max(params_.broadcast_interval(), 1.0 / params_.uwb.rate));
   }
 }
 
