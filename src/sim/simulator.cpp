@@ -101,12 +101,21 @@ std::unique_ptr<Team> team_for(std::size_t robots, int threads) {
 // One robot of the plan as its agent reads it, with the frames of every robot that has followers made
 // once per broadcast step for all of them: asked robot by robot, a deep chain's frames would each be made
 // again from the leader down. A tree's are those the step's planned references were made from (`sampler`
-// at t), read into one array, rather than made a second time (parent_frames_at).
+// at t), read into one array, rather than made a second time (parent_frames_at). A flat formation's one
+// parent is the leader: its frame alone (the same bits), as every robot's would cost O(robots) a broadcast.
 class SharedFrames {
  public:
-  explicit SharedFrames(const Plan& plan) : plan_(plan) {}
+  explicit SharedFrames(const Plan& plan)
+      : plan_(plan),
+        flat_(std::none_of(plan.robots.begin(), plan.robots.end(),
+                           [](const RobotPlan& robot) { return robot.parent_index.value_or(0) != 0; })),
+        frames_(plan.robots.size()) {}
   void update(double t, const PlanSampler& sampler) {
-    if (!sampler.parent_frames(frames_)) frames_ = parent_frames_at(plan_, t);
+    if (flat_) {
+      if (!frames_.empty()) frames_[0] = frame_motion_at(plan_, 0, t);
+    } else if (!sampler.parent_frames(frames_)) {
+      frames_ = parent_frames_at(plan_, t);
+    }
     time_ = t;
   }
   [[nodiscard]] FrameMotion at(std::size_t robot, double t) const {
@@ -115,6 +124,7 @@ class SharedFrames {
 
  private:
   const Plan& plan_;
+  bool flat_;  // every follower follows the leader
   std::vector<FrameMotion> frames_;
   double time_{-1.0};
 };
