@@ -328,6 +328,36 @@ TEST(RobotAgent, FollowersOfOneParentShareItsMotionAndActAsOnTheirOwn) {
   EXPECT_EQ(sharing.gaps().total_s, alone.gaps().total_s);
 }
 
+// `count` agents at seeded random places, each made twice: to act alone and in the simulator's arrays; every
+// 7th from the 4th updates its filter with the ranges themselves (ranges mode), the others with fixes.
+struct TwinAgents {
+  std::vector<RobotAgent> alone, together;
+  std::vector<Pose2> starts;
+};
+TwinAgents twin_agents(const Scenario& s, const ReferenceSource& reference, std::size_t count, std::mt19937_64& rng) {
+  AgentParams ranges_mode = s.agent();
+  ranges_mode.ekf.update = UwbUpdate::ranges;
+  std::uniform_real_distribution<double> place(-20.0, 20.0);
+  TwinAgents twins;
+  for (std::size_t i = 0; i < count; ++i) {
+    const Pose2 start{place(rng), place(rng), 0.1 * place(rng)};
+    twins.starts.push_back(start);
+    for (std::vector<RobotAgent>* agents : {&twins.alone, &twins.together}) {
+      agents->emplace_back(i % 7 == 3 ? ranges_mode : s.agent(), "r" + std::to_string(i), reference, start);
+    }
+  }
+  return twins;
+}
+
+// The two agents' pose estimates and covariances are the same to the bit.
+void expect_same_estimate(const RobotAgent& a, const RobotAgent& b, const std::string& label) {
+  const auto bits = [](double value) { return std::bit_cast<std::uint64_t>(value); };
+  ASSERT_EQ(bits(a.estimate().x), bits(b.estimate().x)) << label;
+  ASSERT_EQ(bits(a.estimate().y), bits(b.estimate().y)) << label;
+  ASSERT_EQ(bits(a.estimate().heading), bits(b.estimate().heading)) << label;
+  ASSERT_TRUE(a.estimate_covariance() == b.estimate_covariance()) << label;
+}
+
 // The simulator's way, act in two halves with the Kanayama law over several robots at once between them,
 // gives act's output to the bit: a leader and a follower, with a gap in the broadcasts that brakes the
 // follower (begin_act finishes the step) and a stretch before its first broadcast (no command to make).
@@ -337,18 +367,10 @@ TEST(RobotAgent, OdometryOverManyAgentsIsEachAgentsOwnToTheBit) {
   const Scenario s = short_scenario();
   const Plan plan = plan_scenario(s);
   const PlanReference reference(plan, 0);
-  AgentParams ranges = s.agent();
-  ranges.ekf.update = UwbUpdate::ranges;
   constexpr std::size_t kAgents = 70;
   std::mt19937_64 rng(41);
-  std::uniform_real_distribution<double> place(-20.0, 20.0), wheel(-1.2, 1.2);
-  std::vector<RobotAgent> alone, together;
-  for (std::size_t i = 0; i < kAgents; ++i) {
-    const Pose2 start{place(rng), place(rng), 0.1 * place(rng)};
-    for (std::vector<RobotAgent>* agents : {&alone, &together}) {
-      agents->emplace_back(i % 7 == 3 ? ranges : s.agent(), "r" + std::to_string(i), reference, start);
-    }
-  }
+  std::uniform_real_distribution<double> wheel(-1.2, 1.2);
+  auto [alone, together, starts] = twin_agents(s, reference, kAgents, rng);
   const auto bits = [](double value) { return std::bit_cast<std::uint64_t>(value); };
   for (int k = 0; k < 30; ++k) {
     std::vector<WheelSpeeds> measured;
@@ -356,11 +378,7 @@ TEST(RobotAgent, OdometryOverManyAgentsIsEachAgentsOwnToTheBit) {
     for (std::size_t i = 0; i < kAgents; ++i) alone[i].on_odometry(measured[i], s.sim.dt);
     RobotAgent::on_odometry(together, measured, s.sim.dt);
     for (std::size_t i = 0; i < kAgents; ++i) {
-      const Pose2 a = alone[i].estimate(), b = together[i].estimate();
-      ASSERT_EQ(bits(a.x), bits(b.x)) << "agent " << i << ", step " << k;
-      ASSERT_EQ(bits(a.y), bits(b.y)) << "agent " << i << ", step " << k;
-      ASSERT_EQ(bits(a.heading), bits(b.heading)) << "agent " << i << ", step " << k;
-      ASSERT_TRUE(alone[i].estimate_covariance() == together[i].estimate_covariance()) << "agent " << i;
+      expect_same_estimate(alone[i], together[i], "agent " + std::to_string(i) + ", step " + std::to_string(k));
       const NeighborState na = alone[i].neighbor_state(0.0), nb = together[i].neighbor_state(0.0);
       ASSERT_EQ(bits(na.v), bits(nb.v)) << "agent " << i;
       ASSERT_EQ(bits(na.omega), bits(nb.omega)) << "agent " << i;
@@ -380,21 +398,13 @@ TEST(RobotAgent, RangesOverManyAgentsAreEachAgentsOwnToTheBit) {
   const Scenario s = short_scenario();
   const Plan plan = plan_scenario(s);
   const PlanReference reference(plan, 0);
-  AgentParams ranges_mode = s.agent();
-  ranges_mode.ekf.update = UwbUpdate::ranges;
   constexpr std::size_t kAgents = 70;
   std::mt19937_64 rng(43);
-  std::uniform_real_distribution<double> place(-20.0, 20.0);
+  std::uniform_real_distribution<double> place(-6.0, 6.0);
   std::normal_distribution<double> noise(0.0, s.uwb.range_noise_std);
-  std::vector<RobotAgent> alone, together;
+  auto [alone, together, starts] = twin_agents(s, reference, kAgents, rng);
   std::vector<Eigen::Vector3d> tags;
-  for (std::size_t i = 0; i < kAgents; ++i) {
-    const Pose2 start{place(rng), place(rng), 0.1 * place(rng)};
-    tags.emplace_back(start.x + 0.3 * place(rng), start.y, s.uwb.tag_height);
-    for (std::vector<RobotAgent>* agents : {&alone, &together}) {
-      agents->emplace_back(i % 7 == 3 ? ranges_mode : s.agent(), "r" + std::to_string(i), reference, start);
-    }
-  }
+  for (const Pose2& start : starts) tags.emplace_back(start.x + place(rng), start.y, s.uwb.tag_height);
   const auto bits = [](double value) { return std::bit_cast<std::uint64_t>(value); };
   for (int k = 0; k < 5; ++k) {
     std::vector<std::vector<RangeMeasurement>> ranges(kAgents);
@@ -409,11 +419,7 @@ TEST(RobotAgent, RangesOverManyAgentsAreEachAgentsOwnToTheBit) {
     RobotAgent::on_ranges(together, ranges, statuses);
     for (std::size_t i = 0; i < kAgents; ++i) {
       ASSERT_EQ(statuses[i], alone[i].on_ranges(ranges[i])) << "agent " << i << ", round " << k;
-      const Pose2 a = alone[i].estimate(), b = together[i].estimate();
-      ASSERT_EQ(bits(a.x), bits(b.x)) << "agent " << i << ", round " << k;
-      ASSERT_EQ(bits(a.y), bits(b.y)) << "agent " << i << ", round " << k;
-      ASSERT_EQ(bits(a.heading), bits(b.heading)) << "agent " << i << ", round " << k;
-      ASSERT_TRUE(alone[i].estimate_covariance() == together[i].estimate_covariance()) << "agent " << i;
+      expect_same_estimate(alone[i], together[i], "agent " + std::to_string(i) + ", round " + std::to_string(k));
       ASSERT_EQ(bits(alone[i].last_fix().position.x()), bits(together[i].last_fix().position.x())) << "agent " << i;
       ASSERT_EQ(bits(alone[i].last_fix().position.y()), bits(together[i].last_fix().position.y())) << "agent " << i;
       ASSERT_TRUE(alone[i].last_fix().covariance == together[i].last_fix().covariance) << "agent " << i;
