@@ -142,8 +142,10 @@ void gauss_newton(std::span<const std::vector<UsableRange>* const> sets, std::sp
   const std::size_t count = sets.size();
   if (count == 0) return;
   const std::size_t ranges = sets[0]->size();
-  // Inputs range-major ([j·count + k]), then the outputs, one array each.
-  std::vector<double> buffer((4 * ranges + 12) * count);
+  // Inputs range-major ([j·count + k]), then the outputs, one array each; the thread's buffer, which keeps its
+  // capacity, so that a fix allocates nothing once the largest batch has been seen.
+  thread_local std::vector<double> buffer;
+  buffer.resize((4 * ranges + 12) * count);
   double* next = buffer.data();
   const auto take = [&](std::size_t n) { return std::exchange(next, next + n); };
   uwb_kernel::Batch b;

@@ -98,6 +98,11 @@ std::vector<std::size_t> Plan::children_of(std::size_t robot) const {
   return children;
 }
 
+bool Plan::flat() const {
+  return std::none_of(robots.begin(), robots.end(),
+                      [](const RobotPlan& robot) { return robot.parent_index.value_or(0) != 0; });
+}
+
 std::size_t Plan::depth_of(std::size_t robot) const {
   std::size_t depth = 0;
   // Planning rules out cycles; the bound only guards against a plan edited by hand.
@@ -607,9 +612,7 @@ PlanSampler::~PlanSampler() = default;
 std::size_t PlanSampler::frames() const noexcept { return tree_ ? tree_->frames() : 0; }
 
 PlanSampler::PlanSampler(const Plan& plan) : plan_(plan), cursor_(plan.leader.arc()), references_(plan.robots.size()) {
-  const bool tree = std::any_of(plan.robots.begin(), plan.robots.end(),
-                                [](const RobotPlan& robot) { return robot.parent_index.value_or(0) != 0; });
-  if (tree) tree_ = std::make_unique<Tree>(plan.leader, plan.robots, plan.params.robot.wheel_base);
+  if (!plan.flat()) tree_ = std::make_unique<Tree>(plan.leader, plan.robots, plan.params.robot.wheel_base);
 }
 
 bool PlanSampler::parent_frames(std::vector<FrameMotion>& frames) const {

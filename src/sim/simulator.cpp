@@ -106,10 +106,7 @@ std::unique_ptr<Team> team_for(std::size_t robots, int threads) {
 class SharedFrames {
  public:
   explicit SharedFrames(const Plan& plan)
-      : plan_(plan),
-        flat_(std::none_of(plan.robots.begin(), plan.robots.end(),
-                           [](const RobotPlan& robot) { return robot.parent_index.value_or(0) != 0; })),
-        frames_(plan.robots.size()) {}
+      : plan_(plan), flat_(plan.flat()), frames_(plan.robots.size()) {}
   void update(double t, const PlanSampler& sampler) {
     if (flat_) {
       if (!frames_.empty()) frames_[0] = frame_motion_at(plan_, 0, t);
@@ -156,7 +153,7 @@ class ClosedLoop {
         period_(ranging_period(scenario)),
         broadcast_period_(broadcast_period(scenario)),
         levels_(levels_of(plan)),
-        flat_(levels_.size() == 2 && levels_[1].size() + 1 == plan.robots.size()),
+        flat_(plan.robots.size() > 1 && plan.flat()),
         children_(plan.robots.size()),
         parents_(plan.robots.size()),
         parent_motion_(plan.robots.size()),

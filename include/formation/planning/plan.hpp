@@ -134,6 +134,8 @@ struct Plan {
   [[nodiscard]] std::vector<std::size_t> children_of(std::size_t robot) const;
   /// Hops from robots[robot] to the formation's leader along the chain of parents (0 for the leader).
   [[nodiscard]] std::size_t depth_of(std::size_t robot) const;
+  /// Every follower follows the leader (no follower follows a follower).
+  [[nodiscard]] bool flat() const;
 };
 
 /// How far a long computation is: the fraction done of its current pass, and its work units so far
