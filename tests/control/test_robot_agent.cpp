@@ -31,6 +31,7 @@
 #include "formation/planning/plan.hpp"
 #include "formation/sim/plan_reference.hpp"
 #include "formation/sim/scenario.hpp"
+#include "support/expect_invalid_argument.hpp"
 
 namespace formation {
 namespace {
@@ -384,12 +385,9 @@ TEST(RobotAgent, OdometryOverManyAgentsIsEachAgentsOwnToTheBit) {
       ASSERT_EQ(bits(na.omega), bits(nb.omega)) << "agent " << i;
     }
   }
-  try {
-    RobotAgent::on_odometry(together, std::vector<WheelSpeeds>(3), s.sim.dt);
-    FAIL() << "expected std::invalid_argument";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(), "RobotAgent::on_odometry: arrays of one size (70 agents, 3 encoder readings)");
-  }
+  test_support::expect_invalid_argument(
+      [&] { RobotAgent::on_odometry(together, std::vector<WheelSpeeds>(3), s.sim.dt); },
+      "RobotAgent::on_odometry: arrays of one size (70 agents, 3 encoder readings)");
 }
 
 // The simulator's ranging over a chunk of agents (one batch of fixes for the fix-mode ones, a ranges-mode agent
@@ -426,12 +424,9 @@ TEST(RobotAgent, RangesOverManyAgentsAreEachAgentsOwnToTheBit) {
     }
   }
   std::vector<UwbStatus> statuses(kAgents);
-  try {
-    RobotAgent::on_ranges(together, std::vector<std::vector<RangeMeasurement>>(3), statuses);
-    FAIL() << "expected std::invalid_argument";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(), "RobotAgent::on_ranges: arrays of one size (70 agents, 3 range sets, 70 statuses)");
-  }
+  test_support::expect_invalid_argument(
+      [&] { RobotAgent::on_ranges(together, std::vector<std::vector<RangeMeasurement>>(3), statuses); },
+      "RobotAgent::on_ranges: arrays of one size (70 agents, 3 range sets, 70 statuses)");
 }
 
 TEST(RobotAgent, ActInTwoHalvesWithTheLawOverManyRobotsIsActToTheBit) {
@@ -634,12 +629,9 @@ TEST(RobotAgent, OnSharedParametersActsAsOnItsOwnCopyAndRefusesNone) {
     EXPECT_EQ(a.command.v, b.command.v) << t;
     EXPECT_EQ(a.command.omega, b.command.omega) << t;
   }
-  try {
-    RobotAgent none(std::shared_ptr<const AgentParams>(), "leader", reference, initial_poses(plan)[0]);
-    ADD_FAILURE() << "a null std::shared_ptr<const AgentParams> was accepted";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(), "RobotAgent: no parameters (a null std::shared_ptr<const AgentParams>)");
-  }
+  test_support::expect_invalid_argument(
+      [&] { RobotAgent none(std::shared_ptr<const AgentParams>(), "leader", reference, initial_poses(plan)[0]); },
+      "RobotAgent: no parameters (a null std::shared_ptr<const AgentParams>)");
 }
 
 // Drives an open-loop follower with leader broadcasts at the UWB rate whose poses carry Gaussian jitter

@@ -23,6 +23,7 @@
 #include "formation/core/validation.hpp"
 #include "formation/localization/localizer.hpp"
 #include "formation/localization/uwb.hpp"
+#include "support/expect_invalid_argument.hpp"
 #include "support/expect_parameter_error.hpp"
 
 namespace formation {
@@ -539,20 +540,12 @@ TEST(PoseEkf, PredictionOverArraysRefusesMismatchedArraysAndABadStep) {
   filter.initialize({1.0, 2.0, 0.3});
   PoseEkf* const filters[]{&filter};
   const Eigen::Vector2d speeds[]{{1.0, 0.5}, {1.0, 0.5}};
-  try {
-    PoseEkf::predict(filters, speeds, 0.1);
-    FAIL() << "expected std::invalid_argument";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(), "PoseEkf::predict: arrays of one size (1 filters, 2 speeds)");
-  }
+  test_support::expect_invalid_argument([&] { PoseEkf::predict(filters, speeds, 0.1); },
+                                        "PoseEkf::predict: arrays of one size (1 filters, 2 speeds)");
   Localizer localizer(UwbParams{}, EkfParams{}, {1.0, 2.0, 0.3});
   Localizer* const localizers[]{&localizer};
-  try {
-    Localizer::on_odometry(localizers, speeds, 0.1);
-    FAIL() << "expected std::invalid_argument";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(), "Localizer::on_odometry: arrays of one size (1 localizers, 2 speeds)");
-  }
+  test_support::expect_invalid_argument([&] { Localizer::on_odometry(localizers, speeds, 0.1); },
+                                        "Localizer::on_odometry: arrays of one size (1 localizers, 2 speeds)");
   const PoseEkf before = filter;
   for (const double dt : {-0.1, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
     PoseEkf::predict(filters, std::span(speeds).first(1), dt);

@@ -16,6 +16,7 @@
 #include "formation/control/robot_agent.hpp"
 #include "formation/localization/localizer.hpp"
 #include "formation/localization/uwb.hpp"
+#include "support/expect_invalid_argument.hpp"
 
 namespace formation {
 namespace {
@@ -173,28 +174,18 @@ TEST(UwbBatch, ArraysOfDifferentSizesAreRefused) {
   const std::vector<std::vector<RangeMeasurement>> rounds(2);
   const std::vector<std::span<const RangeMeasurement>> spans = spans_of(rounds);
   std::vector<UwbFix> fixes(1);
-  try {
-    estimate_positions(kAnchors, spans, kTagHeight, kSigma, fixes);
-    FAIL() << "expected std::invalid_argument";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(), "estimate_positions: arrays of one size (2 range sets, 1 fixes)");
-  }
+  test_support::expect_invalid_argument([&] { estimate_positions(kAnchors, spans, kTagHeight, kSigma, fixes); },
+                                        "estimate_positions: arrays of one size (2 range sets, 1 fixes)");
   UwbParams uwb;
   Localizer localizer(uwb, EkfParams{}, {0.0, 0.0, 0.0});
   Localizer* const localizers[]{&localizer};
   std::vector<UwbStatus> statuses(1);
-  try {
-    Localizer::on_ranges(localizers, rounds, statuses);
-    FAIL() << "expected std::invalid_argument";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(), "Localizer::on_ranges: arrays of one size (1 localizers, 2 range sets, 1 statuses)");
-  }
-  try {
-    Localizer::on_ranges(localizers, std::span(rounds).first(1), std::span<UwbStatus>());
-    FAIL() << "expected std::invalid_argument";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(), "Localizer::on_ranges: arrays of one size (1 localizers, 1 range sets, 0 statuses)");
-  }
+  test_support::expect_invalid_argument(
+      [&] { Localizer::on_ranges(localizers, rounds, statuses); },
+      "Localizer::on_ranges: arrays of one size (1 localizers, 2 range sets, 1 statuses)");
+  test_support::expect_invalid_argument(
+      [&] { Localizer::on_ranges(localizers, std::span(rounds).first(1), std::span<UwbStatus>()); },
+      "Localizer::on_ranges: arrays of one size (1 localizers, 1 range sets, 0 statuses)");
 }
 
 }  // namespace

@@ -20,6 +20,7 @@
 #include "formation/sim/scenario.hpp"
 #include "formation/sim/world.hpp"
 #include "formation/sim/world_kernels.hpp"
+#include "support/expect_invalid_argument.hpp"
 #include "support/seeded_trials.hpp"
 
 namespace formation {
@@ -330,22 +331,13 @@ TEST(WorldKernels, RangesHaveTheConfiguredNoiseAndLoss) {
   EXPECT_NEAR(std::sqrt(squares / n), sigma, 5.0 * sigma / std::sqrt(2.0 * n));
 }
 
-template <class Call>
-void expect_refused(Call call, const char* message) {
-  try {
-    call();
-    ADD_FAILURE() << "accepted; expected: " << message;
-  } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(), message);
-  }
-}
-
 TEST(WorldKernels, MismatchedArraysAreRefused) {
   std::vector<double> x(3), y(2), z(3);
-  expect_refused([&] { kernels::normal_pairs(1, kernels::NoiseStream::encoders, 0, 0, 0, x, y); },
-                 "normal_pairs: two arrays of the same size");
-  expect_refused([&] { kernels::sin_cos(x, y, z); }, "sin_cos: arrays of one size");
-  expect_refused([&] { kernels::natural_log(x, y); }, "natural_log: arrays of one size");
+  test_support::expect_invalid_argument(
+      [&] { kernels::normal_pairs(1, kernels::NoiseStream::encoders, 0, 0, 0, x, y); },
+      "normal_pairs: two arrays of the same size");
+  test_support::expect_invalid_argument([&] { kernels::sin_cos(x, y, z); }, "sin_cos: arrays of one size");
+  test_support::expect_invalid_argument([&] { kernels::natural_log(x, y); }, "natural_log: arrays of one size");
 }
 
 }  // namespace
